@@ -1,0 +1,254 @@
+// The engine's subcommands: build-db, portrait, solve, pose, info, demo.
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+#include "commands.h"
+#include "common.h"
+#include "mien/core/errors.h"
+#include "mien/io/file.h"
+#include "mien/io/portrait_csv.h"
+#include "mien/poser/poser.h"
+
+namespace mien::cli {
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Common {
+  std::string data = default_data_dir();
+  void add(CLI::App* c) { c->add_option("--data", data, "data folder (face kit, takes)")->capture_default_str(); }
+};
+
+std::string deformer_help() {
+  return "markers (the paper's feature-point deformation driven by the blended markers) or "
+         "blendshapes (the blended source weights on each face's identity; default: more accurate, "
+         "see docs/ACCURACY.md)";
+}
+
+void cmd_build_db(CLI::App& app) {
+  auto* c = app.add_subcommand("build-db", "Build the motion database from Live Link Face takes");
+  auto o = std::make_shared<Common>();
+  auto takes = std::make_shared<std::vector<std::string>>();
+  auto out = std::make_shared<std::string>();
+  auto k = std::make_shared<int>(kDefaultPcaDims);
+  auto ml = std::make_shared<std::string>(), pl = std::make_shared<std::string>();
+  o->add(c);
+  c->add_option("--takes", *takes, "Live Link Face CSV takes (.csv or .csv.gz; default: every take in DATA)");
+  c->add_option("--out", *out, "database file to write")->required();
+  c->add_option("--pca-dims", *k, "PCA dimension k of the search space (0: smallest k keeping 95% variance)")
+      ->capture_default_str();
+  c->add_option("--markers-layout", *ml, "marker layout CSV (default layouts/markers.csv)");
+  c->add_option("--portrait-layout", *pl, "portrait layout CSV (default layouts/portrait.csv)");
+  c->callback([=] {
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto paths = takes->empty() ? default_takes(o->data) : *takes;
+    const FaceKit kit = load_kit(o->data);
+    const Layout m = marker_layout(*ml), p = portrait_layout(*pl);
+    const MotionFrames frames = frames_of_takes(kit, m, p, paths);
+    const Database db = build_database(kit, m, p, frames, {*k});
+    save_database(*out, db);
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::printf("wrote %s: %d frames from %zu takes, PCA %d dims (%.2f%% variance), %.1f s\n", out->c_str(),
+                db.size(), paths.size(), db.pca.dims(), 100 * db.pca.variance_kept(), s);
+  });
+}
+
+void cmd_portrait(CLI::App& app) {
+  auto* c = app.add_subcommand("portrait", "Write the exact portraits of the default face driven by a take");
+  auto o = std::make_shared<Common>();
+  auto take = std::make_shared<std::string>(), out = std::make_shared<std::string>(), pl = std::make_shared<std::string>();
+  o->add(c);
+  c->add_option("--weights", *take, "Live Link Face CSV take")->required();
+  c->add_option("--out", *out, "portrait CSV to write (x0,y0,…, one valid frame a row, cm)")->required();
+  c->add_option("--portrait-layout", *pl, "portrait layout CSV (default layouts/portrait.csv)");
+  c->callback([=] {
+    const Take t = read_livelink(*take);
+    const FaceKit kit = load_kit(o->data);
+    const Eigen::MatrixXd P = portraits_from_take(kit, portrait_layout(*pl), t);
+    write_portraits(*out, P);
+    std::printf("wrote %s: %ld portraits of %ld points (%d drop-outs skipped)\n", out->c_str(), (long)P.rows(),
+                (long)P.cols() / 2, t.dropouts);
+  });
+}
+
+void cmd_solve(CLI::App& app) {
+  auto* c = app.add_subcommand("solve", "Pose the default face for every portrait of a CSV");
+  auto o = std::make_shared<Common>();
+  auto db_path = std::make_shared<std::string>(), in = std::make_shared<std::string>();
+  auto out_v = std::make_shared<std::string>(), out_w = std::make_shared<std::string>();
+  auto deformer = std::make_shared<std::string>("blendshapes");
+  auto K = std::make_shared<int>(3);
+  o->add(c);
+  c->add_option("--db", *db_path, "database file (mien build-db)")->required();
+  c->add_option("--portraits", *in, "portrait CSV (x0,y0,…)")->required();
+  c->add_option("--out-vertices", *out_v, "raw float32 [rows][26719][3] vertices, cm");
+  c->add_option("--out-weights", *out_w, "blended ARKit weights as Live Link Face CSV");
+  c->add_option("--deformer", *deformer, deformer_help())->capture_default_str();
+  c->add_option("-K,--neighbors", *K, "nearest frames to blend")->capture_default_str()->check(CLI::Range(1, 64));
+  c->callback([=] {
+    if (out_v->empty() && out_w->empty()) throw InvalidInput("solve: give --out-vertices and/or --out-weights");
+    const DeformerKind kind = parse_deformer(*deformer);
+    const Database db = load_database(*db_path);
+    const Eigen::MatrixXd P = read_portraits(*in);
+    if (P.cols() != 2 * db.num_points())
+      throw InvalidInput(*in + ": portraits have " + std::to_string(P.cols() / 2) + " points, the database " +
+                         std::to_string(db.num_points()));
+    const FaceKit kit = load_kit(o->data);
+    Poser poser(db, kit);
+    poser.add_face("default");
+    std::vector<Eigen::MatrixXd> poses;
+    Eigen::MatrixXd W(P.rows(), db.weight_names.size());
+    int far = 0;
+    for (Eigen::Index r = 0; r < P.rows(); ++r) {
+      const Match m = match_portrait(db, P.row(r), *K);
+      far += m.far;
+      W.row(r) = m.expression;
+      if (!out_v->empty()) poses.push_back(poser.posed(0, m, kind));
+      if (r % 100 == 99 || r + 1 == P.rows()) progress("solve", r + 1, P.rows());
+    }
+    if (!out_v->empty()) write_vertices_f32(*out_v, poses);
+    if (!out_w->empty()) write_livelink(*out_w, arkit_from_ict(W, db.weight_names));
+    std::printf("solved %ld portraits (%d far from the database)\n", (long)P.rows(), far);
+  });
+}
+
+void cmd_pose(CLI::App& app) {
+  auto* c = app.add_subcommand("pose", "Write OBJs of every face posed for one portrait");
+  auto o = std::make_shared<Common>();
+  auto db_path = std::make_shared<std::string>(), in = std::make_shared<std::string>(), out = std::make_shared<std::string>();
+  auto row = std::make_shared<int>(0), faces = std::make_shared<int>(1);
+  auto seed = std::make_shared<unsigned>(1);
+  auto ids = std::make_shared<std::vector<std::string>>();
+  auto deformer = std::make_shared<std::string>("blendshapes");
+  o->add(c);
+  c->add_option("--db", *db_path, "database file")->required();
+  c->add_option("--portrait", *in, "portrait CSV")->required();
+  c->add_option("--row", *row, "which row of the CSV")->capture_default_str();
+  c->add_option("--out", *out, "output folder (created)")->required();
+  c->add_option("--faces", *faces, "faces: the default face plus N-1 random identities")->capture_default_str()->check(CLI::Range(1, 64));
+  c->add_option("--seed", *seed, "seed of the random identities")->capture_default_str();
+  c->add_option("--identity", *ids, "explicit identity coefficients c0,c1,… (repeat for more faces; replaces --faces)");
+  c->add_option("--deformer", *deformer, deformer_help())->capture_default_str();
+  c->callback([=] {
+    const DeformerKind kind = parse_deformer(*deformer);
+    const Database db = load_database(*db_path);
+    const Eigen::MatrixXd P = read_portraits(*in);
+    if (*row < 0 || *row >= P.rows()) throw InvalidInput(*in + ": no row " + std::to_string(*row));
+    const FaceKit kit = load_kit(o->data);
+    Poser poser(db, kit);
+    if (!ids->empty()) {
+      for (size_t i = 0; i < ids->size(); ++i) {
+        const auto v = parse_double_list((*ids)[i], "--identity");
+        if (static_cast<int>(v.size()) > kit.num_identities())
+          throw InvalidInput("--identity: " + std::to_string(v.size()) + " coefficients, the kit has " +
+                             std::to_string(kit.num_identities()));
+        poser.add_face("face" + std::to_string(i), Eigen::Map<const Eigen::VectorXd>(v.data(), v.size()));
+      }
+    } else {
+      poser.add_face("face0");
+      for (int i = 1; i < *faces; ++i)
+        poser.add_face("face" + std::to_string(i), random_identity(kit.num_identities(), *seed + i));
+    }
+    const Match m = match_portrait(db, P.row(*row), 3);
+    poser.pose(m, kind);
+    fs::create_directories(*out);
+    const std::string mtl = facekit_dir(o->data) + "/" + kit.neutral().mtllib;
+    if (!kit.neutral().mtllib.empty() && fs::exists(mtl))
+      fs::copy_file(mtl, *out + "/" + kit.neutral().mtllib, fs::copy_options::overwrite_existing);
+    for (const Face& f : poser.faces()) write_obj(*out + "/" + f.name + ".obj", kit.neutral(), f.posed);
+    std::printf("wrote %zu faces to %s; frames", poser.faces().size(), out->c_str());
+    for (size_t j = 0; j < m.frames.size(); ++j)
+      std::printf(" %s#%d (%.2f)", db.frames.take_names[db.frames.take[m.frames[j]]].c_str(),
+                  db.frames.frame[m.frames[j]], m.weights[j]);
+    std::printf("%s\n", m.far ? "; WARNING: far from anything in the database" : "");
+  });
+}
+
+void cmd_info(CLI::App& app) {
+  auto* c = app.add_subcommand("info", "Say what a database holds");
+  auto path = std::make_shared<std::string>();
+  c->add_option("db", *path, "database file")->required();
+  c->callback([=] {
+    const Database db = load_database(*path);
+    std::printf("%s\n  frames: %d from %zu takes\n", path->c_str(), db.size(), db.frames.take_names.size());
+    for (size_t t = 0; t < db.frames.take_names.size(); ++t) {
+      const long n = std::count(db.frames.take.begin(), db.frames.take.end(), static_cast<int>(t));
+      std::printf("    %-16s %ld frames\n", db.frames.take_names[t].c_str(), n);
+    }
+    std::printf("  markers: %d   portrait points: %d   source weights: %zu\n", db.marker_layout.size(),
+                db.num_points(), db.weight_names.size());
+    std::printf("  search space: PCA %ld -> %d dims, %.2f%% of variance\n", (long)db.pca.basis.rows(),
+                db.pca.dims(), 100 * db.pca.variance_kept());
+    std::printf("  far warning beyond %.3f cm RMS per point\n", db.far_distance);
+    for (const auto& [name, bytes] : db.sections) std::printf("  section %s: %zu bytes\n", name.c_str(), bytes.size());
+  });
+}
+
+// Picks the frames of a take where a weight is largest: a quick tour of real expressions.
+int frame_with_max(const Database& db, const std::string& shape) {
+  const auto it = std::find(db.weight_names.begin(), db.weight_names.end(), shape);
+  if (it == db.weight_names.end()) return 0;
+  Eigen::Index best;
+  db.frames.weights.col(it - db.weight_names.begin()).maxCoeff(&best);
+  return static_cast<int>(best);
+}
+
+void cmd_demo(CLI::App& app) {
+  auto* c = app.add_subcommand("demo", "Build the default database and pose a few real frames (OBJ + portrait CSV)");
+  auto o = std::make_shared<Common>();
+  auto out = std::make_shared<std::string>("out/demo");
+  o->add(c);
+  c->add_option("--out", *out, "output folder")->capture_default_str();
+  c->callback([=] {
+    fs::create_directories(*out);
+    const std::string db_path = *out + "/mien.db";
+    const FaceKit kit = load_kit(o->data);
+    Database db;
+    if (fs::exists(db_path)) {
+      db = load_database(db_path);
+      std::cerr << "using " << db_path << "\n";
+    } else {
+      const Layout m = marker_layout(), p = portrait_layout();
+      db = build_database(kit, m, p, frames_of_takes(kit, m, p, default_takes(o->data)));
+      save_database(db_path, db);
+      std::cerr << "built " << db_path << "\n";
+    }
+    Poser poser(db, kit);
+    poser.add_face("default");
+    poser.add_face("identity", random_identity(kit.num_identities(), 3));
+    const std::vector<std::pair<std::string, int>> shots = {
+        {"neutral", -1}, {"smile", frame_with_max(db, "mouthSmile_L")}, {"jaw-open", frame_with_max(db, "jawOpen")},
+        {"brows-up", frame_with_max(db, "browInnerUp_L")}};
+    Eigen::MatrixXd P(shots.size(), 2 * db.num_points());
+    for (size_t s = 0; s < shots.size(); ++s)
+      P.row(s) = shots[s].second < 0 ? db.neutral_portrait : db.frames.portraits.row(shots[s].second);
+    write_portraits(*out + "/portraits.csv", P);
+    const std::string mtl = facekit_dir(o->data) + "/" + kit.neutral().mtllib;
+    if (fs::exists(mtl)) fs::copy_file(mtl, *out + "/" + kit.neutral().mtllib, fs::copy_options::overwrite_existing);
+    for (size_t s = 0; s < shots.size(); ++s) {
+      const Match m = match_portrait(db, P.row(s));
+      poser.pose(m, DeformerKind::Blendshapes);
+      for (const Face& f : poser.faces())
+        write_obj(*out + "/" + shots[s].first + "-" + f.name + ".obj", kit.neutral(), f.posed);
+      std::printf("%-9s -> %s-*.obj (nearest frame %s#%d)\n", shots[s].first.c_str(), shots[s].first.c_str(),
+                  db.frames.take_names[db.frames.take[m.frames[0]]].c_str(), db.frames.frame[m.frames[0]]);
+    }
+    std::printf("wrote %s (portraits.csv, OBJs); database %s\n", out->c_str(), db_path.c_str());
+  });
+}
+
+}  // namespace
+
+void register_engine(CLI::App& app) {
+  cmd_build_db(app);
+  cmd_portrait(app);
+  cmd_solve(app);
+  cmd_pose(app);
+  cmd_info(app);
+  cmd_demo(app);
+}
+
+}  // namespace mien::cli

@@ -1,0 +1,7 @@
+#pragma once
+// Each file cmd_*.cpp registers its subcommands here; main.cpp calls every register_*.
+#include <CLI/CLI.hpp>
+
+namespace mien::cli {
+void register_engine(CLI::App& app);  // build-db, portrait, solve, pose, info, demo (cmd_engine.cpp)
+}  // namespace mien::cli

@@ -1,0 +1,97 @@
+#include "common.h"
+
+#include <algorithm>
+#include <charconv>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+
+#include "mien/core/errors.h"
+
+namespace mien::cli {
+
+std::string default_data_dir() {
+  if (const char* d = std::getenv("MIEN_DATA_DIR")) return d;
+  return std::string(MIEN_SOURCE_DIR) + "/data";
+}
+
+std::string facekit_dir(const std::string& data) { return data + "/ICT-FaceKit/FaceXModel"; }
+
+std::vector<std::string> default_takes(const std::string& data) {
+  namespace fs = std::filesystem;
+  const std::string dir = data + "/LiveLinkFace-takes";
+  if (!fs::is_directory(dir)) throw IoError(dir + ": no takes folder (run scripts/fetch-data)");
+  std::vector<std::string> out;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string p = e.path().string();
+    if (p.ends_with(".csv") || p.ends_with(".csv.gz")) out.push_back(p);
+  }
+  std::sort(out.begin(), out.end());
+  if (out.empty()) throw IoError(dir + ": no .csv or .csv.gz takes");
+  return out;
+}
+
+FaceKit load_kit(const std::string& data) {
+  std::cerr << "loading face kit from " << facekit_dir(data) << " ...\n";
+  return FaceKit::load(facekit_dir(data));
+}
+
+Layout marker_layout(const std::string& path) {
+  return read_layout(path.empty() ? default_layout_dir() + "/markers.csv" : path);
+}
+
+Layout portrait_layout(const std::string& path) {
+  return read_layout(path.empty() ? default_layout_dir() + "/portrait.csv" : path);
+}
+
+MotionFrames frames_of_takes(const FaceKit& kit, const Layout& markers, const Layout& portrait,
+                             const std::vector<std::string>& takes) {
+  MotionFrames all;
+  for (size_t i = 0; i < takes.size(); ++i) {
+    const Take t = read_livelink(takes[i]);
+    std::cerr << "  take " << t.name << ": " << t.weights.rows() << " frames";
+    if (t.dropouts) std::cerr << ", " << t.dropouts << " drop-outs skipped";
+    if (t.clamped) std::cerr << ", " << t.clamped << " values clamped to [0,1]";
+    std::cerr << "\n";
+    all.append(frames_from_take(kit, markers, portrait, t));
+  }
+  return all;
+}
+
+void progress(const std::string& label, long i, long n) {
+  static bool tty = isatty(2);
+  if (!tty) {
+    if (i == n) std::fprintf(stderr, "%s: %ld/%ld\n", label.c_str(), i, n);
+    return;
+  }
+  std::fprintf(stderr, "\r%s: %ld/%ld", label.c_str(), i, n);
+  if (i == n) std::fprintf(stderr, "\n");
+}
+
+std::vector<int> parse_int_list(const std::string& s, const std::string& what) {
+  std::vector<int> out;
+  for (double d : parse_double_list(s, what)) {
+    if (d != static_cast<int>(d)) throw InvalidInput(what + ": '" + s + "' is not a list of integers");
+    out.push_back(static_cast<int>(d));
+  }
+  return out;
+}
+
+std::vector<double> parse_double_list(const std::string& s, const std::string& what) {
+  std::vector<double> out;
+  size_t p = 0;
+  while (p <= s.size() && !s.empty()) {
+    size_t c = s.find(',', p);
+    std::string f = s.substr(p, c == std::string::npos ? std::string::npos : c - p);
+    double v;
+    auto [q, ec] = std::from_chars(f.data(), f.data() + f.size(), v);
+    if (ec != std::errc() || q != f.data() + f.size()) throw InvalidInput(what + ": bad number '" + f + "'");
+    out.push_back(v);
+    if (c == std::string::npos) break;
+    p = c + 1;
+  }
+  return out;
+}
+
+}  // namespace mien::cli

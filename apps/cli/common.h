@@ -1,0 +1,34 @@
+#pragma once
+// What several subcommands share: where the default data lives, loading it, progress lines.
+#include <string>
+#include <vector>
+
+#include "mien/database/database.h"
+#include "mien/facekit/facekit.h"
+#include "mien/io/layout.h"
+#include "mien/io/livelink.h"
+
+namespace mien::cli {
+
+/// The default data folder: $MIEN_DATA_DIR, else the repo's data/.
+std::string default_data_dir();
+/// The face kit folder inside a data folder.
+std::string facekit_dir(const std::string& data);
+/// Every take (*.csv, *.csv.gz) in data/LiveLinkFace-takes, sorted by name.
+std::vector<std::string> default_takes(const std::string& data);
+/// Loads the face kit, saying so on stderr (it takes a second or two).
+FaceKit load_kit(const std::string& data);
+/// Reads the default (or given) layouts.
+Layout marker_layout(const std::string& path = "");
+Layout portrait_layout(const std::string& path = "");
+/// Builds the motion frames of several takes.
+MotionFrames frames_of_takes(const FaceKit& kit, const Layout& markers, const Layout& portrait,
+                             const std::vector<std::string>& takes);
+/// A progress line on stderr ("label: i/n"), overwritten in place.
+void progress(const std::string& label, long i, long n);
+/// Parses "a,b,c" into integers; throws InvalidInput naming `what` on a bad entry.
+std::vector<int> parse_int_list(const std::string& s, const std::string& what);
+/// Parses "a,b,c" into doubles.
+std::vector<double> parse_double_list(const std::string& s, const std::string& what);
+
+}  // namespace mien::cli

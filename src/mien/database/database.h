@@ -1,0 +1,66 @@
+#pragma once
+// The motion database: real frames (markers, portraits, weights), the PCA search space and
+// whatever the runtime needs, in one versioned, checksummed file.
+#include <Eigen/Core>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "mien/facekit/facekit.h"
+#include "mien/io/layout.h"
+#include "mien/mocap/frames.h"
+#include "mien/pca/pca.h"
+#include "mien/search/search.h"
+
+namespace mien {
+
+/// The PCA dimension used when none is given; chosen by leave-one-take-out error
+/// (docs/ACCURACY.md, "Choosing k").
+inline constexpr int kDefaultPcaDims = 12;
+
+struct BuildOptions {
+  int pca_dims = kDefaultPcaDims;  ///< k; 0 = the smallest k keeping 95% of the variance.
+};
+
+struct Database {
+  Layout marker_layout, portrait_layout;
+  MotionFrames frames;
+  std::vector<std::string> weight_names;  ///< expression names of frames.weights' columns.
+  Eigen::RowVectorXd neutral_markers;     ///< 1×3M markers of the default face at rest.
+  Eigen::RowVectorXd neutral_portrait;    ///< 1×2P portrait of the default face at rest.
+  PcaModel pca;                           ///< 2P → k.
+  Eigen::MatrixXd coeffs;                 ///< #frames×k PCA coefficients of the portraits.
+  double far_distance = 0;  ///< portrait distance (cm, RMS per point) beyond which a query is "far".
+  /// Serialised payloads of other modules (propagation, library), by section name.
+  std::map<std::string, std::string> sections;
+
+  /// The KD-tree over coeffs, built on first use (and by load/build).
+  const KdTree& tree() const;
+  /// Drops the tree so the next tree() rebuilds it (after coeffs change).
+  void reset_tree() { tree_.reset(); }
+  int size() const { return frames.size(); }
+  int num_points() const { return portrait_layout.size(); }
+
+ private:
+  mutable std::shared_ptr<KdTree> tree_;
+};
+
+/// Builds a database from motion frames (the takes driving the default face).
+Database build_database(const FaceKit& kit, const Layout& markers, const Layout& portrait,
+                        const MotionFrames& frames, const BuildOptions& opt = {});
+
+/// Refits the PCA space (and tree, threshold) of a database for a new k, keeping the frames.
+void refit_search_space(Database& db, int pca_dims);
+
+/// Writes the database file atomically (magic, version, checksum, sections).
+void save_database(const std::string& path, const Database& db);
+
+/// Reads a database file. Throws InvalidInput naming the file on a wrong magic, an unknown
+/// version, a size or checksum mismatch (truncated or corrupt) or inconsistent content.
+Database load_database(const std::string& path);
+
+/// Returns the RMS per-point distance (cm) between two portraits (1×2P each).
+double portrait_rms(const Eigen::RowVectorXd& a, const Eigen::RowVectorXd& b);
+
+}  // namespace mien

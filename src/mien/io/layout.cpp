@@ -1,0 +1,97 @@
+#include "mien/io/layout.h"
+
+#include <charconv>
+#include <cstdlib>
+#include <sstream>
+#include <unordered_map>
+
+#include "mien/core/errors.h"
+#include "mien/io/file.h"
+
+namespace mien {
+
+std::vector<int> Layout::vertices() const {
+  std::vector<int> v;
+  for (const auto& p : points) v.push_back(p.vertex);
+  return v;
+}
+
+std::vector<int> Layout::in_region(const std::string& region) const {
+  std::vector<int> idx;
+  for (int i = 0; i < size(); ++i)
+    if (points[i].region == region) idx.push_back(i);
+  return idx;
+}
+
+std::vector<std::string> Layout::regions() const {
+  std::vector<std::string> r;
+  for (const auto& p : points)
+    if (std::find(r.begin(), r.end(), p.region) == r.end()) r.push_back(p.region);
+  return r;
+}
+
+Layout parse_layout(const std::string& text, const std::string& name) {
+  Layout L;
+  L.source = text;
+  std::istringstream in(text);
+  std::string line;
+  int lineno = 0;
+  std::unordered_map<std::string, int> col;
+  auto fail = [&](const std::string& what) {
+    throw InvalidInput(name + ":" + std::to_string(lineno) + ": " + what);
+  };
+  while (std::getline(in, line)) {
+    ++lineno;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty() || line[0] == '#') continue;
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) f.push_back(cell);
+    if (col.empty()) {
+      for (int i = 0; i < static_cast<int>(f.size()); ++i) col[f[i]] = i;
+      for (const char* need : {"index", "name", "vertex", "region"})
+        if (!col.count(need)) fail(std::string("header lacks column '") + need + "'");
+      continue;
+    }
+    auto get = [&](const char* c) -> std::string {
+      auto it = col.find(c);
+      if (it == col.end()) return {};
+      if (it->second >= static_cast<int>(f.size())) fail("row too short");
+      return f[it->second];
+    };
+    auto num = [&](const char* c, int dflt) {
+      std::string s = get(c);
+      if (s.empty()) return dflt;
+      int v = 0;
+      auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+      if (ec != std::errc() || p != s.data() + s.size()) fail(std::string("bad ") + c + " '" + s + "'");
+      return v;
+    };
+    if (num("index", -1) != L.size()) fail("index must count up from 0");
+    LayoutPoint p;
+    p.name = get("name");
+    p.vertex = num("vertex", -1);
+    if (p.vertex < 0) fail("vertex must be >= 0");
+    p.region = get("region");
+    if (p.region.empty()) fail("empty region");
+    p.curve = get("curve");
+    p.closed = num("closed", 0) != 0;
+    p.mirror = num("mirror", -1);
+    p.stable = num("stable", 0) != 0;
+    L.points.push_back(p);
+  }
+  if (L.points.empty()) throw InvalidInput(name + ": no layout points");
+  for (const auto& p : L.points)
+    if (p.mirror >= L.size()) throw InvalidInput(name + ": point " + p.name + " mirrors a missing index");
+  return L;
+}
+
+Layout read_layout(const std::string& path) { return parse_layout(read_file(path), path); }
+
+std::string default_layout_dir() {
+  if (const char* d = std::getenv("MIEN_LAYOUT_DIR")) return d;
+  return std::string(MIEN_SOURCE_DIR) + "/layouts";
+}
+
+}  // namespace mien

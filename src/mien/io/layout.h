@@ -1,0 +1,40 @@
+#pragma once
+// Layouts: which mesh vertices are the virtual markers or the portrait control points, and the
+// region, curve and mirror partner of each. They are CSV data files under layouts/.
+#include <string>
+#include <vector>
+
+namespace mien {
+
+struct LayoutPoint {
+  std::string name;
+  int vertex = -1;      ///< vertex id in the face kit's mesh.
+  std::string region;   ///< e.g. "left_eye", "upper_lip" (portrait) or "cheek" (markers).
+  std::string curve;    ///< polyline this point lies on, in drawing order (portrait only).
+  bool closed = false;  ///< the curve is a closed loop.
+  int mirror = -1;      ///< index of the point mirrored across x = 0 (itself on the midline).
+  bool stable = false;  ///< barely moves with expression: used for rigid alignment (markers).
+};
+
+struct Layout {
+  std::string source;  ///< the file's text, kept verbatim so a database can embed it.
+  std::vector<LayoutPoint> points;
+
+  int size() const { return static_cast<int>(points.size()); }
+  /// Returns the vertex id of every point, in layout order.
+  std::vector<int> vertices() const;
+  /// Returns the indices of the points in `region`, in layout order.
+  std::vector<int> in_region(const std::string& region) const;
+  /// Returns the distinct region names in order of first appearance.
+  std::vector<std::string> regions() const;
+};
+
+/// Reads a layout CSV (`#` comments; header naming at least index,name,vertex,region).
+/// Throws InvalidInput naming the file and line on malformed content or bad mirror indices.
+Layout read_layout(const std::string& path);
+Layout parse_layout(const std::string& text, const std::string& name);
+
+/// The layouts shipped in the repo's layouts/ folder (overridable with MIEN_LAYOUT_DIR).
+std::string default_layout_dir();
+
+}  // namespace mien

@@ -1,0 +1,153 @@
+#include "mien/io/livelink.h"
+
+#include <algorithm>
+#include <charconv>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <unordered_map>
+
+#include "mien/core/errors.h"
+#include "mien/io/file.h"
+
+namespace mien {
+
+const std::vector<std::string>& arkit_names() {
+  static const std::vector<std::string> names = {
+      "EyeBlinkLeft",     "EyeLookDownLeft",    "EyeLookInLeft",     "EyeLookOutLeft",
+      "EyeLookUpLeft",    "EyeSquintLeft",      "EyeWideLeft",       "EyeBlinkRight",
+      "EyeLookDownRight", "EyeLookInRight",     "EyeLookOutRight",   "EyeLookUpRight",
+      "EyeSquintRight",   "EyeWideRight",       "JawForward",        "JawRight",
+      "JawLeft",          "JawOpen",            "MouthClose",        "MouthFunnel",
+      "MouthPucker",      "MouthRight",         "MouthLeft",         "MouthSmileLeft",
+      "MouthSmileRight",  "MouthFrownLeft",     "MouthFrownRight",   "MouthDimpleLeft",
+      "MouthDimpleRight", "MouthStretchLeft",   "MouthStretchRight", "MouthRollLower",
+      "MouthRollUpper",   "MouthShrugLower",    "MouthShrugUpper",   "MouthPressLeft",
+      "MouthPressRight",  "MouthLowerDownLeft", "MouthLowerDownRight", "MouthUpperUpLeft",
+      "MouthUpperUpRight", "BrowDownLeft",      "BrowDownRight",     "BrowInnerUp",
+      "BrowOuterUpLeft",  "BrowOuterUpRight",   "CheekPuff",         "CheekSquintLeft",
+      "CheekSquintRight", "NoseSneerLeft",      "NoseSneerRight",    "TongueOut"};
+  return names;
+}
+
+namespace {
+
+std::vector<std::string_view> split(std::string_view line) {
+  std::vector<std::string_view> out;
+  size_t s = 0;
+  for (;;) {
+    size_t c = line.find(',', s);
+    std::string_view f = line.substr(s, c == std::string_view::npos ? std::string_view::npos : c - s);
+    while (!f.empty() && (f.back() == '\r' || f.back() == ' ')) f.remove_suffix(1);
+    while (!f.empty() && f.front() == ' ') f.remove_prefix(1);
+    out.push_back(f);
+    if (c == std::string_view::npos) break;
+    s = c + 1;
+  }
+  return out;
+}
+
+std::string stem_of(const std::string& path) {
+  std::string s = std::filesystem::path(path).filename().string();
+  for (const char* ext : {".gz", ".csv"})
+    if (s.size() > strlen(ext) && s.ends_with(ext)) s.resize(s.size() - strlen(ext));
+  return s;
+}
+
+}  // namespace
+
+Take parse_livelink(const std::string& text, const std::string& name) {
+  Take take;
+  take.name = stem_of(name);
+  std::string_view all(text);
+  size_t eol = all.find('\n');
+  if (all.empty() || all.find('\0') != std::string_view::npos)
+    throw InvalidInput(name + ": not a Live Link Face CSV (empty or binary)");
+  const auto header = split(all.substr(0, eol));
+  std::unordered_map<std::string_view, int> col;
+  for (int i = 0; i < static_cast<int>(header.size()); ++i) col[header[i]] = i;
+  if (!col.count("Timecode") || !col.count("BlendShapeCount"))
+    throw InvalidInput(name + ": not a Live Link Face CSV (header lacks Timecode/BlendShapeCount)");
+  const auto& names = arkit_names();
+  std::vector<int> src(names.size(), -1);
+  for (size_t k = 0; k < names.size(); ++k) {
+    auto it = col.find(names[k]);
+    if (it != col.end()) src[k] = it->second;
+    else ++take.missing_columns;
+  }
+  if (take.missing_columns == static_cast<int>(names.size()))
+    throw InvalidInput(name + ": not a Live Link Face CSV (no ARKit blendshape columns)");
+  const int tc = col["Timecode"], bc = col["BlendShapeCount"];
+
+  std::vector<double> vals;
+  int line = 1;
+  size_t pos = eol == std::string_view::npos ? all.size() : eol + 1;
+  while (pos < all.size()) {
+    size_t e = all.find('\n', pos);
+    std::string_view row = all.substr(pos, e == std::string_view::npos ? std::string_view::npos : e - pos);
+    pos = e == std::string_view::npos ? all.size() : e + 1;
+    ++line;
+    if (row.empty() || row == "\r") continue;
+    const auto f = split(row);
+    auto where = [&] { return name + ":" + std::to_string(line) + ": "; };
+    if (static_cast<int>(f.size()) <= bc) throw InvalidInput(where() + "row too short");
+    int count = 0;
+    auto [p, ec] = std::from_chars(f[bc].data(), f[bc].data() + f[bc].size(), count);
+    if (ec != std::errc()) throw InvalidInput(where() + "BlendShapeCount is not a number");
+    if (count == 0) {  // a tracking drop-out: two fields only
+      ++take.dropouts;
+      continue;
+    }
+    if (f.size() != header.size())
+      throw InvalidInput(where() + "has " + std::to_string(f.size()) + " fields, header has " +
+                         std::to_string(header.size()) + " (truncated file?)");
+    for (size_t k = 0; k < names.size(); ++k) {
+      double v = 0;
+      if (src[k] >= 0) {
+        std::string_view s = f[src[k]];
+        auto [q, ec2] = std::from_chars(s.data(), s.data() + s.size(), v);
+        if (ec2 != std::errc() || q != s.data() + s.size() || !std::isfinite(v))
+          throw InvalidInput(where() + "bad value for " + names[k]);
+        if (v < 0 || v > 1) {
+          v = std::clamp(v, 0.0, 1.0);
+          ++take.clamped;
+        }
+      }
+      vals.push_back(v);
+    }
+    take.timecodes.emplace_back(f[tc]);
+  }
+  const Eigen::Index n = static_cast<Eigen::Index>(take.timecodes.size());
+  if (n == 0) throw InvalidInput(name + ": no valid frames");
+  take.weights = Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+      vals.data(), n, static_cast<Eigen::Index>(names.size()));
+  return take;
+}
+
+Take read_livelink(const std::string& path) { return parse_livelink(read_file(path), path); }
+
+void write_livelink(const std::string& path, const Eigen::MatrixXd& W) {
+  const auto& names = arkit_names();
+  if (W.cols() != static_cast<Eigen::Index>(names.size()))
+    throw InvalidInput(path + ": weights must have 52 ARKit columns");
+  write_file_atomic(path, [&](std::ostream& o) {
+    o << "Timecode,BlendShapeCount";
+    for (const auto& n : names) o << ',' << n;
+    o << ",HeadYaw,HeadPitch,HeadRoll,LeftEyeYaw,LeftEyePitch,LeftEyeRoll,RightEyeYaw,"
+         "RightEyePitch,RightEyeRoll\n";
+    char buf[64];
+    for (Eigen::Index r = 0; r < W.rows(); ++r) {
+      // 30 fps rows on a 60-subframe timecode, as Live Link Face writes them.
+      const long s = r / 30, sub = (r % 30) * 2;
+      std::snprintf(buf, sizeof buf, "%02ld:%02ld:%02ld:%02ld.000", s / 3600, (s / 60) % 60, s % 60, sub);
+      o << buf << ',' << 61;
+      for (Eigen::Index c = 0; c < W.cols(); ++c) {
+        std::snprintf(buf, sizeof buf, ",%.10f", W(r, c));
+        o << buf;
+      }
+      o << ",0,0,0,0,0,0,0,0,0\n";
+    }
+  });
+}
+
+}  // namespace mien

@@ -1,0 +1,33 @@
+#pragma once
+// Live Link Face CSV (Epic's iPhone ARKit capture): per-frame ARKit-52 blendshape coefficients.
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+namespace mien {
+
+/// The 52 ARKit blendshape names in Live Link Face column order.
+const std::vector<std::string>& arkit_names();
+
+/// One take: the valid frames of a Live Link Face CSV.
+struct Take {
+  std::string name;                    ///< file stem, e.g. "alex_rom_3".
+  Eigen::MatrixXd weights;             ///< #frames×52, columns in arkit_names() order, in [0,1].
+  std::vector<std::string> timecodes;  ///< one per valid frame.
+  int dropouts = 0;                    ///< rows skipped because BlendShapeCount was 0.
+  int clamped = 0;                     ///< values moved into [0,1].
+  int missing_columns = 0;             ///< ARKit columns absent from the header (read as 0).
+};
+
+/// Reads a Live Link Face CSV, plain or gzip. Columns are found by header name, never by
+/// position. Throws InvalidInput naming the file (and line) when it is not such a CSV.
+Take read_livelink(const std::string& path);
+
+/// Parses Live Link Face CSV text; `name` is used in messages and as the take's name.
+Take parse_livelink(const std::string& text, const std::string& name);
+
+/// Writes ARKit weights (#frames×52, arkit_names() order) as a Live Link Face CSV with
+/// timecodes at 30 fps and zero head/eye rotations, atomically.
+void write_livelink(const std::string& path, const Eigen::MatrixXd& weights);
+
+}  // namespace mien

@@ -1,0 +1,88 @@
+#include "mien/poser/poser.h"
+
+#include <algorithm>
+
+#include "mien/core/errors.h"
+
+namespace mien {
+
+Match match_portrait(const Database& db, const Eigen::RowVectorXd& portrait, int K) {
+  if (portrait.size() != 2 * db.num_points())
+    throw InvalidInput("portrait has " + std::to_string(portrait.size() / 2) + " points, the database " +
+                       std::to_string(db.num_points()));
+  if (!portrait.allFinite()) throw InvalidInput("portrait has a non-finite coordinate");
+  const Eigen::RowVectorXd c = db.pca.project(portrait);
+  const Neighbors nb = db.tree().query(c, K);
+  Match m;
+  m.frames = nb.index;
+  m.distances = nb.distance;
+  m.weights = idw_weights(nb.distance);
+  m.markers = blend_rows(db.frames.markers, m.frames, m.weights);
+  m.expression = blend_rows(db.frames.weights, m.frames, m.weights);
+  m.distance_to_data = portrait_rms(portrait, db.frames.portraits.row(m.frames.front()));
+  m.far = m.distance_to_data > db.far_distance;
+  return m;
+}
+
+DeformerKind parse_deformer(const std::string& s) {
+  if (s == "markers") return DeformerKind::Markers;
+  if (s == "blendshapes") return DeformerKind::Blendshapes;
+  throw InvalidInput("unknown deformer '" + s + "' (markers or blendshapes)");
+}
+
+std::vector<int> default_anchors(const FaceKit& kit, int n) {
+  std::vector<char> moves(kit.num_vertices(), 0);
+  for (int v : kit.moving_vertices()) moves[v] = 1;
+  std::vector<int> still;
+  for (int v = 0; v < kit.num_vertices(); ++v)
+    if (!moves[v]) still.push_back(v);
+  return farthest_point_sample(kit.neutral().V, still, n);
+}
+
+Poser::Poser(const Database& db, const FaceKit& kit) : db_(db), kit_(kit) {
+  if (db.weight_names != kit.expression_names())
+    throw InvalidInput("the database was built with a different face kit (expression names differ)");
+  for (const auto& p : db.marker_layout.points)
+    if (p.vertex >= kit.num_vertices()) throw InvalidInput("the database's markers do not fit this face kit");
+  anchors_ = default_anchors(kit);
+}
+
+int Poser::add_face(const std::string& name, const Eigen::VectorXd& identity) {
+  Face f;
+  f.name = name;
+  f.identity = identity;
+  f.rest = kit_.identity_shape(identity);
+  f.deformer = std::make_shared<MarkerDeformer>(f.rest, db_.marker_layout.vertices(), anchors_,
+                                                RbfKernel::Linear, kit_.moving_vertices());
+  f.posed = f.rest;
+  faces_.push_back(std::move(f));
+  return static_cast<int>(faces_.size()) - 1;
+}
+
+void Poser::remove_face(int i) {
+  if (i < 0 || i >= static_cast<int>(faces_.size())) throw InvalidInput("no face " + std::to_string(i));
+  faces_.erase(faces_.begin() + i);
+}
+
+void Poser::pose_into(const Face& f, const Match& m, DeformerKind kind, Eigen::MatrixXd& V) const {
+  if (kind == DeformerKind::Blendshapes) {
+    V = f.rest;
+    kit_.add_expression(V, m.expression.transpose());
+    return;
+  }
+  const Eigen::Index M = db_.marker_layout.size();
+  const Eigen::RowVectorXd d = m.markers - db_.neutral_markers;
+  f.deformer->deform_into(Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(d.data(), M, 3), V);
+}
+
+Eigen::MatrixXd Poser::posed(int i, const Match& m, DeformerKind kind) const {
+  Eigen::MatrixXd V;
+  pose_into(faces_.at(i), m, kind, V);
+  return V;
+}
+
+void Poser::pose(const Match& m, DeformerKind kind) {
+  for (Face& f : faces_) pose_into(f, m, kind, f.posed);
+}
+
+}  // namespace mien
