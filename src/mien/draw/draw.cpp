@@ -1,0 +1,325 @@
+#include "mien/draw/draw.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <sstream>
+
+#include "mien/core/errors.h"
+#include "mien/io/file.h"
+
+namespace mien {
+namespace {
+
+using Vec2 = Eigen::Vector2d;
+constexpr double kPi = 3.14159265358979323846;
+
+// One point of a centripetal Catmull-Rom span (Barry-Goldman), t in [t1, t2].
+Vec2 cr_point(const Vec2& p0, const Vec2& p1, const Vec2& p2, const Vec2& p3, double t0, double t1,
+              double t2, double t3, double t) {
+  auto lerp = [](const Vec2& a, const Vec2& b, double ta, double tb, double tt) -> Vec2 {
+    return tb - ta < 1e-12 ? a : Vec2(((tb - tt) * a + (tt - ta) * b) / (tb - ta));
+  };
+  const Vec2 a1 = lerp(p0, p1, t0, t1, t), a2 = lerp(p1, p2, t1, t2, t), a3 = lerp(p2, p3, t2, t3, t);
+  const Vec2 b1 = lerp(a1, a2, t0, t2, t), b2 = lerp(a2, a3, t1, t3, t);
+  return lerp(b1, b2, t1, t2, t);
+}
+
+// Arc-length parameter of every point, normalised to [0, 1].
+std::vector<double> arc_param(const std::vector<Vec2>& p) {
+  std::vector<double> s(p.size(), 0.0);
+  for (size_t i = 1; i < p.size(); ++i) s[i] = s[i - 1] + (p[i] - p[i - 1]).norm();
+  const double L = s.empty() ? 0 : s.back();
+  if (L > 0)
+    for (double& v : s) v /= L;
+  return s;
+}
+
+// Polygon ∩ convex polygon (Sutherland-Hodgman); `clip` counter-clockwise.
+std::vector<Vec2> clip_convex(std::vector<Vec2> subject, const std::vector<Vec2>& clip) {
+  auto cross = [](const Vec2& a, const Vec2& b) { return a.x() * b.y() - a.y() * b.x(); };
+  for (size_t i = 0; i < clip.size() && !subject.empty(); ++i) {
+    const Vec2 a = clip[i], b = clip[(i + 1) % clip.size()], e = b - a;
+    std::vector<Vec2> out;
+    for (size_t j = 0; j < subject.size(); ++j) {
+      const Vec2 p = subject[j], q = subject[(j + 1) % subject.size()];
+      const double dp = cross(e, p - a), dq = cross(e, q - a);
+      if (dp >= 0) out.push_back(p);
+      if ((dp >= 0) != (dq >= 0)) out.push_back(p + (q - p) * (dp / (dp - dq)));
+    }
+    subject = std::move(out);
+  }
+  return subject;
+}
+
+double polygon_area(const std::vector<Vec2>& p) {
+  double a = 0;
+  for (size_t i = 0; i < p.size(); ++i) {
+    const Vec2& u = p[i];
+    const Vec2& v = p[(i + 1) % p.size()];
+    a += u.x() * v.y() - v.x() * u.y();
+  }
+  return 0.5 * a;
+}
+
+// Width rule of a curve, from the sampled points (cm, before width_scale).
+std::vector<double> curve_widths(const std::string& curve, const std::vector<Vec2>& p, bool closed) {
+  Eigen::AlignedBox2d box;
+  for (const Vec2& q : p) box.extend(q);
+  const double h = std::max(box.sizes().y(), 1e-9), hw = std::max(0.5 * box.sizes().x(), 1e-9);
+  const double cx = box.center().x();
+  const std::vector<double> t = arc_param(p);
+  std::vector<double> w(p.size());
+  for (size_t i = 0; i < p.size(); ++i) {
+    const double up = std::clamp((p[i].y() - box.min().y()) / h, 0.0, 1.0);  // 0 bottom, 1 top
+    const double mid = std::clamp(1.0 - std::abs(p[i].x() - cx) / hw, 0.0, 1.0);  // 1 centre
+    const double taper = std::sin(kPi * std::clamp(t[i], 0.0, 1.0));
+    if (curve.rfind("eye", 0) == 0)
+      w[i] = 0.035 + 0.09 * std::pow(up, 1.5);  // heavy upper lid, light lower lid
+    else if (curve.rfind("brow", 0) == 0)
+      w[i] = 0.02 + 0.02 * up;
+    else if (curve == "lip_inner")
+      w[i] = 0.035 + 0.07 * std::pow(mid, 0.6);  // the mouth line, fading into the corners
+    else if (curve.rfind("lip", 0) == 0)
+      w[i] = 0.025 + 0.035 * std::pow(mid, 0.8);
+    else if (curve == "nose_bridge")
+      w[i] = 0.012 + 0.03 * std::pow(taper, 0.8);
+    else if (!closed)
+      w[i] = 0.018 + 0.07 * std::pow(taper, 0.8);
+    else
+      w[i] = 0.03 + 0.05 * up;
+  }
+  return w;
+}
+
+// A filled iris for an eye outline: a disc between the corners clipped by the lids.
+bool iris_of(const std::vector<Vec2>& ctrl, const std::vector<Vec2>& outline, const std::string& name,
+             double width_scale, Stroke& out) {
+  size_t a = 0, b = 0;
+  double best = -1;
+  for (size_t i = 0; i < ctrl.size(); ++i)
+    for (size_t j = i + 1; j < ctrl.size(); ++j)
+      if ((ctrl[i] - ctrl[j]).squaredNorm() > best) best = (ctrl[i] - ctrl[j]).squaredNorm(), a = i, b = j;
+  const double span = std::sqrt(best);
+  if (span <= 0) return false;
+  const Vec2 c = 0.5 * (ctrl[a] + ctrl[b]) + Vec2(0, 0.04 * span);
+  const double r = 0.2 * span;
+  std::vector<Vec2> disc(40);
+  for (int k = 0; k < 40; ++k) disc[k] = c + r * Vec2(std::cos(2 * kPi * k / 40), std::sin(2 * kPi * k / 40));
+  std::vector<Vec2> eye = outline;
+  if (polygon_area(eye) < 0) std::reverse(eye.begin(), eye.end());
+  std::vector<Vec2> iris = clip_convex(eye, disc);
+  if (iris.size() < 3 || std::abs(polygon_area(iris)) < 0.02 * r * r) return false;
+  out.points = std::move(iris);
+  out.widths.assign(out.points.size(), 0.015 * width_scale);
+  out.closed = true;
+  out.filled = true;
+  out.kind = "feature";
+  out.name = name;
+  return true;
+}
+
+}  // namespace
+
+std::vector<Vec2> catmull_rom(const std::vector<Vec2>& pts, bool closed, int samples) {
+  const int n = static_cast<int>(pts.size());
+  if (samples < 1) throw InvalidInput("catmull_rom: samples must be at least 1");
+  if (n < 2) return pts;
+  auto at = [&](int i) -> Vec2 {
+    if (closed) return pts[((i % n) + n) % n];
+    if (i < 0) return 2 * pts[0] - pts[1];
+    if (i >= n) return 2 * pts[n - 1] - pts[n - 2];
+    return pts[i];
+  };
+  std::vector<Vec2> out;
+  const int spans = closed ? n : n - 1;
+  for (int s = 0; s < spans; ++s) {
+    const Vec2 p0 = at(s - 1), p1 = at(s), p2 = at(s + 1), p3 = at(s + 2);
+    const double t0 = 0, t1 = t0 + std::sqrt((p1 - p0).norm()), t2 = t1 + std::sqrt((p2 - p1).norm()),
+                 t3 = t2 + std::sqrt((p3 - p2).norm());
+    for (int k = 0; k < samples; ++k) {
+      const double u = static_cast<double>(k) / samples;
+      out.push_back(k == 0 ? p1 : cr_point(p0, p1, p2, p3, t0, t1, t2, t3, t1 + u * (t2 - t1)));
+    }
+  }
+  if (!closed) out.push_back(pts[n - 1]);
+  return out;
+}
+
+std::vector<Stroke> feature_strokes(const Eigen::RowVectorXd& portrait, const Layout& layout,
+                                    const FeatureOptions& opt) {
+  const int P = layout.size();
+  if (portrait.size() != 2 * P)
+    throw InvalidInput("feature_strokes: portrait has " + std::to_string(portrait.size()) +
+                       " values; the layout of " + std::to_string(P) + " points needs " + std::to_string(2 * P));
+  if (!portrait.allFinite()) throw InvalidInput("feature_strokes: portrait has non-finite values");
+  std::vector<Stroke> strokes, irises;
+  for (int i = 0; i < P;) {
+    const std::string& curve = layout.points[i].curve;
+    int j = i;
+    std::vector<Vec2> ctrl;
+    while (j < P && layout.points[j].curve == curve) {
+      ctrl.emplace_back(portrait(2 * j), portrait(2 * j + 1));
+      ++j;
+    }
+    const bool closed = layout.points[i].closed && ctrl.size() >= 3;
+    i = j;
+    if (curve.empty() || ctrl.size() < 2) continue;
+    if (curve == "nose_bridge" && !opt.nose_bridge) continue;
+    Stroke s;
+    s.points = catmull_rom(ctrl, closed, opt.samples);
+    s.widths = curve_widths(curve, s.points, closed);
+    for (double& w : s.widths) w *= opt.width_scale;
+    s.closed = closed;
+    s.filled = closed && curve.rfind("brow", 0) == 0;
+    s.kind = "feature";
+    s.name = curve;
+    if (opt.irises && closed && curve.rfind("eye", 0) == 0) {
+      Stroke iris;
+      const std::string side = curve.size() > 4 ? curve.substr(4) : curve;
+      if (iris_of(ctrl, s.points, "iris_" + side, opt.width_scale, iris)) irises.push_back(std::move(iris));
+    }
+    strokes.push_back(std::move(s));
+  }
+  // Irises first, so the lid lines are drawn over their edges.
+  irises.insert(irises.end(), strokes.begin(), strokes.end());
+  return irises;
+}
+
+Eigen::AlignedBox2d stroke_bounds(const std::vector<Stroke>& strokes) {
+  Eigen::AlignedBox2d box;
+  for (const Stroke& s : strokes)
+    for (size_t i = 0; i < s.points.size(); ++i) {
+      const double h = 0.5 * (i < s.widths.size() ? s.widths[i] : 0.0);
+      box.extend(s.points[i] - Vec2(h, h));
+      box.extend(s.points[i] + Vec2(h, h));
+    }
+  return box;
+}
+
+namespace {
+
+// The outline of a variable-width stroke: a closed polygon (open strokes, round-ended) or two
+// rings (closed strokes, to fill even-odd). Points are in the caller's space.
+std::vector<std::vector<Vec2>> stroke_outline(const Stroke& s) {
+  const size_t n = s.points.size();
+  std::vector<std::vector<Vec2>> rings;
+  if (n == 0) return rings;
+  auto width = [&](size_t i) { return i < s.widths.size() ? s.widths[i] : s.widths.empty() ? 0.0 : s.widths.back(); };
+  if (n == 1) {
+    std::vector<Vec2> dot;
+    for (int k = 0; k < 16; ++k)
+      dot.push_back(s.points[0] + 0.5 * width(0) * Vec2(std::cos(2 * kPi * k / 16), std::sin(2 * kPi * k / 16)));
+    rings.push_back(dot);
+    return rings;
+  }
+  std::vector<Vec2> normal(n);
+  for (size_t i = 0; i < n; ++i) {
+    Vec2 d;
+    if (s.closed)
+      d = s.points[(i + 1) % n] - s.points[(i + n - 1) % n];
+    else
+      d = s.points[std::min(i + 1, n - 1)] - s.points[i == 0 ? 0 : i - 1];
+    const double L = d.norm();
+    normal[i] = L > 0 ? Vec2(-d.y() / L, d.x() / L) : Vec2(0, 0);
+  }
+  std::vector<Vec2> left, right;
+  for (size_t i = 0; i < n; ++i) {
+    left.push_back(s.points[i] + 0.5 * width(i) * normal[i]);
+    right.push_back(s.points[i] - 0.5 * width(i) * normal[i]);
+  }
+  if (s.closed) {
+    rings.push_back(left);
+    std::reverse(right.begin(), right.end());
+    rings.push_back(right);
+    return rings;
+  }
+  // Open: left forward, a round cap, right backward, a round cap.
+  std::vector<Vec2> poly = left;
+  auto cap = [&](size_t i, const Vec2& nrm, double sign) {
+    const Vec2 tangent = sign * Vec2(nrm.y(), -nrm.x());
+    for (int k = 1; k < 6; ++k) {
+      const double a = kPi * k / 6;
+      poly.push_back(s.points[i] + 0.5 * width(i) * (std::cos(a) * nrm + std::sin(a) * tangent));
+    }
+  };
+  cap(n - 1, normal[n - 1], 1.0);
+  for (size_t i = n; i-- > 0;) poly.push_back(right[i]);
+  cap(0, -normal[0], 1.0);
+  rings.push_back(poly);
+  return rings;
+}
+
+std::string colour_of(const Stroke& s) {
+  if (s.name.rfind("iris", 0) == 0) return "#3a3a3a";
+  if (s.kind == "silhouette") return "#1a1a1a";
+  if (s.kind == "nose") return "#2a2a2a";
+  if (s.kind == "detail") return "#555555";
+  return "#000000";
+}
+
+}  // namespace
+
+std::string svg_of(const Drawing& drawing, const SvgOptions& opt) {
+  Eigen::AlignedBox2d box = drawing.bounds;
+  if (box.isEmpty()) box = stroke_bounds(drawing.strokes);
+  if (box.isEmpty()) box = Eigen::AlignedBox2d(Vec2(-1, -1), Vec2(1, 1));
+  const double side = std::max({box.sizes().x(), box.sizes().y(), 1e-6});
+  const double m = opt.margin * side;
+  const Vec2 lo = box.min() - Vec2(m, m), hi = box.max() + Vec2(m, m);
+  const double scale = opt.size / std::max(hi.x() - lo.x(), hi.y() - lo.y());
+  const int W = static_cast<int>(std::lround((hi.x() - lo.x()) * scale));
+  const int H = static_cast<int>(std::lround((hi.y() - lo.y()) * scale));
+  auto px = [&](const Vec2& p) { return Vec2((p.x() - lo.x()) * scale, (hi.y() - p.y()) * scale); };
+  std::ostringstream o;
+  o.setf(std::ios::fixed);
+  o.precision(2);
+  o << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
+    << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << W << "\" height=\"" << H << "\" viewBox=\"0 0 "
+    << W << " " << H << "\">\n";
+  if (opt.background) o << "<rect x=\"0\" y=\"0\" width=\"" << W << "\" height=\"" << H << "\" fill=\"white\"/>\n";
+  auto path_of = [&](const std::vector<Vec2>& ring) {
+    std::ostringstream d;
+    d.setf(std::ios::fixed);
+    d.precision(2);
+    for (size_t i = 0; i < ring.size(); ++i) {
+      const Vec2 q = px(ring[i]);
+      d << (i == 0 ? "M" : "L") << q.x() << " " << q.y() << " ";
+    }
+    d << "Z ";
+    return d.str();
+  };
+  const char* kinds[] = {"detail", "silhouette", "nose", "feature"};
+  for (const char* kind : kinds) {
+    bool any = false;
+    for (const Stroke& s : drawing.strokes) any = any || s.kind == kind;
+    if (!any) continue;
+    o << "<g class=\"" << kind << "\">\n";
+    for (const Stroke& s : drawing.strokes) {
+      if (s.kind != kind || s.points.empty()) continue;
+      const std::string colour = colour_of(s);
+      if (s.filled && s.points.size() >= 3)
+        o << "<path d=\"" << path_of(s.points) << "\" fill=\"" << colour << "\"/>\n";
+      std::string d;
+      for (const auto& ring : stroke_outline(s)) d += path_of(ring);
+      o << "<path d=\"" << d << "\" fill=\"" << colour << "\" fill-rule=\"nonzero\"/>\n";
+    }
+    o << "</g>\n";
+  }
+  if (opt.control_points.size() >= 2) {
+    o << "<g class=\"control-points\">\n";
+    for (Eigen::Index i = 0; i + 1 < opt.control_points.size(); i += 2) {
+      const Vec2 q = px(Vec2(opt.control_points(i), opt.control_points(i + 1)));
+      o << "<circle cx=\"" << q.x() << "\" cy=\"" << q.y() << "\" r=\"2.5\" fill=\"#d02020\"/>\n";
+    }
+    o << "</g>\n";
+  }
+  o << "</svg>\n";
+  return o.str();
+}
+
+void write_svg(const std::string& path, const Drawing& drawing, const SvgOptions& opt) {
+  write_file_atomic(path, svg_of(drawing, opt));
+}
+
+}  // namespace mien
