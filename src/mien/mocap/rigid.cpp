@@ -1,5 +1,6 @@
 #include "mien/mocap/rigid.h"
 
+#include <Eigen/LU>
 #include <Eigen/SVD>
 
 #include "mien/core/errors.h"
