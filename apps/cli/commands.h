@@ -4,4 +4,5 @@
 
 namespace mien::cli {
 void register_engine(CLI::App& app);  // build-db, portrait, solve, pose, info, demo (cmd_engine.cpp)
+void register_eval(CLI::App& app);    // eval (cmd_eval.cpp)
 }  // namespace mien::cli

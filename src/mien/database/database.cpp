@@ -74,6 +74,8 @@ Database build_database(const FaceKit& kit, const Layout& markers, const Layout&
   db.neutral_markers = markers_of(kit.neutral().V, markers);
   db.neutral_portrait = portrait_of(kit.neutral().V, portrait);
   refit_search_space(db, opt.pca_dims);
+  db.propagation = PropagationModel::fit(db.frames.portraits, portrait);
+  db.library = ComponentLibrary::fit(db.frames.portraits, portrait);
   return db;
 }
 
@@ -111,6 +113,16 @@ void save_database(const std::string& path, const Database& db) {
     w.matrix(db.pca.spectrum);
     w.f64(db.far_distance);
     section("search", w);
+  }
+  if (!db.propagation.empty()) {
+    BinaryWriter w;
+    w.str(db.propagation.serialize());
+    section("propagation", w);
+  }
+  if (!db.library.empty()) {
+    BinaryWriter w;
+    w.str(db.library.serialize());
+    section("library", w);
   }
   for (const auto& [name, bytes] : db.sections) {
     BinaryWriter w;
@@ -181,6 +193,10 @@ Database load_database(const std::string& path) {
       db.pca.spectrum = r.matrix();
       db.far_distance = r.f64();
       have_search = true;
+    } else if (name == "propagation") {
+      db.propagation = PropagationModel::deserialize(r.str());
+    } else if (name == "library") {
+      db.library = ComponentLibrary::deserialize(r.str());
     } else {
       db.sections[name] = data;
     }
@@ -193,6 +209,11 @@ Database load_database(const std::string& path) {
       db.frames.portraits.cols() != 2 * db.portrait_layout.size() ||
       db.pca.basis.rows() != db.frames.portraits.cols() || db.pca.mean.size() != db.pca.basis.rows())
     throw InvalidInput(path + ": inconsistent database (frame and layout sizes disagree)");
+  if (!db.propagation.empty() && db.propagation.num_points() != db.num_points())
+    throw InvalidInput(path + ": inconsistent database (propagation model and layout sizes disagree)");
+  for (const auto& c : db.library.categories)
+    if (c.points.back() >= db.num_points())
+      throw InvalidInput(path + ": inconsistent database (library component " + c.name + " past the layout)");
   db.coeffs = db.pca.project(db.frames.portraits);
   db.tree();
   return db;

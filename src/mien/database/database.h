@@ -9,8 +9,10 @@
 
 #include "mien/facekit/facekit.h"
 #include "mien/io/layout.h"
+#include "mien/library/library.h"
 #include "mien/mocap/frames.h"
 #include "mien/pca/pca.h"
+#include "mien/propagation/propagation.h"
 #include "mien/search/search.h"
 
 namespace mien {
@@ -32,7 +34,9 @@ struct Database {
   PcaModel pca;                           ///< 2P → k.
   Eigen::MatrixXd coeffs;                 ///< #frames×k PCA coefficients of the portraits.
   double far_distance = 0;  ///< portrait distance (cm, RMS per point) beyond which a query is "far".
-  /// Serialised payloads of other modules (propagation, library), by section name.
+  PropagationModel propagation;           ///< hierarchical PCA for motion propagation (Section 6).
+  ComponentLibrary library;               ///< k-means eye/mouth components (Section 5).
+  /// Serialised payloads of other modules, by section name.
   std::map<std::string, std::string> sections;
 
   /// The KD-tree over coeffs, built on first use (and by load/build).

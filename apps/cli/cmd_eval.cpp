@@ -1,0 +1,95 @@
+// mien eval: the accuracy protocol (leave-one-take-out), and the choice of the PCA dimension.
+#include <cstdio>
+#include <iostream>
+
+#include "commands.h"
+#include "common.h"
+#include "mien/core/errors.h"
+#include "mien/eval/eval.h"
+#include "mien/io/file.h"
+
+namespace mien::cli {
+
+void register_eval(CLI::App& app) {
+  auto* c = app.add_subcommand("eval",
+                               "Leave-one-take-out accuracy: database from the other takes, queries from the "
+                               "held-out take's portraits (exact or noisy), methods side by side, errors in mm");
+  struct Opts {
+    std::string data = default_data_dir();
+    std::vector<std::string> takes;
+    std::string noise = "0,0.05,0.1";
+    std::string methods = "neutral,1nn,knn,oracle";
+    std::string deformer = "blendshapes";
+    std::string json, markdown;
+    int stride = 1, K = 3, pca_dims = 0;
+    std::string sweep;
+    unsigned seed = 1;
+  };
+  auto o = std::make_shared<Opts>();
+  c->add_option("--data", o->data, "data folder")->capture_default_str();
+  c->add_option("--takes", o->takes, "takes (default: every take in DATA)");
+  c->add_option("--noise", o->noise, "noise levels σ in cm, comma-separated (Gaussian, every coordinate)")->capture_default_str();
+  c->add_option("--methods", o->methods, "neutral, 1nn, knn (the paper's K blend), oracle (K nearest by true 3D face "
+                                         "distance), deform-only (true markers through the deformer)")->capture_default_str();
+  c->add_option("--deformer", o->deformer, "markers or blendshapes")->capture_default_str();
+  c->add_option("--stride", o->stride, "use every N-th held-out frame")->capture_default_str()->check(CLI::PositiveNumber);
+  c->add_option("-K,--neighbors", o->K, "neighbours to blend")->capture_default_str()->check(CLI::Range(1, 64));
+  c->add_option("--pca-dims", o->pca_dims, "PCA dimension (0: the default)")->capture_default_str();
+  c->add_option("--seed", o->seed, "noise seed")->capture_default_str();
+  c->add_option("--json", o->json, "also write the results as JSON");
+  c->add_option("--markdown", o->markdown, "also write the Markdown table to a file");
+  c->add_option("--sweep-k", o->sweep, "instead: for k = A..B (\"A:B\"), variance kept and K-blend error");
+  c->callback([o] {
+    const FaceKit kit = load_kit(o->data);
+    const Layout m = marker_layout(), p = portrait_layout();
+    const MotionFrames frames = frames_of_takes(kit, m, p, o->takes.empty() ? default_takes(o->data) : o->takes);
+    EvalOptions eo;
+    eo.noise_sigmas = parse_double_list(o->noise, "--noise");
+    eo.stride = o->stride;
+    eo.K = o->K;
+    eo.seed = o->seed;
+    eo.pca_dims = o->pca_dims;
+    eo.deformer = parse_deformer(o->deformer);
+    eo.methods.clear();
+    for (size_t s = 0, e; s <= o->methods.size(); s = e + 1) {
+      e = o->methods.find(',', s);
+      if (e == std::string::npos) e = o->methods.size();
+      eo.methods.push_back(o->methods.substr(s, e - s));
+    }
+    auto log = [](const std::string& s) { std::cerr << "  " << s << "\n"; };
+    std::string md;
+    if (!o->sweep.empty()) {
+      const auto colon = o->sweep.find(':');
+      if (colon == std::string::npos) throw InvalidInput("--sweep-k: expected A:B");
+      const int a = std::stoi(o->sweep.substr(0, colon)), b = std::stoi(o->sweep.substr(colon + 1));
+      const PcaModel full = fit_pca(frames.portraits, static_cast<int>(frames.portraits.cols()));
+      md = "| k | variance kept (all frames) |";
+      for (double s : eo.noise_sigmas) md += " K-blend face mean, σ=" + std::to_string(s).substr(0, 4) + " (mm) |";
+      md += "\n|---|---|";
+      for (size_t i = 0; i < eo.noise_sigmas.size(); ++i) md += "---|";
+      md += "\n";
+      eo.methods = {"knn"};
+      for (int k = a; k <= b; ++k) {
+        eo.pca_dims = k;
+        std::cerr << "k = " << k << "\n";
+        const auto r = evaluate_loo(kit, m, p, frames, eo);
+        char buf[128];
+        std::snprintf(buf, sizeof buf, "| %d | %.3f%% |", k, 100 * full.truncated(k).variance_kept());
+        md += buf;
+        for (const auto& x : r) {
+          std::snprintf(buf, sizeof buf, " %.3f |", x.face.mean());
+          md += buf;
+        }
+        md += "\n";
+      }
+    } else {
+      const auto r = evaluate_loo(kit, m, p, frames, eo, log);
+      md = results_markdown(r);
+      if (!o->json.empty()) write_file_atomic(o->json, results_json(r));
+    }
+    std::printf("%s", md.c_str());
+    if (!o->markdown.empty()) write_file_atomic(o->markdown, md);
+  });
+}
+
+}  // namespace mien::cli
