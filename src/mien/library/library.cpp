@@ -1,0 +1,213 @@
+#include "mien/library/library.h"
+
+#include <algorithm>
+#include <limits>
+#include <random>
+
+#include "mien/core/errors.h"
+#include "mien/io/binary.h"
+
+namespace mien {
+
+namespace {
+constexpr uint32_t kFormat = 1;
+
+// Nearest centre of every row (lowest index on ties) and its squared distance.
+void assign(const Eigen::MatrixXd& X, const Eigen::MatrixXd& C, std::vector<int>& labels,
+            Eigen::VectorXd& d2) {
+  for (Eigen::Index i = 0; i < X.rows(); ++i) {
+    int best = 0;
+    double bd = std::numeric_limits<double>::infinity();
+    for (Eigen::Index j = 0; j < C.rows(); ++j) {
+      const double d = (X.row(i) - C.row(j)).squaredNorm();
+      if (d < bd) {
+        bd = d;
+        best = static_cast<int>(j);
+      }
+    }
+    labels[i] = best;
+    d2(i) = bd;
+  }
+}
+
+// A uniform double in [0,1) from the generator's raw output (same on every platform).
+double uniform01(std::mt19937& rng) { return (rng() >> 5) * (1.0 / 134217728.0); }
+}  // namespace
+
+KMeansResult kmeans(const Eigen::MatrixXd& X, int K, unsigned seed, int max_iter) {
+  const Eigen::Index N = X.rows(), D = X.cols();
+  if (K < 1 || K > N) throw InvalidInput("kmeans: K = " + std::to_string(K) + " with " + std::to_string(N) + " rows");
+  if (!X.allFinite()) throw InvalidInput("kmeans: non-finite data");
+  std::mt19937 rng(seed);
+  KMeansResult res;
+  res.centres.resize(K, D);
+  // k-means++: the first centre uniformly, each next one with probability ∝ squared distance.
+  Eigen::VectorXd d2(N);
+  int first = static_cast<int>(std::min<Eigen::Index>(N - 1, static_cast<Eigen::Index>(uniform01(rng) * N)));
+  res.centres.row(0) = X.row(first);
+  d2 = (X.rowwise() - X.row(first)).rowwise().squaredNorm();
+  for (int j = 1; j < K; ++j) {
+    const double total = d2.sum();
+    Eigen::Index pick = 0;
+    if (total > 0) {
+      const double u = uniform01(rng) * total;
+      double acc = 0;
+      pick = N - 1;
+      for (Eigen::Index i = 0; i < N; ++i) {
+        acc += d2(i);
+        if (acc > u && d2(i) > 0) {
+          pick = i;
+          break;
+        }
+      }
+    } else {
+      pick = static_cast<Eigen::Index>(uniform01(rng) * N);  // all rows coincide with centres
+    }
+    res.centres.row(j) = X.row(pick);
+    d2 = d2.cwiseMin((X.rowwise() - X.row(pick)).rowwise().squaredNorm());
+  }
+  res.labels.assign(N, 0);
+  assign(X, res.centres, res.labels, d2);
+  res.objective.push_back(d2.sum());
+  for (int it = 0; it < max_iter; ++it) {
+    // Update: each centre moves to the mean of its rows; an empty cluster takes the farthest row.
+    Eigen::MatrixXd sum = Eigen::MatrixXd::Zero(K, D);
+    std::vector<int> count(K, 0);
+    for (Eigen::Index i = 0; i < N; ++i) {
+      sum.row(res.labels[i]) += X.row(i);
+      count[res.labels[i]]++;
+    }
+    for (int j = 0; j < K; ++j) {
+      if (count[j] > 0) {
+        res.centres.row(j) = sum.row(j) / count[j];
+      } else {
+        Eigen::Index far;
+        d2.maxCoeff(&far);
+        res.centres.row(j) = X.row(far);
+        d2(far) = 0;
+      }
+    }
+    const std::vector<int> before = res.labels;
+    assign(X, res.centres, res.labels, d2);
+    res.objective.push_back(d2.sum());
+    res.iterations = it + 1;
+    if (res.labels == before) break;
+  }
+  res.counts.assign(K, 0);
+  for (int l : res.labels) res.counts[l]++;
+  return res;
+}
+
+std::vector<std::pair<std::string, std::vector<std::string>>> default_categories() {
+  return {{"left_eye_area", {"left_eye", "left_brow"}},
+          {"right_eye_area", {"right_eye", "right_brow"}},
+          {"mouth", {"upper_lip", "lower_lip"}}};
+}
+
+ComponentLibrary ComponentLibrary::fit(const Eigen::MatrixXd& portraits, const Layout& portrait, int K,
+                                       unsigned seed,
+                                       const std::vector<std::pair<std::string, std::vector<std::string>>>& cats) {
+  if (portraits.cols() != 2 * portrait.size())
+    throw InvalidInput("library: portraits have " + std::to_string(portraits.cols() / 2) + " points, the layout " +
+                       std::to_string(portrait.size()));
+  ComponentLibrary lib;
+  for (size_t c = 0; c < cats.size(); ++c) {
+    ComponentCategory cat;
+    cat.name = cats[c].first;
+    cat.regions = cats[c].second;
+    for (const auto& r : cat.regions) {
+      const auto idx = portrait.in_region(r);
+      if (idx.empty()) throw InvalidInput("library: the portrait layout has no region " + r);
+      cat.points.insert(cat.points.end(), idx.begin(), idx.end());
+    }
+    std::sort(cat.points.begin(), cat.points.end());
+    Eigen::MatrixXd X(portraits.rows(), 2 * cat.points.size());
+    for (size_t j = 0; j < cat.points.size(); ++j) X.middleCols(2 * j, 2) = portraits.middleCols(2 * cat.points[j], 2);
+    const KMeansResult km = kmeans(X, K, seed + static_cast<unsigned>(c));
+    // Order components by cluster size, largest first, so component 0 is the most common.
+    std::vector<int> order(K);
+    for (int j = 0; j < K; ++j) order[j] = j;
+    std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return km.counts[a] > km.counts[b]; });
+    cat.centres.resize(K, X.cols());
+    for (int j = 0; j < K; ++j) {
+      cat.centres.row(j) = km.centres.row(order[j]);
+      cat.counts.push_back(km.counts[order[j]]);
+    }
+    lib.categories.push_back(std::move(cat));
+  }
+  return lib;
+}
+
+int ComponentLibrary::find(const std::string& name) const {
+  for (int i = 0; i < static_cast<int>(categories.size()); ++i)
+    if (categories[i].name == name) return i;
+  return -1;
+}
+
+Eigen::RowVectorXd ComponentLibrary::centred(int category, int component) const {
+  if (category < 0 || category >= static_cast<int>(categories.size()))
+    throw InvalidInput("library: no category " + std::to_string(category));
+  const ComponentCategory& cat = categories[category];
+  if (component < 0 || component >= cat.centres.rows())
+    throw InvalidInput("library: category " + cat.name + " has no component " + std::to_string(component));
+  Eigen::RowVectorXd c = cat.centres.row(component);
+  const Eigen::Index n = c.size() / 2;
+  const Eigen::Vector2d mean = c.reshaped(2, n).rowwise().mean();
+  for (Eigen::Index j = 0; j < n; ++j) c.segment<2>(2 * j) -= mean.transpose();
+  return c;
+}
+
+Eigen::RowVectorXd ComponentLibrary::assemble(const Eigen::RowVectorXd& portrait, int category, int component) const {
+  const Eigen::RowVectorXd c = centred(category, component);
+  const ComponentCategory& cat = categories[category];
+  const int maxp = *std::max_element(cat.points.begin(), cat.points.end());
+  if (portrait.size() % 2 || portrait.size() / 2 <= maxp)
+    throw InvalidInput("library: portrait of " + std::to_string(portrait.size() / 2) + " points is too small");
+  Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
+  for (int p : cat.points) centroid += portrait.segment<2>(2 * p).transpose();
+  centroid /= static_cast<double>(cat.points.size());
+  Eigen::RowVectorXd out = portrait;
+  for (size_t j = 0; j < cat.points.size(); ++j)
+    out.segment<2>(2 * cat.points[j]) = c.segment<2>(2 * j) + centroid.transpose();
+  return out;
+}
+
+std::string ComponentLibrary::serialize() const {
+  BinaryWriter w;
+  w.u32(kFormat);
+  w.u64(categories.size());
+  for (const auto& c : categories) {
+    w.str(c.name);
+    w.strings(c.regions);
+    w.ints(c.points);
+    w.matrix(c.centres);
+    w.ints(c.counts);
+  }
+  return w.bytes();
+}
+
+ComponentLibrary ComponentLibrary::deserialize(const std::string& bytes) {
+  BinaryReader r(bytes, "component library");
+  if (r.u32() != kFormat) r.fail("unknown format (rebuild the database with mien build-db)");
+  ComponentLibrary lib;
+  const uint64_t n = r.u64();
+  if (n > 1000) r.fail("too many categories");
+  for (uint64_t i = 0; i < n; ++i) {
+    ComponentCategory c;
+    c.name = r.str();
+    c.regions = r.strings();
+    c.points = r.ints();
+    c.centres = r.matrix();
+    c.counts = r.ints();
+    if (c.centres.cols() != static_cast<Eigen::Index>(2 * c.points.size()) ||
+        static_cast<Eigen::Index>(c.counts.size()) != c.centres.rows() || c.points.empty())
+      r.fail("category " + c.name + " has inconsistent sizes");
+    for (int p : c.points)
+      if (p < 0) r.fail("category " + c.name + " has a negative point index");
+    lib.categories.push_back(std::move(c));
+  }
+  if (!r.done()) r.fail("trailing bytes");
+  return lib;
+}
+
+}  // namespace mien

@@ -1,0 +1,296 @@
+#include "mien/propagation/propagation.h"
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <functional>
+#include <map>
+
+#include "mien/core/errors.h"
+#include "mien/io/binary.h"
+
+namespace mien {
+
+namespace {
+constexpr uint32_t kFormat = 1;
+
+// The node's coordinate columns of a portrait: x, y of each point in order.
+std::vector<int> coords_of(const std::vector<int>& points) {
+  std::vector<int> c;
+  c.reserve(2 * points.size());
+  for (int p : points) {
+    c.push_back(2 * p);
+    c.push_back(2 * p + 1);
+  }
+  return c;
+}
+
+Eigen::MatrixXd columns(const Eigen::MatrixXd& X, const std::vector<int>& cols) {
+  Eigen::MatrixXd Y(X.rows(), static_cast<Eigen::Index>(cols.size()));
+  for (size_t j = 0; j < cols.size(); ++j) Y.col(static_cast<Eigen::Index>(j)) = X.col(cols[j]);
+  return Y;
+}
+
+void check_points(const std::vector<int>& moved, int num_points, const char* what) {
+  for (int p : moved)
+    if (p < 0 || p >= num_points)
+      throw InvalidInput(std::string(what) + ": point " + std::to_string(p) + " outside 0.." +
+                         std::to_string(num_points - 1));
+}
+}  // namespace
+
+std::vector<MiddleNode> default_hierarchy() {
+  return {{"upper_face", {"left_eye", "left_brow", "right_eye", "right_brow"}},
+          {"lower_face", {"nose", "upper_lip", "lower_lip"}}};
+}
+
+PropagationModel PropagationModel::fit(const Eigen::MatrixXd& portraits, const Layout& portrait, int leaf_k,
+                                       int mid_k, int root_k, const std::vector<MiddleNode>& middle) {
+  if (portraits.cols() != 2 * portrait.size())
+    throw InvalidInput("propagation: portraits have " + std::to_string(portraits.cols() / 2) +
+                       " points, the layout " + std::to_string(portrait.size()));
+  if (portraits.rows() < 2) throw InvalidInput("propagation: need at least 2 portraits");
+  if (leaf_k < 1 || mid_k < 1 || root_k < 1) throw InvalidInput("propagation: component counts must be >= 1");
+  PropagationModel m;
+  const std::vector<std::string> regions = portrait.regions();
+  std::map<std::string, int> leaf_of;
+  for (const auto& r : regions) {
+    PropagationNode n;
+    n.name = r;
+    n.points = portrait.in_region(r);
+    leaf_of[r] = static_cast<int>(m.nodes.size());
+    m.nodes.push_back(n);
+  }
+  std::map<std::string, int> owner;
+  for (const auto& mid : middle) {
+    PropagationNode n;
+    n.name = mid.name;
+    const int self = static_cast<int>(m.nodes.size());
+    for (const auto& r : mid.regions) {
+      auto it = leaf_of.find(r);
+      if (it == leaf_of.end()) throw InvalidInput("propagation: middle node " + mid.name + " names unknown region " + r);
+      if (owner.count(r)) throw InvalidInput("propagation: region " + r + " is in two middle nodes");
+      owner[r] = self;
+      n.children.push_back(it->second);
+      m.nodes[it->second].parent = self;
+      n.points.insert(n.points.end(), m.nodes[it->second].points.begin(), m.nodes[it->second].points.end());
+    }
+    std::sort(n.points.begin(), n.points.end());
+    m.nodes.push_back(n);
+  }
+  for (const auto& r : regions)
+    if (!owner.count(r)) throw InvalidInput("propagation: region " + r + " belongs to no middle node");
+  PropagationNode root;
+  root.name = "face";
+  const int root_index = static_cast<int>(m.nodes.size());
+  for (int i = static_cast<int>(regions.size()); i < root_index; ++i) {
+    root.children.push_back(i);
+    m.nodes[i].parent = root_index;
+  }
+  for (int p = 0; p < portrait.size(); ++p) root.points.push_back(p);
+  m.nodes.push_back(root);
+
+  for (int i = 0; i < static_cast<int>(m.nodes.size()); ++i) {
+    PropagationNode& n = m.nodes[i];
+    const Eigen::MatrixXd X = columns(portraits, coords_of(n.points));
+    const int want = n.children.empty() ? leaf_k : (n.parent < 0 ? root_k : mid_k);
+    const int k = std::min<int>(want, static_cast<int>(X.cols()));
+    n.pca = fit_pca(X, static_cast<int>(X.cols())).truncated(k);
+  }
+  return m;
+}
+
+int PropagationModel::num_points() const { return empty() ? 0 : static_cast<int>(nodes.back().points.size()); }
+
+int PropagationModel::find(const std::string& name) const {
+  for (int i = 0; i < static_cast<int>(nodes.size()); ++i)
+    if (nodes[i].name == name) return i;
+  return -1;
+}
+
+std::vector<int> PropagationModel::visit_order(const std::vector<int>& moved) const {
+  std::vector<int> order;
+  if (empty()) return order;
+  check_points(moved, num_points(), "propagate");
+  std::vector<char> seen(nodes.size(), 0);
+  std::function<void(int)> visit = [&](int n) {
+    if (n < 0 || seen[n]) return;
+    seen[n] = 1;
+    order.push_back(n);
+    visit(nodes[n].parent);            // up before down
+    for (int c : nodes[n].children) visit(c);
+  };
+  for (int p : moved)
+    for (int i = 0; i < static_cast<int>(nodes.size()); ++i)
+      if (nodes[i].children.empty() && std::binary_search(nodes[i].points.begin(), nodes[i].points.end(), p)) {
+        visit(i);
+        break;
+      }
+  return order;
+}
+
+Eigen::RowVectorXd PropagationModel::project_node(int n, const Eigen::RowVectorXd& x,
+                                                  const std::vector<char>& fixed) const {
+  const PropagationNode& node = nodes.at(n);
+  const PcaModel& pca = node.pca;
+  const int k = pca.dims();
+  Eigen::RowVectorXd out = x;
+  if (k == 0) return out;
+  const std::vector<int> cols = coords_of(node.points);
+  const int D = static_cast<int>(cols.size());
+  bool constrained = false;
+  for (int p : node.points) constrained = constrained || fixed[p];
+  Eigen::VectorXd d(D), w(D);
+  for (int j = 0; j < D; ++j) {
+    d(j) = x(cols[j]) - pca.mean(j);
+    w(j) = !constrained || fixed[cols[j] / 2] ? 1.0 : options.free_weight;
+  }
+  // Weighted least squares with a Gaussian prior on the coefficients:
+  //   min_c Σ_j w_j (B c − d)_j² + λ Σ_i c_i² / σ_i²,  λ = prior · (unexplained variance per coordinate).
+  const Eigen::MatrixXd& B = pca.basis;
+  Eigen::MatrixXd A = B.transpose() * w.asDiagonal() * B;
+  const double tau2 = std::max(0.0, (pca.spectrum.sum() - pca.variance.sum()) / D);
+  const double lambda = options.prior * tau2;
+  const double ridge = 1e-12 * std::max(1.0, A.trace());
+  for (int i = 0; i < k; ++i) A(i, i) += lambda / std::max(pca.variance(i), 1e-12) + ridge;
+  Eigen::LDLT<Eigen::MatrixXd> ldlt(A);
+  if (ldlt.info() != Eigen::Success) throw SolverError("propagation: node " + node.name + " solve failed");
+  const Eigen::VectorXd c = ldlt.solve(B.transpose() * w.asDiagonal() * d);
+  if (!c.allFinite()) throw SolverError("propagation: node " + node.name + " solve gave non-finite coefficients");
+  const Eigen::VectorXd r = B * c;
+  for (int j = 0; j < D; ++j)
+    if (!fixed[cols[j] / 2]) out(cols[j]) = pca.mean(j) + r(j);
+  return out;
+}
+
+Eigen::RowVectorXd move_points(const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& to,
+                               const std::vector<int>& moved) {
+  if (from.size() != to.size() || from.size() % 2)
+    throw InvalidInput("move_points: portraits of " + std::to_string(from.size()) + " and " +
+                       std::to_string(to.size()) + " coordinates");
+  check_points(moved, static_cast<int>(from.size() / 2), "move_points");
+  Eigen::RowVectorXd x = from;
+  for (int p : moved) x.segment<2>(2 * p) = to.segment<2>(2 * p);
+  return x;
+}
+
+Eigen::RowVectorXd PropagationModel::propagate(const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& to,
+                                               const std::vector<int>& moved) const {
+  if (empty()) throw InvalidInput("propagate: empty propagation model (rebuild the database with mien build-db)");
+  const int P = num_points();
+  if (from.size() != 2 * P || to.size() != 2 * P)
+    throw InvalidInput("propagate: portraits must have " + std::to_string(P) + " points (got " +
+                       std::to_string(from.size() / 2) + " and " + std::to_string(to.size() / 2) + ")");
+  Eigen::RowVectorXd x = move_points(from, to, moved);
+  std::vector<char> fixed(P, 0);
+  for (int p : moved) fixed[p] = 1;
+  for (int n : visit_order(moved)) x = project_node(n, x, fixed);
+  return x;
+}
+
+std::string PropagationModel::serialize() const {
+  BinaryWriter w;
+  w.u32(kFormat);
+  w.f64(options.free_weight);
+  w.f64(options.prior);
+  w.u64(nodes.size());
+  for (const auto& n : nodes) {
+    w.str(n.name);
+    w.ints(n.points);
+    w.i32(n.parent);
+    w.ints(n.children);
+    w.matrix(n.pca.mean);
+    w.matrix(n.pca.basis);
+    w.matrix(n.pca.variance);
+    w.matrix(n.pca.spectrum);
+  }
+  return w.bytes();
+}
+
+PropagationModel PropagationModel::deserialize(const std::string& bytes) {
+  BinaryReader r(bytes, "propagation model");
+  if (r.u32() != kFormat) r.fail("unknown format (rebuild the database with mien build-db)");
+  PropagationModel m;
+  m.options.free_weight = r.f64();
+  m.options.prior = r.f64();
+  const uint64_t count = r.u64();
+  if (count > 1000) r.fail("too many nodes");
+  for (uint64_t i = 0; i < count; ++i) {
+    PropagationNode n;
+    n.name = r.str();
+    n.points = r.ints();
+    n.parent = r.i32();
+    n.children = r.ints();
+    const Eigen::MatrixXd mean = r.matrix(), basis = r.matrix(), variance = r.matrix(), spectrum = r.matrix();
+    const auto D = static_cast<Eigen::Index>(2 * n.points.size());
+    if (mean.rows() != 1 || mean.cols() != D || basis.rows() != D || variance.cols() != 1 ||
+        variance.rows() != basis.cols() || spectrum.cols() != 1 || spectrum.rows() != D)
+      r.fail("node " + n.name + " has inconsistent sizes");
+    n.pca.mean = mean;
+    n.pca.basis = basis;
+    n.pca.variance = variance;
+    n.pca.spectrum = spectrum;
+    m.nodes.push_back(std::move(n));
+  }
+  if (!r.done()) r.fail("trailing bytes");
+  const int N = static_cast<int>(m.nodes.size());
+  for (int i = 0; i < N; ++i) {
+    const auto& n = m.nodes[i];
+    if ((n.parent < 0) != (i == N - 1) || n.parent >= N || n.parent == i) r.fail("bad parent of node " + n.name);
+    for (int c : n.children)
+      if (c < 0 || c >= N || m.nodes[c].parent != i) r.fail("bad child of node " + n.name);
+    for (int p : n.points)
+      if (p < 0 || p >= static_cast<int>(m.nodes.back().points.size())) r.fail("bad point in node " + n.name);
+  }
+  return m;
+}
+
+std::vector<PropagationScore> evaluate_propagation(const MotionFrames& frames, const Eigen::RowVectorXd& start,
+                                                   const Layout& portrait, int stride,
+                                                   const PropagationOptions& opt, int leaf_k, int mid_k,
+                                                   int root_k, const std::vector<MiddleNode>& middle) {
+  const int T = static_cast<int>(frames.take_names.size());
+  if (T < 2) throw InvalidInput("propagation eval: need at least 2 takes for leave-one-out");
+  if (stride < 1) throw InvalidInput("propagation eval: stride must be >= 1");
+  if (start.size() != frames.portraits.cols())
+    throw InvalidInput("propagation eval: start portrait has the wrong size");
+  std::vector<PropagationScore> rows;
+  PropagationScore all;
+  all.region = "all";
+  for (int t = 0; t < T; ++t) {
+    PropagationModel model =
+        PropagationModel::fit(frames.select_take(t, false).portraits, portrait, leaf_k, mid_k, root_k, middle);
+    model.options = opt;
+    if (rows.empty())
+      for (const auto& n : model.nodes)
+        if (n.children.empty()) rows.push_back({n.name});
+    const int P = model.num_points();
+    int seen = 0;
+    for (int i = 0; i < frames.size(); ++i) {
+      if (frames.take[i] != t || seen++ % stride) continue;
+      const Eigen::RowVectorXd target = frames.portraits.row(i);
+      for (size_t r = 0; r < rows.size(); ++r) {
+        const auto& moved = model.nodes[model.find(rows[r].region)].points;
+        const Eigen::RowVectorXd on = model.propagate(start, target, moved);
+        const Eigen::RowVectorXd off = move_points(start, target, moved);
+        double e_on = 0, e_off = 0;
+        int others = 0;
+        for (int p = 0; p < P; ++p) {
+          if (std::binary_search(moved.begin(), moved.end(), p)) continue;
+          e_on += (on.segment<2>(2 * p) - target.segment<2>(2 * p)).norm();
+          e_off += (off.segment<2>(2 * p) - target.segment<2>(2 * p)).norm();
+          ++others;
+        }
+        // Running means, in mm.
+        for (PropagationScore* s : {&rows[r], &all}) {
+          s->trials++;
+          s->error_on_mm += (10.0 * e_on / others - s->error_on_mm) / s->trials;
+          s->error_off_mm += (10.0 * e_off / others - s->error_off_mm) / s->trials;
+        }
+      }
+    }
+  }
+  rows.push_back(all);
+  return rows;
+}
+
+}  // namespace mien

@@ -1,0 +1,105 @@
+#pragma once
+// Motion propagation (the paper's Section 6, after Zhang et al. 2003): a hierarchy of PCA
+// models over parts of the portrait keeps an edited portrait face-like. Moving a few points
+// moves the rest of their region, then the rest of the face, as real faces move.
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "mien/io/layout.h"
+#include "mien/mocap/frames.h"
+#include "mien/pca/pca.h"
+
+namespace mien {
+
+/// A middle node of the hierarchy: a name and the leaf regions (layout regions) it joins.
+struct MiddleNode {
+  std::string name;
+  std::vector<std::string> regions;
+};
+
+/// The default middle nodes: upper_face = both eyes and brows; lower_face = nose and both
+/// lips (the nose base moves with the upper lip; measured in docs/ACCURACY.md).
+std::vector<MiddleNode> default_hierarchy();
+
+/// One node of the hierarchy: its portrait points and its own PCA over their coordinates.
+struct PropagationNode {
+  std::string name;          ///< the region name (leaves), the middle node's name, or "face".
+  std::vector<int> points;   ///< portrait point indices, ascending.
+  int parent = -1;           ///< index into PropagationModel::nodes; -1 at the root.
+  std::vector<int> children; ///< indices into PropagationModel::nodes.
+  PcaModel pca;              ///< over the 2·#points coordinates (x0,y0,x1,y1,… of `points`), cm.
+};
+
+/// How a node's projection weighs the dragged points, the other points and the prior. At a node
+/// holding dragged points the fit is min_c Σ_dragged r² + free_weight·Σ_others r² + prior·τ²·Σ c_i²/σ_i²
+/// (r = reconstruction − current, σ_i² = component variances, τ² = the node's unexplained
+/// variance per coordinate): with free_weight 0 and prior 1 this is the probabilistic-PCA
+/// estimate of the node given the dragged points. A node without dragged points projects its
+/// current part (every point weight 1, same prior).
+struct PropagationOptions {
+  double free_weight = 1e-7;
+  double prior = 0.1;
+};
+
+/// The hierarchy: leaves (one per layout region), middle nodes, the root "face".
+struct PropagationModel {
+  std::vector<PropagationNode> nodes;  ///< leaves first, then middle nodes, the root last.
+  PropagationOptions options;
+
+  /// Fits every node's PCA on portraits (#frames×2P, cm), keeping leaf_k, mid_k, root_k
+  /// components (each capped at the node's dimension). Leaves are the layout's regions; every
+  /// region must belong to exactly one middle node, else InvalidInput.
+  static PropagationModel fit(const Eigen::MatrixXd& portraits, const Layout& portrait, int leaf_k = 3,
+                              int mid_k = 10, int root_k = 20,
+                              const std::vector<MiddleNode>& middle = default_hierarchy());
+
+  /// Returns `from` (1×2P) with the `moved` points set to their positions in `to` (1×2P) and
+  /// the motion propagated through the hierarchy (Algorithm 1): the moved points stay exactly
+  /// where `to` puts them, the others follow. Throws InvalidInput on bad sizes or indices.
+  Eigen::RowVectorXd propagate(const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& to,
+                               const std::vector<int>& moved) const;
+
+  /// Returns the nodes Algorithm 1 visits for these moved points, in order: from each leaf
+  /// holding a moved point, up before down, each node once. Empty when nothing moved.
+  std::vector<int> visit_order(const std::vector<int>& moved) const;
+
+  /// Returns x (1×2P) with node `n`'s free points replaced by the projection of the node's
+  /// part onto its truncated PCA space, fitted so the `fixed` points (a flag per portrait
+  /// point) are matched closely. Fixed points are returned unchanged.
+  Eigen::RowVectorXd project_node(int n, const Eigen::RowVectorXd& x, const std::vector<char>& fixed) const;
+
+  bool empty() const { return nodes.empty(); }
+  int root() const { return static_cast<int>(nodes.size()) - 1; }
+  /// Number of portrait points the model covers.
+  int num_points() const;
+  /// Returns the index of the node with this name, or -1.
+  int find(const std::string& name) const;
+  /// The model as bytes (BinaryWriter) and back; deserialize throws InvalidInput on bad bytes.
+  std::string serialize() const;
+  static PropagationModel deserialize(const std::string& bytes);
+};
+
+/// Returns `from` with only the `moved` points set to their positions in `to`: propagation off.
+Eigen::RowVectorXd move_points(const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& to,
+                               const std::vector<int>& moved);
+
+/// One row of the propagation measurement: one region's points moved to real target frames.
+struct PropagationScore {
+  std::string region;
+  long trials = 0;
+  double error_on_mm = 0;   ///< mean 2D error of all the other points to the target, mm.
+  double error_off_mm = 0;  ///< the same with propagation off (they stay at the start portrait).
+};
+
+/// Leave one take out: for each take, fits a model on the other takes' portraits; for every
+/// stride-th frame of the held-out take, starts from `start` (1×2P, e.g. the neutral portrait),
+/// moves one leaf region's points to the frame and scores the other points (mm), per region.
+/// The last row is "all" (every trial). Needs at least two takes.
+std::vector<PropagationScore> evaluate_propagation(const MotionFrames& frames, const Eigen::RowVectorXd& start,
+                                                   const Layout& portrait, int stride = 10,
+                                                   const PropagationOptions& opt = {}, int leaf_k = 3,
+                                                   int mid_k = 10, int root_k = 20,
+                                                   const std::vector<MiddleNode>& middle = default_hierarchy());
+
+}  // namespace mien

@@ -1,0 +1,159 @@
+// Tests of the component library: k-means against brute force, the library's categories,
+// assembling a portrait from components, serialisation.
+#include <gtest/gtest.h>
+
+#include <random>
+#include <set>
+
+#include "mien/core/errors.h"
+#include "mien/io/layout.h"
+#include "mien/library/library.h"
+
+namespace mien {
+namespace {
+
+// n points around each of `blobs` centres spaced `gap` apart in D dimensions.
+Eigen::MatrixXd blobs(int n, int blobs, int D, double gap, double spread, unsigned seed, std::vector<int>* truth = nullptr) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> g(0.0, 1.0);
+  Eigen::MatrixXd C(blobs, D);
+  for (Eigen::Index i = 0; i < C.size(); ++i) C.data()[i] = gap * g(rng);
+  Eigen::MatrixXd X(n * blobs, D);
+  for (int b = 0; b < blobs; ++b)
+    for (int i = 0; i < n; ++i) {
+      for (int j = 0; j < D; ++j) X(b * n + i, j) = C(b, j) + spread * g(rng);
+      if (truth) truth->push_back(b);
+    }
+  return X;
+}
+
+TEST(LibraryTest, KmeansLabelsAreTheBruteForceNearestCentres) {
+  const Eigen::MatrixXd X = blobs(60, 6, 5, 1.0, 0.6, 1);  // overlapping: real work for Lloyd
+  const KMeansResult r = kmeans(X, 8, 42);
+  ASSERT_EQ(r.centres.rows(), 8);
+  ASSERT_EQ(r.labels.size(), static_cast<size_t>(X.rows()));
+  double objective = 0;
+  for (Eigen::Index i = 0; i < X.rows(); ++i) {
+    double best = 1e300;
+    int arg = -1;
+    for (int j = 0; j < 8; ++j) {
+      const double d = (X.row(i) - r.centres.row(j)).squaredNorm();
+      if (d < best) best = d, arg = j;
+    }
+    EXPECT_EQ(r.labels[i], arg) << "row " << i;
+    objective += best;
+  }
+  EXPECT_NEAR(r.objective.back(), objective, 1e-9 * objective);
+  // Converged: every centre is the mean of its rows.
+  for (int j = 0; j < 8; ++j) {
+    Eigen::RowVectorXd s = Eigen::RowVectorXd::Zero(X.cols());
+    int n = 0;
+    for (Eigen::Index i = 0; i < X.rows(); ++i)
+      if (r.labels[i] == j) s += X.row(i), ++n;
+    ASSERT_GT(n, 0);
+    EXPECT_EQ(n, r.counts[j]);
+    EXPECT_LT((s / n - r.centres.row(j)).norm(), 1e-9);
+  }
+}
+
+TEST(LibraryTest, KmeansObjectiveNeverIncreases) {
+  for (unsigned seed : {1u, 2u, 3u, 4u}) {
+    const Eigen::MatrixXd X = blobs(40, 5, 4, 0.8, 0.7, seed);
+    const KMeansResult r = kmeans(X, 7, seed);
+    ASSERT_GE(r.objective.size(), 2u);
+    for (size_t i = 1; i < r.objective.size(); ++i) EXPECT_LE(r.objective[i], r.objective[i - 1] * (1 + 1e-12));
+    EXPECT_LT(r.objective.back(), r.objective.front());
+  }
+}
+
+TEST(LibraryTest, KmeansIsDeterministicAndFindsSeparatedBlobs) {
+  std::vector<int> truth;
+  const Eigen::MatrixXd X = blobs(30, 4, 3, 20.0, 0.1, 9, &truth);
+  const KMeansResult a = kmeans(X, 4, 7), b = kmeans(X, 4, 7);
+  EXPECT_EQ(a.labels, b.labels);
+  EXPECT_EQ(a.centres, b.centres);
+  // Each found cluster is exactly one true blob.
+  std::set<std::pair<int, int>> pairs;
+  for (size_t i = 0; i < truth.size(); ++i) pairs.insert({truth[i], a.labels[i]});
+  EXPECT_EQ(pairs.size(), 4u);
+  // K = N: every row its own centre, zero objective.
+  const KMeansResult all = kmeans(X.topRows(12), 12, 3);
+  EXPECT_NEAR(all.objective.back(), 0.0, 1e-12);
+  EXPECT_THROW(kmeans(X, 0, 1), InvalidInput);
+  EXPECT_THROW(kmeans(X.topRows(3), 4, 1), InvalidInput);
+}
+
+Layout shipped_portrait_layout() { return read_layout(default_layout_dir() + "/portrait.csv"); }
+
+TEST(LibraryTest, LibraryHasThreeCategoriesOfTenComponents) {
+  const Layout L = shipped_portrait_layout();
+  const Eigen::MatrixXd X = blobs(50, 12, 2 * L.size(), 0.5, 0.1, 11);
+  const ComponentLibrary lib = ComponentLibrary::fit(X, L);
+  ASSERT_EQ(lib.categories.size(), 3u);
+  const auto& le = lib.categories[lib.find("left_eye_area")];
+  EXPECT_EQ(le.points.size(), L.in_region("left_eye").size() + L.in_region("left_brow").size());
+  EXPECT_EQ(lib.categories[lib.find("mouth")].points.size(),
+            L.in_region("upper_lip").size() + L.in_region("lower_lip").size());
+  for (const auto& c : lib.categories) {
+    EXPECT_EQ(c.centres.rows(), 10) << c.name;
+    EXPECT_EQ(c.centres.cols(), static_cast<Eigen::Index>(2 * c.points.size()));
+    int total = 0;
+    for (size_t j = 0; j < c.counts.size(); ++j) {
+      total += c.counts[j];
+      if (j) EXPECT_GE(c.counts[j - 1], c.counts[j]);  // largest cluster first
+    }
+    EXPECT_EQ(total, X.rows());
+  }
+}
+
+TEST(LibraryTest, AssemblePlacesTheComponentOnTheRegionAndKeepsTheRest) {
+  const Layout L = shipped_portrait_layout();
+  const Eigen::MatrixXd X = blobs(40, 12, 2 * L.size(), 0.5, 0.1, 12);
+  const ComponentLibrary lib = ComponentLibrary::fit(X, L);
+  const Eigen::RowVectorXd p = X.row(5);
+  for (int c = 0; c < 3; ++c) {
+    const auto& cat = lib.categories[c];
+    const Eigen::RowVectorXd out = lib.assemble(p, c, 7);
+    std::vector<char> in(L.size(), 0);
+    for (int q : cat.points) in[q] = 1;
+    Eigen::Vector2d before = Eigen::Vector2d::Zero(), after = Eigen::Vector2d::Zero();
+    for (int q = 0; q < L.size(); ++q) {
+      if (!in[q]) {
+        EXPECT_EQ(out.segment<2>(2 * q), p.segment<2>(2 * q)) << q;
+      } else {
+        before += p.segment<2>(2 * q).transpose();
+        after += out.segment<2>(2 * q).transpose();
+      }
+    }
+    EXPECT_LT((before - after).norm(), 1e-9);  // centroid kept
+    // The shape is the component's: differences between its points equal the centre's.
+    const Eigen::RowVectorXd comp = cat.centres.row(7);
+    for (size_t j = 1; j < cat.points.size(); ++j) {
+      const Eigen::Vector2d d_out = (out.segment<2>(2 * cat.points[j]) - out.segment<2>(2 * cat.points[0])).transpose();
+      const Eigen::Vector2d d_cmp = (comp.segment<2>(2 * j) - comp.segment<2>(0)).transpose();
+      EXPECT_LT((d_out - d_cmp).norm(), 1e-9);
+    }
+  }
+  EXPECT_THROW(lib.assemble(p, 3, 0), InvalidInput);
+  EXPECT_THROW(lib.assemble(p, 0, 10), InvalidInput);
+  EXPECT_THROW(lib.assemble(p.head(20), 2, 0), InvalidInput);
+}
+
+TEST(LibraryTest, SerializeRoundTripsAndRejectsGarbage) {
+  const Layout L = shipped_portrait_layout();
+  const ComponentLibrary lib = ComponentLibrary::fit(blobs(30, 12, 2 * L.size(), 0.5, 0.1, 13), L);
+  const std::string bytes = lib.serialize();
+  const ComponentLibrary b = ComponentLibrary::deserialize(bytes);
+  ASSERT_EQ(b.categories.size(), 3u);
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_EQ(b.categories[c].name, lib.categories[c].name);
+    EXPECT_EQ(b.categories[c].points, lib.categories[c].points);
+    EXPECT_EQ(b.categories[c].centres, lib.categories[c].centres);
+    EXPECT_EQ(b.categories[c].counts, lib.categories[c].counts);
+  }
+  EXPECT_THROW(ComponentLibrary::deserialize(bytes.substr(0, bytes.size() - 9)), InvalidInput);
+  EXPECT_THROW(ComponentLibrary::deserialize(bytes + "zz"), InvalidInput);
+}
+
+}  // namespace
+}  // namespace mien

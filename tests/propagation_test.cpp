@@ -1,0 +1,240 @@
+// Tests of motion propagation: the hierarchy, Algorithm 1's visit order, the constrained
+// projection, serialisation, and on the real default data: propagation beats no propagation.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <random>
+#include <set>
+
+#include "mien/core/errors.h"
+#include "mien/facekit/facekit.h"
+#include "mien/io/layout.h"
+#include "mien/io/livelink.h"
+#include "mien/mocap/frames.h"
+#include "mien/propagation/propagation.h"
+
+namespace mien {
+namespace {
+
+Layout shipped_portrait_layout() { return read_layout(default_layout_dir() + "/portrait.csv"); }
+
+// Portraits of exactly `rank` latent modes around a base: every node's PCA holds them exactly.
+Eigen::MatrixXd low_rank_portraits(int n, int dims, int rank, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> g(0.0, 1.0);
+  Eigen::MatrixXd modes(rank, dims), Z(n, rank);
+  Eigen::RowVectorXd base(dims);
+  for (int j = 0; j < dims; ++j) base(j) = 3.0 * g(rng);
+  for (int i = 0; i < rank; ++i)
+    for (int j = 0; j < dims; ++j) modes(i, j) = 0.2 * g(rng);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < rank; ++j) Z(i, j) = g(rng);
+  return (Z * modes).rowwise() + base;
+}
+
+// Noisy portraits: low-rank plus small isotropic noise (nodes keep most, not all, variance).
+Eigen::MatrixXd noisy_portraits(int n, int dims, unsigned seed) {
+  Eigen::MatrixXd X = low_rank_portraits(n, dims, 6, seed);
+  std::mt19937 rng(seed + 100);
+  std::normal_distribution<double> g(0.0, 0.01);
+  for (Eigen::Index i = 0; i < X.size(); ++i) X.data()[i] += g(rng);
+  return X;
+}
+
+TEST(PropagationTest, HierarchyHasSevenLeavesTwoMiddlesAndRoot) {
+  const Layout L = shipped_portrait_layout();
+  const PropagationModel m = PropagationModel::fit(noisy_portraits(300, 2 * L.size(), 1), L);
+  ASSERT_EQ(m.nodes.size(), 10u);
+  int leaves = 0;
+  std::vector<int> covered(L.size(), 0);
+  for (const auto& n : m.nodes) {
+    if (n.children.empty()) {
+      ++leaves;
+      EXPECT_EQ(n.pca.dims(), 3) << n.name;
+      for (int p : n.points) covered[p]++;
+      EXPECT_EQ(n.points, L.in_region(n.name));
+    }
+  }
+  EXPECT_EQ(leaves, 7);
+  for (int c : covered) EXPECT_EQ(c, 1);  // the leaves partition the portrait
+  EXPECT_EQ(m.nodes[m.root()].name, "face");
+  EXPECT_EQ(m.nodes[m.root()].pca.dims(), 20);
+  EXPECT_EQ(static_cast<int>(m.nodes[m.root()].points.size()), L.size());
+  EXPECT_EQ(m.nodes[m.find("upper_face")].pca.dims(), 10);
+  EXPECT_EQ(m.nodes[m.find("lower_face")].pca.dims(), 10);
+  // A middle node holds exactly the union of its children's points.
+  for (const auto& n : m.nodes) {
+    if (n.children.empty() || n.parent < 0) continue;
+    std::vector<int> u;
+    for (int c : n.children) u.insert(u.end(), m.nodes[c].points.begin(), m.nodes[c].points.end());
+    std::sort(u.begin(), u.end());
+    EXPECT_EQ(u, n.points) << n.name;
+  }
+}
+
+TEST(PropagationTest, VisitOrderGoesUpBeforeDownAndVisitsEachNodeOnce) {
+  const Layout L = shipped_portrait_layout();
+  const PropagationModel m = PropagationModel::fit(noisy_portraits(300, 2 * L.size(), 2), L);
+  const int eye = m.find("left_eye"), upper = m.find("upper_face"), lower = m.find("lower_face");
+  const std::vector<int> order = m.visit_order({L.in_region("left_eye")[2]});
+  ASSERT_EQ(order.size(), m.nodes.size());
+  EXPECT_EQ(order[0], eye);
+  EXPECT_EQ(order[1], upper);
+  EXPECT_EQ(order[2], m.root());
+  EXPECT_EQ(order[3], lower);
+  EXPECT_EQ(std::set<int>(order.begin(), order.end()).size(), order.size());
+  // Every node after the ascent comes after its parent (descent).
+  for (size_t i = 3; i < order.size(); ++i) {
+    const auto pos = std::find(order.begin(), order.end(), m.nodes[order[i]].parent) - order.begin();
+    EXPECT_LT(pos, static_cast<long>(i));
+  }
+  // Moving points in two leaves starts at each; still each node once.
+  const std::vector<int> two = m.visit_order({L.in_region("left_eye")[0], L.in_region("lower_lip")[0]});
+  EXPECT_EQ(two.size(), m.nodes.size());
+  EXPECT_EQ(two[0], eye);
+  EXPECT_EQ(std::set<int>(two.begin(), two.end()).size(), two.size());
+  EXPECT_TRUE(m.visit_order({}).empty());
+}
+
+TEST(PropagationTest, MovedPointsStayPut) {
+  const Layout L = shipped_portrait_layout();
+  const Eigen::MatrixXd X = noisy_portraits(400, 2 * L.size(), 3);
+  const PropagationModel m = PropagationModel::fit(X, L);
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<int> pick(0, L.size() - 1);
+  for (int trial = 0; trial < 20; ++trial) {
+    std::vector<int> moved;
+    for (int j = 0; j < 1 + trial % 5; ++j) moved.push_back(pick(rng));
+    const Eigen::RowVectorXd from = X.row(trial), to = X.row(trial + 100) + Eigen::RowVectorXd::Constant(X.cols(), 0.3);
+    const Eigen::RowVectorXd out = m.propagate(from, to, moved);
+    for (int p : moved) {
+      EXPECT_EQ(out(2 * p), to(2 * p));
+      EXPECT_EQ(out(2 * p + 1), to(2 * p + 1));
+    }
+    // And the others moved: propagation did something.
+    EXPECT_GT((out - move_points(from, to, moved)).norm(), 1e-6);
+  }
+}
+
+TEST(PropagationTest, PortraitInThePcaSpaceIsUnchanged) {
+  const Layout L = shipped_portrait_layout();
+  const Eigen::MatrixXd X = low_rank_portraits(200, 2 * L.size(), 3, 4);
+  const PropagationModel m = PropagationModel::fit(X, L);
+  for (int r = 0; r < 5; ++r) {
+    // "Moving" points to where they already are violates no constraint: nothing changes.
+    const Eigen::RowVectorXd x = X.row(150 + r);
+    const std::vector<int> moved = {L.in_region("right_brow")[1], L.in_region("upper_lip")[3]};
+    const Eigen::RowVectorXd out = m.propagate(x, x, moved);
+    // Within 1 µm (the solve's tiny ridge against the free points' tie-breaking weight).
+    EXPECT_LT((out - x).cwiseAbs().maxCoeff(), 1e-4) << "row " << r;
+    // A real move does change the other points (the test is not vacuous).
+    EXPECT_GT((m.propagate(x, X.row(10), moved) - x).cwiseAbs().maxCoeff(), 1e-3);
+  }
+}
+
+TEST(PropagationTest, HardConstraintsRecoverALowRankTargetFromOneRegion) {
+  // Rank-3 data: one eye's 20 coordinates determine the 3 latent coefficients, so with hard
+  // constraints propagation must rebuild the whole target portrait from that eye alone.
+  const Layout L = shipped_portrait_layout();
+  const Eigen::MatrixXd X = low_rank_portraits(300, 2 * L.size(), 3, 6);
+  PropagationModel m = PropagationModel::fit(X, L);
+  m.options.free_weight = 1e-9;
+  const Eigen::RowVectorXd from = X.row(0), to = X.row(1);
+  const Eigen::RowVectorXd out = m.propagate(from, to, L.in_region("left_eye"));
+  EXPECT_LT((out - to).cwiseAbs().maxCoeff(), 1e-4);
+  EXPECT_GT((from - to).cwiseAbs().maxCoeff(), 0.1);
+}
+
+TEST(PropagationTest, OffMovesOnlyTheMovedPoints) {
+  const Layout L = shipped_portrait_layout();
+  const Eigen::MatrixXd X = noisy_portraits(50, 2 * L.size(), 7);
+  const std::vector<int> moved = {3, 40, 70};
+  const Eigen::RowVectorXd out = move_points(X.row(0), X.row(1), moved);
+  for (int p = 0; p < L.size(); ++p) {
+    const bool m = std::find(moved.begin(), moved.end(), p) != moved.end();
+    EXPECT_EQ(out.segment<2>(2 * p), (m ? X.row(1) : X.row(0)).segment<2>(2 * p)) << p;
+  }
+}
+
+TEST(PropagationTest, SerializeRoundTripsAndRejectsGarbage) {
+  const Layout L = shipped_portrait_layout();
+  const Eigen::MatrixXd X = noisy_portraits(300, 2 * L.size(), 8);
+  PropagationModel m = PropagationModel::fit(X, L);
+  m.options.free_weight = 0.42;
+  const std::string bytes = m.serialize();
+  const PropagationModel b = PropagationModel::deserialize(bytes);
+  EXPECT_EQ(b.options.free_weight, 0.42);
+  ASSERT_EQ(b.nodes.size(), m.nodes.size());
+  const std::vector<int> moved = {20, 21};
+  EXPECT_EQ(b.propagate(X.row(3), X.row(4), moved), m.propagate(X.row(3), X.row(4), moved));
+  EXPECT_THROW(PropagationModel::deserialize(bytes.substr(0, bytes.size() / 2)), InvalidInput);
+  EXPECT_THROW(PropagationModel::deserialize(bytes + "x"), InvalidInput);
+  EXPECT_THROW(PropagationModel::deserialize(""), InvalidInput);
+}
+
+TEST(PropagationTest, BadInputThrows) {
+  const Layout L = shipped_portrait_layout();
+  const Eigen::MatrixXd X = noisy_portraits(50, 2 * L.size(), 9);
+  const PropagationModel m = PropagationModel::fit(X, L);
+  EXPECT_THROW(m.propagate(X.row(0).head(10), X.row(1), {0}), InvalidInput);
+  EXPECT_THROW(m.propagate(X.row(0), X.row(1), {L.size()}), InvalidInput);
+  EXPECT_THROW(m.propagate(X.row(0), X.row(1), {-1}), InvalidInput);
+  EXPECT_THROW(PropagationModel::fit(X.leftCols(10), L), InvalidInput);
+  EXPECT_THROW(PropagationModel::fit(X, L, 3, 10, 20, {{"upper_face", {"left_eye"}}}), InvalidInput);
+  EXPECT_THROW(PropagationModel().propagate(X.row(0), X.row(1), {0}), InvalidInput);
+}
+
+// The real default data (skipped when absent): the frames of every take on the default face.
+struct RealData {
+  bool ok = false;
+  Layout portrait;
+  MotionFrames frames;
+  Eigen::RowVectorXd neutral;
+};
+
+const RealData& real_data() {
+  static RealData d = [] {
+    RealData r;
+    namespace fs = std::filesystem;
+    const std::string data = MIEN_DATA_DIR;
+    const std::string kit_dir = data + "/ICT-FaceKit/FaceXModel", takes = data + "/LiveLinkFace-takes";
+    if (!fs::is_directory(kit_dir) || !fs::is_directory(takes)) return r;
+    std::vector<std::string> paths;
+    for (const auto& e : fs::directory_iterator(takes))
+      if (e.path().string().ends_with(".csv.gz") || e.path().string().ends_with(".csv"))
+        paths.push_back(e.path().string());
+    std::sort(paths.begin(), paths.end());
+    if (paths.size() < 2) return r;
+    const FaceKit kit = FaceKit::load(kit_dir);
+    r.portrait = read_layout(default_layout_dir() + "/portrait.csv");
+    const Layout markers = read_layout(default_layout_dir() + "/markers.csv");
+    for (const auto& p : paths) r.frames.append(frames_from_take(kit, markers, r.portrait, read_livelink(p)));
+    r.neutral = portrait_of(kit.neutral().V, r.portrait);
+    r.ok = true;
+    return r;
+  }();
+  return d;
+}
+
+TEST(PropagationTest, DefaultNodesKeepNinetyPercentOfVarianceOnRealData) {
+  const RealData& d = real_data();
+  if (!d.ok) GTEST_SKIP() << "no default data in " << MIEN_DATA_DIR;
+  const PropagationModel m = PropagationModel::fit(d.frames.portraits, d.portrait);
+  for (const auto& n : m.nodes) EXPECT_GE(n.pca.variance_kept(), 0.9) << n.name;
+}
+
+TEST(PropagationTest, PropagationBeatsOffOnHeldOutTakes) {
+  const RealData& d = real_data();
+  if (!d.ok) GTEST_SKIP() << "no default data in " << MIEN_DATA_DIR;
+  const auto rows = evaluate_propagation(d.frames, d.neutral, d.portrait, 20);
+  ASSERT_EQ(rows.size(), 8u);
+  for (const auto& r : rows) {
+    EXPECT_GT(r.trials, 0) << r.region;
+    // Clearly better: at most 80% of the error without propagation, in every region.
+    EXPECT_LT(r.error_on_mm, 0.8 * r.error_off_mm) << r.region;
+  }
+}
+
+}  // namespace
+}  // namespace mien
