@@ -183,6 +183,11 @@ void cmd_info(CLI::App& app) {
     std::printf("  search space: PCA %ld -> %d dims, %.2f%% of variance\n", (long)db.pca.basis.rows(),
                 db.pca.dims(), 100 * db.pca.variance_kept());
     std::printf("  far warning beyond %.3f cm RMS per point\n", db.far_distance);
+    for (const auto& n : db.propagation.nodes)
+      std::printf("  propagation node %-10s %2zu points, %2d components, %.2f%% of variance\n", n.name.c_str(),
+                  n.points.size(), n.pca.dims(), 100 * n.pca.variance_kept());
+    for (const auto& c : db.library.categories)
+      std::printf("  library %-14s %2zu points, %ld components\n", c.name.c_str(), c.points.size(), (long)c.centres.rows());
     for (const auto& [name, bytes] : db.sections) std::printf("  section %s: %zu bytes\n", name.c_str(), bytes.size());
   });
 }

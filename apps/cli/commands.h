@@ -5,4 +5,5 @@
 namespace mien::cli {
 void register_engine(CLI::App& app);  // build-db, portrait, solve, pose, info, demo (cmd_engine.cpp)
 void register_eval(CLI::App& app);    // eval (cmd_eval.cpp)
+void register_edit(CLI::App& app);    // propagate, propagate-eval, library, assemble (cmd_edit.cpp)
 }  // namespace mien::cli

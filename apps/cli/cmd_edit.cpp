@@ -1,0 +1,315 @@
+// Portrait editing from the command line: motion propagation (propagate, propagate-eval) and the
+// component library (library, assemble).
+#include <nlohmann/json.hpp>
+
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <set>
+#include <sstream>
+
+#include "commands.h"
+#include "common.h"
+#include "mien/core/errors.h"
+#include "mien/draw/draw.h"
+#include "mien/io/file.h"
+#include "mien/io/portrait_csv.h"
+
+namespace mien::cli {
+namespace fs = std::filesystem;
+
+namespace {
+
+Database load_with(const std::string& path, bool propagation, bool library) {
+  Database db = load_database(path);
+  if (propagation && db.propagation.empty())
+    throw InvalidInput(path + ": database has no propagation model (rebuild it with mien build-db)");
+  if (library && db.library.empty())
+    throw InvalidInput(path + ": database has no component library (rebuild it with mien build-db)");
+  return db;
+}
+
+Eigen::MatrixXd read_checked(const std::string& path, const Database& db) {
+  const Eigen::MatrixXd P = read_portraits(path);
+  if (P.cols() != 2 * db.num_points())
+    throw InvalidInput(path + ": portraits have " + std::to_string(P.cols() / 2) + " points, the database " +
+                       std::to_string(db.num_points()));
+  if (P.rows() == 0) throw InvalidInput(path + ": no portraits");
+  return P;
+}
+
+void cmd_propagate(CLI::App& app) {
+  auto* c = app.add_subcommand(
+      "propagate",
+      "Move some portrait points and let the rest follow (hierarchical PCA, the paper's Section 6).\n"
+      "For each row: start from the FROM portrait, move the --fixed points to their positions in the TO\n"
+      "row, propagate, write the result. The moved points stay exactly where TO puts them.");
+  struct Opts {
+    std::string db, from, to, fixed, out;
+    bool off = false;
+  };
+  auto o = std::make_shared<Opts>();
+  c->add_option("--db", o->db, "database file (mien build-db)")->required();
+  c->add_option("--portraits", o->from, "FROM portrait CSV (x0,y0,…, cm); one row is used for every TO row")
+      ->required();
+  c->add_option("--targets", o->to, "TO portrait CSV: where the moved points go (other points ignored)")->required();
+  c->add_option("--fixed", o->fixed, "indices of the moved points, e.g. 26,27,28 (0..70, see layouts/portrait.csv)")
+      ->required();
+  c->add_option("--out", o->out, "portrait CSV to write")->required();
+  c->add_flag("--off", o->off, "no propagation: only the moved points change");
+  c->callback([o] {
+    const Database db = load_with(o->db, !o->off, false);
+    const Eigen::MatrixXd from = read_checked(o->from, db), to = read_checked(o->to, db);
+    if (from.rows() != 1 && from.rows() != to.rows())
+      throw InvalidInput(o->from + ": " + std::to_string(from.rows()) + " rows, " + o->to + " has " +
+                         std::to_string(to.rows()) + " (give one FROM row or as many as TO)");
+    const std::vector<int> moved = parse_int_list(o->fixed, "--fixed");
+    if (moved.empty()) throw InvalidInput("--fixed: no point indices");
+    for (int p : moved)
+      if (p < 0 || p >= db.num_points())
+        throw InvalidInput("--fixed: point " + std::to_string(p) + " outside 0.." + std::to_string(db.num_points() - 1));
+    Eigen::MatrixXd out(to.rows(), to.cols());
+    for (Eigen::Index r = 0; r < to.rows(); ++r) {
+      const Eigen::RowVectorXd f = from.row(from.rows() == 1 ? 0 : r);
+      out.row(r) = o->off ? move_points(f, to.row(r), moved) : db.propagation.propagate(f, to.row(r), moved);
+    }
+    write_portraits(o->out, out);
+    std::printf("wrote %s: %ld portraits, %zu points moved, propagation %s\n", o->out.c_str(), (long)out.rows(),
+                moved.size(), o->off ? "off" : "on");
+  });
+}
+
+std::vector<MiddleNode> hierarchy_named(const std::string& nose) {
+  if (nose == "lower") return default_hierarchy();
+  if (nose == "upper")
+    return {{"upper_face", {"left_eye", "left_brow", "right_eye", "right_brow", "nose"}},
+            {"lower_face", {"upper_lip", "lower_lip"}}};
+  throw InvalidInput("--nose: '" + nose + "' (want upper or lower)");
+}
+
+void cmd_propagate_eval(CLI::App& app) {
+  auto* c = app.add_subcommand(
+      "propagate-eval",
+      "Measure motion propagation, leaving one take out: fit the hierarchy on the other takes, start from\n"
+      "the neutral portrait, move one region's points to a held-out frame and report the mean 2D error (mm)\n"
+      "of all the other points to that frame, with propagation on and off, per region");
+  struct Opts {
+    std::string db, markdown, nose = "lower";
+    int stride = 10, leaf_k = 3, mid_k = 10, root_k = 20;
+    PropagationOptions po;
+  };
+  auto o = std::make_shared<Opts>();
+  c->add_option("--db", o->db, "database file (its frames, takes and neutral portrait are used)")->required();
+  c->add_option("--stride", o->stride, "use every N-th held-out frame")->capture_default_str()->check(CLI::PositiveNumber);
+  c->add_option("--leaf-k", o->leaf_k, "components per leaf")->capture_default_str()->check(CLI::PositiveNumber);
+  c->add_option("--mid-k", o->mid_k, "components per middle node")->capture_default_str()->check(CLI::PositiveNumber);
+  c->add_option("--root-k", o->root_k, "components at the root")->capture_default_str()->check(CLI::PositiveNumber);
+  c->add_option("--nose", o->nose, "middle node holding the nose: lower (lower face) or upper (upper face)")
+      ->capture_default_str();
+  c->add_option("--free-weight", o->po.free_weight, "weight of undragged points in a node's fit")->capture_default_str();
+  c->add_option("--prior", o->po.prior, "scale of the coefficient prior")->capture_default_str();
+  c->add_option("--markdown", o->markdown, "also write the table to this file");
+  c->callback([o] {
+    const Database db = load_database(o->db);
+    const auto middle = hierarchy_named(o->nose);
+    const auto rows = evaluate_propagation(db.frames, db.neutral_portrait, db.portrait_layout, o->stride, o->po,
+                                           o->leaf_k, o->mid_k, o->root_k, middle);
+    std::ostringstream md;
+    char line[256];
+    md << "| moved region | trials | other points, off (mm) | other points, on (mm) | on / off |\n"
+       << "|---|---:|---:|---:|---:|\n";
+    for (const auto& r : rows) {
+      std::snprintf(line, sizeof line, "| %s | %ld | %.2f | %.2f | %.2f |\n", r.region.c_str(), r.trials,
+                    r.error_off_mm, r.error_on_mm, r.error_on_mm / r.error_off_mm);
+      md << line;
+    }
+    // The variance each node keeps when fitted on every frame.
+    const PropagationModel full = PropagationModel::fit(db.frames.portraits, db.portrait_layout, o->leaf_k, o->mid_k,
+                                                        o->root_k, middle);
+    md << "\n| node | points | components | variance kept |\n|---|---:|---:|---:|\n";
+    for (const auto& n : full.nodes) {
+      std::snprintf(line, sizeof line, "| %s | %zu | %d | %.2f%% |\n", n.name.c_str(), n.points.size(), n.pca.dims(),
+                    100 * n.pca.variance_kept());
+      md << line;
+    }
+    std::cout << md.str();
+    if (!o->markdown.empty()) write_file_atomic(o->markdown, md.str());
+  });
+}
+
+// The layout curves (and irises) that belong to a set of points.
+std::set<std::string> curves_of(const Layout& L, const std::vector<int>& points) {
+  std::set<std::string> curves;
+  for (int p : points)
+    if (!L.points[p].curve.empty()) curves.insert(L.points[p].curve);
+  std::set<std::string> irises;
+  for (const auto& c : curves)
+    if (c.rfind("eye_", 0) == 0) irises.insert("iris_" + c.substr(4));
+  curves.insert(irises.begin(), irises.end());
+  return curves;
+}
+
+// The strokes of one component placed with its centroid at `at` (cm), drawn by the draw module.
+std::vector<Stroke> component_strokes(const Database& db, int cat, int j, const Eigen::Vector2d& at) {
+  const ComponentCategory& c = db.library.categories[cat];
+  const Eigen::RowVectorXd comp = db.library.centred(cat, j);
+  Eigen::RowVectorXd P = db.neutral_portrait;
+  for (size_t i = 0; i < c.points.size(); ++i) P.segment<2>(2 * c.points[i]) = comp.segment<2>(2 * i) + at.transpose();
+  const std::set<std::string> keep = curves_of(db.portrait_layout, c.points);
+  std::vector<Stroke> out;
+  for (Stroke& s : feature_strokes(P, db.portrait_layout))
+    if (keep.count(s.name)) out.push_back(std::move(s));
+  return out;
+}
+
+std::string component_name(const ComponentCategory& c, int j) {
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "_%02d", j);
+  return c.name + buf;
+}
+
+void cmd_library(CLI::App& app) {
+  auto* c = app.add_subcommand(
+      "library",
+      "Write the portrait component library (the paper's Section 5): every component as JSON and as an\n"
+      "SVG thumbnail, plus a contact sheet of all of them (library.svg) and an index (library.json)");
+  struct Opts {
+    std::string db, out;
+    int size = 240;
+  };
+  auto o = std::make_shared<Opts>();
+  c->add_option("--db", o->db, "database file (mien build-db)")->required();
+  c->add_option("--out", o->out, "output folder (created)")->required();
+  c->add_option("--thumb-size", o->size, "thumbnail size, pixels")->capture_default_str()->check(CLI::Range(32, 4096));
+  c->callback([o] {
+    const Database db = load_with(o->db, false, true);
+    const ComponentLibrary& lib = db.library;
+    fs::create_directories(o->out);
+    // One cell size for every component: the largest component's extent plus a border.
+    Eigen::Vector2d extent = Eigen::Vector2d::Zero();
+    int columns = 0;
+    for (int k = 0; k < static_cast<int>(lib.categories.size()); ++k) {
+      columns = std::max(columns, static_cast<int>(lib.categories[k].centres.rows()));
+      for (int j = 0; j < lib.categories[k].centres.rows(); ++j) {
+        const Eigen::AlignedBox2d b = stroke_bounds(component_strokes(db, k, j, Eigen::Vector2d::Zero()));
+        extent = extent.cwiseMax(b.max().cwiseAbs()).cwiseMax(b.min().cwiseAbs());
+      }
+    }
+    const Eigen::Vector2d cell = 2.0 * extent + Eigen::Vector2d::Constant(0.6);  // cm
+    const double label_h = 0.2 * cell.y(), title_h = 0.25 * cell.y(), row_h = title_h + cell.y() + label_h;
+    Drawing sheet;
+    nlohmann::json index = nlohmann::json::array();
+    struct Label {
+      double x, y;
+      std::string text;
+      bool title;
+    };
+    std::vector<Label> labels;
+    const int rows = static_cast<int>(lib.categories.size());
+    for (int k = 0; k < rows; ++k) {
+      const ComponentCategory& cat = lib.categories[k];
+      for (int j = 0; j < cat.centres.rows(); ++j) {
+        const std::string name = component_name(cat, j);
+        // Thumbnail: the component alone, in a box of one cell.
+        Drawing d;
+        d.strokes = component_strokes(db, k, j, Eigen::Vector2d::Zero());
+        d.bounds = Eigen::AlignedBox2d(-cell / 2, cell / 2);
+        SvgOptions so;
+        so.size = o->size;
+        so.margin = 0;
+        write_svg(o->out + "/" + name + ".svg", d, so);
+        // JSON: the component's points, centred and as fitted (absolute, cm).
+        const Eigen::RowVectorXd centred = lib.centred(k, j);
+        nlohmann::json pts = nlohmann::json::array();
+        for (size_t i = 0; i < cat.points.size(); ++i)
+          pts.push_back({{"index", cat.points[i]},
+                         {"name", db.portrait_layout.points[cat.points[i]].name},
+                         {"x", centred(2 * i)},
+                         {"y", centred(2 * i + 1)},
+                         {"x_fitted", cat.centres(j, 2 * i)},
+                         {"y_fitted", cat.centres(j, 2 * i + 1)}});
+        nlohmann::json js = {{"category", cat.name}, {"component", j},   {"regions", cat.regions},
+                             {"frames", cat.counts[j]}, {"units", "cm"}, {"points", pts}};
+        write_file_atomic(o->out + "/" + name + ".json", js.dump(2) + "\n");
+        index.push_back({{"category", cat.name}, {"component", j}, {"frames", cat.counts[j]},
+                         {"json", name + ".json"}, {"svg", name + ".svg"}});
+        // Contact sheet: row k, column j (y up, so row 0 on top).
+        const Eigen::Vector2d at((j + 0.5) * cell.x(), -(k * row_h + title_h + 0.5 * cell.y()));
+        for (Stroke& s : component_strokes(db, k, j, at)) sheet.strokes.push_back(std::move(s));
+        labels.push_back({at.x(), at.y() - 0.5 * cell.y() - 0.7 * label_h,
+                          "#" + std::to_string(j) + ": " + std::to_string(cat.counts[j]) + " frames", false});
+        if (j == 0)
+          labels.push_back({0.1 * cell.x(), -(k * row_h + 0.75 * title_h),
+                            cat.name + " (" + std::to_string(cat.regions.size()) + " regions, " +
+                                std::to_string(cat.points.size()) + " points)",
+                            true});
+      }
+    }
+    sheet.bounds = Eigen::AlignedBox2d(Eigen::Vector2d(0, -rows * row_h),
+                                       Eigen::Vector2d(columns * cell.x(), 0));
+    SvgOptions so;
+    so.size = std::max(800, columns * 140);
+    so.margin = 0;
+    std::string svg = svg_of(sheet, so);
+    // Labels under each cell, in the pixel frame svg_of uses (margin 0: x right, y down from the top).
+    const double scale = so.size / std::max(sheet.bounds.sizes().x(), sheet.bounds.sizes().y());
+    std::ostringstream t;
+    t.setf(std::ios::fixed);
+    t.precision(1);
+    const double font = std::max(8.0, 0.09 * cell.x() * scale);
+    t << "<g class=\"labels\" font-family=\"sans-serif\" fill=\"#444\">\n";
+    for (const auto& l : labels)
+      t << "<text x=\"" << (l.x - sheet.bounds.min().x()) * scale << "\" y=\"" << (sheet.bounds.max().y() - l.y) * scale
+        << "\" font-size=\"" << (l.title ? 1.3 * font : font) << "\" text-anchor=\"" << (l.title ? "start" : "middle")
+        << "\"" << (l.title ? " font-weight=\"bold\"" : "") << ">" << l.text << "</text>\n";
+    t << "</g>\n";
+    svg.insert(svg.rfind("</svg>"), t.str());
+    write_file_atomic(o->out + "/library.svg", svg);
+    write_file_atomic(o->out + "/library.json", index.dump(2) + "\n");
+    std::printf("wrote %s: %zu components (%d categories), library.svg, library.json\n", o->out.c_str(), index.size(),
+                rows);
+  });
+}
+
+void cmd_assemble(CLI::App& app) {
+  auto* c = app.add_subcommand(
+      "assemble",
+      "Assemble portraits from library components: each --pick CATEGORY=J replaces that category's points\n"
+      "with component J, centred where the region sits; the rest of the portrait is kept. Pose the result\n"
+      "with mien solve or mien pose.");
+  struct Opts {
+    std::string db, from, out;
+    std::vector<std::string> picks;
+  };
+  auto o = std::make_shared<Opts>();
+  c->add_option("--db", o->db, "database file (mien build-db)")->required();
+  c->add_option("--portraits", o->from, "portrait CSV to start from (default: the neutral portrait)");
+  c->add_option("--pick", o->picks, "CATEGORY=J: left_eye_area, right_eye_area or mouth, J in 0..9 (repeatable)")
+      ->required();
+  c->add_option("--out", o->out, "portrait CSV to write")->required();
+  c->callback([o] {
+    const Database db = load_with(o->db, false, true);
+    Eigen::MatrixXd P = o->from.empty() ? Eigen::MatrixXd(db.neutral_portrait) : read_checked(o->from, db);
+    for (const std::string& pick : o->picks) {
+      const auto eq = pick.find('=');
+      const int cat = eq == std::string::npos ? -1 : db.library.find(pick.substr(0, eq));
+      if (cat < 0) throw InvalidInput("--pick: '" + pick + "' is not CATEGORY=J with a known category");
+      const std::vector<int> j = parse_int_list(pick.substr(eq + 1), "--pick");
+      if (j.size() != 1) throw InvalidInput("--pick: '" + pick + "' needs one component index");
+      for (Eigen::Index r = 0; r < P.rows(); ++r) P.row(r) = db.library.assemble(P.row(r), cat, j[0]);
+    }
+    write_portraits(o->out, P);
+    std::printf("wrote %s: %ld portraits, %zu components placed\n", o->out.c_str(), (long)P.rows(), o->picks.size());
+  });
+}
+
+}  // namespace
+
+void register_edit(CLI::App& app) {
+  cmd_propagate(app);
+  cmd_propagate_eval(app);
+  cmd_library(app);
+  cmd_assemble(app);
+}
+
+}  // namespace mien::cli

@@ -1,0 +1,95 @@
+#!/usr/bin/env bash
+# Portrait editing end to end on the default data: propagate (on/off), propagate-eval, library,
+# assemble, and bad input (exit 2, one line naming what is wrong).
+set -euo pipefail
+mien="$1"; src="$2"; build="$3"
+t="$build/cli_edit"; rm -rf "$t"; mkdir -p "$t"
+data="$src/data"
+fail() { echo "FAIL: $*" >&2; exit 1; }
+
+# A database without the apfel take, so apfel's frames are held out.
+"$mien" build-db --takes "$data/LiveLinkFace-takes/S07-001.csv.gz" "$data/LiveLinkFace-takes/alex_rom_3.csv.gz" \
+  "$data/LiveLinkFace-takes/alex_rom_4.csv.gz" --out "$t/three.db"
+"$mien" info "$t/three.db" > "$t/info.txt"
+[ "$(grep -c '^  propagation node' "$t/info.txt")" -eq 10 ] || fail "info does not list 10 propagation nodes"
+[ "$(grep -c '^  library' "$t/info.txt")" -eq 3 ] || fail "info does not list 3 library categories"
+
+"$mien" portrait --weights "$data/LiveLinkFace-takes/apfel.csv.gz" --out "$t/apfel.csv"
+head -n 2 "$t/apfel.csv" > "$t/from.csv"                          # start: the take's first frame
+{ head -n 1 "$t/apfel.csv"; sed -n '2~40p' "$t/apfel.csv"; } > "$t/to.csv"  # targets: every 40th frame
+brow="8,9,10,11,12,13,14,15"                                       # left_brow in layouts/portrait.csv
+"$mien" propagate --db "$t/three.db" --portraits "$t/from.csv" --targets "$t/to.csv" --fixed "$brow" --out "$t/on.csv"
+"$mien" propagate --db "$t/three.db" --portraits "$t/from.csv" --targets "$t/to.csv" --fixed "$brow" --out "$t/off.csv" --off
+[ "$(wc -l < "$t/on.csv")" -eq "$(wc -l < "$t/to.csv")" ] || fail "propagate wrote the wrong number of rows"
+
+# Moved points sit on the targets exactly (both modes); off leaves every other point at FROM;
+# on brings the other points closer to the target than off does.
+awk -F, -v brow="$brow" '
+  BEGIN { n = split(brow, b, ","); for (i = 1; i <= n; i++) moved[b[i]] = 1 }
+  FNR == 1 { file++; next }
+  file == 1 { for (i = 1; i <= NF; i++) from[i] = $i; next }
+  file == 2 { for (i = 1; i <= NF; i++) to[FNR, i] = $i; next }
+  file == 3 { for (i = 1; i <= NF; i++) on[FNR, i] = $i; next }
+  file == 4 {
+    for (p = 0; p < NF / 2; p++) {
+      x = 2 * p + 1; y = x + 1
+      if (p in moved) {
+        if ($x != to[FNR, x] || $y != to[FNR, y] || on[FNR, x] != to[FNR, x] || on[FNR, y] != to[FNR, y]) {
+          print "moved point " p " not on its target, row " FNR > "/dev/stderr"; exit 1 }
+      } else {
+        if ($x != from[x] || $y != from[y]) { print "off moved point " p > "/dev/stderr"; exit 1 }
+        eon += sqrt((on[FNR, x] - to[FNR, x])^2 + (on[FNR, y] - to[FNR, y])^2)
+        eoff += sqrt(($x - to[FNR, x])^2 + ($y - to[FNR, y])^2)
+      }
+    }
+  }
+  END { printf "other points: on %.3f cm, off %.3f cm (sums)\n", eon, eoff; if (!(eon < 0.9 * eoff)) exit 1 }
+' "$t/from.csv" "$t/to.csv" "$t/on.csv" "$t/off.csv" || fail "propagation checks"
+
+"$mien" propagate-eval --db "$t/three.db" --stride 50 --markdown "$t/eval.md" > "$t/eval.txt"
+grep -q '^| all |' "$t/eval.md" || fail "propagate-eval table lacks the 'all' row"
+[ "$(grep -c '^| .* | [0-9]* | [0-9.]* | [0-9.]* | 0\.' "$t/eval.md")" -eq 8 ] || fail "propagate-eval: on/off not < 1 in every row"
+
+"$mien" library --db "$t/three.db" --out "$t/lib"
+[ "$(ls "$t/lib" | grep -c '_[0-9][0-9]\.json$')" -eq 30 ] || fail "library wrote $(ls "$t/lib" | grep -c json) JSON files"
+[ "$(ls "$t/lib" | grep -c '_[0-9][0-9]\.svg$')" -eq 30 ] || fail "library SVG thumbnails"
+grep -q '<svg' "$t/lib/library.svg" || fail "no contact sheet"
+python3 - "$t/lib" <<'EOF' || fail "library JSON"
+import json, sys, os
+d = sys.argv[1]
+idx = json.load(open(os.path.join(d, "library.json")))
+assert len(idx) == 30, len(idx)
+for e in idx:
+    c = json.load(open(os.path.join(d, e["json"])))
+    n = {"left_eye_area": 18, "right_eye_area": 18, "mouth": 26}[c["category"]]
+    assert len(c["points"]) == n, (e, len(c["points"]))
+    cx = sum(p["x"] for p in c["points"]) / n
+    assert abs(cx) < 1e-9, cx  # centred
+    assert c["frames"] > 0
+EOF
+
+"$mien" assemble --db "$t/three.db" --portraits "$t/from.csv" --pick mouth=3 --pick right_eye_area=1 --out "$t/asm.csv"
+awk -F, 'FNR == 1 { file++; next } file == 1 { for (i = 1; i <= NF; i++) a[i] = $i; next }
+  { for (p = 0; p < NF / 2; p++) { x = 2 * p + 1
+      keep = !((p >= 0 && p <= 7) || (p >= 16 && p <= 25) || p >= 45)   # right brow, right eye, lips
+      if (keep && ($x != a[x] || $(x + 1) != a[x + 1])) { print "assemble moved point " p > "/dev/stderr"; exit 1 }
+      if (!keep && $x != a[x]) changed++ } }
+  END { if (changed < 10) exit 1 }' "$t/from.csv" "$t/asm.csv" || fail "assemble kept the wrong points"
+
+# Bad input: exit 2 and a one-line message.
+expect_bad() {  # expected-substring command...
+  local want="$1"; shift
+  set +e; "$@" > "$t/bad.out" 2> "$t/bad.err"; local rc=$?; set -e
+  [ "$rc" -eq 2 ] || fail "expected exit 2, got $rc: $*"
+  grep -q -- "$want" "$t/bad.err" || fail "message lacks '$want': $(cat "$t/bad.err")"
+  [ "$(wc -l < "$t/bad.err")" -eq 1 ] || fail "message is not one line: $(cat "$t/bad.err")"
+}
+cut -d, -f1-10 "$t/to.csv" > "$t/narrow.csv"
+expect_bad "narrow.csv" "$mien" propagate --db "$t/three.db" --portraits "$t/from.csv" --targets "$t/narrow.csv" --fixed 1 --out "$t/x.csv"
+expect_bad "--fixed" "$mien" propagate --db "$t/three.db" --portraits "$t/from.csv" --targets "$t/to.csv" --fixed 71 --out "$t/x.csv"
+expect_bad "--fixed" "$mien" propagate --db "$t/three.db" --portraits "$t/from.csv" --targets "$t/to.csv" --fixed 1,a --out "$t/x.csv"
+expect_bad "nothing.db" "$mien" library --db "$t/nothing.db" --out "$t/lib2"
+expect_bad "--pick" "$mien" assemble --db "$t/three.db" --pick nose=1 --out "$t/x.csv"
+expect_bad "no component 10" "$mien" assemble --db "$t/three.db" --pick mouth=10 --out "$t/x.csv"
+[ ! -e "$t/x.csv" ] || fail "a failed command wrote its output"
+echo "edit CLI: OK"
