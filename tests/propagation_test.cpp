@@ -3,15 +3,13 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <filesystem>
 #include <random>
 #include <set>
 
+#include "default_data.h"
 #include "mien/core/errors.h"
-#include "mien/facekit/facekit.h"
+#include "mien/database/database.h"
 #include "mien/io/layout.h"
-#include "mien/io/livelink.h"
-#include "mien/mocap/frames.h"
 #include "mien/propagation/propagation.h"
 
 namespace mien {
@@ -185,55 +183,43 @@ TEST(PropagationTest, BadInputThrows) {
   EXPECT_THROW(PropagationModel().propagate(X.row(0), X.row(1), {0}), InvalidInput);
 }
 
-// The real default data (skipped when absent): the frames of every take on the default face.
-struct RealData {
-  bool ok = false;
-  Layout portrait;
-  MotionFrames frames;
-  Eigen::RowVectorXd neutral;
-};
-
-const RealData& real_data() {
-  static RealData d = [] {
-    RealData r;
-    namespace fs = std::filesystem;
-    const std::string data = MIEN_DATA_DIR;
-    const std::string kit_dir = data + "/ICT-FaceKit/FaceXModel", takes = data + "/LiveLinkFace-takes";
-    if (!fs::is_directory(kit_dir) || !fs::is_directory(takes)) return r;
-    std::vector<std::string> paths;
-    for (const auto& e : fs::directory_iterator(takes))
-      if (e.path().string().ends_with(".csv.gz") || e.path().string().ends_with(".csv"))
-        paths.push_back(e.path().string());
-    std::sort(paths.begin(), paths.end());
-    if (paths.size() < 2) return r;
-    const FaceKit kit = FaceKit::load(kit_dir);
-    r.portrait = read_layout(default_layout_dir() + "/portrait.csv");
-    const Layout markers = read_layout(default_layout_dir() + "/markers.csv");
-    for (const auto& p : paths) r.frames.append(frames_from_take(kit, markers, r.portrait, read_livelink(p)));
-    r.neutral = portrait_of(kit.neutral().V, r.portrait);
-    r.ok = true;
-    return r;
-  }();
-  return d;
-}
-
 TEST(PropagationTest, DefaultNodesKeepNinetyPercentOfVarianceOnRealData) {
-  const RealData& d = real_data();
-  if (!d.ok) GTEST_SKIP() << "no default data in " << MIEN_DATA_DIR;
-  const PropagationModel m = PropagationModel::fit(d.frames.portraits, d.portrait);
+  MIEN_REQUIRE_DATA();
+  const PropagationModel m = PropagationModel::fit(test::default_frames().portraits, test::default_portrait());
   for (const auto& n : m.nodes) EXPECT_GE(n.pca.variance_kept(), 0.9) << n.name;
 }
 
 TEST(PropagationTest, PropagationBeatsOffOnHeldOutTakes) {
-  const RealData& d = real_data();
-  if (!d.ok) GTEST_SKIP() << "no default data in " << MIEN_DATA_DIR;
-  const auto rows = evaluate_propagation(d.frames, d.neutral, d.portrait, 20);
+  MIEN_REQUIRE_DATA();
+  const Eigen::RowVectorXd neutral = portrait_of(test::default_kit().neutral().V, test::default_portrait());
+  const auto rows = evaluate_propagation(test::default_frames(), neutral, test::default_portrait(), 20);
   ASSERT_EQ(rows.size(), 8u);
   for (const auto& r : rows) {
     EXPECT_GT(r.trials, 0) << r.region;
     // Clearly better: at most 80% of the error without propagation, in every region.
     EXPECT_LT(r.error_on_mm, 0.8 * r.error_off_mm) << r.region;
   }
+}
+
+TEST(PropagationTest, DatabaseStoresPropagationAndLibrary) {
+  MIEN_REQUIRE_DATA();
+  const MotionFrames f = test::default_frames().select_take(3, true);
+  const Database db = build_database(test::default_kit(), test::default_markers(), test::default_portrait(), f);
+  ASSERT_EQ(db.propagation.nodes.size(), 10u);
+  ASSERT_EQ(db.library.categories.size(), 3u);
+  const std::string path = test::temp_dir("propagation_db") + "/a.db";
+  save_database(path, db);
+  const Database r = load_database(path);
+  EXPECT_TRUE(r.sections.empty());  // both parsed into the typed members
+  ASSERT_EQ(r.propagation.nodes.size(), db.propagation.nodes.size());
+  for (size_t i = 0; i < r.propagation.nodes.size(); ++i) {
+    EXPECT_EQ(r.propagation.nodes[i].name, db.propagation.nodes[i].name);
+    EXPECT_EQ(r.propagation.nodes[i].pca.basis, db.propagation.nodes[i].pca.basis);
+  }
+  const std::vector<int> moved = test::default_portrait().in_region("upper_lip");
+  EXPECT_EQ(r.propagation.propagate(db.neutral_portrait, f.portraits.row(500), moved),
+            db.propagation.propagate(db.neutral_portrait, f.portraits.row(500), moved));
+  for (size_t c = 0; c < 3; ++c) EXPECT_EQ(r.library.categories[c].centres, db.library.categories[c].centres);
 }
 
 }  // namespace
