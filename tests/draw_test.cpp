@@ -10,6 +10,8 @@
 
 #include "mien/core/errors.h"
 #include "mien/draw/draw.h"
+#include "mien/draw/render.h"
+#include "mien/draw/silhouette.h"
 #include "mien/io/file.h"
 #include "mien/io/layout.h"
 
@@ -219,6 +221,161 @@ TEST(DrawTest, SvgIsWellFormedAndWrittenAtomically) {
   EXPECT_FALSE(std::filesystem::exists(path + ".tmp"));
   std::filesystem::remove(path);
   EXPECT_THROW(write_svg("/nonexistent-dir/x.svg", d, opt), IoError);
+}
+
+// A UV sphere (outward, counter-clockwise faces): `rings` latitude bands, `segs` longitudes.
+struct TriMesh {
+  Eigen::MatrixXd V;
+  Eigen::MatrixXi F;
+};
+TriMesh sphere(const Eigen::Vector3d& c, double r, int rings, int segs, double phase = 0.0) {
+  TriMesh m;
+  m.V.resize(2 + (rings - 1) * segs, 3);
+  m.V.row(0) = (c + Eigen::Vector3d(0, r, 0)).transpose();
+  m.V.row(1) = (c - Eigen::Vector3d(0, r, 0)).transpose();
+  for (int i = 1; i < rings; ++i)
+    for (int j = 0; j < segs; ++j) {
+      const double th = M_PI * i / rings, ph = 2 * M_PI * j / segs + phase;
+      m.V.row(2 + (i - 1) * segs + j) =
+          (c + r * Eigen::Vector3d(std::sin(th) * std::cos(ph), std::cos(th), -std::sin(th) * std::sin(ph))).transpose();
+    }
+  auto id = [&](int i, int j) { return 2 + (i - 1) * segs + ((j % segs) + segs) % segs; };
+  std::vector<Eigen::Vector3i> f;
+  for (int j = 0; j < segs; ++j) {
+    f.emplace_back(0, id(1, j + 1), id(1, j));
+    f.emplace_back(1, id(rings - 1, j), id(rings - 1, j + 1));
+    for (int i = 1; i + 1 < rings; ++i) {
+      f.emplace_back(id(i, j), id(i, j + 1), id(i + 1, j + 1));
+      f.emplace_back(id(i, j), id(i + 1, j + 1), id(i + 1, j));
+    }
+  }
+  m.F.resize(static_cast<Eigen::Index>(f.size()), 3);
+  // The loops above wind clockwise seen from outside; store them counter-clockwise.
+  for (size_t k = 0; k < f.size(); ++k) m.F.row(static_cast<Eigen::Index>(k)) << f[k](0), f[k](2), f[k](1);
+  return m;
+}
+
+TEST(DrawTest, SphereMeshIsOutward) {
+  const TriMesh m = sphere(Eigen::Vector3d(1, 2, 3), 2.0, 12, 24);
+  const Eigen::MatrixXd N = vertex_normals(m.V, m.F);
+  for (Eigen::Index i = 0; i < m.V.rows(); ++i) {
+    const Eigen::Vector3d out = (m.V.row(i) - Eigen::RowVector3d(1, 2, 3)).normalized();
+    EXPECT_GT(N.row(i).dot(out.transpose()), 0.95);
+  }
+}
+
+TEST(DrawTest, SphereSilhouetteLiesAtItsRadius) {
+  const Eigen::Vector3d c(1.0, -2.0, 0.5);
+  const double r = 3.0;
+  const TriMesh m = sphere(c, r, 40, 80, 0.123);
+  for (bool interpolated : {true, false}) {
+    SilhouetteOptions opt;
+    opt.interpolated = interpolated;
+    opt.smoothing = 0;
+    const std::vector<Stroke> strokes = silhouette_strokes(m.V, m.F, opt);
+    ASSERT_FALSE(strokes.empty());
+    double length = 0;
+    for (const Stroke& s : strokes) {
+      EXPECT_EQ(s.kind, "silhouette");
+      for (size_t i = 0; i < s.points.size(); ++i) {
+        // Within the chord sag of the tessellation (π/40 per ring): 1 − cos(π/80) ≈ 0.08%.
+        EXPECT_NEAR((s.points[i] - c.head<2>()).norm(), r, 0.01 * r) << interpolated;
+        EXPECT_GT(s.widths[i], 0.0);
+        if (i > 0) length += (s.points[i] - s.points[i - 1]).norm();
+      }
+      if (s.closed) length += (s.points.front() - s.points.back()).norm();
+    }
+    // The whole circle is drawn, once.
+    EXPECT_NEAR(length, 2 * M_PI * r, 0.05 * 2 * M_PI * r) << interpolated;
+  }
+}
+
+TEST(DrawTest, HiddenSilhouetteIsDropped) {
+  // A big sphere in front (z = 5) half covers a small one behind it (z = −5).
+  TriMesh front = sphere(Eigen::Vector3d(0, 0, 5), 2.0, 30, 60);
+  const TriMesh back = sphere(Eigen::Vector3d(2.5, 0, -5), 1.5, 30, 60);
+  TriMesh both;
+  both.V.resize(front.V.rows() + back.V.rows(), 3);
+  both.V << front.V, back.V;
+  both.F.resize(front.F.rows() + back.F.rows(), 3);
+  both.F << front.F, (back.F.array() + static_cast<int>(front.V.rows())).matrix();
+  SilhouetteOptions opt;
+  const std::vector<Stroke> seen = silhouette_strokes(both.V, both.F, opt);
+  // The circles cross at x = 1.6: the back outline's arc with x < 1.6 (106.26°) is hidden.
+  const double back_total = 2 * M_PI * 1.5, expected = back_total * (1 - 106.26 / 360);
+  double back_visible = 0;
+  for (const Stroke& s : seen)
+    for (size_t i = 0; i < s.points.size(); ++i) {
+      const Eigen::Vector2d q = s.points[i];
+      // Nothing drawn inside the front sphere's disc except its own outline.
+      EXPECT_FALSE(q.norm() < 2.0 - 0.05) << q.transpose();
+      const bool on_back = std::abs((q - Eigen::Vector2d(2.5, 0)).norm() - 1.5) < 0.05;
+      if (on_back && i > 0 && std::abs((s.points[i - 1] - Eigen::Vector2d(2.5, 0)).norm() - 1.5) < 0.05)
+        back_visible += (q - s.points[i - 1]).norm();
+    }
+  EXPECT_NEAR(back_visible, expected, 0.05 * back_total);
+  opt.visibility = false;
+  double all = 0;
+  for (const Stroke& s : silhouette_strokes(both.V, both.F, opt))
+    for (size_t i = 1; i < s.points.size(); ++i) all += (s.points[i] - s.points[i - 1]).norm();
+  EXPECT_GT(all, 2 * M_PI * (2.0 + 1.5) * 0.95);
+}
+
+TEST(DrawTest, LevelLineIsTheIsophoteCircle) {
+  // n·z = c on a sphere is the circle of radius r·sqrt(1 − c²) in the frontal projection.
+  const Eigen::Vector3d c(3.0, 1.0, 0.0);
+  const double r = 2.0, level = 0.6;
+  const TriMesh m = sphere(c, r, 60, 120, 0.05);
+  SilhouetteOptions opt;
+  opt.smoothing = 0;
+  LevelLine line;
+  line.level = level;
+  opt.lines.push_back(line);
+  double n_lines = 0;
+  for (const Stroke& s : silhouette_strokes(m.V, m.F, opt)) {
+    if (s.kind != "nose") continue;
+    ++n_lines;
+    for (const auto& q : s.points) EXPECT_NEAR((q - c.head<2>()).norm(), r * std::sqrt(1 - level * level), 0.01 * r);
+  }
+  EXPECT_GE(n_lines, 1);
+  // Rising::Up keeps the lower half only (n·z grows upward there); TowardMidline (x = 0) the
+  // half away from x = 0, where n·z grows toward the midline.
+  for (auto rising : {LevelLine::Rising::Up, LevelLine::Rising::TowardMidline}) {
+    opt.lines[0].rising = rising;
+    int kept = 0;
+    for (const Stroke& s : silhouette_strokes(m.V, m.F, opt)) {
+      if (s.kind != "nose") continue;
+      for (const auto& q : s.points) {
+        ++kept;
+        if (rising == LevelLine::Rising::Up)
+          EXPECT_LT(q.y(), c.y() + 0.05) << q.transpose();
+        else
+          EXPECT_GT(q.x(), c.x() - 0.05) << q.transpose();
+      }
+    }
+    EXPECT_GT(kept, 20);
+  }
+}
+
+TEST(DrawTest, RenderFrontalSeesTheNearestSurface) {
+  const TriMesh a = sphere(Eigen::Vector3d(0, 0, 0), 1.0, 20, 40);
+  const FrontalImage im = render_frontal(a.V, a.F, Eigen::AlignedBox2d(Eigen::Vector2d(-2, -2), Eigen::Vector2d(2, 2)), 0.05);
+  EXPECT_EQ(im.width, 80);
+  EXPECT_EQ(im.height, 80);
+  for (int y = 0; y < im.height; ++y)
+    for (int x = 0; x < im.width; ++x) {
+      const Eigen::Vector2d q = im.to_portrait(x, y);
+      const double rho = q.norm();
+      const float z = im.depth[im.index(x, y)];
+      if (rho < 0.95) {
+        // The front hemisphere z = sqrt(1 − ρ²), within the facets' sag.
+        EXPECT_NEAR(z, std::sqrt(1 - rho * rho), 0.03);
+        EXPECT_GE(im.face[im.index(x, y)], 0);
+      } else if (rho > 1.05) {
+        EXPECT_TRUE(std::isinf(z) && z < 0);
+        EXPECT_EQ(im.face[im.index(x, y)], -1);
+      }
+    }
 }
 
 }  // namespace

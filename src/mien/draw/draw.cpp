@@ -73,7 +73,7 @@ std::vector<double> curve_widths(const std::string& curve, const std::vector<Vec
   for (size_t i = 0; i < p.size(); ++i) {
     const double up = std::clamp((p[i].y() - box.min().y()) / h, 0.0, 1.0);  // 0 bottom, 1 top
     const double mid = std::clamp(1.0 - std::abs(p[i].x() - cx) / hw, 0.0, 1.0);  // 1 centre
-    const double taper = std::sin(kPi * std::clamp(t[i], 0.0, 1.0));
+    const double taper = std::max(0.0, std::sin(kPi * std::clamp(t[i], 0.0, 1.0)));
     if (curve.rfind("eye", 0) == 0)
       w[i] = 0.035 + 0.09 * std::pow(up, 1.5);  // heavy upper lid, light lower lid
     else if (curve.rfind("brow", 0) == 0)
@@ -199,55 +199,38 @@ Eigen::AlignedBox2d stroke_bounds(const std::vector<Stroke>& strokes) {
 
 namespace {
 
-// The outline of a variable-width stroke: a closed polygon (open strokes, round-ended) or two
-// rings (closed strokes, to fill even-odd). Points are in the caller's space.
+// The area a variable-width stroke covers, as polygons to fill with the nonzero rule, all
+// counter-clockwise so their union is filled: one trapezoid per segment (its width varying
+// from one end to the other) and a round disc at every point for the joins and ends. Unlike a
+// single offset outline this stays right where a stroke turns back on itself (contour cusps).
 std::vector<std::vector<Vec2>> stroke_outline(const Stroke& s) {
   const size_t n = s.points.size();
-  std::vector<std::vector<Vec2>> rings;
-  if (n == 0) return rings;
+  std::vector<std::vector<Vec2>> polys;
   auto width = [&](size_t i) { return i < s.widths.size() ? s.widths[i] : s.widths.empty() ? 0.0 : s.widths.back(); };
-  if (n == 1) {
-    std::vector<Vec2> dot;
-    for (int k = 0; k < 16; ++k)
-      dot.push_back(s.points[0] + 0.5 * width(0) * Vec2(std::cos(2 * kPi * k / 16), std::sin(2 * kPi * k / 16)));
-    rings.push_back(dot);
-    return rings;
-  }
-  std::vector<Vec2> normal(n);
-  for (size_t i = 0; i < n; ++i) {
-    Vec2 d;
-    if (s.closed)
-      d = s.points[(i + 1) % n] - s.points[(i + n - 1) % n];
-    else
-      d = s.points[std::min(i + 1, n - 1)] - s.points[i == 0 ? 0 : i - 1];
-    const double L = d.norm();
-    normal[i] = L > 0 ? Vec2(-d.y() / L, d.x() / L) : Vec2(0, 0);
-  }
-  std::vector<Vec2> left, right;
-  for (size_t i = 0; i < n; ++i) {
-    left.push_back(s.points[i] + 0.5 * width(i) * normal[i]);
-    right.push_back(s.points[i] - 0.5 * width(i) * normal[i]);
-  }
-  if (s.closed) {
-    rings.push_back(left);
-    std::reverse(right.begin(), right.end());
-    rings.push_back(right);
-    return rings;
-  }
-  // Open: left forward, a round cap, right backward, a round cap.
-  std::vector<Vec2> poly = left;
-  auto cap = [&](size_t i, const Vec2& nrm, double sign) {
-    const Vec2 tangent = sign * Vec2(nrm.y(), -nrm.x());
-    for (int k = 1; k < 6; ++k) {
-      const double a = kPi * k / 6;
-      poly.push_back(s.points[i] + 0.5 * width(i) * (std::cos(a) * nrm + std::sin(a) * tangent));
-    }
+  auto ccw = [](std::vector<Vec2> p) {
+    if (polygon_area(p) < 0) std::reverse(p.begin(), p.end());
+    return p;
   };
-  cap(n - 1, normal[n - 1], 1.0);
-  for (size_t i = n; i-- > 0;) poly.push_back(right[i]);
-  cap(0, -normal[0], 1.0);
-  rings.push_back(poly);
-  return rings;
+  for (size_t i = 0; i < n; ++i) {
+    const double r = 0.5 * width(i);
+    if (!(r > 0) || !s.points[i].allFinite()) continue;
+    const int sides = 10;
+    std::vector<Vec2> disc;
+    for (int k = 0; k < sides; ++k)
+      disc.push_back(s.points[i] + r * Vec2(std::cos(2 * kPi * k / sides), std::sin(2 * kPi * k / sides)));
+    polys.push_back(disc);
+  }
+  const size_t segments = s.closed && n > 2 ? n : (n == 0 ? 0 : n - 1);
+  for (size_t i = 0; i < segments; ++i) {
+    const size_t j = (i + 1) % n;
+    const Vec2 d = s.points[j] - s.points[i];
+    const double L = d.norm();
+    if (!(L > 0) || !std::isfinite(L) || !std::isfinite(width(i) + width(j))) continue;
+    const Vec2 nrm(-d.y() / L, d.x() / L);
+    polys.push_back(ccw({s.points[i] + 0.5 * width(i) * nrm, s.points[j] + 0.5 * width(j) * nrm,
+                         s.points[j] - 0.5 * width(j) * nrm, s.points[i] - 0.5 * width(i) * nrm}));
+  }
+  return polys;
 }
 
 std::string colour_of(const Stroke& s) {
