@@ -131,6 +131,20 @@ TEST(PropagationTest, PortraitInThePcaSpaceIsUnchanged) {
   }
 }
 
+TEST(PropagationTest, RelativeModeLeavesAnyPortraitUnchangedWhenNothingMoves) {
+  // Relative δV is the displacement from the start: zero displacement, zero change, even for a
+  // portrait far outside the PCA space (the absolute mode would pull it into the space).
+  const Layout L = shipped_portrait_layout();
+  const Eigen::MatrixXd X = noisy_portraits(300, 2 * L.size(), 10);
+  PropagationModel m = PropagationModel::fit(X, L);
+  m.options.relative = true;
+  const Eigen::RowVectorXd odd = X.row(0) + 0.5 * test::gaussian(1, X.cols(), 3);
+  const std::vector<int> moved = {27, 50};
+  EXPECT_LT((m.propagate(odd, odd, moved) - odd).cwiseAbs().maxCoeff(), 1e-9);
+  m.options.relative = false;
+  EXPECT_GT((m.propagate(odd, odd, moved) - odd).cwiseAbs().maxCoeff(), 0.05);
+}
+
 TEST(PropagationTest, HardConstraintsRecoverALowRankTargetFromOneRegion) {
   // Rank-3 data: one eye's 20 coordinates determine the 3 latent coefficients, so with hard
   // constraints propagation must rebuild the whole target portrait from that eye alone.
@@ -160,9 +174,11 @@ TEST(PropagationTest, SerializeRoundTripsAndRejectsGarbage) {
   const Eigen::MatrixXd X = noisy_portraits(300, 2 * L.size(), 8);
   PropagationModel m = PropagationModel::fit(X, L);
   m.options.free_weight = 0.42;
+  m.options.relative = true;
   const std::string bytes = m.serialize();
   const PropagationModel b = PropagationModel::deserialize(bytes);
   EXPECT_EQ(b.options.free_weight, 0.42);
+  EXPECT_TRUE(b.options.relative);
   ASSERT_EQ(b.nodes.size(), m.nodes.size());
   const std::vector<int> moved = {20, 21};
   EXPECT_EQ(b.propagate(X.row(3), X.row(4), moved), m.propagate(X.row(3), X.row(4), moved));

@@ -108,6 +108,8 @@ void cmd_propagate_eval(CLI::App& app) {
       ->capture_default_str();
   c->add_option("--free-weight", o->po.free_weight, "weight of undragged points in a node's fit")->capture_default_str();
   c->add_option("--prior", o->po.prior, "scale of the coefficient prior")->capture_default_str();
+  c->add_flag("--relative", o->po.relative,
+              "fit each node's displacement from the start portrait, not the portrait minus its mean");
   c->add_option("--markdown", o->markdown, "also write the table to this file");
   c->callback([o] {
     const Database db = load_database(o->db);
@@ -116,11 +118,12 @@ void cmd_propagate_eval(CLI::App& app) {
                                            o->leaf_k, o->mid_k, o->root_k, middle);
     std::ostringstream md;
     char line[256];
-    md << "| moved region | trials | other points, off (mm) | other points, on (mm) | on / off |\n"
-       << "|---|---:|---:|---:|---:|\n";
+    md << "| moved region | trials | off (mm) | on (mm) | on / off | root PCA only (mm) | others at data mean (mm) |\n"
+       << "|---|---:|---:|---:|---:|---:|---:|\n";
     for (const auto& r : rows) {
-      std::snprintf(line, sizeof line, "| %s | %ld | %.2f | %.2f | %.2f |\n", r.region.c_str(), r.trials,
-                    r.error_off_mm, r.error_on_mm, r.error_on_mm / r.error_off_mm);
+      std::snprintf(line, sizeof line, "| %s | %ld | %.2f | %.2f | %.2f | %.2f | %.2f |\n", r.region.c_str(),
+                    r.trials, r.error_off_mm, r.error_on_mm, r.error_on_mm / r.error_off_mm, r.error_root_mm,
+                    r.error_mean_mm);
       md << line;
     }
     // The variance each node keeps when fitted on every frame.

@@ -11,7 +11,7 @@
 namespace mien {
 
 namespace {
-constexpr uint32_t kFormat = 1;
+constexpr uint32_t kFormat = 2;
 
 // The node's coordinate columns of a portrait: x, y of each point in order.
 std::vector<int> coords_of(const std::vector<int>& points) {
@@ -129,6 +129,7 @@ std::vector<int> PropagationModel::visit_order(const std::vector<int>& moved) co
 }
 
 Eigen::RowVectorXd PropagationModel::project_node(int n, const Eigen::RowVectorXd& x,
+                                                  const Eigen::RowVectorXd& base,
                                                   const std::vector<char>& fixed) const {
   const PropagationNode& node = nodes.at(n);
   const PcaModel& pca = node.pca;
@@ -141,7 +142,7 @@ Eigen::RowVectorXd PropagationModel::project_node(int n, const Eigen::RowVectorX
   for (int p : node.points) constrained = constrained || fixed[p];
   Eigen::VectorXd d(D), w(D);
   for (int j = 0; j < D; ++j) {
-    d(j) = x(cols[j]) - pca.mean(j);
+    d(j) = x(cols[j]) - (options.relative ? base(cols[j]) : pca.mean(j));
     w(j) = !constrained || fixed[cols[j] / 2] ? 1.0 : options.free_weight;
   }
   // Weighted least squares with a Gaussian prior on the coefficients:
@@ -158,7 +159,7 @@ Eigen::RowVectorXd PropagationModel::project_node(int n, const Eigen::RowVectorX
   if (!c.allFinite()) throw SolverError("propagation: node " + node.name + " solve gave non-finite coefficients");
   const Eigen::VectorXd r = B * c;
   for (int j = 0; j < D; ++j)
-    if (!fixed[cols[j] / 2]) out(cols[j]) = pca.mean(j) + r(j);
+    if (!fixed[cols[j] / 2]) out(cols[j]) = (options.relative ? base(cols[j]) : pca.mean(j)) + r(j);
   return out;
 }
 
@@ -183,7 +184,7 @@ Eigen::RowVectorXd PropagationModel::propagate(const Eigen::RowVectorXd& from, c
   Eigen::RowVectorXd x = move_points(from, to, moved);
   std::vector<char> fixed(P, 0);
   for (int p : moved) fixed[p] = 1;
-  for (int n : visit_order(moved)) x = project_node(n, x, fixed);
+  for (int n : visit_order(moved)) x = project_node(n, x, from, fixed);
   return x;
 }
 
@@ -192,6 +193,7 @@ std::string PropagationModel::serialize() const {
   w.u32(kFormat);
   w.f64(options.free_weight);
   w.f64(options.prior);
+  w.u32(options.relative ? 1 : 0);
   w.u64(nodes.size());
   for (const auto& n : nodes) {
     w.str(n.name);
@@ -208,10 +210,12 @@ std::string PropagationModel::serialize() const {
 
 PropagationModel PropagationModel::deserialize(const std::string& bytes) {
   BinaryReader r(bytes, "propagation model");
-  if (r.u32() != kFormat) r.fail("unknown format (rebuild the database with mien build-db)");
+  const uint32_t format = r.u32();
+  if (format != 1 && format != kFormat) r.fail("unknown format (rebuild the database with mien build-db)");
   PropagationModel m;
   m.options.free_weight = r.f64();
   m.options.prior = r.f64();
+  if (format >= 2) m.options.relative = r.u32() != 0;  // format 1 had no flag (absolute)
   const uint64_t count = r.u64();
   if (count > 1000) r.fail("too many nodes");
   for (uint64_t i = 0; i < count; ++i) {
@@ -272,12 +276,18 @@ std::vector<PropagationScore> evaluate_propagation(const MotionFrames& frames, c
         const auto& moved = model.nodes[model.find(rows[r].region)].points;
         const Eigen::RowVectorXd on = model.propagate(start, target, moved);
         const Eigen::RowVectorXd off = move_points(start, target, moved);
-        double e_on = 0, e_off = 0;
+        std::vector<char> fixed(P, 0);
+        for (int p : moved) fixed[p] = 1;
+        const Eigen::RowVectorXd flat = model.project_node(model.root(), off, start, fixed);
+        const Eigen::RowVectorXd mean = move_points(model.nodes[model.root()].pca.mean, target, moved);
+        double e_on = 0, e_off = 0, e_root = 0, e_mean = 0;
         int others = 0;
         for (int p = 0; p < P; ++p) {
           if (std::binary_search(moved.begin(), moved.end(), p)) continue;
           e_on += (on.segment<2>(2 * p) - target.segment<2>(2 * p)).norm();
           e_off += (off.segment<2>(2 * p) - target.segment<2>(2 * p)).norm();
+          e_root += (flat.segment<2>(2 * p) - target.segment<2>(2 * p)).norm();
+          e_mean += (mean.segment<2>(2 * p) - target.segment<2>(2 * p)).norm();
           ++others;
         }
         // Running means, in mm.
@@ -285,6 +295,8 @@ std::vector<PropagationScore> evaluate_propagation(const MotionFrames& frames, c
           s->trials++;
           s->error_on_mm += (10.0 * e_on / others - s->error_on_mm) / s->trials;
           s->error_off_mm += (10.0 * e_off / others - s->error_off_mm) / s->trials;
+          s->error_root_mm += (10.0 * e_root / others - s->error_root_mm) / s->trials;
+          s->error_mean_mm += (10.0 * e_mean / others - s->error_mean_mm) / s->trials;
         }
       }
     }

@@ -31,15 +31,18 @@ struct PropagationNode {
   PcaModel pca;              ///< over the 2·#points coordinates (x0,y0,x1,y1,… of `points`), cm.
 };
 
-/// How a node's projection weighs the dragged points, the other points and the prior. At a node
-/// holding dragged points the fit is min_c Σ_dragged r² + free_weight·Σ_others r² + prior·τ²·Σ c_i²/σ_i²
-/// (r = reconstruction − current, σ_i² = component variances, τ² = the node's unexplained
-/// variance per coordinate): with free_weight 0 and prior 1 this is the probabilistic-PCA
-/// estimate of the node given the dragged points. A node without dragged points projects its
-/// current part (every point weight 1, same prior).
+/// How a node's projection works. δV is the node's part of the displacement being fitted: the
+/// portrait minus the node's mean (default), or with `relative` the displacement from the
+/// starting portrait (Zhang et al.'s δV; keeps uncorrelated edits, but measured worse in
+/// docs/ACCURACY.md). At a node holding dragged points the fit is
+///   min_c Σ_dragged r² + free_weight·Σ_others r² + prior·τ²·Σ c_i²/σ_i²,   r = B c − δV
+/// (σ_i² = component variances, τ² = the node's unexplained variance per coordinate): with
+/// free_weight → 0 and prior 1 this is the probabilistic-PCA estimate given the dragged points.
+/// A node without dragged points projects its δV (every point weight 1, same prior).
 struct PropagationOptions {
   double free_weight = 1e-7;
   double prior = 0.1;
+  bool relative = false;
 };
 
 /// The hierarchy: leaves (one per layout region), middle nodes, the root "face".
@@ -65,9 +68,11 @@ struct PropagationModel {
   std::vector<int> visit_order(const std::vector<int>& moved) const;
 
   /// Returns x (1×2P) with node `n`'s free points replaced by the projection of the node's
-  /// part onto its truncated PCA space, fitted so the `fixed` points (a flag per portrait
-  /// point) are matched closely. Fixed points are returned unchanged.
-  Eigen::RowVectorXd project_node(int n, const Eigen::RowVectorXd& x, const std::vector<char>& fixed) const;
+  /// δV (x − base if options.relative, else x − mean) onto its truncated PCA space, fitted so
+  /// the `fixed` points (a flag per portrait point) are matched closely. Fixed points are
+  /// returned unchanged. base: 1×2P, the portrait before the move.
+  Eigen::RowVectorXd project_node(int n, const Eigen::RowVectorXd& x, const Eigen::RowVectorXd& base,
+                                  const std::vector<char>& fixed) const;
 
   bool empty() const { return nodes.empty(); }
   int root() const { return static_cast<int>(nodes.size()) - 1; }
@@ -90,6 +95,8 @@ struct PropagationScore {
   long trials = 0;
   double error_on_mm = 0;   ///< mean 2D error of all the other points to the target, mm.
   double error_off_mm = 0;  ///< the same with propagation off (they stay at the start portrait).
+  double error_root_mm = 0; ///< baseline: the root node's projection alone (one PCA, no hierarchy).
+  double error_mean_mm = 0; ///< baseline: the other points at the training frames' mean portrait.
 };
 
 /// Leave one take out: for each take, fits a model on the other takes' portraits; for every
