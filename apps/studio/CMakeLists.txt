@@ -1,0 +1,33 @@
+# mien-studio: the interactive desktop app (Dear ImGui + GLFW + OpenGL 3.3 core, GL through epoxy).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(IMGUI REQUIRED IMPORTED_TARGET imgui)
+pkg_check_modules(GLFW REQUIRED IMPORTED_TARGET glfw3)
+pkg_check_modules(EPOXY REQUIRED IMPORTED_TARGET epoxy)
+
+# Everything but main.cpp and the GL renderer: state, panels, session, script; testable headless.
+add_library(mien_studio_ui STATIC
+  app_state.cpp panels.cpp session.cpp script.cpp image_compare.cpp)
+target_include_directories(mien_studio_ui PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(mien_studio_ui PUBLIC mien::core PkgConfig::IMGUI)
+
+add_executable(mien-studio main.cpp renderer.cpp)
+target_link_libraries(mien-studio PRIVATE mien_studio_ui PkgConfig::GLFW PkgConfig::EPOXY CLI11::CLI11)
+
+if(MIEN_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  add_executable(mien_studio_tests tests/studio_test.cpp)
+  target_link_libraries(mien_studio_tests PRIVATE mien_studio_ui GTest::gtest GTest::gtest_main)
+  target_compile_definitions(mien_studio_tests PRIVATE MIEN_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+                             MIEN_STUDIO_TEST_DB="${CMAKE_BINARY_DIR}/studio-test.db")
+  gtest_discover_tests(mien_studio_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+
+  # End-to-end: the real binary under a virtual X server (Mesa llvmpipe), real input events.
+  foreach(name drag library)
+    add_test(NAME studio_e2e_${name}
+             COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/e2e.sh ${name} $<TARGET_FILE:mien-studio>
+                     ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/studio-e2e)
+    set_tests_properties(studio_e2e_${name} PROPERTIES TIMEOUT 600)
+  endforeach()
+endif()

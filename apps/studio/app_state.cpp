@@ -1,0 +1,339 @@
+#include "app_state.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+
+#include "mien/core/errors.h"
+#include "mien/draw/draw.h"
+#include "mien/io/file.h"
+#include "mien/io/livelink.h"
+#include "mien/io/obj.h"
+#include "mien/propagation/propagation.h"
+
+namespace mien::studio {
+
+namespace {
+double ms_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+}  // namespace
+
+Eigen::Vector3f camera_eye(const Camera& c) {
+  const Eigen::Vector3f dir(std::cos(c.pitch) * std::sin(c.yaw), std::sin(c.pitch), std::cos(c.pitch) * std::cos(c.yaw));
+  return c.target + c.distance * dir;
+}
+
+Eigen::Matrix4f camera_matrix(const Camera& c, float aspect) {
+  const Eigen::Vector3f eye = camera_eye(c);
+  const Eigen::Vector3f f = (c.target - eye).normalized();
+  Eigen::Vector3f up(0, 1, 0);
+  Eigen::Vector3f r = f.cross(up);
+  if (r.norm() < 1e-6f) r = Eigen::Vector3f(1, 0, 0);
+  r.normalize();
+  up = r.cross(f);
+  Eigen::Matrix4f view = Eigen::Matrix4f::Identity();
+  view.block<1, 3>(0, 0) = r.transpose();
+  view.block<1, 3>(1, 0) = up.transpose();
+  view.block<1, 3>(2, 0) = -f.transpose();
+  view(0, 3) = -r.dot(eye);
+  view(1, 3) = -up.dot(eye);
+  view(2, 3) = f.dot(eye);
+  const float n = std::max(0.5f, c.distance * 0.05f), fa = c.distance * 4 + 100;
+  const float t = 1.0f / std::tan(c.fov_y / 2);
+  Eigen::Matrix4f proj = Eigen::Matrix4f::Zero();
+  proj(0, 0) = t / std::max(aspect, 1e-3f);
+  proj(1, 1) = t;
+  proj(2, 2) = (fa + n) / (n - fa);
+  proj(2, 3) = 2 * fa * n / (n - fa);
+  proj(3, 2) = -1;
+  return proj * view;
+}
+
+Camera frame_box(const Camera& c, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi, float aspect) {
+  Camera out = c;
+  out.target = (lo + hi) / 2;
+  const float radius = (hi - lo).norm() / 2;
+  const float half = std::min(c.fov_y / 2, std::atan(std::tan(c.fov_y / 2) * std::max(aspect, 1e-3f)));
+  out.distance = radius / std::sin(half) * 0.92f;
+  return out;
+}
+
+std::vector<FaceSpec> identity_presets(const FaceKit& kit) {
+  std::vector<FaceSpec> out{{"Default", {}}};
+  const char* names[] = {"Ada", "Bo", "Cy", "Dee", "Eli", "Fay"};
+  for (int i = 0; i < 6; ++i) {
+    const Eigen::VectorXd c = random_identity(kit.num_identities(), 11 + 7 * i);
+    out.push_back({names[i], std::vector<double>(c.data(), c.data() + c.size())});
+  }
+  return out;
+}
+
+FaceSpec random_face(AppState& s) {
+  const unsigned seed = static_cast<unsigned>(s.next_seed++);
+  const Eigen::VectorXd c = random_identity(s.kit->num_identities(), seed);
+  return {"Random " + std::to_string(seed), std::vector<double>(c.data(), c.data() + c.size())};
+}
+
+void init_state(AppState& s, const Database& db, const FaceKit& kit) {
+  s.db = &db;
+  s.kit = &kit;
+  s.poser = std::make_unique<Poser>(db, kit);
+  s.posed_specs.clear();
+  s.doc = Document{};
+  s.doc.portrait = db.neutral_portrait;
+  s.doc.faces = {{"Default", {}}};
+  s.selection.clear();
+  s.undo_stack.clear();
+  s.redo_stack.clear();
+  sync_faces(s);
+  requery(s);
+}
+
+void push_undo(AppState& s) {
+  s.undo_stack.push_back(s.doc);
+  if (s.undo_stack.size() > kUndoLimit) s.undo_stack.erase(s.undo_stack.begin());
+  s.redo_stack.clear();
+}
+
+bool undo(AppState& s) {
+  if (s.undo_stack.empty()) return false;
+  s.drag = Drag{};
+  s.redo_stack.push_back(s.doc);
+  Document d = std::move(s.undo_stack.back());
+  s.undo_stack.pop_back();
+  set_document(s, d);
+  return true;
+}
+
+bool redo(AppState& s) {
+  if (s.redo_stack.empty()) return false;
+  s.drag = Drag{};
+  s.undo_stack.push_back(s.doc);
+  Document d = std::move(s.redo_stack.back());
+  s.redo_stack.pop_back();
+  set_document(s, d);
+  return true;
+}
+
+void set_document(AppState& s, const Document& d) {
+  if (d.portrait.size() != 2 * s.db->num_points())
+    throw InvalidInput("document portrait has " + std::to_string(d.portrait.size() / 2) + " points, the database " +
+                       std::to_string(s.db->num_points()));
+  s.doc = d;
+  sync_faces(s);
+  requery(s);
+}
+
+void sync_faces(AppState& s) {
+  if (s.posed_specs == s.doc.faces) return;
+  // Keep the common prefix (building a face's deformer is the expensive part).
+  size_t keep = 0;
+  while (keep < s.posed_specs.size() && keep < s.doc.faces.size() && s.posed_specs[keep] == s.doc.faces[keep]) ++keep;
+  while (s.poser->faces().size() > keep) s.poser->remove_face(static_cast<int>(s.poser->faces().size()) - 1);
+  s.posed_specs.resize(keep);
+  for (size_t i = keep; i < s.doc.faces.size(); ++i) {
+    const FaceSpec& f = s.doc.faces[i];
+    if (static_cast<int>(f.identity.size()) > s.kit->num_identities())
+      throw InvalidInput("face '" + f.name + "' has " + std::to_string(f.identity.size()) +
+                         " identity coefficients, the face kit " + std::to_string(s.kit->num_identities()));
+    s.poser->add_face(f.name, Eigen::Map<const Eigen::VectorXd>(f.identity.data(), f.identity.size()));
+    s.posed_specs.push_back(f);
+  }
+  ++s.poser_generation;
+}
+
+void requery(AppState& s) {
+  const auto t0 = std::chrono::steady_clock::now();
+  s.status.match = match_portrait(*s.db, s.doc.portrait, 3);
+  s.status.query_ms = ms_since(t0);
+  s.poser->pose(s.status.match, s.doc.toggles.marker_deformer ? DeformerKind::Markers : DeformerKind::Blendshapes);
+  s.status.update_ms = ms_since(t0);
+  s.status.valid = true;
+  s.update_log_ms.push_back(s.status.update_ms);
+  ++s.pose_version;
+}
+
+Eigen::Vector2d point_on_screen(const AppState& s, int i) {
+  return s.view.to_screen(s.doc.portrait(2 * i), s.doc.portrait(2 * i + 1));
+}
+
+int pick_point(const AppState& s, double px, double py, double radius_px) {
+  int best = -1;
+  double best_d = radius_px;
+  for (int i = 0; i < s.db->num_points(); ++i) {
+    const double d = (point_on_screen(s, i) - Eigen::Vector2d(px, py)).norm();
+    if (d <= best_d) best_d = d, best = i;
+  }
+  return best;
+}
+
+std::vector<int> points_in_box(const AppState& s, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  const Eigen::Vector2d lo = a.cwiseMin(b), hi = a.cwiseMax(b);
+  std::vector<int> out;
+  for (int i = 0; i < s.db->num_points(); ++i) {
+    const Eigen::Vector2d p = point_on_screen(s, i);
+    if ((p.array() >= lo.array()).all() && (p.array() <= hi.array()).all()) out.push_back(i);
+  }
+  return out;
+}
+
+std::vector<int> moved_points(const AppState& s) {
+  std::vector<int> out = s.selection;
+  if (s.doc.toggles.symmetric)
+    for (int i : s.selection) out.push_back(s.db->portrait_layout.points[i].mirror);
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+  return out;
+}
+
+Eigen::RowVectorXd moved_portrait(const AppState& s, const Eigen::RowVectorXd& from, const std::vector<int>& points,
+                                  const Eigen::Vector2d& delta) {
+  Eigen::RowVectorXd to = from;
+  std::vector<char> done(s.db->num_points(), 0);
+  std::vector<int> moved;
+  auto move = [&](int i, double dx, double dy) {
+    if (done[i]) return;
+    done[i] = 1;
+    moved.push_back(i);
+    to(2 * i) = from(2 * i) + dx;
+    to(2 * i + 1) = from(2 * i + 1) + dy;
+  };
+  for (int i : points) {
+    const int m = s.db->portrait_layout.points[i].mirror;
+    if (s.doc.toggles.symmetric && m == i) {
+      move(i, 0, delta.y());  // a midline point stays on the midline
+    } else {
+      move(i, delta.x(), delta.y());
+      if (s.doc.toggles.symmetric && m >= 0) move(m, -delta.x(), delta.y());
+    }
+  }
+  std::sort(moved.begin(), moved.end());
+  if (s.doc.toggles.propagation && !s.db->propagation.empty() && !moved.empty())
+    return s.db->propagation.propagate(from, to, moved);
+  return to;
+}
+
+void move_selection(AppState& s, const Eigen::Vector2d& delta_cm) {
+  if (s.selection.empty()) return;
+  if (s.drag.start_portrait.size() != s.doc.portrait.size()) s.drag.start_portrait = s.doc.portrait;
+  const auto t0 = std::chrono::steady_clock::now();
+  const Eigen::RowVectorXd next = moved_portrait(s, s.drag.start_portrait, s.selection, delta_cm);
+  s.status.propagate_ms = ms_since(t0);
+  if (next == s.doc.portrait) return;
+  if (!s.drag.edited) {
+    push_undo(s);
+    s.drag.edited = true;
+  }
+  s.doc.portrait = next;
+  requery(s);
+}
+
+void reset_to_neutral(AppState& s) {
+  if (s.doc.portrait == s.db->neutral_portrait) return;
+  push_undo(s);
+  s.doc.portrait = s.db->neutral_portrait;
+  requery(s);
+}
+
+void add_face(AppState& s, const FaceSpec& f) {
+  push_undo(s);
+  s.doc.faces.push_back(f);
+  try {
+    sync_faces(s);
+    requery(s);
+  } catch (...) {  // a bad face: take the edit back, then report
+    s.doc = s.undo_stack.back();
+    s.undo_stack.pop_back();
+    sync_faces(s);
+    throw;
+  }
+}
+
+void remove_face(AppState& s, int index) {
+  if (index < 0 || index >= static_cast<int>(s.doc.faces.size())) throw InvalidInput("no face " + std::to_string(index));
+  push_undo(s);
+  s.doc.faces.erase(s.doc.faces.begin() + index);
+  sync_faces(s);
+  requery(s);
+}
+
+void set_toggles(AppState& s, const Toggles& t) {
+  if (t == s.doc.toggles) return;
+  push_undo(s);
+  const bool repose = t.marker_deformer != s.doc.toggles.marker_deformer;
+  s.doc.toggles = t;
+  if (repose) requery(s);
+}
+
+void replace_points(AppState& s, const Eigen::RowVectorXd& part, const std::vector<int>& points) {
+  if (part.size() != s.doc.portrait.size()) throw InvalidInput("replace_points: portrait size mismatch");
+  Eigen::RowVectorXd next = s.doc.portrait;
+  for (int i : points) next.segment<2>(2 * i) = part.segment<2>(2 * i);
+  if (next == s.doc.portrait) return;
+  push_undo(s);
+  s.doc.portrait = next;
+  requery(s);
+}
+
+Rect face_viewport(const AppState& s, int i) {
+  const int n = std::max<int>(1, s.doc.faces.size());
+  const float w = s.faces_rect.w / n;
+  return {s.faces_rect.x + i * w, s.faces_rect.y, w, s.faces_rect.h};
+}
+
+void frame_all(AppState& s) {
+  if (s.poser->faces().empty()) return;
+  Eigen::Vector3f lo = Eigen::Vector3f::Constant(1e30f), hi = -lo;
+  const int n = std::min<int>(s.kit->face_region_size(), s.kit->num_vertices());
+  for (const Face& f : s.poser->faces())
+    for (int v = 0; v < n; ++v) {
+      const Eigen::Vector3f p = f.posed.row(v).transpose().cast<float>();
+      lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+    }
+  const Rect r = face_viewport(s, 0);
+  s.camera = frame_box(s.camera, lo, hi, r.h > 0 ? r.w / r.h : 1.0f);
+  s.camera_framed = true;
+}
+
+Eigen::Vector2d face_vertex_on_screen(const AppState& s, int face, int v) {
+  if (face < 0 || face >= static_cast<int>(s.poser->faces().size())) return {-1, -1};
+  const Rect r = face_viewport(s, face);
+  const Eigen::Matrix4f M = camera_matrix(s.camera, r.w / std::max(r.h, 1.0f));
+  const Eigen::RowVector3d p = s.poser->faces()[face].posed.row(v);
+  const Eigen::Vector4f c = M * Eigen::Vector4f(p.x(), p.y(), p.z(), 1);
+  const float x = c.x() / c.w(), y = c.y() / c.w();
+  return {r.x + (x + 1) / 2 * r.w, r.y + (1 - y) / 2 * r.h};
+}
+
+std::vector<std::string> export_all(const AppState& s, const std::string& dir) {
+  namespace fs = std::filesystem;
+  fs::create_directories(dir);
+  std::vector<std::string> files;
+  const Mesh& mesh = s.kit->neutral();
+  if (!mesh.mtllib.empty() && !s.data_dir.empty()) {
+    const std::string mtl = s.data_dir + "/ICT-FaceKit/FaceXModel/" + mesh.mtllib;
+    if (fs::exists(mtl)) fs::copy_file(mtl, dir + "/" + mesh.mtllib, fs::copy_options::overwrite_existing);
+  }
+  for (size_t i = 0; i < s.poser->faces().size(); ++i) {
+    std::string name = s.poser->faces()[i].name;
+    for (char& c : name)
+      if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+    const std::string p = dir + "/face" + std::to_string(i) + "-" + name + ".obj";
+    write_obj(p, mesh, s.poser->faces()[i].posed);
+    files.push_back(p);
+  }
+  Drawing d;
+  d.strokes = feature_strokes(s.doc.portrait, s.db->portrait_layout);
+  d.bounds = stroke_bounds(d.strokes);
+  write_svg(dir + "/portrait.svg", d);
+  files.push_back(dir + "/portrait.svg");
+  const Eigen::MatrixXd W = s.status.match.expression;
+  write_livelink(dir + "/weights.csv", arkit_from_ict(W, s.db->weight_names));
+  files.push_back(dir + "/weights.csv");
+  return files;
+}
+
+}  // namespace mien::studio

@@ -1,0 +1,211 @@
+#pragma once
+// mien-studio's whole UI state in one struct (AppState), and every edit on it as a free
+// function. Nothing here touches GL or ImGui, so tests drive it headless.
+#include <Eigen/Core>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "mien/database/database.h"
+#include "mien/facekit/facekit.h"
+#include "mien/poser/poser.h"
+
+namespace mien::studio {
+
+/// One face to pose: a name and its identity coefficients (empty = the kit's default face).
+struct FaceSpec {
+  std::string name;
+  std::vector<double> identity;
+  bool operator==(const FaceSpec&) const = default;
+};
+
+/// The switches of the studio; part of the document (undoable, saved in sessions).
+struct Toggles {
+  bool propagation = true;      ///< moving points drags the rest of the face along (hierarchical PCA).
+  bool symmetric = false;       ///< a move mirrors onto the other side of the face.
+  bool show_neighbors = false;  ///< draw the nearest database frames' portraits faintly.
+  bool wireframe = false;       ///< overlay the mesh edges on the shaded faces.
+  bool show_markers = false;    ///< draw the 90 virtual markers on the faces.
+  bool marker_deformer = false; ///< false: blendshapes deformer (default); true: the paper's markers.
+  bool operator==(const Toggles&) const = default;
+};
+
+/// What undo/redo restore and a session file holds.
+struct Document {
+  Eigen::RowVectorXd portrait;  ///< 1×2P, cm, portrait space (x right, y up).
+  std::vector<FaceSpec> faces;
+  Toggles toggles;
+  bool operator==(const Document& o) const {
+    return portrait.size() == o.portrait.size() && portrait == o.portrait && faces == o.faces &&
+           toggles == o.toggles;
+  }
+};
+
+/// An orbit camera shared by every face view: it looks at `target` from `distance` (cm).
+struct Camera {
+  Eigen::Vector3f target{0, 0, 0};
+  float yaw = 0;       ///< radians about +y; 0 looks at the face from the front (+z).
+  float pitch = 0;     ///< radians, positive looks down on the face.
+  float distance = 60; ///< cm.
+  float fov_y = 0.5236f;  ///< radians (30°).
+};
+
+/// Returns the camera's eye position (cm).
+Eigen::Vector3f camera_eye(const Camera& c);
+/// Returns the 4×4 view-projection matrix for a viewport aspect (width / height).
+Eigen::Matrix4f camera_matrix(const Camera& c, float aspect);
+/// Returns a camera framing the box [lo, hi] (cm) from the current direction for an aspect.
+Camera frame_box(const Camera& c, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi, float aspect);
+
+/// A screen rectangle (window pixels, y down).
+struct Rect {
+  float x = 0, y = 0, w = 0, h = 0;
+  bool contains(float px, float py) const { return px >= x && py >= y && px < x + w && py < y + h; }
+};
+
+/// Where the portrait panel draws the portrait: pixel = origin + scale·(x, −y).
+struct PortraitView {
+  double scale = 0;               ///< pixels per cm.
+  Eigen::Vector2d origin{0, 0};   ///< pixel of the portrait-space origin.
+  Rect canvas;                    ///< the drawing area.
+  Eigen::Vector2d to_screen(double x, double y) const { return {origin.x() + scale * x, origin.y() - scale * y}; }
+  Eigen::Vector2d to_portrait(double px, double py) const {
+    return {(px - origin.x()) / scale, -(py - origin.y()) / scale};
+  }
+};
+
+/// The gesture in progress in the portrait panel.
+struct Drag {
+  enum Kind { None, MovePoints, BoxSelect } kind = None;
+  Eigen::Vector2d start_px{0, 0}, current_px{0, 0};
+  Eigen::RowVectorXd start_portrait;  ///< the portrait when the drag began.
+  bool edited = false;                ///< an undo step was pushed for this drag.
+  bool additive = false;              ///< shift held: box selection adds.
+};
+
+/// The last query: what the search found and how long it took.
+struct Status {
+  Match match;
+  double propagate_ms = 0;  ///< the last drag step's mirroring + propagation.
+  double query_ms = 0;   ///< projection + KD-tree search + blend.
+  double update_ms = 0;  ///< query + deforming every face.
+  bool valid = false;
+};
+
+struct AppState {
+  AppState() = default;
+  AppState(const AppState&) = delete;  // owns a Poser that refers to db and kit
+  AppState& operator=(const AppState&) = delete;
+
+  const Database* db = nullptr;
+  const FaceKit* kit = nullptr;
+  std::unique_ptr<Poser> poser;
+  std::vector<FaceSpec> posed_specs;  ///< the faces the poser holds, in order.
+  std::uint64_t poser_generation = 0; ///< bumps when the poser's faces are rebuilt.
+  std::uint64_t pose_version = 0;     ///< bumps whenever the posed vertices change.
+
+  Document doc;
+  std::vector<int> selection;  ///< selected portrait points, ascending.
+  int hovered = -1;            ///< portrait point under the mouse, or -1.
+  std::vector<Document> undo_stack, redo_stack;
+  Drag drag;
+  Camera camera;
+  bool camera_framed = false;  ///< the camera has been framed once (done on the first render).
+  bool request_frame_all = false;
+  Status status;
+
+  PortraitView view;
+  Rect faces_rect;       ///< the 3D view inside the faces panel (window pixels).
+  unsigned faces_texture = 0;  ///< GL texture the renderer draws the faces into (0: none yet).
+  /// Screen rectangles of named widgets ("portrait/canvas", "faces/view", "library/mouth/3"…),
+  /// recorded by the panels each frame so scripts can aim at them.
+  std::map<std::string, Rect> widgets;
+
+  std::string error;           ///< shown in a modal dialog until dismissed.
+  std::string notice;          ///< a transient message in the status line.
+  std::string session_path;    ///< Ctrl+S target.
+  std::string export_dir;      ///< where Export writes.
+  std::string data_dir;        ///< face kit folder's parent (for the OBJ material file).
+  int next_seed = 1000;        ///< seed of the next random identity.
+  bool quit = false;
+  std::string dialog;          ///< a dialog to open next frame: "open", "save_as", "export" (UI only).
+  std::string path_input;      ///< the path typed into that dialog.
+  std::vector<double> update_log_ms;  ///< update_ms of every requery (for --report-timing).
+};
+
+/// Maximum undo steps kept.
+inline constexpr size_t kUndoLimit = 500;
+
+/// Sets up a state on a database and kit (both must outlive it): the neutral portrait, one
+/// default face, the query done. Propagation uses db.propagation (nothing when it is empty).
+void init_state(AppState& s, const Database& db, const FaceKit& kit);
+
+/// Returns the preset identities offered in the faces panel: "Default" then a few fixed seeds.
+std::vector<FaceSpec> identity_presets(const FaceKit& kit);
+/// Returns a face with a random identity (seed s.next_seed, then increments it).
+FaceSpec random_face(AppState& s);
+
+/// Records the current document as an undo step (call before changing it); clears redo.
+void push_undo(AppState& s);
+/// Restores the previous / next document; returns false when there is none.
+bool undo(AppState& s);
+bool redo(AppState& s);
+/// Replaces the document (faces rebuilt if they differ, query redone). Not an undo step.
+void set_document(AppState& s, const Document& d);
+
+/// Rebuilds the poser's faces if they differ from doc.faces.
+void sync_faces(AppState& s);
+/// Runs the search on doc.portrait and poses every face; fills status, bumps pose_version.
+void requery(AppState& s);
+
+/// Returns the portrait point nearest to a screen position within radius_px, or -1.
+int pick_point(const AppState& s, double px, double py, double radius_px = 9);
+/// Returns the points whose screen positions lie inside the rectangle spanned by a and b.
+std::vector<int> points_in_box(const AppState& s, const Eigen::Vector2d& a, const Eigen::Vector2d& b);
+/// Returns the screen position (window pixels) of portrait point i of the current portrait.
+Eigen::Vector2d point_on_screen(const AppState& s, int i);
+
+/// The points a move of the selection actually moves: the selection, plus the mirror
+/// partners when symmetric editing is on (ascending).
+std::vector<int> moved_points(const AppState& s);
+/// Moves the selection by `delta` (cm, portrait space) from drag.start_portrait, mirroring
+/// (symmetric) and propagating (propagation) as toggled, then requeries. Pushes one undo step
+/// per drag.
+void move_selection(AppState& s, const Eigen::Vector2d& delta_cm);
+/// Returns the portrait after moving `points` by delta from `from`, with mirror partners
+/// moved by (−dx, dy) when symmetric (midline points move vertically only), propagated when on.
+Eigen::RowVectorXd moved_portrait(const AppState& s, const Eigen::RowVectorXd& from,
+                                  const std::vector<int>& points, const Eigen::Vector2d& delta_cm);
+
+/// Edits, each one undoable.
+void reset_to_neutral(AppState& s);
+void add_face(AppState& s, const FaceSpec& f);
+void remove_face(AppState& s, int index);
+void set_toggles(AppState& s, const Toggles& t);
+/// Replaces the points of `points` by those of `part` (1×2P; other entries ignored).
+void replace_points(AppState& s, const Eigen::RowVectorXd& part, const std::vector<int>& points);
+
+/// Returns the frontal-view screen positions of face 0's vertex `v` in the faces view, using
+/// the same camera as the renderer (window pixels), or (-1,-1) when there is no face.
+Eigen::Vector2d face_vertex_on_screen(const AppState& s, int face, int v);
+/// Returns the viewport rectangle of face i inside faces_rect (side by side).
+Rect face_viewport(const AppState& s, int i);
+/// Frames the camera on every face's head (the same camera serves all viewports).
+void frame_all(AppState& s);
+
+/// Writes every posed face (OBJ, with the kit's material file), the portrait (SVG) and the
+/// blended weights (Live Link Face CSV, one frame) into `dir` (created). Returns the files.
+std::vector<std::string> export_all(const AppState& s, const std::string& dir);
+
+/// Runs `f`; a thrown exception becomes s.error (shown in a dialog) instead of ending the app.
+template <class F>
+void guarded(AppState& s, F&& f) {
+  try {
+    f();
+  } catch (const std::exception& e) {
+    s.error = e.what();
+  }
+}
+
+}  // namespace mien::studio

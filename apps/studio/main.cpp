@@ -1,0 +1,418 @@
+// mien-studio: pose 3D faces by editing a 2D line portrait (Dear ImGui + GLFW + OpenGL 3.3).
+#include <epoxy/gl.h>
+// GLFW after epoxy (epoxy provides the GL declarations).
+#include <GLFW/glfw3.h>
+#include <imgui.h>
+#include <backends/imgui_impl_glfw.h>
+#include <backends/imgui_impl_opengl3.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <nlohmann/json.hpp>
+
+#include "app_state.h"
+#include "image_compare.h"
+#include "mien/core/errors.h"
+#include "mien/io/file.h"
+#include "mien/io/layout.h"
+#include "mien/io/livelink.h"
+#include "panels.h"
+#include "renderer.h"
+#include "script.h"
+#include "session.h"
+
+namespace fs = std::filesystem;
+using namespace mien;
+using namespace mien::studio;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double ms_between(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); }
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
+
+double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<size_t>(p * (v.size() - 1) + 0.5))];
+}
+
+// The default database: load it, or build it from the default takes on first run.
+Database open_database(const std::string& path, const std::string& data, const FaceKit& kit, bool rebuild) {
+  if (fs::exists(path) && !rebuild) {
+    std::cerr << "mien-studio: database " << path << "\n";
+    return load_database(path);
+  }
+  std::cerr << "mien-studio: building the default database " << path << " (first run, a few seconds) ...\n";
+  const std::string dir = data + "/LiveLinkFace-takes";
+  if (!fs::is_directory(dir)) throw IoError(dir + ": no takes folder (run scripts/fetch-data)");
+  std::vector<std::string> takes;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string p = e.path().string();
+    if (p.ends_with(".csv") || p.ends_with(".csv.gz")) takes.push_back(p);
+  }
+  std::sort(takes.begin(), takes.end());
+  if (takes.empty()) throw IoError(dir + ": no .csv or .csv.gz takes");
+  const Layout m = read_layout(default_layout_dir() + "/markers.csv");
+  const Layout p = read_layout(default_layout_dir() + "/portrait.csv");
+  MotionFrames frames;
+  for (const auto& t : takes) frames.append(frames_from_take(kit, m, p, read_livelink(t)));
+  Database db = build_database(kit, m, p, frames);
+  fs::create_directories(fs::path(path).parent_path());
+  save_database(path, db);
+  std::cerr << "mien-studio: wrote " << path << " (" << db.size() << " frames)\n";
+  return db;
+}
+
+struct App {
+  AppState state;
+  GLFWwindow* window = nullptr;
+};
+
+App* g_app = nullptr;
+
+void on_drop(GLFWwindow*, int count, const char** paths) {
+  if (!g_app || count < 1) return;
+  AppState& s = g_app->state;
+  guarded(s, [&] {
+    open_session(s, paths[0]);
+    s.notice = "opened " + std::string(paths[0]);
+  });
+}
+
+// Replays a script's events through the GLFW backend's callbacks, one event per frame.
+// Dear ImGui 1.86's GLFW backend polls the cursor position and the held buttons from GLFW each
+// frame (glfwGetCursorPos / glfwGetMouseButton) rather than taking them from callbacks, so the
+// player supplies those two values right after ImGui_ImplGlfw_NewFrame(); presses, releases,
+// wheel, keys and characters go through the backend's own callbacks.
+class ScriptPlayer {
+ public:
+  ScriptPlayer(std::vector<ScriptEvent> ev, std::string shots) : events_(std::move(ev)), shot_dir_(std::move(shots)) {}
+
+  bool done() const { return next_ >= events_.size() && wait_ == 0 && releases_.empty(); }
+  const std::string& pending_screenshot() const { return shot_; }
+  void clear_screenshot() { shot_.clear(); }
+  /// A state file the script asked for at the end of this frame (empty: none).
+  const std::string& pending_state() const { return state_; }
+  void clear_state() { state_.clear(); }
+  bool moved_this_frame() const { return moved_; }
+
+  // Before the frame: apply events until one that needs a frame of its own.
+  void before_frame(GLFWwindow* w, const AppState& s) {
+    moved_ = false;
+    for (auto [key, mods] : releases_) {
+      ImGui_ImplGlfw_KeyCallback(w, key, 0, GLFW_RELEASE, mods);
+      release_mods(w, mods);
+    }
+    releases_.clear();
+    if (wait_ > 0) {
+      --wait_;
+      return;
+    }
+    while (next_ < events_.size()) {
+      const ScriptEvent& e = events_[next_++];
+      switch (e.type) {
+        case ScriptEvent::MouseMove:
+          resolve_target(e.target, s, x_, y_, x_, y_);
+          moved_ = true;
+          return;
+        case ScriptEvent::MouseDown:
+          ImGui_ImplGlfw_MouseButtonCallback(w, e.button, GLFW_PRESS, mods_held());
+          held_[e.button] = true;
+          return;
+        case ScriptEvent::MouseUp:
+          ImGui_ImplGlfw_MouseButtonCallback(w, e.button, GLFW_RELEASE, mods_held());
+          held_[e.button] = false;
+          return;
+        case ScriptEvent::Key:
+          press_mods(w, e.mods);
+          ImGui_ImplGlfw_KeyCallback(w, e.key, 0, GLFW_PRESS, e.mods);
+          releases_.push_back({e.key, e.mods});
+          return;
+        case ScriptEvent::KeyDown:
+          ImGui_ImplGlfw_KeyCallback(w, e.key, 0, GLFW_PRESS, 0);
+          return;
+        case ScriptEvent::KeyUp:
+          ImGui_ImplGlfw_KeyCallback(w, e.key, 0, GLFW_RELEASE, 0);
+          return;
+        case ScriptEvent::Wheel:
+          ImGui_ImplGlfw_ScrollCallback(w, 0, e.amount);
+          return;
+        case ScriptEvent::Text:
+          for (unsigned char c : e.text) ImGui_ImplGlfw_CharCallback(w, c);
+          return;
+        case ScriptEvent::Drop: {
+          const char* p = e.text.c_str();
+          on_drop(w, 1, &p);
+          return;
+        }
+        case ScriptEvent::WaitFrames:
+          if (e.frames == 0) continue;
+          wait_ = e.frames - 1;
+          return;
+        case ScriptEvent::Screenshot:
+          shot_ = shot_dir_.empty() ? e.text : shot_dir_ + "/" + e.text;
+          return;
+        case ScriptEvent::SaveState:
+          state_ = shot_dir_.empty() ? e.text : shot_dir_ + "/" + e.text;
+          return;
+      }
+    }
+  }
+
+  // After ImGui_ImplGlfw_NewFrame: the polled values (cursor position, held buttons).
+  void after_backend_frame() {
+    ImGuiIO& io = ImGui::GetIO();
+    io.MousePos = ImVec2(static_cast<float>(x_), static_cast<float>(y_));
+    for (int b = 0; b < 3; ++b) io.MouseDown[b] = io.MouseDown[b] || held_[b];
+  }
+
+ private:
+  int mods_held() const {
+    const ImGuiIO& io = ImGui::GetIO();
+    return (io.KeyShift ? GLFW_MOD_SHIFT : 0) | (io.KeyCtrl ? GLFW_MOD_CONTROL : 0) | (io.KeyAlt ? GLFW_MOD_ALT : 0);
+  }
+  static void press_mods(GLFWwindow* w, int mods) {
+    if (mods & GLFW_MOD_CONTROL) ImGui_ImplGlfw_KeyCallback(w, GLFW_KEY_LEFT_CONTROL, 0, GLFW_PRESS, mods);
+    if (mods & GLFW_MOD_SHIFT) ImGui_ImplGlfw_KeyCallback(w, GLFW_KEY_LEFT_SHIFT, 0, GLFW_PRESS, mods);
+    if (mods & GLFW_MOD_ALT) ImGui_ImplGlfw_KeyCallback(w, GLFW_KEY_LEFT_ALT, 0, GLFW_PRESS, mods);
+  }
+  static void release_mods(GLFWwindow* w, int mods) {
+    if (mods & GLFW_MOD_CONTROL) ImGui_ImplGlfw_KeyCallback(w, GLFW_KEY_LEFT_CONTROL, 0, GLFW_RELEASE, 0);
+    if (mods & GLFW_MOD_SHIFT) ImGui_ImplGlfw_KeyCallback(w, GLFW_KEY_LEFT_SHIFT, 0, GLFW_RELEASE, 0);
+    if (mods & GLFW_MOD_ALT) ImGui_ImplGlfw_KeyCallback(w, GLFW_KEY_LEFT_ALT, 0, GLFW_RELEASE, 0);
+  }
+
+  std::vector<ScriptEvent> events_;
+  std::string shot_dir_, shot_, state_;
+  size_t next_ = 0;
+  int wait_ = 0;
+  double x_ = -1, y_ = -1;
+  bool held_[3] = {false, false, false};
+  bool moved_ = false;
+  std::vector<std::pair<int, int>> releases_;
+};
+
+void screenshot(const std::string& path, int w, int h) {
+  std::vector<unsigned char> px(static_cast<size_t>(w) * h * 4), flipped(px.size());
+  glPixelStorei(GL_PACK_ALIGNMENT, 1);
+  glReadBuffer(GL_BACK);
+  glReadPixels(0, 0, w, h, GL_RGBA, GL_UNSIGNED_BYTE, px.data());
+  for (int r = 0; r < h; ++r)
+    std::copy_n(px.begin() + static_cast<size_t>(h - 1 - r) * w * 4, w * 4, flipped.begin() + static_cast<size_t>(r) * w * 4);
+  for (size_t i = 3; i < flipped.size(); i += 4) flipped[i] = 255;
+  if (const auto parent = fs::path(path).parent_path(); !parent.empty()) fs::create_directories(parent);
+  write_png(path, w, h, flipped);
+}
+
+int run_compare(const std::vector<std::string>& files, const std::vector<int>& region, int threshold, double min_changed,
+                double max_changed) {
+  if (files.size() != 2) throw InvalidInput("--compare takes two PNG files");
+  if (!region.empty() && region.size() != 4) throw InvalidInput("--region takes x,y,w,h");
+  const ImageDiff d = region.empty() ? compare_png(files[0], files[1], 0, 0, 0, 0, threshold)
+                                     : compare_png(files[0], files[1], region[0], region[1], region[2], region[3], threshold);
+  std::printf("{\"pixels\": %ld, \"changed\": %ld, \"changed_fraction\": %.6f, \"mean_abs\": %.4f, \"max_abs\": %d}\n",
+              d.pixels, d.changed, d.changed_fraction(), d.mean_abs, d.max_abs);
+  if (min_changed >= 0 && d.changed_fraction() < min_changed) return 1;
+  if (max_changed >= 0 && d.changed_fraction() > max_changed) return 1;
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App cli{"mien-studio: pose 3D faces by editing a 2D line portrait.\n"
+               "Drag the portrait's control points (or pick library components); the faces on the right follow.\n"
+               "Without a display, run it under a virtual X server: xvfb-run -a -s \"-screen 0 1280x800x24\" mien-studio"};
+  std::string data = std::getenv("MIEN_DATA_DIR") ? std::getenv("MIEN_DATA_DIR") : std::string(MIEN_SOURCE_DIR) + "/data";
+  std::string db_path = std::string(MIEN_SOURCE_DIR) + "/out/studio/mien.db";
+  std::string script_path, shot_dir, state_out, session, autosave = std::string(MIEN_SOURCE_DIR) + "/out/studio/autosave.json";
+  std::vector<std::string> compare;
+  std::vector<int> region;
+  int threshold = 8, faces = 1, width = 1280, height = 800, msaa = 4;
+  double min_changed = -1, max_changed = -1;
+  bool report_timing = false, rebuild = false, no_autosave = false;
+  cli.add_option("--db", db_path, "database file (built from the default takes on first run)")->capture_default_str();
+  cli.add_option("--data", data, "data folder (face kit, takes)")->capture_default_str();
+  cli.add_flag("--rebuild-db", rebuild, "rebuild the database from the takes even if the file exists");
+  cli.add_option("--session", session, "session file (JSON) to open at start");
+  cli.add_option("--faces", faces, "faces to start with: the default face plus presets")->check(CLI::Range(1, 8))->capture_default_str();
+  cli.add_option("--script", script_path, "replay input events from a JSON script, then exit (see apps/studio/README.md)");
+  cli.add_option("--screenshot-dir", shot_dir, "folder for the script's screenshots");
+  cli.add_option("--state-out", state_out, "write the final state (JSON) here when the script ends");
+  cli.add_flag("--report-timing", report_timing, "print frame time and drag-to-update latency (median) at the end");
+  cli.add_option("--width", width, "window width (pixels)")->capture_default_str();
+  cli.add_option("--height", height, "window height (pixels)")->capture_default_str();
+  cli.add_option("--msaa", msaa, "multisampling of the 3D view (0 = off)")->capture_default_str();
+  cli.add_option("--autosave", autosave, "autosave file (every 3 minutes and on exit; not in script mode)")->capture_default_str();
+  cli.add_flag("--no-autosave", no_autosave, "do not autosave");
+  cli.add_option("--compare", compare, "compare two PNGs (no window): prints the changed fraction as JSON")->expected(2);
+  cli.add_option("--region", region, "with --compare: x,y,w,h to compare")->delimiter(',');
+  cli.add_option("--threshold", threshold, "with --compare: channel difference that counts as changed")->capture_default_str();
+  cli.add_option("--min-changed", min_changed, "with --compare: exit 1 if the changed fraction is below this");
+  cli.add_option("--max-changed", max_changed, "with --compare: exit 1 if the changed fraction is above this");
+  try {
+    cli.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return cli.exit(e) == 0 ? 0 : 2;
+  }
+
+  try {
+    if (!compare.empty()) return run_compare(compare, region, threshold, min_changed, max_changed);
+    std::vector<ScriptEvent> events;
+    if (!script_path.empty()) events = parse_script(read_file(script_path), script_path);
+    if (!std::getenv("DISPLAY") && !std::getenv("WAYLAND_DISPLAY")) {
+      std::cerr << "mien-studio: no display (DISPLAY is not set). Run it under a virtual X server:\n"
+                   "  xvfb-run -a -s \"-screen 0 1280x800x24\" "
+                << argv[0] << " ...\n";
+      return 2;
+    }
+    std::cerr << "mien-studio: loading the face kit from " << data << "/ICT-FaceKit/FaceXModel ...\n";
+    const FaceKit kit = FaceKit::load(data + "/ICT-FaceKit/FaceXModel");
+    const Database db = open_database(db_path, data, kit, rebuild);
+    if (db.propagation.empty()) std::cerr << "mien-studio: this database has no propagation model\n";
+    if (db.library.empty()) std::cerr << "mien-studio: this database has no component library\n";
+
+    if (!glfwInit()) {
+      std::cerr << "mien-studio: cannot open the display. Run it under xvfb-run -a -s \"-screen 0 1280x800x24\"\n";
+      return 2;
+    }
+    glfwWindowHint(GLFW_CONTEXT_VERSION_MAJOR, 3);
+    glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, 3);
+    glfwWindowHint(GLFW_OPENGL_PROFILE, GLFW_OPENGL_CORE_PROFILE);
+    glfwWindowHint(GLFW_OPENGL_FORWARD_COMPAT, GL_TRUE);
+    App app;
+    g_app = &app;
+    app.window = glfwCreateWindow(width, height, "mien studio", nullptr, nullptr);
+    if (!app.window) {
+      std::cerr << "mien-studio: cannot create an OpenGL 3.3 core window\n";
+      glfwTerminate();
+      return 2;
+    }
+    glfwMakeContextCurrent(app.window);
+    glfwSwapInterval(script_path.empty() ? 1 : 0);
+    glfwSetDropCallback(app.window, on_drop);
+
+    IMGUI_CHECKVERSION();
+    ImGui::CreateContext();
+    ImGuiIO& io = ImGui::GetIO();
+    io.IniFilename = nullptr;
+    const char* font = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
+    if (fs::exists(font)) io.Fonts->AddFontFromFileTTF(font, 15.0f);
+    apply_studio_style();
+    ImGui_ImplGlfw_InitForOpenGL(app.window, true);
+    ImGui_ImplOpenGL3_Init("#version 330 core");
+
+    AppState& s = app.state;
+    init_state(s, db, kit);
+    s.data_dir = data;
+    s.session_path = std::string(MIEN_SOURCE_DIR) + "/out/studio/session.json";
+    s.export_dir = std::string(MIEN_SOURCE_DIR) + "/out/studio/export";
+    {
+      Document d = s.doc;
+      const auto presets = identity_presets(kit);
+      for (int i = 1; i < faces; ++i) d.faces.push_back(presets[i % presets.size()]);
+      set_document(s, d);
+    }
+    if (!session.empty()) guarded(s, [&] { open_session(s, session); });
+    s.undo_stack.clear();
+    s.update_log_ms.clear();
+    auto renderer = std::make_unique<Renderer>(kit, db.marker_layout, msaa);
+    s.faces_texture = renderer->texture();
+
+    const bool scripted = !script_path.empty();
+    ScriptPlayer player(std::move(events), shot_dir);
+    const bool autosaving = !scripted && !no_autosave;
+    auto last_autosave = Clock::now();
+    std::vector<double> frame_ms, latency_ms, render_ms;
+    long frames_rendered = 0;
+    while (!glfwWindowShouldClose(app.window) && !s.quit) {
+      if (scripted) {
+        glfwPollEvents();
+        if (player.done()) break;
+        player.before_frame(app.window, s);
+      } else {
+        glfwWaitEventsTimeout(0.25);
+      }
+      const auto t0 = Clock::now();
+      const auto version = s.pose_version;
+      ImGui_ImplOpenGL3_NewFrame();
+      ImGui_ImplGlfw_NewFrame();
+      if (scripted) player.after_backend_frame();
+      ImGui::NewFrame();
+      s.widgets.clear();
+      draw_studio(s);
+      ImGui::Render();
+      int fw, fh, ww, wh;
+      glfwGetFramebufferSize(app.window, &fw, &fh);
+      glfwGetWindowSize(app.window, &ww, &wh);
+      const float scale = ww > 0 ? float(fw) / ww : 1.0f;
+      const auto tr = Clock::now();
+      guarded(s, [&] { renderer->render(s, scale); });
+      glViewport(0, 0, fw, fh);
+      glClearColor(0.1f, 0.1f, 0.11f, 1);
+      glClear(GL_COLOR_BUFFER_BIT);
+      ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
+      if (scripted) glFinish();  // measure the real work: llvmpipe renders on flush
+      const auto t1 = Clock::now();
+      if (!player.pending_screenshot().empty()) {
+        guarded(s, [&] { screenshot(player.pending_screenshot(), fw, fh); });
+        player.clear_screenshot();
+      }
+      if (!player.pending_state().empty()) {
+        guarded(s, [&] { write_file_atomic(player.pending_state(), state_json(s).dump(1) + "\n"); });
+        player.clear_state();
+      }
+      glfwSwapBuffers(app.window);
+      ++frames_rendered;
+      if (frames_rendered > 3) {
+        frame_ms.push_back(ms_between(t0, t1));
+        render_ms.push_back(ms_between(tr, t1));
+        if (s.pose_version != version && s.drag.kind == Drag::MovePoints) latency_ms.push_back(ms_between(t0, t1));
+      }
+      if (autosaving && std::chrono::duration<double>(Clock::now() - last_autosave).count() > 180) {
+        guarded(s, [&] { save_session(s, autosave); });
+        last_autosave = Clock::now();
+      }
+      if (scripted && !s.error.empty()) std::cerr << "mien-studio: " << s.error << "\n", s.error.clear();
+    }
+    if (autosaving) guarded(s, [&] { save_session(s, autosave); });
+    nlohmann::json timing = {{"frames", frames_rendered},
+                             {"faces", s.doc.faces.size()},
+                             {"frame_ms_median", median(frame_ms)},
+                             {"frame_ms_p90", percentile(frame_ms, 0.9)},
+                             {"render_ms_median", median(render_ms)},
+                             {"drag_updates", latency_ms.size()},
+                             {"drag_to_update_ms_median", median(latency_ms)},
+                             {"drag_to_update_ms_p90", percentile(latency_ms, 0.9)},
+                             {"engine_update_ms_median", median(s.update_log_ms)},
+                             {"gl_renderer", reinterpret_cast<const char*>(glGetString(GL_RENDERER))}};
+    if (report_timing) std::printf("%s\n", timing.dump(1).c_str());
+    if (!state_out.empty()) {
+      nlohmann::json j = state_json(s);
+      j["timing"] = timing;
+      write_file_atomic(state_out, j.dump(1) + "\n");
+    }
+    renderer.reset();  // its GL objects go while the context lives
+    ImGui_ImplOpenGL3_Shutdown();
+    ImGui_ImplGlfw_Shutdown();
+    ImGui::DestroyContext();
+    glfwDestroyWindow(app.window);
+    glfwTerminate();
+  } catch (const std::exception& e) {
+    std::cerr << "mien-studio: " << e.what() << "\n";
+    return 2;
+  }
+  return 0;
+}

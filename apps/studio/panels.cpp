@@ -1,0 +1,646 @@
+#include "panels.h"
+
+#include <imgui.h>
+#include <imgui_stdlib.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <map>
+
+#include "mien/draw/draw.h"
+#include "mien/library/library.h"
+#include "mien/propagation/propagation.h"
+#include "session.h"
+
+namespace mien::studio {
+
+namespace {
+
+// Key codes as the GLFW backend stores them in io.KeysDown (GLFW letter codes are ASCII).
+constexpr int kKeyEscape = 256, kKeyF = 'F', kKeyO = 'O', kKeyS = 'S', kKeyY = 'Y', kKeyZ = 'Z', kKeyA = 'A';
+
+const ImU32 kPaper = IM_COL32(246, 243, 236, 255);
+const ImU32 kInk = IM_COL32(32, 36, 44, 255);
+const ImU32 kGhost = IM_COL32(40, 140, 170, 90);
+const ImU32 kPoint = IM_COL32(52, 110, 200, 255);
+const ImU32 kSelected = IM_COL32(255, 138, 0, 255);
+const ImU32 kHover = IM_COL32(255, 190, 90, 255);
+
+ImVec2 v2(const Eigen::Vector2d& p) { return ImVec2(static_cast<float>(p.x()), static_cast<float>(p.y())); }
+
+void remember(AppState& s, const std::string& name) {
+  const ImVec2 a = ImGui::GetItemRectMin(), b = ImGui::GetItemRectMax();
+  s.widgets[name] = Rect{a.x, a.y, b.x - a.x, b.y - a.y};
+}
+
+// Triangulates a simple polygon by ear clipping and fills it (ImGui only fills convex shapes).
+void fill_polygon(ImDrawList* dl, const std::vector<ImVec2>& poly, ImU32 col) {
+  const int n = static_cast<int>(poly.size());
+  if (n < 3) return;
+  double area = 0;
+  for (int i = 0; i < n; ++i) area += poly[i].x * poly[(i + 1) % n].y - poly[(i + 1) % n].x * poly[i].y;
+  std::vector<int> idx(n);
+  for (int i = 0; i < n; ++i) idx[i] = area > 0 ? i : n - 1 - i;
+  auto cross = [](ImVec2 a, ImVec2 b, ImVec2 c) { return (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x); };
+  int guard = 0;
+  while (idx.size() > 3 && guard++ < 4 * n * n) {
+    bool clipped = false;
+    const int m = static_cast<int>(idx.size());
+    for (int i = 0; i < m; ++i) {
+      const ImVec2 a = poly[idx[(i + m - 1) % m]], b = poly[idx[i]], c = poly[idx[(i + 1) % m]];
+      if (cross(a, b, c) <= 0) continue;  // reflex corner
+      bool inside = false;
+      for (int k = 0; k < m && !inside; ++k) {
+        const ImVec2 p = poly[idx[k]];
+        if (k == i || k == (i + 1) % m || k == (i + m - 1) % m) continue;
+        inside = cross(a, b, p) > 0 && cross(b, c, p) > 0 && cross(c, a, p) > 0;
+      }
+      if (inside) continue;
+      dl->AddTriangleFilled(a, b, c, col);
+      idx.erase(idx.begin() + i);
+      clipped = true;
+      break;
+    }
+    if (!clipped) break;  // degenerate: give up on the rest
+  }
+  if (idx.size() == 3) dl->AddTriangleFilled(poly[idx[0]], poly[idx[1]], poly[idx[2]], col);
+}
+
+// Draws strokes (portrait space, cm) with their varying widths; `map` takes cm to pixels.
+template <class Map>
+void draw_strokes(ImDrawList* dl, const std::vector<Stroke>& strokes, const Map& map, double px_per_cm, ImU32 col,
+                  float min_width = 0.8f) {
+  for (const Stroke& st : strokes) {
+    const int n = static_cast<int>(st.points.size());
+    if (n < 2) continue;
+    std::vector<ImVec2> p(n);
+    std::vector<float> w(n);
+    for (int i = 0; i < n; ++i) {
+      p[i] = map(st.points[i]);
+      w[i] = std::max(min_width, static_cast<float>(st.widths[i] * px_per_cm));
+    }
+    if (st.filled) fill_polygon(dl, p, col);
+    const int segs = st.closed ? n : n - 1;
+    for (int i = 0; i < segs; ++i) {
+      const int j = (i + 1) % n;
+      ImVec2 d(p[j].x - p[i].x, p[j].y - p[i].y);
+      const float len = std::sqrt(d.x * d.x + d.y * d.y);
+      if (len < 1e-4f) continue;
+      const ImVec2 nrm(-d.y / len, d.x / len);
+      const float a = w[i] / 2, b = w[j] / 2;
+      dl->AddQuadFilled(ImVec2(p[i].x + nrm.x * a, p[i].y + nrm.y * a), ImVec2(p[j].x + nrm.x * b, p[j].y + nrm.y * b),
+                        ImVec2(p[j].x - nrm.x * b, p[j].y - nrm.y * b), ImVec2(p[i].x - nrm.x * a, p[i].y - nrm.y * a),
+                        col);
+    }
+    for (int i = 0; i < n; ++i)
+      if (w[i] > 1.6f) dl->AddCircleFilled(p[i], w[i] / 2, col, 10);
+  }
+}
+
+bool contains(const std::vector<int>& v, int x) { return std::binary_search(v.begin(), v.end(), x); }
+
+void set_selection(AppState& s, std::vector<int> sel) {
+  std::sort(sel.begin(), sel.end());
+  sel.erase(std::unique(sel.begin(), sel.end()), sel.end());
+  s.selection = std::move(sel);
+}
+
+// The portrait view: the neutral portrait's drawing, fitted into the canvas with a margin.
+PortraitView fit_view(const AppState& s, const Rect& canvas) {
+  static const Database* cached_db = nullptr;
+  static Eigen::AlignedBox2d box;
+  if (cached_db != s.db) {
+    box = stroke_bounds(feature_strokes(s.db->neutral_portrait, s.db->portrait_layout));
+    cached_db = s.db;
+  }
+  PortraitView v;
+  v.canvas = canvas;
+  const Eigen::Vector2d size = box.sizes() * 1.45;  // room to drag past the rest pose
+  v.scale = std::max(1e-3, std::min(canvas.w / size.x(), canvas.h / size.y()));
+  const Eigen::Vector2d c = box.center();
+  v.origin = {canvas.x + canvas.w / 2 - v.scale * c.x(), canvas.y + canvas.h / 2 + v.scale * c.y()};
+  return v;
+}
+
+void open_dialog(AppState& s, const std::string& which) {
+  s.dialog = which;
+  s.path_input = which == "export" ? s.export_dir : s.session_path;
+}
+
+void save_now(AppState& s) {
+  guarded(s, [&] {
+    save_session(s, s.session_path);
+    s.notice = "saved " + s.session_path;
+  });
+}
+
+void draw_dialogs(AppState& s) {
+  if (!s.dialog.empty()) {
+    ImGui::OpenPopup(s.dialog == "open" ? "Open session" : s.dialog == "save_as" ? "Save session as" : "Export");
+    s.dialog.clear();
+  }
+  auto path_dialog = [&](const char* title, const char* label, const char* button, auto&& action) {
+    ImGui::SetNextWindowSize(ImVec2(560, 0), ImGuiCond_Appearing);
+    if (!ImGui::BeginPopupModal(title, nullptr, ImGuiWindowFlags_NoSavedSettings)) return;
+    ImGui::TextUnformatted(label);
+    ImGui::SetNextItemWidth(-1);
+    if (ImGui::IsWindowAppearing()) ImGui::SetKeyboardFocusHere();
+    const bool enter = ImGui::InputText("##path", &s.path_input, ImGuiInputTextFlags_EnterReturnsTrue);
+    if (ImGui::Button(button, ImVec2(120, 0)) || enter) {
+      guarded(s, [&] { action(s.path_input); });
+      ImGui::CloseCurrentPopup();
+    }
+    ImGui::SameLine();
+    if (ImGui::Button("Cancel", ImVec2(120, 0)) || ImGui::IsKeyPressed(kKeyEscape)) ImGui::CloseCurrentPopup();
+    ImGui::EndPopup();
+  };
+  path_dialog("Open session", "Session file (JSON) to open:", "Open", [&](const std::string& p) {
+    open_session(s, p);
+    s.notice = "opened " + p;
+  });
+  path_dialog("Save session as", "Save the session (portrait, faces, toggles) to:", "Save", [&](const std::string& p) {
+    save_session(s, p);
+    s.session_path = p;
+    s.notice = "saved " + p;
+  });
+  path_dialog("Export", "Export the posed faces (OBJ), the portrait (SVG) and the weights (Live Link CSV) into:",
+              "Export", [&](const std::string& p) {
+                const auto files = export_all(s, p);
+                s.export_dir = p;
+                s.notice = "exported " + std::to_string(files.size()) + " files to " + p;
+              });
+  if (!s.error.empty() && !ImGui::IsPopupOpen("Error")) ImGui::OpenPopup("Error");
+  ImGui::SetNextWindowSize(ImVec2(520, 0), ImGuiCond_Appearing);
+  if (ImGui::BeginPopupModal("Error", nullptr, ImGuiWindowFlags_NoSavedSettings)) {
+    ImGui::PushTextWrapPos(500);
+    ImGui::TextUnformatted(s.error.c_str());
+    ImGui::PopTextWrapPos();
+    ImGui::Spacing();
+    ImGui::TextDisabled("Nothing was changed; the studio keeps running.");
+    if (ImGui::Button("OK", ImVec2(120, 0)) || ImGui::IsKeyPressed(kKeyEscape)) {
+      s.error.clear();
+      ImGui::CloseCurrentPopup();
+    }
+    ImGui::EndPopup();
+  }
+}
+
+void draw_menu(AppState& s) {
+  if (!ImGui::BeginMenuBar()) return;
+  if (ImGui::BeginMenu("File")) {
+    if (ImGui::MenuItem("Open session...", "Ctrl+O")) open_dialog(s, "open");
+    if (ImGui::MenuItem("Save session", "Ctrl+S")) save_now(s);
+    if (ImGui::MenuItem("Save session as...")) open_dialog(s, "save_as");
+    ImGui::Separator();
+    if (ImGui::MenuItem("Export faces, portrait, weights...")) open_dialog(s, "export");
+    ImGui::Separator();
+    if (ImGui::MenuItem("Quit")) s.quit = true;
+    ImGui::EndMenu();
+  }
+  if (ImGui::BeginMenu("Edit")) {
+    if (ImGui::MenuItem("Undo", "Ctrl+Z", false, !s.undo_stack.empty())) guarded(s, [&] { undo(s); });
+    if (ImGui::MenuItem("Redo", "Ctrl+Shift+Z", false, !s.redo_stack.empty())) guarded(s, [&] { redo(s); });
+    ImGui::Separator();
+    if (ImGui::MenuItem("Select all", "Ctrl+A")) {
+      std::vector<int> all(s.db->num_points());
+      for (int i = 0; i < s.db->num_points(); ++i) all[i] = i;
+      s.selection = all;
+    }
+    if (ImGui::MenuItem("Clear selection", "Esc")) s.selection.clear();
+    if (ImGui::MenuItem("Reset to neutral")) guarded(s, [&] { reset_to_neutral(s); });
+    ImGui::EndMenu();
+  }
+  if (ImGui::BeginMenu("View")) {
+    Toggles t = s.doc.toggles;
+    ImGui::MenuItem("Nearest frames' portraits", nullptr, &t.show_neighbors);
+    ImGui::MenuItem("Wireframe", nullptr, &t.wireframe);
+    ImGui::MenuItem("Markers", nullptr, &t.show_markers);
+    if (!(t == s.doc.toggles)) guarded(s, [&] { set_toggles(s, t); });
+    ImGui::Separator();
+    if (ImGui::MenuItem("Frame all", "F")) frame_all(s);
+    ImGui::EndMenu();
+  }
+  ImGui::EndMenuBar();
+}
+
+}  // namespace
+
+void apply_studio_style() {
+  ImGui::StyleColorsDark();
+  ImGuiStyle& st = ImGui::GetStyle();
+  st.WindowRounding = 0;
+  st.ChildRounding = 6;
+  st.FrameRounding = 4;
+  st.PopupRounding = 6;
+  st.GrabRounding = 4;
+  st.FramePadding = ImVec2(8, 4);
+  st.ItemSpacing = ImVec2(8, 6);
+  st.WindowPadding = ImVec2(10, 8);
+  st.CellPadding = ImVec2(6, 4);
+  ImVec4* c = st.Colors;
+  c[ImGuiCol_WindowBg] = ImVec4(0.105f, 0.11f, 0.125f, 1);
+  c[ImGuiCol_ChildBg] = ImVec4(0.135f, 0.14f, 0.16f, 1);
+  c[ImGuiCol_MenuBarBg] = ImVec4(0.085f, 0.09f, 0.10f, 1);
+  c[ImGuiCol_FrameBg] = ImVec4(0.20f, 0.21f, 0.24f, 1);
+  c[ImGuiCol_Button] = ImVec4(0.22f, 0.24f, 0.28f, 1);
+  c[ImGuiCol_ButtonHovered] = ImVec4(0.30f, 0.42f, 0.62f, 1);
+  c[ImGuiCol_ButtonActive] = ImVec4(0.26f, 0.48f, 0.80f, 1);
+  c[ImGuiCol_CheckMark] = ImVec4(1.0f, 0.62f, 0.16f, 1);
+  c[ImGuiCol_Header] = ImVec4(0.24f, 0.30f, 0.40f, 1);
+  c[ImGuiCol_HeaderHovered] = ImVec4(0.30f, 0.42f, 0.62f, 1);
+  c[ImGuiCol_Separator] = ImVec4(0.25f, 0.26f, 0.30f, 1);
+  c[ImGuiCol_TableBorderLight] = ImVec4(0.25f, 0.26f, 0.30f, 1);
+}
+
+void handle_shortcuts(AppState& s) {
+  const ImGuiIO& io = ImGui::GetIO();
+  if (io.WantTextInput || ImGui::IsPopupOpen(nullptr, ImGuiPopupFlags_AnyPopupId)) return;
+  if (io.KeyCtrl && ImGui::IsKeyPressed(kKeyZ, false)) {
+    guarded(s, [&] { io.KeyShift ? redo(s) : undo(s); });
+  } else if (io.KeyCtrl && ImGui::IsKeyPressed(kKeyY, false)) {
+    guarded(s, [&] { redo(s); });
+  } else if (io.KeyCtrl && ImGui::IsKeyPressed(kKeyS, false)) {
+    save_now(s);
+  } else if (io.KeyCtrl && ImGui::IsKeyPressed(kKeyO, false)) {
+    open_dialog(s, "open");
+  } else if (io.KeyCtrl && ImGui::IsKeyPressed(kKeyA, false)) {
+    std::vector<int> all(s.db->num_points());
+    for (int i = 0; i < s.db->num_points(); ++i) all[i] = i;
+    s.selection = all;
+  } else if (!io.KeyCtrl && ImGui::IsKeyPressed(kKeyF, false)) {
+    frame_all(s);
+  } else if (ImGui::IsKeyPressed(kKeyEscape, false)) {
+    s.selection.clear();
+  }
+}
+
+void draw_studio(AppState& s) {
+  const ImGuiIO& io = ImGui::GetIO();
+  handle_shortcuts(s);
+  ImGui::SetNextWindowPos(ImVec2(0, 0));
+  ImGui::SetNextWindowSize(io.DisplaySize);
+  ImGui::PushStyleVar(ImGuiStyleVar_WindowBorderSize, 0);
+  ImGui::Begin("##studio", nullptr,
+               ImGuiWindowFlags_NoDecoration | ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize |
+                   ImGuiWindowFlags_MenuBar | ImGuiWindowFlags_NoBringToFrontOnFocus |
+                   ImGuiWindowFlags_NoSavedSettings | ImGuiWindowFlags_NoScrollbar);
+  ImGui::PopStyleVar();
+  draw_menu(s);
+  const float status_h = ImGui::GetFrameHeight() + 6;
+  const float h = std::max(50.0f, ImGui::GetContentRegionAvail().y - status_h);
+  if (ImGui::BeginTable("##panels", 3,
+                        ImGuiTableFlags_Resizable | ImGuiTableFlags_BordersInnerV | ImGuiTableFlags_NoSavedSettings,
+                        ImVec2(0, h))) {
+    ImGui::TableSetupColumn("Library", ImGuiTableColumnFlags_WidthStretch, 0.19f);
+    ImGui::TableSetupColumn("Portrait", ImGuiTableColumnFlags_WidthStretch, 0.33f);
+    ImGui::TableSetupColumn("Faces", ImGuiTableColumnFlags_WidthStretch, 0.48f);
+    ImGui::TableNextRow(ImGuiTableRowFlags_None, h);
+    ImGui::TableNextColumn();
+    ImGui::BeginChild("##library", ImVec2(0, h - 4), false);
+    draw_library_panel(s);
+    ImGui::EndChild();
+    ImGui::TableNextColumn();
+    ImGui::BeginChild("##portrait", ImVec2(0, h - 4), false, ImGuiWindowFlags_NoScrollbar | ImGuiWindowFlags_NoScrollWithMouse);
+    draw_portrait_panel(s);
+    ImGui::EndChild();
+    ImGui::TableNextColumn();
+    ImGui::BeginChild("##faces", ImVec2(0, h - 4), false, ImGuiWindowFlags_NoScrollbar | ImGuiWindowFlags_NoScrollWithMouse);
+    draw_faces_panel(s);
+    ImGui::EndChild();
+    ImGui::EndTable();
+  }
+  draw_status_line(s);
+  ImGui::End();
+  draw_dialogs(s);
+}
+
+void draw_library_panel(AppState& s) {
+  ImGui::TextUnformatted("Components");
+  ImGui::Separator();
+  const ComponentLibrary& lib = s.db->library;
+  if (lib.empty()) {
+    ImGui::PushTextWrapPos(0);
+    ImGui::TextDisabled("This database has no component library. Rebuild it with a mien that fits one "
+                        "(mien build-db) to pick eyes and mouths here.");
+    ImGui::PopTextWrapPos();
+    return;
+  }
+  ImGui::PushTextWrapPos(0);
+  ImGui::TextDisabled("Click a part (or drag it onto the portrait) to swap it in.");
+  ImGui::PopTextWrapPos();
+  // Thumbnails: each component assembled onto the neutral portrait, only its own curves drawn.
+  static const Database* cached = nullptr;
+  static std::vector<std::vector<std::vector<Stroke>>> thumbs;
+  static std::vector<Eigen::AlignedBox2d> boxes;
+  if (cached != s.db) {
+    thumbs.assign(lib.categories.size(), {});
+    boxes.assign(lib.categories.size(), Eigen::AlignedBox2d());
+    for (size_t c = 0; c < lib.categories.size(); ++c) {
+      const auto& cat = lib.categories[c];
+      std::vector<std::string> curves;
+      for (int i : cat.points) curves.push_back(s.db->portrait_layout.points[i].curve);
+      for (int j = 0; j < cat.centres.rows(); ++j) {
+        const Eigen::RowVectorXd p = lib.assemble(s.db->neutral_portrait, static_cast<int>(c), j);
+        std::vector<Stroke> mine;
+        for (Stroke& st : feature_strokes(p, s.db->portrait_layout)) {
+          const bool own = std::find(curves.begin(), curves.end(), st.name) != curves.end() ||
+                           (st.name.starts_with("iris_") &&
+                            std::find(curves.begin(), curves.end(), "eye_" + st.name.substr(5)) != curves.end());
+          if (own) mine.push_back(std::move(st));
+        }
+        boxes[c].extend(stroke_bounds(mine));
+        thumbs[c].push_back(std::move(mine));
+      }
+    }
+    cached = s.db;
+  }
+  const float avail = ImGui::GetContentRegionAvail().x;
+  const int cols = std::max(3, static_cast<int>(avail / 72));
+  // Fit the grid to the panel's height as well, so no scrollbar comes and goes (and moves it).
+  const int rows = (static_cast<int>(lib.categories.front().centres.rows()) + cols - 1) / cols;
+  const float per_cat = ImGui::GetContentRegionAvail().y / lib.categories.size() - ImGui::GetTextLineHeightWithSpacing() -
+                        ImGui::GetStyle().ItemSpacing.y - 4;
+  const float cell = std::max(24.0f, std::floor(std::min((avail - (cols - 1) * 6) / cols,
+                                                         (per_cat / rows - ImGui::GetStyle().ItemSpacing.y) / 0.62f)));
+  for (size_t c = 0; c < lib.categories.size(); ++c) {
+    const auto& cat = lib.categories[c];
+    std::string title = cat.name;
+    std::replace(title.begin(), title.end(), '_', ' ');
+    ImGui::Spacing();
+    ImGui::TextUnformatted(title.c_str());
+    const Eigen::AlignedBox2d& box = boxes[c];
+    const double sc = 0.84 * std::min(cell / box.sizes().x(), cell * 0.62 / box.sizes().y());
+    for (int j = 0; j < static_cast<int>(thumbs[c].size()); ++j) {
+      if (j % cols) ImGui::SameLine(0, 6);
+      ImGui::PushID(static_cast<int>(c * 100 + j));
+      const ImVec2 p0 = ImGui::GetCursorScreenPos();
+      const ImVec2 size(cell, std::floor(cell * 0.62f));
+      const bool clicked = ImGui::InvisibleButton("##thumb", size);
+      const bool hov = ImGui::IsItemHovered();
+      remember(s, "library/" + cat.name + "/" + std::to_string(j));
+      ImDrawList* dl = ImGui::GetWindowDrawList();
+      dl->AddRectFilled(p0, ImVec2(p0.x + size.x, p0.y + size.y), hov ? IM_COL32(255, 250, 240, 255) : kPaper, 5);
+      if (hov) dl->AddRect(p0, ImVec2(p0.x + size.x, p0.y + size.y), kSelected, 5, 0, 2);
+      const Eigen::Vector2d ctr = box.center();
+      auto map = [&](const Eigen::Vector2d& q) {
+        return ImVec2(static_cast<float>(p0.x + size.x / 2 + sc * (q.x() - ctr.x())),
+                      static_cast<float>(p0.y + size.y / 2 - sc * (q.y() - ctr.y())));
+      };
+      draw_strokes(dl, thumbs[c][j], map, sc, kInk, 0.7f);
+      if (hov)
+        ImGui::SetTooltip("%s #%d: %d database frames", title.c_str(), j + 1, cat.counts.empty() ? 0 : cat.counts[j]);
+      if (ImGui::BeginDragDropSource(ImGuiDragDropFlags_None)) {
+        const int payload[2] = {static_cast<int>(c), j};
+        ImGui::SetDragDropPayload("MIEN_COMPONENT", payload, sizeof payload);
+        ImGui::Text("%s #%d", title.c_str(), j + 1);
+        ImGui::EndDragDropSource();
+      }
+      if (clicked)
+        guarded(s, [&] { replace_points(s, lib.assemble(s.doc.portrait, static_cast<int>(c), j), cat.points); });
+      ImGui::PopID();
+    }
+  }
+}
+
+void draw_portrait_panel(AppState& s) {
+  const ImGuiIO& io = ImGui::GetIO();
+  Toggles t = s.doc.toggles;
+  const bool have_prop = !s.db->propagation.empty();
+  if (!have_prop) ImGui::BeginDisabled();
+  ImGui::Checkbox("Propagation", &t.propagation);
+  if (!have_prop) ImGui::EndDisabled();
+  if (ImGui::IsItemHovered(ImGuiHoveredFlags_AllowWhenDisabled))
+    ImGui::SetTooltip(have_prop ? "Moving points drags the rest of the face along (hierarchical PCA)"
+                                : "This database has no propagation model");
+  ImGui::SameLine();
+  ImGui::Checkbox("Symmetric", &t.symmetric);
+  if (ImGui::IsItemHovered()) ImGui::SetTooltip("A move mirrors onto the other side of the face");
+  ImGui::SameLine();
+  ImGui::Checkbox("Nearest frames", &t.show_neighbors);
+  if (ImGui::IsItemHovered()) ImGui::SetTooltip("Show the portraits of the database frames used, faintly");
+  ImGui::SameLine();
+  if (!(t == s.doc.toggles)) guarded(s, [&] { set_toggles(s, t); });
+  if (ImGui::Button("Reset")) guarded(s, [&] { reset_to_neutral(s); });
+  remember(s, "portrait/reset");
+  if (ImGui::IsItemHovered()) ImGui::SetTooltip("Reset the portrait to neutral");
+
+  const ImVec2 p0 = ImGui::GetCursorScreenPos();
+  ImVec2 size = ImGui::GetContentRegionAvail();
+  size.x = std::max(size.x, 50.0f);
+  size.y = std::max(size.y, 50.0f);
+  const Rect canvas{p0.x, p0.y, size.x, size.y};
+  s.view = fit_view(s, canvas);
+  ImGui::InvisibleButton("##canvas", size);
+  remember(s, "portrait/canvas");
+  const bool hovered = ImGui::IsItemHovered();
+  const Eigen::Vector2d mouse(io.MousePos.x, io.MousePos.y);
+
+  if (ImGui::BeginDragDropTarget()) {
+    if (const ImGuiPayload* p = ImGui::AcceptDragDropPayload("MIEN_COMPONENT")) {
+      const int* cj = static_cast<const int*>(p->Data);
+      const ComponentLibrary& lib = s.db->library;
+      guarded(s, [&] { replace_points(s, lib.assemble(s.doc.portrait, cj[0], cj[1]), lib.categories[cj[0]].points); });
+    }
+    ImGui::EndDragDropTarget();
+  }
+
+  if (ImGui::IsItemActivated()) {
+    const int hit = pick_point(s, mouse.x(), mouse.y());
+    s.drag = Drag{};
+    s.drag.start_px = s.drag.current_px = mouse;
+    if (hit >= 0) {
+      if (io.KeyShift && contains(s.selection, hit)) {
+        std::vector<int> sel = s.selection;
+        sel.erase(std::find(sel.begin(), sel.end(), hit));
+        set_selection(s, sel);
+      } else {
+        if (io.KeyShift) {
+          std::vector<int> sel = s.selection;
+          sel.push_back(hit);
+          set_selection(s, sel);
+        } else if (!contains(s.selection, hit)) {
+          set_selection(s, {hit});
+        }
+        s.drag.kind = Drag::MovePoints;
+        s.drag.start_portrait = s.doc.portrait;
+      }
+    } else {
+      if (!io.KeyShift) s.selection.clear();
+      s.drag.kind = Drag::BoxSelect;
+      s.drag.additive = io.KeyShift;
+    }
+  }
+  if (ImGui::IsItemActive() && s.drag.kind == Drag::MovePoints && mouse != s.drag.current_px) {
+    s.drag.current_px = mouse;
+    const Eigen::Vector2d d = mouse - s.drag.start_px;
+    guarded(s, [&] { move_selection(s, Eigen::Vector2d(d.x() / s.view.scale, -d.y() / s.view.scale)); });
+  }
+  if (ImGui::IsItemActive() && s.drag.kind == Drag::BoxSelect) s.drag.current_px = mouse;
+  if (ImGui::IsItemDeactivated()) {
+    if (s.drag.kind == Drag::BoxSelect) {
+      std::vector<int> sel = points_in_box(s, s.drag.start_px, s.drag.current_px);
+      if (s.drag.additive) sel.insert(sel.end(), s.selection.begin(), s.selection.end());
+      set_selection(s, sel);
+    }
+    s.drag = Drag{};
+  }
+  s.hovered = hovered && s.drag.kind == Drag::None ? pick_point(s, mouse.x(), mouse.y()) : -1;
+  if (s.hovered >= 0) {
+    const auto& lp = s.db->portrait_layout.points[s.hovered];
+    ImGui::SetTooltip("%d %s (%s)", s.hovered, lp.name.c_str(), lp.region.c_str());
+  }
+
+  // Drawing: paper, the nearest frames' portraits faintly, the portrait, the control points.
+  ImDrawList* dl = ImGui::GetWindowDrawList();
+  dl->PushClipRect(p0, ImVec2(p0.x + size.x, p0.y + size.y), true);
+  dl->AddRectFilled(p0, ImVec2(p0.x + size.x, p0.y + size.y), kPaper, 6);
+  auto map = [&](const Eigen::Vector2d& q) { return v2(s.view.to_screen(q.x(), q.y())); };
+  if (s.doc.toggles.show_neighbors && s.status.valid)
+    for (int f : s.status.match.frames)
+      guarded(s, [&] {
+        draw_strokes(dl, feature_strokes(s.db->frames.portraits.row(f), s.db->portrait_layout), map, s.view.scale * 0.6,
+                     kGhost);
+      });
+  guarded(s, [&] { draw_strokes(dl, feature_strokes(s.doc.portrait, s.db->portrait_layout), map, s.view.scale, kInk); });
+  const float r = std::clamp(static_cast<float>(s.view.scale * 0.09), 3.0f, 6.0f);
+  for (int i = 0; i < s.db->num_points(); ++i) {
+    const ImVec2 p = v2(point_on_screen(s, i));
+    if (contains(s.selection, i)) {
+      dl->AddCircleFilled(p, r + 1.5f, kSelected, 16);
+      dl->AddCircle(p, r + 1.5f, IM_COL32(120, 60, 0, 255), 16, 1.2f);
+    } else {
+      dl->AddCircleFilled(p, r, IM_COL32(255, 255, 255, 230), 16);
+      dl->AddCircle(p, r, kPoint, 16, 1.6f);
+    }
+    if (i == s.hovered) dl->AddCircle(p, r + 4, kHover, 20, 2.0f);
+  }
+  if (s.drag.kind == Drag::BoxSelect) {
+    const ImVec2 a = v2(s.drag.start_px), b = v2(s.drag.current_px);
+    dl->AddRectFilled(a, b, IM_COL32(52, 110, 200, 40));
+    dl->AddRect(a, b, kPoint, 0, 0, 1.5f);
+  }
+  char info[160];
+  std::snprintf(info, sizeof info, "%zu selected%s%s", s.selection.size(),
+                s.doc.toggles.propagation && have_prop ? "  |  propagation on" : "",
+                s.doc.toggles.symmetric ? "  |  symmetric" : "");
+  dl->AddText(ImVec2(p0.x + 10, p0.y + size.y - ImGui::GetTextLineHeight() - 8), IM_COL32(110, 110, 120, 255), info);
+  if (s.status.valid && s.status.match.far)
+    dl->AddRect(p0, ImVec2(p0.x + size.x, p0.y + size.y), IM_COL32(230, 120, 30, 255), 6, 0, 3);
+  dl->PopClipRect();
+}
+
+void draw_faces_panel(AppState& s) {
+  const ImGuiIO& io = ImGui::GetIO();
+  if (ImGui::Button("Add face"))
+    ImGui::OpenPopup("##addface");
+  remember(s, "faces/add");
+  if (ImGui::BeginPopup("##addface")) {
+    for (const FaceSpec& f : identity_presets(*s.kit))
+      if (ImGui::MenuItem(f.name.c_str())) guarded(s, [&] { add_face(s, f); });
+    ImGui::Separator();
+    if (ImGui::MenuItem("Random identity")) guarded(s, [&] { add_face(s, random_face(s)); });
+    ImGui::EndPopup();
+  }
+  ImGui::SameLine();
+  Toggles t = s.doc.toggles;
+  ImGui::Checkbox("Wireframe", &t.wireframe);
+  ImGui::SameLine();
+  ImGui::Checkbox("Markers", &t.show_markers);
+  ImGui::SameLine();
+  int def = t.marker_deformer ? 1 : 0;
+  ImGui::SetNextItemWidth(150);
+  ImGui::Combo("##deformer", &def, "Blendshapes\0Markers (paper)\0");
+  if (ImGui::IsItemHovered())
+    ImGui::SetTooltip("Blendshapes: the blended source weights on each face's identity.\n"
+                      "Markers: the paper's feature-point deformation driven by the blended markers.");
+  t.marker_deformer = def == 1;
+  if (!(t == s.doc.toggles)) guarded(s, [&] { set_toggles(s, t); });
+  ImGui::SameLine();
+  if (ImGui::Button("Frame")) frame_all(s);
+  if (ImGui::IsItemHovered()) ImGui::SetTooltip("Frame all (F)");
+
+  const ImVec2 p0 = ImGui::GetCursorScreenPos();
+  ImVec2 size = ImGui::GetContentRegionAvail();
+  size.x = std::max(size.x, 50.0f);
+  size.y = std::max(size.y, 50.0f);
+  s.faces_rect = Rect{p0.x, p0.y, size.x, size.y};
+  if (!s.camera_framed && !s.poser->faces().empty()) frame_all(s);
+  ImDrawList* dl = ImGui::GetWindowDrawList();
+  if (s.faces_texture)
+    dl->AddImage(reinterpret_cast<ImTextureID>(static_cast<intptr_t>(s.faces_texture)), p0,
+                 ImVec2(p0.x + size.x, p0.y + size.y), ImVec2(0, 1), ImVec2(1, 0));
+  else
+    dl->AddRectFilled(p0, ImVec2(p0.x + size.x, p0.y + size.y), IM_COL32(40, 42, 48, 255), 6);
+  ImGui::InvisibleButton("##view", size,
+                         ImGuiButtonFlags_MouseButtonLeft | ImGuiButtonFlags_MouseButtonMiddle |
+                             ImGuiButtonFlags_MouseButtonRight);
+  ImGui::SetItemAllowOverlap();
+  remember(s, "faces/view");
+  // The 3D view takes the mouse only through this item (hovered for the wheel, active for drags).
+  if (ImGui::IsItemActive()) {
+    const ImVec2 d = io.MouseDelta;
+    const bool pan = ImGui::IsMouseDown(ImGuiMouseButton_Middle) || (io.KeyShift && ImGui::IsMouseDown(0));
+    if (pan) {
+      const Eigen::Vector3f eye = camera_eye(s.camera);
+      const Eigen::Vector3f f = (s.camera.target - eye).normalized();
+      const Eigen::Vector3f r = f.cross(Eigen::Vector3f(0, 1, 0)).normalized(), u = r.cross(f);
+      const float k = 2 * s.camera.distance * std::tan(s.camera.fov_y / 2) / std::max(1.0f, size.y);
+      s.camera.target += (-d.x * r + d.y * u) * k;
+    } else if (ImGui::IsMouseDown(0) || ImGui::IsMouseDown(1)) {
+      s.camera.yaw -= d.x * 0.008f;
+      s.camera.pitch = std::clamp(s.camera.pitch + d.y * 0.008f, -1.45f, 1.45f);
+    }
+  }
+  if (ImGui::IsItemHovered() && io.MouseWheel != 0)
+    s.camera.distance = std::clamp(s.camera.distance * std::pow(0.88f, io.MouseWheel), 5.0f, 400.0f);
+  // Per-face captions and remove buttons over the view.
+  for (int i = 0; i < static_cast<int>(s.doc.faces.size()); ++i) {
+    const Rect v = face_viewport(s, i);
+    dl->AddText(ImVec2(v.x + 10, v.y + 8), IM_COL32(220, 222, 228, 255), s.doc.faces[i].name.c_str());
+    if (i > 0) dl->AddLine(ImVec2(v.x, v.y + 6), ImVec2(v.x, v.y + v.h - 6), IM_COL32(70, 72, 80, 255));
+    if (s.doc.faces.size() > 1) {
+      ImGui::SetCursorScreenPos(ImVec2(v.x + v.w - 28, v.y + 6));
+      ImGui::PushID(i);
+      if (ImGui::SmallButton(" x ")) {
+        guarded(s, [&] { remove_face(s, i); });
+        ImGui::PopID();
+        break;
+      }
+      remember(s, "faces/remove/" + std::to_string(i));
+      if (ImGui::IsItemHovered()) ImGui::SetTooltip("Remove %s", s.doc.faces[i].name.c_str());
+      ImGui::PopID();
+    }
+  }
+  dl->AddText(ImVec2(p0.x + 10, p0.y + size.y - ImGui::GetTextLineHeight() - 8), IM_COL32(150, 152, 160, 255),
+              "drag: orbit   shift/middle drag: pan   wheel: zoom   F: frame");
+}
+
+void draw_status_line(AppState& s) {
+  ImGui::Separator();
+  const Status& st = s.status;
+  if (!st.valid) {
+    ImGui::TextDisabled("no query yet");
+    return;
+  }
+  ImGui::Text("query %.2f ms  |  update %.2f ms  |  K=%zu:", st.query_ms, st.update_ms, st.match.frames.size());
+  for (size_t k = 0; k < st.match.frames.size(); ++k) {
+    const int r = st.match.frames[k];
+    ImGui::SameLine();
+    ImGui::Text("%s#%d %.0f%%", s.db->frames.take_names[s.db->frames.take[r]].c_str(), s.db->frames.frame[r],
+                100 * st.match.weights[k]);
+  }
+  ImGui::SameLine();
+  ImGui::Text(" |  %.2f cm from data", st.match.distance_to_data);
+  if (st.match.far) {
+    ImGui::SameLine();
+    ImGui::TextColored(ImVec4(1.0f, 0.55f, 0.15f, 1), "  WARNING: far from anything in the database (> %.2f cm)",
+                       s.db->far_distance);
+  }
+  if (!s.notice.empty()) {
+    ImGui::SameLine();
+    ImGui::TextDisabled("  |  %s", s.notice.c_str());
+  }
+}
+
+}  // namespace mien::studio

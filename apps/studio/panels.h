@@ -1,0 +1,35 @@
+#pragma once
+// The studio's panels, each a free function drawing one part of the window from an AppState
+// (Dear ImGui, immediate mode). They need an ImGui context and frame, nothing else: tests run
+// them under a null context (no GPU).
+#include "app_state.h"
+
+namespace mien::studio {
+
+/// Draws the whole window: menu bar, the three resizable panels (library, portrait, faces),
+/// the status line and any dialog; handles the keyboard shortcuts (Ctrl+Z, Ctrl+Shift+Z,
+/// Ctrl+Y, Ctrl+S, Ctrl+O, F, Escape). Fills the display (io.DisplaySize).
+void draw_studio(AppState& s);
+
+/// The component library: thumbnails by category; a click (or a drag onto the portrait) swaps
+/// that part of the portrait. Says so when the database has no library.
+void draw_library_panel(AppState& s);
+
+/// The portrait with its control points: click selects, shift-click / box-drag add, dragging
+/// moves the selection (the faces follow during the drag); toggles and Reset above it.
+void draw_portrait_panel(AppState& s);
+
+/// The faces side by side (s.faces_texture, drawn by the renderer into s.faces_rect): add /
+/// remove faces, orbit (left drag), pan (middle or shift drag), zoom (wheel), wireframe, markers.
+void draw_faces_panel(AppState& s);
+
+/// One line: query time, the frames used and their weights, a warning when far from the data.
+void draw_status_line(AppState& s);
+
+/// Handles the keyboard shortcuts (skipped while a text field has the keyboard).
+void handle_shortcuts(AppState& s);
+
+/// Applies the studio's colours and spacing to the current ImGui style.
+void apply_studio_style();
+
+}  // namespace mien::studio

@@ -1,0 +1,403 @@
+#include "renderer.h"
+
+#include <epoxy/gl.h>
+
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <stdexcept>
+#include <string>
+
+#include "mien/core/errors.h"
+
+namespace mien::studio {
+
+namespace {
+
+const char* kVertex = R"(#version 330 core
+layout(location = 0) in vec3 a_pos;
+layout(location = 1) in vec3 a_normal;
+layout(location = 2) in vec3 a_color;
+uniform mat4 u_mvp;
+uniform float u_point_size;
+uniform float u_depth_bias;
+out vec3 v_normal;
+out vec3 v_pos;
+out vec3 v_color;
+void main() {
+  v_normal = a_normal;
+  v_pos = a_pos;
+  v_color = a_color;
+  gl_Position = u_mvp * vec4(a_pos, 1.0);
+  gl_Position.z -= u_depth_bias * gl_Position.w;
+  gl_PointSize = u_point_size;
+}
+)";
+
+const char* kFragment = R"(#version 330 core
+in vec3 v_normal;
+in vec3 v_pos;
+in vec3 v_color;
+uniform vec3 u_eye;
+uniform vec4 u_flat;   // a > 0: flat colour (wireframe, markers)
+uniform int u_round;   // 1: round points
+out vec4 frag;
+void main() {
+  if (u_round == 1 && length(gl_PointCoord - vec2(0.5)) > 0.5) discard;
+  if (u_flat.a > 0.0) { frag = u_flat; return; }
+  vec3 n = normalize(v_normal);
+  vec3 v = normalize(u_eye - v_pos);
+  if (dot(n, v) < 0.0) n = -n;
+  // Key light from the upper left of the viewer, a cool fill from the right, a rim from behind.
+  vec3 fwd = -v;
+  vec3 right = normalize(cross(fwd, vec3(0.0, 1.0, 0.0)));
+  vec3 up = cross(right, fwd);
+  vec3 key = normalize(-0.55 * right + 0.6 * up + v);
+  vec3 fill = normalize(0.8 * right + 0.1 * up + 0.6 * v);
+  float dk = max(dot(n, key), 0.0);
+  float df = max(dot(n, fill), 0.0);
+  float wrap = 0.5 * (dot(n, key) + 1.0);
+  vec3 h = normalize(key + v);
+  float spec = pow(max(dot(n, h), 0.0), 40.0) * 0.18;
+  float rim = pow(1.0 - max(dot(n, v), 0.0), 3.0) * 0.25;
+  vec3 c = v_color * (0.16 + 0.62 * dk + 0.12 * wrap) + v_color * vec3(0.55, 0.62, 0.75) * 0.22 * df;
+  c += vec3(spec) + vec3(0.55, 0.6, 0.7) * rim;
+  frag = vec4(pow(c, vec3(1.0 / 1.1)), 1.0);
+}
+)";
+
+const char* kBgVertex = R"(#version 330 core
+out float v_t;
+void main() {
+  vec2 p = vec2((gl_VertexID == 1) ? 3.0 : -1.0, (gl_VertexID == 2) ? 3.0 : -1.0);
+  v_t = p.y * 0.5 + 0.5;
+  gl_Position = vec4(p, 0.999, 1.0);
+}
+)";
+
+const char* kBgFragment = R"(#version 330 core
+in float v_t;
+out vec4 frag;
+void main() {
+  vec3 bottom = vec3(0.115, 0.12, 0.135), top = vec3(0.23, 0.245, 0.28);
+  frag = vec4(mix(bottom, top, clamp(v_t, 0.0, 1.0)), 1.0);
+}
+)";
+
+unsigned compile(GLenum type, const char* src) {
+  const unsigned sh = glCreateShader(type);
+  glShaderSource(sh, 1, &src, nullptr);
+  glCompileShader(sh);
+  int ok = 0;
+  glGetShaderiv(sh, GL_COMPILE_STATUS, &ok);
+  if (!ok) {
+    char log[2048];
+    glGetShaderInfoLog(sh, sizeof log, nullptr, log);
+    throw std::runtime_error(std::string("shader compile failed: ") + log);
+  }
+  return sh;
+}
+
+unsigned link(const char* vs, const char* fs) {
+  const unsigned p = glCreateProgram();
+  const unsigned a = compile(GL_VERTEX_SHADER, vs), b = compile(GL_FRAGMENT_SHADER, fs);
+  glAttachShader(p, a);
+  glAttachShader(p, b);
+  glLinkProgram(p);
+  glDeleteShader(a);
+  glDeleteShader(b);
+  int ok = 0;
+  glGetProgramiv(p, GL_LINK_STATUS, &ok);
+  if (!ok) {
+    char log[2048];
+    glGetProgramInfoLog(p, sizeof log, nullptr, log);
+    throw std::runtime_error(std::string("shader link failed: ") + log);
+  }
+  return p;
+}
+
+// Per-material colours (ICT-FaceKit group names); nullptr colour = not drawn.
+const float* material_color(const std::string& m) {
+  static const float skin[3] = {0.80f, 0.62f, 0.52f}, gums[3] = {0.62f, 0.30f, 0.30f},
+                     teeth[3] = {0.86f, 0.84f, 0.78f}, sclera[3] = {0.90f, 0.88f, 0.86f},
+                     iris[3] = {0.22f, 0.16f, 0.12f};
+  if (m == "M_Face" || m == "M_BackHead" || m.empty()) return skin;
+  if (m == "M_GumsTongue") return gums;
+  if (m == "M_Teeth") return teeth;
+  if (m.starts_with("M_Sclera")) return sclera;
+  if (m.starts_with("M_Iris")) return iris;
+  return nullptr;  // lacrimal fluid, eye blend and occlusion shells, eyelashes
+}
+
+double ms_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+Renderer::Renderer(const FaceKit& kit, const Layout& markers, int msaa) : msaa_(msaa) {
+  const Mesh& mesh = kit.neutral();
+  num_vertices_ = kit.num_vertices();
+  colors_.assign(3 * num_vertices_, 0.8f);
+  // Triangles of the drawn materials.
+  std::vector<std::array<int, 3>> tris;
+  const int nf = mesh.num_faces();
+  std::vector<Mesh::Group> groups = mesh.groups;
+  if (groups.empty()) groups.push_back({"", 0});
+  for (size_t g = 0; g < groups.size(); ++g) {
+    const int first = groups[g].first_face, last = g + 1 < groups.size() ? groups[g + 1].first_face : nf;
+    const float* col = material_color(groups[g].material);
+    if (!col || first >= last) continue;
+    const Eigen::MatrixXi T = mesh.triangles(first, last);
+    for (Eigen::Index t = 0; t < T.rows(); ++t) {
+      tris.push_back({T(t, 0), T(t, 1), T(t, 2)});
+      for (int k = 0; k < 3; ++k) std::copy(col, col + 3, colors_.begin() + 3 * T(t, k));
+    }
+  }
+  tris_.resize(tris.size(), 3);
+  for (size_t t = 0; t < tris.size(); ++t) tris_.row(t) << tris[t][0], tris[t][1], tris[t][2];
+  // Vertex → triangles adjacency (CSR).
+  adj_start_.assign(num_vertices_ + 1, 0);
+  for (Eigen::Index t = 0; t < tris_.rows(); ++t)
+    for (int k = 0; k < 3; ++k) ++adj_start_[tris_(t, k) + 1];
+  for (int v = 0; v < num_vertices_; ++v) adj_start_[v + 1] += adj_start_[v];
+  adj_tri_.resize(adj_start_.back());
+  std::vector<int> fill(adj_start_.begin(), adj_start_.end() - 1);
+  for (Eigen::Index t = 0; t < tris_.rows(); ++t)
+    for (int k = 0; k < 3; ++k) adj_tri_[fill[tris_(t, k)]++] = static_cast<int>(t);
+  // What expression can move: the triangles touching a moving vertex and their vertices.
+  std::vector<char> moving(num_vertices_, 0), tri_mark(tris_.rows(), 0), vert_mark(num_vertices_, 0);
+  for (int v : kit.moving_vertices()) moving[v] = 1;
+  for (Eigen::Index t = 0; t < tris_.rows(); ++t)
+    if (moving[tris_(t, 0)] || moving[tris_(t, 1)] || moving[tris_(t, 2)]) {
+      tri_mark[t] = 1;
+      moving_tris_.push_back(static_cast<int>(t));
+      for (int k = 0; k < 3; ++k) vert_mark[tris_(t, k)] = 1;
+    }
+  for (int v = 0; v < num_vertices_; ++v)
+    if (vert_mark[v]) affected_verts_.push_back(v);
+  for (const auto& p : markers.points) marker_ids_.push_back(static_cast<unsigned>(p.vertex));
+
+  program_ = link(kVertex, kFragment);
+  bg_program_ = link(kBgVertex, kBgFragment);
+  glGenVertexArrays(1, &bg_vao_);
+  glGenBuffers(1, &color_vbo_);
+  glBindBuffer(GL_ARRAY_BUFFER, color_vbo_);
+  glBufferData(GL_ARRAY_BUFFER, colors_.size() * sizeof(float), colors_.data(), GL_STATIC_DRAW);
+  glGenBuffers(1, &ebo_);
+  glGenBuffers(1, &marker_ebo_);
+  // The element buffers are bound per VAO later; upload through GL_ARRAY_BUFFER to stay VAO-neutral.
+  glBindBuffer(GL_ARRAY_BUFFER, ebo_);
+  glBufferData(GL_ARRAY_BUFFER, tris_.size() * sizeof(int), tris_.data(), GL_STATIC_DRAW);
+  glBindBuffer(GL_ARRAY_BUFFER, marker_ebo_);
+  glBufferData(GL_ARRAY_BUFFER, marker_ids_.size() * sizeof(unsigned), marker_ids_.data(), GL_STATIC_DRAW);
+  glBindBuffer(GL_ARRAY_BUFFER, 0);
+
+  glGenFramebuffers(1, &fbo_);
+  glGenTextures(1, &color_tex_);
+  glGenRenderbuffers(1, &depth_rb_);
+  if (msaa_ > 1) {
+    glGenFramebuffers(1, &ms_fbo_);
+    glGenRenderbuffers(1, &ms_color_rb_);
+    glGenRenderbuffers(1, &ms_depth_rb_);
+  }
+  resize(64, 64);
+}
+
+Renderer::~Renderer() {
+  for (Slot& sl : slots_) {
+    glDeleteVertexArrays(1, &sl.vao);
+    glDeleteBuffers(1, &sl.vbo);
+  }
+  glDeleteBuffers(1, &color_vbo_);
+  glDeleteBuffers(1, &ebo_);
+  glDeleteBuffers(1, &marker_ebo_);
+  glDeleteVertexArrays(1, &bg_vao_);
+  glDeleteProgram(program_);
+  glDeleteProgram(bg_program_);
+  glDeleteFramebuffers(1, &fbo_);
+  glDeleteTextures(1, &color_tex_);
+  glDeleteRenderbuffers(1, &depth_rb_);
+  if (ms_fbo_) {
+    glDeleteFramebuffers(1, &ms_fbo_);
+    glDeleteRenderbuffers(1, &ms_color_rb_);
+    glDeleteRenderbuffers(1, &ms_depth_rb_);
+  }
+}
+
+void Renderer::resize(int w, int h) {
+  if (w == width_ && h == height_) return;
+  width_ = w, height_ = h;
+  glBindTexture(GL_TEXTURE_2D, color_tex_);
+  glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, w, h, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  glBindRenderbuffer(GL_RENDERBUFFER, depth_rb_);
+  glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, w, h);
+  glBindFramebuffer(GL_FRAMEBUFFER, fbo_);
+  glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, color_tex_, 0);
+  glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, depth_rb_);
+  if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
+    throw std::runtime_error("the faces' framebuffer is incomplete");
+  if (ms_fbo_) {
+    glBindRenderbuffer(GL_RENDERBUFFER, ms_color_rb_);
+    glRenderbufferStorageMultisample(GL_RENDERBUFFER, msaa_, GL_RGBA8, w, h);
+    glBindRenderbuffer(GL_RENDERBUFFER, ms_depth_rb_);
+    glRenderbufferStorageMultisample(GL_RENDERBUFFER, msaa_, GL_DEPTH_COMPONENT24, w, h);
+    glBindFramebuffer(GL_FRAMEBUFFER, ms_fbo_);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, ms_color_rb_);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, ms_depth_rb_);
+    if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
+      throw std::runtime_error("the faces' multisampled framebuffer is incomplete");
+  }
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  glBindRenderbuffer(GL_RENDERBUFFER, 0);
+}
+
+void Renderer::rebuild_slots(const AppState& s) {
+  for (Slot& sl : slots_) {
+    glDeleteVertexArrays(1, &sl.vao);
+    glDeleteBuffers(1, &sl.vbo);
+  }
+  slots_.clear();
+  for (size_t i = 0; i < s.poser->faces().size(); ++i) {
+    Slot sl;
+    glGenVertexArrays(1, &sl.vao);
+    glGenBuffers(1, &sl.vbo);
+    glBindVertexArray(sl.vao);
+    glBindBuffer(GL_ARRAY_BUFFER, sl.vbo);
+    glBufferData(GL_ARRAY_BUFFER, 6 * num_vertices_ * sizeof(float), nullptr, GL_DYNAMIC_DRAW);
+    glEnableVertexAttribArray(0);
+    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), nullptr);
+    glEnableVertexAttribArray(1);
+    glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), reinterpret_cast<void*>(3 * sizeof(float)));
+    glBindBuffer(GL_ARRAY_BUFFER, color_vbo_);
+    glEnableVertexAttribArray(2);
+    glVertexAttribPointer(2, 3, GL_FLOAT, GL_FALSE, 3 * sizeof(float), nullptr);
+    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, ebo_);
+    glBindVertexArray(0);
+    sl.buf.assign(6 * num_vertices_, 0.0f);
+    upload(sl, s.poser->faces()[i].posed, true);
+    slots_.push_back(std::move(sl));
+  }
+}
+
+void Renderer::upload(Slot& sl, const Eigen::MatrixXd& V, bool full) {
+  if (V.rows() != num_vertices_) throw InvalidInput("renderer: a face has the wrong vertex count");
+  float* b = sl.buf.data();
+  auto tri_normal = [&](int t) {
+    const int a = tris_(t, 0), c = tris_(t, 1), d = tris_(t, 2);
+    const Eigen::Vector3f pa(b + 6 * a), pc(b + 6 * c), pd(b + 6 * d);
+    sl.tri_normal.row(t) = (pc - pa).cross(pd - pa).transpose();
+  };
+  auto vertex_normal = [&](int v) {
+    Eigen::Vector3f n = Eigen::Vector3f::Zero();
+    for (int k = adj_start_[v]; k < adj_start_[v + 1]; ++k) n += sl.tri_normal.row(adj_tri_[k]).transpose();
+    const float len = n.norm();
+    if (len > 0) n /= len;
+    b[6 * v + 3] = n.x(), b[6 * v + 4] = n.y(), b[6 * v + 5] = n.z();
+  };
+  if (full) {
+    for (int v = 0; v < num_vertices_; ++v)
+      for (int k = 0; k < 3; ++k) b[6 * v + k] = static_cast<float>(V(v, k));
+    sl.tri_normal.resize(tris_.rows(), 3);
+    for (Eigen::Index t = 0; t < tris_.rows(); ++t) tri_normal(static_cast<int>(t));
+    for (int v = 0; v < num_vertices_; ++v) vertex_normal(v);
+  } else {  // only what expression can move
+    for (int v : affected_verts_)
+      for (int k = 0; k < 3; ++k) b[6 * v + k] = static_cast<float>(V(v, k));
+    for (int t : moving_tris_) tri_normal(t);
+    for (int v : affected_verts_) vertex_normal(v);
+  }
+  glBindBuffer(GL_ARRAY_BUFFER, sl.vbo);
+  glBufferSubData(GL_ARRAY_BUFFER, 0, sl.buf.size() * sizeof(float), sl.buf.data());
+  glBindBuffer(GL_ARRAY_BUFFER, 0);
+}
+
+void Renderer::render(const AppState& s, float fb_scale) {
+  const int w = std::max(1, static_cast<int>(s.faces_rect.w * fb_scale));
+  const int h = std::max(1, static_cast<int>(s.faces_rect.h * fb_scale));
+  resize(w, h);
+  const auto t0 = std::chrono::steady_clock::now();
+  upload_ms_ = 0;
+  if (generation_ != s.poser_generation || slots_.size() != s.poser->faces().size()) {
+    rebuild_slots(s);
+    generation_ = s.poser_generation;
+    version_ = s.pose_version;
+    upload_ms_ = ms_since(t0);
+  } else if (version_ != s.pose_version) {
+    for (size_t i = 0; i < slots_.size(); ++i) upload(slots_[i], s.poser->faces()[i].posed, false);
+    version_ = s.pose_version;
+    upload_ms_ = ms_since(t0);
+  }
+  const auto t1 = std::chrono::steady_clock::now();
+  glBindFramebuffer(GL_FRAMEBUFFER, ms_fbo_ ? ms_fbo_ : fbo_);
+  glViewport(0, 0, w, h);
+  glDisable(GL_SCISSOR_TEST);
+  glClearColor(0.12f, 0.125f, 0.14f, 1);
+  glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+  glEnable(GL_DEPTH_TEST);
+  glDepthFunc(GL_LEQUAL);
+  glDisable(GL_CULL_FACE);
+  glDisable(GL_BLEND);
+  glEnable(GL_PROGRAM_POINT_SIZE);
+  const int n = static_cast<int>(slots_.size());
+  const int uni_mvp = glGetUniformLocation(program_, "u_mvp"), uni_eye = glGetUniformLocation(program_, "u_eye");
+  const int uni_flat = glGetUniformLocation(program_, "u_flat"), uni_round = glGetUniformLocation(program_, "u_round");
+  const int uni_ps = glGetUniformLocation(program_, "u_point_size"), uni_bias = glGetUniformLocation(program_, "u_depth_bias");
+  for (int i = 0; i < n; ++i) {
+    const int x0 = i * w / n, x1 = (i + 1) * w / n;
+    glViewport(x0, 0, x1 - x0, h);
+    glEnable(GL_SCISSOR_TEST);
+    glScissor(x0, 0, x1 - x0, h);
+    glDepthMask(GL_FALSE);
+    glUseProgram(bg_program_);
+    glBindVertexArray(bg_vao_);
+    glDrawArrays(GL_TRIANGLES, 0, 3);
+    glDepthMask(GL_TRUE);
+    const Eigen::Matrix4f M = camera_matrix(s.camera, float(x1 - x0) / float(h));
+    const Eigen::Vector3f eye = camera_eye(s.camera);
+    glUseProgram(program_);
+    glUniformMatrix4fv(uni_mvp, 1, GL_FALSE, M.data());
+    glUniform3f(uni_eye, eye.x(), eye.y(), eye.z());
+    glUniform4f(uni_flat, 0, 0, 0, 0);
+    glUniform1i(uni_round, 0);
+    glUniform1f(uni_ps, 1);
+    glUniform1f(uni_bias, 0);
+    glBindVertexArray(slots_[i].vao);
+    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, ebo_);
+    glDrawElements(GL_TRIANGLES, static_cast<int>(tris_.size()), GL_UNSIGNED_INT, nullptr);
+    if (s.doc.toggles.wireframe) {
+      glPolygonMode(GL_FRONT_AND_BACK, GL_LINE);
+      glUniform4f(uni_flat, 0.10f, 0.12f, 0.16f, 1);
+      glUniform1f(uni_bias, 0.00015f);
+      glDrawElements(GL_TRIANGLES, static_cast<int>(tris_.size()), GL_UNSIGNED_INT, nullptr);
+      glPolygonMode(GL_FRONT_AND_BACK, GL_FILL);
+    }
+    if (s.doc.toggles.show_markers) {
+      glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, marker_ebo_);
+      glUniform4f(uni_flat, 0.15f, 0.85f, 0.95f, 1);
+      glUniform1i(uni_round, 1);
+      glUniform1f(uni_ps, 7.0f * fb_scale);
+      glUniform1f(uni_bias, 0.002f);
+      glDrawElements(GL_POINTS, static_cast<int>(marker_ids_.size()), GL_UNSIGNED_INT, nullptr);
+      glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, ebo_);
+    }
+    glBindVertexArray(0);
+  }
+  glDisable(GL_SCISSOR_TEST);
+  if (ms_fbo_) {
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, ms_fbo_);
+    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, fbo_);
+    glBlitFramebuffer(0, 0, w, h, 0, 0, w, h, GL_COLOR_BUFFER_BIT, GL_NEAREST);
+  }
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  glDisable(GL_DEPTH_TEST);
+  draw_ms_ = ms_since(t1);
+}
+
+}  // namespace mien::studio

@@ -1,0 +1,62 @@
+#pragma once
+// The 3D view: every posed face shaded (OpenGL 3.3 core), side by side in one off-screen
+// texture that the faces panel shows. Needs a current GL context.
+#include <Eigen/Core>
+#include <cstdint>
+#include <vector>
+
+#include "app_state.h"
+
+namespace mien::studio {
+
+class Renderer {
+ public:
+  /// Prepares the kit's topology (triangles without the eyelashes and eye-occlusion shells,
+  /// per-vertex colours by material, vertex-triangle adjacency) and the GL objects.
+  /// msaa: samples per pixel (0 or 1: none).
+  Renderer(const FaceKit& kit, const Layout& markers, int msaa = 4);
+  ~Renderer();
+  Renderer(const Renderer&) = delete;
+  Renderer& operator=(const Renderer&) = delete;
+
+  /// The texture the faces are drawn into (constant for the renderer's life).
+  unsigned texture() const { return color_tex_; }
+
+  /// Draws every face of s.poser into the texture, sized to s.faces_rect × fb_scale; uploads the
+  /// meshes (normals recomputed where expression moves vertices) when s.pose_version changed.
+  void render(const AppState& s, float fb_scale = 1.0f);
+
+  /// Milliseconds spent on the last normals + upload (0 when nothing changed) and draw.
+  double last_upload_ms() const { return upload_ms_; }
+  double last_draw_ms() const { return draw_ms_; }
+
+ private:
+  struct Slot {
+    unsigned vao = 0, vbo = 0;
+    std::vector<float> buf;       ///< #V×6: position, normal.
+    Eigen::MatrixXf tri_normal;   ///< #T×3 unnormalised (area-weighted) triangle normals.
+  };
+  void resize(int w, int h);
+  void rebuild_slots(const AppState& s);
+  void upload(Slot& slot, const Eigen::MatrixXd& V, bool full);
+
+  int num_vertices_ = 0;
+  Eigen::Matrix<int, Eigen::Dynamic, 3, Eigen::RowMajor> tris_;
+  std::vector<int> adj_start_, adj_tri_;  ///< CSR: triangles around each vertex.
+  std::vector<int> moving_tris_;          ///< triangles with a vertex that expression moves.
+  std::vector<int> affected_verts_;       ///< vertices of those triangles.
+  std::vector<unsigned> marker_ids_;
+  std::vector<float> colors_;             ///< #V×3.
+
+  int msaa_ = 4;
+  int width_ = 0, height_ = 0;
+  unsigned program_ = 0, bg_program_ = 0, bg_vao_ = 0;
+  unsigned color_vbo_ = 0, ebo_ = 0, marker_ebo_ = 0;
+  unsigned fbo_ = 0, color_tex_ = 0, depth_rb_ = 0;            // resolve target (the texture)
+  unsigned ms_fbo_ = 0, ms_color_rb_ = 0, ms_depth_rb_ = 0;    // multisampled render target
+  std::vector<Slot> slots_;
+  std::uint64_t generation_ = ~0ull, version_ = ~0ull;
+  double upload_ms_ = 0, draw_ms_ = 0;
+};
+
+}  // namespace mien::studio

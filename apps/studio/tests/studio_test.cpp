@@ -1,0 +1,418 @@
+// mien-studio's state and panels under a null Dear ImGui context (no window, no GPU), on the
+// default data: real drags, selections, undo, sessions and scripts.
+#include <gtest/gtest.h>
+#include <imgui.h>
+
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include "app_state.h"
+#include "image_compare.h"
+#include "mien/core/errors.h"
+#include "mien/io/file.h"
+#include "mien/io/livelink.h"
+#include "panels.h"
+#include "script.h"
+#include "session.h"
+
+namespace fs = std::filesystem;
+using namespace mien;
+using namespace mien::studio;
+
+namespace {
+
+const std::string kData = MIEN_DATA_DIR;
+
+// The kit and a database of the default takes, built once per process and cached on disk.
+struct Fixture {
+  FaceKit kit;
+  Database db;
+  static Fixture& get() {
+    static Fixture f = make();
+    return f;
+  }
+  static Fixture make() {
+    FaceKit kit = FaceKit::load(kData + "/ICT-FaceKit/FaceXModel");
+    const std::string cache = MIEN_STUDIO_TEST_DB;
+    Database db;
+    bool ok = false;
+    if (fs::exists(cache)) {
+      try {
+        db = load_database(cache);
+        ok = db.weight_names == kit.expression_names();
+      } catch (const std::exception&) {
+      }
+    }
+    if (!ok) {
+      const Layout m = read_layout(default_layout_dir() + "/markers.csv");
+      const Layout p = read_layout(default_layout_dir() + "/portrait.csv");
+      MotionFrames frames;
+      std::vector<std::string> takes;
+      for (const auto& e : fs::directory_iterator(kData + "/LiveLinkFace-takes"))
+        if (e.path().string().ends_with(".csv") || e.path().string().ends_with(".csv.gz")) takes.push_back(e.path());
+      std::sort(takes.begin(), takes.end());
+      for (const auto& t : takes) frames.append(frames_from_take(kit, m, p, read_livelink(t)));
+      db = build_database(kit, m, p, frames);
+      save_database(cache, db);
+    }
+    return Fixture{std::move(kit), std::move(db)};
+  }
+};
+
+int point_named(const Database& db, const std::string& name) {
+  for (int i = 0; i < db.num_points(); ++i)
+    if (db.portrait_layout.points[i].name == name) return i;
+  return -1;
+}
+
+// A null ImGui context: a font atlas built on the CPU, a fixed display, no renderer.
+class NullUi {
+ public:
+  NullUi() {
+    ctx_ = ImGui::CreateContext();
+    ImGuiIO& io = ImGui::GetIO();
+    io.DisplaySize = ImVec2(1280, 800);
+    io.IniFilename = nullptr;
+    io.DeltaTime = 1.0f / 60;
+    io.BackendFlags |= ImGuiBackendFlags_RendererHasVtxOffset;  // as the OpenGL3 backend
+    unsigned char* px;
+    int w, h;
+    io.Fonts->GetTexDataAsRGBA32(&px, &w, &h);
+    apply_studio_style();
+  }
+  ~NullUi() { ImGui::DestroyContext(ctx_); }
+  void frame(AppState& s) {
+    ImGui::NewFrame();
+    s.widgets.clear();
+    draw_studio(s);
+    ImGui::Render();
+  }
+  void mouse(AppState& s, double x, double y, bool down) {
+    ImGuiIO& io = ImGui::GetIO();
+    io.MousePos = ImVec2(static_cast<float>(x), static_cast<float>(y));
+    io.MouseDown[0] = down;
+    frame(s);
+  }
+  void key(AppState& s, int k, bool ctrl, bool shift) {
+    ImGuiIO& io = ImGui::GetIO();
+    io.KeyCtrl = ctrl, io.KeyShift = shift;
+    io.KeysDown[k] = true;
+    frame(s);
+    io.KeysDown[k] = false;
+    io.KeyCtrl = io.KeyShift = false;
+    frame(s);
+  }
+
+ private:
+  ImGuiContext* ctx_;
+};
+
+class StudioTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!fs::exists(kData + "/ICT-FaceKit/FaceXModel")) GTEST_SKIP() << "no default data in " << kData;
+    Fixture& f = Fixture::get();
+    init_state(s, f.db, f.kit);
+    s.session_path = (fs::temp_directory_path() / "mien_studio_test_session.json").string();
+    for (int i = 0; i < 3; ++i) ui.frame(s);  // let the table settle its column widths
+  }
+  AppState s;
+  NullUi ui;
+};
+
+}  // namespace
+
+TEST_F(StudioTest, DragMovesThePointAndPosesTheFacesDuringTheDrag) {
+  Toggles t = s.doc.toggles;
+  t.propagation = false;
+  set_toggles(s, t);
+  s.undo_stack.clear();
+  const int corner = point_named(*s.db, "lip_outer_corner_left");
+  ASSERT_GE(corner, 0);
+  const Eigen::RowVectorXd before = s.doc.portrait;
+  const Eigen::MatrixXd rest = s.poser->faces()[0].posed;
+  const Eigen::Vector2d p = point_on_screen(s, corner);
+  ui.mouse(s, p.x(), p.y(), false);
+  ui.mouse(s, p.x(), p.y(), true);
+  EXPECT_EQ(s.selection, std::vector<int>{corner});
+  for (int k = 1; k <= 10; ++k) {
+    const auto v = s.pose_version;
+    ui.mouse(s, p.x(), p.y() - 2.0 * k, true);
+    EXPECT_GT(s.pose_version, v) << "the faces must update during the drag, step " << k;
+    EXPECT_EQ(s.drag.kind, Drag::MovePoints);
+  }
+  ui.mouse(s, p.x(), p.y() - 20, false);
+  EXPECT_EQ(s.drag.kind, Drag::None);
+  const double dy = 20 / s.view.scale;  // cm
+  EXPECT_NEAR(s.doc.portrait(2 * corner), before(2 * corner), 1e-9);
+  EXPECT_NEAR(s.doc.portrait(2 * corner + 1), before(2 * corner + 1) + dy, 1e-9);
+  for (int i = 0; i < s.db->num_points(); ++i)
+    if (i != corner) EXPECT_EQ(s.doc.portrait.segment<2>(2 * i), before.segment<2>(2 * i)) << "point " << i;
+  EXPECT_GT((s.poser->faces()[0].posed - rest).rowwise().norm().maxCoeff(), 1e-3) << "a mouth move must pose the face";
+  EXPECT_EQ(s.undo_stack.size(), 1u) << "one drag, one undo step";
+}
+
+TEST_F(StudioTest, UndoAndRedoKeysRestoreTheDocumentExactly) {
+  const int corner = point_named(*s.db, "lip_outer_corner_right");
+  const Eigen::RowVectorXd neutral = s.doc.portrait;
+  const Eigen::MatrixXd rest = s.poser->faces()[0].posed;
+  const Eigen::Vector2d p = point_on_screen(s, corner);
+  ui.mouse(s, p.x(), p.y(), false);
+  ui.mouse(s, p.x(), p.y(), true);
+  ui.mouse(s, p.x() - 6, p.y() - 15, true);
+  ui.mouse(s, p.x() - 6, p.y() - 15, false);
+  const Eigen::RowVectorXd dragged = s.doc.portrait;
+  const Eigen::MatrixXd posed = s.poser->faces()[0].posed;
+  ASSERT_NE(dragged, neutral);
+  ui.key(s, 'Z', true, false);  // Ctrl+Z
+  EXPECT_EQ(s.doc.portrait, neutral);
+  EXPECT_EQ(s.poser->faces()[0].posed, rest);
+  ui.key(s, 'Z', true, true);  // Ctrl+Shift+Z
+  EXPECT_EQ(s.doc.portrait, dragged);
+  EXPECT_EQ(s.poser->faces()[0].posed, posed);
+  ui.key(s, 'Z', true, false);
+  ui.key(s, 'Y', true, false);  // Ctrl+Y redoes too
+  EXPECT_EQ(s.doc.portrait, dragged);
+}
+
+TEST_F(StudioTest, BoxSelectionMatchesBruteForceAndShiftAdds) {
+  const Rect c = s.widgets.at("portrait/canvas");
+  // From an empty corner of the canvas across its left half.
+  const Eigen::Vector2d a(c.x + 3, c.y + 3), b(c.x + c.w * 0.45, c.y + c.h * 0.6);
+  ASSERT_EQ(pick_point(s, a.x(), a.y()), -1);
+  ui.mouse(s, a.x(), a.y(), false);
+  ui.mouse(s, a.x(), a.y(), true);
+  ui.mouse(s, b.x(), b.y(), true);
+  ui.mouse(s, b.x(), b.y(), false);
+  std::vector<int> expect;
+  for (int i = 0; i < s.db->num_points(); ++i) {
+    const Eigen::Vector2d p = point_on_screen(s, i);
+    if (p.x() >= a.x() && p.x() <= b.x() && p.y() >= a.y() && p.y() <= b.y()) expect.push_back(i);
+  }
+  ASSERT_FALSE(expect.empty());
+  EXPECT_EQ(s.selection, expect);
+  // Shift-click on a point outside adds it; shift-click again removes it.
+  const int extra = point_named(*s.db, "lip_outer_corner_left");
+  ASSERT_EQ(std::count(expect.begin(), expect.end(), extra), 0);
+  const Eigen::Vector2d q = point_on_screen(s, extra);
+  ImGui::GetIO().KeyShift = true;
+  ui.mouse(s, q.x(), q.y(), false);
+  ui.mouse(s, q.x(), q.y(), true);
+  ui.mouse(s, q.x(), q.y(), false);
+  EXPECT_EQ(s.selection.size(), expect.size() + 1);
+  EXPECT_TRUE(std::binary_search(s.selection.begin(), s.selection.end(), extra));
+  ui.mouse(s, q.x(), q.y(), true);
+  ui.mouse(s, q.x(), q.y(), false);
+  ImGui::GetIO().KeyShift = false;
+  EXPECT_EQ(s.selection, expect);
+}
+
+TEST_F(StudioTest, SymmetricEditingMirrorsTheMove) {
+  Toggles t = s.doc.toggles;
+  t.symmetric = true;
+  t.propagation = false;
+  set_toggles(s, t);
+  const int corner = point_named(*s.db, "lip_outer_corner_left");
+  const int mirror = s.db->portrait_layout.points[corner].mirror;
+  const int mid = point_named(*s.db, "lip_outer_upper_4");
+  ASSERT_NE(mirror, corner);
+  ASSERT_EQ(s.db->portrait_layout.points[mid].mirror, mid);
+  const Eigen::RowVectorXd from = s.doc.portrait;
+  const Eigen::RowVectorXd to = moved_portrait(s, from, {corner, mid}, Eigen::Vector2d(0.3, 0.2));
+  EXPECT_NEAR(to(2 * corner) - from(2 * corner), 0.3, 1e-12);
+  EXPECT_NEAR(to(2 * mirror) - from(2 * mirror), -0.3, 1e-12);
+  EXPECT_NEAR(to(2 * mirror + 1) - from(2 * mirror + 1), 0.2, 1e-12);
+  EXPECT_NEAR(to(2 * mid) - from(2 * mid), 0.0, 1e-12) << "a midline point stays on the midline";
+  EXPECT_NEAR(to(2 * mid + 1) - from(2 * mid + 1), 0.2, 1e-12);
+  int changed = 0;
+  for (int i = 0; i < s.db->num_points(); ++i) changed += to.segment<2>(2 * i) != from.segment<2>(2 * i);
+  EXPECT_EQ(changed, 3);
+}
+
+TEST_F(StudioTest, PropagationKeepsTheDraggedPointAndMovesItsRegion) {
+  if (s.db->propagation.empty()) GTEST_SKIP() << "database without a propagation model";
+  const int corner = point_named(*s.db, "lip_outer_corner_left");
+  const Eigen::RowVectorXd from = s.doc.portrait;
+  const Eigen::RowVectorXd to = moved_portrait(s, from, {corner}, Eigen::Vector2d(0.2, 0.35));
+  EXPECT_NEAR(to(2 * corner), from(2 * corner) + 0.2, 1e-6);
+  EXPECT_NEAR(to(2 * corner + 1), from(2 * corner + 1) + 0.35, 1e-6);
+  double other = 0;
+  for (int i : s.db->portrait_layout.in_region("lower_lip")) other = std::max(other, (to - from).segment<2>(2 * i).norm());
+  EXPECT_GT(other, 1e-3) << "the rest of the mouth must follow";
+}
+
+TEST_F(StudioTest, LibraryClickSwapsOnlyThatRegion) {
+  if (s.db->library.empty()) {
+    // The panel must say so instead of pretending.
+    EXPECT_EQ(s.widgets.count("library/mouth/0"), 0u);
+    GTEST_SKIP() << "database without a component library";
+  }
+  const int c = s.db->library.find("mouth");
+  ASSERT_GE(c, 0);
+  const std::string key = "library/mouth/3";
+  ASSERT_TRUE(s.widgets.count(key));
+  const Rect r = s.widgets.at(key);
+  ASSERT_LT(r.y + r.h, 760) << "the mouth components must be on screen";
+  ui.frame(s);
+  EXPECT_EQ(s.widgets.at(key).y, r.y) << "the layout must be stable from frame to frame";
+  const Eigen::RowVectorXd before = s.doc.portrait;
+  const Eigen::RowVectorXd expect = s.db->library.assemble(before, c, 3);
+  ui.mouse(s, r.x + r.w / 2, r.y + r.h / 2, false);
+  ui.mouse(s, r.x + r.w / 2, r.y + r.h / 2, true);
+  ui.mouse(s, r.x + r.w / 2, r.y + r.h / 2, false);
+  const auto& pts = s.db->library.categories[c].points;
+  for (int i = 0; i < s.db->num_points(); ++i) {
+    const bool in = std::binary_search(pts.begin(), pts.end(), i);
+    EXPECT_EQ(s.doc.portrait.segment<2>(2 * i), (in ? expect : before).segment<2>(2 * i)) << "point " << i;
+  }
+  EXPECT_NE(s.doc.portrait, before);
+  EXPECT_EQ(s.undo_stack.size(), 1u);
+}
+
+TEST_F(StudioTest, FacesAddRemoveUndo) {
+  const auto presets = identity_presets(*s.kit);
+  add_face(s, presets[1]);
+  add_face(s, random_face(s));
+  ASSERT_EQ(s.poser->faces().size(), 3u);
+  EXPECT_GT((s.poser->faces()[1].rest - s.poser->faces()[0].rest).norm(), 1.0) << "another identity, another shape";
+  remove_face(s, 0);
+  EXPECT_EQ(s.poser->faces().size(), 2u);
+  EXPECT_EQ(s.posed_specs, s.doc.faces);
+  ASSERT_TRUE(undo(s));
+  EXPECT_EQ(s.poser->faces().size(), 3u);
+  EXPECT_EQ(s.poser->faces()[0].name, "Default");
+  ui.frame(s);
+  EXPECT_TRUE(s.widgets.count("faces/remove/2"));
+  FaceSpec bad{"bad", std::vector<double>(s.kit->num_identities() + 5, 0.1)};
+  EXPECT_THROW(add_face(s, bad), InvalidInput);
+  EXPECT_EQ(s.doc.faces.size(), 3u) << "a failed edit leaves the document as it was";
+}
+
+TEST_F(StudioTest, SessionRoundTripAndBadFiles) {
+  add_face(s, identity_presets(*s.kit)[2]);
+  Toggles t = s.doc.toggles;
+  t.symmetric = true, t.wireframe = true, t.marker_deformer = true;
+  set_toggles(s, t);
+  s.doc.portrait(7) += 0.25;
+  requery(s);
+  const Document saved = s.doc;
+  save_session(s, s.session_path);
+  init_state(s, *s.db, *s.kit);
+  ASSERT_FALSE(s.doc == saved);
+  open_session(s, s.session_path);
+  EXPECT_TRUE(s.doc == saved);
+  EXPECT_EQ(s.posed_specs, saved.faces);
+
+  const std::string bad = (fs::temp_directory_path() / "mien_studio_bad_session.json").string();
+  nlohmann::json j = session_json(s);
+  j["portrait"].erase(0);
+  write_file_atomic(bad, j.dump());
+  const Document keep = s.doc;
+  try {
+    open_session(s, bad);
+    FAIL() << "a short portrait must be refused";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find(bad), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("portrait"), std::string::npos) << e.what();
+  }
+  write_file_atomic(bad, "{ not json");
+  EXPECT_THROW(open_session(s, bad), InvalidInput);
+  EXPECT_THROW(open_session(s, bad + ".missing"), IoError);
+  EXPECT_TRUE(s.doc == keep);
+}
+
+TEST_F(StudioTest, StateReportHasScreenPositionsOfThePoints) {
+  const nlohmann::json j = state_json(s);
+  ASSERT_EQ(j["portrait_screen"].size(), static_cast<size_t>(s.db->num_points()));
+  const int i = point_named(*s.db, "nose_bridge_3");
+  const Eigen::Vector2d p = point_on_screen(s, i);
+  EXPECT_DOUBLE_EQ(j["portrait_screen"][i][0].get<double>(), p.x());
+  // The face landmarks project inside their viewport, the left mouth corner right of the right one.
+  const auto& f = j["faces_screen"][0];
+  const Rect v = face_viewport(s, 0);
+  for (const char* k : {"mouth_left", "mouth_right", "nose_tip", "brow_left"}) {
+    EXPECT_TRUE(v.contains(f[k][0].get<float>(), f[k][1].get<float>())) << k;
+  }
+  EXPECT_GT(f["mouth_left"][0].get<double>(), f["mouth_right"][0].get<double>());
+  EXPECT_LT(f["brow_left"][1].get<double>(), f["mouth_left"][1].get<double>()) << "brows above the mouth";
+}
+
+TEST(StudioScript, ParsesEventsAndRejectsBadOnes) {
+  const auto ev = parse_script(R"({"events": [
+      {"mouse_move": [10, 20]}, {"mouse_down": 0}, {"mouse_move_rel": [0, -3]}, {"mouse_up": "left"},
+      {"key": "ctrl+shift+z"}, {"wheel": -1.5}, {"wait_frames": 4}, {"screenshot": "a.png", "comment": "x"},
+      {"mouse_move": {"point": 53, "dy": -2}}, {"mouse_move": {"widget": "faces/view", "fx": 0.25}}]})",
+                               "t.json");
+  ASSERT_EQ(ev.size(), 10u);
+  EXPECT_EQ(ev[0].type, ScriptEvent::MouseMove);
+  EXPECT_EQ(ev[0].target.x, 10);
+  EXPECT_EQ(ev[2].target.kind, ScriptTarget::Relative);
+  EXPECT_EQ(ev[3].type, ScriptEvent::MouseUp);
+  EXPECT_EQ(ev[4].key, 'Z');
+  EXPECT_EQ(ev[4].mods, 0x0003);  // GLFW_MOD_SHIFT | GLFW_MOD_CONTROL
+  EXPECT_EQ(ev[5].amount, -1.5);
+  EXPECT_EQ(ev[6].frames, 4);
+  EXPECT_EQ(ev[7].text, "a.png");
+  EXPECT_EQ(ev[8].target.kind, ScriptTarget::Point);
+  EXPECT_EQ(ev[8].target.point, 53);
+  EXPECT_EQ(ev[9].target.widget, "faces/view");
+  EXPECT_DOUBLE_EQ(ev[9].target.x, 0.25);
+  for (const char* bad : {R"([{"jump": 1}])", R"([{"mouse_down": 7}])", R"([{"key": "ctrl+banana"}])",
+                          R"([{"mouse_move": [1]}])", R"([{"wait_frames": -1}])", R"([{"mouse_up": 0, "wheel": 1}])",
+                          R"({"x": 1})", "nope"}) {
+    try {
+      parse_script(bad, "bad.json");
+      ADD_FAILURE() << "accepted " << bad;
+    } catch (const InvalidInput& e) {
+      EXPECT_NE(std::string(e.what()).find("bad.json"), std::string::npos) << e.what();
+    }
+  }
+}
+
+TEST(StudioScript, KeyChords) {
+  int key, mods;
+  parse_key("F", key, mods);
+  EXPECT_EQ(key, 'F');
+  EXPECT_EQ(mods, 0);
+  parse_key("ctrl+s", key, mods);
+  EXPECT_EQ(key, 'S');
+  EXPECT_EQ(mods, 0x0002);
+  parse_key("escape", key, mods);
+  EXPECT_EQ(key, 256);
+  parse_key("f5", key, mods);
+  EXPECT_EQ(key, 294);
+  EXPECT_THROW(parse_key("hyper+x", key, mods), InvalidInput);
+}
+
+TEST(StudioImage, CompareCountsExactlyTheChangedPixels) {
+  const int w = 64, h = 48;
+  std::mt19937 rng(42);
+  std::vector<unsigned char> a(w * h * 4), b;
+  for (auto& v : a) v = static_cast<unsigned char>(rng() % 256);
+  for (size_t i = 3; i < a.size(); i += 4) a[i] = 255;
+  b = a;
+  // Change a 10×5 block at (20, 30) by 40 in red, and one pixel elsewhere by 3 (under the threshold).
+  for (int y = 30; y < 35; ++y)
+    for (int x = 20; x < 30; ++x) {
+      unsigned char& r = b[(y * w + x) * 4];
+      r = r < 128 ? r + 40 : r - 40;
+    }
+  b[(2 * w + 2) * 4 + 1] = a[(2 * w + 2) * 4 + 1] < 128 ? a[(2 * w + 2) * 4 + 1] + 3 : a[(2 * w + 2) * 4 + 1] - 3;
+  const std::string pa = (fs::temp_directory_path() / "mien_cmp_a.png").string();
+  const std::string pb = (fs::temp_directory_path() / "mien_cmp_b.png").string();
+  write_png(pa, w, h, a);
+  write_png(pb, w, h, b);
+  const ImageDiff all = compare_png(pa, pb, 0, 0, 0, 0, 8);
+  EXPECT_EQ(all.pixels, w * h);
+  EXPECT_EQ(all.changed, 50);
+  EXPECT_EQ(all.max_abs, 40);
+  const ImageDiff inside = compare_png(pa, pb, 20, 30, 10, 5, 8);
+  EXPECT_EQ(inside.changed, 50);
+  EXPECT_DOUBLE_EQ(inside.changed_fraction(), 1.0);
+  const ImageDiff outside = compare_png(pa, pb, 0, 0, 20, 48, 8);
+  EXPECT_EQ(outside.changed, 0);
+  EXPECT_EQ(outside.max_abs, 3);
+  EXPECT_EQ(compare_png(pa, pa, 0, 0, 0, 0).max_abs, 0);
+  EXPECT_THROW(compare_png(pa, pa + ".missing", 0, 0, 0, 0), IoError);
+}
