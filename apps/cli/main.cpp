@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
   mien::cli::register_engine(app);
   mien::cli::register_eval(app);
   mien::cli::register_edit(app);
+  mien::cli::register_draw(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

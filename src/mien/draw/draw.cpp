@@ -2,10 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <sstream>
 
 #include "mien/core/errors.h"
+#include "mien/draw/detail.h"
+#include "mien/draw/silhouette.h"
 #include "mien/io/file.h"
 
 namespace mien {
@@ -174,6 +177,15 @@ std::vector<Stroke> feature_strokes(const Eigen::RowVectorXd& portrait, const La
     s.filled = closed && curve.rfind("brow", 0) == 0;
     s.kind = "feature";
     s.name = curve;
+    if (opt.mouth_fill && closed && curve == "lip_inner") {
+      Stroke mouth;
+      mouth.points = s.points;
+      mouth.widths.assign(s.points.size(), 0.01 * opt.width_scale);
+      mouth.closed = mouth.filled = true;
+      mouth.kind = "feature";
+      mouth.name = "mouth";
+      irises.push_back(std::move(mouth));
+    }
     if (opt.irises && closed && curve.rfind("eye", 0) == 0) {
       Stroke iris;
       const std::string side = curve.size() > 4 ? curve.substr(4) : curve;
@@ -181,9 +193,111 @@ std::vector<Stroke> feature_strokes(const Eigen::RowVectorXd& portrait, const La
     }
     strokes.push_back(std::move(s));
   }
-  // Irises first, so the lid lines are drawn over their edges.
+  // Irises and the mouth's fill first, so the lid and lip lines are drawn over their edges.
   irises.insert(irises.end(), strokes.begin(), strokes.end());
   return irises;
+}
+
+bool near_polygon(const Vec2& q, const std::vector<Vec2>& poly, double margin) {
+  const size_t n = poly.size();
+  if (n == 0) return false;
+  double winding = 0, best = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < n; ++i) {
+    const Vec2 a = poly[i] - q, b = poly[(i + 1) % n] - q, d = b - a;
+    winding += std::atan2(a.x() * b.y() - a.y() * b.x(), a.dot(b));
+    const double t = d.squaredNorm() > 0 ? std::clamp(-a.dot(d) / d.squaredNorm(), 0.0, 1.0) : 0.0;
+    best = std::min(best, (a + t * d).norm());
+  }
+  return (n >= 3 && std::abs(winding) > kPi) || best < margin;
+}
+
+Eigen::MatrixXi skin_triangles(const Mesh& mesh) {
+  std::vector<Eigen::MatrixXi> parts;
+  Eigen::Index rows = 0;
+  for (size_t g = 0; g < mesh.groups.size(); ++g) {
+    const std::string& m = mesh.groups[g].material;
+    if (m != "M_Face" && m != "M_BackHead") continue;
+    const int last = g + 1 < mesh.groups.size() ? mesh.groups[g + 1].first_face : mesh.num_faces();
+    parts.push_back(mesh.triangles(mesh.groups[g].first_face, last));
+    rows += parts.back().rows();
+  }
+  if (parts.empty()) return mesh.triangles();
+  Eigen::MatrixXi F(rows, 3);
+  Eigen::Index r = 0;
+  for (const auto& p : parts) {
+    F.middleRows(r, p.rows()) = p;
+    r += p.rows();
+  }
+  return F;
+}
+
+Drawing draw_portrait(const Eigen::RowVectorXd& portrait, const Layout& layout, const Eigen::MatrixXd& V,
+                      const Eigen::MatrixXi& F, const DrawOptions& opt) {
+  if (!(opt.detail >= 0 && opt.detail <= 1)) throw InvalidInput("draw_portrait: detail level must be in [0, 1]");
+  Drawing d;
+  d.strokes = feature_strokes(portrait, layout, opt.features);
+  if (F.rows() > 0 && (opt.silhouettes || opt.detail > 0)) {
+    // Where things are, from the portrait: the openings (eyes, mouth) that the feature strokes
+    // already draw, the nose's box, the lowest lip point and every control point.
+    std::vector<std::vector<Vec2>> openings;
+    std::vector<Vec2> points;
+    Eigen::AlignedBox2d nose, lips;
+    for (int i = 0; i < layout.size();) {
+      const LayoutPoint& lp = layout.points[i];
+      std::vector<Vec2> c;
+      int j = i;
+      for (; j < layout.size() && layout.points[j].curve == lp.curve; ++j) {
+        c.emplace_back(portrait(2 * j), portrait(2 * j + 1));
+        points.push_back(c.back());
+        if (layout.points[j].region == "nose") nose.extend(c.back());
+        if (layout.points[j].region.find("lip") != std::string::npos) lips.extend(c.back());
+      }
+      const bool opening = lp.region.find("eye") != std::string::npos || lp.curve == "lip_outer";
+      if (lp.closed && opening && c.size() >= 3) openings.push_back(c);
+      i = j;
+    }
+    const double bottom = lips.isEmpty() ? -std::numeric_limits<double>::infinity() : lips.min().y();
+    // The cut below the chin follows the nose (rigid), not the lips, which drop with the jaw.
+    const double cut = nose.isEmpty() ? bottom - opt.neck + 3.0 : nose.min().y() - opt.neck;
+    if (opt.silhouettes) {
+      SilhouetteOptions so;
+      so.min_y = cut;
+      so.exclude = openings;
+      if (!lips.isEmpty()) {
+        // The jaw and chin: where the face's underside turns away (n·z = 0.3 facing down).
+        LevelLine jaw;
+        jaw.level = 0.3;
+        jaw.kind = "silhouette";
+        jaw.width = so.width;
+        const double top = nose.isEmpty() ? bottom - 0.5 : nose.min().y() - 1.0;
+        jaw.box = Eigen::AlignedBox2d(Vec2(-1e9, cut), Vec2(1e9, top));
+        jaw.facing = Eigen::Vector3d(0, -1, 0);
+        jaw.min_facing = 0.3;
+        jaw.rising = LevelLine::Rising::Up;
+        so.lines.push_back(jaw);
+      }
+      if (!nose.isEmpty()) {
+        // The nose's sides: n·z = 0.55 on the nose, on the side wall (rising toward the ridge).
+        LevelLine side;
+        side.level = 0.55;
+        side.kind = "nose";
+        side.box = Eigen::AlignedBox2d(nose.min() - Vec2(0.8, 0.3), nose.max() + Vec2(0.8, 0.0));
+        side.rising = LevelLine::Rising::TowardMidline;
+        so.lines.push_back(side);
+      }
+      for (Stroke& s : silhouette_strokes(V, F, so)) d.strokes.push_back(std::move(s));
+    }
+    if (opt.detail > 0) {
+      DetailOptions dopt;
+      dopt.min_y = cut;
+      dopt.features = points;
+      dopt.exclude = openings;
+      std::vector<Stroke> detail = detail_strokes(V, F, opt.detail, dopt);
+      d.strokes.insert(d.strokes.begin(), detail.begin(), detail.end());
+    }
+  }
+  d.bounds = stroke_bounds(d.strokes);
+  return d;
 }
 
 Eigen::AlignedBox2d stroke_bounds(const std::vector<Stroke>& strokes) {
@@ -235,6 +349,7 @@ std::vector<std::vector<Vec2>> stroke_outline(const Stroke& s) {
 
 std::string colour_of(const Stroke& s) {
   if (s.name.rfind("iris", 0) == 0) return "#3a3a3a";
+  if (s.name == "mouth") return "#bdbdbd";
   if (s.kind == "silhouette") return "#1a1a1a";
   if (s.kind == "nose") return "#2a2a2a";
   if (s.kind == "detail") return "#555555";

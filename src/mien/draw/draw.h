@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "mien/io/layout.h"
+#include "mien/io/obj.h"
 
 namespace mien {
 
@@ -31,6 +32,7 @@ struct FeatureOptions {
   double width_scale = 1.0;  ///< multiplies every stroke width.
   bool irises = true;        ///< draw a filled iris inside each eye outline, clipped by the lids.
   bool nose_bridge = false;  ///< draw the nose's midline (off: the side lines stand for it).
+  bool mouth_fill = true;    ///< fill the opening between the inner lip lines (grey).
   int samples = 8;           ///< spline samples per control-point span.
 };
 
@@ -46,8 +48,31 @@ std::vector<Stroke> feature_strokes(const Eigen::RowVectorXd& portrait, const La
 std::vector<Eigen::Vector2d> catmull_rom(const std::vector<Eigen::Vector2d>& pts, bool closed,
                                          int samples);
 
+/// Returns true when q lies inside the polygon (winding number; either orientation) or within
+/// `margin` (cm) of its outline. poly: vertices in order, the last joining the first.
+bool near_polygon(const Eigen::Vector2d& q, const std::vector<Eigen::Vector2d>& poly, double margin);
+
 /// Returns the bounding box of the strokes, each point grown by half its width (cm).
 Eigen::AlignedBox2d stroke_bounds(const std::vector<Stroke>& strokes);
+
+/// Returns the triangles of a face kit mesh's skin, the surface the silhouettes are taken
+/// from: the material groups M_Face and M_BackHead (ICT-FaceKit: faces 0..11143, without
+/// eyes, teeth, lashes), or every face when the mesh has neither group. Result #T×3.
+Eigen::MatrixXi skin_triangles(const Mesh& mesh);
+
+struct DrawOptions {
+  double detail = 0;         ///< level of detail strokes in [0, 1] (0 = none, 1 = every candidate).
+  bool silhouettes = true;   ///< head outline, jaw line and nose side lines from the mesh.
+  double neck = 11.0;        ///< draw the outline down to this far (cm) below the nose's lowest point.
+  FeatureOptions features;
+};
+
+/// Returns the whole portrait: feature strokes from `portrait` (1×2P, cm), and from the posed
+/// mesh V (#V×3, cm), F (#F×3; e.g. the kit's face and head triangles) the visible silhouette,
+/// the jaw line and the nose's side lines, plus detail strokes at opt.detail. The portrait
+/// points are frontal projections of mesh vertices, so both line up. Empty F: features only.
+Drawing draw_portrait(const Eigen::RowVectorXd& portrait, const Layout& layout, const Eigen::MatrixXd& V,
+                      const Eigen::MatrixXi& F, const DrawOptions& opt = {});
 
 struct SvgOptions {
   int size = 800;            ///< pixels of the image's longer side.

@@ -86,20 +86,6 @@ double length_of(const std::vector<Eigen::Vector2d>& p, bool closed) {
   return L;
 }
 
-// True when q is inside polygon `poly` (winding number) or within `margin` of its outline.
-bool near_polygon(const Eigen::Vector2d& q, const std::vector<Eigen::Vector2d>& poly, double margin) {
-  const size_t n = poly.size();
-  if (n < 3) return false;
-  double winding = 0, best = std::numeric_limits<double>::infinity();
-  for (size_t i = 0; i < n; ++i) {
-    const Eigen::Vector2d a = poly[i] - q, b = poly[(i + 1) % n] - q, d = b - a;
-    winding += std::atan2(a.x() * b.y() - a.y() * b.x(), a.dot(b));
-    const double t = d.squaredNorm() > 0 ? std::clamp(-a.dot(d) / d.squaredNorm(), 0.0, 1.0) : 0.0;
-    best = std::min(best, (a + t * d).norm());
-  }
-  return std::abs(winding) > kPi || best < margin;
-}
-
 // Splits a projected run where it turns sharply (a cusp of the contour), so that each piece
 // can be outlined as a simple band. Returns index ranges [begin, end] into p.
 std::vector<std::pair<size_t, size_t>> split_at_turns(const std::vector<Eigen::Vector2d>& p, double max_turn) {
