@@ -90,8 +90,11 @@ TEST(DrawTest, FeatureStrokesFollowTheirControlPoints) {
     EXPECT_EQ(s.kind, "feature");
     const auto [lo, hi] = std::minmax_element(s.widths.begin(), s.widths.end());
     EXPECT_GT(*lo, 0.0) << s.name;
-    if (s.name.rfind("iris", 0) != 0) {
+    const bool fill_only = s.name.rfind("iris", 0) == 0 || s.name == "mouth";  // fills, thin rims
+    if (!fill_only) {
       EXPECT_GT(*hi, 1.3 * *lo) << s.name << " widths do not vary";
+    } else {
+      EXPECT_TRUE(s.filled && s.closed) << s.name;
     }
     if (s.name.rfind("brow", 0) == 0) {
       EXPECT_TRUE(s.filled);
