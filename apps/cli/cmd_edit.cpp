@@ -2,6 +2,7 @@
 // component library (library, assemble).
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -38,6 +39,79 @@ Eigen::MatrixXd read_checked(const std::string& path, const Database& db) {
   return P;
 }
 
+// One drawing in a contact sheet: strokes (portrait space, cm) and a caption.
+struct Panel {
+  std::vector<Stroke> strokes;
+  std::string label;
+};
+
+// Returns an SVG of panels in rows (each row with an optional bold title above), every panel
+// centred in a cell of the same size (the largest panel plus a border), captions underneath.
+// common_frame: shift every panel by the same amount (the centre of all of them), so the panels
+// compare point for point; else centre each panel on its own bounds.
+std::string panel_sheet(const std::vector<std::vector<Panel>>& rows, const std::vector<std::string>& titles,
+                        int px_per_cell, bool common_frame = false) {
+  Eigen::AlignedBox2d all;
+  for (const auto& row : rows)
+    for (const auto& p : row)
+      if (!p.strokes.empty()) all.extend(stroke_bounds(p.strokes));
+  Eigen::Vector2d extent = Eigen::Vector2d::Constant(0.5);
+  size_t columns = 1;
+  for (const auto& row : rows) {
+    columns = std::max(columns, row.size());
+    for (const auto& p : row)
+      if (!p.strokes.empty()) extent = extent.cwiseMax(common_frame ? all.sizes() : stroke_bounds(p.strokes).sizes());
+  }
+  const Eigen::Vector2d cell = extent + Eigen::Vector2d::Constant(0.3 * extent.maxCoeff());
+  const bool any_title = std::any_of(titles.begin(), titles.end(), [](const std::string& t) { return !t.empty(); });
+  const double label_h = 0.2 * cell.y(), title_h = any_title ? 0.25 * cell.y() : 0.0;
+  const double row_h = title_h + cell.y() + label_h;
+  struct Text {
+    double x, y;
+    std::string text;
+    bool title;
+  };
+  std::vector<Text> texts;
+  Drawing sheet;
+  for (size_t k = 0; k < rows.size(); ++k) {
+    if (k < titles.size() && !titles[k].empty())
+      texts.push_back({0.05 * cell.x(), -(k * row_h + 0.75 * title_h), titles[k], true});
+    for (size_t j = 0; j < rows[k].size(); ++j) {
+      const Panel& p = rows[k][j];
+      const Eigen::Vector2d at((j + 0.5) * cell.x(), -(k * row_h + title_h + 0.5 * cell.y()));
+      if (!p.strokes.empty()) {
+        const Eigen::Vector2d shift = at - (common_frame ? all : stroke_bounds(p.strokes)).center();
+        for (Stroke s : p.strokes) {
+          for (auto& q : s.points) q += shift;
+          sheet.strokes.push_back(std::move(s));
+        }
+      }
+      texts.push_back({at.x(), at.y() - 0.5 * cell.y() - 0.7 * label_h, p.label, false});
+    }
+  }
+  sheet.bounds = Eigen::AlignedBox2d(Eigen::Vector2d(0, -static_cast<double>(rows.size()) * row_h),
+                                     Eigen::Vector2d(columns * cell.x(), 0));
+  SvgOptions so;
+  so.margin = 0;
+  const double width_cells = columns, height_cells = rows.size() * row_h / cell.x();
+  so.size = static_cast<int>(px_per_cell * std::max(width_cells, height_cells));
+  std::string svg = svg_of(sheet, so);
+  // Captions in the pixel frame svg_of uses (margin 0: x right, y down from the top).
+  const double scale = so.size / std::max(sheet.bounds.sizes().x(), sheet.bounds.sizes().y());
+  const double font = std::max(8.0, 0.09 * cell.x() * scale);
+  std::ostringstream t;
+  t.setf(std::ios::fixed);
+  t.precision(1);
+  t << "<g class=\"labels\" font-family=\"sans-serif\" fill=\"#444\">\n";
+  for (const auto& l : texts)
+    t << "<text x=\"" << (l.x - sheet.bounds.min().x()) * scale << "\" y=\"" << (sheet.bounds.max().y() - l.y) * scale
+      << "\" font-size=\"" << (l.title ? 1.3 * font : font) << "\" text-anchor=\"" << (l.title ? "start" : "middle")
+      << "\"" << (l.title ? " font-weight=\"bold\"" : "") << ">" << l.text << "</text>\n";
+  t << "</g>\n";
+  svg.insert(svg.rfind("</svg>"), t.str());
+  return svg;
+}
+
 void cmd_propagate(CLI::App& app) {
   auto* c = app.add_subcommand(
       "propagate",
@@ -45,21 +119,26 @@ void cmd_propagate(CLI::App& app) {
       "For each row: start from the FROM portrait, move the --fixed points to their positions in the TO\n"
       "row, propagate, write the result. The moved points stay exactly where TO puts them.");
   struct Opts {
-    std::string db, from, to, fixed, out;
+    std::string db, from, to, fixed, out, svg;
     bool off = false;
+    int svg_row = 0;
   };
   auto o = std::make_shared<Opts>();
   c->add_option("--db", o->db, "database file (mien build-db)")->required();
-  c->add_option("--portraits", o->from, "FROM portrait CSV (x0,y0,…, cm); one row is used for every TO row")
-      ->required();
+  c->add_option("--portraits", o->from,
+                "FROM portrait CSV (x0,y0,…, cm); one row is used for every TO row (default: the database's "
+                "neutral portrait)");
   c->add_option("--targets", o->to, "TO portrait CSV: where the moved points go (other points ignored)")->required();
   c->add_option("--fixed", o->fixed, "indices of the moved points, e.g. 26,27,28 (0..70, see layouts/portrait.csv)")
       ->required();
   c->add_option("--out", o->out, "portrait CSV to write")->required();
   c->add_flag("--off", o->off, "no propagation: only the moved points change");
+  c->add_option("--svg", o->svg, "also draw one row (--svg-row) as an SVG: start, propagation off, on, target");
+  c->add_option("--svg-row", o->svg_row, "row drawn by --svg")->capture_default_str();
   c->callback([o] {
     const Database db = load_with(o->db, !o->off, false);
-    const Eigen::MatrixXd from = read_checked(o->from, db), to = read_checked(o->to, db);
+    const Eigen::MatrixXd from = o->from.empty() ? Eigen::MatrixXd(db.neutral_portrait) : read_checked(o->from, db);
+    const Eigen::MatrixXd to = read_checked(o->to, db);
     if (from.rows() != 1 && from.rows() != to.rows())
       throw InvalidInput(o->from + ": " + std::to_string(from.rows()) + " rows, " + o->to + " has " +
                          std::to_string(to.rows()) + " (give one FROM row or as many as TO)");
@@ -74,6 +153,20 @@ void cmd_propagate(CLI::App& app) {
       out.row(r) = o->off ? move_points(f, to.row(r), moved) : db.propagation.propagate(f, to.row(r), moved);
     }
     write_portraits(o->out, out);
+    if (!o->svg.empty()) {
+      const int r = o->svg_row;
+      if (r < 0 || r >= to.rows()) throw InvalidInput("--svg-row: " + o->to + " has no row " + std::to_string(r));
+      const Eigen::RowVectorXd f = from.row(from.rows() == 1 ? 0 : r);
+      FeatureOptions fo;
+      fo.nose_bridge = true;
+      auto panel = [&](const Eigen::RowVectorXd& P, const std::string& label) {
+        return Panel{feature_strokes(P, db.portrait_layout, fo), label};
+      };
+      std::vector<Panel> row = {panel(f, "start"), panel(move_points(f, to.row(r), moved), "propagation off")};
+      if (!db.propagation.empty()) row.push_back(panel(db.propagation.propagate(f, to.row(r), moved), "propagation on"));
+      row.push_back(panel(to.row(r), "target"));
+      write_file_atomic(o->svg, panel_sheet({row}, {}, 320, true));
+    }
     std::printf("wrote %s: %ld portraits, %zu points moved, propagation %s\n", o->out.c_str(), (long)out.rows(),
                 moved.size(), o->off ? "off" : "on");
   });
@@ -146,8 +239,10 @@ std::set<std::string> curves_of(const Layout& L, const std::vector<int>& points)
   for (int p : points)
     if (!L.points[p].curve.empty()) curves.insert(L.points[p].curve);
   std::set<std::string> irises;
-  for (const auto& c : curves)
+  for (const auto& c : curves) {
     if (c.rfind("eye_", 0) == 0) irises.insert("iris_" + c.substr(4));
+    if (c == "lip_inner") irises.insert("mouth");  // the draw module's open-mouth fill
+  }
   curves.insert(irises.begin(), irises.end());
   return curves;
 }
@@ -188,35 +283,26 @@ void cmd_library(CLI::App& app) {
     const Database db = load_with(o->db, false, true);
     const ComponentLibrary& lib = db.library;
     fs::create_directories(o->out);
-    // One cell size for every component: the largest component's extent plus a border.
+    // One thumbnail box for every component: the largest component's extent plus a border.
     Eigen::Vector2d extent = Eigen::Vector2d::Zero();
-    int columns = 0;
-    for (int k = 0; k < static_cast<int>(lib.categories.size()); ++k) {
-      columns = std::max(columns, static_cast<int>(lib.categories[k].centres.rows()));
+    for (int k = 0; k < static_cast<int>(lib.categories.size()); ++k)
       for (int j = 0; j < lib.categories[k].centres.rows(); ++j) {
         const Eigen::AlignedBox2d b = stroke_bounds(component_strokes(db, k, j, Eigen::Vector2d::Zero()));
         extent = extent.cwiseMax(b.max().cwiseAbs()).cwiseMax(b.min().cwiseAbs());
       }
-    }
-    const Eigen::Vector2d cell = 2.0 * extent + Eigen::Vector2d::Constant(0.6);  // cm
-    const double label_h = 0.2 * cell.y(), title_h = 0.25 * cell.y(), row_h = title_h + cell.y() + label_h;
-    Drawing sheet;
+    const Eigen::Vector2d half = extent + Eigen::Vector2d::Constant(0.3);  // cm
+    std::vector<std::vector<Panel>> rows;
+    std::vector<std::string> titles;
     nlohmann::json index = nlohmann::json::array();
-    struct Label {
-      double x, y;
-      std::string text;
-      bool title;
-    };
-    std::vector<Label> labels;
-    const int rows = static_cast<int>(lib.categories.size());
-    for (int k = 0; k < rows; ++k) {
+    for (int k = 0; k < static_cast<int>(lib.categories.size()); ++k) {
       const ComponentCategory& cat = lib.categories[k];
+      rows.emplace_back();
+      titles.push_back(cat.name + " (" + std::to_string(cat.points.size()) + " points)");
       for (int j = 0; j < cat.centres.rows(); ++j) {
         const std::string name = component_name(cat, j);
-        // Thumbnail: the component alone, in a box of one cell.
         Drawing d;
         d.strokes = component_strokes(db, k, j, Eigen::Vector2d::Zero());
-        d.bounds = Eigen::AlignedBox2d(-cell / 2, cell / 2);
+        d.bounds = Eigen::AlignedBox2d(-half, half);
         SvgOptions so;
         so.size = o->size;
         so.margin = 0;
@@ -236,41 +322,13 @@ void cmd_library(CLI::App& app) {
         write_file_atomic(o->out + "/" + name + ".json", js.dump(2) + "\n");
         index.push_back({{"category", cat.name}, {"component", j}, {"frames", cat.counts[j]},
                          {"json", name + ".json"}, {"svg", name + ".svg"}});
-        // Contact sheet: row k, column j (y up, so row 0 on top).
-        const Eigen::Vector2d at((j + 0.5) * cell.x(), -(k * row_h + title_h + 0.5 * cell.y()));
-        for (Stroke& s : component_strokes(db, k, j, at)) sheet.strokes.push_back(std::move(s));
-        labels.push_back({at.x(), at.y() - 0.5 * cell.y() - 0.7 * label_h,
-                          "#" + std::to_string(j) + ": " + std::to_string(cat.counts[j]) + " frames", false});
-        if (j == 0)
-          labels.push_back({0.1 * cell.x(), -(k * row_h + 0.75 * title_h),
-                            cat.name + " (" + std::to_string(cat.regions.size()) + " regions, " +
-                                std::to_string(cat.points.size()) + " points)",
-                            true});
+        rows.back().push_back({std::move(d.strokes), "#" + std::to_string(j) + ": " + std::to_string(cat.counts[j]) + " frames"});
       }
     }
-    sheet.bounds = Eigen::AlignedBox2d(Eigen::Vector2d(0, -rows * row_h),
-                                       Eigen::Vector2d(columns * cell.x(), 0));
-    SvgOptions so;
-    so.size = std::max(800, columns * 140);
-    so.margin = 0;
-    std::string svg = svg_of(sheet, so);
-    // Labels under each cell, in the pixel frame svg_of uses (margin 0: x right, y down from the top).
-    const double scale = so.size / std::max(sheet.bounds.sizes().x(), sheet.bounds.sizes().y());
-    std::ostringstream t;
-    t.setf(std::ios::fixed);
-    t.precision(1);
-    const double font = std::max(8.0, 0.09 * cell.x() * scale);
-    t << "<g class=\"labels\" font-family=\"sans-serif\" fill=\"#444\">\n";
-    for (const auto& l : labels)
-      t << "<text x=\"" << (l.x - sheet.bounds.min().x()) * scale << "\" y=\"" << (sheet.bounds.max().y() - l.y) * scale
-        << "\" font-size=\"" << (l.title ? 1.3 * font : font) << "\" text-anchor=\"" << (l.title ? "start" : "middle")
-        << "\"" << (l.title ? " font-weight=\"bold\"" : "") << ">" << l.text << "</text>\n";
-    t << "</g>\n";
-    svg.insert(svg.rfind("</svg>"), t.str());
-    write_file_atomic(o->out + "/library.svg", svg);
+    write_file_atomic(o->out + "/library.svg", panel_sheet(rows, titles, 140));
     write_file_atomic(o->out + "/library.json", index.dump(2) + "\n");
-    std::printf("wrote %s: %zu components (%d categories), library.svg, library.json\n", o->out.c_str(), index.size(),
-                rows);
+    std::printf("wrote %s: %zu components (%zu categories), library.svg, library.json\n", o->out.c_str(), index.size(),
+                rows.size());
   });
 }
 

@@ -46,9 +46,18 @@ awk -F, -v brow="$brow" '
   END { printf "other points: on %.3f cm, off %.3f cm (sums)\n", eon, eoff; if (!(eon < 0.9 * eoff)) exit 1 }
 ' "$t/from.csv" "$t/to.csv" "$t/on.csv" "$t/off.csv" || fail "propagation checks"
 
+# Default start (the neutral portrait) and the comparison drawing.
+"$mien" propagate --db "$t/three.db" --targets "$t/to.csv" --fixed 54,55,56,57,58,66,67,68,69,70 --out "$t/lips.csv" \
+  --svg "$t/lips.svg" --svg-row 3
+[ "$(grep -c '<text' "$t/lips.svg")" -eq 4 ] || fail "propagate --svg: expected 4 captioned panels"
+expect_rows=$(($(wc -l < "$t/to.csv")))
+[ "$(wc -l < "$t/lips.csv")" -eq "$expect_rows" ] || fail "propagate from the neutral portrait: row count"
+
 "$mien" propagate-eval --db "$t/three.db" --stride 50 --markdown "$t/eval.md" > "$t/eval.txt"
 grep -q '^| all |' "$t/eval.md" || fail "propagate-eval table lacks the 'all' row"
-[ "$(grep -c '^| .* | [0-9]* | [0-9.]* | [0-9.]* | 0\.' "$t/eval.md")" -eq 8 ] || fail "propagate-eval: on/off not < 1 in every row"
+# Rows of the first table: | region | trials | off | on | on/off | …: on/off below 0.9 in all 8.
+[ "$(awk -F'|' 'NF == 9 && $3 ~ /^ [0-9]+ $/ && $6 + 0 < 0.9 { n++ } END { print n + 0 }' "$t/eval.md")" -eq 8 ] ||
+  fail "propagate-eval: on/off not below 0.9 in every row"
 
 "$mien" library --db "$t/three.db" --out "$t/lib"
 [ "$(ls "$t/lib" | grep -c '_[0-9][0-9]\.json$')" -eq 30 ] || fail "library wrote $(ls "$t/lib" | grep -c json) JSON files"
