@@ -11,6 +11,7 @@
 #include "mien/io/file.h"
 #include "mien/io/portrait_csv.h"
 #include "mien/poser/poser.h"
+#include "mien/refine/refine.h"
 
 namespace mien::cli {
 namespace fs = std::filesystem;
@@ -21,6 +22,11 @@ struct Common {
   std::string data = default_data_dir();
   void add(CLI::App* c) { c->add_option("--data", data, "data folder (face kit, takes)")->capture_default_str(); }
 };
+
+std::string solver_help() {
+  return "paper (the K=3 inverse-distance blend of the nearest frames) or refine (default: blendshape "
+         "weights fitted to the whole portrait, pulled toward that blend; 43% lower error, see docs/ACCURACY.md)";
+}
 
 std::string deformer_help() {
   return "markers (the paper's feature-point deformation driven by the blended markers) or "
@@ -80,8 +86,10 @@ void cmd_solve(CLI::App& app) {
   auto db_path = std::make_shared<std::string>(), in = std::make_shared<std::string>();
   auto out_v = std::make_shared<std::string>(), out_w = std::make_shared<std::string>();
   auto deformer = std::make_shared<std::string>("blendshapes");
+  auto solver = std::make_shared<std::string>("refine");
   auto K = std::make_shared<int>(3);
   o->add(c);
+  c->add_option("--solver", *solver, solver_help())->capture_default_str();
   c->add_option("--db", *db_path, "database file (mien build-db)")->required();
   c->add_option("--portraits", *in, "portrait CSV (x0,y0,…)")->required();
   c->add_option("--out-vertices", *out_v, "raw float32 [rows][26719][3] vertices, cm");
@@ -91,6 +99,7 @@ void cmd_solve(CLI::App& app) {
   c->callback([=] {
     if (out_v->empty() && out_w->empty()) throw InvalidInput("solve: give --out-vertices and/or --out-weights");
     const DeformerKind kind = parse_deformer(*deformer);
+    const SolverKind solver_kind = parse_solver(*solver);
     const Database db = load_database(*db_path);
     const Eigen::MatrixXd P = read_portraits(*in);
     if (P.cols() != 2 * db.num_points())
@@ -99,11 +108,14 @@ void cmd_solve(CLI::App& app) {
     const FaceKit kit = load_kit(o->data);
     Poser poser(db, kit);
     poser.add_face("default");
+    RefineOptions ro;
+    ro.K = *K;
+    const PortraitSolver solver(db, kit, solver_kind, ro);
     std::vector<Eigen::MatrixXd> poses;
     Eigen::MatrixXd W(P.rows(), db.weight_names.size());
     int far = 0;
     for (Eigen::Index r = 0; r < P.rows(); ++r) {
-      const Match m = match_portrait(db, P.row(r), *K);
+      const Match m = solver.solve(P.row(r));
       far += m.far;
       W.row(r) = m.expression;
       if (!out_v->empty()) poses.push_back(poser.posed(0, m, kind));
@@ -123,9 +135,11 @@ void cmd_pose(CLI::App& app) {
   auto seed = std::make_shared<unsigned>(1);
   auto ids = std::make_shared<std::vector<std::string>>();
   auto deformer = std::make_shared<std::string>("blendshapes");
+  auto solver = std::make_shared<std::string>("refine");
   o->add(c);
   c->add_option("--db", *db_path, "database file")->required();
   c->add_option("--portrait", *in, "portrait CSV")->required();
+  c->add_option("--solver", *solver, solver_help())->capture_default_str();
   c->add_option("--row", *row, "which row of the CSV")->capture_default_str();
   c->add_option("--out", *out, "output folder (created)")->required();
   c->add_option("--faces", *faces, "faces: the default face plus N-1 random identities")->capture_default_str()->check(CLI::Range(1, 64));
@@ -134,8 +148,12 @@ void cmd_pose(CLI::App& app) {
   c->add_option("--deformer", *deformer, deformer_help())->capture_default_str();
   c->callback([=] {
     const DeformerKind kind = parse_deformer(*deformer);
+    const SolverKind solver_kind = parse_solver(*solver);
     const Database db = load_database(*db_path);
     const Eigen::MatrixXd P = read_portraits(*in);
+    if (P.cols() != 2 * db.num_points())
+      throw InvalidInput(*in + ": portraits have " + std::to_string(P.cols() / 2) + " points, the database " +
+                         std::to_string(db.num_points()));
     if (*row < 0 || *row >= P.rows()) throw InvalidInput(*in + ": no row " + std::to_string(*row));
     const FaceKit kit = load_kit(o->data);
     Poser poser(db, kit);
@@ -152,7 +170,7 @@ void cmd_pose(CLI::App& app) {
       for (int i = 1; i < *faces; ++i)
         poser.add_face("face" + std::to_string(i), random_identity(kit.num_identities(), *seed + i));
     }
-    const Match m = match_portrait(db, P.row(*row), 3);
+    const Match m = PortraitSolver(db, kit, solver_kind).solve(P.row(*row));
     poser.pose(m, kind);
     fs::create_directories(*out);
     const std::string mtl = facekit_dir(o->data) + "/" + kit.neutral().mtllib;
@@ -182,7 +200,7 @@ void cmd_info(CLI::App& app) {
                 db.num_points(), db.weight_names.size());
     std::printf("  search space: PCA %ld -> %d dims, %.2f%% of variance\n", (long)db.pca.basis.rows(),
                 db.pca.dims(), 100 * db.pca.variance_kept());
-    std::printf("  far warning beyond %.3f cm RMS per point\n", db.far_distance);
+    std::printf("  far warning when a point is more than %.3f cm from the nearest frame\n", db.far_distance);
     for (const auto& n : db.propagation.nodes)
       std::printf("  propagation node %-10s %2zu points, %2d components, %.2f%% of variance\n", n.name.c_str(),
                   n.points.size(), n.pca.dims(), 100 * n.pca.variance_kept());

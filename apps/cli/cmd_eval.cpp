@@ -24,18 +24,27 @@ void register_eval(CLI::App& app) {
     int stride = 1, K = 3, pca_dims = 0;
     std::string sweep;
     unsigned seed = 1;
+    double lambda = RefineOptions{}.prior_weight;
+    int ridge_K = 20;
+    int refine_K = RefineOptions{}.K;
+    double ridge_alpha = 1e-2;
   };
   auto o = std::make_shared<Opts>();
   c->add_option("--data", o->data, "data folder")->capture_default_str();
   c->add_option("--takes", o->takes, "takes (default: every take in DATA)");
   c->add_option("--noise", o->noise, "noise levels σ in cm, comma-separated (Gaussian, every coordinate)")->capture_default_str();
   c->add_option("--methods", o->methods, "neutral, 1nn, knn (the paper's K blend), oracle (K nearest by true 3D face "
-                                         "distance), deform-only (true markers through the deformer)")->capture_default_str();
+                                         "distance), deform-only (true markers through the deformer), refine (bounded least squares on "
+                                         "the face kit, prior = K blend), local-ridge (ridge regression over K=20 frames)")->capture_default_str();
   c->add_option("--deformer", o->deformer, "markers or blendshapes")->capture_default_str();
   c->add_option("--stride", o->stride, "use every N-th held-out frame")->capture_default_str()->check(CLI::PositiveNumber);
   c->add_option("-K,--neighbors", o->K, "neighbours to blend")->capture_default_str()->check(CLI::Range(1, 64));
   c->add_option("--pca-dims", o->pca_dims, "PCA dimension (0: the default)")->capture_default_str();
   c->add_option("--seed", o->seed, "noise seed")->capture_default_str();
+  c->add_option("--refine-lambda", o->lambda, "refine: weight of the pull toward the K-blend prior")->capture_default_str();
+  c->add_option("--refine-k", o->refine_K, "refine: neighbours of the prior")->capture_default_str();
+  c->add_option("--ridge-k", o->ridge_K, "local-ridge: neighbourhood size")->capture_default_str();
+  c->add_option("--ridge-alpha", o->ridge_alpha, "local-ridge: ridge strength (relative)")->capture_default_str();
   c->add_option("--json", o->json, "also write the results as JSON");
   c->add_option("--markdown", o->markdown, "also write the Markdown table to a file");
   c->add_option("--sweep-k", o->sweep, "instead: for k = A..B (\"A:B\"), variance kept and K-blend error");
@@ -50,6 +59,10 @@ void register_eval(CLI::App& app) {
     eo.seed = o->seed;
     eo.pca_dims = o->pca_dims;
     eo.deformer = parse_deformer(o->deformer);
+    eo.refine.prior_weight = o->lambda;
+    eo.refine.K = o->refine_K;
+    eo.ridge_K = o->ridge_K;
+    eo.ridge_alpha = o->ridge_alpha;
     eo.methods.clear();
     for (size_t s = 0, e; s <= o->methods.size(); s = e + 1) {
       e = o->methods.find(',', s);

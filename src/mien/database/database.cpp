@@ -15,7 +15,8 @@ namespace {
 constexpr char kMagic[8] = {'M', 'I', 'E', 'N', 'D', 'B', '\r', '\n'};
 constexpr uint32_t kVersion = 1;
 
-// The distance below which 99% of held-out frames find a neighbour: beyond it, "far".
+// 1.5× the distance within which 99% of frames find a frame of another take: beyond it, "far".
+// The largest per-point distance is used, so one point dragged past the data is noticed.
 double far_threshold(const Database& db) {
   const int n = db.size();
   if (n < 10) return 1e9;
@@ -30,18 +31,24 @@ double far_threshold(const Database& db) {
     for (size_t j = 0; j < nb.index.size(); ++j)
       if (db.frames.take[nb.index[j]] != db.frames.take[i] || db.frames.take_names.size() == 1) {
         if (nb.index[j] == i) continue;
-        d.push_back(portrait_rms(db.frames.portraits.row(i), db.frames.portraits.row(nb.index[j])));
+        d.push_back(portrait_max_distance(db.frames.portraits.row(i), db.frames.portraits.row(nb.index[j])));
         break;
       }
   }
   if (d.empty()) return 1e9;
   std::sort(d.begin(), d.end());
-  return 2.0 * d[static_cast<size_t>(0.99 * (d.size() - 1))];
+  return 1.5 * d[static_cast<size_t>(0.99 * (d.size() - 1))];
 }
 }  // namespace
 
 double portrait_rms(const Eigen::RowVectorXd& a, const Eigen::RowVectorXd& b) {
   return std::sqrt((a - b).squaredNorm() / (a.size() / 2));
+}
+
+double portrait_max_distance(const Eigen::RowVectorXd& a, const Eigen::RowVectorXd& b) {
+  double m = 0;
+  for (Eigen::Index i = 0; i + 1 < a.size(); i += 2) m = std::max(m, std::hypot(a(i) - b(i), a(i + 1) - b(i + 1)));
+  return m;
 }
 
 const KdTree& Database::tree() const {

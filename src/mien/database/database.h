@@ -33,7 +33,7 @@ struct Database {
   Eigen::RowVectorXd neutral_portrait;    ///< 1×2P portrait of the default face at rest.
   PcaModel pca;                           ///< 2P → k.
   Eigen::MatrixXd coeffs;                 ///< #frames×k PCA coefficients of the portraits.
-  double far_distance = 0;  ///< portrait distance (cm, RMS per point) beyond which a query is "far".
+  double far_distance = 0;  ///< largest per-point distance (cm) to the nearest frame beyond which a query is "far".
   PropagationModel propagation;           ///< hierarchical PCA for motion propagation (Section 6).
   ComponentLibrary library;               ///< k-means eye/mouth components (Section 5).
   /// Serialised payloads of other modules, by section name.
@@ -66,5 +66,7 @@ Database load_database(const std::string& path);
 
 /// Returns the RMS per-point distance (cm) between two portraits (1×2P each).
 double portrait_rms(const Eigen::RowVectorXd& a, const Eigen::RowVectorXd& b);
+/// Returns the largest per-point distance (cm) between two portraits (1×2P each).
+double portrait_max_distance(const Eigen::RowVectorXd& a, const Eigen::RowVectorXd& b);
 
 }  // namespace mien

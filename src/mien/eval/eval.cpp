@@ -102,6 +102,7 @@ std::vector<MethodResult> evaluate_loo(const FaceKit& kit, const Layout& markers
     if (opt.deformer == DeformerKind::Markers)
       deformer = std::make_unique<MarkerDeformer>(kit.neutral().V, mv, default_anchors(kit), RbfKernel::Linear, face);
     const Eigen::MatrixXd Ytrain = train.weights * U.transpose();
+    const RefineSolver refiner(db, kit, opt.refine);
 
     for (double sigma : opt.noise_sigmas) {
       std::mt19937 rng(opt.seed * 7919u + static_cast<unsigned>(t) * 104729u + static_cast<unsigned>(sigma * 1e4));
@@ -127,6 +128,14 @@ std::vector<MethodResult> evaluate_loo(const FaceKit& kit, const Layout& markers
             const auto wt = idw_weights(nb.distance);
             w = blend_rows(train.weights, nb.index, wt).transpose();
             mk = blend_rows(train.markers, nb.index, wt);
+          } else if (method == "refine") {
+            const Match m = refiner.solve(q);
+            w = m.expression.transpose();
+            mk = m.markers;
+          } else if (method == "local-ridge") {
+            const Match m = match_local_ridge(db, q, opt.ridge_K, opt.ridge_alpha);
+            w = m.expression.transpose();
+            mk = m.markers;
           } else if (method == "deform-only") {
             w = w_true;
             mk = test.markers.row(i);

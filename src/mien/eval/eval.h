@@ -10,6 +10,7 @@
 #include "mien/io/layout.h"
 #include "mien/mocap/frames.h"
 #include "mien/poser/poser.h"
+#include "mien/refine/refine.h"
 
 namespace mien {
 
@@ -41,6 +42,9 @@ struct EvalOptions {
   int pca_dims = 0;                       ///< 0: the database default.
   std::vector<std::string> methods{"neutral", "1nn", "knn", "oracle"};
   DeformerKind deformer = DeformerKind::Blendshapes;
+  RefineOptions refine;       ///< for the "refine" method.
+  int ridge_K = 20;           ///< for the "local-ridge" method.
+  double ridge_alpha = 1e-2;
 };
 
 struct MethodResult {
@@ -61,7 +65,8 @@ std::vector<std::string> face_areas(const FaceKit& kit, const Layout& markers);
 /// Runs leave-one-take-out: for each take, a database from the others, queries from the
 /// held-out take's exact (or noisy) portraits, each method's face compared with the truth.
 /// Methods: "neutral", "1nn", "knn" (the paper's K-blend), "oracle" (K neighbours by true
-/// face-region distance), "deform-only" (true markers through the marker deformer).
+/// face-region distance), "deform-only" (true markers through the marker deformer),
+/// "refine" (RefineSolver) and "local-ridge" (match_local_ridge, for marker databases).
 std::vector<MethodResult> evaluate_loo(const FaceKit& kit, const Layout& markers, const Layout& portrait,
                                        const MotionFrames& frames, const EvalOptions& opt,
                                        const std::function<void(const std::string&)>& log = {});

@@ -113,7 +113,11 @@ Eigen::MatrixXd FaceKit::identity_shape(const Eigen::VectorXd& c) const {
 
 void FaceKit::add_expression(Eigen::MatrixXd& V, const Eigen::VectorXd& w) const {
   if (w.size() != num_expressions()) throw InvalidInput("expression weights: expected " + std::to_string(num_expressions()));
-  Eigen::VectorXf d = deltas_ * w.cast<float>();
+  // Only the shapes in use: solved weights are often exactly 0, and each column is ~0.2 MB.
+  thread_local Eigen::VectorXf d;
+  d.setZero(deltas_.rows());
+  for (Eigen::Index e = 0; e < w.size(); ++e)
+    if (w(e) != 0) d.noalias() += static_cast<float>(w(e)) * deltas_.col(e);
   for (size_t a = 0; a < active_.size(); ++a)
     for (int k = 0; k < 3; ++k) V(active_[a], k) += d(3 * a + k);
 }

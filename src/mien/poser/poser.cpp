@@ -19,7 +19,7 @@ Match match_portrait(const Database& db, const Eigen::RowVectorXd& portrait, int
   m.weights = idw_weights(nb.distance);
   m.markers = blend_rows(db.frames.markers, m.frames, m.weights);
   m.expression = blend_rows(db.frames.weights, m.frames, m.weights);
-  m.distance_to_data = portrait_rms(portrait, db.frames.portraits.row(m.frames.front()));
+  m.distance_to_data = portrait_max_distance(portrait, db.frames.portraits.row(m.frames.front()));
   m.far = m.distance_to_data > db.far_distance;
   return m;
 }

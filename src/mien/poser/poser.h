@@ -18,7 +18,7 @@ struct Match {
   std::vector<double> weights;      ///< blend weights, summing to 1.
   Eigen::RowVectorXd markers;       ///< 1×3M blended markers (cm).
   Eigen::RowVectorXd expression;    ///< 1×E blended source weights, in [0,1].
-  double distance_to_data = 0;      ///< RMS per-point distance (cm) to the nearest frame's portrait.
+  double distance_to_data = 0;      ///< largest per-point distance (cm) to the nearest frame's portrait.
   bool far = false;                 ///< distance_to_data beyond the database's far_distance.
 };
 

@@ -1,0 +1,122 @@
+// Per-stage latency of one query on the default data: PCA projection, kNN, blend, deformation.
+// Run: build/mien_bench --benchmark_filter=. (single-threaded; see docs/PERFORMANCE.md).
+#include <benchmark/benchmark.h>
+
+#include <cstdlib>
+#include <iostream>
+#include <random>
+
+#include "mien/database/database.h"
+#include "mien/io/livelink.h"
+#include "mien/poser/poser.h"
+#include "mien/refine/refine.h"
+
+using namespace mien;
+
+namespace {
+
+std::string data_dir() {
+  if (const char* d = std::getenv("MIEN_DATA_DIR")) return d;
+  return std::string(MIEN_SOURCE_DIR) + "/data";
+}
+
+struct Fixture {
+  FaceKit kit;
+  Database db;
+  Eigen::MatrixXd queries;  // held-out-like queries: real portraits with noise
+  Fixture()
+      : kit(FaceKit::load(data_dir() + "/ICT-FaceKit/FaceXModel")), db([&] {
+          const Layout m = read_layout(default_layout_dir() + "/markers.csv");
+          const Layout p = read_layout(default_layout_dir() + "/portrait.csv");
+          MotionFrames all;
+          for (const char* t : {"S07-001", "alex_rom_3", "alex_rom_4", "apfel"})
+            all.append(frames_from_take(kit, m, p, read_livelink(data_dir() + "/LiveLinkFace-takes/" + t + ".csv.gz")));
+          return build_database(kit, m, p, all);
+        }()) {
+    std::mt19937 rng(1);
+    std::normal_distribution<double> g(0, 0.05);
+    queries.resize(256, db.frames.portraits.cols());
+    for (int i = 0; i < 256; ++i) {
+      queries.row(i) = db.frames.portraits.row((i * 997) % db.size());
+      for (Eigen::Index c = 0; c < queries.cols(); ++c) queries(i, c) += g(rng);
+    }
+  }
+};
+
+Fixture& fx() {
+  static Fixture f;
+  return f;
+}
+
+void BM_PcaProject(benchmark::State& s) {
+  auto& f = fx();
+  int i = 0;
+  for (auto _ : s) benchmark::DoNotOptimize(f.db.pca.project(f.queries.row(i++ & 255)));
+}
+void BM_Knn3(benchmark::State& s) {
+  auto& f = fx();
+  const Eigen::MatrixXd C = f.db.pca.project(f.queries);
+  int i = 0;
+  for (auto _ : s) benchmark::DoNotOptimize(f.db.tree().query(C.row(i++ & 255), 3));
+}
+void BM_Blend(benchmark::State& s) {
+  auto& f = fx();
+  const Neighbors nb = f.db.tree().query(f.db.pca.project(f.queries.row(0)), 3);
+  const auto w = idw_weights(nb.distance);
+  for (auto _ : s) {
+    benchmark::DoNotOptimize(blend_rows(f.db.frames.markers, nb.index, w));
+    benchmark::DoNotOptimize(blend_rows(f.db.frames.weights, nb.index, w));
+  }
+}
+void BM_MatchPortrait(benchmark::State& s) {
+  auto& f = fx();
+  int i = 0;
+  for (auto _ : s) benchmark::DoNotOptimize(match_portrait(f.db, f.queries.row(i++ & 255)));
+}
+// The whole query plus deformation of N faces (arg 0: faces, arg 1: 0 markers / 1 blendshapes).
+void BM_QueryAndDeform(benchmark::State& s) {
+  auto& f = fx();
+  Poser poser(f.db, f.kit);
+  for (int k = 0; k < s.range(0); ++k) poser.add_face("f", k ? random_identity(f.kit.num_identities(), k) : Eigen::VectorXd());
+  const DeformerKind kind = s.range(1) ? DeformerKind::Blendshapes : DeformerKind::Markers;
+  int i = 0;
+  for (auto _ : s) {
+    poser.pose(match_portrait(f.db, f.queries.row(i++ & 255)), kind);
+    benchmark::DoNotOptimize(poser.faces()[0].posed.data());
+  }
+  s.counters["vertices"] = static_cast<double>(f.kit.num_vertices());
+}
+
+// The refine solver (prior + bounded fit) alone, and with the deformation of one face.
+void BM_Refine(benchmark::State& s) {
+  auto& f = fx();
+  const RefineSolver r(f.db, f.kit);
+  int i = 0;
+  for (auto _ : s) benchmark::DoNotOptimize(r.solve(f.queries.row(i++ & 255)));
+}
+void BM_RefineAndDeform(benchmark::State& s) {
+  auto& f = fx();
+  const RefineSolver r(f.db, f.kit);
+  Poser poser(f.db, f.kit);
+  for (int k = 0; k < s.range(0); ++k) poser.add_face("f", k ? random_identity(f.kit.num_identities(), k) : Eigen::VectorXd());
+  int i = 0;
+  for (auto _ : s) {
+    poser.pose(r.solve(f.queries.row(i++ & 255)), DeformerKind::Blendshapes);
+    benchmark::DoNotOptimize(poser.faces()[0].posed.data());
+  }
+}
+
+}  // namespace
+
+BENCHMARK(BM_Refine)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_RefineAndDeform)->ArgNames({"faces"})->Arg(1)->Arg(4)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PcaProject)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Knn3)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Blend)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_MatchPortrait)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_QueryAndDeform)
+    ->ArgNames({"faces", "blendshapes"})
+    ->Args({1, 0})->Args({4, 0})->Args({1, 1})->Args({4, 1})
+    ->Unit(benchmark::kMillisecond);
+
+BENCHMARK_MAIN();

@@ -1,0 +1,149 @@
+#include "mien/refine/refine.h"
+
+#include <Eigen/Cholesky>
+
+#include <algorithm>
+
+#include "mien/core/errors.h"
+
+namespace mien {
+
+SolverKind parse_solver(const std::string& s) {
+  if (s == "paper") return SolverKind::Paper;
+  if (s == "refine") return SolverKind::Refine;
+  throw InvalidInput("unknown solver '" + s + "' (paper or refine)");
+}
+
+RefineSolver::RefineSolver(const Database& db, const FaceKit& kit, RefineOptions opt) : db_(db), opt_(opt) {
+  if (db.weight_names != kit.expression_names())
+    throw InvalidInput("refine: the database was built with a different face kit");
+  const Layout& P = db.portrait_layout;
+  const Eigen::MatrixXd B3 = kit.expression_basis(P.vertices());
+  Bp_.resize(2 * P.size(), B3.cols());
+  for (int i = 0; i < P.size(); ++i) Bp_.middleRows(2 * i, 2) = B3.middleRows(3 * i, 2);
+  p0_ = portrait_of(kit.neutral().V, P);
+  Bm_ = kit.expression_basis(db.marker_layout.vertices());
+  m0_ = markers_of(kit.neutral().V, db.marker_layout);
+  H_ = Bp_.transpose() * Bp_;
+  H_.diagonal().array() += opt_.prior_weight + opt_.ridge;
+  // Upper/lower partners of the eyelids and the inner lips, paired by x on the rest portrait.
+  for (const std::string curve : {"eye_left", "eye_right", "lip_inner"}) {
+    std::vector<int> up, lo;
+    for (int i = 0; i < P.size(); ++i) {
+      if (P.points[i].curve != curve) continue;
+      if (P.points[i].name.find("upper") != std::string::npos) up.push_back(i);
+      if (P.points[i].name.find("lower") != std::string::npos) lo.push_back(i);
+    }
+    for (int u : up) {
+      int best = -1;
+      for (int l : lo)
+        if (best < 0 || std::abs(p0_(2 * l) - p0_(2 * u)) < std::abs(p0_(2 * best) - p0_(2 * u))) best = l;
+      if (best >= 0) pairs_.emplace_back(u, best);
+    }
+  }
+  // Real faces never self-intersect, so a gap as small as the data's is allowed and no smaller
+  // (lips that roll in can cross in projection). A convex blend of frames always satisfies it.
+  for (auto [u, l] : pairs_)
+    bound_.push_back((db.frames.portraits.col(2 * u + 1) - db.frames.portraits.col(2 * l + 1)).minCoeff());
+}
+
+Eigen::RowVectorXd RefineSolver::portrait_of_weights(const Eigen::VectorXd& w) const {
+  return p0_ + (Bp_ * w).transpose();
+}
+
+double RefineSolver::crossing(const Eigen::RowVectorXd& p) const {
+  double worst = -1e9;
+  for (size_t k = 0; k < pairs_.size(); ++k) {
+    const auto [u, l] = pairs_[k];
+    worst = std::max(worst, bound_[k] - (p(2 * u + 1) - p(2 * l + 1)));
+  }
+  return worst;
+}
+
+Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const Eigen::VectorXd& prior) const {
+  const Eigen::Index E = Bp_.cols();
+  if (prior.size() != E) throw InvalidInput("refine: prior has the wrong number of weights");
+  if (q.size() != p0_.size() || !q.allFinite()) throw InvalidInput("refine: portrait has the wrong size or a non-finite value");
+  Eigen::MatrixXd H = H_;
+  Eigen::VectorXd g = Bp_.transpose() * (q - p0_).transpose() + opt_.prior_weight * prior;
+  Eigen::VectorXd w = prior.cwiseMax(0.0).cwiseMin(1.0);
+  std::vector<double> penalty(pairs_.size(), 0.0);
+  for (int round = 0; round < 4; ++round) {
+    // Projected Gauss–Seidel on ½wᵀHw − gᵀw over the box [0,1]^E; r = Hw − g kept current.
+    Eigen::VectorXd r = H * w - g;
+    for (int sweep = 0; sweep < opt_.max_sweeps; ++sweep) {
+      double change = 0;
+      for (Eigen::Index i = 0; i < E; ++i) {
+        const double wi = std::clamp(w(i) - r(i) / H(i, i), 0.0, 1.0);
+        const double d = wi - w(i);
+        if (d != 0) {
+          r += d * H.col(i);
+          w(i) = wi;
+          change = std::max(change, std::abs(d));
+        }
+      }
+      if (change < 1e-7) break;
+    }
+    // Penalise each eyelid or lip pair that crosses (harder each round), and solve again.
+    const Eigen::RowVectorXd p = portrait_of_weights(w);
+    bool added = false;
+    for (size_t k = 0; k < pairs_.size(); ++k) {
+      const auto [u, l] = pairs_[k];
+      if (p(2 * u + 1) - p(2 * l + 1) >= bound_[k]) continue;
+      // gap(w) = c + aᵀw ≥ bound  →  penalty ρ (aᵀw − (bound − c))².
+      const Eigen::VectorXd a = (Bp_.row(2 * u + 1) - Bp_.row(2 * l + 1)).transpose();
+      const double c = p0_(2 * u + 1) - p0_(2 * l + 1);
+      const double rho = penalty[k] == 0 ? 1e2 : 9 * penalty[k];  // total ρ grows 10× a round
+      penalty[k] += rho;
+      H += rho * a * a.transpose();
+      g += rho * (bound_[k] - c) * a;
+      added = true;
+    }
+    if (!added) break;
+  }
+  // Whatever is left, move toward the prior just enough: gaps are linear in w and the prior
+  // (a convex blend of real frames) satisfies every bound.
+  const Eigen::VectorXd w0 = prior.cwiseMax(0.0).cwiseMin(1.0);
+  const Eigen::RowVectorXd p = portrait_of_weights(w), p_prior = portrait_of_weights(w0);
+  double t = 0;
+  for (size_t k = 0; k < pairs_.size(); ++k) {
+    const auto [u, l] = pairs_[k];
+    const double gw = p(2 * u + 1) - p(2 * l + 1), gp = p_prior(2 * u + 1) - p_prior(2 * l + 1);
+    if (gw < bound_[k] && gp > gw) t = std::max(t, std::min(1.0, (bound_[k] - gw) / (gp - gw)));
+  }
+  if (t > 0) w = (1 - t) * w + t * w0;
+  return w;
+}
+
+Match RefineSolver::solve(const Eigen::RowVectorXd& q) const {
+  Match m = match_portrait(db_, q, opt_.K);
+  const Eigen::VectorXd w = refine_weights(q, m.expression.transpose());
+  m.expression = w.transpose();
+  m.markers = m0_ + (Bm_ * w).transpose();
+  return m;
+}
+
+Match match_local_ridge(const Database& db, const Eigen::RowVectorXd& q, int K, double alpha) {
+  Match m = match_portrait(db, q, K);
+  const Eigen::RowVectorXd c = db.pca.project(q);
+  const Eigen::Index k = c.size(), n = static_cast<Eigen::Index>(m.frames.size());
+  if (n < 2) return m;
+  // Centre on the neighbourhood so the ridge does not shrink the constant term.
+  Eigen::MatrixXd X(n, k), Y(n, db.frames.markers.cols());
+  for (Eigen::Index i = 0; i < n; ++i) {
+    X.row(i) = db.coeffs.row(m.frames[i]);
+    Y.row(i) = db.frames.markers.row(m.frames[i]);
+  }
+  const Eigen::RowVectorXd xm = X.colwise().mean(), ym = Y.colwise().mean();
+  X.rowwise() -= xm;
+  Y.rowwise() -= ym;
+  Eigen::MatrixXd A = X.transpose() * X;
+  A.diagonal().array() += alpha * std::max(1e-12, A.trace() / k);
+  Eigen::LDLT<Eigen::MatrixXd> ldlt(A);
+  if (ldlt.info() != Eigen::Success) throw SolverError("local ridge: normal equations failed");
+  const Eigen::MatrixXd beta = ldlt.solve(X.transpose() * Y);
+  m.markers = ym + (c - xm) * beta;
+  return m;
+}
+
+}  // namespace mien

@@ -1,0 +1,84 @@
+#pragma once
+// Past the paper: solvers that use the whole portrait, not only its nearest frames.
+//   refine: blendshape weights in [0,1] whose portrait matches the query (bounded least squares
+//           on the face kit's linear model), pulled toward the K-nearest-neighbour blend (the
+//           data prior), with inequality constraints that keep eyelids and lips from crossing.
+//   local ridge: for marker-only databases, an affine ridge regression from PCA coefficients to
+//           markers over the K=20 nearest frames.
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "mien/database/database.h"
+#include "mien/facekit/facekit.h"
+#include "mien/poser/poser.h"
+
+namespace mien {
+
+enum class SolverKind { Paper /* K=3 inverse-distance blend */, Refine };
+/// Parses "paper" or "refine"; throws InvalidInput otherwise.
+SolverKind parse_solver(const std::string& s);
+
+struct RefineOptions {
+  double prior_weight = 1.0;   ///< λ: pull toward the KNN blend (weight² vs cm²); chosen on held-out data.
+  double ridge = 1e-4;         ///< μ: pull toward 0 (keeps unobservable weights quiet).
+  int K = 3;                   ///< neighbours of the prior.
+  int max_sweeps = 60;         ///< projected Gauss–Seidel sweeps of the bounded solve.
+};
+
+/// The refine solver for a database built on a face kit: the portrait of the default face is
+/// p(w) = p0 + Bp·w, so fitting w to a query is a small (E-dimensional) quadratic program.
+class RefineSolver {
+ public:
+  RefineSolver(const Database& db, const FaceKit& kit, RefineOptions opt = {});
+  RefineSolver(const RefineSolver&) = delete;  // holds a reference to the database
+  RefineSolver& operator=(const RefineSolver&) = delete;
+
+  /// Returns the match for a portrait (1×2P, cm): the prior's frames and weights, with
+  /// `expression` and `markers` replaced by the refined solution.
+  Match solve(const Eigen::RowVectorXd& portrait) const;
+  /// Returns the refined weights (E, in [0,1]) for a query given the prior weights.
+  Eigen::VectorXd refine_weights(const Eigen::RowVectorXd& portrait, const Eigen::VectorXd& prior) const;
+  /// Returns the portrait (1×2P) of the default face posed with weights w.
+  Eigen::RowVectorXd portrait_of_weights(const Eigen::VectorXd& w) const;
+  /// Returns how far (cm) the eyelid and inner-lip pairs of a portrait cross beyond anything in
+  /// the database: the largest (data's smallest upper−lower gap) − (this gap); ≤ 0 means fine.
+  double crossing(const Eigen::RowVectorXd& portrait) const;
+  const RefineOptions& options() const { return opt_; }
+
+ private:
+  const Database& db_;
+  RefineOptions opt_;
+  Eigen::MatrixXd Bp_;        ///< 2P×E portrait basis.
+  Eigen::RowVectorXd p0_;     ///< 1×2P rest portrait.
+  Eigen::MatrixXd Bm_;        ///< 3M×E marker basis.
+  Eigen::RowVectorXd m0_;     ///< 1×3M rest markers.
+  Eigen::MatrixXd H_;         ///< BpᵀBp + (λ+μ)I.
+  std::vector<std::pair<int, int>> pairs_;  ///< (upper, lower) portrait point pairs that must not cross.
+  std::vector<double> bound_;               ///< per pair: the smallest gap (cm) seen in the data.
+};
+
+/// One entry point for the studio and the CLI: the paper's blend or the refine solver.
+class PortraitSolver {
+ public:
+  PortraitSolver(const Database& db, const FaceKit& kit, SolverKind kind = SolverKind::Refine, RefineOptions opt = {})
+      : db_(db), kind_(kind), refine_(db, kit, opt) {}
+  /// Returns the match for a portrait (1×2P, cm) with the chosen solver.
+  Match solve(const Eigen::RowVectorXd& portrait) const {
+    return kind_ == SolverKind::Refine ? refine_.solve(portrait) : match_portrait(db_, portrait, refine_.options().K);
+  }
+  SolverKind kind() const { return kind_; }
+  void set_kind(SolverKind k) { kind_ = k; }
+  const RefineSolver& refiner() const { return refine_; }
+
+ private:
+  const Database& db_;
+  SolverKind kind_;
+  RefineSolver refine_;
+};
+
+/// Local ridge regression for marker databases: fits markers ≈ [1 c]·β over the K nearest
+/// frames in PCA space (ridge α on β's non-constant rows) and evaluates it at the query.
+Match match_local_ridge(const Database& db, const Eigen::RowVectorXd& portrait, int K = 20, double alpha = 1e-2);
+
+}  // namespace mien
