@@ -9,11 +9,13 @@
 #include <sstream>
 
 #include "mien/core/errors.h"
+#include "mien/draw/detail.h"
 #include "mien/draw/draw.h"
 #include "mien/draw/render.h"
 #include "mien/draw/silhouette.h"
 #include "mien/io/file.h"
 #include "mien/io/layout.h"
+#include "mien/io/obj.h"
 
 namespace mien {
 namespace {
@@ -379,6 +381,120 @@ TEST(DrawTest, RenderFrontalSeesTheNearestSurface) {
         EXPECT_EQ(im.face[im.index(x, y)], -1);
       }
     }
+}
+
+// A height field z = f(x, y) over [−3, 3]², n×n vertices, counter-clockwise seen from +z.
+template <class Fn>
+TriMesh height_field(int n, Fn f) {
+  TriMesh m;
+  m.V.resize(n * n, 3);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      const double x = -3 + 6.0 * j / (n - 1), y = -3 + 6.0 * i / (n - 1);
+      m.V.row(i * n + j) << x, y, f(x, y);
+    }
+  m.F.resize(2 * (n - 1) * (n - 1), 3);
+  int t = 0;
+  for (int i = 0; i + 1 < n; ++i)
+    for (int j = 0; j + 1 < n; ++j) {
+      const int a = i * n + j, b = a + 1, c = a + n, d = c + 1;
+      m.F.row(t++) << a, b, d;
+      m.F.row(t++) << a, d, c;
+    }
+  return m;
+}
+
+TEST(DrawTest, StrongestDetailLineIsOnTheCrease) {
+  // A horizontal crease z = −0.6·sqrt(y² + 0.01): the light from above lights its two sides
+  // differently, so the image has one strong edge along y = 0.
+  const TriMesh m = height_field(161, [](double, double y) { return -0.6 * std::sqrt(y * y + 0.01); });
+  DetailOptions opt;
+  opt.features = {Eigen::Vector2d(0, 0)};
+  const std::vector<DetailCandidate> c = detail_candidates(m.V, m.F, opt);
+  ASSERT_FALSE(c.empty());
+  EXPECT_DOUBLE_EQ(c[0].importance, 1.0);
+  for (size_t i = 1; i < c.size(); ++i) EXPECT_LE(c[i].importance, c[i - 1].importance);
+  double xmin = 1e9, xmax = -1e9;
+  for (const auto& q : c[0].stroke.points) {
+    EXPECT_NEAR(q.y(), 0.0, 0.15) << q.transpose();
+    xmin = std::min(xmin, q.x());
+    xmax = std::max(xmax, q.x());
+  }
+  EXPECT_GT(xmax - xmin, 3.0);  // most of the crease's 6 cm, less the guard band at the outline
+}
+
+TEST(DrawTest, DetailStrokesGrowWithTheLevel) {
+  // Bumps of random height and size (fixed seed): edges of many strengths and lengths.
+  std::mt19937 rng(42);
+  std::uniform_real_distribution<double> u(-2.5, 2.5), amp(0.05, 0.6), size(0.2, 0.7);
+  std::vector<Eigen::Vector4d> bumps;
+  for (int k = 0; k < 14; ++k) bumps.emplace_back(u(rng), u(rng), amp(rng), size(rng));
+  const TriMesh m = height_field(161, [&](double x, double y) {
+    double z = 0;
+    for (const auto& b : bumps)
+      z += b(2) * std::exp(-((x - b(0)) * (x - b(0)) + (y - b(1)) * (y - b(1))) / (2 * b(3) * b(3)));
+    return z;
+  });
+  DetailOptions opt;
+  opt.features = {Eigen::Vector2d(0, 0), Eigen::Vector2d(1, 1)};
+  EXPECT_TRUE(detail_strokes(m.V, m.F, 0.0, opt).empty());
+  size_t previous = 0;
+  std::vector<size_t> counts;
+  for (double level : {0.1, 0.25, 0.5, 0.75, 1.0}) {
+    const std::vector<Stroke> s = detail_strokes(m.V, m.F, level, opt);
+    EXPECT_GE(s.size(), previous) << level;
+    previous = s.size();
+    counts.push_back(s.size());
+    for (const Stroke& st : s) {
+      EXPECT_EQ(st.kind, "detail");
+      ASSERT_EQ(st.points.size(), st.widths.size());
+      for (double w : st.widths) EXPECT_GT(w, 0.0);
+    }
+  }
+  EXPECT_GE(counts.front(), 1u);
+  EXPECT_GT(counts.back(), 2 * counts.front());
+  EXPECT_THROW(detail_strokes(m.V, m.F, 1.5, opt), InvalidInput);
+  EXPECT_THROW(detail_strokes(m.V, m.F, -0.1, opt), InvalidInput);
+}
+
+TEST(DrawTest, DrawPortraitCombinesFeaturesAndSilhouettes) {
+  const Layout L = shipped_portrait_layout();
+  const Eigen::RowVectorXd p = synthetic_portrait(L, 9);
+  // A sphere behind the synthetic portrait stands in for the head.
+  const TriMesh head = sphere(Eigen::Vector3d(0, -1, -2), 9.0, 40, 80);
+  const Drawing features_only = draw_portrait(p, L, head.V, Eigen::MatrixXi());
+  for (const Stroke& s : features_only.strokes) EXPECT_EQ(s.kind, "feature");
+  DrawOptions opt;
+  opt.neck = 100;  // keep the whole outline
+  const Drawing d = draw_portrait(p, L, head.V, head.F, opt);
+  size_t features = 0;
+  double outline = 0;
+  for (const Stroke& s : d.strokes) {
+    features += s.kind == "feature";
+    if (s.name == "silhouette")
+      for (size_t i = 0; i < s.points.size(); ++i) {
+        EXPECT_NEAR((s.points[i] - Eigen::Vector2d(0, -1)).norm(), 9.0, 0.1);
+        if (i > 0) outline += (s.points[i] - s.points[i - 1]).norm();
+      }
+    for (size_t i = 0; i < s.points.size(); ++i) EXPECT_TRUE(d.bounds.contains(s.points[i]));
+  }
+  EXPECT_EQ(features, features_only.strokes.size());
+  EXPECT_GT(outline, 0.9 * 2 * M_PI * 9.0);
+  opt.detail = 2.0;
+  EXPECT_THROW(draw_portrait(p, L, head.V, head.F, opt), InvalidInput);
+}
+
+TEST(DrawTest, SkinTrianglesPickTheSkinGroups) {
+  const Mesh m = parse_obj(
+      "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 0 0\n"
+      "usemtl M_Face\nf 1 2 3 4\nusemtl M_BackHead\nf 2 5 3\nusemtl M_Teeth\nf 1 2 5\n",
+      "skin.obj");
+  const Eigen::MatrixXi F = skin_triangles(m);
+  ASSERT_EQ(F.rows(), 3);  // the quad fanned into two, plus the back-of-head triangle
+  EXPECT_EQ(F.maxCoeff(), 4);
+  for (Eigen::Index r = 0; r < F.rows(); ++r) EXPECT_FALSE(F(r, 0) == 0 && F(r, 1) == 1 && F(r, 2) == 4);
+  const Mesh plain = parse_obj("v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\n", "plain.obj");
+  EXPECT_EQ(skin_triangles(plain).rows(), 1);
 }
 
 }  // namespace

@@ -268,6 +268,7 @@ Drawing draw_portrait(const Eigen::RowVectorXd& portrait, const Layout& layout, 
         LevelLine jaw;
         jaw.level = 0.3;
         jaw.kind = "silhouette";
+        jaw.name = "jaw";
         jaw.width = so.width;
         const double top = nose.isEmpty() ? bottom - 0.5 : nose.min().y() - 1.0;
         jaw.box = Eigen::AlignedBox2d(Vec2(-1e9, cut), Vec2(1e9, top));
@@ -281,6 +282,7 @@ Drawing draw_portrait(const Eigen::RowVectorXd& portrait, const Layout& layout, 
         LevelLine side;
         side.level = 0.55;
         side.kind = "nose";
+        side.name = "nose_side";
         side.box = Eigen::AlignedBox2d(nose.min() - Vec2(0.8, 0.3), nose.max() + Vec2(0.8, 0.0));
         side.rising = LevelLine::Rising::TowardMidline;
         so.lines.push_back(side);

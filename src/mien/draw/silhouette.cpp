@@ -184,7 +184,7 @@ void add_strokes(const SurfaceCurve& c, const FrontalImage* image, const Silhoue
       if (piece.size() < 2 || length_of(piece, closed) < opt.min_length) continue;
       Stroke s;
       s.kind = kind;
-      s.name = kind;
+      s.name = line ? line->name : kind;
       s.closed = closed;
       s.points = piece;
       // Arc-length taper (open strokes) times a heavier line on the side away from the light.

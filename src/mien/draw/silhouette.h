@@ -45,6 +45,7 @@ struct LevelLine {
   double min_facing = 0;
   Rising rising = Rising::Any;
   std::string kind = "nose";
+  std::string name = "nose_side";  ///< the strokes' name ("jaw", "nose_side").
   double width = 0.05;      ///< peak stroke width, cm.
 };
 
