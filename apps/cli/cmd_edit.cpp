@@ -3,6 +3,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -228,6 +229,19 @@ void cmd_propagate_eval(CLI::App& app) {
                     100 * n.pca.variance_kept());
       md << line;
     }
+    // The cost of one propagate call with the model fitted on every frame (one region moved).
+    const auto t0 = std::chrono::steady_clock::now();
+    long calls = 0;
+    for (int i = 0; i < db.size(); i += std::max(1, db.size() / 300))
+      for (const auto& n : full.nodes)
+        if (n.children.empty()) {
+          full.propagate(db.neutral_portrait, db.frames.portraits.row(i), n.points);  // out of line: not elided
+          ++calls;
+        }
+    const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+    std::snprintf(line, sizeof line, "\npropagate: %.0f µs per call (mean of %ld calls, one region moved)\n",
+                  us / calls, calls);
+    md << line;
     std::cout << md.str();
     if (!o->markdown.empty()) write_file_atomic(o->markdown, md.str());
   });
