@@ -21,7 +21,7 @@ if(MIEN_BUILD_TESTS)
   target_link_libraries(mien_studio_tests PRIVATE mien_studio_ui GTest::gtest GTest::gtest_main)
   target_compile_definitions(mien_studio_tests PRIVATE MIEN_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
                              MIEN_STUDIO_TEST_DB="${CMAKE_BINARY_DIR}/studio-test.db")
-  gtest_discover_tests(mien_studio_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  gtest_discover_tests(mien_studio_tests TEST_PREFIX "studio." DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 
   # End-to-end: the real binary under a virtual X server (Mesa llvmpipe), real input events.
   foreach(name drag library)

@@ -55,9 +55,11 @@ Eigen::Matrix4f camera_matrix(const Camera& c, float aspect) {
 Camera frame_box(const Camera& c, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi, float aspect) {
   Camera out = c;
   out.target = (lo + hi) / 2;
-  const float radius = (hi - lo).norm() / 2;
-  const float half = std::min(c.fov_y / 2, std::atan(std::tan(c.fov_y / 2) * std::max(aspect, 1e-3f)));
-  out.distance = radius / std::sin(half) * 0.92f;
+  const Eigen::Vector3f half = (hi - lo) / 2;
+  const float t = std::tan(c.fov_y / 2);
+  // Far enough that the box's width and height fit the view, seen from the front.
+  const float d = std::max(half.y() / t, half.x() / (t * std::max(aspect, 1e-3f)));
+  out.distance = 1.08f * d + half.z();
   return out;
 }
 
@@ -287,7 +289,8 @@ Rect face_viewport(const AppState& s, int i) {
 void frame_all(AppState& s) {
   if (s.poser->faces().empty()) return;
   Eigen::Vector3f lo = Eigen::Vector3f::Constant(1e30f), hi = -lo;
-  const int n = std::min<int>(s.kit->face_region_size(), s.kit->num_vertices());
+  // The narrow face (ICT vertices 0..6705: brows to chin, ear to ear) fills the view.
+  const int n = std::min<int>(std::min(6706, s.kit->face_region_size()), s.kit->num_vertices());
   for (const Face& f : s.poser->faces())
     for (int v = 0; v < n; ++v) {
       const Eigen::Vector3f p = f.posed.row(v).transpose().cast<float>();

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "mien/database/database.h"
+#include "mien/draw/draw.h"
 #include "mien/facekit/facekit.h"
 #include "mien/poser/poser.h"
 
@@ -28,6 +29,7 @@ struct Toggles {
   bool wireframe = false;       ///< overlay the mesh edges on the shaded faces.
   bool show_markers = false;    ///< draw the 90 virtual markers on the faces.
   bool marker_deformer = false; ///< false: blendshapes deformer (default); true: the paper's markers.
+  bool outline = true;          ///< draw the posed face's silhouette, jaw and nose lines in the portrait.
   bool operator==(const Toggles&) const = default;
 };
 
@@ -90,6 +92,7 @@ struct Status {
   double propagate_ms = 0;  ///< the last drag step's mirroring + propagation.
   double query_ms = 0;   ///< projection + KD-tree search + blend.
   double update_ms = 0;  ///< query + deforming every face.
+  double outline_ms = 0; ///< the last silhouette strokes of the portrait (from face 0's mesh).
   bool valid = false;
 };
 
@@ -132,6 +135,8 @@ struct AppState {
   std::string dialog;          ///< a dialog to open next frame: "open", "save_as", "export" (UI only).
   std::string path_input;      ///< the path typed into that dialog.
   std::vector<double> update_log_ms;  ///< update_ms of every requery (for --report-timing).
+  std::vector<Stroke> outline;        ///< silhouette strokes of face 0 for the portrait panel.
+  std::uint64_t outline_version = ~0ull;  ///< pose_version the outline was made for.
 };
 
 /// Maximum undo steps kept.

@@ -4,6 +4,7 @@
 #include <imgui_stdlib.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -80,7 +81,12 @@ void draw_strokes(ImDrawList* dl, const std::vector<Stroke>& strokes, const Map&
       p[i] = map(st.points[i]);
       w[i] = std::max(min_width, static_cast<float>(st.widths[i] * px_per_cm));
     }
-    if (st.filled) fill_polygon(dl, p, col);
+    if (st.filled) {  // no anti-aliased fringes on the inner triangle edges (they show as hatching)
+      const ImDrawListFlags flags = dl->Flags;
+      dl->Flags &= ~ImDrawListFlags_AntiAliasedFill;
+      fill_polygon(dl, p, col);
+      dl->Flags = flags;
+    }
     const int segs = st.closed ? n : n - 1;
     for (int i = 0; i < segs; ++i) {
       const int j = (i + 1) % n;
@@ -110,17 +116,31 @@ void set_selection(AppState& s, std::vector<int> sel) {
 PortraitView fit_view(const AppState& s, const Rect& canvas) {
   static const Database* cached_db = nullptr;
   static Eigen::AlignedBox2d box;
+  static double grow = 1.45;
   if (cached_db != s.db) {
     box = stroke_bounds(feature_strokes(s.db->neutral_portrait, s.db->portrait_layout));
+    try {  // the whole head's outline on the neutral face, when the drawing can make it
+      const Drawing d = draw_portrait(s.db->neutral_portrait, s.db->portrait_layout, s.kit->neutral().V,
+                                      skin_triangles(s.kit->neutral()));
+      box.extend(stroke_bounds(d.strokes));
+      grow = 1.06;
+    } catch (const std::exception&) {
+    }
     cached_db = s.db;
   }
   PortraitView v;
   v.canvas = canvas;
-  const Eigen::Vector2d size = box.sizes() * 1.45;  // room to drag past the rest pose
+  const Eigen::Vector2d size = box.sizes() * grow;  // room to drag past the rest pose
   v.scale = std::max(1e-3, std::min(canvas.w / size.x(), canvas.h / size.y()));
   const Eigen::Vector2d c = box.center();
   v.origin = {canvas.x + canvas.w / 2 - v.scale * c.x(), canvas.y + canvas.h / 2 + v.scale * c.y()};
   return v;
+}
+
+// Continues on the same line when an item of `width` pixels still fits, else wraps.
+void same_line_if_fits(float width) {
+  const float right = ImGui::GetItemRectMax().x + ImGui::GetStyle().ItemSpacing.x + width;
+  if (right < ImGui::GetWindowPos().x + ImGui::GetWindowContentRegionMax().x) ImGui::SameLine();
 }
 
 void open_dialog(AppState& s, const std::string& which) {
@@ -408,18 +428,25 @@ void draw_portrait_panel(AppState& s) {
   Toggles t = s.doc.toggles;
   const bool have_prop = !s.db->propagation.empty();
   if (!have_prop) ImGui::BeginDisabled();
-  ImGui::Checkbox("Propagation", &t.propagation);
+  ImGui::Checkbox("Propagate", &t.propagation);
   if (!have_prop) ImGui::EndDisabled();
+  remember(s, "portrait/propagate");
   if (ImGui::IsItemHovered(ImGuiHoveredFlags_AllowWhenDisabled))
-    ImGui::SetTooltip(have_prop ? "Moving points drags the rest of the face along (hierarchical PCA)"
+    ImGui::SetTooltip(have_prop ? "Propagation: moving points drags the rest of the face along (hierarchical PCA)"
                                 : "This database has no propagation model");
-  ImGui::SameLine();
+  same_line_if_fits(100);
   ImGui::Checkbox("Symmetric", &t.symmetric);
-  if (ImGui::IsItemHovered()) ImGui::SetTooltip("A move mirrors onto the other side of the face");
-  ImGui::SameLine();
-  ImGui::Checkbox("Nearest frames", &t.show_neighbors);
-  if (ImGui::IsItemHovered()) ImGui::SetTooltip("Show the portraits of the database frames used, faintly");
-  ImGui::SameLine();
+  remember(s, "portrait/symmetric");
+  if (ImGui::IsItemHovered()) ImGui::SetTooltip("Symmetric editing: a move mirrors onto the other side of the face");
+  same_line_if_fits(90);
+  ImGui::Checkbox("Nearest", &t.show_neighbors);
+  remember(s, "portrait/nearest");
+  if (ImGui::IsItemHovered()) ImGui::SetTooltip("Show the nearest database frames' portraits, faintly");
+  same_line_if_fits(85);
+  ImGui::Checkbox("Outline", &t.outline);
+  remember(s, "portrait/outline");
+  if (ImGui::IsItemHovered()) ImGui::SetTooltip("Draw the posed face's outline, jaw and nose lines (updated on release)");
+  same_line_if_fits(60);
   if (!(t == s.doc.toggles)) guarded(s, [&] { set_toggles(s, t); });
   if (ImGui::Button("Reset")) guarded(s, [&] { reset_to_neutral(s); });
   remember(s, "portrait/reset");
@@ -502,11 +529,34 @@ void draw_portrait_panel(AppState& s) {
         draw_strokes(dl, feature_strokes(s.db->frames.portraits.row(f), s.db->portrait_layout), map, s.view.scale * 0.6,
                      kGhost);
       });
+  if (s.doc.toggles.outline && !s.poser->faces().empty()) {
+    // The outline costs tens of milliseconds: it follows on release, not during a drag.
+    if (s.outline_version != s.pose_version && s.drag.kind != Drag::MovePoints) {
+      guarded(s, [&] {
+        static const FaceKit* kit = nullptr;
+        static Eigen::MatrixXi skin;
+        if (kit != s.kit) skin = skin_triangles(s.kit->neutral()), kit = s.kit;
+        const auto t0 = std::chrono::steady_clock::now();
+        DrawOptions opt;
+        const Drawing d = draw_portrait(s.doc.portrait, s.db->portrait_layout, s.poser->faces()[0].posed, skin, opt);
+        s.outline.clear();
+        for (const Stroke& st : d.strokes)
+          if (st.kind != "feature") s.outline.push_back(st);
+        s.status.outline_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      });
+      s.outline_version = s.pose_version;
+    }
+    draw_strokes(dl, s.outline, map, s.view.scale, IM_COL32(70, 74, 84, 255));
+  }
   guarded(s, [&] { draw_strokes(dl, feature_strokes(s.doc.portrait, s.db->portrait_layout), map, s.view.scale, kInk); });
   const float r = std::clamp(static_cast<float>(s.view.scale * 0.09), 3.0f, 6.0f);
+  const std::vector<int> moved = moved_points(s);  // the selection and, when symmetric, its mirror
   for (int i = 0; i < s.db->num_points(); ++i) {
     const ImVec2 p = v2(point_on_screen(s, i));
-    if (contains(s.selection, i)) {
+    if (!contains(s.selection, i) && contains(moved, i)) {
+      dl->AddCircleFilled(p, r + 0.5f, IM_COL32(255, 214, 160, 255), 16);
+      dl->AddCircle(p, r + 0.5f, kSelected, 16, 1.6f);
+    } else if (contains(s.selection, i)) {
       dl->AddCircleFilled(p, r + 1.5f, kSelected, 16);
       dl->AddCircle(p, r + 1.5f, IM_COL32(120, 60, 0, 255), 16, 1.2f);
     } else {
@@ -545,8 +595,10 @@ void draw_faces_panel(AppState& s) {
   ImGui::SameLine();
   Toggles t = s.doc.toggles;
   ImGui::Checkbox("Wireframe", &t.wireframe);
+  remember(s, "faces/wireframe");
   ImGui::SameLine();
   ImGui::Checkbox("Markers", &t.show_markers);
+  remember(s, "faces/markers");
   ImGui::SameLine();
   int def = t.marker_deformer ? 1 : 0;
   ImGui::SetNextItemWidth(150);
@@ -612,8 +664,13 @@ void draw_faces_panel(AppState& s) {
       ImGui::PopID();
     }
   }
-  dl->AddText(ImVec2(p0.x + 10, p0.y + size.y - ImGui::GetTextLineHeight() - 8), IM_COL32(150, 152, 160, 255),
-              "drag: orbit   shift/middle drag: pan   wheel: zoom   F: frame");
+  {
+    const char* help = "drag: orbit   shift/middle drag: pan   wheel: zoom   F: frame";
+    const ImVec2 ts = ImGui::CalcTextSize(help);
+    const ImVec2 at(p0.x + 8, p0.y + size.y - ts.y - 10);
+    dl->AddRectFilled(ImVec2(at.x - 4, at.y - 3), ImVec2(at.x + ts.x + 4, at.y + ts.y + 3), IM_COL32(20, 22, 26, 170), 4);
+    dl->AddText(at, IM_COL32(170, 172, 180, 255), help);
+  }
 }
 
 void draw_status_line(AppState& s) {

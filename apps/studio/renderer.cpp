@@ -156,6 +156,26 @@ Renderer::Renderer(const FaceKit& kit, const Layout& markers, int msaa) : msaa_(
       for (int k = 0; k < 3; ++k) std::copy(col, col + 3, colors_.begin() + 3 * T(t, k));
     }
   }
+  // The kit's iris sits behind an opaque sclera shell: paint the iris and pupil onto the front
+  // of each sclera instead (angle from the eyeball's centre around +z).
+  for (size_t g = 0; g < groups.size(); ++g) {
+    if (!groups[g].material.starts_with("M_Sclera")) continue;
+    const int first = groups[g].first_face, last = g + 1 < groups.size() ? groups[g + 1].first_face : nf;
+    std::vector<int> verts;
+    for (int c = mesh.face_start[first]; c < mesh.face_start[last]; ++c) verts.push_back(mesh.corner_v[c]);
+    std::sort(verts.begin(), verts.end());
+    verts.erase(std::unique(verts.begin(), verts.end()), verts.end());
+    if (verts.empty()) continue;
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    for (int v : verts) centre += mesh.V.row(v).transpose();
+    centre /= static_cast<double>(verts.size());
+    for (int v : verts) {
+      const double cz = (mesh.V.row(v).transpose() - centre).normalized().z();
+      static const float iris[3] = {0.30f, 0.20f, 0.13f}, pupil[3] = {0.03f, 0.03f, 0.035f}, ring[3] = {0.12f, 0.08f, 0.06f};
+      const float* col = cz > 0.985 ? pupil : cz > 0.93 ? iris : cz > 0.915 ? ring : nullptr;
+      if (col) std::copy(col, col + 3, colors_.begin() + 3 * v);
+    }
+  }
   tris_.resize(tris.size(), 3);
   for (size_t t = 0; t < tris.size(); ++t) tris_.row(t) << tris[t][0], tris[t][1], tris[t][2];
   // Vertex → triangles adjacency (CSR).

@@ -16,7 +16,8 @@ json rect_json(const Rect& r) { return {r.x, r.y, r.w, r.h}; }
 json toggles_json(const Toggles& t) {
   return {{"propagation", t.propagation},       {"symmetric", t.symmetric},
           {"show_neighbors", t.show_neighbors}, {"wireframe", t.wireframe},
-          {"show_markers", t.show_markers},     {"deformer", t.marker_deformer ? "markers" : "blendshapes"}};
+          {"show_markers", t.show_markers},     {"outline", t.outline},
+          {"deformer", t.marker_deformer ? "markers" : "blendshapes"}};
 }
 
 double number(const json& v, const std::string& name, const std::string& what) {
@@ -85,6 +86,7 @@ Document parse_session(const json& j, const AppState& s, const std::string& name
     d.toggles.show_neighbors = flag(t, "show_neighbors", false, name);
     d.toggles.wireframe = flag(t, "wireframe", false, name);
     d.toggles.show_markers = flag(t, "show_markers", false, name);
+    d.toggles.outline = flag(t, "outline", true, name);
     const std::string def = t.value("deformer", "blendshapes");
     if (def != "blendshapes" && def != "markers")
       throw InvalidInput(name + ": toggles.deformer must be \"blendshapes\" or \"markers\"");
@@ -175,7 +177,8 @@ json state_json(const AppState& s) {
                       {"weight", m.weights[k]},
                       {"distance", m.distances[k]}});
   }
-  j["query"] = {{"query_ms", s.status.query_ms}, {"update_ms", s.status.update_ms}, {"frames", frames},
+  j["query"] = {{"query_ms", s.status.query_ms}, {"update_ms", s.status.update_ms},
+                {"propagate_ms", s.status.propagate_ms}, {"outline_ms", s.status.outline_ms}, {"frames", frames},
                 {"distance_to_data_cm", m.distance_to_data}, {"far", m.far}};
   j["pose_version"] = s.pose_version;
   j["error"] = s.error;

@@ -38,11 +38,14 @@ if name == "drag":
     f = s0["faces_screen"][0]
     mouth = box([f["mouth_left"], f["mouth_right"], f["lip_upper"], f["lip_lower"]], 25)
     vp = f["viewport"]
-    far = [vp[0], vp[1], vp[2], max(10, f["brow_left"][1] - 70 - vp[1])]  # everything above the brows
+    far = [vp[0], vp[1], vp[2], max(10, f["brow_left"][1] - 70 - vp[1])]  # the top of the head and background
     d_mouth = compare("drag-0-before.png", "drag-1-during.png", mouth)
     d_far = compare("drag-0-before.png", "drag-1-during.png", far)
     check(d_mouth["changed_fraction"] > 0.05, f"3D pixels around the mouth changed mid-drag: {d_mouth}")
-    check(d_far["changed_fraction"] < 0.002, f"3D pixels far from the mouth (above the brows) stayed: {d_far}")
+    check(d_far["changed_fraction"] < 0.005, f"3D pixels far from the mouth (top of the head) stayed: {d_far}")
+    side = [vp[0], vp[1], 30, vp[3] - 60]  # background beside the head
+    d_side = compare("drag-0-before.png", "drag-1-during.png", side, threshold=0)
+    check(d_side["changed"] == 0, f"the background beside the head did not change at all: {d_side}")
     d_undo = compare("drag-0-before.png", "drag-3-undone.png", s0["faces_rect"], threshold=0)
     check(d_undo["changed"] == 0, f"undo brings the first 3D view back exactly: {d_undo}")
 elif name == "library":
