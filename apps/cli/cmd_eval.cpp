@@ -6,6 +6,9 @@
 #include "common.h"
 #include "mien/core/errors.h"
 #include "mien/eval/eval.h"
+#include "mien/eval/study.h"
+
+#include <nlohmann/json.hpp>
 #include "mien/io/file.h"
 
 namespace mien::cli {
@@ -102,6 +105,51 @@ void register_eval(CLI::App& app) {
     }
     std::printf("%s", md.c_str());
     if (!o->markdown.empty()) write_file_atomic(o->markdown, md);
+  });
+}
+
+}  // namespace mien::cli
+
+namespace mien::cli {
+
+void register_study(CLI::App& app) {
+  auto* c = app.add_subcommand("study",
+                               "Simulated posing study: a scripted user drags the worst point onto its target, one "
+                               "drag at a time, until the face error is within a tolerance of the solver's floor");
+  struct Opts {
+    std::string data = default_data_dir();
+    int targets = 100, max_drags = 30;
+    double tolerance = 0.05;
+    std::string solver = "refine", markdown, json;
+  };
+  auto o = std::make_shared<Opts>();
+  c->add_option("--data", o->data, "data folder")->capture_default_str();
+  c->add_option("--targets", o->targets, "held-out target frames (spread over the takes)")->capture_default_str();
+  c->add_option("--max-drags", o->max_drags, "give up after this many drags")->capture_default_str();
+  c->add_option("--tolerance", o->tolerance, "success within this many mm of the exact portrait's error")->capture_default_str();
+  c->add_option("--solver", o->solver, "paper or refine")->capture_default_str();
+  c->add_option("--markdown", o->markdown, "also write the table to a file");
+  c->add_option("--json", o->json, "also write drags per target and the error curves as JSON");
+  c->callback([o] {
+    const FaceKit kit = load_kit(o->data);
+    const Layout m = marker_layout(), p = portrait_layout();
+    const MotionFrames frames = frames_of_takes(kit, m, p, default_takes(o->data));
+    StudyOptions so;
+    so.targets = o->targets;
+    so.max_drags = o->max_drags;
+    so.tolerance_mm = o->tolerance;
+    so.solver = parse_solver(o->solver);
+    const auto vs = run_study(kit, m, p, frames, so, [](const std::string& s) { std::cerr << "  " << s << "\n"; });
+    const std::string md = study_markdown(vs);
+    std::printf("%s", md.c_str());
+    if (!o->markdown.empty()) write_file_atomic(o->markdown, md);
+    if (!o->json.empty()) {
+      nlohmann::json j = nlohmann::json::array();
+      for (const auto& v : vs)
+        j.push_back({{"variant", v.name}, {"drags", v.drags}, {"mean_error_after_mm", v.mean_error_after},
+                     {"median_drags", v.median_drags()}, {"success_rate", v.success_rate()}});
+      write_file_atomic(o->json, j.dump(2));
+    }
   });
 }
 

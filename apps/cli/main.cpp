@@ -12,6 +12,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "mien 0.1.0");
   mien::cli::register_engine(app);
   mien::cli::register_eval(app);
+  mien::cli::register_study(app);
   mien::cli::register_edit(app);
   mien::cli::register_draw(app);
   try {
