@@ -5,6 +5,7 @@
 #include <random>
 #include <set>
 
+#include "default_data.h"
 #include "mien/core/errors.h"
 #include "mien/io/layout.h"
 #include "mien/library/library.h"
@@ -153,6 +154,29 @@ TEST(LibraryTest, SerializeRoundTripsAndRejectsGarbage) {
   }
   EXPECT_THROW(ComponentLibrary::deserialize(bytes.substr(0, bytes.size() - 9)), InvalidInput);
   EXPECT_THROW(ComponentLibrary::deserialize(bytes + "zz"), InvalidInput);
+}
+
+TEST(LibraryTest, TenComponentsExplainMostOfEachAreaOnRealData) {
+  MIEN_REQUIRE_DATA();
+  const MotionFrames& f = test::default_frames();
+  const ComponentLibrary lib = ComponentLibrary::fit(f.portraits, test::default_portrait());
+  for (const auto& c : lib.categories) {
+    Eigen::MatrixXd X(f.size(), 2 * c.points.size());
+    for (size_t j = 0; j < c.points.size(); ++j) X.middleCols(2 * j, 2) = f.portraits.middleCols(2 * c.points[j], 2);
+    // Ten centres leave under 20% of the spread one centre leaves (measured: 10–12%).
+    const double one = kmeans(X, 1, 1).objective.back();
+    double ten = 0;
+    for (Eigen::Index i = 0; i < X.rows(); ++i) {
+      double best = 1e300;
+      for (Eigen::Index j = 0; j < c.centres.rows(); ++j) best = std::min(best, (X.row(i) - c.centres.row(j)).squaredNorm());
+      ten += best;
+    }
+    EXPECT_LT(ten, 0.2 * one) << c.name;
+    for (int n : c.counts) EXPECT_GT(n, 0) << c.name;
+  }
+  // Fixed seed: the same library again.
+  const ComponentLibrary again = ComponentLibrary::fit(f.portraits, test::default_portrait());
+  for (size_t c = 0; c < 3; ++c) EXPECT_EQ(again.categories[c].centres, lib.categories[c].centres);
 }
 
 }  // namespace
