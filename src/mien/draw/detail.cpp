@@ -244,13 +244,14 @@ std::vector<DetailCandidate> detail_candidates(const Eigen::MatrixXd& V, const E
       out.push_back(std::move(c));
     }
   }
-  // Importance: geometric mean of a saturating length term, relative strength and closeness,
-  // normalised so the most important line has 1.
+  // Importance: geometric mean of a saturating length term and the relative strength, times
+  // the closeness to the features (lines far from every feature fade fastest), normalised so
+  // the most important line has 1.
   double top = 0;
   for (DetailCandidate& c : out) {
     c.strength = strongest > 0 ? c.strength / strongest : 0;
     const double lt = c.length / (c.length + 2.0);
-    c.importance = std::cbrt(lt * c.strength * c.closeness);
+    c.importance = std::sqrt(lt * c.strength) * c.closeness;
     top = std::max(top, c.importance);
   }
   for (DetailCandidate& c : out) {

@@ -33,7 +33,7 @@ struct DetailCandidate {
   double length = 0;       ///< cm.
   double strength = 0;     ///< mean scale-normalised gradient along it, relative to the strongest.
   double closeness = 0;    ///< exp(−d²/2r²), d = mean distance to the nearest feature point.
-  double importance = 0;   ///< in [0, 1]: length term × strength × closeness, normalised.
+  double importance = 0;   ///< in [0, 1]: √(L/(L+2 cm) · strength) · closeness, normalised.
   double scale = 0;        ///< σ (pixels) it was found at.
 };
 

@@ -294,8 +294,40 @@ Drawing draw_portrait(const Eigen::RowVectorXd& portrait, const Layout& layout, 
       dopt.min_y = cut;
       dopt.features = points;
       dopt.exclude = openings;
-      std::vector<Stroke> detail = detail_strokes(V, F, opt.detail, dopt);
-      d.strokes.insert(d.strokes.begin(), detail.begin(), detail.end());
+      // Drop the parts of detail lines that double a mesh line already drawn (shading edges just
+      // inside the outline): points within 0.4 cm of a silhouette or nose stroke.
+      std::vector<Vec2> drawn;
+      for (const Stroke& s : d.strokes)
+        if (s.kind != "feature") drawn.insert(drawn.end(), s.points.begin(), s.points.end());
+      std::vector<Stroke> kept;
+      for (const Stroke& s : detail_strokes(V, F, opt.detail, dopt)) {
+        Stroke piece = s;
+        piece.points.clear();
+        piece.widths.clear();
+        auto flush = [&] {
+          double L = 0;
+          for (size_t k = 1; k < piece.points.size(); ++k) L += (piece.points[k] - piece.points[k - 1]).norm();
+          if (L >= dopt.min_length) kept.push_back(piece);
+          piece.points.clear();
+          piece.widths.clear();
+        };
+        for (size_t k = 0; k < s.points.size(); ++k) {
+          bool near = false;
+          for (const Vec2& q : drawn)
+            if ((q - s.points[k]).squaredNorm() < 0.16) {
+              near = true;
+              break;
+            }
+          if (near) {
+            flush();
+          } else {
+            piece.points.push_back(s.points[k]);
+            piece.widths.push_back(s.widths[k]);
+          }
+        }
+        flush();
+      }
+      d.strokes.insert(d.strokes.begin(), kept.begin(), kept.end());
     }
   }
   d.bounds = stroke_bounds(d.strokes);
