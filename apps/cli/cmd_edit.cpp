@@ -3,6 +3,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -113,6 +114,28 @@ std::string panel_sheet(const std::vector<std::vector<Panel>>& rows, const std::
   return svg;
 }
 
+// Parses "--fixed": comma-separated point indices and/or layout region names (all their points).
+std::vector<int> parse_points(const std::string& text, const Layout& layout) {
+  std::vector<int> out;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    if (item.empty()) throw InvalidInput("--fixed: empty entry in '" + text + "'");
+    if (std::isdigit(static_cast<unsigned char>(item[0])) || item[0] == '-') {
+      const std::vector<int> v = parse_int_list(item, "--fixed");
+      out.insert(out.end(), v.begin(), v.end());
+    } else {
+      const std::vector<int> r = layout.in_region(item);
+      if (r.empty()) throw InvalidInput("--fixed: '" + item + "' is neither a point index nor a layout region");
+      out.insert(out.end(), r.begin(), r.end());
+    }
+  }
+  if (out.empty()) throw InvalidInput("--fixed: no points");
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+  return out;
+}
+
 void cmd_propagate(CLI::App& app) {
   auto* c = app.add_subcommand(
       "propagate",
@@ -130,7 +153,9 @@ void cmd_propagate(CLI::App& app) {
                 "FROM portrait CSV (x0,y0,…, cm); one row is used for every TO row (default: the database's "
                 "neutral portrait)");
   c->add_option("--targets", o->to, "TO portrait CSV: where the moved points go (other points ignored)")->required();
-  c->add_option("--fixed", o->fixed, "indices of the moved points, e.g. 26,27,28 (0..70, see layouts/portrait.csv)")
+  c->add_option("--fixed", o->fixed,
+                "the moved points: indices and/or region names, e.g. 26,27,28 or lower_lip,nose "
+                "(indices 0..70 and regions as in layouts/portrait.csv)")
       ->required();
   c->add_option("--out", o->out, "portrait CSV to write")->required();
   c->add_flag("--off", o->off, "no propagation: only the moved points change");
@@ -143,8 +168,7 @@ void cmd_propagate(CLI::App& app) {
     if (from.rows() != 1 && from.rows() != to.rows())
       throw InvalidInput(o->from + ": " + std::to_string(from.rows()) + " rows, " + o->to + " has " +
                          std::to_string(to.rows()) + " (give one FROM row or as many as TO)");
-    const std::vector<int> moved = parse_int_list(o->fixed, "--fixed");
-    if (moved.empty()) throw InvalidInput("--fixed: no point indices");
+    const std::vector<int> moved = parse_points(o->fixed, db.portrait_layout);
     for (int p : moved)
       if (p < 0 || p >= db.num_points())
         throw InvalidInput("--fixed: point " + std::to_string(p) + " outside 0.." + std::to_string(db.num_points() - 1));

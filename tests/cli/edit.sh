@@ -47,8 +47,10 @@ awk -F, -v brow="$brow" '
 ' "$t/from.csv" "$t/to.csv" "$t/on.csv" "$t/off.csv" || fail "propagation checks"
 
 # Default start (the neutral portrait) and the comparison drawing.
-"$mien" propagate --db "$t/three.db" --targets "$t/to.csv" --fixed 54,55,56,57,58,66,67,68,69,70 --out "$t/lips.csv" \
+"$mien" propagate --db "$t/three.db" --targets "$t/to.csv" --fixed lower_lip --out "$t/lips.csv" \
   --svg "$t/lips.svg" --svg-row 3
+"$mien" propagate --db "$t/three.db" --targets "$t/to.csv" --fixed 54,55,56,57,58,66,67,68,69,70 --out "$t/lips2.csv"
+cmp -s "$t/lips.csv" "$t/lips2.csv" || fail "--fixed lower_lip differs from its indices"
 [ "$(grep -c '<text' "$t/lips.svg")" -eq 4 ] || fail "propagate --svg: expected 4 captioned panels"
 expect_rows=$(($(wc -l < "$t/to.csv")))
 [ "$(wc -l < "$t/lips.csv")" -eq "$expect_rows" ] || fail "propagate from the neutral portrait: row count"
@@ -96,7 +98,9 @@ expect_bad() {  # expected-substring command...
 cut -d, -f1-10 "$t/to.csv" > "$t/narrow.csv"
 expect_bad "narrow.csv" "$mien" propagate --db "$t/three.db" --portraits "$t/from.csv" --targets "$t/narrow.csv" --fixed 1 --out "$t/x.csv"
 expect_bad "--fixed" "$mien" propagate --db "$t/three.db" --portraits "$t/from.csv" --targets "$t/to.csv" --fixed 71 --out "$t/x.csv"
-expect_bad "--fixed" "$mien" propagate --db "$t/three.db" --portraits "$t/from.csv" --targets "$t/to.csv" --fixed 1,a --out "$t/x.csv"
+expect_bad "--fixed" "$mien" propagate --db "$t/three.db" --portraits "$t/from.csv" --targets "$t/to.csv" --fixed 1,cheek --out "$t/x.csv"
+expect_bad "--fixed" "$mien" propagate --db "$t/three.db" --portraits "$t/from.csv" --targets "$t/to.csv" --fixed 1,,2 --out "$t/x.csv"
+expect_bad "--fixed" "$mien" propagate --db "$t/three.db" --portraits "$t/from.csv" --targets "$t/to.csv" --fixed 1.5 --out "$t/x.csv"
 expect_bad "nothing.db" "$mien" library --db "$t/nothing.db" --out "$t/lib2"
 expect_bad "--pick" "$mien" assemble --db "$t/three.db" --pick nose=1 --out "$t/x.csv"
 expect_bad "no component 10" "$mien" assemble --db "$t/three.db" --pick mouth=10 --out "$t/x.csv"
