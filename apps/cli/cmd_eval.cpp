@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 #include "mien/io/file.h"
+#include "plot.h"
 
 namespace mien::cli {
 
@@ -25,7 +26,8 @@ void register_eval(CLI::App& app) {
     std::string deformer = "blendshapes";
     std::string json, markdown;
     int stride = 1, K = 3, pca_dims = 0;
-    std::string sweep;
+    std::string sweep, plot;
+    double plot_sigma = 0.05;
     unsigned seed = 1;
     double lambda = RefineOptions{}.prior_weight;
     int ridge_K = 20;
@@ -50,6 +52,8 @@ void register_eval(CLI::App& app) {
   c->add_option("--ridge-alpha", o->ridge_alpha, "local-ridge: ridge strength (relative)")->capture_default_str();
   c->add_option("--json", o->json, "also write the results as JSON");
   c->add_option("--markdown", o->markdown, "also write the Markdown table to a file");
+  c->add_option("--plot", o->plot, "also write a PNG of the face-error CDF per method");
+  c->add_option("--plot-sigma", o->plot_sigma, "noise level of the plotted CDFs")->capture_default_str();
   c->add_option("--sweep-k", o->sweep, "instead: for k = A..B (\"A:B\"), variance kept and K-blend error");
   c->callback([o] {
     const FaceKit kit = load_kit(o->data);
@@ -102,6 +106,20 @@ void register_eval(CLI::App& app) {
       const auto r = evaluate_loo(kit, m, p, frames, eo, log);
       md = results_markdown(r);
       if (!o->json.empty()) write_file_atomic(o->json, results_json(r));
+      if (!o->plot.empty()) {
+        std::vector<Series> s;
+        for (const auto& x : r) {
+          if (std::abs(x.sigma - o->plot_sigma) > 1e-9) continue;
+          Series e{x.method, {}, {}};
+          for (double mm = 0; mm <= 3.0 + 1e-9; mm += 0.02) {
+            e.x.push_back(mm);
+            e.y.push_back(x.face.cdf(mm));
+          }
+          s.push_back(e);
+        }
+        plot_png(o->plot, s, {"Face-region vertex error, leave one take out, noise " + std::to_string(o->plot_sigma).substr(0, 4) + " cm",
+                              "vertex error (mm)", "fraction of vertices x frames", false, false, 3.0});
+      }
     }
     std::printf("%s", md.c_str());
     if (!o->markdown.empty()) write_file_atomic(o->markdown, md);
@@ -120,7 +138,7 @@ void register_study(CLI::App& app) {
     std::string data = default_data_dir();
     int targets = 100, max_drags = 30;
     double tolerance = 0.05;
-    std::string solver = "refine", markdown, json;
+    std::string solver = "refine", markdown, json, plot, plot_drags;
   };
   auto o = std::make_shared<Opts>();
   c->add_option("--data", o->data, "data folder")->capture_default_str();
@@ -130,6 +148,8 @@ void register_study(CLI::App& app) {
   c->add_option("--solver", o->solver, "paper or refine")->capture_default_str();
   c->add_option("--markdown", o->markdown, "also write the table to a file");
   c->add_option("--json", o->json, "also write drags per target and the error curves as JSON");
+  c->add_option("--plot", o->plot, "also write a PNG of the mean face error after each drag per variant");
+  c->add_option("--plot-drags", o->plot_drags, "also write a PNG of the fraction of targets reached within N drags");
   c->callback([o] {
     const FaceKit kit = load_kit(o->data);
     const Layout m = marker_layout(), p = portrait_layout();
@@ -143,6 +163,31 @@ void register_study(CLI::App& app) {
     const std::string md = study_markdown(vs);
     std::printf("%s", md.c_str());
     if (!o->markdown.empty()) write_file_atomic(o->markdown, md);
+    if (!o->plot.empty()) {
+      std::vector<Series> s;
+      for (const auto& v : vs) {
+        Series e{v.name, {}, {}};
+        for (size_t d = 0; d < v.mean_error_after.size(); ++d) {
+          e.x.push_back(static_cast<double>(d));
+          e.y.push_back(v.mean_error_after[d]);
+        }
+        s.push_back(e);
+      }
+      plot_png(o->plot, s, {"Simulated posing: mean face error after each drag", "drags", "face-region error (mm)"});
+    }
+    if (!o->plot_drags.empty()) {
+      std::vector<Series> s;
+      for (const auto& v : vs) {
+        Series e{v.name, {}, {}};
+        for (int d = 0; d <= o->max_drags; ++d) {
+          e.x.push_back(d);
+          e.y.push_back(static_cast<double>(std::count_if(v.drags.begin(), v.drags.end(), [&](int x) { return x <= d; })) /
+                        std::max<size_t>(1, v.drags.size()));
+        }
+        s.push_back(e);
+      }
+      plot_png(o->plot_drags, s, {"Simulated posing: targets reached within N drags", "drags", "fraction of targets"});
+    }
     if (!o->json.empty()) {
       nlohmann::json j = nlohmann::json::array();
       for (const auto& v : vs)

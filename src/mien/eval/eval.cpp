@@ -37,6 +37,14 @@ double ErrorStats::quantile(double q) const {
   return max_;
 }
 
+double ErrorStats::cdf(double x) const {
+  if (!n_) return 0;
+  const long last = std::min<long>(kBins, static_cast<long>(x / kBin));
+  long acc = 0;
+  for (long i = 0; i <= last; ++i) acc += hist_[i];
+  return static_cast<double>(acc) / n_;
+}
+
 std::vector<std::string> face_areas(const FaceKit& kit, const Layout& markers) {
   const std::map<std::string, std::string> area = {{"forehead", "brows"}, {"brow", "brows"}, {"eye", "eyes"},
                                                    {"nose", "nose"},      {"lip", "mouth"},  {"cheek", "cheeks"},

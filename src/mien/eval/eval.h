@@ -25,6 +25,8 @@ class ErrorStats {
   /// Returns the q-quantile (q in [0,1]) to within one bin (1 µm).
   double quantile(double q) const;
   long count() const { return n_; }
+  /// Returns the fraction of errors ≤ x (the empirical CDF), to within one bin.
+  double cdf(double x) const;
 
  private:
   static constexpr int kBins = 100000;
