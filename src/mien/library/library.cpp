@@ -12,21 +12,19 @@ namespace mien {
 namespace {
 constexpr uint32_t kFormat = 1;
 
-// Nearest centre of every row (lowest index on ties) and its squared distance.
+// Nearest centre of every row (lowest index on ties) and its squared distance. Centre by centre
+// over whole columns: X is column-major, and reading it row by row is strided (slow at 10^5+ rows).
 void assign(const Eigen::MatrixXd& X, const Eigen::MatrixXd& C, std::vector<int>& labels,
             Eigen::VectorXd& d2) {
-  for (Eigen::Index i = 0; i < X.rows(); ++i) {
-    int best = 0;
-    double bd = std::numeric_limits<double>::infinity();
-    for (Eigen::Index j = 0; j < C.rows(); ++j) {
-      const double d = (X.row(i) - C.row(j)).squaredNorm();
-      if (d < bd) {
-        bd = d;
-        best = static_cast<int>(j);
+  d2.setConstant(X.rows(), std::numeric_limits<double>::infinity());
+  Eigen::VectorXd d(X.rows());
+  for (Eigen::Index j = 0; j < C.rows(); ++j) {
+    d = (X.rowwise() - C.row(j)).rowwise().squaredNorm();
+    for (Eigen::Index i = 0; i < X.rows(); ++i)
+      if (d(i) < d2(i)) {
+        d2(i) = d(i);
+        labels[i] = static_cast<int>(j);
       }
-    }
-    labels[i] = best;
-    d2(i) = bd;
   }
 }
 
@@ -73,10 +71,9 @@ KMeansResult kmeans(const Eigen::MatrixXd& X, int K, unsigned seed, int max_iter
     // Update: each centre moves to the mean of its rows; an empty cluster takes the farthest row.
     Eigen::MatrixXd sum = Eigen::MatrixXd::Zero(K, D);
     std::vector<int> count(K, 0);
-    for (Eigen::Index i = 0; i < N; ++i) {
-      sum.row(res.labels[i]) += X.row(i);
-      count[res.labels[i]]++;
-    }
+    for (Eigen::Index i = 0; i < N; ++i) count[res.labels[i]]++;
+    for (Eigen::Index c = 0; c < D; ++c)  // column by column: X is column-major
+      for (Eigen::Index i = 0; i < N; ++i) sum(res.labels[i], c) += X(i, c);
     for (int j = 0; j < K; ++j) {
       if (count[j] > 0) {
         res.centres.row(j) = sum.row(j) / count[j];

@@ -1,6 +1,7 @@
 #include "mien/mocap/augment.h"
 
 #include <algorithm>
+#include <array>
 #include <numeric>
 #include <random>
 #include <string>
@@ -38,29 +39,39 @@ MotionFrames augment_frames(const MotionFrames& real, int target, unsigned seed)
   out.frame = real.frame;
   out.take.resize(target, aug_take);
   out.frame.resize(target);
+  // Draw every blend first (which frames, which weights), then fill column by column: the real
+  // column stays in cache and the output column is written in order (rows of these column-major
+  // matrices are strided; filling them row by row is ~10× slower at 10^5 frames).
+  const int extra = target - n;
+  std::vector<std::array<int, 3>> J(extra);
+  std::vector<std::array<double, 3>> A(extra);
   std::uniform_int_distribution<int> pick(0, n - 1);
   std::uniform_int_distribution<int> count(2, 3);
   std::exponential_distribution<double> expo(1.0);  // normalised exponentials: uniform on the simplex
-  for (int r = n; r < target; ++r) {
+  for (int r = 0; r < extra; ++r) {
     const int m = count(rng);
-    int j[3];
-    double a[3], s = 0;
+    int* j = J[r].data();
+    double* a = A[r].data();
+    double s = 0;
+    for (int t = 0; t < 3; ++t) j[t] = 0, a[t] = 0;
     for (int t = 0; t < m; ++t) {
       do j[t] = pick(rng);
       while (std::find(j, j + t, j[t]) != j + t);
       s += (a[t] = expo(rng));
     }
-    out.markers.row(r).setZero();
-    out.portraits.row(r).setZero();
-    if (real.weights.cols()) out.weights.row(r).setZero();
-    for (int t = 0; t < m; ++t) {
-      const double w = a[t] / s;
-      out.markers.row(r) += w * real.markers.row(j[t]);
-      out.portraits.row(r) += w * real.portraits.row(j[t]);
-      if (real.weights.cols()) out.weights.row(r) += w * real.weights.row(j[t]);
-    }
-    out.frame[r] = r;
+    for (int t = 0; t < m; ++t) a[t] /= s;
+    out.frame[n + r] = n + r;
   }
+  auto fill = [&](Eigen::MatrixXd& dst, const Eigen::MatrixXd& src) {
+    for (Eigen::Index c = 0; c < src.cols(); ++c) {
+      const double* in = src.col(c).data();
+      double* o = dst.col(c).data() + n;
+      for (int r = 0; r < extra; ++r) o[r] = A[r][0] * in[J[r][0]] + A[r][1] * in[J[r][1]] + A[r][2] * in[J[r][2]];
+    }
+  };
+  fill(out.markers, real.markers);
+  fill(out.portraits, real.portraits);
+  fill(out.weights, real.weights);
   return out;
 }
 
