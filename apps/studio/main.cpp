@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <sys/resource.h>
 #include <nlohmann/json.hpp>
 
 #include "app_state.h"
@@ -35,6 +36,13 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 double ms_between(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); }
+
+// CPU time of the whole process (every thread, llvmpipe's included), ms.
+double cpu_ms() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return 1e3 * (u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-3 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
 
 double median(std::vector<double> v) {
   if (v.empty()) return 0;
@@ -240,7 +248,7 @@ int main(int argc, char** argv) {
   std::string script_path, shot_dir, state_out, session, autosave = std::string(MIEN_SOURCE_DIR) + "/out/studio/autosave.json";
   std::vector<std::string> compare;
   std::vector<int> region;
-  int threshold = 8, faces = 1, width = 1280, height = 800, msaa = 4;
+  int threshold = 8, faces = 1, width = 1280, height = 800, msaa = -1;
   double min_changed = -1, max_changed = -1;
   bool report_timing = false, rebuild = false, no_autosave = false;
   cli.add_option("--db", db_path, "database file (built from the default takes on first run)")->capture_default_str();
@@ -254,7 +262,7 @@ int main(int argc, char** argv) {
   cli.add_flag("--report-timing", report_timing, "print frame time and drag-to-update latency (median) at the end");
   cli.add_option("--width", width, "window width (pixels)")->capture_default_str();
   cli.add_option("--height", height, "window height (pixels)")->capture_default_str();
-  cli.add_option("--msaa", msaa, "multisampling of the 3D view (0 = off)")->capture_default_str();
+  cli.add_option("--msaa", msaa, "multisampling of the 3D view: samples, 0 = off (default: 4, or 0 on a software renderer such as llvmpipe)");
   cli.add_option("--autosave", autosave, "autosave file (every 3 minutes and on exit; not in script mode)")->capture_default_str();
   cli.add_flag("--no-autosave", no_autosave, "do not autosave");
   cli.add_option("--compare", compare, "compare two PNGs (no window): prints the changed fraction as JSON")->expected(2);
@@ -328,6 +336,9 @@ int main(int argc, char** argv) {
     if (!session.empty()) guarded(s, [&] { open_session(s, session); });
     s.undo_stack.clear();
     s.update_log_ms.clear();
+    const std::string gl_renderer = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
+    if (msaa < 0) msaa = gl_renderer.find("llvmpipe") != std::string::npos || gl_renderer.find("softpipe") != std::string::npos ? 0 : 4;
+    std::cerr << "mien-studio: OpenGL renderer " << gl_renderer << ", 3D view multisampling " << msaa << "\n";
     auto renderer = std::make_unique<Renderer>(kit, db.marker_layout, msaa);
     s.faces_texture = renderer->texture();
 
@@ -335,7 +346,7 @@ int main(int argc, char** argv) {
     ScriptPlayer player(std::move(events), shot_dir);
     const bool autosaving = !scripted && !no_autosave;
     auto last_autosave = Clock::now();
-    std::vector<double> frame_ms, latency_ms, render_ms;
+    std::vector<double> frame_ms, latency_ms, render_ms, faces_ms, ui_ms, cpu_frame_ms;
     long frames_rendered = 0;
     while (!glfwWindowShouldClose(app.window) && !s.quit) {
       if (scripted) {
@@ -346,6 +357,7 @@ int main(int argc, char** argv) {
         glfwWaitEventsTimeout(0.25);
       }
       const auto t0 = Clock::now();
+      const double c0 = cpu_ms();
       const auto version = s.pose_version;
       ImGui_ImplOpenGL3_NewFrame();
       ImGui_ImplGlfw_NewFrame();
@@ -360,6 +372,8 @@ int main(int argc, char** argv) {
       const float scale = ww > 0 ? float(fw) / ww : 1.0f;
       const auto tr = Clock::now();
       guarded(s, [&] { renderer->render(s, scale); });
+      if (scripted) glFinish();  // timing: the 3D view apart from the UI
+      const auto tf = Clock::now();
       glViewport(0, 0, fw, fh);
       glClearColor(0.1f, 0.1f, 0.11f, 1);
       glClear(GL_COLOR_BUFFER_BIT);
@@ -379,6 +393,9 @@ int main(int argc, char** argv) {
       if (frames_rendered > 3) {
         frame_ms.push_back(ms_between(t0, t1));
         render_ms.push_back(ms_between(tr, t1));
+        faces_ms.push_back(ms_between(tr, tf));
+        cpu_frame_ms.push_back(cpu_ms() - c0);
+        ui_ms.push_back(ms_between(tf, t1) + ms_between(t0, tr));
         if (s.pose_version != version && s.drag.kind == Drag::MovePoints) latency_ms.push_back(ms_between(t0, t1));
       }
       if (autosaving && std::chrono::duration<double>(Clock::now() - last_autosave).count() > 180) {
@@ -393,11 +410,15 @@ int main(int argc, char** argv) {
                              {"frame_ms_median", median(frame_ms)},
                              {"frame_ms_p90", percentile(frame_ms, 0.9)},
                              {"render_ms_median", median(render_ms)},
+                             {"faces_render_ms_median", median(faces_ms)},
+                             {"ui_ms_median", median(ui_ms)},
+                             {"cpu_ms_per_frame_median", median(cpu_frame_ms)},
+                             {"msaa", msaa},
                              {"drag_updates", latency_ms.size()},
                              {"drag_to_update_ms_median", median(latency_ms)},
                              {"drag_to_update_ms_p90", percentile(latency_ms, 0.9)},
                              {"engine_update_ms_median", median(s.update_log_ms)},
-                             {"gl_renderer", reinterpret_cast<const char*>(glGetString(GL_RENDERER))}};
+                             {"gl_renderer", gl_renderer}};
     if (report_timing) std::printf("%s\n", timing.dump(1).c_str());
     if (!state_out.empty()) {
       nlohmann::json j = state_json(s);

@@ -355,6 +355,14 @@ void Renderer::render(const AppState& s, float fb_scale) {
     upload_ms_ = ms_since(t0);
   }
   const auto t1 = std::chrono::steady_clock::now();
+  // The texture still shows exactly this? Then nothing to draw (idle frames, hovering).
+  const Camera& c = s.camera;
+  std::vector<float> key = {float(w), float(h), c.target.x(), c.target.y(), c.target.z(), c.yaw, c.pitch, c.distance,
+                            float(s.doc.toggles.wireframe), float(s.doc.toggles.show_markers),
+                            float(s.pose_version & 0xffffff), float(s.poser_generation & 0xffffff), float(slots_.size())};
+  draw_ms_ = 0;
+  if (key == drawn_key_) return;
+  drawn_key_ = std::move(key);
   glBindFramebuffer(GL_FRAMEBUFFER, ms_fbo_ ? ms_fbo_ : fbo_);
   glViewport(0, 0, w, h);
   glDisable(GL_SCISSOR_TEST);

@@ -56,6 +56,7 @@ class Renderer {
   unsigned ms_fbo_ = 0, ms_color_rb_ = 0, ms_depth_rb_ = 0;    // multisampled render target
   std::vector<Slot> slots_;
   std::uint64_t generation_ = ~0ull, version_ = ~0ull;
+  std::vector<float> drawn_key_;  ///< camera, toggles, size and versions of the texture's content.
   double upload_ms_ = 0, draw_ms_ = 0;
 };
 
