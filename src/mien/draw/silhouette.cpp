@@ -126,13 +126,14 @@ void add_strokes(const SurfaceCurve& c, const FrontalImage* image, const Silhoue
     if (!keep[i] || image == nullptr) continue;
     const Eigen::Vector2d q = image->to_pixel(p.head<2>());
     const int x = static_cast<int>(std::lround(q.x())), y = static_cast<int>(std::lround(q.y()));
-    float nearest_behind = std::numeric_limits<float>::infinity();
+    // Hidden when every pixel around it sees a surface clearly in front of it (z toward the
+    // viewer): the farthest surface seen in the 3×3 neighbourhood is still nearer.
+    float farthest_seen = std::numeric_limits<float>::infinity();
     for (int dy = -1; dy <= 1; ++dy)
       for (int dx = -1; dx <= 1; ++dx)
         if (image->inside(x + dx, y + dy))
-          nearest_behind = std::min(nearest_behind, image->depth[image->index(x + dx, y + dy)]);
-    // Hidden when every pixel around it sees a surface clearly in front of it.
-    if (nearest_behind > p.z() + 0.15) keep[i] = false;
+          farthest_seen = std::min(farthest_seen, image->depth[image->index(x + dx, y + dy)]);
+    if (farthest_seen > p.z() + 0.15) keep[i] = false;
   }
   const bool all = std::all_of(keep.begin(), keep.end(), [](bool b) { return b; });
   std::vector<std::vector<size_t>> runs;

@@ -36,7 +36,8 @@ std::vector<SurfaceCurve> level_curves(const Eigen::MatrixXd& V, const Eigen::Ma
 /// A view-dependent line other than the silhouette: the level set n·z = level on the triangles
 /// whose corners all project into `box`, kept where the surface normal n has n·facing ≥
 /// min_facing (e.g. facing = −y keeps the underside of the jaw) and where n·z rises in the
-/// direction `rising` (the side of a fold toward the lit front, not the crease beyond it).
+/// direction `rising` (the side of a fold toward the lit front, not the crease beyond it):
+/// Up = +y, TowardMidline = toward x = 0 (the face kit's midline).
 struct LevelLine {
   enum class Rising { Any, Up, TowardMidline };
   double level = 0.5;
