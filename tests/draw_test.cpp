@@ -8,6 +8,7 @@
 #include <regex>
 #include <sstream>
 
+#include "default_data.h"
 #include "mien/core/errors.h"
 #include "mien/draw/detail.h"
 #include "mien/draw/draw.h"
@@ -16,6 +17,7 @@
 #include "mien/io/file.h"
 #include "mien/io/layout.h"
 #include "mien/io/obj.h"
+#include "mien/mocap/frames.h"
 
 namespace mien {
 namespace {
@@ -495,6 +497,56 @@ TEST(DrawTest, SkinTrianglesPickTheSkinGroups) {
   for (Eigen::Index r = 0; r < F.rows(); ++r) EXPECT_FALSE(F(r, 0) == 0 && F(r, 1) == 1 && F(r, 2) == 4);
   const Mesh plain = parse_obj("v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\n", "plain.obj");
   EXPECT_EQ(skin_triangles(plain).rows(), 1);
+}
+
+// On the real face kit: the outline encloses the features, the nose has a side line on each
+// side, and the chin line drops when the jaw opens, about as far as the lower lip does.
+TEST(DrawTest, RealFaceOutlineFollowsTheExpression) {
+  MIEN_REQUIRE_DATA();
+  const FaceKit& kit = test::default_kit();
+  const Layout& L = test::default_portrait();
+  const Eigen::MatrixXi F = skin_triangles(kit.neutral());
+  struct Seen {
+    double chin = 1e9, lip = 1e9;
+  };
+  auto look = [&](const Eigen::MatrixXd& V) {
+    const Eigen::RowVectorXd p = portrait_of(V, L);
+    const Drawing d = draw_portrait(p, L, V, F);
+    Seen seen;
+    double fx0 = 1e9, fx1 = -1e9, sx0 = 1e9, sx1 = -1e9;
+    int nose_left = 0, nose_right = 0;
+    for (int i = 0; i < L.size(); ++i) {
+      fx0 = std::min(fx0, p(2 * i));
+      fx1 = std::max(fx1, p(2 * i));
+      if (L.points[i].region.find("lip") != std::string::npos) seen.lip = std::min(seen.lip, p(2 * i + 1));
+    }
+    for (const Stroke& s : d.strokes) {
+      for (const auto& q : s.points) {
+        EXPECT_TRUE(q.allFinite());
+        if (s.name == "silhouette") sx0 = std::min(sx0, q.x()), sx1 = std::max(sx1, q.x());
+        if (s.name == "jaw" && std::abs(q.x()) < 0.5) seen.chin = std::min(seen.chin, q.y());
+      }
+      if (s.name == "nose_side") (s.points[0].x() < 0 ? nose_right : nose_left)++;
+    }
+    EXPECT_LT(sx0, fx0 - 1.0);
+    EXPECT_GT(sx1, fx1 + 1.0);
+    EXPECT_GE(nose_left, 1);
+    EXPECT_GE(nose_right, 1);
+    EXPECT_LT(seen.chin, seen.lip - 1.0);  // the chin line is below the mouth
+    return seen;
+  };
+  const Seen rest = look(kit.neutral().V);
+  Eigen::VectorXd w = Eigen::VectorXd::Zero(kit.num_expressions());
+  const int jaw = kit.expression_index("jawOpen");
+  ASSERT_GE(jaw, 0);
+  w(jaw) = 1.0;
+  const Seen open = look(kit.pose(kit.neutral().V, w));
+  const double lip_drop = rest.lip - open.lip, chin_drop = rest.chin - open.chin;
+  RecordProperty("lip_drop_cm", std::to_string(lip_drop));
+  RecordProperty("chin_drop_cm", std::to_string(chin_drop));
+  EXPECT_GT(lip_drop, 1.0);
+  EXPECT_GT(chin_drop, 0.6 * lip_drop) << "chin " << rest.chin << " -> " << open.chin;
+  EXPECT_LT(chin_drop, 1.4 * lip_drop) << "chin " << rest.chin << " -> " << open.chin;
 }
 
 }  // namespace
