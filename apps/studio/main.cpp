@@ -346,7 +346,7 @@ int main(int argc, char** argv) {
     ScriptPlayer player(std::move(events), shot_dir);
     const bool autosaving = !scripted && !no_autosave;
     auto last_autosave = Clock::now();
-    std::vector<double> frame_ms, latency_ms, render_ms, faces_ms, ui_ms, cpu_frame_ms;
+    std::vector<double> frame_ms, latency_ms, render_ms, faces_ms, ui_ms, cpu_frame_ms, panels_ms;
     long frames_rendered = 0;
     while (!glfwWindowShouldClose(app.window) && !s.quit) {
       if (scripted) {
@@ -375,7 +375,7 @@ int main(int argc, char** argv) {
       if (scripted) glFinish();  // timing: the 3D view apart from the UI
       const auto tf = Clock::now();
       glViewport(0, 0, fw, fh);
-      glClearColor(0.1f, 0.1f, 0.11f, 1);
+      glClearColor(kBackground[0], kBackground[1], kBackground[2], 1);
       glClear(GL_COLOR_BUFFER_BIT);
       ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
       if (scripted) glFinish();  // measure the real work: llvmpipe renders on flush
@@ -395,6 +395,7 @@ int main(int argc, char** argv) {
         render_ms.push_back(ms_between(tr, t1));
         faces_ms.push_back(ms_between(tr, tf));
         cpu_frame_ms.push_back(cpu_ms() - c0);
+        panels_ms.push_back(ms_between(t0, tr));
         ui_ms.push_back(ms_between(tf, t1) + ms_between(t0, tr));
         if (s.pose_version != version && s.drag.kind == Drag::MovePoints) latency_ms.push_back(ms_between(t0, t1));
       }
@@ -413,6 +414,7 @@ int main(int argc, char** argv) {
                              {"faces_render_ms_median", median(faces_ms)},
                              {"ui_ms_median", median(ui_ms)},
                              {"cpu_ms_per_frame_median", median(cpu_frame_ms)},
+                             {"panels_ms_median", median(panels_ms)},
                              {"msaa", msaa},
                              {"drag_updates", latency_ms.size()},
                              {"drag_to_update_ms_median", median(latency_ms)},

@@ -260,7 +260,7 @@ void apply_studio_style() {
   st.CellPadding = ImVec2(6, 4);
   ImVec4* c = st.Colors;
   c[ImGuiCol_WindowBg] = ImVec4(0.105f, 0.11f, 0.125f, 1);
-  c[ImGuiCol_ChildBg] = ImVec4(0.135f, 0.14f, 0.16f, 1);
+  c[ImGuiCol_ChildBg] = ImVec4(0, 0, 0, 0);  // no fill: a software renderer pays per pixel
   c[ImGuiCol_MenuBarBg] = ImVec4(0.085f, 0.09f, 0.10f, 1);
   c[ImGuiCol_FrameBg] = ImVec4(0.20f, 0.21f, 0.24f, 1);
   c[ImGuiCol_Button] = ImVec4(0.22f, 0.24f, 0.28f, 1);
@@ -304,7 +304,8 @@ void draw_studio(AppState& s) {
   ImGui::Begin("##studio", nullptr,
                ImGuiWindowFlags_NoDecoration | ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize |
                    ImGuiWindowFlags_MenuBar | ImGuiWindowFlags_NoBringToFrontOnFocus |
-                   ImGuiWindowFlags_NoSavedSettings | ImGuiWindowFlags_NoScrollbar);
+                   ImGuiWindowFlags_NoSavedSettings | ImGuiWindowFlags_NoScrollbar |
+                   ImGuiWindowFlags_NoBackground);  // the app clears to the window colour instead
   ImGui::PopStyleVar();
   draw_menu(s);
   const float status_h = ImGui::GetFrameHeight() + 6;

@@ -32,4 +32,7 @@ void handle_shortcuts(AppState& s);
 /// Applies the studio's colours and spacing to the current ImGui style.
 void apply_studio_style();
 
+/// The colour behind the panels (the main window draws no background; clear to this).
+inline constexpr float kBackground[3] = {0.105f, 0.11f, 0.125f};
+
 }  // namespace mien::studio
