@@ -32,6 +32,7 @@ void register_eval(CLI::App& app) {
     double lambda = RefineOptions{}.prior_weight;
     int ridge_K = 20;
     int refine_K = RefineOptions{}.K;
+    bool prior_cov = RefineOptions{}.prior_covariance;
     double ridge_alpha = 1e-2;
   };
   auto o = std::make_shared<Opts>();
@@ -48,6 +49,7 @@ void register_eval(CLI::App& app) {
   c->add_option("--seed", o->seed, "noise seed")->capture_default_str();
   c->add_option("--refine-lambda", o->lambda, "refine: weight of the pull toward the K-blend prior")->capture_default_str();
   c->add_option("--refine-k", o->refine_K, "refine: neighbours of the prior")->capture_default_str();
+  c->add_option("--refine-prior-cov", o->prior_cov, "refine: shape the prior by the blend's error covariance (0/1)")->capture_default_str();
   c->add_option("--ridge-k", o->ridge_K, "local-ridge: neighbourhood size")->capture_default_str();
   c->add_option("--ridge-alpha", o->ridge_alpha, "local-ridge: ridge strength (relative)")->capture_default_str();
   c->add_option("--json", o->json, "also write the results as JSON");
@@ -68,6 +70,7 @@ void register_eval(CLI::App& app) {
     eo.deformer = parse_deformer(o->deformer);
     eo.refine.prior_weight = o->lambda;
     eo.refine.K = o->refine_K;
+    eo.refine.prior_covariance = o->prior_cov;
     eo.ridge_K = o->ridge_K;
     eo.ridge_alpha = o->ridge_alpha;
     eo.methods.clear();

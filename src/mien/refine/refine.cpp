@@ -24,8 +24,36 @@ RefineSolver::RefineSolver(const Database& db, const FaceKit& kit, RefineOptions
   p0_ = portrait_of(kit.neutral().V, P);
   Bm_ = kit.expression_basis(db.marker_layout.vertices());
   m0_ = markers_of(kit.neutral().V, db.marker_layout);
-  H_ = Bp_.transpose() * Bp_;
-  H_.diagonal().array() += opt_.prior_weight + opt_.ridge;
+  const Eigen::Index E = Bp_.cols();
+  P_ = Eigen::MatrixXd::Identity(E, E);
+  if (opt_.prior_covariance && db.frames.take_names.size() > 1) {
+    // Residuals of the blend for frames matched against the other takes only.
+    std::vector<Eigen::RowVectorXd> res;
+    for (int i = 0; i < db.size(); i += std::max(1, db.size() / 3000)) {
+      const Neighbors nb = db.tree().query(db.coeffs.row(i), 96);
+      Neighbors other;
+      for (size_t j = 0; j < nb.index.size() && static_cast<int>(other.index.size()) < opt_.K; ++j)
+        if (db.frames.take[nb.index[j]] != db.frames.take[i]) {
+          other.index.push_back(nb.index[j]);
+          other.distance.push_back(nb.distance[j]);
+        }
+      if (static_cast<int>(other.index.size()) < opt_.K) continue;
+      res.push_back(db.frames.weights.row(i) - blend_rows(db.frames.weights, other.index, idw_weights(other.distance)));
+    }
+    if (res.size() > 2 * static_cast<size_t>(E)) {
+      Eigen::MatrixXd R(res.size(), E);
+      for (size_t r = 0; r < res.size(); ++r) R.row(r) = res[r];
+      Eigen::MatrixXd S = (R.transpose() * R) / static_cast<double>(R.rows());
+      S /= S.trace() / E;
+      S.diagonal().array() += 1e-3;  // weights the data never moves stay well held
+      Eigen::LDLT<Eigen::MatrixXd> ldlt(S);
+      if (ldlt.info() != Eigen::Success) throw SolverError("refine: prior covariance is not positive definite");
+      P_ = ldlt.solve(Eigen::MatrixXd::Identity(E, E));
+      P_ /= P_.trace() / E;
+    }
+  }
+  H_ = Bp_.transpose() * Bp_ + opt_.prior_weight * P_;
+  H_.diagonal().array() += opt_.ridge;
   // Upper/lower partners of the eyelids and the inner lips, paired by x on the rest portrait.
   for (const std::string curve : {"eye_left", "eye_right", "lip_inner"}) {
     std::vector<int> up, lo;
@@ -65,7 +93,7 @@ Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const 
   if (prior.size() != E) throw InvalidInput("refine: prior has the wrong number of weights");
   if (q.size() != p0_.size() || !q.allFinite()) throw InvalidInput("refine: portrait has the wrong size or a non-finite value");
   Eigen::MatrixXd H = H_;
-  Eigen::VectorXd g = Bp_.transpose() * (q - p0_).transpose() + opt_.prior_weight * prior;
+  Eigen::VectorXd g = Bp_.transpose() * (q - p0_).transpose() + opt_.prior_weight * (P_ * prior);
   Eigen::VectorXd w = prior.cwiseMax(0.0).cwiseMin(1.0);
   std::vector<double> penalty(pairs_.size(), 0.0);
   for (int round = 0; round < 4; ++round) {

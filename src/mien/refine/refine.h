@@ -20,10 +20,14 @@ enum class SolverKind { Paper /* K=3 inverse-distance blend */, Refine };
 SolverKind parse_solver(const std::string& s);
 
 struct RefineOptions {
-  double prior_weight = 1.0;   ///< λ: pull toward the KNN blend (weight² vs cm²); chosen on held-out data.
+  double prior_weight = 30.0;  ///< λ: pull toward the KNN blend (weight² vs cm²); chosen on held-out data.
   double ridge = 1e-4;         ///< μ: pull toward 0 (keeps unobservable weights quiet).
   int K = 3;                   ///< neighbours of the prior.
   int max_sweeps = 60;         ///< projected Gauss–Seidel sweeps of the bounded solve.
+  /// Shape the prior by how the K-blend errs: λ(w−w₀)ᵀΣ⁻¹(w−w₀), Σ the covariance of
+  /// (true − blended) weights over frames matched against other takes (normalised to mean
+  /// variance 1). Off: λ‖w−w₀‖².
+  bool prior_covariance = true;
 };
 
 /// The refine solver for a database built on a face kit: the portrait of the default face is
@@ -53,7 +57,8 @@ class RefineSolver {
   Eigen::RowVectorXd p0_;     ///< 1×2P rest portrait.
   Eigen::MatrixXd Bm_;        ///< 3M×E marker basis.
   Eigen::RowVectorXd m0_;     ///< 1×3M rest markers.
-  Eigen::MatrixXd H_;         ///< BpᵀBp + (λ+μ)I.
+  Eigen::MatrixXd H_;         ///< BpᵀBp + λP + μI.
+  Eigen::MatrixXd P_;         ///< E×E prior precision (identity, or the normalised Σ⁻¹).
   std::vector<std::pair<int, int>> pairs_;  ///< (upper, lower) portrait point pairs that must not cross.
   std::vector<double> bound_;               ///< per pair: the smallest gap (cm) seen in the data.
 };
