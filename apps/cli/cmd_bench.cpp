@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cstdio>
 #include <ctime>
+#include <time.h>
 #include <fstream>
 #include <iostream>
 #include <random>
@@ -33,6 +34,13 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+// CPU seconds of this process (all threads; the timed work is single-threaded). On a shared,
+// loaded machine the wall time of a build includes waiting for a core; this does not.
+double cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
 
 // Median and 95th percentile of a sample (sorted in place).
 struct Stats {
@@ -181,7 +189,8 @@ struct ScaleOpts {
 
 struct IndexResult {
   std::string name;
-  double build_s = 0;       // index build (brute force: none)
+  double build_s = 0;       // index build (brute force: none), wall
+  double build_cpu_s = 0;   // the same, CPU
   double memory_mb = 0;     // the index's own storage
   Stats query;              // µs per K=3 query
   double speedup = 0;       // brute-force median / this median
@@ -191,6 +200,7 @@ struct IndexResult {
 struct SizeResult {
   int n = 0;
   double augment_s = 0, build_db_s = 0, search_space_s = 0;
+  double build_db_cpu_s = 0, search_space_cpu_s = 0;
   double frames_mb = 0, peak_rss_mb = 0, rss_mb = 0;
   int k = 0;
   std::vector<IndexResult> index;
@@ -219,15 +229,19 @@ SizeResult run_size(const FaceKit& kit, const Layout& mk, const Layout& pt, cons
     r.frames_mb = 8.0 * static_cast<double>(frames.markers.size() + frames.portraits.size() + frames.weights.size()) / 1e6;
     std::cerr << "  " << n << " frames: augmented in " << fmt("%.2f", r.augment_s) << " s; building the database ...\n";
     t0 = Clock::now();
+    const double c0 = cpu_seconds();
     db = build_database(kit, mk, pt, frames);
     r.build_db_s = seconds_since(t0);
+    r.build_db_cpu_s = cpu_seconds() - c0;
   }
   r.peak_rss_mb = peak_ok ? status_kb("VmHWM") / 1e3 : -1;
   r.rss_mb = status_kb("VmRSS") / 1e3;
   r.k = db.pca.dims();
   t0 = Clock::now();
+  double c0 = cpu_seconds();
   refit_search_space(db, db.pca.dims());  // the search-space part alone: PCA fit, coefficients, tree, threshold
   r.search_space_s = seconds_since(t0);
+  r.search_space_cpu_s = cpu_seconds() - c0;
   std::cerr << "  built in " << fmt("%.2f", r.build_db_s) << " s (search space " << fmt("%.2f", r.search_space_s)
             << " s); timing queries ...\n";
 
@@ -245,8 +259,10 @@ SizeResult run_size(const FaceKit& kit, const Layout& mk, const Layout& pt, cons
   IndexResult kd;
   kd.name = "KD-tree (nanoflann)";
   t0 = Clock::now();
+  c0 = cpu_seconds();
   const KdTree tree = o.leaf_size > 0 ? KdTree(db.coeffs, o.leaf_size) : KdTree(db.coeffs);
   kd.build_s = seconds_since(t0);
+  kd.build_cpu_s = cpu_seconds() - c0;
   // Points (double) + nanoflann's index permutation; the nodes (~n/leaf) are small beside them.
   kd.memory_mb = (8.0 * static_cast<double>(db.coeffs.size()) + sizeof(size_t) * static_cast<double>(n)) / 1e6;
   kd.query = stats_of(time_calls(nq, [&](int i) { got[i] = tree.query(C.row(i), K).index; }));
@@ -268,9 +284,11 @@ SizeResult run_size(const FaceKit& kit, const Layout& mk, const Layout& pt, cons
     IndexResult fr;
     fr.name = "FAISS IndexFlatL2";
     t0 = Clock::now();
+    c0 = cpu_seconds();
     faiss::IndexFlatL2 flat(d);
     flat.add(n, Xf.data());
     fr.build_s = seconds_since(t0);
+    fr.build_cpu_s = cpu_seconds() - c0;
     fr.memory_mb = 4.0 * static_cast<double>(n) * d / 1e6;
     fr.query = stats_of(time_calls(nq, [&](int i) { search(flat, i); }));
     fr.recall = recall_at(got, exact);
@@ -280,14 +298,16 @@ SizeResult run_size(const FaceKit& kit, const Layout& mk, const Layout& pt, cons
     IndexResult ir;
     const int nlist = std::max(1, std::min(n / 8, static_cast<int>(std::lround(4 * std::sqrt(n)))));
     t0 = Clock::now();
+    c0 = cpu_seconds();
     faiss::IndexFlatL2 quantizer(d);
     faiss::IndexIVFFlat ivf(&quantizer, d, nlist);
     ivf.cp.niter = 10;
-    ivf.cp.max_points_per_centroid = 64;  // train on ≤ 64·nlist points (the default 256 takes minutes here)
+    ivf.cp.max_points_per_centroid = 32;  // train on ≤ 32·nlist points (the default 256 takes many minutes with reference BLAS)
     ivf.cp.min_points_per_centroid = 1;
     ivf.train(n, Xf.data());
     ivf.add(n, Xf.data());
     ir.build_s = seconds_since(t0);
+    ir.build_cpu_s = cpu_seconds() - c0;
     ir.memory_mb = (4.0 * d + 8.0) * static_cast<double>(n) / 1e6 + 4.0 * d * nlist / 1e6;
     // The smallest nprobe (powers of two) reaching the recall target.
     int nprobe = 1;
@@ -315,17 +335,17 @@ std::string markdown_of(const std::vector<SizeResult>& res, const ScaleOpts& o, 
     << ".\nCommand: `" << command << "`.\n\n"
     << "Queries: " << o.queries << " real portraits with N(0, " << o.noise << " cm) noise on every coordinate (seed "
     << o.seed << "), projected to each database's PCA space; K=3; one thread; times per single query.\n\n";
-  s << "| frames | augment s | build_database s | search space s | frames MB | peak RSS MB | RSS after MB |\n"
+  s << "| frames | augment s | build_database s (CPU s) | of which search space s (CPU s) | frames MB | peak RSS MB | RSS after MB |\n"
     << "|---:|---:|---:|---:|---:|---:|---:|\n";
   for (const auto& r : res)
-    s << "| " << r.n << " | " << fmt("%.2f", r.augment_s) << " | " << fmt("%.2f", r.build_db_s) << " | "
-      << fmt("%.2f", r.search_space_s) << " | " << fmt("%.0f", r.frames_mb) << " | " << fmt("%.0f", r.peak_rss_mb) << " | "
+    s << "| " << r.n << " | " << fmt("%.2f", r.augment_s) << " | " << fmt("%.2f", r.build_db_s) << " (" << fmt("%.2f", r.build_db_cpu_s)
+      << ") | " << fmt("%.2f", r.search_space_s) << " (" << fmt("%.2f", r.search_space_cpu_s) << ") | " << fmt("%.0f", r.frames_mb) << " | " << fmt("%.0f", r.peak_rss_mb) << " | "
       << fmt("%.0f", r.rss_mb) << " |\n";
-  s << "\n| frames | index | build s | index MB | median µs | p95 µs | speed-up vs brute | recall@3 | notes |\n"
+  s << "\n| frames | index | build s (CPU s) | index MB | median µs | p95 µs | speed-up vs brute | recall@3 | notes |\n"
     << "|---:|---|---:|---:|---:|---:|---:|---:|---|\n";
   for (const auto& r : res)
     for (const auto& x : r.index)
-      s << "| " << r.n << " | " << x.name << " | " << fmt("%.3f", x.build_s) << " | " << fmt("%.1f", x.memory_mb) << " | "
+      s << "| " << r.n << " | " << x.name << " | " << fmt("%.3f", x.build_s) << " (" << fmt("%.3f", x.build_cpu_s) << ") | " << fmt("%.1f", x.memory_mb) << " | "
         << fmt("%.2f", x.query.median) << " | " << fmt("%.2f", x.query.p95) << " | " << fmt("%.1f×", x.speedup) << " | "
         << fmt("%.3f", x.recall) << " | " << x.note << " |\n";
 #ifndef MIEN_HAVE_FAISS
@@ -342,10 +362,11 @@ nlohmann::json json_of(const std::vector<SizeResult>& res, const std::string& co
   j["command"] = command;
   for (const auto& r : res) {
     nlohmann::json s = {{"frames", r.n}, {"pca_dims", r.k}, {"augment_s", r.augment_s}, {"build_database_s", r.build_db_s},
-                        {"search_space_s", r.search_space_s}, {"frames_mb", r.frames_mb}, {"peak_rss_mb", r.peak_rss_mb},
+                        {"search_space_s", r.search_space_s},
+                        {"build_database_cpu_s", r.build_db_cpu_s}, {"search_space_cpu_s", r.search_space_cpu_s}, {"frames_mb", r.frames_mb}, {"peak_rss_mb", r.peak_rss_mb},
                         {"rss_mb", r.rss_mb}};
     for (const auto& x : r.index)
-      s["index"].push_back({{"name", x.name}, {"build_s", x.build_s}, {"memory_mb", x.memory_mb},
+      s["index"].push_back({{"name", x.name}, {"build_s", x.build_s}, {"build_cpu_s", x.build_cpu_s}, {"memory_mb", x.memory_mb},
                             {"median_us", x.query.median}, {"p95_us", x.query.p95}, {"speedup", x.speedup},
                             {"recall", x.recall}, {"note", x.note}});
     j["sizes"].push_back(s);
@@ -406,11 +427,11 @@ void run_scale(const ScaleOpts& o) {
   for (int n : sizes) {
     res.push_back(run_size(kit, mk, pt, real, n, Q, o));
     const auto& r = res.back();
-    std::printf("%d frames (k=%d): build_database %.2f s (search space %.2f s), peak RSS %.0f MB\n", r.n, r.k,
-                r.build_db_s, r.search_space_s, r.peak_rss_mb);
+    std::printf("%d frames (k=%d): build_database %.2f s, %.2f CPU s (search space %.2f s, %.2f CPU s), peak RSS %.0f MB\n",
+                r.n, r.k, r.build_db_s, r.build_db_cpu_s, r.search_space_s, r.search_space_cpu_s, r.peak_rss_mb);
     for (const auto& x : r.index)
-      std::printf("  %-22s build %8.3f s  median %10.2f µs  p95 %10.2f µs  speed-up %8.1f×  recall@3 %.3f  %s\n",
-                  x.name.c_str(), x.build_s, x.query.median, x.query.p95, x.speedup, x.recall, x.note.c_str());
+      std::printf("  %-22s build %8.3f s (%.3f CPU s)  median %10.2f µs  p95 %10.2f µs  speed-up %8.1f×  recall@3 %.3f  %s\n",
+                  x.name.c_str(), x.build_s, x.build_cpu_s, x.query.median, x.query.p95, x.speedup, x.recall, x.note.c_str());
     std::fflush(stdout);
   }
 #ifndef MIEN_HAVE_FAISS

@@ -16,11 +16,17 @@ constexpr uint32_t kFormat = 1;
 // over whole columns: X is column-major, and reading it row by row is strided (slow at 10^5+ rows).
 void assign(const Eigen::MatrixXd& X, const Eigen::MatrixXd& C, std::vector<int>& labels,
             Eigen::VectorXd& d2) {
-  d2.setConstant(X.rows(), std::numeric_limits<double>::infinity());
-  Eigen::VectorXd d(X.rows());
+  const Eigen::Index N = X.rows();
+  d2.setConstant(N, std::numeric_limits<double>::infinity());
+  Eigen::VectorXd d(N);
   for (Eigen::Index j = 0; j < C.rows(); ++j) {
-    d = (X.rowwise() - C.row(j)).rowwise().squaredNorm();
-    for (Eigen::Index i = 0; i < X.rows(); ++i)
+    d.setZero();
+    for (Eigen::Index c = 0; c < X.cols(); ++c) {
+      const double* x = X.col(c).data();
+      const double cj = C(j, c);
+      for (Eigen::Index i = 0; i < N; ++i) d(i) += (x[i] - cj) * (x[i] - cj);
+    }
+    for (Eigen::Index i = 0; i < N; ++i)
       if (d(i) < d2(i)) {
         d2(i) = d(i);
         labels[i] = static_cast<int>(j);
@@ -120,7 +126,22 @@ ComponentLibrary ComponentLibrary::fit(const Eigen::MatrixXd& portraits, const L
     std::sort(cat.points.begin(), cat.points.end());
     Eigen::MatrixXd X(portraits.rows(), 2 * cat.points.size());
     for (size_t j = 0; j < cat.points.size(); ++j) X.middleCols(2 * j, 2) = portraits.middleCols(2 * cat.points[j], 2);
-    const KMeansResult km = kmeans(X, K, seed + static_cast<unsigned>(c));
+    // Past kMaxFitRows frames (augmented databases), k-means runs on an evenly strided sample and
+    // the counts come from assigning every row: ten centres need no million rows (build time).
+    constexpr Eigen::Index kMaxFitRows = 50000;
+    KMeansResult km;
+    if (X.rows() > kMaxFitRows) {
+      Eigen::MatrixXd S(kMaxFitRows, X.cols());
+      for (Eigen::Index i = 0; i < kMaxFitRows; ++i) S.row(i) = X.row(i * X.rows() / kMaxFitRows);
+      km = kmeans(S, K, seed + static_cast<unsigned>(c));
+      km.labels.assign(X.rows(), 0);
+      Eigen::VectorXd d2(X.rows());
+      assign(X, km.centres, km.labels, d2);
+      km.counts.assign(K, 0);
+      for (int l : km.labels) km.counts[l]++;
+    } else {
+      km = kmeans(X, K, seed + static_cast<unsigned>(c));
+    }
     // Order components by cluster size, largest first, so component 0 is the most common.
     std::vector<int> order(K);
     for (int j = 0; j < K; ++j) order[j] = j;
