@@ -1,6 +1,7 @@
 #include "mien/pca/pca.h"
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 
 #include "mien/core/errors.h"
 
@@ -32,8 +33,17 @@ PcaModel fit_pca(const Eigen::MatrixXd& X, int k) {
   if (k < 0 || k > D) throw InvalidInput("PCA: k must be in [0, D]");
   PcaModel m;
   m.mean = X.colwise().mean();
-  const Eigen::MatrixXd Xc = X.rowwise() - m.mean;
-  const Eigen::MatrixXd C = (Xc.transpose() * Xc) / static_cast<double>(X.rows() - 1);
+  // Covariance by blocks of rows (a symmetric rank update each): no #X×D centred copy, which at
+  // 10^6 frames is a GB of page faults, and half the flops of a full product.
+  Eigen::MatrixXd C = Eigen::MatrixXd::Zero(D, D);
+  constexpr Eigen::Index kBlock = 4096;
+  for (Eigen::Index r0 = 0; r0 < X.rows(); r0 += kBlock) {
+    const Eigen::Index nb = std::min(kBlock, X.rows() - r0);
+    const Eigen::MatrixXd Xc = X.middleRows(r0, nb).rowwise() - m.mean;
+    C.selfadjointView<Eigen::Lower>().rankUpdate(Xc.transpose());
+  }
+  C = C.selfadjointView<Eigen::Lower>();
+  C /= static_cast<double>(X.rows() - 1);
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(C);
   if (es.info() != Eigen::Success) throw SolverError("PCA: eigen-decomposition failed");
   // Eigen returns ascending eigenvalues; PCA wants descending.
