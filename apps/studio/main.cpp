@@ -13,6 +13,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
+#include <csignal>
 #include <memory>
 #include <sys/resource.h>
 #include <nlohmann/json.hpp>
@@ -89,6 +90,8 @@ struct App {
 };
 
 App* g_app = nullptr;
+volatile std::sig_atomic_t g_stop = 0;  // SIGINT / SIGTERM: leave the loop, autosave, exit
+extern "C" void on_signal(int) { g_stop = 1; }
 
 void on_drop(GLFWwindow*, int count, const char** paths) {
   if (!g_app || count < 1) return;
@@ -348,7 +351,9 @@ int main(int argc, char** argv) {
     auto last_autosave = Clock::now();
     std::vector<double> frame_ms, latency_ms, render_ms, faces_ms, ui_ms, cpu_frame_ms, panels_ms;
     long frames_rendered = 0;
-    while (!glfwWindowShouldClose(app.window) && !s.quit) {
+    std::signal(SIGINT, on_signal);
+    std::signal(SIGTERM, on_signal);
+    while (!glfwWindowShouldClose(app.window) && !s.quit && !g_stop) {
       if (scripted) {
         glfwPollEvents();
         if (player.done()) break;
@@ -405,7 +410,10 @@ int main(int argc, char** argv) {
       }
       if (scripted && !s.error.empty()) std::cerr << "mien-studio: " << s.error << "\n", s.error.clear();
     }
-    if (autosaving) guarded(s, [&] { save_session(s, autosave); });
+    if (autosaving) {
+      guarded(s, [&] { save_session(s, autosave); });
+      std::cerr << "mien-studio: session autosaved to " << autosave << "\n";
+    }
     nlohmann::json timing = {{"frames", frames_rendered},
                              {"faces", s.doc.faces.size()},
                              {"frame_ms_median", median(frame_ms)},

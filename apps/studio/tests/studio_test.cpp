@@ -12,6 +12,7 @@
 #include "mien/core/errors.h"
 #include "mien/io/file.h"
 #include "mien/io/livelink.h"
+#include "mien/io/obj.h"
 #include "panels.h"
 #include "script.h"
 #include "session.h"
@@ -415,4 +416,40 @@ TEST(StudioImage, CompareCountsExactlyTheChangedPixels) {
   EXPECT_EQ(outside.max_abs, 3);
   EXPECT_EQ(compare_png(pa, pa, 0, 0, 0, 0).max_abs, 0);
   EXPECT_THROW(compare_png(pa, pa + ".missing", 0, 0, 0, 0), IoError);
+}
+
+TEST_F(StudioTest, ExportWritesEveryFacePortraitAndWeights) {
+  add_face(s, identity_presets(*s.kit)[1]);
+  s.doc.portrait(2 * 53 + 1) += 0.4;
+  requery(s);
+  const std::string dir = (fs::temp_directory_path() / "mien_studio_export_test").string();
+  fs::remove_all(dir);
+  const auto files = export_all(s, dir);
+  ASSERT_EQ(files.size(), 4u);  // two OBJs, the SVG, the CSV
+  const Mesh a = read_obj(files[0]), b = read_obj(files[1]);
+  EXPECT_EQ(a.V.rows(), s.kit->num_vertices());
+  EXPECT_LT((a.V - s.poser->faces()[0].posed).cwiseAbs().maxCoeff(), 1e-4);
+  EXPECT_LT((b.V - s.poser->faces()[1].posed).cwiseAbs().maxCoeff(), 1e-4);
+  EXPECT_NE(read_file(dir + "/portrait.svg").find("<svg"), std::string::npos);
+  const Take t = read_livelink(dir + "/weights.csv");
+  ASSERT_EQ(t.weights.rows(), 1);
+  const Eigen::MatrixXd expect = arkit_from_ict(s.status.match.expression, s.db->weight_names);
+  EXPECT_LT((t.weights - expect).cwiseAbs().maxCoeff(), 1e-4);
+}
+
+TEST_F(StudioTest, ErrorsShowInADialogAndTheAppKeepsRunning) {
+  const std::string bad = (fs::temp_directory_path() / "mien_studio_not_a_session.json").string();
+  write_file_atomic(bad, "[1, 2, 3]");
+  const Document keep = s.doc;
+  guarded(s, [&] { open_session(s, bad); });
+  ASSERT_NE(s.error.find(bad), std::string::npos) << s.error;
+  ui.frame(s);
+  EXPECT_TRUE(ImGui::IsPopupOpen("", ImGuiPopupFlags_AnyPopupId | ImGuiPopupFlags_AnyPopupLevel));
+  EXPECT_TRUE(s.doc == keep);
+  ImGui::GetIO().KeysDown[256] = true;  // Escape dismisses it
+  ui.frame(s);
+  ImGui::GetIO().KeysDown[256] = false;
+  ui.frame(s);
+  EXPECT_TRUE(s.error.empty());
+  EXPECT_FALSE(ImGui::IsPopupOpen("", ImGuiPopupFlags_AnyPopupId | ImGuiPopupFlags_AnyPopupLevel));
 }
