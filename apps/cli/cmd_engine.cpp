@@ -101,10 +101,7 @@ void cmd_solve(CLI::App& app) {
     const DeformerKind kind = parse_deformer(*deformer);
     const SolverKind solver_kind = parse_solver(*solver);
     const Database db = load_database(*db_path);
-    const Eigen::MatrixXd P = read_portraits(*in);
-    if (P.cols() != 2 * db.num_points())
-      throw InvalidInput(*in + ": portraits have " + std::to_string(P.cols() / 2) + " points, the database " +
-                         std::to_string(db.num_points()));
+    const Eigen::MatrixXd P = portraits_for(db, *in);
     const FaceKit kit = load_kit(o->data);
     Poser poser(db, kit);
     poser.add_face("default");
@@ -150,10 +147,7 @@ void cmd_pose(CLI::App& app) {
     const DeformerKind kind = parse_deformer(*deformer);
     const SolverKind solver_kind = parse_solver(*solver);
     const Database db = load_database(*db_path);
-    const Eigen::MatrixXd P = read_portraits(*in);
-    if (P.cols() != 2 * db.num_points())
-      throw InvalidInput(*in + ": portraits have " + std::to_string(P.cols() / 2) + " points, the database " +
-                         std::to_string(db.num_points()));
+    const Eigen::MatrixXd P = portraits_for(db, *in);
     if (*row < 0 || *row >= P.rows()) throw InvalidInput(*in + ": no row " + std::to_string(*row));
     const FaceKit kit = load_kit(o->data);
     Poser poser(db, kit);

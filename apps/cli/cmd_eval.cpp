@@ -176,7 +176,7 @@ void register_study(CLI::App& app) {
         }
         s.push_back(e);
       }
-      plot_png(o->plot, s, {"Simulated posing: mean face error after each drag", "drags", "face-region error (mm)"});
+      plot_png(o->plot, s, {"Simulated posing: mean face error after each drag", "drags", "face-region error (mm)", false, false, 0, "top right"});
     }
     if (!o->plot_drags.empty()) {
       std::vector<Series> s;

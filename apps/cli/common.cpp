@@ -8,6 +8,7 @@
 #include <iostream>
 
 #include "mien/core/errors.h"
+#include "mien/io/portrait_csv.h"
 
 namespace mien::cli {
 
@@ -57,6 +58,14 @@ MotionFrames frames_of_takes(const FaceKit& kit, const Layout& markers, const La
     all.append(frames_from_take(kit, markers, portrait, t));
   }
   return all;
+}
+
+Eigen::MatrixXd portraits_for(const Database& db, const std::string& path) {
+  Eigen::MatrixXd P = read_portraits(path);
+  if (P.cols() != 2 * db.num_points())
+    throw InvalidInput(path + ": portraits have " + std::to_string(P.cols() / 2) + " points, the database " +
+                       std::to_string(db.num_points()));
+  return P;
 }
 
 void progress(const std::string& label, long i, long n) {

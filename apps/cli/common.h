@@ -24,6 +24,8 @@ Layout portrait_layout(const std::string& path = "");
 /// Builds the motion frames of several takes.
 MotionFrames frames_of_takes(const FaceKit& kit, const Layout& markers, const Layout& portrait,
                              const std::vector<std::string>& takes);
+/// Reads a portrait CSV and checks it has the database's number of points.
+Eigen::MatrixXd portraits_for(const Database& db, const std::string& path);
 /// A progress line on stderr ("label: i/n"), overwritten in place.
 void progress(const std::string& label, long i, long n);
 /// Parses "a,b,c" into integers; throws InvalidInput naming `what` on a bad entry.

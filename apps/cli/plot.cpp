@@ -14,7 +14,7 @@ void plot_png(const std::string& png, const std::vector<Series>& series, const P
   const std::string base = png + ".tmp";
   std::string script = "set terminal pngcairo size 900,560 font 'Sans,11'\nset output '" + base + "'\n";
   script += "set title '" + opt.title + "'\nset xlabel '" + opt.xlabel + "'\nset ylabel '" + opt.ylabel + "'\n";
-  script += "set grid\nset key bottom right\n";
+  script += "set grid\nset key " + opt.key + "\n";
   if (opt.logx) script += "set logscale x\n";
   if (opt.logy) script += "set logscale y\n";
   if (opt.xmax > 0) script += "set xrange [0:" + std::to_string(opt.xmax) + "]\n";

@@ -14,6 +14,7 @@ struct PlotOptions {
   std::string title, xlabel, ylabel;
   bool logx = false, logy = false;
   double xmax = 0;  ///< 0: automatic.
+  std::string key = "bottom right";  ///< gnuplot legend position.
 };
 
 /// Writes a PNG line plot of the series to `png` (atomically). Throws IoError if gnuplot is

@@ -69,8 +69,7 @@ std::vector<MethodResult> evaluate_loo(const FaceKit& kit, const Layout& markers
                                        const MotionFrames& frames, const EvalOptions& opt,
                                        const std::function<void(const std::string&)>& log) {
   const int nF = kit.face_region_size();
-  std::vector<int> face(nF);
-  for (int v = 0; v < nF; ++v) face[v] = v;
+  const std::vector<int> face = kit.face_region();
   for (const Layout* L : {&markers, &portrait})
     for (const auto& p : L->points)
       if (p.vertex >= nF) throw InvalidInput("eval: layout point " + p.name + " lies outside the face region");

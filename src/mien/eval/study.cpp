@@ -19,8 +19,7 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
                                     const MotionFrames& frames, const StudyOptions& opt,
                                     const std::function<void(const std::string&)>& log) {
   const int nF = kit.face_region_size();
-  std::vector<int> face(nF);
-  for (int v = 0; v < nF; ++v) face[v] = v;
+  const std::vector<int> face = kit.face_region();
   const Eigen::MatrixXd B = kit.expression_basis(face);
   // Mean face-region vertex error (mm) between two weight vectors: B is linear.
   auto face_error = [&](const Eigen::VectorXd& a, const Eigen::VectorXd& b) {

@@ -147,6 +147,12 @@ Eigen::MatrixXd FaceKit::pose_vertices(const Eigen::MatrixXd& W, const std::vect
   return out;
 }
 
+std::vector<int> FaceKit::face_region() const {
+  std::vector<int> ids(face_region_);
+  for (int v = 0; v < face_region_; ++v) ids[v] = v;
+  return ids;
+}
+
 int FaceKit::expression_index(const std::string& name) const {
   auto it = std::find(names_.begin(), names_.end(), name);
   return it == names_.end() ? -1 : static_cast<int>(it - names_.begin());

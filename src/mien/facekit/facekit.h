@@ -29,6 +29,8 @@ class FaceKit {
   /// Number of vertices of the face region (ICT: 9409, vertices 0..9408).
   int face_region_size() const { return face_region_; }
   void set_face_region_size(int n) { face_region_ = n; }
+  /// Returns the face region's vertex ids, 0 .. face_region_size()-1.
+  std::vector<int> face_region() const;
 
   /// Returns the rest shape of an identity: N + Σ c_k ΔI_k, #V×3 cm. `c` may be shorter
   /// than num_identities() (missing coefficients are 0).
