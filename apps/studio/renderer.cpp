@@ -401,10 +401,15 @@ void Renderer::render(const AppState& s, float fb_scale) {
     glDrawElements(GL_TRIANGLES, static_cast<int>(tris_.size()), GL_UNSIGNED_INT, nullptr);
     if (s.doc.toggles.wireframe) {
       glPolygonMode(GL_FRONT_AND_BACK, GL_LINE);
-      glUniform4f(uni_flat, 0.10f, 0.12f, 0.16f, 1);
+      glEnable(GL_BLEND);
+      glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
+      glDepthMask(GL_FALSE);
+      glUniform4f(uni_flat, 0.08f, 0.10f, 0.14f, 0.35f);
       glUniform1f(uni_bias, 0.00015f);
       glDrawElements(GL_TRIANGLES, static_cast<int>(tris_.size()), GL_UNSIGNED_INT, nullptr);
       glPolygonMode(GL_FRONT_AND_BACK, GL_FILL);
+      glDepthMask(GL_TRUE);
+      glDisable(GL_BLEND);
     }
     if (s.doc.toggles.show_markers) {
       glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, marker_ebo_);
