@@ -224,13 +224,13 @@ SizeResult run_size(const FaceKit& kit, const Layout& mk, const Layout& pt, cons
   auto t0 = Clock::now();
   Database db;
   {
-    const MotionFrames frames = augment_frames(real, n, o.seed);
+    MotionFrames frames = augment_frames(real, n, o.seed);
     r.augment_s = seconds_since(t0);
     r.frames_mb = 8.0 * static_cast<double>(frames.markers.size() + frames.portraits.size() + frames.weights.size()) / 1e6;
     std::cerr << "  " << n << " frames: augmented in " << fmt("%.2f", r.augment_s) << " s; building the database ...\n";
     t0 = Clock::now();
     const double c0 = cpu_seconds();
-    db = build_database(kit, mk, pt, frames);
+    db = build_database(kit, mk, pt, std::move(frames));
     r.build_db_s = seconds_since(t0);
     r.build_db_cpu_s = cpu_seconds() - c0;
   }

@@ -67,7 +67,7 @@ void refit_search_space(Database& db, int k) {
 }
 
 Database build_database(const FaceKit& kit, const Layout& markers, const Layout& portrait,
-                        const MotionFrames& frames, const BuildOptions& opt) {
+                        MotionFrames frames, const BuildOptions& opt) {
   if (frames.size() < 2) throw InvalidInput("build-db: need at least 2 frames");
   for (const Layout* L : {&markers, &portrait})
     for (const auto& p : L->points)
@@ -76,7 +76,7 @@ Database build_database(const FaceKit& kit, const Layout& markers, const Layout&
   Database db;
   db.marker_layout = markers;
   db.portrait_layout = portrait;
-  db.frames = frames;
+  db.frames = std::move(frames);
   db.weight_names = kit.expression_names();
   db.neutral_markers = markers_of(kit.neutral().V, markers);
   db.neutral_portrait = portrait_of(kit.neutral().V, portrait);

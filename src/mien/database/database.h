@@ -50,9 +50,10 @@ struct Database {
   mutable std::shared_ptr<KdTree> tree_;
 };
 
-/// Builds a database from motion frames (the takes driving the default face).
+/// Builds a database from motion frames (the takes driving the default face). The frames are
+/// taken by value: pass std::move(frames) to spare a copy (3.7 GB at 10^6 frames).
 Database build_database(const FaceKit& kit, const Layout& markers, const Layout& portrait,
-                        const MotionFrames& frames, const BuildOptions& opt = {});
+                        MotionFrames frames, const BuildOptions& opt = {});
 
 /// Refits the PCA space (and tree, threshold) of a database for a new k, keeping the frames.
 void refit_search_space(Database& db, int pca_dims);
