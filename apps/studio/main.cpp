@@ -58,10 +58,18 @@ double percentile(std::vector<double> v, double p) {
 }
 
 // The default database: load it, or build it from the default takes on first run.
-Database open_database(const std::string& path, const std::string& data, const FaceKit& kit, bool rebuild) {
+// An unreadable file at the default path (e.g. written by an older mien) is rebuilt; a file the
+// user named with --db is never overwritten unless --rebuild-db says so.
+Database open_database(const std::string& path, const std::string& data, const FaceKit& kit, bool rebuild,
+                       bool is_default) {
   if (fs::exists(path) && !rebuild) {
     std::cerr << "mien-studio: database " << path << "\n";
-    return load_database(path);
+    try {
+      return load_database(path);
+    } catch (const InvalidInput& e) {
+      if (!is_default) throw InvalidInput(std::string(e.what()) + " (rebuild it with --rebuild-db)");
+      std::cerr << "mien-studio: " << e.what() << "; rebuilding it\n";
+    }
   }
   std::cerr << "mien-studio: building the default database " << path << " (first run, a few seconds) ...\n";
   const std::string dir = data + "/LiveLinkFace-takes";
@@ -247,7 +255,8 @@ int main(int argc, char** argv) {
                "Drag the portrait's control points (or pick library components); the faces on the right follow.\n"
                "Without a display, run it under a virtual X server: xvfb-run -a -s \"-screen 0 1280x800x24\" mien-studio"};
   std::string data = std::getenv("MIEN_DATA_DIR") ? std::getenv("MIEN_DATA_DIR") : std::string(MIEN_SOURCE_DIR) + "/data";
-  std::string db_path = std::string(MIEN_SOURCE_DIR) + "/out/studio/mien.db";
+  const std::string default_db = std::string(MIEN_SOURCE_DIR) + "/out/studio/mien.db";
+  std::string db_path = default_db;
   std::string script_path, shot_dir, state_out, session, autosave = std::string(MIEN_SOURCE_DIR) + "/out/studio/autosave.json";
   std::vector<std::string> compare;
   std::vector<int> region;
@@ -291,7 +300,7 @@ int main(int argc, char** argv) {
     }
     std::cerr << "mien-studio: loading the face kit from " << data << "/ICT-FaceKit/FaceXModel ...\n";
     const FaceKit kit = FaceKit::load(data + "/ICT-FaceKit/FaceXModel");
-    const Database db = open_database(db_path, data, kit, rebuild);
+    const Database db = open_database(db_path, data, kit, rebuild, db_path == default_db);
     if (db.propagation.empty()) std::cerr << "mien-studio: this database has no propagation model\n";
     if (db.library.empty()) std::cerr << "mien-studio: this database has no component library\n";
 

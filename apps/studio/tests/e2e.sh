@@ -6,6 +6,8 @@ set -euo pipefail
 name=$1 studio=$2 src=$3 out=$4
 mkdir -p "$out"
 rm -f "$out/$name"-*
+# A database older than the binary may be from another format: the studio rebuilds a missing one.
+if [ -f "$out/mien.db" ] && [ "$out/mien.db" -ot "$studio" ]; then rm -f "$out/mien.db"; fi
 command -v xvfb-run >/dev/null || { echo "FAIL: xvfb-run is not installed (apt-get install xvfb)"; exit 1; }
 xvfb-run -a -s "-screen 0 1280x800x24" "$studio" --script "$src/apps/studio/scripts/e2e_$name.json" \
   --screenshot-dir "$out" --state-out "$out/$name-final.json" --db "$out/mien.db" --width 1280 --height 800
