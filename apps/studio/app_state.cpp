@@ -83,6 +83,7 @@ void init_state(AppState& s, const Database& db, const FaceKit& kit) {
   s.db = &db;
   s.kit = &kit;
   s.poser = std::make_unique<Poser>(db, kit);
+  s.solver = std::make_unique<PortraitSolver>(db, kit);
   s.posed_specs.clear();
   s.doc = Document{};
   s.doc.portrait = db.neutral_portrait;
@@ -149,7 +150,8 @@ void sync_faces(AppState& s) {
 
 void requery(AppState& s) {
   const auto t0 = std::chrono::steady_clock::now();
-  s.status.match = match_portrait(*s.db, s.doc.portrait, 3);
+  s.solver->set_kind(s.doc.toggles.paper_solver ? SolverKind::Paper : SolverKind::Refine);
+  s.status.match = s.solver->solve(s.doc.portrait);
   s.status.query_ms = ms_since(t0);
   s.poser->pose(s.status.match, s.doc.toggles.marker_deformer ? DeformerKind::Markers : DeformerKind::Blendshapes);
   s.status.update_ms = ms_since(t0);
@@ -265,7 +267,7 @@ void remove_face(AppState& s, int index) {
 void set_toggles(AppState& s, const Toggles& t) {
   if (t == s.doc.toggles) return;
   push_undo(s);
-  const bool repose = t.marker_deformer != s.doc.toggles.marker_deformer;
+  const bool repose = t.marker_deformer != s.doc.toggles.marker_deformer || t.paper_solver != s.doc.toggles.paper_solver;
   s.doc.toggles = t;
   if (repose) requery(s);
 }

@@ -11,6 +11,7 @@
 #include "mien/draw/draw.h"
 #include "mien/facekit/facekit.h"
 #include "mien/poser/poser.h"
+#include "mien/refine/refine.h"
 
 namespace mien::studio {
 
@@ -29,6 +30,7 @@ struct Toggles {
   bool wireframe = false;       ///< overlay the mesh edges on the shaded faces.
   bool show_markers = false;    ///< draw the 90 virtual markers on the faces.
   bool marker_deformer = false; ///< false: blendshapes deformer (default); true: the paper's markers.
+  bool paper_solver = false;    ///< false: the refine solver (default, more accurate); true: the paper's K=3 blend.
   bool outline = true;          ///< draw the posed face's silhouette, jaw and nose lines in the portrait.
   bool operator==(const Toggles&) const = default;
 };
@@ -104,6 +106,7 @@ struct AppState {
   const Database* db = nullptr;
   const FaceKit* kit = nullptr;
   std::unique_ptr<Poser> poser;
+  std::unique_ptr<PortraitSolver> solver;  ///< portrait → match (refine or the paper's blend).
   std::vector<FaceSpec> posed_specs;  ///< the faces the poser holds, in order.
   std::uint64_t poser_generation = 0; ///< bumps when the poser's faces are rebuilt.
   std::uint64_t pose_version = 0;     ///< bumps whenever the posed vertices change.

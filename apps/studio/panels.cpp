@@ -608,6 +608,16 @@ void draw_faces_panel(AppState& s) {
     ImGui::SetTooltip("Blendshapes: the blended source weights on each face's identity.\n"
                       "Markers: the paper's feature-point deformation driven by the blended markers.");
   t.marker_deformer = def == 1;
+  ImGui::SameLine();
+  int sol = t.paper_solver ? 1 : 0;
+  ImGui::SetNextItemWidth(150);
+  ImGui::Combo("##solver", &sol, "Refine solver\0Paper (K=3 blend)\0");
+  remember(s, "faces/solver");
+  if (ImGui::IsItemHovered())
+    ImGui::SetTooltip("Refine: blendshape weights fitted to the whole portrait, pulled toward the\n"
+                      "nearest frames (52%% lower error held out, docs/ACCURACY.md).\n"
+                      "Paper: the inverse-distance blend of the K=3 nearest frames.");
+  t.paper_solver = sol == 1;
   if (!(t == s.doc.toggles)) guarded(s, [&] { set_toggles(s, t); });
   ImGui::SameLine();
   if (ImGui::Button("Frame")) frame_all(s);

@@ -17,7 +17,8 @@ json toggles_json(const Toggles& t) {
   return {{"propagation", t.propagation},       {"symmetric", t.symmetric},
           {"show_neighbors", t.show_neighbors}, {"wireframe", t.wireframe},
           {"show_markers", t.show_markers},     {"outline", t.outline},
-          {"deformer", t.marker_deformer ? "markers" : "blendshapes"}};
+          {"deformer", t.marker_deformer ? "markers" : "blendshapes"},
+          {"solver", t.paper_solver ? "paper" : "refine"}};
 }
 
 double number(const json& v, const std::string& name, const std::string& what) {
@@ -91,6 +92,9 @@ Document parse_session(const json& j, const AppState& s, const std::string& name
     if (def != "blendshapes" && def != "markers")
       throw InvalidInput(name + ": toggles.deformer must be \"blendshapes\" or \"markers\"");
     d.toggles.marker_deformer = def == "markers";
+    const std::string sol = t.value("solver", "refine");
+    if (sol != "refine" && sol != "paper") throw InvalidInput(name + ": toggles.solver must be \"refine\" or \"paper\"");
+    d.toggles.paper_solver = sol == "paper";
   }
   if (camera && j.contains("camera") && j["camera"].is_object()) {
     const json& c = j["camera"];
