@@ -25,7 +25,7 @@ struct Common {
 
 std::string solver_help() {
   return "paper (the K=3 inverse-distance blend of the nearest frames) or refine (default: blendshape "
-         "weights fitted to the whole portrait, pulled toward that blend; 43% lower error, see docs/ACCURACY.md)";
+         "weights fitted to the whole portrait, pulled toward that blend; 52% lower error held out, see docs/ACCURACY.md)";
 }
 
 std::string deformer_help() {
