@@ -20,17 +20,7 @@ std::string default_data_dir() {
 std::string facekit_dir(const std::string& data) { return data + "/ICT-FaceKit/FaceXModel"; }
 
 std::vector<std::string> default_takes(const std::string& data) {
-  namespace fs = std::filesystem;
-  const std::string dir = data + "/LiveLinkFace-takes";
-  if (!fs::is_directory(dir)) throw IoError(dir + ": no takes folder (run scripts/fetch-data)");
-  std::vector<std::string> out;
-  for (const auto& e : fs::directory_iterator(dir)) {
-    const std::string p = e.path().string();
-    if (p.ends_with(".csv") || p.ends_with(".csv.gz")) out.push_back(p);
-  }
-  std::sort(out.begin(), out.end());
-  if (out.empty()) throw IoError(dir + ": no .csv or .csv.gz takes");
-  return out;
+  return list_takes(data + "/LiveLinkFace-takes");
 }
 
 FaceKit load_kit(const std::string& data) {

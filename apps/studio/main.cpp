@@ -72,15 +72,7 @@ Database open_database(const std::string& path, const std::string& data, const F
     }
   }
   std::cerr << "mien-studio: building the default database " << path << " (first run, a few seconds) ...\n";
-  const std::string dir = data + "/LiveLinkFace-takes";
-  if (!fs::is_directory(dir)) throw IoError(dir + ": no takes folder (run scripts/fetch-data)");
-  std::vector<std::string> takes;
-  for (const auto& e : fs::directory_iterator(dir)) {
-    const std::string p = e.path().string();
-    if (p.ends_with(".csv") || p.ends_with(".csv.gz")) takes.push_back(p);
-  }
-  std::sort(takes.begin(), takes.end());
-  if (takes.empty()) throw IoError(dir + ": no .csv or .csv.gz takes");
+  const std::vector<std::string> takes = list_takes(data + "/LiveLinkFace-takes");
   const Layout m = read_layout(default_layout_dir() + "/markers.csv");
   const Layout p = read_layout(default_layout_dir() + "/portrait.csv");
   MotionFrames frames;

@@ -126,6 +126,19 @@ Take parse_livelink(const std::string& text, const std::string& name) {
 
 Take read_livelink(const std::string& path) { return parse_livelink(read_file(path), path); }
 
+std::vector<std::string> list_takes(const std::string& dir) {
+  namespace fs = std::filesystem;
+  if (!fs::is_directory(dir)) throw IoError(dir + ": no takes folder (run scripts/fetch-data)");
+  std::vector<std::string> out;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string p = e.path().string();
+    if (p.ends_with(".csv") || p.ends_with(".csv.gz")) out.push_back(p);
+  }
+  std::sort(out.begin(), out.end());
+  if (out.empty()) throw IoError(dir + ": no .csv or .csv.gz takes");
+  return out;
+}
+
 void write_livelink(const std::string& path, const Eigen::MatrixXd& W) {
   const auto& names = arkit_names();
   if (W.cols() != static_cast<Eigen::Index>(names.size()))

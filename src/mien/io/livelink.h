@@ -26,6 +26,10 @@ Take read_livelink(const std::string& path);
 /// Parses Live Link Face CSV text; `name` is used in messages and as the take's name.
 Take parse_livelink(const std::string& text, const std::string& name);
 
+/// Returns every take (*.csv, *.csv.gz) in a folder, sorted by name. Throws IoError when the
+/// folder is missing or holds none.
+std::vector<std::string> list_takes(const std::string& dir);
+
 /// Writes ARKit weights (#frames×52, arkit_names() order) as a Live Link Face CSV with
 /// timecodes at 30 fps and zero head/eye rotations, atomically.
 void write_livelink(const std::string& path, const Eigen::MatrixXd& weights);
