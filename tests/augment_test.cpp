@@ -77,7 +77,9 @@ TEST(AugmentTest, SmallerTargetIsADistinctOrderedSubset) {
   for (int r = 0; r < 20; ++r) {
     const int i = a.frame[r];  // frame numbers are the rows here
     EXPECT_TRUE(seen.insert(i).second);
-    if (r) EXPECT_GT(i, a.frame[r - 1]);
+    if (r) {
+      EXPECT_GT(i, a.frame[r - 1]);
+    }
     EXPECT_EQ(a.portraits.row(r), L.frames.portraits.row(i));
     EXPECT_EQ(a.take[r], L.frames.take[i]);
   }

@@ -75,8 +75,12 @@ TEST(LayoutTest, EveryIdInTheFaceRegionAndHalvesMirror) {
       EXPECT_NEAR(V(q.vertex, 0), -V(p.vertex, 0), 0.05) << p.name;
       EXPECT_NEAR(V(q.vertex, 1), V(p.vertex, 1), 0.05) << p.name;
       // Left-named points sit on the subject's left (+x).
-      if (p.region.starts_with("left_")) EXPECT_GT(V(p.vertex, 0), 0) << p.name;
-      if (p.region.starts_with("right_")) EXPECT_LT(V(p.vertex, 0), 0) << p.name;
+      if (p.region.starts_with("left_")) {
+        EXPECT_GT(V(p.vertex, 0), 0) << p.name;
+      }
+      if (p.region.starts_with("right_")) {
+        EXPECT_LT(V(p.vertex, 0), 0) << p.name;
+      }
     }
   int stable = 0;
   for (const auto& p : M.points) stable += p.stable;
