@@ -21,6 +21,12 @@ find_package(nlohmann_json REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 
+# A compiler cache when there is one (checkouts side by side share it: set base_dir).
+find_program(MIEN_CCACHE ccache)
+if(MIEN_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${MIEN_CCACHE})
+endif()
+
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 if(MIEN_STRICT)
   add_compile_options(-Werror)
@@ -32,7 +38,10 @@ add_library(mien_core STATIC ${MIEN_CORE_SOURCES})
 add_library(mien::core ALIAS mien_core)
 target_include_directories(mien_core PUBLIC ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(mien_core PUBLIC Eigen3::Eigen nanoflann::nanoflann ZLIB::ZLIB nlohmann_json::nlohmann_json Threads::Threads)
-target_compile_definitions(mien_core PUBLIC MIEN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# The source folder is a last-resort data location, compiled into paths.cpp alone (so moving
+# the tree or sharing a compiler cache across checkouts recompiles one file).
+set_source_files_properties(${PROJECT_SOURCE_DIR}/src/mien/core/paths.cpp PROPERTIES
+  COMPILE_DEFINITIONS MIEN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # The command line.
 file(GLOB MIEN_CLI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/apps/cli/*.cpp)

@@ -5,6 +5,7 @@
 #include <cstdlib>
 
 #include "mien/draw/draw.h"
+#include "mien/core/paths.h"
 #include "mien/facekit/facekit.h"
 
 using namespace mien;
@@ -17,10 +18,7 @@ struct DrawFixture {
   Eigen::RowVectorXd portrait;
   Eigen::MatrixXi F;
   DrawFixture()
-      : kit(FaceKit::load(std::string(std::getenv("MIEN_DATA_DIR") ? std::getenv("MIEN_DATA_DIR")
-                                                                     : MIEN_SOURCE_DIR "/data") +
-                              "/ICT-FaceKit/FaceXModel",
-                          0)),
+      : kit(FaceKit::load(default_data_dir() + "/ICT-FaceKit/FaceXModel", 0)),
         layout(read_layout(default_layout_dir() + "/portrait.csv")) {
     portrait.resize(2 * layout.size());
     for (int i = 0; i < layout.size(); ++i) {

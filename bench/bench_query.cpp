@@ -6,6 +6,7 @@
 #include <iostream>
 #include <random>
 
+#include "mien/core/paths.h"
 #include "mien/database/database.h"
 #include "mien/io/livelink.h"
 #include "mien/poser/poser.h"
@@ -15,10 +16,7 @@ using namespace mien;
 
 namespace {
 
-std::string data_dir() {
-  if (const char* d = std::getenv("MIEN_DATA_DIR")) return d;
-  return std::string(MIEN_SOURCE_DIR) + "/data";
-}
+std::string data_dir() { return default_data_dir(); }
 
 struct Fixture {
   FaceKit kit;

@@ -8,14 +8,12 @@
 #include <iostream>
 
 #include "mien/core/errors.h"
+#include "mien/core/paths.h"
 #include "mien/io/portrait_csv.h"
 
 namespace mien::cli {
 
-std::string default_data_dir() {
-  if (const char* d = std::getenv("MIEN_DATA_DIR")) return d;
-  return std::string(MIEN_SOURCE_DIR) + "/data";
-}
+std::string default_data_dir() { return mien::default_data_dir(); }
 
 std::string facekit_dir(const std::string& data) { return data + "/ICT-FaceKit/FaceXModel"; }
 

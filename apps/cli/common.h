@@ -10,7 +10,7 @@
 
 namespace mien::cli {
 
-/// The default data folder: $MIEN_DATA_DIR, else the repo's data/.
+/// The default data folder (mien::default_data_dir: $MIEN_DATA, beside the executable, the source tree).
 std::string default_data_dir();
 /// The face kit folder inside a data folder.
 std::string facekit_dir(const std::string& data);

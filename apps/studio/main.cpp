@@ -21,6 +21,7 @@
 #include "app_state.h"
 #include "image_compare.h"
 #include "mien/core/errors.h"
+#include "mien/core/paths.h"
 #include "mien/io/file.h"
 #include "mien/io/layout.h"
 #include "mien/io/livelink.h"
@@ -246,10 +247,11 @@ int main(int argc, char** argv) {
   CLI::App cli{"mien-studio: pose 3D faces by editing a 2D line portrait.\n"
                "Drag the portrait's control points (or pick library components); the faces on the right follow.\n"
                "Without a display, run it under a virtual X server: xvfb-run -a -s \"-screen 0 1280x800x24\" mien-studio"};
-  std::string data = std::getenv("MIEN_DATA_DIR") ? std::getenv("MIEN_DATA_DIR") : std::string(MIEN_SOURCE_DIR) + "/data";
-  const std::string default_db = std::string(MIEN_SOURCE_DIR) + "/out/studio/mien.db";
+  std::string data = default_data_dir();
+  const std::string user_dir = user_data_dir();  // XDG: a moved or installed build can still save
+  const std::string default_db = user_dir + "/mien.db";
   std::string db_path = default_db;
-  std::string script_path, shot_dir, state_out, session, autosave = std::string(MIEN_SOURCE_DIR) + "/out/studio/autosave.json";
+  std::string script_path, shot_dir, state_out, session, autosave = user_dir + "/autosave.json";
   std::vector<std::string> compare;
   std::vector<int> region;
   int threshold = 8, faces = 1, width = 1280, height = 800, msaa = -1;
@@ -329,8 +331,8 @@ int main(int argc, char** argv) {
     AppState& s = app.state;
     init_state(s, db, kit);
     s.data_dir = data;
-    s.session_path = std::string(MIEN_SOURCE_DIR) + "/out/studio/session.json";
-    s.export_dir = std::string(MIEN_SOURCE_DIR) + "/out/studio/export";
+    s.session_path = user_dir + "/session.json";
+    s.export_dir = user_dir + "/export";
     {
       Document d = s.doc;
       const auto presets = identity_presets(kit);

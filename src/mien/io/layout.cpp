@@ -89,9 +89,4 @@ Layout parse_layout(const std::string& text, const std::string& name) {
 
 Layout read_layout(const std::string& path) { return parse_layout(read_file(path), path); }
 
-std::string default_layout_dir() {
-  if (const char* d = std::getenv("MIEN_LAYOUT_DIR")) return d;
-  return std::string(MIEN_SOURCE_DIR) + "/layouts";
-}
-
 }  // namespace mien

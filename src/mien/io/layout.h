@@ -1,6 +1,7 @@
 #pragma once
 // Layouts: which mesh vertices are the virtual markers or the portrait control points, and the
 // region, curve and mirror partner of each. They are CSV data files under layouts/.
+#include "mien/core/paths.h"  // default_layout_dir()
 #include <string>
 #include <vector>
 
@@ -34,7 +35,5 @@ struct Layout {
 Layout read_layout(const std::string& path);
 Layout parse_layout(const std::string& text, const std::string& name);
 
-/// The layouts shipped in the repo's layouts/ folder (overridable with MIEN_LAYOUT_DIR).
-std::string default_layout_dir();
 
 }  // namespace mien
