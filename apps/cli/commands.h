@@ -8,5 +8,6 @@ void register_eval(CLI::App& app);    // eval (cmd_eval.cpp)
 void register_study(CLI::App& app);   // study (cmd_eval.cpp)
 void register_edit(CLI::App& app);    // propagate, propagate-eval, library, assemble (cmd_edit.cpp)
 void register_draw(CLI::App& app);    // draw (cmd_draw.cpp)
+void register_fit(CLI::App& app);     // fit-eval (cmd_fit.cpp)
 void register_bench(CLI::App& app);   // bench, bench --scale (cmd_bench.cpp)
 }  // namespace mien::cli

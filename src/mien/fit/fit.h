@@ -97,14 +97,16 @@ using LandmarkDetector = std::function<Eigen::MatrixXd(const FrontalImage&)>;
 using FitProgress = std::function<bool(const std::string& stage, double fraction)>;
 
 struct FitOptions {
-  int nicp_iterations = 3;   ///< closest-point iterations per stiffness step.
-  std::vector<double> stiffness{50, 20, 8, 3, 1.5};  ///< NICP α schedule (decreasing).
+  int nicp_iterations = 2;   ///< closest-point iterations per stiffness step.
+  std::vector<double> stiffness{30, 5, 1};  ///< NICP α schedule (decreasing, scale-free).
   double landmark_weight = 1;  ///< NICP β at the first step (falls with α).
   int identity_iterations = 4;  ///< ICP rounds of the kit's identity (PCA) fit; 0 skips it.
-  double identity_regularisation = 1e-3;  ///< ridge on identity coefficients (per cm² residual).
+  double identity_regularisation = 1e-4;  ///< ridge on identity coefficients (per cm² residual).
   double max_distance = 2.0;   ///< closest-point pairs farther than this (cm × scale) are dropped.
   double max_normal_angle = 60;  ///< … or whose normals differ by more (degrees).
   double render_pixel = 0.08;   ///< cm per pixel of the frontal render for automatic landmarks.
+  bool close_lids = true;  ///< scale each blink so the lids meet on the character's own eyes.
+  bool scale_deltas = true;  ///< scale displacements by the similarity's scale (a bigger head moves more).
 };
 
 /// Returns the 68 landmark vertex ids of the kit's neutral (vertex_indices.json
