@@ -34,6 +34,7 @@ endif()
 
 # The core: the whole pipeline, no GL, no ImGui. One folder per pipeline step.
 file(GLOB MIEN_CORE_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/mien/*/*.cpp)
+list(FILTER MIEN_CORE_SOURCES EXCLUDE REGEX "/src/mien/import/")  # heavy readers: mien_import
 add_library(mien_core STATIC ${MIEN_CORE_SOURCES})
 add_library(mien::core ALIAS mien_core)
 target_include_directories(mien_core PUBLIC ${PROJECT_SOURCE_DIR}/src)
@@ -43,10 +44,19 @@ target_link_libraries(mien_core PUBLIC Eigen3::Eigen nanoflann::nanoflann ZLIB::
 set_source_files_properties(${PROJECT_SOURCE_DIR}/src/mien/core/paths.cpp PROPERTIES
   COMPILE_DEFINITIONS MIEN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
+# Mesh import (glTF through tinygltf, FBX/DAE/PLY/… through assimp): its own target, so the
+# core never links them; the CLI, the studio and the tests do.
+find_package(TinyGLTF REQUIRED)
+find_package(assimp REQUIRED)
+file(GLOB MIEN_IMPORT_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/mien/import/*.cpp)
+add_library(mien_import STATIC ${MIEN_IMPORT_SOURCES})
+add_library(mien::import ALIAS mien_import)
+target_link_libraries(mien_import PUBLIC mien::core PRIVATE TinyGLTF::TinyGLTF assimp::assimp)
+
 # The command line.
 file(GLOB MIEN_CLI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/apps/cli/*.cpp)
 add_executable(mien ${MIEN_CLI_SOURCES})
-target_link_libraries(mien PRIVATE mien::core CLI11::CLI11)
+target_link_libraries(mien PRIVATE mien::core mien::import CLI11::CLI11)
 # FAISS (optional) for `mien bench --scale` only: linked into the CLI, never into the core.
 option(MIEN_WITH_FAISS "Compare against FAISS in mien bench --scale, if found" ON)
 if(MIEN_WITH_FAISS)
@@ -79,7 +89,7 @@ if(MIEN_BUILD_TESTS)
   include(GoogleTest)
   file(GLOB MIEN_TEST_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/*_test.cpp)
   add_executable(mien_tests ${MIEN_TEST_SOURCES})
-  target_link_libraries(mien_tests PRIVATE mien::core GTest::gtest GTest::gtest_main)
+  target_link_libraries(mien_tests PRIVATE mien::core mien::import GTest::gtest GTest::gtest_main)
   target_compile_definitions(mien_tests PRIVATE MIEN_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
   gtest_discover_tests(mien_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
   # Command-line tests: real binaries on the real default data.

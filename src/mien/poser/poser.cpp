@@ -45,16 +45,34 @@ Poser::Poser(const Database& db, const FaceKit& kit) : db_(db), kit_(kit) {
   for (const auto& p : db.marker_layout.points)
     if (p.vertex >= kit.num_vertices()) throw InvalidInput("the database's markers do not fit this face kit");
   anchors_ = default_anchors(kit);
+  kit_deltas_ = kit_expressions(kit);
 }
 
 int Poser::add_face(const std::string& name, const Eigen::VectorXd& identity) {
+  auto rig = std::make_shared<FaceRig>(
+      identity_rig(kit_, kit_deltas_, db_.marker_layout, db_.portrait_layout, anchors_, name, identity));
+  const int i = add_rig(std::move(rig));
+  faces_[i].identity = identity;
+  return i;
+}
+
+int Poser::add_rig(std::shared_ptr<const FaceRig> rig) {
+  if (!rig) throw InvalidInput("no face rig given");
+  rig->check(db_.marker_layout.size(), db_.portrait_layout.size(), kit_.num_expressions());
+  if (rig->expressions->names() != kit_.expression_names())
+    throw InvalidInput("face '" + rig->name + "': its expressions are not the face kit's (names or order differ)");
   Face f;
-  f.name = name;
-  f.identity = identity;
-  f.rest = kit_.identity_shape(identity);
-  f.deformer = std::make_shared<MarkerDeformer>(f.rest, db_.marker_layout.vertices(), anchors_,
-                                                RbfKernel::Linear, kit_.moving_vertices());
+  f.name = rig->name;
+  f.rest = rig->rest();
+  std::vector<int> markers;
+  for (const auto& p : rig->markers) markers.push_back(p.nearest_vertex());
+  // Only the vertices an expression moves may move, as on the built-in faces. A rig with no
+  // markers placed (a file's own blendshapes) is posed by its blendshapes on either route.
+  if (!markers.empty())
+    f.deformer = std::make_shared<MarkerDeformer>(f.rest, markers, rig->anchors, RbfKernel::Linear,
+                                                  rig->expressions->active());
   f.posed = f.rest;
+  f.rig = std::move(rig);
   faces_.push_back(std::move(f));
   return static_cast<int>(faces_.size()) - 1;
 }
@@ -65,9 +83,9 @@ void Poser::remove_face(int i) {
 }
 
 void Poser::pose_into(const Face& f, const Match& m, DeformerKind kind, Eigen::MatrixXd& V) const {
-  if (kind == DeformerKind::Blendshapes) {
+  if (kind == DeformerKind::Blendshapes || !f.deformer) {
     V = f.rest;
-    kit_.add_expression(V, m.expression.transpose());
+    f.rig->expressions->add_to(V, m.expression.transpose());
     return;
   }
   const Eigen::Index M = db_.marker_layout.size();

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "mien/character/character.h"
 #include "mien/database/database.h"
 #include "mien/deform/deform.h"
 #include "mien/facekit/facekit.h"
@@ -33,13 +34,16 @@ enum class DeformerKind {
 /// Parses "markers" or "blendshapes"; throws InvalidInput otherwise.
 DeformerKind parse_deformer(const std::string& s);
 
-/// One face being posed: an identity of the face kit and its precomputed deformer.
+/// One face being posed: its rig (a built-in identity or a character, the same type) and its
+/// precomputed marker deformer.
 struct Face {
   std::string name;
-  Eigen::VectorXd identity;  ///< identity coefficients (empty = the default face).
-  Eigen::MatrixXd rest;      ///< #V×3 rest shape.
+  Eigen::VectorXd identity;  ///< identity coefficients of a built-in face (empty otherwise).
+  std::shared_ptr<const FaceRig> rig;
+  Eigen::MatrixXd rest;      ///< #V×3 rest shape (rig->rest()).
   std::shared_ptr<const MarkerDeformer> deformer;
   Eigen::MatrixXd posed;     ///< #V×3 result of the last pose().
+  const Mesh& mesh() const { return rig->mesh; }
 };
 
 /// Poses faces from portraits. Holds references to the database and kit: they must outlive it.
@@ -49,8 +53,11 @@ class Poser {
   Poser(const Poser&) = delete;  // holds references; copying would invite dangling
   Poser& operator=(const Poser&) = delete;
 
-  /// Adds a face with the given identity coefficients and returns its index.
+  /// Adds a built-in face with the given identity coefficients and returns its index.
   int add_face(const std::string& name, const Eigen::VectorXd& identity = {});
+  /// Adds a character (or any rig) and returns its index. Throws InvalidInput when its
+  /// expressions, markers or portrait points do not match the database's layouts.
+  int add_rig(std::shared_ptr<const FaceRig> rig);
   void remove_face(int index);
   const std::vector<Face>& faces() const { return faces_; }
 
@@ -69,6 +76,7 @@ class Poser {
   const Database& db_;
   const FaceKit& kit_;
   std::vector<int> anchors_;
+  std::shared_ptr<const ExpressionDeltas> kit_deltas_;  ///< shared by every built-in face.
   std::vector<Face> faces_;
 };
 

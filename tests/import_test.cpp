@@ -1,0 +1,163 @@
+// Mesh import: OBJ, glTF (hand-made, with a morph target), PLY through assimp; bad input.
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+
+#include "helpers.h"
+#include "mien/character/source.h"
+#include "mien/core/errors.h"
+#include "mien/import/import.h"
+
+namespace mien {
+namespace {
+
+void write_text(const std::string& path, const std::string& s) {
+  std::ofstream(path, std::ios::binary) << s;
+}
+
+std::string base64(const std::string& in) {
+  static const char* t = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  size_t i = 0;
+  for (; i + 2 < in.size(); i += 3) {
+    const unsigned v = (unsigned char)in[i] << 16 | (unsigned char)in[i + 1] << 8 | (unsigned char)in[i + 2];
+    out += {t[v >> 18], t[(v >> 12) & 63], t[(v >> 6) & 63], t[v & 63]};
+  }
+  if (i + 1 == in.size()) {
+    const unsigned v = (unsigned char)in[i] << 16;
+    out += {t[v >> 18], t[(v >> 12) & 63], '=', '='};
+  } else if (i + 2 == in.size()) {
+    const unsigned v = (unsigned char)in[i] << 16 | (unsigned char)in[i + 1] << 8;
+    out += {t[v >> 18], t[(v >> 12) & 63], t[(v >> 6) & 63], '='};
+  }
+  return out;
+}
+
+template <class T>
+void put(std::string& b, T v) {
+  char c[sizeof(T)];
+  std::memcpy(c, &v, sizeof(T));
+  b.append(c, sizeof(T));
+}
+
+// A glTF with one node (translated by +1 in x, scaled ×2), a quad as two triangles, UVs and one
+// morph target named through mesh.extras.targetNames.
+std::string gltf_text() {
+  std::string b;
+  const float P[4][3] = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}};
+  for (auto& p : P) for (float x : p) put(b, x);                // 48 bytes positions
+  const float T[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+  for (auto& p : T) for (float x : p) put(b, x);                // 32 bytes UVs
+  for (uint16_t i : {0, 1, 2, 0, 2, 3}) put(b, i);              // 12 bytes indices
+  const float D[4][3] = {{0, 0, 0}, {0, 0, 0.5f}, {0, 0, 0}, {0, 0, 0}};
+  for (auto& p : D) for (float x : p) put(b, x);                // 48 bytes morph deltas
+  return R"({"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],
+  "nodes":[{"name":"Head","mesh":0,"translation":[1,0,0],"scale":[2,2,2]}],
+  "meshes":[{"name":"HeadMesh","extras":{"targetNames":["jawOpen"]},"primitives":[{"attributes":{"POSITION":0,"TEXCOORD_0":1},
+   "indices":2,"material":0,"targets":[{"POSITION":3}]}]}],
+  "materials":[{"name":"skin"}],
+  "buffers":[{"byteLength":140,"uri":"data:application/octet-stream;base64,)" + base64(b) + R"("}],
+  "bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":48},{"buffer":0,"byteOffset":48,"byteLength":32},
+   {"buffer":0,"byteOffset":80,"byteLength":12},{"buffer":0,"byteOffset":92,"byteLength":48}],
+  "accessors":[{"bufferView":0,"componentType":5126,"count":4,"type":"VEC3","min":[0,0,0],"max":[1,1,0]},
+   {"bufferView":1,"componentType":5126,"count":4,"type":"VEC2"},
+   {"bufferView":2,"componentType":5123,"count":6,"type":"SCALAR"},
+   {"bufferView":3,"componentType":5126,"count":4,"type":"VEC3","min":[0,0,0],"max":[0,0,0.5]}]})";
+}
+
+TEST(ImportTest, ReadsGltfWithNodeTransformUvsAndMorphNames) {
+  const std::string dir = test::temp_dir("import_gltf");
+  write_text(dir + "/q.gltf", gltf_text());
+  const SourceMesh m = read_mesh(dir + "/q.gltf");
+  ASSERT_EQ(m.mesh.V.rows(), 4);
+  EXPECT_EQ(m.mesh.num_faces(), 2);
+  EXPECT_NEAR(m.mesh.V(1, 0), 3.0, 1e-6);  // 1 × scale 2 + translation 1
+  EXPECT_NEAR(m.mesh.V(2, 1), 2.0, 1e-6);
+  ASSERT_EQ(m.mesh.UV.rows(), 4);
+  EXPECT_NEAR(m.mesh.UV(2, 1), 0.0, 1e-6);  // glTF v=1 is OBJ's v=0
+  ASSERT_EQ(m.morphs.size(), 1u);
+  EXPECT_EQ(m.morphs[0].name, "jawOpen");
+  EXPECT_NEAR(m.morphs[0].delta(1, 2), 1.0, 1e-6);  // 0.5 × the node's scale
+  ASSERT_EQ(m.parts.size(), 1u);
+  EXPECT_EQ(m.parts[0].name, "Head");
+  EXPECT_EQ(m.mesh.groups.at(0).material, "skin");
+  EXPECT_EQ(m.up_axis, "y");
+  EXPECT_EQ(m.cm_per_unit, 100);
+}
+
+TEST(ImportTest, ReadsPlyQuadsThroughAssimpAndObjGroupsAsParts) {
+  const std::string dir = test::temp_dir("import_ply");
+  write_text(dir + "/q.ply",
+             "ply\nformat ascii 1.0\nelement vertex 6\nproperty float x\nproperty float y\nproperty float z\n"
+             "element face 2\nproperty list uchar int vertex_indices\nend_header\n"
+             "0 0 0\n1 0 0\n1 1 0\n0 1 0\n2 0 0\n2 1 0\n4 0 1 2 3\n4 1 4 5 2\n");
+  const SourceMesh p = read_mesh(dir + "/q.ply");
+  EXPECT_EQ(p.mesh.V.rows(), 6);
+  ASSERT_EQ(p.mesh.num_faces(), 2);
+  EXPECT_EQ(p.mesh.face_start[1] - p.mesh.face_start[0], 4) << "quads kept as quads";
+  EXPECT_EQ(p.mesh.triangles().rows(), 4);
+
+  write_text(dir + "/h.obj",
+             "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 5 5 5\nv 6 5 5\nv 5 6 5\n"
+             "usemtl Skin\nf 1 2 3 4\nusemtl Eyeball_L\nf 5 6 7\n");
+  const SourceMesh o = read_mesh(dir + "/h.obj");
+  ASSERT_EQ(o.parts.size(), 2u);
+  EXPECT_EQ(o.parts[0].kind, PartKind::Skin);
+  EXPECT_EQ(o.parts[1].kind, PartKind::Eye);
+  EXPECT_EQ(o.vertex_part, (std::vector<int>{0, 0, 0, 0, 1, 1, 1}));
+  EXPECT_EQ(part_kind_from_name("Teeth_Lower"), PartKind::Teeth);
+  EXPECT_EQ(part_kind_from_name("Eyelashes"), PartKind::Other);
+  EXPECT_EQ(part_kind_from_name("CC_Base_Body"), PartKind::Skin);
+}
+
+TEST(ImportTest, BadInputIsOneLineNamingTheFile) {
+  const std::string dir = test::temp_dir("import_bad");
+  auto expect_bad = [&](const std::string& name, const std::string& content, const std::string& what,
+                        const ImportLimits& lim = {}) {
+    const std::string path = dir + "/" + name;
+    if (!content.empty()) write_text(path, content);
+    try {
+      read_mesh(path, lim);
+      ADD_FAILURE() << "accepted " << name;
+    } catch (const InvalidInput& e) {
+      const std::string msg = e.what();
+      EXPECT_NE(msg.find(name), std::string::npos) << msg;
+      EXPECT_NE(msg.find(what), std::string::npos) << msg;
+      EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
+    }
+  };
+  expect_bad("missing.glb", "", "no such file");
+  expect_bad("junk.glb", "this is not a glb", "");
+  expect_bad("junk.fbx", "neither is this an fbx", "");
+  expect_bad("nan.obj", "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n", "NaN");
+  expect_bad("points.ply",
+             "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nend_header\n0 0 0\n1 1 1\n",
+             "");
+  ImportLimits small;
+  small.max_vertices = 3;
+  expect_bad("big.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n", "more than 3 vertices", small);
+  write_text(dir + "/big.gltf", gltf_text());
+  expect_bad("big.gltf", "", "more than 3 vertices", small);
+}
+
+TEST(ImportTest, PrepareWeldsSeamsForTheFitAndKeepsTheFileOrder) {
+  // Two triangles of a square in metres, with the shared edge's vertices duplicated (a UV seam).
+  const std::string dir = test::temp_dir("import_weld");
+  write_text(dir + "/s.obj",
+             "v 0 0 0\nv 0.2 0 0\nv 0.2 0.25 0\nv 0 0 0\nv 0.2 0.25 0\nv 0 0.25 0\nv 0.1 0.1 0.1\n"
+             "f 1 2 3\nf 4 5 6\nf 1 2 7\n");
+  const SourceMesh m = read_mesh(dir + "/s.obj");
+  const PreparedMesh p = prepare_mesh(m, {});
+  EXPECT_EQ(p.frame.units, "m");
+  EXPECT_EQ(p.fit_V.rows(), 5);  // 7 source vertices, two seam duplicates welded
+  EXPECT_EQ(p.source_fit[0], p.source_fit[3]);
+  EXPECT_EQ(p.source_fit[2], p.source_fit[4]);
+  EXPECT_EQ(p.fit_F.rows(), 3);
+  for (int i = 0; i < 7; ++i) EXPECT_LT((p.V.row(i) - p.fit_V.row(p.source_fit[i])).norm(), 1e-9);
+  EXPECT_LT((p.frame.to_source(p.V) - m.mesh.V).cwiseAbs().maxCoeff(), 1e-12);
+}
+
+}  // namespace
+}  // namespace mien
