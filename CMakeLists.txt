@@ -34,6 +34,7 @@ endif()
 
 # The core: the whole pipeline, no GL, no ImGui. One folder per pipeline step.
 file(GLOB MIEN_CORE_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/mien/*/*.cpp)
+list(FILTER MIEN_CORE_SOURCES EXCLUDE REGEX "/src/mien/landmarks/")  # dlib: its own target below
 add_library(mien_core STATIC ${MIEN_CORE_SOURCES})
 add_library(mien::core ALIAS mien_core)
 target_include_directories(mien_core PUBLIC ${PROJECT_SOURCE_DIR}/src)
@@ -43,10 +44,19 @@ target_link_libraries(mien_core PUBLIC Eigen3::Eigen nanoflann::nanoflann ZLIB::
 set_source_files_properties(${PROJECT_SOURCE_DIR}/src/mien/core/paths.cpp PROPERTIES
   COMPILE_DEFINITIONS MIEN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
+# Face landmarks (dlib's HOG detector + 68-point predictor) and image files (stb): kept out of
+# the core; dlib is included by landmarks.cpp alone.
+find_package(dlib REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
+add_library(mien_landmarks STATIC ${PROJECT_SOURCE_DIR}/src/mien/landmarks/landmarks.cpp)
+add_library(mien::landmarks ALIAS mien_landmarks)
+target_link_libraries(mien_landmarks PUBLIC mien::core PRIVATE dlib::dlib PkgConfig::STB)
+
 # The command line.
 file(GLOB MIEN_CLI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/apps/cli/*.cpp)
 add_executable(mien ${MIEN_CLI_SOURCES})
-target_link_libraries(mien PRIVATE mien::core CLI11::CLI11)
+target_link_libraries(mien PRIVATE mien::core mien::landmarks CLI11::CLI11)
 # FAISS (optional) for `mien bench --scale` only: linked into the CLI, never into the core.
 option(MIEN_WITH_FAISS "Compare against FAISS in mien bench --scale, if found" ON)
 if(MIEN_WITH_FAISS)
@@ -70,7 +80,7 @@ if(MIEN_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   file(GLOB MIEN_BENCH_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/bench/*.cpp)
   add_executable(mien_bench ${MIEN_BENCH_SOURCES})
-  target_link_libraries(mien_bench PRIVATE mien::core benchmark::benchmark)
+  target_link_libraries(mien_bench PRIVATE mien::core mien::landmarks benchmark::benchmark)
 endif()
 
 if(MIEN_BUILD_TESTS)
@@ -79,7 +89,7 @@ if(MIEN_BUILD_TESTS)
   include(GoogleTest)
   file(GLOB MIEN_TEST_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/*_test.cpp)
   add_executable(mien_tests ${MIEN_TEST_SOURCES})
-  target_link_libraries(mien_tests PRIVATE mien::core GTest::gtest GTest::gtest_main)
+  target_link_libraries(mien_tests PRIVATE mien::core mien::landmarks GTest::gtest GTest::gtest_main)
   target_compile_definitions(mien_tests PRIVATE MIEN_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
   gtest_discover_tests(mien_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
   # Command-line tests: real binaries on the real default data.

@@ -34,8 +34,11 @@ Eigen::MatrixXd vertex_normals(const Eigen::MatrixXd& V, const Eigen::MatrixXi& 
   return N;
 }
 
-FrontalImage render_frontal(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Eigen::AlignedBox2d& box,
-                            double pixel, const Eigen::Vector3d& light, double ambient) {
+namespace {
+// The one z-buffer loop; colour is computed only when `albedo` is given.
+FrontalImage rasterise(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Eigen::AlignedBox2d& box,
+                       double pixel, const Eigen::Vector3d& light, double ambient, const Eigen::MatrixXd* albedo,
+                       const Eigen::Vector3d& background) {
   if (!(pixel > 0)) throw InvalidInput("render_frontal: pixel size must be positive");
   if (box.isEmpty()) throw InvalidInput("render_frontal: empty image box");
   const double w = box.sizes().x() / pixel, h = box.sizes().y() / pixel;
@@ -51,6 +54,8 @@ FrontalImage render_frontal(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, 
   im.depth.assign(n, -std::numeric_limits<float>::infinity());
   im.shade.assign(n, 1.0f);
   im.face.assign(n, -1);
+  std::vector<float> col;
+  if (albedo) col.assign(n * 3, 0.0f);
   for (Eigen::Index f = 0; f < F.rows(); ++f) {
     Eigen::Vector2d p[3];
     double z[3];
@@ -81,9 +86,39 @@ FrontalImage render_frontal(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, 
         Eigen::Vector3d nn = b0 * N.row(F(f, 0)) + b1 * N.row(F(f, 1)) + b2 * N.row(F(f, 2));
         if (nn.norm() > 0) nn.normalize();
         im.shade[i] = static_cast<float>(ambient + (1 - ambient) * std::max(0.0, nn.dot(l)));
+        if (albedo) {
+          const Eigen::Vector3d a = b0 * albedo->row(F(f, 0)) + b1 * albedo->row(F(f, 1)) + b2 * albedo->row(F(f, 2));
+          for (int c = 0; c < 3; ++c) col[3 * i + c] = static_cast<float>(a[c] * im.shade[i]);
+        }
+      }
+  }
+  if (albedo) {
+    im.color = RgbImage(im.width, im.height);
+    for (size_t i = 0; i < n; ++i)
+      for (int c = 0; c < 3; ++c) {
+        const double v = im.face[i] >= 0 ? col[3 * i + c] : background[c];
+        im.color.rgb[3 * i + c] = static_cast<std::uint8_t>(std::clamp(static_cast<int>(std::lround(255 * v)), 0, 255));
       }
   }
   return im;
+}
+}  // namespace
+
+FrontalImage render_frontal(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Eigen::AlignedBox2d& box,
+                            double pixel, const Eigen::Vector3d& light, double ambient) {
+  return rasterise(V, F, box, pixel, light, ambient, nullptr, Eigen::Vector3d::Zero());
+}
+
+FrontalImage render_shaded(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Eigen::MatrixXd& albedo,
+                           const Eigen::AlignedBox2d& box, double pixel, const Eigen::Vector3d& background,
+                           const Eigen::Vector3d& light, double ambient) {
+  if (albedo.size() == 0) {
+    const Eigen::MatrixXd grey = Eigen::RowVector3d(0.85, 0.72, 0.62).replicate(V.rows(), 1);
+    return rasterise(V, F, box, pixel, light, ambient, &grey, background);
+  }
+  if (albedo.rows() != V.rows() || albedo.cols() != 3)
+    throw InvalidInput("render_shaded: albedo must be #V×3 (" + std::to_string(V.rows()) + " rows)");
+  return rasterise(V, F, box, pixel, light, ambient, &albedo, background);
 }
 
 void write_pgm(const std::string& path, const FrontalImage& image) {

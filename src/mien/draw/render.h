@@ -1,10 +1,13 @@
 #pragma once
-// A small software renderer for the drawing: frontal orthographic z-buffer with Lambert
-// shading, used for silhouette visibility and for the detail strokes' edge detection.
+// A small software renderer: frontal orthographic z-buffer with Lambert shading, used for
+// silhouette visibility, the detail strokes' edge detection, and (in colour, render_shaded)
+// for images of faces that the landmark detector can read (photo tests, character fitting).
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <string>
 #include <vector>
+
+#include "mien/core/image.h"
 
 namespace mien {
 
@@ -16,6 +19,7 @@ struct FrontalImage {
   std::vector<float> depth;   ///< z of the nearest surface (cm); -inf where no surface.
   std::vector<float> shade;   ///< Lambert shade in [0, 1] (ambient + diffuse); 1 where empty.
   std::vector<int> face;      ///< triangle (row of F) seen, or -1.
+  RgbImage color;             ///< render_shaded only: albedo · shade over the background.
 
   bool inside(int x, int y) const { return x >= 0 && y >= 0 && x < width && y < height; }
   int index(int x, int y) const { return y * width + x; }
@@ -36,6 +40,14 @@ FrontalImage render_frontal(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
                             const Eigen::AlignedBox2d& box, double pixel,
                             const Eigen::Vector3d& light = Eigen::Vector3d(-0.4, 0.5, 1.0),
                             double ambient = 0.15);
+
+/// Renders as render_frontal, and also a colour image: per-vertex albedo (#V×3, RGB in [0,1],
+/// interpolated across triangles; empty = light grey skin) times the shade, over `background`
+/// (RGB in [0,1]). Turn a mesh first (rotate V) for a non-frontal view. Result's `color` set.
+FrontalImage render_shaded(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Eigen::MatrixXd& albedo,
+                           const Eigen::AlignedBox2d& box, double pixel,
+                           const Eigen::Vector3d& background = Eigen::Vector3d(0.35, 0.40, 0.45),
+                           const Eigen::Vector3d& light = Eigen::Vector3d(-0.2, 0.3, 1.0), double ambient = 0.25);
 
 /// Writes the shade as an 8-bit binary PGM (for looking at it), atomically.
 void write_pgm(const std::string& path, const FrontalImage& image);

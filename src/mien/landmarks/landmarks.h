@@ -1,0 +1,66 @@
+#pragma once
+// The 68 face landmarks (iBUG 300-W order) of the largest face in an image, found by dlib's
+// frontal HOG detector and its shape predictor. Its own target (mien_landmarks): dlib stays
+// in landmarks.cpp; this header has no dlib types. Images are read and written with stb.
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "mien/core/image.h"
+
+namespace mien {
+
+/// Reads a PNG, JPEG, BMP, TGA or PNM file as RGB. Throws InvalidInput naming the file when it
+/// is missing or not a readable image.
+RgbImage read_image(const std::string& path);
+
+/// Writes `image` as a PNG, atomically. Throws IoError on failure.
+void write_png(const std::string& path, const RgbImage& image);
+
+/// Returns the path of shape_predictor_68_face_landmarks.dat: $MIEN_DLIB_MODEL, else the
+/// data folder, else /usr/share/dlib (plain, or .bz2 decompressed into the user folder once).
+/// Throws IoError saying how to install it (Debian: apt-get install libdlib-data) when missing.
+std::string find_landmark_model();
+
+/// The 68 landmarks of one face, in image pixels (x right, y down, pixel centres at integers).
+struct FaceLandmarks {
+  Eigen::Matrix<double, 68, 2> points = Eigen::Matrix<double, 68, 2>::Zero();
+  Eigen::AlignedBox2d box;  ///< the detector's face box, pixels.
+  int faces_found = 0;      ///< faces the detector saw (the largest is kept).
+};
+
+/// Milliseconds spent in each step of the last detect() call.
+struct DetectTimings {
+  double convert_ms = 0, detect_ms = 0, landmarks_ms = 0;
+};
+
+/// dlib's frontal face detector + 68-point shape predictor, loaded once (the model is ~100 MB,
+/// about a second to load). Detection runs on a copy downscaled to at most `detect_pixels`
+/// pixels (HOG at upsample 0 finds faces of ≥ 80 px there); landmarks run at full size.
+class LandmarkDetector {
+ public:
+  /// Loads the model from `model_path` (find_landmark_model() when empty). Throws IoError.
+  explicit LandmarkDetector(const std::string& model_path = "");
+  ~LandmarkDetector();
+  LandmarkDetector(const LandmarkDetector&) = delete;
+  LandmarkDetector& operator=(const LandmarkDetector&) = delete;
+
+  /// Returns the landmarks of the largest face, or nothing when no face is found.
+  /// detect_pixels: the downscaled detection image's area bound (0 = detect at full size).
+  std::optional<FaceLandmarks> detect(const RgbImage& image, double detect_pixels = 640.0 * 480.0) const;
+
+  /// Returns the landmarks inside a given face box (skips detection): for re-fitting a face
+  /// whose box is known, e.g. from the previous video frame.
+  FaceLandmarks landmarks_in_box(const RgbImage& image, const Eigen::AlignedBox2d& box) const;
+
+  const DetectTimings& last_timings() const { return timings_; }
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  mutable DetectTimings timings_;
+};
+
+}  // namespace mien

@@ -1,0 +1,125 @@
+#include "mien/photo/face_image.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+#include "mien/core/errors.h"
+
+namespace mien {
+
+namespace {
+// Even-odd point-in-polygon test in 2D.
+bool inside(const std::vector<Eigen::Vector2d>& poly, const Eigen::Vector2d& p) {
+  bool in = false;
+  for (size_t i = 0, j = poly.size() - 1; i < poly.size(); j = i++) {
+    const Eigen::Vector2d& a = poly[i];
+    const Eigen::Vector2d& b = poly[j];
+    if ((a.y() > p.y()) != (b.y() > p.y()) && p.x() < (b.x() - a.x()) * (p.y() - a.y()) / (b.y() - a.y()) + a.x())
+      in = !in;
+  }
+  return in;
+}
+}  // namespace
+
+Eigen::MatrixXd kit_albedo(const FaceKit& kit, const Layout& portrait) {
+  const Eigen::MatrixXd& V = kit.neutral().V;
+  const Eigen::RowVector3d skin(0.86, 0.70, 0.58), brow(0.22, 0.15, 0.10), lip(0.62, 0.30, 0.30),
+      dark(0.12, 0.06, 0.06), sclera(0.92, 0.90, 0.88), iris(0.30, 0.22, 0.15), pupil(0.03, 0.03, 0.03),
+      teeth(0.90, 0.88, 0.80);
+  Eigen::MatrixXd A = skin.replicate(V.rows(), 1);
+
+  std::map<std::string, std::vector<Eigen::Vector2d>> curves;  // closed curves, frontal projection
+  for (const LayoutPoint& p : portrait.points) {
+    if (p.vertex < 0 || p.vertex >= V.rows()) throw InvalidInput("kit_albedo: portrait layout vertex out of range");
+    if (p.closed) curves[p.curve].push_back(V.row(p.vertex).head<2>().transpose());
+  }
+  const int nface = std::min<int>(kit.face_region_size(), static_cast<int>(V.rows()));
+  const double zmin = V.topRows(nface).col(2).maxCoeff() - 6.0;  // the front of the face only
+  for (int v = 0; v < nface; ++v) {
+    if (V(v, 2) < zmin) continue;
+    const Eigen::Vector2d q = V.row(v).head<2>().transpose();
+    for (const char* name : {"brow_left", "brow_right"})
+      if (curves.count(name) && inside(curves[name], q)) A.row(v) = brow;
+    if (curves.count("lip_outer") && inside(curves["lip_outer"], q)) A.row(v) = lip;
+    if (curves.count("lip_inner") && inside(curves["lip_inner"], q)) A.row(v) = dark;
+  }
+  if (V.rows() == 26719) {  // ICT-FaceKit parts (upstream README's vertex ranges)
+    A.middleRows(11248, 13294 - 11248).rowwise() = dark;                       // mouth socket
+    A.middleRows(14062, 17039 - 14062).rowwise() = Eigen::RowVector3d(0.55, 0.25, 0.25);  // gums, tongue
+    A.middleRows(17039, 21451 - 17039).rowwise() = teeth;
+    A.middleRows(25351, 26719 - 25351).rowwise() = pupil;  // lashes
+    // Eyeballs: each half (by x sign) gets sclera, an iris disc and a pupil around +z.
+    for (int side : {-1, 1}) {
+      Eigen::RowVector3d c = Eigen::RowVector3d::Zero();
+      int n = 0;
+      for (int v = 21451; v < 24591; ++v)
+        if ((V(v, 0) > 0) == (side > 0)) {
+          c += V.row(v);
+          ++n;
+        }
+      if (n == 0) continue;
+      c /= n;
+      for (int v = 21451; v < 24591; ++v) {
+        if ((V(v, 0) > 0) != (side > 0)) continue;
+        const Eigen::RowVector3d d = (V.row(v) - c).normalized();
+        A.row(v) = d.z() > 0.985 ? pupil : d.z() > 0.92 ? iris : sclera;
+      }
+    }
+  }
+  return A;
+}
+
+Eigen::MatrixXi kit_render_triangles(const FaceKit& kit) {
+  const Eigen::MatrixXi T = kit.neutral().triangles();
+  if (kit.num_vertices() != 26719) return T;
+  Eigen::MatrixXi out(T.rows(), 3);
+  Eigen::Index n = 0;
+  for (Eigen::Index t = 0; t < T.rows(); ++t) {
+    const int v = T(t, 0);
+    if (v >= 24591 && v < 25351) continue;
+    out.row(n++) = T.row(t);
+  }
+  out.conservativeResize(n, 3);
+  return out;
+}
+
+Eigen::MatrixXd ImageCamera::project(const Eigen::MatrixXd& P) const {
+  Eigen::MatrixXd out(P.rows(), 2);
+  for (Eigen::Index i = 0; i < P.rows(); ++i) {
+    const Eigen::Vector3d c = R * P.row(i).transpose();
+    out(i, 0) = offset.x() + scale * c.x();
+    out(i, 1) = offset.y() - scale * c.y();
+  }
+  return out;
+}
+
+FaceRender render_face(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Eigen::MatrixXd& albedo, int width,
+                       int height, const Eigen::Matrix3d& R, int face_region, double fill) {
+  if (width < 16 || height < 16) throw InvalidInput("render_face: image smaller than 16×16");
+  if (face_region <= 0 || face_region > V.rows()) face_region = static_cast<int>(V.rows());
+  const Eigen::MatrixXd C = V * R.transpose();  // camera-space vertices
+  // Frame the whole face region (forehead to neck).
+  Eigen::AlignedBox2d face;
+  for (int v = 0; v < face_region; ++v) face.extend(C.row(v).head<2>().transpose());
+  FaceRender out;
+  out.camera.R = R;
+  out.camera.scale = fill * height / std::max(face.sizes().y(), 1e-9);
+  const double pixel = 1.0 / out.camera.scale;
+  const Eigen::Vector2d centre = face.center();
+  const Eigen::AlignedBox2d box(centre - Eigen::Vector2d(width, height) * pixel / 2,
+                                centre + Eigen::Vector2d(width, height) * pixel / 2);
+  FrontalImage im = render_shaded(C, F, albedo, box, pixel);
+  // render_shaded's pixel (x, y) centre is box.min.x + (x+0.5)·pixel, box.max.y − (y+0.5)·pixel.
+  out.camera.offset = Eigen::Vector2d(-box.min().x() / pixel - 0.5, box.max().y() / pixel - 0.5);
+  out.image = std::move(im.color);
+  if (out.image.width != width || out.image.height != height) {  // ceil() may add a pixel: crop
+    RgbImage crop(width, height);
+    for (int y = 0; y < height; ++y)
+      for (int x = 0; x < width; ++x) std::copy_n(out.image.at(x, y), 3, crop.at(x, y));
+    out.image = std::move(crop);
+  }
+  return out;
+}
+
+}  // namespace mien

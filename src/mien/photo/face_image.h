@@ -1,0 +1,49 @@
+#pragma once
+// Colour images of a face kit's faces, good enough for a landmark detector to read: skin with
+// dark brows and lips, eyes with iris and pupil, dark lashes and mouth. For tests, synthetic
+// checks and for finding landmarks on renders.
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "mien/draw/render.h"
+#include "mien/facekit/facekit.h"
+#include "mien/io/layout.h"
+
+namespace mien {
+
+/// Returns a per-vertex albedo (#V×3, RGB in [0,1]) for the kit's mesh: brows and lips are the
+/// face-region vertices inside the portrait layout's closed brow and outer-lip curves (frontal
+/// projection of the neutral; the inner-lip loop is left skin-free, darker); the ICT-FaceKit
+/// part ranges (eyeballs, lashes, mouth socket, teeth) are coloured when the mesh has its
+/// 26,719 vertices. `portrait`: layouts/portrait.csv.
+Eigen::MatrixXd kit_albedo(const FaceKit& kit, const Layout& portrait);
+
+/// Returns the kit's triangles to render (#T×3): all of them, less ICT-FaceKit's lacrimal,
+/// blend and occlusion shells (vertices 24591..25350), which would hide the irises.
+Eigen::MatrixXi kit_render_triangles(const FaceKit& kit);
+
+/// A camera for a render: pixel = scale · (R·X).xy with y flipped, + offset (weak
+/// perspective, i.e. orthographic then scaled: x right, y down, pixels).
+struct ImageCamera {
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();  ///< model → camera rotation.
+  double scale = 1;                                 ///< pixels per cm.
+  Eigen::Vector2d offset = Eigen::Vector2d::Zero();  ///< pixel of the model origin.
+
+  /// Returns the pixel position of model points P (#P×3, cm): #P×2.
+  Eigen::MatrixXd project(const Eigen::MatrixXd& P) const;
+};
+
+/// A rendered face: the colour image and the camera that maps the model into it.
+struct FaceRender {
+  RgbImage image;
+  ImageCamera camera;
+};
+
+/// Renders mesh V (the kit's vertex order, cm) turned by R (model → camera) into a
+/// width×height image, the face region (first `face_region` vertices) filling `fill` of the
+/// image height, centred. F: #F×3 triangles. Albedo as for render_shaded.
+FaceRender render_face(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Eigen::MatrixXd& albedo,
+                       int width, int height, const Eigen::Matrix3d& R = Eigen::Matrix3d::Identity(),
+                       int face_region = 9409, double fill = 0.75);
+
+}  // namespace mien

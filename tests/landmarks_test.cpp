@@ -1,0 +1,136 @@
+// Tests of the dlib landmark target and of the colour renders of faces it reads.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include "default_data.h"
+#include "mien/core/errors.h"
+#include "mien/landmarks/landmarks.h"
+#include "mien/photo/face_image.h"
+
+namespace mien {
+namespace {
+
+const char* kAstronaut = "/usr/lib/python3/dist-packages/skimage/data/astronaut.png";
+const char* kHopper = "/usr/share/matplotlib/mpl-data/sample_data/grace_hopper.jpg";
+
+const LandmarkDetector& detector() {
+  static const LandmarkDetector d;  // loads the 100 MB model once per test binary
+  return d;
+}
+
+double eye_distance(const Eigen::Matrix<double, 68, 2>& P) { return (P.row(36) - P.row(45)).norm(); }
+
+// The facial layout every detection must have: eyes above the nose tip above the mouth,
+// the subject's right (landmarks 36..41) on the image's left, points inside the face box.
+void expect_face_shaped(const FaceLandmarks& f) {
+  const auto& P = f.points;
+  EXPECT_LT(P(36, 0), P(45, 0));
+  EXPECT_LT(P(39, 0), P(42, 0));
+  EXPECT_LT(std::max(P(36, 1), P(45, 1)), P(30, 1));
+  EXPECT_LT(P(30, 1), P(62, 1));
+  EXPECT_LT(P(62, 1), P(8, 1));
+  Eigen::AlignedBox2d grown = f.box;
+  grown.extend(f.box.min() - 0.3 * f.box.sizes());
+  grown.extend(f.box.max() + 0.3 * f.box.sizes());
+  for (int i = 0; i < 68; ++i) EXPECT_TRUE(grown.contains(P.row(i).transpose())) << "landmark " << i;
+}
+
+TEST(LandmarksTest, ModelIsFound) {
+  const std::string path = find_landmark_model();
+  EXPECT_TRUE(std::filesystem::is_regular_file(path)) << path;
+}
+
+TEST(LandmarksTest, ModelMissingSaysHowToInstall) {
+  ::setenv("MIEN_DLIB_MODEL", "/nonexistent/model.dat", 1);
+  try {
+    find_landmark_model();
+    ADD_FAILURE() << "no error";
+  } catch (const IoError& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/model.dat"), std::string::npos);
+  }
+  ::unsetenv("MIEN_DLIB_MODEL");
+  EXPECT_THROW(LandmarkDetector("/nonexistent/model.dat"), IoError);
+}
+
+TEST(LandmarksTest, BadImageFilesNameTheFile) {
+  const std::string dir = test::temp_dir("landmarks_bad");
+  const std::string text = dir + "/not_an_image.png";
+  std::ofstream(text) << "hello";
+  for (const std::string& p : {text, dir + "/missing.jpg"}) {
+    try {
+      read_image(p);
+      ADD_FAILURE() << p;
+    } catch (const InvalidInput& e) {
+      EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what();
+    }
+  }
+}
+
+TEST(LandmarksTest, PngRoundTripIsExact) {
+  RgbImage im(37, 21);
+  std::mt19937 rng(7);
+  for (auto& b : im.rgb) b = static_cast<std::uint8_t>(rng());
+  const std::string path = test::temp_dir("landmarks_png") + "/x.png";
+  write_png(path, im);
+  const RgbImage back = read_image(path);
+  EXPECT_EQ(back.width, 37);
+  EXPECT_EQ(back.height, 21);
+  EXPECT_EQ(back.rgb, im.rgb);
+}
+
+TEST(LandmarksTest, NoFaceInNoise) {
+  RgbImage im(640, 480);
+  std::mt19937 rng(3);
+  for (auto& b : im.rgb) b = static_cast<std::uint8_t>(96 + rng() % 64);
+  EXPECT_FALSE(detector().detect(im).has_value());
+}
+
+TEST(LandmarksTest, PhotosGiveFaceShapedLandmarks) {
+  for (const char* path : {kAstronaut, kHopper}) {
+    if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " missing (python3-skimage, python-matplotlib-data)";
+    const auto f = detector().detect(read_image(path));
+    ASSERT_TRUE(f.has_value()) << path;
+    EXPECT_GE(f->faces_found, 1);
+    expect_face_shaped(*f);
+    EXPECT_GT(eye_distance(f->points), 40) << path;  // both are close-up portraits
+  }
+}
+
+TEST(LandmarksTest, DownscaledDetectionKeepsFullSizeLandmarks) {
+  if (!std::filesystem::exists(kAstronaut)) GTEST_SKIP();
+  const RgbImage small = read_image(kAstronaut);  // 512×512
+  RgbImage big(2 * small.width, 2 * small.height);
+  for (int y = 0; y < big.height; ++y)
+    for (int x = 0; x < big.width; ++x) std::copy_n(small.at(x / 2, y / 2), 3, big.at(x, y));
+  const auto full = detector().detect(big, 0);
+  const auto down = detector().detect(big);  // detection on a 2× smaller copy
+  ASSERT_TRUE(full && down);
+  const double mean = (full->points - down->points).rowwise().norm().mean();
+  EXPECT_LT(mean / eye_distance(full->points), 0.03);
+}
+
+TEST(LandmarksTest, RenderedKitFaceIsReadWhereTheKitSaysItsLandmarksAre) {
+  MIEN_REQUIRE_DATA();
+  const FaceKit& kit = test::default_kit();
+  const Layout lm = read_layout(default_layout_dir() + "/landmarks68.csv");
+  ASSERT_EQ(lm.size(), 68);
+  const Eigen::MatrixXd A = kit_albedo(kit, test::default_portrait());
+  const FaceRender r = render_face(kit.neutral().V, kit_render_triangles(kit), A, 480, 480);
+  write_png(test::temp_dir("landmarks_render") + "/neutral.png", r.image);
+  const auto f = detector().detect(r.image);
+  ASSERT_TRUE(f.has_value());
+  expect_face_shaped(*f);
+  Eigen::MatrixXd P(68, 3);
+  for (int i = 0; i < 68; ++i) P.row(i) = kit.neutral().V.row(lm.points[i].vertex);
+  const Eigen::MatrixXd truth = r.camera.project(P);
+  // Inner landmarks (brows, nose, eyes, mouth): dlib agrees with the kit's own vertices.
+  const double iod = (truth.row(36) - truth.row(45)).norm();
+  const double inner = (f->points.bottomRows(51) - truth.bottomRows(51)).rowwise().norm().mean() / iod;
+  EXPECT_LT(inner, 0.08);
+}
+
+}  // namespace
+}  // namespace mien
