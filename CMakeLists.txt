@@ -80,6 +80,9 @@ if(MIEN_BUILD_TESTS)
   file(GLOB MIEN_TEST_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/*_test.cpp)
   add_executable(mien_tests ${MIEN_TEST_SOURCES})
   target_link_libraries(mien_tests PRIVATE mien::core GTest::gtest GTest::gtest_main)
+  # tinygltf: an independent loader that checks mien's glTF writer (tests only).
+  find_package(TinyGLTF REQUIRED)
+  target_link_libraries(mien_tests PRIVATE TinyGLTF::TinyGLTF)
   target_compile_definitions(mien_tests PRIVATE MIEN_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
   gtest_discover_tests(mien_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
   # Command-line tests: real binaries on the real default data.

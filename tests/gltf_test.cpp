@@ -1,0 +1,305 @@
+// glTF writer/reader: structure against the spec's rules, a round trip through our reader and
+// through tinygltf's (an independent loader), OBJ conversion, and bad input.
+#include <tiny_gltf.h>
+
+#include <cstring>
+#include <nlohmann/json.hpp>
+
+#include "default_data.h"
+#include "helpers.h"
+#include "mien/core/errors.h"
+#include "mien/io/file.h"
+#include "mien/io/gltf.h"
+
+namespace mien {
+namespace {
+
+using json = nlohmann::json;
+
+// A cube (8 vertices, 12 triangles in two materials), UVs, three targets: one moving a single
+// vertex (sparse), one moving all (dense), one all zero; an animation of three keys.
+GltfMesh small_mesh() {
+  GltfMesh m;
+  m.name = "cube";
+  m.V.resize(8, 3);
+  for (int i = 0; i < 8; ++i) m.V.row(i) << (i & 1) * 2.0 - 1, ((i >> 1) & 1) * 3.0 - 1, ((i >> 2) & 1) * 1.5;
+  m.UV = Eigen::MatrixXd::Zero(8, 2);
+  for (int i = 0; i < 8; ++i) m.UV.row(i) << 0.1 * i, 0.05 * i + 0.2;
+  Eigen::MatrixXi A(6, 3), B(6, 3);
+  A << 0, 2, 1, 1, 2, 3, 4, 5, 6, 5, 7, 6, 0, 1, 4, 1, 5, 4;
+  B << 2, 6, 3, 3, 6, 7, 0, 4, 2, 2, 4, 6, 1, 3, 5, 3, 7, 5;
+  m.triangles = {A, B};
+  m.materials = {{"skin", {0.9, 0.7, 0.6, 1}}, {"lips", {0.8, 0.2, 0.3, 1}}};
+  Eigen::MatrixXd one = Eigen::MatrixXd::Zero(8, 3), all = test::gaussian(8, 3, 7) * 0.1;
+  one.row(5) << 0.25, -0.5, 0.125;
+  m.targets = {one, all, Eigen::MatrixXd::Zero(8, 3)};
+  m.target_names = {"jawOpen", "mouthSmileLeft", "tongueOut"};
+  m.weights = Eigen::Vector3d(0.5, 0.25, 0);
+  m.animation.times = Eigen::Vector3d(0, 0.5, 1.25);
+  m.animation.weights.resize(3, 3);
+  m.animation.weights << 0, 0, 0, 1, 0.5, 0, 0.25, 1, 0.75;
+  m.source_vertex = {0, 1, 2, 3, 4, 5, 6, 7};
+  m.extras_json = R"({"mien":{"face":"test","keys":[1,2]}})";
+  return m;
+}
+
+uint32_t u32(const std::string& s, size_t at) {
+  uint32_t x;
+  std::memcpy(&x, s.data() + at, 4);
+  return x;
+}
+
+// Splits a .glb into its JSON and BIN chunks, asserting the container rules on the way.
+std::pair<json, std::string> split_glb(const std::string& glb) {
+  EXPECT_EQ(u32(glb, 0), 0x46546C67u);
+  EXPECT_EQ(u32(glb, 4), 2u);
+  EXPECT_EQ(u32(glb, 8), glb.size());
+  const uint32_t jl = u32(glb, 12);
+  EXPECT_EQ(jl % 4, 0u);
+  EXPECT_EQ(u32(glb, 16), 0x4E4F534Au);
+  json doc = json::parse(glb.substr(20, jl));
+  const uint32_t bl = u32(glb, 20 + jl);
+  EXPECT_EQ(bl % 4, 0u);
+  EXPECT_EQ(u32(glb, 24 + jl), 0x004E4942u);
+  EXPECT_EQ(28 + jl + bl, glb.size());
+  return {doc, glb.substr(28 + jl, bl)};
+}
+
+// Decodes a float accessor (dense or sparse) by hand, independently of gltf.cpp.
+std::vector<float> floats(const json& doc, const std::string& bin, int index) {
+  const auto& a = doc["accessors"][index];
+  const int n = a["type"] == "VEC3" ? 3 : a["type"] == "VEC2" ? 2 : 1;
+  std::vector<float> out(a["count"].get<size_t>() * n, 0.0f);
+  if (a.contains("bufferView")) {
+    const auto& v = doc["bufferViews"][a["bufferView"].get<int>()];
+    std::memcpy(out.data(), bin.data() + v["byteOffset"].get<size_t>(), out.size() * 4);
+  }
+  if (a.contains("sparse")) {
+    const auto& s = a["sparse"];
+    const auto& iv = doc["bufferViews"][s["indices"]["bufferView"].get<int>()];
+    const auto& vv = doc["bufferViews"][s["values"]["bufferView"].get<int>()];
+    for (size_t k = 0; k < s["count"].get<size_t>(); ++k) {
+      uint32_t i;
+      std::memcpy(&i, bin.data() + iv["byteOffset"].get<size_t>() + 4 * k, 4);
+      std::memcpy(&out[i * n], bin.data() + vv["byteOffset"].get<size_t>() + 4 * k * n, 4 * n);
+    }
+  }
+  return out;
+}
+
+TEST(GltfTest, StructureFollowsTheSpec) {
+  const GltfMesh m = small_mesh();
+  auto [doc, bin] = split_glb(gltf_binary(m));
+  EXPECT_EQ(doc["asset"]["version"], "2.0");
+  EXPECT_EQ(doc["buffers"][0]["byteLength"].get<size_t>(), bin.size());
+  for (const auto& v : doc["bufferViews"]) {
+    EXPECT_EQ(v["byteOffset"].get<size_t>() % 4, 0u);  // every component here is 4 bytes
+    EXPECT_LE(v["byteOffset"].get<size_t>() + v["byteLength"].get<size_t>(), bin.size());
+  }
+  for (const auto& a : doc["accessors"]) {
+    if (!a.contains("bufferView")) continue;
+    const int n = a["type"] == "VEC3" ? 3 : a["type"] == "VEC2" ? 2 : 1;
+    EXPECT_EQ(doc["bufferViews"][a["bufferView"].get<int>()]["byteLength"].get<size_t>(), a["count"].get<size_t>() * n * 4);
+  }
+  // min/max of POSITION and of every target: brute force over the decoded values.
+  const auto& prim = doc["meshes"][0]["primitives"][0];
+  std::vector<int> bounded = {prim["attributes"]["POSITION"].get<int>()};
+  for (const auto& t : prim["targets"]) bounded.push_back(t["POSITION"].get<int>());
+  for (int ai : bounded) {
+    const auto v = floats(doc, bin, ai);
+    for (int c = 0; c < 3; ++c) {
+      float lo = v[c], hi = v[c];
+      for (size_t i = c; i < v.size(); i += 3) lo = std::min(lo, v[i]), hi = std::max(hi, v[i]);
+      EXPECT_EQ(doc["accessors"][ai]["min"][c].get<float>(), lo);
+      EXPECT_EQ(doc["accessors"][ai]["max"][c].get<float>(), hi);
+    }
+  }
+  // Targets: the one-vertex target is sparse, the dense one has a view, the zero one neither.
+  const auto& acc = doc["accessors"];
+  EXPECT_TRUE(acc[prim["targets"][0]["POSITION"].get<int>()].contains("sparse"));
+  EXPECT_TRUE(acc[prim["targets"][1]["POSITION"].get<int>()].contains("bufferView"));
+  EXPECT_FALSE(acc[prim["targets"][2]["POSITION"].get<int>()].contains("bufferView"));
+  EXPECT_EQ(doc["meshes"][0]["extras"]["targetNames"], json({"jawOpen", "mouthSmileLeft", "tongueOut"}));
+  EXPECT_EQ(doc["meshes"][0]["weights"], json({0.5, 0.25, 0.0}));
+  EXPECT_EQ(doc["meshes"][0]["primitives"].size(), 2u);
+  EXPECT_EQ(prim["attributes"], doc["meshes"][0]["primitives"][1]["attributes"]);  // shared
+  const auto& ch = doc["animations"][0]["channels"][0];
+  EXPECT_EQ(ch["target"]["path"], "weights");
+  EXPECT_EQ(ch["target"]["node"], 0);
+  const auto& s = doc["animations"][0]["samplers"][0];
+  EXPECT_EQ(s["interpolation"], "LINEAR");
+  EXPECT_EQ(acc[s["input"].get<int>()]["max"][0].get<float>(), 1.25f);
+  EXPECT_EQ(acc[s["output"].get<int>()]["count"], 9);
+  EXPECT_EQ(doc["extras"]["mien"]["face"], "test");
+}
+
+TEST(GltfTest, RoundTripThroughOurReader) {
+  const GltfMesh m = small_mesh();
+  const std::string dir = test::temp_dir("gltf_rt");
+  write_gltf(dir + "/cube.glb", m);
+  const GltfMesh r = read_gltf(dir + "/cube.glb");
+  EXPECT_EQ(r.name, "cube");
+  EXPECT_TRUE(r.V.isApprox(m.V, 1e-7));
+  EXPECT_TRUE(r.UV.isApprox(m.UV, 1e-7));
+  ASSERT_EQ(r.triangles.size(), 2u);
+  EXPECT_EQ(r.triangles[0], m.triangles[0]);
+  EXPECT_EQ(r.triangles[1], m.triangles[1]);
+  EXPECT_EQ(r.materials[1].name, "lips");
+  EXPECT_NEAR(r.materials[1].color(1), 0.2, 1e-12);
+  EXPECT_EQ(r.target_names, m.target_names);
+  for (int t = 0; t < 3; ++t) EXPECT_LT((r.targets[t] - m.targets[t]).cwiseAbs().maxCoeff(), 1e-7);
+  EXPECT_TRUE(r.weights.isApprox(m.weights));
+  EXPECT_TRUE(r.animation.times.isApprox(m.animation.times));
+  EXPECT_LT((r.animation.weights - m.animation.weights).cwiseAbs().maxCoeff(), 1e-7);
+  EXPECT_EQ(r.source_vertex, m.source_vertex);
+  EXPECT_EQ(json::parse(r.extras_json), json::parse(m.extras_json));
+  // Normals were computed: unit length, and the cube's corner normals point outward.
+  ASSERT_EQ(r.N.rows(), 8);
+  const Eigen::RowVector3d centre = m.V.colwise().mean();
+  for (int i = 0; i < 8; ++i) {
+    EXPECT_NEAR(r.N.row(i).norm(), 1.0, 1e-6);
+    EXPECT_GT(r.N.row(i).dot(m.V.row(i) - centre), 0) << i;
+  }
+  // Dense-only output reads back the same.
+  const GltfMesh d = parse_gltf(gltf_binary(m, {.sparse = false}), "dense");
+  for (int t = 0; t < 3; ++t) EXPECT_EQ(d.targets[t], r.targets[t]);
+}
+
+TEST(GltfTest, TinygltfLoadsIt) {
+  GltfMesh m = small_mesh();
+  m.scale = 0.01;  // cm → m
+  const std::string glb = gltf_binary(m);
+  tinygltf::TinyGLTF loader;
+  tinygltf::Model model;
+  std::string err, warn;
+  ASSERT_TRUE(loader.LoadBinaryFromMemory(&model, &err, &warn, reinterpret_cast<const unsigned char*>(glb.data()),
+                                          static_cast<unsigned>(glb.size())))
+      << err;
+  EXPECT_TRUE(err.empty()) << err;
+  EXPECT_TRUE(warn.empty()) << warn;
+  ASSERT_EQ(model.meshes.size(), 1u);
+  const auto& mesh = model.meshes[0];
+  ASSERT_TRUE(mesh.extras.Has("targetNames"));
+  EXPECT_EQ(mesh.extras.Get("targetNames").Get(0).Get<std::string>(), "jawOpen");
+  EXPECT_EQ(mesh.weights, std::vector<double>({0.5, 0.25, 0.0}));
+  ASSERT_EQ(mesh.primitives.size(), 2u);
+  EXPECT_EQ(mesh.primitives[0].targets.size(), 3u);
+  // Positions through tinygltf's accessor/view/buffer, scaled to metres.
+  const auto& acc = model.accessors[mesh.primitives[0].attributes.at("POSITION")];
+  const auto& view = model.bufferViews[acc.bufferView];
+  const float* p = reinterpret_cast<const float*>(model.buffers[view.buffer].data.data() + view.byteOffset + acc.byteOffset);
+  for (int i = 0; i < 8; ++i)
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(p[3 * i + c], m.V(i, c) * 0.01, 1e-8);
+  EXPECT_NEAR(acc.maxValues[1], 0.02, 1e-7);
+  // The sparse target as tinygltf sees it.
+  const auto& t0 = model.accessors[mesh.primitives[0].targets[0].at("POSITION")];
+  EXPECT_TRUE(t0.sparse.isSparse);
+  EXPECT_EQ(t0.sparse.count, 1);
+  ASSERT_EQ(model.animations.size(), 1u);
+  EXPECT_EQ(model.animations[0].channels[0].target_path, "weights");
+  EXPECT_EQ(model.animations[0].samplers[0].interpolation, "LINEAR");
+  EXPECT_EQ(model.materials[1].name, "lips");
+  EXPECT_NEAR(model.materials[1].pbrMetallicRoughness.baseColorFactor[0], 0.8, 1e-12);
+}
+
+TEST(GltfTest, BadInputThrowsAndWritesNothing) {
+  const std::string dir = test::temp_dir("gltf_bad");
+  auto expect_bad = [&](GltfMesh m, const char* what) {
+    EXPECT_THROW(write_gltf(dir + "/bad.glb", m), InvalidInput) << what;
+    EXPECT_FALSE(std::filesystem::exists(dir + "/bad.glb")) << what;
+  };
+  GltfMesh m = small_mesh();
+  m.V(3, 1) = std::nan("");
+  expect_bad(m, "NaN position");
+  m = small_mesh();
+  m.triangles[1](0, 0) = 8;
+  expect_bad(m, "index past V");
+  m = small_mesh();
+  m.target_names.pop_back();
+  expect_bad(m, "names vs targets");
+  m = small_mesh();
+  m.animation.times(2) = 0.5;
+  expect_bad(m, "times not increasing");
+  m = small_mesh();
+  m.animation.weights.conservativeResize(3, 2);
+  expect_bad(m, "weights vs targets");
+  m = small_mesh();
+  m.extras_json = "[1,2";
+  expect_bad(m, "bad extras");
+  m = small_mesh();
+  m.materials.pop_back();
+  expect_bad(m, "materials vs lists");
+}
+
+TEST(GltfTest, ReaderRejectsDamagedFiles) {
+  const std::string glb = gltf_binary(small_mesh());
+  EXPECT_THROW(parse_gltf("", "empty.glb"), InvalidInput);
+  EXPECT_THROW(parse_gltf("glTF but not really a binary file", "text.glb"), InvalidInput);
+  EXPECT_THROW(parse_gltf(glb.substr(0, glb.size() / 2), "half.glb"), InvalidInput);
+  std::string bad = glb;
+  bad[24] = '#';  // inside the JSON
+  EXPECT_THROW(parse_gltf(bad, "json.glb"), InvalidInput);
+  try {
+    parse_gltf(glb.substr(0, glb.size() - 64), "cut.glb");
+    FAIL() << "a truncated file was read";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("cut.glb"), std::string::npos) << e.what();
+  }
+}
+
+TEST(GltfTest, ObjConversionSplitsUvSeams) {
+  // A quad and a triangle sharing an edge whose second corner has another UV in the triangle.
+  const Mesh mesh = parse_obj(
+      "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 0 0\nv 9 9 9\n"
+      "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvt 0.5 0.5\nvt 0.7 0.7\n"
+      "usemtl a\nf 1/1 2/2 3/3 4/4\nusemtl b\nf 2/5 5/6 3/3\n",
+      "seam.obj");
+  const GltfMesh g = gltf_mesh_from_obj(mesh);
+  EXPECT_EQ(g.V.rows(), 4 + 2 + 1);  // quad's 4, vertex 2 again (new UV) and 5, the unused one
+  ASSERT_EQ(g.triangles.size(), 2u);
+  EXPECT_EQ(g.triangles[0].rows(), 2);
+  EXPECT_EQ(g.triangles[1].rows(), 1);
+  EXPECT_EQ(g.materials[1].name, "b");
+  for (Eigen::Index i = 0; i < g.V.rows(); ++i) EXPECT_EQ(g.V.row(i), mesh.V.row(g.source_vertex[i]));
+  // Every triangle corner keeps its source position and UV.
+  const int b0 = g.triangles[1](0, 0);
+  EXPECT_EQ(g.source_vertex[b0], 1);
+  EXPECT_NEAR(g.UV(b0, 0), 0.5, 1e-12);
+  EXPECT_EQ(std::count(g.source_vertex.begin(), g.source_vertex.end(), 5), 1);
+  const GltfMesh r = parse_gltf(gltf_binary(g), "seam.glb");
+  EXPECT_EQ(r.source_vertex, g.source_vertex);
+}
+
+TEST(GltfTest, FaceKitNeutralWithAllShapes) {
+  MIEN_REQUIRE_DATA();
+  const FaceKit& kit = test::default_kit();
+  GltfMesh g = gltf_mesh_from_obj(kit.neutral());
+  for (int e = 0; e < kit.num_expressions(); ++e) {
+    Eigen::VectorXd w = Eigen::VectorXd::Zero(kit.num_expressions());
+    w(e) = 1;
+    g.targets.push_back(gather_rows(kit.pose(kit.neutral().V, w) - kit.neutral().V, g.source_vertex));
+    g.target_names.push_back(kit.expression_names()[e]);
+  }
+  g.scale = 0.01;
+  const std::string glb = gltf_binary(g);
+  tinygltf::TinyGLTF loader;
+  tinygltf::Model model;
+  std::string err, warn;
+  ASSERT_TRUE(loader.LoadBinaryFromMemory(&model, &err, &warn, reinterpret_cast<const unsigned char*>(glb.data()),
+                                          static_cast<unsigned>(glb.size())))
+      << err;
+  EXPECT_EQ(model.meshes[0].primitives[0].targets.size(), static_cast<size_t>(kit.num_expressions()));
+  const GltfMesh r = parse_gltf(glb, "kit.glb");
+  ASSERT_EQ(r.V.rows(), g.V.rows());
+  EXPECT_GE(r.V.rows(), kit.num_vertices());
+  // Posing the read file with jawOpen = 1 gives the kit's pose (float precision, in metres).
+  const int jaw = kit.expression_index("jawOpen");
+  ASSERT_GE(jaw, 0);
+  Eigen::VectorXd w = Eigen::VectorXd::Zero(kit.num_expressions());
+  w(jaw) = 1;
+  const Eigen::MatrixXd want = gather_rows(kit.pose(kit.neutral().V, w), g.source_vertex) * 0.01;
+  EXPECT_LT((r.V + r.targets[jaw] - want).cwiseAbs().maxCoeff(), 1e-6);
+}
+
+}  // namespace
+}  // namespace mien
