@@ -1,0 +1,273 @@
+#include "mien/character/rig.h"
+
+#include <algorithm>
+#include <nlohmann/json.hpp>
+
+#include "mien/core/errors.h"
+#include "mien/deform/deform.h"
+#include "mien/facekit/facekit.h"
+#include "mien/fit/fit.h"
+#include "mien/io/file.h"
+#include "mien/io/gltf.h"
+#include "mien/io/livelink.h"
+
+namespace mien {
+
+namespace {
+
+using json = nlohmann::json;
+
+// Vertices no expression moves, spread over the mesh: what the marker deformer holds still.
+std::vector<int> still_anchors(const Eigen::MatrixXd& V, const ExpressionDeltas& d, const std::vector<int>& candidates) {
+  std::vector<char> moves(V.rows(), 0);
+  for (int a : d.active()) moves[a] = 1;
+  std::vector<int> still;
+  for (int v : candidates)
+    if (!moves[v]) still.push_back(v);
+  return farthest_point_sample(V, still, 48);
+}
+
+json point_json(const MeshPoint& p) { return json::array({p.v[0], p.v[1], p.v[2], p.w[0], p.w[1], p.w[2]}); }
+
+MeshPoint point_from_json(const json& j, const std::string& file) {
+  if (!j.is_array() || j.size() != 6) throw InvalidInput(file + ": a mesh point is not [v0,v1,v2,w0,w1,w2]");
+  MeshPoint p;
+  for (int k = 0; k < 3; ++k) p.v[k] = j[k].get<int>(), p.w[k] = j[3 + k].get<double>();
+  return p;
+}
+
+// The kit expressions each ARKit shape drives: row a of ict_from_arkit(I).
+Eigen::MatrixXd arkit_to_kit(const std::vector<std::string>& kit_names) {
+  return ict_from_arkit(Eigen::MatrixXd::Identity(52, 52), kit_names);
+}
+
+std::string camel(std::string s) {
+  s[0] = static_cast<char>(std::tolower(static_cast<unsigned char>(s[0])));
+  return s;
+}
+
+}  // namespace
+
+Character character_from_blendshapes(const SourceMesh& src, const PreparedMesh& prep, const BlendshapeMatch& match,
+                                     const std::vector<std::string>& kit_names) {
+  if (!match.is_arkit_rig()) throw InvalidInput(src.path + ": its morph targets are not an ARKit rig");
+  Character c;
+  c.frame = prep.frame;
+  c.source_path = src.path;
+  c.method = "blendshapes";
+  c.rig.name = src.path;
+  c.rig.mesh = src.mesh;
+  c.rig.mesh.V = prep.V;
+  std::vector<Eigen::MatrixXd> deltas;
+  for (size_t e = 0; e < kit_names.size(); ++e) {
+    if (match.morph[e] < 0) {
+      deltas.push_back(Eigen::MatrixXd::Zero(prep.V.rows(), 3));
+      continue;
+    }
+    Eigen::MatrixXd D = prep.frame.delta_to_kit(src.morphs[match.morph[e]].delta) * match.share[e];
+    // Eyes and teeth parts stay rigid even if a shape moves them slightly (they are driven by
+    // their own transforms in most rigs; here they are not rigged).
+    for (Eigen::Index v = 0; v < D.rows(); ++v) {
+      const int part = src.vertex_part.empty() ? -1 : src.vertex_part[v];
+      if (part >= 0 && src.parts[part].kind != PartKind::Skin) D.row(v).setZero();
+    }
+    deltas.push_back(std::move(D));
+  }
+  const double size = (prep.fit_V.colwise().maxCoeff() - prep.fit_V.colwise().minCoeff()).norm();
+  c.rig.expressions = std::make_shared<const ExpressionDeltas>(kit_names, deltas, 1e-6 * size);
+  std::vector<int> all(prep.V.rows());
+  for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+  c.rig.anchors = still_anchors(prep.V, *c.rig.expressions, all);
+  return c;
+}
+
+Character character_from_fit(const SourceMesh& src, const PreparedMesh& prep, const FitResult& fit) {
+  if (fit.num_vertices() != prep.fit_V.rows())
+    throw InvalidInput(src.path + ": the fit has " + std::to_string(fit.num_vertices()) + " vertices, the head " +
+                       std::to_string(prep.fit_V.rows()));
+  const int E = static_cast<int>(fit.expression_names.size());
+  if (fit.deltas.rows() != 3 * fit.num_vertices() || fit.deltas.cols() != E)
+    throw InvalidInput(src.path + ": the fit's deltas are not (3·#V)×E");
+  Character c;
+  c.frame = prep.frame;
+  c.source_path = src.path;
+  c.method = "fit";
+  c.rig.name = src.path;
+  c.rig.mesh = src.mesh;
+  c.rig.mesh.V = prep.V;
+  std::vector<int> active;
+  std::vector<int> from;
+  for (size_t i = 0; i < prep.source_fit.size(); ++i) {
+    const int f = prep.source_fit[i];
+    if (f >= 0 && fit.deltas.middleRows(3 * f, 3).cwiseAbs().maxCoeff() > 0)
+      active.push_back(static_cast<int>(i)), from.push_back(f);
+  }
+  Eigen::MatrixXf B(3 * active.size(), E);
+  for (size_t a = 0; a < active.size(); ++a) B.middleRows(3 * a, 3) = fit.deltas.middleRows(3 * from[a], 3);
+  c.rig.expressions = std::make_shared<const ExpressionDeltas>(fit.expression_names, static_cast<int>(prep.V.rows()),
+                                                               std::move(active), std::move(B));
+  auto carry = [&](const SurfacePoint& s) {
+    if (s.triangle < 0 || s.triangle >= fit.triangles.rows()) {
+      if (s.vertex < 0 || s.vertex >= fit.num_vertices()) throw InvalidInput(src.path + ": a fitted point lies off the mesh");
+      return MeshPoint::at_vertex(prep.fit_source[s.vertex]);
+    }
+    MeshPoint p;
+    for (int k = 0; k < 3; ++k) p.v[k] = prep.fit_source[fit.triangles(s.triangle, k)], p.w[k] = s.bary(k);
+    return p;
+  };
+  for (const auto& s : fit.markers) c.rig.markers.push_back(carry(s));
+  for (const auto& s : fit.portrait) c.rig.portrait.push_back(carry(s));
+  std::vector<int> head = prep.fit_source;
+  c.rig.anchors = still_anchors(prep.V, *c.rig.expressions, head);
+  c.landmarks = fit.landmarks.points;
+  c.landmark_source = fit.landmarks.source;
+  return c;
+}
+
+bool is_character_file(const std::string& path) {
+  try {
+    const GltfMesh g = read_gltf(path);
+    const json j = json::parse(g.extras_json.empty() ? "{}" : g.extras_json);
+    return j.contains("mien") && j["mien"].is_object() && j["mien"].value("kind", "") == "character";
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
+void write_character(const std::string& path, const Character& c, const Mesh& source_mesh) {
+  const FaceRig& r = c.rig;
+  if (!r.expressions) throw InvalidInput("character '" + r.name + "' has no expressions");
+  if (source_mesh.V.rows() != r.num_vertices()) throw InvalidInput("character '" + r.name + "': source mesh differs in size");
+  const std::vector<std::string>& kit_names = r.expressions->names();
+  // Positions: the kit's frame in metres (glTF's y up, +z front); UVs and materials as the source has them.
+  GltfMesh g = gltf_mesh_from_obj(source_mesh, r.rest());
+  g.name = "character";
+  g.scale = 0.01;
+  const Eigen::MatrixXd A = arkit_to_kit(kit_names);
+  std::vector<Eigen::MatrixXd> kit_delta(kit_names.size());
+  for (size_t e = 0; e < kit_names.size(); ++e) kit_delta[e] = r.expressions->delta(static_cast<int>(e));
+  for (int a = 0; a < 52; ++a) {
+    Eigen::MatrixXd D = Eigen::MatrixXd::Zero(r.num_vertices(), 3);
+    for (Eigen::Index e = 0; e < A.cols(); ++e)
+      if (A(a, e) != 0) D += kit_delta[e];
+    g.target_names.push_back(camel(arkit_names()[a]));
+    g.targets.push_back(gather_rows(D, g.source_vertex));
+  }
+  json m;
+  m["kind"] = "character";
+  m["version"] = 1;
+  m["name"] = r.name;
+  m["source"] = c.source_path;
+  m["method"] = c.method;
+  m["sourceVertices"] = r.num_vertices();
+  json fr;
+  fr["scale"] = c.frame.scale;
+  fr["R"] = std::vector<double>(c.frame.R.data(), c.frame.R.data() + 9);  // column-major
+  fr["t"] = {c.frame.t(0), c.frame.t(1), c.frame.t(2)};
+  fr["units"] = c.frame.units;
+  fr["up"] = c.frame.up;
+  fr["facing"] = c.frame.facing;
+  fr["fullBody"] = c.frame.full_body;
+  fr["reason"] = c.frame.reason;
+  m["frame"] = fr;
+  m["markers"] = json::array();
+  for (const auto& p : r.markers) m["markers"].push_back(point_json(p));
+  m["portrait"] = json::array();
+  for (const auto& p : r.portrait) m["portrait"].push_back(point_json(p));
+  m["anchors"] = r.anchors;
+  m["landmarks"] = json::array();
+  for (Eigen::Index i = 0; i < c.landmarks.rows(); ++i)
+    m["landmarks"].push_back({c.landmarks(i, 0), c.landmarks(i, 1), c.landmarks(i, 2)});
+  m["landmarkSource"] = c.landmark_source;
+  // Source vertices in file order: extras.mien.sourceVertexAccessor (the writer's) maps each
+  // glTF vertex back; a face of the source is rebuilt from the triangles.
+  g.extras_json = json{{"mien", m}}.dump();
+  write_gltf(path, g);
+}
+
+Character read_character(const std::string& path, const std::vector<std::string>& kit_names) {
+  const GltfMesh g = read_gltf(path);
+  json j;
+  try {
+    j = json::parse(g.extras_json.empty() ? "{}" : g.extras_json);
+  } catch (const json::exception&) {
+    throw InvalidInput(path + ": its extras are not JSON");
+  }
+  if (!j.contains("mien") || !j["mien"].is_object() || j["mien"].value("kind", "") != "character")
+    throw InvalidInput(path + ": not a character mien wrote (no extras.mien); rig it with 'mien rig --mesh'");
+  const json& m = j["mien"];
+  Character c;
+  try {
+    const int n = m.at("sourceVertices").get<int>();
+    if (n <= 0 || static_cast<int>(g.source_vertex.size()) != g.V.rows())
+      throw InvalidInput(path + ": the source vertex map is missing");
+    c.rig.name = m.value("name", path);
+    c.source_path = m.value("source", "");
+    c.method = m.value("method", "");
+    const json& fr = m.at("frame");
+    c.frame.scale = fr.at("scale").get<double>();
+    const auto R = fr.at("R").get<std::vector<double>>();
+    const auto t = fr.at("t").get<std::vector<double>>();
+    if (R.size() != 9 || t.size() != 3 || !(c.frame.scale > 0)) throw InvalidInput(path + ": a bad frame in extras.mien");
+    c.frame.R = Eigen::Map<const Eigen::Matrix3d>(R.data());
+    c.frame.t = Eigen::RowVector3d(t[0], t[1], t[2]);
+    c.frame.units = fr.value("units", "");
+    c.frame.up = fr.value("up", "");
+    c.frame.facing = fr.value("facing", "");
+    c.frame.full_body = fr.value("fullBody", false);
+    c.frame.reason = fr.value("reason", "");
+    // The source-order mesh: one vertex per source vertex, the glTF's vertices as UV ids.
+    Mesh& mesh = c.rig.mesh;
+    mesh.V = Eigen::MatrixXd::Constant(n, 3, std::nan(""));
+    for (Eigen::Index i = 0; i < g.V.rows(); ++i) {
+      const int s = g.source_vertex[i];
+      if (s < 0 || s >= n) throw InvalidInput(path + ": a source vertex id is out of range");
+      mesh.V.row(s) = 100.0 * g.V.row(i);
+    }
+    if (!mesh.V.allFinite()) throw InvalidInput(path + ": some source vertices have no glTF vertex");
+    if (g.UV.rows() == g.V.rows()) mesh.UV = g.UV;
+    for (size_t p = 0; p < g.triangles.size(); ++p) {
+      mesh.groups.push_back({p < g.materials.size() ? g.materials[p].name : "", mesh.num_faces()});
+      const Eigen::MatrixXi& T = g.triangles[p];
+      for (Eigen::Index f = 0; f < T.rows(); ++f) {
+        for (int k = 0; k < 3; ++k) {
+          mesh.corner_v.push_back(g.source_vertex[T(f, k)]);
+          mesh.corner_uv.push_back(mesh.UV.rows() ? T(f, k) : -1);
+        }
+        mesh.face_start.push_back(static_cast<int>(mesh.corner_v.size()));
+      }
+    }
+    // Morph targets back onto source vertices, then matched like any ARKit rig.
+    const BlendshapeMatch match = match_blendshapes(g.target_names, kit_names);
+    if (!match.is_arkit_rig()) throw InvalidInput(path + ": its morph targets are not the ARKit shapes");
+    std::vector<Eigen::MatrixXd> deltas;
+    for (size_t e = 0; e < kit_names.size(); ++e) {
+      Eigen::MatrixXd D = Eigen::MatrixXd::Zero(n, 3);
+      if (match.morph[e] >= 0) {
+        const Eigen::MatrixXd& T = g.targets[match.morph[e]];
+        for (Eigen::Index i = 0; i < T.rows(); ++i) D.row(g.source_vertex[i]) = 100.0 * match.share[e] * T.row(i);
+      }
+      deltas.push_back(std::move(D));
+    }
+    c.rig.expressions = std::make_shared<const ExpressionDeltas>(kit_names, deltas, 0.0);
+    for (const json& p : m.at("markers")) c.rig.markers.push_back(point_from_json(p, path));
+    for (const json& p : m.at("portrait")) c.rig.portrait.push_back(point_from_json(p, path));
+    c.rig.anchors = m.at("anchors").get<std::vector<int>>();
+    const json& L = m.at("landmarks");
+    c.landmarks.resize(L.size(), 3);
+    for (size_t i = 0; i < L.size(); ++i)
+      for (int k = 0; k < 3; ++k) c.landmarks(i, k) = L.at(i).at(k).get<double>();
+    c.landmark_source = m.value("landmarkSource", "");
+  } catch (const json::exception& e) {
+    throw InvalidInput(path + ": extras.mien is incomplete (" + std::string(e.what()) + ")");
+  }
+  for (int a : c.rig.anchors)
+    if (a < 0 || a >= c.rig.num_vertices()) throw InvalidInput(path + ": an anchor is out of range");
+  for (const auto* pts : {&c.rig.markers, &c.rig.portrait})
+    for (const auto& p : *pts)
+      for (int k = 0; k < 3; ++k)
+        if (p.v[k] < 0 || p.v[k] >= c.rig.num_vertices()) throw InvalidInput(path + ": a marker or portrait point is out of range");
+  return c;
+}
+
+}  // namespace mien

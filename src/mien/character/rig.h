@@ -1,0 +1,55 @@
+#pragma once
+// Characters as rigs: built from a file's own ARKit blendshapes or from a fit, written as a
+// glTF 2.0 binary (one morph target per ARKit shape, camelCase, plus what mien needs to reload
+// it in `extras.mien`) and read back as a FaceRig with the map to the source's frame and order.
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "mien/character/arkit.h"
+#include "mien/character/character.h"
+#include "mien/character/source.h"
+
+namespace mien {
+
+struct FitResult;
+
+/// A character: its rig in the kit's frame (mesh in the source file's vertex order) and the map
+/// back to the source's units and frame.
+struct Character {
+  FaceRig rig;
+  SourceFrame frame;
+  std::string source_path;            ///< the mesh file the character was made from.
+  std::string method;                 ///< "blendshapes" (the file's own ARKit shapes) or "fit".
+  Eigen::MatrixXd landmarks;          ///< 68×3 kit frame (cm), empty for blendshape characters.
+  std::string landmark_source;        ///< "automatic" or "given".
+  /// Returns posed kit-frame vertices (#V×3) in the source's units and frame.
+  Eigen::MatrixXd to_source(const Eigen::MatrixXd& V) const { return frame.to_source(V); }
+};
+
+/// Returns the character of a file whose morph targets are an ARKit rig (match.is_arkit_rig()):
+/// its shapes drive the kit's expressions directly; eyes and teeth parts stay rigid; markers
+/// and portrait points are left empty (nothing to place them from without a fit).
+Character character_from_blendshapes(const SourceMesh& src, const PreparedMesh& prep, const BlendshapeMatch& match,
+                                     const std::vector<std::string>& kit_names);
+
+/// Returns the character of a fit of prep's head (fit.rest = prep.fit_V): the fit's deltas,
+/// markers and portrait points carried from the welded head onto every source vertex that
+/// is welded to it (the others, e.g. eyes, teeth, the body, do not move).
+Character character_from_fit(const SourceMesh& src, const PreparedMesh& prep, const FitResult& fit);
+
+/// Writes a character as a .glb (atomically): positions in metres in the kit's orientation
+/// (y up, facing +z), the source's UVs and material names, 52 ARKit camelCase morph targets
+/// (a one-sided ARKit shape is the sum of the kit's two halves), and extras.mien (frame,
+/// markers, portrait points, anchors, landmarks, source vertex map).
+void write_character(const std::string& path, const Character& c, const Mesh& source_mesh);
+
+/// Reads a .glb written by write_character. Throws InvalidInput naming the file when it is not
+/// one (no extras.mien) or its parts disagree. (load_character in mien/import also takes any
+/// mesh file with ARKit blendshapes.)
+Character read_character(const std::string& path, const std::vector<std::string>& kit_names);
+
+/// True when a .glb file carries extras.mien (a character mien wrote).
+bool is_character_file(const std::string& path);
+
+}  // namespace mien
