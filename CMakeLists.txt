@@ -50,7 +50,8 @@ set_source_files_properties(${PROJECT_SOURCE_DIR}/src/mien/core/paths.cpp PROPER
 find_package(dlib REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
-add_library(mien_landmarks STATIC ${PROJECT_SOURCE_DIR}/src/mien/landmarks/landmarks.cpp)
+add_library(mien_landmarks STATIC ${PROJECT_SOURCE_DIR}/src/mien/landmarks/landmarks.cpp
+  ${PROJECT_SOURCE_DIR}/src/mien/landmarks/mesh_landmarks.cpp)
 add_library(mien::landmarks ALIAS mien_landmarks)
 target_link_libraries(mien_landmarks PUBLIC mien::core PRIVATE dlib::dlib PkgConfig::STB)
 

@@ -10,6 +10,7 @@
 #include "mien/core/errors.h"
 #include "mien/fit/check.h"
 #include "mien/fit/fit.h"
+#include "mien/landmarks/mesh_landmarks.h"
 
 namespace mien::cli {
 namespace {
@@ -34,7 +35,8 @@ void cmd_fit_eval(CLI::App& app) {
   c->add_option("--character", *prefix,
                 "test character path prefix (default DATA/test-characters/ict_person_remeshed)");
   c->add_option("--landmarks", *landmarks,
-                "oracle (placed from the truth, as by a careful hand), or a CSV of 68 points in the mesh's cm")
+                "oracle (placed from the truth, as by a careful hand), auto (dlib on a frontal render), or a CSV\n"
+                "of 68 points in the mesh's cm")
       ->capture_default_str();
   c->add_option("--write-landmarks", *write_lm, "write the landmarks used to this CSV");
   c->add_flag("--no-identity", *no_identity, "skip the kit's identity (PCA) fit before NICP");
@@ -55,6 +57,12 @@ void cmd_fit_eval(CLI::App& app) {
       L = oracle_landmarks(kit, kit_lm, ch, &res);
       std::fprintf(stderr, "oracle landmarks: signature residual mean %.4f mm, max %.4f mm\n", 10 * res.mean(),
                    10 * res.maxCoeff());
+    } else if (*landmarks == "auto") {
+      const LandmarkDetector dlib;
+      L = detect_landmarks(ch.V, ch.F, mesh_landmark_callback(dlib));
+      const FitLandmarks O = oracle_landmarks(kit, kit_lm, ch);
+      std::fprintf(stderr, "automatic landmarks vs oracle: mean %.2f mm, max %.2f mm\n",
+                   10 * (L.points - O.points).rowwise().norm().mean(), 10 * (L.points - O.points).rowwise().norm().maxCoeff());
     } else {
       L = read_landmarks(*landmarks, ch.V, ch.F);
     }

@@ -184,7 +184,7 @@ std::vector<int> find_head(const Eigen::MatrixXd& V) {
   return head;
 }
 
-FitLandmarks detect_landmarks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const LandmarkDetector& detect,
+FitLandmarks detect_landmarks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const LandmarkCallback& detect,
                               double pixel) {
   if (!detect) throw InvalidInput("fit: no landmarks given and no landmark detector available");
   const std::vector<int> head = find_head(V);
@@ -239,7 +239,7 @@ FitLandmarks detect_landmarks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F
 
 FitResult fit_character(const FaceKit& kit, const std::string& kit_dir, const Layout& markers, const Layout& portrait,
                         const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const FitLandmarks* given,
-                        const LandmarkDetector& detect, const FitOptions& opt, const FitProgress& progress) {
+                        const LandmarkCallback& detect, const FitOptions& opt, const FitProgress& progress) {
   const auto t0 = std::chrono::steady_clock::now();
   check_mesh(V, F);
   if (kit.num_vertices() < kSkinVertices) throw InvalidInput("fit: the face kit is not ICT-FaceKit's topology");
@@ -386,20 +386,41 @@ FitResult fit_character(const FaceKit& kit, const std::string& kit_dir, const La
   out.deltas = Eigen::MatrixXf::Zero(3 * nv, E);
   out.kit_point.assign(nv, SurfacePoint{});
   int covered = 0;
+  // A vertex near the kit whose normal disagrees (the rim of a lid or a lip, where the
+  // closest kit point may be on the wrong side) takes the average of its neighbours instead.
+  std::vector<char> fill(nv, 0);
   for (int v = 0; v < nv; ++v) {
     const ClosestPoint cp = reg.query(V.row(v).transpose());
     if (cp.distance > max_d) continue;
-    if (NV.row(v).squaredNorm() > 0 && NV.row(v).dot(cp.normal.transpose()) < cos_max) continue;
-    // Falloff near the edge of the kit's skin, so a body's shoulders don't tear at the neck.
-    const double fade = cp.on_boundary ? std::clamp(1.0 - cp.distance / max_d, 0.0, 1.0) : 1.0;
-    Eigen::MatrixXd d = Eigen::MatrixXd::Zero(3, E);
-    for (int k = 0; k < 3; ++k) d += cp.at.bary[k] * D.middleRows(3 * KF(cp.at.triangle, k), 3);
-    out.deltas.middleRows(3 * v, 3) = (fade * sR * d).cast<float>();
     SurfacePoint kp = cp.at;
     kp.triangle = skin_tri[cp.at.triangle];
     out.kit_point[v] = kp;
     ++covered;
     if (KF.row(cp.at.triangle).maxCoeff() < face_n) out.face_region.push_back(v);
+    if (NV.row(v).squaredNorm() > 0 && NV.row(v).dot(cp.normal.transpose()) < cos_max) {
+      fill[v] = 1;
+      continue;
+    }
+    // Falloff near the edge of the kit's skin, so a body's shoulders don't tear at the neck.
+    const double fade = cp.on_boundary ? std::clamp(1.0 - cp.distance / max_d, 0.0, 1.0) : 1.0;
+    Eigen::MatrixXd d = Eigen::MatrixXd::Zero(3, E);
+    for (int k = 0; k < 3; ++k) d += cp.at.bary[k] * D.middleRows(3 * KF(cp.at.triangle, k), 3);
+    out.deltas.middleRows(3 * v, 3) = (fade * sR * d).cast<float>();
+  }
+  {
+    std::vector<std::vector<int>> nb(nv);
+    const Eigen::MatrixXi EE = mesh_edges(F);
+    for (Eigen::Index e = 0; e < EE.rows(); ++e) {
+      if (fill[EE(e, 0)]) nb[EE(e, 0)].push_back(EE(e, 1));
+      if (fill[EE(e, 1)]) nb[EE(e, 1)].push_back(EE(e, 0));
+    }
+    for (int it = 0; it < 60; ++it)
+      for (int v = 0; v < nv; ++v) {
+        if (!fill[v] || nb[v].empty()) continue;
+        Eigen::MatrixXf m = Eigen::MatrixXf::Zero(3, E);
+        for (int u : nb[v]) m += out.deltas.middleRows(3 * u, 3);
+        out.deltas.middleRows(3 * v, 3) = m / static_cast<float>(nb[v].size());
+      }
   }
   out.residuals.coverage = static_cast<double>(covered) / nv;
 

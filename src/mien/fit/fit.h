@@ -91,7 +91,7 @@ struct FitCancelled : std::runtime_error {
 
 /// Finds 68 landmarks in an image: returns 68×2 pixel coordinates (x right, y down, row 0 at
 /// the top) of the largest face, or an empty matrix when it finds none.
-using LandmarkDetector = std::function<Eigen::MatrixXd(const FrontalImage&)>;
+using LandmarkCallback = std::function<Eigen::MatrixXd(const FrontalImage&)>;
 
 /// Progress: stage name and fraction in [0, 1] of the whole fit; return false to cancel.
 using FitProgress = std::function<bool(const std::string& stage, double fraction)>;
@@ -126,7 +126,7 @@ void write_landmarks(const std::string& path, const FitLandmarks& L);
 /// Renders the mesh frontally, runs the detector and lifts the 68 points onto the surface
 /// (the front-most surface under each pixel). Throws NoFaceFound when the detector finds none
 /// or the points do not land on the mesh.
-FitLandmarks detect_landmarks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const LandmarkDetector& detect,
+FitLandmarks detect_landmarks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const LandmarkCallback& detect,
                               double pixel = 0.08);
 
 /// Returns the vertices of the head of a mesh in the kit frame (cm, y up, +z front): the whole
@@ -139,7 +139,7 @@ std::vector<int> find_head(const Eigen::MatrixXd& V);
 /// Throws InvalidInput (bad mesh), NoFaceFound, FitCancelled, SolverError.
 FitResult fit_character(const FaceKit& kit, const std::string& kit_dir, const Layout& markers,
                         const Layout& portrait, const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
-                        const FitLandmarks* given, const LandmarkDetector& detect = {},
+                        const FitLandmarks* given, const LandmarkCallback& detect = {},
                         const FitOptions& options = {}, const FitProgress& progress = {});
 
 }  // namespace mien

@@ -1,0 +1,13 @@
+#pragma once
+// dlib's landmark detector as the fit's callback: finds the 68 landmarks on a mesh's frontal
+// render (fit_character / detect_landmarks take it; the core itself never links dlib).
+#include "mien/fit/fit.h"
+#include "mien/landmarks/landmarks.h"
+
+namespace mien {
+
+/// Returns a callback running `detector` on a FrontalImage's shade (grey, or its colour when
+/// it has one). The detector must outlive the callback.
+LandmarkCallback mesh_landmark_callback(const LandmarkDetector& detector);
+
+}  // namespace mien
