@@ -112,13 +112,13 @@ FaceRender render_face(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const
   FrontalImage im = render_shaded(C, F, albedo, box, pixel);
   // render_shaded's pixel (x, y) centre is box.min.x + (x+0.5)·pixel, box.max.y − (y+0.5)·pixel.
   out.camera.offset = Eigen::Vector2d(-box.min().x() / pixel - 0.5, box.max().y() / pixel - 0.5);
-  out.image = std::move(im.color);
-  if (out.image.width != width || out.image.height != height) {  // ceil() may add a pixel: crop
-    RgbImage crop(width, height);
-    for (int y = 0; y < height; ++y)
-      for (int x = 0; x < width; ++x) std::copy_n(out.image.at(x, y), 3, crop.at(x, y));
-    out.image = std::move(crop);
-  }
+  out.image = RgbImage(width, height);  // ceil() may have added a pixel: crop to the size asked
+  out.triangle.assign(static_cast<size_t>(width) * height, -1);
+  for (int y = 0; y < std::min(height, im.height); ++y)
+    for (int x = 0; x < std::min(width, im.width); ++x) {
+      std::copy_n(im.color.at(x, y), 3, out.image.at(x, y));
+      out.triangle[static_cast<size_t>(y) * width + x] = im.face[im.index(x, y)];
+    }
   return out;
 }
 

@@ -37,6 +37,7 @@ struct ImageCamera {
 struct FaceRender {
   RgbImage image;
   ImageCamera camera;
+  std::vector<int> triangle;  ///< per pixel: the row of F seen there, or -1.
 };
 
 /// Renders mesh V (the kit's vertex order, cm) turned by R (model → camera) into a

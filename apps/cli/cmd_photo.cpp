@@ -1,0 +1,308 @@
+// mien photo: pose from a photo (dlib's 68 landmarks → head pose, identity and expression
+// fitted jointly → weights, portrait, OBJs), for one image or a folder of frames; and
+// mien photo-layout, which snaps layouts/landmarks68.csv to where dlib finds each landmark.
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <sstream>
+
+#include "commands.h"
+#include "common.h"
+#include "mien/core/errors.h"
+#include "mien/database/database.h"
+#include "mien/io/file.h"
+#include "mien/io/livelink.h"
+#include "mien/io/obj.h"
+#include "mien/io/portrait_csv.h"
+#include "mien/landmarks/landmarks.h"
+#include "mien/photo/face_image.h"
+#include "mien/photo/photo.h"
+
+namespace mien::cli {
+namespace fs = std::filesystem;
+namespace {
+
+double ms_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+std::string landmark_layout_path() { return default_layout_dir() + "/landmarks68.csv"; }
+
+// A filled square dot of radius r on an image.
+void dot(RgbImage& im, double x, double y, int r, std::uint8_t R, std::uint8_t G, std::uint8_t B) {
+  const int cx = static_cast<int>(std::lround(x)), cy = static_cast<int>(std::lround(y));
+  for (int yy = cy - r; yy <= cy + r; ++yy)
+    for (int xx = cx - r; xx <= cx + r; ++xx)
+      if (xx >= 0 && yy >= 0 && xx < im.width && yy < im.height) {
+        std::uint8_t* p = im.at(xx, yy);
+        p[0] = R, p[1] = G, p[2] = B;
+      }
+}
+
+// The photo with detected (green) and fitted (red) points, beside a render of the default
+// face with the fitted weights, same height.
+RgbImage overlay(const RgbImage& photo, const PhotoFit& fit, const FaceKit& kit, const Eigen::MatrixXd& albedo,
+                 const Eigen::MatrixXi& tris) {
+  RgbImage left = photo;
+  const int r = std::max(1, photo.height / 300);
+  for (int i = 0; i < 68; ++i) {
+    dot(left, fit.detected(i, 0), fit.detected(i, 1), r, 40, 230, 40);
+    dot(left, fit.fitted(i, 0), fit.fitted(i, 1), r, 240, 40, 40);
+  }
+  const int h = photo.height, w = std::max(16, h * 3 / 4);
+  const FaceRender face = render_face(kit.pose(kit.neutral().V, fit.weights), tris, albedo, w, std::max(16, h));
+  RgbImage out(photo.width + w, h);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < photo.width; ++x) std::copy_n(left.at(x, y), 3, out.at(x, y));
+    for (int x = 0; x < w; ++x) std::copy_n(face.image.at(x, y), 3, out.at(photo.width + x, y));
+  }
+  return out;
+}
+
+// Image files of a folder, sorted by name (frame order when ffmpeg numbered them).
+std::vector<std::string> image_files(const std::string& dir) {
+  if (!fs::is_directory(dir)) throw InvalidInput(dir + ": not a folder of frames");
+  std::vector<std::string> out;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    std::string ext = e.path().extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
+    if (e.is_regular_file() && (ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".bmp" || ext == ".tga"))
+      out.push_back(e.path().string());
+  }
+  std::sort(out.begin(), out.end());
+  if (out.empty()) throw InvalidInput(dir + ": no image files (png, jpg, bmp, tga) in it");
+  return out;
+}
+
+void write_fit_csv(const std::string& path, const PhotoFit& f) {
+  std::ostringstream s;
+  s << std::setprecision(7) << "i,x_detected,y_detected,x_fit,y_fit\n";
+  for (int i = 0; i < 68; ++i)
+    s << i << ',' << f.detected(i, 0) << ',' << f.detected(i, 1) << ',' << f.fitted(i, 0) << ',' << f.fitted(i, 1) << '\n';
+  write_file_atomic(path, s.str());
+}
+
+// The portrait of the default face with the fitted weights: the starting portrait (head pose
+// and identity removed, which is what the solver and the studio expect).
+Eigen::RowVectorXd portrait_of(const FaceKit& kit, const Layout& portrait, const Eigen::VectorXd& w) {
+  const Eigen::MatrixXd P = kit.pose_vertices(w.transpose(), portrait.vertices());
+  Eigen::RowVectorXd row(2 * portrait.size());
+  for (int i = 0; i < portrait.size(); ++i) row.segment<2>(2 * i) = P.block<1, 2>(0, 3 * i);
+  return row;
+}
+
+void cmd_photo(CLI::App& app) {
+  auto* c = app.add_subcommand(
+      "photo",
+      "Pose from a photo: dlib finds the 68 landmarks of the largest face; the face kit's head pose\n"
+      "(weak perspective: rotation, scale, 2D shift), identity and 53 expression weights are fitted\n"
+      "to them jointly (jaw outline matched on the silhouette); writes ARKit weights, the starting\n"
+      "portrait, the fitted points and OBJs. --frames fits a folder of frames into one take, smoothed\n"
+      "in time (a video: ffmpeg -i in.mp4 -vf fps=30 DIR/%05d.png). docs/PHOTO.md");
+  auto data = std::make_shared<std::string>(default_data_dir());
+  auto image = std::make_shared<std::string>(), db_path = std::make_shared<std::string>();
+  auto frames = std::make_shared<std::string>(), neutral = std::make_shared<std::string>();
+  auto out_w = std::make_shared<std::string>(), out_p = std::make_shared<std::string>();
+  auto out_fit = std::make_shared<std::string>(), out_obj = std::make_shared<std::string>();
+  auto out_overlay = std::make_shared<std::string>(), model = std::make_shared<std::string>();
+  auto smooth = std::make_shared<double>(2.0);
+  c->add_option("IMAGE", *image, "the photo (PNG, JPEG, BMP, TGA)");
+  c->add_option("--db", *db_path, "database file (mien build-db): its portrait layout")->required();
+  c->add_option("--frames", *frames, "a folder of frames (sorted by name) instead of IMAGE");
+  c->add_option("--neutral", *neutral, "a neutral photo of the same person: their face shape, held for IMAGE");
+  c->add_option("--out-weights", *out_w, "Live Link Face CSV of the 52 ARKit weights (one row, or one a frame)");
+  c->add_option("--out-portrait", *out_p, "the starting portrait CSV (default face, fitted expression)");
+  c->add_option("--out-fit", *out_fit, "CSV i,x_detected,y_detected,x_fit,y_fit in the image's pixels");
+  c->add_option("--out-obj", *out_obj, "folder for person.obj (fitted face shape + expression) and default.obj");
+  c->add_option("--out-overlay", *out_overlay, "PNG: the photo with detected (green) and fitted (red) points, beside the expression");
+  c->add_option("--smooth", *smooth, "--frames: weight of the pull toward the previous frame")->capture_default_str();
+  c->add_option("--model", *model, "shape_predictor_68_face_landmarks.dat (default: found, see docs/PHOTO.md)");
+  c->add_option("--data", *data, "data folder")->capture_default_str();
+  c->callback([=] {
+    if (image->empty() == frames->empty()) throw InvalidInput("photo: give one IMAGE or --frames DIR");
+    if (!frames->empty() && (!out_p->empty() || !out_fit->empty() || !out_obj->empty() || !out_overlay->empty()))
+      throw InvalidInput("photo --frames writes --out-weights only");
+    if (!frames->empty() && out_w->empty()) throw InvalidInput("photo --frames needs --out-weights");
+    // Read every input before any output is written.
+    const std::vector<std::string> files = frames->empty() ? std::vector<std::string>{*image} : image_files(*frames);
+    const Database db = load_database(*db_path);
+    const FaceKit kit = load_kit(*data);
+    const PhotoFitter fitter(kit, read_landmark_layout(landmark_layout_path(), kit.num_vertices()));
+    auto t0 = std::chrono::steady_clock::now();
+    const LandmarkDetector detector(*model);
+    std::cerr << "landmark model loaded in " << std::lround(ms_since(t0)) << " ms\n";
+
+    PhotoFitOptions opt;
+    if (!neutral->empty()) {
+      const auto f = detector.detect(read_image(*neutral));
+      if (!f) throw InvalidInput(*neutral + ": no face found");
+      opt.identity = fitter.fit(f->points).identity;
+      opt.fit_identity = false;
+    }
+    if (!frames->empty()) {
+      std::vector<Eigen::MatrixXd> pts(files.size());
+      int found = 0;
+      std::optional<Eigen::AlignedBox2d> last_box;
+      for (size_t i = 0; i < files.size(); ++i) {
+        progress("frames", static_cast<long>(i + 1), static_cast<long>(files.size()));
+        const RgbImage im = read_image(files[i]);
+        const auto f = detector.detect(im);
+        if (f) {
+          pts[i] = f->points;
+          ++found;
+        }
+      }
+      std::cerr << "\n";
+      if (found == 0) throw InvalidInput(*frames + ": no face found in any frame");
+      opt.temporal = *smooth;
+      const std::vector<PhotoFit> fits = fit_sequence(fitter, pts, opt);
+      Eigen::MatrixXd W(fits.size(), kit.num_expressions());
+      for (size_t i = 0; i < fits.size(); ++i) W.row(i) = fits[i].weights.transpose();
+      write_livelink(*out_w, arkit_from_ict(W, kit.expression_names()));
+      std::cout << "frames: " << files.size() << ", with a face: " << found << " (others hold the previous pose)\n"
+                << "wrote " << *out_w << "\n";
+      return;
+    }
+
+    const RgbImage im = read_image(*image);
+    t0 = std::chrono::steady_clock::now();
+    const auto f = detector.detect(im);
+    const double detect_ms = ms_since(t0);
+    if (!f) throw InvalidInput(*image + ": no face found");
+    t0 = std::chrono::steady_clock::now();
+    const PhotoFit fit = fitter.fit(f->points, opt);
+    const double fit_ms = ms_since(t0);
+    const DetectTimings& dt = detector.last_timings();
+    const Eigen::Vector3d a = fit.angles_deg();
+    std::cout << std::fixed << std::setprecision(1) << *image << ": " << im.width << "×" << im.height << ", "
+              << f->faces_found << " face(s), the largest " << std::lround(f->box.sizes().x()) << " px wide\n"
+              << "head: yaw " << a[0] << "°, pitch " << a[1] << "°, roll " << a[2] << "°, scale "
+              << std::setprecision(2) << fit.camera.scale << " px/cm\n"
+              << "reprojection error: " << std::setprecision(4) << fit.reprojection << " of the outer-eye-corner distance\n"
+              << std::setprecision(1) << "time: detect " << detect_ms << " ms (grey " << dt.convert_ms << ", HOG "
+              << dt.detect_ms << ", landmarks " << dt.landmarks_ms << "), fit " << fit_ms << " ms\n";
+    std::vector<std::pair<double, std::string>> top;
+    for (int e = 0; e < kit.num_expressions(); ++e)
+      if (fit.weights[e] >= 0.05) top.emplace_back(fit.weights[e], kit.expression_names()[e]);
+    std::sort(top.rbegin(), top.rend());
+    std::cout << "expression:";
+    for (const auto& [v, n] : top) std::cout << " " << n << " " << std::setprecision(2) << v;
+    std::cout << (top.empty() ? " neutral\n" : "\n");
+
+    if (!out_w->empty()) write_livelink(*out_w, arkit_from_ict(fit.weights.transpose(), kit.expression_names()));
+    if (!out_p->empty()) write_portraits(*out_p, portrait_of(kit, db.portrait_layout, fit.weights));
+    if (!out_fit->empty()) write_fit_csv(*out_fit, fit);
+    if (!out_obj->empty()) {
+      fs::create_directories(*out_obj);
+      const std::string mtl = facekit_dir(*data) + "/" + kit.neutral().mtllib;
+      if (!kit.neutral().mtllib.empty() && fs::exists(mtl))
+        fs::copy_file(mtl, *out_obj + "/" + kit.neutral().mtllib, fs::copy_options::overwrite_existing);
+      write_obj(*out_obj + "/person.obj", kit.neutral(), kit.pose(kit.identity_shape(fit.identity), fit.weights));
+      write_obj(*out_obj + "/default.obj", kit.neutral(), kit.pose(kit.neutral().V, fit.weights));
+    }
+    if (!out_overlay->empty()) {
+      const Eigen::MatrixXd albedo = kit_albedo(kit, db.portrait_layout);
+      write_png(*out_overlay, overlay(im, fit, kit, albedo, kit_render_triangles(kit)));
+    }
+  });
+}
+
+void cmd_photo_layout(CLI::App& app) {
+  auto* c = app.add_subcommand(
+      "photo-layout",
+      "Rewrite layouts/landmarks68.csv's vertices for the brows, nose, eyes, mouth and chin to where\n"
+      "dlib finds those landmarks on renders of the kit (the mean face and a few identities): ICT's\n"
+      "own landmark vertices sit a little off dlib's notion of them, which reads as expression");
+  auto data = std::make_shared<std::string>(default_data_dir());
+  auto out = std::make_shared<std::string>(landmark_layout_path());
+  auto renders = std::make_shared<int>(6);
+  c->add_option("--out", *out, "layout to rewrite (read first)")->capture_default_str();
+  c->add_option("--renders", *renders, "identities rendered (the first is the mean face)")->capture_default_str();
+  c->add_option("--data", *data, "data folder")->capture_default_str();
+  c->callback([=] {
+    const FaceKit kit = load_kit(*data);
+    const std::string text = read_file(*out);
+    LandmarkLayout L = read_landmark_layout(*out, kit.num_vertices());
+    const Layout portrait = portrait_layout();
+    const Eigen::MatrixXd albedo = kit_albedo(kit, portrait);
+    const Eigen::MatrixXi tris = kit_render_triangles(kit);
+    const LandmarkDetector detector;
+    std::vector<std::map<int, int>> votes(68);
+    for (int r = 0; r < *renders; ++r) {
+      const Eigen::VectorXd c = r == 0 ? Eigen::VectorXd::Zero(kit.num_identities())
+                                       : random_identity(kit.num_identities(), 100 + r);
+      const Eigen::MatrixXd V = kit.identity_shape(c);
+      const FaceRender fr = render_face(V, tris, albedo, 640, 640);
+      const auto f = detector.detect(fr.image);
+      if (!f) throw SolverError("photo-layout: dlib found no face on render " + std::to_string(r));
+      const Eigen::MatrixXd P = fr.camera.project(V);
+      for (int i = 8; i < 68; ++i) {
+        if (i > 8 && i < 17) continue;
+        const int x = std::clamp(static_cast<int>(std::lround(f->points(i, 0))), 0, 639);
+        const int y = std::clamp(static_cast<int>(std::lround(f->points(i, 1))), 0, 639);
+        const int t = fr.triangle[static_cast<size_t>(y) * 640 + x];
+        if (t < 0) continue;
+        int best = -1;
+        double bd = 1e300;
+        for (int k = 0; k < 3; ++k) {
+          const int v = tris(t, k);
+          const double d = (P.row(v) - f->points.row(i)).squaredNorm();
+          if (v < kit.face_region_size() && d < bd) bd = d, best = v;
+        }
+        if (best >= 0) ++votes[i][best];
+      }
+    }
+    int moved = 0;
+    for (int i = 0; i < 68; ++i) {
+      if (votes[i].empty()) continue;
+      const auto top = std::max_element(votes[i].begin(), votes[i].end(),
+                                        [](const auto& a, const auto& b) { return a.second < b.second; });
+      if (top->first != L.vertex[i]) ++moved;
+      L.vertex[i] = top->first;
+    }
+    // Rewrite the vertex column only, keeping every comment and the other columns.
+    std::istringstream in(text);
+    std::ostringstream o;
+    std::string line;
+    bool header = false, noted = false;
+    while (std::getline(in, line)) {
+      if (line.rfind("# snapped:", 0) == 0) continue;
+      if (!line.empty() && line[0] != '#' && !header) {
+        header = true;
+        o << "# snapped: vertices of 8 and 17..67 moved to where dlib finds them on " << *renders
+          << " renders of the kit (mien photo-layout)\n";
+        noted = true;
+        o << line << "\n";
+        continue;
+      }
+      if (line.empty() || line[0] == '#') {
+        o << line << "\n";
+        continue;
+      }
+      std::vector<std::string> f;
+      std::stringstream ls(line);
+      std::string cell;
+      while (std::getline(ls, cell, ',')) f.push_back(cell);
+      if (line.back() == ',') f.push_back("");
+      const int i = std::stoi(f[0]);
+      f[2] = std::to_string(L.vertex[i]);
+      for (size_t k = 0; k < f.size(); ++k) o << (k ? "," : "") << f[k];
+      o << "\n";
+    }
+    (void)noted;
+    write_file_atomic(*out, o.str());
+    std::cout << "moved " << moved << " of 52 landmark vertices; wrote " << *out << "\n";
+  });
+}
+
+}  // namespace
+
+void register_photo(CLI::App& app) {
+  cmd_photo(app);
+  cmd_photo_layout(app);
+}
+
+}  // namespace mien::cli

@@ -1,0 +1,353 @@
+#include "mien/photo/photo.h"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "mien/core/errors.h"
+#include "mien/io/file.h"
+
+namespace mien {
+
+namespace {
+std::vector<std::string> split(const std::string& s, char sep) {
+  std::vector<std::string> out;
+  std::string cur;
+  std::istringstream in(s);
+  while (std::getline(in, cur, sep)) out.push_back(cur);
+  if (!s.empty() && s.back() == sep) out.push_back("");
+  return out;
+}
+
+int to_int(const std::string& s, const std::string& where) {
+  try {
+    size_t n = 0;
+    const int v = std::stoi(s, &n);
+    if (n != s.size()) throw std::invalid_argument(s);
+    return v;
+  } catch (const std::exception&) {
+    throw InvalidInput(where + ": '" + s + "' is not an integer");
+  }
+}
+
+// Weak-perspective projection of a model point (x right, y down).
+Eigen::Vector2d project(const ImageCamera& cam, const Eigen::Vector3d& X) {
+  const Eigen::Vector3d Y = cam.R * X;
+  return Eigen::Vector2d(cam.offset.x() + cam.scale * Y.x(), cam.offset.y() - cam.scale * Y.y());
+}
+
+// Camera from 2D–3D correspondences: a linear affine fit made orthonormal, then Gauss–Newton
+// on (rotation, scale, offset). X: n×3 model, P: n×2 pixels, wt: n weights.
+ImageCamera fit_camera(const Eigen::MatrixXd& X, const Eigen::MatrixXd& P, const Eigen::VectorXd& wt,
+                       const std::optional<ImageCamera>& start) {
+  const Eigen::Index n = X.rows();
+  ImageCamera cam;
+  if (start) {
+    cam = *start;
+  } else {
+    Eigen::Matrix4d A = Eigen::Matrix4d::Zero();
+    Eigen::Matrix<double, 4, 2> B = Eigen::Matrix<double, 4, 2>::Zero();
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const Eigen::Vector4d h(X(i, 0), X(i, 1), X(i, 2), 1.0);
+      A += wt[i] * h * h.transpose();
+      B.col(0) += wt[i] * h * P(i, 0);
+      B.col(1) += wt[i] * h * -P(i, 1);  // y up for the model's frame
+    }
+    const Eigen::Matrix<double, 4, 2> M = A.ldlt().solve(B);
+    Eigen::Vector3d a1 = M.col(0).head<3>(), a2 = M.col(1).head<3>();
+    const double s = 0.5 * (a1.norm() + a2.norm());
+    if (!(s > 0) || !std::isfinite(s)) throw SolverError("photo fit: degenerate landmarks (no camera fits them)");
+    const Eigen::Vector3d r1 = a1.normalized();
+    Eigen::Vector3d r2 = (a2 - a2.dot(r1) * r1).normalized();
+    cam.R.row(0) = r1.transpose();
+    cam.R.row(1) = r2.transpose();
+    cam.R.row(2) = r1.cross(r2).transpose();
+    cam.scale = s;
+    cam.offset = Eigen::Vector2d(M(3, 0), -M(3, 1));
+  }
+  for (int it = 0; it < 10; ++it) {
+    Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const Eigen::Vector3d Y = cam.R * X.row(i).transpose();
+      const double s = cam.scale;
+      Eigen::Matrix<double, 6, 1> ju, jv;  // d/d(ω, s, tu, tv), R ← exp([ω]×)·R
+      ju << 0, s * Y.z(), -s * Y.y(), Y.x(), 1, 0;
+      jv << s * Y.z(), 0, -s * Y.x(), -Y.y(), 0, 1;
+      const double ru = cam.offset.x() + s * Y.x() - P(i, 0);
+      const double rv = cam.offset.y() - s * Y.y() - P(i, 1);
+      H += wt[i] * (ju * ju.transpose() + jv * jv.transpose());
+      g += wt[i] * (ju * ru + jv * rv);
+    }
+    H.diagonal().array() += 1e-9 * (1 + H.diagonal().array());
+    const Eigen::Matrix<double, 6, 1> d = -H.ldlt().solve(g);
+    const Eigen::Vector3d w = d.head<3>();
+    if (w.norm() > 0) cam.R = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix() * cam.R;
+    cam.scale += d[3];
+    cam.offset += d.tail<2>();
+    if (d.norm() < 1e-9 * (1 + cam.scale)) break;
+  }
+  // Re-orthonormalise (the increments drift by rounding only).
+  const Eigen::Quaterniond q(cam.R);
+  cam.R = q.normalized().toRotationMatrix();
+  return cam;
+}
+}  // namespace
+
+LandmarkLayout read_landmark_layout(const std::string& path, int num_vertices) {
+  const std::string text = read_file(path);
+  std::istringstream in(text);
+  std::string line;
+  int lineno = 0;
+  std::vector<std::string> header;
+  LandmarkLayout L;
+  auto where = [&] { return path + ":" + std::to_string(lineno); };
+  while (std::getline(in, line)) {
+    ++lineno;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty() || line[0] == '#') continue;
+    const std::vector<std::string> f = split(line, ',');
+    if (header.empty()) {
+      header = f;
+      const std::vector<std::string> want = {"index", "name", "vertex", "region", "mirror", "contour"};
+      if (header != want) throw InvalidInput(where() + ": header must be index,name,vertex,region,mirror,contour");
+      continue;
+    }
+    if (f.size() != 6) throw InvalidInput(where() + ": 6 fields expected, " + std::to_string(f.size()) + " found");
+    if (to_int(f[0], where()) != static_cast<int>(L.vertex.size()))
+      throw InvalidInput(where() + ": landmarks must be numbered 0..67 in order");
+    L.vertex.push_back(to_int(f[2], where()));
+    L.mirror.push_back(to_int(f[4], where()));
+    std::vector<int> c;
+    std::istringstream cs(f[5]);
+    std::string tok;
+    while (cs >> tok) c.push_back(to_int(tok, where()));
+    L.contour.push_back(c);
+    auto bad = [&](int v) { return v < 0 || (num_vertices >= 0 && v >= num_vertices); };
+    if (bad(L.vertex.back()) || std::any_of(c.begin(), c.end(), bad))
+      throw InvalidInput(where() + ": vertex id out of range (the mesh has " + std::to_string(num_vertices) + ")");
+  }
+  if (L.vertex.size() != 68)
+    throw InvalidInput(path + ": 68 landmarks expected, " + std::to_string(L.vertex.size()) + " found");
+  for (int m : L.mirror)
+    if (m < 0 || m >= 68) throw InvalidInput(path + ": mirror index out of 0..67");
+  return L;
+}
+
+Eigen::Vector3d PhotoFit::angles_deg() const {
+  const Eigen::Matrix3d& R = camera.R;  // R = Rz(roll)·Ry(yaw)·Rx(pitch)
+  const double yaw = std::asin(std::clamp(-R(2, 0), -1.0, 1.0));
+  const double roll = std::atan2(R(1, 0), R(0, 0));
+  const double pitch = std::atan2(R(2, 1), R(2, 2));
+  const double k = 180.0 / M_PI;
+  return Eigen::Vector3d(yaw * k, pitch * k, roll * k);
+}
+
+PhotoFitter::PhotoFitter(const FaceKit& kit, LandmarkLayout layout) : layout_(std::move(layout)) {
+  if (layout_.vertex.size() != 68) throw InvalidInput("PhotoFitter: the landmark layout must have 68 points");
+  const int nv = kit.num_vertices();
+  row_of_.assign(nv, -1);
+  auto add = [&](int v) {
+    if (v < 0 || v >= nv) throw InvalidInput("PhotoFitter: landmark vertex " + std::to_string(v) + " past the mesh");
+    if (row_of_[v] < 0) {
+      row_of_[v] = static_cast<int>(ids_.size());
+      ids_.push_back(v);
+    }
+  };
+  for (int i = 0; i < 68; ++i) {
+    add(layout_.vertex[i]);
+    for (int v : layout_.contour[i]) add(v);
+  }
+  const Eigen::Index n = static_cast<Eigen::Index>(ids_.size());
+  K_ = kit.num_identities();
+  E_ = kit.num_expressions();
+  names_ = kit.expression_names();
+  N_.resize(n, 3);
+  for (Eigen::Index r = 0; r < n; ++r) N_.row(r) = kit.neutral().V.row(ids_[r]);
+  X_ = kit.expression_basis(ids_);
+  I_.resize(3 * n, K_);
+  for (int k = 0; k < K_; ++k) {
+    const Eigen::MatrixXd S = kit.identity_shape(Eigen::VectorXd::Unit(K_, k));
+    for (Eigen::Index r = 0; r < n; ++r)
+      for (int c = 0; c < 3; ++c) I_(3 * r + c, k) = S(ids_[r], c) - N_(r, c);
+  }
+  // The outline's outward direction at each jaw point: the 2D normal of the jaw polyline.
+  outward_.assign(68, Eigen::Vector3d::Zero());
+  for (int i = 0; i < 17; ++i) {
+    const Eigen::Vector2d a = N_.row(row(layout_.vertex[std::max(i - 1, 0)])).head<2>();
+    const Eigen::Vector2d b = N_.row(row(layout_.vertex[std::min(i + 1, 16)])).head<2>();
+    const Eigen::Vector2d t = (b - a).normalized();
+    Eigen::Vector2d o(t.y(), -t.x());
+    const Eigen::Vector2d p = N_.row(row(layout_.vertex[i])).head<2>();
+    if (o.dot(p - Eigen::Vector2d(0, -1)) < 0) o = -o;
+    outward_[i] = Eigen::Vector3d(o.x(), o.y(), 0);
+  }
+}
+
+int PhotoFitter::row(int vertex) const { return row_of_[vertex]; }
+
+Eigen::Vector3d PhotoFitter::point(int r, const Eigen::VectorXd& c, const Eigen::VectorXd& w) const {
+  Eigen::Vector3d p = N_.row(r).transpose();
+  p += I_.middleRows(3 * r, 3) * c;
+  p += X_.middleRows(3 * r, 3) * w;
+  return p;
+}
+
+Eigen::MatrixXd PhotoFitter::model_points(const Eigen::VectorXd& c, const Eigen::VectorXd& w,
+                                          const std::vector<int>& vertex) const {
+  Eigen::MatrixXd P(vertex.size(), 3);
+  for (size_t i = 0; i < vertex.size(); ++i) {
+    const int r = vertex[i] >= 0 && vertex[i] < static_cast<int>(row_of_.size()) ? row_of_[vertex[i]] : -1;
+    if (r < 0) throw InvalidInput("model_points: vertex " + std::to_string(vertex[i]) + " is not a landmark candidate");
+    P.row(i) = point(r, c, w).transpose();
+  }
+  return P;
+}
+
+std::vector<int> PhotoFitter::choose_contour(const ImageCamera& cam, const Eigen::VectorXd& c,
+                                             const Eigen::VectorXd& w, const Eigen::MatrixXd& detected,
+                                             bool silhouette) const {
+  std::vector<int> chosen = layout_.vertex;
+  for (int i = 0; i < 68; ++i) {
+    if (layout_.contour[i].empty()) continue;
+    // The outline may slide along the jaw (dlib spaces its jaw points its own way) and across
+    // it (the silhouette moves as the head turns): the strips of this point and its neighbours.
+    std::vector<int> cand = layout_.contour[i];
+    if (!silhouette)
+      for (int j : {i - 1, i + 1})
+        if (j >= 0 && j < 17) cand.insert(cand.end(), layout_.contour[j].begin(), layout_.contour[j].end());
+    // The silhouette along a front-to-back strip is its extreme point along the outline's
+    // outward direction as the camera sees it.
+    const Eigen::Vector3d o = cam.R * outward_[i];
+    const Eigen::Vector2d dir = Eigen::Vector2d(o.x(), -o.y()).normalized();
+    double best = -1e300;
+    for (int v : cand) {
+      const Eigen::Vector2d q = project(cam, point(row(v), c, w));
+      const double score = silhouette ? dir.dot(q) : -(q - detected.row(i).transpose()).squaredNorm();
+      if (score > best) {
+        best = score;
+        chosen[i] = v;
+      }
+    }
+  }
+  return chosen;
+}
+
+PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOptions& o) const {
+  if (landmarks.rows() != 68 || landmarks.cols() != 2) throw InvalidInput("photo fit: 68×2 landmarks expected");
+  if (!landmarks.allFinite()) throw InvalidInput("photo fit: landmarks are not finite");
+  if (o.identity.size() != 0 && o.identity.size() != K_)
+    throw InvalidInput("photo fit: identity of " + std::to_string(o.identity.size()) + " coefficients, the kit has " +
+                       std::to_string(K_));
+  if (o.temporal > 0 && o.previous_weights.size() != E_) throw InvalidInput("photo fit: previous weights of wrong size");
+  Eigen::VectorXd c = o.identity.size() ? o.identity : Eigen::VectorXd::Zero(K_);
+  Eigen::VectorXd w = o.temporal > 0 ? o.previous_weights : Eigen::VectorXd::Zero(E_);
+  Eigen::VectorXd wt = Eigen::VectorXd::Ones(68);
+  wt.head(17).setConstant(o.jaw_weight);
+
+  // The camera leans on the points expressions barely move (nose, eye corners, the jaw's
+  // ends, as ICT's rigid landmarks): with every point equal, a brow raise reads as a pitch.
+  Eigen::VectorXd cw = Eigen::VectorXd::Constant(68, o.camera_nonrigid_weight);
+  for (int i : {0, 16, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 39, 42, 45}) cw[i] = 1;
+  std::vector<int> sel = layout_.vertex;
+  ImageCamera cam = fit_camera(model_points(c, w, sel), landmarks, cw, o.camera);
+  const int nvar = (o.fit_identity ? K_ : 0) + E_;
+  const int off_w = o.fit_identity ? K_ : 0;
+  Eigen::MatrixXd J(136, nvar);
+  Eigen::VectorXd b(136);
+  for (int it = 0; it < o.iterations; ++it) {
+    sel = choose_contour(cam, c, w, landmarks, o.silhouette_contour);
+    cam = fit_camera(model_points(c, w, sel), landmarks, cw, cam);
+    // Shape: residuals in cm (pixels / scale), linear in (c, w) for this camera.
+    const Eigen::Matrix<double, 2, 3> PR = (Eigen::Matrix<double, 2, 3>() << cam.R.row(0), -cam.R.row(1)).finished();
+    for (int i = 0; i < 68; ++i) {
+      const int r = row(sel[i]);
+      const double sw = std::sqrt(wt[i]) / o.landmark_sigma;
+      const Eigen::Vector2d target = (landmarks.row(i).transpose() - cam.offset) / cam.scale;
+      Eigen::Vector2d base = PR * N_.row(r).transpose();
+      if (!o.fit_identity) base += PR * (I_.middleRows(3 * r, 3) * c);
+      if (o.fit_identity) J.block(2 * i, 0, 2, K_) = sw * PR * I_.middleRows(3 * r, 3);
+      J.block(2 * i, off_w, 2, E_) = sw * PR * X_.middleRows(3 * r, 3);
+      b.segment<2>(2 * i) = sw * (target - base);
+    }
+    Eigen::MatrixXd H = J.transpose() * J;
+    Eigen::VectorXd g = J.transpose() * b;
+    if (o.fit_identity) H.diagonal().head(K_).array() += o.identity_prior;
+    H.diagonal().tail(E_).array() += o.expression_prior + o.temporal;
+    if (o.temporal > 0) g.tail(E_) += o.temporal * o.previous_weights;
+    g.tail(E_).array() -= o.expression_l1;
+    for (int e = 0; e < E_; ++e)  // unobserved expressions: pinned at 0
+      if (std::find(o.unobserved.begin(), o.unobserved.end(), names_[e]) != o.unobserved.end()) {
+        H.row(off_w + e).setZero();
+        H.col(off_w + e).setZero();
+        H(off_w + e, off_w + e) = 1;
+        g[off_w + e] = 0;
+      }
+    // Bounded solve by projected Gauss–Seidel (identity within ±3σ, weights in [0,1]).
+    Eigen::VectorXd x(nvar);
+    if (o.fit_identity) x.head(K_) = c;
+    x.tail(E_) = w;
+    for (int sweep = 0; sweep < 200; ++sweep) {
+      double change = 0;
+      for (int j = 0; j < nvar; ++j) {
+        const double r = g[j] - H.row(j).dot(x) + H(j, j) * x[j];
+        double v = r / H(j, j);
+        v = j < off_w ? std::clamp(v, -3.0, 3.0) : std::clamp(v, 0.0, 1.0);
+        change = std::max(change, std::abs(v - x[j]));
+        x[j] = v;
+      }
+      if (change < 1e-6) break;
+    }
+    if (o.fit_identity) c = x.head(K_);
+    w = x.tail(E_);
+  }
+  sel = choose_contour(cam, c, w, landmarks, o.silhouette_contour);
+  cam = fit_camera(model_points(c, w, sel), landmarks, cw, cam);
+
+  PhotoFit out;
+  out.camera = cam;
+  out.identity = c;
+  out.weights = w;
+  out.detected = landmarks;
+  out.vertex = sel;
+  out.fitted = cam.project(model_points(c, w, sel));
+  const double eyes = (landmarks.row(36) - landmarks.row(45)).norm();
+  out.reprojection = (out.fitted - landmarks).rowwise().norm().mean() / std::max(eyes, 1e-9);
+  return out;
+}
+
+std::vector<PhotoFit> fit_sequence(const PhotoFitter& fitter, const std::vector<Eigen::MatrixXd>& frames,
+                                   PhotoFitOptions options) {
+  std::vector<PhotoFit> out;
+  out.reserve(frames.size());
+  const double temporal = options.temporal;
+  std::optional<PhotoFit> last;
+  for (const Eigen::MatrixXd& f : frames) {
+    if (f.size() == 0) {
+      out.push_back(last ? *last : PhotoFit{});  // held (or filled from the first face below)
+      continue;
+    }
+    PhotoFitOptions o = options;
+    if (last) {
+      o.fit_identity = false;
+      o.identity = last->identity;
+      o.previous_weights = last->weights;
+      o.temporal = temporal;
+      o.camera = last->camera;
+      o.iterations = std::min(options.iterations, 4);
+    } else {
+      o.temporal = 0;
+    }
+    last = fitter.fit(f, o);
+    out.push_back(*last);
+  }
+  // Frames before the first face: the first face's result, so the take starts somewhere.
+  const auto first = std::find_if(out.begin(), out.end(), [](const PhotoFit& p) { return p.weights.size() > 0; });
+  if (first != out.end())
+    for (auto it = out.begin(); it != first; ++it) *it = *first;
+  return out;
+}
+
+}  // namespace mien

@@ -1,0 +1,99 @@
+#pragma once
+// Pose from a photo: the face kit fitted to 68 detected landmarks. Head pose (weak
+// perspective: a rotation, one scale and a 2D translation), the person's identity (the kit's
+// identity coefficients, Gaussian prior) and the 53 expression weights (bounded to [0,1],
+// small ridge prior) are fitted jointly by alternation: camera by Gauss–Newton, jaw contour
+// correspondences re-chosen for the current pose (as eos does), then identity + expression
+// by one bounded least-squares solve. GL-free and dlib-free: landmarks come in as points.
+#include <Eigen/Core>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "mien/facekit/facekit.h"
+#include "mien/photo/face_image.h"
+
+namespace mien {
+
+/// layouts/landmarks68.csv: the kit vertex of each dlib landmark, its mirror, and for the jaw
+/// line the contour candidates (front to back) the face outline may sit on.
+struct LandmarkLayout {
+  std::vector<int> vertex;                ///< 68 vertex ids.
+  std::vector<int> mirror;                ///< 68 landmark ids.
+  std::vector<std::vector<int>> contour;  ///< 68 lists of vertex ids; empty = fixed vertex.
+};
+
+/// Reads a landmark layout. Throws InvalidInput naming the file and line when malformed
+/// (not 68 rows, bad ids, a vertex past `num_vertices` when given).
+LandmarkLayout read_landmark_layout(const std::string& path, int num_vertices = -1);
+
+struct PhotoFitOptions {
+  int iterations = 12;             ///< alternations of camera / contour / shape.
+  double landmark_sigma = 0.25;    ///< cm: the spread of detected landmarks about the model's.
+  double camera_nonrigid_weight = 0.1;  ///< camera fit: weight of points expressions move.
+  double jaw_weight = 0.5;         ///< weight of the jaw line's 17 points (outline: less sure).
+  double identity_prior = 1.0;     ///< weight of |c|² (c in σ of the kit's identity modes).
+  double expression_prior = 1.0;   ///< weight of |w|² (same units as the identity's).
+  double expression_l1 = 8.0;      ///< weight of Σw (w ≥ 0: L1): small spurious weights go to 0.
+  /// Expressions no 68-point landmark can see (gaze, cheek puff): held at 0.
+  std::vector<std::string> unobserved = {"eyeLookDown_L", "eyeLookDown_R", "eyeLookIn_L", "eyeLookIn_R",
+                                         "eyeLookOut_L", "eyeLookOut_R", "eyeLookUp_L", "eyeLookUp_R",
+                                         "cheekPuff_L", "cheekPuff_R"};
+  bool fit_identity = true;        ///< false: keep `identity` fixed (from a neutral photo).
+  Eigen::VectorXd identity;        ///< starting (or fixed) identity; empty = the kit's mean.
+  Eigen::VectorXd previous_weights;  ///< with temporal > 0: pull toward these (video frames).
+  double temporal = 0;               ///< weight of |w − previous_weights|².
+  std::optional<ImageCamera> camera;  ///< starting camera (previous frame); else estimated.
+  bool silhouette_contour = false;  ///< jaw: the candidate on the silhouette; false: nearest.
+};
+
+/// What the fit found. Pixels: x right, y down (the detector's).
+struct PhotoFit {
+  ImageCamera camera;               ///< weak perspective: pixel = s·(R·X).xy, y flipped, + offset.
+  Eigen::VectorXd identity;         ///< kit identity coefficients.
+  Eigen::VectorXd weights;          ///< the kit's expressions, in [0,1].
+  Eigen::MatrixXd detected;         ///< 68×2, the landmarks fitted to.
+  Eigen::MatrixXd fitted;           ///< 68×2, where the posed face's landmark vertices project.
+  std::vector<int> vertex;          ///< 68: the vertex used for each (jaw: the contour choice).
+  double reprojection = 0;          ///< mean |detected − fitted| / outer-eye-corner distance.
+  /// Returns the head's yaw, pitch and roll in degrees (R = Rz(roll)·Ry(yaw)·Rx(pitch), right-handed, model frame y up, z toward the camera).
+  Eigen::Vector3d angles_deg() const;
+};
+
+/// Holds the rows of the kit a fit needs (landmark vertices and contour candidates).
+class PhotoFitter {
+ public:
+  PhotoFitter(const FaceKit& kit, LandmarkLayout layout);
+
+  /// Fits the kit to 68 detected landmarks (68×2 pixels). Throws InvalidInput on bad sizes.
+  PhotoFit fit(const Eigen::MatrixXd& landmarks, const PhotoFitOptions& options = {}) const;
+
+  /// Returns the model points (68×3, cm, model frame) for identity c, weights w and vertices.
+  Eigen::MatrixXd model_points(const Eigen::VectorXd& c, const Eigen::VectorXd& w, const std::vector<int>& vertex) const;
+
+  const LandmarkLayout& layout() const { return layout_; }
+
+ private:
+  int row(int vertex) const;
+  Eigen::Vector3d point(int r, const Eigen::VectorXd& c, const Eigen::VectorXd& w) const;
+  std::vector<int> choose_contour(const ImageCamera& cam, const Eigen::VectorXd& c, const Eigen::VectorXd& w,
+                                  const Eigen::MatrixXd& detected, bool silhouette) const;
+
+  LandmarkLayout layout_;
+  std::vector<std::string> names_;  ///< the kit's expression names.
+  int K_ = 0, E_ = 0;
+  std::vector<int> ids_;            ///< every vertex the fit can use.
+  std::vector<int> row_of_;         ///< #V → row in ids_, or −1.
+  Eigen::MatrixXd N_;               ///< |ids|×3 neutral positions.
+  Eigen::MatrixXd I_, X_;           ///< (3·|ids|)×K identity and (3·|ids|)×E expression deltas.
+  std::vector<Eigen::Vector3d> outward_;  ///< 68: the outline's outward direction (jaw).
+};
+
+/// Fits an image sequence's landmarks (one 68×2 matrix a frame; empty = no face found, the
+/// previous frame's result is held): identity from `identity` when given, else fitted on the
+/// first frame with a face and then held; weights pulled toward the previous frame's
+/// (`options.temporal`), camera warm-started. Returns one fit a frame.
+std::vector<PhotoFit> fit_sequence(const PhotoFitter& fitter, const std::vector<Eigen::MatrixXd>& frames,
+                                   PhotoFitOptions options);
+
+}  // namespace mien

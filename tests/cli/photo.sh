@@ -1,0 +1,65 @@
+#!/usr/bin/env bash
+# mien photo on the test photos: every output written and well-formed, the smiling astronaut
+# reads as a smile, a folder of frames gives one take row a frame, and an image with no face
+# is a one-line error naming the file, exit 2, nothing overwritten.
+set -euo pipefail
+mien="$1"; src="$2"; build="$3"
+t="$build/cli_photo"; rm -rf "$t"; mkdir -p "$t"
+fail() { echo "FAIL: $*" >&2; exit 1; }
+data="${MIEN_DATA:-$src/data}"
+astronaut=/usr/lib/python3/dist-packages/skimage/data/astronaut.png
+hopper=/usr/share/matplotlib/mpl-data/sample_data/grace_hopper.jpg
+[ -f "$astronaut" ] && [ -f "$hopper" ] || { echo "SKIP: test photos missing (python3-skimage, python-matplotlib-data)"; exit 0; }
+
+"$mien" photo --help | grep -q -- "--frames" || fail "photo --help does not document --frames"
+"$mien" build-db --takes "$data/LiveLinkFace-takes/apfel.csv.gz" --out "$t/apfel.db" > /dev/null 2>&1
+
+"$mien" photo "$astronaut" --db "$t/apfel.db" --out-weights "$t/w.csv" --out-portrait "$t/p.csv" \
+  --out-fit "$t/fit.csv" --out-obj "$t/obj" --out-overlay "$t/overlay.png" > "$t/out.txt" 2> /dev/null
+grep -q "reprojection error" "$t/out.txt" || fail "no reprojection error reported"
+[ -s "$t/obj/person.obj" ] && [ -s "$t/obj/default.obj" ] && [ -s "$t/overlay.png" ] || fail "OBJs or overlay missing"
+python3 - "$t" <<'PY' || fail "outputs"
+import csv, sys
+t = sys.argv[1]
+rows = list(csv.reader(open(t + "/fit.csv")))
+assert rows[0] == ["i", "x_detected", "y_detected", "x_fit", "y_fit"], rows[0]
+assert len(rows) == 69, len(rows)
+pts = [[float(v) for v in r[1:]] for r in rows[1:]]
+iod = ((pts[36][0] - pts[45][0]) ** 2 + (pts[36][1] - pts[45][1]) ** 2) ** 0.5
+err = sum(((p[0] - p[2]) ** 2 + (p[1] - p[3]) ** 2) ** 0.5 for p in pts) / 68 / iod
+assert err <= 0.05, err
+w = list(csv.DictReader(open(t + "/w.csv")))
+assert len(w) == 1
+assert float(w[0]["MouthSmileLeft"]) > 0.5 and float(w[0]["MouthSmileRight"]) > 0.5, w[0]
+p = list(csv.reader(open(t + "/p.csv")))
+assert len(p) == 2 and len(p[1]) == 142, (len(p), len(p[1]))
+PY
+
+# A folder of frames: one take row a frame (the faceless frame holds the previous pose).
+mkdir -p "$t/frames"
+cp "$astronaut" "$t/frames/001.png"; cp "$hopper" "$t/frames/002.jpg"
+python3 -c "
+import struct, zlib
+w, h = 64, 48
+raw = b''.join(b'\x00' + bytes([128] * 3 * w) for _ in range(h))
+def chunk(k, d): return struct.pack('>I', len(d)) + k + d + struct.pack('>I', zlib.crc32(k + d))
+open('$t/frames/003.png', 'wb').write(b'\x89PNG\r\n\x1a\n' + chunk(b'IHDR', struct.pack('>IIBBBBB', w, h, 8, 2, 0, 0, 0)) + chunk(b'IDAT', zlib.compress(raw)) + chunk(b'IEND', b''))
+"
+cp "$t/frames/003.png" "$t/noface.png"
+"$mien" photo --frames "$t/frames" --db "$t/apfel.db" --out-weights "$t/take.csv" > "$t/frames.txt" 2> /dev/null
+python3 -c "
+import csv; r = list(csv.DictReader(open('$t/take.csv'))); assert len(r) == 3, len(r)
+assert r[2]['MouthSmileLeft'] == r[1]['MouthSmileLeft'], 'faceless frame does not hold the pose'
+" || fail "take"
+
+# No face: one line naming the file, exit 2, the existing output untouched.
+cp "$t/w.csv" "$t/keep.csv"
+set +e
+"$mien" photo "$t/noface.png" --db "$t/apfel.db" --out-weights "$t/w.csv" > /dev/null 2> "$t/err.txt"
+rc=$?
+set -e
+[ "$rc" -eq 2 ] || fail "no face: exit $rc"
+grep -v "^loading\|^landmark model" "$t/err.txt" > "$t/err1.txt" || true
+[ "$(wc -l < "$t/err1.txt")" -eq 1 ] && grep -q "noface.png: no face found" "$t/err1.txt" || fail "no-face message: $(cat "$t/err.txt")"
+cmp -s "$t/w.csv" "$t/keep.csv" || fail "weights overwritten on error"
+echo "photo CLI: ok"

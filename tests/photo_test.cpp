@@ -1,0 +1,197 @@
+// Tests of the photo fit: synthetic renders of the kit with known weights and pose run through
+// the whole route (render → dlib → fit), and the real test photos.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <filesystem>
+#include <iostream>
+
+#include "default_data.h"
+#include "mien/core/errors.h"
+#include "mien/io/file.h"
+#include "mien/landmarks/landmarks.h"
+#include "mien/photo/face_image.h"
+#include "mien/photo/photo.h"
+
+namespace mien {
+namespace {
+
+const LandmarkDetector& detector() {
+  static const LandmarkDetector d;
+  return d;
+}
+
+struct Scene {
+  const FaceKit& kit = test::default_kit();
+  LandmarkLayout layout = read_landmark_layout(default_layout_dir() + "/landmarks68.csv", kit.num_vertices());
+  Eigen::MatrixXd albedo = kit_albedo(kit, test::default_portrait());
+  Eigen::MatrixXi tris = kit_render_triangles(kit);
+  PhotoFitter fitter{kit, layout};
+};
+const Scene& scene() {
+  static const Scene s;
+  return s;
+}
+
+Eigen::VectorXd weights_of(const FaceKit& kit, const std::vector<std::pair<std::string, double>>& named) {
+  Eigen::VectorXd w = Eigen::VectorXd::Zero(kit.num_expressions());
+  for (const auto& [n, v] : named) w[kit.expression_index(n)] = v;
+  return w;
+}
+
+// Renders the default face with weights w turned by R, detects and fits.
+PhotoFit route(const Eigen::VectorXd& w, const Eigen::Matrix3d& R, int size, FaceRender* render = nullptr) {
+  const Scene& s = scene();
+  const FaceRender r = render_face(s.kit.pose(s.kit.neutral().V, w), s.tris, s.albedo, size, size, R);
+  if (render) *render = r;
+  const auto f = detector().detect(r.image);
+  if (!f) throw SolverError("no face found in the render");
+  return s.fitter.fit(f->points);
+}
+
+TEST(PhotoTest, LayoutReadsAndRejects) {
+  MIEN_REQUIRE_DATA();
+  const LandmarkLayout& L = scene().layout;
+  EXPECT_EQ(L.vertex.size(), 68u);
+  for (int i = 0; i < 68; ++i) EXPECT_EQ(L.mirror[L.mirror[i]], i);
+  EXPECT_FALSE(L.contour[0].empty());
+  EXPECT_TRUE(L.contour[30].empty());
+  const std::string bad = test::temp_dir("photo_layout") + "/l.csv";
+  write_file_atomic(bad, "index,name,vertex,region,mirror,contour\n0,a,1,jaw,0,\n");
+  EXPECT_THROW(read_landmark_layout(bad), InvalidInput);
+}
+
+TEST(PhotoTest, ExactLandmarksGiveBackPoseAndWeights) {
+  // No detector: the kit's own landmark vertices projected by a known camera are fitted.
+  MIEN_REQUIRE_DATA();
+  const Scene& s = scene();
+  const Eigen::VectorXd w = weights_of(s.kit, {{"jawOpen", 0.4}, {"mouthSmile_L", 0.6}, {"mouthSmile_R", 0.6},
+                                               {"browInnerUp_L", 0.5}, {"browInnerUp_R", 0.5}});
+  ImageCamera cam;
+  cam.R = (Eigen::AngleAxisd(0.15, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitY()))
+              .toRotationMatrix();
+  cam.scale = 12;
+  cam.offset = Eigen::Vector2d(300, 260);
+  PhotoFitOptions o;
+  o.fit_identity = false;
+  o.expression_l1 = 0;  // exact data: no prior needed
+  o.expression_prior = 0.01;
+  o.iterations = 40;
+  const Eigen::MatrixXd X = s.fitter.model_points(Eigen::VectorXd::Zero(s.kit.num_identities()), w, s.layout.vertex);
+  const PhotoFit f = s.fitter.fit(cam.project(X), o);
+  EXPECT_LT(f.reprojection, 0.01);
+  EXPECT_LT((f.camera.R - cam.R).norm(), 0.05);
+  EXPECT_NEAR(f.camera.scale, 12, 0.3);
+  EXPECT_NEAR(f.weights[s.kit.expression_index("jawOpen")], 0.4, 0.1);
+  EXPECT_NEAR(f.weights[s.kit.expression_index("mouthSmile_L")], 0.6, 0.15);
+}
+
+// Mean distance (mm) over the face region between the default face posed with w and with truth.
+double face_error_mm(const FaceKit& kit, const Eigen::VectorXd& w, const Eigen::VectorXd& truth) {
+  const Eigen::MatrixXd A = kit.pose(kit.neutral().V, w), B = kit.pose(kit.neutral().V, truth);
+  return 10 * (A.topRows(kit.face_region_size()) - B.topRows(kit.face_region_size())).rowwise().norm().mean();
+}
+
+struct Known {
+  const char* name;
+  std::vector<std::pair<std::string, double>> w;
+};
+const std::vector<Known>& known_expressions() {
+  static const std::vector<Known> k = {
+      {"neutral", {}},
+      {"smile", {{"mouthSmile_L", 0.8}, {"mouthSmile_R", 0.8}}},
+      {"jaw open", {{"jawOpen", 0.5}}},
+      {"brows up", {{"browInnerUp_L", 0.8}, {"browInnerUp_R", 0.8}, {"browOuterUp_L", 0.6}, {"browOuterUp_R", 0.6}}},
+      {"left blink", {{"eyeBlink_L", 0.9}}},
+      {"funnel", {{"mouthFunnel", 0.6}, {"jawOpen", 0.2}}},
+  };
+  return k;
+}
+
+// The whole route on renders of the default face with known weights (identity fixed at the
+// kit's mean, as --neutral gives): the weights come back, and the face they pose is close.
+TEST(PhotoTest, SyntheticRenderRouteRecoversWeights) {
+  MIEN_REQUIRE_DATA();
+  const Scene& s = scene();
+  PhotoFitOptions o;
+  o.fit_identity = false;
+  double sum_mae = 0;
+  for (const Known& c : known_expressions()) {
+    const Eigen::VectorXd w = weights_of(s.kit, c.w);
+    const FaceRender r = render_face(s.kit.pose(s.kit.neutral().V, w), s.tris, s.albedo, 512, 512);
+    const auto det = detector().detect(r.image);
+    ASSERT_TRUE(det) << c.name;
+    const PhotoFit f = s.fitter.fit(det->points, o);
+    const double mae = (f.weights - w).cwiseAbs().mean(), mm = face_error_mm(s.kit, f.weights, w);
+    const double mm_zero = face_error_mm(s.kit, Eigen::VectorXd::Zero(w.size()), w);
+    std::cout << c.name << ": mean |Δw| " << mae << ", max |Δw| " << (f.weights - w).cwiseAbs().maxCoeff()
+              << ", face " << mm << " mm (neutral guess " << mm_zero << " mm), reprojection " << f.reprojection << "\n";
+    sum_mae += mae;
+    EXPECT_LT(f.reprojection, 0.05) << c.name;
+    EXPECT_LT(mae, 0.04) << c.name;
+    EXPECT_LT(mm, 1.0) << c.name;
+    if (mm_zero > 1.0) EXPECT_LT(mm, 0.6 * mm_zero) << c.name;  // most of the motion recovered
+  }
+  std::cout << "mean |Δw| over the cases: " << sum_mae / known_expressions().size() << "\n";
+}
+
+// A jaw-open face with the identity fitted too (no neutral photo): still the right expression.
+TEST(PhotoTest, JointIdentityStillFindsTheExpression) {
+  MIEN_REQUIRE_DATA();
+  const Scene& s = scene();
+  const Eigen::VectorXd w = weights_of(s.kit, {{"jawOpen", 0.5}, {"mouthSmile_L", 0.5}, {"mouthSmile_R", 0.5}});
+  const PhotoFit f = route(w, Eigen::Matrix3d::Identity(), 512);
+  EXPECT_LT(f.reprojection, 0.05);
+  EXPECT_NEAR(f.weights[s.kit.expression_index("jawOpen")], 0.5, 0.2);
+  EXPECT_LT(face_error_mm(s.kit, f.weights, w), 0.6 * face_error_mm(s.kit, Eigen::VectorXd::Zero(53), w));
+}
+
+// A rolled head (the image turned 20°), a turned head (a non-frontal render, 25° of yaw) and a
+// small face (a 160-px render): the pose is found and does not read as an expression.
+TEST(PhotoTest, RolledTurnedAndSmallFaces) {
+  MIEN_REQUIRE_DATA();
+  const Scene& s = scene();
+  const Eigen::VectorXd w = weights_of(s.kit, {{"mouthSmile_L", 0.7}, {"mouthSmile_R", 0.7}});
+  struct Pose { const char* name; Eigen::Matrix3d R; int size; double yaw, roll; };
+  const std::vector<Pose> poses = {
+      {"rolled 20°", Eigen::AngleAxisd(20 * M_PI / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix(), 512, 0, 20},
+      {"turned 25°", Eigen::AngleAxisd(25 * M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix(), 512, 25, 0},
+      {"small", Eigen::Matrix3d::Identity(), 200, 0, 0},
+  };
+  PhotoFitOptions o;
+  o.fit_identity = false;
+  for (const Pose& p : poses) {
+    const FaceRender r = render_face(s.kit.pose(s.kit.neutral().V, w), s.tris, s.albedo, p.size, p.size, p.R);
+    const auto det = detector().detect(r.image);
+    ASSERT_TRUE(det) << p.name;
+    const PhotoFit f = s.fitter.fit(det->points, o);
+    const Eigen::Vector3d a = f.angles_deg();
+    std::cout << p.name << ": yaw " << a[0] << ", pitch " << a[1] << ", roll " << a[2] << ", reprojection "
+              << f.reprojection << ", face " << face_error_mm(s.kit, f.weights, w) << " mm\n";
+    EXPECT_NEAR(a[0], p.yaw, 6) << p.name;
+    EXPECT_NEAR(a[2], p.roll, 3) << p.name;
+    EXPECT_LT(f.reprojection, 0.06) << p.name;
+    EXPECT_LT(face_error_mm(s.kit, f.weights, w), 0.6 * face_error_mm(s.kit, Eigen::VectorXd::Zero(53), w)) << p.name;
+  }
+}
+
+// Real photos: the smiling astronaut smiles more than neutral Grace Hopper, both fit well.
+TEST(PhotoTest, TestPhotos) {
+  MIEN_REQUIRE_DATA();
+  const char* astronaut = "/usr/lib/python3/dist-packages/skimage/data/astronaut.png";
+  const char* hopper = "/usr/share/matplotlib/mpl-data/sample_data/grace_hopper.jpg";
+  if (!std::filesystem::exists(astronaut) || !std::filesystem::exists(hopper)) GTEST_SKIP() << "test photos missing";
+  const Scene& s = scene();
+  const auto a = detector().detect(read_image(astronaut)), h = detector().detect(read_image(hopper));
+  ASSERT_TRUE(a && h);
+  const PhotoFit fa = s.fitter.fit(a->points), fh = s.fitter.fit(h->points);
+  EXPECT_LT(fa.reprojection, 0.05);
+  EXPECT_LT(fh.reprojection, 0.05);
+  auto smile = [&](const PhotoFit& f) {
+    return f.weights[s.kit.expression_index("mouthSmile_L")] + f.weights[s.kit.expression_index("mouthSmile_R")];
+  };
+  EXPECT_GT(smile(fa), smile(fh) + 0.2);
+}
+
+}  // namespace
+}  // namespace mien
