@@ -161,3 +161,105 @@ TEST(ImportTest, PrepareWeldsSeamsForTheFitAndKeepsTheFileOrder) {
 
 }  // namespace
 }  // namespace mien
+
+#include "mien/character/rig.h"
+#include "mien/io/gltf.h"
+#include "mien/facekit/facekit.h"
+#include "mien/io/livelink.h"
+
+namespace mien {
+namespace {
+
+std::vector<std::string> test_kit_names() {
+  std::vector<std::string> out;
+  const Eigen::MatrixXd dummy;
+  for (std::string n : arkit_names()) {
+    n[0] = static_cast<char>(std::tolower(n[0]));
+    if (n == "tongueOut") continue;
+    if (n == "browInnerUp" || n == "cheekPuff") {
+      out.push_back(n + "_L"), out.push_back(n + "_R");
+      continue;
+    }
+    if (n != "mouthLeft" && n != "mouthRight" && n != "jawLeft" && n != "jawRight") {
+      if (n.ends_with("Left")) n = n.substr(0, n.size() - 4) + "_L";
+      else if (n.ends_with("Right")) n = n.substr(0, n.size() - 5) + "_R";
+    }
+    out.push_back(n);
+  }
+  return out;
+}
+
+// A character file from another tool: a head-sized sphere in metres with 52 PascalCase ARKit
+// shape keys and a UV seam, as a .glb. Rigged with its own shapes, written as a rig and read
+// back, posing it reproduces its own shapes in its own file's order, units and frame.
+TEST(CharacterFileTest, ArkitGlbRigsWithItsOwnShapesAndRoundTrips) {
+  const std::string dir = test::temp_dir("character_glb");
+  Mesh m;
+  m.V = test::sphere_points(12, 16, 1.0);
+  m.V.col(0) *= 0.08, m.V.col(1) *= 0.115, m.V.col(2) *= 0.1;  // metres
+  for (int i = 0; i + 2 < m.V.rows(); i += 1) {
+    const int a = i, b = (i + 1) % m.V.rows(), c = (i + 17) % m.V.rows();
+    for (int v : {a, b, c}) m.corner_v.push_back(v), m.corner_uv.push_back(-1);
+    m.face_start.push_back(static_cast<int>(m.corner_v.size()));
+  }
+  m.groups.push_back({"skin", 0});
+  GltfMesh g = gltf_mesh_from_obj(m);
+  std::vector<Eigen::MatrixXd> shapes;
+  for (int a = 0; a < 52; ++a) {
+    Eigen::MatrixXd D = 0.002 * test::gaussian(m.V.rows(), 3, 100 + a);
+    shapes.push_back(D);
+    g.target_names.push_back(arkit_names()[a]);  // PascalCase, as VRoid's perfect sync names them
+    g.targets.push_back(gather_rows(D, g.source_vertex));
+  }
+  write_gltf(dir + "/head.glb", g);
+
+  const auto kit = test_kit_names();
+  const SourceMesh src = read_mesh(dir + "/head.glb");
+  ASSERT_EQ(src.morphs.size(), 52u);
+  const PreparedMesh prep = prepare_mesh(src, {});
+  EXPECT_EQ(prep.frame.units, "file");  // glTF says metres
+  EXPECT_NEAR(prep.frame.scale, 100, 1e-12);
+  std::vector<std::string> names;
+  for (const auto& t : src.morphs) names.push_back(t.name);
+  const BlendshapeMatch match = match_blendshapes(names, kit);
+  ASSERT_TRUE(match.is_arkit_rig());
+  const Character c = character_from_blendshapes(src, prep, match, kit);
+  write_character(dir + "/head.rig.glb", c, src.mesh);
+  EXPECT_TRUE(is_character_file(dir + "/head.rig.glb"));
+  EXPECT_FALSE(is_character_file(dir + "/head.glb"));
+  const Character r = load_character(dir + "/head.rig.glb", kit);
+  ASSERT_EQ(r.rig.num_vertices(), src.mesh.V.rows());
+  // Each vertex of the rig is the file's vertex (order, units, frame).
+  EXPECT_LT((r.to_source(r.rig.rest()) - src.mesh.V).cwiseAbs().maxCoeff(), 1e-6);
+  // ARKit weights through the kit's expressions: the file's own shapes, summed, in file units.
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(1, 52);
+  std::mt19937 rng(5);
+  for (int a = 0; a < 52; ++a) A(0, a) = std::uniform_real_distribution<double>(0, 1)(rng);
+  A(0, 0) = 1;  // EyeBlinkLeft fully
+  const Eigen::MatrixXd W = ict_from_arkit(A, kit);
+  Eigen::MatrixXd expect = src.mesh.V;
+  for (int a = 0; a < 52; ++a)
+    if (arkit_names()[a] != "TongueOut") {
+      // glTF vertices are split at seams: the file's order is the glb's; gather by source.
+      Eigen::MatrixXd D = Eigen::MatrixXd::Zero(src.mesh.V.rows(), 3);
+      for (size_t i = 0; i < g.source_vertex.size(); ++i) D.row(i) = shapes[a].row(g.source_vertex[i]);
+      expect += A(0, a) * D;
+    }
+  for (const Character* ch : {&c, &r}) {
+    Eigen::MatrixXd V = ch->rig.rest();
+    ch->rig.expressions->add_to(V, W.row(0).transpose());
+    EXPECT_LT((ch->to_source(V) - expect).cwiseAbs().maxCoeff(), 1e-6);
+  }
+  // Not a character: a mesh with no ARKit shapes is refused with its name and what to do.
+  Mesh plain = m;
+  write_gltf(dir + "/plain.glb", gltf_mesh_from_obj(plain));
+  try {
+    load_character(dir + "/plain.glb", kit);
+    ADD_FAILURE() << "accepted a mesh with no shapes as a character";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("mien rig"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace mien

@@ -5,6 +5,7 @@
 #include <fstream>
 #include <iostream>
 
+#include "character.h"
 #include "commands.h"
 #include "common.h"
 #include "mien/core/errors.h"
@@ -88,11 +89,14 @@ void cmd_solve(CLI::App& app) {
   auto deformer = std::make_shared<std::string>("blendshapes");
   auto solver = std::make_shared<std::string>("refine");
   auto K = std::make_shared<int>(3);
+  auto face = std::make_shared<std::string>();
   o->add(c);
   c->add_option("--solver", *solver, solver_help())->capture_default_str();
   c->add_option("--db", *db_path, "database file (mien build-db)")->required();
   c->add_option("--portraits", *in, "portrait CSV (x0,y0,…)")->required();
-  c->add_option("--out-vertices", *out_v, "raw float32 [rows][26719][3] vertices, cm");
+  c->add_option("--face", *face, "pose this character (a .glb from mien rig) instead of the default face");
+  c->add_option("--out-vertices", *out_v, "raw float32 [rows][26719][3] vertices, cm (with --face: the character's "
+                                          "vertices in its mesh file's order, units and frame)");
   c->add_option("--out-weights", *out_w, "blended ARKit weights as Live Link Face CSV");
   c->add_option("--deformer", *deformer, deformer_help())->capture_default_str();
   c->add_option("-K,--neighbors", *K, "nearest frames to blend")->capture_default_str()->check(CLI::Range(1, 64));
@@ -104,7 +108,9 @@ void cmd_solve(CLI::App& app) {
     const Eigen::MatrixXd P = portraits_for(db, *in);
     const FaceKit kit = load_kit(o->data);
     Poser poser(db, kit);
-    poser.add_face("default");
+    Character ch;
+    if (face->empty()) poser.add_face("default");
+    else ch = load_face_file(*face, kit), poser.add_rig(std::make_shared<FaceRig>(ch.rig));
     RefineOptions ro;
     ro.K = *K;
     const PortraitSolver solver(db, kit, solver_kind, ro);
@@ -115,7 +121,7 @@ void cmd_solve(CLI::App& app) {
       const Match m = solver.solve(P.row(r));
       far += m.far;
       W.row(r) = m.expression;
-      if (!out_v->empty()) poses.push_back(poser.posed(0, m, kind));
+      if (!out_v->empty()) poses.push_back(face->empty() ? poser.posed(0, m, kind) : ch.to_source(poser.posed(0, m, kind)));
       if (r % 100 == 99 || r + 1 == P.rows()) progress("solve", r + 1, P.rows());
     }
     if (!out_v->empty()) write_vertices_f32(*out_v, poses);
@@ -133,9 +139,11 @@ void cmd_pose(CLI::App& app) {
   auto ids = std::make_shared<std::vector<std::string>>();
   auto deformer = std::make_shared<std::string>("blendshapes");
   auto solver = std::make_shared<std::string>("refine");
+  auto face = std::make_shared<std::string>();
   o->add(c);
   c->add_option("--db", *db_path, "database file")->required();
   c->add_option("--portrait", *in, "portrait CSV")->required();
+  c->add_option("--face", *face, "also pose this character (a .glb from mien rig); its OBJ is in its file's units and frame");
   c->add_option("--solver", *solver, solver_help())->capture_default_str();
   c->add_option("--row", *row, "which row of the CSV")->capture_default_str();
   c->add_option("--out", *out, "output folder (created)")->required();
@@ -164,13 +172,23 @@ void cmd_pose(CLI::App& app) {
       for (int i = 1; i < *faces; ++i)
         poser.add_face("face" + std::to_string(i), random_identity(kit.num_identities(), *seed + i));
     }
+    Character ch;
+    if (!face->empty()) {
+      ch = load_face_file(*face, kit);
+      ch.rig.name = fs::path(*face).stem().string();
+      poser.add_rig(std::make_shared<FaceRig>(ch.rig));
+    }
     const Match m = PortraitSolver(db, kit, solver_kind).solve(P.row(*row));
     poser.pose(m, kind);
     fs::create_directories(*out);
     const std::string mtl = facekit_dir(o->data) + "/" + kit.neutral().mtllib;
     if (!kit.neutral().mtllib.empty() && fs::exists(mtl))
       fs::copy_file(mtl, *out + "/" + kit.neutral().mtllib, fs::copy_options::overwrite_existing);
-    for (const Face& f : poser.faces()) write_obj(*out + "/" + f.name + ".obj", kit.neutral(), f.posed);
+    for (size_t i = 0; i < poser.faces().size(); ++i) {
+      const Face& f = poser.faces()[i];
+      const bool character = !face->empty() && i + 1 == poser.faces().size();  // in its own file's frame
+      write_obj(*out + "/" + f.name + ".obj", f.mesh(), character ? ch.to_source(f.posed) : f.posed);
+    }
     std::printf("wrote %zu faces to %s; frames", poser.faces().size(), out->c_str());
     for (size_t j = 0; j < m.frames.size(); ++j)
       std::printf(" %s#%d (%.2f)", db.frames.take_names[db.frames.take[m.frames[j]]].c_str(),

@@ -13,6 +13,7 @@
 #include <functional>
 #include <map>
 
+#include "mien/character/rig.h"
 #include "mien/core/errors.h"
 #include "mien/io/file.h"
 
@@ -268,9 +269,9 @@ void read_gltf(const std::string& path, SourceMesh& out, const ImportLimits& lim
 void read_assimp(const std::string& path, SourceMesh& out, const ImportLimits& lim) {
   Assimp::Importer imp;
   // Not triangulated (Mesh keeps polygons); identical vertices joined, so an FBX is not one
-  // vertex per corner. Points and lines are dropped.
-  imp.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
-  const aiScene* sc = imp.ReadFile(path, aiProcess_JoinIdenticalVertices | aiProcess_SortByPType | aiProcess_ValidateDataStructure);
+  // vertex per corner. Points and lines are skipped below (SortByPType would drop the names
+  // of morph targets when it splits a mesh).
+  const aiScene* sc = imp.ReadFile(path, aiProcess_JoinIdenticalVertices | aiProcess_ValidateDataStructure);
   if (!sc || !sc->mRootNode) {
     std::string e = imp.GetErrorString();
     std::replace(e.begin(), e.end(), '\n', ' ');
@@ -297,7 +298,7 @@ void read_assimp(const std::string& path, SourceMesh& out, const ImportLimits& l
     const Eigen::Matrix3d L = E.topLeftCorner<3, 3>();
     for (unsigned k = 0; k < n->mNumMeshes; ++k) {
       const aiMesh* am = sc->mMeshes[n->mMeshes[k]];
-      if (!(am->mPrimitiveTypes & aiPrimitiveType_POLYGON) && !(am->mPrimitiveTypes & aiPrimitiveType_TRIANGLE)) continue;
+      if (!(am->mPrimitiveTypes & (aiPrimitiveType_POLYGON | aiPrimitiveType_TRIANGLE))) continue;
       if (static_cast<long>(b.V.size() + am->mNumVertices) > lim.max_vertices)
         throw InvalidInput(path + ": more than " + std::to_string(lim.max_vertices) + " vertices (a head needs far fewer)");
       aiString mat;
@@ -394,6 +395,20 @@ SourceMesh read_mesh(const std::string& path, const ImportLimits& lim) {
       for (int c = out.mesh.face_start[f]; c < out.mesh.face_start[f + 1]; ++c)
         if (out.vertex_part[out.mesh.corner_v[c]] < 0) out.vertex_part[out.mesh.corner_v[c]] = static_cast<int>(p);
   return out;
+}
+
+Character load_character(const std::string& path, const std::vector<std::string>& kit_names, const FrameOptions& frame) {
+  if (lower_ext(path) == ".glb" && is_character_file(path)) return read_character(path, kit_names);
+  const SourceMesh src = read_mesh(path);
+  const BlendshapeMatch match = match_blendshapes([&] {
+    std::vector<std::string> n;
+    for (const auto& m : src.morphs) n.push_back(m.name);
+    return n;
+  }(), kit_names);
+  if (!match.is_arkit_rig())
+    throw InvalidInput(path + ": not a character (" + std::to_string(match.covered) + " of " +
+                       std::to_string(kit_names.size()) + " ARKit shapes); rig it first: mien rig --mesh " + path);
+  return character_from_blendshapes(src, prepare_mesh(src, frame), match, kit_names);
 }
 
 }  // namespace mien

@@ -1,0 +1,126 @@
+// Characters: `mien rig` (a head mesh → a rigged .glb) and `mien apply` (ARKit weights → the
+// character's vertices in its own file's order, units and frame).
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+
+#include "character.h"
+#include "commands.h"
+#include "common.h"
+#include "mien/character/rig.h"
+#include "mien/core/errors.h"
+#include "mien/import/import.h"
+#include "mien/io/portrait_csv.h"
+
+namespace mien::cli {
+namespace fs = std::filesystem;
+
+Character load_face_file(const std::string& path, const FaceKit& kit) {
+  Character c = load_character(path, kit.expression_names());
+  std::cerr << path << ": " << c.rig.num_vertices() << " vertices, " << c.method << " character ("
+            << c.frame.reason << ")\n";
+  return c;
+}
+
+namespace {
+
+void add_frame_options(CLI::App* c, FrameOptions& f) {
+  c->add_option("--units", f.units, "the file's units: m, dm, cm, mm, in, or auto (file metadata, else the power of ten "
+                                    "that makes a head 25 cm or a body 170 cm tall)")->capture_default_str();
+  c->add_option("--up", f.up, "up axis: y, z, or auto (file metadata, else z only when far tallest along z)")->capture_default_str();
+  c->add_option("--facing", f.facing, "the way the face looks: +z (glTF's front), -z, +x, -x, or auto (the nose's side)")
+      ->capture_default_str();
+}
+
+void cmd_rig(CLI::App& app) {
+  auto* c = app.add_subcommand("rig", "Rig a head mesh with the 53 expressions: a .glb with 52 ARKit morph targets");
+  c->footer(
+      "A mesh whose morph targets already are ARKit blendshapes (camelCase, PascalCase, _L/_R, Left/Right,\n"
+      "prefixes such as blendShape1. or A01_) is driven by its own shapes. Any other head is fitted:\n"
+      "68 landmarks (automatic, or --landmarks), a similarity, non-rigid ICP, deformation transfer.\n"
+      "Reads .obj, .glb/.gltf, and .fbx/.dae/.ply/… (assimp). A full body is cut to its head.");
+  auto mesh = std::make_shared<std::string>(), out = std::make_shared<std::string>();
+  auto landmarks = std::make_shared<std::string>();
+  auto data = std::make_shared<std::string>(default_data_dir());
+  auto frame = std::make_shared<FrameOptions>();
+  auto limits = std::make_shared<ImportLimits>();
+  auto force_fit = std::make_shared<bool>(false);
+  c->add_option("--mesh", *mesh, "head mesh (.obj .glb .gltf .fbx .dae .ply …)")->required();
+  c->add_option("--out", *out, "rigged character to write (.glb)")->required();
+  c->add_option("--landmarks", *landmarks, "68 landmarks (CSV: vertex ids, or x,y,z in the file's units and frame)");
+  c->add_flag("--fit", *force_fit, "fit even when the mesh has ARKit blendshapes of its own");
+  c->add_option("--max-vertices", limits->max_vertices, "refuse meshes with more vertices")->capture_default_str();
+  c->add_option("--data", *data, "data folder (face kit)")->capture_default_str();
+  add_frame_options(c, *frame);
+  c->callback([=] {
+    if (!out->ends_with(".glb")) throw InvalidInput(*out + ": the rig is written as glTF binary: give a .glb name");
+    if (fs::exists(*out) && fs::exists(*mesh) && fs::equivalent(*out, *mesh))
+      throw InvalidInput(*out + ": would overwrite the input mesh");
+    const auto t0 = std::chrono::steady_clock::now();
+    const SourceMesh src = read_mesh(*mesh, *limits);
+    const PreparedMesh prep = prepare_mesh(src, *frame);
+    std::cerr << *mesh << ": " << src.mesh.V.rows() << " vertices, " << src.mesh.num_faces() << " faces, "
+              << src.parts.size() << " parts, " << src.morphs.size() << " morph targets; " << prep.frame.reason << "\n";
+    const FaceKit kit = load_kit(*data);
+    std::vector<std::string> names;
+    for (const auto& m : src.morphs) names.push_back(m.name);
+    const BlendshapeMatch match = match_blendshapes(names, kit.expression_names());
+    for (const auto& p : src.parts)
+      std::cerr << "  part " << p.name << " (" << part_kind_name(p.kind) << "): " << p.num_faces << " faces\n";
+    if (!src.morphs.empty() && !match.is_arkit_rig()) {
+      std::cerr << "  " << match.covered << " of " << kit.expression_names().size()
+                << " kit expressions found among the morph targets, e.g. not recognised:";
+      for (size_t i = 0; i < std::min<size_t>(5, match.ignored.size()); ++i) std::cerr << " '" << match.ignored[i] << "'";
+      std::cerr << "\n";
+    }
+    Character ch;
+    if (match.is_arkit_rig() && !*force_fit && landmarks->empty()) {
+      ch = character_from_blendshapes(src, prep, match, kit.expression_names());
+      std::cerr << *mesh << ": driven by its own ARKit blendshapes (" << match.covered << " of "
+                << kit.expression_names().size() << " kit expressions)\n";
+    } else {
+      ch = fit_character_for_cli(src, prep, kit, *data, *landmarks);
+    }
+    write_character(*out, ch, src.mesh);
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::printf("wrote %s: %d vertices, 52 ARKit morph targets (%s), %.1f s\n", out->c_str(), ch.rig.num_vertices(),
+                ch.method.c_str(), s);
+  });
+}
+
+void cmd_apply(CLI::App& app) {
+  auto* c = app.add_subcommand("apply", "Drive a rigged character with ARKit weights (a Live Link Face CSV)");
+  auto face = std::make_shared<std::string>(), take = std::make_shared<std::string>(), out_v = std::make_shared<std::string>();
+  auto data = std::make_shared<std::string>(default_data_dir());
+  c->add_option("--face", *face, "rigged character (.glb from mien rig, or a mesh with ARKit blendshapes)")->required();
+  c->add_option("--weights", *take, "Live Link Face CSV take")->required();
+  c->add_option("--out-vertices", *out_v,
+                "raw float32 [frames][#V][3]: the vertices of the mesh given to mien rig, in its order, units and frame")
+      ->required();
+  c->add_option("--data", *data, "data folder (face kit)")->capture_default_str();
+  c->callback([=] {
+    const Take t = read_livelink(*take);
+    const FaceKit kit = load_kit(*data);
+    const Character ch = load_face_file(*face, kit);
+    const Eigen::MatrixXd W = ict_from_arkit(t.weights, kit.expression_names());
+    std::vector<Eigen::MatrixXd> poses;
+    poses.reserve(W.rows());
+    for (Eigen::Index r = 0; r < W.rows(); ++r) {
+      Eigen::MatrixXd V = ch.rig.rest();
+      ch.rig.expressions->add_to(V, W.row(r).transpose());
+      poses.push_back(ch.to_source(V));
+    }
+    write_vertices_f32(*out_v, poses);
+    std::printf("wrote %s: %ld frames of %d vertices\n", out_v->c_str(), (long)W.rows(), ch.rig.num_vertices());
+  });
+}
+
+}  // namespace
+
+void register_character(CLI::App& app) {
+  cmd_rig(app);
+  cmd_apply(app);
+}
+
+}  // namespace mien::cli

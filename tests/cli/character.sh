@@ -1,0 +1,95 @@
+#!/usr/bin/env bash
+# Characters end to end: a head with ARKit shape keys made by Blender (FBX and glTF), rigged by
+# `mien rig`, loaded back by Blender's glTF importer, driven by `mien apply`, posed by
+# `mien solve/pose --face`; bad input (exit 2, one line naming the file, nothing written).
+set -euo pipefail
+mien="$1"; src="$2"; build="$3"
+t="$build/cli_character"; rm -rf "$t"; mkdir -p "$t"
+data="$src/data"
+fail() { echo "FAIL: $*" >&2; exit 1; }
+blender_run() { blender -b --factory-startup --python "$@" 2>&1; }
+
+command -v blender >/dev/null || fail "blender is not installed (scripts/setup installs it)"
+blender_run "$src/tests/cli/blender/make_arkit_head.py" -- "$t" | grep -q "^made " || fail "Blender did not make the fixture"
+
+# A take: frame 0 neutral, frame 1 JawOpen = 1.
+python3 - "$data/LiveLinkFace-takes/apfel.csv.gz" "$t/jaw.csv" <<'PY'
+import gzip, sys
+header = gzip.open(sys.argv[1], "rt").readline().strip().split(",")
+rows = []
+for f in range(2):
+    v = ["0"] * (len(header) - 2)
+    if f == 1: v[header.index("JawOpen") - 2] = "1"
+    rows.append(["00:00:00:%02d.000" % f, "61"] + v)
+open(sys.argv[2], "w").write("\n".join(",".join(r) for r in [header] + rows) + "\n")
+PY
+
+# max displacement between frame 0 and 1 of a float32 [2][V][3] file, and V.
+disp() { python3 - "$1" <<'PY'
+import struct, sys
+b = open(sys.argv[1], "rb").read(); n = len(b) // 24
+a = struct.unpack("<%df" % (6 * n), b)
+m = max(sum((a[3 * n * 1 + 3 * i + k] - a[3 * i + k]) ** 2 for k in range(3)) ** 0.5 for i in range(n))
+print(n, "%.5f" % m)
+PY
+}
+
+for kind in fbx glb; do
+  "$mien" rig --mesh "$t/head.$kind" --out "$t/head-$kind.rig.glb" 2> "$t/rig-$kind.err" | tee "$t/rig-$kind.txt"
+  grep -q "52 ARKit morph targets (blendshapes)" "$t/rig-$kind.txt" || fail "$kind: not rigged from its own shapes"
+  grep -q "part Eyeball_L (eye)" "$t/rig-$kind.err" || fail "$kind: the eyeball object is not tagged"
+  out=$(blender_run "$src/tests/cli/blender/check_rig.py" -- "$t/head-$kind.rig.glb" | grep BLENDER_OK) ||
+    fail "$kind: Blender's glTF importer rejects the rig"
+  echo "$out"
+  # Blender sees metres: the lowest ring off the pole drops 2 cm × cos(π/16) = 1.9616 cm.
+  python3 -c "import sys; m=float('$out'.split()[-2]); sys.exit(0 if abs(m-0.019616)<2e-4 else 1)" || fail "$kind: $out"
+  "$mien" apply --face "$t/head-$kind.rig.glb" --weights "$t/jaw.csv" --out-vertices "$t/$kind.f32"
+  read -r n m <<< "$(disp "$t/$kind.f32")"
+  verts=$(grep -o "[0-9]* vertices" "$t/rig-$kind.txt" | head -1 | cut -d' ' -f1)
+  [ "$n" -eq "$verts" ] || fail "$kind: apply wrote $n vertices, the file has $verts"
+  # In the file's own units: assimp reads Blender's FBX in cm, glTF is metres.
+  want=$([ $kind = fbx ] && echo 1.9616 || echo 0.019616)
+  python3 -c "import sys; sys.exit(0 if abs($m-$want)<0.01*$want else 1)" || fail "$kind: jaw drop $m, expected $want"
+done
+# Any mesh with ARKit shapes is a face for apply as it is (no rig step needed).
+"$mien" apply --face "$t/head.glb" --weights "$t/jaw.csv" --out-vertices "$t/direct.f32"
+python3 - "$t/direct.f32" "$t/glb.f32" <<'PY' || fail "apply on the source glb differs from apply on its rig"
+import struct, sys
+a, b = (open(p, "rb").read() for p in sys.argv[1:])
+assert len(a) == len(b)
+x, y = (struct.unpack("<%df" % (len(a) // 4), s) for s in (a, b))
+sys.exit(0 if max(abs(p - q) for p, q in zip(x, y)) < 1e-5 else 1)  # float32 round trips, metres
+PY
+
+# Posing from portraits: solve and pose take --face.
+"$mien" build-db --takes "$data/LiveLinkFace-takes/alex_rom_3.csv.gz" --out "$t/one.db" > /dev/null
+"$mien" portrait --weights "$data/LiveLinkFace-takes/apfel.csv.gz" --out "$t/apfel.csv" > /dev/null
+head -n 4 "$t/apfel.csv" > "$t/apfel3.csv"
+"$mien" solve --db "$t/one.db" --portraits "$t/apfel3.csv" --face "$t/head-fbx.rig.glb" --out-vertices "$t/solve.f32"
+[ "$(stat -c %s "$t/solve.f32")" -eq $((3 * 2344 * 12)) ] || fail "solve --face: wrong size"
+"$mien" pose --db "$t/one.db" --portrait "$t/apfel3.csv" --row 1 --face "$t/head-fbx.rig.glb" --out "$t/pose"
+[ "$(grep -c '^v ' "$t/pose/head-fbx.rig.obj")" -eq 2344 ] || fail "pose --face: character OBJ vertex count"
+[ "$(grep -c '^v ' "$t/pose/face0.obj")" -eq 26719 ] || fail "pose --face: default face still posed"
+
+# Bad input: exit 2, one line naming the file, nothing written or overwritten.
+expect_bad() {  # expected-substring file-that-must-not-appear command...
+  local want="$1" out="$2"; shift 2
+  set +e; "$@" > "$t/bad.out" 2> "$t/bad.err"; local rc=$?; set -e
+  [ $rc -eq 2 ] || fail "exit $rc (expected 2) for: $*"
+  grep -v "^loading\|^  \|vertices, .* faces" "$t/bad.err" > "$t/bad.msg" || true
+  [ "$(wc -l < "$t/bad.msg")" -eq 1 ] || fail "not one line: $(cat "$t/bad.err")"
+  grep -q -- "$want" "$t/bad.msg" || fail "message lacks '$want': $(cat "$t/bad.msg")"
+  [ -z "$out" ] || [ ! -e "$out" ] || fail "$out was written"
+}
+printf 'v 0 0 0\nv nan 1 0\nv 0 1 0\nf 1 2 3\n' > "$t/nan.obj"
+expect_bad "nan.obj" "$t/nan.rig.glb" "$mien" rig --mesh "$t/nan.obj" --out "$t/nan.rig.glb"
+echo "not a mesh" > "$t/junk.fbx"
+expect_bad "junk.fbx" "$t/junk.rig.glb" "$mien" rig --mesh "$t/junk.fbx" --out "$t/junk.rig.glb"
+expect_bad "missing.glb" "$t/m.rig.glb" "$mien" rig --mesh "$t/missing.glb" --out "$t/m.rig.glb"
+expect_bad "more than 100 vertices" "$t/big.rig.glb" "$mien" rig --mesh "$t/head.glb" --out "$t/big.rig.glb" --max-vertices 100
+expect_bad ".glb name" "$t/x.obj" "$mien" rig --mesh "$t/head.glb" --out "$t/x.obj"
+expect_bad "furlongs" "$t/u.rig.glb" "$mien" rig --mesh "$t/head.glb" --out "$t/u.rig.glb" --units furlongs
+cp "$t/glb.f32" "$t/keep.f32"
+expect_bad "nan.obj" "" "$mien" apply --face "$t/nan.obj" --weights "$t/jaw.csv" --out-vertices "$t/keep.f32"
+cmp -s "$t/keep.f32" "$t/glb.f32" || fail "a failed apply touched its output"
+echo "cli_character: ok"
