@@ -263,3 +263,38 @@ TEST(CharacterFileTest, ArkitGlbRigsWithItsOwnShapesAndRoundTrips) {
 
 }  // namespace
 }  // namespace mien
+
+namespace mien {
+namespace {
+
+// The frames of the meshes people have, as the repo's data holds them.
+TEST(RealMeshesTest, UnitsUpAndHeadOfTheShippedCharacters) {
+  MIEN_REQUIRE_DATA();
+  struct Case {
+    std::string path, units;
+    bool body;
+  };
+  const std::vector<Case> cases = {
+      {test::data_dir() + "/makehuman/makehuman_base_body.obj.gz", "dm", true},
+      {test::data_dir() + "/test-characters/ict_person_remeshed.obj.gz", "m", false},
+      {test::data_dir() + "/mediapipe-face-geometry/canonical_face_model.obj", "cm", false},
+      {test::data_dir() + "/ICT-FaceKit/FaceXModel/generic_neutral_mesh.obj.gz", "cm", false},
+  };
+  for (const Case& c : cases) {
+    if (!std::filesystem::exists(c.path)) continue;
+    const SourceMesh m = read_mesh(c.path);
+    const PreparedMesh p = prepare_mesh(m, {});
+    EXPECT_EQ(p.frame.units, c.units) << c.path << ": " << p.frame.reason;
+    EXPECT_EQ(p.frame.full_body, c.body) << c.path << ": " << p.frame.reason;
+    const Eigen::RowVector3d ext = p.fit_V.colwise().maxCoeff() - p.fit_V.colwise().minCoeff();
+    // A head in cm: 12–40 cm tall and wide (MediaPipe is a face mask, the kit has a neck).
+    EXPECT_GT(ext(1), 12) << c.path;
+    EXPECT_LT(ext(1), 45) << c.path;
+    EXPECT_GT(ext(0), 10) << c.path;
+    EXPECT_LT(ext(0), 40) << c.path;
+    std::cout << c.path << ": " << p.frame.reason << "; head " << ext << " cm, " << p.fit_V.rows() << " fit vertices\n";
+  }
+}
+
+}  // namespace
+}  // namespace mien
