@@ -6,18 +6,18 @@ pkg_check_modules(EPOXY REQUIRED IMPORTED_TARGET epoxy)
 
 # Everything but main.cpp and the GL renderer: state, panels, session, script; testable headless.
 add_library(mien_studio_ui STATIC
-  app_state.cpp panels.cpp session.cpp script.cpp image_compare.cpp)
+  app_state.cpp panels.cpp session.cpp script.cpp image_compare.cpp redraw.cpp)
 target_include_directories(mien_studio_ui PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mien_studio_ui PUBLIC mien::core PkgConfig::IMGUI)
 
-add_executable(mien-studio main.cpp renderer.cpp)
+add_executable(mien-studio main.cpp renderer.cpp compositor.cpp)
 target_link_libraries(mien-studio PRIVATE mien_studio_ui PkgConfig::GLFW PkgConfig::EPOXY CLI11::CLI11)
 
 if(MIEN_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   include(GoogleTest)
-  add_executable(mien_studio_tests tests/studio_test.cpp)
+  add_executable(mien_studio_tests tests/studio_test.cpp tests/redraw_test.cpp)
   target_link_libraries(mien_studio_tests PRIVATE mien_studio_ui GTest::gtest GTest::gtest_main)
   target_compile_definitions(mien_studio_tests PRIVATE MIEN_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
                              MIEN_STUDIO_TEST_DB="${CMAKE_BINARY_DIR}/studio-test.db")
@@ -30,4 +30,10 @@ if(MIEN_BUILD_TESTS)
                      ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/studio-e2e)
     set_tests_properties(studio_e2e_${name} PROPERTIES TIMEOUT 600)
   endforeach()
+endif()
+
+# The naive reference frame the studio is measured against (bench/studio_vs_naive.sh, issue 14).
+if(MIEN_BUILD_BENCH)
+  add_executable(mien_naive_frame ${PROJECT_SOURCE_DIR}/bench/naive_frame/naive_frame.cpp)
+  target_link_libraries(mien_naive_frame PRIVATE mien::core PkgConfig::IMGUI PkgConfig::GLFW PkgConfig::EPOXY CLI11::CLI11)
 endif()

@@ -95,6 +95,9 @@ struct Status {
   double query_ms = 0;   ///< projection + KD-tree search + blend.
   double update_ms = 0;  ///< query + deforming every face.
   double outline_ms = 0; ///< the last silhouette strokes of the portrait (from face 0's mesh).
+  double portrait_ms = 0;  ///< the portrait panel's own CPU work last frame (engine excluded).
+  double frame_ms = 0;     ///< the last frame that re-posed or re-rendered the faces: input to swap (set by the main loop).
+  double render_ms = 0;    ///< of which rendering: the 3D view, the UI's pixels and the swap.
   bool valid = false;
 };
 

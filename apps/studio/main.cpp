@@ -9,16 +9,20 @@
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <csignal>
+#include <cstring>
+#include <map>
 #include <memory>
 #include <sys/resource.h>
 #include <nlohmann/json.hpp>
 
 #include "app_state.h"
+#include "compositor.h"
 #include "image_compare.h"
 #include "mien/core/errors.h"
 #include "mien/core/paths.h"
@@ -216,11 +220,10 @@ class ScriptPlayer {
   std::vector<std::pair<int, int>> releases_;
 };
 
-void screenshot(const std::string& path, int w, int h) {
-  std::vector<unsigned char> px(static_cast<size_t>(w) * h * 4), flipped(px.size());
-  glPixelStorei(GL_PACK_ALIGNMENT, 1);
-  glReadBuffer(GL_BACK);
-  glReadPixels(0, 0, w, h, GL_RGBA, GL_UNSIGNED_BYTE, px.data());
+void screenshot(const std::string& path, const Compositor& window) {
+  const int w = window.width(), h = window.height();
+  const std::vector<unsigned char> px = window.read_pixels();
+  std::vector<unsigned char> flipped(px.size());
   for (int r = 0; r < h; ++r)
     std::copy_n(px.begin() + static_cast<size_t>(h - 1 - r) * w * 4, w * 4, flipped.begin() + static_cast<size_t>(r) * w * 4);
   for (size_t i = 3; i < flipped.size(); i += 4) flipped[i] = 255;
@@ -256,7 +259,7 @@ int main(int argc, char** argv) {
   std::vector<int> region;
   int threshold = 8, faces = 1, width = 1280, height = 800, msaa = -1;
   double min_changed = -1, max_changed = -1;
-  bool report_timing = false, rebuild = false, no_autosave = false;
+  bool report_timing = false, rebuild = false, no_autosave = false, full_redraw = false, no_cull = false;
   cli.add_option("--db", db_path, "database file (built from the default takes on first run)")->capture_default_str();
   cli.add_option("--data", data, "data folder (face kit, takes)")->capture_default_str();
   cli.add_flag("--rebuild-db", rebuild, "rebuild the database from the takes even if the file exists");
@@ -271,6 +274,8 @@ int main(int argc, char** argv) {
   cli.add_option("--msaa", msaa, "multisampling of the 3D view: samples, 0 = off (default: 4, or 0 on a software renderer such as llvmpipe)");
   cli.add_option("--autosave", autosave, "autosave file (every 3 minutes and on exit; not in script mode)")->capture_default_str();
   cli.add_flag("--no-autosave", no_autosave, "do not autosave");
+  cli.add_flag("--full-redraw", full_redraw, "redraw the whole window every frame (default: only what changed; to measure)");
+  cli.add_flag("--no-cull", no_cull, "draw the faces' back faces too (default: culled; to measure)");
   cli.add_option("--compare", compare, "compare two PNGs (no window): prints the changed fraction as JSON")->expected(2);
   cli.add_option("--region", region, "with --compare: x,y,w,h to compare")->delimiter(',');
   cli.add_option("--threshold", threshold, "with --compare: channel difference that counts as changed")->capture_default_str();
@@ -345,14 +350,18 @@ int main(int argc, char** argv) {
     const std::string gl_renderer = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
     if (msaa < 0) msaa = gl_renderer.find("llvmpipe") != std::string::npos || gl_renderer.find("softpipe") != std::string::npos ? 0 : 4;
     std::cerr << "mien-studio: OpenGL renderer " << gl_renderer << ", 3D view multisampling " << msaa << "\n";
-    auto renderer = std::make_unique<Renderer>(kit, db.marker_layout, msaa);
+    auto renderer = std::make_unique<Renderer>(kit, db.marker_layout, msaa, !no_cull);
     s.faces_texture = renderer->texture();
+    auto compositor = std::make_unique<Compositor>();
 
     const bool scripted = !script_path.empty();
     ScriptPlayer player(std::move(events), shot_dir);
     const bool autosaving = !scripted && !no_autosave;
     auto last_autosave = Clock::now();
     std::vector<double> frame_ms, latency_ms, render_ms, faces_ms, ui_ms, cpu_frame_ms, panels_ms;
+    // Drag frames, stage by stage (--report-timing): engine, normals, upload, 3D raster, portrait
+    // drawing (CPU + raster), other UI (CPU + raster), swap.
+    std::map<std::string, std::vector<double>> stage_ms;
     long frames_rendered = 0;
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
@@ -382,21 +391,41 @@ int main(int argc, char** argv) {
       guarded(s, [&] { renderer->render(s, scale); });
       if (scripted) glFinish();  // timing: the 3D view apart from the UI
       const auto tf = Clock::now();
-      glViewport(0, 0, fw, fh);
-      glClearColor(kBackground[0], kBackground[1], kBackground[2], 1);
-      glClear(GL_COLOR_BUFFER_BIT);
-      ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
+      // The UI is redrawn only where it changed, and where the 3D view's texture was redrawn.
+      std::vector<PixelRect> extra;
+      if (renderer->last_drew())
+        extra.push_back({static_cast<int>(std::floor(s.faces_rect.x * scale)), static_cast<int>(std::floor(s.faces_rect.y * scale)),
+                         static_cast<int>(std::ceil((s.faces_rect.x + s.faces_rect.w) * scale)),
+                         static_cast<int>(std::ceil((s.faces_rect.y + s.faces_rect.h) * scale))});
+      std::vector<PixelRect> redrawn;
+      if (full_redraw) compositor->invalidate();
+      guarded(s, [&] {
+        redrawn = compositor->draw(ImGui::GetDrawData(), extra, kBackground, scripted && report_timing ? "/##portrait_" : nullptr);
+      });
+      const double portrait_raster = compositor->last_timed_ms();
       if (scripted) glFinish();  // measure the real work: llvmpipe renders on flush
       const auto t1 = Clock::now();
       if (!player.pending_screenshot().empty()) {
-        guarded(s, [&] { screenshot(player.pending_screenshot(), fw, fh); });
+        guarded(s, [&] { screenshot(player.pending_screenshot(), *compositor); });
         player.clear_screenshot();
       }
       if (!player.pending_state().empty()) {
         guarded(s, [&] { write_file_atomic(player.pending_state(), state_json(s).dump(1) + "\n"); });
         player.clear_state();
       }
-      glfwSwapBuffers(app.window);
+      const auto ts = Clock::now();
+      if (!redrawn.empty()) {  // nothing changed: the window keeps showing the last frame
+        compositor->present();
+        glfwSwapBuffers(app.window);
+        if (scripted) glFinish();
+      }
+      const double swap = ms_between(ts, Clock::now());
+      // The status line's readout: the last frame that re-posed or re-rendered the faces (not its
+      // own redraw, or it would redraw itself for ever).
+      if (!redrawn.empty() && (renderer->last_drew() || s.pose_version != version)) {
+        s.status.frame_ms = ms_between(t0, Clock::now());
+        s.status.render_ms = ms_between(tr, Clock::now());
+      }
       ++frames_rendered;
       if (frames_rendered > 3) {
         frame_ms.push_back(ms_between(t0, t1));
@@ -405,7 +434,22 @@ int main(int argc, char** argv) {
         cpu_frame_ms.push_back(cpu_ms() - c0);
         panels_ms.push_back(ms_between(t0, tr));
         ui_ms.push_back(ms_between(tf, t1) + ms_between(t0, tr));
-        if (s.pose_version != version && s.drag.kind == Drag::MovePoints) latency_ms.push_back(ms_between(t0, t1));
+        if (s.pose_version != version && s.drag.kind == Drag::MovePoints) {
+          latency_ms.push_back(ms_between(t0, t1));
+          const double engine = s.status.propagate_ms + s.status.update_ms;
+          const double n = renderer->last_normals_ms(), u = renderer->last_upload_ms();
+          stage_ms["engine"].push_back(engine);
+          stage_ms["normals"].push_back(n);
+          stage_ms["upload"].push_back(u);
+          stage_ms["raster_3d"].push_back(ms_between(tr, tf) - n - u);
+          stage_ms["portrait_cpu"].push_back(s.status.portrait_ms);
+          stage_ms["portrait_raster"].push_back(portrait_raster);
+          stage_ms["portrait"].push_back(s.status.portrait_ms + portrait_raster);
+          stage_ms["other_ui"].push_back(ms_between(t0, tr) - engine - s.status.portrait_ms + ms_between(tf, t1) -
+                                         portrait_raster);
+          stage_ms["swap"].push_back(swap);
+          stage_ms["update_with_swap"].push_back(ms_between(t0, t1) + swap);
+        }
       }
       if (autosaving && std::chrono::duration<double>(Clock::now() - last_autosave).count() > 180) {
         guarded(s, [&] { save_session(s, autosave); });
@@ -432,6 +476,7 @@ int main(int argc, char** argv) {
                              {"drag_to_update_ms_p90", percentile(latency_ms, 0.9)},
                              {"engine_update_ms_median", median(s.update_log_ms)},
                              {"gl_renderer", gl_renderer}};
+    for (const auto& [name, v] : stage_ms) timing["drag_stage_ms_median"][name] = median(v);
     if (report_timing) std::printf("%s\n", timing.dump(1).c_str());
     if (!state_out.empty()) {
       nlohmann::json j = state_json(s);
@@ -439,6 +484,7 @@ int main(int argc, char** argv) {
       write_file_atomic(state_out, j.dump(1) + "\n");
     }
     renderer.reset();  // its GL objects go while the context lives
+    compositor.reset();
     ImGui_ImplOpenGL3_Shutdown();
     ImGui_ImplGlfw_Shutdown();
     ImGui::DestroyContext();

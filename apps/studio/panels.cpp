@@ -323,7 +323,13 @@ void draw_studio(AppState& s) {
     ImGui::EndChild();
     ImGui::TableNextColumn();
     ImGui::BeginChild("##portrait", ImVec2(0, h - 4), false, ImGuiWindowFlags_NoScrollbar | ImGuiWindowFlags_NoScrollWithMouse);
-    draw_portrait_panel(s);
+    {
+      const auto t0 = std::chrono::steady_clock::now();
+      const auto version = s.pose_version;
+      draw_portrait_panel(s);
+      s.status.portrait_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      if (s.pose_version != version) s.status.portrait_ms -= s.status.propagate_ms + s.status.update_ms;
+    }
     ImGui::EndChild();
     ImGui::TableNextColumn();
     ImGui::BeginChild("##faces", ImVec2(0, h - 4), false, ImGuiWindowFlags_NoScrollbar | ImGuiWindowFlags_NoScrollWithMouse);
@@ -691,7 +697,11 @@ void draw_status_line(AppState& s) {
     ImGui::TextDisabled("no query yet");
     return;
   }
-  ImGui::Text("query %.2f ms  |  update %.2f ms  |  K=%zu:", st.query_ms, st.update_ms, st.match.frames.size());
+  ImGui::Text("frame %.1f ms (render %.1f)  |  query %.2f ms  |  update %.2f ms  |  K=%zu:", st.frame_ms, st.render_ms,
+              st.query_ms, st.update_ms, st.match.frames.size());
+  if (ImGui::IsItemHovered())
+    ImGui::SetTooltip("frame: the last frame that re-posed or re-rendered the faces, input to swap; render: its 3D view, UI pixels and swap.\n"
+                      "query: the solve; update: the solve and deforming every face.");
   for (size_t k = 0; k < st.match.frames.size(); ++k) {
     const int r = st.match.frames[k];
     ImGui::SameLine();

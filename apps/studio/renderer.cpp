@@ -137,7 +137,7 @@ double ms_since(std::chrono::steady_clock::time_point t0) {
 
 }  // namespace
 
-Renderer::Renderer(const FaceKit& kit, const Layout& markers, int msaa) : msaa_(msaa) {
+Renderer::Renderer(const FaceKit& kit, const Layout& markers, int msaa, bool cull) : msaa_(msaa), cull_(cull) {
   const Mesh& mesh = kit.neutral();
   num_vertices_ = kit.num_vertices();
   colors_.assign(3 * num_vertices_, 0.8f);
@@ -308,6 +308,7 @@ void Renderer::rebuild_slots(const AppState& s) {
 
 void Renderer::upload(Slot& sl, const Eigen::MatrixXd& V, bool full) {
   if (V.rows() != num_vertices_) throw InvalidInput("renderer: a face has the wrong vertex count");
+  const auto t0 = std::chrono::steady_clock::now();
   float* b = sl.buf.data();
   auto tri_normal = [&](int t) {
     const int a = tris_(t, 0), c = tris_(t, 1), d = tris_(t, 2);
@@ -333,26 +334,26 @@ void Renderer::upload(Slot& sl, const Eigen::MatrixXd& V, bool full) {
     for (int t : moving_tris_) tri_normal(t);
     for (int v : affected_verts_) vertex_normal(v);
   }
+  normals_ms_ += ms_since(t0);
+  const auto t1 = std::chrono::steady_clock::now();
   glBindBuffer(GL_ARRAY_BUFFER, sl.vbo);
   glBufferSubData(GL_ARRAY_BUFFER, 0, sl.buf.size() * sizeof(float), sl.buf.data());
   glBindBuffer(GL_ARRAY_BUFFER, 0);
+  upload_ms_ += ms_since(t1);
 }
 
 void Renderer::render(const AppState& s, float fb_scale) {
   const int w = std::max(1, static_cast<int>(s.faces_rect.w * fb_scale));
   const int h = std::max(1, static_cast<int>(s.faces_rect.h * fb_scale));
   resize(w, h);
-  const auto t0 = std::chrono::steady_clock::now();
-  upload_ms_ = 0;
+  normals_ms_ = upload_ms_ = 0;
   if (generation_ != s.poser_generation || slots_.size() != s.poser->faces().size()) {
     rebuild_slots(s);
     generation_ = s.poser_generation;
     version_ = s.pose_version;
-    upload_ms_ = ms_since(t0);
   } else if (version_ != s.pose_version) {
     for (size_t i = 0; i < slots_.size(); ++i) upload(slots_[i], s.poser->faces()[i].posed, false);
     version_ = s.pose_version;
-    upload_ms_ = ms_since(t0);
   }
   const auto t1 = std::chrono::steady_clock::now();
   // The texture still shows exactly this? Then nothing to draw (idle frames, hovering).
@@ -361,7 +362,8 @@ void Renderer::render(const AppState& s, float fb_scale) {
                             float(s.doc.toggles.wireframe), float(s.doc.toggles.show_markers),
                             float(s.pose_version & 0xffffff), float(s.poser_generation & 0xffffff), float(slots_.size())};
   draw_ms_ = 0;
-  if (key == drawn_key_) return;
+  drew_ = key != drawn_key_;
+  if (!drew_) return;
   drawn_key_ = std::move(key);
   glBindFramebuffer(GL_FRAMEBUFFER, ms_fbo_ ? ms_fbo_ : fbo_);
   glViewport(0, 0, w, h);
@@ -370,7 +372,15 @@ void Renderer::render(const AppState& s, float fb_scale) {
   glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
   glEnable(GL_DEPTH_TEST);
   glDepthFunc(GL_LEQUAL);
-  glDisable(GL_CULL_FACE);
+  // Back faces never show (the head is closed and the mouth's inside faces inward): culling them
+  // halves the triangles llvmpipe sets up and shades.
+  if (cull_) {
+    glEnable(GL_CULL_FACE);
+    glCullFace(GL_BACK);
+    glFrontFace(GL_CCW);
+  } else {
+    glDisable(GL_CULL_FACE);
+  }
   glDisable(GL_BLEND);
   glEnable(GL_PROGRAM_POINT_SIZE);
   const int n = static_cast<int>(slots_.size());
@@ -423,6 +433,7 @@ void Renderer::render(const AppState& s, float fb_scale) {
     glBindVertexArray(0);
   }
   glDisable(GL_SCISSOR_TEST);
+  glDisable(GL_CULL_FACE);
   if (ms_fbo_) {
     glBindFramebuffer(GL_READ_FRAMEBUFFER, ms_fbo_);
     glBindFramebuffer(GL_DRAW_FRAMEBUFFER, fbo_);

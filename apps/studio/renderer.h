@@ -13,8 +13,8 @@ class Renderer {
  public:
   /// Prepares the kit's topology (triangles without the eyelashes and eye-occlusion shells,
   /// per-vertex colours by material, vertex-triangle adjacency) and the GL objects.
-  /// msaa: samples per pixel (0 or 1: none).
-  Renderer(const FaceKit& kit, const Layout& markers, int msaa = 4);
+  /// msaa: samples per pixel (0 or 1: none). cull: skip back faces (off only to measure).
+  Renderer(const FaceKit& kit, const Layout& markers, int msaa = 4, bool cull = true);
   ~Renderer();
   Renderer(const Renderer&) = delete;
   Renderer& operator=(const Renderer&) = delete;
@@ -26,9 +26,13 @@ class Renderer {
   /// meshes (normals recomputed where expression moves vertices) when s.pose_version changed.
   void render(const AppState& s, float fb_scale = 1.0f);
 
-  /// Milliseconds spent on the last normals + upload (0 when nothing changed) and draw.
+  /// Milliseconds of the last render's positions + normals, its buffer upload (both 0 when nothing
+  /// changed) and its draw calls (CPU side; llvmpipe rasterises on the flush).
+  double last_normals_ms() const { return normals_ms_; }
   double last_upload_ms() const { return upload_ms_; }
   double last_draw_ms() const { return draw_ms_; }
+  /// Whether the last render() redrew the texture (its content changed).
+  bool last_drew() const { return drew_; }
 
  private:
   struct Slot {
@@ -49,6 +53,8 @@ class Renderer {
   std::vector<float> colors_;             ///< #V×3.
 
   int msaa_ = 4;
+  bool cull_ = true;
+  bool drew_ = false;
   int width_ = 0, height_ = 0;
   unsigned program_ = 0, bg_program_ = 0, bg_vao_ = 0;
   unsigned color_vbo_ = 0, ebo_ = 0, marker_ebo_ = 0;
@@ -57,7 +63,7 @@ class Renderer {
   std::vector<Slot> slots_;
   std::uint64_t generation_ = ~0ull, version_ = ~0ull;
   std::vector<float> drawn_key_;  ///< camera, toggles, size and versions of the texture's content.
-  double upload_ms_ = 0, draw_ms_ = 0;
+  double normals_ms_ = 0, upload_ms_ = 0, draw_ms_ = 0;
 };
 
 }  // namespace mien::studio

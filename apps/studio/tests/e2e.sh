@@ -5,12 +5,17 @@
 set -euo pipefail
 name=$1 studio=$2 src=$3 out=$4
 mkdir -p "$out"
-rm -f "$out/$name"-*
+rm -f "$out/$name"-* "$out/full/$name"-*
 # A database older than the binary may be from another format: the studio rebuilds a missing one.
 if [ -f "$out/mien.db" ] && [ "$out/mien.db" -ot "$studio" ]; then rm -f "$out/mien.db"; fi
 command -v xvfb-run >/dev/null || { echo "FAIL: xvfb-run is not installed (apt-get install xvfb)"; exit 1; }
 xvfb-run -a -s "-screen 0 1280x800x24" "$studio" --script "$src/apps/studio/scripts/e2e_$name.json" \
   --screenshot-dir "$out" --state-out "$out/$name-final.json" --db "$out/mien.db" --width 1280 --height 800
+if [ "$name" = drag ]; then  # the same script, the whole window redrawn every frame: same pixels?
+  mkdir -p "$out/full"
+  xvfb-run -a -s "-screen 0 1280x800x24" "$studio" --script "$src/apps/studio/scripts/e2e_$name.json" \
+    --screenshot-dir "$out/full" --db "$out/mien.db" --width 1280 --height 800 --full-redraw
+fi
 echo "screenshots and states in $out"
 python3 - "$name" "$studio" "$out" <<'PY'
 import json, subprocess, sys
@@ -50,6 +55,9 @@ if name == "drag":
     check(d_side["changed"] == 0, f"the background beside the head did not change at all: {d_side}")
     d_undo = compare("drag-0-before.png", "drag-3-undone.png", s0["faces_rect"], threshold=0)
     check(d_undo["changed"] == 0, f"undo brings the first 3D view back exactly: {d_undo}")
+    for shot in ["drag-0-before.png", "drag-1-during.png", "drag-2-after.png", "drag-3-undone.png"]:
+        d_full = compare(shot, "full/" + shot, [0, 0, 1280, 770], threshold=0)  # not the status line's timings
+        check(d_full["changed"] == 0, f"{shot}: redrawing only what changed gives the whole redraw's pixels (above the status line): {d_full}")
 elif name == "library":
     s0, s1 = state("library-0.json"), state("library-1.json")
     mouth = set(range(45, 71))  # upper_lip + lower_lip

@@ -1,0 +1,141 @@
+#include "redraw.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+namespace mien::studio {
+
+namespace {
+
+// A box in display coordinates that grows by points.
+struct Box {
+  float x0 = 1e30f, y0 = 1e30f, x1 = -1e30f, y1 = -1e30f;
+  void add(const ImVec2& p) { x0 = std::min(x0, p.x), y0 = std::min(y0, p.y), x1 = std::max(x1, p.x), y1 = std::max(y1, p.y); }
+  bool empty() const { return x1 < x0 || y1 < y0; }
+};
+
+// One triangle of a list, as the renderer sees it.
+struct TriRef {
+  const ImDrawVert* v[3];
+  const ImVec4* clip;
+  ImTextureID texture;
+};
+
+bool same_vertex(const ImDrawVert& a, const ImDrawVert& b) { return std::memcmp(&a, &b, sizeof(ImDrawVert)) == 0; }
+bool same_clip(const ImVec4& a, const ImVec4& b) { return a.x == b.x && a.y == b.y && a.z == b.z && a.w == b.w; }
+
+// Calls f(TriRef) for every triangle of a list, in draw order.
+template <class Vtx, class Idx, class Cmds, class F>
+void each_triangle(const Vtx& vtx, const Idx& idx, const Cmds& cmds, F&& f) {
+  for (const auto& c : cmds)
+    for (unsigned i = 0; i + 2 < c.count + 0u; i += 3) {
+      TriRef t;
+      for (int k = 0; k < 3; ++k) t.v[k] = &vtx[c.vtx_offset + idx[c.idx_offset + i + k]];
+      t.clip = &c.clip;
+      t.texture = c.texture;
+      f(t);
+    }
+}
+
+// Adds a triangle's box, clipped to its clip rectangle, to the list's dirty box.
+void add_clipped(Box& b, const TriRef& t) {
+  Box tb;
+  for (const ImDrawVert* v : t.v) tb.add(v->pos);
+  tb.x0 = std::max(tb.x0, t.clip->x), tb.y0 = std::max(tb.y0, t.clip->y);
+  tb.x1 = std::min(tb.x1, t.clip->z), tb.y1 = std::min(tb.y1, t.clip->w);
+  if (tb.empty()) return;
+  b.add(ImVec2(tb.x0, tb.y0));
+  b.add(ImVec2(tb.x1, tb.y1));
+}
+
+PixelRect to_pixels(const Box& b, const ImDrawData& dd, int w, int h) {
+  const ImVec2 o = dd.DisplayPos, s = dd.FramebufferScale;
+  PixelRect r;  // one pixel of margin: anti-aliased fringes and rounding
+  r.x0 = std::max(0, static_cast<int>(std::floor((b.x0 - o.x) * s.x)) - 1);
+  r.y0 = std::max(0, static_cast<int>(std::floor((b.y0 - o.y) * s.y)) - 1);
+  r.x1 = std::min(w, static_cast<int>(std::ceil((b.x1 - o.x) * s.x)) + 1);
+  r.y1 = std::min(h, static_cast<int>(std::ceil((b.y1 - o.y) * s.y)) + 1);
+  return r;
+}
+
+bool overlap_or_touch(const PixelRect& a, const PixelRect& b) {
+  return a.x0 <= b.x1 && b.x0 <= a.x1 && a.y0 <= b.y1 && b.y0 <= a.y1;
+}
+
+PixelRect hull(const PixelRect& a, const PixelRect& b) {
+  return {std::min(a.x0, b.x0), std::min(a.y0, b.y0), std::max(a.x1, b.x1), std::max(a.y1, b.y1)};
+}
+
+}  // namespace
+
+std::vector<PixelRect> merge_rects(std::vector<PixelRect> rects, size_t max_rects) {
+  rects.erase(std::remove_if(rects.begin(), rects.end(), [](const PixelRect& r) { return r.empty(); }), rects.end());
+  for (bool merged = true; merged;) {
+    merged = false;
+    for (size_t i = 0; i < rects.size() && !merged; ++i)
+      for (size_t j = i + 1; j < rects.size() && !merged; ++j)
+        if (overlap_or_touch(rects[i], rects[j])) {
+          rects[i] = hull(rects[i], rects[j]);
+          rects.erase(rects.begin() + j);
+          merged = true;
+        }
+  }
+  if (rects.size() > max_rects) {
+    PixelRect all = rects[0];
+    for (const PixelRect& r : rects) all = hull(all, r);
+    rects = {all};
+  }
+  return rects;
+}
+
+std::vector<PixelRect> RedrawTracker::update(const ImDrawData& dd) {
+  const int w = static_cast<int>(dd.DisplaySize.x * dd.FramebufferScale.x);
+  const int h = static_cast<int>(dd.DisplaySize.y * dd.FramebufferScale.y);
+  std::vector<List> now(dd.CmdListsCount);
+  for (int l = 0; l < dd.CmdListsCount; ++l) {
+    const ImDrawList& src = *dd.CmdLists[l];
+    List& L = now[l];
+    L.owner = src._OwnerName ? src._OwnerName : "";
+    L.vtx.assign(src.VtxBuffer.begin(), src.VtxBuffer.end());
+    L.idx.assign(src.IdxBuffer.begin(), src.IdxBuffer.end());
+    for (const ImDrawCmd& c : src.CmdBuffer)
+      if (!c.UserCallback) L.cmds.push_back({c.ClipRect, c.TextureId, c.VtxOffset, c.IdxOffset, c.ElemCount});
+  }
+  std::vector<PixelRect> dirty;
+  bool same_order = valid_ && now.size() == lists_.size();
+  for (size_t l = 0; same_order && l < now.size(); ++l) same_order = now[l].owner == lists_[l].owner;
+  if (!valid_ || w != width_ || h != height_ || !same_order) {
+    // Windows appeared, went or changed order: what is under them is unknown, redraw all.
+    if (w > 0 && h > 0) dirty.push_back({0, 0, w, h});
+  } else {
+    for (size_t l = 0; l < now.size(); ++l) {
+      std::vector<TriRef> a, b;
+      each_triangle(lists_[l].vtx, lists_[l].idx, lists_[l].cmds, [&](const TriRef& t) { a.push_back(t); });
+      each_triangle(now[l].vtx, now[l].idx, now[l].cmds, [&](const TriRef& t) { b.push_back(t); });
+      auto same = [](const TriRef& x, const TriRef& y) {
+        return x.texture == y.texture && same_clip(*x.clip, *y.clip) && same_vertex(*x.v[0], *y.v[0]) &&
+               same_vertex(*x.v[1], *y.v[1]) && same_vertex(*x.v[2], *y.v[2]);
+      };
+      Box box;
+      if (a.size() == b.size()) {  // same count: compare place by place
+        for (size_t i = 0; i < a.size(); ++i)
+          if (!same(a[i], b[i])) add_clipped(box, a[i]), add_clipped(box, b[i]);
+      } else {  // triangles came or went (a longer text): what lies between the equal ends
+        const size_t n = std::min(a.size(), b.size());
+        size_t p = 0, q = 0;
+        while (p < n && same(a[p], b[p])) ++p;
+        while (q < n - p && same(a[a.size() - 1 - q], b[b.size() - 1 - q])) ++q;
+        for (size_t i = p; i < a.size() - q; ++i) add_clipped(box, a[i]);
+        for (size_t i = p; i < b.size() - q; ++i) add_clipped(box, b[i]);
+      }
+      if (!box.empty()) dirty.push_back(to_pixels(box, dd, w, h));
+    }
+  }
+  lists_ = std::move(now);
+  valid_ = true;
+  width_ = w, height_ = h;
+  return merge_rects(std::move(dirty));
+}
+
+}  // namespace mien::studio
