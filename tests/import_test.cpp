@@ -140,6 +140,16 @@ TEST(ImportTest, BadInputIsOneLineNamingTheFile) {
   expect_bad("big.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n", "more than 3 vertices", small);
   write_text(dir + "/big.gltf", gltf_text());
   expect_bad("big.gltf", "", "more than 3 vertices", small);
+  // A 5-million-vertex scan at the default limit: refused before it is parsed.
+  {
+    std::string huge;
+    huge.reserve(5'000'000 * 8 + 16);
+    for (int i = 0; i < 5'000'000; ++i) huge += "v 0 0 0\n";
+    huge += "f 1 2 3\n";
+    write_text(dir + "/huge.obj", huge);
+  }
+  expect_bad("huge.obj", "", "more than 2000000 vertices (5000000;");
+  std::filesystem::remove(dir + "/huge.obj");
 }
 
 TEST(ImportTest, PrepareWeldsSeamsForTheFitAndKeepsTheFileOrder) {

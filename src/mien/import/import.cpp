@@ -364,10 +364,17 @@ SourceMesh read_mesh(const std::string& path, const ImportLimits& lim) {
   out.path = path;
   const std::string ext = lower_ext(path);
   if (ext == ".obj") {
-    out.mesh = read_obj(path);
+    // Count `v` lines before parsing: a 5-million-vertex file is refused in a fraction of the
+    // time (and memory) a parse would take.
+    const std::string text = read_file(path);
+    long nv = text.starts_with("v ") || text.starts_with("v\t");
+    for (size_t i = text.find('\n'); i != std::string::npos; i = text.find('\n', i + 1))
+      nv += i + 2 < text.size() && text[i + 1] == 'v' && (text[i + 2] == ' ' || text[i + 2] == '\t');
+    if (nv > lim.max_vertices)
+      throw InvalidInput(path + ": more than " + std::to_string(lim.max_vertices) + " vertices (" + std::to_string(nv) +
+                         "; a head needs far fewer)");
+    out.mesh = parse_obj(text, path);
     out.format = "obj";
-    if (out.mesh.V.rows() > lim.max_vertices)
-      throw InvalidInput(path + ": more than " + std::to_string(lim.max_vertices) + " vertices (a head needs far fewer)");
     // One part per material group; an OBJ has no metadata for units or axes.
     const auto& g = out.mesh.groups;
     if (g.empty() || g[0].first_face > 0)
