@@ -140,6 +140,16 @@ TEST(ImportTest, BadInputIsOneLineNamingTheFile) {
   expect_bad("big.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n", "more than 3 vertices", small);
   write_text(dir + "/big.gltf", gltf_text());
   expect_bad("big.gltf", "", "more than 3 vertices", small);
+  // A 5-million-vertex scan at the default limit: refused before it is parsed.
+  {
+    std::string huge;
+    huge.reserve(5'000'000 * 8 + 16);
+    for (int i = 0; i < 5'000'000; ++i) huge += "v 0 0 0\n";
+    huge += "f 1 2 3\n";
+    write_text(dir + "/huge.obj", huge);
+  }
+  expect_bad("huge.obj", "", "more than 2000000 vertices (5000000;");
+  std::filesystem::remove(dir + "/huge.obj");
 }
 
 TEST(ImportTest, PrepareWeldsSeamsForTheFitAndKeepsTheFileOrder) {
@@ -157,6 +167,143 @@ TEST(ImportTest, PrepareWeldsSeamsForTheFitAndKeepsTheFileOrder) {
   EXPECT_EQ(p.fit_F.rows(), 3);
   for (int i = 0; i < 7; ++i) EXPECT_LT((p.V.row(i) - p.fit_V.row(p.source_fit[i])).norm(), 1e-9);
   EXPECT_LT((p.frame.to_source(p.V) - m.mesh.V).cwiseAbs().maxCoeff(), 1e-12);
+}
+
+}  // namespace
+}  // namespace mien
+
+#include "mien/character/rig.h"
+#include "mien/io/gltf.h"
+#include "mien/facekit/facekit.h"
+#include "mien/io/livelink.h"
+
+namespace mien {
+namespace {
+
+std::vector<std::string> test_kit_names() {
+  std::vector<std::string> out;
+  const Eigen::MatrixXd dummy;
+  for (std::string n : arkit_names()) {
+    n[0] = static_cast<char>(std::tolower(n[0]));
+    if (n == "tongueOut") continue;
+    if (n == "browInnerUp" || n == "cheekPuff") {
+      out.push_back(n + "_L"), out.push_back(n + "_R");
+      continue;
+    }
+    if (n != "mouthLeft" && n != "mouthRight" && n != "jawLeft" && n != "jawRight") {
+      if (n.ends_with("Left")) n = n.substr(0, n.size() - 4) + "_L";
+      else if (n.ends_with("Right")) n = n.substr(0, n.size() - 5) + "_R";
+    }
+    out.push_back(n);
+  }
+  return out;
+}
+
+// A character file from another tool: a head-sized sphere in metres with 52 PascalCase ARKit
+// shape keys and a UV seam, as a .glb. Rigged with its own shapes, written as a rig and read
+// back, posing it reproduces its own shapes in its own file's order, units and frame.
+TEST(CharacterFileTest, ArkitGlbRigsWithItsOwnShapesAndRoundTrips) {
+  const std::string dir = test::temp_dir("character_glb");
+  Mesh m;
+  m.V = test::sphere_points(12, 16, 1.0);
+  m.V.col(0) *= 0.08, m.V.col(1) *= 0.115, m.V.col(2) *= 0.1;  // metres
+  for (int i = 0; i + 2 < m.V.rows(); i += 1) {
+    const int a = i, b = (i + 1) % m.V.rows(), c = (i + 17) % m.V.rows();
+    for (int v : {a, b, c}) m.corner_v.push_back(v), m.corner_uv.push_back(-1);
+    m.face_start.push_back(static_cast<int>(m.corner_v.size()));
+  }
+  m.groups.push_back({"skin", 0});
+  GltfMesh g = gltf_mesh_from_obj(m);
+  std::vector<Eigen::MatrixXd> shapes;
+  for (int a = 0; a < 52; ++a) {
+    Eigen::MatrixXd D = 0.002 * test::gaussian(m.V.rows(), 3, 100 + a);
+    shapes.push_back(D);
+    g.target_names.push_back(arkit_names()[a]);  // PascalCase, as VRoid's perfect sync names them
+    g.targets.push_back(gather_rows(D, g.source_vertex));
+  }
+  write_gltf(dir + "/head.glb", g);
+
+  const auto kit = test_kit_names();
+  const SourceMesh src = read_mesh(dir + "/head.glb");
+  ASSERT_EQ(src.morphs.size(), 52u);
+  const PreparedMesh prep = prepare_mesh(src, {});
+  EXPECT_EQ(prep.frame.units, "file");  // glTF says metres
+  EXPECT_NEAR(prep.frame.scale, 100, 1e-12);
+  std::vector<std::string> names;
+  for (const auto& t : src.morphs) names.push_back(t.name);
+  const BlendshapeMatch match = match_blendshapes(names, kit);
+  ASSERT_TRUE(match.is_arkit_rig());
+  const Character c = character_from_blendshapes(src, prep, match, kit);
+  write_character(dir + "/head.rig.glb", c, src.mesh);
+  EXPECT_TRUE(is_character_file(dir + "/head.rig.glb"));
+  EXPECT_FALSE(is_character_file(dir + "/head.glb"));
+  const Character r = load_character(dir + "/head.rig.glb", kit);
+  ASSERT_EQ(r.rig.num_vertices(), src.mesh.V.rows());
+  // Each vertex of the rig is the file's vertex (order, units, frame).
+  EXPECT_LT((r.to_source(r.rig.rest()) - src.mesh.V).cwiseAbs().maxCoeff(), 1e-6);
+  // ARKit weights through the kit's expressions: the file's own shapes, summed, in file units.
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(1, 52);
+  std::mt19937 rng(5);
+  for (int a = 0; a < 52; ++a) A(0, a) = std::uniform_real_distribution<double>(0, 1)(rng);
+  A(0, 0) = 1;  // EyeBlinkLeft fully
+  const Eigen::MatrixXd W = ict_from_arkit(A, kit);
+  Eigen::MatrixXd expect = src.mesh.V;
+  for (int a = 0; a < 52; ++a)
+    if (arkit_names()[a] != "TongueOut") {
+      // glTF vertices are split at seams: the file's order is the glb's; gather by source.
+      Eigen::MatrixXd D = Eigen::MatrixXd::Zero(src.mesh.V.rows(), 3);
+      for (size_t i = 0; i < g.source_vertex.size(); ++i) D.row(i) = shapes[a].row(g.source_vertex[i]);
+      expect += A(0, a) * D;
+    }
+  for (const Character* ch : {&c, &r}) {
+    Eigen::MatrixXd V = ch->rig.rest();
+    ch->rig.expressions->add_to(V, W.row(0).transpose());
+    EXPECT_LT((ch->to_source(V) - expect).cwiseAbs().maxCoeff(), 1e-6);
+  }
+  // Not a character: a mesh with no ARKit shapes is refused with its name and what to do.
+  Mesh plain = m;
+  write_gltf(dir + "/plain.glb", gltf_mesh_from_obj(plain));
+  try {
+    load_character(dir + "/plain.glb", kit);
+    ADD_FAILURE() << "accepted a mesh with no shapes as a character";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("mien rig"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace mien
+
+namespace mien {
+namespace {
+
+// The frames of the meshes people have, as the repo's data holds them.
+TEST(RealMeshesTest, UnitsUpAndHeadOfTheShippedCharacters) {
+  MIEN_REQUIRE_DATA();
+  struct Case {
+    std::string path, units;
+    bool body;
+  };
+  const std::vector<Case> cases = {
+      {test::data_dir() + "/makehuman/makehuman_base_body.obj.gz", "dm", true},
+      {test::data_dir() + "/test-characters/ict_person_remeshed.obj.gz", "m", false},
+      {test::data_dir() + "/mediapipe-face-geometry/canonical_face_model.obj", "cm", false},
+      {test::data_dir() + "/ICT-FaceKit/FaceXModel/generic_neutral_mesh.obj.gz", "cm", false},
+  };
+  for (const Case& c : cases) {
+    if (!std::filesystem::exists(c.path)) continue;
+    const SourceMesh m = read_mesh(c.path);
+    const PreparedMesh p = prepare_mesh(m, {});
+    EXPECT_EQ(p.frame.units, c.units) << c.path << ": " << p.frame.reason;
+    EXPECT_EQ(p.frame.full_body, c.body) << c.path << ": " << p.frame.reason;
+    const Eigen::RowVector3d ext = p.fit_V.colwise().maxCoeff() - p.fit_V.colwise().minCoeff();
+    // A head in cm: 12–40 cm tall and wide (MediaPipe is a face mask, the kit has a neck).
+    EXPECT_GT(ext(1), 12) << c.path;
+    EXPECT_LT(ext(1), 45) << c.path;
+    EXPECT_GT(ext(0), 10) << c.path;
+    EXPECT_LT(ext(0), 40) << c.path;
+    std::cout << c.path << ": " << p.frame.reason << "; head " << ext << " cm, " << p.fit_V.rows() << " fit vertices\n";
+  }
 }
 
 }  // namespace

@@ -10,4 +10,6 @@ void register_edit(CLI::App& app);    // propagate, propagate-eval, library, ass
 void register_draw(CLI::App& app);    // draw (cmd_draw.cpp)
 void register_fit(CLI::App& app);     // fit-eval (cmd_fit.cpp)
 void register_bench(CLI::App& app);   // bench, bench --scale (cmd_bench.cpp)
+void register_photo(CLI::App& app);   // photo, photo-layout (cmd_photo.cpp)
+void register_character(CLI::App& app);  // rig, apply (cmd_character.cpp)
 }  // namespace mien::cli

@@ -13,6 +13,7 @@
 #include <functional>
 #include <map>
 
+#include "mien/character/rig.h"
 #include "mien/core/errors.h"
 #include "mien/io/file.h"
 
@@ -268,9 +269,9 @@ void read_gltf(const std::string& path, SourceMesh& out, const ImportLimits& lim
 void read_assimp(const std::string& path, SourceMesh& out, const ImportLimits& lim) {
   Assimp::Importer imp;
   // Not triangulated (Mesh keeps polygons); identical vertices joined, so an FBX is not one
-  // vertex per corner. Points and lines are dropped.
-  imp.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
-  const aiScene* sc = imp.ReadFile(path, aiProcess_JoinIdenticalVertices | aiProcess_SortByPType | aiProcess_ValidateDataStructure);
+  // vertex per corner. Points and lines are skipped below (SortByPType would drop the names
+  // of morph targets when it splits a mesh).
+  const aiScene* sc = imp.ReadFile(path, aiProcess_JoinIdenticalVertices | aiProcess_ValidateDataStructure);
   if (!sc || !sc->mRootNode) {
     std::string e = imp.GetErrorString();
     std::replace(e.begin(), e.end(), '\n', ' ');
@@ -297,7 +298,7 @@ void read_assimp(const std::string& path, SourceMesh& out, const ImportLimits& l
     const Eigen::Matrix3d L = E.topLeftCorner<3, 3>();
     for (unsigned k = 0; k < n->mNumMeshes; ++k) {
       const aiMesh* am = sc->mMeshes[n->mMeshes[k]];
-      if (!(am->mPrimitiveTypes & aiPrimitiveType_POLYGON) && !(am->mPrimitiveTypes & aiPrimitiveType_TRIANGLE)) continue;
+      if (!(am->mPrimitiveTypes & (aiPrimitiveType_POLYGON | aiPrimitiveType_TRIANGLE))) continue;
       if (static_cast<long>(b.V.size() + am->mNumVertices) > lim.max_vertices)
         throw InvalidInput(path + ": more than " + std::to_string(lim.max_vertices) + " vertices (a head needs far fewer)");
       aiString mat;
@@ -363,10 +364,17 @@ SourceMesh read_mesh(const std::string& path, const ImportLimits& lim) {
   out.path = path;
   const std::string ext = lower_ext(path);
   if (ext == ".obj") {
-    out.mesh = read_obj(path);
+    // Count `v` lines before parsing: a 5-million-vertex file is refused in a fraction of the
+    // time (and memory) a parse would take.
+    const std::string text = read_file(path);
+    long nv = text.starts_with("v ") || text.starts_with("v\t");
+    for (size_t i = text.find('\n'); i != std::string::npos; i = text.find('\n', i + 1))
+      nv += i + 2 < text.size() && text[i + 1] == 'v' && (text[i + 2] == ' ' || text[i + 2] == '\t');
+    if (nv > lim.max_vertices)
+      throw InvalidInput(path + ": more than " + std::to_string(lim.max_vertices) + " vertices (" + std::to_string(nv) +
+                         "; a head needs far fewer)");
+    out.mesh = parse_obj(text, path);
     out.format = "obj";
-    if (out.mesh.V.rows() > lim.max_vertices)
-      throw InvalidInput(path + ": more than " + std::to_string(lim.max_vertices) + " vertices (a head needs far fewer)");
     // One part per material group; an OBJ has no metadata for units or axes.
     const auto& g = out.mesh.groups;
     if (g.empty() || g[0].first_face > 0)
@@ -394,6 +402,20 @@ SourceMesh read_mesh(const std::string& path, const ImportLimits& lim) {
       for (int c = out.mesh.face_start[f]; c < out.mesh.face_start[f + 1]; ++c)
         if (out.vertex_part[out.mesh.corner_v[c]] < 0) out.vertex_part[out.mesh.corner_v[c]] = static_cast<int>(p);
   return out;
+}
+
+Character load_character(const std::string& path, const std::vector<std::string>& kit_names, const FrameOptions& frame) {
+  if (lower_ext(path) == ".glb" && is_character_file(path)) return read_character(path, kit_names);
+  const SourceMesh src = read_mesh(path);
+  const BlendshapeMatch match = match_blendshapes([&] {
+    std::vector<std::string> n;
+    for (const auto& m : src.morphs) n.push_back(m.name);
+    return n;
+  }(), kit_names);
+  if (!match.is_arkit_rig())
+    throw InvalidInput(path + ": not a character (" + std::to_string(match.covered) + " of " +
+                       std::to_string(kit_names.size()) + " ARKit shapes); rig it first: mien rig --mesh " + path);
+  return character_from_blendshapes(src, prepare_mesh(src, frame), match, kit_names);
 }
 
 }  // namespace mien
