@@ -35,9 +35,9 @@ PartKind part_kind_from_name(const std::string& name) {
 
 namespace {
 
-// Where the kit's head sits (the ICT neutral's head bounding-box centre, cm): a character's
+// Where the kit's head sits (the ICT neutral's bounding-box centre, cm): a character's
 // head is moved there so the fit starts near the kit.
-const Eigen::RowVector3d kKitHeadCentre(0.0, 0.0, 0.0);
+const Eigen::RowVector3d kKitHeadCentre(0.0, -2.40, 1.93);
 
 Eigen::Matrix3d up_rotation(const std::string& up) {
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
