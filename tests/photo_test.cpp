@@ -5,6 +5,7 @@
 #include <Eigen/Geometry>
 #include <filesystem>
 #include <iostream>
+#include <random>
 
 #include "default_data.h"
 #include "mien/core/errors.h"
@@ -130,7 +131,9 @@ TEST(PhotoTest, SyntheticRenderRouteRecoversWeights) {
     EXPECT_LT(f.reprojection, 0.05) << c.name;
     EXPECT_LT(mae, 0.04) << c.name;
     EXPECT_LT(mm, 1.0) << c.name;
-    if (mm_zero > 1.0) EXPECT_LT(mm, 0.6 * mm_zero) << c.name;  // most of the motion recovered
+    if (mm_zero > 1.0) {
+      EXPECT_LT(mm, 0.6 * mm_zero) << c.name;  // most of the motion recovered
+    }
   }
   std::cout << "mean |Δw| over the cases: " << sum_mae / known_expressions().size() << "\n";
 }
@@ -191,6 +194,40 @@ TEST(PhotoTest, TestPhotos) {
     return f.weights[s.kit.expression_index("mouthSmile_L")] + f.weights[s.kit.expression_index("mouthSmile_R")];
   };
   EXPECT_GT(smile(fa), smile(fh) + 0.2);
+}
+
+// Frames of one held expression with landmark jitter: the smoothed take jitters less, the
+// identity is held after the first frame, and a frame without a face holds the pose.
+TEST(PhotoTest, SequenceSmoothingReducesJitter) {
+  MIEN_REQUIRE_DATA();
+  const Scene& s = scene();
+  const Eigen::VectorXd w = weights_of(s.kit, {{"jawOpen", 0.4}, {"mouthSmile_L", 0.5}, {"mouthSmile_R", 0.5}});
+  ImageCamera cam;
+  cam.scale = 14;
+  cam.offset = Eigen::Vector2d(320, 300);
+  const Eigen::MatrixXd clean = cam.project(s.fitter.model_points(Eigen::VectorXd::Zero(s.kit.num_identities()), w, s.layout.vertex));
+  std::mt19937 rng(11);
+  std::normal_distribution<double> noise(0, 1.5);
+  std::vector<Eigen::MatrixXd> frames;
+  for (int t = 0; t < 12; ++t) {
+    Eigen::MatrixXd P = clean;
+    for (Eigen::Index i = 0; i < P.size(); ++i) P(i) += noise(rng);
+    frames.push_back(t == 6 ? Eigen::MatrixXd() : P);
+  }
+  auto jitter = [&](double temporal) {
+    PhotoFitOptions o;
+    o.temporal = temporal;
+    const std::vector<PhotoFit> fits = fit_sequence(s.fitter, frames, o);
+    EXPECT_EQ(fits.size(), frames.size());
+    EXPECT_EQ(fits[6].weights, fits[5].weights);  // no face: held
+    EXPECT_EQ(fits[11].identity, fits[0].identity);
+    double j = 0;
+    for (size_t t = 1; t < fits.size(); ++t) j += (fits[t].weights - fits[t - 1].weights).cwiseAbs().sum();
+    return j / (fits.size() - 1);
+  };
+  const double raw = jitter(0), smooth = jitter(20);
+  std::cout << "frame-to-frame Σ|Δw|: raw " << raw << ", smoothed " << smooth << "\n";
+  EXPECT_LT(smooth, 0.6 * raw);
 }
 
 }  // namespace

@@ -99,7 +99,7 @@ void cmd_photo(CLI::App& app) {
       "photo",
       "Pose from a photo: dlib finds the 68 landmarks of the largest face; the face kit's head pose\n"
       "(weak perspective: rotation, scale, 2D shift), identity and 53 expression weights are fitted\n"
-      "to them jointly (jaw outline matched on the silhouette); writes ARKit weights, the starting\n"
+      "to them jointly (the jaw points slide along the face outline); writes ARKit weights, the starting\n"
       "portrait, the fitted points and OBJs. --frames fits a folder of frames into one take, smoothed\n"
       "in time (a video: ffmpeg -i in.mp4 -vf fps=30 DIR/%05d.png). docs/PHOTO.md");
   auto data = std::make_shared<std::string>(default_data_dir());
@@ -108,7 +108,7 @@ void cmd_photo(CLI::App& app) {
   auto out_w = std::make_shared<std::string>(), out_p = std::make_shared<std::string>();
   auto out_fit = std::make_shared<std::string>(), out_obj = std::make_shared<std::string>();
   auto out_overlay = std::make_shared<std::string>(), model = std::make_shared<std::string>();
-  auto smooth = std::make_shared<double>(2.0);
+  auto smooth = std::make_shared<double>(20.0);
   c->add_option("IMAGE", *image, "the photo (PNG, JPEG, BMP, TGA)");
   c->add_option("--db", *db_path, "database file (mien build-db): its portrait layout")->required();
   c->add_option("--frames", *frames, "a folder of frames (sorted by name) instead of IMAGE");
