@@ -109,6 +109,7 @@ TEST(ImportTest, ReadsPlyQuadsThroughAssimpAndObjGroupsAsParts) {
   EXPECT_EQ(o.vertex_part, (std::vector<int>{0, 0, 0, 0, 1, 1, 1}));
   EXPECT_EQ(part_kind_from_name("Teeth_Lower"), PartKind::Teeth);
   EXPECT_EQ(part_kind_from_name("Eyelashes"), PartKind::Other);
+  EXPECT_EQ(part_kind_from_name("M_LacrimalFluid"), PartKind::Other);  // ICT: a wet film over the lids, not skin
   EXPECT_EQ(part_kind_from_name("CC_Base_Body"), PartKind::Skin);
 }
 

@@ -25,7 +25,7 @@ PartKind part_kind_from_name(const std::string& name) {
   for (char c : name) s += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   auto has = [&](const char* w) { return s.find(w) != std::string::npos; };
   // Lashes, brows and hair first: "eyelash" and "eyebrow" also contain "eye".
-  if (has("lash") || has("brow") || has("hair") || has("beard") || has("tear") || has("occlusion"))
+  if (has("lash") || has("brow") || has("hair") || has("beard") || has("tear") || has("lacrimal") || has("occlusion"))
     return PartKind::Other;
   if (has("eye") || has("cornea") || has("iris") || has("pupil") || has("sclera")) return PartKind::Eye;
   if (has("teeth") || has("tooth") || has("tongue") || has("gum") || has("mouth_interior")) return PartKind::Teeth;
