@@ -5,8 +5,10 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 #include "mien/core/errors.h"
@@ -206,11 +208,20 @@ FitLandmarks detect_landmarks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F
   for (int i = 0; i < 68; ++i) {
     // The front-most triangle under the point, or under the nearest covered pixel.
     const int x = static_cast<int>(std::lround(pts(i, 0))), y = static_cast<int>(std::lround(pts(i, 1)));
+    // Seen through a hole (an open eye or mouth) the first surface can be the inside of the
+    // back of the head: take the front-most front-facing surface within a few pixels instead.
     int tri = -1;
-    for (int r = 0; r <= 4 && tri < 0; ++r)
-      for (int dy = -r; dy <= r && tri < 0; ++dy)
-        for (int dx = -r; dx <= r && tri < 0; ++dx)
-          if (im.inside(x + dx, y + dy) && im.face[im.index(x + dx, y + dy)] >= 0) tri = im.face[im.index(x + dx, y + dy)];
+    float best = -std::numeric_limits<float>::infinity();
+    for (int dy = -4; dy <= 4; ++dy)
+      for (int dx = -4; dx <= 4; ++dx) {
+        if (dx * dx + dy * dy > 16 || !im.inside(x + dx, y + dy)) continue;
+        const int i = im.index(x + dx, y + dy), t = im.face[i];
+        if (t < 0 || im.depth[i] <= best) continue;
+        const Eigen::Vector3d a = V.row(F(t, 0)), b = V.row(F(t, 1)), c = V.row(F(t, 2));
+        if ((b - a).cross(c - a).z() <= 0) continue;  // back-facing
+        best = im.depth[i];
+        tri = t;
+      }
     if (tri < 0) {
       ++missed;
       tri = 0;
