@@ -13,6 +13,7 @@ option(MIEN_BUILD_STUDIO "ImGui+OpenGL studio app" ON)
 option(MIEN_BUILD_TESTS "GoogleTest suite" ${MIEN_TOPLEVEL})
 option(MIEN_BUILD_BENCH "Google Benchmark binary" ${MIEN_TOPLEVEL})
 option(MIEN_STRICT "Warnings are errors" OFF)
+option(MIEN_BUILD_FUZZ "libFuzzer targets in tests/fuzz (clang; see scripts/fuzz)" OFF)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nanoflann REQUIRED)
@@ -66,6 +67,10 @@ if(MIEN_BUILD_STUDIO)
   add_subdirectory(apps/studio)
 endif()
 
+if(MIEN_BUILD_FUZZ)
+  add_subdirectory(tests/fuzz)
+endif()
+
 if(MIEN_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   file(GLOB MIEN_BENCH_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/bench/*.cpp)
@@ -80,7 +85,8 @@ if(MIEN_BUILD_TESTS)
   file(GLOB MIEN_TEST_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/*_test.cpp)
   add_executable(mien_tests ${MIEN_TEST_SOURCES})
   target_link_libraries(mien_tests PRIVATE mien::core GTest::gtest GTest::gtest_main)
-  target_compile_definitions(mien_tests PRIVATE MIEN_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+  target_compile_definitions(mien_tests PRIVATE MIEN_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+                             MIEN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(mien_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
   # Command-line tests: real binaries on the real default data.
   file(GLOB MIEN_CLI_TESTS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/cli/*.sh)

@@ -154,7 +154,10 @@ void run_stages(const StageOpts& o) {
                   })});
   rows.push_back({"match_portrait (projection + kNN + blend)", time_calls(n, [&](int i) { sink += match_portrait(db, Q.row(i)).weights[0]; })});
   rows.push_back({"refine (prior + bounded fit)", time_calls(n, [&](int i) { sink += refine.solve(Q.row(i)).expression(0); })});
-  for (auto [kind, name] : {std::pair{DeformerKind::Markers, "markers"}, std::pair{DeformerKind::Blendshapes, "blendshapes"}}) {
+  for (const auto& kn : {std::pair{DeformerKind::Markers, "markers"}, std::pair{DeformerKind::Blendshapes, "blendshapes"}}) {
+    // Plain variables, not a structured binding: clang 14 cannot capture those in a lambda.
+    const DeformerKind kind = kn.first;
+    const char* name = kn.second;
     rows.push_back({std::string("deform 1 face (") + name + ")", time_calls(n, [&](int i) {
                       one.pose(matches[i], kind);
                       sink += one.faces()[0].posed(0, 0);
@@ -468,6 +471,7 @@ void register_bench(CLI::App& app) {
   c->add_option("--markdown", o->markdown, "scale: also write the Markdown tables (machine, date, command) to a file");
   c->add_option("--plot", o->plot, "scale: also plot query time vs size (log-log PNG, needs gnuplot)");
   c->callback([o, so, scale] {
+    refuse_outputs_over_inputs({{"--db", so->db}}, {{"--json", o->json}, {"--markdown", o->markdown}, {"--plot", o->plot}});
     if (*scale) {
       run_scale(*o);
     } else {

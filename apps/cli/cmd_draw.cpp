@@ -72,6 +72,7 @@ void cmd_draw(CLI::App& app) {
   c->add_option("--deformer", *deformer, "how the face is posed: blendshapes (default) or markers")->capture_default_str();
   c->add_option("--data", *data, "data folder (face kit)")->capture_default_str();
   c->callback([=] {
+    refuse_outputs_over_inputs({{"--db", *db_path}, {"--portrait", *in}}, {{"--out", *out}, {"--png", *png}});
     const auto t0 = std::chrono::steady_clock::now();
     const DeformerKind kind = parse_deformer(*deformer);
     const Database db = load_database(*db_path);

@@ -162,6 +162,8 @@ void cmd_propagate(CLI::App& app) {
   c->add_option("--svg", o->svg, "also draw one row (--svg-row) as an SVG: start, propagation off, on, target");
   c->add_option("--svg-row", o->svg_row, "row drawn by --svg")->capture_default_str();
   c->callback([o] {
+    refuse_outputs_over_inputs({{"--db", o->db}, {"--portraits", o->from}, {"--targets", o->to}, {"--fixed", o->fixed}},
+                               {{"--out", o->out}, {"--svg", o->svg}});
     const Database db = load_with(o->db, !o->off, false);
     const Eigen::MatrixXd from = o->from.empty() ? Eigen::MatrixXd(db.neutral_portrait) : read_checked(o->from, db);
     const Eigen::MatrixXd to = read_checked(o->to, db);
@@ -230,6 +232,7 @@ void cmd_propagate_eval(CLI::App& app) {
               "fit each node's displacement from the start portrait, not the portrait minus its mean");
   c->add_option("--markdown", o->markdown, "also write the table to this file");
   c->callback([o] {
+    refuse_outputs_over_inputs({{"--db", o->db}}, {{"--markdown", o->markdown}});
     const Database db = load_database(o->db);
     const auto middle = hierarchy_named(o->nose);
     const auto rows = evaluate_propagation(db.frames, db.neutral_portrait, db.portrait_layout, o->stride, o->po,
@@ -318,6 +321,7 @@ void cmd_library(CLI::App& app) {
   c->add_option("--out", o->out, "output folder (created)")->required();
   c->add_option("--thumb-size", o->size, "thumbnail size, pixels")->capture_default_str()->check(CLI::Range(32, 4096));
   c->callback([o] {
+    refuse_outputs_over_inputs({{"--db", o->db}}, {{"--out", o->out + "/library.svg"}, {"--out", o->out + "/library.json"}});
     const Database db = load_with(o->db, false, true);
     const ComponentLibrary& lib = db.library;
     fs::create_directories(o->out);
@@ -387,6 +391,7 @@ void cmd_assemble(CLI::App& app) {
       ->required();
   c->add_option("--out", o->out, "portrait CSV to write")->required();
   c->callback([o] {
+    refuse_outputs_over_inputs({{"--db", o->db}, {"--portraits", o->from}}, {{"--out", o->out}});
     const Database db = load_with(o->db, false, true);
     Eigen::MatrixXd P = o->from.empty() ? Eigen::MatrixXd(db.neutral_portrait) : read_checked(o->from, db);
     for (const std::string& pick : o->picks) {

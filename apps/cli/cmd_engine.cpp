@@ -51,6 +51,9 @@ void cmd_build_db(CLI::App& app) {
   c->callback([=] {
     const auto t0 = std::chrono::steady_clock::now();
     const auto paths = takes->empty() ? default_takes(o->data) : *takes;
+    std::vector<NamedPath> inputs = {{"--markers-layout", *ml}, {"--portrait-layout", *pl}};
+    for (const auto& t : paths) inputs.push_back({"--takes", t});
+    refuse_outputs_over_inputs(inputs, {{"--out", *out}});
     const FaceKit kit = load_kit(o->data);
     const Layout m = marker_layout(*ml), p = portrait_layout(*pl);
     const MotionFrames frames = frames_of_takes(kit, m, p, paths);
@@ -71,6 +74,7 @@ void cmd_portrait(CLI::App& app) {
   c->add_option("--out", *out, "portrait CSV to write (x0,y0,…, one valid frame a row, cm)")->required();
   c->add_option("--portrait-layout", *pl, "portrait layout CSV (default layouts/portrait.csv)");
   c->callback([=] {
+    refuse_outputs_over_inputs({{"--weights", *take}, {"--portrait-layout", *pl}}, {{"--out", *out}});
     const Take t = read_livelink(*take);
     const FaceKit kit = load_kit(o->data);
     const Eigen::MatrixXd P = portraits_from_take(kit, portrait_layout(*pl), t);
@@ -98,6 +102,8 @@ void cmd_solve(CLI::App& app) {
   c->add_option("-K,--neighbors", *K, "nearest frames to blend")->capture_default_str()->check(CLI::Range(1, 64));
   c->callback([=] {
     if (out_v->empty() && out_w->empty()) throw InvalidInput("solve: give --out-vertices and/or --out-weights");
+    refuse_outputs_over_inputs({{"--db", *db_path}, {"--portraits", *in}},
+                               {{"--out-vertices", *out_v}, {"--out-weights", *out_w}});
     const DeformerKind kind = parse_deformer(*deformer);
     const SolverKind solver_kind = parse_solver(*solver);
     const Database db = load_database(*db_path);
@@ -108,17 +114,22 @@ void cmd_solve(CLI::App& app) {
     RefineOptions ro;
     ro.K = *K;
     const PortraitSolver solver(db, kit, solver_kind, ro);
-    std::vector<Eigen::MatrixXd> poses;
     Eigen::MatrixXd W(P.rows(), db.weight_names.size());
     int far = 0;
-    for (Eigen::Index r = 0; r < P.rows(); ++r) {
-      const Match m = solver.solve(P.row(r));
-      far += m.far;
-      W.row(r) = m.expression;
-      if (!out_v->empty()) poses.push_back(poser.posed(0, m, kind));
-      if (r % 100 == 99 || r + 1 == P.rows()) progress("solve", r + 1, P.rows());
-    }
-    if (!out_v->empty()) write_vertices_f32(*out_v, poses);
+    // Poses are streamed into the (atomic) vertex file as they are solved, never all held.
+    auto solve_all = [&](std::ostream* vertices) {
+      for (Eigen::Index r = 0; r < P.rows(); ++r) {
+        const Match m = solver.solve(P.row(r));
+        far += m.far;
+        W.row(r) = m.expression;
+        if (vertices) write_vertices_f32_row(*vertices, poser.posed(0, m, kind));
+        if (r % 100 == 99 || r + 1 == P.rows()) progress("solve", r + 1, P.rows());
+      }
+    };
+    if (!out_v->empty())
+      write_file_atomic(*out_v, [&](std::ostream& o) { solve_all(&o); });
+    else
+      solve_all(nullptr);
     if (!out_w->empty()) write_livelink(*out_w, arkit_from_ict(W, db.weight_names));
     std::printf("solved %ld portraits (%d far from the database)\n", (long)P.rows(), far);
   });
@@ -166,8 +177,11 @@ void cmd_pose(CLI::App& app) {
     }
     const Match m = PortraitSolver(db, kit, solver_kind).solve(P.row(*row));
     poser.pose(m, kind);
-    fs::create_directories(*out);
     const std::string mtl = facekit_dir(o->data) + "/" + kit.neutral().mtllib;
+    std::vector<NamedPath> outputs = {{"--out", *out + "/" + kit.neutral().mtllib}};
+    for (const Face& f : poser.faces()) outputs.push_back({"--out", *out + "/" + f.name + ".obj"});
+    refuse_outputs_over_inputs({{"--db", *db_path}, {"--portrait", *in}, {"(material)", mtl}}, outputs);
+    fs::create_directories(*out);
     if (!kit.neutral().mtllib.empty() && fs::exists(mtl))
       fs::copy_file(mtl, *out + "/" + kit.neutral().mtllib, fs::copy_options::overwrite_existing);
     for (const Face& f : poser.faces()) write_obj(*out + "/" + f.name + ".obj", kit.neutral(), f.posed);

@@ -58,6 +58,11 @@ void register_eval(CLI::App& app) {
   c->add_option("--plot-sigma", o->plot_sigma, "noise level of the plotted CDFs")->capture_default_str();
   c->add_option("--sweep-k", o->sweep, "instead: for k = A..B (\"A:B\"), variance kept and K-blend error");
   c->callback([o] {
+    {
+      std::vector<NamedPath> in;
+      for (const auto& t : o->takes.empty() ? default_takes(o->data) : o->takes) in.push_back({"--takes", t});
+      refuse_outputs_over_inputs(in, {{"--json", o->json}, {"--markdown", o->markdown}, {"--plot", o->plot}});
+    }
     const FaceKit kit = load_kit(o->data);
     const Layout m = marker_layout(), p = portrait_layout();
     const MotionFrames frames = frames_of_takes(kit, m, p, o->takes.empty() ? default_takes(o->data) : o->takes);
@@ -154,6 +159,12 @@ void register_study(CLI::App& app) {
   c->add_option("--plot", o->plot, "also write a PNG of the mean face error after each drag per variant");
   c->add_option("--plot-drags", o->plot_drags, "also write a PNG of the fraction of targets reached within N drags");
   c->callback([o] {
+    {
+      std::vector<NamedPath> in;
+      for (const auto& t : default_takes(o->data)) in.push_back({"(take)", t});
+      refuse_outputs_over_inputs(in, {{"--markdown", o->markdown}, {"--json", o->json}, {"--plot", o->plot},
+                                      {"--plot-drags", o->plot_drags}});
+    }
     const FaceKit kit = load_kit(o->data);
     const Layout m = marker_layout(), p = portrait_layout();
     const MotionFrames frames = frames_of_takes(kit, m, p, default_takes(o->data));

@@ -9,6 +9,7 @@
 
 #include "mien/core/errors.h"
 #include "mien/core/paths.h"
+#include "mien/io/file.h"
 #include "mien/io/portrait_csv.h"
 
 namespace mien::cli {
@@ -43,6 +44,11 @@ MotionFrames frames_of_takes(const FaceKit& kit, const Layout& markers, const La
     if (t.dropouts) std::cerr << ", " << t.dropouts << " drop-outs skipped";
     if (t.clamped) std::cerr << ", " << t.clamped << " values clamped to [0,1]";
     std::cerr << "\n";
+    if (t.missing_columns) {
+      std::cerr << "  warning: " << takes[i] << " lacks " << t.missing_columns << " of 52 ARKit columns (read as 0):";
+      for (size_t k = 0; k < t.missing.size() && k < 8; ++k) std::cerr << " " << t.missing[k];
+      std::cerr << (t.missing.size() > 8 ? " ...\n" : "\n");
+    }
     all.append(frames_from_take(kit, markers, portrait, t));
   }
   return all;
@@ -54,6 +60,25 @@ Eigen::MatrixXd portraits_for(const Database& db, const std::string& path) {
     throw InvalidInput(path + ": portraits have " + std::to_string(P.cols() / 2) + " points, the database " +
                        std::to_string(db.num_points()));
   return P;
+}
+
+void refuse_outputs_over_inputs(const std::vector<NamedPath>& inputs, const std::vector<NamedPath>& outputs) {
+  for (size_t i = 0; i < outputs.size(); ++i) {
+    const NamedPath& out = outputs[i];
+    if (out.path.empty()) continue;
+    for (const NamedPath& in : inputs) {
+      if (in.path.empty()) continue;
+      // An input "x.csv" may be read from "x.csv.gz" (resolve_maybe_gz): both are the input.
+      for (const std::string& p : {in.path, in.path + ".gz"})
+        if ((p == in.path || std::filesystem::exists(p)) && same_file(out.path, p))
+          throw InvalidInput(out.option + " " + out.path + ": is also the input " + in.option + " " + p +
+                             " (refusing to overwrite an input; write somewhere else)");
+    }
+    for (size_t j = 0; j < i; ++j)
+      if (!outputs[j].path.empty() && same_file(out.path, outputs[j].path))
+        throw InvalidInput(out.option + " " + out.path + ": is also the output " + outputs[j].option +
+                           " (one would overwrite the other)");
+  }
 }
 
 void progress(const std::string& label, long i, long n) {

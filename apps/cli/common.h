@@ -28,6 +28,16 @@ MotionFrames frames_of_takes(const FaceKit& kit, const Layout& markers, const La
 Eigen::MatrixXd portraits_for(const Database& db, const std::string& path);
 /// A progress line on stderr ("label: i/n"), overwritten in place.
 void progress(const std::string& label, long i, long n);
+/// A file a command reads or writes, with the option that named it (for messages).
+struct NamedPath {
+  std::string option;  ///< e.g. "--db".
+  std::string path;    ///< empty: the option was not given (skipped).
+};
+/// Throws InvalidInput when an output is one of the inputs (the same file through any link or
+/// spelling, or the .gz an input resolves to) or two outputs are the same file: every command
+/// calls it before writing, so `--out-weights my.db` cannot replace the database.
+void refuse_outputs_over_inputs(const std::vector<NamedPath>& inputs, const std::vector<NamedPath>& outputs);
+
 /// Parses "a,b,c" into integers; throws InvalidInput naming `what` on a bad entry.
 std::vector<int> parse_int_list(const std::string& s, const std::string& what);
 /// Parses "a,b,c" into doubles.

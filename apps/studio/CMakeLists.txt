@@ -6,7 +6,7 @@ pkg_check_modules(EPOXY REQUIRED IMPORTED_TARGET epoxy)
 
 # Everything but main.cpp and the GL renderer: state, panels, session, script; testable headless.
 add_library(mien_studio_ui STATIC
-  app_state.cpp panels.cpp session.cpp script.cpp image_compare.cpp)
+  app_state.cpp panels.cpp session.cpp session_parse.cpp script.cpp script_parse.cpp image_compare.cpp)
 target_include_directories(mien_studio_ui PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mien_studio_ui PUBLIC mien::core PkgConfig::IMGUI)
 
@@ -17,9 +17,10 @@ if(MIEN_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   include(GoogleTest)
-  add_executable(mien_studio_tests tests/studio_test.cpp)
+  add_executable(mien_studio_tests tests/studio_test.cpp tests/session_test.cpp)
   target_link_libraries(mien_studio_tests PRIVATE mien_studio_ui GTest::gtest GTest::gtest_main)
   target_compile_definitions(mien_studio_tests PRIVATE MIEN_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+                             MIEN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                              MIEN_STUDIO_TEST_DB="${CMAKE_BINARY_DIR}/studio-test.db")
   gtest_discover_tests(mien_studio_tests TEST_PREFIX "studio." DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 

@@ -351,6 +351,7 @@ int main(int argc, char** argv) {
     const bool scripted = !script_path.empty();
     ScriptPlayer player(std::move(events), shot_dir);
     const bool autosaving = !scripted && !no_autosave;
+    if (autosaving) autosave = claim_autosave_path(autosave);  // a second instance must not overwrite the first's
     auto last_autosave = Clock::now();
     std::vector<double> frame_ms, latency_ms, render_ms, faces_ms, ui_ms, cpu_frame_ms, panels_ms;
     long frames_rendered = 0;

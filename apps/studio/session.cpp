@@ -1,6 +1,11 @@
 #include "session.h"
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
 #include <cmath>
+#include <filesystem>
 
 #include "mien/core/errors.h"
 #include "mien/io/file.h"
@@ -19,19 +24,6 @@ json toggles_json(const Toggles& t) {
           {"show_markers", t.show_markers},     {"outline", t.outline},
           {"deformer", t.marker_deformer ? "markers" : "blendshapes"},
           {"solver", t.paper_solver ? "paper" : "refine"}};
-}
-
-double number(const json& v, const std::string& name, const std::string& what) {
-  if (!v.is_number()) throw InvalidInput(name + ": " + what + " is not a number");
-  const double d = v.get<double>();
-  if (!std::isfinite(d)) throw InvalidInput(name + ": " + what + " is not finite");
-  return d;
-}
-
-bool flag(const json& t, const char* key, bool dflt, const std::string& name) {
-  if (!t.contains(key)) return dflt;
-  if (!t[key].is_boolean()) throw InvalidInput(name + ": toggles." + key + " is not true/false");
-  return t[key].get<bool>();
 }
 
 }  // namespace
@@ -53,75 +45,25 @@ json session_json(const AppState& s) {
 }
 
 Document parse_session(const json& j, const AppState& s, const std::string& name, Camera* camera) {
-  if (!j.is_object() || j.value("format", "") != "mien-studio-session")
-    throw InvalidInput(name + ": not a mien-studio session (no \"format\": \"mien-studio-session\")");
-  if (j.value("version", 0) != 1) throw InvalidInput(name + ": unsupported session version");
-  Document d;
-  if (!j.contains("portrait") || !j["portrait"].is_array()) throw InvalidInput(name + ": no \"portrait\" array");
-  const json& p = j["portrait"];
-  if (static_cast<int>(p.size()) != 2 * s.db->num_points())
-    throw InvalidInput(name + ": portrait has " + std::to_string(p.size()) + " numbers, the database needs " +
-                       std::to_string(2 * s.db->num_points()));
-  d.portrait.resize(p.size());
-  for (size_t i = 0; i < p.size(); ++i) d.portrait(i) = number(p[i], name, "portrait[" + std::to_string(i) + "]");
-  if (!j.contains("faces") || !j["faces"].is_array() || j["faces"].empty())
-    throw InvalidInput(name + ": \"faces\" must be a non-empty array");
-  for (const json& f : j["faces"]) {
-    if (!f.is_object() || !f.contains("name") || !f["name"].is_string())
-      throw InvalidInput(name + ": a face without a \"name\"");
-    FaceSpec spec{f["name"].get<std::string>(), {}};
-    if (f.contains("identity")) {
-      if (!f["identity"].is_array()) throw InvalidInput(name + ": face '" + spec.name + "': identity is not an array");
-      for (const json& c : f["identity"]) spec.identity.push_back(number(c, name, "face '" + spec.name + "' identity"));
-      if (static_cast<int>(spec.identity.size()) > s.kit->num_identities())
-        throw InvalidInput(name + ": face '" + spec.name + "' has " + std::to_string(spec.identity.size()) +
-                           " identity coefficients, the face kit " + std::to_string(s.kit->num_identities()));
-    }
-    d.faces.push_back(spec);
-  }
-  if (j.contains("toggles")) {
-    const json& t = j["toggles"];
-    if (!t.is_object()) throw InvalidInput(name + ": \"toggles\" is not an object");
-    d.toggles.propagation = flag(t, "propagation", true, name);
-    d.toggles.symmetric = flag(t, "symmetric", false, name);
-    d.toggles.show_neighbors = flag(t, "show_neighbors", false, name);
-    d.toggles.wireframe = flag(t, "wireframe", false, name);
-    d.toggles.show_markers = flag(t, "show_markers", false, name);
-    d.toggles.outline = flag(t, "outline", true, name);
-    const std::string def = t.value("deformer", "blendshapes");
-    if (def != "blendshapes" && def != "markers")
-      throw InvalidInput(name + ": toggles.deformer must be \"blendshapes\" or \"markers\"");
-    d.toggles.marker_deformer = def == "markers";
-    const std::string sol = t.value("solver", "refine");
-    if (sol != "refine" && sol != "paper") throw InvalidInput(name + ": toggles.solver must be \"refine\" or \"paper\"");
-    d.toggles.paper_solver = sol == "paper";
-  }
-  if (camera && j.contains("camera") && j["camera"].is_object()) {
-    const json& c = j["camera"];
-    Camera cam = *camera;
-    if (c.contains("target") && c["target"].is_array() && c["target"].size() == 3)
-      for (int k = 0; k < 3; ++k) cam.target(k) = static_cast<float>(number(c["target"][k], name, "camera.target"));
-    if (c.contains("yaw")) cam.yaw = static_cast<float>(number(c["yaw"], name, "camera.yaw"));
-    if (c.contains("pitch")) cam.pitch = static_cast<float>(number(c["pitch"], name, "camera.pitch"));
-    if (c.contains("distance")) cam.distance = static_cast<float>(number(c["distance"], name, "camera.distance"));
-    if (!(cam.distance > 0)) throw InvalidInput(name + ": camera.distance must be > 0");
-    *camera = cam;
-  }
-  return d;
+  return parse_session(j, s.db->num_points(), s.kit->num_identities(), name, camera);
 }
 
 void save_session(const AppState& s, const std::string& path) {
-  write_file_atomic(path, session_json(s).dump(1) + "\n");
+  write_file_atomic(path, session_json(s).dump(1) + "\n", WriteOptions{.keep_backup = true});
+}
+
+json read_session_json(const std::string& path) {
+  // A session is a few KB; 64 MB is far past any real one and stops a wrong file early.
+  const std::string text = read_file(path, 64ull << 20);
+  try {
+    return json::parse(text);
+  } catch (const json::exception& e) {  // parse_error, and out_of_range.406 for 1e400
+    throw InvalidInput(path + ": not JSON (" + std::string(e.what()) + ")");
+  }
 }
 
 void open_session(AppState& s, const std::string& path) {
-  const std::string text = read_file(path);
-  json j;
-  try {
-    j = json::parse(text);
-  } catch (const json::parse_error& e) {
-    throw InvalidInput(path + ": not JSON (" + std::string(e.what()) + ")");
-  }
+  const json j = read_session_json(path);
   Camera cam = s.camera;
   const Document d = parse_session(j, s, path, &cam);
   push_undo(s);
@@ -136,6 +78,19 @@ void open_session(AppState& s, const std::string& path) {
   s.camera = cam;
   s.camera_framed = true;
   s.session_path = path;
+}
+
+std::string claim_autosave_path(const std::string& requested) {
+  const std::filesystem::path p(requested);
+  for (int n = 1; n <= 99; ++n) {
+    const std::string path =
+        n == 1 ? requested : (p.parent_path() / (p.stem().string() + "-" + std::to_string(n) + p.extension().string())).string();
+    const int fd = ::open((path + ".lock").c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd < 0) return requested;  // cannot lock here: behave as before rather than refuse to run
+    if (::flock(fd, LOCK_EX | LOCK_NB) == 0) return path;  // fd stays open: the claim lasts the process
+    ::close(fd);
+  }
+  throw IoError(requested + ": 99 studio instances hold autosave files here");
 }
 
 json state_json(const AppState& s) {

@@ -7,20 +7,37 @@
 
 namespace mien::studio {
 
+/// The most faces a session may hold (each face costs a deformation per edit).
+inline constexpr int kMaxSessionFaces = 16;
+
 /// Returns the session of a state: {"format":"mien-studio-session","version":1,"portrait":[2P cm],
 /// "faces":[{"name","identity":[…]}],"toggles":{…},"camera":{…}}.
 nlohmann::json session_json(const AppState& s);
 
 /// Parses a session into a document (and camera); throws InvalidInput naming `name` and what
-/// is wrong (not JSON, wrong format, a portrait of the wrong size, non-finite numbers…).
+/// is wrong (not JSON, wrong format, a portrait of the wrong size, non-finite or out-of-range
+/// numbers, more than kMaxSessionFaces faces, a value of the wrong type…).
 Document parse_session(const nlohmann::json& j, const AppState& s, const std::string& name, Camera* camera = nullptr);
+/// The same for a database of `num_points` portrait points and a kit of `num_identities`
+/// identity coefficients (what the fuzz target drives).
+Document parse_session(const nlohmann::json& j, int num_points, int num_identities, const std::string& name,
+                       Camera* camera = nullptr);
 
-/// Writes the session atomically to `path`.
+/// Writes the session atomically to `path`, keeping the previous version as `path`.bak.
 void save_session(const AppState& s, const std::string& path);
+
+/// Reads a session file as JSON; throws IoError (unreadable) or InvalidInput (not JSON, a
+/// number out of double's range) naming the file.
+nlohmann::json read_session_json(const std::string& path);
 
 /// Reads a session file and makes it the document (one undo step). Throws IoError when the file
 /// cannot be read, InvalidInput when it is not a valid session; the state is unchanged then.
 void open_session(AppState& s, const std::string& path);
+
+/// Returns an autosave path this studio instance holds alone: `requested` when no other running
+/// instance holds it, else `requested` with -2, -3, … before the extension. The claim is an
+/// flock on a `.lock` file beside it, held until the process exits (a crash releases it).
+std::string claim_autosave_path(const std::string& requested);
 
 /// Returns the final-state report of --state-out: the session plus the selection, the screen
 /// positions of the portrait points and of a few face vertices, the panels' rectangles, the

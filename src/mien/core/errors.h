@@ -2,6 +2,7 @@
 // Typed errors: bad input, I/O failure, numerical failure. Apps catch them at the edge.
 #include <stdexcept>
 #include <string>
+#include <string_view>
 
 namespace mien {
 
@@ -19,5 +20,14 @@ struct IoError : std::runtime_error {
 struct SolverError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
+
+/// Returns `s` fit to quote in a one-line message: at most `max` characters, bytes outside
+/// printable ASCII shown as '?', "…" when cut (a binary file's "header" can be anything).
+inline std::string printable(std::string_view s, size_t max = 40) {
+  std::string out;
+  for (size_t i = 0; i < s.size() && i < max; ++i) out += (s[i] >= 0x20 && s[i] < 0x7f) ? s[i] : '?';
+  if (s.size() > max) out += "...";
+  return out;
+}
 
 }  // namespace mien

@@ -3,6 +3,7 @@
 #include <zlib.h>
 
 #include <algorithm>
+#include <limits>
 #include <random>
 
 #include "mien/core/errors.h"
@@ -68,11 +69,13 @@ void refit_search_space(Database& db, int k) {
 
 Database build_database(const FaceKit& kit, const Layout& markers, const Layout& portrait,
                         MotionFrames frames, const BuildOptions& opt) {
-  if (frames.size() < 2) throw InvalidInput("build-db: need at least 2 frames");
-  for (const Layout* L : {&markers, &portrait})
-    for (const auto& p : L->points)
-      if (p.vertex >= kit.num_vertices())
-        throw InvalidInput("layout point " + p.name + " names vertex " + std::to_string(p.vertex) + " past the mesh");
+  // The component library clusters 10 components per category: fewer frames cannot be built.
+  constexpr int kMinFrames = 10;
+  if (frames.size() < kMinFrames)
+    throw InvalidInput("build-db: need at least " + std::to_string(kMinFrames) + " frames, got " +
+                       std::to_string(frames.size()));
+  markers.check_vertices(kit.num_vertices());
+  portrait.check_vertices(kit.num_vertices());
   Database db;
   db.marker_layout = markers;
   db.portrait_layout = portrait;
@@ -138,7 +141,7 @@ void save_database(const std::string& path, const Database& db) {
   }
   const std::string& payload = body.bytes();
   const uint32_t crc = static_cast<uint32_t>(
-      crc32(0L, reinterpret_cast<const Bytef*>(payload.data()), static_cast<uInt>(payload.size())));
+      crc32_z(0L, reinterpret_cast<const Bytef*>(payload.data()), payload.size()));
   BinaryWriter head;
   head.raw(kMagic, 8);
   head.u32(kVersion);
@@ -150,8 +153,73 @@ void save_database(const std::string& path, const Database& db) {
   });
 }
 
-Database load_database(const std::string& path) {
-  const std::string bytes = read_file(path);
+namespace {
+// A 1×n matrix (or an empty one) as a row vector; anything else is a shape error naming `what`.
+Eigen::RowVectorXd row_vector(const Eigen::MatrixXd& M, const std::string& path, const char* what) {
+  if (M.size() == 0) return Eigen::RowVectorXd();
+  if (M.rows() != 1)
+    throw InvalidInput(path + ": inconsistent database (" + what + " is " + std::to_string(M.rows()) + "×" +
+                       std::to_string(M.cols()) + ", not one row)");
+  return M;
+}
+// An n×1 matrix (or an empty one) as a column vector.
+Eigen::VectorXd col_vector(const Eigen::MatrixXd& M, const std::string& path, const char* what) {
+  if (M.size() == 0) return Eigen::VectorXd();
+  if (M.cols() != 1)
+    throw InvalidInput(path + ": inconsistent database (" + what + " is " + std::to_string(M.rows()) + "×" +
+                       std::to_string(M.cols()) + ", not one column)");
+  return M;
+}
+
+// Every cross-field invariant the rest of mien relies on, so a loaded database can be indexed
+// without further checks (each of these once crashed a command when violated).
+void check_consistent(const Database& db, const std::string& path) {
+  auto bad = [&](const std::string& why) { throw InvalidInput(path + ": inconsistent database (" + why + ")"); };
+  const MotionFrames& f = db.frames;
+  const auto n = f.markers.rows();
+  const auto M = db.marker_layout.size(), P = db.portrait_layout.size();
+  if (n < 1) bad("no frames");
+  if (f.portraits.rows() != n || f.weights.rows() != n) bad("frame matrices have different row counts");
+  if (static_cast<Eigen::Index>(f.take.size()) != n) bad("take vector has " + std::to_string(f.take.size()) + " entries for " + std::to_string(n) + " frames");
+  if (static_cast<Eigen::Index>(f.frame.size()) != n) bad("frame vector has " + std::to_string(f.frame.size()) + " entries for " + std::to_string(n) + " frames");
+  if (f.take_names.empty()) bad("no take names");
+  for (int t : f.take)
+    if (t < 0 || t >= static_cast<int>(f.take_names.size())) bad("take index " + std::to_string(t) + " past the take names");
+  if (f.markers.cols() != 3 * M) bad("markers have " + std::to_string(f.markers.cols()) + " columns, the marker layout needs " + std::to_string(3 * M));
+  if (f.portraits.cols() != 2 * P) bad("portraits have " + std::to_string(f.portraits.cols()) + " columns, the portrait layout needs " + std::to_string(2 * P));
+  if (f.weights.cols() < 1 || f.weights.cols() != static_cast<Eigen::Index>(db.weight_names.size()))
+    bad("weights have " + std::to_string(f.weights.cols()) + " columns for " + std::to_string(db.weight_names.size()) + " expression names");
+  if (db.neutral_markers.size() != 3 * M) bad("neutral markers have " + std::to_string(db.neutral_markers.size()) + " values, need " + std::to_string(3 * M));
+  if (db.neutral_portrait.size() != 2 * P) bad("neutral portrait has " + std::to_string(db.neutral_portrait.size()) + " values, need " + std::to_string(2 * P));
+  if (!f.markers.allFinite() || !f.portraits.allFinite() || !f.weights.allFinite() ||
+      !db.neutral_markers.allFinite() || !db.neutral_portrait.allFinite())
+    bad("non-finite frame values");
+  const PcaModel& pca = db.pca;
+  if (pca.basis.rows() != 2 * P || pca.basis.cols() < 1 || pca.basis.cols() > 2 * P) bad("PCA basis is " + std::to_string(pca.basis.rows()) + "×" + std::to_string(pca.basis.cols()) + " for " + std::to_string(2 * P) + " portrait values");
+  if (pca.mean.size() != 2 * P) bad("PCA mean size");
+  if (pca.variance.size() != pca.basis.cols()) bad("PCA variance size");
+  if (pca.spectrum.size() != 0 && pca.spectrum.size() != 2 * P) bad("PCA spectrum size");
+  if (!pca.basis.allFinite() || !pca.mean.allFinite() || !pca.variance.allFinite() || !pca.spectrum.allFinite())
+    bad("non-finite PCA values");
+  // NaN would compare false and silently disable the far warning.
+  if (!(db.far_distance > 0)) bad("far distance " + std::to_string(db.far_distance) + " is not a positive number");
+  if (!db.propagation.empty() && db.propagation.num_points() != P) bad("propagation model and layout sizes disagree");
+  for (const auto& c : db.library.categories) {
+    for (size_t i = 0; i < c.points.size(); ++i)
+      if (c.points[i] < 0 || c.points[i] >= P || (i && c.points[i] <= c.points[i - 1]))
+        bad("library component " + c.name + " points are not ascending indices into the layout");
+    if (c.centres.rows() < 1) bad("library component " + c.name + " has no centres");
+    if (!c.centres.allFinite()) bad("library component " + c.name + " has non-finite centres");
+  }
+  for (const Layout* L : {&db.marker_layout, &db.portrait_layout})
+    for (const auto& p : L->points)
+      if (p.mirror < -1) bad("layout point " + p.name + " has a negative mirror");
+}
+}  // namespace
+
+Database load_database(const std::string& path) { return parse_database(read_file(path), path); }
+
+Database parse_database(const std::string& bytes, const std::string& path) {
   BinaryReader head(bytes, path);
   char magic[8] = {};
   if (bytes.size() < 24) throw InvalidInput(path + ": not a mien database (too short)");
@@ -167,7 +235,7 @@ Database load_database(const std::string& path) {
     throw InvalidInput(path + ": truncated or padded database (" + std::to_string(bytes.size() - 24) +
                        " bytes of payload, header says " + std::to_string(size) + ")");
   const uint32_t actual = static_cast<uint32_t>(
-      crc32(0L, reinterpret_cast<const Bytef*>(bytes.data() + 24), static_cast<uInt>(size)));
+      crc32_z(0L, reinterpret_cast<const Bytef*>(bytes.data() + 24), static_cast<size_t>(size)));
   if (actual != crc) throw InvalidInput(path + ": corrupt database (checksum mismatch)");
 
   Database db;
@@ -190,37 +258,34 @@ Database load_database(const std::string& path) {
       db.frames.frame = r.ints();
       db.frames.take_names = r.strings();
       db.weight_names = r.strings();
-      db.neutral_markers = r.matrix();
-      db.neutral_portrait = r.matrix();
+      db.neutral_markers = row_vector(r.matrix(), path, "the neutral markers");
+      db.neutral_portrait = row_vector(r.matrix(), path, "the neutral portrait");
       have_frames = true;
     } else if (name == "search") {
-      db.pca.mean = r.matrix();
+      db.pca.mean = row_vector(r.matrix(), path, "the PCA mean");
       db.pca.basis = r.matrix();
-      db.pca.variance = r.matrix();
-      db.pca.spectrum = r.matrix();
+      db.pca.variance = col_vector(r.matrix(), path, "the PCA variance");
+      db.pca.spectrum = col_vector(r.matrix(), path, "the PCA spectrum");
       db.far_distance = r.f64();
       have_search = true;
     } else if (name == "propagation") {
-      db.propagation = PropagationModel::deserialize(r.str());
+      try {
+        db.propagation = PropagationModel::deserialize(r.str());
+      } catch (const InvalidInput& e) {
+        throw InvalidInput(path + ": " + e.what());
+      }
     } else if (name == "library") {
-      db.library = ComponentLibrary::deserialize(r.str());
+      try {
+        db.library = ComponentLibrary::deserialize(r.str());
+      } catch (const InvalidInput& e) {
+        throw InvalidInput(path + ": " + e.what());
+      }
     } else {
       db.sections[name] = data;
     }
   }
   if (!have_frames || !have_search || !have_layouts) throw InvalidInput(path + ": database lacks a required section");
-  const auto n = db.frames.markers.rows();
-  if (db.frames.portraits.rows() != n || db.frames.weights.rows() != n ||
-      static_cast<Eigen::Index>(db.frames.take.size()) != n ||
-      db.frames.markers.cols() != 3 * db.marker_layout.size() ||
-      db.frames.portraits.cols() != 2 * db.portrait_layout.size() ||
-      db.pca.basis.rows() != db.frames.portraits.cols() || db.pca.mean.size() != db.pca.basis.rows())
-    throw InvalidInput(path + ": inconsistent database (frame and layout sizes disagree)");
-  if (!db.propagation.empty() && db.propagation.num_points() != db.num_points())
-    throw InvalidInput(path + ": inconsistent database (propagation model and layout sizes disagree)");
-  for (const auto& c : db.library.categories)
-    if (c.points.back() >= db.num_points())
-      throw InvalidInput(path + ": inconsistent database (library component " + c.name + " past the layout)");
+  check_consistent(db, path);
   db.coeffs = db.pca.project(db.frames.portraits);
   db.tree();
   return db;

@@ -64,6 +64,8 @@ void save_database(const std::string& path, const Database& db);
 /// Reads a database file. Throws InvalidInput naming the file on a wrong magic, an unknown
 /// version, a size or checksum mismatch (truncated or corrupt) or inconsistent content.
 Database load_database(const std::string& path);
+/// Parses the bytes of a database file; `path` names it in errors (load_database, fuzzing).
+Database parse_database(const std::string& bytes, const std::string& path);
 
 /// Returns the RMS per-point distance (cm) between two portraits (1×2P each).
 double portrait_rms(const Eigen::RowVectorXd& a, const Eigen::RowVectorXd& b);

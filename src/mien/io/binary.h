@@ -34,7 +34,9 @@ class BinaryWriter {
     u64(static_cast<uint64_t>(M.cols()));
     raw(M.data(), sizeof(double) * M.size());
   }
-  void raw(const void* p, size_t n) { buf_.append(static_cast<const char*>(p), n); }
+  void raw(const void* p, size_t n) {
+    if (n) buf_.append(static_cast<const char*>(p), n);
+  }
   const std::string& bytes() const { return buf_; }
 
  private:
@@ -67,14 +69,17 @@ class BinaryReader {
   }
   Eigen::MatrixXd matrix() {
     const uint64_t r = u64(), c = u64();
-    if (r > (1ull << 32) || c > (1ull << 32) || (c && r * c * 8 > static_cast<uint64_t>(end_ - p_)))
-      fail("matrix larger than the data left");
+    // Divide rather than multiply: r·c·8 wraps for sizes near 2^64.
+    const uint64_t left = static_cast<uint64_t>(end_ - p_) / sizeof(double);
+    if (r > (1ull << 31) || c > (1ull << 31) || (c && r > left / c))
+      fail("matrix of " + std::to_string(r) + "×" + std::to_string(c) + " larger than the data left");
     Eigen::MatrixXd M(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c));
     raw(M.data(), sizeof(double) * M.size());
     return M;
   }
   void raw(void* out, size_t n) {
     if (static_cast<size_t>(end_ - p_) < n) fail("truncated");
+    if (n == 0) return;  // an empty matrix has no data pointer: memcpy(nullptr, …, 0) is UB
     std::memcpy(out, p_, n);
     p_ += n;
   }

@@ -1,23 +1,45 @@
 #pragma once
-// Whole-file reads (plain or gzip, through zlib) and atomic writes (temporary name, then rename).
+// Whole-file reads (plain or gzip, through zlib) and atomic writes (a unique temporary file
+// beside the target, fsync, rename), so no failure or crash ever leaves a half-written file.
+#include <cstdint>
 #include <functional>
 #include <ostream>
 #include <string>
 
 namespace mien {
 
-/// Returns the whole content of a file; gzip-compressed files are inflated transparently.
-/// Throws IoError naming the file when it cannot be read.
-std::string read_file(const std::string& path);
+/// The largest file read_file accepts (inflated size): a sane maximum instead of exhausting
+/// memory on /dev/zero or a gzip bomb. A 10^6-frame database is 3.7 GB.
+inline constexpr uint64_t kMaxReadBytes = 8ull << 30;
 
-/// Writes a file atomically: `write` fills a stream for `path`.tmp, which is renamed onto `path`
-/// only when everything succeeded, so a failure never leaves a half-written or clobbered file.
-void write_file_atomic(const std::string& path, const std::function<void(std::ostream&)>& write);
+/// Returns the whole content of a file; gzip-compressed files are inflated transparently.
+/// Throws IoError naming the file when it cannot be read, is not a regular file (a folder, a
+/// device, a FIFO) or is larger than `max_bytes`.
+std::string read_file(const std::string& path, uint64_t max_bytes = kMaxReadBytes);
+
+struct WriteOptions {
+  /// Keep the previous content as `path`.bak (itself replaced atomically), as the studio does
+  /// for sessions and autosaves.
+  bool keep_backup = false;
+};
+
+/// Writes a file atomically: `write` fills a stream for a unique temporary file beside the
+/// target (mkstemp), which is flushed to disk (fsync) and renamed onto `path` only when
+/// everything succeeded. A failure, a crash or kill -9 leaves the old file (or none) intact;
+/// two writers at once each leave a complete file (the last rename wins). A symlink at `path`
+/// is followed: the file it points to is replaced and the link kept. An existing file keeps its
+/// permission bits. Temporaries left by killed writers are removed by the next write of `path`.
+void write_file_atomic(const std::string& path, const std::function<void(std::ostream&)>& write,
+                       const WriteOptions& opt = {});
 
 /// Writes `content` to `path` atomically.
-void write_file_atomic(const std::string& path, const std::string& content);
+void write_file_atomic(const std::string& path, const std::string& content, const WriteOptions& opt = {});
 
 /// Returns `path` if it exists, else `path`.gz if that exists, else throws IoError.
 std::string resolve_maybe_gz(const std::string& path);
+
+/// Returns true when `a` and `b` name the same file: the same inode once both exist (through
+/// symlinks, hard links, `./x`), else the same normalised absolute path.
+bool same_file(const std::string& a, const std::string& b);
 
 }  // namespace mien

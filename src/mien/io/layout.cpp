@@ -30,9 +30,17 @@ std::vector<std::string> Layout::regions() const {
   return r;
 }
 
+void Layout::check_vertices(int num_vertices) const {
+  for (const auto& p : points)
+    if (p.vertex < 0 || p.vertex >= num_vertices)
+      throw InvalidInput(name + ":" + std::to_string(p.line) + ": point " + p.name + " names vertex " +
+                         std::to_string(p.vertex) + ", the mesh has " + std::to_string(num_vertices));
+}
+
 Layout parse_layout(const std::string& text, const std::string& name) {
   Layout L;
   L.source = text;
+  L.name = name;
   std::istringstream in(text);
   std::string line;
   int lineno = 0;
@@ -51,7 +59,7 @@ Layout parse_layout(const std::string& text, const std::string& name) {
     if (col.empty()) {
       for (int i = 0; i < static_cast<int>(f.size()); ++i) col[f[i]] = i;
       for (const char* need : {"index", "name", "vertex", "region"})
-        if (!col.count(need)) fail(std::string("header lacks column '") + need + "'");
+        if (!col.count(need)) fail(std::string("header lacks column '") + need + "' (not a layout file?)");
       continue;
     }
     auto get = [&](const char* c) -> std::string {
@@ -65,7 +73,7 @@ Layout parse_layout(const std::string& text, const std::string& name) {
       if (s.empty()) return dflt;
       int v = 0;
       auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-      if (ec != std::errc() || p != s.data() + s.size()) fail(std::string("bad ") + c + " '" + s + "'");
+      if (ec != std::errc() || p != s.data() + s.size()) fail(std::string("bad ") + c + " '" + printable(s) + "'");
       return v;
     };
     if (num("index", -1) != L.size()) fail("index must count up from 0");
@@ -78,12 +86,16 @@ Layout parse_layout(const std::string& text, const std::string& name) {
     p.curve = get("curve");
     p.closed = num("closed", 0) != 0;
     p.mirror = num("mirror", -1);
+    if (p.mirror < -1) fail("mirror must be a point index or -1 (none)");
     p.stable = num("stable", 0) != 0;
+    p.line = lineno;
     L.points.push_back(p);
   }
   if (L.points.empty()) throw InvalidInput(name + ": no layout points");
   for (const auto& p : L.points)
-    if (p.mirror >= L.size()) throw InvalidInput(name + ": point " + p.name + " mirrors a missing index");
+    if (p.mirror >= L.size())
+      throw InvalidInput(name + ":" + std::to_string(p.line) + ": point " + p.name + " mirrors missing index " +
+                         std::to_string(p.mirror));
   return L;
 }
 

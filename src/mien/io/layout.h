@@ -13,13 +13,15 @@ struct LayoutPoint {
   std::string region;   ///< e.g. "left_eye", "upper_lip" (portrait) or "cheek" (markers).
   std::string curve;    ///< polyline this point lies on, in drawing order (portrait only).
   bool closed = false;  ///< the curve is a closed loop.
-  int mirror = -1;      ///< index of the point mirrored across x = 0 (itself on the midline).
+  int mirror = -1;      ///< index of the point mirrored across x = 0 (itself on the midline), -1: none.
   bool stable = false;  ///< barely moves with expression: used for rigid alignment (markers).
+  int line = 0;         ///< line of the layout file it was read from (for messages).
 };
 
 struct Layout {
   std::string source;  ///< the file's text, kept verbatim so a database can embed it.
   std::vector<LayoutPoint> points;
+  std::string name;    ///< the file it was read from (for messages).
 
   int size() const { return static_cast<int>(points.size()); }
   /// Returns the vertex id of every point, in layout order.
@@ -28,6 +30,8 @@ struct Layout {
   std::vector<int> in_region(const std::string& region) const;
   /// Returns the distinct region names in order of first appearance.
   std::vector<std::string> regions() const;
+  /// Throws InvalidInput naming the file, line and point when a vertex id is not below `num_vertices`.
+  void check_vertices(int num_vertices) const;
 };
 
 /// Reads a layout CSV (`#` comments; header naming at least index,name,vertex,region).

@@ -32,6 +32,9 @@ const std::vector<std::string>& arkit_names() {
 
 namespace {
 
+// How far outside [0,1] a value may be and still be read (clamped) as a weight.
+constexpr double kWeightSlack = 0.5;
+
 std::vector<std::string_view> split(std::string_view line) {
   std::vector<std::string_view> out;
   size_t s = 0;
@@ -65,7 +68,9 @@ Take parse_livelink(const std::string& text, const std::string& name) {
     throw InvalidInput(name + ": not a Live Link Face CSV (empty or binary)");
   const auto header = split(all.substr(0, eol));
   std::unordered_map<std::string_view, int> col;
-  for (int i = 0; i < static_cast<int>(header.size()); ++i) col[header[i]] = i;
+  for (int i = 0; i < static_cast<int>(header.size()); ++i)
+    if (!header[i].empty() && !col.emplace(header[i], i).second)
+      throw InvalidInput(name + ":1: column '" + printable(header[i]) + "' appears twice in the header");
   if (!col.count("Timecode") || !col.count("BlendShapeCount"))
     throw InvalidInput(name + ": not a Live Link Face CSV (header lacks Timecode/BlendShapeCount)");
   const auto& names = arkit_names();
@@ -73,7 +78,10 @@ Take parse_livelink(const std::string& text, const std::string& name) {
   for (size_t k = 0; k < names.size(); ++k) {
     auto it = col.find(names[k]);
     if (it != col.end()) src[k] = it->second;
-    else ++take.missing_columns;
+    else {
+      ++take.missing_columns;
+      take.missing.push_back(names[k]);
+    }
   }
   if (take.missing_columns == static_cast<int>(names.size()))
     throw InvalidInput(name + ": not a Live Link Face CSV (no ARKit blendshape columns)");
@@ -93,7 +101,8 @@ Take parse_livelink(const std::string& text, const std::string& name) {
     if (static_cast<int>(f.size()) <= bc) throw InvalidInput(where() + "row too short");
     int count = 0;
     auto [p, ec] = std::from_chars(f[bc].data(), f[bc].data() + f[bc].size(), count);
-    if (ec != std::errc()) throw InvalidInput(where() + "BlendShapeCount is not a number");
+    if (ec != std::errc() || p != f[bc].data() + f[bc].size()) throw InvalidInput(where() + "BlendShapeCount is not a number");
+    if (count < 0) throw InvalidInput(where() + "BlendShapeCount " + std::to_string(count) + " is negative");
     if (count == 0) {  // a tracking drop-out: two fields only
       ++take.dropouts;
       continue;
@@ -108,6 +117,9 @@ Take parse_livelink(const std::string& text, const std::string& name) {
         auto [q, ec2] = std::from_chars(s.data(), s.data() + s.size(), v);
         if (ec2 != std::errc() || q != s.data() + s.size() || !std::isfinite(v))
           throw InvalidInput(where() + "bad value for " + names[k]);
+        // Live Link Face overshoots [0,1] slightly (clamped and counted); far outside is not a weight.
+        if (v < -kWeightSlack || v > 1 + kWeightSlack)
+          throw InvalidInput(where() + names[k] + " = " + printable(s) + " is not a blendshape weight (outside [0,1])");
         if (v < 0 || v > 1) {
           v = std::clamp(v, 0.0, 1.0);
           ++take.clamped;

@@ -17,10 +17,13 @@ struct Take {
   int dropouts = 0;                    ///< rows skipped because BlendShapeCount was 0.
   int clamped = 0;                     ///< values moved into [0,1].
   int missing_columns = 0;             ///< ARKit columns absent from the header (read as 0).
+  std::vector<std::string> missing;    ///< their names.
 };
 
 /// Reads a Live Link Face CSV, plain or gzip. Columns are found by header name, never by
-/// position. Throws InvalidInput naming the file (and line) when it is not such a CSV.
+/// position. Throws InvalidInput naming the file (and line) when it is not such a CSV: a column
+/// named twice, a negative BlendShapeCount, a value outside [-0.5, 1.5] (values just outside
+/// [0,1] are clamped and counted). Absent ARKit columns read as 0 and are listed in `missing`.
 Take read_livelink(const std::string& path);
 
 /// Parses Live Link Face CSV text; `name` is used in messages and as the take's name.

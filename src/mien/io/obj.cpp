@@ -48,8 +48,10 @@ struct LineParser {
         auto [q2, ec2] = std::from_chars(p, end, b);
         if (ec2 != std::errc()) fail("bad texture index");
         p = q2;
-        vt = static_cast<int>(b < 0 ? nuv + b : b - 1);
-        if (vt < 0 || vt >= nuv) fail("texture index out of range");
+        // Range-check in 64 bits before narrowing: 4294967297 must not wrap to 1.
+        const long t = b < 0 ? nuv + b : b - 1;
+        if (t < 0 || t >= nuv) fail("texture index " + std::to_string(b) + " out of range");
+        vt = static_cast<int>(t);
       }
       if (p < end && *p == '/') {  // normal index: read and ignore
         ++p;
@@ -58,8 +60,9 @@ struct LineParser {
         if (ec3 == std::errc()) p = q3;
       }
     }
-    v = static_cast<int>(a < 0 ? nv + a : a - 1);
-    if (v < 0 || v >= nv) fail("vertex index " + std::to_string(a) + " out of range");
+    const long w = a < 0 ? nv + a : a - 1;
+    if (w < 0 || w >= nv) fail("vertex index " + std::to_string(a) + " out of range");
+    v = static_cast<int>(w);
     if (p < end && *p != ' ' && *p != '\t' && *p != '\r') fail("bad face corner");
   }
 };

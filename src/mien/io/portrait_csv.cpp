@@ -30,7 +30,7 @@ Eigen::MatrixXd parse_portraits(const std::string& text, const std::string& name
         size_t c = row.find(',', s);
         std::string_view f = row.substr(s, c == std::string_view::npos ? std::string_view::npos : c - s);
         const std::string want = (n % 2 ? "y" : "x") + std::to_string(n / 2);
-        if (f != want) fail("not a portrait CSV (header field " + std::to_string(n) + " is '" + std::string(f) + "', expected '" + want + "')");
+        if (f != want) fail("not a portrait CSV (header field " + std::to_string(n) + " is '" + printable(f) + "', expected '" + want + "')");
         ++n;
         if (c == std::string_view::npos) break;
         s = c + 1;
@@ -82,15 +82,16 @@ void write_portraits(const std::string& path, const Eigen::MatrixXd& P) {
   });
 }
 
+void write_vertices_f32_row(std::ostream& o, const Eigen::MatrixXd& V) {
+  std::vector<float> buf(V.size());
+  for (Eigen::Index i = 0; i < V.rows(); ++i)
+    for (int k = 0; k < 3; ++k) buf[3 * i + k] = static_cast<float>(V(i, k));
+  o.write(reinterpret_cast<const char*>(buf.data()), buf.size() * sizeof(float));
+}
+
 void write_vertices_f32(const std::string& path, const std::vector<Eigen::MatrixXd>& poses) {
   write_file_atomic(path, [&](std::ostream& o) {
-    std::vector<float> buf;
-    for (const auto& V : poses) {
-      buf.resize(V.size());
-      for (Eigen::Index i = 0; i < V.rows(); ++i)
-        for (int k = 0; k < 3; ++k) buf[3 * i + k] = static_cast<float>(V(i, k));
-      o.write(reinterpret_cast<const char*>(buf.data()), buf.size() * sizeof(float));
-    }
+    for (const auto& V : poses) write_vertices_f32_row(o, V);
   });
 }
 

@@ -1,7 +1,9 @@
 #pragma once
 // Portrait CSV: header x0,y0,x1,y1,…; one portrait (1×2P, cm) a row.
 #include <Eigen/Core>
+#include <ostream>
 #include <string>
+#include <vector>
 
 namespace mien {
 
@@ -15,6 +17,10 @@ void write_portraits(const std::string& path, const Eigen::MatrixXd& P);
 
 /// Writes vertices of several poses as raw little-endian float32 [rows][#V][3] atomically.
 void write_vertices_f32(const std::string& path, const std::vector<Eigen::MatrixXd>& poses);
+
+/// Appends one pose (#V×3) as little-endian float32 to a stream: solve streams its rows this
+/// way instead of holding every pose (1.2 GB for a 1,891-row take).
+void write_vertices_f32_row(std::ostream& out, const Eigen::MatrixXd& V);
 
 /// Reads a float32 vertex file written by write_vertices_f32; `num_vertices` gives the shape.
 std::vector<Eigen::MatrixXd> read_vertices_f32(const std::string& path, int num_vertices);

@@ -48,7 +48,7 @@ Eigen::RowVectorXd portrait_of(const Eigen::MatrixXd& V, const Layout& L) {
   Eigen::RowVectorXd p(2 * L.size());
   for (int i = 0; i < L.size(); ++i) {
     const int v = L.points[i].vertex;
-    if (v >= V.rows()) throw InvalidInput("portrait layout names vertex " + std::to_string(v) + " past the mesh");
+    if (v < 0 || v >= V.rows()) L.check_vertices(static_cast<int>(V.rows()));  // throws, naming file and point
     p(2 * i) = V(v, 0);
     p(2 * i + 1) = V(v, 1);
   }
@@ -59,7 +59,7 @@ Eigen::RowVectorXd markers_of(const Eigen::MatrixXd& V, const Layout& L) {
   Eigen::RowVectorXd m(3 * L.size());
   for (int i = 0; i < L.size(); ++i) {
     const int v = L.points[i].vertex;
-    if (v >= V.rows()) throw InvalidInput("marker layout names vertex " + std::to_string(v) + " past the mesh");
+    if (v < 0 || v >= V.rows()) L.check_vertices(static_cast<int>(V.rows()));  // throws, naming file and point
     m.segment<3>(3 * i) = V.row(v);
   }
   return m;

@@ -3,6 +3,7 @@
 #include <nanoflann.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <numeric>
 
 #include "mien/core/errors.h"
@@ -11,7 +12,8 @@ namespace mien {
 
 Neighbors knn_brute_force(const Eigen::MatrixXd& P, const Eigen::RowVectorXd& q, int k) {
   if (q.size() != P.cols()) throw InvalidInput("knn: query has the wrong dimension");
-  k = std::min<int>(k, P.rows());
+  if (!q.allFinite()) throw InvalidInput("knn: query has non-finite coordinates");
+  k = std::max(0, std::min<int>(k, P.rows()));
   const Eigen::VectorXd d2 = (P.rowwise() - q).rowwise().squaredNorm();
   std::vector<int> idx(P.rows());
   std::iota(idx.begin(), idx.end(), 0);
@@ -60,12 +62,16 @@ int KdTree::dims() const { return static_cast<int>(impl_->data.P.cols()); }
 
 Neighbors KdTree::query(const Eigen::RowVectorXd& q, int k) const {
   if (q.size() != dims()) throw InvalidInput("KdTree: query has the wrong dimension");
-  k = std::min(k, size());
+  if (!q.allFinite()) throw InvalidInput("KdTree: query has non-finite coordinates");
+  k = std::max(0, std::min(k, size()));
   std::vector<int> idx(k);
   std::vector<double> d2(k);
   nanoflann::KNNResultSet<double, int> rs(k);
   rs.init(idx.data(), d2.data());
   impl_->tree->findNeighbors(rs, q.data(), nanoflann::SearchParams());
+  // A query so far away that squared distances overflow finds fewer than k (nanoflann only
+  // keeps distances below +inf); the unfilled slots must not read as frame 0 at distance 0.
+  if (static_cast<int>(rs.size()) < k) return knn_brute_force(impl_->data.P, q, k);
   Neighbors n;
   n.index = idx;
   for (double v : d2) n.distance.push_back(std::sqrt(std::max(0.0, v)));
@@ -82,6 +88,11 @@ std::vector<double> idw_weights(const std::vector<double>& d, double eps) {
   }
   double s = 0;
   for (size_t i = 0; i < d.size(); ++i) s += (w[i] = 1.0 / d[i]);
+  if (!(s > 0) || !std::isfinite(s)) {  // every distance infinite: the nearest takes it all
+    std::fill(w.begin(), w.end(), 0.0);
+    w[nearest - d.begin()] = 1.0;
+    return w;
+  }
   for (double& x : w) x /= s;
   return w;
 }

@@ -1,0 +1,121 @@
+// Reading a session document: every field checked (type, size, range) before it is used, so a
+// hand-edited or hostile file gives one error naming it, never a crash or a hang.
+#include <cmath>
+#include <cstdio>
+
+#include "mien/core/errors.h"
+#include "session.h"
+
+namespace mien::studio {
+
+using nlohmann::json;
+
+namespace {
+
+double number(const json& v, const std::string& name, const std::string& what, double limit) {
+  if (!v.is_number()) throw InvalidInput(name + ": " + what + " is not a number");
+  const double d = v.get<double>();
+  if (!std::isfinite(d)) throw InvalidInput(name + ": " + what + " is not finite");
+  // Checked before narrowing to float (1e300 would become inf, be saved as null, and the saved
+  // session could not be opened again).
+  if (std::abs(d) > limit) {
+    char buf[96];
+    std::snprintf(buf, sizeof buf, " = %g is out of range (|x| <= %g)", d, limit);
+    throw InvalidInput(name + ": " + what + buf);
+  }
+  return d;
+}
+
+// Sane maxima for the numbers of a session: cm for positions, radians for angles.
+constexpr double kMaxCoordinate = 1e4, kMaxAngle = 1e3, kMaxDistance = 1e5, kMaxIdentity = 1e3;
+
+bool flag(const json& t, const char* key, bool dflt, const std::string& name) {
+  if (!t.contains(key)) return dflt;
+  if (!t[key].is_boolean()) throw InvalidInput(name + ": toggles." + key + " is not true/false");
+  return t[key].get<bool>();
+}
+
+}  // namespace
+
+namespace {
+Document parse_session_checked(const json& j, int num_points, int num_identities, const std::string& name, Camera* camera) {
+  if (!j.is_object() || !j.contains("format") || j["format"] != "mien-studio-session")
+    throw InvalidInput(name + ": not a mien-studio session (no \"format\": \"mien-studio-session\")");
+  if (!j.contains("version") || j["version"] != 1) throw InvalidInput(name + ": unsupported session version (this mien reads 1)");
+  Document d;
+  if (!j.contains("portrait") || !j["portrait"].is_array()) throw InvalidInput(name + ": no \"portrait\" array");
+  const json& p = j["portrait"];
+  if (static_cast<int>(p.size()) != 2 * num_points)
+    throw InvalidInput(name + ": portrait has " + std::to_string(p.size()) + " numbers, the database needs " +
+                       std::to_string(2 * num_points));
+  d.portrait.resize(p.size());
+  for (size_t i = 0; i < p.size(); ++i) d.portrait(i) = number(p[i], name, "portrait[" + std::to_string(i) + "]", kMaxCoordinate);
+  if (!j.contains("faces") || !j["faces"].is_array() || j["faces"].empty())
+    throw InvalidInput(name + ": \"faces\" must be a non-empty array");
+  if (j["faces"].size() > static_cast<size_t>(kMaxSessionFaces))
+    throw InvalidInput(name + ": " + std::to_string(j["faces"].size()) + " faces, a session holds at most " +
+                       std::to_string(kMaxSessionFaces));
+  for (const json& f : j["faces"]) {
+    if (!f.is_object() || !f.contains("name") || !f["name"].is_string())
+      throw InvalidInput(name + ": a face without a \"name\"");
+    if (f["name"].get_ref<const std::string&>().size() > 200) throw InvalidInput(name + ": a face name longer than 200 characters");
+    FaceSpec spec{f["name"].get<std::string>(), {}};
+    if (f.contains("identity")) {
+      if (!f["identity"].is_array()) throw InvalidInput(name + ": face '" + spec.name + "': identity is not an array");
+      for (const json& c : f["identity"]) {
+        if (spec.identity.size() >= static_cast<size_t>(num_identities))
+          throw InvalidInput(name + ": face '" + printable(spec.name) + "' has " + std::to_string(f["identity"].size()) +
+                             " identity coefficients, the face kit " + std::to_string(num_identities));
+        spec.identity.push_back(number(c, name, "face '" + printable(spec.name) + "' identity", kMaxIdentity));
+      }
+      if (static_cast<int>(spec.identity.size()) > num_identities)
+        throw InvalidInput(name + ": face '" + spec.name + "' has " + std::to_string(spec.identity.size()) +
+                           " identity coefficients, the face kit " + std::to_string(num_identities));
+    }
+    d.faces.push_back(spec);
+  }
+  if (j.contains("toggles")) {
+    const json& t = j["toggles"];
+    if (!t.is_object()) throw InvalidInput(name + ": \"toggles\" is not an object");
+    d.toggles.propagation = flag(t, "propagation", true, name);
+    d.toggles.symmetric = flag(t, "symmetric", false, name);
+    d.toggles.show_neighbors = flag(t, "show_neighbors", false, name);
+    d.toggles.wireframe = flag(t, "wireframe", false, name);
+    d.toggles.show_markers = flag(t, "show_markers", false, name);
+    d.toggles.outline = flag(t, "outline", true, name);
+    const std::string def = t.value("deformer", "blendshapes");
+    if (def != "blendshapes" && def != "markers")
+      throw InvalidInput(name + ": toggles.deformer must be \"blendshapes\" or \"markers\"");
+    d.toggles.marker_deformer = def == "markers";
+    const std::string sol = t.value("solver", "refine");
+    if (sol != "refine" && sol != "paper") throw InvalidInput(name + ": toggles.solver must be \"refine\" or \"paper\"");
+    d.toggles.paper_solver = sol == "paper";
+  }
+  if (j.contains("camera")) {
+    const json& c = j["camera"];
+    if (!c.is_object()) throw InvalidInput(name + ": \"camera\" is not an object");
+    Camera cam = camera ? *camera : Camera{};
+    if (c.contains("target")) {
+      if (!c["target"].is_array() || c["target"].size() != 3)
+        throw InvalidInput(name + ": camera.target must be an array of 3 numbers");
+      for (int k = 0; k < 3; ++k) cam.target(k) = static_cast<float>(number(c["target"][k], name, "camera.target", kMaxCoordinate));
+    }
+    if (c.contains("yaw")) cam.yaw = static_cast<float>(number(c["yaw"], name, "camera.yaw", kMaxAngle));
+    if (c.contains("pitch")) cam.pitch = static_cast<float>(number(c["pitch"], name, "camera.pitch", kMaxAngle));
+    if (c.contains("distance")) cam.distance = static_cast<float>(number(c["distance"], name, "camera.distance", kMaxDistance));
+    if (!(cam.distance > 0)) throw InvalidInput(name + ": camera.distance must be > 0");
+    if (camera) *camera = cam;
+  }
+  return d;
+}
+}  // namespace
+
+Document parse_session(const json& j, int num_points, int num_identities, const std::string& name, Camera* camera) {
+  try {
+    return parse_session_checked(j, num_points, num_identities, name, camera);
+  } catch (const json::exception& e) {  // a type the checks above did not expect: still the file's fault
+    throw InvalidInput(name + ": not a valid session (" + e.what() + ")");
+  }
+}
+
+}  // namespace mien::studio

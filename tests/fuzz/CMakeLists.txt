@@ -1,0 +1,53 @@
+# libFuzzer targets, one per reader (clang only; scripts/fuzz configures and runs them).
+# Each harness links only the sources its reader needs, so the fuzz build stays a few minutes.
+if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  message(FATAL_ERROR "MIEN_BUILD_FUZZ needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++-14")
+endif()
+
+set(MIEN_FUZZ_SAN -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+set(S ${PROJECT_SOURCE_DIR}/src/mien)
+
+# The readers: text formats, gzip, the float32 vertex file.
+add_library(mien_fuzz_io STATIC ${S}/io/file.cpp ${S}/io/obj.cpp ${S}/io/livelink.cpp ${S}/io/portrait_csv.cpp
+            ${S}/io/layout.cpp)
+# The database and what a loaded database runs (sections, PCA projection, KD-tree search).
+add_library(mien_fuzz_db STATIC ${S}/database/database.cpp ${S}/pca/pca.cpp ${S}/propagation/propagation.cpp
+            ${S}/library/library.cpp ${S}/search/search.cpp ${S}/mocap/frames.cpp ${S}/facekit/facekit.cpp)
+# The studio's file formats, without the studio (no GL, no ImGui).
+add_library(mien_fuzz_studio STATIC ${PROJECT_SOURCE_DIR}/apps/studio/session_parse.cpp
+            ${PROJECT_SOURCE_DIR}/apps/studio/script_parse.cpp)
+target_include_directories(mien_fuzz_studio PUBLIC ${PROJECT_SOURCE_DIR}/apps/studio)
+foreach(lib mien_fuzz_io mien_fuzz_db mien_fuzz_studio)
+  target_include_directories(${lib} PUBLIC ${PROJECT_SOURCE_DIR}/src)
+  target_compile_options(${lib} PRIVATE -fsanitize=fuzzer-no-link ${MIEN_FUZZ_SAN})
+  target_link_libraries(${lib} PUBLIC Eigen3::Eigen nanoflann::nanoflann ZLIB::ZLIB nlohmann_json::nlohmann_json
+                        Threads::Threads)
+endforeach()
+target_link_libraries(mien_fuzz_db PUBLIC mien_fuzz_io)
+target_link_libraries(mien_fuzz_studio PUBLIC mien_fuzz_db)
+
+set(MIEN_FUZZ_TARGETS)
+function(mien_fuzz name lib)
+  add_executable(${name} ${CMAKE_CURRENT_SOURCE_DIR}/${name}.cpp)
+  target_compile_options(${name} PRIVATE -fsanitize=fuzzer ${MIEN_FUZZ_SAN})
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer ${MIEN_FUZZ_SAN})
+  target_link_libraries(${name} PRIVATE ${lib})
+  set(MIEN_FUZZ_TARGETS ${MIEN_FUZZ_TARGETS} ${name} PARENT_SCOPE)
+endfunction()
+mien_fuzz(fuzz_obj mien_fuzz_io)
+mien_fuzz(fuzz_obj_gz mien_fuzz_io)
+mien_fuzz(fuzz_livelink mien_fuzz_io)
+mien_fuzz(fuzz_portrait_csv mien_fuzz_io)
+mien_fuzz(fuzz_layout mien_fuzz_io)
+mien_fuzz(fuzz_vertices_f32 mien_fuzz_io)
+mien_fuzz(fuzz_database mien_fuzz_db)
+mien_fuzz(fuzz_session mien_fuzz_studio)
+mien_fuzz(fuzz_script mien_fuzz_studio)
+
+# Seed corpora from the default data (face kit, takes, layouts): a plain sanitized program.
+add_executable(fuzz_seeds ${CMAKE_CURRENT_SOURCE_DIR}/make_seeds.cpp)
+target_compile_options(fuzz_seeds PRIVATE ${MIEN_FUZZ_SAN})
+target_link_options(fuzz_seeds PRIVATE -fsanitize=fuzzer-no-link ${MIEN_FUZZ_SAN})
+target_link_libraries(fuzz_seeds PRIVATE mien_fuzz_studio)
+
+add_custom_target(mien_fuzz DEPENDS ${MIEN_FUZZ_TARGETS} fuzz_seeds)

@@ -1,0 +1,439 @@
+// Regression tests of the reliability audit (issue 12): each test holds the reproducer of one
+// finding. Binary reproducers are made here; text ones live in tests/data/bad/<format>/.
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <condition_variable>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <thread>
+#include <zlib.h>
+
+#include "helpers.h"
+#include "mien/core/errors.h"
+#include "mien/database/database.h"
+#include "mien/io/binary.h"
+#include "mien/io/file.h"
+#include "mien/io/layout.h"
+#include "mien/io/livelink.h"
+#include "mien/io/obj.h"
+#include "mien/io/portrait_csv.h"
+#include "mien/pca/pca.h"
+#include "mien/poser/poser.h"
+#include "mien/search/search.h"
+
+using namespace mien;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string bad_file(const std::string& rel) { return std::string(MIEN_SOURCE_DIR) + "/tests/data/bad/" + rel; }
+
+// Expects `f` to throw E whose message contains every one of `needles`.
+template <class E, class F>
+void expect_error(F&& f, std::initializer_list<std::string> needles) {
+  try {
+    f();
+    ADD_FAILURE() << "no error; expected one mentioning " << *needles.begin();
+  } catch (const E& e) {
+    for (const auto& n : needles) EXPECT_NE(std::string(e.what()).find(n), std::string::npos) << e.what();
+  }
+}
+
+// The parts of a database file, each matrix free to take any shape, so a test can write one
+// field wrong and the rest right (the checksum is always recomputed: the reader's section and
+// consistency checks are what is tested).
+struct DbParts {
+  std::string marker_layout = "index,name,vertex,region\n0,m0,0,cheek\n1,m1,1,cheek\n2,m2,2,brow\n";
+  std::string portrait_layout =
+      "index,name,vertex,region,mirror\n0,p0,0,left_eye,1\n1,p1,1,right_eye,0\n2,p2,2,upper_lip,2\n3,p3,3,lower_lip,3\n";
+  Eigen::MatrixXd markers, portraits, weights, neutral_markers, neutral_portrait;
+  std::vector<int> take, frame;
+  std::vector<std::string> take_names{"t0", "t1"}, weight_names{"a", "b"};
+  Eigen::MatrixXd mean, basis, variance, spectrum;
+  double far = 1.5;
+  std::string library;  ///< a serialised ComponentLibrary, empty: no section.
+
+  DbParts() {
+    const int n = 12;
+    markers = test::gaussian(n, 9, 1);
+    portraits = test::gaussian(n, 8, 2);
+    weights = test::gaussian(n, 2, 3).cwiseAbs();
+    for (int i = 0; i < n; ++i) take.push_back(i % 2), frame.push_back(i);
+    neutral_markers = Eigen::MatrixXd::Zero(1, 9);
+    neutral_portrait = Eigen::MatrixXd::Zero(1, 8);
+    const PcaModel pca = fit_pca(portraits, 8).truncated(3);
+    mean = pca.mean;
+    basis = pca.basis;
+    variance = pca.variance;
+    spectrum = fit_pca(portraits, 8).spectrum;
+    ComponentLibrary lib;
+    lib.categories.push_back({"mouth", {"upper_lip", "lower_lip"}, {2, 3}, test::gaussian(2, 4, 4), {6, 6}});
+    library = lib.serialize();
+  }
+
+  std::string bytes() const {
+    BinaryWriter body;
+    auto section = [&](const std::string& name, const BinaryWriter& w) {
+      body.str(name);
+      body.str(w.bytes());
+    };
+    BinaryWriter l;
+    l.str(marker_layout);
+    l.str(portrait_layout);
+    section("layouts", l);
+    BinaryWriter f;
+    f.matrix(markers);
+    f.matrix(portraits);
+    f.matrix(weights);
+    f.ints(take);
+    f.ints(frame);
+    f.strings(take_names);
+    f.strings(weight_names);
+    f.matrix(neutral_markers);
+    f.matrix(neutral_portrait);
+    section("frames", f);
+    BinaryWriter s;
+    s.matrix(mean);
+    s.matrix(basis);
+    s.matrix(variance);
+    s.matrix(spectrum);
+    s.f64(far);
+    section("search", s);
+    if (!library.empty()) {
+      BinaryWriter w;
+      w.str(library);
+      section("library", w);
+    }
+    return with_header(body.bytes());
+  }
+  static std::string with_header(const std::string& payload) {
+    BinaryWriter head;
+    head.raw("MIENDB\r\n", 8);
+    head.u32(1);
+    head.u64(payload.size());
+    head.u32(static_cast<uint32_t>(crc32_z(0, reinterpret_cast<const Bytef*>(payload.data()), payload.size())));
+    return head.bytes() + payload;
+  }
+};
+
+// Writes the parts as a file and expects load_database to refuse it naming the file and `why`.
+void expect_bad_db(const DbParts& parts, const std::string& why) {
+  const std::string path = test::temp_dir("baddb") + "/field.db";
+  write_file_atomic(path, parts.bytes());
+  expect_error<InvalidInput>([&] { load_database(path); }, {"field.db", why});
+}
+
+}  // namespace
+
+// The synthetic database itself is valid: the tests below each break one field of it.
+TEST(ReliabilityDatabase, SyntheticDatabaseLoadsAndAnswers) {
+  const std::string path = test::temp_dir("gooddb") + "/ok.db";
+  write_file_atomic(path, DbParts().bytes());
+  const Database db = load_database(path);
+  EXPECT_EQ(db.size(), 12);
+  EXPECT_EQ(db.num_points(), 4);
+  const Match m = match_portrait(db, db.frames.portraits.row(5));
+  EXPECT_EQ(m.frames[0], 5);
+}
+
+// Finding 1: a vector section stored as a matrix of another shape (was a segfault in every command).
+TEST(ReliabilityDatabase, VectorSectionsOfTheWrongShapeAreRefused) {
+  DbParts a;
+  a.neutral_portrait = Eigen::MatrixXd::Zero(0, 8);
+  expect_bad_db(a, "neutral portrait has 0 values");
+  DbParts b;
+  b.neutral_portrait = Eigen::MatrixXd::Zero(2, 4);
+  expect_bad_db(b, "the neutral portrait is 2×4");
+  DbParts c;
+  c.variance = Eigen::MatrixXd::Ones(1, 3);
+  expect_bad_db(c, "the PCA variance is 1×3");
+  DbParts d;
+  d.mean = Eigen::MatrixXd::Zero(2, 4);
+  expect_bad_db(d, "the PCA mean is 2×4");
+  DbParts e;
+  e.neutral_markers = Eigen::MatrixXd::Zero(3, 3);
+  expect_bad_db(e, "the neutral markers is 3×3");
+}
+
+// Finding 2: one field inconsistent with the rest (crashes and heap-overflow writes in the CLI and studio).
+TEST(ReliabilityDatabase, InconsistentFieldsAreRefused) {
+  DbParts take;
+  take.take[3] = 7;
+  expect_bad_db(take, "take index 7 past the take names");
+  DbParts frame;
+  frame.frame.clear();
+  expect_bad_db(frame, "frame vector has 0 entries for 12 frames");
+  DbParts lib;
+  ComponentLibrary L;
+  L.categories.push_back({"mouth", {"upper_lip", "lower_lip"}, {3, 2}, test::gaussian(2, 4, 4), {6, 6}});
+  lib.library = L.serialize();
+  expect_bad_db(lib, "points are not ascending");
+  DbParts past;
+  ComponentLibrary P;
+  P.categories.push_back({"mouth", {"upper_lip", "lower_lip"}, {2, 9}, test::gaussian(2, 4, 4), {6, 6}});
+  past.library = P.serialize();
+  expect_bad_db(past, "points are not ascending indices into the layout");
+  DbParts neutral;
+  neutral.neutral_portrait = Eigen::MatrixXd::Zero(1, 6);
+  expect_bad_db(neutral, "neutral portrait has 6 values, need 8");
+  DbParts weights;
+  weights.weights = Eigen::MatrixXd::Zero(12, 1);
+  expect_bad_db(weights, "weights have 1 columns for 2 expression names");
+  DbParts portraits;
+  portraits.portraits = test::gaussian(12, 6, 9);
+  expect_bad_db(portraits, "portraits have 6 columns");
+}
+
+// Finding 10: no frames, a NaN far distance (it silently disabled the far warning).
+TEST(ReliabilityDatabase, EmptyDatabaseAndNanThresholdAreRefused) {
+  DbParts empty;
+  empty.markers.resize(0, 9);
+  empty.portraits.resize(0, 8);
+  empty.weights.resize(0, 2);
+  empty.take.clear();
+  empty.frame.clear();
+  expect_bad_db(empty, "no frames");
+  DbParts nan;
+  nan.far = std::numeric_limits<double>::quiet_NaN();
+  expect_bad_db(nan, "far distance");
+  DbParts inf;
+  inf.portraits(2, 3) = std::numeric_limits<double>::infinity();
+  expect_bad_db(inf, "non-finite");
+}
+
+// Finding 3: rows×cols that wrap 64 bits, and empty matrices (memcpy from/to nullptr).
+TEST(ReliabilityBinary, HugeMatrixHeaderIsAnErrorNamingTheFile) {
+  BinaryWriter w;
+  w.u64(1ull << 31);
+  w.u64(1ull << 31);  // 2^62 doubles: 2^65 bytes, which wrapped to 0 in rows*cols*8
+  w.raw("12345678", 8);
+  BinaryReader r(w.bytes(), "huge.db [frames]");
+  expect_error<InvalidInput>([&] { r.matrix(); }, {"huge.db", "larger than the data left"});
+  BinaryWriter v;
+  v.u64(0x2000000000000001ull);
+  v.u64(8);
+  BinaryReader r2(v.bytes(), "wrap.db");
+  expect_error<InvalidInput>([&] { r2.matrix(); }, {"wrap.db"});
+}
+
+TEST(ReliabilityBinary, EmptyMatricesRoundTrip) {
+  BinaryWriter w;
+  w.matrix(Eigen::MatrixXd());
+  w.matrix(Eigen::MatrixXd(0, 5));
+  w.matrix(Eigen::MatrixXd(3, 0));
+  BinaryReader r(w.bytes(), "empty");
+  EXPECT_EQ(r.matrix().size(), 0);
+  const Eigen::MatrixXd b = r.matrix(), c = r.matrix();
+  EXPECT_EQ(b.cols(), 5);
+  EXPECT_EQ(c.rows(), 3);
+  EXPECT_TRUE(r.done());
+}
+
+// Finding 4: writers and crashes never leave a broken output or stray temporaries.
+TEST(ReliabilityAtomicWrite, TwoWritersAtOnceEachLeaveACompleteFile) {
+  const std::string dir = test::temp_dir("two_writers"), out = dir + "/v.f32";
+  const std::string a(3 << 20, 'a'), b(1 << 20, 'b');
+  std::mutex mu;
+  std::condition_variable cv;
+  bool a_started = false, b_done = false;
+  std::thread ta([&] {
+    write_file_atomic(out, [&](std::ostream& o) {
+      o.write(a.data(), 1000);
+      {
+        std::unique_lock<std::mutex> lock(mu);
+        a_started = true;
+        cv.notify_all();
+        cv.wait(lock, [&] { return b_done; });  // A is paused mid-write while B writes all of its file
+      }
+      o.write(a.data() + 1000, a.size() - 1000);
+    });
+  });
+  {
+    std::unique_lock<std::mutex> lock(mu);
+    cv.wait(lock, [&] { return a_started; });
+  }
+  write_file_atomic(out, b);
+  EXPECT_EQ(read_file(out), b);  // B's complete file while A is still writing
+  {
+    std::lock_guard<std::mutex> lock(mu);
+    b_done = true;
+  }
+  cv.notify_all();
+  ta.join();
+  EXPECT_EQ(read_file(out), a);  // the last rename wins, complete
+  int files = 0;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    ++files;
+    EXPECT_EQ(e.path().filename(), "v.f32");
+  }
+  EXPECT_EQ(files, 1);
+}
+
+TEST(ReliabilityAtomicWrite, StrangersTmpIsKeptAndDeadWritersTemporariesAreRemoved) {
+  const std::string dir = test::temp_dir("stale"), out = dir + "/out.csv";
+  write_file_atomic(dir + "/out.csv.tmp", std::string("someone else's file"));
+  // A temporary of a writer that was killed: a process that has exited.
+  const pid_t child = fork();
+  if (child == 0) _exit(0);
+  waitpid(child, nullptr, 0);
+  const std::string stale = dir + "/.out.csv.tmp-" + std::to_string(child) + "-AbCdEf";
+  std::ofstream(stale) << "half a file";
+  const std::string live = dir + "/.out.csv.tmp-" + std::to_string(getpid()) + "-live00";  // a writer still running
+  std::ofstream(live) << "in progress";
+  write_file_atomic(out, std::string("new"));
+  EXPECT_EQ(read_file(out), "new");
+  EXPECT_EQ(read_file(dir + "/out.csv.tmp"), "someone else's file");
+  EXPECT_FALSE(fs::exists(stale));
+  EXPECT_TRUE(fs::exists(live));
+}
+
+TEST(ReliabilityAtomicWrite, FailureLeavesOldFileAndNoTemporary) {
+  const std::string dir = test::temp_dir("fail"), out = dir + "/a.txt";
+  write_file_atomic(out, std::string("old"));
+  EXPECT_THROW(write_file_atomic(out, [](std::ostream& o) {
+                 o << "partial";
+                 throw IoError("interrupted");
+               }),
+               IoError);
+  EXPECT_EQ(read_file(out), "old");
+  for (const auto& e : fs::directory_iterator(dir)) EXPECT_EQ(e.path().filename(), "a.txt");
+}
+
+TEST(ReliabilityAtomicWrite, SymlinkIsFollowedAndKeptModeIsPreserved) {
+  const std::string dir = test::temp_dir("symlink");
+  fs::create_directories(dir + "/real");
+  write_file_atomic(dir + "/real/target.csv", std::string("old"));
+  ::chmod((dir + "/real/target.csv").c_str(), 0640);
+  fs::create_symlink("real/target.csv", dir + "/link.csv");
+  write_file_atomic(dir + "/link.csv", std::string("new"));
+  EXPECT_TRUE(fs::is_symlink(dir + "/link.csv"));
+  EXPECT_EQ(read_file(dir + "/real/target.csv"), "new");
+  struct stat st {};
+  ::stat((dir + "/real/target.csv").c_str(), &st);
+  EXPECT_EQ(st.st_mode & 0777, 0640u);
+  // A dangling link creates the file it points to.
+  fs::create_symlink("real/fresh.csv", dir + "/dangling.csv");
+  write_file_atomic(dir + "/dangling.csv", std::string("x"));
+  EXPECT_EQ(read_file(dir + "/real/fresh.csv"), "x");
+}
+
+TEST(ReliabilityAtomicWrite, BackupKeepsThePreviousVersion) {
+  const std::string dir = test::temp_dir("bak"), out = dir + "/s.json";
+  write_file_atomic(out, std::string("v1"), {.keep_backup = true});
+  EXPECT_FALSE(fs::exists(out + ".bak"));
+  write_file_atomic(out, std::string("v2"), {.keep_backup = true});
+  write_file_atomic(out, std::string("v3"), {.keep_backup = true});
+  EXPECT_EQ(read_file(out), "v3");
+  EXPECT_EQ(read_file(out + ".bak"), "v2");
+}
+
+// Finding 5 (the core of it): the same file through other spellings, links and hard links.
+TEST(ReliabilitySameFile, SeesThroughSpellingsAndLinks) {
+  const std::string dir = test::temp_dir("same");
+  write_file_atomic(dir + "/my.db", std::string("db"));
+  fs::create_symlink("my.db", dir + "/link.db");
+  fs::create_hard_link(dir + "/my.db", dir + "/hard.db");
+  EXPECT_TRUE(same_file(dir + "/my.db", dir + "/./my.db"));
+  EXPECT_TRUE(same_file(dir + "/my.db", dir + "/link.db"));
+  EXPECT_TRUE(same_file(dir + "/my.db", dir + "/hard.db"));
+  EXPECT_TRUE(same_file(dir + "/new.csv", dir + "/../" + fs::path(dir).filename().string() + "/new.csv"));
+  EXPECT_FALSE(same_file(dir + "/my.db", dir + "/other.db"));
+}
+
+// Finding 7: indices past 32 bits were narrowed before the range check.
+TEST(ReliabilityObj, IndicesPast32BitsAreOutOfRange) {
+  expect_error<InvalidInput>([] { read_obj(bad_file("obj/index_wrap.obj")); }, {"index_wrap.obj:4", "4294967297"});
+  expect_error<InvalidInput>([] { read_obj(bad_file("obj/negative_wrap.obj")); }, {"negative_wrap.obj:4", "-4294967299"});
+  expect_error<InvalidInput>([] { read_obj(bad_file("obj/uv_wrap.obj")); }, {"uv_wrap.obj:5", "texture index 4294967297"});
+}
+
+// Finding 8: duplicate columns, missing columns, values far outside [0,1], a negative count.
+TEST(ReliabilityLiveLink, BadColumnsAndValuesAreErrors) {
+  expect_error<InvalidInput>([] { read_livelink(bad_file("livelink/duplicate_column.csv")); },
+                             {"duplicate_column.csv:1", "EyeWideLeft", "twice"});
+  expect_error<InvalidInput>([] { read_livelink(bad_file("livelink/value_1e308.csv")); }, {"value_1e308.csv:2", "1e308"});
+  expect_error<InvalidInput>([] { read_livelink(bad_file("livelink/value_negative.csv")); }, {"value_negative.csv:2", "-3.5"});
+  expect_error<InvalidInput>([] { read_livelink(bad_file("livelink/count_negative.csv")); },
+                             {"count_negative.csv:2", "BlendShapeCount -1"});
+  const Take t = read_livelink(bad_file("livelink/missing_34_columns.csv"));
+  EXPECT_EQ(t.missing_columns, 34);
+  ASSERT_EQ(t.missing.size(), 34u);
+  EXPECT_EQ(t.missing[0], arkit_names()[18]);
+}
+
+// Finding 9: layouts and portraits.
+TEST(ReliabilityLayout, NegativeMirrorAndVertexPastTheMeshNameTheFile) {
+  expect_error<InvalidInput>([] { read_layout(bad_file("layout/negative_mirror.csv")); }, {"negative_mirror.csv:3", "mirror"});
+  const Layout L = read_layout(bad_file("layout/vertex_past_mesh.csv"));
+  expect_error<InvalidInput>([&] { L.check_vertices(100); }, {"vertex_past_mesh.csv:3", "point p1", "vertex 26720", "has 100"});
+  expect_error<InvalidInput>([&] { portrait_of(Eigen::MatrixXd::Zero(100, 3), L); }, {"vertex_past_mesh.csv:3", "p1"});
+}
+
+TEST(ReliabilityPortraitCsv, BinaryHeaderIsNotEchoedRaw) {
+  std::string junk = "x0,y";
+  for (int i = 0; i < 5000; ++i) junk += static_cast<char>(i * 37 % 256);
+  try {
+    parse_portraits(junk + "\n1,2\n", "junk.csv");
+    ADD_FAILURE() << "accepted a binary header";
+  } catch (const InvalidInput& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("junk.csv:1"), std::string::npos);
+    EXPECT_LT(msg.size(), 200u);
+    for (char c : msg) EXPECT_TRUE(c >= 0x20 && c < 0x7f) << "unprintable byte in the message";
+  }
+}
+
+// Finding 10: a query so far away that squared distances overflow found no neighbours, and
+// the unfilled slots read as frame 0 at distance 0 (an "exact match").
+TEST(ReliabilitySearch, HugeQueryIsNotAnExactMatchOfFrameZero) {
+  const Eigen::MatrixXd P = test::gaussian(200, 4, 11);
+  const KdTree tree(P);
+  const Eigen::RowVectorXd far = Eigen::RowVectorXd::Constant(4, 1e200);
+  const Neighbors nb = tree.query(far, 3);
+  ASSERT_EQ(nb.index.size(), 3u);
+  for (double d : nb.distance) EXPECT_GT(d, 1e100);
+  const std::vector<double> w = idw_weights(nb.distance);
+  double s = 0;
+  for (double x : w) {
+    EXPECT_TRUE(std::isfinite(x));
+    s += x;
+  }
+  EXPECT_NEAR(s, 1.0, 1e-12);
+  // A large but representable query still agrees with brute force.
+  const Eigen::RowVectorXd big = Eigen::RowVectorXd::Constant(4, 1e6);
+  EXPECT_EQ(tree.query(big, 3).index, knn_brute_force(P, big, 3).index);
+  EXPECT_THROW(tree.query(Eigen::RowVectorXd::Constant(4, std::nan("")), 3), InvalidInput);
+}
+
+TEST(ReliabilitySearch, HugePortraitIsReportedFar) {
+  const std::string path = test::temp_dir("fardb") + "/far.db";
+  write_file_atomic(path, DbParts().bytes());
+  const Database db = load_database(path);
+  const Match m = match_portrait(db, Eigen::RowVectorXd::Constant(8, 1e160));
+  EXPECT_TRUE(m.far);
+  EXPECT_GT(m.distance_to_data, 1e100);
+}
+
+TEST(ReliabilityDatabase, BuildNeedsEnoughFramesAndSaysHowMany) {
+  MIEN_REQUIRE_DATA();
+  const FaceKit kit = FaceKit::load(test::data_dir() + "/ICT-FaceKit/FaceXModel", 2);
+  const Layout m = read_layout(default_layout_dir() + "/markers.csv"), p = read_layout(default_layout_dir() + "/portrait.csv");
+  Take t = read_livelink(test::data_dir() + "/LiveLinkFace-takes/apfel.csv.gz");
+  t.weights = t.weights.topRows(5).eval();
+  t.timecodes.resize(5);
+  expect_error<InvalidInput>([&] { build_database(kit, m, p, frames_from_take(kit, m, p, t)); },
+                             {"at least 10 frames, got 5"});
+}
+
+// Finding 11: inputs that never end.
+TEST(ReliabilityFile, DevicesAndFoldersAreNotRead) {
+  expect_error<IoError>([] { read_file("/dev/zero"); }, {"/dev/zero", "not a regular file"});
+  expect_error<IoError>([] { read_file("/tmp"); }, {"/tmp", "not a regular file"});
+  const std::string dir = test::temp_dir("big");
+  write_file_atomic(dir + "/big.bin", std::string(3 << 20, 'x'));
+  expect_error<IoError>([&] { read_file(dir + "/big.bin", 1 << 20); }, {"big.bin", "larger than 1 MB"});
+}
