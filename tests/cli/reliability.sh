@@ -32,7 +32,7 @@ expect_refused "$t/take.csv" "$mien" build-db --takes "$t/take.csv" --out "$t/ta
 expect_refused "$t/my.db" "$mien" build-db --takes "$t/take.csv" --out "$t/my.db" --portrait-layout "$t/my.db"
 expect_refused "$t/my.db" "$mien" draw --db "$t/my.db" --neutral --out "$t/my.db"
 expect_refused "$t/p.csv" "$mien" draw --db "$t/my.db" --portrait "$t/p.csv" --out "$t/x.svg" --png "$t/p.csv"
-expect_refused "$t/p.csv" "$mien" propagate --db "$t/my.db" --targets "$t/p.csv" --out "$t/p.csv"
+expect_refused "$t/p.csv" "$mien" propagate --db "$t/my.db" --targets "$t/p.csv" --fixed 0 --out "$t/p.csv"
 expect_refused "$t/my.db" "$mien" propagate-eval --db "$t/my.db" --markdown "$t/link.db"
 cp "$t/my.db" "$t/library.json"
 expect_refused "$t/library.json" "$mien" library --db "$t/library.json" --out "$t/sub/.."

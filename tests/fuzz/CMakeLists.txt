@@ -9,7 +9,7 @@ set(S ${PROJECT_SOURCE_DIR}/src/mien)
 
 # The readers: text formats, gzip, the float32 vertex file.
 add_library(mien_fuzz_io STATIC ${S}/io/file.cpp ${S}/io/obj.cpp ${S}/io/livelink.cpp ${S}/io/portrait_csv.cpp
-            ${S}/io/layout.cpp)
+            ${S}/io/layout.cpp ${S}/io/gltf.cpp)
 # The database and what a loaded database runs (sections, PCA projection, KD-tree search).
 add_library(mien_fuzz_db STATIC ${S}/database/database.cpp ${S}/pca/pca.cpp ${S}/propagation/propagation.cpp
             ${S}/library/library.cpp ${S}/search/search.cpp ${S}/mocap/frames.cpp ${S}/facekit/facekit.cpp)
@@ -40,6 +40,7 @@ mien_fuzz(fuzz_livelink mien_fuzz_io)
 mien_fuzz(fuzz_portrait_csv mien_fuzz_io)
 mien_fuzz(fuzz_layout mien_fuzz_io)
 mien_fuzz(fuzz_vertices_f32 mien_fuzz_io)
+mien_fuzz(fuzz_gltf mien_fuzz_io)
 mien_fuzz(fuzz_database mien_fuzz_db)
 mien_fuzz(fuzz_session mien_fuzz_studio)
 mien_fuzz(fuzz_script mien_fuzz_studio)

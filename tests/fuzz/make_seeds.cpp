@@ -8,6 +8,7 @@
 
 #include "mien/database/database.h"
 #include "mien/io/file.h"
+#include "mien/io/gltf.h"
 #include "mien/io/portrait_csv.h"
 
 namespace fs = std::filesystem;
@@ -75,6 +76,17 @@ int main(int argc, char** argv) {
       obj += "\n";
     }
     put(out / "obj/face_patch.obj", obj);
+
+    // The patch as mien's glTF: one morph target (a jaw-ish offset) and a two-key animation.
+    GltfMesh g = gltf_mesh_from_obj(parse_obj(obj, "patch.obj"));
+    g.target_names = {"jawOpen"};
+    g.targets = {Eigen::MatrixXd::Constant(g.V.rows(), 3, 0.1)};
+    g.weights = Eigen::VectorXd::Constant(1, 0.5);
+    g.animation.times = Eigen::Vector2d(0.0, 1.0);
+    g.animation.weights = Eigen::MatrixXd::Identity(2, 1);
+    put(out / "gltf/face_patch.glb", gltf_binary(g));
+    g.animation.times.resize(0);
+    put(out / "gltf/face_patch_dense.glb", gltf_binary(g, {.sparse = false}));
 
     // The float32 vertex file: 3 poses of 3 vertices (the harness's first byte 11 = 3 vertices).
     std::string f32(1, static_cast<char>(11));
