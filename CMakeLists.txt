@@ -36,6 +36,7 @@ endif()
 # The core: the whole pipeline, no GL, no ImGui. One folder per pipeline step.
 file(GLOB MIEN_CORE_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/mien/*/*.cpp)
 list(FILTER MIEN_CORE_SOURCES EXCLUDE REGEX "/src/mien/landmarks/")  # dlib: its own target below
+list(FILTER MIEN_CORE_SOURCES EXCLUDE REGEX "/src/mien/import/")  # heavy readers: mien_import
 add_library(mien_core STATIC ${MIEN_CORE_SOURCES})
 add_library(mien::core ALIAS mien_core)
 target_include_directories(mien_core PUBLIC ${PROJECT_SOURCE_DIR}/src)
@@ -54,10 +55,19 @@ add_library(mien_landmarks STATIC ${PROJECT_SOURCE_DIR}/src/mien/landmarks/landm
 add_library(mien::landmarks ALIAS mien_landmarks)
 target_link_libraries(mien_landmarks PUBLIC mien::core PRIVATE dlib::dlib PkgConfig::STB)
 
+# Mesh import (glTF through tinygltf, FBX/DAE/PLY/… through assimp): its own target, so the
+# core never links them; the CLI, the studio and the tests do.
+find_package(TinyGLTF REQUIRED)
+find_package(assimp REQUIRED)
+file(GLOB MIEN_IMPORT_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/mien/import/*.cpp)
+add_library(mien_import STATIC ${MIEN_IMPORT_SOURCES})
+add_library(mien::import ALIAS mien_import)
+target_link_libraries(mien_import PUBLIC mien::core PRIVATE TinyGLTF::TinyGLTF assimp::assimp)
+
 # The command line.
 file(GLOB MIEN_CLI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/apps/cli/*.cpp)
 add_executable(mien ${MIEN_CLI_SOURCES})
-target_link_libraries(mien PRIVATE mien::core mien::landmarks CLI11::CLI11)
+target_link_libraries(mien PRIVATE mien::core mien::landmarks mien::import CLI11::CLI11)
 # FAISS (optional) for `mien bench --scale` only: linked into the CLI, never into the core.
 option(MIEN_WITH_FAISS "Compare against FAISS in mien bench --scale, if found" ON)
 if(MIEN_WITH_FAISS)
@@ -94,9 +104,8 @@ if(MIEN_BUILD_TESTS)
   include(GoogleTest)
   file(GLOB MIEN_TEST_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/*_test.cpp)
   add_executable(mien_tests ${MIEN_TEST_SOURCES})
-  target_link_libraries(mien_tests PRIVATE mien::core mien::landmarks GTest::gtest GTest::gtest_main)
+  target_link_libraries(mien_tests PRIVATE mien::core mien::landmarks mien::import GTest::gtest GTest::gtest_main)
   # tinygltf: an independent loader that checks mien's glTF writer (tests only).
-  find_package(TinyGLTF REQUIRED)
   target_link_libraries(mien_tests PRIVATE TinyGLTF::TinyGLTF)
   target_compile_definitions(mien_tests PRIVATE MIEN_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
                              MIEN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
