@@ -499,7 +499,11 @@ GltfMesh parse_gltf(const std::string& bytes, const std::string& name) {
         const Eigen::MatrixXd s = r.accessor(ex["mien"]["sourceVertexAccessor"].get<int>());
         if (s.rows() != nv) r.fail("source vertex ids do not match the vertices");
         m.source_vertex.resize(nv);
-        for (Eigen::Index i = 0; i < nv; ++i) m.source_vertex[i] = static_cast<int>(s(i, 0));
+        for (Eigen::Index i = 0; i < nv; ++i) {
+          // Range-checked before the cast (a float past INT_MAX is undefined behaviour; found by fuzz_gltf).
+          if (!(s(i, 0) >= 0 && s(i, 0) <= 2147483647.0)) r.fail("source vertex id out of range");
+          m.source_vertex[i] = static_cast<int>(s(i, 0));
+        }
         ex["mien"].erase("sourceVertexAccessor");
         if (ex["mien"].empty()) ex.erase("mien");
       }
