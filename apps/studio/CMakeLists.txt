@@ -10,7 +10,7 @@ add_library(mien_studio_ui STATIC
 target_include_directories(mien_studio_ui PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mien_studio_ui PUBLIC mien::core PkgConfig::IMGUI)
 
-add_executable(mien-studio main.cpp renderer.cpp compositor.cpp)
+add_executable(mien-studio main.cpp renderer.cpp compositor.cpp present_x11.cpp)
 target_link_libraries(mien-studio PRIVATE mien_studio_ui PkgConfig::GLFW PkgConfig::EPOXY CLI11::CLI11)
 
 if(MIEN_BUILD_TESTS)

@@ -138,6 +138,7 @@ struct AppState {
   std::string data_dir;        ///< face kit folder's parent (for the OBJ material file).
   int next_seed = 1000;        ///< seed of the next random identity.
   bool quit = false;
+  bool animating = false;      ///< something moves on its own (playback): the main loop must not wait for input.
   std::string dialog;          ///< a dialog to open next frame: "open", "save_as", "export" (UI only).
   std::string path_input;      ///< the path typed into that dialog.
   std::vector<double> update_log_ms;  ///< update_ms of every requery (for --report-timing).

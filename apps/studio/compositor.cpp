@@ -10,19 +10,24 @@
 
 namespace mien::studio {
 
-Compositor::Compositor() {
-  glGenFramebuffers(1, &fbo_);
-  glGenTextures(1, &tex_);
+Compositor::Compositor(Target target, std::function<void(int, int, int, int)> copy_to_front)
+    : target_(copy_to_front ? target : Target::Offscreen), copy_to_front_(std::move(copy_to_front)) {
+  if (target_ == Target::Offscreen) {
+    glGenFramebuffers(1, &fbo_);
+    glGenTextures(1, &tex_);
+  }
 }
 
 Compositor::~Compositor() {
-  glDeleteFramebuffers(1, &fbo_);
-  glDeleteTextures(1, &tex_);
+  if (fbo_) glDeleteFramebuffers(1, &fbo_);
+  if (tex_) glDeleteTextures(1, &tex_);
 }
 
 void Compositor::resize(int w, int h) {
   if (w == width_ && h == height_) return;
   width_ = w, height_ = h;
+  tracker_.invalidate();
+  if (target_ == Target::BackBuffer) return;
   glBindTexture(GL_TEXTURE_2D, tex_);
   glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, w, h, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
@@ -33,7 +38,6 @@ void Compositor::resize(int w, int h) {
   if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
     throw std::runtime_error("the window image's framebuffer is incomplete");
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
-  tracker_.invalidate();
 }
 
 std::vector<PixelRect> Compositor::draw(ImDrawData* dd, std::vector<PixelRect> extra, const float bg[3],
@@ -101,19 +105,25 @@ std::vector<PixelRect> Compositor::draw(ImDrawData* dd, std::vector<PixelRect> e
   return rects;
 }
 
-void Compositor::present() {
-  if (width_ <= 0 || height_ <= 0) return;
+bool Compositor::present(const std::vector<PixelRect>& rects) {
+  if (width_ <= 0 || height_ <= 0 || rects.empty()) return false;
+  if (target_ == Target::BackBuffer) {
+    glFlush();
+    for (const PixelRect& r : rects) copy_to_front_(r.x0, height_ - r.y1, r.x1 - r.x0, r.y1 - r.y0);
+    return false;
+  }
   glBindFramebuffer(GL_READ_FRAMEBUFFER, fbo_);
   glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
   glDisable(GL_SCISSOR_TEST);
   glBlitFramebuffer(0, 0, width_, height_, 0, 0, width_, height_, GL_COLOR_BUFFER_BIT, GL_NEAREST);
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  return true;
 }
 
 std::vector<unsigned char> Compositor::read_pixels() const {
   std::vector<unsigned char> px(static_cast<size_t>(width_) * height_ * 4);
-  glBindFramebuffer(GL_READ_FRAMEBUFFER, fbo_);
-  glReadBuffer(GL_COLOR_ATTACHMENT0);
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, fbo_);  // 0 for the back buffer
+  glReadBuffer(fbo_ ? GL_COLOR_ATTACHMENT0 : GL_BACK);
   glPixelStorei(GL_PACK_ALIGNMENT, 1);
   glReadPixels(0, 0, width_, height_, GL_RGBA, GL_UNSIGNED_BYTE, px.data());
   glBindFramebuffer(GL_READ_FRAMEBUFFER, 0);

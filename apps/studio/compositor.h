@@ -5,6 +5,7 @@
 // Needs a current GL context.
 #include <imgui.h>
 
+#include <functional>
 #include <vector>
 
 #include "redraw.h"
@@ -13,7 +14,12 @@ namespace mien::studio {
 
 class Compositor {
  public:
-  Compositor();
+  /// Where the window image lives. BackBuffer: the window's own back buffer, shown by copying
+  /// the redrawn rectangles to the front (GLX_MESA_copy_sub_buffer: no swap, so the back buffer
+  /// keeps its pixels, and no full-window copy). Offscreen: a texture, blitted whole, then swapped.
+  enum class Target { BackBuffer, Offscreen };
+  /// copy_to_front: for BackBuffer, copies a rectangle (GL pixels, y up) to the front buffer.
+  explicit Compositor(Target target = Target::Offscreen, std::function<void(int, int, int, int)> copy_to_front = {});
   ~Compositor();
   Compositor(const Compositor&) = delete;
   Compositor& operator=(const Compositor&) = delete;
@@ -24,8 +30,9 @@ class Compositor {
   /// ("/##portrait_") whose list is drawn and glFinish-timed apart (last_timed_ms).
   std::vector<PixelRect> draw(ImDrawData* dd, std::vector<PixelRect> extra, const float bg[3],
                               const char* timed_owner = nullptr);
-  /// Copies the window image to the default framebuffer (before a swap).
-  void present();
+  /// Shows the rectangles redrawn: Offscreen copies the whole image to the back buffer (the caller
+  /// swaps next), BackBuffer copies those rectangles to the front. Returns whether to swap.
+  bool present(const std::vector<PixelRect>& rects);
   /// Reads the window image: RGBA, bottom row first (glReadPixels order).
   std::vector<unsigned char> read_pixels() const;
   /// Forces a full redraw next frame.
@@ -36,6 +43,8 @@ class Compositor {
 
  private:
   void resize(int w, int h);
+  Target target_;
+  std::function<void(int, int, int, int)> copy_to_front_;
   RedrawTracker tracker_;
   unsigned fbo_ = 0, tex_ = 0;
   int width_ = 0, height_ = 0;

@@ -23,6 +23,7 @@
 
 #include "app_state.h"
 #include "compositor.h"
+#include "present_x11.h"
 #include "image_compare.h"
 #include "mien/core/errors.h"
 #include "mien/core/paths.h"
@@ -92,6 +93,7 @@ Database open_database(const std::string& path, const std::string& data, const F
 struct App {
   AppState state;
   GLFWwindow* window = nullptr;
+  bool refresh = false;  ///< the window system lost the window's pixels: show them all again
 };
 
 App* g_app = nullptr;
@@ -352,7 +354,12 @@ int main(int argc, char** argv) {
     std::cerr << "mien-studio: OpenGL renderer " << gl_renderer << ", 3D view multisampling " << msaa << "\n";
     auto renderer = std::make_unique<Renderer>(kit, db.marker_layout, msaa, !no_cull);
     s.faces_texture = renderer->texture();
-    auto compositor = std::make_unique<Compositor>();
+    // On a software renderer, show only the redrawn rectangles (no swap, no full-window copy).
+    const bool software = gl_renderer.find("llvmpipe") != std::string::npos || gl_renderer.find("softpipe") != std::string::npos;
+    auto copy = software ? copy_sub_buffer(app.window) : std::function<void(int, int, int, int)>{};
+    auto compositor = std::make_unique<Compositor>(copy ? Compositor::Target::BackBuffer : Compositor::Target::Offscreen, copy);
+    // Uncovered or re-mapped: the back buffer still holds the whole window image.
+    glfwSetWindowRefreshCallback(app.window, [](GLFWwindow*) { if (g_app) g_app->refresh = true; });
 
     const bool scripted = !script_path.empty();
     ScriptPlayer player(std::move(events), shot_dir);
@@ -371,7 +378,9 @@ int main(int argc, char** argv) {
         if (player.done()) break;
         player.before_frame(app.window, s);
       } else {
-        glfwWaitEventsTimeout(0.25);
+        // Idle: sleep until input (or 0.25 s); playback keeps the frames coming.
+        if (s.animating) glfwPollEvents();
+        else glfwWaitEventsTimeout(0.25);
       }
       const auto t0 = Clock::now();
       const double c0 = cpu_ms();
@@ -414,11 +423,12 @@ int main(int argc, char** argv) {
         player.clear_state();
       }
       const auto ts = Clock::now();
-      if (!redrawn.empty()) {  // nothing changed: the window keeps showing the last frame
-        compositor->present();
-        glfwSwapBuffers(app.window);
-        if (scripted) glFinish();
+      if (app.refresh) {
+        redrawn.push_back({0, 0, compositor->width(), compositor->height()});
+        app.refresh = false;
       }
+      if (compositor->present(redrawn)) glfwSwapBuffers(app.window);  // none: it shows the last frame
+      if (scripted && !redrawn.empty()) glFinish();
       const double swap = ms_between(ts, Clock::now());
       // The status line's readout: the last frame that re-posed or re-rendered the faces (not its
       // own redraw, or it would redraw itself for ever).

@@ -52,18 +52,35 @@ ExpressionDeltas::ExpressionDeltas(std::vector<std::string> names, int num_verti
       throw InvalidInput("expression deltas: active vertices must be ascending ids below the vertex count");
 }
 
-void ExpressionDeltas::add_to(Eigen::MatrixXd& V, const Eigen::VectorXd& w) const {
+void ExpressionDeltas::blend(const Eigen::MatrixXd* base, Eigen::MatrixXd& V, const Eigen::VectorXd& w) const {
   if (w.size() != num_expressions())
     throw InvalidInput("expression weights: " + std::to_string(w.size()) + " given, expected " +
                        std::to_string(num_expressions()));
-  if (V.rows() != num_vertices_) throw InvalidInput("expression deltas: the mesh has a different vertex count");
-  // Only the shapes in use: solved weights are often exactly 0, and each column is large.
+  if (V.rows() != num_vertices_ || V.cols() != 3)
+    throw InvalidInput("expression deltas: the mesh has a different vertex count");
+  // Only the shapes in use: solved weights are often exactly 0, and each column is ~0.25 MB (the
+  // sum is bound by reading them: whole columns stream best; blocking over vertices measured
+  // slower). Then one write per active vertex, from `base` when given (no full copy of it).
   thread_local Eigen::VectorXf d;
   d.setZero(basis_.rows());
   for (Eigen::Index e = 0; e < w.size(); ++e)
     if (w(e) != 0) d.noalias() += static_cast<float>(w(e)) * basis_.col(e);
-  for (size_t a = 0; a < active_.size(); ++a)
-    for (int k = 0; k < 3; ++k) V(active_[a], k) += d(3 * a + k);
+  double* out[3] = {V.col(0).data(), V.col(1).data(), V.col(2).data()};
+  const double* in[3] = {out[0], out[1], out[2]};
+  if (base) in[0] = base->col(0).data(), in[1] = base->col(1).data(), in[2] = base->col(2).data();
+  for (size_t a = 0; a < active_.size(); ++a) {
+    const int v = active_[a];
+    for (int c = 0; c < 3; ++c) out[c][v] = in[c][v] + d(3 * a + c);
+  }
+}
+
+void ExpressionDeltas::add_to(Eigen::MatrixXd& V, const Eigen::VectorXd& w) const { blend(nullptr, V, w); }
+
+void ExpressionDeltas::pose_into(const Eigen::MatrixXd& rest, const Eigen::VectorXd& w, Eigen::MatrixXd& V) const {
+  if (rest.rows() != num_vertices_ || rest.cols() != 3)
+    throw InvalidInput("expression deltas: the rest shape has a different vertex count");
+  if (V.rows() != rest.rows() || V.cols() != 3) V = rest;
+  blend(&rest, V, w);
 }
 
 Eigen::MatrixXd ExpressionDeltas::delta(int e) const {

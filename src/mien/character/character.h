@@ -46,6 +46,9 @@ class ExpressionDeltas {
   const Eigen::MatrixXf& basis() const { return basis_; }
   /// Adds Σ w_e Δ_e to V (#V×3) in place; w: num_expressions() weights (zeros skipped).
   void add_to(Eigen::MatrixXd& V, const Eigen::VectorXd& w) const;
+  /// Sets V to rest + Σ w_e Δ_e writing only the active vertices: V must already equal `rest`
+  /// elsewhere (a previous pose_into with the same rest), or have another size (then V = rest).
+  void pose_into(const Eigen::MatrixXd& rest, const Eigen::VectorXd& w, Eigen::MatrixXd& V) const;
   /// Returns the #V×3 displacement of expression e at weight 1.
   Eigen::MatrixXd delta(int e) const;
   /// Returns the same deltas for vertices `map[i]` of this set as vertex i of a new one
@@ -53,6 +56,8 @@ class ExpressionDeltas {
   ExpressionDeltas remapped(const std::vector<int>& map) const;
 
  private:
+  /// V(active) = (base or V)(active) + Σ w_e Δ_e.
+  void blend(const Eigen::MatrixXd* base, Eigen::MatrixXd& V, const Eigen::VectorXd& w) const;
   std::vector<std::string> names_;
   int num_vertices_ = 0;
   std::vector<int> active_;

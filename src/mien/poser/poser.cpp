@@ -84,8 +84,9 @@ void Poser::remove_face(int i) {
 
 void Poser::pose_into(const Face& f, const Match& m, DeformerKind kind, Eigen::MatrixXd& V) const {
   if (kind == DeformerKind::Blendshapes || !f.deformer) {
-    V = f.rest;
-    f.rig->expressions->add_to(V, m.expression.transpose());
+    // Only the vertices an expression moves are written: V holds the rest shape elsewhere
+    // (pose() resets it when the route changes; a fresh V is sized to rest).
+    f.rig->expressions->pose_into(f.rest, m.expression.transpose(), V);
     return;
   }
   const Eigen::Index M = db_.marker_layout.size();
@@ -100,7 +101,12 @@ Eigen::MatrixXd Poser::posed(int i, const Match& m, DeformerKind kind) const {
 }
 
 void Poser::pose(const Match& m, DeformerKind kind) {
-  for (Face& f : faces_) pose_into(f, m, kind, f.posed);
+  const bool reset = kind != last_kind_;  // the other route may have moved other vertices
+  last_kind_ = kind;
+  for (Face& f : faces_) {
+    if (reset) f.posed = f.rest;
+    pose_into(f, m, kind, f.posed);
+  }
 }
 
 }  // namespace mien

@@ -78,6 +78,8 @@ class Poser {
   std::vector<int> anchors_;
   std::shared_ptr<const ExpressionDeltas> kit_deltas_;  ///< shared by every built-in face.
   std::vector<Face> faces_;
+  DeformerKind last_kind_ = DeformerKind::Blendshapes;  ///< the route that wrote faces_[i].posed.
+
 };
 
 /// Returns the anchor vertices for a kit: vertices no expression moves, spread by
