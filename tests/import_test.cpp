@@ -140,6 +140,16 @@ TEST(ImportTest, BadInputIsOneLineNamingTheFile) {
   expect_bad("big.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n", "more than 3 vertices", small);
   write_text(dir + "/big.gltf", gltf_text());
   expect_bad("big.gltf", "", "more than 3 vertices", small);
+  // A 5-million-vertex scan at the default limit: refused before it is parsed.
+  {
+    std::string huge;
+    huge.reserve(5'000'000 * 8 + 16);
+    for (int i = 0; i < 5'000'000; ++i) huge += "v 0 0 0\n";
+    huge += "f 1 2 3\n";
+    write_text(dir + "/huge.obj", huge);
+  }
+  expect_bad("huge.obj", "", "more than 2000000 vertices (5000000;");
+  std::filesystem::remove(dir + "/huge.obj");
 }
 
 TEST(ImportTest, PrepareWeldsSeamsForTheFitAndKeepsTheFileOrder) {
@@ -258,6 +268,41 @@ TEST(CharacterFileTest, ArkitGlbRigsWithItsOwnShapesAndRoundTrips) {
     ADD_FAILURE() << "accepted a mesh with no shapes as a character";
   } catch (const InvalidInput& e) {
     EXPECT_NE(std::string(e.what()).find("mien rig"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace mien
+
+namespace mien {
+namespace {
+
+// The frames of the meshes people have, as the repo's data holds them.
+TEST(RealMeshesTest, UnitsUpAndHeadOfTheShippedCharacters) {
+  MIEN_REQUIRE_DATA();
+  struct Case {
+    std::string path, units;
+    bool body;
+  };
+  const std::vector<Case> cases = {
+      {test::data_dir() + "/makehuman/makehuman_base_body.obj.gz", "dm", true},
+      {test::data_dir() + "/test-characters/ict_person_remeshed.obj.gz", "m", false},
+      {test::data_dir() + "/mediapipe-face-geometry/canonical_face_model.obj", "cm", false},
+      {test::data_dir() + "/ICT-FaceKit/FaceXModel/generic_neutral_mesh.obj.gz", "cm", false},
+  };
+  for (const Case& c : cases) {
+    if (!std::filesystem::exists(c.path)) continue;
+    const SourceMesh m = read_mesh(c.path);
+    const PreparedMesh p = prepare_mesh(m, {});
+    EXPECT_EQ(p.frame.units, c.units) << c.path << ": " << p.frame.reason;
+    EXPECT_EQ(p.frame.full_body, c.body) << c.path << ": " << p.frame.reason;
+    const Eigen::RowVector3d ext = p.fit_V.colwise().maxCoeff() - p.fit_V.colwise().minCoeff();
+    // A head in cm: 12–40 cm tall and wide (MediaPipe is a face mask, the kit has a neck).
+    EXPECT_GT(ext(1), 12) << c.path;
+    EXPECT_LT(ext(1), 45) << c.path;
+    EXPECT_GT(ext(0), 10) << c.path;
+    EXPECT_LT(ext(0), 40) << c.path;
+    std::cout << c.path << ": " << p.frame.reason << "; head " << ext << " cm, " << p.fit_V.rows() << " fit vertices\n";
   }
 }
 
