@@ -10,6 +10,10 @@ vertices near the plane through its vertex that contains the view axis and the o
 2D normal, from about 1.5 cm inside the outline to the back of the cheek, one per 3 mm of
 arc, ordered from the front. The fit picks, for the current head pose, the one on the
 silhouette (docs/PHOTO.md). Pure Python; deterministic.
+
+Second step (needs dlib): `build/mien photo-layout` then moves the vertices of the chin and
+of landmarks 17..67 to where dlib finds them on renders of the kit; the shipped file has had
+both steps (its "# snapped:" line says so). Rerun both after changing either.
 """
 import argparse
 import gzip

@@ -139,7 +139,9 @@ void cmd_photo(CLI::App& app) {
     if (!neutral->empty()) {
       const auto f = detector.detect(read_image(*neutral));
       if (!f) throw InvalidInput(*neutral + ": no face found");
-      opt.identity = fitter.fit(f->points).identity;
+      PhotoFitOptions neutral_fit;
+      neutral_fit.fit_expression = false;  // a neutral photo: all of it is face shape
+      opt.identity = fitter.fit(f->points, neutral_fit).identity;
       opt.fit_identity = false;
     }
     if (!frames->empty()) {
@@ -267,14 +269,13 @@ void cmd_photo_layout(CLI::App& app) {
     std::istringstream in(text);
     std::ostringstream o;
     std::string line;
-    bool header = false, noted = false;
+    bool header = false;
     while (std::getline(in, line)) {
       if (line.rfind("# snapped:", 0) == 0) continue;
       if (!line.empty() && line[0] != '#' && !header) {
         header = true;
         o << "# snapped: vertices of 8 and 17..67 moved to where dlib finds them on " << *renders
           << " renders of the kit (mien photo-layout)\n";
-        noted = true;
         o << line << "\n";
         continue;
       }
@@ -292,7 +293,6 @@ void cmd_photo_layout(CLI::App& app) {
       for (size_t k = 0; k < f.size(); ++k) o << (k ? "," : "") << f[k];
       o << "\n";
     }
-    (void)noted;
     write_file_atomic(*out, o.str());
     std::cout << "moved " << moved << " of 52 landmark vertices; wrote " << *out << "\n";
   });

@@ -279,7 +279,7 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
     if (o.temporal > 0) g.tail(E_) += o.temporal * o.previous_weights;
     g.tail(E_).array() -= o.expression_l1;
     for (int e = 0; e < E_; ++e)  // unobserved expressions: pinned at 0
-      if (std::find(o.unobserved.begin(), o.unobserved.end(), names_[e]) != o.unobserved.end()) {
+      if (!o.fit_expression || std::find(o.unobserved.begin(), o.unobserved.end(), names_[e]) != o.unobserved.end()) {
         H.row(off_w + e).setZero();
         H.col(off_w + e).setZero();
         H(off_w + e, off_w + e) = 1;

@@ -40,6 +40,7 @@ struct PhotoFitOptions {
                                          "eyeLookOut_L", "eyeLookOut_R", "eyeLookUp_L", "eyeLookUp_R",
                                          "cheekPuff_L", "cheekPuff_R"};
   bool fit_identity = true;        ///< false: keep `identity` fixed (from a neutral photo).
+  bool fit_expression = true;      ///< false: weights held at 0 (fitting a neutral photo).
   Eigen::VectorXd identity;        ///< starting (or fixed) identity; empty = the kit's mean.
   Eigen::VectorXd previous_weights;  ///< with temporal > 0: pull toward these (video frames).
   double temporal = 0;               ///< weight of |w − previous_weights|².
