@@ -99,7 +99,7 @@ void cmd_photo(CLI::App& app) {
       "photo",
       "Pose from a photo: dlib finds the 68 landmarks of the largest face; the face kit's head pose\n"
       "(weak perspective: rotation, scale, 2D shift), identity and 53 expression weights are fitted\n"
-      "to them jointly (jaw outline matched on the silhouette); writes ARKit weights, the starting\n"
+      "to them jointly (the jaw points slide along the face outline); writes ARKit weights, the starting\n"
       "portrait, the fitted points and OBJs. --frames fits a folder of frames into one take, smoothed\n"
       "in time (a video: ffmpeg -i in.mp4 -vf fps=30 DIR/%05d.png). docs/PHOTO.md");
   auto data = std::make_shared<std::string>(default_data_dir());
@@ -108,7 +108,7 @@ void cmd_photo(CLI::App& app) {
   auto out_w = std::make_shared<std::string>(), out_p = std::make_shared<std::string>();
   auto out_fit = std::make_shared<std::string>(), out_obj = std::make_shared<std::string>();
   auto out_overlay = std::make_shared<std::string>(), model = std::make_shared<std::string>();
-  auto smooth = std::make_shared<double>(2.0);
+  auto smooth = std::make_shared<double>(20.0);
   c->add_option("IMAGE", *image, "the photo (PNG, JPEG, BMP, TGA)");
   c->add_option("--db", *db_path, "database file (mien build-db): its portrait layout")->required();
   c->add_option("--frames", *frames, "a folder of frames (sorted by name) instead of IMAGE");
@@ -139,7 +139,9 @@ void cmd_photo(CLI::App& app) {
     if (!neutral->empty()) {
       const auto f = detector.detect(read_image(*neutral));
       if (!f) throw InvalidInput(*neutral + ": no face found");
-      opt.identity = fitter.fit(f->points).identity;
+      PhotoFitOptions neutral_fit;
+      neutral_fit.fit_expression = false;  // a neutral photo: all of it is face shape
+      opt.identity = fitter.fit(f->points, neutral_fit).identity;
       opt.fit_identity = false;
     }
     if (!frames->empty()) {
@@ -267,14 +269,13 @@ void cmd_photo_layout(CLI::App& app) {
     std::istringstream in(text);
     std::ostringstream o;
     std::string line;
-    bool header = false, noted = false;
+    bool header = false;
     while (std::getline(in, line)) {
       if (line.rfind("# snapped:", 0) == 0) continue;
       if (!line.empty() && line[0] != '#' && !header) {
         header = true;
         o << "# snapped: vertices of 8 and 17..67 moved to where dlib finds them on " << *renders
           << " renders of the kit (mien photo-layout)\n";
-        noted = true;
         o << line << "\n";
         continue;
       }
@@ -292,7 +293,6 @@ void cmd_photo_layout(CLI::App& app) {
       for (size_t k = 0; k < f.size(); ++k) o << (k ? "," : "") << f[k];
       o << "\n";
     }
-    (void)noted;
     write_file_atomic(*out, o.str());
     std::cout << "moved " << moved << " of 52 landmark vertices; wrote " << *out << "\n";
   });

@@ -91,20 +91,22 @@ struct FitCancelled : std::runtime_error {
 
 /// Finds 68 landmarks in an image: returns 68×2 pixel coordinates (x right, y down, row 0 at
 /// the top) of the largest face, or an empty matrix when it finds none.
-using LandmarkDetector = std::function<Eigen::MatrixXd(const FrontalImage&)>;
+using LandmarkCallback = std::function<Eigen::MatrixXd(const FrontalImage&)>;
 
 /// Progress: stage name and fraction in [0, 1] of the whole fit; return false to cancel.
 using FitProgress = std::function<bool(const std::string& stage, double fraction)>;
 
 struct FitOptions {
-  int nicp_iterations = 3;   ///< closest-point iterations per stiffness step.
-  std::vector<double> stiffness{50, 20, 8, 3, 1.5};  ///< NICP α schedule (decreasing).
+  int nicp_iterations = 2;   ///< closest-point iterations per stiffness step.
+  std::vector<double> stiffness{30, 5, 1};  ///< NICP α schedule (decreasing, scale-free).
   double landmark_weight = 1;  ///< NICP β at the first step (falls with α).
   int identity_iterations = 4;  ///< ICP rounds of the kit's identity (PCA) fit; 0 skips it.
-  double identity_regularisation = 1e-3;  ///< ridge on identity coefficients (per cm² residual).
+  double identity_regularisation = 1e-4;  ///< ridge on identity coefficients (per cm² residual).
   double max_distance = 2.0;   ///< closest-point pairs farther than this (cm × scale) are dropped.
   double max_normal_angle = 60;  ///< … or whose normals differ by more (degrees).
   double render_pixel = 0.08;   ///< cm per pixel of the frontal render for automatic landmarks.
+  bool close_lids = true;  ///< scale each blink so the lids meet on the character's own eyes.
+  bool scale_deltas = true;  ///< scale displacements by the similarity's scale (a bigger head moves more).
 };
 
 /// Returns the 68 landmark vertex ids of the kit's neutral (vertex_indices.json
@@ -124,7 +126,7 @@ void write_landmarks(const std::string& path, const FitLandmarks& L);
 /// Renders the mesh frontally, runs the detector and lifts the 68 points onto the surface
 /// (the front-most surface under each pixel). Throws NoFaceFound when the detector finds none
 /// or the points do not land on the mesh.
-FitLandmarks detect_landmarks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const LandmarkDetector& detect,
+FitLandmarks detect_landmarks(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const LandmarkCallback& detect,
                               double pixel = 0.08);
 
 /// Returns the vertices of the head of a mesh in the kit frame (cm, y up, +z front): the whole
@@ -137,7 +139,7 @@ std::vector<int> find_head(const Eigen::MatrixXd& V);
 /// Throws InvalidInput (bad mesh), NoFaceFound, FitCancelled, SolverError.
 FitResult fit_character(const FaceKit& kit, const std::string& kit_dir, const Layout& markers,
                         const Layout& portrait, const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
-                        const FitLandmarks* given, const LandmarkDetector& detect = {},
+                        const FitLandmarks* given, const LandmarkCallback& detect = {},
                         const FitOptions& options = {}, const FitProgress& progress = {});
 
 }  // namespace mien
