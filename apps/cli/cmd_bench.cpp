@@ -12,6 +12,7 @@
 #include <sstream>
 #include <thread>
 
+#include <nanoflann.hpp>
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
@@ -183,6 +184,7 @@ struct ScaleOpts {
   unsigned seed = 1;
   double noise = 0.05;
   int leaf_size = 0;  // 0: the KdTree default
+  std::string kd_eps = "0.5,1,2,4";  // approximate KD-tree rows: (1+ε)-bounded search
   double ivf_recall = 0.95;
   std::string json, markdown, plot;
 };
@@ -205,6 +207,51 @@ struct SizeResult {
   int k = 0;
   std::vector<IndexResult> index;
 };
+
+// A nanoflann KD-tree over the rows of P queried with a (1+ε) bound (bench rows only).
+class ApproxTree {
+ public:
+  ApproxTree(const Eigen::MatrixXd& P, int leaf) : data_{P}, tree_(static_cast<int>(P.cols()), data_, nanoflann::KDTreeSingleIndexAdaptorParams(leaf)) {
+    tree_.buildIndex();
+  }
+  std::vector<int> query(const Eigen::RowVectorXd& q, int k, double eps) const {
+    std::vector<int> idx(k);
+    std::vector<double> d2(k);
+    nanoflann::KNNResultSet<double, int> rs(k);
+    rs.init(idx.data(), d2.data());
+    tree_.findNeighbors(rs, q.data(), nanoflann::SearchParams(32, static_cast<float>(eps)));
+    return idx;
+  }
+
+ private:
+  struct Adaptor {
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> P;
+    size_t kdtree_get_point_count() const { return static_cast<size_t>(P.rows()); }
+    double kdtree_get_pt(size_t i, size_t d) const { return P(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(d)); }
+    template <class B>
+    bool kdtree_get_bbox(B&) const { return false; }
+  };
+  Adaptor data_;
+  nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Adaptor>, Adaptor, -1, int> tree_;
+};
+
+// "0.5,1,2" → {0.5, 1, 2}; each ≥ 0. Empty: none.
+std::vector<double> parse_eps_list(const std::string& s) {
+  std::vector<double> out;
+  std::stringstream in(s);
+  for (std::string item; std::getline(in, item, ',');) {
+    if (item.empty()) continue;
+    size_t used = 0;
+    double v = -1;
+    try {
+      v = std::stod(item, &used);
+    } catch (const std::exception&) {
+    }
+    if (used != item.size() || !(v >= 0)) throw InvalidInput("--kd-eps: '" + item + "' is not a number ≥ 0");
+    out.push_back(v);
+  }
+  return out;
+}
 
 double recall_at(const std::vector<std::vector<int>>& got, const std::vector<std::vector<int>>& exact) {
   double hit = 0, total = 0;
@@ -269,6 +316,19 @@ SizeResult run_size(const FaceKit& kit, const Layout& mk, const Layout& pt, cons
   kd.recall = recall_at(got, exact);
   if (o.leaf_size > 0) kd.note = "leaf size " + std::to_string(o.leaf_size);
   r.index.push_back(kd);
+  if (const std::vector<double> eps_list = parse_eps_list(o.kd_eps); !eps_list.empty()) {
+    // nanoflann's (1+ε)-approximate search on the same kind of tree (double, same leaf size):
+    // every returned distance within (1+ε) of the true one of its rank.
+    const ApproxTree approx(db.coeffs, o.leaf_size > 0 ? o.leaf_size : 16);
+    for (double eps : eps_list) {
+      IndexResult ak = kd;
+      ak.name = "KD-tree, (1+ε) approximate";
+      ak.note = "ε = " + fmt("%g", eps) + (o.leaf_size > 0 ? ", leaf size " + std::to_string(o.leaf_size) : "");
+      ak.query = stats_of(time_calls(nq, [&](int i) { got[i] = approx.query(C.row(i), K, eps); }));
+      ak.recall = recall_at(got, exact);
+      r.index.push_back(ak);
+    }
+  }
 
 #ifdef MIEN_HAVE_FAISS
   const int d = static_cast<int>(C.cols());
@@ -412,6 +472,7 @@ void run_scale(const ScaleOpts& o) {
   omp_set_num_threads(1);
 #endif
   const std::vector<int> sizes = parse_int_list(o.sizes, "--sizes");
+  parse_eps_list(o.kd_eps);  // bad input fails before the long build
   for (int n : sizes)
     if (n < 10) throw InvalidInput("--sizes: each size must be at least 10, got " + std::to_string(n));
   if (o.queries < 1) throw InvalidInput("--queries must be at least 1");
@@ -463,6 +524,8 @@ void register_bench(CLI::App& app) {
   c->add_option("--seed", o->seed, "seed of the augmentation and the query noise")->capture_default_str();
   c->add_option("--noise", o->noise, "query noise σ, cm, on every portrait coordinate")->capture_default_str();
   c->add_option("--leaf-size", o->leaf_size, "scale: KD-tree leaf size (0: the KdTree default, 16)")->capture_default_str();
+  c->add_option("--kd-eps", o->kd_eps, "scale: ε of the (1+ε)-approximate KD-tree rows, comma-separated (empty: none)")
+      ->capture_default_str();
   c->add_option("--ivf-recall", o->ivf_recall, "scale: recall@3 the IVF nprobe must reach")->capture_default_str();
   c->add_option("--json", o->json, "scale: also write the results as JSON");
   c->add_option("--markdown", o->markdown, "scale: also write the Markdown tables (machine, date, command) to a file");
