@@ -1,6 +1,7 @@
 #include "mien/io/livelink.h"
 
 #include <algorithm>
+#include <cmath>
 #include <charconv>
 #include <cstdio>
 #include <cstring>
@@ -139,24 +140,52 @@ std::vector<std::string> list_takes(const std::string& dir) {
   return out;
 }
 
-void write_livelink(const std::string& path, const Eigen::MatrixXd& W) {
+std::string livelink_timecode(double seconds) {
+  // Thousandths of a 60 fps frame, rounded once so the fields never disagree (59.9995 → next).
+  const long long milli = std::llround(std::max(seconds, 0.0) * 60000.0);
+  const long long frames = milli / 1000, s = frames / 60;
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "%02lld:%02lld:%02lld:%02lld.%03lld", s / 3600, (s / 60) % 60, s % 60, frames % 60,
+                milli % 1000);
+  return buf;
+}
+
+double livelink_seconds(const std::string& tc) {
+  int h = 0, m = 0, s = 0, f = 0, n = 0;
+  unsigned milli = 0;
+  int used = 0;
+  const int got = std::sscanf(tc.c_str(), "%d:%d:%d:%d%n", &h, &m, &s, &f, &n);
+  if (got != 4 || h < 0 || m < 0 || m > 59 || s < 0 || s > 59 || f < 0 || f > 59)
+    throw InvalidInput("timecode '" + tc + "' is not HH:MM:SS:FF.mmm");
+  used = n;
+  if (tc[used] == '.') {
+    int k = 0;
+    if (std::sscanf(tc.c_str() + used + 1, "%3u%n", &milli, &k) != 1 || k != 3)
+      throw InvalidInput("timecode '" + tc + "' is not HH:MM:SS:FF.mmm");
+    used += 1 + k;
+  }
+  if (tc[used] != '\0') throw InvalidInput("timecode '" + tc + "' is not HH:MM:SS:FF.mmm");
+  return h * 3600.0 + m * 60.0 + s + (f + milli / 1000.0) / 60.0;
+}
+
+void write_livelink(const std::string& path, const Eigen::MatrixXd& W, double fps) {
   const auto& names = arkit_names();
   if (W.cols() != static_cast<Eigen::Index>(names.size()))
     throw InvalidInput(path + ": weights must have 52 ARKit columns");
+  if (!(fps > 0) || !std::isfinite(fps)) throw InvalidInput(path + ": fps must be a positive number");
+  if (!W.allFinite()) throw InvalidInput(path + ": a weight is not a finite number");
   write_file_atomic(path, [&](std::ostream& o) {
     o << "Timecode,BlendShapeCount";
     for (const auto& n : names) o << ',' << n;
     o << ",HeadYaw,HeadPitch,HeadRoll,LeftEyeYaw,LeftEyePitch,LeftEyeRoll,RightEyeYaw,"
          "RightEyePitch,RightEyeRoll\n";
-    char buf[64];
+    char buf[512];
     for (Eigen::Index r = 0; r < W.rows(); ++r) {
-      // 30 fps rows on a 60-subframe timecode, as Live Link Face writes them.
-      const long s = r / 30, sub = (r % 30) * 2;
-      std::snprintf(buf, sizeof buf, "%02ld:%02ld:%02ld:%02ld.000", s / 3600, (s / 60) % 60, s % 60, sub);
-      o << buf << ',' << 61;
+      o << livelink_timecode(static_cast<double>(r) / fps) << ',' << 61;
       for (Eigen::Index c = 0; c < W.cols(); ++c) {
-        std::snprintf(buf, sizeof buf, ",%.10f", W(r, c));
-        o << buf;
+        // Shortest fixed form that reads back exactly (real takes use 10 decimals).
+        auto [end, ec] = std::to_chars(buf, buf + sizeof buf, W(r, c), std::chars_format::fixed);
+        o << ',' << std::string_view(buf, ec == std::errc() ? end - buf : 0);
       }
       o << ",0,0,0,0,0,0,0,0,0\n";
     }

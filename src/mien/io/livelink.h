@@ -30,8 +30,18 @@ Take parse_livelink(const std::string& text, const std::string& name);
 /// folder is missing or holds none.
 std::vector<std::string> list_takes(const std::string& dir);
 
-/// Writes ARKit weights (#frames×52, arkit_names() order) as a Live Link Face CSV with
-/// timecodes at 30 fps and zero head/eye rotations, atomically.
-void write_livelink(const std::string& path, const Eigen::MatrixXd& weights);
+/// Writes ARKit weights (#frames×52, arkit_names() order) as a Live Link Face CSV, a row per
+/// frame at `fps` (frame r at r/fps s), the header and 63 columns of a real take
+/// (BlendShapeCount 61: 52 shapes + 9 head/eye rotations, written 0), atomically. Values are
+/// written in the shortest form that reads back to the same double.
+void write_livelink(const std::string& path, const Eigen::MatrixXd& weights, double fps = 30);
+
+/// Returns a take's timecode for `seconds` from 00:00:00: "HH:MM:SS:FF.mmm", FF the frame of
+/// a 60 fps timebase and .mmm the thousandths of that frame, as Live Link Face writes them.
+std::string livelink_timecode(double seconds);
+
+/// Returns the seconds a "HH:MM:SS:FF[.mmm]" timecode stands for (60 fps timebase).
+/// Throws InvalidInput naming the timecode when it is not one.
+double livelink_seconds(const std::string& timecode);
 
 }  // namespace mien
