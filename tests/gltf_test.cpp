@@ -163,6 +163,17 @@ TEST(GltfTest, RoundTripThroughOurReader) {
   // Dense-only output reads back the same.
   const GltfMesh d = parse_gltf(gltf_binary(m, {.sparse = false}), "dense");
   for (int t = 0; t < 3; ++t) EXPECT_EQ(d.targets[t], r.targets[t]);
+  // zero_below drops exactly the deltas whose components are all below it.
+  const GltfMesh z = parse_gltf(gltf_binary(m, {.sparse = true, .zero_below = 0.1}), "zero");
+  int dropped = 0;
+  for (int i = 0; i < 8; ++i) {
+    const bool small = m.targets[1].row(i).cwiseAbs().maxCoeff() < 0.1;
+    dropped += small;
+    if (small) EXPECT_EQ(z.targets[1].row(i).norm(), 0.0) << i;
+    else EXPECT_EQ(z.targets[1].row(i), r.targets[1].row(i)) << i;
+  }
+  EXPECT_GT(dropped, 0);
+  EXPECT_LT(dropped, 8);
 }
 
 TEST(GltfTest, TinygltfLoadsIt) {

@@ -9,4 +9,5 @@ void register_study(CLI::App& app);   // study (cmd_eval.cpp)
 void register_edit(CLI::App& app);    // propagate, propagate-eval, library, assemble (cmd_edit.cpp)
 void register_draw(CLI::App& app);    // draw (cmd_draw.cpp)
 void register_bench(CLI::App& app);   // bench, bench --scale (cmd_bench.cpp)
+void register_animate(CLI::App& app); // animate (cmd_animate.cpp)
 }  // namespace mien::cli

@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   mien::cli::register_edit(app);
   mien::cli::register_draw(app);
   mien::cli::register_bench(app);
+  mien::cli::register_animate(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

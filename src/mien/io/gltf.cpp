@@ -152,7 +152,12 @@ std::string gltf_binary(const GltfMesh& m, const GltfWriteOptions& options) {
 
   json targets = json::array();
   for (size_t t = 0; t < m.targets.size(); ++t) {
-    const auto d = to_floats(m.targets[t], m.scale);
+    auto d = to_floats(m.targets[t], m.scale);
+    if (options.zero_below > 0)
+      for (size_t i = 0; i < d.size(); i += 3)
+        if (std::abs(d[i]) < options.zero_below && std::abs(d[i + 1]) < options.zero_below &&
+            std::abs(d[i + 2]) < options.zero_below)
+          d[i] = d[i + 1] = d[i + 2] = 0;
     auto [lo, hi] = bounds(d, 3);
     std::vector<uint32_t> idx;
     for (Eigen::Index i = 0; i < nv; ++i)

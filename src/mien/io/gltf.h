@@ -54,6 +54,9 @@ struct GltfMesh {
 
 struct GltfWriteOptions {
   bool sparse = true;  ///< sparse targets where they are smaller than dense ones.
+  /// Morph deltas whose components are all below this (file units, after `scale`) are written
+  /// as 0: the kit's shapes move most vertices by float noise (< 1 µm), which costs size only.
+  double zero_below = 0;
 };
 
 /// Returns the .glb bytes of `mesh`. Throws InvalidInput when its parts disagree in size,

@@ -1,0 +1,280 @@
+// mien animate: keys (weights or portraits) or a take → glTF with ARKit morph targets and
+// their animation, or a Live Link Face CSV, at a chosen frame rate.
+#include <chrono>
+#include <cstring>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <nlohmann/json.hpp>
+
+#include "commands.h"
+#include "common.h"
+#include "mien/anim/anim.h"
+#include "mien/anim/export.h"
+#include "mien/core/errors.h"
+#include "mien/io/file.h"
+#include "mien/io/gltf.h"
+#include "mien/refine/refine.h"
+
+namespace mien::cli {
+namespace {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+const char* kAnimateHelp = R"(Write an animation (or one pose) as glTF 2.0 binary or Live Link Face CSV.
+
+Input, one of:
+  --keys KEYS.json   keys on a timeline:
+                       {"keys": [{"time": 0.0, "weights": {"jawOpen": 0.5, "eyeBlinkLeft": 1}},
+                                 {"time": 1.0, "portrait": [x0, y0, x1, y1, ...], "interp": "linear"},
+                                 {"time": 2.0, "weights": {}}]}
+                     time: seconds, >= 0, strictly increasing. weights: ARKit names (camelCase
+                     "jawOpen" or Live Link's "JawOpen"), each in [0,1]; names not given are 0.
+                     portrait: the 142 numbers of a portrait (cm, as mien portrait writes);
+                     it is solved to weights with the refine solver (needs --db).
+                     interp (optional): how the weights go to the next key: cubic (default;
+                     monotone, never outside [0,1]), linear or step.
+  --weights TAKE.csv a Live Link Face take (its timecodes give the times).
+
+Output (--out, by extension):
+  .glb  the face with 52 ARKit morph targets (mesh.extras.targetNames) and an animation of
+        their weights sampled at --fps (LINEAR between frames); one key: the weights set, no
+        animation. --faces N writes N faces (the default face + random identities):
+        OUT for the first, OUT_face1.glb ... for the others. --face RIG.glb animates that
+        file's mesh instead (its targets matched by ARKit name).
+  .csv  Live Link Face CSV at --fps (the 63 columns of a real take).
+Bad input (unknown names, times out of order, NaN, weights outside [0,1], no keys) stops
+with one line naming the key; nothing is written.)";
+
+// One key of KEYS.json as read: weights or a portrait still to solve.
+struct RawKey {
+  Key key;
+  bool has_portrait = false;
+};
+
+// JSON has no NaN or Infinity, but hand-written and exported files carry them: quote them so
+// the key that holds one can be named instead of failing the whole parse.
+std::string quote_non_finite(const std::string& text) {
+  std::string out;
+  bool in_string = false;
+  for (size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (in_string) {
+      out += c;
+      if (c == '\\' && i + 1 < text.size()) out += text[++i];
+      else if (c == '"') in_string = false;
+      continue;
+    }
+    if (c == '"') in_string = true;
+    bool replaced = false;
+    for (const char* tok : {"-Infinity", "Infinity", "-NaN", "NaN", "nan", "-nan", "inf", "-inf"})
+      if (text.compare(i, strlen(tok), tok) == 0) {
+        out += std::string("\"") + tok + "\"";
+        i += strlen(tok) - 1;
+        replaced = true;
+        break;
+      }
+    if (!replaced) out += c;
+  }
+  return out;
+}
+
+bool non_finite_token(const json& v) {
+  if (!v.is_string()) return false;
+  const std::string s = v.get<std::string>();
+  return s.find("NaN") != std::string::npos || s.find("nan") != std::string::npos || s.find("Inf") != std::string::npos ||
+         s.find("inf") != std::string::npos;
+}
+
+std::vector<RawKey> read_keys_json(const std::string& path) {
+  json doc;
+  try {
+    doc = json::parse(quote_non_finite(read_file(path)));
+  } catch (const json::exception& e) {
+    throw InvalidInput(path + ": not JSON (" + std::string(e.what()) + ")");
+  }
+  if (!doc.is_object() || !doc.contains("keys") || !doc["keys"].is_array())
+    throw InvalidInput(path + ": needs {\"keys\": [...]}");
+  const auto& arr = doc["keys"];
+  if (arr.empty()) throw InvalidInput(path + ": the key list is empty");
+  std::vector<RawKey> out;
+  for (size_t i = 0; i < arr.size(); ++i) {
+    const auto& j = arr[i];
+    const std::string where = path + ": key " + std::to_string(i);
+    if (!j.is_object()) throw InvalidInput(where + " is not an object");
+    for (auto it = j.begin(); it != j.end(); ++it)
+      if (it.key() != "time" && it.key() != "weights" && it.key() != "portrait" && it.key() != "interp")
+        throw InvalidInput(where + ": unknown field '" + it.key() + "'");
+    if (j.contains("time") && non_finite_token(j["time"])) throw InvalidInput(where + ": time is not a finite number");
+    if (!j.contains("time") || !j["time"].is_number()) throw InvalidInput(where + ": needs a number \"time\"");
+    RawKey rk;
+    rk.key.time = j["time"].get<double>();
+    const std::string at = where + " (t=" + j["time"].dump() + ")";
+    if (j.contains("interp")) {
+      if (!j["interp"].is_string()) throw InvalidInput(at + ": interp must be a string");
+      try {
+        rk.key.interp = parse_interp(j["interp"].get<std::string>());
+      } catch (const InvalidInput& e) {
+        throw InvalidInput(at + ": " + e.what());
+      }
+    }
+    const bool hw = j.contains("weights"), hp = j.contains("portrait");
+    if (hw == hp) throw InvalidInput(at + ": give either \"weights\" or \"portrait\"");
+    if (hw) {
+      if (!j["weights"].is_object()) throw InvalidInput(at + ": weights must be {\"name\": value, ...}");
+      rk.key.weights = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(arkit_names().size()));
+      for (auto it = j["weights"].begin(); it != j["weights"].end(); ++it) {
+        const int a = arkit_index(it.key());
+        if (a < 0) throw InvalidInput(at + ": unknown ARKit name '" + it.key() + "'");
+        if (non_finite_token(*it)) throw InvalidInput(at + ": " + it.key() + " is not a finite number");
+        if (!it->is_number()) throw InvalidInput(at + ": " + it.key() + " is not a number");
+        const double v = it->get<double>();
+        if (!std::isfinite(v)) throw InvalidInput(at + ": " + it.key() + " is not a finite number");
+        if (v < 0 || v > 1) throw InvalidInput(at + ": " + it.key() + " = " + it->dump() + " is outside [0,1]");
+        rk.key.weights(a) = v;
+      }
+    } else {
+      const auto& p = j["portrait"];
+      if (!p.is_array()) throw InvalidInput(at + ": portrait must be an array of numbers");
+      rk.key.portrait.resize(static_cast<Eigen::Index>(p.size()));
+      for (size_t k = 0; k < p.size(); ++k) {
+        if (!p[k].is_number())
+          throw InvalidInput(at + ": portrait value " + std::to_string(k) + " is not a finite number");
+        rk.key.portrait(k) = p[k].get<double>();
+      }
+      rk.has_portrait = true;
+    }
+    out.push_back(std::move(rk));
+  }
+  // NaN times cannot come from JSON; order and range are checked here, naming the key.
+  for (size_t i = 0; i < out.size(); ++i) {
+    if (out[i].key.time < 0) throw InvalidInput(path + ": key " + std::to_string(i) + ": time is negative");
+    if (i && !(out[i].key.time > out[i - 1].key.time))
+      throw InvalidInput(path + ": key " + std::to_string(i) + " (t=" + std::to_string(out[i].key.time) +
+                         "): times out of order (the previous key is at t=" + std::to_string(out[i - 1].key.time) + ")");
+  }
+  return out;
+}
+
+// A take as keys: one linear key per valid frame at its timecode (from the first frame).
+std::vector<Key> keys_of_take(const std::string& path) {
+  const Take take = read_livelink(path);
+  std::vector<Key> keys;
+  const double t0 = livelink_seconds(take.timecodes[0]);
+  for (Eigen::Index r = 0; r < take.weights.rows(); ++r) {
+    Key k;
+    k.time = livelink_seconds(take.timecodes[r]) - t0;
+    k.weights = take.weights.row(r).transpose();
+    k.interp = Interp::Linear;
+    if (!keys.empty() && !(k.time > keys.back().time))
+      throw InvalidInput(path + ": row " + std::to_string(r + 2) + ": timecode " + take.timecodes[r] +
+                         " is not after the previous one");
+    keys.push_back(std::move(k));
+  }
+  return keys;
+}
+
+std::string face_path(const std::string& out, size_t i) {
+  if (i == 0) return out;
+  const fs::path p(out);
+  return (p.parent_path() / (p.stem().string() + "_face" + std::to_string(i) + p.extension().string())).string();
+}
+
+}  // namespace
+
+void register_animate(CLI::App& app) {
+  auto* c = app.add_subcommand("animate", "Keys or a take → glTF (ARKit morph targets + animation) or Live Link CSV");
+  c->footer(kAnimateHelp);
+  auto data = std::make_shared<std::string>(default_data_dir());
+  auto keys_path = std::make_shared<std::string>(), take_path = std::make_shared<std::string>();
+  auto out = std::make_shared<std::string>(), face = std::make_shared<std::string>(), db_path = std::make_shared<std::string>();
+  auto fps = std::make_shared<double>(30.0);
+  auto faces = std::make_shared<int>(1);
+  auto seed = std::make_shared<unsigned>(1);
+  c->add_option("--data", *data, "data folder (face kit, takes)")->capture_default_str();
+  auto* ko = c->add_option("--keys", *keys_path, "KEYS.json (format below)");
+  auto* wo = c->add_option("--weights", *take_path, "a Live Link Face take (CSV, plain or .gz)");
+  ko->excludes(wo);
+  c->add_option("--out", *out, "OUT.glb or OUT.csv")->required();
+  c->add_option("--fps", *fps, "frames per second of the output")->capture_default_str()->check(CLI::Range(1.0, 240.0));
+  c->add_option("--face", *face, "a .glb with ARKit-named morph targets to animate (e.g. mien rig's output)");
+  c->add_option("--faces", *faces, "faces to write: the default face plus N-1 random identities")
+      ->capture_default_str()->check(CLI::Range(1, 64));
+  c->add_option("--seed", *seed, "seed of the random identities")->capture_default_str();
+  c->add_option("--db", *db_path, "database (mien build-db), to solve keys given as portraits");
+  c->callback([=] {
+    const auto t_start = std::chrono::steady_clock::now();
+    if (keys_path->empty() == take_path->empty()) throw InvalidInput("animate: give --keys KEYS.json or --weights TAKE.csv");
+    const std::string ext = fs::path(*out).extension().string();
+    if (ext != ".glb" && ext != ".csv") throw InvalidInput(*out + ": --out must end in .glb or .csv");
+    if (ext == ".csv" && (!face->empty() || *faces > 1))
+      throw InvalidInput(*out + ": a Live Link CSV holds weights only (--face/--faces are for .glb)");
+
+    std::unique_ptr<FaceKit> kit;
+    auto need_kit = [&]() -> const FaceKit& {
+      if (!kit) kit = std::make_unique<FaceKit>(load_kit(*data));
+      return *kit;
+    };
+    std::vector<Key> keys;
+    if (!keys_path->empty()) {
+      auto raw = read_keys_json(*keys_path);
+      const bool any_portrait = std::any_of(raw.begin(), raw.end(), [](const RawKey& k) { return k.has_portrait; });
+      if (any_portrait) {
+        if (db_path->empty()) throw InvalidInput(*keys_path + ": a key has a portrait: give --db to solve it");
+        const Database db = load_database(*db_path);
+        const PortraitSolver solver(db, need_kit(), SolverKind::Refine);
+        for (size_t i = 0; i < raw.size(); ++i) {
+          if (!raw[i].has_portrait) continue;
+          Key& k = raw[i].key;
+          if (k.portrait.size() != db.frames.portraits.cols())
+            throw InvalidInput(*keys_path + ": key " + std::to_string(i) + ": portrait has " +
+                               std::to_string(k.portrait.size()) + " numbers, the database's have " +
+                               std::to_string(db.frames.portraits.cols()));
+          const Match m = solver.solve(k.portrait);
+          k.weights = arkit_from_ict(m.expression, db.weight_names).row(0).transpose();
+          if (m.far) std::fprintf(stderr, "animate: key %zu's portrait is far from anything in the database\n", i);
+        }
+      }
+      for (auto& r : raw) keys.push_back(std::move(r.key));
+    } else {
+      keys = keys_of_take(*take_path);
+    }
+    check_keys(keys, 0.0, 1.0);
+    const Eigen::VectorXd times = keys.size() == 1 ? Eigen::VectorXd::Zero(1) : sample_times(keys, *fps);
+    const Eigen::MatrixXd W = keys.size() == 1 ? Eigen::MatrixXd(keys[0].weights.transpose()) : sample(keys, *fps);
+
+    if (ext == ".csv") {
+      write_livelink(*out, W, *fps);
+      std::printf("wrote %s: %ld frames at %g fps\n", out->c_str(), (long)W.rows(), *fps);
+      return;
+    }
+    std::vector<GltfMesh> meshes;
+    if (!face->empty()) {
+      meshes.push_back(read_gltf(*face));
+    } else {
+      const FaceKit& k = need_kit();
+      std::vector<Eigen::VectorXd> ids = {Eigen::VectorXd()};
+      std::vector<std::string> names = {"face0"};
+      for (int i = 1; i < *faces; ++i) {
+        ids.push_back(random_identity(k.num_identities(), *seed + i));
+        names.push_back("face" + std::to_string(i));
+      }
+      meshes = kit_faces_gltf(k, ids, names, facekit_dir(*data) + "/" + k.neutral().mtllib);
+    }
+    std::vector<std::string> bytes;  // every file is built before any is written
+    for (auto& m : meshes) {
+      const int matched = set_arkit_weights(m, times, W);
+      if (matched == 0) throw InvalidInput(*face + ": no morph target has an ARKit name");
+      bytes.push_back(gltf_binary(m, {.sparse = true, .zero_below = 1e-6}));  // 1 µm
+    }
+    for (size_t i = 0; i < meshes.size(); ++i) write_file_atomic(face_path(*out, i), bytes[i]);
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+    std::printf("wrote %zu face%s (%s%s, %.1f MB each): %ld frame%s at %g fps%s in %.2f s\n", meshes.size(),
+                meshes.size() > 1 ? "s" : "", out->c_str(), meshes.size() > 1 ? " and _face1…" : "",
+                bytes[0].size() / 1e6, (long)W.rows(), W.rows() > 1 ? "s" : "", *fps,
+                W.rows() > 1 ? "" : " (one pose, no animation)", secs);
+  });
+}
+
+}  // namespace mien::cli

@@ -1,0 +1,91 @@
+#include "mien/anim/export.h"
+
+#include <cctype>
+#include <filesystem>
+
+#include "mien/core/errors.h"
+#include "mien/io/livelink.h"
+
+namespace mien {
+
+const std::vector<std::string>& arkit_camel_names() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> out = arkit_names();
+    for (auto& n : out) n[0] = static_cast<char>(std::tolower(static_cast<unsigned char>(n[0])));
+    return out;
+  }();
+  return names;
+}
+
+int arkit_index(const std::string& name) {
+  if (name.empty()) return -1;
+  std::string camel = name;
+  camel[0] = static_cast<char>(std::tolower(static_cast<unsigned char>(camel[0])));
+  const auto& names = arkit_camel_names();
+  for (size_t i = 0; i < names.size(); ++i)
+    if (names[i] == camel) return static_cast<int>(i);
+  return -1;
+}
+
+std::vector<GltfMesh> kit_faces_gltf(const FaceKit& kit, const std::vector<Eigen::VectorXd>& identities,
+                                     const std::vector<std::string>& names, const std::string& mtl_path) {
+  if (names.size() != identities.size()) throw InvalidInput("kit_faces_gltf: one name per identity is needed");
+  GltfMesh base = gltf_mesh_from_obj(kit.neutral());
+  if (!mtl_path.empty() && std::filesystem::exists(mtl_path)) {
+    const auto colours = read_mtl_colors(mtl_path);
+    for (auto& m : base.materials)
+      for (const auto& c : colours)
+        if (c.name == m.name) m.color = c.color;
+  }
+  // Which kit shapes each ARKit name drives: ict_from_arkit of the identity matrix.
+  const int A = static_cast<int>(arkit_names().size());
+  const Eigen::MatrixXd drive = ict_from_arkit(Eigen::MatrixXd::Identity(A, A), kit.expression_names());  // A×E
+  const Eigen::MatrixXd B = kit.expression_basis(base.source_vertex);  // (3·#V)×E, cm
+  const Eigen::MatrixXd T = B * drive.transpose();                    // (3·#V)×A
+  const Eigen::Index nv = base.V.rows();
+  base.target_names = arkit_camel_names();
+  base.targets.resize(A);
+  for (int a = 0; a < A; ++a)
+    base.targets[a] = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(T.col(a).data(), nv, 3);
+  base.weights = Eigen::VectorXd::Zero(A);
+  base.scale = 0.01;  // the kit is in cm, glTF in m
+
+  std::vector<GltfMesh> out;
+  for (size_t i = 0; i < identities.size(); ++i) {
+    GltfMesh g = base;
+    g.name = names[i];
+    if (identities[i].size()) {
+      if (identities[i].size() > kit.num_identities())
+        throw InvalidInput("identity of " + names[i] + ": " + std::to_string(identities[i].size()) +
+                           " coefficients, the kit has " + std::to_string(kit.num_identities()));
+      g.V = gather_rows(kit.identity_shape(identities[i]), g.source_vertex);
+    }
+    out.push_back(std::move(g));
+  }
+  return out;
+}
+
+int set_arkit_weights(GltfMesh& mesh, const Eigen::VectorXd& times, const Eigen::MatrixXd& arkit) {
+  if (arkit.cols() != static_cast<Eigen::Index>(arkit_names().size()))
+    throw InvalidInput("set_arkit_weights: weights must have 52 ARKit columns");
+  if (arkit.rows() == 0 || times.size() != arkit.rows())
+    throw InvalidInput("set_arkit_weights: one time per frame, at least one frame");
+  const Eigen::Index nt = static_cast<Eigen::Index>(mesh.target_names.size());
+  Eigen::MatrixXd W = Eigen::MatrixXd::Zero(arkit.rows(), nt);
+  int matched = 0;
+  for (Eigen::Index t = 0; t < nt; ++t) {
+    const int a = arkit_index(mesh.target_names[t]);
+    if (a < 0) continue;
+    W.col(t) = arkit.col(a);
+    ++matched;
+  }
+  mesh.weights = W.row(0).transpose();
+  mesh.animation = {};
+  if (arkit.rows() > 1) {
+    mesh.animation.times = times;
+    mesh.animation.weights = W;
+  }
+  return matched;
+}
+
+}  // namespace mien

@@ -1,0 +1,34 @@
+#pragma once
+// Faces and weights out as files users load elsewhere: a face of the kit as a glTF mesh with
+// one morph target per ARKit shape, and ARKit weights over time as its animation.
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "mien/facekit/facekit.h"
+#include "mien/io/gltf.h"
+
+namespace mien {
+
+/// The 52 ARKit names in camelCase (the glTF/ARKit SDK form: "eyeBlinkLeft"), in
+/// arkit_names() order (Live Link's capitalised form).
+const std::vector<std::string>& arkit_camel_names();
+
+/// Returns the ARKit index (arkit_names() order) of a name in either form, or -1.
+int arkit_index(const std::string& name);
+
+/// Returns one face of the kit per identity (#identities meshes; an empty coefficient vector
+/// is the kit's default face) as glTF meshes in metres: UV seams split, the kit's material
+/// colours from `mtl_path` when it exists, 52 morph targets named arkit_camel_names() (an
+/// ARKit shape that drives two kit shapes gets their sum; tongueOut, with no shape, is zero).
+/// The targets are the same for every identity (the model adds expressions to the rest shape).
+std::vector<GltfMesh> kit_faces_gltf(const FaceKit& kit, const std::vector<Eigen::VectorXd>& identities,
+                                     const std::vector<std::string>& names, const std::string& mtl_path = "");
+
+/// Sets a mesh's weights from ARKit frames (#frames×52, arkit_names() order) at `times`
+/// (#frames s, increasing): targets are matched by ARKit name in either form, others get 0.
+/// One frame: default weights only, no animation; more: default = frame 0 and a LINEAR
+/// animation through every frame. Returns the number of targets that matched.
+int set_arkit_weights(GltfMesh& mesh, const Eigen::VectorXd& times, const Eigen::MatrixXd& arkit);
+
+}  // namespace mien

@@ -1,0 +1,70 @@
+#!/usr/bin/env bash
+# mien animate end to end: keys → glTF (one and several faces) and Live Link CSV at 24/60 fps,
+# a single pose, a real take, and bad input (exit 2, one line naming the key, nothing written).
+set -euo pipefail
+mien="$1"; src="$2"; build="$3"
+t="$build/cli_animate"; rm -rf "$t"; mkdir -p "$t"
+data="$src/data"
+fail() { echo "FAIL: $*" >&2; exit 1; }
+json_chunk() { python3 -c "import json,struct,sys; b=open(sys.argv[1],'rb').read(); n=struct.unpack('<I',b[12:16])[0]; print(json.dumps(json.loads(b[20:20+n])))" "$1"; }
+
+cat > "$t/keys.json" <<'K'
+{"keys": [{"time": 0.0, "weights": {"jawOpen": 0.0}},
+          {"time": 0.5, "weights": {"jawOpen": 0.8, "EyeBlinkLeft": 1}},
+          {"time": 1.0, "weights": {"jawOpen": 0.2}, "interp": "step"},
+          {"time": 1.5, "weights": {"mouthSmileLeft": 1, "mouthSmileRight": 1}}]}
+K
+"$mien" animate --keys "$t/keys.json" --fps 24 --out "$t/anim.glb" --faces 2 > "$t/out.txt"
+[ -f "$t/anim.glb" ] && [ -f "$t/anim_face1.glb" ] || fail "two faces not written"
+[ "$(head -c 4 "$t/anim.glb")" = "glTF" ] || fail "not a glb"
+json_chunk "$t/anim.glb" > "$t/anim.json"
+python3 - "$t/anim.json" <<'P' || fail "glb content"
+import json, sys
+d = json.load(open(sys.argv[1]))
+names = d["meshes"][0]["extras"]["targetNames"]
+assert len(names) == 52 and names[17] == "jawOpen" and names[0] == "eyeBlinkLeft", names[:3]
+acc = d["accessors"]; s = d["animations"][0]["samplers"][0]
+assert acc[s["input"]]["count"] == 37, acc[s["input"]]   # 0..1.5 s at 24 fps
+assert acc[s["output"]]["count"] == 37 * 52
+assert d["animations"][0]["channels"][0]["target"]["path"] == "weights"
+P
+
+"$mien" animate --keys "$t/keys.json" --fps 60 --out "$t/anim.csv"
+[ "$(($(wc -l < "$t/anim.csv") - 1))" -eq 91 ] || fail "csv rows at 60 fps"
+[ "$(head -n1 "$t/anim.csv")" = "$(zcat "$data/LiveLinkFace-takes/apfel.csv.gz" | head -n1)" ] || fail "csv header differs from a real take's"
+sed -n 3p "$t/anim.csv" | grep -q "^00:00:00:01.000,61," || fail "timecode of frame 1 at 60 fps"
+
+# One pose: weights set, no animation.
+echo '{"keys": [{"time": 0, "weights": {"jawOpen": 0.7}}]}' > "$t/pose.json"
+"$mien" animate --keys "$t/pose.json" --out "$t/pose.glb" > /dev/null
+json_chunk "$t/pose.glb" | python3 -c "import json,sys; d=json.load(sys.stdin); assert 'animations' not in d; w=d['meshes'][0]['weights']; assert abs(w[17]-0.7)<1e-12 and sum(w)==w[17], w" \
+  || fail "single pose"
+
+# A real take: to CSV at 30 fps (the take's own rate), its frame values come back.
+"$mien" animate --weights "$data/LiveLinkFace-takes/apfel.csv.gz" --fps 30 --out "$t/take.csv" > /dev/null
+rows=$(($(wc -l < "$t/take.csv") - 1))
+[ "$rows" -gt 1800 ] && [ "$rows" -lt 2200 ] || fail "take resampled to $rows rows"
+
+# Bad input: exit 2, one line naming the key, no output, an existing output untouched.
+echo keep > "$t/keep.glb"
+expect_bad() {  # name expected-substring json
+  printf '%s' "$3" > "$t/$1.json"
+  set +e; "$mien" animate --keys "$t/$1.json" --out "$t/keep.glb" > "$t/$1.out" 2> "$t/$1.err"; rc=$?; set -e
+  [ "$rc" -eq 2 ] || fail "$1: exit $rc, expected 2"
+  [ "$(wc -l < "$t/$1.err")" -eq 1 ] || fail "$1: not one line: $(cat "$t/$1.err")"
+  grep -q -- "$2" "$t/$1.err" || fail "$1: '$(cat "$t/$1.err")' lacks '$2'"
+  [ "$(cat "$t/keep.glb")" = keep ] || fail "$1: output overwritten"
+  for f in "$t"/keep.glb.tmp "$t"/keep_face1.glb; do [ ! -e "$f" ] || fail "$1: left $f"; done
+}
+expect_bad unknown "key 1 (t=0.5): unknown ARKit name 'jawOpn'" '{"keys":[{"time":0,"weights":{}},{"time":0.5,"weights":{"jawOpn":1}}]}'
+expect_bad order "key 2 (t=0.5.*out of order" '{"keys":[{"time":0,"weights":{}},{"time":1,"weights":{}},{"time":0.5,"weights":{}}]}'
+expect_bad nan "key 1 (t=1): jawOpen is not a finite number" '{"keys":[{"time":0,"weights":{}},{"time":1,"weights":{"jawOpen":NaN}}]}'
+expect_bad range "key 0 (t=0): jawOpen = 1.5 is outside" '{"keys":[{"time":0,"weights":{"jawOpen":1.5}}]}'
+expect_bad negative "key 0 (t=0): eyeBlinkLeft = -0.1 is outside" '{"keys":[{"time":0,"weights":{"eyeBlinkLeft":-0.1}}]}'
+expect_bad empty "key list is empty" '{"keys":[]}'
+expect_bad interp "key 0 (t=0): interpolation 'bezier'" '{"keys":[{"time":0,"weights":{},"interp":"bezier"}]}'
+expect_bad portrait "give --db" '{"keys":[{"time":0,"portrait":[0,1]}]}'
+expect_bad notjson "keep\|not JSON" '{"keys": ['
+set +e; "$mien" animate --keys "$t/keys.json" --out "$t/x.obj" 2> "$t/ext.err"; rc=$?; set -e
+[ "$rc" -eq 2 ] && grep -q "must end in .glb or .csv" "$t/ext.err" || fail "bad extension"
+echo "animate: ok"
