@@ -106,6 +106,13 @@ if(MIEN_BUILD_TESTS)
   gtest_discover_tests(mien_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
   # Command-line tests: real binaries on the real default data.
   file(GLOB MIEN_CLI_TESTS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/cli/*.sh)
+  # Consumer tests: Blender and three.js load what mien exports (skip, 77, when not installed).
+  file(GLOB MIEN_CONSUMER_TESTS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/consumers/*.sh)
+  foreach(t ${MIEN_CONSUMER_TESTS})
+    get_filename_component(name ${t} NAME_WE)
+    add_test(NAME consumer_${name} COMMAND bash ${t} $<TARGET_FILE:mien> ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR})
+    set_tests_properties(consumer_${name} PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
+  endforeach()
   foreach(t ${MIEN_CLI_TESTS})
     get_filename_component(name ${t} NAME_WE)
     add_test(NAME cli_${name} COMMAND bash ${t} $<TARGET_FILE:mien> ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR})
