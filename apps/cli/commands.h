@@ -12,4 +12,5 @@ void register_fit(CLI::App& app);     // fit-eval (cmd_fit.cpp)
 void register_bench(CLI::App& app);   // bench, bench --scale (cmd_bench.cpp)
 void register_photo(CLI::App& app);   // photo, photo-layout (cmd_photo.cpp)
 void register_character(CLI::App& app);  // rig, apply (cmd_character.cpp)
+void register_animate(CLI::App& app); // animate (cmd_animate.cpp)
 }  // namespace mien::cli

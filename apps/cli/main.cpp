@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
   mien::cli::register_fit(app);
   mien::cli::register_photo(app);
   mien::cli::register_character(app);
+  mien::cli::register_animate(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
