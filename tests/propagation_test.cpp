@@ -158,6 +158,60 @@ TEST(PropagationTest, HardConstraintsRecoverALowRankTargetFromOneRegion) {
   EXPECT_GT((from - to).cwiseAbs().maxCoeff(), 0.1);
 }
 
+TEST(PropagationTest, ScopeLimitsTheNodesVisitedAndThePointsThatMove) {
+  const Layout L = shipped_portrait_layout();
+  const Eigen::MatrixXd X = noisy_portraits(400, 2 * L.size(), 12);
+  PropagationModel m = PropagationModel::fit(X, L);
+  const std::vector<int> moved = {L.in_region("left_brow")[0], L.in_region("left_brow")[3]};
+  const Eigen::RowVectorXd from = X.row(0), to = X.row(200) + Eigen::RowVectorXd::Constant(X.cols(), 0.2);
+  auto changed = [&](const Eigen::RowVectorXd& out) {
+    std::set<std::string> r;
+    for (int p = 0; p < L.size(); ++p)
+      if ((out.segment<2>(2 * p) - from.segment<2>(2 * p)).norm() > 1e-9) r.insert(L.points[p].region);
+    return r;
+  };
+  m.options.scope = PropagationScope::Region;
+  EXPECT_EQ(m.visit_order(moved), std::vector<int>{m.find("left_brow")});
+  EXPECT_EQ(changed(m.propagate(from, to, moved)), std::set<std::string>{"left_brow"});
+  m.options.scope = PropagationScope::Half;
+  const std::vector<int> half = m.visit_order(moved);
+  EXPECT_EQ(half.size(), 5u);  // the leaf, upper_face, its other three leaves; not the root
+  EXPECT_EQ(std::count(half.begin(), half.end(), m.root()), 0);
+  EXPECT_EQ(changed(m.propagate(from, to, moved)),
+            (std::set<std::string>{"left_brow", "right_brow", "left_eye", "right_eye"}));
+  m.options.scope = PropagationScope::Face;
+  EXPECT_EQ(m.visit_order(moved).size(), m.nodes.size());
+  EXPECT_EQ(changed(m.propagate(from, to, moved)).size(), 7u);
+  EXPECT_EQ(parse_scope("half"), PropagationScope::Half);
+  EXPECT_EQ(scope_name(PropagationScope::Region), "region");
+  EXPECT_THROW(parse_scope("everything"), InvalidInput);
+}
+
+TEST(PropagationTest, PinnedPointsHoldInEveryScope) {
+  const Layout L = shipped_portrait_layout();
+  const Eigen::MatrixXd X = noisy_portraits(400, 2 * L.size(), 13);
+  PropagationModel m = PropagationModel::fit(X, L);
+  // A smile placed earlier (the mouth corners pinned), then a brow moved: the corners stay.
+  const std::vector<int> pinned = {45, 53, 59, 65};
+  const std::vector<int> moved = L.in_region("left_brow");
+  const Eigen::RowVectorXd from = X.row(1), to = X.row(300) + Eigen::RowVectorXd::Constant(X.cols(), 0.3);
+  for (auto scope : {PropagationScope::Region, PropagationScope::Half, PropagationScope::Face}) {
+    m.options.scope = scope;
+    const Eigen::RowVectorXd out = m.propagate(from, to, moved, pinned);
+    for (int p : pinned) EXPECT_EQ(out.segment<2>(2 * p), from.segment<2>(2 * p)) << scope_name(scope) << " " << p;
+    for (int p : moved) EXPECT_EQ(out.segment<2>(2 * p), to.segment<2>(2 * p));
+  }
+  // Without the pins the whole-face propagation does move the corners (the test can fail).
+  const Eigen::RowVectorXd free = m.propagate(from, to, moved);
+  double most = 0;
+  for (int p : pinned) most = std::max(most, (free.segment<2>(2 * p) - from.segment<2>(2 * p)).norm());
+  EXPECT_GT(most, 1e-3);
+  // A pinned point that is also moved goes where it was moved; bad pins throw.
+  const Eigen::RowVectorXd both = m.propagate(from, to, {45}, {45});
+  EXPECT_EQ(both.segment<2>(90), to.segment<2>(90));
+  EXPECT_THROW(m.propagate(from, to, moved, {L.size()}), InvalidInput);
+}
+
 TEST(PropagationTest, OffMovesOnlyTheMovedPoints) {
   const Layout L = shipped_portrait_layout();
   const Eigen::MatrixXd X = noisy_portraits(50, 2 * L.size(), 7);
@@ -175,10 +229,12 @@ TEST(PropagationTest, SerializeRoundTripsAndRejectsGarbage) {
   PropagationModel m = PropagationModel::fit(X, L);
   m.options.free_weight = 0.42;
   m.options.relative = true;
+  m.options.scope = PropagationScope::Half;
   const std::string bytes = m.serialize();
   const PropagationModel b = PropagationModel::deserialize(bytes);
   EXPECT_EQ(b.options.free_weight, 0.42);
   EXPECT_TRUE(b.options.relative);
+  EXPECT_EQ(b.options.scope, PropagationScope::Half);
   ASSERT_EQ(b.nodes.size(), m.nodes.size());
   const std::vector<int> moved = {20, 21};
   EXPECT_EQ(b.propagate(X.row(3), X.row(4), moved), m.propagate(X.row(3), X.row(4), moved));

@@ -114,23 +114,24 @@ std::string panel_sheet(const std::vector<std::vector<Panel>>& rows, const std::
   return svg;
 }
 
-// Parses "--fixed": comma-separated point indices and/or layout region names (all their points).
-std::vector<int> parse_points(const std::string& text, const Layout& layout) {
+// Parses a point list (--fixed, --pinned): comma-separated point indices and/or layout region
+// names (all their points).
+std::vector<int> parse_points(const std::string& text, const Layout& layout, const std::string& what = "--fixed") {
   std::vector<int> out;
   std::stringstream ss(text);
   std::string item;
   while (std::getline(ss, item, ',')) {
-    if (item.empty()) throw InvalidInput("--fixed: empty entry in '" + text + "'");
+    if (item.empty()) throw InvalidInput(what + ": empty entry in '" + text + "'");
     if (std::isdigit(static_cast<unsigned char>(item[0])) || item[0] == '-') {
-      const std::vector<int> v = parse_int_list(item, "--fixed");
+      const std::vector<int> v = parse_int_list(item, what);
       out.insert(out.end(), v.begin(), v.end());
     } else {
       const std::vector<int> r = layout.in_region(item);
-      if (r.empty()) throw InvalidInput("--fixed: '" + item + "' is neither a point index nor a layout region");
+      if (r.empty()) throw InvalidInput(what + ": '" + item + "' is neither a point index nor a layout region");
       out.insert(out.end(), r.begin(), r.end());
     }
   }
-  if (out.empty()) throw InvalidInput("--fixed: no points");
+  if (out.empty()) throw InvalidInput(what + ": no points");
   std::sort(out.begin(), out.end());
   out.erase(std::unique(out.begin(), out.end()), out.end());
   return out;
@@ -141,9 +142,11 @@ void cmd_propagate(CLI::App& app) {
       "propagate",
       "Move some portrait points and let the rest follow (hierarchical PCA, the paper's Section 6).\n"
       "For each row: start from the FROM portrait, move the --fixed points to their positions in the TO\n"
-      "row, propagate, write the result. The moved points stay exactly where TO puts them.");
+      "row, propagate, write the result. The moved points stay exactly where TO puts them, the --pinned\n"
+      "points exactly where FROM has them (points the user placed earlier); --scope limits how far the\n"
+      "motion spreads.");
   struct Opts {
-    std::string db, from, to, fixed, out, svg;
+    std::string db, from, to, fixed, pinned, out, svg, scope;
     bool off = false;
     int svg_row = 0;
   };
@@ -157,25 +160,36 @@ void cmd_propagate(CLI::App& app) {
                 "the moved points: indices and/or region names, e.g. 26,27,28 or lower_lip,nose "
                 "(indices 0..70 and regions as in layouts/portrait.csv)")
       ->required();
+  c->add_option("--pinned", o->pinned,
+                "points held where FROM has them (hard constraints of the propagation): indices and/or region "
+                "names, as --fixed");
+  c->add_option("--scope", o->scope,
+                "how far the motion spreads: region (the moved points' regions), half (their upper or lower "
+                "face), face (the whole face, the paper's Algorithm 1); default: the database's");
   c->add_option("--out", o->out, "portrait CSV to write")->required();
   c->add_flag("--off", o->off, "no propagation: only the moved points change");
   c->add_option("--svg", o->svg, "also draw one row (--svg-row) as an SVG: start, propagation off, on, target");
   c->add_option("--svg-row", o->svg_row, "row drawn by --svg")->capture_default_str();
   c->callback([o] {
-    const Database db = load_with(o->db, !o->off, false);
+    Database db = load_with(o->db, !o->off, false);
+    if (!o->scope.empty()) db.propagation.options.scope = parse_scope(o->scope);
     const Eigen::MatrixXd from = o->from.empty() ? Eigen::MatrixXd(db.neutral_portrait) : read_checked(o->from, db);
     const Eigen::MatrixXd to = read_checked(o->to, db);
     if (from.rows() != 1 && from.rows() != to.rows())
       throw InvalidInput(o->from + ": " + std::to_string(from.rows()) + " rows, " + o->to + " has " +
                          std::to_string(to.rows()) + " (give one FROM row or as many as TO)");
     const std::vector<int> moved = parse_points(o->fixed, db.portrait_layout);
-    for (int p : moved)
-      if (p < 0 || p >= db.num_points())
-        throw InvalidInput("--fixed: point " + std::to_string(p) + " outside 0.." + std::to_string(db.num_points() - 1));
+    const std::vector<int> pinned =
+        o->pinned.empty() ? std::vector<int>{} : parse_points(o->pinned, db.portrait_layout, "--pinned");
+    for (const auto* list : {&moved, &pinned})
+      for (int p : *list)
+        if (p < 0 || p >= db.num_points())
+          throw InvalidInput(std::string(list == &moved ? "--fixed" : "--pinned") + ": point " + std::to_string(p) +
+                             " outside 0.." + std::to_string(db.num_points() - 1));
     Eigen::MatrixXd out(to.rows(), to.cols());
     for (Eigen::Index r = 0; r < to.rows(); ++r) {
       const Eigen::RowVectorXd f = from.row(from.rows() == 1 ? 0 : r);
-      out.row(r) = o->off ? move_points(f, to.row(r), moved) : db.propagation.propagate(f, to.row(r), moved);
+      out.row(r) = o->off ? move_points(f, to.row(r), moved) : db.propagation.propagate(f, to.row(r), moved, pinned);
     }
     write_portraits(o->out, out);
     if (!o->svg.empty()) {
@@ -188,12 +202,14 @@ void cmd_propagate(CLI::App& app) {
         return Panel{feature_strokes(P, db.portrait_layout, fo), label};
       };
       std::vector<Panel> row = {panel(f, "start"), panel(move_points(f, to.row(r), moved), "propagation off")};
-      if (!db.propagation.empty()) row.push_back(panel(db.propagation.propagate(f, to.row(r), moved), "propagation on"));
+      if (!db.propagation.empty())
+        row.push_back(panel(db.propagation.propagate(f, to.row(r), moved, pinned), "propagation on"));
       row.push_back(panel(to.row(r), "target"));
       write_file_atomic(o->svg, panel_sheet({row}, {}, 320, true));
     }
-    std::printf("wrote %s: %ld portraits, %zu points moved, propagation %s\n", o->out.c_str(), (long)out.rows(),
-                moved.size(), o->off ? "off" : "on");
+    std::printf("wrote %s: %ld portraits, %zu points moved, %zu pinned, propagation %s\n", o->out.c_str(),
+                (long)out.rows(), moved.size(), pinned.size(),
+                o->off ? "off" : ("on (" + scope_name(db.propagation.options.scope) + ")").c_str());
   });
 }
 

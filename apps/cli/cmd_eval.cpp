@@ -6,7 +6,10 @@
 #include "common.h"
 #include "mien/core/errors.h"
 #include "mien/eval/eval.h"
+#include "mien/eval/probes.h"
 #include "mien/eval/study.h"
+#include "mien/database/database.h"
+#include "mien/propagation/propagation.h"
 
 #include <nlohmann/json.hpp>
 #include "mien/io/file.h"
@@ -197,6 +200,82 @@ void register_study(CLI::App& app) {
         j.push_back({{"variant", v.name}, {"drags", v.drags}, {"mean_error_after_mm", v.mean_error_after},
                      {"median_drags", v.median_drags()}, {"success_rate", v.success_rate()}});
       write_file_atomic(o->json, j.dump(2));
+    }
+  });
+}
+
+}  // namespace mien::cli
+
+namespace mien::cli {
+
+void register_probes(CLI::App& app) {
+  auto* c = app.add_subcommand(
+      "probes",
+      "Deliberate one-region edits scored on the solved face: each brow up/down, each mouth corner\n"
+      "up/out/down, the jaw by the lower lip, each upper lid onto the lower, lips pressed, pucker; from the\n"
+      "neutral portrait and from held-out real frames (database from the other takes), propagation off and on.\n"
+      "Per probe: the linear model's share (the weight the intended kit shapes alone need to put the moved\n"
+      "points where they were dragged, bounded least squares, no prior), the largest rise of an intended\n"
+      "shape on the moved side, of the same shapes on the other side, and the largest change of a shape in\n"
+      "an unrelated region. ok = moved >= 0.9 share, other <= 0.5 moved, unrelated <= 0.15.");
+  struct Opts {
+    std::string data = default_data_dir();
+    std::string solver = "refine", markdown, json, scope;
+    int frames = 20, held_out = -1;
+    RefineOptions ro;
+  };
+  auto o = std::make_shared<Opts>();
+  c->add_option("--data", o->data, "data folder")->capture_default_str();
+  c->add_option("--frames", o->frames, "held-out frames per probe (spread over the take; 0: neutral only)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  c->add_option("--held-out", o->held_out, "index of the held-out take in name order (-1: the last)")->capture_default_str();
+  c->add_option("--solver", o->solver, "paper or refine")->capture_default_str();
+  c->add_option("--scope", o->scope, "propagation scope: region, half or face (default: the database's)");
+  c->add_option("--placed-weight", o->ro.placed_weight, "refine: weight of the dragged points in the fit")
+      ->capture_default_str();
+  c->add_option("--placed-prior", o->ro.placed_prior, "refine: prior scale of the weights that move dragged points")
+      ->capture_default_str();
+  c->add_option("--follow-past-data", o->ro.follow_past_data, "refine: relax the prior past the data (0/1)")
+      ->capture_default_str();
+  c->add_option("--markdown", o->markdown, "also write the table to a file");
+  c->add_option("--json", o->json, "also write every row as JSON");
+  c->callback([o] {
+    const FaceKit kit = load_kit(o->data);
+    const Layout m = marker_layout(), p = portrait_layout();
+    const MotionFrames frames = frames_of_takes(kit, m, p, default_takes(o->data));
+    const int T = static_cast<int>(frames.take_names.size());
+    if (T < 2) throw InvalidInput(o->data + ": probes need at least 2 takes (one is held out)");
+    const int t = o->held_out < 0 ? T - 1 : o->held_out;
+    if (t >= T) throw InvalidInput("--held-out: only " + std::to_string(T) + " takes");
+    std::cerr << "  database without " << frames.take_names[t] << "\n";
+    Database db = build_database(kit, m, p, frames.select_take(t, false));
+    if (!o->scope.empty()) db.propagation.options.scope = parse_scope(o->scope);
+    const PortraitSolver solver(db, kit, parse_solver(o->solver), o->ro);
+    ProbeOptions po;
+    po.frames = o->frames;
+    const ProbeEdit edit = [&](const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& to,
+                               const std::vector<int>& moved, bool prop) {
+      return prop ? db.propagation.propagate(from, to, moved) : move_points(from, to, moved);
+    };
+    const ProbeSolve solve = [&](const Eigen::RowVectorXd& q, const std::vector<int>& placed) {
+      return Eigen::VectorXd(solver.solve(q, placed).expression.transpose());
+    };
+    const auto rows = run_probes(default_probes(db.portrait_layout, kit), db, kit, frames.select_take(t, true), po,
+                                 edit, solve);
+    const std::string md = probes_markdown(rows);
+    std::printf("%s", md.c_str());
+    if (!o->markdown.empty()) write_file_atomic(o->markdown, md);
+    if (!o->json.empty()) {
+      nlohmann::json j = nlohmann::json::array();
+      for (const auto& r : rows)
+        j.push_back({{"probe", r.probe}, {"propagation", r.propagation},
+                     {"neutral", {{"share", r.neutral.share}, {"moved", r.neutral.moved}, {"other", r.neutral.other},
+                                  {"unrelated", r.neutral.unrelated}, {"unrelated_shape", r.neutral.unrelated_name},
+                                  {"ok", r.neutral.ok}}},
+                     {"held_out", {{"frames", r.frames}, {"ok", r.frames_ok}, {"share", r.share_mean},
+                                   {"moved", r.moved_mean}, {"other", r.other_mean}, {"unrelated", r.unrelated_mean}}}});
+      write_file_atomic(o->json, j.dump(2) + "\n");
     }
   });
 }

@@ -6,6 +6,7 @@ namespace mien::cli {
 void register_engine(CLI::App& app);  // build-db, portrait, solve, pose, info, demo (cmd_engine.cpp)
 void register_eval(CLI::App& app);    // eval (cmd_eval.cpp)
 void register_study(CLI::App& app);   // study (cmd_eval.cpp)
+void register_probes(CLI::App& app);  // probes (cmd_eval.cpp)
 void register_edit(CLI::App& app);    // propagate, propagate-eval, library, assemble (cmd_edit.cpp)
 void register_draw(CLI::App& app);    // draw (cmd_draw.cpp)
 void register_bench(CLI::App& app);   // bench, bench --scale (cmd_bench.cpp)

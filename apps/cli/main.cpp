@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
   mien::cli::register_engine(app);
   mien::cli::register_eval(app);
   mien::cli::register_study(app);
+  mien::cli::register_probes(app);
   mien::cli::register_edit(app);
   mien::cli::register_draw(app);
   mien::cli::register_bench(app);

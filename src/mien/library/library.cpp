@@ -1,6 +1,7 @@
 #include "mien/library/library.h"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <random>
 
@@ -187,6 +188,62 @@ Eigen::RowVectorXd ComponentLibrary::assemble(const Eigen::RowVectorXd& portrait
   Eigen::RowVectorXd out = portrait;
   for (size_t j = 0; j < cat.points.size(); ++j)
     out.segment<2>(2 * cat.points[j]) = c.segment<2>(2 * j) + centroid.transpose();
+  return out;
+}
+
+Eigen::RowVectorXd ComponentLibrary::place(const Eigen::RowVectorXd& portrait, int category, int component,
+                                           const Eigen::RowVectorXd& reference, const Layout& L) const {
+  const Eigen::RowVectorXd centre = centred(category, component);  // validates the indices
+  const ComponentCategory& cat = categories[category];
+  if (portrait.size() != 2 * L.size() || reference.size() != 2 * L.size())
+    throw InvalidInput("library: portraits of " + std::to_string(portrait.size() / 2) + " and " +
+                       std::to_string(reference.size() / 2) + " points, the layout has " + std::to_string(L.size()));
+  auto find = [&](const std::string& n) {
+    for (int i = 0; i < L.size(); ++i)
+      if (L.points[i].name == n) return i;
+    return -1;
+  };
+  auto at = [](const Eigen::RowVectorXd& x, int i) { return Eigen::Vector2d(x(2 * i), x(2 * i + 1)); };
+  const int li = find("eye_left_inner_corner"), ri = find("eye_right_inner_corner");
+  if (li < 0 || ri < 0) return assemble(portrait, category, component);
+  const double scale = (at(portrait, li) - at(portrait, ri)).norm() / std::max(1e-9, (at(reference, li) - at(reference, ri)).norm());
+  const Eigen::RowVectorXd comp = cat.centres.row(component);  // as fitted: the reference face's frame
+  auto comp_at = [&](int i) {
+    const auto it = std::find(cat.points.begin(), cat.points.end(), i);
+    return it == cat.points.end() ? Eigen::Vector2d(NAN, NAN) : at(comp, static_cast<int>(it - cat.points.begin()));
+  };
+  // The map x → scale·(x − from) + to, from the anchors' place in the component to the portrait.
+  Eigen::Vector2d from, to;
+  double s = scale;
+  const bool mouth = std::find(cat.regions.begin(), cat.regions.end(), "upper_lip") != cat.regions.end();
+  if (mouth) {
+    // The nose base is not part of the mouth: its centroid in the reference stands for where the
+    // component's frames had it (the nose hardly moves), and the mouth keeps its offset below it.
+    std::vector<int> nose;
+    for (int i = 0; i < L.size(); ++i)
+      if (L.points[i].curve == "nose_base") nose.push_back(i);
+    if (nose.empty()) return assemble(portrait, category, component);
+    from = to = Eigen::Vector2d::Zero();
+    for (int i : nose) from += at(reference, i) / nose.size(), to += at(portrait, i) / nose.size();
+    // Centre under the nose: the component's corner midpoint goes to the nose's x.
+    const int cl = find("lip_outer_corner_left"), cr = find("lip_outer_corner_right");
+    if (cl >= 0 && cr >= 0 && std::isfinite(comp_at(cl).x()) && std::isfinite(comp_at(cr).x()))
+      from.x() = 0.5 * (comp_at(cl).x() + comp_at(cr).x());
+  } else {
+    // An eye area: its own eye corners onto the portrait's (translation and scale).
+    int inner = -1, outer = -1;
+    for (int i : cat.points) {
+      if (L.points[i].name.find("inner_corner") != std::string::npos) inner = i;
+      if (L.points[i].name.find("outer_corner") != std::string::npos) outer = i;
+    }
+    if (inner < 0 || outer < 0) return assemble(portrait, category, component);
+    from = 0.5 * (comp_at(inner) + comp_at(outer));
+    to = 0.5 * (at(portrait, inner) + at(portrait, outer));
+    s = (at(portrait, inner) - at(portrait, outer)).norm() / std::max(1e-9, (comp_at(inner) - comp_at(outer)).norm());
+  }
+  Eigen::RowVectorXd out = portrait;
+  for (size_t j = 0; j < cat.points.size(); ++j)
+    out.segment<2>(2 * cat.points[j]) = (s * (at(comp, static_cast<int>(j)) - from) + to).transpose();
   return out;
 }
 

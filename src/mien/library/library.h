@@ -52,6 +52,16 @@ struct ComponentLibrary {
   /// so its centroid sits on the centroid of those points in `portrait`; the rest is kept.
   Eigen::RowVectorXd assemble(const Eigen::RowVectorXd& portrait, int category, int component) const;
 
+  /// Returns `portrait` (1×2P) with category c's points replaced by component j, placed by its
+  /// own anchors and scaled to this face: an eye area so that its eye corners land on the
+  /// portrait's eye corners; the mouth with its centre under the portrait's nose, as far below
+  /// it as in the component's frames. `reference` (1×2P) is a portrait of the face the library
+  /// was fitted on (the database's neutral portrait); the face's scale is the portrait's inner
+  /// eye corner distance over the reference's. Needs the layout's point names (eye corners,
+  /// nose_base); falls back to assemble() for a category without them.
+  Eigen::RowVectorXd place(const Eigen::RowVectorXd& portrait, int category, int component,
+                           const Eigen::RowVectorXd& reference, const Layout& layout) const;
+
   /// Returns the component's points (1×2·#points) translated so their centroid is at the origin.
   Eigen::RowVectorXd centred(int category, int component) const;
 

@@ -11,7 +11,7 @@
 namespace mien {
 
 namespace {
-constexpr uint32_t kFormat = 2;
+constexpr uint32_t kFormat = 3;
 
 // The node's coordinate columns of a portrait: x, y of each point in order.
 std::vector<int> coords_of(const std::vector<int>& points) {
@@ -37,6 +37,17 @@ void check_points(const std::vector<int>& moved, int num_points, const char* wha
                          std::to_string(num_points - 1));
 }
 }  // namespace
+
+PropagationScope parse_scope(const std::string& s) {
+  if (s == "region") return PropagationScope::Region;
+  if (s == "half") return PropagationScope::Half;
+  if (s == "face") return PropagationScope::Face;
+  throw InvalidInput("unknown propagation scope '" + s + "' (region, half or face)");
+}
+
+std::string scope_name(PropagationScope s) {
+  return s == PropagationScope::Region ? "region" : s == PropagationScope::Half ? "half" : "face";
+}
 
 std::vector<MiddleNode> default_hierarchy() {
   return {{"upper_face", {"left_eye", "left_brow", "right_eye", "right_brow"}},
@@ -112,8 +123,15 @@ std::vector<int> PropagationModel::visit_order(const std::vector<int>& moved) co
   if (empty()) return order;
   check_points(moved, num_points(), "propagate");
   std::vector<char> seen(nodes.size(), 0);
+  // Depth of a node: 0 at the root, 1 for middle nodes, 2 for leaves; the scope's lowest allowed.
+  auto depth = [&](int n) {
+    int d = 0;
+    for (int p = nodes[n].parent; p >= 0; p = nodes[p].parent) ++d;
+    return d;
+  };
+  const int top = options.scope == PropagationScope::Face ? 0 : options.scope == PropagationScope::Half ? 1 : 2;
   std::function<void(int)> visit = [&](int n) {
-    if (n < 0 || seen[n]) return;
+    if (n < 0 || seen[n] || depth(n) < top) return;
     seen[n] = 1;
     order.push_back(n);
     visit(nodes[n].parent);            // up before down
@@ -175,15 +193,17 @@ Eigen::RowVectorXd move_points(const Eigen::RowVectorXd& from, const Eigen::RowV
 }
 
 Eigen::RowVectorXd PropagationModel::propagate(const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& to,
-                                               const std::vector<int>& moved) const {
+                                               const std::vector<int>& moved, const std::vector<int>& pinned) const {
   if (empty()) throw InvalidInput("propagate: empty propagation model (rebuild the database with mien build-db)");
   const int P = num_points();
   if (from.size() != 2 * P || to.size() != 2 * P)
     throw InvalidInput("propagate: portraits must have " + std::to_string(P) + " points (got " +
                        std::to_string(from.size() / 2) + " and " + std::to_string(to.size() / 2) + ")");
   Eigen::RowVectorXd x = move_points(from, to, moved);
+  check_points(pinned, P, "propagate (pinned)");
   std::vector<char> fixed(P, 0);
   for (int p : moved) fixed[p] = 1;
+  for (int p : pinned) fixed[p] = 1;
   for (int n : visit_order(moved)) x = project_node(n, x, from, fixed);
   return x;
 }
@@ -194,6 +214,7 @@ std::string PropagationModel::serialize() const {
   w.f64(options.free_weight);
   w.f64(options.prior);
   w.u32(options.relative ? 1 : 0);
+  w.u32(static_cast<uint32_t>(options.scope));
   w.u64(nodes.size());
   for (const auto& n : nodes) {
     w.str(n.name);
@@ -211,11 +232,16 @@ std::string PropagationModel::serialize() const {
 PropagationModel PropagationModel::deserialize(const std::string& bytes) {
   BinaryReader r(bytes, "propagation model");
   const uint32_t format = r.u32();
-  if (format != 1 && format != kFormat) r.fail("unknown format (rebuild the database with mien build-db)");
+  if (format < 1 || format > kFormat) r.fail("unknown format (rebuild the database with mien build-db)");
   PropagationModel m;
   m.options.free_weight = r.f64();
   m.options.prior = r.f64();
   if (format >= 2) m.options.relative = r.u32() != 0;  // format 1 had no flag (absolute)
+  if (format >= 3) {  // formats 1 and 2 had no scope: the whole face, as the paper
+    const uint32_t sc = r.u32();
+    if (sc > 2) r.fail("unknown propagation scope");
+    m.options.scope = static_cast<PropagationScope>(sc);
+  }
   const uint64_t count = r.u64();
   if (count > 1000) r.fail("too many nodes");
   for (uint64_t i = 0; i < count; ++i) {

@@ -39,10 +39,20 @@ struct PropagationNode {
 /// (σ_i² = component variances, τ² = the node's unexplained variance per coordinate): with
 /// free_weight → 0 and prior 1 this is the probabilistic-PCA estimate given the dragged points.
 /// A node without dragged points projects its δV (every point weight 1, same prior).
+/// How far a move propagates: the hierarchy's levels. Region: only the leaves holding moved
+/// points; Half: also their middle node (upper or lower face) and its other leaves; Face: the
+/// whole hierarchy, as in the paper's Algorithm 1.
+enum class PropagationScope { Region, Half, Face };
+/// Parses "region", "half" or "face"; throws InvalidInput otherwise.
+PropagationScope parse_scope(const std::string& s);
+/// Returns "region", "half" or "face".
+std::string scope_name(PropagationScope s);
+
 struct PropagationOptions {
   double free_weight = 1e-7;
   double prior = 0.1;
   bool relative = false;
+  PropagationScope scope = PropagationScope::Face;
 };
 
 /// The hierarchy: leaves (one per layout region), middle nodes, the root "face".
@@ -58,13 +68,16 @@ struct PropagationModel {
                               const std::vector<MiddleNode>& middle = default_hierarchy());
 
   /// Returns `from` (1×2P) with the `moved` points set to their positions in `to` (1×2P) and
-  /// the motion propagated through the hierarchy (Algorithm 1): the moved points stay exactly
-  /// where `to` puts them, the others follow. Throws InvalidInput on bad sizes or indices.
+  /// the motion propagated through the hierarchy (Algorithm 1) within options.scope: the moved
+  /// points stay exactly where `to` puts them, the `pinned` points exactly where `from` has
+  /// them (both are hard constraints of every node's fit), the others follow. A point in both
+  /// lists is moved. Throws InvalidInput on bad sizes or indices.
   Eigen::RowVectorXd propagate(const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& to,
-                               const std::vector<int>& moved) const;
+                               const std::vector<int>& moved, const std::vector<int>& pinned = {}) const;
 
   /// Returns the nodes Algorithm 1 visits for these moved points, in order: from each leaf
-  /// holding a moved point, up before down, each node once. Empty when nothing moved.
+  /// holding a moved point, up before down (no higher than options.scope allows), each node
+  /// once. Empty when nothing moved.
   std::vector<int> visit_order(const std::vector<int>& moved) const;
 
   /// Returns x (1×2P) with node `n`'s free points replaced by the projection of the node's

@@ -3,6 +3,7 @@
 #include <Eigen/Cholesky>
 
 #include <algorithm>
+#include <cmath>
 
 #include "mien/core/errors.h"
 
@@ -54,6 +55,11 @@ RefineSolver::RefineSolver(const Database& db, const FaceKit& kit, RefineOptions
   }
   H_ = Bp_.transpose() * Bp_ + opt_.prior_weight * P_;
   H_.diagonal().array() += opt_.ridge;
+  influence_.resize(P.size(), E);
+  for (int i = 0; i < P.size(); ++i)
+    for (Eigen::Index e = 0; e < E; ++e) influence_(i, e) = Bp_.block(2 * i, e, 2, 1).norm();
+  for (Eigen::Index e = 0; e < E; ++e)
+    if (influence_.col(e).maxCoeff() > 0) influence_.col(e) /= influence_.col(e).maxCoeff();
   // Upper/lower partners of the eyelids and the inner lips, paired by x on the rest portrait.
   for (const std::string curve : {"eye_left", "eye_right", "lip_inner"}) {
     std::vector<int> up, lo;
@@ -88,12 +94,33 @@ double RefineSolver::crossing(const Eigen::RowVectorXd& p) const {
   return worst;
 }
 
-Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const Eigen::VectorXd& prior) const {
+Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const Eigen::VectorXd& prior,
+                                             const std::vector<int>& placed, double prior_scale) const {
   const Eigen::Index E = Bp_.cols();
   if (prior.size() != E) throw InvalidInput("refine: prior has the wrong number of weights");
   if (q.size() != p0_.size() || !q.allFinite()) throw InvalidInput("refine: portrait has the wrong size or a non-finite value");
-  Eigen::MatrixXd H = H_;
-  Eigen::VectorXd g = Bp_.transpose() * (q - p0_).transpose() + opt_.prior_weight * (P_ * prior);
+  for (int i : placed)
+    if (i < 0 || 2 * i >= q.size()) throw InvalidInput("refine: placed point " + std::to_string(i) + " out of range");
+  Eigen::MatrixXd H;
+  Eigen::VectorXd g;
+  if (placed.empty() && prior_scale == 1.0) {
+    H = H_;
+    g = Bp_.transpose() * (q - p0_).transpose() + opt_.prior_weight * (P_ * prior);
+  } else {
+    // Placed points weigh more in the fit; the prior of each weight that moves them is scaled
+    // toward placed_prior (D·P·D keeps the precision positive definite).
+    Eigen::VectorXd a = Eigen::VectorXd::Ones(q.size());
+    Eigen::VectorXd reach = Eigen::VectorXd::Zero(E);
+    for (int i : placed) {
+      a.segment<2>(2 * i).setConstant(opt_.placed_weight);
+      reach = reach.cwiseMax(influence_.row(i).transpose());
+    }
+    const Eigen::VectorXd d = (1.0 - (1.0 - std::sqrt(std::max(0.0, opt_.placed_prior))) * reach.array()).matrix();
+    const Eigen::MatrixXd Pd = prior_scale * (d.asDiagonal() * P_ * d.asDiagonal());
+    H = Bp_.transpose() * a.asDiagonal() * Bp_ + opt_.prior_weight * Pd;
+    H.diagonal().array() += opt_.ridge;
+    g = Bp_.transpose() * a.asDiagonal() * (q - p0_).transpose() + opt_.prior_weight * (Pd * prior);
+  }
   Eigen::VectorXd w = prior.cwiseMax(0.0).cwiseMin(1.0);
   std::vector<double> penalty(pairs_.size(), 0.0);
   for (int round = 0; round < 4; ++round) {
@@ -143,9 +170,12 @@ Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const 
   return w;
 }
 
-Match RefineSolver::solve(const Eigen::RowVectorXd& q) const {
+Match RefineSolver::solve(const Eigen::RowVectorXd& q, const std::vector<int>& placed) const {
   Match m = match_portrait(db_, q, opt_.K);
-  const Eigen::VectorXd w = refine_weights(q, m.expression.transpose());
+  double scale = 1.0;
+  if (opt_.follow_past_data && m.far && m.distance_to_data > 0)
+    scale = std::pow(db_.far_distance / m.distance_to_data, 2);
+  const Eigen::VectorXd w = refine_weights(q, m.expression.transpose(), placed, scale);
   m.expression = w.transpose();
   m.markers = m0_ + (Bm_ * w).transpose();
   return m;

@@ -28,6 +28,16 @@ struct RefineOptions {
   /// (true − blended) weights over frames matched against other takes (normalised to mean
   /// variance 1). Off: λ‖w−w₀‖².
   bool prior_covariance = true;
+  /// Deliberate edits: the points the user placed (dragged or pinned; passed to solve) weigh
+  /// this many times an ordinary point in the portrait fit…
+  double placed_weight = 1.0;
+  /// …and every weight that moves a placed point has its prior precision scaled toward this
+  /// (1: unchanged; 0: no pull back at all), in proportion to how much of the shape's motion
+  /// falls on placed points. The prior (mostly symmetric real frames) then cannot undo the edit.
+  double placed_prior = 1.0;
+  /// Past the data (the query is "far"): scale the prior by (far distance / distance)², so the
+  /// solve follows the portrait within the kit's [0,1] bounds instead of snapping back.
+  bool follow_past_data = false;
 };
 
 /// The refine solver for a database built on a face kit: the portrait of the default face is
@@ -39,10 +49,15 @@ class RefineSolver {
   RefineSolver& operator=(const RefineSolver&) = delete;
 
   /// Returns the match for a portrait (1×2P, cm): the prior's frames and weights, with
-  /// `expression` and `markers` replaced by the refined solution.
-  Match solve(const Eigen::RowVectorXd& portrait) const;
-  /// Returns the refined weights (E, in [0,1]) for a query given the prior weights.
-  Eigen::VectorXd refine_weights(const Eigen::RowVectorXd& portrait, const Eigen::VectorXd& prior) const;
+  /// `expression` and `markers` replaced by the refined solution. `placed`: the points the
+  /// user placed (see RefineOptions::placed_weight); empty for a plain query.
+  Match solve(const Eigen::RowVectorXd& portrait, const std::vector<int>& placed = {}) const;
+  /// Returns the refined weights (E, in [0,1]) for a query given the prior weights; the prior
+  /// counts prior_scale times its usual weight (follow_past_data).
+  Eigen::VectorXd refine_weights(const Eigen::RowVectorXd& portrait, const Eigen::VectorXd& prior,
+                                 const std::vector<int>& placed = {}, double prior_scale = 1.0) const;
+  /// Returns the 2P×E portrait basis of the default face (p(w) = p0 + Bp·w).
+  const Eigen::MatrixXd& portrait_basis() const { return Bp_; }
   /// Returns the portrait (1×2P) of the default face posed with weights w.
   Eigen::RowVectorXd portrait_of_weights(const Eigen::VectorXd& w) const;
   /// Returns how far (cm) the eyelid and inner-lip pairs of a portrait cross beyond anything in
@@ -59,6 +74,7 @@ class RefineSolver {
   Eigen::RowVectorXd m0_;     ///< 1×3M rest markers.
   Eigen::MatrixXd H_;         ///< BpᵀBp + λP + μI.
   Eigen::MatrixXd P_;         ///< E×E prior precision (identity, or the normalised Σ⁻¹).
+  Eigen::MatrixXd influence_; ///< P×E: how far each weight moves each portrait point (cm), over its largest.
   std::vector<std::pair<int, int>> pairs_;  ///< (upper, lower) portrait point pairs that must not cross.
   std::vector<double> bound_;               ///< per pair: the smallest gap (cm) seen in the data.
 };
@@ -68,9 +84,11 @@ class PortraitSolver {
  public:
   PortraitSolver(const Database& db, const FaceKit& kit, SolverKind kind = SolverKind::Refine, RefineOptions opt = {})
       : db_(db), kind_(kind), refine_(db, kit, opt) {}
-  /// Returns the match for a portrait (1×2P, cm) with the chosen solver.
-  Match solve(const Eigen::RowVectorXd& portrait) const {
-    return kind_ == SolverKind::Refine ? refine_.solve(portrait) : match_portrait(db_, portrait, refine_.options().K);
+  /// Returns the match for a portrait (1×2P, cm) with the chosen solver; `placed` as in
+  /// RefineSolver::solve (the paper's blend ignores it).
+  Match solve(const Eigen::RowVectorXd& portrait, const std::vector<int>& placed = {}) const {
+    return kind_ == SolverKind::Refine ? refine_.solve(portrait, placed)
+                                       : match_portrait(db_, portrait, refine_.options().K);
   }
   SolverKind kind() const { return kind_; }
   void set_kind(SolverKind k) { kind_ = k; }

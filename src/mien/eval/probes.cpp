@@ -1,0 +1,250 @@
+#include "mien/eval/probes.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "mien/core/errors.h"
+#include "mien/mocap/frames.h"
+
+namespace mien {
+
+namespace {
+
+int index_of(const std::vector<std::string>& names, const std::string& n) {
+  const auto it = std::find(names.begin(), names.end(), n);
+  return it == names.end() ? -1 : static_cast<int>(it - names.begin());
+}
+
+int point(const Layout& L, const std::string& name) {
+  for (int i = 0; i < L.size(); ++i)
+    if (L.points[i].name == name) return i;
+  throw InvalidInput("probes: the portrait layout has no point '" + name + "'");
+}
+
+std::vector<int> points_with(const Layout& L, const std::string& curve, const std::string& part) {
+  std::vector<int> out;
+  for (int i = 0; i < L.size(); ++i)
+    if (L.points[i].curve == curve && L.points[i].name.find(part) != std::string::npos) out.push_back(i);
+  return out;
+}
+
+}  // namespace
+
+std::string expression_group(const std::string& n) {
+  for (const char* g : {"brow", "eye", "cheek", "nose", "jaw", "mouth"})
+    if (n.rfind(g, 0) == 0) return g;
+  return "other";
+}
+
+std::vector<Probe> default_probes(const Layout& L, const FaceKit& kit) {
+  const std::vector<std::string>& names = kit.expression_names();
+  // Which kit suffix is the subject's left (+x): the side whose smile moves the +x corner more.
+  const int cl = point(L, "lip_outer_corner_left"), cr = point(L, "lip_outer_corner_right");
+  if (index_of(names, "mouthSmile_L") < 0) throw InvalidInput("probes: the face kit has no mouthSmile_L");
+  const Eigen::MatrixXd B = kit.expression_basis({L.points[cl].vertex, L.points[cr].vertex});
+  const int s = index_of(names, "mouthSmile_L");
+  const bool l_is_left = B.block<3, 1>(0, s).norm() >= B.block<3, 1>(3, s).norm();
+  auto sfx = [&](int side) { return (side > 0) == l_is_left ? std::string("_L") : std::string("_R"); };
+  std::vector<Probe> out;
+  auto sided = [&](const std::string& name, int side, std::vector<int> pts, Eigen::Vector2d off,
+                   std::vector<std::string> shapes, std::vector<std::string> unrelated) {
+    Probe p;
+    p.name = name + (side > 0 ? "_L" : "_R");  // probe names use the subject's side
+    p.points = std::move(pts);
+    p.offset = off;
+    p.side = side;
+    for (const auto& sh : shapes) {
+      p.intended.push_back(sh + sfx(side));
+      p.other.push_back(sh + sfx(-side));
+    }
+    p.unrelated_groups = std::move(unrelated);
+    out.push_back(p);
+  };
+  for (int side : {+1, -1}) {
+    const std::string lr = side > 0 ? "left" : "right";
+    const std::vector<int> brow = L.in_region(lr + "_brow");
+    sided("brow_up", side, brow, {0, 0.3}, {"browInnerUp", "browOuterUp"}, {"eye", "mouth", "jaw"});
+    sided("brow_down", side, brow, {0, -0.3}, {"browDown"}, {"eye", "mouth", "jaw"});
+    const std::vector<int> corner = {point(L, "lip_outer_corner_" + lr), point(L, "lip_inner_corner_" + lr)};
+    sided("corner_up", side, corner, {0, 0.4}, {"mouthSmile"}, {"brow", "eye", "jaw"});
+    sided("corner_out", side, corner, {side * 0.4, 0}, {"mouthStretch", "mouthDimple"}, {"brow", "eye", "jaw"});
+    sided("corner_down", side, corner, {0, -0.4}, {"mouthFrown"}, {"brow", "eye", "jaw"});
+    Probe lid;
+    lid.name = std::string("lid_down") + (side > 0 ? "_L" : "_R");
+    lid.points = points_with(L, "eye_" + lr, "upper");
+    lid.close_lid = true;
+    lid.side = side;
+    lid.intended = {"eyeBlink" + sfx(side)};
+    lid.other = {"eyeBlink" + sfx(-side)};
+    lid.unrelated_groups = {"brow", "mouth", "jaw"};
+    out.push_back(lid);
+  }
+  Probe jaw;
+  jaw.name = "jaw_open";
+  jaw.points = L.in_region("lower_lip");
+  jaw.offset = {0, -1.2};
+  jaw.intended = {"jawOpen"};
+  jaw.unrelated_groups = {"brow", "eye"};
+  out.push_back(jaw);
+  Probe press;
+  press.name = "lips_pressed";
+  // The outer lip lines close in on the contact line: upper down, lower (`inward`) up, 2 mm each.
+  for (int i : points_with(L, "lip_outer", "upper")) press.points.push_back(i);
+  press.offset = {0, -0.2};
+  press.intended = {"mouthPress_L", "mouthPress_R"};
+  press.unrelated_groups = {"brow", "eye"};
+  press.inward = points_with(L, "lip_outer", "lower");
+  for (int i : press.inward) press.points.push_back(i);
+  std::sort(press.points.begin(), press.points.end());
+  out.push_back(press);
+  Probe pucker;
+  pucker.name = "pucker";
+  pucker.points = {cl, cr, point(L, "lip_inner_corner_left"), point(L, "lip_inner_corner_right")};
+  std::sort(pucker.points.begin(), pucker.points.end());
+  pucker.inward = pucker.points;
+  pucker.offset = {0.6, 0};
+  pucker.intended = {"mouthPucker"};
+  pucker.unrelated_groups = {"brow", "eye", "jaw"};
+  out.push_back(pucker);
+  for (const auto& p : out)
+    for (const auto* v : {&p.intended, &p.other})
+      for (const auto& n : *v)
+        if (index_of(names, n) < 0) throw InvalidInput("probes: the face kit has no expression '" + n + "'");
+  return out;
+}
+
+Eigen::RowVectorXd probe_target(const Probe& p, const Layout& L, const Eigen::RowVectorXd& start) {
+  Eigen::RowVectorXd t = start;
+  if (p.close_lid) {
+    // Each upper-lid point onto the lower-lid point beneath it (eye lower_k lies under upper_k).
+    for (int u : p.points) {
+      std::string n = L.points[u].name;
+      n.replace(n.find("upper"), 5, "lower");
+      t(2 * u + 1) = start(2 * point(L, n) + 1);
+    }
+    return t;
+  }
+  const bool pucker = !p.inward.empty() && p.offset.y() == 0;
+  for (int i : p.points) {
+    const bool in = std::find(p.inward.begin(), p.inward.end(), i) != p.inward.end();
+    Eigen::Vector2d d = p.offset;
+    if (pucker && in) d = {start(2 * i) > 0 ? -std::abs(p.offset.x()) : std::abs(p.offset.x()), 0};
+    else if (in) d = -p.offset;  // lips pressed: the lower half moves the other way
+    t.segment<2>(2 * i) += d.transpose();
+  }
+  return t;
+}
+
+double linear_share(const Probe& p, const Eigen::MatrixXd& Bp, const Eigen::RowVectorXd& p0,
+                    const std::vector<std::string>& names, const Eigen::VectorXd& w_start,
+                    const Eigen::RowVectorXd& target) {
+  std::vector<int> S;
+  for (const auto& n : p.intended) S.push_back(index_of(names, n));
+  std::vector<int> rows;
+  for (int i : p.points) rows.insert(rows.end(), {2 * i, 2 * i + 1});
+  const Eigen::RowVectorXd base = p0 + (Bp * w_start).transpose();
+  Eigen::MatrixXd A(rows.size(), S.size());
+  Eigen::VectorXd b(rows.size());
+  for (size_t r = 0; r < rows.size(); ++r) {
+    for (size_t j = 0; j < S.size(); ++j) A(r, j) = Bp(rows[r], S[j]);
+    b(r) = target(rows[r]) - base(rows[r]);
+  }
+  // Bounded least squares by projected Gauss–Seidel (a handful of unknowns).
+  const Eigen::MatrixXd H = A.transpose() * A + 1e-9 * Eigen::MatrixXd::Identity(S.size(), S.size());
+  const Eigen::VectorXd g = A.transpose() * b;
+  Eigen::VectorXd d = Eigen::VectorXd::Zero(S.size());
+  for (int sweep = 0; sweep < 500; ++sweep)
+    for (size_t j = 0; j < S.size(); ++j) {
+      const double r = H.row(j).dot(d) - g(j);
+      d(j) = std::clamp(d(j) - r / H(j, j), -w_start(S[j]), 1.0 - w_start(S[j]));
+    }
+  return S.empty() ? 0.0 : d.maxCoeff();
+}
+
+ProbeTrial run_probe(const Probe& p, const Database& db, const Eigen::MatrixXd& Bp, const Eigen::RowVectorXd& p0,
+                     const Eigen::RowVectorXd& start, const Eigen::VectorXd& w_start, bool propagation,
+                     const ProbeEdit& edit, const ProbeSolve& solve) {
+  const std::vector<std::string>& names = db.weight_names;
+  const Eigen::RowVectorXd target = probe_target(p, db.portrait_layout, start);
+  ProbeTrial t;
+  t.share = linear_share(p, Bp, p0, names, w_start, target);
+  const Eigen::VectorXd w_ref = solve(start, {});
+  const Eigen::VectorXd w = solve(edit(start, target, p.points, propagation), p.points);
+  const Eigen::VectorXd dw = w - w_ref;
+  t.moved = -1;
+  for (const auto& n : p.intended) t.moved = std::max(t.moved, dw(index_of(names, n)));
+  for (const auto& n : p.other) t.other = std::max(t.other, dw(index_of(names, n)));
+  for (int e = 0; e < static_cast<int>(names.size()); ++e) {
+    const std::string g = expression_group(names[e]);
+    if (std::find(p.unrelated_groups.begin(), p.unrelated_groups.end(), g) == p.unrelated_groups.end()) continue;
+    if (std::abs(dw(e)) > t.unrelated) t.unrelated = std::abs(dw(e)), t.unrelated_name = names[e];
+  }
+  t.ok = t.moved >= 0.9 * t.share && t.other <= 0.5 * std::max(0.0, t.moved) && t.unrelated <= 0.15;
+  return t;
+}
+
+std::vector<ProbeRow> run_probes(const std::vector<Probe>& probes, const Database& db, const FaceKit& kit,
+                                 const MotionFrames& held_out, const ProbeOptions& opt, const ProbeEdit& edit,
+                                 const ProbeSolve& solve) {
+  if (db.weight_names != kit.expression_names())
+    throw InvalidInput("probes: the database was built with a different face kit");
+  const Layout& L = db.portrait_layout;
+  const Eigen::MatrixXd B3 = kit.expression_basis(L.vertices());
+  Eigen::MatrixXd Bp(2 * L.size(), B3.cols());
+  for (int i = 0; i < L.size(); ++i) Bp.middleRows(2 * i, 2) = B3.middleRows(3 * i, 2);
+  const Eigen::RowVectorXd p0 = db.neutral_portrait;
+  const Eigen::Index E = Bp.cols();
+  std::vector<int> rows;
+  const int n = std::min(opt.frames, held_out.size());
+  for (int j = 0; j < n; ++j) rows.push_back(static_cast<int>((static_cast<long>(j) * held_out.size() + held_out.size() / 2) / n));
+  std::vector<ProbeRow> out;
+  for (const Probe& p : probes)
+    for (bool prop : {false, true}) {
+      ProbeRow r;
+      r.probe = p.name;
+      r.propagation = prop;
+      r.neutral = run_probe(p, db, Bp, p0, p0, Eigen::VectorXd::Zero(E), prop, edit, solve);
+      for (int f : rows) {
+        const Eigen::VectorXd w0 = held_out.weights.row(f).transpose();
+        const ProbeTrial t = run_probe(p, db, Bp, p0, held_out.portraits.row(f), w0, prop, edit, solve);
+        if (t.share < 0.1) continue;  // already as far as the kit goes: nothing to ask for
+        ++r.frames;
+        r.frames_ok += t.ok;
+        r.share_mean += t.share;
+        r.moved_mean += t.moved;
+        r.other_mean += t.other;
+        r.unrelated_mean += t.unrelated;
+      }
+      if (r.frames)
+        for (double* v : {&r.share_mean, &r.moved_mean, &r.other_mean, &r.unrelated_mean}) *v /= r.frames;
+      out.push_back(r);
+    }
+  return out;
+}
+
+std::string probes_markdown(const std::vector<ProbeRow>& rows) {
+  std::ostringstream o;
+  char b[512];
+  o << "| probe | propagation | share | moved side | other side | unrelated (largest) | ok | held-out frames | ok | "
+       "share | moved | other | unrelated |\n|---|---|---:|---:|---:|---|---|---:|---:|---:|---:|---:|---:|\n";
+  int ok_n = 0, ok_f = 0, frames = 0;
+  for (const auto& r : rows) {
+    const ProbeTrial& t = r.neutral;
+    std::snprintf(b, sizeof b, "| %s | %s | %.2f | %.2f | %.2f | %.2f %s | %s | %d | %d%% | %.2f | %.2f | %.2f | %.2f |\n",
+                  r.probe.c_str(), r.propagation ? "on" : "off", t.share, t.moved, t.other, t.unrelated,
+                  t.unrelated_name.c_str(), t.ok ? "yes" : "**no**", r.frames,
+                  r.frames ? 100 * r.frames_ok / r.frames : 0, r.share_mean, r.moved_mean, r.other_mean,
+                  r.unrelated_mean);
+    o << b;
+    ok_n += t.ok;
+    ok_f += r.frames_ok;
+    frames += r.frames;
+  }
+  std::snprintf(b, sizeof b, "\nfrom neutral: %d of %zu probes do what was meant; from held-out frames: %d of %d trials\n",
+                ok_n, rows.size(), ok_f, frames);
+  o << b;
+  return o.str();
+}
+
+}  // namespace mien

@@ -1,0 +1,99 @@
+#pragma once
+// Probes: deliberate one-region edits, as a user makes them (raise one brow, pull one mouth
+// corner, drop the jaw by the lower lip, close one lid, press or pucker the lips), scored on
+// what the solved face does: the intended shapes on the moved side, the same shapes on the
+// other side, and leakage into regions the edit has nothing to do with.
+#include <Eigen/Core>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "mien/database/database.h"
+#include "mien/facekit/facekit.h"
+#include "mien/propagation/propagation.h"
+#include "mien/refine/refine.h"
+
+namespace mien {
+
+/// One deliberate edit. The moved points go to start + offset (per point, cm) except for
+/// `close_lid`, where the upper-lid points go onto their lower partners (the lid closes).
+struct Probe {
+  std::string name;                   ///< e.g. "brow_up_L".
+  std::vector<int> points;            ///< the portrait points the user drags.
+  Eigen::Vector2d offset{0, 0};       ///< cm, portrait space (x to the subject's left).
+  std::vector<int> inward;            ///< for pucker: these points move toward the midline by |offset.x|.
+  bool close_lid = false;
+  int side = 0;                       ///< +1 subject's left, −1 right, 0 both / the midline.
+  std::vector<std::string> intended;  ///< expression names (moved side) the edit means.
+  std::vector<std::string> other;     ///< the same shapes on the other side (empty for side 0).
+  std::vector<std::string> unrelated_groups;  ///< of "brow", "eye", "cheek", "nose", "jaw", "mouth".
+};
+
+/// The default probes on a portrait layout (layouts/portrait.csv names) and face kit:
+/// brow up/down, mouth corner up/out/down (each side), jaw via the lower lip, lid down (each
+/// side), lips pressed, pucker. Throws InvalidInput when the layout or kit lacks a name.
+std::vector<Probe> default_probes(const Layout& portrait, const FaceKit& kit);
+
+/// Returns the group of an expression name: "brow", "eye" (lids and gaze), "cheek", "nose",
+/// "jaw", "mouth", or "other".
+std::string expression_group(const std::string& name);
+
+/// Returns the portrait the probe asks for from `start` (1×2P): the moved points only.
+Eigen::RowVectorXd probe_target(const Probe& p, const Layout& portrait, const Eigen::RowVectorXd& start);
+
+/// The linear model's share: the weights of the probe's intended shapes that put the moved
+/// points where they were dragged, by bounded least squares (w_start + Δ in [0,1]) over the
+/// intended shapes only, every other weight held at w_start, no prior. Returns the largest Δ.
+/// Bp: 2P×E portrait basis, p0: rest portrait, names: the kit's expression names.
+double linear_share(const Probe& p, const Eigen::MatrixXd& Bp, const Eigen::RowVectorXd& p0,
+                    const std::vector<std::string>& names, const Eigen::VectorXd& w_start,
+                    const Eigen::RowVectorXd& target);
+
+/// Scores of one trial (one probe from one start, propagation on or off).
+struct ProbeTrial {
+  double share = 0;      ///< linear_share.
+  double moved = 0;      ///< largest rise of an intended shape (solved − solved start).
+  double other = 0;      ///< largest rise of the same shapes on the other side.
+  double unrelated = 0;  ///< largest |change| of a shape in an unrelated group.
+  std::string unrelated_name;  ///< which shape.
+  bool ok = false;       ///< moved ≥ 0.9·share, other ≤ 0.5·moved, unrelated ≤ 0.15.
+};
+
+/// How a trial edits and solves: propagate(start, target, moved points) or move only those.
+/// The default is db.propagation.propagate / move_points; callers (the studio's settings, the
+/// sweep over scopes) pass their own.
+using ProbeEdit = std::function<Eigen::RowVectorXd(const Eigen::RowVectorXd& start, const Eigen::RowVectorXd& target,
+                                                   const std::vector<int>& moved, bool propagation)>;
+/// Solves a portrait to weights (E); `placed`: the points the user dragged (empty for the start).
+using ProbeSolve = std::function<Eigen::VectorXd(const Eigen::RowVectorXd& portrait, const std::vector<int>& placed)>;
+
+/// Runs one probe from one start (portrait + its true weights, E) and scores it.
+ProbeTrial run_probe(const Probe& p, const Database& db, const Eigen::MatrixXd& Bp, const Eigen::RowVectorXd& p0,
+                     const Eigen::RowVectorXd& start, const Eigen::VectorXd& w_start, bool propagation,
+                     const ProbeEdit& edit, const ProbeSolve& solve);
+
+/// A row of the probe table: one probe, propagation on or off.
+struct ProbeRow {
+  std::string probe;
+  bool propagation = false;
+  ProbeTrial neutral;           ///< from the neutral portrait.
+  int frames = 0;               ///< held-out frames tried (those where the share is ≥ 0.1).
+  int frames_ok = 0;
+  double share_mean = 0, moved_mean = 0, other_mean = 0, unrelated_mean = 0;  ///< over those frames.
+};
+
+struct ProbeOptions {
+  int frames = 20;              ///< held-out frames per held-out take (spread evenly).
+  int held_out_take = -1;       ///< −1: the last take.
+};
+
+/// Runs every probe, propagation on and off, from the neutral and from held-out frames of one
+/// take, against a database built from the other takes (`db`). held_out: that take's frames.
+std::vector<ProbeRow> run_probes(const std::vector<Probe>& probes, const Database& db, const FaceKit& kit,
+                                 const MotionFrames& held_out, const ProbeOptions& opt, const ProbeEdit& edit,
+                                 const ProbeSolve& solve);
+
+/// Markdown table of probe rows, and a summary line (trials passing).
+std::string probes_markdown(const std::vector<ProbeRow>& rows);
+
+}  // namespace mien
