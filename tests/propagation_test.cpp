@@ -17,6 +17,13 @@ namespace {
 
 Layout shipped_portrait_layout() { return read_layout(default_layout_dir() + "/portrait.csv"); }
 
+// The paper's Algorithm 1: the whole face, no one-sided hold.
+PropagationModel paper_mode(PropagationModel m) {
+  m.options.scope = PropagationScope::Face;
+  m.options.one_sided = false;
+  return m;
+}
+
 // Portraits of exactly `rank` latent modes around a base: every node's PCA holds them exactly.
 Eigen::MatrixXd low_rank_portraits(int n, int dims, int rank, unsigned seed) {
   std::mt19937 rng(seed);
@@ -73,7 +80,7 @@ TEST(PropagationTest, HierarchyHasSevenLeavesTwoMiddlesAndRoot) {
 
 TEST(PropagationTest, VisitOrderGoesUpBeforeDownAndVisitsEachNodeOnce) {
   const Layout L = shipped_portrait_layout();
-  const PropagationModel m = PropagationModel::fit(noisy_portraits(300, 2 * L.size(), 2), L);
+  const PropagationModel m = paper_mode(PropagationModel::fit(noisy_portraits(300, 2 * L.size(), 2), L));
   const int eye = m.find("left_eye"), upper = m.find("upper_face"), lower = m.find("lower_face");
   const std::vector<int> order = m.visit_order({L.in_region("left_eye")[2]});
   ASSERT_EQ(order.size(), m.nodes.size());
@@ -118,7 +125,7 @@ TEST(PropagationTest, MovedPointsStayPut) {
 TEST(PropagationTest, PortraitInThePcaSpaceIsUnchanged) {
   const Layout L = shipped_portrait_layout();
   const Eigen::MatrixXd X = low_rank_portraits(200, 2 * L.size(), 3, 4);
-  const PropagationModel m = PropagationModel::fit(X, L);
+  const PropagationModel m = paper_mode(PropagationModel::fit(X, L));
   for (int r = 0; r < 5; ++r) {
     // "Moving" points to where they already are violates no constraint: nothing changes.
     const Eigen::RowVectorXd x = X.row(150 + r);
@@ -150,7 +157,7 @@ TEST(PropagationTest, HardConstraintsRecoverALowRankTargetFromOneRegion) {
   // constraints propagation must rebuild the whole target portrait from that eye alone.
   const Layout L = shipped_portrait_layout();
   const Eigen::MatrixXd X = low_rank_portraits(300, 2 * L.size(), 3, 6);
-  PropagationModel m = PropagationModel::fit(X, L);
+  PropagationModel m = paper_mode(PropagationModel::fit(X, L));
   m.options.free_weight = 1e-9;
   const Eigen::RowVectorXd from = X.row(0), to = X.row(1);
   const Eigen::RowVectorXd out = m.propagate(from, to, L.in_region("left_eye"));
@@ -161,7 +168,7 @@ TEST(PropagationTest, HardConstraintsRecoverALowRankTargetFromOneRegion) {
 TEST(PropagationTest, ScopeLimitsTheNodesVisitedAndThePointsThatMove) {
   const Layout L = shipped_portrait_layout();
   const Eigen::MatrixXd X = noisy_portraits(400, 2 * L.size(), 12);
-  PropagationModel m = PropagationModel::fit(X, L);
+  PropagationModel m = paper_mode(PropagationModel::fit(X, L));
   const std::vector<int> moved = {L.in_region("left_brow")[0], L.in_region("left_brow")[3]};
   const Eigen::RowVectorXd from = X.row(0), to = X.row(200) + Eigen::RowVectorXd::Constant(X.cols(), 0.2);
   auto changed = [&](const Eigen::RowVectorXd& out) {
@@ -187,10 +194,46 @@ TEST(PropagationTest, ScopeLimitsTheNodesVisitedAndThePointsThatMove) {
   EXPECT_THROW(parse_scope("everything"), InvalidInput);
 }
 
+TEST(PropagationTest, OneSidedMoveHoldsTheOtherSide) {
+  MIEN_REQUIRE_DATA();  // sides need a real portrait (x = 0 the midline)
+  const Layout& L = test::default_portrait();
+  const Eigen::MatrixXd& X = test::default_frames().portraits;
+  PropagationModel m = paper_mode(PropagationModel::fit(X, L));
+  m.options.scope = PropagationScope::Region;
+  // The +x mouth corners (a smirk): the lip leaf's −x points stay, its midline and +x ones follow.
+  std::vector<int> moved;
+  for (int i : L.in_region("upper_lip"))
+    if (L.points[i].name.find("corner_left") != std::string::npos) moved.push_back(i);
+  ASSERT_EQ(moved.size(), 2u);
+  const Eigen::RowVectorXd from = portrait_of(test::default_kit().neutral().V, L);
+  const Eigen::RowVectorXd to = from + Eigen::RowVectorXd::Constant(X.cols(), 0.3);
+  auto moved_minus = [&](const Eigen::RowVectorXd& out, int sign) {
+    double most = 0;
+    for (int p : L.in_region("upper_lip"))
+      if (sign * from(2 * p) > 0.1 && std::find(moved.begin(), moved.end(), p) == moved.end())
+        most = std::max(most, (out.segment<2>(2 * p) - from.segment<2>(2 * p)).norm());
+    return most;
+  };
+  m.options.one_sided = true;
+  const Eigen::RowVectorXd one = m.propagate(from, to, moved);
+  EXPECT_EQ(moved_minus(one, -1), 0.0);
+  EXPECT_GT(moved_minus(one, +1), 1e-4);
+  m.options.one_sided = false;  // the leaf's PCA then moves the other side too
+  EXPECT_GT(moved_minus(m.propagate(from, to, moved), -1), 1e-4);
+  // Both sides moved (Symmetric on): no hold.
+  m.options.one_sided = true;
+  std::vector<int> both = moved;
+  for (int i : moved) both.push_back(L.points[i].mirror);
+  std::sort(both.begin(), both.end());
+  PropagationModel two_sided = m;
+  two_sided.options.one_sided = false;
+  EXPECT_EQ(m.propagate(from, to, both), two_sided.propagate(from, to, both));
+}
+
 TEST(PropagationTest, PinnedPointsHoldInEveryScope) {
   const Layout L = shipped_portrait_layout();
   const Eigen::MatrixXd X = noisy_portraits(400, 2 * L.size(), 13);
-  PropagationModel m = PropagationModel::fit(X, L);
+  PropagationModel m = paper_mode(PropagationModel::fit(X, L));
   // A smile placed earlier (the mouth corners pinned), then a brow moved: the corners stay.
   const std::vector<int> pinned = {45, 53, 59, 65};
   const std::vector<int> moved = L.in_region("left_brow");
@@ -264,7 +307,10 @@ TEST(PropagationTest, DefaultNodesKeepNinetyPercentOfVarianceOnRealData) {
 TEST(PropagationTest, PropagationBeatsOffOnHeldOutTakes) {
   MIEN_REQUIRE_DATA();
   const Eigen::RowVectorXd neutral = portrait_of(test::default_kit().neutral().V, test::default_portrait());
-  const auto rows = evaluate_propagation(test::default_frames(), neutral, test::default_portrait(), 20);
+  PropagationOptions paper;
+  paper.scope = PropagationScope::Face;
+  paper.one_sided = false;
+  const auto rows = evaluate_propagation(test::default_frames(), neutral, test::default_portrait(), 20, paper);
   ASSERT_EQ(rows.size(), 8u);
   for (const auto& r : rows) {
     EXPECT_GT(r.trials, 0) << r.region;

@@ -99,3 +99,120 @@ TEST(RefineTest, LocalRidgeHelpsMarkerDatabases) {
   ASSERT_EQ(r.size(), 2u);
   EXPECT_LT(r[1].markers.mean(), r[0].markers.mean());
 }
+
+namespace {
+// Weight by kit name.
+double w_of(const Database& db, const Match& m, const std::string& name) {
+  for (size_t e = 0; e < db.weight_names.size(); ++e)
+    if (db.weight_names[e] == name) return m.expression(static_cast<Eigen::Index>(e));
+  ADD_FAILURE() << "no weight " << name;
+  return 0;
+}
+}  // namespace
+
+TEST(RefineTest, DeliberateOneSidedEditsGiveOneSidedLocalExpressions) {
+  MIEN_REQUIRE_DATA();
+  const Database& db = db_without_apfel();
+  const RefineSolver s(db, default_kit());
+  const Eigen::RowVectorXd n = db.neutral_portrait;
+  // A smirk: the +x (subject's left) corners 4 mm up and 2 mm out, the rest left where it was.
+  Eigen::RowVectorXd q = n;
+  const std::vector<int> corner = {point("lip_outer_corner_left"), point("lip_inner_corner_left")};
+  for (int i : corner) q(2 * i) += 0.2, q(2 * i + 1) += 0.4;
+  const Match smirk = s.solve(q, corner);
+  expect_plausible(s, smirk, "smirk");
+  // ICT's _L is the subject's left (the +x side), as the layout.
+  EXPECT_GT(w_of(db, smirk, "mouthSmile_L"), 0.15);
+  EXPECT_LT(w_of(db, smirk, "mouthSmile_R"), 0.5 * w_of(db, smirk, "mouthSmile_L"));
+  for (const char* u : {"browInnerUp_L", "browOuterUp_L", "eyeBlink_L", "eyeBlink_R", "jawOpen"})
+    EXPECT_LT(w_of(db, smirk, u), 0.15) << u;
+  // The same portrait as a plain query (no placed points) is pulled to the symmetric data.
+  const Match plain = s.solve(q);
+  EXPECT_LT(w_of(db, plain, "mouthSmile_L") - w_of(db, plain, "mouthSmile_R"),
+            w_of(db, smirk, "mouthSmile_L") - w_of(db, smirk, "mouthSmile_R"));
+  // One brow raised 3 mm: that brow, not the other, no eye closing, no smile.
+  Eigen::RowVectorXd b = n;
+  const std::vector<int> brow = default_portrait().in_region("left_brow");
+  for (int i : brow) b(2 * i + 1) += 0.3;
+  const Match up = s.solve(b, brow);
+  expect_plausible(s, up, "brow");
+  const double l = std::max(w_of(db, up, "browInnerUp_L"), w_of(db, up, "browOuterUp_L"));
+  const double r = std::max(w_of(db, up, "browInnerUp_R"), w_of(db, up, "browOuterUp_R"));
+  EXPECT_GT(l, 0.3);
+  EXPECT_LT(r, 0.5 * l);
+  for (const char* u : {"eyeBlink_L", "mouthSmile_L", "mouthSmile_R", "jawOpen"}) EXPECT_LT(w_of(db, up, u), 0.15) << u;
+}
+
+TEST(RefineTest, PlainQueriesAreUnchangedByTheEditOptions) {
+  MIEN_REQUIRE_DATA();
+  const Database& db = db_without_apfel();
+  RefineOptions old;
+  old.placed_weight = 1;
+  old.placed_prior = 1;
+  old.local_prior = false;
+  old.follow_past_data = false;
+  const RefineSolver a(db, default_kit()), b(db, default_kit(), old);
+  const MotionFrames test = default_frames().select_take(3, true);
+  for (int i = 0; i < test.size(); i += 400) {
+    const Match ma = a.solve(test.portraits.row(i)), mb = b.solve(test.portraits.row(i));
+    if (ma.far) continue;  // past the data the default follows the portrait (tested below)
+    EXPECT_LT((ma.expression - mb.expression).cwiseAbs().maxCoeff(), 1e-12) << i;
+  }
+}
+
+TEST(RefineTest, PastTheDataTheSolveFollowsThePortraitWithinBounds) {
+  MIEN_REQUIRE_DATA();
+  const Database& db = db_without_apfel();
+  RefineOptions snap;
+  snap.follow_past_data = false;
+  const RefineSolver follow(db, default_kit()), back(db, default_kit(), snap);
+  // The lower lip dragged 4.5 cm down: past anything in the takes (and the kit's jawOpen).
+  Eigen::RowVectorXd q = db.neutral_portrait;
+  const std::vector<int> lip = default_portrait().in_region("lower_lip");
+  for (int i : lip) q(2 * i + 1) -= 4.5;
+  const Match f = follow.solve(q, lip), k = back.solve(q, lip);
+  ASSERT_TRUE(f.far);
+  expect_plausible(follow, f, "follow");
+  auto err = [&](const RefineSolver& s, const Match& m) {
+    return (s.portrait_of_weights(m.expression.transpose()) - q).norm();
+  };
+  EXPECT_LE(err(follow, f), err(back, k) + 1e-9);
+  EXPECT_GE(w_of(db, f, "jawOpen"), w_of(db, k, "jawOpen") - 1e-9);
+}
+
+TEST(RefineTest, LibraryClickGivesAFaceWhosePortraitIsTheAssembledOne) {
+  MIEN_REQUIRE_DATA();
+  const Database& db = db_without_apfel();
+  const RefineSolver s(db, default_kit());
+  const Layout& L = default_portrait();
+  const Eigen::RowVectorXd n = db.neutral_portrait;
+  double worst = 0;
+  for (int c = 0; c < static_cast<int>(db.library.categories.size()); ++c) {
+    const auto& cat = db.library.categories[c];
+    for (int j = 0; j < cat.centres.rows(); ++j) {
+      const Eigen::RowVectorXd p = db.library.place(n, c, j, n, L);
+      // Parts stay apart: the mouth's top is below the nose base's bottom; an eye's corners are
+      // where the portrait's were.
+      if (cat.name == "mouth") {
+        // The upper lip's centre stays under the nose base's centre, at least 3 mm (neutral: more).
+        const int lip = point("lip_outer_upper_4"), base = point("nose_base_2");
+        EXPECT_LT(p(2 * lip + 1), p(2 * base + 1) - 0.3) << "mouth " << j;
+        EXPECT_LT(std::abs(p(2 * lip) - p(2 * base)), 0.2) << "mouth " << j;
+      } else {
+        for (int i : cat.points)
+          if (L.points[i].name.find("corner") != std::string::npos) {
+            EXPECT_LT((p.segment<2>(2 * i) - n.segment<2>(2 * i)).norm(), 0.05) << cat.name << " " << j;
+          }
+      }
+      // The click pins the part: the posed face's own portrait is within 1 mm (mean) of it.
+      const Match m = s.solve(p, cat.points);
+      const Eigen::RowVectorXd own = s.portrait_of_weights(m.expression.transpose());
+      double mean = 0;
+      for (int i = 0; i < L.size(); ++i) mean += (own.segment<2>(2 * i) - p.segment<2>(2 * i)).norm();
+      mean = 10.0 * mean / L.size();
+      worst = std::max(worst, mean);
+      EXPECT_LT(mean, 1.0) << cat.name << " " << j;
+    }
+  }
+  std::cout << "library click: worst mean distance of the posed face's portrait " << worst << " mm\n";
+}

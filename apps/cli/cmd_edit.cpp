@@ -228,7 +228,7 @@ void cmd_propagate_eval(CLI::App& app) {
       "the neutral portrait, move one region's points to a held-out frame and report the mean 2D error (mm)\n"
       "of all the other points to that frame, with propagation on and off, per region");
   struct Opts {
-    std::string db, markdown, nose = "lower";
+    std::string db, markdown, nose = "lower", scope = "face";
     int stride = 10, leaf_k = 3, mid_k = 10, root_k = 20;
     PropagationOptions po;
   };
@@ -244,9 +244,15 @@ void cmd_propagate_eval(CLI::App& app) {
   c->add_option("--prior", o->po.prior, "scale of the coefficient prior")->capture_default_str();
   c->add_flag("--relative", o->po.relative,
               "fit each node's displacement from the start portrait, not the portrait minus its mean");
+  c->add_option("--scope", o->scope,
+                "how far a move spreads: face (the paper's Algorithm 1: how well the rest of the face is "
+                "predicted), half, region")
+      ->capture_default_str();
   c->add_option("--markdown", o->markdown, "also write the table to this file");
   c->callback([o] {
     const Database db = load_database(o->db);
+    o->po.scope = parse_scope(o->scope);
+    o->po.one_sided = false;  // whole regions are moved; the measure is the paper's prediction
     const auto middle = hierarchy_named(o->nose);
     const auto rows = evaluate_propagation(db.frames, db.neutral_portrait, db.portrait_layout, o->stride, o->po,
                                            o->leaf_k, o->mid_k, o->root_k, middle);

@@ -36,6 +36,7 @@ void register_eval(CLI::App& app) {
     int ridge_K = 20;
     int refine_K = RefineOptions{}.K;
     bool prior_cov = RefineOptions{}.prior_covariance;
+    bool local = RefineOptions{}.local_prior, follow = RefineOptions{}.follow_past_data;
     double ridge_alpha = 1e-2;
   };
   auto o = std::make_shared<Opts>();
@@ -53,6 +54,9 @@ void register_eval(CLI::App& app) {
   c->add_option("--refine-lambda", o->lambda, "refine: weight of the pull toward the K-blend prior")->capture_default_str();
   c->add_option("--refine-k", o->refine_K, "refine: neighbours of the prior")->capture_default_str();
   c->add_option("--refine-prior-cov", o->prior_cov, "refine: shape the prior by the blend's error covariance (0/1)")->capture_default_str();
+  c->add_option("--refine-local-prior", o->local, "refine: each weight takes its prior from the frames nearest on the part it moves (0/1)")
+      ->capture_default_str();
+  c->add_option("--refine-follow-past-data", o->follow, "refine: relax the prior past the data (0/1)")->capture_default_str();
   c->add_option("--ridge-k", o->ridge_K, "local-ridge: neighbourhood size")->capture_default_str();
   c->add_option("--ridge-alpha", o->ridge_alpha, "local-ridge: ridge strength (relative)")->capture_default_str();
   c->add_option("--json", o->json, "also write the results as JSON");
@@ -74,6 +78,8 @@ void register_eval(CLI::App& app) {
     eo.refine.prior_weight = o->lambda;
     eo.refine.K = o->refine_K;
     eo.refine.prior_covariance = o->prior_cov;
+    eo.refine.local_prior = o->local;
+    eo.refine.follow_past_data = o->follow;
     eo.ridge_K = o->ridge_K;
     eo.ridge_alpha = o->ridge_alpha;
     eo.methods.clear();
@@ -221,7 +227,7 @@ void register_probes(CLI::App& app) {
   struct Opts {
     std::string data = default_data_dir();
     std::string solver = "refine", markdown, json, scope;
-    int frames = 20, held_out = -1;
+    int frames = 20, held_out = -1, one_sided = -1;
     RefineOptions ro;
   };
   auto o = std::make_shared<Opts>();
@@ -232,11 +238,14 @@ void register_probes(CLI::App& app) {
   c->add_option("--held-out", o->held_out, "index of the held-out take in name order (-1: the last)")->capture_default_str();
   c->add_option("--solver", o->solver, "paper or refine")->capture_default_str();
   c->add_option("--scope", o->scope, "propagation scope: region, half or face (default: the database's)");
+  c->add_option("--one-sided", o->one_sided, "propagation: a move on one side holds the other side (0/1; default: the database's)");
   c->add_option("--placed-weight", o->ro.placed_weight, "refine: weight of the dragged points in the fit")
       ->capture_default_str();
   c->add_option("--placed-prior", o->ro.placed_prior, "refine: prior scale of the weights that move dragged points")
       ->capture_default_str();
   c->add_option("--follow-past-data", o->ro.follow_past_data, "refine: relax the prior past the data (0/1)")
+      ->capture_default_str();
+  c->add_option("--local-prior", o->ro.local_prior, "refine: each weight takes its prior from the frames nearest on the part it moves (0/1)")
       ->capture_default_str();
   c->add_option("--markdown", o->markdown, "also write the table to a file");
   c->add_option("--json", o->json, "also write every row as JSON");
@@ -251,6 +260,7 @@ void register_probes(CLI::App& app) {
     std::cerr << "  database without " << frames.take_names[t] << "\n";
     Database db = build_database(kit, m, p, frames.select_take(t, false));
     if (!o->scope.empty()) db.propagation.options.scope = parse_scope(o->scope);
+    if (o->one_sided >= 0) db.propagation.options.one_sided = o->one_sided;
     const PortraitSolver solver(db, kit, parse_solver(o->solver), o->ro);
     ProbeOptions po;
     po.frames = o->frames;

@@ -92,7 +92,8 @@ std::vector<Probe> default_probes(const Layout& L, const FaceKit& kit) {
   // The outer lip lines close in on the contact line: upper down, lower (`inward`) up, 2 mm each.
   for (int i : points_with(L, "lip_outer", "upper")) press.points.push_back(i);
   press.offset = {0, -0.2};
-  press.intended = {"mouthPress_L", "mouthPress_R"};
+  // Pressing thins the lips: the press and roll shapes all do it.
+  press.intended = {"mouthPress_L", "mouthPress_R", "mouthRollUpper", "mouthRollLower"};
   press.unrelated_groups = {"brow", "eye"};
   press.inward = points_with(L, "lip_outer", "lower");
   for (int i : press.inward) press.points.push_back(i);
@@ -169,7 +170,8 @@ ProbeTrial run_probe(const Probe& p, const Database& db, const Eigen::MatrixXd& 
   const Eigen::RowVectorXd target = probe_target(p, db.portrait_layout, start);
   ProbeTrial t;
   t.share = linear_share(p, Bp, p0, names, w_start, target);
-  const Eigen::VectorXd w_ref = solve(start, {});
+  // The reference: the start solved in the same (edit) mode, so only the drag's effect counts.
+  const Eigen::VectorXd w_ref = solve(start, p.points);
   const Eigen::VectorXd w = solve(edit(start, target, p.points, propagation), p.points);
   const Eigen::VectorXd dw = w - w_ref;
   t.moved = -1;

@@ -52,7 +52,7 @@ double linear_share(const Probe& p, const Eigen::MatrixXd& Bp, const Eigen::RowV
 /// Scores of one trial (one probe from one start, propagation on or off).
 struct ProbeTrial {
   double share = 0;      ///< linear_share.
-  double moved = 0;      ///< largest rise of an intended shape (solved − solved start).
+  double moved = 0;      ///< largest rise of an intended shape (solved − the start solved with the same placed points).
   double other = 0;      ///< largest rise of the same shapes on the other side.
   double unrelated = 0;  ///< largest |change| of a shape in an unrelated group.
   std::string unrelated_name;  ///< which shape.

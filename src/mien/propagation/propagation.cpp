@@ -204,6 +204,21 @@ Eigen::RowVectorXd PropagationModel::propagate(const Eigen::RowVectorXd& from, c
   std::vector<char> fixed(P, 0);
   for (int p : moved) fixed[p] = 1;
   for (int p : pinned) fixed[p] = 1;
+  if (options.one_sided && !moved.empty()) {
+    // Sides from the start portrait (x = 0 is the midline; within 1 mm counts as on it).
+    constexpr double kMid = 0.1;
+    int side = 0;
+    bool one = true;
+    for (int p : moved) {
+      const double x = from(2 * p);
+      const int s = x > kMid ? 1 : x < -kMid ? -1 : 0;
+      if (s == 0 || (side != 0 && s != side)) one = false;
+      side = s;
+    }
+    if (one)
+      for (int p = 0; p < P; ++p)
+        if (side * from(2 * p) < -kMid) fixed[p] = 1;
+  }
   for (int n : visit_order(moved)) x = project_node(n, x, from, fixed);
   return x;
 }
@@ -215,6 +230,7 @@ std::string PropagationModel::serialize() const {
   w.f64(options.prior);
   w.u32(options.relative ? 1 : 0);
   w.u32(static_cast<uint32_t>(options.scope));
+  w.u32(options.one_sided ? 1 : 0);
   w.u64(nodes.size());
   for (const auto& n : nodes) {
     w.str(n.name);
@@ -241,6 +257,7 @@ PropagationModel PropagationModel::deserialize(const std::string& bytes) {
     const uint32_t sc = r.u32();
     if (sc > 2) r.fail("unknown propagation scope");
     m.options.scope = static_cast<PropagationScope>(sc);
+    m.options.one_sided = r.u32() != 0;
   }
   const uint64_t count = r.u64();
   if (count > 1000) r.fail("too many nodes");

@@ -52,7 +52,10 @@ struct PropagationOptions {
   double free_weight = 1e-7;
   double prior = 0.1;
   bool relative = false;
-  PropagationScope scope = PropagationScope::Face;
+  PropagationScope scope = PropagationScope::Region;  ///< measured best by `mien probes` (docs/ACCURACY.md)
+  /// A move whose points all lie on one side of the midline holds the other side's points of
+  /// every node it visits (a smirk stays a smirk; the data's mostly symmetric PCA would mirror it).
+  bool one_sided = true;
 };
 
 /// The hierarchy: leaves (one per layout region), middle nodes, the root "face".

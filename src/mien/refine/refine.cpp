@@ -55,11 +55,57 @@ RefineSolver::RefineSolver(const Database& db, const FaceKit& kit, RefineOptions
   }
   H_ = Bp_.transpose() * Bp_ + opt_.prior_weight * P_;
   H_.diagonal().array() += opt_.ridge;
+  for (Eigen::Index e = 0; e < E; ++e) {
+    bool keep = false;
+    for (const auto& k : opt_.keep_prior) keep = keep || kit.expression_names()[e].rfind(k, 0) == 0;
+    keep_.push_back(keep);
+  }
   influence_.resize(P.size(), E);
   for (int i = 0; i < P.size(); ++i)
     for (Eigen::Index e = 0; e < E; ++e) influence_(i, e) = Bp_.block(2 * i, e, 2, 1).norm();
-  for (Eigen::Index e = 0; e < E; ++e)
+  motion_share_ = influence_.array().square().matrix();
+  for (Eigen::Index e = 0; e < E; ++e) {
+    if (motion_share_.col(e).sum() > 0) motion_share_.col(e) /= motion_share_.col(e).sum();
     if (influence_.col(e).maxCoeff() > 0) influence_.col(e) /= influence_.col(e).maxCoeff();
+  }
+  // Local-prior groups: the layout's regions, the lips as a whole and each half of them.
+  {
+    const double tol = 1e-3;
+    std::vector<std::vector<int>> pts;
+    std::vector<std::string> names;
+    for (const std::string& r : P.regions())
+      if (r != "upper_lip" && r != "lower_lip") pts.push_back(P.in_region(r)), names.push_back(r);
+    std::vector<int> lips, lips_l, lips_r;
+    for (int i = 0; i < P.size(); ++i) {
+      if (P.points[i].region != "upper_lip" && P.points[i].region != "lower_lip") continue;
+      lips.push_back(i);
+      if (p0_(2 * i) > -tol) lips_l.push_back(i);
+      if (p0_(2 * i) < tol) lips_r.push_back(i);
+    }
+    const int g_lips = static_cast<int>(pts.size());
+    if (!lips.empty()) pts.insert(pts.end(), {lips, lips_l, lips_r});
+    for (const auto& g : pts) {
+      std::vector<int> cols;
+      for (int i : g) cols.insert(cols.end(), {2 * i, 2 * i + 1});
+      group_cols_.push_back(cols);
+    }
+    for (Eigen::Index e = 0; e < E; ++e) {
+      int best = -1;
+      double best_s = 1e-6;
+      for (int g = 0; g < static_cast<int>(pts.size()) && g <= g_lips; ++g) {
+        double sum = 0;
+        for (int i : pts[g]) sum += influence_(i, e) * influence_(i, e);
+        if (sum > best_s) best_s = sum, best = g;
+      }
+      if (best == g_lips && !lips.empty()) {
+        // A lip weight: its side's half when it moves one side 3× more than the other.
+        double l = 0, r = 0;
+        for (int i : lips) (p0_(2 * i) > 0 ? l : r) += std::abs(p0_(2 * i)) < tol ? 0 : influence_(i, e);
+        best = l > 3 * r ? g_lips + 1 : r > 3 * l ? g_lips + 2 : g_lips;
+      }
+      shape_group_.push_back(best);
+    }
+  }
   // Upper/lower partners of the eyelids and the inner lips, paired by x on the rest portrait.
   for (const std::string curve : {"eye_left", "eye_right", "lip_inner"}) {
     std::vector<int> up, lo;
@@ -110,13 +156,25 @@ Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const 
     // Placed points weigh more in the fit; the prior of each weight that moves them is scaled
     // toward placed_prior (D·P·D keeps the precision positive definite).
     Eigen::VectorXd a = Eigen::VectorXd::Ones(q.size());
+    // A weight's reach: four times the share of its portrait motion (squared) on placed points, at
+    // most 1: the edit's own shapes, not those that merely touch the edited part.
     Eigen::VectorXd reach = Eigen::VectorXd::Zero(E);
     for (int i : placed) {
       a.segment<2>(2 * i).setConstant(opt_.placed_weight);
-      reach = reach.cwiseMax(influence_.row(i).transpose());
+      reach += motion_share_.row(i).transpose();
     }
+    reach = (4.0 * reach).cwiseMin(1.0);
+    for (Eigen::Index e = 0; e < E; ++e)
+      if (keep_[e]) reach(e) = 0;
     const Eigen::VectorXd d = (1.0 - (1.0 - std::sqrt(std::max(0.0, opt_.placed_prior))) * reach.array()).matrix();
-    const Eigen::MatrixXd Pd = prior_scale * (d.asDiagonal() * P_ * d.asDiagonal());
+    // Split the precision into the edited weights' block and the rest's (both principal
+    // submatrices of a positive definite matrix, so the result stays positive definite).
+    Eigen::MatrixXd Pb = P_;
+    if (opt_.placed_prior < 1.0)
+      for (Eigen::Index i = 0; i < E; ++i)
+        for (Eigen::Index j = 0; j < E; ++j)
+          if ((reach(i) > 0.2) != (reach(j) > 0.2)) Pb(i, j) = 0;
+    const Eigen::MatrixXd Pd = prior_scale * (d.asDiagonal() * Pb * d.asDiagonal());
     H = Bp_.transpose() * a.asDiagonal() * Bp_ + opt_.prior_weight * Pd;
     H.diagonal().array() += opt_.ridge;
     g = Bp_.transpose() * a.asDiagonal() * (q - p0_).transpose() + opt_.prior_weight * (Pd * prior);
@@ -170,8 +228,38 @@ Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const 
   return w;
 }
 
+Eigen::VectorXd RefineSolver::local(const Eigen::RowVectorXd& q, Eigen::VectorXd prior) const {
+  const Eigen::MatrixXd& X = db_.frames.portraits;
+  for (int g = 0; g < static_cast<int>(group_cols_.size()); ++g) {
+    if (std::find(shape_group_.begin(), shape_group_.end(), g) == shape_group_.end()) continue;
+    // Brute force over the frames on this group's coordinates (a few hundred thousand flops).
+    const std::vector<int>& cols = group_cols_[g];
+    std::vector<std::pair<double, int>> best;
+    for (Eigen::Index f = 0; f < X.rows(); ++f) {
+      double d = 0;
+      for (int c : cols) d += (X(f, c) - q(c)) * (X(f, c) - q(c));
+      if (static_cast<int>(best.size()) < opt_.K || d < best.back().first) {
+        if (static_cast<int>(best.size()) == opt_.K) best.pop_back();
+        best.insert(std::upper_bound(best.begin(), best.end(), std::make_pair(d, static_cast<int>(f))),
+                    {d, static_cast<int>(f)});
+      }
+    }
+    std::vector<int> index;
+    std::vector<double> dist;
+    for (auto [d, f] : best) index.push_back(f), dist.push_back(std::sqrt(d));
+    const Eigen::RowVectorXd w = blend_rows(db_.frames.weights, index, idw_weights(dist));
+    for (size_t e = 0; e < shape_group_.size(); ++e)
+      if (shape_group_[e] == g) prior(e) = w(e);
+  }
+  return prior;
+}
+
 Match RefineSolver::solve(const Eigen::RowVectorXd& q, const std::vector<int>& placed) const {
   Match m = match_portrait(db_, q, opt_.K);
+  if (opt_.local_prior && !placed.empty()) {
+    if (q.size() != p0_.size() || !q.allFinite()) throw InvalidInput("refine: portrait has the wrong size or a non-finite value");
+    m.expression = local(q, m.expression.transpose()).transpose();
+  }
   double scale = 1.0;
   if (opt_.follow_past_data && m.far && m.distance_to_data > 0)
     scale = std::pow(db_.far_distance / m.distance_to_data, 2);

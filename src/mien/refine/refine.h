@@ -30,14 +30,26 @@ struct RefineOptions {
   bool prior_covariance = true;
   /// Deliberate edits: the points the user placed (dragged or pinned; passed to solve) weigh
   /// this many times an ordinary point in the portrait fit…
-  double placed_weight = 1.0;
-  /// …and every weight that moves a placed point has its prior precision scaled toward this
-  /// (1: unchanged; 0: no pull back at all), in proportion to how much of the shape's motion
-  /// falls on placed points. The prior (mostly symmetric real frames) then cannot undo the edit.
-  double placed_prior = 1.0;
+  double placed_weight = 10.0;
+  /// …and every weight whose portrait motion falls mostly on placed points has its prior
+  /// precision scaled toward this (1: unchanged; 0: no pull back at all; in proportion, full
+  /// from a quarter of its motion on). The prior (mostly symmetric real frames) cannot undo the edit.
+  /// The prior's covariance also stops coupling those weights to the others (its precision is
+  /// split into the two blocks), so an edit does not spread to shapes the data merely correlates
+  /// with it (a brow lowered is no frown).
+  double placed_prior = 0.02;
+  /// Weights whose name starts with one of these keep their prior whatever is placed: the
+  /// portrait cannot tell them from others (gaze moves the lids as a blink does).
+  std::vector<std::string> keep_prior = {"eyeLook"};
   /// Past the data (the query is "far"): scale the prior by (far distance / distance)², so the
   /// solve follows the portrait within the kit's [0,1] bounds instead of snapping back.
-  bool follow_past_data = false;
+  bool follow_past_data = true;
+  /// Local prior: each weight takes its prior from the K frames nearest on the part of the
+  /// portrait it moves (its layout region; for the lips, the lips' half on its side, or both
+  /// lips for a midline weight), so a smirk's or one brow's neighbours are not the symmetric
+  /// frames nearest to the whole face, and a brow edit finds no frown in its prior. Only for
+  /// deliberate edits (placed points given): a plain query keeps the whole-face prior.
+  bool local_prior = true;
 };
 
 /// The refine solver for a database built on a face kit: the portrait of the default face is
@@ -74,7 +86,13 @@ class RefineSolver {
   Eigen::RowVectorXd m0_;     ///< 1×3M rest markers.
   Eigen::MatrixXd H_;         ///< BpᵀBp + λP + μI.
   Eigen::MatrixXd P_;         ///< E×E prior precision (identity, or the normalised Σ⁻¹).
+  std::vector<char> keep_;    ///< per weight: never relaxed (keep_prior).
+  Eigen::MatrixXd motion_share_;  ///< P×E: each point's share of each weight's squared portrait motion.
   Eigen::MatrixXd influence_; ///< P×E: how far each weight moves each portrait point (cm), over its largest.
+  std::vector<std::vector<int>> group_cols_;  ///< portrait coordinates of each local-prior group.
+  std::vector<int> shape_group_;              ///< per weight: its group, or −1 (keeps the global prior).
+  /// Returns the prior with each weight taken from the K nearest frames on its group's points.
+  Eigen::VectorXd local(const Eigen::RowVectorXd& q, Eigen::VectorXd prior) const;
   std::vector<std::pair<int, int>> pairs_;  ///< (upper, lower) portrait point pairs that must not cross.
   std::vector<double> bound_;               ///< per pair: the smallest gap (cm) seen in the data.
 };
