@@ -194,10 +194,13 @@ TEST(RefineTest, LibraryClickGivesAFaceWhosePortraitIsTheAssembledOne) {
       // Parts stay apart: the mouth's top is below the nose base's bottom; an eye's corners are
       // where the portrait's were.
       if (cat.name == "mouth") {
-        // The upper lip's centre stays under the nose base's centre, at least 3 mm (neutral: more).
+        // The upper lip's centre stays below the nose base's centre (by half the neutral gap at
+        // least), and the corners' midpoint sits under it.
         const int lip = point("lip_outer_upper_4"), base = point("nose_base_2");
-        EXPECT_LT(p(2 * lip + 1), p(2 * base + 1) - 0.3) << "mouth " << j;
-        EXPECT_LT(std::abs(p(2 * lip) - p(2 * base)), 0.2) << "mouth " << j;
+        const int cl = point("lip_outer_corner_left"), cr = point("lip_outer_corner_right");
+        const double gap = n(2 * base + 1) - n(2 * lip + 1);
+        EXPECT_LE(p(2 * lip + 1), p(2 * base + 1) - 0.5 * gap + 1e-9) << "mouth " << j;
+        EXPECT_LT(std::abs(0.5 * (p(2 * cl) + p(2 * cr)) - p(2 * base)), 0.05) << "mouth " << j;
       } else {
         for (int i : cat.points)
           if (L.points[i].name.find("corner") != std::string::npos) {

@@ -244,6 +244,15 @@ Eigen::RowVectorXd ComponentLibrary::place(const Eigen::RowVectorXd& portrait, i
   Eigen::RowVectorXd out = portrait;
   for (size_t j = 0; j < cat.points.size(); ++j)
     out.segment<2>(2 * cat.points[j]) = (s * (at(comp, static_cast<int>(j)) - from) + to).transpose();
+  // Never over the nose: the upper lip's centre stays at least half the reference's gap below
+  // the nose base's centre (a sneer's frames had their nose raised too; the portrait's is not).
+  const int lip = find("lip_outer_upper_4"), base = find("nose_base_2");
+  if (mouth && lip >= 0 && base >= 0 && std::isfinite(comp_at(lip).x())) {
+    const double min_gap = 0.5 * s * (reference(2 * base + 1) - reference(2 * lip + 1));
+    const double gap = out(2 * base + 1) - out(2 * lip + 1);
+    if (gap < min_gap)
+      for (int i : cat.points) out(2 * i + 1) -= min_gap - gap;
+  }
   return out;
 }
 
