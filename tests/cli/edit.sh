@@ -18,7 +18,23 @@ fail() { echo "FAIL: $*" >&2; exit 1; }
 head -n 2 "$t/apfel.csv" > "$t/from.csv"                          # start: the take's first frame
 { head -n 1 "$t/apfel.csv"; sed -n '2~40p' "$t/apfel.csv"; } > "$t/to.csv"  # targets: every 40th frame
 brow="8,9,10,11,12,13,14,15"                                       # left_brow in layouts/portrait.csv
-"$mien" propagate --db "$t/three.db" --portraits "$t/from.csv" --targets "$t/to.csv" --fixed "$brow" --out "$t/on.csv"
+# --scope face: the paper's Algorithm 1 (how well one region predicts the rest); the default
+# (region) moves nothing else when a whole region is moved.
+"$mien" propagate --db "$t/three.db" --portraits "$t/from.csv" --targets "$t/to.csv" --fixed "$brow" --out "$t/on.csv" --scope face
+"$mien" propagate --db "$t/three.db" --portraits "$t/from.csv" --targets "$t/to.csv" --fixed "$brow" --out "$t/pin.csv" \
+  --scope face --pinned lower_lip,45,53
+python3 - "$t/from.csv" "$t/pin.csv" "$t/on.csv" <<'PY' || fail "propagate --pinned: pinned points moved"
+import csv, sys
+rows = lambda f: [list(map(float, r)) for r in list(csv.reader(open(f)))[1:]]
+start, pin, on = rows(sys.argv[1])[0], rows(sys.argv[2]), rows(sys.argv[3])
+pinned = [45, 53, 54, 55, 56, 57, 58, 66, 67, 68, 69, 70]
+for r in pin:
+    for p in pinned:
+        assert r[2 * p] == start[2 * p] and r[2 * p + 1] == start[2 * p + 1], p
+# Without the pins the lower lip does follow the brow (the check can fail).
+assert any(abs(r[2 * 56 + 1] - start[2 * 56 + 1]) > 1e-4 for r in on)
+print("pinned points held")
+PY
 "$mien" propagate --db "$t/three.db" --portraits "$t/from.csv" --targets "$t/to.csv" --fixed "$brow" --out "$t/off.csv" --off
 [ "$(wc -l < "$t/on.csv")" -eq "$(wc -l < "$t/to.csv")" ] || fail "propagate wrote the wrong number of rows"
 

@@ -204,7 +204,7 @@ Eigen::RowVectorXd PropagationModel::propagate(const Eigen::RowVectorXd& from, c
   std::vector<char> fixed(P, 0);
   for (int p : moved) fixed[p] = 1;
   for (int p : pinned) fixed[p] = 1;
-  if (options.one_sided && !moved.empty()) {
+  if (options.one_sided && options.scope != PropagationScope::Face && !moved.empty()) {
     // Sides from the start portrait (x = 0 is the midline; within 1 mm counts as on it).
     constexpr double kMid = 0.1;
     int side = 0;

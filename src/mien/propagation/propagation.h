@@ -55,6 +55,7 @@ struct PropagationOptions {
   PropagationScope scope = PropagationScope::Region;  ///< measured best by `mien probes` (docs/ACCURACY.md)
   /// A move whose points all lie on one side of the midline holds the other side's points of
   /// every node it visits (a smirk stays a smirk; the data's mostly symmetric PCA would mirror it).
+  /// Not in the Face scope: the paper's whole-face prediction needs both sides free.
   bool one_sided = true;
 };
 
