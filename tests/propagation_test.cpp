@@ -17,6 +17,13 @@ namespace {
 
 Layout shipped_portrait_layout() { return read_layout(default_layout_dir() + "/portrait.csv"); }
 
+// The paper's Algorithm 1: the whole face, no one-sided hold.
+PropagationModel paper_mode(PropagationModel m) {
+  m.options.scope = PropagationScope::Face;
+  m.options.one_sided = false;
+  return m;
+}
+
 // Portraits of exactly `rank` latent modes around a base: every node's PCA holds them exactly.
 Eigen::MatrixXd low_rank_portraits(int n, int dims, int rank, unsigned seed) {
   std::mt19937 rng(seed);
@@ -73,7 +80,7 @@ TEST(PropagationTest, HierarchyHasSevenLeavesTwoMiddlesAndRoot) {
 
 TEST(PropagationTest, VisitOrderGoesUpBeforeDownAndVisitsEachNodeOnce) {
   const Layout L = shipped_portrait_layout();
-  const PropagationModel m = PropagationModel::fit(noisy_portraits(300, 2 * L.size(), 2), L);
+  const PropagationModel m = paper_mode(PropagationModel::fit(noisy_portraits(300, 2 * L.size(), 2), L));
   const int eye = m.find("left_eye"), upper = m.find("upper_face"), lower = m.find("lower_face");
   const std::vector<int> order = m.visit_order({L.in_region("left_eye")[2]});
   ASSERT_EQ(order.size(), m.nodes.size());
@@ -118,7 +125,7 @@ TEST(PropagationTest, MovedPointsStayPut) {
 TEST(PropagationTest, PortraitInThePcaSpaceIsUnchanged) {
   const Layout L = shipped_portrait_layout();
   const Eigen::MatrixXd X = low_rank_portraits(200, 2 * L.size(), 3, 4);
-  const PropagationModel m = PropagationModel::fit(X, L);
+  const PropagationModel m = paper_mode(PropagationModel::fit(X, L));
   for (int r = 0; r < 5; ++r) {
     // "Moving" points to where they already are violates no constraint: nothing changes.
     const Eigen::RowVectorXd x = X.row(150 + r);
@@ -150,12 +157,102 @@ TEST(PropagationTest, HardConstraintsRecoverALowRankTargetFromOneRegion) {
   // constraints propagation must rebuild the whole target portrait from that eye alone.
   const Layout L = shipped_portrait_layout();
   const Eigen::MatrixXd X = low_rank_portraits(300, 2 * L.size(), 3, 6);
-  PropagationModel m = PropagationModel::fit(X, L);
+  PropagationModel m = paper_mode(PropagationModel::fit(X, L));
   m.options.free_weight = 1e-9;
   const Eigen::RowVectorXd from = X.row(0), to = X.row(1);
   const Eigen::RowVectorXd out = m.propagate(from, to, L.in_region("left_eye"));
   EXPECT_LT((out - to).cwiseAbs().maxCoeff(), 1e-4);
   EXPECT_GT((from - to).cwiseAbs().maxCoeff(), 0.1);
+}
+
+TEST(PropagationTest, ScopeLimitsTheNodesVisitedAndThePointsThatMove) {
+  const Layout L = shipped_portrait_layout();
+  const Eigen::MatrixXd X = noisy_portraits(400, 2 * L.size(), 12);
+  PropagationModel m = paper_mode(PropagationModel::fit(X, L));
+  const std::vector<int> moved = {L.in_region("left_brow")[0], L.in_region("left_brow")[3]};
+  const Eigen::RowVectorXd from = X.row(0), to = X.row(200) + Eigen::RowVectorXd::Constant(X.cols(), 0.2);
+  auto changed = [&](const Eigen::RowVectorXd& out) {
+    std::set<std::string> r;
+    for (int p = 0; p < L.size(); ++p)
+      if ((out.segment<2>(2 * p) - from.segment<2>(2 * p)).norm() > 1e-9) r.insert(L.points[p].region);
+    return r;
+  };
+  m.options.scope = PropagationScope::Region;
+  EXPECT_EQ(m.visit_order(moved), std::vector<int>{m.find("left_brow")});
+  EXPECT_EQ(changed(m.propagate(from, to, moved)), std::set<std::string>{"left_brow"});
+  m.options.scope = PropagationScope::Half;
+  const std::vector<int> half = m.visit_order(moved);
+  EXPECT_EQ(half.size(), 5u);  // the leaf, upper_face, its other three leaves; not the root
+  EXPECT_EQ(std::count(half.begin(), half.end(), m.root()), 0);
+  EXPECT_EQ(changed(m.propagate(from, to, moved)),
+            (std::set<std::string>{"left_brow", "right_brow", "left_eye", "right_eye"}));
+  m.options.scope = PropagationScope::Face;
+  EXPECT_EQ(m.visit_order(moved).size(), m.nodes.size());
+  EXPECT_EQ(changed(m.propagate(from, to, moved)).size(), 7u);
+  EXPECT_EQ(parse_scope("half"), PropagationScope::Half);
+  EXPECT_EQ(scope_name(PropagationScope::Region), "region");
+  EXPECT_THROW(parse_scope("everything"), InvalidInput);
+}
+
+TEST(PropagationTest, OneSidedMoveHoldsTheOtherSide) {
+  MIEN_REQUIRE_DATA();  // sides need a real portrait (x = 0 the midline)
+  const Layout& L = test::default_portrait();
+  const Eigen::MatrixXd& X = test::default_frames().portraits;
+  PropagationModel m = paper_mode(PropagationModel::fit(X, L));
+  m.options.scope = PropagationScope::Region;
+  // The +x mouth corners (a smirk): the lip leaf's −x points stay, its midline and +x ones follow.
+  std::vector<int> moved;
+  for (int i : L.in_region("upper_lip"))
+    if (L.points[i].name.find("corner_left") != std::string::npos) moved.push_back(i);
+  ASSERT_EQ(moved.size(), 2u);
+  const Eigen::RowVectorXd from = portrait_of(test::default_kit().neutral().V, L);
+  const Eigen::RowVectorXd to = from + Eigen::RowVectorXd::Constant(X.cols(), 0.3);
+  auto moved_minus = [&](const Eigen::RowVectorXd& out, int sign) {
+    double most = 0;
+    for (int p : L.in_region("upper_lip"))
+      if (sign * from(2 * p) > 0.1 && std::find(moved.begin(), moved.end(), p) == moved.end())
+        most = std::max(most, (out.segment<2>(2 * p) - from.segment<2>(2 * p)).norm());
+    return most;
+  };
+  m.options.one_sided = true;
+  const Eigen::RowVectorXd one = m.propagate(from, to, moved);
+  EXPECT_EQ(moved_minus(one, -1), 0.0);
+  EXPECT_GT(moved_minus(one, +1), 1e-4);
+  m.options.one_sided = false;  // the leaf's PCA then moves the other side too
+  EXPECT_GT(moved_minus(m.propagate(from, to, moved), -1), 1e-4);
+  // Both sides moved (Symmetric on): no hold.
+  m.options.one_sided = true;
+  std::vector<int> both = moved;
+  for (int i : moved) both.push_back(L.points[i].mirror);
+  std::sort(both.begin(), both.end());
+  PropagationModel two_sided = m;
+  two_sided.options.one_sided = false;
+  EXPECT_EQ(m.propagate(from, to, both), two_sided.propagate(from, to, both));
+}
+
+TEST(PropagationTest, PinnedPointsHoldInEveryScope) {
+  const Layout L = shipped_portrait_layout();
+  const Eigen::MatrixXd X = noisy_portraits(400, 2 * L.size(), 13);
+  PropagationModel m = paper_mode(PropagationModel::fit(X, L));
+  // A smile placed earlier (the mouth corners pinned), then a brow moved: the corners stay.
+  const std::vector<int> pinned = {45, 53, 59, 65};
+  const std::vector<int> moved = L.in_region("left_brow");
+  const Eigen::RowVectorXd from = X.row(1), to = X.row(300) + Eigen::RowVectorXd::Constant(X.cols(), 0.3);
+  for (auto scope : {PropagationScope::Region, PropagationScope::Half, PropagationScope::Face}) {
+    m.options.scope = scope;
+    const Eigen::RowVectorXd out = m.propagate(from, to, moved, pinned);
+    for (int p : pinned) EXPECT_EQ(out.segment<2>(2 * p), from.segment<2>(2 * p)) << scope_name(scope) << " " << p;
+    for (int p : moved) EXPECT_EQ(out.segment<2>(2 * p), to.segment<2>(2 * p));
+  }
+  // Without the pins the whole-face propagation does move the corners (the test can fail).
+  const Eigen::RowVectorXd free = m.propagate(from, to, moved);
+  double most = 0;
+  for (int p : pinned) most = std::max(most, (free.segment<2>(2 * p) - from.segment<2>(2 * p)).norm());
+  EXPECT_GT(most, 1e-3);
+  // A pinned point that is also moved goes where it was moved; bad pins throw.
+  const Eigen::RowVectorXd both = m.propagate(from, to, {45}, {45});
+  EXPECT_EQ(both.segment<2>(90), to.segment<2>(90));
+  EXPECT_THROW(m.propagate(from, to, moved, {L.size()}), InvalidInput);
 }
 
 TEST(PropagationTest, OffMovesOnlyTheMovedPoints) {
@@ -175,10 +272,12 @@ TEST(PropagationTest, SerializeRoundTripsAndRejectsGarbage) {
   PropagationModel m = PropagationModel::fit(X, L);
   m.options.free_weight = 0.42;
   m.options.relative = true;
+  m.options.scope = PropagationScope::Half;
   const std::string bytes = m.serialize();
   const PropagationModel b = PropagationModel::deserialize(bytes);
   EXPECT_EQ(b.options.free_weight, 0.42);
   EXPECT_TRUE(b.options.relative);
+  EXPECT_EQ(b.options.scope, PropagationScope::Half);
   ASSERT_EQ(b.nodes.size(), m.nodes.size());
   const std::vector<int> moved = {20, 21};
   EXPECT_EQ(b.propagate(X.row(3), X.row(4), moved), m.propagate(X.row(3), X.row(4), moved));
@@ -208,7 +307,10 @@ TEST(PropagationTest, DefaultNodesKeepNinetyPercentOfVarianceOnRealData) {
 TEST(PropagationTest, PropagationBeatsOffOnHeldOutTakes) {
   MIEN_REQUIRE_DATA();
   const Eigen::RowVectorXd neutral = portrait_of(test::default_kit().neutral().V, test::default_portrait());
-  const auto rows = evaluate_propagation(test::default_frames(), neutral, test::default_portrait(), 20);
+  PropagationOptions paper;
+  paper.scope = PropagationScope::Face;
+  paper.one_sided = false;
+  const auto rows = evaluate_propagation(test::default_frames(), neutral, test::default_portrait(), 20, paper);
   ASSERT_EQ(rows.size(), 8u);
   for (const auto& r : rows) {
     EXPECT_GT(r.trials, 0) << r.region;
