@@ -238,9 +238,16 @@ TEST_F(StudioTest, PropagationKeepsTheDraggedPointAndMovesItsRegion) {
   const Eigen::RowVectorXd to = moved_portrait(s, from, {corner}, Eigen::Vector2d(0.2, 0.35));
   EXPECT_NEAR(to(2 * corner), from(2 * corner) + 0.2, 1e-6);
   EXPECT_NEAR(to(2 * corner + 1), from(2 * corner + 1) + 0.35, 1e-6);
+  // The default scope is the moved point's region (issue 9: a drag changes the region it was
+  // meant for); the corner is an upper-lip point, so the rest of the upper lip follows.
   double other = 0;
-  for (int i : s.db->portrait_layout.in_region("lower_lip")) other = std::max(other, (to - from).segment<2>(2 * i).norm());
-  EXPECT_GT(other, 1e-3) << "the rest of the mouth must follow";
+  for (int i : s.db->portrait_layout.in_region("upper_lip"))
+    if (i != corner) other = std::max(other, (to - from).segment<2>(2 * i).norm());
+  EXPECT_GT(other, 1e-3) << "the rest of the corner's region must follow";
+  double brows = 0;
+  for (const char* r : {"left_brow", "right_brow"})
+    for (int i : s.db->portrait_layout.in_region(r)) brows = std::max(brows, (to - from).segment<2>(2 * i).norm());
+  EXPECT_LT(brows, 1e-9) << "a mouth drag leaves the brows alone";
 }
 
 TEST_F(StudioTest, LibraryClickSwapsOnlyThatRegion) {
