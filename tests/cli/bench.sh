@@ -6,7 +6,7 @@ mien="$1"; src="$2"; build="$3"
 t="$build/cli_bench"; rm -rf "$t"; mkdir -p "$t"
 fail() { echo "FAIL: $*" >&2; exit 1; }
 
-"$mien" bench --help | grep -q -- "--scale" || fail "bench --help does not document --scale"
+"$mien" bench --help | grep -- "--scale" > /dev/null || fail "bench --help does not document --scale"
 "$mien" bench --repeat 20 > "$t/stages.txt"
 for s in "PCA projection" "kNN, K=3" "refine" "deform 1 face" "deform 4 faces"; do
   grep -q "$s" "$t/stages.txt" || fail "stage '$s' missing from mien bench"

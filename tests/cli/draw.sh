@@ -8,7 +8,7 @@ data="$src/data"
 fail() { echo "FAIL: $*" >&2; exit 1; }
 
 "$mien" build-db --takes "$data/LiveLinkFace-takes/apfel.csv.gz" --out "$t/apfel.db"
-"$mien" draw --help | grep -q -- "--detail" || fail "draw --help does not document --detail"
+"$mien" draw --help | grep -- "--detail" > /dev/null || fail "draw --help does not document --detail"
 
 # Every drawing: a well-formed SVG (balanced tags) with feature, silhouette and nose strokes.
 check_svg() {

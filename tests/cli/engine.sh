@@ -15,14 +15,14 @@ grep -q "frames: 9867 from 3 takes" "$t/info.txt" || fail "info does not report 
 "$mien" portrait --weights "$data/LiveLinkFace-takes/apfel.csv.gz" --out "$t/apfel.csv"
 rows=$(($(wc -l < "$t/apfel.csv") - 1))
 [ "$rows" -eq 1891 ] || fail "portrait wrote $rows rows, expected 1891 valid frames"
-head -c 12 "$t/apfel.csv" | grep -q "^x0,y0,x1,y1" || fail "portrait header"
+head -c 12 "$t/apfel.csv" | grep "^x0,y0,x1,y1" || fail "portrait header"
 head -n 51 "$t/apfel.csv" > "$t/apfel50.csv"
 
 "$mien" solve --db "$t/three.db" --portraits "$t/apfel50.csv" --out-vertices "$t/v.f32" --out-weights "$t/w.csv"
 size=$(stat -c %s "$t/v.f32")
 [ "$size" -eq $((50 * 26719 * 3 * 4)) ] || fail "vertices file has $size bytes"
 [ "$(($(wc -l < "$t/w.csv") - 1))" -eq 50 ] || fail "weights rows"
-head -n1 "$t/w.csv" | grep -q "^Timecode,BlendShapeCount,EyeBlinkLeft" || fail "weights header"
+head -n1 "$t/w.csv" | grep "^Timecode,BlendShapeCount,EyeBlinkLeft" || fail "weights header"
 "$mien" solve --db "$t/three.db" --portraits "$t/apfel50.csv" --out-vertices "$t/vm.f32" --deformer markers
 [ "$(stat -c %s "$t/vm.f32")" -eq "$size" ] || fail "marker deformer output size"
 
@@ -55,6 +55,6 @@ expect_bad "bad.csv" "$mien" portrait --weights "$t/bad.csv" --out "$t/p.csv"
 printf 'v 0 0 0\nf 1 2 3\n' > "$t/data_bad_obj.txt"
 expect_bad "nope.db" "$mien" info "$t/nope.db"
 expect_bad "deformer" "$mien" solve --db "$t/three.db" --portraits "$t/apfel50.csv" --out-vertices "$t/x.f32" --deformer rbf
-"$mien" --help | grep -q build-db || fail "--help"
+"$mien" --help | grep build-db > /dev/null || fail "--help"
 for c in build-db portrait solve pose info demo eval; do "$mien" $c --help > /dev/null || fail "$c --help"; done
 echo "engine CLI: all checks passed"

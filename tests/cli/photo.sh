@@ -11,7 +11,7 @@ astronaut=/usr/lib/python3/dist-packages/skimage/data/astronaut.png
 hopper=/usr/share/matplotlib/mpl-data/sample_data/grace_hopper.jpg
 [ -f "$astronaut" ] && [ -f "$hopper" ] || { echo "SKIP: test photos missing (python3-skimage, python-matplotlib-data)"; exit 0; }
 
-"$mien" photo --help | grep -q -- "--frames" || fail "photo --help does not document --frames"
+"$mien" photo --help | grep -- "--frames" > /dev/null || fail "photo --help does not document --frames"
 "$mien" build-db --takes "$data/LiveLinkFace-takes/apfel.csv.gz" --out "$t/apfel.db" > /dev/null 2>&1
 
 "$mien" photo "$astronaut" --db "$t/apfel.db" --out-weights "$t/w.csv" --out-portrait "$t/p.csv" \
