@@ -17,6 +17,7 @@
 #include "mien/database/database.h"
 #include "mien/io/binary.h"
 #include "mien/io/file.h"
+#include "mien/io/gltf.h"
 #include "mien/io/layout.h"
 #include "mien/io/livelink.h"
 #include "mien/io/obj.h"
@@ -436,4 +437,16 @@ TEST(ReliabilityFile, DevicesAndFoldersAreNotRead) {
   const std::string dir = test::temp_dir("big");
   write_file_atomic(dir + "/big.bin", std::string(3 << 20, 'x'));
   expect_error<IoError>([&] { read_file(dir + "/big.bin", 1 << 20); }, {"big.bin", "larger than 1 MB"});
+}
+
+// fuzz_gltf (CI smoke run): a .glb whose triangle indices point past their primitive's
+// vertices was accepted, handing out-of-range triangles to every later step.
+TEST(ReliabilityGltf, TriangleIndexPastTheVerticesIsRefused) {
+  const std::string f = bad_file("gltf/index-past-vertices.glb");
+  try {
+    parse_gltf(read_file(f), f);
+    FAIL() << "accepted";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("triangle index"), std::string::npos) << e.what();
+  }
 }

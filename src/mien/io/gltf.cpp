@@ -428,7 +428,11 @@ GltfMesh parse_gltf(const std::string& bytes, const std::string& name) {
       }
       if (I.rows() % 3) r.fail("a triangle list's length is not a multiple of 3");
       Eigen::MatrixXi T(I.rows() / 3, 3);
-      for (Eigen::Index i = 0; i < I.rows(); ++i) T(i / 3, i % 3) = static_cast<int>(I(i, 0) + base);
+      const double count = static_cast<double>(r.accessor(pa).rows());  // the vertices this primitive indexes
+      for (Eigen::Index i = 0; i < I.rows(); ++i) {
+        if (!(I(i, 0) >= 0 && I(i, 0) < count)) r.fail("a triangle index is past its primitive's vertices");
+        T(i / 3, i % 3) = static_cast<int>(I(i, 0) + base);
+      }
       m.triangles.push_back(T);
       GltfMaterial mat;
       if (p.contains("material")) {
