@@ -439,14 +439,16 @@ TEST(ReliabilityFile, DevicesAndFoldersAreNotRead) {
   expect_error<IoError>([&] { read_file(dir + "/big.bin", 1 << 20); }, {"big.bin", "larger than 1 MB"});
 }
 
-// fuzz_gltf (CI smoke run): a .glb whose triangle indices point past their primitive's
-// vertices was accepted, handing out-of-range triangles to every later step.
-TEST(ReliabilityGltf, TriangleIndexPastTheVerticesIsRefused) {
-  const std::string f = bad_file("gltf/index-past-vertices.glb");
-  try {
-    parse_gltf(read_file(f), f);
-    FAIL() << "accepted";
-  } catch (const InvalidInput& e) {
-    EXPECT_NE(std::string(e.what()).find("triangle index"), std::string::npos) << e.what();
+// fuzz_gltf (CI smoke runs): .glb files whose triangle indices, or whose normals, do not match
+// their primitive's vertices were accepted (out-of-range triangles; an Eigen size assert).
+TEST(ReliabilityGltf, AttributesThatDoNotMatchTheVerticesAreRefused) {
+  for (const char* name : {"index-past-vertices.glb", "normals-past-vertices.glb"}) {
+    const std::string f = bad_file(std::string("gltf/") + name);
+    try {
+      parse_gltf(read_file(f), f);
+      ADD_FAILURE() << name << " accepted";
+    } catch (const InvalidInput& e) {
+      EXPECT_NE(std::string(e.what()).find(f), std::string::npos) << e.what();
+    }
   }
 }

@@ -455,6 +455,8 @@ GltfMesh parse_gltf(const std::string& bytes, const std::string& name) {
     for (size_t b = 0; b < Vs.size(); ++b) {
       const Eigen::Index n = Vs[b].rows();
       if (Vs[b].cols() != 3) r.fail("POSITION is not VEC3");
+      if (has_n && (Ns[b].rows() != n || Ns[b].cols() != 3)) r.fail("NORMAL does not match the vertices");
+      if (has_uv && (UVs[b].rows() != n || UVs[b].cols() != 2)) r.fail("TEXCOORD_0 does not match the vertices");
       m.V.middleRows(row, n) = Vs[b];
       if (has_n) m.N.middleRows(row, n) = Ns[b];
       if (has_uv) {
