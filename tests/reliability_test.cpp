@@ -13,6 +13,8 @@
 #include <zlib.h>
 
 #include "helpers.h"
+#include "mien/anim/anim.h"
+#include "mien/anim/keys_json.h"
 #include "mien/core/errors.h"
 #include "mien/database/database.h"
 #include "mien/io/binary.h"
@@ -22,6 +24,7 @@
 #include "mien/io/livelink.h"
 #include "mien/io/obj.h"
 #include "mien/io/portrait_csv.h"
+#include "mien/landmarks/image_io.h"
 #include "mien/pca/pca.h"
 #include "mien/poser/poser.h"
 #include "mien/search/search.h"
@@ -451,4 +454,42 @@ TEST(ReliabilityGltf, AttributesThatDoNotMatchTheVerticesAreRefused) {
       EXPECT_NE(std::string(e.what()).find(f), std::string::npos) << e.what();
     }
   }
+}
+
+// Keys far apart in time (KEYS.json, the studio timeline): sample() sized its matrix from the
+// last key's time, so t = 1e15 s asked for 3·10¹⁶ rows and 1e300 overflowed the cast to an index.
+TEST(ReliabilityKeys, TimelinesPastTheFrameCapAreRefused) {
+  for (const char* name : {"time-1e15.json", "time-1e300.json"}) {
+    const std::string f = bad_file(std::string("keys/") + name);
+    std::vector<Key> keys;
+    for (auto& r : read_keys_json(f)) keys.push_back(r.key);
+    expect_error<InvalidInput>([&] { sample(keys, 30); }, {"frames", "at most 1000000"});
+  }
+  // Just under the cap is sampled: 1000000 frames at 30 fps end at t = 33333.3 s.
+  std::vector<Key> keys(2);
+  keys[0].weights = keys[1].weights = Eigen::VectorXd::Zero(1);
+  keys[1].time = (kMaxFrames - 1) / 30.0;
+  EXPECT_EQ(sample_times(keys, 30).size(), kMaxFrames);
+}
+
+// Image headers that declare more than the cap are refused before stb allocates what they say
+// (a PNM header alone asked for 768 MB).
+TEST(ReliabilityImage, HugeDeclaredSizeIsRefusedNamingTheFile) {
+  const std::string f = bad_file("image/pnm-16000x16000-header-only.ppm");
+  expect_error<InvalidInput>([&] { read_image(f); }, {f, "16000×16000", "past the limit"});
+  // A PNG header (IHDR alone) of 16384², which stb itself would take (it stops at 2³⁰ bytes).
+  auto be32 = [](uint32_t v) { return std::string{char(v >> 24), char(v >> 16), char(v >> 8), char(v)}; };
+  std::string ihdr = "IHDR" + be32(16384) + be32(16384) + std::string("\x08\x02\x00\x00\x00", 5);
+  const std::string png = std::string("\x89PNG\r\n\x1a\n", 8) + be32(13) + ihdr +
+                          be32(crc32(0, reinterpret_cast<const Bytef*>(ihdr.data()), ihdr.size()));
+  expect_error<InvalidInput>([&] { decode_image(png, "huge.png"); }, {"huge.png", "16384×16384"});
+  // A real (small) image still decodes, and a FIFO is not read for ever.
+  RgbImage im(5, 3, 7);
+  const std::string dir = test::temp_dir("image");
+  write_png(dir + "/small.png", im);
+  const RgbImage back = read_image(dir + "/small.png");
+  EXPECT_EQ(back.width, 5);
+  EXPECT_EQ(back.rgb, im.rgb);
+  ASSERT_EQ(mkfifo((dir + "/fifo.png").c_str(), 0600), 0);
+  EXPECT_THROW(read_image(dir + "/fifo.png"), InvalidInput);
 }

@@ -519,8 +519,8 @@ void register_bench(CLI::App& app) {
   auto o = std::make_shared<ScaleOpts>();
   auto scale = std::make_shared<bool>(false);
   c->add_flag("--scale", *scale, "measure cost as the database grows instead of the per-stage latency");
-  c->add_option("--data", o->data, "data folder")->capture_default_str();
-  c->add_option("--db", so->db, "stages: a database file (default: build one from every take in DATA)");
+  input(c->add_option("--data", o->data, "data folder")->capture_default_str());
+  input(c->add_option("--db", so->db, "stages: a database file (default: build one from every take in DATA)"));
   c->add_option("--repeat", so->repeat, "stages: timed queries per stage")->capture_default_str()->check(CLI::PositiveNumber);
   c->add_option("--sizes", o->sizes, "scale: database sizes in frames, comma-separated")->capture_default_str();
   c->add_option("--queries", o->queries, "scale: timed queries per size and index")->capture_default_str()->check(CLI::PositiveNumber);
@@ -530,11 +530,17 @@ void register_bench(CLI::App& app) {
   c->add_option("--kd-eps", o->kd_eps, "scale: ε of the (1+ε)-approximate KD-tree rows, comma-separated (empty: none)")
       ->capture_default_str();
   c->add_option("--ivf-recall", o->ivf_recall, "scale: recall@3 the IVF nprobe must reach")->capture_default_str();
-  c->add_option("--json", o->json, "scale: also write the results as JSON");
-  c->add_option("--markdown", o->markdown, "scale: also write the Markdown tables (machine, date, command) to a file");
-  c->add_option("--plot", o->plot, "scale: also plot query time vs size (log-log PNG, needs gnuplot)");
+  output(c->add_option("--json", o->json, "scale: also write the results as JSON"));
+  output(c->add_option("--markdown", o->markdown, "scale: also write the Markdown tables (machine, date, command) to a file"));
+  output(c->add_option("--plot", o->plot, "scale: also plot query time vs size (log-log PNG, needs gnuplot)"));
+  implicit_paths(c, [o, so](std::vector<NamedPath>& in, std::vector<NamedPath>& out) {
+    if (so->db.empty()) {  // the stages build a database from every take
+      default_layout_inputs(in, "", "");
+      for (const auto& t : default_takes(o->data)) in.push_back({"(take in --data)", t});
+    }
+    if (!o->plot.empty()) out.insert(out.end(), {{"--plot", o->plot + ".dat"}, {"--plot", o->plot + ".gp"}});
+  });
   c->callback([o, so, scale] {
-    refuse_outputs_over_inputs({{"--db", so->db}}, {{"--json", o->json}, {"--markdown", o->markdown}, {"--plot", o->plot}});
     if (*scale) {
       run_scale(*o);
     } else {

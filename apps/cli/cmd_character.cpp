@@ -46,17 +46,15 @@ void cmd_rig(CLI::App& app) {
   auto frame = std::make_shared<FrameOptions>();
   auto limits = std::make_shared<ImportLimits>();
   auto force_fit = std::make_shared<bool>(false);
-  c->add_option("--mesh", *mesh, "head mesh (.obj .glb .gltf .fbx .dae .ply …)")->required();
-  c->add_option("--out", *out, "rigged character to write (.glb)")->required();
-  c->add_option("--landmarks", *landmarks, "68 landmarks (CSV: vertex ids, or x,y,z in the file's units and frame)");
+  input(c->add_option("--mesh", *mesh, "head mesh (.obj .glb .gltf .fbx .dae .ply …)")->required());
+  output(c->add_option("--out", *out, "rigged character to write (.glb)")->required());
+  input(c->add_option("--landmarks", *landmarks, "68 landmarks (CSV: vertex ids, or x,y,z in the file's units and frame)"));
   c->add_flag("--fit", *force_fit, "fit even when the mesh has ARKit blendshapes of its own");
   c->add_option("--max-vertices", limits->max_vertices, "refuse meshes with more vertices")->capture_default_str();
-  c->add_option("--data", *data, "data folder (face kit)")->capture_default_str();
+  input(c->add_option("--data", *data, "data folder (face kit)")->capture_default_str());
   add_frame_options(c, *frame);
   c->callback([=] {
     if (!out->ends_with(".glb")) throw InvalidInput(*out + ": the rig is written as glTF binary: give a .glb name");
-    if (fs::exists(*out) && fs::exists(*mesh) && fs::equivalent(*out, *mesh))
-      throw InvalidInput(*out + ": would overwrite the input mesh");
     const auto t0 = std::chrono::steady_clock::now();
     const SourceMesh src = read_mesh(*mesh, *limits);
     const PreparedMesh prep = prepare_mesh(src, *frame);
@@ -93,12 +91,12 @@ void cmd_apply(CLI::App& app) {
   auto* c = app.add_subcommand("apply", "Drive a rigged character with ARKit weights (a Live Link Face CSV)");
   auto face = std::make_shared<std::string>(), take = std::make_shared<std::string>(), out_v = std::make_shared<std::string>();
   auto data = std::make_shared<std::string>(default_data_dir());
-  c->add_option("--face", *face, "rigged character (.glb from mien rig, or a mesh with ARKit blendshapes)")->required();
-  c->add_option("--weights", *take, "Live Link Face CSV take")->required();
-  c->add_option("--out-vertices", *out_v,
+  input(c->add_option("--face", *face, "rigged character (.glb from mien rig, or a mesh with ARKit blendshapes)")->required());
+  input(c->add_option("--weights", *take, "Live Link Face CSV take")->required());
+  output(c->add_option("--out-vertices", *out_v,
                 "raw float32 [frames][#V][3]: the vertices of the mesh given to mien rig, in its order, units and frame")
-      ->required();
-  c->add_option("--data", *data, "data folder (face kit)")->capture_default_str();
+      ->required());
+  input(c->add_option("--data", *data, "data folder (face kit)")->capture_default_str());
   c->callback([=] {
     const Take t = read_livelink(*take);
     const FaceKit kit = load_kit(*data);

@@ -51,8 +51,8 @@ void cmd_draw(CLI::App& app) {
   auto points = std::make_shared<bool>(false);
   auto detail = std::make_shared<double>(0.0);
   auto deformer = std::make_shared<std::string>("blendshapes");
-  c->add_option("--db", *db_path, "database file (mien build-db)")->required();
-  auto* o_in = c->add_option("--portrait", *in, "portrait CSV (x0,y0,…, cm) to draw");
+  input(c->add_option("--db", *db_path, "database file (mien build-db)")->required());
+  auto* o_in = input(c->add_option("--portrait", *in, "portrait CSV (x0,y0,…, cm) to draw"));
   c->add_option("--row", *row, "which row of the portrait CSV")->capture_default_str();
   auto* o_frame = c->add_option("--frame", *frame, "draw database frame N's portrait instead of a CSV");
   auto* o_max = c->add_option("--max-weight", *max_weight,
@@ -61,8 +61,8 @@ void cmd_draw(CLI::App& app) {
   o_in->excludes(o_frame)->excludes(o_max)->excludes(o_neu);
   o_frame->excludes(o_max)->excludes(o_neu);
   o_max->excludes(o_neu);
-  c->add_option("--out", *out, "SVG file to write")->required();
-  c->add_option("--png", *png, "also write a PNG (needs rsvg-convert)");
+  output(c->add_option("--out", *out, "SVG file to write")->required());
+  output(c->add_option("--png", *png, "also write a PNG (needs rsvg-convert)"));
   c->add_option("--detail", *detail, "level of detail strokes, 0 (none) to 1 (all candidates)")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 1.0));
@@ -70,9 +70,8 @@ void cmd_draw(CLI::App& app) {
   c->add_flag("--control-points", *points, "mark the portrait's control points in red");
   c->add_option("--size", *size, "pixels of the image's longer side")->capture_default_str()->check(CLI::Range(64, 8192));
   c->add_option("--deformer", *deformer, "how the face is posed: blendshapes (default) or markers")->capture_default_str();
-  c->add_option("--data", *data, "data folder (face kit)")->capture_default_str();
+  input(c->add_option("--data", *data, "data folder (face kit)")->capture_default_str());
   c->callback([=] {
-    refuse_outputs_over_inputs({{"--db", *db_path}, {"--portrait", *in}}, {{"--out", *out}, {"--png", *png}});
     const auto t0 = std::chrono::steady_clock::now();
     const DeformerKind kind = parse_deformer(*deformer);
     const Database db = load_database(*db_path);

@@ -151,11 +151,11 @@ void cmd_propagate(CLI::App& app) {
     int svg_row = 0;
   };
   auto o = std::make_shared<Opts>();
-  c->add_option("--db", o->db, "database file (mien build-db)")->required();
-  c->add_option("--portraits", o->from,
+  input(c->add_option("--db", o->db, "database file (mien build-db)")->required());
+  input(c->add_option("--portraits", o->from,
                 "FROM portrait CSV (x0,y0,…, cm); one row is used for every TO row (default: the database's "
-                "neutral portrait)");
-  c->add_option("--targets", o->to, "TO portrait CSV: where the moved points go (other points ignored)")->required();
+                "neutral portrait)"));
+  input(c->add_option("--targets", o->to, "TO portrait CSV: where the moved points go (other points ignored)")->required());
   c->add_option("--fixed", o->fixed,
                 "the moved points: indices and/or region names, e.g. 26,27,28 or lower_lip,nose "
                 "(indices 0..70 and regions as in layouts/portrait.csv)")
@@ -166,13 +166,11 @@ void cmd_propagate(CLI::App& app) {
   c->add_option("--scope", o->scope,
                 "how far the motion spreads: region (the moved points' regions), half (their upper or lower "
                 "face), face (the whole face, the paper's Algorithm 1); default: the database's");
-  c->add_option("--out", o->out, "portrait CSV to write")->required();
+  output(c->add_option("--out", o->out, "portrait CSV to write")->required());
   c->add_flag("--off", o->off, "no propagation: only the moved points change");
-  c->add_option("--svg", o->svg, "also draw one row (--svg-row) as an SVG: start, propagation off, on, target");
+  output(c->add_option("--svg", o->svg, "also draw one row (--svg-row) as an SVG: start, propagation off, on, target"));
   c->add_option("--svg-row", o->svg_row, "row drawn by --svg")->capture_default_str();
   c->callback([o] {
-    refuse_outputs_over_inputs({{"--db", o->db}, {"--portraits", o->from}, {"--targets", o->to}, {"--fixed", o->fixed}},
-                               {{"--out", o->out}, {"--svg", o->svg}});
     Database db = load_with(o->db, !o->off, false);
     if (!o->scope.empty()) db.propagation.options.scope = parse_scope(o->scope);
     const Eigen::MatrixXd from = o->from.empty() ? Eigen::MatrixXd(db.neutral_portrait) : read_checked(o->from, db);
@@ -235,7 +233,7 @@ void cmd_propagate_eval(CLI::App& app) {
     PropagationOptions po;
   };
   auto o = std::make_shared<Opts>();
-  c->add_option("--db", o->db, "database file (its frames, takes and neutral portrait are used)")->required();
+  input(c->add_option("--db", o->db, "database file (its frames, takes and neutral portrait are used)")->required());
   c->add_option("--stride", o->stride, "use every N-th held-out frame")->capture_default_str()->check(CLI::PositiveNumber);
   c->add_option("--leaf-k", o->leaf_k, "components per leaf")->capture_default_str()->check(CLI::PositiveNumber);
   c->add_option("--mid-k", o->mid_k, "components per middle node")->capture_default_str()->check(CLI::PositiveNumber);
@@ -250,9 +248,8 @@ void cmd_propagate_eval(CLI::App& app) {
                 "how far a move spreads: face (the paper's Algorithm 1: how well the rest of the face is "
                 "predicted), half, region")
       ->capture_default_str();
-  c->add_option("--markdown", o->markdown, "also write the table to this file");
+  output(c->add_option("--markdown", o->markdown, "also write the table to this file"));
   c->callback([o] {
-    refuse_outputs_over_inputs({{"--db", o->db}}, {{"--markdown", o->markdown}});
     const Database db = load_database(o->db);
     o->po.scope = parse_scope(o->scope);
     o->po.one_sided = false;  // whole regions are moved; the measure is the paper's prediction
@@ -339,11 +336,11 @@ void cmd_library(CLI::App& app) {
     int size = 240;
   };
   auto o = std::make_shared<Opts>();
-  c->add_option("--db", o->db, "database file (mien build-db)")->required();
-  c->add_option("--out", o->out, "output folder (created)")->required();
+  input(c->add_option("--db", o->db, "database file (mien build-db)")->required());
+  // One SVG and one JSON per category, and library.svg, library.json.
+  output_folder(c->add_option("--out", o->out, "output folder (created)")->required(), {"*.svg", "*.json"});
   c->add_option("--thumb-size", o->size, "thumbnail size, pixels")->capture_default_str()->check(CLI::Range(32, 4096));
   c->callback([o] {
-    refuse_outputs_over_inputs({{"--db", o->db}}, {{"--out", o->out + "/library.svg"}, {"--out", o->out + "/library.json"}});
     const Database db = load_with(o->db, false, true);
     const ComponentLibrary& lib = db.library;
     fs::create_directories(o->out);
@@ -407,13 +404,12 @@ void cmd_assemble(CLI::App& app) {
     std::vector<std::string> picks;
   };
   auto o = std::make_shared<Opts>();
-  c->add_option("--db", o->db, "database file (mien build-db)")->required();
-  c->add_option("--portraits", o->from, "portrait CSV to start from (default: the neutral portrait)");
+  input(c->add_option("--db", o->db, "database file (mien build-db)")->required());
+  input(c->add_option("--portraits", o->from, "portrait CSV to start from (default: the neutral portrait)"));
   c->add_option("--pick", o->picks, "CATEGORY=J: left_eye_area, right_eye_area or mouth, J in 0..9 (repeatable)")
       ->required();
-  c->add_option("--out", o->out, "portrait CSV to write")->required();
+  output(c->add_option("--out", o->out, "portrait CSV to write")->required());
   c->callback([o] {
-    refuse_outputs_over_inputs({{"--db", o->db}, {"--portraits", o->from}}, {{"--out", o->out}});
     const Database db = load_with(o->db, false, true);
     Eigen::MatrixXd P = o->from.empty() ? Eigen::MatrixXd(db.neutral_portrait) : read_checked(o->from, db);
     for (const std::string& pick : o->picks) {

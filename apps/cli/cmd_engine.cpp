@@ -21,7 +21,7 @@ namespace {
 
 struct Common {
   std::string data = default_data_dir();
-  void add(CLI::App* c) { c->add_option("--data", data, "data folder (face kit, takes)")->capture_default_str(); }
+  void add(CLI::App* c) { input(c->add_option("--data", data, "data folder (face kit, takes)")->capture_default_str()); }
 };
 
 std::string solver_help() {
@@ -43,18 +43,20 @@ void cmd_build_db(CLI::App& app) {
   auto k = std::make_shared<int>(kDefaultPcaDims);
   auto ml = std::make_shared<std::string>(), pl = std::make_shared<std::string>();
   o->add(c);
-  c->add_option("--takes", *takes, "Live Link Face CSV takes (.csv or .csv.gz; default: every take in DATA)");
-  c->add_option("--out", *out, "database file to write")->required();
+  input(c->add_option("--takes", *takes, "Live Link Face CSV takes (.csv or .csv.gz; default: every take in DATA)"));
+  output(c->add_option("--out", *out, "database file to write")->required());
   c->add_option("--pca-dims", *k, "PCA dimension k of the search space (0: smallest k keeping 95% variance)")
       ->capture_default_str();
-  c->add_option("--markers-layout", *ml, "marker layout CSV (default layouts/markers.csv)");
-  c->add_option("--portrait-layout", *pl, "portrait layout CSV (default layouts/portrait.csv)");
+  input(c->add_option("--markers-layout", *ml, "marker layout CSV (default layouts/markers.csv)"));
+  input(c->add_option("--portrait-layout", *pl, "portrait layout CSV (default layouts/portrait.csv)"));
+  implicit_paths(c, [=](std::vector<NamedPath>& in, std::vector<NamedPath>&) {
+    default_layout_inputs(in, *ml, *pl);
+    if (takes->empty())
+      for (const auto& t : default_takes(o->data)) in.push_back({"(take in --data)", t});
+  });
   c->callback([=] {
     const auto t0 = std::chrono::steady_clock::now();
     const auto paths = takes->empty() ? default_takes(o->data) : *takes;
-    std::vector<NamedPath> inputs = {{"--markers-layout", *ml}, {"--portrait-layout", *pl}};
-    for (const auto& t : paths) inputs.push_back({"--takes", t});
-    refuse_outputs_over_inputs(inputs, {{"--out", *out}});
     const FaceKit kit = load_kit(o->data);
     const Layout m = marker_layout(*ml), p = portrait_layout(*pl);
     const MotionFrames frames = frames_of_takes(kit, m, p, paths);
@@ -71,11 +73,11 @@ void cmd_portrait(CLI::App& app) {
   auto o = std::make_shared<Common>();
   auto take = std::make_shared<std::string>(), out = std::make_shared<std::string>(), pl = std::make_shared<std::string>();
   o->add(c);
-  c->add_option("--weights", *take, "Live Link Face CSV take")->required();
-  c->add_option("--out", *out, "portrait CSV to write (x0,y0,…, one valid frame a row, cm)")->required();
-  c->add_option("--portrait-layout", *pl, "portrait layout CSV (default layouts/portrait.csv)");
+  input(c->add_option("--weights", *take, "Live Link Face CSV take")->required());
+  output(c->add_option("--out", *out, "portrait CSV to write (x0,y0,…, one valid frame a row, cm)")->required());
+  input(c->add_option("--portrait-layout", *pl, "portrait layout CSV (default layouts/portrait.csv)"));
+  implicit_paths(c, [=](std::vector<NamedPath>& in, std::vector<NamedPath>&) { default_layout_inputs(in, "", *pl); });
   c->callback([=] {
-    refuse_outputs_over_inputs({{"--weights", *take}, {"--portrait-layout", *pl}}, {{"--out", *out}});
     const Take t = read_livelink(*take);
     const FaceKit kit = load_kit(o->data);
     const Eigen::MatrixXd P = portraits_from_take(kit, portrait_layout(*pl), t);
@@ -96,18 +98,16 @@ void cmd_solve(CLI::App& app) {
   auto face = std::make_shared<std::string>();
   o->add(c);
   c->add_option("--solver", *solver, solver_help())->capture_default_str();
-  c->add_option("--db", *db_path, "database file (mien build-db)")->required();
-  c->add_option("--portraits", *in, "portrait CSV (x0,y0,…)")->required();
-  c->add_option("--face", *face, "pose this character (a .glb from mien rig) instead of the default face");
-  c->add_option("--out-vertices", *out_v, "raw float32 [rows][26719][3] vertices, cm (with --face: the character's "
-                                          "vertices in its mesh file's order, units and frame)");
-  c->add_option("--out-weights", *out_w, "blended ARKit weights as Live Link Face CSV");
+  input(c->add_option("--db", *db_path, "database file (mien build-db)")->required());
+  input(c->add_option("--portraits", *in, "portrait CSV (x0,y0,…)")->required());
+  input(c->add_option("--face", *face, "pose this character (a .glb from mien rig) instead of the default face"));
+  output(c->add_option("--out-vertices", *out_v, "raw float32 [rows][26719][3] vertices, cm (with --face: the character's "
+                                                 "vertices in its mesh file's order, units and frame)"));
+  output(c->add_option("--out-weights", *out_w, "blended ARKit weights as Live Link Face CSV"));
   c->add_option("--deformer", *deformer, deformer_help())->capture_default_str();
   c->add_option("-K,--neighbors", *K, "nearest frames to blend")->capture_default_str()->check(CLI::Range(1, 64));
   c->callback([=] {
     if (out_v->empty() && out_w->empty()) throw InvalidInput("solve: give --out-vertices and/or --out-weights");
-    refuse_outputs_over_inputs({{"--db", *db_path}, {"--portraits", *in}, {"--face", *face}},
-                               {{"--out-vertices", *out_v}, {"--out-weights", *out_w}});
     const DeformerKind kind = parse_deformer(*deformer);
     const SolverKind solver_kind = parse_solver(*solver);
     const Database db = load_database(*db_path);
@@ -153,12 +153,14 @@ void cmd_pose(CLI::App& app) {
   auto solver = std::make_shared<std::string>("refine");
   auto face = std::make_shared<std::string>();
   o->add(c);
-  c->add_option("--db", *db_path, "database file")->required();
-  c->add_option("--portrait", *in, "portrait CSV")->required();
-  c->add_option("--face", *face, "also pose this character (a .glb from mien rig); its OBJ is in its file's units and frame");
+  input(c->add_option("--db", *db_path, "database file")->required());
+  input(c->add_option("--portrait", *in, "portrait CSV")->required());
+  input(c->add_option("--face", *face, "also pose this character (a .glb from mien rig); its OBJ is in its file's units and frame"));
   c->add_option("--solver", *solver, solver_help())->capture_default_str();
   c->add_option("--row", *row, "which row of the CSV")->capture_default_str();
-  c->add_option("--out", *out, "output folder (created)")->required();
+  // The OBJs (face0.obj …, the character's) and the kit's material file.
+  output_folder(c->add_option("--out", *out, "output folder (created)")->required(), {"*.obj", "*.mtl"});
+  implicit_paths(c, [=](std::vector<NamedPath>& in, std::vector<NamedPath>&) { in.push_back({"(face kit)", facekit_dir(o->data)}); });
   c->add_option("--faces", *faces, "faces: the default face plus N-1 random identities")->capture_default_str()->check(CLI::Range(1, 64));
   c->add_option("--seed", *seed, "seed of the random identities")->capture_default_str();
   c->add_option("--identity", *ids, "explicit identity coefficients c0,c1,… (repeat for more faces; replaces --faces)");
@@ -193,9 +195,6 @@ void cmd_pose(CLI::App& app) {
     const Match m = PortraitSolver(db, kit, solver_kind).solve(P.row(*row));
     poser.pose(m, kind);
     const std::string mtl = facekit_dir(o->data) + "/" + kit.neutral().mtllib;
-    std::vector<NamedPath> outputs = {{"--out", *out + "/" + kit.neutral().mtllib}};
-    for (const Face& f : poser.faces()) outputs.push_back({"--out", *out + "/" + f.name + ".obj"});
-    refuse_outputs_over_inputs({{"--db", *db_path}, {"--portrait", *in}, {"(material)", mtl}}, outputs);
     fs::create_directories(*out);
     if (!kit.neutral().mtllib.empty() && fs::exists(mtl))
       fs::copy_file(mtl, *out + "/" + kit.neutral().mtllib, fs::copy_options::overwrite_existing);
@@ -215,7 +214,7 @@ void cmd_pose(CLI::App& app) {
 void cmd_info(CLI::App& app) {
   auto* c = app.add_subcommand("info", "Say what a database holds");
   auto path = std::make_shared<std::string>();
-  c->add_option("db", *path, "database file")->required();
+  input(c->add_option("db", *path, "database file")->required());
   c->callback([=] {
     const Database db = load_database(*path);
     std::printf("%s\n  frames: %d from %zu takes\n", path->c_str(), db.size(), db.frames.take_names.size());
@@ -251,7 +250,13 @@ void cmd_demo(CLI::App& app) {
   auto o = std::make_shared<Common>();
   auto out = std::make_shared<std::string>("out/demo");
   o->add(c);
-  c->add_option("--out", *out, "output folder")->capture_default_str();
+  // Its own database (mien.db, built once and then reused on purpose), portraits and OBJs.
+  output_folder(c->add_option("--out", *out, "output folder")->capture_default_str(), {"*.obj", "*.mtl", "portraits.csv", "mien.db"});
+  implicit_paths(c, [=](std::vector<NamedPath>& in, std::vector<NamedPath>&) {
+    default_layout_inputs(in, "", "");
+    in.push_back({"(face kit)", facekit_dir(o->data)});
+    for (const auto& t : default_takes(o->data)) in.push_back({"(take in --data)", t});
+  });
   c->callback([=] {
     fs::create_directories(*out);
     const std::string db_path = *out + "/mien.db";

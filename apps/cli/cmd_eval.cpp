@@ -40,8 +40,8 @@ void register_eval(CLI::App& app) {
     double ridge_alpha = 1e-2;
   };
   auto o = std::make_shared<Opts>();
-  c->add_option("--data", o->data, "data folder")->capture_default_str();
-  c->add_option("--takes", o->takes, "takes (default: every take in DATA)");
+  input(c->add_option("--data", o->data, "data folder")->capture_default_str());
+  input(c->add_option("--takes", o->takes, "takes (default: every take in DATA)"));
   c->add_option("--noise", o->noise, "noise levels σ in cm, comma-separated (Gaussian, every coordinate)")->capture_default_str();
   c->add_option("--methods", o->methods, "neutral, 1nn, knn (the paper's K blend), oracle (K nearest by true 3D face "
                                          "distance), deform-only (true markers through the deformer), refine (bounded least squares on "
@@ -59,17 +59,17 @@ void register_eval(CLI::App& app) {
   c->add_option("--refine-follow-past-data", o->follow, "refine: relax the prior past the data (0/1)")->capture_default_str();
   c->add_option("--ridge-k", o->ridge_K, "local-ridge: neighbourhood size")->capture_default_str();
   c->add_option("--ridge-alpha", o->ridge_alpha, "local-ridge: ridge strength (relative)")->capture_default_str();
-  c->add_option("--json", o->json, "also write the results as JSON");
-  c->add_option("--markdown", o->markdown, "also write the Markdown table to a file");
-  c->add_option("--plot", o->plot, "also write a PNG of the face-error CDF per method");
+  output(c->add_option("--json", o->json, "also write the results as JSON"));
+  output(c->add_option("--markdown", o->markdown, "also write the Markdown table to a file"));
+  output(c->add_option("--plot", o->plot, "also write a PNG of the face-error CDF per method"));
   c->add_option("--plot-sigma", o->plot_sigma, "noise level of the plotted CDFs")->capture_default_str();
   c->add_option("--sweep-k", o->sweep, "instead: for k = A..B (\"A:B\"), variance kept and K-blend error");
+  implicit_paths(c, [o](std::vector<NamedPath>& in, std::vector<NamedPath>&) {
+    default_layout_inputs(in, "", "");
+    if (o->takes.empty())
+      for (const auto& t : default_takes(o->data)) in.push_back({"(take in --data)", t});
+  });
   c->callback([o] {
-    {
-      std::vector<NamedPath> in;
-      for (const auto& t : o->takes.empty() ? default_takes(o->data) : o->takes) in.push_back({"--takes", t});
-      refuse_outputs_over_inputs(in, {{"--json", o->json}, {"--markdown", o->markdown}, {"--plot", o->plot}});
-    }
     const FaceKit kit = load_kit(o->data);
     const Layout m = marker_layout(), p = portrait_layout();
     const MotionFrames frames = frames_of_takes(kit, m, p, o->takes.empty() ? default_takes(o->data) : o->takes);
@@ -158,22 +158,20 @@ void register_study(CLI::App& app) {
     std::string solver = "refine", markdown, json, plot, plot_drags;
   };
   auto o = std::make_shared<Opts>();
-  c->add_option("--data", o->data, "data folder")->capture_default_str();
+  input(c->add_option("--data", o->data, "data folder")->capture_default_str());
   c->add_option("--targets", o->targets, "held-out target frames (spread over the takes)")->capture_default_str();
   c->add_option("--max-drags", o->max_drags, "give up after this many drags")->capture_default_str();
   c->add_option("--tolerance", o->tolerance, "success within this many mm of the exact portrait's error")->capture_default_str();
   c->add_option("--solver", o->solver, "paper or refine")->capture_default_str();
-  c->add_option("--markdown", o->markdown, "also write the table to a file");
-  c->add_option("--json", o->json, "also write drags per target and the error curves as JSON");
-  c->add_option("--plot", o->plot, "also write a PNG of the mean face error after each drag per variant");
-  c->add_option("--plot-drags", o->plot_drags, "also write a PNG of the fraction of targets reached within N drags");
+  output(c->add_option("--markdown", o->markdown, "also write the table to a file"));
+  output(c->add_option("--json", o->json, "also write drags per target and the error curves as JSON"));
+  output(c->add_option("--plot", o->plot, "also write a PNG of the mean face error after each drag per variant"));
+  output(c->add_option("--plot-drags", o->plot_drags, "also write a PNG of the fraction of targets reached within N drags"));
+  implicit_paths(c, [o](std::vector<NamedPath>& in, std::vector<NamedPath>&) {
+    default_layout_inputs(in, "", "");
+    for (const auto& t : default_takes(o->data)) in.push_back({"(take in --data)", t});
+  });
   c->callback([o] {
-    {
-      std::vector<NamedPath> in;
-      for (const auto& t : default_takes(o->data)) in.push_back({"(take)", t});
-      refuse_outputs_over_inputs(in, {{"--markdown", o->markdown}, {"--json", o->json}, {"--plot", o->plot},
-                                      {"--plot-drags", o->plot_drags}});
-    }
     const FaceKit kit = load_kit(o->data);
     const Layout m = marker_layout(), p = portrait_layout();
     const MotionFrames frames = frames_of_takes(kit, m, p, default_takes(o->data));
@@ -242,7 +240,7 @@ void register_probes(CLI::App& app) {
     RefineOptions ro;
   };
   auto o = std::make_shared<Opts>();
-  c->add_option("--data", o->data, "data folder")->capture_default_str();
+  input(c->add_option("--data", o->data, "data folder")->capture_default_str());
   c->add_option("--frames", o->frames, "held-out frames per probe (spread over the take; 0: neutral only)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
@@ -258,8 +256,12 @@ void register_probes(CLI::App& app) {
       ->capture_default_str();
   c->add_option("--local-prior", o->ro.local_prior, "refine: each weight takes its prior from the frames nearest on the part it moves (0/1)")
       ->capture_default_str();
-  c->add_option("--markdown", o->markdown, "also write the table to a file");
-  c->add_option("--json", o->json, "also write every row as JSON");
+  output(c->add_option("--markdown", o->markdown, "also write the table to a file"));
+  output(c->add_option("--json", o->json, "also write every row as JSON"));
+  implicit_paths(c, [o](std::vector<NamedPath>& in, std::vector<NamedPath>&) {
+    default_layout_inputs(in, "", "");
+    for (const auto& t : default_takes(o->data)) in.push_back({"(take in --data)", t});
+  });
   c->callback([o] {
     const FaceKit kit = load_kit(o->data);
     const Layout m = marker_layout(), p = portrait_layout();

@@ -31,14 +31,14 @@ void cmd_fit_eval(CLI::App& app) {
   auto iters = std::make_shared<int>(FitOptions{}.nicp_iterations);
   auto no_lids = std::make_shared<bool>(false), no_scale = std::make_shared<bool>(false);
   auto reg = std::make_shared<double>(FitOptions{}.identity_regularisation);
-  c->add_option("--data", *data, "data folder")->capture_default_str();
+  input(c->add_option("--data", *data, "data folder")->capture_default_str());
   c->add_option("--character", *prefix,
                 "test character path prefix (default DATA/test-characters/ict_person_remeshed)");
   c->add_option("--landmarks", *landmarks,
                 "oracle (placed from the truth, as by a careful hand), auto (dlib on a frontal render), or a CSV\n"
                 "of 68 points in the mesh's cm")
       ->capture_default_str();
-  c->add_option("--write-landmarks", *write_lm, "write the landmarks used to this CSV");
+  output(c->add_option("--write-landmarks", *write_lm, "write the landmarks used to this CSV"));
   c->add_flag("--no-identity", *no_identity, "skip the kit's identity (PCA) fit before NICP");
   c->add_option("--stiffness", *stiffness, "NICP stiffness schedule (default 30,5,1)");
   c->add_option("--landmark-weight", *beta, "NICP landmark weight")->capture_default_str();
@@ -46,6 +46,12 @@ void cmd_fit_eval(CLI::App& app) {
   c->add_flag("--no-lid-fix", *no_lids, "do not rescale the blinks to close the character's lids");
   c->add_flag("--no-delta-scale", *no_scale, "do not scale displacements by the similarity's scale");
   c->add_option("--identity-reg", *reg, "ridge on the identity coefficients")->capture_default_str();
+  // --character is a path prefix and --landmarks a CSV or a word: their files are named here.
+  implicit_paths(c, [=](std::vector<NamedPath>& in, std::vector<NamedPath>&) {
+    const std::string pre = prefix->empty() ? *data + "/test-characters/ict_person_remeshed" : *prefix;
+    for (const char* ext : {".obj", ".gt.json", ".deltas.f32"}) in.push_back({"--character", pre + ext});
+    if (*landmarks != "oracle" && *landmarks != "auto") in.push_back({"--landmarks", *landmarks});
+  });
   c->callback([=] {
     const std::string pre = prefix->empty() ? *data + "/test-characters/ict_person_remeshed" : *prefix;
     const TestCharacter ch = read_test_character(pre);

@@ -109,18 +109,22 @@ void cmd_photo(CLI::App& app) {
   auto out_fit = std::make_shared<std::string>(), out_obj = std::make_shared<std::string>();
   auto out_overlay = std::make_shared<std::string>(), model = std::make_shared<std::string>();
   auto smooth = std::make_shared<double>(20.0);
-  c->add_option("IMAGE", *image, "the photo (PNG, JPEG, BMP, TGA)");
-  c->add_option("--db", *db_path, "database file (mien build-db): its portrait layout")->required();
-  c->add_option("--frames", *frames, "a folder of frames (sorted by name) instead of IMAGE");
-  c->add_option("--neutral", *neutral, "a neutral photo of the same person: their face shape, held for IMAGE");
-  c->add_option("--out-weights", *out_w, "Live Link Face CSV of the 52 ARKit weights (one row, or one a frame)");
-  c->add_option("--out-portrait", *out_p, "the starting portrait CSV (default face, fitted expression)");
-  c->add_option("--out-fit", *out_fit, "CSV i,x_detected,y_detected,x_fit,y_fit in the image's pixels");
-  c->add_option("--out-obj", *out_obj, "folder for person.obj (fitted face shape + expression) and default.obj");
-  c->add_option("--out-overlay", *out_overlay, "PNG: the photo with detected (green) and fitted (red) points, beside the expression");
+  input(c->add_option("IMAGE", *image, "the photo (PNG, JPEG, BMP, TGA)"));
+  input(c->add_option("--db", *db_path, "database file (mien build-db): its portrait layout")->required());
+  input(c->add_option("--frames", *frames, "a folder of frames (sorted by name) instead of IMAGE"));
+  input(c->add_option("--neutral", *neutral, "a neutral photo of the same person: their face shape, held for IMAGE"));
+  output(c->add_option("--out-weights", *out_w, "Live Link Face CSV of the 52 ARKit weights (one row, or one a frame)"));
+  output(c->add_option("--out-portrait", *out_p, "the starting portrait CSV (default face, fitted expression)"));
+  output(c->add_option("--out-fit", *out_fit, "CSV i,x_detected,y_detected,x_fit,y_fit in the image's pixels"));
+  output_folder(c->add_option("--out-obj", *out_obj, "folder for person.obj (fitted face shape + expression) and default.obj"), {"*.obj", "*.mtl"});
+  output(c->add_option("--out-overlay", *out_overlay, "PNG: the photo with detected (green) and fitted (red) points, beside the expression"));
   c->add_option("--smooth", *smooth, "--frames: weight of the pull toward the previous frame")->capture_default_str();
-  c->add_option("--model", *model, "shape_predictor_68_face_landmarks.dat (default: found, see docs/PHOTO.md)");
-  c->add_option("--data", *data, "data folder")->capture_default_str();
+  input(c->add_option("--model", *model, "shape_predictor_68_face_landmarks.dat (default: found, see docs/PHOTO.md)"));
+  input(c->add_option("--data", *data, "data folder")->capture_default_str());
+  implicit_paths(c, [=](std::vector<NamedPath>& in, std::vector<NamedPath>&) {
+    in.push_back({"(face kit)", facekit_dir(*data)});
+    in.push_back({"(landmark layout)", landmark_layout_path()});
+  });
   c->callback([=] {
     if (image->empty() == frames->empty()) throw InvalidInput("photo: give one IMAGE or --frames DIR");
     if (!frames->empty() && (!out_p->empty() || !out_fit->empty() || !out_obj->empty() || !out_overlay->empty()))
@@ -221,9 +225,9 @@ void cmd_photo_layout(CLI::App& app) {
   auto data = std::make_shared<std::string>(default_data_dir());
   auto out = std::make_shared<std::string>(landmark_layout_path());
   auto renders = std::make_shared<int>(6);
-  c->add_option("--out", *out, "layout to rewrite (read first)")->capture_default_str();
+  output(c->add_option("--out", *out, "layout to rewrite (read first)")->capture_default_str());
   c->add_option("--renders", *renders, "identities rendered (the first is the mean face)")->capture_default_str();
-  c->add_option("--data", *data, "data folder")->capture_default_str();
+  input(c->add_option("--data", *data, "data folder")->capture_default_str());
   c->callback([=] {
     const FaceKit kit = load_kit(*data);
     const std::string text = read_file(*out);

@@ -5,7 +5,12 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fnmatch.h>
 #include <iostream>
+#include <map>
+#include <set>
+#include <stdexcept>
+#include <unistd.h>
 
 #include "mien/core/errors.h"
 #include "mien/core/paths.h"
@@ -62,22 +67,158 @@ Eigen::MatrixXd portraits_for(const Database& db, const std::string& path) {
   return P;
 }
 
-void refuse_outputs_over_inputs(const std::vector<NamedPath>& inputs, const std::vector<NamedPath>& outputs) {
+namespace {
+
+namespace fs = std::filesystem;
+
+enum class Role { input, output, output_folder };
+struct Declared {
+  Role role;
+  std::vector<std::string> patterns;  // output_folder only
+};
+// Declarations by option, and the implicit paths by subcommand (both filled at registration).
+std::map<const CLI::Option*, Declared>& declared() {
+  static std::map<const CLI::Option*, Declared> d;
+  return d;
+}
+std::map<const CLI::App*, std::vector<PathsFn>>& implicit() {
+  static std::map<const CLI::App*, std::vector<PathsFn>> d;
+  return d;
+}
+
+// What an option names after parsing: the values given, else its default (e.g. --data).
+std::vector<std::string> values_of(const CLI::Option* o) {
+  std::vector<std::string> v;
+  if (o->count() > 0) {
+    for (const std::string& s : o->results())
+      if (!s.empty()) v.push_back(s);
+  } else if (!o->get_default_str().empty()) {
+    v.push_back(o->get_default_str());
+  }
+  return v;
+}
+
+std::string option_name(const CLI::Option* o) {
+  if (!o->get_lnames().empty()) return "--" + o->get_lnames()[0];
+  return o->get_name();  // a positional: IMAGE, db
+}
+
+// Names that are outputs by the CLI's conventions: such an option must be declared.
+bool looks_like_output(const std::string& lname) {
+  static const std::set<std::string> names = {"json", "markdown", "plot", "plot-drags", "png", "svg"};
+  return lname.rfind("out", 0) == 0 || lname.rfind("write-", 0) == 0 || names.count(lname);
+}
+
+bool exists(const std::string& p) {
+  std::error_code ec;
+  return fs::exists(fs::symlink_status(p, ec)) || fs::exists(p, ec);
+}
+
+bool matches(const std::vector<std::string>& patterns, const std::string& name) {
+  for (const std::string& pat : patterns)
+    if (fnmatch(pat.c_str(), name.c_str(), 0) == 0) return true;
+  return false;
+}
+
+CLI::Option* declare(CLI::Option* o, Declared d) {
+  declared()[o] = std::move(d);
+  return o;
+}
+
+}  // namespace
+
+CLI::Option* input(CLI::Option* o) { return declare(o, {Role::input, {}}); }
+CLI::Option* output(CLI::Option* o) { return declare(o, {Role::output, {}}); }
+CLI::Option* output_folder(CLI::Option* o, std::vector<std::string> patterns) {
+  return declare(o, {Role::output_folder, std::move(patterns)});
+}
+void implicit_paths(CLI::App* c, PathsFn f) { implicit()[c].push_back(std::move(f)); }
+
+void default_layout_inputs(std::vector<NamedPath>& inputs, const std::string& markers, const std::string& portrait) {
+  inputs.push_back({"--markers-layout", markers.empty() ? default_layout_dir() + "/markers.csv" : markers});
+  inputs.push_back({"--portrait-layout", portrait.empty() ? default_layout_dir() + "/portrait.csv" : portrait});
+}
+
+void refuse_outputs_over_inputs(const std::vector<NamedPath>& given_inputs, const std::vector<NamedPath>& given_outputs,
+                                const std::vector<FolderOutput>& folders) {
+  // A folder input stands for the files directly in it (photo --frames, --data).
+  std::vector<NamedPath> inputs;
+  for (const NamedPath& in : given_inputs) {
+    if (in.path.empty()) continue;
+    std::error_code ec;
+    if (fs::is_directory(in.path, ec)) {
+      for (const auto& e : fs::directory_iterator(in.path, ec))
+        if (e.is_regular_file(ec)) inputs.push_back({in.option, e.path().string()});
+    } else {
+      inputs.push_back(in);
+    }
+  }
+  // A folder output stands for the files it may write: those already there (a link or a hard
+  // link in it writes through to its target), and any output file named inside it.
+  std::vector<NamedPath> outputs;
+  for (const NamedPath& out : given_outputs)
+    if (!out.path.empty()) outputs.push_back(out);
+  const size_t files = outputs.size();  // the rest are files already in a folder output
+  for (const FolderOutput& f : folders) {
+    if (f.folder.path.empty()) continue;
+    std::error_code ec;
+    if (fs::is_directory(f.folder.path, ec))
+      for (const auto& e : fs::directory_iterator(f.folder.path, ec))
+        if (matches(f.patterns, e.path().filename().string()))
+          outputs.push_back({f.folder.option + " " + f.folder.path + ", file", e.path().string()});
+    for (const NamedPath& out : given_outputs) {
+      if (out.path.empty()) continue;
+      const fs::path p(out.path);
+      if (matches(f.patterns, p.filename().string()) &&
+          same_file(p.parent_path().empty() ? "." : p.parent_path().string(), f.folder.path))
+        throw InvalidInput(out.option + " " + out.path + ": is also the output " + f.folder.option + " " +
+                           f.folder.path + " (one would overwrite the other)");
+    }
+  }
   for (size_t i = 0; i < outputs.size(); ++i) {
     const NamedPath& out = outputs[i];
-    if (out.path.empty()) continue;
     for (const NamedPath& in : inputs) {
-      if (in.path.empty()) continue;
       // An input "x.csv" may be read from "x.csv.gz" (resolve_maybe_gz): both are the input.
       for (const std::string& p : {in.path, in.path + ".gz"})
-        if ((p == in.path || std::filesystem::exists(p)) && same_file(out.path, p))
+        if ((p == in.path || exists(p)) && same_file(out.path, p))
           throw InvalidInput(out.option + " " + out.path + ": is also the input " + in.option + " " + p +
                              " (refusing to overwrite an input; write somewhere else)");
     }
-    for (size_t j = 0; j < i; ++j)
-      if (!outputs[j].path.empty() && same_file(out.path, outputs[j].path))
+    for (size_t j = 0; j < i && i < files; ++j)
+      if (same_file(out.path, outputs[j].path))
         throw InvalidInput(out.option + " " + out.path + ": is also the output " + outputs[j].option +
                            " (one would overwrite the other)");
+  }
+}
+
+void guard_outputs(CLI::App& app) {
+  for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; })) {
+    std::vector<std::pair<const CLI::Option*, Declared>> decl;
+    for (const CLI::Option* o : sub->get_options()) {
+      const auto it = declared().find(o);
+      if (it != declared().end()) {
+        decl.emplace_back(o, it->second);
+        continue;
+      }
+      for (const std::string& l : o->get_lnames())
+        if (looks_like_output(l))
+          throw std::logic_error("mien " + sub->get_name() + ": --" + l +
+                                 " names an output but is not declared (output() in apps/cli/common.h)");
+    }
+    const std::vector<PathsFn> more = implicit()[sub];
+    sub->parse_complete_callback([decl, more] {
+      std::vector<NamedPath> inputs, outputs;
+      std::vector<FolderOutput> folders;
+      for (const auto& [o, d] : decl)
+        for (const std::string& v : values_of(o)) {
+          const NamedPath np{option_name(o), v};
+          if (d.role == Role::input) inputs.push_back(np);
+          else if (d.role == Role::output) outputs.push_back(np);
+          else folders.push_back({np, d.patterns});
+        }
+      for (const PathsFn& f : more) f(inputs, outputs);
+      refuse_outputs_over_inputs(inputs, outputs, folders);
+    });
   }
 }
 

@@ -1,7 +1,10 @@
 #pragma once
 // What several subcommands share: where the default data lives, loading it, progress lines.
+#include <functional>
 #include <string>
 #include <vector>
+
+#include <CLI/CLI.hpp>
 
 #include "mien/database/database.h"
 #include "mien/facekit/facekit.h"
@@ -33,10 +36,40 @@ struct NamedPath {
   std::string option;  ///< e.g. "--db".
   std::string path;    ///< empty: the option was not given (skipped).
 };
-/// Throws InvalidInput when an output is one of the inputs (the same file through any link or
-/// spelling, or the .gz an input resolves to) or two outputs are the same file: every command
-/// calls it before writing, so `--out-weights my.db` cannot replace the database.
-void refuse_outputs_over_inputs(const std::vector<NamedPath>& inputs, const std::vector<NamedPath>& outputs);
+
+// Output ≠ input, declared once per option. Each subcommand marks, where it adds them, the options
+// that name files: input(), output(), output_folder(). guard_outputs (main.cpp, after every
+// register_*) gives each subcommand one check that runs after parsing and before its callback: an
+// output that is one of the inputs (the same file through any spelling, link or hard link, or the
+// .gz an input resolves to; a folder input stands for the files directly in it) or two outputs
+// that are the same file exit 2 before anything is read or written. So `--out-weights my.db`
+// cannot replace the database, and a new command gets the check by declaring its options.
+
+/// Each value of `o` names a file (or a folder of files) the command reads.
+CLI::Option* input(CLI::Option* o);
+/// Each value of `o` names a file the command writes.
+CLI::Option* output(CLI::Option* o);
+/// `o` names a folder the command writes files into; `patterns` (fnmatch, e.g. "*.obj") are the
+/// names it may write there.
+CLI::Option* output_folder(CLI::Option* o, std::vector<std::string> patterns);
+/// Paths no option names, known after parsing: defaults (the takes of --data, layouts/*.csv) and
+/// outputs derived from an option (animate's OUT_face1.glb). Called by the check, before it compares.
+using PathsFn = std::function<void(std::vector<NamedPath>& inputs, std::vector<NamedPath>& outputs)>;
+void implicit_paths(CLI::App* c, PathsFn f);
+/// Installs the check on every subcommand of `app`. Throws std::logic_error when an option named
+/// like an output (--out*, --write-*, --json, --markdown, --plot, --png, --svg …) is not declared,
+/// so a command cannot forget its outputs (the CLI tests run every command).
+void guard_outputs(CLI::App& app);
+/// The check itself (what guard_outputs runs): throws InvalidInput naming both options.
+/// Folder outputs are given as NamedPath{option, folder} with their patterns in `folders`.
+struct FolderOutput {
+  NamedPath folder;
+  std::vector<std::string> patterns;
+};
+void refuse_outputs_over_inputs(const std::vector<NamedPath>& inputs, const std::vector<NamedPath>& outputs,
+                                const std::vector<FolderOutput>& folders = {});
+/// The default layouts a command reads when `markers`/`portrait` (its --*-layout values) are empty.
+void default_layout_inputs(std::vector<NamedPath>& inputs, const std::string& markers, const std::string& portrait);
 
 /// Parses "a,b,c" into integers; throws InvalidInput naming `what` on a bad entry.
 std::vector<int> parse_int_list(const std::string& s, const std::string& what);

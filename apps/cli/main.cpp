@@ -2,6 +2,7 @@
 #include <iostream>
 
 #include "commands.h"
+#include "common.h"
 #include "mien/core/errors.h"
 
 int main(int argc, char** argv) {
@@ -22,6 +23,8 @@ int main(int argc, char** argv) {
   mien::cli::register_character(app);
   mien::cli::register_animate(app);
   try {
+    // One output-versus-input check for every subcommand, from the options each one declared.
+    mien::cli::guard_outputs(app);
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;

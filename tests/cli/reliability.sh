@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Issue 12, finding 5 and 11: an output that is one of the command's inputs is refused (exit 2,
-# one line, the input untouched) in every command, through any spelling or link; endless
-# inputs (/dev/zero, a folder) are refused at once. Quick: nothing here loads the face kit.
+# one line, the input untouched) in every command that writes, through any spelling or link;
+# endless inputs (/dev/zero, a folder) are refused at once. The check is the one guard_outputs
+# (apps/cli/common.cpp) installs from each command's declared options, so it runs before
+# anything is loaded: quick, nothing here loads the face kit.
 set -euo pipefail
 mien="$1"; src="$2"; build="$3"
 t="$build/cli_reliability"; rm -rf "$t"; mkdir -p "$t"
@@ -39,6 +41,64 @@ expect_refused "$t/library.json" "$mien" library --db "$t/library.json" --out "$
 expect_refused "$t/p.csv" "$mien" assemble --db "$t/my.db" --portraits "$t/p.csv" --pick mouth=1 --out "$t/p.csv"
 expect_refused "$t/take.csv" "$mien" eval --takes "$t/take.csv" --json "$t/take.csv"
 expect_refused "$t/my.db" "$mien" bench --db "$t/my.db" --json "$t/my.db"
+
+# Outputs a different file: not refused (the command fails later, on the fake inputs).
+expect_not_refused() {
+  set +e; timeout 120 "$@" > "$t/out.txt" 2> "$t/err.txt"; local rc=$?; set -e
+  [ $rc -ne 0 ] || fail "exit 0 on fake inputs: $*"
+  if grep -q "is also the" "$t/err.txt"; then fail "refused a distinct output: $* ($(cat "$t/err.txt"))"; fi
+  return 0
+}
+# A data folder of one fake take, and a face kit folder with a material file.
+mkdir -p "$t/dd/LiveLinkFace-takes" "$t/dd/ICT-FaceKit/FaceXModel" "$t/frames" "$t/objs" "$t/demo"
+echo "a take" > "$t/dd/LiveLinkFace-takes/a.csv"
+echo "newmtl skin" > "$t/dd/ICT-FaceKit/FaceXModel/face.mtl"
+echo "an image" > "$t/img.png"; echo "a frame" > "$t/frames/0001.png"
+echo "a mesh" > "$t/face.glb"; echo '{"keys": []}' > "$t/k.json"; echo "v 0 0 0" > "$t/ch.obj"
+
+# The commands session 2 did not cover, and the implicit inputs and folder outputs.
+expect_refused "$t/face.glb" "$mien" rig --mesh "$t/face.glb" --out "$t/./face.glb"
+ln "$t/take.csv" "$t/hard-take.csv"
+expect_refused "$t/take.csv" "$mien" apply --face "$t/face.glb" --weights "$t/take.csv" --out-vertices "$t/hard-take.csv"
+expect_refused "$t/face.glb" "$mien" apply --face "$t/face.glb" --weights "$t/take.csv" --out-vertices "$t/face.glb"
+expect_refused "$t/take.csv" "$mien" animate --weights "$t/take.csv" --out "$t/take.csv"
+expect_refused "$t/k.json" "$mien" animate --keys "$t/k.json" --out "$t/sub/../k.json"
+ln -s take.csv "$t/x_face1.glb"  # animate --faces 2 writes OUT_face1.glb: here a link to the take
+expect_refused "$t/take.csv" "$mien" animate --weights "$t/take.csv" --faces 2 --out "$t/x.glb"
+expect_refused "$t/img.png" "$mien" photo "$t/img.png" --db "$t/my.db" --out-overlay "$t/img.png"
+expect_refused "$t/my.db" "$mien" photo "$t/img.png" --db "$t/my.db" --out-fit "$t/w.csv" --out-portrait "$t/link.db"
+expect_refused "$t/frames/0001.png" "$mien" photo --frames "$t/frames" --db "$t/my.db" --out-weights "$t/frames/0001.png"
+ln "$t/my.db" "$t/objs/person.obj"  # photo --out-obj writes person.obj there: a hard link to the database
+expect_refused "$t/my.db" "$mien" photo "$t/img.png" --db "$t/my.db" --out-obj "$t/objs"
+expect_refused "$t/ch.obj" "$mien" fit-eval --character "$t/ch" --write-landmarks "$t/ch.obj"
+expect_refused "$t/p.csv" "$mien" fit-eval --landmarks "$t/p.csv" --write-landmarks "$t/p.csv"
+expect_refused "$t/dd/LiveLinkFace-takes/a.csv" "$mien" probes --data "$t/dd" --json "$t/dd/LiveLinkFace-takes/a.csv"
+expect_refused "$t/p.csv" "$mien" probes --data "$t/dd" --json "$t/p.csv" --markdown "$t/p.csv"
+expect_refused "$t/dd/LiveLinkFace-takes/a.csv" "$mien" study --data "$t/dd" --plot-drags "$t/dd/LiveLinkFace-takes/a.csv"
+expect_refused "$t/dd/LiveLinkFace-takes/a.csv" "$mien" eval --data "$t/dd" --markdown "$t/dd/LiveLinkFace-takes/a.csv"
+expect_refused "$t/dd/LiveLinkFace-takes/a.csv" "$mien" build-db --data "$t/dd" --out "$t/dd/LiveLinkFace-takes/a.csv"
+expect_refused "$src/layouts/portrait.csv" "$mien" build-db --takes "$t/take.csv" --out "$src/layouts/portrait.csv"
+expect_refused "$src/layouts/markers.csv" "$mien" build-db --takes "$t/take.csv" --out "$src/layouts/./markers.csv"
+expect_refused "$src/layouts/portrait.csv" "$mien" portrait --weights "$t/take.csv" --out "$src/layouts/portrait.csv"
+expect_refused "$t/dd/ICT-FaceKit/FaceXModel/face.mtl" "$mien" pose --data "$t/dd" --db "$t/my.db" --portrait "$t/p.csv" \
+  --out "$t/dd/ICT-FaceKit/FaceXModel"
+ln "$t/p.csv" "$t/objs/face0.obj"  # pose writes face0.obj into --out
+expect_refused "$t/p.csv" "$mien" pose --db "$t/my.db" --portrait "$t/p.csv" --out "$t/objs"
+ln -s ../dd/LiveLinkFace-takes/a.csv "$t/demo/portraits.csv"  # demo writes portraits.csv: a link to its take
+expect_refused "$t/dd/LiveLinkFace-takes/a.csv" "$mien" demo --data "$t/dd" --out "$t/demo"
+expect_refused "$t/p.csv" "$mien" propagate --db "$t/my.db" --targets "$t/t.csv" --portraits "$t/p.csv" --fixed 0 \
+  --out "$t/o.csv" --svg "$t/p.csv"
+expect_refused "$t/p.csv" "$mien" bench --scale --json "$t/j.json" --markdown "$t/p.csv" --plot "$t/p.csv"
+mkdir -p "$t/lib"; ln -s ../my.db "$t/lib/mouth.json"
+expect_refused "$t/my.db" "$mien" library --db "$t/my.db" --out "$t/lib"
+
+# Not refused: outputs beside the inputs, a folder that holds an input under a name the command
+# does not write, photo-layout's --out (read, then rewritten on purpose).
+expect_not_refused "$mien" solve --db "$t/my.db" --portraits "$t/p.csv" --out-weights "$t/w2.csv"
+expect_not_refused "$mien" pose --db "$t/objs/../my.db" --portrait "$t/p.csv" --out "$t"
+expect_not_refused "$mien" rig --mesh "$t/face.glb" --out "$t/face2.glb"
+expect_not_refused "$mien" photo-layout --data "$t/dd" --out "$t/p.csv"
+expect_not_refused "$mien" animate --keys "$t/k.json" --out "$t/k.glb"
 
 # Endless or non-file inputs: refused at once, naming the file.
 set +e; timeout 20 "$mien" info /dev/zero 2> "$t/err.txt"; rc=$?; set -e

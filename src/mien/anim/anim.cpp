@@ -132,7 +132,14 @@ Eigen::VectorXd evaluate(const std::vector<Key>& keys, double t) {
 Eigen::VectorXd sample_times(const std::vector<Key>& keys, double fps) {
   if (!(fps > 0) || !std::isfinite(fps)) throw InvalidInput("fps must be a positive number");
   const double last = keys.empty() ? 0.0 : keys.back().time;
-  const Eigen::Index n = static_cast<Eigen::Index>(std::ceil(last * fps - 1e-9)) + 1;
+  const double frames = std::ceil(last * fps - 1e-9) + 1;  // checked as a double: no overflowing cast
+  if (!(frames <= kMaxFrames)) {
+    std::ostringstream m;
+    m << "the animation would have " << frames << " frames (the last key at t=" << last << " s, " << fps
+      << " fps); at most " << kMaxFrames;
+    throw InvalidInput(m.str());
+  }
+  const Eigen::Index n = static_cast<Eigen::Index>(frames);
   Eigen::VectorXd t(n);
   for (Eigen::Index f = 0; f < n; ++f) t(f) = static_cast<double>(f) / fps;
   return t;

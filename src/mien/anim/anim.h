@@ -39,6 +39,9 @@ Eigen::VectorXd evaluate(const std::vector<Key>& keys, double t);
 /// Returns the weights at every frame from time 0 to the last key: frame f is at f/fps, and
 /// the last frame is the first at or after the last key (before the first key and after the
 /// last, the end keys hold). #frames = ceil(last·fps − 1e-9) + 1. Result: #frames×#weights.
+/// More than kMaxFrames frames (9 h at 30 fps) is refused (InvalidInput) before allocating:
+/// a key at t = 1e15 s would otherwise ask for 10¹⁶ rows.
+inline constexpr long kMaxFrames = 1000000;
 Eigen::MatrixXd sample(const std::vector<Key>& keys, double fps);
 
 /// Times of the frames sample() returns.

@@ -3,8 +3,6 @@
 
 #include <dlib/image_processing.h>
 #include <dlib/image_processing/frontal_face_detector.h>
-#include <stb_image.h>
-#include <stb_image_write.h>
 
 #include <algorithm>
 #include <chrono>
@@ -61,30 +59,6 @@ FaceLandmarks shape_to_landmarks(const dlib::full_object_detection& d) {
   return out;
 }
 }  // namespace
-
-RgbImage read_image(const std::string& path) {
-  if (!fs::is_regular_file(path)) throw InvalidInput(path + ": no such image file");
-  int w = 0, h = 0, c = 0;
-  unsigned char* data = stbi_load(path.c_str(), &w, &h, &c, 3);
-  if (!data) throw InvalidInput(path + ": not a readable image (" + stbi_failure_reason() + ")");
-  RgbImage im;
-  im.width = w;
-  im.height = h;
-  im.rgb.assign(data, data + static_cast<size_t>(w) * h * 3);
-  stbi_image_free(data);
-  return im;
-}
-
-void write_png(const std::string& path, const RgbImage& image) {
-  if (image.empty()) throw InvalidInput(path + ": cannot write an empty image");
-  std::string png;
-  auto sink = [](void* ctx, void* data, int size) {
-    static_cast<std::string*>(ctx)->append(static_cast<const char*>(data), size);
-  };
-  if (!stbi_write_png_to_func(sink, &png, image.width, image.height, 3, image.rgb.data(), image.width * 3))
-    throw IoError(path + ": PNG encoding failed");
-  write_file_atomic(path, png);
-}
 
 std::string find_landmark_model() {
   if (const char* env = std::getenv("MIEN_DLIB_MODEL"); env && *env) {

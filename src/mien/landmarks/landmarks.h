@@ -1,7 +1,7 @@
 #pragma once
 // The 68 face landmarks (iBUG 300-W order) of the largest face in an image, found by dlib's
 // frontal HOG detector and its shape predictor. Its own target (mien_landmarks): dlib stays
-// in landmarks.cpp; this header has no dlib types. Images are read and written with stb.
+// in landmarks.cpp; this header has no dlib types. Image files: image_io.h (stb).
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <memory>
@@ -9,15 +9,9 @@
 #include <string>
 
 #include "mien/core/image.h"
+#include "mien/landmarks/image_io.h"  // read_image, write_png
 
 namespace mien {
-
-/// Reads a PNG, JPEG, BMP, TGA or PNM file as RGB. Throws InvalidInput naming the file when it
-/// is missing or not a readable image.
-RgbImage read_image(const std::string& path);
-
-/// Writes `image` as a PNG, atomically. Throws IoError on failure.
-void write_png(const std::string& path, const RgbImage& image);
 
 /// Returns the path of shape_predictor_68_face_landmarks.dat: $MIEN_DLIB_MODEL, else the
 /// data folder, else /usr/share/dlib (plain, or .bz2 decompressed into the user folder once).

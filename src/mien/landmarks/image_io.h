@@ -1,0 +1,26 @@
+#pragma once
+// Image files (PNG, JPEG, BMP, TGA, PNM through stb): read, decoded from bytes, written as PNG.
+// Separate from landmarks.cpp (dlib), so the decoder can be fuzzed on its own (tests/fuzz).
+#include <string>
+
+#include "mien/core/image.h"
+
+namespace mien {
+
+/// The largest image decoded: a side of 32768 pixels and 2²⁷ pixels (134 MP, 400 MB of RGB).
+/// A header declaring more is refused before anything is allocated.
+constexpr int kMaxImageSide = 32768;
+constexpr long kMaxImagePixels = 1L << 27;
+
+/// Decodes an image file's bytes as RGB; `name` is for messages. Throws InvalidInput naming it
+/// when the bytes are not a readable image or declare a size past the limits above.
+RgbImage decode_image(const std::string& bytes, const std::string& name);
+
+/// Reads a PNG, JPEG, BMP, TGA or PNM file as RGB. Throws InvalidInput naming the file when it
+/// is missing or not a readable image.
+RgbImage read_image(const std::string& path);
+
+/// Writes `image` as a PNG, atomically. Throws IoError on failure.
+void write_png(const std::string& path, const RgbImage& image);
+
+}  // namespace mien
