@@ -83,7 +83,7 @@ void register_animate(CLI::App& app) {
   auto fps = std::make_shared<double>(30.0);
   auto faces = std::make_shared<int>(1);
   auto seed = std::make_shared<unsigned>(1);
-  input(c->add_option("--data", *data, "data folder (face kit, takes)")->capture_default_str());
+  data_folder(c->add_option("--data", *data, "data folder (face kit, takes)")->capture_default_str());
   auto* ko = input(c->add_option("--keys", *keys_path, "KEYS.json (format below)"));
   auto* wo = input(c->add_option("--weights", *take_path, "a Live Link Face take (CSV, plain or .gz)"));
   ko->excludes(wo);
@@ -94,8 +94,7 @@ void register_animate(CLI::App& app) {
       ->capture_default_str()->check(CLI::Range(1, 64));
   c->add_option("--seed", *seed, "seed of the random identities")->capture_default_str();
   input(c->add_option("--db", *db_path, "database (mien build-db), to solve keys given as portraits"));
-  implicit_paths(c, [=](std::vector<NamedPath>& in, std::vector<NamedPath>& outs) {
-    if (face->empty()) in.push_back({"(face kit)", facekit_dir(*data)});
+  implicit_paths(c, [=](std::vector<NamedPath>&, std::vector<NamedPath>& outs) {
     for (int i = 1; i < *faces; ++i) outs.push_back({"--out (face " + std::to_string(i) + ")", face_path(*out, i)});
   });
   c->callback([=] {

@@ -519,7 +519,7 @@ void register_bench(CLI::App& app) {
   auto o = std::make_shared<ScaleOpts>();
   auto scale = std::make_shared<bool>(false);
   c->add_flag("--scale", *scale, "measure cost as the database grows instead of the per-stage latency");
-  input(c->add_option("--data", o->data, "data folder")->capture_default_str());
+  data_folder(c->add_option("--data", o->data, "data folder")->capture_default_str());
   input(c->add_option("--db", so->db, "stages: a database file (default: build one from every take in DATA)"));
   c->add_option("--repeat", so->repeat, "stages: timed queries per stage")->capture_default_str()->check(CLI::PositiveNumber);
   c->add_option("--sizes", o->sizes, "scale: database sizes in frames, comma-separated")->capture_default_str();
@@ -534,10 +534,7 @@ void register_bench(CLI::App& app) {
   output(c->add_option("--markdown", o->markdown, "scale: also write the Markdown tables (machine, date, command) to a file"));
   output(c->add_option("--plot", o->plot, "scale: also plot query time vs size (log-log PNG, needs gnuplot)"));
   implicit_paths(c, [o, so](std::vector<NamedPath>& in, std::vector<NamedPath>& out) {
-    if (so->db.empty()) {  // the stages build a database from every take
-      default_layout_inputs(in, "", "");
-      for (const auto& t : default_takes(o->data)) in.push_back({"(take in --data)", t});
-    }
+    if (so->db.empty()) default_layout_inputs(in, "", "");  // the stages build a database from every take
     if (!o->plot.empty()) out.insert(out.end(), {{"--plot", o->plot + ".dat"}, {"--plot", o->plot + ".gp"}});
   });
   c->callback([o, so, scale] {

@@ -51,7 +51,7 @@ void cmd_rig(CLI::App& app) {
   input(c->add_option("--landmarks", *landmarks, "68 landmarks (CSV: vertex ids, or x,y,z in the file's units and frame)"));
   c->add_flag("--fit", *force_fit, "fit even when the mesh has ARKit blendshapes of its own");
   c->add_option("--max-vertices", limits->max_vertices, "refuse meshes with more vertices")->capture_default_str();
-  input(c->add_option("--data", *data, "data folder (face kit)")->capture_default_str());
+  data_folder(c->add_option("--data", *data, "data folder (face kit)")->capture_default_str());
   add_frame_options(c, *frame);
   c->callback([=] {
     if (!out->ends_with(".glb")) throw InvalidInput(*out + ": the rig is written as glTF binary: give a .glb name");
@@ -96,7 +96,7 @@ void cmd_apply(CLI::App& app) {
   output(c->add_option("--out-vertices", *out_v,
                 "raw float32 [frames][#V][3]: the vertices of the mesh given to mien rig, in its order, units and frame")
       ->required());
-  input(c->add_option("--data", *data, "data folder (face kit)")->capture_default_str());
+  data_folder(c->add_option("--data", *data, "data folder (face kit)")->capture_default_str());
   c->callback([=] {
     const Take t = read_livelink(*take);
     const FaceKit kit = load_kit(*data);

@@ -70,7 +70,7 @@ void cmd_draw(CLI::App& app) {
   c->add_flag("--control-points", *points, "mark the portrait's control points in red");
   c->add_option("--size", *size, "pixels of the image's longer side")->capture_default_str()->check(CLI::Range(64, 8192));
   c->add_option("--deformer", *deformer, "how the face is posed: blendshapes (default) or markers")->capture_default_str();
-  input(c->add_option("--data", *data, "data folder (face kit)")->capture_default_str());
+  data_folder(c->add_option("--data", *data, "data folder (face kit)")->capture_default_str());
   c->callback([=] {
     const auto t0 = std::chrono::steady_clock::now();
     const DeformerKind kind = parse_deformer(*deformer);

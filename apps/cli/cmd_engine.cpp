@@ -21,7 +21,7 @@ namespace {
 
 struct Common {
   std::string data = default_data_dir();
-  void add(CLI::App* c) { input(c->add_option("--data", data, "data folder (face kit, takes)")->capture_default_str()); }
+  void add(CLI::App* c) { data_folder(c->add_option("--data", data, "data folder (face kit, takes)")->capture_default_str()); }
 };
 
 std::string solver_help() {
@@ -49,11 +49,7 @@ void cmd_build_db(CLI::App& app) {
       ->capture_default_str();
   input(c->add_option("--markers-layout", *ml, "marker layout CSV (default layouts/markers.csv)"));
   input(c->add_option("--portrait-layout", *pl, "portrait layout CSV (default layouts/portrait.csv)"));
-  implicit_paths(c, [=](std::vector<NamedPath>& in, std::vector<NamedPath>&) {
-    default_layout_inputs(in, *ml, *pl);
-    if (takes->empty())
-      for (const auto& t : default_takes(o->data)) in.push_back({"(take in --data)", t});
-  });
+  implicit_paths(c, [=](std::vector<NamedPath>& in, std::vector<NamedPath>&) { default_layout_inputs(in, *ml, *pl); });
   c->callback([=] {
     const auto t0 = std::chrono::steady_clock::now();
     const auto paths = takes->empty() ? default_takes(o->data) : *takes;
@@ -160,7 +156,6 @@ void cmd_pose(CLI::App& app) {
   c->add_option("--row", *row, "which row of the CSV")->capture_default_str();
   // The OBJs (face0.obj …, the character's) and the kit's material file.
   output_folder(c->add_option("--out", *out, "output folder (created)")->required(), {"*.obj", "*.mtl"});
-  implicit_paths(c, [=](std::vector<NamedPath>& in, std::vector<NamedPath>&) { in.push_back({"(face kit)", facekit_dir(o->data)}); });
   c->add_option("--faces", *faces, "faces: the default face plus N-1 random identities")->capture_default_str()->check(CLI::Range(1, 64));
   c->add_option("--seed", *seed, "seed of the random identities")->capture_default_str();
   c->add_option("--identity", *ids, "explicit identity coefficients c0,c1,… (repeat for more faces; replaces --faces)");
@@ -252,11 +247,7 @@ void cmd_demo(CLI::App& app) {
   o->add(c);
   // Its own database (mien.db, built once and then reused on purpose), portraits and OBJs.
   output_folder(c->add_option("--out", *out, "output folder")->capture_default_str(), {"*.obj", "*.mtl", "portraits.csv", "mien.db"});
-  implicit_paths(c, [=](std::vector<NamedPath>& in, std::vector<NamedPath>&) {
-    default_layout_inputs(in, "", "");
-    in.push_back({"(face kit)", facekit_dir(o->data)});
-    for (const auto& t : default_takes(o->data)) in.push_back({"(take in --data)", t});
-  });
+  implicit_paths(c, [=](std::vector<NamedPath>& in, std::vector<NamedPath>&) { default_layout_inputs(in, "", ""); });
   c->callback([=] {
     fs::create_directories(*out);
     const std::string db_path = *out + "/mien.db";

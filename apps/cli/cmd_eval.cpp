@@ -40,7 +40,7 @@ void register_eval(CLI::App& app) {
     double ridge_alpha = 1e-2;
   };
   auto o = std::make_shared<Opts>();
-  input(c->add_option("--data", o->data, "data folder")->capture_default_str());
+  data_folder(c->add_option("--data", o->data, "data folder")->capture_default_str());
   input(c->add_option("--takes", o->takes, "takes (default: every take in DATA)"));
   c->add_option("--noise", o->noise, "noise levels σ in cm, comma-separated (Gaussian, every coordinate)")->capture_default_str();
   c->add_option("--methods", o->methods, "neutral, 1nn, knn (the paper's K blend), oracle (K nearest by true 3D face "
@@ -64,11 +64,7 @@ void register_eval(CLI::App& app) {
   output(c->add_option("--plot", o->plot, "also write a PNG of the face-error CDF per method"));
   c->add_option("--plot-sigma", o->plot_sigma, "noise level of the plotted CDFs")->capture_default_str();
   c->add_option("--sweep-k", o->sweep, "instead: for k = A..B (\"A:B\"), variance kept and K-blend error");
-  implicit_paths(c, [o](std::vector<NamedPath>& in, std::vector<NamedPath>&) {
-    default_layout_inputs(in, "", "");
-    if (o->takes.empty())
-      for (const auto& t : default_takes(o->data)) in.push_back({"(take in --data)", t});
-  });
+  implicit_paths(c, [](std::vector<NamedPath>& in, std::vector<NamedPath>&) { default_layout_inputs(in, "", ""); });
   c->callback([o] {
     const FaceKit kit = load_kit(o->data);
     const Layout m = marker_layout(), p = portrait_layout();
@@ -158,7 +154,7 @@ void register_study(CLI::App& app) {
     std::string solver = "refine", markdown, json, plot, plot_drags;
   };
   auto o = std::make_shared<Opts>();
-  input(c->add_option("--data", o->data, "data folder")->capture_default_str());
+  data_folder(c->add_option("--data", o->data, "data folder")->capture_default_str());
   c->add_option("--targets", o->targets, "held-out target frames (spread over the takes)")->capture_default_str();
   c->add_option("--max-drags", o->max_drags, "give up after this many drags")->capture_default_str();
   c->add_option("--tolerance", o->tolerance, "success within this many mm of the exact portrait's error")->capture_default_str();
@@ -167,10 +163,7 @@ void register_study(CLI::App& app) {
   output(c->add_option("--json", o->json, "also write drags per target and the error curves as JSON"));
   output(c->add_option("--plot", o->plot, "also write a PNG of the mean face error after each drag per variant"));
   output(c->add_option("--plot-drags", o->plot_drags, "also write a PNG of the fraction of targets reached within N drags"));
-  implicit_paths(c, [o](std::vector<NamedPath>& in, std::vector<NamedPath>&) {
-    default_layout_inputs(in, "", "");
-    for (const auto& t : default_takes(o->data)) in.push_back({"(take in --data)", t});
-  });
+  implicit_paths(c, [](std::vector<NamedPath>& in, std::vector<NamedPath>&) { default_layout_inputs(in, "", ""); });
   c->callback([o] {
     const FaceKit kit = load_kit(o->data);
     const Layout m = marker_layout(), p = portrait_layout();
@@ -240,7 +233,7 @@ void register_probes(CLI::App& app) {
     RefineOptions ro;
   };
   auto o = std::make_shared<Opts>();
-  input(c->add_option("--data", o->data, "data folder")->capture_default_str());
+  data_folder(c->add_option("--data", o->data, "data folder")->capture_default_str());
   c->add_option("--frames", o->frames, "held-out frames per probe (spread over the take; 0: neutral only)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
@@ -258,10 +251,7 @@ void register_probes(CLI::App& app) {
       ->capture_default_str();
   output(c->add_option("--markdown", o->markdown, "also write the table to a file"));
   output(c->add_option("--json", o->json, "also write every row as JSON"));
-  implicit_paths(c, [o](std::vector<NamedPath>& in, std::vector<NamedPath>&) {
-    default_layout_inputs(in, "", "");
-    for (const auto& t : default_takes(o->data)) in.push_back({"(take in --data)", t});
-  });
+  implicit_paths(c, [](std::vector<NamedPath>& in, std::vector<NamedPath>&) { default_layout_inputs(in, "", ""); });
   c->callback([o] {
     const FaceKit kit = load_kit(o->data);
     const Layout m = marker_layout(), p = portrait_layout();

@@ -31,7 +31,7 @@ void cmd_fit_eval(CLI::App& app) {
   auto iters = std::make_shared<int>(FitOptions{}.nicp_iterations);
   auto no_lids = std::make_shared<bool>(false), no_scale = std::make_shared<bool>(false);
   auto reg = std::make_shared<double>(FitOptions{}.identity_regularisation);
-  input(c->add_option("--data", *data, "data folder")->capture_default_str());
+  data_folder(c->add_option("--data", *data, "data folder")->capture_default_str());
   c->add_option("--character", *prefix,
                 "test character path prefix (default DATA/test-characters/ict_person_remeshed)");
   c->add_option("--landmarks", *landmarks,

@@ -111,7 +111,8 @@ void cmd_photo(CLI::App& app) {
   auto smooth = std::make_shared<double>(20.0);
   input(c->add_option("IMAGE", *image, "the photo (PNG, JPEG, BMP, TGA)"));
   input(c->add_option("--db", *db_path, "database file (mien build-db): its portrait layout")->required());
-  input(c->add_option("--frames", *frames, "a folder of frames (sorted by name) instead of IMAGE"));
+  input_folder(c->add_option("--frames", *frames, "a folder of frames (sorted by name) instead of IMAGE"),
+               {"*.png", "*.jpg", "*.jpeg", "*.bmp", "*.tga"});  // what image_files reads
   input(c->add_option("--neutral", *neutral, "a neutral photo of the same person: their face shape, held for IMAGE"));
   output(c->add_option("--out-weights", *out_w, "Live Link Face CSV of the 52 ARKit weights (one row, or one a frame)"));
   output(c->add_option("--out-portrait", *out_p, "the starting portrait CSV (default face, fitted expression)"));
@@ -120,9 +121,8 @@ void cmd_photo(CLI::App& app) {
   output(c->add_option("--out-overlay", *out_overlay, "PNG: the photo with detected (green) and fitted (red) points, beside the expression"));
   c->add_option("--smooth", *smooth, "--frames: weight of the pull toward the previous frame")->capture_default_str();
   input(c->add_option("--model", *model, "shape_predictor_68_face_landmarks.dat (default: found, see docs/PHOTO.md)"));
-  input(c->add_option("--data", *data, "data folder")->capture_default_str());
+  data_folder(c->add_option("--data", *data, "data folder")->capture_default_str());
   implicit_paths(c, [=](std::vector<NamedPath>& in, std::vector<NamedPath>&) {
-    in.push_back({"(face kit)", facekit_dir(*data)});
     in.push_back({"(landmark layout)", landmark_layout_path()});
   });
   c->callback([=] {
@@ -227,7 +227,7 @@ void cmd_photo_layout(CLI::App& app) {
   auto renders = std::make_shared<int>(6);
   output(c->add_option("--out", *out, "layout to rewrite (read first)")->capture_default_str());
   c->add_option("--renders", *renders, "identities rendered (the first is the mean face)")->capture_default_str();
-  input(c->add_option("--data", *data, "data folder")->capture_default_str());
+  data_folder(c->add_option("--data", *data, "data folder")->capture_default_str());
   c->callback([=] {
     const FaceKit kit = load_kit(*data);
     const std::string text = read_file(*out);

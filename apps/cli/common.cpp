@@ -71,10 +71,10 @@ namespace {
 
 namespace fs = std::filesystem;
 
-enum class Role { input, output, output_folder };
+enum class Role { input, input_folder, data_folder, output, output_folder };
 struct Declared {
   Role role;
-  std::vector<std::string> patterns;  // output_folder only
+  std::vector<std::string> patterns;  // the folder roles only
 };
 // Declarations by option, and the implicit paths by subcommand (both filled at registration).
 std::map<const CLI::Option*, Declared>& declared() {
@@ -116,7 +116,7 @@ bool exists(const std::string& p) {
 
 bool matches(const std::vector<std::string>& patterns, const std::string& name) {
   for (const std::string& pat : patterns)
-    if (fnmatch(pat.c_str(), name.c_str(), 0) == 0) return true;
+    if (fnmatch(pat.c_str(), name.c_str(), FNM_CASEFOLD) == 0) return true;
   return false;
 }
 
@@ -128,6 +128,10 @@ CLI::Option* declare(CLI::Option* o, Declared d) {
 }  // namespace
 
 CLI::Option* input(CLI::Option* o) { return declare(o, {Role::input, {}}); }
+CLI::Option* input_folder(CLI::Option* o, std::vector<std::string> patterns) {
+  return declare(o, {Role::input_folder, std::move(patterns)});
+}
+CLI::Option* data_folder(CLI::Option* o) { return declare(o, {Role::data_folder, {}}); }
 CLI::Option* output(CLI::Option* o) { return declare(o, {Role::output, {}}); }
 CLI::Option* output_folder(CLI::Option* o, std::vector<std::string> patterns) {
   return declare(o, {Role::output_folder, std::move(patterns)});
@@ -140,26 +144,30 @@ void default_layout_inputs(std::vector<NamedPath>& inputs, const std::string& ma
 }
 
 void refuse_outputs_over_inputs(const std::vector<NamedPath>& given_inputs, const std::vector<NamedPath>& given_outputs,
-                                const std::vector<FolderOutput>& folders) {
-  // A folder input stands for the files directly in it (photo --frames, --data).
+                                const std::vector<FolderFiles>& input_folders, const std::vector<FolderFiles>& folders) {
+  // A folder input stands for the files directly in it (all of them, or those its patterns name).
   std::vector<NamedPath> inputs;
+  auto add_folder = [&](const NamedPath& in, const std::vector<std::string>& patterns) {
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(in.path, ec))
+      if (e.is_regular_file(ec) && (patterns.empty() || matches(patterns, e.path().filename().string())))
+        inputs.push_back({in.option, e.path().string()});
+  };
   for (const NamedPath& in : given_inputs) {
     if (in.path.empty()) continue;
     std::error_code ec;
-    if (fs::is_directory(in.path, ec)) {
-      for (const auto& e : fs::directory_iterator(in.path, ec))
-        if (e.is_regular_file(ec)) inputs.push_back({in.option, e.path().string()});
-    } else {
-      inputs.push_back(in);
-    }
+    if (fs::is_directory(in.path, ec)) add_folder(in, {});
+    else inputs.push_back(in);
   }
+  for (const FolderFiles& f : input_folders)
+    if (!f.folder.path.empty()) add_folder(f.folder, f.patterns);
   // A folder output stands for the files it may write: those already there (a link or a hard
   // link in it writes through to its target), and any output file named inside it.
   std::vector<NamedPath> outputs;
   for (const NamedPath& out : given_outputs)
     if (!out.path.empty()) outputs.push_back(out);
   const size_t files = outputs.size();  // the rest are files already in a folder output
-  for (const FolderOutput& f : folders) {
+  for (const FolderFiles& f : folders) {
     if (f.folder.path.empty()) continue;
     std::error_code ec;
     if (fs::is_directory(f.folder.path, ec))
@@ -208,16 +216,23 @@ void guard_outputs(CLI::App& app) {
     const std::vector<PathsFn> more = implicit()[sub];
     sub->parse_complete_callback([decl, more] {
       std::vector<NamedPath> inputs, outputs;
-      std::vector<FolderOutput> folders;
+      std::vector<FolderFiles> in_folders, out_folders;
       for (const auto& [o, d] : decl)
         for (const std::string& v : values_of(o)) {
           const NamedPath np{option_name(o), v};
-          if (d.role == Role::input) inputs.push_back(np);
-          else if (d.role == Role::output) outputs.push_back(np);
-          else folders.push_back({np, d.patterns});
+          switch (d.role) {
+            case Role::input: inputs.push_back(np); break;
+            case Role::input_folder: in_folders.push_back({np, d.patterns}); break;
+            case Role::data_folder:
+              in_folders.push_back({{np.option + " (face kit)", facekit_dir(v)}, {}});
+              in_folders.push_back({{np.option + " (takes)", v + "/LiveLinkFace-takes"}, {"*.csv", "*.csv.gz"}});
+              break;
+            case Role::output: outputs.push_back(np); break;
+            case Role::output_folder: out_folders.push_back({np, d.patterns}); break;
+          }
         }
       for (const PathsFn& f : more) f(inputs, outputs);
-      refuse_outputs_over_inputs(inputs, outputs, folders);
+      refuse_outputs_over_inputs(inputs, outputs, in_folders, out_folders);
     });
   }
 }

@@ -45,8 +45,13 @@ struct NamedPath {
 // that are the same file exit 2 before anything is read or written. So `--out-weights my.db`
 // cannot replace the database, and a new command gets the check by declaring its options.
 
-/// Each value of `o` names a file (or a folder of files) the command reads.
+/// Each value of `o` names a file the command reads (a folder: every file directly in it).
 CLI::Option* input(CLI::Option* o);
+/// `o` names a folder the command reads the files matching `patterns` from (photo --frames).
+CLI::Option* input_folder(CLI::Option* o, std::vector<std::string> patterns);
+/// `o` is --data: the face kit's files and the takes (LiveLinkFace-takes/*.csv[.gz]) are inputs,
+/// not the folder's other files (an output such as DATA/mien.db may be written again).
+CLI::Option* data_folder(CLI::Option* o);
 /// Each value of `o` names a file the command writes.
 CLI::Option* output(CLI::Option* o);
 /// `o` names a folder the command writes files into; `patterns` (fnmatch, e.g. "*.obj") are the
@@ -60,14 +65,15 @@ void implicit_paths(CLI::App* c, PathsFn f);
 /// like an output (--out*, --write-*, --json, --markdown, --plot, --png, --svg …) is not declared,
 /// so a command cannot forget its outputs (the CLI tests run every command).
 void guard_outputs(CLI::App& app);
-/// The check itself (what guard_outputs runs): throws InvalidInput naming both options.
-/// Folder outputs are given as NamedPath{option, folder} with their patterns in `folders`.
-struct FolderOutput {
+/// A folder and the names (fnmatch patterns, case-insensitive) of the files in it that count.
+struct FolderFiles {
   NamedPath folder;
   std::vector<std::string> patterns;
 };
+/// The check itself (what guard_outputs runs): throws InvalidInput naming both options.
 void refuse_outputs_over_inputs(const std::vector<NamedPath>& inputs, const std::vector<NamedPath>& outputs,
-                                const std::vector<FolderOutput>& folders = {});
+                                const std::vector<FolderFiles>& input_folders = {},
+                                const std::vector<FolderFiles>& output_folders = {});
 /// The default layouts a command reads when `markers`/`portrait` (its --*-layout values) are empty.
 void default_layout_inputs(std::vector<NamedPath>& inputs, const std::string& markers, const std::string& portrait);
 

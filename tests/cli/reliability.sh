@@ -99,6 +99,9 @@ expect_not_refused "$mien" pose --db "$t/objs/../my.db" --portrait "$t/p.csv" --
 expect_not_refused "$mien" rig --mesh "$t/face.glb" --out "$t/face2.glb"
 expect_not_refused "$mien" photo-layout --data "$t/dd" --out "$t/p.csv"
 expect_not_refused "$mien" animate --keys "$t/k.json" --out "$t/k.glb"
+echo "an old database" > "$t/dd/mien.db"; echo "old weights" > "$t/frames/w.csv"
+expect_not_refused "$mien" build-db --data "$t/dd" --out "$t/dd/mien.db"  # --data's own files are not inputs
+expect_not_refused "$mien" photo --frames "$t/frames" --db "$t/my.db" --out-weights "$t/frames/w.csv"  # nor a frame folder's CSVs
 
 # Endless or non-file inputs: refused at once, naming the file.
 set +e; timeout 20 "$mien" info /dev/zero 2> "$t/err.txt"; rc=$?; set -e
