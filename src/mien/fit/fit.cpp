@@ -1,5 +1,6 @@
 #include "mien/fit/fit.h"
 
+#include <cstdio>
 #include <nlohmann/json.hpp>
 
 #include <Eigen/Dense>
@@ -435,41 +436,93 @@ FitResult fit_character(const FaceKit& kit, const std::string& kit_dir, const La
   }
   out.residuals.coverage = static_cast<double>(covered) / nv;
 
-  // 5. Lids close on the character's own eyes: scale each blink so the upper lid meets the
-  //    lower one as far as it does on the kit (the kit's eye may open wider or narrower).
-  if (opt.close_lids) {
-    struct Lid { int up0, up1, low0, low1; };
-    for (const Lid lid : {Lid{37, 38, 41, 40}, Lid{43, 44, 47, 46}}) {
-      const bool left = N(kit_lm[lid.up0], 0) > 0;  // subject's left is +x
-      const int e = kit.expression_index(left ? "eyeBlink_L" : "eyeBlink_R");
-      if (e < 0) continue;
-      // Gaps along y between upper and lower lid points: on the registered kit (lying on the
-      // character's lids) at rest, and on the fitted kit shape at rest and fully blinked.
-      double shape_rest = 0, kit_move = 0, ch_rest = 0;
-      for (auto [u, l] : {std::pair{lid.up0, lid.low0}, std::pair{lid.up1, lid.low1}}) {
-        const int ku = kit_lm[u], kl = kit_lm[l];
-        shape_rest += (S.rotation * (shape.row(ku) - shape.row(kl)).transpose()).y();
-        kit_move += (S.rotation * (D.block<3, 1>(3 * ku, e) - D.block<3, 1>(3 * kl, e))).y();
-        ch_rest += R.X(ku, 1) - R.X(kl, 1);
-      }
-      const double s = opt.scale_deltas ? S.scale : 1.0;
-      if (!(std::abs(kit_move) > 1e-6)) continue;
-      // The gap the kit leaves at full blink, in the character's frame, is what we aim for.
-      const double rho = std::clamp((S.scale * (shape_rest + kit_move) - ch_rest) / (s * kit_move), 0.5, 2.0);
-      out.deltas.col(e) *= static_cast<float>(rho);
-    }
-  }
-
-  // 6. Markers and portrait points: the registered kit vertex, snapped onto the character.
+  // 5. Markers and portrait points. The registered kit vertex snapped onto the character is
+  //    where the point lies, but not always where it moves: at a lid or lip margin the closest
+  //    surface can be the eye socket behind the lid, a mouth's inner wall, or a triangle
+  //    spanning a closed eye (half upper lid, half lower). So among the character's vertices
+  //    near the snapped point, take the one whose 53 displacements best match the kit's at
+  //    that vertex (what the point must do), the distance breaking near-ties.
   {
     const SurfaceSearch onchar(V, F);
+    const double radius = 0.6 * S.scale;
+    std::vector<int> tri_of(nv, -1), corner_of(nv, 0);
+    for (Eigen::Index t = 0; t < F.rows(); ++t)
+      for (int k = 0; k < 3; ++k)
+        if (tri_of[F(t, k)] < 0) tri_of[F(t, k)] = static_cast<int>(t), corner_of[F(t, k)] = k;
+    const auto place = [&](int kv) {
+      const Eigen::Vector3d at = R.X.row(kv).transpose();
+      SurfacePoint snapped = snap(onchar, at);
+      const Eigen::MatrixXf want = (sR * D.middleRows(3 * kv, 3)).cast<float>();
+      const double want2 = want.squaredNorm();
+      if (!(want2 > 1e-8)) return snapped;  // a point that does not move: where it lies.
+      int best = -1;
+      double best_cost = 0;
+      for (int v = 0; v < nv; ++v) {
+        const double d2 = (V.row(v).transpose() - at).squaredNorm();
+        if (d2 > radius * radius || tri_of[v] < 0) continue;
+        const double cost = (out.deltas.middleRows(3 * v, 3) - want).squaredNorm() / want2 + 0.25 * d2 / (radius * radius);
+        if (best < 0 || cost < best_cost) best = v, best_cost = cost;
+      }
+      if (best < 0) return snapped;
+      // The snapped point when it moves as well as the best vertex does.
+      Eigen::MatrixXf here = Eigen::MatrixXf::Zero(3, E);
+      for (int k = 0; k < 3; ++k)
+        here += static_cast<float>(snapped.bary[k]) * out.deltas.middleRows(3 * F(snapped.triangle, k), 3);
+      if ((here - want).squaredNorm() / want2 + 0.25 * (snapped.on(V, F) - at).squaredNorm() / (radius * radius) <= best_cost)
+        return snapped;
+      SurfacePoint p;
+      p.triangle = tri_of[best];
+      p.bary = Eigen::Vector3d::Unit(corner_of[best]);
+      p.vertex = best;
+      return p;
+    };
     for (const LayoutPoint& p : markers.points) {
       if (p.vertex < 0 || p.vertex >= ns) throw InvalidInput("fit: a marker's vertex is not on the kit's skin");
-      out.markers.push_back(snap(onchar, R.X.row(p.vertex).transpose()));
+      out.markers.push_back(place(p.vertex));
     }
     for (const LayoutPoint& p : portrait.points) {
       if (p.vertex < 0 || p.vertex >= ns) throw InvalidInput("fit: a portrait point's vertex is not on the kit's skin");
-      out.portrait.push_back(snap(onchar, R.X.row(p.vertex).transpose()));
+      out.portrait.push_back(place(p.vertex));
+    }
+  }
+
+  // 6. Lids close on the character's own eyes: scale each blink so the gap between the upper
+  //    and lower lid portrait points placed on the character closes as far as the kit's gap
+  //    between the same points does (the character's eye may open wider or narrower, and a
+  //    coarse mesh's lid vertices may not take the kit's full travel).
+  if (opt.close_lids && portrait.points.size() == out.portrait.size()) {
+    const auto index_of = [&](const std::string& name) {
+      for (size_t i = 0; i < portrait.points.size(); ++i)
+        if (portrait.points[i].name == name) return static_cast<int>(i);
+      return -1;
+    };
+    for (const char* side : {"left", "right"}) {
+      const int e = kit.expression_index(std::string(side) == "left" ? "eyeBlink_L" : "eyeBlink_R");
+      if (e < 0) continue;
+      double kit_rest = 0, kit_move = 0, ch_rest = 0, ch_move = 0;
+      int pairs = 0;
+      for (int k = 1; k <= 4; ++k) {
+        const int u = index_of(std::string("eye_") + side + "_upper_" + std::to_string(k));
+        const int l = index_of(std::string("eye_") + side + "_lower_" + std::to_string(k));
+        if (u < 0 || l < 0) continue;
+        const int ku = portrait.points[u].vertex, kl = portrait.points[l].vertex;
+        kit_rest += (S.rotation * (shape.row(ku) - shape.row(kl)).transpose()).y() * S.scale;
+        kit_move += (sR * (D.block<3, 1>(3 * ku, e) - D.block<3, 1>(3 * kl, e))).y();
+        const SurfacePoint &pu = out.portrait[u], &pl = out.portrait[l];
+        ch_rest += (pu.on(V, F) - pl.on(V, F)).y();
+        Eigen::Vector3d mu = Eigen::Vector3d::Zero(), ml = Eigen::Vector3d::Zero();
+        for (int c = 0; c < 3; ++c) {
+          mu += pu.bary[c] * out.deltas.block<3, 1>(3 * F(pu.triangle, c), e).cast<double>();
+          ml += pl.bary[c] * out.deltas.block<3, 1>(3 * F(pl.triangle, c), e).cast<double>();
+        }
+        ch_move += (mu - ml).y();
+        ++pairs;
+      }
+      if (pairs == 0 || !(kit_rest > 1e-6) || !(std::abs(ch_move) > 1e-6)) continue;
+      // The share of its gap the kit's blink leaves open, kept on the character.
+      const double left_open = std::max(0.0, (kit_rest + kit_move) / kit_rest);
+      const double rho = std::clamp((left_open - 1.0) * ch_rest / ch_move, 0.5, 3.0);
+      out.deltas.col(e) *= static_cast<float>(rho);
     }
   }
   out.residuals.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
