@@ -493,3 +493,18 @@ TEST(ReliabilityImage, HugeDeclaredSizeIsRefusedNamingTheFile) {
   ASSERT_EQ(mkfifo((dir + "/fifo.png").c_str(), 0600), 0);
   EXPECT_THROW(read_image(dir + "/fifo.png"), InvalidInput);
 }
+
+// fuzz_image: stb_image 2.27 (the system's) wrote past its Huffman arrays on a JPEG whose DHT
+// table declares more than 256 codes (UBSan: index 257 out of bounds for stbi_uc[257]). Built
+// without sanitizers, the write corrupts the heap silently. Such tables are refused first.
+TEST(ReliabilityImage, JpegHuffmanTablePast256CodesIsRefused) {
+  const std::string f = bad_file("image/jpeg-huffman-past-256-codes.jpg");  // the fuzzer's input
+  expect_error<InvalidInput>([&] { read_image(f); }, {f, "Huffman table", "at most 256"});
+  // The smallest such file: SOI, one DHT of 255 + 45 codes, EOI.
+  std::string dht = std::string(1, '\0') + std::string(14, '\0') + "\x2d\xff" + std::string(300, '\x01');
+  const size_t L = dht.size() + 2;
+  const std::string jpg = std::string("\xff\xd8\xff\xc4", 4) + char(L >> 8) + char(L & 255) + dht + "\xff\xd9";
+  expect_error<InvalidInput>([&] { decode_image(jpg, "dht.jpg"); }, {"dht.jpg", "300 codes"});
+  // GIF, PSD, HDR and PIC are not formats mien reads: stb's decoders for them are not reached.
+  expect_error<InvalidInput>([] { decode_image("GIF89a\x01\x00\x01\x00", "a.gif"); }, {"a.gif", "not a PNG, JPEG"});
+}

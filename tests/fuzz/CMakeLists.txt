@@ -17,7 +17,20 @@ add_library(mien_fuzz_db STATIC ${S}/database/database.cpp ${S}/pca/pca.cpp ${S}
 add_library(mien_fuzz_studio STATIC ${PROJECT_SOURCE_DIR}/apps/studio/session_parse.cpp
             ${PROJECT_SOURCE_DIR}/apps/studio/script_parse.cpp)
 target_include_directories(mien_fuzz_studio PUBLIC ${PROJECT_SOURCE_DIR}/apps/studio)
-foreach(lib mien_fuzz_io mien_fuzz_db mien_fuzz_studio)
+# The whole core (the mesh import reaches most of it: characters, fitting) and the readers kept
+# out of it. tinygltf and stb are compiled here from their headers, with the instrumentation:
+# the system's libtinygltf and libstb would be blind spots to the fuzzer and to ASan. assimp
+# stays the system library (uninstrumented): only mien's side of it is covered.
+add_library(mien_fuzz_core STATIC ${MIEN_CORE_SOURCES})
+add_library(mien_fuzz_import STATIC ${S}/import/import.cpp ${CMAKE_CURRENT_SOURCE_DIR}/tinygltf_impl.cpp)
+target_link_libraries(mien_fuzz_import PUBLIC mien_fuzz_core assimp::assimp)
+# Keys on a timeline and the KEYS.json reader (arkit_index lives with the glTF export).
+add_library(mien_fuzz_anim STATIC ${S}/anim/anim.cpp ${S}/anim/export.cpp ${S}/anim/keys_json.cpp)
+target_link_libraries(mien_fuzz_anim PUBLIC mien_fuzz_db)
+add_library(mien_fuzz_image STATIC ${S}/landmarks/image_io.cpp ${CMAKE_CURRENT_SOURCE_DIR}/stb_impl.cpp)
+target_include_directories(mien_fuzz_image PRIVATE ${STB_INCLUDE_DIRS})
+target_link_libraries(mien_fuzz_image PUBLIC mien_fuzz_io)
+foreach(lib mien_fuzz_io mien_fuzz_db mien_fuzz_studio mien_fuzz_core mien_fuzz_import mien_fuzz_anim mien_fuzz_image)
   target_include_directories(${lib} PUBLIC ${PROJECT_SOURCE_DIR}/src)
   target_compile_options(${lib} PRIVATE -fsanitize=fuzzer-no-link ${MIEN_FUZZ_SAN})
   target_link_libraries(${lib} PUBLIC Eigen3::Eigen nanoflann::nanoflann ZLIB::ZLIB nlohmann_json::nlohmann_json
@@ -44,11 +57,15 @@ mien_fuzz(fuzz_gltf mien_fuzz_io)
 mien_fuzz(fuzz_database mien_fuzz_db)
 mien_fuzz(fuzz_session mien_fuzz_studio)
 mien_fuzz(fuzz_script mien_fuzz_studio)
+mien_fuzz(fuzz_import mien_fuzz_import)
+mien_fuzz(fuzz_keys mien_fuzz_anim)
+mien_fuzz(fuzz_image mien_fuzz_image)
 
 # Seed corpora from the default data (face kit, takes, layouts): a plain sanitized program.
 add_executable(fuzz_seeds ${CMAKE_CURRENT_SOURCE_DIR}/make_seeds.cpp)
 target_compile_options(fuzz_seeds PRIVATE ${MIEN_FUZZ_SAN})
 target_link_options(fuzz_seeds PRIVATE -fsanitize=fuzzer-no-link ${MIEN_FUZZ_SAN})
-target_link_libraries(fuzz_seeds PRIVATE mien_fuzz_studio)
+target_include_directories(fuzz_seeds PRIVATE ${STB_INCLUDE_DIRS})
+target_link_libraries(fuzz_seeds PRIVATE mien_fuzz_studio mien_fuzz_image)
 
 add_custom_target(mien_fuzz DEPENDS ${MIEN_FUZZ_TARGETS} fuzz_seeds)

@@ -10,6 +10,12 @@
 #include "mien/io/file.h"
 #include "mien/io/gltf.h"
 #include "mien/io/portrait_csv.h"
+#include "mien/core/image.h"
+
+#include <stb_image_write.h>
+
+#include <cctype>
+#include <cstring>
 
 namespace fs = std::filesystem;
 using namespace mien;
@@ -106,6 +112,103 @@ int main(int argc, char** argv) {
                      {"show_markers", false}, {"outline", true}, {"deformer", "blendshapes"}, {"solver", "refine"}}},
         {"camera", {{"target", {0.0, 1.5, 0.0}}, {"yaw", 0.1}, {"pitch", -0.05}, {"distance", 60.0}}}};
     put(out / "session/two_faces.json", session.dump(1) + "\n");
+
+    // Keys (mien animate --keys): the take's first frames as weights keys, by ARKit name in
+    // both spellings and all three interpolations, and a portrait key (the neutral portrait).
+    {
+      nlohmann::json keys = nlohmann::json::array();
+      const char* interp[] = {"cubic", "linear", "step"};
+      for (int r = 0; r < 6 && r < take.weights.rows(); ++r) {
+        nlohmann::json w = nlohmann::json::object();
+        for (Eigen::Index c = 0; c < take.weights.cols(); c += 3) {
+          std::string name = arkit_names()[c];
+          if (r % 2) name[0] = static_cast<char>(std::tolower(name[0]));  // camelCase
+          w[name] = take.weights(r, c);
+        }
+        keys.push_back({{"time", 0.25 * r}, {"weights", w}, {"interp", interp[r % 3]}});
+      }
+      put(out / "keys/apfel6.json", nlohmann::json{{"keys", keys}}.dump(1) + "\n");
+      nlohmann::json pk = {{"time", 0.0},
+                           {"portrait", std::vector<double>(db.neutral_portrait.data(),
+                                                            db.neutral_portrait.data() + db.neutral_portrait.size())}};
+      put(out / "keys/portrait.json", nlohmann::json{{"keys", {pk, {{"time", 1.5}, {"weights", {{"JawOpen", 0.5}}}}}}}.dump() + "\n");
+    }
+
+    // Images (mien photo): the neutral portrait's points on a 64×48 picture, in every format
+    // stb writes, and a binary PPM.
+    {
+      RgbImage im(64, 48, 200);
+      const Eigen::RowVectorXd& np = db.neutral_portrait;
+      const double x0 = np(Eigen::seq(0, Eigen::last, 2)).minCoeff(), x1 = np(Eigen::seq(0, Eigen::last, 2)).maxCoeff();
+      const double y0 = np(Eigen::seq(1, Eigen::last, 2)).minCoeff(), y1 = np(Eigen::seq(1, Eigen::last, 2)).maxCoeff();
+      for (Eigen::Index i = 0; i + 1 < np.size(); i += 2) {
+        const int x = static_cast<int>(4 + 55 * (np(i) - x0) / (x1 - x0)), y = static_cast<int>(43 - 39 * (np(i + 1) - y0) / (y1 - y0));
+        std::uint8_t* px = im.at(x, y);
+        px[0] = 30, px[1] = 20, px[2] = static_cast<std::uint8_t>(i);
+      }
+      auto sink = [](void* ctx, void* d, int n) { static_cast<std::string*>(ctx)->append(static_cast<const char*>(d), n); };
+      std::string png, jpg, bmp, tga;
+      stbi_write_png_to_func(sink, &png, im.width, im.height, 3, im.rgb.data(), im.width * 3);
+      stbi_write_jpg_to_func(sink, &jpg, im.width, im.height, 3, im.rgb.data(), 80);
+      stbi_write_bmp_to_func(sink, &bmp, im.width, im.height, 3, im.rgb.data());
+      stbi_write_tga_to_func(sink, &tga, im.width, im.height, 3, im.rgb.data());
+      put(out / "image/portrait.png", png);
+      put(out / "image/portrait.jpg", jpg);
+      put(out / "image/portrait.bmp", bmp);
+      put(out / "image/portrait.tga", tga);
+      put(out / "image/portrait.ppm", "P6\n64 48\n255\n" + std::string(im.rgb.begin(), im.rgb.end()));
+    }
+
+    // Mesh import: the first byte picks the reader (fuzz_import.cpp): 0 .glb, 1 .gltf, 2 .obj,
+    // 3 .ply, 4 .stl; each holds the face patch.
+    {
+      GltfMesh gm = gltf_mesh_from_obj(parse_obj(obj, "patch.obj"));
+      gm.target_names = {"jawOpen", "eyeBlinkLeft"};
+      gm.targets = {Eigen::MatrixXd::Constant(gm.V.rows(), 3, 0.1), Eigen::MatrixXd::Constant(gm.V.rows(), 3, -0.05)};
+      gm.weights = Eigen::VectorXd::Zero(2);
+      const std::string glb = gltf_binary(gm);
+      put(out / "import/patch.glb", std::string(1, '\0') + glb);
+      // The same as .gltf: the GLB's JSON with its binary chunk as a base64 data URI.
+      auto u32 = [&](size_t at) { uint32_t v; std::memcpy(&v, glb.data() + at, 4); return static_cast<size_t>(v); };
+      const size_t jl = u32(12);
+      nlohmann::json gj = nlohmann::json::parse(glb.substr(20, jl));
+      const std::string bin = glb.substr(20 + jl + 8, u32(20 + jl));
+      static const char* b64 = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+      std::string enc;
+      for (size_t i = 0; i < bin.size(); i += 3) {
+        const uint32_t n = (static_cast<uint8_t>(bin[i]) << 16) | (i + 1 < bin.size() ? static_cast<uint8_t>(bin[i + 1]) << 8 : 0) |
+                           (i + 2 < bin.size() ? static_cast<uint8_t>(bin[i + 2]) : 0);
+        enc += b64[(n >> 18) & 63];
+        enc += b64[(n >> 12) & 63];
+        enc += i + 1 < bin.size() ? b64[(n >> 6) & 63] : '=';
+        enc += i + 2 < bin.size() ? b64[n & 63] : '=';
+      }
+      gj["buffers"][0]["uri"] = "data:application/octet-stream;base64," + enc;
+      put(out / "import/patch.gltf", std::string(1, '\1') + gj.dump());
+      put(out / "import/patch.obj", std::string(1, '\2') + obj);
+      const Mesh pm = parse_obj(obj, "patch.obj");
+      std::string ply = "ply\nformat ascii 1.0\nelement vertex " + std::to_string(pm.V.rows()) +
+                        "\nproperty float x\nproperty float y\nproperty float z\nelement face " +
+                        std::to_string(pm.num_faces()) + "\nproperty list uchar int vertex_indices\nend_header\n";
+      for (Eigen::Index i = 0; i < pm.V.rows(); ++i)
+        ply += std::to_string(pm.V(i, 0)) + " " + std::to_string(pm.V(i, 1)) + " " + std::to_string(pm.V(i, 2)) + "\n";
+      std::string stl = "solid patch\n";
+      for (int f = 0; f < pm.num_faces(); ++f) {
+        const int b = pm.face_start[f], e = pm.face_start[f + 1];
+        ply += std::to_string(e - b);
+        for (int c = b; c < e; ++c) ply += " " + std::to_string(pm.corner_v[c]);
+        ply += "\n";
+        if (f < 60) {
+          stl += "facet normal 0 0 1\nouter loop\n";
+          for (int c = b; c < b + 3 && c < e; ++c)
+            stl += "vertex " + std::to_string(pm.V(pm.corner_v[c], 0)) + " " + std::to_string(pm.V(pm.corner_v[c], 1)) + " " +
+                   std::to_string(pm.V(pm.corner_v[c], 2)) + "\n";
+          stl += "endloop\nendfacet\n";
+        }
+      }
+      put(out / "import/patch.ply", std::string(1, '\3') + ply);
+      put(out / "import/patch.stl", std::string(1, '\4') + stl + "endsolid patch\n");
+    }
   } catch (const std::exception& e) {
     std::cerr << "fuzz_seeds: " << e.what() << "\n";
     return 2;

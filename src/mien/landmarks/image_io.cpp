@@ -10,9 +10,41 @@
 #include "mien/io/file.h"
 
 namespace mien {
+namespace {
+
+bool starts_with(const std::string& b, const char* magic, size_t n) { return b.size() >= n && b.compare(0, n, magic, n) == 0; }
+
+// stb_image 2.27 (Debian's) writes past its Huffman arrays when a JPEG DHT table declares more
+// than 256 codes (fuzz_image found it: h->size[257], then values[256]); 2.28 refuses those. The
+// check mirrors stb's own DHT loop at every FF C4 in the file (entropy-coded data cannot hold one:
+// FF is stuffed there as FF 00), so no table stb would build can get past it. Returns "" or why.
+std::string jpeg_huffman_problem(const std::string& b) {
+  auto at = [&](size_t i) -> int { return i < b.size() ? static_cast<unsigned char>(b[i]) : 0; };  // stb reads 0 past the end
+  for (size_t i = 0; i + 1 < b.size(); ++i) {
+    if (at(i) != 0xFF || at(i + 1) != 0xC4) continue;
+    long L = (at(i + 2) << 8 | at(i + 3)) - 2;
+    size_t p = i + 4;
+    while (L > 0 && p < b.size()) {
+      int n = 0;
+      for (int k = 0; k < 16; ++k) n += at(p + 1 + k);
+      if (n > 256) return "a JPEG Huffman table declares " + std::to_string(n) + " codes (at most 256)";
+      p += 17 + n;
+      L -= 17 + n;
+    }
+  }
+  return "";
+}
+
+}  // namespace
 
 RgbImage decode_image(const std::string& bytes, const std::string& name) {
   if (bytes.size() > static_cast<size_t>(INT_MAX)) throw InvalidInput(name + ": image file too large");
+  // The formats mien reads: stb's GIF, PSD, HDR and PIC decoders are not exposed to files.
+  if (starts_with(bytes, "GIF8", 4) || starts_with(bytes, "8BPS", 4) || starts_with(bytes, "#?RADIANCE", 10) ||
+      starts_with(bytes, "#?RGBE", 6) || starts_with(bytes, "\x53\x80\xF6\x34", 4))
+    throw InvalidInput(name + ": not a PNG, JPEG, BMP, TGA or PNM image");
+  if (starts_with(bytes, "\xFF\xD8", 2))
+    if (const std::string why = jpeg_huffman_problem(bytes); !why.empty()) throw InvalidInput(name + ": " + why);
   const auto* p = reinterpret_cast<const stbi_uc*>(bytes.data());
   const int n = static_cast<int>(bytes.size());
   // The header's size first: stb would allocate what it declares (a 60-byte PNG can say 20000²).
