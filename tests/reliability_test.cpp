@@ -505,6 +505,35 @@ TEST(ReliabilityImage, JpegHuffmanTablePast256CodesIsRefused) {
   const size_t L = dht.size() + 2;
   const std::string jpg = std::string("\xff\xd8\xff\xc4", 4) + char(L >> 8) + char(L & 255) + dht + "\xff\xd9";
   expect_error<InvalidInput>([&] { decode_image(jpg, "dht.jpg"); }, {"dht.jpg", "300 codes"});
+  // stb skips FF fill bytes before the SOI marker (the fuzzer's second find).
+  expect_error<InvalidInput>([&] { decode_image(std::string(8, '\xff') + jpg.substr(1), "fill.jpg"); }, {"fill.jpg", "300 codes"});
+  expect_error<InvalidInput>([] { read_image(bad_file("image/jpeg-huffman-after-ff-fill.jpg")); }, {"Huffman table"});
   // GIF, PSD, HDR and PIC are not formats mien reads: stb's decoders for them are not reached.
   expect_error<InvalidInput>([] { decode_image("GIF89a\x01\x00\x01\x00", "a.gif"); }, {"a.gif", "not a PNG, JPEG"});
+}
+
+// fuzz_image, third run: a 19-byte PNM header ("P6 15999 1600 863") made stb allocate and
+// convert 150 MB (51 s under ASan); a zero-length IDAT chunk first made stb call memcpy(NULL, …, 0)
+// (UBSan). A raw PNM must hold its pixels; empty IDAT chunks are dropped before stb reads the PNG.
+TEST(ReliabilityImage, PnmHeaderAloneAndEmptyIdatChunks) {
+  const std::string pnm = bad_file("image/pnm-header-only-15999x1600.ppm");
+  expect_error<InvalidInput>([&] { read_image(pnm); }, {pnm, "15999×1600", "needs"});
+  // A header number that overflowed stb's int (UBSan, fuzz_image's fourth run).
+  expect_error<InvalidInput>([] { read_image(bad_file("image/pnm-width-overflows-int.ppm")); }, {"PNM width past 65535"});
+  expect_error<InvalidInput>([] { decode_image("P5 # c\n12 99999999999\n255\n", "h.pgm"); }, {"h.pgm", "PNM height"});
+  try {
+    read_image(bad_file("image/png-empty-idat-first.png"));  // the fuzzer's PNG: an error or an image, no UB
+  } catch (const InvalidInput&) {
+  }
+  // A real PNG with an empty IDAT chunk put before its data decodes to the same pixels.
+  RgbImage im(7, 4);
+  for (size_t i = 0; i < im.rgb.size(); ++i) im.rgb[i] = static_cast<std::uint8_t>(i * 37);
+  const std::string dir = test::temp_dir("idat");
+  write_png(dir + "/a.png", im);
+  std::string png = read_file(dir + "/a.png");
+  const size_t idat = png.find("IDAT") - 4;
+  png.insert(idat, std::string("\0\0\0\0IDAT\xae\x42\x60\x82", 12));
+  const RgbImage back = decode_image(png, "empty-idat.png");
+  EXPECT_EQ(back.width, 7);
+  EXPECT_EQ(back.rgb, im.rgb);
 }

@@ -23,7 +23,8 @@ target_include_directories(mien_fuzz_studio PUBLIC ${PROJECT_SOURCE_DIR}/apps/st
 # stays the system library (uninstrumented): only mien's side of it is covered.
 add_library(mien_fuzz_core STATIC ${MIEN_CORE_SOURCES})
 add_library(mien_fuzz_import STATIC ${S}/import/import.cpp ${CMAKE_CURRENT_SOURCE_DIR}/tinygltf_impl.cpp)
-target_link_libraries(mien_fuzz_import PUBLIC mien_fuzz_core assimp::assimp)
+target_include_directories(mien_fuzz_import PRIVATE ${STB_INCLUDE_DIRS})
+target_link_libraries(mien_fuzz_import PUBLIC mien_fuzz_core mien_fuzz_image assimp::assimp)
 # Keys on a timeline and the KEYS.json reader (arkit_index lives with the glTF export).
 add_library(mien_fuzz_anim STATIC ${S}/anim/anim.cpp ${S}/anim/export.cpp ${S}/anim/keys_json.cpp)
 target_link_libraries(mien_fuzz_anim PUBLIC mien_fuzz_db)

@@ -3,7 +3,9 @@
 #include <stb_image.h>
 #include <stb_image_write.h>
 
+#include <cctype>
 #include <climits>
+#include <cstdint>
 #include <filesystem>
 
 #include "mien/core/errors.h"
@@ -35,6 +37,61 @@ std::string jpeg_huffman_problem(const std::string& b) {
   return "";
 }
 
+// stb 2.27 calls memcpy(NULL, …, 0) for a zero-length IDAT chunk before any data (UB that
+// fuzz_image's UBSan stops on; harmless in practice). Such chunks carry nothing: they are
+// dropped (stb checks no CRC). Returns the bytes unchanged when there is none.
+std::string without_empty_idat(const std::string& b) {
+  auto be32 = [&](size_t i) -> uint64_t {
+    return static_cast<uint64_t>(static_cast<unsigned char>(b[i])) << 24 | static_cast<unsigned char>(b[i + 1]) << 16 |
+           static_cast<unsigned char>(b[i + 2]) << 8 | static_cast<unsigned char>(b[i + 3]);
+  };
+  std::string out;
+  size_t p = 8, kept = 0;  // b[kept, p) is still to copy
+  while (p + 8 <= b.size()) {
+    const uint64_t len = be32(p);
+    if (len == 0 && b.compare(p + 4, 4, "IDAT") == 0) {
+      out.append(b, kept, p - kept);
+      kept = p + 12;  // length, type, CRC
+    }
+    if (len > b.size() - p - 8) break;
+    p += 12 + len;
+  }
+  if (kept == 0) return b;
+  if (kept < b.size()) out.append(b, kept, std::string::npos);
+  return out;
+}
+
+// stb 2.27 reads a PNM header's numbers into an int with no overflow check (signed overflow,
+// UB: fuzz_image's "P6 16106060050055"). The header is read here first, as stb reads it
+// (whitespace, # comments, digits); a number past 65535 is refused. Returns "" or why.
+std::string pnm_header_problem(const std::string& b) {
+  if (b.size() < 2 || b[0] != 'P' || (b[1] != '5' && b[1] != '6')) return "";
+  size_t i = 2;
+  for (const char* what : {"width", "height", "maximum value"}) {
+    while (i < b.size() && (std::isspace(static_cast<unsigned char>(b[i])) || b[i] == '#')) {
+      if (b[i] == '#')
+        while (i < b.size() && b[i] != '\n' && b[i] != '\r') ++i;
+      else
+        ++i;
+    }
+    long v = 0;
+    for (; i < b.size() && std::isdigit(static_cast<unsigned char>(b[i])); ++i)
+      if ((v = v * 10 + (b[i] - '0')) > 65535) return std::string("a PNM ") + what + " past 65535";
+  }
+  return "";
+}
+
+// A PNM (P5, P6) holds its pixels raw: a header alone must not make stb allocate and convert
+// what it declares (the fuzzer's 19-byte "P6 15999 1600 863" took 51 s). Returns "" or why.
+std::string pnm_problem(const std::string& b, int w, int h, int c) {
+  if (b.size() < 2 || b[0] != 'P' || (b[1] != '5' && b[1] != '6')) return "";
+  const uint64_t need = static_cast<uint64_t>(w) * h * c;
+  if (b.size() < need)
+    return "a PNM of " + std::to_string(w) + "×" + std::to_string(h) + " pixels needs " + std::to_string(need) +
+           " bytes, the file has " + std::to_string(b.size());
+  return "";
+}
+
 }  // namespace
 
 RgbImage decode_image(const std::string& bytes, const std::string& name) {
@@ -43,10 +100,15 @@ RgbImage decode_image(const std::string& bytes, const std::string& name) {
   if (starts_with(bytes, "GIF8", 4) || starts_with(bytes, "8BPS", 4) || starts_with(bytes, "#?RADIANCE", 10) ||
       starts_with(bytes, "#?RGBE", 6) || starts_with(bytes, "\x53\x80\xF6\x34", 4))
     throw InvalidInput(name + ": not a PNG, JPEG, BMP, TGA or PNM image");
-  if (starts_with(bytes, "\xFF\xD8", 2))
+  // stb takes a file as JPEG when it starts with FF (any number of them, fill bytes) then D8.
+  const size_t fill = bytes.find_first_not_of('\xFF');
+  if (fill > 0 && fill != std::string::npos && bytes[fill] == '\xD8')
     if (const std::string why = jpeg_huffman_problem(bytes); !why.empty()) throw InvalidInput(name + ": " + why);
-  const auto* p = reinterpret_cast<const stbi_uc*>(bytes.data());
-  const int n = static_cast<int>(bytes.size());
+  if (const std::string why = pnm_header_problem(bytes); !why.empty()) throw InvalidInput(name + ": " + why);
+  const std::string png_fixed = starts_with(bytes, "\x89PNG", 4) ? without_empty_idat(bytes) : std::string();
+  const std::string& in = png_fixed.empty() ? bytes : png_fixed;
+  const auto* p = reinterpret_cast<const stbi_uc*>(in.data());
+  const int n = static_cast<int>(in.size());
   // The header's size first: stb would allocate what it declares (a 60-byte PNG can say 20000²).
   int w = 0, h = 0, c = 0;
   if (!stbi_info_from_memory(p, n, &w, &h, &c))
@@ -55,6 +117,7 @@ RgbImage decode_image(const std::string& bytes, const std::string& name) {
     throw InvalidInput(name + ": image of " + std::to_string(w) + "×" + std::to_string(h) +
                        " pixels is past the limit (" + std::to_string(kMaxImageSide) + " a side, " +
                        std::to_string(kMaxImagePixels) + " pixels)");
+  if (const std::string why = pnm_problem(in, w, h, c); !why.empty()) throw InvalidInput(name + ": " + why);
   unsigned char* data = stbi_load_from_memory(p, n, &w, &h, &c, 3);
   if (!data) throw InvalidInput(name + ": not a readable image (" + stbi_failure_reason() + ")");
   RgbImage im;
