@@ -48,7 +48,7 @@ void BM_ExportGltf4Faces10s60fps(benchmark::State& state) {
     bytes = 0;
     for (auto& f : faces) {
       set_arkit_weights(f, t, W);
-      bytes += gltf_binary(f, {.sparse = true, .zero_below = 1e-6}).size();
+      bytes += gltf_binary(f, kFaceGltfOptions).size();
     }
     benchmark::DoNotOptimize(bytes);
   }

@@ -266,7 +266,7 @@ void register_animate(CLI::App& app) {
     for (auto& m : meshes) {
       const int matched = set_arkit_weights(m, times, W);
       if (matched == 0) throw InvalidInput(*face + ": no morph target has an ARKit name");
-      bytes.push_back(gltf_binary(m, {.sparse = true, .zero_below = 1e-6}));  // 1 µm
+      bytes.push_back(gltf_binary(m, kFaceGltfOptions));
     }
     for (size_t i = 0; i < meshes.size(); ++i) write_file_atomic(face_path(*out, i), bytes[i]);
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();

@@ -6,7 +6,8 @@ pkg_check_modules(EPOXY REQUIRED IMPORTED_TARGET epoxy)
 
 # Everything but main.cpp and the GL renderer: state, panels, session, script; testable headless.
 add_library(mien_studio_ui STATIC
-  app_state.cpp panels.cpp session.cpp session_parse.cpp script.cpp script_parse.cpp image_compare.cpp redraw.cpp)
+  app_state.cpp panels.cpp session.cpp session_parse.cpp script.cpp script_parse.cpp image_compare.cpp redraw.cpp
+  timeline.cpp timeline_panel.cpp)
 target_include_directories(mien_studio_ui PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mien_studio_ui PUBLIC mien::core PkgConfig::IMGUI)
 
@@ -17,7 +18,7 @@ if(MIEN_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   include(GoogleTest)
-  add_executable(mien_studio_tests tests/studio_test.cpp tests/redraw_test.cpp tests/session_test.cpp)
+  add_executable(mien_studio_tests tests/studio_test.cpp tests/redraw_test.cpp tests/session_test.cpp tests/timeline_test.cpp)
   target_link_libraries(mien_studio_tests PRIVATE mien_studio_ui GTest::gtest GTest::gtest_main)
   target_compile_definitions(mien_studio_tests PRIVATE MIEN_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
                              MIEN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -96,6 +96,7 @@ void init_state(AppState& s, const Database& db, const FaceKit& kit) {
 }
 
 void push_undo(AppState& s) {
+  ++s.edits;
   s.undo_stack.push_back(s.doc);
   if (s.undo_stack.size() > kUndoLimit) s.undo_stack.erase(s.undo_stack.begin());
   s.redo_stack.clear();

@@ -12,6 +12,7 @@
 #include "mien/facekit/facekit.h"
 #include "mien/poser/poser.h"
 #include "mien/refine/refine.h"
+#include "timeline.h"
 
 namespace mien::studio {
 
@@ -40,9 +41,13 @@ struct Document {
   Eigen::RowVectorXd portrait;  ///< 1×2P, cm, portrait space (x right, y up).
   std::vector<FaceSpec> faces;
   Toggles toggles;
+  /// Points the user has placed (dragged, or set by a library click), ascending: later drags
+  /// and propagation hold them, and the solver weighs them as deliberate (RefineSolver).
+  std::vector<int> pinned;
+  Animation animation;  ///< the timeline's keys and frame rate (timeline.h).
   bool operator==(const Document& o) const {
     return portrait.size() == o.portrait.size() && portrait == o.portrait && faces == o.faces &&
-           toggles == o.toggles;
+           toggles == o.toggles && pinned == o.pinned && animation == o.animation;
   }
 };
 
@@ -91,6 +96,8 @@ struct Drag {
 /// The last query: what the search found and how long it took.
 struct Status {
   Match match;
+  Eigen::RowVectorXd own_portrait;  ///< the posed default face's own portrait (the ghost), 1×2P.
+  double own_distance_mm = 0;       ///< mean distance of the user's points to it, mm.
   double propagate_ms = 0;  ///< the last drag step's mirroring + propagation.
   double query_ms = 0;   ///< projection + KD-tree search + blend.
   double update_ms = 0;  ///< query + deforming every face.
@@ -139,6 +146,8 @@ struct AppState {
   int next_seed = 1000;        ///< seed of the next random identity.
   bool quit = false;
   bool animating = false;      ///< something moves on its own (playback): the main loop must not wait for input.
+  std::uint64_t edits = 0;     ///< bumps on every undoable edit (push_undo): the timeline reacts to them.
+  TimelineUi timeline;         ///< playhead, key selection, clipboard (timeline.h).
   std::string dialog;          ///< a dialog to open next frame: "open", "save_as", "export" (UI only).
   std::string path_input;      ///< the path typed into that dialog.
   std::vector<double> update_log_ms;  ///< update_ms of every requery (for --report-timing).

@@ -367,6 +367,8 @@ int main(int argc, char** argv) {
     if (autosaving) autosave = claim_autosave_path(autosave);  // a second instance must not overwrite the first's
     auto last_autosave = Clock::now();
     std::vector<double> frame_ms, latency_ms, render_ms, faces_ms, ui_ms, cpu_frame_ms, panels_ms;
+    std::vector<double> playback_ms, idle_ms;  // whole frames (input to swap) while playing, and idle ones
+    s.timeline.fixed_step = scripted;  // a script's playback: one animation frame per frame, reproducible
     // Drag frames, stage by stage (--report-timing): engine, normals, upload, 3D raster, portrait
     // drawing (CPU + raster), other UI (CPU + raster), swap.
     std::map<std::string, std::vector<double>> stage_ms;
@@ -392,6 +394,7 @@ int main(int argc, char** argv) {
       ImGui::NewFrame();
       s.widgets.clear();
       draw_studio(s);
+      const bool playing = s.timeline.playing;
       ImGui::Render();
       int fw, fh, ww, wh;
       glfwGetFramebufferSize(app.window, &fw, &fh);
@@ -439,6 +442,8 @@ int main(int argc, char** argv) {
       }
       ++frames_rendered;
       if (frames_rendered > 3) {
+        if (playing) playback_ms.push_back(ms_between(t0, Clock::now()));
+        else if (s.pose_version == version && !renderer->last_drew()) idle_ms.push_back(ms_between(t0, Clock::now()));
         frame_ms.push_back(ms_between(t0, t1));
         render_ms.push_back(ms_between(tr, t1));
         faces_ms.push_back(ms_between(tr, tf));
@@ -486,6 +491,13 @@ int main(int argc, char** argv) {
                              {"drag_to_update_ms_median", median(latency_ms)},
                              {"drag_to_update_ms_p90", percentile(latency_ms, 0.9)},
                              {"engine_update_ms_median", median(s.update_log_ms)},
+                             {"playback_frames", playback_ms.size()},
+                             {"playback_frame_ms_median", median(playback_ms)},
+                             {"playback_frame_ms_p90", percentile(playback_ms, 0.9)},
+                             {"playback_frame_ms_max", playback_ms.empty() ? 0.0 : *std::max_element(playback_ms.begin(), playback_ms.end())},
+                             {"idle_frames", idle_ms.size()},
+                             {"idle_frame_ms_median", median(idle_ms)},
+                             {"idle_frame_ms_p90", percentile(idle_ms, 0.9)},
                              {"gl_renderer", gl_renderer}};
     for (const auto& [name, v] : stage_ms) timing["drag_stage_ms_median"][name] = median(v);
     if (report_timing) std::printf("%s\n", timing.dump(1).c_str());

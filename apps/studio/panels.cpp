@@ -13,6 +13,7 @@
 #include "mien/library/library.h"
 #include "mien/propagation/propagation.h"
 #include "session.h"
+#include "timeline.h"
 
 namespace mien::studio {
 
@@ -214,6 +215,7 @@ void draw_menu(AppState& s) {
     if (ImGui::MenuItem("Save session as...")) open_dialog(s, "save_as");
     ImGui::Separator();
     if (ImGui::MenuItem("Export faces, portrait, weights...")) open_dialog(s, "export");
+    if (ImGui::MenuItem("Export animation...", "Ctrl+E")) s.timeline.export_open = true;
     ImGui::Separator();
     if (ImGui::MenuItem("Quit")) s.quit = true;
     ImGui::EndMenu();
@@ -298,6 +300,7 @@ void handle_shortcuts(AppState& s) {
 void draw_studio(AppState& s) {
   const ImGuiIO& io = ImGui::GetIO();
   handle_shortcuts(s);
+  handle_timeline_shortcuts(s);
   ImGui::SetNextWindowPos(ImVec2(0, 0));
   ImGui::SetNextWindowSize(io.DisplaySize);
   ImGui::PushStyleVar(ImGuiStyleVar_WindowBorderSize, 0);
@@ -332,14 +335,20 @@ void draw_studio(AppState& s) {
     }
     ImGui::EndChild();
     ImGui::TableNextColumn();
-    ImGui::BeginChild("##faces", ImVec2(0, h - 4), false, ImGuiWindowFlags_NoScrollbar | ImGuiWindowFlags_NoScrollWithMouse);
+    const float timeline_h = timeline_height();  // the timeline under the faces
+    ImGui::BeginChild("##faces", ImVec2(0, h - 4 - timeline_h), false, ImGuiWindowFlags_NoScrollbar | ImGuiWindowFlags_NoScrollWithMouse);
     draw_faces_panel(s);
+    ImGui::EndChild();
+    ImGui::BeginChild("##timeline", ImVec2(0, timeline_h - ImGui::GetStyle().ItemSpacing.y), false,
+                      ImGuiWindowFlags_NoScrollbar | ImGuiWindowFlags_NoScrollWithMouse);
+    draw_timeline(s);
     ImGui::EndChild();
     ImGui::EndTable();
   }
   draw_status_line(s);
   ImGui::End();
   draw_dialogs(s);
+  draw_export_animation_dialog(s);
 }
 
 void draw_library_panel(AppState& s) {

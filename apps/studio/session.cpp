@@ -37,6 +37,7 @@ json session_json(const AppState& s) {
           {"portrait", std::vector<double>(s.doc.portrait.data(), s.doc.portrait.data() + s.doc.portrait.size())},
           {"faces", faces},
           {"toggles", toggles_json(s.doc.toggles)},
+          {"animation", animation_json(s.doc.animation)},
           {"camera",
            {{"target", {c.target.x(), c.target.y(), c.target.z()}},
             {"yaw", c.yaw},
@@ -45,7 +46,13 @@ json session_json(const AppState& s) {
 }
 
 Document parse_session(const json& j, const AppState& s, const std::string& name, Camera* camera) {
-  return parse_session(j, s.db->num_points(), s.kit->num_identities(), name, camera);
+  Document d = parse_session(j, s.db->num_points(), s.kit->num_identities(), name, camera);
+  for (size_t i = 0; i < d.animation.keys.size(); ++i)  // the count the 5-argument form cannot know
+    if (d.animation.keys[i].weights.size() != s.kit->num_expressions())
+      throw InvalidInput(name + ": animation key " + std::to_string(i) + " has " +
+                         std::to_string(d.animation.keys[i].weights.size()) + " weights, the face kit " +
+                         std::to_string(s.kit->num_expressions()));
+  return d;
 }
 
 void save_session(const AppState& s, const std::string& path) {
@@ -140,6 +147,7 @@ json state_json(const AppState& s) {
                 {"propagate_ms", s.status.propagate_ms}, {"outline_ms", s.status.outline_ms}, {"frames", frames},
                 {"distance_to_data_cm", m.distance_to_data}, {"far", m.far}};
   j["pose_version"] = s.pose_version;
+  j["timeline"] = timeline_state_json(s);
   j["error"] = s.error;
   return j;
 }

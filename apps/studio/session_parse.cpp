@@ -5,6 +5,7 @@
 
 #include "mien/core/errors.h"
 #include "session.h"
+#include "timeline.h"
 
 namespace mien::studio {
 
@@ -106,9 +107,89 @@ Document parse_session_checked(const json& j, int num_points, int num_identities
     if (!(cam.distance > 0)) throw InvalidInput(name + ": camera.distance must be > 0");
     if (camera) *camera = cam;
   }
+  if (j.contains("animation")) d.animation = parse_animation(j["animation"], num_points, 0, name);
   return d;
 }
 }  // namespace
+
+// ---- the timeline's keys (declared in timeline.h) ---------------------------------------------
+
+Animation parse_animation(const json& j, int num_points, int num_weights, const std::string& name) {
+  if (!j.is_object()) throw InvalidInput(name + ": \"animation\" is not an object");
+  Animation a;
+  if (j.contains("fps")) {
+    if (!j["fps"].is_number()) throw InvalidInput(name + ": animation.fps is not a number");
+    a.fps = j["fps"].get<double>();
+    if (std::find(std::begin(kTimelineRates), std::end(kTimelineRates), a.fps) == std::end(kTimelineRates))
+      throw InvalidInput(name + ": animation.fps must be 24, 30 or 60");
+  }
+  if (!j.contains("keys")) return a;
+  if (!j["keys"].is_array()) throw InvalidInput(name + ": animation.keys is not an array");
+  // A timeline of a day at 60 fps is far past a real one and bounds the work before parsing.
+  constexpr size_t kMaxKeys = 60 * 60 * 60 * 24;
+  if (j["keys"].size() > kMaxKeys) throw InvalidInput(name + ": animation has more than " + std::to_string(kMaxKeys) + " keys");
+  for (size_t i = 0; i < j["keys"].size(); ++i) {
+    const json& kj = j["keys"][i];
+    const std::string where = name + ": animation key " + std::to_string(i);
+    if (!kj.is_object()) throw InvalidInput(where + " is not an object");
+    Key k;
+    if (!kj.contains("time") || !kj["time"].is_number()) throw InvalidInput(where + ": needs a number \"time\"");
+    k.time = kj["time"].get<double>();
+    if (kj.contains("interp")) {
+      if (!kj["interp"].is_string()) throw InvalidInput(where + ": interp is not a string");
+      try {
+        k.interp = parse_interp(kj["interp"].get<std::string>());
+      } catch (const InvalidInput& e) {
+        throw InvalidInput(where + ": " + e.what());
+      }
+    }
+    if (!kj.contains("weights") || !kj["weights"].is_array()) throw InvalidInput(where + ": needs a \"weights\" array");
+    const json& w = kj["weights"];
+    if (num_weights > 0 && static_cast<int>(w.size()) != num_weights)
+      throw InvalidInput(where + ": " + std::to_string(w.size()) + " weights, the face kit has " + std::to_string(num_weights));
+    if (w.size() > 4096) throw InvalidInput(where + ": " + std::to_string(w.size()) + " weights");
+    k.weights.resize(static_cast<Eigen::Index>(w.size()));
+    for (size_t d = 0; d < w.size(); ++d) {
+      if (!w[d].is_number()) throw InvalidInput(where + ": weight " + std::to_string(d) + " is not a number");
+      k.weights(static_cast<Eigen::Index>(d)) = w[d].get<double>();
+    }
+    if (kj.contains("portrait")) {
+      const json& p = kj["portrait"];
+      if (!p.is_array()) throw InvalidInput(where + ": portrait is not an array");
+      if (num_points > 0 && static_cast<int>(p.size()) != 2 * num_points)
+        throw InvalidInput(where + ": portrait has " + std::to_string(p.size()) + " numbers, the database needs " +
+                           std::to_string(2 * num_points));
+      if (p.size() > 1u << 16) throw InvalidInput(where + ": portrait has " + std::to_string(p.size()) + " numbers");
+      k.portrait.resize(static_cast<Eigen::Index>(p.size()));
+      for (size_t d = 0; d < p.size(); ++d) {
+        if (!p[d].is_number()) throw InvalidInput(where + ": portrait value " + std::to_string(d) + " is not a number");
+        const double v = p[d].get<double>();
+        if (!std::isfinite(v) || std::abs(v) > 1e4) throw InvalidInput(where + ": portrait value " + std::to_string(d) + " is out of range");
+        k.portrait(static_cast<Eigen::Index>(d)) = v;
+      }
+    }
+    if (kj.contains("pins")) {
+      const json& p = kj["pins"];
+      if (!p.is_array()) throw InvalidInput(where + ": pins is not an array");
+      for (const json& v : p) {
+        if (!v.is_number_integer()) throw InvalidInput(where + ": a pin is not an integer");
+        const long long pin = v.get<long long>();
+        if (pin < 0 || (num_points > 0 && pin >= num_points) || pin > (1 << 16))
+          throw InvalidInput(where + ": pin " + std::to_string(pin) + " is not a portrait point");
+        k.pins.push_back(static_cast<int>(pin));
+      }
+      std::sort(k.pins.begin(), k.pins.end());
+      k.pins.erase(std::unique(k.pins.begin(), k.pins.end()), k.pins.end());
+    }
+    a.keys.push_back(std::move(k));
+  }
+  try {
+    if (!a.keys.empty()) check_keys(a.keys, 0.0, 1.0);
+  } catch (const InvalidInput& e) {
+    throw InvalidInput(name + ": animation " + e.what());
+  }
+  return a;
+}
 
 Document parse_session(const json& j, int num_points, int num_identities, const std::string& name, Camera* camera) {
   try {

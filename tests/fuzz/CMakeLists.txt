@@ -15,7 +15,7 @@ add_library(mien_fuzz_db STATIC ${S}/database/database.cpp ${S}/pca/pca.cpp ${S}
             ${S}/library/library.cpp ${S}/search/search.cpp ${S}/mocap/frames.cpp ${S}/facekit/facekit.cpp)
 # The studio's file formats, without the studio (no GL, no ImGui).
 add_library(mien_fuzz_studio STATIC ${PROJECT_SOURCE_DIR}/apps/studio/session_parse.cpp
-            ${PROJECT_SOURCE_DIR}/apps/studio/script_parse.cpp)
+            ${PROJECT_SOURCE_DIR}/apps/studio/script_parse.cpp ${S}/anim/anim.cpp)
 target_include_directories(mien_fuzz_studio PUBLIC ${PROJECT_SOURCE_DIR}/apps/studio)
 foreach(lib mien_fuzz_io mien_fuzz_db mien_fuzz_studio)
   target_include_directories(${lib} PUBLIC ${PROJECT_SOURCE_DIR}/src)

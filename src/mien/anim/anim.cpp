@@ -24,6 +24,11 @@ Interp parse_interp(const std::string& s) {
   throw InvalidInput("interpolation '" + s + "' is not one of cubic, linear, step");
 }
 
+bool operator==(const Key& a, const Key& b) {
+  return a.time == b.time && a.interp == b.interp && a.pins == b.pins && a.weights.size() == b.weights.size() &&
+         a.weights == b.weights && a.portrait.size() == b.portrait.size() && a.portrait == b.portrait;
+}
+
 namespace {
 
 std::string key_label(const std::vector<Key>& keys, size_t i) {

@@ -27,6 +27,9 @@ struct Key {
   Interp interp = Interp::Cubic;  ///< how the segment to the next key is interpolated.
 };
 
+/// Same time, mode, pins and the same weights and portrait, value for value (sizes included).
+bool operator==(const Key& a, const Key& b);
+
 /// Throws InvalidInput naming the key ("key 3 (t=1.5)…") unless there is at least one key,
 /// times are finite, ≥ 0 and strictly increasing, every key has the same number of weights,
 /// all finite and within [lo, hi] (the default [0,1]).

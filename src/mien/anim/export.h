@@ -10,6 +10,10 @@
 
 namespace mien {
 
+/// How mien writes a face's .glb (mien animate, the studio's export): sparse targets, deltas
+/// under 1 µm (the kit's float noise) written as 0.
+inline constexpr GltfWriteOptions kFaceGltfOptions{.sparse = true, .zero_below = 1e-6};
+
 /// The 52 ARKit names in camelCase (the glTF/ARKit SDK form: "eyeBlinkLeft"), in
 /// arkit_names() order (Live Link's capitalised form).
 const std::vector<std::string>& arkit_camel_names();
