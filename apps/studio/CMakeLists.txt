@@ -32,6 +32,11 @@ if(MIEN_BUILD_TESTS)
                      ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/studio-e2e)
     set_tests_properties(studio_e2e_${name} PROPERTIES TIMEOUT 600)
   endforeach()
+  # The timeline (issue 11): keys, playback, scrubbing, export; checked against `mien animate`.
+  add_test(NAME studio_e2e_timeline
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/e2e_timeline.sh $<TARGET_FILE:mien-studio> $<TARGET_FILE:mien>
+                   ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/studio-e2e)
+  set_tests_properties(studio_e2e_timeline PROPERTIES TIMEOUT 600)
 endif()
 
 # The naive reference frame the studio is measured against (bench/studio_vs_naive.sh, issue 14).

@@ -367,7 +367,7 @@ int main(int argc, char** argv) {
     if (autosaving) autosave = claim_autosave_path(autosave);  // a second instance must not overwrite the first's
     auto last_autosave = Clock::now();
     std::vector<double> frame_ms, latency_ms, render_ms, faces_ms, ui_ms, cpu_frame_ms, panels_ms;
-    std::vector<double> playback_ms, idle_ms;  // whole frames (input to swap) while playing, and idle ones
+    std::vector<double> playback_ms, idle_ms, playback_show_ms, playback_cpu_ms, playback_faces_ms;  // while playing, and idle frames
     s.timeline.fixed_step = scripted;  // a script's playback: one animation frame per frame, reproducible
     // Drag frames, stage by stage (--report-timing): engine, normals, upload, 3D raster, portrait
     // drawing (CPU + raster), other UI (CPU + raster), swap.
@@ -442,7 +442,12 @@ int main(int argc, char** argv) {
       }
       ++frames_rendered;
       if (frames_rendered > 3) {
-        if (playing) playback_ms.push_back(ms_between(t0, Clock::now()));
+        if (playing) {
+          playback_ms.push_back(ms_between(t0, Clock::now()));
+          playback_show_ms.push_back(s.timeline.show_ms);
+          playback_cpu_ms.push_back(cpu_ms() - c0);
+          playback_faces_ms.push_back(ms_between(tr, tf));
+        }
         else if (s.pose_version == version && !renderer->last_drew()) idle_ms.push_back(ms_between(t0, Clock::now()));
         frame_ms.push_back(ms_between(t0, t1));
         render_ms.push_back(ms_between(tr, t1));
@@ -495,6 +500,9 @@ int main(int argc, char** argv) {
                              {"playback_frame_ms_median", median(playback_ms)},
                              {"playback_frame_ms_p90", percentile(playback_ms, 0.9)},
                              {"playback_frame_ms_max", playback_ms.empty() ? 0.0 : *std::max_element(playback_ms.begin(), playback_ms.end())},
+                             {"playback_show_frame_ms_median", median(playback_show_ms)},
+                             {"playback_faces_render_ms_median", median(playback_faces_ms)},
+                             {"playback_cpu_ms_per_frame_median", median(playback_cpu_ms)},
                              {"idle_frames", idle_ms.size()},
                              {"idle_frame_ms_median", median(idle_ms)},
                              {"idle_frame_ms_p90", percentile(idle_ms, 0.9)},

@@ -546,8 +546,9 @@ void draw_portrait_panel(AppState& s) {
                      kGhost);
       });
   if (s.doc.toggles.outline && !s.poser->faces().empty()) {
-    // The outline costs tens of milliseconds: it follows on release, not during a drag.
-    if (s.outline_version != s.pose_version && s.drag.kind != Drag::MovePoints) {
+    // The outline costs tens of milliseconds: it follows on release, not during a drag (nor
+    // during playback or a scrub of the timeline: it follows when they stop).
+    if (s.outline_version != s.pose_version && s.drag.kind != Drag::MovePoints && !timeline_moving(s)) {
       guarded(s, [&] {
         static const FaceKit* kit = nullptr;
         static Eigen::MatrixXi skin;

@@ -1,6 +1,7 @@
 #include "timeline.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 
@@ -210,6 +211,10 @@ void set_fps(AppState& s, double fps) {
   show_frame(s, true);
 }
 
+bool timeline_moving(const AppState& s) {
+  return s.timeline.playing || s.timeline.scrubbing || s.timeline.dragging_keys;
+}
+
 Eigen::VectorXd timeline_weights(const AppState& s, double t) { return evaluate(s.doc.animation.keys, t); }
 
 void seek(AppState& s, double t) {
@@ -227,6 +232,7 @@ void show_frame(AppState& s, bool force) {
   const int f = frame_of(ui.playhead, a.fps);
   if (!force && f == ui.shown_frame) return;
   ui.shown_frame = f;
+  const auto t0 = std::chrono::steady_clock::now();
   const double t = frame_time(f, a.fps);
   const int k = key_on_frame(a, t);
   const int P = s.db->num_points();
@@ -257,12 +263,16 @@ void show_frame(AppState& s, bool force) {
   s.poser->pose(s.status.match, s.doc.toggles.marker_deformer ? DeformerKind::Markers : DeformerKind::Blendshapes);
   s.status.valid = true;
   ++s.pose_version;
+  ui.show_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
 void toggle_playback(AppState& s) {
   TimelineUi& ui = s.timeline;
   ui.playing = !ui.playing;
   if (ui.playing && ui.playhead >= playback_end(s) - 1e-9) ui.playhead = 0;
+  // The frame in hand shows first; the next tick moves on (and does not count the idle time
+  // before the start, which can be a quarter of a second).
+  ui.just_started = ui.playing;
   if (!ui.playing) ui.playhead = snap(ui.playhead, s.doc.animation.fps);
   show_frame(s, true);
 }
@@ -270,6 +280,10 @@ void toggle_playback(AppState& s) {
 void tick_playback(AppState& s, double dt) {
   TimelineUi& ui = s.timeline;
   if (!ui.playing) return;
+  if (ui.just_started) {
+    ui.just_started = false;
+    return;
+  }
   const double fps = s.doc.animation.fps, end = playback_end(s);
   double t = ui.fixed_step ? frame_time(frame_of(ui.playhead, fps) + 1, fps) : ui.playhead + std::max(0.0, dt);
   if (t > end + 1e-9) {

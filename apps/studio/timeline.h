@@ -35,10 +35,12 @@ struct TimelineUi {
   bool loop = true;
   bool auto_key = false;        ///< every pose edit keys itself at the playhead.
   bool fixed_step = false;      ///< playback advances one frame per rendered frame (scripts: reproducible).
+  bool just_started = false;    ///< the first frame of playback shows the playhead's frame itself.
   std::vector<int> selected;    ///< selected keys (indices, ascending).
   std::vector<Key> clipboard;   ///< copied keys, times relative to the first.
   std::uint64_t seen_edits = 0; ///< AppState::edits already looked at (auto-key, stop on edit).
   int shown_frame = -1;         ///< the frame whose pose was last applied (-1: none).
+  double show_ms = 0;           ///< the last show_frame's work: search, weights, portrait, posing every face.
   // A drag of keys in the track.
   bool dragging_keys = false, drag_edited = false, scrubbing = false;
   float drag_start_x = 0;
@@ -85,6 +87,9 @@ void set_interp(AppState& s, const std::vector<int>& keys, Interp mode);
 /// Sets the frame rate (one of kTimelineRates; one undo step) and snaps the playhead to it.
 void set_fps(AppState& s, double fps);
 
+/// True while the timeline changes the pose frame after frame (playing, scrubbing, dragging
+/// keys): costly extras (the portrait's outline) wait until it stops.
+bool timeline_moving(const AppState& s);
 /// Returns the weights the timeline gives at t (src/mien/anim's evaluate on the keys).
 Eigen::VectorXd timeline_weights(const AppState& s, double t);
 /// Moves the playhead to t (clamped at 0, snapped to a frame) and shows that frame's pose.

@@ -126,9 +126,6 @@ void draw_controls(AppState& s) {
   if (ImGui::IsItemHovered(ImGuiHoveredFlags_AllowWhenDisabled))
     ImGui::SetTooltip("How the weights travel from the selected keys to the next: cubic (monotone, never\n"
                       "overshoots a key), linear, or step (hold until the next key)");
-  ImGui::SameLine();
-  ImGui::TextDisabled("%.2f s  frame %d  |  %zu key%s", ui.playhead, frame_of(ui.playhead, a.fps), a.keys.size(),
-                      a.keys.size() == 1 ? "" : "s");
 }
 
 void draw_track(AppState& s) {
@@ -206,8 +203,17 @@ void draw_track(AppState& s) {
     if (second) {
       char label[16];
       std::snprintf(label, sizeof label, "%ds", static_cast<int>(std::lround(f / fps)));
-      dl->AddText(ImVec2(x + 3, p0.y + 1), kTickText, label);
+      if (x + 3 + ImGui::CalcTextSize(label).x < p0.x + w) dl->AddText(ImVec2(x + 3, p0.y + 1), kTickText, label);
     }
+  }
+  {  // where the playhead is, over the ruler's right end
+    char info[96];
+    std::snprintf(info, sizeof info, "%.2f s  frame %d  |  %zu key%s", ui.playhead, frame_of(ui.playhead, fps),
+                  keys.size(), keys.size() == 1 ? "" : "s");
+    const ImVec2 ts = ImGui::CalcTextSize(info);
+    const ImVec2 at(p0.x + w - ts.x - 8, p0.y + 1);
+    dl->AddRectFilled(ImVec2(at.x - 6, p0.y), ImVec2(p0.x + w, at.y + ts.y), kTrack, 4);
+    dl->AddText(at, IM_COL32(200, 204, 214, 255), info);
   }
   dl->AddLine(ImVec2(m.x0, cy), ImVec2(m.x0 + m.w, cy), kTick, 1.0f);
   for (size_t i = 0; i + 1 < keys.size(); ++i) {

@@ -309,6 +309,8 @@ TEST_F(TimelineTest, PlaybackAdvancesAFrameATickLoopsAndStops) {
   toggle_playback(s);
   ASSERT_TRUE(s.timeline.playing);
   const double fps = s.doc.animation.fps;
+  tick_playback(s, 0.3);  // the first frame of playback shows the frame in hand (idle time not counted)
+  EXPECT_EQ(frame_of(s.timeline.playhead, fps), 0);
   std::vector<int> frames;
   for (int i = 0; i < 35; ++i) {
     const auto v = s.pose_version;
@@ -331,6 +333,7 @@ TEST_F(TimelineTest, PlaybackAdvancesAFrameATickLoopsAndStops) {
   s.timeline.loop = true;
   seek(s, 0);
   toggle_playback(s);
+  tick_playback(s, 0.5);
   tick_playback(s, 0.25);
   EXPECT_EQ(frame_of(s.timeline.playhead, fps), 7);
   // An edit elsewhere stops playback.
