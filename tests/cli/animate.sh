@@ -65,6 +65,23 @@ expect_bad empty "key list is empty" '{"keys":[]}'
 expect_bad interp "key 0 (t=0): interpolation 'bezier'" '{"keys":[{"time":0,"weights":{},"interp":"bezier"}]}'
 expect_bad portrait "give --db" '{"keys":[{"time":0,"portrait":[0,1]}]}'
 expect_bad notjson "keep\|not JSON" '{"keys": ['
+expect_bad infinity "key 0 (t=0): jawOpen is not a finite number" '{"keys":[{"time":0,"weights":{"jawOpen":Infinity}}]}'
+expect_bad nan_time "key 1: time is not a finite number" '{"keys":[{"time":0,"weights":{}},{"time":NaN,"weights":{}}]}'
+expect_bad negative_time "key 0: time is negative" '{"keys":[{"time":-0.5,"weights":{}}]}'
+expect_bad same_time "key 1 (t=0.5.*out of order" '{"keys":[{"time":0.5,"weights":{}},{"time":0.5,"weights":{}}]}'
+expect_bad camel_typo "key 0 (t=0): unknown ARKit name 'JawOpen '" '{"keys":[{"time":0,"weights":{"JawOpen ":1}}]}'
+expect_bad field "key 0: unknown field 'weight'" '{"keys":[{"time":0,"weight":{"jawOpen":1}}]}'
+expect_bad both "key 0 (t=0): give either" '{"keys":[{"time":0,"weights":{},"portrait":[0,1]}]}'
+expect_bad string_weight "key 0 (t=0): jawOpen is not a number" '{"keys":[{"time":0,"weights":{"jawOpen":"0.5"}}]}'
+expect_bad portrait_nan "key 0 (t=0): portrait value 1 is not a finite number" '{"keys":[{"time":0,"portrait":[0,NaN]}]}'
+expect_bad no_keys "needs {\"keys\"" '{"frames":[]}'
+# The same refusals leave a CSV output untouched too.
+echo keep > "$t/keep.csv"
+for bad in unknown nan range empty; do
+  set +e; "$mien" animate --keys "$t/$bad.json" --out "$t/keep.csv" > /dev/null 2> "$t/$bad.csv.err"; rc=$?; set -e
+  [ "$rc" -eq 2 ] && [ "$(wc -l < "$t/$bad.csv.err")" -eq 1 ] || fail "$bad (csv): exit $rc, $(cat "$t/$bad.csv.err")"
+  [ "$(cat "$t/keep.csv")" = keep ] || fail "$bad (csv): output overwritten"
+done
 set +e; "$mien" animate --keys "$t/keys.json" --out "$t/x.obj" 2> "$t/ext.err"; rc=$?; set -e
 [ "$rc" -eq 2 ] && grep -q "must end in .glb or .csv" "$t/ext.err" || fail "bad extension"
 echo "animate: ok"
