@@ -84,6 +84,9 @@ void init_state(AppState& s, const Database& db, const FaceKit& kit) {
   s.kit = &kit;
   s.poser = std::make_unique<Poser>(db, kit);
   s.solver = std::make_unique<PortraitSolver>(db, kit);
+  s.propagation = db.propagation;
+  s.propagation.options.scope = PropagationOptions{}.scope;  // the measured default, whatever the file says
+  s.propagation.options.one_sided = PropagationOptions{}.one_sided;
   s.posed_specs.clear();
   s.doc = Document{};
   s.doc.portrait = db.neutral_portrait;
@@ -151,8 +154,14 @@ void sync_faces(AppState& s) {
 void requery(AppState& s) {
   const auto t0 = std::chrono::steady_clock::now();
   s.solver->set_kind(s.doc.toggles.paper_solver ? SolverKind::Paper : SolverKind::Refine);
-  s.status.match = s.solver->solve(s.doc.portrait);
+  s.status.match = s.solver->solve(s.doc.portrait, s.doc.pinned);
   s.status.query_ms = ms_since(t0);
+  // The ghost: what the posed face itself draws (the kit's linear portrait of the weights).
+  s.status.own_portrait = s.solver->refiner().portrait_of_weights(s.status.match.expression.transpose());
+  double d = 0;
+  for (int i = 0; i < s.db->num_points(); ++i)
+    d += (s.status.own_portrait.segment<2>(2 * i) - s.doc.portrait.segment<2>(2 * i)).norm();
+  s.status.own_distance_mm = 10.0 * d / std::max(1, s.db->num_points());
   s.poser->pose(s.status.match, s.doc.toggles.marker_deformer ? DeformerKind::Markers : DeformerKind::Blendshapes);
   s.status.update_ms = ms_since(t0);
   s.status.valid = true;
@@ -215,8 +224,12 @@ Eigen::RowVectorXd moved_portrait(const AppState& s, const Eigen::RowVectorXd& f
     }
   }
   std::sort(moved.begin(), moved.end());
-  if (s.doc.toggles.propagation && !s.db->propagation.empty() && !moved.empty())
-    return s.db->propagation.propagate(from, to, moved);
+  if (s.doc.toggles.propagation && !s.propagation.empty() && !moved.empty()) {
+    std::vector<int> pinned;  // points placed before stay put
+    for (int p : s.doc.pinned)
+      if (!std::binary_search(moved.begin(), moved.end(), p)) pinned.push_back(p);
+    return s.propagation.propagate(from, to, moved, pinned);
+  }
   return to;
 }
 
@@ -232,13 +245,52 @@ void move_selection(AppState& s, const Eigen::Vector2d& delta_cm) {
     s.drag.edited = true;
   }
   s.doc.portrait = next;
+  add_pins(s, moved_points(s));
   requery(s);
 }
 
+void add_pins(AppState& s, const std::vector<int>& points) {
+  std::vector<int>& p = s.doc.pinned;
+  p.insert(p.end(), points.begin(), points.end());
+  std::sort(p.begin(), p.end());
+  p.erase(std::unique(p.begin(), p.end()), p.end());
+}
+
 void reset_to_neutral(AppState& s) {
-  if (s.doc.portrait == s.db->neutral_portrait) return;
+  if (s.doc.portrait == s.db->neutral_portrait && s.doc.pinned.empty()) return;
   push_undo(s);
   s.doc.portrait = s.db->neutral_portrait;
+  s.doc.pinned.clear();
+  requery(s);
+}
+
+void release_pins(AppState& s, const std::vector<int>& points) {
+  std::vector<int> keep;
+  for (int p : s.doc.pinned)
+    if (std::find(points.begin(), points.end(), p) == points.end()) keep.push_back(p);
+  if (keep == s.doc.pinned) return;
+  push_undo(s);
+  s.doc.pinned = keep;
+  requery(s);
+}
+
+void release_regions(AppState& s, const std::vector<int>& points) {
+  std::vector<int> all;
+  for (int p : points) {
+    const std::vector<int> r = s.db->portrait_layout.in_region(s.db->portrait_layout.points.at(p).region);
+    all.insert(all.end(), r.begin(), r.end());
+  }
+  release_pins(s, all);
+}
+
+void place_component(AppState& s, int category, int component) {
+  const ComponentLibrary& lib = s.db->library;
+  const Eigen::RowVectorXd part =
+      lib.place(s.doc.portrait, category, component, s.db->neutral_portrait, s.db->portrait_layout);
+  const std::vector<int>& pts = lib.categories.at(category).points;
+  push_undo(s);
+  for (int i : pts) s.doc.portrait.segment<2>(2 * i) = part.segment<2>(2 * i);
+  add_pins(s, pts);
   requery(s);
 }
 

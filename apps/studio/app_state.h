@@ -11,6 +11,7 @@
 #include "mien/draw/draw.h"
 #include "mien/facekit/facekit.h"
 #include "mien/poser/poser.h"
+#include "mien/propagation/propagation.h"
 #include "mien/refine/refine.h"
 
 namespace mien::studio {
@@ -40,9 +41,12 @@ struct Document {
   Eigen::RowVectorXd portrait;  ///< 1×2P, cm, portrait space (x right, y up).
   std::vector<FaceSpec> faces;
   Toggles toggles;
+  /// Points the user has placed (dragged, or set by a library click), ascending: later drags
+  /// and propagation hold them, and the solver weighs them as deliberate (RefineSolver).
+  std::vector<int> pinned;
   bool operator==(const Document& o) const {
     return portrait.size() == o.portrait.size() && portrait == o.portrait && faces == o.faces &&
-           toggles == o.toggles;
+           toggles == o.toggles && pinned == o.pinned;
   }
 };
 
@@ -91,6 +95,8 @@ struct Drag {
 /// The last query: what the search found and how long it took.
 struct Status {
   Match match;
+  Eigen::RowVectorXd own_portrait;  ///< the posed default face's own portrait (the ghost), 1×2P.
+  double own_distance_mm = 0;       ///< mean distance of the user's points to it, mm.
   double propagate_ms = 0;  ///< the last drag step's mirroring + propagation.
   double query_ms = 0;   ///< projection + KD-tree search + blend.
   double update_ms = 0;  ///< query + deforming every face.
@@ -110,6 +116,7 @@ struct AppState {
   const FaceKit* kit = nullptr;
   std::unique_ptr<Poser> poser;
   std::unique_ptr<PortraitSolver> solver;  ///< portrait → match (refine or the paper's blend).
+  PropagationModel propagation;        ///< db.propagation with the studio's options (scope, one-sided).
   std::vector<FaceSpec> posed_specs;  ///< the faces the poser holds, in order.
   std::uint64_t poser_generation = 0; ///< bumps when the poser's faces are rebuilt.
   std::uint64_t pose_version = 0;     ///< bumps whenever the posed vertices change.
@@ -191,7 +198,16 @@ Eigen::RowVectorXd moved_portrait(const AppState& s, const Eigen::RowVectorXd& f
                                   const std::vector<int>& points, const Eigen::Vector2d& delta_cm);
 
 /// Edits, each one undoable.
+/// Reset: the neutral portrait, every pin released.
 void reset_to_neutral(AppState& s);
+/// Releases pins: the given points (right-click), or every point of their regions.
+void release_pins(AppState& s, const std::vector<int>& points);
+/// Pins points (not an undo step of its own: part of the edit that placed them).
+void add_pins(AppState& s, const std::vector<int>& points);
+void release_regions(AppState& s, const std::vector<int>& points);
+/// A library click: component j of category c placed by its anchors (ComponentLibrary::place)
+/// and its points pinned.
+void place_component(AppState& s, int category, int component);
 void add_face(AppState& s, const FaceSpec& f);
 void remove_face(AppState& s, int index);
 void set_toggles(AppState& s, const Toggles& t);

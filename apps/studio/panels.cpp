@@ -308,7 +308,8 @@ void draw_studio(AppState& s) {
                    ImGuiWindowFlags_NoBackground);  // the app clears to the window colour instead
   ImGui::PopStyleVar();
   draw_menu(s);
-  const float status_h = ImGui::GetFrameHeight() + 6;
+  const float status_h = ImGui::GetFrameHeight() + 6 +
+                         (s.status.valid && s.status.match.far ? 2.2f * ImGui::GetTextLineHeightWithSpacing() : 0.0f);
   const float h = std::max(50.0f, ImGui::GetContentRegionAvail().y - status_h);
   if (ImGui::BeginTable("##panels", 3,
                         ImGuiTableFlags_Resizable | ImGuiTableFlags_BordersInnerV | ImGuiTableFlags_NoSavedSettings,
@@ -423,8 +424,7 @@ void draw_library_panel(AppState& s) {
         ImGui::Text("%s #%d", title.c_str(), j + 1);
         ImGui::EndDragDropSource();
       }
-      if (clicked)
-        guarded(s, [&] { replace_points(s, lib.assemble(s.doc.portrait, static_cast<int>(c), j), cat.points); });
+      if (clicked) guarded(s, [&] { place_component(s, static_cast<int>(c), j); });
       ImGui::PopID();
     }
   }
@@ -457,7 +457,15 @@ void draw_portrait_panel(AppState& s) {
   if (!(t == s.doc.toggles)) guarded(s, [&] { set_toggles(s, t); });
   if (ImGui::Button("Reset")) guarded(s, [&] { reset_to_neutral(s); });
   remember(s, "portrait/reset");
-  if (ImGui::IsItemHovered()) ImGui::SetTooltip("Reset the portrait to neutral");
+  if (ImGui::IsItemHovered()) ImGui::SetTooltip("Reset the portrait to neutral and release every pin");
+  ImGui::SameLine();
+  if (s.selection.empty() || s.doc.pinned.empty()) ImGui::BeginDisabled();
+  const bool release = ImGui::Button("Release region");
+  if (s.selection.empty() || s.doc.pinned.empty()) ImGui::EndDisabled();
+  remember(s, "portrait/release");
+  if (ImGui::IsItemHovered(ImGuiHoveredFlags_AllowWhenDisabled))
+    ImGui::SetTooltip("Release the pins of the selected points' regions (right-click a point releases it alone)");
+  if (release) guarded(s, [&] { release_regions(s, s.selection); });
 
   const ImVec2 p0 = ImGui::GetCursorScreenPos();
   ImVec2 size = ImGui::GetContentRegionAvail();
@@ -473,8 +481,7 @@ void draw_portrait_panel(AppState& s) {
   if (ImGui::BeginDragDropTarget()) {
     if (const ImGuiPayload* p = ImGui::AcceptDragDropPayload("MIEN_COMPONENT")) {
       const int* cj = static_cast<const int*>(p->Data);
-      const ComponentLibrary& lib = s.db->library;
-      guarded(s, [&] { replace_points(s, lib.assemble(s.doc.portrait, cj[0], cj[1]), lib.categories[cj[0]].points); });
+      guarded(s, [&] { place_component(s, cj[0], cj[1]); });
     }
     ImGui::EndDragDropTarget();
   }
@@ -522,7 +529,10 @@ void draw_portrait_panel(AppState& s) {
   s.hovered = hovered && s.drag.kind == Drag::None ? pick_point(s, mouse.x(), mouse.y()) : -1;
   if (s.hovered >= 0) {
     const auto& lp = s.db->portrait_layout.points[s.hovered];
-    ImGui::SetTooltip("%d %s (%s)", s.hovered, lp.name.c_str(), lp.region.c_str());
+    const bool pin = contains(s.doc.pinned, s.hovered);
+    ImGui::SetTooltip("%d %s (%s)%s", s.hovered, lp.name.c_str(), lp.region.c_str(),
+                      pin ? "  pinned: right-click releases it" : "");
+    if (pin && ImGui::IsMouseClicked(ImGuiMouseButton_Right)) guarded(s, [&] { release_pins(s, {s.hovered}); });
   }
 
   // Drawing: paper, the nearest frames' portraits faintly, the portrait, the control points.
@@ -555,6 +565,12 @@ void draw_portrait_panel(AppState& s) {
     }
     draw_strokes(dl, s.outline, map, s.view.scale, IM_COL32(70, 74, 84, 255));
   }
+  // The ghost: the posed face's own portrait, faintly, so disagreement with the user's shows.
+  if (s.status.valid && s.status.own_portrait.size() == s.doc.portrait.size())
+    guarded(s, [&] {
+      draw_strokes(dl, feature_strokes(s.status.own_portrait, s.db->portrait_layout), map, s.view.scale * 0.8,
+                   IM_COL32(40, 130, 200, 90));
+    });
   guarded(s, [&] { draw_strokes(dl, feature_strokes(s.doc.portrait, s.db->portrait_layout), map, s.view.scale, kInk); });
   const float r = std::clamp(static_cast<float>(s.view.scale * 0.09), 3.0f, 6.0f);
   const std::vector<int> moved = moved_points(s);  // the selection and, when symmetric, its mirror
@@ -570,6 +586,9 @@ void draw_portrait_panel(AppState& s) {
       dl->AddCircleFilled(p, r, IM_COL32(255, 255, 255, 230), 16);
       dl->AddCircle(p, r, kPoint, 16, 1.6f);
     }
+    if (contains(s.doc.pinned, i)) {  // pinned: a dark centre dot
+      dl->AddCircleFilled(p, std::max(1.5f, r * 0.45f), IM_COL32(40, 40, 50, 255), 10);
+    }
     if (i == s.hovered) dl->AddCircle(p, r + 4, kHover, 20, 2.0f);
   }
   if (s.drag.kind == Drag::BoxSelect) {
@@ -578,7 +597,7 @@ void draw_portrait_panel(AppState& s) {
     dl->AddRect(a, b, kPoint, 0, 0, 1.5f);
   }
   char info[160];
-  std::snprintf(info, sizeof info, "%zu selected%s%s", s.selection.size(),
+  std::snprintf(info, sizeof info, "%zu selected, %zu pinned%s%s", s.selection.size(), s.doc.pinned.size(),
                 s.doc.toggles.propagation && have_prop ? "  |  propagation on" : "",
                 s.doc.toggles.symmetric ? "  |  symmetric" : "");
   dl->AddText(ImVec2(p0.x + 10, p0.y + size.y - ImGui::GetTextLineHeight() - 8), IM_COL32(110, 110, 120, 255), info);
@@ -709,11 +728,16 @@ void draw_status_line(AppState& s) {
                 100 * st.match.weights[k]);
   }
   ImGui::SameLine();
-  ImGui::Text(" |  %.2f cm from data", st.match.distance_to_data);
+  ImGui::Text(" |  %.2f cm from data  |  face draws %.2f mm off", st.match.distance_to_data, st.own_distance_mm);
+  if (ImGui::IsItemHovered())
+    ImGui::SetTooltip("Mean distance between your portrait and the posed face's own portrait (the blue ghost)");
   if (st.match.far) {
-    ImGui::SameLine();
-    ImGui::TextColored(ImVec4(1.0f, 0.55f, 0.15f, 1), "  WARNING: far from anything in the database (> %.2f cm)",
-                       s.db->far_distance);
+    // Its own line (wrapped), so it is never cut off beside several faces' figures.
+    const bool follow = !s.doc.toggles.paper_solver && s.solver->refiner().options().follow_past_data;
+    ImGui::PushStyleColor(ImGuiCol_Text, ImVec4(1.0f, 0.55f, 0.15f, 1));
+    ImGui::TextWrapped("WARNING: far from anything in the database (> %.2f cm)%s", s.db->far_distance,
+                       follow ? ": past the captured data, following the portrait within the kit's bounds" : "");
+    ImGui::PopStyleColor();
   }
   if (!s.notice.empty()) {
     ImGui::SameLine();
