@@ -17,7 +17,7 @@ if(MIEN_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   include(GoogleTest)
-  add_executable(mien_studio_tests tests/studio_test.cpp tests/redraw_test.cpp tests/session_test.cpp)
+  add_executable(mien_studio_tests tests/studio_test.cpp tests/posing_test.cpp tests/redraw_test.cpp tests/session_test.cpp)
   target_link_libraries(mien_studio_tests PRIVATE mien_studio_ui GTest::gtest GTest::gtest_main)
   target_compile_definitions(mien_studio_tests PRIVATE MIEN_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
                              MIEN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -25,7 +25,7 @@ if(MIEN_BUILD_TESTS)
   gtest_discover_tests(mien_studio_tests TEST_PREFIX "studio." DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 
   # End-to-end: the real binary under a virtual X server (Mesa llvmpipe), real input events.
-  foreach(name drag library)
+  foreach(name drag library smile smirk camera dialog moved_build)
     add_test(NAME studio_e2e_${name}
              COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/e2e.sh ${name} $<TARGET_FILE:mien-studio>
                      ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/studio-e2e)

@@ -3,7 +3,9 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <chrono>
+#include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 
 #include "mien/core/errors.h"
@@ -343,16 +345,57 @@ Rect face_viewport(const AppState& s, int i) {
 void frame_all(AppState& s) {
   if (s.poser->faces().empty()) return;
   Eigen::Vector3f lo = Eigen::Vector3f::Constant(1e30f), hi = -lo;
-  // The narrow face (ICT vertices 0..6705: brows to chin, ear to ear) fills the view.
+  // The narrow face (ICT vertices 0..6705: brows to chin) sets the height; the width is the
+  // whole head's at those heights (the ears too), so narrow viewports (3 faces) crop no head.
   const int n = std::min<int>(std::min(6706, s.kit->face_region_size()), s.kit->num_vertices());
   for (const Face& f : s.poser->faces())
     for (int v = 0; v < n; ++v) {
       const Eigen::Vector3f p = f.posed.row(v).transpose().cast<float>();
       lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
     }
+  for (const Face& f : s.poser->faces())
+    for (int v = 0; v < f.posed.rows(); ++v) {
+      const Eigen::Vector3f p = f.posed.row(v).transpose().cast<float>();
+      if (p.y() < lo.y() || p.y() > hi.y()) continue;
+      lo.x() = std::min(lo.x(), p.x()), hi.x() = std::max(hi.x(), p.x());
+      lo.z() = std::min(lo.z(), p.z()), hi.z() = std::max(hi.z(), p.z());
+    }
   const Rect r = face_viewport(s, 0);
   s.camera = frame_box(s.camera, lo, hi, r.h > 0 ? r.w / r.h : 1.0f);
   s.camera_framed = true;
+  s.framed_faces = static_cast<int>(s.doc.faces.size());
+}
+
+void front_view(AppState& s) {
+  s.camera.yaw = 0;
+  s.camera.pitch = 0;
+  frame_all(s);
+}
+
+std::string far_warning_text(double far_distance, bool follows) {
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "WARNING: far from anything in the database (> %.2f cm)", far_distance);
+  return std::string(buf) + (follows ? ": past the captured data, the solve follows the portrait within the kit's bounds"
+                                     : ": the blend of the nearest frames cannot follow the portrait here");
+}
+
+std::string far_warning(const AppState& s) {
+  if (!s.status.valid || !s.status.match.far) return "";
+  return far_warning_text(s.db->far_distance,
+                          !s.doc.toggles.paper_solver && s.solver->refiner().options().follow_past_data);
+}
+
+std::map<std::string, double> arkit_weights(const AppState& s) {
+  std::map<std::string, double> out;
+  if (!s.status.valid || s.status.match.expression.size() == 0) return out;
+  const Eigen::MatrixXd a = arkit_from_ict(s.status.match.expression, s.db->weight_names);
+  const auto& names = arkit_names();
+  for (size_t k = 0; k < names.size() && static_cast<Eigen::Index>(k) < a.cols(); ++k) {
+    std::string n = names[k];
+    n[0] = static_cast<char>(std::tolower(static_cast<unsigned char>(n[0])));  // ARKit's own spelling: eyeBlinkLeft
+    out[n] = a(0, static_cast<Eigen::Index>(k));
+  }
+  return out;
 }
 
 Eigen::Vector2d face_vertex_on_screen(const AppState& s, int face, int v) {
@@ -372,7 +415,10 @@ std::vector<std::string> export_all(const AppState& s, const std::string& dir) {
   const Mesh& mesh = s.kit->neutral();
   if (!mesh.mtllib.empty() && !s.data_dir.empty()) {
     const std::string mtl = s.data_dir + "/ICT-FaceKit/FaceXModel/" + mesh.mtllib;
-    if (fs::exists(mtl)) fs::copy_file(mtl, dir + "/" + mesh.mtllib, fs::copy_options::overwrite_existing);
+    if (fs::exists(mtl)) {
+      fs::copy_file(mtl, dir + "/" + mesh.mtllib, fs::copy_options::overwrite_existing);
+      files.push_back(dir + "/" + mesh.mtllib);  // written too, so counted too
+    }
   }
   for (size_t i = 0; i < s.poser->faces().size(); ++i) {
     std::string name = s.poser->faces()[i].name;
@@ -382,9 +428,11 @@ std::vector<std::string> export_all(const AppState& s, const std::string& dir) {
     write_obj(p, mesh, s.poser->faces()[i].posed);
     files.push_back(p);
   }
-  Drawing d;
-  d.strokes = feature_strokes(s.doc.portrait, s.db->portrait_layout);
-  d.bounds = stroke_bounds(d.strokes);
+  // The same drawing as `mien draw`: the features plus face 0's outline, jaw and nose lines.
+  const Drawing d = s.poser->faces().empty()
+                        ? draw_portrait(s.doc.portrait, s.db->portrait_layout, Eigen::MatrixXd(), Eigen::MatrixXi())
+                        : draw_portrait(s.doc.portrait, s.db->portrait_layout, s.poser->faces()[0].posed,
+                                        skin_triangles(s.kit->neutral()));
   write_svg(dir + "/portrait.svg", d);
   files.push_back(dir + "/portrait.svg");
   const Eigen::MatrixXd W = s.status.match.expression;

@@ -128,6 +128,7 @@ struct AppState {
   Drag drag;
   Camera camera;
   bool camera_framed = false;  ///< the camera has been framed once (done on the first render).
+  int framed_faces = 0;        ///< faces side by side when last framed (a new count reframes: other aspect).
   bool request_frame_all = false;
   Status status;
 
@@ -221,6 +222,17 @@ Eigen::Vector2d face_vertex_on_screen(const AppState& s, int face, int v);
 Rect face_viewport(const AppState& s, int i);
 /// Frames the camera on every face's head (the same camera serves all viewports).
 void frame_all(AppState& s);
+/// The front view: yaw and pitch back to 0, then framed.
+void front_view(AppState& s);
+
+/// The status line's far-from-data warning ("" when the query is near the data): says that the
+/// refine solve follows the portrait past the data (or that the paper's blend does not).
+std::string far_warning(const AppState& s);
+/// That warning's text for a far threshold (cm), for a solve that follows the portrait or not.
+std::string far_warning_text(double far_distance, bool follows);
+/// The solved weights of the default face as ARKit blendshapes, by ARKit's camelCase names
+/// (eyeBlinkLeft, mouthSmileLeft, …) → value in [0,1]; empty before the first query.
+std::map<std::string, double> arkit_weights(const AppState& s);
 
 /// Writes every posed face (OBJ, with the kit's material file), the portrait (SVG) and the
 /// blended weights (Live Link Face CSV, one frame) into `dir` (created). Returns the files.

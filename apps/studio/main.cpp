@@ -25,6 +25,7 @@
 #include "compositor.h"
 #include "present_x11.h"
 #include "image_compare.h"
+#include "key_hold.h"
 #include "mien/core/errors.h"
 #include "mien/core/paths.h"
 #include "mien/io/file.h"
@@ -97,6 +98,15 @@ struct App {
 };
 
 App* g_app = nullptr;
+KeyHold g_key_hold;  // quick key taps: see key_hold.h
+
+// Every key event goes through here to the ImGui backend; a release in the same frame as its
+// press is held back until a frame has seen the key down.
+void on_key(GLFWwindow* w, int key, int scancode, int action, int mods) {
+  if (action == GLFW_PRESS) g_key_hold.event(key, true, mods);
+  if (action == GLFW_RELEASE && !g_key_hold.event(key, false, mods)) return;
+  ImGui_ImplGlfw_KeyCallback(w, key, scancode, action, mods);
+}
 volatile std::sig_atomic_t g_stop = 0;  // SIGINT / SIGTERM: leave the loop, autosave, exit
 extern "C" void on_signal(int) { g_stop = 1; }
 
@@ -153,6 +163,20 @@ class ScriptPlayer {
           ImGui_ImplGlfw_MouseButtonCallback(w, e.button, GLFW_RELEASE, mods_held());
           held_[e.button] = false;
           return;
+        case ScriptEvent::MouseDownAt:
+          resolve_target(e.target, s, x_, y_, x_, y_);
+          moved_ = true;
+          ImGui_ImplGlfw_MouseButtonCallback(w, 0, GLFW_PRESS, mods_held());
+          held_[0] = true;
+          return;
+        case ScriptEvent::KeyTap:  // all within one frame, through the app's own key path
+          for (int m : {GLFW_MOD_CONTROL, GLFW_MOD_SHIFT, GLFW_MOD_ALT})
+            if (e.mods & m) on_key(w, mod_key(m), 0, GLFW_PRESS, e.mods);
+          on_key(w, e.key, 0, GLFW_PRESS, e.mods);
+          on_key(w, e.key, 0, GLFW_RELEASE, e.mods);
+          for (int m : {GLFW_MOD_CONTROL, GLFW_MOD_SHIFT, GLFW_MOD_ALT})
+            if (e.mods & m) on_key(w, mod_key(m), 0, GLFW_RELEASE, 0);
+          return;
         case ScriptEvent::Key:
           press_mods(w, e.mods);
           ImGui_ImplGlfw_KeyCallback(w, e.key, 0, GLFW_PRESS, e.mods);
@@ -200,6 +224,9 @@ class ScriptPlayer {
   int mods_held() const {
     const ImGuiIO& io = ImGui::GetIO();
     return (io.KeyShift ? GLFW_MOD_SHIFT : 0) | (io.KeyCtrl ? GLFW_MOD_CONTROL : 0) | (io.KeyAlt ? GLFW_MOD_ALT : 0);
+  }
+  static int mod_key(int mod) {
+    return mod == GLFW_MOD_CONTROL ? GLFW_KEY_LEFT_CONTROL : mod == GLFW_MOD_SHIFT ? GLFW_KEY_LEFT_SHIFT : GLFW_KEY_LEFT_ALT;
   }
   static void press_mods(GLFWwindow* w, int mods) {
     if (mods & GLFW_MOD_CONTROL) ImGui_ImplGlfw_KeyCallback(w, GLFW_KEY_LEFT_CONTROL, 0, GLFW_PRESS, mods);
@@ -333,6 +360,7 @@ int main(int argc, char** argv) {
     if (fs::exists(font)) io.Fonts->AddFontFromFileTTF(font, 15.0f);
     apply_studio_style();
     ImGui_ImplGlfw_InitForOpenGL(app.window, true);
+    glfwSetKeyCallback(app.window, on_key);  // in front of the backend's (which it calls)
     ImGui_ImplOpenGL3_Init("#version 330 core");
 
     AppState& s = app.state;
@@ -467,6 +495,7 @@ int main(int argc, char** argv) {
         last_autosave = Clock::now();
       }
       if (scripted && !s.error.empty()) std::cerr << "mien-studio: " << s.error << "\n", s.error.clear();
+      for (auto [key, mods] : g_key_hold.release_due()) ImGui_ImplGlfw_KeyCallback(app.window, key, 0, GLFW_RELEASE, mods);
     }
     if (autosaving) {
       guarded(s, [&] { save_session(s, autosave); });

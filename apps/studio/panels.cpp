@@ -19,7 +19,7 @@ namespace mien::studio {
 namespace {
 
 // Key codes as the GLFW backend stores them in io.KeysDown (GLFW letter codes are ASCII).
-constexpr int kKeyEscape = 256, kKeyF = 'F', kKeyO = 'O', kKeyS = 'S', kKeyY = 'Y', kKeyZ = 'Z', kKeyA = 'A';
+constexpr int kKeyEscape = 256, kKeyHome = 268, kKeyF = 'F', kKeyO = 'O', kKeyS = 'S', kKeyY = 'Y', kKeyZ = 'Z', kKeyA = 'A';
 
 const ImU32 kPaper = IM_COL32(246, 243, 236, 255);
 const ImU32 kInk = IM_COL32(32, 36, 44, 255);
@@ -165,8 +165,13 @@ void draw_dialogs(AppState& s) {
     if (!ImGui::BeginPopupModal(title, nullptr, ImGuiWindowFlags_NoSavedSettings)) return;
     ImGui::TextUnformatted(label);
     ImGui::SetNextItemWidth(-1);
-    if (ImGui::IsWindowAppearing()) ImGui::SetKeyboardFocusHere();
-    const bool enter = ImGui::InputText("##path", &s.path_input, ImGuiInputTextFlags_EnterReturnsTrue);
+    // The modal auto-fits its height, so it is hidden on its first frame and a focus request
+    // made then is lost: ask until the field has the keyboard.
+    if (ImGui::IsWindowAppearing() || !ImGui::IsAnyItemActive()) ImGui::SetKeyboardFocusHere();
+    bool enter = ImGui::InputText("##path", &s.path_input, ImGuiInputTextFlags_EnterReturnsTrue);
+    // Enter confirms even when the field does not hold the keyboard.
+    enter = enter || ImGui::IsKeyPressed(ImGui::GetKeyIndex(ImGuiKey_Enter), false) ||
+            ImGui::IsKeyPressed(ImGui::GetKeyIndex(ImGuiKey_KeyPadEnter), false);
     if (ImGui::Button(button, ImVec2(120, 0)) || enter) {
       guarded(s, [&] { action(s.path_input); });
       ImGui::CloseCurrentPopup();
@@ -239,6 +244,7 @@ void draw_menu(AppState& s) {
     if (!(t == s.doc.toggles)) guarded(s, [&] { set_toggles(s, t); });
     ImGui::Separator();
     if (ImGui::MenuItem("Frame all", "F")) frame_all(s);
+    if (ImGui::MenuItem("Front view", "Home")) front_view(s);
     ImGui::EndMenu();
   }
   ImGui::EndMenuBar();
@@ -290,6 +296,8 @@ void handle_shortcuts(AppState& s) {
     s.selection = all;
   } else if (!io.KeyCtrl && ImGui::IsKeyPressed(kKeyF, false)) {
     frame_all(s);
+  } else if (!io.KeyCtrl && ImGui::IsKeyPressed(kKeyHome, false)) {
+    front_view(s);
   } else if (ImGui::IsKeyPressed(kKeyEscape, false)) {
     s.selection.clear();
   }
@@ -308,8 +316,9 @@ void draw_studio(AppState& s) {
                    ImGuiWindowFlags_NoBackground);  // the app clears to the window colour instead
   ImGui::PopStyleVar();
   draw_menu(s);
-  const float status_h = ImGui::GetFrameHeight() + 6 +
-                         (s.status.valid && s.status.match.far ? 2.2f * ImGui::GetTextLineHeightWithSpacing() : 0.0f);
+  // The status line's own height: it wraps (several faces' timings, the far warning), and
+  // the panels give it the room, so nothing of it is cut off.
+  const float status_h = status_line_height(s, ImGui::GetContentRegionAvail().x) + ImGui::GetStyle().ItemSpacing.y * 2 + 8;
   const float h = std::max(50.0f, ImGui::GetContentRegionAvail().y - status_h);
   if (ImGui::BeginTable("##panels", 3,
                         ImGuiTableFlags_Resizable | ImGuiTableFlags_BordersInnerV | ImGuiTableFlags_NoSavedSettings,
@@ -618,24 +627,26 @@ void draw_faces_panel(AppState& s) {
     if (ImGui::MenuItem("Random identity")) guarded(s, [&] { add_face(s, random_face(s)); });
     ImGui::EndPopup();
   }
-  ImGui::SameLine();
+  // Each item continues the row only when it fits, so nothing is cut off in a narrow panel.
   Toggles t = s.doc.toggles;
+  same_line_if_fits(ImGui::CalcTextSize("Wireframe").x + ImGui::GetFrameHeight() + 8);
   ImGui::Checkbox("Wireframe", &t.wireframe);
   remember(s, "faces/wireframe");
-  ImGui::SameLine();
+  same_line_if_fits(ImGui::CalcTextSize("Markers").x + ImGui::GetFrameHeight() + 8);
   ImGui::Checkbox("Markers", &t.show_markers);
   remember(s, "faces/markers");
-  ImGui::SameLine();
+  same_line_if_fits(140);
   int def = t.marker_deformer ? 1 : 0;
-  ImGui::SetNextItemWidth(150);
+  ImGui::SetNextItemWidth(140);
   ImGui::Combo("##deformer", &def, "Blendshapes\0Markers (paper)\0");
+  remember(s, "faces/deformer");
   if (ImGui::IsItemHovered())
     ImGui::SetTooltip("Blendshapes: the blended source weights on each face's identity.\n"
                       "Markers: the paper's feature-point deformation driven by the blended markers.");
   t.marker_deformer = def == 1;
-  ImGui::SameLine();
+  same_line_if_fits(140);
   int sol = t.paper_solver ? 1 : 0;
-  ImGui::SetNextItemWidth(150);
+  ImGui::SetNextItemWidth(140);
   ImGui::Combo("##solver", &sol, "Refine solver\0Paper (K=3 blend)\0");
   remember(s, "faces/solver");
   if (ImGui::IsItemHovered())
@@ -644,16 +655,22 @@ void draw_faces_panel(AppState& s) {
                       "Paper: the inverse-distance blend of the K=3 nearest frames.");
   t.paper_solver = sol == 1;
   if (!(t == s.doc.toggles)) guarded(s, [&] { set_toggles(s, t); });
-  ImGui::SameLine();
+  same_line_if_fits(ImGui::CalcTextSize("Frame").x + 2 * ImGui::GetStyle().FramePadding.x);
   if (ImGui::Button("Frame")) frame_all(s);
+  remember(s, "faces/frame");
   if (ImGui::IsItemHovered()) ImGui::SetTooltip("Frame all (F)");
+  same_line_if_fits(ImGui::CalcTextSize("Front").x + 2 * ImGui::GetStyle().FramePadding.x);
+  if (ImGui::Button("Front")) front_view(s);
+  remember(s, "faces/front");
+  if (ImGui::IsItemHovered()) ImGui::SetTooltip("Front view: look at the faces straight on, framed (Home)");
 
   const ImVec2 p0 = ImGui::GetCursorScreenPos();
   ImVec2 size = ImGui::GetContentRegionAvail();
   size.x = std::max(size.x, 50.0f);
   size.y = std::max(size.y, 50.0f);
   s.faces_rect = Rect{p0.x, p0.y, size.x, size.y};
-  if (!s.camera_framed && !s.poser->faces().empty()) frame_all(s);
+  if ((!s.camera_framed || s.framed_faces != static_cast<int>(s.doc.faces.size())) && !s.poser->faces().empty())
+    frame_all(s);  // another count of faces: other viewports' aspect, the heads must still fit
   ImDrawList* dl = ImGui::GetWindowDrawList();
   if (s.faces_texture)
     dl->AddImage(reinterpret_cast<ImTextureID>(static_cast<intptr_t>(s.faces_texture)), p0,
@@ -666,7 +683,9 @@ void draw_faces_panel(AppState& s) {
   ImGui::SetItemAllowOverlap();
   remember(s, "faces/view");
   // The 3D view takes the mouse only through this item (hovered for the wheel, active for drags).
-  if (ImGui::IsItemActive()) {
+  // Not on the frame the drag starts: MouseDelta then holds the whole way the cursor came
+  // into the view since the last frame (hundreds of pixels: the camera jumped to yaw -3.5).
+  if (ImGui::IsItemActive() && !ImGui::IsItemActivated()) {
     const ImVec2 d = io.MouseDelta;
     const bool pan = ImGui::IsMouseDown(ImGuiMouseButton_Middle) || (io.KeyShift && ImGui::IsMouseDown(0));
     if (pan) {
@@ -709,39 +728,124 @@ void draw_faces_panel(AppState& s) {
   }
 }
 
+namespace {
+
+// One piece of the status line; the line wraps between pieces, and a piece on its own row
+// (the far warning) wraps inside itself.
+struct StatusItem {
+  std::string text, tooltip, id;
+  ImVec4 colour{0.86f, 0.87f, 0.90f, 1};
+  bool own_row = false;
+};
+
+// `worst`: every number at its widest and both the warning and a notice present, for the height
+// the panels leave the line (fixed, so the portrait never changes scale when the text does).
+std::vector<StatusItem> status_items(const AppState& s, bool worst = false) {
+  std::vector<StatusItem> out;
+  Status st = s.status;
+  std::string notice = s.notice;
+  if (worst) {
+    st.frame_ms = st.render_ms = 9999.9;
+    st.query_ms = st.update_ms = 9999.99;
+    st.match.distance_to_data = 999.99;
+    st.own_distance_mm = 9999.99;
+    st.match.frames.assign(3, 0);
+    st.match.weights.assign(3, 1.0);
+    notice = std::string(60, 'm');
+  }
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "frame %.1f ms (render %.1f)", st.frame_ms, st.render_ms);
+  out.push_back({buf, "the last frame that re-posed or re-rendered the faces, input to swap; render: its 3D view, UI pixels and swap.", ""});
+  std::snprintf(buf, sizeof buf, "|  query %.2f ms  |  update %.2f ms  |", st.query_ms, st.update_ms);
+  out.push_back({buf, "query: the solve; update: the solve and deforming every face.", ""});
+  std::string frames = "K=" + std::to_string(st.match.frames.size()) + ":";
+  for (size_t k = 0; k < st.match.frames.size(); ++k) {
+    const int r = st.match.frames[k];
+    if (worst) {
+      size_t longest = 0;
+      for (const auto& n : s.db->frames.take_names) longest = std::max(longest, n.size());
+      frames += " " + std::string(longest, 'm') + "#99999 100%";
+      continue;
+    }
+    std::snprintf(buf, sizeof buf, " %s#%d %.0f%%", s.db->frames.take_names[s.db->frames.take[r]].c_str(),
+                  s.db->frames.frame[r], 100 * st.match.weights[k]);
+    frames += buf;
+  }
+  out.push_back({frames, "the nearest database frames (take#frame) and their blend weights", ""});
+  std::snprintf(buf, sizeof buf, "|  %.2f cm from data", st.match.distance_to_data);
+  out.push_back({buf, "largest distance of a portrait point to the nearest frame's", ""});
+  std::snprintf(buf, sizeof buf, "|  face draws %.2f mm off", st.own_distance_mm);
+  out.push_back({buf, "mean distance between your portrait and the posed face's own portrait (the blue ghost)", "status/ghost"});
+  std::string w = far_warning(s);
+  if (worst) {  // the longer of the two warnings
+    const std::string a = far_warning_text(s.db->far_distance, true), b = far_warning_text(s.db->far_distance, false);
+    w = a.size() > b.size() ? a : b;
+  }
+  if (!w.empty()) {
+    StatusItem it{w, "", "status/far", ImVec4(1.0f, 0.55f, 0.15f, 1), true};
+    out.push_back(it);
+  }
+  if (!notice.empty()) {
+    StatusItem it{"|  " + notice, "", "status/notice", ImVec4(0.55f, 0.56f, 0.6f, 1)};
+    out.push_back(it);
+  }
+  return out;
+}
+
+// Rows of the status line at a width: each item's row index, and the total height (pixels).
+float status_layout(const std::vector<StatusItem>& items, float width, std::vector<int>* rows = nullptr) {
+  const float gap = ImGui::GetStyle().ItemSpacing.x, line = ImGui::GetTextLineHeight(),
+              vgap = ImGui::GetStyle().ItemSpacing.y;
+  float x = 0, h = line;
+  int row = 0;
+  for (size_t i = 0; i < items.size(); ++i) {
+    const ImVec2 sz = ImGui::CalcTextSize(items[i].text.c_str(), nullptr, false, items[i].own_row ? width : -1.0f);
+    const bool first = i == 0;
+    if (!first && (items[i].own_row || items[i - 1].own_row || x + gap + sz.x > width)) {
+      ++row;
+      h += vgap + sz.y;
+      x = sz.x;
+    } else {
+      x += (first ? 0 : gap) + sz.x;
+      if (first) h = sz.y;
+    }
+    if (rows) rows->push_back(row);
+  }
+  return h;
+}
+
+}  // namespace
+
+float status_line_height(const AppState& s, float width) { return status_layout(status_items(s, true), width); }
+
 void draw_status_line(AppState& s) {
+  {  // the whole status area (its numbers change every frame: the e2e pixel checks leave it out)
+    const ImVec2 a = ImGui::GetCursorScreenPos(), d = ImGui::GetIO().DisplaySize;
+    s.widgets["status/line"] = Rect{a.x, a.y, d.x - a.x, d.y - a.y};
+  }
   ImGui::Separator();
   const Status& st = s.status;
   if (!st.valid) {
     ImGui::TextDisabled("no query yet");
     return;
   }
-  ImGui::Text("frame %.1f ms (render %.1f)  |  query %.2f ms  |  update %.2f ms  |  K=%zu:", st.frame_ms, st.render_ms,
-              st.query_ms, st.update_ms, st.match.frames.size());
-  if (ImGui::IsItemHovered())
-    ImGui::SetTooltip("frame: the last frame that re-posed or re-rendered the faces, input to swap; render: its 3D view, UI pixels and swap.\n"
-                      "query: the solve; update: the solve and deforming every face.");
-  for (size_t k = 0; k < st.match.frames.size(); ++k) {
-    const int r = st.match.frames[k];
-    ImGui::SameLine();
-    ImGui::Text("%s#%d %.0f%%", s.db->frames.take_names[s.db->frames.take[r]].c_str(), s.db->frames.frame[r],
-                100 * st.match.weights[k]);
-  }
-  ImGui::SameLine();
-  ImGui::Text(" |  %.2f cm from data  |  face draws %.2f mm off", st.match.distance_to_data, st.own_distance_mm);
-  if (ImGui::IsItemHovered())
-    ImGui::SetTooltip("Mean distance between your portrait and the posed face's own portrait (the blue ghost)");
-  if (st.match.far) {
-    // Its own line (wrapped), so it is never cut off beside several faces' figures.
-    const bool follow = !s.doc.toggles.paper_solver && s.solver->refiner().options().follow_past_data;
-    ImGui::PushStyleColor(ImGuiCol_Text, ImVec4(1.0f, 0.55f, 0.15f, 1));
-    ImGui::TextWrapped("WARNING: far from anything in the database (> %.2f cm)%s", s.db->far_distance,
-                       follow ? ": past the captured data, following the portrait within the kit's bounds" : "");
+  const std::vector<StatusItem> items = status_items(s);
+  const float width = ImGui::GetContentRegionAvail().x;
+  std::vector<int> rows;
+  status_layout(items, width, &rows);
+  for (size_t i = 0; i < items.size(); ++i) {
+    if (i > 0 && rows[i] == rows[i - 1]) ImGui::SameLine();
+    ImGui::PushStyleColor(ImGuiCol_Text, items[i].colour);
+    if (items[i].own_row) {
+      ImGui::PushTextWrapPos(ImGui::GetCursorPosX() + width);
+      ImGui::TextUnformatted(items[i].text.c_str());
+      ImGui::PopTextWrapPos();
+    } else {
+      ImGui::TextUnformatted(items[i].text.c_str());
+    }
     ImGui::PopStyleColor();
-  }
-  if (!s.notice.empty()) {
-    ImGui::SameLine();
-    ImGui::TextDisabled("  |  %s", s.notice.c_str());
+    if (!items[i].id.empty()) remember(s, items[i].id);
+    if (!items[i].tooltip.empty() && ImGui::IsItemHovered()) ImGui::SetTooltip("%s", items[i].tooltip.c_str());
   }
 }
 

@@ -23,8 +23,12 @@ void draw_portrait_panel(AppState& s);
 /// remove faces, orbit (left drag), pan (middle or shift drag), zoom (wheel), wireframe, markers.
 void draw_faces_panel(AppState& s);
 
-/// One line: query time, the frames used and their weights, a warning when far from the data.
+/// The status line: frame and query times, the frames used and their weights, the distance to
+/// the data and the ghost's, a warning on its own row when far from the data, the last notice.
+/// Wraps to the window's width.
 void draw_status_line(AppState& s);
+/// The status line's height (pixels) at a width, wrapped as draw_status_line draws it.
+float status_line_height(const AppState& s, float width);
 
 /// Handles the keyboard shortcuts (skipped while a text field has the keyboard).
 void handle_shortcuts(AppState& s);

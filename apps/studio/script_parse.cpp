@@ -136,8 +136,14 @@ std::vector<ScriptEvent> parse_script(const std::string& text, const std::string
       } else if (k == "mouse_down" || k == "mouse_up") {
         ev.type = k == "mouse_down" ? ScriptEvent::MouseDown : ScriptEvent::MouseUp;
         ev.button = button_of(v, where);
-      } else if (k == "key" || k == "key_down" || k == "key_up") {
-        ev.type = k == "key" ? ScriptEvent::Key : k == "key_down" ? ScriptEvent::KeyDown : ScriptEvent::KeyUp;
+      } else if (k == "mouse_down_at") {
+        ev.type = ScriptEvent::MouseDownAt;
+        ev.target = target_of(v, where);
+      } else if (k == "key" || k == "key_down" || k == "key_up" || k == "key_tap") {
+        ev.type = k == "key"        ? ScriptEvent::Key
+                  : k == "key_down" ? ScriptEvent::KeyDown
+                  : k == "key_up"   ? ScriptEvent::KeyUp
+                                    : ScriptEvent::KeyTap;
         try {
           parse_key(str(v, where), ev.key, ev.mods);
         } catch (const InvalidInput& err) {

@@ -37,6 +37,7 @@ json session_json(const AppState& s) {
           {"portrait", std::vector<double>(s.doc.portrait.data(), s.doc.portrait.data() + s.doc.portrait.size())},
           {"faces", faces},
           {"toggles", toggles_json(s.doc.toggles)},
+          {"pinned", s.doc.pinned},
           {"camera",
            {{"target", {c.target.x(), c.target.y(), c.target.z()}},
             {"yaw", c.yaw},
@@ -49,6 +50,11 @@ Document parse_session(const json& j, const AppState& s, const std::string& name
 }
 
 void save_session(const AppState& s, const std::string& path) {
+  // The default folder (XDG data home) does not exist on a fresh account or a moved build.
+  if (const auto parent = std::filesystem::path(path).parent_path(); !parent.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(parent, ec);  // a failure shows as the write's own error
+  }
   write_file_atomic(path, session_json(s).dump(1) + "\n", WriteOptions{.keep_backup = true});
 }
 
@@ -77,6 +83,7 @@ void open_session(AppState& s, const std::string& path) {
   }
   s.camera = cam;
   s.camera_framed = true;
+  s.framed_faces = static_cast<int>(s.doc.faces.size());  // the session's camera, not a reframe
   s.session_path = path;
 }
 
@@ -138,9 +145,13 @@ json state_json(const AppState& s) {
   }
   j["query"] = {{"query_ms", s.status.query_ms}, {"update_ms", s.status.update_ms},
                 {"propagate_ms", s.status.propagate_ms}, {"outline_ms", s.status.outline_ms}, {"frames", frames},
-                {"distance_to_data_cm", m.distance_to_data}, {"far", m.far}};
+                {"distance_to_data_cm", m.distance_to_data}, {"far", m.far},
+                {"far_warning", far_warning(s)}, {"own_distance_mm", s.status.own_distance_mm}};
+  // The default face's solved weights by ARKit name: what tests and scripts check poses by.
+  j["arkit_weights"] = arkit_weights(s);
   j["pose_version"] = s.pose_version;
   j["error"] = s.error;
+  j["notice"] = s.notice;
   return j;
 }
 

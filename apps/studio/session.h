@@ -11,7 +11,7 @@ namespace mien::studio {
 inline constexpr int kMaxSessionFaces = 16;
 
 /// Returns the session of a state: {"format":"mien-studio-session","version":1,"portrait":[2P cm],
-/// "faces":[{"name","identity":[…]}],"toggles":{…},"camera":{…}}.
+/// "faces":[{"name","identity":[…]}],"toggles":{…},"pinned":[point indices],"camera":{…}}.
 nlohmann::json session_json(const AppState& s);
 
 /// Parses a session into a document (and camera); throws InvalidInput naming `name` and what
@@ -41,7 +41,8 @@ std::string claim_autosave_path(const std::string& requested);
 
 /// Returns the final-state report of --state-out: the session plus the selection, the screen
 /// positions of the portrait points and of a few face vertices, the panels' rectangles, the
-/// last query (time, frames, weights, distance, far) and the undo depth.
+/// last query (time, frames, weights, distance, far and its warning, the ghost's distance), the
+/// default face's ARKit weights by name ("arkit_weights") and the undo depth.
 nlohmann::json state_json(const AppState& s);
 
 }  // namespace mien::studio

@@ -1,6 +1,8 @@
 // Reading a session document: every field checked (type, size, range) before it is used, so a
 // hand-edited or hostile file gives one error naming it, never a crash or a hang.
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 
 #include "mien/core/errors.h"
@@ -90,6 +92,19 @@ Document parse_session_checked(const json& j, int num_points, int num_identities
     const std::string sol = t.value("solver", "refine");
     if (sol != "refine" && sol != "paper") throw InvalidInput(name + ": toggles.solver must be \"refine\" or \"paper\"");
     d.toggles.paper_solver = sol == "paper";
+  }
+  if (j.contains("pinned")) {  // optional: sessions before pins have none
+    const json& pn = j["pinned"];
+    if (!pn.is_array()) throw InvalidInput(name + ": \"pinned\" is not an array");
+    for (size_t i = 0; i < pn.size(); ++i) {
+      const json& v = pn[i];
+      if (!v.is_number_integer() || v.get<int64_t>() < 0 || v.get<int64_t>() >= num_points)
+        throw InvalidInput(name + ": pinned[" + std::to_string(i) + "] is not a point index in [0, " +
+                           std::to_string(num_points) + ")");
+      d.pinned.push_back(static_cast<int>(v.get<int64_t>()));
+    }
+    std::sort(d.pinned.begin(), d.pinned.end());
+    d.pinned.erase(std::unique(d.pinned.begin(), d.pinned.end()), d.pinned.end());
   }
   if (j.contains("camera")) {
     const json& c = j["camera"];

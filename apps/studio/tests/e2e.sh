@@ -1,16 +1,39 @@
 #!/usr/bin/env bash
 # End-to-end tests of mien-studio: the real binary under a virtual X server (Mesa llvmpipe),
 # driven by a script of real input events; checks the state files and compares screenshots.
-#   e2e.sh drag|library MIEN_STUDIO SOURCE_DIR OUT_DIR
+#   e2e.sh drag|library|smile|smirk|camera|dialog|moved_build MIEN_STUDIO SOURCE_DIR OUT_DIR
 set -euo pipefail
 name=$1 studio=$2 src=$3 out=$4
 mkdir -p "$out"
-rm -f "$out/$name"-* "$out/full/$name"-*
+rm -rf "$out/$name"-* "$out/full/$name"-* "$out/xdg-$name"
+# The studio's own files (Ctrl+S's session) go to a folder of this test, never the user's.
+export XDG_DATA_HOME="$out/xdg-$name"
 # A database older than the binary may be from another format: the studio rebuilds a missing one.
+# Tests run in parallel share it: the first builds it under a lock, the others wait.
+exec 9>"$out/mien.db.lock"
+flock 9
 if [ -f "$out/mien.db" ] && [ "$out/mien.db" -ot "$studio" ]; then rm -f "$out/mien.db"; fi
 command -v xvfb-run >/dev/null || { echo "FAIL: xvfb-run is not installed (apt-get install xvfb)"; exit 1; }
-xvfb-run -a -s "-screen 0 1280x800x24" "$studio" --script "$src/apps/studio/scripts/e2e_$name.json" \
-  --screenshot-dir "$out" --state-out "$out/$name-final.json" --db "$out/mien.db" --width 1280 --height 800
+if [ ! -f "$out/mien.db" ]; then
+  xvfb-run -a -s "-screen 0 1280x800x24" "$studio" --script "$src/apps/studio/scripts/e2e_drag.json" \
+    --db "$out/mien.db" --width 1280 --height 800 >/dev/null
+fi
+flock -u 9
+run_studio=("$studio")
+if [ "$name" = moved_build ]; then
+  # A build moved to another folder: the binary alone, the layouts and the data beside it (as an
+  # install puts them); nothing may come from the build or source tree baked into it.
+  moved="$out/$name-tree"
+  mkdir -p "$moved/bin"
+  cp "$studio" "$moved/bin/mien-studio"
+  cp -r "$src/layouts" "$moved/layouts"
+  mkdir -p "$moved/bin/data"  # a folder of its own (links inside), so its path shows in the log
+  for d in "$src/data"/*; do ln -s "$(realpath "$d")" "$moved/bin/data/$(basename "$d")"; done
+  run_studio=(env -u MIEN_DATA -u MIEN_DATA_DIR -u MIEN_LAYOUT_DIR "$moved/bin/mien-studio")
+fi
+xvfb-run -a -s "-screen 0 1280x800x24" "${run_studio[@]}" --script "$src/apps/studio/scripts/e2e_$name.json" \
+  --screenshot-dir "$out" --state-out "$out/$name-final.json" --db "$out/mien.db" --width 1280 --height 800 \
+  2> >(tee "$out/$name-stderr.txt" >&2)
 if [ "$name" = drag ]; then  # the same script, the whole window redrawn every frame: same pixels?
   mkdir -p "$out/full"
   xvfb-run -a -s "-screen 0 1280x800x24" "$studio" --script "$src/apps/studio/scripts/e2e_$name.json" \
@@ -18,7 +41,7 @@ if [ "$name" = drag ]; then  # the same script, the whole window redrawn every f
 fi
 echo "screenshots and states in $out"
 python3 - "$name" "$studio" "$out" <<'PY'
-import json, subprocess, sys
+import json, os, subprocess, sys
 name, studio, out = sys.argv[1:4]
 failures = []
 def state(f): return json.load(open(f"{out}/{f}"))
@@ -55,8 +78,9 @@ if name == "drag":
     check(d_side["changed"] == 0, f"the background beside the head did not change at all: {d_side}")
     d_undo = compare("drag-0-before.png", "drag-3-undone.png", s0["faces_rect"], threshold=0)
     check(d_undo["changed"] == 0, f"undo brings the first 3D view back exactly: {d_undo}")
+    top = int(s0["widgets"]["status/line"][1])  # not the status line's timings
     for shot in ["drag-0-before.png", "drag-1-during.png", "drag-2-after.png", "drag-3-undone.png"]:
-        d_full = compare(shot, "full/" + shot, [0, 0, 1280, 770], threshold=0)  # not the status line's timings
+        d_full = compare(shot, "full/" + shot, [0, 0, 1280, top], threshold=0)
         check(d_full["changed"] == 0, f"{shot}: redrawing only what changed gives the whole redraw's pixels (above the status line): {d_full}")
 elif name == "library":
     s0, s1 = state("library-0.json"), state("library-1.json")
@@ -68,5 +92,56 @@ elif name == "library":
     d = compare("library-0-before.png", "library-1-after.png",
                 box([f["mouth_left"], f["mouth_right"], f["lip_upper"], f["lip_lower"]], 25))
     check(d["changed_fraction"] > 0.02, f"the 3D mouth changed: {d}")
+    # Parts that fit (issue 9): the mouth under the nose, each eye under its brow, the part pinned.
+    p = s1["portrait"]
+    y = lambda i: p[2 * i + 1]
+    nose_base = min(y(i) for i in range(36, 45))
+    check(max(y(i) for i in mouth) < nose_base, f"the placed mouth is below the nose: top {max(y(i) for i in mouth):.2f} < {nose_base:.2f} cm")
+    for eye, brow, side in [(range(26, 36), range(8, 16), "left"), (range(16, 26), range(0, 8), "right")]:
+        check(max(y(i) for i in eye) < min(y(i) for i in brow), f"the {side} eye does not overlap its brow")
+    check(s1["pinned"] == sorted(mouth), f"the placed mouth is pinned: {s1['pinned'][:4]}...")
+    check(0 <= s1["query"]["own_distance_mm"] < 5, f"the ghost's distance is reported: {s1['query']['own_distance_mm']:.2f} mm")
+elif name == "smile":
+    s1, s2 = state("smile-1.json"), state("smile-2.json")
+    w1, w2 = s1["arkit_weights"], s2["arkit_weights"]
+    print(f"      smile: mouthSmileLeft {w1['mouthSmileLeft']:.3f} -> {w2['mouthSmileLeft']:.3f}, "
+          f"mouthSmileRight {w1['mouthSmileRight']:.3f} -> {w2['mouthSmileRight']:.3f}")
+    check(min(w1["mouthSmileLeft"], w1["mouthSmileRight"]) > 0.2, "a symmetric smile on both sides")
+    check(s2["portrait"][2 * 14 + 1] > s1["portrait"][2 * 14 + 1], "the brow point moved up")
+    # 0.1 of a weight: the issue's failure took a 0.9 smile to 0; a brow edit may shift the
+    # balance of the solve a little, never by a tenth of the range.
+    for k in ["mouthSmileLeft", "mouthSmileRight"]:
+        check(abs(w2[k] - w1[k]) < 0.1, f"the brow nudge keeps {k}: |{w2[k]:.3f} - {w1[k]:.3f}| < 0.1")
+    check(s2["portrait"][2 * 53:2 * 53 + 2] == s1["portrait"][2 * 53:2 * 53 + 2], "the smile's corner stayed pinned")
+elif name == "smirk":
+    s0, s1, s2 = state("smirk-0.json"), state("smirk-1.json"), state("smirk-2.json")
+    L, R = s1["arkit_weights"]["mouthSmileLeft"], s1["arkit_weights"]["mouthSmileRight"]
+    print(f"      smirk: mouthSmileLeft {L:.3f}, mouthSmileRight {R:.3f}")
+    check(L > 0.15, f"the smirk smiles on its own side: mouthSmileLeft {L:.3f} > 0.15")
+    check(R < 0.5 * L, f"and at most half as much on the other (Symmetric off): mouthSmileRight {R:.3f} < {0.5 * L:.3f}")
+    m = 2 * 45  # the right corner, the left one's mirror
+    check(s1["portrait"][m:m + 2] == s0["portrait"][m:m + 2], "the mirror corner did not move")
+    check(s2["portrait"] == s0["portrait"], "a quick Ctrl+Z (pressed and released within one frame) undid the drag")
+elif name == "camera":
+    c = [state(f"camera-{i}.json")["camera"] for i in range(4)]
+    check(c[1]["yaw"] == c[0]["yaw"] and c[1]["pitch"] == c[0]["pitch"],
+          f"no jump when the drag starts as the cursor enters the view: yaw {c[0]['yaw']:.3f} -> {c[1]['yaw']:.3f}, pitch {c[0]['pitch']:.3f} -> {c[1]['pitch']:.3f}")
+    check(abs(c[2]["yaw"] - (c[0]["yaw"] - 0.08)) < 1e-4, f"a 10-pixel orbit turns the camera by 0.08 rad: {c[2]['yaw']:.4f}")
+    check(c[3]["yaw"] == 0 and c[3]["pitch"] == 0, f"Front looks straight on: yaw {c[3]['yaw']}, pitch {c[3]['pitch']}")
+elif name == "dialog":
+    s0, s1, s2 = state("dialog-0.json"), state("dialog-1.json"), state("dialog-2.json")
+    check(s1["portrait"] != s0["portrait"], "the drag changed the portrait")
+    check(s2["portrait"] == s0["portrait"], f"Enter in the Open dialog opened the saved session: {s2['notice']!r} {s2['error']!r}")
+    check(s2["notice"].startswith("opened"), f"the status says so: {s2['notice']!r}")
+elif name == "moved_build":
+    s1 = state("moved_build-1.json")
+    err = open(f"{out}/moved_build-stderr.txt").read()
+    check(f"{out}/moved_build-tree/bin/data/ICT-FaceKit" in err, "the moved build found the data beside itself")
+    saved = f"{out}/xdg-moved_build/mien/session.json"
+    check(os.path.exists(saved), f"Ctrl+S saved the session to the XDG data folder: {saved}")
+    if os.path.exists(saved):
+        j = json.load(open(saved))
+        check(j["format"] == "mien-studio-session" and j["portrait"] == s1["portrait"], "the saved session holds the dragged portrait")
+        check(s1["notice"].startswith("saved"), f"the status says so: {s1['notice']!r}")
 sys.exit(1 if failures else 0)
 PY

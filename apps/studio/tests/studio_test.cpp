@@ -16,113 +16,14 @@
 #include "panels.h"
 #include "script.h"
 #include "session.h"
+#include "studio_fixture.h"
 
 namespace fs = std::filesystem;
 using namespace mien;
 using namespace mien::studio;
 
-namespace {
+using namespace mien::studio::testing;
 
-const std::string kData = MIEN_DATA_DIR;
-
-// The kit and a database of the default takes, built once per process and cached on disk.
-struct Fixture {
-  FaceKit kit;
-  Database db;
-  static Fixture& get() {
-    static Fixture f = make();
-    return f;
-  }
-  static Fixture make() {
-    FaceKit kit = FaceKit::load(kData + "/ICT-FaceKit/FaceXModel");
-    const std::string cache = MIEN_STUDIO_TEST_DB;
-    Database db;
-    bool ok = false;
-    if (fs::exists(cache)) {
-      try {
-        db = load_database(cache);
-        ok = db.weight_names == kit.expression_names();
-      } catch (const std::exception&) {
-      }
-    }
-    if (!ok) {
-      const Layout m = read_layout(default_layout_dir() + "/markers.csv");
-      const Layout p = read_layout(default_layout_dir() + "/portrait.csv");
-      MotionFrames frames;
-      std::vector<std::string> takes;
-      for (const auto& e : fs::directory_iterator(kData + "/LiveLinkFace-takes"))
-        if (e.path().string().ends_with(".csv") || e.path().string().ends_with(".csv.gz")) takes.push_back(e.path());
-      std::sort(takes.begin(), takes.end());
-      for (const auto& t : takes) frames.append(frames_from_take(kit, m, p, read_livelink(t)));
-      db = build_database(kit, m, p, frames);
-      save_database(cache, db);
-    }
-    return Fixture{std::move(kit), std::move(db)};
-  }
-};
-
-int point_named(const Database& db, const std::string& name) {
-  for (int i = 0; i < db.num_points(); ++i)
-    if (db.portrait_layout.points[i].name == name) return i;
-  return -1;
-}
-
-// A null ImGui context: a font atlas built on the CPU, a fixed display, no renderer.
-class NullUi {
- public:
-  NullUi() {
-    ctx_ = ImGui::CreateContext();
-    ImGuiIO& io = ImGui::GetIO();
-    io.DisplaySize = ImVec2(1280, 800);
-    io.IniFilename = nullptr;
-    io.DeltaTime = 1.0f / 60;
-    io.BackendFlags |= ImGuiBackendFlags_RendererHasVtxOffset;  // as the OpenGL3 backend
-    unsigned char* px;
-    int w, h;
-    io.Fonts->GetTexDataAsRGBA32(&px, &w, &h);
-    apply_studio_style();
-  }
-  ~NullUi() { ImGui::DestroyContext(ctx_); }
-  void frame(AppState& s) {
-    ImGui::NewFrame();
-    s.widgets.clear();
-    draw_studio(s);
-    ImGui::Render();
-  }
-  void mouse(AppState& s, double x, double y, bool down) {
-    ImGuiIO& io = ImGui::GetIO();
-    io.MousePos = ImVec2(static_cast<float>(x), static_cast<float>(y));
-    io.MouseDown[0] = down;
-    frame(s);
-  }
-  void key(AppState& s, int k, bool ctrl, bool shift) {
-    ImGuiIO& io = ImGui::GetIO();
-    io.KeyCtrl = ctrl, io.KeyShift = shift;
-    io.KeysDown[k] = true;
-    frame(s);
-    io.KeysDown[k] = false;
-    io.KeyCtrl = io.KeyShift = false;
-    frame(s);
-  }
-
- private:
-  ImGuiContext* ctx_;
-};
-
-class StudioTest : public ::testing::Test {
- protected:
-  void SetUp() override {
-    if (!fs::exists(kData + "/ICT-FaceKit/FaceXModel")) GTEST_SKIP() << "no default data in " << kData;
-    Fixture& f = Fixture::get();
-    init_state(s, f.db, f.kit);
-    s.session_path = (fs::temp_directory_path() / "mien_studio_test_session.json").string();
-    for (int i = 0; i < 3; ++i) ui.frame(s);  // let the table settle its column widths
-  }
-  AppState s;
-  NullUi ui;
-};
-
-}  // namespace
 
 TEST_F(StudioTest, DragMovesThePointAndPosesTheFacesDuringTheDrag) {
   Toggles t = s.doc.toggles;
@@ -265,7 +166,9 @@ TEST_F(StudioTest, LibraryClickSwapsOnlyThatRegion) {
   ui.frame(s);
   EXPECT_EQ(s.widgets.at(key).y, r.y) << "the layout must be stable from frame to frame";
   const Eigen::RowVectorXd before = s.doc.portrait;
-  const Eigen::RowVectorXd expect = s.db->library.assemble(before, c, 3);
+  // Placed by its own anchors (the corners, its centre under the nose), not dropped on a centroid.
+  const Eigen::RowVectorXd expect =
+      s.db->library.place(before, c, 3, s.db->neutral_portrait, s.db->portrait_layout);
   ui.mouse(s, r.x + r.w / 2, r.y + r.h / 2, false);
   ui.mouse(s, r.x + r.w / 2, r.y + r.h / 2, true);
   ui.mouse(s, r.x + r.w / 2, r.y + r.h / 2, false);
@@ -276,6 +179,7 @@ TEST_F(StudioTest, LibraryClickSwapsOnlyThatRegion) {
   }
   EXPECT_NE(s.doc.portrait, before);
   EXPECT_EQ(s.undo_stack.size(), 1u);
+  EXPECT_EQ(s.doc.pinned, pts) << "a placed part is pinned, as a dragged point is";
 }
 
 TEST_F(StudioTest, FacesAddRemoveUndo) {

@@ -1,0 +1,349 @@
+// Posing that does what the user means (issue 9), through the real panels under a null ImGui
+// context: pins, one-sided and mirrored edits, the far warning, the ghost, the library's
+// placement, and the studio's own defects (camera jump, layout at 1280 px, export, dialogs).
+#include <gtest/gtest.h>
+#include <imgui.h>
+
+#include <filesystem>
+
+#include "key_hold.h"
+#include "mien/core/errors.h"
+#include "mien/draw/draw.h"
+#include "mien/io/file.h"
+#include "session.h"
+#include "studio_fixture.h"
+
+namespace fs = std::filesystem;
+using namespace mien;
+using namespace mien::studio;
+using namespace mien::studio::testing;
+
+namespace {
+
+double arkit(const AppState& s, const std::string& name) { return arkit_weights(s).at(name); }
+
+// Millimetres per screen pixel of the portrait panel.
+double mm_per_px(const AppState& s) { return 10.0 / s.view.scale; }
+
+}  // namespace
+
+TEST_F(StudioTest, PinsHoldThroughLaterDragsAndAreReleased) {
+  ASSERT_TRUE(s.doc.toggles.propagation);
+  if (s.db->propagation.empty()) GTEST_SKIP() << "database without a propagation model";
+  const int corner = point_named(*s.db, "lip_outer_corner_left");
+  const int upper = point_named(*s.db, "lip_outer_upper_5");  // same region (upper_lip)
+  ui.drag_point(s, corner, 8, -10);
+  EXPECT_EQ(s.doc.pinned, std::vector<int>{corner});
+  const Eigen::RowVector2d placed = s.doc.portrait.segment<2>(2 * corner);
+  // A later drag in the same region propagates over the lip, but the corner stays where it was put.
+  const Eigen::RowVectorXd before = s.doc.portrait;
+  ui.drag_point(s, upper, 0, -12);
+  EXPECT_EQ(s.doc.portrait.segment<2>(2 * corner), placed);
+  double others = 0;
+  for (int i : s.db->portrait_layout.in_region("upper_lip"))
+    if (i != corner && i != upper) others = std::max(others, (s.doc.portrait - before).segment<2>(2 * i).norm());
+  EXPECT_GT(others, 1e-3) << "the second drag still propagates to the unpinned points";
+  EXPECT_EQ(s.doc.pinned, (std::vector<int>{std::min(corner, upper), std::max(corner, upper)}));
+
+  // Right-click on a pinned point releases it alone (one undo step).
+  const size_t undo_depth = s.undo_stack.size();
+  const Eigen::Vector2d pc = point_on_screen(s, corner);
+  ui.mouse(s, pc.x(), pc.y(), false);
+  ui.button(s, pc.x(), pc.y(), 1, true);
+  ui.button(s, pc.x(), pc.y(), 1, false);
+  EXPECT_EQ(s.doc.pinned, std::vector<int>{upper});
+  EXPECT_EQ(s.undo_stack.size(), undo_depth + 1);
+  ui.key(s, 'Z', true, false);
+  EXPECT_EQ(s.doc.pinned.size(), 2u) << "undo brings the pin back";
+
+  // "Release region": the selected point's whole region.
+  s.selection = {corner};
+  ui.frame(s);
+  ui.click(s, s.widgets.at("portrait/release"));
+  EXPECT_TRUE(s.doc.pinned.empty()) << "both pins are upper-lip points";
+  ui.key(s, 'Z', true, false);
+  EXPECT_EQ(s.doc.pinned.size(), 2u);
+
+  // Reset: the neutral portrait and no pin.
+  ui.click(s, s.widgets.at("portrait/reset"));
+  EXPECT_TRUE(s.doc.pinned.empty());
+  EXPECT_EQ(s.doc.portrait, s.db->neutral_portrait);
+}
+
+TEST_F(StudioTest, PinsRoundTripThroughSessions) {
+  ui.drag_point(s, point_named(*s.db, "brow_left_upper_1"), 0, -8);
+  ASSERT_FALSE(s.doc.pinned.empty());
+  const Document saved = s.doc;
+  save_session(s, s.session_path);
+  init_state(s, *s.db, *s.kit);
+  open_session(s, s.session_path);
+  EXPECT_EQ(s.doc.pinned, saved.pinned);
+  nlohmann::json j = session_json(s);
+  j["pinned"] = {3, 9999};
+  const std::string bad = (fs::temp_directory_path() / "mien_studio_bad_pins.json").string();
+  write_file_atomic(bad, j.dump());
+  try {
+    open_session(s, bad);
+    FAIL() << "a pin past the portrait's points must be refused";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("pinned[1]"), std::string::npos) << e.what();
+  }
+}
+
+// A smirk: the left mouth corner up and out 4 mm, Symmetric off, then on.
+TEST_F(StudioTest, SymmetricOffGivesAOneSidedSmirkAndOnMovesTheMirror) {
+  const int corner = point_named(*s.db, "lip_outer_corner_left");
+  const int mirror = s.db->portrait_layout.points[corner].mirror;
+  const double px = 4.0 / mm_per_px(s) / std::sqrt(2.0);
+  ui.drag_point(s, corner, px, -px);
+  const double L = arkit(s, "mouthSmileLeft"), R = arkit(s, "mouthSmileRight");
+  // 4 mm gives about 0.19 on its side and 0 on the other (propagation on, region scope).
+  EXPECT_GT(L, 0.15) << "the smirk smiles on its side";
+  EXPECT_LT(R, 0.5 * L) << "and not on the other (Symmetric off)";
+  EXPECT_EQ(s.doc.portrait.segment<2>(2 * mirror), s.db->neutral_portrait.segment<2>(2 * mirror));
+
+  ui.click(s, s.widgets.at("portrait/reset"));
+  ASSERT_EQ(s.doc.portrait, s.db->neutral_portrait);
+  Toggles t = s.doc.toggles;
+  t.symmetric = true;
+  set_toggles(s, t);
+  ui.drag_point(s, corner, px, -px);
+  const Eigen::RowVector2d dl = (s.doc.portrait - s.db->neutral_portrait).segment<2>(2 * corner);
+  const Eigen::RowVector2d dr = (s.doc.portrait - s.db->neutral_portrait).segment<2>(2 * mirror);
+  EXPECT_NEAR(dr.x(), -dl.x(), 1e-9) << "the mirror point moves mirrored";
+  EXPECT_NEAR(dr.y(), dl.y(), 1e-9);
+  const double L2 = arkit(s, "mouthSmileLeft"), R2 = arkit(s, "mouthSmileRight");
+  EXPECT_GT(std::min(L2, R2), 0.2);
+  EXPECT_LT(std::abs(L2 - R2), 0.25 * std::max(L2, R2)) << "a symmetric edit smiles on both sides";
+  EXPECT_EQ(s.doc.pinned, (std::vector<int>{std::min(corner, mirror), std::max(corner, mirror)}));
+}
+
+// Issue 9: "a 6-pixel nudge of one brow point wipes out a smile made before".
+TEST_F(StudioTest, ABrowNudgeKeepsTheSmile) {
+  Toggles t = s.doc.toggles;
+  t.symmetric = true;
+  set_toggles(s, t);
+  const double px = 4.0 / mm_per_px(s) / std::sqrt(2.0);
+  ui.drag_point(s, point_named(*s.db, "lip_outer_corner_left"), px, -px);
+  const double L = arkit(s, "mouthSmileLeft"), R = arkit(s, "mouthSmileRight");
+  ASSERT_GT(std::min(L, R), 0.2) << "the smile";
+  t.symmetric = false;
+  set_toggles(s, t);
+  ui.drag_point(s, point_named(*s.db, "brow_left_upper_1"), 0, -6);
+  // Within 0.1 of a weight (10% of its range): a brow edit may shift the solve's balance a
+  // little, but the issue's failure took the smile from 0.9 to 0.
+  EXPECT_NEAR(arkit(s, "mouthSmileLeft"), L, 0.1);
+  EXPECT_NEAR(arkit(s, "mouthSmileRight"), R, 0.1);
+}
+
+TEST_F(StudioTest, PastTheDataTheStatusSaysTheSolveFollowsThePortrait) {
+  add_face(s, identity_presets(*s.kit)[1]);
+  add_face(s, identity_presets(*s.kit)[2]);
+  ui.frame(s);
+  EXPECT_EQ(far_warning(s), "");
+  // The lower lip dragged far down: past anything captured.
+  s.selection = s.db->portrait_layout.in_region("lower_lip");
+  s.drag.start_portrait = s.doc.portrait;
+  move_selection(s, Eigen::Vector2d(0, -4.0));
+  s.drag = Drag{};
+  ASSERT_TRUE(s.status.match.far);
+  EXPECT_NE(far_warning(s).find("follows the portrait"), std::string::npos) << far_warning(s);
+  ui.frame(s);
+  ui.frame(s);
+  ASSERT_TRUE(s.widgets.count("status/far"));
+  const Rect w = s.widgets.at("status/far");
+  const ImVec2 d = ImGui::GetIO().DisplaySize;
+  EXPECT_LE(w.x + w.w, d.x) << "the warning is not cut off at the right with 3 faces";
+  EXPECT_LE(w.y + w.h, d.y) << "nor below the window";
+  EXPECT_GT(w.h, 0);
+  // Every item of the status line lies inside the window.
+  for (const auto& [k, r] : s.widgets)
+    if (k.starts_with("status/")) EXPECT_LE(r.x + r.w, d.x + 0.5f) << k;
+  // The panels keep their size whether the warning shows or not (the portrait never rescales).
+  const double scale = s.view.scale;
+  ui.click(s, s.widgets.at("portrait/reset"));
+  ui.frame(s);
+  EXPECT_FALSE(s.status.match.far);
+  EXPECT_EQ(s.view.scale, scale);
+}
+
+// The ghost is the posed default face's own portrait: each portrait point is the frontal
+// projection of its layout vertex, so it can be read off the posed mesh directly.
+TEST_F(StudioTest, TheGhostIsThePosedFacesOwnPortrait) {
+  ui.drag_point(s, point_named(*s.db, "lip_outer_lower_3"), 0, 25);
+  const Eigen::MatrixXd& V = s.poser->faces()[0].posed;
+  const int P = s.db->num_points();
+  ASSERT_EQ(s.status.own_portrait.size(), 2 * P);
+  double mean = 0;
+  for (int i = 0; i < P; ++i) {
+    const int v = s.db->portrait_layout.points[i].vertex;
+    EXPECT_NEAR(s.status.own_portrait(2 * i), V(v, 0), 1e-6) << "point " << i;
+    EXPECT_NEAR(s.status.own_portrait(2 * i + 1), V(v, 1), 1e-6) << "point " << i;
+    mean += (Eigen::Vector2d(V(v, 0), V(v, 1)) - s.doc.portrait.segment<2>(2 * i).transpose()).norm();
+  }
+  EXPECT_NEAR(s.status.own_distance_mm, 10 * mean / P, 1e-6);
+  ASSERT_TRUE(s.widgets.count("status/ghost"));
+}
+
+TEST_F(StudioTest, LibraryClicksKeepThePartsApart) {
+  if (s.db->library.empty()) GTEST_SKIP() << "database without a component library";
+  const auto& lay = s.db->portrait_layout;
+  auto ys = [&](const std::string& region, bool top) {
+    double y = top ? -1e9 : 1e9;
+    for (int i : lay.in_region(region)) y = top ? std::max(y, s.doc.portrait(2 * i + 1)) : std::min(y, s.doc.portrait(2 * i + 1));
+    return y;
+  };
+  for (size_t c = 0; c < s.db->library.categories.size(); ++c) {
+    const auto& cat = s.db->library.categories[c];
+    for (int j = 0; j < cat.centres.rows(); ++j) {
+      ui.click(s, s.widgets.at("library/" + cat.name + "/" + std::to_string(j)));
+      const std::string what = cat.name + "/" + std::to_string(j);
+      EXPECT_LT(ys("upper_lip", true), ys("nose", false)) << what << ": the mouth stays below the nose";
+      for (const char* side : {"left", "right"}) {
+        const std::string e = std::string(side) + "_eye", b = std::string(side) + "_brow";
+        EXPECT_LT(ys(e, true), ys(b, false)) << what << ": the " << e << " does not overlap its brow";
+        EXPECT_GT(ys(e, false), ys("nose", false)) << what << ": the " << e << " stays above the nose's base";
+      }
+      EXPECT_EQ(s.doc.pinned, cat.points) << what;
+      ui.click(s, s.widgets.at("portrait/reset"));
+    }
+  }
+}
+
+// §7: a drag that starts as the cursor enters the 3D view made the camera jump (the frame's
+// MouseDelta held the whole way from the portrait).
+TEST_F(StudioTest, TheCameraDoesNotJumpWhenADragStartsAsTheCursorEntersTheView) {
+  const Camera before = s.camera;
+  const Eigen::Vector2d p = point_on_screen(s, point_named(*s.db, "nose_bridge_3"));
+  ui.mouse(s, p.x(), p.y(), false);
+  const Rect v = s.widgets.at("faces/view");
+  ui.mouse(s, v.x + v.w / 2, v.y + v.h / 2, true);  // moved in and pressed in one frame
+  EXPECT_EQ(s.camera.yaw, before.yaw);
+  EXPECT_EQ(s.camera.pitch, before.pitch);
+  ui.mouse(s, v.x + v.w / 2 + 10, v.y + v.h / 2, true);  // then a real 10-pixel orbit
+  EXPECT_NEAR(s.camera.yaw, before.yaw - 10 * 0.008f, 1e-5);
+  ui.mouse(s, v.x + v.w / 2 + 10, v.y + v.h / 2, false);
+  ui.click(s, s.widgets.at("faces/front"));
+  EXPECT_EQ(s.camera.yaw, 0.0f);
+  EXPECT_EQ(s.camera.pitch, 0.0f);
+}
+
+TEST_F(StudioTest, ToolbarsFitAt1280Pixels) {
+  ASSERT_EQ(ImGui::GetIO().DisplaySize.x, 1280);
+  const Rect view = s.widgets.at("faces/view");
+  for (const char* k : {"faces/frame", "faces/front", "faces/solver", "faces/deformer"}) {
+    ASSERT_TRUE(s.widgets.count(k)) << k;
+    const Rect r = s.widgets.at(k);
+    EXPECT_LE(r.x + r.w, view.x + view.w + 0.5f) << k << " is cut off";
+    EXPECT_GE(r.x, view.x - 0.5f) << k;
+  }
+  const Rect canvas = s.widgets.at("portrait/canvas");
+  for (const char* k : {"portrait/reset", "portrait/release", "portrait/outline"}) {
+    const Rect r = s.widgets.at(k);
+    EXPECT_LE(r.x + r.w, canvas.x + canvas.w + 0.5f) << k << " is cut off";
+  }
+}
+
+TEST_F(StudioTest, ThreeHeadsFitTheirViewports) {
+  ui.frame(s);
+  add_face(s, identity_presets(*s.kit)[1]);
+  add_face(s, identity_presets(*s.kit)[3]);
+  ui.frame(s);
+  ui.frame(s);
+  ASSERT_EQ(s.poser->faces().size(), 3u);
+  // Every vertex from the chin to the brows, ears included, projects inside its own viewport.
+  const int brow = s.db->portrait_layout.points[point_named(*s.db, "brow_left_upper_1")].vertex;
+  for (int f = 0; f < 3; ++f) {
+    const Eigen::MatrixXd& V = s.poser->faces()[f].posed;
+    const Rect r = face_viewport(s, f);
+    const double chin = V.col(1).minCoeff() + 0.3 * (V(brow, 1) - V.col(1).minCoeff());
+    int outside = 0, n = 0;
+    for (int v = 0; v < V.rows(); ++v) {
+      if (V(v, 1) < chin || V(v, 1) > V(brow, 1)) continue;
+      ++n;
+      const Eigen::Vector2d p = face_vertex_on_screen(s, f, v);
+      outside += !r.contains(static_cast<float>(p.x()), static_cast<float>(p.y()));
+    }
+    EXPECT_GT(n, 1000);
+    EXPECT_EQ(outside, 0) << "face " << f << ": " << outside << " of " << n << " vertices cropped";
+  }
+}
+
+TEST_F(StudioTest, ExportCountsEveryFileAndDrawsAsMienDraw) {
+  s.doc.portrait(2 * 53 + 1) += 0.4;
+  requery(s);
+  s.data_dir = kData;  // as the app sets it: the kit's material file is copied too
+  const std::string dir = (fs::temp_directory_path() / "mien_studio_export_count").string();
+  fs::remove_all(dir);
+  const auto files = export_all(s, dir);
+  ASSERT_FALSE(s.kit->neutral().mtllib.empty());
+  EXPECT_TRUE(fs::exists(dir + "/" + s.kit->neutral().mtllib));
+  size_t on_disk = 0;
+  for (const auto& e : fs::directory_iterator(dir)) on_disk += e.is_regular_file();
+  EXPECT_EQ(files.size(), on_disk) << "the status must count what is written";
+  // The SVG is `mien draw`'s drawing: the features plus the outline and the nose side lines.
+  const Drawing d = draw_portrait(s.doc.portrait, s.db->portrait_layout, s.poser->faces()[0].posed,
+                                  skin_triangles(s.kit->neutral()));
+  int sil = 0, nose = 0;
+  for (const Stroke& st : d.strokes) sil += st.kind == "silhouette", nose += st.kind == "nose";
+  ASSERT_GT(sil, 0);
+  ASSERT_GT(nose, 0);
+  EXPECT_EQ(read_file(dir + "/portrait.svg"), svg_of(d));
+}
+
+TEST_F(StudioTest, EnterConfirmsAPathDialog) {
+  const std::string dir = (fs::temp_directory_path() / "mien_studio_enter_export").string();
+  fs::remove_all(dir);
+  s.dialog = "export";  // as File > Export opens it, the path offered
+  s.path_input = dir;
+  ui.frame(s);
+  ASSERT_TRUE(ImGui::IsPopupOpen("", ImGuiPopupFlags_AnyPopupId | ImGuiPopupFlags_AnyPopupLevel));
+  ImGuiIO& io = ImGui::GetIO();
+  io.KeysDown[257] = true;  // Enter, on the dialog's first frames (the path as offered)
+  ui.frame(s);
+  io.KeysDown[257] = false;
+  ui.frame(s);
+  EXPECT_FALSE(ImGui::IsPopupOpen("", ImGuiPopupFlags_AnyPopupId | ImGuiPopupFlags_AnyPopupLevel)) << "Enter closes the dialog";
+  EXPECT_TRUE(fs::exists(dir + "/portrait.svg")) << "and does what its button does";
+  EXPECT_NE(s.notice.find("exported"), std::string::npos) << s.notice << s.error;
+}
+
+TEST(StudioKeys, AQuickTapIsSeenForOneFrame) {
+  KeyHold h;
+  // Ctrl+Z pressed and released between two frames: both releases wait for a frame.
+  EXPECT_TRUE(h.event(341, true, 2));
+  EXPECT_TRUE(h.event('Z', true, 2));
+  EXPECT_FALSE(h.event('Z', false, 2));
+  EXPECT_FALSE(h.event(341, false, 0));
+  const auto due = h.release_due();
+  ASSERT_EQ(due.size(), 2u);
+  EXPECT_EQ(due[0].first, 'Z');
+  EXPECT_EQ(due[1].first, 341);
+  EXPECT_TRUE(h.release_due().empty());
+  // A key held over a frame is released at once.
+  EXPECT_TRUE(h.event('A', true, 0));
+  h.release_due();
+  EXPECT_TRUE(h.event('A', false, 0));
+  // Pressed again before the held release: the release is dropped, the key stays down.
+  EXPECT_TRUE(h.event('B', true, 0));
+  EXPECT_FALSE(h.event('B', false, 0));
+  EXPECT_TRUE(h.event('B', true, 0));
+  EXPECT_TRUE(h.release_due().empty());
+}
+
+TEST_F(StudioTest, StateReportGivesTheArkitWeights) {
+  ui.drag_point(s, point_named(*s.db, "lip_outer_lower_3"), 0, 30);
+  const nlohmann::json j = state_json(s);
+  ASSERT_TRUE(j.contains("arkit_weights"));
+  const auto& w = j["arkit_weights"];
+  EXPECT_EQ(w.size(), arkit_names().size());
+  const Eigen::MatrixXd a = arkit_from_ict(s.status.match.expression, s.db->weight_names);
+  for (size_t k = 0; k < arkit_names().size(); ++k) {
+    std::string n = arkit_names()[k];
+    n[0] = static_cast<char>(std::tolower(static_cast<unsigned char>(n[0])));
+    ASSERT_TRUE(w.contains(n)) << n;
+    EXPECT_DOUBLE_EQ(w[n].get<double>(), a(0, k)) << n;
+  }
+  EXPECT_GT(w["jawOpen"].get<double>(), 0.1) << "a lower lip dragged down opens the jaw";
+}
+

@@ -1,0 +1,138 @@
+#pragma once
+// What the studio's null-context tests share: the default data (kit + a cached database), a
+// null Dear ImGui context that runs the real panels, and a fixture holding a fresh state.
+#include <gtest/gtest.h>
+#include <imgui.h>
+
+#include <filesystem>
+
+#include "app_state.h"
+#include "mien/io/livelink.h"
+#include "panels.h"
+
+namespace mien::studio::testing {
+
+namespace fs = std::filesystem;
+
+inline const std::string kData = MIEN_DATA_DIR;
+
+// The kit and a database of the default takes, built once per process and cached on disk.
+struct Fixture {
+  FaceKit kit;
+  Database db;
+  static Fixture& get() {
+    static Fixture f = make();
+    return f;
+  }
+  static Fixture make() {
+    FaceKit kit = FaceKit::load(kData + "/ICT-FaceKit/FaceXModel");
+    const std::string cache = MIEN_STUDIO_TEST_DB;
+    Database db;
+    bool ok = false;
+    if (fs::exists(cache)) {
+      try {
+        db = load_database(cache);
+        ok = db.weight_names == kit.expression_names();
+      } catch (const std::exception&) {
+      }
+    }
+    if (!ok) {
+      const Layout m = read_layout(default_layout_dir() + "/markers.csv");
+      const Layout p = read_layout(default_layout_dir() + "/portrait.csv");
+      MotionFrames frames;
+      std::vector<std::string> takes;
+      for (const auto& e : fs::directory_iterator(kData + "/LiveLinkFace-takes"))
+        if (e.path().string().ends_with(".csv") || e.path().string().ends_with(".csv.gz")) takes.push_back(e.path());
+      std::sort(takes.begin(), takes.end());
+      for (const auto& t : takes) frames.append(frames_from_take(kit, m, p, read_livelink(t)));
+      db = build_database(kit, m, p, frames);
+      save_database(cache, db);
+    }
+    return Fixture{std::move(kit), std::move(db)};
+  }
+};
+
+inline int point_named(const Database& db, const std::string& name) {
+  for (int i = 0; i < db.num_points(); ++i)
+    if (db.portrait_layout.points[i].name == name) return i;
+  return -1;
+}
+
+// A null ImGui context: a font atlas built on the CPU, a fixed display, no renderer.
+class NullUi {
+ public:
+  NullUi() {
+    ctx_ = ImGui::CreateContext();
+    ImGuiIO& io = ImGui::GetIO();
+    io.DisplaySize = ImVec2(1280, 800);
+    io.IniFilename = nullptr;
+    io.DeltaTime = 1.0f / 60;
+    io.BackendFlags |= ImGuiBackendFlags_RendererHasVtxOffset;  // as the OpenGL3 backend
+    io.KeyMap[ImGuiKey_Enter] = 257, io.KeyMap[ImGuiKey_KeyPadEnter] = 335;  // GLFW's codes, as its backend maps them
+    io.KeyMap[ImGuiKey_Escape] = 256, io.KeyMap[ImGuiKey_Backspace] = 259, io.KeyMap[ImGuiKey_Tab] = 258;
+    unsigned char* px;
+    int w, h;
+    io.Fonts->GetTexDataAsRGBA32(&px, &w, &h);
+    apply_studio_style();
+  }
+  ~NullUi() { ImGui::DestroyContext(ctx_); }
+  void frame(AppState& s) {
+    ImGui::NewFrame();
+    s.widgets.clear();
+    draw_studio(s);
+    ImGui::Render();
+  }
+  void mouse(AppState& s, double x, double y, bool down) {
+    ImGuiIO& io = ImGui::GetIO();
+    io.MousePos = ImVec2(static_cast<float>(x), static_cast<float>(y));
+    io.MouseDown[0] = down;
+    frame(s);
+  }
+  void button(AppState& s, double x, double y, int b, bool down) {
+    ImGuiIO& io = ImGui::GetIO();
+    io.MousePos = ImVec2(static_cast<float>(x), static_cast<float>(y));
+    io.MouseDown[b] = down;
+    frame(s);
+  }
+  void click(AppState& s, Rect r, int b = 0) {  // a copy: s.widgets is refilled every frame
+    button(s, r.x + r.w / 2, r.y + r.h / 2, b, false);
+    button(s, r.x + r.w / 2, r.y + r.h / 2, b, true);
+    button(s, r.x + r.w / 2, r.y + r.h / 2, b, false);
+  }
+  // A drag of a portrait point by (dx, dy) pixels in `steps` moves.
+  void drag_point(AppState& s, int point, double dx, double dy, int steps = 6) {
+    const Eigen::Vector2d p = point_on_screen(s, point);
+    mouse(s, p.x(), p.y(), false);
+    mouse(s, p.x(), p.y(), true);
+    for (int k = 1; k <= steps; ++k) mouse(s, p.x() + dx * k / steps, p.y() + dy * k / steps, true);
+    mouse(s, p.x() + dx, p.y() + dy, false);
+  }
+  void key(AppState& s, int k, bool ctrl, bool shift) {
+    ImGuiIO& io = ImGui::GetIO();
+    io.KeyCtrl = ctrl, io.KeyShift = shift;
+    io.KeysDown[k] = true;
+    frame(s);
+    io.KeysDown[k] = false;
+    io.KeyCtrl = io.KeyShift = false;
+    frame(s);
+  }
+
+ private:
+  ImGuiContext* ctx_;
+};
+
+class StudioTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!fs::exists(kData + "/ICT-FaceKit/FaceXModel")) GTEST_SKIP() << "no default data in " << kData;
+    Fixture& f = Fixture::get();
+    init_state(s, f.db, f.kit);
+    s.session_path = (fs::temp_directory_path() / "mien_studio_test_session.json").string();
+    for (int i = 0; i < 3; ++i) ui.frame(s);  // let the table settle its column widths
+  }
+  AppState s;
+  NullUi ui;
+};
+
+
+}  // namespace mien::studio::testing
