@@ -11,6 +11,7 @@
 #include "mien/draw/draw.h"
 #include "mien/facekit/facekit.h"
 #include "mien/poser/poser.h"
+#include "mien/propagation/propagation.h"
 #include "mien/refine/refine.h"
 #include "timeline.h"
 
@@ -117,6 +118,7 @@ struct AppState {
   const FaceKit* kit = nullptr;
   std::unique_ptr<Poser> poser;
   std::unique_ptr<PortraitSolver> solver;  ///< portrait → match (refine or the paper's blend).
+  PropagationModel propagation;        ///< db.propagation with the studio's options (scope, one-sided).
   std::vector<FaceSpec> posed_specs;  ///< the faces the poser holds, in order.
   std::uint64_t poser_generation = 0; ///< bumps when the poser's faces are rebuilt.
   std::uint64_t pose_version = 0;     ///< bumps whenever the posed vertices change.
@@ -128,6 +130,7 @@ struct AppState {
   Drag drag;
   Camera camera;
   bool camera_framed = false;  ///< the camera has been framed once (done on the first render).
+  int framed_faces = 0;        ///< faces side by side when last framed (a new count reframes: other aspect).
   bool request_frame_all = false;
   Status status;
 
@@ -200,7 +203,16 @@ Eigen::RowVectorXd moved_portrait(const AppState& s, const Eigen::RowVectorXd& f
                                   const std::vector<int>& points, const Eigen::Vector2d& delta_cm);
 
 /// Edits, each one undoable.
+/// Reset: the neutral portrait, every pin released.
 void reset_to_neutral(AppState& s);
+/// Releases pins: the given points (right-click), or every point of their regions.
+void release_pins(AppState& s, const std::vector<int>& points);
+/// Pins points (not an undo step of its own: part of the edit that placed them).
+void add_pins(AppState& s, const std::vector<int>& points);
+void release_regions(AppState& s, const std::vector<int>& points);
+/// A library click: component j of category c placed by its anchors (ComponentLibrary::place)
+/// and its points pinned.
+void place_component(AppState& s, int category, int component);
 void add_face(AppState& s, const FaceSpec& f);
 void remove_face(AppState& s, int index);
 void set_toggles(AppState& s, const Toggles& t);
@@ -214,6 +226,17 @@ Eigen::Vector2d face_vertex_on_screen(const AppState& s, int face, int v);
 Rect face_viewport(const AppState& s, int i);
 /// Frames the camera on every face's head (the same camera serves all viewports).
 void frame_all(AppState& s);
+/// The front view: yaw and pitch back to 0, then framed.
+void front_view(AppState& s);
+
+/// The status line's far-from-data warning ("" when the query is near the data): says that the
+/// refine solve follows the portrait past the data (or that the paper's blend does not).
+std::string far_warning(const AppState& s);
+/// That warning's text for a far threshold (cm), for a solve that follows the portrait or not.
+std::string far_warning_text(double far_distance, bool follows);
+/// The solved weights of the default face as ARKit blendshapes, by ARKit's camelCase names
+/// (eyeBlinkLeft, mouthSmileLeft, …) → value in [0,1]; empty before the first query.
+std::map<std::string, double> arkit_weights(const AppState& s);
 
 /// Writes every posed face (OBJ, with the kit's material file), the portrait (SVG) and the
 /// blended weights (Live Link Face CSV, one frame) into `dir` (created). Returns the files.

@@ -135,8 +135,9 @@ float timeline_height();
 /// time) and the track (ruler, keys as diamonds, the playhead); handles its mouse input and
 /// advances playback. Call once per frame inside the faces column.
 void draw_timeline(AppState& s);
-/// K, Space, Delete/Backspace, Ctrl+C/Ctrl+V, Left/Right (frame), Shift+Left/Right (key),
-/// Home/End. Skipped while a text field has the keyboard or a popup is open.
+/// K, Space, Delete/Backspace, Ctrl+C/Ctrl+V, Ctrl+E (export), Left/Right (a frame),
+/// Shift+Left/Right (the previous/next key). Skipped while a text field has the keyboard or a
+/// popup is open.
 void handle_timeline_shortcuts(AppState& s);
 /// The File → Export animation… dialog (open it with TimelineUi::export_open).
 void draw_export_animation_dialog(AppState& s);

@@ -16,7 +16,7 @@ namespace {
 
 // GLFW key codes, as the backend stores them in io.KeysDown (letters are ASCII).
 constexpr int kKeySpace = 32, kKeyK = 'K', kKeyC = 'C', kKeyV = 'V', kKeyE = 'E', kKeyDelete = 261,
-              kKeyBackspace = 259, kKeyRight = 262, kKeyLeft = 263, kKeyHome = 268, kKeyEnd = 269, kKeyEscape = 256;
+              kKeyBackspace = 259, kKeyRight = 262, kKeyLeft = 263, kKeyEscape = 256;
 
 const ImU32 kTrack = IM_COL32(30, 32, 37, 255);
 const ImU32 kTick = IM_COL32(80, 84, 96, 255);
@@ -289,12 +289,6 @@ void handle_timeline_shortcuts(AppState& s) {
     } else if (ImGui::IsKeyPressed(kKeyLeft)) {
       ui.playing = false;
       io.KeyShift ? jump_to_key(s, -1) : seek(s, ui.playhead - frame);
-    } else if (ImGui::IsKeyPressed(kKeyHome, false)) {
-      ui.playing = false;
-      seek(s, 0);
-    } else if (ImGui::IsKeyPressed(kKeyEnd, false)) {
-      ui.playing = false;
-      seek(s, s.doc.animation.keys.empty() ? 0 : s.doc.animation.keys.back().time);
     }
   });
 }
