@@ -96,7 +96,7 @@ if(MIEN_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   file(GLOB MIEN_BENCH_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/bench/*.cpp)
   add_executable(mien_bench ${MIEN_BENCH_SOURCES})
-  target_link_libraries(mien_bench PRIVATE mien::core mien::landmarks benchmark::benchmark)
+  target_link_libraries(mien_bench PRIVATE mien::core mien::landmarks mien::import benchmark::benchmark)
 endif()
 
 if(MIEN_BUILD_TESTS)

@@ -9,11 +9,13 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 
 #include "helpers.h"
 #include "mien/character/rig.h"
 #include "mien/facekit/facekit.h"
+#include "mien/fit/check.h"
 #include "mien/fit/fit.h"
 #include "mien/import/import.h"
 #include "mien/io/layout.h"
@@ -116,6 +118,24 @@ TEST_F(CharacterFitData, MediaPipeFaceRiggedWithNoHintBlinksOpensAndSmiles) {
 TEST_F(CharacterFitData, MakeHumanBodyRiggedWithNoHintBlinksOpensAndSmiles) {
   MIEN_REQUIRE_DATA();
   check_character(test::data_dir() + "/makehuman/makehuman_base_body.obj.gz");
+}
+
+// The test character (an ICT person remeshed, with the exact displacement of every expression)
+// rigged with dlib's landmarks instead of hand-placed ones: the target, ≤ 0.10 overall.
+TEST_F(CharacterFitData, TestCharacterWithAutomaticLandmarksWithinTarget) {
+  MIEN_REQUIRE_DATA();
+  const std::string prefix = test::data_dir() + "/test-characters/ict_person_remeshed";
+  if (!std::filesystem::exists(prefix + ".obj.gz")) GTEST_SKIP() << "test character missing: run scripts/fetch-data";
+  const TestCharacter ch = read_test_character(prefix);
+  const LandmarkDetector dlib;
+  const FitLandmarks L = detect_landmarks(ch.V, ch.F, mesh_landmark_callback(dlib));
+  ASSERT_EQ(L.source, "automatic");
+  const FitResult fit = fit_character(*kit_, test::data_dir() + "/ICT-FaceKit/FaceXModel",
+                                      read_layout(default_layout_dir() + "/markers.csv"),
+                                      read_layout(default_layout_dir() + "/portrait.csv"), ch.V, ch.F, &L);
+  const TransferError e = transfer_error(fit, ch);
+  std::printf("automatic landmarks: overall relative %.3f, %.3f mm\n", e.overall_relative, e.overall_mm);
+  EXPECT_LE(e.overall_relative, 0.10);
 }
 
 }  // namespace

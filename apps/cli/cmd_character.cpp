@@ -11,7 +11,9 @@
 #include "mien/character/rig.h"
 #include "mien/core/errors.h"
 #include "mien/import/import.h"
+#include "mien/draw/render.h"
 #include "mien/io/portrait_csv.h"
+#include "mien/landmarks/landmarks.h"
 
 namespace mien::cli {
 namespace fs = std::filesystem;
@@ -24,6 +26,21 @@ Character load_face_file(const std::string& path, const FaceKit& kit) {
 }
 
 namespace {
+
+/// The area of a frontal picture of a character: its portrait points with a margin (the face
+/// of a full body, not the body), else the whole rest mesh.
+Eigen::AlignedBox2d face_box(const Character& ch) {
+  Eigen::AlignedBox2d box;
+  if (!ch.rig.portrait.empty()) {
+    const Eigen::RowVectorXd P = ch.rig.portrait_row(ch.rig.rest());
+    for (Eigen::Index i = 0; i + 1 < P.size(); i += 2) box.extend(Eigen::Vector2d(P(i), P(i + 1)));
+    const Eigen::Vector2d pad(0.45 * box.sizes().x(), 0.6 * box.sizes().y());
+    box = Eigen::AlignedBox2d(box.min() - pad, box.max() + pad);
+  } else {
+    for (Eigen::Index i = 0; i < ch.rig.rest().rows(); ++i) box.extend(ch.rig.rest().row(i).head<2>().transpose());
+  }
+  return box;
+}
 
 void add_frame_options(CLI::App* c, FrameOptions& f) {
   c->add_option("--units", f.units, "the file's units: m, dm, cm, mm, in, or auto (file metadata, else the power of ten "
@@ -98,8 +115,15 @@ void cmd_apply(CLI::App& app) {
   c->add_option("--out-vertices", *out_v,
                 "raw float32 [frames][#V][3]: the vertices of the mesh given to mien rig, in its order, units and frame")
       ->required();
+  auto png_dir = std::make_shared<std::string>();
+  auto png_width = std::make_shared<int>(480);
+  c->add_option("--out-png", *png_dir,
+                "also render each frame frontally (CPU, shaded) as DIR/frame_00000.png …, framed on the face")
+      ;
+  c->add_option("--png-width", *png_width, "width of those images in pixels")->check(CLI::Range(64, 4096))->capture_default_str();
   c->add_option("--data", *data, "data folder (face kit)")->capture_default_str();
   c->callback([=] {
+    if (!png_dir->empty()) fs::create_directories(*png_dir);
     const Take t = read_livelink(*take);
     const FaceKit kit = load_kit(*data);
     const Character ch = load_face_file(*face, kit);
@@ -113,6 +137,21 @@ void cmd_apply(CLI::App& app) {
     }
     write_vertices_f32(*out_v, poses);
     std::printf("wrote %s: %ld frames of %d vertices\n", out_v->c_str(), (long)W.rows(), ch.rig.num_vertices());
+    if (!png_dir->empty()) {
+      const Eigen::AlignedBox2d box = face_box(ch);
+      const double pixel = box.sizes().x() / *png_width;
+      const Eigen::MatrixXi F = ch.rig.mesh.triangles();
+      for (Eigen::Index r = 0; r < W.rows(); ++r) {
+        Eigen::MatrixXd V = ch.rig.rest();
+        ch.rig.expressions->add_to(V, W.row(r).transpose());
+        char name[32];
+        std::snprintf(name, sizeof name, "/frame_%05ld.png", static_cast<long>(r));
+        write_png(*png_dir + name, render_shaded(V, F, Eigen::MatrixXd(), box, pixel).color);
+        progress("rendering", r + 1, W.rows());
+      }
+      std::fprintf(stderr, "\n");
+      std::printf("wrote %ld images to %s\n", static_cast<long>(W.rows()), png_dir->c_str());
+    }
   });
 }
 

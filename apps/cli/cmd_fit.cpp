@@ -31,6 +31,8 @@ void cmd_fit_eval(CLI::App& app) {
   auto iters = std::make_shared<int>(FitOptions{}.nicp_iterations);
   auto no_lids = std::make_shared<bool>(false), no_scale = std::make_shared<bool>(false);
   auto reg = std::make_shared<double>(FitOptions{}.identity_regularisation);
+  auto jaw = std::make_shared<double>(FitOptions{}.jaw_weight);
+  auto auto_beta = std::make_shared<double>(FitOptions{}.automatic_landmark_weight);
   c->add_option("--data", *data, "data folder")->capture_default_str();
   c->add_option("--character", *prefix,
                 "test character path prefix (default DATA/test-characters/ict_person_remeshed)");
@@ -45,6 +47,8 @@ void cmd_fit_eval(CLI::App& app) {
   c->add_option("--iterations", *iters, "NICP rounds per stiffness")->capture_default_str();
   c->add_flag("--no-lid-fix", *no_lids, "do not rescale the blinks to close the character's lids");
   c->add_flag("--no-delta-scale", *no_scale, "do not scale displacements by the similarity's scale");
+  c->add_option("--auto-landmark-weight", *auto_beta, "NICP landmark weight for automatic landmarks")->capture_default_str();
+  c->add_option("--jaw-weight", *jaw, "weight of the 17 jaw-line landmarks")->capture_default_str();
   c->add_option("--identity-reg", *reg, "ridge on the identity coefficients")->capture_default_str();
   c->callback([=] {
     const std::string pre = prefix->empty() ? *data + "/test-characters/ict_person_remeshed" : *prefix;
@@ -75,6 +79,8 @@ void cmd_fit_eval(CLI::App& app) {
     opt.close_lids = !*no_lids;
     opt.scale_deltas = !*no_scale;
     opt.identity_regularisation = *reg;
+    opt.jaw_weight = *jaw;
+    opt.automatic_landmark_weight = *auto_beta;
     const FitResult fit = fit_character(kit, facekit_dir(*data), marker_layout(), portrait_layout(), ch.V, ch.F, &L, {},
                                         opt, [](const std::string& stage, double f) {
                                           static std::string last;

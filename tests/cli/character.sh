@@ -53,6 +53,11 @@ for kind in fbx glb; do
 done
 # Any mesh with ARKit shapes is a face for apply as it is (no rig step needed).
 "$mien" apply --face "$t/head.glb" --weights "$t/jaw.csv" --out-vertices "$t/direct.f32"
+# --out-png: one frontal picture per frame, of the width asked for.
+"$mien" apply --face "$t/head.glb" --weights "$t/jaw.csv" --out-vertices "$t/png.f32" --out-png "$t/png" --png-width 200
+[ "$(ls "$t/png" | wc -l)" -eq 2 ] || fail "--out-png wrote $(ls "$t/png" | wc -l) images for the take's 2 frames"
+cmp -s "$t/png/frame_00000.png" "$t/png/frame_00001.png" && fail "--out-png: the jaw drop does not show"
+[ "$(identify -format %w "$t/png/frame_00000.png")" = 200 ] || fail "--png-width 200 not honoured"
 python3 - "$t/direct.f32" "$t/glb.f32" <<'PY' || fail "apply on the source glb differs from apply on its rig"
 import struct, sys
 a, b = (open(p, "rb").read() for p in sys.argv[1:])

@@ -279,7 +279,7 @@ FitResult fit_character(const FaceKit& kit, const std::string& kit_dir, const La
   // 1. Similarity from the landmarks (the jaw contour, which a frontal view places on the
   //    silhouette rather than on fixed flesh, counts half).
   Eigen::VectorXd lw = Eigen::VectorXd::Ones(68);
-  for (int i = 0; i <= 16; ++i) lw[i] = 0.5;
+  for (int i = 0; i <= 16; ++i) lw[i] = opt.jaw_weight;
   Eigen::MatrixXd KL(68, 3);
   for (int i = 0; i < 68; ++i) KL.row(i) = N.row(kit_lm[i]);
   Similarity S = similarity_fit(KL, LM, lw);
@@ -370,7 +370,7 @@ FitResult fit_character(const FaceKit& kit, const std::string& kit_dir, const La
   P.landmark_target = LM;
   P.landmark_weight = lw;
   P.stiffness = opt.stiffness;
-  P.landmark_beta = opt.landmark_weight * 10.0;
+  P.landmark_beta = (out.landmarks.source == "automatic" ? opt.automatic_landmark_weight : opt.landmark_weight) * 10.0;
   P.iterations = opt.nicp_iterations;
   P.max_distance = max_d;
   P.max_normal_angle = opt.max_normal_angle;

@@ -99,13 +99,19 @@ using FitProgress = std::function<bool(const std::string& stage, double fraction
 struct FitOptions {
   int nicp_iterations = 2;   ///< closest-point iterations per stiffness step.
   std::vector<double> stiffness{30, 5, 1};  ///< NICP α schedule (decreasing, scale-free).
-  double landmark_weight = 1;  ///< NICP β at the first step (falls with α).
+  double landmark_weight = 1;  ///< NICP β at the first step (falls with α), landmarks given by hand.
+  /// … for landmarks found by the detector, which are trusted less (measured on the test
+  /// character: 0.110 relative error at 1, 0.087 at 0.2, 0.086 at 0.1; docs/CHARACTERS.md).
+  double automatic_landmark_weight = 0.2;
   int identity_iterations = 4;  ///< ICP rounds of the kit's identity (PCA) fit; 0 skips it.
   double identity_regularisation = 1e-4;  ///< ridge on identity coefficients (per cm² residual).
   double max_distance = 2.0;   ///< closest-point pairs farther than this (cm × scale) are dropped.
   double max_normal_angle = 60;  ///< … or whose normals differ by more (degrees).
   double render_pixel = 0.08;   ///< cm per pixel of the frontal render for automatic landmarks.
   bool close_lids = true;  ///< scale each blink so the lids meet on the character's own eyes.
+  /// Weight of the 17 jaw-line landmarks against the others (similarity and NICP). A frontal
+  /// detector puts them on the silhouette, which slides with the view, not on fixed flesh.
+  double jaw_weight = 0.5;
   bool scale_deltas = true;  ///< scale displacements by the similarity's scale (a bigger head moves more).
 };
 
