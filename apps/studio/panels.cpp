@@ -591,13 +591,15 @@ void draw_portrait_panel(AppState& s) {
     } else if (contains(s.selection, i)) {
       dl->AddCircleFilled(p, r + 1.5f, kSelected, 16);
       dl->AddCircle(p, r + 1.5f, IM_COL32(120, 60, 0, 255), 16, 1.2f);
+    } else if (contains(s.doc.pinned, i)) {  // pinned: solid, where a free point is hollow
+      dl->AddCircleFilled(p, r + 0.5f, kPoint, 16);
+      dl->AddCircle(p, r + 0.5f, IM_COL32(20, 40, 90, 255), 16, 1.2f);
     } else {
       dl->AddCircleFilled(p, r, IM_COL32(255, 255, 255, 230), 16);
       dl->AddCircle(p, r, kPoint, 16, 1.6f);
     }
-    if (contains(s.doc.pinned, i)) {  // pinned: a dark centre dot
-      dl->AddCircleFilled(p, std::max(1.5f, r * 0.45f), IM_COL32(40, 40, 50, 255), 10);
-    }
+    if (contains(s.doc.pinned, i))  // and a dark centre, selected or not
+      dl->AddCircleFilled(p, std::max(1.5f, r * 0.4f), IM_COL32(30, 32, 40, 255), 10);
     if (i == s.hovered) dl->AddCircle(p, r + 4, kHover, 20, 2.0f);
   }
   if (s.drag.kind == Drag::BoxSelect) {
@@ -730,41 +732,39 @@ void draw_faces_panel(AppState& s) {
 
 namespace {
 
-// One piece of the status line; the line wraps between pieces, and a piece on its own row
-// (the far warning) wraps inside itself.
+// One piece of the status line's first part (timings, frames, distances); it wraps between pieces.
 struct StatusItem {
   std::string text, tooltip, id;
-  ImVec4 colour{0.86f, 0.87f, 0.90f, 1};
-  bool own_row = false;
 };
 
-// `worst`: every number at its widest and both the warning and a notice present, for the height
-// the panels leave the line (fixed, so the portrait never changes scale when the text does).
+// The longest notice shown (its end kept: a path's file name matters most).
+constexpr size_t kNoticeChars = 60;
+
+// `worst`: every number at its widest, for the height the panels leave the line (fixed, so
+// the portrait never changes scale or moves when the text does).
 std::vector<StatusItem> status_items(const AppState& s, bool worst = false) {
   std::vector<StatusItem> out;
   Status st = s.status;
-  std::string notice = s.notice;
   if (worst) {
     st.frame_ms = st.render_ms = 9999.9;
-    st.query_ms = st.update_ms = 9999.99;
-    st.match.distance_to_data = 999.99;
-    st.own_distance_mm = 9999.99;
+    st.query_ms = st.update_ms = 999.99;
+    st.match.distance_to_data = 99.99;
+    st.own_distance_mm = 99.99;
     st.match.frames.assign(3, 0);
     st.match.weights.assign(3, 1.0);
-    notice = std::string(60, 'm');
   }
   char buf[256];
   std::snprintf(buf, sizeof buf, "frame %.1f ms (render %.1f)", st.frame_ms, st.render_ms);
   out.push_back({buf, "the last frame that re-posed or re-rendered the faces, input to swap; render: its 3D view, UI pixels and swap.", ""});
-  std::snprintf(buf, sizeof buf, "|  query %.2f ms  |  update %.2f ms  |", st.query_ms, st.update_ms);
+  std::snprintf(buf, sizeof buf, "|  query %.2f ms  |  update %.2f ms", st.query_ms, st.update_ms);
   out.push_back({buf, "query: the solve; update: the solve and deforming every face.", ""});
-  std::string frames = "K=" + std::to_string(st.match.frames.size()) + ":";
+  std::string frames = "|  K=" + std::to_string(st.match.frames.size()) + ":";
+  size_t longest = 0;
+  for (const auto& n : s.db->frames.take_names) longest = std::max(longest, n.size());
   for (size_t k = 0; k < st.match.frames.size(); ++k) {
     const int r = st.match.frames[k];
     if (worst) {
-      size_t longest = 0;
-      for (const auto& n : s.db->frames.take_names) longest = std::max(longest, n.size());
-      frames += " " + std::string(longest, 'm') + "#99999 100%";
+      frames += " " + std::string(longest, 'w') + "#99999 100%";
       continue;
     }
     std::snprintf(buf, sizeof buf, " %s#%d %.0f%%", s.db->frames.take_names[s.db->frames.take[r]].c_str(),
@@ -774,40 +774,36 @@ std::vector<StatusItem> status_items(const AppState& s, bool worst = false) {
   out.push_back({frames, "the nearest database frames (take#frame) and their blend weights", ""});
   std::snprintf(buf, sizeof buf, "|  %.2f cm from data", st.match.distance_to_data);
   out.push_back({buf, "largest distance of a portrait point to the nearest frame's", ""});
-  std::snprintf(buf, sizeof buf, "|  face draws %.2f mm off", st.own_distance_mm);
+  std::snprintf(buf, sizeof buf, "|  ghost %.2f mm off", st.own_distance_mm);
   out.push_back({buf, "mean distance between your portrait and the posed face's own portrait (the blue ghost)", "status/ghost"});
-  std::string w = far_warning(s);
-  if (worst) {  // the longer of the two warnings
-    const std::string a = far_warning_text(s.db->far_distance, true), b = far_warning_text(s.db->far_distance, false);
-    w = a.size() > b.size() ? a : b;
-  }
-  if (!w.empty()) {
-    StatusItem it{w, "", "status/far", ImVec4(1.0f, 0.55f, 0.15f, 1), true};
-    out.push_back(it);
-  }
-  if (!notice.empty()) {
-    StatusItem it{"|  " + notice, "", "status/notice", ImVec4(0.55f, 0.56f, 0.6f, 1)};
-    out.push_back(it);
-  }
   return out;
 }
 
-// Rows of the status line at a width: each item's row index, and the total height (pixels).
+// The second part, a row of its own that wraps: the far warning and the last notice.
+std::string status_message(const AppState& s, bool worst = false) {
+  std::string w = far_warning(s), notice = s.notice;
+  if (worst) {
+    const std::string a = far_warning_text(s.db->far_distance, true), b = far_warning_text(s.db->far_distance, false);
+    w = a.size() > b.size() ? a : b;
+    notice = std::string(kNoticeChars, 'w');
+  }
+  if (notice.size() > kNoticeChars) notice = "..." + notice.substr(notice.size() - kNoticeChars + 3);
+  return w.empty() ? notice : notice.empty() ? w : w + "  |  " + notice;
+}
+
+// Rows of the first part at a width: each item's row index, and its height (pixels).
 float status_layout(const std::vector<StatusItem>& items, float width, std::vector<int>* rows = nullptr) {
-  const float gap = ImGui::GetStyle().ItemSpacing.x, line = ImGui::GetTextLineHeight(),
-              vgap = ImGui::GetStyle().ItemSpacing.y;
-  float x = 0, h = line;
+  const float gap = ImGui::GetStyle().ItemSpacing.x, vgap = ImGui::GetStyle().ItemSpacing.y;
+  float x = 0, h = ImGui::GetTextLineHeight();
   int row = 0;
   for (size_t i = 0; i < items.size(); ++i) {
-    const ImVec2 sz = ImGui::CalcTextSize(items[i].text.c_str(), nullptr, false, items[i].own_row ? width : -1.0f);
-    const bool first = i == 0;
-    if (!first && (items[i].own_row || items[i - 1].own_row || x + gap + sz.x > width)) {
+    const float w = ImGui::CalcTextSize(items[i].text.c_str()).x;
+    if (i > 0 && x + gap + w > width) {
       ++row;
-      h += vgap + sz.y;
-      x = sz.x;
+      h += vgap + ImGui::GetTextLineHeight();
+      x = w;
     } else {
-      x += (first ? 0 : gap) + sz.x;
-      if (first) h = sz.y;
+      x += (i > 0 ? gap : 0) + w;
     }
     if (rows) rows->push_back(row);
   }
@@ -816,7 +812,10 @@ float status_layout(const std::vector<StatusItem>& items, float width, std::vect
 
 }  // namespace
 
-float status_line_height(const AppState& s, float width) { return status_layout(status_items(s, true), width); }
+float status_line_height(const AppState& s, float width) {
+  return status_layout(status_items(s, true), width) + ImGui::GetStyle().ItemSpacing.y +
+         ImGui::CalcTextSize(status_message(s, true).c_str(), nullptr, false, width).y;
+}
 
 void draw_status_line(AppState& s) {
   {  // the whole status area (its numbers change every frame: the e2e pixel checks leave it out)
@@ -835,17 +834,19 @@ void draw_status_line(AppState& s) {
   status_layout(items, width, &rows);
   for (size_t i = 0; i < items.size(); ++i) {
     if (i > 0 && rows[i] == rows[i - 1]) ImGui::SameLine();
-    ImGui::PushStyleColor(ImGuiCol_Text, items[i].colour);
-    if (items[i].own_row) {
-      ImGui::PushTextWrapPos(ImGui::GetCursorPosX() + width);
-      ImGui::TextUnformatted(items[i].text.c_str());
-      ImGui::PopTextWrapPos();
-    } else {
-      ImGui::TextUnformatted(items[i].text.c_str());
-    }
-    ImGui::PopStyleColor();
+    ImGui::TextUnformatted(items[i].text.c_str());
     if (!items[i].id.empty()) remember(s, items[i].id);
     if (!items[i].tooltip.empty() && ImGui::IsItemHovered()) ImGui::SetTooltip("%s", items[i].tooltip.c_str());
+  }
+  // Its own row, wrapped: never cut off beside several faces' figures.
+  if (const std::string m = status_message(s); !m.empty()) {
+    const bool far = !far_warning(s).empty();
+    ImGui::PushStyleColor(ImGuiCol_Text, far ? ImVec4(1.0f, 0.55f, 0.15f, 1) : ImVec4(0.55f, 0.56f, 0.6f, 1));
+    ImGui::PushTextWrapPos(ImGui::GetCursorPosX() + width);
+    ImGui::TextUnformatted(m.c_str());
+    ImGui::PopTextWrapPos();
+    ImGui::PopStyleColor();
+    remember(s, far ? "status/far" : "status/notice");
   }
 }
 
