@@ -3,7 +3,9 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <chrono>
+#include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 
 #include "mien/core/errors.h"
@@ -84,6 +86,9 @@ void init_state(AppState& s, const Database& db, const FaceKit& kit) {
   s.kit = &kit;
   s.poser = std::make_unique<Poser>(db, kit);
   s.solver = std::make_unique<PortraitSolver>(db, kit);
+  s.propagation = db.propagation;
+  s.propagation.options.scope = PropagationOptions{}.scope;  // the measured default, whatever the file says
+  s.propagation.options.one_sided = PropagationOptions{}.one_sided;
   s.posed_specs.clear();
   s.doc = Document{};
   s.doc.portrait = db.neutral_portrait;
@@ -151,8 +156,14 @@ void sync_faces(AppState& s) {
 void requery(AppState& s) {
   const auto t0 = std::chrono::steady_clock::now();
   s.solver->set_kind(s.doc.toggles.paper_solver ? SolverKind::Paper : SolverKind::Refine);
-  s.status.match = s.solver->solve(s.doc.portrait);
+  s.status.match = s.solver->solve(s.doc.portrait, s.doc.pinned);
   s.status.query_ms = ms_since(t0);
+  // The ghost: what the posed face itself draws (the kit's linear portrait of the weights).
+  s.status.own_portrait = s.solver->refiner().portrait_of_weights(s.status.match.expression.transpose());
+  double d = 0;
+  for (int i = 0; i < s.db->num_points(); ++i)
+    d += (s.status.own_portrait.segment<2>(2 * i) - s.doc.portrait.segment<2>(2 * i)).norm();
+  s.status.own_distance_mm = 10.0 * d / std::max(1, s.db->num_points());
   s.poser->pose(s.status.match, s.doc.toggles.marker_deformer ? DeformerKind::Markers : DeformerKind::Blendshapes);
   s.status.update_ms = ms_since(t0);
   s.status.valid = true;
@@ -215,8 +226,12 @@ Eigen::RowVectorXd moved_portrait(const AppState& s, const Eigen::RowVectorXd& f
     }
   }
   std::sort(moved.begin(), moved.end());
-  if (s.doc.toggles.propagation && !s.db->propagation.empty() && !moved.empty())
-    return s.db->propagation.propagate(from, to, moved);
+  if (s.doc.toggles.propagation && !s.propagation.empty() && !moved.empty()) {
+    std::vector<int> pinned;  // points placed before stay put
+    for (int p : s.doc.pinned)
+      if (!std::binary_search(moved.begin(), moved.end(), p)) pinned.push_back(p);
+    return s.propagation.propagate(from, to, moved, pinned);
+  }
   return to;
 }
 
@@ -232,13 +247,52 @@ void move_selection(AppState& s, const Eigen::Vector2d& delta_cm) {
     s.drag.edited = true;
   }
   s.doc.portrait = next;
+  add_pins(s, moved_points(s));
   requery(s);
 }
 
+void add_pins(AppState& s, const std::vector<int>& points) {
+  std::vector<int>& p = s.doc.pinned;
+  p.insert(p.end(), points.begin(), points.end());
+  std::sort(p.begin(), p.end());
+  p.erase(std::unique(p.begin(), p.end()), p.end());
+}
+
 void reset_to_neutral(AppState& s) {
-  if (s.doc.portrait == s.db->neutral_portrait) return;
+  if (s.doc.portrait == s.db->neutral_portrait && s.doc.pinned.empty()) return;
   push_undo(s);
   s.doc.portrait = s.db->neutral_portrait;
+  s.doc.pinned.clear();
+  requery(s);
+}
+
+void release_pins(AppState& s, const std::vector<int>& points) {
+  std::vector<int> keep;
+  for (int p : s.doc.pinned)
+    if (std::find(points.begin(), points.end(), p) == points.end()) keep.push_back(p);
+  if (keep == s.doc.pinned) return;
+  push_undo(s);
+  s.doc.pinned = keep;
+  requery(s);
+}
+
+void release_regions(AppState& s, const std::vector<int>& points) {
+  std::vector<int> all;
+  for (int p : points) {
+    const std::vector<int> r = s.db->portrait_layout.in_region(s.db->portrait_layout.points.at(p).region);
+    all.insert(all.end(), r.begin(), r.end());
+  }
+  release_pins(s, all);
+}
+
+void place_component(AppState& s, int category, int component) {
+  const ComponentLibrary& lib = s.db->library;
+  const Eigen::RowVectorXd part =
+      lib.place(s.doc.portrait, category, component, s.db->neutral_portrait, s.db->portrait_layout);
+  const std::vector<int>& pts = lib.categories.at(category).points;
+  push_undo(s);
+  for (int i : pts) s.doc.portrait.segment<2>(2 * i) = part.segment<2>(2 * i);
+  add_pins(s, pts);
   requery(s);
 }
 
@@ -291,16 +345,57 @@ Rect face_viewport(const AppState& s, int i) {
 void frame_all(AppState& s) {
   if (s.poser->faces().empty()) return;
   Eigen::Vector3f lo = Eigen::Vector3f::Constant(1e30f), hi = -lo;
-  // The narrow face (ICT vertices 0..6705: brows to chin, ear to ear) fills the view.
+  // The narrow face (ICT vertices 0..6705: brows to chin) sets the height; the width is the
+  // whole head's at those heights (the ears too), so narrow viewports (3 faces) crop no head.
   const int n = std::min<int>(std::min(6706, s.kit->face_region_size()), s.kit->num_vertices());
   for (const Face& f : s.poser->faces())
     for (int v = 0; v < n; ++v) {
       const Eigen::Vector3f p = f.posed.row(v).transpose().cast<float>();
       lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
     }
+  for (const Face& f : s.poser->faces())
+    for (int v = 0; v < f.posed.rows(); ++v) {
+      const Eigen::Vector3f p = f.posed.row(v).transpose().cast<float>();
+      if (p.y() < lo.y() || p.y() > hi.y()) continue;
+      lo.x() = std::min(lo.x(), p.x()), hi.x() = std::max(hi.x(), p.x());
+      lo.z() = std::min(lo.z(), p.z()), hi.z() = std::max(hi.z(), p.z());
+    }
   const Rect r = face_viewport(s, 0);
   s.camera = frame_box(s.camera, lo, hi, r.h > 0 ? r.w / r.h : 1.0f);
   s.camera_framed = true;
+  s.framed_faces = static_cast<int>(s.doc.faces.size());
+}
+
+void front_view(AppState& s) {
+  s.camera.yaw = 0;
+  s.camera.pitch = 0;
+  frame_all(s);
+}
+
+std::string far_warning_text(double far_distance, bool follows) {
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "WARNING: far from anything in the database (> %.2f cm)", far_distance);
+  return std::string(buf) + (follows ? ": past the captured data, the solve follows the portrait within the kit's bounds"
+                                     : ": the blend of the nearest frames cannot follow the portrait here");
+}
+
+std::string far_warning(const AppState& s) {
+  if (!s.status.valid || !s.status.match.far) return "";
+  return far_warning_text(s.db->far_distance,
+                          !s.doc.toggles.paper_solver && s.solver->refiner().options().follow_past_data);
+}
+
+std::map<std::string, double> arkit_weights(const AppState& s) {
+  std::map<std::string, double> out;
+  if (!s.status.valid || s.status.match.expression.size() == 0) return out;
+  const Eigen::MatrixXd a = arkit_from_ict(s.status.match.expression, s.db->weight_names);
+  const auto& names = arkit_names();
+  for (size_t k = 0; k < names.size() && static_cast<Eigen::Index>(k) < a.cols(); ++k) {
+    std::string n = names[k];
+    n[0] = static_cast<char>(std::tolower(static_cast<unsigned char>(n[0])));  // ARKit's own spelling: eyeBlinkLeft
+    out[n] = a(0, static_cast<Eigen::Index>(k));
+  }
+  return out;
 }
 
 Eigen::Vector2d face_vertex_on_screen(const AppState& s, int face, int v) {
@@ -320,7 +415,10 @@ std::vector<std::string> export_all(const AppState& s, const std::string& dir) {
   const Mesh& mesh = s.kit->neutral();
   if (!mesh.mtllib.empty() && !s.data_dir.empty()) {
     const std::string mtl = s.data_dir + "/ICT-FaceKit/FaceXModel/" + mesh.mtllib;
-    if (fs::exists(mtl)) fs::copy_file(mtl, dir + "/" + mesh.mtllib, fs::copy_options::overwrite_existing);
+    if (fs::exists(mtl)) {
+      fs::copy_file(mtl, dir + "/" + mesh.mtllib, fs::copy_options::overwrite_existing);
+      files.push_back(dir + "/" + mesh.mtllib);  // written too, so counted too
+    }
   }
   for (size_t i = 0; i < s.poser->faces().size(); ++i) {
     std::string name = s.poser->faces()[i].name;
@@ -330,9 +428,11 @@ std::vector<std::string> export_all(const AppState& s, const std::string& dir) {
     write_obj(p, mesh, s.poser->faces()[i].posed);
     files.push_back(p);
   }
-  Drawing d;
-  d.strokes = feature_strokes(s.doc.portrait, s.db->portrait_layout);
-  d.bounds = stroke_bounds(d.strokes);
+  // The same drawing as `mien draw`: the features plus face 0's outline, jaw and nose lines.
+  const Drawing d = s.poser->faces().empty()
+                        ? draw_portrait(s.doc.portrait, s.db->portrait_layout, Eigen::MatrixXd(), Eigen::MatrixXi())
+                        : draw_portrait(s.doc.portrait, s.db->portrait_layout, s.poser->faces()[0].posed,
+                                        skin_triangles(s.kit->neutral()));
   write_svg(dir + "/portrait.svg", d);
   files.push_back(dir + "/portrait.svg");
   const Eigen::MatrixXd W = s.status.match.expression;
