@@ -3,7 +3,9 @@
 // Link Face CSV. Run: build/mien_bench --benchmark_filter=Export (see docs/EXPORT.md).
 #include <benchmark/benchmark.h>
 
+#include <filesystem>
 #include <random>
+#include <unistd.h>
 
 #include "mien/anim/anim.h"
 #include "mien/anim/export.h"
@@ -56,6 +58,28 @@ void BM_ExportGltf4Faces10s60fps(benchmark::State& state) {
   state.counters["MB_per_face"] = bytes / 4 / 1e6;
 }
 BENCHMARK(BM_ExportGltf4Faces10s60fps)->Unit(benchmark::kMillisecond);
+
+// The same, and the four files written as mien animate and the studio write them (atomic:
+// a temporary, fsync, rename), so the disk's share shows.
+void BM_ExportGltf4Faces10s60fpsToDisk(benchmark::State& state) {
+  const FaceKit& kit = export_kit();
+  const auto keys = ten_seconds_of_keys();
+  std::vector<Eigen::VectorXd> ids = {Eigen::VectorXd()};
+  for (int i = 1; i < 4; ++i) ids.push_back(random_identity(kit.num_identities(), 1 + i));
+  const std::string dir = "/tmp/mien_bench_export_" + std::to_string(::getpid());
+  std::filesystem::create_directories(dir);
+  for (auto _ : state) {
+    const Eigen::MatrixXd W = sample(keys, 60);
+    const Eigen::VectorXd t = sample_times(keys, 60);
+    auto faces = kit_faces_gltf(kit, ids, {"face0", "face1", "face2", "face3"});
+    for (size_t i = 0; i < faces.size(); ++i) {
+      set_arkit_weights(faces[i], t, W);
+      write_file_atomic(dir + "/face" + std::to_string(i) + ".glb", gltf_binary(faces[i], kFaceGltfOptions));
+    }
+  }
+  std::filesystem::remove_all(dir);
+}
+BENCHMARK(BM_ExportGltf4Faces10s60fpsToDisk)->Unit(benchmark::kMillisecond);
 
 void BM_ExportLiveLink10s60fps(benchmark::State& state) {
   const auto keys = ten_seconds_of_keys();
