@@ -575,10 +575,15 @@ void draw_portrait_panel(AppState& s) {
     draw_strokes(dl, s.outline, map, s.view.scale, IM_COL32(70, 74, 84, 255));
   }
   // The ghost: the posed face's own portrait, faintly, so disagreement with the user's shows.
+  // Outlines only: filled shapes would cover the portrait and cost a software renderer their area.
   if (s.status.valid && s.status.own_portrait.size() == s.doc.portrait.size())
     guarded(s, [&] {
-      draw_strokes(dl, feature_strokes(s.status.own_portrait, s.db->portrait_layout), map, s.view.scale * 0.8,
-                   IM_COL32(40, 130, 200, 90));
+      std::vector<Stroke> ghost = feature_strokes(s.status.own_portrait, s.db->portrait_layout);
+      for (Stroke& st : ghost) {
+        st.filled = false;
+        for (double& w : st.widths) w = std::min(w, 0.06);  // thin (cm): a hint under the ink
+      }
+      draw_strokes(dl, ghost, map, s.view.scale, IM_COL32(40, 130, 200, 150), 1.2f);
     });
   guarded(s, [&] { draw_strokes(dl, feature_strokes(s.doc.portrait, s.db->portrait_layout), map, s.view.scale, kInk); });
   const float r = std::clamp(static_cast<float>(s.view.scale * 0.09), 3.0f, 6.0f);

@@ -185,7 +185,7 @@ TEST_F(StudioTest, TheGhostIsThePosedFacesOwnPortrait) {
   ASSERT_TRUE(s.widgets.count("status/ghost"));
 }
 
-TEST_F(StudioTest, LibraryClicksKeepThePartsApart) {
+TEST_F(StudioTest, LibraryClicksKeepThePartsApartAndTheFaceFollows) {
   if (s.db->library.empty()) GTEST_SKIP() << "database without a component library";
   const auto& lay = s.db->portrait_layout;
   auto ys = [&](const std::string& region, bool top) {
@@ -205,6 +205,9 @@ TEST_F(StudioTest, LibraryClicksKeepThePartsApart) {
         EXPECT_GT(ys(e, false), ys("nose", false)) << what << ": the " << e << " stays above the nose's base";
       }
       EXPECT_EQ(s.doc.pinned, cat.points) << what;
+      // Issue 9: the 3D face takes on what the component shows: its own portrait (the ghost)
+      // within 1 mm (mean) of the assembled one (measured: 0.07-0.54 mm over the 30 components).
+      EXPECT_LT(s.status.own_distance_mm, 1.0) << what;
       ui.click(s, s.widgets.at("portrait/reset"));
     }
   }
