@@ -13,6 +13,7 @@
 #include "mien/library/library.h"
 #include "mien/propagation/propagation.h"
 #include "session.h"
+#include "timeline.h"
 
 namespace mien::studio {
 
@@ -219,6 +220,7 @@ void draw_menu(AppState& s) {
     if (ImGui::MenuItem("Save session as...")) open_dialog(s, "save_as");
     ImGui::Separator();
     if (ImGui::MenuItem("Export faces, portrait, weights...")) open_dialog(s, "export");
+    if (ImGui::MenuItem("Export animation...", "Ctrl+E")) s.timeline.export_open = true;
     ImGui::Separator();
     if (ImGui::MenuItem("Quit")) s.quit = true;
     ImGui::EndMenu();
@@ -306,6 +308,7 @@ void handle_shortcuts(AppState& s) {
 void draw_studio(AppState& s) {
   const ImGuiIO& io = ImGui::GetIO();
   handle_shortcuts(s);
+  handle_timeline_shortcuts(s);
   ImGui::SetNextWindowPos(ImVec2(0, 0));
   ImGui::SetNextWindowSize(io.DisplaySize);
   ImGui::PushStyleVar(ImGuiStyleVar_WindowBorderSize, 0);
@@ -342,14 +345,20 @@ void draw_studio(AppState& s) {
     }
     ImGui::EndChild();
     ImGui::TableNextColumn();
-    ImGui::BeginChild("##faces", ImVec2(0, h - 4), false, ImGuiWindowFlags_NoScrollbar | ImGuiWindowFlags_NoScrollWithMouse);
+    const float timeline_h = timeline_height();  // the timeline under the faces
+    ImGui::BeginChild("##faces", ImVec2(0, h - 4 - timeline_h), false, ImGuiWindowFlags_NoScrollbar | ImGuiWindowFlags_NoScrollWithMouse);
     draw_faces_panel(s);
+    ImGui::EndChild();
+    ImGui::BeginChild("##timeline", ImVec2(0, timeline_h - ImGui::GetStyle().ItemSpacing.y), false,
+                      ImGuiWindowFlags_NoScrollbar | ImGuiWindowFlags_NoScrollWithMouse);
+    draw_timeline(s);
     ImGui::EndChild();
     ImGui::EndTable();
   }
   draw_status_line(s);
   ImGui::End();
   draw_dialogs(s);
+  draw_export_animation_dialog(s);
 }
 
 void draw_library_panel(AppState& s) {
@@ -556,8 +565,9 @@ void draw_portrait_panel(AppState& s) {
                      kGhost);
       });
   if (s.doc.toggles.outline && !s.poser->faces().empty()) {
-    // The outline costs tens of milliseconds: it follows on release, not during a drag.
-    if (s.outline_version != s.pose_version && s.drag.kind != Drag::MovePoints) {
+    // The outline costs tens of milliseconds: it follows on release, not during a drag (nor
+    // during playback or a scrub of the timeline: it follows when they stop).
+    if (s.outline_version != s.pose_version && s.drag.kind != Drag::MovePoints && !timeline_moving(s)) {
       guarded(s, [&] {
         static const FaceKit* kit = nullptr;
         static Eigen::MatrixXi skin;
