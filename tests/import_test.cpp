@@ -9,6 +9,7 @@
 #include "mien/character/source.h"
 #include "mien/core/errors.h"
 #include "mien/import/import.h"
+#include "mien/io/gltf.h"
 
 namespace mien {
 namespace {
@@ -85,6 +86,35 @@ TEST(ImportTest, ReadsGltfWithNodeTransformUvsAndMorphNames) {
   EXPECT_EQ(m.mesh.groups.at(0).material, "skin");
   EXPECT_EQ(m.up_axis, "y");
   EXPECT_EQ(m.cm_per_unit, 100);
+}
+
+// Primitives over one vertex set (one per material, as mien, Blender and most exporters write)
+// are one set of vertices, not a copy per primitive (a 12-material head read as 12 heads once
+// made a 347k-vertex rig that crashed three.js).
+TEST(ImportTest, GltfPrimitivesSharingVerticesReadThemOnce) {
+  GltfMesh g;
+  g.V.resize(4, 3);
+  g.V << 0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0;
+  Eigen::MatrixXi a(1, 3), b(1, 3);
+  a << 0, 1, 2;
+  b << 0, 2, 3;
+  g.triangles = {a, b};
+  g.materials = {GltfMaterial{"skin"}, GltfMaterial{"lips"}};
+  g.target_names = {"jawOpen"};
+  g.targets = {Eigen::MatrixXd::Zero(4, 3)};
+  g.targets[0](3, 1) = -0.5;
+  const std::string d = test::temp_dir("import_shared");
+  write_gltf(d + "/two.glb", g);
+  const SourceMesh m = read_mesh(d + "/two.glb");
+  EXPECT_EQ(m.mesh.V.rows(), 4);
+  EXPECT_EQ(m.mesh.num_faces(), 2);
+  EXPECT_EQ(m.parts.size(), 2u);
+  ASSERT_EQ(m.morphs.size(), 1u);
+  EXPECT_EQ(m.morphs[0].delta.rows(), 4);
+  EXPECT_DOUBLE_EQ(m.morphs[0].delta(3, 1), -0.5);
+  // Both triangles use vertex 0 and 2: the same ids, not copies.
+  EXPECT_EQ(m.mesh.corner_v[0], m.mesh.corner_v[3]);
+  EXPECT_EQ(m.mesh.corner_v[2], m.mesh.corner_v[4]);
 }
 
 TEST(ImportTest, ReadsPlyQuadsThroughAssimpAndObjGroupsAsParts) {

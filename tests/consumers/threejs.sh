@@ -56,3 +56,38 @@ print("three.js: %d targets, clip of %.3f s, %d times, largest |three.js - mien|
       % (len(rep["names"]), rep["clips"][0]["duration"], len(rep["at"]), worst))
 P
 [ -s "$t/face.png" ] || fail "no screenshot"
+
+# Rig files (mien rig's output) load as they are: 52 ARKit targets by name, and jawOpen moves the
+# mesh as far in three.js as mien apply moves the source (metres in the glb; apply answers in
+# the source file's units). Two rigs: one from a file's own ARKit shapes, one fitted (MediaPipe's
+# canonical face, an OBJ in cm, rigged with no hint).
+data="${MIEN_DATA:-$src/data}"
+printf '{"keys": [{"time": 0, "weights": {}, "interp": "step"}, {"time": 1, "weights": {"jawOpen": 1}}]}' > "$t/jaw.json"
+printf '{"keys": [{"time": 0, "weights": {"mouthSmileLeft": 0.5}}]}' > "$t/one.json"
+"$mien" animate --keys "$t/jaw.json" --fps 1 --out "$t/jaw.csv" > /dev/null
+"$mien" animate --keys "$t/one.json" --out "$t/kit.glb" > /dev/null
+"$mien" rig --mesh "$t/kit.glb" --out "$t/kit.rig.glb" > /dev/null 2> "$t/rig-kit.err" || { cat "$t/rig-kit.err"; fail "rig of kit.glb"; }
+if [ -f "$data/mediapipe-face-geometry/canonical_face_model.obj" ]; then
+  "$mien" rig --mesh "$data/mediapipe-face-geometry/canonical_face_model.obj" --out "$t/mp.rig.glb" > /dev/null 2> "$t/rig-mp.err" \
+    || { cat "$t/rig-mp.err"; fail "rig of the MediaPipe face"; }
+fi
+for r in kit mp; do
+  [ -f "$t/$r.rig.glb" ] || continue
+  "$mien" apply --face "$t/$r.rig.glb" --weights "$t/jaw.csv" --out-vertices "$t/$r.f32" > /dev/null 2>&1 || fail "apply $r"
+  CHROMIUM="$chromium" node "$t/check.mjs" "$t/$r.rig.glb" "0" "" 0 > "$t/$r.json" 2> "$t/$r.err" \
+    || { cat "$t/$r.err"; fail "three.js did not load $r.rig.glb"; }
+  to_m=$([ $r = mp ] && echo 0.01 || echo 1)
+  python3 - "$t/$r.json" "$t/$r.f32" "$to_m" "$r" <<'P' || fail "three.js does not see $r.rig.glb as mien wrote it"
+import json, struct, sys
+rep = json.load(open(sys.argv[1]))
+b = open(sys.argv[2], "rb").read(); n = len(b) // 24
+a = struct.unpack("<%df" % (6 * n), b)
+apply_max = max(sum((a[3 * n + 3 * i + k] - a[3 * i + k]) ** 2 for k in range(3)) ** 0.5 for i in range(n)) * float(sys.argv[3])
+names = rep["names"]
+assert len(names) == 52 and "jawOpen" in names and "eyeBlinkLeft" in names and "mouthSmileRight" in names, names[:5]
+three_max = rep["maxDisplacement"]["jawOpen"]
+assert apply_max > 0.005, ("jawOpen barely moves the mesh", apply_max)
+assert abs(three_max - apply_max) < 1e-4 + 1e-3 * apply_max, (three_max, apply_max)
+print("three.js loads %s.rig.glb: %d targets, jawOpen moves %.4f m (mien apply: %.4f m)" % (sys.argv[4], len(names), three_max, apply_max))
+P
+done

@@ -177,6 +177,9 @@ void read_gltf(const std::string& path, SourceMesh& out, const ImportLimits& lim
       for (size_t i = 0; i < mesh.extras.Get("targetNames").ArrayLen(); ++i)
         names.push_back(mesh.extras.Get("targetNames").Get(static_cast<int>(i)).Get<std::string>());
     const Eigen::Matrix3d L = M.topLeftCorner<3, 3>();
+    // Primitives that share their vertex accessors (one material each over one vertex set, as
+    // mien, Blender and most exporters write) share their vertices here too: read them once.
+    std::map<std::pair<int, int>, int> shared_v0;  // (POSITION, TEXCOORD_0 or -1) → first vertex
     for (size_t pi = 0; pi < mesh.primitives.size(); ++pi) {
       const tinygltf::Primitive& p = mesh.primitives[pi];
       const int mode = p.mode < 0 ? TINYGLTF_MODE_TRIANGLES : p.mode;
@@ -186,18 +189,25 @@ void read_gltf(const std::string& path, SourceMesh& out, const ImportLimits& lim
         continue;  // points and lines have no surface
       const Eigen::MatrixXd P = read_accessor(m, pos->second, path);
       if (P.cols() != 3) throw InvalidInput(path + ": POSITION is not a 3-vector");
-      if (static_cast<long>(b.V.size() + P.rows()) > lim.max_vertices)
+      auto tc = p.attributes.find("TEXCOORD_0");
+      const bool uv = tc != p.attributes.end();
+      const auto key = std::make_pair(pos->second, uv ? tc->second : -1);
+      const auto seen = shared_v0.find(key);
+      const bool fresh = seen == shared_v0.end();
+      if (fresh && static_cast<long>(b.V.size() + P.rows()) > lim.max_vertices)
         throw InvalidInput(path + ": more than " + std::to_string(lim.max_vertices) + " vertices (a head needs far fewer)");
       std::string material = p.material >= 0 && p.material < static_cast<int>(m.materials.size()) ? m.materials[p.material].name : "";
       std::string name = !node_name.empty() ? node_name : mesh.name;
       if (mesh.primitives.size() > 1) name += "." + std::to_string(pi);
-      const int v0 = b.begin_part(name, material);
-      for (Eigen::Index i = 0; i < P.rows(); ++i)
-        b.V.push_back((M * Eigen::Vector4d(P(i, 0), P(i, 1), P(i, 2), 1)).head<3>().transpose());
-      auto tc = p.attributes.find("TEXCOORD_0");
-      const bool uv = tc != p.attributes.end();
-      b.UV.resize(b.V.size(), Eigen::RowVector2d::Zero());
-      if (uv) {
+      const int next_v = b.begin_part(name, material);
+      const int v0 = fresh ? next_v : seen->second;
+      if (fresh) {
+        shared_v0.emplace(key, v0);
+        for (Eigen::Index i = 0; i < P.rows(); ++i)
+          b.V.push_back((M * Eigen::Vector4d(P(i, 0), P(i, 1), P(i, 2), 1)).head<3>().transpose());
+        b.UV.resize(b.V.size(), Eigen::RowVector2d::Zero());
+      }
+      if (uv && fresh) {
         const Eigen::MatrixXd T = read_accessor(m, tc->second, path);
         if (T.rows() != P.rows() || T.cols() != 2) throw InvalidInput(path + ": TEXCOORD_0 does not match POSITION");
         for (Eigen::Index i = 0; i < T.rows(); ++i) b.UV[v0 + i] = Eigen::RowVector2d(T(i, 0), 1.0 - T(i, 1));  // OBJ's v up
@@ -223,7 +233,7 @@ void read_gltf(const std::string& path, SourceMesh& out, const ImportLimits& lim
         for (size_t i = 0; i + 2 < idx.size(); ++i) i % 2 ? tri(idx[i + 1], idx[i], idx[i + 2]) : tri(idx[i], idx[i + 1], idx[i + 2]);
       else
         for (size_t i = 1; i + 1 < idx.size(); ++i) tri(idx[0], idx[i], idx[i + 1]);
-      for (size_t t = 0; t < p.targets.size(); ++t) {
+      for (size_t t = 0; fresh && t < p.targets.size(); ++t) {
         auto tp = p.targets[t].find("POSITION");
         if (tp == p.targets[t].end()) continue;
         Eigen::MatrixXd D = read_accessor(m, tp->second, path);

@@ -36,7 +36,20 @@ window.check = async (times, shotTime) => {
     mixer.setTime(t);
     at[t] = Object.fromEntries(names.map((n) => [n, m.morphTargetInfluences[m.morphTargetDictionary[n]]]));
   }
-  const report = { meshes: meshes.length, names, clips: clips.map((c) => ({ name: c.name, duration: c.duration, tracks: c.tracks.length })), at };
+  // Each target's largest vertex displacement over every primitive (scene units: metres), as
+  // three.js holds it (glTF targets are relative; sparse accessors already expanded).
+  const maxDisplacement = {};
+  for (const mesh of meshes) {
+    const morphs = mesh.geometry.morphAttributes.position || [];
+    for (const [n, i] of Object.entries(mesh.morphTargetDictionary)) {
+      const a = morphs[i];
+      if (!a) continue;
+      let best = maxDisplacement[n] || 0;
+      for (let k = 0; k < a.count; ++k) best = Math.max(best, Math.hypot(a.getX(k), a.getY(k), a.getZ(k)));
+      maxDisplacement[n] = best;
+    }
+  }
+  const report = { meshes: meshes.length, names, maxDisplacement, clips: clips.map((c) => ({ name: c.name, duration: c.duration, tracks: c.tracks.length })), at };
   // A picture of the face at shotTime: front view, soft light.
   try {
     const renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
