@@ -13,6 +13,7 @@
 #include "mien/poser/poser.h"
 #include "mien/propagation/propagation.h"
 #include "mien/refine/refine.h"
+#include "timeline.h"
 
 namespace mien::studio {
 
@@ -44,9 +45,10 @@ struct Document {
   /// Points the user has placed (dragged, or set by a library click), ascending: later drags
   /// and propagation hold them, and the solver weighs them as deliberate (RefineSolver).
   std::vector<int> pinned;
+  Animation animation;  ///< the timeline's keys and frame rate (timeline.h).
   bool operator==(const Document& o) const {
     return portrait.size() == o.portrait.size() && portrait == o.portrait && faces == o.faces &&
-           toggles == o.toggles && pinned == o.pinned;
+           toggles == o.toggles && pinned == o.pinned && animation == o.animation;
   }
 };
 
@@ -147,6 +149,8 @@ struct AppState {
   int next_seed = 1000;        ///< seed of the next random identity.
   bool quit = false;
   bool animating = false;      ///< something moves on its own (playback): the main loop must not wait for input.
+  std::uint64_t edits = 0;     ///< bumps on every undoable edit (push_undo): the timeline reacts to them.
+  TimelineUi timeline;         ///< playhead, key selection, clipboard (timeline.h).
   std::string dialog;          ///< a dialog to open next frame: "open", "save_as", "export" (UI only).
   std::string path_input;      ///< the path typed into that dialog.
   std::vector<double> update_log_ms;  ///< update_ms of every requery (for --report-timing).
