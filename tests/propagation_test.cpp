@@ -194,6 +194,33 @@ TEST(PropagationTest, ScopeLimitsTheNodesVisitedAndThePointsThatMove) {
   EXPECT_THROW(parse_scope("everything"), InvalidInput);
 }
 
+TEST(PropagationTest, InTheRegionScopeAMouthCornerMovesBothLipsAndNothingElse) {
+  const Layout L = shipped_portrait_layout();
+  const Eigen::MatrixXd X = noisy_portraits(400, 2 * L.size(), 14);
+  PropagationModel m = paper_mode(PropagationModel::fit(X, L));
+  m.options.scope = PropagationScope::Region;
+  m.options.one_sided = false;
+  // The lip outlines run through both lip regions: the lips are linked, nothing else is.
+  const int up = m.find("upper_lip"), lo = m.find("lower_lip");
+  EXPECT_EQ(m.nodes[up].linked, std::vector<int>{lo});
+  EXPECT_EQ(m.nodes[lo].linked, std::vector<int>{up});
+  EXPECT_TRUE(m.nodes[m.find("left_brow")].linked.empty());
+  EXPECT_TRUE(m.nodes[m.find("nose")].linked.empty());
+  int corner = -1;
+  for (int i = 0; i < L.size(); ++i)
+    if (L.points[i].name == "lip_outer_corner_left") corner = i;
+  ASSERT_GE(corner, 0);
+  // Visit: the lips' common parent first (lower_face, the nose held), then both lips.
+  EXPECT_EQ(m.visit_order({corner}), (std::vector<int>{m.find("lower_face"), std::min(up, lo), std::max(up, lo)}));
+  const Eigen::RowVectorXd from = X.row(0), to = X.row(200) + Eigen::RowVectorXd::Constant(X.cols(), 0.2);
+  const Eigen::RowVectorXd out = m.propagate(from, to, {corner});
+  std::set<std::string> changed;
+  for (int p = 0; p < L.size(); ++p)
+    if ((out.segment<2>(2 * p) - from.segment<2>(2 * p)).norm() > 1e-9) changed.insert(L.points[p].region);
+  EXPECT_EQ(changed, (std::set<std::string>{"upper_lip", "lower_lip"}));
+  EXPECT_EQ(out.segment<2>(2 * corner), to.segment<2>(2 * corner));
+}
+
 TEST(PropagationTest, OneSidedMoveHoldsTheOtherSide) {
   MIEN_REQUIRE_DATA();  // sides need a real portrait (x = 0 the midline)
   const Layout& L = test::default_portrait();
@@ -279,6 +306,7 @@ TEST(PropagationTest, SerializeRoundTripsAndRejectsGarbage) {
   EXPECT_TRUE(b.options.relative);
   EXPECT_EQ(b.options.scope, PropagationScope::Half);
   ASSERT_EQ(b.nodes.size(), m.nodes.size());
+  for (size_t i = 0; i < m.nodes.size(); ++i) EXPECT_EQ(b.nodes[i].linked, m.nodes[i].linked) << m.nodes[i].name;
   const std::vector<int> moved = {20, 21};
   EXPECT_EQ(b.propagate(X.row(3), X.row(4), moved), m.propagate(X.row(3), X.row(4), moved));
   EXPECT_THROW(PropagationModel::deserialize(bytes.substr(0, bytes.size() / 2)), InvalidInput);

@@ -143,6 +143,33 @@ TEST(RefineTest, DeliberateOneSidedEditsGiveOneSidedLocalExpressions) {
   for (const char* u : {"eyeBlink_L", "mouthSmile_L", "mouthSmile_R", "jawOpen"}) EXPECT_LT(w_of(db, up, u), 0.15) << u;
 }
 
+TEST(RefineTest, ALidDraggedOntoTheLowerLidClosesThatEye) {
+  MIEN_REQUIRE_DATA();
+  const Database& db = db_without_apfel();
+  RefineOptions free_gaze;
+  free_gaze.gaze_conjugate = 0;
+  const RefineSolver s(db, default_kit()), loose(db, default_kit(), free_gaze);
+  for (const std::string side : {"left", "right"}) {
+    const std::string L = side == "left" ? "_L" : "_R", R = side == "left" ? "_R" : "_L";
+    Eigen::RowVectorXd q = db.neutral_portrait;
+    std::vector<int> lid;
+    for (int k = 1; k <= 4; ++k) {
+      const int u = point("eye_" + side + "_upper_" + std::to_string(k)), l = point("eye_" + side + "_lower_" + std::to_string(k));
+      q(2 * u + 1) = q(2 * l + 1);
+      lid.push_back(u);
+    }
+    const Match m = s.solve(q, lid);
+    expect_plausible(s, m, side + " lid");
+    EXPECT_GT(w_of(db, m, "eyeBlink" + L), 0.85) << side;
+    EXPECT_LT(w_of(db, m, "eyeBlink" + R), 0.15) << side;
+    // The eyes look down together (or not at all): a closed lid is not one eye looking down.
+    EXPECT_LT(std::abs(w_of(db, m, "eyeLookDown_L") - w_of(db, m, "eyeLookDown_R")), 0.05) << side;
+    // Without the tie the solve explains part of the lid with that eye alone looking down.
+    const Match f = loose.solve(q, lid);
+    EXPECT_LT(w_of(db, f, "eyeBlink" + L), w_of(db, m, "eyeBlink" + L)) << side;
+  }
+}
+
 TEST(RefineTest, PlainQueriesAreUnchangedByTheEditOptions) {
   MIEN_REQUIRE_DATA();
   const Database& db = db_without_apfel();

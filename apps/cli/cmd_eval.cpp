@@ -156,6 +156,7 @@ void register_study(CLI::App& app) {
     int targets = 100, max_drags = 30;
     double tolerance = 0.05;
     std::string solver = "refine", markdown, json, plot, plot_drags;
+    std::string protocols = "basic,regions,asymmetric", scope;
   };
   auto o = std::make_shared<Opts>();
   c->add_option("--data", o->data, "data folder")->capture_default_str();
@@ -163,6 +164,11 @@ void register_study(CLI::App& app) {
   c->add_option("--max-drags", o->max_drags, "give up after this many drags")->capture_default_str();
   c->add_option("--tolerance", o->tolerance, "success within this many mm of the exact portrait's error")->capture_default_str();
   c->add_option("--solver", o->solver, "paper or refine")->capture_default_str();
+  c->add_option("--protocols", o->protocols,
+                "comma-separated: basic (propagation on/off x from neutral/library), regions (regions edited one after "
+                "another, every placed point pinned), asymmetric (left half of one held-out frame, right half of another)")
+      ->capture_default_str();
+  c->add_option("--scope", o->scope, "propagation scope: region, half or face (default: the database's)");
   c->add_option("--markdown", o->markdown, "also write the table to a file");
   c->add_option("--json", o->json, "also write drags per target and the error curves as JSON");
   c->add_option("--plot", o->plot, "also write a PNG of the mean face error after each drag per variant");
@@ -182,6 +188,15 @@ void register_study(CLI::App& app) {
     so.max_drags = o->max_drags;
     so.tolerance_mm = o->tolerance;
     so.solver = parse_solver(o->solver);
+    so.protocols.clear();
+    for (size_t b = 0, e; b <= o->protocols.size(); b = e + 1) {
+      e = o->protocols.find(',', b);
+      if (e == std::string::npos) e = o->protocols.size();
+      if (e > b) so.protocols.push_back(o->protocols.substr(b, e - b));
+    }
+    if (so.targets < 1) throw InvalidInput("--targets: must be >= 1");
+    if (!o->scope.empty()) parse_scope(o->scope);  // a bad name fails before the data is read
+    so.scope = o->scope;
     const auto vs = run_study(kit, m, p, frames, so, [](const std::string& s) { std::cerr << "  " << s << "\n"; });
     const std::string md = study_markdown(vs);
     std::printf("%s", md.c_str());
@@ -214,8 +229,11 @@ void register_study(CLI::App& app) {
     if (!o->json.empty()) {
       nlohmann::json j = nlohmann::json::array();
       for (const auto& v : vs)
-        j.push_back({{"variant", v.name}, {"drags", v.drags}, {"mean_error_after_mm", v.mean_error_after},
-                     {"median_drags", v.median_drags()}, {"success_rate", v.success_rate()}});
+        j.push_back({{"variant", v.name}, {"protocol", v.protocol}, {"drags", v.drags},
+                     {"mean_error_after_mm", v.mean_error_after}, {"floor_mm", v.floor_mm},
+                     {"median_drags", v.median_drags()}, {"success_rate", v.success_rate()},
+                     {"earlier_region_mm", v.earlier_region_mm}, {"pinned_moved_mm", v.pinned_moved_mm},
+                     {"target_asymmetry", v.target_asymmetry}, {"solved_asymmetry", v.solved_asymmetry}});
       write_file_atomic(o->json, j.dump(2));
     }
   });
@@ -257,6 +275,12 @@ void register_probes(CLI::App& app) {
   c->add_option("--follow-past-data", o->ro.follow_past_data, "refine: relax the prior past the data (0/1)")
       ->capture_default_str();
   c->add_option("--local-prior", o->ro.local_prior, "refine: each weight takes its prior from the frames nearest on the part it moves (0/1)")
+      ->capture_default_str();
+  c->add_option("--reach-gain", o->ro.reach_gain, "refine: a weight is the edit's own in proportion to this x its motion share on dragged points")
+      ->capture_default_str();
+  c->add_option("--reach-floor", o->ro.reach_floor, "refine: motion share below which a weight is not the edit's own")
+      ->capture_default_str();
+  c->add_option("--gaze-conjugate", o->ro.gaze_conjugate, "refine: penalty on the two eyes looking up/down apart (edits)")
       ->capture_default_str();
   c->add_option("--markdown", o->markdown, "also write the table to a file");
   c->add_option("--json", o->json, "also write every row as JSON");

@@ -65,7 +65,9 @@ std::vector<Probe> default_probes(const Layout& L, const FaceKit& kit) {
     const std::string lr = side > 0 ? "left" : "right";
     const std::vector<int> brow = L.in_region(lr + "_brow");
     sided("brow_up", side, brow, {0, 0.3}, {"browInnerUp", "browOuterUp"}, {"eye", "mouth", "jaw"});
-    sided("brow_down", side, brow, {0, -0.3}, {"browDown"}, {"eye", "mouth", "jaw"});
+    // Lowered brows draw together (the corrugator): 3 mm down and 3 mm toward the midline, as
+    // the kit's browDown and the data's lowered brows move (docs/ACCURACY.md, "brow down").
+    sided("brow_down", side, brow, {-side * 0.3, -0.3}, {"browDown"}, {"eye", "mouth", "jaw"});
     const std::vector<int> corner = {point(L, "lip_outer_corner_" + lr), point(L, "lip_inner_corner_" + lr)};
     sided("corner_up", side, corner, {0, 0.4}, {"mouthSmile"}, {"brow", "eye", "jaw"});
     sided("corner_out", side, corner, {side * 0.4, 0}, {"mouthStretch", "mouthDimple"}, {"brow", "eye", "jaw"});

@@ -1,12 +1,24 @@
 #include "mien/eval/study.h"
 
 #include <algorithm>
+#include <cmath>
 #include <sstream>
 
 #include "mien/core/errors.h"
 #include "mien/database/database.h"
 
 namespace mien {
+
+namespace {
+double median_of(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+bool ends_with(const std::string& s, const std::string& t) {
+  return s.size() >= t.size() && s.compare(s.size() - t.size(), t.size(), t) == 0;
+}
+}  // namespace
 
 double StudyVariant::median_drags() const {
   if (drags.empty()) return 0;
@@ -15,28 +27,89 @@ double StudyVariant::median_drags() const {
   return d[d.size() / 2];
 }
 
+Eigen::VectorXd half_and_half(const std::vector<std::string>& names, const Eigen::VectorXd& left,
+                              const Eigen::VectorXd& right) {
+  if (left.size() != static_cast<Eigen::Index>(names.size()) || right.size() != left.size())
+    throw InvalidInput("study: weights of the two halves do not match the kit's expressions");
+  Eigen::VectorXd w = left;
+  for (size_t e = 0; e < names.size(); ++e)
+    if (ends_with(names[e], "_R")) w(e) = right(e);
+  return w;
+}
+
 std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, const Layout& portrait,
                                     const MotionFrames& frames, const StudyOptions& opt,
                                     const std::function<void(const std::string&)>& log) {
   const int nF = kit.face_region_size();
   const std::vector<int> face = kit.face_region();
   const Eigen::MatrixXd B = kit.expression_basis(face);
-  // Mean face-region vertex error (mm) between two weight vectors: B is linear.
-  auto face_error = [&](const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+  const std::vector<std::string>& names = kit.expression_names();
+  // Mean face-region vertex error (mm) between two weight vectors (over `verts`, default all): B is linear.
+  auto face_error = [&](const Eigen::VectorXd& a, const Eigen::VectorXd& b, const std::vector<int>* verts = nullptr) {
     const Eigen::VectorXd d = B * (a - b);
     double s = 0;
-    for (int v = 0; v < nF; ++v) s += d.segment<3>(3 * v).norm();
-    return 10.0 * s / nF;
+    if (!verts) {
+      for (int v = 0; v < nF; ++v) s += d.segment<3>(3 * v).norm();
+      return 10.0 * s / nF;
+    }
+    for (int v : *verts) s += d.segment<3>(3 * v).norm();
+    return verts->empty() ? 0.0 : 10.0 * s / verts->size();
   };
-  std::vector<StudyVariant> vs(4);
-  for (int i = 0; i < 4; ++i) {
-    vs[i].propagation = i % 2;
-    vs[i].library_start = i / 2;
-    vs[i].name = std::string(i % 2 ? "propagation on" : "propagation off") + (i / 2 ? ", from library" : ", from neutral");
-    vs[i].mean_error_after.assign(opt.max_drags + 1, 0.0);
+  auto wants = [&](const std::string& p) {
+    return std::find(opt.protocols.begin(), opt.protocols.end(), p) != opt.protocols.end();
+  };
+  for (const auto& p : opt.protocols)
+    if (p != "basic" && p != "regions" && p != "asymmetric")
+      throw InvalidInput("study: unknown protocol '" + p + "' (basic, regions, asymmetric)");
+  if (opt.max_drags < 1) throw InvalidInput("study: max drags must be >= 1");
+  std::vector<StudyVariant> vs;
+  if (wants("basic"))
+    for (int i = 0; i < 4; ++i) {
+      StudyVariant v;
+      v.protocol = "basic";
+      v.propagation = i % 2;
+      v.library_start = i / 2;
+      v.name = std::string(i % 2 ? "propagation on" : "propagation off") + (i / 2 ? ", from library" : ", from neutral");
+      vs.push_back(v);
+    }
+  if (wants("regions")) {
+    StudyVariant v;
+    v.protocol = "regions";
+    v.propagation = true;
+    v.name = "regions one after another, pinned";
+    vs.push_back(v);
   }
+  if (wants("asymmetric")) {
+    StudyVariant v;
+    v.protocol = "asymmetric";
+    v.propagation = true;
+    v.name = "asymmetric targets (left/right of two frames)";
+    vs.push_back(v);
+  }
+  for (auto& v : vs) v.mean_error_after.assign(opt.max_drags + 1, 0.0);
   const int num_takes = static_cast<int>(frames.take_names.size());
   if (num_takes < 2) throw InvalidInput("study: needs at least 2 takes");
+  // The face area of each layout region: face-region vertices nearest (at rest) to its points
+  // and within 1 cm of one (the skin the region's strokes draw; not the cheeks or chin beyond).
+  const std::vector<std::string> regions = portrait.regions();
+  std::vector<std::vector<int>> area(regions.size());
+  {
+    const Eigen::MatrixXd& V = kit.neutral().V;
+    const std::vector<int> pv = portrait.vertices();
+    for (int v = 0; v < nF; ++v) {
+      int best = 0;
+      double bd = 1e300;
+      for (int p = 0; p < portrait.size(); ++p) {
+        const double d = (V.row(v) - V.row(pv[p])).squaredNorm();
+        if (d < bd) bd = d, best = p;
+      }
+      if (bd > 1.0) continue;
+      const auto r = std::find(regions.begin(), regions.end(), portrait.points[best].region) - regions.begin();
+      area[r].push_back(v);
+    }
+  }
+  std::vector<int> all_points(portrait.size());
+  for (int p = 0; p < portrait.size(); ++p) all_points[p] = p;
   int total = 0;
   for (int t = 0; t < num_takes; ++t) {
     const MotionFrames test = frames.select_take(t, true);
@@ -44,45 +117,115 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
     if (want == 0 || test.size() == 0) continue;
     const Database db = build_database(kit, markers, portrait, frames.select_take(t, false));
     const PortraitSolver solver(db, kit, opt.solver);
+    PropagationModel prop = db.propagation;
+    if (!opt.scope.empty()) prop.options.scope = parse_scope(opt.scope);
+    const RefineSolver& model = solver.refiner();
     if (log) log("held out " + frames.take_names[t] + ": " + std::to_string(want) + " targets");
     for (int j = 0; j < want; ++j) {
       const int row = static_cast<int>((static_cast<long>(j) * test.size() + test.size() / 2) / want) % test.size();
-      const Eigen::RowVectorXd target = test.portraits.row(row);
-      const Eigen::VectorXd w_true = test.weights.row(row).transpose();
-      const double floor = face_error(solver.solve(target).expression.transpose(), w_true);
       for (auto& v : vs) {
+        // The target: a real frame, or (asymmetric) the left half of it and the right half of
+        // a frame half the take away, posed on the kit (its exact portrait).
+        Eigen::VectorXd w_true = test.weights.row(row).transpose();
+        Eigen::RowVectorXd target = test.portraits.row(row);
+        if (v.protocol == "asymmetric") {
+          const int other = (row + test.size() / 2) % test.size();
+          w_true = half_and_half(names, w_true, test.weights.row(other).transpose());
+          target = model.portrait_of_weights(w_true);
+          double a = 0;
+          for (size_t e = 0; e < names.size(); ++e)
+            if (ends_with(names[e], "_L")) {
+              const auto r = std::find(names.begin(), names.end(), names[e].substr(0, names[e].size() - 2) + "_R");
+              if (r != names.end()) a += std::abs(w_true(e) - w_true(r - names.begin()));
+            }
+          v.target_asymmetry.push_back(a);
+        }
+        const double floor = face_error(solver.solve(target, all_points).expression.transpose(), w_true);
+        v.floor_mm.push_back(floor);
         Eigen::RowVectorXd cur = db.neutral_portrait;
-        if (v.library_start)  // one click per category: the component closest to the target
+        std::vector<int> placed;  // points the user has put on target: pinned in propagation and in the solve
+        if (v.library_start)  // one click per category: the component closest to the target, placed by its anchors
           for (int c = 0; c < static_cast<int>(db.library.categories.size()); ++c) {
             int best = 0;
             double best_e = 1e300;
             for (int k = 0; k < db.library.categories[c].centres.rows(); ++k) {
-              const Eigen::RowVectorXd p = db.library.assemble(cur, c, k);
-              const double e = (p - target).squaredNorm();
+              const double e = (db.library.place(cur, c, k, db.neutral_portrait, portrait) - target).squaredNorm();
               if (e < best_e) best_e = e, best = k;
             }
-            cur = db.library.assemble(cur, c, best);
+            cur = db.library.place(cur, c, best, db.neutral_portrait, portrait);
+            // A part placed by a click is pinned, as the studio does.
+            for (int p : db.library.categories[c].points)
+              if (std::find(placed.begin(), placed.end(), p) == placed.end()) placed.push_back(p);
           }
-        double err = face_error(solver.solve(cur).expression.transpose(), w_true);
+        std::vector<Eigen::Vector2d> placed_at(portrait.size());
+        for (int p : placed) placed_at[p] = cur.segment<2>(2 * p).transpose();
+        Eigen::VectorXd w = solver.solve(cur, placed).expression.transpose();
+        double err = face_error(w, w_true);
         v.mean_error_after[0] += err;
         int used = err <= floor + opt.tolerance_mm ? 0 : -1;
-        std::vector<int> placed;  // points the user has put on target stay pinned there
+        // The regions protocol: the order the user edits in, and what each region looked like when done.
+        std::vector<int> queue;
+        std::vector<std::pair<int, Eigen::VectorXd>> done;  // (region, weights when it was finished)
+        double pinned_moved = 0;
+        size_t region_i = 0;
         for (int d = 1; d <= opt.max_drags; ++d) {
-          if (used >= 0) {  // done: the error stays where it ended
+          if (used >= 0 && v.protocol != "regions") {  // done: the error stays where it ended
             v.mean_error_after[d] += err;
             continue;
           }
-          int worst = 0;
-          double worst_e = -1;
-          for (int p = 0; p < db.num_points(); ++p) {
-            const double e = (cur.segment<2>(2 * p) - target.segment<2>(2 * p)).squaredNorm();
-            if (e > worst_e) worst_e = e, worst = p;
+          int pick = -1;
+          if (v.protocol == "regions") {
+            // The current region's points not yet on target, worst first; a region is done when
+            // every point of it is within region_done_cm of its target.
+            queue.clear();
+            while (region_i < regions.size()) {
+              for (int p : portrait.in_region(regions[region_i]))
+                if ((cur.segment<2>(2 * p) - target.segment<2>(2 * p)).norm() > opt.region_done_cm) queue.push_back(p);
+              if (!queue.empty()) break;
+              done.emplace_back(static_cast<int>(region_i++), w);
+            }
+            if (queue.empty()) {  // every region done
+              v.mean_error_after[d] += err;
+              continue;
+            }
+            double worst_e = -1;
+            for (int p : queue) {
+              const double e = (cur.segment<2>(2 * p) - target.segment<2>(2 * p)).squaredNorm();
+              if (e > worst_e) worst_e = e, pick = p;
+            }
+          } else {
+            double worst_e = -1;
+            for (int p = 0; p < db.num_points(); ++p) {
+              const double e = (cur.segment<2>(2 * p) - target.segment<2>(2 * p)).squaredNorm();
+              if (e > worst_e) worst_e = e, pick = p;
+            }
           }
-          placed.push_back(worst);
-          cur = v.propagation ? db.propagation.propagate(cur, target, placed) : move_points(cur, target, {worst});
-          err = face_error(solver.solve(cur).expression.transpose(), w_true);
+          std::vector<int> pins = placed;
+          pins.erase(std::remove(pins.begin(), pins.end(), pick), pins.end());
+          if (std::find(placed.begin(), placed.end(), pick) == placed.end()) placed.push_back(pick);
+          cur = v.propagation ? prop.propagate(cur, target, {pick}, pins) : move_points(cur, target, {pick});
+          placed_at[pick] = target.segment<2>(2 * pick).transpose();
+          for (int p : pins) pinned_moved = std::max(pinned_moved, 10.0 * (cur.segment<2>(2 * p).transpose() - placed_at[p]).norm());
+          w = solver.solve(cur, placed).expression.transpose();
+          err = face_error(w, w_true);
           v.mean_error_after[d] += err;
-          if (err <= floor + opt.tolerance_mm) used = d;
+          if (used < 0 && err <= floor + opt.tolerance_mm) used = d;
+        }
+        if (v.protocol == "regions") {
+          double most = 0;
+          for (size_t k = 0; k < done.size(); ++k)  // every region finished before the last solve
+            most = std::max(most, face_error(done[k].second, w, &area[done[k].first]));
+          v.earlier_region_mm.push_back(most);
+          v.pinned_moved_mm.push_back(pinned_moved);
+        }
+        if (v.protocol == "asymmetric") {
+          double a = 0;
+          for (size_t e = 0; e < names.size(); ++e)
+            if (ends_with(names[e], "_L")) {
+              const auto r = std::find(names.begin(), names.end(), names[e].substr(0, names[e].size() - 2) + "_R");
+              if (r != names.end()) a += std::abs(w(e) - w(r - names.begin()));
+            }
+          v.solved_asymmetry.push_back(a);
         }
         if (used < 0) used = opt.max_drags + 1;
         v.drags.push_back(used);
@@ -98,16 +241,36 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
 
 std::string study_markdown(const std::vector<StudyVariant>& vs) {
   std::ostringstream o;
-  char buf[256];
-  o << "| variant | targets | median drags | success rate | mean error at start (mm) | after 5 | after 10 | after 30 |\n"
-       "|---|---|---|---|---|---|---|---|\n";
+  char buf[320];
+  o << "| variant | targets | median drags | success rate | floor (mm, mean) | mean error at start (mm) | after 5 | after 10 | after "
+       "last |\n|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& v : vs) {
     const auto& e = v.mean_error_after;
     auto at = [&](size_t d) { return e.empty() ? 0.0 : e[std::min(d, e.size() - 1)]; };
-    std::snprintf(buf, sizeof buf, "| %s | %zu | %.0f%s | %.0f%% | %.3f | %.3f | %.3f | %.3f |\n", v.name.c_str(),
+    double fl = 0;
+    for (double f : v.floor_mm) fl += f / std::max<size_t>(1, v.floor_mm.size());
+    std::snprintf(buf, sizeof buf, "| %s | %zu | %.0f%s | %.0f%% | %.3f | %.3f | %.3f | %.3f | %.3f |\n", v.name.c_str(),
                   v.drags.size(), v.median_drags(), v.median_drags() + 1 > e.size() ? " (>max)" : "",
-                  100 * v.success_rate(), at(0), at(5), at(10), at(e.size() - 1));
+                  100 * v.success_rate(), fl, at(0), at(5), at(10), at(e.size() - 1));
     o << buf;
+  }
+  for (const auto& v : vs) {
+    if (v.protocol == "regions" && !v.earlier_region_mm.empty()) {
+      double mx = 0, pin = 0, ok = 0;
+      for (double x : v.earlier_region_mm) mx = std::max(mx, x), ok += x <= 0.1;
+      for (double x : v.pinned_moved_mm) pin = std::max(pin, x);
+      std::snprintf(buf, sizeof buf,
+                    "\nregions one after another: an earlier region's face area moves %.3f mm (median over targets of the "
+                    "largest), %.3f mm at most; %.0f%% of targets within 0.1 mm; pinned points moved %.4f mm at most (2D)\n",
+                    median_of(v.earlier_region_mm), mx, 100 * ok / v.earlier_region_mm.size(), pin);
+      o << buf;
+    }
+    if (v.protocol == "asymmetric" && !v.solved_asymmetry.empty()) {
+      std::snprintf(buf, sizeof buf,
+                    "\nasymmetric targets: sum of |L − R| over the kit's pairs, target %.2f, last solve %.2f (medians)\n",
+                    median_of(v.target_asymmetry), median_of(v.solved_asymmetry));
+      o << buf;
+    }
   }
   return o.str();
 }

@@ -1,6 +1,10 @@
 #pragma once
 // A simulated posing study (the paper's user study, measured): a scripted user drags the worst
 // control point onto its target, one drag at a time, until the face is as close as it gets.
+// Protocols: the paper's (propagation on/off × from the neutral / from library components);
+// regions edited one after another with every placed point pinned (does an earlier region
+// move when a later one is edited?); asymmetric targets (the subject's left half of one real
+// frame, the right half of another).
 #include <Eigen/Core>
 #include <functional>
 #include <string>
@@ -16,30 +20,50 @@ namespace mien {
 struct StudyOptions {
   int targets = 100;          ///< held-out target frames, spread evenly over the takes.
   int max_drags = 30;
-  double tolerance_mm = 0.05; ///< success: face error within this of the exact portrait's error.
+  double tolerance_mm = 0.05; ///< success: face error within this of the solver's floor.
   SolverKind solver = SolverKind::Refine;
   unsigned seed = 1;
+  /// Which protocols: "basic" (the four paper variants), "regions", "asymmetric".
+  std::vector<std::string> protocols = {"basic", "regions", "asymmetric"};
+  std::string scope;          ///< propagation scope (region, half, face); empty: the database's.
+  /// "regions": a region is done when each of its points is within this of its target (cm).
+  double region_done_cm = 0.05;
 };
 
 struct StudyVariant {
   std::string name;                 ///< e.g. "propagation on, from neutral".
+  std::string protocol;             ///< "basic", "regions" or "asymmetric".
   bool propagation = false;
   bool library_start = false;
   std::vector<int> drags;           ///< per target: drags used (max_drags+1 when it failed).
   std::vector<double> mean_error_after;  ///< mean face error (mm) after 0, 1, … max_drags drags.
+  std::vector<double> floor_mm;     ///< per target: the solver's floor (every point placed exactly).
   int successes = 0;
+  /// "regions": per target, the largest mean movement (mm) of an earlier region's face area
+  /// between the solve that finished it and the last solve; and the largest 2D movement (mm) of
+  /// a placed (pinned) point after it was placed.
+  std::vector<double> earlier_region_mm, pinned_moved_mm;
+  /// "asymmetric": per target, (left − right) of the one-sided weights in the target and in
+  /// the user's last solve, summed over the kit's _L/_R pairs.
+  std::vector<double> target_asymmetry, solved_asymmetry;
   double median_drags() const;
   double success_rate() const { return drags.empty() ? 0 : static_cast<double>(successes) / drags.size(); }
 };
 
-/// Runs the four variants (propagation on/off × start from neutral/from the best library
-/// components) over held-out targets (leave one take out). The face error is the mean
-/// face-region vertex error of the default face, mm.
+/// The weights of an asymmetric target: each _L weight (subject's left) from `left`, each _R
+/// weight from `right`, every other weight (jaw, midline mouth, cheeks puffed…) from `left`.
+Eigen::VectorXd half_and_half(const std::vector<std::string>& names, const Eigen::VectorXd& left,
+                              const Eigen::VectorXd& right);
+
+/// Runs the protocols in opt.protocols over held-out targets (leave one take out). The face
+/// error is the mean face-region vertex error of the default face, mm. Every solve passes the
+/// points the user has placed (as the studio does), which are also pinned in propagation; the
+/// floor is the solve of the exact target portrait with every point placed.
 std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, const Layout& portrait,
                                     const MotionFrames& frames, const StudyOptions& opt,
                                     const std::function<void(const std::string&)>& log = {});
 
-/// Markdown: the summary table and the mean error after each drag.
+/// Markdown: the summary table, and for the regions and asymmetric protocols their own figures.
 std::string study_markdown(const std::vector<StudyVariant>& v);
 
 }  // namespace mien

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <functional>
 #include <map>
+#include <set>
 
 #include "mien/core/errors.h"
 #include "mien/io/binary.h"
@@ -11,7 +12,7 @@
 namespace mien {
 
 namespace {
-constexpr uint32_t kFormat = 3;
+constexpr uint32_t kFormat = 4;
 
 // The node's coordinate columns of a portrait: x, y of each point in order.
 std::vector<int> coords_of(const std::vector<int>& points) {
@@ -100,6 +101,18 @@ PropagationModel PropagationModel::fit(const Eigen::MatrixXd& portraits, const L
   for (int p = 0; p < portrait.size(); ++p) root.points.push_back(p);
   m.nodes.push_back(root);
 
+  // Leaves a curve joins (the lips' outlines run through both lip regions).
+  {
+    std::map<std::string, std::set<int>> curve_leaves;
+    for (int p = 0; p < portrait.size(); ++p)
+      curve_leaves[portrait.points[p].curve].insert(leaf_of.at(portrait.points[p].region));
+    for (const auto& [curve, leaves] : curve_leaves)
+      for (int a : leaves)
+        for (int b : leaves)
+          if (a != b && std::find(m.nodes[a].linked.begin(), m.nodes[a].linked.end(), b) == m.nodes[a].linked.end())
+            m.nodes[a].linked.push_back(b);
+    for (auto& n : m.nodes) std::sort(n.linked.begin(), n.linked.end());
+  }
   for (int i = 0; i < static_cast<int>(m.nodes.size()); ++i) {
     PropagationNode& n = m.nodes[i];
     const Eigen::MatrixXd X = columns(portraits, coords_of(n.points));
@@ -118,6 +131,20 @@ int PropagationModel::find(const std::string& name) const {
   return -1;
 }
 
+std::vector<int> PropagationModel::region_leaves(const std::vector<int>& moved) const {
+  std::vector<int> leaves;
+  for (int p : moved)
+    for (int i = 0; i < static_cast<int>(nodes.size()); ++i)
+      if (nodes[i].children.empty() && std::binary_search(nodes[i].points.begin(), nodes[i].points.end(), p)) {
+        leaves.push_back(i);
+        if (options.scope == PropagationScope::Region) leaves.insert(leaves.end(), nodes[i].linked.begin(), nodes[i].linked.end());
+        break;
+      }
+  std::sort(leaves.begin(), leaves.end());
+  leaves.erase(std::unique(leaves.begin(), leaves.end()), leaves.end());
+  return leaves;
+}
+
 std::vector<int> PropagationModel::visit_order(const std::vector<int>& moved) const {
   std::vector<int> order;
   if (empty()) return order;
@@ -129,7 +156,24 @@ std::vector<int> PropagationModel::visit_order(const std::vector<int>& moved) co
     for (int p = nodes[n].parent; p >= 0; p = nodes[p].parent) ++d;
     return d;
   };
-  const int top = options.scope == PropagationScope::Face ? 0 : options.scope == PropagationScope::Half ? 1 : 2;
+  if (options.scope == PropagationScope::Region) {
+    // The leaves (and linked leaves) in the order their points were moved; first their common
+    // ancestor when there are several.
+    const std::vector<int> leaves = region_leaves(moved);
+    if (leaves.size() > 1) {
+      int a = leaves[0];
+      auto contains = [&](int anc, int n) {
+        for (; n >= 0; n = nodes[n].parent)
+          if (n == anc) return true;
+        return false;
+      };
+      while (a >= 0 && !std::all_of(leaves.begin(), leaves.end(), [&](int l) { return contains(a, l); })) a = nodes[a].parent;
+      if (a >= 0) order.push_back(a);
+    }
+    for (int l : leaves) order.push_back(l);
+    return order;
+  }
+  const int top = options.scope == PropagationScope::Half ? 1 : 0;
   std::function<void(int)> visit = [&](int n) {
     if (n < 0 || seen[n] || depth(n) < top) return;
     seen[n] = 1;
@@ -219,7 +263,15 @@ Eigen::RowVectorXd PropagationModel::propagate(const Eigen::RowVectorXd& from, c
       for (int p = 0; p < P; ++p)
         if (side * from(2 * p) < -kMid) fixed[p] = 1;
   }
-  for (int n : visit_order(moved)) x = project_node(n, x, from, fixed);
+  const std::vector<int> order = visit_order(moved);
+  std::vector<char> held = fixed;  // at a common parent in the Region scope: the points of leaves not in the move
+  if (options.scope == PropagationScope::Region) {
+    std::vector<char> in_move(P, 0);
+    for (int l : region_leaves(moved))
+      for (int p : nodes[l].points) in_move[p] = 1;
+    for (int p = 0; p < P; ++p) held[p] = held[p] || !in_move[p];
+  }
+  for (int n : order) x = project_node(n, x, from, nodes[n].children.empty() ? fixed : held);
   return x;
 }
 
@@ -237,6 +289,7 @@ std::string PropagationModel::serialize() const {
     w.ints(n.points);
     w.i32(n.parent);
     w.ints(n.children);
+    w.ints(n.linked);
     w.matrix(n.pca.mean);
     w.matrix(n.pca.basis);
     w.matrix(n.pca.variance);
@@ -267,6 +320,7 @@ PropagationModel PropagationModel::deserialize(const std::string& bytes) {
     n.points = r.ints();
     n.parent = r.i32();
     n.children = r.ints();
+    if (format >= 4) n.linked = r.ints();  // older formats: no linked leaves
     const Eigen::MatrixXd mean = r.matrix(), basis = r.matrix(), variance = r.matrix(), spectrum = r.matrix();
     const auto D = static_cast<Eigen::Index>(2 * n.points.size());
     if (mean.rows() != 1 || mean.cols() != D || basis.rows() != D || variance.cols() != 1 ||
@@ -285,6 +339,9 @@ PropagationModel PropagationModel::deserialize(const std::string& bytes) {
     if ((n.parent < 0) != (i == N - 1) || n.parent >= N || n.parent == i) r.fail("bad parent of node " + n.name);
     for (int c : n.children)
       if (c < 0 || c >= N || m.nodes[c].parent != i) r.fail("bad child of node " + n.name);
+    for (int l : n.linked)
+      if (l < 0 || l >= N || l == i || !m.nodes[l].children.empty() || !n.children.empty())
+        r.fail("bad linked leaf of node " + n.name);
     for (int p : n.points)
       if (p < 0 || p >= static_cast<int>(m.nodes.back().points.size())) r.fail("bad point in node " + n.name);
   }

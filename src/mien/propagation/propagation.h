@@ -28,6 +28,11 @@ struct PropagationNode {
   std::vector<int> points;   ///< portrait point indices, ascending.
   int parent = -1;           ///< index into PropagationModel::nodes; -1 at the root.
   std::vector<int> children; ///< indices into PropagationModel::nodes.
+  /// Leaves only: the other leaves a layout curve joins this one with (the upper and lower lip
+  /// share the lip outlines and their corners). In the Region scope a move in one also re-fits
+  /// the others, in their common parent with that parent's other points held: a drawn stroke
+  /// moves as one, and a mouth corner moves both lips.
+  std::vector<int> linked;
   PcaModel pca;              ///< over the 2·#points coordinates (x0,y0,x1,y1,… of `points`), cm.
 };
 
@@ -40,7 +45,7 @@ struct PropagationNode {
 /// free_weight → 0 and prior 1 this is the probabilistic-PCA estimate given the dragged points.
 /// A node without dragged points projects its δV (every point weight 1, same prior).
 /// How far a move propagates: the hierarchy's levels. Region: only the leaves holding moved
-/// points; Half: also their middle node (upper or lower face) and its other leaves; Face: the
+/// points and the leaves linked to them (PropagationNode::linked); Half: also their middle node (upper or lower face) and its other leaves; Face: the
 /// whole hierarchy, as in the paper's Algorithm 1.
 enum class PropagationScope { Region, Half, Face };
 /// Parses "region", "half" or "face"; throws InvalidInput otherwise.
@@ -81,8 +86,12 @@ struct PropagationModel {
 
   /// Returns the nodes Algorithm 1 visits for these moved points, in order: from each leaf
   /// holding a moved point, up before down (no higher than options.scope allows), each node
-  /// once. Empty when nothing moved.
+  /// once. In the Region scope: the moved points' leaves and their linked leaves; when that is
+  /// more than one leaf, their common parent first (fitted with its other leaves' points held).
+  /// Empty when nothing moved.
   std::vector<int> visit_order(const std::vector<int>& moved) const;
+  /// Returns the leaves holding moved points, with (Region scope) their linked leaves, ascending.
+  std::vector<int> region_leaves(const std::vector<int>& moved) const;
 
   /// Returns x (1×2P) with node `n`'s free points replaced by the projection of the node's
   /// δV (x − base if options.relative, else x − mean) onto its truncated PCA space, fitted so

@@ -60,6 +60,14 @@ RefineSolver::RefineSolver(const Database& db, const FaceKit& kit, RefineOptions
     for (const auto& k : opt_.keep_prior) keep = keep || kit.expression_names()[e].rfind(k, 0) == 0;
     keep_.push_back(keep);
   }
+  {
+    const auto& nm = kit.expression_names();
+    auto at = [&](const std::string& n) { return static_cast<int>(std::find(nm.begin(), nm.end(), n) - nm.begin()); };
+    for (const char* g : {"eyeLookDown", "eyeLookUp"}) {
+      const int l = at(std::string(g) + "_L"), r = at(std::string(g) + "_R");
+      if (l < E && r < E) gaze_pairs_.emplace_back(l, r);
+    }
+  }
   influence_.resize(P.size(), E);
   for (int i = 0; i < P.size(); ++i)
     for (Eigen::Index e = 0; e < E; ++e) influence_(i, e) = Bp_.block(2 * i, e, 2, 1).norm();
@@ -163,7 +171,7 @@ Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const 
       a.segment<2>(2 * i).setConstant(opt_.placed_weight);
       reach += motion_share_.row(i).transpose();
     }
-    reach = (4.0 * reach).cwiseMin(1.0);
+    reach = (opt_.reach_gain * (reach.array() - opt_.reach_floor).max(0.0)).matrix().cwiseMin(1.0);
     for (Eigen::Index e = 0; e < E; ++e)
       if (keep_[e]) reach(e) = 0;
     const Eigen::VectorXd d = (1.0 - (1.0 - std::sqrt(std::max(0.0, opt_.placed_prior))) * reach.array()).matrix();
@@ -178,6 +186,11 @@ Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const 
     H = Bp_.transpose() * a.asDiagonal() * Bp_ + opt_.prior_weight * Pd;
     H.diagonal().array() += opt_.ridge;
     g = Bp_.transpose() * a.asDiagonal() * (q - p0_).transpose() + opt_.prior_weight * (Pd * prior);
+    if (!placed.empty() && opt_.gaze_conjugate > 0)
+      for (auto [l, r] : gaze_pairs_) {  // ρ (w_l − w_r)²: positive semidefinite, keeps H positive definite
+        H(l, l) += opt_.gaze_conjugate, H(r, r) += opt_.gaze_conjugate;
+        H(l, r) -= opt_.gaze_conjugate, H(r, l) -= opt_.gaze_conjugate;
+      }
   }
   Eigen::VectorXd w = prior.cwiseMax(0.0).cwiseMin(1.0);
   std::vector<double> penalty(pairs_.size(), 0.0);
@@ -228,12 +241,12 @@ Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const 
   return w;
 }
 
-Eigen::VectorXd RefineSolver::local(const Eigen::RowVectorXd& q, Eigen::VectorXd prior) const {
+Eigen::VectorXd RefineSolver::local(const Eigen::RowVectorXd& q, Eigen::VectorXd prior, const std::vector<int>& placed) const {
   const Eigen::MatrixXd& X = db_.frames.portraits;
-  for (int g = 0; g < static_cast<int>(group_cols_.size()); ++g) {
-    if (std::find(shape_group_.begin(), shape_group_.end(), g) == shape_group_.end()) continue;
-    // Brute force over the frames on this group's coordinates (a few hundred thousand flops).
-    const std::vector<int>& cols = group_cols_[g];
+  std::vector<char> is_placed(q.size() / 2, 0);
+  for (int i : placed) is_placed[i] = 1;
+  // The K frames nearest to q on these coordinates (brute force: a few hundred thousand flops).
+  auto nearest_blend = [&](const std::vector<int>& cols) {
     std::vector<std::pair<double, int>> best;
     for (Eigen::Index f = 0; f < X.rows(); ++f) {
       double d = 0;
@@ -247,9 +260,28 @@ Eigen::VectorXd RefineSolver::local(const Eigen::RowVectorXd& q, Eigen::VectorXd
     std::vector<int> index;
     std::vector<double> dist;
     for (auto [d, f] : best) index.push_back(f), dist.push_back(std::sqrt(d));
-    const Eigen::RowVectorXd w = blend_rows(db_.frames.weights, index, idw_weights(dist));
+    return Eigen::RowVectorXd(blend_rows(db_.frames.weights, index, idw_weights(dist)));
+  };
+  for (int g = 0; g < static_cast<int>(group_cols_.size()); ++g) {
+    bool any = false, any_kept = false;
     for (size_t e = 0; e < shape_group_.size(); ++e)
-      if (shape_group_[e] == g) prior(e) = w(e);
+      if (shape_group_[e] == g) (keep_[e] ? any_kept : any) = true;
+    if (any) {
+      const Eigen::RowVectorXd w = nearest_blend(group_cols_[g]);
+      for (size_t e = 0; e < shape_group_.size(); ++e)
+        if (shape_group_[e] == g && !keep_[e]) prior(e) = w(e);
+    }
+    if (any_kept) {
+      // Weights the portrait cannot tell apart from the edit (gaze from a lid): from the
+      // group's points the user did not place, so a lid dragged shut does not look down.
+      std::vector<int> cols;
+      for (int c : group_cols_[g])
+        if (!is_placed[c / 2]) cols.push_back(c);
+      if (cols.size() < 4) continue;  // nothing left to tell: the whole-face prior stays
+      const Eigen::RowVectorXd w = nearest_blend(cols);
+      for (size_t e = 0; e < shape_group_.size(); ++e)
+        if (shape_group_[e] == g && keep_[e]) prior(e) = w(e);
+    }
   }
   return prior;
 }
@@ -258,7 +290,7 @@ Match RefineSolver::solve(const Eigen::RowVectorXd& q, const std::vector<int>& p
   Match m = match_portrait(db_, q, opt_.K);
   if (opt_.local_prior && !placed.empty()) {
     if (q.size() != p0_.size() || !q.allFinite()) throw InvalidInput("refine: portrait has the wrong size or a non-finite value");
-    m.expression = local(q, m.expression.transpose()).transpose();
+    m.expression = local(q, m.expression.transpose(), placed).transpose();
   }
   double scale = 1.0;
   if (opt_.follow_past_data && m.far && m.distance_to_data > 0)

@@ -50,6 +50,17 @@ struct RefineOptions {
   /// frames nearest to the whole face, and a brow edit finds no frown in its prior. Only for
   /// deliberate edits (placed points given): a plain query keeps the whole-face prior.
   bool local_prior = true;
+  /// Deliberate edits: a weight counts as the edit's own (its prior relaxed, see placed_prior)
+  /// in proportion to reach_gain × the share of its squared portrait motion on placed points
+  /// (capped at 1)…
+  double reach_gain = 4.0;
+  /// …after that share less this floor: shapes that only touch the edited part (cheekSquint
+  /// lowers a brow by 1 mm but mostly lifts the lower lid and the lip corner) keep their prior.
+  double reach_floor = 0.0;
+  /// Deliberate edits: penalty weight on vertical gaze disparity, (eyeLookDown_L − eyeLookDown_R)²
+  /// and the same for eyeLookUp (weight² vs cm², like λ). Real eyes look up and down together,
+  /// so a lid dragged on one eye is a blink, not that eye alone looking down. 0: off.
+  double gaze_conjugate = 1000.0;
 };
 
 /// The refine solver for a database built on a face kit: the portrait of the default face is
@@ -87,12 +98,14 @@ class RefineSolver {
   Eigen::MatrixXd H_;         ///< BpᵀBp + λP + μI.
   Eigen::MatrixXd P_;         ///< E×E prior precision (identity, or the normalised Σ⁻¹).
   std::vector<char> keep_;    ///< per weight: never relaxed (keep_prior).
+  std::vector<std::pair<int, int>> gaze_pairs_;  ///< (left, right) vertical gaze weights that move together.
   Eigen::MatrixXd motion_share_;  ///< P×E: each point's share of each weight's squared portrait motion.
   Eigen::MatrixXd influence_; ///< P×E: how far each weight moves each portrait point (cm), over its largest.
   std::vector<std::vector<int>> group_cols_;  ///< portrait coordinates of each local-prior group.
   std::vector<int> shape_group_;              ///< per weight: its group, or −1 (keeps the global prior).
-  /// Returns the prior with each weight taken from the K nearest frames on its group's points.
-  Eigen::VectorXd local(const Eigen::RowVectorXd& q, Eigen::VectorXd prior) const;
+  /// Returns the prior with each weight taken from the K nearest frames on its group's points
+  /// (keep_prior weights: on the group's points that are not placed).
+  Eigen::VectorXd local(const Eigen::RowVectorXd& q, Eigen::VectorXd prior, const std::vector<int>& placed) const;
   std::vector<std::pair<int, int>> pairs_;  ///< (upper, lower) portrait point pairs that must not cross.
   std::vector<double> bound_;               ///< per pair: the smallest gap (cm) seen in the data.
 };
