@@ -47,7 +47,10 @@ TEST(StudyTest, ProtocolsOnHeldOutTargets) {
   ASSERT_EQ(reg.pinned_moved_mm.size(), 2u);
   for (double m : reg.pinned_moved_mm) EXPECT_EQ(m, 0.0);
   ASSERT_EQ(reg.earlier_region_mm.size(), 2u);
+  ASSERT_EQ(reg.earlier_region_2d_mm.size(), 2u);
   for (double m : reg.earlier_region_mm) EXPECT_GE(m, 0.0);
+  // Later edits take no earlier region away from its target by more than a stroke's width.
+  for (double m : reg.earlier_region_2d_mm) EXPECT_LT(m, 1.0);
   // A target made of two frames' halves is asymmetric, and so is the face the user ends with.
   ASSERT_EQ(asym.target_asymmetry.size(), 2u);
   for (size_t i = 0; i < 2; ++i) {
@@ -56,5 +59,8 @@ TEST(StudyTest, ProtocolsOnHeldOutTargets) {
   }
   EXPECT_THROW(run_study(default_kit(), default_markers(), default_portrait(), default_frames(),
                          [] { StudyOptions b; b.protocols = {"everything"}; return b; }()),
+               InvalidInput);
+  EXPECT_THROW(run_study(default_kit(), default_markers(), default_portrait(), default_frames(),
+                         [] { StudyOptions b; b.user = "oracle"; return b; }()),
                InvalidInput);
 }

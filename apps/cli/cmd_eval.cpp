@@ -152,7 +152,7 @@ void register_study(CLI::App& app) {
     int targets = 100, max_drags = 30;
     double tolerance = 0.05;
     std::string solver = "refine", markdown, json, plot, plot_drags;
-    std::string protocols = "basic,regions,asymmetric", scope;
+    std::string protocols = "basic,regions,asymmetric", scope, user = "portrait";
   };
   auto o = std::make_shared<Opts>();
   data_folder(c->add_option("--data", o->data, "data folder")->capture_default_str());
@@ -165,6 +165,10 @@ void register_study(CLI::App& app) {
                 "another, every placed point pinned), asymmetric (left half of one held-out frame, right half of another)")
       ->capture_default_str();
   c->add_option("--scope", o->scope, "propagation scope: region, half or face (default: the database's)");
+  c->add_option("--user", o->user,
+                "which point the simulated user drags next: portrait (farthest in the edited portrait) or ghost "
+                "(farthest in the posed face's own portrait, as the studio's ghost shows)")
+      ->capture_default_str();
   output(c->add_option("--markdown", o->markdown, "also write the table to a file"));
   output(c->add_option("--json", o->json, "also write drags per target and the error curves as JSON"));
   output(c->add_option("--plot", o->plot, "also write a PNG of the mean face error after each drag per variant"));
@@ -188,6 +192,8 @@ void register_study(CLI::App& app) {
     if (so.targets < 1) throw InvalidInput("--targets: must be >= 1");
     if (!o->scope.empty()) parse_scope(o->scope);  // a bad name fails before the data is read
     so.scope = o->scope;
+    if (o->user != "portrait" && o->user != "ghost") throw InvalidInput("--user: portrait or ghost, not '" + o->user + "'");
+    so.user = o->user;
     const auto vs = run_study(kit, m, p, frames, so, [](const std::string& s) { std::cerr << "  " << s << "\n"; });
     const std::string md = study_markdown(vs);
     std::printf("%s", md.c_str());
@@ -223,7 +229,8 @@ void register_study(CLI::App& app) {
         j.push_back({{"variant", v.name}, {"protocol", v.protocol}, {"drags", v.drags},
                      {"mean_error_after_mm", v.mean_error_after}, {"floor_mm", v.floor_mm},
                      {"median_drags", v.median_drags()}, {"success_rate", v.success_rate()},
-                     {"earlier_region_mm", v.earlier_region_mm}, {"pinned_moved_mm", v.pinned_moved_mm},
+                     {"earlier_region_mm", v.earlier_region_mm}, {"earlier_region_2d_mm", v.earlier_region_2d_mm},
+                     {"pinned_moved_mm", v.pinned_moved_mm},
                      {"target_asymmetry", v.target_asymmetry}, {"solved_asymmetry", v.solved_asymmetry}});
       write_file_atomic(o->json, j.dump(2));
     }

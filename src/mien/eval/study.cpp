@@ -58,6 +58,8 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
   auto wants = [&](const std::string& p) {
     return std::find(opt.protocols.begin(), opt.protocols.end(), p) != opt.protocols.end();
   };
+  if (opt.user != "portrait" && opt.user != "ghost")
+    throw InvalidInput("study: unknown user '" + opt.user + "' (portrait or ghost)");
   for (const auto& p : opt.protocols)
     if (p != "basic" && p != "regions" && p != "asymmetric")
       throw InvalidInput("study: unknown protocol '" + p + "' (basic, regions, asymmetric)");
@@ -72,6 +74,15 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
       v.name = std::string(i % 2 ? "propagation on" : "propagation off") + (i / 2 ? ", from library" : ", from neutral");
       vs.push_back(v);
     }
+  if (wants("basic")) {  // the same start with the parts left free: what pinning library parts costs
+    StudyVariant v;
+    v.protocol = "basic";
+    v.propagation = true;
+    v.library_start = true;
+    v.pin_library = false;
+    v.name = "propagation on, from library, parts not pinned";
+    vs.push_back(v);
+  }
   if (wants("regions")) {
     StudyVariant v;
     v.protocol = "regions";
@@ -116,7 +127,7 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
     const int want = opt.targets / num_takes + (t < opt.targets % num_takes);
     if (want == 0 || test.size() == 0) continue;
     const Database db = build_database(kit, markers, portrait, frames.select_take(t, false));
-    const PortraitSolver solver(db, kit, opt.solver);
+    const PortraitSolver solver(db, kit, opt.solver, opt.refine);
     PropagationModel prop = db.propagation;
     if (!opt.scope.empty()) prop.options.scope = parse_scope(opt.scope);
     const RefineSolver& model = solver.refiner();
@@ -155,7 +166,7 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
             cur = db.library.place(cur, c, best, db.neutral_portrait, portrait);
             // A part placed by a click is pinned, as the studio does.
             for (int p : db.library.categories[c].points)
-              if (std::find(placed.begin(), placed.end(), p) == placed.end()) placed.push_back(p);
+              if (v.pin_library && std::find(placed.begin(), placed.end(), p) == placed.end()) placed.push_back(p);
           }
         std::vector<Eigen::Vector2d> placed_at(portrait.size());
         for (int p : placed) placed_at[p] = cur.segment<2>(2 * p).transpose();
@@ -188,17 +199,21 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
               v.mean_error_after[d] += err;
               continue;
             }
-            double worst_e = -1;
-            for (int p : queue) {
-              const double e = (cur.segment<2>(2 * p) - target.segment<2>(2 * p)).squaredNorm();
-              if (e > worst_e) worst_e = e, pick = p;
-            }
-          } else {
-            double worst_e = -1;
-            for (int p = 0; p < db.num_points(); ++p) {
-              const double e = (cur.segment<2>(2 * p) - target.segment<2>(2 * p)).squaredNorm();
-              if (e > worst_e) worst_e = e, pick = p;
-            }
+          }
+          // What the user looks at: the edited portrait, or the ghost (the posed face's portrait).
+          const Eigen::RowVectorXd seen = opt.user == "ghost" ? model.portrait_of_weights(w) : cur;
+          std::vector<int> all;
+          if (v.protocol != "regions")
+            for (int p = 0; p < db.num_points(); ++p)
+              if ((cur.segment<2>(2 * p) - target.segment<2>(2 * p)).norm() > 1e-3) all.push_back(p);
+          double worst_e = -1;
+          for (int p : v.protocol == "regions" ? queue : all) {
+            const double e = (seen.segment<2>(2 * p) - target.segment<2>(2 * p)).squaredNorm();
+            if (e > worst_e) worst_e = e, pick = p;
+          }
+          if (pick < 0) {  // every point on target already
+            v.mean_error_after[d] += err;
+            continue;
           }
           std::vector<int> pins = placed;
           pins.erase(std::remove(pins.begin(), pins.end(), pick), pins.end());
@@ -212,10 +227,25 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
           if (used < 0 && err <= floor + opt.tolerance_mm) used = d;
         }
         if (v.protocol == "regions") {
-          double most = 0;
-          for (size_t k = 0; k < done.size(); ++k)  // every region finished before the last solve
-            most = std::max(most, face_error(done[k].second, w, &area[done[k].first]));
+          // How far a later edit takes an earlier region away from its target: the rise of that
+          // region's error (its face area in 3D; its points in the posed face's own portrait, 2D)
+          // from when the region was done to the last solve. Moving closer counts as 0.
+          double most = 0, most2 = 0;
+          const Eigen::RowVectorXd ghost = model.portrait_of_weights(w);
+          for (size_t k = 0; k < done.size(); ++k) {
+            const int r = done[k].first;
+            most = std::max(most, face_error(w, w_true, &area[r]) - face_error(done[k].second, w_true, &area[r]));
+            const Eigen::RowVectorXd then = model.portrait_of_weights(done[k].second);
+            const std::vector<int> pts = portrait.in_region(regions[r]);
+            double e_now = 0, e_then = 0;
+            for (int p : pts) {
+              e_now += 10.0 * (ghost.segment<2>(2 * p) - target.segment<2>(2 * p)).norm();
+              e_then += 10.0 * (then.segment<2>(2 * p) - target.segment<2>(2 * p)).norm();
+            }
+            most2 = std::max(most2, (e_now - e_then) / std::max<size_t>(1, pts.size()));
+          }
           v.earlier_region_mm.push_back(most);
+          v.earlier_region_2d_mm.push_back(most2);
           v.pinned_moved_mm.push_back(pinned_moved);
         }
         if (v.protocol == "asymmetric") {
@@ -241,7 +271,7 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
 
 std::string study_markdown(const std::vector<StudyVariant>& vs) {
   std::ostringstream o;
-  char buf[320];
+  char buf[1024];
   o << "| variant | targets | median drags | success rate | floor (mm, mean) | mean error at start (mm) | after 5 | after 10 | after "
        "last |\n|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& v : vs) {
@@ -256,12 +286,16 @@ std::string study_markdown(const std::vector<StudyVariant>& vs) {
   }
   for (const auto& v : vs) {
     if (v.protocol == "regions" && !v.earlier_region_mm.empty()) {
-      double mx = 0, pin = 0, ok = 0;
+      double mx = 0, pin = 0, ok = 0, mx2 = 0, ok2 = 0;
       for (double x : v.earlier_region_mm) mx = std::max(mx, x), ok += x <= 0.1;
+      for (double x : v.earlier_region_2d_mm) mx2 = std::max(mx2, x), ok2 += x <= 0.1;
       for (double x : v.pinned_moved_mm) pin = std::max(pin, x);
       std::snprintf(buf, sizeof buf,
-                    "\nregions one after another: an earlier region's face area moves %.3f mm (median over targets of the "
-                    "largest), %.3f mm at most; %.0f%% of targets within 0.1 mm; pinned points moved %.4f mm at most (2D)\n",
+                    "\nregions one after another (%s): how far later edits take a region that was done away from its "
+                    "target — the posed face's own portrait at its points %.3f mm (median over targets of the worst "
+                    "region), %.3f mm at most, %.0f%% of targets within 0.1 mm; its face area (vertices within 1 cm) "
+                    "%.3f mm, %.3f mm at most, %.0f%% within 0.1 mm; pinned points moved %.4f mm at most (2D)\n",
+                    v.name.c_str(), median_of(v.earlier_region_2d_mm), mx2, 100 * ok2 / v.earlier_region_2d_mm.size(),
                     median_of(v.earlier_region_mm), mx, 100 * ok / v.earlier_region_mm.size(), pin);
       o << buf;
     }

@@ -28,6 +28,11 @@ struct StudyOptions {
   std::string scope;          ///< propagation scope (region, half, face); empty: the database's.
   /// "regions": a region is done when each of its points is within this of its target (cm).
   double region_done_cm = 0.05;
+  /// Which point the simulated user drags next: "portrait" (the point of the edited portrait
+  /// farthest from its target) or "ghost" (the point where the posed face's own portrait, the
+  /// ghost the studio draws, is farthest from the target, among points not yet on target).
+  std::string user = "portrait";
+  RefineOptions refine;       ///< the solver's options (the defaults, unless measuring them).
 };
 
 struct StudyVariant {
@@ -35,14 +40,19 @@ struct StudyVariant {
   std::string protocol;             ///< "basic", "regions" or "asymmetric".
   bool propagation = false;
   bool library_start = false;
+  bool pin_library = true;          ///< the library's parts are pinned when placed (as the studio does).
   std::vector<int> drags;           ///< per target: drags used (max_drags+1 when it failed).
   std::vector<double> mean_error_after;  ///< mean face error (mm) after 0, 1, … max_drags drags.
   std::vector<double> floor_mm;     ///< per target: the solver's floor (every point placed exactly).
   int successes = 0;
-  /// "regions": per target, the largest mean movement (mm) of an earlier region's face area
-  /// between the solve that finished it and the last solve; and the largest 2D movement (mm) of
-  /// a placed (pinned) point after it was placed.
+  /// "regions": per target, the largest rise (mm) of an earlier region's face-area error (its
+  /// vertices within 1 cm, against the true face) from the solve that finished it to the last
+  /// solve (0 when it only got closer); and the largest 2D movement (mm) of a placed (pinned)
+  /// point after it was placed.
   std::vector<double> earlier_region_mm, pinned_moved_mm;
+  /// "regions": the same rise for the region's points in the posed face's own portrait (what the
+  /// 3D face draws there; mean 2D distance to the target, mm).
+  std::vector<double> earlier_region_2d_mm;
   /// "asymmetric": per target, (left − right) of the one-sided weights in the target and in
   /// the user's last solve, summed over the kit's _L/_R pairs.
   std::vector<double> target_asymmetry, solved_asymmetry;
