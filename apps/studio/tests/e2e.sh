@@ -113,6 +113,8 @@ elif name == "smile":
     for k in ["mouthSmileLeft", "mouthSmileRight"]:
         check(abs(w2[k] - w1[k]) < 0.1, f"the brow nudge keeps {k}: |{w2[k]:.3f} - {w1[k]:.3f}| < 0.1")
     check(s2["portrait"][2 * 53:2 * 53 + 2] == s1["portrait"][2 * 53:2 * 53 + 2], "the smile's corner stayed pinned")
+    bl, br = w2["browOuterUpLeft"], w2["browOuterUpRight"]
+    check(bl > 0.1 and br < 0.5 * bl, f"the nudge raised that brow only (Symmetric off): browOuterUp {bl:.3f} / {br:.3f}")
 elif name == "smirk":
     s0, s1, s2 = state("smirk-0.json"), state("smirk-1.json"), state("smirk-2.json")
     L, R = s1["arkit_weights"]["mouthSmileLeft"], s1["arkit_weights"]["mouthSmileRight"]

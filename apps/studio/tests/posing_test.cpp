@@ -350,3 +350,26 @@ TEST_F(StudioTest, StateReportGivesTheArkitWeights) {
   EXPECT_GT(w["jawOpen"].get<double>(), 0.1) << "a lower lip dragged down opens the jaw";
 }
 
+
+// One-sided (Symmetric off): one brow raised, one lid closed, each on its own side only
+// (measured: browOuterUp 0.38 / 0.05 for 4 mm; eyeBlink 0.55 / 0 for the lid onto the lower lid).
+TEST_F(StudioTest, OneBrowAndOneLidAreOneSided) {
+  const double px = 1.0 / mm_per_px(s);  // pixels per mm
+  ui.drag_point(s, point_named(*s.db, "brow_left_upper_1"), 0, -4 * px);
+  const double bl = arkit(s, "browOuterUpLeft"), br = arkit(s, "browOuterUpRight");
+  EXPECT_GT(bl, 0.2) << "4 mm raises the brow";
+  EXPECT_LT(br, 0.5 * bl) << "the other brow at most half as much";
+  ui.click(s, s.widgets.at("portrait/reset"));
+  // The whole upper lid (its 4 points) onto the lower lid: a wink.
+  s.selection = {point_named(*s.db, "eye_left_upper_1"), point_named(*s.db, "eye_left_upper_2"),
+                 point_named(*s.db, "eye_left_upper_3"), point_named(*s.db, "eye_left_upper_4")};
+  s.drag.start_portrait = s.doc.portrait;
+  const double gap = s.doc.portrait(2 * point_named(*s.db, "eye_left_upper_2") + 1) -
+                     s.doc.portrait(2 * point_named(*s.db, "eye_left_lower_2") + 1);
+  ASSERT_GT(gap, 0.3);
+  move_selection(s, Eigen::Vector2d(0, -gap));
+  s.drag = Drag{};
+  const double el = arkit(s, "eyeBlinkLeft"), er = arkit(s, "eyeBlinkRight");
+  EXPECT_GT(el, 0.3) << "the lid onto the lower lid closes that eye";
+  EXPECT_LT(er, 0.5 * el) << "and not the other";
+}
