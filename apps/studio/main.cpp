@@ -25,6 +25,7 @@
 #include "compositor.h"
 #include "present_x11.h"
 #include "image_compare.h"
+#include "key_hold.h"
 #include "mien/core/errors.h"
 #include "mien/core/paths.h"
 #include "mien/io/file.h"
@@ -97,6 +98,15 @@ struct App {
 };
 
 App* g_app = nullptr;
+KeyHold g_key_hold;  // quick key taps: see key_hold.h
+
+// Every key event goes through here to the ImGui backend; a release in the same frame as its
+// press is held back until a frame has seen the key down.
+void on_key(GLFWwindow* w, int key, int scancode, int action, int mods) {
+  if (action == GLFW_PRESS) g_key_hold.event(key, true, mods);
+  if (action == GLFW_RELEASE && !g_key_hold.event(key, false, mods)) return;
+  ImGui_ImplGlfw_KeyCallback(w, key, scancode, action, mods);
+}
 volatile std::sig_atomic_t g_stop = 0;  // SIGINT / SIGTERM: leave the loop, autosave, exit
 extern "C" void on_signal(int) { g_stop = 1; }
 
@@ -153,6 +163,20 @@ class ScriptPlayer {
           ImGui_ImplGlfw_MouseButtonCallback(w, e.button, GLFW_RELEASE, mods_held());
           held_[e.button] = false;
           return;
+        case ScriptEvent::MouseDownAt:
+          resolve_target(e.target, s, x_, y_, x_, y_);
+          moved_ = true;
+          ImGui_ImplGlfw_MouseButtonCallback(w, 0, GLFW_PRESS, mods_held());
+          held_[0] = true;
+          return;
+        case ScriptEvent::KeyTap:  // all within one frame, through the app's own key path
+          for (int m : {GLFW_MOD_CONTROL, GLFW_MOD_SHIFT, GLFW_MOD_ALT})
+            if (e.mods & m) on_key(w, mod_key(m), 0, GLFW_PRESS, e.mods);
+          on_key(w, e.key, 0, GLFW_PRESS, e.mods);
+          on_key(w, e.key, 0, GLFW_RELEASE, e.mods);
+          for (int m : {GLFW_MOD_CONTROL, GLFW_MOD_SHIFT, GLFW_MOD_ALT})
+            if (e.mods & m) on_key(w, mod_key(m), 0, GLFW_RELEASE, 0);
+          return;
         case ScriptEvent::Key:
           press_mods(w, e.mods);
           ImGui_ImplGlfw_KeyCallback(w, e.key, 0, GLFW_PRESS, e.mods);
@@ -200,6 +224,9 @@ class ScriptPlayer {
   int mods_held() const {
     const ImGuiIO& io = ImGui::GetIO();
     return (io.KeyShift ? GLFW_MOD_SHIFT : 0) | (io.KeyCtrl ? GLFW_MOD_CONTROL : 0) | (io.KeyAlt ? GLFW_MOD_ALT : 0);
+  }
+  static int mod_key(int mod) {
+    return mod == GLFW_MOD_CONTROL ? GLFW_KEY_LEFT_CONTROL : mod == GLFW_MOD_SHIFT ? GLFW_KEY_LEFT_SHIFT : GLFW_KEY_LEFT_ALT;
   }
   static void press_mods(GLFWwindow* w, int mods) {
     if (mods & GLFW_MOD_CONTROL) ImGui_ImplGlfw_KeyCallback(w, GLFW_KEY_LEFT_CONTROL, 0, GLFW_PRESS, mods);
@@ -333,6 +360,7 @@ int main(int argc, char** argv) {
     if (fs::exists(font)) io.Fonts->AddFontFromFileTTF(font, 15.0f);
     apply_studio_style();
     ImGui_ImplGlfw_InitForOpenGL(app.window, true);
+    glfwSetKeyCallback(app.window, on_key);  // in front of the backend's (which it calls)
     ImGui_ImplOpenGL3_Init("#version 330 core");
 
     AppState& s = app.state;
@@ -367,6 +395,8 @@ int main(int argc, char** argv) {
     if (autosaving) autosave = claim_autosave_path(autosave);  // a second instance must not overwrite the first's
     auto last_autosave = Clock::now();
     std::vector<double> frame_ms, latency_ms, render_ms, faces_ms, ui_ms, cpu_frame_ms, panels_ms;
+    std::vector<double> playback_ms, idle_ms, playback_show_ms, playback_cpu_ms, playback_faces_ms;  // while playing, and idle frames
+    s.timeline.fixed_step = scripted;  // a script's playback: one animation frame per frame, reproducible
     // Drag frames, stage by stage (--report-timing): engine, normals, upload, 3D raster, portrait
     // drawing (CPU + raster), other UI (CPU + raster), swap.
     std::map<std::string, std::vector<double>> stage_ms;
@@ -392,6 +422,7 @@ int main(int argc, char** argv) {
       ImGui::NewFrame();
       s.widgets.clear();
       draw_studio(s);
+      const bool playing = s.timeline.playing;
       ImGui::Render();
       int fw, fh, ww, wh;
       glfwGetFramebufferSize(app.window, &fw, &fh);
@@ -439,6 +470,13 @@ int main(int argc, char** argv) {
       }
       ++frames_rendered;
       if (frames_rendered > 3) {
+        if (playing) {
+          playback_ms.push_back(ms_between(t0, Clock::now()));
+          playback_show_ms.push_back(s.timeline.show_ms);
+          playback_cpu_ms.push_back(cpu_ms() - c0);
+          playback_faces_ms.push_back(ms_between(tr, tf));
+        }
+        else if (s.pose_version == version && !renderer->last_drew()) idle_ms.push_back(ms_between(t0, Clock::now()));
         frame_ms.push_back(ms_between(t0, t1));
         render_ms.push_back(ms_between(tr, t1));
         faces_ms.push_back(ms_between(tr, tf));
@@ -467,6 +505,7 @@ int main(int argc, char** argv) {
         last_autosave = Clock::now();
       }
       if (scripted && !s.error.empty()) std::cerr << "mien-studio: " << s.error << "\n", s.error.clear();
+      for (auto [key, mods] : g_key_hold.release_due()) ImGui_ImplGlfw_KeyCallback(app.window, key, 0, GLFW_RELEASE, mods);
     }
     if (autosaving) {
       guarded(s, [&] { save_session(s, autosave); });
@@ -486,6 +525,16 @@ int main(int argc, char** argv) {
                              {"drag_to_update_ms_median", median(latency_ms)},
                              {"drag_to_update_ms_p90", percentile(latency_ms, 0.9)},
                              {"engine_update_ms_median", median(s.update_log_ms)},
+                             {"playback_frames", playback_ms.size()},
+                             {"playback_frame_ms_median", median(playback_ms)},
+                             {"playback_frame_ms_p90", percentile(playback_ms, 0.9)},
+                             {"playback_frame_ms_max", playback_ms.empty() ? 0.0 : *std::max_element(playback_ms.begin(), playback_ms.end())},
+                             {"playback_show_frame_ms_median", median(playback_show_ms)},
+                             {"playback_faces_render_ms_median", median(playback_faces_ms)},
+                             {"playback_cpu_ms_per_frame_median", median(playback_cpu_ms)},
+                             {"idle_frames", idle_ms.size()},
+                             {"idle_frame_ms_median", median(idle_ms)},
+                             {"idle_frame_ms_p90", percentile(idle_ms, 0.9)},
                              {"gl_renderer", gl_renderer}};
     for (const auto& [name, v] : stage_ms) timing["drag_stage_ms_median"][name] = median(v);
     if (report_timing) std::printf("%s\n", timing.dump(1).c_str());
