@@ -517,7 +517,10 @@ TEST(ReliabilityImage, JpegHuffmanTablePast256CodesIsRefused) {
 // (UBSan). A raw PNM must hold its pixels; empty IDAT chunks are dropped before stb reads the PNG.
 TEST(ReliabilityImage, PnmHeaderAloneAndEmptyIdatChunks) {
   const std::string pnm = bad_file("image/pnm-header-only-15999x1600.ppm");
-  expect_error<InvalidInput>([&] { read_image(pnm); }, {pnm, "15999×1600", "needs"});
+  expect_error<InvalidInput>([&] { read_image(pnm); }, {pnm, "16-bit PNM"});  // maximum value 863
+  expect_error<InvalidInput>([] { decode_image("P6\n15999 1600\n255\n", "raw.ppm"); }, {"raw.ppm", "15999×1600", "needs"});
+  // A 16-bit grey PNM: stb read past its buffer converting it (ASan heap overflow, sixth run).
+  expect_error<InvalidInput>([] { read_image(bad_file("image/pnm-16-bit-grey.pgm")); }, {"16-bit PNM"});
   // A header number that overflowed stb's int (UBSan, fuzz_image's fourth run).
   expect_error<InvalidInput>([] { read_image(bad_file("image/pnm-width-overflows-int.ppm")); }, {"PNM width past 65535"});
   expect_error<InvalidInput>([] { decode_image("P5 # c\n12 99999999999\n255\n", "h.pgm"); }, {"h.pgm", "PNM height"});
@@ -525,6 +528,9 @@ TEST(ReliabilityImage, PnmHeaderAloneAndEmptyIdatChunks) {
     read_image(bad_file("image/png-empty-idat-first.png"));  // the fuzzer's PNG: an error or an image, no UB
   } catch (const InvalidInput&) {
   }
+  // RLE TGA headers declaring far more pixels than their packets can cover (fifth run).
+  for (const char* f : {"image/tga-rle-64x16688-173-bytes.tga", "image/tga-rle-4108x5143-1-kb.tga"})
+    expect_error<InvalidInput>([&] { read_image(bad_file(f)); }, {"TGA of", "needs at least"});
   // A real PNG with an empty IDAT chunk put before its data decodes to the same pixels.
   RgbImage im(7, 4);
   for (size_t i = 0; i < im.rgb.size(); ++i) im.rgb[i] = static_cast<std::uint8_t>(i * 37);

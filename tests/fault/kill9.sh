@@ -2,13 +2,16 @@
 # kill -9 at random points of a write: `mien build-db`, `mien solve --out-vertices` and a studio
 # autosave (SIGTERM starts the exit autosave, SIGKILL lands somewhere in it). After every kill
 # the output must be the old file or a complete new one, byte for byte; no temporary may stay.
-#   tests/fault/kill9.sh BUILD_DIR [RUNS]     (a measurement, not in ctest: minutes)
+#   tests/fault/kill9.sh BUILD_DIR [RUNS] [PARTS]     (a measurement, not in ctest: ~40 minutes)
+# PARTS: any of build-db solve studio (default all three). MIEN_STUDIO: the studio binary to
+# use (default BUILD_DIR/apps/studio/mien-studio). Results: docs/RELIABILITY.md.
 set -euo pipefail
-build="$(cd "$1" && pwd)"; runs="${2:-50}"
+build="$(cd "$1" && pwd)"; runs="${2:-50}"; parts="${3:-build-db solve studio}"
+want() { [[ " $parts " == *" $1 "* ]]; }
 src="$(cd "$(dirname "$0")/../.." && pwd)"
-mien="$build/mien"; studio="$build/apps/studio/mien-studio"
+mien="$build/mien"; studio="${MIEN_STUDIO:-$build/apps/studio/mien-studio}"
 data="$src/data/LiveLinkFace-takes"
-t="$build/fault-kill9"; rm -rf "$t"; mkdir -p "$t"
+t="$build/fault-kill9"; mkdir -p "$t"
 rand_ms() { python3 -c "import random; print(random.randint(0, $1))"; }
 verdict() {  # name out old new : prints old/new/BROKEN (a file equal to neither must still load)
   local out="$2" old="$3" new="$4"
@@ -23,10 +26,11 @@ report() {  # name olds news broken leftovers
 leftovers() { find "$1" -name '.*.tmp-*' | wc -l; }
 
 # --- build-db: old = one take, new = another; kill at 0..T ms where T is a full run's time.
-"$mien" build-db --takes "$data/S07-001.csv.gz" --out "$t/old.db" >/dev/null 2>&1
+[ -f "$t/old.db" ] || "$mien" build-db --takes "$data/S07-001.csv.gz" --out "$t/old.db" >/dev/null 2>&1
 s0=$(date +%s%N)
-"$mien" build-db --takes "$data/alex_rom_3.csv.gz" --out "$t/new.db" >/dev/null 2>&1
+[ -f "$t/new.db" ] && ! want build-db || "$mien" build-db --takes "$data/alex_rom_3.csv.gz" --out "$t/new.db" >/dev/null 2>&1
 T=$(( ($(date +%s%N) - s0) / 1000000 ))
+if want build-db; then
 echo "build-db: a full run takes $T ms"
 mkdir -p "$t/db"
 olds=0 news=0 broken=0 during=0
@@ -50,8 +54,10 @@ echo "build-db: $during kills landed while the temporary existed"
 # A later write cleans the dead writers' temporaries (they are counted after it).
 "$mien" build-db --takes "$data/alex_rom_3.csv.gz" --out "$t/db/out.db" >/dev/null 2>&1
 report build-db $olds $news $broken "$(leftovers "$t/db")" || fail=1
+fi
 
 # --- solve --out-vertices: old = 40 portraits of one take, new = 40 of another (streamed rows).
+if want solve; then
 "$mien" portrait --weights "$data/apfel.csv.gz" --out "$t/a.csv" >/dev/null 2>&1
 head -n 41 "$t/a.csv" > "$t/a40.csv"; { head -n1 "$t/a.csv"; sed -n 1000,1039p "$t/a.csv"; } > "$t/b40.csv"
 "$mien" solve --db "$t/new.db" --portraits "$t/a40.csv" --out-vertices "$t/old.f32" >/dev/null 2>&1
@@ -72,10 +78,13 @@ for i in $(seq "$runs"); do
 done
 "$mien" solve --db "$t/new.db" --portraits "$t/b40.csv" --out-vertices "$t/solve/v.f32" >/dev/null 2>&1
 report solve $olds $news $broken "$(leftovers "$t/solve")" || fail=1
+fi
 
 # --- studio autosave: the old autosave is a session file; each run opens it, SIGTERM makes the
 # studio autosave its (different: two faces) state and exit, SIGKILL comes 0..40 ms after it.
-if [ -x "$studio" ] && command -v xvfb-run >/dev/null; then
+if ! want studio; then
+  :
+elif [ -x "$studio" ] && command -v xvfb-run >/dev/null; then
   mkdir -p "$t/studio"
   auto="$t/studio/autosave.json"
   run_studio() {  # extra args...: starts the studio in the background, sets $spid

@@ -4,6 +4,7 @@
 #include <stb_image_write.h>
 
 #include <cctype>
+#include <algorithm>
 #include <climits>
 #include <cstdint>
 #include <filesystem>
@@ -63,7 +64,8 @@ std::string without_empty_idat(const std::string& b) {
 
 // stb 2.27 reads a PNM header's numbers into an int with no overflow check (signed overflow,
 // UB: fuzz_image's "P6 16106060050055"). The header is read here first, as stb reads it
-// (whitespace, # comments, digits); a number past 65535 is refused. Returns "" or why.
+// (whitespace, # comments, digits); a number past 65535 is refused, and so is a 16-bit PNM.
+// Returns "" or why.
 std::string pnm_header_problem(const std::string& b) {
   if (b.size() < 2 || b[0] != 'P' || (b[1] != '5' && b[1] != '6')) return "";
   size_t i = 2;
@@ -77,6 +79,9 @@ std::string pnm_header_problem(const std::string& b) {
     long v = 0;
     for (; i < b.size() && std::isdigit(static_cast<unsigned char>(b[i])); ++i)
       if ((v = v * 10 + (b[i] - '0')) > 65535) return std::string("a PNM ") + what + " past 65535";
+    // 16-bit PNMs: stb 2.27 converts a 16-bit grey one to RGB with its 8-bit routine, then reads
+    // twice the buffer (heap overflow, fuzz_image's sixth run). Photos are not 16-bit PNMs.
+    if (what[0] == 'm' && v > 255) return "a 16-bit PNM (maximum value " + std::to_string(v) + "), not read";
   }
   return "";
 }
@@ -92,9 +97,28 @@ std::string pnm_problem(const std::string& b, int w, int h, int c) {
   return "";
 }
 
+// A TGA declares its size in a header with no magic, and stb decodes every pixel it declares,
+// reading zeros past the data (fuzz_image: a 173-byte RLE TGA of 64×16688 took 11 s under
+// ASan, a 1 KB one of 4108×5143 more than 60 s). Raw pixels must be present; an RLE packet
+// covers at most 128 pixels. Only for files no other reader claims (stb tries TGA last).
+std::string tga_problem(const std::string& b, int w, int h) {
+  if (b.size() < 18 || starts_with(b, "\x89PNG", 4) || starts_with(b, "BM", 2) || b[0] == 'P' ||
+      static_cast<unsigned char>(b[0]) == 0xFF)
+    return "";
+  const int type = static_cast<unsigned char>(b[2]), bpp = static_cast<unsigned char>(b[16]);
+  const uint64_t px = static_cast<uint64_t>(w) * h;
+  uint64_t need = 0;
+  if (type == 1 || type == 2 || type == 3) need = 18 + px * std::max(1, bpp / 8);
+  else if (type == 9 || type == 10 || type == 11) need = 18 + px / 128;
+  if (b.size() < need)
+    return "a TGA of " + std::to_string(w) + "×" + std::to_string(h) + " pixels needs at least " + std::to_string(need) +
+           " bytes, the file has " + std::to_string(b.size());
+  return "";
+}
+
 }  // namespace
 
-RgbImage decode_image(const std::string& bytes, const std::string& name) {
+RgbImage decode_image(const std::string& bytes, const std::string& name, long max_pixels) {
   if (bytes.size() > static_cast<size_t>(INT_MAX)) throw InvalidInput(name + ": image file too large");
   // The formats mien reads: stb's GIF, PSD, HDR and PIC decoders are not exposed to files.
   if (starts_with(bytes, "GIF8", 4) || starts_with(bytes, "8BPS", 4) || starts_with(bytes, "#?RADIANCE", 10) ||
@@ -113,11 +137,12 @@ RgbImage decode_image(const std::string& bytes, const std::string& name) {
   int w = 0, h = 0, c = 0;
   if (!stbi_info_from_memory(p, n, &w, &h, &c))
     throw InvalidInput(name + ": not a readable image (" + stbi_failure_reason() + ")");
-  if (w <= 0 || h <= 0 || w > kMaxImageSide || h > kMaxImageSide || static_cast<long>(w) * h > kMaxImagePixels)
+  if (w <= 0 || h <= 0 || w > kMaxImageSide || h > kMaxImageSide || static_cast<long>(w) * h > max_pixels)
     throw InvalidInput(name + ": image of " + std::to_string(w) + "×" + std::to_string(h) +
                        " pixels is past the limit (" + std::to_string(kMaxImageSide) + " a side, " +
-                       std::to_string(kMaxImagePixels) + " pixels)");
+                       std::to_string(max_pixels) + " pixels)");
   if (const std::string why = pnm_problem(in, w, h, c); !why.empty()) throw InvalidInput(name + ": " + why);
+  if (const std::string why = tga_problem(in, w, h); !why.empty()) throw InvalidInput(name + ": " + why);
   unsigned char* data = stbi_load_from_memory(p, n, &w, &h, &c, 3);
   if (!data) throw InvalidInput(name + ": not a readable image (" + stbi_failure_reason() + ")");
   RgbImage im;

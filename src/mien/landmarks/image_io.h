@@ -13,8 +13,9 @@ constexpr int kMaxImageSide = 32768;
 constexpr long kMaxImagePixels = 1L << 27;
 
 /// Decodes an image file's bytes as RGB; `name` is for messages. Throws InvalidInput naming it
-/// when the bytes are not a readable image or declare a size past the limits above.
-RgbImage decode_image(const std::string& bytes, const std::string& name);
+/// when the bytes are not a readable image, declare a size past the limits above (`max_pixels`:
+/// a smaller cap, as the fuzzer uses) or more pixels than a raw PNM or TGA file holds.
+RgbImage decode_image(const std::string& bytes, const std::string& name, long max_pixels = kMaxImagePixels);
 
 /// Reads a PNG, JPEG, BMP, TGA or PNM file as RGB. Throws InvalidInput naming the file when it
 /// is missing or not a readable image.
