@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "photo_panel.h"
 #include "mien/database/database.h"
 #include "mien/draw/draw.h"
 #include "mien/facekit/facekit.h"
@@ -151,6 +152,7 @@ struct AppState {
   bool animating = false;      ///< something moves on its own (playback): the main loop must not wait for input.
   std::uint64_t edits = 0;     ///< bumps on every undoable edit (push_undo): the timeline reacts to them.
   TimelineUi timeline;         ///< playhead, key selection, clipboard (timeline.h).
+  PhotoRef photo;              ///< the reference photo under the portrait (photo_panel.h).
   std::string dialog;          ///< a dialog to open next frame: "open", "save_as", "export" (UI only).
   std::string path_input;      ///< the path typed into that dialog.
   std::vector<double> update_log_ms;  ///< update_ms of every requery (for --report-timing).

@@ -114,6 +114,10 @@ void on_drop(GLFWwindow*, int count, const char** paths) {
   if (!g_app || count < 1) return;
   AppState& s = g_app->state;
   guarded(s, [&] {
+    if (is_image_path(paths[0])) {
+      open_photo(s, paths[0]);  // a photo to pose from
+      return;
+    }
     open_session(s, paths[0]);
     s.notice = "opened " + std::string(paths[0]);
   });
@@ -401,6 +405,7 @@ int main(int argc, char** argv) {
     // drawing (CPU + raster), other UI (CPU + raster), swap.
     std::map<std::string, std::vector<double>> stage_ms;
     long frames_rendered = 0;
+    std::uint64_t photo_uploaded = 0;
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
     while (!glfwWindowShouldClose(app.window) && !s.quit && !g_stop) {
@@ -422,6 +427,22 @@ int main(int argc, char** argv) {
       ImGui::NewFrame();
       s.widgets.clear();
       draw_studio(s);
+      // The reference photo's texture follows the photo (photo_panel.h): uploaded once per photo.
+      if (s.photo.version != photo_uploaded) {
+        if (s.photo.loaded()) {
+          if (s.photo.texture == 0) glGenTextures(1, &s.photo.texture);
+          glBindTexture(GL_TEXTURE_2D, s.photo.texture);
+          glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+          glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB8, s.photo.image.width, s.photo.image.height, 0, GL_RGB, GL_UNSIGNED_BYTE,
+                       s.photo.image.rgb.data());
+          glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+          glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+          glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+          glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+          glBindTexture(GL_TEXTURE_2D, 0);
+        }
+        photo_uploaded = s.photo.version;
+      }
       const bool playing = s.timeline.playing;
       ImGui::Render();
       int fw, fh, ww, wh;

@@ -158,7 +158,10 @@ void save_now(AppState& s) {
 
 void draw_dialogs(AppState& s) {
   if (!s.dialog.empty()) {
-    ImGui::OpenPopup(s.dialog == "open" ? "Open session" : s.dialog == "save_as" ? "Save session as" : "Export");
+    ImGui::OpenPopup(s.dialog == "open"      ? "Open session"
+                     : s.dialog == "save_as" ? "Save session as"
+                     : s.dialog == "photo"   ? "Open reference photo"
+                                             : "Export");
     s.dialog.clear();
   }
   auto path_dialog = [&](const char* title, const char* label, const char* button, auto&& action) {
@@ -185,6 +188,8 @@ void draw_dialogs(AppState& s) {
     open_session(s, p);
     s.notice = "opened " + p;
   });
+  path_dialog("Open reference photo", "Photo of a face (JPEG, PNG, BMP) to pose from:", "Open",
+              [&](const std::string& p) { open_photo(s, p); });
   path_dialog("Save session as", "Save the session (portrait, faces, toggles) to:", "Save", [&](const std::string& p) {
     save_session(s, p);
     s.session_path = p;
@@ -219,6 +224,7 @@ void draw_menu(AppState& s) {
     if (ImGui::MenuItem("Save session", "Ctrl+S")) save_now(s);
     if (ImGui::MenuItem("Save session as...")) open_dialog(s, "save_as");
     ImGui::Separator();
+    if (ImGui::MenuItem("Open reference photo...")) open_dialog(s, "photo");
     if (ImGui::MenuItem("Export faces, portrait, weights...")) open_dialog(s, "export");
     if (ImGui::MenuItem("Export animation...", "Ctrl+E")) s.timeline.export_open = true;
     ImGui::Separator();
@@ -485,6 +491,7 @@ void draw_portrait_panel(AppState& s) {
     ImGui::SetTooltip("Release the pins of the selected points' regions (right-click a point releases it alone)");
   if (release) guarded(s, [&] { release_regions(s, s.selection); });
 
+  draw_photo_controls(s);
   const ImVec2 p0 = ImGui::GetCursorScreenPos();
   ImVec2 size = ImGui::GetContentRegionAvail();
   size.x = std::max(size.x, 50.0f);
@@ -495,6 +502,9 @@ void draw_portrait_panel(AppState& s) {
   remember(s, "portrait/canvas");
   const bool hovered = ImGui::IsItemHovered();
   const Eigen::Vector2d mouse(io.MousePos.x, io.MousePos.y);
+  // In the photo's Landmarks mode the canvas drags the photo's landmarks, not portrait points.
+  const bool photo_input = photo_canvas_input(s, hovered, ImGui::IsItemActivated(), ImGui::IsItemActive(),
+                                              ImGui::IsItemDeactivated());
 
   if (ImGui::BeginDragDropTarget()) {
     if (const ImGuiPayload* p = ImGui::AcceptDragDropPayload("MIEN_COMPONENT")) {
@@ -504,7 +514,7 @@ void draw_portrait_panel(AppState& s) {
     ImGui::EndDragDropTarget();
   }
 
-  if (ImGui::IsItemActivated()) {
+  if (!photo_input && ImGui::IsItemActivated()) {
     const int hit = pick_point(s, mouse.x(), mouse.y());
     s.drag = Drag{};
     s.drag.start_px = s.drag.current_px = mouse;
@@ -530,13 +540,13 @@ void draw_portrait_panel(AppState& s) {
       s.drag.additive = io.KeyShift;
     }
   }
-  if (ImGui::IsItemActive() && s.drag.kind == Drag::MovePoints && mouse != s.drag.current_px) {
+  if (!photo_input && ImGui::IsItemActive() && s.drag.kind == Drag::MovePoints && mouse != s.drag.current_px) {
     s.drag.current_px = mouse;
     const Eigen::Vector2d d = mouse - s.drag.start_px;
     guarded(s, [&] { move_selection(s, Eigen::Vector2d(d.x() / s.view.scale, -d.y() / s.view.scale)); });
   }
-  if (ImGui::IsItemActive() && s.drag.kind == Drag::BoxSelect) s.drag.current_px = mouse;
-  if (ImGui::IsItemDeactivated()) {
+  if (!photo_input && ImGui::IsItemActive() && s.drag.kind == Drag::BoxSelect) s.drag.current_px = mouse;
+  if (!photo_input && ImGui::IsItemDeactivated()) {
     if (s.drag.kind == Drag::BoxSelect) {
       std::vector<int> sel = points_in_box(s, s.drag.start_px, s.drag.current_px);
       if (s.drag.additive) sel.insert(sel.end(), s.selection.begin(), s.selection.end());
@@ -557,6 +567,7 @@ void draw_portrait_panel(AppState& s) {
   ImDrawList* dl = ImGui::GetWindowDrawList();
   dl->PushClipRect(p0, ImVec2(p0.x + size.x, p0.y + size.y), true);
   dl->AddRectFilled(p0, ImVec2(p0.x + size.x, p0.y + size.y), kPaper, 6);
+  draw_photo_under(s, dl);
   auto map = [&](const Eigen::Vector2d& q) { return v2(s.view.to_screen(q.x(), q.y())); };
   if (s.doc.toggles.show_neighbors && s.status.valid)
     for (int f : s.status.match.frames)

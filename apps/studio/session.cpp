@@ -123,6 +123,9 @@ json state_json(const AppState& s) {
   for (const auto& [k, r] : s.widgets) rects[k] = rect_json(r);
   j["widgets"] = rects;
   j["faces_rect"] = rect_json(s.faces_rect);
+  if (s.photo.loaded())
+    j["photo"] = {{"path", s.photo.path}, {"width", s.photo.image.width}, {"height", s.photo.image.height},
+                  {"reprojection", s.photo.fit.reprojection}, {"texture", s.photo.texture != 0}};
   // Where a few landmarks of each face appear on screen: the tests aim their pixel checks there.
   const std::vector<std::pair<std::string, std::string>> marks = {
       {"mouth_left", "lip_outer_corner_left"}, {"mouth_right", "lip_outer_corner_right"},

@@ -143,5 +143,20 @@ elif name == "moved_build":
         j = json.load(open(saved))
         check(j["format"] == "mien-studio-session" and j["portrait"] == s1["portrait"], "the saved session holds the dragged portrait")
         check(s1["notice"].startswith("saved"), f"the status says so: {s1['notice']!r}")
+elif name == "photo":
+    s0, s1, s2 = state("photo-0.json"), state("photo-1.json"), state("photo-2.json")
+    check("photo" not in s0 and "photo" in s1, "the dropped photo is open")
+    if "photo" in s1:
+        p = s1["photo"]
+        print(f"      photo {p['width']}x{p['height']}, reprojection {p['reprojection']:.4f}")
+        check(p["texture"] and p["reprojection"] < 0.05, "its texture is up and the fit reprojects within 0.05")
+    check(s1["portrait"] == s0["portrait"], "opening the photo leaves the portrait as it was")
+    canvas = s1["widgets"]["portrait/canvas"]
+    d = compare("photo-0.png", "photo-1.png", canvas)
+    check(d["changed_fraction"] > 0.2, f"the photo shows under the portrait ({d['changed_fraction']:.2f} of the canvas changed)")
+    w = s2["arkit_weights"]
+    print(f"      fitted: mouthSmileLeft {w['mouthSmileLeft']:.2f}, mouthSmileRight {w['mouthSmileRight']:.2f}")
+    check(min(w["mouthSmileLeft"], w["mouthSmileRight"]) > 0.5, "Fit to photo poses the astronaut's smile")
+    check(s2["portrait"] != s1["portrait"] and s2["undo_depth"] == s1["undo_depth"] + 1, "the portrait changed, one undo step")
 sys.exit(1 if failures else 0)
 PY

@@ -1,0 +1,64 @@
+#pragma once
+// A reference photo behind the portrait (issue 13): dlib finds the face's 68 landmarks, the face
+// kit is fitted to them (PhotoFitter: head pose, face shape, expression), the photo is aligned to
+// the portrait by those landmarks and drawn under it; "Fit to photo" poses the portrait (and
+// every face) with the photo's expression; in "Landmarks" mode a misplaced landmark is dragged
+// and the fit redone on release.
+#include <Eigen/Core>
+#include <cstdint>
+#include <string>
+
+#include "mien/core/image.h"
+#include "mien/photo/photo.h"
+
+struct ImDrawList;
+
+namespace mien::studio {
+
+struct AppState;
+
+struct PhotoRef {
+  std::string path;
+  RgbImage image;
+  std::uint64_t version = 0;  ///< bumps when `image` changes: the main loop uploads the texture.
+  unsigned texture = 0;       ///< the image's GL texture (set by the main loop; 0: none yet).
+  float opacity = 0.45f;
+  bool show = true;
+  bool edit_landmarks = false;  ///< the portrait canvas drags landmarks instead of portrait points.
+  Eigen::MatrixXd landmarks;    ///< 68×2 pixels (x right, y down): dlib's, or as dragged.
+  PhotoFit fit;
+  /// Photo pixel → portrait space (cm): A·(x, −y) + t, the 2D similarity that puts the photo's
+  /// landmarks on the default face's posed landmark points.
+  Eigen::Matrix2d A = Eigen::Matrix2d::Identity();
+  Eigen::Vector2d t = Eigen::Vector2d::Zero();
+  int dragging = -1;  ///< the landmark being dragged, or -1.
+  bool loaded() const { return image.width > 0; }
+};
+
+/// Loads an image, finds the largest face and fits the kit to it. Throws (one line naming the
+/// file) when it cannot be read or has no face; the previous photo is kept then.
+void open_photo(AppState& s, const std::string& path);
+void close_photo(AppState& s);
+/// Fits again to s.photo.landmarks (after a drag) and re-aligns the photo.
+void refit_photo(AppState& s);
+/// Poses the portrait with the photo's expression (the default face's portrait for the fitted
+/// weights), pins released: one undo step.
+void fit_portrait_to_photo(AppState& s);
+
+/// Photo pixel → portrait space (cm), and back.
+Eigen::Vector2d photo_to_portrait(const PhotoRef& p, const Eigen::Vector2d& px);
+Eigen::Vector2d portrait_to_photo(const PhotoRef& p, const Eigen::Vector2d& cm);
+
+/// True for the file names open_photo takes (.jpg, .jpeg, .png, .bmp; a drop routes by it).
+bool is_image_path(const std::string& path);
+
+/// The photo's row above the portrait canvas (only when a photo is open): opacity, Fit to photo,
+/// Landmarks, Close.
+void draw_photo_controls(AppState& s);
+/// Draws the photo under the portrait (and its landmarks in Landmarks mode).
+void draw_photo_under(AppState& s, ImDrawList* dl);
+/// The canvas's mouse in Landmarks mode (press near a landmark, drag, release refits). Returns
+/// true when the canvas belongs to the landmarks (the portrait's own picking is skipped).
+bool photo_canvas_input(AppState& s, bool hovered, bool activated, bool active, bool deactivated);
+
+}  // namespace mien::studio
