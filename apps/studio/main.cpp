@@ -392,7 +392,11 @@ int main(int argc, char** argv) {
     const bool scripted = !script_path.empty();
     ScriptPlayer player(std::move(events), shot_dir);
     const bool autosaving = !scripted && !no_autosave;
-    if (autosaving) autosave = claim_autosave_path(autosave);  // a second instance must not overwrite the first's
+    if (autosaving) {
+      std::error_code ec;  // the XDG folder may not exist yet (a fresh account, a moved build): the lock lives there
+      fs::create_directories(fs::path(autosave).parent_path(), ec);
+      autosave = claim_autosave_path(autosave);  // a second instance must not overwrite the first's
+    }
     auto last_autosave = Clock::now();
     std::vector<double> frame_ms, latency_ms, render_ms, faces_ms, ui_ms, cpu_frame_ms, panels_ms;
     std::vector<double> playback_ms, idle_ms, playback_show_ms, playback_cpu_ms, playback_faces_ms;  // while playing, and idle frames
