@@ -29,7 +29,11 @@ struct Fixture {
     const std::string cache = MIEN_STUDIO_TEST_DB;
     Database db;
     bool ok = false;
-    if (fs::exists(cache)) {
+    // A cache older than this test binary may hold what older code built (a propagation model
+    // without today's fields): rebuild it, as e2e.sh does, so the tests see the current engine.
+    std::error_code ec;
+    const bool fresh = fs::exists(cache) && fs::last_write_time(cache, ec) >= fs::last_write_time("/proc/self/exe", ec);
+    if (fresh) {
       try {
         db = load_database(cache);
         ok = db.weight_names == kit.expression_names();
