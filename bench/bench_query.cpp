@@ -106,7 +106,18 @@ void BM_RefineAndDeform(benchmark::State& s) {
 
 }  // namespace
 
+// A deliberate edit: placed points (a mouth corner and a brow's points, as the studio's pins
+// send them) switch on the local prior, the studio's path during a drag.
+void BM_RefinePlaced(benchmark::State& s) {
+  auto& f = fx();
+  const RefineSolver r(f.db, f.kit);
+  std::vector<int> placed = {45, 53};
+  for (int p = 0; p < 8; ++p) placed.push_back(p);
+  int i = 0;
+  for (auto _ : s) benchmark::DoNotOptimize(r.solve(f.queries.row(i++ & 255), placed));
+}
 BENCHMARK(BM_Refine)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_RefinePlaced)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_RefineAndDeform)->ArgNames({"faces"})->Arg(1)->Arg(4)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PcaProject)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Knn3)->Unit(benchmark::kMicrosecond);

@@ -96,6 +96,9 @@ RefineSolver::RefineSolver(const Database& db, const FaceKit& kit, RefineOptions
       std::vector<int> cols;
       for (int i : g) cols.insert(cols.end(), {2 * i, 2 * i + 1});
       group_cols_.push_back(cols);
+      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> Xg(db_.frames.portraits.rows(), cols.size());
+      for (size_t k = 0; k < cols.size(); ++k) Xg.col(static_cast<Eigen::Index>(k)) = db_.frames.portraits.col(cols[k]);
+      group_X_.push_back(std::move(Xg));
     }
     for (Eigen::Index e = 0; e < E; ++e) {
       int best = -1;
@@ -242,15 +245,20 @@ Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const 
 }
 
 Eigen::VectorXd RefineSolver::local(const Eigen::RowVectorXd& q, Eigen::VectorXd prior, const std::vector<int>& placed) const {
-  const Eigen::MatrixXd& X = db_.frames.portraits;
   std::vector<char> is_placed(q.size() / 2, 0);
   for (int i : placed) is_placed[i] = 1;
-  // The K frames nearest to q on these coordinates (brute force: a few hundred thousand flops).
-  auto nearest_blend = [&](const std::vector<int>& cols) {
+  // The K frames nearest to q on some of group g's coordinates (positions `use` in its columns):
+  // brute force over its contiguous copy of the portraits (a few hundred thousand flops).
+  auto nearest_blend = [&](int g, const std::vector<int>& use) {
+    const auto& Xg = group_X_[g];
+    const std::vector<int>& cols = group_cols_[g];
+    std::vector<double> qg(use.size());
+    for (size_t k = 0; k < use.size(); ++k) qg[k] = q(cols[use[k]]);
     std::vector<std::pair<double, int>> best;
-    for (Eigen::Index f = 0; f < X.rows(); ++f) {
+    for (Eigen::Index f = 0; f < Xg.rows(); ++f) {
+      const double* row = Xg.data() + f * Xg.cols();
       double d = 0;
-      for (int c : cols) d += (X(f, c) - q(c)) * (X(f, c) - q(c));
+      for (size_t k = 0; k < use.size(); ++k) d += (row[use[k]] - qg[k]) * (row[use[k]] - qg[k]);
       if (static_cast<int>(best.size()) < opt_.K || d < best.back().first) {
         if (static_cast<int>(best.size()) == opt_.K) best.pop_back();
         best.insert(std::upper_bound(best.begin(), best.end(), std::make_pair(d, static_cast<int>(f))),
@@ -267,18 +275,20 @@ Eigen::VectorXd RefineSolver::local(const Eigen::RowVectorXd& q, Eigen::VectorXd
     for (size_t e = 0; e < shape_group_.size(); ++e)
       if (shape_group_[e] == g) (keep_[e] ? any_kept : any) = true;
     if (any) {
-      const Eigen::RowVectorXd w = nearest_blend(group_cols_[g]);
+      std::vector<int> all(group_cols_[g].size());
+      for (size_t k = 0; k < all.size(); ++k) all[k] = static_cast<int>(k);
+      const Eigen::RowVectorXd w = nearest_blend(g, all);
       for (size_t e = 0; e < shape_group_.size(); ++e)
         if (shape_group_[e] == g && !keep_[e]) prior(e) = w(e);
     }
     if (any_kept) {
       // Weights the portrait cannot tell apart from the edit (gaze from a lid): from the
       // group's points the user did not place, so a lid dragged shut does not look down.
-      std::vector<int> cols;
-      for (int c : group_cols_[g])
-        if (!is_placed[c / 2]) cols.push_back(c);
-      if (cols.size() < 4) continue;  // nothing left to tell: the whole-face prior stays
-      const Eigen::RowVectorXd w = nearest_blend(cols);
+      std::vector<int> use;
+      for (size_t k = 0; k < group_cols_[g].size(); ++k)
+        if (!is_placed[group_cols_[g][k] / 2]) use.push_back(static_cast<int>(k));
+      if (use.size() < 4) continue;  // nothing left to tell: the whole-face prior stays
+      const Eigen::RowVectorXd w = nearest_blend(g, use);
       for (size_t e = 0; e < shape_group_.size(); ++e)
         if (shape_group_[e] == g && keep_[e]) prior(e) = w(e);
     }
