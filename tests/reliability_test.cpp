@@ -531,6 +531,9 @@ TEST(ReliabilityImage, PnmHeaderAloneAndEmptyIdatChunks) {
   // RLE TGA headers declaring far more pixels than their packets can cover (fifth run).
   for (const char* f : {"image/tga-rle-64x16688-173-bytes.tga", "image/tga-rle-4108x5143-1-kb.tga"})
     expect_error<InvalidInput>([&] { read_image(bad_file(f)); }, {"TGA of", "needs at least"});
+  // A 619-byte PNG whose IDAT declares 2 GB: stb grew its buffer to that (seventh run).
+  const std::string big = bad_file("image/png-idat-past-the-end.png");
+  expect_error<InvalidInput>([&] { read_image(big); }, {big, "IDAT chunk of", "past the end"});
   // A real PNG with an empty IDAT chunk put before its data decodes to the same pixels.
   RgbImage im(7, 4);
   for (size_t i = 0; i < im.rgb.size(); ++i) im.rgb[i] = static_cast<std::uint8_t>(i * 37);

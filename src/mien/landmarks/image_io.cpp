@@ -40,7 +40,8 @@ std::string jpeg_huffman_problem(const std::string& b) {
 
 // stb 2.27 calls memcpy(NULL, …, 0) for a zero-length IDAT chunk before any data (UB that
 // fuzz_image's UBSan stops on; harmless in practice). Such chunks carry nothing: they are
-// dropped (stb checks no CRC). Returns the bytes unchanged when there is none.
+// dropped (stb checks no CRC). Returns the bytes unchanged when there is none; throws
+// InvalidInput (without the file name) for an IDAT longer than the file.
 std::string without_empty_idat(const std::string& b) {
   auto be32 = [&](size_t i) -> uint64_t {
     return static_cast<uint64_t>(static_cast<unsigned char>(b[i])) << 24 | static_cast<unsigned char>(b[i + 1]) << 16 |
@@ -50,6 +51,10 @@ std::string without_empty_idat(const std::string& b) {
   size_t p = 8, kept = 0;  // b[kept, p) is still to copy
   while (p + 8 <= b.size()) {
     const uint64_t len = be32(p);
+    // stb 2.27 grows its IDAT buffer to what a chunk declares before reading it: a 619-byte
+    // PNG asked for 2 GB (fuzz_image's seventh run). An IDAT past the end of the file is refused.
+    if (b.compare(p + 4, 4, "IDAT") == 0 && len > b.size() - p - 8)
+      throw InvalidInput("an IDAT chunk of " + std::to_string(len) + " bytes, past the end of the file");
     if (len == 0 && b.compare(p + 4, 4, "IDAT") == 0) {
       out.append(b, kept, p - kept);
       kept = p + 12;  // length, type, CRC
@@ -129,7 +134,12 @@ RgbImage decode_image(const std::string& bytes, const std::string& name, long ma
   if (fill > 0 && fill != std::string::npos && bytes[fill] == '\xD8')
     if (const std::string why = jpeg_huffman_problem(bytes); !why.empty()) throw InvalidInput(name + ": " + why);
   if (const std::string why = pnm_header_problem(bytes); !why.empty()) throw InvalidInput(name + ": " + why);
-  const std::string png_fixed = starts_with(bytes, "\x89PNG", 4) ? without_empty_idat(bytes) : std::string();
+  std::string png_fixed;
+  try {
+    if (starts_with(bytes, "\x89PNG", 4)) png_fixed = without_empty_idat(bytes);
+  } catch (const InvalidInput& e) {
+    throw InvalidInput(name + ": " + e.what());
+  }
   const std::string& in = png_fixed.empty() ? bytes : png_fixed;
   const auto* p = reinterpret_cast<const stbi_uc*>(in.data());
   const int n = static_cast<int>(in.size());
