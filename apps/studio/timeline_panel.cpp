@@ -42,6 +42,40 @@ struct TrackMap {
   double t(float px) const { return std::clamp((px - x0) / w, 0.0f, 1.0f) * end; }
 };
 
+// The weight that moves most over the keys, sampled along the lane so the interpolation shows
+// as it plays (eases, ramps, holds). Recomputed only when the keys change.
+struct LaneCurve {
+  std::vector<Key> keys;
+  double fps = 0;
+  int weight = -1;       ///< -1: nothing moves.
+  double rate = 0;       ///< samples per second.
+  Eigen::VectorXd values;
+  double lo = 0, hi = 1;
+};
+
+const LaneCurve& lane_curve(const Animation& a) {
+  static LaneCurve c;
+  if (c.fps == a.fps && c.keys == a.keys) return c;
+  c = LaneCurve{};
+  c.keys = a.keys;
+  c.fps = a.fps;
+  if (a.keys.size() < 2) return c;
+  try {
+    // At most 4000 samples: a long timeline is drawn a pixel at a time anyway.
+    c.rate = std::min(a.fps, 4000.0 / std::max(1e-9, a.keys.back().time));
+    const Eigen::MatrixXd W = sample(a.keys, c.rate);
+    const Eigen::RowVectorXd range = W.colwise().maxCoeff() - W.colwise().minCoeff();
+    Eigen::Index d = 0;
+    if (range.maxCoeff(&d) < 1e-6) return c;
+    c.weight = static_cast<int>(d);
+    c.values = W.col(d);
+    c.lo = c.values.minCoeff(), c.hi = c.values.maxCoeff();
+  } catch (const std::exception&) {  // keys that do not sample: no curve
+    c.weight = -1;
+  }
+  return c;
+}
+
 int key_under(const AppState& s, const TrackMap& m, float px, float py, float cy) {
   if (std::abs(py - cy) > kDiamond + 4) return -1;
   int best = -1;
@@ -188,9 +222,10 @@ void draw_track(AppState& s) {
     ImGui::EndPopup();
   }
 
-  // Drawing: the lane, a ruler (seconds, and frames when there is room), the segments between
-  // keys styled by their interpolation, the keys, the playhead.
+  // Drawing: the lane, a ruler (seconds, and frames when there is room), the curve of the
+  // weight that moves most, the keys, the playhead.
   ImDrawList* dl = ImGui::GetWindowDrawList();
+  const LaneCurve& curve = lane_curve(s.doc.animation);
   dl->PushClipRect(p0, ImVec2(p0.x + w, p0.y + kTrackHeight), true);
   dl->AddRectFilled(p0, ImVec2(p0.x + w, p0.y + kTrackHeight), kTrack, 4);
   const float px_per_frame = m.w / static_cast<float>(m.end * fps);
@@ -207,29 +242,29 @@ void draw_track(AppState& s) {
     }
   }
   {  // where the playhead is, over the ruler's right end
-    char info[96];
-    std::snprintf(info, sizeof info, "%.2f s  frame %d  |  %zu key%s", ui.playhead, frame_of(ui.playhead, fps),
-                  keys.size(), keys.size() == 1 ? "" : "s");
+    char info[160];
+    const std::string curve_name = curve.weight >= 0 && curve.weight < static_cast<int>(s.db->weight_names.size())
+                                       ? "  |  curve: " + s.db->weight_names[curve.weight]
+                                       : "";
+    std::snprintf(info, sizeof info, "%.2f s  frame %d  |  %zu key%s%s", ui.playhead, frame_of(ui.playhead, fps),
+                  keys.size(), keys.size() == 1 ? "" : "s", curve_name.c_str());
     const ImVec2 ts = ImGui::CalcTextSize(info);
     const ImVec2 at(p0.x + w - ts.x - 8, p0.y + 1);
     dl->AddRectFilled(ImVec2(at.x - 6, p0.y), ImVec2(p0.x + w, at.y + ts.y), kTrack, 4);
     dl->AddText(at, IM_COL32(200, 204, 214, 255), info);
   }
   dl->AddLine(ImVec2(m.x0, cy), ImVec2(m.x0 + m.w, cy), kTick, 1.0f);
-  for (size_t i = 0; i + 1 < keys.size(); ++i) {
-    const float a = m.x(keys[i].time), b = m.x(keys[i + 1].time);
-    switch (keys[i].interp) {
-      case Interp::Step:  // a hold, then the jump
-        dl->AddLine(ImVec2(a, cy - 4), ImVec2(b, cy - 4), kCurve, 2.0f);
-        dl->AddLine(ImVec2(b, cy - 4), ImVec2(b, cy + 4), kCurve, 2.0f);
-        break;
-      case Interp::Linear:
-        dl->AddLine(ImVec2(a, cy + 4), ImVec2(b, cy - 4), kCurve, 1.5f);
-        break;
-      default:  // an ease: the shape of a monotone cubic between two values
-        dl->AddBezierCubic(ImVec2(a, cy + 4), ImVec2((2 * a + b) / 3, cy + 4), ImVec2((a + 2 * b) / 3, cy - 4),
-                           ImVec2(b, cy - 4), kCurve, 2.0f);
+  if (curve.weight >= 0) {
+    std::vector<ImVec2> pts;
+    const float amp = 9;
+    const double span = curve.hi - curve.lo;
+    for (float px = 0; px <= m.w + 0.5f; px += 2) {
+      const double t = m.t(m.x0 + px);
+      const Eigen::Index f = std::clamp<Eigen::Index>(std::lround(t * curve.rate), 0, curve.values.size() - 1);
+      const double v = (curve.values(f) - curve.lo) / span;
+      pts.push_back(ImVec2(m.x0 + px, cy + amp - 2 * amp * static_cast<float>(v)));
     }
+    dl->AddPolyline(pts.data(), static_cast<int>(pts.size()), kCurve, ImDrawFlags_None, 1.8f);
   }
   for (int i = 0; i < static_cast<int>(keys.size()); ++i) {
     const ImVec2 c(m.x(keys[i].time), cy);
