@@ -493,3 +493,53 @@ TEST(ReliabilityImage, HugeDeclaredSizeIsRefusedNamingTheFile) {
   ASSERT_EQ(mkfifo((dir + "/fifo.png").c_str(), 0600), 0);
   EXPECT_THROW(read_image(dir + "/fifo.png"), InvalidInput);
 }
+
+// fuzz_image: stb_image 2.27 (the system's) wrote past its Huffman arrays on a JPEG whose DHT
+// table declares more than 256 codes (UBSan: index 257 out of bounds for stbi_uc[257]). Built
+// without sanitizers, the write corrupts the heap silently. Such tables are refused first.
+TEST(ReliabilityImage, JpegHuffmanTablePast256CodesIsRefused) {
+  const std::string f = bad_file("image/jpeg-huffman-past-256-codes.jpg");  // the fuzzer's input
+  expect_error<InvalidInput>([&] { read_image(f); }, {f, "Huffman table", "at most 256"});
+  // The smallest such file: SOI, one DHT of 255 + 45 codes, EOI.
+  std::string dht = std::string(1, '\0') + std::string(14, '\0') + "\x2d\xff" + std::string(300, '\x01');
+  const size_t L = dht.size() + 2;
+  const std::string jpg = std::string("\xff\xd8\xff\xc4", 4) + char(L >> 8) + char(L & 255) + dht + "\xff\xd9";
+  expect_error<InvalidInput>([&] { decode_image(jpg, "dht.jpg"); }, {"dht.jpg", "300 codes"});
+  // stb skips FF fill bytes before the SOI marker (the fuzzer's second find).
+  expect_error<InvalidInput>([&] { decode_image(std::string(8, '\xff') + jpg.substr(1), "fill.jpg"); }, {"fill.jpg", "300 codes"});
+  expect_error<InvalidInput>([] { read_image(bad_file("image/jpeg-huffman-after-ff-fill.jpg")); }, {"Huffman table"});
+  // GIF, PSD, HDR and PIC are not formats mien reads: stb's decoders for them are not reached.
+  expect_error<InvalidInput>([] { decode_image("GIF89a\x01\x00\x01\x00", "a.gif"); }, {"a.gif", "not a PNG, JPEG"});
+}
+
+// fuzz_image, third run: a 19-byte PNM header ("P6 15999 1600 863") made stb allocate and
+// convert 150 MB (51 s under ASan); a zero-length IDAT chunk first made stb call memcpy(NULL, …, 0)
+// (UBSan). A raw PNM must hold its pixels; empty IDAT chunks are dropped before stb reads the PNG.
+TEST(ReliabilityImage, PnmHeaderAloneAndEmptyIdatChunks) {
+  const std::string pnm = bad_file("image/pnm-header-only-15999x1600.ppm");
+  expect_error<InvalidInput>([&] { read_image(pnm); }, {pnm, "16-bit PNM"});  // maximum value 863
+  expect_error<InvalidInput>([] { decode_image("P6\n15999 1600\n255\n", "raw.ppm"); }, {"raw.ppm", "15999×1600", "needs"});
+  // A 16-bit grey PNM: stb read past its buffer converting it (ASan heap overflow, sixth run).
+  expect_error<InvalidInput>([] { read_image(bad_file("image/pnm-16-bit-grey.pgm")); }, {"16-bit PNM"});
+  // A header number that overflowed stb's int (UBSan, fuzz_image's fourth run).
+  expect_error<InvalidInput>([] { read_image(bad_file("image/pnm-width-overflows-int.ppm")); }, {"PNM width past 65535"});
+  expect_error<InvalidInput>([] { decode_image("P5 # c\n12 99999999999\n255\n", "h.pgm"); }, {"h.pgm", "PNM height"});
+  try {
+    read_image(bad_file("image/png-empty-idat-first.png"));  // the fuzzer's PNG: an error or an image, no UB
+  } catch (const InvalidInput&) {
+  }
+  // RLE TGA headers declaring far more pixels than their packets can cover (fifth run).
+  for (const char* f : {"image/tga-rle-64x16688-173-bytes.tga", "image/tga-rle-4108x5143-1-kb.tga"})
+    expect_error<InvalidInput>([&] { read_image(bad_file(f)); }, {"TGA of", "needs at least"});
+  // A real PNG with an empty IDAT chunk put before its data decodes to the same pixels.
+  RgbImage im(7, 4);
+  for (size_t i = 0; i < im.rgb.size(); ++i) im.rgb[i] = static_cast<std::uint8_t>(i * 37);
+  const std::string dir = test::temp_dir("idat");
+  write_png(dir + "/a.png", im);
+  std::string png = read_file(dir + "/a.png");
+  const size_t idat = png.find("IDAT") - 4;
+  png.insert(idat, std::string("\0\0\0\0IDAT\xae\x42\x60\x82", 12));
+  const RgbImage back = decode_image(png, "empty-idat.png");
+  EXPECT_EQ(back.width, 7);
+  EXPECT_EQ(back.rgb, im.rgb);
+}
