@@ -200,6 +200,7 @@ TEST(PropagationTest, InTheRegionScopeAMouthCornerMovesBothLipsAndNothingElse) {
   PropagationModel m = paper_mode(PropagationModel::fit(X, L));
   m.options.scope = PropagationScope::Region;
   m.options.one_sided = false;
+  m.options.link_leaves = true;
   // The lip outlines run through both lip regions: the lips are linked, nothing else is.
   const int up = m.find("upper_lip"), lo = m.find("lower_lip");
   EXPECT_EQ(m.nodes[up].linked, std::vector<int>{lo});
@@ -219,6 +220,9 @@ TEST(PropagationTest, InTheRegionScopeAMouthCornerMovesBothLipsAndNothingElse) {
     if ((out.segment<2>(2 * p) - from.segment<2>(2 * p)).norm() > 1e-9) changed.insert(L.points[p].region);
   EXPECT_EQ(changed, (std::set<std::string>{"upper_lip", "lower_lip"}));
   EXPECT_EQ(out.segment<2>(2 * corner), to.segment<2>(2 * corner));
+  // Off (the default): the corner's own leaf only.
+  m.options.link_leaves = false;
+  EXPECT_EQ(m.visit_order({corner}), std::vector<int>{up});
 }
 
 TEST(PropagationTest, OneSidedMoveHoldsTheOtherSide) {

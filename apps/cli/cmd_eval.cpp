@@ -254,7 +254,7 @@ void register_probes(CLI::App& app) {
   struct Opts {
     std::string data = default_data_dir();
     std::string solver = "refine", markdown, json, scope;
-    int frames = 20, held_out = -1, one_sided = -1;
+    int frames = 20, held_out = -1, one_sided = -1, link = 0;
     RefineOptions ro;
   };
   auto o = std::make_shared<Opts>();
@@ -265,6 +265,7 @@ void register_probes(CLI::App& app) {
   c->add_option("--held-out", o->held_out, "index of the held-out take in name order (-1: the last)")->capture_default_str();
   c->add_option("--solver", o->solver, "paper or refine")->capture_default_str();
   c->add_option("--scope", o->scope, "propagation scope: region, half or face (default: the database's)");
+  c->add_option("--link-lips", o->link, "propagation, region scope: a move in one lip re-fits both (0/1)")->capture_default_str();
   c->add_option("--one-sided", o->one_sided, "propagation: a move on one side holds the other side (0/1; default: the database's)");
   c->add_option("--placed-weight", o->ro.placed_weight, "refine: weight of the dragged points in the fit")
       ->capture_default_str();
@@ -295,6 +296,7 @@ void register_probes(CLI::App& app) {
     Database db = build_database(kit, m, p, frames.select_take(t, false));
     if (!o->scope.empty()) db.propagation.options.scope = parse_scope(o->scope);
     if (o->one_sided >= 0) db.propagation.options.one_sided = o->one_sided;
+    db.propagation.options.link_leaves = o->link != 0;
     const PortraitSolver solver(db, kit, parse_solver(o->solver), o->ro);
     ProbeOptions po;
     po.frames = o->frames;

@@ -137,7 +137,7 @@ std::vector<int> PropagationModel::region_leaves(const std::vector<int>& moved) 
     for (int i = 0; i < static_cast<int>(nodes.size()); ++i)
       if (nodes[i].children.empty() && std::binary_search(nodes[i].points.begin(), nodes[i].points.end(), p)) {
         leaves.push_back(i);
-        if (options.scope == PropagationScope::Region) leaves.insert(leaves.end(), nodes[i].linked.begin(), nodes[i].linked.end());
+        if (options.scope == PropagationScope::Region && options.link_leaves) leaves.insert(leaves.end(), nodes[i].linked.begin(), nodes[i].linked.end());
         break;
       }
   std::sort(leaves.begin(), leaves.end());

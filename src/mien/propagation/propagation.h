@@ -62,6 +62,12 @@ struct PropagationOptions {
   /// every node it visits (a smirk stays a smirk; the data's mostly symmetric PCA would mirror it).
   /// Not in the Face scope: the paper's whole-face prediction needs both sides free.
   bool one_sided = true;
+  /// Region scope: a move in a leaf also re-fits the leaves linked to it (PropagationNode::linked:
+  /// a mouth corner moves both lips), in their common parent with its other points held. Off by
+  /// default: with only the dragged corners free, the 10-component lower-face fit extrapolates
+  /// (a symmetric 4 mm smile drag lifted the lower lip 15 mm; docs/ACCURACY.md). Not stored in
+  /// the database file (a run-time choice, like the studio's toggles).
+  bool link_leaves = false;
 };
 
 /// The hierarchy: leaves (one per layout region), middle nodes, the root "face".
@@ -86,11 +92,12 @@ struct PropagationModel {
 
   /// Returns the nodes Algorithm 1 visits for these moved points, in order: from each leaf
   /// holding a moved point, up before down (no higher than options.scope allows), each node
-  /// once. In the Region scope: the moved points' leaves and their linked leaves; when that is
-  /// more than one leaf, their common parent first (fitted with its other leaves' points held).
+  /// once. In the Region scope: the moved points' leaves (with link_leaves, also their linked
+  /// leaves, and when that is more than one leaf their common parent first, fitted with its other
+  /// leaves' points held).
   /// Empty when nothing moved.
   std::vector<int> visit_order(const std::vector<int>& moved) const;
-  /// Returns the leaves holding moved points, with (Region scope) their linked leaves, ascending.
+  /// Returns the leaves holding moved points, with (Region scope, link_leaves) their linked leaves, ascending.
   std::vector<int> region_leaves(const std::vector<int>& moved) const;
 
   /// Returns x (1×2P) with node `n`'s free points replaced by the projection of the node's
