@@ -225,6 +225,34 @@ TEST(PropagationTest, InTheRegionScopeAMouthCornerMovesBothLipsAndNothingElse) {
   EXPECT_EQ(m.visit_order({corner}), std::vector<int>{up});
 }
 
+TEST(PropagationTest, ASymmetricCornerLiftDoesNotCrossTheLips) {
+  MIEN_REQUIRE_DATA();
+  const Layout& L = test::default_portrait();
+  PropagationModel m = PropagationModel::fit(test::default_frames().portraits, L);  // default options: region scope
+  const Eigen::RowVectorXd from = portrait_of(test::default_kit().neutral().V, L);
+  int cl = -1, cr = -1, up = -1, lo = -1;
+  for (int i = 0; i < L.size(); ++i) {
+    if (L.points[i].name == "lip_outer_corner_left") cl = i;
+    if (L.points[i].name == "lip_outer_corner_right") cr = i;
+    if (L.points[i].name == "lip_inner_upper_3") up = i;
+    if (L.points[i].name == "lip_inner_lower_3") lo = i;
+  }
+  ASSERT_TRUE(cl >= 0 && cr >= 0 && up >= 0 && lo >= 0);
+  // The studio's smile: both outer corners 2.9 mm up and out.
+  Eigen::RowVectorXd to = from;
+  to(2 * cl) += 0.29, to(2 * cl + 1) += 0.29, to(2 * cr) -= 0.29, to(2 * cr + 1) += 0.29;
+  const std::vector<int> moved = {std::min(cl, cr), std::max(cl, cr)};
+  const Eigen::RowVectorXd out = m.propagate(from, to, moved);
+  // The lower lip does not rise past the upper (the lips' centres keep their order).
+  EXPECT_GT(out(2 * up + 1) - out(2 * lo + 1), from(2 * up + 1) - from(2 * lo + 1) - 0.1);
+  EXPECT_LT(out(2 * lo + 1) - from(2 * lo + 1), 0.3);  // nor by more than 3 mm at all
+  // With the lips linked, the under-constrained lower-face fit lifts the lower lip far (why
+  // link_leaves is off by default; docs/ACCURACY.md). The check can fail.
+  m.options.link_leaves = true;
+  const Eigen::RowVectorXd linked = m.propagate(from, to, moved);
+  EXPECT_GT(linked(2 * lo + 1) - from(2 * lo + 1), 0.5);
+}
+
 TEST(PropagationTest, OneSidedMoveHoldsTheOtherSide) {
   MIEN_REQUIRE_DATA();  // sides need a real portrait (x = 0 the midline)
   const Layout& L = test::default_portrait();
