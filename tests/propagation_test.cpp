@@ -200,6 +200,7 @@ TEST(PropagationTest, InTheRegionScopeAMouthCornerMovesBothLipsAndNothingElse) {
   PropagationModel m = paper_mode(PropagationModel::fit(X, L));
   m.options.scope = PropagationScope::Region;
   m.options.one_sided = false;
+  m.options.link_leaves = true;
   // The lip outlines run through both lip regions: the lips are linked, nothing else is.
   const int up = m.find("upper_lip"), lo = m.find("lower_lip");
   EXPECT_EQ(m.nodes[up].linked, std::vector<int>{lo});
@@ -219,6 +220,37 @@ TEST(PropagationTest, InTheRegionScopeAMouthCornerMovesBothLipsAndNothingElse) {
     if ((out.segment<2>(2 * p) - from.segment<2>(2 * p)).norm() > 1e-9) changed.insert(L.points[p].region);
   EXPECT_EQ(changed, (std::set<std::string>{"upper_lip", "lower_lip"}));
   EXPECT_EQ(out.segment<2>(2 * corner), to.segment<2>(2 * corner));
+  // Off (the default): the corner's own leaf only.
+  m.options.link_leaves = false;
+  EXPECT_EQ(m.visit_order({corner}), std::vector<int>{up});
+}
+
+TEST(PropagationTest, ASymmetricCornerLiftDoesNotCrossTheLips) {
+  MIEN_REQUIRE_DATA();
+  const Layout& L = test::default_portrait();
+  PropagationModel m = PropagationModel::fit(test::default_frames().portraits, L);  // default options: region scope
+  const Eigen::RowVectorXd from = portrait_of(test::default_kit().neutral().V, L);
+  int cl = -1, cr = -1, up = -1, lo = -1;
+  for (int i = 0; i < L.size(); ++i) {
+    if (L.points[i].name == "lip_outer_corner_left") cl = i;
+    if (L.points[i].name == "lip_outer_corner_right") cr = i;
+    if (L.points[i].name == "lip_inner_upper_3") up = i;
+    if (L.points[i].name == "lip_inner_lower_3") lo = i;
+  }
+  ASSERT_TRUE(cl >= 0 && cr >= 0 && up >= 0 && lo >= 0);
+  // The studio's smile: both outer corners 2.9 mm up and out.
+  Eigen::RowVectorXd to = from;
+  to(2 * cl) += 0.29, to(2 * cl + 1) += 0.29, to(2 * cr) -= 0.29, to(2 * cr + 1) += 0.29;
+  const std::vector<int> moved = {std::min(cl, cr), std::max(cl, cr)};
+  const Eigen::RowVectorXd out = m.propagate(from, to, moved);
+  // The lower lip does not rise past the upper (the lips' centres keep their order).
+  EXPECT_GT(out(2 * up + 1) - out(2 * lo + 1), from(2 * up + 1) - from(2 * lo + 1) - 0.1);
+  EXPECT_LT(out(2 * lo + 1) - from(2 * lo + 1), 0.3);  // nor by more than 3 mm at all
+  // With the lips linked, the under-constrained lower-face fit lifts the lower lip far (why
+  // link_leaves is off by default; docs/ACCURACY.md). The check can fail.
+  m.options.link_leaves = true;
+  const Eigen::RowVectorXd linked = m.propagate(from, to, moved);
+  EXPECT_GT(linked(2 * lo + 1) - from(2 * lo + 1), 0.5);
 }
 
 TEST(PropagationTest, OneSidedMoveHoldsTheOtherSide) {
