@@ -6,9 +6,10 @@ pkg_check_modules(EPOXY REQUIRED IMPORTED_TARGET epoxy)
 
 # Everything but main.cpp and the GL renderer: state, panels, session, script; testable headless.
 add_library(mien_studio_ui STATIC
-  app_state.cpp panels.cpp session.cpp session_parse.cpp script.cpp script_parse.cpp image_compare.cpp redraw.cpp)
+  app_state.cpp panels.cpp session.cpp session_parse.cpp script.cpp script_parse.cpp image_compare.cpp redraw.cpp
+  character_panel.cpp character_cache.cpp face_geometry.cpp)
 target_include_directories(mien_studio_ui PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(mien_studio_ui PUBLIC mien::core PkgConfig::IMGUI)
+target_link_libraries(mien_studio_ui PUBLIC mien::core mien::import mien::landmarks PkgConfig::IMGUI)
 
 add_executable(mien-studio main.cpp renderer.cpp compositor.cpp present_x11.cpp)
 target_link_libraries(mien-studio PRIVATE mien_studio_ui PkgConfig::GLFW PkgConfig::EPOXY CLI11::CLI11)
@@ -17,7 +18,8 @@ if(MIEN_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   include(GoogleTest)
-  add_executable(mien_studio_tests tests/studio_test.cpp tests/posing_test.cpp tests/redraw_test.cpp tests/session_test.cpp)
+  add_executable(mien_studio_tests tests/studio_test.cpp tests/posing_test.cpp tests/redraw_test.cpp tests/session_test.cpp
+                 tests/character_test.cpp)
   target_link_libraries(mien_studio_tests PRIVATE mien_studio_ui GTest::gtest GTest::gtest_main)
   target_compile_definitions(mien_studio_tests PRIVATE MIEN_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
                              MIEN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -25,7 +27,7 @@ if(MIEN_BUILD_TESTS)
   gtest_discover_tests(mien_studio_tests TEST_PREFIX "studio." DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 
   # End-to-end: the real binary under a virtual X server (Mesa llvmpipe), real input events.
-  foreach(name drag library smile smirk camera dialog moved_build)
+  foreach(name drag library smile smirk camera dialog moved_build character)
     add_test(NAME studio_e2e_${name}
              COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/e2e.sh ${name} $<TARGET_FILE:mien-studio>
                      ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/studio-e2e)

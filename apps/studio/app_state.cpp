@@ -144,6 +144,23 @@ void sync_faces(AppState& s) {
   s.posed_specs.resize(keep);
   for (size_t i = keep; i < s.doc.faces.size(); ++i) {
     const FaceSpec& f = s.doc.faces[i];
+    if (!f.character.empty()) {  // a character: its rig was loaded or fitted before (character_panel)
+      const auto it = s.character_rigs.find(f.character);
+      if (it == s.character_rigs.end()) throw InvalidInput(f.character + ": character not loaded");
+      try {
+        s.poser->add_rig(it->second);
+      } catch (const SolverError&) {
+        // Its markers share vertices (a coarse mesh: MediaPipe's 468): no marker deformer can be
+        // built, so it is posed by its blendshapes on either route, like a rig without markers.
+        auto rig = std::make_shared<FaceRig>(*it->second);
+        rig->markers.clear();
+        it->second = rig;
+        s.poser->add_rig(rig);
+        s.notice = f.name + ": too coarse for the markers route; posed by its blendshapes";
+      }
+      s.posed_specs.push_back(f);
+      continue;
+    }
     if (static_cast<int>(f.identity.size()) > s.kit->num_identities())
       throw InvalidInput("face '" + f.name + "' has " + std::to_string(f.identity.size()) +
                          " identity coefficients, the face kit " + std::to_string(s.kit->num_identities()));
@@ -348,11 +365,28 @@ void frame_all(AppState& s) {
   // The narrow face (ICT vertices 0..6705: brows to chin) sets the height; the width is the
   // whole head's at those heights (the ears too), so narrow viewports (3 faces) crop no head.
   const int n = std::min<int>(std::min(6706, s.kit->face_region_size()), s.kit->num_vertices());
-  for (const Face& f : s.poser->faces())
-    for (int v = 0; v < n; ++v) {
-      const Eigen::Vector3f p = f.posed.row(v).transpose().cast<float>();
-      lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+  for (int i = 0; i < static_cast<int>(s.poser->faces().size()); ++i) {
+    const Face& f = s.poser->faces()[i];
+    if (kit_topology(s, i)) {
+      for (int v = 0; v < n; ++v) {
+        const Eigen::Vector3f p = f.posed.row(v).transpose().cast<float>();
+        lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+      }
+    } else if (!f.rig->portrait.empty()) {  // a character: its face is where its portrait points are
+      Eigen::Vector3f clo = Eigen::Vector3f::Constant(1e30f), chi = -clo;
+      for (const MeshPoint& mp : f.rig->portrait) {
+        const Eigen::Vector3f p = mp.on(f.posed).transpose().cast<float>();
+        clo = clo.cwiseMin(p), chi = chi.cwiseMax(p);
+      }
+      const Eigen::Vector3f pad(0, 0.45f * (chi.y() - clo.y()), 0);  // brows to forehead, chin below
+      lo = lo.cwiseMin(clo - pad), hi = hi.cwiseMax(chi + pad);
+    } else {
+      for (int v = 0; v < f.posed.rows(); ++v) {
+        const Eigen::Vector3f p = f.posed.row(v).transpose().cast<float>();
+        lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+      }
     }
+  }
   for (const Face& f : s.poser->faces())
     for (int v = 0; v < f.posed.rows(); ++v) {
       const Eigen::Vector3f p = f.posed.row(v).transpose().cast<float>();
@@ -398,12 +432,21 @@ std::map<std::string, double> arkit_weights(const AppState& s) {
   return out;
 }
 
+bool kit_topology(const AppState& s, int face) {
+  return face >= 0 && face < static_cast<int>(s.posed_specs.size()) && s.posed_specs[face].character.empty();
+}
+
 Eigen::Vector2d face_vertex_on_screen(const AppState& s, int face, int v) {
+  if (face < 0 || face >= static_cast<int>(s.poser->faces().size())) return {-1, -1};
+  if (v < 0 || v >= s.poser->faces()[face].posed.rows()) return {-1, -1};
+  return face_point_on_screen(s, face, s.poser->faces()[face].posed.row(v).transpose());
+}
+
+Eigen::Vector2d face_point_on_screen(const AppState& s, int face, const Eigen::Vector3d& p) {
   if (face < 0 || face >= static_cast<int>(s.poser->faces().size())) return {-1, -1};
   const Rect r = face_viewport(s, face);
   const Eigen::Matrix4f M = camera_matrix(s.camera, r.w / std::max(r.h, 1.0f));
-  const Eigen::RowVector3d p = s.poser->faces()[face].posed.row(v);
-  const Eigen::Vector4f c = M * Eigen::Vector4f(p.x(), p.y(), p.z(), 1);
+  const Eigen::Vector4f c = M * Eigen::Vector4f(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()), 1.0f);
   const float x = c.x() / c.w(), y = c.y() / c.w();
   return {r.x + (x + 1) / 2 * r.w, r.y + (1 - y) / 2 * r.h};
 }
@@ -425,11 +468,11 @@ std::vector<std::string> export_all(const AppState& s, const std::string& dir) {
     for (char& c : name)
       if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
     const std::string p = dir + "/face" + std::to_string(i) + "-" + name + ".obj";
-    write_obj(p, mesh, s.poser->faces()[i].posed);
+    write_obj(p, s.poser->faces()[i].mesh(), s.poser->faces()[i].posed);  // a character: its own mesh
     files.push_back(p);
   }
   // The same drawing as `mien draw`: the features plus face 0's outline, jaw and nose lines.
-  const Drawing d = s.poser->faces().empty()
+  const Drawing d = s.poser->faces().empty() || !kit_topology(s, 0)
                         ? draw_portrait(s.doc.portrait, s.db->portrait_layout, Eigen::MatrixXd(), Eigen::MatrixXi())
                         : draw_portrait(s.doc.portrait, s.db->portrait_layout, s.poser->faces()[0].posed,
                                         skin_triangles(s.kit->neutral()));

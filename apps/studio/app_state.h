@@ -16,12 +16,16 @@
 
 namespace mien::studio {
 
-/// One face to pose: a name and its identity coefficients (empty = the kit's default face).
+/// One face to pose: a name and its identity coefficients (empty = the kit's default face), or
+/// a character: the mesh file it was rigged from (its rig in AppState::character_rigs).
 struct FaceSpec {
   std::string name;
   std::vector<double> identity;
+  std::string character = {};  ///< absolute path of the character's source file ("" = a built-in face).
   bool operator==(const FaceSpec&) const = default;
 };
+
+struct CharacterStudio;  // character_panel.h: open/fit jobs, cache, Landmarks mode
 
 /// The switches of the studio; part of the document (undoable, saved in sessions).
 struct Toggles {
@@ -150,6 +154,10 @@ struct AppState {
   std::string dialog;          ///< a dialog to open next frame: "open", "save_as", "export" (UI only).
   std::string path_input;      ///< the path typed into that dialog.
   std::vector<double> update_log_ms;  ///< update_ms of every requery (for --report-timing).
+  /// Characters loaded or fitted (by source path): faces whose spec names one are posed from it.
+  std::map<std::string, std::shared_ptr<const FaceRig>> character_rigs;
+  std::shared_ptr<CharacterStudio> characters;  ///< fit jobs and their UI (character_panel.h).
+  std::string character_cache_dir;              ///< where fitted rigs are cached ("" = none).
   std::vector<Stroke> outline;        ///< silhouette strokes of face 0 for the portrait panel.
   std::uint64_t outline_version = ~0ull;  ///< pose_version the outline was made for.
 };
@@ -218,6 +226,10 @@ void replace_points(AppState& s, const Eigen::RowVectorXd& part, const std::vect
 /// Returns the frontal-view screen positions of face 0's vertex `v` in the faces view, using
 /// the same camera as the renderer (window pixels), or (-1,-1) when there is no face.
 Eigen::Vector2d face_vertex_on_screen(const AppState& s, int face, int v);
+/// Returns the screen position (window pixels) of a point p (cm) in face `face`'s viewport.
+Eigen::Vector2d face_point_on_screen(const AppState& s, int face, const Eigen::Vector3d& p);
+/// True when face i has the kit's topology (a built-in face, not a character).
+bool kit_topology(const AppState& s, int face);
 /// Returns the viewport rectangle of face i inside faces_rect (side by side).
 Rect face_viewport(const AppState& s, int i);
 /// Frames the camera on every face's head (the same camera serves all viewports).

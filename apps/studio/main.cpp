@@ -18,10 +18,12 @@
 #include <cstring>
 #include <map>
 #include <memory>
+#include <optional>
 #include <sys/resource.h>
 #include <nlohmann/json.hpp>
 
 #include "app_state.h"
+#include "character_panel.h"
 #include "compositor.h"
 #include "present_x11.h"
 #include "image_compare.h"
@@ -114,6 +116,10 @@ void on_drop(GLFWwindow*, int count, const char** paths) {
   if (!g_app || count < 1) return;
   AppState& s = g_app->state;
   guarded(s, [&] {
+    if (is_character_path(paths[0])) {  // a head mesh or a rig: a character (fitted in the background)
+      open_character(s, paths[0]);
+      return;
+    }
     open_session(s, paths[0]);
     s.notice = "opened " + std::string(paths[0]);
   });
@@ -128,7 +134,7 @@ class ScriptPlayer {
  public:
   ScriptPlayer(std::vector<ScriptEvent> ev, std::string shots) : events_(std::move(ev)), shot_dir_(std::move(shots)) {}
 
-  bool done() const { return next_ >= events_.size() && wait_ == 0 && releases_.empty(); }
+  bool done() const { return next_ >= events_.size() && wait_ == 0 && releases_.empty() && !jobs_until_; }
   const std::string& pending_screenshot() const { return shot_; }
   void clear_screenshot() { shot_.clear(); }
   /// A state file the script asked for at the end of this frame (empty: none).
@@ -148,6 +154,8 @@ class ScriptPlayer {
       --wait_;
       return;
     }
+    if (jobs_until_ && *jobs_until_ > std::chrono::steady_clock::now() && character_jobs_running(s)) return;
+    jobs_until_.reset();
     while (next_ < events_.size()) {
       const ScriptEvent& e = events_[next_++];
       switch (e.type) {
@@ -199,6 +207,9 @@ class ScriptPlayer {
           on_drop(w, 1, &p);
           return;
         }
+        case ScriptEvent::WaitCharacters:  // frames keep coming (the fit's progress shows) until it is done
+          jobs_until_ = std::chrono::steady_clock::now() + std::chrono::seconds(e.frames);
+          return;
         case ScriptEvent::WaitFrames:
           if (e.frames == 0) continue;
           wait_ = e.frames - 1;
@@ -246,6 +257,7 @@ class ScriptPlayer {
   double x_ = -1, y_ = -1;
   bool held_[3] = {false, false, false};
   bool moved_ = false;
+  std::optional<std::chrono::steady_clock::time_point> jobs_until_;  ///< wait_characters' deadline
   std::vector<std::pair<int, int>> releases_;
 };
 
@@ -368,6 +380,7 @@ int main(int argc, char** argv) {
     s.data_dir = data;
     s.session_path = user_dir + "/session.json";
     s.export_dir = user_dir + "/export";
+    s.character_cache_dir = user_dir + "/characters";  // fitted rigs, keyed by file path, size and mtime
     {
       Document d = s.doc;
       const auto presets = identity_presets(kit);

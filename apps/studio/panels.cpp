@@ -12,6 +12,7 @@
 #include "mien/draw/draw.h"
 #include "mien/library/library.h"
 #include "mien/propagation/propagation.h"
+#include "character_panel.h"
 #include "session.h"
 
 namespace mien::studio {
@@ -218,6 +219,8 @@ void draw_menu(AppState& s) {
     if (ImGui::MenuItem("Save session", "Ctrl+S")) save_now(s);
     if (ImGui::MenuItem("Save session as...")) open_dialog(s, "save_as");
     ImGui::Separator();
+    draw_character_menu_items(s);  // character_panel.cpp
+    ImGui::Separator();
     if (ImGui::MenuItem("Export faces, portrait, weights...")) open_dialog(s, "export");
     ImGui::Separator();
     if (ImGui::MenuItem("Quit")) s.quit = true;
@@ -349,6 +352,7 @@ void draw_studio(AppState& s) {
   }
   draw_status_line(s);
   ImGui::End();
+  draw_character_panel(s);  // fits' progress, Open character, Landmarks mode
   draw_dialogs(s);
 }
 
@@ -555,7 +559,7 @@ void draw_portrait_panel(AppState& s) {
         draw_strokes(dl, feature_strokes(s.db->frames.portraits.row(f), s.db->portrait_layout), map, s.view.scale * 0.6,
                      kGhost);
       });
-  if (s.doc.toggles.outline && !s.poser->faces().empty()) {
+  if (s.doc.toggles.outline && !s.poser->faces().empty() && kit_topology(s, 0)) {
     // The outline costs tens of milliseconds: it follows on release, not during a drag.
     if (s.outline_version != s.pose_version && s.drag.kind != Drag::MovePoints) {
       guarded(s, [&] {
@@ -687,7 +691,8 @@ void draw_faces_panel(AppState& s) {
   // The 3D view takes the mouse only through this item (hovered for the wheel, active for drags).
   // Not on the frame the drag starts: MouseDelta then holds the whole way the cursor came
   // into the view since the last frame (hundreds of pixels: the camera jumped to yaw -3.5).
-  if (ImGui::IsItemActive() && !ImGui::IsItemActivated()) {
+  const bool landmark_drag = s.characters && s.characters->dragging >= 0;  // Landmarks mode has the mouse
+  if (ImGui::IsItemActive() && !ImGui::IsItemActivated() && !landmark_drag) {
     const ImVec2 d = io.MouseDelta;
     const bool pan = ImGui::IsMouseDown(ImGuiMouseButton_Middle) || (io.KeyShift && ImGui::IsMouseDown(0));
     if (pan) {

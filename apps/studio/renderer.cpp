@@ -118,102 +118,37 @@ unsigned link(const char* vs, const char* fs) {
   return p;
 }
 
-// Per-material colours (ICT-FaceKit group names); nullptr colour = not drawn.
-const float* material_color(const std::string& m) {
-  static const float skin[3] = {0.80f, 0.62f, 0.52f}, gums[3] = {0.62f, 0.30f, 0.30f},
-                     teeth[3] = {0.86f, 0.84f, 0.78f}, sclera[3] = {0.90f, 0.88f, 0.86f},
-                     iris[3] = {0.22f, 0.16f, 0.12f};
-  if (m == "M_Face" || m == "M_BackHead" || m.empty()) return skin;
-  if (m == "M_GumsTongue") return gums;
-  if (m == "M_Teeth") return teeth;
-  if (m.starts_with("M_Sclera")) return sclera;
-  if (m.starts_with("M_Iris")) return iris;
-  return nullptr;  // lacrimal fluid, eye blend and occlusion shells, eyelashes
-}
-
 double ms_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
 }  // namespace
 
-Renderer::Renderer(const FaceKit& kit, const Layout& markers, int msaa, bool cull) : msaa_(msaa), cull_(cull) {
-  const Mesh& mesh = kit.neutral();
-  num_vertices_ = kit.num_vertices();
-  colors_.assign(3 * num_vertices_, 0.8f);
-  // Triangles of the drawn materials.
-  std::vector<std::array<int, 3>> tris;
-  const int nf = mesh.num_faces();
-  std::vector<Mesh::Group> groups = mesh.groups;
-  if (groups.empty()) groups.push_back({"", 0});
-  for (size_t g = 0; g < groups.size(); ++g) {
-    const int first = groups[g].first_face, last = g + 1 < groups.size() ? groups[g + 1].first_face : nf;
-    const float* col = material_color(groups[g].material);
-    if (!col || first >= last) continue;
-    const Eigen::MatrixXi T = mesh.triangles(first, last);
-    for (Eigen::Index t = 0; t < T.rows(); ++t) {
-      tris.push_back({T(t, 0), T(t, 1), T(t, 2)});
-      for (int k = 0; k < 3; ++k) std::copy(col, col + 3, colors_.begin() + 3 * T(t, k));
-    }
-  }
-  // The kit's iris sits behind an opaque sclera shell: paint the iris and pupil onto the front
-  // of each sclera instead (angle from the eyeball's centre around +z).
-  for (size_t g = 0; g < groups.size(); ++g) {
-    if (!groups[g].material.starts_with("M_Sclera")) continue;
-    const int first = groups[g].first_face, last = g + 1 < groups.size() ? groups[g + 1].first_face : nf;
-    std::vector<int> verts;
-    for (int c = mesh.face_start[first]; c < mesh.face_start[last]; ++c) verts.push_back(mesh.corner_v[c]);
-    std::sort(verts.begin(), verts.end());
-    verts.erase(std::unique(verts.begin(), verts.end()), verts.end());
-    if (verts.empty()) continue;
-    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
-    for (int v : verts) centre += mesh.V.row(v).transpose();
-    centre /= static_cast<double>(verts.size());
-    for (int v : verts) {
-      const double cz = (mesh.V.row(v).transpose() - centre).normalized().z();
-      static const float iris[3] = {0.30f, 0.20f, 0.13f}, pupil[3] = {0.03f, 0.03f, 0.035f}, ring[3] = {0.12f, 0.08f, 0.06f};
-      const float* col = cz > 0.985 ? pupil : cz > 0.93 ? iris : cz > 0.915 ? ring : nullptr;
-      if (col) std::copy(col, col + 3, colors_.begin() + 3 * v);
-    }
-  }
-  tris_.resize(tris.size(), 3);
-  for (size_t t = 0; t < tris.size(); ++t) tris_.row(t) << tris[t][0], tris[t][1], tris[t][2];
-  // Vertex → triangles adjacency (CSR).
-  adj_start_.assign(num_vertices_ + 1, 0);
-  for (Eigen::Index t = 0; t < tris_.rows(); ++t)
-    for (int k = 0; k < 3; ++k) ++adj_start_[tris_(t, k) + 1];
-  for (int v = 0; v < num_vertices_; ++v) adj_start_[v + 1] += adj_start_[v];
-  adj_tri_.resize(adj_start_.back());
-  std::vector<int> fill(adj_start_.begin(), adj_start_.end() - 1);
-  for (Eigen::Index t = 0; t < tris_.rows(); ++t)
-    for (int k = 0; k < 3; ++k) adj_tri_[fill[tris_(t, k)]++] = static_cast<int>(t);
-  // What expression can move: the triangles touching a moving vertex and their vertices.
-  std::vector<char> moving(num_vertices_, 0), tri_mark(tris_.rows(), 0), vert_mark(num_vertices_, 0);
-  for (int v : kit.moving_vertices()) moving[v] = 1;
-  for (Eigen::Index t = 0; t < tris_.rows(); ++t)
-    if (moving[tris_(t, 0)] || moving[tris_(t, 1)] || moving[tris_(t, 2)]) {
-      tri_mark[t] = 1;
-      moving_tris_.push_back(static_cast<int>(t));
-      for (int k = 0; k < 3; ++k) vert_mark[tris_(t, k)] = 1;
-    }
-  for (int v = 0; v < num_vertices_; ++v)
-    if (vert_mark[v]) affected_verts_.push_back(v);
-  for (const auto& p : markers.points) marker_ids_.push_back(static_cast<unsigned>(p.vertex));
+Renderer::GeometryGL::GeometryGL(FaceGeometry g) : geo(std::move(g)) {
+  glGenBuffers(1, &color_vbo);
+  glBindBuffer(GL_ARRAY_BUFFER, color_vbo);
+  glBufferData(GL_ARRAY_BUFFER, geo.colors.size() * sizeof(float), geo.colors.data(), GL_STATIC_DRAW);
+  glGenBuffers(1, &ebo);
+  glGenBuffers(1, &marker_ebo);
+  // The element buffers are bound per VAO later; upload through GL_ARRAY_BUFFER to stay VAO-neutral.
+  glBindBuffer(GL_ARRAY_BUFFER, ebo);
+  glBufferData(GL_ARRAY_BUFFER, geo.tris.size() * sizeof(int), geo.tris.data(), GL_STATIC_DRAW);
+  glBindBuffer(GL_ARRAY_BUFFER, marker_ebo);
+  glBufferData(GL_ARRAY_BUFFER, geo.marker_ids.size() * sizeof(unsigned), geo.marker_ids.data(), GL_STATIC_DRAW);
+  glBindBuffer(GL_ARRAY_BUFFER, 0);
+}
 
+Renderer::GeometryGL::~GeometryGL() {
+  glDeleteBuffers(1, &color_vbo);
+  glDeleteBuffers(1, &ebo);
+  glDeleteBuffers(1, &marker_ebo);
+}
+
+Renderer::Renderer(const FaceKit& kit, const Layout& markers, int msaa, bool cull) : msaa_(msaa), cull_(cull) {
+  kit_ = std::make_shared<GeometryGL>(FaceGeometry::of_kit(kit, markers));
   program_ = link(kVertex, kFragment);
   bg_program_ = link(kBgVertex, kBgFragment);
   glGenVertexArrays(1, &bg_vao_);
-  glGenBuffers(1, &color_vbo_);
-  glBindBuffer(GL_ARRAY_BUFFER, color_vbo_);
-  glBufferData(GL_ARRAY_BUFFER, colors_.size() * sizeof(float), colors_.data(), GL_STATIC_DRAW);
-  glGenBuffers(1, &ebo_);
-  glGenBuffers(1, &marker_ebo_);
-  // The element buffers are bound per VAO later; upload through GL_ARRAY_BUFFER to stay VAO-neutral.
-  glBindBuffer(GL_ARRAY_BUFFER, ebo_);
-  glBufferData(GL_ARRAY_BUFFER, tris_.size() * sizeof(int), tris_.data(), GL_STATIC_DRAW);
-  glBindBuffer(GL_ARRAY_BUFFER, marker_ebo_);
-  glBufferData(GL_ARRAY_BUFFER, marker_ids_.size() * sizeof(unsigned), marker_ids_.data(), GL_STATIC_DRAW);
-  glBindBuffer(GL_ARRAY_BUFFER, 0);
 
   glGenFramebuffers(1, &fbo_);
   glGenTextures(1, &color_tex_);
@@ -231,9 +166,9 @@ Renderer::~Renderer() {
     glDeleteVertexArrays(1, &sl.vao);
     glDeleteBuffers(1, &sl.vbo);
   }
-  glDeleteBuffers(1, &color_vbo_);
-  glDeleteBuffers(1, &ebo_);
-  glDeleteBuffers(1, &marker_ebo_);
+  slots_.clear();
+  characters_.clear();
+  kit_.reset();
   glDeleteVertexArrays(1, &bg_vao_);
   glDeleteProgram(program_);
   glDeleteProgram(bg_program_);
@@ -284,56 +219,41 @@ void Renderer::rebuild_slots(const AppState& s) {
     glDeleteBuffers(1, &sl.vbo);
   }
   slots_.clear();
+  std::map<std::shared_ptr<const FaceRig>, std::shared_ptr<GeometryGL>> characters;
   for (size_t i = 0; i < s.poser->faces().size(); ++i) {
+    const Face& face = s.poser->faces()[i];
     Slot sl;
+    if (kit_topology(s, static_cast<int>(i))) {
+      sl.gl = kit_;
+    } else {  // a character: its own mesh, built once per rig
+      auto it = characters_.find(face.rig);
+      sl.gl = it != characters_.end() ? it->second : std::make_shared<GeometryGL>(FaceGeometry::of_rig(*face.rig));
+      characters[face.rig] = sl.gl;
+    }
+    const int nv = sl.gl->geo.num_vertices;
     glGenVertexArrays(1, &sl.vao);
     glGenBuffers(1, &sl.vbo);
     glBindVertexArray(sl.vao);
     glBindBuffer(GL_ARRAY_BUFFER, sl.vbo);
-    glBufferData(GL_ARRAY_BUFFER, 6 * num_vertices_ * sizeof(float), nullptr, GL_DYNAMIC_DRAW);
+    glBufferData(GL_ARRAY_BUFFER, 6 * nv * sizeof(float), nullptr, GL_DYNAMIC_DRAW);
     glEnableVertexAttribArray(0);
     glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), nullptr);
     glEnableVertexAttribArray(1);
     glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), reinterpret_cast<void*>(3 * sizeof(float)));
-    glBindBuffer(GL_ARRAY_BUFFER, color_vbo_);
+    glBindBuffer(GL_ARRAY_BUFFER, sl.gl->color_vbo);
     glEnableVertexAttribArray(2);
     glVertexAttribPointer(2, 3, GL_FLOAT, GL_FALSE, 3 * sizeof(float), nullptr);
-    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, ebo_);
+    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, sl.gl->ebo);
     glBindVertexArray(0);
-    sl.buf.assign(6 * num_vertices_, 0.0f);
-    upload(sl, s.poser->faces()[i].posed, true);
+    upload(sl, face.posed, true);
     slots_.push_back(std::move(sl));
   }
+  characters_ = std::move(characters);  // geometries of rigs no face holds any more go
 }
 
 void Renderer::upload(Slot& sl, const Eigen::MatrixXd& V, bool full) {
-  if (V.rows() != num_vertices_) throw InvalidInput("renderer: a face has the wrong vertex count");
   const auto t0 = std::chrono::steady_clock::now();
-  float* b = sl.buf.data();
-  auto tri_normal = [&](int t) {
-    const int a = tris_(t, 0), c = tris_(t, 1), d = tris_(t, 2);
-    const Eigen::Vector3f pa(b + 6 * a), pc(b + 6 * c), pd(b + 6 * d);
-    sl.tri_normal.row(t) = (pc - pa).cross(pd - pa).transpose();
-  };
-  auto vertex_normal = [&](int v) {
-    Eigen::Vector3f n = Eigen::Vector3f::Zero();
-    for (int k = adj_start_[v]; k < adj_start_[v + 1]; ++k) n += sl.tri_normal.row(adj_tri_[k]).transpose();
-    const float len = n.norm();
-    if (len > 0) n /= len;
-    b[6 * v + 3] = n.x(), b[6 * v + 4] = n.y(), b[6 * v + 5] = n.z();
-  };
-  if (full) {
-    for (int v = 0; v < num_vertices_; ++v)
-      for (int k = 0; k < 3; ++k) b[6 * v + k] = static_cast<float>(V(v, k));
-    sl.tri_normal.resize(tris_.rows(), 3);
-    for (Eigen::Index t = 0; t < tris_.rows(); ++t) tri_normal(static_cast<int>(t));
-    for (int v = 0; v < num_vertices_; ++v) vertex_normal(v);
-  } else {  // only what expression can move
-    for (int v : affected_verts_)
-      for (int k = 0; k < 3; ++k) b[6 * v + k] = static_cast<float>(V(v, k));
-    for (int t : moving_tris_) tri_normal(t);
-    for (int v : affected_verts_) vertex_normal(v);
-  }
+  sl.gl->geo.update(sl.buf, sl.tri_normal, V, full);
   normals_ms_ += ms_since(t0);
   const auto t1 = std::chrono::steady_clock::now();
   glBindBuffer(GL_ARRAY_BUFFER, sl.vbo);
@@ -374,13 +294,8 @@ void Renderer::render(const AppState& s, float fb_scale) {
   glDepthFunc(GL_LEQUAL);
   // Back faces never show (the head is closed and the mouth's inside faces inward): culling them
   // halves the triangles llvmpipe sets up and shades.
-  if (cull_) {
-    glEnable(GL_CULL_FACE);
-    glCullFace(GL_BACK);
-    glFrontFace(GL_CCW);
-  } else {
-    glDisable(GL_CULL_FACE);
-  }
+  glCullFace(GL_BACK);
+  glFrontFace(GL_CCW);
   glDisable(GL_BLEND);
   glEnable(GL_PROGRAM_POINT_SIZE);
   const int n = static_cast<int>(slots_.size());
@@ -406,9 +321,12 @@ void Renderer::render(const AppState& s, float fb_scale) {
     glUniform1i(uni_round, 0);
     glUniform1f(uni_ps, 1);
     glUniform1f(uni_bias, 0);
+    const GeometryGL& g = *slots_[i].gl;
+    if (cull_ && g.geo.cull) glEnable(GL_CULL_FACE);
+    else glDisable(GL_CULL_FACE);
     glBindVertexArray(slots_[i].vao);
-    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, ebo_);
-    glDrawElements(GL_TRIANGLES, static_cast<int>(tris_.size()), GL_UNSIGNED_INT, nullptr);
+    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, g.ebo);
+    glDrawElements(GL_TRIANGLES, static_cast<int>(g.geo.tris.size()), GL_UNSIGNED_INT, nullptr);
     if (s.doc.toggles.wireframe) {
       glPolygonMode(GL_FRONT_AND_BACK, GL_LINE);
       glEnable(GL_BLEND);
@@ -416,19 +334,19 @@ void Renderer::render(const AppState& s, float fb_scale) {
       glDepthMask(GL_FALSE);
       glUniform4f(uni_flat, 0.08f, 0.10f, 0.14f, 0.35f);
       glUniform1f(uni_bias, 0.00015f);
-      glDrawElements(GL_TRIANGLES, static_cast<int>(tris_.size()), GL_UNSIGNED_INT, nullptr);
+      glDrawElements(GL_TRIANGLES, static_cast<int>(g.geo.tris.size()), GL_UNSIGNED_INT, nullptr);
       glPolygonMode(GL_FRONT_AND_BACK, GL_FILL);
       glDepthMask(GL_TRUE);
       glDisable(GL_BLEND);
     }
-    if (s.doc.toggles.show_markers) {
-      glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, marker_ebo_);
+    if (s.doc.toggles.show_markers && !g.geo.marker_ids.empty()) {
+      glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, g.marker_ebo);
       glUniform4f(uni_flat, 0.15f, 0.85f, 0.95f, 1);
       glUniform1i(uni_round, 1);
       glUniform1f(uni_ps, 7.0f * fb_scale);
       glUniform1f(uni_bias, 0.002f);
-      glDrawElements(GL_POINTS, static_cast<int>(marker_ids_.size()), GL_UNSIGNED_INT, nullptr);
-      glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, ebo_);
+      glDrawElements(GL_POINTS, static_cast<int>(g.geo.marker_ids.size()), GL_UNSIGNED_INT, nullptr);
+      glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, g.ebo);
     }
     glBindVertexArray(0);
   }

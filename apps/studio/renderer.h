@@ -3,16 +3,19 @@
 // texture that the faces panel shows. Needs a current GL context.
 #include <Eigen/Core>
 #include <cstdint>
+#include <map>
+#include <memory>
 #include <vector>
 
 #include "app_state.h"
+#include "face_geometry.h"
 
 namespace mien::studio {
 
 class Renderer {
  public:
-  /// Prepares the kit's topology (triangles without the eyelashes and eye-occlusion shells,
-  /// per-vertex colours by material, vertex-triangle adjacency) and the GL objects.
+  /// Prepares the kit's geometry (FaceGeometry::of_kit) and the GL objects. A character face
+  /// gets its own geometry (FaceGeometry::of_rig) when it first appears.
   /// msaa: samples per pixel (0 or 1: none). cull: skip back faces (off only to measure).
   Renderer(const FaceKit& kit, const Layout& markers, int msaa = 4, bool cull = true);
   ~Renderer();
@@ -35,8 +38,19 @@ class Renderer {
   bool last_drew() const { return drew_; }
 
  private:
+  /// A geometry and its GL buffers (colours, triangles, marker points): the kit's one, shared by
+  /// every built-in face, or a character's own.
+  struct GeometryGL {
+    FaceGeometry geo;
+    unsigned color_vbo = 0, ebo = 0, marker_ebo = 0;
+    explicit GeometryGL(FaceGeometry g);
+    ~GeometryGL();
+    GeometryGL(const GeometryGL&) = delete;
+    GeometryGL& operator=(const GeometryGL&) = delete;
+  };
   struct Slot {
     unsigned vao = 0, vbo = 0;
+    std::shared_ptr<GeometryGL> gl;
     std::vector<float> buf;       ///< #V×6: position, normal.
     Eigen::MatrixXf tri_normal;   ///< #T×3 unnormalised (area-weighted) triangle normals.
   };
@@ -44,20 +58,14 @@ class Renderer {
   void rebuild_slots(const AppState& s);
   void upload(Slot& slot, const Eigen::MatrixXd& V, bool full);
 
-  int num_vertices_ = 0;
-  Eigen::Matrix<int, Eigen::Dynamic, 3, Eigen::RowMajor> tris_;
-  std::vector<int> adj_start_, adj_tri_;  ///< CSR: triangles around each vertex.
-  std::vector<int> moving_tris_;          ///< triangles with a vertex that expression moves.
-  std::vector<int> affected_verts_;       ///< vertices of those triangles.
-  std::vector<unsigned> marker_ids_;
-  std::vector<float> colors_;             ///< #V×3.
-
+  std::shared_ptr<GeometryGL> kit_;
+  /// Characters' geometries by rig (kept while a face holds the rig: a refit is a new rig).
+  std::map<std::shared_ptr<const FaceRig>, std::shared_ptr<GeometryGL>> characters_;
   int msaa_ = 4;
   bool cull_ = true;
   bool drew_ = false;
   int width_ = 0, height_ = 0;
   unsigned program_ = 0, bg_program_ = 0, bg_vao_ = 0;
-  unsigned color_vbo_ = 0, ebo_ = 0, marker_ebo_ = 0;
   unsigned fbo_ = 0, color_tex_ = 0, depth_rb_ = 0;            // resolve target (the texture)
   unsigned ms_fbo_ = 0, ms_color_rb_ = 0, ms_depth_rb_ = 0;    // multisampled render target
   std::vector<Slot> slots_;

@@ -9,6 +9,7 @@
 
 #include "mien/core/errors.h"
 #include "mien/io/file.h"
+#include "character_panel.h"
 
 namespace mien::studio {
 
@@ -30,7 +31,11 @@ json toggles_json(const Toggles& t) {
 
 json session_json(const AppState& s) {
   json faces = json::array();
-  for (const FaceSpec& f : s.doc.faces) faces.push_back({{"name", f.name}, {"identity", f.identity}});
+  for (const FaceSpec& f : s.doc.faces) {
+    json fj = {{"name", f.name}, {"identity", f.identity}};
+    if (!f.character.empty()) fj["character"] = f.character;  // optional: older sessions load as they were
+    faces.push_back(fj);
+  }
   const Camera& c = s.camera;
   return {{"format", "mien-studio-session"},
           {"version", 1},
@@ -71,7 +76,8 @@ json read_session_json(const std::string& path) {
 void open_session(AppState& s, const std::string& path) {
   const json j = read_session_json(path);
   Camera cam = s.camera;
-  const Document d = parse_session(j, s, path, &cam);
+  Document d = parse_session(j, s, path, &cam);
+  load_session_characters(s, d);  // cached rigs load now; the others are fitted and come in when done
   push_undo(s);
   try {
     set_document(s, d);
@@ -124,15 +130,21 @@ json state_json(const AppState& s) {
   json faces = json::array();
   for (size_t f = 0; f < s.poser->faces().size(); ++f) {
     json fj = {{"viewport", rect_json(face_viewport(s, static_cast<int>(f)))}};
+    const Face& face = s.poser->faces()[f];
     for (const auto& [key, point] : marks)
-      for (const auto& lp : s.db->portrait_layout.points)
-        if (lp.name == point) {
-          const Eigen::Vector2d p = face_vertex_on_screen(s, static_cast<int>(f), lp.vertex);
+      for (size_t li = 0; li < s.db->portrait_layout.points.size(); ++li)
+        if (const auto& lp = s.db->portrait_layout.points[li]; lp.name == point) {
+          // A character's point is where its rig placed it, not the kit's vertex id.
+          const Eigen::Vector2d p =
+              kit_topology(s, static_cast<int>(f)) || face.rig->portrait.size() <= li
+                  ? face_vertex_on_screen(s, static_cast<int>(f), kit_topology(s, static_cast<int>(f)) ? lp.vertex : -1)
+                  : face_point_on_screen(s, static_cast<int>(f), face.rig->portrait[li].on(face.posed).transpose());
           fj[key] = {p.x(), p.y()};
         }
     faces.push_back(fj);
   }
   j["faces_screen"] = faces;
+  j["characters"] = characters_json(s);
   const Match& m = s.status.match;
   json frames = json::array();
   for (size_t k = 0; k < m.frames.size(); ++k) {

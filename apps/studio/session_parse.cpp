@@ -74,6 +74,14 @@ Document parse_session_checked(const json& j, int num_points, int num_identities
         throw InvalidInput(name + ": face '" + spec.name + "' has " + std::to_string(spec.identity.size()) +
                            " identity coefficients, the face kit " + std::to_string(num_identities));
     }
+    if (f.contains("character")) {  // a character face: the mesh file it was rigged from
+      if (!f["character"].is_string() || f["character"].get_ref<const std::string&>().empty() ||
+          f["character"].get_ref<const std::string&>().size() > 4096)
+        throw InvalidInput(name + ": face '" + printable(spec.name) + "': character is not a file path");
+      if (!spec.identity.empty())
+        throw InvalidInput(name + ": face '" + printable(spec.name) + "' has both a character and identity coefficients");
+      spec.character = f["character"].get<std::string>();
+    }
     d.faces.push_back(spec);
   }
   if (j.contains("toggles")) {

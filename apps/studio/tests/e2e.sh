@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # End-to-end tests of mien-studio: the real binary under a virtual X server (Mesa llvmpipe),
 # driven by a script of real input events; checks the state files and compares screenshots.
-#   e2e.sh drag|library|smile|smirk|camera|dialog|moved_build MIEN_STUDIO SOURCE_DIR OUT_DIR
+#   e2e.sh drag|library|smile|smirk|camera|dialog|moved_build|character MIEN_STUDIO SOURCE_DIR OUT_DIR
 set -euo pipefail
 name=$1 studio=$2 src=$3 out=$4
 mkdir -p "$out"
@@ -31,6 +31,8 @@ if [ "$name" = moved_build ]; then
   for d in "$src/data"/*; do ln -s "$(realpath "$d")" "$moved/bin/data/$(basename "$d")"; done
   run_studio=(env -u MIEN_DATA -u MIEN_DATA_DIR -u MIEN_LAYOUT_DIR "$moved/bin/mien-studio")
 fi
+# The character script drops a file by its path in the source tree.
+if [ "$name" = character ]; then cd "$src"; rm -rf "$out/character-cached"; fi
 xvfb-run -a -s "-screen 0 1280x800x24" "${run_studio[@]}" --script "$src/apps/studio/scripts/e2e_$name.json" \
   --screenshot-dir "$out" --state-out "$out/$name-final.json" --db "$out/mien.db" --width 1280 --height 800 \
   2> >(tee "$out/$name-stderr.txt" >&2)
@@ -38,6 +40,11 @@ if [ "$name" = drag ]; then  # the same script, the whole window redrawn every f
   mkdir -p "$out/full"
   xvfb-run -a -s "-screen 0 1280x800x24" "$studio" --script "$src/apps/studio/scripts/e2e_$name.json" \
     --screenshot-dir "$out/full" --db "$out/mien.db" --width 1280 --height 800 --full-redraw
+fi
+if [ "$name" = character ]; then  # the same file again: its cached rig, no fit
+  mkdir -p "$out/character-cached"
+  xvfb-run -a -s "-screen 0 1280x800x24" "$studio" --script "$src/apps/studio/scripts/e2e_$name.json" \
+    --screenshot-dir "$out/character-cached" --db "$out/mien.db" --width 1280 --height 800
 fi
 echo "screenshots and states in $out"
 python3 - "$name" "$studio" "$out" <<'PY'
@@ -143,5 +150,37 @@ elif name == "moved_build":
         j = json.load(open(saved))
         check(j["format"] == "mien-studio-session" and j["portrait"] == s1["portrait"], "the saved session holds the dragged portrait")
         check(s1["notice"].startswith("saved"), f"the status says so: {s1['notice']!r}")
+elif name == "character":
+    s0, s1, s2 = (state(f"character-{i}-{n}.json") for i, n in enumerate(["fitting", "fitted", "jaw"]))
+    mesh = "data/mediapipe-face-geometry/canonical_face_model.obj"
+    jobs = s0["characters"]["jobs"]
+    check(len(jobs) == 1 and jobs[0]["file"].endswith(mesh) and jobs[0]["stage"] != "",
+          f"the dropped mesh is being fitted in the background while frames go on: {jobs}")
+    check(len(s0["faces"]) == 1, "the UI ran during the fit (a state was saved) with the face not yet added")
+    ch = s1["characters"]["faces"]
+    check(len(ch) == 1 and ch[0]["vertices"] == 468 and ch[0].get("method") == "fit",
+          f"the fitted character joined the faces: {[(c['name'], c['vertices'], c.get('method')) for c in ch]}")
+    check(s1["error"] == "", f"no error: {s1['error']!r}")
+    if ch:
+        check(os.path.exists(ch[0].get("cache_file", "")), f"its rig is cached: {ch[0].get('cache_file')}")
+        c2 = s2["characters"]["faces"][0]
+        P = 56  # lip_outer_lower_3, on the midline
+        y1, y2 = ch[0]["portrait_posed"][2 * P + 1], c2["portrait_posed"][2 * P + 1]
+        check(s2["portrait"][2 * P + 1] < s1["portrait"][2 * P + 1] - 0.5, "the portrait's lower lip was dragged down")
+        check(y1 - y2 > 0.5, f"the character's lower lip went down with it (jaw open): {y1:.2f} -> {y2:.2f} cm")
+        check(c2["max_displacement_cm"] > ch[0]["max_displacement_cm"] + 0.5,
+              f"its vertices moved: {ch[0]['max_displacement_cm']:.2f} -> {c2['max_displacement_cm']:.2f} cm")
+        f = s1["faces_screen"][1]
+        mouth = box([f["mouth_left"], f["mouth_right"], f["lip_upper"], f["lip_lower"]], 20)
+        d = compare("character-1-fitted.png", "character-2-jaw.png", mouth)
+        check(d["changed_fraction"] > 0.05, f"the character's mouth changed on screen: {d}")
+        vp = f["viewport"]
+        side = [vp[0] + 4, vp[1] + vp[3] - 60, 30, 40]  # background in a corner of its viewport
+        inner = box([f["mouth_left"], f["mouth_right"], f["brow_left"], f["nose_tip"]], 5)
+        d_face = compare("character-1-fitted.png", "character-0-fitting.png", inner)
+        check(d_face["changed_fraction"] > 0.5, f"the character is drawn where its face is: {d_face}")
+    c0 = json.load(open(f"{out}/character-cached/character-0-fitting.json"))
+    check(c0["characters"]["jobs"] == [] and len(c0["characters"]["faces"]) == 1 and "cached" in c0["notice"],
+          f"reopened, the cached rig loads at once (no fit): {c0['notice']!r}")
 sys.exit(1 if failures else 0)
 PY

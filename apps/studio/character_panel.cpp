@@ -1,0 +1,610 @@
+#include "character_panel.h"
+
+#include <imgui.h>
+#include <imgui_stdlib.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <filesystem>
+#include <limits>
+#include <mutex>
+#include <optional>
+#include <thread>
+
+#include "character_cache.h"
+#include "mien/core/errors.h"
+#include "mien/core/paths.h"
+#include "mien/fit/fit.h"
+#include "mien/import/rig_file.h"
+#include "mien/landmarks/mesh_landmarks.h"
+
+namespace mien::studio {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+/// One fit on its worker thread. The thread writes stage/fraction/result under `mu`; the main
+/// thread reads them and picks the result up once `finished` is set.
+struct CharacterJob {
+  std::string path, name, cache_file;
+  Eigen::MatrixXd landmarks;  ///< given landmarks (a Landmarks refit), else empty.
+  bool refit = false;
+  std::atomic<bool> cancel{false}, finished{false};
+  std::mutex mu;
+  std::string stage = "starting";
+  double fraction = 0;
+  std::string error;
+  bool cancelled = false;
+  std::optional<Character> result;
+  std::string cache_error;
+  std::thread thread;
+};
+
+namespace {
+
+std::string stem_of(const std::string& path) {
+  std::string n = fs::path(path).filename().string();
+  for (const char* ext : {".gz", ".obj", ".glb", ".gltf", ".fbx", ".dae", ".ply", ".rig"})
+    if (n.size() > std::string(ext).size() && n.ends_with(ext)) n.resize(n.size() - std::string(ext).size());
+  return n;
+}
+
+std::string kit_dir(const AppState& s) { return (s.data_dir.empty() ? default_data_dir() : s.data_dir) + "/ICT-FaceKit/FaceXModel"; }
+
+// The rig of a character made a face the poser can hold; remembered by source path.
+void register_character(AppState& s, const std::string& path, Character ch) {
+  auto rig = std::make_shared<FaceRig>(ch.rig);
+  rig->name = stem_of(path);
+  s.character_rigs[path] = rig;
+  character_studio(s).loaded[path] = std::move(ch);
+}
+
+void add_character_face(AppState& s, const std::string& path) {
+  add_face(s, FaceSpec{stem_of(path), {}, path});
+  s.request_frame_all = true;
+}
+
+// Faces of `path` rebuilt from its (new) rig: the poser drops them and what follows, sync_faces
+// adds them back.
+void refresh_character_faces(AppState& s, const std::string& path) {
+  for (size_t i = 0; i < s.posed_specs.size(); ++i)
+    if (s.posed_specs[i].character == path) {
+      s.posed_specs.resize(i);
+      while (static_cast<int>(s.poser->faces().size()) > static_cast<int>(i))
+        s.poser->remove_face(static_cast<int>(s.poser->faces().size()) - 1);
+      break;
+    }
+  sync_faces(s);
+  requery(s);
+}
+
+void start_job(AppState& s, const std::string& path, const Eigen::MatrixXd& landmarks, bool refit) {
+  auto job = std::make_unique<CharacterJob>();
+  job->path = path;
+  job->name = stem_of(path);
+  job->landmarks = landmarks;
+  job->refit = refit;
+  job->cache_file = s.character_cache_dir.empty() ? "" : character_cache_file(s.character_cache_dir, path);
+  CharacterJob* j = job.get();
+  const FaceKit* kit = s.kit;
+  const Database* db = s.db;
+  const std::string kdir = kit_dir(s);
+  j->thread = std::thread([j, kit, db, kdir] {
+    auto progress = [j](const std::string& stage, double f) {
+      std::lock_guard<std::mutex> lock(j->mu);
+      j->stage = stage;
+      j->fraction = std::clamp(f, 0.0, 1.0);
+      return !j->cancel.load();
+    };
+    try {
+      RigFileOptions opt;
+      opt.landmarks = j->landmarks;
+      std::optional<LandmarkDetector> dlib;
+      LandmarkCallback detect;
+      if (opt.landmarks.size() == 0)  // loaded lazily: a file with its own blendshapes needs none
+        detect = [&dlib](const FrontalImage& im) {
+          if (!dlib) dlib.emplace();
+          return mesh_landmark_callback(*dlib)(im);
+        };
+      RiggedFile r = rig_mesh_file(j->path, *kit, kdir, db->marker_layout, db->portrait_layout, detect, opt, progress);
+      if (!j->cache_file.empty()) {
+        progress("caching the rig", 1.0);
+        try {
+          fs::create_directories(fs::path(j->cache_file).parent_path());
+          write_character(j->cache_file, r.character, r.source.mesh);
+        } catch (const std::exception& e) {  // the face still works; it is fitted again next time
+          std::lock_guard<std::mutex> lock(j->mu);
+          j->cache_error = e.what();
+        }
+      }
+      std::lock_guard<std::mutex> lock(j->mu);
+      j->result = std::move(r.character);
+    } catch (const FitCancelled&) {
+      std::lock_guard<std::mutex> lock(j->mu);
+      j->cancelled = true;
+    } catch (const std::exception& e) {
+      std::lock_guard<std::mutex> lock(j->mu);
+      std::string msg = e.what();
+      if (msg.find(j->path) == std::string::npos) msg = j->path + ": " + msg;  // one line naming the file
+      j->error = msg;
+    }
+    j->finished = true;
+  });
+  character_studio(s).jobs.push_back(std::move(job));
+}
+
+bool job_for(const AppState& s, const std::string& path) {
+  if (!s.characters) return false;
+  for (const auto& j : s.characters->jobs)
+    if (j->path == path) return true;
+  return false;
+}
+
+// Loads the cached rig of a file, if there is one that reads back; false otherwise.
+bool load_cached(AppState& s, const std::string& path) {
+  if (s.character_cache_dir.empty()) return false;
+  const std::string file = character_cache_file(s.character_cache_dir, path);
+  if (!fs::exists(file)) return false;
+  try {
+    register_character(s, path, read_character(file, s.kit->expression_names()));
+    return true;
+  } catch (const std::exception&) {  // an unreadable cache entry: fit again (and overwrite it)
+    return false;
+  }
+}
+
+std::string absolute_path(const std::string& path) {
+  std::error_code ec;
+  const fs::path p = fs::absolute(path, ec);
+  return ec ? path : p.lexically_normal().string();
+}
+
+}  // namespace
+
+CharacterStudio::CharacterStudio() = default;
+
+CharacterStudio::~CharacterStudio() {
+  for (auto& j : jobs) j->cancel = true;
+  for (auto& j : jobs)
+    if (j->thread.joinable()) j->thread.join();
+}
+
+CharacterStudio& character_studio(AppState& s) {
+  if (!s.characters) s.characters = std::make_shared<CharacterStudio>();
+  return *s.characters;
+}
+
+bool is_character_path(const std::string& path) {
+  std::string e = fs::path(path).extension().string();
+  if (e == ".gz") e = fs::path(fs::path(path).stem()).extension().string();
+  for (char& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  for (const char* x : {".obj", ".glb", ".gltf", ".fbx", ".dae", ".ply", ".stl", ".3ds", ".blend", ".x3d", ".off"})
+    if (e == x) return true;
+  return false;
+}
+
+void open_character(AppState& s, const std::string& given) {
+  const std::string path = absolute_path(given);
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) throw IoError(given + ": cannot read the file (no such file, or not a regular file)");
+  if (job_for(s, path)) {
+    s.notice = given + " is being fitted already";
+    return;
+  }
+  for (const FaceSpec& f : s.doc.faces)
+    if (f.character == path) {
+      s.notice = given + " is posed already";
+      return;
+    }
+  if (s.character_rigs.count(path)) {  // opened before (then removed): the same rig
+    add_character_face(s, path);
+    return;
+  }
+  if (fs::path(path).extension() == ".glb" && is_character_file(path)) {  // mien rig's output
+    register_character(s, path, read_character(path, s.kit->expression_names()));
+    add_character_face(s, path);
+    s.notice = "opened character " + given;
+    return;
+  }
+  if (load_cached(s, path)) {
+    add_character_face(s, path);
+    s.notice = "opened character " + given + " (cached rig)";
+    return;
+  }
+  start_job(s, path, {}, false);
+  s.notice = "fitting " + given + " ...";
+}
+
+bool character_jobs_running(const AppState& s) { return s.characters && !s.characters->jobs.empty(); }
+
+void poll_character_jobs(AppState& s) {
+  if (!s.characters) return;
+  auto& jobs = s.characters->jobs;
+  for (size_t k = 0; k < jobs.size();) {
+    CharacterJob& j = *jobs[k];
+    if (!j.finished) {
+      ++k;
+      continue;
+    }
+    j.thread.join();
+    std::unique_ptr<CharacterJob> done = std::move(jobs[k]);
+    jobs.erase(jobs.begin() + static_cast<long>(k));
+    if (done->cancelled) {
+      s.notice = "fit of " + done->name + " cancelled";
+    } else if (!done->error.empty()) {
+      s.error = done->error;
+    } else if (done->result) {
+      const bool refit = done->refit;
+      guarded(s, [&] {
+        register_character(s, done->path, std::move(*done->result));
+        if (refit) refresh_character_faces(s, done->path);
+        else add_character_face(s, done->path);
+        s.notice = (refit ? "refitted " : "fitted ") + done->name +
+                   (done->cache_error.empty() ? "" : " (not cached: " + done->cache_error + ")");
+      });
+      if (refit && s.characters->landmarks_face >= 0) set_landmarks_mode(s, s.characters->landmarks_face);
+    }
+  }
+}
+
+void wait_character_jobs(AppState& s, double timeout_s) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (s.characters && std::chrono::steady_clock::now() < until) {
+    bool all = true;
+    for (const auto& j : s.characters->jobs) all = all && j->finished;
+    if (all) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  poll_character_jobs(s);
+}
+
+void cancel_character_jobs(AppState& s) {
+  if (!s.characters) return;
+  for (auto& j : s.characters->jobs) j->cancel = true;
+}
+
+void load_session_characters(AppState& s, Document& d) {
+  std::vector<FaceSpec> kept;
+  for (const FaceSpec& f : d.faces) {
+    if (f.character.empty() || s.character_rigs.count(f.character)) {
+      kept.push_back(f);
+      continue;
+    }
+    std::error_code ec;
+    if (!fs::is_regular_file(f.character, ec)) {
+      s.notice = "character " + f.character + " not found: left out";
+      continue;
+    }
+    if (fs::path(f.character).extension() == ".glb" && is_character_file(f.character)) {
+      register_character(s, f.character, read_character(f.character, s.kit->expression_names()));
+      kept.push_back(f);
+    } else if (load_cached(s, f.character)) {
+      kept.push_back(f);
+    } else if (!job_for(s, f.character)) {
+      start_job(s, f.character, {}, false);  // joins the faces when done
+    }
+  }
+  d.faces = kept;
+}
+
+// ---- Landmarks mode ----
+
+bool ray_mesh(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
+              int& triangle, Eigen::Vector3d& bary) {
+  double best = std::numeric_limits<double>::infinity();
+  for (Eigen::Index t = 0; t < F.rows(); ++t) {  // Möller–Trumbore
+    const Eigen::Vector3d a = V.row(F(t, 0)), b = V.row(F(t, 1)), c = V.row(F(t, 2));
+    const Eigen::Vector3d e1 = b - a, e2 = c - a, p = d.cross(e2);
+    const double det = e1.dot(p);
+    if (std::abs(det) < 1e-12) continue;
+    const Eigen::Vector3d q = o - a;
+    const double u = q.dot(p) / det;
+    if (u < 0 || u > 1) continue;
+    const Eigen::Vector3d r = q.cross(e1);
+    const double v = d.dot(r) / det;
+    if (v < 0 || u + v > 1) continue;
+    const double tt = e2.dot(r) / det;
+    if (tt > 1e-9 && tt < best) best = tt, triangle = static_cast<int>(t), bary = Eigen::Vector3d(1 - u - v, u, v);
+  }
+  return std::isfinite(best);
+}
+
+namespace {
+// Closest point to p on triangle abc, as barycentric weights (Ericson, Real-Time Collision Detection 5.1.5).
+Eigen::Vector3d closest_bary(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                             const Eigen::Vector3d& c) {
+  const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return {1, 0, 0};
+  const Eigen::Vector3d bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return {0, 1, 0};
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) {
+    const double v = d1 / (d1 - d3);
+    return {1 - v, v, 0};
+  }
+  const Eigen::Vector3d cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return {0, 0, 1};
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) {
+    const double w = d2 / (d2 - d6);
+    return {1 - w, 0, w};
+  }
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
+    const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+    return {0, 1 - w, w};
+  }
+  const double den = 1 / (va + vb + vc);
+  const double v = vb * den, w = vc * den;
+  return {1 - v - w, v, w};
+}
+
+Eigen::Vector3d at(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, int t, const Eigen::Vector3d& w) {
+  return w(0) * V.row(F(t, 0)).transpose() + w(1) * V.row(F(t, 1)).transpose() + w(2) * V.row(F(t, 2)).transpose();
+}
+}  // namespace
+
+Eigen::Vector3d landmark_on(const CharacterStudio& c, int k, const Eigen::MatrixXd& V) {
+  return at(V, c.landmark_tris, c.landmark_tri[k], c.landmark_bary[k]);
+}
+
+void set_landmarks_mode(AppState& s, int face) {
+  CharacterStudio& c = character_studio(s);
+  c.landmarks_face = -1;
+  c.dragging = -1;
+  c.edited = false;
+  if (face < 0 || face >= static_cast<int>(s.posed_specs.size())) return;
+  const auto it = c.loaded.find(s.posed_specs[face].character);
+  if (it == c.loaded.end() || it->second.landmarks.rows() != 68)
+    throw InvalidInput(s.posed_specs[face].name + ": not a fitted character (it has no landmarks to edit)");
+  c.landmarks_face = face;
+  c.landmarks = it->second.landmarks;
+  // Each landmark as a point of a triangle, so it rides on the posed face the view shows.
+  const FaceRig& rig = *s.poser->faces()[face].rig;
+  c.landmark_tris = rig.mesh.triangles();
+  c.landmark_tri.assign(68, 0);
+  c.landmark_bary.assign(68, Eigen::Vector3d(1, 0, 0));
+  for (int k = 0; k < 68; ++k) {
+    const Eigen::Vector3d p = c.landmarks.row(k).transpose();
+    double best = std::numeric_limits<double>::infinity();
+    for (Eigen::Index t = 0; t < c.landmark_tris.rows(); ++t) {
+      const Eigen::MatrixXd& V = rig.rest();
+      const Eigen::Vector3d w = closest_bary(p, V.row(c.landmark_tris(t, 0)), V.row(c.landmark_tris(t, 1)),
+                                             V.row(c.landmark_tris(t, 2)));
+      const double d = (at(V, c.landmark_tris, static_cast<int>(t), w) - p).squaredNorm();
+      if (d < best) best = d, c.landmark_tri[k] = static_cast<int>(t), c.landmark_bary[k] = w;
+    }
+  }
+}
+
+namespace {
+// The ray from the camera through a pixel of face `face`'s viewport (world, cm).
+void pixel_ray(const AppState& s, int face, double px, double py, Eigen::Vector3d& o, Eigen::Vector3d& d) {
+  const Rect r = face_viewport(s, face);
+  const Eigen::Matrix4d M = camera_matrix(s.camera, r.w / std::max(r.h, 1.0f)).cast<double>();
+  const Eigen::Matrix4d inv = M.inverse();
+  const double x = 2 * (px - r.x) / r.w - 1, y = 1 - 2 * (py - r.y) / r.h;
+  const Eigen::Vector4d n = inv * Eigen::Vector4d(x, y, -1, 1), f = inv * Eigen::Vector4d(x, y, 1, 1);
+  o = n.head<3>() / n.w();
+  d = (f.head<3>() / f.w() - o).normalized();
+}
+}  // namespace
+
+bool drag_landmark_to(AppState& s, int i, double px, double py) {
+  CharacterStudio& c = character_studio(s);
+  if (c.landmarks_face < 0 || i < 0 || i >= c.landmarks.rows()) return false;
+  // Cast onto the posed mesh the view shows; the fit takes the same surface point at rest.
+  const Face& face = s.poser->faces()[c.landmarks_face];
+  Eigen::Vector3d o, d;
+  pixel_ray(s, c.landmarks_face, px, py, o, d);
+  int tri = -1;
+  Eigen::Vector3d bary;
+  if (!ray_mesh(face.posed, c.landmark_tris, o, d, tri, bary)) return false;
+  c.landmark_tri[i] = tri;
+  c.landmark_bary[i] = bary;
+  c.landmarks.row(i) = landmark_on(c, i, face.rest).transpose();
+  c.edited = true;
+  return true;
+}
+
+void refit_with_landmarks(AppState& s) {
+  CharacterStudio& c = character_studio(s);
+  if (c.landmarks_face < 0) return;
+  const std::string path = s.posed_specs[c.landmarks_face].character;
+  if (job_for(s, path)) return;
+  start_job(s, path, c.landmarks, true);
+  c.edited = false;
+  s.notice = "refitting " + stem_of(path) + " with the edited landmarks ...";
+}
+
+json characters_json(const AppState& s) {
+  json faces = json::array();
+  for (int i = 0; i < static_cast<int>(s.posed_specs.size()) && i < static_cast<int>(s.poser->faces().size()); ++i) {
+    const FaceSpec& f = s.posed_specs[i];
+    if (f.character.empty()) continue;
+    const Face& face = s.poser->faces()[i];
+    json j = {{"face", i}, {"name", f.name}, {"file", f.character}, {"vertices", face.rig->num_vertices()}};
+    if (s.characters) {
+      const auto it = s.characters->loaded.find(f.character);
+      if (it != s.characters->loaded.end()) {
+        j["method"] = it->second.method;
+        j["landmark_source"] = it->second.landmark_source;
+        j["landmarks"] = it->second.landmarks.rows();
+      }
+    }
+    if (!s.character_cache_dir.empty()) {
+      try {
+        j["cache_file"] = character_cache_file(s.character_cache_dir, f.character);
+      } catch (const std::exception&) {
+      }
+    }
+    double max_d = 0;
+    for (Eigen::Index v = 0; v < face.posed.rows(); ++v) max_d = std::max(max_d, (face.posed.row(v) - face.rest.row(v)).norm());
+    j["max_displacement_cm"] = max_d;
+    if (!face.rig->portrait.empty()) {
+      const Eigen::RowVectorXd P = face.rig->portrait_row(face.posed);
+      j["portrait_posed"] = std::vector<double>(P.data(), P.data() + P.size());
+    }
+    faces.push_back(j);
+  }
+  json jobs = json::array();
+  if (s.characters)
+    for (const auto& jp : s.characters->jobs) {
+      std::lock_guard<std::mutex> lock(jp->mu);
+      jobs.push_back({{"file", jp->path}, {"stage", jp->stage}, {"fraction", jp->fraction}});
+    }
+  json out = {{"faces", faces}, {"jobs", jobs}};
+  if (s.characters) out["landmarks_face"] = s.characters->landmarks_face;
+  return out;
+}
+
+// ---- UI ----
+
+void draw_character_menu_items(AppState& s) {
+  if (ImGui::MenuItem("Open character...")) {
+    CharacterStudio& c = character_studio(s);
+    c.open_dialog = true;
+    if (c.path_input.empty()) c.path_input = s.data_dir.empty() ? "" : s.data_dir + "/";
+  }
+  if (ImGui::IsItemHovered())
+    ImGui::SetTooltip("A head mesh (OBJ, glTF/GLB, FBX, DAE, PLY, ...) fitted and rigged, or a rig .glb from mien rig.\n"
+                      "You can also drop the file on the window.");
+}
+
+namespace {
+
+void draw_open_dialog(AppState& s, CharacterStudio& c) {
+  if (c.open_dialog) {
+    ImGui::OpenPopup("Open character");
+    c.open_dialog = false;
+  }
+  ImGui::SetNextWindowSize(ImVec2(560, 0), ImGuiCond_Appearing);
+  if (!ImGui::BeginPopupModal("Open character", nullptr, ImGuiWindowFlags_NoSavedSettings)) return;
+  ImGui::TextUnformatted("Head mesh (OBJ, glTF/GLB, FBX, DAE, PLY, ...) or a rig .glb from mien rig:");
+  ImGui::SetNextItemWidth(-1);
+  if (ImGui::IsWindowAppearing() || !ImGui::IsAnyItemActive()) ImGui::SetKeyboardFocusHere();
+  bool enter = ImGui::InputText("##character_path", &c.path_input, ImGuiInputTextFlags_EnterReturnsTrue);
+  enter = enter || ImGui::IsKeyPressed(ImGui::GetKeyIndex(ImGuiKey_Enter), false) ||
+          ImGui::IsKeyPressed(ImGui::GetKeyIndex(ImGuiKey_KeyPadEnter), false);
+  if (ImGui::Button("Open", ImVec2(120, 0)) || enter) {
+    const std::string p = c.path_input;
+    ImGui::CloseCurrentPopup();
+    guarded(s, [&] { open_character(s, p); });
+  }
+  ImGui::SameLine();
+  if (ImGui::Button("Cancel", ImVec2(120, 0)) || ImGui::IsKeyPressed(ImGui::GetKeyIndex(ImGuiKey_Escape)))
+    ImGui::CloseCurrentPopup();
+  ImGui::EndPopup();
+}
+
+void remember_item(AppState& s, const std::string& name) {
+  const ImVec2 a = ImGui::GetItemRectMin(), b = ImGui::GetItemRectMax();
+  s.widgets[name] = Rect{a.x, a.y, b.x - a.x, b.y - a.y};
+}
+
+// Progress of every fit, over the bottom of the faces view: it never blocks the rest of the UI.
+void draw_jobs(AppState& s, CharacterStudio& c) {
+  if (c.jobs.empty()) return;
+  const Rect& r = s.faces_rect;
+  ImGui::SetNextWindowPos(ImVec2(r.x + 10, r.y + r.h - 10), ImGuiCond_Always, ImVec2(0, 1));
+  ImGui::SetNextWindowBgAlpha(0.9f);
+  ImGui::Begin("##character_jobs", nullptr,
+               ImGuiWindowFlags_NoDecoration | ImGuiWindowFlags_AlwaysAutoResize | ImGuiWindowFlags_NoSavedSettings |
+                   ImGuiWindowFlags_NoFocusOnAppearing | ImGuiWindowFlags_NoNav);
+  for (size_t k = 0; k < c.jobs.size(); ++k) {
+    CharacterJob& j = *c.jobs[k];
+    std::string stage;
+    double f = 0;
+    {
+      std::lock_guard<std::mutex> lock(j.mu);
+      stage = j.stage;
+      f = j.fraction;
+    }
+    ImGui::PushID(static_cast<int>(k));
+    ImGui::Text("%s %s: %s", j.refit ? "Refitting" : "Fitting", j.name.c_str(), stage.c_str());
+    ImGui::ProgressBar(static_cast<float>(f), ImVec2(std::max(200.0f, std::min(r.w - 140, 380.0f)), 0));
+    remember_item(s, "character/progress/" + std::to_string(k));
+    ImGui::SameLine();
+    if (j.cancel) ImGui::TextDisabled("cancelling");
+    else if (ImGui::Button("Cancel")) j.cancel = true;
+    remember_item(s, "character/cancel/" + std::to_string(k));
+    ImGui::PopID();
+  }
+  ImGui::End();
+  // No need to force frames: the idle loop wakes 4 times a second, enough for a progress bar.
+}
+
+// Buttons over each fitted character's viewport, and the landmarks of the one in Landmarks mode.
+void draw_landmarks(AppState& s, CharacterStudio& c) {
+  if (c.landmarks_face >= static_cast<int>(s.posed_specs.size()) ||
+      (c.landmarks_face >= 0 && s.posed_specs[c.landmarks_face].character.empty()))
+    c.landmarks_face = -1, c.dragging = -1;
+  for (int i = 0; i < static_cast<int>(s.posed_specs.size()) && i < static_cast<int>(s.poser->faces().size()); ++i) {
+    const auto it = c.loaded.find(s.posed_specs[i].character);
+    if (s.posed_specs[i].character.empty() || it == c.loaded.end() || it->second.landmarks.rows() != 68) continue;
+    const Rect v = face_viewport(s, i);
+    ImGui::SetNextWindowPos(ImVec2(v.x + 8, v.y + 30), ImGuiCond_Always);
+    ImGui::SetNextWindowBgAlpha(0.6f);
+    const std::string id = "##character_tools" + std::to_string(i);
+    ImGui::Begin(id.c_str(), nullptr,
+                 ImGuiWindowFlags_NoDecoration | ImGuiWindowFlags_AlwaysAutoResize | ImGuiWindowFlags_NoSavedSettings |
+                     ImGuiWindowFlags_NoFocusOnAppearing | ImGuiWindowFlags_NoNav);
+    bool on = c.landmarks_face == i;
+    if (ImGui::Checkbox("Landmarks", &on)) guarded(s, [&] { set_landmarks_mode(s, on ? i : -1); });
+    remember_item(s, "character/landmarks/" + std::to_string(i));
+    if (ImGui::IsItemHovered())
+      ImGui::SetTooltip("Show the 68 landmarks the fit used on the mesh (at rest); drag one along the surface\n"
+                        "and release to fit again with the edited landmarks.");
+    ImGui::End();
+  }
+  if (c.landmarks_face < 0) return;
+  const int fi = c.landmarks_face;
+  const Rect v = face_viewport(s, fi);
+  ImDrawList* dl = ImGui::GetForegroundDrawList();
+  dl->PushClipRect(ImVec2(v.x, v.y), ImVec2(v.x + v.w, v.y + v.h), true);
+  const ImGuiIO& io = ImGui::GetIO();
+  int hovered = -1;
+  double best = 9;
+  std::vector<Eigen::Vector2d> on_screen(68);
+  for (int k = 0; k < 68; ++k) {
+    on_screen[k] = face_point_on_screen(s, fi, landmark_on(c, k, s.poser->faces()[fi].posed));
+    const double d = (on_screen[k] - Eigen::Vector2d(io.MousePos.x, io.MousePos.y)).norm();
+    if (d < best) best = d, hovered = k;
+  }
+  for (int k = 0; k < 68; ++k) {
+    const ImVec2 p(static_cast<float>(on_screen[k].x()), static_cast<float>(on_screen[k].y()));
+    const bool hot = k == c.dragging || (c.dragging < 0 && k == hovered);
+    dl->AddCircleFilled(p, hot ? 5.5f : 3.5f, hot ? IM_COL32(255, 150, 20, 255) : IM_COL32(60, 230, 120, 255));
+    dl->AddCircle(p, hot ? 5.5f : 3.5f, IM_COL32(10, 20, 10, 255));
+  }
+  dl->PopClipRect();
+  // A press on a landmark starts its drag (the faces view then leaves the camera alone).
+  const bool in_view = v.contains(io.MousePos.x, io.MousePos.y);
+  if (c.dragging < 0 && hovered >= 0 && in_view && ImGui::IsMouseClicked(0) && !ImGui::IsPopupOpen(nullptr, ImGuiPopupFlags_AnyPopupId))
+    c.dragging = hovered;
+  if (c.dragging >= 0) {
+    if (ImGui::IsMouseDown(0)) {
+      drag_landmark_to(s, c.dragging, io.MousePos.x, io.MousePos.y);
+    } else {
+      c.dragging = -1;
+      if (c.edited) guarded(s, [&] { refit_with_landmarks(s); });
+    }
+  }
+}
+
+}  // namespace
+
+void draw_character_panel(AppState& s) {
+  CharacterStudio& c = character_studio(s);
+  poll_character_jobs(s);
+  draw_open_dialog(s, c);
+  draw_jobs(s, c);
+  draw_landmarks(s, c);
+}
+
+}  // namespace mien::studio

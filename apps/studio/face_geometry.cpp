@@ -1,0 +1,158 @@
+#include "face_geometry.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <array>
+#include <string>
+
+#include "mien/core/errors.h"
+
+namespace mien::studio {
+
+namespace {
+
+// Per-material colours (ICT-FaceKit group names); nullptr colour = not drawn.
+const float* material_color(const std::string& m) {
+  static const float skin[3] = {0.80f, 0.62f, 0.52f}, gums[3] = {0.62f, 0.30f, 0.30f},
+                     teeth[3] = {0.86f, 0.84f, 0.78f}, sclera[3] = {0.90f, 0.88f, 0.86f},
+                     iris[3] = {0.22f, 0.16f, 0.12f};
+  if (m == "M_Face" || m == "M_BackHead" || m.empty()) return skin;
+  if (m == "M_GumsTongue") return gums;
+  if (m == "M_Teeth") return teeth;
+  if (m.starts_with("M_Sclera")) return sclera;
+  if (m.starts_with("M_Iris")) return iris;
+  return nullptr;  // lacrimal fluid, eye blend and occlusion shells, eyelashes
+}
+
+// Triangles of the drawn material groups, colouring their vertices.
+std::vector<std::array<int, 3>> drawn_triangles(const Mesh& mesh, std::vector<float>& colors, bool any_material) {
+  std::vector<std::array<int, 3>> tris;
+  const int nf = mesh.num_faces();
+  std::vector<Mesh::Group> groups = mesh.groups;
+  if (groups.empty()) groups.push_back({"", 0});
+  for (size_t g = 0; g < groups.size(); ++g) {
+    const int first = groups[g].first_face, last = g + 1 < groups.size() ? groups[g + 1].first_face : nf;
+    const std::string& m = groups[g].material;
+    // A character's own materials are unknown: skin, unless they are the kit's names.
+    const float* col = any_material && !m.starts_with("M_") ? material_color("") : material_color(m);
+    if (!col || first >= last) continue;
+    const Eigen::MatrixXi T = mesh.triangles(first, last);
+    for (Eigen::Index t = 0; t < T.rows(); ++t) {
+      tris.push_back({T(t, 0), T(t, 1), T(t, 2)});
+      for (int k = 0; k < 3; ++k) std::copy(col, col + 3, colors.begin() + 3 * T(t, k));
+    }
+  }
+  return tris;
+}
+
+// Adjacency and the moving part, from tris and the vertices expression moves.
+void finish(FaceGeometry& g, const std::vector<std::array<int, 3>>& tris, const std::vector<int>& moving_vertices) {
+  g.tris.resize(static_cast<Eigen::Index>(tris.size()), 3);
+  for (size_t t = 0; t < tris.size(); ++t) g.tris.row(static_cast<Eigen::Index>(t)) << tris[t][0], tris[t][1], tris[t][2];
+  const int nv = g.num_vertices;
+  g.adj_start.assign(nv + 1, 0);
+  for (Eigen::Index t = 0; t < g.tris.rows(); ++t)
+    for (int k = 0; k < 3; ++k) ++g.adj_start[g.tris(t, k) + 1];
+  for (int v = 0; v < nv; ++v) g.adj_start[v + 1] += g.adj_start[v];
+  g.adj_tri.resize(g.adj_start.back());
+  std::vector<int> fill(g.adj_start.begin(), g.adj_start.end() - 1);
+  for (Eigen::Index t = 0; t < g.tris.rows(); ++t)
+    for (int k = 0; k < 3; ++k) g.adj_tri[fill[g.tris(t, k)]++] = static_cast<int>(t);
+  std::vector<char> moving(nv, 0), vert_mark(nv, 0);
+  for (int v : moving_vertices)
+    if (v >= 0 && v < nv) moving[v] = 1;
+  g.moving_tris.clear();
+  g.affected_verts.clear();
+  for (Eigen::Index t = 0; t < g.tris.rows(); ++t)
+    if (moving[g.tris(t, 0)] || moving[g.tris(t, 1)] || moving[g.tris(t, 2)]) {
+      g.moving_tris.push_back(static_cast<int>(t));
+      for (int k = 0; k < 3; ++k) vert_mark[g.tris(t, k)] = 1;
+    }
+  for (int v = 0; v < nv; ++v)
+    if (vert_mark[v]) g.affected_verts.push_back(v);
+}
+
+}  // namespace
+
+FaceGeometry FaceGeometry::of_kit(const FaceKit& kit, const Layout& markers) {
+  FaceGeometry g;
+  const Mesh& mesh = kit.neutral();
+  g.num_vertices = kit.num_vertices();
+  g.colors.assign(3 * g.num_vertices, 0.8f);
+  const std::vector<std::array<int, 3>> tris = drawn_triangles(mesh, g.colors, false);
+  // The kit's iris sits behind an opaque sclera shell: paint the iris and pupil onto the front
+  // of each sclera instead (angle from the eyeball's centre around +z).
+  const int nf = mesh.num_faces();
+  const std::vector<Mesh::Group>& groups = mesh.groups;
+  for (size_t gi = 0; gi < groups.size(); ++gi) {
+    if (!groups[gi].material.starts_with("M_Sclera")) continue;
+    const int first = groups[gi].first_face, last = gi + 1 < groups.size() ? groups[gi + 1].first_face : nf;
+    std::vector<int> verts;
+    for (int c = mesh.face_start[first]; c < mesh.face_start[last]; ++c) verts.push_back(mesh.corner_v[c]);
+    std::sort(verts.begin(), verts.end());
+    verts.erase(std::unique(verts.begin(), verts.end()), verts.end());
+    if (verts.empty()) continue;
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    for (int v : verts) centre += mesh.V.row(v).transpose();
+    centre /= static_cast<double>(verts.size());
+    for (int v : verts) {
+      const double cz = (mesh.V.row(v).transpose() - centre).normalized().z();
+      static const float iris[3] = {0.30f, 0.20f, 0.13f}, pupil[3] = {0.03f, 0.03f, 0.035f}, ring[3] = {0.12f, 0.08f, 0.06f};
+      const float* col = cz > 0.985 ? pupil : cz > 0.93 ? iris : cz > 0.915 ? ring : nullptr;
+      if (col) std::copy(col, col + 3, g.colors.begin() + 3 * v);
+    }
+  }
+  finish(g, tris, kit.moving_vertices());
+  for (const auto& p : markers.points) g.marker_ids.push_back(static_cast<unsigned>(p.vertex));
+  g.cull = true;
+  return g;
+}
+
+FaceGeometry FaceGeometry::of_rig(const FaceRig& rig) {
+  FaceGeometry g;
+  g.num_vertices = rig.num_vertices();
+  g.colors.assign(3 * g.num_vertices, 0.8f);
+  const std::vector<std::array<int, 3>> tris = drawn_triangles(rig.mesh, g.colors, true);
+  finish(g, tris, rig.expressions ? rig.expressions->active() : std::vector<int>{});
+  for (const MeshPoint& m : rig.markers) g.marker_ids.push_back(static_cast<unsigned>(m.nearest_vertex()));
+  g.cull = false;
+  return g;
+}
+
+void FaceGeometry::update(std::vector<float>& buf, Eigen::MatrixXf& tri_normal, const Eigen::MatrixXd& V,
+                          bool full) const {
+  if (V.rows() != num_vertices || V.cols() != 3)
+    throw InvalidInput("renderer: a face has " + std::to_string(V.rows()) + " vertices, its geometry " +
+                       std::to_string(num_vertices));
+  if (full || buf.size() != 6 * static_cast<size_t>(num_vertices) || tri_normal.rows() != tris.rows()) {
+    full = true;
+    buf.assign(6 * static_cast<size_t>(num_vertices), 0.0f);
+    tri_normal.resize(tris.rows(), 3);
+  }
+  float* b = buf.data();
+  auto tri_n = [&](int t) {
+    const int a = tris(t, 0), c = tris(t, 1), d = tris(t, 2);
+    const Eigen::Vector3f pa(b + 6 * a), pc(b + 6 * c), pd(b + 6 * d);
+    tri_normal.row(t) = (pc - pa).cross(pd - pa).transpose();
+  };
+  auto vertex_n = [&](int v) {
+    Eigen::Vector3f n = Eigen::Vector3f::Zero();
+    for (int k = adj_start[v]; k < adj_start[v + 1]; ++k) n += tri_normal.row(adj_tri[k]).transpose();
+    const float len = n.norm();
+    if (len > 0) n /= len;
+    b[6 * v + 3] = n.x(), b[6 * v + 4] = n.y(), b[6 * v + 5] = n.z();
+  };
+  if (full) {
+    for (int v = 0; v < num_vertices; ++v)
+      for (int k = 0; k < 3; ++k) b[6 * v + k] = static_cast<float>(V(v, k));
+    for (Eigen::Index t = 0; t < tris.rows(); ++t) tri_n(static_cast<int>(t));
+    for (int v = 0; v < num_vertices; ++v) vertex_n(v);
+  } else {  // only what expression can move
+    for (int v : affected_verts)
+      for (int k = 0; k < 3; ++k) b[6 * v + k] = static_cast<float>(V(v, k));
+    for (int t : moving_tris) tri_n(t);
+    for (int v : affected_verts) vertex_n(v);
+  }
+}
+
+}  // namespace mien::studio

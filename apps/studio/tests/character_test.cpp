@@ -1,0 +1,261 @@
+// The studio's characters: the rig cache's key, sessions holding a character, the renderer's
+// per-face geometry for another topology, landmark picking, and a fit's error reaching the dialog.
+#include <Eigen/Geometry>
+#include <chrono>
+#include <fstream>
+#include <thread>
+
+#include "character_cache.h"
+#include "character_panel.h"
+#include "face_geometry.h"
+#include "mien/core/errors.h"
+#include "mien/poser/poser.h"
+#include "session.h"
+#include "studio_fixture.h"
+
+namespace mien::studio::testing {
+namespace {
+
+fs::path temp_dir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("mien_character_test_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+void write_text(const fs::path& p, const std::string& text) { std::ofstream(p) << text; }
+
+TEST(CharacterCache, KeyFollowsPathSizeAndMtime) {
+  const fs::path d = temp_dir("key");
+  write_text(d / "head.obj", "v 0 0 0\n");
+  write_text(d / "other.obj", "v 0 0 0\n");
+  const std::string k1 = character_cache_key((d / "head.obj").string());
+  EXPECT_EQ(k1.rfind("head-", 0), 0u) << k1;  // the stem first, for people reading the folder
+  EXPECT_EQ(k1.size(), std::string("head-").size() + 16);
+  EXPECT_EQ(character_cache_key((d / "head.obj").string()), k1) << "stable";
+  EXPECT_EQ(character_cache_key((d / "." / "head.obj").string()), k1) << "the same file by another spelling";
+  EXPECT_NE(character_cache_key((d / "other.obj").string()).substr(6), k1.substr(5)) << "another path";
+  // Same size, another modification time: another key (the file was edited).
+  fs::last_write_time(d / "head.obj", fs::last_write_time(d / "head.obj") - std::chrono::hours(1));
+  const std::string k2 = character_cache_key((d / "head.obj").string());
+  EXPECT_NE(k2, k1);
+  // Another size, the same time: another key.
+  const auto t = fs::last_write_time(d / "head.obj");
+  write_text(d / "head.obj", "v 0 0 0\nv 1 0 0\n");
+  fs::last_write_time(d / "head.obj", t);
+  EXPECT_NE(character_cache_key((d / "head.obj").string()), k2);
+  EXPECT_EQ(character_cache_file("/c", (d / "head.obj").string()),
+            "/c/" + character_cache_key((d / "head.obj").string()) + ".rig.glb");
+  try {
+    character_cache_key((d / "missing.obj").string());
+    FAIL() << "a missing file has no key";
+  } catch (const IoError& e) {
+    EXPECT_NE(std::string(e.what()).find("missing.obj"), std::string::npos) << e.what();
+  }
+}
+
+// A small mesh of another topology: an n×n grid of quads (bent, so normals vary), with one
+// expression moving a patch of it.
+FaceRig grid_rig(int n, const std::vector<std::string>& names) {
+  FaceRig r;
+  r.name = "grid";
+  r.mesh.V.resize(n * n, 3);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) r.mesh.V.row(i * n + j) << j, i, 0.1 * (i - n / 2.0) * (i - n / 2.0) + 0.05 * j * j;
+  for (int i = 0; i + 1 < n; ++i)
+    for (int j = 0; j + 1 < n; ++j) {
+      for (int v : {i * n + j, i * n + j + 1, (i + 1) * n + j + 1, (i + 1) * n + j}) r.mesh.corner_v.push_back(v);
+      r.mesh.face_start.push_back(static_cast<int>(r.mesh.corner_v.size()));  // face_start starts at {0}
+    }
+  std::vector<Eigen::MatrixXd> deltas(names.size(), Eigen::MatrixXd::Zero(n * n, 3));
+  for (int v = 0; v < n * n; ++v)
+    if (v % n < n / 3 && v / n < n / 3) deltas[0].row(v) << 0, 0, 0.3 + 0.01 * v;
+  r.expressions = std::make_shared<ExpressionDeltas>(names, deltas);
+  return r;
+}
+
+// Area-weighted vertex normals the plain way, for comparison.
+Eigen::MatrixXf brute_normals(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
+  Eigen::MatrixXf N = Eigen::MatrixXf::Zero(V.rows(), 3);
+  for (Eigen::Index t = 0; t < F.rows(); ++t) {
+    const Eigen::Vector3f a = V.row(F(t, 0)).cast<float>(), b = V.row(F(t, 1)).cast<float>(), c = V.row(F(t, 2)).cast<float>();
+    const Eigen::Vector3f n = (b - a).cross(c - a);
+    for (int k = 0; k < 3; ++k) N.row(F(t, k)) += n.transpose();
+  }
+  for (Eigen::Index v = 0; v < N.rows(); ++v)
+    if (N.row(v).norm() > 0) N.row(v).normalize();
+  return N;
+}
+
+TEST(FaceGeometry, AnotherTopologyGetsItsOwnBuffersAndNormals) {
+  const std::vector<std::string> names = {"jawOpen", "other"};
+  const FaceRig rig = grid_rig(12, names);
+  const FaceGeometry g = FaceGeometry::of_rig(rig);
+  EXPECT_EQ(g.num_vertices, 144);
+  EXPECT_EQ(g.tris.rows(), 2 * 11 * 11) << "every quad drawn, as two triangles";
+  EXPECT_FALSE(g.cull) << "a character's winding is unknown: both sides drawn";
+  EXPECT_FALSE(g.moving_tris.empty());
+  EXPECT_LT(g.moving_tris.size(), static_cast<size_t>(g.tris.rows()));
+  std::vector<float> buf;
+  Eigen::MatrixXf tn;
+  g.update(buf, tn, rig.rest(), true);
+  ASSERT_EQ(buf.size(), 6u * 144);
+  const Eigen::MatrixXi F = rig.mesh.triangles();
+  Eigen::MatrixXf N = brute_normals(rig.rest(), F);
+  for (int v = 0; v < 144; ++v)
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_FLOAT_EQ(buf[6 * v + k], static_cast<float>(rig.rest()(v, k)));
+      EXPECT_NEAR(buf[6 * v + 3 + k], N(v, k), 1e-5);
+    }
+  // Posed: the update of what expression moves equals a full recomputation.
+  Eigen::MatrixXd V = rig.rest();
+  Eigen::VectorXd w(2);
+  w << 0.8, 0;
+  rig.expressions->add_to(V, w);
+  g.update(buf, tn, V, false);
+  N = brute_normals(V, F);
+  for (int v = 0; v < 144; ++v)
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_FLOAT_EQ(buf[6 * v + k], static_cast<float>(V(v, k)));
+      EXPECT_NEAR(buf[6 * v + 3 + k], N(v, k), 1e-5) << "vertex " << v;
+    }
+  // The kit's geometry refuses a face with the character's vertex count, and the reverse.
+  const Fixture& fx = Fixture::get();
+  const FaceGeometry kit = FaceGeometry::of_kit(fx.kit, fx.db.marker_layout);
+  EXPECT_TRUE(kit.cull);
+  EXPECT_EQ(kit.num_vertices, fx.kit.num_vertices());
+  EXPECT_THROW(kit.update(buf, tn, V, true), InvalidInput);
+  EXPECT_THROW(g.update(buf, tn, fx.kit.neutral().V, true), InvalidInput);
+}
+
+TEST(CharacterLandmarks, RayMeetsTheFirstTriangle) {
+  Eigen::MatrixXd V(6, 3);
+  V << 0, 0, 0, 1, 0, 0, 0, 1, 0,   // z = 0
+      0, 0, 2, 1, 0, 2, 0, 1, 2;    // z = 2, nearer a camera at +z
+  Eigen::MatrixXi F(2, 3);
+  F << 0, 1, 2, 3, 4, 5;
+  int t = -1;
+  Eigen::Vector3d w;
+  ASSERT_TRUE(ray_mesh(V, F, Eigen::Vector3d(0.25, 0.5, 10), Eigen::Vector3d(0, 0, -1), t, w));
+  EXPECT_EQ(t, 1) << "the front one";
+  const Eigen::Vector3d p = w(0) * V.row(3).transpose() + w(1) * V.row(4).transpose() + w(2) * V.row(5).transpose();
+  EXPECT_NEAR((p - Eigen::Vector3d(0.25, 0.5, 2)).norm(), 0, 1e-12);
+  EXPECT_FALSE(ray_mesh(V, F, Eigen::Vector3d(0.8, 0.8, 10), Eigen::Vector3d(0, 0, -1), t, w)) << "outside both";
+  EXPECT_FALSE(ray_mesh(V, F, Eigen::Vector3d(0.25, 0.5, 10), Eigen::Vector3d(0, 0, 1), t, w)) << "pointing away";
+}
+
+class CharacterStudioTest : public StudioTest {
+ protected:
+  void SetUp() override {
+    StudioTest::SetUp();
+    if (IsSkipped()) return;
+    dir = temp_dir(::testing::UnitTest::GetInstance()->current_test_info()->name());
+    s.character_cache_dir = (dir / "cache").string();
+    s.data_dir = kData;
+  }
+  // A rig file as mien rig writes it: a built-in identity with its vertices in another order, so
+  // it is another topology to the studio.
+  std::string write_rig(const std::string& name) {
+    const Fixture& fx = Fixture::get();
+    const FaceRig id = identity_rig(fx.kit, kit_expressions(fx.kit), fx.db.marker_layout, fx.db.portrait_layout,
+                                    default_anchors(fx.kit), name, random_identity(fx.kit.num_identities(), 5));
+    Character ch;
+    ch.rig = id;
+    ch.method = "fit";
+    ch.source_path = name + ".obj";
+    const fs::path p = dir / (name + ".rig.glb");
+    write_character(p.string(), ch, id.mesh);
+    return p.string();
+  }
+  fs::path dir;
+};
+
+TEST_F(CharacterStudioTest, RigFileOpensAtOnceAndSessionsRememberIt) {
+  const std::string rig = write_rig("Rigged");
+  open_character(s, rig);
+  EXPECT_FALSE(character_jobs_running(s)) << "a rig .glb needs no fit";
+  ASSERT_EQ(s.doc.faces.size(), 2u);
+  EXPECT_EQ(s.doc.faces[1].character, fs::absolute(rig).lexically_normal().string());
+  EXPECT_FALSE(kit_topology(s, 1));
+  ui.drag_point(s, point_named(*s.db, "lip_outer_lower_3"), 0, 30);
+  const Eigen::MatrixXd posed = s.poser->faces()[1].posed;
+  EXPECT_GT((posed - s.poser->faces()[1].rest).rowwise().norm().maxCoeff(), 0.3) << "the character follows the drag";
+  const fs::path session = dir / "with_character.json";
+  save_session(s, session.string());
+  const nlohmann::json j = read_session_json(session.string());
+  EXPECT_EQ(j["faces"][1]["character"], s.doc.faces[1].character);
+  EXPECT_FALSE(j["faces"][0].contains("character")) << "built-in faces are written as before";
+  // A fresh studio opens it: the character is loaded again and posed the same.
+  AppState t;
+  init_state(t, Fixture::get().db, Fixture::get().kit);
+  open_session(t, session.string());
+  ASSERT_EQ(t.doc.faces.size(), 2u);
+  EXPECT_EQ(t.doc.faces[1], s.doc.faces[1]);
+  EXPECT_EQ(t.poser->faces()[1].posed.rows(), posed.rows());
+  EXPECT_LT((t.poser->faces()[1].posed - posed).cwiseAbs().maxCoeff(), 1e-9);
+  // Undo takes the character face away, redo brings it back without loading it again.
+  ASSERT_TRUE(undo(s));
+  EXPECT_EQ(s.doc.faces.size(), 2u);  // the drag
+  ASSERT_TRUE(undo(s));
+  EXPECT_EQ(s.doc.faces.size(), 1u);
+  ASSERT_TRUE(redo(s));
+  EXPECT_EQ(s.doc.faces.size(), 2u);
+}
+
+TEST_F(CharacterStudioTest, OldSessionsAndMissingCharacters) {
+  // A session of before characters (no "character" key) loads as it did.
+  const nlohmann::json old = session_json(s);
+  const Document d = parse_session(old, s, "old.json");
+  ASSERT_EQ(d.faces.size(), 1u);
+  EXPECT_TRUE(d.faces[0].character.empty());
+  // A character whose file is gone is left out, and the notice says which.
+  nlohmann::json j = old;
+  j["faces"].push_back({{"name", "gone"}, {"character", (dir / "gone.obj").string()}});
+  write_text(dir / "gone.json", j.dump());
+  open_session(s, (dir / "gone.json").string());
+  EXPECT_EQ(s.doc.faces.size(), 1u);
+  EXPECT_NE(s.notice.find("gone.obj"), std::string::npos) << s.notice;
+  // A character with identity coefficients too is refused, naming the file.
+  j["faces"][1]["identity"] = {0.5};
+  EXPECT_THROW(parse_session(j, s, "both.json"), InvalidInput);
+}
+
+TEST_F(CharacterStudioTest, CachedRigOpensWithoutAFit) {
+  // A mesh file whose rig is in the cache under its key: opening it loads the rig, no fit runs.
+  const fs::path mesh = dir / "head.obj";
+  write_text(mesh, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+  const std::string rig = write_rig("Cached");
+  fs::create_directories(s.character_cache_dir);
+  fs::copy_file(rig, character_cache_file(s.character_cache_dir, mesh.string()));
+  open_character(s, mesh.string());
+  EXPECT_FALSE(character_jobs_running(s)) << "the cached rig is used";
+  ASSERT_EQ(s.doc.faces.size(), 2u);
+  EXPECT_EQ(s.poser->faces()[1].rig->num_vertices(), Fixture::get().kit.num_vertices());
+  // The file edited (another mtime): the cache no longer matches, so a fit starts (and fails
+  // on this triangle, with one line naming the file).
+  remove_face(s, 1);
+  s.character_rigs.clear();
+  fs::last_write_time(mesh, fs::last_write_time(mesh) + std::chrono::hours(1));
+  open_character(s, mesh.string());
+  EXPECT_TRUE(character_jobs_running(s));
+  wait_character_jobs(s, 120);
+  EXPECT_FALSE(character_jobs_running(s));
+  EXPECT_EQ(s.doc.faces.size(), 1u);
+  EXPECT_NE(s.error.find("head.obj"), std::string::npos) << s.error;
+  EXPECT_EQ(s.error.find('\n'), std::string::npos) << "one line: " << s.error;
+}
+
+TEST_F(CharacterStudioTest, UnreadableFileIsOneLineNamingIt) {
+  write_text(dir / "junk.fbx", "this is not an fbx file\n");
+  open_character(s, (dir / "junk.fbx").string());  // read on the worker thread: the UI goes on
+  for (int i = 0; i < 3; ++i) ui.frame(s);
+  wait_character_jobs(s, 120);
+  EXPECT_EQ(s.doc.faces.size(), 1u);
+  EXPECT_NE(s.error.find("junk.fbx"), std::string::npos) << s.error;
+  EXPECT_EQ(s.error.find('\n'), std::string::npos) << s.error;
+  s.error.clear();
+  EXPECT_THROW(open_character(s, (dir / "none.obj").string()), IoError) << "a missing file is refused at once";
+}
+
+}  // namespace
+}  // namespace mien::studio::testing

@@ -1,0 +1,50 @@
+#include "mien/import/rig_file.h"
+
+#include "mien/character/arkit.h"
+#include "mien/core/errors.h"
+#include "mien/facekit/facekit.h"
+#include "mien/io/layout.h"
+
+namespace mien {
+
+RiggedFile rig_mesh_file(const std::string& path, const FaceKit& kit, const std::string& kit_dir, const Layout& markers,
+                         const Layout& portrait, const LandmarkCallback& detect, const RigFileOptions& options,
+                         const FitProgress& progress) {
+  RiggedFile out;
+  if (progress && !progress("reading the mesh", 0)) throw FitCancelled("cancelled");
+  out.source = read_mesh(path, options.limits);
+  const SourceMesh& src = out.source;
+  const PreparedMesh prep = prepare_mesh(src, options.frame);
+  std::vector<std::string> names;
+  for (const auto& m : src.morphs) names.push_back(m.name);
+  const BlendshapeMatch match = match_blendshapes(names, kit.expression_names());
+  if (match.is_arkit_rig() && !options.force_fit && options.landmarks.size() == 0) {
+    out.character = character_from_blendshapes(src, prep, match, kit.expression_names());
+    return out;
+  }
+  FitLandmarks L;
+  if (options.landmarks.size() > 0) {
+    if (options.landmarks.rows() != 68 || options.landmarks.cols() != 3)
+      throw InvalidInput(path + ": landmarks must be 68×3, got " + std::to_string(options.landmarks.rows()) + "×" +
+                         std::to_string(options.landmarks.cols()));
+    L = landmarks_from_points(options.landmarks, prep.fit_V, prep.fit_F);
+  } else {
+    if (progress && !progress("finding landmarks", 0.01)) throw FitCancelled("cancelled");
+    if (!detect) throw InvalidInput(path + ": no landmark detector and no landmarks given");
+    try {
+      L = detect_landmarks(prep.fit_V, prep.fit_F, detect, options.fit.render_pixel);
+    } catch (const NoFaceFound& e) {
+      throw NoFaceFound(path + ": " + e.what());
+    }
+  }
+  FitResult fit;
+  try {
+    fit = fit_character(kit, kit_dir, markers, portrait, prep.fit_V, prep.fit_F, &L, {}, options.fit, progress);
+  } catch (const NoFaceFound& e) {
+    throw NoFaceFound(path + ": " + e.what());
+  }
+  out.character = character_from_fit(src, prep, fit);
+  return out;
+}
+
+}  // namespace mien
