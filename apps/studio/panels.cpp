@@ -14,6 +14,7 @@
 #include "mien/propagation/propagation.h"
 #include "character_panel.h"
 #include "session.h"
+#include "timeline.h"
 
 namespace mien::studio {
 
@@ -222,6 +223,7 @@ void draw_menu(AppState& s) {
     draw_character_menu_items(s);  // character_panel.cpp
     ImGui::Separator();
     if (ImGui::MenuItem("Export faces, portrait, weights...")) open_dialog(s, "export");
+    if (ImGui::MenuItem("Export animation...", "Ctrl+E")) s.timeline.export_open = true;
     ImGui::Separator();
     if (ImGui::MenuItem("Quit")) s.quit = true;
     ImGui::EndMenu();
@@ -309,6 +311,7 @@ void handle_shortcuts(AppState& s) {
 void draw_studio(AppState& s) {
   const ImGuiIO& io = ImGui::GetIO();
   handle_shortcuts(s);
+  handle_timeline_shortcuts(s);
   ImGui::SetNextWindowPos(ImVec2(0, 0));
   ImGui::SetNextWindowSize(io.DisplaySize);
   ImGui::PushStyleVar(ImGuiStyleVar_WindowBorderSize, 0);
@@ -345,8 +348,13 @@ void draw_studio(AppState& s) {
     }
     ImGui::EndChild();
     ImGui::TableNextColumn();
-    ImGui::BeginChild("##faces", ImVec2(0, h - 4), false, ImGuiWindowFlags_NoScrollbar | ImGuiWindowFlags_NoScrollWithMouse);
+    const float timeline_h = timeline_height();  // the timeline under the faces
+    ImGui::BeginChild("##faces", ImVec2(0, h - 4 - timeline_h), false, ImGuiWindowFlags_NoScrollbar | ImGuiWindowFlags_NoScrollWithMouse);
     draw_faces_panel(s);
+    ImGui::EndChild();
+    ImGui::BeginChild("##timeline", ImVec2(0, timeline_h - ImGui::GetStyle().ItemSpacing.y), false,
+                      ImGuiWindowFlags_NoScrollbar | ImGuiWindowFlags_NoScrollWithMouse);
+    draw_timeline(s);
     ImGui::EndChild();
     ImGui::EndTable();
   }
@@ -354,6 +362,7 @@ void draw_studio(AppState& s) {
   ImGui::End();
   draw_character_panel(s);  // fits' progress, Open character, Landmarks mode
   draw_dialogs(s);
+  draw_export_animation_dialog(s);
 }
 
 void draw_library_panel(AppState& s) {
@@ -560,8 +569,9 @@ void draw_portrait_panel(AppState& s) {
                      kGhost);
       });
   if (s.doc.toggles.outline && !s.poser->faces().empty() && kit_topology(s, 0)) {
-    // The outline costs tens of milliseconds: it follows on release, not during a drag.
-    if (s.outline_version != s.pose_version && s.drag.kind != Drag::MovePoints) {
+    // The outline costs tens of milliseconds: it follows on release, not during a drag (nor
+    // during playback or a scrub of the timeline: it follows when they stop).
+    if (s.outline_version != s.pose_version && s.drag.kind != Drag::MovePoints && !timeline_moving(s)) {
       guarded(s, [&] {
         static const FaceKit* kit = nullptr;
         static Eigen::MatrixXi skin;
@@ -579,10 +589,15 @@ void draw_portrait_panel(AppState& s) {
     draw_strokes(dl, s.outline, map, s.view.scale, IM_COL32(70, 74, 84, 255));
   }
   // The ghost: the posed face's own portrait, faintly, so disagreement with the user's shows.
+  // Outlines only: filled shapes would cover the portrait and cost a software renderer their area.
   if (s.status.valid && s.status.own_portrait.size() == s.doc.portrait.size())
     guarded(s, [&] {
-      draw_strokes(dl, feature_strokes(s.status.own_portrait, s.db->portrait_layout), map, s.view.scale * 0.8,
-                   IM_COL32(40, 130, 200, 90));
+      std::vector<Stroke> ghost = feature_strokes(s.status.own_portrait, s.db->portrait_layout);
+      for (Stroke& st : ghost) {
+        st.filled = false;
+        for (double& w : st.widths) w = std::min(w, 0.06);  // thin (cm): a hint under the ink
+      }
+      draw_strokes(dl, ghost, map, s.view.scale, IM_COL32(40, 130, 200, 150), 1.2f);
     });
   guarded(s, [&] { draw_strokes(dl, feature_strokes(s.doc.portrait, s.db->portrait_layout), map, s.view.scale, kInk); });
   const float r = std::clamp(static_cast<float>(s.view.scale * 0.09), 3.0f, 6.0f);
