@@ -375,6 +375,9 @@ std::vector<std::string> export_animation(const AppState& s, const std::string& 
   std::vector<Eigen::VectorXd> ids;
   std::vector<std::string> names;
   for (int f : chosen) {
+    if (!s.doc.faces[f].character.empty())  // its own mesh, not the kit's: not a kit glTF (char10)
+      throw InvalidInput(out + ": face '" + s.doc.faces[f].name + "' is a character; export its take with mien apply --face " +
+                         s.doc.faces[f].character);
     const auto& id = s.doc.faces[f].identity;
     ids.push_back(Eigen::Map<const Eigen::VectorXd>(id.data(), static_cast<Eigen::Index>(id.size())));
     names.push_back(s.doc.faces[f].name);
