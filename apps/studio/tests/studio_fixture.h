@@ -1,4 +1,5 @@
 #pragma once
+#include <unistd.h>
 // What the studio's null-context tests share: the default data (kit + a cached database), a
 // null Dear ImGui context that runs the real panels, and a fixture holding a fresh state.
 #include <gtest/gtest.h>
@@ -131,7 +132,9 @@ class StudioTest : public ::testing::Test {
     if (!fs::exists(kData + "/ICT-FaceKit/FaceXModel")) GTEST_SKIP() << "no default data in " << kData;
     Fixture& f = Fixture::get();
     init_state(s, f.db, f.kit);
-    s.session_path = (fs::temp_directory_path() / "mien_studio_test_session.json").string();
+    // One file per test process: ctest runs the tests in parallel, each in its own process.
+    s.session_path =
+        (fs::temp_directory_path() / ("mien_studio_test_session_" + std::to_string(::getpid()) + ".json")).string();
     for (int i = 0; i < 3; ++i) ui.frame(s);  // let the table settle its column widths
   }
   AppState s;

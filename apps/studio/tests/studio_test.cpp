@@ -216,7 +216,7 @@ TEST_F(StudioTest, SessionRoundTripAndBadFiles) {
   EXPECT_TRUE(s.doc == saved);
   EXPECT_EQ(s.posed_specs, saved.faces);
 
-  const std::string bad = (fs::temp_directory_path() / "mien_studio_bad_session.json").string();
+  const std::string bad = (fs::temp_directory_path() / ("mien_studio_bad_session_" + std::to_string(::getpid()) + ".json")).string();
   nlohmann::json j = session_json(s);
   j["portrait"].erase(0);
   write_file_atomic(bad, j.dump());
