@@ -112,7 +112,7 @@ class NullUi {
     for (int k = 1; k <= steps; ++k) mouse(s, p.x() + dx * k / steps, p.y() + dy * k / steps, true);
     mouse(s, p.x() + dx, p.y() + dy, false);
   }
-  void key(AppState& s, int k, bool ctrl, bool shift) {
+  void key(AppState& s, int k, bool ctrl = false, bool shift = false) {
     ImGuiIO& io = ImGui::GetIO();
     io.KeyCtrl = ctrl, io.KeyShift = shift;
     io.KeysDown[k] = true;

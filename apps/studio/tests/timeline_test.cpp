@@ -17,6 +17,7 @@
 #include "mien/io/livelink.h"
 #include "panels.h"
 #include "session.h"
+#include "studio_fixture.h"
 #include "timeline.h"
 
 namespace fs = std::filesystem;
@@ -25,87 +26,10 @@ using namespace mien::studio;
 
 namespace {
 
-const std::string kData = MIEN_DATA_DIR;
-
-// The kit and the default takes' database, cached on disk (the same file studio_test uses).
-struct Fixture {
-  FaceKit kit;
-  Database db;
-  static Fixture& get() {
-    static Fixture f = make();
-    return f;
-  }
-  static Fixture make() {
-    FaceKit kit = FaceKit::load(kData + "/ICT-FaceKit/FaceXModel");
-    const std::string cache = MIEN_STUDIO_TEST_DB;
-    if (fs::exists(cache)) {
-      try {
-        Database db = load_database(cache);
-        if (db.weight_names == kit.expression_names()) return Fixture{std::move(kit), std::move(db)};
-      } catch (const std::exception&) {
-      }
-    }
-    const Layout m = read_layout(default_layout_dir() + "/markers.csv");
-    const Layout p = read_layout(default_layout_dir() + "/portrait.csv");
-    MotionFrames frames;
-    std::vector<std::string> takes;
-    for (const auto& e : fs::directory_iterator(kData + "/LiveLinkFace-takes"))
-      if (e.path().string().ends_with(".csv") || e.path().string().ends_with(".csv.gz")) takes.push_back(e.path());
-    std::sort(takes.begin(), takes.end());
-    for (const auto& t : takes) frames.append(frames_from_take(kit, m, p, read_livelink(t)));
-    Database db = build_database(kit, m, p, frames);
-    save_database(cache, db);
-    return Fixture{std::move(kit), std::move(db)};
-  }
-};
-
-int point_named(const Database& db, const std::string& name) {
-  for (int i = 0; i < db.num_points(); ++i)
-    if (db.portrait_layout.points[i].name == name) return i;
-  return -1;
-}
-
-// A null ImGui context (CPU font atlas, fixed display, no renderer), as studio_test's.
-class NullUi {
- public:
-  NullUi() {
-    ctx_ = ImGui::CreateContext();
-    ImGuiIO& io = ImGui::GetIO();
-    io.DisplaySize = ImVec2(1280, 800);
-    io.IniFilename = nullptr;
-    io.DeltaTime = 1.0f / 60;
-    io.BackendFlags |= ImGuiBackendFlags_RendererHasVtxOffset;
-    unsigned char* px;
-    int w, h;
-    io.Fonts->GetTexDataAsRGBA32(&px, &w, &h);
-    apply_studio_style();
-  }
-  ~NullUi() { ImGui::DestroyContext(ctx_); }
-  void frame(AppState& s) {
-    ImGui::NewFrame();
-    s.widgets.clear();
-    draw_studio(s);
-    ImGui::Render();
-  }
-  void mouse(AppState& s, double x, double y, bool down) {
-    ImGuiIO& io = ImGui::GetIO();
-    io.MousePos = ImVec2(static_cast<float>(x), static_cast<float>(y));
-    io.MouseDown[0] = down;
-    frame(s);
-  }
-  void key(AppState& s, int k, bool ctrl = false, bool shift = false) {
-    ImGuiIO& io = ImGui::GetIO();
-    io.KeyCtrl = ctrl, io.KeyShift = shift;
-    io.KeysDown[k] = true;
-    frame(s);
-    io.KeysDown[k] = false;
-    io.KeyCtrl = io.KeyShift = false;
-    frame(s);
-  }
-
- private:
-  ImGuiContext* ctx_;
-};
+using mien::studio::testing::Fixture;
+using mien::studio::testing::kData;
+using mien::studio::testing::NullUi;
+using mien::studio::testing::point_named;
 
 constexpr int kSpace = 32, kDelete = 261;
 
