@@ -18,6 +18,11 @@
 
 namespace mien::studio {
 
+void same_line_if_fits(float width) {
+  const float right = ImGui::GetItemRectMax().x + ImGui::GetStyle().ItemSpacing.x + width;
+  if (right < ImGui::GetWindowPos().x + ImGui::GetWindowContentRegionMax().x) ImGui::SameLine();
+}
+
 namespace {
 
 // Key codes as the GLFW backend stores them in io.KeysDown (GLFW letter codes are ASCII).
@@ -139,11 +144,6 @@ PortraitView fit_view(const AppState& s, const Rect& canvas) {
   return v;
 }
 
-// Continues on the same line when an item of `width` pixels still fits, else wraps.
-void same_line_if_fits(float width) {
-  const float right = ImGui::GetItemRectMax().x + ImGui::GetStyle().ItemSpacing.x + width;
-  if (right < ImGui::GetWindowPos().x + ImGui::GetWindowContentRegionMax().x) ImGui::SameLine();
-}
 
 void open_dialog(AppState& s, const std::string& which) {
   s.dialog = which;

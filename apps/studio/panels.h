@@ -30,6 +30,9 @@ void draw_status_line(AppState& s);
 /// The status line's height (pixels) at a width, wrapped as draw_status_line draws it.
 float status_line_height(const AppState& s, float width);
 
+/// Continues the row when an item of `width` pixels still fits in the window, else wraps.
+void same_line_if_fits(float width);
+
 /// Handles the keyboard shortcuts (skipped while a text field has the keyboard).
 void handle_shortcuts(AppState& s);
 

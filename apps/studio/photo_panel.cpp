@@ -8,6 +8,7 @@
 #include <memory>
 
 #include "app_state.h"
+#include "panels.h"
 #include "mien/core/errors.h"
 #include "mien/core/paths.h"
 #include "mien/facekit/facekit.h"
@@ -58,12 +59,6 @@ void fit_and_align(AppState& s, PhotoRef& p) {
   q.col(0) = p.landmarks.col(0);
   q.col(1) = -p.landmarks.col(1);
   similarity_2d(q, M.leftCols(2), p.A, p.t);
-}
-
-// Continues the row when an item of `width` pixels still fits, else wraps (narrow panels).
-void same_line_if_room(float width) {
-  const float right = ImGui::GetItemRectMax().x + ImGui::GetStyle().ItemSpacing.x + width;
-  if (right < ImGui::GetWindowPos().x + ImGui::GetWindowContentRegionMax().x) ImGui::SameLine();
 }
 
 ImVec2 v2(const Eigen::Vector2d& q) { return ImVec2(static_cast<float>(q.x()), static_cast<float>(q.y())); }
@@ -130,23 +125,23 @@ void draw_photo_controls(AppState& s) {
   ImGui::Checkbox("Photo", &p.show);
   s.widgets["photo/show"] = Rect{ImGui::GetItemRectMin().x, ImGui::GetItemRectMin().y, ImGui::GetItemRectSize().x,
                                  ImGui::GetItemRectSize().y};
-  same_line_if_room(110);
+  same_line_if_fits(110);
   ImGui::SetNextItemWidth(110);
   ImGui::SliderFloat("##opacity", &p.opacity, 0.0f, 1.0f, "opacity %.2f");
   if (ImGui::IsItemHovered()) ImGui::SetTooltip("The photo's opacity under the portrait");
-  same_line_if_room(95);
+  same_line_if_fits(95);
   if (ImGui::Button("Fit to photo")) guarded(s, [&] { fit_portrait_to_photo(s); });
   s.widgets["photo/fit"] = Rect{ImGui::GetItemRectMin().x, ImGui::GetItemRectMin().y, ImGui::GetItemRectSize().x,
                                 ImGui::GetItemRectSize().y};
   if (ImGui::IsItemHovered())
     ImGui::SetTooltip("Pose the portrait and every face with the photo's expression (reprojection error %.3f)",
                       p.fit.reprojection);
-  same_line_if_room(105);
+  same_line_if_fits(105);
   ImGui::Checkbox("Landmarks", &p.edit_landmarks);
   s.widgets["photo/landmarks"] = Rect{ImGui::GetItemRectMin().x, ImGui::GetItemRectMin().y,
                                       ImGui::GetItemRectSize().x, ImGui::GetItemRectSize().y};
   if (ImGui::IsItemHovered()) ImGui::SetTooltip("Show dlib's 68 landmarks; drag one that is misplaced and the fit is redone");
-  same_line_if_room(20);
+  same_line_if_fits(20);
   if (ImGui::SmallButton("x")) close_photo(s);
   if (ImGui::IsItemHovered()) ImGui::SetTooltip("Close the reference photo");
 }
