@@ -108,6 +108,8 @@ if(MIEN_BUILD_TESTS)
   target_link_libraries(mien_tests PRIVATE mien::core mien::landmarks mien::import GTest::gtest GTest::gtest_main)
   # tinygltf: an independent loader that checks mien's glTF writer (tests only).
   target_link_libraries(mien_tests PRIVATE TinyGLTF::TinyGLTF)
+  # assimp: the reference mien's own PLY reader is checked against (tests only).
+  target_link_libraries(mien_tests PRIVATE assimp::assimp)
   target_compile_definitions(mien_tests PRIVATE MIEN_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
                              MIEN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(mien_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)

@@ -1,4 +1,4 @@
-// Mesh import: OBJ, glTF (hand-made, with a morph target), PLY through assimp; bad input.
+// Mesh import: OBJ, glTF (hand-made, with a morph target), PLY (mien's reader, ply_test.cpp); bad input.
 #include <gtest/gtest.h>
 
 #include <cstring>
@@ -117,7 +117,7 @@ TEST(ImportTest, GltfPrimitivesSharingVerticesReadThemOnce) {
   EXPECT_EQ(m.mesh.corner_v[2], m.mesh.corner_v[4]);
 }
 
-TEST(ImportTest, ReadsPlyQuadsThroughAssimpAndObjGroupsAsParts) {
+TEST(ImportTest, ReadsPlyQuadsAndObjGroupsAsParts) {
   const std::string dir = test::temp_dir("import_ply");
   write_text(dir + "/q.ply",
              "ply\nformat ascii 1.0\nelement vertex 6\nproperty float x\nproperty float y\nproperty float z\n"

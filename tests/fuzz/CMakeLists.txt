@@ -22,7 +22,7 @@ target_include_directories(mien_fuzz_studio PUBLIC ${PROJECT_SOURCE_DIR}/apps/st
 # the system's libtinygltf and libstb would be blind spots to the fuzzer and to ASan. assimp
 # stays the system library (uninstrumented): only mien's side of it is covered.
 add_library(mien_fuzz_core STATIC ${MIEN_CORE_SOURCES})
-add_library(mien_fuzz_import STATIC ${S}/import/import.cpp ${CMAKE_CURRENT_SOURCE_DIR}/tinygltf_impl.cpp)
+add_library(mien_fuzz_import STATIC ${S}/import/import.cpp ${S}/import/ply.cpp ${CMAKE_CURRENT_SOURCE_DIR}/tinygltf_impl.cpp)
 target_include_directories(mien_fuzz_import PRIVATE ${STB_INCLUDE_DIRS})
 target_link_libraries(mien_fuzz_import PUBLIC mien_fuzz_core mien_fuzz_image assimp::assimp)
 # Keys on a timeline and the KEYS.json reader (arkit_index lives with the glTF export).

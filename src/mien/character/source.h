@@ -39,7 +39,7 @@ struct SourceMesh {
   std::vector<MorphTarget> morphs;    ///< over all vertices (zero outside their own object).
   std::string up_axis;                ///< "y" or "z" when the file says so, else empty.
   double cm_per_unit = 0;             ///< from the file's metadata (FBX, DAE), 0 = not stated.
-  std::string format;                 ///< "obj", "gltf", "assimp".
+  std::string format;                 ///< "obj", "ply", "gltf", "assimp".
 };
 
 

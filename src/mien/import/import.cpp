@@ -15,6 +15,7 @@
 
 #include "mien/character/rig.h"
 #include "mien/core/errors.h"
+#include "mien/import/ply.h"
 #include "mien/io/file.h"
 
 namespace mien {
@@ -394,6 +395,11 @@ SourceMesh read_mesh(const std::string& path, const ImportLimits& lim) {
       if (end > g[i].first_face)
         out.parts.push_back({g[i].material, part_kind_from_name(g[i].material), g[i].first_face, end - g[i].first_face});
     }
+  } else if (ext == ".ply") {
+    // mien's own reader, not assimp's: Debian's assimp 5.2 spins for ever on some PLYs.
+    out.mesh = parse_ply(read_file(path), path, lim.max_vertices);
+    out.format = "ply";
+    out.parts.push_back({"mesh", PartKind::Skin, 0, out.mesh.num_faces()});
   } else if (ext == ".gltf" || ext == ".glb") {
     read_gltf(path, out, lim);
   } else {

@@ -1,6 +1,6 @@
 #pragma once
-// Reading meshes people have: OBJ (mien's own reader), glTF/GLB (tinygltf), FBX, DAE, PLY and
-// the other formats assimp reads. Its own target (mien_import): the core never links these.
+// Reading meshes people have: OBJ and PLY (mien's own readers), glTF/GLB (tinygltf), FBX, DAE
+// and the other formats assimp reads. Its own target (mien_import): the core never links these.
 #include <Eigen/Core>
 #include <string>
 #include <vector>
@@ -14,8 +14,8 @@ struct ImportLimits {
   long max_vertices = 2'000'000;  ///< a head needs far fewer; past this it is refused.
 };
 
-/// Reads a mesh file by its extension (.obj[.gz], .gltf, .glb, and what assimp reads: .fbx,
-/// .dae, .ply, .stl, .3ds, …). Throws InvalidInput with one line naming the file when it cannot
+/// Reads a mesh file by its extension (.obj[.gz], .ply[.gz] (parse_ply), .gltf, .glb, and what
+/// assimp reads: .fbx, .dae, .stl, .3ds, …). Throws InvalidInput with one line naming the file when it cannot
 /// be read, has no polygons, holds NaN/Inf positions or too many vertices.
 SourceMesh read_mesh(const std::string& path, const ImportLimits& limits = {});
 
