@@ -303,6 +303,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> compare;
   std::vector<int> region;
   int threshold = 8, faces = 1, width = 1280, height = 800, msaa = -1;
+  float interactive_scale = -1;
   double min_changed = -1, max_changed = -1;
   bool report_timing = false, rebuild = false, no_autosave = false, full_redraw = false, no_cull = false;
   cli.add_option("--db", db_path, "database file (built from the default takes on first run)")->capture_default_str();
@@ -317,6 +318,10 @@ int main(int argc, char** argv) {
   cli.add_option("--width", width, "window width (pixels)")->capture_default_str();
   cli.add_option("--height", height, "window height (pixels)")->capture_default_str();
   cli.add_option("--msaa", msaa, "multisampling of the 3D view: samples, 0 = off (default: 4, or 0 on a software renderer such as llvmpipe)");
+  cli.add_option("--interactive-scale", interactive_scale,
+                 "the 3D view's resolution while dragging or playing, a fraction of each side; at rest always full "
+                 "(default: 0.5 on a software renderer such as llvmpipe, else 1)")
+      ->check(CLI::Range(0.1, 1.0));
   cli.add_option("--autosave", autosave, "autosave file (every 3 minutes and on exit; not in script mode)")->capture_default_str();
   cli.add_flag("--no-autosave", no_autosave, "do not autosave");
   cli.add_flag("--full-redraw", full_redraw, "redraw the whole window every frame (default: only what changed; to measure)");
@@ -395,12 +400,16 @@ int main(int argc, char** argv) {
     s.undo_stack.clear();
     s.update_log_ms.clear();
     const std::string gl_renderer = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
-    if (msaa < 0) msaa = gl_renderer.find("llvmpipe") != std::string::npos || gl_renderer.find("softpipe") != std::string::npos ? 0 : 4;
-    std::cerr << "mien-studio: OpenGL renderer " << gl_renderer << ", 3D view multisampling " << msaa << "\n";
-    auto renderer = std::make_unique<Renderer>(kit, db.marker_layout, msaa, !no_cull);
-    s.faces_texture = renderer->texture();
-    // On a software renderer, show only the redrawn rectangles (no swap, no full-window copy).
+
+    // On a software renderer: no multisampling, a half-resolution 3D view while it moves, and
+    // only the redrawn rectangles shown (no swap, no full-window copy).
     const bool software = gl_renderer.find("llvmpipe") != std::string::npos || gl_renderer.find("softpipe") != std::string::npos;
+    if (msaa < 0) msaa = software ? 0 : 4;
+    if (interactive_scale < 0) interactive_scale = software ? 0.5f : 1.0f;
+    std::cerr << "mien-studio: OpenGL renderer " << gl_renderer << ", 3D view multisampling " << msaa
+              << ", resolution while moving " << interactive_scale << "\n";
+    auto renderer = std::make_unique<Renderer>(kit, db.marker_layout, msaa, !no_cull, interactive_scale);
+    s.faces_texture = renderer->texture();
     auto copy = software ? copy_sub_buffer(app.window) : std::function<void(int, int, int, int)>{};
     auto compositor = std::make_unique<Compositor>(copy ? Compositor::Target::BackBuffer : Compositor::Target::Offscreen, copy);
     // Uncovered or re-mapped: the back buffer still holds the whole window image.
@@ -416,6 +425,7 @@ int main(int argc, char** argv) {
     }
     auto last_autosave = Clock::now();
     std::vector<double> frame_ms, latency_ms, render_ms, faces_ms, ui_ms, cpu_frame_ms, panels_ms;
+    std::vector<double> playback_faces_cpu_ms;
     std::vector<double> playback_ms, idle_ms, playback_show_ms, playback_cpu_ms, playback_faces_ms;  // while playing, and idle frames
     s.timeline.fixed_step = scripted;  // a script's playback: one animation frame per frame, reproducible
     // Drag frames, stage by stage (--report-timing): engine, normals, upload, 3D raster, portrait
@@ -467,9 +477,14 @@ int main(int argc, char** argv) {
       glfwGetWindowSize(app.window, &ww, &wh);
       const float scale = ww > 0 ? float(fw) / ww : 1.0f;
       const auto tr = Clock::now();
-      guarded(s, [&] { renderer->render(s, scale); });
+      const double cr = cpu_ms();
+      // Interactive: the picture will change again next frame (a drag of points, the camera or
+      // the playhead, playback); the renderer draws it smaller until it rests.
+      const bool interactive = s.drag.kind != Drag::None || s.timeline.playing || ImGui::IsAnyMouseDown();
+      guarded(s, [&] { renderer->render(s, scale, interactive); });
       if (scripted) glFinish();  // timing: the 3D view apart from the UI
       const auto tf = Clock::now();
+      const double cf = cpu_ms();
       // The UI is redrawn only where it changed, and where the 3D view's texture was redrawn.
       std::vector<PixelRect> extra;
       if (renderer->last_drew())
@@ -484,6 +499,7 @@ int main(int argc, char** argv) {
       const double portrait_raster = compositor->last_timed_ms();
       if (scripted) glFinish();  // measure the real work: llvmpipe renders on flush
       const auto t1 = Clock::now();
+      const double c1 = cpu_ms();
       if (!player.pending_screenshot().empty()) {
         guarded(s, [&] { screenshot(player.pending_screenshot(), *compositor); });
         player.clear_screenshot();
@@ -513,6 +529,7 @@ int main(int argc, char** argv) {
           playback_show_ms.push_back(s.timeline.show_ms);
           playback_cpu_ms.push_back(cpu_ms() - c0);
           playback_faces_ms.push_back(ms_between(tr, tf));
+          playback_faces_cpu_ms.push_back(cf - cr);
         }
         else if (s.pose_version == version && !renderer->last_drew()) idle_ms.push_back(ms_between(t0, Clock::now()));
         frame_ms.push_back(ms_between(t0, t1));
@@ -536,6 +553,10 @@ int main(int argc, char** argv) {
                                          portrait_raster);
           stage_ms["swap"].push_back(swap);
           stage_ms["update_with_swap"].push_back(ms_between(t0, t1) + swap);
+          // CPU time (every thread, llvmpipe's included): robust on a shared machine.
+          stage_ms["cpu_before_3d"].push_back(cr - c0);
+          stage_ms["cpu_3d"].push_back(cf - cr);
+          stage_ms["cpu_ui_raster"].push_back(c1 - cf);
         }
       }
       if (autosaving && std::chrono::duration<double>(Clock::now() - last_autosave).count() > 180) {
@@ -570,6 +591,7 @@ int main(int argc, char** argv) {
                              {"playback_show_frame_ms_median", median(playback_show_ms)},
                              {"playback_faces_render_ms_median", median(playback_faces_ms)},
                              {"playback_cpu_ms_per_frame_median", median(playback_cpu_ms)},
+                             {"playback_faces_render_cpu_ms_median", median(playback_faces_cpu_ms)},
                              {"idle_frames", idle_ms.size()},
                              {"idle_frame_ms_median", median(idle_ms)},
                              {"idle_frame_ms_p90", percentile(idle_ms, 0.9)},

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
+#include <cmath>
 #include <stdexcept>
 #include <string>
 
@@ -144,7 +145,8 @@ Renderer::GeometryGL::~GeometryGL() {
   glDeleteBuffers(1, &marker_ebo);
 }
 
-Renderer::Renderer(const FaceKit& kit, const Layout& markers, int msaa, bool cull) : msaa_(msaa), cull_(cull) {
+Renderer::Renderer(const FaceKit& kit, const Layout& markers, int msaa, bool cull, float interactive_scale)
+    : msaa_(msaa), cull_(cull), interactive_scale_(std::clamp(interactive_scale, 0.05f, 1.0f)) {
   kit_ = std::make_shared<GeometryGL>(FaceGeometry::of_kit(kit, markers));
   program_ = link(kVertex, kFragment);
   bg_program_ = link(kBgVertex, kBgFragment);
@@ -262,10 +264,9 @@ void Renderer::upload(Slot& sl, const Eigen::MatrixXd& V, bool full) {
   upload_ms_ += ms_since(t1);
 }
 
-void Renderer::render(const AppState& s, float fb_scale) {
-  const int w = std::max(1, static_cast<int>(s.faces_rect.w * fb_scale));
-  const int h = std::max(1, static_cast<int>(s.faces_rect.h * fb_scale));
-  resize(w, h);
+void Renderer::render(const AppState& s, float fb_scale, bool interactive) {
+  const int full_w = std::max(1, static_cast<int>(s.faces_rect.w * fb_scale));
+  const int full_h = std::max(1, static_cast<int>(s.faces_rect.h * fb_scale));
   normals_ms_ = upload_ms_ = 0;
   if (generation_ != s.poser_generation || slots_.size() != s.poser->faces().size()) {
     rebuild_slots(s);
@@ -278,13 +279,23 @@ void Renderer::render(const AppState& s, float fb_scale) {
   const auto t1 = std::chrono::steady_clock::now();
   // The texture still shows exactly this? Then nothing to draw (idle frames, hovering).
   const Camera& c = s.camera;
-  std::vector<float> key = {float(w), float(h), c.target.x(), c.target.y(), c.target.z(), c.yaw, c.pitch, c.distance,
-                            float(s.doc.toggles.wireframe), float(s.doc.toggles.show_markers),
+  std::vector<float> key = {float(full_w), float(full_h), c.target.x(), c.target.y(), c.target.z(), c.yaw, c.pitch,
+                            c.distance, float(s.doc.toggles.wireframe), float(s.doc.toggles.show_markers),
                             float(s.pose_version & 0xffffff), float(s.poser_generation & 0xffffff), float(slots_.size())};
   draw_ms_ = 0;
-  drew_ = key != drawn_key_;
+  // llvmpipe's cost follows the pixels shaded: while the picture changes frame after frame (a
+  // drag, playback) a smaller one is drawn and shown stretched; once it rests, the same content
+  // is drawn again at full resolution, so a picture at rest is always the full one.
+  const bool changed = key != drawn_key_;
+  const bool reduce = interactive && changed && interactive_scale_ < 1.0f;
+  drew_ = changed || (reduced_ && !interactive);
   if (!drew_) return;
   drawn_key_ = std::move(key);
+  reduced_ = reduce;
+  const float res = reduce ? interactive_scale_ : 1.0f;
+  const int w = reduce ? std::max(1, static_cast<int>(std::lround(full_w * res))) : full_w;
+  const int h = reduce ? std::max(1, static_cast<int>(std::lround(full_h * res))) : full_h;
+  resize(w, h);
   glBindFramebuffer(GL_FRAMEBUFFER, ms_fbo_ ? ms_fbo_ : fbo_);
   glViewport(0, 0, w, h);
   glDisable(GL_SCISSOR_TEST);
@@ -343,7 +354,7 @@ void Renderer::render(const AppState& s, float fb_scale) {
       glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, g.marker_ebo);
       glUniform4f(uni_flat, 0.15f, 0.85f, 0.95f, 1);
       glUniform1i(uni_round, 1);
-      glUniform1f(uni_ps, 7.0f * fb_scale);
+      glUniform1f(uni_ps, 7.0f * fb_scale * res);
       glUniform1f(uni_bias, 0.002f);
       glDrawElements(GL_POINTS, static_cast<int>(g.geo.marker_ids.size()), GL_UNSIGNED_INT, nullptr);
       glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, g.ebo);

@@ -17,7 +17,9 @@ class Renderer {
   /// Prepares the kit's geometry (FaceGeometry::of_kit) and the GL objects. A character face
   /// gets its own geometry (FaceGeometry::of_rig) when it first appears.
   /// msaa: samples per pixel (0 or 1: none). cull: skip back faces (off only to measure).
-  Renderer(const FaceKit& kit, const Layout& markers, int msaa = 4, bool cull = true);
+  /// interactive_scale: the 3D view's resolution (fraction of each side, (0, 1]) while the user
+  /// drags or the timeline plays; at rest it is always drawn at full resolution.
+  Renderer(const FaceKit& kit, const Layout& markers, int msaa = 4, bool cull = true, float interactive_scale = 1.0f);
   ~Renderer();
   Renderer(const Renderer&) = delete;
   Renderer& operator=(const Renderer&) = delete;
@@ -27,15 +29,20 @@ class Renderer {
 
   /// Draws every face of s.poser into the texture, sized to s.faces_rect × fb_scale; uploads the
   /// meshes (normals recomputed where expression moves vertices) when s.pose_version changed.
-  void render(const AppState& s, float fb_scale = 1.0f);
+  /// interactive (a drag, playback, a held mouse): what changed is drawn at the interactive
+  /// scale (the texture is then smaller and shown stretched); the first call after it that is
+  /// not interactive draws the same content again at full resolution.
+  void render(const AppState& s, float fb_scale = 1.0f, bool interactive = false);
 
   /// Milliseconds of the last render's positions + normals, its buffer upload (both 0 when nothing
   /// changed) and its draw calls (CPU side; llvmpipe rasterises on the flush).
   double last_normals_ms() const { return normals_ms_; }
   double last_upload_ms() const { return upload_ms_; }
   double last_draw_ms() const { return draw_ms_; }
-  /// Whether the last render() redrew the texture (its content changed).
+  /// Whether the last render() redrew the texture (its content or its resolution changed).
   bool last_drew() const { return drew_; }
+  /// Whether the texture holds a reduced-resolution picture (drawn while interactive).
+  bool reduced() const { return reduced_; }
 
  private:
   /// A geometry and its GL buffers (colours, triangles, marker points): the kit's one, shared by
@@ -63,14 +70,15 @@ class Renderer {
   std::map<std::shared_ptr<const FaceRig>, std::shared_ptr<GeometryGL>> characters_;
   int msaa_ = 4;
   bool cull_ = true;
-  bool drew_ = false;
+  float interactive_scale_ = 1.0f;
+  bool drew_ = false, reduced_ = false;
   int width_ = 0, height_ = 0;
   unsigned program_ = 0, bg_program_ = 0, bg_vao_ = 0;
   unsigned fbo_ = 0, color_tex_ = 0, depth_rb_ = 0;            // resolve target (the texture)
   unsigned ms_fbo_ = 0, ms_color_rb_ = 0, ms_depth_rb_ = 0;    // multisampled render target
   std::vector<Slot> slots_;
   std::uint64_t generation_ = ~0ull, version_ = ~0ull;
-  std::vector<float> drawn_key_;  ///< camera, toggles, size and versions of the texture's content.
+  std::vector<float> drawn_key_;  ///< camera, toggles, full size and versions of the texture's content.
   double normals_ms_ = 0, upload_ms_ = 0, draw_ms_ = 0;
 };
 

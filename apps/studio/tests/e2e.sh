@@ -36,10 +36,12 @@ if [ "$name" = character ]; then cd "$src"; rm -rf "$out/character-cached"; fi
 xvfb-run -a -s "-screen 0 1280x800x24" "${run_studio[@]}" --script "$src/apps/studio/scripts/e2e_$name.json" \
   --screenshot-dir "$out" --state-out "$out/$name-final.json" --db "$out/mien.db" --width 1280 --height 800 \
   2> >(tee "$out/$name-stderr.txt" >&2)
-if [ "$name" = drag ]; then  # the same script, the whole window redrawn every frame: same pixels?
+if [ "$name" = drag ]; then
+  # The same script, the whole window redrawn every frame and the 3D view at full resolution
+  # during the drag too: the same pixels at rest, and outside the 3D view during the drag?
   mkdir -p "$out/full"
   xvfb-run -a -s "-screen 0 1280x800x24" "$studio" --script "$src/apps/studio/scripts/e2e_$name.json" \
-    --screenshot-dir "$out/full" --db "$out/mien.db" --width 1280 --height 800 --full-redraw
+    --screenshot-dir "$out/full" --db "$out/mien.db" --width 1280 --height 800 --full-redraw --interactive-scale 1
 fi
 if [ "$name" = character ]; then  # the same file again: its cached rig, no fit
   mkdir -p "$out/character-cached"
@@ -77,18 +79,30 @@ if name == "drag":
     vp = f["viewport"]
     far = [vp[0], vp[1], vp[2], max(10, f["brow_left"][1] - 70 - vp[1])]  # the top of the head and background
     d_mouth = compare("drag-0-before.png", "drag-1-during.png", mouth)
-    d_far = compare("drag-0-before.png", "drag-1-during.png", far)
     check(d_mouth["changed_fraction"] > 0.05, f"3D pixels around the mouth changed mid-drag: {d_mouth}")
+    # Mid-drag the 3D view is drawn at half resolution (shown stretched): the same head, softer.
+    d_far_mid = compare("drag-0-before.png", "drag-1-during.png", far)
+    check(d_far_mid["mean_abs"] < 2, f"mid-drag, the top of the head is the same picture at a lower resolution: {d_far_mid}")
+    # Released: full resolution again, and only the mouth's surroundings differ from before.
+    d_far = compare("drag-0-before.png", "drag-2-after.png", far)
     check(d_far["changed_fraction"] < 0.005, f"3D pixels far from the mouth (top of the head) stayed: {d_far}")
-    side = [vp[0], vp[1], 30, vp[3] - 60]  # background beside the head
-    d_side = compare("drag-0-before.png", "drag-1-during.png", side, threshold=0)
+    # background beside the head, above the mouth (after the release the hovered point's
+    # tooltip reaches into the view there)
+    side = [vp[0], vp[1], 30, mouth[1] - vp[1]]
+    d_side = compare("drag-0-before.png", "drag-2-after.png", side, threshold=0)
     check(d_side["changed"] == 0, f"the background beside the head did not change at all: {d_side}")
     d_undo = compare("drag-0-before.png", "drag-3-undone.png", s0["faces_rect"], threshold=0)
     check(d_undo["changed"] == 0, f"undo brings the first 3D view back exactly: {d_undo}")
     top = int(s0["widgets"]["status/line"][1])  # not the status line's timings
-    for shot in ["drag-0-before.png", "drag-1-during.png", "drag-2-after.png", "drag-3-undone.png"]:
+    for shot in ["drag-0-before.png", "drag-2-after.png", "drag-3-undone.png"]:
         d_full = compare(shot, "full/" + shot, [0, 0, 1280, top], threshold=0)
-        check(d_full["changed"] == 0, f"{shot}: redrawing only what changed gives the whole redraw's pixels (above the status line): {d_full}")
+        check(d_full["changed"] == 0, f"{shot}: redrawing only what changed, after a drag at half resolution, gives the whole redraw's pixels at full resolution (above the status line): {d_full}")
+    fr = s0["faces_rect"]  # during the drag: equal outside the 3D view, the same picture softer inside
+    d_left = compare("drag-1-during.png", "full/drag-1-during.png", [0, 0, int(fr[0]), top], threshold=0)
+    check(d_left["changed"] == 0, f"drag-1-during.png: redrawing only what changed gives the whole redraw's pixels left of the 3D view: {d_left}")
+    d_view = compare("drag-1-during.png", "full/drag-1-during.png", fr)
+    check(d_view["mean_abs"] < 2 and d_view["changed_fraction"] < 0.1,
+          f"drag-1-during.png: the half-resolution 3D view is the full one, softer: {d_view}")
 elif name == "library":
     s0, s1 = state("library-0.json"), state("library-1.json")
     mouth = set(range(45, 71))  # upper_lip + lower_lip
