@@ -5,6 +5,7 @@
 #include <Eigen/Geometry>
 #include <filesystem>
 #include <iostream>
+#include <cstdio>
 #include <random>
 
 #include "default_data.h"
@@ -147,6 +148,49 @@ TEST(PhotoTest, JointIdentityStillFindsTheExpression) {
   EXPECT_LT(f.reprojection, 0.05);
   EXPECT_NEAR(f.weights[s.kit.expression_index("jawOpen")], 0.5, 0.2);
   EXPECT_LT(face_error_mm(s.kit, f.weights, w), 0.6 * face_error_mm(s.kit, Eigen::VectorXd::Zero(53), w));
+}
+
+// --neutral: a neutral photo of the same person (a random identity of the kit, rendered) gives
+// their face shape and where dlib sees their landmarks at rest (neutral_offsets); the expression
+// photo is then read as a change from that rest. Against the fit with no neutral photo (identity
+// and expression fitted jointly from the expression photo alone), over 3 people and the known
+// expressions: the face error must drop, overall and for the brow raise, which the joint fit
+// takes for face shape.
+TEST(PhotoTest, NeutralPhotoOfThePersonHelps) {
+  MIEN_REQUIRE_DATA();
+  const Scene& s = scene();
+  double joint_sum = 0, neutral_sum = 0, joint_brows = 0, neutral_brows = 0;
+  int n = 0;
+  for (unsigned seed : {5u, 11u, 23u}) {
+    const Eigen::VectorXd id = random_identity(s.kit.num_identities(), seed);
+    const Eigen::MatrixXd rest = s.kit.identity_shape(id);
+    const auto rest_det = detector().detect(render_face(rest, s.tris, s.albedo, 512, 512).image);
+    ASSERT_TRUE(rest_det) << seed;
+    PhotoFitOptions nf;
+    nf.fit_expression = false;  // what mien photo --neutral does with the neutral photo
+    const PhotoFit neutral = s.fitter.fit(rest_det->points, nf);
+    PhotoFitOptions with;
+    with.fit_identity = false;
+    with.identity = neutral.identity;
+    with.landmark_offset = neutral_offsets(neutral);
+    for (const Known& c : known_expressions()) {
+      const Eigen::VectorXd w = weights_of(s.kit, c.w);
+      const auto det = detector().detect(render_face(s.kit.pose(rest, w), s.tris, s.albedo, 512, 512).image);
+      ASSERT_TRUE(det) << c.name << " " << seed;
+      const PhotoFit joint = s.fitter.fit(det->points), helped = s.fitter.fit(det->points, with);
+      const double ej = face_error_mm(s.kit, joint.weights, w), en = face_error_mm(s.kit, helped.weights, w);
+      std::printf("[ neutral ] person %2u %-10s face error: no neutral photo %.2f mm, with it %.2f mm (reprojection %.3f)\n",
+                  seed, c.name, ej, en, helped.reprojection);
+      EXPECT_LT(helped.reprojection, 0.05) << c.name << " " << seed;
+      joint_sum += ej, neutral_sum += en, ++n;
+      if (std::string(c.name) == "brows up") joint_brows += ej, neutral_brows += en;
+    }
+  }
+  std::printf("[ neutral ] mean face error: no neutral photo %.3f mm, with it %.3f mm; brows up %.3f → %.3f mm\n",
+              joint_sum / n, neutral_sum / n, joint_brows / 3, neutral_brows / 3);
+  EXPECT_LT(neutral_sum, 0.8 * joint_sum);
+  EXPECT_LT(neutral_brows, 0.8 * joint_brows);
+  EXPECT_THROW(neutral_offsets(PhotoFit{}), InvalidInput);
 }
 
 // A rolled head (the image turned 20°), a turned head (a non-frontal render, 25° of yaw) and a

@@ -113,7 +113,7 @@ void cmd_photo(CLI::App& app) {
   input(c->add_option("--db", *db_path, "database file (mien build-db): its portrait layout")->required());
   input_folder(c->add_option("--frames", *frames, "a folder of frames (sorted by name) instead of IMAGE"),
                {"*.png", "*.jpg", "*.jpeg", "*.bmp", "*.tga"});  // what image_files reads
-  input(c->add_option("--neutral", *neutral, "a neutral photo of the same person: their face shape, held for IMAGE"));
+  input(c->add_option("--neutral", *neutral, "a neutral photo of the same person: their face shape and rest landmarks, held for IMAGE (and --frames)"));
   output(c->add_option("--out-weights", *out_w, "Live Link Face CSV of the 52 ARKit weights (one row, or one a frame)"));
   output(c->add_option("--out-portrait", *out_p, "the starting portrait CSV (default face, fitted expression)"));
   output(c->add_option("--out-fit", *out_fit, "CSV i,x_detected,y_detected,x_fit,y_fit in the image's pixels"));
@@ -145,8 +145,12 @@ void cmd_photo(CLI::App& app) {
       if (!f) throw InvalidInput(*neutral + ": no face found");
       PhotoFitOptions neutral_fit;
       neutral_fit.fit_expression = false;  // a neutral photo: all of it is face shape
-      opt.identity = fitter.fit(f->points, neutral_fit).identity;
+      const PhotoFit rest = fitter.fit(f->points, neutral_fit);
+      opt.identity = rest.identity;
       opt.fit_identity = false;
+      // What the face shape leaves of their rest face as dlib sees it: the expression photo is
+      // read as a change from it (PhotoTest.NeutralPhotoOfThePersonHelps).
+      opt.landmark_offset = neutral_offsets(rest);
     }
     if (!frames->empty()) {
       std::vector<Eigen::MatrixXd> pts(files.size());

@@ -157,6 +157,7 @@ struct AppState {
   std::uint64_t edits = 0;     ///< bumps on every undoable edit (push_undo): the timeline reacts to them.
   TimelineUi timeline;         ///< playhead, key selection, clipboard (timeline.h).
   PhotoRef photo;              ///< the reference photo under the portrait (photo_panel.h).
+  std::shared_ptr<PhotoJob> photo_job;  ///< a photo being opened on a worker thread, or null.
   std::string dialog;          ///< a dialog to open next frame: "open", "save_as", "export" (UI only).
   std::string path_input;      ///< the path typed into that dialog.
   std::vector<double> update_log_ms;  ///< update_ms of every requery (for --report-timing).

@@ -117,7 +117,7 @@ void on_drop(GLFWwindow*, int count, const char** paths) {
   AppState& s = g_app->state;
   guarded(s, [&] {
     if (is_image_path(paths[0])) {
-      open_photo(s, paths[0]);  // a photo to pose from
+      start_open_photo(s, paths[0]);  // a photo to pose from (read on a worker thread)
       return;
     }
     if (is_character_path(paths[0])) {  // a head mesh or a rig: a character (fitted in the background)
@@ -158,7 +158,7 @@ class ScriptPlayer {
       --wait_;
       return;
     }
-    if (jobs_until_ && *jobs_until_ > std::chrono::steady_clock::now() && character_jobs_running(s)) return;
+    if (jobs_until_ && *jobs_until_ > std::chrono::steady_clock::now() && (character_jobs_running(s) || photo_job_running(s))) return;
     jobs_until_.reset();
     while (next_ < events_.size()) {
       const ScriptEvent& e = events_[next_++];
@@ -211,7 +211,7 @@ class ScriptPlayer {
           on_drop(w, 1, &p);
           return;
         }
-        case ScriptEvent::WaitCharacters:  // frames keep coming (the fit's progress shows) until it is done
+        case ScriptEvent::WaitJobs:  // frames keep coming (the jobs' progress shows) until they are done
           jobs_until_ = std::chrono::steady_clock::now() + std::chrono::seconds(e.frames);
           return;
         case ScriptEvent::WaitFrames:
@@ -261,7 +261,7 @@ class ScriptPlayer {
   double x_ = -1, y_ = -1;
   bool held_[3] = {false, false, false};
   bool moved_ = false;
-  std::optional<std::chrono::steady_clock::time_point> jobs_until_;  ///< wait_characters' deadline
+  std::optional<std::chrono::steady_clock::time_point> jobs_until_;  ///< wait_jobs' deadline
   std::vector<std::pair<int, int>> releases_;
 };
 

@@ -190,7 +190,7 @@ void draw_dialogs(AppState& s) {
     s.notice = "opened " + p;
   });
   path_dialog("Open reference photo", "Photo of a face (JPEG, PNG, BMP) to pose from:", "Open",
-              [&](const std::string& p) { open_photo(s, p); });
+              [&](const std::string& p) { start_open_photo(s, p); });
   path_dialog("Save session as", "Save the session (portrait, faces, toggles) to:", "Save", [&](const std::string& p) {
     save_session(s, p);
     s.session_path = p;

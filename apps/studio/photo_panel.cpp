@@ -3,9 +3,16 @@
 #include <imgui.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cctype>
+#include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <memory>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <thread>
 
 #include "app_state.h"
 #include "panels.h"
@@ -15,16 +22,34 @@
 #include "mien/landmarks/landmarks.h"
 
 namespace mien::studio {
+
+// A photo being read on a worker thread: the image, dlib's detection and the fit.
+struct PhotoJob {
+  std::string path;
+  std::atomic<bool> finished{false};
+  std::optional<PhotoRef> result;  ///< set when finished without error
+  std::string error;               ///< set when finished with one
+  std::thread thread;
+  ~PhotoJob() {
+    if (thread.joinable()) thread.join();
+  }
+};
+
 namespace {
 
-// dlib's model takes seconds to load: once per process, on first use.
-const LandmarkDetector& detector() {
+// dlib's model takes seconds to load: once per process, on first use (a worker thread's or the
+// UI's), behind a lock (one detection at a time; a failed load is tried again next time).
+std::mutex g_detector_mu;
+std::optional<FaceLandmarks> detect_face(const RgbImage& image) {
+  std::lock_guard<std::mutex> lock(g_detector_mu);
   static std::unique_ptr<LandmarkDetector> d;
   if (!d) d = std::make_unique<LandmarkDetector>();
-  return *d;
+  return d->detect(image);
 }
 
 const PhotoFitter& fitter(const FaceKit& kit) {
+  static std::mutex mu;
+  std::lock_guard<std::mutex> lock(mu);
   static const FaceKit* for_kit = nullptr;
   static std::unique_ptr<PhotoFitter> f;
   if (!f || for_kit != &kit) {
@@ -49,16 +74,52 @@ void similarity_2d(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, Eigen::Ma
   t = mb.transpose() - A * ma.transpose();
 }
 
-// Fits the kit to the photo's landmarks and aligns the photo to the default face's landmarks
-// posed with the fitted expression (so the photo sits where "Fit to photo" puts the portrait).
-void fit_and_align(AppState& s, PhotoRef& p) {
-  const PhotoFitter& f = fitter(*s.kit);
-  p.fit = f.fit(p.landmarks);
-  const Eigen::MatrixXd M = f.model_points(Eigen::VectorXd::Zero(s.kit->num_identities()), p.fit.weights, p.fit.vertex);
+// Fits the kit to the photo's landmarks (those the user placed trusted more) and aligns the
+// photo to the default face's landmarks posed with the fitted expression (so the photo sits
+// where "Fit to photo" puts the portrait).
+void fit_and_align(const FaceKit& kit, PhotoRef& p) {
+  const PhotoFitter& f = fitter(kit);
+  PhotoFitOptions o;
+  if (!p.placed.empty()) {
+    o.landmark_weight = Eigen::VectorXd::Ones(68);
+    for (int i : p.placed) o.landmark_weight[i] = kPlacedLandmarkWeight;
+  }
+  p.fit = f.fit(p.landmarks, o);
+  const Eigen::MatrixXd M = f.model_points(Eigen::VectorXd::Zero(kit.num_identities()), p.fit.weights, p.fit.vertex);
   Eigen::MatrixXd q(68, 2);
   q.col(0) = p.landmarks.col(0);
   q.col(1) = -p.landmarks.col(1);
   similarity_2d(q, M.leftCols(2), p.A, p.t);
+}
+
+// Reads the image and fits it: with `landmarks` given (a session's), dlib is not needed.
+// Thread-safe (the worker's and the UI's one way to make a photo).
+PhotoRef load_photo(const FaceKit& kit, const std::string& path, const Eigen::MatrixXd* landmarks = nullptr,
+                    std::vector<int> placed = {}) {
+  PhotoRef p;
+  p.path = std::filesystem::absolute(path).lexically_normal().string();  // a session opens it from anywhere
+  p.image = read_image(path);
+  if (landmarks) {
+    p.landmarks = *landmarks;
+  } else {
+    const auto found = detect_face(p.image);
+    if (!found) throw InvalidInput(path + ": no face found");
+    p.landmarks = found->points;
+  }
+  p.placed = std::move(placed);
+  fit_and_align(kit, p);
+  return p;
+}
+
+// Makes a loaded photo the open one (keeps the GL texture id and the opacity; bumps the version
+// so the main loop uploads the new image).
+void install_photo(AppState& s, PhotoRef p, const std::string& what) {
+  p.opacity = s.photo.opacity;
+  p.version = s.photo.version + 1;
+  p.texture = s.photo.texture;  // the main loop replaces its content
+  s.photo = std::move(p);
+  s.notice = what + " " + s.photo.path + ": reprojection error " + std::to_string(s.photo.fit.reprojection).substr(0, 5) +
+             "; Fit to photo poses the portrait";
 }
 
 ImVec2 v2(const Eigen::Vector2d& q) { return ImVec2(static_cast<float>(q.x()), static_cast<float>(q.y())); }
@@ -80,20 +141,57 @@ Eigen::Vector2d portrait_to_photo(const PhotoRef& p, const Eigen::Vector2d& cm) 
   return {q.x(), -q.y()};
 }
 
-void open_photo(AppState& s, const std::string& path) {
-  PhotoRef p;
-  p.path = path;
-  p.image = read_image(path);
-  const auto found = detector().detect(p.image);
-  if (!found) throw InvalidInput(path + ": no face found");
-  p.landmarks = found->points;
-  fit_and_align(s, p);
-  p.opacity = s.photo.opacity;
-  p.version = s.photo.version + 1;
-  p.texture = s.photo.texture;  // the main loop replaces its content
-  s.photo = std::move(p);
-  s.notice = "photo " + path + ": reprojection error " + std::to_string(s.photo.fit.reprojection).substr(0, 5) +
-             "; Fit to photo poses the portrait";
+void open_photo(AppState& s, const std::string& path) { install_photo(s, load_photo(*s.kit, path), "photo"); }
+
+void start_open_photo(AppState& s, const std::string& path) {
+  if (photo_job_running(s)) throw InvalidInput(path + ": another photo is still being read (" + s.photo_job->path + ")");
+  auto job = std::make_shared<PhotoJob>();
+  job->path = path;
+  PhotoJob* j = job.get();
+  const FaceKit* kit = s.kit;
+  j->thread = std::thread([j, kit] {
+    try {
+      j->result = load_photo(*kit, j->path);
+    } catch (const std::exception& e) {
+      j->error = e.what();
+      if (j->error.find(j->path) == std::string::npos) j->error = j->path + ": " + j->error;  // one line naming the file
+    }
+    j->finished = true;
+  });
+  s.photo_job = std::move(job);
+  s.notice = "finding the face in " + path + " ...";
+}
+
+bool photo_job_running(const AppState& s) { return s.photo_job != nullptr; }
+
+std::string photo_job_path(const AppState& s) { return s.photo_job ? s.photo_job->path : std::string(); }
+
+void poll_photo_job(AppState& s) {
+  if (!s.photo_job || !s.photo_job->finished) return;
+  std::shared_ptr<PhotoJob> done = std::move(s.photo_job);
+  done->thread.join();
+  if (done->result) install_photo(s, std::move(*done->result), "photo");
+  else s.error = done->error;
+}
+
+void wait_photo_job(AppState& s, double timeout_s) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (s.photo_job && !s.photo_job->finished && std::chrono::steady_clock::now() < until)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  poll_photo_job(s);
+}
+
+nlohmann::json photo_session_json(const PhotoRef& p) {
+  std::vector<double> lm;
+  for (int i = 0; i < p.landmarks.rows(); ++i) lm.insert(lm.end(), {p.landmarks(i, 0), p.landmarks(i, 1)});
+  return {{"path", p.path}, {"landmarks", lm}, {"placed", p.placed}, {"opacity", p.opacity}, {"show", p.show}};
+}
+
+void open_session_photo(AppState& s, const SessionPhoto& sp) {
+  PhotoRef p = load_photo(*s.kit, sp.path, &sp.landmarks, sp.placed);
+  s.photo.opacity = sp.opacity;
+  install_photo(s, std::move(p), "photo");
+  s.photo.show = sp.show;
 }
 
 void close_photo(AppState& s) {
@@ -106,7 +204,7 @@ void close_photo(AppState& s) {
 
 void refit_photo(AppState& s) {
   if (!s.photo.loaded()) return;
-  fit_and_align(s, s.photo);
+  fit_and_align(*s.kit, s.photo);
 }
 
 void fit_portrait_to_photo(AppState& s) {
@@ -120,6 +218,10 @@ void fit_portrait_to_photo(AppState& s) {
 }
 
 void draw_photo_controls(AppState& s) {
+  poll_photo_job(s);
+  if (photo_job_running(s)) {
+    ImGui::TextDisabled("finding the face in %s ...", std::filesystem::path(s.photo_job->path).filename().c_str());
+  }
   PhotoRef& p = s.photo;
   if (!p.loaded()) return;
   ImGui::Checkbox("Photo", &p.show);
@@ -184,6 +286,8 @@ bool photo_canvas_input(AppState& s, bool hovered, bool activated, bool active, 
   }
   if (active && p.dragging >= 0) p.landmarks.row(p.dragging) = px.transpose();
   if (deactivated && p.dragging >= 0) {
+    if (!std::binary_search(p.placed.begin(), p.placed.end(), p.dragging))
+      p.placed.insert(std::upper_bound(p.placed.begin(), p.placed.end(), p.dragging), p.dragging);
     p.dragging = -1;
     // The photo's alignment follows the fit; the dragged point stays where it was dropped
     // in the photo's pixels.

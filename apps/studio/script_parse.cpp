@@ -162,9 +162,9 @@ std::vector<ScriptEvent> parse_script(const std::string& text, const std::string
       } else if (k == "wait_frames") {
         ev.type = ScriptEvent::WaitFrames;
         ev.frames = int_in(v, 0, 1000000, where, "wait_frames");
-      } else if (k == "wait_characters") {  // seconds at most: until every character fit is done
-        ev.type = ScriptEvent::WaitCharacters;
-        ev.frames = int_in(v, 1, 3600, where, "wait_characters");
+      } else if (k == "wait_jobs") {  // seconds at most: until every background job (fits, photos) is done
+        ev.type = ScriptEvent::WaitJobs;
+        ev.frames = int_in(v, 1, 3600, where, "wait_jobs");
       } else {
         throw InvalidInput(where + ": unknown event '" + k + "'");
       }

@@ -37,7 +37,7 @@ json session_json(const AppState& s) {
     faces.push_back(fj);
   }
   const Camera& c = s.camera;
-  return {{"format", "mien-studio-session"},
+  json j = {{"format", "mien-studio-session"},
           {"version", 1},
           {"portrait", std::vector<double>(s.doc.portrait.data(), s.doc.portrait.data() + s.doc.portrait.size())},
           {"faces", faces},
@@ -49,6 +49,8 @@ json session_json(const AppState& s) {
             {"yaw", c.yaw},
             {"pitch", c.pitch},
             {"distance", c.distance}}}};
+  if (s.photo.loaded()) j["photo"] = photo_session_json(s.photo);  // optional: older sessions have none
+  return j;
 }
 
 Document parse_session(const json& j, const AppState& s, const std::string& name, Camera* camera) {
@@ -84,6 +86,8 @@ void open_session(AppState& s, const std::string& path) {
   const json j = read_session_json(path);
   Camera cam = s.camera;
   Document d = parse_session(j, s, path, &cam);
+  std::optional<SessionPhoto> photo;
+  if (j.contains("photo")) photo = parse_session_photo(j["photo"], path);  // checked before anything changes
   load_session_characters(s, d);  // cached rigs load now; the others are fitted and come in when done
   push_undo(s);
   try {
@@ -98,6 +102,18 @@ void open_session(AppState& s, const std::string& path) {
   s.camera_framed = true;
   s.framed_faces = static_cast<int>(s.doc.faces.size());  // the session's camera, not a reframe
   s.session_path = path;
+  // The session's photo comes back with its landmarks (no detection); a photo that is gone is a
+  // notice, not a reason to refuse the session.
+  if (!photo) {
+    if (s.photo.loaded()) close_photo(s);
+    return;
+  }
+  try {
+    open_session_photo(s, *photo);
+  } catch (const std::exception& e) {
+    close_photo(s);
+    s.error = path + ": opened without its reference photo (" + e.what() + ")";
+  }
 }
 
 std::string claim_autosave_path(const std::string& requested) {
@@ -130,8 +146,9 @@ json state_json(const AppState& s) {
   j["widgets"] = rects;
   j["faces_rect"] = rect_json(s.faces_rect);
   if (s.photo.loaded())
-    j["photo"] = {{"path", s.photo.path}, {"width", s.photo.image.width}, {"height", s.photo.image.height},
-                  {"reprojection", s.photo.fit.reprojection}, {"texture", s.photo.texture != 0}};
+    j["photo"].update({{"width", s.photo.image.width}, {"height", s.photo.image.height},
+                       {"reprojection", s.photo.fit.reprojection}, {"texture", s.photo.texture != 0}});
+  if (photo_job_running(s)) j["photo_job"] = photo_job_path(s);
   // Where a few landmarks of each face appear on screen: the tests aim their pixel checks there.
   const std::vector<std::pair<std::string, std::string>> marks = {
       {"mouth_left", "lip_outer_corner_left"}, {"mouth_right", "lip_outer_corner_right"},

@@ -135,6 +135,47 @@ Document parse_session_checked(const json& j, int num_points, int num_identities
 }
 }  // namespace
 
+// ---- the reference photo (declared in photo_panel.h) -----------------------------------------
+
+SessionPhoto parse_session_photo(const json& j, const std::string& name) {
+  if (!j.is_object()) throw InvalidInput(name + ": \"photo\" is not an object");
+  SessionPhoto sp;
+  if (!j.contains("path") || !j["path"].is_string() || j["path"].get_ref<const std::string&>().empty() ||
+      j["path"].get_ref<const std::string&>().size() > 4096)
+    throw InvalidInput(name + ": photo.path is not a file path");
+  sp.path = j["path"].get<std::string>();
+  if (!j.contains("landmarks") || !j["landmarks"].is_array() || j["landmarks"].size() != 136)
+    throw InvalidInput(name + ": photo.landmarks must be 136 numbers (68 points x, y in pixels)");
+  sp.landmarks.resize(68, 2);
+  for (int i = 0; i < 136; ++i) {
+    const json& v = j["landmarks"][static_cast<size_t>(i)];
+    // Pixels of an image stb accepts (decode_image caps a side at 65535).
+    if (!v.is_number() || !std::isfinite(v.get<double>()) || std::abs(v.get<double>()) > 1e6)
+      throw InvalidInput(name + ": photo.landmarks[" + std::to_string(i) + "] is not a pixel coordinate");
+    sp.landmarks(i / 2, i % 2) = v.get<double>();
+  }
+  if (j.contains("placed")) {
+    if (!j["placed"].is_array() || j["placed"].size() > 68) throw InvalidInput(name + ": photo.placed is not a list of landmarks");
+    for (const json& v : j["placed"]) {
+      if (!v.is_number_integer() || v.get<long long>() < 0 || v.get<long long>() >= 68)
+        throw InvalidInput(name + ": photo.placed holds something that is not a landmark id in [0, 68)");
+      sp.placed.push_back(static_cast<int>(v.get<long long>()));
+    }
+    std::sort(sp.placed.begin(), sp.placed.end());
+    sp.placed.erase(std::unique(sp.placed.begin(), sp.placed.end()), sp.placed.end());
+  }
+  if (j.contains("opacity")) {
+    if (!j["opacity"].is_number() || !(j["opacity"].get<double>() >= 0 && j["opacity"].get<double>() <= 1))
+      throw InvalidInput(name + ": photo.opacity must be a number in [0, 1]");
+    sp.opacity = static_cast<float>(j["opacity"].get<double>());
+  }
+  if (j.contains("show")) {
+    if (!j["show"].is_boolean()) throw InvalidInput(name + ": photo.show is not true/false");
+    sp.show = j["show"].get<bool>();
+  }
+  return sp;
+}
+
 // ---- the timeline's keys (declared in timeline.h) ---------------------------------------------
 
 Animation parse_animation(const json& j, int num_points, int num_weights, const std::string& name) {

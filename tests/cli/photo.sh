@@ -35,6 +35,17 @@ p = list(csv.reader(open(t + "/p.csv")))
 assert len(p) == 2 and len(p[1]) == 142, (len(p), len(p[1]))
 PY
 
+# --neutral: the photo read against itself as the person's rest face holds no expression (its
+# face shape and landmark offsets explain every landmark), though alone it smiles.
+"$mien" photo "$astronaut" --neutral "$astronaut" --db "$t/apfel.db" --out-weights "$t/wn.csv" > /dev/null 2> /dev/null \
+  || fail "photo --neutral failed"
+python3 - "$t/wn.csv" <<'PY' || fail "--neutral: the photo against itself still reads as an expression"
+import csv, sys
+w = list(csv.DictReader(open(sys.argv[1])))[0]
+top = max((float(v), k) for k, v in w.items() if k not in ("Timecode", "BlendShapeCount"))
+assert top[0] < 0.05, top
+PY
+
 # A folder of frames: one take row a frame (the faceless frame holds the previous pose).
 mkdir -p "$t/frames"
 cp "$astronaut" "$t/frames/001.png"; cp "$hopper" "$t/frames/002.jpg"

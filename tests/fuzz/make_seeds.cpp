@@ -112,6 +112,11 @@ int main(int argc, char** argv) {
                      {"show_markers", false}, {"outline", true}, {"deformer", "blendshapes"}, {"solver", "refine"}}},
         {"camera", {{"target", {0.0, 1.5, 0.0}}, {"yaw", 0.1}, {"pitch", -0.05}, {"distance", 60.0}}}};
     put(out / "session/two_faces.json", session.dump(1) + "\n");
+    // The same with a reference photo (68 landmarks on a 512×512 image, two placed by hand).
+    std::vector<double> lm;
+    for (int i = 0; i < 68; ++i) lm.insert(lm.end(), {100.0 + 4.0 * i, 150.0 + 2.5 * (i % 17)});
+    session["photo"] = {{"path", "/tmp/photo.png"}, {"landmarks", lm}, {"placed", {57, 66}}, {"opacity", 0.45}, {"show", true}};
+    put(out / "session/with_photo.json", session.dump(1) + "\n");
 
     // Keys (mien animate --keys): the take's first frames as weights keys, by ARKit name in
     // both spellings and all three interpolations, and a portrait key (the neutral portrait).

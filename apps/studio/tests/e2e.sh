@@ -154,6 +154,9 @@ elif name == "moved_build":
         check(s1["notice"].startswith("saved"), f"the status says so: {s1['notice']!r}")
 elif name == "photo":
     s0, s1, s2 = state("photo-0.json"), state("photo-1.json"), state("photo-2.json")
+    sr = state("photo-reading.json")
+    check(sr.get("photo_job", "").endswith("astronaut.png") and "photo" not in sr,
+          "the dropped photo is read on a worker thread while frames go on (dlib's model loads there)")
     check("photo" not in s0 and "photo" in s1, "the dropped photo is open")
     if "photo" in s1:
         p = s1["photo"]

@@ -4,7 +4,14 @@
 #include <gtest/gtest.h>
 #include <imgui.h>
 
+#include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <unistd.h>
+
+#include "mien/core/errors.h"
+#include "session.h"
 
 #include "app_state.h"
 #include "photo_panel.h"
@@ -51,9 +58,9 @@ TEST_F(StudioTest, ReferencePhotoSitsUnderThePortraitAndPosesIt) {
   }
 
   // Landmarks mode: a drag on the canvas moves a landmark, not a portrait point, and refits.
-  // dlib's lower-lip points (57, 66) dragged down 20 px: the refit's lower lip follows (two
-  // points of 68 against the fit's expression prior: by a few pixels, docs/PHOTO.md).
-  const Eigen::MatrixXd fitted0 = s.photo.fit.fitted;
+  // dlib's lower-lip points (57, 66) dragged down 20 px: they become placed landmarks, trusted
+  // more than dlib's, and the refit's lower lip follows most of the drag (docs/PHOTO.md).
+  const Eigen::MatrixXd fitted0 = s.photo.fit.fitted, landmarks0 = s.photo.landmarks;
   const Eigen::RowVectorXd portrait = s.doc.portrait;
   s.photo.edit_landmarks = true;
   ui.frame(s);
@@ -68,11 +75,110 @@ TEST_F(StudioTest, ReferencePhotoSitsUnderThePortraitAndPosesIt) {
     EXPECT_GT(s.photo.landmarks(lm, 1), before.y() + 1) << "landmark " << lm << " moved down in the photo";
   }
   EXPECT_EQ(s.doc.portrait, portrait) << "Landmarks mode leaves the portrait's points alone";
-  for (int lm : {57, 66})
-    EXPECT_GT(s.photo.fit.fitted(lm, 1), fitted0(lm, 1) + 1) << "the refit's lower lip follows landmark " << lm;
+  EXPECT_EQ(s.photo.placed, (std::vector<int>{57, 66}));
+  for (int lm : {57, 66}) {
+    const double moved = s.photo.landmarks(lm, 1) - landmarks0(lm, 1), followed = s.photo.fit.fitted(lm, 1) - fitted0(lm, 1);
+    std::printf("[ photo ] landmark %d dragged %.1f px, the fit followed %.1f px\n", lm, moved, followed);
+    EXPECT_GT(followed, 0.5 * moved) << "the refit's lower lip follows placed landmark " << lm;
+  }
+  // Landmarks not dragged keep their weight: the eye corners do not move with the lip.
+  for (int lm : {36, 45}) EXPECT_LT((s.photo.fit.fitted.row(lm) - fitted0.row(lm)).norm(), 2.0) << lm;
 
   // A file that is not a photo: one line naming it; the photo open stays.
   EXPECT_THROW(open_photo(s, "/nonexistent/photo.jpg"), std::exception);
   EXPECT_EQ(s.photo.path, kAstronaut);
   EXPECT_TRUE(is_image_path("a/B.JPG") && is_image_path("x.png") && !is_image_path("session.json"));
+}
+
+// The UI's way in: the photo is read on a worker thread (dlib's model takes seconds to load) and
+// comes out as the synchronous open gives it; a bad file leaves the open photo and names itself.
+TEST_F(StudioTest, PhotoOpensOnAWorkerThreadAndErrorsNameTheFile) {
+  if (!fs::exists(kAstronaut)) GTEST_SKIP() << "no " << kAstronaut << " (apt-get install python3-skimage)";
+  start_open_photo(s, kAstronaut);
+  EXPECT_TRUE(photo_job_running(s));
+  EXPECT_FALSE(s.photo.loaded()) << "the photo arrives when the job is done, not before";
+  EXPECT_THROW(start_open_photo(s, kAstronaut), InvalidInput) << "one job at a time";
+  for (int k = 0; k < 3; ++k) ui.frame(s);  // the UI keeps drawing meanwhile
+  wait_photo_job(s, 120);
+  ASSERT_FALSE(photo_job_running(s));
+  ASSERT_TRUE(s.photo.loaded()) << s.error;
+  const Eigen::MatrixXd async = s.photo.landmarks;
+  const Eigen::VectorXd w = s.photo.fit.weights;
+  open_photo(s, kAstronaut);
+  EXPECT_EQ(s.photo.landmarks, async);
+  EXPECT_LT((s.photo.fit.weights - w).cwiseAbs().maxCoeff(), 1e-12);
+
+  const std::string bad = (fs::temp_directory_path() / ("mien_not_a_photo_" + std::to_string(::getpid()) + ".png")).string();
+  { std::ofstream(bad) << "not a png"; }
+  s.error.clear();
+  start_open_photo(s, bad);
+  wait_photo_job(s, 60);
+  EXPECT_NE(s.error.find(bad), std::string::npos) << s.error;
+  EXPECT_EQ(s.error.find('\n'), std::string::npos) << "one line";
+  EXPECT_EQ(s.photo.path, kAstronaut) << "the open photo stays";
+  fs::remove(bad);
+}
+
+// A session keeps its photo: path, landmarks (placed ones too), opacity, shown; reopening needs
+// no detection and gives the same fit. A session whose photo is gone opens without it and says so.
+TEST_F(StudioTest, SessionKeepsThePhotoAndItsLandmarks) {
+  if (!fs::exists(kAstronaut)) GTEST_SKIP() << "no " << kAstronaut << " (apt-get install python3-skimage)";
+  const std::string dir = (fs::temp_directory_path() / ("mien_photo_session_" + std::to_string(::getpid()))).string();
+  fs::create_directories(dir);
+  const std::string photo = dir + "/face.png";
+  fs::copy_file(kAstronaut, photo, fs::copy_options::overwrite_existing);
+  open_photo(s, photo);
+  s.photo.landmarks(57, 1) += 15;  // a landmark placed by hand
+  s.photo.placed = {57};
+  refit_photo(s);
+  s.photo.opacity = 0.7f;
+  s.photo.show = false;
+  const PhotoRef before = s.photo;
+  const std::string session = dir + "/s.json";
+  save_session(s, session);
+
+  close_photo(s);
+  ASSERT_FALSE(s.photo.loaded());
+  open_session(s, session);
+  ASSERT_TRUE(s.photo.loaded()) << s.error;
+  EXPECT_EQ(s.photo.path, before.path);
+  EXPECT_LT((s.photo.landmarks - before.landmarks).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_EQ(s.photo.placed, before.placed);
+  EXPECT_FLOAT_EQ(s.photo.opacity, 0.7f);
+  EXPECT_FALSE(s.photo.show);
+  EXPECT_LT((s.photo.fit.weights - before.fit.weights).cwiseAbs().maxCoeff(), 1e-6);
+  EXPECT_LT((s.photo.A - before.A).norm() + (s.photo.t - before.t).norm(), 1e-6) << "the photo sits where it sat";
+
+  // Bad photo entries are refused before anything changes, naming the file and the field.
+  nlohmann::json j = nlohmann::json::parse(std::ifstream(session));
+  for (auto [field, value] : std::vector<std::pair<std::string, nlohmann::json>>{
+           {"landmarks", nlohmann::json::array({1, 2, 3})}, {"placed", {68}}, {"opacity", 2.0}, {"path", 7}}) {
+    nlohmann::json k = j;
+    k["photo"][field] = value;
+    const std::string bad = dir + "/bad.json";
+    std::ofstream(bad) << k.dump();
+    try {
+      open_session(s, bad);
+      ADD_FAILURE() << "photo." << field << " = " << value.dump() << " accepted";
+    } catch (const InvalidInput& e) {
+      EXPECT_NE(std::string(e.what()).find(bad), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("photo." + field), std::string::npos) << e.what();
+    }
+    EXPECT_TRUE(s.photo.loaded()) << "a refused session leaves the photo";
+  }
+
+  // The photo moved away: the session opens, without it, and the error names it.
+  fs::remove(photo);
+  s.error.clear();
+  open_session(s, session);
+  EXPECT_FALSE(s.photo.loaded());
+  EXPECT_NE(s.error.find(photo), std::string::npos) << s.error;
+  // A session without a photo closes the open one (the session is what the studio shows).
+  open_photo(s, kAstronaut);
+  nlohmann::json none = j;
+  none.erase("photo");
+  std::ofstream(dir + "/none.json") << none.dump();
+  open_session(s, dir + "/none.json");
+  EXPECT_FALSE(s.photo.loaded());
+  fs::remove_all(dir);
 }

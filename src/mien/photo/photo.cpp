@@ -208,7 +208,7 @@ Eigen::MatrixXd PhotoFitter::model_points(const Eigen::VectorXd& c, const Eigen:
 
 std::vector<int> PhotoFitter::choose_contour(const ImageCamera& cam, const Eigen::VectorXd& c,
                                              const Eigen::VectorXd& w, const Eigen::MatrixXd& detected,
-                                             bool silhouette) const {
+                                             bool silhouette, const Eigen::MatrixXd& offset) const {
   std::vector<int> chosen = layout_.vertex;
   for (int i = 0; i < 68; ++i) {
     if (layout_.contour[i].empty()) continue;
@@ -224,7 +224,7 @@ std::vector<int> PhotoFitter::choose_contour(const ImageCamera& cam, const Eigen
     const Eigen::Vector2d dir = Eigen::Vector2d(o.x(), -o.y()).normalized();
     double best = -1e300;
     for (int v : cand) {
-      const Eigen::Vector2d q = project(cam, point(row(v), c, w));
+      const Eigen::Vector2d q = project(cam, point(row(v), c, w) + (offset.size() ? Eigen::Vector3d(offset.row(i).transpose()) : Eigen::Vector3d::Zero()));
       const double score = silhouette ? dir.dot(q) : -(q - detected.row(i).transpose()).squaredNorm();
       if (score > best) {
         best = score;
@@ -242,35 +242,61 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
     throw InvalidInput("photo fit: identity of " + std::to_string(o.identity.size()) + " coefficients, the kit has " +
                        std::to_string(K_));
   if (o.temporal > 0 && o.previous_weights.size() != E_) throw InvalidInput("photo fit: previous weights of wrong size");
+  if (o.landmark_weight.size() != 0 &&
+      (o.landmark_weight.size() != 68 || !o.landmark_weight.allFinite() || (o.landmark_weight.array() < 0).any()))
+    throw InvalidInput("photo fit: landmark weights must be 68 finite numbers >= 0");
+  if (o.landmark_offset.size() != 0 &&
+      (o.landmark_offset.rows() != 68 || o.landmark_offset.cols() != 3 || !o.landmark_offset.allFinite()))
+    throw InvalidInput("photo fit: landmark offsets must be 68×3 finite numbers");
   Eigen::VectorXd c = o.identity.size() ? o.identity : Eigen::VectorXd::Zero(K_);
   Eigen::VectorXd w = o.temporal > 0 ? o.previous_weights : Eigen::VectorXd::Zero(E_);
   Eigen::VectorXd wt = Eigen::VectorXd::Ones(68);
   wt.head(17).setConstant(o.jaw_weight);
+  if (o.landmark_weight.size()) wt = wt.cwiseProduct(o.landmark_weight);
 
   // The camera leans on the points expressions barely move (nose, eye corners, the jaw's
   // ends, as ICT's rigid landmarks): with every point equal, a brow raise reads as a pitch.
   Eigen::VectorXd cw = Eigen::VectorXd::Constant(68, o.camera_nonrigid_weight);
-  for (int i : {0, 16, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 39, 42, 45}) cw[i] = 1;
+  // A rigid point placed by hand moves the camera more; a placed lip or brow point does not
+  // (the expression is to follow it, not the head).
+  for (int i : {0, 16, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 39, 42, 45})
+    cw[i] = o.landmark_weight.size() ? std::max(1.0, o.landmark_weight[i]) : 1.0;
   std::vector<int> sel = layout_.vertex;
-  ImageCamera cam = fit_camera(model_points(c, w, sel), landmarks, cw, o.camera);
+  // The model's landmark points, moved by the person's offsets when a neutral photo gave them.
+  const Eigen::MatrixXd& off = o.landmark_offset;
+  auto points = [&](const std::vector<int>& vs) {
+    Eigen::MatrixXd P = model_points(c, w, vs);
+    if (off.size()) P += off;
+    return P;
+  };
+  ImageCamera cam = fit_camera(points(sel), landmarks, cw, o.camera);
   const int nvar = (o.fit_identity ? K_ : 0) + E_;
   const int off_w = o.fit_identity ? K_ : 0;
-  Eigen::MatrixXd J(136, nvar);
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(136, nvar);
   Eigen::VectorXd b(136);
   for (int it = 0; it < o.iterations; ++it) {
-    sel = choose_contour(cam, c, w, landmarks, o.silhouette_contour);
-    cam = fit_camera(model_points(c, w, sel), landmarks, cw, cam);
+    sel = choose_contour(cam, c, w, landmarks, o.silhouette_contour, off);
+    cam = fit_camera(points(sel), landmarks, cw, cam);
     // Shape: residuals in cm (pixels / scale), linear in (c, w) for this camera.
     const Eigen::Matrix<double, 2, 3> PR = (Eigen::Matrix<double, 2, 3>() << cam.R.row(0), -cam.R.row(1)).finished();
-    for (int i = 0; i < 68; ++i) {
+    // Landmark i's image-plane position is A·x + (base), x = (c, w): the rows of A and the
+    // residual target − base, unweighted.
+    Eigen::MatrixXd A(2, nvar);
+    auto linear = [&](int i, Eigen::MatrixXd& Ai) -> Eigen::Vector2d {
       const int r = row(sel[i]);
-      const double sw = std::sqrt(wt[i]) / o.landmark_sigma;
       const Eigen::Vector2d target = (landmarks.row(i).transpose() - cam.offset) / cam.scale;
       Eigen::Vector2d base = PR * N_.row(r).transpose();
+      if (off.size()) base += PR * off.row(i).transpose();
       if (!o.fit_identity) base += PR * (I_.middleRows(3 * r, 3) * c);
-      if (o.fit_identity) J.block(2 * i, 0, 2, K_) = sw * PR * I_.middleRows(3 * r, 3);
-      J.block(2 * i, off_w, 2, E_) = sw * PR * X_.middleRows(3 * r, 3);
-      b.segment<2>(2 * i) = sw * (target - base);
+      if (o.fit_identity) Ai.leftCols(K_) = PR * I_.middleRows(3 * r, 3);
+      Ai.middleCols(off_w, E_) = PR * X_.middleRows(3 * r, 3);
+      return target - base;
+    };
+    for (int i = 0; i < 68; ++i) {
+      const double sw = std::sqrt(wt[i]) / o.landmark_sigma;
+      const Eigen::Vector2d res = linear(i, A);
+      J.middleRows(2 * i, 2) = sw * A;
+      b.segment<2>(2 * i) = sw * res;
     }
     Eigen::MatrixXd H = J.transpose() * J;
     Eigen::VectorXd g = J.transpose() * b;
@@ -303,8 +329,8 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
     if (o.fit_identity) c = x.head(K_);
     w = x.tail(E_);
   }
-  sel = choose_contour(cam, c, w, landmarks, o.silhouette_contour);
-  cam = fit_camera(model_points(c, w, sel), landmarks, cw, cam);
+  sel = choose_contour(cam, c, w, landmarks, o.silhouette_contour, off);
+  cam = fit_camera(points(sel), landmarks, cw, cam);
 
   PhotoFit out;
   out.camera = cam;
@@ -312,10 +338,22 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
   out.weights = w;
   out.detected = landmarks;
   out.vertex = sel;
-  out.fitted = cam.project(model_points(c, w, sel));
+  out.fitted = cam.project(points(sel));
   const double eyes = (landmarks.row(36) - landmarks.row(45)).norm();
   out.reprojection = (out.fitted - landmarks).rowwise().norm().mean() / std::max(eyes, 1e-9);
   return out;
+}
+
+Eigen::MatrixXd neutral_offsets(const PhotoFit& neutral) {
+  if (neutral.detected.rows() != 68 || neutral.fitted.rows() != 68 || !(neutral.camera.scale > 0))
+    throw InvalidInput("neutral offsets: not a fit of 68 landmarks");
+  Eigen::MatrixXd off(68, 3);
+  for (int i = 0; i < 68; ++i) {
+    // The pixel residual back in the model's frame (weak perspective: image plane → R^T), in cm.
+    const Eigen::Vector2d d = (neutral.detected.row(i) - neutral.fitted.row(i)).transpose() / neutral.camera.scale;
+    off.row(i) = (neutral.camera.R.transpose() * Eigen::Vector3d(d.x(), -d.y(), 0)).transpose();
+  }
+  return off;
 }
 
 std::vector<PhotoFit> fit_sequence(const PhotoFitter& fitter, const std::vector<Eigen::MatrixXd>& frames,

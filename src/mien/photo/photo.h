@@ -32,6 +32,13 @@ struct PhotoFitOptions {
   double landmark_sigma = 0.25;    ///< cm: the spread of detected landmarks about the model's.
   double camera_nonrigid_weight = 0.1;  ///< camera fit: weight of points expressions move.
   double jaw_weight = 0.5;         ///< weight of the jaw line's 17 points (outline: less sure).
+  /// 68 factors on each landmark's weight (empty: all 1). A landmark the user placed by hand is
+  /// trusted more than dlib's guess (the studio's Landmarks mode gives it `kPlacedLandmarkWeight`).
+  Eigen::VectorXd landmark_weight;
+  /// 68×3 cm, model frame: added to each landmark's model point (empty: none). From a neutral
+  /// photo of the person (neutral_offsets): where dlib puts their landmarks against the fitted
+  /// face at rest, so the expression photo is read as a change from their rest, not the kit's.
+  Eigen::MatrixXd landmark_offset;
   double identity_prior = 1.0;     ///< weight of |c|² (c in σ of the kit's identity modes).
   double expression_prior = 1.0;   ///< weight of |w|² (same units as the identity's).
   double expression_l1 = 8.0;      ///< weight of Σw (w ≥ 0: L1): small spurious weights go to 0.
@@ -47,6 +54,10 @@ struct PhotoFitOptions {
   std::optional<ImageCamera> camera;  ///< starting camera (previous frame); else estimated.
   bool silhouette_contour = false;  ///< jaw: the candidate on the silhouette; false: nearest.
 };
+
+/// The weight factor of a landmark placed by hand: its spread is 1/5 of a detected one's, so a
+/// dragged point is followed, not averaged away against the expression prior.
+inline constexpr double kPlacedLandmarkWeight = 25.0;
 
 /// What the fit found. Pixels: x right, y down (the detector's).
 struct PhotoFit {
@@ -78,7 +89,7 @@ class PhotoFitter {
   int row(int vertex) const;
   Eigen::Vector3d point(int r, const Eigen::VectorXd& c, const Eigen::VectorXd& w) const;
   std::vector<int> choose_contour(const ImageCamera& cam, const Eigen::VectorXd& c, const Eigen::VectorXd& w,
-                                  const Eigen::MatrixXd& detected, bool silhouette) const;
+                                  const Eigen::MatrixXd& detected, bool silhouette, const Eigen::MatrixXd& offset) const;
 
   LandmarkLayout layout_;
   std::vector<std::string> names_;  ///< the kit's expression names.
@@ -89,6 +100,11 @@ class PhotoFitter {
   Eigen::MatrixXd I_, X_;           ///< (3·|ids|)×K identity and (3·|ids|)×E expression deltas.
   std::vector<Eigen::Vector3d> outward_;  ///< 68: the outline's outward direction (jaw).
 };
+
+/// Returns the landmark offsets (68×3 cm, model frame) a fit of a neutral photo leaves: what
+/// its identity could not explain of the person's rest face as dlib sees it. Throws InvalidInput
+/// when `neutral` is not a fit of 68 landmarks.
+Eigen::MatrixXd neutral_offsets(const PhotoFit& neutral);
 
 /// Fits an image sequence's landmarks (one 68×2 matrix a frame; empty = no face found, the
 /// previous frame's result is held): identity from `identity` when given, else fitted on the
