@@ -6,7 +6,9 @@
 #include <filesystem>
 #include <iostream>
 #include <cstdio>
+#include <map>
 #include <random>
+#include <tuple>
 
 #include "default_data.h"
 #include "mien/core/errors.h"
@@ -219,6 +221,77 @@ TEST(PhotoTest, RolledTurnedAndSmallFaces) {
     EXPECT_NEAR(a[2], p.roll, 3) << p.name;
     EXPECT_LT(f.reprojection, 0.06) << p.name;
     EXPECT_LT(face_error_mm(s.kit, f.weights, w), 0.6 * face_error_mm(s.kit, Eigen::VectorXd::Zero(53), w)) << p.name;
+  }
+}
+
+// A bearded face (no beard photo is on this machine): the render's skin below the nose, a
+// moustache and a full beard to the jaw, dark brown with per-vertex texture, the lips left as
+// they are. dlib still finds the face; printed: how far its points move against the same face
+// unbearded, per group, and the face error of the fit.
+TEST(PhotoTest, BeardedFace) {
+  MIEN_REQUIRE_DATA();
+  const Scene& s = scene();
+  const Eigen::MatrixXd& V = s.kit.neutral().V;
+  const Layout& L = test::default_portrait();
+  auto vertex_of = [&](const std::string& name) {
+    for (const auto& p : L.points)
+      if (p.name == name) return p.vertex;
+    throw InvalidInput("no portrait point " + name);
+  };
+  const double nose_y = V(vertex_of("nose_bridge_3"), 1);  // the nose's lowest bridge point
+  const double corner_y = V(vertex_of("lip_outer_corner_left"), 1);
+  // Skin is the albedo most face-region vertices have.
+  std::map<std::tuple<int, int, int>, int> count;
+  for (int v = 0; v < s.kit.face_region_size(); ++v)
+    ++count[{int(s.albedo(v, 0) * 255), int(s.albedo(v, 1) * 255), int(s.albedo(v, 2) * 255)}];
+  const auto skin_key = std::max_element(count.begin(), count.end(), [](auto& a, auto& b) { return a.second < b.second; })->first;
+  Eigen::MatrixXd albedo = s.albedo;
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> tex(0.6, 1.4);
+  int bearded = 0;
+  for (int v = 0; v < s.kit.face_region_size(); ++v) {
+    const std::tuple<int, int, int> k{int(s.albedo(v, 0) * 255), int(s.albedo(v, 1) * 255), int(s.albedo(v, 2) * 255)};
+    if (k != skin_key) continue;  // lips, brows, eyes stay
+    const bool moustache = V(v, 1) < nose_y - 0.6 && V(v, 1) > corner_y && std::abs(V(v, 0)) < 2.6;
+    const bool beard = V(v, 1) <= corner_y + 0.3 && V(v, 2) > V(vertex_of("lip_outer_corner_left"), 2) - 4.0;
+    if (!moustache && !beard) continue;
+    albedo.row(v) = tex(rng) * Eigen::RowVector3d(0.22, 0.15, 0.10);
+    ++bearded;
+  }
+  ASSERT_GT(bearded, 300);
+  PhotoFitOptions o;
+  o.fit_identity = false;
+  for (const Known& c : known_expressions()) {
+    if (std::string(c.name) == "left blink") continue;  // not recovered even unbearded (docs/PHOTO.md)
+    const Eigen::VectorXd w = weights_of(s.kit, c.w);
+    const FaceRender r = render_face(s.kit.pose(V, w), s.tris, albedo, 512, 512);
+    if (std::string(c.name) == "smile") write_png((std::filesystem::temp_directory_path() / "mien_bearded_smile.png").string(), r.image);
+    const auto det = detector().detect(r.image);
+    ASSERT_TRUE(det) << c.name << ": dlib found no face under the beard";
+    const PhotoFit f = s.fitter.fit(det->points, o);
+    {
+      const auto plain = detector().detect(render_face(s.kit.pose(V, w), s.tris, s.albedo, 512, 512).image);
+      const char* names[] = {"jaw", "brows", "nose", "eyes", "outer lips", "inner lips"};
+      const int lo[] = {0, 17, 27, 36, 48, 60}, hi[] = {17, 27, 36, 48, 60, 68};
+      std::printf("  dlib, bearded vs not (px):");
+      for (int g = 0; g < 6; ++g) {
+        double e = 0;
+        for (int i = lo[g]; i < hi[g]; ++i) e += (det->points.row(i) - plain->points.row(i)).norm();
+        std::printf(" %s %.1f", names[g], e / (hi[g] - lo[g]));
+      }
+      std::printf("\n");
+    }
+    const double mm = face_error_mm(s.kit, f.weights, w), zero = face_error_mm(s.kit, Eigen::VectorXd::Zero(53), w);
+    std::printf("[ beard ] %-9s reprojection %.3f, face error %.2f mm (\"neutral\" would be %.2f mm)\n", c.name,
+                f.reprojection, mm, zero);
+    EXPECT_LT(f.reprojection, 0.05) << c.name;
+    // What holds under the beard: no expression invented on a neutral face, the smile and the
+    // funnel found. What does not (docs/PHOTO.md, measured here and printed): an open mouth
+    // inside a dark beard, where dlib's lip points go 14 px wrong, and the brow raise.
+    const std::string n = c.name;
+    if (n == "neutral") EXPECT_LT(mm, 0.4);
+    if (n == "smile") EXPECT_LT(mm, 0.6 * zero);
+    if (n == "funnel") EXPECT_LT(mm, 0.85 * zero);
   }
 }
 
