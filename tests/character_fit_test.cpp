@@ -10,16 +10,21 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <memory>
 
 #include "helpers.h"
 #include "mien/character/rig.h"
+#include "mien/database/database.h"
 #include "mien/facekit/facekit.h"
 #include "mien/fit/check.h"
 #include "mien/fit/fit.h"
 #include "mien/import/import.h"
 #include "mien/io/layout.h"
+#include "mien/io/livelink.h"
 #include "mien/landmarks/mesh_landmarks.h"
+#include "mien/mocap/frames.h"
+#include "mien/poser/poser.h"
 
 namespace mien {
 namespace {
@@ -29,6 +34,7 @@ namespace {
 constexpr std::array<std::array<int, 2>, 4> kRightLid{{{17, 25}, {18, 24}, {19, 23}, {20, 22}}};
 constexpr std::array<std::array<int, 2>, 4> kLeftLid{{{27, 35}, {28, 34}, {29, 33}, {30, 32}}};
 constexpr std::array<std::array<int, 2>, 5> kInnerLip{{{60, 70}, {61, 69}, {62, 68}, {63, 67}, {64, 66}}};
+constexpr std::array<std::array<int, 2>, 5> kOuterLip{{{47, 58}, {48, 57}, {49, 56}, {50, 55}, {51, 54}}};
 constexpr int kCornerRight = 45, kCornerLeft = 53;  // lip_outer corners
 
 class CharacterFitData : public ::testing::Test {
@@ -39,8 +45,13 @@ class CharacterFitData : public ::testing::Test {
   }
   static void TearDownTestSuite() { kit_.reset(); }
 
-  /// mien rig's fit path with no hint: automatic landmarks.
-  static Character rig(const std::string& path) {
+  /// mien rig's fit path with no hint: automatic landmarks (each mesh fitted once per run).
+  static const Character& rig(const std::string& path) {
+    static std::map<std::string, Character> done;
+    const auto it = done.find(path);
+    return it != done.end() ? it->second : done.emplace(path, fit_file(path)).first->second;
+  }
+  static Character fit_file(const std::string& path) {
     const SourceMesh src = read_mesh(path);
     const PreparedMesh prep = prepare_mesh(src, FrameOptions{});
     const LandmarkDetector dlib;
@@ -63,18 +74,24 @@ class CharacterFitData : public ::testing::Test {
     return V;
   }
 
+  /// Mean vertical gap (cm) between the upper and lower portrait points of each pair on a rig:
+  /// the opening as the portrait shows it (upper point above lower, frontal y).
+  template <std::size_t N>
+  static double gap_on(const FaceRig& r, const Eigen::MatrixXd& V, const std::array<std::array<int, 2>, N>& pairs) {
+    double g = 0;
+    for (const auto& p : pairs) g += r.portrait[p[0]].on(V).y() - r.portrait[p[1]].on(V).y();
+    return g / N;
+  }
+
   /// Mean vertical gap (cm) between the upper and lower points of each pair.
   template <std::size_t N>
   static double gap(const Character& c, const Eigen::MatrixXd& V, const std::array<std::array<int, 2>, N>& pairs) {
-    double g = 0;
-    // The opening as the portrait shows it: upper point above lower, frontal y.
-    for (const auto& p : pairs) g += c.rig.portrait[p[0]].on(V).y() - c.rig.portrait[p[1]].on(V).y();
-    return g / N;
+    return gap_on(c.rig, V, pairs);
   }
 
   /// Every check, each with its figures in the message.
   static void check_character(const std::string& path) {
-    const Character c = rig(path);
+    const Character& c = rig(path);
     ASSERT_EQ(c.rig.portrait.size(), 71u);
     const Eigen::MatrixXd rest = c.rig.rest();
     const Eigen::MatrixXd blink = pose(c, {{"eyeBlink_L", 1}, {"eyeBlink_R", 1}});
@@ -118,6 +135,77 @@ TEST_F(CharacterFitData, MediaPipeFaceRiggedWithNoHintBlinksOpensAndSmiles) {
 TEST_F(CharacterFitData, MakeHumanBodyRiggedWithNoHintBlinksOpensAndSmiles) {
   MIEN_REQUIRE_DATA();
   check_character(test::data_dir() + "/makehuman/makehuman_base_body.obj.gz");
+}
+
+// The marker route on a coarse mesh: on MediaPipe's 468 vertices several of the 90 markers sit
+// near one vertex, so the deformer takes them where they lie on the surface. Driven by the
+// default face's markers at jawOpen (what the database blends for an open jaw), it must part the
+// lips as the character's own jawOpen blendshape does, moving the face the same way.
+TEST_F(CharacterFitData, MediaPipeFaceOnTheMarkerRouteOpensTheJawLikeItsBlendshapes) {
+  MIEN_REQUIRE_DATA();
+  const Character& c = rig(test::data_dir() + "/mediapipe-face-geometry/canonical_face_model.obj");
+  const Layout markers = read_layout(default_layout_dir() + "/markers.csv");
+  const Layout portrait = read_layout(default_layout_dir() + "/portrait.csv");
+  const MotionFrames frames =
+      frames_from_take(*kit_, markers, portrait, read_livelink(test::data_dir() + "/LiveLinkFace-takes/apfel.csv.gz"));
+  const Database db = build_database(*kit_, markers, portrait, frames);
+  Poser poser(db, *kit_);
+  const int i = poser.add_rig(std::make_shared<FaceRig>(c.rig));
+  ASSERT_TRUE(poser.faces()[i].deformer) << "no marker deformer built";
+
+  const int jaw = kit_->expression_index("jawOpen");
+  const Eigen::MatrixXd D = kit_expressions(*kit_)->delta(jaw);
+  Match m;
+  m.expression = Eigen::RowVectorXd::Zero(kit_->num_expressions());
+  m.expression(jaw) = 1;
+  m.markers = db.neutral_markers;
+  for (size_t k = 0; k < markers.points.size(); ++k) m.markers.segment<3>(3 * k) += D.row(markers.points[k].vertex);
+  const Eigen::MatrixXd rest = c.rig.rest();
+  const Eigen::MatrixXd by_markers = poser.posed(i, m, DeformerKind::Markers);
+  const Eigen::MatrixXd by_shapes = poser.posed(i, m, DeformerKind::Blendshapes);
+  ASSERT_TRUE(by_markers.allFinite());
+
+  // The mouth opens (outer lips) nearly as far as by the blendshape, as on the built-in face
+  // (whose marker route is the reference: a Euclidean RBF spreads the lower lip's motion to the
+  // upper lip nearby, so on every face it parts the inner lips much less than the blendshape).
+  const int builtin = poser.add_face("default");
+  const auto opening = [&](int face, DeformerKind k, const auto& pairs) {
+    const FaceRig& r = *poser.faces()[face].rig;
+    return gap_on(r, poser.posed(face, m, k), pairs) - gap_on(r, r.rest(), pairs);
+  };
+  const double outer = opening(i, DeformerKind::Markers, kOuterLip),
+               outer_shapes = opening(i, DeformerKind::Blendshapes, kOuterLip),
+               inner = opening(i, DeformerKind::Markers, kInnerLip),
+               inner_shapes = opening(i, DeformerKind::Blendshapes, kInnerLip);
+  const double ref = opening(builtin, DeformerKind::Markers, kOuterLip),
+               ref_shapes = opening(builtin, DeformerKind::Blendshapes, kOuterLip),
+               ref_inner = opening(builtin, DeformerKind::Markers, kInnerLip),
+               ref_inner_shapes = opening(builtin, DeformerKind::Blendshapes, kInnerLip);
+  std::printf("jaw open, lips opening by markers / blendshapes (cm): MediaPipe outer %.3f / %.3f, inner %.3f / %.3f; "
+              "default face outer %.3f / %.3f, inner %.3f / %.3f\n",
+              outer, outer_shapes, inner, inner_shapes, ref, ref_shapes, ref_inner, ref_inner_shapes);
+  EXPECT_GT(outer, 1.0) << "the mouth opens on the marker route";
+  EXPECT_GT(outer / outer_shapes, 0.8 * ref / ref_shapes) << "as far, against its blendshape, as the built-in face's";
+  EXPECT_GT(inner, 0.2) << "the inner lips part";
+  EXPECT_GT(inner / inner_shapes, 0.8 * ref_inner / ref_inner_shapes);
+  // Direction: where the blendshape moves a vertex by more than 2 mm, the marker route moves it
+  // the same way (cosine) and by a similar amount.
+  double cos_sum = 0, len_marker = 0, len_shape = 0;
+  int n = 0, opposed = 0;
+  for (Eigen::Index v = 0; v < rest.rows(); ++v) {
+    const Eigen::RowVector3d dm = by_markers.row(v) - rest.row(v), ds = by_shapes.row(v) - rest.row(v);
+    if (ds.norm() < 0.2) continue;
+    const double cosine = dm.dot(ds) / (dm.norm() * ds.norm() + 1e-12);
+    cos_sum += cosine, len_marker += dm.norm(), len_shape += ds.norm(), ++n;
+    opposed += cosine < 0;
+  }
+  ASSERT_GT(n, 20) << "jawOpen moves the mesh";
+  std::printf("  %d vertices moved > 2 mm by the blendshape: mean cosine %.3f, length ratio %.2f, %d opposed\n", n,
+              cos_sum / n, len_marker / len_shape, opposed);
+  EXPECT_GT(cos_sum / n, 0.8);
+  EXPECT_GT(len_marker / len_shape, 0.6);
+  EXPECT_LT(len_marker / len_shape, 1.6);
+  EXPECT_LT(opposed, n / 20);
 }
 
 // The test character (an ICT person remeshed, with the exact displacement of every expression)

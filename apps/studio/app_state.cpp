@@ -151,13 +151,13 @@ void sync_faces(AppState& s) {
       try {
         s.poser->add_rig(it->second);
       } catch (const SolverError&) {
-        // Its markers share vertices (a coarse mesh: MediaPipe's 468): no marker deformer can be
-        // built, so it is posed by its blendshapes on either route, like a rig without markers.
+        // Its markers have fewer than 4 distinct, non-coplanar positions (a broken rig file): no
+        // marker deformer can be built, so it is posed by its blendshapes on either route.
         auto rig = std::make_shared<FaceRig>(*it->second);
         rig->markers.clear();
         it->second = rig;
         s.poser->add_rig(rig);
-        s.notice = f.name + ": too coarse for the markers route; posed by its blendshapes";
+        s.notice = f.name + ": its markers are degenerate; posed by its blendshapes on either route";
       }
       s.posed_specs.push_back(f);
       continue;

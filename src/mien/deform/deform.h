@@ -18,6 +18,15 @@ class MarkerDeformer {
   MarkerDeformer(const Eigen::MatrixXd& rest, const std::vector<int>& markers,
                  const std::vector<int>& anchors = {}, RbfKernel kernel = RbfKernel::Linear,
                  const std::vector<int>& movable = {});
+  /// The same with the markers' rest positions given (M×3): points on the surface that need
+  /// not be vertices (a coarse mesh has fewer vertices near a lid than the layout has markers).
+  /// Markers (and anchors) at the same position are one centre of the interpolant, asked to
+  /// move by the mean of their displacements (an anchor's is zero): the least-squares answer
+  /// for one point given several values. Throws SolverError when fewer than 4 distinct,
+  /// non-coplanar centres remain.
+  MarkerDeformer(const Eigen::MatrixXd& rest, const Eigen::MatrixXd& marker_points,
+                 const std::vector<int>& anchors = {}, RbfKernel kernel = RbfKernel::Linear,
+                 const std::vector<int>& movable = {});
 
   /// Returns the vertex displacements (#V×3) for marker displacements dM (M×3).
   Eigen::MatrixXd displacements(const Eigen::MatrixXd& dM) const;

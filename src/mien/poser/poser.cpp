@@ -64,13 +64,19 @@ int Poser::add_rig(std::shared_ptr<const FaceRig> rig) {
   Face f;
   f.name = rig->name;
   f.rest = rig->rest();
-  std::vector<int> markers;
-  for (const auto& p : rig->markers) markers.push_back(p.nearest_vertex());
+  // The markers where they lie on the surface (a coarse mesh puts several near one vertex).
   // Only the vertices an expression moves may move, as on the built-in faces. A rig with no
   // markers placed (a file's own blendshapes) is posed by its blendshapes on either route.
-  if (!markers.empty())
-    f.deformer = std::make_shared<MarkerDeformer>(f.rest, markers, rig->anchors, RbfKernel::Linear,
-                                                  rig->expressions->active());
+  if (!rig->markers.empty()) {
+    Eigen::MatrixXd points(rig->markers.size(), 3);
+    for (size_t i = 0; i < rig->markers.size(); ++i) points.row(i) = rig->markers[i].on(f.rest);
+    try {
+      f.deformer = std::make_shared<MarkerDeformer>(f.rest, points, rig->anchors, RbfKernel::Linear,
+                                                    rig->expressions->active());
+    } catch (const SolverError& e) {
+      throw SolverError("face '" + rig->name + "': " + e.what());
+    }
+  }
   f.posed = f.rest;
   f.rig = std::move(rig);
   faces_.push_back(std::move(f));
