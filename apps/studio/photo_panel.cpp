@@ -95,16 +95,17 @@ void fit_and_align(const FaceKit& kit, PhotoRef& p) {
 // Reads the image and fits it: with `landmarks` given (a session's), dlib is not needed.
 // Thread-safe (the worker's and the UI's one way to make a photo).
 PhotoRef load_photo(const FaceKit& kit, const std::string& path, const Eigen::MatrixXd* landmarks = nullptr,
-                    std::vector<int> placed = {}) {
+                    const Eigen::MatrixXd* detected = nullptr, std::vector<int> placed = {}) {
   PhotoRef p;
   p.path = std::filesystem::absolute(path).lexically_normal().string();  // a session opens it from anywhere
   p.image = read_image(path);
   if (landmarks) {
     p.landmarks = *landmarks;
+    p.detected = detected ? *detected : *landmarks;
   } else {
     const auto found = detect_face(p.image);
     if (!found) throw InvalidInput(path + ": no face found");
-    p.landmarks = found->points;
+    p.landmarks = p.detected = found->points;
   }
   p.placed = std::move(placed);
   fit_and_align(kit, p);
@@ -182,13 +183,17 @@ void wait_photo_job(AppState& s, double timeout_s) {
 }
 
 nlohmann::json photo_session_json(const PhotoRef& p) {
-  std::vector<double> lm;
-  for (int i = 0; i < p.landmarks.rows(); ++i) lm.insert(lm.end(), {p.landmarks(i, 0), p.landmarks(i, 1)});
-  return {{"path", p.path}, {"landmarks", lm}, {"placed", p.placed}, {"opacity", p.opacity}, {"show", p.show}};
+  auto flat = [](const Eigen::MatrixXd& m) {
+    std::vector<double> v;
+    for (int i = 0; i < m.rows(); ++i) v.insert(v.end(), {m(i, 0), m(i, 1)});
+    return v;
+  };
+  return {{"path", p.path},          {"landmarks", flat(p.landmarks)}, {"detected", flat(p.detected)},
+          {"placed", p.placed},      {"opacity", p.opacity},           {"show", p.show}};
 }
 
 void open_session_photo(AppState& s, const SessionPhoto& sp) {
-  PhotoRef p = load_photo(*s.kit, sp.path, &sp.landmarks, sp.placed);
+  PhotoRef p = load_photo(*s.kit, sp.path, &sp.landmarks, &sp.detected, sp.placed);
   s.photo.opacity = sp.opacity;
   install_photo(s, std::move(p), "photo");
   s.photo.show = sp.show;
@@ -205,6 +210,17 @@ void close_photo(AppState& s) {
 void refit_photo(AppState& s) {
   if (!s.photo.loaded()) return;
   fit_and_align(*s.kit, s.photo);
+}
+
+void release_landmark(AppState& s, int landmark) {
+  PhotoRef& p = s.photo;
+  const auto it = std::find(p.placed.begin(), p.placed.end(), landmark);
+  if (!p.loaded() || it == p.placed.end()) return;
+  p.placed.erase(it);
+  p.landmarks.row(landmark) = p.detected.row(landmark);
+  refit_photo(s);
+  s.notice = "landmark " + std::to_string(landmark) + " back where dlib found it: refitted (reprojection error " +
+             std::to_string(p.fit.reprojection).substr(0, 5) + ")";
 }
 
 void fit_portrait_to_photo(AppState& s) {
@@ -261,10 +277,12 @@ void draw_photo_under(AppState& s, ImDrawList* dl) {
     dl->AddImageQuad(reinterpret_cast<ImTextureID>(static_cast<std::intptr_t>(p.texture)), screen(0, 0), screen(w, 0),
                      screen(w, h), screen(0, h), ImVec2(0, 0), ImVec2(1, 0), ImVec2(1, 1), ImVec2(0, 1), tint);
   }
-  if (p.edit_landmarks)
+  if (p.edit_landmarks)  // dlib's in green, placed ones in amber with a ring (as pins are solid)
     for (int i = 0; i < p.landmarks.rows(); ++i) {
       const ImVec2 q = screen(p.landmarks(i, 0), p.landmarks(i, 1));
-      dl->AddCircleFilled(q, i == p.dragging ? 4.5f : 3.0f, IM_COL32(40, 180, 80, 230), 12);
+      const bool placed = std::binary_search(p.placed.begin(), p.placed.end(), i);
+      dl->AddCircleFilled(q, i == p.dragging ? 4.5f : 3.0f, placed ? IM_COL32(230, 160, 30, 240) : IM_COL32(40, 180, 80, 230), 12);
+      if (placed) dl->AddCircle(q, 5.5f, IM_COL32(230, 160, 30, 240), 12, 1.2f);
     }
 }
 
@@ -296,7 +314,18 @@ bool photo_canvas_input(AppState& s, bool hovered, bool activated, bool active, 
       s.notice = "landmark moved: refitted (reprojection error " + std::to_string(p.fit.reprojection).substr(0, 5) + ")";
     });
   }
-  if (hovered && p.dragging < 0) ImGui::SetTooltip("Landmarks: drag a green point that dlib misplaced; the fit is redone");
+  if (hovered && p.dragging < 0) {
+    // The landmark under the mouse: a placed one is released by a right-click, as a pin is.
+    int near = -1;
+    for (int i = 0; i < p.landmarks.rows() && near < 0; ++i) {
+      const Eigen::Vector2d l = photo_to_portrait(p, p.landmarks.row(i).transpose());
+      if ((s.view.to_screen(l.x(), l.y()) - Eigen::Vector2d(m.x, m.y)).norm() <= 8) near = i;
+    }
+    const bool placed = near >= 0 && std::binary_search(p.placed.begin(), p.placed.end(), near);
+    if (placed && ImGui::IsMouseClicked(ImGuiMouseButton_Right)) guarded(s, [&] { release_landmark(s, near); });
+    ImGui::SetTooltip(placed ? "Placed landmark: drag it again, or right-click to give it back to dlib"
+                             : "Landmarks: drag a green point that dlib misplaced; the fit is redone");
+  }
   return true;
 }
 

@@ -32,6 +32,7 @@ struct PhotoRef {
   bool edit_landmarks = false;  ///< the portrait canvas drags landmarks instead of portrait points.
   Eigen::MatrixXd landmarks;    ///< 68×2 pixels (x right, y down): dlib's, or as dragged.
   std::vector<int> placed;      ///< landmarks the user dragged (sorted): trusted more by the fit.
+  Eigen::MatrixXd detected;     ///< 68×2: dlib's own landmarks (a placed one is released back to it).
   PhotoFit fit;
   /// Photo pixel → portrait space (cm): A·(x, −y) + t, the 2D similarity that puts the photo's
   /// landmarks on the default face's posed landmark points.
@@ -57,17 +58,21 @@ void wait_photo_job(AppState& s, double timeout_s);
 void close_photo(AppState& s);
 /// Fits again to s.photo.landmarks (after a drag) and re-aligns the photo.
 void refit_photo(AppState& s);
+/// Releases a placed landmark: back to where dlib found it, trusted as dlib's, refitted.
+void release_landmark(AppState& s, int landmark);
 /// Poses the portrait with the photo's expression (the default face's portrait for the fitted
 /// weights), pins released: one undo step.
 void fit_portrait_to_photo(AppState& s);
 
-/// The photo as a session stores it: {"path", "landmarks": [x0, y0, … 136 pixels], "placed":
-/// [landmark ids], "opacity", "show"} (the landmarks are kept, so reopening needs no detection).
+/// The photo as a session stores it: {"path", "landmarks": [x0, y0, … 136 pixels], "detected":
+/// [dlib's, 136], "placed": [landmark ids], "opacity", "show"} (the landmarks are kept, so
+/// reopening needs no detection).
 nlohmann::json photo_session_json(const PhotoRef& p);
 /// The photo of a session as parse_session checks it, before anything is read.
 struct SessionPhoto {
   std::string path;
   Eigen::MatrixXd landmarks;  ///< 68×2
+  Eigen::MatrixXd detected;   ///< 68×2 (older sessions: the landmarks)
   std::vector<int> placed;
   float opacity = 0.45f;
   bool show = true;

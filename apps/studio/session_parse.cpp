@@ -144,16 +144,21 @@ SessionPhoto parse_session_photo(const json& j, const std::string& name) {
       j["path"].get_ref<const std::string&>().size() > 4096)
     throw InvalidInput(name + ": photo.path is not a file path");
   sp.path = j["path"].get<std::string>();
-  if (!j.contains("landmarks") || !j["landmarks"].is_array() || j["landmarks"].size() != 136)
-    throw InvalidInput(name + ": photo.landmarks must be 136 numbers (68 points x, y in pixels)");
-  sp.landmarks.resize(68, 2);
-  for (int i = 0; i < 136; ++i) {
-    const json& v = j["landmarks"][static_cast<size_t>(i)];
-    // Pixels of an image stb accepts (decode_image caps a side at 65535).
-    if (!v.is_number() || !std::isfinite(v.get<double>()) || std::abs(v.get<double>()) > 1e6)
-      throw InvalidInput(name + ": photo.landmarks[" + std::to_string(i) + "] is not a pixel coordinate");
-    sp.landmarks(i / 2, i % 2) = v.get<double>();
-  }
+  auto points = [&](const char* key) {
+    if (!j.contains(key) || !j[key].is_array() || j[key].size() != 136)
+      throw InvalidInput(name + ": photo." + key + " must be 136 numbers (68 points x, y in pixels)");
+    Eigen::MatrixXd m(68, 2);
+    for (int i = 0; i < 136; ++i) {
+      const json& v = j[key][static_cast<size_t>(i)];
+      // Pixels of an image stb accepts (decode_image caps a side at 65535).
+      if (!v.is_number() || !std::isfinite(v.get<double>()) || std::abs(v.get<double>()) > 1e6)
+        throw InvalidInput(name + ": photo." + key + "[" + std::to_string(i) + "] is not a pixel coordinate");
+      m(i / 2, i % 2) = v.get<double>();
+    }
+    return m;
+  };
+  sp.landmarks = points("landmarks");
+  sp.detected = j.contains("detected") ? points("detected") : sp.landmarks;
   if (j.contains("placed")) {
     if (!j["placed"].is_array() || j["placed"].size() > 68) throw InvalidInput(name + ": photo.placed is not a list of landmarks");
     for (const json& v : j["placed"]) {

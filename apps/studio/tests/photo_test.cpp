@@ -83,6 +83,17 @@ TEST_F(StudioTest, ReferencePhotoSitsUnderThePortraitAndPosesIt) {
   }
   // Landmarks not dragged keep their weight: the eye corners do not move with the lip.
   for (int lm : {36, 45}) EXPECT_LT((s.photo.fit.fitted.row(lm) - fitted0.row(lm)).norm(), 2.0) << lm;
+  // A right-click on a placed landmark gives it back to dlib: its position, its weight, the fit.
+  EXPECT_EQ(s.photo.detected, landmarks0) << "dlib's own points are kept";
+  const double both_placed = s.photo.fit.fitted(57, 1);
+  {
+    const Eigen::Vector2d cm = photo_to_portrait(s.photo, s.photo.landmarks.row(57).transpose());
+    const Eigen::Vector2d at = s.view.to_screen(cm.x(), cm.y());
+    ui.click(s, Rect{static_cast<float>(at.x()) - 1, static_cast<float>(at.y()) - 1, 2, 2}, 1);
+  }
+  EXPECT_EQ(s.photo.placed, (std::vector<int>{66}));
+  EXPECT_EQ(s.photo.landmarks.row(57), landmarks0.row(57));
+  EXPECT_LT(s.photo.fit.fitted(57, 1), both_placed - 1) << "the refit lets landmark 57 go back (66 still holds the lip down)";
 
   // A file that is not a photo: one line naming it; the photo open stays.
   EXPECT_THROW(open_photo(s, "/nonexistent/photo.jpg"), std::exception);
@@ -144,6 +155,7 @@ TEST_F(StudioTest, SessionKeepsThePhotoAndItsLandmarks) {
   EXPECT_EQ(s.photo.path, before.path);
   EXPECT_LT((s.photo.landmarks - before.landmarks).cwiseAbs().maxCoeff(), 1e-9);
   EXPECT_EQ(s.photo.placed, before.placed);
+  EXPECT_LT((s.photo.detected - before.detected).cwiseAbs().maxCoeff(), 1e-9) << "dlib's own points come back too";
   EXPECT_FLOAT_EQ(s.photo.opacity, 0.7f);
   EXPECT_FALSE(s.photo.show);
   EXPECT_LT((s.photo.fit.weights - before.fit.weights).cwiseAbs().maxCoeff(), 1e-6);
