@@ -155,4 +155,18 @@ void FaceGeometry::update(std::vector<float>& buf, Eigen::MatrixXf& tri_normal, 
   }
 }
 
+void FaceGeometry::front_facing(const std::vector<float>& buf, const Eigen::MatrixXf& tri_normal,
+                                const Eigen::Vector3f& eye, std::vector<unsigned>& out) const {
+  out.clear();
+  out.reserve(tris.size());
+  const float* b = buf.data();
+  for (Eigen::Index t = 0; t < tris.rows(); ++t) {
+    const Eigen::Vector3f to_eye = eye - Eigen::Vector3f(b + 6 * tris(t, 0));
+    const Eigen::Vector3f n = tri_normal.row(t).transpose();
+    // sin(3°) ≈ 0.05: facing away by less than that is left to GL.
+    if (n.dot(to_eye) > -0.05f * n.norm() * to_eye.norm())
+      for (int k = 0; k < 3; ++k) out.push_back(static_cast<unsigned>(tris(t, k)));
+  }
+}
+
 }  // namespace mien::studio

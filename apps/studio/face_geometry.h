@@ -36,6 +36,13 @@ struct FaceGeometry {
   /// expression can move (buf and tri_normal must hold a full update of the same face).
   /// Throws InvalidInput when V has another vertex count.
   void update(std::vector<float>& buf, Eigen::MatrixXf& tri_normal, const Eigen::MatrixXd& V, bool full) const;
+
+  /// The triangles (three vertex ids each, into out) that may face the eye: every triangle but
+  /// those whose normal points away from it by more than a margin (~3°, for rounding), so GL's
+  /// back-face culling of the rest gives exactly the pixels of culling them all. buf and
+  /// tri_normal as update() leaves them.
+  void front_facing(const std::vector<float>& buf, const Eigen::MatrixXf& tri_normal, const Eigen::Vector3f& eye,
+                    std::vector<unsigned>& out) const;
 };
 
 }  // namespace mien::studio

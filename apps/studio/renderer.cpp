@@ -149,6 +149,13 @@ Renderer::Renderer(const FaceKit& kit, const Layout& markers, int msaa, bool cul
     : msaa_(msaa), cull_(cull), interactive_scale_(std::clamp(interactive_scale, 0.05f, 1.0f)) {
   kit_ = std::make_shared<GeometryGL>(FaceGeometry::of_kit(kit, markers));
   program_ = link(kVertex, kFragment);
+  {  // The faces' own program: no discard (the round points' only), so llvmpipe tests depth
+     // before shading and skips hidden fragments (teeth behind the lips, the far eye shells).
+    std::string f = kFragment;
+    const std::string point_discard = "  if (u_round == 1 && length(gl_PointCoord - vec2(0.5)) > 0.5) discard;\n";
+    f.erase(f.find(point_discard), point_discard.size());
+    surface_program_ = link(kVertex, f.c_str());
+  }
   bg_program_ = link(kBgVertex, kBgFragment);
   glGenVertexArrays(1, &bg_vao_);
 
@@ -167,12 +174,14 @@ Renderer::~Renderer() {
   for (Slot& sl : slots_) {
     glDeleteVertexArrays(1, &sl.vao);
     glDeleteBuffers(1, &sl.vbo);
+    glDeleteBuffers(1, &sl.front_ebo);
   }
   slots_.clear();
   characters_.clear();
   kit_.reset();
   glDeleteVertexArrays(1, &bg_vao_);
   glDeleteProgram(program_);
+  glDeleteProgram(surface_program_);
   glDeleteProgram(bg_program_);
   glDeleteFramebuffers(1, &fbo_);
   glDeleteTextures(1, &color_tex_);
@@ -219,6 +228,7 @@ void Renderer::rebuild_slots(const AppState& s) {
   for (Slot& sl : slots_) {
     glDeleteVertexArrays(1, &sl.vao);
     glDeleteBuffers(1, &sl.vbo);
+    glDeleteBuffers(1, &sl.front_ebo);
   }
   slots_.clear();
   std::map<std::shared_ptr<const FaceRig>, std::shared_ptr<GeometryGL>> characters;
@@ -235,6 +245,7 @@ void Renderer::rebuild_slots(const AppState& s) {
     const int nv = sl.gl->geo.num_vertices;
     glGenVertexArrays(1, &sl.vao);
     glGenBuffers(1, &sl.vbo);
+    glGenBuffers(1, &sl.front_ebo);
     glBindVertexArray(sl.vao);
     glBindBuffer(GL_ARRAY_BUFFER, sl.vbo);
     glBufferData(GL_ARRAY_BUFFER, 6 * nv * sizeof(float), nullptr, GL_DYNAMIC_DRAW);
@@ -325,6 +336,31 @@ void Renderer::render(const AppState& s, float fb_scale, bool interactive) {
     glDepthMask(GL_TRUE);
     const Eigen::Matrix4f M = camera_matrix(s.camera, float(x1 - x0) / float(h));
     const Eigen::Vector3f eye = camera_eye(s.camera);
+    Slot& sl = slots_[i];
+    const GeometryGL& g = *sl.gl;
+    const bool cull = cull_ && g.geo.cull;
+    if (cull) glEnable(GL_CULL_FACE);
+    else glDisable(GL_CULL_FACE);
+    glBindVertexArray(sl.vao);
+    glUseProgram(surface_program_);
+    glUniformMatrix4fv(glGetUniformLocation(surface_program_, "u_mvp"), 1, GL_FALSE, M.data());
+    glUniform3f(glGetUniformLocation(surface_program_, "u_eye"), eye.x(), eye.y(), eye.z());
+    glUniform4f(glGetUniformLocation(surface_program_, "u_flat"), 0, 0, 0, 0);
+    glUniform1i(glGetUniformLocation(surface_program_, "u_round"), 0);
+    glUniform1f(glGetUniformLocation(surface_program_, "u_point_size"), 1);
+    glUniform1f(glGetUniformLocation(surface_program_, "u_depth_bias"), 0);
+    // Culled: only the triangles that may face the eye go to GL (its vertex stage then skips the
+    // back of the head); GL's own culling still decides, so the pixels are the same.
+    int count = static_cast<int>(g.geo.tris.size());
+    if (cull) {
+      g.geo.front_facing(sl.buf, sl.tri_normal, eye, sl.front);
+      glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, sl.front_ebo);
+      glBufferData(GL_ELEMENT_ARRAY_BUFFER, sl.front.size() * sizeof(unsigned), sl.front.data(), GL_STREAM_DRAW);
+      count = static_cast<int>(sl.front.size());
+    } else {
+      glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, g.ebo);
+    }
+    glDrawElements(GL_TRIANGLES, count, GL_UNSIGNED_INT, nullptr);
     glUseProgram(program_);
     glUniformMatrix4fv(uni_mvp, 1, GL_FALSE, M.data());
     glUniform3f(uni_eye, eye.x(), eye.y(), eye.z());
@@ -332,12 +368,6 @@ void Renderer::render(const AppState& s, float fb_scale, bool interactive) {
     glUniform1i(uni_round, 0);
     glUniform1f(uni_ps, 1);
     glUniform1f(uni_bias, 0);
-    const GeometryGL& g = *slots_[i].gl;
-    if (cull_ && g.geo.cull) glEnable(GL_CULL_FACE);
-    else glDisable(GL_CULL_FACE);
-    glBindVertexArray(slots_[i].vao);
-    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, g.ebo);
-    glDrawElements(GL_TRIANGLES, static_cast<int>(g.geo.tris.size()), GL_UNSIGNED_INT, nullptr);
     if (s.doc.toggles.wireframe) {
       glPolygonMode(GL_FRONT_AND_BACK, GL_LINE);
       glEnable(GL_BLEND);
@@ -345,7 +375,7 @@ void Renderer::render(const AppState& s, float fb_scale, bool interactive) {
       glDepthMask(GL_FALSE);
       glUniform4f(uni_flat, 0.08f, 0.10f, 0.14f, 0.35f);
       glUniform1f(uni_bias, 0.00015f);
-      glDrawElements(GL_TRIANGLES, static_cast<int>(g.geo.tris.size()), GL_UNSIGNED_INT, nullptr);
+      glDrawElements(GL_TRIANGLES, count, GL_UNSIGNED_INT, nullptr);
       glPolygonMode(GL_FRONT_AND_BACK, GL_FILL);
       glDepthMask(GL_TRUE);
       glDisable(GL_BLEND);
@@ -357,7 +387,6 @@ void Renderer::render(const AppState& s, float fb_scale, bool interactive) {
       glUniform1f(uni_ps, 7.0f * fb_scale * res);
       glUniform1f(uni_bias, 0.002f);
       glDrawElements(GL_POINTS, static_cast<int>(g.geo.marker_ids.size()), GL_UNSIGNED_INT, nullptr);
-      glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, g.ebo);
     }
     glBindVertexArray(0);
   }

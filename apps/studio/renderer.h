@@ -60,6 +60,8 @@ class Renderer {
     std::shared_ptr<GeometryGL> gl;
     std::vector<float> buf;       ///< #V×6: position, normal.
     Eigen::MatrixXf tri_normal;   ///< #T×3 unnormalised (area-weighted) triangle normals.
+    unsigned front_ebo = 0;       ///< the triangles that may face the eye (FaceGeometry::front_facing).
+    std::vector<unsigned> front;
   };
   void resize(int w, int h);
   void rebuild_slots(const AppState& s);
@@ -73,7 +75,7 @@ class Renderer {
   float interactive_scale_ = 1.0f;
   bool drew_ = false, reduced_ = false;
   int width_ = 0, height_ = 0;
-  unsigned program_ = 0, bg_program_ = 0, bg_vao_ = 0;
+  unsigned program_ = 0, surface_program_ = 0, bg_program_ = 0, bg_vao_ = 0;
   unsigned fbo_ = 0, color_tex_ = 0, depth_rb_ = 0;            // resolve target (the texture)
   unsigned ms_fbo_ = 0, ms_color_rb_ = 0, ms_depth_rb_ = 0;    // multisampled render target
   std::vector<Slot> slots_;
