@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <unistd.h>
 
 #include "character.h"
 #include "commands.h"
@@ -11,9 +12,11 @@
 #include "mien/character/rig.h"
 #include "mien/core/errors.h"
 #include "mien/import/import.h"
+#include "mien/import/rig_file.h"
 #include "mien/draw/render.h"
 #include "mien/io/portrait_csv.h"
 #include "mien/landmarks/landmarks.h"
+#include "mien/landmarks/mesh_landmarks.h"
 
 namespace mien::cli {
 namespace fs = std::filesystem;
@@ -73,30 +76,53 @@ void cmd_rig(CLI::App& app) {
   c->callback([=] {
     if (!out->ends_with(".glb")) throw InvalidInput(*out + ": the rig is written as glTF binary: give a .glb name");
     const auto t0 = std::chrono::steady_clock::now();
-    const SourceMesh src = read_mesh(*mesh, *limits);
-    const PreparedMesh prep = prepare_mesh(src, *frame);
-    std::cerr << *mesh << ": " << src.mesh.V.rows() << " vertices, " << src.mesh.num_faces() << " faces, "
-              << src.parts.size() << " parts, " << src.morphs.size() << " morph targets; " << prep.frame.reason << "\n";
+    SourceMesh source = read_mesh(*mesh, *limits);  // a bad file is refused before the kit loads
     const FaceKit kit = load_kit(*data);
-    std::vector<std::string> names;
-    for (const auto& m : src.morphs) names.push_back(m.name);
-    const BlendshapeMatch match = match_blendshapes(names, kit.expression_names());
+    RigFileOptions opt;
+    opt.frame = *frame;
+    opt.limits = *limits;
+    opt.force_fit = *force_fit;
+    opt.landmarks_file = *landmarks;
+    RiggedFile r;
+    auto shown = std::make_shared<long>(-1);  // the progress line's last percentage (tty: no newline yet)
+    const auto end_line = [shown] {
+      if (*shown >= 0 && *shown < 100 && isatty(2)) std::fprintf(stderr, "\n");
+    };
+    try {
+      r = rig_mesh(std::move(source), kit, facekit_dir(*data), marker_layout(), portrait_layout(),
+                   default_mesh_landmark_callback(), opt, [shown](const std::string& stage, double f) {
+                     *shown = static_cast<long>(100 * f);
+                     progress("rigging (" + stage + ")", *shown, 100);
+                     return true;
+                   });
+    } catch (const NoFaceFound& e) {
+      end_line();
+      if (!landmarks->empty()) throw;
+      throw NoFaceFound(std::string(e.what()) + "; give 68 landmarks with --landmarks L.csv");
+    } catch (...) {
+      end_line();
+      throw;
+    }
+    end_line();
+    const SourceMesh& src = r.source;
+    const Character& ch = r.character;
+    std::cerr << *mesh << ": " << src.mesh.V.rows() << " vertices, " << src.mesh.num_faces() << " faces, "
+              << src.parts.size() << " parts, " << src.morphs.size() << " morph targets; " << ch.frame.reason << "\n";
     for (const auto& p : src.parts)
       std::cerr << "  part " << p.name << " (" << part_kind_name(p.kind) << "): " << p.num_faces << " faces\n";
-    if (!src.morphs.empty() && !match.is_arkit_rig()) {
-      std::cerr << "  " << match.covered << " of " << kit.expression_names().size()
+    if (!src.morphs.empty() && !r.match.is_arkit_rig()) {
+      std::cerr << "  " << r.match.covered << " of " << kit.expression_names().size()
                 << " kit expressions found among the morph targets, e.g. not recognised:";
-      for (size_t i = 0; i < std::min<size_t>(5, match.ignored.size()); ++i) std::cerr << " '" << match.ignored[i] << "'";
+      for (size_t i = 0; i < std::min<size_t>(5, r.match.ignored.size()); ++i) std::cerr << " '" << r.match.ignored[i] << "'";
       std::cerr << "\n";
     }
-    Character ch;
-    if (match.is_arkit_rig() && !*force_fit && landmarks->empty()) {
-      ch = character_from_blendshapes(src, prep, match, kit.expression_names());
-      std::cerr << *mesh << ": driven by its own ARKit blendshapes (" << match.covered << " of "
+    if (ch.method == "blendshapes")
+      std::cerr << *mesh << ": driven by its own ARKit blendshapes (" << r.match.covered << " of "
                 << kit.expression_names().size() << " kit expressions)\n";
-    } else {
-      ch = fit_character_for_cli(src, prep, kit, *data, *landmarks);
-    }
+    else
+      std::fprintf(stderr, "fit: landmarks %.2f mm rms, surface %.2f mm mean, %.0f%% of the head covered, %.1f s\n",
+                   10 * r.residuals.landmark_rms, 10 * r.residuals.surface_mean, 100 * r.residuals.coverage,
+                   r.residuals.seconds);
     write_character(*out, ch, src.mesh);
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::printf("wrote %s: %d vertices, 52 ARKit morph targets (%s), %.1f s\n", out->c_str(), ch.rig.num_vertices(),

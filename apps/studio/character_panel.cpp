@@ -101,13 +101,8 @@ void start_job(AppState& s, const std::string& path, const Eigen::MatrixXd& land
     try {
       RigFileOptions opt;
       opt.landmarks = j->landmarks;
-      std::optional<LandmarkDetector> dlib;
-      LandmarkCallback detect;
-      if (opt.landmarks.size() == 0)  // loaded lazily: a file with its own blendshapes needs none
-        detect = [&dlib](const FrontalImage& im) {
-          if (!dlib) dlib.emplace();
-          return mesh_landmark_callback(*dlib)(im);
-        };
+      // dlib's model loads on first use: a file with its own blendshapes needs none.
+      const LandmarkCallback detect = opt.landmarks.size() == 0 ? default_mesh_landmark_callback() : LandmarkCallback();
       RiggedFile r = rig_mesh_file(j->path, *kit, kdir, db->marker_layout, db->portrait_layout, detect, opt, progress);
       if (!j->cache_file.empty()) {
         progress("caching the rig", 1.0);

@@ -10,20 +10,34 @@ namespace mien {
 RiggedFile rig_mesh_file(const std::string& path, const FaceKit& kit, const std::string& kit_dir, const Layout& markers,
                          const Layout& portrait, const LandmarkCallback& detect, const RigFileOptions& options,
                          const FitProgress& progress) {
-  RiggedFile out;
   if (progress && !progress("reading the mesh", 0)) throw FitCancelled("cancelled");
-  out.source = read_mesh(path, options.limits);
+  return rig_mesh(read_mesh(path, options.limits), kit, kit_dir, markers, portrait, detect, options, progress);
+}
+
+RiggedFile rig_mesh(SourceMesh source, const FaceKit& kit, const std::string& kit_dir, const Layout& markers,
+                    const Layout& portrait, const LandmarkCallback& detect, const RigFileOptions& options,
+                    const FitProgress& progress) {
+  RiggedFile out;
+  out.source = std::move(source);
   const SourceMesh& src = out.source;
+  const std::string& path = src.path;
   const PreparedMesh prep = prepare_mesh(src, options.frame);
   std::vector<std::string> names;
   for (const auto& m : src.morphs) names.push_back(m.name);
-  const BlendshapeMatch match = match_blendshapes(names, kit.expression_names());
-  if (match.is_arkit_rig() && !options.force_fit && options.landmarks.size() == 0) {
+  out.match = match_blendshapes(names, kit.expression_names());
+  const BlendshapeMatch& match = out.match;
+  if (options.landmarks.size() > 0 && !options.landmarks_file.empty())
+    throw InvalidInput(path + ": landmarks given twice (points and a file)");
+  if (match.is_arkit_rig() && !options.force_fit && options.landmarks.size() == 0 && options.landmarks_file.empty()) {
     out.character = character_from_blendshapes(src, prep, match, kit.expression_names());
     return out;
   }
   FitLandmarks L;
-  if (options.landmarks.size() > 0) {
+  if (!options.landmarks_file.empty()) {
+    // In the file's units and frame (vertex ids: the file's): snapped there, then carried.
+    const FitLandmarks in_file = read_landmarks(options.landmarks_file, src.mesh.V, src.mesh.triangles());
+    L = landmarks_from_points(prep.frame.to_kit(in_file.points), prep.fit_V, prep.fit_F);
+  } else if (options.landmarks.size() > 0) {
     if (options.landmarks.rows() != 68 || options.landmarks.cols() != 3)
       throw InvalidInput(path + ": landmarks must be 68×3, got " + std::to_string(options.landmarks.rows()) + "×" +
                          std::to_string(options.landmarks.cols()));
@@ -44,6 +58,7 @@ RiggedFile rig_mesh_file(const std::string& path, const FaceKit& kit, const std:
     throw NoFaceFound(path + ": " + e.what());
   }
   out.character = character_from_fit(src, prep, fit);
+  out.residuals = fit.residuals;
   return out;
 }
 

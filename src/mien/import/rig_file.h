@@ -21,6 +21,9 @@ struct RigFileOptions {
   /// 68×3 landmarks in the kit's frame (cm) to fit with (snapped onto the head); empty: found
   /// with the detector. A studio edit of a fitted character's landmarks comes back this way.
   Eigen::MatrixXd landmarks;
+  /// … or a CSV of them in the mesh file's own units and frame (vertex ids: the file's), as
+  /// `mien rig --landmarks` takes them (read_landmarks' format).
+  std::string landmarks_file;
   FitOptions fit;
 };
 
@@ -28,6 +31,8 @@ struct RigFileOptions {
 struct RiggedFile {
   Character character;
   SourceMesh source;
+  BlendshapeMatch match;    ///< the file's morph targets against the kit's expressions.
+  FitResiduals residuals;   ///< how well the fit went (zeros for a file's own blendshapes).
 };
 
 /// Rigs a mesh file: a file with an ARKit rig among its morph targets is driven by them (unless
@@ -37,5 +42,10 @@ struct RiggedFile {
 RiggedFile rig_mesh_file(const std::string& path, const FaceKit& kit, const std::string& kit_dir, const Layout& markers,
                          const Layout& portrait, const LandmarkCallback& detect, const RigFileOptions& options = {},
                          const FitProgress& progress = {});
+/// The same for a mesh already read (read_mesh with options.limits): `mien rig` reads first so
+/// that a bad file is refused before the face kit is loaded.
+RiggedFile rig_mesh(SourceMesh source, const FaceKit& kit, const std::string& kit_dir, const Layout& markers,
+                    const Layout& portrait, const LandmarkCallback& detect, const RigFileOptions& options = {},
+                    const FitProgress& progress = {});
 
 }  // namespace mien

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
+#include <mutex>
 
 #include "mien/draw/render.h"
 
@@ -22,6 +24,18 @@ LandmarkCallback mesh_landmark_callback(const LandmarkDetector& detector) {
     const auto found = detector.detect(rgb, 0.0);
     if (!found) return Eigen::MatrixXd();
     return found->points;
+  };
+}
+
+LandmarkCallback default_mesh_landmark_callback() {
+  struct Lazy {
+    std::once_flag once;
+    std::unique_ptr<LandmarkDetector> detector;
+  };
+  auto lazy = std::make_shared<Lazy>();
+  return [lazy](const FrontalImage& im) {
+    std::call_once(lazy->once, [&] { lazy->detector = std::make_unique<LandmarkDetector>(); });
+    return mesh_landmark_callback(*lazy->detector)(im);
   };
 }
 

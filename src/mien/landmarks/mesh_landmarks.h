@@ -10,4 +10,9 @@ namespace mien {
 /// it has one). The detector must outlive the callback.
 LandmarkCallback mesh_landmark_callback(const LandmarkDetector& detector);
 
+/// The same with dlib's default model, loaded on the first call (a mesh with its own ARKit
+/// blendshapes is rigged without it, so a missing model file only matters to a fit). The
+/// callback owns the detector; the load's IoError comes from that first call.
+LandmarkCallback default_mesh_landmark_callback();
+
 }  // namespace mien
