@@ -245,6 +245,55 @@ TEST_F(CharacterStudioTest, CachedRigOpensWithoutAFit) {
   EXPECT_EQ(s.error.find('\n'), std::string::npos) << "one line: " << s.error;
 }
 
+// Landmarks mode end to end: MediaPipe's face fitted, its right mouth-corner landmark (iBUG 48)
+// dragged 8 mm outward on the screen, the drop lands on the surface, and the refit follows it:
+// the landmark is used where it was put and the fitted mouth corner (the portrait point) moves
+// outward, more than the other corner does.
+TEST_F(CharacterStudioTest, DraggedLandmarkIsRefitWhereItWasPut) {
+  const std::string mesh = std::string(kData) + "/mediapipe-face-geometry/canonical_face_model.obj";
+  if (!fs::exists(mesh)) GTEST_SKIP() << "MediaPipe's face missing: run scripts/fetch-data";
+  open_character(s, mesh);
+  wait_character_jobs(s, 900);
+  ASSERT_EQ(s.doc.faces.size(), 2u) << s.error;
+  set_landmarks_mode(s, 1);
+  CharacterStudio& c = character_studio(s);
+  ASSERT_EQ(c.landmarks_face, 1);
+  const int k = 48;
+  const Eigen::Vector3d before = c.landmarks.row(k).transpose();
+  const int right = point_named(*s.db, "lip_outer_corner_right"), left = point_named(*s.db, "lip_outer_corner_left");
+  const auto corners = [&] {
+    const FaceRig& r = *s.poser->faces()[1].rig;
+    return std::pair(r.portrait[right].on(r.rest()), r.portrait[left].on(r.rest()));
+  };
+  const auto [right0, left0] = corners();
+  // The pixel of a point in face 1's viewport (the inverse of the studio's pixel ray).
+  const auto pixel = [&](const Eigen::Vector3d& p) {
+    const Rect r = face_viewport(s, 1);
+    const Eigen::Vector4d q = camera_matrix(s.camera, r.w / std::max(r.h, 1.0f)).cast<double>() * p.homogeneous();
+    return Eigen::Vector2d(r.x + (q.x() / q.w() + 1) / 2 * r.w, r.y + (1 - q.y() / q.w()) / 2 * r.h);
+  };
+  const Eigen::Vector3d target = before + Eigen::Vector3d(-0.8, 0, 0);  // the subject's right is −x
+  const Eigen::Vector2d px = pixel(target);
+  ASSERT_TRUE(drag_landmark_to(s, k, px.x(), px.y())) << "the ray meets the face";
+  const Eigen::Vector3d put = c.landmarks.row(k).transpose();
+  EXPECT_LT((put - target).head<2>().norm(), 0.15) << "the landmark lands under the cursor: " << put.transpose();
+  EXPECT_LT(put.x(), before.x() - 0.6);
+  refit_with_landmarks(s);
+  EXPECT_TRUE(character_jobs_running(s));
+  wait_character_jobs(s, 900);
+  ASSERT_FALSE(character_jobs_running(s));
+  EXPECT_TRUE(s.error.empty()) << s.error;
+  const Character& fitted = c.loaded.at(s.posed_specs[1].character);
+  EXPECT_EQ(fitted.landmark_source, "given");
+  ASSERT_EQ(fitted.landmarks.rows(), 68);
+  EXPECT_LT((fitted.landmarks.row(k).transpose() - put).norm(), 0.05) << "the fit used the landmark where it was put";
+  const auto [right1, left1] = corners();
+  std::printf("mouth corners after the refit: right %+.3f cm in x, left %+.3f cm\n", right1.x() - right0.x(),
+              left1.x() - left0.x());
+  EXPECT_LT(right1.x() - right0.x(), -0.2) << "the fitted corner follows the landmark";
+  EXPECT_LT(right1.x() - right0.x(), left1.x() - left0.x() - 0.2) << "more than the other corner moves";
+}
+
 TEST_F(CharacterStudioTest, UnreadableFileIsOneLineNamingIt) {
   write_text(dir / "junk.fbx", "this is not an fbx file\n");
   open_character(s, (dir / "junk.fbx").string());  // read on the worker thread: the UI goes on
