@@ -312,13 +312,13 @@ std::string read_in_bounded_time(const std::string& path, int seconds) {
   return r;
 }
 
-// Every PLY reproducer in tests/data/bad/import (the first: a 1,903-byte file found by
-// fuzz_import on which Debian's assimp 5.2 spun for ever) gives a mesh or an error within 30 s.
+// Every reproducer in tests/data/bad/import (a 1,903-byte PLY found by fuzz_import on which
+// Debian's assimp 5.2 spun for ever; a GLB whose accessor names a buffer view past the end,
+// which threw std::out_of_range) gives a mesh or an error within 30 s: no hang, no crash.
 TEST(PlyTest, ReproducersEndInBoundedTime) {
   const std::string dir = std::string(MIEN_SOURCE_DIR) + "/tests/data/bad/import";
   int n = 0;
   for (const auto& f : std::filesystem::directory_iterator(dir)) {
-    if (f.path().extension() != ".ply") continue;
     ++n;
     const std::string r = read_in_bounded_time(f.path().string(), 30);
     SCOPED_TRACE(f.path().string());

@@ -109,9 +109,10 @@ set +e; timeout 20 "$mien" info /dev/zero 2> "$t/err.txt"; rc=$?; set -e
 grep -q "/dev/zero: not a regular file" "$t/err.txt" || fail "info /dev/zero: $(cat "$t/err.txt")"
 set +e; timeout 20 "$mien" info "$t/sub" 2> "$t/err.txt"; rc=$?; set -e
 [ $rc -eq 2 ] || fail "info on a folder: exit $rc"
-# Mesh files that once hung the import (tests/data/bad/import: a PLY on which Debian's assimp
-# 5.2 spun for ever): `mien rig` ends at once with one line naming the file (timeout: a hang fails).
-for f in "$src"/tests/data/bad/import/*.ply; do
+# Mesh files that once hung or broke the import (tests/data/bad/import: a PLY on which Debian's
+# assimp 5.2 spun for ever, a GLB that threw std::out_of_range): `mien rig` ends at once with
+# one line naming the file (timeout: a hang fails).
+for f in "$src"/tests/data/bad/import/*; do
   set +e; timeout 30 "$mien" rig --mesh "$f" --out "$t/hang.rig.glb" 2> "$t/err.txt"; rc=$?; set -e
   [ $rc -eq 2 ] || fail "rig --mesh $f: exit $rc (124: it hung)"
   grep -qF "$f: " "$t/err.txt" && [ "$(grep -c . "$t/err.txt")" -eq 1 ] || fail "rig --mesh $f: $(cat "$t/err.txt")"

@@ -117,7 +117,9 @@ Eigen::MatrixXd read_accessor(const tinygltf::Model& m, int index, const std::st
     return std::pair<const unsigned char*, size_t>(buf.data() + base, st);
   };
   if (a.bufferView >= 0) {
-    const size_t stride = m.bufferViews.at(a.bufferView).byteStride;
+    // Checked here too, not only in view(): .at() would throw std::out_of_range (fuzz_import).
+    if (a.bufferView >= static_cast<int>(m.bufferViews.size())) throw InvalidInput(file + ": a buffer view index is out of range");
+    const size_t stride = m.bufferViews[a.bufferView].byteStride;
     auto [p, st] = view(a.bufferView, a.byteOffset, stride, a.count, a.componentType, nc, cs);
     for (size_t i = 0; i < a.count; ++i)
       for (int k = 0; k < nc; ++k) out(i, k) = value(p + i * st + k * cs, a.componentType);
