@@ -44,4 +44,10 @@ std::string character_cache_file(const std::string& dir, const std::string& path
   return (std::filesystem::path(dir) / (character_cache_key(path) + ".rig.glb")).string();
 }
 
+std::string session_characters_dir(const std::string& session_path) {
+  std::filesystem::path p(session_path);
+  p.replace_extension(".characters");
+  return p.string();
+}
+
 }  // namespace mien::studio

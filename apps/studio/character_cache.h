@@ -14,4 +14,8 @@ std::string character_cache_key(const std::string& path);
 /// Returns the cached rig's path for a mesh file in `dir` (dir/KEY.rig.glb).
 std::string character_cache_file(const std::string& dir, const std::string& path);
 
+/// Returns the folder beside a saved session that keeps its characters' rigs: SESSION minus
+/// its extension, plus ".characters" (look.json → look.characters), so the session moves with them.
+std::string session_characters_dir(const std::string& session_path);
+
 }  // namespace mien::studio

@@ -137,10 +137,10 @@ bool job_for(const AppState& s, const std::string& path) {
   return false;
 }
 
-// Loads the cached rig of a file, if there is one that reads back; false otherwise.
-bool load_cached(AppState& s, const std::string& path) {
-  if (s.character_cache_dir.empty()) return false;
-  const std::string file = character_cache_file(s.character_cache_dir, path);
+// Loads the cached rig of a file from folder `dir`, if there is one that reads back.
+bool load_cached_from(AppState& s, const std::string& dir, const std::string& path) {
+  if (dir.empty()) return false;
+  const std::string file = character_cache_file(dir, path);
   if (!fs::exists(file)) return false;
   try {
     register_character(s, path, read_character(file, s.kit->expression_names()));
@@ -149,6 +149,9 @@ bool load_cached(AppState& s, const std::string& path) {
     return false;
   }
 }
+
+// Loads the cached rig of a file from the studio's cache; false when there is none.
+bool load_cached(AppState& s, const std::string& path) { return load_cached_from(s, s.character_cache_dir, path); }
 
 std::string absolute_path(const std::string& path) {
   std::error_code ec;
@@ -260,7 +263,8 @@ void cancel_character_jobs(AppState& s) {
   for (auto& j : s.characters->jobs) j->cancel = true;
 }
 
-void load_session_characters(AppState& s, Document& d) {
+void load_session_characters(AppState& s, Document& d, const std::string& session_path) {
+  const std::string beside = session_path.empty() ? "" : session_characters_dir(session_path);
   std::vector<FaceSpec> kept;
   for (const FaceSpec& f : d.faces) {
     if (f.character.empty() || s.character_rigs.count(f.character)) {
@@ -275,13 +279,38 @@ void load_session_characters(AppState& s, Document& d) {
     if (fs::path(f.character).extension() == ".glb" && is_character_file(f.character)) {
       register_character(s, f.character, read_character(f.character, s.kit->expression_names()));
       kept.push_back(f);
-    } else if (load_cached(s, f.character)) {
+    } else if (load_cached_from(s, beside, f.character) || load_cached(s, f.character)) {
       kept.push_back(f);
     } else if (!job_for(s, f.character)) {
       start_job(s, f.character, {}, false);  // joins the faces when done
     }
   }
   d.faces = kept;
+}
+
+void store_session_characters(const AppState& s, const std::string& session_path) {
+  const std::string beside = session_characters_dir(session_path);
+  const std::string previous = s.session_path.empty() ? "" : session_characters_dir(s.session_path);
+  for (const FaceSpec& f : s.posed_specs) {
+    if (f.character.empty() || fs::path(f.character).extension() == ".glb") continue;  // a rig file is its own
+    std::error_code ec;
+    std::string target;
+    try {
+      target = character_cache_file(beside, f.character);
+    } catch (const std::exception&) {  // the mesh is gone: its rig stays where it is
+      continue;
+    }
+    if (fs::exists(target, ec)) continue;  // same key, same file: stored already
+    for (const std::string& dir : {s.character_cache_dir, previous}) {
+      if (dir.empty()) continue;
+      const std::string from = character_cache_file(dir, f.character);
+      if (!fs::exists(from, ec)) continue;
+      fs::create_directories(beside);
+      fs::copy_file(from, target + ".part", fs::copy_options::overwrite_existing);
+      fs::rename(target + ".part", target);
+      break;
+    }
+  }
 }
 
 // ---- Landmarks mode ----

@@ -61,7 +61,13 @@ void cancel_character_jobs(AppState& s);
 
 /// Before a session becomes the document: loads its characters' rigs (cached), starts a fit for
 /// any without one (the face joins when done) and takes such faces out of `d` meanwhile.
-void load_session_characters(AppState& s, Document& d);
+/// session_path: the session's file; its rigs are looked for first in the folder beside it
+/// (session_characters_dir), then in the studio's cache.
+void load_session_characters(AppState& s, Document& d, const std::string& session_path = "");
+/// When a session is saved to session_path: each of its characters' rigs (from the studio's
+/// cache, or the folder of the session it was opened from) is copied into the folder beside it,
+/// so the session reopens without fitting on another account or machine. Throws IoError.
+void store_session_characters(const AppState& s, const std::string& session_path);
 
 /// Landmarks mode: starts it on face `face` (a fitted character) or stops it (-1).
 void set_landmarks_mode(AppState& s, int face);

@@ -70,6 +70,7 @@ void save_session(const AppState& s, const std::string& path) {
     std::filesystem::create_directories(parent, ec);  // a failure shows as the write's own error
   }
   write_file_atomic(path, session_json(s).dump(1) + "\n", WriteOptions{.keep_backup = true});
+  store_session_characters(s, path);  // its characters' rigs beside it (character_panel)
 }
 
 json read_session_json(const std::string& path) {
@@ -88,7 +89,7 @@ void open_session(AppState& s, const std::string& path) {
   Document d = parse_session(j, s, path, &cam);
   std::optional<SessionPhoto> photo;
   if (j.contains("photo")) photo = parse_session_photo(j["photo"], path);  // checked before anything changes
-  load_session_characters(s, d);  // cached rigs load now; the others are fitted and come in when done
+  load_session_characters(s, d, path);  // cached rigs load now; the others are fitted and come in when done
   push_undo(s);
   try {
     set_document(s, d);

@@ -294,6 +294,50 @@ TEST_F(CharacterStudioTest, DraggedLandmarkIsRefitWhereItWasPut) {
   EXPECT_LT(right1.x() - right0.x(), left1.x() - left0.x() - 0.2) << "more than the other corner moves";
 }
 
+// A saved session keeps its characters' rigs beside it (SESSION.characters/): a studio with an
+// empty cache of its own opens it without a fit; without that folder the same session fits again.
+TEST_F(CharacterStudioTest, SavedSessionKeepsItsCharactersRigsBesideIt) {
+  const fs::path mesh = dir / "head.obj";
+  write_text(mesh, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+  const std::string rig = write_rig("Beside");
+  fs::create_directories(s.character_cache_dir);
+  fs::copy_file(rig, character_cache_file(s.character_cache_dir, mesh.string()));
+  open_character(s, mesh.string());
+  ASSERT_EQ(s.doc.faces.size(), 2u);
+  const fs::path session = dir / "look.json";
+  save_session(s, session.string());
+  const fs::path beside = dir / "look.characters";
+  EXPECT_EQ(session_characters_dir(session.string()), beside.string());
+  const std::string stored = character_cache_file(beside.string(), mesh.string());
+  ASSERT_TRUE(fs::exists(stored)) << "the rig is stored beside the session";
+  EXPECT_EQ(fs::file_size(stored), fs::file_size(rig));
+  // Another studio whose own cache is empty (another account): the rig comes from beside it.
+  const auto fresh = [&](const std::string& cache) {
+    auto t = std::make_unique<AppState>();
+    init_state(*t, Fixture::get().db, Fixture::get().kit);
+    t->character_cache_dir = cache;
+    t->data_dir = kData;
+    open_session(*t, session.string());
+    return t;
+  };
+  {
+    auto t = fresh((dir / "other-cache").string());
+    EXPECT_FALSE(character_jobs_running(*t)) << "no fit: the rig beside the session is used";
+    ASSERT_EQ(t->doc.faces.size(), 2u);
+    EXPECT_EQ(t->poser->faces()[1].rig->num_vertices(), s.poser->faces()[1].rig->num_vertices());
+    EXPECT_LT((t->poser->faces()[1].rest - s.poser->faces()[1].rest).cwiseAbs().maxCoeff(), 1e-6);
+    // Saved elsewhere, the rig goes along from where it came (the old session's folder).
+    const fs::path moved = dir / "moved" / "look2.json";
+    save_session(*t, moved.string());
+    EXPECT_TRUE(fs::exists(character_cache_file((dir / "moved" / "look2.characters").string(), mesh.string())));
+  }
+  fs::remove_all(beside);
+  auto t = fresh((dir / "third-cache").string());
+  EXPECT_TRUE(character_jobs_running(*t)) << "no rig anywhere: fitted again";
+  cancel_character_jobs(*t);
+  wait_character_jobs(*t, 120);
+}
+
 TEST_F(CharacterStudioTest, UnreadableFileIsOneLineNamingIt) {
   write_text(dir / "junk.fbx", "this is not an fbx file\n");
   open_character(s, (dir / "junk.fbx").string());  // read on the worker thread: the UI goes on
