@@ -313,6 +313,21 @@ void store_session_characters(const AppState& s, const std::string& session_path
   }
 }
 
+std::string character_rig_file(const AppState& s, const std::string& path) {
+  if (fs::path(path).extension() == ".glb" && is_character_file(path)) return path;
+  for (const std::string& dir : {s.session_path.empty() ? "" : session_characters_dir(s.session_path),
+                                 s.character_cache_dir}) {
+    if (dir.empty()) continue;
+    try {
+      const std::string f = character_cache_file(dir, path);
+      if (fs::exists(f)) return f;
+    } catch (const std::exception&) {  // the mesh is gone: no key
+    }
+  }
+  if (fs::path(path).extension() == ".glb") return path;  // a glb with its own ARKit shapes
+  throw InvalidInput(path + ": its rig is not in the studio's cache (open the character again)");
+}
+
 // ---- Landmarks mode ----
 
 bool ray_mesh(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Eigen::Vector3d& o, const Eigen::Vector3d& d,

@@ -68,6 +68,9 @@ void load_session_characters(AppState& s, Document& d, const std::string& sessio
 /// cache, or the folder of the session it was opened from) is copied into the folder beside it,
 /// so the session reopens without fitting on another account or machine. Throws IoError.
 void store_session_characters(const AppState& s, const std::string& session_path);
+/// The rig .glb of a character face's file: the file itself when it is a rig, else its rig
+/// beside the session or in the studio's cache. Throws InvalidInput naming the file when none.
+std::string character_rig_file(const AppState& s, const std::string& path);
 
 /// Landmarks mode: starts it on face `face` (a fitted character) or stops it (-1).
 void set_landmarks_mode(AppState& s, int face);

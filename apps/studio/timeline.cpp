@@ -1,5 +1,7 @@
 #include "timeline.h"
 
+#include "character_panel.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -372,23 +374,34 @@ std::vector<std::string> export_animation(const AppState& s, const std::string& 
   std::sort(chosen.begin(), chosen.end());
   chosen.erase(std::unique(chosen.begin(), chosen.end()), chosen.end());
   if (chosen.empty()) throw InvalidInput(out + ": choose at least one face to export");
+  // A character is its rig file's mesh and ARKit morph targets (what mien animate --face reads);
+  // the built-in faces are made from the kit.
+  std::vector<GltfMesh> meshes(chosen.size());
   std::vector<Eigen::VectorXd> ids;
   std::vector<std::string> names;
-  for (int f : chosen) {
-    if (!s.doc.faces[f].character.empty())  // its own mesh, not the kit's: not a kit glTF (char10)
-      throw InvalidInput(out + ": face '" + s.doc.faces[f].name + "' is a character; export its take with mien apply --face " +
-                         s.doc.faces[f].character);
-    const auto& id = s.doc.faces[f].identity;
+  std::vector<size_t> kit_slots;
+  for (size_t i = 0; i < chosen.size(); ++i) {
+    const FaceSpec& f = s.doc.faces[chosen[i]];
+    if (!f.character.empty()) {
+      meshes[i] = read_gltf(character_rig_file(s, f.character));
+      continue;
+    }
+    const auto& id = f.identity;
     ids.push_back(Eigen::Map<const Eigen::VectorXd>(id.data(), static_cast<Eigen::Index>(id.size())));
-    names.push_back(s.doc.faces[f].name);
+    names.push_back(f.name);
+    kit_slots.push_back(i);
   }
   const std::string mtl = s.data_dir.empty() || s.kit->neutral().mtllib.empty()
                               ? ""
                               : s.data_dir + "/ICT-FaceKit/FaceXModel/" + s.kit->neutral().mtllib;
-  std::vector<GltfMesh> meshes = kit_faces_gltf(*s.kit, ids, names, mtl);
+  if (!ids.empty()) {
+    std::vector<GltfMesh> kit_meshes = kit_faces_gltf(*s.kit, ids, names, mtl);
+    for (size_t j = 0; j < kit_slots.size(); ++j) meshes[kit_slots[j]] = std::move(kit_meshes[j]);
+  }
   std::vector<std::string> files, bytes;  // every file is made before any is written
   for (size_t i = 0; i < meshes.size(); ++i) {
-    set_arkit_weights(meshes[i], times, W);
+    if (set_arkit_weights(meshes[i], times, W) == 0)
+      throw InvalidInput(out + ": face '" + s.doc.faces[chosen[i]].name + "' has no morph target with an ARKit name");
     bytes.push_back(gltf_binary(meshes[i], kFaceGltfOptions));
     files.push_back(face_file(out, chosen[i], i == 0));
   }

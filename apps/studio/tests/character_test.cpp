@@ -12,6 +12,9 @@
 #include "mien/poser/poser.h"
 #include "session.h"
 #include "studio_fixture.h"
+#include "mien/anim/export.h"
+#include "mien/io/gltf.h"
+#include "timeline.h"
 
 namespace mien::studio::testing {
 namespace {
@@ -336,6 +339,30 @@ TEST_F(CharacterStudioTest, SavedSessionKeepsItsCharactersRigsBesideIt) {
   EXPECT_TRUE(character_jobs_running(*t)) << "no rig anywhere: fitted again";
   cancel_character_jobs(*t);
   wait_character_jobs(*t, 120);
+}
+
+// File → Export animation… writes a character face as its rig's mesh with its ARKit morph
+// targets and the timeline's animation, as mien animate --face does (issue 11).
+TEST_F(CharacterStudioTest, CharacterExportsItsOwnMeshAndAnimation) {
+  const std::string rig = write_rig("Exported");
+  open_character(s, rig);
+  ASSERT_EQ(s.doc.faces.size(), 2u);
+  set_key(s);
+  s.timeline.playhead = 1.0;
+  ui.drag_point(s, point_named(*s.db, "lip_outer_lower_3"), 0, 30);
+  set_key(s);
+  const std::string out = (dir / "anim.glb").string();
+  const auto files = export_animation(s, out, {0, 1});
+  ASSERT_EQ(files.size(), 2u);
+  const GltfMesh kit_face = read_gltf(files[0]), character = read_gltf(files[1]), source = read_gltf(rig);
+  EXPECT_EQ(character.V.rows(), source.V.rows()) << "the character's own mesh";
+  EXPECT_LT((character.V - source.V).cwiseAbs().maxCoeff(), 1e-6);
+  ASSERT_EQ(character.target_names, arkit_camel_names());
+  ASSERT_EQ(character.animation.times.size(), kit_face.animation.times.size());
+  ASSERT_GT(character.animation.times.size(), 2);
+  EXPECT_LT((character.animation.weights - kit_face.animation.weights).cwiseAbs().maxCoeff(), 1e-9)
+      << "the same weights drive every face";
+  EXPECT_GT(character.animation.weights.cwiseAbs().maxCoeff(), 0.05) << "the drag is animated";
 }
 
 TEST_F(CharacterStudioTest, UnreadableFileIsOneLineNamingIt) {
