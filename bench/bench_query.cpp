@@ -116,8 +116,25 @@ void BM_RefinePlaced(benchmark::State& s) {
   int i = 0;
   for (auto _ : s) benchmark::DoNotOptimize(r.solve(f.queries.row(i++ & 255), placed));
 }
+// A drag in the studio: one mouth corner moved a little each step on an exact real portrait, the
+// right brow pinned. Only the lips' local-prior subsets see a new query each step.
+void BM_RefineDrag(benchmark::State& s) {
+  auto& f = fx();
+  const RefineSolver r(f.db, f.kit);
+  std::vector<int> placed = {45};
+  for (int p = 0; p < 8; ++p) placed.push_back(p);
+  const Eigen::RowVectorXd base = f.db.frames.portraits.row(997);
+  int i = 0;
+  for (auto _ : s) {
+    Eigen::RowVectorXd q = base;
+    q(2 * 45) += 0.004 * (i & 63), q(2 * 45 + 1) += 0.003 * (i & 63);
+    ++i;
+    benchmark::DoNotOptimize(r.solve(q, placed));
+  }
+}
 BENCHMARK(BM_Refine)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_RefinePlaced)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_RefineDrag)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_RefineAndDeform)->ArgNames({"faces"})->Arg(1)->Arg(4)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PcaProject)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Knn3)->Unit(benchmark::kMicrosecond);

@@ -1,6 +1,10 @@
 // PCA, search and blending, rigid alignment: against brute force and invariants.
 #include <Eigen/Geometry>
 
+#include <algorithm>
+#include <numeric>
+#include <random>
+
 #include "helpers.h"
 #include "mien/core/errors.h"
 #include "mien/mocap/rigid.h"
@@ -37,6 +41,46 @@ TEST(SearchTest, KdTreeMatchesBruteForce) {
     EXPECT_NEAR(b.distance[0], (P.row(b.index[0]) - Q.row(i)).norm(), 1e-12);  // not squared
   }
   EXPECT_THROW(tree.query(Eigen::RowVectorXd::Zero(3), 3), InvalidInput);
+}
+
+TEST(SearchTest, ColumnSubsetKnnIsTheBruteForceBitForBit) {
+  // Data like a region's portraits: a few directions of motion plus a little noise, with
+  // duplicated rows (ties between frames) and a constant column.
+  const int N = 3000, D = 30;
+  Eigen::MatrixXd X = test::gaussian(N, 4, 7) * test::gaussian(4, D, 8) + 0.01 * test::gaussian(N, D, 9);
+  for (int i = 0; i < 300; ++i) X.row(N - 1 - i) = X.row(i * 7);
+  X.col(5).setConstant(0.25);
+  const ColumnSubsetKnn index(X, /*max_cached=*/3);
+  std::mt19937 rng(3);
+  const Eigen::MatrixXd noise = test::gaussian(120, D, 10);
+  int ties = 0;
+  for (int t = 0; t < 120; ++t) {
+    // Column subsets of every size, in a shuffled order (the order of the sums).
+    std::vector<int> cols(D);
+    std::iota(cols.begin(), cols.end(), 0);
+    std::shuffle(cols.begin(), cols.end(), rng);
+    cols.resize(1 + t % D);
+    if (t % 10 == 0) cols = {5};  // a constant column: every point ties
+    Eigen::RowVectorXd q = X.row((t * 131) % N);
+    if (t % 3 == 1) q += 0.05 * noise.row(t);  // near the data
+    if (t % 3 == 2) q += 3.0 * noise.row(t);   // off it
+    for (int k : {1, 3, 7}) {
+      const Neighbors a = index.query(q, cols, k), b = knn_columns_brute_force(X, q, cols, k);
+      ASSERT_EQ(a.index, b.index) << "query " << t << ", " << cols.size() << " columns, k " << k;
+      ASSERT_EQ(a.distance, b.distance) << "query " << t;  // the same sums: equal, not just close
+      ties += b.distance.size() > 1 && b.distance[0] == b.distance[1];
+      const Neighbors again = index.query(q, cols, k);  // the last-query cache
+      ASSERT_EQ(again.index, a.index);
+    }
+  }
+  EXPECT_GT(ties, 10);  // the duplicated rows and the constant column did produce ties
+  // The brute force ranks by squared distance in the order given, ties to the lower row.
+  const Neighbors c = knn_columns_brute_force(X, Eigen::RowVectorXd::Constant(D, 0.25), {5}, 2);
+  EXPECT_EQ(c.index, (std::vector<int>{0, 1}));
+  EXPECT_EQ(c.distance[0], 0.0);
+  EXPECT_THROW(index.query(Eigen::RowVectorXd::Zero(3), {0}, 3), InvalidInput);
+  EXPECT_THROW(index.query(Eigen::RowVectorXd::Zero(D), {D}, 3), InvalidInput);
+  EXPECT_THROW(index.query(Eigen::RowVectorXd::Zero(D), {}, 3), InvalidInput);
 }
 
 TEST(SearchTest, IdwWeightsSumToOneAndFavourTheNearest) {

@@ -3,6 +3,9 @@
 #include "mien/database/database.h"
 #include "mien/eval/eval.h"
 #include "mien/refine/refine.h"
+#include "mien/search/search.h"
+
+#include <random>
 
 using namespace mien;
 using namespace mien::test;
@@ -245,4 +248,39 @@ TEST(RefineTest, LibraryClickGivesAFaceWhosePortraitIsTheAssembledOne) {
     }
   }
   std::cout << "library click: worst mean distance of the posed face's portrait " << worst << " mm\n";
+}
+
+TEST(RefineTest, TheLocalPriorsIndexAnswersAsTheBruteForceScanOnRealData) {
+  // The local prior asks for the frames nearest on a region's coordinates (or the part of them
+  // the user did not place); its KD-tree index must give the scan's frames and distances exactly.
+  MIEN_REQUIRE_DATA();
+  const Database& db = db_without_apfel();
+  const ColumnSubsetKnn index(db.frames.portraits);
+  const MotionFrames held = default_frames().select_take(3, true);
+  const Layout& P = default_portrait();
+  std::vector<std::vector<int>> groups;
+  for (const std::string& r : P.regions()) groups.push_back(P.in_region(r));
+  std::vector<int> lips = P.in_region("upper_lip");
+  for (int i : P.in_region("lower_lip")) lips.push_back(i);
+  groups.push_back(lips);
+  std::mt19937 rng(5);
+  std::normal_distribution<double> g(0, 0.05);
+  int checked = 0;
+  for (int f = 0; f < held.size(); f += held.size() / 12) {
+    for (const auto& pts : groups) {
+      for (int variant = 0; variant < 4; ++variant) {
+        Eigen::RowVectorXd q = held.portraits.row(f);
+        if (variant == 1) q(2 * pts[0] + 1) += 0.4;                      // one point dragged 4 mm
+        if (variant == 2) for (Eigen::Index c = 0; c < q.size(); ++c) q(c) += g(rng);  // noisy
+        std::vector<int> cols;
+        for (size_t k = 0; k < pts.size(); ++k)
+          if (variant != 3 || k % 3 != 0) cols.insert(cols.end(), {2 * pts[k], 2 * pts[k] + 1});  // unplaced part
+        const Neighbors a = index.query(q, cols, 3), b = knn_columns_brute_force(db.frames.portraits, q, cols, 3);
+        ASSERT_EQ(a.index, b.index) << "frame " << f << " variant " << variant;
+        ASSERT_EQ(a.distance, b.distance) << "frame " << f << " variant " << variant;
+        ++checked;
+      }
+    }
+  }
+  EXPECT_GE(checked, 12 * 8 * 4);
 }

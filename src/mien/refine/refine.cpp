@@ -15,7 +15,8 @@ SolverKind parse_solver(const std::string& s) {
   throw InvalidInput("unknown solver '" + s + "' (paper or refine)");
 }
 
-RefineSolver::RefineSolver(const Database& db, const FaceKit& kit, RefineOptions opt) : db_(db), opt_(opt) {
+RefineSolver::RefineSolver(const Database& db, const FaceKit& kit, RefineOptions opt)
+    : db_(db), opt_(opt), group_knn_(db.frames.portraits) {
   if (db.weight_names != kit.expression_names())
     throw InvalidInput("refine: the database was built with a different face kit");
   const Layout& P = db.portrait_layout;
@@ -96,9 +97,7 @@ RefineSolver::RefineSolver(const Database& db, const FaceKit& kit, RefineOptions
       std::vector<int> cols;
       for (int i : g) cols.insert(cols.end(), {2 * i, 2 * i + 1});
       group_cols_.push_back(cols);
-      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> Xg(db_.frames.portraits.rows(), cols.size());
-      for (size_t k = 0; k < cols.size(); ++k) Xg.col(static_cast<Eigen::Index>(k)) = db_.frames.portraits.col(cols[k]);
-      group_X_.push_back(std::move(Xg));
+      if (opt_.local_prior) group_knn_.prepare(cols);
     }
     for (Eigen::Index e = 0; e < E; ++e) {
       int best = -1;
@@ -247,28 +246,12 @@ Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const 
 Eigen::VectorXd RefineSolver::local(const Eigen::RowVectorXd& q, Eigen::VectorXd prior, const std::vector<int>& placed) const {
   std::vector<char> is_placed(q.size() / 2, 0);
   for (int i : placed) is_placed[i] = 1;
-  // The K frames nearest to q on some of group g's coordinates (positions `use` in its columns):
-  // brute force over its contiguous copy of the portraits (a few hundred thousand flops).
+  // The K frames nearest to q on some of group g's coordinates (positions `use` in its columns).
   auto nearest_blend = [&](int g, const std::vector<int>& use) {
-    const auto& Xg = group_X_[g];
-    const std::vector<int>& cols = group_cols_[g];
-    std::vector<double> qg(use.size());
-    for (size_t k = 0; k < use.size(); ++k) qg[k] = q(cols[use[k]]);
-    std::vector<std::pair<double, int>> best;
-    for (Eigen::Index f = 0; f < Xg.rows(); ++f) {
-      const double* row = Xg.data() + f * Xg.cols();
-      double d = 0;
-      for (size_t k = 0; k < use.size(); ++k) d += (row[use[k]] - qg[k]) * (row[use[k]] - qg[k]);
-      if (static_cast<int>(best.size()) < opt_.K || d < best.back().first) {
-        if (static_cast<int>(best.size()) == opt_.K) best.pop_back();
-        best.insert(std::upper_bound(best.begin(), best.end(), std::make_pair(d, static_cast<int>(f))),
-                    {d, static_cast<int>(f)});
-      }
-    }
-    std::vector<int> index;
-    std::vector<double> dist;
-    for (auto [d, f] : best) index.push_back(f), dist.push_back(std::sqrt(d));
-    return Eigen::RowVectorXd(blend_rows(db_.frames.weights, index, idw_weights(dist)));
+    std::vector<int> cols;
+    for (int k : use) cols.push_back(group_cols_[g][k]);
+    const Neighbors nb = group_knn_.query(q, cols, opt_.K);
+    return Eigen::RowVectorXd(blend_rows(db_.frames.weights, nb.index, idw_weights(nb.distance)));
   };
   for (int g = 0; g < static_cast<int>(group_cols_.size()); ++g) {
     bool any = false, any_kept = false;

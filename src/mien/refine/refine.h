@@ -12,6 +12,7 @@
 #include "mien/database/database.h"
 #include "mien/facekit/facekit.h"
 #include "mien/poser/poser.h"
+#include "mien/search/search.h"
 
 namespace mien {
 
@@ -102,9 +103,9 @@ class RefineSolver {
   Eigen::MatrixXd motion_share_;  ///< P×E: each point's share of each weight's squared portrait motion.
   Eigen::MatrixXd influence_; ///< P×E: how far each weight moves each portrait point (cm), over its largest.
   std::vector<std::vector<int>> group_cols_;  ///< portrait coordinates of each local-prior group.
-  /// The database's portraits on each group's coordinates, frames × |cols| row-major: the local
-  /// prior's nearest-frame scans read one contiguous row a frame (the whole matrix is column-major).
-  std::vector<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> group_X_;
+  /// The local prior's nearest frames on a group's coordinates (or the unplaced part of them):
+  /// a KD-tree per coordinate subset, exact (the brute-force scan's answer, bit for bit).
+  ColumnSubsetKnn group_knn_;
   std::vector<int> shape_group_;              ///< per weight: its group, or −1 (keeps the global prior).
   /// Returns the prior with each weight taken from the K nearest frames on its group's points
   /// (keep_prior weights: on the group's points that are not placed).
