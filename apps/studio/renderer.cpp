@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
+#include <cmath>
 #include <stdexcept>
 #include <string>
 
@@ -144,9 +145,17 @@ Renderer::GeometryGL::~GeometryGL() {
   glDeleteBuffers(1, &marker_ebo);
 }
 
-Renderer::Renderer(const FaceKit& kit, const Layout& markers, int msaa, bool cull) : msaa_(msaa), cull_(cull) {
+Renderer::Renderer(const FaceKit& kit, const Layout& markers, int msaa, bool cull, float interactive_scale)
+    : msaa_(msaa), cull_(cull), interactive_scale_(std::clamp(interactive_scale, 0.05f, 1.0f)) {
   kit_ = std::make_shared<GeometryGL>(FaceGeometry::of_kit(kit, markers));
   program_ = link(kVertex, kFragment);
+  {  // The faces' own program: no discard (the round points' only), so llvmpipe tests depth
+     // before shading and skips hidden fragments (teeth behind the lips, the far eye shells).
+    std::string f = kFragment;
+    const std::string point_discard = "  if (u_round == 1 && length(gl_PointCoord - vec2(0.5)) > 0.5) discard;\n";
+    f.erase(f.find(point_discard), point_discard.size());
+    surface_program_ = link(kVertex, f.c_str());
+  }
   bg_program_ = link(kBgVertex, kBgFragment);
   glGenVertexArrays(1, &bg_vao_);
 
@@ -165,12 +174,14 @@ Renderer::~Renderer() {
   for (Slot& sl : slots_) {
     glDeleteVertexArrays(1, &sl.vao);
     glDeleteBuffers(1, &sl.vbo);
+    glDeleteBuffers(1, &sl.front_ebo);
   }
   slots_.clear();
   characters_.clear();
   kit_.reset();
   glDeleteVertexArrays(1, &bg_vao_);
   glDeleteProgram(program_);
+  glDeleteProgram(surface_program_);
   glDeleteProgram(bg_program_);
   glDeleteFramebuffers(1, &fbo_);
   glDeleteTextures(1, &color_tex_);
@@ -217,6 +228,7 @@ void Renderer::rebuild_slots(const AppState& s) {
   for (Slot& sl : slots_) {
     glDeleteVertexArrays(1, &sl.vao);
     glDeleteBuffers(1, &sl.vbo);
+    glDeleteBuffers(1, &sl.front_ebo);
   }
   slots_.clear();
   std::map<std::shared_ptr<const FaceRig>, std::shared_ptr<GeometryGL>> characters;
@@ -233,6 +245,7 @@ void Renderer::rebuild_slots(const AppState& s) {
     const int nv = sl.gl->geo.num_vertices;
     glGenVertexArrays(1, &sl.vao);
     glGenBuffers(1, &sl.vbo);
+    glGenBuffers(1, &sl.front_ebo);
     glBindVertexArray(sl.vao);
     glBindBuffer(GL_ARRAY_BUFFER, sl.vbo);
     glBufferData(GL_ARRAY_BUFFER, 6 * nv * sizeof(float), nullptr, GL_DYNAMIC_DRAW);
@@ -262,10 +275,9 @@ void Renderer::upload(Slot& sl, const Eigen::MatrixXd& V, bool full) {
   upload_ms_ += ms_since(t1);
 }
 
-void Renderer::render(const AppState& s, float fb_scale) {
-  const int w = std::max(1, static_cast<int>(s.faces_rect.w * fb_scale));
-  const int h = std::max(1, static_cast<int>(s.faces_rect.h * fb_scale));
-  resize(w, h);
+void Renderer::render(const AppState& s, float fb_scale, bool interactive) {
+  const int full_w = std::max(1, static_cast<int>(s.faces_rect.w * fb_scale));
+  const int full_h = std::max(1, static_cast<int>(s.faces_rect.h * fb_scale));
   normals_ms_ = upload_ms_ = 0;
   if (generation_ != s.poser_generation || slots_.size() != s.poser->faces().size()) {
     rebuild_slots(s);
@@ -278,13 +290,23 @@ void Renderer::render(const AppState& s, float fb_scale) {
   const auto t1 = std::chrono::steady_clock::now();
   // The texture still shows exactly this? Then nothing to draw (idle frames, hovering).
   const Camera& c = s.camera;
-  std::vector<float> key = {float(w), float(h), c.target.x(), c.target.y(), c.target.z(), c.yaw, c.pitch, c.distance,
-                            float(s.doc.toggles.wireframe), float(s.doc.toggles.show_markers),
+  std::vector<float> key = {float(full_w), float(full_h), c.target.x(), c.target.y(), c.target.z(), c.yaw, c.pitch,
+                            c.distance, float(s.doc.toggles.wireframe), float(s.doc.toggles.show_markers),
                             float(s.pose_version & 0xffffff), float(s.poser_generation & 0xffffff), float(slots_.size())};
   draw_ms_ = 0;
-  drew_ = key != drawn_key_;
+  // llvmpipe's cost follows the pixels shaded: while the picture changes frame after frame (a
+  // drag, playback) a smaller one is drawn and shown stretched; once it rests, the same content
+  // is drawn again at full resolution, so a picture at rest is always the full one.
+  const bool changed = key != drawn_key_;
+  const bool reduce = interactive && changed && interactive_scale_ < 1.0f;
+  drew_ = changed || (reduced_ && !interactive);
   if (!drew_) return;
   drawn_key_ = std::move(key);
+  reduced_ = reduce;
+  const float res = reduce ? interactive_scale_ : 1.0f;
+  const int w = reduce ? std::max(1, static_cast<int>(std::lround(full_w * res))) : full_w;
+  const int h = reduce ? std::max(1, static_cast<int>(std::lround(full_h * res))) : full_h;
+  resize(w, h);
   glBindFramebuffer(GL_FRAMEBUFFER, ms_fbo_ ? ms_fbo_ : fbo_);
   glViewport(0, 0, w, h);
   glDisable(GL_SCISSOR_TEST);
@@ -314,6 +336,31 @@ void Renderer::render(const AppState& s, float fb_scale) {
     glDepthMask(GL_TRUE);
     const Eigen::Matrix4f M = camera_matrix(s.camera, float(x1 - x0) / float(h));
     const Eigen::Vector3f eye = camera_eye(s.camera);
+    Slot& sl = slots_[i];
+    const GeometryGL& g = *sl.gl;
+    const bool cull = cull_ && g.geo.cull;
+    if (cull) glEnable(GL_CULL_FACE);
+    else glDisable(GL_CULL_FACE);
+    glBindVertexArray(sl.vao);
+    glUseProgram(surface_program_);
+    glUniformMatrix4fv(glGetUniformLocation(surface_program_, "u_mvp"), 1, GL_FALSE, M.data());
+    glUniform3f(glGetUniformLocation(surface_program_, "u_eye"), eye.x(), eye.y(), eye.z());
+    glUniform4f(glGetUniformLocation(surface_program_, "u_flat"), 0, 0, 0, 0);
+    glUniform1i(glGetUniformLocation(surface_program_, "u_round"), 0);
+    glUniform1f(glGetUniformLocation(surface_program_, "u_point_size"), 1);
+    glUniform1f(glGetUniformLocation(surface_program_, "u_depth_bias"), 0);
+    // Culled: only the triangles that may face the eye go to GL (its vertex stage then skips the
+    // back of the head); GL's own culling still decides, so the pixels are the same.
+    int count = static_cast<int>(g.geo.tris.size());
+    if (cull) {
+      g.geo.front_facing(sl.buf, sl.tri_normal, eye, sl.front);
+      glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, sl.front_ebo);
+      glBufferData(GL_ELEMENT_ARRAY_BUFFER, sl.front.size() * sizeof(unsigned), sl.front.data(), GL_STREAM_DRAW);
+      count = static_cast<int>(sl.front.size());
+    } else {
+      glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, g.ebo);
+    }
+    glDrawElements(GL_TRIANGLES, count, GL_UNSIGNED_INT, nullptr);
     glUseProgram(program_);
     glUniformMatrix4fv(uni_mvp, 1, GL_FALSE, M.data());
     glUniform3f(uni_eye, eye.x(), eye.y(), eye.z());
@@ -321,12 +368,6 @@ void Renderer::render(const AppState& s, float fb_scale) {
     glUniform1i(uni_round, 0);
     glUniform1f(uni_ps, 1);
     glUniform1f(uni_bias, 0);
-    const GeometryGL& g = *slots_[i].gl;
-    if (cull_ && g.geo.cull) glEnable(GL_CULL_FACE);
-    else glDisable(GL_CULL_FACE);
-    glBindVertexArray(slots_[i].vao);
-    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, g.ebo);
-    glDrawElements(GL_TRIANGLES, static_cast<int>(g.geo.tris.size()), GL_UNSIGNED_INT, nullptr);
     if (s.doc.toggles.wireframe) {
       glPolygonMode(GL_FRONT_AND_BACK, GL_LINE);
       glEnable(GL_BLEND);
@@ -334,7 +375,7 @@ void Renderer::render(const AppState& s, float fb_scale) {
       glDepthMask(GL_FALSE);
       glUniform4f(uni_flat, 0.08f, 0.10f, 0.14f, 0.35f);
       glUniform1f(uni_bias, 0.00015f);
-      glDrawElements(GL_TRIANGLES, static_cast<int>(g.geo.tris.size()), GL_UNSIGNED_INT, nullptr);
+      glDrawElements(GL_TRIANGLES, count, GL_UNSIGNED_INT, nullptr);
       glPolygonMode(GL_FRONT_AND_BACK, GL_FILL);
       glDepthMask(GL_TRUE);
       glDisable(GL_BLEND);
@@ -343,10 +384,9 @@ void Renderer::render(const AppState& s, float fb_scale) {
       glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, g.marker_ebo);
       glUniform4f(uni_flat, 0.15f, 0.85f, 0.95f, 1);
       glUniform1i(uni_round, 1);
-      glUniform1f(uni_ps, 7.0f * fb_scale);
+      glUniform1f(uni_ps, 7.0f * fb_scale * res);
       glUniform1f(uni_bias, 0.002f);
       glDrawElements(GL_POINTS, static_cast<int>(g.geo.marker_ids.size()), GL_UNSIGNED_INT, nullptr);
-      glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, g.ebo);
     }
     glBindVertexArray(0);
   }
