@@ -12,6 +12,9 @@
 #include "mien/poser/poser.h"
 #include "session.h"
 #include "studio_fixture.h"
+#include "mien/anim/export.h"
+#include "mien/io/gltf.h"
+#include "timeline.h"
 
 namespace mien::studio::testing {
 namespace {
@@ -292,6 +295,74 @@ TEST_F(CharacterStudioTest, DraggedLandmarkIsRefitWhereItWasPut) {
               left1.x() - left0.x());
   EXPECT_LT(right1.x() - right0.x(), -0.2) << "the fitted corner follows the landmark";
   EXPECT_LT(right1.x() - right0.x(), left1.x() - left0.x() - 0.2) << "more than the other corner moves";
+}
+
+// A saved session keeps its characters' rigs beside it (SESSION.characters/): a studio with an
+// empty cache of its own opens it without a fit; without that folder the same session fits again.
+TEST_F(CharacterStudioTest, SavedSessionKeepsItsCharactersRigsBesideIt) {
+  const fs::path mesh = dir / "head.obj";
+  write_text(mesh, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+  const std::string rig = write_rig("Beside");
+  fs::create_directories(s.character_cache_dir);
+  fs::copy_file(rig, character_cache_file(s.character_cache_dir, mesh.string()));
+  open_character(s, mesh.string());
+  ASSERT_EQ(s.doc.faces.size(), 2u);
+  const fs::path session = dir / "look.json";
+  save_session(s, session.string());
+  const fs::path beside = dir / "look.characters";
+  EXPECT_EQ(session_characters_dir(session.string()), beside.string());
+  const std::string stored = character_cache_file(beside.string(), mesh.string());
+  ASSERT_TRUE(fs::exists(stored)) << "the rig is stored beside the session";
+  EXPECT_EQ(fs::file_size(stored), fs::file_size(rig));
+  // Another studio whose own cache is empty (another account): the rig comes from beside it.
+  const auto fresh = [&](const std::string& cache) {
+    auto t = std::make_unique<AppState>();
+    init_state(*t, Fixture::get().db, Fixture::get().kit);
+    t->character_cache_dir = cache;
+    t->data_dir = kData;
+    open_session(*t, session.string());
+    return t;
+  };
+  {
+    auto t = fresh((dir / "other-cache").string());
+    EXPECT_FALSE(character_jobs_running(*t)) << "no fit: the rig beside the session is used";
+    ASSERT_EQ(t->doc.faces.size(), 2u);
+    EXPECT_EQ(t->poser->faces()[1].rig->num_vertices(), s.poser->faces()[1].rig->num_vertices());
+    EXPECT_LT((t->poser->faces()[1].rest - s.poser->faces()[1].rest).cwiseAbs().maxCoeff(), 1e-6);
+    // Saved elsewhere, the rig goes along from where it came (the old session's folder).
+    const fs::path moved = dir / "moved" / "look2.json";
+    save_session(*t, moved.string());
+    EXPECT_TRUE(fs::exists(character_cache_file((dir / "moved" / "look2.characters").string(), mesh.string())));
+  }
+  fs::remove_all(beside);
+  auto t = fresh((dir / "third-cache").string());
+  EXPECT_TRUE(character_jobs_running(*t)) << "no rig anywhere: fitted again";
+  cancel_character_jobs(*t);
+  wait_character_jobs(*t, 120);
+}
+
+// File → Export animation… writes a character face as its rig's mesh with its ARKit morph
+// targets and the timeline's animation, as mien animate --face does (issue 11).
+TEST_F(CharacterStudioTest, CharacterExportsItsOwnMeshAndAnimation) {
+  const std::string rig = write_rig("Exported");
+  open_character(s, rig);
+  ASSERT_EQ(s.doc.faces.size(), 2u);
+  set_key(s);
+  s.timeline.playhead = 1.0;
+  ui.drag_point(s, point_named(*s.db, "lip_outer_lower_3"), 0, 30);
+  set_key(s);
+  const std::string out = (dir / "anim.glb").string();
+  const auto files = export_animation(s, out, {0, 1});
+  ASSERT_EQ(files.size(), 2u);
+  const GltfMesh kit_face = read_gltf(files[0]), character = read_gltf(files[1]), source = read_gltf(rig);
+  EXPECT_EQ(character.V.rows(), source.V.rows()) << "the character's own mesh";
+  EXPECT_LT((character.V - source.V).cwiseAbs().maxCoeff(), 1e-6);
+  ASSERT_EQ(character.target_names, arkit_camel_names());
+  ASSERT_EQ(character.animation.times.size(), kit_face.animation.times.size());
+  ASSERT_GT(character.animation.times.size(), 2);
+  EXPECT_LT((character.animation.weights - kit_face.animation.weights).cwiseAbs().maxCoeff(), 1e-9)
+      << "the same weights drive every face";
+  EXPECT_GT(character.animation.weights.cwiseAbs().maxCoeff(), 0.05) << "the drag is animated";
 }
 
 TEST_F(CharacterStudioTest, UnreadableFileIsOneLineNamingIt) {
