@@ -148,13 +148,8 @@ SessionPhoto parse_session_photo(const json& j, const std::string& name) {
     if (!j.contains(key) || !j[key].is_array() || j[key].size() != 136)
       throw InvalidInput(name + ": photo." + key + " must be 136 numbers (68 points x, y in pixels)");
     Eigen::MatrixXd m(68, 2);
-    for (int i = 0; i < 136; ++i) {
-      const json& v = j[key][static_cast<size_t>(i)];
-      // Pixels of an image stb accepts (decode_image caps a side at 65535).
-      if (!v.is_number() || !std::isfinite(v.get<double>()) || std::abs(v.get<double>()) > 1e6)
-        throw InvalidInput(name + ": photo." + key + "[" + std::to_string(i) + "] is not a pixel coordinate");
-      m(i / 2, i % 2) = v.get<double>();
-    }
+    for (int i = 0; i < 136; ++i)  // pixels of an image stb accepts (decode_image caps a side at 65535)
+      m(i / 2, i % 2) = number(j[key][static_cast<size_t>(i)], name, "photo." + std::string(key) + "[" + std::to_string(i) + "]", 1e6);
     return m;
   };
   sp.landmarks = points("landmarks");
@@ -170,9 +165,9 @@ SessionPhoto parse_session_photo(const json& j, const std::string& name) {
     sp.placed.erase(std::unique(sp.placed.begin(), sp.placed.end()), sp.placed.end());
   }
   if (j.contains("opacity")) {
-    if (!j["opacity"].is_number() || !(j["opacity"].get<double>() >= 0 && j["opacity"].get<double>() <= 1))
-      throw InvalidInput(name + ": photo.opacity must be a number in [0, 1]");
-    sp.opacity = static_cast<float>(j["opacity"].get<double>());
+    const double o = number(j["opacity"], name, "photo.opacity", 1);
+    if (o < 0) throw InvalidInput(name + ": photo.opacity must be in [0, 1]");
+    sp.opacity = static_cast<float>(o);
   }
   if (j.contains("show")) {
     if (!j["show"].is_boolean()) throw InvalidInput(name + ": photo.show is not true/false");

@@ -272,31 +272,23 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
   ImageCamera cam = fit_camera(points(sel), landmarks, cw, o.camera);
   const int nvar = (o.fit_identity ? K_ : 0) + E_;
   const int off_w = o.fit_identity ? K_ : 0;
-  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(136, nvar);
+  Eigen::MatrixXd J(136, nvar);
   Eigen::VectorXd b(136);
   for (int it = 0; it < o.iterations; ++it) {
     sel = choose_contour(cam, c, w, landmarks, o.silhouette_contour, off);
     cam = fit_camera(points(sel), landmarks, cw, cam);
     // Shape: residuals in cm (pixels / scale), linear in (c, w) for this camera.
     const Eigen::Matrix<double, 2, 3> PR = (Eigen::Matrix<double, 2, 3>() << cam.R.row(0), -cam.R.row(1)).finished();
-    // Landmark i's image-plane position is A·x + (base), x = (c, w): the rows of A and the
-    // residual target − base, unweighted.
-    Eigen::MatrixXd A(2, nvar);
-    auto linear = [&](int i, Eigen::MatrixXd& Ai) -> Eigen::Vector2d {
+    for (int i = 0; i < 68; ++i) {
       const int r = row(sel[i]);
+      const double sw = std::sqrt(wt[i]) / o.landmark_sigma;
       const Eigen::Vector2d target = (landmarks.row(i).transpose() - cam.offset) / cam.scale;
       Eigen::Vector2d base = PR * N_.row(r).transpose();
       if (off.size()) base += PR * off.row(i).transpose();
       if (!o.fit_identity) base += PR * (I_.middleRows(3 * r, 3) * c);
-      if (o.fit_identity) Ai.leftCols(K_) = PR * I_.middleRows(3 * r, 3);
-      Ai.middleCols(off_w, E_) = PR * X_.middleRows(3 * r, 3);
-      return target - base;
-    };
-    for (int i = 0; i < 68; ++i) {
-      const double sw = std::sqrt(wt[i]) / o.landmark_sigma;
-      const Eigen::Vector2d res = linear(i, A);
-      J.middleRows(2 * i, 2) = sw * A;
-      b.segment<2>(2 * i) = sw * res;
+      if (o.fit_identity) J.block(2 * i, 0, 2, K_) = sw * PR * I_.middleRows(3 * r, 3);
+      J.block(2 * i, off_w, 2, E_) = sw * PR * X_.middleRows(3 * r, 3);
+      b.segment<2>(2 * i) = sw * (target - base);
     }
     Eigen::MatrixXd H = J.transpose() * J;
     Eigen::VectorXd g = J.transpose() * b;
