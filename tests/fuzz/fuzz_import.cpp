@@ -1,7 +1,7 @@
 // libFuzzer target: mesh import (read_mesh, what `mien rig` and `--face` read). The first byte
-// picks the format: .glb and .gltf (tinygltf, compiled in with the instrumentation), .obj
-// (mien's reader behind the vertex cap), .ply and .stl (assimp). The rest is the file, written
-// to a temporary of this process. A mesh read must be consistent: every corner's vertex and
+// picks the format: .glb and .gltf (tinygltf, compiled in with the instrumentation), .obj and
+// .ply (mien's own readers; OBJ behind the vertex cap), .stl (assimp). The rest is the file,
+// written to a temporary of this process. A mesh read must be consistent: every corner's vertex and
 // UV in range, the parts within the faces, a part per vertex, morph targets of #V rows, finite.
 #include <unistd.h>
 
