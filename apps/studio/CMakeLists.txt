@@ -3,13 +3,16 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(IMGUI REQUIRED IMPORTED_TARGET imgui)
 pkg_check_modules(GLFW REQUIRED IMPORTED_TARGET glfw3)
 pkg_check_modules(EPOXY REQUIRED IMPORTED_TARGET epoxy)
+# The 3D view's decimated head while it moves (FaceGeometry::lod_tris): Debian libmeshoptimizer-dev.
+find_package(meshoptimizer CONFIG REQUIRED)
 
 # Everything but main.cpp and the GL renderer: state, panels, session, script; testable headless.
 add_library(mien_studio_ui STATIC
   app_state.cpp panels.cpp session.cpp session_parse.cpp script.cpp script_parse.cpp image_compare.cpp redraw.cpp
   timeline.cpp timeline_panel.cpp photo_panel.cpp character_panel.cpp character_cache.cpp face_geometry.cpp)
 target_include_directories(mien_studio_ui PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(mien_studio_ui PUBLIC mien::core mien::import mien::landmarks PkgConfig::IMGUI)
+target_link_libraries(mien_studio_ui PUBLIC mien::core mien::import mien::landmarks PkgConfig::IMGUI
+                      PRIVATE meshoptimizer::meshoptimizer)
 
 add_executable(mien-studio main.cpp renderer.cpp compositor.cpp present_x11.cpp)
 target_link_libraries(mien-studio PRIVATE mien_studio_ui PkgConfig::GLFW PkgConfig::EPOXY CLI11::CLI11)

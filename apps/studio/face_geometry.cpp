@@ -5,6 +5,8 @@
 #include <array>
 #include <string>
 
+#include <meshoptimizer.h>
+
 #include "mien/core/errors.h"
 
 namespace mien::studio {
@@ -24,8 +26,10 @@ const float* material_color(const std::string& m) {
   return nullptr;  // lacrimal fluid, eye blend and occlusion shells, eyelashes
 }
 
-// Triangles of the drawn material groups, colouring their vertices.
-std::vector<std::array<int, 3>> drawn_triangles(const Mesh& mesh, std::vector<float>& colors, bool any_material) {
+// Triangles of the drawn material groups, colouring their vertices; lod_keep gets build_lod's
+// flag per triangle (the kit's scleras kept whole, its irises left out).
+std::vector<std::array<int, 3>> drawn_triangles(const Mesh& mesh, std::vector<float>& colors, bool any_material,
+                                                std::vector<char>& lod_keep) {
   std::vector<std::array<int, 3>> tris;
   const int nf = mesh.num_faces();
   std::vector<Mesh::Group> groups = mesh.groups;
@@ -37,8 +41,10 @@ std::vector<std::array<int, 3>> drawn_triangles(const Mesh& mesh, std::vector<fl
     const float* col = any_material && !m.starts_with("M_") ? material_color("") : material_color(m);
     if (!col || first >= last) continue;
     const Eigen::MatrixXi T = mesh.triangles(first, last);
+    const char keep = any_material ? 0 : m.starts_with("M_Sclera") ? 1 : m.starts_with("M_Iris") ? 2 : 0;
     for (Eigen::Index t = 0; t < T.rows(); ++t) {
       tris.push_back({T(t, 0), T(t, 1), T(t, 2)});
+      lod_keep.push_back(keep);
       for (int k = 0; k < 3; ++k) std::copy(col, col + 3, colors.begin() + 3 * T(t, k));
     }
   }
@@ -74,12 +80,13 @@ void finish(FaceGeometry& g, const std::vector<std::array<int, 3>>& tris, const 
 
 }  // namespace
 
-FaceGeometry FaceGeometry::of_kit(const FaceKit& kit, const Layout& markers) {
+FaceGeometry FaceGeometry::of_kit(const FaceKit& kit, const Layout& markers, double lod_ratio) {
   FaceGeometry g;
   const Mesh& mesh = kit.neutral();
   g.num_vertices = kit.num_vertices();
   g.colors.assign(3 * g.num_vertices, 0.8f);
-  const std::vector<std::array<int, 3>> tris = drawn_triangles(mesh, g.colors, false);
+  std::vector<char> lod_keep;
+  const std::vector<std::array<int, 3>> tris = drawn_triangles(mesh, g.colors, false, lod_keep);
   // The kit's iris sits behind an opaque sclera shell: paint the iris and pupil onto the front
   // of each sclera instead (angle from the eyeball's centre around +z).
   const int nf = mesh.num_faces();
@@ -105,18 +112,55 @@ FaceGeometry FaceGeometry::of_kit(const FaceKit& kit, const Layout& markers) {
   finish(g, tris, kit.moving_vertices());
   for (const auto& p : markers.points) g.marker_ids.push_back(static_cast<unsigned>(p.vertex));
   g.cull = true;
+  g.build_lod(mesh.V, lod_ratio, lod_keep);
   return g;
 }
 
-FaceGeometry FaceGeometry::of_rig(const FaceRig& rig) {
+FaceGeometry FaceGeometry::of_rig(const FaceRig& rig, double lod_ratio) {
   FaceGeometry g;
   g.num_vertices = rig.num_vertices();
   g.colors.assign(3 * g.num_vertices, 0.8f);
-  const std::vector<std::array<int, 3>> tris = drawn_triangles(rig.mesh, g.colors, true);
+  std::vector<char> lod_keep;
+  const std::vector<std::array<int, 3>> tris = drawn_triangles(rig.mesh, g.colors, true, lod_keep);
   finish(g, tris, rig.expressions ? rig.expressions->active() : std::vector<int>{});
   for (const MeshPoint& m : rig.markers) g.marker_ids.push_back(static_cast<unsigned>(m.nearest_vertex()));
   g.cull = false;
+  g.build_lod(rig.mesh.V, lod_ratio, lod_keep);
   return g;
+}
+
+void FaceGeometry::build_lod(const Eigen::MatrixXd& V, double ratio, const std::vector<char>& keep) {
+  lod_tris.resize(0, 3);
+  lod_verts.clear();
+  if (!(ratio < 1) || tris.rows() == 0) return;
+  if (V.rows() != num_vertices || V.cols() != 3)
+    throw InvalidInput("build_lod: the rest shape has " + std::to_string(V.rows()) + " vertices, the geometry " +
+                       std::to_string(num_vertices));
+  if (!keep.empty() && keep.size() != static_cast<size_t>(tris.rows()))
+    throw InvalidInput("build_lod: one flag per triangle");
+  const Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor> P = V.cast<float>();
+  std::vector<unsigned> simplify, whole;
+  for (Eigen::Index t = 0; t < tris.rows(); ++t) {
+    const char k = keep.empty() ? 0 : keep[t];
+    if (k == 2) continue;
+    for (int c = 0; c < 3; ++c) (k == 1 ? whole : simplify).push_back(static_cast<unsigned>(tris(t, c)));
+  }
+  std::vector<unsigned> out(simplify.size());
+  const size_t target = 3 * static_cast<size_t>(std::max(1.0, ratio * static_cast<double>(simplify.size() / 3)));
+  // The error bound (relative to the mesh's extent) is loose so that the triangle count decides;
+  // meshoptimizer collapses the edges of least quadric error first and keeps borders (the lips'
+  // slit, the eyes' openings) on themselves.
+  out.resize(meshopt_simplify(out.data(), simplify.data(), simplify.size(), P.data(), P.rows(), 3 * sizeof(float), target,
+                              0.05f, 0, nullptr));
+  out.insert(out.end(), whole.begin(), whole.end());
+  // Triangle order for the vertex cache: llvmpipe shades each chunk's distinct vertices.
+  meshopt_optimizeVertexCache(out.data(), out.data(), out.size(), num_vertices);
+  lod_tris.resize(static_cast<Eigen::Index>(out.size() / 3), 3);
+  std::copy(out.begin(), out.end(), lod_tris.data());
+  std::vector<char> used(num_vertices, 0);
+  for (unsigned v : out) used[v] = 1;
+  for (int v = 0; v < num_vertices; ++v)
+    if (used[v]) lod_verts.push_back(v);
 }
 
 void FaceGeometry::update(std::vector<float>& buf, Eigen::MatrixXf& tri_normal, const Eigen::MatrixXd& V,
@@ -155,18 +199,37 @@ void FaceGeometry::update(std::vector<float>& buf, Eigen::MatrixXf& tri_normal, 
   }
 }
 
+namespace {
+
+// The triangles of T whose normal (normal(t), unnormalised) does not face away from the eye by
+// more than ~3° (sin 3° ≈ 0.05): what is that close to edge-on is left to GL's own culling.
+template <class Normal>
+void facing(const FaceGeometry::Tris& T, const float* b, const Eigen::Vector3f& eye, Normal&& normal,
+            std::vector<unsigned>& out) {
+  out.clear();
+  out.reserve(T.size());
+  for (Eigen::Index t = 0; t < T.rows(); ++t) {
+    const Eigen::Vector3f to_eye = eye - Eigen::Vector3f(b + 6 * T(t, 0));
+    const Eigen::Vector3f n = normal(t);
+    if (n.dot(to_eye) > -0.05f * n.norm() * to_eye.norm())
+      for (int k = 0; k < 3; ++k) out.push_back(static_cast<unsigned>(T(t, k)));
+  }
+}
+
+}  // namespace
+
 void FaceGeometry::front_facing(const std::vector<float>& buf, const Eigen::MatrixXf& tri_normal,
                                 const Eigen::Vector3f& eye, std::vector<unsigned>& out) const {
-  out.clear();
-  out.reserve(tris.size());
+  facing(tris, buf.data(), eye, [&](Eigen::Index t) -> Eigen::Vector3f { return tri_normal.row(t).transpose(); }, out);
+}
+
+void FaceGeometry::lod_front_facing(const std::vector<float>& buf, const Eigen::Vector3f& eye,
+                                    std::vector<unsigned>& out) const {
   const float* b = buf.data();
-  for (Eigen::Index t = 0; t < tris.rows(); ++t) {
-    const Eigen::Vector3f to_eye = eye - Eigen::Vector3f(b + 6 * tris(t, 0));
-    const Eigen::Vector3f n = tri_normal.row(t).transpose();
-    // sin(3°) ≈ 0.05: facing away by less than that is left to GL.
-    if (n.dot(to_eye) > -0.05f * n.norm() * to_eye.norm())
-      for (int k = 0; k < 3; ++k) out.push_back(static_cast<unsigned>(tris(t, k)));
-  }
+  facing(lod_tris, b, eye, [&](Eigen::Index t) -> Eigen::Vector3f {
+    const Eigen::Vector3f pa(b + 6 * lod_tris(t, 0)), pb(b + 6 * lod_tris(t, 1)), pc(b + 6 * lod_tris(t, 2));
+    return (pb - pa).cross(pc - pa);
+  }, out);
 }
 
 }  // namespace mien::studio

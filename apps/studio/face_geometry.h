@@ -13,8 +13,9 @@
 namespace mien::studio {
 
 struct FaceGeometry {
+  using Tris = Eigen::Matrix<int, Eigen::Dynamic, 3, Eigen::RowMajor>;
   int num_vertices = 0;
-  Eigen::Matrix<int, Eigen::Dynamic, 3, Eigen::RowMajor> tris;
+  Tris tris;
   std::vector<int> adj_start, adj_tri;  ///< CSR: triangles around each vertex.
   std::vector<int> moving_tris;         ///< triangles with a vertex that expression moves.
   std::vector<int> affected_verts;      ///< vertices of those triangles.
@@ -23,13 +24,25 @@ struct FaceGeometry {
   /// Back faces may be culled: true for the kit (closed head, inward mouth); a character's
   /// winding and closure are unknown, so both sides are drawn.
   bool cull = true;
+  /// A decimated head over the same vertices, drawn while the view moves (the renderer's
+  /// interactive LOD; at rest tris are drawn): edge collapses that keep one end (meshoptimizer's
+  /// simplifier on the rest shape), so each of its vertices is one of the mesh's and follows the
+  /// deformation exactly, with the full mesh's normals. Built once per geometry; empty: none.
+  Tris lod_tris;
+  std::vector<int> lod_verts;  ///< the vertices lod_tris uses, ascending.
 
   /// The kit's: triangles without the eyelashes and eye-occlusion shells, colours by material,
   /// irises painted on the scleras.
-  static FaceGeometry of_kit(const FaceKit& kit, const Layout& markers);
+  /// lod_ratio < 1: with a decimated head of about that fraction of the triangles (build_lod).
+  static FaceGeometry of_kit(const FaceKit& kit, const Layout& markers, double lod_ratio = 1);
   /// A character's (or any rig's): every polygon, the kit's colours for the kit's material names,
   /// skin for any other; moving = the vertices its expressions move.
-  static FaceGeometry of_rig(const FaceRig& rig);
+  static FaceGeometry of_rig(const FaceRig& rig, double lod_ratio = 1);
+
+  /// Builds lod_tris from the rest shape V: about `ratio` of the triangles (0 < ratio < 1; 1 or
+  /// more: none). keep[t] (when not empty, one per triangle): 0 simplify, 1 keep whole (the
+  /// scleras: their painted irises), 2 leave out (the irises behind the opaque scleras).
+  void build_lod(const Eigen::MatrixXd& V, double ratio, const std::vector<char>& keep = {});
 
   /// Writes V (#V×3) into buf (#V×6: position, normal) with area-weighted vertex normals;
   /// tri_normal (#T×3) keeps the triangle normals between calls. full = false updates only what
@@ -43,6 +56,8 @@ struct FaceGeometry {
   /// tri_normal as update() leaves them.
   void front_facing(const std::vector<float>& buf, const Eigen::MatrixXf& tri_normal, const Eigen::Vector3f& eye,
                     std::vector<unsigned>& out) const;
+  /// The same for lod_tris (their normals from buf's positions).
+  void lod_front_facing(const std::vector<float>& buf, const Eigen::Vector3f& eye, std::vector<unsigned>& out) const;
 };
 
 }  // namespace mien::studio

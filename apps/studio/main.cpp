@@ -303,7 +303,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> compare;
   std::vector<int> region;
   int threshold = 8, faces = 1, width = 1280, height = 800, msaa = -1;
-  float interactive_scale = -1;
+  float interactive_scale = -1, interactive_lod = -1;
   double min_changed = -1, max_changed = -1;
   bool report_timing = false, rebuild = false, no_autosave = false, full_redraw = false, no_cull = false;
   cli.add_option("--db", db_path, "database file (built from the default takes on first run)")->capture_default_str();
@@ -322,6 +322,10 @@ int main(int argc, char** argv) {
                  "the 3D view's resolution while dragging or playing, a fraction of each side; at rest always full "
                  "(default: 0.5 on a software renderer such as llvmpipe, else 1)")
       ->check(CLI::Range(0.1, 1.0));
+  cli.add_option("--interactive-lod", interactive_lod,
+                 "the fraction of each head's triangles drawn while dragging or playing (a decimated head); at rest "
+                 "always the full mesh (default: 0.25 on a software renderer such as llvmpipe, else 1)")
+      ->check(CLI::Range(0.01, 1.0));
   cli.add_option("--autosave", autosave, "autosave file (every 3 minutes and on exit; not in script mode)")->capture_default_str();
   cli.add_flag("--no-autosave", no_autosave, "do not autosave");
   cli.add_flag("--full-redraw", full_redraw, "redraw the whole window every frame (default: only what changed; to measure)");
@@ -406,9 +410,10 @@ int main(int argc, char** argv) {
     const bool software = gl_renderer.find("llvmpipe") != std::string::npos || gl_renderer.find("softpipe") != std::string::npos;
     if (msaa < 0) msaa = software ? 0 : 4;
     if (interactive_scale < 0) interactive_scale = software ? 0.5f : 1.0f;
+    if (interactive_lod < 0) interactive_lod = software ? 0.25f : 1.0f;
     std::cerr << "mien-studio: OpenGL renderer " << gl_renderer << ", 3D view multisampling " << msaa
-              << ", resolution while moving " << interactive_scale << "\n";
-    auto renderer = std::make_unique<Renderer>(kit, db.marker_layout, msaa, !no_cull, interactive_scale);
+              << ", resolution while moving " << interactive_scale << ", triangles while moving " << interactive_lod << "\n";
+    auto renderer = std::make_unique<Renderer>(kit, db.marker_layout, msaa, !no_cull, interactive_scale, interactive_lod);
     s.faces_texture = renderer->texture();
     auto copy = software ? copy_sub_buffer(app.window) : std::function<void(int, int, int, int)>{};
     auto compositor = std::make_unique<Compositor>(copy ? Compositor::Target::BackBuffer : Compositor::Target::Offscreen, copy);

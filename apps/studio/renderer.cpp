@@ -131,11 +131,14 @@ Renderer::GeometryGL::GeometryGL(FaceGeometry g) : geo(std::move(g)) {
   glBufferData(GL_ARRAY_BUFFER, geo.colors.size() * sizeof(float), geo.colors.data(), GL_STATIC_DRAW);
   glGenBuffers(1, &ebo);
   glGenBuffers(1, &marker_ebo);
+  glGenBuffers(1, &lod_ebo);
   // The element buffers are bound per VAO later; upload through GL_ARRAY_BUFFER to stay VAO-neutral.
   glBindBuffer(GL_ARRAY_BUFFER, ebo);
   glBufferData(GL_ARRAY_BUFFER, geo.tris.size() * sizeof(int), geo.tris.data(), GL_STATIC_DRAW);
   glBindBuffer(GL_ARRAY_BUFFER, marker_ebo);
   glBufferData(GL_ARRAY_BUFFER, geo.marker_ids.size() * sizeof(unsigned), geo.marker_ids.data(), GL_STATIC_DRAW);
+  glBindBuffer(GL_ARRAY_BUFFER, lod_ebo);
+  glBufferData(GL_ARRAY_BUFFER, geo.lod_tris.size() * sizeof(int), geo.lod_tris.data(), GL_STATIC_DRAW);
   glBindBuffer(GL_ARRAY_BUFFER, 0);
 }
 
@@ -143,11 +146,16 @@ Renderer::GeometryGL::~GeometryGL() {
   glDeleteBuffers(1, &color_vbo);
   glDeleteBuffers(1, &ebo);
   glDeleteBuffers(1, &marker_ebo);
+  glDeleteBuffers(1, &lod_ebo);
 }
 
-Renderer::Renderer(const FaceKit& kit, const Layout& markers, int msaa, bool cull, float interactive_scale)
-    : msaa_(msaa), cull_(cull), interactive_scale_(std::clamp(interactive_scale, 0.05f, 1.0f)) {
-  kit_ = std::make_shared<GeometryGL>(FaceGeometry::of_kit(kit, markers));
+Renderer::Renderer(const FaceKit& kit, const Layout& markers, int msaa, bool cull, float interactive_scale,
+                   float interactive_lod)
+    : msaa_(msaa),
+      cull_(cull),
+      interactive_scale_(std::clamp(interactive_scale, 0.05f, 1.0f)),
+      interactive_lod_(std::clamp(interactive_lod, 0.01f, 1.0f)) {
+  kit_ = std::make_shared<GeometryGL>(FaceGeometry::of_kit(kit, markers, interactive_lod_));
   program_ = link(kVertex, kFragment);
   {  // The faces' own program: no discard (the round points' only), so llvmpipe tests depth
      // before shading and skips hidden fragments (teeth behind the lips, the far eye shells).
@@ -239,7 +247,7 @@ void Renderer::rebuild_slots(const AppState& s) {
       sl.gl = kit_;
     } else {  // a character: its own mesh, built once per rig
       auto it = characters_.find(face.rig);
-      sl.gl = it != characters_.end() ? it->second : std::make_shared<GeometryGL>(FaceGeometry::of_rig(*face.rig));
+      sl.gl = it != characters_.end() ? it->second : std::make_shared<GeometryGL>(FaceGeometry::of_rig(*face.rig, interactive_lod_));
       characters[face.rig] = sl.gl;
     }
     const int nv = sl.gl->geo.num_vertices;
@@ -294,11 +302,12 @@ void Renderer::render(const AppState& s, float fb_scale, bool interactive) {
                             c.distance, float(s.doc.toggles.wireframe), float(s.doc.toggles.show_markers),
                             float(s.pose_version & 0xffffff), float(s.poser_generation & 0xffffff), float(slots_.size())};
   draw_ms_ = 0;
-  // llvmpipe's cost follows the pixels shaded: while the picture changes frame after frame (a
-  // drag, playback) a smaller one is drawn and shown stretched; once it rests, the same content
-  // is drawn again at full resolution, so a picture at rest is always the full one.
+  // llvmpipe's cost follows the pixels shaded and the triangles set up: while the picture changes
+  // frame after frame (a drag, playback) a smaller one of decimated heads is drawn and shown
+  // stretched; once it rests, the same content is drawn again at full resolution with the full
+  // meshes, so a picture at rest is always the full one.
   const bool changed = key != drawn_key_;
-  const bool reduce = interactive && changed && interactive_scale_ < 1.0f;
+  const bool reduce = interactive && changed && (interactive_scale_ < 1.0f || interactive_lod_ < 1.0f);
   drew_ = changed || (reduced_ && !interactive);
   if (!drew_) return;
   drawn_key_ = std::move(key);
@@ -351,14 +360,16 @@ void Renderer::render(const AppState& s, float fb_scale, bool interactive) {
     glUniform1f(glGetUniformLocation(surface_program_, "u_depth_bias"), 0);
     // Culled: only the triangles that may face the eye go to GL (its vertex stage then skips the
     // back of the head); GL's own culling still decides, so the pixels are the same.
-    int count = static_cast<int>(g.geo.tris.size());
+    const bool lod = reduce && g.geo.lod_tris.rows() > 0;
+    int count = static_cast<int>(lod ? g.geo.lod_tris.size() : g.geo.tris.size());
     if (cull) {
-      g.geo.front_facing(sl.buf, sl.tri_normal, eye, sl.front);
+      if (lod) g.geo.lod_front_facing(sl.buf, eye, sl.front);
+      else g.geo.front_facing(sl.buf, sl.tri_normal, eye, sl.front);
       glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, sl.front_ebo);
       glBufferData(GL_ELEMENT_ARRAY_BUFFER, sl.front.size() * sizeof(unsigned), sl.front.data(), GL_STREAM_DRAW);
       count = static_cast<int>(sl.front.size());
     } else {
-      glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, g.ebo);
+      glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, lod ? g.lod_ebo : g.ebo);
     }
     glDrawElements(GL_TRIANGLES, count, GL_UNSIGNED_INT, nullptr);
     glUseProgram(program_);

@@ -19,7 +19,10 @@ class Renderer {
   /// msaa: samples per pixel (0 or 1: none). cull: skip back faces (off only to measure).
   /// interactive_scale: the 3D view's resolution (fraction of each side, (0, 1]) while the user
   /// drags or the timeline plays; at rest it is always drawn at full resolution.
-  Renderer(const FaceKit& kit, const Layout& markers, int msaa = 4, bool cull = true, float interactive_scale = 1.0f);
+  /// interactive_lod: the fraction of each head's triangles drawn then (FaceGeometry::lod_tris;
+  /// 1: the full mesh); at rest always the full mesh.
+  Renderer(const FaceKit& kit, const Layout& markers, int msaa = 4, bool cull = true, float interactive_scale = 1.0f,
+           float interactive_lod = 1.0f);
   ~Renderer();
   Renderer(const Renderer&) = delete;
   Renderer& operator=(const Renderer&) = delete;
@@ -41,7 +44,8 @@ class Renderer {
   double last_draw_ms() const { return draw_ms_; }
   /// Whether the last render() redrew the texture (its content or its resolution changed).
   bool last_drew() const { return drew_; }
-  /// Whether the texture holds a reduced-resolution picture (drawn while interactive).
+  /// Whether the texture holds a reduced picture (drawn while interactive: lower resolution,
+  /// decimated heads).
   bool reduced() const { return reduced_; }
 
  private:
@@ -49,7 +53,7 @@ class Renderer {
   /// every built-in face, or a character's own.
   struct GeometryGL {
     FaceGeometry geo;
-    unsigned color_vbo = 0, ebo = 0, marker_ebo = 0;
+    unsigned color_vbo = 0, ebo = 0, marker_ebo = 0, lod_ebo = 0;
     explicit GeometryGL(FaceGeometry g);
     ~GeometryGL();
     GeometryGL(const GeometryGL&) = delete;
@@ -72,7 +76,7 @@ class Renderer {
   std::map<std::shared_ptr<const FaceRig>, std::shared_ptr<GeometryGL>> characters_;
   int msaa_ = 4;
   bool cull_ = true;
-  float interactive_scale_ = 1.0f;
+  float interactive_scale_ = 1.0f, interactive_lod_ = 1.0f;
   bool drew_ = false, reduced_ = false;
   int width_ = 0, height_ = 0;
   unsigned program_ = 0, surface_program_ = 0, bg_program_ = 0, bg_vao_ = 0;

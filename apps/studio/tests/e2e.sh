@@ -38,10 +38,12 @@ xvfb-run -a -s "-screen 0 1280x800x24" "${run_studio[@]}" --script "$src/apps/st
   2> >(tee "$out/$name-stderr.txt" >&2)
 if [ "$name" = drag ]; then
   # The same script, the whole window redrawn every frame and the 3D view at full resolution
-  # during the drag too: the same pixels at rest, and outside the 3D view during the drag?
+  # with the full meshes during the drag too: the same pixels at rest, and outside the 3D view
+  # during the drag?
   mkdir -p "$out/full"
   xvfb-run -a -s "-screen 0 1280x800x24" "$studio" --script "$src/apps/studio/scripts/e2e_$name.json" \
-    --screenshot-dir "$out/full" --db "$out/mien.db" --width 1280 --height 800 --full-redraw --interactive-scale 1
+    --screenshot-dir "$out/full" --db "$out/mien.db" --width 1280 --height 800 --full-redraw --interactive-scale 1 \
+    --interactive-lod 1
 fi
 if [ "$name" = character ]; then  # the same file again: its cached rig, no fit
   mkdir -p "$out/character-cached"
@@ -80,7 +82,8 @@ if name == "drag":
     far = [vp[0], vp[1], vp[2], max(10, f["brow_left"][1] - 70 - vp[1])]  # the top of the head and background
     d_mouth = compare("drag-0-before.png", "drag-1-during.png", mouth)
     check(d_mouth["changed_fraction"] > 0.05, f"3D pixels around the mouth changed mid-drag: {d_mouth}")
-    # Mid-drag the 3D view is drawn at half resolution (shown stretched): the same head, softer.
+    # Mid-drag the 3D view is drawn at half resolution (shown stretched), decimated heads: the
+    # same head, softer.
     d_far_mid = compare("drag-0-before.png", "drag-1-during.png", far)
     check(d_far_mid["mean_abs"] < 2, f"mid-drag, the top of the head is the same picture at a lower resolution: {d_far_mid}")
     # Released: full resolution again, and only the mouth's surroundings differ from before.
@@ -96,13 +99,13 @@ if name == "drag":
     top = int(s0["widgets"]["status/line"][1])  # not the status line's timings
     for shot in ["drag-0-before.png", "drag-2-after.png", "drag-3-undone.png"]:
         d_full = compare(shot, "full/" + shot, [0, 0, 1280, top], threshold=0)
-        check(d_full["changed"] == 0, f"{shot}: redrawing only what changed, after a drag at half resolution, gives the whole redraw's pixels at full resolution (above the status line): {d_full}")
+        check(d_full["changed"] == 0, f"{shot}: redrawing only what changed, after a drag at half resolution of decimated heads, gives the whole redraw's pixels at full resolution (above the status line): {d_full}")
     fr = s0["faces_rect"]  # during the drag: equal outside the 3D view, the same picture softer inside
     d_left = compare("drag-1-during.png", "full/drag-1-during.png", [0, 0, int(fr[0]), top], threshold=0)
     check(d_left["changed"] == 0, f"drag-1-during.png: redrawing only what changed gives the whole redraw's pixels left of the 3D view: {d_left}")
     d_view = compare("drag-1-during.png", "full/drag-1-during.png", fr)
     check(d_view["mean_abs"] < 2 and d_view["changed_fraction"] < 0.1,
-          f"drag-1-during.png: the half-resolution 3D view is the full one, softer: {d_view}")
+          f"drag-1-during.png: the half-resolution 3D view of decimated heads is the full one, softer: {d_view}")
 elif name == "library":
     s0, s1 = state("library-0.json"), state("library-1.json")
     mouth = set(range(45, 71))  # upper_lip + lower_lip

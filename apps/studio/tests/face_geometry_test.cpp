@@ -1,24 +1,28 @@
 // FaceGeometry::front_facing: what the renderer hands to GL when it culls back faces must hold
-// every triangle GL's own culling keeps, or pixels would go missing.
+// every triangle GL's own culling keeps, or pixels would go missing. FaceGeometry::lod_tris: the
+// decimated head drawn while the view moves is the same surface, and follows the deformation.
 #include <gtest/gtest.h>
 
 #include <array>
+#include <map>
 #include <set>
 
 #include "app_state.h"
 #include "face_geometry.h"
+#include "mien/fit/surface.h"
 #include "studio_fixture.h"
 
 using namespace mien;
 using namespace mien::studio;
 using mien::studio::testing::Fixture;
 
-TEST(FaceGeometry, FrontFacingHoldsEveryTriangleGlKeeps) {
-  const Fixture& fx = Fixture::get();
-  const FaceGeometry g = FaceGeometry::of_kit(fx.kit, fx.db.marker_layout);
-  std::vector<float> buf;
-  Eigen::MatrixXf tn;
-  g.update(buf, tn, fx.kit.neutral().V, true);
+namespace {
+
+// For four views: every triangle of T that GL's culling keeps (counter-clockwise in normalised
+// device coordinates) is in what `select` hands over, and the back is left out.
+template <class Select>
+void check_front_facing(const FaceGeometry& g, const std::vector<float>& buf, const FaceGeometry::Tris& T,
+                        Select&& select) {
   for (const auto [yaw, pitch] : {std::pair{0.0f, 0.0f}, {0.9f, 0.2f}, {3.1f, -0.4f}, {-1.6f, 1.2f}}) {
     Camera cam;
     cam.target = Eigen::Vector3f(0, 0, 0);
@@ -27,27 +31,168 @@ TEST(FaceGeometry, FrontFacingHoldsEveryTriangleGlKeeps) {
     const Eigen::Matrix4f M = camera_matrix(cam, 0.8f);
     const Eigen::Vector3f eye = camera_eye(cam);
     std::vector<unsigned> out;
-    g.front_facing(buf, tn, eye, out);
+    select(eye, out);
     ASSERT_EQ(out.size() % 3, 0u);
     std::set<std::array<unsigned, 3>> kept;
     for (size_t i = 0; i < out.size(); i += 3) kept.insert({out[i], out[i + 1], out[i + 2]});
-    // GL's rule, brute force: counter-clockwise in normalised device coordinates is front.
     long gl_front = 0, missing = 0;
-    for (Eigen::Index t = 0; t < g.tris.rows(); ++t) {
+    for (Eigen::Index t = 0; t < T.rows(); ++t) {
       Eigen::Vector2f p[3];
       for (int k = 0; k < 3; ++k) {
-        const Eigen::Vector4f c = M * Eigen::Vector3f(buf.data() + 6 * g.tris(t, k)).homogeneous();
+        const Eigen::Vector4f c = M * Eigen::Vector3f(buf.data() + 6 * T(t, k)).homogeneous();
         p[k] = c.head<2>() / c.w();
       }
       const Eigen::Vector2f a = p[1] - p[0], b = p[2] - p[0];
       if (a.x() * b.y() - a.y() * b.x() <= 0) continue;
       ++gl_front;
-      const std::array<unsigned, 3> tri{unsigned(g.tris(t, 0)), unsigned(g.tris(t, 1)), unsigned(g.tris(t, 2))};
+      const std::array<unsigned, 3> tri{unsigned(T(t, 0)), unsigned(T(t, 1)), unsigned(T(t, 2))};
       missing += !kept.count(tri);
     }
     EXPECT_EQ(missing, 0) << "yaw " << yaw << " pitch " << pitch;
     // And it does leave out the back: far fewer than all, not many more than GL draws.
-    EXPECT_LT(kept.size(), 0.8 * g.tris.rows()) << "yaw " << yaw;
+    EXPECT_LT(kept.size(), 0.8 * T.rows()) << "yaw " << yaw;
     EXPECT_LT(kept.size(), 1.1 * gl_front) << "yaw " << yaw;
   }
+}
+
+// The largest ratio, over T's edges, of the path between its two ends along E's edges (the full
+// mesh's) to its straight length, in the shape R: near 1 where T follows the surface, large for an
+// edge that jumps across an opening (the lips' slit, an eyelid's) to a vertex near in space only.
+double worst_detour(const FaceGeometry::Tris& T, const FaceGeometry::Tris& E, const Eigen::MatrixXd& R) {
+  std::vector<std::vector<int>> nb(R.rows());
+  for (Eigen::Index t = 0; t < E.rows(); ++t)
+    for (int k = 0; k < 3; ++k) nb[E(t, k)].push_back(E(t, (k + 1) % 3)), nb[E(t, (k + 1) % 3)].push_back(E(t, k));
+  std::set<std::pair<int, int>> edges;
+  for (Eigen::Index t = 0; t < T.rows(); ++t)
+    for (int k = 0; k < 3; ++k) edges.insert(std::minmax(T(t, k), T(t, (k + 1) % 3)));
+  double worst = 0;
+  std::map<int, double> dist;
+  for (const auto [a, b] : edges) {
+    const double len = (R.row(a) - R.row(b)).norm(), limit = 4 * len + 0.05;
+    // Dijkstra from a, no further than limit (a longer detour counts as the limit).
+    dist.clear();
+    std::set<std::pair<double, int>> open{{0.0, a}};
+    dist[a] = 0;
+    double found = limit;
+    while (!open.empty()) {
+      const auto [d, v] = *open.begin();
+      open.erase(open.begin());
+      if (v == b) { found = d; break; }
+      for (int u : nb[v]) {
+        const double du = d + (R.row(v) - R.row(u)).norm();
+        if (du > limit) continue;
+        auto it = dist.find(u);
+        if (it != dist.end() && it->second <= du) continue;
+        if (it != dist.end()) open.erase({it->second, u});
+        dist[u] = du;
+        open.insert({du, u});
+      }
+    }
+    if (len > 1e-9) worst = std::max(worst, found / len);
+  }
+  return worst;
+}
+
+}  // namespace
+
+TEST(FaceGeometry, FrontFacingHoldsEveryTriangleGlKeeps) {
+  const Fixture& fx = Fixture::get();
+  const FaceGeometry g = FaceGeometry::of_kit(fx.kit, fx.db.marker_layout);
+  std::vector<float> buf;
+  Eigen::MatrixXf tn;
+  g.update(buf, tn, fx.kit.neutral().V, true);
+  check_front_facing(g, buf, g.tris, [&](const Eigen::Vector3f& eye, std::vector<unsigned>& out) {
+    g.front_facing(buf, tn, eye, out);
+  });
+}
+
+TEST(FaceGeometry, TheDecimatedHeadIsTheSameSurfaceAndFollowsTheDeformation) {
+  const Fixture& fx = Fixture::get();
+  const FaceGeometry full = FaceGeometry::of_kit(fx.kit, fx.db.marker_layout);
+  EXPECT_EQ(full.lod_tris.rows(), 0) << "no decimated head unless asked for";
+  const FaceGeometry g = FaceGeometry::of_kit(fx.kit, fx.db.marker_layout, 0.25);
+  ASSERT_GT(g.lod_tris.rows(), 0);
+  EXPECT_EQ(g.tris, full.tris) << "the full mesh is unchanged";
+  // About a quarter of the triangles (the scleras kept whole, the hidden irises left out).
+  EXPECT_LT(g.lod_tris.rows(), 0.35 * g.tris.rows());
+  EXPECT_GT(g.lod_tris.rows(), 0.15 * g.tris.rows());
+  // Its vertices are the mesh's own (lod_verts: exactly those it uses).
+  std::set<int> used;
+  for (Eigen::Index i = 0; i < g.lod_tris.size(); ++i) {
+    ASSERT_GE(g.lod_tris.data()[i], 0);
+    ASSERT_LT(g.lod_tris.data()[i], g.num_vertices);
+    used.insert(g.lod_tris.data()[i]);
+  }
+  EXPECT_EQ(std::vector<int>(used.begin(), used.end()), g.lod_verts);
+  // The scleras whole (their painted irises), the irises gone: by the triangles' vertex colours.
+  std::set<std::array<int, 3>> lod;
+  for (Eigen::Index t = 0; t < g.lod_tris.rows(); ++t) {
+    std::array<int, 3> tri{g.lod_tris(t, 0), g.lod_tris(t, 1), g.lod_tris(t, 2)};
+    std::rotate(tri.begin(), std::min_element(tri.begin(), tri.end()), tri.end());
+    lod.insert(tri);
+  }
+  const Mesh& mesh = fx.kit.neutral();
+  long sclera = 0, sclera_kept = 0, iris_kept = 0;
+  for (size_t gi = 0; gi < mesh.groups.size(); ++gi) {
+    const std::string& m = mesh.groups[gi].material;
+    if (!m.starts_with("M_Sclera") && !m.starts_with("M_Iris")) continue;
+    const int last = gi + 1 < mesh.groups.size() ? mesh.groups[gi + 1].first_face : mesh.num_faces();
+    const Eigen::MatrixXi T = mesh.triangles(mesh.groups[gi].first_face, last);
+    for (Eigen::Index t = 0; t < T.rows(); ++t) {
+      std::array<int, 3> tri{T(t, 0), T(t, 1), T(t, 2)};
+      std::rotate(tri.begin(), std::min_element(tri.begin(), tri.end()), tri.end());
+      const bool kept = lod.count(tri) > 0;
+      if (m.starts_with("M_Sclera")) ++sclera, sclera_kept += kept;
+      else iris_kept += kept;
+    }
+  }
+  EXPECT_GT(sclera, 0);
+  EXPECT_EQ(sclera_kept, sclera);
+  EXPECT_EQ(iris_kept, 0);
+
+  // The same surface: every decimated triangle's centre lies near the full mesh, at rest and posed.
+  Eigen::VectorXd w = Eigen::VectorXd::Zero(fx.kit.num_expressions());
+  for (const char* name : {"jawOpen", "mouthSmile_L", "eyeBlink_R"}) {
+    const int e = fx.kit.expression_index(name);
+    ASSERT_GE(e, 0) << name;
+    w(e) = 1.0;
+  }
+  const Eigen::MatrixXd& R = mesh.V;
+  const Eigen::MatrixXd P = fx.kit.pose(R, w);
+  // (The search over the drawn triangles' own vertices: the lashes and shells are not drawn.)
+  std::vector<int> drawn_row(g.num_vertices, -1), drawn;
+  for (Eigen::Index i = 0; i < g.tris.size(); ++i)
+    if (int& r = drawn_row[g.tris.data()[i]]; r < 0) r = static_cast<int>(drawn.size()), drawn.push_back(g.tris.data()[i]);
+  Eigen::MatrixXi F(g.tris.rows(), 3);
+  for (Eigen::Index t = 0; t < g.tris.rows(); ++t)
+    for (int k = 0; k < 3; ++k) F(t, k) = drawn_row[g.tris(t, k)];
+  for (const Eigen::MatrixXd* V : {&R, &P}) {
+    Eigen::MatrixXd D(drawn.size(), 3);
+    for (size_t i = 0; i < drawn.size(); ++i) D.row(static_cast<Eigen::Index>(i)) = V->row(drawn[i]);
+    const SurfaceSearch surface(D, F);
+    double worst = 0, sum = 0;
+    for (Eigen::Index t = 0; t < g.lod_tris.rows(); ++t) {
+      const Eigen::Vector3d c = (V->row(g.lod_tris(t, 0)) + V->row(g.lod_tris(t, 1)) + V->row(g.lod_tris(t, 2))) / 3;
+      const double d = surface.query(c).distance;
+      worst = std::max(worst, d), sum += d;
+    }
+    std::printf("%s: decimated triangles' centres to the full mesh: mean %.4f cm, max %.4f cm\n",
+                V == &R ? "at rest" : "posed", sum / g.lod_tris.rows(), worst);
+    // (The head is ~25 cm across; the largest gaps are on the flat back of the head.)
+    EXPECT_LT(sum / g.lod_tris.rows(), 0.03) << (V == &R ? "at rest" : "posed");
+    EXPECT_LT(worst, 0.3) << (V == &R ? "at rest" : "posed");
+  }
+  // It follows the surface, so it follows the deformation: its edges run along the full mesh
+  // (no jump across the lips' slit or an eyelid's opening, which would tear open as the jaw opens).
+  const double detour = worst_detour(g.lod_tris, g.tris, R);
+  std::printf("largest detour of a decimated edge along the full mesh: %.3f× its length\n", detour);
+  EXPECT_LT(detour, 3.5);
+
+  // What the renderer hands to GL of it when culling: every triangle GL keeps.
+  std::vector<float> buf;
+  Eigen::MatrixXf tn;
+  g.update(buf, tn, P, true);
+  check_front_facing(g, buf, g.lod_tris, [&](const Eigen::Vector3f& eye, std::vector<unsigned>& out) {
+    g.lod_front_facing(buf, eye, out);
+  });
 }
