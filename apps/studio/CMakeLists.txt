@@ -22,7 +22,7 @@ if(MIEN_BUILD_TESTS)
   find_package(GTest REQUIRED)
   include(GoogleTest)
   add_executable(mien_studio_tests tests/studio_test.cpp tests/posing_test.cpp tests/redraw_test.cpp tests/session_test.cpp tests/timeline_test.cpp tests/photo_test.cpp
-                 tests/character_test.cpp tests/face_geometry_test.cpp)
+                 tests/character_test.cpp tests/face_geometry_test.cpp tests/stroke_test.cpp)
   target_link_libraries(mien_studio_tests PRIVATE mien_studio_ui GTest::gtest GTest::gtest_main)
   target_compile_definitions(mien_studio_tests PRIVATE MIEN_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
                              MIEN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

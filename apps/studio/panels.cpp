@@ -23,6 +23,61 @@ void same_line_if_fits(float width) {
   if (right < ImGui::GetWindowPos().x + ImGui::GetWindowContentRegionMax().x) ImGui::SameLine();
 }
 
+// One variable-width line as a single strip: at each point a full-colour core of the width less
+// 0.2 px (at least 0.8 px) and a 1-pixel anti-aliased fringe on each side, mitred joints (at most
+// 2×). A segment is 6 triangles; a quad per segment and a disc per joint were ~38, and llvmpipe's
+// cost for the portrait follows its triangle count. (The core's extra 0.4 px a side keeps the ink's
+// weight: the overlapping quads' fringes drew thin lines darker than their width.)
+void stroke_strip(ImDrawList* dl, const std::vector<ImVec2>& pts, const std::vector<float>& wid, bool closed,
+                  ImU32 col) {
+  std::vector<ImVec2> p;
+  std::vector<float> w;
+  for (size_t i = 0; i < pts.size(); ++i) {  // coincident points would have no direction
+    if (!p.empty() && std::abs(pts[i].x - p.back().x) + std::abs(pts[i].y - p.back().y) < 1e-4f) continue;
+    p.push_back(pts[i]), w.push_back(wid[i]);
+  }
+  if (closed && p.size() > 2 && std::abs(p[0].x - p.back().x) + std::abs(p[0].y - p.back().y) < 1e-4f) p.pop_back(), w.pop_back();
+  const int n = static_cast<int>(p.size());
+  if (n < 2) return;
+  closed = closed && n > 2;
+  const int segs = closed ? n : n - 1;
+  std::vector<ImVec2> sn(segs);  // unit normals of the segments
+  for (int k = 0; k < segs; ++k) {
+    const ImVec2 d(p[(k + 1) % n].x - p[k].x, p[(k + 1) % n].y - p[k].y);
+    const float len = std::sqrt(d.x * d.x + d.y * d.y);
+    sn[k] = ImVec2(-d.y / len, d.x / len);
+  }
+  const ImU32 clear = col & ~IM_COL32_A_MASK;
+  dl->PrimReserve(6 * 3 * segs, 4 * n);
+  const ImDrawIdx base = static_cast<ImDrawIdx>(dl->_VtxCurrentIdx);
+  const ImVec2 uv = ImGui::GetFontTexUvWhitePixel();
+  for (int i = 0; i < n; ++i) {
+    const bool end = !closed && (i == 0 || i == n - 1);
+    const ImVec2 b = sn[end && i == n - 1 ? segs - 1 : i % segs];
+    const ImVec2 a = end ? b : sn[(i + segs - 1) % segs];
+    ImVec2 m(a.x + b.x, a.y + b.y);
+    const float ml = std::sqrt(m.x * m.x + m.y * m.y);
+    m = ml < 1e-6f ? b : ImVec2(m.x / ml, m.y / ml);
+    const float mitre = 1.0f / std::max(0.5f, m.x * b.x + m.y * b.y);
+    const float core = (std::max(0.0f, (w[i] - 1.0f) / 2) + 0.4f) * mitre, outer = core + mitre;
+    dl->PrimWriteVtx(ImVec2(p[i].x + m.x * outer, p[i].y + m.y * outer), uv, clear);
+    dl->PrimWriteVtx(ImVec2(p[i].x + m.x * core, p[i].y + m.y * core), uv, col);
+    dl->PrimWriteVtx(ImVec2(p[i].x - m.x * core, p[i].y - m.y * core), uv, col);
+    dl->PrimWriteVtx(ImVec2(p[i].x - m.x * outer, p[i].y - m.y * outer), uv, clear);
+  }
+  for (int k = 0; k < segs; ++k) {
+    const int i = 4 * k, j = 4 * ((k + 1) % n);
+    for (int q = 0; q < 3; ++q) {
+      const ImDrawIdx a = base + i + q, b = base + i + q + 1, c = base + j + q + 1, d = base + j + q;
+      dl->PrimWriteIdx(a), dl->PrimWriteIdx(b), dl->PrimWriteIdx(c);
+      dl->PrimWriteIdx(a), dl->PrimWriteIdx(c), dl->PrimWriteIdx(d);
+    }
+  }
+  if (!closed)  // round ends, as the discs at every joint gave
+    for (int i : {0, n - 1})
+      if (w[i] > 1.6f) dl->AddCircleFilled(p[i], w[i] / 2, col, 10);
+}
+
 namespace {
 
 // Key codes as the GLFW backend stores them in io.KeysDown (GLFW letter codes are ASCII).
@@ -94,20 +149,7 @@ void draw_strokes(ImDrawList* dl, const std::vector<Stroke>& strokes, const Map&
       fill_polygon(dl, p, col);
       dl->Flags = flags;
     }
-    const int segs = st.closed ? n : n - 1;
-    for (int i = 0; i < segs; ++i) {
-      const int j = (i + 1) % n;
-      ImVec2 d(p[j].x - p[i].x, p[j].y - p[i].y);
-      const float len = std::sqrt(d.x * d.x + d.y * d.y);
-      if (len < 1e-4f) continue;
-      const ImVec2 nrm(-d.y / len, d.x / len);
-      const float a = w[i] / 2, b = w[j] / 2;
-      dl->AddQuadFilled(ImVec2(p[i].x + nrm.x * a, p[i].y + nrm.y * a), ImVec2(p[j].x + nrm.x * b, p[j].y + nrm.y * b),
-                        ImVec2(p[j].x - nrm.x * b, p[j].y - nrm.y * b), ImVec2(p[i].x - nrm.x * a, p[i].y - nrm.y * a),
-                        col);
-    }
-    for (int i = 0; i < n; ++i)
-      if (w[i] > 1.6f) dl->AddCircleFilled(p[i], w[i] / 2, col, 10);
+    stroke_strip(dl, p, w, st.closed, col);
   }
 }
 
@@ -612,21 +654,23 @@ void draw_portrait_panel(AppState& s) {
     });
   guarded(s, [&] { draw_strokes(dl, feature_strokes(s.doc.portrait, s.db->portrait_layout), map, s.view.scale, kInk); });
   const float r = std::clamp(static_cast<float>(s.view.scale * 0.09), 3.0f, 6.0f);
+  // The points' discs and rings: ImGui's own segment count for their radius (0.3 px from a true
+  // circle, 8–10 segments here), not 16: 71 points were a third of the portrait's triangles.
   const std::vector<int> moved = moved_points(s);  // the selection and, when symmetric, its mirror
   for (int i = 0; i < s.db->num_points(); ++i) {
     const ImVec2 p = v2(point_on_screen(s, i));
     if (!contains(s.selection, i) && contains(moved, i)) {
-      dl->AddCircleFilled(p, r + 0.5f, IM_COL32(255, 214, 160, 255), 16);
-      dl->AddCircle(p, r + 0.5f, kSelected, 16, 1.6f);
+      dl->AddCircleFilled(p, r + 0.5f, IM_COL32(255, 214, 160, 255), 0);
+      dl->AddCircle(p, r + 0.5f, kSelected, 0, 1.6f);
     } else if (contains(s.selection, i)) {
-      dl->AddCircleFilled(p, r + 1.5f, kSelected, 16);
-      dl->AddCircle(p, r + 1.5f, IM_COL32(120, 60, 0, 255), 16, 1.2f);
+      dl->AddCircleFilled(p, r + 1.5f, kSelected, 0);
+      dl->AddCircle(p, r + 1.5f, IM_COL32(120, 60, 0, 255), 0, 1.2f);
     } else if (contains(s.doc.pinned, i)) {  // pinned: solid, where a free point is hollow
-      dl->AddCircleFilled(p, r + 0.5f, kPoint, 16);
-      dl->AddCircle(p, r + 0.5f, IM_COL32(20, 40, 90, 255), 16, 1.2f);
+      dl->AddCircleFilled(p, r + 0.5f, kPoint, 0);
+      dl->AddCircle(p, r + 0.5f, IM_COL32(20, 40, 90, 255), 0, 1.2f);
     } else {
-      dl->AddCircleFilled(p, r, IM_COL32(255, 255, 255, 230), 16);
-      dl->AddCircle(p, r, kPoint, 16, 1.6f);
+      dl->AddCircleFilled(p, r, IM_COL32(255, 255, 255, 230), 0);
+      dl->AddCircle(p, r, kPoint, 0, 1.6f);
     }
     if (contains(s.doc.pinned, i))  // and a dark centre, selected or not
       dl->AddCircleFilled(p, std::max(1.5f, r * 0.4f), IM_COL32(30, 32, 40, 255), 10);

@@ -2,6 +2,10 @@
 // The studio's panels, each a free function drawing one part of the window from an AppState
 // (Dear ImGui, immediate mode). They need an ImGui context and frame, nothing else: tests run
 // them under a null context (no GPU).
+#include <imgui.h>
+
+#include <vector>
+
 #include "app_state.h"
 
 namespace mien::studio {
@@ -29,6 +33,12 @@ void draw_faces_panel(AppState& s);
 void draw_status_line(AppState& s);
 /// The status line's height (pixels) at a width, wrapped as draw_status_line draws it.
 float status_line_height(const AppState& s, float width);
+
+/// Draws a line through pts with a width (pixels) per point, closed or not, as one triangle strip
+/// (6 triangles a segment): the width less 0.2 px (at least 0.8) at full colour, a 1-pixel
+/// anti-aliased fringe each side, mitred joints (at most twice), round ends on an open line wider
+/// than 1.6 px.
+void stroke_strip(ImDrawList* dl, const std::vector<ImVec2>& pts, const std::vector<float>& wid, bool closed, ImU32 col);
 
 /// Continues the row when an item of `width` pixels still fits in the window, else wraps.
 void same_line_if_fits(float width);

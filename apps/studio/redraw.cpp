@@ -67,6 +67,21 @@ PixelRect hull(const PixelRect& a, const PixelRect& b) {
   return {std::min(a.x0, b.x0), std::min(a.y0, b.y0), std::max(a.x1, b.x1), std::max(a.y1, b.y1)};
 }
 
+template <class Cmds>
+bool same_cmds(const Cmds& a, const Cmds& b) {
+  if (a.size() != b.size()) return false;
+  for (size_t i = 0; i < a.size(); ++i)
+    if (!same_clip(a[i].clip, b[i].clip) || a[i].texture != b[i].texture || a[i].vtx_offset != b[i].vtx_offset ||
+        a[i].idx_offset != b[i].idx_offset || a[i].count != b[i].count)
+      return false;
+  return true;
+}
+
+template <class T>
+bool same_bytes(const std::vector<T>& a, const std::vector<T>& b) {
+  return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
+}
+
 }  // namespace
 
 std::vector<PixelRect> merge_rects(std::vector<PixelRect> rects, size_t max_rects) {
@@ -92,13 +107,17 @@ std::vector<PixelRect> merge_rects(std::vector<PixelRect> rects, size_t max_rect
 std::vector<PixelRect> RedrawTracker::update(const ImDrawData& dd) {
   const int w = static_cast<int>(dd.DisplaySize.x * dd.FramebufferScale.x);
   const int h = static_cast<int>(dd.DisplaySize.y * dd.FramebufferScale.y);
-  std::vector<List> now(dd.CmdListsCount);
+  // This frame's lists go into the storage of the frame before last (its capacity kept: the
+  // library's and the portrait's lists are megabytes, and fresh ones cost page faults a frame).
+  std::vector<List> now = std::move(spare_);
+  now.resize(dd.CmdListsCount);
   for (int l = 0; l < dd.CmdListsCount; ++l) {
     const ImDrawList& src = *dd.CmdLists[l];
     List& L = now[l];
     L.owner = src._OwnerName ? src._OwnerName : "";
     L.vtx.assign(src.VtxBuffer.begin(), src.VtxBuffer.end());
     L.idx.assign(src.IdxBuffer.begin(), src.IdxBuffer.end());
+    L.cmds.clear();
     for (const ImDrawCmd& c : src.CmdBuffer)
       if (!c.UserCallback) L.cmds.push_back({c.ClipRect, c.TextureId, c.VtxOffset, c.IdxOffset, c.ElemCount});
   }
@@ -110,6 +129,10 @@ std::vector<PixelRect> RedrawTracker::update(const ImDrawData& dd) {
     if (w > 0 && h > 0) dirty.push_back({0, 0, w, h});
   } else {
     for (size_t l = 0; l < now.size(); ++l) {
+      // Byte for byte the same list (most windows, most frames): nothing of it changed.
+      if (same_bytes(now[l].vtx, lists_[l].vtx) && same_bytes(now[l].idx, lists_[l].idx) &&
+          same_cmds(now[l].cmds, lists_[l].cmds))
+        continue;
       std::vector<TriRef> a, b;
       each_triangle(lists_[l].vtx, lists_[l].idx, lists_[l].cmds, [&](const TriRef& t) { a.push_back(t); });
       each_triangle(now[l].vtx, now[l].idx, now[l].cmds, [&](const TriRef& t) { b.push_back(t); });
@@ -132,6 +155,7 @@ std::vector<PixelRect> RedrawTracker::update(const ImDrawData& dd) {
       if (!box.empty()) dirty.push_back(to_pixels(box, dd, w, h));
     }
   }
+  spare_ = std::move(lists_);
   lists_ = std::move(now);
   valid_ = true;
   width_ = w, height_ = h;

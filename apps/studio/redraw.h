@@ -43,7 +43,7 @@ class RedrawTracker {
     std::vector<ImDrawIdx> idx;
     std::vector<Cmd> cmds;
   };
-  std::vector<List> lists_;
+  std::vector<List> lists_, spare_;  ///< last frame's; the frame before's, reused (no allocation a frame)
   bool valid_ = false;
   int width_ = 0, height_ = 0;
 };

@@ -62,6 +62,11 @@ TEST(StudioRedraw, OnlyWhatChangedIsRedrawn) {
   EXPECT_TRUE(inside(moved[0], 390, 390, 410, 410)) << "covers where the dot was";
   EXPECT_TRUE(inside(moved[0], 430, 390, 450, 410)) << "and where it is";
   EXPECT_LT(moved[0].area(), 800 * 600 / 100) << "and little else";
+  const std::vector<PixelRect> back = f.frame("hello", 400);  // against the last frame, not the one before
+  ASSERT_EQ(back.size(), 1u);
+  EXPECT_TRUE(inside(back[0], 390, 390, 410, 410) && inside(back[0], 430, 390, 450, 410)) << "moved back";
+  EXPECT_TRUE(f.frame("hello", 400).empty()) << "and then still";
+  f.frame("hello", 440);
 
   const std::vector<PixelRect> text = f.frame("hello, world", 440);
   ASSERT_EQ(text.size(), 1u);
