@@ -232,5 +232,35 @@ TEST(PoserTest, ShuffledIdentityAsCharacterPosesLikeTheBuiltInFace) {
   }
 }
 
+// pose() sums the kit's shapes once for all built-in faces: each face must come out exactly as
+// posing it alone does, whatever its identity and wherever a face with other deltas sits.
+TEST(PoserTest, FacesSharingTheKitsDeltasPoseExactlyAsEachAlone) {
+  MIEN_REQUIRE_DATA();
+  const FaceKit& kit = test::default_kit();
+  const MotionFrames f = test::default_frames().select_take(0, true);
+  const Database db = build_database(kit, test::default_markers(), test::default_portrait(), f);
+  Poser poser(db, kit);
+  poser.add_face("a", random_identity(kit.num_identities(), 3));
+  // A face with its own deltas between the built-in ones: the kit's shapes scaled by 2.
+  auto rig = std::make_shared<FaceRig>(*poser.faces()[0].rig);
+  rig->name = "own deltas";
+  std::vector<Eigen::MatrixXd> doubled;
+  for (int e = 0; e < rig->expressions->num_expressions(); ++e) doubled.push_back(2 * rig->expressions->delta(e));
+  rig->expressions = std::make_shared<ExpressionDeltas>(rig->expressions->names(), doubled);
+  poser.add_rig(rig);
+  poser.add_face("b", random_identity(kit.num_identities(), 4));
+  poser.add_face("c");
+  for (int frame : {120, 700}) {
+    const Match m = match_portrait(db, f.portraits.row(frame));
+    poser.pose(m, DeformerKind::Blendshapes);
+    for (int i = 0; i < 4; ++i)
+      EXPECT_EQ(poser.faces()[i].posed, poser.posed(i, m, DeformerKind::Blendshapes)) << "face " << i << ", frame " << frame;
+    const Eigen::MatrixXd d0 = poser.faces()[0].posed - poser.faces()[0].rest;
+    const Eigen::MatrixXd d1 = poser.faces()[1].posed - poser.faces()[1].rest;
+    EXPECT_LT((d1 - 2 * d0).cwiseAbs().maxCoeff(), 1e-4) << "the face with its own deltas used them";
+    EXPECT_GT(d0.norm(), 0.1);
+  }
+}
+
 }  // namespace
 }  // namespace mien

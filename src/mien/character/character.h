@@ -49,6 +49,11 @@ class ExpressionDeltas {
   /// Sets V to rest + Σ w_e Δ_e writing only the active vertices: V must already equal `rest`
   /// elsewhere (a previous pose_into with the same rest), or have another size (then V = rest).
   void pose_into(const Eigen::MatrixXd& rest, const Eigen::VectorXd& w, Eigen::MatrixXd& V) const;
+  /// Σ w_e Δ_e packed like basis()'s rows: (3·|active|) floats, xyz per active vertex. Faces
+  /// sharing these deltas (the built-in identities) share one sum.
+  void sum_into(const Eigen::VectorXd& w, Eigen::VectorXf& d) const;
+  /// pose_into with the sum already made by sum_into.
+  void pose_from_sum(const Eigen::MatrixXd& rest, const Eigen::VectorXf& d, Eigen::MatrixXd& V) const;
   /// Returns the #V×3 displacement of expression e at weight 1.
   Eigen::MatrixXd delta(int e) const;
   /// Returns the same deltas for vertices `map[i]` of this set as vertex i of a new one
@@ -58,6 +63,8 @@ class ExpressionDeltas {
  private:
   /// V(active) = (base or V)(active) + Σ w_e Δ_e.
   void blend(const Eigen::MatrixXd* base, Eigen::MatrixXd& V, const Eigen::VectorXd& w) const;
+  /// V(active) = (base or V)(active) + d.
+  void apply(const Eigen::MatrixXd* base, const Eigen::VectorXf& d, Eigen::MatrixXd& V) const;
   std::vector<std::string> names_;
   int num_vertices_ = 0;
   std::vector<int> active_;

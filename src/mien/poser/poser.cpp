@@ -109,9 +109,24 @@ Eigen::MatrixXd Poser::posed(int i, const Match& m, DeformerKind kind) const {
 void Poser::pose(const Match& m, DeformerKind kind) {
   const bool reset = kind != last_kind_;  // the other route may have moved other vertices
   last_kind_ = kind;
+  // Faces posed by blendshapes that share one expression set (every built-in identity shares
+  // the kit's) share one sum of the shapes: the sum reads ~12 MB, each face's write 0.5 MB.
+  std::vector<std::pair<const ExpressionDeltas*, Eigen::VectorXf>> sums;
+  const Eigen::VectorXd w = m.expression.transpose();
   for (Face& f : faces_) {
     if (reset) f.posed = f.rest;
-    pose_into(f, m, kind, f.posed);
+    if (kind != DeformerKind::Blendshapes && f.deformer) {
+      pose_into(f, m, kind, f.posed);
+      continue;
+    }
+    const ExpressionDeltas* x = f.rig->expressions.get();
+    auto it = std::find_if(sums.begin(), sums.end(), [&](const auto& s) { return s.first == x; });
+    if (it == sums.end()) {
+      sums.emplace_back(x, Eigen::VectorXf());
+      it = std::prev(sums.end());
+      x->sum_into(w, it->second);
+    }
+    x->pose_from_sum(f.rest, it->second, f.posed);
   }
 }
 
