@@ -25,6 +25,7 @@
 
 #ifdef MIEN_HAVE_FAISS
 #include <faiss/IndexFlat.h>
+#include <faiss/IndexHNSW.h>
 #include <faiss/IndexIVFFlat.h>
 #include <omp.h>
 #endif
@@ -189,6 +190,8 @@ struct ScaleOpts {
   int leaf_size = 0;  // 0: the KdTree default
   std::string kd_eps = "0.5,1,2,4";  // approximate KD-tree rows: (1+ε)-bounded search
   double ivf_recall = 0.95;
+  double hnsw_recall = 0.99;
+  int hnsw_m = 0;  // 0: no HNSW row (its build takes minutes at 10^6)
   std::string json, markdown, plot;
 };
 
@@ -387,6 +390,31 @@ SizeResult run_size(const FaceKit& kit, const Layout& mk, const Layout& pt, cons
     ir.recall = recall_at(got, exact);
     r.index.push_back(ir);
   }
+  if (o.hnsw_m > 0) {
+    // HNSW (Malkov & Yashunin): a graph walked greedily from the top layer; efSearch, the
+    // candidate list of the bottom layer, is doubled until the recall target is reached.
+    IndexResult hr;
+    t0 = Clock::now();
+    c0 = cpu_seconds();
+    faiss::IndexHNSWFlat hnsw(d, o.hnsw_m);
+    hnsw.add(n, Xf.data());
+    hr.build_s = seconds_since(t0);
+    hr.build_cpu_s = cpu_seconds() - c0;
+    // Vectors + 2M neighbours on the bottom layer (int32) and ~M on the few upper ones.
+    hr.memory_mb = (4.0 * d + 4.0 * 2 * o.hnsw_m * 1.07) * static_cast<double>(n) / 1e6;
+    int ef = 8;
+    for (;; ef *= 2) {
+      hnsw.hnsw.efSearch = ef;
+      for (int i = 0; i < nq; ++i) search(hnsw, i);
+      hr.recall = recall_at(got, exact);
+      if (hr.recall >= o.hnsw_recall || ef >= 4096) break;
+    }
+    hr.name = "FAISS IndexHNSWFlat";
+    hr.note = "M " + std::to_string(o.hnsw_m) + ", efSearch " + std::to_string(ef);
+    hr.query = stats_of(time_calls(nq, [&](int i) { search(hnsw, i); }));
+    hr.recall = recall_at(got, exact);
+    r.index.push_back(hr);
+  }
 #endif
   for (auto& x : r.index) x.speedup = x.query.median > 0 ? r.index[0].query.median / x.query.median : 0;
   return r;
@@ -514,7 +542,7 @@ void register_bench(CLI::App& app) {
       "Timings on one core. Without --scale: per-stage latency of one query on the default database "
       "(PCA projection, kNN, blend, refine, deformation of 1 and 4 faces; median and p95 of N). With --scale: "
       "for each database size (real frames, then exact convex blends of 2-3 of them), build time, memory and K=3 "
-      "query time of the KD-tree against brute force and FAISS (IndexFlatL2, IndexIVFFlat), with recall@3");
+      "query time of the KD-tree against brute force and FAISS (IndexFlatL2, IndexIVFFlat, IndexHNSWFlat), with recall@3");
   auto so = std::make_shared<StageOpts>();
   auto o = std::make_shared<ScaleOpts>();
   auto scale = std::make_shared<bool>(false);
@@ -530,6 +558,8 @@ void register_bench(CLI::App& app) {
   c->add_option("--kd-eps", o->kd_eps, "scale: ε of the (1+ε)-approximate KD-tree rows, comma-separated (empty: none)")
       ->capture_default_str();
   c->add_option("--ivf-recall", o->ivf_recall, "scale: recall@3 the IVF nprobe must reach")->capture_default_str();
+  c->add_option("--hnsw-recall", o->hnsw_recall, "scale: recall@3 the HNSW efSearch must reach")->capture_default_str();
+  c->add_option("--hnsw-m", o->hnsw_m, "scale: HNSW graph degree M (0: no HNSW row; 16 is FAISS's usual)")->capture_default_str()->check(CLI::Range(0, 128));
   output(c->add_option("--json", o->json, "scale: also write the results as JSON"));
   output(c->add_option("--markdown", o->markdown, "scale: also write the Markdown tables (machine, date, command) to a file"));
   output(c->add_option("--plot", o->plot, "scale: also plot query time vs size (log-log PNG, needs gnuplot)"));
