@@ -18,6 +18,7 @@
 #include "panels.h"
 #include "mien/core/errors.h"
 #include "mien/core/paths.h"
+#include "mien/core/similarity.h"
 #include "mien/facekit/facekit.h"
 #include "mien/landmarks/landmarks.h"
 
@@ -59,21 +60,6 @@ const PhotoFitter& fitter(const FaceKit& kit) {
   return *f;
 }
 
-// The 2D similarity (Umeyama) taking points a (n×2) onto b (n×2): b ≈ A·a + t.
-void similarity_2d(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, Eigen::Matrix2d& A, Eigen::Vector2d& t) {
-  const Eigen::RowVector2d ma = a.colwise().mean(), mb = b.colwise().mean();
-  const Eigen::MatrixXd ca = a.rowwise() - ma, cb = b.rowwise() - mb;
-  const Eigen::Matrix2d C = cb.transpose() * ca / static_cast<double>(a.rows());
-  Eigen::JacobiSVD<Eigen::Matrix2d> svd(C, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix2d S = Eigen::Matrix2d::Identity();
-  if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) S(1, 1) = -1;
-  const Eigen::Matrix2d R = svd.matrixU() * S * svd.matrixV().transpose();
-  const double var = ca.rowwise().squaredNorm().mean();
-  const double scale = var > 0 ? (svd.singularValues().asDiagonal() * S).trace() / var : 1.0;
-  A = scale * R;
-  t = mb.transpose() - A * ma.transpose();
-}
-
 // Fits the kit to the photo's landmarks (those the user placed trusted more) and aligns the
 // photo to the default face's landmarks posed with the fitted expression (so the photo sits
 // where "Fit to photo" puts the portrait).
@@ -89,7 +75,9 @@ void fit_and_align(const FaceKit& kit, PhotoRef& p) {
   Eigen::MatrixXd q(68, 2);
   q.col(0) = p.landmarks.col(0);
   q.col(1) = -p.landmarks.col(1);
-  similarity_2d(q, M.leftCols(2), p.A, p.t);
+  const SimilarityTransform<2> T = umeyama<2>(q, M.leftCols(2));
+  p.A = T.linear();
+  p.t = T.translation;
 }
 
 // Reads the image and fits it: with `landmarks` given (a session's), dlib is not needed.

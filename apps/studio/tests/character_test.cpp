@@ -170,6 +170,17 @@ class CharacterStudioTest : public StudioTest {
     write_character(p.string(), ch, id.mesh);
     return p.string();
   }
+  // A mesh file (one triangle: a fit of it would fail) whose rig `name` is already in the cache
+  // under its key; opens it and returns its path.
+  fs::path open_cached_character(const std::string& name) {
+    const fs::path mesh = dir / "head.obj";
+    write_text(mesh, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    const std::string rig = write_rig(name);
+    fs::create_directories(s.character_cache_dir);
+    fs::copy_file(rig, character_cache_file(s.character_cache_dir, mesh.string()));
+    open_character(s, mesh.string());
+    return mesh;
+  }
   fs::path dir;
 };
 
@@ -225,12 +236,7 @@ TEST_F(CharacterStudioTest, OldSessionsAndMissingCharacters) {
 
 TEST_F(CharacterStudioTest, CachedRigOpensWithoutAFit) {
   // A mesh file whose rig is in the cache under its key: opening it loads the rig, no fit runs.
-  const fs::path mesh = dir / "head.obj";
-  write_text(mesh, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
-  const std::string rig = write_rig("Cached");
-  fs::create_directories(s.character_cache_dir);
-  fs::copy_file(rig, character_cache_file(s.character_cache_dir, mesh.string()));
-  open_character(s, mesh.string());
+  const fs::path mesh = open_cached_character("Cached");
   EXPECT_FALSE(character_jobs_running(s)) << "the cached rig is used";
   ASSERT_EQ(s.doc.faces.size(), 2u);
   EXPECT_EQ(s.poser->faces()[1].rig->num_vertices(), Fixture::get().kit.num_vertices());
@@ -300,12 +306,7 @@ TEST_F(CharacterStudioTest, DraggedLandmarkIsRefitWhereItWasPut) {
 // A saved session keeps its characters' rigs beside it (SESSION.characters/): a studio with an
 // empty cache of its own opens it without a fit; without that folder the same session fits again.
 TEST_F(CharacterStudioTest, SavedSessionKeepsItsCharactersRigsBesideIt) {
-  const fs::path mesh = dir / "head.obj";
-  write_text(mesh, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
-  const std::string rig = write_rig("Beside");
-  fs::create_directories(s.character_cache_dir);
-  fs::copy_file(rig, character_cache_file(s.character_cache_dir, mesh.string()));
-  open_character(s, mesh.string());
+  const fs::path mesh = open_cached_character("Beside");
   ASSERT_EQ(s.doc.faces.size(), 2u);
   const fs::path session = dir / "look.json";
   save_session(s, session.string());
@@ -313,7 +314,7 @@ TEST_F(CharacterStudioTest, SavedSessionKeepsItsCharactersRigsBesideIt) {
   EXPECT_EQ(session_characters_dir(session.string()), beside.string());
   const std::string stored = character_cache_file(beside.string(), mesh.string());
   ASSERT_TRUE(fs::exists(stored)) << "the rig is stored beside the session";
-  EXPECT_EQ(fs::file_size(stored), fs::file_size(rig));
+  EXPECT_EQ(fs::file_size(stored), fs::file_size(dir / "Beside.rig.glb"));
   // Another studio whose own cache is empty (another account): the rig comes from beside it.
   const auto fresh = [&](const std::string& cache) {
     auto t = std::make_unique<AppState>();

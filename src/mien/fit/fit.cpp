@@ -35,24 +35,6 @@ void check_mesh(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
   if (F.minCoeff() < 0 || F.maxCoeff() >= V.rows()) throw InvalidInput("fit: triangles index past the vertices");
 }
 
-// Weighted Umeyama: the similarity taking rows of A onto rows of B in least squares.
-Similarity similarity_fit(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, const Eigen::VectorXd& w) {
-  const double W = w.sum();
-  const Eigen::RowVector3d ma = (w.asDiagonal() * A).colwise().sum() / W;
-  const Eigen::RowVector3d mb = (w.asDiagonal() * B).colwise().sum() / W;
-  const Eigen::MatrixXd a = A.rowwise() - ma, b = B.rowwise() - mb;
-  const Eigen::Matrix3d C = b.transpose() * w.asDiagonal() * a / W;
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(C, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d S = Eigen::Matrix3d::Identity();
-  if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) S(2, 2) = -1;
-  Similarity T;
-  T.rotation = svd.matrixU() * S * svd.matrixV().transpose();
-  const double var_a = (w.asDiagonal() * a.rowwise().squaredNorm()).sum() / W;
-  T.scale = var_a > 0 ? (svd.singularValues().asDiagonal() * S).trace() / var_a : 1.0;
-  T.translation = mb.transpose() - T.scale * T.rotation * ma.transpose();
-  return T;
-}
-
 double rms(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B) {
   return std::sqrt((A - B).rowwise().squaredNorm().mean());
 }
@@ -64,10 +46,6 @@ bool report(const FitProgress& progress, const std::string& stage, double f) {
 }
 
 }  // namespace
-
-Eigen::MatrixXd Similarity::apply(const Eigen::MatrixXd& X) const {
-  return ((scale * X * rotation.transpose()).rowwise() + translation.transpose()).eval();
-}
 
 Eigen::MatrixXd FitResult::pose(const Eigen::VectorXd& w) const {
   if (w.size() != deltas.cols()) throw InvalidInput("pose: expected " + std::to_string(deltas.cols()) + " weights");
@@ -282,7 +260,7 @@ FitResult fit_character(const FaceKit& kit, const std::string& kit_dir, const La
   for (int i = 0; i <= 16; ++i) lw[i] = opt.jaw_weight;
   Eigen::MatrixXd KL(68, 3);
   for (int i = 0; i < 68; ++i) KL.row(i) = N.row(kit_lm[i]);
-  Similarity S = similarity_fit(KL, LM, lw);
+  Similarity S = umeyama<3>(KL, LM, lw);
   out.residuals.landmark_rms_similarity = rms(S.apply(KL), LM);
   // A face's landmarks span a few cm and the kit's fit them to a fraction of their spread;
   // points scattered on a sphere or a hand do not.
@@ -356,7 +334,7 @@ FitResult fit_character(const FaceKit& kit, const std::string& kit_dir, const La
         Pb.row(j) = (S.scale * S.rotation * dst[j] + S.translation).transpose();
         pw[j] = wt[j];
       }
-      S = similarity_fit(Pa, Pb, pw);
+      S = umeyama<3>(Pa, Pb, pw);
     }
   }
   out.similarity = S;

@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include "mien/core/similarity.h"
+
 namespace mien {
 
 class FaceKit;
@@ -38,12 +40,7 @@ struct FitLandmarks {
 };
 
 /// A similarity x ↦ s·R·x + t (kit frame → character frame).
-struct Similarity {
-  double scale = 1;
-  Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
-  Eigen::Vector3d translation = Eigen::Vector3d::Zero();
-  Eigen::MatrixXd apply(const Eigen::MatrixXd& X) const;  ///< X: #X×3 rows.
-};
+using Similarity = SimilarityTransform<3>;
 
 /// How well the fit went, all distances in cm.
 struct FitResiduals {
