@@ -235,11 +235,14 @@ void poll_character_jobs(AppState& s) {
       s.error = done->error;
     } else if (done->result) {
       const bool refit = done->refit;
+      // A file with its own ARKit shapes is not fitted: say what drives it.
+      const bool own = done->result->method == "blendshapes";
       guarded(s, [&] {
         register_character(s, done->path, std::move(*done->result));
         if (refit) refresh_character_faces(s, done->path);
         else add_character_face(s, done->path);
-        s.notice = (refit ? "refitted " : "fitted ") + done->name +
+        s.notice = (own ? "opened " + done->name + ": driven by its own ARKit blendshapes, no fit"
+                        : (refit ? "refitted " : "fitted ") + done->name) +
                    (done->cache_error.empty() ? "" : " (not cached: " + done->cache_error + ")");
       });
       if (refit && s.characters->landmarks_face >= 0) set_landmarks_mode(s, s.characters->landmarks_face);
