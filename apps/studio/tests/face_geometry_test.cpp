@@ -113,6 +113,7 @@ TEST(FaceGeometry, TheDecimatedHeadIsTheSameSurfaceAndFollowsTheDeformation) {
   const FaceGeometry g = FaceGeometry::of_kit(fx.kit, fx.db.marker_layout, 0.25);
   ASSERT_GT(g.lod_tris.rows(), 0);
   EXPECT_EQ(g.tris, full.tris) << "the full mesh is unchanged";
+  std::printf("decimated head: %ld of %ld triangles\n", long(g.lod_tris.rows()), long(g.tris.rows()));
   // About a quarter of the triangles (the scleras kept whole, the hidden irises left out).
   EXPECT_LT(g.lod_tris.rows(), 0.35 * g.tris.rows());
   EXPECT_GT(g.lod_tris.rows(), 0.15 * g.tris.rows());
