@@ -56,7 +56,7 @@ TEST(PropagationTest, HierarchyHasSevenLeavesTwoMiddlesAndRoot) {
   for (const auto& n : m.nodes) {
     if (n.children.empty()) {
       ++leaves;
-      EXPECT_EQ(n.pca.dims(), 3) << n.name;
+      EXPECT_EQ(n.pca.dims(), kLeafComponents) << n.name;
       for (int p : n.points) covered[p]++;
       EXPECT_EQ(n.points, L.in_region(n.name));
     }
@@ -259,26 +259,31 @@ TEST(PropagationTest, OneSidedMoveHoldsTheOtherSide) {
   const Eigen::MatrixXd& X = test::default_frames().portraits;
   PropagationModel m = paper_mode(PropagationModel::fit(X, L));
   m.options.scope = PropagationScope::Region;
-  // The +x mouth corners (a smirk): the lip leaf's −x points stay, its midline and +x ones follow.
+  // The +x mouth corners (a smirk): the lip leaf's −x and midline points stay, its +x ones follow.
   std::vector<int> moved;
   for (int i : L.in_region("upper_lip"))
     if (L.points[i].name.find("corner_left") != std::string::npos) moved.push_back(i);
   ASSERT_EQ(moved.size(), 2u);
   const Eigen::RowVectorXd from = portrait_of(test::default_kit().neutral().V, L);
   const Eigen::RowVectorXd to = from + Eigen::RowVectorXd::Constant(X.cols(), 0.3);
+  // sign −1: the other side, 0: the midline (|x| ≤ 1 mm), +1: the moved side.
   auto moved_minus = [&](const Eigen::RowVectorXd& out, int sign) {
     double most = 0;
     for (int p : L.in_region("upper_lip"))
-      if (sign * from(2 * p) > 0.1 && std::find(moved.begin(), moved.end(), p) == moved.end())
+      if ((sign == 0 ? std::abs(from(2 * p)) <= 0.1 : sign * from(2 * p) > 0.1) &&
+          std::find(moved.begin(), moved.end(), p) == moved.end())
         most = std::max(most, (out.segment<2>(2 * p) - from.segment<2>(2 * p)).norm());
     return most;
   };
   m.options.one_sided = true;
   const Eigen::RowVectorXd one = m.propagate(from, to, moved);
   EXPECT_EQ(moved_minus(one, -1), 0.0);
+  // The midline stays too: one corner pulled does not shift the mouth's middle sideways.
+  EXPECT_EQ(moved_minus(one, 0), 0.0);
   EXPECT_GT(moved_minus(one, +1), 1e-4);
-  m.options.one_sided = false;  // the leaf's PCA then moves the other side too
+  m.options.one_sided = false;  // the leaf's PCA then moves the other side and the midline too
   EXPECT_GT(moved_minus(m.propagate(from, to, moved), -1), 1e-4);
+  EXPECT_GT(moved_minus(m.propagate(from, to, moved), 0), 1e-4);
   // Both sides moved (Symmetric on): no hold.
   m.options.one_sided = true;
   std::vector<int> both = moved;

@@ -229,7 +229,7 @@ void cmd_propagate_eval(CLI::App& app) {
       "of all the other points to that frame, with propagation on and off, per region");
   struct Opts {
     std::string db, markdown, nose = "lower", scope = "face";
-    int stride = 10, leaf_k = 3, mid_k = 10, root_k = 20;
+    int stride = 10, leaf_k = kLeafComponents, mid_k = 10, root_k = 20;
     PropagationOptions po;
   };
   auto o = std::make_shared<Opts>();

@@ -249,7 +249,8 @@ Eigen::RowVectorXd PropagationModel::propagate(const Eigen::RowVectorXd& from, c
   for (int p : moved) fixed[p] = 1;
   for (int p : pinned) fixed[p] = 1;
   if (options.one_sided && options.scope != PropagationScope::Face && !moved.empty()) {
-    // Sides from the start portrait (x = 0 is the midline; within 1 mm counts as on it).
+    // Sides from the start portrait (x = 0 is the midline; within 1 mm counts as on it). The
+    // other side and the midline are held.
     constexpr double kMid = 0.1;
     int side = 0;
     bool one = true;
@@ -261,7 +262,7 @@ Eigen::RowVectorXd PropagationModel::propagate(const Eigen::RowVectorXd& from, c
     }
     if (one)
       for (int p = 0; p < P; ++p)
-        if (side * from(2 * p) < -kMid) fixed[p] = 1;
+        if (side * from(2 * p) < kMid) fixed[p] = 1;
   }
   const std::vector<int> order = visit_order(moved);
   std::vector<char> held = fixed;  // at a common parent in the Region scope: the points of leaves not in the move

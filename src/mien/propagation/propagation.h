@@ -12,6 +12,13 @@
 
 namespace mien {
 
+/// Components per leaf of the hierarchy. The paper keeps 3 (≥ 90% of each leaf's variance). With
+/// 3, a leaf fitted to a few dragged points moves the rest of its points along its few modes: the
+/// lip leaf turned corners pulled in into the data's open "O" and pressed lips into moved corners,
+/// and an eye leaf lowered the lower lid with a lid dragged shut. 6 is measured best by
+/// `mien probes` (docs/ACCURACY.md).
+constexpr int kLeafComponents = 6;
+
 /// A middle node of the hierarchy: a name and the leaf regions (layout regions) it joins.
 struct MiddleNode {
   std::string name;
@@ -58,8 +65,10 @@ struct PropagationOptions {
   double prior = 0.1;
   bool relative = false;
   PropagationScope scope = PropagationScope::Region;  ///< measured best by `mien probes` (docs/ACCURACY.md)
-  /// A move whose points all lie on one side of the midline holds the other side's points of
-  /// every node it visits (a smirk stays a smirk; the data's mostly symmetric PCA would mirror it).
+  /// A move whose points all lie on one side of the midline holds the other side's points and
+  /// the midline's (within 1 mm of x = 0) in every node it visits: a smirk stays a smirk (the
+  /// data's mostly symmetric PCA would mirror it), and one corner pulled out stretches its half of
+  /// the mouth instead of shifting the whole mouth sideways (the lip leaf's mouthLeft/Right mode).
   /// Not in the Face scope: the paper's whole-face prediction needs both sides free.
   bool one_sided = true;
   /// Region scope: a move in a leaf also re-fits the leaves linked to it (PropagationNode::linked:
@@ -78,7 +87,7 @@ struct PropagationModel {
   /// Fits every node's PCA on portraits (#frames×2P, cm), keeping leaf_k, mid_k, root_k
   /// components (each capped at the node's dimension). Leaves are the layout's regions; every
   /// region must belong to exactly one middle node, else InvalidInput.
-  static PropagationModel fit(const Eigen::MatrixXd& portraits, const Layout& portrait, int leaf_k = 3,
+  static PropagationModel fit(const Eigen::MatrixXd& portraits, const Layout& portrait, int leaf_k = kLeafComponents,
                               int mid_k = 10, int root_k = 20,
                               const std::vector<MiddleNode>& middle = default_hierarchy());
 
@@ -138,7 +147,7 @@ struct PropagationScore {
 /// The last row is "all" (every trial). Needs at least two takes.
 std::vector<PropagationScore> evaluate_propagation(const MotionFrames& frames, const Eigen::RowVectorXd& start,
                                                    const Layout& portrait, int stride = 10,
-                                                   const PropagationOptions& opt = {}, int leaf_k = 3,
+                                                   const PropagationOptions& opt = {}, int leaf_k = kLeafComponents,
                                                    int mid_k = 10, int root_k = 20,
                                                    const std::vector<MiddleNode>& middle = default_hierarchy());
 
