@@ -64,3 +64,27 @@ TEST(StudyTest, ProtocolsOnHeldOutTargets) {
                          [] { StudyOptions b; b.user = "oracle"; return b; }()),
                InvalidInput);
 }
+
+// Library parts pinned by their click are released region by region when the user edits them
+// (the studio's "release region", counted as an action): without it every pinned library point
+// must be re-placed one by one.
+TEST(StudyTest, ReleasingALibraryPartBeforeEditingItTakesFewerActions) {
+  MIEN_REQUIRE_DATA();
+  StudyOptions o;
+  o.targets = 2;
+  o.max_drags = 30;
+  o.protocols = {"basic"};
+  o.symmetric = false;
+  auto pinned_library = [&](bool release) {
+    o.release_library = release;
+    for (const auto& v : run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o))
+      if (v.library_start && v.propagation && v.pin_library) return v;
+    ADD_FAILURE() << "no pinned library variant";
+    return StudyVariant{};
+  };
+  const StudyVariant with = pinned_library(true), without = pinned_library(false);
+  ASSERT_EQ(with.drags.size(), 2u);
+  ASSERT_EQ(without.drags.size(), 2u);
+  EXPECT_LT(with.drags[0] + with.drags[1], without.drags[0] + without.drags[1]);
+  EXPECT_EQ(with.successes, 2);
+}

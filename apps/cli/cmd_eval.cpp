@@ -153,6 +153,7 @@ void register_study(CLI::App& app) {
     double tolerance = 0.05;
     std::string solver = "refine", markdown, json, plot, plot_drags;
     std::string protocols = "basic,regions,asymmetric", scope, user = "portrait";
+    bool symmetric = StudyOptions{}.symmetric, release = StudyOptions{}.release_library;
   };
   auto o = std::make_shared<Opts>();
   data_folder(c->add_option("--data", o->data, "data folder")->capture_default_str());
@@ -168,6 +169,12 @@ void register_study(CLI::App& app) {
   c->add_option("--user", o->user,
                 "which point the simulated user drags next: portrait (farthest in the edited portrait) or ghost "
                 "(farthest in the posed face's own portrait, as the studio's ghost shows)")
+      ->capture_default_str();
+  c->add_option("--symmetric", o->symmetric,
+                "the user drags with Symmetric on when that puts the mirror point on its target too (0/1)")
+      ->capture_default_str();
+  c->add_option("--release-library", o->release,
+                "the user releases a library part's pins before editing its region, one action (0/1)")
       ->capture_default_str();
   output(c->add_option("--markdown", o->markdown, "also write the table to a file"));
   output(c->add_option("--json", o->json, "also write drags per target and the error curves as JSON"));
@@ -194,6 +201,8 @@ void register_study(CLI::App& app) {
     so.scope = o->scope;
     if (o->user != "portrait" && o->user != "ghost") throw InvalidInput("--user: portrait or ghost, not '" + o->user + "'");
     so.user = o->user;
+    so.symmetric = o->symmetric;
+    so.release_library = o->release;
     const auto vs = run_study(kit, m, p, frames, so, [](const std::string& s) { std::cerr << "  " << s << "\n"; });
     const std::string md = study_markdown(vs);
     std::printf("%s", md.c_str());

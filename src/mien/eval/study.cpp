@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <set>
 #include <sstream>
 
 #include "mien/core/errors.h"
@@ -155,6 +156,8 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
         v.floor_mm.push_back(floor);
         Eigen::RowVectorXd cur = db.neutral_portrait;
         std::vector<int> placed;  // points the user has put on target: pinned in propagation and in the solve
+        std::vector<char> user_placed(portrait.size(), 0);  // placed by a drag (not by a library click)
+        std::set<std::string> library_pinned;  // regions a library click pinned, not yet released
         if (v.library_start)  // one click per category: the component closest to the target, placed by its anchors
           for (int c = 0; c < static_cast<int>(db.library.categories.size()); ++c) {
             int best = 0;
@@ -166,7 +169,10 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
             cur = db.library.place(cur, c, best, db.neutral_portrait, portrait);
             // A part placed by a click is pinned, as the studio does.
             for (int p : db.library.categories[c].points)
-              if (v.pin_library && std::find(placed.begin(), placed.end(), p) == placed.end()) placed.push_back(p);
+              if (v.pin_library && std::find(placed.begin(), placed.end(), p) == placed.end()) {
+                placed.push_back(p);
+                library_pinned.insert(portrait.points[p].region);
+              }
           }
         std::vector<Eigen::Vector2d> placed_at(portrait.size());
         for (int p : placed) placed_at[p] = cur.segment<2>(2 * p).transpose();
@@ -215,11 +221,44 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
             v.mean_error_after[d] += err;
             continue;
           }
-          std::vector<int> pins = placed;
-          pins.erase(std::remove(pins.begin(), pins.end(), pick), pins.end());
-          if (std::find(placed.begin(), placed.end(), pick) == placed.end()) placed.push_back(pick);
-          cur = v.propagation ? prop.propagate(cur, target, {pick}, pins) : move_points(cur, target, {pick});
-          placed_at[pick] = target.segment<2>(2 * pick).transpose();
+          // A region a library click pinned: the user releases it before editing it (one action).
+          const std::string& region = portrait.points[pick].region;
+          if (opt.release_library && library_pinned.count(region)) {
+            library_pinned.erase(region);
+            std::vector<int> keep;
+            for (int p : placed)
+              if (portrait.points[p].region != region || user_placed[p]) keep.push_back(p);
+            placed = keep;
+            w = solver.solve(cur, placed).expression.transpose();
+            err = face_error(w, w_true);
+            v.mean_error_after[d] += err;
+            if (used < 0 && err <= floor + opt.tolerance_mm) used = d;
+            continue;
+          }
+          // With Symmetric on a drag moves the mirror point by the mirrored offset: the user turns
+          // it on when that puts the mirror point (almost) on its own target.
+          std::vector<int> moving = {pick};
+          Eigen::RowVectorXd to = cur;
+          to.segment<2>(2 * pick) = target.segment<2>(2 * pick);
+          const int mirror = portrait.points[pick].mirror;
+          if (opt.symmetric && v.protocol != "regions" && mirror >= 0 && mirror != pick) {
+            const Eigen::Vector2d dp = (target.segment<2>(2 * pick) - cur.segment<2>(2 * pick)).transpose();
+            const Eigen::Vector2d at = cur.segment<2>(2 * mirror).transpose() + Eigen::Vector2d(-dp.x(), dp.y());
+            if ((at - target.segment<2>(2 * mirror).transpose()).norm() <= opt.symmetric_cm) {
+              moving.push_back(mirror);
+              to.segment<2>(2 * mirror) = at.transpose();
+            }
+          }
+          std::sort(moving.begin(), moving.end());
+          std::vector<int> pins;
+          for (int p : placed)
+            if (!std::binary_search(moving.begin(), moving.end(), p)) pins.push_back(p);
+          for (int p : moving) {
+            if (std::find(placed.begin(), placed.end(), p) == placed.end()) placed.push_back(p);
+            user_placed[p] = 1;
+          }
+          cur = v.propagation ? prop.propagate(cur, to, moving, pins) : move_points(cur, to, moving);
+          for (int p : moving) placed_at[p] = to.segment<2>(2 * p).transpose();
           for (int p : pins) pinned_moved = std::max(pinned_moved, 10.0 * (cur.segment<2>(2 * p).transpose() - placed_at[p]).norm());
           w = solver.solve(cur, placed).expression.transpose();
           err = face_error(w, w_true);

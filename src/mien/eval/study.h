@@ -32,6 +32,13 @@ struct StudyOptions {
   /// farthest from its target) or "ghost" (the point where the posed face's own portrait, the
   /// ghost the studio draws, is farthest from the target, among points not yet on target).
   std::string user = "portrait";
+  /// What a studio user does besides dragging one point, each counted as one action like a drag:
+  /// "symmetric": when the drag's mirror image puts the mirror point within symmetric_cm of its
+  /// own target, drag with Symmetric on (both points move, one action); "release": before editing
+  /// a region a library click pinned, release that region's pins (the studio's "release region").
+  bool symmetric = true;
+  double symmetric_cm = 0.02;  ///< 0.2 mm: the mirror point lands on its target as closely as a drag does.
+  bool release_library = true;
   RefineOptions refine;       ///< the solver's options (the defaults, unless measuring them).
 };
 
