@@ -1,6 +1,7 @@
 #pragma once
 // The default data loaded once per test binary (the face kit takes a second or two).
 #include "helpers.h"
+#include "mien/database/database.h"
 #include "mien/facekit/facekit.h"
 #include "mien/io/layout.h"
 #include "mien/io/livelink.h"
@@ -32,6 +33,12 @@ inline const MotionFrames& default_frames() {
     return all;
   }();
   return f;
+}
+/// The database of the first three takes: apfel (take 3) held out, for tests on unseen frames.
+inline const Database& db_without_apfel() {
+  static const Database db =
+      build_database(default_kit(), default_markers(), default_portrait(), default_frames().select_take(3, false));
+  return db;
 }
 
 }  // namespace mien::test

@@ -9,11 +9,6 @@ using namespace mien;
 using namespace mien::test;
 
 namespace {
-const Database& db_without_apfel() {
-  static const Database db = build_database(default_kit(), default_markers(), default_portrait(),
-                                            default_frames().select_take(3, false));
-  return db;
-}
 
 ProbeTrial from_neutral(const std::string& name, const PropagationModel& prop, bool propagation) {
   const Database& db = db_without_apfel();

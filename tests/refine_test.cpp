@@ -11,11 +11,6 @@ using namespace mien;
 using namespace mien::test;
 
 namespace {
-const Database& db_without_apfel() {
-  static const Database db = build_database(default_kit(), default_markers(), default_portrait(),
-                                            default_frames().select_take(3, false));
-  return db;
-}
 int point(const std::string& name) {
   const auto& P = default_portrait().points;
   for (size_t i = 0; i < P.size(); ++i)
