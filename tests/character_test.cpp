@@ -183,13 +183,20 @@ TEST(WeldTest, JoinsSeamDuplicatesAndKeepsTheFirst) {
   EXPECT_EQ(w.first, (std::vector<int>{0, 1, 4}));
 }
 
+// The database of the first take, built once for the poser tests (~1 min under ASan).
+const Database& take0_database() {
+  static const Database db = build_database(test::default_kit(), test::default_markers(), test::default_portrait(),
+                                            test::default_frames().select_take(0, true));
+  return db;
+}
+
 // One path: a built-in identity rebuilt as a "character" with its vertices shuffled poses exactly
 // as the built-in face does, on both deformers (nothing in the poser depends on ICT's order).
 TEST(PoserTest, ShuffledIdentityAsCharacterPosesLikeTheBuiltInFace) {
   MIEN_REQUIRE_DATA();
   const FaceKit& kit = test::default_kit();
   const MotionFrames f = test::default_frames().select_take(0, true);
-  const Database db = build_database(kit, test::default_markers(), test::default_portrait(), f);
+  const Database& db = take0_database();
   Poser poser(db, kit);
   const Eigen::VectorXd c = random_identity(kit.num_identities(), 7);
   poser.add_face("builtin", c);
@@ -238,7 +245,7 @@ TEST(PoserTest, FacesSharingTheKitsDeltasPoseExactlyAsEachAlone) {
   MIEN_REQUIRE_DATA();
   const FaceKit& kit = test::default_kit();
   const MotionFrames f = test::default_frames().select_take(0, true);
-  const Database db = build_database(kit, test::default_markers(), test::default_portrait(), f);
+  const Database& db = take0_database();
   Poser poser(db, kit);
   poser.add_face("a", random_identity(kit.num_identities(), 3));
   // A face with its own deltas between the built-in ones: the kit's shapes scaled by 2.
