@@ -88,8 +88,14 @@ void Poser::remove_face(int i) {
   faces_.erase(faces_.begin() + i);
 }
 
+namespace {
+// A face without a marker deformer (degenerate markers, a rig of the file's own blendshapes) is
+// posed by its blendshapes on either route.
+bool by_blendshapes(const Face& f, DeformerKind kind) { return kind == DeformerKind::Blendshapes || !f.deformer; }
+}  // namespace
+
 void Poser::pose_into(const Face& f, const Match& m, DeformerKind kind, Eigen::MatrixXd& V) const {
-  if (kind == DeformerKind::Blendshapes || !f.deformer) {
+  if (by_blendshapes(f, kind)) {
     // Only the vertices an expression moves are written: V holds the rest shape elsewhere
     // (pose() resets it when the route changes; a fresh V is sized to rest).
     f.rig->expressions->pose_into(f.rest, m.expression.transpose(), V);
@@ -115,7 +121,7 @@ void Poser::pose(const Match& m, DeformerKind kind) {
   const Eigen::VectorXd w = m.expression.transpose();
   for (Face& f : faces_) {
     if (reset) f.posed = f.rest;
-    if (kind != DeformerKind::Blendshapes && f.deformer) {
+    if (!by_blendshapes(f, kind)) {
       pose_into(f, m, kind, f.posed);
       continue;
     }
