@@ -6,6 +6,7 @@
 #include <cmath>
 #include <numeric>
 #include <string>
+#include <utility>
 
 #include "mien/core/errors.h"
 #include "mien/pca/pca.h"
@@ -126,6 +127,9 @@ Neighbors knn_columns_brute_force(const Eigen::MatrixXd& X, const Eigen::RowVect
 // bound of the true distance that is tight where the data lies (a brow is 3 components) and still
 // sees a query's own off-data part (noise, an edit) through r_q.
 struct ColumnSubsetKnn::Entry {
+  // A constructor, so the last-query cache below starts empty without being spelled out at
+  // the one place an Entry is made (clang's -Wmissing-field-initializers).
+  Entry(PcaModel p, KdTree t, double s) : pca(std::move(p)), tree(std::move(t)), spread(s) {}
   PcaModel pca;       ///< mean and the first m components of the subset's columns.
   KdTree tree;        ///< over (z, r), one row per point.
   double spread = 0;  ///< the largest |x − mean| (for the rounding tolerance).
@@ -176,7 +180,7 @@ std::shared_ptr<const ColumnSubsetKnn::Entry> ColumnSubsetKnn::entry(const std::
   PcaModel pca = fit_pca(P, m);
   const double spread = (P.rowwise() - pca.mean).rowwise().norm().maxCoeff();
   KdTree tree(lower_bound_coordinates(pca, P));
-  auto e = std::make_shared<const Entry>(Entry{std::move(pca), std::move(tree), spread});
+  auto e = std::make_shared<const Entry>(std::move(pca), std::move(tree), spread);
   std::lock_guard<std::mutex> lock(mutex_);
   auto [it, inserted] = cache_.emplace(cols, e);
   if (!inserted) return it->second;
