@@ -14,7 +14,7 @@ target_include_directories(mien_studio_ui PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mien_studio_ui PUBLIC mien::core mien::import mien::landmarks PkgConfig::IMGUI
                       PRIVATE meshoptimizer::meshoptimizer)
 
-add_executable(mien-studio main.cpp renderer.cpp compositor.cpp present_x11.cpp)
+add_executable(mien-studio main.cpp renderer.cpp compositor.cpp present_x11.cpp sanitizer_gl.cpp)
 target_link_libraries(mien-studio PRIVATE mien_studio_ui PkgConfig::GLFW PkgConfig::EPOXY CLI11::CLI11)
 
 if(MIEN_BUILD_TESTS)

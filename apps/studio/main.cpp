@@ -35,6 +35,7 @@
 #include "mien/io/livelink.h"
 #include "panels.h"
 #include "renderer.h"
+#include "sanitizer_gl.h"
 #include "script.h"
 #include "session.h"
 
@@ -374,6 +375,7 @@ int main(int argc, char** argv) {
       return 2;
     }
     glfwMakeContextCurrent(app.window);
+    keep_gl_driver_loaded_for_leak_check();  // ASan builds only (sanitizer_gl.h)
     glfwSwapInterval(script_path.empty() ? 1 : 0);
     glfwSetDropCallback(app.window, on_drop);
 
