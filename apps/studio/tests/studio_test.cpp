@@ -206,10 +206,16 @@ TEST_F(StudioTest, SessionRoundTripAndBadFiles) {
   Toggles t = s.doc.toggles;
   t.symmetric = true, t.wireframe = true, t.marker_deformer = true;
   set_toggles(s, t);
+  // A save keeps the file it replaces as .bak (sessions and the autosave: issue 12).
+  fs::remove(s.session_path + ".bak");
+  save_session(s, s.session_path);
+  const std::string previous = read_file(s.session_path);
   s.doc.portrait(7) += 0.25;
   requery(s);
   const Document saved = s.doc;
   save_session(s, s.session_path);
+  EXPECT_EQ(read_file(s.session_path + ".bak"), previous);
+  EXPECT_NE(read_file(s.session_path), previous);
   init_state(s, *s.db, *s.kit);
   ASSERT_FALSE(s.doc == saved);
   open_session(s, s.session_path);
