@@ -3,7 +3,7 @@
 # one line, the input untouched) in every command that writes, through any spelling or link;
 # endless inputs (/dev/zero, a folder) are refused at once. The check is the one guard_outputs
 # (apps/cli/common.cpp) installs from each command's declared options, so it runs before
-# anything is loaded: quick, nothing here loads the face kit.
+# anything is loaded: quick. Only the last check (solve streams its poses) loads the face kit.
 set -euo pipefail
 mien="$1"; src="$2"; build="$3"
 t="$build/cli_reliability"; rm -rf "$t"; mkdir -p "$t"
@@ -118,4 +118,23 @@ for f in "$src"/tests/data/bad/import/*; do
   grep -qF "$f: " "$t/err.txt" && [ "$(grep -c . "$t/err.txt")" -eq 1 ] || fail "rig --mesh $f: $(cat "$t/err.txt")"
   [ ! -e "$t/hang.rig.glb" ] || fail "rig --mesh $f wrote an output"
 done
+# Finding 11: solve streams each pose into --out-vertices instead of holding them all (1,891
+# poses once took 1.24 GB). 400 poses held would be 260 MB more than 1; streamed, the peak
+# memory does not grow with the rows. A small database of 40 frames keeps this quick.
+{ zcat "$src/data/LiveLinkFace-takes/apfel.csv.gz" || true; } | head -n 41 > "$t/take40.csv"  # zcat: SIGPIPE
+"$mien" build-db --takes "$t/take40.csv" --out "$t/small.db" > /dev/null
+"$mien" portrait --weights "$t/take40.csv" --out "$t/p40.csv" > /dev/null
+head -n 2 "$t/p40.csv" > "$t/p1.csv"
+{ head -n 1 "$t/p40.csv"; for i in $(seq 10); do tail -n +2 "$t/p40.csv"; done; } > "$t/p400.csv"
+peak_kb() {  # peak resident KB of `mien solve` on portraits $1; ASan must not hold freed poses
+  ASAN_OPTIONS="${ASAN_OPTIONS:+$ASAN_OPTIONS:}quarantine_size_mb=0" python3 -c '
+import resource, subprocess, sys
+subprocess.run(sys.argv[1:], check=True, stdout=subprocess.DEVNULL)
+print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)' \
+    "$mien" solve --db "$t/small.db" --portraits "$1" --out-vertices "$t/v.f32"
+}
+one=$(peak_kb "$t/p1.csv"); many=$(peak_kb "$t/p400.csv")
+[ "$(stat -c %s "$t/v.f32")" -eq $((400 * 26719 * 3 * 4)) ] || fail "solve wrote $(stat -c %s "$t/v.f32") bytes for 400 poses"
+echo "solve peak memory: 1 pose $one KB, 400 poses $many KB"
+[ $((many - one)) -lt 102400 ] || fail "solve of 400 poses peaks $((many - one)) KB above 1 pose: the poses are held, not streamed"
 echo "reliability CLI: all checks passed"
