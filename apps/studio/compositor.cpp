@@ -58,48 +58,62 @@ std::vector<PixelRect> Compositor::draw(ImDrawData* dd, std::vector<PixelRect> e
   for (int l = 0; timed_owner && l < dd->CmdListsCount && timed < 0; ++l)
     if (dd->CmdLists[l]->_OwnerName && std::strstr(dd->CmdLists[l]->_OwnerName, timed_owner)) timed = l;
 
-  // Each command's clip rectangle narrowed to the redrawn rectangle (the backend skips empty ones).
-  std::vector<ImVec4> saved;
-  for (int l = 0; l < dd->CmdListsCount; ++l)
-    for (const ImDrawCmd& c : dd->CmdLists[l]->CmdBuffer) saved.push_back(c.ClipRect);
+  // The rectangles cleared first, then every list drawn once for all of them: each command
+  // repeated per rectangle it reaches, its clip narrowed to that rectangle, and lists reaching
+  // none left out. One upload of each list a frame (the library's is ~1 MB) where a pass per
+  // rectangle uploaded every list per rectangle. The rectangles are disjoint (merge_rects), so
+  // each pixel sees the same draws in the same order as a pass per rectangle would give it.
+  glBindFramebuffer(GL_FRAMEBUFFER, fbo_);
+  glViewport(0, 0, w, h);
+  glEnable(GL_SCISSOR_TEST);
+  glClearColor(bg[0], bg[1], bg[2], 1);
+  for (const PixelRect& r : rects) {
+    glScissor(r.x0, h - r.y1, r.x1 - r.x0, r.y1 - r.y0);
+    glClear(GL_COLOR_BUFFER_BIT);
+  }
+  const ImVec2 o = dd->DisplayPos, sc = dd->FramebufferScale;
+  std::vector<ImVec4> clips;
+  for (const PixelRect& r : rects) clips.emplace_back(o.x + r.x0 / sc.x, o.y + r.y0 / sc.y, o.x + r.x1 / sc.x, o.y + r.y1 / sc.y);
+  std::vector<ImVector<ImDrawCmd>> own(dd->CmdListsCount);  // each list's commands, put back below
+  std::vector<ImDrawList*> drawn;
+  int timed_at = -1;  // the timed list's place in `drawn`
+  for (int l = 0; l < dd->CmdListsCount; ++l) {
+    ImDrawList* list = dd->CmdLists[l];
+    own[l].swap(list->CmdBuffer);
+    for (const ImVec4& rr : clips)
+      for (const ImDrawCmd& c : own[l]) {
+        ImDrawCmd n = c;
+        if (!c.UserCallback) {
+          n.ClipRect = ImVec4(std::max(c.ClipRect.x, rr.x), std::max(c.ClipRect.y, rr.y), std::min(c.ClipRect.z, rr.z),
+                              std::min(c.ClipRect.w, rr.w));
+          if (n.ClipRect.z <= n.ClipRect.x || n.ClipRect.w <= n.ClipRect.y || c.ElemCount == 0) continue;
+        }
+        list->CmdBuffer.push_back(n);
+      }
+    if (list->CmdBuffer.empty()) continue;
+    if (l == timed) timed_at = static_cast<int>(drawn.size());
+    drawn.push_back(list);
+  }
   auto render_lists = [&](int first, int count) {
     if (count <= 0) return;
     ImDrawData part = *dd;
-    part.CmdLists = dd->CmdLists + first;
+    part.CmdLists = drawn.data() + first;
     part.CmdListsCount = count;
     ImGui_ImplOpenGL3_RenderDrawData(&part);
   };
-  glBindFramebuffer(GL_FRAMEBUFFER, fbo_);
-  glEnable(GL_SCISSOR_TEST);
-  for (const PixelRect& r : rects) {
-    glViewport(0, 0, w, h);
-    glScissor(r.x0, h - r.y1, r.x1 - r.x0, r.y1 - r.y0);
-    glClearColor(bg[0], bg[1], bg[2], 1);
-    glClear(GL_COLOR_BUFFER_BIT);
-    const ImVec2 o = dd->DisplayPos, s = dd->FramebufferScale;
-    const ImVec4 rr(o.x + r.x0 / s.x, o.y + r.y0 / s.y, o.x + r.x1 / s.x, o.y + r.y1 / s.y);
-    size_t k = 0;
-    for (int l = 0; l < dd->CmdListsCount; ++l)
-      for (ImDrawCmd& c : dd->CmdLists[l]->CmdBuffer) {
-        const ImVec4& a = saved[k++];
-        c.ClipRect = ImVec4(std::max(a.x, rr.x), std::max(a.y, rr.y), std::min(a.z, rr.z), std::min(a.w, rr.w));
-      }
-    if (timed < 0) {
-      render_lists(0, dd->CmdListsCount);
-    } else {  // timing (--report-timing): the one list finished apart from the others
-      render_lists(0, timed);
-      glFinish();
-      const auto t0 = std::chrono::steady_clock::now();
-      render_lists(timed, 1);
-      glFinish();
-      timed_ms_ += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-      render_lists(timed + 1, dd->CmdListsCount - timed - 1);
-    }
-    glEnable(GL_SCISSOR_TEST);
+  const int n = static_cast<int>(drawn.size());
+  if (timed_at < 0) {
+    render_lists(0, n);
+  } else {  // timing (--report-timing): the one list finished apart from the others
+    render_lists(0, timed_at);
+    glFinish();
+    const auto t0 = std::chrono::steady_clock::now();
+    render_lists(timed_at, 1);
+    glFinish();
+    timed_ms_ = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    render_lists(timed_at + 1, n - timed_at - 1);
   }
-  size_t k = 0;
-  for (int l = 0; l < dd->CmdListsCount; ++l)
-    for (ImDrawCmd& c : dd->CmdLists[l]->CmdBuffer) c.ClipRect = saved[k++];
+  for (int l = 0; l < dd->CmdListsCount; ++l) dd->CmdLists[l]->CmdBuffer.swap(own[l]);
   glDisable(GL_SCISSOR_TEST);
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
   return rects;
