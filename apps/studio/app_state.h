@@ -165,6 +165,9 @@ struct AppState {
   std::map<std::string, std::shared_ptr<const FaceRig>> character_rigs;
   std::shared_ptr<CharacterStudio> characters;  ///< fit jobs and their UI (character_panel.h).
   std::string character_cache_dir;              ///< where fitted rigs are cached ("" = none).
+  /// Pixels: while the portrait moves (points dragged, the timeline playing or scrubbed) its lines
+  /// are drawn through simplified_line's points at this tolerance; whole at rest. 0: always whole.
+  float moving_stroke_tolerance = 0;
   std::vector<Stroke> outline;        ///< silhouette strokes of face 0 for the portrait panel.
   std::uint64_t outline_version = ~0ull;  ///< pose_version the outline was made for.
 };

@@ -304,7 +304,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> compare;
   std::vector<int> region;
   int threshold = 8, faces = 1, width = 1280, height = 800, msaa = -1;
-  float interactive_scale = -1, interactive_lod = -1;
+  float interactive_scale = -1, interactive_lod = -1, interactive_strokes = -1;
   double min_changed = -1, max_changed = -1;
   bool report_timing = false, rebuild = false, no_autosave = false, full_redraw = false, no_cull = false;
   cli.add_option("--db", db_path, "database file (built from the default takes on first run)")->capture_default_str();
@@ -327,6 +327,11 @@ int main(int argc, char** argv) {
                  "the fraction of each head's triangles drawn while dragging or playing (a decimated head); at rest "
                  "always the full mesh (default: 0.25 on a software renderer such as llvmpipe, else 1)")
       ->check(CLI::Range(0.01, 1.0));
+  cli.add_option("--interactive-strokes", interactive_strokes,
+                 "pixels: while the portrait moves (a drag of its points, playback) its lines are drawn through fewer "
+                 "points, none of the others farther than this from them; at rest always whole; 0 = always whole "
+                 "(default: 0.25 on a software renderer such as llvmpipe, else 0)")
+      ->check(CLI::Range(0.0, 2.0));
   cli.add_option("--autosave", autosave, "autosave file (every 3 minutes and on exit; not in script mode)")->capture_default_str();
   cli.add_flag("--no-autosave", no_autosave, "do not autosave");
   cli.add_flag("--full-redraw", full_redraw, "redraw the whole window every frame (default: only what changed; to measure)");
@@ -413,8 +418,11 @@ int main(int argc, char** argv) {
     if (msaa < 0) msaa = software ? 0 : 4;
     if (interactive_scale < 0) interactive_scale = software ? 0.5f : 1.0f;
     if (interactive_lod < 0) interactive_lod = software ? 0.25f : 1.0f;
+    if (interactive_strokes < 0) interactive_strokes = software ? 0.25f : 0.0f;
+    s.moving_stroke_tolerance = interactive_strokes;
     std::cerr << "mien-studio: OpenGL renderer " << gl_renderer << ", 3D view multisampling " << msaa
-              << ", resolution while moving " << interactive_scale << ", triangles while moving " << interactive_lod << "\n";
+              << ", resolution while moving " << interactive_scale << ", triangles while moving " << interactive_lod
+              << ", portrait lines while moving within " << interactive_strokes << " px\n";
     auto renderer = std::make_unique<Renderer>(kit, db.marker_layout, msaa, !no_cull, interactive_scale, interactive_lod);
     s.faces_texture = renderer->texture();
     auto copy = software ? copy_sub_buffer(app.window) : std::function<void(int, int, int, int)>{};

@@ -78,6 +78,41 @@ void stroke_strip(ImDrawList* dl, const std::vector<ImVec2>& pts, const std::vec
       if (w[i] > 1.6f) dl->AddCircleFilled(p[i], w[i] / 2, col, 10);
 }
 
+std::vector<int> simplified_line(const std::vector<ImVec2>& pts, const std::vector<float>& wid, float tol) {
+  const int n = static_cast<int>(pts.size());
+  std::vector<int> keep;
+  if (tol <= 0 || n < 3) {
+    for (int i = 0; i < n; ++i) keep.push_back(i);
+    return keep;
+  }
+  std::vector<char> kept(n, 0);
+  kept[0] = kept[n - 1] = 1;
+  std::vector<std::pair<int, int>> todo = {{0, n - 1}};
+  while (!todo.empty()) {
+    const auto [a, b] = todo.back();
+    todo.pop_back();
+    const ImVec2 d(pts[b].x - pts[a].x, pts[b].y - pts[a].y);
+    const float len2 = d.x * d.x + d.y * d.y;
+    float worst = tol;
+    int at = -1;
+    for (int i = a + 1; i < b; ++i) {
+      const ImVec2 q(pts[i].x - pts[a].x, pts[i].y - pts[a].y);
+      const float t = len2 > 0 ? std::clamp((q.x * d.x + q.y * d.y) / len2, 0.0f, 1.0f) : 0.0f;
+      const float ex = q.x - t * d.x, ey = q.y - t * d.y;  // distance to the segment a–b
+      const float ew = std::abs(wid[i] - (wid[a] + t * (wid[b] - wid[a]))) / 2;
+      const float e = std::max(std::sqrt(ex * ex + ey * ey), ew);
+      if (e > worst) worst = e, at = i;
+    }
+    if (at < 0) continue;
+    kept[at] = 1;
+    todo.push_back({a, at});
+    todo.push_back({at, b});
+  }
+  for (int i = 0; i < n; ++i)
+    if (kept[i]) keep.push_back(i);
+  return keep;
+}
+
 namespace {
 
 // Key codes as the GLFW backend stores them in io.KeysDown (GLFW letter codes are ASCII).
@@ -132,8 +167,9 @@ void fill_polygon(ImDrawList* dl, const std::vector<ImVec2>& poly, ImU32 col) {
 
 // Draws strokes (portrait space, cm) with their varying widths; `map` takes cm to pixels.
 template <class Map>
+// tol > 0: each line through simplified_line's points (a portrait that moves).
 void draw_strokes(ImDrawList* dl, const std::vector<Stroke>& strokes, const Map& map, double px_per_cm, ImU32 col,
-                  float min_width = 0.8f) {
+                  float min_width = 0.8f, float tol = 0) {
   for (const Stroke& st : strokes) {
     const int n = static_cast<int>(st.points.size());
     if (n < 2) continue;
@@ -142,6 +178,11 @@ void draw_strokes(ImDrawList* dl, const std::vector<Stroke>& strokes, const Map&
     for (int i = 0; i < n; ++i) {
       p[i] = map(st.points[i]);
       w[i] = std::max(min_width, static_cast<float>(st.widths[i] * px_per_cm));
+    }
+    if (tol > 0) {
+      const std::vector<int> keep = simplified_line(p, w, tol);
+      for (size_t k = 0; k < keep.size(); ++k) p[k] = p[keep[k]], w[k] = w[keep[k]];
+      p.resize(keep.size()), w.resize(keep.size());
     }
     if (st.filled) {  // no anti-aliased fringes on the inner triangle edges (they show as hatching)
       const ImDrawListFlags flags = dl->Flags;
@@ -615,11 +656,13 @@ void draw_portrait_panel(AppState& s) {
   dl->AddRectFilled(p0, ImVec2(p0.x + size.x, p0.y + size.y), kPaper, 6);
   draw_photo_under(s, dl);
   auto map = [&](const Eigen::Vector2d& q) { return v2(s.view.to_screen(q.x(), q.y())); };
+  // Moving: the lines through fewer points (sub-pixel apart from the whole ones), whole at rest.
+  const float tol = s.drag.kind == Drag::MovePoints || timeline_moving(s) ? s.moving_stroke_tolerance : 0.0f;
   if (s.doc.toggles.show_neighbors && s.status.valid)
     for (int f : s.status.match.frames)
       guarded(s, [&] {
         draw_strokes(dl, feature_strokes(s.db->frames.portraits.row(f), s.db->portrait_layout), map, s.view.scale * 0.6,
-                     kGhost);
+                     kGhost, 0.8f, tol);
       });
   if (s.doc.toggles.outline && !s.poser->faces().empty() && kit_topology(s, 0)) {
     // The outline costs tens of milliseconds: it follows on release, not during a drag (nor
@@ -639,7 +682,7 @@ void draw_portrait_panel(AppState& s) {
       });
       s.outline_version = s.pose_version;
     }
-    draw_strokes(dl, s.outline, map, s.view.scale, IM_COL32(70, 74, 84, 255));
+    draw_strokes(dl, s.outline, map, s.view.scale, IM_COL32(70, 74, 84, 255), 0.8f, tol);
   }
   // The ghost: the posed face's own portrait, faintly, so disagreement with the user's shows.
   // Outlines only: filled shapes would cover the portrait and cost a software renderer their area.
@@ -650,9 +693,9 @@ void draw_portrait_panel(AppState& s) {
         st.filled = false;
         for (double& w : st.widths) w = std::min(w, 0.06);  // thin (cm): a hint under the ink
       }
-      draw_strokes(dl, ghost, map, s.view.scale, IM_COL32(40, 130, 200, 150), 1.2f);
+      draw_strokes(dl, ghost, map, s.view.scale, IM_COL32(40, 130, 200, 150), 1.2f, tol);
     });
-  guarded(s, [&] { draw_strokes(dl, feature_strokes(s.doc.portrait, s.db->portrait_layout), map, s.view.scale, kInk); });
+  guarded(s, [&] { draw_strokes(dl, feature_strokes(s.doc.portrait, s.db->portrait_layout), map, s.view.scale, kInk, 0.8f, tol); });
   const float r = std::clamp(static_cast<float>(s.view.scale * 0.09), 3.0f, 6.0f);
   // The points' discs and rings: ImGui's own segment count for their radius (0.3 px from a true
   // circle, 8–10 segments here), not 16: 71 points were a third of the portrait's triangles.

@@ -40,6 +40,14 @@ float status_line_height(const AppState& s, float width);
 /// than 1.6 px.
 void stroke_strip(ImDrawList* dl, const std::vector<ImVec2>& pts, const std::vector<float>& wid, bool closed, ImU32 col);
 
+/// The points of a line (pts, a width per point in wid, pixels) to keep so that every point left
+/// out lies within `tol` pixels of the line through the kept ones, and its half-width within
+/// `tol` of the one interpolated there (Douglas–Peucker on position and half-width): indices,
+/// ascending, the first and last always kept. tol <= 0 keeps every point. The portrait's curves
+/// are sampled every ~2 px; while they move they are drawn through these (llvmpipe's cost for
+/// the portrait follows its triangle count), and whole again at rest.
+std::vector<int> simplified_line(const std::vector<ImVec2>& pts, const std::vector<float>& wid, float tol);
+
 /// Continues the row when an item of `width` pixels still fits in the window, else wraps.
 void same_line_if_fits(float width);
 

@@ -37,13 +37,13 @@ xvfb-run -a -s "-screen 0 1280x800x24" "${run_studio[@]}" --script "$src/apps/st
   --screenshot-dir "$out" --state-out "$out/$name-final.json" --db "$out/mien.db" --width 1280 --height 800 \
   2> >(tee "$out/$name-stderr.txt" >&2)
 if [ "$name" = drag ]; then
-  # The same script, the whole window redrawn every frame and the 3D view at full resolution
-  # with the full meshes during the drag too: the same pixels at rest, and outside the 3D view
-  # during the drag?
+  # The same script, the whole window redrawn every frame, the 3D view at full resolution with
+  # the full meshes and the portrait's lines whole during the drag too: the same pixels at rest?
+  # (During the drag the portrait's lines go through fewer points: compared apart below.)
   mkdir -p "$out/full"
   xvfb-run -a -s "-screen 0 1280x800x24" "$studio" --script "$src/apps/studio/scripts/e2e_$name.json" \
     --screenshot-dir "$out/full" --db "$out/mien.db" --width 1280 --height 800 --full-redraw --interactive-scale 1 \
-    --interactive-lod 1
+    --interactive-lod 1 --interactive-strokes 0
 fi
 if [ "$name" = character ]; then  # the same file again: its cached rig, no fit
   mkdir -p "$out/character-cached"
@@ -101,8 +101,14 @@ if name == "drag":
         d_full = compare(shot, "full/" + shot, [0, 0, 1280, top], threshold=0)
         check(d_full["changed"] == 0, f"{shot}: redrawing only what changed, after a drag at half resolution of decimated heads, gives the whole redraw's pixels at full resolution (above the status line): {d_full}")
     fr = s0["faces_rect"]  # during the drag: equal outside the 3D view, the same picture softer inside
-    d_left = compare("drag-1-during.png", "full/drag-1-during.png", [0, 0, int(fr[0]), top], threshold=0)
-    check(d_left["changed"] == 0, f"drag-1-during.png: redrawing only what changed gives the whole redraw's pixels left of the 3D view: {d_left}")
+    cx, cy, cw, ch = [int(round(v)) for v in s1["widgets"]["portrait/canvas"]]
+    for part in [[0, 0, cx, top], [cx, 0, cw, cy], [cx, cy + ch, cw, top - cy - ch], [cx + cw, 0, int(fr[0]) - cx - cw, top]]:
+        d_left = compare("drag-1-during.png", "full/drag-1-during.png", part, threshold=0)
+        check(d_left["changed"] == 0, f"drag-1-during.png: redrawing only what changed gives the whole redraw's pixels left of the 3D view, around the portrait {part}: {d_left}")
+    # The moving portrait's lines through fewer points, none of the others 0.25 px from them: the same drawing.
+    d_canvas = compare("drag-1-during.png", "full/drag-1-during.png", [cx, cy, cw, ch])
+    check(d_canvas["mean_abs"] < 1 and d_canvas["changed_fraction"] < 0.02,
+          f"drag-1-during.png: the moving portrait's simplified lines draw the whole ones: {d_canvas}")
     d_view = compare("drag-1-during.png", "full/drag-1-during.png", fr)
     check(d_view["mean_abs"] < 2 and d_view["changed_fraction"] < 0.1,
           f"drag-1-during.png: the half-resolution 3D view of decimated heads is the full one, softer: {d_view}")

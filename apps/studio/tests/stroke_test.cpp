@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <imgui.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "panels.h"
@@ -96,4 +97,47 @@ TEST(StrokeStrip, CoversTheLineAtFullColourAndNothingFarFromIt) {
   ImGui::End();
   ImGui::EndFrame();
   ImGui::DestroyContext(ctx);
+}
+
+// simplified_line: checked against the definition by brute force. Every point left out is within
+// tol of the kept line (its segment between the kept neighbours) and its half-width within tol
+// of the one interpolated there; the ends stay; a curve sampled every ~2 px, as the portrait's
+// are, loses most of its points at a quarter pixel; a corner is never cut.
+TEST(SimplifiedLine, EveryPointLeftOutIsWithinTheToleranceOfTheKeptLine) {
+  std::vector<ImVec2> p;
+  std::vector<float> w;
+  // An arc of radius 40 px sampled every 2 px, a sharp corner, a wavy tail with a width taper.
+  for (int i = 0; i <= 60; ++i) {
+    const float a = i * 2.0f / 40;
+    p.emplace_back(100 + 40 * std::cos(a), 100 + 40 * std::sin(a)), w.push_back(2.0f);
+  }
+  const ImVec2 corner = p.back();
+  for (int i = 1; i <= 40; ++i) {
+    p.emplace_back(corner.x + 2.0f * i, corner.y + 3 * std::sin(i * 0.4f)), w.push_back(2.0f + 0.1f * i);
+  }
+  const int n = static_cast<int>(p.size());
+  EXPECT_EQ(simplified_line(p, w, 0).size(), p.size()) << "tol 0 keeps every point";
+  for (const float tol : {0.1f, 0.25f, 1.0f}) {
+    const std::vector<int> keep = simplified_line(p, w, tol);
+    ASSERT_GE(keep.size(), 2u);
+    EXPECT_EQ(keep.front(), 0);
+    EXPECT_EQ(keep.back(), n - 1);
+    EXPECT_TRUE(std::is_sorted(keep.begin(), keep.end()));
+    EXPECT_TRUE(std::find(keep.begin(), keep.end(), 60) != keep.end()) << "the corner is kept at " << tol;
+    for (size_t k = 0; k + 1 < keep.size(); ++k) {
+      const int a = keep[k], b = keep[k + 1];
+      for (int i = a + 1; i < b; ++i) {
+        EXPECT_LE(distance_to(p[i], {p[a], p[b]}, false), tol + 1e-4f) << "point " << i << " at " << tol;
+        // The half-width interpolated at the nearest point of a–b (by brute force along it).
+        float best = 1e30f, wt = 0;
+        for (int s = 0; s <= 1000; ++s) {
+          const float t = s / 1000.0f;
+          const float d = std::hypot(p[a].x + t * (p[b].x - p[a].x) - p[i].x, p[a].y + t * (p[b].y - p[a].y) - p[i].y);
+          if (d < best) best = d, wt = w[a] + t * (w[b] - w[a]);
+        }
+        EXPECT_LE(std::abs(wt - w[i]) / 2, tol + 0.01f) << "width at point " << i << " at " << tol;
+      }
+    }
+    if (tol == 0.25f) EXPECT_LT(keep.size(), p.size() / 2) << "a finely sampled curve loses most of its points";
+  }
 }
