@@ -1,12 +1,13 @@
 // Pose from a photo on a 1-megapixel image (the astronaut scaled ×2: 1024×1024, 1.05 MP):
-// the detection split (grey, HOG on the downscaled copy, 68 landmarks at full size) and the fit,
-// after the model is loaded. Run: build/mien_bench --benchmark_filter=Photo (docs/PHOTO.md).
+// the detection split (grey, HOG on the downscaled copy, 68 landmarks at full size), the eyes'
+// closure read from the image, and the fit, after the model is loaded. Run: build/mien_bench --benchmark_filter=Photo (docs/PHOTO.md).
 #include <benchmark/benchmark.h>
 
 #include <filesystem>
 
 #include "mien/core/paths.h"
 #include "mien/landmarks/landmarks.h"
+#include "mien/photo/eye_state.h"
 #include "mien/photo/photo.h"
 
 using namespace mien;
@@ -55,13 +56,25 @@ void BM_PhotoFit(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(f.fitter.fit(f.landmarks));
 }
 
+void BM_PhotoEyes1MP(benchmark::State& state) {
+  const PhotoFixture& f = photo_fixture();
+  for (auto _ : state) benchmark::DoNotOptimize(measure_eyes(f.image, f.landmarks));
+}
+
+// The whole route, as mien photo runs it.
 void BM_PhotoDetectAndFit1MP(benchmark::State& state) {
   const PhotoFixture& f = photo_fixture();
-  for (auto _ : state) benchmark::DoNotOptimize(f.fitter.fit(f.detector.detect(f.image).value().points));
+  for (auto _ : state) {
+    const Eigen::MatrixXd points = f.detector.detect(f.image).value().points;
+    PhotoFitOptions o;
+    o.eye_closure = measure_eyes(f.image, points).closure;
+    benchmark::DoNotOptimize(f.fitter.fit(points, o));
+  }
 }
 
 }  // namespace
 
 BENCHMARK(BM_PhotoDetect1MP)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PhotoEyes1MP)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_PhotoFit)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PhotoDetectAndFit1MP)->Unit(benchmark::kMillisecond);

@@ -18,6 +18,7 @@
 #include "mien/io/obj.h"
 #include "mien/io/portrait_csv.h"
 #include "mien/landmarks/landmarks.h"
+#include "mien/photo/eye_state.h"
 #include "mien/photo/face_image.h"
 #include "mien/photo/photo.h"
 
@@ -154,6 +155,7 @@ void cmd_photo(CLI::App& app) {
     }
     if (!frames->empty()) {
       std::vector<Eigen::MatrixXd> pts(files.size());
+      std::vector<Eigen::VectorXd> eyes(files.size());
       int found = 0;
       std::optional<Eigen::AlignedBox2d> last_box;
       for (size_t i = 0; i < files.size(); ++i) {
@@ -162,13 +164,14 @@ void cmd_photo(CLI::App& app) {
         const auto f = detector.detect(im);
         if (f) {
           pts[i] = f->points;
+          eyes[i] = measure_eyes(im, f->points).closure;
           ++found;
         }
       }
       std::cerr << "\n";
       if (found == 0) throw InvalidInput(*frames + ": no face found in any frame");
       opt.temporal = *smooth;
-      const std::vector<PhotoFit> fits = fit_sequence(fitter, pts, opt);
+      const std::vector<PhotoFit> fits = fit_sequence(fitter, pts, opt, eyes);
       Eigen::MatrixXd W(fits.size(), kit.num_expressions());
       for (size_t i = 0; i < fits.size(); ++i) W.row(i) = fits[i].weights.transpose();
       write_livelink(*out_w, arkit_from_ict(W, kit.expression_names()));
@@ -183,6 +186,8 @@ void cmd_photo(CLI::App& app) {
     const double detect_ms = ms_since(t0);
     if (!f) throw InvalidInput(*image + ": no face found");
     t0 = std::chrono::steady_clock::now();
+    const EyeState eyes = measure_eyes(im, f->points);  // a shut eye dlib's lid points miss
+    opt.eye_closure = eyes.closure;
     const PhotoFit fit = fitter.fit(f->points, opt);
     const double fit_ms = ms_since(t0);
     const DetectTimings& dt = detector.last_timings();
@@ -193,7 +198,9 @@ void cmd_photo(CLI::App& app) {
               << std::setprecision(2) << fit.camera.scale << " px/cm\n"
               << "reprojection error: " << std::setprecision(4) << fit.reprojection << " of the outer-eye-corner distance\n"
               << std::setprecision(1) << "time: detect " << detect_ms << " ms (grey " << dt.convert_ms << ", HOG "
-              << dt.detect_ms << ", landmarks " << dt.landmarks_ms << "), fit " << fit_ms << " ms\n";
+              << dt.detect_ms << ", landmarks " << dt.landmarks_ms << "), fit " << fit_ms << " ms\n"
+              << std::setprecision(2) << "eyes (open 0 .. shut 1): right " << eyes.closure[0] << ", left "
+              << eyes.closure[1] << "\n";
     std::vector<std::pair<double, std::string>> top;
     for (int e = 0; e < kit.num_expressions(); ++e)
       if (fit.weights[e] >= 0.05) top.emplace_back(fit.weights[e], kit.expression_names()[e]);

@@ -21,6 +21,7 @@
 #include "mien/core/similarity.h"
 #include "mien/facekit/facekit.h"
 #include "mien/landmarks/landmarks.h"
+#include "mien/photo/eye_state.h"
 
 namespace mien::studio {
 
@@ -66,6 +67,7 @@ const PhotoFitter& fitter(const FaceKit& kit) {
 void fit_and_align(const FaceKit& kit, PhotoRef& p) {
   const PhotoFitter& f = fitter(kit);
   PhotoFitOptions o;
+  o.eye_closure = measure_eyes(p.image, p.landmarks).closure;  // a shut eye dlib's lid points miss
   if (!p.placed.empty()) {
     o.landmark_weight = Eigen::VectorXd::Ones(68);
     for (int i : p.placed) o.landmark_weight[i] = kPlacedLandmarkWeight;

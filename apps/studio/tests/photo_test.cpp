@@ -11,6 +11,8 @@
 #include <unistd.h>
 
 #include "mien/core/errors.h"
+#include "mien/landmarks/image_io.h"
+#include "mien/photo/face_image.h"
 #include "session.h"
 
 #include "app_state.h"
@@ -193,4 +195,23 @@ TEST_F(StudioTest, SessionKeepsThePhotoAndItsLandmarks) {
   open_session(s, dir + "/none.json");
   EXPECT_FALSE(s.photo.loaded());
   fs::remove_all(dir);
+}
+
+// A photo of a wink (a render of the default face with its left eye shut: dlib leaves that eye
+// open, the image shows it shut): Fit to photo shuts the left eye of every face, not the right.
+TEST_F(StudioTest, FitToPhotoOfAWinkShutsThatEye) {
+  Eigen::VectorXd w = Eigen::VectorXd::Zero(s.kit->num_expressions());
+  w[s.kit->expression_index("eyeBlink_L")] = 1.0;
+  const FaceRender r = render_face(s.kit->pose(s.kit->neutral().V, w), kit_render_triangles(*s.kit),
+                                   kit_albedo(*s.kit, s.db->portrait_layout), 512, 512);
+  const std::string path = (fs::temp_directory_path() / ("mien_wink_" + std::to_string(getpid()) + ".png")).string();
+  write_png(path, r.image);
+  open_photo(s, path);
+  ASSERT_TRUE(s.photo.loaded());
+  EXPECT_GT(s.photo.fit.weights[s.kit->expression_index("eyeBlink_L")], 0.7);
+  fit_portrait_to_photo(s);
+  const auto a = arkit_weights(s);
+  EXPECT_GT(a.at("eyeBlinkLeft"), 0.5) << "the shut eye";
+  EXPECT_LT(a.at("eyeBlinkRight"), 0.2) << "the open one";
+  fs::remove(path);
 }

@@ -26,7 +26,7 @@ Eigen::MatrixXd kit_albedo(const FaceKit& kit, const Layout& portrait) {
   const Eigen::MatrixXd& V = kit.neutral().V;
   const Eigen::RowVector3d skin(0.86, 0.70, 0.58), brow(0.22, 0.15, 0.10), lip(0.62, 0.30, 0.30),
       dark(0.12, 0.06, 0.06), sclera(0.92, 0.90, 0.88), iris(0.30, 0.22, 0.15), pupil(0.03, 0.03, 0.03),
-      teeth(0.90, 0.88, 0.80);
+      teeth(0.90, 0.88, 0.80), lash(0.12, 0.08, 0.07);
   Eigen::MatrixXd A = skin.replicate(V.rows(), 1);
 
   std::map<std::string, std::vector<Eigen::Vector2d>> curves;  // closed curves, frontal projection
@@ -44,11 +44,26 @@ Eigen::MatrixXd kit_albedo(const FaceKit& kit, const Layout& portrait) {
     if (curves.count("lip_outer") && inside(curves["lip_outer"], q)) A.row(v) = lip;
     if (curves.count("lip_inner") && inside(curves["lip_inner"], q)) A.row(v) = dark;
   }
+  // The lash line: a thin dark band along each lid margin (the portrait's eye curves lie on
+  // it). Drawn on the lids rather than by ICT's lash shells, which a frontal view stacks into a
+  // black bar as thick as the open eye once the lids meet; a real shut eye shows a thin line.
+  std::map<std::string, std::vector<Eigen::Vector3d>> lids;
+  for (const LayoutPoint& p : portrait.points)
+    if (p.closed && p.curve.rfind("eye_", 0) == 0) lids[p.curve].push_back(V.row(p.vertex).transpose());
+  constexpr double kLashLine = 0.12;  // cm either side of the margin
+  for (int v = 0; v < nface; ++v) {
+    const Eigen::Vector3d q = V.row(v).transpose();
+    for (const auto& [name, c] : lids)
+      for (size_t i = 0; i < c.size(); ++i) {
+        const Eigen::Vector3d a = c[i], d = c[(i + 1) % c.size()] - a;
+        const double t = std::clamp((q - a).dot(d) / std::max(d.squaredNorm(), 1e-12), 0.0, 1.0);
+        if ((a + t * d - q).norm() < kLashLine) A.row(v) = lash;
+      }
+  }
   if (V.rows() == 26719) {  // ICT-FaceKit parts (upstream README's vertex ranges)
     A.middleRows(11248, 13294 - 11248).rowwise() = dark;                       // mouth socket
     A.middleRows(14062, 17039 - 14062).rowwise() = Eigen::RowVector3d(0.55, 0.25, 0.25);  // gums, tongue
     A.middleRows(17039, 21451 - 17039).rowwise() = teeth;
-    A.middleRows(25351, 26719 - 25351).rowwise() = pupil;  // lashes
     // Eyeballs: each half (by x sign) gets sclera, an iris disc and a pupil around +z.
     for (int side : {-1, 1}) {
       Eigen::RowVector3d c = Eigen::RowVector3d::Zero();
@@ -77,7 +92,7 @@ Eigen::MatrixXi kit_render_triangles(const FaceKit& kit) {
   Eigen::Index n = 0;
   for (Eigen::Index t = 0; t < T.rows(); ++t) {
     const int v = T(t, 0);
-    if (v >= 24591 && v < 25351) continue;
+    if (v >= 24591) continue;  // the shells, then the lashes (drawn as a line by kit_albedo)
     out.row(n++) = T.row(t);
   }
   out.conservativeResize(n, 3);

@@ -1,7 +1,7 @@
 #pragma once
 // Colour images of a face kit's faces, good enough for a landmark detector to read: skin with
-// dark brows and lips, eyes with iris and pupil, dark lashes and mouth. For tests, synthetic
-// checks and for finding landmarks on renders.
+// dark brows and lips, eyes with iris and pupil, a dark lash line on each lid, a dark mouth.
+// For tests, synthetic checks and for finding landmarks on renders.
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
@@ -13,13 +13,15 @@ namespace mien {
 
 /// Returns a per-vertex albedo (#V×3, RGB in [0,1]) for the kit's mesh: brows and lips are the
 /// face-region vertices inside the portrait layout's closed brow and outer-lip curves (frontal
-/// projection of the neutral; the inner-lip loop is left skin-free, darker); the ICT-FaceKit
-/// part ranges (eyeballs, lashes, mouth socket, teeth) are coloured when the mesh has its
-/// 26,719 vertices. `portrait`: layouts/portrait.csv.
+/// projection of the neutral; the inner-lip loop is left skin-free, darker); a lash line is the
+/// skin within 1.2 mm of the eye curves (the lid margins); the ICT-FaceKit part ranges
+/// (eyeballs, mouth socket, teeth) are coloured when the mesh has its 26,719 vertices.
+/// `portrait`: layouts/portrait.csv.
 Eigen::MatrixXd kit_albedo(const FaceKit& kit, const Layout& portrait);
 
 /// Returns the kit's triangles to render (#T×3): all of them, less ICT-FaceKit's lacrimal,
-/// blend and occlusion shells (vertices 24591..25350), which would hide the irises.
+/// blend and occlusion shells (vertices 24591..25350), which would hide the irises, and its
+/// lashes (25351..), which kit_albedo draws as a line on the lids.
 Eigen::MatrixXi kit_render_triangles(const FaceKit& kit);
 
 /// A camera for a render: pixel = scale · (R·X).xy with y flipped, + offset (weak

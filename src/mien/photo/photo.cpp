@@ -248,11 +248,28 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
   if (o.landmark_offset.size() != 0 &&
       (o.landmark_offset.rows() != 68 || o.landmark_offset.cols() != 3 || !o.landmark_offset.allFinite()))
     throw InvalidInput("photo fit: landmark offsets must be 68×3 finite numbers");
+  if (o.eye_closure.size() != 0 && (o.eye_closure.size() != 2 || !o.eye_closure.allFinite()))
+    throw InvalidInput("photo fit: eye closure must be 2 finite numbers");
   Eigen::VectorXd c = o.identity.size() ? o.identity : Eigen::VectorXd::Zero(K_);
   Eigen::VectorXd w = o.temporal > 0 ? o.previous_weights : Eigen::VectorXd::Zero(E_);
   Eigen::VectorXd wt = Eigen::VectorXd::Ones(68);
   wt.head(17).setConstant(o.jaw_weight);
   if (o.landmark_weight.size()) wt = wt.cwiseProduct(o.landmark_weight);
+  // A shut eye the image shows: the lid-gap term's weight per eye, and dlib's lid points
+  // (which stay open) trusted less. Lids: the upper point above each lower one.
+  constexpr int kLids[2][2][2] = {{{37, 41}, {38, 40}}, {{43, 47}, {44, 46}}};
+  constexpr int kCorners[2][2] = {{36, 39}, {42, 45}};
+  double eye_ramp[2] = {0, 0};
+  for (int e = 0; e < 2 && o.eye_closure.size() == 2; ++e) {
+    // A lid point the user placed overrules what the image says of that eye.
+    bool placed = false;
+    for (const auto& pair : kLids[e])
+      for (int i : pair) placed = placed || (o.landmark_weight.size() && o.landmark_weight[i] > 1);
+    const double t = placed ? 0.0 : std::clamp((o.eye_closure[e] - 0.15) / 0.2, 0.0, 1.0);
+    eye_ramp[e] = t * t * (3 - 2 * t);
+    for (const auto& pair : kLids[e])
+      for (int i : pair) wt[i] *= 1 - 0.9 * eye_ramp[e];
+  }
 
   // The camera leans on the points expressions barely move (nose, eye corners, the jaw's
   // ends, as ICT's rigid landmarks): with every point equal, a brow raise reads as a pitch.
@@ -272,8 +289,8 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
   ImageCamera cam = fit_camera(points(sel), landmarks, cw, o.camera);
   const int nvar = (o.fit_identity ? K_ : 0) + E_;
   const int off_w = o.fit_identity ? K_ : 0;
-  Eigen::MatrixXd J(136, nvar);
-  Eigen::VectorXd b(136);
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(138, nvar);  // 68 points × 2, then the eyes' lid gaps
+  Eigen::VectorXd b = Eigen::VectorXd::Zero(138);
   for (int it = 0; it < o.iterations; ++it) {
     sel = choose_contour(cam, c, w, landmarks, o.silhouette_contour, off);
     cam = fit_camera(points(sel), landmarks, cw, cam);
@@ -289,6 +306,35 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
       if (o.fit_identity) J.block(2 * i, 0, 2, K_) = sw * PR * I_.middleRows(3 * r, 3);
       J.block(2 * i, off_w, 2, E_) = sw * PR * X_.middleRows(3 * r, 3);
       b.segment<2>(2 * i) = sw * (target - base);
+    }
+    for (int e = 0; e < 2; ++e) {
+      if (eye_ramp[e] <= 0) continue;
+      // The gap across the eye (lower lid minus upper, along the image's normal to the corner
+      // line), linear in (c, w): gap = n·PR·(N + I c + X w) over the two lid pairs. Held to
+      // (1 − closure)·gap at rest (w = 0): residual = closure·n·PR·(N + I c) + n·PR·X w.
+      const double cl = o.eye_closure[e];
+      const Eigen::Vector2d q0 = PR * point(row(layout_.vertex[kCorners[e][0]]), c, w);
+      const Eigen::Vector2d q1 = PR * point(row(layout_.vertex[kCorners[e][1]]), c, w);
+      const Eigen::Vector2d u = (q1 - q0).normalized();
+      Eigen::Vector2d n(-u.y(), u.x());
+      if (n.y() < 0) n = -n;  // PR's y runs down, as the image's
+      const Eigen::RowVector3d nPR = n.transpose() * PR / 2;  // mean of the two pairs
+      double rest = 0;
+      Eigen::RowVectorXd dI = Eigen::RowVectorXd::Zero(K_), dX = Eigen::RowVectorXd::Zero(E_);
+      for (const auto& pair : kLids[e]) {
+        const int up = row(layout_.vertex[pair[0]]), lo = row(layout_.vertex[pair[1]]);
+        Eigen::Vector3d d = (N_.row(lo) - N_.row(up)).transpose();
+        if (off.size()) d += (off.row(pair[1]) - off.row(pair[0])).transpose();
+        rest += (nPR * d).value();
+        dI += nPR * (I_.middleRows(3 * lo, 3) - I_.middleRows(3 * up, 3));
+        dX += nPR * (X_.middleRows(3 * lo, 3) - X_.middleRows(3 * up, 3));
+      }
+      // The rest gap is this person's (the identity as it stands): the term moves the
+      // expression only, or a narrower eye shape would pass for a shut eye.
+      rest += dI.dot(c);
+      const double sw = eye_ramp[e] / o.eye_sigma;
+      J.block(136 + e, off_w, 1, E_) = sw * dX;
+      b[136 + e] = -sw * cl * rest;
     }
     Eigen::MatrixXd H = J.transpose() * J;
     Eigen::VectorXd g = J.transpose() * b;
@@ -349,17 +395,22 @@ Eigen::MatrixXd neutral_offsets(const PhotoFit& neutral) {
 }
 
 std::vector<PhotoFit> fit_sequence(const PhotoFitter& fitter, const std::vector<Eigen::MatrixXd>& frames,
-                                   PhotoFitOptions options) {
+                                   PhotoFitOptions options, const std::vector<Eigen::VectorXd>& eye_closure) {
+  if (!eye_closure.empty() && eye_closure.size() != frames.size())
+    throw InvalidInput("fit_sequence: " + std::to_string(eye_closure.size()) + " eye closures for " +
+                       std::to_string(frames.size()) + " frames");
   std::vector<PhotoFit> out;
   out.reserve(frames.size());
   const double temporal = options.temporal;
   std::optional<PhotoFit> last;
-  for (const Eigen::MatrixXd& f : frames) {
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const Eigen::MatrixXd& f = frames[i];
     if (f.size() == 0) {
       out.push_back(last ? *last : PhotoFit{});  // held (or filled from the first face below)
       continue;
     }
     PhotoFitOptions o = options;
+    if (!eye_closure.empty()) o.eye_closure = eye_closure[i];
     if (last) {
       o.fit_identity = false;
       o.identity = last->identity;

@@ -53,6 +53,12 @@ struct PhotoFitOptions {
   double temporal = 0;               ///< weight of |w − previous_weights|².
   std::optional<ImageCamera> camera;  ///< starting camera (previous frame); else estimated.
   bool silhouette_contour = false;  ///< jaw: the candidate on the silhouette; false: nearest.
+  /// Per eye (0: the subject's right, landmarks 36–41; 1: the left, 42–47), the closure the
+  /// image shows (measure_eyes, eye_state.h); empty: not measured. Past 0.15 the fitted face's
+  /// lid gap is held to (1 − closure) of its rest gap (σ `eye_sigma`, full weight from 0.35 on)
+  /// and that eye's four lid landmarks, which dlib leaves open, count for up to a tenth.
+  Eigen::VectorXd eye_closure;
+  double eye_sigma = 0.02;  ///< cm: the spread of the lid gap about the measured one.
 };
 
 /// The weight factor of a landmark placed by hand: its spread is 1/5 of a detected one's, so a
@@ -109,8 +115,9 @@ Eigen::MatrixXd neutral_offsets(const PhotoFit& neutral);
 /// Fits an image sequence's landmarks (one 68×2 matrix a frame; empty = no face found, the
 /// previous frame's result is held): identity from `identity` when given, else fitted on the
 /// first frame with a face and then held; weights pulled toward the previous frame's
-/// (`options.temporal`), camera warm-started. Returns one fit a frame.
+/// (`options.temporal`), camera warm-started. `eye_closure`: empty, or one a frame (as
+/// PhotoFitOptions::eye_closure; empty for a frame = not measured). Returns one fit a frame.
 std::vector<PhotoFit> fit_sequence(const PhotoFitter& fitter, const std::vector<Eigen::MatrixXd>& frames,
-                                   PhotoFitOptions options);
+                                   PhotoFitOptions options, const std::vector<Eigen::VectorXd>& eye_closure = {});
 
 }  // namespace mien

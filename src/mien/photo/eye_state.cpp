@@ -1,0 +1,97 @@
+#include "mien/photo/eye_state.h"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "mien/core/errors.h"
+
+namespace mien {
+
+namespace {
+struct Sample {
+  double luma = 0, saturation = 0;
+};
+
+// Bilinear colour at p (pixel centres at integers), as luma and HSV saturation.
+Sample sample(const RgbImage& im, const Eigen::Vector2d& p) {
+  const double x = std::clamp(p.x(), 0.0, im.width - 1.0), y = std::clamp(p.y(), 0.0, im.height - 1.0);
+  const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
+  const int x1 = std::min(x0 + 1, im.width - 1), y1 = std::min(y0 + 1, im.height - 1);
+  const double fx = x - x0, fy = y - y0;
+  double rgb[3];
+  for (int c = 0; c < 3; ++c)
+    rgb[c] = ((1 - fx) * (1 - fy) * im.at(x0, y0)[c] + fx * (1 - fy) * im.at(x1, y0)[c] +
+              (1 - fx) * fy * im.at(x0, y1)[c] + fx * fy * im.at(x1, y1)[c]) / 255.0;
+  const double mx = std::max({rgb[0], rgb[1], rgb[2]}), mn = std::min({rgb[0], rgb[1], rgb[2]});
+  return {0.299 * rgb[0] + 0.587 * rgb[1] + 0.114 * rgb[2], mx > 1e-6 ? (mx - mn) / mx : 0};
+}
+
+double median(std::vector<double> v) {
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+// The openness of the eye whose six landmarks start at row `first`.
+double openness(const RgbImage& im, const Eigen::MatrixXd& L, int first) {
+  const Eigen::Vector2d a = L.row(first).transpose(), b = L.row(first + 3).transpose();
+  const double width = (b - a).norm();
+  auto in_image = [&](const Eigen::Vector2d& p) { return p.x() >= 0 && p.y() >= 0 && p.x() < im.width && p.y() < im.height; };
+  if (width < 4 || !in_image(a) || !in_image(b)) return kEyeOpen;  // too small or cut off: say nothing
+  const Eigen::Vector2d u = (b - a) / width;
+  Eigen::Vector2d n(-u.y(), u.x());
+  if (n.y() < 0) n = -n;  // down the face
+  auto at = [&](double s, double t) { return sample(im, a + width * (s * u + t * n)); };
+  // Skin: the cheek just under the eye (below the lower lash line, above the cheekbone).
+  std::vector<double> luma, sat;
+  for (double s = 0.2; s <= 0.801; s += 0.05)
+    for (double t = 0.55; t <= 0.801; t += 0.05) {
+      const Sample q = at(s, t);
+      luma.push_back(q.luma);
+      sat.push_back(q.saturation);
+    }
+  const double skin_luma = median(luma), skin_sat = median(sat);
+  auto non_skin = [&](const Sample& q) {
+    return q.luma < 0.62 * skin_luma || (q.saturation < 0.55 * skin_sat && q.luma > 0.45 * skin_luma);
+  };
+  // One sample a pixel (at least 1/40 of the width) across and along the eye.
+  const double step = std::min(1.0 / width, 1.0 / 40);
+  std::vector<double> runs;
+  for (double s = 0.25; s <= 0.75 + 1e-9; s += step) {
+    std::vector<char> on;
+    for (double t = -0.5; t <= 0.5 + 1e-9; t += step) on.push_back(non_skin(at(s, t)));
+    // Bridge one-sample gaps (a highlight, a lash gap); keep the run that crosses the corner
+    // line's neighbourhood (|t| ≤ 0.2), where the lids meet when shut.
+    double best = 0;
+    for (size_t i = 0; i < on.size();) {
+      auto lit = [&](size_t k) { return on[k] || (k > 0 && k + 1 < on.size() && on[k - 1] && on[k + 1]); };
+      if (!lit(i)) {
+        ++i;
+        continue;
+      }
+      size_t j = i;
+      while (j < on.size() && lit(j)) ++j;
+      const double t0 = -0.5 + i * step, t1 = -0.5 + (j - 1) * step;
+      if (t0 <= 0.2 && t1 >= -0.2) best = std::max(best, t1 - t0 + step);
+      i = j;
+    }
+    runs.push_back(best);
+  }
+  std::sort(runs.begin(), runs.end());
+  return runs[runs.size() * 3 / 4];
+}
+}  // namespace
+
+EyeState measure_eyes(const RgbImage& image, const Eigen::MatrixXd& landmarks) {
+  if (landmarks.rows() != 68 || landmarks.cols() != 2) throw InvalidInput("measure_eyes: 68×2 landmarks expected");
+  if (image.empty()) throw InvalidInput("measure_eyes: empty image");
+  EyeState out;
+  if (!landmarks.allFinite()) return out;
+  for (int e = 0; e < 2; ++e) {
+    out.openness[e] = openness(image, landmarks, e == 0 ? 36 : 42);
+    out.closure[e] = std::clamp((kEyeOpen - out.openness[e]) / (kEyeOpen - kEyeShut), 0.0, 1.0);
+  }
+  return out;
+}
+
+}  // namespace mien
