@@ -304,6 +304,70 @@ TEST(PhotoTest, BeardedFace) {
   }
 }
 
+// A child's proportions (no photo of a baby or a child is on this machine): the kit's face
+// warped as a child's differs from an adult's — the face below the eyes 25% shorter (a short
+// nose and jaw), the lower face 8% wider, the forehead 10% taller — a smooth map applied to
+// the posed face, so the expression is warped with it. The kit's identities cannot make this
+// face: without a neutral photo the fit reads the proportions partly as an expression (a
+// slight smile, printed, docs/PHOTO.md); with a neutral photo of the same child (the route of
+// --neutral) they are taken out and the smile, the jaw drop, the funnel and the blink come back.
+TEST(PhotoTest, ChildProportions) {
+  MIEN_REQUIRE_DATA();
+  const Scene& s = scene();
+  const Eigen::MatrixXd& V0 = s.kit.neutral().V;
+  const double eye_y = 0.5 * (V0(s.layout.vertex[36], 1) + V0(s.layout.vertex[45], 1));
+  auto child = [&](Eigen::MatrixXd V) {
+    for (Eigen::Index v = 0; v < V.rows(); ++v) {
+      const double d = V(v, 1) - eye_y;  // cm above the eyes (negative: below)
+      const double below = std::clamp(-d / 2.0, 0.0, 1.0);  // 0 at the eyes, 1 from 2 cm down
+      V(v, 1) = eye_y + (d < 0 ? 0.75 * d : 1.10 * d);
+      V(v, 0) *= 1 + 0.08 * below;
+    }
+    return V;
+  };
+  const Eigen::MatrixXd rest = child(V0);
+  const FaceRender rest_render = render_face(rest, s.tris, s.albedo, 512, 512);
+  write_png((std::filesystem::temp_directory_path() / "mien_child_rest.png").string(), rest_render.image);
+  PhotoFitOptions nf;
+  nf.fit_expression = false;
+  FaceLandmarks rest_det;
+  const PhotoFit neutral = fit_image(rest_render.image, nf, &rest_det);
+  PhotoFitOptions with;
+  with.fit_identity = false;
+  with.identity = neutral.identity;
+  with.landmark_offset = neutral_offsets(neutral);
+  double sum_without = 0, sum_with = 0;
+  for (const Known& c : known_expressions()) {
+    const Eigen::VectorXd w = weights_of(s.kit, c.w);
+    const RgbImage im = render_face(child(s.kit.pose(V0, w)), s.tris, s.albedo, 512, 512).image;
+    const PhotoFit joint = fit_image(im), helped = fit_image(im, with);
+    const double ej = face_error_mm(s.kit, joint.weights, w), en = face_error_mm(s.kit, helped.weights, w);
+    const double zero = face_error_mm(s.kit, Eigen::VectorXd::Zero(w.size()), w);
+    std::printf("[ child ] %-10s reprojection %.3f; face error: no neutral photo %.2f mm, with it %.2f mm (\"neutral\" would be %.2f mm)\n",
+                c.name, helped.reprojection, ej, en, zero);
+    EXPECT_LT(helped.reprojection, 0.05) << c.name;
+    for (const auto* f : {&joint, &helped}) {
+      std::printf("          %s:", f == &joint ? "no neutral photo" : "with it");
+      for (int e = 0; e < w.size(); ++e)
+        if (f->weights[e] >= 0.1) std::printf(" %s %.2f", s.kit.expression_names()[e].c_str(), f->weights[e]);
+      std::printf("\n");
+    }
+    sum_without += ej, sum_with += en;
+    const std::string n = c.name;
+    if (n == "neutral") {
+      EXPECT_LT(en, 0.2);
+    }
+    if (n == "smile" || n == "jaw open" || n == "funnel") {
+      EXPECT_LT(en, 0.6 * zero) << c.name;
+    }
+    if (std::string(c.name) == "left blink") {
+      EXPECT_GT(helped.weights[s.kit.expression_index("eyeBlink_L")], 0.6);
+    }
+  }
+  std::printf("[ child ] mean face error: no neutral photo %.3f mm, with it %.3f mm\n", sum_without / 6, sum_with / 6);
+  EXPECT_LT(sum_with, 0.6 * sum_without);
+}
+
 // Real photos: the smiling astronaut smiles more than neutral Grace Hopper, both fit well.
 TEST(PhotoTest, TestPhotos) {
   MIEN_REQUIRE_DATA();
