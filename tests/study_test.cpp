@@ -49,8 +49,11 @@ TEST(StudyTest, ProtocolsOnHeldOutTargets) {
   ASSERT_EQ(reg.earlier_region_mm.size(), 2u);
   ASSERT_EQ(reg.earlier_region_2d_mm.size(), 2u);
   for (double m : reg.earlier_region_mm) EXPECT_GE(m, 0.0);
-  // Later edits take no earlier region away from its target by more than a stroke's width.
-  for (double m : reg.earlier_region_2d_mm) EXPECT_LT(m, 1.0);
+  // Later edits take no earlier region away from its target by more than the 0.1 mm (in
+  // the posed face's own portrait), and a user who finishes every region to a drag's precision
+  // reaches the solver's floor.
+  for (double m : reg.earlier_region_2d_mm) EXPECT_LE(m, 0.1);
+  EXPECT_EQ(reg.successes, 2);
   // A target made of two frames' halves is asymmetric, and so is the face the user ends with.
   ASSERT_EQ(asym.target_asymmetry.size(), 2u);
   for (size_t i = 0; i < 2; ++i) {

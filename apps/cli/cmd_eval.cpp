@@ -154,6 +154,7 @@ void register_study(CLI::App& app) {
     std::string solver = "refine", markdown, json, plot, plot_drags;
     std::string protocols = "basic,regions,asymmetric", scope, user = "portrait";
     bool symmetric = StudyOptions{}.symmetric, release = StudyOptions{}.release_library;
+    double region_done_mm = 10 * StudyOptions{}.region_done_cm, drag_noise_mm = -1;
   };
   auto o = std::make_shared<Opts>();
   data_folder(c->add_option("--data", o->data, "data folder")->capture_default_str());
@@ -176,6 +177,11 @@ void register_study(CLI::App& app) {
   c->add_option("--release-library", o->release,
                 "the user releases a library part's pins before editing its region, one action (0/1)")
       ->capture_default_str();
+  c->add_option("--region-done", o->region_done_mm,
+                "regions protocol: a region is done when each of its points is within this of its target (mm)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  c->add_option("--prop-drag-noise", o->drag_noise_mm, "propagation: floor of each node's prior (mm; default: none)");
   output(c->add_option("--markdown", o->markdown, "also write the table to a file"));
   output(c->add_option("--json", o->json, "also write drags per target and the error curves as JSON"));
   output(c->add_option("--plot", o->plot, "also write a PNG of the mean face error after each drag per variant"));
@@ -203,6 +209,8 @@ void register_study(CLI::App& app) {
     so.user = o->user;
     so.symmetric = o->symmetric;
     so.release_library = o->release;
+    so.region_done_cm = o->region_done_mm / 10;
+    if (o->drag_noise_mm >= 0) so.drag_noise_cm = o->drag_noise_mm / 10;
     const auto vs = run_study(kit, m, p, frames, so, [](const std::string& s) { std::cerr << "  " << s << "\n"; });
     const std::string md = study_markdown(vs);
     std::printf("%s", md.c_str());
@@ -264,6 +272,7 @@ void register_probes(CLI::App& app) {
     std::string data = default_data_dir();
     std::string solver = "refine", markdown, json, scope;
     int frames = 20, held_out = -1, one_sided = -1, link = 0;
+    double prop_prior = -1, prop_noise = -1;
     RefineOptions ro;
   };
   auto o = std::make_shared<Opts>();
@@ -276,6 +285,8 @@ void register_probes(CLI::App& app) {
   c->add_option("--scope", o->scope, "propagation scope: region, half or face (default: the database's)");
   c->add_option("--link-lips", o->link, "propagation, region scope: a move in one lip re-fits both (0/1)")->capture_default_str();
   c->add_option("--one-sided", o->one_sided, "propagation: a move on one side holds the other side (0/1; default: the database's)");
+  c->add_option("--prop-prior", o->prop_prior, "propagation: scale of each node's coefficient prior (default: the database's)");
+  c->add_option("--prop-drag-noise", o->prop_noise, "propagation: floor of each node's prior, mm (a drag's precision; default: none)");
   c->add_option("--placed-weight", o->ro.placed_weight, "refine: weight of the dragged points in the fit")
       ->capture_default_str();
   c->add_option("--placed-prior", o->ro.placed_prior, "refine: prior scale of the weights that move dragged points")
@@ -306,6 +317,8 @@ void register_probes(CLI::App& app) {
     if (!o->scope.empty()) db.propagation.options.scope = parse_scope(o->scope);
     if (o->one_sided >= 0) db.propagation.options.one_sided = o->one_sided;
     db.propagation.options.link_leaves = o->link != 0;
+    if (o->prop_prior >= 0) db.propagation.options.prior = o->prop_prior;
+    if (o->prop_noise >= 0) db.propagation.options.drag_noise_cm = o->prop_noise / 10;
     const PortraitSolver solver(db, kit, parse_solver(o->solver), o->ro);
     ProbeOptions po;
     po.frames = o->frames;

@@ -131,6 +131,7 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
     const PortraitSolver solver(db, kit, opt.solver, opt.refine);
     PropagationModel prop = db.propagation;
     if (!opt.scope.empty()) prop.options.scope = parse_scope(opt.scope);
+    if (opt.drag_noise_cm >= 0) prop.options.drag_noise_cm = opt.drag_noise_cm;
     const RefineSolver& model = solver.refiner();
     if (log) log("held out " + frames.take_names[t] + ": " + std::to_string(want) + " targets");
     for (int j = 0; j < want; ++j) {

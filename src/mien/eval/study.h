@@ -26,8 +26,11 @@ struct StudyOptions {
   /// Which protocols: "basic" (the four paper variants), "regions", "asymmetric".
   std::vector<std::string> protocols = {"basic", "regions", "asymmetric"};
   std::string scope;          ///< propagation scope (region, half, face); empty: the database's.
-  /// "regions": a region is done when each of its points is within this of its target (cm).
-  double region_done_cm = 0.05;
+  /// "regions": a region is done when each of its points is within this of its target (cm):
+  /// 0.2 mm, the precision of a drag (symmetric_cm). At 0.5 mm the user stopped with every region
+  /// "done" while the face was still short of the floor (57% of targets reached, none for lack
+  /// of drags); at 0.2 mm, 95% (docs/ACCURACY.md).
+  double region_done_cm = 0.02;
   /// Which point the simulated user drags next: "portrait" (the point of the edited portrait
   /// farthest from its target) or "ghost" (the point where the posed face's own portrait, the
   /// ghost the studio draws, is farthest from the target, among points not yet on target).
@@ -40,6 +43,7 @@ struct StudyOptions {
   double symmetric_cm = 0.02;  ///< 0.2 mm: the mirror point lands on its target as closely as a drag does.
   bool release_library = true;
   RefineOptions refine;       ///< the solver's options (the defaults, unless measuring them).
+  double drag_noise_cm = -1;  ///< propagation's PropagationOptions::drag_noise_cm; < 0: the default.
 };
 
 struct StudyVariant {

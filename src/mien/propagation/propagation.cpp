@@ -212,7 +212,7 @@ Eigen::RowVectorXd PropagationModel::project_node(int n, const Eigen::RowVectorX
   const Eigen::MatrixXd& B = pca.basis;
   Eigen::MatrixXd A = B.transpose() * w.asDiagonal() * B;
   const double tau2 = std::max(0.0, (pca.spectrum.sum() - pca.variance.sum()) / D);
-  const double lambda = options.prior * tau2;
+  const double lambda = std::max(options.prior * tau2, options.drag_noise_cm * options.drag_noise_cm);
   const double ridge = 1e-12 * std::max(1.0, A.trace());
   for (int i = 0; i < k; ++i) A(i, i) += lambda / std::max(pca.variance(i), 1e-12) + ridge;
   Eigen::LDLT<Eigen::MatrixXd> ldlt(A);

@@ -77,6 +77,12 @@ struct PropagationOptions {
   /// (a symmetric 4 mm smile drag lifted the lower lip 15 mm; docs/ACCURACY.md). Not stored in
   /// the database file (a run-time choice, like the studio's toggles).
   bool link_leaves = false;
+  /// The prior's floor: λ is at least drag_noise_cm² (a drag is placed to about this precision).
+  /// With 6 components a leaf keeps 99.8–100% of its variance, so prior·τ² all but vanishes and a
+  /// small drag of a point the data hardly moves (the nose bridge) was met by large coefficients:
+  /// 0.4 mm on the bridge moved the nose base 1.8 mm. 0: no floor. Not stored in the database
+  /// file (a run-time choice). Measured in docs/ACCURACY.md.
+  double drag_noise_cm = 0.0;
 };
 
 /// The hierarchy: leaves (one per layout region), middle nodes, the root "face".
