@@ -2,7 +2,7 @@
 # The studio's drag-to-update against the naive reference frame, measured in the same run
 # (issue 14): R rounds, each runs mien_naive_frame, then mien-studio on bench_drag.json with the
 # whole window redrawn every frame, no culling and the 3D view at full resolution during the drag
-# (--full-redraw --no-cull --interactive-scale 1 --interactive-lod 1: the studio's old rendering), then mien-studio as it is, under xvfb-run (llvmpipe, 1280×800), for 1 and 4 faces;
+# (--full-redraw --no-cull --interactive-scale 1 --interactive-lod 1 --interactive-strokes 0: the studio's old rendering), then mien-studio as it is, under xvfb-run (llvmpipe, 1280×800), for 1 and 4 faces;
 # prints the medians over rounds, the studio's stages and the ratios studio / naive. The machine
 # may be shared: the load average is printed.
 # Usage: bench/studio_vs_naive.sh [build-dir] [rounds] [faces...]
@@ -26,7 +26,7 @@ for r in $(seq "$rounds"); do
   for f in "${faces[@]}"; do
     xvfb "$naive" --faces "$f" > "$out/naive_${f}_$r.json" 2>/dev/null
     xvfb "$studio" --script "$here/apps/studio/scripts/bench_drag.json" --faces "$f" --report-timing --no-autosave \
-      --full-redraw --no-cull --interactive-scale 1 --interactive-lod 1 > "$out/old_${f}_$r.json" 2>/dev/null
+      --full-redraw --no-cull --interactive-scale 1 --interactive-lod 1 --interactive-strokes 0 > "$out/old_${f}_$r.json" 2>/dev/null
     xvfb "$studio" --script "$here/apps/studio/scripts/bench_drag.json" --faces "$f" --report-timing --no-autosave \
       > "$out/studio_${f}_$r.json" 2>/dev/null
   done
@@ -43,7 +43,7 @@ for f in faces:
     print(f"  naive frame           {med(nf):7.2f} ms  {[round(x, 1) for x in nf]}")
     for k in ["positions_normals_ms_median", "upload_ms_median", "raster_3d_ms_median", "ui_ms_median", "swap_ms_median"]:
         print(f"    {k[:-10]:<19} {med(x[k] for x in n):7.2f}")
-    for name, label in [("old", "studio, --full-redraw --no-cull --interactive-scale 1 --interactive-lod 1"), ("studio", "studio")]:
+    for name, label in [("old", "studio, --full-redraw --no-cull --interactive-scale 1 --interactive-lod 1 --interactive-strokes 0"), ("studio", "studio")]:
         s = [json.load(open(f"{out}/{name}_{f}_{r}.json")) for r in range(1, rounds + 1)]
         sd = [x["drag_to_update_ms_median"] for x in s]
         print(f"  {label}: drag-to-update {med(sd):7.2f} ms  {[round(x, 1) for x in sd]}")
