@@ -61,6 +61,20 @@ void BM_PoseFace(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(V = f.poser->posed(face, f.match, kind));
   state.SetLabel(std::string(face ? "character" : "built-in") + (state.range(1) ? " markers" : " blendshapes"));
 }
+// The shapes' sum alone (ExpressionDeltas::sum_into), the kit's deltas, a real frame's weights.
+void BM_SumExpressions(benchmark::State& state) {
+  PoseFixture& f = fixture();
+  const ExpressionDeltas& x = *f.poser->faces()[0].rig->expressions;
+  const Eigen::VectorXd w = f.match.expression.transpose();
+  Eigen::VectorXf d;
+  for (auto _ : state) {
+    x.sum_into(w, d);
+    benchmark::DoNotOptimize(d.data());
+  }
+  state.counters["shapes_in_use"] = static_cast<double>((w.array() != 0).count());
+}
+BENCHMARK(BM_SumExpressions)->Unit(benchmark::kMicrosecond);
+
 // face 0 = built-in identity, 1 = character; deformer 0 = blendshapes, 1 = markers.
 BENCHMARK(BM_PoseFace)->Args({0, 0})->Args({1, 0})->Args({0, 1})->Args({1, 1})->Unit(benchmark::kMicrosecond);
 
