@@ -97,7 +97,7 @@ TEST(ExpressionDeltasTest, AddMatchesDenseSumAndRemapsVertices) {
   for (int e = 0; e < E; ++e) brute += w(e) * D[e];
   Eigen::MatrixXd got = rest;
   x.add_to(got, w);
-  EXPECT_LT((got - brute).cwiseAbs().maxCoeff(), 1e-5);
+  EXPECT_LT((got - brute).cwiseAbs().maxCoeff(), x.sum_error_bound(w) + 1e-5);
   EXPECT_LT((x.delta(2) - D[2]).cwiseAbs().maxCoeff(), 1e-6);
   // Remapped: vertex i of the new set is vertex map[i] of the old one.
   std::vector<int> map = {29, 0, 15, 15, 3};

@@ -1,9 +1,11 @@
-// The blocked float blend of expression deltas (ExpressionDeltas::pose_into / add_to) against
-// the dense double sum it replaces.
+// The blocked int16 blend of expression deltas (ExpressionDeltas::pose_into / add_to, through
+// BlockedShapes) against the dense double sum it replaces: equal within the stated rounding bound.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <random>
 
+#include "mien/character/blocked_shapes.h"
 #include "mien/character/character.h"
 #include "mien/core/errors.h"
 
@@ -49,11 +51,13 @@ TEST(ExpressionBlendTest, PoseIntoMatchesTheDenseSumAndTouchesOnlyActiveVertices
     for (int e = 0; e < 23; ++e) w(e) = (e + trial) % 3 == 0 ? 0.0 : u(rng);  // zeros are skipped
     X.pose_into(s.rest, w, V);  // reuses V: what the last call wrote must all be overwritten
     const Eigen::MatrixXd ref = s.dense(w);
-    EXPECT_LT((V - ref).cwiseAbs().maxCoeff(), 1e-5) << "trial " << trial << ": float sums within float tolerance";
+    const double bound = X.sum_error_bound(w) + 1e-5;  // int16 rounding + float sums
+    EXPECT_LT(bound, 2e-4) << "half a step of |Δ| ≤ 1 over 16 shapes";
+    EXPECT_LT((V - ref).cwiseAbs().maxCoeff(), bound) << "trial " << trial;
     EXPECT_EQ(V.bottomRows(300), s.rest.bottomRows(300)) << "vertices no shape moves are the rest shape exactly";
     Eigen::MatrixXd A = s.rest;
     X.add_to(A, w);
-    EXPECT_LT((A - ref).cwiseAbs().maxCoeff(), 1e-5);
+    EXPECT_LT((A - ref).cwiseAbs().maxCoeff(), bound);
   }
   X.pose_into(s.rest, Eigen::VectorXd::Zero(23), V);
   EXPECT_EQ(V, s.rest) << "all weights 0: the rest shape, exactly";
@@ -68,4 +72,36 @@ TEST(ExpressionBlendTest, BadSizesAreRejected) {
   Eigen::MatrixXd small = s.rest.topRows(10);
   EXPECT_THROW(X.add_to(small, Eigen::VectorXd::Zero(23)), InvalidInput);
   EXPECT_THROW(X.pose_from_sum(s.rest, Eigen::VectorXf::Zero(5), V), InvalidInput);
+}
+
+// The store itself: slots are a permutation of the vertices, blocks keep only the shapes that move
+// them (so the store is much smaller than the float basis), and the sum in slot order equals the
+// float one within the bound.
+TEST(ExpressionBlendTest, BlockedShapesKeepOnlyTheShapesThatMoveABlock) {
+  const int n = 203, E = 70;  // more than 64 shapes: the support masks take two words
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-2, 2);
+  Eigen::MatrixXf B = Eigen::MatrixXf::Zero(3 * n, E);
+  for (int e = 0; e < E; ++e)
+    for (int v = 0; v < n; ++v)
+      if ((v / 10 + e) % 5 == 0) B.middleRows(3 * v, 3).col(e) << u(rng), u(rng), u(rng);  // each shape: a fifth
+  const BlockedShapes S(B);
+  std::vector<int> sorted = S.order();
+  std::sort(sorted.begin(), sorted.end());
+  for (int v = 0; v < n; ++v) ASSERT_EQ(sorted[v], v);
+  EXPECT_EQ(S.sum_size() % (3 * BlockedShapes::kBlock), 0);
+  EXPECT_GE(S.sum_size(), 3 * n);
+  EXPECT_LT(S.bytes(), B.size() * sizeof(float) / 4) << "a fifth of the entries, half the bytes each";
+  Eigen::VectorXd w = Eigen::VectorXd::NullaryExpr(E, [&] { return double(u(rng)) / 2; });
+  w(5) = 0;
+  Eigen::VectorXf d;
+  S.sum(w, d);
+  const Eigen::VectorXf ref = B * w.cast<float>();
+  double err = 0;
+  for (int s = 0; s < n; ++s)
+    for (int k = 0; k < 3; ++k) err = std::max(err, double(std::abs(d(3 * s + k) - ref(3 * S.order()[s] + k))));
+  EXPECT_LT(err, S.error_bound(w) + 1e-5);
+  EXPECT_GT(err, 0) << "int16 rounding shows (the test would not see a float store)";
+  for (Eigen::Index r = 3 * n; r < d.size(); ++r) EXPECT_EQ(d(r), 0) << "padding stays 0";
+  EXPECT_THROW(S.sum(Eigen::VectorXd::Zero(E - 1), d), InvalidInput);
 }

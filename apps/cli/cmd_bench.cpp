@@ -22,6 +22,7 @@
 #include "mien/mocap/augment.h"
 #include "mien/poser/poser.h"
 #include "mien/refine/refine.h"
+#include "mien/search/ivf.h"
 
 #ifdef MIEN_HAVE_FAISS
 #include <faiss/IndexFlat.h>
@@ -189,6 +190,7 @@ struct ScaleOpts {
   double noise = 0.05;
   int leaf_size = 0;  // 0: the KdTree default
   std::string kd_eps = "0.5,1,2,4";  // approximate KD-tree rows: (1+ε)-bounded search
+  std::string mien_ivf_probes = "4,8,16,32";  // mien's own IVF rows: cells scanned per query
   double ivf_recall = 0.95;
   double hnsw_recall = 0.99;
   int hnsw_m = 0;  // 0: no HNSW row (its build takes minutes at 10^6)
@@ -241,8 +243,8 @@ class ApproxTree {
   nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Adaptor>, Adaptor, -1, int> tree_;
 };
 
-// "0.5,1,2" → {0.5, 1, 2}; each ≥ 0. Empty: none.
-std::vector<double> parse_eps_list(const std::string& s) {
+// "0.5,1,2" → {0.5, 1, 2}; each ≥ 0 (whole numbers ≥ 1 when `counts`). Empty: none.
+std::vector<double> parse_number_list(const std::string& s, const std::string& option, bool counts = false) {
   std::vector<double> out;
   std::stringstream in(s);
   for (std::string item; std::getline(in, item, ',');) {
@@ -253,7 +255,8 @@ std::vector<double> parse_eps_list(const std::string& s) {
       v = std::stod(item, &used);
     } catch (const std::exception&) {
     }
-    if (used != item.size() || !(v >= 0)) throw InvalidInput("--kd-eps: '" + item + "' is not a number ≥ 0");
+    if (used != item.size() || !(v >= 0)) throw InvalidInput(option + ": '" + item + "' is not a number ≥ 0");
+    if (counts && (v < 1 || v != std::floor(v))) throw InvalidInput(option + ": '" + item + "' is not a whole number ≥ 1");
     out.push_back(v);
   }
   return out;
@@ -322,7 +325,7 @@ SizeResult run_size(const FaceKit& kit, const Layout& mk, const Layout& pt, cons
   kd.recall = recall_at(got, exact);
   if (o.leaf_size > 0) kd.note = "leaf size " + std::to_string(o.leaf_size);
   r.index.push_back(kd);
-  if (const std::vector<double> eps_list = parse_eps_list(o.kd_eps); !eps_list.empty()) {
+  if (const std::vector<double> eps_list = parse_number_list(o.kd_eps, "--kd-eps"); !eps_list.empty()) {
     // nanoflann's (1+ε)-approximate search on the same kind of tree (double, same leaf size):
     // every returned distance within (1+ε) of the true one of its rank.
     const ApproxTree approx(db.coeffs, o.leaf_size > 0 ? o.leaf_size : 16);
@@ -333,6 +336,26 @@ SizeResult run_size(const FaceKit& kit, const Layout& mk, const Layout& pt, cons
       ak.query = stats_of(time_calls(nq, [&](int i) { got[i] = approx.query(C.row(i), K, eps); }));
       ak.recall = recall_at(got, exact);
       r.index.push_back(ak);
+    }
+  }
+
+  if (const std::vector<double> probes = parse_number_list(o.mien_ivf_probes, "--mien-ivf-probes", true); !probes.empty()) {
+    // mien's IVF (src/mien/search/ivf.h): k-means cells, an exact tree over their centres.
+    IndexResult base;
+    t0 = Clock::now();
+    c0 = cpu_seconds();
+    const IvfIndex ivf(db.coeffs, IvfIndex::Options{});
+    base.build_s = seconds_since(t0);
+    base.build_cpu_s = cpu_seconds() - c0;
+    base.memory_mb = static_cast<double>(ivf.bytes()) / 1e6;
+    base.name = "IVF (mien)";
+    for (double p : probes) {
+      IndexResult ir = base;
+      const int np = std::max(1, static_cast<int>(p));
+      ir.note = "lists " + std::to_string(ivf.lists()) + ", probes " + std::to_string(np);
+      ir.query = stats_of(time_calls(nq, [&](int i) { got[i] = ivf.query(C.row(i), K, np).index; }));
+      ir.recall = recall_at(got, exact);
+      r.index.push_back(ir);
     }
   }
 
@@ -503,7 +526,8 @@ void run_scale(const ScaleOpts& o) {
   omp_set_num_threads(1);
 #endif
   const std::vector<int> sizes = parse_int_list(o.sizes, "--sizes");
-  parse_eps_list(o.kd_eps);  // bad input fails before the long build
+  parse_number_list(o.kd_eps, "--kd-eps");  // bad input fails before the long build
+  parse_number_list(o.mien_ivf_probes, "--mien-ivf-probes", true);
   for (int n : sizes)
     if (n < 10) throw InvalidInput("--sizes: each size must be at least 10, got " + std::to_string(n));
   if (o.queries < 1) throw InvalidInput("--queries must be at least 1");
@@ -556,6 +580,8 @@ void register_bench(CLI::App& app) {
   c->add_option("--noise", o->noise, "query noise σ, cm, on every portrait coordinate")->capture_default_str();
   c->add_option("--leaf-size", o->leaf_size, "scale: KD-tree leaf size (0: the KdTree default, 16)")->capture_default_str();
   c->add_option("--kd-eps", o->kd_eps, "scale: ε of the (1+ε)-approximate KD-tree rows, comma-separated (empty: none)")
+      ->capture_default_str();
+  c->add_option("--mien-ivf-probes", o->mien_ivf_probes, "scale: cells scanned per query by mien's own IVF, one row each, comma-separated (empty: none)")
       ->capture_default_str();
   c->add_option("--ivf-recall", o->ivf_recall, "scale: recall@3 the IVF nprobe must reach")->capture_default_str();
   c->add_option("--hnsw-recall", o->hnsw_recall, "scale: recall@3 the HNSW efSearch must reach")->capture_default_str();

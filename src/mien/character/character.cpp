@@ -39,6 +39,7 @@ ExpressionDeltas::ExpressionDeltas(std::vector<std::string> names, const std::ve
   for (size_t e = 0; e < deltas.size(); ++e)
     for (size_t a = 0; a < active_.size(); ++a)
       for (int k = 0; k < 3; ++k) basis_(3 * a + k, e) = static_cast<float>(deltas[e](active_[a], k));
+  shapes_ = BlockedShapes(basis_);
 }
 
 ExpressionDeltas::ExpressionDeltas(std::vector<std::string> names, int num_vertices, std::vector<int> active,
@@ -50,72 +51,28 @@ ExpressionDeltas::ExpressionDeltas(std::vector<std::string> names, int num_verti
   for (size_t a = 0; a < active_.size(); ++a)
     if (active_[a] < 0 || active_[a] >= num_vertices_ || (a && active_[a] <= active_[a - 1]))
       throw InvalidInput("expression deltas: active vertices must be ascending ids below the vertex count");
+  shapes_ = BlockedShapes(basis_);
 }
-
-namespace {
-
-// o[i] += Σ_k w[k]·c[k][i] for K columns in one pass over o: the sum (0.25 MB for the ICT head)
-// is read and written once per K columns instead of once per column, which is what bounded the
-// one-axpy-per-column loop (0.90 → 0.39 ms for 49 ICT shapes, 0.26 ms with AVX2+FMA).
-template <int K>
-[[gnu::always_inline]] inline void add_columns(const float* const* c, const float* w, Eigen::Index rows, float* o) {
-  for (Eigen::Index i = 0; i < rows; ++i) {
-    float s = o[i];
-    for (int k = 0; k < K; ++k) s += w[k] * c[k][i];
-    o[i] = s;
-  }
-}
-
-[[gnu::always_inline]] inline void sum_columns_body(const float* const* c, const float* w, int n, Eigen::Index rows,
-                                                    float* o) {
-  int k = 0;
-  for (; k + 8 <= n; k += 8) add_columns<8>(c + k, w + k, rows, o);
-  for (; k + 4 <= n; k += 4) add_columns<4>(c + k, w + k, rows, o);
-  for (; k < n; ++k) add_columns<1>(c + k, w + k, rows, o);
-}
-
-void sum_columns_plain(const float* const* c, const float* w, int n, Eigen::Index rows, float* o) {
-  sum_columns_body(c, w, n, rows, o);
-}
-// The same loop compiled for AVX2 and FMA (the build targets plain x86-64), chosen at run time.
-[[gnu::target("avx2,fma")]] void sum_columns_avx2(const float* const* c, const float* w, int n, Eigen::Index rows,
-                                                  float* o) {
-  sum_columns_body(c, w, n, rows, o);
-}
-
-void sum_columns(const float* const* c, const float* w, int n, Eigen::Index rows, float* o) {
-  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-  (avx2 ? sum_columns_avx2 : sum_columns_plain)(c, w, n, rows, o);
-}
-
-}  // namespace
 
 void ExpressionDeltas::sum_into(const Eigen::VectorXd& w, Eigen::VectorXf& d) const {
   if (w.size() != num_expressions())
     throw InvalidInput("expression weights: " + std::to_string(w.size()) + " given, expected " +
                        std::to_string(num_expressions()));
-  // Only the shapes in use (solved weights are often exactly 0); whole columns stream best
-  // (blocking over vertices measured slower).
-  thread_local std::vector<const float*> cols;
-  thread_local std::vector<float> ws;
-  cols.clear(), ws.clear();
-  for (Eigen::Index e = 0; e < w.size(); ++e)
-    if (w(e) != 0) cols.push_back(basis_.col(e).data()), ws.push_back(static_cast<float>(w(e)));
-  d.setZero(basis_.rows());
-  sum_columns(cols.data(), ws.data(), static_cast<int>(cols.size()), basis_.rows(), d.data());
+  shapes_.sum(w, d);
 }
 
 void ExpressionDeltas::apply(const Eigen::MatrixXd* base, const Eigen::VectorXf& d, Eigen::MatrixXd& V) const {
-  if (d.size() != basis_.rows()) throw InvalidInput("expression deltas: the summed deltas have another size");
+  if (d.size() != shapes_.sum_size()) throw InvalidInput("expression deltas: the summed deltas have another size");
   if (V.rows() != num_vertices_ || V.cols() != 3)
     throw InvalidInput("expression deltas: the mesh has a different vertex count");
   // One write per active vertex, from `base` when given (no full copy of it).
   double* out[3] = {V.col(0).data(), V.col(1).data(), V.col(2).data()};
   const double* in[3] = {out[0], out[1], out[2]};
   if (base) in[0] = base->col(0).data(), in[1] = base->col(1).data(), in[2] = base->col(2).data();
-  for (size_t a = 0; a < active_.size(); ++a) {
-    const int v = active_[a];
-    for (int c = 0; c < 3; ++c) out[c][v] = in[c][v] + d(3 * a + c);
+  const std::vector<int>& order = shapes_.order();
+  for (size_t s = 0; s < order.size(); ++s) {
+    const int v = active_[order[s]];
+    for (int c = 0; c < 3; ++c) out[c][v] = in[c][v] + d(3 * s + c);
   }
 }
 

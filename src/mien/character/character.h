@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "mien/character/blocked_shapes.h"
 #include "mien/io/obj.h"
 
 namespace mien {
@@ -44,14 +45,17 @@ class ExpressionDeltas {
   /// Vertices some expression moves, ascending.
   const std::vector<int>& active() const { return active_; }
   const Eigen::MatrixXf& basis() const { return basis_; }
-  /// Adds Σ w_e Δ_e to V (#V×3) in place; w: num_expressions() weights (zeros skipped).
+  /// Adds Σ w_e Δ_e to V (#V×3) in place; w: num_expressions() weights.
   void add_to(Eigen::MatrixXd& V, const Eigen::VectorXd& w) const;
   /// Sets V to rest + Σ w_e Δ_e writing only the active vertices: V must already equal `rest`
   /// elsewhere (a previous pose_into with the same rest), or have another size (then V = rest).
   void pose_into(const Eigen::MatrixXd& rest, const Eigen::VectorXd& w, Eigen::MatrixXd& V) const;
-  /// Σ w_e Δ_e packed like basis()'s rows: (3·|active|) floats, xyz per active vertex. Faces
-  /// sharing these deltas (the built-in identities) share one sum.
+  /// Σ w_e Δ_e in the packed order pose_from_sum reads (BlockedShapes: int16 shapes, each entry
+  /// within sum_error_bound(w) of the float basis). Faces sharing these deltas (the built-in
+  /// identities) share one sum.
   void sum_into(const Eigen::VectorXd& w, Eigen::VectorXf& d) const;
+  /// The largest error of an entry of sum_into(w) against the float basis (cm).
+  double sum_error_bound(const Eigen::VectorXd& w) const { return shapes_.error_bound(w); }
   /// pose_into with the sum already made by sum_into.
   void pose_from_sum(const Eigen::MatrixXd& rest, const Eigen::VectorXf& d, Eigen::MatrixXd& V) const;
   /// Returns the #V×3 displacement of expression e at weight 1.
@@ -68,7 +72,8 @@ class ExpressionDeltas {
   std::vector<std::string> names_;
   int num_vertices_ = 0;
   std::vector<int> active_;
-  Eigen::MatrixXf basis_;  ///< (3·|active|)×E: float halves the memory traffic of the hot sum.
+  Eigen::MatrixXf basis_;  ///< (3·|active|)×E: the shapes as given (delta, remapped, exports).
+  BlockedShapes shapes_;   ///< the same, stored for the hot sum.
 };
 
 /// A face ready to pose, in the face kit's frame (cm, y up, facing +z, subject's right at −x).

@@ -57,6 +57,16 @@ const KdTree& Database::tree() const {
   return *tree_;
 }
 
+void Database::build_index() {
+  tree();
+  ivf_.reset();
+  if (size() >= kApproximateSearchFrames) ivf_ = std::make_shared<const IvfIndex>(coeffs, IvfIndex::Options{});
+}
+
+Neighbors Database::nearest(const Eigen::RowVectorXd& c, int k) const {
+  return ivf_ ? ivf_->query(c, k) : tree().query(c, k);
+}
+
 void refit_search_space(Database& db, int k) {
   const PcaModel full = fit_pca(db.frames.portraits, static_cast<int>(db.frames.portraits.cols()));
   if (k <= 0) k = components_for_variance(full, 0.95);
@@ -64,6 +74,7 @@ void refit_search_space(Database& db, int k) {
   db.pca = full.truncated(k);
   db.coeffs = db.pca.project(db.frames.portraits);
   db.reset_tree();
+  db.build_index();
   db.far_distance = far_threshold(db);
 }
 
@@ -287,7 +298,7 @@ Database parse_database(const std::string& bytes, const std::string& path) {
   if (!have_frames || !have_search || !have_layouts) throw InvalidInput(path + ": database lacks a required section");
   check_consistent(db, path);
   db.coeffs = db.pca.project(db.frames.portraits);
-  db.tree();
+  db.build_index();
   return db;
 }
 

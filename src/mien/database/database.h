@@ -13,6 +13,7 @@
 #include "mien/mocap/frames.h"
 #include "mien/pca/pca.h"
 #include "mien/propagation/propagation.h"
+#include "mien/search/ivf.h"
 #include "mien/search/search.h"
 
 namespace mien {
@@ -20,6 +21,9 @@ namespace mien {
 /// The PCA dimension used when none is given; chosen by leave-one-take-out error
 /// (docs/ACCURACY.md, "Choosing k").
 inline constexpr int kDefaultPcaDims = 12;
+/// From this many frames nearest() searches the IVF index: below it the exact tree answers a
+/// noisy query in ≤ 10 µs (10^5 frames), above it the tree's time grows past 20 µs.
+inline constexpr int kApproximateSearchFrames = 250000;
 
 struct BuildOptions {
   int pca_dims = kDefaultPcaDims;  ///< k; 0 = the smallest k keeping 95% of the variance.
@@ -39,15 +43,24 @@ struct Database {
   /// Serialised payloads of other modules, by section name.
   std::map<std::string, std::string> sections;
 
-  /// The KD-tree over coeffs, built on first use (and by load/build).
+  /// The KD-tree over coeffs, built on first use (and by load/build): exact.
   const KdTree& tree() const;
-  /// Drops the tree so the next tree() rebuilds it (after coeffs change).
-  void reset_tree() { tree_.reset(); }
+  /// The k frames nearest to PCA coefficients c (1×k): the exact tree, or for a database of
+  /// kApproximateSearchFrames frames or more the IVF index (recall@3 0.996 at 10^6 frames with
+  /// noisy queries, 3× faster: docs/PERFORMANCE.md). Load and build make the index.
+  Neighbors nearest(const Eigen::RowVectorXd& c, int k) const;
+  /// Builds the search index nearest() uses for this size (after coeffs change).
+  void build_index();
+  /// Drops the tree and the index (after coeffs change).
+  void reset_tree() { tree_.reset(), ivf_.reset(); }
+  /// Whether nearest() is approximate (the IVF index is built).
+  bool approximate_search() const { return ivf_ != nullptr; }
   int size() const { return frames.size(); }
   int num_points() const { return portrait_layout.size(); }
 
  private:
   mutable std::shared_ptr<KdTree> tree_;
+  std::shared_ptr<const IvfIndex> ivf_;
 };
 
 /// Builds a database from motion frames (the takes driving the default face). The frames are

@@ -12,7 +12,7 @@ Match match_portrait(const Database& db, const Eigen::RowVectorXd& portrait, int
                        std::to_string(db.num_points()));
   if (!portrait.allFinite()) throw InvalidInput("portrait has a non-finite coordinate");
   const Eigen::RowVectorXd c = db.pca.project(portrait);
-  const Neighbors nb = db.tree().query(c, K);
+  const Neighbors nb = db.nearest(c, K);
   Match m;
   m.frames = nb.index;
   m.distances = nb.distance;

@@ -1,0 +1,111 @@
+#include "mien/search/ivf.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <random>
+#include <string>
+#include <thread>
+
+#include "mien/core/errors.h"
+
+namespace mien {
+
+namespace {
+// The nearest centre of each row of X (one exact KD-tree query each; on every core: at 10^6
+// points this is most of the build).
+std::vector<int> nearest_centre(const KdTree& tree, const Eigen::MatrixXd& X, const std::vector<int>& rows) {
+  std::vector<int> c(rows.size());
+  const size_t n = rows.size();
+  const size_t T = std::max<size_t>(1, std::min<size_t>(std::thread::hardware_concurrency(), n / 4096 + 1));
+  auto part = [&](size_t t) {
+    for (size_t i = n * t / T; i < n * (t + 1) / T; ++i) c[i] = tree.query(X.row(rows[i]), 1).index[0];
+  };
+  std::vector<std::thread> pool;
+  for (size_t t = 1; t < T; ++t) pool.emplace_back(part, t);
+  part(0);
+  for (auto& th : pool) th.join();
+  return c;
+}
+}  // namespace
+
+IvfIndex::IvfIndex(const Eigen::MatrixXd& P, const Options& o) : d_(static_cast<int>(P.cols())) {
+  const int n = static_cast<int>(P.rows());
+  if (n == 0 || d_ == 0) throw InvalidInput("IvfIndex: no points");
+  if (!P.allFinite()) throw InvalidInput("IvfIndex: a point is not finite");
+  if (o.lists < 0 || o.train_per_list < 1 || o.iterations < 0 || o.probes < 1)
+    throw InvalidInput("IvfIndex: lists ≥ 0, train_per_list ≥ 1, iterations ≥ 0 and probes ≥ 1 are needed");
+  const int L = o.lists > 0 ? std::min(o.lists, n)
+                            : std::max(1, std::min(n / 8, static_cast<int>(std::lround(4 * std::sqrt(double(n))))));
+  probes_ = std::min(o.probes, L);
+  // k-means (Lloyd) on a random sample; the first L sample points start the centres.
+  std::mt19937 rng(o.seed);
+  std::vector<int> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  const int S = static_cast<int>(std::min<long>(n, static_cast<long>(L) * o.train_per_list));
+  for (int i = 0; i < S; ++i) std::swap(order[i], order[i + std::uniform_int_distribution<int>(0, n - 1 - i)(rng)]);
+  const std::vector<int> sample(order.begin(), order.begin() + S);
+  centres_.resize(L, d_);
+  for (int c = 0; c < L; ++c) centres_.row(c) = P.row(sample[c]);
+  for (int it = 0; it < o.iterations; ++it) {
+    const std::vector<int> a = nearest_centre(KdTree(centres_), P, sample);
+    Eigen::MatrixXd sum = Eigen::MatrixXd::Zero(L, d_);
+    std::vector<int> count(L, 0);
+    for (int i = 0; i < S; ++i) sum.row(a[i]) += P.row(sample[i]), ++count[a[i]];
+    for (int c = 0; c < L; ++c)  // an empty cell restarts at a random sample point
+      centres_.row(c) = count[c] ? Eigen::RowVectorXd(sum.row(c) / count[c])
+                                 : Eigen::RowVectorXd(P.row(sample[std::uniform_int_distribution<int>(0, S - 1)(rng)]));
+  }
+  coarse_ = std::make_unique<KdTree>(centres_);
+  // Every point into its cell's list.
+  const std::vector<int> cell = nearest_centre(*coarse_, P, order);  // order: any permutation of all rows
+  list_start_.assign(L + 1, 0);
+  for (int c : cell) ++list_start_[c + 1];
+  std::partial_sum(list_start_.begin(), list_start_.end(), list_start_.begin());
+  std::vector<int> fill(list_start_.begin(), list_start_.end() - 1);
+  id_.resize(n);
+  x_.resize(static_cast<size_t>(n) * d_);
+  for (int i = 0; i < n; ++i) {
+    const int slot = fill[cell[i]]++;
+    id_[slot] = order[i];
+    for (int k = 0; k < d_; ++k) x_[static_cast<size_t>(slot) * d_ + k] = static_cast<float>(P(order[i], k));
+  }
+}
+
+IvfIndex::~IvfIndex() = default;
+IvfIndex::IvfIndex(IvfIndex&&) noexcept = default;
+IvfIndex& IvfIndex::operator=(IvfIndex&&) noexcept = default;
+
+std::size_t IvfIndex::bytes() const {
+  return x_.size() * sizeof(float) + id_.size() * sizeof(int) + static_cast<std::size_t>(centres_.size()) * 2 * sizeof(double);
+}
+
+Neighbors IvfIndex::query(const Eigen::RowVectorXd& q, int k, int probes) const {
+  if (q.size() != d_) throw InvalidInput("IvfIndex: query has the wrong dimension");
+  if (!q.allFinite()) throw InvalidInput("IvfIndex: query has non-finite coordinates");
+  k = std::max(0, std::min(k, size()));
+  const Neighbors cells = coarse_->query(q, std::max(1, std::min(probes, lists())));
+  thread_local std::vector<float> qf;
+  qf.assign(q.data(), q.data() + d_);
+  // The k best so far, sorted (k is small: an insertion keeps them in order).
+  thread_local std::vector<std::pair<float, int>> best;
+  best.assign(k, {std::numeric_limits<float>::infinity(), -1});
+  if (k == 0) return {};
+  for (int c : cells.index)
+    for (int s = list_start_[c]; s < list_start_[c + 1]; ++s) {
+      const float* x = &x_[static_cast<size_t>(s) * d_];
+      float d2 = 0;
+      for (int j = 0; j < d_; ++j) d2 += (x[j] - qf[j]) * (x[j] - qf[j]);
+      if (d2 >= best[k - 1].first) continue;
+      int j = k - 1;
+      for (; j > 0 && best[j - 1].first > d2; --j) best[j] = best[j - 1];
+      best[j] = {d2, id_[s]};
+    }
+  Neighbors out;
+  for (const auto& [d2, i] : best)
+    if (i >= 0) out.index.push_back(i), out.distance.push_back(std::sqrt(double(d2)));
+  return out;
+}
+
+}  // namespace mien
