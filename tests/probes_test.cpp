@@ -10,13 +10,15 @@ using namespace mien::test;
 
 namespace {
 
-ProbeTrial from_neutral(const std::string& name, const PropagationModel& prop, bool propagation) {
+ProbeTrial from_neutral(const std::string& name, const PropagationModel& prop, bool propagation,
+                        const RefineOptions& ro = {}) {
   const Database& db = db_without_apfel();
-  const RefineSolver solver(db, default_kit());
+  const RefineSolver solver(db, default_kit(), ro);
   const ProbeEdit edit = [&](const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& to, const std::vector<int>& moved,
                              bool on) { return on ? prop.propagate(from, to, moved) : move_points(from, to, moved); };
-  const ProbeSolve solve = [&](const Eigen::RowVectorXd& q, const std::vector<int>& placed) {
-    return Eigen::VectorXd(solver.solve(q, placed).expression.transpose());
+  const ProbeSolve solve = [&](const Eigen::RowVectorXd& q, const std::vector<int>& placed,
+                               const std::vector<int>& stale) {
+    return Eigen::VectorXd(solver.solve(q, placed, stale).expression.transpose());
   };
   for (const Probe& p : default_probes(db.portrait_layout, default_kit()))
     if (p.name == name)
@@ -39,5 +41,24 @@ TEST(ProbesTest, WithPropagationPuckerPressAndACornerLiftDoWhatWasMeant) {
     const ProbeTrial t = from_neutral(name, prop, true);
     EXPECT_TRUE(t.ok) << name << ": share " << t.share << ", moved " << t.moved << ", other " << t.other
                       << ", unrelated " << t.unrelated << " " << t.unrelated_name;
+  }
+}
+
+// With propagation off a corner dragged 4 mm up leaves the rest of its lip where it was. Counted
+// as evidence (weight 1), those points made the solve meet the drag by trading frown, stretch and
+// dimple (mouthSmile 0.22 of a 0.27 share); weighed as stale (RefineOptions::stale_weight) the
+// corner lift is a one-sided smile, on either side.
+TEST(ProbesTest, WithPropagationOffACornerLiftIsASmileOnThatSide) {
+  MIEN_REQUIRE_DATA();
+  const PropagationModel& prop = db_without_apfel().propagation;
+  RefineOptions counted;
+  counted.stale_weight = 1.0;
+  for (const char* name : {"corner_up_L", "corner_up_R"}) {
+    const ProbeTrial t = from_neutral(name, prop, false);
+    EXPECT_TRUE(t.ok) << name << ": share " << t.share << ", moved " << t.moved << ", other " << t.other
+                      << ", unrelated " << t.unrelated << " " << t.unrelated_name;
+    const ProbeTrial before = from_neutral(name, prop, false, counted);
+    EXPECT_GT(t.moved, before.moved + 0.01) << name;
+    EXPECT_FALSE(before.ok) << name << ": the stale points counted in full should fall short (moved " << before.moved << ")";
   }
 }

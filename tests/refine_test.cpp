@@ -1,10 +1,12 @@
 // The refine solver: better than the paper's blend on held-out data, and safe off the manifold.
 #include "default_data.h"
+#include "mien/core/errors.h"
 #include "mien/database/database.h"
 #include "mien/eval/eval.h"
 #include "mien/refine/refine.h"
 #include "mien/search/search.h"
 
+#include <algorithm>
 #include <random>
 
 using namespace mien;
@@ -183,6 +185,36 @@ TEST(RefineTest, PlainQueriesAreUnchangedByTheEditOptions) {
     if (ma.far) continue;  // past the data the default follows the portrait (tested below)
     EXPECT_LT((ma.expression - mb.expression).cwiseAbs().maxCoeff(), 1e-12) << i;
   }
+}
+
+// The stale points of a drag with propagation off: the rest of each dragged point's region, nothing
+// else; and they change a solve only through their weight (at weight 1 they count as any point).
+TEST(RefineTest, StalePointsAreTheRestOfTheEditedRegionsAndOnlyReweighTheFit) {
+  MIEN_REQUIRE_DATA();
+  const Database& db = db_without_apfel();
+  const Layout& L = db.portrait_layout;
+  const std::vector<int> upper = L.in_region("upper_lip"), brow = L.in_region("left_brow");
+  const std::vector<int> placed = {upper[2], brow[0], brow[3]};
+  const std::vector<int> stale = stale_points(L, placed);
+  EXPECT_EQ(stale.size(), upper.size() + brow.size() - placed.size());
+  EXPECT_TRUE(std::is_sorted(stale.begin(), stale.end()));
+  for (int i = 0; i < L.size(); ++i) {
+    const bool is_placed = std::find(placed.begin(), placed.end(), i) != placed.end();
+    const bool edited = L.points[i].region == "upper_lip" || L.points[i].region == "left_brow";
+    EXPECT_EQ(std::binary_search(stale.begin(), stale.end(), i), edited && !is_placed) << L.points[i].name;
+  }
+  EXPECT_TRUE(stale_points(L, {}).empty());
+  EXPECT_THROW(stale_points(L, {L.size()}), InvalidInput);
+
+  RefineOptions one;
+  one.stale_weight = 1.0;
+  const RefineSolver a(db, default_kit()), b(db, default_kit(), one);
+  const Eigen::RowVectorXd q = default_frames().select_take(3, true).portraits.row(500);
+  const Eigen::VectorXd plain = b.solve(q, placed).expression.transpose();
+  EXPECT_LT((Eigen::VectorXd(b.solve(q, placed, stale).expression.transpose()) - plain).cwiseAbs().maxCoeff(), 1e-12);
+  // At the default weight they do reweigh it.
+  EXPECT_GT((Eigen::VectorXd(a.solve(q, placed, stale).expression.transpose()) - plain).cwiseAbs().maxCoeff(), 1e-6);
+  EXPECT_THROW(a.solve(q, placed, {L.size()}), InvalidInput);
 }
 
 TEST(RefineTest, PastTheDataTheSolveFollowsThePortraitWithinBounds) {

@@ -291,6 +291,9 @@ void register_probes(CLI::App& app) {
       ->capture_default_str();
   c->add_option("--placed-prior", o->ro.placed_prior, "refine: prior scale of the weights that move dragged points")
       ->capture_default_str();
+  c->add_option("--stale-weight", o->ro.stale_weight,
+                "refine, propagation off: weight of the undragged points of a dragged region in the fit")
+      ->capture_default_str();
   c->add_option("--follow-past-data", o->ro.follow_past_data, "refine: relax the prior past the data (0/1)")
       ->capture_default_str();
   c->add_option("--local-prior", o->ro.local_prior, "refine: each weight takes its prior from the frames nearest on the part it moves (0/1)")
@@ -326,8 +329,9 @@ void register_probes(CLI::App& app) {
                                const std::vector<int>& moved, bool prop) {
       return prop ? db.propagation.propagate(from, to, moved) : move_points(from, to, moved);
     };
-    const ProbeSolve solve = [&](const Eigen::RowVectorXd& q, const std::vector<int>& placed) {
-      return Eigen::VectorXd(solver.solve(q, placed).expression.transpose());
+    const ProbeSolve solve = [&](const Eigen::RowVectorXd& q, const std::vector<int>& placed,
+                               const std::vector<int>& stale) {
+      return Eigen::VectorXd(solver.solve(q, placed, stale).expression.transpose());
     };
     const auto rows = run_probes(default_probes(db.portrait_layout, kit), db, kit, frames.select_take(t, true), po,
                                  edit, solve);

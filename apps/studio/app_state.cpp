@@ -174,7 +174,10 @@ void sync_faces(AppState& s) {
 void requery(AppState& s) {
   const auto t0 = std::chrono::steady_clock::now();
   s.solver->set_kind(s.doc.toggles.paper_solver ? SolverKind::Paper : SolverKind::Refine);
-  s.status.match = s.solver->solve(s.doc.portrait, s.doc.pinned);
+  // With propagation off, a pinned point's region stays behind where it was: stale, not evidence.
+  s.status.match = s.solver->solve(s.doc.portrait, s.doc.pinned,
+                                   s.doc.toggles.propagation ? std::vector<int>{}
+                                                             : stale_points(s.db->portrait_layout, s.doc.pinned));
   s.status.query_ms = ms_since(t0);
   // The ghost: what the posed face itself draws (the kit's linear portrait of the weights).
   s.status.own_portrait = s.solver->refiner().portrait_of_weights(s.status.match.expression.transpose());

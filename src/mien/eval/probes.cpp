@@ -173,8 +173,10 @@ ProbeTrial run_probe(const Probe& p, const Database& db, const Eigen::MatrixXd& 
   ProbeTrial t;
   t.share = linear_share(p, Bp, p0, names, w_start, target);
   // The reference: the start solved in the same (edit) mode, so only the drag's effect counts.
-  const Eigen::VectorXd w_ref = solve(start, p.points);
-  const Eigen::VectorXd w = solve(edit(start, target, p.points, propagation), p.points);
+  // With propagation off the rest of the dragged points' regions stays behind, stale (RefineOptions::stale_weight).
+  const std::vector<int> stale = propagation ? std::vector<int>{} : stale_points(db.portrait_layout, p.points);
+  const Eigen::VectorXd w_ref = solve(start, p.points, stale);
+  const Eigen::VectorXd w = solve(edit(start, target, p.points, propagation), p.points, stale);
   const Eigen::VectorXd dw = w - w_ref;
   t.moved = -1;
   for (const auto& n : p.intended) t.moved = std::max(t.moved, dw(index_of(names, n)));

@@ -64,8 +64,10 @@ struct ProbeTrial {
 /// sweep over scopes) pass their own.
 using ProbeEdit = std::function<Eigen::RowVectorXd(const Eigen::RowVectorXd& start, const Eigen::RowVectorXd& target,
                                                    const std::vector<int>& moved, bool propagation)>;
-/// Solves a portrait to weights (E); `placed`: the points the user dragged (empty for the start).
-using ProbeSolve = std::function<Eigen::VectorXd(const Eigen::RowVectorXd& portrait, const std::vector<int>& placed)>;
+/// Solves a portrait to weights (E); `placed`: the points the user dragged; `stale`: with propagation
+/// off, the other points of their regions (stale_points), as RefineSolver::solve takes them.
+using ProbeSolve = std::function<Eigen::VectorXd(const Eigen::RowVectorXd& portrait, const std::vector<int>& placed,
+                                                 const std::vector<int>& stale)>;
 
 /// Runs one probe from one start (portrait + its true weights, E) and scores it.
 ProbeTrial run_probe(const Probe& p, const Database& db, const Eigen::MatrixXd& Bp, const Eigen::RowVectorXd& p0,

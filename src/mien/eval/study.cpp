@@ -175,9 +175,15 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
                 library_pinned.insert(portrait.points[p].region);
               }
           }
+        // The studio's solve: with propagation off the rest of each edited region is stale.
+        auto solve_now = [&] {
+          return Eigen::VectorXd(solver
+                                     .solve(cur, placed, v.propagation ? std::vector<int>{} : stale_points(portrait, placed))
+                                     .expression.transpose());
+        };
         std::vector<Eigen::Vector2d> placed_at(portrait.size());
         for (int p : placed) placed_at[p] = cur.segment<2>(2 * p).transpose();
-        Eigen::VectorXd w = solver.solve(cur, placed).expression.transpose();
+        Eigen::VectorXd w = solve_now();
         double err = face_error(w, w_true);
         v.mean_error_after[0] += err;
         int used = err <= floor + opt.tolerance_mm ? 0 : -1;
@@ -230,7 +236,7 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
             for (int p : placed)
               if (portrait.points[p].region != region || user_placed[p]) keep.push_back(p);
             placed = keep;
-            w = solver.solve(cur, placed).expression.transpose();
+            w = solve_now();
             err = face_error(w, w_true);
             v.mean_error_after[d] += err;
             if (used < 0 && err <= floor + opt.tolerance_mm) used = d;
@@ -261,7 +267,7 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
           cur = v.propagation ? prop.propagate(cur, to, moving, pins) : move_points(cur, to, moving);
           for (int p : moving) placed_at[p] = to.segment<2>(2 * p).transpose();
           for (int p : pins) pinned_moved = std::max(pinned_moved, 10.0 * (cur.segment<2>(2 * p).transpose() - placed_at[p]).norm());
-          w = solver.solve(cur, placed).expression.transpose();
+          w = solve_now();
           err = face_error(w, w_true);
           v.mean_error_after[d] += err;
           if (used < 0 && err <= floor + opt.tolerance_mm) used = d;

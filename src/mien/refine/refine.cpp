@@ -150,13 +150,30 @@ double RefineSolver::crossing(const Eigen::RowVectorXd& p) const {
   return worst;
 }
 
+std::vector<int> stale_points(const Layout& P, const std::vector<int>& placed) {
+  std::vector<std::string> edited;
+  for (int i : placed) {
+    if (i < 0 || i >= P.size()) throw InvalidInput("stale points: placed point " + std::to_string(i) + " out of range");
+    edited.push_back(P.points[i].region);
+  }
+  std::vector<int> out;
+  for (int i = 0; i < P.size(); ++i)
+    if (std::find(edited.begin(), edited.end(), P.points[i].region) != edited.end() &&
+        std::find(placed.begin(), placed.end(), i) == placed.end())
+      out.push_back(i);
+  return out;
+}
+
 Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const Eigen::VectorXd& prior,
-                                             const std::vector<int>& placed, double prior_scale) const {
+                                             const std::vector<int>& placed, double prior_scale,
+                                             const std::vector<int>& stale) const {
   const Eigen::Index E = Bp_.cols();
   if (prior.size() != E) throw InvalidInput("refine: prior has the wrong number of weights");
   if (q.size() != p0_.size() || !q.allFinite()) throw InvalidInput("refine: portrait has the wrong size or a non-finite value");
   for (int i : placed)
     if (i < 0 || 2 * i >= q.size()) throw InvalidInput("refine: placed point " + std::to_string(i) + " out of range");
+  for (int i : stale)
+    if (i < 0 || 2 * i >= q.size()) throw InvalidInput("refine: stale point " + std::to_string(i) + " out of range");
   Eigen::MatrixXd H;
   Eigen::VectorXd g;
   if (placed.empty() && prior_scale == 1.0) {
@@ -169,6 +186,7 @@ Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const 
     // A weight's reach: four times the share of its portrait motion (squared) on placed points, at
     // most 1: the edit's own shapes, not those that merely touch the edited part.
     Eigen::VectorXd reach = Eigen::VectorXd::Zero(E);
+    for (int i : stale) a.segment<2>(2 * i).setConstant(opt_.stale_weight);
     for (int i : placed) {
       a.segment<2>(2 * i).setConstant(opt_.placed_weight);
       reach += motion_share_.row(i).transpose();
@@ -279,7 +297,8 @@ Eigen::VectorXd RefineSolver::local(const Eigen::RowVectorXd& q, Eigen::VectorXd
   return prior;
 }
 
-Match RefineSolver::solve(const Eigen::RowVectorXd& q, const std::vector<int>& placed) const {
+Match RefineSolver::solve(const Eigen::RowVectorXd& q, const std::vector<int>& placed,
+                          const std::vector<int>& stale) const {
   Match m = match_portrait(db_, q, opt_.K);
   if (opt_.local_prior && !placed.empty()) {
     if (q.size() != p0_.size() || !q.allFinite()) throw InvalidInput("refine: portrait has the wrong size or a non-finite value");
@@ -288,7 +307,7 @@ Match RefineSolver::solve(const Eigen::RowVectorXd& q, const std::vector<int>& p
   double scale = 1.0;
   if (opt_.follow_past_data && m.far && m.distance_to_data > 0)
     scale = std::pow(db_.far_distance / m.distance_to_data, 2);
-  const Eigen::VectorXd w = refine_weights(q, m.expression.transpose(), placed, scale);
+  const Eigen::VectorXd w = refine_weights(q, m.expression.transpose(), placed, scale, placed.empty() ? std::vector<int>{} : stale);
   m.expression = w.transpose();
   m.markers = m0_ + (Bm_ * w).transpose();
   return m;

@@ -62,7 +62,18 @@ struct RefineOptions {
   /// and the same for eyeLookUp (weight² vs cm², like λ). Real eyes look up and down together,
   /// so a lid dragged on one eye is a blink, not that eye alone looking down. 0: off.
   double gaze_conjugate = 1000.0;
+  /// Deliberate edits with propagation off: the points of an edited region that the user left
+  /// where they were (`stale` in solve) weigh this much in the portrait fit, not 1. They are not
+  /// evidence that the region held still, only that nothing moved them: a mouth corner dragged up
+  /// with the rest of the lip left in place is a smile on that side, not a corner that rose while
+  /// the lip beside it stayed (which the kit meets by trading frown, stretch and dimple).
+  /// Measured by `mien probes` (docs/ACCURACY.md). 1: they count as any point.
+  double stale_weight = 0.3;
 };
+
+/// The points of the regions holding a placed point that are not placed themselves: what a
+/// drag with propagation off leaves stale (RefineOptions::stale_weight). Indices ascending.
+std::vector<int> stale_points(const Layout& portrait, const std::vector<int>& placed);
 
 /// The refine solver for a database built on a face kit: the portrait of the default face is
 /// p(w) = p0 + Bp·w, so fitting w to a query is a small (E-dimensional) quadratic program.
@@ -75,11 +86,14 @@ class RefineSolver {
   /// Returns the match for a portrait (1×2P, cm): the prior's frames and weights, with
   /// `expression` and `markers` replaced by the refined solution. `placed`: the points the
   /// user placed (see RefineOptions::placed_weight); empty for a plain query.
-  Match solve(const Eigen::RowVectorXd& portrait, const std::vector<int>& placed = {}) const;
+  /// `stale`: points the user left behind in an edited region with propagation off (stale_points).
+  Match solve(const Eigen::RowVectorXd& portrait, const std::vector<int>& placed = {},
+              const std::vector<int>& stale = {}) const;
   /// Returns the refined weights (E, in [0,1]) for a query given the prior weights; the prior
   /// counts prior_scale times its usual weight (follow_past_data).
   Eigen::VectorXd refine_weights(const Eigen::RowVectorXd& portrait, const Eigen::VectorXd& prior,
-                                 const std::vector<int>& placed = {}, double prior_scale = 1.0) const;
+                                 const std::vector<int>& placed = {}, double prior_scale = 1.0,
+                                 const std::vector<int>& stale = {}) const;
   /// Returns the 2P×E portrait basis of the default face (p(w) = p0 + Bp·w).
   const Eigen::MatrixXd& portrait_basis() const { return Bp_; }
   /// Returns the portrait (1×2P) of the default face posed with weights w.
@@ -120,9 +134,10 @@ class PortraitSolver {
   PortraitSolver(const Database& db, const FaceKit& kit, SolverKind kind = SolverKind::Refine, RefineOptions opt = {})
       : db_(db), kind_(kind), refine_(db, kit, opt) {}
   /// Returns the match for a portrait (1×2P, cm) with the chosen solver; `placed` as in
-  /// RefineSolver::solve (the paper's blend ignores it).
-  Match solve(const Eigen::RowVectorXd& portrait, const std::vector<int>& placed = {}) const {
-    return kind_ == SolverKind::Refine ? refine_.solve(portrait, placed)
+  /// RefineSolver::solve (the paper's blend ignores them).
+  Match solve(const Eigen::RowVectorXd& portrait, const std::vector<int>& placed = {},
+              const std::vector<int>& stale = {}) const {
+    return kind_ == SolverKind::Refine ? refine_.solve(portrait, placed, stale)
                                        : match_portrait(db_, portrait, refine_.options().K);
   }
   SolverKind kind() const { return kind_; }
