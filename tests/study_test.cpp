@@ -68,16 +68,24 @@ TEST(StudyTest, ProtocolsOnHeldOutTargets) {
                InvalidInput);
 }
 
-// Library parts pinned by their click are released region by region when the user edits them
-// (the studio's "release region", counted as an action): without it every pinned library point
-// must be re-placed one by one.
-TEST(StudyTest, ReleasingALibraryPartBeforeEditingItTakesFewerActions) {
-  MIEN_REQUIRE_DATA();
+namespace {
+// The basic protocol on two held-out targets (one from each of the first two takes), one point a drag.
+StudyOptions basic_without_symmetric() {
   StudyOptions o;
   o.targets = 2;
   o.max_drags = 30;
   o.protocols = {"basic"};
   o.symmetric = false;
+  return o;
+}
+}  // namespace
+
+// Library parts pinned by their click are released region by region when the user edits them
+// (the studio's "release region", counted as an action): without it every pinned library point
+// must be re-placed one by one.
+TEST(StudyTest, ReleasingALibraryPartBeforeEditingItTakesFewerActions) {
+  MIEN_REQUIRE_DATA();
+  StudyOptions o = basic_without_symmetric();
   auto pinned_library = [&](bool release) {
     o.release_library = release;
     for (const auto& v : run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o))
@@ -90,4 +98,30 @@ TEST(StudyTest, ReleasingALibraryPartBeforeEditingItTakesFewerActions) {
   ASSERT_EQ(without.drags.size(), 2u);
   EXPECT_LT(with.drags[0] + with.drags[1], without.drags[0] + without.drags[1]);
   EXPECT_EQ(with.successes, 2);
+}
+
+// The lookahead user drags the point whose propagated result is closest to the target portrait.
+// With propagation off a drag changes only its own point, so that is the point farthest from its
+// target: the same drags as the portrait user, exactly. With propagation on it needs fewer drags
+// (docs/ACCURACY.md: 9 against 14 at 40 targets).
+TEST(StudyTest, TheLookaheadUserIsThePortraitUserWithoutPropagationAndFasterWithIt) {
+  MIEN_REQUIRE_DATA();
+  StudyOptions o = basic_without_symmetric();  // a mirrored drag moves two points: then the choices may differ
+  const auto greedy = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o);
+  o.user = "lookahead";
+  const auto look = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o);
+  ASSERT_EQ(greedy.size(), look.size());
+  for (size_t i = 0; i < look.size(); ++i) {
+    ASSERT_EQ(look[i].name, greedy[i].name);
+    if (look[i].propagation) continue;
+    EXPECT_EQ(look[i].drags, greedy[i].drags) << look[i].name;
+    for (size_t d = 0; d < look[i].mean_error_after.size(); ++d)
+      EXPECT_NEAR(look[i].mean_error_after[d], greedy[i].mean_error_after[d], 1e-12) << look[i].name << " after " << d;
+  }
+  const auto& g = greedy[1];
+  const auto& l = look[1];
+  ASSERT_TRUE(g.propagation && !g.library_start);
+  EXPECT_LT(l.drags[0] + l.drags[1], g.drags[0] + g.drags[1]);
+  o.user = "oracle";
+  EXPECT_THROW(run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o), InvalidInput);
 }

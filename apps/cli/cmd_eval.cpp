@@ -169,7 +169,8 @@ void register_study(CLI::App& app) {
   c->add_option("--scope", o->scope, "propagation scope: region, half or face (default: the database's)");
   c->add_option("--user", o->user,
                 "which point the simulated user drags next: portrait (farthest in the edited portrait) or ghost "
-                "(farthest in the posed face's own portrait, as the studio's ghost shows)")
+                "(farthest in the posed face's own portrait, as the studio's ghost shows) or lookahead (the drag whose "
+                "propagated result, as the studio shows it live, is closest to the target portrait)")
       ->capture_default_str();
   c->add_option("--symmetric", o->symmetric,
                 "the user drags with Symmetric on when that puts the mirror point on its target too (0/1)")
@@ -205,7 +206,8 @@ void register_study(CLI::App& app) {
     if (so.targets < 1) throw InvalidInput("--targets: must be >= 1");
     if (!o->scope.empty()) parse_scope(o->scope);  // a bad name fails before the data is read
     so.scope = o->scope;
-    if (o->user != "portrait" && o->user != "ghost") throw InvalidInput("--user: portrait or ghost, not '" + o->user + "'");
+    if (o->user != "portrait" && o->user != "ghost" && o->user != "lookahead")
+      throw InvalidInput("--user: portrait, ghost or lookahead, not '" + o->user + "'");
     so.user = o->user;
     so.symmetric = o->symmetric;
     so.release_library = o->release;

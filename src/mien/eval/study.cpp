@@ -59,8 +59,8 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
   auto wants = [&](const std::string& p) {
     return std::find(opt.protocols.begin(), opt.protocols.end(), p) != opt.protocols.end();
   };
-  if (opt.user != "portrait" && opt.user != "ghost")
-    throw InvalidInput("study: unknown user '" + opt.user + "' (portrait or ghost)");
+  if (opt.user != "portrait" && opt.user != "ghost" && opt.user != "lookahead")
+    throw InvalidInput("study: unknown user '" + opt.user + "' (portrait, ghost or lookahead)");
   for (const auto& p : opt.protocols)
     if (p != "basic" && p != "regions" && p != "asymmetric")
       throw InvalidInput("study: unknown protocol '" + p + "' (basic, regions, asymmetric)");
@@ -219,10 +219,43 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
           if (v.protocol != "regions")
             for (int p = 0; p < db.num_points(); ++p)
               if ((cur.segment<2>(2 * p) - target.segment<2>(2 * p)).norm() > 1e-3) all.push_back(p);
-          double worst_e = -1;
+          // A drag of point q onto its target: the points it moves and where to. With Symmetric on a
+          // drag moves the mirror point by the mirrored offset: the user turns it on when that puts
+          // the mirror point (almost) on its own target.
+          auto drag_of = [&](int q, std::vector<int>& moving, Eigen::RowVectorXd& to, std::vector<int>& pins) {
+            moving = {q};
+            to = cur;
+            to.segment<2>(2 * q) = target.segment<2>(2 * q);
+            const int mirror = portrait.points[q].mirror;
+            if (opt.symmetric && v.protocol != "regions" && mirror >= 0 && mirror != q) {
+              const Eigen::Vector2d dp = (target.segment<2>(2 * q) - cur.segment<2>(2 * q)).transpose();
+              const Eigen::Vector2d at = cur.segment<2>(2 * mirror).transpose() + Eigen::Vector2d(-dp.x(), dp.y());
+              if ((at - target.segment<2>(2 * mirror).transpose()).norm() <= opt.symmetric_cm) {
+                moving.push_back(mirror);
+                to.segment<2>(2 * mirror) = at.transpose();
+              }
+            }
+            std::sort(moving.begin(), moving.end());
+            pins.clear();
+            for (int p : placed)
+              if (!std::binary_search(moving.begin(), moving.end(), p)) pins.push_back(p);
+          };
+          auto after = [&](const std::vector<int>& moving, const Eigen::RowVectorXd& to, const std::vector<int>& pins) {
+            return Eigen::RowVectorXd(v.propagation ? prop.propagate(cur, to, moving, pins) : move_points(cur, to, moving));
+          };
+          double best_e = opt.user == "lookahead" ? 1e300 : -1;
           for (int p : v.protocol == "regions" ? queue : all) {
+            if (opt.user == "lookahead") {
+              // The drag whose result (as the studio shows it live, propagated) is closest to the target portrait.
+              std::vector<int> mv, pn;
+              Eigen::RowVectorXd to;
+              drag_of(p, mv, to, pn);
+              const double e = (after(mv, to, pn) - target).squaredNorm();
+              if (e < best_e) best_e = e, pick = p;
+              continue;
+            }
             const double e = (seen.segment<2>(2 * p) - target.segment<2>(2 * p)).squaredNorm();
-            if (e > worst_e) worst_e = e, pick = p;
+            if (e > best_e) best_e = e, pick = p;
           }
           if (pick < 0) {  // every point on target already
             v.mean_error_after[d] += err;
@@ -242,29 +275,14 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
             if (used < 0 && err <= floor + opt.tolerance_mm) used = d;
             continue;
           }
-          // With Symmetric on a drag moves the mirror point by the mirrored offset: the user turns
-          // it on when that puts the mirror point (almost) on its own target.
-          std::vector<int> moving = {pick};
-          Eigen::RowVectorXd to = cur;
-          to.segment<2>(2 * pick) = target.segment<2>(2 * pick);
-          const int mirror = portrait.points[pick].mirror;
-          if (opt.symmetric && v.protocol != "regions" && mirror >= 0 && mirror != pick) {
-            const Eigen::Vector2d dp = (target.segment<2>(2 * pick) - cur.segment<2>(2 * pick)).transpose();
-            const Eigen::Vector2d at = cur.segment<2>(2 * mirror).transpose() + Eigen::Vector2d(-dp.x(), dp.y());
-            if ((at - target.segment<2>(2 * mirror).transpose()).norm() <= opt.symmetric_cm) {
-              moving.push_back(mirror);
-              to.segment<2>(2 * mirror) = at.transpose();
-            }
-          }
-          std::sort(moving.begin(), moving.end());
-          std::vector<int> pins;
-          for (int p : placed)
-            if (!std::binary_search(moving.begin(), moving.end(), p)) pins.push_back(p);
+          std::vector<int> moving, pins;
+          Eigen::RowVectorXd to;
+          drag_of(pick, moving, to, pins);
           for (int p : moving) {
             if (std::find(placed.begin(), placed.end(), p) == placed.end()) placed.push_back(p);
             user_placed[p] = 1;
           }
-          cur = v.propagation ? prop.propagate(cur, to, moving, pins) : move_points(cur, to, moving);
+          cur = after(moving, to, pins);
           for (int p : moving) placed_at[p] = to.segment<2>(2 * p).transpose();
           for (int p : pins) pinned_moved = std::max(pinned_moved, 10.0 * (cur.segment<2>(2 * p).transpose() - placed_at[p]).norm());
           w = solve_now();

@@ -33,7 +33,10 @@ struct StudyOptions {
   double region_done_cm = 0.02;
   /// Which point the simulated user drags next: "portrait" (the point of the edited portrait
   /// farthest from its target) or "ghost" (the point where the posed face's own portrait, the
-  /// ghost the studio draws, is farthest from the target, among points not yet on target).
+  /// ghost the studio draws, is farthest from the target, among points not yet on target) or
+  /// "lookahead" (of the points not yet on target, the one whose drag leaves the edited portrait,
+  /// propagated as the studio shows it live, closest to the target portrait: a user who knows
+  /// which point carries a region best; it sees no more than the portrait user, only plans).
   std::string user = "portrait";
   /// What a studio user does besides dragging one point, each counted as one action like a drag:
   /// "symmetric": when the drag's mirror image puts the mirror point within symmetric_cm of its
