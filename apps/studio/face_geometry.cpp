@@ -130,12 +130,17 @@ FaceGeometry FaceGeometry::of_rig(const FaceRig& rig, double lod_ratio) {
 }
 
 void FaceGeometry::build_lod(const Eigen::MatrixXd& V, double ratio, const std::vector<char>& keep) {
-  lod_tris.resize(0, 3);
+  lods.clear();
   lod_verts.clear();
-  if (!(ratio < 1) || tris.rows() == 0) return;
+  area_cm2 = 0;
   if (V.rows() != num_vertices || V.cols() != 3)
     throw InvalidInput("build_lod: the rest shape has " + std::to_string(V.rows()) + " vertices, the geometry " +
                        std::to_string(num_vertices));
+  for (Eigen::Index t = 0; t < tris.rows(); ++t) {
+    const Eigen::Vector3d a = V.row(tris(t, 0)), b = V.row(tris(t, 1)), c = V.row(tris(t, 2));
+    area_cm2 += 0.5 * (b - a).cross(c - a).norm();
+  }
+  if (!(ratio < 1) || tris.rows() == 0) return;
   if (!keep.empty() && keep.size() != static_cast<size_t>(tris.rows()))
     throw InvalidInput("build_lod: one flag per triangle");
   const Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor> P = V.cast<float>();
@@ -145,22 +150,33 @@ void FaceGeometry::build_lod(const Eigen::MatrixXd& V, double ratio, const std::
     if (k == 2) continue;
     for (int c = 0; c < 3; ++c) (k == 1 ? whole : simplify).push_back(static_cast<unsigned>(tris(t, c)));
   }
-  std::vector<unsigned> out(simplify.size());
-  const size_t target = 3 * static_cast<size_t>(std::max(1.0, ratio * static_cast<double>(simplify.size() / 3)));
-  // The error bound (relative to the mesh's extent) is loose so that the triangle count decides;
-  // meshoptimizer collapses the edges of least quadric error first and keeps borders (the lips'
-  // slit, the eyes' openings) on themselves.
-  out.resize(meshopt_simplify(out.data(), simplify.data(), simplify.size(), P.data(), P.rows(), 3 * sizeof(float), target,
-                              0.05f, 0, nullptr));
-  out.insert(out.end(), whole.begin(), whole.end());
-  // Triangle order for the vertex cache: llvmpipe shades each chunk's distinct vertices.
-  meshopt_optimizeVertexCache(out.data(), out.data(), out.size(), num_vertices);
-  lod_tris.resize(static_cast<Eigen::Index>(out.size() / 3), 3);
-  std::copy(out.begin(), out.end(), lod_tris.data());
-  std::vector<char> used(num_vertices, 0);
-  for (unsigned v : out) used[v] = 1;
-  for (int v = 0; v < num_vertices; ++v)
-    if (used[v]) lod_verts.push_back(v);
+  // Each level from the level before (its collapses already made): the error bound (relative to
+  // the mesh's extent) is loose so that the triangle count decides; meshoptimizer collapses the
+  // edges of least quadric error first and keeps borders (the lips' slit, the eyes' openings) on
+  // themselves.
+  std::vector<unsigned> from = simplify;
+  for (double r = ratio;; r *= kLodStep) {
+    std::vector<unsigned> out(from.size());
+    const size_t target = 3 * static_cast<size_t>(std::max(1.0, r * static_cast<double>(simplify.size() / 3)));
+    out.resize(meshopt_simplify(out.data(), from.data(), from.size(), P.data(), P.rows(), 3 * sizeof(float), target,
+                                0.05f, 0, nullptr));
+    if (out.size() >= from.size() && !lods.empty()) break;  // nothing more to collapse
+    from = out;
+    out.insert(out.end(), whole.begin(), whole.end());
+    // Triangle order for the vertex cache: llvmpipe shades each chunk's distinct vertices.
+    meshopt_optimizeVertexCache(out.data(), out.data(), out.size(), num_vertices);
+    Tris T(static_cast<Eigen::Index>(out.size() / 3), 3);
+    std::copy(out.begin(), out.end(), T.data());
+    lods.push_back(std::move(T));
+    if (static_cast<double>(lods.back().rows()) * kLodStep < kLodMinTriangles) break;
+  }
+  for (const Tris& T : lods) {
+    std::vector<char> used(num_vertices, 0);
+    for (Eigen::Index i = 0; i < T.size(); ++i) used[T.data()[i]] = 1;
+    lod_verts.emplace_back();
+    for (int v = 0; v < num_vertices; ++v)
+      if (used[v]) lod_verts.back().push_back(v);
+  }
 }
 
 void FaceGeometry::update(std::vector<float>& buf, Eigen::MatrixXf& tri_normal, const Eigen::MatrixXd& V,
@@ -199,6 +215,28 @@ void FaceGeometry::update(std::vector<float>& buf, Eigen::MatrixXf& tri_normal, 
   }
 }
 
+void FaceGeometry::update_lod(std::vector<float>& buf, const Eigen::MatrixXd& V, int level) const {
+  if (V.rows() != num_vertices || V.cols() != 3)
+    throw InvalidInput("renderer: a face has " + std::to_string(V.rows()) + " vertices, its geometry " +
+                       std::to_string(num_vertices));
+  if (buf.size() != 6 * static_cast<size_t>(num_vertices))
+    throw InvalidInput("update_lod: the buffer does not hold a full update of this face");
+  const Tris& T = lods.at(static_cast<size_t>(level));
+  float* b = buf.data();
+  for (int v : affected_verts)
+    for (int k = 0; k < 3; ++k) b[6 * v + k] = static_cast<float>(V(v, k));
+  for (int v : lod_verts[level]) b[6 * v + 3] = b[6 * v + 4] = b[6 * v + 5] = 0;
+  for (Eigen::Index t = 0; t < T.rows(); ++t) {
+    const Eigen::Vector3f pa(b + 6 * T(t, 0)), pb(b + 6 * T(t, 1)), pc(b + 6 * T(t, 2));
+    const Eigen::Vector3f n = (pb - pa).cross(pc - pa);
+    for (int k = 0; k < 3; ++k) Eigen::Map<Eigen::Vector3f>(b + 6 * T(t, k) + 3) += n;
+  }
+  for (int v : lod_verts[level]) {
+    Eigen::Map<Eigen::Vector3f> n(b + 6 * v + 3);
+    if (const float len = n.norm(); len > 0) n /= len;
+  }
+}
+
 namespace {
 
 // The triangles of T whose normal (normal(t), unnormalised) does not face away from the eye by
@@ -223,11 +261,20 @@ void FaceGeometry::front_facing(const std::vector<float>& buf, const Eigen::Matr
   facing(tris, buf.data(), eye, [&](Eigen::Index t) -> Eigen::Vector3f { return tri_normal.row(t).transpose(); }, out);
 }
 
-void FaceGeometry::lod_front_facing(const std::vector<float>& buf, const Eigen::Vector3f& eye,
+int FaceGeometry::lod_for(double px_per_cm) const {
+  if (lods.empty()) return -1;
+  int best = 0;
+  for (size_t l = 1; l < lods.size(); ++l)
+    if (area_cm2 / static_cast<double>(lods[l].rows()) * px_per_cm * px_per_cm <= kLodMaxTrianglePx2) best = static_cast<int>(l);
+  return best;
+}
+
+void FaceGeometry::lod_front_facing(const std::vector<float>& buf, const Eigen::Vector3f& eye, int level,
                                     std::vector<unsigned>& out) const {
   const float* b = buf.data();
-  facing(lod_tris, b, eye, [&](Eigen::Index t) -> Eigen::Vector3f {
-    const Eigen::Vector3f pa(b + 6 * lod_tris(t, 0)), pb(b + 6 * lod_tris(t, 1)), pc(b + 6 * lod_tris(t, 2));
+  const Tris& T = lods.at(static_cast<size_t>(level));
+  facing(T, b, eye, [&](Eigen::Index t) -> Eigen::Vector3f {
+    const Eigen::Vector3f pa(b + 6 * T(t, 0)), pb(b + 6 * T(t, 1)), pc(b + 6 * T(t, 2));
     return (pb - pa).cross(pc - pa);
   }, out);
 }

@@ -560,6 +560,7 @@ int main(int argc, char** argv) {
           stage_ms["engine"].push_back(engine);
           stage_ms["normals"].push_back(n);
           stage_ms["upload"].push_back(u);
+          stage_ms["triangles_3d"].push_back(static_cast<double>(renderer->last_triangles()));  // a count, not ms
           stage_ms["raster_3d"].push_back(ms_between(tr, tf) - n - u);
           stage_ms["portrait_cpu"].push_back(s.status.portrait_ms);
           stage_ms["portrait_raster"].push_back(portrait_raster);

@@ -131,14 +131,17 @@ Renderer::GeometryGL::GeometryGL(FaceGeometry g) : geo(std::move(g)) {
   glBufferData(GL_ARRAY_BUFFER, geo.colors.size() * sizeof(float), geo.colors.data(), GL_STATIC_DRAW);
   glGenBuffers(1, &ebo);
   glGenBuffers(1, &marker_ebo);
-  glGenBuffers(1, &lod_ebo);
   // The element buffers are bound per VAO later; upload through GL_ARRAY_BUFFER to stay VAO-neutral.
   glBindBuffer(GL_ARRAY_BUFFER, ebo);
   glBufferData(GL_ARRAY_BUFFER, geo.tris.size() * sizeof(int), geo.tris.data(), GL_STATIC_DRAW);
   glBindBuffer(GL_ARRAY_BUFFER, marker_ebo);
   glBufferData(GL_ARRAY_BUFFER, geo.marker_ids.size() * sizeof(unsigned), geo.marker_ids.data(), GL_STATIC_DRAW);
-  glBindBuffer(GL_ARRAY_BUFFER, lod_ebo);
-  glBufferData(GL_ARRAY_BUFFER, geo.lod_tris.size() * sizeof(int), geo.lod_tris.data(), GL_STATIC_DRAW);
+  lod_ebos.resize(geo.lods.size());
+  if (!lod_ebos.empty()) glGenBuffers(static_cast<int>(lod_ebos.size()), lod_ebos.data());
+  for (size_t l = 0; l < geo.lods.size(); ++l) {
+    glBindBuffer(GL_ARRAY_BUFFER, lod_ebos[l]);
+    glBufferData(GL_ARRAY_BUFFER, geo.lods[l].size() * sizeof(int), geo.lods[l].data(), GL_STATIC_DRAW);
+  }
   glBindBuffer(GL_ARRAY_BUFFER, 0);
 }
 
@@ -146,7 +149,7 @@ Renderer::GeometryGL::~GeometryGL() {
   glDeleteBuffers(1, &color_vbo);
   glDeleteBuffers(1, &ebo);
   glDeleteBuffers(1, &marker_ebo);
-  glDeleteBuffers(1, &lod_ebo);
+  if (!lod_ebos.empty()) glDeleteBuffers(static_cast<int>(lod_ebos.size()), lod_ebos.data());
 }
 
 Renderer::Renderer(const FaceKit& kit, const Layout& markers, int msaa, bool cull, float interactive_scale,
@@ -182,6 +185,8 @@ Renderer::~Renderer() {
   for (Slot& sl : slots_) {
     glDeleteVertexArrays(1, &sl.vao);
     glDeleteBuffers(1, &sl.vbo);
+    glDeleteVertexArrays(1, &sl.lod_vao);
+    glDeleteBuffers(1, &sl.lod_vbo);
     glDeleteBuffers(1, &sl.front_ebo);
   }
   slots_.clear();
@@ -236,6 +241,8 @@ void Renderer::rebuild_slots(const AppState& s) {
   for (Slot& sl : slots_) {
     glDeleteVertexArrays(1, &sl.vao);
     glDeleteBuffers(1, &sl.vbo);
+    glDeleteVertexArrays(1, &sl.lod_vao);
+    glDeleteBuffers(1, &sl.lod_vbo);
     glDeleteBuffers(1, &sl.front_ebo);
   }
   slots_.clear();
@@ -251,34 +258,41 @@ void Renderer::rebuild_slots(const AppState& s) {
       characters[face.rig] = sl.gl;
     }
     const int nv = sl.gl->geo.num_vertices;
-    glGenVertexArrays(1, &sl.vao);
-    glGenBuffers(1, &sl.vbo);
     glGenBuffers(1, &sl.front_ebo);
-    glBindVertexArray(sl.vao);
-    glBindBuffer(GL_ARRAY_BUFFER, sl.vbo);
-    glBufferData(GL_ARRAY_BUFFER, 6 * nv * sizeof(float), nullptr, GL_DYNAMIC_DRAW);
-    glEnableVertexAttribArray(0);
-    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), nullptr);
-    glEnableVertexAttribArray(1);
-    glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), reinterpret_cast<void*>(3 * sizeof(float)));
-    glBindBuffer(GL_ARRAY_BUFFER, sl.gl->color_vbo);
-    glEnableVertexAttribArray(2);
-    glVertexAttribPointer(2, 3, GL_FLOAT, GL_FALSE, 3 * sizeof(float), nullptr);
-    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, sl.gl->ebo);
-    glBindVertexArray(0);
+    // Two vertex buffers: the full mesh's normals, and the decimated level's own (drawn while
+    // the view moves); each brought up to date only when it is drawn.
+    for (auto [vao, vbo] : {std::pair{&sl.vao, &sl.vbo}, std::pair{&sl.lod_vao, &sl.lod_vbo}}) {
+      glGenVertexArrays(1, vao);
+      glGenBuffers(1, vbo);
+      glBindVertexArray(*vao);
+      glBindBuffer(GL_ARRAY_BUFFER, *vbo);
+      glBufferData(GL_ARRAY_BUFFER, 6 * nv * sizeof(float), nullptr, GL_DYNAMIC_DRAW);
+      glEnableVertexAttribArray(0);
+      glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), nullptr);
+      glEnableVertexAttribArray(1);
+      glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), reinterpret_cast<void*>(3 * sizeof(float)));
+      glBindBuffer(GL_ARRAY_BUFFER, sl.gl->color_vbo);
+      glEnableVertexAttribArray(2);
+      glVertexAttribPointer(2, 3, GL_FLOAT, GL_FALSE, 3 * sizeof(float), nullptr);
+      glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, sl.gl->ebo);
+      glBindVertexArray(0);
+    }
     upload(sl, face.posed, true);
+    sl.lod_buf = sl.buf;  // a full update: update_lod then writes only what moves
     slots_.push_back(std::move(sl));
   }
   characters_ = std::move(characters);  // geometries of rigs no face holds any more go
 }
 
-void Renderer::upload(Slot& sl, const Eigen::MatrixXd& V, bool full) {
+void Renderer::upload(Slot& sl, const Eigen::MatrixXd& V, bool full, int level) {
   const auto t0 = std::chrono::steady_clock::now();
-  sl.gl->geo.update(sl.buf, sl.tri_normal, V, full);
+  if (level < 0) sl.gl->geo.update(sl.buf, sl.tri_normal, V, full);
+  else sl.gl->geo.update_lod(sl.lod_buf, V, level);
   normals_ms_ += ms_since(t0);
   const auto t1 = std::chrono::steady_clock::now();
-  glBindBuffer(GL_ARRAY_BUFFER, sl.vbo);
-  glBufferSubData(GL_ARRAY_BUFFER, 0, sl.buf.size() * sizeof(float), sl.buf.data());
+  const std::vector<float>& buf = level < 0 ? sl.buf : sl.lod_buf;
+  glBindBuffer(GL_ARRAY_BUFFER, level < 0 ? sl.vbo : sl.lod_vbo);
+  glBufferSubData(GL_ARRAY_BUFFER, 0, buf.size() * sizeof(float), buf.data());
   glBindBuffer(GL_ARRAY_BUFFER, 0);
   upload_ms_ += ms_since(t1);
 }
@@ -292,7 +306,8 @@ void Renderer::render(const AppState& s, float fb_scale, bool interactive) {
     generation_ = s.poser_generation;
     version_ = s.pose_version;
   } else if (version_ != s.pose_version) {
-    for (size_t i = 0; i < slots_.size(); ++i) upload(slots_[i], s.poser->faces()[i].posed, false);
+    // Brought up to date where drawn below: the full normals at rest, the level's while moving.
+    for (Slot& sl : slots_) sl.full_stale = sl.lod_stale = true;
     version_ = s.pose_version;
   }
   const auto t1 = std::chrono::steady_clock::now();
@@ -311,6 +326,7 @@ void Renderer::render(const AppState& s, float fb_scale, bool interactive) {
   drew_ = changed || (reduced_ && !interactive);
   if (!drew_) return;
   drawn_key_ = std::move(key);
+  triangles_ = 0;
   reduced_ = reduce;
   const float res = reduce ? interactive_scale_ : 1.0f;
   const int w = reduce ? std::max(1, static_cast<int>(std::lround(full_w * res))) : full_w;
@@ -350,7 +366,6 @@ void Renderer::render(const AppState& s, float fb_scale, bool interactive) {
     const bool cull = cull_ && g.geo.cull;
     if (cull) glEnable(GL_CULL_FACE);
     else glDisable(GL_CULL_FACE);
-    glBindVertexArray(sl.vao);
     glUseProgram(surface_program_);
     glUniformMatrix4fv(glGetUniformLocation(surface_program_, "u_mvp"), 1, GL_FALSE, M.data());
     glUniform3f(glGetUniformLocation(surface_program_, "u_eye"), eye.x(), eye.y(), eye.z());
@@ -360,17 +375,33 @@ void Renderer::render(const AppState& s, float fb_scale, bool interactive) {
     glUniform1f(glGetUniformLocation(surface_program_, "u_depth_bias"), 0);
     // Culled: only the triangles that may face the eye go to GL (its vertex stage then skips the
     // back of the head); GL's own culling still decides, so the pixels are the same.
-    const bool lod = reduce && g.geo.lod_tris.rows() > 0;
-    int count = static_cast<int>(lod ? g.geo.lod_tris.size() : g.geo.tris.size());
+    // The level for the head's size in the texture being drawn: pixels per cm at the camera's
+    // distance (the projection's vertical scale, the same across).
+    const int lod = reduce ? g.geo.lod_for(h / (2 * std::tan(s.camera.fov_y / 2) * s.camera.distance)) : -1;
+    const Eigen::MatrixXd& posed = s.poser->faces()[i].posed;
+    // The finest level with the full mesh's normals (seen as large as one face is, their detail
+    // hides its larger triangles); coarser ones, for heads small on screen, with their own (the
+    // full normals' detail would show as blotches across their triangles).
+    const bool own_normals = lod >= 1;
+    if (own_normals && (sl.lod_stale || sl.lod_level != lod)) {
+      upload(sl, posed, false, lod);
+      sl.lod_stale = false, sl.lod_level = lod;
+    } else if (!own_normals && sl.full_stale) {
+      upload(sl, posed, false);
+      sl.full_stale = false;
+    }
+    glBindVertexArray(own_normals ? sl.lod_vao : sl.vao);
+    int count = static_cast<int>(lod >= 0 ? g.geo.lods[lod].size() : g.geo.tris.size());
     if (cull) {
-      if (lod) g.geo.lod_front_facing(sl.buf, eye, sl.front);
+      if (lod >= 0) g.geo.lod_front_facing(own_normals ? sl.lod_buf : sl.buf, eye, lod, sl.front);
       else g.geo.front_facing(sl.buf, sl.tri_normal, eye, sl.front);
       glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, sl.front_ebo);
       glBufferData(GL_ELEMENT_ARRAY_BUFFER, sl.front.size() * sizeof(unsigned), sl.front.data(), GL_STREAM_DRAW);
       count = static_cast<int>(sl.front.size());
     } else {
-      glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, lod ? g.lod_ebo : g.ebo);
+      glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, lod >= 0 ? g.lod_ebos[lod] : g.ebo);
     }
+    triangles_ += count / 3;
     glDrawElements(GL_TRIANGLES, count, GL_UNSIGNED_INT, nullptr);
     glUseProgram(program_);
     glUniformMatrix4fv(uni_mvp, 1, GL_FALSE, M.data());

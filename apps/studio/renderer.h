@@ -19,8 +19,9 @@ class Renderer {
   /// msaa: samples per pixel (0 or 1: none). cull: skip back faces (off only to measure).
   /// interactive_scale: the 3D view's resolution (fraction of each side, (0, 1]) while the user
   /// drags or the timeline plays; at rest it is always drawn at full resolution.
-  /// interactive_lod: the fraction of each head's triangles drawn then (FaceGeometry::lod_tris;
-  /// 1: the full mesh); at rest always the full mesh.
+  /// interactive_lod: the fraction of each head's triangles drawn then (FaceGeometry::lods[0]; a
+  /// head small on screen gets a coarser level, FaceGeometry::lod_for; 1: the full mesh); at rest
+  /// always the full mesh.
   Renderer(const FaceKit& kit, const Layout& markers, int msaa = 4, bool cull = true, float interactive_scale = 1.0f,
            float interactive_lod = 1.0f);
   ~Renderer();
@@ -42,6 +43,9 @@ class Renderer {
   double last_normals_ms() const { return normals_ms_; }
   double last_upload_ms() const { return upload_ms_; }
   double last_draw_ms() const { return draw_ms_; }
+  /// Triangles handed to GL by the last render that drew (every face; after the front-facing
+  /// selection when culling).
+  long last_triangles() const { return triangles_; }
   /// Whether the last render() redrew the texture (its content or its resolution changed).
   bool last_drew() const { return drew_; }
   /// Whether the texture holds a reduced picture (drawn while interactive: lower resolution,
@@ -53,7 +57,8 @@ class Renderer {
   /// every built-in face, or a character's own.
   struct GeometryGL {
     FaceGeometry geo;
-    unsigned color_vbo = 0, ebo = 0, marker_ebo = 0, lod_ebo = 0;
+    unsigned color_vbo = 0, ebo = 0, marker_ebo = 0;
+    std::vector<unsigned> lod_ebos;  ///< one per level of geo.lods
     explicit GeometryGL(FaceGeometry g);
     ~GeometryGL();
     GeometryGL(const GeometryGL&) = delete;
@@ -61,15 +66,21 @@ class Renderer {
   };
   struct Slot {
     unsigned vao = 0, vbo = 0;
+    unsigned lod_vao = 0, lod_vbo = 0;  ///< the decimated level's positions and own normals.
     std::shared_ptr<GeometryGL> gl;
     std::vector<float> buf;       ///< #V×6: position, normal.
+    std::vector<float> lod_buf;   ///< #V×6: position, the normals of lods[lod_level] at its vertices.
+    int lod_level = -1;
+    bool full_stale = false, lod_stale = true;  ///< the pose changed since the buffer was written.
     Eigen::MatrixXf tri_normal;   ///< #T×3 unnormalised (area-weighted) triangle normals.
     unsigned front_ebo = 0;       ///< the triangles that may face the eye (FaceGeometry::front_facing).
     std::vector<unsigned> front;
   };
   void resize(int w, int h);
   void rebuild_slots(const AppState& s);
-  void upload(Slot& slot, const Eigen::MatrixXd& V, bool full);
+  /// Writes V into the slot's full buffer (level < 0; full: every vertex) or its decimated
+  /// level's (FaceGeometry::update_lod), and uploads that buffer.
+  void upload(Slot& slot, const Eigen::MatrixXd& V, bool full, int level = -1);
 
   std::shared_ptr<GeometryGL> kit_;
   /// Characters' geometries by rig (kept while a face holds the rig: a refit is a new rig).
@@ -86,6 +97,7 @@ class Renderer {
   std::uint64_t generation_ = ~0ull, version_ = ~0ull;
   std::vector<float> drawn_key_;  ///< camera, toggles, full size and versions of the texture's content.
   double normals_ms_ = 0, upload_ms_ = 0, draw_ms_ = 0;
+  long triangles_ = 0;
 };
 
 }  // namespace mien::studio

@@ -1,5 +1,5 @@
 // FaceGeometry::front_facing: what the renderer hands to GL when it culls back faces must hold
-// every triangle GL's own culling keeps, or pixels would go missing. FaceGeometry::lod_tris: the
+// every triangle GL's own culling keeps, or pixels would go missing. FaceGeometry::lods: the
 // decimated head drawn while the view moves is the same surface, and follows the deformation.
 #include <gtest/gtest.h>
 
@@ -9,6 +9,7 @@
 
 #include "app_state.h"
 #include "face_geometry.h"
+#include "mien/core/errors.h"
 #include "mien/fit/surface.h"
 #include "studio_fixture.h"
 
@@ -109,26 +110,26 @@ TEST(FaceGeometry, FrontFacingHoldsEveryTriangleGlKeeps) {
 TEST(FaceGeometry, TheDecimatedHeadIsTheSameSurfaceAndFollowsTheDeformation) {
   const Fixture& fx = Fixture::get();
   const FaceGeometry full = FaceGeometry::of_kit(fx.kit, fx.db.marker_layout);
-  EXPECT_EQ(full.lod_tris.rows(), 0) << "no decimated head unless asked for";
+  EXPECT_EQ(full.lods.size(), 0u) << "no decimated head unless asked for";
   const FaceGeometry g = FaceGeometry::of_kit(fx.kit, fx.db.marker_layout, 0.25);
-  ASSERT_GT(g.lod_tris.rows(), 0);
+  ASSERT_FALSE(g.lods.empty());
   EXPECT_EQ(g.tris, full.tris) << "the full mesh is unchanged";
-  std::printf("decimated head: %ld of %ld triangles\n", long(g.lod_tris.rows()), long(g.tris.rows()));
+  std::printf("decimated head: %ld of %ld triangles\n", long(g.lods[0].rows()), long(g.tris.rows()));
   // About a quarter of the triangles (the scleras kept whole, the hidden irises left out).
-  EXPECT_LT(g.lod_tris.rows(), 0.35 * g.tris.rows());
-  EXPECT_GT(g.lod_tris.rows(), 0.15 * g.tris.rows());
+  EXPECT_LT(g.lods[0].rows(), 0.35 * g.tris.rows());
+  EXPECT_GT(g.lods[0].rows(), 0.15 * g.tris.rows());
   // Its vertices are the mesh's own (lod_verts: exactly those it uses).
   std::set<int> used;
-  for (Eigen::Index i = 0; i < g.lod_tris.size(); ++i) {
-    ASSERT_GE(g.lod_tris.data()[i], 0);
-    ASSERT_LT(g.lod_tris.data()[i], g.num_vertices);
-    used.insert(g.lod_tris.data()[i]);
+  for (Eigen::Index i = 0; i < g.lods[0].size(); ++i) {
+    ASSERT_GE(g.lods[0].data()[i], 0);
+    ASSERT_LT(g.lods[0].data()[i], g.num_vertices);
+    used.insert(g.lods[0].data()[i]);
   }
-  EXPECT_EQ(std::vector<int>(used.begin(), used.end()), g.lod_verts);
+  EXPECT_EQ(std::vector<int>(used.begin(), used.end()), g.lod_verts[0]);
   // The scleras whole (their painted irises), the irises gone: by the triangles' vertex colours.
   std::set<std::array<int, 3>> lod;
-  for (Eigen::Index t = 0; t < g.lod_tris.rows(); ++t) {
-    std::array<int, 3> tri{g.lod_tris(t, 0), g.lod_tris(t, 1), g.lod_tris(t, 2)};
+  for (Eigen::Index t = 0; t < g.lods[0].rows(); ++t) {
+    std::array<int, 3> tri{g.lods[0](t, 0), g.lods[0](t, 1), g.lods[0](t, 2)};
     std::rotate(tri.begin(), std::min_element(tri.begin(), tri.end()), tri.end());
     lod.insert(tri);
   }
@@ -167,33 +168,98 @@ TEST(FaceGeometry, TheDecimatedHeadIsTheSameSurfaceAndFollowsTheDeformation) {
   Eigen::MatrixXi F(g.tris.rows(), 3);
   for (Eigen::Index t = 0; t < g.tris.rows(); ++t)
     for (int k = 0; k < 3; ++k) F(t, k) = drawn_row[g.tris(t, k)];
-  for (const Eigen::MatrixXd* V : {&R, &P}) {
-    Eigen::MatrixXd D(drawn.size(), 3);
-    for (size_t i = 0; i < drawn.size(); ++i) D.row(static_cast<Eigen::Index>(i)) = V->row(drawn[i]);
-    const SurfaceSearch surface(D, F);
-    double worst = 0, sum = 0;
-    for (Eigen::Index t = 0; t < g.lod_tris.rows(); ++t) {
-      const Eigen::Vector3d c = (V->row(g.lod_tris(t, 0)) + V->row(g.lod_tris(t, 1)) + V->row(g.lod_tris(t, 2))) / 3;
-      const double d = surface.query(c).distance;
-      worst = std::max(worst, d), sum += d;
-    }
-    std::printf("%s: decimated triangles' centres to the full mesh: mean %.4f cm, max %.4f cm\n",
-                V == &R ? "at rest" : "posed", sum / g.lod_tris.rows(), worst);
-    // (The head is ~25 cm across; the largest gaps are on the flat back of the head.)
-    EXPECT_LT(sum / g.lod_tris.rows(), 0.03) << (V == &R ? "at rest" : "posed");
-    EXPECT_LT(worst, 0.3) << (V == &R ? "at rest" : "posed");
-  }
-  // It follows the surface, so it follows the deformation: its edges run along the full mesh
-  // (no jump across the lips' slit or an eyelid's opening, which would tear open as the jaw opens).
-  const double detour = worst_detour(g.lod_tris, g.tris, R);
-  std::printf("largest detour of a decimated edge along the full mesh: %.3f× its length\n", detour);
-  EXPECT_LT(detour, 3.5);
-
-  // What the renderer hands to GL of it when culling: every triangle GL keeps.
   std::vector<float> buf;
   Eigen::MatrixXf tn;
   g.update(buf, tn, P, true);
-  check_front_facing(g, buf, g.lod_tris, [&](const Eigen::Vector3f& eye, std::vector<unsigned>& out) {
-    g.lod_front_facing(buf, eye, out);
-  });
+  ASSERT_GE(g.lods.size(), 2u) << "a coarser level for heads small on screen";
+  for (size_t l = 0; l < g.lods.size(); ++l) {
+    const FaceGeometry::Tris& T = g.lods[l];
+    std::printf("level %zu: %ld triangles\n", l, long(T.rows()));
+    if (l > 0) EXPECT_LT(T.rows(), g.lods[l - 1].rows()) << "each level coarser than the one before";
+    for (const Eigen::MatrixXd* V : {&R, &P}) {
+      Eigen::MatrixXd D(drawn.size(), 3);
+      for (size_t i = 0; i < drawn.size(); ++i) D.row(static_cast<Eigen::Index>(i)) = V->row(drawn[i]);
+      const SurfaceSearch surface(D, F);
+      double worst = 0, sum = 0;
+      for (Eigen::Index t = 0; t < T.rows(); ++t) {
+        const Eigen::Vector3d c = (V->row(T(t, 0)) + V->row(T(t, 1)) + V->row(T(t, 2))) / 3;
+        const double d = surface.query(c).distance;
+        worst = std::max(worst, d), sum += d;
+      }
+      std::printf("  %s: decimated triangles' centres to the full mesh: mean %.4f cm, max %.4f cm\n",
+                  V == &R ? "at rest" : "posed", sum / T.rows(), worst);
+      // (The head is ~25 cm across; the largest gaps are on the flat back of the head.)
+      EXPECT_LT(sum / T.rows(), l == 0 ? 0.03 : 0.06) << (V == &R ? "at rest" : "posed") << " level " << l;
+      EXPECT_LT(worst, l == 0 ? 0.3 : 0.6) << (V == &R ? "at rest" : "posed") << " level " << l;
+    }
+    // It follows the surface, so it follows the deformation: its edges run along the full mesh
+    // (no jump across the lips' slit or an eyelid's opening, which would tear open as the jaw opens).
+    const double detour = worst_detour(T, g.tris, R);
+    std::printf("  largest detour of a decimated edge along the full mesh: %.3f× its length\n", detour);
+    EXPECT_LT(detour, 3.5) << "level " << l;
+    // What the renderer hands to GL of it when culling: every triangle GL keeps.
+    check_front_facing(g, buf, T, [&](const Eigen::Vector3f& eye, std::vector<unsigned>& out) {
+      g.lod_front_facing(buf, eye, static_cast<int>(l), out);
+    });
+  }
+}
+
+TEST(FaceGeometry, AHeadSmallerOnScreenGetsACoarserLevel) {
+  const Fixture& fx = Fixture::get();
+  const FaceGeometry g = FaceGeometry::of_kit(fx.kit, fx.db.marker_layout, 0.25);
+  ASSERT_GE(g.lods.size(), 2u);
+  EXPECT_EQ(FaceGeometry::of_kit(fx.kit, fx.db.marker_layout).lod_for(10), -1) << "no levels, none chosen";
+  int last = 0;
+  for (double px_per_cm = 100; px_per_cm > 0.1; px_per_cm *= 0.9) {
+    const int l = g.lod_for(px_per_cm);
+    ASSERT_GE(l, last) << "smaller on screen, never finer: " << px_per_cm;
+    // The level's mean triangle on screen is within the bound, or it is the finest.
+    if (l > 0) EXPECT_LE(g.area_cm2 / g.lods[l].rows() * px_per_cm * px_per_cm, FaceGeometry::kLodMaxTrianglePx2);
+    // And the next coarser one is not.
+    if (l + 1 < static_cast<int>(g.lods.size()))
+      EXPECT_GT(g.area_cm2 / g.lods[l + 1].rows() * px_per_cm * px_per_cm, FaceGeometry::kLodMaxTrianglePx2);
+    last = l;
+  }
+  EXPECT_EQ(g.lod_for(100), 0);
+  EXPECT_EQ(last, static_cast<int>(g.lods.size()) - 1);
+}
+
+TEST(FaceGeometry, EachLevelsNormalsAreItsOwnTrianglesAreaWeighted) {
+  const Fixture& fx = Fixture::get();
+  const FaceGeometry g = FaceGeometry::of_kit(fx.kit, fx.db.marker_layout, 0.25);
+  Eigen::VectorXd w = Eigen::VectorXd::Zero(fx.kit.num_expressions());
+  w(fx.kit.expression_index("jawOpen")) = 0.7;
+  w(fx.kit.expression_index("mouthSmile_L")) = 0.5;
+  const Eigen::MatrixXd& R = fx.kit.neutral().V;
+  const Eigen::MatrixXd P = fx.kit.pose(R, w);
+  std::vector<float> at_rest, full, lod;
+  Eigen::MatrixXf tn;
+  g.update(at_rest, tn, R, true);
+  full = at_rest;
+  g.update(full, tn, P, false);  // what the full mesh is drawn with after the same pose change
+  for (size_t l = 0; l < g.lods.size(); ++l) {
+    lod = at_rest;  // a full update of the rest shape, then the level's update to the pose
+    g.update_lod(lod, P, static_cast<int>(l));
+    // Positions: every vertex where the full mesh's buffer has it.
+    for (int v = 0; v < g.num_vertices; ++v)
+      for (int k = 0; k < 3; ++k) ASSERT_EQ(lod[6 * v + k], full[6 * v + k]) << "vertex " << v;
+    // Normals at the level's vertices: brute force over the level's triangles.
+    const FaceGeometry::Tris& T = g.lods[l];
+    std::vector<Eigen::Vector3d> n(g.num_vertices, Eigen::Vector3d::Zero());
+    for (Eigen::Index t = 0; t < T.rows(); ++t) {
+      auto at = [&](int v) { return Eigen::Vector3d(lod[6 * v], lod[6 * v + 1], lod[6 * v + 2]); };
+      const Eigen::Vector3d a = at(T(t, 0)), b = at(T(t, 1)), c = at(T(t, 2));
+      for (int k = 0; k < 3; ++k) n[T(t, k)] += (b - a).cross(c - a);
+    }
+    double worst = 0;
+    int worst_v = -1;
+    for (int v : g.lod_verts[l]) {
+      if (n[v].norm() < 1e-9) continue;  // only zero-area triangles around it: the direction is rounding
+      const Eigen::Vector3d got(lod[6 * v + 3], lod[6 * v + 4], lod[6 * v + 5]);
+      if ((got - n[v].normalized()).norm() > worst) worst = (got - n[v].normalized()).norm(), worst_v = v;
+    }
+    EXPECT_LT(worst, 1e-4) << "level " << l << " vertex " << worst_v << " |sum| " << (worst_v >= 0 ? n[worst_v].norm() : 0);
+  }
+  std::vector<float> wrong(7);
+  EXPECT_THROW(g.update_lod(wrong, P, 0), mien::InvalidInput);
 }
