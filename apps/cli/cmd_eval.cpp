@@ -169,7 +169,8 @@ void register_study(CLI::App& app) {
   c->add_option("--scope", o->scope, "propagation scope: region, half or face (default: the database's)");
   c->add_option("--user", o->user,
                 "which point the simulated user drags next: portrait (farthest in the edited portrait) or ghost "
-                "(farthest in the posed face's own portrait, as the studio's ghost shows)")
+                "(farthest in the posed face's own portrait, as the studio's ghost shows) or lookahead (the drag whose "
+                "propagated result, as the studio shows it live, is closest to the target portrait)")
       ->capture_default_str();
   c->add_option("--symmetric", o->symmetric,
                 "the user drags with Symmetric on when that puts the mirror point on its target too (0/1)")
@@ -205,7 +206,8 @@ void register_study(CLI::App& app) {
     if (so.targets < 1) throw InvalidInput("--targets: must be >= 1");
     if (!o->scope.empty()) parse_scope(o->scope);  // a bad name fails before the data is read
     so.scope = o->scope;
-    if (o->user != "portrait" && o->user != "ghost") throw InvalidInput("--user: portrait or ghost, not '" + o->user + "'");
+    if (o->user != "portrait" && o->user != "ghost" && o->user != "lookahead")
+      throw InvalidInput("--user: portrait, ghost or lookahead, not '" + o->user + "'");
     so.user = o->user;
     so.symmetric = o->symmetric;
     so.release_library = o->release;
@@ -291,6 +293,9 @@ void register_probes(CLI::App& app) {
       ->capture_default_str();
   c->add_option("--placed-prior", o->ro.placed_prior, "refine: prior scale of the weights that move dragged points")
       ->capture_default_str();
+  c->add_option("--stale-weight", o->ro.stale_weight,
+                "refine, propagation off: weight of the undragged points of a dragged region in the fit")
+      ->capture_default_str();
   c->add_option("--follow-past-data", o->ro.follow_past_data, "refine: relax the prior past the data (0/1)")
       ->capture_default_str();
   c->add_option("--local-prior", o->ro.local_prior, "refine: each weight takes its prior from the frames nearest on the part it moves (0/1)")
@@ -326,8 +331,9 @@ void register_probes(CLI::App& app) {
                                const std::vector<int>& moved, bool prop) {
       return prop ? db.propagation.propagate(from, to, moved) : move_points(from, to, moved);
     };
-    const ProbeSolve solve = [&](const Eigen::RowVectorXd& q, const std::vector<int>& placed) {
-      return Eigen::VectorXd(solver.solve(q, placed).expression.transpose());
+    const ProbeSolve solve = [&](const Eigen::RowVectorXd& q, const std::vector<int>& placed,
+                               const std::vector<int>& stale) {
+      return Eigen::VectorXd(solver.solve(q, placed, stale).expression.transpose());
     };
     const auto rows = run_probes(default_probes(db.portrait_layout, kit), db, kit, frames.select_take(t, true), po,
                                  edit, solve);
