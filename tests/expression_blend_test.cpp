@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <random>
 
 #include "mien/character/blocked_shapes.h"
@@ -102,6 +103,16 @@ TEST(ExpressionBlendTest, BlockedShapesKeepOnlyTheShapesThatMoveABlock) {
     for (int k = 0; k < 3; ++k) err = std::max(err, double(std::abs(d(3 * s + k) - ref(3 * S.order()[s] + k))));
   EXPECT_LT(err, S.error_bound(w) + 1e-5);
   EXPECT_GT(err, 0) << "int16 rounding shows (the test would not see a float store)";
+  Eigen::VectorXf dp;  // the loop machines without AVX2 run
+  S.sum_portable(w, dp);
+  ASSERT_EQ(dp.size(), d.size());
+  EXPECT_LT((dp - d).cwiseAbs().maxCoeff(), 1e-5) << "the portable loop gives the same sum";
   for (Eigen::Index r = 3 * n; r < d.size(); ++r) EXPECT_EQ(d(r), 0) << "padding stays 0";
   EXPECT_THROW(S.sum(Eigen::VectorXd::Zero(E - 1), d), InvalidInput);
+  Eigen::MatrixXf nan = B;
+  nan(7, 3) = std::nanf("");
+  EXPECT_THROW(BlockedShapes{nan}, InvalidInput);
+  const BlockedShapes none(Eigen::MatrixXf(0, 0));  // nothing moves: an empty sum
+  none.sum(Eigen::VectorXd(), d);
+  EXPECT_EQ(d.size(), 0);
 }

@@ -289,7 +289,9 @@ TEST(CharacterFileTest, ArkitGlbRigsWithItsOwnShapesAndRoundTrips) {
   for (const Character* ch : {&c, &r}) {
     Eigen::MatrixXd V = ch->rig.rest();
     ch->rig.expressions->add_to(V, W.row(0).transpose());
-    EXPECT_LT((ch->to_source(V) - expect).cwiseAbs().maxCoeff(), 1e-6);
+    // Within the int16 sum's bound (cm → the file's metres) plus float rounding.
+    const double bound = ch->rig.expressions->sum_error_bound(W.row(0).transpose()) / prep.frame.scale + 1e-6;
+    EXPECT_LT((ch->to_source(V) - expect).cwiseAbs().maxCoeff(), bound);
   }
   // Not a character: a mesh with no ARKit shapes is refused with its name and what to do.
   Mesh plain = m;

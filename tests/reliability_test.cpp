@@ -420,6 +420,22 @@ TEST(ReliabilitySearch, HugePortraitIsReportedFar) {
   const Match m = match_portrait(db, Eigen::RowVectorXd::Constant(8, 1e160));
   EXPECT_TRUE(m.far);
   EXPECT_GT(m.distance_to_data, 1e100);
+  // The same through the IVF index large databases use: its float distances overflow, the
+  // exact tree answers; a frame's own portrait is still found exactly.
+  Database big = db;
+  big.build_index(0);
+  ASSERT_TRUE(big.approximate_search());
+  EXPECT_FALSE(db.approximate_search()) << "a copy's index is its own";
+  const Match a = match_portrait(big, Eigen::RowVectorXd::Constant(8, 1e160));
+  EXPECT_TRUE(a.far);
+  EXPECT_GT(a.distance_to_data, 1e100);
+  for (int i = 0; i < big.size(); ++i) {
+    const Match e = match_portrait(big, big.frames.portraits.row(i));
+    EXPECT_EQ(e.distances.front(), 0) << "frame " << i;
+    EXPECT_FALSE(e.far);
+  }
+  big.build_index();
+  EXPECT_FALSE(big.approximate_search()) << "a small database searches exactly again";
 }
 
 TEST(ReliabilityDatabase, BuildNeedsEnoughFramesAndSaysHowMany) {

@@ -295,7 +295,7 @@ SizeResult run_size(const FaceKit& kit, const Layout& mk, const Layout& pt, cons
   r.k = db.pca.dims();
   t0 = Clock::now();
   double c0 = cpu_seconds();
-  refit_search_space(db, db.pca.dims());  // the search-space part alone: PCA fit, coefficients, tree, threshold
+  refit_search_space(db, db.pca.dims());  // the search-space part alone: PCA fit, coefficients, tree (+ IVF from 250k frames), threshold
   r.search_space_s = seconds_since(t0);
   r.search_space_cpu_s = cpu_seconds() - c0;
   std::cerr << "  built in " << fmt("%.2f", r.build_db_s) << " s (search space " << fmt("%.2f", r.search_space_s)
@@ -348,11 +348,11 @@ SizeResult run_size(const FaceKit& kit, const Layout& mk, const Layout& pt, cons
     base.build_s = seconds_since(t0);
     base.build_cpu_s = cpu_seconds() - c0;
     base.memory_mb = static_cast<double>(ivf.bytes()) / 1e6;
-    base.name = "IVF (mien)";
     for (double p : probes) {
       IndexResult ir = base;
-      const int np = std::max(1, static_cast<int>(p));
-      ir.note = "lists " + std::to_string(ivf.lists()) + ", probes " + std::to_string(np);
+      const int np = static_cast<int>(std::min<double>(p, ivf.lists()));
+      ir.name = "IVF (mien), probes " + std::to_string(np);
+      ir.note = "lists " + std::to_string(ivf.lists());
       ir.query = stats_of(time_calls(nq, [&](int i) { got[i] = ivf.query(C.row(i), K, np).index; }));
       ir.recall = recall_at(got, exact);
       r.index.push_back(ir);

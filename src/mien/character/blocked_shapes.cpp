@@ -61,10 +61,18 @@ BlockedShapes::BlockedShapes(const Eigen::MatrixXf& basis) {
   if (basis.rows() % 3) throw InvalidInput("blocked shapes: the basis rows are not xyz triples");
   const int n = static_cast<int>(basis.rows() / 3), E = static_cast<int>(basis.cols());
   if (E > 65535) throw InvalidInput("blocked shapes: more than 65535 shapes");
+  if (!basis.allFinite()) throw InvalidInput("blocked shapes: a shape has a non-finite displacement");
+  if (E == 0 || n == 0) {  // nothing moves: an empty sum
+    step_.assign(E, 0.0f);
+    return;
+  }
   step_.resize(E);
   for (int e = 0; e < E; ++e) step_[e] = basis.col(e).cwiseAbs().maxCoeff() / 32767.0f;
+  // In double and clamped: a step that is a subnormal float must not wrap the int16.
   auto quant = [&](Eigen::Index r, int e) -> int16_t {
-    return step_[e] > 0 ? static_cast<int16_t>(std::lround(basis(r, e) / step_[e])) : 0;
+    if (!(step_[e] > 0)) return 0;
+    const double v = std::round(double(basis(r, e)) / double(step_[e]));
+    return static_cast<int16_t>(std::clamp(v, -32767.0, 32767.0));
   };
   // Which shapes move each vertex (after rounding); vertices sorted by that set sit with
   // vertices moved by the same shapes, so a block's shape list is short.
@@ -76,8 +84,8 @@ BlockedShapes::BlockedShapes(const Eigen::MatrixXf& basis) {
   order_.resize(n);
   std::iota(order_.begin(), order_.end(), 0);
   std::stable_sort(order_.begin(), order_.end(), [&](int a, int b) {
-    return std::lexicographical_compare(&mask[a * words], &mask[a * words] + words, &mask[b * words],
-                                        &mask[b * words] + words);
+    const uint64_t *ma = mask.data() + static_cast<size_t>(a) * words, *mb = mask.data() + static_cast<size_t>(b) * words;
+    return std::lexicographical_compare(ma, ma + words, mb, mb + words);
   });
   for (int s0 = 0; s0 < n; s0 += kBlock) {
     const int s1 = std::min(n, s0 + kBlock);
@@ -94,6 +102,13 @@ BlockedShapes::BlockedShapes(const Eigen::MatrixXf& basis) {
 }
 
 void BlockedShapes::sum(const Eigen::VectorXd& w, Eigen::VectorXf& d) const {
+  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  sum_with(w, d, avx2);
+}
+
+void BlockedShapes::sum_portable(const Eigen::VectorXd& w, Eigen::VectorXf& d) const { sum_with(w, d, false); }
+
+void BlockedShapes::sum_with(const Eigen::VectorXd& w, Eigen::VectorXf& d, bool avx2) const {
   if (w.size() != num_shapes())
     throw InvalidInput("expression weights: " + std::to_string(w.size()) + " given, expected " +
                        std::to_string(num_shapes()));
@@ -103,7 +118,6 @@ void BlockedShapes::sum(const Eigen::VectorXd& w, Eigen::VectorXf& d) const {
   d.resize(sum_size());
   const SumArgs a{block_start_.data(), static_cast<int>(block_start_.size()) - 1, col_.data(), q_.data(), ws.data(),
                   d.data()};
-  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
   (avx2 ? sum_avx2 : sum_plain)(a);
 }
 

@@ -17,7 +17,7 @@ class BlockedShapes {
   static constexpr int kBlock = 8;  ///< vertices per block: 24 floats, three AVX registers.
 
   BlockedShapes() = default;
-  /// basis: (3·n)×E, xyz per vertex, one column per shape.
+  /// basis: (3·n)×E, xyz per vertex, one column per shape; finite (InvalidInput otherwise).
   explicit BlockedShapes(const Eigen::MatrixXf& basis);
 
   int num_shapes() const { return static_cast<int>(step_.size()); }
@@ -27,12 +27,16 @@ class BlockedShapes {
   Eigen::Index sum_size() const { return 3 * kBlock * (static_cast<Eigen::Index>(block_start_.size()) - 1); }
   /// d = Σ w_e Δ_e in slot order (w: num_shapes() weights).
   void sum(const Eigen::VectorXd& w, Eigen::VectorXf& d) const;
-  /// The largest rounding error of one entry of sum(w) against the float basis: Σ |w_e| step_e / 2.
+  /// The same with the portable loop machines without AVX2+FMA run (so tests can check it here).
+  void sum_portable(const Eigen::VectorXd& w, Eigen::VectorXf& d) const;
+  /// The largest int16 rounding error of one entry of sum(w) against the float basis,
+  /// Σ |w_e| step_e / 2 (float rounding of the sum comes on top: ~1e-7 relative).
   double error_bound(const Eigen::VectorXd& w) const;
   /// Bytes the stored shapes take (what one pose with every weight non-zero reads).
   std::size_t bytes() const { return q_.size() * sizeof(int16_t) + col_.size() * sizeof(uint16_t); }
 
  private:
+  void sum_with(const Eigen::VectorXd& w, Eigen::VectorXf& d, bool avx2) const;
   std::vector<int> order_;
   std::vector<int> block_start_{0};  ///< entries of block b: [block_start_[b], block_start_[b+1]).
   std::vector<uint16_t> col_;        ///< the shape of each entry.

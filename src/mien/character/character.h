@@ -51,10 +51,10 @@ class ExpressionDeltas {
   /// elsewhere (a previous pose_into with the same rest), or have another size (then V = rest).
   void pose_into(const Eigen::MatrixXd& rest, const Eigen::VectorXd& w, Eigen::MatrixXd& V) const;
   /// Σ w_e Δ_e in the packed order pose_from_sum reads (BlockedShapes: int16 shapes, each entry
-  /// within sum_error_bound(w) of the float basis). Faces sharing these deltas (the built-in
+  /// within sum_error_bound(w) of the float basis, plus float rounding). Faces sharing these deltas (the built-in
   /// identities) share one sum.
   void sum_into(const Eigen::VectorXd& w, Eigen::VectorXf& d) const;
-  /// The largest error of an entry of sum_into(w) against the float basis (cm).
+  /// The largest int16 rounding error of an entry of sum_into(w) against the float basis (cm).
   double sum_error_bound(const Eigen::VectorXd& w) const { return shapes_.error_bound(w); }
   /// pose_into with the sum already made by sum_into.
   void pose_from_sum(const Eigen::MatrixXd& rest, const Eigen::VectorXf& d, Eigen::MatrixXd& V) const;

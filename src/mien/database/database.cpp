@@ -57,14 +57,19 @@ const KdTree& Database::tree() const {
   return *tree_;
 }
 
-void Database::build_index() {
+void Database::build_index(int approximate_from) {
+  reset_tree();
   tree();
-  ivf_.reset();
-  if (size() >= kApproximateSearchFrames) ivf_ = std::make_shared<const IvfIndex>(coeffs, IvfIndex::Options{});
+  if (size() >= approximate_from) ivf_ = std::make_shared<const IvfIndex>(coeffs, IvfIndex::Options{});
 }
 
 Neighbors Database::nearest(const Eigen::RowVectorXd& c, int k) const {
-  return ivf_ ? ivf_->query(c, k) : tree().query(c, k);
+  if (ivf_) {
+    Neighbors n = ivf_->query(c, k);
+    // Short only when float distances overflowed (a query far past the data): ask exactly.
+    if (static_cast<int>(n.index.size()) >= std::min(k, size())) return n;
+  }
+  return tree().query(c, k);
 }
 
 void refit_search_space(Database& db, int k) {
@@ -73,7 +78,6 @@ void refit_search_space(Database& db, int k) {
   if (k > full.basis.cols()) throw InvalidInput("PCA dimension larger than the portrait");
   db.pca = full.truncated(k);
   db.coeffs = db.pca.project(db.frames.portraits);
-  db.reset_tree();
   db.build_index();
   db.far_distance = far_threshold(db);
 }

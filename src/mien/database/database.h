@@ -49,8 +49,9 @@ struct Database {
   /// kApproximateSearchFrames frames or more the IVF index (recall@3 0.996 at 10^6 frames with
   /// noisy queries, 3× faster: docs/PERFORMANCE.md). Load and build make the index.
   Neighbors nearest(const Eigen::RowVectorXd& c, int k) const;
-  /// Builds the search index nearest() uses for this size (after coeffs change).
-  void build_index();
+  /// Builds the search indexes from coeffs (after they change): the exact tree, and the IVF
+  /// index when the database has `approximate_from` frames or more.
+  void build_index(int approximate_from = kApproximateSearchFrames);
   /// Drops the tree and the index (after coeffs change).
   void reset_tree() { tree_.reset(), ivf_.reset(); }
   /// Whether nearest() is approximate (the IVF index is built).

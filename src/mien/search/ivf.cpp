@@ -6,6 +6,7 @@
 #include <numeric>
 #include <random>
 #include <string>
+#include <system_error>
 #include <thread>
 
 #include "mien/core/errors.h"
@@ -23,7 +24,12 @@ std::vector<int> nearest_centre(const KdTree& tree, const Eigen::MatrixXd& X, co
     for (size_t i = n * t / T; i < n * (t + 1) / T; ++i) c[i] = tree.query(X.row(rows[i]), 1).index[0];
   };
   std::vector<std::thread> pool;
-  for (size_t t = 1; t < T; ++t) pool.emplace_back(part, t);
+  size_t t = 1;
+  try {
+    for (; t < T; ++t) pool.emplace_back(part, t);
+  } catch (const std::system_error&) {  // no thread to be had: the rest on this one
+  }
+  for (size_t u = t; u < T; ++u) part(u);
   part(0);
   for (auto& th : pool) th.join();
   return c;

@@ -28,8 +28,9 @@ class IvfIndex {
   IvfIndex(IvfIndex&&) noexcept;
   IvfIndex& operator=(IvfIndex&&) noexcept;
 
-  /// The k nearest points to q among the `probes` nearest cells' lists, nearest first (fewer
-  /// than k only when those lists hold fewer points).
+  /// The k nearest points to q among the `probes` nearest cells' lists, nearest first, in float
+  /// (fewer than k when those lists hold fewer points, or none when q is so far away that float
+  /// distances overflow: Database::nearest then asks the exact tree).
   Neighbors query(const Eigen::RowVectorXd& q, int k, int probes) const;
   Neighbors query(const Eigen::RowVectorXd& q, int k) const { return query(q, k, probes_); }
   int size() const { return static_cast<int>(id_.size()); }
