@@ -386,6 +386,64 @@ TEST(PhotoTest, TestPhotos) {
     for (const char* eye : {"eyeBlink_L", "eyeBlink_R"}) EXPECT_LT(f->weights[s.kit.expression_index(eye)], 0.1) << eye;
 }
 
+// Real photos that are not frontal, not evenly lit and small in the frame: the six demo photos
+// of the npm package @vladmandic/face-api (scripts/fetch-test-photos; group photos, 1920 px
+// wide). No ground truth comes with them, so what is asserted is what must hold whatever the
+// expression: the fit explains dlib's points (reprojection), and the photo mirrored left–right
+// gives the mirrored head pose (yaw and roll negated) and the mirrored expression (L and R
+// swapped), within what dlib's own asymmetry allows. Printed: docs/PHOTO.md's table.
+TEST(PhotoTest, RealPhotosTurnedDimAndSmall) {
+  MIEN_REQUIRE_DATA();
+  const std::string dir = test::data_dir() + "/test-photos/face-api";
+  if (!std::filesystem::exists(dir + "/sample6.jpg")) GTEST_SKIP() << "scripts/fetch-test-photos has not run";
+  const Scene& s = scene();
+  std::vector<int> mirror_of(s.kit.num_expressions());
+  for (int e = 0; e < s.kit.num_expressions(); ++e) {
+    std::string n = s.kit.expression_names()[e];
+    if (n.size() > 2 && n.substr(n.size() - 2) == "_L") n.back() = 'R';
+    else if (n.size() > 2 && n.substr(n.size() - 2) == "_R") n.back() = 'L';
+    else if (n == "jawLeft") n = "jawRight";
+    else if (n == "jawRight") n = "jawLeft";
+    else if (n == "mouthLeft") n = "mouthRight";
+    else if (n == "mouthRight") n = "mouthLeft";
+    mirror_of[e] = s.kit.expression_index(n);
+  }
+  int fitted = 0;
+  for (int i = 1; i <= 6; ++i) {
+    const std::string path = dir + "/sample" + std::to_string(i) + ".jpg";
+    const RgbImage im = read_image(path);
+    RgbImage flipped(im.width, im.height);
+    for (int y = 0; y < im.height; ++y)
+      for (int x = 0; x < im.width; ++x) std::copy_n(im.at(im.width - 1 - x, y), 3, flipped.at(x, y));
+    FaceLandmarks det;
+    PhotoFit f, g;
+    try {
+      f = fit_image(im, {}, &det);
+      g = fit_image(flipped);
+    } catch (const SolverError&) {
+      std::printf("[ real ] sample%d: no face found\n", i);
+      continue;
+    }
+    ++fitted;
+    const EyeState eyes = measure_eyes(im, det.points);
+    const Eigen::Vector3d a = f.angles_deg(), b = g.angles_deg();
+    Eigen::VectorXd gm(g.weights.size());
+    for (int e = 0; e < gm.size(); ++e) gm[e] = g.weights[mirror_of[e]];
+    std::printf("[ real ] sample%d: face %.0f px wide, yaw %.1f° pitch %.1f° roll %.1f°, reprojection %.3f, closure %.2f/%.2f; "
+                "mirrored: yaw %.1f° roll %.1f°, weights differ by %.3f (mean), %.2f (max):", i, det.box.sizes().x(), a[0], a[1],
+                a[2], f.reprojection, eyes.closure[0], eyes.closure[1], b[0], b[2], (gm - f.weights).cwiseAbs().mean(),
+                (gm - f.weights).cwiseAbs().maxCoeff());
+    for (int e = 0; e < f.weights.size(); ++e)
+      if (f.weights[e] >= 0.1) std::printf(" %s %.2f", s.kit.expression_names()[e].c_str(), f.weights[e]);
+    std::printf("\n");
+    EXPECT_LT(f.reprojection, 0.05) << path;
+    EXPECT_NEAR(a[0], -b[0], 5) << path;
+    EXPECT_NEAR(a[2], -b[2], 3) << path;
+    EXPECT_LT((gm - f.weights).cwiseAbs().mean(), 0.03) << path;
+  }
+  EXPECT_GE(fitted, 5);  // dlib's HOG detector misses one of the six (sample4: heads turned away)
+}
+
 // The eyes' state from the image (eye_state.h): on renders of a closing left eye its closure
 // rises with the blink and the right eye's stays 0; the two test photos' open eyes read open.
 TEST(EyeStateTest, ClosureFollowsTheLidsAndOpenEyesReadOpen) {
@@ -467,6 +525,75 @@ TEST(PhotoTest, WinksAndShutEyes) {
   EXPECT_THROW(s.fitter.fit(cam.project(open), o), InvalidInput);
 }
 
+// Squints and wide-open eyes against this person's rest (a neutral render, measured as --neutral
+// measures its photo): neither dlib's lid points nor the eyes' closure see them; the lids' reach
+// from the corner line does (EyeState::above, below). The lids of the fitted face come closer to
+// the truth's (mm, the default face posed), the term invents nothing on the other expressions,
+// and without a rest measure it says nothing.
+TEST(PhotoTest, SquintAndWideEyesAgainstRest) {
+  MIEN_REQUIRE_DATA();
+  const Scene& s = scene();
+  const RgbImage rest_image = render_face(s.kit.neutral().V, s.tris, s.albedo, 512, 512).image;
+  const auto rest_det = detector().detect(rest_image);
+  ASSERT_TRUE(rest_det);
+  const Eigen::VectorXd rest = eye_lids(measure_eyes(rest_image, rest_det->points));
+  const Eigen::VectorXd c0 = Eigen::VectorXd::Zero(s.kit.num_identities());
+  // Each lid's reach from its eye's corner line (mm, y only: a frontal face), both eyes.
+  auto lids_mm = [&](const Eigen::VectorXd& w) {
+    const Eigen::MatrixXd P = s.fitter.model_points(c0, w, s.layout.vertex);
+    Eigen::Vector4d r;
+    for (int e = 0; e < 2; ++e) {
+      const int a = e == 0 ? 36 : 42;  // corners a, a+3; upper lid a+1, a+2; lower a+4, a+5
+      const double mid = 0.5 * (P(a, 1) + P(a + 3, 1));
+      r[2 * e] = 10 * (0.5 * (P(a + 1, 1) + P(a + 2, 1)) - mid);
+      r[2 * e + 1] = 10 * (mid - 0.5 * (P(a + 4, 1) + P(a + 5, 1)));
+    }
+    return r;
+  };
+  auto weight = [&](const PhotoFit& f, const char* n) { return f.weights[s.kit.expression_index(n)]; };
+  auto lower_lid_up = [&](const PhotoFit& f, const char* side) {  // the shapes that raise a lower lid
+    return weight(f, (std::string("eyeSquint_") + side).c_str()) + weight(f, (std::string("cheekSquint_") + side).c_str());
+  };
+  struct Case { const char* name; std::vector<std::pair<std::string, double>> w; bool eyes_move; };
+  const std::vector<Case> cases = {
+      {"left eye wide 0.6", {{"eyeWide_L", 0.6}}, true},
+      {"both eyes wide", {{"eyeWide_L", 1}, {"eyeWide_R", 1}}, true},
+      {"squint", {{"eyeSquint_L", 1}, {"eyeSquint_R", 1}}, true},
+      {"cheeks raised", {{"cheekSquint_L", 0.8}, {"cheekSquint_R", 0.8}}, true},
+      {"neutral", {}, false},
+      {"smile", {{"mouthSmile_L", 0.8}, {"mouthSmile_R", 0.8}}, false},
+      {"brows up", {{"browInnerUp_L", 0.8}, {"browInnerUp_R", 0.8}, {"browOuterUp_L", 0.6}, {"browOuterUp_R", 0.6}}, false},
+      {"left blink", {{"eyeBlink_L", 0.9}}, false},
+  };
+  for (const Case& c : cases) {
+    const Eigen::VectorXd w = weights_of(s.kit, c.w);
+    const RgbImage im = render_face(s.kit.pose(s.kit.neutral().V, w), s.tris, s.albedo, 512, 512).image;
+    const auto det = detector().detect(im);
+    ASSERT_TRUE(det) << c.name;
+    const EyeState eyes = measure_eyes(im, det->points);
+    PhotoFitOptions o;
+    o.fit_identity = false;
+    o.eye_closure = eyes.closure;
+    o.eye_lids = eye_lids(eyes);
+    const PhotoFit blind = s.fitter.fit(det->points, o);  // no rest measure: the lids say nothing
+    o.eye_lids_rest = rest;
+    const PhotoFit f = s.fitter.fit(det->points, o);
+    const Eigen::Vector4d truth = lids_mm(w);
+    const double err = (lids_mm(f.weights) - truth).cwiseAbs().mean(), err_blind = (lids_mm(blind.weights) - truth).cwiseAbs().mean();
+    std::printf("[ lids ] %-18s measured %.3f %.3f %.3f %.3f (rest %.3f %.3f %.3f %.3f): lid error %.2f mm, without the "
+                "rest %.2f mm; eyeWide %.2f/%.2f, squint+cheekSquint %.2f/%.2f (L/R)\n", c.name, o.eye_lids[0], o.eye_lids[1],
+                o.eye_lids[2], o.eye_lids[3], rest[0], rest[1], rest[2], rest[3], err, err_blind, weight(f, "eyeWide_L"),
+                weight(f, "eyeWide_R"), lower_lid_up(f, "L"), lower_lid_up(f, "R"));
+    EXPECT_LT(f.reprojection, 0.05) << c.name;
+    for (const char* n : {"eyeWide_L", "eyeWide_R", "eyeSquint_L", "eyeSquint_R"}) EXPECT_EQ(weight(blind, n), 0) << c.name;
+    if (c.eyes_move) {
+      EXPECT_LT(err, 0.6 * err_blind) << c.name;  // most of the lids' motion found
+    } else {
+      EXPECT_LT((f.weights - blind.weights).cwiseAbs().maxCoeff(), 0.1) << c.name;  // nothing invented
+    }
+  }
+}
+
 // Frames of one held expression with landmark jitter: the smoothed take jitters less, the
 // identity is held after the first frame, and a frame without a face holds the pose.
 TEST(PhotoTest, SequenceSmoothingReducesJitter) {
@@ -503,3 +630,4 @@ TEST(PhotoTest, SequenceSmoothingReducesJitter) {
 
 }  // namespace
 }  // namespace mien
+

@@ -142,8 +142,11 @@ void cmd_photo(CLI::App& app) {
 
     PhotoFitOptions opt;
     if (!neutral->empty()) {
-      const auto f = detector.detect(read_image(*neutral));
+      const RgbImage neutral_image = read_image(*neutral);
+      const auto f = detector.detect(neutral_image);
       if (!f) throw InvalidInput(*neutral + ": no face found");
+      // Their eyes at rest: a lid raised or lowered against it is a squint or a wide eye.
+      opt.eye_lids_rest = eye_lids(measure_eyes(neutral_image, f->points));
       PhotoFitOptions neutral_fit;
       neutral_fit.fit_expression = false;  // a neutral photo: all of it is face shape
       const PhotoFit rest = fitter.fit(f->points, neutral_fit);
@@ -188,6 +191,7 @@ void cmd_photo(CLI::App& app) {
     t0 = std::chrono::steady_clock::now();
     const EyeState eyes = measure_eyes(im, f->points);  // a shut eye dlib's lid points miss
     opt.eye_closure = eyes.closure;
+    opt.eye_lids = eye_lids(eyes);
     const PhotoFit fit = fitter.fit(f->points, opt);
     const double fit_ms = ms_since(t0);
     const DetectTimings& dt = detector.last_timings();

@@ -32,12 +32,17 @@ double median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
-// The openness of the eye whose six landmarks start at row `first`.
-double openness(const RgbImage& im, const Eigen::MatrixXd& L, int first) {
+struct Band {
+  double height = kEyeOpen;              // the band's height (the openness)
+  double above = kEyeOpen / 2, below = kEyeOpen / 2;  // its reach above / below the corner line
+};
+
+// The non-skin band across the eye whose six landmarks start at row `first`, over its width.
+Band band(const RgbImage& im, const Eigen::MatrixXd& L, int first) {
   const Eigen::Vector2d a = L.row(first).transpose(), b = L.row(first + 3).transpose();
   const double width = (b - a).norm();
   auto in_image = [&](const Eigen::Vector2d& p) { return p.x() >= 0 && p.y() >= 0 && p.x() < im.width && p.y() < im.height; };
-  if (width < 4 || !in_image(a) || !in_image(b)) return kEyeOpen;  // too small or cut off: say nothing
+  if (width < 4 || !in_image(a) || !in_image(b)) return {};  // too small or cut off: say nothing
   const Eigen::Vector2d u = (b - a) / width;
   Eigen::Vector2d n(-u.y(), u.x());
   if (n.y() < 0) n = -n;  // down the face
@@ -56,13 +61,13 @@ double openness(const RgbImage& im, const Eigen::MatrixXd& L, int first) {
   };
   // One sample a pixel (at least 1/40 of the width) across and along the eye.
   const double step = std::min(1.0 / width, 1.0 / 40);
-  std::vector<double> runs;
+  std::vector<double> runs, above, below;
   for (double s = 0.25; s <= 0.75 + 1e-9; s += step) {
     std::vector<char> on;
     for (double t = -0.5; t <= 0.5 + 1e-9; t += step) on.push_back(non_skin(at(s, t)));
     // Bridge one-sample gaps (a highlight, a lash gap); keep the run that crosses the corner
     // line's neighbourhood (|t| ≤ 0.2), where the lids meet when shut.
-    double best = 0;
+    double best = 0, up = 0, down = 0;
     for (size_t i = 0; i < on.size();) {
       auto lit = [&](size_t k) { return on[k] || (k > 0 && k + 1 < on.size() && on[k - 1] && on[k + 1]); };
       if (!lit(i)) {
@@ -72,13 +77,21 @@ double openness(const RgbImage& im, const Eigen::MatrixXd& L, int first) {
       size_t j = i;
       while (j < on.size() && lit(j)) ++j;
       const double t0 = -0.5 + i * step, t1 = -0.5 + (j - 1) * step;
-      if (t0 <= 0.2 && t1 >= -0.2) best = std::max(best, t1 - t0 + step);
+      if (t0 <= 0.2 && t1 >= -0.2 && t1 - t0 + step > best) {
+        best = t1 - t0 + step;
+        up = std::max(0.0, -t0), down = std::max(0.0, t1);
+      }
       i = j;
     }
     runs.push_back(best);
+    above.push_back(up);
+    below.push_back(down);
   }
-  std::sort(runs.begin(), runs.end());
-  return runs[runs.size() * 3 / 4];
+  auto upper_quartile = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() * 3 / 4];
+  };
+  return {upper_quartile(runs), upper_quartile(above), upper_quartile(below)};
 }
 }  // namespace
 
@@ -88,10 +101,17 @@ EyeState measure_eyes(const RgbImage& image, const Eigen::MatrixXd& landmarks) {
   EyeState out;
   if (!landmarks.allFinite()) return out;
   for (int e = 0; e < 2; ++e) {
-    out.openness[e] = openness(image, landmarks, e == 0 ? 36 : 42);
+    const Band b = band(image, landmarks, e == 0 ? 36 : 42);
+    out.openness[e] = b.height;
+    out.above[e] = b.above;
+    out.below[e] = b.below;
     out.closure[e] = std::clamp((kEyeOpen - out.openness[e]) / (kEyeOpen - kEyeShut), 0.0, 1.0);
   }
   return out;
+}
+
+Eigen::VectorXd eye_lids(const EyeState& eyes) {
+  return (Eigen::VectorXd(4) << eyes.above[0], eyes.below[0], eyes.above[1], eyes.below[1]).finished();
 }
 
 }  // namespace mien

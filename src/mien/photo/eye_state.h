@@ -20,6 +20,10 @@ struct EyeState {
   /// Per eye (0: landmarks 36–41, the subject's right eye; 1: 42–47, the left): the height of
   /// the non-skin band through the eye's middle half, over the corner-to-corner width.
   Eigen::Vector2d openness = Eigen::Vector2d::Constant(kEyeOpen);
+  /// Per eye: how far that band reaches above the corner line (the upper lid) and below it (the
+  /// lower lid), over the width (upper quartiles over the eye's middle half, each on its own).
+  Eigen::Vector2d above = Eigen::Vector2d::Constant(kEyeOpen / 2);
+  Eigen::Vector2d below = Eigen::Vector2d::Constant(kEyeOpen / 2);
   /// Per eye, in [0, 1]: 0 at kEyeOpen and above, 1 at kEyeShut and below, linear between.
   Eigen::Vector2d closure = Eigen::Vector2d::Zero();
 };
@@ -30,5 +34,9 @@ struct EyeState {
 /// (less saturated) than it and that crosses the corner line; the openness is the upper quartile
 /// of those runs. Throws InvalidInput on bad sizes. Eyes outside the image read as open.
 EyeState measure_eyes(const RgbImage& image, const Eigen::MatrixXd& landmarks);
+
+/// Returns the lids' reach (above and below the corner line) of both eyes as PhotoFitOptions
+/// takes them: (right above, right below, left above, left below).
+Eigen::VectorXd eye_lids(const EyeState& eyes);
 
 }  // namespace mien

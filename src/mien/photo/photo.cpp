@@ -250,6 +250,9 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
     throw InvalidInput("photo fit: landmark offsets must be 68×3 finite numbers");
   if (o.eye_closure.size() != 0 && (o.eye_closure.size() != 2 || !o.eye_closure.allFinite()))
     throw InvalidInput("photo fit: eye closure must be 2 finite numbers");
+  for (const Eigen::VectorXd* v : {&o.eye_lids, &o.eye_lids_rest})
+    if (v->size() != 0 && (v->size() != 4 || !v->allFinite() || (v->array() < 0).any()))
+      throw InvalidInput("photo fit: eye lids must be 4 finite numbers >= 0");
   Eigen::VectorXd c = o.identity.size() ? o.identity : Eigen::VectorXd::Zero(K_);
   Eigen::VectorXd w = o.temporal > 0 ? o.previous_weights : Eigen::VectorXd::Zero(E_);
   Eigen::VectorXd wt = Eigen::VectorXd::Ones(68);
@@ -270,6 +273,31 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
     for (const auto& pair : kLids[e])
       for (int i : pair) wt[i] *= 1 - 0.9 * eye_ramp[e];
   }
+  // A lid the image shows raised or lowered against this person's rest (a squint's lower lid,
+  // a wide eye's upper one): its reach from the corner line is held to that ratio of its reach
+  // at rest. The split between the lids moves with dlib's corner points (±1 px, ~10% of a lid's
+  // reach), the eye's whole height does not: a lid counts when its reach is off rest by more than
+  // 12% (full weight from 25%) and the eye's height is off by more than 8% (full from 15%) the
+  // same way. Not for an eye the closure term holds, nor a lid the user placed.
+  double lid_ramp[2][2] = {{0, 0}, {0, 0}}, lid_ratio[2][2] = {{1, 1}, {1, 1}};
+  auto smooth = [](double t) { return t * t * (3 - 2 * t); };
+  for (int e = 0; e < 2 && o.eye_lids.size() == 4 && o.eye_lids_rest.size() == 4; ++e)
+    for (int l = 0; l < 2; ++l) {  // 0: the upper lid, 1: the lower
+      const double rest = o.eye_lids_rest[2 * e + l];
+      const double height = o.eye_lids[2 * e] + o.eye_lids[2 * e + 1];
+      const double height_rest = o.eye_lids_rest[2 * e] + o.eye_lids_rest[2 * e + 1];
+      if (!(rest > 0.02) || !(height_rest > 0.05)) continue;
+      bool placed = false;
+      for (const auto& pair : kLids[e]) placed = placed || (o.landmark_weight.size() && o.landmark_weight[pair[l]] > 1);
+      if (placed) continue;
+      lid_ratio[e][l] = o.eye_lids[2 * e + l] / rest;
+      const double h = height / height_rest - 1;
+      if ((lid_ratio[e][l] - 1) * h <= 0) continue;  // the lid and the eye's height disagree
+      const double t = std::clamp((std::abs(lid_ratio[e][l] - 1) - 0.12) / 0.13, 0.0, 1.0);
+      const double th = std::clamp((std::abs(h) - 0.08) / 0.07, 0.0, 1.0);
+      lid_ramp[e][l] = (1 - eye_ramp[e]) * smooth(t) * smooth(th);
+      for (const auto& pair : kLids[e]) wt[pair[l]] *= 1 - 0.9 * lid_ramp[e][l];
+    }
 
   // The camera leans on the points expressions barely move (nose, eye corners, the jaw's
   // ends, as ICT's rigid landmarks): with every point equal, a brow raise reads as a pitch.
@@ -289,8 +317,9 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
   ImageCamera cam = fit_camera(points(sel), landmarks, cw, o.camera);
   const int nvar = (o.fit_identity ? K_ : 0) + E_;
   const int off_w = o.fit_identity ? K_ : 0;
-  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(138, nvar);  // 68 points × 2, then the eyes' lid gaps
-  Eigen::VectorXd b = Eigen::VectorXd::Zero(138);
+  // 68 points × 2, then the eyes' lid gaps, then each eye's upper and lower lid reach.
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(142, nvar);
+  Eigen::VectorXd b = Eigen::VectorXd::Zero(142);
   for (int it = 0; it < o.iterations; ++it) {
     sel = choose_contour(cam, c, w, landmarks, o.silhouette_contour, off);
     cam = fit_camera(points(sel), landmarks, cw, cam);
@@ -336,6 +365,33 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
       J.block(136 + e, off_w, 1, E_) = sw * dX;
       b[136 + e] = -sw * cl * rest;
     }
+    for (int e = 0; e < 2; ++e)
+      for (int l = 0; l < 2; ++l) {
+        if (lid_ramp[e][l] <= 0) continue;
+        // The lid's reach from the corner line (upper: above it, lower: below it, along the
+        // image normal n), the mean of its two points, linear in (c, w): reach = σ·n·PR·(lid −
+        // corner midpoint), σ = −1 for the upper lid. Held to ratio · reach at rest (w = 0):
+        // residual = (1 − ratio)·reach(c, 0) + σ·n·PR·X_lid w, X_lid the lid less the corners.
+        const Eigen::Vector2d q0 = PR * point(row(layout_.vertex[kCorners[e][0]]), c, w);
+        const Eigen::Vector2d q1 = PR * point(row(layout_.vertex[kCorners[e][1]]), c, w);
+        const Eigen::Vector2d u = (q1 - q0).normalized();
+        Eigen::Vector2d n(-u.y(), u.x());
+        if (n.y() < 0) n = -n;
+        const Eigen::RowVector3d nPR = (l == 0 ? -0.5 : 0.5) * n.transpose() * PR;  // mean of the two points
+        double rest = 0;
+        Eigen::RowVectorXd dX = Eigen::RowVectorXd::Zero(E_);
+        for (int p = 0; p < 2; ++p) {
+          const int i = kLids[e][p][l], r = row(layout_.vertex[i]);
+          const int k = kCorners[e][p], rk = row(layout_.vertex[k]);  // one corner per point: the midpoint
+          Eigen::Vector3d d = (N_.row(r) - N_.row(rk)).transpose() + (I_.middleRows(3 * r, 3) - I_.middleRows(3 * rk, 3)) * c;
+          if (off.size()) d += (off.row(i) - off.row(k)).transpose();
+          rest += (nPR * d).value();
+          dX += nPR * (X_.middleRows(3 * r, 3) - X_.middleRows(3 * rk, 3));
+        }
+        const double sw = lid_ramp[e][l] / o.eye_sigma;
+        J.block(138 + 2 * e + l, off_w, 1, E_) = sw * dX;
+        b[138 + 2 * e + l] = -sw * (1 - lid_ratio[e][l]) * rest;
+      }
     Eigen::MatrixXd H = J.transpose() * J;
     Eigen::VectorXd g = J.transpose() * b;
     if (o.fit_identity) H.diagonal().head(K_).array() += o.identity_prior;

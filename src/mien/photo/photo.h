@@ -59,6 +59,11 @@ struct PhotoFitOptions {
   /// and that eye's four lid landmarks, which dlib leaves open, count for up to a tenth.
   Eigen::VectorXd eye_closure;
   double eye_sigma = 0.02;  ///< cm: the spread of the lid gap about the measured one.
+  /// Per eye (right, then left) how far the upper and the lower lid reach from the corner line,
+  /// over the eye's width (EyeState::above, below: 4 numbers), on this photo and on a neutral
+  /// photo of the person (`eye_lids_rest`); both given: a lid raised or lowered by more than 12%
+  /// against its rest is held to that ratio of its rest reach (a squint, a wide-open eye).
+  Eigen::VectorXd eye_lids, eye_lids_rest;
 };
 
 /// The weight factor of a landmark placed by hand: its spread is 1/5 of a detected one's, so a
