@@ -66,9 +66,7 @@ void BM_PhotoDetectAndFit1MP(benchmark::State& state) {
   const PhotoFixture& f = photo_fixture();
   for (auto _ : state) {
     const Eigen::MatrixXd points = f.detector.detect(f.image).value().points;
-    PhotoFitOptions o;
-    o.eye_closure = measure_eyes(f.image, points).closure;
-    benchmark::DoNotOptimize(f.fitter.fit(points, o));
+    benchmark::DoNotOptimize(f.fitter.fit(points, with_image_measures({}, f.image, points)));
   }
 }
 

@@ -17,6 +17,7 @@
 #include "mien/landmarks/landmarks.h"
 #include "mien/photo/eye_state.h"
 #include "mien/photo/face_image.h"
+#include "mien/photo/mouth_state.h"
 #include "mien/photo/photo.h"
 
 namespace mien {
@@ -45,13 +46,14 @@ Eigen::VectorXd weights_of(const FaceKit& kit, const std::vector<std::pair<std::
   return w;
 }
 
-// The whole route on an image, as mien photo runs it: dlib's landmarks, the eyes' closure read
-// from the image, the fit.
-PhotoFit fit_image(const RgbImage& image, PhotoFitOptions o = {}, FaceLandmarks* found = nullptr) {
+// The whole route on an image, as mien photo runs it: dlib's landmarks, the eyes' closure and
+// the lips' height read from the image, the fit. `lips`: false leaves the lips' measure out.
+PhotoFit fit_image(const RgbImage& image, PhotoFitOptions o = {}, FaceLandmarks* found = nullptr, bool lips = true) {
   const auto f = detector().detect(image);
   if (!f) throw SolverError("no face found in the image");
   if (found) *found = *f;
-  o.eye_closure = measure_eyes(image, f->points).closure;
+  o = with_image_measures(o, image, f->points);
+  if (!lips) o.mouth_height = 0;
   return scene().fitter.fit(f->points, o);
 }
 
@@ -233,12 +235,10 @@ TEST(PhotoTest, RolledTurnedAndSmallFaces) {
   }
 }
 
-// A bearded face (no beard photo is on this machine): the render's skin below the nose, a
-// moustache and a full beard to the jaw, dark brown with per-vertex texture, the lips left as
-// they are. dlib still finds the face; printed: how far its points move against the same face
-// unbearded, per group, and the face error of the fit.
-TEST(PhotoTest, BeardedFace) {
-  MIEN_REQUIRE_DATA();
+// The render's albedo with a beard painted on (no photo of a bearded face is on this machine):
+// a moustache and a full beard to the jaw, dark brown with per-vertex texture, the lips, brows
+// and eyes left as they are. Returns the albedo and the number of vertices bearded.
+std::pair<Eigen::MatrixXd, int> bearded_albedo() {
   const Scene& s = scene();
   const Eigen::MatrixXd& V = s.kit.neutral().V;
   const Layout& L = test::default_portrait();
@@ -267,18 +267,33 @@ TEST(PhotoTest, BeardedFace) {
     albedo.row(v) = tex(rng) * Eigen::RowVector3d(0.22, 0.15, 0.10);
     ++bearded;
   }
+  return {albedo, bearded};
+}
+
+// A bearded face (no beard photo is on this machine): the render's skin below the nose, a
+// moustache and a full beard to the jaw, dark brown with per-vertex texture, the lips left as
+// they are. dlib still finds the face; printed: how far its points move against the same face
+// unbearded, per group, and the face error of the fit.
+TEST(PhotoTest, BeardedFace) {
+  MIEN_REQUIRE_DATA();
+  const Scene& s = scene();
+  const Eigen::MatrixXd& V = s.kit.neutral().V;
+  const auto [albedo, bearded] = bearded_albedo();
   ASSERT_GT(bearded, 300);
   PhotoFitOptions o;
   o.fit_identity = false;
+  const Eigen::VectorXd c0 = Eigen::VectorXd::Zero(s.kit.num_identities());
+  int lips_found = 0;
   for (const Known& c : known_expressions()) {
     const Eigen::VectorXd w = weights_of(s.kit, c.w);
     const FaceRender r = render_face(s.kit.pose(V, w), s.tris, albedo, 512, 512);
     if (std::string(c.name) == "smile") write_png((std::filesystem::temp_directory_path() / "mien_bearded_smile.png").string(), r.image);
     FaceLandmarks found;
-    const PhotoFit f = fit_image(r.image, o, &found);
+    const PhotoFit f = fit_image(r.image, o, &found), without = fit_image(r.image, o, nullptr, false);
     const auto det = &found;
+    const FaceRender plain_render = render_face(s.kit.pose(V, w), s.tris, s.albedo, 512, 512);
+    const auto plain = detector().detect(plain_render.image);
     {
-      const auto plain = detector().detect(render_face(s.kit.pose(V, w), s.tris, s.albedo, 512, 512).image);
       const char* names[] = {"jaw", "brows", "nose", "eyes", "outer lips", "inner lips"};
       const int lo[] = {0, 17, 27, 36, 48, 60}, hi[] = {17, 27, 36, 48, 60, 68};
       std::printf("  dlib, bearded vs not (px):");
@@ -289,19 +304,40 @@ TEST(PhotoTest, BeardedFace) {
       }
       std::printf("\n");
     }
+    // The lips' height down the centre line (mouth_state.h) against the truth's (57 − 51): within
+    // 2 px (of 25–47) in the beard, where dlib's is 5–35 px short; without the beard the measure
+    // stands down (dlib's lips are right there).
+    const Eigen::MatrixXd truth = r.camera.project(s.fitter.model_points(c0, w, s.layout.vertex));
+    const double lips_true = (truth.row(57) - truth.row(51)).norm();
+    const MouthState m = measure_mouth(r.image, det->points), mp = measure_mouth(plain_render.image, plain->points);
+    EXPECT_FALSE(mp.found) << c.name;
+    if (m.found) {
+      EXPECT_NEAR(m.height(), lips_true, 2.0) << c.name;
+      ++lips_found;
+    }
     const double mm = face_error_mm(s.kit, f.weights, w), zero = face_error_mm(s.kit, Eigen::VectorXd::Zero(53), w);
-    std::printf("[ beard ] %-9s reprojection %.3f, face error %.2f mm (\"neutral\" would be %.2f mm)\n", c.name,
-                f.reprojection, mm, zero);
-    EXPECT_LT(f.reprojection, 0.05) << c.name;
+    const double mm_without = face_error_mm(s.kit, without.weights, w);
+    std::printf("[ beard ] %-9s lips: true %.1f px, measured %.1f (%s), dlib %.1f; reprojection %.3f, face error %.2f mm "
+                "(without the lips' measure %.2f; \"neutral\" would be %.2f mm)\n", c.name, lips_true, m.height(),
+                m.found ? "used" : "not found",
+                (det->points.row(57) - det->points.row(51)).norm(), f.reprojection, mm, mm_without, zero);
+    // Against dlib's points, which miss the open mouth: the fit leaves its lower lip (by design).
+    EXPECT_LT(f.reprojection, std::string(c.name) == "jaw open" ? 0.08 : 0.05) << c.name;
     // What holds under the beard: no expression invented on a neutral face, the smile and the
-    // wink found. What does not (docs/PHOTO.md, measured here and printed): an open mouth
-    // inside a dark beard, where dlib's lip points go wrong, the brow raise, and the funnel
+    // wink found, and the open mouth, which dlib's lip points miss, found by the lips' measure.
+    // What does not (docs/PHOTO.md, measured here and printed): the brow raise, and the funnel
     // (misread unbearded too).
     const std::string n = c.name;
     if (n == "neutral") { EXPECT_LT(mm, 0.4); }
     if (n == "smile") { EXPECT_LT(mm, 0.6 * zero); }
+    if (n == "jaw open") {
+      EXPECT_TRUE(m.found);
+      EXPECT_LT(mm, 0.6 * zero);
+      EXPECT_LT(mm, 0.7 * mm_without);
+    }
     if (n == "left blink") { EXPECT_GT(f.weights[s.kit.expression_index("eyeBlink_L")], 0.7); }
   }
+  EXPECT_GE(lips_found, 4);  // of the 6: the beard frames the lips on most renders
 }
 
 // A child's proportions (no photo of a baby or a child is on this machine): the kit's face

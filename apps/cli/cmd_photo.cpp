@@ -189,9 +189,7 @@ void cmd_photo(CLI::App& app) {
     const double detect_ms = ms_since(t0);
     if (!f) throw InvalidInput(*image + ": no face found");
     t0 = std::chrono::steady_clock::now();
-    const EyeState eyes = measure_eyes(im, f->points);  // a shut eye dlib's lid points miss
-    opt.eye_closure = eyes.closure;
-    opt.eye_lids = eye_lids(eyes);
+    opt = with_image_measures(opt, im, f->points);
     const PhotoFit fit = fitter.fit(f->points, opt);
     const double fit_ms = ms_since(t0);
     const DetectTimings& dt = detector.last_timings();
@@ -203,8 +201,11 @@ void cmd_photo(CLI::App& app) {
               << "reprojection error: " << std::setprecision(4) << fit.reprojection << " of the outer-eye-corner distance\n"
               << std::setprecision(1) << "time: detect " << detect_ms << " ms (grey " << dt.convert_ms << ", HOG "
               << dt.detect_ms << ", landmarks " << dt.landmarks_ms << "), fit " << fit_ms << " ms\n"
-              << std::setprecision(2) << "eyes (open 0 .. shut 1): right " << eyes.closure[0] << ", left "
-              << eyes.closure[1] << "\n";
+              << std::setprecision(2) << "eyes (open 0 .. shut 1): right " << opt.eye_closure[0] << ", left "
+              << opt.eye_closure[1] << "\n"
+              << std::setprecision(1) << "lips (in a beard: measured down the centre line): "
+              << (opt.mouth_height > 0 ? std::to_string(std::lround(opt.mouth_height)) + " px tall, dlib's " : "no beard, dlib's ")
+              << std::lround((f->points.row(57) - f->points.row(51)).norm()) << " px\n";
     std::vector<std::pair<double, std::string>> top;
     for (int e = 0; e < kit.num_expressions(); ++e)
       if (fit.weights[e] >= 0.05) top.emplace_back(fit.weights[e], kit.expression_names()[e]);

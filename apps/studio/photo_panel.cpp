@@ -66,8 +66,7 @@ const PhotoFitter& fitter(const FaceKit& kit) {
 // where "Fit to photo" puts the portrait).
 void fit_and_align(const FaceKit& kit, PhotoRef& p) {
   const PhotoFitter& f = fitter(kit);
-  PhotoFitOptions o;
-  o.eye_closure = measure_eyes(p.image, p.landmarks).closure;  // a shut eye dlib's lid points miss
+  PhotoFitOptions o = with_image_measures({}, p.image, p.landmarks);
   if (!p.placed.empty()) {
     o.landmark_weight = Eigen::VectorXd::Ones(68);
     for (int i : p.placed) o.landmark_weight[i] = kPlacedLandmarkWeight;

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "mien/core/errors.h"
+#include "mien/photo/image_sample.h"
 
 namespace mien {
 
@@ -13,18 +14,11 @@ struct Sample {
   double luma = 0, saturation = 0;
 };
 
-// Bilinear colour at p (pixel centres at integers), as luma and HSV saturation.
+// The colour at p as luma and HSV saturation.
 Sample sample(const RgbImage& im, const Eigen::Vector2d& p) {
-  const double x = std::clamp(p.x(), 0.0, im.width - 1.0), y = std::clamp(p.y(), 0.0, im.height - 1.0);
-  const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
-  const int x1 = std::min(x0 + 1, im.width - 1), y1 = std::min(y0 + 1, im.height - 1);
-  const double fx = x - x0, fy = y - y0;
-  double rgb[3];
-  for (int c = 0; c < 3; ++c)
-    rgb[c] = ((1 - fx) * (1 - fy) * im.at(x0, y0)[c] + fx * (1 - fy) * im.at(x1, y0)[c] +
-              (1 - fx) * fy * im.at(x0, y1)[c] + fx * fy * im.at(x1, y1)[c]) / 255.0;
-  const double mx = std::max({rgb[0], rgb[1], rgb[2]}), mn = std::min({rgb[0], rgb[1], rgb[2]});
-  return {0.299 * rgb[0] + 0.587 * rgb[1] + 0.114 * rgb[2], mx > 1e-6 ? (mx - mn) / mx : 0};
+  const Eigen::Vector3d c = rgb_at(im, p);
+  const double mx = c.maxCoeff(), mn = c.minCoeff();
+  return {mien::luma(c), mx > 1e-6 ? (mx - mn) / mx : 0};
 }
 
 double median(std::vector<double> v) {

@@ -8,6 +8,8 @@
 
 #include "mien/core/errors.h"
 #include "mien/io/file.h"
+#include "mien/photo/eye_state.h"
+#include "mien/photo/mouth_state.h"
 
 namespace mien {
 
@@ -299,6 +301,16 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
       for (const auto& pair : kLids[e]) wt[pair[l]] *= 1 - 0.9 * lid_ramp[e][l];
     }
 
+  // Lips the image shows taller or shorter than dlib's (an open mouth in a beard): dlib's lower
+  // lip points trusted less, the lips' height held to the image's (below).
+  double mouth_ramp = 0;
+  if (!std::isfinite(o.mouth_height) || o.mouth_height < 0) throw InvalidInput("photo fit: mouth height must be >= 0");
+  if (o.mouth_height > 0) {
+    const double dlib_height = (landmarks.row(57) - landmarks.row(51)).norm();
+    const double t = std::clamp((std::abs(o.mouth_height - dlib_height) / o.mouth_height - 0.15) / 0.15, 0.0, 1.0);
+    mouth_ramp = t * t * (3 - 2 * t);
+    for (int i : {55, 56, 57, 58, 59, 64, 65, 66, 67}) wt[i] *= 1 - 0.9 * mouth_ramp;
+  }
   // The camera leans on the points expressions barely move (nose, eye corners, the jaw's
   // ends, as ICT's rigid landmarks): with every point equal, a brow raise reads as a pitch.
   Eigen::VectorXd cw = Eigen::VectorXd::Constant(68, o.camera_nonrigid_weight);
@@ -318,8 +330,8 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
   const int nvar = (o.fit_identity ? K_ : 0) + E_;
   const int off_w = o.fit_identity ? K_ : 0;
   // 68 points × 2, then the eyes' lid gaps, then each eye's upper and lower lid reach.
-  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(142, nvar);
-  Eigen::VectorXd b = Eigen::VectorXd::Zero(142);
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(143, nvar);  // and the lips' height
+  Eigen::VectorXd b = Eigen::VectorXd::Zero(143);
   for (int it = 0; it < o.iterations; ++it) {
     sel = choose_contour(cam, c, w, landmarks, o.silhouette_contour, off);
     cam = fit_camera(points(sel), landmarks, cw, cam);
@@ -392,6 +404,20 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
         J.block(138 + 2 * e + l, off_w, 1, E_) = sw * dX;
         b[138 + 2 * e + l] = -sw * (1 - lid_ratio[e][l]) * rest;
       }
+    if (mouth_ramp > 0) {
+      // The lips' height: 57 − 51 along the image normal to the corner line, linear in (c, w).
+      const Eigen::Vector2d q0 = PR * point(row(layout_.vertex[48]), c, w), q1 = PR * point(row(layout_.vertex[54]), c, w);
+      const Eigen::Vector2d u = (q1 - q0).normalized();
+      Eigen::Vector2d n(-u.y(), u.x());
+      if (n.y() < 0) n = -n;
+      const Eigen::RowVector3d nPR = n.transpose() * PR;
+      const int lo = row(layout_.vertex[57]), up = row(layout_.vertex[51]);
+      Eigen::Vector3d d = (N_.row(lo) - N_.row(up)).transpose() + (I_.middleRows(3 * lo, 3) - I_.middleRows(3 * up, 3)) * c;
+      if (off.size()) d += (off.row(57) - off.row(51)).transpose();
+      const double sw = mouth_ramp / o.mouth_sigma;
+      J.block(142, off_w, 1, E_) = sw * nPR * (X_.middleRows(3 * lo, 3) - X_.middleRows(3 * up, 3));
+      b[142] = sw * (o.mouth_height / cam.scale - (nPR * d).value());
+    }
     Eigen::MatrixXd H = J.transpose() * J;
     Eigen::VectorXd g = J.transpose() * b;
     if (o.fit_identity) H.diagonal().head(K_).array() += o.identity_prior;
@@ -436,6 +462,15 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
   const double eyes = (landmarks.row(36) - landmarks.row(45)).norm();
   out.reprojection = (out.fitted - landmarks).rowwise().norm().mean() / std::max(eyes, 1e-9);
   return out;
+}
+
+PhotoFitOptions with_image_measures(PhotoFitOptions o, const RgbImage& image, const Eigen::MatrixXd& landmarks) {
+  const EyeState eyes = measure_eyes(image, landmarks);  // a shut eye dlib's lid points miss
+  o.eye_closure = eyes.closure;
+  o.eye_lids = eye_lids(eyes);
+  const MouthState mouth = measure_mouth(image, landmarks);  // an open mouth in a beard
+  o.mouth_height = mouth.found ? mouth.height() : 0;
+  return o;
 }
 
 Eigen::MatrixXd neutral_offsets(const PhotoFit& neutral) {

@@ -64,6 +64,12 @@ struct PhotoFitOptions {
   /// photo of the person (`eye_lids_rest`); both given: a lid raised or lowered by more than 12%
   /// against its rest is held to that ratio of its rest reach (a squint, a wide-open eye).
   Eigen::VectorXd eye_lids, eye_lids_rest;
+  /// The lips' height down the mouth's centre line in pixels (measure_mouth, mouth_state.h); 0:
+  /// not measured. Where dlib's outer lip height (landmarks 51 to 57) is off it by more than 15%
+  /// (full weight from 30%), the fitted face's is held to it (σ `mouth_sigma`) and dlib's lower
+  /// lip points (55–59, 64–67) count for a tenth: dlib's lips can miss an open mouth in a beard.
+  double mouth_height = 0;
+  double mouth_sigma = 0.05;  ///< cm: the spread of the lips' height about the measured one.
 };
 
 /// The weight factor of a landmark placed by hand: its spread is 1/5 of a detected one's, so a
@@ -111,6 +117,11 @@ class PhotoFitter {
   Eigen::MatrixXd I_, X_;           ///< (3·|ids|)×K identity and (3·|ids|)×E expression deltas.
   std::vector<Eigen::Vector3d> outward_;  ///< 68: the outline's outward direction (jaw).
 };
+
+/// Returns `o` with what the image says that dlib's points may miss, measured around the 68
+/// landmarks (68×2 pixels): each eye's closure and lids' reach (eye_state.h) and the lips'
+/// height (mouth_state.h). The one route from an image to a fit's options (CLI, studio, bench).
+PhotoFitOptions with_image_measures(PhotoFitOptions o, const RgbImage& image, const Eigen::MatrixXd& landmarks);
 
 /// Returns the landmark offsets (68×3 cm, model frame) a fit of a neutral photo leaves: what
 /// its identity could not explain of the person's rest face as dlib sees it. Throws InvalidInput
