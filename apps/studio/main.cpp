@@ -325,7 +325,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.1, 1.0));
   cli.add_option("--interactive-lod", interactive_lod,
                  "the fraction of each head's triangles drawn while dragging or playing (a decimated head; heads small "
-                 "on screen, e.g. 3 or more faces, get a coarser one); at rest always the full mesh (default: 0.25 on "
+                 "on screen, e.g. 4 or more faces, get a coarser one); at rest always the full mesh (default: 0.25 on "
                  "a software renderer such as llvmpipe, else 1)")
       ->check(CLI::Range(0.01, 1.0));
   cli.add_option("--interactive-strokes", interactive_strokes,
