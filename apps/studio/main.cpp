@@ -324,8 +324,9 @@ int main(int argc, char** argv) {
                  "(default: 0.5 on a software renderer such as llvmpipe, else 1)")
       ->check(CLI::Range(0.1, 1.0));
   cli.add_option("--interactive-lod", interactive_lod,
-                 "the fraction of each head's triangles drawn while dragging or playing (a decimated head); at rest "
-                 "always the full mesh (default: 0.25 on a software renderer such as llvmpipe, else 1)")
+                 "the fraction of each head's triangles drawn while dragging or playing (a decimated head; heads small "
+                 "on screen, e.g. 4 or more faces, get a coarser one); at rest always the full mesh (default: 0.25 on "
+                 "a software renderer such as llvmpipe, else 1)")
       ->check(CLI::Range(0.01, 1.0));
   cli.add_option("--interactive-strokes", interactive_strokes,
                  "pixels: while the portrait moves (a drag of its points, playback) its lines are drawn through fewer "
@@ -560,6 +561,7 @@ int main(int argc, char** argv) {
           stage_ms["engine"].push_back(engine);
           stage_ms["normals"].push_back(n);
           stage_ms["upload"].push_back(u);
+          stage_ms["triangles_3d"].push_back(static_cast<double>(renderer->last_triangles()));  // a count, not ms
           stage_ms["raster_3d"].push_back(ms_between(tr, tf) - n - u);
           stage_ms["portrait_cpu"].push_back(s.status.portrait_ms);
           stage_ms["portrait_raster"].push_back(portrait_raster);
