@@ -630,6 +630,34 @@ TEST(PhotoTest, SquintAndWideEyesAgainstRest) {
   }
 }
 
+// --frames takes each frame's image measures: a take of a bearded face opening its mouth (three
+// renders) finds the jaw drop that dlib's lips miss only with them (PhotoTest.BeardedFace).
+TEST(PhotoTest, SequenceTakesEachFramesImageMeasures) {
+  MIEN_REQUIRE_DATA();
+  const Scene& s = scene();
+  const Eigen::MatrixXd albedo = bearded_albedo().first;
+  std::vector<Eigen::MatrixXd> frames;
+  std::vector<PhotoFitOptions> measured;
+  std::vector<Eigen::VectorXd> truth;
+  for (double jaw : {0.0, 0.25, 0.5}) {
+    truth.push_back(weights_of(s.kit, {{"jawOpen", jaw}}));
+    const RgbImage im = render_face(s.kit.pose(s.kit.neutral().V, truth.back()), s.tris, albedo, 512, 512).image;
+    const auto det = detector().detect(im);
+    ASSERT_TRUE(det) << jaw;
+    frames.push_back(det->points);
+    measured.push_back(with_image_measures({}, im, det->points));
+  }
+  PhotoFitOptions o;
+  o.fit_identity = false;
+  o.temporal = 1;  // light smoothing: the frames differ on purpose
+  const std::vector<PhotoFit> with = fit_sequence(s.fitter, frames, o, measured), without = fit_sequence(s.fitter, frames, o);
+  const double e_with = face_error_mm(s.kit, with[2].weights, truth[2]), e_without = face_error_mm(s.kit, without[2].weights, truth[2]);
+  std::printf("[ frames ] bearded jawOpen 0.5, last frame: face error %.2f mm with the image measures, %.2f mm without\n",
+              e_with, e_without);
+  EXPECT_LT(e_with, 0.7 * e_without);
+  EXPECT_THROW(fit_sequence(s.fitter, frames, o, std::vector<PhotoFitOptions>(2)), InvalidInput);
+}
+
 // Frames of one held expression with landmark jitter: the smoothed take jitters less, the
 // identity is held after the first frame, and a frame without a face holds the pose.
 TEST(PhotoTest, SequenceSmoothingReducesJitter) {

@@ -158,7 +158,7 @@ void cmd_photo(CLI::App& app) {
     }
     if (!frames->empty()) {
       std::vector<Eigen::MatrixXd> pts(files.size());
-      std::vector<Eigen::VectorXd> eyes(files.size());
+      std::vector<PhotoFitOptions> measured(files.size());
       int found = 0;
       std::optional<Eigen::AlignedBox2d> last_box;
       for (size_t i = 0; i < files.size(); ++i) {
@@ -167,14 +167,14 @@ void cmd_photo(CLI::App& app) {
         const auto f = detector.detect(im);
         if (f) {
           pts[i] = f->points;
-          eyes[i] = measure_eyes(im, f->points).closure;
+          measured[i] = with_image_measures({}, im, f->points);
           ++found;
         }
       }
       std::cerr << "\n";
       if (found == 0) throw InvalidInput(*frames + ": no face found in any frame");
       opt.temporal = *smooth;
-      const std::vector<PhotoFit> fits = fit_sequence(fitter, pts, opt, eyes);
+      const std::vector<PhotoFit> fits = fit_sequence(fitter, pts, opt, measured);
       Eigen::MatrixXd W(fits.size(), kit.num_expressions());
       for (size_t i = 0; i < fits.size(); ++i) W.row(i) = fits[i].weights.transpose();
       write_livelink(*out_w, arkit_from_ict(W, kit.expression_names()));

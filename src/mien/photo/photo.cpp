@@ -486,9 +486,9 @@ Eigen::MatrixXd neutral_offsets(const PhotoFit& neutral) {
 }
 
 std::vector<PhotoFit> fit_sequence(const PhotoFitter& fitter, const std::vector<Eigen::MatrixXd>& frames,
-                                   PhotoFitOptions options, const std::vector<Eigen::VectorXd>& eye_closure) {
-  if (!eye_closure.empty() && eye_closure.size() != frames.size())
-    throw InvalidInput("fit_sequence: " + std::to_string(eye_closure.size()) + " eye closures for " +
+                                   PhotoFitOptions options, const std::vector<PhotoFitOptions>& measured) {
+  if (!measured.empty() && measured.size() != frames.size())
+    throw InvalidInput("fit_sequence: " + std::to_string(measured.size()) + " frames' image measures for " +
                        std::to_string(frames.size()) + " frames");
   std::vector<PhotoFit> out;
   out.reserve(frames.size());
@@ -501,7 +501,11 @@ std::vector<PhotoFit> fit_sequence(const PhotoFitter& fitter, const std::vector<
       continue;
     }
     PhotoFitOptions o = options;
-    if (!eye_closure.empty()) o.eye_closure = eye_closure[i];
+    if (!measured.empty()) {
+      o.eye_closure = measured[i].eye_closure;
+      o.eye_lids = measured[i].eye_lids;
+      o.mouth_height = measured[i].mouth_height;
+    }
     if (last) {
       o.fit_identity = false;
       o.identity = last->identity;

@@ -131,9 +131,10 @@ Eigen::MatrixXd neutral_offsets(const PhotoFit& neutral);
 /// Fits an image sequence's landmarks (one 68×2 matrix a frame; empty = no face found, the
 /// previous frame's result is held): identity from `identity` when given, else fitted on the
 /// first frame with a face and then held; weights pulled toward the previous frame's
-/// (`options.temporal`), camera warm-started. `eye_closure`: empty, or one a frame (as
-/// PhotoFitOptions::eye_closure; empty for a frame = not measured). Returns one fit a frame.
+/// (`options.temporal`), camera warm-started. `measured`: empty, or one a frame, what
+/// with_image_measures found in that frame (its eye_closure, eye_lids and mouth_height are
+/// taken; the rest of `options` holds for every frame). Returns one fit a frame.
 std::vector<PhotoFit> fit_sequence(const PhotoFitter& fitter, const std::vector<Eigen::MatrixXd>& frames,
-                                   PhotoFitOptions options, const std::vector<Eigen::VectorXd>& eye_closure = {});
+                                   PhotoFitOptions options, const std::vector<PhotoFitOptions>& measured = {});
 
 }  // namespace mien
