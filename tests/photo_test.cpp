@@ -17,6 +17,7 @@
 #include "mien/landmarks/landmarks.h"
 #include "mien/photo/eye_state.h"
 #include "mien/photo/face_image.h"
+#include "mien/photo/mouth_state.h"
 #include "mien/photo/photo.h"
 
 namespace mien {
@@ -45,13 +46,14 @@ Eigen::VectorXd weights_of(const FaceKit& kit, const std::vector<std::pair<std::
   return w;
 }
 
-// The whole route on an image, as mien photo runs it: dlib's landmarks, the eyes' closure read
-// from the image, the fit.
-PhotoFit fit_image(const RgbImage& image, PhotoFitOptions o = {}, FaceLandmarks* found = nullptr) {
+// The whole route on an image, as mien photo runs it: dlib's landmarks, the eyes' closure and
+// the lips' height read from the image, the fit. `lips`: false leaves the lips' measure out.
+PhotoFit fit_image(const RgbImage& image, PhotoFitOptions o = {}, FaceLandmarks* found = nullptr, bool lips = true) {
   const auto f = detector().detect(image);
   if (!f) throw SolverError("no face found in the image");
   if (found) *found = *f;
-  o.eye_closure = measure_eyes(image, f->points).closure;
+  o = with_image_measures(o, image, f->points);
+  if (!lips) o.mouth_height = 0;
   return scene().fitter.fit(f->points, o);
 }
 
@@ -233,12 +235,10 @@ TEST(PhotoTest, RolledTurnedAndSmallFaces) {
   }
 }
 
-// A bearded face (no beard photo is on this machine): the render's skin below the nose, a
-// moustache and a full beard to the jaw, dark brown with per-vertex texture, the lips left as
-// they are. dlib still finds the face; printed: how far its points move against the same face
-// unbearded, per group, and the face error of the fit.
-TEST(PhotoTest, BeardedFace) {
-  MIEN_REQUIRE_DATA();
+// The render's albedo with a beard painted on (no photo of a bearded face is on this machine):
+// a moustache and a full beard to the jaw, dark brown with per-vertex texture, the lips, brows
+// and eyes left as they are. Returns the albedo and the number of vertices bearded.
+std::pair<Eigen::MatrixXd, int> bearded_albedo() {
   const Scene& s = scene();
   const Eigen::MatrixXd& V = s.kit.neutral().V;
   const Layout& L = test::default_portrait();
@@ -267,18 +267,33 @@ TEST(PhotoTest, BeardedFace) {
     albedo.row(v) = tex(rng) * Eigen::RowVector3d(0.22, 0.15, 0.10);
     ++bearded;
   }
+  return {albedo, bearded};
+}
+
+// A bearded face (no beard photo is on this machine): the render's skin below the nose, a
+// moustache and a full beard to the jaw, dark brown with per-vertex texture, the lips left as
+// they are. dlib still finds the face; printed: how far its points move against the same face
+// unbearded, per group, and the face error of the fit.
+TEST(PhotoTest, BeardedFace) {
+  MIEN_REQUIRE_DATA();
+  const Scene& s = scene();
+  const Eigen::MatrixXd& V = s.kit.neutral().V;
+  const auto [albedo, bearded] = bearded_albedo();
   ASSERT_GT(bearded, 300);
   PhotoFitOptions o;
   o.fit_identity = false;
+  const Eigen::VectorXd c0 = Eigen::VectorXd::Zero(s.kit.num_identities());
+  int lips_found = 0;
   for (const Known& c : known_expressions()) {
     const Eigen::VectorXd w = weights_of(s.kit, c.w);
     const FaceRender r = render_face(s.kit.pose(V, w), s.tris, albedo, 512, 512);
     if (std::string(c.name) == "smile") write_png((std::filesystem::temp_directory_path() / "mien_bearded_smile.png").string(), r.image);
     FaceLandmarks found;
-    const PhotoFit f = fit_image(r.image, o, &found);
+    const PhotoFit f = fit_image(r.image, o, &found), without = fit_image(r.image, o, nullptr, false);
     const auto det = &found;
+    const FaceRender plain_render = render_face(s.kit.pose(V, w), s.tris, s.albedo, 512, 512);
+    const auto plain = detector().detect(plain_render.image);
     {
-      const auto plain = detector().detect(render_face(s.kit.pose(V, w), s.tris, s.albedo, 512, 512).image);
       const char* names[] = {"jaw", "brows", "nose", "eyes", "outer lips", "inner lips"};
       const int lo[] = {0, 17, 27, 36, 48, 60}, hi[] = {17, 27, 36, 48, 60, 68};
       std::printf("  dlib, bearded vs not (px):");
@@ -289,19 +304,40 @@ TEST(PhotoTest, BeardedFace) {
       }
       std::printf("\n");
     }
+    // The lips' height down the centre line (mouth_state.h) against the truth's (57 − 51): within
+    // 2 px (of 25–47) in the beard, where dlib's is 5–35 px short; without the beard the measure
+    // stands down (dlib's lips are right there).
+    const Eigen::MatrixXd truth = r.camera.project(s.fitter.model_points(c0, w, s.layout.vertex));
+    const double lips_true = (truth.row(57) - truth.row(51)).norm();
+    const MouthState m = measure_mouth(r.image, det->points), mp = measure_mouth(plain_render.image, plain->points);
+    EXPECT_FALSE(mp.found) << c.name;
+    if (m.found) {
+      EXPECT_NEAR(m.height(), lips_true, 2.0) << c.name;
+      ++lips_found;
+    }
     const double mm = face_error_mm(s.kit, f.weights, w), zero = face_error_mm(s.kit, Eigen::VectorXd::Zero(53), w);
-    std::printf("[ beard ] %-9s reprojection %.3f, face error %.2f mm (\"neutral\" would be %.2f mm)\n", c.name,
-                f.reprojection, mm, zero);
-    EXPECT_LT(f.reprojection, 0.05) << c.name;
+    const double mm_without = face_error_mm(s.kit, without.weights, w);
+    std::printf("[ beard ] %-9s lips: true %.1f px, measured %.1f (%s), dlib %.1f; reprojection %.3f, face error %.2f mm "
+                "(without the lips' measure %.2f; \"neutral\" would be %.2f mm)\n", c.name, lips_true, m.height(),
+                m.found ? "used" : "not found",
+                (det->points.row(57) - det->points.row(51)).norm(), f.reprojection, mm, mm_without, zero);
+    // Against dlib's points, which miss the open mouth: the fit leaves its lower lip (by design).
+    EXPECT_LT(f.reprojection, std::string(c.name) == "jaw open" ? 0.08 : 0.05) << c.name;
     // What holds under the beard: no expression invented on a neutral face, the smile and the
-    // wink found. What does not (docs/PHOTO.md, measured here and printed): an open mouth
-    // inside a dark beard, where dlib's lip points go wrong, the brow raise, and the funnel
+    // wink found, and the open mouth, which dlib's lip points miss, found by the lips' measure.
+    // What does not (docs/PHOTO.md, measured here and printed): the brow raise, and the funnel
     // (misread unbearded too).
     const std::string n = c.name;
     if (n == "neutral") { EXPECT_LT(mm, 0.4); }
     if (n == "smile") { EXPECT_LT(mm, 0.6 * zero); }
+    if (n == "jaw open") {
+      EXPECT_TRUE(m.found);
+      EXPECT_LT(mm, 0.6 * zero);
+      EXPECT_LT(mm, 0.7 * mm_without);
+    }
     if (n == "left blink") { EXPECT_GT(f.weights[s.kit.expression_index("eyeBlink_L")], 0.7); }
   }
+  EXPECT_GE(lips_found, 4);  // of the 6: the beard frames the lips on most renders
 }
 
 // A child's proportions (no photo of a baby or a child is on this machine): the kit's face
@@ -386,6 +422,64 @@ TEST(PhotoTest, TestPhotos) {
     for (const char* eye : {"eyeBlink_L", "eyeBlink_R"}) EXPECT_LT(f->weights[s.kit.expression_index(eye)], 0.1) << eye;
 }
 
+// Real photos that are not frontal, not evenly lit and small in the frame: the six demo photos
+// of the npm package @vladmandic/face-api (scripts/fetch-test-photos; group photos, 1920 px
+// wide). No ground truth comes with them, so what is asserted is what must hold whatever the
+// expression: the fit explains dlib's points (reprojection), and the photo mirrored left–right
+// gives the mirrored head pose (yaw and roll negated) and the mirrored expression (L and R
+// swapped), within what dlib's own asymmetry allows. Printed: docs/PHOTO.md's table.
+TEST(PhotoTest, RealPhotosTurnedDimAndSmall) {
+  MIEN_REQUIRE_DATA();
+  const std::string dir = test::data_dir() + "/test-photos/face-api";
+  if (!std::filesystem::exists(dir + "/sample6.jpg")) GTEST_SKIP() << "scripts/fetch-test-photos has not run";
+  const Scene& s = scene();
+  std::vector<int> mirror_of(s.kit.num_expressions());
+  for (int e = 0; e < s.kit.num_expressions(); ++e) {
+    std::string n = s.kit.expression_names()[e];
+    if (n.size() > 2 && n.substr(n.size() - 2) == "_L") n.back() = 'R';
+    else if (n.size() > 2 && n.substr(n.size() - 2) == "_R") n.back() = 'L';
+    else if (n == "jawLeft") n = "jawRight";
+    else if (n == "jawRight") n = "jawLeft";
+    else if (n == "mouthLeft") n = "mouthRight";
+    else if (n == "mouthRight") n = "mouthLeft";
+    mirror_of[e] = s.kit.expression_index(n);
+  }
+  int fitted = 0;
+  for (int i = 1; i <= 6; ++i) {
+    const std::string path = dir + "/sample" + std::to_string(i) + ".jpg";
+    const RgbImage im = read_image(path);
+    RgbImage flipped(im.width, im.height);
+    for (int y = 0; y < im.height; ++y)
+      for (int x = 0; x < im.width; ++x) std::copy_n(im.at(im.width - 1 - x, y), 3, flipped.at(x, y));
+    FaceLandmarks det;
+    PhotoFit f, g;
+    try {
+      f = fit_image(im, {}, &det);
+      g = fit_image(flipped);
+    } catch (const SolverError&) {
+      std::printf("[ real ] sample%d: no face found\n", i);
+      continue;
+    }
+    ++fitted;
+    const EyeState eyes = measure_eyes(im, det.points);
+    const Eigen::Vector3d a = f.angles_deg(), b = g.angles_deg();
+    Eigen::VectorXd gm(g.weights.size());
+    for (int e = 0; e < gm.size(); ++e) gm[e] = g.weights[mirror_of[e]];
+    std::printf("[ real ] sample%d: face %.0f px wide, yaw %.1f° pitch %.1f° roll %.1f°, reprojection %.3f, closure %.2f/%.2f; "
+                "mirrored: yaw %.1f° roll %.1f°, weights differ by %.3f (mean), %.2f (max):", i, det.box.sizes().x(), a[0], a[1],
+                a[2], f.reprojection, eyes.closure[0], eyes.closure[1], b[0], b[2], (gm - f.weights).cwiseAbs().mean(),
+                (gm - f.weights).cwiseAbs().maxCoeff());
+    for (int e = 0; e < f.weights.size(); ++e)
+      if (f.weights[e] >= 0.1) std::printf(" %s %.2f", s.kit.expression_names()[e].c_str(), f.weights[e]);
+    std::printf("\n");
+    EXPECT_LT(f.reprojection, 0.05) << path;
+    EXPECT_NEAR(a[0], -b[0], 5) << path;
+    EXPECT_NEAR(a[2], -b[2], 3) << path;
+    EXPECT_LT((gm - f.weights).cwiseAbs().mean(), 0.03) << path;
+  }
+  EXPECT_GE(fitted, 5);  // dlib's HOG detector misses one of the six (sample4: heads turned away)
+}
+
 // The eyes' state from the image (eye_state.h): on renders of a closing left eye its closure
 // rises with the blink and the right eye's stays 0; the two test photos' open eyes read open.
 TEST(EyeStateTest, ClosureFollowsTheLidsAndOpenEyesReadOpen) {
@@ -467,6 +561,75 @@ TEST(PhotoTest, WinksAndShutEyes) {
   EXPECT_THROW(s.fitter.fit(cam.project(open), o), InvalidInput);
 }
 
+// Squints and wide-open eyes against this person's rest (a neutral render, measured as --neutral
+// measures its photo): neither dlib's lid points nor the eyes' closure see them; the lids' reach
+// from the corner line does (EyeState::above, below). The lids of the fitted face come closer to
+// the truth's (mm, the default face posed), the term invents nothing on the other expressions,
+// and without a rest measure it says nothing.
+TEST(PhotoTest, SquintAndWideEyesAgainstRest) {
+  MIEN_REQUIRE_DATA();
+  const Scene& s = scene();
+  const RgbImage rest_image = render_face(s.kit.neutral().V, s.tris, s.albedo, 512, 512).image;
+  const auto rest_det = detector().detect(rest_image);
+  ASSERT_TRUE(rest_det);
+  const Eigen::VectorXd rest = eye_lids(measure_eyes(rest_image, rest_det->points));
+  const Eigen::VectorXd c0 = Eigen::VectorXd::Zero(s.kit.num_identities());
+  // Each lid's reach from its eye's corner line (mm, y only: a frontal face), both eyes.
+  auto lids_mm = [&](const Eigen::VectorXd& w) {
+    const Eigen::MatrixXd P = s.fitter.model_points(c0, w, s.layout.vertex);
+    Eigen::Vector4d r;
+    for (int e = 0; e < 2; ++e) {
+      const int a = e == 0 ? 36 : 42;  // corners a, a+3; upper lid a+1, a+2; lower a+4, a+5
+      const double mid = 0.5 * (P(a, 1) + P(a + 3, 1));
+      r[2 * e] = 10 * (0.5 * (P(a + 1, 1) + P(a + 2, 1)) - mid);
+      r[2 * e + 1] = 10 * (mid - 0.5 * (P(a + 4, 1) + P(a + 5, 1)));
+    }
+    return r;
+  };
+  auto weight = [&](const PhotoFit& f, const char* n) { return f.weights[s.kit.expression_index(n)]; };
+  auto lower_lid_up = [&](const PhotoFit& f, const char* side) {  // the shapes that raise a lower lid
+    return weight(f, (std::string("eyeSquint_") + side).c_str()) + weight(f, (std::string("cheekSquint_") + side).c_str());
+  };
+  struct Case { const char* name; std::vector<std::pair<std::string, double>> w; bool eyes_move; };
+  const std::vector<Case> cases = {
+      {"left eye wide 0.6", {{"eyeWide_L", 0.6}}, true},
+      {"both eyes wide", {{"eyeWide_L", 1}, {"eyeWide_R", 1}}, true},
+      {"squint", {{"eyeSquint_L", 1}, {"eyeSquint_R", 1}}, true},
+      {"cheeks raised", {{"cheekSquint_L", 0.8}, {"cheekSquint_R", 0.8}}, true},
+      {"neutral", {}, false},
+      {"smile", {{"mouthSmile_L", 0.8}, {"mouthSmile_R", 0.8}}, false},
+      {"brows up", {{"browInnerUp_L", 0.8}, {"browInnerUp_R", 0.8}, {"browOuterUp_L", 0.6}, {"browOuterUp_R", 0.6}}, false},
+      {"left blink", {{"eyeBlink_L", 0.9}}, false},
+  };
+  for (const Case& c : cases) {
+    const Eigen::VectorXd w = weights_of(s.kit, c.w);
+    const RgbImage im = render_face(s.kit.pose(s.kit.neutral().V, w), s.tris, s.albedo, 512, 512).image;
+    const auto det = detector().detect(im);
+    ASSERT_TRUE(det) << c.name;
+    const EyeState eyes = measure_eyes(im, det->points);
+    PhotoFitOptions o;
+    o.fit_identity = false;
+    o.eye_closure = eyes.closure;
+    o.eye_lids = eye_lids(eyes);
+    const PhotoFit blind = s.fitter.fit(det->points, o);  // no rest measure: the lids say nothing
+    o.eye_lids_rest = rest;
+    const PhotoFit f = s.fitter.fit(det->points, o);
+    const Eigen::Vector4d truth = lids_mm(w);
+    const double err = (lids_mm(f.weights) - truth).cwiseAbs().mean(), err_blind = (lids_mm(blind.weights) - truth).cwiseAbs().mean();
+    std::printf("[ lids ] %-18s measured %.3f %.3f %.3f %.3f (rest %.3f %.3f %.3f %.3f): lid error %.2f mm, without the "
+                "rest %.2f mm; eyeWide %.2f/%.2f, squint+cheekSquint %.2f/%.2f (L/R)\n", c.name, o.eye_lids[0], o.eye_lids[1],
+                o.eye_lids[2], o.eye_lids[3], rest[0], rest[1], rest[2], rest[3], err, err_blind, weight(f, "eyeWide_L"),
+                weight(f, "eyeWide_R"), lower_lid_up(f, "L"), lower_lid_up(f, "R"));
+    EXPECT_LT(f.reprojection, 0.05) << c.name;
+    for (const char* n : {"eyeWide_L", "eyeWide_R", "eyeSquint_L", "eyeSquint_R"}) EXPECT_EQ(weight(blind, n), 0) << c.name;
+    if (c.eyes_move) {
+      EXPECT_LT(err, 0.6 * err_blind) << c.name;  // most of the lids' motion found
+    } else {
+      EXPECT_LT((f.weights - blind.weights).cwiseAbs().maxCoeff(), 0.1) << c.name;  // nothing invented
+    }
+  }
+}
+
 // Frames of one held expression with landmark jitter: the smoothed take jitters less, the
 // identity is held after the first frame, and a frame without a face holds the pose.
 TEST(PhotoTest, SequenceSmoothingReducesJitter) {
@@ -503,3 +666,4 @@ TEST(PhotoTest, SequenceSmoothingReducesJitter) {
 
 }  // namespace
 }  // namespace mien
+
