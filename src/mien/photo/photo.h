@@ -59,6 +59,17 @@ struct PhotoFitOptions {
   /// and that eye's four lid landmarks, which dlib leaves open, count for up to a tenth.
   Eigen::VectorXd eye_closure;
   double eye_sigma = 0.02;  ///< cm: the spread of the lid gap about the measured one.
+  /// Per eye (right, then left) how far the upper and the lower lid reach from the corner line,
+  /// over the eye's width (EyeState::above, below: 4 numbers), on this photo and on a neutral
+  /// photo of the person (`eye_lids_rest`); both given: a lid raised or lowered by more than 12%
+  /// against its rest is held to that ratio of its rest reach (a squint, a wide-open eye).
+  Eigen::VectorXd eye_lids, eye_lids_rest;
+  /// The lips' height down the mouth's centre line in pixels (measure_mouth, mouth_state.h); 0:
+  /// not measured. Where dlib's outer lip height (landmarks 51 to 57) is off it by more than 15%
+  /// (full weight from 30%), the fitted face's is held to it (σ `mouth_sigma`) and dlib's lower
+  /// lip points (55–59, 64–67) count for a tenth: dlib's lips can miss an open mouth in a beard.
+  double mouth_height = 0;
+  double mouth_sigma = 0.05;  ///< cm: the spread of the lips' height about the measured one.
 };
 
 /// The weight factor of a landmark placed by hand: its spread is 1/5 of a detected one's, so a
@@ -107,6 +118,11 @@ class PhotoFitter {
   std::vector<Eigen::Vector3d> outward_;  ///< 68: the outline's outward direction (jaw).
 };
 
+/// Returns `o` with what the image says that dlib's points may miss, measured around the 68
+/// landmarks (68×2 pixels): each eye's closure and lids' reach (eye_state.h) and the lips'
+/// height (mouth_state.h). The one route from an image to a fit's options (CLI, studio, bench).
+PhotoFitOptions with_image_measures(PhotoFitOptions o, const RgbImage& image, const Eigen::MatrixXd& landmarks);
+
 /// Returns the landmark offsets (68×3 cm, model frame) a fit of a neutral photo leaves: what
 /// its identity could not explain of the person's rest face as dlib sees it. Throws InvalidInput
 /// when `neutral` is not a fit of 68 landmarks.
@@ -115,9 +131,10 @@ Eigen::MatrixXd neutral_offsets(const PhotoFit& neutral);
 /// Fits an image sequence's landmarks (one 68×2 matrix a frame; empty = no face found, the
 /// previous frame's result is held): identity from `identity` when given, else fitted on the
 /// first frame with a face and then held; weights pulled toward the previous frame's
-/// (`options.temporal`), camera warm-started. `eye_closure`: empty, or one a frame (as
-/// PhotoFitOptions::eye_closure; empty for a frame = not measured). Returns one fit a frame.
+/// (`options.temporal`), camera warm-started. `measured`: empty, or one a frame, what
+/// with_image_measures found in that frame (its eye_closure, eye_lids and mouth_height are
+/// taken; the rest of `options` holds for every frame). Returns one fit a frame.
 std::vector<PhotoFit> fit_sequence(const PhotoFitter& fitter, const std::vector<Eigen::MatrixXd>& frames,
-                                   PhotoFitOptions options, const std::vector<Eigen::VectorXd>& eye_closure = {});
+                                   PhotoFitOptions options, const std::vector<PhotoFitOptions>& measured = {});
 
 }  // namespace mien
