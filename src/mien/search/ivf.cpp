@@ -63,19 +63,22 @@ IvfIndex::IvfIndex(const Eigen::MatrixXd& P, const Options& o) : d_(static_cast<
       centres_.row(c) = count[c] ? Eigen::RowVectorXd(sum.row(c) / count[c])
                                  : Eigen::RowVectorXd(P.row(sample[std::uniform_int_distribution<int>(0, S - 1)(rng)]));
   }
-  coarse_ = std::make_unique<KdTree>(centres_);
+  cf_ = centres_.cast<float>();
+  cnorm_ = cf_.rowwise().squaredNorm();
   // Every point into its cell's list.
-  const std::vector<int> cell = nearest_centre(*coarse_, P, order);  // order: any permutation of all rows
+  const std::vector<int> cell = nearest_centre(KdTree(centres_), P, order);  // order: any permutation of all rows
   list_start_.assign(L + 1, 0);
   for (int c : cell) ++list_start_[c + 1];
   std::partial_sum(list_start_.begin(), list_start_.end(), list_start_.begin());
   std::vector<int> fill(list_start_.begin(), list_start_.end() - 1);
   id_.resize(n);
   x_.resize(static_cast<size_t>(n) * d_);
+  norm_.resize(n);
   for (int i = 0; i < n; ++i) {
     const int slot = fill[cell[i]]++;
     id_[slot] = order[i];
     for (int k = 0; k < d_; ++k) x_[static_cast<size_t>(slot) * d_ + k] = static_cast<float>(P(order[i], k));
+    norm_[slot] = Eigen::Map<const Eigen::VectorXf>(&x_[static_cast<size_t>(slot) * d_], d_).squaredNorm();
   }
 }
 
@@ -84,33 +87,64 @@ IvfIndex::IvfIndex(IvfIndex&&) noexcept = default;
 IvfIndex& IvfIndex::operator=(IvfIndex&&) noexcept = default;
 
 std::size_t IvfIndex::bytes() const {
-  return x_.size() * sizeof(float) + id_.size() * sizeof(int) + static_cast<std::size_t>(centres_.size()) * 2 * sizeof(double);
+  return (x_.size() + norm_.size() + static_cast<std::size_t>(cf_.size() + cnorm_.size())) * sizeof(float) +
+         id_.size() * sizeof(int) + static_cast<std::size_t>(centres_.size()) * sizeof(double);
 }
 
 Neighbors IvfIndex::query(const Eigen::RowVectorXd& q, int k, int probes) const {
   if (q.size() != d_) throw InvalidInput("IvfIndex: query has the wrong dimension");
   if (!q.allFinite()) throw InvalidInput("IvfIndex: query has non-finite coordinates");
   k = std::max(0, std::min(k, size()));
-  const Neighbors cells = coarse_->query(q, std::max(1, std::min(probes, lists())));
-  thread_local std::vector<float> qf;
-  qf.assign(q.data(), q.data() + d_);
-  // The k best so far, sorted (k is small: an insertion keeps them in order).
+  // The probed cells: every centre's distance in one product (4,000 × 12 floats at 10^6 frames,
+  // faster than a tree over the centres, whose noisy query opened many leaves).
+  const Eigen::VectorXf qf = q.transpose().cast<float>();
+  const float qq = qf.squaredNorm();
+  const int np = std::max(1, std::min(probes, lists()));
+  thread_local Eigen::VectorXf cd;
+  thread_local std::vector<std::pair<float, int>> near;  // the np nearest centres, sorted
+  cd.noalias() = cf_ * qf;
+  near.assign(np, {std::numeric_limits<float>::infinity(), -1});
+  for (int c = 0; c < lists(); ++c) {
+    const float d2 = cnorm_(c) - 2 * cd(c);  // + |q|², the same for every centre
+    if (!(d2 < near[np - 1].first)) continue;
+    int j = np - 1;
+    for (; j > 0 && near[j - 1].first > d2; --j) near[j] = near[j - 1];
+    near[j] = {d2, c};
+  }
+  // |x − q|² = |x|² − 2 x·q + |q|²: one matrix-vector product per list (vectorised), then
+  // the k best kept sorted by insertion (k is small).
   thread_local std::vector<std::pair<float, int>> best;
   best.assign(k, {std::numeric_limits<float>::infinity(), -1});
   if (k == 0) return {};
-  for (int c : cells.index)
-    for (int s = list_start_[c]; s < list_start_[c + 1]; ++s) {
-      const float* x = &x_[static_cast<size_t>(s) * d_];
-      float d2 = 0;
-      for (int j = 0; j < d_; ++j) d2 += (x[j] - qf[j]) * (x[j] - qf[j]);
-      if (d2 >= best[k - 1].first) continue;
+  thread_local Eigen::VectorXf dot;
+  for (const auto& [cd2, c] : near) {
+    if (c < 0) continue;
+    const int s0 = list_start_[c], m = list_start_[c + 1] - s0;
+    if (m == 0) continue;
+    const Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> X(
+        &x_[static_cast<size_t>(s0) * d_], m, d_);
+    dot.noalias() = X * qf;
+    for (int i = 0; i < m; ++i) {
+      const float d2 = std::max(0.0f, norm_[s0 + i] - 2 * dot(i) + qq);
+      if (!(d2 < best[k - 1].first)) continue;
       int j = k - 1;
       for (; j > 0 && best[j - 1].first > d2; --j) best[j] = best[j - 1];
-      best[j] = {d2, id_[s]};
+      best[j] = {d2, s0 + i};
     }
+  }
+  // The winners' distances again, directly: the expansion above cancels digits for points far
+  // from the origin, and an exact match must come out exactly 0.
+  for (auto& [d2, slot] : best) {
+    if (slot < 0) continue;
+    const float* x = &x_[static_cast<size_t>(slot) * d_];
+    float e = 0;
+    for (int j = 0; j < d_; ++j) e += (x[j] - qf(j)) * (x[j] - qf(j));
+    d2 = e;
+  }
+  std::stable_sort(best.begin(), best.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
   Neighbors out;
-  for (const auto& [d2, i] : best)
-    if (i >= 0) out.index.push_back(i), out.distance.push_back(std::sqrt(double(d2)));
+  for (const auto& [d2, slot] : best)
+    if (slot >= 0) out.index.push_back(id_[slot]), out.distance.push_back(std::sqrt(double(d2)));
   return out;
 }
 

@@ -4,6 +4,8 @@
 // are nearest. Approximate: a neighbour in an unscanned cell is missed (recall is measured
 // against the exact tree in `mien bench --scale`). For the large databases where the exact
 // KD-tree's noisy queries open too many leaves (12-D, noise as large as the data's spacing).
+// The probed cells are found by scanning all centres (one product); the build assigns points
+// to cells with an exact KD-tree over the centres.
 #include <Eigen/Core>
 #include <cstdint>
 #include <memory>
@@ -41,11 +43,13 @@ class IvfIndex {
 
  private:
   int d_ = 0, probes_ = 1;
-  std::unique_ptr<KdTree> coarse_;  ///< over the cell centres: the probed cells, exactly.
   Eigen::MatrixXd centres_;
+  Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> cf_;  ///< the centres, for the probe scan.
+  Eigen::VectorXf cnorm_;  ///< |centre|².
   std::vector<int> list_start_;  ///< points of cell c: [list_start_[c], list_start_[c+1]).
   std::vector<int> id_;          ///< row of P of each stored point.
   std::vector<float> x_;         ///< stored points, row-major, by cell.
+  std::vector<float> norm_;      ///< |x|² of each stored point.
 };
 
 }  // namespace mien
