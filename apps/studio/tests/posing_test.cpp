@@ -174,14 +174,19 @@ TEST_F(StudioTest, TheGhostIsThePosedFacesOwnPortrait) {
   const Eigen::MatrixXd& V = s.poser->faces()[0].posed;
   const int P = s.db->num_points();
   ASSERT_EQ(s.status.own_portrait.size(), 2 * P);
+  // The posed mesh comes from the int16 blendshape sum: within its rounding bound for the
+  // solved weights, plus float rounding.
+  const ExpressionDeltas& x = *s.poser->faces()[0].rig->expressions;
+  const double tol = x.sum_error_bound(s.status.match.expression.transpose()) + 1e-6;
+  EXPECT_LT(tol, 1e-3) << "the bound itself is ten micrometres or less";
   double mean = 0;
   for (int i = 0; i < P; ++i) {
     const int v = s.db->portrait_layout.points[i].vertex;
-    EXPECT_NEAR(s.status.own_portrait(2 * i), V(v, 0), 1e-6) << "point " << i;
-    EXPECT_NEAR(s.status.own_portrait(2 * i + 1), V(v, 1), 1e-6) << "point " << i;
+    EXPECT_NEAR(s.status.own_portrait(2 * i), V(v, 0), tol) << "point " << i;
+    EXPECT_NEAR(s.status.own_portrait(2 * i + 1), V(v, 1), tol) << "point " << i;
     mean += (Eigen::Vector2d(V(v, 0), V(v, 1)) - s.doc.portrait.segment<2>(2 * i).transpose()).norm();
   }
-  EXPECT_NEAR(s.status.own_distance_mm, 10 * mean / P, 1e-6);
+  EXPECT_NEAR(s.status.own_distance_mm, 10 * mean / P, 10 * tol);
   ASSERT_TRUE(s.widgets.count("status/ghost"));
 }
 
