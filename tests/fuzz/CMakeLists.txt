@@ -10,9 +10,9 @@ set(S ${PROJECT_SOURCE_DIR}/src/mien)
 # The readers: text formats, gzip, the float32 vertex file.
 add_library(mien_fuzz_io STATIC ${S}/io/file.cpp ${S}/io/obj.cpp ${S}/io/livelink.cpp ${S}/io/portrait_csv.cpp
             ${S}/io/layout.cpp ${S}/io/gltf.cpp)
-# The database and what a loaded database runs (sections, PCA projection, KD-tree search).
+# The database and what a loaded database runs (sections, PCA projection, KD-tree and IVF search).
 add_library(mien_fuzz_db STATIC ${S}/database/database.cpp ${S}/pca/pca.cpp ${S}/propagation/propagation.cpp
-            ${S}/library/library.cpp ${S}/search/search.cpp ${S}/mocap/frames.cpp ${S}/facekit/facekit.cpp)
+            ${S}/library/library.cpp ${S}/search/search.cpp ${S}/search/ivf.cpp ${S}/mocap/frames.cpp ${S}/facekit/facekit.cpp)
 # The studio's file formats, without the studio (no GL, no ImGui).
 add_library(mien_fuzz_studio STATIC ${PROJECT_SOURCE_DIR}/apps/studio/session_parse.cpp
             ${PROJECT_SOURCE_DIR}/apps/studio/script_parse.cpp ${S}/anim/anim.cpp)
