@@ -29,6 +29,12 @@ target_link_libraries(mien_fuzz_import PUBLIC mien_fuzz_core mien_fuzz_image ass
 add_library(mien_fuzz_anim STATIC ${S}/anim/anim.cpp ${S}/anim/export.cpp ${S}/anim/keys_json.cpp)
 target_link_libraries(mien_fuzz_anim PUBLIC mien_fuzz_db)
 add_library(mien_fuzz_image STATIC ${S}/landmarks/image_io.cpp ${CMAKE_CURRENT_SOURCE_DIR}/stb_impl.cpp)
+# stb_image's JPEG bit reader (Debian's stb, stbi__grow_buffer_unsafe) shifts a 32-bit buffer by
+# 33 on some corrupt entropy data: found by fuzz_image on 2026-12-20, upstream's code, not
+# mien's. That one check is off for stb's own code so the smoke run keeps finding mien's bugs
+# (docs/RELIABILITY.md); x86 masks the shift count, so the decoder reads garbage bits, and the
+# corrupt image fails or decodes to noise.
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/stb_impl.cpp PROPERTIES COMPILE_OPTIONS -fno-sanitize=shift-exponent)
 target_include_directories(mien_fuzz_image PRIVATE ${STB_INCLUDE_DIRS})
 target_link_libraries(mien_fuzz_image PUBLIC mien_fuzz_io)
 foreach(lib mien_fuzz_io mien_fuzz_db mien_fuzz_studio mien_fuzz_core mien_fuzz_import mien_fuzz_anim mien_fuzz_image)
