@@ -139,7 +139,7 @@ class ScriptPlayer {
  public:
   ScriptPlayer(std::vector<ScriptEvent> ev, std::string shots) : events_(std::move(ev)), shot_dir_(std::move(shots)) {}
 
-  bool done() const { return next_ >= events_.size() && wait_ == 0 && releases_.empty() && !jobs_until_; }
+  bool done() const { return next_ >= events_.size() && wait_ == 0 && releases_.empty() && !jobs_until_ && !until_; }
   const std::string& pending_screenshot() const { return shot_; }
   void clear_screenshot() { shot_.clear(); }
   /// A state file the script asked for at the end of this frame (empty: none).
@@ -161,6 +161,8 @@ class ScriptPlayer {
     }
     if (jobs_until_ && *jobs_until_ > std::chrono::steady_clock::now() && (character_jobs_running(s) || photo_job_running(s))) return;
     jobs_until_.reset();
+    if (until_ && *until_ > std::chrono::steady_clock::now()) return;
+    until_.reset();
     while (next_ < events_.size()) {
       const ScriptEvent& e = events_[next_++];
       switch (e.type) {
@@ -215,6 +217,9 @@ class ScriptPlayer {
         case ScriptEvent::WaitJobs:  // frames keep coming (the jobs' progress shows) until they are done
           jobs_until_ = std::chrono::steady_clock::now() + std::chrono::seconds(e.frames);
           return;
+        case ScriptEvent::WaitSeconds:
+          until_ = std::chrono::steady_clock::now() + std::chrono::seconds(e.frames);
+          return;
         case ScriptEvent::WaitFrames:
           if (e.frames == 0) continue;
           wait_ = e.frames - 1;
@@ -263,6 +268,7 @@ class ScriptPlayer {
   bool held_[3] = {false, false, false};
   bool moved_ = false;
   std::optional<std::chrono::steady_clock::time_point> jobs_until_;  ///< wait_jobs' deadline
+  std::optional<std::chrono::steady_clock::time_point> until_;       ///< wait_seconds' end
   std::vector<std::pair<int, int>> releases_;
 };
 
@@ -307,6 +313,7 @@ int main(int argc, char** argv) {
   float interactive_scale = -1, interactive_lod = -1, interactive_strokes = -1;
   double min_changed = -1, max_changed = -1;
   bool report_timing = false, rebuild = false, no_autosave = false, full_redraw = false, no_cull = false;
+  bool realtime_playback = false, no_pacing = false;
   cli.add_option("--db", db_path, "database file (built from the default takes on first run)")->capture_default_str();
   cli.add_option("--data", data, "data folder (face kit, takes)")->capture_default_str();
   cli.add_flag("--rebuild-db", rebuild, "rebuild the database from the takes even if the file exists");
@@ -337,6 +344,12 @@ int main(int argc, char** argv) {
   cli.add_flag("--no-autosave", no_autosave, "do not autosave");
   cli.add_flag("--full-redraw", full_redraw, "redraw the whole window every frame (default: only what changed; to measure)");
   cli.add_flag("--no-cull", no_cull, "draw the faces' back faces too (default: culled; to measure)");
+  cli.add_flag("--realtime-playback", realtime_playback,
+               "with --script: play the timeline on the wall clock, paced as the interactive studio plays it "
+               "(default for scripts: one animation frame per rendered frame); --report-timing counts the frames "
+               "due and dropped");
+  cli.add_flag("--no-playback-pacing", no_pacing,
+               "while playing, render as fast as possible instead of waiting for the next animation frame (to measure)");
   cli.add_option("--compare", compare, "compare two PNGs (no window): prints the changed fraction as JSON")->expected(2);
   cli.add_option("--region", region, "with --compare: x,y,w,h to compare")->delimiter(',');
   cli.add_option("--threshold", threshold, "with --compare: channel difference that counts as changed")->capture_default_str();
@@ -443,7 +456,19 @@ int main(int argc, char** argv) {
     std::vector<double> frame_ms, latency_ms, render_ms, faces_ms, ui_ms, cpu_frame_ms, panels_ms;
     std::vector<double> playback_faces_cpu_ms;
     std::vector<double> playback_ms, idle_ms, playback_show_ms, playback_cpu_ms, playback_faces_ms;  // while playing, and idle frames
-    s.timeline.fixed_step = scripted;  // a script's playback: one animation frame per frame, reproducible
+    double playback_wall_total = 0, playback_cpu_total = 0;  // while playing, the waits between frames included
+    long playback_loops = 0;  // main-loop iterations while playing (rendered frames, new or not)
+    // A script's playback: one animation frame per frame, reproducible; or the wall clock's.
+    s.timeline.fixed_step = scripted && !realtime_playback;
+    double tick_time = glfwGetTime();  // when the last frame's ImGui_ImplGlfw_NewFrame took its time step
+    // Playback: wait (for input, or until the next animation frame is due) rather than render
+    // the frame in hand again; a little past the due time, so that a wake-up a hair early
+    // (the timer's granularity) does not make a frame of the one already shown.
+    auto wait_for_next_frame = [&] {
+      const double wait = no_pacing ? 0 : playback_wait(s, glfwGetTime() - tick_time);
+      if (wait > 0) glfwWaitEventsTimeout(wait + 0.5e-3);
+      else glfwPollEvents();
+    };
     // Drag frames, stage by stage (--report-timing): engine, normals, upload, 3D raster, portrait
     // drawing (CPU + raster), other UI (CPU + raster), swap.
     std::map<std::string, std::vector<double>> stage_ms;
@@ -452,19 +477,23 @@ int main(int argc, char** argv) {
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
     while (!glfwWindowShouldClose(app.window) && !s.quit && !g_stop) {
+      const auto loop_t = Clock::now();
+      const double loop_c = cpu_ms();
       if (scripted) {
-        glfwPollEvents();
+        if (realtime_playback && s.animating) wait_for_next_frame();
+        else glfwPollEvents();
         if (player.done()) break;
         player.before_frame(app.window, s);
       } else {
-        // Idle: sleep until input (or 0.25 s); playback keeps the frames coming.
-        if (s.animating) glfwPollEvents();
+        // Idle: sleep until input (or 0.25 s); playback until input or its next frame.
+        if (s.animating) wait_for_next_frame();
         else glfwWaitEventsTimeout(0.25);
       }
       const auto t0 = Clock::now();
       const double c0 = cpu_ms();
       const auto version = s.pose_version;
       ImGui_ImplOpenGL3_NewFrame();
+      tick_time = glfwGetTime();
       ImGui_ImplGlfw_NewFrame();
       if (scripted) player.after_backend_frame();
       ImGui::NewFrame();
@@ -541,11 +570,16 @@ int main(int argc, char** argv) {
       ++frames_rendered;
       if (frames_rendered > 3) {
         if (playing) {
-          playback_ms.push_back(ms_between(t0, Clock::now()));
-          playback_show_ms.push_back(s.timeline.show_ms);
-          playback_cpu_ms.push_back(cpu_ms() - c0);
-          playback_faces_ms.push_back(ms_between(tr, tf));
-          playback_faces_cpu_ms.push_back(cf - cr);
+          if (s.pose_version != version) {  // the frames that showed a new animation frame
+            playback_ms.push_back(ms_between(t0, Clock::now()));
+            playback_show_ms.push_back(s.timeline.show_ms);
+            playback_cpu_ms.push_back(cpu_ms() - c0);
+            playback_faces_ms.push_back(ms_between(tr, tf));
+            playback_faces_cpu_ms.push_back(cf - cr);
+          }
+          playback_wall_total += ms_between(loop_t, Clock::now());
+          playback_cpu_total += cpu_ms() - loop_c;
+          ++playback_loops;
         }
         else if (s.pose_version == version && !renderer->last_drew()) idle_ms.push_back(ms_between(t0, Clock::now()));
         frame_ms.push_back(ms_between(t0, t1));
@@ -609,6 +643,15 @@ int main(int argc, char** argv) {
                              {"playback_faces_render_ms_median", median(playback_faces_ms)},
                              {"playback_cpu_ms_per_frame_median", median(playback_cpu_ms)},
                              {"playback_faces_render_cpu_ms_median", median(playback_faces_cpu_ms)},
+                             {"playback_clock", s.timeline.fixed_step ? "one animation frame per rendered frame" : "wall"},
+                             {"playback_paced", !no_pacing},
+                             {"playback_fps", s.doc.animation.fps},
+                             {"playback_frames_due", s.timeline.frames_due},
+                             {"playback_frames_shown", s.timeline.frames_shown},
+                             {"playback_frames_dropped", s.timeline.frames_due - s.timeline.frames_shown},
+                             {"playback_wall_s", 1e-3 * playback_wall_total},
+                             {"playback_loop_iterations", playback_loops},
+                             {"playback_cpu_per_wall", playback_wall_total > 0 ? playback_cpu_total / playback_wall_total : 0.0},
                              {"idle_frames", idle_ms.size()},
                              {"idle_frame_ms_median", median(idle_ms)},
                              {"idle_frame_ms_p90", percentile(idle_ms, 0.9)},

@@ -22,13 +22,13 @@ struct ScriptEvent {
   /// frame (a fast user between two frames). KeyTap: the chord pressed and released within one
   /// frame (a quick Ctrl+Z).
   enum Type { MouseMove, MouseDown, MouseUp, MouseDownAt, Key, KeyDown, KeyUp, KeyTap, Wheel, Text, Drop, WaitFrames,
-              Screenshot, SaveState, WaitJobs } type;
+              Screenshot, SaveState, WaitJobs, WaitSeconds } type;
   ScriptTarget target;  ///< MouseMove, MouseDownAt.
   int button = 0;       ///< MouseDown/Up: 0 left, 1 right, 2 middle.
   int key = 0;          ///< Key/KeyDown/KeyUp: GLFW key code.
   int mods = 0;         ///< Key: GLFW modifier bits (ctrl, shift, alt).
   double amount = 0;    ///< Wheel: vertical scroll steps (positive: away from the user).
-  int frames = 0;       ///< WaitFrames; WaitJobs: seconds at most.
+  int frames = 0;       ///< WaitFrames; WaitJobs: seconds at most; WaitSeconds: seconds.
   std::string text;     ///< Text (typed characters), Drop (a path), Screenshot / SaveState (a file name).
 };
 
@@ -38,7 +38,7 @@ void parse_key(const std::string& chord, int& key, int& mods);
 
 /// Parses script text: a JSON array of events, or {"events": [...]}. Each event is one object
 /// with one of the keys mouse_move, mouse_move_rel, mouse_down, mouse_up, mouse_down_at, key, key_down, key_up, key_tap,
-/// wheel, text, drop, wait_frames, wait_jobs, screenshot, save_state (and an optional "comment"). Throws InvalidInput
+/// wheel, text, drop, wait_frames, wait_jobs, wait_seconds, screenshot, save_state (and an optional "comment"). Throws InvalidInput
 /// naming `name` and the event index on anything else.
 std::vector<ScriptEvent> parse_script(const std::string& text, const std::string& name);
 

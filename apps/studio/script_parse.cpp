@@ -165,6 +165,9 @@ std::vector<ScriptEvent> parse_script(const std::string& text, const std::string
       } else if (k == "wait_jobs") {  // seconds at most: until every background job (fits, photos) is done
         ev.type = ScriptEvent::WaitJobs;
         ev.frames = int_in(v, 1, 3600, where, "wait_jobs");
+      } else if (k == "wait_seconds") {  // frames keep coming (playback on the wall clock) for that long
+        ev.type = ScriptEvent::WaitSeconds;
+        ev.frames = int_in(v, 1, 3600, where, "wait_seconds");
       } else {
         throw InvalidInput(where + ": unknown event '" + k + "'");
       }

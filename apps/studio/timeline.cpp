@@ -277,6 +277,7 @@ void toggle_playback(AppState& s) {
   ui.just_started = ui.playing;
   if (!ui.playing) ui.playhead = snap(ui.playhead, s.doc.animation.fps);
   show_frame(s, true);
+  if (ui.playing) ++ui.frames_due, ++ui.frames_shown;
 }
 
 void tick_playback(AppState& s, double dt) {
@@ -287,17 +288,31 @@ void tick_playback(AppState& s, double dt) {
     return;
   }
   const double fps = s.doc.animation.fps, end = playback_end(s);
-  double t = ui.fixed_step ? frame_time(frame_of(ui.playhead, fps) + 1, fps) : ui.playhead + std::max(0.0, dt);
+  const int from = frame_of(ui.playhead, fps);
+  double t = ui.fixed_step ? frame_time(from + 1, fps) : ui.playhead + std::max(0.0, dt);
+  // The frames whose time came: counted on the unwrapped time (a loop is a whole number of
+  // frames, so the fmod below keeps the phase), up to the end without looping.
+  int due = frame_of(std::min(t, ui.loop ? t : end), fps) - from;
   if (t > end + 1e-9) {
     if (ui.loop) {
       t = ui.fixed_step ? 0.0 : std::fmod(t, end + 1.0 / fps);  // the last frame shows for a frame, then 0
+      if (frame_of(t, fps) > frame_of(end, fps)) t = 0;  // a hair under a whole loop: the next loop's frame 0
     } else {
       t = end;
       ui.playing = false;
     }
   }
   ui.playhead = t;
+  if (due > 0) ui.frames_due += due, ++ui.frames_shown;
   show_frame(s, !ui.playing);
+}
+
+double playback_wait(const AppState& s, double since_tick) {
+  const TimelineUi& ui = s.timeline;
+  if (!ui.playing || ui.just_started || ui.fixed_step) return 0;
+  const double fps = s.doc.animation.fps;
+  const double next = frame_time(frame_of(ui.playhead, fps) + 1, fps);  // the next frame's time, unwrapped
+  return std::max(0.0, next - ui.playhead - std::max(0.0, since_tick));
 }
 
 void timeline_after_edits(AppState& s) {

@@ -41,6 +41,9 @@ struct TimelineUi {
   std::uint64_t seen_edits = 0; ///< AppState::edits already looked at (auto-key, stop on edit).
   int shown_frame = -1;         ///< the frame whose pose was last applied (-1: none).
   double show_ms = 0;           ///< the last show_frame's work: search, weights, portrait, posing every face.
+  // Playback's frames since the studio started (--report-timing): every animation frame whose
+  // time came while playing (due), and those a tick showed (shown); due - shown were dropped.
+  long frames_due = 0, frames_shown = 0;
   // A drag of keys in the track.
   bool dragging_keys = false, drag_edited = false, scrubbing = false;
   float drag_start_x = 0;
@@ -103,6 +106,11 @@ void toggle_playback(AppState& s);
 /// Advances playback by dt seconds of wall time (one frame when fixed_step), looping or
 /// stopping at the end, and shows the new frame.
 void tick_playback(AppState& s, double dt);
+/// Seconds of wall time from now until playback's next animation frame is due, when
+/// `since_tick` seconds have passed since the last tick_playback: the main loop waits that long
+/// (for input or the frame) instead of rendering the frame in hand again. 0 when the frame is
+/// due already, on the first frame of playback, with fixed_step, or when not playing.
+double playback_wait(const AppState& s, double since_tick);
 /// Once per frame: an edit made elsewhere stops playback and, with auto-key on, keys the new
 /// pose at the playhead (in the edit's own undo step, once a drag is released).
 void timeline_after_edits(AppState& s);

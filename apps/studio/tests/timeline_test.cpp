@@ -266,6 +266,75 @@ TEST_F(TimelineTest, PlaybackAdvancesAFrameATickLoopsAndStops) {
   EXPECT_FALSE(s.timeline.playing);
 }
 
+// The interactive loop's pacing on a simulated clock: after each frame (of a made-up cost) it
+// waits playback_wait, then ticks with the wall time that passed. Frames cheaper than a period
+// show every animation frame once, in order, looping; frames dearer than a period show the
+// frame due at the wall time, and the frames skipped are the ones counted as dropped.
+TEST_F(TimelineTest, PacedPlaybackShowsEachFrameOnceOnTimeAndCountsTheDroppedOnes) {
+  two_keys();  // keys at 0 and 1 s: frames 0..30 at 30 fps, a loop of 31 frames
+  s.timeline.fixed_step = false;
+  s.timeline.loop = true;
+  const double fps = s.doc.animation.fps;
+  const int loop = frame_of(playback_end(s), fps) + 1;
+  ASSERT_EQ(loop, 31);
+  seek(s, 0);
+  toggle_playback(s);
+  EXPECT_EQ(playback_wait(s, 0), 0) << "the frame after the start comes at once (it does not count the idle time)";
+  tick_playback(s, 0.3);
+  EXPECT_EQ(frame_of(s.timeline.playhead, fps), 0);
+  const long due0 = s.timeline.frames_due, shown0 = s.timeline.frames_shown;
+  EXPECT_EQ(due0, 1);
+  EXPECT_EQ(shown0, 1);
+
+  // Cheap frames (0..90% of a period, a fixed pseudo-random sequence), woken a little late.
+  unsigned seed = 12345;
+  auto next_fraction = [&] { return (seed = seed * 1103515245u + 12345u) % 1000 / 1000.0; };
+  int shown = 0;
+  for (int i = 0; i < 100; ++i) {
+    const double cost = 0.9 * next_fraction() / fps;
+    const double wait = playback_wait(s, cost);
+    EXPECT_GT(wait, 0) << "frame " << i << ": a frame cheaper than a period waits";
+    EXPECT_LE(cost + wait, 1.0 / fps + 1e-9) << "frame " << i << ": never more than a period after the last";
+    const auto v = s.pose_version;
+    tick_playback(s, cost + wait + 0.5e-3);
+    EXPECT_GT(s.pose_version, v) << "frame " << i << ": every wake-up shows a new frame";
+    EXPECT_EQ(frame_of(s.timeline.playhead, fps), (i + 1) % loop) << "the frames in order, looping";
+    ++shown;
+  }
+  EXPECT_EQ(s.timeline.frames_due - due0, shown);
+  EXPECT_EQ(s.timeline.frames_shown - shown0, shown);
+
+  // Dear frames (1.1..2.6 periods): no wait; each shows the frame due at the wall time.
+  const long due1 = s.timeline.frames_due, shown1 = s.timeline.frames_shown;
+  const int start = frame_of(s.timeline.playhead, fps);
+  double wall = s.timeline.playhead - start / fps;  // seconds since `start`'s time
+  long skipped = 0;
+  int prev = start;
+  for (int i = 0; i < 100; ++i) {
+    const double cost = (1.1 + 1.5 * next_fraction()) / fps;
+    EXPECT_EQ(playback_wait(s, cost), 0) << "frame " << i << ": late already";
+    tick_playback(s, cost);
+    wall += cost;
+    const long abs = static_cast<long>(std::floor(wall * fps + 1e-6));
+    const int expect = static_cast<int>((start + abs) % loop);
+    EXPECT_EQ(frame_of(s.timeline.playhead, fps), expect) << "frame " << i << ": the frame due at the wall time";
+    const int step = (expect - prev + loop) % loop;
+    skipped += step - 1;
+    prev = expect;
+  }
+  EXPECT_GT(skipped, 50);
+  EXPECT_EQ(s.timeline.frames_due - due1, 100 + skipped);
+  EXPECT_EQ(s.timeline.frames_shown - shown1, 100);
+
+  // Stopped, and with a fixed step (scripts), there is nothing to wait for.
+  s.timeline.fixed_step = true;
+  EXPECT_EQ(playback_wait(s, 0), 0);
+  s.timeline.fixed_step = false;
+  toggle_playback(s);
+  EXPECT_FALSE(s.timeline.playing);
+  EXPECT_EQ(playback_wait(s, 0), 0);
+}
+
 TEST_F(TimelineTest, AutoKeyKeysAPoseEditInTheSameUndoStepAndNotAViewToggle) {
   two_keys();
   const Document before = s.doc;
