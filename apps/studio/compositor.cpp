@@ -4,6 +4,7 @@
 #include <backends/imgui_impl_opengl3.h>
 
 #include <algorithm>
+#include <cmath>
 #include <chrono>
 #include <cstring>
 #include <stdexcept>
@@ -40,8 +41,19 @@ void Compositor::resize(int w, int h) {
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
 }
 
+namespace {
+
+PixelRect intersect(const PixelRect& a, const PixelRect& b) {
+  return {std::max(a.x0, b.x0), std::max(a.y0, b.y0), std::min(a.x1, b.x1), std::min(a.y1, b.y1)};
+}
+
+void disable_blend(const ImDrawList*, const ImDrawCmd*) { glDisable(GL_BLEND); }
+void enable_blend(const ImDrawList*, const ImDrawCmd*) { glEnable(GL_BLEND); }
+
+}  // namespace
+
 std::vector<PixelRect> Compositor::draw(ImDrawData* dd, std::vector<PixelRect> extra, const float bg[3],
-                                        const char* timed_owner) {
+                                        const char* timed_owner, ImTextureID opaque) {
   const int w = static_cast<int>(dd->DisplaySize.x * dd->FramebufferScale.x);
   const int h = static_cast<int>(dd->DisplaySize.y * dd->FramebufferScale.y);
   timed_ms_ = 0;
@@ -53,7 +65,36 @@ std::vector<PixelRect> Compositor::draw(ImDrawData* dd, std::vector<PixelRect> e
     rects.push_back(r);
   }
   rects = merge_rects(std::move(rects));
+  opaque_rects_.clear();
   if (rects.empty()) return rects;
+  const ImVec2 o = dd->DisplayPos, sc = dd->FramebufferScale;
+  // The opaque image: its list, its command, the whole pixels it fills.
+  int image_list = -1, image_cmd = -1;
+  PixelRect image{};
+  for (int l = 0; opaque && l < dd->CmdListsCount && image_list < 0; ++l)
+    for (int c = 0; c < dd->CmdLists[l]->CmdBuffer.Size; ++c)
+      if (const ImDrawCmd& cmd = dd->CmdLists[l]->CmdBuffer[c]; !cmd.UserCallback && cmd.GetTexID() == opaque) {
+        image = intersect(image_pixels(*dd->CmdLists[l], cmd, o, sc, h), PixelRect{0, 0, w, h});
+        if (!image.empty()) image_list = l, image_cmd = c;
+        break;
+      }
+  // The redrawn pixels in pieces: those the image fills (inside) and the rest.
+  struct Piece {
+    PixelRect r;
+    bool inside;
+  };
+  std::vector<Piece> pieces;
+  for (const PixelRect& r : rects) {
+    if (image_list < 0) {
+      pieces.push_back({r, false});
+      continue;
+    }
+    for (const PixelRect& p : subtract_rect(r, image)) pieces.push_back({p, false});
+    if (const PixelRect i = intersect(r, image); !i.empty()) {
+      pieces.push_back({i, true});
+      opaque_rects_.push_back(i);
+    }
+  }
   int timed = -1;
   for (int l = 0; timed_owner && l < dd->CmdListsCount && timed < 0; ++l)
     if (dd->CmdLists[l]->_OwnerName && std::strstr(dd->CmdLists[l]->_OwnerName, timed_owner)) timed = l;
@@ -67,29 +108,50 @@ std::vector<PixelRect> Compositor::draw(ImDrawData* dd, std::vector<PixelRect> e
   glViewport(0, 0, w, h);
   glEnable(GL_SCISSOR_TEST);
   glClearColor(bg[0], bg[1], bg[2], 1);
-  for (const PixelRect& r : rects) {
+  for (const Piece& p : pieces) {
+    if (p.inside) continue;  // the image's pixels: nothing under it shows
+    const PixelRect& r = p.r;
     glScissor(r.x0, h - r.y1, r.x1 - r.x0, r.y1 - r.y0);
     glClear(GL_COLOR_BUFFER_BIT);
   }
-  const ImVec2 o = dd->DisplayPos, sc = dd->FramebufferScale;
   std::vector<ImVec4> clips;
-  for (const PixelRect& r : rects) clips.emplace_back(o.x + r.x0 / sc.x, o.y + r.y0 / sc.y, o.x + r.x1 / sc.x, o.y + r.y1 / sc.y);
+  for (const Piece& p : pieces) {
+    const PixelRect& r = p.r;
+    clips.emplace_back(o.x + r.x0 / sc.x, o.y + r.y0 / sc.y, o.x + r.x1 / sc.x, o.y + r.y1 / sc.y);
+  }
   std::vector<ImVector<ImDrawCmd>> own(dd->CmdListsCount);  // each list's commands, put back below
   std::vector<ImDrawList*> drawn;
   int timed_at = -1;  // the timed list's place in `drawn`
   for (int l = 0; l < dd->CmdListsCount; ++l) {
     ImDrawList* list = dd->CmdLists[l];
     own[l].swap(list->CmdBuffer);
-    for (const ImVec4& rr : clips)
-      for (const ImDrawCmd& c : own[l]) {
+    for (size_t pi = 0; pi < clips.size(); ++pi) {
+      const ImVec4& rr = clips[pi];
+      for (int ci = 0; ci < own[l].Size; ++ci) {
+        const ImDrawCmd& c = own[l][ci];
+        // Inside the opaque image: only the image and what is drawn over it.
+        const bool under = l < image_list || (l == image_list && ci < image_cmd);
+        if (pieces[pi].inside && under) continue;
         ImDrawCmd n = c;
         if (!c.UserCallback) {
           n.ClipRect = ImVec4(std::max(c.ClipRect.x, rr.x), std::max(c.ClipRect.y, rr.y), std::min(c.ClipRect.z, rr.z),
                               std::min(c.ClipRect.w, rr.w));
           if (n.ClipRect.z <= n.ClipRect.x || n.ClipRect.w <= n.ClipRect.y || c.ElemCount == 0) continue;
         }
+        const bool unblended = pieces[pi].inside && l == image_list && ci == image_cmd;
+        if (unblended) {
+          ImDrawCmd cb{};
+          cb.UserCallback = disable_blend;
+          list->CmdBuffer.push_back(cb);
+        }
         list->CmdBuffer.push_back(n);
+        if (unblended) {
+          ImDrawCmd cb{};
+          cb.UserCallback = enable_blend;
+          list->CmdBuffer.push_back(cb);
+        }
       }
+    }
     if (list->CmdBuffer.empty()) continue;
     if (l == timed) timed_at = static_cast<int>(drawn.size());
     drawn.push_back(list);

@@ -28,8 +28,14 @@ class Compositor {
   /// 3D view's texture was redrawn), clearing those pixels to `bg` first. Returns the
   /// rectangles redrawn; empty means the image is unchanged. `timed_owner`: a window name part
   /// ("/##portrait_") whose list is drawn and glFinish-timed apart (last_timed_ms).
+  /// `opaque`: a texture whose every texel has alpha 1 (the 3D view's), drawn by one image
+  /// command (ImDrawList::AddImage): where that image covers whole pixels, what is drawn under
+  /// it (the clear, the window's background) is left out and the image is drawn without
+  /// blending; the pixels are the same (what lies under an opaque texel does not show).
   std::vector<PixelRect> draw(ImDrawData* dd, std::vector<PixelRect> extra, const float bg[3],
-                              const char* timed_owner = nullptr);
+                              const char* timed_owner = nullptr, ImTextureID opaque = nullptr);
+  /// The pixels the last draw() left to the opaque image alone (framebuffer pixels, y down).
+  const std::vector<PixelRect>& last_opaque() const { return opaque_rects_; }
   /// Shows the rectangles redrawn: Offscreen copies the whole image to the back buffer (the caller
   /// swaps next), BackBuffer copies those rectangles to the front. Returns whether to swap.
   bool present(const std::vector<PixelRect>& rects);
@@ -49,6 +55,7 @@ class Compositor {
   unsigned fbo_ = 0, tex_ = 0;
   int width_ = 0, height_ = 0;
   double timed_ms_ = 0;
+  std::vector<PixelRect> opaque_rects_;
 };
 
 }  // namespace mien::studio

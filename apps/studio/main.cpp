@@ -539,7 +539,9 @@ int main(int argc, char** argv) {
       std::vector<PixelRect> redrawn;
       if (full_redraw) compositor->invalidate();
       guarded(s, [&] {
-        redrawn = compositor->draw(ImGui::GetDrawData(), extra, kBackground, scripted && report_timing ? "/##portrait_" : nullptr);
+        // The 3D view's texture is opaque (renderer.h): nothing under it is drawn.
+        redrawn = compositor->draw(ImGui::GetDrawData(), extra, kBackground, scripted && report_timing ? "/##portrait_" : nullptr,
+                                   reinterpret_cast<ImTextureID>(static_cast<intptr_t>(renderer->texture())));
       });
       const double portrait_raster = compositor->last_timed_ms();
       if (scripted) glFinish();  // measure the real work: llvmpipe renders on flush

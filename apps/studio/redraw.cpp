@@ -162,4 +162,57 @@ std::vector<PixelRect> RedrawTracker::update(const ImDrawData& dd) {
   return merge_rects(std::move(dirty));
 }
 
+PixelRect image_pixels(const ImDrawList& list, const ImDrawCmd& c, ImVec2 origin, ImVec2 scale, int fb_height) {
+  if (c.UserCallback || c.ElemCount != 6) return {};
+  ImVec2 v[6];
+  for (unsigned i = 0; i < 6; ++i) {
+    const unsigned e = c.IdxOffset + i;
+    if (e >= static_cast<unsigned>(list.IdxBuffer.Size)) return {};
+    const unsigned at = c.VtxOffset + list.IdxBuffer[e];
+    if (at >= static_cast<unsigned>(list.VtxBuffer.Size)) return {};
+    v[i] = list.VtxBuffer[at].pos;
+  }
+  float x0 = v[0].x, y0 = v[0].y, x1 = v[0].x, y1 = v[0].y;
+  for (const ImVec2& p : v) x0 = std::min(x0, p.x), y0 = std::min(y0, p.y), x1 = std::max(x1, p.x), y1 = std::max(y1, p.y);
+  if (!(x1 > x0 && y1 > y0)) return {};
+  // The box's corners 0..3 (bit 0: right, bit 1: bottom); each triangle three distinct ones.
+  int tri[2] = {0, 0};  // corner bit sets
+  for (int i = 0; i < 6; ++i) {
+    const bool right = v[i].x == x1, bottom = v[i].y == y1;
+    if ((!right && v[i].x != x0) || (!bottom && v[i].y != y0)) return {};  // not on a corner
+    tri[i / 3] |= 1 << ((right ? 1 : 0) | (bottom ? 2 : 0));
+  }
+  auto bits = [](int m) { return (m & 1) + (m >> 1 & 1) + (m >> 2 & 1) + (m >> 3 & 1); };
+  // Together they tile the box when they share exactly one diagonal (corners 0 and 3, or 1 and 2).
+  const int shared = tri[0] & tri[1];
+  if (bits(tri[0]) != 3 || bits(tri[1]) != 3 || (shared != 0b1001 && shared != 0b0110)) return {};
+  // Whole pixels of the quad: a pixel whose square lies inside it is covered whatever the
+  // rasteriser's rule for edges.
+  const PixelRect quad{static_cast<int>(std::ceil((x0 - origin.x) * scale.x)), static_cast<int>(std::ceil((y0 - origin.y) * scale.y)),
+                       static_cast<int>(std::floor((x1 - origin.x) * scale.x)), static_cast<int>(std::floor((y1 - origin.y) * scale.y))};
+  // Inside the scissor Dear ImGui's OpenGL3 backend makes of the clip rectangle (truncated, in
+  // GL's y-up pixels).
+  const float cx0 = (c.ClipRect.x - origin.x) * scale.x, cy0 = (c.ClipRect.y - origin.y) * scale.y;
+  const float cx1 = (c.ClipRect.z - origin.x) * scale.x, cy1 = (c.ClipRect.w - origin.y) * scale.y;
+  if (cx1 <= cx0 || cy1 <= cy0) return {};
+  const int sx = static_cast<int>(cx0), sw = static_cast<int>(cx1 - cx0);
+  const int sy = static_cast<int>(static_cast<float>(fb_height) - cy1), sh = static_cast<int>(cy1 - cy0);
+  const PixelRect scissor{sx, fb_height - sy - sh, sx + sw, fb_height - sy};
+  const PixelRect r{std::max(quad.x0, scissor.x0), std::max(quad.y0, scissor.y0), std::min(quad.x1, scissor.x1),
+                    std::min(quad.y1, scissor.y1)};
+  return r.empty() ? PixelRect{} : r;
+}
+
+std::vector<PixelRect> subtract_rect(const PixelRect& a, const PixelRect& b) {
+  const PixelRect i{std::max(a.x0, b.x0), std::max(a.y0, b.y0), std::min(a.x1, b.x1), std::min(a.y1, b.y1)};
+  if (a.empty()) return {};
+  if (i.empty()) return {a};
+  std::vector<PixelRect> out;
+  if (a.y0 < i.y0) out.push_back({a.x0, a.y0, a.x1, i.y0});  // above, the whole width
+  if (i.y1 < a.y1) out.push_back({a.x0, i.y1, a.x1, a.y1});  // below
+  if (a.x0 < i.x0) out.push_back({a.x0, i.y0, i.x0, i.y1});  // left, beside b
+  if (i.x1 < a.x1) out.push_back({i.x1, i.y0, a.x1, i.y1});  // right
+  return out;
+}
+
 }  // namespace mien::studio

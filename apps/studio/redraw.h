@@ -48,4 +48,13 @@ class RedrawTracker {
   int width_ = 0, height_ = 0;
 };
 
+/// The whole pixels [x0, x1) × [y0, y1) (framebuffer pixels, y down) that the image command `c` of
+/// `list` fills: its two triangles, when they tile an axis-aligned box (ImDrawList::AddImage's quad),
+/// inside its clip rectangle, scaled by `scale` from display position `origin`; an empty
+/// rectangle for any other command. The clip counts as the scissor Dear ImGui's OpenGL3 backend
+/// makes of it in a framebuffer `fb_height` pixels high.
+PixelRect image_pixels(const ImDrawList& list, const ImDrawCmd& c, ImVec2 origin, ImVec2 scale, int fb_height);
+/// a minus b: up to four disjoint rectangles (above, below, left, right of b).
+std::vector<PixelRect> subtract_rect(const PixelRect& a, const PixelRect& b);
+
 }  // namespace mien::studio

@@ -413,7 +413,8 @@ void Renderer::render(const AppState& s, float fb_scale, bool interactive) {
     if (s.doc.toggles.wireframe) {
       glPolygonMode(GL_FRONT_AND_BACK, GL_LINE);
       glEnable(GL_BLEND);
-      glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
+      // The texture stays opaque (alpha 1): the window draws nothing under it (compositor.h).
+      glBlendFuncSeparate(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA, GL_ZERO, GL_ONE);
       glDepthMask(GL_FALSE);
       glUniform4f(uni_flat, 0.08f, 0.10f, 0.14f, 0.35f);
       glUniform1f(uni_bias, 0.00015f);

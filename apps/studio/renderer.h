@@ -28,7 +28,8 @@ class Renderer {
   Renderer(const Renderer&) = delete;
   Renderer& operator=(const Renderer&) = delete;
 
-  /// The texture the faces are drawn into (constant for the renderer's life).
+  /// The texture the faces are drawn into (constant for the renderer's life); every texel's
+  /// alpha is 1, so what lies under it in the window never shows.
   unsigned texture() const { return color_tex_; }
 
   /// Draws every face of s.poser into the texture, sized to s.faces_rect × fb_scale; uploads the
