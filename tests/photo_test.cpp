@@ -515,6 +515,45 @@ TEST(EyeStateTest, ClosureFollowsTheLidsAndOpenEyesReadOpen) {
   EXPECT_EQ(measure_eyes(RgbImage(64, 64), Eigen::MatrixXd::Constant(68, 2, -100.0)).closure, Eigen::Vector2d::Zero());
 }
 
+// The two image measures open with the same checks (measurable_landmarks): bad sizes and an
+// empty image throw naming the measure, a non-finite landmark gives the empty result.
+TEST(EyeStateTest, MeasuresShareTheirArgumentChecks) {
+  const RgbImage im(64, 64);
+  const Eigen::MatrixXd ok = Eigen::MatrixXd::Constant(68, 2, 32.0);
+  for (const Eigen::MatrixXd& bad : {Eigen::MatrixXd(Eigen::MatrixXd::Zero(5, 2)), Eigen::MatrixXd(Eigen::MatrixXd::Zero(68, 3))}) {
+    EXPECT_THROW(measure_eyes(im, bad), InvalidInput);
+    EXPECT_THROW(measure_mouth(im, bad), InvalidInput);
+  }
+  for (auto call : {+[](const RgbImage& i, const Eigen::MatrixXd& l) { measure_eyes(i, l); },
+                    +[](const RgbImage& i, const Eigen::MatrixXd& l) { measure_mouth(i, l); }}) {
+    try {
+      call(RgbImage(), ok);
+      ADD_FAILURE() << "an empty image was measured";
+    } catch (const InvalidInput& e) {
+      EXPECT_NE(std::string(e.what()).find("empty image"), std::string::npos) << e.what();
+    }
+  }
+  // A landmark that is not finite: the empty result, though the same face's finite landmarks
+  // measure something else (a render of the default face: both measures run on it).
+  MIEN_REQUIRE_DATA();
+  const Scene& s = scene();
+  const RgbImage face = render_face(s.kit.neutral().V, s.tris, s.albedo, 512, 512).image;
+  const auto det = detector().detect(face);
+  ASSERT_TRUE(det);
+  const EyeState ran = measure_eyes(face, det->points);
+  const MouthState ran_mouth = measure_mouth(face, det->points);
+  ASSERT_NE(ran.openness, EyeState{}.openness);
+  ASSERT_GT(ran_mouth.height(), 5);
+  Eigen::MatrixXd nan = det->points;
+  nan(40, 1) = std::nan("");
+  const EyeState e = measure_eyes(face, nan);
+  EXPECT_EQ(e.openness, EyeState{}.openness);
+  EXPECT_EQ(e.closure, EyeState{}.closure);
+  const MouthState m = measure_mouth(face, nan);
+  EXPECT_FALSE(m.found);
+  EXPECT_EQ(m.height(), 0);
+}
+
 // A wink, both eyes shut and a wink on a turned head, through the whole route with the identity
 // fitted too: the shut eye is found shut and the open one open. Without the image's closure the
 // same landmarks give no blink at all (dlib's lid points stay open), and a lid point the user

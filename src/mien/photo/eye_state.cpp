@@ -4,7 +4,6 @@
 #include <cmath>
 #include <vector>
 
-#include "mien/core/errors.h"
 #include "mien/photo/image_sample.h"
 
 namespace mien {
@@ -90,10 +89,8 @@ Band band(const RgbImage& im, const Eigen::MatrixXd& L, int first) {
 }  // namespace
 
 EyeState measure_eyes(const RgbImage& image, const Eigen::MatrixXd& landmarks) {
-  if (landmarks.rows() != 68 || landmarks.cols() != 2) throw InvalidInput("measure_eyes: 68×2 landmarks expected");
-  if (image.empty()) throw InvalidInput("measure_eyes: empty image");
   EyeState out;
-  if (!landmarks.allFinite()) return out;
+  if (!measurable_landmarks(image, landmarks, "measure_eyes")) return out;
   for (int e = 0; e < 2; ++e) {
     const Band b = band(image, landmarks, e == 0 ? 36 : 42);
     out.openness[e] = b.height;

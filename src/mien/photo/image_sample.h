@@ -2,7 +2,9 @@
 // Reading an image between its pixels, for the image measures around the landmarks.
 #include <Eigen/Core>
 #include <algorithm>
+#include <string>
 
+#include "mien/core/errors.h"
 #include "mien/core/image.h"
 
 namespace mien {
@@ -18,6 +20,15 @@ inline Eigen::Vector3d rgb_at(const RgbImage& im, const Eigen::Vector2d& p) {
     c[k] = ((1 - fx) * (1 - fy) * im.at(x0, y0)[k] + fx * (1 - fy) * im.at(x1, y0)[k] + (1 - fx) * fy * im.at(x0, y1)[k] +
             fx * fy * im.at(x1, y1)[k]) / 255.0;
   return c;
+}
+
+/// The argument checks the image measures open with: throws InvalidInput naming `who` unless
+/// `landmarks` is 68×2 and `image` is non-empty; returns false when a landmark is not finite
+/// (the measure then returns its empty result), true when the measure can run.
+inline bool measurable_landmarks(const RgbImage& image, const Eigen::MatrixXd& landmarks, const char* who) {
+  if (landmarks.rows() != 68 || landmarks.cols() != 2) throw InvalidInput(std::string(who) + ": 68×2 landmarks expected");
+  if (image.empty()) throw InvalidInput(std::string(who) + ": empty image");
+  return landmarks.allFinite();
 }
 
 /// Returns the luma (Rec. 601) of an RGB colour in [0,1].

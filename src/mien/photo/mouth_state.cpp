@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <vector>
 
-#include "mien/core/errors.h"
 #include "mien/photo/image_sample.h"
 
 namespace mien {
@@ -13,10 +12,8 @@ double redness(const Eigen::Vector3d& c) { return c[0] > 1e-6 ? (c[0] - c[1]) / 
 }  // namespace
 
 MouthState measure_mouth(const RgbImage& image, const Eigen::MatrixXd& L) {
-  if (L.rows() != 68 || L.cols() != 2) throw InvalidInput("measure_mouth: 68×2 landmarks expected");
-  if (image.empty()) throw InvalidInput("measure_mouth: empty image");
   MouthState out;
-  if (!L.allFinite()) return out;
+  if (!measurable_landmarks(image, L, "measure_mouth")) return out;
   auto in_image = [&](const Eigen::Vector2d& p) { return p.x() >= 0 && p.y() >= 0 && p.x() < image.width && p.y() < image.height; };
   const Eigen::Vector2d a = L.row(48).transpose(), b = L.row(54).transpose();
   const Eigen::Vector2d nose = L.row(33).transpose(), chin = L.row(8).transpose();
