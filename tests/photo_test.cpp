@@ -650,6 +650,7 @@ TEST(PhotoTest, SquintAndWideEyesAgainstRest) {
     o.fit_identity = false;
     o.eye_closure = eyes.closure;
     o.eye_lids = eye_lids(eyes);
+    o.eye_lids_other_eye = false;  // nor the other eye (OneEyedSquintOrWideWithoutNeutral)
     const PhotoFit blind = s.fitter.fit(det->points, o);  // no rest measure: the lids say nothing
     o.eye_lids_rest = rest;
     const PhotoFit f = s.fitter.fit(det->points, o);
@@ -671,6 +672,88 @@ TEST(PhotoTest, SquintAndWideEyesAgainstRest) {
 
 // --frames takes each frame's image measures: a take of a bearded face opening its mouth (three
 // renders) finds the jaw drop that dlib's lips miss only with them (PhotoTest.BeardedFace).
+// Without a neutral photo the other eye is the rest (eye_lids_other_eye): a one-eyed squint or
+// wide eye, on people of the kit with the identity fitted too (nothing held from a neutral), is
+// read from the difference between the eyes: the fitted lids come closer to the truth's (mm, the
+// expression on the default face). The same lids on expressions that move both eyes alike, or no
+// lid, get nothing added; a squint of both eyes is not read (it needs the neutral photo).
+TEST(PhotoTest, OneEyedSquintOrWideWithoutNeutral) {
+  MIEN_REQUIRE_DATA();
+  const Scene& s = scene();
+  auto lids_mm = [&](const Eigen::VectorXd& w) {  // each lid's reach from its corner line, mm
+    const Eigen::MatrixXd P = s.fitter.model_points(Eigen::VectorXd::Zero(s.kit.num_identities()), w, s.layout.vertex);
+    Eigen::Vector4d r;
+    for (int e = 0; e < 2; ++e) {
+      const int a = e == 0 ? 36 : 42;
+      const double mid = 0.5 * (P(a, 1) + P(a + 3, 1));
+      r[2 * e] = 10 * (0.5 * (P(a + 1, 1) + P(a + 2, 1)) - mid);
+      r[2 * e + 1] = 10 * (mid - 0.5 * (P(a + 4, 1) + P(a + 5, 1)));
+    }
+    return r;
+  };
+  struct Case { const char* name; std::vector<std::pair<std::string, double>> w; bool one_eyed; };
+  const std::vector<Case> cases = {
+      {"left squint", {{"eyeSquint_L", 1}}, true},
+      {"right squint 0.7", {{"eyeSquint_R", 0.7}}, true},
+      {"left eye wide 0.6", {{"eyeWide_L", 0.6}}, false},
+      {"right eye wide", {{"eyeWide_R", 1}}, false},  // not read: it may be the left eye's half blink
+      {"right cheek 0.8", {{"cheekSquint_R", 0.8}}, true},
+      {"neutral", {}, false},
+      {"smile", {{"mouthSmile_L", 0.8}, {"mouthSmile_R", 0.8}}, false},
+      {"left smile", {{"mouthSmile_L", 0.8}}, false},
+      {"brows up", {{"browInnerUp_L", 0.8}, {"browInnerUp_R", 0.8}, {"browOuterUp_L", 0.6}, {"browOuterUp_R", 0.6}}, false},
+      {"left blink", {{"eyeBlink_L", 0.9}}, false},
+      {"left half blink", {{"eyeBlink_L", 0.35}}, false},
+      {"both squint", {{"eyeSquint_L", 1}, {"eyeSquint_R", 1}}, false},
+  };
+  double sum_on = 0, sum_off = 0;
+  for (const Case& c : cases) {
+    double on_mm = 0, off_mm = 0, change = 0;
+    for (int seed : {0, 5, 11, 23}) {  // the kit's mean face and three random people
+      Eigen::VectorXd id = Eigen::VectorXd::Zero(s.kit.num_identities());
+      std::mt19937 rng(seed);
+      std::normal_distribution<double> nd;
+      if (seed) for (int k = 0; k < id.size(); ++k) id[k] = nd(rng);
+      const Eigen::VectorXd w = weights_of(s.kit, c.w);
+      const RgbImage im = render_face(s.kit.pose(s.kit.identity_shape(id), w), s.tris, s.albedo, 512, 512).image;
+      FaceLandmarks det;
+      PhotoFitOptions o;
+      const PhotoFit on = fit_image(im, o, &det);
+      o.eye_lids_other_eye = false;
+      const PhotoFit off = fit_image(im, o);
+      on_mm += (lids_mm(on.weights) - lids_mm(w)).cwiseAbs().mean() / 4;
+      off_mm += (lids_mm(off.weights) - lids_mm(w)).cwiseAbs().mean() / 4;
+      change = std::max(change, (on.weights - off.weights).cwiseAbs().maxCoeff());
+      EXPECT_LT(on.reprojection, 0.05) << c.name << ", person " << seed;
+    }
+    std::printf("[ other eye ] %-18s lid error %.2f mm, without the other eye %.2f mm; largest weight change %.2f\n", c.name, on_mm,
+                off_mm, change);
+    if (c.one_eyed) {
+      sum_on += on_mm, sum_off += off_mm;
+      EXPECT_LE(on_mm, off_mm + 0.02) << c.name;
+    } else {
+      EXPECT_LT(change, 0.1) << c.name;  // nothing invented
+    }
+  }
+  std::printf("[ other eye ] one-eyed cases: lid error %.3f mm, without %.3f mm\n", sum_on / 3, sum_off / 3);
+  EXPECT_LT(sum_on, 0.85 * sum_off);
+  // A turned head's eyes differ in the image (the far one foreshortened): the other eye is not a
+  // rest there; real photos turned 19–33° and the two frontal ones are left as they were.
+  const std::string dir = test::data_dir() + "/test-photos/face-api";
+  std::vector<std::string> paths = {"/usr/lib/python3/dist-packages/skimage/data/astronaut.png",
+                                    "/usr/share/matplotlib/mpl-data/sample_data/grace_hopper.jpg"};
+  for (int i : {1, 2, 3, 5, 6}) paths.push_back(dir + "/sample" + std::to_string(i) + ".jpg");
+  for (const std::string& p : paths) {
+    if (!std::filesystem::exists(p)) continue;
+    const RgbImage im = read_image(p);
+    PhotoFitOptions o;
+    const PhotoFit on = fit_image(im, o);
+    o.eye_lids_other_eye = false;
+    const PhotoFit off = fit_image(im, o);
+    EXPECT_LT((on.weights - off.weights).cwiseAbs().maxCoeff(), 0.1) << p;
+  }
+}
+
 TEST(PhotoTest, SequenceTakesEachFramesImageMeasures) {
   MIEN_REQUIRE_DATA();
   const Scene& s = scene();

@@ -275,32 +275,6 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
     for (const auto& pair : kLids[e])
       for (int i : pair) wt[i] *= 1 - 0.9 * eye_ramp[e];
   }
-  // A lid the image shows raised or lowered against this person's rest (a squint's lower lid,
-  // a wide eye's upper one): its reach from the corner line is held to that ratio of its reach
-  // at rest. The split between the lids moves with dlib's corner points (±1 px, ~10% of a lid's
-  // reach), the eye's whole height does not: a lid counts when its reach is off rest by more than
-  // 12% (full weight from 25%) and the eye's height is off by more than 8% (full from 15%) the
-  // same way. Not for an eye the closure term holds, nor a lid the user placed.
-  double lid_ramp[2][2] = {{0, 0}, {0, 0}}, lid_ratio[2][2] = {{1, 1}, {1, 1}};
-  auto smooth = [](double t) { return t * t * (3 - 2 * t); };
-  for (int e = 0; e < 2 && o.eye_lids.size() == 4 && o.eye_lids_rest.size() == 4; ++e)
-    for (int l = 0; l < 2; ++l) {  // 0: the upper lid, 1: the lower
-      const double rest = o.eye_lids_rest[2 * e + l];
-      const double height = o.eye_lids[2 * e] + o.eye_lids[2 * e + 1];
-      const double height_rest = o.eye_lids_rest[2 * e] + o.eye_lids_rest[2 * e + 1];
-      if (!(rest > 0.02) || !(height_rest > 0.05)) continue;
-      bool placed = false;
-      for (const auto& pair : kLids[e]) placed = placed || (o.landmark_weight.size() && o.landmark_weight[pair[l]] > 1);
-      if (placed) continue;
-      lid_ratio[e][l] = o.eye_lids[2 * e + l] / rest;
-      const double h = height / height_rest - 1;
-      if ((lid_ratio[e][l] - 1) * h <= 0) continue;  // the lid and the eye's height disagree
-      const double t = std::clamp((std::abs(lid_ratio[e][l] - 1) - 0.12) / 0.13, 0.0, 1.0);
-      const double th = std::clamp((std::abs(h) - 0.08) / 0.07, 0.0, 1.0);
-      lid_ramp[e][l] = (1 - eye_ramp[e]) * smooth(t) * smooth(th);
-      for (const auto& pair : kLids[e]) wt[pair[l]] *= 1 - 0.9 * lid_ramp[e][l];
-    }
-
   // Lips the image shows taller or shorter than dlib's (an open mouth in a beard): dlib's lower
   // lip points trusted less, the lips' height held to the image's (below).
   double mouth_ramp = 0;
@@ -327,6 +301,49 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
     return P;
   };
   ImageCamera cam = fit_camera(points(sel), landmarks, cw, o.camera);
+  // A lid the image shows raised or lowered against this person's rest (a squint's lower lid,
+  // a wide eye's upper one): its reach from the corner line is held to that ratio of its reach
+  // at rest. The split between the lids moves with dlib's corner points (±1 px, ~10% of a lid's
+  // reach), the eye's whole height does not: a lid counts when its reach is off rest by more than
+  // 12% (full weight from 25%) and the eye's height is off by more than 8% (full from 15%) the
+  // same way. Not for an eye the closure term holds, nor a lid the user placed.
+  double lid_ramp[2][2] = {{0, 0}, {0, 0}}, lid_ratio[2][2] = {{1, 1}, {1, 1}};
+  auto smooth = [](double t) { return t * t * (3 - 2 * t); };
+  // The rest: the neutral photo's, else (eye_lids_other_eye, a near-frontal face) the lower lid
+  // of the eye whose lower lid is lower, the ramps scaled by how frontal the face is. Against the
+  // other eye the gates are wider (a lid off by 15%, full from 30%; the height by 10%, full from
+  // 20%): each eye's measure steps by a 40th of its width, and dlib places the two eyes apart.
+  Eigen::VectorXd lids_rest = o.eye_lids_rest;
+  double rest_gate = lids_rest.size() == 4 ? 1 : 0, lid_gate[2] = {0.12, 0.25}, height_gate[2] = {0.08, 0.15};
+  // Only the lower lids: an upper lid higher than the other eye's may be a wide eye or the other
+  // eye's half blink (which the closure does not always see), the image cannot tell which.
+  bool upper_lids = true;
+  if (lids_rest.size() != 4 && o.eye_lids_other_eye && o.eye_lids.size() == 4) {
+    upper_lids = false;
+    lid_gate[0] = 0.15, lid_gate[1] = 0.3, height_gate[0] = 0.1, height_gate[1] = 0.2;
+    const double yaw = std::abs(std::asin(std::clamp(-cam.R(2, 0), -1.0, 1.0))) * 180 / M_PI;
+    rest_gate = smooth(std::clamp((12 - yaw) / 6, 0.0, 1.0));
+    const double up = std::min(o.eye_lids[0], o.eye_lids[2]), down = std::max(o.eye_lids[1], o.eye_lids[3]);
+    lids_rest = (Eigen::VectorXd(4) << up, down, up, down).finished();
+  }
+  for (int e = 0; e < 2 && o.eye_lids.size() == 4 && lids_rest.size() == 4 && rest_gate > 0; ++e)
+    for (int l = 0; l < 2; ++l) {  // 0: the upper lid, 1: the lower
+      const double rest = lids_rest[2 * e + l];
+      const double height = o.eye_lids[2 * e] + o.eye_lids[2 * e + 1];
+      const double height_rest = lids_rest[2 * e] + lids_rest[2 * e + 1];
+      if (!(rest > 0.02) || !(height_rest > 0.05)) continue;
+      bool placed = false;
+      for (const auto& pair : kLids[e]) placed = placed || (o.landmark_weight.size() && o.landmark_weight[pair[l]] > 1);
+      if (placed || (l == 0 && !upper_lids)) continue;
+      lid_ratio[e][l] = o.eye_lids[2 * e + l] / rest;
+      const double h = height / height_rest - 1;
+      if ((lid_ratio[e][l] - 1) * h <= 0) continue;  // the lid and the eye's height disagree
+      const double t = std::clamp((std::abs(lid_ratio[e][l] - 1) - lid_gate[0]) / (lid_gate[1] - lid_gate[0]), 0.0, 1.0);
+      const double th = std::clamp((std::abs(h) - height_gate[0]) / (height_gate[1] - height_gate[0]), 0.0, 1.0);
+      lid_ramp[e][l] = rest_gate * (1 - eye_ramp[e]) * smooth(t) * smooth(th);
+      for (const auto& pair : kLids[e]) wt[pair[l]] *= 1 - 0.9 * lid_ramp[e][l];
+    }
+
   const int nvar = (o.fit_identity ? K_ : 0) + E_;
   const int off_w = o.fit_identity ? K_ : 0;
   // 68 points × 2, then the eyes' lid gaps, then each eye's upper and lower lid reach.

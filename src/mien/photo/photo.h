@@ -64,6 +64,13 @@ struct PhotoFitOptions {
   /// photo of the person (`eye_lids_rest`); both given: a lid raised or lowered by more than 12%
   /// against its rest is held to that ratio of its rest reach (a squint, a wide-open eye).
   Eigen::VectorXd eye_lids, eye_lids_rest;
+  /// Without `eye_lids_rest` (no neutral photo), on a face within 6° of frontal (off from 12°):
+  /// the other eye's lower lid is the rest of each lower lid. Faces are near mirror-symmetric at
+  /// rest, a one-eyed squint (or one cheek raised) is not; the rest is the lower of the two lower
+  /// lids, so only a difference between the eyes is read. Not the upper lids: one raised against
+  /// the other may as well be the other eye's half blink. Squints on both sides alike and wide
+  /// eyes still need the neutral photo.
+  bool eye_lids_other_eye = true;
   /// The lips' height down the mouth's centre line in pixels (measure_mouth, mouth_state.h); 0:
   /// not measured. Where dlib's outer lip height (landmarks 51 to 57) is off it by more than 15%
   /// (full weight from 30%), the fitted face's is held to it (σ `mouth_sigma`) and dlib's lower
