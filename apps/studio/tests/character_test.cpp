@@ -366,6 +366,40 @@ TEST_F(CharacterStudioTest, CharacterExportsItsOwnMeshAndAnimation) {
   EXPECT_GT(character.animation.weights.cwiseAbs().maxCoeff(), 0.05) << "the drag is animated";
 }
 
+// Playback poses a character face too (issue 11: "every face, built-in or the user's own
+// character, plays"): at each frame its own rest plus its own deltas at the timeline's weights.
+TEST_F(CharacterStudioTest, ACharacterPlaysOnTheTimelineWithTheInterpolatedWeights) {
+  open_character(s, write_rig("Played"));
+  ASSERT_EQ(s.doc.faces.size(), 2u);
+  set_key(s);
+  s.timeline.playhead = 1.0;
+  ui.drag_point(s, point_named(*s.db, "lip_outer_lower_3"), 0, 30);
+  set_key(s);
+  ASSERT_EQ(s.doc.animation.keys.size(), 2u);
+  const Face& ch = s.poser->faces()[1];
+  ASSERT_EQ(ch.rig->name, "Played");
+  Eigen::MatrixXd at0;
+  for (double t : {0.0, 0.5, 0.8}) {
+    seek(s, t);
+    const Eigen::VectorXd w = evaluate(s.doc.animation.keys, s.timeline.playhead);
+    Eigen::MatrixXd expect;
+    ch.rig->expressions->pose_into(ch.rest, w, expect);
+    ASSERT_EQ(ch.posed.rows(), expect.rows());
+    EXPECT_LT((ch.posed - expect).cwiseAbs().maxCoeff(), 1e-4) << "t=" << t;
+    if (t == 0.0) at0 = ch.posed;
+    else EXPECT_GT((ch.posed - at0).cwiseAbs().maxCoeff(), 0.05) << "the character moves by t=" << t;
+  }
+  // Played on the wall clock as well: a tick of 0.5 s from 0 shows frame 15 on it.
+  seek(s, 0);
+  toggle_playback(s);
+  tick_playback(s, 0);  // the first frame shows the frame in hand
+  tick_playback(s, 0.5);
+  EXPECT_EQ(frame_of(s.timeline.playhead, s.doc.animation.fps), 15);
+  Eigen::MatrixXd expect;
+  ch.rig->expressions->pose_into(ch.rest, evaluate(s.doc.animation.keys, 0.5), expect);
+  EXPECT_LT((ch.posed - expect).cwiseAbs().maxCoeff(), 1e-4);
+}
+
 TEST_F(CharacterStudioTest, UnreadableFileIsOneLineNamingIt) {
   write_text(dir / "junk.fbx", "this is not an fbx file\n");
   open_character(s, (dir / "junk.fbx").string());  // read on the worker thread: the UI goes on
