@@ -332,8 +332,8 @@ void register_probes(CLI::App& app) {
       return prop ? db.propagation.propagate(from, to, moved) : move_points(from, to, moved);
     };
     const ProbeSolve solve = [&](const Eigen::RowVectorXd& q, const std::vector<int>& placed,
-                               const std::vector<int>& stale) {
-      return Eigen::VectorXd(solver.solve(q, placed, stale).expression.transpose());
+                               const std::vector<int>& stale, const std::vector<int>& predicted) {
+      return Eigen::VectorXd(solver.solve(q, placed, stale, predicted).expression.transpose());
     };
     const auto rows = run_probes(default_probes(db.portrait_layout, kit), db, kit, frames.select_take(t, true), po,
                                  edit, solve);

@@ -165,6 +165,17 @@ double linear_share(const Probe& p, const Eigen::MatrixXd& Bp, const Eigen::RowV
   return S.empty() ? 0.0 : d.maxCoeff();
 }
 
+std::vector<int> propagated_points(const Eigen::RowVectorXd& before, const Eigen::RowVectorXd& after,
+                                   const std::vector<int>& placed) {
+  if (before.size() != after.size()) throw InvalidInput("propagated points: portraits of different sizes");
+  std::vector<int> out;
+  for (int i = 0; 2 * i < before.size(); ++i)
+    if ((after.segment<2>(2 * i) - before.segment<2>(2 * i)).norm() > 1e-9 &&
+        std::find(placed.begin(), placed.end(), i) == placed.end())
+      out.push_back(i);
+  return out;
+}
+
 ProbeTrial run_probe(const Probe& p, const Database& db, const Eigen::MatrixXd& Bp, const Eigen::RowVectorXd& p0,
                      const Eigen::RowVectorXd& start, const Eigen::VectorXd& w_start, bool propagation,
                      const ProbeEdit& edit, const ProbeSolve& solve) {
@@ -175,8 +186,9 @@ ProbeTrial run_probe(const Probe& p, const Database& db, const Eigen::MatrixXd& 
   // The reference: the start solved in the same (edit) mode, so only the drag's effect counts.
   // With propagation off the rest of the dragged points' regions stays behind, stale (RefineOptions::stale_weight).
   const std::vector<int> stale = propagation ? std::vector<int>{} : stale_points(db.portrait_layout, p.points);
-  const Eigen::VectorXd w_ref = solve(start, p.points, stale);
-  const Eigen::VectorXd w = solve(edit(start, target, p.points, propagation), p.points, stale);
+  const Eigen::VectorXd w_ref = solve(start, p.points, stale, {});
+  const Eigen::RowVectorXd edited = edit(start, target, p.points, propagation);
+  const Eigen::VectorXd w = solve(edited, p.points, stale, propagated_points(start, edited, p.points));
   const Eigen::VectorXd dw = w - w_ref;
   t.moved = -1;
   for (const auto& n : p.intended) t.moved = std::max(t.moved, dw(index_of(names, n)));

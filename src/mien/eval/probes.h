@@ -65,9 +65,15 @@ struct ProbeTrial {
 using ProbeEdit = std::function<Eigen::RowVectorXd(const Eigen::RowVectorXd& start, const Eigen::RowVectorXd& target,
                                                    const std::vector<int>& moved, bool propagation)>;
 /// Solves a portrait to weights (E); `placed`: the points the user dragged; `stale`: with propagation
-/// off, the other points of their regions (stale_points), as RefineSolver::solve takes them.
+/// off, the other points of their regions (stale_points); `predicted`: with propagation on, the points
+/// propagation moved (propagated_points); as RefineSolver::solve takes them.
 using ProbeSolve = std::function<Eigen::VectorXd(const Eigen::RowVectorXd& portrait, const std::vector<int>& placed,
-                                                 const std::vector<int>& stale)>;
+                                                 const std::vector<int>& stale, const std::vector<int>& predicted)>;
+
+/// The points that `after` has elsewhere than `before` (by more than 1e-9 cm) and that are not in
+/// `placed`: what propagation moved on its own. Ascending.
+std::vector<int> propagated_points(const Eigen::RowVectorXd& before, const Eigen::RowVectorXd& after,
+                                   const std::vector<int>& placed);
 
 /// Runs one probe from one start (portrait + its true weights, E) and scores it.
 ProbeTrial run_probe(const Probe& p, const Database& db, const Eigen::MatrixXd& Bp, const Eigen::RowVectorXd& p0,

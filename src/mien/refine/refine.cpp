@@ -99,6 +99,15 @@ RefineSolver::RefineSolver(const Database& db, const FaceKit& kit, RefineOptions
       group_cols_.push_back(cols);
       if (opt_.local_prior) group_knn_.prepare(cols);
     }
+    // Each region's mirror region (the left eye's is the right eye), by the layout's mirror points.
+    for (size_t g = 0; g < pts.size(); ++g) {
+      int m = -1;
+      const int q = pts[g].empty() ? -1 : P.points[pts[g][0]].mirror;
+      if (g < static_cast<size_t>(g_lips) && q >= 0)
+        for (size_t h = 0; h < static_cast<size_t>(g_lips); ++h)
+          if (h != g && std::find(pts[h].begin(), pts[h].end(), q) != pts[h].end()) m = static_cast<int>(h);
+      group_mirror_.push_back(m);
+    }
     for (Eigen::Index e = 0; e < E; ++e) {
       int best = -1;
       double best_s = 1e-6;
@@ -261,9 +270,11 @@ Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const 
   return w;
 }
 
-Eigen::VectorXd RefineSolver::local(const Eigen::RowVectorXd& q, Eigen::VectorXd prior, const std::vector<int>& placed) const {
-  std::vector<char> is_placed(q.size() / 2, 0);
+Eigen::VectorXd RefineSolver::local(const Eigen::RowVectorXd& q, Eigen::VectorXd prior, const std::vector<int>& placed,
+                                    const std::vector<int>& predicted) const {
+  std::vector<char> is_placed(q.size() / 2, 0), is_predicted(q.size() / 2, 0);
   for (int i : placed) is_placed[i] = 1;
+  for (int i : predicted) is_predicted[i] = 1;
   // The K frames nearest to q on some of group g's coordinates (positions `use` in its columns).
   auto nearest_blend = [&](int g, const std::vector<int>& use) {
     std::vector<int> cols;
@@ -285,11 +296,22 @@ Eigen::VectorXd RefineSolver::local(const Eigen::RowVectorXd& q, Eigen::VectorXd
     if (any_kept) {
       // Weights the portrait cannot tell apart from the edit (gaze from a lid): from the
       // group's points the user did not place, so a lid dragged shut does not look down.
+      // Points propagation predicted from the placed ones say no more than those: they are left out too.
       std::vector<int> use;
       for (size_t k = 0; k < group_cols_[g].size(); ++k)
-        if (!is_placed[group_cols_[g][k] / 2]) use.push_back(static_cast<int>(k));
+        if (!is_placed[group_cols_[g][k] / 2] && !is_predicted[group_cols_[g][k] / 2]) use.push_back(static_cast<int>(k));
+      int from = g;
+      if (use.size() < 4 && group_mirror_[g] >= 0) {
+        // Nothing of this eye is left untouched: gaze is conjugate, so take it from the mirror
+        // region's untouched points (the other eye), when it has enough.
+        const int m = group_mirror_[g];
+        std::vector<int> use_m;
+        for (size_t k = 0; k < group_cols_[m].size(); ++k)
+          if (!is_placed[group_cols_[m][k] / 2] && !is_predicted[group_cols_[m][k] / 2]) use_m.push_back(static_cast<int>(k));
+        if (use_m.size() >= 4) from = m, use = use_m;
+      }
       if (use.size() < 4) continue;  // nothing left to tell: the whole-face prior stays
-      const Eigen::RowVectorXd w = nearest_blend(g, use);
+      const Eigen::RowVectorXd w = nearest_blend(from, use);
       for (size_t e = 0; e < shape_group_.size(); ++e)
         if (shape_group_[e] == g && keep_[e]) prior(e) = w(e);
     }
@@ -298,11 +320,13 @@ Eigen::VectorXd RefineSolver::local(const Eigen::RowVectorXd& q, Eigen::VectorXd
 }
 
 Match RefineSolver::solve(const Eigen::RowVectorXd& q, const std::vector<int>& placed,
-                          const std::vector<int>& stale) const {
+                          const std::vector<int>& stale, const std::vector<int>& predicted) const {
   Match m = match_portrait(db_, q, opt_.K);
   if (opt_.local_prior && !placed.empty()) {
     if (q.size() != p0_.size() || !q.allFinite()) throw InvalidInput("refine: portrait has the wrong size or a non-finite value");
-    m.expression = local(q, m.expression.transpose(), placed).transpose();
+    for (int i : predicted)
+      if (i < 0 || 2 * i >= q.size()) throw InvalidInput("refine: predicted point " + std::to_string(i) + " out of range");
+    m.expression = local(q, m.expression.transpose(), placed, predicted).transpose();
   }
   double scale = 1.0;
   if (opt_.follow_past_data && m.far && m.distance_to_data > 0)

@@ -87,8 +87,12 @@ class RefineSolver {
   /// `expression` and `markers` replaced by the refined solution. `placed`: the points the
   /// user placed (see RefineOptions::placed_weight); empty for a plain query.
   /// `stale`: points the user left behind in an edited region with propagation off (stale_points).
+  /// `predicted`: with propagation on, the points propagation moved from the placed ones (not placed
+  /// themselves). They are no evidence of their own about what the portrait cannot show (gaze,
+  /// RefineOptions::keep_prior), so those weights take their local prior from the region's other
+  /// points, or, when none are left, from its mirror region's (gaze is conjugate: the other eye).
   Match solve(const Eigen::RowVectorXd& portrait, const std::vector<int>& placed = {},
-              const std::vector<int>& stale = {}) const;
+              const std::vector<int>& stale = {}, const std::vector<int>& predicted = {}) const;
   /// Returns the refined weights (E, in [0,1]) for a query given the prior weights; the prior
   /// counts prior_scale times its usual weight (follow_past_data).
   Eigen::VectorXd refine_weights(const Eigen::RowVectorXd& portrait, const Eigen::VectorXd& prior,
@@ -123,7 +127,9 @@ class RefineSolver {
   std::vector<int> shape_group_;              ///< per weight: its group, or −1 (keeps the global prior).
   /// Returns the prior with each weight taken from the K nearest frames on its group's points
   /// (keep_prior weights: on the group's points that are not placed).
-  Eigen::VectorXd local(const Eigen::RowVectorXd& q, Eigen::VectorXd prior, const std::vector<int>& placed) const;
+  Eigen::VectorXd local(const Eigen::RowVectorXd& q, Eigen::VectorXd prior, const std::vector<int>& placed,
+                        const std::vector<int>& predicted) const;
+  std::vector<int> group_mirror_;             ///< per local-prior group: its mirror region's group, or −1.
   std::vector<std::pair<int, int>> pairs_;  ///< (upper, lower) portrait point pairs that must not cross.
   std::vector<double> bound_;               ///< per pair: the smallest gap (cm) seen in the data.
 };
@@ -136,8 +142,8 @@ class PortraitSolver {
   /// Returns the match for a portrait (1×2P, cm) with the chosen solver; `placed` as in
   /// RefineSolver::solve (the paper's blend ignores them).
   Match solve(const Eigen::RowVectorXd& portrait, const std::vector<int>& placed = {},
-              const std::vector<int>& stale = {}) const {
-    return kind_ == SolverKind::Refine ? refine_.solve(portrait, placed, stale)
+              const std::vector<int>& stale = {}, const std::vector<int>& predicted = {}) const {
+    return kind_ == SolverKind::Refine ? refine_.solve(portrait, placed, stale, predicted)
                                        : match_portrait(db_, portrait, refine_.options().K);
   }
   SolverKind kind() const { return kind_; }
