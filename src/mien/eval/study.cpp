@@ -7,6 +7,7 @@
 
 #include "mien/core/errors.h"
 #include "mien/database/database.h"
+#include "mien/eval/probes.h"
 
 namespace mien {
 
@@ -175,10 +176,17 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
                 library_pinned.insert(portrait.points[p].region);
               }
           }
-        // The studio's solve: with propagation off the rest of each edited region is stale.
+        // Points the last drag's propagation moved (not placed): predictions, not evidence.
+        std::vector<char> predicted(portrait.size(), 0);
+        // The studio's solve: with propagation off the rest of each edited region is stale; with it
+        // on, the points propagation moved are predicted (RefineSolver::solve).
         auto solve_now = [&] {
+          std::vector<int> pred;
+          for (int p = 0; p < portrait.size(); ++p)
+            if (predicted[p] && std::find(placed.begin(), placed.end(), p) == placed.end()) pred.push_back(p);
           return Eigen::VectorXd(solver
-                                     .solve(cur, placed, v.propagation ? std::vector<int>{} : stale_points(portrait, placed))
+                                     .solve(cur, placed, v.propagation ? std::vector<int>{} : stale_points(portrait, placed),
+                                            pred)
                                      .expression.transpose());
         };
         std::vector<Eigen::Vector2d> placed_at(portrait.size());
@@ -282,7 +290,11 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
             if (std::find(placed.begin(), placed.end(), p) == placed.end()) placed.push_back(p);
             user_placed[p] = 1;
           }
+          const Eigen::RowVectorXd before = cur;
           cur = after(moving, to, pins);
+          std::fill(predicted.begin(), predicted.end(), 0);
+          if (v.propagation)
+            for (int p : propagated_points(before, cur, moving)) predicted[p] = 1;
           for (int p : moving) placed_at[p] = to.segment<2>(2 * p).transpose();
           for (int p : pins) pinned_moved = std::max(pinned_moved, 10.0 * (cur.segment<2>(2 * p).transpose() - placed_at[p]).norm());
           w = solve_now();
