@@ -125,3 +125,23 @@ TEST(StudyTest, TheLookaheadUserIsThePortraitUserWithoutPropagationAndFasterWith
   o.user = "oracle";
   EXPECT_THROW(run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o), InvalidInput);
 }
+
+// The ghost-lookahead user judges each candidate drag by the solved face's own portrait (the
+// studio's live ghost), not by the edited portrait; with propagation on from the neutral it needs
+// fewer drags than the portrait user (docs/ACCURACY.md: 8 against 14 at 40 targets), and more
+// of the error is gone after 5 drags.
+TEST(StudyTest, TheGhostLookaheadUserNeedsFewerDragsThanThePortraitUser) {
+  MIEN_REQUIRE_DATA();
+  StudyOptions o = basic_without_symmetric();
+  o.protocols = {"basic"};
+  const auto greedy = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o);
+  o.user = "ghost-lookahead";
+  const auto look = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o);
+  ASSERT_EQ(greedy.size(), look.size());
+  const auto& g = greedy[1];
+  const auto& l = look[1];
+  ASSERT_TRUE(l.propagation && !l.library_start);
+  EXPECT_EQ(l.successes, 2);
+  EXPECT_LT(l.drags[0] + l.drags[1], g.drags[0] + g.drags[1]);
+  EXPECT_LT(l.mean_error_after[5], g.mean_error_after[5]);
+}

@@ -170,7 +170,8 @@ void register_study(CLI::App& app) {
   c->add_option("--user", o->user,
                 "which point the simulated user drags next: portrait (farthest in the edited portrait) or ghost "
                 "(farthest in the posed face's own portrait, as the studio's ghost shows) or lookahead (the drag whose "
-                "propagated result, as the studio shows it live, is closest to the target portrait)")
+                "propagated result, as the studio shows it live, is closest to the target portrait) or ghost-lookahead (the drag "
+                "whose solved face's own portrait, the ghost the studio draws live, is closest to the target portrait)")
       ->capture_default_str();
   c->add_option("--symmetric", o->symmetric,
                 "the user drags with Symmetric on when that puts the mirror point on its target too (0/1)")
@@ -206,8 +207,8 @@ void register_study(CLI::App& app) {
     if (so.targets < 1) throw InvalidInput("--targets: must be >= 1");
     if (!o->scope.empty()) parse_scope(o->scope);  // a bad name fails before the data is read
     so.scope = o->scope;
-    if (o->user != "portrait" && o->user != "ghost" && o->user != "lookahead")
-      throw InvalidInput("--user: portrait, ghost or lookahead, not '" + o->user + "'");
+    if (o->user != "portrait" && o->user != "ghost" && o->user != "lookahead" && o->user != "ghost-lookahead")
+      throw InvalidInput("--user: portrait, ghost, lookahead or ghost-lookahead, not '" + o->user + "'");
     so.user = o->user;
     so.symmetric = o->symmetric;
     so.release_library = o->release;

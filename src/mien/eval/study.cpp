@@ -60,8 +60,9 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
   auto wants = [&](const std::string& p) {
     return std::find(opt.protocols.begin(), opt.protocols.end(), p) != opt.protocols.end();
   };
-  if (opt.user != "portrait" && opt.user != "ghost" && opt.user != "lookahead")
-    throw InvalidInput("study: unknown user '" + opt.user + "' (portrait, ghost or lookahead)");
+  const bool plans = opt.user == "lookahead" || opt.user == "ghost-lookahead";
+  if (opt.user != "portrait" && opt.user != "ghost" && !plans)
+    throw InvalidInput("study: unknown user '" + opt.user + "' (portrait, ghost, lookahead or ghost-lookahead)");
   for (const auto& p : opt.protocols)
     if (p != "basic" && p != "regions" && p != "asymmetric")
       throw InvalidInput("study: unknown protocol '" + p + "' (basic, regions, asymmetric)");
@@ -251,14 +252,29 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
           auto after = [&](const std::vector<int>& moving, const Eigen::RowVectorXd& to, const std::vector<int>& pins) {
             return Eigen::RowVectorXd(v.propagation ? prop.propagate(cur, to, moving, pins) : move_points(cur, to, moving));
           };
-          double best_e = opt.user == "lookahead" ? 1e300 : -1;
+          double best_e = plans ? 1e300 : -1;
           for (int p : v.protocol == "regions" ? queue : all) {
-            if (opt.user == "lookahead") {
-              // The drag whose result (as the studio shows it live, propagated) is closest to the target portrait.
+            if (plans) {
+              // The drag whose result (as the studio shows it live, propagated) is closest to the target
+              // portrait; "ghost-lookahead": whose solved face's own portrait (the studio's ghost, drawn
+              // live) is closest to it.
               std::vector<int> mv, pn;
               Eigen::RowVectorXd to;
               drag_of(p, mv, to, pn);
-              const double e = (after(mv, to, pn) - target).squaredNorm();
+              const Eigen::RowVectorXd res = after(mv, to, pn);
+              double e = 0;
+              if (opt.user == "lookahead") {
+                e = (res - target).squaredNorm();
+              } else {
+                std::vector<int> pl = placed;
+                for (int m : mv)
+                  if (std::find(pl.begin(), pl.end(), m) == pl.end()) pl.push_back(m);
+                const std::vector<int> pred = v.propagation ? propagated_points(cur, res, mv) : std::vector<int>{};
+                const Eigen::VectorXd wq =
+                    solver.solve(res, pl, v.propagation ? std::vector<int>{} : stale_points(portrait, pl), pred)
+                        .expression.transpose();
+                e = (model.portrait_of_weights(wq) - target).squaredNorm();
+              }
               if (e < best_e) best_e = e, pick = p;
               continue;
             }

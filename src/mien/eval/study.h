@@ -36,7 +36,9 @@ struct StudyOptions {
   /// ghost the studio draws, is farthest from the target, among points not yet on target) or
   /// "lookahead" (of the points not yet on target, the one whose drag leaves the edited portrait,
   /// propagated as the studio shows it live, closest to the target portrait: a user who knows
-  /// which point carries a region best; it sees no more than the portrait user, only plans).
+  /// which point carries a region best; it sees no more than the portrait user, only plans) or
+  /// "ghost-lookahead" (the same, judged by the solved face's own portrait, the ghost the studio
+  /// draws live during a drag: the drag whose ghost is closest to the target portrait).
   std::string user = "portrait";
   /// What a studio user does besides dragging one point, each counted as one action like a drag:
   /// "symmetric": when the drag's mirror image puts the mirror point within symmetric_cm of its
