@@ -126,7 +126,8 @@ class RefineSolver {
   ColumnSubsetKnn group_knn_;
   std::vector<int> shape_group_;              ///< per weight: its group, or −1 (keeps the global prior).
   /// Returns the prior with each weight taken from the K nearest frames on its group's points
-  /// (keep_prior weights: on the group's points that are not placed).
+  /// (keep_prior weights: on the group's points neither placed nor predicted, or, with fewer than 4
+  /// of those, on the mirror group's: the other eye).
   Eigen::VectorXd local(const Eigen::RowVectorXd& q, Eigen::VectorXd prior, const std::vector<int>& placed,
                         const std::vector<int>& predicted) const;
   std::vector<int> group_mirror_;             ///< per local-prior group: its mirror region's group, or −1.
