@@ -40,6 +40,7 @@ ExpressionDeltas::ExpressionDeltas(std::vector<std::string> names, const std::ve
     for (size_t a = 0; a < active_.size(); ++a)
       for (int k = 0; k < 3; ++k) basis_(3 * a + k, e) = static_cast<float>(deltas[e](active_[a], k));
   shapes_ = BlockedShapes(basis_);
+  index_slots();
 }
 
 ExpressionDeltas::ExpressionDeltas(std::vector<std::string> names, int num_vertices, std::vector<int> active,
@@ -52,6 +53,7 @@ ExpressionDeltas::ExpressionDeltas(std::vector<std::string> names, int num_verti
     if (active_[a] < 0 || active_[a] >= num_vertices_ || (a && active_[a] <= active_[a - 1]))
       throw InvalidInput("expression deltas: active vertices must be ascending ids below the vertex count");
   shapes_ = BlockedShapes(basis_);
+  index_slots();
 }
 
 void ExpressionDeltas::sum_into(const Eigen::VectorXd& w, Eigen::VectorXf& d) const {
@@ -69,11 +71,16 @@ void ExpressionDeltas::apply(const Eigen::MatrixXd* base, const Eigen::VectorXf&
   double* out[3] = {V.col(0).data(), V.col(1).data(), V.col(2).data()};
   const double* in[3] = {out[0], out[1], out[2]};
   if (base) in[0] = base->col(0).data(), in[1] = base->col(1).data(), in[2] = base->col(2).data();
-  const std::vector<int>& order = shapes_.order();
-  for (size_t s = 0; s < order.size(); ++s) {
-    const int v = active_[order[s]];
-    for (int c = 0; c < 3; ++c) out[c][v] = in[c][v] + d(3 * s + c);
+  const float* x = d.data();
+  for (const int v : vertex_of_slot_) {
+    for (int c = 0; c < 3; ++c) out[c][v] = in[c][v] + x[c];
+    x += 3;
   }
+}
+
+void ExpressionDeltas::index_slots() {
+  vertex_of_slot_.clear();
+  for (const int a : shapes_.order()) vertex_of_slot_.push_back(active_[a]);
 }
 
 void ExpressionDeltas::blend(const Eigen::MatrixXd* base, Eigen::MatrixXd& V, const Eigen::VectorXd& w) const {

@@ -74,6 +74,8 @@ class ExpressionDeltas {
   std::vector<int> active_;
   Eigen::MatrixXf basis_;  ///< (3·|active|)×E: the shapes as given (delta, remapped, exports).
   BlockedShapes shapes_;   ///< the same, stored for the hot sum.
+  std::vector<int> vertex_of_slot_;  ///< the mesh vertex of each slot of the sum.
+  void index_slots();
 };
 
 /// A face ready to pose, in the face kit's frame (cm, y up, facing +z, subject's right at −x).
