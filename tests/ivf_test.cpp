@@ -69,6 +69,21 @@ TEST(IvfTest, NoisyQueriesFindMostTrueNeighboursAndMoreWithMoreProbes) {
   EXPECT_EQ(recall[2], 1.0);
 }
 
+TEST(IvfTest, ThePortableLoopAnswersAsTheVectorOne) {
+  // Machines without AVX2 run the plain scan: the same cells and neighbours (a cell list whose
+  // size is not a multiple of 8 exercises the vector loop's tail).
+  const Eigen::MatrixXd P = clustered(5003, 4);
+  const IvfIndex ivf(P, IvfIndex::Options{});
+  const Eigen::MatrixXd Q = clustered(60, 11);
+  for (int probes : {1, 3, 8}) {
+    for (int i = 0; i < Q.rows(); ++i) {
+      const Neighbors a = ivf.query(Q.row(i), 4, probes), b = ivf.query_portable(Q.row(i), 4, probes);
+      ASSERT_EQ(a.index, b.index) << "query " << i << ", probes " << probes;
+      for (size_t j = 0; j < a.distance.size(); ++j) EXPECT_EQ(a.distance[j], b.distance[j]);
+    }
+  }
+}
+
 TEST(IvfTest, BadInputIsRefused) {
   EXPECT_THROW(IvfIndex(Eigen::MatrixXd(0, 3), IvfIndex::Options{}), InvalidInput);
   Eigen::MatrixXd P = test::gaussian(100, 3, 1);

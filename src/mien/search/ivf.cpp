@@ -1,5 +1,7 @@
 #include "mien/search/ivf.h"
 
+#include <immintrin.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -34,6 +36,64 @@ std::vector<int> nearest_centre(const KdTree& tree, const Eigen::MatrixXd& X, co
   for (auto& th : pool) th.join();
   return c;
 }
+
+// The candidates a query keeps: the `size` smallest values seen, ascending (small: the probes or k).
+struct Hit {
+  float d2;
+  int slot;  ///< a centre, or a stored point
+  int cell;  ///< the stored point's cell (lists only)
+};
+inline void keep(std::vector<Hit>& best, Hit h) {
+  size_t j = best.size() - 1;
+  for (; j > 0 && best[j - 1].d2 > h.d2; --j) best[j] = best[j - 1];
+  best[j] = h;
+}
+
+// m points stored by dimension (coordinate j of point i at X[j·stride + i]) against q:
+// d² = max(0, norm_i − 2 x_i·q + qq), each kept in `best` when below its worst. Plain, and
+// compiled for AVX2+FMA, where 8 points are compared with the worst at once (most are skipped).
+struct Scan {
+  const float* X;
+  size_t stride;
+  int m;
+  const float* norm;
+  int slot0, cell;
+};
+void scan_plain(const Scan& s, const float* q, int d, float qq, std::vector<Hit>& best) {
+  for (int i0 = 0; i0 < s.m; i0 += 8) {
+    const int n = std::min(8, s.m - i0);
+    float acc[8] = {};
+    for (int j = 0; j < d; ++j)
+      for (int t = 0; t < n; ++t) acc[t] += s.X[j * s.stride + i0 + t] * q[j];
+    for (int t = 0; t < n; ++t) {
+      const float d2 = std::max(0.0f, s.norm[i0 + t] - 2 * acc[t] + qq);
+      if (d2 < best.back().d2) keep(best, {d2, s.slot0 + i0 + t, s.cell});
+    }
+  }
+}
+[[gnu::target("avx2,fma")]] void scan_avx2(const Scan& s, const float* q, int d, float qq, std::vector<Hit>& best) {
+  const __m256 minus2 = _mm256_set1_ps(-2.0f), vqq = _mm256_set1_ps(qq), zero = _mm256_setzero_ps();
+  int i0 = 0;
+  for (; i0 + 8 <= s.m; i0 += 8) {
+    __m256 acc = zero;
+    for (int j = 0; j < d; ++j) acc = _mm256_fmadd_ps(_mm256_loadu_ps(s.X + j * s.stride + i0), _mm256_set1_ps(q[j]), acc);
+    const __m256 d2 = _mm256_max_ps(zero, _mm256_add_ps(_mm256_fmadd_ps(minus2, acc, _mm256_loadu_ps(s.norm + i0)), vqq));
+    unsigned mask = static_cast<unsigned>(
+        _mm256_movemask_ps(_mm256_cmp_ps(d2, _mm256_set1_ps(best.back().d2), _CMP_LT_OQ)));
+    if (!mask) continue;
+    alignas(32) float v[8];
+    _mm256_store_ps(v, d2);
+    for (; mask; mask &= mask - 1) {
+      const int t = __builtin_ctz(mask);
+      if (v[t] < best.back().d2) keep(best, {v[t], s.slot0 + i0 + t, s.cell});
+    }
+  }
+  if (i0 < s.m) {  // the last < 8 points
+    Scan tail = s;
+    tail.X += i0, tail.norm += i0, tail.m -= i0, tail.slot0 += i0;
+    scan_plain(tail, q, d, qq, best);
+  }
+}
 }  // namespace
 
 IvfIndex::IvfIndex(const Eigen::MatrixXd& P, const Options& o) : d_(static_cast<int>(P.cols())) {
@@ -63,8 +123,17 @@ IvfIndex::IvfIndex(const Eigen::MatrixXd& P, const Options& o) : d_(static_cast<
       centres_.row(c) = count[c] ? Eigen::RowVectorXd(sum.row(c) / count[c])
                                  : Eigen::RowVectorXd(P.row(sample[std::uniform_int_distribution<int>(0, S - 1)(rng)]));
   }
-  cf_ = centres_.cast<float>();
-  cnorm_ = cf_.rowwise().squaredNorm();
+  // The centres by dimension (ct_[j·L + c]), so the scan reads 8 centres a load.
+  ct_.resize(static_cast<size_t>(L) * d_);
+  cnorm_.resize(L);
+  for (int c = 0; c < L; ++c) {
+    float nn = 0;
+    for (int j = 0; j < d_; ++j) {
+      const float x = static_cast<float>(centres_(c, j));
+      ct_[static_cast<size_t>(j) * L + c] = x, nn += x * x;
+    }
+    cnorm_[c] = nn;
+  }
   // Every point into its cell's list.
   const std::vector<int> cell = nearest_centre(KdTree(centres_), P, order);  // order: any permutation of all rows
   list_start_.assign(L + 1, 0);
@@ -74,11 +143,17 @@ IvfIndex::IvfIndex(const Eigen::MatrixXd& P, const Options& o) : d_(static_cast<
   id_.resize(n);
   x_.resize(static_cast<size_t>(n) * d_);
   norm_.resize(n);
+  // Each cell's points by dimension: coordinate j of the cell's i-th point at x_[s0·d + j·m + i].
   for (int i = 0; i < n; ++i) {
-    const int slot = fill[cell[i]]++;
+    const int c = cell[i], slot = fill[c]++;
+    const int s0 = list_start_[c], m = list_start_[c + 1] - s0;
     id_[slot] = order[i];
-    for (int k = 0; k < d_; ++k) x_[static_cast<size_t>(slot) * d_ + k] = static_cast<float>(P(order[i], k));
-    norm_[slot] = Eigen::Map<const Eigen::VectorXf>(&x_[static_cast<size_t>(slot) * d_], d_).squaredNorm();
+    float nn = 0;
+    for (int j = 0; j < d_; ++j) {
+      const float x = static_cast<float>(P(order[i], j));
+      x_[static_cast<size_t>(s0) * d_ + static_cast<size_t>(j) * m + (slot - s0)] = x, nn += x * x;
+    }
+    norm_[slot] = nn;
   }
 }
 
@@ -87,64 +162,58 @@ IvfIndex::IvfIndex(IvfIndex&&) noexcept = default;
 IvfIndex& IvfIndex::operator=(IvfIndex&&) noexcept = default;
 
 std::size_t IvfIndex::bytes() const {
-  return (x_.size() + norm_.size() + static_cast<std::size_t>(cf_.size() + cnorm_.size())) * sizeof(float) +
+  return (x_.size() + norm_.size() + ct_.size() + cnorm_.size()) * sizeof(float) +
          id_.size() * sizeof(int) + static_cast<std::size_t>(centres_.size()) * sizeof(double);
 }
 
 Neighbors IvfIndex::query(const Eigen::RowVectorXd& q, int k, int probes) const {
+  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  return query_with(q, k, probes, avx2);
+}
+
+Neighbors IvfIndex::query_portable(const Eigen::RowVectorXd& q, int k, int probes) const {
+  return query_with(q, k, probes, false);
+}
+
+Neighbors IvfIndex::query_with(const Eigen::RowVectorXd& q, int k, int probes, bool avx2) const {
   if (q.size() != d_) throw InvalidInput("IvfIndex: query has the wrong dimension");
   if (!q.allFinite()) throw InvalidInput("IvfIndex: query has non-finite coordinates");
   k = std::max(0, std::min(k, size()));
-  // The probed cells: every centre's distance in one product (4,000 × 12 floats at 10^6 frames,
-  // faster than a tree over the centres, whose noisy query opened many leaves).
-  const Eigen::VectorXf qf = q.transpose().cast<float>();
-  const float qq = qf.squaredNorm();
-  const int np = std::max(1, std::min(probes, lists()));
-  thread_local Eigen::VectorXf cd;
-  thread_local std::vector<std::pair<float, int>> near;  // the np nearest centres, sorted
-  cd.noalias() = cf_ * qf;
-  near.assign(np, {std::numeric_limits<float>::infinity(), -1});
-  for (int c = 0; c < lists(); ++c) {
-    const float d2 = cnorm_(c) - 2 * cd(c);  // + |q|², the same for every centre
-    if (!(d2 < near[np - 1].first)) continue;
-    int j = np - 1;
-    for (; j > 0 && near[j - 1].first > d2; --j) near[j] = near[j - 1];
-    near[j] = {d2, c};
-  }
-  // |x − q|² = |x|² − 2 x·q + |q|²: one matrix-vector product per list (vectorised), then
-  // the k best kept sorted by insertion (k is small).
-  thread_local std::vector<std::pair<float, int>> best;
-  best.assign(k, {std::numeric_limits<float>::infinity(), -1});
   if (k == 0) return {};
-  thread_local Eigen::VectorXf dot;
-  for (const auto& [cd2, c] : near) {
-    if (c < 0) continue;
-    const int s0 = list_start_[c], m = list_start_[c + 1] - s0;
+  const auto scan = avx2 ? scan_avx2 : scan_plain;
+  thread_local std::vector<float> qf;
+  qf.resize(d_);
+  float qq = 0;
+  for (int j = 0; j < d_; ++j) qf[j] = static_cast<float>(q(j)), qq += qf[j] * qf[j];
+  // The probed cells: every centre's distance (4,000 × 12 floats at 10^6 frames; a tree over the
+  // centres was slower: its noisy query opened many leaves).
+  const int L = lists(), np = std::max(1, std::min(probes, L));
+  const Hit none{std::numeric_limits<float>::infinity(), -1, -1};
+  thread_local std::vector<Hit> near, best;
+  near.assign(np, none);
+  scan({ct_.data(), static_cast<size_t>(L), L, cnorm_.data(), 0, -1}, qf.data(), d_, qq, near);
+  // Their lists, the k best kept.
+  best.assign(k, none);
+  for (const Hit& h : near) {
+    if (h.slot < 0) continue;
+    const int c = h.slot, s0 = list_start_[c], m = list_start_[c + 1] - s0;
     if (m == 0) continue;
-    const Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> X(
-        &x_[static_cast<size_t>(s0) * d_], m, d_);
-    dot.noalias() = X * qf;
-    for (int i = 0; i < m; ++i) {
-      const float d2 = std::max(0.0f, norm_[s0 + i] - 2 * dot(i) + qq);
-      if (!(d2 < best[k - 1].first)) continue;
-      int j = k - 1;
-      for (; j > 0 && best[j - 1].first > d2; --j) best[j] = best[j - 1];
-      best[j] = {d2, s0 + i};
-    }
+    scan({&x_[static_cast<size_t>(s0) * d_], static_cast<size_t>(m), m, &norm_[s0], s0, c}, qf.data(), d_, qq, best);
   }
   // The winners' distances again, directly: the expansion above cancels digits for points far
   // from the origin, and an exact match must come out exactly 0.
-  for (auto& [d2, slot] : best) {
-    if (slot < 0) continue;
-    const float* x = &x_[static_cast<size_t>(slot) * d_];
+  for (Hit& h : best) {
+    if (h.slot < 0) continue;
+    const int s0 = list_start_[h.cell], m = list_start_[h.cell + 1] - s0;
+    const float* x = &x_[static_cast<size_t>(s0) * d_ + (h.slot - s0)];
     float e = 0;
-    for (int j = 0; j < d_; ++j) e += (x[j] - qf(j)) * (x[j] - qf(j));
-    d2 = e;
+    for (int j = 0; j < d_; ++j) e += (x[static_cast<size_t>(j) * m] - qf[j]) * (x[static_cast<size_t>(j) * m] - qf[j]);
+    h.d2 = e;
   }
-  std::stable_sort(best.begin(), best.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::stable_sort(best.begin(), best.end(), [](const Hit& a, const Hit& b) { return a.d2 < b.d2; });
   Neighbors out;
-  for (const auto& [d2, slot] : best)
-    if (slot >= 0) out.index.push_back(id_[slot]), out.distance.push_back(std::sqrt(double(d2)));
+  for (const Hit& h : best)
+    if (h.slot >= 0) out.index.push_back(id_[h.slot]), out.distance.push_back(std::sqrt(double(h.d2)));
   return out;
 }
 

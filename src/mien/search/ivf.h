@@ -4,7 +4,7 @@
 // are nearest. Approximate: a neighbour in an unscanned cell is missed (recall is measured
 // against the exact tree in `mien bench --scale`). For the large databases where the exact
 // KD-tree's noisy queries open too many leaves (12-D, noise as large as the data's spacing).
-// The probed cells are found by scanning all centres (one product); the build assigns points
+// The probed cells are found by scanning all centres; the build assigns points
 // to cells with an exact KD-tree over the centres.
 #include <Eigen/Core>
 #include <cstdint>
@@ -35,6 +35,8 @@ class IvfIndex {
   /// distances overflow: Database::nearest then asks the exact tree).
   Neighbors query(const Eigen::RowVectorXd& q, int k, int probes) const;
   Neighbors query(const Eigen::RowVectorXd& q, int k) const { return query(q, k, probes_); }
+  /// The same with the portable loop machines without AVX2+FMA run (so tests can check it here).
+  Neighbors query_portable(const Eigen::RowVectorXd& q, int k, int probes) const;
   int size() const { return static_cast<int>(id_.size()); }
   int dims() const { return d_; }
   int lists() const { return static_cast<int>(list_start_.size()) - 1; }
@@ -42,13 +44,14 @@ class IvfIndex {
   std::size_t bytes() const;
 
  private:
+  Neighbors query_with(const Eigen::RowVectorXd& q, int k, int probes, bool avx2) const;
   int d_ = 0, probes_ = 1;
   Eigen::MatrixXd centres_;
-  Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> cf_;  ///< the centres, for the probe scan.
-  Eigen::VectorXf cnorm_;  ///< |centre|².
+  std::vector<float> ct_;     ///< the centres by dimension: coordinate j of centre c at [j·lists + c].
+  std::vector<float> cnorm_;  ///< |centre|².
   std::vector<int> list_start_;  ///< points of cell c: [list_start_[c], list_start_[c+1]).
   std::vector<int> id_;          ///< row of P of each stored point.
-  std::vector<float> x_;         ///< stored points, row-major, by cell.
+  std::vector<float> x_;         ///< stored points by cell, each cell's by dimension.
   std::vector<float> norm_;      ///< |x|² of each stored point.
 };
 
