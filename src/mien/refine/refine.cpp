@@ -9,6 +9,14 @@
 
 namespace mien {
 
+namespace {
+// r += d·h, the inner step of the bounded solve (most of its time: ~60 sweeps of 53 columns). Also
+// compiled for AVX, chosen at load time; no FMA, so both give the same bits.
+[[gnu::target_clones("avx", "default")]] void add_scaled(double* r, const double* h, double d, Eigen::Index n) {
+  for (Eigen::Index j = 0; j < n; ++j) r[j] += d * h[j];
+}
+}  // namespace
+
 SolverKind parse_solver(const std::string& s) {
   if (s == "paper") return SolverKind::Paper;
   if (s == "refine") return SolverKind::Refine;
@@ -223,7 +231,7 @@ Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const 
         const double wi = std::clamp(w(i) - r(i) / H(i, i), 0.0, 1.0);
         const double d = wi - w(i);
         if (d != 0) {
-          r += d * H.col(i);
+          add_scaled(r.data(), H.col(i).data(), d, E);
           w(i) = wi;
           change = std::max(change, std::abs(d));
         }
