@@ -515,6 +515,45 @@ TEST(EyeStateTest, ClosureFollowsTheLidsAndOpenEyesReadOpen) {
   EXPECT_EQ(measure_eyes(RgbImage(64, 64), Eigen::MatrixXd::Constant(68, 2, -100.0)).closure, Eigen::Vector2d::Zero());
 }
 
+// The two image measures open with the same checks (measurable_landmarks): bad sizes and an
+// empty image throw naming the measure, a non-finite landmark gives the empty result.
+TEST(EyeStateTest, MeasuresShareTheirArgumentChecks) {
+  const RgbImage im(64, 64);
+  const Eigen::MatrixXd ok = Eigen::MatrixXd::Constant(68, 2, 32.0);
+  for (const Eigen::MatrixXd& bad : {Eigen::MatrixXd(Eigen::MatrixXd::Zero(5, 2)), Eigen::MatrixXd(Eigen::MatrixXd::Zero(68, 3))}) {
+    EXPECT_THROW(measure_eyes(im, bad), InvalidInput);
+    EXPECT_THROW(measure_mouth(im, bad), InvalidInput);
+  }
+  for (auto call : {+[](const RgbImage& i, const Eigen::MatrixXd& l) { measure_eyes(i, l); },
+                    +[](const RgbImage& i, const Eigen::MatrixXd& l) { measure_mouth(i, l); }}) {
+    try {
+      call(RgbImage(), ok);
+      ADD_FAILURE() << "an empty image was measured";
+    } catch (const InvalidInput& e) {
+      EXPECT_NE(std::string(e.what()).find("empty image"), std::string::npos) << e.what();
+    }
+  }
+  // A landmark that is not finite: the empty result, though the same face's finite landmarks
+  // measure something else (a render of the default face: both measures run on it).
+  MIEN_REQUIRE_DATA();
+  const Scene& s = scene();
+  const RgbImage face = render_face(s.kit.neutral().V, s.tris, s.albedo, 512, 512).image;
+  const auto det = detector().detect(face);
+  ASSERT_TRUE(det);
+  const EyeState ran = measure_eyes(face, det->points);
+  const MouthState ran_mouth = measure_mouth(face, det->points);
+  ASSERT_NE(ran.openness, EyeState{}.openness);
+  ASSERT_GT(ran_mouth.height(), 5);
+  Eigen::MatrixXd nan = det->points;
+  nan(40, 1) = std::nan("");
+  const EyeState e = measure_eyes(face, nan);
+  EXPECT_EQ(e.openness, EyeState{}.openness);
+  EXPECT_EQ(e.closure, EyeState{}.closure);
+  const MouthState m = measure_mouth(face, nan);
+  EXPECT_FALSE(m.found);
+  EXPECT_EQ(m.height(), 0);
+}
+
 // A wink, both eyes shut and a wink on a turned head, through the whole route with the identity
 // fitted too: the shut eye is found shut and the open one open. Without the image's closure the
 // same landmarks give no blink at all (dlib's lid points stay open), and a lid point the user
@@ -611,6 +650,7 @@ TEST(PhotoTest, SquintAndWideEyesAgainstRest) {
     o.fit_identity = false;
     o.eye_closure = eyes.closure;
     o.eye_lids = eye_lids(eyes);
+    o.eye_lids_other_eye = false;  // nor the other eye (OneEyedSquintOrWideWithoutNeutral)
     const PhotoFit blind = s.fitter.fit(det->points, o);  // no rest measure: the lids say nothing
     o.eye_lids_rest = rest;
     const PhotoFit f = s.fitter.fit(det->points, o);
@@ -632,6 +672,201 @@ TEST(PhotoTest, SquintAndWideEyesAgainstRest) {
 
 // --frames takes each frame's image measures: a take of a bearded face opening its mouth (three
 // renders) finds the jaw drop that dlib's lips miss only with them (PhotoTest.BeardedFace).
+// Without a neutral photo the other eye is the rest (eye_lids_other_eye): a one-eyed squint or
+// wide eye, on people of the kit with the identity fitted too (nothing held from a neutral), is
+// read from the difference between the eyes: the fitted lids come closer to the truth's (mm, the
+// expression on the default face). The same lids on expressions that move both eyes alike, or no
+// lid, get nothing added; a squint of both eyes is not read (it needs the neutral photo).
+TEST(PhotoTest, OneEyedSquintOrWideWithoutNeutral) {
+  MIEN_REQUIRE_DATA();
+  const Scene& s = scene();
+  auto lids_mm = [&](const Eigen::VectorXd& w) {  // each lid's reach from its corner line, mm
+    const Eigen::MatrixXd P = s.fitter.model_points(Eigen::VectorXd::Zero(s.kit.num_identities()), w, s.layout.vertex);
+    Eigen::Vector4d r;
+    for (int e = 0; e < 2; ++e) {
+      const int a = e == 0 ? 36 : 42;
+      const double mid = 0.5 * (P(a, 1) + P(a + 3, 1));
+      r[2 * e] = 10 * (0.5 * (P(a + 1, 1) + P(a + 2, 1)) - mid);
+      r[2 * e + 1] = 10 * (mid - 0.5 * (P(a + 4, 1) + P(a + 5, 1)));
+    }
+    return r;
+  };
+  struct Case { const char* name; std::vector<std::pair<std::string, double>> w; bool one_eyed; };
+  const std::vector<Case> cases = {
+      {"left squint", {{"eyeSquint_L", 1}}, true},
+      {"right squint 0.7", {{"eyeSquint_R", 0.7}}, true},
+      {"left eye wide 0.6", {{"eyeWide_L", 0.6}}, false},
+      {"right eye wide", {{"eyeWide_R", 1}}, false},  // not read: it may be the left eye's half blink
+      {"right cheek 0.8", {{"cheekSquint_R", 0.8}}, true},
+      {"neutral", {}, false},
+      {"smile", {{"mouthSmile_L", 0.8}, {"mouthSmile_R", 0.8}}, false},
+      {"left smile", {{"mouthSmile_L", 0.8}}, false},
+      {"brows up", {{"browInnerUp_L", 0.8}, {"browInnerUp_R", 0.8}, {"browOuterUp_L", 0.6}, {"browOuterUp_R", 0.6}}, false},
+      {"left blink", {{"eyeBlink_L", 0.9}}, false},
+      {"left half blink", {{"eyeBlink_L", 0.35}}, false},
+      {"both squint", {{"eyeSquint_L", 1}, {"eyeSquint_R", 1}}, false},
+  };
+  double sum_on = 0, sum_off = 0;
+  for (const Case& c : cases) {
+    double on_mm = 0, off_mm = 0, change = 0;
+    for (int seed : {0, 5, 11, 23}) {  // the kit's mean face and three random people
+      Eigen::VectorXd id = Eigen::VectorXd::Zero(s.kit.num_identities());
+      std::mt19937 rng(seed);
+      std::normal_distribution<double> nd;
+      if (seed) for (int k = 0; k < id.size(); ++k) id[k] = nd(rng);
+      const Eigen::VectorXd w = weights_of(s.kit, c.w);
+      const RgbImage im = render_face(s.kit.pose(s.kit.identity_shape(id), w), s.tris, s.albedo, 512, 512).image;
+      FaceLandmarks det;
+      PhotoFitOptions o;
+      const PhotoFit on = fit_image(im, o, &det);
+      o.eye_lids_other_eye = false;
+      const PhotoFit off = fit_image(im, o);
+      on_mm += (lids_mm(on.weights) - lids_mm(w)).cwiseAbs().mean() / 4;
+      off_mm += (lids_mm(off.weights) - lids_mm(w)).cwiseAbs().mean() / 4;
+      change = std::max(change, (on.weights - off.weights).cwiseAbs().maxCoeff());
+      EXPECT_LT(on.reprojection, 0.05) << c.name << ", person " << seed;
+    }
+    std::printf("[ other eye ] %-18s lid error %.2f mm, without the other eye %.2f mm; largest weight change %.2f\n", c.name, on_mm,
+                off_mm, change);
+    if (c.one_eyed) {
+      sum_on += on_mm, sum_off += off_mm;
+      EXPECT_LE(on_mm, off_mm + 0.02) << c.name;
+    } else {
+      EXPECT_LT(change, 0.1) << c.name;  // nothing invented
+    }
+  }
+  std::printf("[ other eye ] one-eyed cases: lid error %.3f mm, without %.3f mm\n", sum_on / 3, sum_off / 3);
+  EXPECT_LT(sum_on, 0.85 * sum_off);
+  // A turned head's eyes differ in the image (the far one foreshortened): the other eye is not a
+  // rest there; real photos turned 19–33° and the two frontal ones are left as they were.
+  const std::string dir = test::data_dir() + "/test-photos/face-api";
+  std::vector<std::string> paths = {"/usr/lib/python3/dist-packages/skimage/data/astronaut.png",
+                                    "/usr/share/matplotlib/mpl-data/sample_data/grace_hopper.jpg"};
+  for (int i : {1, 2, 3, 5, 6}) paths.push_back(dir + "/sample" + std::to_string(i) + ".jpg");
+  for (const std::string& p : paths) {
+    if (!std::filesystem::exists(p)) continue;
+    const RgbImage im = read_image(p);
+    PhotoFitOptions o;
+    const PhotoFit on = fit_image(im, o);
+    o.eye_lids_other_eye = false;
+    const PhotoFit off = fit_image(im, o);
+    EXPECT_LT((on.weights - off.weights).cwiseAbs().maxCoeff(), 0.1) << p;
+  }
+}
+
+// Dark glasses-like frames drawn over a render (no photo with glasses is on this machine but
+// Grace Hopper's): a rounded rectangle around each eye, a bridge and the temples out to the
+// face's outline, `px` thick. L: the true landmarks (68×2 pixels) of the render.
+void draw_glasses(RgbImage& im, const Eigen::MatrixXd& L, double px) {
+  auto stamp = [&](const Eigen::Vector2d& q) {
+    for (int y = static_cast<int>(q.y() - px); y <= q.y() + px; ++y)
+      for (int x = static_cast<int>(q.x() - px); x <= q.x() + px; ++x)
+        if (x >= 0 && y >= 0 && x < im.width && y < im.height && (Eigen::Vector2d(x, y) - q).norm() <= px / 2)
+          std::fill_n(im.at(x, y), 3, static_cast<std::uint8_t>(25));
+  };
+  auto line = [&](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+    const int n = static_cast<int>((b - a).norm() * 2) + 1;
+    for (int k = 0; k <= n; ++k) stamp(a + (b - a) * (k / static_cast<double>(n)));
+  };
+  Eigen::Vector2d side[2][2];  // per eye (0: image left), the frame's left and right edge
+  for (int e = 0; e < 2; ++e) {
+    const Eigen::Vector2d a = L.row(e == 0 ? 36 : 42).transpose(), b = L.row(e == 0 ? 39 : 45).transpose();
+    const Eigen::Vector2d c = 0.5 * (a + b), u = (b - a).normalized(), n(-u.y(), u.x());
+    const double w = (b - a).norm(), ha = 0.85 * w, hb = 0.6 * w;
+    Eigen::Vector2d last;
+    for (int k = 0; k <= 200; ++k) {  // a superellipse, exponent 4: a rounded rectangle
+      const double t = 2 * M_PI * k / 200, ct = std::cos(t), st = std::sin(t);
+      const Eigen::Vector2d q = c + ha * std::copysign(std::sqrt(std::abs(ct)), ct) * u + hb * std::copysign(std::sqrt(std::abs(st)), st) * n;
+      if (k) line(last, q);
+      last = q;
+    }
+    // [0]: the frame's image-left edge, [1]: its right (u runs image-left to right for both eyes).
+    side[e][0] = c - ha * u;
+    side[e][1] = c + ha * u;
+  }
+  line(side[0][1], side[1][0]);  // the bridge
+  line(side[0][0], 0.6 * Eigen::Vector2d(L.row(0).transpose()) + 0.4 * side[0][0]);   // the temples
+  line(side[1][1], 0.6 * Eigen::Vector2d(L.row(16).transpose()) + 0.4 * side[1][1]);
+}
+
+// Returns the image area-averaged down by an integer factor (a photo of a smaller face).
+RgbImage downscale(const RgbImage& im, int f) {
+  RgbImage out(im.width / f, im.height / f);
+  for (int y = 0; y < out.height; ++y)
+    for (int x = 0; x < out.width; ++x)
+      for (int k = 0; k < 3; ++k) {
+        int sum = 0;
+        for (int j = 0; j < f; ++j)
+          for (int i = 0; i < f; ++i) sum += im.at(x * f + i, y * f + j)[k];
+        out.at(x, y)[k] = static_cast<std::uint8_t>((sum + f * f / 2) / (f * f));
+      }
+  return out;
+}
+
+// What the robustness list names and no photo here shows: glasses (dark frames drawn on),
+// strong expressions, a head rolled 30°, small faces (the render area-averaged down). The whole
+// route, identity at the kit's mean; each case's weight error and face error against the truth.
+TEST(PhotoTest, GlassesStrongExpressionsRollAndSmallFaces) {
+  MIEN_REQUIRE_DATA();
+  const Scene& s = scene();
+  const Eigen::VectorXd c0 = Eigen::VectorXd::Zero(s.kit.num_identities());
+  // reads = false: found but misread (printed, docs/PHOTO.md reports it; the pose still asserted).
+  struct Case { const char* name; std::vector<std::pair<std::string, double>> w; bool glasses; double roll; int shrink; bool reads = true; };
+  const std::vector<std::pair<std::string, double>> smile = {{"mouthSmile_L", 0.8}, {"mouthSmile_R", 0.8}};
+  const std::vector<std::pair<std::string, double>> brows = {{"browInnerUp_L", 0.8}, {"browInnerUp_R", 0.8}, {"browOuterUp_L", 0.6}, {"browOuterUp_R", 0.6}};
+  const std::vector<Case> cases = {
+      {"glasses, neutral", {}, true, 0, 1},
+      {"glasses, smile", smile, true, 0, 1},
+      {"glasses, brows up", brows, true, 0, 1},
+      {"glasses, left blink", {{"eyeBlink_L", 0.9}}, true, 0, 1},
+      {"glasses, jaw open", {{"jawOpen", 0.5}}, true, 0, 1},
+      {"strong: jaw 1 + smile 1", {{"jawOpen", 1}, {"mouthSmile_L", 1}, {"mouthSmile_R", 1}}, false, 0, 1},
+      {"strong: brows down 1", {{"browDown_L", 1}, {"browDown_R", 1}}, false, 0, 1, false},
+      {"strong: pucker 1", {{"mouthPucker", 1}}, false, 0, 1, false},
+      {"rolled 30°, smile", smile, false, 30, 1},
+      {"rolled 30°, jaw open", {{"jawOpen", 0.5}}, false, 30, 1},
+      {"rolled -30°, brows up", brows, false, -30, 1, false},
+      {"small (÷3), smile", smile, false, 0, 3},
+      {"small (÷4), jaw open", {{"jawOpen", 0.5}}, false, 0, 4},
+      {"small (÷3), glasses, smile", smile, true, 0, 3},
+      {"small (÷4), glasses, smile", smile, true, 0, 4, false},
+  };
+  for (const Case& c : cases) {
+    const Eigen::VectorXd w = weights_of(s.kit, c.w);
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(c.roll * M_PI / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    const FaceRender r = render_face(s.kit.pose(s.kit.neutral().V, w), s.tris, s.albedo, 512, 512, R);
+    RgbImage im = r.image;
+    if (c.glasses) draw_glasses(im, r.camera.project(s.fitter.model_points(c0, w, s.layout.vertex)), 4);
+    if (c.shrink > 1) im = downscale(im, c.shrink);
+    if (std::string(c.name) == "glasses, smile")
+      write_png((std::filesystem::temp_directory_path() / "mien_glasses_smile.png").string(), im);
+    PhotoFitOptions o;
+    o.fit_identity = false;
+    PhotoFit f;
+    try {
+      f = fit_image(im, o);
+    } catch (const SolverError&) {
+      std::printf("[ robust ] %-28s no face found (%d px image)\n", c.name, im.width);
+      ADD_FAILURE() << c.name << ": no face found";
+      continue;
+    }
+    const double err = face_error_mm(s.kit, f.weights, w), none = face_error_mm(s.kit, Eigen::VectorXd::Zero(53), w);
+    const Eigen::Vector3d a = f.angles_deg();
+    std::printf("[ robust ] %-28s %3d px: roll %5.1f°, reprojection %.3f, mean |Δw| %.3f, max |Δw| %.2f, face %.2f mm (\"neutral\" %.2f):",
+                c.name, im.width, a[2], f.reprojection, (f.weights - w).cwiseAbs().mean(), (f.weights - w).cwiseAbs().maxCoeff(), err, none);
+    for (int e = 0; e < f.weights.size(); ++e)
+      if (f.weights[e] >= 0.1) std::printf(" %s %.2f", s.kit.expression_names()[e].c_str(), f.weights[e]);
+    std::printf("\n");
+    EXPECT_NEAR(a[2], c.roll, 3) << c.name;
+    if (!c.reads) continue;
+    EXPECT_LT(f.reprojection, 0.05) << c.name;
+    if (none > 0.5) EXPECT_LT(err, 0.6 * none) << c.name;
+    else EXPECT_LT(err, 0.5) << c.name;
+    for (const auto& [n, v] : c.w)
+      if (n.rfind("eyeBlink", 0) == 0) EXPECT_GT(f.weights[s.kit.expression_index(n)], 0.7) << c.name;  // through the frames
+  }
+}
+
 TEST(PhotoTest, SequenceTakesEachFramesImageMeasures) {
   MIEN_REQUIRE_DATA();
   const Scene& s = scene();

@@ -7,6 +7,7 @@
 
 #include "mien/core/errors.h"
 #include "mien/database/database.h"
+#include "mien/eval/probes.h"
 
 namespace mien {
 
@@ -59,8 +60,9 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
   auto wants = [&](const std::string& p) {
     return std::find(opt.protocols.begin(), opt.protocols.end(), p) != opt.protocols.end();
   };
-  if (opt.user != "portrait" && opt.user != "ghost" && opt.user != "lookahead")
-    throw InvalidInput("study: unknown user '" + opt.user + "' (portrait, ghost or lookahead)");
+  const bool plans = opt.user == "lookahead" || opt.user == "ghost-lookahead";
+  if (opt.user != "portrait" && opt.user != "ghost" && !plans)
+    throw InvalidInput("study: unknown user '" + opt.user + "' (portrait, ghost, lookahead or ghost-lookahead)");
   for (const auto& p : opt.protocols)
     if (p != "basic" && p != "regions" && p != "asymmetric")
       throw InvalidInput("study: unknown protocol '" + p + "' (basic, regions, asymmetric)");
@@ -175,10 +177,17 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
                 library_pinned.insert(portrait.points[p].region);
               }
           }
-        // The studio's solve: with propagation off the rest of each edited region is stale.
+        // Points the last drag's propagation moved (not placed): predictions, not evidence.
+        std::vector<char> predicted(portrait.size(), 0);
+        // The studio's solve: with propagation off the rest of each edited region is stale; with it
+        // on, the points propagation moved are predicted (RefineSolver::solve).
         auto solve_now = [&] {
+          std::vector<int> pred;
+          for (int p = 0; p < portrait.size(); ++p)
+            if (predicted[p] && std::find(placed.begin(), placed.end(), p) == placed.end()) pred.push_back(p);
           return Eigen::VectorXd(solver
-                                     .solve(cur, placed, v.propagation ? std::vector<int>{} : stale_points(portrait, placed))
+                                     .solve(cur, placed, v.propagation ? std::vector<int>{} : stale_points(portrait, placed),
+                                            pred)
                                      .expression.transpose());
         };
         std::vector<Eigen::Vector2d> placed_at(portrait.size());
@@ -243,14 +252,29 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
           auto after = [&](const std::vector<int>& moving, const Eigen::RowVectorXd& to, const std::vector<int>& pins) {
             return Eigen::RowVectorXd(v.propagation ? prop.propagate(cur, to, moving, pins) : move_points(cur, to, moving));
           };
-          double best_e = opt.user == "lookahead" ? 1e300 : -1;
+          double best_e = plans ? 1e300 : -1;
           for (int p : v.protocol == "regions" ? queue : all) {
-            if (opt.user == "lookahead") {
-              // The drag whose result (as the studio shows it live, propagated) is closest to the target portrait.
+            if (plans) {
+              // The drag whose result (as the studio shows it live, propagated) is closest to the target
+              // portrait; "ghost-lookahead": whose solved face's own portrait (the studio's ghost, drawn
+              // live) is closest to it.
               std::vector<int> mv, pn;
               Eigen::RowVectorXd to;
               drag_of(p, mv, to, pn);
-              const double e = (after(mv, to, pn) - target).squaredNorm();
+              const Eigen::RowVectorXd res = after(mv, to, pn);
+              double e = 0;
+              if (opt.user == "lookahead") {
+                e = (res - target).squaredNorm();
+              } else {
+                std::vector<int> pl = placed;
+                for (int m : mv)
+                  if (std::find(pl.begin(), pl.end(), m) == pl.end()) pl.push_back(m);
+                const std::vector<int> pred = v.propagation ? propagated_points(cur, res, mv) : std::vector<int>{};
+                const Eigen::VectorXd wq =
+                    solver.solve(res, pl, v.propagation ? std::vector<int>{} : stale_points(portrait, pl), pred)
+                        .expression.transpose();
+                e = (model.portrait_of_weights(wq) - target).squaredNorm();
+              }
               if (e < best_e) best_e = e, pick = p;
               continue;
             }
@@ -282,7 +306,11 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
             if (std::find(placed.begin(), placed.end(), p) == placed.end()) placed.push_back(p);
             user_placed[p] = 1;
           }
+          const Eigen::RowVectorXd before = cur;
           cur = after(moving, to, pins);
+          std::fill(predicted.begin(), predicted.end(), 0);
+          if (v.propagation)
+            for (int p : propagated_points(before, cur, moving)) predicted[p] = 1;
           for (int p : moving) placed_at[p] = to.segment<2>(2 * p).transpose();
           for (int p : pins) pinned_moved = std::max(pinned_moved, 10.0 * (cur.segment<2>(2 * p).transpose() - placed_at[p]).norm());
           w = solve_now();
