@@ -826,6 +826,7 @@ TEST(PhotoTest, GlassesStrongExpressionsRollAndSmallFaces) {
       {"rolled 30°, smile", smile, false, 30, 1},
       {"rolled 30°, jaw open", {{"jawOpen", 0.5}}, false, 30, 1},
       {"rolled -30°, brows up", brows, false, -30, 1, false},
+      {"rolled -30°, jaw open", {{"jawOpen", 0.5}}, false, -30, 1},
       {"small (÷3), smile", smile, false, 0, 3},
       {"small (÷4), jaw open", {{"jawOpen", 0.5}}, false, 0, 4},
       {"small (÷3), glasses, smile", smile, true, 0, 3},
@@ -858,6 +859,11 @@ TEST(PhotoTest, GlassesStrongExpressionsRollAndSmallFaces) {
       if (f.weights[e] >= 0.1) std::printf(" %s %.2f", s.kit.expression_names()[e].c_str(), f.weights[e]);
     std::printf("\n");
     EXPECT_NEAR(a[2], c.roll, 3) << c.name;
+    // A rolled head's landmarks come from the face turned upright (LandmarkDetector): no jaw or
+    // mouth pushed sideways (before, a straight jaw drop rolled 30° read jawRight 0.52).
+    double sideways = 0;
+    for (const char* n : {"jawLeft", "jawRight", "mouthLeft", "mouthRight"}) sideways += f.weights[s.kit.expression_index(n)];
+    if (c.roll != 0) EXPECT_LT(sideways, 0.15) << c.name;
     if (!c.reads) continue;
     EXPECT_LT(f.reprojection, 0.05) << c.name;
     if (none > 0.5) EXPECT_LT(err, 0.6 * none) << c.name;
