@@ -70,8 +70,9 @@ TEST(IvfTest, NoisyQueriesFindMostTrueNeighboursAndMoreWithMoreProbes) {
 }
 
 TEST(IvfTest, ThePortableLoopAnswersAsTheVectorOne) {
-  // Machines without AVX2 run the plain scan: the same cells and neighbours (a cell list whose
-  // size is not a multiple of 8 exercises the vector loop's tail).
+  // Machines without AVX2 run the plain scan: the same cells and neighbours, bit for bit (a cell
+  // list whose size is not a multiple of 8 exercises the vector loop's tail).
+  if (!__builtin_cpu_supports("avx2")) GTEST_SKIP() << "no AVX2 here: query() is the portable loop";
   const Eigen::MatrixXd P = clustered(5003, 4);
   const IvfIndex ivf(P, IvfIndex::Options{});
   const Eigen::MatrixXd Q = clustered(60, 11);

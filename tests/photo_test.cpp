@@ -7,6 +7,7 @@
 #include <iostream>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <map>
 #include <random>
 #include <tuple>
@@ -670,8 +671,6 @@ TEST(PhotoTest, SquintAndWideEyesAgainstRest) {
   }
 }
 
-// --frames takes each frame's image measures: a take of a bearded face opening its mouth (three
-// renders) finds the jaw drop that dlib's lips miss only with them (PhotoTest.BeardedFace).
 // Without a neutral photo the other eye is the rest (eye_lids_other_eye): a one-eyed squint or
 // wide eye, on people of the kit with the identity fitted too (nothing held from a neutral), is
 // read from the difference between the eyes: the fitted lids come closer to the truth's (mm, the
@@ -839,8 +838,8 @@ TEST(PhotoTest, GlassesStrongExpressionsRollAndSmallFaces) {
     RgbImage im = r.image;
     if (c.glasses) draw_glasses(im, r.camera.project(s.fitter.model_points(c0, w, s.layout.vertex)), 4);
     if (c.shrink > 1) im = downscale(im, c.shrink);
-    if (std::string(c.name) == "glasses, smile")
-      write_png((std::filesystem::temp_directory_path() / "mien_glasses_smile.png").string(), im);
+    if (const char* dir = std::getenv("MIEN_TEST_SHOT_DIR"); dir && std::string(c.name) == "glasses, smile")
+      write_png((std::filesystem::path(dir) / "mien_glasses_smile.png").string(), im);  // to look at
     PhotoFitOptions o;
     o.fit_identity = false;
     PhotoFit f;
@@ -873,6 +872,8 @@ TEST(PhotoTest, GlassesStrongExpressionsRollAndSmallFaces) {
   }
 }
 
+// --frames takes each frame's image measures: a take of a bearded face opening its mouth (three
+// renders) finds the jaw drop that dlib's lips miss only with them (PhotoTest.BeardedFace).
 TEST(PhotoTest, SequenceTakesEachFramesImageMeasures) {
   MIEN_REQUIRE_DATA();
   const Scene& s = scene();

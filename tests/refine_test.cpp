@@ -215,6 +215,10 @@ TEST(RefineTest, StalePointsAreTheRestOfTheEditedRegionsAndOnlyReweighTheFit) {
   // At the default weight they do reweigh it.
   EXPECT_GT((Eigen::VectorXd(a.solve(q, placed, stale).expression.transpose()) - plain).cwiseAbs().maxCoeff(), 1e-6);
   EXPECT_THROW(a.solve(q, placed, {L.size()}), InvalidInput);
+  // Out-of-range points are refused before anything indexes by them (the local prior did).
+  EXPECT_THROW(a.solve(q, {-1}), InvalidInput);
+  EXPECT_THROW(a.solve(q, {L.size()}), InvalidInput);
+  EXPECT_THROW(a.solve(q, {}, {}, {L.size()}), InvalidInput) << "predicted, even with nothing placed";
 }
 
 TEST(RefineTest, PastTheDataTheSolveFollowsThePortraitWithinBounds) {

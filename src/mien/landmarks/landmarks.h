@@ -45,8 +45,10 @@ class LandmarkDetector {
   /// detect_pixels: the downscaled detection image's area bound (0 = detect at full size).
   std::optional<FaceLandmarks> detect(const RgbImage& image, double detect_pixels = 640.0 * 480.0) const;
 
-  /// Returns the landmarks inside a given face box (skips detection): for re-fitting a face
-  /// whose box is known, e.g. from the previous video frame.
+  /// Returns the landmarks inside a given face box (skips the detection of the box): for
+  /// re-fitting a face whose box is known, e.g. from the previous video frame. A face rolled past
+  /// 10° is read a second time turned upright, which runs the detector on the upright crop (as
+  /// detect() does, not safe to call from two threads at once).
   FaceLandmarks landmarks_in_box(const RgbImage& image, const Eigen::AlignedBox2d& box) const;
 
   const DetectTimings& last_timings() const { return timings_; }

@@ -186,11 +186,7 @@ Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const 
                                              const std::vector<int>& stale) const {
   const Eigen::Index E = Bp_.cols();
   if (prior.size() != E) throw InvalidInput("refine: prior has the wrong number of weights");
-  if (q.size() != p0_.size() || !q.allFinite()) throw InvalidInput("refine: portrait has the wrong size or a non-finite value");
-  for (int i : placed)
-    if (i < 0 || 2 * i >= q.size()) throw InvalidInput("refine: placed point " + std::to_string(i) + " out of range");
-  for (int i : stale)
-    if (i < 0 || 2 * i >= q.size()) throw InvalidInput("refine: stale point " + std::to_string(i) + " out of range");
+  check_query(q, placed, stale, {});
   Eigen::MatrixXd H;
   Eigen::VectorXd g;
   if (placed.empty() && prior_scale == 1.0) {
@@ -327,13 +323,21 @@ Eigen::VectorXd RefineSolver::local(const Eigen::RowVectorXd& q, Eigen::VectorXd
   return prior;
 }
 
+void RefineSolver::check_query(const Eigen::RowVectorXd& q, const std::vector<int>& placed,
+                               const std::vector<int>& stale, const std::vector<int>& predicted) const {
+  if (q.size() != p0_.size() || !q.allFinite()) throw InvalidInput("refine: portrait has the wrong size or a non-finite value");
+  auto in_range = [&](const std::vector<int>& points, const char* what) {
+    for (int i : points)
+      if (i < 0 || 2 * i >= q.size()) throw InvalidInput(std::string("refine: ") + what + " point " + std::to_string(i) + " out of range");
+  };
+  in_range(placed, "placed"), in_range(stale, "stale"), in_range(predicted, "predicted");
+}
+
 Match RefineSolver::solve(const Eigen::RowVectorXd& q, const std::vector<int>& placed,
                           const std::vector<int>& stale, const std::vector<int>& predicted) const {
+  check_query(q, placed, stale, predicted);  // before local(), which indexes by the points
   Match m = match_portrait(db_, q, opt_.K);
   if (opt_.local_prior && !placed.empty()) {
-    if (q.size() != p0_.size() || !q.allFinite()) throw InvalidInput("refine: portrait has the wrong size or a non-finite value");
-    for (int i : predicted)
-      if (i < 0 || 2 * i >= q.size()) throw InvalidInput("refine: predicted point " + std::to_string(i) + " out of range");
     m.expression = local(q, m.expression.transpose(), placed, predicted).transpose();
   }
   double scale = 1.0;

@@ -126,10 +126,13 @@ class RefineSolver {
   ColumnSubsetKnn group_knn_;
   std::vector<int> shape_group_;              ///< per weight: its group, or −1 (keeps the global prior).
   /// Returns the prior with each weight taken from the K nearest frames on its group's points
-  /// (keep_prior weights: on the group's points neither placed nor predicted, or, with fewer than 4
-  /// of those, on the mirror group's: the other eye).
+  /// (keep_prior weights: on the group's points neither placed nor predicted, or, with fewer than 2
+  /// of those (4 coordinates), on the mirror group's: the other eye).
   Eigen::VectorXd local(const Eigen::RowVectorXd& q, Eigen::VectorXd prior, const std::vector<int>& placed,
                         const std::vector<int>& predicted) const;
+  /// Throws InvalidInput unless q is a finite portrait and every point index is in range.
+  void check_query(const Eigen::RowVectorXd& q, const std::vector<int>& placed, const std::vector<int>& stale,
+                   const std::vector<int>& predicted) const;
   std::vector<int> group_mirror_;             ///< per local-prior group: its mirror region's group, or −1.
   std::vector<std::pair<int, int>> pairs_;  ///< (upper, lower) portrait point pairs that must not cross.
   std::vector<double> bound_;               ///< per pair: the smallest gap (cm) seen in the data.

@@ -51,7 +51,9 @@ inline void keep(std::vector<Hit>& best, Hit h) {
 
 // m points stored by dimension (coordinate j of point i at X[j·stride + i]) against q:
 // d² = max(0, norm_i − 2 x_i·q + qq), each kept in `best` when below its worst. Plain, and
-// compiled for AVX2+FMA, where 8 points are compared with the worst at once (most are skipped).
+// compiled for AVX2, where 8 points are compared with the worst at once (most are skipped).
+// The same operations in the same order in both (the plain loop is not contracted to FMA on
+// the baseline target), so both give the same bits.
 struct Scan {
   const float* X;
   size_t stride;
@@ -71,13 +73,16 @@ void scan_plain(const Scan& s, const float* q, int d, float qq, std::vector<Hit>
     }
   }
 }
-[[gnu::target("avx2,fma")]] void scan_avx2(const Scan& s, const float* q, int d, float qq, std::vector<Hit>& best) {
+[[gnu::target("avx2")]] void scan_avx2(const Scan& s, const float* q, int d, float qq, std::vector<Hit>& best) {
   const __m256 minus2 = _mm256_set1_ps(-2.0f), vqq = _mm256_set1_ps(qq), zero = _mm256_setzero_ps();
   int i0 = 0;
   for (; i0 + 8 <= s.m; i0 += 8) {
     __m256 acc = zero;
-    for (int j = 0; j < d; ++j) acc = _mm256_fmadd_ps(_mm256_loadu_ps(s.X + j * s.stride + i0), _mm256_set1_ps(q[j]), acc);
-    const __m256 d2 = _mm256_max_ps(zero, _mm256_add_ps(_mm256_fmadd_ps(minus2, acc, _mm256_loadu_ps(s.norm + i0)), vqq));
+    // Multiply then add, as the plain loop rounds (no FMA): both keep the same candidates.
+    for (int j = 0; j < d; ++j)
+      acc = _mm256_add_ps(acc, _mm256_mul_ps(_mm256_loadu_ps(s.X + j * s.stride + i0), _mm256_set1_ps(q[j])));
+    const __m256 d2 =
+        _mm256_max_ps(zero, _mm256_add_ps(_mm256_add_ps(_mm256_loadu_ps(s.norm + i0), _mm256_mul_ps(minus2, acc)), vqq));
     unsigned mask = static_cast<unsigned>(
         _mm256_movemask_ps(_mm256_cmp_ps(d2, _mm256_set1_ps(best.back().d2), _CMP_LT_OQ)));
     if (!mask) continue;
@@ -167,7 +172,7 @@ std::size_t IvfIndex::bytes() const {
 }
 
 Neighbors IvfIndex::query(const Eigen::RowVectorXd& q, int k, int probes) const {
-  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  static const bool avx2 = __builtin_cpu_supports("avx2");
   return query_with(q, k, probes, avx2);
 }
 

@@ -35,7 +35,7 @@ class IvfIndex {
   /// distances overflow: Database::nearest then asks the exact tree).
   Neighbors query(const Eigen::RowVectorXd& q, int k, int probes) const;
   Neighbors query(const Eigen::RowVectorXd& q, int k) const { return query(q, k, probes_); }
-  /// The same with the portable loop machines without AVX2+FMA run (so tests can check it here).
+  /// The same with the portable loop machines without AVX2 run (so tests can check it here).
   Neighbors query_portable(const Eigen::RowVectorXd& q, int k, int probes) const;
   int size() const { return static_cast<int>(id_.size()); }
   int dims() const { return d_; }
