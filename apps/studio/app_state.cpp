@@ -10,6 +10,7 @@
 
 #include "mien/core/errors.h"
 #include "mien/draw/draw.h"
+#include "mien/eval/probes.h"
 #include "mien/io/file.h"
 #include "mien/io/livelink.h"
 #include "mien/io/obj.h"
@@ -94,6 +95,7 @@ void init_state(AppState& s, const Database& db, const FaceKit& kit) {
   s.doc.portrait = db.neutral_portrait;
   s.doc.faces = {{"Default", {}}};
   s.selection.clear();
+  s.predicted.clear();
   s.undo_stack.clear();
   s.redo_stack.clear();
   sync_faces(s);
@@ -175,9 +177,11 @@ void requery(AppState& s) {
   const auto t0 = std::chrono::steady_clock::now();
   s.solver->set_kind(s.doc.toggles.paper_solver ? SolverKind::Paper : SolverKind::Refine);
   // With propagation off, a pinned point's region stays behind where it was: stale, not evidence.
+  // What propagation moved from the pinned points is no evidence of its own either (gaze).
   s.status.match = s.solver->solve(s.doc.portrait, s.doc.pinned,
                                    s.doc.toggles.propagation ? std::vector<int>{}
-                                                             : stale_points(s.db->portrait_layout, s.doc.pinned));
+                                                             : stale_points(s.db->portrait_layout, s.doc.pinned),
+                                   predicted_points(s));
   s.status.query_ms = ms_since(t0);
   // The ghost: what the posed face itself draws (the kit's linear portrait of the weights).
   s.status.own_portrait = s.solver->refiner().portrait_of_weights(s.status.match.expression.transpose());
@@ -190,6 +194,16 @@ void requery(AppState& s) {
   s.status.valid = true;
   s.update_log_ms.push_back(s.status.update_ms);
   ++s.pose_version;
+}
+
+std::vector<int> predicted_points(const AppState& s) {
+  std::vector<int> out;
+  if (s.predicted_at.size() != s.doc.portrait.size()) return out;
+  for (int i : s.predicted)
+    if (!std::binary_search(s.doc.pinned.begin(), s.doc.pinned.end(), i) &&
+        s.predicted_at.segment<2>(2 * i) == s.doc.portrait.segment<2>(2 * i))
+      out.push_back(i);
+  return out;
 }
 
 Eigen::Vector2d point_on_screen(const AppState& s, int i) {
@@ -264,11 +278,18 @@ void move_selection(AppState& s, const Eigen::Vector2d& delta_cm) {
   s.status.propagate_ms = ms_since(t0);
   if (next == s.doc.portrait) return;
   if (!s.drag.edited) {
+    s.drag.start_predicted = predicted_points(s);
     push_undo(s);
     s.drag.edited = true;
   }
   s.doc.portrait = next;
   add_pins(s, moved_points(s));
+  // What this drag's propagation moved, with what earlier drags' propagation moved and left standing.
+  s.predicted = propagated_points(s.drag.start_portrait, next, s.doc.pinned);
+  s.predicted.insert(s.predicted.end(), s.drag.start_predicted.begin(), s.drag.start_predicted.end());
+  std::sort(s.predicted.begin(), s.predicted.end());
+  s.predicted.erase(std::unique(s.predicted.begin(), s.predicted.end()), s.predicted.end());
+  s.predicted_at = next;
   requery(s);
 }
 
@@ -284,6 +305,7 @@ void reset_to_neutral(AppState& s) {
   push_undo(s);
   s.doc.portrait = s.db->neutral_portrait;
   s.doc.pinned.clear();
+  s.predicted.clear();
   requery(s);
 }
 

@@ -97,6 +97,7 @@ struct Drag {
   Eigen::RowVectorXd start_portrait;  ///< the portrait when the drag began.
   bool edited = false;                ///< an undo step was pushed for this drag.
   bool additive = false;              ///< shift held: box selection adds.
+  std::vector<int> start_predicted;   ///< predicted_points when the drag began.
 };
 
 /// The last query: what the search found and how long it took.
@@ -138,6 +139,12 @@ struct AppState {
   int framed_faces = 0;        ///< faces side by side when last framed (a new count reframes: other aspect).
   bool request_frame_all = false;
   Status status;
+  /// The points propagation moved on its own (from dragged ones) and where it put them (1×2P):
+  /// no evidence for the solver's local prior (RefineSolver::solve's `predicted`). Each counts
+  /// only while it stays there unpinned (predicted_points): undo, Reset, a library part, a photo
+  /// fit or a timeline key that moves it, or a drag that places it, ends it.
+  std::vector<int> predicted;
+  Eigen::RowVectorXd predicted_at;
 
   PortraitView view;
   Rect faces_rect;       ///< the 3D view inside the faces panel (window pixels).
@@ -196,6 +203,9 @@ void set_document(AppState& s, const Document& d);
 void sync_faces(AppState& s);
 /// Runs the search on doc.portrait and poses every face; fills status, bumps pose_version.
 void requery(AppState& s);
+/// The points of s.predicted still where propagation put them and not pinned, ascending: what
+/// requery passes the solver as `predicted`.
+std::vector<int> predicted_points(const AppState& s);
 
 /// Returns the portrait point nearest to a screen position within radius_px, or -1.
 int pick_point(const AppState& s, double px, double py, double radius_px = 9);

@@ -378,3 +378,37 @@ TEST_F(StudioTest, OneBrowAndOneLidAreOneSided) {
   EXPECT_GT(el, 0.3) << "the lid onto the lower lid closes that eye";
   EXPECT_LT(er, 0.5 * el) << "and not the other";
 }
+
+// The probe lid_down_R in the studio (propagation on, Symmetric off): the right upper lid (its 4
+// points selected) dragged down by its mean gap onto the lower lid closes the right eye and not
+// the left. Propagation moves the eye's corners and lower lid with the lid as the data's blinks
+// do; taken as evidence for the gaze's local prior, those predicted points found frames looking
+// down and the eye closed only to eyeBlinkRight 0.81. The studio passes them to the solver as
+// `predicted` (RefineSolver::solve), so the gaze prior comes from the other eye: 0.95.
+TEST_F(StudioTest, WithPropagationALidDraggedOntoTheLowerLidClosesThatEye) {
+  ASSERT_TRUE(s.doc.toggles.propagation);
+  ASSERT_FALSE(s.doc.toggles.symmetric);
+  if (s.db->propagation.empty()) GTEST_SKIP() << "database without a propagation model";
+  std::vector<int> upper, lower;
+  double gap = 0;  // cm, the lid's mean opening
+  for (int k = 1; k <= 4; ++k) {
+    upper.push_back(point_named(*s.db, "eye_right_upper_" + std::to_string(k)));
+    lower.push_back(point_named(*s.db, "eye_right_lower_" + std::to_string(k)));
+    gap += (s.doc.portrait(2 * upper.back() + 1) - s.doc.portrait(2 * lower.back() + 1)) / 4;
+  }
+  ASSERT_GT(gap, 0.3);
+  s.selection = upper;  // pressing a selected point drags the whole selection
+  ui.drag_point(s, upper[1], 0, gap * s.view.scale);
+  EXPECT_EQ(s.doc.pinned, upper);
+  const std::vector<int> predicted = predicted_points(s);
+  EXPECT_GE(predicted.size(), 4u) << "propagation moved the corners and the lower lid";
+  for (int i : predicted) EXPECT_FALSE(std::binary_search(upper.begin(), upper.end(), i)) << "a dragged point is placed";
+  const double er = arkit(s, "eyeBlinkRight"), el = arkit(s, "eyeBlinkLeft");
+  EXPECT_GE(er, 0.9) << "the right lid dragged onto the lower lid closes the right eye";
+  EXPECT_LT(el, 0.15) << "the left eye stays open";
+  // Undo puts the propagated points back: they are no longer where propagation put them.
+  ui.key(s, 'Z', true, false);
+  EXPECT_EQ(s.doc.portrait, s.db->neutral_portrait);
+  EXPECT_TRUE(predicted_points(s).empty());
+  EXPECT_LT(arkit(s, "eyeBlinkRight"), 0.3);
+}
