@@ -154,7 +154,7 @@ void register_animate(CLI::App& app) {
         ids.push_back(random_identity(k.num_identities(), *seed + i));
         names.push_back("face" + std::to_string(i));
       }
-      meshes = kit_faces_gltf(k, ids, names, facekit_dir(*data) + "/" + k.neutral().mtllib);
+      meshes = kit_faces_gltf(k, ids, names);
     }
     std::vector<std::string> bytes;  // every file is built before any is written
     for (auto& m : meshes) {

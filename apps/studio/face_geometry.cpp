@@ -3,28 +3,17 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
+#include <optional>
 #include <string>
 
 #include <meshoptimizer.h>
 
 #include "mien/core/errors.h"
+#include "mien/facekit/appearance.h"
 
 namespace mien::studio {
 
 namespace {
-
-// Per-material colours (ICT-FaceKit group names); nullptr colour = not drawn.
-const float* material_color(const std::string& m) {
-  static const float skin[3] = {0.80f, 0.62f, 0.52f}, gums[3] = {0.62f, 0.30f, 0.30f},
-                     teeth[3] = {0.86f, 0.84f, 0.78f}, sclera[3] = {0.90f, 0.88f, 0.86f},
-                     iris[3] = {0.22f, 0.16f, 0.12f};
-  if (m == "M_Face" || m == "M_BackHead" || m.empty()) return skin;
-  if (m == "M_GumsTongue") return gums;
-  if (m == "M_Teeth") return teeth;
-  if (m.starts_with("M_Sclera")) return sclera;
-  if (m.starts_with("M_Iris")) return iris;
-  return nullptr;  // lacrimal fluid, eye blend and occlusion shells, eyelashes
-}
 
 // Triangles of the drawn material groups, colouring their vertices; lod_keep gets build_lod's
 // flag per triangle (the kit's scleras kept whole, its irises left out).
@@ -38,14 +27,14 @@ std::vector<std::array<int, 3>> drawn_triangles(const Mesh& mesh, std::vector<fl
     const int first = groups[g].first_face, last = g + 1 < groups.size() ? groups[g + 1].first_face : nf;
     const std::string& m = groups[g].material;
     // A character's own materials are unknown: skin, unless they are the kit's names.
-    const float* col = any_material && !m.starts_with("M_") ? material_color("") : material_color(m);
+    const std::optional<Eigen::Vector3f> col = kit_material_color(any_material && !m.starts_with("M_") ? "" : m);
     if (!col || first >= last) continue;
     const Eigen::MatrixXi T = mesh.triangles(first, last);
     const char keep = any_material ? 0 : m.starts_with("M_Sclera") ? 1 : m.starts_with("M_Iris") ? 2 : 0;
     for (Eigen::Index t = 0; t < T.rows(); ++t) {
       tris.push_back({T(t, 0), T(t, 1), T(t, 2)});
       lod_keep.push_back(keep);
-      for (int k = 0; k < 3; ++k) std::copy(col, col + 3, colors.begin() + 3 * T(t, k));
+      for (int k = 0; k < 3; ++k) std::copy(col->data(), col->data() + 3, colors.begin() + 3 * T(t, k));
     }
   }
   return tris;
@@ -87,28 +76,14 @@ FaceGeometry FaceGeometry::of_kit(const FaceKit& kit, const Layout& markers, dou
   g.colors.assign(3 * g.num_vertices, 0.8f);
   std::vector<char> lod_keep;
   const std::vector<std::array<int, 3>> tris = drawn_triangles(mesh, g.colors, false, lod_keep);
-  // The kit's iris sits behind an opaque sclera shell: paint the iris and pupil onto the front
-  // of each sclera instead (angle from the eyeball's centre around +z).
-  const int nf = mesh.num_faces();
-  const std::vector<Mesh::Group>& groups = mesh.groups;
-  for (size_t gi = 0; gi < groups.size(); ++gi) {
-    if (!groups[gi].material.starts_with("M_Sclera")) continue;
-    const int first = groups[gi].first_face, last = gi + 1 < groups.size() ? groups[gi + 1].first_face : nf;
-    std::vector<int> verts;
-    for (int c = mesh.face_start[first]; c < mesh.face_start[last]; ++c) verts.push_back(mesh.corner_v[c]);
-    std::sort(verts.begin(), verts.end());
-    verts.erase(std::unique(verts.begin(), verts.end()), verts.end());
-    if (verts.empty()) continue;
-    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
-    for (int v : verts) centre += mesh.V.row(v).transpose();
-    centre /= static_cast<double>(verts.size());
-    for (int v : verts) {
-      const double cz = (mesh.V.row(v).transpose() - centre).normalized().z();
-      static const float iris[3] = {0.30f, 0.20f, 0.13f}, pupil[3] = {0.03f, 0.03f, 0.035f}, ring[3] = {0.12f, 0.08f, 0.06f};
-      const float* col = cz > 0.985 ? pupil : cz > 0.93 ? iris : cz > 0.915 ? ring : nullptr;
-      if (col) std::copy(col, col + 3, g.colors.begin() + 3 * v);
+  // The kit's iris sits behind an opaque sclera shell: its iris and pupil painted onto the
+  // front of each sclera (the export's eye primitives are cut by the same parts).
+  const std::vector<EyePart> eye = kit_eye_parts(mesh);
+  for (int v = 0; v < g.num_vertices; ++v)
+    if (eye[v] != EyePart::White) {
+      const Eigen::Vector3f c = eye_part_color(eye[v]);
+      std::copy(c.data(), c.data() + 3, g.colors.begin() + 3 * v);
     }
-  }
   finish(g, tris, kit.moving_vertices());
   for (const auto& p : markers.points) g.marker_ids.push_back(static_cast<unsigned>(p.vertex));
   g.cull = true;

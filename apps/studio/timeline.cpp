@@ -406,11 +406,8 @@ std::vector<std::string> export_animation(const AppState& s, const std::string& 
     names.push_back(f.name);
     kit_slots.push_back(i);
   }
-  const std::string mtl = s.data_dir.empty() || s.kit->neutral().mtllib.empty()
-                              ? ""
-                              : s.data_dir + "/ICT-FaceKit/FaceXModel/" + s.kit->neutral().mtllib;
   if (!ids.empty()) {
-    std::vector<GltfMesh> kit_meshes = kit_faces_gltf(*s.kit, ids, names, mtl);
+    std::vector<GltfMesh> kit_meshes = kit_faces_gltf(*s.kit, ids, names);
     for (size_t j = 0; j < kit_slots.size(); ++j) meshes[kit_slots[j]] = std::move(kit_meshes[j]);
   }
   std::vector<std::string> files, bytes;  // every file is made before any is written

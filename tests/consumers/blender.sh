@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Consumer test: Blender (Debian's package, headless) imports the .glb mien animate writes,
 # finds the 52 ARKit shape keys and an action with their curves, and every shape key's value
-# at every frame equals mien's (the Live Link CSV of the same keys at the same fps) to 1e-3.
+# at every frame equals mien's (the Live Link CSV of the same keys at the same fps) to 1e-3; the
+# eyes come in as the studio shows them: iris and pupil materials, dark in the Solid view, and no
+# overlay shell (eye occlusion, eye blend, lacrimal fluid) or eyelash material.
 # Skips (exit 77) only when Blender is not installed.
 set -euo pipefail
 mien="$1"; src="$2"; build="$3"
@@ -45,6 +47,16 @@ for f, vals in rep["values"].items():
 assert worst < 1e-3, ("largest difference", worst)
 jaw = [rep["values"][str(f)]["jawOpen"] for f in (6, 12, 18)]
 assert max(jaw) > 0.3, jaw  # the keys really moved it
+mats = rep["materials"]
+for m in ("M_EyeOcclusion", "M_EyeBlend", "M_LacrimalFluid", "M_EyeLashes"):
+    assert not any(n.startswith(m) for n in mats), ("an overlay is imported", m, sorted(mats))
+def lum(c): return 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
+for m in ("M_EyeIris", "M_EyePupil", "M_ScleraLeft", "M_Teeth"):
+    assert m in mats and mats[m]["polygons"] > 0, (m, sorted(mats))
+assert lum(mats["M_EyePupil"]["viewport"]) < lum(mats["M_EyeIris"]["viewport"]) < 0.1 < 0.5 < lum(mats["M_ScleraLeft"]["viewport"]), mats
+print("blender: materials %s; pupil %.3f, iris %.3f, sclera %.3f (viewport luminance)"
+      % (", ".join(sorted(mats)), lum(mats["M_EyePupil"]["viewport"]), lum(mats["M_EyeIris"]["viewport"]),
+         lum(mats["M_ScleraLeft"]["viewport"])))
 print("blender: %d shape keys, %d curves, %d frames, largest |Blender - mien| = %.2e; jawOpen at frames 6,12,18 = %s"
       % (len(keys), len(curves), len(rows), worst, ", ".join("%.4f" % j for j in jaw)))
 P

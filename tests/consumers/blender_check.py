@@ -1,6 +1,6 @@
 # Run by blender.sh inside Blender (blender -b --python blender_check.py -- GLB FPS OUT.json):
 # imports a glb mien wrote and reports what a Blender user gets: the mesh, its shape keys,
-# the action's curves and the value of every shape key at every frame.
+# the action's curves, the value of every shape key at every frame, and the materials.
 import json
 import sys
 
@@ -21,6 +21,13 @@ report = {"meshes": [o.name for o in meshes]}
 o = meshes[0]
 keys = o.data.shape_keys
 report["vertices"] = len(o.data.vertices)
+# The materials as Blender's Solid view shows them (the importer sets the viewport colour from
+# baseColorFactor) and how many polygons each has.
+polys = {}
+for p in o.data.polygons:
+    polys[p.material_index] = polys.get(p.material_index, 0) + 1
+report["materials"] = {m.name: {"viewport": list(m.diffuse_color), "polygons": polys.get(i, 0)}
+                       for i, m in enumerate(o.data.materials) if m}
 report["shape_keys"] = [k.name for k in keys.key_blocks] if keys else []
 ad = keys.animation_data if keys else None
 action = ad.action if ad else None

@@ -2,7 +2,8 @@
 # Consumer test: three.js (npm) GLTFLoader + AnimationMixer in headless Chromium (Debian's)
 # load the .glb mien animate writes; the morph weights at sample times equal mien's (the Live
 # Link CSV of the same keys) and, between samples, their linear blend, to 1e-3. Renders the
-# face at t=0.4 s to consumer_threejs/face.png (docs/images/export-threejs.png).
+# face at t=0.8 s (both eyes open, a smile) to consumer_threejs/face.png (docs/images/export-threejs.png); the eyes come in
+# as the studio shows them (opaque iris and pupil materials, no overlay shell or eyelashes).
 # Skips (exit 77) only when Chromium or Node.js/npm are not installed.
 set -euo pipefail
 mien="$1"; src="$2"; build="$3"
@@ -31,7 +32,7 @@ fps=30
 "$mien" animate --keys "$t/keys.json" --fps $fps --out "$t/anim.glb" > /dev/null
 "$mien" animate --keys "$t/keys.json" --fps $fps --out "$t/anim.csv" > /dev/null
 times="0,0.1,0.2,0.35,0.4,0.55,0.7,0.9,1.0,1.25,1.4,1.5,0.0166666,0.45,0.8166666,1.2166666"
-CHROMIUM="$chromium" node "$t/check.mjs" "$t/anim.glb" "$times" "$t/face.png" 0.4 > "$t/three.json" 2> "$t/three.err" \
+CHROMIUM="$chromium" node "$t/check.mjs" "$t/anim.glb" "$times" "$t/face.png" 0.8 > "$t/three.json" 2> "$t/three.err" \
   || { cat "$t/three.err"; fail "three.js check did not run"; }
 python3 - "$t/three.json" "$t/anim.csv" $fps <<'P' || fail "three.js does not see what mien wrote"
 import csv, json, math, sys
@@ -52,6 +53,12 @@ for t, vals in rep["at"].items():
 assert worst < 1e-3, ("largest difference", worst)
 assert rep["at"]["0.4"]["jawOpen"] > 0.85, rep["at"]["0.4"]["jawOpen"]
 assert rep["rendered"], rep.get("renderError")
+mats = rep["materials"]
+assert not any(m in mats for m in ("M_EyeOcclusion", "M_EyeBlend", "M_LacrimalFluid", "M_EyeLashes")), sorted(mats)
+def lum(c): return 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
+for m in ("M_EyeIris", "M_EyePupil", "M_ScleraLeft", "M_Teeth"):
+    assert m in mats and mats[m]["triangles"] > 0 and mats[m]["opacity"] == 1 and not mats[m]["transparent"], (m, mats.get(m))
+assert lum(mats["M_EyePupil"]["color"]) < lum(mats["M_EyeIris"]["color"]) < 0.1 < 0.5 < lum(mats["M_ScleraLeft"]["color"]), mats
 print("three.js: %d targets, clip of %.3f s, %d times, largest |three.js - mien| = %.2e"
       % (len(rep["names"]), rep["clips"][0]["duration"], len(rep["at"]), worst))
 P

@@ -9,7 +9,9 @@
 
 #include "app_state.h"
 #include "face_geometry.h"
+#include "mien/anim/export.h"
 #include "mien/core/errors.h"
+#include "mien/facekit/appearance.h"
 #include "mien/fit/surface.h"
 #include "studio_fixture.h"
 
@@ -262,4 +264,36 @@ TEST(FaceGeometry, EachLevelsNormalsAreItsOwnTrianglesAreaWeighted) {
   }
   std::vector<float> wrong(7);
   EXPECT_THROW(g.update_lod(wrong, P, 0), mien::InvalidInput);
+}
+
+// One way (issue 11): the .glb of a built-in face cuts its eyes where the studio paints them.
+// Every triangle of the export's scleras and eye-part primitives is in the primitive of the part
+// most of its corners have in the studio's colours (white: the sclera's own).
+TEST(FaceGeometry, TheExportCutsTheEyesWhereTheStudioPaintsThem) {
+  const Fixture& fx = Fixture::get();
+  const FaceGeometry g = FaceGeometry::of_kit(fx.kit, fx.db.marker_layout);
+  const GltfMesh e = kit_faces_gltf(fx.kit, {Eigen::VectorXd()}, {"face"})[0];
+  auto studio_part = [&](int v) {
+    const Eigen::Vector3f c(g.colors.data() + 3 * v);
+    for (EyePart p : {EyePart::Limbus, EyePart::Iris, EyePart::Pupil})
+      if (c == eye_part_color(p)) return p;
+    return EyePart::White;
+  };
+  std::map<std::string, long> count;
+  for (size_t p = 0; p < e.triangles.size(); ++p) {
+    const std::string& m = e.materials[p].name;
+    if (!m.starts_with("M_Sclera") && !m.starts_with("M_Eye")) continue;
+    const Eigen::MatrixXi& T = e.triangles[p];
+    for (Eigen::Index t = 0; t < T.rows(); ++t) {
+      const EyePart want = eye_part_of_triangle(studio_part(e.source_vertex[T(t, 0)]), studio_part(e.source_vertex[T(t, 1)]),
+                                                studio_part(e.source_vertex[T(t, 2)]));
+      ASSERT_EQ(want == EyePart::White ? m.substr(0, 8) : m, want == EyePart::White ? "M_Sclera" : eye_part_material(want))
+          << "triangle " << t << " of " << m;
+      ++count[m];
+    }
+  }
+  std::printf("eye triangles: sclera %ld + %ld, limbus %ld, iris %ld, pupil %ld\n", count["M_ScleraLeft"],
+              count["M_ScleraRight"], count["M_EyeLimbus"], count["M_EyeIris"], count["M_EyePupil"]);
+  EXPECT_GT(count["M_EyeIris"], 40);
+  EXPECT_GT(count["M_EyePupil"], 40);
 }

@@ -1,9 +1,10 @@
 #include "mien/anim/export.h"
 
 #include <cctype>
-#include <filesystem>
+#include <optional>
 
 #include "mien/core/errors.h"
+#include "mien/facekit/appearance.h"
 #include "mien/io/livelink.h"
 
 namespace mien {
@@ -27,16 +28,59 @@ int arkit_index(const std::string& name) {
   return -1;
 }
 
+namespace {
+
+// The kit's glTF mesh as the studio shows it (facekit/appearance.h): the overlay shells and the
+// eyelashes left out, the studio's colours, and each sclera's triangles whose corners are
+// painted iris, pupil or limbus (by their median) moved to a primitive of that part, so every
+// importer shows the eyes (a material each, no vertex colours: Blender's Solid view shows
+// material colours only).
+void look_as_in_the_studio(GltfMesh& g, const Mesh& neutral) {
+  const std::vector<EyePart> eye = kit_eye_parts(neutral);
+  auto part = [&](int glTF_vertex) { return eye[g.source_vertex[glTF_vertex]]; };
+  auto material = [](const std::string& name) {  // the studio's display colour, linear as glTF wants
+    GltfMaterial m{name, {0, 0, 0, 1}};
+    m.color.head<3>() = srgb_to_linear(*kit_material_color(name));
+    return m;
+  };
+  std::vector<Eigen::MatrixXi> tris;
+  std::vector<GltfMaterial> materials;
+  std::vector<std::vector<Eigen::RowVector3i>> painted(4);  // per EyePart, cut from the scleras
+  for (size_t p = 0; p < g.triangles.size(); ++p) {
+    const std::string& name = g.materials[p].name;
+    if (!kit_material_color(name)) continue;  // an overlay shell or the eyelashes
+    Eigen::MatrixXi T = g.triangles[p];
+    if (name.starts_with("M_Sclera")) {
+      Eigen::Index kept = 0;
+      for (Eigen::Index t = 0; t < T.rows(); ++t) {
+        const EyePart e = eye_part_of_triangle(part(T(t, 0)), part(T(t, 1)), part(T(t, 2)));
+        if (e == EyePart::White) T.row(kept++) = T.row(t);
+        else painted[static_cast<int>(e)].push_back(T.row(t));
+      }
+      T.conservativeResize(kept, 3);
+    }
+    tris.push_back(std::move(T));
+    materials.push_back(material(name));
+  }
+  for (EyePart e : {EyePart::Limbus, EyePart::Iris, EyePart::Pupil}) {
+    const auto& rows = painted[static_cast<int>(e)];
+    if (rows.empty()) continue;
+    Eigen::MatrixXi T(static_cast<Eigen::Index>(rows.size()), 3);
+    for (size_t t = 0; t < rows.size(); ++t) T.row(static_cast<Eigen::Index>(t)) = rows[t];
+    tris.push_back(std::move(T));
+    materials.push_back(material(eye_part_material(e)));
+  }
+  g.triangles = std::move(tris);
+  g.materials = std::move(materials);
+}
+
+}  // namespace
+
 std::vector<GltfMesh> kit_faces_gltf(const FaceKit& kit, const std::vector<Eigen::VectorXd>& identities,
-                                     const std::vector<std::string>& names, const std::string& mtl_path) {
+                                     const std::vector<std::string>& names) {
   if (names.size() != identities.size()) throw InvalidInput("kit_faces_gltf: one name per identity is needed");
   GltfMesh base = gltf_mesh_from_obj(kit.neutral());
-  if (!mtl_path.empty() && std::filesystem::exists(mtl_path)) {
-    const auto colours = read_mtl_colors(mtl_path);
-    for (auto& m : base.materials)
-      for (const auto& c : colours)
-        if (c.name == m.name) m.color = c.color;
-  }
+  look_as_in_the_studio(base, kit.neutral());
   // Which kit shapes each ARKit name drives: ict_from_arkit of the identity matrix.
   const int A = static_cast<int>(arkit_names().size());
   const Eigen::MatrixXd drive = ict_from_arkit(Eigen::MatrixXd::Identity(A, A), kit.expression_names());  // A×E

@@ -22,12 +22,15 @@ const std::vector<std::string>& arkit_camel_names();
 int arkit_index(const std::string& name);
 
 /// Returns one face of the kit per identity (#identities meshes; an empty coefficient vector
-/// is the kit's default face) as glTF meshes in metres: UV seams split, the kit's material
-/// colours from `mtl_path` when it exists, 52 morph targets named arkit_camel_names() (an
+/// is the kit's default face) as glTF meshes in metres: UV seams split; the materials and
+/// colours the studio draws (kit_material_color, linear), without the overlay shells and the
+/// eyelashes (their vertices stay, unused); the front of each sclera cut into the painted
+/// eye parts' primitives (M_EyeLimbus, M_EyeIris, M_EyePupil: a sclera triangle goes to the
+/// median of its corners' kit_eye_parts); 52 morph targets named arkit_camel_names() (an
 /// ARKit shape that drives two kit shapes gets their sum; tongueOut, with no shape, is zero).
 /// The targets are the same for every identity (the model adds expressions to the rest shape).
 std::vector<GltfMesh> kit_faces_gltf(const FaceKit& kit, const std::vector<Eigen::VectorXd>& identities,
-                                     const std::vector<std::string>& names, const std::string& mtl_path = "");
+                                     const std::vector<std::string>& names);
 
 /// Sets a mesh's weights from ARKit frames (#frames×52, arkit_names() order) at `times`
 /// (#frames s, increasing): targets are matched by ARKit name in either form, others get 0.

@@ -7,7 +7,6 @@
 #include <cstring>
 #include <map>
 #include <nlohmann/json.hpp>
-#include <sstream>
 
 #include "mien/core/errors.h"
 #include "mien/io/file.h"
@@ -586,32 +585,6 @@ Eigen::MatrixXd gather_rows(const Eigen::MatrixXd& M, const std::vector<int>& id
   for (size_t i = 0; i < ids.size(); ++i) {
     if (ids[i] < 0 || ids[i] >= M.rows()) throw InvalidInput("gather_rows: id past the rows");
     out.row(static_cast<Eigen::Index>(i)) = M.row(ids[i]);
-  }
-  return out;
-}
-
-std::vector<GltfMaterial> read_mtl_colors(const std::string& path) {
-  std::vector<GltfMaterial> out;
-  std::string text;
-  try {
-    text = read_file(path);
-  } catch (const IoError&) {
-    return out;
-  }
-  std::istringstream in(text);
-  std::string line;
-  while (std::getline(in, line)) {
-    std::istringstream ls(line);
-    std::string key;
-    ls >> key;
-    if (key == "newmtl") {
-      GltfMaterial m;
-      ls >> m.name;
-      out.push_back(m);
-    } else if (key == "Kd" && !out.empty()) {
-      double r = 0.8, g = 0.8, b = 0.8;
-      if (ls >> r >> g >> b) out.back().color << r, g, b, 1.0;
-    }
   }
   return out;
 }

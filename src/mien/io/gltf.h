@@ -86,8 +86,4 @@ GltfMesh gltf_mesh_from_obj(const Mesh& mesh, const Eigen::MatrixXd& V = {});
 /// Returns rows `ids` of M (#ids×cols): source-mesh data in a GltfMesh's vertex order.
 Eigen::MatrixXd gather_rows(const Eigen::MatrixXd& M, const std::vector<int>& ids);
 
-/// Returns the diffuse colours (`Kd`) of the materials of an MTL file by name; missing file
-/// or materials: empty. Used to colour a face kit export.
-std::vector<GltfMaterial> read_mtl_colors(const std::string& path);
-
 }  // namespace mien

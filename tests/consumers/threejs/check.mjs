@@ -49,7 +49,16 @@ window.check = async (times, shotTime) => {
       maxDisplacement[n] = best;
     }
   }
-  const report = { meshes: meshes.length, names, maxDisplacement, clips: clips.map((c) => ({ name: c.name, duration: c.duration, tracks: c.tracks.length })), at };
+  // The materials three.js made (linear colours), with the triangles each draws.
+  const materials = {};
+  gltf.scene.traverse((o) => {
+    if (!o.isMesh) return;
+    const n = o.geometry.index ? o.geometry.index.count / 3 : o.geometry.attributes.position.count / 3;
+    const c = o.material.color;
+    materials[o.material.name] = { color: [c.r, c.g, c.b], opacity: o.material.opacity, transparent: o.material.transparent,
+                                   triangles: (materials[o.material.name]?.triangles || 0) + n };
+  });
+  const report = { meshes: meshes.length, names, materials, maxDisplacement, clips: clips.map((c) => ({ name: c.name, duration: c.duration, tracks: c.tracks.length })), at };
   // A picture of the face at shotTime: front view, soft light.
   try {
     const renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
