@@ -41,7 +41,9 @@ void sum_plain(const SumArgs& a) {
   return _mm256_cvtepi32_ps(_mm256_cvtepi16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p))));
 }
 
-[[gnu::target("avx2,fma")]] void sum_avx2(const SumArgs& a) {
+// Aligned to a cache line: where the linker happened to put it (16 bytes either way) made this
+// loop 70 or 90 µs a pose on the same source (two builds differing only in a path string).
+[[gnu::target("avx2,fma"), gnu::aligned(64)]] void sum_avx2(const SumArgs& a) {
   for (int b = 0; b < a.blocks; ++b) {
     __m256 a0 = _mm256_setzero_ps(), a1 = a0, a2 = a0;
     for (int e = a.start[b]; e < a.start[b + 1]; ++e) {
