@@ -92,3 +92,79 @@ TEST(ProbesTest, PropagatedPointsAreThoseMovedButNotPlaced) {
   EXPECT_EQ(propagated_points(a, b, {}), std::vector<int>({1, 2}));
   EXPECT_THROW(propagated_points(a, Eigen::RowVectorXd::Zero(6), {}), InvalidInput);
 }
+
+TEST(ProbesTest, EarlierPredictionsStayUntilMovedOrPlaced) {
+  Eigen::RowVectorXd a = Eigen::RowVectorXd::Zero(10), b = a;
+  b(2) = 0.1;  // point 1 moved by this drag's propagation
+  b(6) = 0.3;  // point 3: the drag's own point (placed)
+  b(8) = 0.2;  // point 4: predicted before, moved again now (still predicted, where it is now)
+  // Point 0 was predicted by an earlier drag and left alone: still predicted. Point 2 was
+  // predicted and is now placed: no longer. Point 3 placed: never.
+  EXPECT_EQ(predicted_after_drag(a, b, {2, 3}, {0, 2, 4}), std::vector<int>({0, 1, 4}));
+  // An earlier prediction this drag moved by 1e-12 (not measurably, yet not where it was put) is dropped.
+  b(1) = 1e-12;
+  EXPECT_EQ(predicted_after_drag(a, b, {3}, {0}), std::vector<int>({1, 4}));
+  EXPECT_EQ(predicted_after_drag(a, b, {3}, {}), std::vector<int>({1, 4}));
+  EXPECT_THROW(predicted_after_drag(a, b, {}, {5}), InvalidInput);
+}
+
+// Issue 9: a user closing the right eye point by point with propagation on (Symmetric off): each
+// upper-lid point dragged, one after another, onto the lower lid's neutral height below it, the
+// placed points pinned and what propagation moved kept as predicted (predicted_after_drag), as
+// the studio does. Without the captured extent the eye leaf met the pinned lid with coefficients
+// far past the data and raised the unpinned lower lid 4–5 mm, and the eye closed less
+// (eyeBlinkRight 0.92 in the studio).
+TEST(ProbesTest, WithPropagationAnEyeClosedPointByPointClosesThatEye) {
+  MIEN_REQUIRE_DATA();
+  const Database& db = db_without_apfel();
+  const RefineSolver solver(db, default_kit());
+  const Layout& L = db.portrait_layout;
+  const std::vector<std::string>& names = db.weight_names;
+  Probe lid;
+  for (const Probe& p : default_probes(L, default_kit()))
+    if (p.name == "lid_down_R") lid = p;
+  ASSERT_EQ(lid.points.size(), 4u);
+  auto index = [&](const std::string& n) { return static_cast<int>(std::find(names.begin(), names.end(), n) - names.begin()); };
+  const int blink = index(lid.intended[0]), blink_other = index(lid.other[0]);
+  ASSERT_LT(blink, static_cast<int>(names.size()));
+  ASSERT_LT(blink_other, static_cast<int>(names.size()));
+  std::vector<int> upper, lower;
+  for (int k = 1; k <= 4; ++k)
+    for (int i = 0; i < L.size(); ++i) {
+      if (L.points[i].name == "eye_right_upper_" + std::to_string(k)) upper.push_back(i);
+      if (L.points[i].name == "eye_right_lower_" + std::to_string(k)) lower.push_back(i);
+    }
+  ASSERT_EQ(upper.size(), 4u);
+  ASSERT_EQ(lower.size(), 4u);
+  const Eigen::RowVectorXd& neutral = db.neutral_portrait;
+  struct Outcome {
+    double blink = 0, other = 0, rise_mm = 0;
+  };
+  auto close_point_by_point = [&](bool bounded) {
+    PropagationModel prop = db.propagation;
+    prop.options.bounded = bounded;
+    Eigen::RowVectorXd cur = neutral;
+    std::vector<int> placed, predicted;
+    for (int k = 0; k < 4; ++k) {
+      Eigen::RowVectorXd to = cur;
+      to(2 * upper[k] + 1) = neutral(2 * lower[k] + 1);
+      const Eigen::RowVectorXd before = cur;
+      cur = prop.propagate(cur, to, {upper[k]}, placed);
+      placed.push_back(upper[k]);
+      std::sort(placed.begin(), placed.end());
+      predicted = predicted_after_drag(before, cur, placed, predicted);
+    }
+    EXPECT_EQ(predicted.size(), 6u) << "the lower lid and the corners";
+    const Eigen::VectorXd w = solver.solve(cur, placed, {}, predicted).expression.transpose();
+    Outcome o{w(blink), w(blink_other), 0};
+    for (int p : lower) o.rise_mm = std::max(o.rise_mm, 10 * (cur(2 * p + 1) - neutral(2 * p + 1)));
+    return o;
+  };
+  const Outcome b = close_point_by_point(true), u = close_point_by_point(false);
+  std::printf("eye closed point by point: %s %.3f (other %.3f), lower lid up %.2f mm; unbounded %.3f (%.3f), %.2f mm\n",
+              lid.intended[0].c_str(), b.blink, b.other, b.rise_mm, u.blink, u.other, u.rise_mm);
+  EXPECT_GE(b.blink, 0.95) << "the lid dragged onto the lower lid closes the eye";
+  EXPECT_LT(b.other, 0.15) << "the other eye stays open";
+  EXPECT_LT(b.rise_mm, 2.0);
+  EXPECT_GT(u.rise_mm, b.rise_mm + 1.0) << "unbounded, the lower lid rose (the test can fail)";
+}

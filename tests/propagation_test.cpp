@@ -319,6 +319,82 @@ TEST(PropagationTest, PinnedPointsHoldInEveryScope) {
   EXPECT_THROW(m.propagate(from, to, moved, {L.size()}), InvalidInput);
 }
 
+// Issue 9: a user closing the right eye point by point with propagation on (the studio's
+// default, Symmetric off). Each upper-lid point is dragged, one after another, onto the lower
+// lid below it (its current height, or its neutral height), and the points placed before stay
+// pinned, as the studio pins them. The pinned lid soon takes shapes the data never shows, and
+// the eye leaf's fit met them with coefficients far past the data along modes of tiny variance:
+// the unpinned lower lid rose up to 3.6 cm. Bounded to the captured extent it stays within the
+// data's range (and the test checks it ran away without the bound).
+TEST(PropagationTest, AnEyeClosedPointByPointKeepsTheLowerLidInTheDataRange) {
+  MIEN_REQUIRE_DATA();
+  const Layout& L = test::default_portrait();
+  const Eigen::MatrixXd& X = test::default_frames().portraits;
+  PropagationModel m = PropagationModel::fit(X, L);  // default options: region scope, one-sided
+  ASSERT_TRUE(m.options.bounded);
+  const Eigen::RowVectorXd neutral = portrait_of(test::default_kit().neutral().V, L);
+  auto named = [&](const std::string& n) {
+    for (int i = 0; i < L.size(); ++i)
+      if (L.points[i].name == n) return i;
+    return -1;
+  };
+  std::vector<int> upper, lower;
+  for (int k = 1; k <= 4; ++k) {
+    upper.push_back(named("eye_right_upper_" + std::to_string(k)));
+    lower.push_back(named("eye_right_lower_" + std::to_string(k)));
+    ASSERT_GE(upper.back(), 0);
+    ASSERT_GE(lower.back(), 0);
+  }
+  // The points the drags never place: the lower lid and the corners.
+  std::vector<int> free_points;
+  for (int p : L.in_region("right_eye"))
+    if (std::find(upper.begin(), upper.end(), p) == upper.end()) free_points.push_back(p);
+  ASSERT_EQ(free_points.size(), 6u);
+  // The largest rise of the lower lid over its neutral height, and of any unplaced eye point's
+  // distance past the data's extent (its coordinates' range over the frames), cm.
+  struct Outcome {
+    double rise = 0, past_extent = 0;
+  };
+  auto close_point_by_point = [&](const PropagationModel& model, bool onto_current) {
+    Eigen::RowVectorXd cur = neutral;
+    std::vector<int> pinned;
+    for (int k = 0; k < 4; ++k) {
+      Eigen::RowVectorXd to = cur;
+      to(2 * upper[k] + 1) = (onto_current ? cur : neutral)(2 * lower[k] + 1);
+      cur = model.propagate(cur, to, {upper[k]}, pinned);
+      EXPECT_EQ(cur.segment<2>(2 * upper[k]), to.segment<2>(2 * upper[k]));
+      for (int p : pinned) EXPECT_EQ(cur.segment<2>(2 * p), to.segment<2>(2 * p)) << "pinned " << p;
+      pinned.push_back(upper[k]);
+      std::sort(pinned.begin(), pinned.end());
+    }
+    Outcome o;
+    for (int p : lower) o.rise = std::max(o.rise, cur(2 * p + 1) - neutral(2 * p + 1));
+    for (int p : free_points)
+      for (int c = 2 * p; c <= 2 * p + 1; ++c)
+        o.past_extent = std::max({o.past_extent, cur(c) - X.col(c).maxCoeff(), X.col(c).minCoeff() - cur(c)});
+    return o;
+  };
+  // The data's own largest rise of the lower lid (squints), cm.
+  double data_rise = 0;
+  for (int p : lower) data_rise = std::max(data_rise, X.col(2 * p + 1).maxCoeff() - neutral(2 * p + 1));
+  PropagationModel unbounded = m;
+  unbounded.options.bounded = false;
+  for (bool onto_current : {true, false}) {
+    const Outcome b = close_point_by_point(m, onto_current), u = close_point_by_point(unbounded, onto_current);
+    const char* what = onto_current ? "onto the lower lid's current height" : "onto the lower lid's neutral height";
+    // Within the data's extent (a bounded box of coefficients need not keep every coordinate
+    // inside the coordinates' box, but no more than half a millimetre past it).
+    EXPECT_LE(b.past_extent, 0.05) << what;
+    EXPECT_LE(b.rise, data_rise + 0.05) << what;
+    EXPECT_LT(b.rise, 0.2) << what << ": a lid is about 1 cm tall";
+    // Without the bound the lower lid ran away (the test can fail).
+    EXPECT_GT(u.rise, 2 * b.rise + 0.1) << what;
+    std::printf("%s: lower lid rise %.2f mm bounded, %.2f mm unbounded (the data's largest %.2f mm); past the "
+                "extent %.2f / %.2f mm\n",
+                what, 10 * b.rise, 10 * u.rise, 10 * data_rise, 10 * b.past_extent, 10 * u.past_extent);
+  }
+}
+
 TEST(PropagationTest, OffMovesOnlyTheMovedPoints) {
   const Layout L = shipped_portrait_layout();
   const Eigen::MatrixXd X = noisy_portraits(50, 2 * L.size(), 7);
@@ -343,7 +419,12 @@ TEST(PropagationTest, SerializeRoundTripsAndRejectsGarbage) {
   EXPECT_TRUE(b.options.relative);
   EXPECT_EQ(b.options.scope, PropagationScope::Half);
   ASSERT_EQ(b.nodes.size(), m.nodes.size());
-  for (size_t i = 0; i < m.nodes.size(); ++i) EXPECT_EQ(b.nodes[i].linked, m.nodes[i].linked) << m.nodes[i].name;
+  for (size_t i = 0; i < m.nodes.size(); ++i) {
+    EXPECT_EQ(b.nodes[i].linked, m.nodes[i].linked) << m.nodes[i].name;
+    ASSERT_EQ(m.nodes[i].score_min.size(), m.nodes[i].pca.dims()) << m.nodes[i].name;
+    EXPECT_EQ(b.nodes[i].score_min, m.nodes[i].score_min) << m.nodes[i].name;
+    EXPECT_EQ(b.nodes[i].score_max, m.nodes[i].score_max) << m.nodes[i].name;
+  }
   const std::vector<int> moved = {20, 21};
   EXPECT_EQ(b.propagate(X.row(3), X.row(4), moved), m.propagate(X.row(3), X.row(4), moved));
   EXPECT_THROW(PropagationModel::deserialize(bytes.substr(0, bytes.size() / 2)), InvalidInput);

@@ -242,6 +242,8 @@ void cmd_propagate_eval(CLI::App& app) {
       ->capture_default_str();
   c->add_option("--free-weight", o->po.free_weight, "weight of undragged points in a node's fit")->capture_default_str();
   c->add_option("--prior", o->po.prior, "scale of the coefficient prior")->capture_default_str();
+  c->add_option("--bounded", o->po.bounded, "each node's coefficients stay within the data's captured extent (0/1)")
+      ->capture_default_str();
   c->add_flag("--relative", o->po.relative,
               "fit each node's displacement from the start portrait, not the portrait minus its mean");
   c->add_option("--scope", o->scope,

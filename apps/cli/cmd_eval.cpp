@@ -155,6 +155,7 @@ void register_study(CLI::App& app) {
     std::string protocols = "basic,regions,asymmetric", scope, user = "portrait";
     bool symmetric = StudyOptions{}.symmetric, release = StudyOptions{}.release_library;
     double region_done_mm = 10 * StudyOptions{}.region_done_cm, drag_noise_mm = -1;
+    bool prop_bounded = StudyOptions{}.prop_bounded, keep_predicted = StudyOptions{}.keep_predicted;
   };
   auto o = std::make_shared<Opts>();
   data_folder(c->add_option("--data", o->data, "data folder")->capture_default_str());
@@ -184,6 +185,13 @@ void register_study(CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   c->add_option("--prop-drag-noise", o->drag_noise_mm, "propagation: floor of each node's prior (mm; default: none)");
+  c->add_option("--prop-bounded", o->prop_bounded,
+                "propagation: each node's coefficients stay within the data's captured extent (0/1)")
+      ->capture_default_str();
+  c->add_option("--keep-predicted", o->keep_predicted,
+                "points an earlier drag's propagation moved stay predictions (no evidence for the solve) until moved "
+                "again or placed, as in the studio (0/1; 0: only the last drag's)")
+      ->capture_default_str();
   output(c->add_option("--markdown", o->markdown, "also write the table to a file"));
   output(c->add_option("--json", o->json, "also write drags per target and the error curves as JSON"));
   output(c->add_option("--plot", o->plot, "also write a PNG of the mean face error after each drag per variant"));
@@ -214,6 +222,8 @@ void register_study(CLI::App& app) {
     so.release_library = o->release;
     so.region_done_cm = o->region_done_mm / 10;
     if (o->drag_noise_mm >= 0) so.drag_noise_cm = o->drag_noise_mm / 10;
+    so.prop_bounded = o->prop_bounded;
+    so.keep_predicted = o->keep_predicted;
     const auto vs = run_study(kit, m, p, frames, so, [](const std::string& s) { std::cerr << "  " << s << "\n"; });
     const std::string md = study_markdown(vs);
     std::printf("%s", md.c_str());
@@ -274,7 +284,7 @@ void register_probes(CLI::App& app) {
   struct Opts {
     std::string data = default_data_dir();
     std::string solver = "refine", markdown, json, scope;
-    int frames = 20, held_out = -1, one_sided = -1, link = 0;
+    int frames = 20, held_out = -1, one_sided = -1, link = 0, bounded = 1;
     double prop_prior = -1, prop_noise = -1;
     RefineOptions ro;
   };
@@ -290,6 +300,8 @@ void register_probes(CLI::App& app) {
   c->add_option("--one-sided", o->one_sided, "propagation: a move on one side holds the other side (0/1; default: the database's)");
   c->add_option("--prop-prior", o->prop_prior, "propagation: scale of each node's coefficient prior (default: the database's)");
   c->add_option("--prop-drag-noise", o->prop_noise, "propagation: floor of each node's prior, mm (a drag's precision; default: none)");
+  c->add_option("--prop-bounded", o->bounded, "propagation: each node's coefficients stay within the data's captured extent (0/1)")
+      ->capture_default_str();
   c->add_option("--placed-weight", o->ro.placed_weight, "refine: weight of the dragged points in the fit")
       ->capture_default_str();
   c->add_option("--placed-prior", o->ro.placed_prior, "refine: prior scale of the weights that move dragged points")
@@ -325,6 +337,7 @@ void register_probes(CLI::App& app) {
     db.propagation.options.link_leaves = o->link != 0;
     if (o->prop_prior >= 0) db.propagation.options.prior = o->prop_prior;
     if (o->prop_noise >= 0) db.propagation.options.drag_noise_cm = o->prop_noise / 10;
+    db.propagation.options.bounded = o->bounded != 0;
     const PortraitSolver solver(db, kit, parse_solver(o->solver), o->ro);
     ProbeOptions po;
     po.frames = o->frames;

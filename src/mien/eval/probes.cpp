@@ -176,6 +176,20 @@ std::vector<int> propagated_points(const Eigen::RowVectorXd& before, const Eigen
   return out;
 }
 
+std::vector<int> predicted_after_drag(const Eigen::RowVectorXd& before, const Eigen::RowVectorXd& after,
+                                      const std::vector<int>& placed, const std::vector<int>& earlier) {
+  std::vector<int> out = propagated_points(before, after, placed);
+  for (int i : earlier) {
+    if (i < 0 || 2 * i + 1 >= before.size()) throw InvalidInput("predicted points: point " + std::to_string(i) + " out of range");
+    if (std::find(placed.begin(), placed.end(), i) == placed.end() &&
+        after.segment<2>(2 * i) == before.segment<2>(2 * i))
+      out.push_back(i);
+  }
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+  return out;
+}
+
 ProbeTrial run_probe(const Probe& p, const Database& db, const Eigen::MatrixXd& Bp, const Eigen::RowVectorXd& p0,
                      const Eigen::RowVectorXd& start, const Eigen::VectorXd& w_start, bool propagation,
                      const ProbeEdit& edit, const ProbeSolve& solve) {

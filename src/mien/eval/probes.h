@@ -74,6 +74,13 @@ using ProbeSolve = std::function<Eigen::VectorXd(const Eigen::RowVectorXd& portr
 /// `placed`: what propagation moved on its own. Ascending.
 std::vector<int> propagated_points(const Eigen::RowVectorXd& before, const Eigen::RowVectorXd& after,
                                    const std::vector<int>& placed);
+/// The points still predicted after a drag from `before` to `after`: those its propagation moved
+/// (propagated_points), and those of `earlier` (predicted before the drag) that it left exactly
+/// where they were; none of `placed`. Ascending. An earlier drag's prediction stays a prediction
+/// until something moves the point or the user places it, as the studio keeps them
+/// (apps/studio/app_state.cpp predicted_points); the study (`mien study`) follows this rule.
+std::vector<int> predicted_after_drag(const Eigen::RowVectorXd& before, const Eigen::RowVectorXd& after,
+                                      const std::vector<int>& placed, const std::vector<int>& earlier);
 
 /// Runs one probe from one start (portrait + its true weights, E) and scores it.
 ProbeTrial run_probe(const Probe& p, const Database& db, const Eigen::MatrixXd& Bp, const Eigen::RowVectorXd& p0,

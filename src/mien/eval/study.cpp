@@ -134,6 +134,7 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
     PropagationModel prop = db.propagation;
     if (!opt.scope.empty()) prop.options.scope = parse_scope(opt.scope);
     if (opt.drag_noise_cm >= 0) prop.options.drag_noise_cm = opt.drag_noise_cm;
+    prop.options.bounded = opt.prop_bounded;
     const RefineSolver& model = solver.refiner();
     if (log) log("held out " + frames.take_names[t] + ": " + std::to_string(want) + " targets");
     for (int j = 0; j < want; ++j) {
@@ -177,14 +178,16 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
                 library_pinned.insert(portrait.points[p].region);
               }
           }
-        // Points the last drag's propagation moved (not placed): predictions, not evidence.
-        std::vector<char> predicted(portrait.size(), 0);
+        // Points propagation moved (not placed) and nothing moved since: predictions, not evidence.
+        // They stay predictions through later drags elsewhere, as the studio keeps them
+        // (predicted_after_drag); before the seventh round only the last drag's counted.
+        std::vector<int> predicted;
         // The studio's solve: with propagation off the rest of each edited region is stale; with it
         // on, the points propagation moved are predicted (RefineSolver::solve).
         auto solve_now = [&] {
           std::vector<int> pred;
-          for (int p = 0; p < portrait.size(); ++p)
-            if (predicted[p] && std::find(placed.begin(), placed.end(), p) == placed.end()) pred.push_back(p);
+          for (int p : predicted)
+            if (std::find(placed.begin(), placed.end(), p) == placed.end()) pred.push_back(p);
           return Eigen::VectorXd(solver
                                      .solve(cur, placed, v.propagation ? std::vector<int>{} : stale_points(portrait, placed),
                                             pred)
@@ -269,7 +272,9 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
                 std::vector<int> pl = placed;
                 for (int m : mv)
                   if (std::find(pl.begin(), pl.end(), m) == pl.end()) pl.push_back(m);
-                const std::vector<int> pred = v.propagation ? propagated_points(cur, res, mv) : std::vector<int>{};
+                const std::vector<int> pred =
+                    v.propagation ? predicted_after_drag(cur, res, pl, opt.keep_predicted ? predicted : std::vector<int>{})
+                                  : std::vector<int>{};
                 const Eigen::VectorXd wq =
                     solver.solve(res, pl, v.propagation ? std::vector<int>{} : stale_points(portrait, pl), pred)
                         .expression.transpose();
@@ -308,9 +313,8 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
           }
           const Eigen::RowVectorXd before = cur;
           cur = after(moving, to, pins);
-          std::fill(predicted.begin(), predicted.end(), 0);
           if (v.propagation)
-            for (int p : propagated_points(before, cur, moving)) predicted[p] = 1;
+            predicted = predicted_after_drag(before, cur, placed, opt.keep_predicted ? predicted : std::vector<int>{});
           for (int p : moving) placed_at[p] = to.segment<2>(2 * p).transpose();
           for (int p : pins) pinned_moved = std::max(pinned_moved, 10.0 * (cur.segment<2>(2 * p).transpose() - placed_at[p]).norm());
           w = solve_now();

@@ -49,6 +49,10 @@ struct StudyOptions {
   bool release_library = true;
   RefineOptions refine;       ///< the solver's options (the defaults, unless measuring them).
   double drag_noise_cm = -1;  ///< propagation's PropagationOptions::drag_noise_cm; < 0: the default.
+  bool prop_bounded = true;   ///< propagation's PropagationOptions::bounded (the captured extent).
+  /// Points an earlier drag's propagation moved stay predicted (not evidence for the solve) until
+  /// moved again or placed, as in the studio (predicted_after_drag); false: only the last drag's.
+  bool keep_predicted = true;
 };
 
 struct StudyVariant {

@@ -12,7 +12,7 @@
 namespace mien {
 
 namespace {
-constexpr uint32_t kFormat = 4;
+constexpr uint32_t kFormat = 5;
 
 // The node's coordinate columns of a portrait: x, y of each point in order.
 std::vector<int> coords_of(const std::vector<int>& points) {
@@ -29,6 +29,61 @@ Eigen::MatrixXd columns(const Eigen::MatrixXd& X, const std::vector<int>& cols) 
   Eigen::MatrixXd Y(X.rows(), static_cast<Eigen::Index>(cols.size()));
   for (size_t j = 0; j < cols.size(); ++j) Y.col(static_cast<Eigen::Index>(j)) = X.col(cols[j]);
   return Y;
+}
+
+// min ½ cᵀA c − bᵀc subject to lo ≤ c ≤ hi, A symmetric positive definite and small (k ≤ 20): a
+// primal active-set method started from the clamped unconstrained minimiser c.
+Eigen::VectorXd box_least_squares(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, const Eigen::VectorXd& lo,
+                                  const Eigen::VectorXd& hi, Eigen::VectorXd c) {
+  const int k = static_cast<int>(c.size());
+  std::vector<int> state(k, 0);  // 0 free, −1 at its lower bound, +1 at its upper bound
+  for (int i = 0; i < k; ++i) {
+    if (c(i) <= lo(i)) c(i) = lo(i), state[i] = -1;
+    else if (c(i) >= hi(i)) c(i) = hi(i), state[i] = 1;
+  }
+  const double eps = 1e-12 * std::max(1.0, A.diagonal().maxCoeff()) * std::max(1.0, (hi - lo).maxCoeff());
+  for (int iter = 0; iter < 8 * k + 8; ++iter) {
+    std::vector<int> F;
+    for (int i = 0; i < k; ++i)
+      if (state[i] == 0) F.push_back(i);
+    if (!F.empty()) {
+      // The minimiser over the free coefficients with the bound ones held.
+      const int f = static_cast<int>(F.size());
+      Eigen::MatrixXd Aff(f, f);
+      Eigen::VectorXd rhs(f);
+      for (int a = 0; a < f; ++a) {
+        rhs(a) = b(F[a]);
+        for (int j = 0; j < k; ++j)
+          if (state[j] != 0) rhs(a) -= A(F[a], j) * c(j);
+        for (int e = 0; e < f; ++e) Aff(a, e) = A(F[a], F[e]);
+      }
+      const Eigen::VectorXd z = Eigen::LDLT<Eigen::MatrixXd>(Aff).solve(rhs);
+      // Step towards it as far as the bounds allow.
+      double t = 1;
+      int block = -1, side = 0;
+      for (int a = 0; a < f; ++a) {
+        const int i = F[a];
+        const double d = z(a) - c(i);
+        if (d < 0 && c(i) + d < lo(i) && (lo(i) - c(i)) / d < t) t = (lo(i) - c(i)) / d, block = i, side = -1;
+        if (d > 0 && c(i) + d > hi(i) && (hi(i) - c(i)) / d < t) t = (hi(i) - c(i)) / d, block = i, side = 1;
+      }
+      for (int a = 0; a < f; ++a) c(F[a]) += t * (z(a) - c(F[a]));
+      if (block >= 0) {
+        c(block) = side < 0 ? lo(block) : hi(block);
+        state[block] = side;
+        continue;
+      }
+    }
+    // At the minimiser over the free set: release the bound coefficient whose gradient points inward most.
+    const Eigen::VectorXd g = A * c - b;
+    int release = -1;
+    double most = eps;
+    for (int i = 0; i < k; ++i)
+      if ((state[i] < 0 && -g(i) > most) || (state[i] > 0 && g(i) > most)) most = std::abs(g(i)), release = i;
+    if (release < 0) break;
+    state[release] = 0;
+  }
+  return c;
 }
 
 void check_points(const std::vector<int>& moved, int num_points, const char* what) {
@@ -119,6 +174,9 @@ PropagationModel PropagationModel::fit(const Eigen::MatrixXd& portraits, const L
     const int want = n.children.empty() ? leaf_k : (n.parent < 0 ? root_k : mid_k);
     const int k = std::min<int>(want, static_cast<int>(X.cols()));
     n.pca = fit_pca(X, static_cast<int>(X.cols())).truncated(k);
+    const Eigen::MatrixXd scores = n.pca.project(X);
+    n.score_min = scores.colwise().minCoeff().transpose();
+    n.score_max = scores.colwise().maxCoeff().transpose();
   }
   return m;
 }
@@ -217,7 +275,20 @@ Eigen::RowVectorXd PropagationModel::project_node(int n, const Eigen::RowVectorX
   for (int i = 0; i < k; ++i) A(i, i) += lambda / std::max(pca.variance(i), 1e-12) + ridge;
   Eigen::LDLT<Eigen::MatrixXd> ldlt(A);
   if (ldlt.info() != Eigen::Success) throw SolverError("propagation: node " + node.name + " solve failed");
-  const Eigen::VectorXd c = ldlt.solve(B.transpose() * w.asDiagonal() * d);
+  const Eigen::VectorXd rhs = B.transpose() * w.asDiagonal() * d;
+  Eigen::VectorXd c = ldlt.solve(rhs);
+  if (options.bounded && node.score_min.size() == k && node.score_max.size() == k) {
+    // The captured extent, as coefficients of δV (relative: shifted by the base's own scores, and
+    // always holding 0, so that no displacement still changes nothing for any base).
+    Eigen::VectorXd lo = node.score_min, hi = node.score_max;
+    if (options.relative) {
+      Eigen::VectorXd b0(D);
+      for (int j = 0; j < D; ++j) b0(j) = base(cols[j]) - pca.mean(j);
+      const Eigen::VectorXd s0 = B.transpose() * b0;
+      lo = (lo - s0).cwiseMin(0.0), hi = (hi - s0).cwiseMax(0.0);
+    }
+    if ((c.array() < lo.array()).any() || (c.array() > hi.array()).any()) c = box_least_squares(A, rhs, lo, hi, c);
+  }
   if (!c.allFinite()) throw SolverError("propagation: node " + node.name + " solve gave non-finite coefficients");
   const Eigen::VectorXd r = B * c;
   for (int j = 0; j < D; ++j)
@@ -295,6 +366,8 @@ std::string PropagationModel::serialize() const {
     w.matrix(n.pca.basis);
     w.matrix(n.pca.variance);
     w.matrix(n.pca.spectrum);
+    w.matrix(n.score_min);
+    w.matrix(n.score_max);
   }
   return w.bytes();
 }
@@ -331,6 +404,14 @@ PropagationModel PropagationModel::deserialize(const std::string& bytes) {
     n.pca.basis = basis;
     n.pca.variance = variance;
     n.pca.spectrum = spectrum;
+    if (format >= 5) {  // older formats: no captured extent (unbounded)
+      const Eigen::MatrixXd lo = r.matrix(), hi = r.matrix();
+      if (lo.cols() != 1 || hi.cols() != 1 || lo.rows() != basis.cols() || hi.rows() != basis.cols() ||
+          (lo.array() > hi.array()).any())
+        r.fail("node " + n.name + " has an inconsistent captured extent");
+      n.score_min = lo;
+      n.score_max = hi;
+    }
     m.nodes.push_back(std::move(n));
   }
   if (!r.done()) r.fail("trailing bytes");

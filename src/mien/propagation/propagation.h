@@ -41,6 +41,10 @@ struct PropagationNode {
   /// moves as one, and a mouth corner moves both lips.
   std::vector<int> linked;
   PcaModel pca;              ///< over the 2·#points coordinates (x0,y0,x1,y1,… of `points`), cm.
+  /// The captured extent: each kept component's smallest and largest coefficient over the
+  /// portraits the node was fitted on (k each). With PropagationOptions::bounded the fit's
+  /// coefficients stay inside them. Empty (a database of format ≤ 4): unbounded.
+  Eigen::VectorXd score_min, score_max;
 };
 
 /// How a node's projection works. δV is the node's part of the displacement being fitted: the
@@ -83,6 +87,13 @@ struct PropagationOptions {
   /// 0.4 mm on the bridge moved the nose base 1.8 mm. 0: no floor. Not stored in the database
   /// file (a run-time choice). Measured in docs/ACCURACY.md.
   double drag_noise_cm = 0.0;
+  /// Each node's coefficients stay within the data's captured extent (PropagationNode::score_min,
+  /// score_max): the fit is a box-constrained least squares. Without it, pinned points in a
+  /// configuration the data never shows (an upper lid closed point by point, each point pinned
+  /// where it was put) were met by coefficients far past the data along modes of tiny variance,
+  /// and the unpinned lower lid rose up to 3.6 cm (docs/ACCURACY.md, seventh round). Not stored
+  /// in the database file (a run-time choice).
+  bool bounded = true;
 };
 
 /// The hierarchy: leaves (one per layout region), middle nodes, the root "face".
