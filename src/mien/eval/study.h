@@ -52,7 +52,9 @@ struct StudyOptions {
   bool prop_bounded = true;   ///< propagation's PropagationOptions::bounded (the captured extent).
   /// Points an earlier drag's propagation moved stay predicted (not evidence for the solve) until
   /// moved again or placed, as in the studio (predicted_after_drag); false: only the last drag's.
-  bool keep_predicted = true;
+  /// Off by default: measured (docs/ACCURACY.md, seventh round) it lets later edits take a finished
+  /// region up to 0.18 mm from its target (the regions protocol's bound is 0.1 mm).
+  bool keep_predicted = false;
 };
 
 struct StudyVariant {
