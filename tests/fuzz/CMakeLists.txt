@@ -25,8 +25,9 @@ add_library(mien_fuzz_core STATIC ${MIEN_CORE_SOURCES})
 add_library(mien_fuzz_import STATIC ${S}/import/import.cpp ${S}/import/ply.cpp ${CMAKE_CURRENT_SOURCE_DIR}/tinygltf_impl.cpp)
 target_include_directories(mien_fuzz_import PRIVATE ${STB_INCLUDE_DIRS})
 target_link_libraries(mien_fuzz_import PUBLIC mien_fuzz_core mien_fuzz_image assimp::assimp)
-# Keys on a timeline and the KEYS.json reader (arkit_index lives with the glTF export).
-add_library(mien_fuzz_anim STATIC ${S}/anim/anim.cpp ${S}/anim/export.cpp ${S}/anim/keys_json.cpp)
+# Keys on a timeline and the KEYS.json reader (arkit_index lives with the glTF export, which colours
+# the kit as the studio does: facekit/appearance.cpp).
+add_library(mien_fuzz_anim STATIC ${S}/anim/anim.cpp ${S}/anim/export.cpp ${S}/anim/keys_json.cpp ${S}/facekit/appearance.cpp)
 target_link_libraries(mien_fuzz_anim PUBLIC mien_fuzz_db)
 add_library(mien_fuzz_image STATIC ${S}/landmarks/image_io.cpp ${CMAKE_CURRENT_SOURCE_DIR}/stb_impl.cpp)
 # stb_image's JPEG bit reader (Debian's stb, stbi__grow_buffer_unsafe) shifts a 32-bit buffer by
