@@ -315,3 +315,47 @@ TEST(RefineTest, TheLocalPriorsIndexAnswersAsTheBruteForceScanOnRealData) {
   }
   EXPECT_GE(checked, 12 * 8 * 4);
 }
+
+// Issue 9 (the study's regions protocol with the studio's predicted points): once both eyes are
+// placed or predicted, none of their points is left to take the gaze's local prior from. The
+// whole face's prior took over, whose nearest frames change with the mouth, so editing the lips
+// afterwards moved a finished eye's gaze (and its lids with it: 0.156 mm in the posed face's
+// portrait). The gaze now comes from frames like the eye's own points, whatever the mouth does.
+TEST(RefineTest, WithBothEyesPlacedOrPredictedTheMouthDoesNotMoveTheGaze) {
+  MIEN_REQUIRE_DATA();
+  const Database& db = db_without_apfel();
+  const Layout& L = db.portrait_layout;
+  const RefineSolver s(db, default_kit());
+  std::vector<int> placed, predicted, lips;
+  for (const char* r : {"left_eye", "right_eye"})
+    for (int i : L.in_region(r)) (L.points[i].name.find("upper") != std::string::npos ? placed : predicted).push_back(i);
+  for (const char* r : {"upper_lip", "lower_lip"})
+    for (int i : L.in_region(r)) lips.push_back(i);
+  ASSERT_FALSE(placed.empty());
+  ASSERT_FALSE(predicted.empty());
+  std::vector<int> placed_lips = placed;
+  placed_lips.insert(placed_lips.end(), lips.begin(), lips.end());
+  std::sort(placed_lips.begin(), placed_lips.end());
+  const MotionFrames test = default_frames().select_take(3, true);
+  std::vector<std::string> gaze;
+  for (const auto& n : db.weight_names)
+    if (n.rfind("eyeLook", 0) == 0) gaze.push_back(n);
+  ASSERT_EQ(gaze.size(), 8u);
+  double worst = 0;
+  int tried = 0;
+  for (int i = 0; i < test.size(); i += 300)
+    for (int j = i + 150; j < test.size() && j < i + 300; j += 150) {
+      // The eyes of frame i; the mouth of frame i, then frame j's mouth dragged in (lips placed).
+      const Eigen::RowVectorXd q = test.portraits.row(i);
+      Eigen::RowVectorXd q2 = q;
+      for (int p : lips) q2.segment<2>(2 * p) = test.portraits.row(j).segment<2>(2 * p);
+      const Match a = s.solve(q, placed_lips, {}, predicted), b = s.solve(q2, placed_lips, {}, predicted);
+      double d = 0;
+      for (const auto& g : gaze) d = std::max(d, std::abs(w_of(db, a, g) - w_of(db, b, g)));
+      worst = std::max(worst, d);
+      ++tried;
+    }
+  std::printf("gaze change from another frame's mouth, both eyes placed or predicted: %.3f at most (%d pairs)\n", worst, tried);
+  ASSERT_GE(tried, 5);
+  EXPECT_LT(worst, 0.05);
+}

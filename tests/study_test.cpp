@@ -28,6 +28,7 @@ TEST(StudyTest, ProtocolsOnHeldOutTargets) {
   o.targets = 2;  // one target from each of the first two takes
   o.max_drags = 40;
   o.protocols = {"regions", "asymmetric"};
+  ASSERT_TRUE(o.keep_predicted) << "the studio's rule for predicted points is the study's default";
   const auto vs = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o);
   ASSERT_EQ(vs.size(), 2u);
   const StudyVariant& reg = vs[0];
@@ -51,7 +52,9 @@ TEST(StudyTest, ProtocolsOnHeldOutTargets) {
   for (double m : reg.earlier_region_mm) EXPECT_GE(m, 0.0);
   // Later edits take no earlier region away from its target by more than the 0.1 mm (in
   // the posed face's own portrait), and a user who finishes every region to a drag's precision
-  // reaches the solver's floor.
+  // reaches the solver's floor. The study keeps earlier drags' predicted points as the studio does
+  // (StudyOptions::keep_predicted); before the solver took a fully placed-or-predicted eye's gaze
+  // from its own points, the left eye of the second target drifted 0.156 mm here.
   for (double m : reg.earlier_region_2d_mm) EXPECT_LE(m, 0.1);
   EXPECT_EQ(reg.successes, 2);
   // A target made of two frames' halves is asymmetric, and so is the face the user ends with.

@@ -178,9 +178,9 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
                 library_pinned.insert(portrait.points[p].region);
               }
           }
-        // Points propagation moved (not placed): predictions, not evidence. The last drag's, or with
-        // keep_predicted also earlier drags' still where propagation put them, as the studio keeps
-        // them (predicted_after_drag).
+        // Points propagation moved (not placed): predictions, not evidence. Every drag's still where
+        // its propagation put them, as the studio keeps them (predicted_after_drag); without
+        // keep_predicted only the last drag's.
         std::vector<int> predicted;
         // The studio's solve: with propagation off the rest of each edited region is stale; with it
         // on, the points propagation moved are predicted (RefineSolver::solve).

@@ -52,9 +52,10 @@ struct StudyOptions {
   bool prop_bounded = true;   ///< propagation's PropagationOptions::bounded (the captured extent).
   /// Points an earlier drag's propagation moved stay predicted (not evidence for the solve) until
   /// moved again or placed, as in the studio (predicted_after_drag); false: only the last drag's.
-  /// Off by default: measured (docs/ACCURACY.md, seventh round) it lets later edits take a finished
-  /// region up to 0.18 mm from its target (the regions protocol's bound is 0.1 mm).
-  bool keep_predicted = false;
+  /// Until the eighth round a finished eye drifted under this rule (0.156 mm on the test's targets):
+  /// with both eyes placed or predicted the gaze took the whole face's prior, which the mouth's
+  /// edits moved; the solver now takes it from the eye's own points (docs/ACCURACY.md).
+  bool keep_predicted = true;
 };
 
 struct StudyVariant {

@@ -314,7 +314,14 @@ Eigen::VectorXd RefineSolver::local(const Eigen::RowVectorXd& q, Eigen::VectorXd
           if (!is_placed[group_cols_[m][k] / 2] && !is_predicted[group_cols_[m][k] / 2]) use_m.push_back(static_cast<int>(k));
         if (use_m.size() >= 4) from = m, use = use_m;
       }
-      if (use.size() < 4) continue;  // nothing left to tell: the whole-face prior stays
+      if (use.size() < 4) {
+        // Both eyes placed or predicted: the gaze is what frames like this eye show, from all of its
+        // points. Not the whole face's prior: its nearest frames change with every edit of the
+        // mouth, and would move a finished eye's gaze (and with it its lids) each time.
+        use.resize(group_cols_[g].size());
+        for (size_t k = 0; k < use.size(); ++k) use[k] = static_cast<int>(k);
+        from = g;
+      }
       const Eigen::RowVectorXd w = nearest_blend(from, use);
       for (size_t e = 0; e < shape_group_.size(); ++e)
         if (shape_group_[e] == g && keep_[e]) prior(e) = w(e);
