@@ -147,4 +147,14 @@ TEST(StudyTest, TheGhostLookaheadUserNeedsFewerDragsThanThePortraitUser) {
   EXPECT_EQ(l.successes, 2);
   EXPECT_LT(l.drags[0] + l.drags[1], g.drags[0] + g.drags[1]);
   EXPECT_LT(l.mean_error_after[5], g.mean_error_after[5]);
+  // The trying user with a beam of one keeps only the best-looking drag: ghost-lookahead, exactly
+  // (StudyOptions::beam_width; the other rows stay the portrait user's).
+  o.user = "portrait";
+  o.beam_width = 1;
+  const auto beam = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o);
+  ASSERT_EQ(beam.size(), look.size());
+  EXPECT_EQ(beam[1].drags, l.drags);
+  for (size_t d = 0; d < l.mean_error_after.size(); ++d)
+    EXPECT_NEAR(beam[1].mean_error_after[d], l.mean_error_after[d], 1e-12) << "after " << d;
+  EXPECT_EQ(beam[0].drags, greedy[0].drags) << "propagation off: the portrait user";
 }

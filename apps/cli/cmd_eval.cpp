@@ -156,6 +156,7 @@ void register_study(CLI::App& app) {
     bool symmetric = StudyOptions{}.symmetric, release = StudyOptions{}.release_library;
     double region_done_mm = 10 * StudyOptions{}.region_done_cm, drag_noise_mm = -1;
     bool prop_bounded = StudyOptions{}.prop_bounded, keep_predicted = StudyOptions{}.keep_predicted;
+    int beam = StudyOptions{}.beam_width;
   };
   auto o = std::make_shared<Opts>();
   data_folder(c->add_option("--data", o->data, "data folder")->capture_default_str());
@@ -192,6 +193,11 @@ void register_study(CLI::App& app) {
                 "points an earlier drag's propagation moved stay predictions (no evidence for the solve) until moved "
                 "again or placed, as in the studio (0/1; 0: only the last drag's)")
       ->capture_default_str();
+  c->add_option("--beam", o->beam,
+                "propagation on from the neutral: a user who tries drags and takes them back, keeping this many "
+                "best-looking results (by the ghost) after each drag; 1: ghost-lookahead; 0: off")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   output(c->add_option("--markdown", o->markdown, "also write the table to a file"));
   output(c->add_option("--json", o->json, "also write drags per target and the error curves as JSON"));
   output(c->add_option("--plot", o->plot, "also write a PNG of the mean face error after each drag per variant"));
@@ -224,6 +230,7 @@ void register_study(CLI::App& app) {
     if (o->drag_noise_mm >= 0) so.drag_noise_cm = o->drag_noise_mm / 10;
     so.prop_bounded = o->prop_bounded;
     so.keep_predicted = o->keep_predicted;
+    so.beam_width = o->beam;
     const auto vs = run_study(kit, m, p, frames, so, [](const std::string& s) { std::cerr << "  " << s << "\n"; });
     const std::string md = study_markdown(vs);
     std::printf("%s", md.c_str());

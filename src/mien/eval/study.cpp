@@ -158,6 +158,81 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
         }
         const double floor = face_error(solver.solve(target, all_points).expression.transpose(), w_true);
         v.floor_mm.push_back(floor);
+        if (opt.beam_width > 0 && v.protocol == "basic" && v.propagation && !v.library_start) {
+          // The trying user (StudyOptions::beam_width): from each of the beam_width best-looking
+          // states it tries every drag (and takes it back), judged by the ghost as ghost-lookahead
+          // judges one; it keeps the beam_width best, one per set of placed points, and is at the
+          // best-looking of them. Width 1 is the ghost-lookahead user exactly.
+          struct State {
+            Eigen::RowVectorXd cur;
+            std::vector<int> placed, predicted;
+            Eigen::VectorXd w;
+            double seen = 0;
+          };
+          std::vector<State> beam(1);
+          beam[0].cur = db.neutral_portrait;
+          beam[0].w = solver.solve(beam[0].cur, {}, {}, {}).expression.transpose();
+          double err = face_error(beam[0].w, w_true);
+          v.mean_error_after[0] += err;
+          int used = err <= floor + opt.tolerance_mm ? 0 : -1;
+          for (int d = 1; d <= opt.max_drags; ++d) {
+            if (used >= 0) {
+              v.mean_error_after[d] += err;
+              continue;
+            }
+            std::vector<State> next;
+            for (const State& st : beam)
+              for (int q = 0; q < db.num_points(); ++q) {
+                if ((st.cur.segment<2>(2 * q) - target.segment<2>(2 * q)).norm() <= 1e-3) continue;
+                std::vector<int> moving = {q};
+                Eigen::RowVectorXd to = st.cur;
+                to.segment<2>(2 * q) = target.segment<2>(2 * q);
+                const int mirror = portrait.points[q].mirror;
+                if (opt.symmetric && mirror >= 0 && mirror != q) {
+                  const Eigen::Vector2d dp = (target.segment<2>(2 * q) - st.cur.segment<2>(2 * q)).transpose();
+                  const Eigen::Vector2d at = st.cur.segment<2>(2 * mirror).transpose() + Eigen::Vector2d(-dp.x(), dp.y());
+                  if ((at - target.segment<2>(2 * mirror).transpose()).norm() <= opt.symmetric_cm) {
+                    moving.push_back(mirror);
+                    to.segment<2>(2 * mirror) = at.transpose();
+                  }
+                }
+                std::sort(moving.begin(), moving.end());
+                std::vector<int> pins;
+                for (int p : st.placed)
+                  if (!std::binary_search(moving.begin(), moving.end(), p)) pins.push_back(p);
+                State n;
+                n.cur = prop.propagate(st.cur, to, moving, pins);
+                n.placed = st.placed;
+                for (int m : moving)
+                  if (std::find(n.placed.begin(), n.placed.end(), m) == n.placed.end()) n.placed.push_back(m);
+                n.predicted = predicted_after_drag(st.cur, n.cur, n.placed, opt.keep_predicted ? st.predicted : std::vector<int>{});
+                n.w = solver.solve(n.cur, n.placed, {}, n.predicted).expression.transpose();
+                n.seen = (model.portrait_of_weights(n.w) - target).squaredNorm();
+                next.push_back(std::move(n));
+              }
+            if (next.empty()) {
+              v.mean_error_after[d] += err;
+              continue;
+            }
+            std::stable_sort(next.begin(), next.end(), [](const State& a, const State& b) { return a.seen < b.seen; });
+            beam.clear();
+            std::set<std::vector<int>> sets;
+            for (State& n : next) {
+              if (static_cast<int>(beam.size()) >= opt.beam_width) break;
+              std::vector<int> key = n.placed;
+              std::sort(key.begin(), key.end());
+              if (!sets.insert(key).second) continue;
+              beam.push_back(std::move(n));
+            }
+            err = face_error(beam[0].w, w_true);
+            v.mean_error_after[d] += err;
+            if (err <= floor + opt.tolerance_mm) used = d;
+          }
+          if (used < 0) used = opt.max_drags + 1;
+          v.drags.push_back(used);
+          v.successes += used <= opt.max_drags;
+          continue;
+        }
         Eigen::RowVectorXd cur = db.neutral_portrait;
         std::vector<int> placed;  // points the user has put on target: pinned in propagation and in the solve
         std::vector<char> user_placed(portrait.size(), 0);  // placed by a drag (not by a library click)

@@ -56,6 +56,12 @@ struct StudyOptions {
   /// with both eyes placed or predicted the gaze took the whole face's prior, which the mouth's
   /// edits moved; the solver now takes it from the eye's own points (docs/ACCURACY.md).
   bool keep_predicted = true;
+  /// > 0: in the basic protocol's "propagation on, from neutral" row, the trying user: a user who
+  /// tries drags and takes them back (Ctrl+Z) while planning, keeping the beam_width best-looking
+  /// results (by the ghost, as ghost-lookahead judges a drag) after each drag, one per set of placed
+  /// points; only the drags of the result it is at count. 1: ghost-lookahead exactly. A bound on
+  /// what planning one-point drags can do, not a new user's behaviour.
+  int beam_width = 0;
 };
 
 struct StudyVariant {
