@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <optional>
 #include <random>
 
 #include "helpers.h"
@@ -70,15 +71,55 @@ TEST(FitTest, SurfaceSearchMatchesBruteForce) {
   std::uniform_real_distribution<double> u(-7, 7);
   for (int k = 0; k < 200; ++k) {
     const Eigen::Vector3d p(u(rng), u(rng), u(rng));
-    double best = std::numeric_limits<double>::infinity();
-    for (Eigen::Index f = 0; f < F.rows(); ++f) {
-      Eigen::Vector3d b;
-      best = std::min(best, (closest_on_triangle(p, V.row(F(f, 0)), V.row(F(f, 1)), V.row(F(f, 2)), b) - p).norm());
-    }
+    const SurfacePoint exhaustive = closest_point_exhaustive(V, F, p);
+    const double best = (exhaustive.on(V, F) - p).norm();
     const ClosestPoint c = s.query(p);
     EXPECT_NEAR(c.distance, best, 1e-9) << "query " << k;
     EXPECT_FALSE(c.on_boundary);  // a closed sphere has no border
     EXPECT_LT((c.at.on(V, F) - c.point).norm(), 1e-9);
+  }
+}
+
+TEST(FitTest, ARayMeetsTheFirstTriangle) {
+  Eigen::MatrixXd V(6, 3);
+  V << 0, 0, 0, 1, 0, 0, 0, 1, 0,  // z = 0
+      0, 0, 2, 1, 0, 2, 0, 1, 2;   // z = 2, nearer a camera at +z
+  Eigen::MatrixXi F(2, 3);
+  F << 0, 1, 2, 3, 4, 5;
+  const std::optional<RayHit> hit = first_ray_hit(V, F, Eigen::Vector3d(0.25, 0.5, 10), Eigen::Vector3d(0, 0, -1));
+  ASSERT_TRUE(hit);
+  EXPECT_EQ(hit->at.triangle, 1) << "the front one";
+  EXPECT_NEAR(hit->distance, 8, 1e-12);
+  EXPECT_NEAR((hit->at.on(V, F) - Eigen::Vector3d(0.25, 0.5, 2)).norm(), 0, 1e-12);
+  EXPECT_EQ(hit->at.vertex, 5) << "(0.25, 0.5) is nearest the corner (0, 1)";
+  EXPECT_FALSE(first_ray_hit(V, F, Eigen::Vector3d(0.8, 0.8, 10), Eigen::Vector3d(0, 0, -1))) << "outside both";
+  EXPECT_FALSE(first_ray_hit(V, F, Eigen::Vector3d(0.25, 0.5, 10), Eigen::Vector3d(0, 0, 1))) << "pointing away";
+  EXPECT_FALSE(first_ray_hit(V, F, Eigen::Vector3d(-1, 0.25, 0), Eigen::Vector3d(1, 0, 0))) << "edge-on";
+}
+
+TEST(FitTest, RaysAtASphereHitItsNearSideAtAnyScale) {
+  Eigen::MatrixXd V;
+  Eigen::MatrixXi F;
+  sphere_mesh(16, 24, 5.0, V, F);
+  std::mt19937 rng(11);
+  std::normal_distribution<double> g;
+  for (int k = 0; k < 100; ++k) {
+    const Eigen::Vector3d from = 20 * Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
+    const Eigen::Vector3d aim = 2 * Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();  // inside the sphere
+    const Eigen::Vector3d dir = (aim - from).normalized();
+    const std::optional<RayHit> hit = first_ray_hit(V, F, from, dir);
+    ASSERT_TRUE(hit) << "ray " << k;
+    const Eigen::Vector3d p = hit->at.on(V, F);
+    EXPECT_LT((from + hit->distance * dir - p).norm(), 1e-9) << "the point is on the ray";
+    // The polygon lies between the sphere and its inscribed radius; its near side is met first.
+    EXPECT_LE(p.norm(), 5 + 1e-9);
+    EXPECT_GT(p.norm(), 4.8);
+    EXPECT_LT(p.dot(dir), 0) << "the near side";
+    // Metres or centimetres: the same triangle at the same weights.
+    const std::optional<RayHit> small = first_ray_hit(V * 0.01, F, from * 0.01, dir);
+    ASSERT_TRUE(small);
+    EXPECT_EQ(small->at.triangle, hit->at.triangle);
+    EXPECT_NEAR(small->distance, hit->distance * 0.01, 1e-9);
   }
 }
 

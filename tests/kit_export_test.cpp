@@ -13,6 +13,7 @@
 #include "helpers.h"
 #include "mien/anim/export.h"
 #include "mien/facekit/appearance.h"
+#include "mien/fit/surface.h"
 #include "mien/io/file.h"
 #include "mien/io/gltf.h"
 
@@ -24,26 +25,13 @@ struct Hit {
   size_t primitive;
 };
 
-// The first triangle of any primitive a ray from `from` along unit `dir` hits (Möller–Trumbore).
+// The first triangle of any primitive a ray from `from` along unit `dir` hits.
 std::optional<Hit> first_hit(const GltfMesh& m, const Eigen::MatrixXd& V, const Eigen::Vector3d& from,
                              const Eigen::Vector3d& dir) {
   std::optional<Hit> best;
   for (size_t p = 0; p < m.triangles.size(); ++p) {
-    const Eigen::MatrixXi& T = m.triangles[p];
-    for (Eigen::Index t = 0; t < T.rows(); ++t) {
-      const Eigen::Vector3d a = V.row(T(t, 0)), b = V.row(T(t, 1)), c = V.row(T(t, 2));
-      const Eigen::Vector3d e1 = b - a, e2 = c - a, q = dir.cross(e2);
-      const double det = e1.dot(q);
-      if (std::abs(det) < 1e-18) continue;
-      const Eigen::Vector3d s = from - a;
-      const double u = s.dot(q) / det;
-      if (u < 0 || u > 1) continue;
-      const Eigen::Vector3d r = s.cross(e1);
-      const double v = dir.dot(r) / det;
-      if (v < 0 || u + v > 1) continue;
-      const double d = e2.dot(r) / det;
-      if (d > 0 && (!best || d < best->distance)) best = Hit{d, p};
-    }
+    const std::optional<RayHit> h = first_ray_hit(V, m.triangles[p], from, dir);
+    if (h && (!best || h->distance < best->distance)) best = Hit{h->distance, p};
   }
   return best;
 }

@@ -17,6 +17,7 @@
 #include "mien/core/errors.h"
 #include "mien/core/paths.h"
 #include "mien/fit/fit.h"
+#include "mien/fit/surface.h"
 #include "mien/import/rig_file.h"
 #include "mien/landmarks/mesh_landmarks.h"
 
@@ -333,66 +334,8 @@ std::string character_rig_file(const AppState& s, const std::string& path) {
 
 // ---- Landmarks mode ----
 
-bool ray_mesh(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
-              int& triangle, Eigen::Vector3d& bary) {
-  double best = std::numeric_limits<double>::infinity();
-  for (Eigen::Index t = 0; t < F.rows(); ++t) {  // Möller–Trumbore
-    const Eigen::Vector3d a = V.row(F(t, 0)), b = V.row(F(t, 1)), c = V.row(F(t, 2));
-    const Eigen::Vector3d e1 = b - a, e2 = c - a, p = d.cross(e2);
-    const double det = e1.dot(p);
-    if (std::abs(det) < 1e-12) continue;
-    const Eigen::Vector3d q = o - a;
-    const double u = q.dot(p) / det;
-    if (u < 0 || u > 1) continue;
-    const Eigen::Vector3d r = q.cross(e1);
-    const double v = d.dot(r) / det;
-    if (v < 0 || u + v > 1) continue;
-    const double tt = e2.dot(r) / det;
-    if (tt > 1e-9 && tt < best) best = tt, triangle = static_cast<int>(t), bary = Eigen::Vector3d(1 - u - v, u, v);
-  }
-  return std::isfinite(best);
-}
-
-namespace {
-// Closest point to p on triangle abc, as barycentric weights (Ericson, Real-Time Collision Detection 5.1.5).
-Eigen::Vector3d closest_bary(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
-                             const Eigen::Vector3d& c) {
-  const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
-  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-  if (d1 <= 0 && d2 <= 0) return {1, 0, 0};
-  const Eigen::Vector3d bp = p - b;
-  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0 && d4 <= d3) return {0, 1, 0};
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0) {
-    const double v = d1 / (d1 - d3);
-    return {1 - v, v, 0};
-  }
-  const Eigen::Vector3d cp = p - c;
-  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0 && d5 <= d6) return {0, 0, 1};
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0) {
-    const double w = d2 / (d2 - d6);
-    return {1 - w, 0, w};
-  }
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
-    const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-    return {0, 1 - w, w};
-  }
-  const double den = 1 / (va + vb + vc);
-  const double v = vb * den, w = vc * den;
-  return {1 - v - w, v, w};
-}
-
-Eigen::Vector3d at(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, int t, const Eigen::Vector3d& w) {
-  return w(0) * V.row(F(t, 0)).transpose() + w(1) * V.row(F(t, 1)).transpose() + w(2) * V.row(F(t, 2)).transpose();
-}
-}  // namespace
-
 Eigen::Vector3d landmark_on(const CharacterStudio& c, int k, const Eigen::MatrixXd& V) {
-  return at(V, c.landmark_tris, c.landmark_tri[k], c.landmark_bary[k]);
+  return c.landmark_at[k].on(V, c.landmark_tris);
 }
 
 void set_landmarks_mode(AppState& s, int face) {
@@ -409,19 +352,9 @@ void set_landmarks_mode(AppState& s, int face) {
   // Each landmark as a point of a triangle, so it rides on the posed face the view shows.
   const FaceRig& rig = *s.poser->faces()[face].rig;
   c.landmark_tris = rig.mesh.triangles();
-  c.landmark_tri.assign(68, 0);
-  c.landmark_bary.assign(68, Eigen::Vector3d(1, 0, 0));
-  for (int k = 0; k < 68; ++k) {
-    const Eigen::Vector3d p = c.landmarks.row(k).transpose();
-    double best = std::numeric_limits<double>::infinity();
-    for (Eigen::Index t = 0; t < c.landmark_tris.rows(); ++t) {
-      const Eigen::MatrixXd& V = rig.rest();
-      const Eigen::Vector3d w = closest_bary(p, V.row(c.landmark_tris(t, 0)), V.row(c.landmark_tris(t, 1)),
-                                             V.row(c.landmark_tris(t, 2)));
-      const double d = (at(V, c.landmark_tris, static_cast<int>(t), w) - p).squaredNorm();
-      if (d < best) best = d, c.landmark_tri[k] = static_cast<int>(t), c.landmark_bary[k] = w;
-    }
-  }
+  c.landmark_at.resize(68);
+  for (int k = 0; k < 68; ++k)
+    c.landmark_at[k] = closest_point_exhaustive(rig.rest(), c.landmark_tris, c.landmarks.row(k).transpose());
 }
 
 namespace {
@@ -444,11 +377,9 @@ bool drag_landmark_to(AppState& s, int i, double px, double py) {
   const Face& face = s.poser->faces()[c.landmarks_face];
   Eigen::Vector3d o, d;
   pixel_ray(s, c.landmarks_face, px, py, o, d);
-  int tri = -1;
-  Eigen::Vector3d bary;
-  if (!ray_mesh(face.posed, c.landmark_tris, o, d, tri, bary)) return false;
-  c.landmark_tri[i] = tri;
-  c.landmark_bary[i] = bary;
+  const std::optional<RayHit> hit = first_ray_hit(face.posed, c.landmark_tris, o, d);
+  if (!hit) return false;
+  c.landmark_at[i] = hit->at;
   c.landmarks.row(i) = landmark_on(c, i, face.rest).transpose();
   c.edited = true;
   return true;

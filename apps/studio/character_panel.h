@@ -14,6 +14,7 @@
 
 #include "app_state.h"
 #include "mien/character/rig.h"
+#include "mien/fit/fit.h"
 
 namespace mien::studio {
 
@@ -31,8 +32,7 @@ struct CharacterStudio {
   int landmarks_face = -1;      ///< the face shown with its landmarks (-1: the mode is off).
   Eigen::MatrixXd landmarks;    ///< 68×3 (cm, kit frame) being edited, on the rest mesh.
   Eigen::MatrixXi landmark_tris;            ///< the character's triangles.
-  std::vector<int> landmark_tri;            ///< 68: the triangle each landmark lies on …
-  std::vector<Eigen::Vector3d> landmark_bary;  ///< … and where on it.
+  std::vector<SurfacePoint> landmark_at;    ///< 68: where on those triangles each landmark lies.
   int dragging = -1;            ///< the landmark being dragged, or -1.
   bool edited = false;          ///< moved since the last fit.
 };
@@ -81,10 +81,6 @@ bool drag_landmark_to(AppState& s, int i, double px, double py);
 /// worker thread; the face is refreshed when done.
 void refit_with_landmarks(AppState& s);
 
-/// Finds the first triangle of F (on V) the ray o + t·d (t > 0) meets, and the point's
-/// barycentric weights on it; false when it meets none.
-bool ray_mesh(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
-              int& triangle, Eigen::Vector3d& bary);
 /// Landmark k of the character in Landmarks mode on vertices V (its rest or posed mesh).
 Eigen::Vector3d landmark_on(const CharacterStudio& c, int k, const Eigen::MatrixXd& V);
 

@@ -131,22 +131,6 @@ TEST(FaceGeometry, AnotherTopologyGetsItsOwnBuffersAndNormals) {
   EXPECT_THROW(g.update(buf, tn, fx.kit.neutral().V, true), InvalidInput);
 }
 
-TEST(CharacterLandmarks, RayMeetsTheFirstTriangle) {
-  Eigen::MatrixXd V(6, 3);
-  V << 0, 0, 0, 1, 0, 0, 0, 1, 0,   // z = 0
-      0, 0, 2, 1, 0, 2, 0, 1, 2;    // z = 2, nearer a camera at +z
-  Eigen::MatrixXi F(2, 3);
-  F << 0, 1, 2, 3, 4, 5;
-  int t = -1;
-  Eigen::Vector3d w;
-  ASSERT_TRUE(ray_mesh(V, F, Eigen::Vector3d(0.25, 0.5, 10), Eigen::Vector3d(0, 0, -1), t, w));
-  EXPECT_EQ(t, 1) << "the front one";
-  const Eigen::Vector3d p = w(0) * V.row(3).transpose() + w(1) * V.row(4).transpose() + w(2) * V.row(5).transpose();
-  EXPECT_NEAR((p - Eigen::Vector3d(0.25, 0.5, 2)).norm(), 0, 1e-12);
-  EXPECT_FALSE(ray_mesh(V, F, Eigen::Vector3d(0.8, 0.8, 10), Eigen::Vector3d(0, 0, -1), t, w)) << "outside both";
-  EXPECT_FALSE(ray_mesh(V, F, Eigen::Vector3d(0.25, 0.5, 10), Eigen::Vector3d(0, 0, 1), t, w)) << "pointing away";
-}
-
 class CharacterStudioTest : public StudioTest {
  protected:
   void SetUp() override {

@@ -56,6 +56,52 @@ Eigen::Vector3d closest_on_triangle(const Eigen::Vector3d& p, const Eigen::Vecto
   return a + v * ab + w * ac;
 }
 
+namespace {
+// The corner of triangle t nearest its barycentric point (the largest weight).
+int nearest_corner(const Eigen::MatrixXi& F, int t, const Eigen::Vector3d& bary) {
+  Eigen::Index k = 0;
+  bary.maxCoeff(&k);
+  return F(t, k);
+}
+}  // namespace
+
+SurfacePoint closest_point_exhaustive(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Eigen::Vector3d& p) {
+  if (F.rows() == 0) throw InvalidInput("closest point: the mesh has no triangles");
+  SurfacePoint best;
+  double best_d = std::numeric_limits<double>::infinity();
+  for (Eigen::Index t = 0; t < F.rows(); ++t) {
+    Eigen::Vector3d w;
+    const double d = (closest_on_triangle(p, V.row(F(t, 0)), V.row(F(t, 1)), V.row(F(t, 2)), w) - p).squaredNorm();
+    if (d < best_d) best_d = d, best.triangle = static_cast<int>(t), best.bary = w;
+  }
+  best.vertex = nearest_corner(F, best.triangle, best.bary);
+  return best;
+}
+
+std::optional<RayHit> first_ray_hit(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Eigen::Vector3d& from,
+                                    const Eigen::Vector3d& dir) {
+  std::optional<RayHit> best;
+  for (Eigen::Index t = 0; t < F.rows(); ++t) {  // Möller–Trumbore
+    const Eigen::Vector3d a = V.row(F(t, 0)), b = V.row(F(t, 1)), c = V.row(F(t, 2));
+    const Eigen::Vector3d e1 = b - a, e2 = c - a, q = dir.cross(e2);
+    const double det = e1.dot(q);
+    // Relative to the triangle's size, so metres and centimetres behave alike.
+    if (!(std::abs(det) > 1e-12 * e1.norm() * e2.norm())) continue;
+    const Eigen::Vector3d s = from - a;
+    const double u = s.dot(q) / det;
+    if (u < 0 || u > 1) continue;
+    const Eigen::Vector3d r = s.cross(e1);
+    const double v = dir.dot(r) / det;
+    if (v < 0 || u + v > 1) continue;
+    const double d = e2.dot(r) / det;
+    if (d > 0 && (!best || d < best->distance)) {
+      best = RayHit{SurfacePoint{static_cast<int>(t), Eigen::Vector3d(1 - u - v, u, v), -1}, d};
+    }
+  }
+  if (best) best->at.vertex = nearest_corner(F, best->at.triangle, best->at.bary);
+  return best;
+}
+
 std::vector<bool> boundary_vertices(const Eigen::MatrixXi& F, int num_vertices) {
   std::map<std::pair<int, int>, int> count;
   for (Eigen::Index f = 0; f < F.rows(); ++f)

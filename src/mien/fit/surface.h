@@ -2,6 +2,7 @@
 // Closest points on a triangle mesh (the fit's correspondence search), and mesh helpers.
 #include <Eigen/Core>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "mien/fit/fit.h"
@@ -11,6 +12,21 @@ namespace mien {
 /// Returns the closest point of triangle (a, b, c) to p, with its barycentric weights.
 Eigen::Vector3d closest_on_triangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
                                     const Eigen::Vector3d& c, Eigen::Vector3d& bary);
+
+/// Returns the exact closest point of mesh (V, F) to p, testing every triangle: for a few
+/// queries on any mesh (SurfaceSearch is for many). Throws InvalidInput when F is empty.
+SurfacePoint closest_point_exhaustive(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Eigen::Vector3d& p);
+
+/// Where a ray first meets a mesh: the point, and its distance along the ray's unit direction.
+struct RayHit {
+  SurfacePoint at;
+  double distance = 0;
+};
+
+/// Returns the first triangle of (V, F) the ray from + t·dir (t > 0, dir of unit length) meets,
+/// or nothing (Möller–Trumbore over every triangle; edge-on triangles are missed).
+std::optional<RayHit> first_ray_hit(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Eigen::Vector3d& from,
+                                    const Eigen::Vector3d& dir);
 
 /// A closest point found on a mesh.
 struct ClosestPoint {
