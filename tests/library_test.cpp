@@ -101,7 +101,9 @@ TEST(LibraryTest, LibraryHasThreeCategoriesOfTenComponents) {
     int total = 0;
     for (size_t j = 0; j < c.counts.size(); ++j) {
       total += c.counts[j];
-      if (j) EXPECT_GE(c.counts[j - 1], c.counts[j]);  // largest cluster first
+      if (j) {
+        EXPECT_GE(c.counts[j - 1], c.counts[j]);  // largest cluster first
+      }
     }
     EXPECT_EQ(total, X.rows());
   }

@@ -26,7 +26,7 @@ namespace {
 template <class Select>
 void check_front_facing(const FaceGeometry& g, const std::vector<float>& buf, const FaceGeometry::Tris& T,
                         Select&& select) {
-  for (const auto [yaw, pitch] : {std::pair{0.0f, 0.0f}, {0.9f, 0.2f}, {3.1f, -0.4f}, {-1.6f, 1.2f}}) {
+  for (const auto& [yaw, pitch] : {std::pair{0.0f, 0.0f}, {0.9f, 0.2f}, {3.1f, -0.4f}, {-1.6f, 1.2f}}) {
     Camera cam;
     cam.target = Eigen::Vector3f(0, 0, 0);
     for (int v = 0; v < g.num_vertices; ++v) cam.target += Eigen::Vector3f(buf.data() + 6 * v) / float(g.num_vertices);
@@ -70,7 +70,7 @@ double worst_detour(const FaceGeometry::Tris& T, const FaceGeometry::Tris& E, co
     for (int k = 0; k < 3; ++k) edges.insert(std::minmax(T(t, k), T(t, (k + 1) % 3)));
   double worst = 0;
   std::map<int, double> dist;
-  for (const auto [a, b] : edges) {
+  for (const auto& [a, b] : edges) {
     const double len = (R.row(a) - R.row(b)).norm(), limit = 4 * len + 0.05;
     // Dijkstra from a, no further than limit (a longer detour counts as the limit).
     dist.clear();
@@ -177,7 +177,9 @@ TEST(FaceGeometry, TheDecimatedHeadIsTheSameSurfaceAndFollowsTheDeformation) {
   for (size_t l = 0; l < g.lods.size(); ++l) {
     const FaceGeometry::Tris& T = g.lods[l];
     std::printf("level %zu: %ld triangles\n", l, long(T.rows()));
-    if (l > 0) EXPECT_LT(T.rows(), g.lods[l - 1].rows()) << "each level coarser than the one before";
+    if (l > 0) {
+      EXPECT_LT(T.rows(), g.lods[l - 1].rows()) << "each level coarser than the one before";
+    }
     for (const Eigen::MatrixXd* V : {&R, &P}) {
       Eigen::MatrixXd D(drawn.size(), 3);
       for (size_t i = 0; i < drawn.size(); ++i) D.row(static_cast<Eigen::Index>(i)) = V->row(drawn[i]);
@@ -216,10 +218,13 @@ TEST(FaceGeometry, AHeadSmallerOnScreenGetsACoarserLevel) {
     const int l = g.lod_for(px_per_cm);
     ASSERT_GE(l, last) << "smaller on screen, never finer: " << px_per_cm;
     // The level's mean triangle on screen is within the bound, or it is the finest.
-    if (l > 0) EXPECT_LE(g.area_cm2 / g.lods[l].rows() * px_per_cm * px_per_cm, FaceGeometry::kLodMaxTrianglePx2);
+    if (l > 0) {
+      EXPECT_LE(g.area_cm2 / g.lods[l].rows() * px_per_cm * px_per_cm, FaceGeometry::kLodMaxTrianglePx2);
+    }
     // And the next coarser one is not.
-    if (l + 1 < static_cast<int>(g.lods.size()))
+    if (l + 1 < static_cast<int>(g.lods.size())) {
       EXPECT_GT(g.area_cm2 / g.lods[l + 1].rows() * px_per_cm * px_per_cm, FaceGeometry::kLodMaxTrianglePx2);
+    }
     last = l;
   }
   EXPECT_EQ(g.lod_for(100), 0);

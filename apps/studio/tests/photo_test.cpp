@@ -36,7 +36,7 @@ TEST_F(StudioTest, ReferencePhotoSitsUnderThePortraitAndPosesIt) {
   ASSERT_EQ(s.photo.landmarks.rows(), 68);
   EXPECT_LT(s.photo.fit.reprojection, 0.05);
   // The two maps are inverse.
-  for (const Eigen::Vector2d px : {Eigen::Vector2d(10, 20), Eigen::Vector2d(300, 411)})
+  for (const Eigen::Vector2d& px : {Eigen::Vector2d(10, 20), Eigen::Vector2d(300, 411)})
     EXPECT_LT((portrait_to_photo(s.photo, photo_to_portrait(s.photo, px)) - px).norm(), 1e-9);
 
   const size_t undo = s.undo_stack.size();

@@ -158,7 +158,9 @@ TEST_F(StudioTest, PastTheDataTheStatusSaysTheSolveFollowsThePortrait) {
   EXPECT_GT(w.h, 0);
   // Every item of the status line lies inside the window.
   for (const auto& [k, r] : s.widgets)
-    if (k.starts_with("status/")) EXPECT_LE(r.x + r.w, d.x + 0.5f) << k;
+    if (k.starts_with("status/")) {
+      EXPECT_LE(r.x + r.w, d.x + 0.5f) << k;
+    }
   // The panels keep their size whether the warning shows or not (the portrait never rescales).
   const double scale = s.view.scale;
   ui.click(s, s.widgets.at("portrait/reset"));

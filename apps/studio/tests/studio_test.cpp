@@ -49,8 +49,10 @@ TEST_F(StudioTest, DragMovesThePointAndPosesTheFacesDuringTheDrag) {
   const double dy = 20 / s.view.scale;  // cm
   EXPECT_NEAR(s.doc.portrait(2 * corner), before(2 * corner), 1e-9);
   EXPECT_NEAR(s.doc.portrait(2 * corner + 1), before(2 * corner + 1) + dy, 1e-9);
-  for (int i = 0; i < s.db->num_points(); ++i)
-    if (i != corner) EXPECT_EQ(s.doc.portrait.segment<2>(2 * i), before.segment<2>(2 * i)) << "point " << i;
+  for (int i = 0; i < s.db->num_points(); ++i) {
+    if (i == corner) continue;
+    EXPECT_EQ(s.doc.portrait.segment<2>(2 * i), before.segment<2>(2 * i)) << "point " << i;
+  }
   EXPECT_GT((s.poser->faces()[0].posed - rest).rowwise().norm().maxCoeff(), 1e-3) << "a mouth move must pose the face";
   EXPECT_EQ(s.undo_stack.size(), 1u) << "one drag, one undo step";
 }

@@ -75,8 +75,6 @@ class TimelineTest : public ::testing::Test {
   std::string dir;
 };
 
-Eigen::MatrixXd kit_pose(const AppState& s, const Eigen::VectorXd& w) { return s.kit->pose(s.kit->neutral().V, w); }
-
 }  // namespace
 
 TEST_F(TimelineTest, SetKeyStoresThePoseAtThePlayheadFrame) {
