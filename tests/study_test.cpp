@@ -40,6 +40,9 @@ TEST(StudyTest, ProtocolsOnHeldOutTargets) {
     ASSERT_EQ(v.floor_mm.size(), 2u);
     ASSERT_EQ(v.mean_error_after.size(), 41u);
     EXPECT_EQ(v.successes, std::count_if(v.drags.begin(), v.drags.end(), [&](int d) { return d <= o.max_drags; }));
+    EXPECT_DOUBLE_EQ(v.reached_within(o.max_drags), v.success_rate());
+    EXPECT_EQ(v.reached_within(-1), 0.0);
+    EXPECT_LE(v.reached_within(5), v.reached_within(6));
     // Dragging points onto the target brings the face closer than the neutral start.
     EXPECT_LT(v.mean_error_after.back(), 0.5 * v.mean_error_after.front()) << v.name;
     for (double f : v.floor_mm) EXPECT_GE(f, 0.0);

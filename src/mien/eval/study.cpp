@@ -29,6 +29,11 @@ double StudyVariant::median_drags() const {
   return d[d.size() / 2];
 }
 
+double StudyVariant::reached_within(int n) const {
+  if (drags.empty()) return 0;
+  return static_cast<double>(std::count_if(drags.begin(), drags.end(), [&](int d) { return d <= n; })) / drags.size();
+}
+
 Eigen::VectorXd half_and_half(const std::vector<std::string>& names, const Eigen::VectorXd& left,
                               const Eigen::VectorXd& right) {
   if (left.size() != static_cast<Eigen::Index>(names.size()) || right.size() != left.size())
@@ -443,16 +448,16 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
 std::string study_markdown(const std::vector<StudyVariant>& vs) {
   std::ostringstream o;
   char buf[1024];
-  o << "| variant | targets | median drags | success rate | floor (mm, mean) | mean error at start (mm) | after 5 | after 10 | after "
-       "last |\n|---|---|---|---|---|---|---|---|---|\n";
+  o << "| variant | targets | median drags | success rate | within 5 drags | floor (mm, mean) | mean error at start (mm) | after 5 | "
+       "after 10 | after last |\n|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& v : vs) {
     const auto& e = v.mean_error_after;
     auto at = [&](size_t d) { return e.empty() ? 0.0 : e[std::min(d, e.size() - 1)]; };
     double fl = 0;
     for (double f : v.floor_mm) fl += f / std::max<size_t>(1, v.floor_mm.size());
-    std::snprintf(buf, sizeof buf, "| %s | %zu | %.0f%s | %.0f%% | %.3f | %.3f | %.3f | %.3f | %.3f |\n", v.name.c_str(),
+    std::snprintf(buf, sizeof buf, "| %s | %zu | %.0f%s | %.0f%% | %.0f%% | %.3f | %.3f | %.3f | %.3f | %.3f |\n", v.name.c_str(),
                   v.drags.size(), v.median_drags(), v.median_drags() + 1 > e.size() ? " (>max)" : "",
-                  100 * v.success_rate(), fl, at(0), at(5), at(10), at(e.size() - 1));
+                  100 * v.success_rate(), 100 * v.reached_within(5), fl, at(0), at(5), at(10), at(e.size() - 1));
     o << buf;
   }
   for (const auto& v : vs) {

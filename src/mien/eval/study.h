@@ -87,6 +87,8 @@ struct StudyVariant {
   std::vector<double> target_asymmetry, solved_asymmetry;
   double median_drags() const;
   double success_rate() const { return drags.empty() ? 0 : static_cast<double>(successes) / drags.size(); }
+  /// The fraction of targets reached within n drags (the target: the median within 5).
+  double reached_within(int n) const;
 };
 
 /// The weights of an asymmetric target: each _L weight (subject's left) from `left`, each _R
