@@ -168,3 +168,26 @@ TEST(ProbesTest, WithPropagationAnEyeClosedPointByPointClosesThatEye) {
   EXPECT_LT(b.rise_mm, 2.0);
   EXPECT_GT(u.rise_mm, b.rise_mm + 1.0) << "unbounded, the lower lid rose (the test can fail)";
 }
+
+// A corner pulled 4 mm straight out: the kit's mouthStretch moves it out and 3 mm down per 6.6 mm,
+// and the corner raiser and depressor of one side (mouthSmile 7 mm out + 10.5 up, mouthFrown
+// 1.9 out + 4.6 down) together move it out with no vertical motion. Free to co-activate, the solve
+// met the drag by smiling and frowning at once beside too little stretch (0.41/0.38 of a 0.52 share
+// with propagation on). Antagonists that do not work together in an edit (RefineOptions::antagonists)
+// give a stretch on either side, propagation on or off; without them propagation on falls short.
+TEST(ProbesTest, ACornerPulledOutStretchesWithoutSmilingAndFrowningAtOnce) {
+  MIEN_REQUIRE_DATA();
+  const PropagationModel& prop = db_without_apfel().propagation;
+  RefineOptions free_antagonists;
+  free_antagonists.antagonist_weight = 0;
+  for (const char* name : {"corner_out_L", "corner_out_R"}) {
+    for (bool on : {false, true}) {
+      const ProbeTrial t = from_neutral(name, prop, on);
+      EXPECT_TRUE(t.ok) << name << (on ? " on" : " off") << ": share " << t.share << ", moved " << t.moved << ", other "
+                        << t.other << ", unrelated " << t.unrelated << " " << t.unrelated_name;
+    }
+    const ProbeTrial before = from_neutral(name, prop, true, free_antagonists);
+    EXPECT_FALSE(before.ok) << name << ": with smile and frown free to co-activate the stretch should fall short (moved "
+                            << before.moved << " of " << before.share << ")";
+  }
+}

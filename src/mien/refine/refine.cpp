@@ -76,6 +76,11 @@ RefineSolver::RefineSolver(const Database& db, const FaceKit& kit, RefineOptions
       const int l = at(std::string(g) + "_L"), r = at(std::string(g) + "_R");
       if (l < E && r < E) gaze_pairs_.emplace_back(l, r);
     }
+    for (const auto& [a, b] : opt_.antagonists)
+      for (const char* side : {"_L", "_R", ""}) {
+        const int i = at(a + side), j = at(b + side);
+        if (i < E && j < E && i != j) antagonist_pairs_.emplace_back(i, j);
+      }
   }
   influence_.resize(P.size(), E);
   for (int i = 0; i < P.size(); ++i)
@@ -225,6 +230,12 @@ Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const 
         H(l, r) -= opt_.gaze_conjugate, H(r, l) -= opt_.gaze_conjugate;
       }
   }
+  if (!placed.empty() && opt_.antagonist_weight > 0)
+    for (auto [a, b] : antagonist_pairs_) {
+      // ρ w_a w_b (½wᵀHw counts each off-diagonal entry twice): a coordinate's own curvature is
+      // unchanged, so each Gauss–Seidel step below still minimises exactly along its weight.
+      H(a, b) += opt_.antagonist_weight, H(b, a) += opt_.antagonist_weight;
+    }
   Eigen::VectorXd w = prior.cwiseMax(0.0).cwiseMin(1.0);
   std::vector<double> penalty(pairs_.size(), 0.0);
   for (int round = 0; round < 4; ++round) {

@@ -69,6 +69,14 @@ struct RefineOptions {
   /// the lip beside it stayed (which the kit meets by trading frown, stretch and dimple).
   /// Measured by `mien probes` (docs/ACCURACY.md). 1: they count as any point.
   double stale_weight = 0.3;
+  /// Deliberate edits: antagonist shapes, by name stem (each side's _L/_R pair, or the plain name),
+  /// do not work against each other: a penalty antagonist_weight · w_a · w_b. The corner raiser and
+  /// depressor of one side (mouthSmile/mouthFrown: zygomaticus vs depressor anguli oris) together
+  /// move the corner sideways with no vertical motion, so a corner pulled out was met by smiling
+  /// and frowning at once beside too little mouthStretch (docs/ACCURACY.md, probes' eighth round).
+  std::vector<std::pair<std::string, std::string>> antagonists = {{"mouthSmile", "mouthFrown"}};
+  /// …its weight (weight² units, like λ; 0: off). Measured by `mien probes`.
+  double antagonist_weight = 3.0;
 };
 
 /// The points of the regions holding a placed point that are not placed themselves: what a
@@ -118,6 +126,7 @@ class RefineSolver {
   Eigen::MatrixXd P_;         ///< E×E prior precision (identity, or the normalised Σ⁻¹).
   std::vector<char> keep_;    ///< per weight: never relaxed (keep_prior).
   std::vector<std::pair<int, int>> gaze_pairs_;  ///< (left, right) vertical gaze weights that move together.
+  std::vector<std::pair<int, int>> antagonist_pairs_;  ///< weights that do not co-activate in an edit (antagonists).
   Eigen::MatrixXd motion_share_;  ///< P×E: each point's share of each weight's squared portrait motion.
   Eigen::MatrixXd influence_; ///< P×E: how far each weight moves each portrait point (cm), over its largest.
   std::vector<std::vector<int>> group_cols_;  ///< portrait coordinates of each local-prior group.
