@@ -191,3 +191,40 @@ TEST(ProbesTest, ACornerPulledOutStretchesWithoutSmilingAndFrowningAtOnce) {
                             << before.moved << " of " << before.share << ")";
   }
 }
+
+// The same mechanism on the solved weights: with propagation off, the corners pulled out (one side)
+// or in (pucker, both) were met by antagonists working together (mouthSmile with mouthFrown on the
+// pulled side, mouthLeft with mouthRight: a shift both ways is a narrowing). With the antagonists
+// held apart the smaller of each pair is at most 0.08 and at most half the largest co-activation
+// without them (weight 0), where some pair co-activates by more than 0.1.
+TEST(ProbesTest, AnEditDoesNotCoActivateAntagonists) {
+  MIEN_REQUIRE_DATA();
+  const Database& db = db_without_apfel();
+  const Layout& L = db.portrait_layout;
+  const std::vector<std::string>& names = db.weight_names;
+  auto at = [&](const std::string& n) { return static_cast<int>(std::find(names.begin(), names.end(), n) - names.begin()); };
+  RefineOptions free_antagonists;
+  free_antagonists.antagonist_weight = 0;
+  const RefineSolver held(db, default_kit()), free(db, default_kit(), free_antagonists);
+  const std::vector<std::pair<std::string, std::string>> pairs = {
+      {"mouthSmile_L", "mouthFrown_L"}, {"mouthSmile_R", "mouthFrown_R"}, {"mouthLeft", "mouthRight"}};
+  for (const Probe& p : default_probes(L, default_kit())) {
+    if (p.name != "corner_out_L" && p.name != "corner_out_R" && p.name != "pucker") continue;
+    const Eigen::RowVectorXd target = probe_target(p, L, db.neutral_portrait);
+    const Eigen::RowVectorXd edited = move_points(db.neutral_portrait, target, p.points);
+    const std::vector<int> stale = stale_points(L, p.points);
+    const Eigen::VectorXd wh = held.solve(edited, p.points, stale).expression.transpose();
+    const Eigen::VectorXd wf = free.solve(edited, p.points, stale).expression.transpose();
+    double most_held = 0, most_free = 0;
+    for (const auto& [a, b] : pairs) {
+      ASSERT_LT(at(a), static_cast<int>(names.size()));
+      ASSERT_LT(at(b), static_cast<int>(names.size()));
+      EXPECT_LE(std::min(wh(at(a)), wh(at(b))), 0.08) << p.name << ": " << a << " " << wh(at(a)) << ", " << b << " " << wh(at(b));
+      most_held = std::max(most_held, std::min(wh(at(a)), wh(at(b))));
+      most_free = std::max(most_free, std::min(wf(at(a)), wf(at(b))));
+    }
+    std::printf("%s: largest antagonist co-activation %.3f (free %.3f)\n", p.name.c_str(), most_held, most_free);
+    EXPECT_GT(most_free, 0.1) << p.name << ": free, some antagonist pair should co-activate (the test can fail)";
+    EXPECT_LE(most_held, 0.5 * most_free) << p.name;
+  }
+}

@@ -73,8 +73,11 @@ struct RefineOptions {
   /// do not work against each other: a penalty antagonist_weight · w_a · w_b. The corner raiser and
   /// depressor of one side (mouthSmile/mouthFrown: zygomaticus vs depressor anguli oris) together
   /// move the corner sideways with no vertical motion, so a corner pulled out was met by smiling
-  /// and frowning at once beside too little mouthStretch (docs/ACCURACY.md, probes' eighth round).
-  std::vector<std::pair<std::string, std::string>> antagonists = {{"mouthSmile", "mouthFrown"}};
+  /// and frowning at once beside too little mouthStretch; the mouth shifted left and right at once
+  /// narrows it (both corners pulled in), which no user means by a shift (docs/ACCURACY.md, probes'
+  /// eighth round).
+  std::vector<std::pair<std::string, std::string>> antagonists = {{"mouthSmile", "mouthFrown"},
+                                                                  {"mouthLeft", "mouthRight"}};
   /// …its weight (weight² units, like λ; 0: off). Measured by `mien probes`.
   double antagonist_weight = 3.0;
 };
