@@ -934,6 +934,80 @@ TEST(PhotoTest, SequenceSmoothingReducesJitter) {
   EXPECT_LT(smooth, 0.6 * raw);
 }
 
+
+// A turned head's far side (PhotoFitOptions::far_side_weight, far_side_symmetry): on real photos
+// turned 19–33° dlib puts the far side's nostril wing, upper lip and inner brow higher than the
+// kit's, which the fit read as that side's noseSneer (0.83 on sample5, 0.72 on sample6). With the
+// far side trusted less and the left / right pairs of the mouth, nose and brows pulled together,
+// no turned real photo reads a sneer over 0.2; on renders of four people turned ±30° (smile, left smile,
+// jaw drop, brow raise; identity fitted) no sneer over 0.1 is invented (before: up to 0.32) and the
+// face error is no worse on the whole. What
+// it costs, printed: a real sneer on a turned head (the kit's is read from its far side only).
+TEST(PhotoTest, TurnedHeadsFarSideInventsNoSneer) {
+  MIEN_REQUIRE_DATA();
+  const Scene& s = scene();
+  auto sneer = [&](const PhotoFit& f) {  // the larger side's
+    return std::max(f.weights[s.kit.expression_index("noseSneer_L")], f.weights[s.kit.expression_index("noseSneer_R")]);
+  };
+  PhotoFitOptions off;
+  off.far_side_weight = 1, off.far_side_symmetry = 0;
+  struct Case { const char* name; std::vector<std::pair<std::string, double>> w; };
+  const std::vector<Case> cases = {
+      {"smile 0.5", {{"mouthSmile_L", 0.5}, {"mouthSmile_R", 0.5}}}, {"left smile 0.8", {{"mouthSmile_L", 0.8}}},
+      {"jaw open 0.5", {{"jawOpen", 0.5}}},
+      {"brows up", {{"browInnerUp_L", 0.8}, {"browInnerUp_R", 0.8}, {"browOuterUp_L", 0.6}, {"browOuterUp_R", 0.6}}},
+      {"sneer 0.7 (cost)", {{"noseSneer_L", 0.7}, {"noseSneer_R", 0.7}}}};
+  double err_on = 0, err_off = 0;
+  for (const Case& c : cases) {
+    const bool cost = std::string(c.name).find("cost") != std::string::npos;
+    for (double yaw : {30.0, -30.0, 0.0}) {
+      double on_mm = 0, off_mm = 0, on_sneer = 0, off_sneer = 0;
+      for (int seed : {0, 5, 11, 23}) {
+        Eigen::VectorXd id = Eigen::VectorXd::Zero(s.kit.num_identities());
+        std::mt19937 rng(seed);
+        std::normal_distribution<double> nd;
+        if (seed) for (int k = 0; k < id.size(); ++k) id[k] = nd(rng);
+        const Eigen::VectorXd w = weights_of(s.kit, c.w);
+        const Eigen::Matrix3d R = Eigen::AngleAxisd(yaw * M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix();
+        const RgbImage im = render_face(s.kit.pose(s.kit.identity_shape(id), w), s.tris, s.albedo, 512, 512, R).image;
+        FaceLandmarks det;
+        const PhotoFit on = fit_image(im, {}, &det);
+        const PhotoFit was = s.fitter.fit(det.points, with_image_measures(off, im, det.points));
+        on_mm += face_error_mm(s.kit, on.weights, w) / 4, off_mm += face_error_mm(s.kit, was.weights, w) / 4;
+        on_sneer = std::max(on_sneer, sneer(on)), off_sneer = std::max(off_sneer, sneer(was));
+        if (yaw == 0) {
+          EXPECT_LT((on.weights - was.weights).cwiseAbs().maxCoeff(), 1e-9) << c.name;  // frontal: unchanged
+        }
+        if (seed == 0 && yaw == 0) break;  // frontal: one person shows it
+      }
+      std::printf("[ far side ] %-16s yaw %5.1f: face error %.2f mm (before %.2f), largest sneer %.2f (before %.2f)\n", c.name, yaw,
+                  on_mm, off_mm, on_sneer, off_sneer);
+      if (cost || yaw == 0) continue;
+      EXPECT_LT(on_sneer, 0.1) << c.name << " " << yaw;  // before: up to 0.32
+      err_on += on_mm, err_off += off_mm;
+    }
+  }
+  PhotoFitOptions bad;
+  bad.far_side_weight = 2;
+  EXPECT_THROW(s.fitter.fit(Eigen::MatrixXd::Zero(68, 2), bad), InvalidInput);
+  std::printf("[ far side ] turned ±30°, no sneer in the truth: mean face error %.3f mm (before %.3f)\n", err_on / 8, err_off / 8);
+  EXPECT_LE(err_on, err_off + 0.02 * 8);
+  const std::string dir = test::data_dir() + "/test-photos/face-api";
+  if (!std::filesystem::exists(dir + "/sample6.jpg")) GTEST_SKIP() << "scripts/fetch-test-photos has not run";
+  for (int i : {1, 2, 3, 5, 6}) {
+    const RgbImage im = read_image(dir + "/sample" + std::to_string(i) + ".jpg");
+    FaceLandmarks det;
+    const PhotoFit on = fit_image(im, {}, &det);
+    const PhotoFit was = s.fitter.fit(det.points, with_image_measures(off, im, det.points));
+    auto smile = [&](const PhotoFit& f) {
+      return f.weights[s.kit.expression_index("mouthSmile_L")] + f.weights[s.kit.expression_index("mouthSmile_R")];
+    };
+    std::printf("[ far side ] sample%d yaw %.1f: noseSneer %.2f (before %.2f), smile L+R %.2f (before %.2f), reprojection %.3f\n", i,
+                on.angles_deg()[0], sneer(on), sneer(was), smile(on), smile(was), on.reprojection);
+    EXPECT_LT(sneer(on), 0.2) << i;  // before: 0.83 (sample5), 0.72 (sample6)
+    EXPECT_GT(smile(on), 0.8 * smile(was)) << i;  // the smiles stay
+    EXPECT_LT(on.reprojection, 0.05) << i;
+  }
+}
 }  // namespace
 }  // namespace mien
-

@@ -14,6 +14,11 @@
 namespace mien {
 
 namespace {
+double smooth_step(double t) {
+  t = std::clamp(t, 0.0, 1.0);
+  return t * t * (3 - 2 * t);
+}
+
 std::vector<std::string> split(const std::string& s, char sep) {
   std::vector<std::string> out;
   std::string cur;
@@ -175,6 +180,15 @@ PhotoFitter::PhotoFitter(const FaceKit& kit, LandmarkLayout layout) : layout_(st
     for (Eigen::Index r = 0; r < n; ++r)
       for (int c = 0; c < 3; ++c) I_(3 * r + c, k) = S(ids_[r], c) - N_(r, c);
   }
+  // Left / right pairs of the mouth's, nose's and brows' expressions (not the eyes' nor the
+  // cheeks': the image measures read each eye on its own).
+  for (int e = 0; e < E_; ++e) {
+    const std::string& n = names_[e];
+    if (n.size() < 3 || n.compare(n.size() - 2, 2, "_L") != 0) continue;
+    if (n.rfind("mouth", 0) != 0 && n.rfind("nose", 0) != 0 && n.rfind("brow", 0) != 0) continue;
+    const auto it = std::find(names_.begin(), names_.end(), n.substr(0, n.size() - 2) + "_R");
+    if (it != names_.end()) sym_pairs_.emplace_back(e, static_cast<int>(it - names_.begin()));
+  }
   // The outline's outward direction at each jaw point: the 2D normal of the jaw polyline.
   outward_.assign(68, Eigen::Vector3d::Zero());
   for (int i = 0; i < 17; ++i) {
@@ -255,6 +269,8 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
   for (const Eigen::VectorXd* v : {&o.eye_lids, &o.eye_lids_rest})
     if (v->size() != 0 && (v->size() != 4 || !v->allFinite() || (v->array() < 0).any()))
       throw InvalidInput("photo fit: eye lids must be 4 finite numbers >= 0");
+  if (!(o.far_side_weight >= 0 && o.far_side_weight <= 1) || !(o.far_side_symmetry >= 0) || !std::isfinite(o.far_side_symmetry))
+    throw InvalidInput("photo fit: far-side weight must be in [0, 1] and its symmetry a finite number >= 0");
   Eigen::VectorXd c = o.identity.size() ? o.identity : Eigen::VectorXd::Zero(K_);
   Eigen::VectorXd w = o.temporal > 0 ? o.previous_weights : Eigen::VectorXd::Zero(E_);
   Eigen::VectorXd wt = Eigen::VectorXd::Ones(68);
@@ -301,6 +317,21 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
     return P;
   };
   ImageCamera cam = fit_camera(points(sel), landmarks, cw, o.camera);
+  // A turned head's far side: its nostril wing, upper lip and inner brow count for less, and the
+  // mouth's, nose's and brows' left / right pairs are pulled together (below). Not the mouth
+  // corner: without it the far side's smile is lost (sample1's 0.77 read 0.38).
+  const double yaw0 = std::asin(std::clamp(-cam.R(2, 0), -1.0, 1.0)) * 180 / M_PI;
+  const double far_ramp = smooth_step((std::abs(yaw0) - 12) / 13);
+  if (far_ramp > 0) {
+    // yaw > 0 turns the subject's left side away: its nostril wing, upper lip, inner upper lip
+    // and inner brow (the right side's are their mirrors).
+    static constexpr int kFarLeft[] = {34, 35, 52, 53, 63, 64, 22, 23, 24};
+    for (int i : kFarLeft) {
+      const int k = yaw0 > 0 ? i : layout_.mirror[i];
+      if (o.landmark_weight.size() && o.landmark_weight[k] > 1) continue;  // placed by hand
+      wt[k] *= 1 - (1 - o.far_side_weight) * far_ramp;
+    }
+  }
   // A lid the image shows raised or lowered against this person's rest (a squint's lower lid,
   // a wide eye's upper one): its reach from the corner line is held to that ratio of its reach
   // at rest. The split between the lids moves with dlib's corner points (±1 px, ~10% of a lid's
@@ -441,6 +472,12 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
     H.diagonal().tail(E_).array() += o.expression_prior + o.temporal;
     if (o.temporal > 0) g.tail(E_) += o.temporal * o.previous_weights;
     g.tail(E_).array() -= o.expression_l1;
+    if (far_ramp > 0 && o.far_side_symmetry > 0)
+      for (const auto& [a, b] : sym_pairs_) {
+        const double l = o.far_side_symmetry * far_ramp;
+        H(off_w + a, off_w + a) += l, H(off_w + b, off_w + b) += l;
+        H(off_w + a, off_w + b) -= l, H(off_w + b, off_w + a) -= l;
+      }
     for (int e = 0; e < E_; ++e)  // unobserved expressions: pinned at 0
       if (!o.fit_expression || std::find(o.unobserved.begin(), o.unobserved.end(), names_[e]) != o.unobserved.end()) {
         H.row(off_w + e).setZero();

@@ -71,6 +71,14 @@ struct PhotoFitOptions {
   /// the other may as well be the other eye's half blink. Squints on both sides alike and wide
   /// eyes still need the neutral photo.
   bool eye_lids_other_eye = true;
+  /// A turned head's far side: past 12° of yaw (full from 25°) the far side's nostril wing,
+  /// upper lip, inner upper lip and inner brow count for `far_side_weight` (on real photos dlib
+  /// puts them higher than the kit's, which read as the far side's noseSneer, 0.7–0.8), and each
+  /// left / right pair of the mouth's, nose's and brows' expressions is pulled together by
+  /// `far_side_symmetry`·ramp·(w_L − w_R)², so the far side follows the near side's evidence.
+  /// The eyes and cheeks are left alone (the image measures read each eye). 1 and 0: off.
+  double far_side_weight = 0.1;
+  double far_side_symmetry = 20.0;
   /// The lips' height down the mouth's centre line in pixels (measure_mouth, mouth_state.h); 0:
   /// not measured. Where dlib's outer lip height (landmarks 51 to 57) is off it by more than 15%
   /// (full weight from 30%), the fitted face's is held to it (σ `mouth_sigma`) and dlib's lower
@@ -123,6 +131,7 @@ class PhotoFitter {
   Eigen::MatrixXd N_;               ///< |ids|×3 neutral positions.
   Eigen::MatrixXd I_, X_;           ///< (3·|ids|)×K identity and (3·|ids|)×E expression deltas.
   std::vector<Eigen::Vector3d> outward_;  ///< 68: the outline's outward direction (jaw).
+  std::vector<std::pair<int, int>> sym_pairs_;  ///< left / right expression pairs (mouth, nose, brows).
 };
 
 /// Returns `o` with what the image says that dlib's points may miss, measured around the 68
