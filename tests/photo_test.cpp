@@ -652,7 +652,6 @@ TEST(PhotoTest, SquintAndWideEyesAgainstRest) {
     o.eye_closure = eyes.closure;
     o.eye_lids = eye_lids(eyes);
     o.eye_lids_other_eye = false;  // nor the other eye (OneEyedSquintOrWideWithoutNeutral)
-    o.eye_lids_dlib = false;       // nor dlib's lids (BothEyesSquintWithoutNeutral)
     const PhotoFit blind = s.fitter.fit(det->points, o);  // no rest measure: the lids say nothing
     o.eye_lids_rest = rest;
     const PhotoFit f = s.fitter.fit(det->points, o);
@@ -704,7 +703,7 @@ TEST(PhotoTest, OneEyedSquintOrWideWithoutNeutral) {
       {"brows up", {{"browInnerUp_L", 0.8}, {"browInnerUp_R", 0.8}, {"browOuterUp_L", 0.6}, {"browOuterUp_R", 0.6}}, false},
       {"left blink", {{"eyeBlink_L", 0.9}}, false},
       {"left half blink", {{"eyeBlink_L", 0.35}}, false},
-      {"both squint", {{"eyeSquint_L", 1}, {"eyeSquint_R", 1}}, false},  // read by dlib's lids (BothEyesSquint...)
+      {"both squint", {{"eyeSquint_L", 1}, {"eyeSquint_R", 1}}, false},
   };
   double sum_on = 0, sum_off = 0;
   for (const Case& c : cases) {
@@ -720,7 +719,6 @@ TEST(PhotoTest, OneEyedSquintOrWideWithoutNeutral) {
       PhotoFitOptions o;
       const PhotoFit on = fit_image(im, o, &det);
       o.eye_lids_other_eye = false;
-      o.eye_lids_dlib = false;  // before both: what the lid measure adds on its own
       const PhotoFit off = fit_image(im, o);
       on_mm += (lids_mm(on.weights) - lids_mm(w)).cwiseAbs().mean() / 4;
       off_mm += (lids_mm(off.weights) - lids_mm(w)).cwiseAbs().mean() / 4;
@@ -729,9 +727,7 @@ TEST(PhotoTest, OneEyedSquintOrWideWithoutNeutral) {
     }
     std::printf("[ other eye ] %-18s lid error %.2f mm, without the other eye %.2f mm; largest weight change %.2f\n", c.name, on_mm,
                 off_mm, change);
-    if (std::string(c.name) == "both squint") {
-      EXPECT_LE(on_mm, off_mm + 0.02) << c.name;  // both eyes alike: the other eye adds nothing, dlib's lids do
-    } else if (c.one_eyed) {
+    if (c.one_eyed) {
       sum_on += on_mm, sum_off += off_mm;
       EXPECT_LE(on_mm, off_mm + 0.02) << c.name;
     } else {
@@ -1011,99 +1007,6 @@ TEST(PhotoTest, TurnedHeadsFarSideInventsNoSneer) {
     EXPECT_LT(sneer(on), 0.2) << i;  // before: 0.83 (sample5), 0.72 (sample6)
     EXPECT_GT(smile(on), 0.8 * smile(was)) << i;  // the smiles stay
     EXPECT_LT(on.reprojection, 0.05) << i;
-  }
-}
-
-// Without a neutral photo, squints of both eyes alike (eye_lids_dlib): each lower lid's reach in
-// the image is read against dlib's lower lid points' own reach, which follow the person's lid at
-// rest and hardly move for a squint. Six people of the kit (the mean and five random), the
-// identity fitted too; lid error as in OneEyedSquintOrWideWithoutNeutral (mm, the mean over four
-// lids, the expression on the default face). The squints of both eyes come closer to the truth;
-// expressions whose lower lids do not rise get nothing added (within 0.1), nor do the real photos
-// but for lower lids the image shows raised: Grace Hopper stays neutral, the astronaut smiling.
-TEST(PhotoTest, BothEyesSquintWithoutNeutral) {
-  MIEN_REQUIRE_DATA();
-  const Scene& s = scene();
-  auto lids_mm = [&](const Eigen::VectorXd& w) {  // each lid's reach from its corner line, mm
-    const Eigen::MatrixXd P = s.fitter.model_points(Eigen::VectorXd::Zero(s.kit.num_identities()), w, s.layout.vertex);
-    Eigen::Vector4d r;
-    for (int e = 0; e < 2; ++e) {
-      const int a = e == 0 ? 36 : 42;
-      const double mid = 0.5 * (P(a, 1) + P(a + 3, 1));
-      r[2 * e] = 10 * (0.5 * (P(a + 1, 1) + P(a + 2, 1)) - mid);
-      r[2 * e + 1] = 10 * (mid - 0.5 * (P(a + 4, 1) + P(a + 5, 1)));
-    }
-    return r;
-  };
-  auto weight = [&](const PhotoFit& f, const char* n) { return f.weights[s.kit.expression_index(n)]; };
-  struct Case { const char* name; std::vector<std::pair<std::string, double>> w; bool lower_lids_rise; };
-  const std::vector<Case> cases = {
-      {"both squint", {{"eyeSquint_L", 1}, {"eyeSquint_R", 1}}, true},
-      {"both squint 0.5", {{"eyeSquint_L", 0.5}, {"eyeSquint_R", 0.5}}, true},
-      {"both cheeks 0.8", {{"cheekSquint_L", 0.8}, {"cheekSquint_R", 0.8}}, true},
-      {"neutral", {}, false},
-      {"smile", {{"mouthSmile_L", 0.8}, {"mouthSmile_R", 0.8}}, false},
-      {"brows up", {{"browInnerUp_L", 0.8}, {"browInnerUp_R", 0.8}, {"browOuterUp_L", 0.6}, {"browOuterUp_R", 0.6}}, false},
-      {"both wide", {{"eyeWide_L", 1}, {"eyeWide_R", 1}}, false},
-      {"left blink", {{"eyeBlink_L", 0.9}}, false},
-      {"half blink", {{"eyeBlink_L", 0.35}, {"eyeBlink_R", 0.35}}, false},
-      {"left squint", {{"eyeSquint_L", 1}}, true},
-  };
-  double sum_on = 0, sum_off = 0;
-  for (const Case& c : cases) {
-    double on_mm = 0, off_mm = 0, change = 0;
-    for (int seed : {0, 5, 11, 23, 31, 47}) {
-      Eigen::VectorXd id = Eigen::VectorXd::Zero(s.kit.num_identities());
-      std::mt19937 rng(seed);
-      std::normal_distribution<double> nd;
-      if (seed) for (int k = 0; k < id.size(); ++k) id[k] = nd(rng);
-      const Eigen::VectorXd w = weights_of(s.kit, c.w);
-      const RgbImage im = render_face(s.kit.pose(s.kit.identity_shape(id), w), s.tris, s.albedo, 512, 512).image;
-      FaceLandmarks det;
-      PhotoFitOptions o;
-      const PhotoFit on = fit_image(im, o, &det);
-      o.eye_lids_dlib = false;
-      const PhotoFit off = s.fitter.fit(det.points, with_image_measures(o, im, det.points));
-      on_mm += (lids_mm(on.weights) - lids_mm(w)).cwiseAbs().mean() / 6;
-      off_mm += (lids_mm(off.weights) - lids_mm(w)).cwiseAbs().mean() / 6;
-      change = std::max(change, (on.weights - off.weights).cwiseAbs().maxCoeff());
-      EXPECT_LT(on.reprojection, 0.05) << c.name << ", person " << seed;
-    }
-    std::printf("[ both eyes ] %-16s lid error %.2f mm, without dlib's lids as rest %.2f mm; largest weight change %.2f\n", c.name,
-                on_mm, off_mm, change);
-    if (c.lower_lids_rise) {
-      sum_on += on_mm, sum_off += off_mm;
-      EXPECT_LE(on_mm, off_mm + 0.02) << c.name;
-    } else {
-      EXPECT_LT(change, 0.1) << c.name;  // nothing invented
-    }
-  }
-  std::printf("[ both eyes ] lower lids raised: lid error %.3f mm, without %.3f mm\n", sum_on / 4, sum_off / 4);
-  EXPECT_LT(sum_on, 0.96 * sum_off);  // 0.720 -> 0.676 mm when measured
-  // Real photos: what it adds, printed; the neutral one stays neutral, the smiling one smiles.
-  const std::string dir = test::data_dir() + "/test-photos/face-api";
-  const std::string hopper = "/usr/share/matplotlib/mpl-data/sample_data/grace_hopper.jpg";
-  const std::string astronaut = "/usr/lib/python3/dist-packages/skimage/data/astronaut.png";
-  std::vector<std::string> paths = {astronaut, hopper};
-  for (int i : {1, 2, 3, 5, 6}) paths.push_back(dir + "/sample" + std::to_string(i) + ".jpg");
-  for (const std::string& p : paths) {
-    if (!std::filesystem::exists(p)) continue;
-    const RgbImage im = read_image(p);
-    FaceLandmarks det;
-    PhotoFitOptions o;
-    const PhotoFit on = fit_image(im, o, &det);
-    o.eye_lids_dlib = false;
-    const PhotoFit off = s.fitter.fit(det.points, with_image_measures(o, im, det.points));
-    std::printf("[ both eyes ] %s: largest weight change %.2f; eyeSquint %.2f/%.2f cheekSquint %.2f/%.2f smile %.2f/%.2f (L/R)\n",
-                std::filesystem::path(p).filename().c_str(), (on.weights - off.weights).cwiseAbs().maxCoeff(), weight(on, "eyeSquint_L"),
-                weight(on, "eyeSquint_R"), weight(on, "cheekSquint_L"), weight(on, "cheekSquint_R"), weight(on, "mouthSmile_L"),
-                weight(on, "mouthSmile_R"));
-    if (p == hopper) {
-      EXPECT_LT((on.weights - off.weights).cwiseAbs().maxCoeff(), 0.05) << p;
-    }
-    if (p == astronaut) {
-      EXPECT_GT(weight(on, "mouthSmile_L") + weight(on, "mouthSmile_R"), 1.8) << p;
-    }
   }
 }
 }  // namespace

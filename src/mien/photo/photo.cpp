@@ -349,12 +349,11 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
   // Only the lower lids: an upper lid higher than the other eye's may be a wide eye or the other
   // eye's half blink (which the closure does not always see), the image cannot tell which.
   bool upper_lids = true;
-  // Rests taken from this photo (the other eye's lids, dlib's lids) count on a near-frontal face.
-  const double frontal_gate = smooth(std::clamp((12 - std::abs(yaw0)) / 6, 0.0, 1.0));
   if (lids_rest.size() != 4 && o.eye_lids_other_eye && o.eye_lids.size() == 4) {
     upper_lids = false;
     lid_gate[0] = 0.15, lid_gate[1] = 0.3, height_gate[0] = 0.1, height_gate[1] = 0.2;
-    rest_gate = frontal_gate;
+    const double yaw = std::abs(std::asin(std::clamp(-cam.R(2, 0), -1.0, 1.0))) * 180 / M_PI;
+    rest_gate = smooth(std::clamp((12 - yaw) / 6, 0.0, 1.0));
     const double up = std::min(o.eye_lids[0], o.eye_lids[2]), down = std::max(o.eye_lids[1], o.eye_lids[3]);
     lids_rest = (Eigen::VectorXd(4) << up, down, up, down).finished();
   }
@@ -373,36 +372,8 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
       const double t = std::clamp((std::abs(lid_ratio[e][l] - 1) - lid_gate[0]) / (lid_gate[1] - lid_gate[0]), 0.0, 1.0);
       const double th = std::clamp((std::abs(h) - height_gate[0]) / (height_gate[1] - height_gate[0]), 0.0, 1.0);
       lid_ramp[e][l] = rest_gate * (1 - eye_ramp[e]) * smooth(t) * smooth(th);
-    }
-  // Both lower lids raised alike (a squint of both eyes, both cheeks up) without a neutral photo:
-  // each lower lid's reach in the image against dlib's lower lid points' own reach (the same
-  // measure, from the same corner line), which follow the person's lid shape at rest and hardly
-  // move for a squint. On renders of six people at rest the image's reach is 0.84–1.41 of dlib's
-  // (smiles, brow raises 0.82–1.69), a squint of both eyes gives 0.38–1.01 (the measure steps by
-  // a 40th of the eye's width). Counted under 0.85 (full weight from 0.65), on a near-frontal face
-  // as the other eye's rest is; where both rests count, the stronger ramp holds.
-  if (o.eye_lids_rest.size() != 4 && o.eye_lids_dlib && o.eye_lids.size() == 4 && frontal_gate > 0)
-    for (int e = 0; e < 2; ++e) {
-      const int a = kCorners[e][0], b = kCorners[e][1];
-      const Eigen::Vector2d p0 = landmarks.row(a).transpose(), p1 = landmarks.row(b).transpose();
-      const double width = (p1 - p0).norm();
-      if (!(width > 4)) continue;
-      const Eigen::Vector2d u = (p1 - p0) / width, mid = 0.5 * (p0 + p1);
-      Eigen::Vector2d n(-u.y(), u.x());
-      if (n.y() < 0) n = -n;
-      const double dlib_below =
-          0.5 * n.dot(landmarks.row(kLids[e][0][1]).transpose() + landmarks.row(kLids[e][1][1]).transpose() - 2 * mid) / width;
-      bool placed = false;
-      for (const auto& pair : kLids[e]) placed = placed || (o.landmark_weight.size() && o.landmark_weight[pair[1]] > 1);
-      if (placed || !(dlib_below > 0.03)) continue;
-      const double ratio = o.eye_lids[2 * e + 1] / dlib_below;
-      const double t = std::clamp((0.85 - ratio) / 0.2, 0.0, 1.0);
-      const double ramp = frontal_gate * (1 - eye_ramp[e]) * smooth(t);
-      if (ramp > lid_ramp[e][1]) lid_ramp[e][1] = ramp, lid_ratio[e][1] = ratio;
-    }
-  for (int e = 0; e < 2; ++e)
-    for (int l = 0; l < 2; ++l)
       for (const auto& pair : kLids[e]) wt[pair[l]] *= 1 - 0.9 * lid_ramp[e][l];
+    }
 
   const int nvar = (o.fit_identity ? K_ : 0) + E_;
   const int off_w = o.fit_identity ? K_ : 0;

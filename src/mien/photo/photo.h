@@ -68,14 +68,9 @@ struct PhotoFitOptions {
   /// the other eye's lower lid is the rest of each lower lid. Faces are near mirror-symmetric at
   /// rest, a one-eyed squint (or one cheek raised) is not; the rest is the lower of the two lower
   /// lids, so only a difference between the eyes is read. Not the upper lids: one raised against
-  /// the other may as well be the other eye's half blink. Wide eyes still need the neutral photo
-  /// (squints of both eyes: `eye_lids_dlib`).
+  /// the other may as well be the other eye's half blink. Squints on both sides alike and wide
+  /// eyes still need the neutral photo.
   bool eye_lids_other_eye = true;
-  /// Without `eye_lids_rest`, on a near-frontal face (as `eye_lids_other_eye`): each lower lid's
-  /// reach in the image against dlib's lower lid points' reach, which follow the person's lid at
-  /// rest and hardly move for a squint; under 0.85 of it (full weight from 0.65) the lid is held
-  /// to that ratio of its rest reach: squints of both eyes alike, both cheeks raised.
-  bool eye_lids_dlib = true;
   /// A turned head's far side: past 12° of yaw (full from 25°) the far side's nostril wing,
   /// upper lip, inner upper lip and inner brow count for `far_side_weight` (on real photos dlib
   /// puts them higher than the kit's, which read as the far side's noseSneer, 0.7–0.8), and each
