@@ -205,7 +205,7 @@ TEST(ProbesTest, AnEditDoesNotCoActivateAntagonists) {
   auto at = [&](const std::string& n) { return static_cast<int>(std::find(names.begin(), names.end(), n) - names.begin()); };
   RefineOptions free_antagonists;
   free_antagonists.antagonist_weight = 0;
-  const RefineSolver held(db, default_kit()), free(db, default_kit(), free_antagonists);
+  const RefineSolver held(db, default_kit()), unheld(db, default_kit(), free_antagonists);
   const std::vector<std::pair<std::string, std::string>> pairs = {
       {"mouthSmile_L", "mouthFrown_L"}, {"mouthSmile_R", "mouthFrown_R"}, {"mouthLeft", "mouthRight"}};
   for (const Probe& p : default_probes(L, default_kit())) {
@@ -214,7 +214,7 @@ TEST(ProbesTest, AnEditDoesNotCoActivateAntagonists) {
     const Eigen::RowVectorXd edited = move_points(db.neutral_portrait, target, p.points);
     const std::vector<int> stale = stale_points(L, p.points);
     const Eigen::VectorXd wh = held.solve(edited, p.points, stale).expression.transpose();
-    const Eigen::VectorXd wf = free.solve(edited, p.points, stale).expression.transpose();
+    const Eigen::VectorXd wf = unheld.solve(edited, p.points, stale).expression.transpose();
     double most_held = 0, most_free = 0;
     for (const auto& [a, b] : pairs) {
       ASSERT_LT(at(a), static_cast<int>(names.size()));
