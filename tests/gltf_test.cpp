@@ -3,6 +3,7 @@
 #include <tiny_gltf.h>
 
 #include <cstring>
+#include <functional>
 #include <nlohmann/json.hpp>
 
 #include "default_data.h"
@@ -255,6 +256,50 @@ TEST(GltfTest, ReaderRejectsDamagedFiles) {
     FAIL() << "a truncated file was read";
   } catch (const InvalidInput& e) {
     EXPECT_NE(std::string(e.what()).find("cut.glb"), std::string::npos) << e.what();
+  }
+}
+
+namespace {
+// The .glb with its JSON chunk changed by `edit` (the binary chunk kept).
+std::string with_json(const std::string& glb, const std::function<void(nlohmann::json&)>& edit) {
+  uint32_t len = 0;
+  std::memcpy(&len, glb.data() + 12, 4);
+  nlohmann::json j = nlohmann::json::parse(glb.substr(20, len));
+  edit(j);
+  std::string text = j.dump();
+  while (text.size() % 4) text += ' ';
+  const std::string bin = glb.substr(20 + len);
+  std::string out = glb.substr(0, 12);
+  const uint32_t n = static_cast<uint32_t>(text.size()), total = static_cast<uint32_t>(20 + n + bin.size());
+  std::memcpy(out.data() + 8, &total, 4);
+  out.append(reinterpret_cast<const char*>(&n), 4).append("JSON").append(text).append(bin);
+  return out;
+}
+}  // namespace
+
+// Sizes in the JSON are the file's word: a negative offset (read as an unsigned it wraps to just
+// below 2^64, and the bounds sum wrapped with it: found by fuzz_gltf), offsets and counts near
+// 2^64, and a count far past the file are refused with the file's name, nothing read out of bounds.
+TEST(GltfTest, ReaderRefusesSizesPastTheBufferWhateverTheirValue) {
+  const std::string glb = gltf_binary(small_mesh());
+  ASSERT_NO_THROW(parse_gltf(with_json(glb, [](nlohmann::json&) {}), "same.glb")) << "the repacking keeps a good file";
+  const std::vector<std::pair<std::string, std::function<void(nlohmann::json&)>>> damage = {
+      {"negative view offset", [](nlohmann::json& j) { j["bufferViews"][1]["byteOffset"] = -800; }},
+      {"view offset near 2^64", [](nlohmann::json& j) { j["bufferViews"][1]["byteOffset"] = 18446744073709550816ull; }},
+      {"view length near 2^64", [](nlohmann::json& j) { j["bufferViews"][0]["byteLength"] = 18446744073709551615ull; }},
+      {"accessor offset near 2^64", [](nlohmann::json& j) { j["accessors"][0]["byteOffset"] = 18446744073709551600ull; }},
+      {"stride near 2^64", [](nlohmann::json& j) { j["bufferViews"][0]["byteStride"] = 9223372036854775808ull; }},
+      {"count near 2^64", [](nlohmann::json& j) { j["accessors"][0]["count"] = 18446744073709551615ull; }},
+      {"count past the file", [](nlohmann::json& j) { j["accessors"][0]["count"] = 1u << 30; }},
+      {"count as text", [](nlohmann::json& j) { j["accessors"][0]["count"] = "400"; }},
+  };
+  for (const auto& [what, edit] : damage) {
+    try {
+      parse_gltf(with_json(glb, edit), "damaged.glb");
+      ADD_FAILURE() << what << ": read";
+    } catch (const InvalidInput& e) {
+      EXPECT_NE(std::string(e.what()).find("damaged.glb"), std::string::npos) << what << ": " << e.what();
+    }
   }
 }
 

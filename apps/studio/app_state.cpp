@@ -136,6 +136,7 @@ void set_document(AppState& s, const Document& d) {
   s.doc = d;
   sync_faces(s);
   requery(s);
+  s.propagation.options.scope = s.doc.toggles.propagation_scope;  // after what can throw: the old document stays whole
 }
 
 void sync_faces(AppState& s) {
@@ -366,6 +367,7 @@ void set_toggles(AppState& s, const Toggles& t) {
   push_undo(s);
   const bool repose = t.marker_deformer != s.doc.toggles.marker_deformer || t.paper_solver != s.doc.toggles.paper_solver;
   s.doc.toggles = t;
+  s.propagation.options.scope = t.propagation_scope;
   if (repose) requery(s);
 }
 

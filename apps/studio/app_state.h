@@ -32,6 +32,9 @@ struct CharacterStudio;  // character_panel.h: open/fit jobs, cache, Landmarks m
 /// The switches of the studio; part of the document (undoable, saved in sessions).
 struct Toggles {
   bool propagation = true;      ///< moving points drags the rest of the face along (hierarchical PCA).
+  /// How far a move propagates: its region (the default, measured best by `mien probes`), its
+  /// half of the face, or the whole face (the paper's).
+  PropagationScope propagation_scope = PropagationOptions{}.scope;
   bool symmetric = false;       ///< a move mirrors onto the other side of the face.
   bool show_neighbors = false;  ///< draw the nearest database frames' portraits faintly.
   bool wireframe = false;       ///< overlay the mesh edges on the shaded faces.

@@ -552,6 +552,18 @@ void draw_portrait_panel(AppState& s) {
   if (ImGui::IsItemHovered(ImGuiHoveredFlags_AllowWhenDisabled))
     ImGui::SetTooltip(have_prop ? "Propagation: moving points drags the rest of the face along (hierarchical PCA)"
                                 : "This database has no propagation model");
+  ImGui::SameLine(0, 4);
+  if (!have_prop || !t.propagation) ImGui::BeginDisabled();
+  static constexpr const char* kScopes[] = {"region", "half", "face"};
+  int scope = static_cast<int>(t.propagation_scope);
+  ImGui::SetNextItemWidth(ImGui::CalcTextSize("region").x + ImGui::GetFrameHeight() + 2 * ImGui::GetStyle().FramePadding.x);
+  if (ImGui::Combo("##scope", &scope, kScopes, 3)) t.propagation_scope = static_cast<PropagationScope>(scope);
+  if (!have_prop || !t.propagation) ImGui::EndDisabled();
+  remember(s, "portrait/scope");
+  if (ImGui::IsItemHovered(ImGuiHoveredFlags_AllowWhenDisabled))
+    ImGui::SetTooltip("How far a move propagates: region (the moved part: an eye, a brow, a lip), half (the upper or "
+                      "lower face, on the moved side only when the move is one-sided), or face (the whole face, as in "
+                      "the paper)");
   same_line_if_fits(100);
   ImGui::Checkbox("Symmetric", &t.symmetric);
   remember(s, "portrait/symmetric");
@@ -725,8 +737,9 @@ void draw_portrait_panel(AppState& s) {
     dl->AddRect(a, b, kPoint, 0, 0, 1.5f);
   }
   char info[160];
+  const std::string prop = "  |  propagation: " + scope_name(s.doc.toggles.propagation_scope);
   std::snprintf(info, sizeof info, "%zu selected, %zu pinned%s%s", s.selection.size(), s.doc.pinned.size(),
-                s.doc.toggles.propagation && have_prop ? "  |  propagation on" : "",
+                s.doc.toggles.propagation && have_prop ? prop.c_str() : "",
                 s.doc.toggles.symmetric ? "  |  symmetric" : "");
   dl->AddText(ImVec2(p0.x + 10, p0.y + size.y - ImGui::GetTextLineHeight() - 8), IM_COL32(110, 110, 120, 255), info);
   if (s.status.valid && s.status.match.far)

@@ -20,7 +20,8 @@ namespace {
 json rect_json(const Rect& r) { return {r.x, r.y, r.w, r.h}; }
 
 json toggles_json(const Toggles& t) {
-  return {{"propagation", t.propagation},       {"symmetric", t.symmetric},
+  return {{"propagation", t.propagation},       {"propagation_scope", scope_name(t.propagation_scope)},
+          {"symmetric", t.symmetric},
           {"show_neighbors", t.show_neighbors}, {"wireframe", t.wireframe},
           {"show_markers", t.show_markers},     {"outline", t.outline},
           {"deformer", t.marker_deformer ? "markers" : "blendshapes"},

@@ -414,3 +414,79 @@ TEST_F(StudioTest, WithPropagationALidDraggedOntoTheLowerLidClosesThatEye) {
   EXPECT_TRUE(predicted_points(s).empty());
   EXPECT_LT(arkit(s, "eyeBlinkRight"), 0.3);
 }
+
+// Issue 9: "give propagation a scope (the moved point's region / its half of the face / the
+// whole face) ... the paper's whole-face mode stays available". The panel's choice sets how far
+// a brow raise reaches, undo restores it, and a session keeps it.
+TEST_F(StudioTest, TheChosenScopeSetsHowFarABrowRaisePropagates) {
+  if (s.db->propagation.empty()) GTEST_SKIP() << "database without a propagation model";
+  ASSERT_TRUE(s.widgets.count("portrait/scope")) << "the scope is chosen beside Propagate";
+  ASSERT_EQ(s.doc.toggles.propagation_scope, PropagationScope::Region);
+  const Layout& L = s.db->portrait_layout;
+  auto moved_in = [&](std::initializer_list<const char*> regions) {
+    double m = 0;
+    for (const char* r : regions)
+      for (int i : L.in_region(r))
+        m = std::max(m, (s.doc.portrait - s.db->neutral_portrait).segment<2>(2 * i).norm());
+    return m;
+  };
+  const int brow = point_named(*s.db, "brow_left_upper_1");
+  struct Reach {
+    double eye, other_side, lower_face;
+  };
+  std::map<PropagationScope, Reach> reach;
+  for (PropagationScope scope : {PropagationScope::Region, PropagationScope::Half, PropagationScope::Face}) {
+    ui.click(s, s.widgets.at("portrait/reset"));
+    Toggles t = s.doc.toggles;
+    t.propagation_scope = scope;
+    set_toggles(s, t);
+    ASSERT_EQ(s.propagation.options.scope, scope);
+    ui.drag_point(s, brow, 0, -12);
+    ASSERT_GT((s.doc.portrait - s.db->neutral_portrait).segment<2>(2 * brow).norm(), 0.1) << "the brow rose";
+    reach[scope] = {moved_in({"left_eye"}), moved_in({"right_brow", "right_eye"}),
+                    moved_in({"nose", "upper_lip", "lower_lip"})};
+  }
+  const Reach region = reach[PropagationScope::Region], half = reach[PropagationScope::Half],
+              face = reach[PropagationScope::Face];
+  EXPECT_EQ(region.eye, 0) << "its region: the brow alone";
+  EXPECT_EQ(region.other_side, 0);
+  EXPECT_EQ(region.lower_face, 0);
+  EXPECT_GT(half.eye, 1e-3) << "the upper face: the brow's eye too";
+  EXPECT_EQ(half.other_side, 0) << "on its side only (a one-sided move)";
+  EXPECT_EQ(half.lower_face, 0) << "and not the mouth";
+  EXPECT_GT(std::max(face.other_side, face.lower_face), 1e-3) << "the whole face, as the paper's";
+
+  // Undo takes the choice back with the edits; a session keeps it.
+  ui.click(s, s.widgets.at("portrait/reset"));
+  ASSERT_EQ(s.doc.toggles.propagation_scope, PropagationScope::Face);
+  Toggles t = s.doc.toggles;
+  t.propagation_scope = PropagationScope::Half;
+  set_toggles(s, t);
+  ASSERT_TRUE(undo(s));
+  EXPECT_EQ(s.doc.toggles.propagation_scope, PropagationScope::Face);
+  EXPECT_EQ(s.propagation.options.scope, PropagationScope::Face);
+  const std::string path = s.session_path;
+  save_session(s, path);
+  t.propagation_scope = PropagationScope::Region;
+  set_toggles(s, t);
+  open_session(s, path);
+  EXPECT_EQ(s.doc.toggles.propagation_scope, PropagationScope::Face);
+  EXPECT_EQ(s.propagation.options.scope, PropagationScope::Face);
+
+  std::string text = read_file(path);
+  const size_t at = text.find("\"face\"");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, 6, "\"sideways\"");
+  write_file_atomic(path, text);
+  set_toggles(s, t);  // region
+  try {
+    open_session(s, path);
+    ADD_FAILURE() << "a bad scope must be refused";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("propagation_scope"), std::string::npos) << e.what();
+  }
+  fs::remove(path);
+  EXPECT_EQ(s.doc.toggles.propagation_scope, PropagationScope::Region) << "nothing changed";
+  EXPECT_EQ(s.propagation.options.scope, PropagationScope::Region);
+}

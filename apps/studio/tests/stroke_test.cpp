@@ -88,7 +88,9 @@ TEST(StrokeStrip, CoversTheLineAtFullColourAndNothingFarFromIt) {
           EXPECT_GT(c, 0.99f) << "full colour on the line at " << x << "," << y << " (d " << d << ")";
         }
         // Beyond the widest half-width plus the fringe, mitred (×2): nothing.
-        if (d > 2 * (5.0f / 2 + 1)) EXPECT_EQ(c, 0.0f) << "nothing far from the line at " << x << "," << y;
+        if (d > 2 * (5.0f / 2 + 1)) {
+          EXPECT_EQ(c, 0.0f) << "nothing far from the line at " << x << "," << y;
+        }
         near += c > 0;
       }
     EXPECT_GT(inside, 1000);
@@ -138,6 +140,8 @@ TEST(SimplifiedLine, EveryPointLeftOutIsWithinTheToleranceOfTheKeptLine) {
         EXPECT_LE(std::abs(wt - w[i]) / 2, tol + 0.01f) << "width at point " << i << " at " << tol;
       }
     }
-    if (tol == 0.25f) EXPECT_LT(keep.size(), p.size() / 2) << "a finely sampled curve loses most of its points";
+    if (tol == 0.25f) {
+      EXPECT_LT(keep.size(), p.size() / 2) << "a finely sampled curve loses most of its points";
+    }
   }
 }

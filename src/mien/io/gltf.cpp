@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <cstring>
 #include <map>
+#include <optional>
 #include <nlohmann/json.hpp>
 
 #include "mien/core/errors.h"
@@ -294,6 +295,16 @@ struct Reader {
     if (type == "VEC4") return 4;
     fail("accessor type " + type + " is not read");
   }
+  // A byte offset, length, stride or count: a non-negative integer (a negative one read as size_t
+  // would wrap to a huge offset), or `dflt` when absent and one is given.
+  size_t size_field(const json& o, const char* key, std::optional<size_t> dflt = std::nullopt) const {
+    if (!o.contains(key)) {
+      if (dflt) return *dflt;
+      fail(std::string("\"") + key + "\" missing");
+    }
+    if (!o[key].is_number_unsigned()) fail(std::string("\"") + key + "\" is not a non-negative integer");
+    return o[key].get<size_t>();
+  }
   static int size_of(int ct) { return ct == kFloat || ct == kUInt ? 4 : ct == kUShort ? 2 : ct == kUByte ? 1 : 0; }
 
   // Reads `count`×`n` components of `ct` from a buffer view (+ offset) as doubles.
@@ -302,12 +313,15 @@ struct Reader {
     if (view < 0 || view >= static_cast<int>(views.size())) fail("bufferView " + std::to_string(view) + " missing");
     const auto& v = views[view];
     if (v.value("buffer", 0) != 0) fail("only the GLB buffer is read");
-    const size_t vo = v.value("byteOffset", size_t(0)), vl = v.at("byteLength").get<size_t>();
+    const size_t vo = size_field(v, "byteOffset", 0), vl = size_field(v, "byteLength");
     const int es = size_of(ct);
     if (!es) fail("component type " + std::to_string(ct) + " is not read");
-    const size_t stride = v.value("byteStride", size_t(es * n));
-    if (count && (vo + vl > bin.size() || offset + (count - 1) * stride + es * n > vl))
-      fail("bufferView " + std::to_string(view) + " runs past its buffer");
+    const size_t elem = static_cast<size_t>(es) * n, stride = size_field(v, "byteStride", elem);
+    // Every size comes from the file: compared without sums that could wrap.
+    const bool fits = vo <= bin.size() && vl <= bin.size() - vo &&
+                      (count == 0 || (offset <= vl && elem <= vl - offset &&
+                                      (stride == 0 || count - 1 <= (vl - offset - elem) / stride)));
+    if (!fits) fail("bufferView " + std::to_string(view) + " runs past its buffer");
     const char* base = bin.data() + vo + offset;
     for (size_t i = 0; i < count; ++i)
       for (int c = 0; c < n; ++c) {
@@ -326,23 +340,28 @@ struct Reader {
     const auto& accs = doc.at("accessors");
     if (index < 0 || index >= static_cast<int>(accs.size())) fail("accessor " + std::to_string(index) + " missing");
     const auto& a = accs[index];
-    const size_t count = a.at("count").get<size_t>();
+    const size_t count = size_field(a, "count");
+    // More values than the file has bytes only from a view's stride of 0 or a sparse-only
+    // accessor; far more is a damaged count, refused before it is allocated.
+    if (count > (size_t(1) << 26) && count > bin.size())
+      fail("accessor " + std::to_string(index) + " count " + std::to_string(count) + " is past the file's size");
     const int n = comps(a.at("type").get<std::string>());
     const int ct = a.at("componentType").get<int>();
     const bool norm = a.value("normalized", false);
     Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> M =
         Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>::Zero(count, n);
     if (a.contains("bufferView"))
-      read_view(a["bufferView"].get<int>(), a.value("byteOffset", size_t(0)), count, n, ct, norm, M.data());
+      read_view(a["bufferView"].get<int>(), size_field(a, "byteOffset", 0), count, n, ct, norm, M.data());
     if (a.contains("sparse")) {
       const auto& s = a["sparse"];
-      const size_t sc = s.at("count").get<size_t>();
+      const size_t sc = size_field(s, "count");
+      if (sc > count) fail("accessor " + std::to_string(index) + " has more sparse values than values");
       std::vector<double> idx(sc), vals(sc * n);
       const auto& si = s.at("indices");
-      read_view(si.at("bufferView").get<int>(), si.value("byteOffset", size_t(0)), sc, 1,
+      read_view(si.at("bufferView").get<int>(), size_field(si, "byteOffset", 0), sc, 1,
                 si.at("componentType").get<int>(), false, idx.data());
       const auto& sv = s.at("values");
-      read_view(sv.at("bufferView").get<int>(), sv.value("byteOffset", size_t(0)), sc, n, ct, norm, vals.data());
+      read_view(sv.at("bufferView").get<int>(), size_field(sv, "byteOffset", 0), sc, n, ct, norm, vals.data());
       for (size_t k = 0; k < sc; ++k) {
         if (idx[k] >= count) fail("sparse index past the accessor's count");
         for (int c = 0; c < n; ++c) M(static_cast<Eigen::Index>(idx[k]), c) = vals[k * n + c];
