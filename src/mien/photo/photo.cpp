@@ -291,6 +291,33 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
     for (const auto& pair : kLids[e])
       for (int i : pair) wt[i] *= 1 - 0.9 * eye_ramp[e];
   }
+  // A smile's narrowed eye: in a smile the cheeks push the lower lid up (cheekSquint, eyeSquint)
+  // more than the upper lid comes down, and the image says which: the non-skin band's reach below
+  // the corner line against its reach above it. On renders at rest the two are alike (below over
+  // the whole 0.44–0.50), a squint's lower lid leaves 0.18–0.25 below, a half blink's upper lid
+  // 0.55–0.70. Where the closure term holds an eye (past 0.15) and the lower band is the shorter
+  // (a share from below 0.45, all of it at 0.30), while the mouth on that side smiles (from a
+  // smile of 0.2, full from 0.5; the smile as the fit has it so far), the closure's L1 cost moves
+  // from the blink (×3) to the squints (×0.1): the fit closes the gap from below. Without the
+  // smile the measure is left as it was: on real neutral faces a narrowed eye's lower band is
+  // short at rest (a thin lower lash line), and the squints would be read there.
+  double squint_share[2] = {0, 0};
+  int blink_of[2] = {-1, -1}, smile_of[2] = {-1, -1};
+  std::vector<int> squints_of[2];
+  if (o.smile_squint && o.eye_closure.size() == 2 && o.eye_lids.size() == 4)
+    for (int e = 0; e < 2; ++e) {
+      const std::string side = e == 0 ? "_R" : "_L";
+      auto idx = [&](const std::string& n) {
+        const auto it = std::find(names_.begin(), names_.end(), n);
+        return it == names_.end() ? -1 : static_cast<int>(it - names_.begin());
+      };
+      blink_of[e] = idx("eyeBlink" + side), smile_of[e] = idx("mouthSmile" + side);
+      for (const char* n : {"eyeSquint", "cheekSquint"})
+        if (idx(n + side) >= 0) squints_of[e].push_back(idx(n + side));
+      const double a = o.eye_lids[2 * e], b = o.eye_lids[2 * e + 1];
+      if (blink_of[e] < 0 || smile_of[e] < 0 || !(a + b > 0.02)) continue;
+      squint_share[e] = eye_ramp[e] * smooth_step((0.45 - b / (a + b)) / 0.15);
+    }
   // Lips the image shows taller or shorter than dlib's (an open mouth in a beard): dlib's lower
   // lip points trusted less, the lips' height held to the image's (below).
   double mouth_ramp = 0;
@@ -479,6 +506,13 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
     H.diagonal().tail(E_).array() += o.expression_prior + o.temporal;
     if (o.temporal > 0) g.tail(E_) += o.temporal * o.previous_weights;
     g.tail(E_).array() -= o.expression_l1;
+    // A smile's narrowed eye (smile_squint): its closure's L1 moved from the blink to the squints.
+    for (int e = 0; e < 2; ++e) {
+      if (squint_share[e] <= 0) continue;
+      const double q = squint_share[e] * smooth_step((w[smile_of[e]] - 0.3) / 0.3);
+      g[off_w + blink_of[e]] -= 2 * q * o.expression_l1;
+      for (int k : squints_of[e]) g[off_w + k] += 0.9 * q * o.expression_l1;
+    }
     if (far_ramp > 0 && o.far_side_symmetry > 0)
       for (const auto& [a, b] : sym_pairs_) {
         const double l = o.far_side_symmetry * far_ramp;

@@ -71,6 +71,12 @@ struct PhotoFitOptions {
   /// the other may as well be the other eye's half blink. Squints on both sides alike and wide
   /// eyes still need the neutral photo.
   bool eye_lids_other_eye = true;
+  /// A smile's narrowed eye: where the closure term holds an eye, the mouth on that side smiles
+  /// and the image's non-skin band is shorter below the corner line than above it (the lower lid
+  /// came up), the closure is read as the cheeks' squint (cheekSquint, eyeSquint) rather than a
+  /// blink: the blink's L1 cost ×3, the squints' ×0.1, by how clearly the lower lid moved and how
+  /// much the mouth smiles. false: off.
+  bool smile_squint = true;
   /// A turned head's far side: past 12° of yaw (full from 25°) the far side's nostril wing,
   /// upper lip, inner upper lip and inner brow count for `far_side_weight` (on real photos dlib
   /// puts them higher than the kit's, which read as the far side's noseSneer, 0.7–0.8), and each
