@@ -294,10 +294,10 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
   // A smile's narrowed eye: in a smile the cheeks push the lower lid up (cheekSquint, eyeSquint)
   // more than the upper lid comes down, and the image says which: the non-skin band's reach below
   // the corner line against its reach above it. On renders at rest the two are alike (below over
-  // the whole 0.44–0.50), a squint's lower lid leaves 0.18–0.25 below, a half blink's upper lid
-  // 0.55–0.70. Where the closure term holds an eye (past 0.15) and the lower band is the shorter
+  // the whole 0.44–0.50), a squint's lower lid leaves 0.18–0.27 below, a half blink's upper lid
+  // 0.50–1.00. Where the closure term holds an eye (past 0.15) and the lower band is the shorter
   // (a share from below 0.45, all of it at 0.30), while the mouth on that side smiles (from a
-  // smile of 0.2, full from 0.5; the smile as the fit has it so far), the closure's L1 cost moves
+  // smile of 0.3, full from 0.6; the smile as the fit has it so far), the closure's L1 cost moves
   // from the blink (×3) to the squints (×0.1): the fit closes the gap from below. Without the
   // smile the measure is left as it was: on real neutral faces a narrowed eye's lower band is
   // short at rest (a thin lower lash line), and the squints would be read there.
