@@ -28,6 +28,7 @@ TEST(StudyTest, ProtocolsOnHeldOutTargets) {
   o.targets = 2;  // one target from each of the first two takes
   o.max_drags = 40;
   o.protocols = {"regions", "asymmetric"};
+  ASSERT_TRUE(o.keep_predicted) << "the studio's rule for predicted points is the study's default";
   const auto vs = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o);
   ASSERT_EQ(vs.size(), 2u);
   const StudyVariant& reg = vs[0];
@@ -39,6 +40,9 @@ TEST(StudyTest, ProtocolsOnHeldOutTargets) {
     ASSERT_EQ(v.floor_mm.size(), 2u);
     ASSERT_EQ(v.mean_error_after.size(), 41u);
     EXPECT_EQ(v.successes, std::count_if(v.drags.begin(), v.drags.end(), [&](int d) { return d <= o.max_drags; }));
+    EXPECT_DOUBLE_EQ(v.reached_within(o.max_drags), v.success_rate());
+    EXPECT_EQ(v.reached_within(-1), 0.0);
+    EXPECT_LE(v.reached_within(5), v.reached_within(6));
     // Dragging points onto the target brings the face closer than the neutral start.
     EXPECT_LT(v.mean_error_after.back(), 0.5 * v.mean_error_after.front()) << v.name;
     for (double f : v.floor_mm) EXPECT_GE(f, 0.0);
@@ -51,7 +55,9 @@ TEST(StudyTest, ProtocolsOnHeldOutTargets) {
   for (double m : reg.earlier_region_mm) EXPECT_GE(m, 0.0);
   // Later edits take no earlier region away from its target by more than the 0.1 mm (in
   // the posed face's own portrait), and a user who finishes every region to a drag's precision
-  // reaches the solver's floor.
+  // reaches the solver's floor. The study keeps earlier drags' predicted points as the studio does
+  // (StudyOptions::keep_predicted); before the solver took a fully placed-or-predicted eye's gaze
+  // from its own points, the left eye of the second target drifted 0.156 mm here.
   for (double m : reg.earlier_region_2d_mm) EXPECT_LE(m, 0.1);
   EXPECT_EQ(reg.successes, 2);
   // A target made of two frames' halves is asymmetric, and so is the face the user ends with.
@@ -144,4 +150,14 @@ TEST(StudyTest, TheGhostLookaheadUserNeedsFewerDragsThanThePortraitUser) {
   EXPECT_EQ(l.successes, 2);
   EXPECT_LT(l.drags[0] + l.drags[1], g.drags[0] + g.drags[1]);
   EXPECT_LT(l.mean_error_after[5], g.mean_error_after[5]);
+  // The trying user with a beam of one keeps only the best-looking drag: ghost-lookahead, exactly
+  // (StudyOptions::beam_width; the other rows stay the portrait user's).
+  o.user = "portrait";
+  o.beam_width = 1;
+  const auto beam = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o);
+  ASSERT_EQ(beam.size(), look.size());
+  EXPECT_EQ(beam[1].drags, l.drags);
+  for (size_t d = 0; d < l.mean_error_after.size(); ++d)
+    EXPECT_NEAR(beam[1].mean_error_after[d], l.mean_error_after[d], 1e-12) << "after " << d;
+  EXPECT_EQ(beam[0].drags, greedy[0].drags) << "propagation off: the portrait user";
 }

@@ -29,6 +29,11 @@ double StudyVariant::median_drags() const {
   return d[d.size() / 2];
 }
 
+double StudyVariant::reached_within(int n) const {
+  if (drags.empty()) return 0;
+  return static_cast<double>(std::count_if(drags.begin(), drags.end(), [&](int d) { return d <= n; })) / drags.size();
+}
+
 Eigen::VectorXd half_and_half(const std::vector<std::string>& names, const Eigen::VectorXd& left,
                               const Eigen::VectorXd& right) {
   if (left.size() != static_cast<Eigen::Index>(names.size()) || right.size() != left.size())
@@ -158,6 +163,81 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
         }
         const double floor = face_error(solver.solve(target, all_points).expression.transpose(), w_true);
         v.floor_mm.push_back(floor);
+        if (opt.beam_width > 0 && v.protocol == "basic" && v.propagation && !v.library_start) {
+          // The trying user (StudyOptions::beam_width): from each of the beam_width best-looking
+          // states it tries every drag (and takes it back), judged by the ghost as ghost-lookahead
+          // judges one; it keeps the beam_width best, one per set of placed points, and is at the
+          // best-looking of them. Width 1 is the ghost-lookahead user exactly.
+          struct State {
+            Eigen::RowVectorXd cur;
+            std::vector<int> placed, predicted;
+            Eigen::VectorXd w;
+            double seen = 0;
+          };
+          std::vector<State> beam(1);
+          beam[0].cur = db.neutral_portrait;
+          beam[0].w = solver.solve(beam[0].cur, {}, {}, {}).expression.transpose();
+          double err = face_error(beam[0].w, w_true);
+          v.mean_error_after[0] += err;
+          int used = err <= floor + opt.tolerance_mm ? 0 : -1;
+          for (int d = 1; d <= opt.max_drags; ++d) {
+            if (used >= 0) {
+              v.mean_error_after[d] += err;
+              continue;
+            }
+            std::vector<State> next;
+            for (const State& st : beam)
+              for (int q = 0; q < db.num_points(); ++q) {
+                if ((st.cur.segment<2>(2 * q) - target.segment<2>(2 * q)).norm() <= 1e-3) continue;
+                std::vector<int> moving = {q};
+                Eigen::RowVectorXd to = st.cur;
+                to.segment<2>(2 * q) = target.segment<2>(2 * q);
+                const int mirror = portrait.points[q].mirror;
+                if (opt.symmetric && mirror >= 0 && mirror != q) {
+                  const Eigen::Vector2d dp = (target.segment<2>(2 * q) - st.cur.segment<2>(2 * q)).transpose();
+                  const Eigen::Vector2d at = st.cur.segment<2>(2 * mirror).transpose() + Eigen::Vector2d(-dp.x(), dp.y());
+                  if ((at - target.segment<2>(2 * mirror).transpose()).norm() <= opt.symmetric_cm) {
+                    moving.push_back(mirror);
+                    to.segment<2>(2 * mirror) = at.transpose();
+                  }
+                }
+                std::sort(moving.begin(), moving.end());
+                std::vector<int> pins;
+                for (int p : st.placed)
+                  if (!std::binary_search(moving.begin(), moving.end(), p)) pins.push_back(p);
+                State n;
+                n.cur = prop.propagate(st.cur, to, moving, pins);
+                n.placed = st.placed;
+                for (int m : moving)
+                  if (std::find(n.placed.begin(), n.placed.end(), m) == n.placed.end()) n.placed.push_back(m);
+                n.predicted = predicted_after_drag(st.cur, n.cur, n.placed, opt.keep_predicted ? st.predicted : std::vector<int>{});
+                n.w = solver.solve(n.cur, n.placed, {}, n.predicted).expression.transpose();
+                n.seen = (model.portrait_of_weights(n.w) - target).squaredNorm();
+                next.push_back(std::move(n));
+              }
+            if (next.empty()) {
+              v.mean_error_after[d] += err;
+              continue;
+            }
+            std::stable_sort(next.begin(), next.end(), [](const State& a, const State& b) { return a.seen < b.seen; });
+            beam.clear();
+            std::set<std::vector<int>> sets;
+            for (State& n : next) {
+              if (static_cast<int>(beam.size()) >= opt.beam_width) break;
+              std::vector<int> key = n.placed;
+              std::sort(key.begin(), key.end());
+              if (!sets.insert(key).second) continue;
+              beam.push_back(std::move(n));
+            }
+            err = face_error(beam[0].w, w_true);
+            v.mean_error_after[d] += err;
+            if (err <= floor + opt.tolerance_mm) used = d;
+          }
+          if (used < 0) used = opt.max_drags + 1;
+          v.drags.push_back(used);
+          v.successes += used <= opt.max_drags;
+          continue;
+        }
         Eigen::RowVectorXd cur = db.neutral_portrait;
         std::vector<int> placed;  // points the user has put on target: pinned in propagation and in the solve
         std::vector<char> user_placed(portrait.size(), 0);  // placed by a drag (not by a library click)
@@ -178,9 +258,9 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
                 library_pinned.insert(portrait.points[p].region);
               }
           }
-        // Points propagation moved (not placed): predictions, not evidence. The last drag's, or with
-        // keep_predicted also earlier drags' still where propagation put them, as the studio keeps
-        // them (predicted_after_drag).
+        // Points propagation moved (not placed): predictions, not evidence. Every drag's still where
+        // its propagation put them, as the studio keeps them (predicted_after_drag); without
+        // keep_predicted only the last drag's.
         std::vector<int> predicted;
         // The studio's solve: with propagation off the rest of each edited region is stale; with it
         // on, the points propagation moved are predicted (RefineSolver::solve).
@@ -368,16 +448,16 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
 std::string study_markdown(const std::vector<StudyVariant>& vs) {
   std::ostringstream o;
   char buf[1024];
-  o << "| variant | targets | median drags | success rate | floor (mm, mean) | mean error at start (mm) | after 5 | after 10 | after "
-       "last |\n|---|---|---|---|---|---|---|---|---|\n";
+  o << "| variant | targets | median drags | success rate | within 5 drags | floor (mm, mean) | mean error at start (mm) | after 5 | "
+       "after 10 | after last |\n|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& v : vs) {
     const auto& e = v.mean_error_after;
     auto at = [&](size_t d) { return e.empty() ? 0.0 : e[std::min(d, e.size() - 1)]; };
     double fl = 0;
     for (double f : v.floor_mm) fl += f / std::max<size_t>(1, v.floor_mm.size());
-    std::snprintf(buf, sizeof buf, "| %s | %zu | %.0f%s | %.0f%% | %.3f | %.3f | %.3f | %.3f | %.3f |\n", v.name.c_str(),
+    std::snprintf(buf, sizeof buf, "| %s | %zu | %.0f%s | %.0f%% | %.0f%% | %.3f | %.3f | %.3f | %.3f | %.3f |\n", v.name.c_str(),
                   v.drags.size(), v.median_drags(), v.median_drags() + 1 > e.size() ? " (>max)" : "",
-                  100 * v.success_rate(), fl, at(0), at(5), at(10), at(e.size() - 1));
+                  100 * v.success_rate(), 100 * v.reached_within(5), fl, at(0), at(5), at(10), at(e.size() - 1));
     o << buf;
   }
   for (const auto& v : vs) {

@@ -52,9 +52,16 @@ struct StudyOptions {
   bool prop_bounded = true;   ///< propagation's PropagationOptions::bounded (the captured extent).
   /// Points an earlier drag's propagation moved stay predicted (not evidence for the solve) until
   /// moved again or placed, as in the studio (predicted_after_drag); false: only the last drag's.
-  /// Off by default: measured (docs/ACCURACY.md, seventh round) it lets later edits take a finished
-  /// region up to 0.18 mm from its target (the regions protocol's bound is 0.1 mm).
-  bool keep_predicted = false;
+  /// Until the eighth round a finished eye drifted under this rule (0.156 mm on the test's targets):
+  /// with both eyes placed or predicted the gaze took the whole face's prior, which the mouth's
+  /// edits moved; the solver now takes it from the eye's own points (docs/ACCURACY.md).
+  bool keep_predicted = true;
+  /// > 0: in the basic protocol's "propagation on, from neutral" row, the trying user: a user who
+  /// tries drags and takes them back (Ctrl+Z) while planning, keeping the beam_width best-looking
+  /// results (by the ghost, as ghost-lookahead judges a drag) after each drag, one per set of placed
+  /// points; only the drags of the result it is at count. 1: ghost-lookahead exactly. A bound on
+  /// what planning one-point drags can do, not a new user's behaviour.
+  int beam_width = 0;
 };
 
 struct StudyVariant {
@@ -80,6 +87,8 @@ struct StudyVariant {
   std::vector<double> target_asymmetry, solved_asymmetry;
   double median_drags() const;
   double success_rate() const { return drags.empty() ? 0 : static_cast<double>(successes) / drags.size(); }
+  /// The fraction of targets reached within n drags (the target: the median within 5).
+  double reached_within(int n) const;
 };
 
 /// The weights of an asymmetric target: each _L weight (subject's left) from `left`, each _R
