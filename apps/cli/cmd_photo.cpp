@@ -235,14 +235,33 @@ void cmd_photo(CLI::App& app) {
 void cmd_photo_layout(CLI::App& app) {
   auto* c = app.add_subcommand(
       "photo-layout",
-      "Rewrite layouts/landmarks68.csv's vertices for the brows, nose, eyes, mouth and chin to where\n"
-      "dlib finds those landmarks on renders of the kit (the mean face and a few identities): ICT's\n"
+      "Rewrite layouts/landmarks68.csv's vertices for the brows, nose, eyes, mouth and chin to "
+      "where\n"
+      "dlib finds those landmarks on renders of the kit (the mean face and a few identities): "
+      "ICT's\n"
       "own landmark vertices sit a little off dlib's notion of them, which reads as expression");
   auto data = std::make_shared<std::string>(default_data_dir());
   auto out = std::make_shared<std::string>(landmark_layout_path());
   auto renders = std::make_shared<int>(6);
   output(c->add_option("--out", *out, "layout to rewrite (read first)")->capture_default_str());
-  c->add_option("--renders", *renders, "identities rendered (the first is the mean face)")->capture_default_str();
+  c->add_option("--renders", *renders, "identities rendered (the first is the mean face)")
+      ->capture_default_str();
+  auto mirror = std::make_shared<bool>(false);
+  auto average = std::make_shared<std::vector<std::string>>();
+  c->add_flag("--mirror", *mirror,
+              "vote on each render's mirror image too, and choose each left / right pair together, "
+              "on vertices\n"
+              "the kit's neutral mirrors onto each other (a midline landmark on a midline vertex)");
+  c->add_option("--average", *average,
+                "parts left out of the vote (chin, brows, nose, eyes, mouth): each left / right "
+                "pair moves to the\n"
+                "mirrored vertices nearest the average of its two vertices, one of them mirrored")
+      ->check(CLI::IsMember({"chin", "brows", "nose", "eyes", "mouth"}));
+  auto eyes_from = std::make_shared<std::string>();
+  c->add_option("--eyes-from", *eyes_from,
+                "eyes left out of the vote: this eye (the subject's right or left) kept, the other on its mirrored\n"
+                "vertices (docs/PHOTO.md, Session 11: averaging or re-voting the lids adds squints on real rest frames)")
+      ->check(CLI::IsMember({"right", "left"}));
   data_folder(c->add_option("--data", *data, "data folder")->capture_default_str());
   c->callback([=] {
     const FaceKit kit = load_kit(*data);
@@ -258,33 +277,120 @@ void cmd_photo_layout(CLI::App& app) {
                                        : random_identity(kit.num_identities(), 100 + r);
       const Eigen::MatrixXd V = kit.identity_shape(c);
       const FaceRender fr = render_face(V, tris, albedo, 640, 640);
-      const auto f = detector.detect(fr.image);
-      if (!f) throw SolverError("photo-layout: dlib found no face on render " + std::to_string(r));
       const Eigen::MatrixXd P = fr.camera.project(V);
-      for (int i = 8; i < 68; ++i) {
-        if (i > 8 && i < 17) continue;
-        const int x = std::clamp(static_cast<int>(std::lround(f->points(i, 0))), 0, 639);
-        const int y = std::clamp(static_cast<int>(std::lround(f->points(i, 1))), 0, 639);
-        const int t = fr.triangle[static_cast<size_t>(y) * 640 + x];
-        if (t < 0) continue;
-        int best = -1;
-        double bd = 1e300;
-        for (int k = 0; k < 3; ++k) {
-          const int v = tris(t, k);
-          const double d = (P.row(v) - f->points.row(i)).squaredNorm();
-          if (v < kit.face_region_size() && d < bd) bd = d, best = v;
+      for (int flip = 0; flip <= (*mirror ? 1 : 0); ++flip) {
+        // On the mirror image dlib's landmark i is the subject's other side: landmark mirror[i]
+        // of the render, at the column mirrored back.
+        RgbImage im = fr.image;
+        if (flip)
+          for (int y = 0; y < im.height; ++y)
+            for (int x = 0; x < im.width; ++x)
+              std::copy_n(fr.image.at(im.width - 1 - x, y), 3, im.at(x, y));
+        const auto f = detector.detect(im);
+        if (!f)
+          throw SolverError("photo-layout: dlib found no face on render " + std::to_string(r) +
+                            (flip ? " mirrored" : ""));
+        for (int i = 8; i < 68; ++i) {
+          if (i > 8 && i < 17) continue;
+          const int li = flip ? L.mirror[static_cast<size_t>(i)] : i;
+          Eigen::RowVector2d p = f->points.row(i);
+          if (flip) p.x() = im.width - 1 - p.x();
+          const int x = std::clamp(static_cast<int>(std::lround(p.x())), 0, 639);
+          const int y = std::clamp(static_cast<int>(std::lround(p.y())), 0, 639);
+          const int t = fr.triangle[static_cast<size_t>(y) * 640 + x];
+          if (t < 0) continue;
+          int best = -1;
+          double bd = 1e300;
+          for (int k = 0; k < 3; ++k) {
+            const int v = tris(t, k);
+            const double d = (P.row(v) - p).squaredNorm();
+            if (v < kit.face_region_size() && d < bd) bd = d, best = v;
+          }
+          if (best >= 0) ++votes[static_cast<size_t>(li)][best];
         }
-        if (best >= 0) ++votes[i][best];
       }
     }
-    int moved = 0;
+    const Eigen::MatrixXd& V0 = kit.neutral().V;
+    const std::vector<int> vm = mirror_vertices(V0, kit.face_region_size());
+    const auto paired = [&](int v) {
+      return vm[static_cast<size_t>(vm[static_cast<size_t>(v)])] == v;
+    };
+    const std::vector<int> before = L.vertex;
+    if (!eyes_from->empty())
+      for (int i = 36; i < 48; ++i) {
+        votes[static_cast<size_t>(i)].clear();
+        if ((i < 42) != (*eyes_from == "right")) continue;  // the eye kept
+        const int k = L.mirror[static_cast<size_t>(i)];
+        L.vertex[static_cast<size_t>(k)] = vm[static_cast<size_t>(L.vertex[static_cast<size_t>(i)])];
+      }
+    const auto part = [](int i) {
+      return i < 17 ? "chin" : i < 27 ? "brows" : i < 36 ? "nose" : i < 48 ? "eyes" : "mouth";
+    };
+    for (int i = 0; i < 68; ++i) {
+      const int j = L.mirror[static_cast<size_t>(i)];
+      if ((i < 17 && i != 8) ||
+          std::find(average->begin(), average->end(), part(i)) == average->end())
+        continue;
+      votes[static_cast<size_t>(i)].clear();
+      if (j < i) continue;
+      Eigen::RowVector3d m = V0.row(L.vertex[static_cast<size_t>(j)]);
+      m.x() = -m.x();
+      const Eigen::RowVector3d target = 0.5 * (V0.row(L.vertex[static_cast<size_t>(i)]) + m);
+      // Candidates: the two vertices and their neighbours (not the vertex nearest in space,
+      // which at a closed lid or lip may be on the other one).
+      const int a = L.vertex[static_cast<size_t>(i)],
+                b = vm[static_cast<size_t>(L.vertex[static_cast<size_t>(j)])];
+      std::vector<int> cand = {a, b};
+      for (int t = 0; t < tris.rows(); ++t)
+        for (int k = 0; k < 3; ++k)
+          if (tris(t, k) == a || tris(t, k) == b)
+            for (int q = 0; q < 3; ++q) cand.push_back(tris(t, q));
+      int best = -1;
+      double bd = 1e300;
+      for (int v : cand)
+        if (const double d = (V0.row(v) - target).squaredNorm();
+            v < kit.face_region_size() && paired(v) &&
+            (i != j || vm[static_cast<size_t>(v)] == v) && d < bd)
+          bd = d, best = v;
+      if (best < 0)
+        throw SolverError("photo-layout: no mirrored vertex pair near landmark " +
+                          std::to_string(i));
+      L.vertex[static_cast<size_t>(i)] = best;
+      L.vertex[static_cast<size_t>(j)] = vm[static_cast<size_t>(best)];
+    }
+    if (*mirror)
+      for (int i = 0; i < 68; ++i) {
+        const int j = L.mirror[static_cast<size_t>(i)];
+        if (j < i ||
+            (votes[static_cast<size_t>(i)].empty() && votes[static_cast<size_t>(j)].empty()))
+          continue;
+        // Each vertex v for i scores i's votes for it and j's for its mirror; a midline
+        // landmark takes only midline vertices (its own mirror).
+        std::map<int, int> score;
+        for (const auto& [v, n] : votes[static_cast<size_t>(i)]) score[v] += n;
+        for (const auto& [u, n] : votes[static_cast<size_t>(j)])
+          score[vm[static_cast<size_t>(u)]] += n;
+        int best = -1, bn = 0;
+        for (const auto& [v, n] : score)
+          if (paired(v) && (i != j || vm[static_cast<size_t>(v)] == v) && n > bn) bn = n, best = v;
+        if (best < 0)
+          throw SolverError("photo-layout: no mirrored vertex pair for landmark " +
+                            std::to_string(i));
+        L.vertex[static_cast<size_t>(i)] = best;
+        L.vertex[static_cast<size_t>(j)] = vm[static_cast<size_t>(best)];
+        votes[static_cast<size_t>(i)].clear();
+        votes[static_cast<size_t>(j)].clear();
+      }
     for (int i = 0; i < 68; ++i) {
       if (votes[i].empty()) continue;
-      const auto top = std::max_element(votes[i].begin(), votes[i].end(),
-                                        [](const auto& a, const auto& b) { return a.second < b.second; });
-      if (top->first != L.vertex[i]) ++moved;
+      const auto top =
+          std::max_element(votes[i].begin(), votes[i].end(),
+                           [](const auto& a, const auto& b) { return a.second < b.second; });
       L.vertex[i] = top->first;
     }
+    int moved = 0;
+    for (int i = 0; i < 68; ++i)
+      moved += L.vertex[static_cast<size_t>(i)] != before[static_cast<size_t>(i)];
     // Rewrite the vertex column only, keeping every comment and the other columns.
     std::istringstream in(text);
     std::ostringstream o;
@@ -295,7 +401,16 @@ void cmd_photo_layout(CLI::App& app) {
       if (!line.empty() && line[0] != '#' && !header) {
         header = true;
         o << "# snapped: vertices of 8 and 17..67 moved to where dlib finds them on " << *renders
-          << " renders of the kit (mien photo-layout)\n";
+          << " renders of the kit"
+          << (*mirror ? " and their mirror images, each left / right pair on mirrored vertices"
+                      : "")
+          << (eyes_from->empty() ? "" : "; the eyes not voted: the " + *eyes_from + " eye kept, the other its mirror")
+          << (average->empty() ? "" : "; not voted, each pair mirror-averaged:");
+        for (const auto& a : *average) o << " " << a;
+        o << " (mien photo-layout --renders " << *renders << (*mirror ? " --mirror" : "");
+        for (const auto& a : *average) o << " --average " << a;
+        if (!eyes_from->empty()) o << " --eyes-from " << *eyes_from;
+        o << ")\n";
         o << line << "\n";
         continue;
       }
@@ -314,7 +429,11 @@ void cmd_photo_layout(CLI::App& app) {
       o << "\n";
     }
     write_file_atomic(*out, o.str());
-    std::cout << "moved " << moved << " of 52 landmark vertices; wrote " << *out << "\n";
+    const std::vector<int> odd = mirror_inconsistent_landmarks(L, vm);
+    std::cout << "moved " << moved << " of 68 landmark vertices; " << odd.size()
+              << " landmarks off their mirror's mirrored vertex:";
+    for (int i : odd) std::cout << " " << i;
+    std::cout << "\nwrote " << *out << "\n";
   });
 }
 

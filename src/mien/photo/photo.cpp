@@ -103,6 +103,33 @@ ImageCamera fit_camera(const Eigen::MatrixXd& X, const Eigen::MatrixXd& P, const
 }
 }  // namespace
 
+std::vector<int> mirror_vertices(const Eigen::MatrixXd& V, int count) {
+  if (count < 0 || count > V.rows() || V.cols() != 3)
+    throw InvalidInput("mirror_vertices: bad vertex count");
+  std::vector<int> m(static_cast<size_t>(count), -1);
+  for (int v = 0; v < count; ++v) {
+    const Eigen::RowVector3d p(-V(v, 0), V(v, 1), V(v, 2));
+    double bd = 1e300;
+    for (int u = 0; u < count; ++u)
+      if (const double d = (V.row(u) - p).squaredNorm(); d < bd)
+        bd = d, m[static_cast<size_t>(v)] = u;
+  }
+  return m;
+}
+
+std::vector<int> mirror_inconsistent_landmarks(const LandmarkLayout& L,
+                                               const std::vector<int>& vmirror, int first) {
+  std::vector<int> bad;
+  for (int i = first; i < static_cast<int>(L.vertex.size()); ++i) {
+    const int v = L.vertex[static_cast<size_t>(i)];
+    if (v < 0 || v >= static_cast<int>(vmirror.size()) ||
+        vmirror[static_cast<size_t>(v)] !=
+            L.vertex[static_cast<size_t>(L.mirror[static_cast<size_t>(i)])])
+      bad.push_back(i);
+  }
+  return bad;
+}
+
 LandmarkLayout read_landmark_layout(const std::string& path, int num_vertices) {
   const std::string text = read_file(path);
   std::istringstream in(text);

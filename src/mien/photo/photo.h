@@ -27,6 +27,16 @@ struct LandmarkLayout {
 /// (not 68 rows, bad ids, a vertex past `num_vertices` when given).
 LandmarkLayout read_landmark_layout(const std::string& path, int num_vertices = -1);
 
+/// For each of the first `count` vertices of V (rows: x, y, z; the face's midline at x = 0), the
+/// vertex among them nearest its mirror image (x negated). On the kit's neutral face a landmark
+/// and its mirror partner should sit on vertices this maps to each other.
+std::vector<int> mirror_vertices(const Eigen::MatrixXd& V, int count);
+
+/// Landmarks (of `first`..67, the midline's included) whose vertex's mirror (`vmirror`, from
+/// mirror_vertices) is not their mirror partner's vertex.
+std::vector<int> mirror_inconsistent_landmarks(const LandmarkLayout& L,
+                                               const std::vector<int>& vmirror, int first = 0);
+
 struct PhotoFitOptions {
   int iterations = 12;             ///< alternations of camera / contour / shape.
   double landmark_sigma = 0.25;    ///< cm: the spread of detected landmarks about the model's.
