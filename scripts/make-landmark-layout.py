@@ -11,9 +11,11 @@ vertices near the plane through its vertex that contains the view axis and the o
 arc, ordered from the front. The fit picks, for the current head pose, the one on the
 silhouette (docs/PHOTO.md). Pure Python; deterministic.
 
-Second step (needs dlib): `build/mien photo-layout` then moves the vertices of the chin and
-of landmarks 17..67 to where dlib finds them on renders of the kit; the shipped file has had
-both steps (its "# snapped:" line says so). Rerun both after changing either.
+Second step (needs dlib): `build/mien photo-layout --mirror --eyes-from right` then moves the
+vertices of the chin and of landmarks 17..67 to where dlib finds them on renders of the kit and
+their mirror images, each left / right pair on mirrored vertices (the eyes: the right one kept,
+the left its mirror; docs/PHOTO.md, Session 11); the shipped file has had both steps (its
+"# snapped:" line says how). Rerun both after changing either.
 """
 import argparse
 import gzip
