@@ -14,7 +14,7 @@ silhouette (docs/PHOTO.md). Pure Python; deterministic.
 Second step (needs dlib): `build/mien photo-layout --mirror --eyes-from right` then moves the
 vertices of the chin and of landmarks 17..67 to where dlib finds them on renders of the kit and
 their mirror images, each left / right pair on mirrored vertices (the eyes: the right one kept,
-the left its mirror; docs/PHOTO.md, Session 11); the shipped file has had both steps (its
+the left its mirror; docs/PHOTO.md, session 9, third round); the shipped file has had both steps (its
 "# snapped:" line says how). Rerun both after changing either.
 """
 import argparse

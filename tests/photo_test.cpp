@@ -1042,7 +1042,7 @@ TEST(PhotoTest, TurnedHeadsFarSideInventsNoSneer) {
                 on.angles_deg()[0], sneer(on), sneer(was), smile(on), smile(was), on.reprojection);
     // Before the far side's weighting: 0.83 (sample5), 0.72 (sample6). sample5's (L 0.22, R 0.15
     // since the mirror-consistent layout, 0.16 / 0.08 before) is a broad smile's frontal sneer
-    // (docs/PHOTO.md, Session 10), on both sides.
+    // (docs/PHOTO.md, session 9, second round), on both sides.
     EXPECT_LT(sneer(on), 0.25) << i;
     EXPECT_GT(smile(on), 0.8 * smile(was)) << i;  // the smiles stay
     EXPECT_LT(on.reprojection, 0.05) << i;

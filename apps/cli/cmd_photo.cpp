@@ -260,7 +260,7 @@ void cmd_photo_layout(CLI::App& app) {
   auto eyes_from = std::make_shared<std::string>();
   c->add_option("--eyes-from", *eyes_from,
                 "eyes left out of the vote: this eye (the subject's right or left) kept, the other on its mirrored\n"
-                "vertices (docs/PHOTO.md, Session 11: averaging or re-voting the lids adds squints on real rest frames)")
+                "vertices (docs/PHOTO.md, session 9, third round: averaging or re-voting the lids adds squints on real rest frames)")
       ->check(CLI::IsMember({"right", "left"}));
   data_folder(c->add_option("--data", *data, "data folder")->capture_default_str());
   c->callback([=] {
