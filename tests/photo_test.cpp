@@ -93,7 +93,7 @@ TEST(PhotoTest, LayoutIsMirrorConsistent) {
   EXPECT_GT(exact, 0.99 * s.kit.face_region_size());  // the kit's neutral is mirror-symmetric
   const std::vector<int> odd = mirror_inconsistent_landmarks(s.layout, vm);
   std::string list;
-  for (int i : odd) list += " " + std::to_string(i);
+  for (int i : odd) list.append(" ").append(std::to_string(i));
   EXPECT_TRUE(odd.empty()) << "landmarks off their mirror's mirrored vertex:" << list;
   LandmarkLayout bent = s.layout;
   bent.vertex[22] = bent.vertex[23];  // the left inner brow moved: 21 and 22 no longer mirror
