@@ -151,12 +151,19 @@ void sync_faces(AppState& s) {
     if (!f.character.empty()) {  // a character: its rig was loaded or fitted before (character_panel)
       const auto it = s.character_rigs.find(f.character);
       if (it == s.character_rigs.end()) throw InvalidInput(f.character + ": character not loaded");
+      // Named as the document names it (a session's saved name, not the file's stem).
+      std::shared_ptr<const FaceRig> named = it->second;
+      if (named->name != f.name) {
+        auto copy = std::make_shared<FaceRig>(*named);
+        copy->name = f.name;
+        named = copy;
+      }
       try {
-        s.poser->add_rig(it->second);
+        s.poser->add_rig(named);
       } catch (const SolverError&) {
         // Its markers have fewer than 4 distinct, non-coplanar positions (a broken rig file): no
         // marker deformer can be built, so it is posed by its blendshapes on either route.
-        auto rig = std::make_shared<FaceRig>(*it->second);
+        auto rig = std::make_shared<FaceRig>(*named);
         rig->markers.clear();
         it->second = rig;
         s.poser->add_rig(rig);

@@ -62,8 +62,8 @@ void register_character(AppState& s, const std::string& path, Character ch) {
   character_studio(s).loaded[path] = std::move(ch);
 }
 
-void add_character_face(AppState& s, const std::string& path) {
-  add_face(s, FaceSpec{stem_of(path), {}, path});
+void add_character_face(AppState& s, const std::string& path, const std::string& name = "") {
+  add_face(s, FaceSpec{name.empty() ? stem_of(path) : name, {}, path});
   s.request_frame_all = true;
 }
 
@@ -81,10 +81,11 @@ void refresh_character_faces(AppState& s, const std::string& path) {
   requery(s);
 }
 
-void start_job(AppState& s, const std::string& path, const Eigen::MatrixXd& landmarks, bool refit) {
+void start_job(AppState& s, const std::string& path, const Eigen::MatrixXd& landmarks, bool refit,
+               const std::string& name = "") {
   auto job = std::make_unique<CharacterJob>();
   job->path = path;
-  job->name = stem_of(path);
+  job->name = name.empty() ? stem_of(path) : name;  // a session's face keeps the name it was saved with
   job->landmarks = landmarks;
   job->refit = refit;
   job->cache_file = s.character_cache_dir.empty() ? "" : character_cache_file(s.character_cache_dir, path);
@@ -241,7 +242,7 @@ void poll_character_jobs(AppState& s) {
       guarded(s, [&] {
         register_character(s, done->path, std::move(*done->result));
         if (refit) refresh_character_faces(s, done->path);
-        else add_character_face(s, done->path);
+        else add_character_face(s, done->path, done->name);
         s.notice = (own ? "opened " + done->name + ": driven by its own ARKit blendshapes, no fit"
                         : (refit ? "refitted " : "fitted ") + done->name) +
                    (done->cache_error.empty() ? "" : " (not cached: " + done->cache_error + ")");
@@ -286,7 +287,7 @@ void load_session_characters(AppState& s, Document& d, const std::string& sessio
     } else if (load_cached_from(s, beside, f.character) || load_cached(s, f.character)) {
       kept.push_back(f);
     } else if (!job_for(s, f.character)) {
-      start_job(s, f.character, {}, false);  // joins the faces when done
+      start_job(s, f.character, {}, false, f.name);  // joins the faces when done, under its name
     }
   }
   d.faces = kept;

@@ -90,6 +90,18 @@ void open_session(AppState& s, const std::string& path) {
   Document d = parse_session(j, s, path, &cam);
   std::optional<SessionPhoto> photo;
   if (j.contains("photo")) photo = parse_session_photo(j["photo"], path);  // checked before anything changes
+  // A character whose mesh is gone is left out (the rest of the session opens): an error naming
+  // the face and the file, not a notice the "opened ..." after it would hide.
+  std::string left_out;
+  for (const FaceSpec& f : d.faces) {
+    std::error_code ec;
+    if (f.character.empty() || s.character_rigs.count(f.character) || std::filesystem::is_regular_file(f.character, ec))
+      continue;
+    std::string line = "face '" + f.name + "' (its character " + f.character + " is missing)";
+    for (char& c : line)
+      if (static_cast<unsigned char>(c) < 0x20) c = '?';  // one line, whatever the file holds
+    left_out += (left_out.empty() ? "" : "; ") + line;
+  }
   load_session_characters(s, d, path);  // cached rigs load now; the others are fitted and come in when done
   push_undo(s);
   try {
@@ -104,6 +116,7 @@ void open_session(AppState& s, const std::string& path) {
   s.camera_framed = true;
   s.framed_faces = static_cast<int>(s.doc.faces.size());  // the session's camera, not a reframe
   s.session_path = path;
+  if (!left_out.empty()) s.error = path + ": opened without " + left_out;
   // The session's photo comes back with its landmarks (no detection); a photo that is gone is a
   // notice, not a reason to refuse the session.
   if (!photo) {

@@ -213,9 +213,41 @@ TEST_F(CharacterStudioTest, OldSessionsAndMissingCharacters) {
   open_session(s, (dir / "gone.json").string());
   EXPECT_EQ(s.doc.faces.size(), 1u);
   EXPECT_NE(s.notice.find("gone.obj"), std::string::npos) << s.notice;
+  // ... and it is an error, naming the face and its mesh: the "opened ..." notice a drop or
+  // File → Open puts after it does not hide it.
+  EXPECT_NE(s.error.find("gone.json"), std::string::npos) << s.error;
+  EXPECT_NE(s.error.find("'gone'"), std::string::npos) << s.error;
+  EXPECT_NE(s.error.find("gone.obj"), std::string::npos) << s.error;
+  EXPECT_EQ(s.error.find('\n'), std::string::npos) << s.error;
+  s.error.clear();
   // A character with identity coefficients too is refused, naming the file.
   j["faces"][1]["identity"] = {0.5};
   EXPECT_THROW(parse_session(j, s, "both.json"), InvalidInput);
+}
+
+// A character face keeps the name its session saved, not its file's stem: loaded at once (a rig
+// file) or fitted in the background first.
+TEST_F(CharacterStudioTest, SessionCharacterKeepsItsSavedName) {
+  const std::string rig = write_rig("Rigged");
+  nlohmann::json j = session_json(s);
+  j["faces"].push_back({{"name", "Mine"}, {"character", rig}});
+  write_text(dir / "named.json", j.dump());
+  open_session(s, (dir / "named.json").string());
+  ASSERT_EQ(s.doc.faces.size(), 2u) << s.error;
+  EXPECT_EQ(s.doc.faces[1].name, "Mine");
+  EXPECT_EQ(s.poser->faces()[1].name, "Mine") << "the posed face (export file names) too";
+  EXPECT_TRUE(s.error.empty()) << s.error;
+  // A mesh with no rig anywhere: fitted first, and its job (and the face after it) has the name.
+  const std::string mesh = std::string(kData) + "/mediapipe-face-geometry/canonical_face_model.obj";
+  if (!fs::exists(mesh)) GTEST_SKIP() << "MediaPipe's face missing: run scripts/fetch-data";
+  j = session_json(s);
+  j["faces"] = nlohmann::json::array({j["faces"][0], {{"name", "ghost"}, {"character", mesh}}});
+  write_text(dir / "fit.json", j.dump());
+  open_session(s, (dir / "fit.json").string());
+  ASSERT_TRUE(character_jobs_running(s));
+  cancel_character_jobs(s);
+  wait_character_jobs(s, 120);
+  EXPECT_NE(s.notice.find("fit of ghost cancelled"), std::string::npos) << s.notice << " / " << s.error;
 }
 
 TEST_F(CharacterStudioTest, CachedRigOpensWithoutAFit) {
