@@ -235,6 +235,10 @@ void poll_character_jobs(AppState& s) {
       s.notice = "fit of " + done->name + " cancelled";
     } else if (!done->error.empty()) {
       s.error = done->error;
+      // Its "fitting ... ..." in the status line is over: the failure takes its place.
+      if (s.notice.ends_with(" ...") && s.notice.find(done->name) != std::string::npos &&
+          (s.notice.starts_with("fitting ") || s.notice.starts_with("refitting ")))
+        s.notice = "failed: " + done->error;
     } else if (done->result) {
       const bool refit = done->refit;
       // A file with its own ARKit shapes is not fitted: say what drives it.

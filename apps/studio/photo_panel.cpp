@@ -160,8 +160,13 @@ void poll_photo_job(AppState& s) {
   if (!s.photo_job || !s.photo_job->finished) return;
   std::shared_ptr<PhotoJob> done = std::move(s.photo_job);
   done->thread.join();
-  if (done->result) install_photo(s, std::move(*done->result), "photo");
-  else s.error = done->error;
+  if (done->result) {
+    install_photo(s, std::move(*done->result), "photo");
+  } else {
+    s.error = done->error;
+    // The status line's "finding the face in ..." is over: the failure takes its place.
+    if (s.notice == "finding the face in " + done->path + " ...") s.notice = "failed: " + done->error;
+  }
 }
 
 void wait_photo_job(AppState& s, double timeout_s) {

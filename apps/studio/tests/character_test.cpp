@@ -424,6 +424,8 @@ TEST_F(CharacterStudioTest, UnreadableFileIsOneLineNamingIt) {
   EXPECT_EQ(s.doc.faces.size(), 1u);
   EXPECT_NE(s.error.find("junk.fbx"), std::string::npos) << s.error;
   EXPECT_EQ(s.error.find('\n'), std::string::npos) << s.error;
+  EXPECT_EQ(s.notice.find("fitting"), std::string::npos) << "no stale progress in the status line: " << s.notice;
+  EXPECT_NE(s.notice.find("junk.fbx"), std::string::npos) << "the failure in its place: " << s.notice;
   s.error.clear();
   EXPECT_THROW(open_character(s, (dir / "none.obj").string()), IoError) << "a missing file is refused at once";
 }

@@ -128,6 +128,8 @@ TEST_F(StudioTest, PhotoOpensOnAWorkerThreadAndErrorsNameTheFile) {
   wait_photo_job(s, 60);
   EXPECT_NE(s.error.find(bad), std::string::npos) << s.error;
   EXPECT_EQ(s.error.find('\n'), std::string::npos) << "one line";
+  EXPECT_EQ(s.notice.find("finding the face"), std::string::npos) << "no stale progress in the status line: " << s.notice;
+  EXPECT_NE(s.notice.find(bad), std::string::npos) << "the failure in its place: " << s.notice;
   EXPECT_EQ(s.photo.path, kAstronaut) << "the open photo stays";
   fs::remove(bad);
 }
