@@ -1,5 +1,6 @@
 #include "app_state.h"
 
+#include <ostream>
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <chrono>
@@ -517,6 +518,13 @@ std::vector<std::string> export_all(const AppState& s, const std::string& dir) {
   write_livelink(dir + "/weights.csv", arkit_from_ict(W, s.db->weight_names));
   files.push_back(dir + "/weights.csv");
   return files;
+}
+
+void print_script_error(AppState& s, std::ostream& out) {
+  if (s.error.empty()) return;
+  out << "mien-studio: " << s.error << "\n";
+  s.last_error = std::move(s.error);
+  s.error.clear();
 }
 
 }  // namespace mien::studio

@@ -2,6 +2,7 @@
 // mien-studio's whole UI state in one struct (AppState), and every edit on it as a free
 // function. Nothing here touches GL or ImGui, so tests drive it headless.
 #include <Eigen/Core>
+#include <iosfwd>
 #include <map>
 #include <memory>
 #include <string>
@@ -157,6 +158,7 @@ struct AppState {
   std::map<std::string, Rect> widgets;
 
   std::string error;           ///< shown in a modal dialog until dismissed.
+  std::string last_error;      ///< the last error, kept once dismissed (or printed in --script mode): the state's "error".
   std::string notice;          ///< a transient message in the status line.
   std::string session_path;    ///< Ctrl+S target.
   std::string export_dir;      ///< where Export writes.
@@ -272,6 +274,10 @@ std::map<std::string, double> arkit_weights(const AppState& s);
 /// Writes every posed face (OBJ, with the kit's material file), the portrait (SVG) and the
 /// blended weights (Live Link Face CSV, one frame) into `dir` (created). Returns the files.
 std::vector<std::string> export_all(const AppState& s, const std::string& dir);
+
+/// --script mode: an error goes to `out` ("mien-studio: ...") at once instead of waiting in the
+/// dialog, and is kept as s.last_error (the dialog's text and the state report's "error").
+void print_script_error(AppState& s, std::ostream& out);
 
 /// Runs `f`; a thrown exception becomes s.error (shown in a dialog) instead of ending the app.
 template <class F>

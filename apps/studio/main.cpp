@@ -616,7 +616,7 @@ int main(int argc, char** argv) {
         guarded(s, [&] { save_session(s, autosave); });
         last_autosave = Clock::now();
       }
-      if (scripted && !s.error.empty()) std::cerr << "mien-studio: " << s.error << "\n", s.error.clear();
+      if (scripted) print_script_error(s, std::cerr);  // kept as s.last_error for the state file and the dialog
       for (auto [key, mods] : g_key_hold.release_due()) ImGui_ImplGlfw_KeyCallback(app.window, key, 0, GLFW_RELEASE, mods);
     }
     if (autosaving) {

@@ -289,11 +289,13 @@ void draw_dialogs(AppState& s) {
   ImGui::SetNextWindowSize(ImVec2(520, 0), ImGuiCond_Appearing);
   if (ImGui::BeginPopupModal("Error", nullptr, ImGuiWindowFlags_NoSavedSettings)) {
     ImGui::PushTextWrapPos(500);
-    ImGui::TextUnformatted(s.error.c_str());
+    // --script mode has printed and cleared s.error already (print_script_error): its text stays.
+    ImGui::TextUnformatted(s.error.empty() ? s.last_error.c_str() : s.error.c_str());
     ImGui::PopTextWrapPos();
     ImGui::Spacing();
     ImGui::TextDisabled("Nothing was changed; the studio keeps running.");
     if (ImGui::Button("OK", ImVec2(120, 0)) || ImGui::IsKeyPressed(kKeyEscape)) {
+      if (!s.error.empty()) s.last_error = std::move(s.error);
       s.error.clear();
       ImGui::CloseCurrentPopup();
     }

@@ -205,7 +205,7 @@ json state_json(const AppState& s) {
   j["arkit_weights"] = arkit_weights(s);
   j["pose_version"] = s.pose_version;
   j["timeline"] = timeline_state_json(s);
-  j["error"] = s.error;
+  j["error"] = s.error.empty() ? s.last_error : s.error;  // the last error, dismissed or printed (--script) too
   j["notice"] = s.notice;
   return j;
 }

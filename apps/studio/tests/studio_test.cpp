@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <sstream>
 
 #include "app_state.h"
 #include "image_compare.h"
@@ -371,4 +372,23 @@ TEST_F(StudioTest, ErrorsShowInADialogAndTheAppKeepsRunning) {
   ui.frame(s);
   EXPECT_TRUE(s.error.empty());
   EXPECT_FALSE(ImGui::IsPopupOpen("", ImGuiPopupFlags_AnyPopupId | ImGuiPopupFlags_AnyPopupLevel));
+  // The state report keeps the last error once it is dismissed (README: "the last notice and error").
+  EXPECT_NE(state_json(s)["error"].get<std::string>().find(bad), std::string::npos) << state_json(s)["error"];
+}
+
+// --script mode prints an error and clears it so the script goes on; the state file (e2e checks)
+// and the dialog (screenshots) still have it.
+TEST_F(StudioTest, ScriptModeKeepsTheLastErrorForTheStateAndTheDialog) {
+  s.error = "/tmp/x.json: not JSON";
+  ui.frame(s);  // the dialog opens
+  std::ostringstream err;
+  print_script_error(s, err);
+  EXPECT_EQ(err.str(), "mien-studio: /tmp/x.json: not JSON\n");
+  EXPECT_TRUE(s.error.empty());
+  EXPECT_EQ(state_json(s)["error"], "/tmp/x.json: not JSON");
+  ui.frame(s);
+  EXPECT_TRUE(ImGui::IsPopupOpen("", ImGuiPopupFlags_AnyPopupId | ImGuiPopupFlags_AnyPopupLevel));
+  print_script_error(s, err);  // nothing new: nothing printed, the last error stays
+  EXPECT_EQ(err.str(), "mien-studio: /tmp/x.json: not JSON\n");
+  EXPECT_EQ(state_json(s)["error"], "/tmp/x.json: not JSON");
 }
