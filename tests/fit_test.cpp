@@ -95,6 +95,11 @@ TEST(FitTest, ARayMeetsTheFirstTriangle) {
   EXPECT_FALSE(first_ray_hit(V, F, Eigen::Vector3d(0.8, 0.8, 10), Eigen::Vector3d(0, 0, -1))) << "outside both";
   EXPECT_FALSE(first_ray_hit(V, F, Eigen::Vector3d(0.25, 0.5, 10), Eigen::Vector3d(0, 0, 1))) << "pointing away";
   EXPECT_FALSE(first_ray_hit(V, F, Eigen::Vector3d(-1, 0.25, 0), Eigen::Vector3d(1, 0, 0))) << "edge-on";
+  Eigen::MatrixXi bad = F;
+  bad(1, 2) = 6;  // past the 6 vertices
+  EXPECT_THROW(first_ray_hit(V, bad, Eigen::Vector3d(0.25, 0.5, 10), Eigen::Vector3d(0, 0, -1)), InvalidInput);
+  EXPECT_THROW(closest_point_exhaustive(V, bad, Eigen::Vector3d::Zero()), InvalidInput);
+  EXPECT_THROW(closest_point_exhaustive(V, Eigen::MatrixXi(0, 3), Eigen::Vector3d::Zero()), InvalidInput);
 }
 
 TEST(FitTest, RaysAtASphereHitItsNearSideAtAnyScale) {

@@ -291,6 +291,12 @@ TEST(GltfTest, ReaderRefusesSizesPastTheBufferWhateverTheirValue) {
       {"stride near 2^64", [](nlohmann::json& j) { j["bufferViews"][0]["byteStride"] = 9223372036854775808ull; }},
       {"count near 2^64", [](nlohmann::json& j) { j["accessors"][0]["count"] = 18446744073709551615ull; }},
       {"count past the file", [](nlohmann::json& j) { j["accessors"][0]["count"] = 1u << 30; }},
+      {"count of 2^26 (2 GB of values)", [](nlohmann::json& j) { j["accessors"][0]["count"] = 1u << 26; }},
+      {"stride shorter than the element", [](nlohmann::json& j) { j["bufferViews"][0]["byteStride"] = 4; }},
+      {"no view, 2^26 values", [](nlohmann::json& j) {
+         j["accessors"][0].erase("bufferView");
+         j["accessors"][0]["count"] = 1u << 26;
+       }},
       {"count as text", [](nlohmann::json& j) { j["accessors"][0]["count"] = "400"; }},
   };
   for (const auto& [what, edit] : damage) {

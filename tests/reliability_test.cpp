@@ -1,6 +1,7 @@
 // Regression tests of the reliability audit (issue 12): each test holds the reproducer of one
 // finding. Binary reproducers are made here; text ones live in tests/data/bad/<format>/.
 #include <sys/stat.h>
+#include <sys/sysmacros.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -8,6 +9,7 @@
 #include <condition_variable>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <mutex>
 #include <thread>
 #include <zlib.h>
@@ -35,6 +37,12 @@ namespace fs = std::filesystem;
 namespace {
 
 std::string bad_file(const std::string& rel) { return std::string(MIEN_SOURCE_DIR) + "/tests/data/bad/" + rel; }
+
+// Everything written into a FIFO until its writer closes it (read_file refuses pipes).
+std::string read_fifo(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
 
 // Expects `f` to throw E whose message contains every one of `needles`.
 template <class E, class F>
@@ -333,6 +341,35 @@ TEST(ReliabilityAtomicWrite, BackupKeepsThePreviousVersion) {
   write_file_atomic(out, std::string("v3"), {.keep_backup = true});
   EXPECT_EQ(read_file(out), "v3");
   EXPECT_EQ(read_file(out + ".bak"), "v2");
+}
+
+// A new user's `--out-weights /dev/full` (as root) replaced the machine's /dev/full by a regular
+// file: the temporary was renamed onto the device. Devices and pipes are written in place.
+TEST(ReliabilityAtomicWrite, DevicesAndPipesAreWrittenInPlaceNeverReplaced) {
+  const std::string dir = test::temp_dir("devices");
+  // A FIFO read by another thread gets the content, and stays a FIFO.
+  const std::string fifo = dir + "/pipe";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  std::string got;
+  std::thread reader([&] { got = read_fifo(fifo); });
+  write_file_atomic(fifo, std::string("weights\n1,2\n"));
+  reader.join();
+  EXPECT_EQ(got, "weights\n1,2\n");
+  struct stat st {};
+  ASSERT_EQ(::stat(fifo.c_str(), &st), 0);
+  EXPECT_TRUE(S_ISFIFO(st.st_mode)) << "the pipe is still a pipe";
+  for (const auto& e : fs::directory_iterator(dir)) EXPECT_EQ(e.path().filename(), "pipe") << "no temporary left";
+  // Character devices of our own (mknod needs root; the null and full devices' numbers).
+  const std::string null_dev = dir + "/null", full_dev = dir + "/full";
+  if (::mknod(null_dev.c_str(), S_IFCHR | 0666, ::makedev(1, 3)) != 0 ||
+      ::mknod(full_dev.c_str(), S_IFCHR | 0666, ::makedev(1, 7)) != 0)
+    GTEST_SKIP() << "mknod needs root: the device half is not run";
+  write_file_atomic(null_dev, std::string(1 << 16, 'x'));
+  ASSERT_EQ(::stat(null_dev.c_str(), &st), 0);
+  EXPECT_TRUE(S_ISCHR(st.st_mode)) << "the null device is still a device";
+  expect_error<IoError>([&] { write_file_atomic(full_dev, std::string(1 << 16, 'x')); }, {full_dev, "write failed"});
+  ASSERT_EQ(::stat(full_dev.c_str(), &st), 0);
+  EXPECT_TRUE(S_ISCHR(st.st_mode)) << "a failed write leaves the device too";
 }
 
 // Finding 5 (the core of it): the same file through other spellings, links and hard links.

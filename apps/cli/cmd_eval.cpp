@@ -327,8 +327,10 @@ void register_probes(CLI::App& app) {
   c->add_option("--gaze-conjugate", o->ro.gaze_conjugate, "refine: penalty on the two eyes looking up/down apart (edits)")
       ->capture_default_str();
   c->add_option("--antagonist-weight", o->ro.antagonist_weight,
-                "refine: penalty on antagonist shapes working together in an edit (mouthSmile x mouthFrown, each side)")
-      ->capture_default_str();
+                "refine: penalty on antagonist shapes working together in an edit (mouthSmile x mouthFrown on each\n"
+                "side, mouthLeft x mouthRight); 0 = off")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   output(c->add_option("--markdown", o->markdown, "also write the table to a file"));
   output(c->add_option("--json", o->json, "also write every row as JSON"));
   implicit_paths(c, [](std::vector<NamedPath>& in, std::vector<NamedPath>&) { default_layout_inputs(in, "", ""); });

@@ -88,7 +88,6 @@ void init_state(AppState& s, const Database& db, const FaceKit& kit) {
   s.poser = std::make_unique<Poser>(db, kit);
   s.solver = std::make_unique<PortraitSolver>(db, kit);
   s.propagation = db.propagation;
-  s.propagation.options.scope = PropagationOptions{}.scope;  // the measured default, whatever the file says
   s.propagation.options.one_sided = PropagationOptions{}.one_sided;
   s.posed_specs.clear();
   s.doc = Document{};
@@ -136,7 +135,6 @@ void set_document(AppState& s, const Document& d) {
   s.doc = d;
   sync_faces(s);
   requery(s);
-  s.propagation.options.scope = s.doc.toggles.propagation_scope;  // after what can throw: the old document stays whole
 }
 
 void sync_faces(AppState& s) {
@@ -266,6 +264,7 @@ Eigen::RowVectorXd moved_portrait(const AppState& s, const Eigen::RowVectorXd& f
     std::vector<int> pinned;  // points placed before stay put
     for (int p : s.doc.pinned)
       if (!std::binary_search(moved.begin(), moved.end(), p)) pinned.push_back(p);
+    s.propagation.options.scope = s.doc.toggles.propagation_scope;
     return s.propagation.propagate(from, to, moved, pinned);
   }
   return to;
@@ -367,7 +366,6 @@ void set_toggles(AppState& s, const Toggles& t) {
   push_undo(s);
   const bool repose = t.marker_deformer != s.doc.toggles.marker_deformer || t.paper_solver != s.doc.toggles.paper_solver;
   s.doc.toggles = t;
-  s.propagation.options.scope = t.propagation_scope;
   if (repose) requery(s);
 }
 

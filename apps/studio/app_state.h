@@ -127,7 +127,9 @@ struct AppState {
   const FaceKit* kit = nullptr;
   std::unique_ptr<Poser> poser;
   std::unique_ptr<PortraitSolver> solver;  ///< portrait → match (refine or the paper's blend).
-  PropagationModel propagation;        ///< db.propagation with the studio's options (scope, one-sided).
+  /// db.propagation with the studio's options (one-sided); its scope is set from
+  /// doc.toggles.propagation_scope at each use, so the document is the one truth (undo, sessions).
+  mutable PropagationModel propagation;
   std::vector<FaceSpec> posed_specs;  ///< the faces the poser holds, in order.
   std::uint64_t poser_generation = 0; ///< bumps when the poser's faces are rebuilt.
   std::uint64_t pose_version = 0;     ///< bumps whenever the posed vertices change.

@@ -554,10 +554,13 @@ void draw_portrait_panel(AppState& s) {
                                 : "This database has no propagation model");
   ImGui::SameLine(0, 4);
   if (!have_prop || !t.propagation) ImGui::BeginDisabled();
-  static constexpr const char* kScopes[] = {"region", "half", "face"};
+  static const std::string kScopes[] = {scope_name(PropagationScope::Region), scope_name(PropagationScope::Half),
+                                        scope_name(PropagationScope::Face)};
   int scope = static_cast<int>(t.propagation_scope);
   ImGui::SetNextItemWidth(ImGui::CalcTextSize("region").x + ImGui::GetFrameHeight() + 2 * ImGui::GetStyle().FramePadding.x);
-  if (ImGui::Combo("##scope", &scope, kScopes, 3)) t.propagation_scope = static_cast<PropagationScope>(scope);
+  if (ImGui::Combo("##scope", &scope, [](void*, int i, const char** out) { return *out = kScopes[i].c_str(), true; },
+                   nullptr, 3))
+    t.propagation_scope = static_cast<PropagationScope>(scope);
   if (!have_prop || !t.propagation) ImGui::EndDisabled();
   remember(s, "portrait/scope");
   if (ImGui::IsItemHovered(ImGuiHoveredFlags_AllowWhenDisabled))

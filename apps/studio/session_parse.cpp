@@ -91,9 +91,12 @@ Document parse_session_checked(const json& j, int num_points, int num_identities
     d.toggles.propagation = flag(t, "propagation", true, name);
     if (t.contains("propagation_scope")) {  // optional: older sessions propagate in the default scope
       const json& sc = t["propagation_scope"];
-      if (!sc.is_string() || (sc != "region" && sc != "half" && sc != "face"))
-        throw InvalidInput(name + ": toggles.propagation_scope must be \"region\", \"half\" or \"face\"");
-      d.toggles.propagation_scope = parse_scope(sc.get<std::string>());
+      try {
+        if (!sc.is_string()) throw InvalidInput("not a string (region, half or face)");
+        d.toggles.propagation_scope = parse_scope(sc.get<std::string>());
+      } catch (const InvalidInput& e) {
+        throw InvalidInput(name + ": toggles.propagation_scope: " + e.what());
+      }
     }
     d.toggles.symmetric = flag(t, "symmetric", false, name);
     d.toggles.show_neighbors = flag(t, "show_neighbors", false, name);

@@ -440,7 +440,6 @@ TEST_F(StudioTest, TheChosenScopeSetsHowFarABrowRaisePropagates) {
     Toggles t = s.doc.toggles;
     t.propagation_scope = scope;
     set_toggles(s, t);
-    ASSERT_EQ(s.propagation.options.scope, scope);
     ui.drag_point(s, brow, 0, -12);
     ASSERT_GT((s.doc.portrait - s.db->neutral_portrait).segment<2>(2 * brow).norm(), 0.1) << "the brow rose";
     reach[scope] = {moved_in({"left_eye"}), moved_in({"right_brow", "right_eye"}),
@@ -464,14 +463,18 @@ TEST_F(StudioTest, TheChosenScopeSetsHowFarABrowRaisePropagates) {
   set_toggles(s, t);
   ASSERT_TRUE(undo(s));
   EXPECT_EQ(s.doc.toggles.propagation_scope, PropagationScope::Face);
-  EXPECT_EQ(s.propagation.options.scope, PropagationScope::Face);
   const std::string path = s.session_path;
   save_session(s, path);
   t.propagation_scope = PropagationScope::Region;
   set_toggles(s, t);
   open_session(s, path);
   EXPECT_EQ(s.doc.toggles.propagation_scope, PropagationScope::Face);
-  EXPECT_EQ(s.propagation.options.scope, PropagationScope::Face);
+  auto lower_face_after_a_brow_raise = [&] {
+    ui.click(s, s.widgets.at("portrait/reset"));
+    ui.drag_point(s, brow, 0, -12);
+    return moved_in({"nose", "upper_lip", "lower_lip"});
+  };
+  EXPECT_GT(lower_face_after_a_brow_raise(), 1e-3) << "the session's scope is the one propagation uses";
 
   std::string text = read_file(path);
   const size_t at = text.find("\"face\"");
@@ -488,5 +491,5 @@ TEST_F(StudioTest, TheChosenScopeSetsHowFarABrowRaisePropagates) {
   }
   fs::remove(path);
   EXPECT_EQ(s.doc.toggles.propagation_scope, PropagationScope::Region) << "nothing changed";
-  EXPECT_EQ(s.propagation.options.scope, PropagationScope::Region);
+  EXPECT_EQ(lower_face_after_a_brow_raise(), 0) << "and propagation keeps the region scope";
 }

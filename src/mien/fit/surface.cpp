@@ -63,9 +63,16 @@ int nearest_corner(const Eigen::MatrixXi& F, int t, const Eigen::Vector3d& bary)
   bary.maxCoeff(&k);
   return F(t, k);
 }
+
+// Throws InvalidInput unless F is #T×3 with every index a row of V.
+void check_triangles(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const char* what) {
+  if (V.cols() != 3 || F.cols() != 3 || (F.size() && (F.minCoeff() < 0 || F.maxCoeff() >= V.rows())))
+    throw InvalidInput(std::string(what) + ": triangles must be #T×3 indices of the #V×3 vertices");
+}
 }  // namespace
 
 SurfacePoint closest_point_exhaustive(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Eigen::Vector3d& p) {
+  check_triangles(V, F, "closest point");
   if (F.rows() == 0) throw InvalidInput("closest point: the mesh has no triangles");
   SurfacePoint best;
   double best_d = std::numeric_limits<double>::infinity();
@@ -80,6 +87,7 @@ SurfacePoint closest_point_exhaustive(const Eigen::MatrixXd& V, const Eigen::Mat
 
 std::optional<RayHit> first_ray_hit(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Eigen::Vector3d& from,
                                     const Eigen::Vector3d& dir) {
+  check_triangles(V, F, "ray cast");
   std::optional<RayHit> best;
   for (Eigen::Index t = 0; t < F.rows(); ++t) {  // Möller–Trumbore
     const Eigen::Vector3d a = V.row(F(t, 0)), b = V.row(F(t, 1)), c = V.row(F(t, 2));

@@ -14,7 +14,8 @@ Eigen::Vector3d closest_on_triangle(const Eigen::Vector3d& p, const Eigen::Vecto
                                     const Eigen::Vector3d& c, Eigen::Vector3d& bary);
 
 /// Returns the exact closest point of mesh (V, F) to p, testing every triangle: for a few
-/// queries on any mesh (SurfaceSearch is for many). Throws InvalidInput when F is empty.
+/// queries on any mesh (SurfaceSearch is for many). Throws InvalidInput when F is empty or
+/// indexes past V.
 SurfacePoint closest_point_exhaustive(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Eigen::Vector3d& p);
 
 /// Where a ray first meets a mesh: the point, and its distance along the ray's unit direction.
@@ -24,7 +25,8 @@ struct RayHit {
 };
 
 /// Returns the first triangle of (V, F) the ray from + t·dir (t > 0, dir of unit length) meets,
-/// or nothing (Möller–Trumbore over every triangle; edge-on triangles are missed).
+/// or nothing (Möller–Trumbore over every triangle; edge-on triangles are missed). Throws
+/// InvalidInput when F indexes past V.
 std::optional<RayHit> first_ray_hit(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Eigen::Vector3d& from,
                                     const Eigen::Vector3d& dir);
 

@@ -122,6 +122,19 @@ void write_file_atomic(const std::string& path, const std::function<void(std::os
   const fs::path dir = target.parent_path();
   std::error_code ec;
   if (fs::is_directory(target, ec)) throw IoError(path + ": is a folder");
+  struct stat existing {};
+  if (::stat(target.c_str(), &existing) == 0 && !S_ISREG(existing.st_mode)) {
+    // A device or a pipe (/dev/null, a FIFO another program reads) cannot be replaced by a file:
+    // renaming onto it would take the device away (as root, /dev/null for the whole machine).
+    if (!S_ISCHR(existing.st_mode) && !S_ISFIFO(existing.st_mode))
+      throw IoError(path + ": not a regular file, a character device or a pipe");
+    std::ofstream out(target, std::ios::binary);
+    if (!out) throw IoError(path + ": cannot write (" + std::strerror(errno) + ")");
+    write(out);
+    out.flush();
+    if (!out) throw IoError(path + ": write failed (the device refused it)");
+    return;
+  }
   remove_stale_temporaries(target);
   std::string tmp = (dir / (temp_prefix(target) + std::to_string(::getpid()) + "-XXXXXX")).string();
   const int fd = ::mkstemp(tmp.data());

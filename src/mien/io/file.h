@@ -29,6 +29,8 @@ struct WriteOptions {
 /// two writers at once each leave a complete file (the last rename wins). A symlink at `path`
 /// is followed: the file it points to is replaced and the link kept. An existing file keeps its
 /// permission bits. Temporaries left by killed writers are removed by the next write of `path`.
+/// A character device or a FIFO at `path` (/dev/null, a pipe) is written in place, never
+/// replaced; any other file that is not regular (a socket, a block device) is refused.
 void write_file_atomic(const std::string& path, const std::function<void(std::ostream&)>& write,
                        const WriteOptions& opt = {});
 

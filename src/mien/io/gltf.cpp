@@ -282,6 +282,7 @@ void write_gltf(const std::string& path, const GltfMesh& mesh, const GltfWriteOp
 namespace {
 
 struct Reader {
+  static constexpr size_t kMaxSparseOnly = size_t(1) << 23;  ///< values of an accessor without a view (8M)
   const std::string& name;
   json doc;
   std::string_view bin;
@@ -307,8 +308,9 @@ struct Reader {
   }
   static int size_of(int ct) { return ct == kFloat || ct == kUInt ? 4 : ct == kUShort ? 2 : ct == kUByte ? 1 : 0; }
 
-  // Reads `count`×`n` components of `ct` from a buffer view (+ offset) as doubles.
-  void read_view(int view, size_t offset, size_t count, int n, int ct, bool normalized, double* out) const {
+  // Where `count`×`n` components of `ct` start in a buffer view (+ offset), and its stride;
+  // fails unless all of them lie inside the view and the view inside the buffer.
+  const char* view_data(int view, size_t offset, size_t count, int n, int ct, size_t& stride) const {
     const auto& views = doc.at("bufferViews");
     if (view < 0 || view >= static_cast<int>(views.size())) fail("bufferView " + std::to_string(view) + " missing");
     const auto& v = views[view];
@@ -316,13 +318,19 @@ struct Reader {
     const size_t vo = size_field(v, "byteOffset", 0), vl = size_field(v, "byteLength");
     const int es = size_of(ct);
     if (!es) fail("component type " + std::to_string(ct) + " is not read");
-    const size_t elem = static_cast<size_t>(es) * n, stride = size_field(v, "byteStride", elem);
+    const size_t elem = static_cast<size_t>(es) * n;
+    stride = size_field(v, "byteStride", elem);
+    if (stride < elem) fail("bufferView " + std::to_string(view) + " has a stride shorter than its element");
     // Every size comes from the file: compared without sums that could wrap.
     const bool fits = vo <= bin.size() && vl <= bin.size() - vo &&
-                      (count == 0 || (offset <= vl && elem <= vl - offset &&
-                                      (stride == 0 || count - 1 <= (vl - offset - elem) / stride)));
+                      (count == 0 || (offset <= vl && elem <= vl - offset && count - 1 <= (vl - offset - elem) / stride));
     if (!fits) fail("bufferView " + std::to_string(view) + " runs past its buffer");
-    const char* base = bin.data() + vo + offset;
+    return bin.data() + vo + offset;
+  }
+
+  // Reads `count`×`n` components of `ct` from view_data's `base` and `stride` as doubles.
+  static void read_values(const char* base, size_t stride, size_t count, int n, int ct, bool normalized, double* out) {
+    const int es = size_of(ct);
     for (size_t i = 0; i < count; ++i)
       for (int c = 0; c < n; ++c) {
         const char* p = base + i * stride + c * es;
@@ -335,33 +343,47 @@ struct Reader {
       }
   }
 
+  // Reads `count`×`n` components of `ct` from a buffer view (+ offset) into `out` (sized).
+  void read_view(int view, size_t offset, size_t count, int n, int ct, bool normalized, std::vector<double>& out) const {
+    size_t stride = 0;
+    const char* base = view_data(view, offset, count, n, ct, stride);
+    out.resize(count * n);
+    read_values(base, stride, count, n, ct, normalized, out.data());
+  }
+
   // Returns an accessor's values, #count×comps (sparse substitution applied).
   Eigen::MatrixXd accessor(int index) const {
     const auto& accs = doc.at("accessors");
     if (index < 0 || index >= static_cast<int>(accs.size())) fail("accessor " + std::to_string(index) + " missing");
     const auto& a = accs[index];
     const size_t count = size_field(a, "count");
-    // More values than the file has bytes only from a view's stride of 0 or a sparse-only
-    // accessor; far more is a damaged count, refused before it is allocated.
-    if (count > (size_t(1) << 26) && count > bin.size())
-      fail("accessor " + std::to_string(index) + " count " + std::to_string(count) + " is past the file's size");
     const int n = comps(a.at("type").get<std::string>());
     const int ct = a.at("componentType").get<int>();
     const bool norm = a.value("normalized", false);
+    // The view's bounds are checked before anything is allocated: a damaged count in a small file
+    // must not allocate gigabytes. An accessor without a view (zeros, then its sparse values) is
+    // held to kMaxSparseOnly values.
+    const char* base = nullptr;
+    size_t stride = 0;
+    if (a.contains("bufferView")) {
+      base = view_data(a["bufferView"].get<int>(), size_field(a, "byteOffset", 0), count, n, ct, stride);
+    } else if (count > kMaxSparseOnly) {
+      fail("accessor " + std::to_string(index) + " has no bufferView and " + std::to_string(count) + " values (at most " +
+           std::to_string(kMaxSparseOnly) + ")");
+    }
     Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> M =
         Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>::Zero(count, n);
-    if (a.contains("bufferView"))
-      read_view(a["bufferView"].get<int>(), size_field(a, "byteOffset", 0), count, n, ct, norm, M.data());
+    if (base) read_values(base, stride, count, n, ct, norm, M.data());
     if (a.contains("sparse")) {
       const auto& s = a["sparse"];
       const size_t sc = size_field(s, "count");
       if (sc > count) fail("accessor " + std::to_string(index) + " has more sparse values than values");
-      std::vector<double> idx(sc), vals(sc * n);
+      std::vector<double> idx, vals;
       const auto& si = s.at("indices");
       read_view(si.at("bufferView").get<int>(), size_field(si, "byteOffset", 0), sc, 1,
-                si.at("componentType").get<int>(), false, idx.data());
+                si.at("componentType").get<int>(), false, idx);
       const auto& sv = s.at("values");
-      read_view(sv.at("bufferView").get<int>(), size_field(sv, "byteOffset", 0), sc, n, ct, norm, vals.data());
+      read_view(sv.at("bufferView").get<int>(), size_field(sv, "byteOffset", 0), sc, n, ct, norm, vals);
       for (size_t k = 0; k < sc; ++k) {
         if (idx[k] >= count) fail("sparse index past the accessor's count");
         for (int c = 0; c < n; ++c) M(static_cast<Eigen::Index>(idx[k]), c) = vals[k * n + c];
