@@ -758,6 +758,7 @@ void draw_faces_panel(AppState& s) {
     ImGui::OpenPopup("##addface");
   remember(s, "faces/add");
   if (ImGui::BeginPopup("##addface")) {
+    if (ImGui::IsKeyPressed(kKeyEscape, false)) ImGui::CloseCurrentPopup();  // ImGui 1.86 does not itself
     for (const FaceSpec& f : identity_presets(*s.kit))
       if (ImGui::MenuItem(f.name.c_str())) guarded(s, [&] { add_face(s, f); });
     ImGui::Separator();
@@ -915,17 +916,41 @@ std::vector<StatusItem> status_items(const AppState& s, bool worst = false) {
   return out;
 }
 
-// The second part, a row of its own that wraps: the far warning and the last notice.
-std::string status_message(const AppState& s, bool worst = false) {
-  std::string w = far_warning(s), notice = s.notice;
-  if (worst) {
-    const std::string a = far_warning_text(s.db->far_distance, true), b = far_warning_text(s.db->far_distance, false);
-    w = a.size() > b.size() ? a : b;
-    notice = std::string(kNoticeChars, 'w');
-  }
-  if (notice.size() > kNoticeChars) notice = "..." + notice.substr(notice.size() - kNoticeChars + 3);
+std::string join_message(const std::string& w, const std::string& notice) {
   return w.empty() ? notice : notice.empty() ? w : w + "  |  " + notice;
 }
+
+// The worst case of the second part: the longer far warning and kNoticeChars wide letters. Its
+// wrapped height is what the line reserves for the second part.
+std::string worst_status_message(const AppState& s) {
+  const std::string a = far_warning_text(s.db->far_distance, true), b = far_warning_text(s.db->far_distance, false);
+  return join_message(a.size() > b.size() ? a : b, std::string(kNoticeChars, 'w'));
+}
+
+float wrapped_height(const std::string& text, float width) {
+  return ImGui::CalcTextSize(text.c_str(), nullptr, false, width).y;
+}
+
+}  // namespace
+
+// The second part, a row of its own that wraps: the far warning and the last notice, whole when
+// it fits in the rows reserved for it at this width, else cut from the left (its end kept).
+std::string status_message(const AppState& s, float width) {
+  const std::string w = far_warning(s);
+  const std::string whole = join_message(w, s.notice);
+  const float room = wrapped_height(worst_status_message(s), width);
+  if (s.notice.size() <= kNoticeChars || wrapped_height(whole, width) <= room) return whole;
+  // The longest end of the notice that still fits (binary search on the characters kept).
+  size_t lo = kNoticeChars - 3, hi = s.notice.size();  // lo fits: the worst case reserved it
+  while (lo < hi) {
+    const size_t mid = (lo + hi + 1) / 2;
+    if (wrapped_height(join_message(w, "..." + s.notice.substr(s.notice.size() - mid)), width) <= room) lo = mid;
+    else hi = mid - 1;
+  }
+  return join_message(w, "..." + s.notice.substr(s.notice.size() - lo));
+}
+
+namespace {
 
 // Rows of the first part at a width: each item's row index, and its height (pixels).
 float status_layout(const std::vector<StatusItem>& items, float width, std::vector<int>* rows = nullptr) {
@@ -950,7 +975,7 @@ float status_layout(const std::vector<StatusItem>& items, float width, std::vect
 
 float status_line_height(const AppState& s, float width) {
   return status_layout(status_items(s, true), width) + ImGui::GetStyle().ItemSpacing.y +
-         ImGui::CalcTextSize(status_message(s, true).c_str(), nullptr, false, width).y;
+         wrapped_height(worst_status_message(s), width);
 }
 
 void draw_status_line(AppState& s) {
@@ -975,7 +1000,7 @@ void draw_status_line(AppState& s) {
     if (!items[i].tooltip.empty() && ImGui::IsItemHovered()) ImGui::SetTooltip("%s", items[i].tooltip.c_str());
   }
   // Its own row, wrapped: never cut off beside several faces' figures.
-  if (const std::string m = status_message(s); !m.empty()) {
+  if (const std::string m = status_message(s, width); !m.empty()) {
     const bool far = !far_warning(s).empty();
     ImGui::PushStyleColor(ImGuiCol_Text, far ? ImVec4(1.0f, 0.55f, 0.15f, 1) : ImVec4(0.55f, 0.56f, 0.6f, 1));
     ImGui::PushTextWrapPos(ImGui::GetCursorPosX() + width);

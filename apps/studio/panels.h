@@ -33,6 +33,9 @@ void draw_faces_panel(AppState& s);
 void draw_status_line(AppState& s);
 /// The status line's height (pixels) at a width, wrapped as draw_status_line draws it.
 float status_line_height(const AppState& s, float width);
+/// The status line's second part as drawn at a width: the far warning and the notice, the
+/// notice whole when it fits the rows reserved for it, else cut from the left ("...").
+std::string status_message(const AppState& s, float width);
 
 /// Draws a line through pts with a width (pixels) per point, closed or not, as one triangle strip
 /// (6 triangles a segment): the width less 0.2 px (at least 0.8) at full colour, a 1-pixel

@@ -392,3 +392,38 @@ TEST_F(StudioTest, ScriptModeKeepsTheLastErrorForTheStateAndTheDialog) {
   EXPECT_EQ(err.str(), "mien-studio: /tmp/x.json: not JSON\n");
   EXPECT_EQ(state_json(s)["error"], "/tmp/x.json: not JSON");
 }
+
+// The status line's notice is cut (from the left) only when it does not fit the rows the line
+// reserves for it: whole at 1280 px, its end kept in a narrow window.
+TEST_F(StudioTest, NoticeIsWholeWhenThereIsRoomAndCutFromTheLeftWhenNot) {
+  s.notice = "fitted the portrait to the photo /usr/share/matplotlib/mpl-data/sample_data/grace_hopper.jpg (68 landmarks)";
+  ui.frame(s);  // fonts and the frame's state
+  ImGui::NewFrame();
+  EXPECT_EQ(status_message(s, 1260), s.notice) << "room enough at 1280 px: nothing cut";
+  s.notice = "fitted the portrait to the photo /home/someone/pictures/2026/december/the-office-party/"
+             "second-floor/portraits-for-the-studio/grace_hopper.jpg (68 landmarks, reprojection error 1.23 px)";
+  EXPECT_EQ(status_message(s, 1260), s.notice);
+  // Longer than the rows the line keeps for a far warning and a notice at 260 px: cut.
+  std::string deep = "/home/someone/pictures";
+  while (deep.size() < 400) deep += "/folder-" + std::to_string(deep.size());
+  s.notice = "fitted the portrait to the photo " + deep + "/grace_hopper.jpg (68 landmarks, reprojection error 1.23 px)";
+  const std::string narrow = status_message(s, 260);
+  EXPECT_EQ(narrow.rfind("...", 0), 0u) << narrow;
+  EXPECT_TRUE(narrow.ends_with("grace_hopper.jpg (68 landmarks, reprojection error 1.23 px)")) << narrow;
+  EXPECT_GT(narrow.size(), 60u) << "as much as fits, not 60 characters: " << narrow;
+  EXPECT_LE(ImGui::CalcTextSize(narrow.c_str(), nullptr, false, 260).y,
+            status_line_height(s, 260) - ImGui::GetTextLineHeight() + 1) << "fits the rows the line reserves";
+  ImGui::EndFrame();
+}
+
+// Escape closes the Add face menu (and adds nothing).
+TEST_F(StudioTest, EscapeClosesTheAddFaceMenu) {
+  ui.frame(s);
+  ui.click(s, s.widgets.at("faces/add"));
+  ui.frame(s);
+  const auto any = ImGuiPopupFlags_AnyPopupId | ImGuiPopupFlags_AnyPopupLevel;
+  ASSERT_TRUE(ImGui::IsPopupOpen("", any)) << "the menu opened";
+  ui.key(s, 256);
+  EXPECT_FALSE(ImGui::IsPopupOpen("", any)) << "Escape closed it";
+  EXPECT_EQ(s.doc.faces.size(), 1u);
+}
