@@ -199,6 +199,34 @@ void refuse_outputs_over_inputs(const std::vector<NamedPath>& given_inputs, cons
   }
 }
 
+void refuse_unwritable_outputs(const std::vector<NamedPath>& outputs, const std::vector<FolderFiles>& output_folders) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  // The nearest folder that exists on the way to `p` must be one we may write in.
+  auto writable_from = [&](const NamedPath& o, fs::path p) {
+    while (!p.empty() && !fs::exists(p, ec)) p = p.parent_path();
+    if (p.empty()) p = ".";
+    if (!fs::is_directory(p, ec)) throw InvalidInput(o.option + " " + o.path + ": " + p.string() + " is not a folder");
+    if (::access(p.c_str(), W_OK | X_OK) != 0)
+      throw InvalidInput(o.option + " " + o.path + ": cannot write in " + p.string());
+  };
+  for (const NamedPath& o : outputs) {
+    if (o.path.empty()) continue;
+    const fs::path p(o.path);
+    if (fs::is_directory(p, ec)) throw InvalidInput(o.option + " " + o.path + ": is a folder");
+    const fs::path dir = p.parent_path().empty() ? fs::path(".") : p.parent_path();
+    if (!fs::exists(dir, ec)) throw InvalidInput(o.option + " " + o.path + ": folder " + dir.string() + " does not exist");
+    writable_from(o, dir);
+  }
+  for (const FolderFiles& f : output_folders) {
+    if (f.folder.path.empty()) continue;
+    const fs::path p(f.folder.path);
+    if (fs::exists(p, ec) && !fs::is_directory(p, ec))
+      throw InvalidInput(f.folder.option + " " + f.folder.path + ": is a file, not a folder");
+    writable_from(f.folder, p);
+  }
+}
+
 void guard_outputs(CLI::App& app) {
   for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; })) {
     std::vector<std::pair<const CLI::Option*, Declared>> decl;
@@ -233,6 +261,7 @@ void guard_outputs(CLI::App& app) {
         }
       for (const PathsFn& f : more) f(inputs, outputs);
       refuse_outputs_over_inputs(inputs, outputs, in_folders, out_folders);
+      refuse_unwritable_outputs(outputs, out_folders);
     });
   }
 }

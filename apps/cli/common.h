@@ -74,6 +74,11 @@ struct FolderFiles {
 void refuse_outputs_over_inputs(const std::vector<NamedPath>& inputs, const std::vector<NamedPath>& outputs,
                                 const std::vector<FolderFiles>& input_folders = {},
                                 const std::vector<FolderFiles>& output_folders = {});
+/// Also run by guard_outputs, before any work, so a command with several outputs does not write
+/// some and then fail on another: every output file's folder exists and may be written in and
+/// the file is not a folder; an output folder is not a file and can be made. Throws InvalidInput
+/// naming the option. (A disk that fills up midway still fails midway.)
+void refuse_unwritable_outputs(const std::vector<NamedPath>& outputs, const std::vector<FolderFiles>& output_folders);
 /// The default layouts a command reads when `markers`/`portrait` (its --*-layout values) are empty.
 void default_layout_inputs(std::vector<NamedPath>& inputs, const std::string& markers, const std::string& portrait);
 

@@ -137,4 +137,22 @@ one=$(peak_kb "$t/p1.csv"); many=$(peak_kb "$t/p400.csv")
 [ "$(stat -c %s "$t/v.f32")" -eq $((400 * 26719 * 3 * 4)) ] || fail "solve wrote $(stat -c %s "$t/v.f32") bytes for 400 poses"
 echo "solve peak memory: 1 pose $one KB, 400 poses $many KB"
 [ $((many - one)) -lt 102400 ] || fail "solve of 400 poses peaks $((many - one)) KB above 1 pose: the poses are held, not streamed"
+# A new user's `photo … --out-weights k1.csv --out-portrait k2.csv --out-overlay nodir/o.png` wrote
+# k1 and k2 and then failed: every output's folder is checked before any work.
+expect_unwritable() {  # file-that-must-survive words-the-message-has command...
+  local keep="$1" says="$2"; shift 2
+  local before; before=$(sha256sum < "$keep")
+  set +e; timeout 60 "$@" > "$t/out.txt" 2> "$t/err.txt"; local rc=$?; set -e
+  [ $rc -eq 2 ] || fail "exit $rc (expected 2) for: $*  ($(cat "$t/err.txt"))"
+  grep -q -- "$says" "$t/err.txt" || fail "message does not say '$says': $(cat "$t/err.txt")"
+  [ "$(grep -c . "$t/err.txt")" -eq 1 ] || fail "error is not one line: $(cat "$t/err.txt")"
+  [ "$(sha256sum < "$keep")" = "$before" ] || fail "$keep was changed by: $*"
+}
+echo "keep" > "$t/keep.csv"
+expect_unwritable "$t/keep.csv" "does not exist" "$mien" solve --db "$t/my.db" --portraits "$t/p.csv" \
+  --out-weights "$t/keep.csv" --out-vertices "$t/nodir/sub/v.f32"
+expect_unwritable "$t/keep.csv" "is a folder" "$mien" solve --db "$t/my.db" --portraits "$t/p.csv" \
+  --out-vertices "$t/keep.csv" --out-weights "$t/sub"
+expect_unwritable "$t/keep.csv" "is a file, not a folder" "$mien" pose --db "$t/my.db" --portrait "$t/p.csv" --out "$t/keep.csv"
+
 echo "reliability CLI: all checks passed"
