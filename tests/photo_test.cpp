@@ -99,6 +99,11 @@ TEST(PhotoTest, LayoutIsMirrorConsistent) {
   bent.vertex[22] = bent.vertex[23];  // the left inner brow moved: 21 and 22 no longer mirror
   const std::vector<int> bad = mirror_inconsistent_landmarks(bent, vm);
   EXPECT_EQ(bad, (std::vector<int>{21, 22}));
+  // A mirror index out of range counts as inconsistent (it was read past the layout's end).
+  LandmarkLayout broken = s.layout;
+  broken.mirror[5] = 1 << 28;
+  broken.mirror[7] = -1;
+  EXPECT_EQ(mirror_inconsistent_landmarks(broken, vm), (std::vector<int>{5, 7}));
   EXPECT_THROW(mirror_vertices(V, static_cast<int>(V.rows()) + 1), InvalidInput);
 }
 

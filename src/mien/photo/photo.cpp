@@ -118,13 +118,14 @@ std::vector<int> mirror_vertices(const Eigen::MatrixXd& V, int count) {
 }
 
 std::vector<int> mirror_inconsistent_landmarks(const LandmarkLayout& L,
-                                               const std::vector<int>& vmirror, int first) {
+                                               const std::vector<int>& vmirror) {
   std::vector<int> bad;
-  for (int i = first; i < static_cast<int>(L.vertex.size()); ++i) {
+  const int n = static_cast<int>(L.vertex.size());
+  for (int i = 0; i < n; ++i) {
     const int v = L.vertex[static_cast<size_t>(i)];
-    if (v < 0 || v >= static_cast<int>(vmirror.size()) ||
-        vmirror[static_cast<size_t>(v)] !=
-            L.vertex[static_cast<size_t>(L.mirror[static_cast<size_t>(i)])])
+    const int j = i < static_cast<int>(L.mirror.size()) ? L.mirror[static_cast<size_t>(i)] : -1;
+    if (v < 0 || v >= static_cast<int>(vmirror.size()) || j < 0 || j >= n ||
+        vmirror[static_cast<size_t>(v)] != L.vertex[static_cast<size_t>(j)])
       bad.push_back(i);
   }
   return bad;

@@ -32,10 +32,11 @@ LandmarkLayout read_landmark_layout(const std::string& path, int num_vertices = 
 /// and its mirror partner should sit on vertices this maps to each other.
 std::vector<int> mirror_vertices(const Eigen::MatrixXd& V, int count);
 
-/// Landmarks (of `first`..67, the midline's included) whose vertex's mirror (`vmirror`, from
-/// mirror_vertices) is not their mirror partner's vertex.
+/// Landmarks (the midline's included) whose vertex's mirror (`vmirror`, from mirror_vertices) is
+/// not their mirror partner's vertex; a landmark whose vertex is outside `vmirror` or whose mirror
+/// index is out of range counts as inconsistent.
 std::vector<int> mirror_inconsistent_landmarks(const LandmarkLayout& L,
-                                               const std::vector<int>& vmirror, int first = 0);
+                                               const std::vector<int>& vmirror);
 
 struct PhotoFitOptions {
   int iterations = 12;             ///< alternations of camera / contour / shape.
