@@ -11,8 +11,8 @@ vertices near the plane through its vertex that contains the view axis and the o
 arc, ordered from the front. The fit picks, for the current head pose, the one on the
 silhouette (docs/PHOTO.md). Pure Python; deterministic.
 
-Second step (needs dlib): `build/mien photo-layout --mirror --eyes-from right` then moves the
-vertices of the chin and of landmarks 17..67 to where dlib finds them on renders of the kit and
+Second step (needs dlib): `build/mien photo-layout --out layouts/landmarks68.csv --mirror
+--eyes-from right` (--out is required) then moves the vertices of the chin and of landmarks 17..67 to where dlib finds them on renders of the kit and
 their mirror images, each left / right pair on mirrored vertices (the eyes: the right one kept,
 the left its mirror; docs/PHOTO.md, session 9, third round); the shipped file has had both steps (its
 "# snapped:" line says how). Rerun both after changing either.

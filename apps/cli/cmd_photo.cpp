@@ -235,15 +235,18 @@ void cmd_photo(CLI::App& app) {
 void cmd_photo_layout(CLI::App& app) {
   auto* c = app.add_subcommand(
       "photo-layout",
-      "Rewrite layouts/landmarks68.csv's vertices for the brows, nose, eyes, mouth and chin to "
-      "where\n"
+      "Rewrite a landmark layout's (--out, e.g. layouts/landmarks68.csv) vertices for the brows, "
+      "nose, eyes, mouth and chin to where\n"
       "dlib finds those landmarks on renders of the kit (the mean face and a few identities): "
       "ICT's\n"
       "own landmark vertices sit a little off dlib's notion of them, which reads as expression");
   auto data = std::make_shared<std::string>(default_data_dir());
-  auto out = std::make_shared<std::string>(landmark_layout_path());
+  auto out = std::make_shared<std::string>();
   auto renders = std::make_shared<int>(6);
-  output(c->add_option("--out", *out, "layout to rewrite (read first)")->capture_default_str());
+  output(c->add_option("--out", *out,
+                       "layout to rewrite (read first; required, no default: the shipped one is "
+                       "layouts/landmarks68.csv of the source tree)")
+             ->required());
   c->add_option("--renders", *renders, "identities rendered (the first is the mean face)")
       ->capture_default_str();
   auto mirror = std::make_shared<bool>(false);
@@ -270,6 +273,67 @@ void cmd_photo_layout(CLI::App& app) {
     const Layout portrait = portrait_layout();
     const Eigen::MatrixXd albedo = kit_albedo(kit, portrait);
     const Eigen::MatrixXi tris = kit_render_triangles(kit);
+    const Eigen::MatrixXd& V0 = kit.neutral().V;
+    const std::vector<int> vm = mirror_vertices(V0, kit.face_region_size());
+    const auto paired = [&](int v) {
+      return vm[static_cast<size_t>(vm[static_cast<size_t>(v)])] == v;
+    };
+    // The mirror of landmark i's vertex: vm covers the face region only, the layout may name any
+    // vertex of the kit.
+    const auto mirrored = [&](int i) {
+      const int v = L.vertex[static_cast<size_t>(i)];
+      if (v < 0 || v >= kit.face_region_size())
+        throw InvalidInput(*out + ": landmark " + std::to_string(i) + "'s vertex " +
+                           std::to_string(v) + " is outside the kit's face region (" +
+                           std::to_string(kit.face_region_size()) +
+                           " vertices), which has no mirror map");
+      return vm[static_cast<size_t>(v)];
+    };
+    const std::vector<int> before = L.vertex;
+    // Landmarks the vote leaves alone (--eyes-from, --average): placed here, before the renders,
+    // so a bad layout fails at once.
+    std::vector<char> fixed(68, 0);
+    if (!eyes_from->empty())
+      for (int i = 36; i < 48; ++i) {
+        fixed[static_cast<size_t>(i)] = 1;
+        if ((i < 42) != (*eyes_from == "right")) continue;  // the eye kept
+        const int k = L.mirror[static_cast<size_t>(i)];
+        L.vertex[static_cast<size_t>(k)] = mirrored(i);
+      }
+    const auto part = [](int i) {
+      return i < 17 ? "chin" : i < 27 ? "brows" : i < 36 ? "nose" : i < 48 ? "eyes" : "mouth";
+    };
+    for (int i = 0; i < 68; ++i) {
+      const int j = L.mirror[static_cast<size_t>(i)];
+      if ((i < 17 && i != 8) ||
+          std::find(average->begin(), average->end(), part(i)) == average->end())
+        continue;
+      fixed[static_cast<size_t>(i)] = 1;
+      if (j < i) continue;
+      Eigen::RowVector3d m = V0.row(L.vertex[static_cast<size_t>(j)]);
+      m.x() = -m.x();
+      const Eigen::RowVector3d target = 0.5 * (V0.row(L.vertex[static_cast<size_t>(i)]) + m);
+      // Candidates: the two vertices and their neighbours (not the vertex nearest in space,
+      // which at a closed lid or lip may be on the other one).
+      const int a = L.vertex[static_cast<size_t>(i)], b = mirrored(j);
+      std::vector<int> cand = {a, b};
+      for (int t = 0; t < tris.rows(); ++t)
+        for (int k = 0; k < 3; ++k)
+          if (tris(t, k) == a || tris(t, k) == b)
+            for (int q = 0; q < 3; ++q) cand.push_back(tris(t, q));
+      int best = -1;
+      double bd = 1e300;
+      for (int v : cand)
+        if (const double d = (V0.row(v) - target).squaredNorm();
+            v < kit.face_region_size() && paired(v) &&
+            (i != j || vm[static_cast<size_t>(v)] == v) && d < bd)
+          bd = d, best = v;
+      if (best < 0)
+        throw SolverError("photo-layout: no mirrored vertex pair near landmark " +
+                          std::to_string(i));
+      L.vertex[static_cast<size_t>(i)] = best;
+      L.vertex[static_cast<size_t>(j)] = vm[static_cast<size_t>(best)];
+    }
     const LandmarkDetector detector;
     std::vector<std::map<int, int>> votes(68);
     for (int r = 0; r < *renders; ++r) {
@@ -310,54 +374,8 @@ void cmd_photo_layout(CLI::App& app) {
         }
       }
     }
-    const Eigen::MatrixXd& V0 = kit.neutral().V;
-    const std::vector<int> vm = mirror_vertices(V0, kit.face_region_size());
-    const auto paired = [&](int v) {
-      return vm[static_cast<size_t>(vm[static_cast<size_t>(v)])] == v;
-    };
-    const std::vector<int> before = L.vertex;
-    if (!eyes_from->empty())
-      for (int i = 36; i < 48; ++i) {
-        votes[static_cast<size_t>(i)].clear();
-        if ((i < 42) != (*eyes_from == "right")) continue;  // the eye kept
-        const int k = L.mirror[static_cast<size_t>(i)];
-        L.vertex[static_cast<size_t>(k)] = vm[static_cast<size_t>(L.vertex[static_cast<size_t>(i)])];
-      }
-    const auto part = [](int i) {
-      return i < 17 ? "chin" : i < 27 ? "brows" : i < 36 ? "nose" : i < 48 ? "eyes" : "mouth";
-    };
-    for (int i = 0; i < 68; ++i) {
-      const int j = L.mirror[static_cast<size_t>(i)];
-      if ((i < 17 && i != 8) ||
-          std::find(average->begin(), average->end(), part(i)) == average->end())
-        continue;
-      votes[static_cast<size_t>(i)].clear();
-      if (j < i) continue;
-      Eigen::RowVector3d m = V0.row(L.vertex[static_cast<size_t>(j)]);
-      m.x() = -m.x();
-      const Eigen::RowVector3d target = 0.5 * (V0.row(L.vertex[static_cast<size_t>(i)]) + m);
-      // Candidates: the two vertices and their neighbours (not the vertex nearest in space,
-      // which at a closed lid or lip may be on the other one).
-      const int a = L.vertex[static_cast<size_t>(i)],
-                b = vm[static_cast<size_t>(L.vertex[static_cast<size_t>(j)])];
-      std::vector<int> cand = {a, b};
-      for (int t = 0; t < tris.rows(); ++t)
-        for (int k = 0; k < 3; ++k)
-          if (tris(t, k) == a || tris(t, k) == b)
-            for (int q = 0; q < 3; ++q) cand.push_back(tris(t, q));
-      int best = -1;
-      double bd = 1e300;
-      for (int v : cand)
-        if (const double d = (V0.row(v) - target).squaredNorm();
-            v < kit.face_region_size() && paired(v) &&
-            (i != j || vm[static_cast<size_t>(v)] == v) && d < bd)
-          bd = d, best = v;
-      if (best < 0)
-        throw SolverError("photo-layout: no mirrored vertex pair near landmark " +
-                          std::to_string(i));
-      L.vertex[static_cast<size_t>(i)] = best;
-      L.vertex[static_cast<size_t>(j)] = vm[static_cast<size_t>(best)];
-    }
+    for (int i = 0; i < 68; ++i)
+      if (fixed[static_cast<size_t>(i)]) votes[static_cast<size_t>(i)].clear();
     if (*mirror)
       for (int i = 0; i < 68; ++i) {
         const int j = L.mirror[static_cast<size_t>(i)];

@@ -7,6 +7,34 @@ mien="$1"; src="$2"; build="$3"
 t="$build/cli_photo"; rm -rf "$t"; mkdir -p "$t"
 fail() { echo "FAIL: $*" >&2; exit 1; }
 data="${MIEN_DATA:-$src/data}"
+
+# photo-layout: --out is required (no default: the shipped layout in the source tree is not
+# rewritten by a bare run), and a layout whose eye or mouth landmark sits outside the kit's face
+# region (which has no mirror map) is a one-line error naming the file and the landmark, exit 2,
+# the file untouched (--renders 0: nothing rendered, the --eyes-from / --average steps only).
+"$mien" photo-layout --help | grep -q -- "--out TEXT REQUIRED" || fail "photo-layout --help: --out not required"
+cp "$src/layouts/landmarks68.csv" "$t/layout0.csv"
+set +e; "$mien" photo-layout --data "$data" --renders 0 > /dev/null 2>&1; rc=$?; set -e
+[ "$rc" -ne 0 ] || fail "photo-layout without --out ran"
+cmp -s "$src/layouts/landmarks68.csv" "$t/layout0.csv" || fail "photo-layout without --out rewrote the source layout"
+if [ -d "$data/ICT-FaceKit" ]; then
+  for args in "36 2245 --eyes-from right" "45 4436 --eyes-from left" "54 6211 --average mouth"; do
+    set -- $args; lm=$1; v=$2; shift 2
+    sed "s/^$lm,\([a-z_0-9]*\),$v,/$lm,\1,20000,/" "$src/layouts/landmarks68.csv" > "$t/bad_layout.csv"
+    grep -q "^$lm,[a-z_0-9]*,20000," "$t/bad_layout.csv" || fail "test setup: landmark $lm is not on vertex $v"
+    cp "$t/bad_layout.csv" "$t/bad_layout0.csv"
+    set +e
+    "$mien" photo-layout --data "$data" --out "$t/bad_layout.csv" --renders 0 "$@" > /dev/null 2> "$t/err.txt"
+    rc=$?
+    set -e
+    [ "$rc" -eq 2 ] || fail "photo-layout $*: landmark $lm outside the face region: exit $rc"
+    grep -v "^loading" "$t/err.txt" > "$t/err1.txt" || true
+    [ "$(wc -l < "$t/err1.txt")" -eq 1 ] && grep -q "bad_layout.csv: landmark $lm's vertex 20000 is outside" "$t/err1.txt" \
+      || fail "photo-layout $*: $(cat "$t/err.txt")"
+    cmp -s "$t/bad_layout.csv" "$t/bad_layout0.csv" || fail "photo-layout $*: bad layout rewritten"
+  done
+fi
+
 astronaut=/usr/lib/python3/dist-packages/skimage/data/astronaut.png
 hopper=/usr/share/matplotlib/mpl-data/sample_data/grace_hopper.jpg
 [ -f "$astronaut" ] && [ -f "$hopper" ] || { echo "SKIP: test photos missing (python3-skimage, python-matplotlib-data)"; exit 0; }
