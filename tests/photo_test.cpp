@@ -1250,5 +1250,45 @@ TEST(PhotoTest, SmileNarrowedEyesReadAsSquintNotBlink) {
     EXPECT_LT((on.weights - off.weights).cwiseAbs().maxCoeff(), 0.05) << p;
   }
 }
+
+// A kit without eyeSquint / cheekSquint: the smile's narrowed eye has nowhere to go, so the
+// blink's closure cost is not raised (it was tripled with no squint to take the closure, the
+// half blink pushed out of the fit): the fit is the one without smile_squint.
+TEST(PhotoTest, SmileSquintLeftAloneWithoutTheKitsSquints) {
+  MIEN_REQUIRE_DATA();
+  const Scene& s = scene();
+  std::vector<std::string> names;
+  std::vector<Eigen::MatrixXd> shapes, ids;
+  for (int e = 0; e < s.kit.num_expressions(); ++e) {
+    const std::string& n = s.kit.expression_names()[static_cast<size_t>(e)];
+    if (n.rfind("eyeSquint", 0) == 0 || n.rfind("cheekSquint", 0) == 0) continue;
+    names.push_back(n);
+    Eigen::VectorXd w = Eigen::VectorXd::Zero(s.kit.num_expressions());
+    w[e] = 1;
+    shapes.push_back(s.kit.pose(s.kit.neutral().V, w));
+  }
+  ASSERT_EQ(static_cast<int>(names.size()), s.kit.num_expressions() - 4);
+  for (int k = 0; k < s.kit.num_identities(); ++k)
+    ids.push_back(s.kit.identity_shape(Eigen::VectorXd::Unit(s.kit.num_identities(), k)));
+  FaceKit kit(s.kit.neutral(), names, shapes, ids);
+  kit.set_face_region_size(s.kit.face_region_size());
+  const PhotoFitter fitter(kit, s.layout);
+  const Eigen::VectorXd w = weights_of(s.kit, {{"mouthSmile_L", 0.8}, {"mouthSmile_R", 0.8}, {"cheekSquint_L", 1},
+                                               {"cheekSquint_R", 1}, {"eyeSquint_L", 1}, {"eyeSquint_R", 1}});
+  const RgbImage im = render_face(s.kit.pose(s.kit.neutral().V, w), s.tris, s.albedo, 512, 512, Eigen::Matrix3d::Identity()).image;
+  const auto det = detector().detect(im);
+  ASSERT_TRUE(det);
+  PhotoFitOptions o;
+  o.fit_identity = false;
+  const PhotoFitOptions m = with_image_measures(o, im, det->points);
+  PhotoFitOptions m_off = m;
+  m_off.smile_squint = false;
+  const PhotoFit on = fitter.fit(det->points, m), off = fitter.fit(det->points, m_off);
+  const double blink = off.weights[kit.expression_index("eyeBlink_L")] + off.weights[kit.expression_index("eyeBlink_R")];
+  std::printf("[ no squints ] blinks %.3f (smile_squint off) %.3f (on)\n", blink,
+              on.weights[kit.expression_index("eyeBlink_L")] + on.weights[kit.expression_index("eyeBlink_R")]);
+  EXPECT_GT(blink, 0.4);  // the narrowed eye is read as a half blink: the case smile_squint is for
+  EXPECT_LT((on.weights - off.weights).cwiseAbs().maxCoeff(), 1e-9);
+}
 }  // namespace
 }  // namespace mien

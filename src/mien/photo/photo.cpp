@@ -343,7 +343,8 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
       for (const char* n : {"eyeSquint", "cheekSquint"})
         if (idx(n + side) >= 0) squints_of[e].push_back(idx(n + side));
       const double a = o.eye_lids[2 * e], b = o.eye_lids[2 * e + 1];
-      if (blink_of[e] < 0 || smile_of[e] < 0 || !(a + b > 0.02)) continue;
+      // Without the kit's squints the closure has nowhere to go: the blink's cost is left alone.
+      if (blink_of[e] < 0 || smile_of[e] < 0 || squints_of[e].empty() || !(a + b > 0.02)) continue;
       squint_share[e] = eye_ramp[e] * smooth_step((0.45 - b / (a + b)) / 0.15);
     }
   // Lips the image shows taller or shorter than dlib's (an open mouth in a beard): dlib's lower
