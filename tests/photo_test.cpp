@@ -541,6 +541,8 @@ TEST(EyeStateTest, ClosureFollowsTheLidsAndOpenEyesReadOpen) {
     const EyeState e = measure_eyes(im, det->points);
     std::printf("[ eyes ] %s: openness %.3f %.3f\n", path, e.openness[0], e.openness[1]);
     EXPECT_EQ(e.closure, Eigen::Vector2d::Zero()) << path;
+    // The lids' reach is bounded by the scan's (kLidScanReach, which the fit's bound test uses).
+    EXPECT_LE(std::max(e.above.maxCoeff(), e.below.maxCoeff()), kLidScanReach + 1e-9) << path;
   }
   EXPECT_THROW(measure_eyes(RgbImage(8, 8), Eigen::MatrixXd::Zero(5, 2)), InvalidInput);
   // Eyes off the image say nothing (open), rather than reading the border.

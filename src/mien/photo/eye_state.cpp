@@ -57,7 +57,7 @@ Band band(const RgbImage& im, const Eigen::MatrixXd& L, int first) {
   std::vector<double> runs, above, below;
   for (double s = 0.25; s <= 0.75 + 1e-9; s += step) {
     std::vector<char> on;
-    for (double t = -0.5; t <= 0.5 + 1e-9; t += step) on.push_back(non_skin(at(s, t)));
+    for (double t = -kLidScanReach; t <= kLidScanReach + 1e-9; t += step) on.push_back(non_skin(at(s, t)));
     // Bridge one-sample gaps (a highlight, a lash gap); keep the run that crosses the corner
     // line's neighbourhood (|t| ≤ 0.2), where the lids meet when shut.
     double best = 0, up = 0, down = 0;
@@ -69,7 +69,7 @@ Band band(const RgbImage& im, const Eigen::MatrixXd& L, int first) {
       }
       size_t j = i;
       while (j < on.size() && lit(j)) ++j;
-      const double t0 = -0.5 + i * step, t1 = -0.5 + (j - 1) * step;
+      const double t0 = -kLidScanReach + i * step, t1 = -kLidScanReach + (j - 1) * step;
       if (t0 <= 0.2 && t1 >= -0.2 && t1 - t0 + step > best) {
         best = t1 - t0 + step;
         up = std::max(0.0, -t0), down = std::max(0.0, t1);

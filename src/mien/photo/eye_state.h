@@ -15,6 +15,10 @@ namespace mien {
 /// on the two test photos (open: 0.44–0.60); docs/PHOTO.md.
 inline constexpr double kEyeOpen = 0.40;
 inline constexpr double kEyeShut = 0.07;
+/// How far the lid scan runs across the corner line each way, over the eye width: a lid's reach
+/// (EyeState::above / below) at this end is a bound (lashes, liner or a brow's shadow run on),
+/// not a measure.
+inline constexpr double kLidScanReach = 0.5;
 
 struct EyeState {
   /// Per eye (0: landmarks 36–41, the subject's right eye; 1: 42–47, the left): the height of

@@ -429,9 +429,10 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
       // the upper lid), and on real photos the lower lid's image reach is noisy (0.08 and 0.16 of
       // the eye's width on two frames of one face at rest and smiling): left to dlib's points.
       if (l == 1 && lid_ratio[e][l] > 1) continue;
-      // A reach at the scan's end (half the eye's width: lashes, liner or a brow's shadow run on)
-      // is a bound, not a measure.
-      if (o.eye_lids[2 * e + l] > 0.49 || rest > 0.49) continue;
+      // A reach at the scan's end (within a hundredth of kLidScanReach, half the eye's width:
+      // lashes, liner or a brow's shadow run on) is a bound, not a measure.
+      constexpr double scan_end = kLidScanReach - 0.01;
+      if (o.eye_lids[2 * e + l] > scan_end || rest > scan_end) continue;
       const double t = std::clamp((std::abs(lid_ratio[e][l] - 1) - lid_gate[0]) / (lid_gate[1] - lid_gate[0]), 0.0, 1.0);
       const double th = std::clamp((std::abs(h) - height_gate[0]) / (height_gate[1] - height_gate[0]), 0.0, 1.0);
       lid_ramp[e][l] = rest_gate * (1 - eye_ramp[e]) * smooth(t) * smooth(th);
