@@ -99,10 +99,11 @@ void cmd_photo(CLI::App& app) {
   auto* c = app.add_subcommand(
       "photo",
       "Pose from a photo: dlib finds the 68 landmarks of the largest face; the face kit's head pose\n"
-      "(weak perspective: rotation, scale, 2D shift), identity and 53 expression weights are fitted\n"
-      "to them jointly (the jaw points slide along the face outline); writes ARKit weights, the starting\n"
-      "portrait, the fitted points and OBJs. --frames fits a folder of frames into one take, smoothed\n"
-      "in time (a video: ffmpeg -i in.mp4 -vf fps=30 DIR/%05d.png). docs/PHOTO.md");
+      "(weak perspective: rotation, scale, 2D shift), identity and the kit's 53 expression weights are\n"
+      "fitted to them jointly (the jaw points slide along the face outline); writes them as the 52 ARKit\n"
+      "weights (--out-weights, Live Link Face CSV), the starting portrait, the fitted points and OBJs.\n"
+      "--frames fits a folder of frames into one take, smoothed in time (a video: ffmpeg -i in.mp4\n"
+      "-vf fps=30 DIR/%05d.png). docs/PHOTO.md");
   auto data = std::make_shared<std::string>(default_data_dir());
   auto image = std::make_shared<std::string>(), db_path = std::make_shared<std::string>();
   auto frames = std::make_shared<std::string>(), neutral = std::make_shared<std::string>();

@@ -374,13 +374,14 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
   };
   ImageCamera cam = fit_camera(points(sel), landmarks, cw, o.camera);
   // A turned head's far side: its nostril wing, upper lip and inner brow count for less, and the
-  // mouth's, nose's and brows' left / right pairs are pulled together (below). Not the mouth
-  // corner: without it the far side's smile is lost (sample1's 0.77 read 0.38).
+  // mouth's, nose's and brows' left / right pairs are pulled together (below). Not the outer
+  // mouth corner (54 / 48): without it the far side's smile is lost (sample1's 0.77 read 0.38).
+  // The inner corner (64, lip_inner_4; mirror 60) is among them.
   const double yaw0 = std::asin(std::clamp(-cam.R(2, 0), -1.0, 1.0)) * 180 / M_PI;
   const double far_ramp = smooth_step((std::abs(yaw0) - 12) / 13);
   if (far_ramp > 0) {
     // yaw > 0 turns the subject's left side away: its nostril wing, upper lip, inner upper lip
-    // and inner brow (the right side's are their mirrors).
+    // with the inner mouth corner (64), and inner brow (the right side's are their mirrors).
     static constexpr int kFarLeft[] = {34, 35, 52, 53, 63, 64, 22, 23, 24};
     for (int i : kFarLeft) {
       const int k = yaw0 > 0 ? i : layout_.mirror[i];
