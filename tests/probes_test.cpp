@@ -228,3 +228,91 @@ TEST(ProbesTest, AnEditDoesNotCoActivateAntagonists) {
     EXPECT_LE(most_held, 0.5 * most_free) << p.name;
   }
 }
+
+// Symmetric on, propagation on: both upper lids dragged onto the lower lids, point by point (each
+// right-lid point and its mirror moved together, as the studio's Symmetric moves them) or in one
+// drag. The placed upper lids and what propagation moved (predicted_after_drag, as the studio
+// keeps it) leave neither eye with a point to take the gaze's local prior from, nor the mirror
+// eye: the fallback must not find frames looking down, as the predicted corners of a lid dragged
+// shut did (WithPropagationALidDraggedShutClosesThatEye). A symmetric blink closes both eyes and
+// looks straight ahead.
+TEST(ProbesTest, WithSymmetricAndPropagationBothLidsDraggedShutBlinkWithoutLookingDown) {
+  MIEN_REQUIRE_DATA();
+  const Database& db = db_without_apfel();
+  const RefineSolver solver(db, default_kit());
+  const Layout& L = db.portrait_layout;
+  const std::vector<std::string>& names = db.weight_names;
+  auto index = [&](const std::string& n) {
+    const int i = static_cast<int>(std::find(names.begin(), names.end(), n) - names.begin());
+    EXPECT_LT(i, static_cast<int>(names.size())) << n;
+    return i;
+  };
+  const int blink_l = index("eyeBlink_L"), blink_r = index("eyeBlink_R");
+  const int down_l = index("eyeLookDown_L"), down_r = index("eyeLookDown_R");
+  if (::testing::Test::HasFailure()) return;
+  std::vector<int> upper, lower;
+  for (int k = 1; k <= 4; ++k)
+    for (int i = 0; i < L.size(); ++i) {
+      if (L.points[i].name == "eye_right_upper_" + std::to_string(k)) upper.push_back(i);
+      if (L.points[i].name == "eye_right_lower_" + std::to_string(k)) lower.push_back(i);
+    }
+  ASSERT_EQ(upper.size(), 4u);
+  ASSERT_EQ(lower.size(), 4u);
+  for (int i : upper) ASSERT_GE(L.points[i].mirror, 0);
+  for (int i : lower) ASSERT_GE(L.points[i].mirror, 0);
+  const Eigen::RowVectorXd& neutral = db.neutral_portrait;
+  const PropagationModel& prop = db.propagation;
+  std::vector<char> eye(L.size(), 0);
+  for (const char* r : {"left_eye", "right_eye"})
+    for (int i : L.in_region(r)) eye[i] = 1;
+  for (bool one_drag : {false, true}) {
+    Eigen::RowVectorXd cur = neutral;
+    std::vector<int> placed, predicted;
+    auto drag = [&](const std::vector<int>& ks) {
+      Eigen::RowVectorXd to = cur;
+      std::vector<int> moved;
+      for (int k : ks) {
+        // The right lid's point onto the lower lid's neutral height below it; Symmetric moves its
+        // mirror by the same vertical delta.
+        const double dy = neutral(2 * lower[k] + 1) - cur(2 * upper[k] + 1);
+        const int m = L.points[upper[k]].mirror;
+        to(2 * upper[k] + 1) += dy;
+        to(2 * m + 1) += dy;
+        moved.push_back(upper[k]);
+        moved.push_back(m);
+      }
+      std::sort(moved.begin(), moved.end());
+      std::vector<int> pinned;
+      for (int p : placed)
+        if (!std::binary_search(moved.begin(), moved.end(), p)) pinned.push_back(p);
+      const Eigen::RowVectorXd before = cur;
+      cur = prop.propagate(cur, to, moved, pinned);
+      placed.insert(placed.end(), moved.begin(), moved.end());
+      std::sort(placed.begin(), placed.end());
+      placed.erase(std::unique(placed.begin(), placed.end()), placed.end());
+      predicted = predicted_after_drag(before, cur, placed, predicted);
+    };
+    if (one_drag)
+      drag({0, 1, 2, 3});
+    else
+      for (int k = 0; k < 4; ++k) drag({k});
+    // Both eyes are placed or predicted: the case the gaze's fallback handles.
+    int eye_free = 0, eye_total = 0;
+    for (int i = 0; i < L.size(); ++i)
+      if (eye[i]) {
+        ++eye_total;
+        if (!std::binary_search(placed.begin(), placed.end(), i) && !std::binary_search(predicted.begin(), predicted.end(), i))
+          ++eye_free;
+      }
+    const Eigen::VectorXd w = solver.solve(cur, placed, {}, predicted).expression.transpose();
+    std::printf("both lids shut (%s): %zu placed, %zu predicted, %d of %d eye points free; eyeBlink L %.3f R %.3f, "
+                "eyeLookDown L %.3f R %.3f\n",
+                one_drag ? "one drag" : "point by point", placed.size(), predicted.size(), eye_free, eye_total,
+                w(blink_l), w(blink_r), w(down_l), w(down_r));
+    EXPECT_LT(eye_free, 4) << "the case under test: too few eye points left for the gaze's prior";
+    EXPECT_GT(w(blink_l), 0.85);
+    EXPECT_GT(w(blink_r), 0.85);
+    EXPECT_LT(w(down_l), 0.1);
+    EXPECT_LT(w(down_r), 0.1);
+  }
+}

@@ -325,6 +325,7 @@ Eigen::VectorXd RefineSolver::local(const Eigen::RowVectorXd& q, Eigen::VectorXd
           if (!is_placed[group_cols_[m][k] / 2] && !is_predicted[group_cols_[m][k] / 2]) use_m.push_back(static_cast<int>(k));
         if (use_m.size() >= 4) from = m, use = use_m;
       }
+      bool fallback = false;
       if (use.size() < 4) {
         // Both eyes placed or predicted: the gaze is what frames like this eye show, from all of its
         // points. Not the whole face's prior: its nearest frames change with every edit of the
@@ -332,10 +333,29 @@ Eigen::VectorXd RefineSolver::local(const Eigen::RowVectorXd& q, Eigen::VectorXd
         use.resize(group_cols_[g].size());
         for (size_t k = 0; k < use.size(); ++k) use[k] = static_cast<int>(k);
         from = g;
+        fallback = true;
+      }
+      // Except for an eye drawn shut: with the lids together the portrait shows no gaze, and the
+      // frames nearest to a closed eye look down (eyeLookDown 0.5 for both lids dragged shut with
+      // Symmetric on, blinks 0.66). At most kShut of the rest portrait's lid gap the prior is the
+      // rest gaze (0); up to kOpen it blends into the eye's own (docs/ACCURACY.md, eighth round).
+      double scale = 1;
+      if (fallback) {
+        constexpr double kShut = 0.08, kOpen = 0.12;
+        double open = 0;
+        int n = 0;
+        for (auto [u, l] : pairs_) {
+          const double rest = p0_(2 * u + 1) - p0_(2 * l + 1);
+          if (rest <= 1e-9 || std::find(group_cols_[g].begin(), group_cols_[g].end(), 2 * u + 1) == group_cols_[g].end())
+            continue;
+          open += (q(2 * u + 1) - q(2 * l + 1)) / rest;
+          ++n;
+        }
+        if (n > 0) scale = std::clamp((open / n - kShut) / (kOpen - kShut), 0.0, 1.0);
       }
       const Eigen::RowVectorXd w = nearest_blend(from, use);
       for (size_t e = 0; e < shape_group_.size(); ++e)
-        if (shape_group_[e] == g && keep_[e]) prior(e) = w(e);
+        if (shape_group_[e] == g && keep_[e]) prior(e) = scale * w(e);
     }
   }
   return prior;

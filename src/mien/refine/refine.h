@@ -100,8 +100,12 @@ class RefineSolver {
   /// `stale`: points the user left behind in an edited region with propagation off (stale_points).
   /// `predicted`: with propagation on, the points propagation moved from the placed ones (not placed
   /// themselves). They are no evidence of their own about what the portrait cannot show (gaze,
-  /// RefineOptions::keep_prior), so those weights take their local prior from the region's other
-  /// points, or, when none are left, from its mirror region's (gaze is conjugate: the other eye).
+  /// RefineOptions::keep_prior), so those weights take their local prior from the region's points
+  /// neither placed nor predicted, or, with fewer than 2 of those, from its mirror region's (gaze is
+  /// conjugate: the other eye); with both eyes placed or predicted, from all of the eye's own points
+  /// (not the whole face's, which the mouth's edits move), except that an eye drawn shut (lid gap at
+  /// most 8% of the rest portrait's, blending up to 12%) takes the rest gaze: a closed eye shows no
+  /// gaze, and the frames nearest to it look down.
   Match solve(const Eigen::RowVectorXd& portrait, const std::vector<int>& placed = {},
               const std::vector<int>& stale = {}, const std::vector<int>& predicted = {}) const;
   /// Returns the refined weights (E, in [0,1]) for a query given the prior weights; the prior
@@ -139,7 +143,9 @@ class RefineSolver {
   std::vector<int> shape_group_;              ///< per weight: its group, or −1 (keeps the global prior).
   /// Returns the prior with each weight taken from the K nearest frames on its group's points
   /// (keep_prior weights: on the group's points neither placed nor predicted, or, with fewer than 2
-  /// of those (4 coordinates), on the mirror group's: the other eye).
+  /// of those (4 coordinates), on the mirror group's: the other eye; with fewer there too, on all of
+  /// the group's own points, scaled to 0 as the eye's mean lid gap (pairs_) falls from 12% to 8% of
+  /// the rest portrait's p0_).
   Eigen::VectorXd local(const Eigen::RowVectorXd& q, Eigen::VectorXd prior, const std::vector<int>& placed,
                         const std::vector<int>& predicted) const;
   /// Throws InvalidInput unless q is a finite portrait and every point index is in range.
