@@ -118,13 +118,14 @@ std::vector<int> mirror_vertices(const Eigen::MatrixXd& V, int count) {
 }
 
 std::vector<int> mirror_inconsistent_landmarks(const LandmarkLayout& L,
-                                               const std::vector<int>& vmirror, int first) {
+                                               const std::vector<int>& vmirror) {
   std::vector<int> bad;
-  for (int i = first; i < static_cast<int>(L.vertex.size()); ++i) {
+  const int n = static_cast<int>(L.vertex.size());
+  for (int i = 0; i < n; ++i) {
     const int v = L.vertex[static_cast<size_t>(i)];
-    if (v < 0 || v >= static_cast<int>(vmirror.size()) ||
-        vmirror[static_cast<size_t>(v)] !=
-            L.vertex[static_cast<size_t>(L.mirror[static_cast<size_t>(i)])])
+    const int j = i < static_cast<int>(L.mirror.size()) ? L.mirror[static_cast<size_t>(i)] : -1;
+    if (v < 0 || v >= static_cast<int>(vmirror.size()) || j < 0 || j >= n ||
+        vmirror[static_cast<size_t>(v)] != L.vertex[static_cast<size_t>(j)])
       bad.push_back(i);
   }
   return bad;
@@ -342,7 +343,8 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
       for (const char* n : {"eyeSquint", "cheekSquint"})
         if (idx(n + side) >= 0) squints_of[e].push_back(idx(n + side));
       const double a = o.eye_lids[2 * e], b = o.eye_lids[2 * e + 1];
-      if (blink_of[e] < 0 || smile_of[e] < 0 || !(a + b > 0.02)) continue;
+      // Without the kit's squints the closure has nowhere to go: the blink's cost is left alone.
+      if (blink_of[e] < 0 || smile_of[e] < 0 || squints_of[e].empty() || !(a + b > 0.02)) continue;
       squint_share[e] = eye_ramp[e] * smooth_step((0.45 - b / (a + b)) / 0.15);
     }
   // Lips the image shows taller or shorter than dlib's (an open mouth in a beard): dlib's lower
@@ -372,13 +374,14 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
   };
   ImageCamera cam = fit_camera(points(sel), landmarks, cw, o.camera);
   // A turned head's far side: its nostril wing, upper lip and inner brow count for less, and the
-  // mouth's, nose's and brows' left / right pairs are pulled together (below). Not the mouth
-  // corner: without it the far side's smile is lost (sample1's 0.77 read 0.38).
+  // mouth's, nose's and brows' left / right pairs are pulled together (below). Not the outer
+  // mouth corner (54 / 48): without it the far side's smile is lost (sample1's 0.77 read 0.38).
+  // The inner corner (64, lip_inner_4; mirror 60) is among them.
   const double yaw0 = std::asin(std::clamp(-cam.R(2, 0), -1.0, 1.0)) * 180 / M_PI;
   const double far_ramp = smooth_step((std::abs(yaw0) - 12) / 13);
   if (far_ramp > 0) {
     // yaw > 0 turns the subject's left side away: its nostril wing, upper lip, inner upper lip
-    // and inner brow (the right side's are their mirrors).
+    // with the inner mouth corner (64), and inner brow (the right side's are their mirrors).
     static constexpr int kFarLeft[] = {34, 35, 52, 53, 63, 64, 22, 23, 24};
     for (int i : kFarLeft) {
       const int k = yaw0 > 0 ? i : layout_.mirror[i];
@@ -427,9 +430,10 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
       // the upper lid), and on real photos the lower lid's image reach is noisy (0.08 and 0.16 of
       // the eye's width on two frames of one face at rest and smiling): left to dlib's points.
       if (l == 1 && lid_ratio[e][l] > 1) continue;
-      // A reach at the scan's end (half the eye's width: lashes, liner or a brow's shadow run on)
-      // is a bound, not a measure.
-      if (o.eye_lids[2 * e + l] > 0.49 || rest > 0.49) continue;
+      // A reach at the scan's end (within a hundredth of kLidScanReach, half the eye's width:
+      // lashes, liner or a brow's shadow run on) is a bound, not a measure.
+      constexpr double scan_end = kLidScanReach - 0.01;
+      if (o.eye_lids[2 * e + l] > scan_end || rest > scan_end) continue;
       const double t = std::clamp((std::abs(lid_ratio[e][l] - 1) - lid_gate[0]) / (lid_gate[1] - lid_gate[0]), 0.0, 1.0);
       const double th = std::clamp((std::abs(h) - height_gate[0]) / (height_gate[1] - height_gate[0]), 0.0, 1.0);
       lid_ramp[e][l] = rest_gate * (1 - eye_ramp[e]) * smooth(t) * smooth(th);
