@@ -28,6 +28,16 @@ ProbeTrial from_neutral(const std::string& name, const PropagationModel& prop, b
   ADD_FAILURE() << "no probe " << name;
   return {};
 }
+
+// The right eye's upper and lower lid points, inner to outer (eye_right_upper_1..4, lower_1..4).
+void right_lid_points(const Layout& L, std::vector<int>& upper, std::vector<int>& lower) {
+  upper.clear(), lower.clear();
+  for (int k = 1; k <= 4; ++k)
+    for (int i = 0; i < L.size(); ++i) {
+      if (L.points[i].name == "eye_right_upper_" + std::to_string(k)) upper.push_back(i);
+      if (L.points[i].name == "eye_right_lower_" + std::to_string(k)) lower.push_back(i);
+    }
+}
 }  // namespace
 
 // With 3 components per leaf (the paper's), the lip leaf turned corners pulled in into the data's
@@ -129,11 +139,7 @@ TEST(ProbesTest, WithPropagationAnEyeClosedPointByPointClosesThatEye) {
   ASSERT_LT(blink, static_cast<int>(names.size()));
   ASSERT_LT(blink_other, static_cast<int>(names.size()));
   std::vector<int> upper, lower;
-  for (int k = 1; k <= 4; ++k)
-    for (int i = 0; i < L.size(); ++i) {
-      if (L.points[i].name == "eye_right_upper_" + std::to_string(k)) upper.push_back(i);
-      if (L.points[i].name == "eye_right_lower_" + std::to_string(k)) lower.push_back(i);
-    }
+  right_lid_points(L, upper, lower);
   ASSERT_EQ(upper.size(), 4u);
   ASSERT_EQ(lower.size(), 4u);
   const Eigen::RowVectorXd& neutral = db.neutral_portrait;
@@ -251,11 +257,7 @@ TEST(ProbesTest, WithSymmetricAndPropagationBothLidsDraggedShutBlinkWithoutLooki
   const int down_l = index("eyeLookDown_L"), down_r = index("eyeLookDown_R");
   if (::testing::Test::HasFailure()) return;
   std::vector<int> upper, lower;
-  for (int k = 1; k <= 4; ++k)
-    for (int i = 0; i < L.size(); ++i) {
-      if (L.points[i].name == "eye_right_upper_" + std::to_string(k)) upper.push_back(i);
-      if (L.points[i].name == "eye_right_lower_" + std::to_string(k)) lower.push_back(i);
-    }
+  right_lid_points(L, upper, lower);
   ASSERT_EQ(upper.size(), 4u);
   ASSERT_EQ(lower.size(), 4u);
   for (int i : upper) ASSERT_GE(L.points[i].mirror, 0);
