@@ -322,9 +322,13 @@ std::vector<Stroke> component_strokes(const Database& db, int cat, int j, const 
   return out;
 }
 
+// Components are numbered from 1 wherever a user sees them (the studio's tooltips, these files,
+// assemble --pick), so a number read in one place is the number to type in another.
+int component_number(int j) { return j + 1; }
+
 std::string component_name(const ComponentCategory& c, int j) {
   char buf[16];
-  std::snprintf(buf, sizeof buf, "_%02d", j);
+  std::snprintf(buf, sizeof buf, "_%02d", component_number(j));
   return c.name + buf;
 }
 
@@ -332,7 +336,8 @@ void cmd_library(CLI::App& app) {
   auto* c = app.add_subcommand(
       "library",
       "Write the portrait component library (the paper's Section 5): every component as JSON and as an\n"
-      "SVG thumbnail, plus a contact sheet of all of them (library.svg) and an index (library.json)");
+      "SVG thumbnail (CATEGORY_JJ, numbered from 1 as in the studio and in mien assemble --pick), plus a\n"
+      "contact sheet of all of them (library.svg) and an index (library.json)");
   struct Opts {
     std::string db, out;
     int size = 240;
@@ -380,12 +385,12 @@ void cmd_library(CLI::App& app) {
                          {"y", centred(2 * i + 1)},
                          {"x_fitted", cat.centres(j, 2 * i)},
                          {"y_fitted", cat.centres(j, 2 * i + 1)}});
-        nlohmann::json js = {{"category", cat.name}, {"component", j},   {"regions", cat.regions},
+        nlohmann::json js = {{"category", cat.name}, {"component", component_number(j)}, {"regions", cat.regions},
                              {"frames", cat.counts[j]}, {"units", "cm"}, {"points", pts}};
         write_file_atomic(o->out + "/" + name + ".json", js.dump(2) + "\n");
-        index.push_back({{"category", cat.name}, {"component", j}, {"frames", cat.counts[j]},
+        index.push_back({{"category", cat.name}, {"component", component_number(j)}, {"frames", cat.counts[j]},
                          {"json", name + ".json"}, {"svg", name + ".svg"}});
-        rows.back().push_back({std::move(d.strokes), "#" + std::to_string(j) + ": " + std::to_string(cat.counts[j]) + " frames"});
+        rows.back().push_back({std::move(d.strokes), "#" + std::to_string(component_number(j)) + ": " + std::to_string(cat.counts[j]) + " frames"});
       }
     }
     write_file_atomic(o->out + "/library.svg", panel_sheet(rows, titles, 140));
@@ -400,7 +405,8 @@ void cmd_assemble(CLI::App& app) {
       "assemble",
       "Assemble portraits from library components: each --pick CATEGORY=J replaces that category's points\n"
       "with component J, centred where the region sits; the rest of the portrait is kept. Pose the result\n"
-      "with mien solve or mien pose.");
+      "with mien solve or mien pose. Components are numbered from 1, as the studio's Components panel\n"
+      "and mien library (CATEGORY_JJ.svg) number them.");
   struct Opts {
     std::string db, from, out;
     std::vector<std::string> picks;
@@ -408,7 +414,9 @@ void cmd_assemble(CLI::App& app) {
   auto o = std::make_shared<Opts>();
   input(c->add_option("--db", o->db, "database file (mien build-db)")->required());
   input(c->add_option("--portraits", o->from, "portrait CSV to start from (default: the neutral portrait)"));
-  c->add_option("--pick", o->picks, "CATEGORY=J: left_eye_area, right_eye_area or mouth, J in 0..9 (repeatable)")
+  c->add_option("--pick", o->picks,
+                "CATEGORY=J: left_eye_area, right_eye_area or mouth, J from 1 (as numbered in the studio and by "
+                "mien library; repeatable)")
       ->required();
   output(c->add_option("--out", o->out, "portrait CSV to write")->required());
   c->callback([o] {
@@ -419,8 +427,13 @@ void cmd_assemble(CLI::App& app) {
       const int cat = eq == std::string::npos ? -1 : db.library.find(pick.substr(0, eq));
       if (cat < 0) throw InvalidInput("--pick: '" + pick + "' is not CATEGORY=J with a known category");
       const std::vector<int> j = parse_int_list(pick.substr(eq + 1), "--pick");
-      if (j.size() != 1) throw InvalidInput("--pick: '" + pick + "' needs one component index");
-      for (Eigen::Index r = 0; r < P.rows(); ++r) P.row(r) = db.library.assemble(P.row(r), cat, j[0]);
+      if (j.size() != 1) throw InvalidInput("--pick: '" + pick + "' needs one component number");
+      const ComponentCategory& category = db.library.categories[cat];
+      const int n = static_cast<int>(category.centres.rows());
+      if (j[0] < 1 || j[0] > n)
+        throw InvalidInput("--pick: '" + pick + "': " + category.name + " components are numbered 1.." +
+                           std::to_string(n) + " (as in the studio and mien library), not " + std::to_string(j[0]));
+      for (Eigen::Index r = 0; r < P.rows(); ++r) P.row(r) = db.library.assemble(P.row(r), cat, j[0] - 1);
     }
     write_portraits(o->out, P);
     std::printf("wrote %s: %ld portraits, %zu components placed\n", o->out.c_str(), (long)P.rows(), o->picks.size());

@@ -93,6 +93,13 @@ for e in idx:
     cx = sum(p["x"] for p in c["points"]) / n
     assert abs(cx) < 1e-9, cx  # centred
     assert c["frames"] > 0
+# Numbered from 1 everywhere a user sees it (the studio's tooltips say "mouth #1".."#10").
+for cat in ("left_eye_area", "right_eye_area", "mouth"):
+    nums = sorted(e["component"] for e in idx if e["category"] == cat)
+    assert nums == list(range(1, 11)), (cat, nums)
+    for e in idx:
+        if e["category"] == cat:
+            assert e["json"] == "%s_%02d.json" % (cat, e["component"]), e
 EOF
 
 "$mien" assemble --db "$t/three.db" --portraits "$t/from.csv" --pick mouth=3 --pick right_eye_area=1 --out "$t/asm.csv"
@@ -102,6 +109,20 @@ awk -F, 'FNR == 1 { file++; next } file == 1 { for (i = 1; i <= NF; i++) a[i] = 
       if (keep && ($x != a[x] || $(x + 1) != a[x + 1])) { print "assemble moved point " p > "/dev/stderr"; exit 1 }
       if (!keep && $x != a[x]) changed++ } }
   END { if (changed < 10) exit 1 }' "$t/from.csv" "$t/asm.csv" || fail "assemble kept the wrong points"
+# --pick mouth=K places the component mien library wrote as mouth_K (same numbers): the placed
+# points, less their centroid, are that file's centred points. Both ends (1 and 10) are valid.
+for k in 1 10; do
+  "$mien" assemble --db "$t/three.db" --portraits "$t/from.csv" --pick mouth=$k --out "$t/asm$k.csv"
+  python3 - "$t/asm$k.csv" "$t/lib/$(printf 'mouth_%02d.json' $k)" <<'EOF' || fail "assemble --pick mouth=$k is not library's mouth_$k"
+import csv, json, sys
+row = [float(v) for v in list(csv.reader(open(sys.argv[1])))[1]]
+c = json.load(open(sys.argv[2]))
+pts = [(row[2 * p["index"]], row[2 * p["index"] + 1]) for p in c["points"]]
+mx = sum(x for x, _ in pts) / len(pts); my = sum(y for _, y in pts) / len(pts)
+err = max(max(abs(x - mx - p["x"]), abs(y - my - p["y"])) for (x, y), p in zip(pts, c["points"]))
+assert err < 1e-6, err
+EOF
+done
 
 # Bad input: exit 2 and a one-line message.
 expect_bad() {  # expected-substring command...
@@ -119,6 +140,7 @@ expect_bad "--fixed" "$mien" propagate --db "$t/three.db" --portraits "$t/from.c
 expect_bad "--fixed" "$mien" propagate --db "$t/three.db" --portraits "$t/from.csv" --targets "$t/to.csv" --fixed 1.5 --out "$t/x.csv"
 expect_bad "nothing.db" "$mien" library --db "$t/nothing.db" --out "$t/lib2"
 expect_bad "--pick" "$mien" assemble --db "$t/three.db" --pick nose=1 --out "$t/x.csv"
-expect_bad "no component 10" "$mien" assemble --db "$t/three.db" --pick mouth=10 --out "$t/x.csv"
+expect_bad "numbered 1..10" "$mien" assemble --db "$t/three.db" --pick mouth=11 --out "$t/x.csv"
+expect_bad "numbered 1..10" "$mien" assemble --db "$t/three.db" --pick mouth=0 --out "$t/x.csv"
 [ ! -e "$t/x.csv" ] || fail "a failed command wrote its output"
 echo "edit CLI: OK"
