@@ -489,7 +489,7 @@ TEST(ReliabilityDatabase, BuildNeedsEnoughFramesAndSaysHowMany) {
 // Finding 11: inputs that never end.
 TEST(ReliabilityFile, DevicesAndFoldersAreNotRead) {
   expect_error<IoError>([] { read_file("/dev/zero"); }, {"/dev/zero", "not a regular file"});
-  expect_error<IoError>([] { read_file("/tmp"); }, {"/tmp", "not a regular file"});
+  expect_error<IoError>([] { read_file("/tmp"); }, {"/tmp", "is a directory, not a file"});
   const std::string dir = test::temp_dir("big");
   write_file_atomic(dir + "/big.bin", std::string(3 << 20, 'x'));
   expect_error<IoError>([&] { read_file(dir + "/big.bin", 1 << 20); }, {"big.bin", "larger than 1 MB"});

@@ -1,4 +1,5 @@
 // The engine's subcommands: build-db, portrait, solve, pose, info, demo.
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -12,6 +13,7 @@
 #include "mien/io/file.h"
 #include "mien/io/portrait_csv.h"
 #include "mien/poser/poser.h"
+#include "mien/propagation/propagation.h"
 #include "mien/refine/refine.h"
 
 namespace mien::cli {
@@ -35,6 +37,23 @@ std::string deformer_help() {
          "see docs/ACCURACY.md)";
 }
 
+// The portrait layout's regions are the propagation hierarchy's leaves: a layout whose regions are
+// not those (another face's layout, a renamed region) would fail deep in the fit with no file named.
+void check_hierarchy_regions(const Layout& p) {
+  const std::vector<std::string> have = p.regions();
+  std::vector<std::string> want;
+  std::string listed;
+  for (const MiddleNode& n : default_hierarchy())
+    for (const std::string& r : n.regions) want.push_back(r), listed += (listed.empty() ? "" : ", ") + r;
+  for (const std::string& r : want)
+    if (std::find(have.begin(), have.end(), r) == have.end())
+      throw InvalidInput(p.name + ": the portrait layout has no region '" + r + "' (the propagation hierarchy needs " +
+                         listed + ")");
+  for (const std::string& r : have)
+    if (std::find(want.begin(), want.end(), r) == want.end())
+      throw InvalidInput(p.name + ": region '" + r + "' is not one of the propagation hierarchy's (" + listed + ")");
+}
+
 void cmd_build_db(CLI::App& app) {
   auto* c = app.add_subcommand("build-db", "Build the motion database from Live Link Face takes");
   auto o = std::make_shared<Common>();
@@ -45,7 +64,9 @@ void cmd_build_db(CLI::App& app) {
   o->add(c);
   input(c->add_option("--takes", *takes, "Live Link Face CSV takes (.csv or .csv.gz; default: every take in DATA)"));
   output(c->add_option("--out", *out, "database file to write")->required());
-  c->add_option("--pca-dims", *k, "PCA dimension k of the search space (0: smallest k keeping 95% variance)")
+  c->add_option("--pca-dims", *k,
+                "PCA dimension k of the search space, 1 to twice the portrait's points (0: the smallest k keeping "
+                "95% of the variance)")
       ->capture_default_str();
   input(c->add_option("--markers-layout", *ml, "marker layout CSV (default layouts/markers.csv)"));
   input(c->add_option("--portrait-layout", *pl, "portrait layout CSV (default layouts/portrait.csv)"));
@@ -53,14 +74,23 @@ void cmd_build_db(CLI::App& app) {
   c->callback([=] {
     const auto t0 = std::chrono::steady_clock::now();
     const auto paths = takes->empty() ? default_takes(o->data) : *takes;
-    const FaceKit kit = load_kit(o->data);
+    // Everything the options and layouts decide is checked before the face kit loads (seconds).
     const Layout m = marker_layout(*ml), p = portrait_layout(*pl);
+    check_hierarchy_regions(p);
+    if (*k < 0 || *k > 2 * p.size())
+      throw InvalidInput("build-db: --pca-dims " + std::to_string(*k) + ": give 1.." + std::to_string(2 * p.size()) +
+                         " (twice the " + std::to_string(p.size()) + " portrait points of " + p.name +
+                         ") or 0 (the smallest k keeping 95% of the variance)");
+    const FaceKit kit = load_kit(o->data);
+    m.check_vertices(kit.num_vertices());  // named by file and line, before the takes are read
+    p.check_vertices(kit.num_vertices());
     const MotionFrames frames = frames_of_takes(kit, m, p, paths);
     const Database db = build_database(kit, m, p, frames, {*k});
     save_database(*out, db);
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::printf("wrote %s: %d frames from %zu takes, PCA %d dims (%.2f%% variance), %.1f s\n", out->c_str(),
-                db.size(), paths.size(), db.pca.dims(), 100 * db.pca.variance_kept(), s);
+    std::printf("wrote %s: %d frames from %zu takes, PCA %d dims%s (%.2f%% variance), %.1f s\n", out->c_str(),
+                db.size(), paths.size(), db.pca.dims(), *k == 0 ? " (--pca-dims 0: the fewest keeping 95%)" : "",
+                100 * db.pca.variance_kept(), s);
   });
 }
 

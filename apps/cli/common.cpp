@@ -1,6 +1,7 @@
 #include "common.h"
 
 #include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cstdio>
 #include <cstdlib>
@@ -33,11 +34,15 @@ FaceKit load_kit(const std::string& data) {
 }
 
 Layout marker_layout(const std::string& path) {
-  return read_layout(path.empty() ? default_layout_dir() + "/markers.csv" : path);
+  Layout L = read_layout(path.empty() ? default_layout_dir() + "/markers.csv" : path);
+  check_marker_layout(L);
+  return L;
 }
 
 Layout portrait_layout(const std::string& path) {
-  return read_layout(path.empty() ? default_layout_dir() + "/portrait.csv" : path);
+  Layout L = read_layout(path.empty() ? default_layout_dir() + "/portrait.csv" : path);
+  check_portrait_layout(L);
+  return L;
 }
 
 MotionFrames frames_of_takes(const FaceKit& kit, const Layout& markers, const Layout& portrait,
@@ -213,7 +218,7 @@ void refuse_unwritable_outputs(const std::vector<NamedPath>& outputs, const std:
   for (const NamedPath& o : outputs) {
     if (o.path.empty()) continue;
     const fs::path p(o.path);
-    if (fs::is_directory(p, ec)) throw InvalidInput(o.option + " " + o.path + ": is a folder");
+    if (fs::is_directory(p, ec)) throw InvalidInput(o.option + " " + o.path + ": is a directory, not a file");
     const fs::path dir = p.parent_path().empty() ? fs::path(".") : p.parent_path();
     if (!fs::exists(dir, ec)) throw InvalidInput(o.option + " " + o.path + ": folder " + dir.string() + " does not exist");
     writable_from(o, dir);
@@ -274,6 +279,70 @@ void progress(const std::string& label, long i, long n) {
   }
   std::fprintf(stderr, "\r%s: %ld/%ld", label.c_str(), i, n);
   if (i == n) std::fprintf(stderr, "\n");
+}
+
+std::string closest_name(const std::string& given, const std::vector<std::string>& candidates) {
+  auto lower = [](std::string x) {
+    for (char& c : x) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    return x;
+  };
+  const std::string a = lower(given);
+  std::string best;
+  size_t best_d = std::max<size_t>(1, (a.size() + 2) / 3) + 1;  // 1 slip in 3 letters, 2 in 5
+  for (const std::string& cand : candidates) {
+    const std::string b = lower(cand);
+    // Edit distance with swapped neighbours as one slip (sovle -> solve), by the full table.
+    std::vector<std::vector<size_t>> d(a.size() + 1, std::vector<size_t>(b.size() + 1));
+    for (size_t i = 0; i <= a.size(); ++i) d[i][0] = i;
+    for (size_t j = 0; j <= b.size(); ++j) d[0][j] = j;
+    for (size_t i = 1; i <= a.size(); ++i)
+      for (size_t j = 1; j <= b.size(); ++j) {
+        d[i][j] = std::min({d[i - 1][j] + 1, d[i][j - 1] + 1, d[i - 1][j - 1] + (a[i - 1] != b[j - 1])});
+        if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1]) d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
+      }
+    if (d[a.size()][b.size()] < best_d) best_d = d[a.size()][b.size()], best = cand;
+  }
+  return best;
+}
+
+namespace {
+
+// "-3", "-0.5", "-.5e2": a negative number given as an option's value, not an option.
+bool is_number(const std::string& s) {
+  double v;
+  auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+  return ec == std::errc() && p == s.data() + s.size();
+}
+
+}  // namespace
+
+void check_command_line(CLI::App& app, int argc, const char* const* argv) {
+  if (argc < 2 || argv[1][0] == '-') return;  // mien --help, --version: CLI11's own
+  const std::string word = argv[1];
+  std::vector<std::string> commands;
+  CLI::App* sub = nullptr;
+  for (CLI::App* c : app.get_subcommands([](CLI::App*) { return true; })) {
+    commands.push_back(c->get_name());
+    if (c->get_name() == word) sub = c;
+  }
+  if (!sub) {
+    const std::string near = closest_name(word, commands);
+    throw InvalidInput("unknown command '" + word + "'" +
+                       (near.empty() ? "; run 'mien --help' for the commands" : "; did you mean '" + near + "'?"));
+  }
+  std::vector<std::string> names;
+  for (const CLI::Option* o : sub->get_options())
+    for (const std::string& n : o->get_lnames()) names.push_back("--" + n);
+  for (int i = 2; i < argc; ++i) {
+    const std::string tok = argv[i];
+    if (tok == "--") break;  // the rest are values
+    if (tok.size() < 2 || tok[0] != '-' || is_number(tok)) continue;
+    const std::string name = tok.rfind("--", 0) == 0 ? tok.substr(0, tok.find('=')) : tok.substr(0, 2);
+    if (sub->get_option_no_throw(name)) continue;
+    const std::string near = closest_name(name, names);
+    throw InvalidInput("unknown option '" + name + "'" + (near.empty() ? "" : "; did you mean '" + near + "'?") +
+                       " (see 'mien " + word + " --help')");
+  }
 }
 
 std::vector<int> parse_int_list(const std::string& s, const std::string& what) {

@@ -82,6 +82,15 @@ void refuse_unwritable_outputs(const std::vector<NamedPath>& outputs, const std:
 /// The default layouts a command reads when `markers`/`portrait` (its --*-layout values) are empty.
 void default_layout_inputs(std::vector<NamedPath>& inputs, const std::string& markers, const std::string& portrait);
 
+/// The candidate nearest `given` by edit distance (case-insensitive), if it is near enough to be a
+/// slip (about one letter in three wrong or two swapped, at least one), else "". For "did you mean" hints.
+std::string closest_name(const std::string& given, const std::vector<std::string>& candidates);
+
+/// Checks the words of a command line before CLI11 parses it, so a slip gets a message that names
+/// it: an unknown command ("unknown command 'sovle'; did you mean 'solve'?") or an option the
+/// command does not have (named with the command). Throws InvalidInput; the caller prints it.
+void check_command_line(CLI::App& app, int argc, const char* const* argv);
+
 /// Parses "a,b,c" into integers; throws InvalidInput naming `what` on a bad entry.
 std::vector<int> parse_int_list(const std::string& s, const std::string& what);
 /// Parses "a,b,c" into doubles.

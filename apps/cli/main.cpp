@@ -1,5 +1,6 @@
 // mien: the posing engine from the command line (build the database, pose, measure).
 #include <iostream>
+#include <string>
 
 #include "commands.h"
 #include "common.h"
@@ -22,15 +23,30 @@ int main(int argc, char** argv) {
   mien::cli::register_photo(app);
   mien::cli::register_character(app);
   mien::cli::register_animate(app);
+  // Every error is one line that names the command it is about ("mien solve: --db is required").
+  std::string command;
+  if (argc > 1)
+    for (const CLI::App* c : app.get_subcommands([](const CLI::App*) { return true; }))
+      if (c->get_name() == argv[1]) command = argv[1];
+  auto fail = [&](std::string what) {
+    if (!command.empty() && what.rfind(command + ": ", 0) == 0) what.erase(0, command.size() + 2);
+    for (char& ch : what)
+      if (ch == '\n') ch = ' ';
+    std::cerr << "mien" << (command.empty() ? "" : " " + command) << ": " << what << "\n";
+    return 2;
+  };
   try {
     // One output-versus-input check for every subcommand, from the options each one declared.
     mien::cli::guard_outputs(app);
+    mien::cli::check_command_line(app, argc, argv);
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
+    if (command.empty() && dynamic_cast<const CLI::RequiredError*>(&e))
+      return fail("give a command; run 'mien --help' for the list");
+    return fail(std::string(e.what()) + (command.empty() ? "" : " (see 'mien " + command + " --help')"));
   } catch (const std::exception& e) {
-    std::cerr << "mien: " << e.what() << "\n";
-    return 2;
+    return fail(e.what());
   }
   return 0;
 }

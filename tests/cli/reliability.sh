@@ -151,7 +151,7 @@ expect_unwritable() {  # file-that-must-survive words-the-message-has command...
 echo "keep" > "$t/keep.csv"
 expect_unwritable "$t/keep.csv" "does not exist" "$mien" solve --db "$t/my.db" --portraits "$t/p.csv" \
   --out-weights "$t/keep.csv" --out-vertices "$t/nodir/sub/v.f32"
-expect_unwritable "$t/keep.csv" "is a folder" "$mien" solve --db "$t/my.db" --portraits "$t/p.csv" \
+expect_unwritable "$t/keep.csv" "is a directory, not a file" "$mien" solve --db "$t/my.db" --portraits "$t/p.csv" \
   --out-vertices "$t/keep.csv" --out-weights "$t/sub"
 expect_unwritable "$t/keep.csv" "is a file, not a folder" "$mien" pose --db "$t/my.db" --portrait "$t/p.csv" --out "$t/keep.csv"
 

@@ -22,6 +22,7 @@ std::string read_file(const std::string& path, uint64_t max_bytes) {
   // Only regular files: a folder reads as empty, a device or FIFO may never end.
   struct stat st {};
   if (::stat(path.c_str(), &st) != 0) throw IoError(path + ": cannot open (" + std::strerror(errno) + ")");
+  if (S_ISDIR(st.st_mode)) throw IoError(path + ": is a directory, not a file");
   if (!S_ISREG(st.st_mode)) throw IoError(path + ": not a regular file");
   gzFile f = gzopen(path.c_str(), "rb");
   if (!f) throw IoError(path + ": cannot open");
@@ -121,7 +122,7 @@ void write_file_atomic(const std::string& path, const std::function<void(std::os
   const fs::path target = write_target(path);
   const fs::path dir = target.parent_path();
   std::error_code ec;
-  if (fs::is_directory(target, ec)) throw IoError(path + ": is a folder");
+  if (fs::is_directory(target, ec)) throw IoError(path + ": is a directory, not a file");
   struct stat existing {};
   if (::stat(target.c_str(), &existing) == 0 && !S_ISREG(existing.st_mode)) {
     // A device or a pipe (/dev/null, a FIFO another program reads) cannot be replaced by a file:

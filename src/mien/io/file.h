@@ -13,8 +13,8 @@ namespace mien {
 inline constexpr uint64_t kMaxReadBytes = 8ull << 30;
 
 /// Returns the whole content of a file; gzip-compressed files are inflated transparently.
-/// Throws IoError naming the file when it cannot be read, is not a regular file (a folder, a
-/// device, a FIFO) or is larger than `max_bytes`.
+/// Throws IoError naming the file when it cannot be read, is a directory ("is a directory, not
+/// a file"), is not a regular file (a device, a FIFO) or is larger than `max_bytes`.
 std::string read_file(const std::string& path, uint64_t max_bytes = kMaxReadBytes);
 
 struct WriteOptions {

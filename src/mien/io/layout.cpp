@@ -101,4 +101,20 @@ Layout parse_layout(const std::string& text, const std::string& name) {
 
 Layout read_layout(const std::string& path) { return parse_layout(read_file(path), path); }
 
+void check_portrait_layout(const Layout& L) {
+  for (const auto& p : L.points)
+    if (p.curve.empty())
+      throw InvalidInput(L.name + ":" + std::to_string(p.line) + ": not a portrait layout: point " + p.name +
+                         " is on no curve (a portrait layout has a curve column; is this the marker or landmark layout?)");
+}
+
+void check_marker_layout(const Layout& L) {
+  int stable = 0;
+  for (const auto& p : L.points) stable += p.stable;
+  if (stable < 3)
+    throw InvalidInput(L.name + ": not a marker layout: " + std::to_string(stable) +
+                       " points marked stable, the head's alignment needs at least 3 (a marker layout has a "
+                       "stable column; is this the portrait or landmark layout?)");
+}
+
 }  // namespace mien

@@ -39,5 +39,13 @@ struct Layout {
 Layout read_layout(const std::string& path);
 Layout parse_layout(const std::string& text, const std::string& name);
 
+/// Throws InvalidInput naming the file when `L` is not a portrait layout: every portrait point
+/// lies on a curve (a "curve" column), which a marker or landmark layout does not have. Catches
+/// one layout given for the other (--portrait-layout layouts/markers.csv).
+void check_portrait_layout(const Layout& L);
+/// Throws InvalidInput naming the file when `L` is not a marker layout: at least 3 points marked
+/// stable (the head's rigid alignment needs them), which a portrait layout does not have.
+void check_marker_layout(const Layout& L);
+
 
 }  // namespace mien

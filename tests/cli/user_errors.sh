@@ -1,0 +1,70 @@
+#!/usr/bin/env bash
+# A new user's slips (the session-10 trial): each gets exit 2 and one line naming the command and
+# the file or option at fault, and nothing is written. build-db's checks run before the face kit
+# loads; the checks that need a database use one built from one take (a few seconds).
+set -euo pipefail
+mien="$1"; src="$2"; build="$3"
+t="$build/cli_user_errors"; rm -rf "$t"; mkdir -p "$t"
+data="$src/data"; take="$data/LiveLinkFace-takes/apfel.csv.gz"
+fail() { echo "FAIL: $*" >&2; exit 1; }
+# expect_bad WANT... -- command...: exit 2, one line on stderr holding every WANT, --out untouched.
+echo "keep me" > "$t/keep.db"
+expect_bad() {
+  local wants=()
+  while [ "$1" != "--" ]; do wants+=("$1"); shift; done; shift
+  local before; before=$(sha256sum < "$t/keep.db")
+  set +e; "$@" > "$t/out.txt" 2> "$t/err.txt"; local rc=$?; set -e
+  [ $rc -eq 2 ] || fail "exit $rc (expected 2) for: $*  ($(cat "$t/err.txt"))"
+  sed -i "/^loading face kit from /d" "$t/err.txt"  # progress, not the error
+  [ "$(grep -c . "$t/err.txt")" -eq 1 ] || fail "error is not one line for: $*: $(cat "$t/err.txt")"
+  for w in "${wants[@]}"; do grep -qF -- "$w" "$t/err.txt" || fail "message lacks '$w' for: $*: $(cat "$t/err.txt")"; done
+  [ "$(sha256sum < "$t/keep.db")" = "$before" ] || fail "keep.db was changed by: $*"
+  [ ! -e "$t/new.db" ] || fail "new.db was written by: $*"
+}
+
+# build-db --pca-dims: out of range either way, not a number. 0 (the 95%-variance choice) is valid (below).
+for k in -3 143 100000; do
+  expect_bad "mien build-db:" "--pca-dims $k" "1..142" -- "$mien" build-db --takes "$take" --out "$t/keep.db" --pca-dims "$k"
+done
+expect_bad "mien build-db:" "--pca-dims" "abc" -- "$mien" build-db --takes "$take" --out "$t/new.db" --pca-dims abc
+expect_bad "mien build-db:" "--pca-dims" -- "$mien" build-db --takes "$take" --out "$t/new.db" --pca-dims 1.5
+
+# build-db: a layout given for the other, or the landmark layout for either.
+lay="$src/layouts"
+expect_bad "markers.csv" "not a portrait layout" -- "$mien" build-db --takes "$take" --out "$t/keep.db" --portrait-layout "$lay/markers.csv"
+expect_bad "landmarks68.csv" "not a portrait layout" -- "$mien" build-db --takes "$take" --out "$t/keep.db" --portrait-layout "$lay/landmarks68.csv"
+expect_bad "portrait.csv" "not a marker layout" -- "$mien" build-db --takes "$take" --out "$t/keep.db" --markers-layout "$lay/portrait.csv"
+expect_bad "landmarks68.csv" "not a marker layout" -- "$mien" build-db --takes "$take" --out "$t/new.db" --markers-layout "$lay/landmarks68.csv"
+# A portrait layout whose vertex is past the mesh (named by file and line, before the takes are read).
+awk -F, -v OFS=, '!/^#/ && $1 == "5" { $3 = 99999 } { print }' "$lay/portrait.csv" > "$t/past.csv"
+line=$(grep -n '^5,' "$t/past.csv" | cut -d: -f1)
+expect_bad "past.csv:$line:" "vertex 99999" -- "$mien" build-db --takes "$take" --out "$t/keep.db" --portrait-layout "$t/past.csv"
+awk -F, -v OFS=, '!/^#/ && $1 == "2" { $3 = 26719 } { print }' "$lay/markers.csv" > "$t/mpast.csv"
+expect_bad "mpast.csv:" "vertex 26719" -- "$mien" build-db --takes "$take" --out "$t/keep.db" --markers-layout "$t/mpast.csv"
+# A portrait layout of other regions than the propagation hierarchy's.
+sed 's/,left_eye,/,left_eyes,/' "$lay/portrait.csv" > "$t/regions.csv"
+expect_bad "regions.csv" "left_eye" -- "$mien" build-db --takes "$take" --out "$t/keep.db" --portrait-layout "$t/regions.csv"
+# A folder where a file is expected, as input and as output.
+expect_bad "mien build-db:" "is a directory" -- "$mien" build-db --takes "$data" --out "$t/new.db"
+expect_bad "mien build-db:" "is a directory" -- "$mien" build-db --takes "$take" --out "$t/new.db" --portrait-layout "$lay"
+mkdir -p "$t/adir"
+expect_bad "mien build-db:" "--out" "is a directory" -- "$mien" build-db --takes "$take" --out "$t/adir"
+expect_bad "mien info:" "is a directory" -- "$mien" info "$t/adir"
+
+# Unknown commands and options: named, with the command, and a suggestion when one is near.
+expect_bad "unknown command 'sovle'" "did you mean 'solve'?" -- "$mien" sovle --db x
+expect_bad "unknown command 'buld-db'" "did you mean 'build-db'?" -- "$mien" buld-db
+expect_bad "unknown command 'frobnicate'" "mien --help" -- "$mien" frobnicate
+expect_bad "mien solve:" "unknown option '--neighbours'" "did you mean '--neighbors'?" -- \
+  "$mien" solve --db x --portraits y --out-weights "$t/new.db" --neighbours 3
+expect_bad "mien build-db:" "unknown option '--pca'" -- "$mien" build-db --takes "$take" --out "$t/new.db" --pca=3
+expect_bad "mien solve:" "--db is required" -- "$mien" solve --portraits y
+expect_bad "give a command" -- "$mien"
+# A negative number as a value is not an unknown option.
+set +e; "$mien" draw --db "$t/none.db" --neutral --row -1 --out "$t/x.svg" 2> "$t/err.txt"; set -e
+grep -q "unknown option" "$t/err.txt" && fail "a negative value read as an option: $(cat "$t/err.txt")"
+
+# The valid edge: --pca-dims 0 builds, and says how many dims it chose.
+"$mien" build-db --takes "$take" --out "$t/one.db" --pca-dims 0 > "$t/out.txt"
+grep -q "pca-dims 0" "$t/out.txt" || fail "build-db --pca-dims 0 does not say what it chose: $(cat "$t/out.txt")"
+echo "user errors: OK"
