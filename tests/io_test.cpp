@@ -109,6 +109,33 @@ TEST(LiveLinkTest, HeaderDrivenDropoutsAndClamping) {
   EXPECT_EQ(r.clamped, 1);
 }
 
+// A renamed shape column (a new user's MouthSmilLeft) was read as 0 with no word: it is missing
+// and unknown, and the warning names the file and both in one line. The real take has neither.
+TEST(LiveLinkTest, ARenamedColumnIsMissingAndUnknownAndWarned) {
+  std::string s = livelink_text(2, false);
+  const Take good = parse_livelink(s, "good.csv");
+  EXPECT_TRUE(good.unknown.empty());
+  EXPECT_EQ(livelink_column_warning(good, "good.csv"), "");
+  s.replace(s.find("MouthSmileLeft"), 14, "MouthSmilLeft");
+  const Take t = parse_livelink(s, "smil.csv");
+  EXPECT_EQ(t.missing, std::vector<std::string>{"MouthSmileLeft"});
+  EXPECT_EQ(t.unknown, std::vector<std::string>{"MouthSmilLeft"});
+  const std::string w = livelink_column_warning(t, "dir/smil.csv");
+  EXPECT_EQ(w.find("dir/smil.csv: warning: 1 of 52 ARKit columns missing"), 0u) << w;
+  EXPECT_NE(w.find("read as 0: MouthSmileLeft"), std::string::npos) << w;
+  EXPECT_NE(w.find("unknown columns: MouthSmilLeft"), std::string::npos) << w;
+  EXPECT_EQ(w.find('\n'), std::string::npos) << w;
+  // Every shape column renamed: an error naming the file and what the header has instead.
+  std::string none = "Timecode,BlendShapeCount,Smile,Blink\n00:00:00:00.000,61,0.5,0.5\n";
+  try {
+    parse_livelink(none, "none.csv");
+    FAIL() << "a take without one ARKit column is refused";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("none.csv: not a Live Link Face CSV"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("Smile, Blink"), std::string::npos) << e.what();
+  }
+}
+
 TEST(LiveLinkTest, RejectsFilesThatAreNotSuchCsv) {
   EXPECT_THROW(parse_livelink("a,b,c\n1,2,3\n", "x.csv"), InvalidInput);
   EXPECT_THROW(parse_livelink("", "x.csv"), InvalidInput);

@@ -50,7 +50,7 @@ with one line naming the key; nothing is written.)";
 
 // A take as keys: one linear key per valid frame at its timecode (from the first frame).
 std::vector<Key> keys_of_take(const std::string& path) {
-  const Take take = read_livelink(path);
+  const Take take = read_take(path);
   std::vector<Key> keys;
   const double t0 = livelink_seconds(take.timecodes[0]);
   for (Eigen::Index r = 0; r < take.weights.rows(); ++r) {

@@ -148,7 +148,7 @@ void cmd_apply(CLI::App& app) {
   data_folder(c->add_option("--data", *data, "data folder (face kit)")->capture_default_str());
   c->callback([=] {
     if (!png_dir->empty()) fs::create_directories(*png_dir);
-    const Take t = read_livelink(*take);
+    const Take t = read_take(*take);
     const FaceKit kit = load_kit(*data);
     const Character ch = load_face_file(*face, kit);
     const Eigen::MatrixXd W = ict_from_arkit(t.weights, kit.expression_names());

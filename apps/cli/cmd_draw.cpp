@@ -8,8 +8,10 @@
 
 #include "commands.h"
 #include "common.h"
+#include "mien/anim/export.h"
 #include "mien/core/errors.h"
 #include "mien/draw/draw.h"
+#include "mien/io/livelink.h"
 #include "mien/io/portrait_csv.h"
 #include "mien/poser/poser.h"
 
@@ -36,6 +38,30 @@ void svg_to_png(const std::string& svg, const std::string& png) {
   std::filesystem::rename(tmp, png);
 }
 
+// The database frames' weight for --max-weight NAME: a face kit expression (jawOpen,
+// mouthSmile_L) or an ARKit name in either form (MouthSmileLeft, mouthSmileLeft), which the rest
+// of the CLI reads and writes (Live Link CSV columns, glTF targets).
+Eigen::VectorXd weight_by_name(const Database& db, const std::string& db_path, const std::string& name) {
+  const auto it = std::find(db.weight_names.begin(), db.weight_names.end(), name);
+  if (it != db.weight_names.end() && db.frames.weights.cols() == static_cast<Eigen::Index>(db.weight_names.size()))
+    return db.frames.weights.col(it - db.weight_names.begin());
+  if (const int a = arkit_index(name); a >= 0) {
+    const Eigen::VectorXd w = arkit_from_ict(db.frames.weights, db.weight_names).col(a);
+    if (!(w.maxCoeff() > 0))
+      throw InvalidInput("draw: --max-weight " + name + ": no frame of " + db_path + " has it above 0" +
+                         (arkit_names()[a] == "TongueOut" ? " (the face kit has no tongue shape)" : ""));
+    return w;
+  }
+  std::vector<std::string> all = arkit_names();
+  all.insert(all.end(), db.weight_names.begin(), db.weight_names.end());
+  const std::string near = closest_name(name, all);
+  throw InvalidInput("draw: --max-weight '" + name + "' is not an expression" +
+                     (near.empty() ? "" : "; did you mean '" + near + "'?") +
+                     " Give an ARKit name as in a Live Link Face CSV header (the 52 columns after BlendShapeCount "
+                     "of any take in data/LiveLinkFace-takes: JawOpen, MouthSmileLeft; camelCase also) or a face kit "
+                     "name (jawOpen, mouthSmile_L)");
+}
+
 void cmd_draw(CLI::App& app) {
   auto* c = app.add_subcommand(
       "draw",
@@ -56,7 +82,8 @@ void cmd_draw(CLI::App& app) {
   c->add_option("--row", *row, "which row of the portrait CSV")->capture_default_str();
   auto* o_frame = c->add_option("--frame", *frame, "draw database frame N's portrait instead of a CSV");
   auto* o_max = c->add_option("--max-weight", *max_weight,
-                              "draw the database frame where this expression is strongest (e.g. jawOpen)");
+                              "draw the database frame where this expression is strongest: an ARKit name (JawOpen, "
+                              "MouthSmileLeft, as in a Live Link Face CSV; or jawOpen) or a face kit name (mouthSmile_L)");
   auto* o_neu = c->add_flag("--neutral", *neutral, "draw the database's neutral portrait");
   o_in->excludes(o_frame)->excludes(o_max)->excludes(o_neu);
   o_frame->excludes(o_max)->excludes(o_neu);
@@ -90,14 +117,11 @@ void cmd_draw(CLI::App& app) {
       p = db.frames.portraits.row(*frame);
       what = "frame " + std::to_string(*frame);
     } else if (!max_weight->empty()) {
-      const auto it = std::find(db.weight_names.begin(), db.weight_names.end(), *max_weight);
-      if (it == db.weight_names.end() || db.frames.weights.cols() == 0)
-        throw InvalidInput(*db_path + ": no expression weight named '" + *max_weight + "'");
+      const Eigen::VectorXd w = weight_by_name(db, *db_path, *max_weight);
       Eigen::Index best;
-      db.frames.weights.col(it - db.weight_names.begin()).maxCoeff(&best);
+      w.maxCoeff(&best);
       p = db.frames.portraits.row(best);
-      what = "frame " + std::to_string(best) + " (max " + *max_weight + " = " +
-             std::to_string(db.frames.weights(best, it - db.weight_names.begin())) + ")";
+      what = "frame " + std::to_string(best) + " (max " + *max_weight + " = " + std::to_string(w(best)) + ")";
     } else if (*neutral) {
       p = db.neutral_portrait;
       what = "the neutral portrait";

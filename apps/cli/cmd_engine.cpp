@@ -104,7 +104,7 @@ void cmd_portrait(CLI::App& app) {
   input(c->add_option("--portrait-layout", *pl, "portrait layout CSV (default layouts/portrait.csv)"));
   implicit_paths(c, [=](std::vector<NamedPath>& in, std::vector<NamedPath>&) { default_layout_inputs(in, "", *pl); });
   c->callback([=] {
-    const Take t = read_livelink(*take);
+    const Take t = read_take(*take);
     const FaceKit kit = load_kit(o->data);
     const Eigen::MatrixXd P = portraits_from_take(kit, portrait_layout(*pl), t);
     write_portraits(*out, P);

@@ -45,20 +45,21 @@ Layout portrait_layout(const std::string& path) {
   return L;
 }
 
+Take read_take(const std::string& path) {
+  Take t = read_livelink(path);
+  if (const std::string w = livelink_column_warning(t, path); !w.empty()) std::cerr << "mien: " << w << "\n";
+  return t;
+}
+
 MotionFrames frames_of_takes(const FaceKit& kit, const Layout& markers, const Layout& portrait,
                              const std::vector<std::string>& takes) {
   MotionFrames all;
   for (size_t i = 0; i < takes.size(); ++i) {
-    const Take t = read_livelink(takes[i]);
+    const Take t = read_take(takes[i]);
     std::cerr << "  take " << t.name << ": " << t.weights.rows() << " frames";
     if (t.dropouts) std::cerr << ", " << t.dropouts << " drop-outs skipped";
     if (t.clamped) std::cerr << ", " << t.clamped << " values clamped to [0,1]";
     std::cerr << "\n";
-    if (t.missing_columns) {
-      std::cerr << "  warning: " << takes[i] << " lacks " << t.missing_columns << " of 52 ARKit columns (read as 0):";
-      for (size_t k = 0; k < t.missing.size() && k < 8; ++k) std::cerr << " " << t.missing[k];
-      std::cerr << (t.missing.size() > 8 ? " ...\n" : "\n");
-    }
     all.append(frames_from_take(kit, markers, portrait, t));
   }
   return all;

@@ -24,6 +24,8 @@ FaceKit load_kit(const std::string& data);
 /// Reads the default (or given) layouts.
 Layout marker_layout(const std::string& path = "");
 Layout portrait_layout(const std::string& path = "");
+/// Reads a Live Link Face take, warning on stderr (one line) when ARKit columns are missing.
+Take read_take(const std::string& path);
 /// Builds the motion frames of several takes.
 MotionFrames frames_of_takes(const FaceKit& kit, const Layout& markers, const Layout& portrait,
                              const std::vector<std::string>& takes);

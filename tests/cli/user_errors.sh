@@ -67,4 +67,38 @@ grep -q "unknown option" "$t/err.txt" && fail "a negative value read as an optio
 # The valid edge: --pca-dims 0 builds, and says how many dims it chose.
 "$mien" build-db --takes "$take" --out "$t/one.db" --pca-dims 0 > "$t/out.txt"
 grep -q "pca-dims 0" "$t/out.txt" || fail "build-db --pca-dims 0 does not say what it chose: $(cat "$t/out.txt")"
+
+# A take whose MouthSmileLeft column is misspelt: read (its smile as 0) with a one-line warning
+# naming the file, the missing and the unknown column; every shape column renamed: refused.
+zcat "$take" | sed -n "1,200p" | sed '1s/MouthSmileLeft/MouthSmilLeft/' > "$t/smil.csv"
+"$mien" portrait --weights "$t/smil.csv" --out "$t/smil_p.csv" > /dev/null 2> "$t/err.txt" ||
+  fail "a take with one renamed column is refused: $(cat "$t/err.txt")"
+warn=$(grep "warning" "$t/err.txt" || true)
+[ "$(printf '%s\n' "$warn" | grep -c .)" -eq 1 ] || fail "not one warning line: $(cat "$t/err.txt")"
+for w in "smil.csv" "MouthSmileLeft" "read as 0" "MouthSmilLeft"; do
+  printf '%s' "$warn" | grep -qF "$w" || fail "the warning lacks '$w': $warn"
+done
+zcat "$take" | sed -n "1,200p" > "$t/whole.csv"
+"$mien" portrait --weights "$t/whole.csv" --out "$t/whole_p.csv" > /dev/null 2> "$t/err.txt"
+if grep -q warning "$t/err.txt"; then fail "a whole take warns: $(cat "$t/err.txt")"; fi
+zcat "$take" | sed -n "1,200p" | awk -F, -v OFS=, 'NR == 1 { for (i = 3; i <= 54; i++) $i = "Shape" i } { print }' > "$t/renamed.csv"
+expect_bad "mien portrait:" "renamed.csv" "no ARKit blendshape columns" "Shape3" -- \
+  "$mien" portrait --weights "$t/renamed.csv" --out "$t/new.db"
+# build-db warns too (its own reader path), and animate.
+"$mien" build-db --takes "$t/smil.csv" --out "$t/smil.db" > /dev/null 2> "$t/err.txt"
+grep -q "smil.csv: warning: 1 of 52 ARKit columns missing" "$t/err.txt" || fail "build-db: no warning: $(cat "$t/err.txt")"
+
+# draw --max-weight takes ARKit names (both forms) as well as the face kit's, the same frame for
+# a one-sided shape either way; an unknown name says where the names are, with a suggestion.
+"$mien" draw --db "$t/one.db" --max-weight mouthSmile_L --no-silhouettes --out "$t/kit.svg" > "$t/kit.txt"
+"$mien" draw --db "$t/one.db" --max-weight MouthSmileLeft --no-silhouettes --out "$t/arkit.svg" > "$t/arkit.txt"
+"$mien" draw --db "$t/one.db" --max-weight mouthSmileLeft --no-silhouettes --out "$t/camel.svg" > "$t/camel.txt"
+f_kit=$(grep -o 'frame [0-9]*' "$t/kit.txt"); f_ark=$(grep -o 'frame [0-9]*' "$t/arkit.txt")
+[ -n "$f_kit" ] && [ "$f_kit" = "$f_ark" ] || fail "MouthSmileLeft drew $f_ark, mouthSmile_L $f_kit"
+cmp -s "$t/kit.svg" "$t/arkit.svg" && cmp -s "$t/arkit.svg" "$t/camel.svg" || fail "the same frame drawn differently"
+"$mien" draw --db "$t/one.db" --max-weight JawOpen --no-silhouettes --out "$t/jaw.svg" > /dev/null
+expect_bad "mien draw:" "'MouthSmilLeft'" "did you mean 'MouthSmileLeft'?" "Live Link Face CSV" -- \
+  "$mien" draw --db "$t/one.db" --max-weight MouthSmilLeft --out "$t/new.db"
+expect_bad "mien draw:" "'happy'" "ARKit name" -- "$mien" draw --db "$t/one.db" --max-weight happy --out "$t/new.db"
+expect_bad "mien draw:" "TongueOut" -- "$mien" draw --db "$t/one.db" --max-weight TongueOut --out "$t/new.db"
 echo "user errors: OK"

@@ -84,8 +84,23 @@ Take parse_livelink(const std::string& text, const std::string& name) {
       take.missing.push_back(names[k]);
     }
   }
-  if (take.missing_columns == static_cast<int>(names.size()))
-    throw InvalidInput(name + ": not a Live Link Face CSV (no ARKit blendshape columns)");
+  // Live Link Face's own columns besides the 52 shapes: the head and eye rotations.
+  static const char* const kOwn[] = {"Timecode",   "BlendShapeCount", "HeadYaw",      "HeadPitch",    "HeadRoll",
+                                     "LeftEyeYaw", "LeftEyePitch",    "LeftEyeRoll",  "RightEyeYaw",  "RightEyePitch",
+                                     "RightEyeRoll"};
+  for (const auto& h : header) {
+    if (h.empty() || std::find(names.begin(), names.end(), h) != names.end() ||
+        std::find(std::begin(kOwn), std::end(kOwn), h) != std::end(kOwn))
+      continue;
+    take.unknown.push_back(printable(h));
+  }
+  if (take.missing_columns == static_cast<int>(names.size())) {
+    std::string seen;
+    for (size_t k = 0; k < take.unknown.size() && k < 4; ++k) seen += (k ? ", " : "") + take.unknown[k];
+    throw InvalidInput(name + ": not a Live Link Face CSV (no ARKit blendshape columns such as EyeBlinkLeft" +
+                       (seen.empty() ? std::string() : "; the header has " + seen + (take.unknown.size() > 4 ? ", ..." : "")) +
+                       ")");
+  }
   const int tc = col["Timecode"], bc = col["BlendShapeCount"];
 
   std::vector<double> vals;
@@ -138,6 +153,20 @@ Take parse_livelink(const std::string& text, const std::string& name) {
 }
 
 Take read_livelink(const std::string& path) { return parse_livelink(read_file(path), path); }
+
+std::string livelink_column_warning(const Take& take, const std::string& path) {
+  if (take.missing.empty()) return {};
+  // Names listed up to a few: a take with most columns gone says how many instead.
+  auto list = [](const std::vector<std::string>& v) {
+    std::string s;
+    for (size_t k = 0; k < v.size() && k < 6; ++k) s += (k ? ", " : "") + v[k];
+    return v.size() > 6 ? s + ", ..." : s;
+  };
+  std::string w = path + ": warning: " + std::to_string(take.missing.size()) + " of " +
+                  std::to_string(arkit_names().size()) + " ARKit columns missing, read as 0: " + list(take.missing);
+  if (!take.unknown.empty()) w += "; unknown columns: " + list(take.unknown) + " (misspelt?)";
+  return w;
+}
 
 std::vector<std::string> list_takes(const std::string& dir) {
   namespace fs = std::filesystem;

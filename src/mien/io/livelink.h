@@ -18,12 +18,18 @@ struct Take {
   int clamped = 0;                     ///< values moved into [0,1].
   int missing_columns = 0;             ///< ARKit columns absent from the header (read as 0).
   std::vector<std::string> missing;    ///< their names.
+  std::vector<std::string> unknown;    ///< header columns that are neither ARKit nor Live Link's own.
 };
+
+/// One line warning that `take` (read from `path`) lacks ARKit columns (read as 0), naming them
+/// and the header's unknown columns (a renamed MouthSmilLeft shows as both); "" when none lack.
+std::string livelink_column_warning(const Take& take, const std::string& path);
 
 /// Reads a Live Link Face CSV, plain or gzip. Columns are found by header name, never by
 /// position. Throws InvalidInput naming the file (and line) when it is not such a CSV: a column
 /// named twice, a negative BlendShapeCount, a value outside [-0.5, 1.5] (values just outside
-/// [0,1] are clamped and counted). Absent ARKit columns read as 0 and are listed in `missing`.
+/// [0,1] are clamped and counted), no ARKit column at all (naming the unknown ones). Absent ARKit
+/// columns read as 0 and are listed in `missing`, the header's unknown columns in `unknown`.
 Take read_livelink(const std::string& path);
 
 /// Parses Live Link Face CSV text; `name` is used in messages and as the take's name.
