@@ -518,6 +518,10 @@ std::vector<std::string> export_all(const AppState& s, const std::string& dir) {
   return files;
 }
 
+std::string error_outcome_text(const AppState& s) {
+  return s.error_outcome.empty() ? "Nothing was changed; the studio keeps running." : s.error_outcome;
+}
+
 void print_script_error(AppState& s, std::ostream& out) {
   if (s.error.empty()) return;
   out << "mien-studio: " << s.error << "\n";

@@ -160,6 +160,7 @@ struct AppState {
   std::map<std::string, Rect> widgets;
 
   std::string error;           ///< shown in a modal dialog until dismissed.
+  std::string error_outcome;   ///< what the error's action did change, said under it; "": nothing (report_error).
   std::string last_error;      ///< the last error, kept once dismissed (or printed in --script mode): the state's "error".
   std::string notice;          ///< a transient message in the status line.
   std::string session_path;    ///< Ctrl+S target.
@@ -281,13 +282,24 @@ std::vector<std::string> export_all(const AppState& s, const std::string& dir);
 /// dialog, and is kept as s.last_error (the dialog's text and the state report's "error").
 void print_script_error(AppState& s, std::ostream& out);
 
+/// Shows `what` in the error dialog. `outcome` says what the action did change anyway (a session
+/// opened without one of its faces); "" when it changed nothing, which the dialog then says.
+inline void report_error(AppState& s, std::string what, std::string outcome = {}) {
+  s.error = std::move(what);
+  s.error_outcome = std::move(outcome);
+}
+
+/// The line under the error in its dialog (and the state report's "error_outcome").
+std::string error_outcome_text(const AppState& s);
+
 /// Runs `f`; a thrown exception becomes s.error (shown in a dialog) instead of ending the app.
+/// Every edit that throws is taken back, so such an error changed nothing.
 template <class F>
 void guarded(AppState& s, F&& f) {
   try {
     f();
   } catch (const std::exception& e) {
-    s.error = e.what();
+    report_error(s, e.what());
   }
 }
 

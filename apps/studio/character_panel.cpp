@@ -234,7 +234,7 @@ void poll_character_jobs(AppState& s) {
     if (done->cancelled) {
       s.notice = "fit of " + done->name + " cancelled";
     } else if (!done->error.empty()) {
-      s.error = done->error;
+      report_error(s, done->error);  // the face was not added (or keeps its fit): nothing changed
       // Its "fitting ... ..." in the status line is over: the failure takes its place.
       if (s.notice.ends_with(" ...") && s.notice.find(done->name) != std::string::npos &&
           (s.notice.starts_with("fitting ") || s.notice.starts_with("refitting ")))

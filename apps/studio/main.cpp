@@ -86,7 +86,11 @@ Database open_database(const std::string& path, const std::string& data, const F
   const Layout m = read_layout(default_layout_dir() + "/markers.csv");
   const Layout p = read_layout(default_layout_dir() + "/portrait.csv");
   MotionFrames frames;
-  for (const auto& t : takes) frames.append(frames_from_take(kit, m, p, read_livelink(t)));
+  for (const auto& t : takes) {
+    const Take take = read_livelink(t);
+    if (const std::string w = livelink_column_warning(take, t); !w.empty()) std::cerr << "mien-studio: " << w << "\n";
+    frames.append(frames_from_take(kit, m, p, take));
+  }
   Database db = build_database(kit, m, p, frames);
   fs::create_directories(fs::path(path).parent_path());
   save_database(path, db);

@@ -23,6 +23,12 @@ void same_line_if_fits(float width) {
   if (right < ImGui::GetWindowPos().x + ImGui::GetWindowContentRegionMax().x) ImGui::SameLine();
 }
 
+float button_width(const char* label) { return ImGui::CalcTextSize(label).x + 2 * ImGui::GetStyle().FramePadding.x; }
+
+float checkbox_width(const char* label) {
+  return ImGui::GetFrameHeight() + ImGui::GetStyle().ItemInnerSpacing.x + ImGui::CalcTextSize(label).x;
+}
+
 // One variable-width line as a single strip: at each point a full-colour core of the width less
 // 0.2 px (at least 0.8 px) and a 1-pixel anti-aliased fringe on each side, mitred joints (at most
 // 2×). A segment is 6 triangles; a quad per segment and a disc per joint were ~38, and llvmpipe's
@@ -293,7 +299,9 @@ void draw_dialogs(AppState& s) {
     ImGui::TextUnformatted(s.error.empty() ? s.last_error.c_str() : s.error.c_str());
     ImGui::PopTextWrapPos();
     ImGui::Spacing();
-    ImGui::TextDisabled("Nothing was changed; the studio keeps running.");
+    ImGui::PushTextWrapPos(500);
+    ImGui::TextDisabled("%s", error_outcome_text(s).c_str());
+    ImGui::PopTextWrapPos();
     if (ImGui::Button("OK", ImVec2(120, 0)) || ImGui::IsKeyPressed(kKeyEscape)) {
       if (!s.error.empty()) s.last_error = std::move(s.error);
       s.error.clear();
@@ -439,7 +447,7 @@ void draw_studio(AppState& s) {
     }
     ImGui::EndChild();
     ImGui::TableNextColumn();
-    const float timeline_h = timeline_height();  // the timeline under the faces
+    const float timeline_h = timeline_height(s, ImGui::GetContentRegionAvail().x);  // the timeline under the faces
     ImGui::BeginChild("##faces", ImVec2(0, h - 4 - timeline_h), false, ImGuiWindowFlags_NoScrollbar | ImGuiWindowFlags_NoScrollWithMouse);
     draw_faces_panel(s);
     ImGui::EndChild();
@@ -569,24 +577,24 @@ void draw_portrait_panel(AppState& s) {
     ImGui::SetTooltip("How far a move propagates: region (the moved part: an eye, a brow, a lip), half (the upper or "
                       "lower face, on the moved side only when the move is one-sided), or face (the whole face, as in "
                       "the paper)");
-  same_line_if_fits(100);
+  same_line_if_fits(checkbox_width("Symmetric"));
   ImGui::Checkbox("Symmetric", &t.symmetric);
   remember(s, "portrait/symmetric");
   if (ImGui::IsItemHovered()) ImGui::SetTooltip("Symmetric editing: a move mirrors onto the other side of the face");
-  same_line_if_fits(90);
+  same_line_if_fits(checkbox_width("Nearest"));
   ImGui::Checkbox("Nearest", &t.show_neighbors);
   remember(s, "portrait/nearest");
   if (ImGui::IsItemHovered()) ImGui::SetTooltip("Show the nearest database frames' portraits, faintly");
-  same_line_if_fits(85);
+  same_line_if_fits(checkbox_width("Outline"));
   ImGui::Checkbox("Outline", &t.outline);
   remember(s, "portrait/outline");
   if (ImGui::IsItemHovered()) ImGui::SetTooltip("Draw the posed face's outline, jaw and nose lines (updated on release)");
-  same_line_if_fits(60);
+  same_line_if_fits(button_width("Reset"));
   if (!(t == s.doc.toggles)) guarded(s, [&] { set_toggles(s, t); });
   if (ImGui::Button("Reset")) guarded(s, [&] { reset_to_neutral(s); });
   remember(s, "portrait/reset");
   if (ImGui::IsItemHovered()) ImGui::SetTooltip("Reset the portrait to neutral and release every pin");
-  ImGui::SameLine();
+  same_line_if_fits(button_width("Release region"));  // was cut off in a 1024 px window
   if (s.selection.empty() || s.doc.pinned.empty()) ImGui::BeginDisabled();
   const bool release = ImGui::Button("Release region");
   if (s.selection.empty() || s.doc.pinned.empty()) ImGui::EndDisabled();
@@ -741,12 +749,28 @@ void draw_portrait_panel(AppState& s) {
     dl->AddRectFilled(a, b, IM_COL32(52, 110, 200, 40));
     dl->AddRect(a, b, kPoint, 0, 0, 1.5f);
   }
-  char info[160];
-  const std::string prop = "  |  propagation: " + scope_name(s.doc.toggles.propagation_scope);
-  std::snprintf(info, sizeof info, "%zu selected, %zu pinned%s%s", s.selection.size(), s.doc.pinned.size(),
-                s.doc.toggles.propagation && have_prop ? prop.c_str() : "",
-                s.doc.toggles.symmetric ? "  |  symmetric" : "");
-  dl->AddText(ImVec2(p0.x + 10, p0.y + size.y - ImGui::GetTextLineHeight() - 8), IM_COL32(110, 110, 120, 255), info);
+  // The canvas's caption: its parts joined on one line while they fit, else on more lines
+  // (bottom up), so a narrow panel cuts none of it off.
+  std::vector<std::string> parts = {std::to_string(s.selection.size()) + " selected, " +
+                                    std::to_string(s.doc.pinned.size()) + " pinned"};
+  if (s.doc.toggles.propagation && have_prop) parts.push_back("propagation: " + scope_name(s.doc.toggles.propagation_scope));
+  if (s.doc.toggles.symmetric) parts.push_back("symmetric");
+  std::vector<std::string> lines = {parts[0]};
+  for (size_t i = 1; i < parts.size(); ++i) {
+    const std::string joined = lines.back() + "  |  " + parts[i];
+    if (ImGui::CalcTextSize(joined.c_str()).x <= size.x - 20) lines.back() = joined;
+    else lines.push_back(parts[i]);
+  }
+  const float line_h = ImGui::GetTextLineHeight();
+  float caption_w = 0;
+  for (size_t i = 0; i < lines.size(); ++i) {
+    const float y = p0.y + size.y - 8 - line_h * static_cast<float>(lines.size() - i);
+    dl->AddText(ImVec2(p0.x + 10, y), IM_COL32(110, 110, 120, 255), lines[i].c_str());
+    caption_w = std::max(caption_w, ImGui::CalcTextSize(lines[i].c_str()).x);
+  }
+  s.widgets["portrait/caption"] =
+      Rect{p0.x + 10, p0.y + size.y - 8 - line_h * static_cast<float>(lines.size()), caption_w,
+           line_h * static_cast<float>(lines.size())};
   if (s.status.valid && s.status.match.far)
     dl->AddRect(p0, ImVec2(p0.x + size.x, p0.y + size.y), IM_COL32(230, 120, 30, 255), 6, 0, 3);
   dl->PopClipRect();

@@ -53,6 +53,9 @@ std::vector<int> simplified_line(const std::vector<ImVec2>& pts, const std::vect
 
 /// Continues the row when an item of `width` pixels still fits in the window, else wraps.
 void same_line_if_fits(float width);
+/// The width ImGui gives a Button / Checkbox with this label (for same_line_if_fits).
+float button_width(const char* label);
+float checkbox_width(const char* label);
 
 /// Handles the keyboard shortcuts (skipped while a text field has the keyboard).
 void handle_shortcuts(AppState& s);

@@ -163,7 +163,7 @@ void poll_photo_job(AppState& s) {
   if (done->result) {
     install_photo(s, std::move(*done->result), "photo");
   } else {
-    s.error = done->error;
+    report_error(s, done->error);  // the photo before it stays
     // The status line's "finding the face in ..." is over: the failure takes its place.
     if (s.notice == "finding the face in " + done->path + " ...") s.notice = "failed: " + done->error;
   }

@@ -116,7 +116,9 @@ void open_session(AppState& s, const std::string& path) {
   s.camera_framed = true;
   s.framed_faces = static_cast<int>(s.doc.faces.size());  // the session's camera, not a reframe
   s.session_path = path;
-  if (!left_out.empty()) s.error = path + ": opened without " + left_out;
+  // The rest of the session is open: the dialog must not say that nothing was changed.
+  const std::string opened = "The rest of the session was opened in place of what was open (Ctrl+Z brings back its portrait and faces).";
+  if (!left_out.empty()) report_error(s, path + ": opened without " + left_out, opened);
   // The session's photo comes back with its landmarks (no detection); a photo that is gone is a
   // notice, not a reason to refuse the session.
   if (!photo) {
@@ -127,7 +129,8 @@ void open_session(AppState& s, const std::string& path) {
     open_session_photo(s, *photo);
   } catch (const std::exception& e) {
     close_photo(s);
-    s.error = path + ": opened without its reference photo (" + e.what() + ")";
+    const std::string no_photo = "its reference photo (" + std::string(e.what()) + ")";
+    report_error(s, path + ": opened without " + (left_out.empty() ? no_photo : left_out + "; " + no_photo), opened);
   }
 }
 
@@ -206,6 +209,7 @@ json state_json(const AppState& s) {
   j["pose_version"] = s.pose_version;
   j["timeline"] = timeline_state_json(s);
   j["error"] = s.error.empty() ? s.last_error : s.error;  // the last error, dismissed or printed (--script) too
+  j["error_outcome"] = j["error"].get_ref<const std::string&>().empty() ? "" : error_outcome_text(s);
   j["notice"] = s.notice;
   return j;
 }

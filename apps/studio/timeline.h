@@ -137,8 +137,9 @@ nlohmann::json timeline_state_json(const AppState& s);
 
 // ---- the panel (Dear ImGui; timeline_panel.cpp) -------------------------------------------
 
-/// Height the timeline strip takes under the faces (pixels).
-float timeline_height();
+/// Height the timeline strip takes under the faces (pixels) in a column `width` pixels wide: its
+/// header wraps to as many rows as its controls need there.
+float timeline_height(const AppState& s, float width);
 /// Draws the timeline: controls (play, set key, delete, auto-key, fps, loop, interpolation,
 /// time) and the track (ruler, keys as diamonds, the playhead); handles its mouse input and
 /// advances playback. Call once per frame inside the faces column.

@@ -6,8 +6,11 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <string>
+#include <vector>
 
 #include "app_state.h"
+#include "panels.h"
 #include "timeline.h"
 
 namespace mien::studio {
@@ -119,40 +122,78 @@ void jump_to_key(AppState& s, int dir) {
   }
 }
 
+constexpr float kPlayWidth = 58, kFpsWidth = 78, kInterpWidth = 82;
+
+// Where the playhead is: time, frame, keys and the curve drawn on the lane.
+std::string playhead_info(const AppState& s) {
+  const auto& keys = s.doc.animation.keys;
+  const LaneCurve& curve = lane_curve(s.doc.animation);
+  const std::string curve_name = curve.weight >= 0 && curve.weight < static_cast<int>(s.db->weight_names.size())
+                                     ? "  |  curve: " + s.db->weight_names[curve.weight]
+                                     : "";
+  char info[160];
+  std::snprintf(info, sizeof info, "%.2f s  frame %d  |  %zu key%s%s", s.timeline.playhead,
+                frame_of(s.timeline.playhead, s.doc.animation.fps), keys.size(), keys.size() == 1 ? "" : "s",
+                curve_name.c_str());
+  return info;
+}
+
+// The header's items left to right (play … interpolation, then the playhead's info), pixels.
+std::vector<float> header_widths(const AppState& s) {
+  return {kPlayWidth,         button_width("Set key"), button_width("Delete"), checkbox_width("Auto-key"),
+          checkbox_width("Loop"), kFpsWidth,           kInterpWidth,           ImGui::CalcTextSize(playhead_info(s).c_str()).x};
+}
+
+// The rows the header wraps to in `avail` pixels, by the rule same_line_if_fits applies: an
+// item continues its row when it ends left of the right edge.
+int header_rows(const std::vector<float>& widths, float avail) {
+  const float gap = ImGui::GetStyle().ItemSpacing.x;
+  int rows = 1;
+  float right = 0;
+  for (size_t i = 0; i < widths.size(); ++i) {
+    if (i > 0 && right + gap + widths[i] < avail) right += gap + widths[i];
+    else rows += i > 0, right = widths[i];
+  }
+  return rows;
+}
+
 void draw_controls(AppState& s) {
   TimelineUi& ui = s.timeline;
   Animation& a = s.doc.animation;
-  if (ImGui::Button(ui.playing ? "Pause" : "Play", ImVec2(58, 0))) guarded(s, [&] { toggle_playback(s); });
+  // Each item continues the row only when it fits (timeline_height gave the rows it wraps to),
+  // so a narrow window cuts nothing off.
+  const std::vector<float> w = header_widths(s);
+  if (ImGui::Button(ui.playing ? "Pause" : "Play", ImVec2(kPlayWidth, 0))) guarded(s, [&] { toggle_playback(s); });
   remember(s, "timeline/play");
   if (ImGui::IsItemHovered()) ImGui::SetTooltip("Play / pause (Space)");
-  ImGui::SameLine();
+  same_line_if_fits(w[1]);
   if (ImGui::Button("Set key")) guarded(s, [&] { set_key(s); });
   remember(s, "timeline/setkey");
   if (ImGui::IsItemHovered()) ImGui::SetTooltip("Key the current pose (portrait, pins, weights) at the playhead (K)");
-  ImGui::SameLine();
+  same_line_if_fits(w[2]);
   const bool any = !ui.selected.empty();
   if (!any) ImGui::BeginDisabled();
   if (ImGui::Button("Delete")) guarded(s, [&] { delete_keys(s, ui.selected); });
   if (!any) ImGui::EndDisabled();
   remember(s, "timeline/delete");
-  ImGui::SameLine();
+  same_line_if_fits(w[3]);
   ImGui::Checkbox("Auto-key", &ui.auto_key);
   remember(s, "timeline/autokey");
   if (ImGui::IsItemHovered()) ImGui::SetTooltip("Every edit of the pose keys itself at the playhead");
-  ImGui::SameLine();
+  same_line_if_fits(w[4]);
   ImGui::Checkbox("Loop", &ui.loop);
   remember(s, "timeline/loop");
-  ImGui::SameLine();
+  same_line_if_fits(w[5]);
   int rate = static_cast<int>(std::find(std::begin(kTimelineRates), std::end(kTimelineRates), a.fps) - std::begin(kTimelineRates));
-  ImGui::SetNextItemWidth(78);
+  ImGui::SetNextItemWidth(kFpsWidth);
   if (ImGui::Combo("##fps", &rate, "24 fps\0" "30 fps\0" "60 fps\0") && rate >= 0 && rate < 3)
     guarded(s, [&] { set_fps(s, kTimelineRates[rate]); });
   remember(s, "timeline/fps");
-  ImGui::SameLine();
+  same_line_if_fits(w[6]);
   // The interpolation of the selected keys (the segment after each).
   int mode = any && ui.selected[0] < static_cast<int>(a.keys.size()) ? static_cast<int>(a.keys[ui.selected[0]].interp) : 0;
   if (!any) ImGui::BeginDisabled();
-  ImGui::SetNextItemWidth(82);
+  ImGui::SetNextItemWidth(kInterpWidth);
   if (ImGui::Combo("##interp", &mode, "cubic\0" "linear\0" "step\0"))
     guarded(s, [&] { set_interp(s, ui.selected, static_cast<Interp>(mode)); });
   if (!any) ImGui::EndDisabled();
@@ -160,6 +201,16 @@ void draw_controls(AppState& s) {
   if (ImGui::IsItemHovered(ImGuiHoveredFlags_AllowWhenDisabled))
     ImGui::SetTooltip("How the weights travel from the selected keys to the next: cubic (monotone, never\n"
                       "overshoots a key), linear, or step (hold until the next key)");
+  // The playhead's info in the header, at its row's right end: over the ruler it hid its ticks.
+  const float right = ImGui::GetItemRectMax().x + ImGui::GetStyle().ItemSpacing.x + w[7];
+  const float edge = ImGui::GetWindowPos().x + ImGui::GetWindowContentRegionMax().x;
+  if (right < edge) {
+    ImGui::SameLine();
+    ImGui::SetCursorScreenPos(ImVec2(edge - w[7], ImGui::GetCursorScreenPos().y));
+  }
+  ImGui::AlignTextToFramePadding();
+  ImGui::TextUnformatted(playhead_info(s).c_str());
+  remember(s, "timeline/info");
 }
 
 void draw_track(AppState& s) {
@@ -241,18 +292,6 @@ void draw_track(AppState& s) {
       if (x + 3 + ImGui::CalcTextSize(label).x < p0.x + w) dl->AddText(ImVec2(x + 3, p0.y + 1), kTickText, label);
     }
   }
-  {  // where the playhead is, over the ruler's right end
-    char info[160];
-    const std::string curve_name = curve.weight >= 0 && curve.weight < static_cast<int>(s.db->weight_names.size())
-                                       ? "  |  curve: " + s.db->weight_names[curve.weight]
-                                       : "";
-    std::snprintf(info, sizeof info, "%.2f s  frame %d  |  %zu key%s%s", ui.playhead, frame_of(ui.playhead, fps),
-                  keys.size(), keys.size() == 1 ? "" : "s", curve_name.c_str());
-    const ImVec2 ts = ImGui::CalcTextSize(info);
-    const ImVec2 at(p0.x + w - ts.x - 8, p0.y + 1);
-    dl->AddRectFilled(ImVec2(at.x - 6, p0.y), ImVec2(p0.x + w, at.y + ts.y), kTrack, 4);
-    dl->AddText(at, IM_COL32(200, 204, 214, 255), info);
-  }
   dl->AddLine(ImVec2(m.x0, cy), ImVec2(m.x0 + m.w, cy), kTick, 1.0f);
   if (curve.weight >= 0) {
     std::vector<ImVec2> pts;
@@ -285,7 +324,10 @@ void draw_track(AppState& s) {
 
 }  // namespace
 
-float timeline_height() { return kTrackHeight + ImGui::GetFrameHeightWithSpacing() + 2 * ImGui::GetStyle().ItemSpacing.y; }
+float timeline_height(const AppState& s, float width) {
+  return kTrackHeight + header_rows(header_widths(s), width) * ImGui::GetFrameHeightWithSpacing() +
+         2 * ImGui::GetStyle().ItemSpacing.y;
+}
 
 void draw_timeline(AppState& s) {
   guarded(s, [&] {

@@ -376,6 +376,93 @@ TEST_F(StudioTest, ErrorsShowInADialogAndTheAppKeepsRunning) {
   EXPECT_NE(state_json(s)["error"].get<std::string>().find(bad), std::string::npos) << state_json(s)["error"];
 }
 
+// The dialog said "Nothing was changed" under every error, also under a session opened without
+// one of its faces, which had replaced the portrait and faces: it says so now, and Ctrl+Z does
+// bring them back. An error that changed nothing still says that.
+TEST_F(StudioTest, TheErrorDialogSaysNothingChangedOnlyWhenNothingDid) {
+  const std::string dir = (fs::temp_directory_path() / ("mien_studio_outcome_" + std::to_string(::getpid()))).string();
+  fs::create_directories(dir);
+  write_file_atomic(dir + "/not_session.json", "[1, 2, 3]");
+  const Document before = s.doc;
+  guarded(s, [&] { open_session(s, dir + "/not_session.json"); });
+  ASSERT_FALSE(s.error.empty());
+  EXPECT_TRUE(s.doc == before);
+  EXPECT_NE(error_outcome_text(s).find("Nothing was changed"), std::string::npos) << error_outcome_text(s);
+  EXPECT_EQ(state_json(s)["error_outcome"], error_outcome_text(s));
+  s.error.clear();
+
+  // A session of a moved portrait, the default face and a character whose mesh is gone.
+  nlohmann::json j = session_json(s);
+  j["portrait"][0] = j["portrait"][0].get<double>() + 0.5;
+  j["faces"].push_back({{"name", "Gone"}, {"identity", j["faces"][0]["identity"]}, {"character", dir + "/gone.obj"}});
+  write_file_atomic(dir + "/partial.json", j.dump());
+  guarded(s, [&] { open_session(s, dir + "/partial.json"); });
+  ASSERT_NE(s.error.find("opened without face 'Gone'"), std::string::npos) << s.error;
+  ASSERT_FALSE(s.doc == before) << "the rest of the session is open";
+  const std::string outcome = error_outcome_text(s);
+  EXPECT_EQ(outcome.find("Nothing was changed"), std::string::npos) << outcome;
+  EXPECT_NE(outcome.find("rest of the session was opened"), std::string::npos) << outcome;
+  EXPECT_EQ(state_json(s)["error_outcome"], outcome);
+  ui.frame(s);
+  EXPECT_TRUE(ImGui::IsPopupOpen("", ImGuiPopupFlags_AnyPopupId | ImGuiPopupFlags_AnyPopupLevel));
+  ASSERT_TRUE(undo(s));
+  EXPECT_TRUE(s.doc.portrait == before.portrait && s.doc.faces == before.faces) << "what the dialog promises";
+  // The next error that changes nothing says so again (the outcome is not left over).
+  guarded(s, [&] { open_session(s, dir + "/not_session.json"); });
+  EXPECT_NE(error_outcome_text(s).find("Nothing was changed"), std::string::npos) << error_outcome_text(s);
+  fs::remove_all(dir);
+}
+
+// The trial's screenshots: at 1024x640 "Release region" and the timeline's interpolation menu
+// were cut off at their panels' edges, and at every size the timeline's "0.00 s frame 0 | 0 keys"
+// sat on its ruler. At each size every toolbar item lies inside its panel, above what the panel
+// shows, overlapping no other item, and the panels end above the status line.
+TEST_F(StudioTest, ToolbarsAndTimelineFitTheirPanelsAtSmallWindowSizes) {
+  const ImVec2 keep = ImGui::GetIO().DisplaySize;
+  for (const ImVec2 size : {ImVec2(1024, 640), ImVec2(1280, 800), ImVec2(900, 600)}) {
+    ImGui::GetIO().DisplaySize = size;
+    ui.frame(s);
+    ui.frame(s);
+    const std::string at = std::to_string(static_cast<int>(size.x)) + "x" + std::to_string(static_cast<int>(size.y));
+    auto inside_above = [&](const std::vector<std::string>& items, const std::string& below) {
+      ASSERT_TRUE(s.widgets.count(below)) << below << " at " << at;
+      const Rect b = s.widgets.at(below);
+      for (size_t i = 0; i < items.size(); ++i) {
+        ASSERT_TRUE(s.widgets.count(items[i])) << items[i] << " at " << at;
+        const Rect r = s.widgets.at(items[i]);
+        EXPECT_GE(r.x, b.x - 0.5f) << items[i] << " starts left of " << below << " at " << at;
+        EXPECT_LE(r.x + r.w, b.x + b.w + 0.5f) << items[i] << " is cut off at the right at " << at;
+        EXPECT_LE(r.y + r.h, b.y + 0.5f) << items[i] << " overlaps " << below << " at " << at;
+        for (size_t j = 0; j < i; ++j) {
+          const Rect q = s.widgets.at(items[j]);
+          const bool apart = r.x >= q.x + q.w - 0.5f || q.x >= r.x + r.w - 0.5f || r.y >= q.y + q.h - 0.5f ||
+                             q.y >= r.y + r.h - 0.5f;
+          EXPECT_TRUE(apart) << items[i] << " overlaps " << items[j] << " at " << at;
+        }
+      }
+    };
+    inside_above({"portrait/propagate", "portrait/scope", "portrait/symmetric", "portrait/nearest", "portrait/outline",
+                  "portrait/reset", "portrait/release"},
+                 "portrait/canvas");
+    inside_above({"faces/add", "faces/wireframe", "faces/markers", "faces/deformer", "faces/solver", "faces/frame",
+                  "faces/front"},
+                 "faces/view");
+    inside_above({"timeline/play", "timeline/setkey", "timeline/delete", "timeline/autokey", "timeline/loop",
+                  "timeline/fps", "timeline/interp", "timeline/info"},
+                 "timeline/track");
+    // The faces view ends above the timeline, the timeline and the portrait above the status line.
+    const Rect track = s.widgets.at("timeline/track"), status = s.widgets.at("status/line");
+    EXPECT_LE(s.widgets.at("faces/view").y + s.widgets.at("faces/view").h, s.widgets.at("timeline/play").y + 0.5f) << at;
+    EXPECT_LE(track.y + track.h, status.y + 0.5f) << "the timeline is cut by the status line at " << at;
+    const Rect canvas = s.widgets.at("portrait/canvas");
+    EXPECT_LE(canvas.y + canvas.h, status.y + 0.5f) << at;
+    const Rect caption = s.widgets.at("portrait/caption");  // "0 selected, 0 pinned | propagation: region"
+    EXPECT_LE(caption.x + caption.w, canvas.x + canvas.w) << "the canvas's caption is cut off at " << at;
+    EXPECT_LE(status.y + status.h, size.y + 0.5f) << "the status line is cut at " << at;
+  }
+  ImGui::GetIO().DisplaySize = keep;
+}
+
 // --script mode prints an error and clears it so the script goes on; the state file (e2e checks)
 // and the dialog (screenshots) still have it.
 TEST_F(StudioTest, ScriptModeKeepsTheLastErrorForTheStateAndTheDialog) {
