@@ -178,10 +178,13 @@ TEST(RefineTest, PlainQueriesAreUnchangedByTheEditOptions) {
   old.placed_prior = 1;
   old.local_prior = false;
   old.follow_past_data = false;
-  const RefineSolver a(db, default_kit()), b(db, default_kit(), old);
+  RefineOptions exact;
+  exact.exact_edits = true;  // edits only: a plain query keeps the sweeps, far or not
+  const RefineSolver a(db, default_kit()), b(db, default_kit(), old), c(db, default_kit(), exact);
   const MotionFrames test = default_frames().select_take(3, true);
   for (int i = 0; i < test.size(); i += 400) {
     const Match ma = a.solve(test.portraits.row(i)), mb = b.solve(test.portraits.row(i));
+    EXPECT_EQ(ma.expression, c.solve(test.portraits.row(i)).expression) << i;
     if (ma.far) continue;  // past the data the default follows the portrait (tested below)
     EXPECT_LT((ma.expression - mb.expression).cwiseAbs().maxCoeff(), 1e-12) << i;
   }
@@ -358,4 +361,77 @@ TEST(RefineTest, WithBothEyesPlacedOrPredictedTheMouthDoesNotMoveTheGaze) {
   std::printf("gaze change from another frame's mouth, both eyes placed or predicted: %.3f at most (%d pairs)\n", worst, tried);
   ASSERT_GE(tried, 5);
   EXPECT_LT(worst, 0.05);
+}
+
+// The antagonist term ρ·w_a·w_b makes an edit's QP non-convex, and the solver's 60 sweeps stop short
+// of the minimum on an ill-conditioned H: its answer depended on the weights' order (docs/ACCURACY.md,
+// probes' ninth round). minimise_box_qp is checked against a brute-force grid over the box (the
+// global minimum is no higher than the best grid point) and against itself with the weights
+// renumbered; coordinate descent to convergence from the start (what the sweeps do) lands in a worse
+// local minimum on some of the same problems, so the grid check can fail.
+TEST(RefineTest, BoxQpFindsTheGlobalMinimumWhateverTheWeightsOrder) {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> n01;
+  std::uniform_real_distribution<double> u01;
+  const int E = 5, G = 17;  // 17^5 grid points
+  const std::vector<std::pair<int, int>> pairs = {{0, 1}, {2, 3}};
+  int descent_worse = 0;
+  for (int trial = 0; trial < 12; ++trial) {
+    Eigen::MatrixXd A(8, E);
+    for (int r = 0; r < A.rows(); ++r)
+      for (int c = 0; c < E; ++c) A(r, c) = n01(rng) * (c == 4 ? 0.05 : 1.0);  // one weak direction
+    const Eigen::MatrixXd H = A.transpose() * A + 0.01 * Eigen::MatrixXd::Identity(E, E);
+    Eigen::VectorXd g(E);
+    for (int c = 0; c < E; ++c) g(c) = H.row(c).sum() * u01(rng);  // minima inside and on the box
+    double rho = 0;
+    for (auto [a, b] : pairs) rho = std::max(rho, 2 * std::sqrt(H(a, a) * H(b, b)) + std::abs(H(a, b)));
+    auto f = [&](const Eigen::VectorXd& w) {
+      double s = 0.5 * w.dot(H * w) - g.dot(w);
+      for (auto [a, b] : pairs) s += rho * w(a) * w(b);
+      return s;
+    };
+    const Eigen::VectorXd start = Eigen::VectorXd::Constant(E, 0.5);
+    const Eigen::VectorXd w = minimise_box_qp(H, g, start, pairs, rho);
+    ASSERT_GE(w.minCoeff(), 0.0);
+    ASSERT_LE(w.maxCoeff(), 1.0);
+    double grid = 1e300;
+    Eigen::VectorXd v(E);
+    for (int k = 0; k < std::pow(G, E); ++k) {
+      for (int c = 0, m = k; c < E; ++c, m /= G) v(c) = (m % G) / double(G - 1);
+      grid = std::min(grid, f(v));
+    }
+    EXPECT_LE(f(w), grid + 1e-9) << "trial " << trial;
+    // Renumbered weights (reversed): the same minimum.
+    Eigen::MatrixXd Hr = H.reverse();
+    const Eigen::VectorXd gr = g.reverse(), sr = start.reverse();
+    std::vector<std::pair<int, int>> pr;
+    for (auto [a, b] : pairs) pr.emplace_back(E - 1 - b, E - 1 - a);
+    const Eigen::VectorXd wr = minimise_box_qp(Hr, gr, sr, pr, rho).reverse();
+    EXPECT_LT((wr - w).cwiseAbs().maxCoeff(), 1e-6) << "trial " << trial;
+    // Coordinate descent from the start, to convergence.
+    Eigen::MatrixXd Hf = H;
+    for (auto [a, b] : pairs) Hf(a, b) += rho, Hf(b, a) += rho;
+    Eigen::VectorXd d = start;
+    for (int sweep = 0; sweep < 5000; ++sweep)
+      for (int i = 0; i < E; ++i) d(i) = std::clamp(d(i) - (Hf.row(i).dot(d) - g(i)) / Hf(i, i), 0.0, 1.0);
+    descent_worse += f(d) > f(w) + 1e-6;
+  }
+  EXPECT_GT(descent_worse, 0) << "no problem had a local minimum worse than the global one: the grid check tests nothing";
+  // Convex (no pairs): the KKT conditions hold.
+  Eigen::MatrixXd A = Eigen::MatrixXd::Random(6, E);
+  const Eigen::MatrixXd H = A.transpose() * A + 1e-3 * Eigen::MatrixXd::Identity(E, E);
+  const Eigen::VectorXd g = 3 * Eigen::VectorXd::Random(E);
+  const Eigen::VectorXd w = minimise_box_qp(H, g, Eigen::VectorXd::Zero(E));
+  const Eigen::VectorXd grad = H * w - g;
+  for (int i = 0; i < E; ++i) {
+    if (w(i) > 1e-9 && w(i) < 1 - 1e-9) {
+      EXPECT_NEAR(grad(i), 0.0, 1e-8) << i;
+    } else if (w(i) <= 1e-9) {
+      EXPECT_GE(grad(i), -1e-8) << i;
+    } else {
+      EXPECT_LE(grad(i), 1e-8) << i;
+    }
+  }
+  EXPECT_THROW(minimise_box_qp(H, g, Eigen::VectorXd::Zero(E), {{0, E}}, 1.0), InvalidInput);
+  EXPECT_THROW(minimise_box_qp(H, Eigen::VectorXd::Zero(E + 1), Eigen::VectorXd::Zero(E)), InvalidInput);
 }

@@ -331,6 +331,8 @@ void register_probes(CLI::App& app) {
                 "side, mouthLeft x mouthRight); 0 = off")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  c->add_option("--exact-edits", o->ro.exact_edits, "refine: solve edits to the global minimum, not 60 sweeps (0/1)")
+      ->capture_default_str();
   output(c->add_option("--markdown", o->markdown, "also write the table to a file"));
   output(c->add_option("--json", o->json, "also write every row as JSON"));
   implicit_paths(c, [](std::vector<NamedPath>& in, std::vector<NamedPath>&) { default_layout_inputs(in, "", ""); });

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <sstream>
 
 #include "mien/core/errors.h"
@@ -29,7 +30,17 @@ std::vector<int> points_with(const Layout& L, const std::string& curve, const st
   return out;
 }
 
+void count(std::vector<std::pair<std::string, int>>& v, const std::string& key) {
+  for (auto& [k, n] : v)
+    if (k == key) return void(++n);
+  v.emplace_back(key, 1);
+}
+
 }  // namespace
+
+bool probe_weak(const ProbeTrial& t) { return !(t.moved >= 0.9 * t.share); }
+bool probe_other_strong(const ProbeTrial& t) { return t.other > 0.5 * std::max(0.0, t.moved); }
+bool probe_leaks(const ProbeTrial& t) { return t.unrelated > 0.15; }
 
 std::string expression_group(const std::string& n) {
   for (const char* g : {"brow", "eye", "cheek", "nose", "jaw", "mouth"})
@@ -91,15 +102,38 @@ std::vector<Probe> default_probes(const Layout& L, const FaceKit& kit) {
   out.push_back(jaw);
   Probe press;
   press.name = "lips_pressed";
-  // The outer lip lines close in on the contact line: upper down, lower (`inward`) up, 2 mm each.
-  for (int i : points_with(L, "lip_outer", "upper")) press.points.push_back(i);
-  press.offset = {0, -0.2};
+  // The outer lip lines close in on the contact line along the kit's own rolls, 2 mm at each lip's
+  // centre: mouthRollUpper lowers the upper line 5.5 mm at the centre and 2.6 mm at the ends per
+  // unit, mouthRollLower lifts the lower line likewise, and mouthPress moves it < 1 mm. A uniform
+  // 2 mm (the eighth round's probe) is a shape none of them draws: the lines meet at the corners,
+  // so the lips thin most at the centre (as brow_down drags along the kit's browDown; ACCURACY.md,
+  // probes' ninth round).
+  {
+    const int ru = index_of(names, "mouthRollUpper"), rl = index_of(names, "mouthRollLower");
+    if (ru < 0 || rl < 0) throw InvalidInput("probes: the face kit has no mouthRollUpper or mouthRollLower");
+    const std::vector<int> up = points_with(L, "lip_outer", "upper"), lo = points_with(L, "lip_outer", "lower");
+    std::vector<int> both = up;
+    both.insert(both.end(), lo.begin(), lo.end());
+    std::vector<int> vs;
+    for (int i : both) vs.push_back(L.points[i].vertex);
+    const Eigen::MatrixXd R = kit.expression_basis(vs);  // 3 rows per point
+    // Scaled so the lip's largest vertical motion is 2 mm.
+    auto scale = [&](size_t from, size_t to, int col) {
+      double m = 0;
+      for (size_t k = from; k < to; ++k) m = std::max(m, std::abs(R(3 * k + 1, col)));
+      if (m <= 1e-9) throw InvalidInput("probes: the face kit's lip roll does not move the outer lip line");
+      return 0.2 / m;
+    };
+    const double su = scale(0, up.size(), ru), sl = scale(up.size(), both.size(), rl);
+    for (size_t k = 0; k < both.size(); ++k) {
+      const bool upper = k < up.size();
+      press.points.push_back(both[k]);
+      press.offsets.push_back((upper ? su : sl) * R.block<2, 1>(3 * k, upper ? ru : rl));
+    }
+  }
   // Pressing thins the lips: the press and roll shapes all do it.
   press.intended = {"mouthPress_L", "mouthPress_R", "mouthRollUpper", "mouthRollLower"};
   press.unrelated_groups = {"brow", "eye"};
-  press.inward = points_with(L, "lip_outer", "lower");
-  for (int i : press.inward) press.points.push_back(i);
-  std::sort(press.points.begin(), press.points.end());
   out.push_back(press);
   Probe pucker;
   pucker.name = "pucker";
@@ -126,6 +160,11 @@ Eigen::RowVectorXd probe_target(const Probe& p, const Layout& L, const Eigen::Ro
       n.replace(n.find("upper"), 5, "lower");
       t(2 * u + 1) = start(2 * point(L, n) + 1);
     }
+    return t;
+  }
+  if (!p.offsets.empty()) {
+    if (p.offsets.size() != p.points.size()) throw InvalidInput("probe " + p.name + ": one offset per point");
+    for (size_t k = 0; k < p.points.size(); ++k) t.segment<2>(2 * p.points[k]) += p.offsets[k].transpose();
     return t;
   }
   const bool pucker = !p.inward.empty() && p.offset.y() == 0;
@@ -212,7 +251,7 @@ ProbeTrial run_probe(const Probe& p, const Database& db, const Eigen::MatrixXd& 
     if (std::find(p.unrelated_groups.begin(), p.unrelated_groups.end(), g) == p.unrelated_groups.end()) continue;
     if (std::abs(dw(e)) > t.unrelated) t.unrelated = std::abs(dw(e)), t.unrelated_name = names[e];
   }
-  t.ok = t.moved >= 0.9 * t.share && t.other <= 0.5 * std::max(0.0, t.moved) && t.unrelated <= 0.15;
+  t.ok = !probe_weak(t) && !probe_other_strong(t) && !probe_leaks(t);
   return t;
 }
 
@@ -243,6 +282,13 @@ std::vector<ProbeRow> run_probes(const std::vector<Probe>& probes, const Databas
         if (t.share < 0.1) continue;  // already as far as the kit goes: nothing to ask for
         ++r.frames;
         r.frames_ok += t.ok;
+        r.failed_weak += probe_weak(t);
+        r.failed_other += probe_other_strong(t);
+        if (probe_leaks(t)) {
+          ++r.failed_leak;
+          count(r.leak_groups, expression_group(t.unrelated_name));
+          count(r.leak_shapes, t.unrelated_name);
+        }
         r.share_mean += t.share;
         r.moved_mean += t.moved;
         r.other_mean += t.other;
@@ -276,6 +322,32 @@ std::string probes_markdown(const std::vector<ProbeRow>& rows) {
   std::snprintf(b, sizeof b, "\nfrom neutral: %d of %zu probes do what was meant; from held-out frames: %d of %d trials\n",
                 ok_n, rows.size(), ok_f, frames);
   o << b;
+  if (frames > 0) o << "\nfailing held-out trials by kind:\n\n" << probe_failures_markdown(rows);
+  return o.str();
+}
+
+std::string probe_failures_markdown(const std::vector<ProbeRow>& rows) {
+  std::ostringstream o;
+  o << "| probe | propagation | held-out trials | failing | moved side weak | other side strong | leak | leak into (trials) |\n"
+       "|---|---|---:|---:|---:|---:|---:|---|\n";
+  int n = 0, f = 0, w = 0, s = 0, l = 0;
+  std::vector<std::pair<std::string, int>> groups;
+  auto list = [](std::vector<std::pair<std::string, int>> v) {
+    std::stable_sort(v.begin(), v.end(), [](const auto& a, const auto& b) { return a.second > b.second; });
+    std::string out;
+    for (const auto& [k, c] : v) out += (out.empty() ? "" : ", ") + k + " " + std::to_string(c);
+    return out;
+  };
+  for (const auto& r : rows) {
+    const int failing = r.frames - r.frames_ok;
+    n += r.frames, f += failing, w += r.failed_weak, s += r.failed_other, l += r.failed_leak;
+    for (const auto& [g, c] : r.leak_groups)
+      for (int k = 0; k < c; ++k) count(groups, g);
+    if (failing == 0) continue;
+    o << "| " << r.probe << " | " << (r.propagation ? "on" : "off") << " | " << r.frames << " | " << failing << " | "
+      << r.failed_weak << " | " << r.failed_other << " | " << r.failed_leak << " | " << list(r.leak_shapes) << " |\n";
+  }
+  o << "| **all** | | " << n << " | " << f << " | " << w << " | " << s << " | " << l << " | " << list(groups) << " |\n";
   return o.str();
 }
 

@@ -22,6 +22,7 @@ struct Probe {
   std::vector<int> points;            ///< the portrait points the user drags.
   Eigen::Vector2d offset{0, 0};       ///< cm, portrait space (x to the subject's left).
   std::vector<int> inward;            ///< for pucker: these points move toward the midline by |offset.x|.
+  std::vector<Eigen::Vector2d> offsets;  ///< when given, one per point (cm), in place of offset and inward.
   bool close_lid = false;
   int side = 0;                       ///< +1 subject's left, −1 right, 0 both / the midline.
   std::vector<std::string> intended;  ///< expression names (moved side) the edit means.
@@ -58,6 +59,11 @@ struct ProbeTrial {
   std::string unrelated_name;  ///< which shape.
   bool ok = false;       ///< moved ≥ 0.9·share, other ≤ 0.5·moved, unrelated ≤ 0.15.
 };
+/// The three ways a trial fails: the moved side short of 0.9·share, the other side above half of
+/// the moved side, an unrelated shape past 0.15 (ok is none of them).
+bool probe_weak(const ProbeTrial& t);
+bool probe_other_strong(const ProbeTrial& t);
+bool probe_leaks(const ProbeTrial& t);
 
 /// How a trial edits and solves: propagate(start, target, moved points) or move only those.
 /// The default is db.propagation.propagate / move_points; callers (the studio's settings, the
@@ -95,6 +101,11 @@ struct ProbeRow {
   int frames = 0;               ///< held-out frames tried (those where the share is ≥ 0.1).
   int frames_ok = 0;
   double share_mean = 0, moved_mean = 0, other_mean = 0, unrelated_mean = 0;  ///< over those frames.
+  /// Failing held-out trials by kind (a trial may fail in more than one way): the intended shapes
+  /// short of 0.9·share, the other side above half the moved side, an unrelated shape above 0.15…
+  int failed_weak = 0, failed_other = 0, failed_leak = 0;
+  /// …and the leaking trials by the leaking shape's group ("mouth", "jaw", …) and by shape.
+  std::vector<std::pair<std::string, int>> leak_groups, leak_shapes;
 };
 
 struct ProbeOptions {
@@ -110,5 +121,8 @@ std::vector<ProbeRow> run_probes(const std::vector<Probe>& probes, const Databas
 
 /// Markdown table of probe rows, and a summary line (trials passing).
 std::string probes_markdown(const std::vector<ProbeRow>& rows);
+/// Markdown table of the failing held-out trials by probe and kind (weak, other side, leak and into
+/// which group and shape), with totals; rows with no failure are left out.
+std::string probe_failures_markdown(const std::vector<ProbeRow>& rows);
 
 }  // namespace mien

@@ -15,6 +15,56 @@ namespace {
 [[gnu::target_clones("avx", "default")]] void add_scaled(double* r, const double* h, double d, Eigen::Index n) {
   for (Eigen::Index j = 0; j < n; ++j) r[j] += d * h[j];
 }
+
+// The convex box QP min ½wᵀHw − gᵀw over [0,1]^E (H positive definite) with the `zero` weights held
+// at 0, to its KKT point: projected Newton (Bertsekas 1982) from w, exact on the free set, with a
+// projected line search; a Gauss–Seidel sweep (always a descent) when the step does not descend.
+Eigen::VectorXd convex_box_qp(const Eigen::MatrixXd& H, const Eigen::VectorXd& g, Eigen::VectorXd w,
+                              const std::vector<char>& zero) {
+  const Eigen::Index E = g.size();
+  for (Eigen::Index i = 0; i < E; ++i) w(i) = zero[i] ? 0.0 : std::clamp(w(i), 0.0, 1.0);
+  auto f = [&](const Eigen::VectorXd& v) { return 0.5 * v.dot(H * v) - g.dot(v); };
+  const double tol = 1e-10 * std::max(1.0, g.cwiseAbs().maxCoeff());
+  for (int it = 0; it < 200; ++it) {
+    const Eigen::VectorXd grad = H * w - g;
+    std::vector<int> F;
+    double kkt = 0;
+    for (Eigen::Index i = 0; i < E; ++i) {
+      if (zero[i]) continue;
+      // ε-active bounds (Bertsekas): a weight at or next to a bound its gradient pushes it past stays there.
+      const bool at_lo = w(i) <= 1e-12 && grad(i) > 0, at_hi = w(i) >= 1 - 1e-12 && grad(i) < 0;
+      if (at_lo || at_hi) continue;
+      F.push_back(static_cast<int>(i));
+      kkt = std::max(kkt, std::abs(grad(i)));
+    }
+    if (kkt <= tol) break;
+    Eigen::MatrixXd HF(F.size(), F.size());
+    Eigen::VectorXd gF(F.size());
+    for (size_t a = 0; a < F.size(); ++a) {
+      gF(a) = grad(F[a]);
+      for (size_t b = 0; b < F.size(); ++b) HF(a, b) = H(F[a], F[b]);
+    }
+    const Eigen::VectorXd d = HF.ldlt().solve(-gF);
+    const double f0 = f(w);
+    bool stepped = false;
+    for (double t = 1; t > 1e-8 && !stepped; t *= 0.5) {
+      Eigen::VectorXd wn = w;
+      for (size_t a = 0; a < F.size(); ++a) wn(F[a]) = std::clamp(w(F[a]) + t * d(a), 0.0, 1.0);
+      if (f(wn) <= f0 + 1e-4 * grad.dot(wn - w) && f(wn) < f0) w = wn, stepped = true;
+    }
+    if (!stepped) {
+      Eigen::VectorXd r = grad;
+      double change = 0;
+      for (Eigen::Index i = 0; i < E; ++i) {
+        if (zero[i]) continue;
+        const double wi = std::clamp(w(i) - r(i) / H(i, i), 0.0, 1.0), dd = wi - w(i);
+        if (dd != 0) r += dd * H.col(i), w(i) = wi, change = std::max(change, std::abs(dd));
+      }
+      if (change < 1e-14) break;
+    }
+  }
+  return w;
+}
 }  // namespace
 
 SolverKind parse_solver(const std::string& s) {
@@ -230,29 +280,39 @@ Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const 
         H(l, r) -= opt_.gaze_conjugate, H(r, l) -= opt_.gaze_conjugate;
       }
   }
-  if (!placed.empty() && opt_.antagonist_weight > 0)
-    for (auto [a, b] : antagonist_pairs_) {
-      // ρ w_a w_b (½wᵀHw counts each off-diagonal entry twice): a coordinate's own curvature is
-      // unchanged, so each Gauss–Seidel step below still minimises exactly along its weight.
-      H(a, b) += opt_.antagonist_weight, H(b, a) += opt_.antagonist_weight;
-    }
+  // The sweeps below stop after max_sweeps, short of the minimum on this ill-conditioned H (smallest
+  // eigenvalue ~0.01), so an edit's answer depends on the sweep order, and the antagonist term makes
+  // it non-convex. exact_edits solves edits to the global minimum instead (minimise_box_qp); not the
+  // default: the probes were tuned on the sweeps, which stop near the prior, and lose 8 of 30 with
+  // the exact minimum (docs/ACCURACY.md, probes' ninth round). Plain queries always take the sweeps.
+  const bool exact = !placed.empty() && opt_.exact_edits;
+  const std::vector<std::pair<int, int>> no_pairs;
+  const auto& antagonists = exact && opt_.antagonist_weight > 0 ? antagonist_pairs_ : no_pairs;
+  if (!exact && !placed.empty() && opt_.antagonist_weight > 0)
+    for (auto [a, b] : antagonist_pairs_) H(a, b) += opt_.antagonist_weight, H(b, a) += opt_.antagonist_weight;
   Eigen::VectorXd w = prior.cwiseMax(0.0).cwiseMin(1.0);
   std::vector<double> penalty(pairs_.size(), 0.0);
   for (int round = 0; round < 4; ++round) {
-    // Projected Gauss–Seidel on ½wᵀHw − gᵀw over the box [0,1]^E; r = Hw − g kept current.
-    Eigen::VectorXd r = H * w - g;
-    for (int sweep = 0; sweep < opt_.max_sweeps; ++sweep) {
-      double change = 0;
-      for (Eigen::Index i = 0; i < E; ++i) {
-        const double wi = std::clamp(w(i) - r(i) / H(i, i), 0.0, 1.0);
-        const double d = wi - w(i);
-        if (d != 0) {
-          add_scaled(r.data(), H.col(i).data(), d, E);
-          w(i) = wi;
-          change = std::max(change, std::abs(d));
+    if (exact) {
+      w = minimise_box_qp(H, g, w, antagonists, opt_.antagonist_weight);
+    } else {
+      // Projected Gauss–Seidel on ½wᵀHw − gᵀw (+ ρ·w_a·w_b for each antagonist pair in an edit: it adds
+      // ρ to H's two off-diagonal entries and leaves each weight's own curvature, so each step still
+      // minimises exactly along its weight) over the box [0,1]^E; r = Hw − g kept current.
+      Eigen::VectorXd r = H * w - g;
+      for (int sweep = 0; sweep < opt_.max_sweeps; ++sweep) {
+        double change = 0;
+        for (Eigen::Index i = 0; i < E; ++i) {
+          const double wi = std::clamp(w(i) - r(i) / H(i, i), 0.0, 1.0);
+          const double d = wi - w(i);
+          if (d != 0) {
+            add_scaled(r.data(), H.col(i).data(), d, E);
+            w(i) = wi;
+            change = std::max(change, std::abs(d));
+          }
         }
+        if (change < 1e-7) break;
       }
-      if (change < 1e-7) break;
     }
     // Penalise each eyelid or lip pair that crosses (harder each round), and solve again.
     const Eigen::RowVectorXd p = portrait_of_weights(w);
@@ -408,6 +468,51 @@ Match match_local_ridge(const Database& db, const Eigen::RowVectorXd& q, int K, 
   const Eigen::MatrixXd beta = ldlt.solve(X.transpose() * Y);
   m.markers = ym + (c - xm) * beta;
   return m;
+}
+
+Eigen::VectorXd minimise_box_qp(const Eigen::MatrixXd& H, const Eigen::VectorXd& g, const Eigen::VectorXd& start,
+                                const std::vector<std::pair<int, int>>& antagonists, double rho) {
+  const Eigen::Index E = g.size();
+  if (H.rows() != E || H.cols() != E || start.size() != E) throw InvalidInput("box QP: H, g and the start differ in size");
+  for (auto [a, b] : antagonists)
+    if (a < 0 || b < 0 || a >= E || b >= E || a == b) throw InvalidInput("box QP: an antagonist pair is out of range");
+  const int k = rho > 0 ? static_cast<int>(antagonists.size()) : 0;
+  if (k > 16) throw InvalidInput("box QP: more than 16 antagonist pairs");
+  auto f = [&](const Eigen::VectorXd& v) {
+    double s = 0.5 * v.dot(H * v) - g.dot(v);
+    for (int j = 0; j < k; ++j) s += rho * v(antagonists[j].first) * v(antagonists[j].second);
+    return s;
+  };
+  // The term ρ·w_a·w_b makes the problem non-convex, but with one weight of each pair held at 0 it
+  // vanishes and what is left is convex: the best of those 2^k exact solves is the global minimum
+  // among solutions where no antagonists co-activate…
+  Eigen::VectorXd best;
+  double best_f = 0;
+  for (int mask = 0; mask < (1 << k); ++mask) {
+    std::vector<char> zero(E, 0);
+    for (int j = 0; j < k; ++j) zero[(mask >> j & 1) ? antagonists[j].second : antagonists[j].first] = 1;
+    const Eigen::VectorXd w = convex_box_qp(H, g, start, zero);
+    const double fw = f(w);
+    if (best.size() == 0 || fw < best_f - 1e-12) best = w, best_f = fw;
+  }
+  if (k == 0) return best;
+  // …and from there, coordinate descent on the whole objective lets a pair co-activate where the fit
+  // wants it enough (each step minimises exactly along its weight: the term leaves the diagonal as it is).
+  Eigen::MatrixXd Hr = H;
+  for (int j = 0; j < k; ++j) {
+    const auto [a, b] = antagonists[j];
+    Hr(a, b) += rho, Hr(b, a) += rho;
+  }
+  Eigen::VectorXd w = best, r = Hr * w - g;
+  for (int sweep = 0; sweep < 2000; ++sweep) {
+    double change = 0;
+    for (Eigen::Index i = 0; i < E; ++i) {
+      const double wi = std::clamp(w(i) - r(i) / Hr(i, i), 0.0, 1.0), d = wi - w(i);
+      if (d != 0) r += d * Hr.col(i), w(i) = wi, change = std::max(change, std::abs(d));
+    }
+    if (change < 1e-12) break;
+  }
+  return w;
 }
 
 }  // namespace mien

@@ -80,11 +80,27 @@ struct RefineOptions {
                                                                   {"mouthLeft", "mouthRight"}};
   /// …its weight (weight² units, like λ; 0: off). Measured by `mien probes`.
   double antagonist_weight = 3.0;
+  /// Deliberate edits: solve to the global minimum (minimise_box_qp) instead of max_sweeps
+  /// Gauss–Seidel sweeps from the prior, which stop short and so depend on the weights' order (by up
+  /// to 0.36 in a probe's intended weight). Off by default: the edit options above were tuned on the
+  /// sweeps, and the exact minimum of the same objective does less of what was meant (19 of 30 probes
+  /// from the neutral instead of 28: the gaze drifts under a closing lid; docs/ACCURACY.md, ninth round).
+  bool exact_edits = false;
 };
 
 /// The points of the regions holding a placed point that are not placed themselves: what a
 /// drag with propagation off leaves stale (RefineOptions::stale_weight). Indices ascending.
 std::vector<int> stale_points(const Layout& portrait, const std::vector<int>& placed);
+
+/// Minimises ½wᵀHw − gᵀw + ρ·Σ w_a·w_b (the sum over the antagonist pairs (a, b)) over [0,1]^E,
+/// H symmetric positive definite: exact convex solves with one weight of each pair held at 0 (2^pairs
+/// of them; the best one), then coordinate descent on the whole objective from it. The result is the
+/// global minimum whenever the minimum has a weight of each pair at 0 (without pairs, always); else a
+/// local minimum no higher than the best of those. Independent of the weights' order; `start` only
+/// warms the solves.
+/// Throws InvalidInput on mismatched sizes or a pair out of range.
+Eigen::VectorXd minimise_box_qp(const Eigen::MatrixXd& H, const Eigen::VectorXd& g, const Eigen::VectorXd& start,
+                                const std::vector<std::pair<int, int>>& antagonists = {}, double rho = 0);
 
 /// The refine solver for a database built on a face kit: the portrait of the default face is
 /// p(w) = p0 + Bp·w, so fitting w to a query is a small (E-dimensional) quadratic program.
