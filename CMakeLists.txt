@@ -52,7 +52,8 @@ find_package(dlib REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
 add_library(mien_landmarks STATIC ${PROJECT_SOURCE_DIR}/src/mien/landmarks/landmarks.cpp
-  ${PROJECT_SOURCE_DIR}/src/mien/landmarks/mesh_landmarks.cpp ${PROJECT_SOURCE_DIR}/src/mien/landmarks/image_io.cpp)
+  ${PROJECT_SOURCE_DIR}/src/mien/landmarks/mesh_landmarks.cpp ${PROJECT_SOURCE_DIR}/src/mien/landmarks/image_io.cpp
+  ${PROJECT_SOURCE_DIR}/src/mien/landmarks/exif.cpp)
 add_library(mien::landmarks ALIAS mien_landmarks)
 target_link_libraries(mien_landmarks PUBLIC mien::core PRIVATE dlib::dlib PkgConfig::STB)
 

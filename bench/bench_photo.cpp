@@ -61,6 +61,26 @@ void BM_PhotoEyes1MP(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(measure_eyes(f.image, f.landmarks));
 }
 
+// A 1-MP image with no face (a grey ramp with deterministic noise; HOG's cost hardly depends on
+// the content): as given only (arg 0), and with the three turns tried after it (arg 1, the
+// default): what a faceless photo or frame costs since Session 10.
+void BM_PhotoDetectNoFace1MP(benchmark::State& state) {
+  const PhotoFixture& f = photo_fixture();
+  static const RgbImage blank = [] {
+    RgbImage im(1024, 1024);
+    std::uint32_t r = 12345;
+    for (int y = 0; y < im.height; ++y)
+      for (int x = 0; x < im.width; ++x) {
+        r = r * 1664525u + 1013904223u;
+        const int v = (x + y) / 8 + static_cast<int>(r >> 28);
+        std::fill_n(im.at(x, y), 3, static_cast<std::uint8_t>(v));
+      }
+    return im;
+  }();
+  for (auto _ : state)
+    if (f.detector.detect(blank, 640.0 * 480.0, state.range(0) != 0)) state.SkipWithError("a face in the blank image");
+}
+
 // The whole route, as mien photo runs it.
 void BM_PhotoDetectAndFit1MP(benchmark::State& state) {
   const PhotoFixture& f = photo_fixture();
@@ -73,6 +93,7 @@ void BM_PhotoDetectAndFit1MP(benchmark::State& state) {
 }  // namespace
 
 BENCHMARK(BM_PhotoDetect1MP)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PhotoDetectNoFace1MP)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PhotoEyes1MP)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_PhotoFit)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PhotoDetectAndFit1MP)->Unit(benchmark::kMillisecond);

@@ -103,7 +103,9 @@ void cmd_photo(CLI::App& app) {
       "fitted to them jointly (the jaw points slide along the face outline); writes them as the 52 ARKit\n"
       "weights (--out-weights, Live Link Face CSV), the starting portrait, the fitted points and OBJs.\n"
       "--frames fits a folder of frames into one take, smoothed in time (a video: ffmpeg -i in.mp4\n"
-      "-vf fps=30 DIR/%05d.png). docs/PHOTO.md");
+      "-vf fps=30 DIR/%05d.png). Pixel coordinates (--out-fit, --out-overlay) are in the image upright\n"
+      "as a viewer shows it: a JPEG's EXIF Orientation tag (a phone's sideways photo) is applied first.\n"
+      "No face found: the image is tried turned 90°, 270° and 180° (the points stay in its own pixels). docs/PHOTO.md");
   auto data = std::make_shared<std::string>(default_data_dir());
   auto image = std::make_shared<std::string>(), db_path = std::make_shared<std::string>();
   auto frames = std::make_shared<std::string>(), neutral = std::make_shared<std::string>();
@@ -184,7 +186,8 @@ void cmd_photo(CLI::App& app) {
       return;
     }
 
-    const RgbImage im = read_image(*image);
+    const ImageFile file = read_image_file(*image);
+    const RgbImage& im = file.image;
     t0 = std::chrono::steady_clock::now();
     const auto f = detector.detect(im);
     const double detect_ms = ms_since(t0);
@@ -195,8 +198,15 @@ void cmd_photo(CLI::App& app) {
     const double fit_ms = ms_since(t0);
     const DetectTimings& dt = detector.last_timings();
     const Eigen::Vector3d a = fit.angles_deg();
-    std::cout << std::fixed << std::setprecision(1) << *image << ": " << im.width << "×" << im.height << ", "
-              << f->faces_found << " face(s), the largest " << std::lround(f->box.sizes().x()) << " px wide\n"
+    static const char* kShown[9] = {"", "", "mirrored", "turned 180°", "flipped upside down", "mirrored and turned 90° anticlockwise",
+                                    "turned 90° clockwise", "mirrored and turned 90° clockwise", "turned 90° anticlockwise"};
+    std::cout << std::fixed << std::setprecision(1) << *image << ": " << im.width << "×" << im.height
+              << (file.orientation != 1 ? std::string(" as shown (EXIF orientation ") + std::to_string(file.orientation) + ": " +
+                                              kShown[file.orientation] + " from the pixels as stored)"
+                                        : std::string())
+              << ", " << f->faces_found << " face(s)"
+              << (f->turn ? std::string(" found with the image turned ") + std::to_string(90 * f->turn) + "° clockwise" : std::string())
+              << ", the largest " << std::lround(f->box.sizes().x()) << " px wide\n"
               << "head: yaw " << a[0] << "°, pitch " << a[1] << "°, roll " << a[2] << "°, scale "
               << std::setprecision(2) << fit.camera.scale << " px/cm\n"
               << "reprojection error: " << std::setprecision(4) << fit.reprojection << " of the outer-eye-corner distance\n"

@@ -63,6 +63,35 @@ p = list(csv.reader(open(t + "/p.csv")))
 assert len(p) == 2 and len(p[1]) == 142, (len(p), len(p[1]))
 PY
 
+# A phone's JPEG: Grace Hopper with an EXIF Orientation 6 tag written in (no tool needed), so it
+# is shown turned 90° clockwise (600×512, the face lying): read as shown, the face found with the
+# image turned 270° (it has no face as shown), and every coordinate in the image as shown: the
+# points are the upright photo's, (x, y) → (599 − y, x); the overlay is the shown image's height.
+python3 - "$hopper" "$t/hopper-exif6.jpg" <<'PY'
+import struct, sys
+d = open(sys.argv[1], "rb").read()
+assert d[:2] == b"\xff\xd8"
+tiff = b"II" + struct.pack("<HIH", 42, 8, 1) + struct.pack("<HHIHH", 0x0112, 3, 1, 6, 0) + struct.pack("<I", 0)
+body = b"Exif\0\0" + tiff
+open(sys.argv[2], "wb").write(d[:2] + b"\xff\xe1" + struct.pack(">H", len(body) + 2) + body + d[2:])
+PY
+"$mien" photo "$hopper" --db "$t/apfel.db" --out-fit "$t/fit_up.csv" > /dev/null 2>&1
+"$mien" photo "$t/hopper-exif6.jpg" --db "$t/apfel.db" --out-fit "$t/fit6.csv" --out-overlay "$t/overlay6.png" > "$t/out6.txt" 2> /dev/null
+grep -q "600×512 as shown (EXIF orientation 6" "$t/out6.txt" || fail "EXIF orientation not reported: $(head -1 "$t/out6.txt")"
+grep -q "found with the image turned 270° clockwise" "$t/out6.txt" || fail "turn not reported: $(head -1 "$t/out6.txt")"
+python3 - "$t" <<'PY' || fail "EXIF-turned photo: coordinates not in the image as shown"
+import csv, struct, sys
+t = sys.argv[1]
+up = [[float(v) for v in r[1:]] for r in list(csv.reader(open(t + "/fit_up.csv")))[1:]]
+s6 = [[float(v) for v in r[1:]] for r in list(csv.reader(open(t + "/fit6.csv")))[1:]]
+d = max(abs(599 - a[1] - b[0]) + abs(a[0] - b[1]) for a, b in zip(up, s6))
+assert d < 0.01, d
+d = max(abs(599 - a[3] - b[2]) + abs(a[2] - b[3]) for a, b in zip(up, s6))
+assert d < 0.01, ("fitted", d)
+w, h = struct.unpack(">II", open(t + "/overlay6.png", "rb").read()[16:24])
+assert h == 512 and w > 600, (w, h)
+PY
+
 # --neutral: the photo read against itself as the person's rest face holds no expression (its
 # face shape and landmark offsets explain every landmark), though alone it smiles.
 "$mien" photo "$astronaut" --neutral "$astronaut" --db "$t/apfel.db" --out-weights "$t/wn.csv" > /dev/null 2> /dev/null \

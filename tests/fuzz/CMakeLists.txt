@@ -29,7 +29,7 @@ target_link_libraries(mien_fuzz_import PUBLIC mien_fuzz_core mien_fuzz_image ass
 # the kit as the studio does: facekit/appearance.cpp).
 add_library(mien_fuzz_anim STATIC ${S}/anim/anim.cpp ${S}/anim/export.cpp ${S}/anim/keys_json.cpp ${S}/facekit/appearance.cpp)
 target_link_libraries(mien_fuzz_anim PUBLIC mien_fuzz_db)
-add_library(mien_fuzz_image STATIC ${S}/landmarks/image_io.cpp ${CMAKE_CURRENT_SOURCE_DIR}/stb_impl.cpp)
+add_library(mien_fuzz_image STATIC ${S}/landmarks/image_io.cpp ${S}/landmarks/exif.cpp ${CMAKE_CURRENT_SOURCE_DIR}/stb_impl.cpp)
 # stb_image's JPEG bit reader (Debian's stb, stbi__grow_buffer_unsafe) shifts a 32-bit buffer by
 # 33 on some corrupt entropy data: found by fuzz_image on 2026-12-20, upstream's code, not
 # mien's. That one check is off for stb's own code so the smoke run keeps finding mien's bugs
@@ -68,6 +68,7 @@ mien_fuzz(fuzz_script mien_fuzz_studio)
 mien_fuzz(fuzz_import mien_fuzz_import)
 mien_fuzz(fuzz_keys mien_fuzz_anim)
 mien_fuzz(fuzz_image mien_fuzz_image)
+mien_fuzz(fuzz_exif mien_fuzz_image)
 
 # Seed corpora from the default data (face kit, takes, layouts): a plain sanitized program.
 add_executable(fuzz_seeds ${CMAKE_CURRENT_SOURCE_DIR}/make_seeds.cpp)

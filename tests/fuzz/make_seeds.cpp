@@ -11,6 +11,7 @@
 #include "mien/io/gltf.h"
 #include "mien/io/portrait_csv.h"
 #include "mien/core/image.h"
+#include "mien/landmarks/exif.h"
 
 #include <stb_image_write.h>
 
@@ -161,6 +162,14 @@ int main(int argc, char** argv) {
       put(out / "image/portrait.jpg", jpg);
       put(out / "image/portrait.bmp", bmp);
       put(out / "image/portrait.tga", tga);
+      // A phone's JPEGs: each EXIF orientation, both byte orders (fuzz_exif reads the same).
+      for (int o = 1; o <= 8; ++o)
+        for (const bool big : {false, true}) {
+          const std::string tagged = jpeg_with_orientation(jpg, o, big);
+          const std::string name = "portrait-exif" + std::to_string(o) + (big ? "-mm" : "-ii") + ".jpg";
+          put(out / "image" / name, tagged);
+          put(out / "exif" / name, tagged);
+        }
       put(out / "image/portrait.ppm", "P6\n64 48\n255\n" + std::string(im.rgb.begin(), im.rgb.end()));
     }
 

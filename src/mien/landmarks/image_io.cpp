@@ -11,6 +11,7 @@
 
 #include "mien/core/errors.h"
 #include "mien/io/file.h"
+#include "mien/landmarks/exif.h"
 
 namespace mien {
 namespace {
@@ -123,7 +124,7 @@ std::string tga_problem(const std::string& b, int w, int h) {
 
 }  // namespace
 
-RgbImage decode_image(const std::string& bytes, const std::string& name, long max_pixels) {
+ImageFile decode_image_file(const std::string& bytes, const std::string& name, long max_pixels) {
   if (bytes.size() > static_cast<size_t>(INT_MAX)) throw InvalidInput(name + ": image file too large");
   // The formats mien reads: stb's GIF, PSD, HDR and PIC decoders are not exposed to files.
   if (starts_with(bytes, "GIF8", 4) || starts_with(bytes, "8BPS", 4) || starts_with(bytes, "#?RADIANCE", 10) ||
@@ -155,18 +156,38 @@ RgbImage decode_image(const std::string& bytes, const std::string& name, long ma
   if (const std::string why = tga_problem(in, w, h); !why.empty()) throw InvalidInput(name + ": " + why);
   unsigned char* data = stbi_load_from_memory(p, n, &w, &h, &c, 3);
   if (!data) throw InvalidInput(name + ": not a readable image (" + stbi_failure_reason() + ")");
-  RgbImage im;
-  im.width = w;
-  im.height = h;
-  im.rgb.assign(data, data + static_cast<size_t>(w) * h * 3);
+  ImageFile out;
+  out.image.width = w;
+  out.image.height = h;
+  out.image.rgb.assign(data, data + static_cast<size_t>(w) * h * 3);
   stbi_image_free(data);
-  return im;
+  // A phone's sideways photo: shown (and read) the way its EXIF tag says (stb ignores the tag).
+  out.orientation = jpeg_orientation(in);
+  if (out.orientation != 1) out.image = orient_image(out.image, out.orientation);
+  return out;
 }
 
-RgbImage read_image(const std::string& path) {
+RgbImage decode_image(const std::string& bytes, const std::string& name, long max_pixels) {
+  return decode_image_file(bytes, name, max_pixels).image;
+}
+
+ImageFile read_image_file(const std::string& path) {
   if (!std::filesystem::is_regular_file(path)) throw InvalidInput(path + ": no such image file");
   // read_file: regular files only and a size cap, so a FIFO or /dev/zero is not read for ever.
-  return decode_image(read_file(path, 1ull << 30), path);
+  return decode_image_file(read_file(path, 1ull << 30), path);
+}
+
+RgbImage read_image(const std::string& path) { return read_image_file(path).image; }
+
+std::string encode_jpeg(const RgbImage& image, int quality) {
+  if (image.empty()) throw InvalidInput("encode_jpeg: empty image");
+  std::string jpg;
+  auto sink = [](void* ctx, void* data, int size) {
+    static_cast<std::string*>(ctx)->append(static_cast<const char*>(data), size);
+  };
+  if (!stbi_write_jpg_to_func(sink, &jpg, image.width, image.height, 3, image.rgb.data(), std::clamp(quality, 1, 100)))
+    throw IoError("JPEG encoding failed");
+  return jpg;
 }
 
 void write_png(const std::string& path, const RgbImage& image) {

@@ -52,6 +52,39 @@ dlib::array2d<unsigned char> downscale(const dlib::array2d<unsigned char>& g, in
   return s;
 }
 
+// The grey image turned clockwise by k quarter turns (1, 2 or 3): pixel (x, y) of a W×H image
+// goes to turn_point's (u, v).
+Eigen::Vector2d turn_point(const Eigen::Vector2d& p, int k, long W, long H) {
+  if (k == 1) return {H - 1 - p.y(), p.x()};
+  if (k == 2) return {W - 1 - p.x(), H - 1 - p.y()};
+  if (k == 3) return {p.y(), W - 1 - p.x()};
+  return p;
+}
+// The inverse: a point of the turned image back in the W×H image.
+Eigen::Vector2d unturn_point(const Eigen::Vector2d& q, int k, long W, long H) {
+  if (k == 1) return {q.y(), H - 1 - q.x()};
+  if (k == 2) return {W - 1 - q.x(), H - 1 - q.y()};
+  if (k == 3) return {W - 1 - q.y(), q.x()};
+  return q;
+}
+dlib::array2d<unsigned char> turned(const dlib::array2d<unsigned char>& g, int k) {
+  const long H = g.nr(), W = g.nc();
+  dlib::array2d<unsigned char> out(k % 2 ? W : H, k % 2 ? H : W);
+  for (long y = 0; y < H; ++y)
+    for (long x = 0; x < W; ++x) {
+      const Eigen::Vector2d q = turn_point(Eigen::Vector2d(x, y), k, W, H);
+      out[static_cast<long>(q.y())][static_cast<long>(q.x())] = g[y][x];
+    }
+  return out;
+}
+// A box's pixels through a point map (a quarter turn keeps a box a box).
+template <class Map>
+dlib::rectangle mapped(const dlib::rectangle& r, Map map) {
+  const Eigen::Vector2d a = map(Eigen::Vector2d(r.left(), r.top())), b = map(Eigen::Vector2d(r.right(), r.bottom()));
+  return dlib::rectangle(std::lround(std::min(a.x(), b.x())), std::lround(std::min(a.y(), b.y())),
+                         std::lround(std::max(a.x(), b.x())), std::lround(std::max(a.y(), b.y())));
+}
+
 FaceLandmarks shape_to_landmarks(const dlib::full_object_detection& d) {
   FaceLandmarks out;
   for (int i = 0; i < 68; ++i) out.points.row(i) << d.part(i).x(), d.part(i).y();
@@ -66,6 +99,12 @@ FaceLandmarks shape_to_landmarks(const dlib::full_object_detection& d) {
 // answers are blended (smoothly) up to kUprightDeg[1], where the upright one is taken alone, so
 // the landmarks do not jump with the roll (a photo and its mirror image agree).
 constexpr double kUprightDeg[2] = {10, 20};
+// A detection confidence (dlib's HOG score, 0 at its threshold) from which the face found as
+// given is not questioned, and the margin by which a turned face must outscore a weaker one.
+// Measured on the 35 real faces here (docs/PHOTO.md, Session 10): upright they score 0.16–3.12
+// (two under 0.5: terminator_crop 0.16, sean_guru2_crop 0.33); the false faces dlib finds in
+// them turned score 0.01–0.21 (five franck frames upside down), and 1.12 in one group photo.
+constexpr double kSureFace = 0.5, kTurnMargin = 0.3;
 
 // Returns the landmarks `first` found on `grey` in `rect`, or, when their eye line (36 → 45) is
 // rolled past kUprightDeg[0], those found on the face turned upright (a crop around it, turned
@@ -169,7 +208,7 @@ LandmarkDetector::LandmarkDetector(const std::string& model_path) : impl_(std::m
 
 LandmarkDetector::~LandmarkDetector() = default;
 
-std::optional<FaceLandmarks> LandmarkDetector::detect(const RgbImage& image, double detect_pixels) const {
+std::optional<FaceLandmarks> LandmarkDetector::detect(const RgbImage& image, double detect_pixels, bool turns) const {
   if (image.empty()) throw InvalidInput("detect: empty image");
   auto t0 = std::chrono::steady_clock::now();
   const dlib::array2d<unsigned char> grey = to_grey(image);
@@ -178,14 +217,42 @@ std::optional<FaceLandmarks> LandmarkDetector::detect(const RgbImage& image, dou
   t0 = std::chrono::steady_clock::now();
   const double area = static_cast<double>(image.width) * image.height;
   const int f = detect_pixels > 0 ? std::max(1, static_cast<int>(std::ceil(std::sqrt(area / detect_pixels)))) : 1;
-  std::vector<dlib::rectangle> faces;
-  if (f == 1) {
-    faces = impl_->detector(grey, 0);
-  } else {
-    faces = impl_->detector(downscale(grey, f), 0);
-    for (dlib::rectangle& r : faces)  // back to full-size pixels
-      r = dlib::rectangle(r.left() * f, r.top() * f, (r.right() + 1) * f - 1, (r.bottom() + 1) * f - 1);
+  dlib::array2d<unsigned char> small_copy;
+  if (f > 1) small_copy = downscale(grey, f);
+  const dlib::array2d<unsigned char>& small = f == 1 ? grey : small_copy;
+  auto scan = [&](const dlib::array2d<unsigned char>& img) {
+    std::vector<dlib::rect_detection> found;
+    impl_->detector(img, found, 0.0);
+    return found;
+  };
+  auto best_score = [](const std::vector<dlib::rect_detection>& d) {
+    double b = -1e300;
+    for (const auto& r : d) b = std::max(b, r.detection_confidence);
+    return b;
+  };
+  std::vector<dlib::rect_detection> found = scan(small);
+  // None, or only a weak one, as given: the photo may be stored sideways (no EXIF tag, or one
+  // an editor stripped). A quarter turn first (phones are held either way), the half turn last.
+  // A weak face as given is often a false one in a turned photo, and a weak true face must not
+  // lose to a false one turned: a turn stands when its best face outscores the given one by
+  // kTurnMargin (any face, when none was found as given).
+  int turn = 0;
+  if (turns && best_score(found) < kSureFace) {
+    const double given = found.empty() ? -1e300 : best_score(found) + kTurnMargin;
+    for (int k : {1, 3, 2}) {
+      std::vector<dlib::rect_detection> t = scan(turned(small, k));
+      if (best_score(t) > std::max(given, turn ? best_score(found) : -1e300)) found = std::move(t), turn = k;
+      if (turn && best_score(found) >= kSureFace) break;
+    }
   }
+  std::vector<dlib::rectangle> faces;
+  for (const dlib::rect_detection& d : found) {
+    // Back to the small copy as given, then to full-size pixels, then into the full image turned.
+    dlib::rectangle r = mapped(d.rect, [&](const Eigen::Vector2d& q) { return unturn_point(q, turn, small.nc(), small.nr()); });
+    r = dlib::rectangle(r.left() * f, r.top() * f, (r.right() + 1) * f - 1, (r.bottom() + 1) * f - 1);
+    faces.push_back(mapped(r, [&](const Eigen::Vector2d& p) { return turn_point(p, turn, grey.nc(), grey.nr()); }));
+  }
+  const double score = best_score(found);
   timings_.detect_ms = ms_since(t0);
   if (faces.empty()) {
     timings_.landmarks_ms = 0;
@@ -194,7 +261,20 @@ std::optional<FaceLandmarks> LandmarkDetector::detect(const RgbImage& image, dou
   const auto largest = std::max_element(faces.begin(), faces.end(),
                                         [](const dlib::rectangle& a, const dlib::rectangle& b) { return a.area() < b.area(); });
   t0 = std::chrono::steady_clock::now();
-  FaceLandmarks out = upright_landmarks(impl_->detector, impl_->predictor, grey, *largest, shape_to_landmarks(impl_->predictor(grey, *largest)));
+  // The predictor starts from an upright mean face: it runs on the image turned as the face was found.
+  dlib::array2d<unsigned char> grey_turned;
+  if (turn) grey_turned = turned(grey, turn);
+  const dlib::array2d<unsigned char>& g = turn ? grey_turned : grey;
+  FaceLandmarks out = upright_landmarks(impl_->detector, impl_->predictor, g, *largest, shape_to_landmarks(impl_->predictor(g, *largest)));
+  if (turn) {
+    for (int i = 0; i < 68; ++i)
+      out.points.row(i) = unturn_point(out.points.row(i).transpose(), turn, grey.nc(), grey.nr()).transpose();
+    const Eigen::Vector2d a = unturn_point(out.box.min(), turn, grey.nc(), grey.nr());
+    const Eigen::Vector2d b = unturn_point(out.box.max(), turn, grey.nc(), grey.nr());
+    out.box = Eigen::AlignedBox2d(a.cwiseMin(b), a.cwiseMax(b));
+  }
+  out.turn = turn;
+  out.score = score;
   timings_.landmarks_ms = ms_since(t0);
   out.faces_found = static_cast<int>(faces.size());
   return out;

@@ -18,11 +18,16 @@ namespace mien {
 /// Throws IoError saying how to install it (Debian: apt-get install libdlib-data) when missing.
 std::string find_landmark_model();
 
-/// The 68 landmarks of one face, in image pixels (x right, y down, pixel centres at integers).
+/// The 68 landmarks of one face, in image pixels (x right, y down, pixel centres at integers)
+/// of the image given to the detector, however it had to be turned to find the face.
 struct FaceLandmarks {
   Eigen::Matrix<double, 68, 2> points = Eigen::Matrix<double, 68, 2>::Zero();
   Eigen::AlignedBox2d box;  ///< the detector's face box, pixels.
   int faces_found = 0;      ///< faces the detector saw (the largest is kept).
+  /// Quarter turns clockwise the image was turned for the face to be found: 0 as given, 1
+  /// (90°), 3 (270°) or 2 (180°), tried in that order when none is found as given.
+  int turn = 0;
+  double score = 0;  ///< dlib's detection confidence of the best face (0 at its threshold).
 };
 
 /// Milliseconds spent in each step of the last detect() call.
@@ -43,7 +48,9 @@ class LandmarkDetector {
 
   /// Returns the landmarks of the largest face, or nothing when no face is found.
   /// detect_pixels: the downscaled detection image's area bound (0 = detect at full size).
-  std::optional<FaceLandmarks> detect(const RgbImage& image, double detect_pixels = 640.0 * 480.0) const;
+  /// turns: when no face is found as given, look again on the image turned 90°, 270° and 180°
+  /// (a photo stored sideways with no EXIF tag), each a HOG scan of the downscaled copy more.
+  std::optional<FaceLandmarks> detect(const RgbImage& image, double detect_pixels = 640.0 * 480.0, bool turns = true) const;
 
   /// Returns the landmarks inside a given face box (skips the detection of the box): for
   /// re-fitting a face whose box is known, e.g. from the previous video frame. A face rolled past

@@ -21,7 +21,7 @@ LandmarkCallback mesh_landmark_callback(const LandmarkDetector& detector) {
         rgb.rgb[3 * i] = rgb.rgb[3 * i + 1] = rgb.rgb[3 * i + 2] = g;
       }
     }
-    const auto found = detector.detect(rgb, 0.0);
+    const auto found = detector.detect(rgb, 0.0, false);  // a render is upright: no turned faces
     if (!found) return Eigen::MatrixXd();
     return found->points;
   };

@@ -38,7 +38,8 @@ Band band(const RgbImage& im, const Eigen::MatrixXd& L, int first) {
   if (width < 4 || !in_image(a) || !in_image(b)) return {};  // too small or cut off: say nothing
   const Eigen::Vector2d u = (b - a) / width;
   Eigen::Vector2d n(-u.y(), u.x());
-  if (n.y() < 0) n = -n;  // down the face
+  // Down the face: toward the mouth (a photo turned a quarter has its face across the image).
+  if (n.dot(0.5 * (L.row(48) + L.row(54)).transpose() - 0.5 * (a + b)) < 0) n = -n;
   auto at = [&](double s, double t) { return sample(im, a + width * (s * u + t * n)); };
   // Skin: the cheek just under the eye (below the lower lash line, above the cheekbone).
   std::vector<double> luma, sat;

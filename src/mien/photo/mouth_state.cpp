@@ -21,7 +21,7 @@ MouthState measure_mouth(const RgbImage& image, const Eigen::MatrixXd& L) {
   if (width < 8 || !in_image(nose) || !in_image(chin)) return out;
   const Eigen::Vector2d mid = 0.5 * (a + b), u = (b - a) / width;
   Eigen::Vector2d n(-u.y(), u.x());
-  if (n.y() < 0) n = -n;  // down the face
+  if (n.dot(chin - nose) < 0) n = -n;  // down the face, toward the chin (the image may be turned)
   // Skin: the cheekbones, between the nose bridge (29) and the face's outline (1, 15).
   std::vector<double> red, r, luma;
   for (int side : {1, 15})

@@ -471,7 +471,9 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
       const Eigen::Vector2d q1 = PR * point(row(layout_.vertex[kCorners[e][1]]), c, w);
       const Eigen::Vector2d u = (q1 - q0).normalized();
       Eigen::Vector2d n(-u.y(), u.x());
-      if (n.y() < 0) n = -n;  // PR's y runs down, as the image's
+      // Down the face (the side away from the head's up axis), not the image's y: a photo may
+      // be turned a quarter (LandmarkDetector::detect's turns), where the two are across.
+      if (n.dot(PR.col(1)) > 0) n = -n;
       const Eigen::RowVector3d nPR = n.transpose() * PR / 2;  // mean of the two pairs
       double rest = 0;
       Eigen::RowVectorXd dI = Eigen::RowVectorXd::Zero(K_), dX = Eigen::RowVectorXd::Zero(E_);
@@ -501,7 +503,7 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
         const Eigen::Vector2d q1 = PR * point(row(layout_.vertex[kCorners[e][1]]), c, w);
         const Eigen::Vector2d u = (q1 - q0).normalized();
         Eigen::Vector2d n(-u.y(), u.x());
-        if (n.y() < 0) n = -n;
+        if (n.dot(PR.col(1)) > 0) n = -n;  // down the face
         const Eigen::RowVector3d nPR = (l == 0 ? -0.5 : 0.5) * n.transpose() * PR;  // mean of the two points
         double rest = 0;
         Eigen::RowVectorXd dX = Eigen::RowVectorXd::Zero(E_);
@@ -522,7 +524,7 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
       const Eigen::Vector2d q0 = PR * point(row(layout_.vertex[48]), c, w), q1 = PR * point(row(layout_.vertex[54]), c, w);
       const Eigen::Vector2d u = (q1 - q0).normalized();
       Eigen::Vector2d n(-u.y(), u.x());
-      if (n.y() < 0) n = -n;
+      if (n.dot(PR.col(1)) > 0) n = -n;  // down the face
       const Eigen::RowVector3d nPR = n.transpose() * PR;
       const int lo = row(layout_.vertex[57]), up = row(layout_.vertex[51]);
       Eigen::Vector3d d = (N_.row(lo) - N_.row(up)).transpose() + (I_.middleRows(3 * lo, 3) - I_.middleRows(3 * up, 3)) * c;

@@ -1,0 +1,30 @@
+#pragma once
+// The EXIF Orientation tag of a JPEG (APP1) and the turn it asks for. A phone stores a photo
+// as its sensor saw it and tags how to show it; stb ignores the tag, so a sideways photo read
+// as stored finds no face. No dlib, no stb here: the parser is fuzzed on its own (fuzz_exif).
+#include <string>
+
+#include "mien/core/image.h"
+
+namespace mien {
+
+/// Returns the EXIF Orientation (1–8, TIFF tag 0x0112) of a JPEG's bytes, 1 when there is none:
+/// not a JPEG, no Exif APP1 segment before the first scan, no such tag in IFD0, a value out of
+/// 1–8, or a segment or offset past the data (ignored, not an error: the pixels are still good).
+int jpeg_orientation(const std::string& bytes);
+
+/// Returns the image as it is shown under EXIF orientation `orientation` (1–8; 5–8 swap width
+/// and height): the stored pixel (x, y) of a W×H image goes to 2: (W−1−x, y), 3: (W−1−x, H−1−y),
+/// 4: (x, H−1−y), 5: (y, x), 6: (H−1−y, x) (turned 90° clockwise), 7: (H−1−y, W−1−x),
+/// 8: (y, W−1−x) (90° anticlockwise). Throws InvalidInput for another value.
+RgbImage orient_image(const RgbImage& stored, int orientation);
+
+/// Returns the image turned clockwise by `quarter_turns` × 90° (any integer; 1 is orientation 6).
+RgbImage turn_image(const RgbImage& image, int quarter_turns);
+
+/// Returns `jpeg` with an Exif APP1 segment holding Orientation = `orientation` inserted after
+/// its SOI marker (`big_endian`: Motorola byte order, else Intel): for tests and fuzz seeds,
+/// which need phone-like files. Throws InvalidInput when `jpeg` does not start with SOI.
+std::string jpeg_with_orientation(const std::string& jpeg, int orientation, bool big_endian = false);
+
+}  // namespace mien
