@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include "mien/core/errors.h"
+#include "mien/landmarks/exif.h"
 #include "mien/landmarks/image_io.h"
 #include "mien/photo/face_image.h"
 #include "session.h"
@@ -216,4 +217,34 @@ TEST_F(StudioTest, FitToPhotoOfAWinkShutsThatEye) {
   EXPECT_GT(a.at("eyeBlinkLeft"), 0.5) << "the shut eye";
   EXPECT_LT(a.at("eyeBlinkRight"), 0.2) << "the open one";
   fs::remove(path);
+}
+
+// A phone's JPEG stored sideways with an EXIF Orientation tag (6: shown turned 90° clockwise)
+// is read as shown, so it lies under the portrait upright: the photo-to-portrait map turns it
+// by about the head's roll only (as the upright photo's does), and its pixels are the shown
+// image's. The same pixels untagged (a photo stored turned, no tag) are found turned and drawn
+// turned a quarter under the portrait, the face still on the portrait's.
+TEST_F(StudioTest, PhoneJpegWithExifOrientationLiesUprightUnderThePortrait) {
+  if (!fs::exists(kAstronaut)) GTEST_SKIP() << "no " << kAstronaut << " (apt-get install python3-skimage)";
+  const RgbImage upright = read_image(kAstronaut);
+  const std::string stored = encode_jpeg(orient_image(upright, 8), 95);  // 8 undoes 6
+  const std::string dir = fs::temp_directory_path() / ("mien_exif_" + std::to_string(getpid()));
+  fs::create_directories(dir);
+  std::ofstream(dir + "/phone.jpg", std::ios::binary) << jpeg_with_orientation(stored, 6);
+  std::ofstream(dir + "/untagged.jpg", std::ios::binary) << stored;
+  auto turn_deg = [](const PhotoRef& p) { return std::atan2(p.A(1, 0), p.A(0, 0)) * 180 / M_PI; };
+  open_photo(s, kAstronaut);
+  const double roll = turn_deg(s.photo);
+  open_photo(s, dir + "/phone.jpg");
+  ASSERT_TRUE(s.photo.loaded());
+  EXPECT_EQ(s.photo.image.rgb, orient_image(decode_image(stored, "stored.jpg"), 6).rgb);
+  EXPECT_NEAR(turn_deg(s.photo), roll, 3) << "drawn upright";
+  EXPECT_LT(s.photo.fit.reprojection, 0.05);
+  open_photo(s, dir + "/untagged.jpg");
+  ASSERT_TRUE(s.photo.loaded());
+  EXPECT_NEAR(std::abs(std::remainder(turn_deg(s.photo) - roll, 360.0)), 90, 3) << "drawn turned a quarter";
+  fit_portrait_to_photo(s);
+  const auto w = arkit_weights(s);
+  EXPECT_GT(w.at("mouthSmileLeft"), 0.5) << "the astronaut smiles, turned or not";
+  fs::remove_all(dir);
 }
