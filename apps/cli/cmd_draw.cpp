@@ -42,9 +42,10 @@ void svg_to_png(const std::string& svg, const std::string& png) {
 // mouthSmile_L) or an ARKit name in either form (MouthSmileLeft, mouthSmileLeft), which the rest
 // of the CLI reads and writes (Live Link CSV columns, glTF targets).
 Eigen::VectorXd weight_by_name(const Database& db, const std::string& db_path, const std::string& name) {
+  if (db.frames.weights.cols() != static_cast<Eigen::Index>(db.weight_names.size()) || db.weight_names.empty())
+    throw InvalidInput(db_path + ": the database holds no frame weights for --max-weight (rebuild it with mien build-db)");
   const auto it = std::find(db.weight_names.begin(), db.weight_names.end(), name);
-  if (it != db.weight_names.end() && db.frames.weights.cols() == static_cast<Eigen::Index>(db.weight_names.size()))
-    return db.frames.weights.col(it - db.weight_names.begin());
+  if (it != db.weight_names.end()) return db.frames.weights.col(it - db.weight_names.begin());
   if (const int a = arkit_index(name); a >= 0) {
     const Eigen::VectorXd w = arkit_from_ict(db.frames.weights, db.weight_names).col(a);
     if (!(w.maxCoeff() > 0))
@@ -55,9 +56,9 @@ Eigen::VectorXd weight_by_name(const Database& db, const std::string& db_path, c
   std::vector<std::string> all = arkit_names();
   all.insert(all.end(), db.weight_names.begin(), db.weight_names.end());
   const std::string near = closest_name(name, all);
-  throw InvalidInput("draw: --max-weight '" + name + "' is not an expression" +
-                     (near.empty() ? "" : "; did you mean '" + near + "'?") +
-                     " Give an ARKit name as in a Live Link Face CSV header (the 52 columns after BlendShapeCount "
+  throw InvalidInput("draw: --max-weight '" + name + "': no expression weight of that name" +
+                     (near.empty() ? "" : " (did you mean '" + near + "'?)") +
+                     "; give an ARKit name as in a Live Link Face CSV header (the 52 columns after BlendShapeCount "
                      "of any take in data/LiveLinkFace-takes: JawOpen, MouthSmileLeft; camelCase also) or a face kit "
                      "name (jawOpen, mouthSmile_L)");
 }
