@@ -20,6 +20,35 @@ double median_of(std::vector<double> v) {
 bool ends_with(const std::string& s, const std::string& t) {
   return s.size() >= t.size() && s.compare(s.size() - t.size(), t.size(), t) == 0;
 }
+
+// One drag of the simulated user: point q of `cur` onto its target. With Symmetric allowed the
+// drag also moves q's mirror point by the mirrored offset, which the user turns on when that puts
+// the mirror point within symmetric_cm of its own target. Every placed point not moved is pinned.
+struct Drag {
+  std::vector<int> moving;  ///< ascending
+  Eigen::RowVectorXd to;    ///< cur with the moving points where the drag puts them
+  std::vector<int> pins;
+};
+Drag drag_onto_target(const Layout& portrait, const Eigen::RowVectorXd& cur, const Eigen::RowVectorXd& target,
+                      const std::vector<int>& placed, int q, bool symmetric, double symmetric_cm) {
+  Drag g;
+  g.moving = {q};
+  g.to = cur;
+  g.to.segment<2>(2 * q) = target.segment<2>(2 * q);
+  const int mirror = portrait.points[q].mirror;
+  if (symmetric && mirror >= 0 && mirror != q) {
+    const Eigen::Vector2d dp = (target.segment<2>(2 * q) - cur.segment<2>(2 * q)).transpose();
+    const Eigen::Vector2d at = cur.segment<2>(2 * mirror).transpose() + Eigen::Vector2d(-dp.x(), dp.y());
+    if ((at - target.segment<2>(2 * mirror).transpose()).norm() <= symmetric_cm) {
+      g.moving.push_back(mirror);
+      g.to.segment<2>(2 * mirror) = at.transpose();
+    }
+  }
+  std::sort(g.moving.begin(), g.moving.end());
+  for (int p : placed)
+    if (!std::binary_search(g.moving.begin(), g.moving.end(), p)) g.pins.push_back(p);
+  return g;
+}
 }  // namespace
 
 double StudyVariant::median_drags() const {
@@ -189,26 +218,11 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
             for (const State& st : beam)
               for (int q = 0; q < db.num_points(); ++q) {
                 if ((st.cur.segment<2>(2 * q) - target.segment<2>(2 * q)).norm() <= 1e-3) continue;
-                std::vector<int> moving = {q};
-                Eigen::RowVectorXd to = st.cur;
-                to.segment<2>(2 * q) = target.segment<2>(2 * q);
-                const int mirror = portrait.points[q].mirror;
-                if (opt.symmetric && mirror >= 0 && mirror != q) {
-                  const Eigen::Vector2d dp = (target.segment<2>(2 * q) - st.cur.segment<2>(2 * q)).transpose();
-                  const Eigen::Vector2d at = st.cur.segment<2>(2 * mirror).transpose() + Eigen::Vector2d(-dp.x(), dp.y());
-                  if ((at - target.segment<2>(2 * mirror).transpose()).norm() <= opt.symmetric_cm) {
-                    moving.push_back(mirror);
-                    to.segment<2>(2 * mirror) = at.transpose();
-                  }
-                }
-                std::sort(moving.begin(), moving.end());
-                std::vector<int> pins;
-                for (int p : st.placed)
-                  if (!std::binary_search(moving.begin(), moving.end(), p)) pins.push_back(p);
+                const Drag g = drag_onto_target(portrait, st.cur, target, st.placed, q, opt.symmetric, opt.symmetric_cm);
                 State n;
-                n.cur = prop.propagate(st.cur, to, moving, pins);
+                n.cur = prop.propagate(st.cur, g.to, g.moving, g.pins);
                 n.placed = st.placed;
-                for (int m : moving)
+                for (int m : g.moving)
                   if (std::find(n.placed.begin(), n.placed.end(), m) == n.placed.end()) n.placed.push_back(m);
                 n.predicted = predicted_after_drag(st.cur, n.cur, n.placed, opt.keep_predicted ? st.predicted : std::vector<int>{});
                 n.w = solver.solve(n.cur, n.placed, {}, n.predicted).expression.transpose();
@@ -311,29 +325,14 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
           if (v.protocol != "regions")
             for (int p = 0; p < db.num_points(); ++p)
               if ((cur.segment<2>(2 * p) - target.segment<2>(2 * p)).norm() > 1e-3) all.push_back(p);
-          // A drag of point q onto its target: the points it moves and where to. With Symmetric on a
-          // drag moves the mirror point by the mirrored offset: the user turns it on when that puts
-          // the mirror point (almost) on its own target.
-          auto drag_of = [&](int q, std::vector<int>& moving, Eigen::RowVectorXd& to, std::vector<int>& pins) {
-            moving = {q};
-            to = cur;
-            to.segment<2>(2 * q) = target.segment<2>(2 * q);
-            const int mirror = portrait.points[q].mirror;
-            if (opt.symmetric && v.protocol != "regions" && mirror >= 0 && mirror != q) {
-              const Eigen::Vector2d dp = (target.segment<2>(2 * q) - cur.segment<2>(2 * q)).transpose();
-              const Eigen::Vector2d at = cur.segment<2>(2 * mirror).transpose() + Eigen::Vector2d(-dp.x(), dp.y());
-              if ((at - target.segment<2>(2 * mirror).transpose()).norm() <= opt.symmetric_cm) {
-                moving.push_back(mirror);
-                to.segment<2>(2 * mirror) = at.transpose();
-              }
-            }
-            std::sort(moving.begin(), moving.end());
-            pins.clear();
-            for (int p : placed)
-              if (!std::binary_search(moving.begin(), moving.end(), p)) pins.push_back(p);
+          // The regions protocol edits one region at a time: no Symmetric there.
+          auto drag_of = [&](int q) {
+            return drag_onto_target(portrait, cur, target, placed, q, opt.symmetric && v.protocol != "regions",
+                                    opt.symmetric_cm);
           };
-          auto after = [&](const std::vector<int>& moving, const Eigen::RowVectorXd& to, const std::vector<int>& pins) {
-            return Eigen::RowVectorXd(v.propagation ? prop.propagate(cur, to, moving, pins) : move_points(cur, to, moving));
+          auto after = [&](const Drag& g) {
+            return Eigen::RowVectorXd(v.propagation ? prop.propagate(cur, g.to, g.moving, g.pins)
+                                                    : move_points(cur, g.to, g.moving));
           };
           double best_e = plans ? 1e300 : -1;
           for (int p : v.protocol == "regions" ? queue : all) {
@@ -341,16 +340,14 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
               // The drag whose result (as the studio shows it live, propagated) is closest to the target
               // portrait; "ghost-lookahead": whose solved face's own portrait (the studio's ghost, drawn
               // live) is closest to it.
-              std::vector<int> mv, pn;
-              Eigen::RowVectorXd to;
-              drag_of(p, mv, to, pn);
-              const Eigen::RowVectorXd res = after(mv, to, pn);
+              const Drag g = drag_of(p);
+              const Eigen::RowVectorXd res = after(g);
               double e = 0;
               if (opt.user == "lookahead") {
                 e = (res - target).squaredNorm();
               } else {
                 std::vector<int> pl = placed;
-                for (int m : mv)
+                for (int m : g.moving)
                   if (std::find(pl.begin(), pl.end(), m) == pl.end()) pl.push_back(m);
                 const std::vector<int> pred =
                     v.propagation ? predicted_after_drag(cur, res, pl, opt.keep_predicted ? predicted : std::vector<int>{})
@@ -384,19 +381,17 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
             if (used < 0 && err <= floor + opt.tolerance_mm) used = d;
             continue;
           }
-          std::vector<int> moving, pins;
-          Eigen::RowVectorXd to;
-          drag_of(pick, moving, to, pins);
-          for (int p : moving) {
+          const Drag g = drag_of(pick);
+          for (int p : g.moving) {
             if (std::find(placed.begin(), placed.end(), p) == placed.end()) placed.push_back(p);
             user_placed[p] = 1;
           }
           const Eigen::RowVectorXd before = cur;
-          cur = after(moving, to, pins);
+          cur = after(g);
           if (v.propagation)
             predicted = predicted_after_drag(before, cur, placed, opt.keep_predicted ? predicted : std::vector<int>{});
-          for (int p : moving) placed_at[p] = to.segment<2>(2 * p).transpose();
-          for (int p : pins) pinned_moved = std::max(pinned_moved, 10.0 * (cur.segment<2>(2 * p).transpose() - placed_at[p]).norm());
+          for (int p : g.moving) placed_at[p] = g.to.segment<2>(2 * p).transpose();
+          for (int p : g.pins) pinned_moved = std::max(pinned_moved, 10.0 * (cur.segment<2>(2 * p).transpose() - placed_at[p]).norm());
           w = solve_now();
           err = face_error(w, w_true);
           v.mean_error_after[d] += err;
