@@ -156,7 +156,9 @@ void register_study(CLI::App& app) {
     bool symmetric = StudyOptions{}.symmetric, release = StudyOptions{}.release_library;
     double region_done_mm = 10 * StudyOptions{}.region_done_cm, drag_noise_mm = -1;
     bool prop_bounded = StudyOptions{}.prop_bounded, keep_predicted = StudyOptions{}.keep_predicted;
-    int beam = StudyOptions{}.beam_width;
+    bool snap_ghost = StudyOptions{}.snap_ghost;
+    int beam = StudyOptions{}.beam_width, local_frames = StudyOptions{}.local_frames;
+    double local_noise_mm = 10 * StudyOptions{}.local_noise_cm;
   };
   auto o = std::make_shared<Opts>();
   data_folder(c->add_option("--data", o->data, "data folder")->capture_default_str());
@@ -198,6 +200,17 @@ void register_study(CLI::App& app) {
                 "best-looking results (by the ghost) after each drag; 1: ghost-lookahead; 0: off")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  c->add_option("--prop-local", o->local_frames,
+                "propagation predicts the points it moves from the local Gaussian of this many database frames nearest "
+                "on the fixed points, not the hierarchy's PCA (0: the hierarchy)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  c->add_option("--prop-local-noise", o->local_noise_mm, "the local prediction's ridge (mm)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  c->add_option("--snap-ghost", o->snap_ghost,
+                "after every drag the user accepts the ghost for the points the drag predicted (0/1)")
+      ->capture_default_str();
   output(c->add_option("--markdown", o->markdown, "also write the table to a file"));
   output(c->add_option("--json", o->json, "also write drags per target and the error curves as JSON"));
   output(c->add_option("--plot", o->plot, "also write a PNG of the mean face error after each drag per variant"));
@@ -231,6 +244,10 @@ void register_study(CLI::App& app) {
     so.prop_bounded = o->prop_bounded;
     so.keep_predicted = o->keep_predicted;
     so.beam_width = o->beam;
+    if (o->local_frames == 1) throw InvalidInput("--prop-local: needs at least 2 frames (0: off)");
+    so.local_frames = o->local_frames;
+    so.local_noise_cm = o->local_noise_mm / 10;
+    so.snap_ghost = o->snap_ghost;
     const auto vs = run_study(kit, m, p, frames, so, [](const std::string& s) { std::cerr << "  " << s << "\n"; });
     const std::string md = study_markdown(vs);
     std::printf("%s", md.c_str());

@@ -49,6 +49,15 @@ Drag drag_onto_target(const Layout& portrait, const Eigen::RowVectorXd& cur, con
     if (!std::binary_search(g.moving.begin(), g.moving.end(), p)) g.pins.push_back(p);
   return g;
 }
+
+// Where the simulated user is: the edited portrait, the points placed (pinned in propagation and
+// in the solve) and predicted (moved by propagation, not placed), and the solved weights.
+struct Posed {
+  Eigen::RowVectorXd cur;
+  std::vector<int> placed, predicted;
+  Eigen::VectorXd w;
+  double seen = 0;  ///< the trying user: how far its ghost looks from the target portrait
+};
 }  // namespace
 
 double StudyVariant::median_drags() const {
@@ -170,6 +179,44 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
     if (opt.drag_noise_cm >= 0) prop.options.drag_noise_cm = opt.drag_noise_cm;
     prop.options.bounded = opt.prop_bounded;
     const RefineSolver& model = solver.refiner();
+    // What a drag does with propagation on (StudyOptions::local_frames: the local prediction).
+    auto propagate = [&](const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& to, const std::vector<int>& moving,
+                         const std::vector<int>& pins) {
+      return opt.local_frames > 0
+                 ? prop.propagate_local(db.frames.portraits, opt.local_frames, opt.local_noise_cm, from, to, moving, pins)
+                 : prop.propagate(from, to, moving, pins);
+    };
+    // The studio's solve: with propagation off the rest of each edited region is stale; with it
+    // on, the points propagation moved are predicted (RefineSolver::solve).
+    auto solve_posed = [&](const Posed& s, bool propagation) {
+      std::vector<int> pred;
+      for (int p : s.predicted)
+        if (std::find(s.placed.begin(), s.placed.end(), p) == s.placed.end()) pred.push_back(p);
+      return Eigen::VectorXd(
+          solver.solve(s.cur, s.placed, propagation ? std::vector<int>{} : stale_points(portrait, s.placed), pred)
+              .expression.transpose());
+    };
+    // One drag as the studio does it, for every user and every drag a planning user tries: the
+    // drag (propagated or not), its points placed, the points still predicted (every earlier
+    // drag's still where its propagation put them, as the studio keeps them, predicted_after_drag;
+    // without keep_predicted only the last drag's), the solve.
+    auto drag_step = [&](const Posed& st, const Drag& g, bool propagation) {
+      Posed n;
+      n.cur = propagation ? propagate(st.cur, g.to, g.moving, g.pins) : move_points(st.cur, g.to, g.moving);
+      n.placed = st.placed;
+      for (int m : g.moving)
+        if (std::find(n.placed.begin(), n.placed.end(), m) == n.placed.end()) n.placed.push_back(m);
+      if (propagation)
+        n.predicted = predicted_after_drag(st.cur, n.cur, n.placed, opt.keep_predicted ? st.predicted : std::vector<int>{});
+      n.w = solve_posed(n, propagation);
+      if (propagation && opt.snap_ghost) {
+        // "Accept the ghost": the points this drag predicted go where the posed face draws them.
+        const Eigen::RowVectorXd ghost = model.portrait_of_weights(n.w);
+        for (int p : propagated_points(st.cur, n.cur, n.placed)) n.cur.segment<2>(2 * p) = ghost.segment<2>(2 * p);
+        n.w = solve_posed(n, propagation);
+      }
+      return n;
+    };
     if (log) log("held out " + frames.take_names[t] + ": " + std::to_string(want) + " targets");
     for (int j = 0; j < want; ++j) {
       const int row = static_cast<int>((static_cast<long>(j) * test.size() + test.size() / 2) / want) % test.size();
@@ -197,13 +244,7 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
           // states it tries every drag (and takes it back), judged by the ghost as ghost-lookahead
           // judges one; it keeps the beam_width best, one per set of placed points, and is at the
           // best-looking of them. Width 1 is the ghost-lookahead user exactly.
-          struct State {
-            Eigen::RowVectorXd cur;
-            std::vector<int> placed, predicted;
-            Eigen::VectorXd w;
-            double seen = 0;
-          };
-          std::vector<State> beam(1);
+          std::vector<Posed> beam(1);
           beam[0].cur = db.neutral_portrait;
           beam[0].w = solver.solve(beam[0].cur, {}, {}, {}).expression.transpose();
           double err = face_error(beam[0].w, w_true);
@@ -214,18 +255,12 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
               v.mean_error_after[d] += err;
               continue;
             }
-            std::vector<State> next;
-            for (const State& st : beam)
+            std::vector<Posed> next;
+            for (const Posed& st : beam)
               for (int q = 0; q < db.num_points(); ++q) {
                 if ((st.cur.segment<2>(2 * q) - target.segment<2>(2 * q)).norm() <= 1e-3) continue;
                 const Drag g = drag_onto_target(portrait, st.cur, target, st.placed, q, opt.symmetric, opt.symmetric_cm);
-                State n;
-                n.cur = prop.propagate(st.cur, g.to, g.moving, g.pins);
-                n.placed = st.placed;
-                for (int m : g.moving)
-                  if (std::find(n.placed.begin(), n.placed.end(), m) == n.placed.end()) n.placed.push_back(m);
-                n.predicted = predicted_after_drag(st.cur, n.cur, n.placed, opt.keep_predicted ? st.predicted : std::vector<int>{});
-                n.w = solver.solve(n.cur, n.placed, {}, n.predicted).expression.transpose();
+                Posed n = drag_step(st, g, true);
                 n.seen = (model.portrait_of_weights(n.w) - target).squaredNorm();
                 next.push_back(std::move(n));
               }
@@ -233,10 +268,10 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
               v.mean_error_after[d] += err;
               continue;
             }
-            std::stable_sort(next.begin(), next.end(), [](const State& a, const State& b) { return a.seen < b.seen; });
+            std::stable_sort(next.begin(), next.end(), [](const Posed& a, const Posed& b) { return a.seen < b.seen; });
             beam.clear();
             std::set<std::vector<int>> sets;
-            for (State& n : next) {
+            for (Posed& n : next) {
               if (static_cast<int>(beam.size()) >= opt.beam_width) break;
               std::vector<int> key = n.placed;
               std::sort(key.begin(), key.end());
@@ -252,8 +287,10 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
           v.successes += used <= opt.max_drags;
           continue;
         }
-        Eigen::RowVectorXd cur = db.neutral_portrait;
-        std::vector<int> placed;  // points the user has put on target: pinned in propagation and in the solve
+        Posed s;
+        s.cur = db.neutral_portrait;
+        Eigen::RowVectorXd& cur = s.cur;
+        std::vector<int>& placed = s.placed;  // points the user has put on target: pinned in propagation and in the solve
         std::vector<char> user_placed(portrait.size(), 0);  // placed by a drag (not by a library click)
         std::set<std::string> library_pinned;  // regions a library click pinned, not yet released
         if (v.library_start)  // one click per category: the component closest to the target, placed by its anchors
@@ -272,21 +309,7 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
                 library_pinned.insert(portrait.points[p].region);
               }
           }
-        // Points propagation moved (not placed): predictions, not evidence. Every drag's still where
-        // its propagation put them, as the studio keeps them (predicted_after_drag); without
-        // keep_predicted only the last drag's.
-        std::vector<int> predicted;
-        // The studio's solve: with propagation off the rest of each edited region is stale; with it
-        // on, the points propagation moved are predicted (RefineSolver::solve).
-        auto solve_now = [&] {
-          std::vector<int> pred;
-          for (int p : predicted)
-            if (std::find(placed.begin(), placed.end(), p) == placed.end()) pred.push_back(p);
-          return Eigen::VectorXd(solver
-                                     .solve(cur, placed, v.propagation ? std::vector<int>{} : stale_points(portrait, placed),
-                                            pred)
-                                     .expression.transpose());
-        };
+        auto solve_now = [&] { return solve_posed(s, v.propagation); };
         std::vector<Eigen::Vector2d> placed_at(portrait.size());
         for (int p : placed) placed_at[p] = cur.segment<2>(2 * p).transpose();
         Eigen::VectorXd w = solve_now();
@@ -331,7 +354,7 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
                                     opt.symmetric_cm);
           };
           auto after = [&](const Drag& g) {
-            return Eigen::RowVectorXd(v.propagation ? prop.propagate(cur, g.to, g.moving, g.pins)
+            return Eigen::RowVectorXd(v.propagation ? propagate(cur, g.to, g.moving, g.pins)
                                                     : move_points(cur, g.to, g.moving));
           };
           double best_e = plans ? 1e300 : -1;
@@ -346,15 +369,7 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
               if (opt.user == "lookahead") {
                 e = (res - target).squaredNorm();
               } else {
-                std::vector<int> pl = placed;
-                for (int m : g.moving)
-                  if (std::find(pl.begin(), pl.end(), m) == pl.end()) pl.push_back(m);
-                const std::vector<int> pred =
-                    v.propagation ? predicted_after_drag(cur, res, pl, opt.keep_predicted ? predicted : std::vector<int>{})
-                                  : std::vector<int>{};
-                const Eigen::VectorXd wq =
-                    solver.solve(res, pl, v.propagation ? std::vector<int>{} : stale_points(portrait, pl), pred)
-                        .expression.transpose();
+                const Eigen::VectorXd wq = drag_step(s, g, v.propagation).w;
                 e = (model.portrait_of_weights(wq) - target).squaredNorm();
               }
               if (e < best_e) best_e = e, pick = p;
@@ -382,17 +397,11 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
             continue;
           }
           const Drag g = drag_of(pick);
-          for (int p : g.moving) {
-            if (std::find(placed.begin(), placed.end(), p) == placed.end()) placed.push_back(p);
-            user_placed[p] = 1;
-          }
-          const Eigen::RowVectorXd before = cur;
-          cur = after(g);
-          if (v.propagation)
-            predicted = predicted_after_drag(before, cur, placed, opt.keep_predicted ? predicted : std::vector<int>{});
+          for (int p : g.moving) user_placed[p] = 1;
+          s = drag_step(s, g, v.propagation);
           for (int p : g.moving) placed_at[p] = g.to.segment<2>(2 * p).transpose();
           for (int p : g.pins) pinned_moved = std::max(pinned_moved, 10.0 * (cur.segment<2>(2 * p).transpose() - placed_at[p]).norm());
-          w = solve_now();
+          w = s.w;
           err = face_error(w, w_true);
           v.mean_error_after[d] += err;
           if (used < 0 && err <= floor + opt.tolerance_mm) used = d;

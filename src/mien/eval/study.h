@@ -62,6 +62,14 @@ struct StudyOptions {
   /// points; only the drags of the result it is at count. 1: ghost-lookahead exactly. A bound on
   /// what planning one-point drags can do, not a new user's behaviour.
   int beam_width = 0;
+  /// > 0: propagation predicts the points it moves from the local Gaussian of this many database
+  /// frames nearest on the fixed points (PropagationModel::propagate_local), not the hierarchy's
+  /// global PCA; the scope decides which points move, as before. 0: the hierarchy.
+  int local_frames = 0;
+  /// After every drag with propagation on, the user accepts the ghost for what the drag predicted:
+  /// those points go where the posed face's own portrait draws them, and the face is solved again.
+  bool snap_ghost = false;
+  double local_noise_cm = 0.02;  ///< the local prediction's ridge: a drag's precision (0.2 mm).
 };
 
 struct StudyVariant {

@@ -307,14 +307,14 @@ Eigen::RowVectorXd move_points(const Eigen::RowVectorXd& from, const Eigen::RowV
   return x;
 }
 
-Eigen::RowVectorXd PropagationModel::propagate(const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& to,
-                                               const std::vector<int>& moved, const std::vector<int>& pinned) const {
+std::vector<char> PropagationModel::fixed_points(const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& to,
+                                                const std::vector<int>& moved, const std::vector<int>& pinned) const {
   if (empty()) throw InvalidInput("propagate: empty propagation model (rebuild the database with mien build-db)");
   const int P = num_points();
   if (from.size() != 2 * P || to.size() != 2 * P)
     throw InvalidInput("propagate: portraits must have " + std::to_string(P) + " points (got " +
                        std::to_string(from.size() / 2) + " and " + std::to_string(to.size() / 2) + ")");
-  Eigen::RowVectorXd x = move_points(from, to, moved);
+  check_points(moved, P, "propagate");
   check_points(pinned, P, "propagate (pinned)");
   std::vector<char> fixed(P, 0);
   for (int p : moved) fixed[p] = 1;
@@ -335,6 +335,14 @@ Eigen::RowVectorXd PropagationModel::propagate(const Eigen::RowVectorXd& from, c
       for (int p = 0; p < P; ++p)
         if (side * from(2 * p) < kMid) fixed[p] = 1;
   }
+  return fixed;
+}
+
+Eigen::RowVectorXd PropagationModel::propagate(const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& to,
+                                               const std::vector<int>& moved, const std::vector<int>& pinned) const {
+  const std::vector<char> fixed = fixed_points(from, to, moved, pinned);
+  const int P = num_points();
+  Eigen::RowVectorXd x = move_points(from, to, moved);
   const std::vector<int> order = visit_order(moved);
   std::vector<char> held = fixed;  // at a common parent in the Region scope: the points of leaves not in the move
   if (options.scope == PropagationScope::Region) {
@@ -344,6 +352,62 @@ Eigen::RowVectorXd PropagationModel::propagate(const Eigen::RowVectorXd& from, c
     for (int p = 0; p < P; ++p) held[p] = held[p] || !in_move[p];
   }
   for (int n : order) x = project_node(n, x, from, nodes[n].children.empty() ? fixed : held);
+  return x;
+}
+
+Eigen::RowVectorXd PropagationModel::propagate_local(const Eigen::MatrixXd& frames, int K, double noise_cm,
+                                                     const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& to,
+                                                     const std::vector<int>& moved,
+                                                     const std::vector<int>& pinned) const {
+  const std::vector<char> fixed = fixed_points(from, to, moved, pinned);
+  const int P = num_points();
+  if (frames.cols() != 2 * P || frames.rows() < 2)
+    throw InvalidInput("propagate: need at least 2 frames of " + std::to_string(P) + " points");
+  if (K < 2) throw InvalidInput("propagate: the local prediction needs K >= 2 frames");
+  Eigen::RowVectorXd x = move_points(from, to, moved);
+  // The points propagate() would change: those of the visited nodes (with their parents' in the
+  // Region scope only the move's leaves), not fixed.
+  std::vector<char> free(P, 0);
+  for (int n : visit_order(moved))
+    if (options.scope != PropagationScope::Region || nodes[n].children.empty())
+      for (int p : nodes[n].points) free[p] = !fixed[p];
+  std::vector<int> kc, fc;  // known (fixed) and free coordinates
+  for (int p = 0; p < P; ++p) {
+    if (fixed[p]) kc.push_back(2 * p), kc.push_back(2 * p + 1);
+    if (free[p]) fc.push_back(2 * p), fc.push_back(2 * p + 1);
+  }
+  if (fc.empty() || kc.empty()) return x;
+  const int F = static_cast<int>(frames.rows());
+  K = std::min(K, F);
+  // The K frames nearest on the known coordinates (squared distance; ties by index, so the
+  // answer does not depend on the sort).
+  std::vector<std::pair<double, int>> dist(F);
+  for (int i = 0; i < F; ++i) {
+    double s = 0;
+    for (int c : kc) s += (frames(i, c) - x(c)) * (frames(i, c) - x(c));
+    dist[i] = {s, i};
+  }
+  std::partial_sort(dist.begin(), dist.begin() + K, dist.end());
+  const int dk = static_cast<int>(kc.size()), df = static_cast<int>(fc.size());
+  Eigen::MatrixXd Xk(K, dk), Xf(K, df);
+  for (int r = 0; r < K; ++r) {
+    const int i = dist[r].second;
+    for (int j = 0; j < dk; ++j) Xk(r, j) = frames(i, kc[j]);
+    for (int j = 0; j < df; ++j) Xf(r, j) = frames(i, fc[j]);
+  }
+  const Eigen::RowVectorXd mk = Xk.colwise().mean(), mf = Xf.colwise().mean();
+  Xk.rowwise() -= mk;
+  Xf.rowwise() -= mf;
+  Eigen::VectorXd z(dk);
+  for (int j = 0; j < dk; ++j) z(j) = x(kc[j]) - mk(j);
+  // x_f = m_f + Σ_fk (Σ_kk + s²I)⁻¹ z with Σ = XᵀX/(K−1), in the K×K (dual) form: the known
+  // coordinates outnumber the frames once many points are placed.
+  Eigen::MatrixXd G = Xk * Xk.transpose();
+  G.diagonal().array() += (K - 1) * std::max(noise_cm * noise_cm, 1e-12);
+  const Eigen::VectorXd a = Eigen::LDLT<Eigen::MatrixXd>(G).solve(Xk * z);
+  const Eigen::VectorXd pf = mf.transpose() + Xf.transpose() * a;
+  if (!pf.allFinite()) throw SolverError("propagation: the local prediction gave non-finite points");
+  for (int j = 0; j < df; ++j) x(fc[j]) = pf(j);
   return x;
 }
 

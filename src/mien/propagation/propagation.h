@@ -133,6 +133,24 @@ struct PropagationModel {
   Eigen::RowVectorXd project_node(int n, const Eigen::RowVectorXd& x, const Eigen::RowVectorXd& base,
                                   const std::vector<char>& fixed) const;
 
+  /// propagate() with another prediction for the points it would move: the local Gaussian of
+  /// the K captured portraits (`frames`, #F×2P, cm) nearest on the fixed points (the moved and
+  /// pinned ones, and what one_sided holds), conditioned on them (their mean plus the regression
+  /// of the rest on the fixed points over those K frames, ridge noise_cm² per coordinate). The
+  /// hierarchy's PCA is global: one linear model for every face, so a drag predicts the rest of
+  /// its scope as the average face would move, not as the faces that look like this one do.
+  /// Which points move is the scope's, exactly as propagate() moves them (the points of the nodes
+  /// visit_order visits); the others stay where `from` has them. Throws InvalidInput on bad
+  /// sizes or indices, or K < 2.
+  Eigen::RowVectorXd propagate_local(const Eigen::MatrixXd& frames, int K, double noise_cm,
+                                     const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& to,
+                                     const std::vector<int>& moved, const std::vector<int>& pinned = {}) const;
+
+  /// The points every node's fit holds for this move: the moved, the pinned, and with
+  /// options.one_sided a one-sided move's other side and midline. Checks sizes and indices.
+  std::vector<char> fixed_points(const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& to,
+                                 const std::vector<int>& moved, const std::vector<int>& pinned) const;
+
   bool empty() const { return nodes.empty(); }
   int root() const { return static_cast<int>(nodes.size()) - 1; }
   /// Number of portrait points the model covers.
