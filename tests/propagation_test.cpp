@@ -2,6 +2,8 @@
 // projection, serialisation, and on the real default data: propagation beats no propagation.
 #include <gtest/gtest.h>
 
+#include <Eigen/Cholesky>
+
 #include <algorithm>
 #include <random>
 #include <set>
@@ -192,6 +194,71 @@ TEST(PropagationTest, ScopeLimitsTheNodesVisitedAndThePointsThatMove) {
   EXPECT_EQ(parse_scope("half"), PropagationScope::Half);
   EXPECT_EQ(scope_name(PropagationScope::Region), "region");
   EXPECT_THROW(parse_scope("everything"), InvalidInput);
+}
+
+// The local prediction moves the points propagate() would move, in every scope (a brow drag in
+// the Region scope moves the brow only), and its answer is the conditional mean over the K
+// nearest frames, computed here directly (full sort, primal form).
+TEST(PropagationTest, TheLocalPredictionMovesWhatTheScopeMovesAndIsTheNearestFramesConditionalMean) {
+  const Layout L = shipped_portrait_layout();
+  const Eigen::MatrixXd X = noisy_portraits(400, 2 * L.size(), 21);
+  PropagationModel m = PropagationModel::fit(X, L);
+  m.options.one_sided = false;  // synthetic portraits have no midline
+  const std::vector<int> brow = L.in_region("left_brow");
+  const std::vector<int> moved = {brow[0], brow[3]}, pinned = {brow[5], L.in_region("nose")[0]};
+  const Eigen::RowVectorXd from = X.row(0), to = X.row(200);
+  auto changed = [&](const Eigen::RowVectorXd& out) {
+    std::set<int> r;
+    for (int p = 0; p < L.size(); ++p)
+      if ((out.segment<2>(2 * p) - from.segment<2>(2 * p)).norm() > 1e-12) r.insert(p);
+    return r;
+  };
+  const int K = 25;
+  const double noise = 0.02;
+  for (PropagationScope sc : {PropagationScope::Region, PropagationScope::Half, PropagationScope::Face}) {
+    m.options.scope = sc;
+    const Eigen::RowVectorXd local = m.propagate_local(X, K, noise, from, to, moved, pinned);
+    EXPECT_EQ(changed(local), changed(m.propagate(from, to, moved, pinned))) << scope_name(sc);
+    for (int p : moved) EXPECT_EQ(local.segment<2>(2 * p), to.segment<2>(2 * p));
+    for (int p : pinned) EXPECT_EQ(local.segment<2>(2 * p), from.segment<2>(2 * p));
+    // Brute force: which points move and which are known (the fixed ones the scope holds).
+    std::set<int> scope_points;
+    for (int n : m.visit_order(moved))
+      if (sc != PropagationScope::Region || m.nodes[n].children.empty())
+        scope_points.insert(m.nodes[n].points.begin(), m.nodes[n].points.end());
+    std::vector<int> known, unknown;
+    for (int p : scope_points) {
+      const bool fixed = std::count(moved.begin(), moved.end(), p) || std::count(pinned.begin(), pinned.end(), p);
+      (fixed ? known : unknown).push_back(p);
+    }
+    Eigen::RowVectorXd x = from;
+    for (int p : moved) x.segment<2>(2 * p) = to.segment<2>(2 * p);
+    std::vector<std::pair<double, int>> d;
+    for (int i = 0; i < X.rows(); ++i) {
+      double s2 = 0;
+      for (int p : known) s2 += (X.row(i).segment<2>(2 * p) - x.segment<2>(2 * p)).squaredNorm();
+      d.push_back({s2, i});
+    }
+    std::sort(d.begin(), d.end());
+    const int dk = 2 * static_cast<int>(known.size()), du = 2 * static_cast<int>(unknown.size());
+    Eigen::MatrixXd A(K, dk), U(K, du);
+    for (int r = 0; r < K; ++r) {
+      for (size_t j = 0; j < known.size(); ++j) A.row(r).segment<2>(2 * j) = X.row(d[r].second).segment<2>(2 * known[j]);
+      for (size_t j = 0; j < unknown.size(); ++j) U.row(r).segment<2>(2 * j) = X.row(d[r].second).segment<2>(2 * unknown[j]);
+    }
+    const Eigen::RowVectorXd ma = A.colwise().mean(), mu = U.colwise().mean();
+    const Eigen::MatrixXd Ac = A.rowwise() - ma, Uc = U.rowwise() - mu;
+    const Eigen::MatrixXd Skk = Ac.transpose() * Ac / (K - 1) + noise * noise * Eigen::MatrixXd::Identity(dk, dk);
+    const Eigen::MatrixXd Suk = Uc.transpose() * Ac / (K - 1);
+    Eigen::VectorXd z(dk);
+    for (size_t j = 0; j < known.size(); ++j) z.segment<2>(2 * j) = (x.segment<2>(2 * known[j]) - ma.segment<2>(2 * j)).transpose();
+    const Eigen::VectorXd want = mu.transpose() + Suk * Skk.ldlt().solve(z);
+    for (size_t j = 0; j < unknown.size(); ++j)
+      EXPECT_LT((local.segment<2>(2 * unknown[j]).transpose() - want.segment<2>(2 * j)).norm(), 1e-9) << scope_name(sc);
+  }
+  EXPECT_THROW(m.propagate_local(X, 1, noise, from, to, moved), InvalidInput);
+  EXPECT_THROW(m.propagate_local(X.leftCols(10), K, noise, from, to, moved), InvalidInput);
+  EXPECT_THROW(m.propagate_local(X, K, noise, from, to, {L.size()}), InvalidInput);
 }
 
 TEST(PropagationTest, InTheRegionScopeAMouthCornerMovesBothLipsAndNothingElse) {

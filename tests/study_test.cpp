@@ -161,3 +161,40 @@ TEST(StudyTest, TheGhostLookaheadUserNeedsFewerDragsThanThePortraitUser) {
     EXPECT_NEAR(beam[1].mean_error_after[d], l.mean_error_after[d], 1e-12) << "after " << d;
   EXPECT_EQ(beam[0].drags, greedy[0].drags) << "propagation off: the portrait user";
 }
+
+// In the Half scope the ghost-lookahead user reaches more targets within 5 drags, and needs a median
+// of at most 5, when propagation predicts from the local Gaussian of the nearest frames rather than
+// the hierarchy's global PCA (StudyOptions::local_frames; docs/ACCURACY.md, ninth round: 40 targets,
+// median 7 → 5, within 5 drags 28% → 57%). The region bound: at most 7 regions (every point placed is
+// the floor itself), and a left/right pair counted once never needs more units than regions.
+TEST(StudyTest, InTheHalfScopeTheLocalPredictionReachesMoreTargetsWithinFiveDrags) {
+  MIEN_REQUIRE_DATA();
+  StudyOptions o;
+  o.targets = 8;
+  o.protocols = {"basic"};
+  o.scope = "half";
+  o.beam_width = 1;  // the ghost-lookahead user in the "propagation on, from neutral" row
+  o.region_bound = true;
+  const auto pca = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o);
+  o.local_frames = 30;
+  const auto local = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o);
+  ASSERT_EQ(pca.size(), local.size());
+  const StudyVariant& a = pca[1];
+  const StudyVariant& b = local[1];
+  ASSERT_TRUE(b.propagation && !b.library_start);
+  ASSERT_EQ(b.drags.size(), 8u);
+  EXPECT_GT(b.reached_within(5), a.reached_within(5));
+  EXPECT_LE(b.median_drags(), 5);
+  EXPECT_LT(b.mean_error_after[5], a.mean_error_after[5]);
+  EXPECT_EQ(pca[0].drags, local[0].drags) << "propagation off: no prediction to change";
+  // The bound does not depend on propagation (every point of a region placed exactly).
+  EXPECT_EQ(a.regions_needed, b.regions_needed);
+  ASSERT_EQ(b.regions_needed.size(), 8u);
+  for (size_t i = 0; i < 8; ++i) {
+    EXPECT_GE(b.regions_needed[i], 0);
+    EXPECT_LE(b.regions_needed[i], 7);
+    EXPECT_LE(b.region_units_needed[i], b.regions_needed[i]);
+    if (b.drags[i] == 0) EXPECT_EQ(b.regions_needed[i], 0);
+  }
+  EXPECT_TRUE(pca[2].regions_needed.empty()) << "only the propagation-on row from the neutral";
+}

@@ -156,7 +156,7 @@ void register_study(CLI::App& app) {
     bool symmetric = StudyOptions{}.symmetric, release = StudyOptions{}.release_library;
     double region_done_mm = 10 * StudyOptions{}.region_done_cm, drag_noise_mm = -1;
     bool prop_bounded = StudyOptions{}.prop_bounded, keep_predicted = StudyOptions{}.keep_predicted;
-    bool snap_ghost = StudyOptions{}.snap_ghost;
+    bool region_bound = StudyOptions{}.region_bound;
     int beam = StudyOptions{}.beam_width, local_frames = StudyOptions{}.local_frames;
     double local_noise_mm = 10 * StudyOptions{}.local_noise_cm;
   };
@@ -208,8 +208,9 @@ void register_study(CLI::App& app) {
   c->add_option("--prop-local-noise", o->local_noise_mm, "the local prediction's ridge (mm)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
-  c->add_option("--snap-ghost", o->snap_ghost,
-                "after every drag the user accepts the ghost for the points the drag predicted (0/1)")
+  c->add_option("--region-bound", o->region_bound,
+                "basic protocol: also find per target the fewest regions that, placed exactly (the rest neutral), reach "
+                "the bar: what the region scope allows at best (0/1)")
       ->capture_default_str();
   output(c->add_option("--markdown", o->markdown, "also write the table to a file"));
   output(c->add_option("--json", o->json, "also write drags per target and the error curves as JSON"));
@@ -247,7 +248,7 @@ void register_study(CLI::App& app) {
     if (o->local_frames == 1) throw InvalidInput("--prop-local: needs at least 2 frames (0: off)");
     so.local_frames = o->local_frames;
     so.local_noise_cm = o->local_noise_mm / 10;
-    so.snap_ghost = o->snap_ghost;
+    so.region_bound = o->region_bound;
     const auto vs = run_study(kit, m, p, frames, so, [](const std::string& s) { std::cerr << "  " << s << "\n"; });
     const std::string md = study_markdown(vs);
     std::printf("%s", md.c_str());

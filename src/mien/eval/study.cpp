@@ -209,12 +209,6 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
       if (propagation)
         n.predicted = predicted_after_drag(st.cur, n.cur, n.placed, opt.keep_predicted ? st.predicted : std::vector<int>{});
       n.w = solve_posed(n, propagation);
-      if (propagation && opt.snap_ghost) {
-        // "Accept the ghost": the points this drag predicted go where the posed face draws them.
-        const Eigen::RowVectorXd ghost = model.portrait_of_weights(n.w);
-        for (int p : propagated_points(st.cur, n.cur, n.placed)) n.cur.segment<2>(2 * p) = ghost.segment<2>(2 * p);
-        n.w = solve_posed(n, propagation);
-      }
       return n;
     };
     if (log) log("held out " + frames.take_names[t] + ": " + std::to_string(want) + " targets");
@@ -239,6 +233,43 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
         }
         const double floor = face_error(solver.solve(target, all_points).expression.transpose(), w_true);
         v.floor_mm.push_back(floor);
+        if (opt.region_bound && v.protocol == "basic" && v.propagation && !v.library_start) {
+          const int R = static_cast<int>(regions.size());
+          if (R > 16) throw InvalidInput("study: region bound: too many regions (" + std::to_string(R) + ")");
+          // Units: a region and its mirror (left_X, right_X) count once.
+          std::vector<int> unit(R);
+          for (int r = 0; r < R; ++r) {
+            unit[r] = r;
+            const std::string& n = regions[r];
+            if (n.rfind("right_", 0) == 0) {
+              const auto m = std::find(regions.begin(), regions.end(), "left_" + n.substr(6));
+              if (m != regions.end()) unit[r] = static_cast<int>(m - regions.begin());
+            }
+          }
+          int best = R + 1, best_units = R + 1;
+          for (int mask = 0; mask < (1 << R); ++mask) {
+            int count = 0;
+            std::set<int> units;
+            Eigen::RowVectorXd q = db.neutral_portrait;
+            std::vector<int> pl;
+            for (int r = 0; r < R; ++r)
+              if (mask >> r & 1) {
+                ++count;
+                units.insert(unit[r]);
+                for (int p : portrait.in_region(regions[r])) {
+                  q.segment<2>(2 * p) = target.segment<2>(2 * p);
+                  pl.push_back(p);
+                }
+              }
+            if (count >= best && static_cast<int>(units.size()) >= best_units) continue;
+            std::sort(pl.begin(), pl.end());
+            if (face_error(solver.solve(q, pl).expression.transpose(), w_true) > floor + opt.tolerance_mm) continue;
+            best = std::min(best, count);
+            best_units = std::min(best_units, static_cast<int>(units.size()));
+          }
+          v.regions_needed.push_back(best);
+          v.region_units_needed.push_back(best_units);
+        }
         if (opt.beam_width > 0 && v.protocol == "basic" && v.propagation && !v.library_start) {
           // The trying user (StudyOptions::beam_width): from each of the beam_width best-looking
           // states it tries every drag (and takes it back), judged by the ghost as ghost-lookahead
@@ -477,6 +508,19 @@ std::string study_markdown(const std::vector<StudyVariant>& vs) {
                     "%.3f mm, %.3f mm at most, %.0f%% within 0.1 mm; pinned points moved %.4f mm at most (2D)\n",
                     v.name.c_str(), median_of(v.earlier_region_2d_mm), mx2, 100 * ok2 / v.earlier_region_2d_mm.size(),
                     median_of(v.earlier_region_mm), mx, 100 * ok / v.earlier_region_mm.size(), pin);
+      o << buf;
+    }
+    if (!v.regions_needed.empty()) {
+      std::vector<double> r(v.regions_needed.begin(), v.regions_needed.end()),
+          u(v.region_units_needed.begin(), v.region_units_needed.end());
+      auto within = [](const std::vector<int>& x, int n) {
+        return 100.0 * std::count_if(x.begin(), x.end(), [&](int c) { return c <= n; }) / x.size();
+      };
+      std::snprintf(buf, sizeof buf,
+                    "\n%s: the fewest regions that, every point placed exactly and the rest left neutral, reach the "
+                    "bar: median %.0f (%.0f%% of targets within 5), %.0f counting a left/right pair once (%.0f%% within 5)\n",
+                    v.name.c_str(), median_of(r), within(v.regions_needed, 5), median_of(u),
+                    within(v.region_units_needed, 5));
       o << buf;
     }
     if (v.protocol == "asymmetric" && !v.solved_asymmetry.empty()) {

@@ -63,12 +63,16 @@ struct StudyOptions {
   /// what planning one-point drags can do, not a new user's behaviour.
   int beam_width = 0;
   /// > 0: propagation predicts the points it moves from the local Gaussian of this many database
-  /// frames nearest on the fixed points (PropagationModel::propagate_local), not the hierarchy's
-  /// global PCA; the scope decides which points move, as before. 0: the hierarchy.
+  /// frames nearest on the scope's fixed points (PropagationModel::propagate_local), not the
+  /// hierarchy's global PCA; the scope decides which points move, as before. 0: the hierarchy
+  /// (the studio's today). 30 with the half scope: the ghost-lookahead user's median is 5 drags
+  /// (docs/ACCURACY.md, ninth round).
   int local_frames = 0;
-  /// After every drag with propagation on, the user accepts the ghost for what the drag predicted:
-  /// those points go where the posed face's own portrait draws them, and the face is solved again.
-  bool snap_ghost = false;
+  /// Basic protocol, propagation on from the neutral: also find, per target, the fewest layout
+  /// regions whose points, every one placed exactly on the target (the others left at the
+  /// neutral), bring the solve within tolerance_mm of the floor (all 2^regions subsets tried).
+  /// What the Region scope allows at best: a drag there moves its own region only.
+  bool region_bound = false;
   double local_noise_cm = 0.02;  ///< the local prediction's ridge: a drag's precision (0.2 mm).
 };
 
@@ -93,6 +97,10 @@ struct StudyVariant {
   /// "asymmetric": per target, (left − right) of the one-sided weights in the target and in
   /// the user's last solve, summed over the kit's _L/_R pairs.
   std::vector<double> target_asymmetry, solved_asymmetry;
+  /// StudyOptions::region_bound: per target, the fewest regions placed exactly that reach the
+  /// bar, and the same counting a left/right pair (both brows, both eyes) as one, as a drag
+  /// with Symmetric on may set both; empty without the option.
+  std::vector<int> regions_needed, region_units_needed;
   double median_drags() const;
   double success_rate() const { return drags.empty() ? 0 : static_cast<double>(successes) / drags.size(); }
   /// The fraction of targets reached within n drags (the target: the median within 5).

@@ -367,13 +367,15 @@ Eigen::RowVectorXd PropagationModel::propagate_local(const Eigen::MatrixXd& fram
   Eigen::RowVectorXd x = move_points(from, to, moved);
   // The points propagate() would change: those of the visited nodes (with their parents' in the
   // Region scope only the move's leaves), not fixed.
-  std::vector<char> free(P, 0);
+  std::vector<char> free(P, 0), scope(P, 0);
   for (int n : visit_order(moved))
     if (options.scope != PropagationScope::Region || nodes[n].children.empty())
-      for (int p : nodes[n].points) free[p] = !fixed[p];
+      for (int p : nodes[n].points) free[p] = !fixed[p], scope[p] = 1;
+  // Conditioned on the fixed points of the scope only: the rest of the face (held where it is,
+  // mostly at rest) would pick frames that look like it, not like the move.
   std::vector<int> kc, fc;  // known (fixed) and free coordinates
   for (int p = 0; p < P; ++p) {
-    if (fixed[p]) kc.push_back(2 * p), kc.push_back(2 * p + 1);
+    if (fixed[p] && scope[p]) kc.push_back(2 * p), kc.push_back(2 * p + 1);
     if (free[p]) fc.push_back(2 * p), fc.push_back(2 * p + 1);
   }
   if (fc.empty() || kc.empty()) return x;

@@ -134,9 +134,11 @@ struct PropagationModel {
                                   const std::vector<char>& fixed) const;
 
   /// propagate() with another prediction for the points it would move: the local Gaussian of
-  /// the K captured portraits (`frames`, #F×2P, cm) nearest on the fixed points (the moved and
-  /// pinned ones, and what one_sided holds), conditioned on them (their mean plus the regression
-  /// of the rest on the fixed points over those K frames, ridge noise_cm² per coordinate). The
+  /// the K captured portraits (`frames`, #F×2P, cm) nearest on the scope's fixed points (the
+  /// moved and pinned ones and what one_sided holds, among the points of the visited nodes; the
+  /// rest of the face, mostly at rest, would pick frames that look at rest), conditioned on them
+  /// (their mean plus the regression of the rest on the fixed points over those K frames, ridge
+  /// noise_cm² per coordinate). The
   /// hierarchy's PCA is global: one linear model for every face, so a drag predicts the rest of
   /// its scope as the average face would move, not as the faces that look like this one do.
   /// Which points move is the scope's, exactly as propagate() moves them (the points of the nodes
