@@ -181,7 +181,17 @@ void cmd_photo(CLI::App& app) {
       Eigen::MatrixXd W(fits.size(), kit.num_expressions());
       for (size_t i = 0; i < fits.size(); ++i) W.row(i) = fits[i].weights.transpose();
       write_livelink(*out_w, arkit_from_ict(W, kit.expression_names()));
+      std::vector<PhotoFitOptions> with_face;
+      for (size_t i = 0; i < files.size(); ++i)
+        if (pts[i].size()) with_face.push_back(measured[i]);
       std::cout << "frames: " << files.size() << ", with a face: " << found << " (others hold the previous pose)\n"
+                << "eyes at rest: "
+                << (!neutral->empty() ? "the neutral photo's"
+                    : take_eye_lids_rest(with_face).size() == 4
+                        ? "the take's own (the median of its open-eyed frames): squints and wide eyes read against it"
+                        : "fewer than " + std::to_string(kTakeRestFrames) +
+                              " open-eyed frames: squints of both eyes and wide eyes not read")
+                << "\n"
                 << "wrote " << *out_w << "\n";
       return;
     }

@@ -613,11 +613,34 @@ Eigen::MatrixXd neutral_offsets(const PhotoFit& neutral) {
   return off;
 }
 
+Eigen::VectorXd take_eye_lids_rest(const std::vector<PhotoFitOptions>& measured) {
+  std::vector<double> v[4];
+  for (const PhotoFitOptions& m : measured) {
+    if (m.eye_lids.size() != 4 || !m.eye_lids.allFinite() || m.eye_closure.size() != 2 || !(m.eye_closure.maxCoeff() <= 0.15))
+      continue;
+    for (int k = 0; k < 4; ++k) v[k].push_back(m.eye_lids[k]);
+  }
+  if (v[0].size() < static_cast<size_t>(kTakeRestFrames)) return {};
+  Eigen::VectorXd rest(4);
+  for (int k = 0; k < 4; ++k) {
+    std::sort(v[k].begin(), v[k].end());
+    const size_t n = v[k].size();
+    rest[k] = 0.5 * (v[k][(n - 1) / 2] + v[k][n / 2]);
+  }
+  return rest;
+}
+
 std::vector<PhotoFit> fit_sequence(const PhotoFitter& fitter, const std::vector<Eigen::MatrixXd>& frames,
                                    PhotoFitOptions options, const std::vector<PhotoFitOptions>& measured) {
   if (!measured.empty() && measured.size() != frames.size())
     throw InvalidInput("fit_sequence: " + std::to_string(measured.size()) + " frames' image measures for " +
                        std::to_string(frames.size()) + " frames");
+  if (options.eye_lids_rest.size() != 4 && options.take_rest && !measured.empty()) {
+    std::vector<PhotoFitOptions> with_face;
+    for (size_t i = 0; i < frames.size(); ++i)
+      if (frames[i].size()) with_face.push_back(measured[i]);
+    options.eye_lids_rest = take_eye_lids_rest(with_face);
+  }
   std::vector<PhotoFit> out;
   out.reserve(frames.size());
   const double temporal = options.temporal;

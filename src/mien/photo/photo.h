@@ -80,8 +80,12 @@ struct PhotoFitOptions {
   /// rest, a one-eyed squint (or one cheek raised) is not; the rest is the lower of the two lower
   /// lids, so only a difference between the eyes is read. Not the upper lids: one raised against
   /// the other may as well be the other eye's half blink. Squints on both sides alike and wide
-  /// eyes still need the neutral photo.
+  /// eyes need the neutral photo (or, in a take, the take's own rest: `take_rest`).
   bool eye_lids_other_eye = true;
+  /// fit_sequence without `eye_lids_rest`: each lid read against the take's own rest
+  /// (take_eye_lids_rest), so a squint of both eyes or wide eyes in some frames is read as a
+  /// change from how this person's lids sit in the rest of the take. false: off.
+  bool take_rest = true;
   /// A smile's narrowed eye: where the closure term holds an eye, the mouth on that side smiles
   /// and the image's non-skin band is shorter below the corner line than above it (the lower lid
   /// came up), the closure is read as the cheeks' squint (cheekSquint, eyeSquint) rather than a
@@ -161,12 +165,23 @@ PhotoFitOptions with_image_measures(PhotoFitOptions o, const RgbImage& image, co
 /// when `neutral` is not a fit of 68 landmarks.
 Eigen::MatrixXd neutral_offsets(const PhotoFit& neutral);
 
+/// Frames with both eyes open a take needs before its own rest is read (take_eye_lids_rest).
+inline constexpr int kTakeRestFrames = 5;
+
+/// Returns the lids' rest of a take (4 numbers, as eye_lids: right above, below, left above,
+/// below): each the median over the frames whose lids were measured and whose eyes are both
+/// open (closure ≤ 0.15), or empty when fewer than kTakeRestFrames such frames. Most of a take is
+/// the person at rest or talking, so the median is how their lids sit (docs/PHOTO.md, Session 10).
+Eigen::VectorXd take_eye_lids_rest(const std::vector<PhotoFitOptions>& measured);
+
 /// Fits an image sequence's landmarks (one 68×2 matrix a frame; empty = no face found, the
 /// previous frame's result is held): identity from `identity` when given, else fitted on the
 /// first frame with a face and then held; weights pulled toward the previous frame's
 /// (`options.temporal`), camera warm-started. `measured`: empty, or one a frame, what
 /// with_image_measures found in that frame (its eye_closure, eye_lids and mouth_height are
-/// taken; the rest of `options` holds for every frame). Returns one fit a frame.
+/// taken; the rest of `options` holds for every frame). Without `options.eye_lids_rest` and
+/// with `options.take_rest`, the lids' rest is the take's own (take_eye_lids_rest; empty frames'
+/// measures are skipped). Returns one fit a frame.
 std::vector<PhotoFit> fit_sequence(const PhotoFitter& fitter, const std::vector<Eigen::MatrixXd>& frames,
                                    PhotoFitOptions options, const std::vector<PhotoFitOptions>& measured = {});
 
