@@ -103,7 +103,7 @@ void cmd_photo(CLI::App& app) {
       "fitted to them jointly (the jaw points slide along the face outline); writes them as the 52 ARKit\n"
       "weights (--out-weights, Live Link Face CSV), the starting portrait, the fitted points and OBJs.\n"
       "--frames fits a folder of frames into one take, smoothed in time (a video: ffmpeg -i in.mp4\n"
-      "-vf fps=30 DIR/%05d.png). Pixel coordinates (--out-fit, --out-overlay) are in the image upright\n"
+      "-vf fps=30 DIR/%05d.png). Pixel coordinates (--out-fit, --out-overlay) are in the image\n"
       "as a viewer shows it: a JPEG's EXIF Orientation tag (a phone's sideways photo) is applied first.\n"
       "No face found: the image is tried turned 90°, 270° and 180° (the points stay in its own pixels). docs/PHOTO.md");
   auto data = std::make_shared<std::string>(default_data_dir());
@@ -115,7 +115,7 @@ void cmd_photo(CLI::App& app) {
   auto smooth = std::make_shared<double>(20.0);
   input(c->add_option("IMAGE", *image, "the photo (PNG, JPEG, BMP, TGA)"));
   input(c->add_option("--db", *db_path, "database file (mien build-db): its portrait layout")->required());
-  input_folder(c->add_option("--frames", *frames, "a folder of frames (sorted by name) instead of IMAGE"),
+  input_folder(c->add_option("--frames", *frames, "a folder of frames (sorted by name) instead of IMAGE; without --neutral the lids are read against the take's own (squints, wide eyes)"),
                {"*.png", "*.jpg", "*.jpeg", "*.bmp", "*.tga"});  // what image_files reads
   input(c->add_option("--neutral", *neutral, "a neutral photo of the same person: their face shape and rest landmarks, held for IMAGE (and --frames)"));
   output(c->add_option("--out-weights", *out_w, "Live Link Face CSV of the 52 ARKit weights (one row, or one a frame)"));
