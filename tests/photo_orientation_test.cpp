@@ -160,7 +160,9 @@ TEST(ExifTest, PhoneJpegIsReadUprightAndItsFaceFound) {
     const double d = (f->points - up->points).rowwise().norm().mean() / iod;
     std::printf("[ exif ] orientation %d: landmarks %.4f of the eye-corner distance from the upright JPEG's\n", o, d);
     EXPECT_LT(d, 0.04) << o;  // stb's JPEG blocks fall elsewhere on the face stored turned
-    if (o == 6 || o == 8) EXPECT_FALSE(detector().detect(decode_image(jpg, "stored.jpg"), 640.0 * 480.0, false)) << o;
+    if (o == 6 || o == 8) {
+      EXPECT_FALSE(detector().detect(decode_image(jpg, "stored.jpg"), 640.0 * 480.0, false)) << o;
+    }
   }
 }
 
