@@ -55,7 +55,8 @@ class LandmarkDetector {
   /// Returns the landmarks inside a given face box (skips the detection of the box): for
   /// re-fitting a face whose box is known, e.g. from the previous video frame. A face rolled past
   /// 10° is read a second time turned upright, which runs the detector on the upright crop (as
-  /// detect() does, not safe to call from two threads at once).
+  /// detect() does, not safe to call from two threads at once). The image is not turned: for a
+  /// face detect() found turned (FaceLandmarks::turn ≠ 0), call detect() again instead.
   FaceLandmarks landmarks_in_box(const RgbImage& image, const Eigen::AlignedBox2d& box) const;
 
   const DetectTimings& last_timings() const { return timings_; }
