@@ -442,6 +442,12 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
 
   const int nvar = (o.fit_identity ? K_ : 0) + E_;
   const int off_w = o.fit_identity ? K_ : 0;
+  Eigen::VectorXd l1 = Eigen::VectorXd::Constant(E_, o.expression_l1);
+  for (const auto& [n, f] : o.expression_l1_factor) {  // a name the kit lacks: nothing to weigh
+    if (!(f >= 0) || !std::isfinite(f)) throw InvalidInput("photo fit: L1 factor of " + n + " must be finite and >= 0");
+    const auto it = std::find(names_.begin(), names_.end(), n);
+    if (it != names_.end()) l1[it - names_.begin()] *= f;
+  }
   // 68 points × 2, then the eyes' lid gaps, then each eye's upper and lower lid reach.
   Eigen::MatrixXd J = Eigen::MatrixXd::Zero(143, nvar);  // and the lips' height
   Eigen::VectorXd b = Eigen::VectorXd::Zero(143);
@@ -538,7 +544,7 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
     if (o.fit_identity) H.diagonal().head(K_).array() += o.identity_prior;
     H.diagonal().tail(E_).array() += o.expression_prior + o.temporal;
     if (o.temporal > 0) g.tail(E_) += o.temporal * o.previous_weights;
-    g.tail(E_).array() -= o.expression_l1;
+    g.tail(E_) -= l1;
     // A smile's narrowed eye (smile_squint): its closure's L1 moved from the blink to the squints.
     for (int e = 0; e < 2; ++e) {
       if (squint_share[e] <= 0) continue;

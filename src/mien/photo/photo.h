@@ -7,6 +7,7 @@
 // by one bounded least-squares solve. GL-free and dlib-free: landmarks come in as points.
 #include <Eigen/Core>
 #include <optional>
+#include <utility>
 #include <string>
 #include <vector>
 
@@ -53,6 +54,11 @@ struct PhotoFitOptions {
   double identity_prior = 1.0;     ///< weight of |c|² (c in σ of the kit's identity modes).
   double expression_prior = 1.0;   ///< weight of |w|² (same units as the identity's).
   double expression_l1 = 8.0;      ///< weight of Σw (w ≥ 0: L1): small spurious weights go to 0.
+  /// Expressions whose L1 weight is `expression_l1` times a factor (name, factor). The L1 cost
+  /// is per unit of weight, but a pucker moves dlib's points little per unit (its lips go
+  /// forward, in depth): at the full cost a pucker of 1 on a render read 0.26–0.56. Halved it
+  /// reads 0.53–0.71 and no real photo here gains any (docs/PHOTO.md, Session 10, second round).
+  std::vector<std::pair<std::string, double>> expression_l1_factor = {{"mouthPucker", 0.5}};
   /// Expressions no 68-point landmark can see (gaze, cheek puff): held at 0.
   std::vector<std::string> unobserved = {"eyeLookDown_L", "eyeLookDown_R", "eyeLookIn_L", "eyeLookIn_R",
                                          "eyeLookOut_L", "eyeLookOut_R", "eyeLookUp_L", "eyeLookUp_R",
