@@ -887,7 +887,7 @@ TEST(PhotoTest, GlassesStrongExpressionsRollAndSmallFaces) {
       {"glasses, jaw open", {{"jawOpen", 0.5}}, true, 0, 1},
       {"strong: jaw 1 + smile 1", {{"jawOpen", 1}, {"mouthSmile_L", 1}, {"mouthSmile_R", 1}}, false, 0, 1},
       {"strong: brows down 1", {{"browDown_L", 1}, {"browDown_R", 1}}, false, 0, 1, false},
-      {"strong: pucker 1", {{"mouthPucker", 1}}, false, 0, 1, false},
+      {"strong: pucker 1", {{"mouthPucker", 1}}, false, 0, 1},  // read since its L1 cost was halved
       {"rolled 30°, smile", smile, false, 30, 1},
       {"rolled 30°, jaw open", {{"jawOpen", 0.5}}, false, 30, 1},
       {"rolled -30°, brows up", brows, false, -30, 1, false},
