@@ -24,6 +24,8 @@ FaceKit load_kit(const std::string& data);
 /// Reads the default (or given) layouts.
 Layout marker_layout(const std::string& path = "");
 Layout portrait_layout(const std::string& path = "");
+/// Reads a Live Link Face take, warning on stderr (one line) when ARKit columns are missing.
+Take read_take(const std::string& path);
 /// Builds the motion frames of several takes.
 MotionFrames frames_of_takes(const FaceKit& kit, const Layout& markers, const Layout& portrait,
                              const std::vector<std::string>& takes);
@@ -81,6 +83,15 @@ void refuse_outputs_over_inputs(const std::vector<NamedPath>& inputs, const std:
 void refuse_unwritable_outputs(const std::vector<NamedPath>& outputs, const std::vector<FolderFiles>& output_folders);
 /// The default layouts a command reads when `markers`/`portrait` (its --*-layout values) are empty.
 void default_layout_inputs(std::vector<NamedPath>& inputs, const std::string& markers, const std::string& portrait);
+
+/// The candidate nearest `given` by edit distance (case-insensitive), if it is near enough to be a
+/// slip (about one letter in three wrong or two swapped, at least one), else "". For "did you mean" hints.
+std::string closest_name(const std::string& given, const std::vector<std::string>& candidates);
+
+/// Checks the words of a command line before CLI11 parses it, so a slip gets a message that names
+/// it: an unknown command ("unknown command 'sovle'; did you mean 'solve'?") or an option the
+/// command does not have (named with the command). Throws InvalidInput; the caller prints it.
+void check_command_line(CLI::App& app, int argc, const char* const* argv);
 
 /// Parses "a,b,c" into integers; throws InvalidInput naming `what` on a bad entry.
 std::vector<int> parse_int_list(const std::string& s, const std::string& what);
