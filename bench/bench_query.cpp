@@ -132,6 +132,28 @@ void BM_RefineDrag(benchmark::State& s) {
     benchmark::DoNotOptimize(r.solve(q, placed));
   }
 }
+// One step of a drag's propagation: a brow point raised 3 mm from the neutral, in the given scope
+// (arg 0: 0 region, 1 half, 2 face), by the hierarchy's PCA (arg 1 = 0) or the studio's "Similar"
+// prediction from the kLocalFrames nearest captured faces (arg 1 = 1; a scan of every frame).
+void BM_PropagateDrag(benchmark::State& s) {
+  auto& f = fx();
+  PropagationModel model = f.db.propagation;
+  model.options.scope = static_cast<PropagationScope>(s.range(0));
+  const Eigen::RowVectorXd from = f.db.neutral_portrait;
+  Eigen::RowVectorXd to = from;
+  const int brow = 2;
+  to(2 * brow + 1) += 0.3;
+  for (auto _ : s) {
+    if (s.range(1))
+      benchmark::DoNotOptimize(model.propagate_local(f.db.frames.portraits, kLocalFrames, kLocalNoiseCm, from, to, {brow}));
+    else
+      benchmark::DoNotOptimize(model.propagate(from, to, {brow}));
+  }
+}
+BENCHMARK(BM_PropagateDrag)
+    ->ArgNames({"scope", "similar"})
+    ->ArgsProduct({{0, 1, 2}, {0, 1}})
+    ->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Refine)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_RefinePlaced)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_RefineDrag)->Unit(benchmark::kMicrosecond);

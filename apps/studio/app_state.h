@@ -36,6 +36,11 @@ struct Toggles {
   /// How far a move propagates: its region (the default, measured best by `mien probes`), its
   /// half of the face, or the whole face (the paper's).
   PropagationScope propagation_scope = PropagationOptions{}.scope;
+  /// The scope's moved points predicted from the captured faces nearest on the held points (the
+  /// local Gaussian of kLocalFrames frames, PropagationModel::propagate_local), not the
+  /// hierarchy's one linear model for every face. Off by default: in the region scope it costs
+  /// the regions-one-after-another protocol (docs/ACCURACY.md, the study's ninth round).
+  bool propagation_similar = false;
   bool symmetric = false;       ///< a move mirrors onto the other side of the face.
   bool show_neighbors = false;  ///< draw the nearest database frames' portraits faintly.
   bool wireframe = false;       ///< overlay the mesh edges on the shaded faces.

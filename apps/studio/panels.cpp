@@ -577,6 +577,16 @@ void draw_portrait_panel(AppState& s) {
     ImGui::SetTooltip("How far a move propagates: region (the moved part: an eye, a brow, a lip), half (the upper or "
                       "lower face, on the moved side only when the move is one-sided), or face (the whole face, as in "
                       "the paper)");
+  same_line_if_fits(checkbox_width("Similar"));
+  if (!have_prop || !t.propagation) ImGui::BeginDisabled();
+  ImGui::Checkbox("Similar", &t.propagation_similar);
+  if (!have_prop || !t.propagation) ImGui::EndDisabled();
+  remember(s, "portrait/similar");
+  if (ImGui::IsItemHovered(ImGuiHoveredFlags_AllowWhenDisabled))
+    ImGui::SetTooltip("Propagate as the captured faces most like the points you hold move (the %d nearest frames), "
+                      "not as the average face moves. With the half scope, the quickest way to copy a whole "
+                      "expression (docs/ACCURACY.md)",
+                      kLocalFrames);
   same_line_if_fits(checkbox_width("Symmetric"));
   ImGui::Checkbox("Symmetric", &t.symmetric);
   remember(s, "portrait/symmetric");
@@ -753,7 +763,9 @@ void draw_portrait_panel(AppState& s) {
   // (bottom up), so a narrow panel cuts none of it off.
   std::vector<std::string> parts = {std::to_string(s.selection.size()) + " selected, " +
                                     std::to_string(s.doc.pinned.size()) + " pinned"};
-  if (s.doc.toggles.propagation && have_prop) parts.push_back("propagation: " + scope_name(s.doc.toggles.propagation_scope));
+  if (s.doc.toggles.propagation && have_prop)
+    parts.push_back("propagation: " + scope_name(s.doc.toggles.propagation_scope) +
+                    (s.doc.toggles.propagation_similar ? ", similar faces" : ""));
   if (s.doc.toggles.symmetric) parts.push_back("symmetric");
   std::vector<std::string> lines = {parts[0]};
   for (size_t i = 1; i < parts.size(); ++i) {

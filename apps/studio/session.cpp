@@ -21,6 +21,7 @@ json rect_json(const Rect& r) { return {r.x, r.y, r.w, r.h}; }
 
 json toggles_json(const Toggles& t) {
   return {{"propagation", t.propagation},       {"propagation_scope", scope_name(t.propagation_scope)},
+          {"propagation_similar", t.propagation_similar},
           {"symmetric", t.symmetric},
           {"show_neighbors", t.show_neighbors}, {"wireframe", t.wireframe},
           {"show_markers", t.show_markers},     {"outline", t.outline},

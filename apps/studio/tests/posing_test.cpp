@@ -493,3 +493,55 @@ TEST_F(StudioTest, TheChosenScopeSetsHowFarABrowRaisePropagates) {
   EXPECT_EQ(s.doc.toggles.propagation_scope, PropagationScope::Region) << "nothing changed";
   EXPECT_EQ(lower_face_after_a_brow_raise(), 0) << "and propagation keeps the region scope";
 }
+
+// Issue 9's "≤ 5 drags": `mien study` reaches a median of 5 in the half scope only when a drag
+// predicts the rest of its scope from the captured faces most like the held points
+// (PropagationModel::propagate_local). The studio's "Similar" toggle is that prediction: the same
+// points move as without it (locality), they land where propagate_local puts them, undo and a
+// session keep the choice.
+TEST_F(StudioTest, SimilarPropagatesAsTheNearestCapturedFacesMove) {
+  if (s.db->propagation.empty()) GTEST_SKIP() << "database without a propagation model";
+  ASSERT_TRUE(s.widgets.count("portrait/similar")) << "the toggle sits beside the scope";
+  ASSERT_FALSE(s.doc.toggles.propagation_similar) << "off by default";
+  const int brow = point_named(*s.db, "brow_left_upper_1");
+  auto raise_brow = [&](PropagationScope scope, bool similar) {
+    ui.click(s, s.widgets.at("portrait/reset"));
+    Toggles t = s.doc.toggles;
+    t.propagation_scope = scope;
+    t.propagation_similar = similar;
+    set_toggles(s, t);
+    ui.drag_point(s, brow, 0, -12);
+    return s.doc.portrait;
+  };
+  const Eigen::RowVectorXd& rest = s.db->neutral_portrait;
+  for (PropagationScope scope : {PropagationScope::Region, PropagationScope::Half}) {
+    const Eigen::RowVectorXd linear = raise_brow(scope, false), similar = raise_brow(scope, true);
+    // What propagate_local gives for the same move, computed here from the brow's final place.
+    Eigen::RowVectorXd to = rest;
+    to.segment<2>(2 * brow) = similar.segment<2>(2 * brow);
+    PropagationModel model = s.db->propagation;
+    model.options.scope = scope;
+    const Eigen::RowVectorXd expected =
+        model.propagate_local(s.db->frames.portraits, kLocalFrames, kLocalNoiseCm, rest, to, {brow});
+    EXPECT_LT((similar - expected).cwiseAbs().maxCoeff(), 1e-9) << scope_name(scope);
+    EXPECT_GT((similar - linear).cwiseAbs().maxCoeff(), 1e-4) << scope_name(scope) << ": another prediction";
+    for (int i = 0; i < static_cast<int>(s.db->portrait_layout.points.size()); ++i) {
+      const bool moved_linear = (linear - rest).segment<2>(2 * i).norm() > 0;
+      const bool moved_similar = (similar - rest).segment<2>(2 * i).norm() > 0;
+      EXPECT_EQ(moved_similar, moved_linear) << scope_name(scope) << ", point " << i << ": the scope decides what moves";
+    }
+  }
+  // Undo takes the choice back; a session keeps it.
+  ASSERT_TRUE(s.doc.toggles.propagation_similar);
+  Toggles t = s.doc.toggles;
+  t.propagation_similar = false;
+  set_toggles(s, t);
+  ASSERT_TRUE(undo(s));
+  EXPECT_TRUE(s.doc.toggles.propagation_similar);
+  const std::string path = s.session_path;
+  save_session(s, path);
+  set_toggles(s, t);
+  open_session(s, path);
+  EXPECT_TRUE(s.doc.toggles.propagation_similar);
+  fs::remove(path);
+}

@@ -13,6 +13,7 @@
 #include "mien/facekit/facekit.h"
 #include "mien/io/layout.h"
 #include "mien/mocap/frames.h"
+#include "mien/propagation/propagation.h"
 #include "mien/refine/refine.h"
 
 namespace mien {
@@ -73,7 +74,7 @@ struct StudyOptions {
   /// neutral), bring the solve within tolerance_mm of the floor (all 2^regions subsets tried).
   /// What the Region scope allows at best: a drag there moves its own region only.
   bool region_bound = false;
-  double local_noise_cm = 0.02;  ///< the local prediction's ridge: a drag's precision (0.2 mm).
+  double local_noise_cm = kLocalNoiseCm;  ///< the local prediction's ridge: a drag's precision (0.2 mm).
 };
 
 struct StudyVariant {

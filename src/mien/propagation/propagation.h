@@ -164,6 +164,13 @@ struct PropagationModel {
   static PropagationModel deserialize(const std::string& bytes);
 };
 
+/// The local prediction's settings (PropagationModel::propagate_local) that `mien study`
+/// measured: the 30 nearest frames, a 0.2 mm ridge; with the half scope the ghost-watching
+/// user's median is 5 drags (docs/ACCURACY.md, the study's ninth round). The studio's "Similar"
+/// toggle uses them.
+inline constexpr int kLocalFrames = 30;
+inline constexpr double kLocalNoiseCm = 0.02;
+
 /// Returns `from` with only the `moved` points set to their positions in `to`: propagation off.
 Eigen::RowVectorXd move_points(const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& to,
                                const std::vector<int>& moved);
