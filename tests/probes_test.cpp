@@ -61,8 +61,8 @@ TEST(ProbesTest, WithPropagationPuckerPressAndACornerLiftDoWhatWasMeant) {
 
 // With propagation off a corner dragged 4 mm up leaves the rest of its lip where it was. Counted
 // as evidence (weight 1), those points made the solve meet the drag by trading frown, stretch and
-// dimple (mouthSmile 0.22 of a 0.27 share); weighed as stale (RefineOptions::stale_weight) the
-// corner lift is a one-sided smile, on either side.
+// dimple (mouthSmile 0.22 of a 0.27 share, 0.245 with the frown it released); weighed as stale
+// (RefineOptions::stale_weight) the corner lift is a one-sided smile, on either side.
 TEST(ProbesTest, WithPropagationOffACornerLiftIsASmileOnThatSide) {
   MIEN_REQUIRE_DATA();
   const PropagationModel& prop = db_without_apfel().propagation;
@@ -74,7 +74,11 @@ TEST(ProbesTest, WithPropagationOffACornerLiftIsASmileOnThatSide) {
                       << ", unrelated " << t.unrelated << " " << t.unrelated_name;
     const ProbeTrial before = from_neutral(name, prop, false, counted);
     EXPECT_GT(t.moved, before.moved + 0.01) << name;
-    EXPECT_FALSE(before.ok) << name << ": the stale points counted in full should fall short (moved " << before.moved << ")";
+    // (Counted with the frown it released (ProbeTrial::moved) that trade lifts the corner nearly as far,
+    // but the smile itself falls short.)
+    EXPECT_GT(t.moved_own, before.moved_own + 0.01) << name;
+    EXPECT_LT(before.moved_own, 0.9 * before.share)
+        << name << ": the stale points counted in full should leave the smile short (" << before.moved_own << ")";
   }
 }
 
@@ -410,4 +414,76 @@ TEST(ProbesTest, FailingTrialsAreCountedByKind) {
                     " | " + std::to_string(failing) + " |"),
             std::string::npos)
       << md;
+}
+
+namespace {
+// One probe from a start posed by the kit (the rest portrait plus the weights w0), as run_probe runs it.
+ProbeTrial from_pose(const std::string& name, const std::vector<std::pair<std::string, double>>& pose,
+                     const RefineOptions& ro = {}) {
+  const Database& db = db_without_apfel();
+  const RefineSolver solver(db, default_kit(), ro);
+  const auto& names = db.weight_names;
+  Eigen::VectorXd w0 = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(names.size()));
+  for (const auto& [n, v] : pose) {
+    const auto it = std::find(names.begin(), names.end(), n);
+    if (it == names.end()) ADD_FAILURE() << "no shape " << n;
+    else w0(it - names.begin()) = v;
+  }
+  const ProbeEdit edit = [](const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& to, const std::vector<int>& moved,
+                            bool) { return move_points(from, to, moved); };
+  const ProbeSolve solve = [&](const Eigen::RowVectorXd& q, const std::vector<int>& placed,
+                               const std::vector<int>& stale, const std::vector<int>& predicted) {
+    return Eigen::VectorXd(solver.solve(q, placed, stale, predicted).expression.transpose());
+  };
+  for (const Probe& p : default_probes(db.portrait_layout, default_kit()))
+    if (p.name == name)
+      return run_probe(p, db, solver.portrait_basis(), db.neutral_portrait, solver.portrait_of_weights(w0), w0, false,
+                       edit, solve);
+  ADD_FAILURE() << "no probe " << name;
+  return {};
+}
+}  // namespace
+
+// The share (linear_share) holds every shape but the intended ones at the start's weights, so from a
+// smiling corner or a raised brow it asks the depressor to work against a raiser still on. A drag
+// down from there is met by releasing the raiser as well (mouthSmile_L 0.15 → 0, browInnerUp_L and
+// browOuterUp_L let go): scored by the depressor's own rise it fell short (the held-out frames'
+// corner_down and brow_down failures, docs/ACCURACY.md, probes' ninth round, later); counted with the
+// release, in the depressor's units on the moved points, it does what was meant.
+TEST(ProbesTest, ADragDownFromARaisedPartCountsTheRaiseReleased) {
+  MIEN_REQUIRE_DATA();
+  const std::vector<std::pair<std::string, std::vector<std::pair<std::string, double>>>> cases = {
+      {"corner_down_L", {{"mouthSmile_L", 0.15}, {"mouthSmile_R", 0.15}}},
+      {"brow_down_L", {{"browInnerUp_L", 0.2}, {"browInnerUp_R", 0.2}, {"browOuterUp_L", 0.1}, {"browOuterUp_R", 0.1}}}};
+  for (const auto& [name, pose] : cases) {
+    const ProbeTrial t = from_pose(name, pose);
+    std::printf("%s from a raised pose: share %.3f, moved %.3f (own %.3f), other %.3f\n", name.c_str(), t.share, t.moved,
+                t.moved_own, t.other);
+    EXPECT_LT(t.moved_own, 0.9 * t.share) << name << ": the depressor alone should fall short (" << t.moved_own << " of "
+                                          << t.share << "), or the release is not what this tests";
+    EXPECT_GT(t.moved, t.moved_own + 0.03) << name;
+    EXPECT_TRUE(t.ok) << name << ": share " << t.share << ", moved " << t.moved << " (own " << t.moved_own << "), other "
+                      << t.other << ", unrelated " << t.unrelated << " " << t.unrelated_name;
+  }
+  // From the neutral there is nothing to release: the score is the intended shape's own rise.
+  const ProbeTrial n = from_pose("corner_down_L", {});
+  EXPECT_NEAR(n.moved, n.moved_own, 0.01);
+}
+
+// The count goes both ways: an antagonist raised beside the intended shapes works against the drag and
+// counts against it. A brow dragged up from the neutral was met by browDown_L +0.20 beside the raise
+// (the fit uses its inward pull); browDown against browInnerUp/browOuterUp as antagonists
+// (RefineOptions::antagonists) keeps it out, and the brow's net raise is higher.
+TEST(ProbesTest, ABrowRaisedDoesNotLowerItWithBrowDown) {
+  MIEN_REQUIRE_DATA();
+  RefineOptions mouth_only;
+  mouth_only.antagonists = {{"mouthSmile", "mouthFrown"}, {"mouthLeft", "mouthRight"}};
+  for (const char* name : {"brow_up_L", "brow_up_R"}) {
+    const ProbeTrial held = from_pose(name, {}), free = from_pose(name, {}, mouth_only);
+    std::printf("%s: moved %.3f (own %.3f); without the brow pairs %.3f (own %.3f)\n", name, held.moved, held.moved_own,
+                free.moved, free.moved_own);
+    EXPECT_LT(free.moved, free.moved_own - 0.01) << name << ": browDown should co-activate without the brow pairs";
+    EXPECT_NEAR(held.moved, held.moved_own, 0.005) << name;
+    EXPECT_GT(held.moved, free.moved + 0.005) << name;
+  }
 }

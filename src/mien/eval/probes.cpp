@@ -5,6 +5,8 @@
 #include <cstdio>
 #include <sstream>
 
+#include <Eigen/QR>
+
 #include "mien/core/errors.h"
 #include "mien/mocap/frames.h"
 
@@ -36,6 +38,32 @@ void count(std::vector<std::pair<std::string, int>>& v, const std::string& key) 
   v.emplace_back(key, 1);
 }
 
+// The largest rise of the `shapes` plus what the change of their antagonists draws on `points`, fitted
+// by those shapes (unbounded least squares on the points' coordinates): a drag from a raised brow that
+// releases the raise lowers it as much as browDown would, and counts as that much browDown. The share
+// (linear_share) holds the antagonists at the start's weights, so the score must count their change
+// in its units, or a release, which a user lowering a raised brow means, would count as nothing.
+double intended_motion(const std::vector<std::string>& shapes, const std::vector<std::string>& antagonists,
+                       const std::vector<int>& points, const Eigen::MatrixXd& Bp, const std::vector<std::string>& names,
+                       const Eigen::VectorXd& dw) {
+  Eigen::VectorXd own(shapes.size());
+  for (size_t j = 0; j < shapes.size(); ++j) own(j) = dw(index_of(names, shapes[j]));
+  if (shapes.empty()) return -1;
+  Eigen::VectorXd fit = Eigen::VectorXd::Zero(shapes.size());
+  if (!antagonists.empty()) {
+    Eigen::MatrixXd A(2 * points.size(), shapes.size());
+    Eigen::VectorXd b = Eigen::VectorXd::Zero(A.rows());
+    for (size_t k = 0; k < points.size(); ++k)
+      for (int c = 0; c < 2; ++c) {
+        const int row = 2 * points[k] + c;
+        for (size_t j = 0; j < shapes.size(); ++j) A(2 * k + c, j) = Bp(row, index_of(names, shapes[j]));
+        for (const auto& a : antagonists) b(2 * k + c) += Bp(row, index_of(names, a)) * dw(index_of(names, a));
+      }
+    fit = A.colPivHouseholderQr().solve(b);
+  }
+  return (own + fit).maxCoeff();
+}
+
 }  // namespace
 
 bool probe_weak(const ProbeTrial& t) { return !(t.moved >= 0.9 * t.share); }
@@ -59,7 +87,8 @@ std::vector<Probe> default_probes(const Layout& L, const FaceKit& kit) {
   auto sfx = [&](int side) { return (side > 0) == l_is_left ? std::string("_L") : std::string("_R"); };
   std::vector<Probe> out;
   auto sided = [&](const std::string& name, int side, std::vector<int> pts, Eigen::Vector2d off,
-                   std::vector<std::string> shapes, std::vector<std::string> unrelated) {
+                   std::vector<std::string> shapes, std::vector<std::string> unrelated,
+                   std::vector<std::string> antagonists) {
     Probe p;
     p.name = name + (side > 0 ? "_L" : "_R");  // probe names use the subject's side
     p.points = std::move(pts);
@@ -69,20 +98,28 @@ std::vector<Probe> default_probes(const Layout& L, const FaceKit& kit) {
       p.intended.push_back(sh + sfx(side));
       p.other.push_back(sh + sfx(-side));
     }
+    for (const auto& sh : antagonists) {
+      p.released.push_back(sh + sfx(side));
+      p.other_released.push_back(sh + sfx(-side));
+    }
     p.unrelated_groups = std::move(unrelated);
     out.push_back(p);
   };
   for (int side : {+1, -1}) {
     const std::string lr = side > 0 ? "left" : "right";
     const std::vector<int> brow = L.in_region(lr + "_brow");
-    sided("brow_up", side, brow, {0, 0.3}, {"browInnerUp", "browOuterUp"}, {"eye", "mouth", "jaw"});
+    // Each brow and corner probe's antagonists (Probe::released): the shapes that move the part the
+    // other way, the brow lowerer against the raisers, the corner's raiser (zygomaticus) against its
+    // depressor (RefineOptions::antagonists).
+    sided("brow_up", side, brow, {0, 0.3}, {"browInnerUp", "browOuterUp"}, {"eye", "mouth", "jaw"}, {"browDown"});
     // Lowered brows draw together (the corrugator): 3 mm down and 3 mm toward the midline, as
     // the kit's browDown and the data's lowered brows move (docs/ACCURACY.md, "brow down").
-    sided("brow_down", side, brow, {-side * 0.3, -0.3}, {"browDown"}, {"eye", "mouth", "jaw"});
+    sided("brow_down", side, brow, {-side * 0.3, -0.3}, {"browDown"}, {"eye", "mouth", "jaw"},
+          {"browInnerUp", "browOuterUp"});
     const std::vector<int> corner = {point(L, "lip_outer_corner_" + lr), point(L, "lip_inner_corner_" + lr)};
-    sided("corner_up", side, corner, {0, 0.4}, {"mouthSmile"}, {"brow", "eye", "jaw"});
-    sided("corner_out", side, corner, {side * 0.4, 0}, {"mouthStretch", "mouthDimple"}, {"brow", "eye", "jaw"});
-    sided("corner_down", side, corner, {0, -0.4}, {"mouthFrown"}, {"brow", "eye", "jaw"});
+    sided("corner_up", side, corner, {0, 0.4}, {"mouthSmile"}, {"brow", "eye", "jaw"}, {"mouthFrown"});
+    sided("corner_out", side, corner, {side * 0.4, 0}, {"mouthStretch", "mouthDimple"}, {"brow", "eye", "jaw"}, {});
+    sided("corner_down", side, corner, {0, -0.4}, {"mouthFrown"}, {"brow", "eye", "jaw"}, {"mouthSmile"});
     Probe lid;
     lid.name = std::string("lid_down") + (side > 0 ? "_L" : "_R");
     lid.points = points_with(L, "eye_" + lr, "upper");
@@ -145,7 +182,7 @@ std::vector<Probe> default_probes(const Layout& L, const FaceKit& kit) {
   pucker.unrelated_groups = {"brow", "eye", "jaw"};
   out.push_back(pucker);
   for (const auto& p : out)
-    for (const auto* v : {&p.intended, &p.other})
+    for (const auto* v : {&p.intended, &p.other, &p.released, &p.other_released})
       for (const auto& n : *v)
         if (index_of(names, n) < 0) throw InvalidInput("probes: the face kit has no expression '" + n + "'");
   return out;
@@ -243,9 +280,18 @@ ProbeTrial run_probe(const Probe& p, const Database& db, const Eigen::MatrixXd& 
   const Eigen::RowVectorXd edited = edit(start, target, p.points, propagation);
   const Eigen::VectorXd w = solve(edited, p.points, stale, propagated_points(start, edited, p.points));
   const Eigen::VectorXd dw = w - w_ref;
-  t.moved = -1;
-  for (const auto& n : p.intended) t.moved = std::max(t.moved, dw(index_of(names, n)));
-  for (const auto& n : p.other) t.other = std::max(t.other, dw(index_of(names, n)));
+  t.moved_own = -1;
+  for (const auto& n : p.intended) t.moved_own = std::max(t.moved_own, dw(index_of(names, n)));
+  t.moved = intended_motion(p.intended, p.released, p.points, Bp, names, dw);
+  if (!p.other.empty()) {
+    std::vector<int> mirror;
+    for (int i : p.points) {
+      const int m = db.portrait_layout.points[i].mirror;
+      if (m < 0) throw InvalidInput("probe " + p.name + ": point " + db.portrait_layout.points[i].name + " has no mirror");
+      mirror.push_back(m);
+    }
+    t.other = std::max(0.0, intended_motion(p.other, p.other_released, mirror, Bp, names, dw));
+  }
   for (int e = 0; e < static_cast<int>(names.size()); ++e) {
     const std::string g = expression_group(names[e]);
     if (std::find(p.unrelated_groups.begin(), p.unrelated_groups.end(), g) == p.unrelated_groups.end()) continue;

@@ -27,6 +27,12 @@ struct Probe {
   int side = 0;                       ///< +1 subject's left, −1 right, 0 both / the midline.
   std::vector<std::string> intended;  ///< expression names (moved side) the edit means.
   std::vector<std::string> other;     ///< the same shapes on the other side (empty for side 0).
+  /// The moved side's antagonists: shapes that move the dragged points against the drag (a raised
+  /// brow's browInnerUp/OuterUp for brow_down, mouthSmile for corner_down). A drag from a face already
+  /// posed with one is met by releasing it as well as by the intended shapes, so their change counts
+  /// in the moved side's score, in the intended shapes' units (ProbeTrial::moved)…
+  std::vector<std::string> released;
+  std::vector<std::string> other_released;  ///< …and the same shapes on the other side, in its score.
   std::vector<std::string> unrelated_groups;  ///< of "brow", "eye", "cheek", "nose", "jaw", "mouth".
 };
 
@@ -53,8 +59,13 @@ double linear_share(const Probe& p, const Eigen::MatrixXd& Bp, const Eigen::RowV
 /// Scores of one trial (one probe from one start, propagation on or off).
 struct ProbeTrial {
   double share = 0;      ///< linear_share.
-  double moved = 0;      ///< largest rise of an intended shape (solved − the start solved with the same placed points).
-  double other = 0;      ///< largest rise of the same shapes on the other side.
+  /// The moved side's intended motion, in the share's units: the largest rise of an intended shape
+  /// (solved − the start solved with the same placed points) plus what the change of its antagonists
+  /// (Probe::released) draws on the moved points, fitted by the intended shapes (least squares). With
+  /// no antagonist changed it is the intended shapes' own rise (moved_own).
+  double moved = 0;
+  double moved_own = 0;  ///< the largest rise of an intended shape alone.
+  double other = 0;      ///< the same on the other side (its shapes and antagonists, on the mirror points).
   double unrelated = 0;  ///< largest |change| of a shape in an unrelated group.
   std::string unrelated_name;  ///< which shape.
   bool ok = false;       ///< moved ≥ 0.9·share, other ≤ 0.5·moved, unrelated ≤ 0.15.

@@ -75,9 +75,13 @@ struct RefineOptions {
   /// move the corner sideways with no vertical motion, so a corner pulled out was met by smiling
   /// and frowning at once beside too little mouthStretch; the mouth shifted left and right at once
   /// narrows it (both corners pulled in), which no user means by a shift (docs/ACCURACY.md, probes'
-  /// eighth round).
+  /// eighth round). The brow's lowerer (browDown: corrugator, procerus) against its raisers (frontalis):
+  /// a brow dragged up was met by browDown +0.20 beside the raise, lowering what the drag raised
+  /// (docs/ACCURACY.md, probes' ninth round, later).
   std::vector<std::pair<std::string, std::string>> antagonists = {{"mouthSmile", "mouthFrown"},
-                                                                  {"mouthLeft", "mouthRight"}};
+                                                                  {"mouthLeft", "mouthRight"},
+                                                                  {"browDown", "browInnerUp"},
+                                                                  {"browDown", "browOuterUp"}};
   /// …its weight (weight² units, like λ; 0: off). Measured by `mien probes`.
   double antagonist_weight = 3.0;
   /// Deliberate edits: solve to the global minimum (minimise_box_qp) instead of max_sweeps
