@@ -20,6 +20,44 @@ double median_of(std::vector<double> v) {
 bool ends_with(const std::string& s, const std::string& t) {
   return s.size() >= t.size() && s.compare(s.size() - t.size(), t.size(), t) == 0;
 }
+
+// One drag of the simulated user: point q of `cur` onto its target. With Symmetric allowed the
+// drag also moves q's mirror point by the mirrored offset, which the user turns on when that puts
+// the mirror point within symmetric_cm of its own target. Every placed point not moved is pinned.
+struct Drag {
+  std::vector<int> moving;  ///< ascending
+  Eigen::RowVectorXd to;    ///< cur with the moving points where the drag puts them
+  std::vector<int> pins;
+};
+Drag drag_onto_target(const Layout& portrait, const Eigen::RowVectorXd& cur, const Eigen::RowVectorXd& target,
+                      const std::vector<int>& placed, int q, bool symmetric, double symmetric_cm) {
+  Drag g;
+  g.moving = {q};
+  g.to = cur;
+  g.to.segment<2>(2 * q) = target.segment<2>(2 * q);
+  const int mirror = portrait.points[q].mirror;
+  if (symmetric && mirror >= 0 && mirror != q) {
+    const Eigen::Vector2d dp = (target.segment<2>(2 * q) - cur.segment<2>(2 * q)).transpose();
+    const Eigen::Vector2d at = cur.segment<2>(2 * mirror).transpose() + Eigen::Vector2d(-dp.x(), dp.y());
+    if ((at - target.segment<2>(2 * mirror).transpose()).norm() <= symmetric_cm) {
+      g.moving.push_back(mirror);
+      g.to.segment<2>(2 * mirror) = at.transpose();
+    }
+  }
+  std::sort(g.moving.begin(), g.moving.end());
+  for (int p : placed)
+    if (!std::binary_search(g.moving.begin(), g.moving.end(), p)) g.pins.push_back(p);
+  return g;
+}
+
+// Where the simulated user is: the edited portrait, the points placed (pinned in propagation and
+// in the solve) and predicted (moved by propagation, not placed), and the solved weights.
+struct Posed {
+  Eigen::RowVectorXd cur;
+  std::vector<int> placed, predicted;
+  Eigen::VectorXd w;
+  double seen = 0;  ///< the trying user: how far its ghost looks from the target portrait
+};
 }  // namespace
 
 double StudyVariant::median_drags() const {
@@ -141,6 +179,38 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
     if (opt.drag_noise_cm >= 0) prop.options.drag_noise_cm = opt.drag_noise_cm;
     prop.options.bounded = opt.prop_bounded;
     const RefineSolver& model = solver.refiner();
+    // What a drag does with propagation on (StudyOptions::local_frames: the local prediction).
+    auto propagate = [&](const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& to, const std::vector<int>& moving,
+                         const std::vector<int>& pins) {
+      return opt.local_frames > 0
+                 ? prop.propagate_local(db.frames.portraits, opt.local_frames, opt.local_noise_cm, from, to, moving, pins)
+                 : prop.propagate(from, to, moving, pins);
+    };
+    // The studio's solve: with propagation off the rest of each edited region is stale; with it
+    // on, the points propagation moved are predicted (RefineSolver::solve).
+    auto solve_posed = [&](const Posed& s, bool propagation) {
+      std::vector<int> pred;
+      for (int p : s.predicted)
+        if (std::find(s.placed.begin(), s.placed.end(), p) == s.placed.end()) pred.push_back(p);
+      return Eigen::VectorXd(
+          solver.solve(s.cur, s.placed, propagation ? std::vector<int>{} : stale_points(portrait, s.placed), pred)
+              .expression.transpose());
+    };
+    // One drag as the studio does it, for every user and every drag a planning user tries: the
+    // drag (propagated or not), its points placed, the points still predicted (every earlier
+    // drag's still where its propagation put them, as the studio keeps them, predicted_after_drag;
+    // without keep_predicted only the last drag's), the solve.
+    auto drag_step = [&](const Posed& st, const Drag& g, bool propagation) {
+      Posed n;
+      n.cur = propagation ? propagate(st.cur, g.to, g.moving, g.pins) : move_points(st.cur, g.to, g.moving);
+      n.placed = st.placed;
+      for (int m : g.moving)
+        if (std::find(n.placed.begin(), n.placed.end(), m) == n.placed.end()) n.placed.push_back(m);
+      if (propagation)
+        n.predicted = predicted_after_drag(st.cur, n.cur, n.placed, opt.keep_predicted ? st.predicted : std::vector<int>{});
+      n.w = solve_posed(n, propagation);
+      return n;
+    };
     if (log) log("held out " + frames.take_names[t] + ": " + std::to_string(want) + " targets");
     for (int j = 0; j < want; ++j) {
       const int row = static_cast<int>((static_cast<long>(j) * test.size() + test.size() / 2) / want) % test.size();
@@ -163,18 +233,49 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
         }
         const double floor = face_error(solver.solve(target, all_points).expression.transpose(), w_true);
         v.floor_mm.push_back(floor);
+        if (opt.region_bound && v.protocol == "basic" && v.propagation && !v.library_start) {
+          const int R = static_cast<int>(regions.size());
+          if (R > 16) throw InvalidInput("study: region bound: too many regions (" + std::to_string(R) + ")");
+          // Units: a region and its mirror (left_X, right_X) count once.
+          std::vector<int> unit(R);
+          for (int r = 0; r < R; ++r) {
+            unit[r] = r;
+            const std::string& n = regions[r];
+            if (n.rfind("right_", 0) == 0) {
+              const auto m = std::find(regions.begin(), regions.end(), "left_" + n.substr(6));
+              if (m != regions.end()) unit[r] = static_cast<int>(m - regions.begin());
+            }
+          }
+          int best = R + 1, best_units = R + 1;
+          for (int mask = 0; mask < (1 << R); ++mask) {
+            int count = 0;
+            std::set<int> units;
+            Eigen::RowVectorXd q = db.neutral_portrait;
+            std::vector<int> pl;
+            for (int r = 0; r < R; ++r)
+              if (mask >> r & 1) {
+                ++count;
+                units.insert(unit[r]);
+                for (int p : portrait.in_region(regions[r])) {
+                  q.segment<2>(2 * p) = target.segment<2>(2 * p);
+                  pl.push_back(p);
+                }
+              }
+            if (count >= best && static_cast<int>(units.size()) >= best_units) continue;
+            std::sort(pl.begin(), pl.end());
+            if (face_error(solver.solve(q, pl).expression.transpose(), w_true) > floor + opt.tolerance_mm) continue;
+            best = std::min(best, count);
+            best_units = std::min(best_units, static_cast<int>(units.size()));
+          }
+          v.regions_needed.push_back(best);
+          v.region_units_needed.push_back(best_units);
+        }
         if (opt.beam_width > 0 && v.protocol == "basic" && v.propagation && !v.library_start) {
           // The trying user (StudyOptions::beam_width): from each of the beam_width best-looking
           // states it tries every drag (and takes it back), judged by the ghost as ghost-lookahead
           // judges one; it keeps the beam_width best, one per set of placed points, and is at the
           // best-looking of them. Width 1 is the ghost-lookahead user exactly.
-          struct State {
-            Eigen::RowVectorXd cur;
-            std::vector<int> placed, predicted;
-            Eigen::VectorXd w;
-            double seen = 0;
-          };
-          std::vector<State> beam(1);
+          std::vector<Posed> beam(1);
           beam[0].cur = db.neutral_portrait;
           beam[0].w = solver.solve(beam[0].cur, {}, {}, {}).expression.transpose();
           double err = face_error(beam[0].w, w_true);
@@ -185,33 +286,12 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
               v.mean_error_after[d] += err;
               continue;
             }
-            std::vector<State> next;
-            for (const State& st : beam)
+            std::vector<Posed> next;
+            for (const Posed& st : beam)
               for (int q = 0; q < db.num_points(); ++q) {
                 if ((st.cur.segment<2>(2 * q) - target.segment<2>(2 * q)).norm() <= 1e-3) continue;
-                std::vector<int> moving = {q};
-                Eigen::RowVectorXd to = st.cur;
-                to.segment<2>(2 * q) = target.segment<2>(2 * q);
-                const int mirror = portrait.points[q].mirror;
-                if (opt.symmetric && mirror >= 0 && mirror != q) {
-                  const Eigen::Vector2d dp = (target.segment<2>(2 * q) - st.cur.segment<2>(2 * q)).transpose();
-                  const Eigen::Vector2d at = st.cur.segment<2>(2 * mirror).transpose() + Eigen::Vector2d(-dp.x(), dp.y());
-                  if ((at - target.segment<2>(2 * mirror).transpose()).norm() <= opt.symmetric_cm) {
-                    moving.push_back(mirror);
-                    to.segment<2>(2 * mirror) = at.transpose();
-                  }
-                }
-                std::sort(moving.begin(), moving.end());
-                std::vector<int> pins;
-                for (int p : st.placed)
-                  if (!std::binary_search(moving.begin(), moving.end(), p)) pins.push_back(p);
-                State n;
-                n.cur = prop.propagate(st.cur, to, moving, pins);
-                n.placed = st.placed;
-                for (int m : moving)
-                  if (std::find(n.placed.begin(), n.placed.end(), m) == n.placed.end()) n.placed.push_back(m);
-                n.predicted = predicted_after_drag(st.cur, n.cur, n.placed, opt.keep_predicted ? st.predicted : std::vector<int>{});
-                n.w = solver.solve(n.cur, n.placed, {}, n.predicted).expression.transpose();
+                const Drag g = drag_onto_target(portrait, st.cur, target, st.placed, q, opt.symmetric, opt.symmetric_cm);
+                Posed n = drag_step(st, g, true);
                 n.seen = (model.portrait_of_weights(n.w) - target).squaredNorm();
                 next.push_back(std::move(n));
               }
@@ -219,10 +299,10 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
               v.mean_error_after[d] += err;
               continue;
             }
-            std::stable_sort(next.begin(), next.end(), [](const State& a, const State& b) { return a.seen < b.seen; });
+            std::stable_sort(next.begin(), next.end(), [](const Posed& a, const Posed& b) { return a.seen < b.seen; });
             beam.clear();
             std::set<std::vector<int>> sets;
-            for (State& n : next) {
+            for (Posed& n : next) {
               if (static_cast<int>(beam.size()) >= opt.beam_width) break;
               std::vector<int> key = n.placed;
               std::sort(key.begin(), key.end());
@@ -238,8 +318,10 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
           v.successes += used <= opt.max_drags;
           continue;
         }
-        Eigen::RowVectorXd cur = db.neutral_portrait;
-        std::vector<int> placed;  // points the user has put on target: pinned in propagation and in the solve
+        Posed s;
+        s.cur = db.neutral_portrait;
+        Eigen::RowVectorXd& cur = s.cur;
+        std::vector<int>& placed = s.placed;  // points the user has put on target: pinned in propagation and in the solve
         std::vector<char> user_placed(portrait.size(), 0);  // placed by a drag (not by a library click)
         std::set<std::string> library_pinned;  // regions a library click pinned, not yet released
         if (v.library_start)  // one click per category: the component closest to the target, placed by its anchors
@@ -258,21 +340,7 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
                 library_pinned.insert(portrait.points[p].region);
               }
           }
-        // Points propagation moved (not placed): predictions, not evidence. Every drag's still where
-        // its propagation put them, as the studio keeps them (predicted_after_drag); without
-        // keep_predicted only the last drag's.
-        std::vector<int> predicted;
-        // The studio's solve: with propagation off the rest of each edited region is stale; with it
-        // on, the points propagation moved are predicted (RefineSolver::solve).
-        auto solve_now = [&] {
-          std::vector<int> pred;
-          for (int p : predicted)
-            if (std::find(placed.begin(), placed.end(), p) == placed.end()) pred.push_back(p);
-          return Eigen::VectorXd(solver
-                                     .solve(cur, placed, v.propagation ? std::vector<int>{} : stale_points(portrait, placed),
-                                            pred)
-                                     .expression.transpose());
-        };
+        auto solve_now = [&] { return solve_posed(s, v.propagation); };
         std::vector<Eigen::Vector2d> placed_at(portrait.size());
         for (int p : placed) placed_at[p] = cur.segment<2>(2 * p).transpose();
         Eigen::VectorXd w = solve_now();
@@ -311,29 +379,14 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
           if (v.protocol != "regions")
             for (int p = 0; p < db.num_points(); ++p)
               if ((cur.segment<2>(2 * p) - target.segment<2>(2 * p)).norm() > 1e-3) all.push_back(p);
-          // A drag of point q onto its target: the points it moves and where to. With Symmetric on a
-          // drag moves the mirror point by the mirrored offset: the user turns it on when that puts
-          // the mirror point (almost) on its own target.
-          auto drag_of = [&](int q, std::vector<int>& moving, Eigen::RowVectorXd& to, std::vector<int>& pins) {
-            moving = {q};
-            to = cur;
-            to.segment<2>(2 * q) = target.segment<2>(2 * q);
-            const int mirror = portrait.points[q].mirror;
-            if (opt.symmetric && v.protocol != "regions" && mirror >= 0 && mirror != q) {
-              const Eigen::Vector2d dp = (target.segment<2>(2 * q) - cur.segment<2>(2 * q)).transpose();
-              const Eigen::Vector2d at = cur.segment<2>(2 * mirror).transpose() + Eigen::Vector2d(-dp.x(), dp.y());
-              if ((at - target.segment<2>(2 * mirror).transpose()).norm() <= opt.symmetric_cm) {
-                moving.push_back(mirror);
-                to.segment<2>(2 * mirror) = at.transpose();
-              }
-            }
-            std::sort(moving.begin(), moving.end());
-            pins.clear();
-            for (int p : placed)
-              if (!std::binary_search(moving.begin(), moving.end(), p)) pins.push_back(p);
+          // The regions protocol edits one region at a time: no Symmetric there.
+          auto drag_of = [&](int q) {
+            return drag_onto_target(portrait, cur, target, placed, q, opt.symmetric && v.protocol != "regions",
+                                    opt.symmetric_cm);
           };
-          auto after = [&](const std::vector<int>& moving, const Eigen::RowVectorXd& to, const std::vector<int>& pins) {
-            return Eigen::RowVectorXd(v.propagation ? prop.propagate(cur, to, moving, pins) : move_points(cur, to, moving));
+          auto after = [&](const Drag& g) {
+            return Eigen::RowVectorXd(v.propagation ? propagate(cur, g.to, g.moving, g.pins)
+                                                    : move_points(cur, g.to, g.moving));
           };
           double best_e = plans ? 1e300 : -1;
           for (int p : v.protocol == "regions" ? queue : all) {
@@ -341,23 +394,13 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
               // The drag whose result (as the studio shows it live, propagated) is closest to the target
               // portrait; "ghost-lookahead": whose solved face's own portrait (the studio's ghost, drawn
               // live) is closest to it.
-              std::vector<int> mv, pn;
-              Eigen::RowVectorXd to;
-              drag_of(p, mv, to, pn);
-              const Eigen::RowVectorXd res = after(mv, to, pn);
+              const Drag g = drag_of(p);
+              const Eigen::RowVectorXd res = after(g);
               double e = 0;
               if (opt.user == "lookahead") {
                 e = (res - target).squaredNorm();
               } else {
-                std::vector<int> pl = placed;
-                for (int m : mv)
-                  if (std::find(pl.begin(), pl.end(), m) == pl.end()) pl.push_back(m);
-                const std::vector<int> pred =
-                    v.propagation ? predicted_after_drag(cur, res, pl, opt.keep_predicted ? predicted : std::vector<int>{})
-                                  : std::vector<int>{};
-                const Eigen::VectorXd wq =
-                    solver.solve(res, pl, v.propagation ? std::vector<int>{} : stale_points(portrait, pl), pred)
-                        .expression.transpose();
+                const Eigen::VectorXd wq = drag_step(s, g, v.propagation).w;
                 e = (model.portrait_of_weights(wq) - target).squaredNorm();
               }
               if (e < best_e) best_e = e, pick = p;
@@ -384,20 +427,12 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
             if (used < 0 && err <= floor + opt.tolerance_mm) used = d;
             continue;
           }
-          std::vector<int> moving, pins;
-          Eigen::RowVectorXd to;
-          drag_of(pick, moving, to, pins);
-          for (int p : moving) {
-            if (std::find(placed.begin(), placed.end(), p) == placed.end()) placed.push_back(p);
-            user_placed[p] = 1;
-          }
-          const Eigen::RowVectorXd before = cur;
-          cur = after(moving, to, pins);
-          if (v.propagation)
-            predicted = predicted_after_drag(before, cur, placed, opt.keep_predicted ? predicted : std::vector<int>{});
-          for (int p : moving) placed_at[p] = to.segment<2>(2 * p).transpose();
-          for (int p : pins) pinned_moved = std::max(pinned_moved, 10.0 * (cur.segment<2>(2 * p).transpose() - placed_at[p]).norm());
-          w = solve_now();
+          const Drag g = drag_of(pick);
+          for (int p : g.moving) user_placed[p] = 1;
+          s = drag_step(s, g, v.propagation);
+          for (int p : g.moving) placed_at[p] = g.to.segment<2>(2 * p).transpose();
+          for (int p : g.pins) pinned_moved = std::max(pinned_moved, 10.0 * (cur.segment<2>(2 * p).transpose() - placed_at[p]).norm());
+          w = s.w;
           err = face_error(w, w_true);
           v.mean_error_after[d] += err;
           if (used < 0 && err <= floor + opt.tolerance_mm) used = d;
@@ -473,6 +508,19 @@ std::string study_markdown(const std::vector<StudyVariant>& vs) {
                     "%.3f mm, %.3f mm at most, %.0f%% within 0.1 mm; pinned points moved %.4f mm at most (2D)\n",
                     v.name.c_str(), median_of(v.earlier_region_2d_mm), mx2, 100 * ok2 / v.earlier_region_2d_mm.size(),
                     median_of(v.earlier_region_mm), mx, 100 * ok / v.earlier_region_mm.size(), pin);
+      o << buf;
+    }
+    if (!v.regions_needed.empty()) {
+      std::vector<double> r(v.regions_needed.begin(), v.regions_needed.end()),
+          u(v.region_units_needed.begin(), v.region_units_needed.end());
+      auto within = [](const std::vector<int>& x, int n) {
+        return 100.0 * std::count_if(x.begin(), x.end(), [&](int c) { return c <= n; }) / x.size();
+      };
+      std::snprintf(buf, sizeof buf,
+                    "\n%s: the fewest regions that, every point placed exactly and the rest left neutral, reach the "
+                    "bar: median %.0f (%.0f%% of targets within 5), %.0f counting a left/right pair once (%.0f%% within 5)\n",
+                    v.name.c_str(), median_of(r), within(v.regions_needed, 5), median_of(u),
+                    within(v.region_units_needed, 5));
       o << buf;
     }
     if (v.protocol == "asymmetric" && !v.solved_asymmetry.empty()) {
