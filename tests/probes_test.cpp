@@ -483,7 +483,9 @@ TEST(ProbesTest, ABrowRaisedDoesNotLowerItWithBrowDown) {
     std::printf("%s: moved %.3f (own %.3f); without the brow pairs %.3f (own %.3f)\n", name, held.moved, held.moved_own,
                 free.moved, free.moved_own);
     EXPECT_LT(free.moved, free.moved_own - 0.01) << name << ": browDown should co-activate without the brow pairs";
-    EXPECT_NEAR(held.moved, held.moved_own, 0.005) << name;
+    // browDown is paired with browOuterUp only (browInnerUp works with it in the worried brow,
+    // refine.h), so a trace of it stays beside the inner raise: 0.006 here, 0.023 unpaired.
+    EXPECT_NEAR(held.moved, held.moved_own, 0.01) << name;
     EXPECT_GT(held.moved, free.moved + 0.005) << name;
   }
 }

@@ -75,12 +75,13 @@ struct RefineOptions {
   /// move the corner sideways with no vertical motion, so a corner pulled out was met by smiling
   /// and frowning at once beside too little mouthStretch; the mouth shifted left and right at once
   /// narrows it (both corners pulled in), which no user means by a shift (docs/ACCURACY.md, probes'
-  /// eighth round). The brow's lowerer (browDown: corrugator, procerus) against its raisers (frontalis):
-  /// a brow dragged up was met by browDown +0.20 beside the raise, lowering what the drag raised
-  /// (docs/ACCURACY.md, probes' ninth round, later).
+  /// eighth round). The brow's lowerer (browDown: corrugator, procerus) against the outer raiser
+  /// (lateral frontalis): a brow dragged up was met by browDown +0.20 beside the raise, lowering what
+  /// the drag raised (docs/ACCURACY.md, probes' ninth round, later). Not against browInnerUp: the
+  /// worried brow works the medial frontalis and the corrugator together, and the captured frames do
+  /// too (pairing them raised the study's floor, every point placed, 0.104 -> 0.117 mm).
   std::vector<std::pair<std::string, std::string>> antagonists = {{"mouthSmile", "mouthFrown"},
                                                                   {"mouthLeft", "mouthRight"},
-                                                                  {"browDown", "browInnerUp"},
                                                                   {"browDown", "browOuterUp"}};
   /// …its weight (weight² units, like λ; 0: off). Measured by `mien probes`.
   double antagonist_weight = 3.0;
