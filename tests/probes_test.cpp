@@ -396,6 +396,7 @@ TEST(ProbesTest, FailingTrialsAreCountedByKind) {
   ProbeOptions po;
   po.frames = 6;
   const auto rows = run_probes(probes, db, default_kit(), default_frames().select_take(3, true), po, edit, solve);
+  ASSERT_EQ(rows.size(), 4u) << "two probes, propagation on and off";
   int failing = 0;
   for (const ProbeRow& r : rows) {
     const int f = r.frames - r.frames_ok;
@@ -472,8 +473,8 @@ TEST(ProbesTest, ADragDownFromARaisedPartCountsTheRaiseReleased) {
 
 // The count goes both ways: an antagonist raised beside the intended shapes works against the drag and
 // counts against it. A brow dragged up from the neutral was met by browDown_L +0.20 beside the raise
-// (the fit uses its inward pull); browDown against browInnerUp/browOuterUp as antagonists
-// (RefineOptions::antagonists) keeps it out, and the brow's net raise is higher.
+// (the fit uses its inward pull); browDown against browOuterUp as an antagonist
+// (RefineOptions::antagonists) keeps most of it out, and the brow's net raise is higher.
 TEST(ProbesTest, ABrowRaisedDoesNotLowerItWithBrowDown) {
   MIEN_REQUIRE_DATA();
   RefineOptions mouth_only;

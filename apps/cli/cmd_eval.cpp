@@ -346,7 +346,7 @@ void register_probes(CLI::App& app) {
       ->capture_default_str();
   c->add_option("--antagonist-weight", o->ro.antagonist_weight,
                 "refine: penalty on antagonist shapes working together in an edit (mouthSmile x mouthFrown on each\n"
-                "side, mouthLeft x mouthRight); 0 = off")
+                "side, mouthLeft x mouthRight, browDown x browOuterUp on each side); 0 = off")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   c->add_option("--exact-edits", o->ro.exact_edits, "refine: solve edits to the global minimum, not 60 sweeps (0/1)")

@@ -105,7 +105,8 @@ void cmd_photo(CLI::App& app) {
       "--frames fits a folder of frames into one take, smoothed in time (a video: ffmpeg -i in.mp4\n"
       "-vf fps=30 DIR/%05d.png). Pixel coordinates (--out-fit, --out-overlay) are in the image\n"
       "as a viewer shows it: a JPEG's EXIF Orientation tag (a phone's sideways photo) is applied first.\n"
-      "No face found: the image is tried turned 90°, 270° and 180° (the points stay in its own pixels). docs/PHOTO.md");
+      "No sure face found (none, or dlib's score under 0.5): the image is also tried turned 90°, 270° and 180°\n"
+      "(the points stay in its own pixels). docs/PHOTO.md");
   auto data = std::make_shared<std::string>(default_data_dir());
   auto image = std::make_shared<std::string>(), db_path = std::make_shared<std::string>();
   auto frames = std::make_shared<std::string>(), neutral = std::make_shared<std::string>();
@@ -371,7 +372,7 @@ void cmd_photo_layout(CLI::App& app) {
           for (int y = 0; y < im.height; ++y)
             for (int x = 0; x < im.width; ++x)
               std::copy_n(fr.image.at(im.width - 1 - x, y), 3, im.at(x, y));
-        const auto f = detector.detect(im);
+        const auto f = detector.detect(im, 640.0 * 480.0, false);  // a render is upright
         if (!f)
           throw SolverError("photo-layout: dlib found no face on render " + std::to_string(r) +
                             (flip ? " mirrored" : ""));

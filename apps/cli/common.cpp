@@ -308,11 +308,11 @@ std::string closest_name(const std::string& given, const std::vector<std::string
 
 namespace {
 
-// "-3", "-0.5", "-.5e2": a negative number given as an option's value, not an option.
+// "-3", "-0.5", "-.5e2", "-0.5,0.2": a negative value (or a list starting with one) given as an
+// option's value, not an option. CLI11's own rule: a dash then a digit or a dot is a value (mien
+// has no single-digit short options).
 bool is_number(const std::string& s) {
-  double v;
-  auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-  return ec == std::errc() && p == s.data() + s.size();
+  return s.size() >= 2 && s[0] == '-' && (std::isdigit(static_cast<unsigned char>(s[1])) || s[1] == '.');
 }
 
 }  // namespace

@@ -273,7 +273,7 @@ Eigen::RowVectorXd moved_portrait(const AppState& s, const Eigen::RowVectorXd& f
     for (int p : s.doc.pinned)
       if (!std::binary_search(moved.begin(), moved.end(), p)) pinned.push_back(p);
     s.propagation.options.scope = s.doc.toggles.propagation_scope;
-    if (s.doc.toggles.propagation_similar && s.db->frames.portraits.rows() >= kLocalFrames)
+    if (s.doc.toggles.propagation_similar && s.db->frames.portraits.rows() >= 2)  // K is clamped to the frames there are
       return s.propagation.propagate_local(s.db->frames.portraits, kLocalFrames, kLocalNoiseCm, from, to, moved, pinned);
     return s.propagation.propagate(from, to, moved, pinned);
   }

@@ -63,6 +63,9 @@ expect_bad "give a command" -- "$mien"
 # A negative number as a value is not an unknown option.
 set +e; "$mien" draw --db "$t/none.db" --neutral --row -1 --out "$t/x.svg" 2> "$t/err.txt"; set -e
 grep -q "unknown option" "$t/err.txt" && fail "a negative value read as an option: $(cat "$t/err.txt")"
+# ... nor a list starting with one (identity coefficients are often negative).
+set +e; "$mien" pose --db "$t/none.db" --portrait "$t/none.csv" --identity -0.5,0.2 --out "$t/pose" 2> "$t/err.txt"; set -e
+grep -q "unknown option" "$t/err.txt" && fail "a negative list read as an option: $(cat "$t/err.txt")"
 
 # The valid edge: --pca-dims 0 builds, and says how many dims it chose.
 "$mien" build-db --takes "$take" --out "$t/one.db" --pca-dims 0 > "$t/out.txt"

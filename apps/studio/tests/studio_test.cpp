@@ -441,7 +441,7 @@ TEST_F(StudioTest, ToolbarsAndTimelineFitTheirPanelsAtSmallWindowSizes) {
         }
       }
     };
-    inside_above({"portrait/propagate", "portrait/scope", "portrait/symmetric", "portrait/nearest", "portrait/outline",
+    inside_above({"portrait/propagate", "portrait/scope", "portrait/similar", "portrait/symmetric", "portrait/nearest", "portrait/outline",
                   "portrait/reset", "portrait/release"},
                  "portrait/canvas");
     inside_above({"faces/add", "faces/wireframe", "faces/markers", "faces/deformer", "faces/solver", "faces/frame",

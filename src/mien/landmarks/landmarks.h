@@ -25,7 +25,8 @@ struct FaceLandmarks {
   Eigen::AlignedBox2d box;  ///< the detector's face box, pixels.
   int faces_found = 0;      ///< faces the detector saw (the largest is kept).
   /// Quarter turns clockwise the image was turned for the face to be found: 0 as given, 1
-  /// (90°), 3 (270°) or 2 (180°), tried in that order when none is found as given.
+  /// (90°), 3 (270°) or 2 (180°), tried in that order when no sure face (dlib score ≥ 0.5) is
+  /// found as given; a turned face is kept only when it outscores the given one by 0.3.
   int turn = 0;
   double score = 0;  ///< dlib's detection confidence of the best face (0 at its threshold).
 };
@@ -48,8 +49,9 @@ class LandmarkDetector {
 
   /// Returns the landmarks of the largest face, or nothing when no face is found.
   /// detect_pixels: the downscaled detection image's area bound (0 = detect at full size).
-  /// turns: when no face is found as given, look again on the image turned 90°, 270° and 180°
-  /// (a photo stored sideways with no EXIF tag), each a HOG scan of the downscaled copy more.
+  /// turns: when no sure face (score ≥ 0.5) is found as given, look again on the image turned 90°,
+  /// 270° and 180° (a photo stored sideways with no EXIF tag), each a HOG scan of the downscaled
+  /// copy more; a turned face must outscore the given one by 0.3.
   std::optional<FaceLandmarks> detect(const RgbImage& image, double detect_pixels = 640.0 * 480.0, bool turns = true) const;
 
   /// Returns the landmarks inside a given face box (skips the detection of the box): for

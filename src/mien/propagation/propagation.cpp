@@ -2,6 +2,7 @@
 
 #include <Eigen/Cholesky>
 #include <algorithm>
+#include <cmath>
 #include <functional>
 #include <map>
 #include <set>
@@ -364,6 +365,9 @@ Eigen::RowVectorXd PropagationModel::propagate_local(const Eigen::MatrixXd& fram
   if (frames.cols() != 2 * P || frames.rows() < 2)
     throw InvalidInput("propagate: need at least 2 frames of " + std::to_string(P) + " points");
   if (K < 2) throw InvalidInput("propagate: the local prediction needs K >= 2 frames");
+  // NaN distances would break partial_sort's ordering (undefined behaviour), a NaN ridge the solve.
+  if (!from.allFinite() || !to.allFinite()) throw InvalidInput("propagate: a point is not finite");
+  if (!std::isfinite(noise_cm) || noise_cm < 0) throw InvalidInput("propagate: the local prediction's noise must be >= 0");
   Eigen::RowVectorXd x = move_points(from, to, moved);
   // The points propagate() would change: those of the visited nodes (with their parents' in the
   // Region scope only the move's leaves), not fixed.

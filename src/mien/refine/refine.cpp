@@ -474,6 +474,10 @@ Eigen::VectorXd minimise_box_qp(const Eigen::MatrixXd& H, const Eigen::VectorXd&
                                 const std::vector<std::pair<int, int>>& antagonists, double rho) {
   const Eigen::Index E = g.size();
   if (H.rows() != E || H.cols() != E || start.size() != E) throw InvalidInput("box QP: H, g and the start differ in size");
+  // A NaN would pass every KKT test (comparisons with NaN are false) and come back as the answer.
+  if (!H.allFinite() || !g.allFinite() || !start.allFinite() || !std::isfinite(rho))
+    throw InvalidInput("box QP: H, g, the start or rho is not finite");
+  if (E > 0 && !(H.diagonal().minCoeff() > 0)) throw InvalidInput("box QP: H has a diagonal entry <= 0");
   for (auto [a, b] : antagonists)
     if (a < 0 || b < 0 || a >= E || b >= E || a == b) throw InvalidInput("box QP: an antagonist pair is out of range");
   const int k = rho > 0 ? static_cast<int>(antagonists.size()) : 0;
