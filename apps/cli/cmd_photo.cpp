@@ -187,7 +187,7 @@ void cmd_photo(CLI::App& app) {
         if (pts[i].size()) with_face.push_back(measured[i]);
       std::cout << "frames: " << files.size() << ", with a face: " << found << " (others hold the previous pose)\n"
                 << "eyes at rest: "
-                << (!neutral->empty() ? "the neutral photo's"
+                << (opt.eye_lids_rest.size() == 4 ? "the neutral photo's"  // fit_sequence's own rule
                     : take_eye_lids_rest(with_face).size() == 4
                         ? "the take's own (the median of its open-eyed frames): squints and wide eyes read against it"
                         : "fewer than " + std::to_string(kTakeRestFrames) +
