@@ -164,7 +164,6 @@ void cmd_photo(CLI::App& app) {
       std::vector<Eigen::MatrixXd> pts(files.size());
       std::vector<PhotoFitOptions> measured(files.size());
       int found = 0;
-      std::optional<Eigen::AlignedBox2d> last_box;
       for (size_t i = 0; i < files.size(); ++i) {
         progress("frames", static_cast<long>(i + 1), static_cast<long>(files.size()));
         const RgbImage im = read_image(files[i]);
@@ -178,17 +177,24 @@ void cmd_photo(CLI::App& app) {
       std::cerr << "\n";
       if (found == 0) throw InvalidInput(*frames + ": no face found in any frame");
       opt.temporal = *smooth;
+      // The lids' rest: the neutral photo's, else the take's own, chosen here once (fit_sequence's
+      // rule) so that what is reported is what the fit uses.
+      const bool neutral_rest = opt.eye_lids_rest.size() == 4;
+      if (!neutral_rest) {
+        std::vector<PhotoFitOptions> with_face;
+        for (size_t i = 0; i < files.size(); ++i)
+          if (pts[i].size()) with_face.push_back(measured[i]);
+        opt.eye_lids_rest = take_eye_lids_rest(with_face);
+        opt.take_rest = false;  // taken above
+      }
       const std::vector<PhotoFit> fits = fit_sequence(fitter, pts, opt, measured);
       Eigen::MatrixXd W(fits.size(), kit.num_expressions());
       for (size_t i = 0; i < fits.size(); ++i) W.row(i) = fits[i].weights.transpose();
       write_livelink(*out_w, arkit_from_ict(W, kit.expression_names()));
-      std::vector<PhotoFitOptions> with_face;
-      for (size_t i = 0; i < files.size(); ++i)
-        if (pts[i].size()) with_face.push_back(measured[i]);
       std::cout << "frames: " << files.size() << ", with a face: " << found << " (others hold the previous pose)\n"
                 << "eyes at rest: "
-                << (opt.eye_lids_rest.size() == 4 ? "the neutral photo's"  // fit_sequence's own rule
-                    : take_eye_lids_rest(with_face).size() == 4
+                << (neutral_rest ? "the neutral photo's"
+                    : opt.eye_lids_rest.size() == 4
                         ? "the take's own (the median of its open-eyed frames): squints and wide eyes read against it"
                         : "fewer than " + std::to_string(kTakeRestFrames) +
                               " open-eyed frames: squints of both eyes and wide eyes not read")
