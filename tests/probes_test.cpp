@@ -12,25 +12,6 @@ using namespace mien;
 using namespace mien::test;
 
 namespace {
-
-ProbeTrial from_neutral(const std::string& name, const PropagationModel& prop, bool propagation,
-                        const RefineOptions& ro = {}, bool pass_predicted = true) {
-  const Database& db = db_without_apfel();
-  const RefineSolver solver(db, default_kit(), ro);
-  const ProbeEdit edit = [&](const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& to, const std::vector<int>& moved,
-                             bool on) { return on ? prop.propagate(from, to, moved) : move_points(from, to, moved); };
-  const ProbeSolve solve = [&](const Eigen::RowVectorXd& q, const std::vector<int>& placed,
-                               const std::vector<int>& stale, const std::vector<int>& predicted) {
-    return Eigen::VectorXd(solver.solve(q, placed, stale, pass_predicted ? predicted : std::vector<int>{}).expression.transpose());
-  };
-  for (const Probe& p : default_probes(db.portrait_layout, default_kit()))
-    if (p.name == name)
-      return run_probe(p, db, solver.portrait_basis(), db.neutral_portrait, db.neutral_portrait,
-                       Eigen::VectorXd::Zero(solver.portrait_basis().cols()), propagation, edit, solve);
-  ADD_FAILURE() << "no probe " << name;
-  return {};
-}
-
 // The right eye's upper and lower lid points, inner to outer (eye_right_upper_1..4, lower_1..4).
 void right_lid_points(const Layout& L, std::vector<int>& upper, std::vector<int>& lower) {
   upper.clear(), lower.clear();
@@ -42,12 +23,66 @@ void right_lid_points(const Layout& L, std::vector<int>& upper, std::vector<int>
 }
 }  // namespace
 
+// The probes' shared setup: the database without apfel, a default probe by name, and a trial run as
+// `mien probes` runs it (propagation or the dragged points alone, then the refine solver).
+class ProbesTest : public ::testing::Test {
+ protected:
+  static const Database& db() { return db_without_apfel(); }
+  /// The default probe of that name; a test failure (and an unnamed probe) if there is none.
+  static Probe probe(const std::string& name) {
+    for (const Probe& p : default_probes(db().portrait_layout, default_kit()))
+      if (p.name == name) return p;
+    ADD_FAILURE() << "no probe " << name;
+    return {};
+  }
+  /// A trial's edit: `prop` when it has propagation on, else the dragged points alone.
+  static ProbeEdit edit(const PropagationModel& prop) {
+    return [&prop](const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& to, const std::vector<int>& moved, bool on) {
+      return on ? prop.propagate(from, to, moved) : move_points(from, to, moved);
+    };
+  }
+  /// A trial's solve; without pass_predicted the points propagation moved are not passed on.
+  static ProbeSolve solve(const RefineSolver& solver, bool pass_predicted = true) {
+    return [&solver, pass_predicted](const Eigen::RowVectorXd& q, const std::vector<int>& placed,
+                                     const std::vector<int>& stale, const std::vector<int>& predicted) {
+      return Eigen::VectorXd(
+          solver.solve(q, placed, stale, pass_predicted ? predicted : std::vector<int>{}).expression.transpose());
+    };
+  }
+  /// One probe from the neutral portrait.
+  static ProbeTrial from_neutral(const std::string& name, const PropagationModel& prop, bool propagation,
+                                 const RefineOptions& ro = {}, bool pass_predicted = true) {
+    const Probe p = probe(name);
+    if (p.name.empty()) return {};
+    const RefineSolver solver(db(), default_kit(), ro);
+    return run_probe(p, db(), solver.portrait_basis(), db().neutral_portrait, db().neutral_portrait,
+                     Eigen::VectorXd::Zero(solver.portrait_basis().cols()), propagation, edit(prop),
+                     solve(solver, pass_predicted));
+  }
+  /// One probe, propagation off, from a start posed by the kit (the rest portrait plus the weights `pose`).
+  static ProbeTrial from_pose(const std::string& name, const std::vector<std::pair<std::string, double>>& pose,
+                              const RefineOptions& ro = {}) {
+    const Probe p = probe(name);
+    if (p.name.empty()) return {};
+    const RefineSolver solver(db(), default_kit(), ro);
+    const auto& names = db().weight_names;
+    Eigen::VectorXd w0 = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(names.size()));
+    for (const auto& [n, v] : pose) {
+      const auto it = std::find(names.begin(), names.end(), n);
+      if (it == names.end()) ADD_FAILURE() << "no shape " << n;
+      else w0(it - names.begin()) = v;
+    }
+    return run_probe(p, db(), solver.portrait_basis(), db().neutral_portrait, solver.portrait_of_weights(w0), w0, false,
+                     edit(db().propagation), solve(solver));
+  }
+};
+
 // With 3 components per leaf (the paper's), the lip leaf turned corners pulled in into the data's
 // "O" (jawOpen 0.74), and lips pressed into a frown with the corners moved (mouthPress 0.30 of
 // 0.42); the right corner's lift came out at 0.21 of 0.27. With kLeafComponents each does what
 // was meant: the intended shape at least 0.9 of the linear model's share, the other side at most
 // half of it, unrelated regions at most 0.15.
-TEST(ProbesTest, WithPropagationPuckerPressAndACornerLiftDoWhatWasMeant) {
+TEST_F(ProbesTest, WithPropagationPuckerPressAndACornerLiftDoWhatWasMeant) {
   MIEN_REQUIRE_DATA();
   const PropagationModel& prop = db_without_apfel().propagation;
   // (lips_pressed passed here until its drag followed the kit's rolls; with propagation on that press
@@ -63,7 +98,7 @@ TEST(ProbesTest, WithPropagationPuckerPressAndACornerLiftDoWhatWasMeant) {
 // as evidence (weight 1), those points made the solve meet the drag by trading frown, stretch and
 // dimple (mouthSmile 0.22 of a 0.27 share, 0.245 with the frown it released); weighed as stale
 // (RefineOptions::stale_weight) the corner lift is a one-sided smile, on either side.
-TEST(ProbesTest, WithPropagationOffACornerLiftIsASmileOnThatSide) {
+TEST_F(ProbesTest, WithPropagationOffACornerLiftIsASmileOnThatSide) {
   MIEN_REQUIRE_DATA();
   const PropagationModel& prop = db_without_apfel().propagation;
   RefineOptions counted;
@@ -87,7 +122,7 @@ TEST(ProbesTest, WithPropagationOffACornerLiftIsASmileOnThatSide) {
 // looking down (eyeLookDown 0.29), and the right eye closed only to eyeBlink 0.82. The predicted
 // points say nothing the dragged ones do not: left out, the gaze prior comes from the other eye
 // (gaze is conjugate) and each lid closes its own eye.
-TEST(ProbesTest, WithPropagationALidDraggedShutClosesThatEye) {
+TEST_F(ProbesTest, WithPropagationALidDraggedShutClosesThatEye) {
   MIEN_REQUIRE_DATA();
   const PropagationModel& prop = db_without_apfel().propagation;
   for (const char* name : {"lid_down_L", "lid_down_R"}) {
@@ -101,7 +136,7 @@ TEST(ProbesTest, WithPropagationALidDraggedShutClosesThatEye) {
   EXPECT_FALSE(r.ok) << "with the predicted corners as evidence the right lid should fall short (moved " << r.moved << ")";
 }
 
-TEST(ProbesTest, PropagatedPointsAreThoseMovedButNotPlaced) {
+TEST_F(ProbesTest, PropagatedPointsAreThoseMovedButNotPlaced) {
   Eigen::RowVectorXd a = Eigen::RowVectorXd::Zero(8), b = a;
   b(2) = 0.1;   // point 1 moved
   b(5) = -0.2;  // point 2 moved
@@ -111,7 +146,7 @@ TEST(ProbesTest, PropagatedPointsAreThoseMovedButNotPlaced) {
   EXPECT_THROW(propagated_points(a, Eigen::RowVectorXd::Zero(6), {}), InvalidInput);
 }
 
-TEST(ProbesTest, EarlierPredictionsStayUntilMovedOrPlaced) {
+TEST_F(ProbesTest, EarlierPredictionsStayUntilMovedOrPlaced) {
   Eigen::RowVectorXd a = Eigen::RowVectorXd::Zero(10), b = a;
   b(2) = 0.1;  // point 1 moved by this drag's propagation
   b(6) = 0.3;  // point 3: the drag's own point (placed)
@@ -132,15 +167,13 @@ TEST(ProbesTest, EarlierPredictionsStayUntilMovedOrPlaced) {
 // the studio does. Without the captured extent the eye leaf met the pinned lid with coefficients
 // far past the data and raised the unpinned lower lid 4–5 mm, and the eye closed less
 // (eyeBlinkRight 0.92 in the studio).
-TEST(ProbesTest, WithPropagationAnEyeClosedPointByPointClosesThatEye) {
+TEST_F(ProbesTest, WithPropagationAnEyeClosedPointByPointClosesThatEye) {
   MIEN_REQUIRE_DATA();
   const Database& db = db_without_apfel();
   const RefineSolver solver(db, default_kit());
   const Layout& L = db.portrait_layout;
   const std::vector<std::string>& names = db.weight_names;
-  Probe lid;
-  for (const Probe& p : default_probes(L, default_kit()))
-    if (p.name == "lid_down_R") lid = p;
+  const Probe lid = probe("lid_down_R");
   ASSERT_EQ(lid.points.size(), 4u);
   auto index = [&](const std::string& n) { return static_cast<int>(std::find(names.begin(), names.end(), n) - names.begin()); };
   const int blink = index(lid.intended[0]), blink_other = index(lid.other[0]);
@@ -189,7 +222,7 @@ TEST(ProbesTest, WithPropagationAnEyeClosedPointByPointClosesThatEye) {
 // met the drag by smiling and frowning at once beside too little stretch (0.41/0.38 of a 0.52 share
 // with propagation on). Antagonists that do not work together in an edit (RefineOptions::antagonists)
 // give a stretch on either side, propagation on or off; without them propagation on falls short.
-TEST(ProbesTest, ACornerPulledOutStretchesWithoutSmilingAndFrowningAtOnce) {
+TEST_F(ProbesTest, ACornerPulledOutStretchesWithoutSmilingAndFrowningAtOnce) {
   MIEN_REQUIRE_DATA();
   const PropagationModel& prop = db_without_apfel().propagation;
   RefineOptions free_antagonists;
@@ -211,7 +244,7 @@ TEST(ProbesTest, ACornerPulledOutStretchesWithoutSmilingAndFrowningAtOnce) {
 // pulled side, mouthLeft with mouthRight: a shift both ways is a narrowing). With the antagonists
 // held apart the smaller of each pair is at most 0.08 and at most half the largest co-activation
 // without them (weight 0), where some pair co-activates by more than 0.1.
-TEST(ProbesTest, AnEditDoesNotCoActivateAntagonists) {
+TEST_F(ProbesTest, AnEditDoesNotCoActivateAntagonists) {
   MIEN_REQUIRE_DATA();
   const Database& db = db_without_apfel();
   const Layout& L = db.portrait_layout;
@@ -222,8 +255,8 @@ TEST(ProbesTest, AnEditDoesNotCoActivateAntagonists) {
   const RefineSolver held(db, default_kit()), unheld(db, default_kit(), free_antagonists);
   const std::vector<std::pair<std::string, std::string>> pairs = {
       {"mouthSmile_L", "mouthFrown_L"}, {"mouthSmile_R", "mouthFrown_R"}, {"mouthLeft", "mouthRight"}};
-  for (const Probe& p : default_probes(L, default_kit())) {
-    if (p.name != "corner_out_L" && p.name != "corner_out_R" && p.name != "pucker") continue;
+  for (const char* name : {"corner_out_L", "corner_out_R", "pucker"}) {
+    const Probe p = probe(name);
     const Eigen::RowVectorXd target = probe_target(p, L, db.neutral_portrait);
     const Eigen::RowVectorXd edited = move_points(db.neutral_portrait, target, p.points);
     const std::vector<int> stale = stale_points(L, p.points);
@@ -250,7 +283,7 @@ TEST(ProbesTest, AnEditDoesNotCoActivateAntagonists) {
 // eye: the fallback must not find frames looking down, as the predicted corners of a lid dragged
 // shut did (WithPropagationALidDraggedShutClosesThatEye). A symmetric blink closes both eyes and
 // looks straight ahead.
-TEST(ProbesTest, WithSymmetricAndPropagationBothLidsDraggedShutBlinkWithoutLookingDown) {
+TEST_F(ProbesTest, WithSymmetricAndPropagationBothLidsDraggedShutBlinkWithoutLookingDown) {
   MIEN_REQUIRE_DATA();
   const Database& db = db_without_apfel();
   const RefineSolver solver(db, default_kit());
@@ -333,15 +366,13 @@ TEST(ProbesTest, WithSymmetricAndPropagationBothLidsDraggedShutBlinkWithoutLooki
 // 0.42) however well it did. The probe now drags along the kit's rolls, 2 mm at each lip's centre:
 // the intended shapes fit it to 0.05 mm, the uniform drag leaves over 0.5 mm, and with propagation off
 // the solve does what was meant.
-TEST(ProbesTest, LipsPressedAsksForWhatTheKitsRollsDraw) {
+TEST_F(ProbesTest, LipsPressedAsksForWhatTheKitsRollsDraw) {
   MIEN_REQUIRE_DATA();
   const Database& db = db_without_apfel();
   const Layout& L = db.portrait_layout;
   const RefineSolver solver(db, default_kit());
   const Eigen::MatrixXd& Bp = solver.portrait_basis();
-  Probe press;
-  for (const Probe& p : default_probes(L, default_kit()))
-    if (p.name == "lips_pressed") press = p;
+  const Probe press = probe("lips_pressed");
   ASSERT_EQ(press.name, "lips_pressed");
   const Eigen::RowVectorXd t = probe_target(press, L, db.neutral_portrait);
   // Least squares of the intended shapes on the moved points (unbounded: a lower bound on the
@@ -380,22 +411,15 @@ TEST(ProbesTest, LipsPressedAsksForWhatTheKitsRollsDraw) {
 
 // The failure table counts every failing held-out trial under at least one kind, each kind at most
 // once per trial, and the leaks by group add up to the leaking trials.
-TEST(ProbesTest, FailingTrialsAreCountedByKind) {
+TEST_F(ProbesTest, FailingTrialsAreCountedByKind) {
   MIEN_REQUIRE_DATA();
   const Database& db = db_without_apfel();
   const RefineSolver solver(db, default_kit());
-  const ProbeEdit edit = [&](const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& to, const std::vector<int>& moved,
-                             bool on) { return on ? db.propagation.propagate(from, to, moved) : move_points(from, to, moved); };
-  const ProbeSolve solve = [&](const Eigen::RowVectorXd& q, const std::vector<int>& placed,
-                               const std::vector<int>& stale, const std::vector<int>& predicted) {
-    return Eigen::VectorXd(solver.solve(q, placed, stale, predicted).expression.transpose());
-  };
-  std::vector<Probe> probes;
-  for (const Probe& p : default_probes(db.portrait_layout, default_kit()))
-    if (p.name == "brow_down_L" || p.name == "pucker") probes.push_back(p);
+  const std::vector<Probe> probes = {probe("brow_down_L"), probe("pucker")};
   ProbeOptions po;
   po.frames = 6;
-  const auto rows = run_probes(probes, db, default_kit(), default_frames().select_take(3, true), po, edit, solve);
+  const auto rows =
+      run_probes(probes, db, default_kit(), default_frames().select_take(3, true), po, edit(db.propagation), solve(solver));
   ASSERT_EQ(rows.size(), 4u) << "two probes, propagation on and off";
   int failing = 0;
   for (const ProbeRow& r : rows) {
@@ -417,33 +441,6 @@ TEST(ProbesTest, FailingTrialsAreCountedByKind) {
       << md;
 }
 
-namespace {
-// One probe from a start posed by the kit (the rest portrait plus the weights w0), as run_probe runs it.
-ProbeTrial from_pose(const std::string& name, const std::vector<std::pair<std::string, double>>& pose,
-                     const RefineOptions& ro = {}) {
-  const Database& db = db_without_apfel();
-  const RefineSolver solver(db, default_kit(), ro);
-  const auto& names = db.weight_names;
-  Eigen::VectorXd w0 = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(names.size()));
-  for (const auto& [n, v] : pose) {
-    const auto it = std::find(names.begin(), names.end(), n);
-    if (it == names.end()) ADD_FAILURE() << "no shape " << n;
-    else w0(it - names.begin()) = v;
-  }
-  const ProbeEdit edit = [](const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& to, const std::vector<int>& moved,
-                            bool) { return move_points(from, to, moved); };
-  const ProbeSolve solve = [&](const Eigen::RowVectorXd& q, const std::vector<int>& placed,
-                               const std::vector<int>& stale, const std::vector<int>& predicted) {
-    return Eigen::VectorXd(solver.solve(q, placed, stale, predicted).expression.transpose());
-  };
-  for (const Probe& p : default_probes(db.portrait_layout, default_kit()))
-    if (p.name == name)
-      return run_probe(p, db, solver.portrait_basis(), db.neutral_portrait, solver.portrait_of_weights(w0), w0, false,
-                       edit, solve);
-  ADD_FAILURE() << "no probe " << name;
-  return {};
-}
-}  // namespace
 
 // The share (linear_share) holds every shape but the intended ones at the start's weights, so from a
 // smiling corner or a raised brow it asks the depressor to work against a raiser still on. A drag
@@ -451,7 +448,7 @@ ProbeTrial from_pose(const std::string& name, const std::vector<std::pair<std::s
 // browOuterUp_L let go): scored by the depressor's own rise it fell short (the held-out frames'
 // corner_down and brow_down failures, docs/ACCURACY.md, probes' ninth round, later); counted with the
 // release, in the depressor's units on the moved points, it does what was meant.
-TEST(ProbesTest, ADragDownFromARaisedPartCountsTheRaiseReleased) {
+TEST_F(ProbesTest, ADragDownFromARaisedPartCountsTheRaiseReleased) {
   MIEN_REQUIRE_DATA();
   const std::vector<std::pair<std::string, std::vector<std::pair<std::string, double>>>> cases = {
       {"corner_down_L", {{"mouthSmile_L", 0.15}, {"mouthSmile_R", 0.15}}},
@@ -475,7 +472,7 @@ TEST(ProbesTest, ADragDownFromARaisedPartCountsTheRaiseReleased) {
 // counts against it. A brow dragged up from the neutral was met by browDown_L +0.20 beside the raise
 // (the fit uses its inward pull); browDown against browOuterUp as an antagonist
 // (RefineOptions::antagonists) keeps most of it out, and the brow's net raise is higher.
-TEST(ProbesTest, ABrowRaisedDoesNotLowerItWithBrowDown) {
+TEST_F(ProbesTest, ABrowRaisedDoesNotLowerItWithBrowDown) {
   MIEN_REQUIRE_DATA();
   RefineOptions mouth_only;
   mouth_only.antagonists = {{"mouthSmile", "mouthFrown"}, {"mouthLeft", "mouthRight"}};

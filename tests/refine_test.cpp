@@ -1,5 +1,7 @@
 // The refine solver: better than the paper's blend on held-out data, and safe off the manifold.
 #include "default_data.h"
+
+#include <Eigen/Eigenvalues>
 #include "mien/core/errors.h"
 #include "mien/database/database.h"
 #include "mien/eval/eval.h"
@@ -434,4 +436,53 @@ TEST(RefineTest, BoxQpFindsTheGlobalMinimumWhateverTheWeightsOrder) {
   }
   EXPECT_THROW(minimise_box_qp(H, g, Eigen::VectorXd::Zero(E), {{0, E}}, 1.0), InvalidInput);
   EXPECT_THROW(minimise_box_qp(H, Eigen::VectorXd::Zero(E + 1), Eigen::VectorXd::Zero(E)), InvalidInput);
+}
+
+// The small-ρ case: with ρ below H's smallest eigenvalue the objective stays convex, and where the fit
+// wants both weights of a pair on, its minimum co-activates them, which none of minimise_box_qp's 2^k
+// solves (one weight of each pair held at 0) can reach: only the coordinate descent that follows
+// them does. Problems built with a known minimum w* (both pairs interior, one weight at its lower
+// bound with its gradient pushing out, so the KKT conditions hold there and nowhere else): the answer
+// is w*, no grid point is lower, and renumbering the weights does not change it.
+TEST(RefineTest, BoxQpLetsAntagonistsCoActivateWhereTheFitWantsThem) {
+  std::mt19937 rng(11);
+  std::normal_distribution<double> n01;
+  std::uniform_real_distribution<double> mid(0.25, 0.75);
+  const int E = 5, G = 17;
+  const std::vector<std::pair<int, int>> pairs = {{0, 1}, {2, 3}};
+  for (int trial = 0; trial < 8; ++trial) {
+    Eigen::MatrixXd A(8, E);
+    for (int r = 0; r < A.rows(); ++r)
+      for (int c = 0; c < E; ++c) A(r, c) = n01(rng);
+    const Eigen::MatrixXd H = A.transpose() * A + 0.5 * Eigen::MatrixXd::Identity(E, E);
+    // The pairs are disjoint, so the term adds eigenvalues ±ρ at most: H + the term stays positive definite.
+    const double rho = 0.5 * Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(H).eigenvalues().minCoeff();
+    Eigen::MatrixXd Hr = H;
+    for (auto [a, b] : pairs) Hr(a, b) += rho, Hr(b, a) += rho;
+    Eigen::VectorXd ws(E);
+    for (int c = 0; c < 4; ++c) ws(c) = mid(rng);
+    ws(4) = 0;
+    // ∇ = Hr·w − g vanishes at w* except on weight 4, where it is 0.5 > 0 at its lower bound.
+    const Eigen::VectorXd g = Hr * ws - 0.5 * Eigen::VectorXd::Unit(E, 4);
+    auto f = [&](const Eigen::VectorXd& w) {
+      double s = 0.5 * w.dot(H * w) - g.dot(w);
+      for (auto [a, b] : pairs) s += rho * w(a) * w(b);
+      return s;
+    };
+    const Eigen::VectorXd start = Eigen::VectorXd::Constant(E, 0.5);
+    const Eigen::VectorXd w = minimise_box_qp(H, g, start, pairs, rho);
+    EXPECT_LT((w - ws).cwiseAbs().maxCoeff(), 1e-6) << "trial " << trial << ": " << w.transpose() << " vs " << ws.transpose();
+    for (auto [a, b] : pairs) EXPECT_GT(std::min(w(a), w(b)), 0.2) << "trial " << trial << ": the pair co-activates";
+    double grid = 1e300;
+    Eigen::VectorXd v(E);
+    for (int k = 0; k < std::pow(G, E); ++k) {
+      for (int c = 0, m = k; c < E; ++c, m /= G) v(c) = (m % G) / double(G - 1);
+      grid = std::min(grid, f(v));
+    }
+    EXPECT_LE(f(w), grid + 1e-9) << "trial " << trial;
+    std::vector<std::pair<int, int>> pr;
+    for (auto [a, b] : pairs) pr.emplace_back(E - 1 - b, E - 1 - a);
+    const Eigen::VectorXd wr = minimise_box_qp(H.reverse(), g.reverse(), start.reverse(), pr, rho).reverse();
+    EXPECT_LT((wr - w).cwiseAbs().maxCoeff(), 1e-6) << "trial " << trial;
+  }
 }
