@@ -86,12 +86,31 @@ TEST_F(ProbesTest, WithPropagationPuckerPressAndACornerLiftDoWhatWasMeant) {
   MIEN_REQUIRE_DATA();
   const PropagationModel& prop = db_without_apfel().propagation;
   // (lips_pressed passed here until its drag followed the kit's rolls; with propagation on that press
-  // falls short, docs/ACCURACY.md, probes' ninth round.)
+  // falls short unless the prediction weighs less: WithPropagationLipsPressedAlongTheRolls*.)
   for (const char* name : {"pucker", "corner_up_R", "corner_up_L", "lid_down_L", "jaw_open"}) {
     const ProbeTrial t = from_neutral(name, prop, true);
     EXPECT_TRUE(t.ok) << name << ": share " << t.share << ", moved " << t.moved << ", other " << t.other
                       << ", unrelated " << t.unrelated << " " << t.unrelated_name;
   }
+}
+
+// With propagation on, the lip leaf predicts the rest of the mouth from the pressed outer lines (the
+// inner corners 1.5 mm up, the inner upper line down), a mouth the kit's rolls do not draw with the
+// press; fitted in full (the default), that guess is read as a puffed, wider mouth (cheekPuff +0.22,
+// mouthStretch +0.14, jawOpen + mouthClose) beside too little roll (0.26 of a 0.35 share). Weighed
+// as a guess (RefineOptions::predicted_weight 0.1, not the default: docs/ACCURACY.md, probes' tenth
+// round) the press is a press.
+TEST_F(ProbesTest, WithPropagationLipsPressedAlongTheRollsArePressedWhenThePredictionWeighsLess) {
+  MIEN_REQUIRE_DATA();
+  const PropagationModel& prop = db().propagation;
+  RefineOptions guess;
+  guess.predicted_weight = 0.1;
+  const ProbeTrial t = from_neutral("lips_pressed", prop, true, guess);
+  EXPECT_TRUE(t.ok) << "share " << t.share << ", moved " << t.moved << ", other " << t.other << ", unrelated "
+                    << t.unrelated << " " << t.unrelated_name;
+  const ProbeTrial full = from_neutral("lips_pressed", prop, true);
+  EXPECT_LT(full.moved, 0.9 * full.share) << "with the prediction fitted in full the press falls short";
+  EXPECT_GT(t.moved, full.moved + 0.03);
 }
 
 // With propagation off a corner dragged 4 mm up leaves the rest of its lip where it was. Counted

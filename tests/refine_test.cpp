@@ -182,11 +182,14 @@ TEST(RefineTest, PlainQueriesAreUnchangedByTheEditOptions) {
   old.follow_past_data = false;
   RefineOptions exact;
   exact.exact_edits = true;  // edits only: a plain query keeps the sweeps, far or not
+  exact.predicted_weight = 0.1;
   const RefineSolver a(db, default_kit()), b(db, default_kit(), old), c(db, default_kit(), exact);
   const MotionFrames test = default_frames().select_take(3, true);
   for (int i = 0; i < test.size(); i += 400) {
     const Match ma = a.solve(test.portraits.row(i)), mb = b.solve(test.portraits.row(i));
     EXPECT_EQ(ma.expression, c.solve(test.portraits.row(i)).expression) << i;
+    // Predicted points with nothing placed are no edit either (their weight acts on edits only).
+    EXPECT_EQ(ma.expression, c.solve(test.portraits.row(i), {}, {}, {0, 5, 40}).expression) << i;
     if (ma.far) continue;  // past the data the default follows the portrait (tested below)
     EXPECT_LT((ma.expression - mb.expression).cwiseAbs().maxCoeff(), 1e-12) << i;
   }

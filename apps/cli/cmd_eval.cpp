@@ -334,6 +334,9 @@ void register_probes(CLI::App& app) {
   c->add_option("--stale-weight", o->ro.stale_weight,
                 "refine, propagation off: weight of the undragged points of a dragged region in the fit")
       ->capture_default_str();
+  c->add_option("--predicted-weight", o->ro.predicted_weight,
+                "refine, propagation on: weight of the points propagation moved in the fit")
+      ->capture_default_str();
   c->add_option("--follow-past-data", o->ro.follow_past_data, "refine: relax the prior past the data (0/1)")
       ->capture_default_str();
   c->add_option("--local-prior", o->ro.local_prior, "refine: each weight takes its prior from the frames nearest on the part it moves (0/1)")

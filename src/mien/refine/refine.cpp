@@ -238,10 +238,10 @@ std::vector<int> stale_points(const Layout& P, const std::vector<int>& placed) {
 
 Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const Eigen::VectorXd& prior,
                                              const std::vector<int>& placed, double prior_scale,
-                                             const std::vector<int>& stale) const {
+                                             const std::vector<int>& stale, const std::vector<int>& predicted) const {
   const Eigen::Index E = Bp_.cols();
   if (prior.size() != E) throw InvalidInput("refine: prior has the wrong number of weights");
-  check_query(q, placed, stale, {});
+  check_query(q, placed, stale, predicted);
   Eigen::MatrixXd H;
   Eigen::VectorXd g;
   if (placed.empty() && prior_scale == 1.0) {
@@ -255,6 +255,7 @@ Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const 
     // most 1: the edit's own shapes, not those that merely touch the edited part.
     Eigen::VectorXd reach = Eigen::VectorXd::Zero(E);
     for (int i : stale) a.segment<2>(2 * i).setConstant(opt_.stale_weight);
+    for (int i : predicted) a.segment<2>(2 * i).setConstant(opt_.predicted_weight);
     for (int i : placed) {
       a.segment<2>(2 * i).setConstant(opt_.placed_weight);
       reach += motion_share_.row(i).transpose();
@@ -441,7 +442,9 @@ Match RefineSolver::solve(const Eigen::RowVectorXd& q, const std::vector<int>& p
   double scale = 1.0;
   if (opt_.follow_past_data && m.far && m.distance_to_data > 0)
     scale = std::pow(db_.far_distance / m.distance_to_data, 2);
-  const Eigen::VectorXd w = refine_weights(q, m.expression.transpose(), placed, scale, placed.empty() ? std::vector<int>{} : stale);
+  const std::vector<int> none;
+  const Eigen::VectorXd w =
+      refine_weights(q, m.expression.transpose(), placed, scale, placed.empty() ? none : stale, placed.empty() ? none : predicted);
   m.expression = w.transpose();
   m.markers = m0_ + (Bm_ * w).transpose();
   return m;

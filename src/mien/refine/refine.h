@@ -69,6 +69,14 @@ struct RefineOptions {
   /// the lip beside it stayed (which the kit meets by trading frown, stretch and dimple).
   /// Measured by `mien probes` (docs/ACCURACY.md). 1: they count as any point.
   double stale_weight = 0.3;
+  /// Deliberate edits with propagation on: the points propagation moved from the placed ones
+  /// (`predicted` in solve) weigh this much in the portrait fit. They are the data's guess of the
+  /// rest of the part from the dragged points, and the kit often cannot draw the guess and the drag
+  /// at once: fitted in full, the guess can outweigh the drag (lips pressed along the kit's rolls
+  /// read as a puffed, wider mouth). 0.1 does more of what the probes mean and helps the study's
+  /// portrait user, but costs its ghost-lookahead user and the half scope's local prediction, which
+  /// rely on a good guess (docs/ACCURACY.md, probes' tenth round): not the default.
+  double predicted_weight = 1.0;
   /// Deliberate edits: antagonist shapes, by name stem (each side's _L/_R pair, or the plain name),
   /// do not work against each other: a penalty antagonist_weight · w_a · w_b. The corner raiser and
   /// depressor of one side (mouthSmile/mouthFrown: zygomaticus vs depressor anguli oris) together
@@ -133,7 +141,7 @@ class RefineSolver {
   /// counts prior_scale times its usual weight (follow_past_data).
   Eigen::VectorXd refine_weights(const Eigen::RowVectorXd& portrait, const Eigen::VectorXd& prior,
                                  const std::vector<int>& placed = {}, double prior_scale = 1.0,
-                                 const std::vector<int>& stale = {}) const;
+                                 const std::vector<int>& stale = {}, const std::vector<int>& predicted = {}) const;
   /// Returns the 2P×E portrait basis of the default face (p(w) = p0 + Bp·w).
   const Eigen::MatrixXd& portrait_basis() const { return Bp_; }
   /// Returns the portrait (1×2P) of the default face posed with weights w.
