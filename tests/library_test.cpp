@@ -1,7 +1,9 @@
 // Tests of the component library: k-means against brute force, the library's categories,
-// assembling a portrait from components, serialisation.
+// placing components by their anchors, serialisation.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <iostream>
 #include <random>
 #include <set>
 
@@ -9,6 +11,7 @@
 #include "mien/core/errors.h"
 #include "mien/io/layout.h"
 #include "mien/library/library.h"
+#include "mien/mocap/frames.h"
 
 namespace mien {
 namespace {
@@ -109,14 +112,17 @@ TEST(LibraryTest, LibraryHasThreeCategoriesOfTenComponents) {
   }
 }
 
-TEST(LibraryTest, AssemblePlacesTheComponentOnTheRegionAndKeepsTheRest) {
-  const Layout L = shipped_portrait_layout();
+TEST(LibraryTest, PlaceWithoutTheAnchorsNamesKeepsTheCentroidAndTheRest) {
+  // A layout whose points carry no anchor names (eye corners, nose base): place() keeps the
+  // centroid of the points it replaces and the component's shape, and nothing else moves.
+  Layout L = shipped_portrait_layout();
+  for (int i = 0; i < L.size(); ++i) L.points[i].name = "p" + std::to_string(i), L.points[i].curve = "c";
   const Eigen::MatrixXd X = blobs(40, 12, 2 * L.size(), 0.5, 0.1, 12);
   const ComponentLibrary lib = ComponentLibrary::fit(X, L);
-  const Eigen::RowVectorXd p = X.row(5);
+  const Eigen::RowVectorXd p = X.row(5), ref = X.row(6);
   for (int c = 0; c < 3; ++c) {
     const auto& cat = lib.categories[c];
-    const Eigen::RowVectorXd out = lib.assemble(p, c, 7);
+    const Eigen::RowVectorXd out = lib.place(p, c, 7, ref, L);
     std::vector<char> in(L.size(), 0);
     for (int q : cat.points) in[q] = 1;
     Eigen::Vector2d before = Eigen::Vector2d::Zero(), after = Eigen::Vector2d::Zero();
@@ -137,9 +143,115 @@ TEST(LibraryTest, AssemblePlacesTheComponentOnTheRegionAndKeepsTheRest) {
       EXPECT_LT((d_out - d_cmp).norm(), 1e-9);
     }
   }
-  EXPECT_THROW(lib.assemble(p, 3, 0), InvalidInput);
-  EXPECT_THROW(lib.assemble(p, 0, 10), InvalidInput);
-  EXPECT_THROW(lib.assemble(p.head(20), 2, 0), InvalidInput);
+  EXPECT_THROW(lib.place(p, 3, 0, ref, L), InvalidInput);
+  EXPECT_THROW(lib.place(p, 0, 10, ref, L), InvalidInput);
+  EXPECT_THROW(lib.place(p.head(20), 2, 0, ref, L), InvalidInput);
+  EXPECT_THROW(lib.place(p, 2, 0, ref.head(20), L), InvalidInput);
+  Layout small = L;
+  small.points.resize(40);  // fewer points than the library's categories use
+  EXPECT_THROW(lib.place(p.head(80), 2, 0, ref.head(80), small), InvalidInput);
+}
+
+// The anchors' definition (issue 9, "Library parts that fit"), checked point by point on every
+// component of the real library: an eye area's eye-corner midpoint and corner distance are the
+// portrait's; the mouth's corner midpoint is under the nose base's centre, as far below it as in
+// the component's frames (scaled by the face's inner-eye-corner distance), the upper lip never
+// less than half the reference's gap below the nose; the shape is the component's, scaled; every
+// other point is kept. On the neutral portrait and on a larger, shifted face.
+TEST(LibraryTest, PlaceFollowsTheAnchorsDefinitionForEveryComponent) {
+  MIEN_REQUIRE_DATA();
+  const Layout& L = test::default_portrait();
+  const ComponentLibrary lib = ComponentLibrary::fit(test::default_frames().portraits, L);
+  const Eigen::RowVectorXd ref = portrait_of(test::default_kit().neutral().V, L);
+  auto named = [&](const std::string& n) {
+    for (int i = 0; i < L.size(); ++i)
+      if (L.points[i].name == n) return i;
+    ADD_FAILURE() << "no point " << n;
+    return 0;
+  };
+  auto pt = [](const Eigen::RowVectorXd& x, int i) { return Eigen::Vector2d(x(2 * i), x(2 * i + 1)); };
+  std::vector<int> nose;
+  for (int i = 0; i < L.size(); ++i)
+    if (L.points[i].curve == "nose_base") nose.push_back(i);
+  ASSERT_FALSE(nose.empty());
+  auto nose_centre = [&](const Eigen::RowVectorXd& x) {
+    Eigen::Vector2d c = Eigen::Vector2d::Zero();
+    for (int i : nose) c += pt(x, i) / nose.size();
+    return c;
+  };
+  const int eli = named("eye_left_inner_corner"), eri = named("eye_right_inner_corner");
+  const int cl = named("lip_outer_corner_left"), cr = named("lip_outer_corner_right");
+  const int lip = named("lip_outer_upper_4"), base = named("nose_base_2");
+  // A face 15% larger and elsewhere on the page: the same placement, scaled and shifted with it.
+  const double a = 1.15;
+  const Eigen::Vector2d t(0.7, -0.4);
+  Eigen::RowVectorXd grown = a * ref;
+  for (int i = 0; i < L.size(); ++i) grown.segment<2>(2 * i) += t.transpose();
+  const Eigen::RowVectorXd& big = grown;
+  int clamped = 0;
+  for (int c = 0; c < 3; ++c) {
+    const ComponentCategory& cat = lib.categories[c];
+    const bool mouth = cat.name == "mouth";
+    for (int j = 0; j < cat.centres.rows(); ++j) {
+      const std::string what = cat.name + " " + std::to_string(j);
+      const Eigen::RowVectorXd comp = cat.centres.row(j);
+      auto cpt = [&](int i) {
+        const auto it = std::find(cat.points.begin(), cat.points.end(), i);
+        EXPECT_NE(it, cat.points.end()) << i;
+        return pt(comp, static_cast<int>(it - cat.points.begin()));
+      };
+      for (const Eigen::RowVectorXd* face : {&ref, &big}) {
+        const Eigen::RowVectorXd& p = *face;
+        const Eigen::RowVectorXd out = lib.place(p, c, j, ref, L);
+        for (int i = 0; i < L.size(); ++i)
+          if (!std::binary_search(cat.points.begin(), cat.points.end(), i)) {
+            EXPECT_EQ(pt(out, i), pt(p, i)) << what << ": point " << i << " is not the component's";
+          }
+        double s;
+        if (mouth) {
+          s = (pt(p, eli) - pt(p, eri)).norm() / (pt(ref, eli) - pt(ref, eri)).norm();
+          const Eigen::Vector2d mid = 0.5 * (pt(out, cl) + pt(out, cr));
+          EXPECT_NEAR(mid.x(), nose_centre(p).x(), 1e-9) << what << ": centred under the nose";
+          const double want = s * (0.5 * (cpt(cl) + cpt(cr)).y() - nose_centre(ref).y());
+          const double min_gap = 0.5 * s * (ref(2 * base + 1) - ref(2 * lip + 1));
+          const double gap = out(2 * base + 1) - out(2 * lip + 1);
+          EXPECT_GE(gap, min_gap - 1e-9) << what << ": the upper lip over the nose";
+          if (std::abs(gap - min_gap) < 1e-9) {  // pushed down from over the nose
+            ++clamped;
+            EXPECT_LE(mid.y() - nose_centre(p).y(), want + 1e-9) << what;
+          } else {
+            EXPECT_NEAR(mid.y() - nose_centre(p).y(), want, 1e-9) << what << ": as far below the nose as in its frames";
+          }
+        } else {
+          int inner = -1, outer = -1;
+          for (int i : cat.points) {
+            if (L.points[i].name.find("inner_corner") != std::string::npos) inner = i;
+            if (L.points[i].name.find("outer_corner") != std::string::npos) outer = i;
+          }
+          ASSERT_GE(inner, 0);
+          ASSERT_GE(outer, 0);
+          s = (pt(p, inner) - pt(p, outer)).norm() / (cpt(inner) - cpt(outer)).norm();
+          EXPECT_LT((0.5 * (pt(out, inner) + pt(out, outer)) - 0.5 * (pt(p, inner) + pt(p, outer))).norm(), 1e-9) << what;
+          EXPECT_NEAR((pt(out, inner) - pt(out, outer)).norm(), (pt(p, inner) - pt(p, outer)).norm(), 1e-9) << what;
+          // The eye's corners are the portrait's (to the tilt the component's frames had).
+          EXPECT_LT((pt(out, inner) - pt(p, inner)).norm(), 0.05 * a) << what;
+          EXPECT_LT((pt(out, outer) - pt(p, outer)).norm(), 0.05 * a) << what;
+        }
+        // The component's shape, scaled to this face.
+        for (size_t q = 1; q < cat.points.size(); ++q) {
+          const Eigen::Vector2d d_out = pt(out, cat.points[q]) - pt(out, cat.points[0]);
+          const Eigen::Vector2d d_cmp = pt(comp, static_cast<int>(q)) - pt(comp, 0);
+          EXPECT_LT((d_out - s * d_cmp).norm(), 1e-9) << what << ": point " << cat.points[q];
+        }
+        if (face == &big) {  // scaled and shifted with the face
+          const Eigen::RowVectorXd at_ref = lib.place(ref, c, j, ref, L);
+          for (int i : cat.points)
+            EXPECT_LT((pt(out, i) - (a * pt(at_ref, i) + t)).norm(), 1e-9) << what << ": point " << i;
+        }
+      }
+    }
+  }
+  std::cout << "mouth components pushed down from over the nose: " << clamped / 2 << "\n";
 }
 
 TEST(LibraryTest, SerializeRoundTripsAndRejectsGarbage) {

@@ -17,6 +17,7 @@
 #include "mien/draw/draw.h"
 #include "mien/io/file.h"
 #include "mien/io/portrait_csv.h"
+#include "mien/refine/refine.h"
 
 namespace mien::cli {
 namespace fs = std::filesystem;
@@ -332,6 +333,26 @@ std::string component_name(const ComponentCategory& c, int j) {
   return c.name + buf;
 }
 
+// How far the face follows a placed component: the studio's click from the neutral portrait
+// (the part placed, its points pinned, nothing else placed), the solve its requery makes, and the
+// distance of the posed face's own portrait (the ghost) to the assembled one over every point.
+struct PlacedFit {
+  double mean_mm = 0, max_mm = 0;
+  int max_at = 0;  ///< the point farthest off
+};
+PlacedFit placed_fit(const Database& db, const PortraitSolver& solver, int cat, int j) {
+  const Eigen::RowVectorXd p = db.library.place(db.neutral_portrait, cat, j, db.neutral_portrait, db.portrait_layout);
+  const Match m = solver.solve(p, db.library.categories[cat].points);
+  const Eigen::RowVectorXd own = solver.refiner().portrait_of_weights(m.expression.transpose());
+  PlacedFit f;
+  for (int i = 0; i < db.num_points(); ++i) {
+    const double d = 10.0 * (own.segment<2>(2 * i) - p.segment<2>(2 * i)).norm();
+    f.mean_mm += d / db.num_points();
+    if (d > f.max_mm) f.max_mm = d, f.max_at = i;
+  }
+  return f;
+}
+
 void cmd_library(CLI::App& app) {
   auto* c = app.add_subcommand(
       "library",
@@ -339,17 +360,30 @@ void cmd_library(CLI::App& app) {
       "SVG thumbnail (CATEGORY_JJ, numbered from 1 as in the studio and in mien assemble --pick), plus a\n"
       "contact sheet of all of them (library.svg) and an index (library.json)");
   struct Opts {
-    std::string db, out;
+    std::string db, out, data = default_data_dir();
     int size = 240;
+    bool fit = false;
   };
   auto o = std::make_shared<Opts>();
   input(c->add_option("--db", o->db, "database file (mien build-db)")->required());
   // One SVG and one JSON per category, and library.svg, library.json.
   output_folder(c->add_option("--out", o->out, "output folder (created)")->required(), {"*.svg", "*.json"});
   c->add_option("--thumb-size", o->size, "thumbnail size, pixels")->capture_default_str()->check(CLI::Range(32, 4096));
+  c->add_flag("--fit", o->fit,
+              "also place every component on the neutral portrait as the studio's click does (its points "
+              "pinned), pose the default face with the refine solver and report how far the posed face's own "
+              "portrait (the studio's ghost) is from the assembled one: mean and max over the points, mm "
+              "(printed as a table and written to library.json, with the point farthest off)");
+  data_folder(c->add_option("--data", o->data, "data folder (face kit), for --fit")->capture_default_str());
   c->callback([o] {
     const Database db = load_with(o->db, false, true);
     const ComponentLibrary& lib = db.library;
+    std::unique_ptr<FaceKit> kit;
+    std::unique_ptr<PortraitSolver> solver;
+    if (o->fit) {
+      kit = std::make_unique<FaceKit>(load_kit(o->data));
+      solver = std::make_unique<PortraitSolver>(db, *kit);  // the studio's solver, its defaults
+    }
     fs::create_directories(o->out);
     // One thumbnail box for every component: the largest component's extent plus a border.
     Eigen::Vector2d extent = Eigen::Vector2d::Zero();
@@ -362,6 +396,7 @@ void cmd_library(CLI::App& app) {
     std::vector<std::vector<Panel>> rows;
     std::vector<std::string> titles;
     nlohmann::json index = nlohmann::json::array();
+    std::vector<std::pair<std::string, PlacedFit>> fits;
     for (int k = 0; k < static_cast<int>(lib.categories.size()); ++k) {
       const ComponentCategory& cat = lib.categories[k];
       rows.emplace_back();
@@ -390,6 +425,13 @@ void cmd_library(CLI::App& app) {
         write_file_atomic(o->out + "/" + name + ".json", js.dump(2) + "\n");
         index.push_back({{"category", cat.name}, {"component", component_number(j)}, {"frames", cat.counts[j]},
                          {"json", name + ".json"}, {"svg", name + ".svg"}});
+        if (solver) {
+          const PlacedFit f = placed_fit(db, *solver, k, j);
+          index.back()["posed_mean_mm"] = f.mean_mm;
+          index.back()["posed_max_mm"] = f.max_mm;
+          index.back()["posed_max_at"] = db.portrait_layout.points[f.max_at].name;
+          fits.push_back({name, f});
+        }
         rows.back().push_back({std::move(d.strokes), "#" + std::to_string(component_number(j)) + ": " + std::to_string(cat.counts[j]) + " frames"});
       }
     }
@@ -397,6 +439,19 @@ void cmd_library(CLI::App& app) {
     write_file_atomic(o->out + "/library.json", index.dump(2) + "\n");
     std::printf("wrote %s: %zu components (%zu categories), library.svg, library.json\n", o->out.c_str(), index.size(),
                 rows.size());
+    if (!fits.empty()) {
+      // Issue 9's figure: after a click the posed face's own portrait is within 1 mm (mean).
+      std::printf("\n| component | mean mm | max mm | farthest point |\n|---|---|---|---|\n");
+      int within = 0;
+      double worst = 0;
+      for (const auto& [name, f] : fits) {
+        std::printf("| %s | %.2f | %.2f | %s |\n", name.c_str(), f.mean_mm, f.max_mm,
+                    db.portrait_layout.points[f.max_at].name.c_str());
+        within += f.mean_mm < 1.0;
+        worst = std::max(worst, f.mean_mm);
+      }
+      std::printf("\n%d of %zu components within 1 mm (mean); the worst %.2f mm\n", within, fits.size(), worst);
+    }
   });
 }
 
@@ -404,9 +459,11 @@ void cmd_assemble(CLI::App& app) {
   auto* c = app.add_subcommand(
       "assemble",
       "Assemble portraits from library components: each --pick CATEGORY=J replaces that category's points\n"
-      "with component J, centred where the region sits; the rest of the portrait is kept. Pose the result\n"
-      "with mien solve or mien pose. Components are numbered from 1, as the studio's Components panel\n"
-      "and mien library (CATEGORY_JJ.svg) number them.");
+      "with component J, placed as the studio's click places it: by its own anchors and scaled to the\n"
+      "face (an eye area by its eye corners, the mouth by its corners, centred under the nose and never\n"
+      "over it); the rest of the portrait is kept. Pose the result with mien solve or mien pose.\n"
+      "Components are numbered from 1, as the studio's library panel and mien library (CATEGORY_JJ.svg)\n"
+      "number them.");
   struct Opts {
     std::string db, from, out;
     std::vector<std::string> picks;
@@ -433,7 +490,8 @@ void cmd_assemble(CLI::App& app) {
       if (j[0] < 1 || j[0] > n)
         throw InvalidInput("--pick: '" + pick + "': " + category.name + " components are numbered 1.." +
                            std::to_string(n) + " (as in the studio and mien library), not " + std::to_string(j[0]));
-      for (Eigen::Index r = 0; r < P.rows(); ++r) P.row(r) = db.library.assemble(P.row(r), cat, j[0] - 1);
+      for (Eigen::Index r = 0; r < P.rows(); ++r)
+        P.row(r) = db.library.place(P.row(r), cat, j[0] - 1, db.neutral_portrait, db.portrait_layout);
     }
     write_portraits(o->out, P);
     std::printf("wrote %s: %ld portraits, %zu components placed\n", o->out.c_str(), (long)P.rows(), o->picks.size());

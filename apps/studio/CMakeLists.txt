@@ -33,7 +33,7 @@ if(MIEN_BUILD_TESTS)
   foreach(name drag library smile smirk camera dialog moved_build photo character)
     add_test(NAME studio_e2e_${name}
              COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/e2e.sh ${name} $<TARGET_FILE:mien-studio>
-                     ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/studio-e2e)
+                     ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/studio-e2e $<TARGET_FILE:mien>)
     set_tests_properties(studio_e2e_${name} PROPERTIES TIMEOUT 600)
   endforeach()
   # The timeline (issue 11): keys, playback, scrubbing, export; checked against `mien animate`.

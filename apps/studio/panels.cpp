@@ -478,7 +478,8 @@ void draw_library_panel(AppState& s) {
   ImGui::PushTextWrapPos(0);
   ImGui::TextDisabled("Click a part (or drag it onto the portrait) to swap it in.");
   ImGui::PopTextWrapPos();
-  // Thumbnails: each component assembled onto the neutral portrait, only its own curves drawn.
+  // Thumbnails: each component placed on the neutral portrait as a click places it (so a part
+  // that sits higher or lower on the face shows so), only its own curves drawn.
   static const Database* cached = nullptr;
   static std::vector<std::vector<std::vector<Stroke>>> thumbs;
   static std::vector<Eigen::AlignedBox2d> boxes;
@@ -490,7 +491,8 @@ void draw_library_panel(AppState& s) {
       std::vector<std::string> curves;
       for (int i : cat.points) curves.push_back(s.db->portrait_layout.points[i].curve);
       for (int j = 0; j < cat.centres.rows(); ++j) {
-        const Eigen::RowVectorXd p = lib.assemble(s.db->neutral_portrait, static_cast<int>(c), j);
+        const Eigen::RowVectorXd p =
+            lib.place(s.db->neutral_portrait, static_cast<int>(c), j, s.db->neutral_portrait, s.db->portrait_layout);
         std::vector<Stroke> mine;
         for (Stroke& st : feature_strokes(p, s.db->portrait_layout)) {
           const bool own = std::find(curves.begin(), curves.end(), st.name) != curves.end() ||

@@ -109,20 +109,44 @@ awk -F, 'FNR == 1 { file++; next } file == 1 { for (i = 1; i <= NF; i++) a[i] = 
       if (keep && ($x != a[x] || $(x + 1) != a[x + 1])) { print "assemble moved point " p > "/dev/stderr"; exit 1 }
       if (!keep && $x != a[x]) changed++ } }
   END { if (changed < 10) exit 1 }' "$t/from.csv" "$t/asm.csv" || fail "assemble kept the wrong points"
-# --pick mouth=K places the component mien library wrote as mouth_K (same numbers): the placed
-# points, less their centroid, are that file's centred points. Both ends (1 and 10) are valid.
+# --pick mouth=K places the component mien library wrote as mouth_K (same numbers), as the studio's
+# click places it (ComponentLibrary::place, by the part's anchors): the placed points are that
+# file's points scaled to this face (a least-squares scale, nothing left over), the corners'
+# midpoint under the nose base's centre. Both ends (1 and 10) are valid. The centroid placement
+# assemble used before (the studio's click used the anchors) fails the nose check.
 for k in 1 10; do
   "$mien" assemble --db "$t/three.db" --portraits "$t/from.csv" --pick mouth=$k --out "$t/asm$k.csv"
-  python3 - "$t/asm$k.csv" "$t/lib/$(printf 'mouth_%02d.json' $k)" <<'EOF' || fail "assemble --pick mouth=$k is not library's mouth_$k"
+  python3 - "$t/from.csv" "$t/asm$k.csv" "$t/lib/$(printf 'mouth_%02d.json' $k)" <<'EOF' || fail "assemble --pick mouth=$k is not library's mouth_$k placed by its anchors"
 import csv, json, sys
-row = [float(v) for v in list(csv.reader(open(sys.argv[1])))[1]]
-c = json.load(open(sys.argv[2]))
-pts = [(row[2 * p["index"]], row[2 * p["index"] + 1]) for p in c["points"]]
-mx = sum(x for x, _ in pts) / len(pts); my = sum(y for _, y in pts) / len(pts)
-err = max(max(abs(x - mx - p["x"]), abs(y - my - p["y"])) for (x, y), p in zip(pts, c["points"]))
-assert err < 1e-6, err
+row = lambda f: [float(v) for v in list(csv.reader(open(f)))[1]]
+start, out, c = row(sys.argv[1]), row(sys.argv[2]), json.load(open(sys.argv[3]))
+pts = [(out[2 * p["index"]], out[2 * p["index"] + 1]) for p in c["points"]]
+n = len(pts)
+mx = sum(x for x, _ in pts) / n; my = sum(y for _, y in pts) / n
+num = sum((x - mx) * p["x"] + (y - my) * p["y"] for (x, y), p in zip(pts, c["points"]))
+den = sum(p["x"] ** 2 + p["y"] ** 2 for p in c["points"])
+s = num / den
+err = max(max(abs(x - mx - s * p["x"]), abs(y - my - s * p["y"])) for (x, y), p in zip(pts, c["points"]))
+assert 0.8 < s < 1.25 and err < 1e-6, (s, err)
+nose_x = sum(start[2 * i] for i in range(40, 45)) / 5  # nose_base_0..4
+mid_x = 0.5 * (out[2 * 45] + out[2 * 53])               # lip_outer_corner_right, _left
+assert abs(mid_x - nose_x) < 1e-6, (mid_x, nose_x)
+print(f"{sys.argv[3].split('/')[-1]}: scale {s:.4f}, centred under the nose")
 EOF
 done
+
+# The issue's figure (issue 9): after a click the posed face's own portrait is within 1 mm (mean)
+# of the assembled one, for every component.
+"$mien" library --db "$t/three.db" --out "$t/libfit" --fit > "$t/libfit.txt"
+[ "$(grep -c '^| [a-z_]*_[0-9][0-9] | ' "$t/libfit.txt")" -eq 30 ] || fail "library --fit: not 30 rows: $(cat "$t/libfit.txt")"
+python3 - "$t/libfit/library.json" <<'EOF' || fail "library --fit: a component misses 1 mm"
+import json, sys
+idx = json.load(open(sys.argv[1]))
+assert len(idx) == 30
+for e in idx:
+    assert 0 < e["posed_mean_mm"] <= e["posed_max_mm"], e
+    assert e["posed_mean_mm"] < 1.0, e
+EOF
 
 # Bad input: exit 2 and a one-line message.
 expect_bad() {  # expected-substring command...

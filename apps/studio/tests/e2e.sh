@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # End-to-end tests of mien-studio: the real binary under a virtual X server (Mesa llvmpipe),
 # driven by a script of real input events; checks the state files and compares screenshots.
-#   e2e.sh drag|library|smile|smirk|camera|dialog|moved_build|character MIEN_STUDIO SOURCE_DIR OUT_DIR
+#   e2e.sh drag|library|smile|smirk|camera|dialog|moved_build|character MIEN_STUDIO SOURCE_DIR OUT_DIR [MIEN]
+# (MIEN, the CLI: the library test checks the studio's clicks against mien assemble and mien library --fit.)
 set -euo pipefail
-name=$1 studio=$2 src=$3 out=$4
+name=$1 studio=$2 src=$3 out=$4 mien=${5:-}
 mkdir -p "$out"
 rm -rf "$out/$name"-* "$out/full/$name"-* "$out/xdg-$name"
 # The studio's own files (Ctrl+S's session) go to a folder of this test, never the user's.
@@ -49,6 +50,17 @@ if [ "$name" = character ]; then  # the same file again: its cached rig, no fit
   mkdir -p "$out/character-cached"
   xvfb-run -a -s "-screen 0 1280x800x24" "$studio" --script "$src/apps/studio/scripts/e2e_$name.json" \
     --screenshot-dir "$out/character-cached" --db "$out/mien.db" --width 1280 --height 800
+fi
+if [ "$name" = library ]; then
+  # The same placements headless: every component from the neutral portrait, one at a time.
+  [ -n "$mien" ] || { echo "FAIL: the library test needs the mien CLI (5th argument)"; exit 1; }
+  for cat in left_eye_area right_eye_area mouth; do
+    for k in 1 2 3 4 5 6 7 8 9 10; do
+      "$mien" assemble --db "$out/mien.db" --pick "$cat=$k" --out "$out/library-cli-$cat-$(printf %02d $k).csv" >/dev/null
+    done
+  done
+  rm -rf "$out/library-cli"
+  "$mien" library --db "$out/mien.db" --out "$out/library-cli" --fit >/dev/null
 fi
 echo "screenshots and states in $out"
 python3 - "$name" "$studio" "$out" <<'PY'
@@ -131,6 +143,27 @@ elif name == "library":
         check(max(y(i) for i in eye) < min(y(i) for i in brow), f"the {side} eye does not overlap its brow")
     check(s1["pinned"] == sorted(mouth), f"the placed mouth is pinned: {s1['pinned'][:4]}...")
     check(0 <= s1["query"]["own_distance_mm"] < 5, f"the ghost's distance is reported: {s1['query']['own_distance_mm']:.2f} mm")
+    # One placement (issue 9): every component clicked in the studio from the neutral portrait is
+    # the portrait mien assemble writes for it, and the face it poses is the one mien library
+    # --fit measures (the posed face's own portrait within 1 mm, mean, of the assembled one).
+    import csv
+    fits = {e["json"][:-5]: e for e in json.load(open(f"{out}/library-cli/library.json"))}
+    regions = {"left_eye_area": list(range(8, 16)) + list(range(26, 36)),
+               "right_eye_area": list(range(0, 8)) + list(range(16, 26)), "mouth": sorted(mouth)}
+    worst_xy, worst_ghost, worst_mm, pins_ok = 0.0, 0.0, 0.0, True
+    for cat, pts in regions.items():
+        for k in range(1, 11):
+            key = f"{cat}_{k:02d}"
+            st = state(f"library-{cat}-{k:02d}.json")
+            cli = [float(v) for v in list(csv.reader(open(f"{out}/library-cli-{cat}-{k:02d}.csv")))[1]]
+            worst_xy = max(worst_xy, max(abs(a - b) for a, b in zip(st["portrait"], cli)))
+            pins_ok = pins_ok and st["pinned"] == sorted(pts)
+            worst_ghost = max(worst_ghost, abs(st["query"]["own_distance_mm"] - fits[key]["posed_mean_mm"]))
+            worst_mm = max(worst_mm, st["query"]["own_distance_mm"])
+    check(worst_xy < 1e-6, f"the studio's click and mien assemble place all 30 components alike: {worst_xy:.2g} cm apart at most")
+    check(pins_ok, "each clicked component's points, and only they, are pinned")
+    check(worst_ghost < 1e-6, f"the studio's ghost distance is mien library --fit's for all 30: {worst_ghost:.2g} mm apart at most")
+    check(worst_mm < 1.0, f"after every click the posed face's own portrait is within 1 mm (mean) of the assembled one: worst {worst_mm:.2f} mm")
 elif name == "smile":
     s1, s2 = state("smile-1.json"), state("smile-2.json")
     w1, w2 = s1["arkit_weights"], s2["arkit_weights"]

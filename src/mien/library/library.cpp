@@ -176,20 +176,20 @@ Eigen::RowVectorXd ComponentLibrary::centred(int category, int component) const 
   return c;
 }
 
-Eigen::RowVectorXd ComponentLibrary::assemble(const Eigen::RowVectorXd& portrait, int category, int component) const {
-  const Eigen::RowVectorXd c = centred(category, component);
-  const ComponentCategory& cat = categories[category];
-  const int maxp = *std::max_element(cat.points.begin(), cat.points.end());
-  if (portrait.size() % 2 || portrait.size() / 2 <= maxp)
-    throw InvalidInput("library: portrait of " + std::to_string(portrait.size() / 2) + " points is too small");
+namespace {
+// The fallback for a layout without the anchors' names: the component translated so its centroid
+// sits on the centroid of the points it replaces.
+Eigen::RowVectorXd at_centroid(const Eigen::RowVectorXd& portrait, const ComponentCategory& cat,
+                               const Eigen::RowVectorXd& centred) {
   Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
   for (int p : cat.points) centroid += portrait.segment<2>(2 * p).transpose();
   centroid /= static_cast<double>(cat.points.size());
   Eigen::RowVectorXd out = portrait;
   for (size_t j = 0; j < cat.points.size(); ++j)
-    out.segment<2>(2 * cat.points[j]) = c.segment<2>(2 * j) + centroid.transpose();
+    out.segment<2>(2 * cat.points[j]) = centred.segment<2>(2 * j) + centroid.transpose();
   return out;
 }
+}  // namespace
 
 Eigen::RowVectorXd ComponentLibrary::place(const Eigen::RowVectorXd& portrait, int category, int component,
                                            const Eigen::RowVectorXd& reference, const Layout& L) const {
@@ -198,6 +198,10 @@ Eigen::RowVectorXd ComponentLibrary::place(const Eigen::RowVectorXd& portrait, i
   if (portrait.size() != 2 * L.size() || reference.size() != 2 * L.size())
     throw InvalidInput("library: portraits of " + std::to_string(portrait.size() / 2) + " and " +
                        std::to_string(reference.size() / 2) + " points, the layout has " + std::to_string(L.size()));
+  const int maxp = *std::max_element(cat.points.begin(), cat.points.end());
+  if (maxp >= L.size())  // a library read from a file, fitted on another layout
+    throw InvalidInput("library: category " + cat.name + " has point " + std::to_string(maxp) +
+                       ", the layout has " + std::to_string(L.size()));
   auto find = [&](const std::string& n) {
     for (int i = 0; i < L.size(); ++i)
       if (L.points[i].name == n) return i;
@@ -205,7 +209,7 @@ Eigen::RowVectorXd ComponentLibrary::place(const Eigen::RowVectorXd& portrait, i
   };
   auto at = [](const Eigen::RowVectorXd& x, int i) { return Eigen::Vector2d(x(2 * i), x(2 * i + 1)); };
   const int li = find("eye_left_inner_corner"), ri = find("eye_right_inner_corner");
-  if (li < 0 || ri < 0) return assemble(portrait, category, component);
+  if (li < 0 || ri < 0) return at_centroid(portrait, cat, centre);
   const double scale = (at(portrait, li) - at(portrait, ri)).norm() / std::max(1e-9, (at(reference, li) - at(reference, ri)).norm());
   const Eigen::RowVectorXd comp = cat.centres.row(component);  // as fitted: the reference face's frame
   auto comp_at = [&](int i) {
@@ -222,7 +226,7 @@ Eigen::RowVectorXd ComponentLibrary::place(const Eigen::RowVectorXd& portrait, i
     std::vector<int> nose;
     for (int i = 0; i < L.size(); ++i)
       if (L.points[i].curve == "nose_base") nose.push_back(i);
-    if (nose.empty()) return assemble(portrait, category, component);
+    if (nose.empty()) return at_centroid(portrait, cat, centre);
     from = to = Eigen::Vector2d::Zero();
     for (int i : nose) from += at(reference, i) / nose.size(), to += at(portrait, i) / nose.size();
     // Centre under the nose: the component's corner midpoint goes to the nose's x.
@@ -236,7 +240,7 @@ Eigen::RowVectorXd ComponentLibrary::place(const Eigen::RowVectorXd& portrait, i
       if (L.points[i].name.find("inner_corner") != std::string::npos) inner = i;
       if (L.points[i].name.find("outer_corner") != std::string::npos) outer = i;
     }
-    if (inner < 0 || outer < 0) return assemble(portrait, category, component);
+    if (inner < 0 || outer < 0) return at_centroid(portrait, cat, centre);
     from = 0.5 * (comp_at(inner) + comp_at(outer));
     to = 0.5 * (at(portrait, inner) + at(portrait, outer));
     s = (at(portrait, inner) - at(portrait, outer)).norm() / std::max(1e-9, (comp_at(inner) - comp_at(outer)).norm());

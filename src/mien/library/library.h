@@ -1,7 +1,7 @@
 #pragma once
 // The portrait component library (the paper's Section 5): k-means cluster centres of the
 // left eye area, right eye area and mouth over the database's portraits. Picking a component
-// replaces those points of the current portrait, placed where that region sits.
+// replaces those points of the current portrait, placed by the part's own anchors (place()).
 #include <Eigen/Core>
 #include <string>
 #include <vector>
@@ -48,17 +48,15 @@ struct ComponentLibrary {
                               const std::vector<std::pair<std::string, std::vector<std::string>>>& cats =
                                   default_categories());
 
-  /// Returns `portrait` (1×2P) with category c's points replaced by component j, translated
-  /// so its centroid sits on the centroid of those points in `portrait`; the rest is kept.
-  Eigen::RowVectorXd assemble(const Eigen::RowVectorXd& portrait, int category, int component) const;
-
   /// Returns `portrait` (1×2P) with category c's points replaced by component j, placed by its
   /// own anchors and scaled to this face: an eye area so that its eye corners land on the
-  /// portrait's eye corners; the mouth with its centre under the portrait's nose, as far below
-  /// it as in the component's frames. `reference` (1×2P) is a portrait of the face the library
-  /// was fitted on (the database's neutral portrait); the face's scale is the portrait's inner
-  /// eye corner distance over the reference's. Needs the layout's point names (eye corners,
-  /// nose_base); falls back to assemble() for a category without them.
+  /// portrait's eye corners; the mouth with its corners' midpoint under the portrait's nose, as
+  /// far below it as in the component's frames, never over the nose. `reference` (1×2P) is a
+  /// portrait of the face the library was fitted on (the database's neutral portrait); the face's
+  /// scale is the portrait's inner eye corner distance over the reference's. The one placement:
+  /// the studio's click and drop, its thumbnails, `mien assemble` and the study all use it.
+  /// Needs the layout's point names (eye corners, nose_base); a category without them keeps the
+  /// centroid of the points it replaces (translation only). The rest of the portrait is kept.
   Eigen::RowVectorXd place(const Eigen::RowVectorXd& portrait, int category, int component,
                            const Eigen::RowVectorXd& reference, const Layout& layout) const;
 
