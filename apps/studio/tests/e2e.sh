@@ -16,8 +16,10 @@ flock 9
 if [ -f "$out/mien.db" ] && [ "$out/mien.db" -ot "$studio" ]; then rm -f "$out/mien.db"; fi
 command -v xvfb-run >/dev/null || { echo "FAIL: xvfb-run is not installed (apt-get install xvfb)"; exit 1; }
 if [ ! -f "$out/mien.db" ]; then
+  # (its screenshots and states go to a folder of their own, not the current directory)
+  mkdir -p "$out/db-build"
   xvfb-run -a -s "-screen 0 1280x800x24" "$studio" --script "$src/apps/studio/scripts/e2e_drag.json" \
-    --db "$out/mien.db" --width 1280 --height 800 >/dev/null
+    --db "$out/mien.db" --width 1280 --height 800 --screenshot-dir "$out/db-build" >/dev/null
 fi
 flock -u 9
 run_studio=("$studio")
