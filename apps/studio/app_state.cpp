@@ -96,6 +96,7 @@ void init_state(AppState& s, const Database& db, const FaceKit& kit) {
   s.doc.faces = {{"Default", {}}};
   s.selection.clear();
   s.predicted.clear();
+  s.released.clear();
   s.undo_stack.clear();
   s.redo_stack.clear();
   sync_faces(s);
@@ -185,9 +186,10 @@ void requery(AppState& s) {
   s.solver->set_kind(s.doc.toggles.paper_solver ? SolverKind::Paper : SolverKind::Refine);
   // With propagation off, a pinned point's region stays behind where it was: stale, not evidence.
   // What propagation moved from the pinned points is no evidence of its own either (gaze).
-  s.status.match = s.solver->solve(s.doc.portrait, s.doc.pinned,
+  const std::vector<int> placed = placed_points(s);
+  s.status.match = s.solver->solve(s.doc.portrait, placed,
                                    s.doc.toggles.propagation ? std::vector<int>{}
-                                                             : stale_points(s.db->portrait_layout, s.doc.pinned),
+                                                             : stale_points(s.db->portrait_layout, placed),
                                    predicted_points(s));
   s.status.query_ms = ms_since(t0);
   // The ghost: what the posed face itself draws (the kit's linear portrait of the weights).
@@ -203,11 +205,21 @@ void requery(AppState& s) {
   ++s.pose_version;
 }
 
+std::vector<int> placed_points(const AppState& s) {
+  std::vector<int> out = s.doc.pinned;
+  for (const auto& [i, at] : s.released)
+    if (2 * i + 1 < s.doc.portrait.size() && s.doc.portrait.segment<2>(2 * i).transpose() == at) out.push_back(i);
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+  return out;
+}
+
 std::vector<int> predicted_points(const AppState& s) {
   std::vector<int> out;
   if (s.predicted_at.size() != s.doc.portrait.size()) return out;
+  const std::vector<int> placed = placed_points(s);
   for (int i : s.predicted)
-    if (!std::binary_search(s.doc.pinned.begin(), s.doc.pinned.end(), i) &&
+    if (!std::binary_search(placed.begin(), placed.end(), i) &&
         s.predicted_at.segment<2>(2 * i) == s.doc.portrait.segment<2>(2 * i))
       out.push_back(i);
   return out;
@@ -311,11 +323,15 @@ void add_pins(AppState& s, const std::vector<int>& points) {
 }
 
 void reset_to_neutral(AppState& s) {
-  if (s.doc.portrait == s.db->neutral_portrait && s.doc.pinned.empty()) return;
+  if (s.doc.portrait == s.db->neutral_portrait && s.doc.pinned.empty()) {
+    if (!s.released.empty()) s.released.clear(), requery(s);  // nothing to undo, but forgotten
+    return;
+  }
   push_undo(s);
   s.doc.portrait = s.db->neutral_portrait;
   s.doc.pinned.clear();
   s.predicted.clear();
+  s.released.clear();
   requery(s);
 }
 
@@ -325,6 +341,11 @@ void release_pins(AppState& s, const std::vector<int>& points) {
     if (std::find(points.begin(), points.end(), p) == points.end()) keep.push_back(p);
   if (keep == s.doc.pinned) return;
   push_undo(s);
+  for (int p : s.doc.pinned)
+    if (!std::binary_search(keep.begin(), keep.end(), p)) {
+      std::erase_if(s.released, [&](const auto& r) { return r.first == p; });
+      s.released.emplace_back(p, s.doc.portrait.segment<2>(2 * p).transpose());
+    }
   s.doc.pinned = keep;
   requery(s);
 }

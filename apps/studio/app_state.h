@@ -156,6 +156,11 @@ struct AppState {
   /// fit or a timeline key that moves it, or a drag that places it, ends it.
   std::vector<int> predicted;
   Eigen::RowVectorXd predicted_at;
+  /// The points the user released (right-click, Release region) and where each was then. A
+  /// release frees a point for later drags' propagation; it does not take the edit back: while
+  /// the point stays there the solver still weighs it as placed (placed_points), so one raised
+  /// brow does not become two on a release. Moved, or after Reset, it is an ordinary point.
+  std::vector<std::pair<int, Eigen::Vector2d>> released;
 
   PortraitView view;
   Rect faces_rect;       ///< the 3D view inside the faces panel (window pixels).
@@ -216,9 +221,12 @@ void set_document(AppState& s, const Document& d);
 void sync_faces(AppState& s);
 /// Runs the search on doc.portrait and poses every face; fills status, bumps pose_version.
 void requery(AppState& s);
-/// The points of s.predicted still where propagation put them and not pinned, ascending: what
+/// The points of s.predicted still where propagation put them and not placed, ascending: what
 /// requery passes the solver as `predicted`.
 std::vector<int> predicted_points(const AppState& s);
+/// The user's placements, ascending: the pinned points and the released ones still where they
+/// were released (AppState::released). What requery passes the solver as `placed`.
+std::vector<int> placed_points(const AppState& s);
 
 /// Returns the portrait point nearest to a screen position within radius_px, or -1.
 int pick_point(const AppState& s, double px, double py, double radius_px = 9);

@@ -70,6 +70,42 @@ TEST_F(StudioTest, PinsHoldThroughLaterDragsAndAreReleased) {
   EXPECT_EQ(s.doc.portrait, s.db->neutral_portrait);
 }
 
+// A release frees a point for later drags; it does not take the edit back. Released by a
+// right-click, one raised brow was re-solved as an ordinary point against the mostly symmetric
+// data and the face raised both brows (browOuterUpRight 0.04 -> 0.23) while the portrait still
+// showed one: the point stays deliberate while it is where the user put it.
+TEST_F(StudioTest, ReleasingAPinKeepsTheFaceTheUserDrew) {
+  const double px = 1.0 / mm_per_px(s);
+  const int brow = point_named(*s.db, "brow_left_upper_2");
+  ui.drag_point(s, brow, 0, -3 * px);
+  ASSERT_EQ(s.doc.pinned, std::vector<int>{brow});
+  const Eigen::VectorXd pinned_weights = s.status.match.expression;
+  const double bl = arkit(s, "browOuterUpLeft"), br = arkit(s, "browOuterUpRight");
+  ASSERT_LT(br, 0.5 * bl) << "one brow raised";
+  const Eigen::Vector2d pb = point_on_screen(s, brow);
+  ui.mouse(s, pb.x(), pb.y(), false);
+  ui.button(s, pb.x(), pb.y(), 1, true);
+  ui.button(s, pb.x(), pb.y(), 1, false);
+  ASSERT_TRUE(s.doc.pinned.empty()) << "released";
+  EXPECT_LT((s.status.match.expression - pinned_weights).cwiseAbs().maxCoeff(), 1e-9)
+      << "the release changed the face: browOuterUp " << arkit(s, "browOuterUpLeft") << " / "
+      << arkit(s, "browOuterUpRight");
+  // Free now: a later drag in its region propagates over it, and once moved it is no longer the
+  // user's placement (the drag's own point is).
+  const Eigen::RowVectorXd before = s.doc.portrait;
+  ui.drag_point(s, point_named(*s.db, "brow_left_upper_0"), 0, -3 * px);
+  EXPECT_GT((s.doc.portrait - before).segment<2>(2 * brow).norm(), 1e-4) << "the released point follows propagation";
+  EXPECT_EQ(placed_points(s), std::vector<int>{point_named(*s.db, "brow_left_upper_0")});
+  // Undo brings the release back (the point where it was, pinned again after one more undo).
+  ASSERT_TRUE(undo(s));
+  EXPECT_EQ(placed_points(s), std::vector<int>{brow});
+  ASSERT_TRUE(undo(s));
+  EXPECT_EQ(s.doc.pinned, std::vector<int>{brow});
+  // Reset forgets it.
+  ui.click(s, s.widgets.at("portrait/reset"));
+  EXPECT_TRUE(placed_points(s).empty());
+}
+
 TEST_F(StudioTest, PinsRoundTripThroughSessions) {
   ui.drag_point(s, point_named(*s.db, "brow_left_upper_1"), 0, -8);
   ASSERT_FALSE(s.doc.pinned.empty());
