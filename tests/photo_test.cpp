@@ -167,6 +167,43 @@ TEST(PhotoTest, LayoutIsMirrorConsistent) {
   EXPECT_THROW(mirror_vertices(V, static_cast<int>(V.rows()) + 1), InvalidInput);
 }
 
+// The overlay's brows and lips (kit_albedo with clean edges): mirror-symmetric, as the kit's neutral
+// is, and no lone vertex of either among skin (per-vertex colour spreads one over its whole fan: the
+// right mouth corner's did, a red spike below the corner of a smile, in `mien photo --out-overlay`).
+TEST(PhotoTest, OverlayBrowsAndLipsAreSymmetricWithNoLoneVertex) {
+  MIEN_REQUIRE_DATA();
+  const Scene& s = scene();
+  const Eigen::MatrixXd& V = s.kit.neutral().V;
+  const int n = s.kit.face_region_size();
+  const std::vector<int> vm = mirror_vertices(V, n);
+  const Eigen::RowVector3d lip(0.62, 0.30, 0.30), brow(0.22, 0.15, 0.10), dark(0.12, 0.06, 0.06);
+  const Eigen::MatrixXd albedo = kit_albedo(s.kit, test::default_portrait(), true);
+  auto is = [&](int v, const Eigen::RowVector3d& c) { return (albedo.row(v) - c).norm() < 1e-9; };
+  std::vector<std::vector<int>> nbr(static_cast<size_t>(n));
+  const Eigen::MatrixXi T = s.kit.neutral().triangles();
+  for (Eigen::Index t = 0; t < T.rows(); ++t)
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b)
+        if (a != b && T(t, a) < n && T(t, b) < n) nbr[static_cast<size_t>(T(t, a))].push_back(T(t, b));
+  int lips = 0, brows = 0, asymmetric = 0, lone = 0;
+  for (int v = 0; v < n; ++v) {
+    const bool exact = (V.row(vm[v]) - Eigen::RowVector3d(-V(v, 0), V(v, 1), V(v, 2))).norm() < 1e-4;
+    for (const Eigen::RowVector3d* c : {&lip, &brow}) {
+      if (!is(v, *c)) continue;
+      (c == &lip ? lips : brows) += 1;
+      if (exact && !is(vm[v], *c)) ++asymmetric, ADD_FAILURE() << "vertex " << v << " is " << (c == &lip ? "lip" : "brow") << ", its mirror " << vm[v] << " not";
+      int same = 0;
+      for (int u : nbr[static_cast<size_t>(v)]) same += is(u, *c) || (c == &lip && is(u, dark));
+      // The lips: at least half the neighbours alike; the brows, a strip one or two vertices wide, a quarter.
+      if ((c == &lip ? 2 : 4) * same < static_cast<int>(nbr[static_cast<size_t>(v)].size()))
+        ++lone, ADD_FAILURE() << "vertex " << v << ": " << same << " of " << nbr[static_cast<size_t>(v)].size() << " neighbours alike";
+    }
+  }
+  std::printf("[ albedo ] %d lip and %d brow vertices, %d without their mirror, %d lone\n", lips, brows, asymmetric, lone);
+  EXPECT_GT(lips, 500);
+  EXPECT_GT(brows, 40);
+}
+
 TEST(PhotoTest, ExactLandmarksGiveBackPoseAndWeights) {
   // No detector: the kit's own landmark vertices projected by a known camera are fitted.
   MIEN_REQUIRE_DATA();

@@ -254,7 +254,7 @@ void cmd_photo(CLI::App& app) {
       write_obj(*out_obj + "/default.obj", kit.neutral(), kit.pose(kit.neutral().V, fit.weights));
     }
     if (!out_overlay->empty()) {
-      const Eigen::MatrixXd albedo = kit_albedo(kit, db.portrait_layout);
+      const Eigen::MatrixXd albedo = kit_albedo(kit, db.portrait_layout, true);  // a picture: clean edges
       write_png(*out_overlay, overlay(im, fit, kit, albedo, kit_render_triangles(kit)));
     }
   });

@@ -1,6 +1,7 @@
 #include "mien/photo/face_image.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <map>
 
@@ -22,7 +23,7 @@ bool inside(const std::vector<Eigen::Vector2d>& poly, const Eigen::Vector2d& p) 
 }
 }  // namespace
 
-Eigen::MatrixXd kit_albedo(const FaceKit& kit, const Layout& portrait) {
+Eigen::MatrixXd kit_albedo(const FaceKit& kit, const Layout& portrait, bool clean_edges) {
   const Eigen::MatrixXd& V = kit.neutral().V;
   const Eigen::RowVector3d skin(0.86, 0.70, 0.58), brow(0.22, 0.15, 0.10), lip(0.62, 0.30, 0.30),
       dark(0.12, 0.06, 0.06), sclera(0.92, 0.90, 0.88), iris(0.30, 0.22, 0.15), pupil(0.03, 0.03, 0.03),
@@ -36,14 +37,62 @@ Eigen::MatrixXd kit_albedo(const FaceKit& kit, const Layout& portrait) {
   }
   const int nface = std::min<int>(kit.face_region_size(), static_cast<int>(V.rows()));
   const double zmin = V.topRows(nface).col(2).maxCoeff() - 6.0;  // the front of the face only
+  // Each face vertex's part: 0 skin, 1 brow, 2 lip, 3 the inner lips' dark (inside lip_outer).
+  std::vector<int> part(static_cast<size_t>(nface), 0);
   for (int v = 0; v < nface; ++v) {
     if (V(v, 2) < zmin) continue;
     const Eigen::Vector2d q = V.row(v).head<2>().transpose();
+    int& k = part[static_cast<size_t>(v)];
     for (const char* name : {"brow_left", "brow_right"})
-      if (curves.count(name) && inside(curves[name], q)) A.row(v) = brow;
-    if (curves.count("lip_outer") && inside(curves["lip_outer"], q)) A.row(v) = lip;
-    if (curves.count("lip_inner") && inside(curves["lip_inner"], q)) A.row(v) = dark;
+      if (curves.count(name) && inside(curves[name], q)) k = 1;
+    if (curves.count("lip_outer") && inside(curves["lip_outer"], q)) k = 2;
+    if (curves.count("lip_inner") && inside(curves["lip_inner"], q)) k = 3;
   }
+  if (clean_edges) {
+    // The curves' own vertices lie on the polygons' edges, where the inside test goes either way,
+    // and per-vertex colour spreads a lone vertex over its fan: the right mouth corner (5708) and a
+    // lower-lip point (5841) came out lip among skin, a red spike that a smile drew out below the
+    // corner, on the right side only. So a part holds only where the vertex's mirror image (the kit's
+    // neutral is exactly symmetric) is in it too, and a brow or lip vertex with fewer than half its
+    // neighbours in that part (the mouth's dark counts as lip; a brow vertex, a quarter) goes back to skin.
+    std::map<std::array<long, 3>, int> at;
+    auto key = [](double x, double y, double z) {
+      return std::array<long, 3>{std::lround(x * 1e4), std::lround(y * 1e4), std::lround(z * 1e4)};
+    };
+    for (int v = 0; v < nface; ++v) at[key(V(v, 0), V(v, 1), V(v, 2))] = v;
+    std::vector<int> sym = part;
+    for (int v = 0; v < nface; ++v) {
+      const auto m = at.find(key(-V(v, 0), V(v, 1), V(v, 2)));
+      if (m != at.end()) sym[static_cast<size_t>(v)] = std::min(part[static_cast<size_t>(v)], part[static_cast<size_t>(m->second)]);
+    }
+    std::vector<std::vector<int>> nbr(static_cast<size_t>(nface));
+    const Eigen::MatrixXi T = kit.neutral().triangles();
+    for (Eigen::Index t = 0; t < T.rows(); ++t)
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b)
+          if (a != b && T(t, a) < nface && T(t, b) < nface) nbr[static_cast<size_t>(T(t, a))].push_back(T(t, b));
+    auto group = [](int k) { return k == 3 ? 2 : k; };
+    for (bool changed = true; changed;) {  // until none is left alone (each pass only removes)
+      changed = false;
+      for (int v = 0; v < nface; ++v) {
+        const int k = sym[static_cast<size_t>(v)];
+        int same = 0, all = 0;
+        for (int u : nbr[static_cast<size_t>(v)]) same += group(sym[static_cast<size_t>(u)]) == group(k), ++all;
+        // The brows are a strip one or two vertices wide: a brow vertex is lone with under a quarter.
+        part[static_cast<size_t>(v)] = (k == 2 && 2 * same < all) || (k == 1 && 4 * same < all) ? 0 : k;
+      }
+      for (int v = 0; v < nface; ++v) {  // and symmetric again, whatever the mesh's triangulation
+        const auto m = at.find(key(-V(v, 0), V(v, 1), V(v, 2)));
+        const int k = m == at.end() ? part[static_cast<size_t>(v)]
+                                    : std::min(part[static_cast<size_t>(v)], part[static_cast<size_t>(m->second)]);
+        changed = changed || k != sym[static_cast<size_t>(v)];
+        sym[static_cast<size_t>(v)] = k;
+      }
+    }
+    part = sym;
+  }
+  const Eigen::RowVector3d colour[4] = {skin, brow, lip, dark};
+  for (int v = 0; v < nface; ++v) A.row(v) = colour[part[static_cast<size_t>(v)]];
   // The lash line: a thin dark band along each lid margin (the portrait's eye curves lie on
   // it). Drawn on the lids rather than by ICT's lash shells, which a frontal view stacks into a
   // black bar as thick as the open eye once the lids meet; a real shut eye shows a thin line.

@@ -16,8 +16,13 @@ namespace mien {
 /// projection of the neutral; the inner-lip loop is left skin-free, darker); a lash line is the
 /// skin within 1.2 mm of the eye curves (the lid margins); the ICT-FaceKit part ranges
 /// (eyeballs, mouth socket, teeth) are coloured when the mesh has its 26,719 vertices.
-/// `portrait`: layouts/portrait.csv.
-Eigen::MatrixXd kit_albedo(const FaceKit& kit, const Layout& portrait);
+/// `portrait`: layouts/portrait.csv. `clean_edges`: brows and lips made mirror-symmetric and
+/// their lone vertices given back to the skin (the curves' own vertices sit on the polygons'
+/// edges, and per-vertex colour spreads a lone one over its fan: a red spike below the right mouth
+/// corner, drawn out by a smile). For pictures people look at (the overlay); the renders dlib reads
+/// keep the edges as they were, which layouts/landmarks68.csv was voted on (cleaned, the synthetic
+/// checks' figures move: a smile's face error 0.28 → 0.50 mm; docs/PHOTO.md, Session 11).
+Eigen::MatrixXd kit_albedo(const FaceKit& kit, const Layout& portrait, bool clean_edges = false);
 
 /// Returns the kit's triangles to render (#T×3): all of them, less ICT-FaceKit's lacrimal,
 /// blend and occlusion shells (vertices 24591..25350), which would hide the irises, and its
