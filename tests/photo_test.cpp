@@ -227,6 +227,23 @@ TEST(PhotoTest, ExactLandmarksGiveBackPoseAndWeights) {
   EXPECT_NEAR(f.camera.scale, 12, 0.3);
   EXPECT_NEAR(f.weights[s.kit.expression_index("jawOpen")], 0.4, 0.1);
   EXPECT_NEAR(f.weights[s.kit.expression_index("mouthSmile_L")], 0.6, 0.15);
+  // L1 factors by name: a name that is no shape is refused, naming it (it was skipped, so a slip
+  // left the fit as it was); an ARKit shape the kit lacks (tongueOut) has nothing to weigh.
+  PhotoFitOptions l1 = o;
+  l1.expression_l1 = 8;
+  l1.expression_l1_factor = {{"mouthPucka", 0.5}};
+  try {
+    s.fitter.fit(cam.project(X), l1);
+    ADD_FAILURE() << "a misspelt L1 factor name was taken";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("'mouthPucka'"), std::string::npos) << e.what();
+  }
+  l1.expression_l1_factor = {{"tongueOut", 0.5}};
+  const PhotoFit plain = s.fitter.fit(cam.project(X), l1);
+  l1.expression_l1_factor = {{"mouthSmile_L", 20}};  // a factor that is taken moves the fit
+  const PhotoFit costly = s.fitter.fit(cam.project(X), l1);
+  const int smile = s.kit.expression_index("mouthSmile_L");
+  EXPECT_LT(costly.weights[smile], plain.weights[smile] - 0.1);
 }
 
 // Mean distance (mm) over the face region between the default face posed with w and with truth.

@@ -3,11 +3,13 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <sstream>
 
 #include "mien/core/errors.h"
 #include "mien/io/file.h"
+#include "mien/io/livelink.h"
 #include "mien/photo/eye_state.h"
 #include "mien/photo/mouth_state.h"
 
@@ -17,6 +19,18 @@ namespace {
 double smooth_step(double t) {
   t = std::clamp(t, 0.0, 1.0);
   return t * t * (3 - 2 * t);
+}
+
+// An ARKit blendshape named as the kit names its expressions (mouthPucker; BrowDownLeft is
+// browDown_L), whether or not this kit has it.
+bool is_arkit_shape(const std::string& n) {
+  std::string a = n;
+  if (a.size() > 2 && a.compare(a.size() - 2, 2, "_L") == 0) a.replace(a.size() - 2, 2, "Left");
+  else if (a.size() > 2 && a.compare(a.size() - 2, 2, "_R") == 0) a.replace(a.size() - 2, 2, "Right");
+  if (a.empty() || !std::islower(static_cast<unsigned char>(a[0]))) return false;
+  a[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(a[0])));
+  const std::vector<std::string>& names = arkit_names();
+  return std::find(names.begin(), names.end(), a) != names.end();
 }
 
 std::vector<std::string> split(const std::string& s, char sep) {
@@ -443,9 +457,13 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
   const int nvar = (o.fit_identity ? K_ : 0) + E_;
   const int off_w = o.fit_identity ? K_ : 0;
   Eigen::VectorXd l1 = Eigen::VectorXd::Constant(E_, o.expression_l1);
-  for (const auto& [n, f] : o.expression_l1_factor) {  // a name the kit lacks: nothing to weigh
+  for (const auto& [n, f] : o.expression_l1_factor) {
     if (!(f >= 0) || !std::isfinite(f)) throw InvalidInput("photo fit: L1 factor of " + n + " must be finite and >= 0");
     const auto it = std::find(names_.begin(), names_.end(), n);
+    // An ARKit shape this kit lacks has nothing to weigh; a name that is no shape at all is a
+    // slip (a factor silently lost would leave the fit as it was).
+    if (it == names_.end() && !is_arkit_shape(n))
+      throw InvalidInput("photo fit: L1 factor of '" + n + "': no such expression (the kit's names, as mouthPucker, browDown_L)");
     if (it != names_.end()) l1[it - names_.begin()] *= f;
   }
   // 68 points × 2, then the eyes' lid gaps, then each eye's upper and lower lid reach.
