@@ -99,6 +99,49 @@ TEST(LandmarksTest, PhotosGiveFaceShapedLandmarks) {
   }
 }
 
+// FaceLandmarks::score is the kept face's (the largest), not the best-scoring one's: two faces on
+// one canvas, the larger one blurred (a weaker detection), the smaller one sharp. The kept face's
+// score is what it scores alone, on the same canvas at the same place (HOG scores a window by its
+// own pixels), and the smaller face's higher score is not it.
+TEST(LandmarksTest, ScoreIsTheKeptFacesNotTheBestOnes) {
+  if (!std::filesystem::exists(kHopper)) GTEST_SKIP() << kHopper << " missing (python-matplotlib-data)";
+  const RgbImage hopper = read_image(kHopper);  // 512×600, one close-up face
+  const int W = 1024, H = 600;
+  auto canvas = [&](bool large, bool small) {
+    RgbImage c(W, H);
+    std::fill(c.rgb.begin(), c.rgb.end(), std::uint8_t{128});
+    if (large)  // 1:1, blurred by a 13×13 box
+      for (int y = 0; y < hopper.height; ++y)
+        for (int x = 0; x < hopper.width; ++x)
+          for (int k = 0; k < 3; ++k) {
+            int sum = 0, n = 0;
+            for (int dy = -6; dy <= 6; ++dy)
+              for (int dx = -6; dx <= 6; ++dx)
+                if (x + dx >= 0 && y + dy >= 0 && x + dx < hopper.width && y + dy < hopper.height)
+                  sum += hopper.at(x + dx, y + dy)[k], ++n;
+            c.at(x, y)[k] = static_cast<std::uint8_t>(sum / n);
+          }
+    if (small)  // halved (2×2 means), sharp, on the right
+      for (int y = 0; y < hopper.height / 2; ++y)
+        for (int x = 0; x < hopper.width / 2; ++x)
+          for (int k = 0; k < 3; ++k)
+            c.at(600 + x, 100 + y)[k] = static_cast<std::uint8_t>(
+                (hopper.at(2 * x, 2 * y)[k] + hopper.at(2 * x + 1, 2 * y)[k] + hopper.at(2 * x, 2 * y + 1)[k] +
+                 hopper.at(2 * x + 1, 2 * y + 1)[k] + 2) / 4);
+    return c;
+  };
+  const auto large = detector().detect(canvas(true, false), 0, false);
+  const auto small = detector().detect(canvas(false, true), 0, false);
+  const auto both = detector().detect(canvas(true, true), 0, false);
+  ASSERT_TRUE(large && small && both);
+  std::printf("[ score ] the large blurred face alone %.3f, the small sharp one alone %.3f; both: %d faces, kept %.0f px wide, score %.3f\n",
+              large->score, small->score, both->faces_found, both->box.sizes().x(), both->score);
+  ASSERT_EQ(both->faces_found, 2);
+  EXPECT_NEAR(both->box.sizes().x(), large->box.sizes().x(), 1);  // the larger is kept
+  EXPECT_NEAR(both->score, large->score, 0.02);
+  EXPECT_GT(small->score, large->score + 0.1);  // the setup: the best face is not the kept one
+}
+
 TEST(LandmarksTest, DownscaledDetectionKeepsFullSizeLandmarks) {
   if (!std::filesystem::exists(kAstronaut)) GTEST_SKIP();
   const RgbImage small = read_image(kAstronaut);  // 512×512

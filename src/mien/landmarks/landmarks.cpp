@@ -246,13 +246,14 @@ std::optional<FaceLandmarks> LandmarkDetector::detect(const RgbImage& image, dou
     }
   }
   std::vector<dlib::rectangle> faces;
+  std::vector<double> scores;
   for (const dlib::rect_detection& d : found) {
+    scores.push_back(d.detection_confidence);
     // Back to the small copy as given, then to full-size pixels, then into the full image turned.
     dlib::rectangle r = mapped(d.rect, [&](const Eigen::Vector2d& q) { return unturn_point(q, turn, small.nc(), small.nr()); });
     r = dlib::rectangle(r.left() * f, r.top() * f, (r.right() + 1) * f - 1, (r.bottom() + 1) * f - 1);
     faces.push_back(mapped(r, [&](const Eigen::Vector2d& p) { return turn_point(p, turn, grey.nc(), grey.nr()); }));
   }
-  const double score = best_score(found);
   timings_.detect_ms = ms_since(t0);
   if (faces.empty()) {
     timings_.landmarks_ms = 0;
@@ -274,7 +275,7 @@ std::optional<FaceLandmarks> LandmarkDetector::detect(const RgbImage& image, dou
     out.box = Eigen::AlignedBox2d(a.cwiseMin(b), a.cwiseMax(b));
   }
   out.turn = turn;
-  out.score = score;
+  out.score = scores[static_cast<size_t>(largest - faces.begin())];  // the kept face's, not the best one's
   timings_.landmarks_ms = ms_since(t0);
   out.faces_found = static_cast<int>(faces.size());
   return out;

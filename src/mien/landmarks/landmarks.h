@@ -28,7 +28,9 @@ struct FaceLandmarks {
   /// (90°), 3 (270°) or 2 (180°), tried in that order when no sure face (dlib score ≥ 0.5) is
   /// found as given; a turned face is kept only when it outscores the given one by 0.3.
   int turn = 0;
-  double score = 0;  ///< dlib's detection confidence of the best face (0 at its threshold).
+  /// dlib's detection confidence of the face kept (0 at its threshold). The turns are judged by
+  /// the best face's score (any face as given may be a false one), the face kept is the largest.
+  double score = 0;
 };
 
 /// Milliseconds spent in each step of the last detect() call.
