@@ -77,6 +77,21 @@ TEST(ExifTest, OrientationsMoveThePixelsAsTheStandardSays) {
   EXPECT_EQ(orient_image(im, 8).at(0, 4)[0], 0);
   EXPECT_EQ(orient_image(im, 8).at(0, 4)[1], 0);
   for (int k = -1; k <= 4; ++k) EXPECT_EQ(turn_image(im, k).rgb, quarters_cw(im, (k + 4) % 4).rgb) << k;
+  // The point maps (the detector's turns take them): each pixel lands where its colour is shown,
+  // and the inverse orientation, on the shown image's size, brings it back.
+  for (int o = 1; o <= 8; ++o) {
+    EXPECT_EQ(inverse_orientation(o), kInverse[o]);
+    const RgbImage shown = orient_image(im, o);
+    for (int y = 0; y < im.height; ++y)
+      for (int x = 0; x < im.width; ++x) {
+        const PixelPoint q = oriented_point({double(x), double(y)}, im.width, im.height, o);
+        EXPECT_EQ(shown.at(int(q.x), int(q.y))[0], x) << o;
+        EXPECT_EQ(shown.at(int(q.x), int(q.y))[1], y) << o;
+        const PixelPoint back = oriented_point(q, shown.width, shown.height, inverse_orientation(o));
+        EXPECT_EQ(back.x, x) << o;
+        EXPECT_EQ(back.y, y) << o;
+      }
+  }
   EXPECT_THROW(orient_image(im, 0), InvalidInput);
   EXPECT_THROW(orient_image(im, 9), InvalidInput);
 }

@@ -84,25 +84,14 @@ RgbImage orient_image(const RgbImage& stored, int orientation) {
   RgbImage out(swap ? H : W, swap ? W : H);
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
-      int u = x, v = y;
-      switch (orientation) {
-        case 2: u = W - 1 - x; break;
-        case 3: u = W - 1 - x, v = H - 1 - y; break;
-        case 4: v = H - 1 - y; break;
-        case 5: u = y, v = x; break;
-        case 6: u = H - 1 - y, v = x; break;
-        case 7: u = H - 1 - y, v = W - 1 - x; break;
-        case 8: u = y, v = W - 1 - x; break;
-        default: break;
-      }
-      std::copy_n(stored.at(x, y), 3, out.at(u, v));
+      const PixelPoint q = oriented_point({static_cast<double>(x), static_cast<double>(y)}, W, H, orientation);
+      std::copy_n(stored.at(x, y), 3, out.at(static_cast<int>(q.x), static_cast<int>(q.y)));
     }
   return out;
 }
 
 RgbImage turn_image(const RgbImage& image, int quarter_turns) {
-  static constexpr int kOrientation[4] = {1, 6, 3, 8};
-  return orient_image(image, kOrientation[((quarter_turns % 4) + 4) % 4]);
+  return orient_image(image, quarter_turn_orientation(quarter_turns));
 }
 
 std::string jpeg_with_orientation(const std::string& jpeg, int orientation, bool big_endian) {

@@ -19,6 +19,33 @@ int jpeg_orientation(const std::string& bytes);
 /// 8: (y, W−1−x) (90° anticlockwise). Throws InvalidInput for another value.
 RgbImage orient_image(const RgbImage& stored, int orientation);
 
+/// Where the stored pixel (x, y) of a W×H image lies in the image as shown under EXIF orientation
+/// `orientation` (the maps of orient_image; 1, or a value out of 1–8: where it was). The one
+/// definition of these maps: orient_image moves pixels by it, the detector its turns' points.
+struct PixelPoint {
+  double x = 0, y = 0;
+};
+inline PixelPoint oriented_point(PixelPoint p, double W, double H, int orientation) {
+  switch (orientation) {
+    case 2: return {W - 1 - p.x, p.y};
+    case 3: return {W - 1 - p.x, H - 1 - p.y};
+    case 4: return {p.x, H - 1 - p.y};
+    case 5: return {p.y, p.x};
+    case 6: return {H - 1 - p.y, p.x};
+    case 7: return {H - 1 - p.y, W - 1 - p.x};
+    case 8: return {p.y, W - 1 - p.x};
+    default: return p;
+  }
+}
+/// The orientation that undoes `orientation` (applied to the image as shown): 6 and 8 swap, the
+/// others undo themselves.
+inline int inverse_orientation(int orientation) { return orientation == 6 ? 8 : orientation == 8 ? 6 : orientation; }
+/// The orientation of a clockwise turn by k quarters, k in 0–3 (90°: 6, 180°: 3, 270°: 8).
+inline int quarter_turn_orientation(int k) {
+  static constexpr int kOrientation[4] = {1, 6, 3, 8};
+  return kOrientation[((k % 4) + 4) % 4];
+}
+
 /// Returns the image turned clockwise by `quarter_turns` × 90° (any integer; 1 is orientation 6).
 RgbImage turn_image(const RgbImage& image, int quarter_turns);
 

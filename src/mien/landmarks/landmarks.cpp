@@ -15,6 +15,7 @@
 #include "mien/core/errors.h"
 #include "mien/core/paths.h"
 #include "mien/io/file.h"
+#include "mien/landmarks/exif.h"
 
 namespace mien {
 namespace fs = std::filesystem;
@@ -52,20 +53,15 @@ dlib::array2d<unsigned char> downscale(const dlib::array2d<unsigned char>& g, in
   return s;
 }
 
-// The grey image turned clockwise by k quarter turns (1, 2 or 3): pixel (x, y) of a W×H image
-// goes to turn_point's (u, v).
+// A point of a W×H image in the image turned clockwise by k quarter turns (exif.h's maps), and back.
 Eigen::Vector2d turn_point(const Eigen::Vector2d& p, int k, long W, long H) {
-  if (k == 1) return {H - 1 - p.y(), p.x()};
-  if (k == 2) return {W - 1 - p.x(), H - 1 - p.y()};
-  if (k == 3) return {p.y(), W - 1 - p.x()};
-  return p;
+  const PixelPoint q = oriented_point({p.x(), p.y()}, W, H, quarter_turn_orientation(k));
+  return {q.x, q.y};
 }
-// The inverse: a point of the turned image back in the W×H image.
-Eigen::Vector2d unturn_point(const Eigen::Vector2d& q, int k, long W, long H) {
-  if (k == 1) return {q.y(), H - 1 - q.x()};
-  if (k == 2) return {W - 1 - q.x(), H - 1 - q.y()};
-  if (k == 3) return {W - 1 - q.y(), q.x()};
-  return q;
+Eigen::Vector2d unturn_point(const Eigen::Vector2d& q, int k, long W, long H) {  // W×H: the image before the turn
+  const bool swap = k % 2 != 0;
+  const PixelPoint p = oriented_point({q.x(), q.y()}, swap ? H : W, swap ? W : H, inverse_orientation(quarter_turn_orientation(k)));
+  return {p.x, p.y};
 }
 dlib::array2d<unsigned char> turned(const dlib::array2d<unsigned char>& g, int k) {
   const long H = g.nr(), W = g.nc();
