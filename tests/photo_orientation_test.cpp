@@ -9,7 +9,10 @@
 #include <fstream>
 
 #include "default_data.h"
+#include <zlib.h>
+
 #include "mien/core/errors.h"
+#include "mien/io/file.h"
 #include "mien/landmarks/exif.h"
 #include "mien/landmarks/landmarks.h"
 #include "mien/photo/photo.h"
@@ -150,6 +153,68 @@ TEST(ExifTest, OrientationTagIsReadFromTheJpegsApp1AndBadOnesAreIgnored) {
   EXPECT_THROW(jpeg_with_orientation("\x89PNG", 6), InvalidInput);
 }
 
+// A PNG's eXIf chunk (the PNG 1.5 extension): read as a JPEG's tag is, wherever it stands before
+// IEND, every chunk length checked against the file, and the image decoded upright by it.
+TEST(ExifTest, OrientationTagIsReadFromThePngsExifChunkAndBadOnesAreIgnored) {
+  const RgbImage im = coded(16, 8);
+  const std::string path = test::temp_dir("exif_png") + "/coded.png";
+  write_png(path, im);
+  const std::string png = read_file(path);
+  ASSERT_EQ(png.compare(12, 4, "IHDR"), 0);
+  EXPECT_EQ(png_orientation(png), 1);
+  EXPECT_EQ(image_orientation(png), 1);
+  for (int o = 1; o <= 8; ++o)
+    for (const bool big : {false, true}) {
+      const std::string tagged = png_with_orientation(png, o, big);
+      EXPECT_EQ(png_orientation(tagged), o) << o << big;
+      EXPECT_EQ(image_orientation(tagged), o) << o << big;
+      EXPECT_EQ(jpeg_orientation(tagged), 1);  // not a JPEG
+      const ImageFile file = decode_image_file(tagged, "tagged.png");  // stb skips the chunk
+      EXPECT_EQ(file.orientation, o);
+      EXPECT_EQ(file.image.rgb, orient_image(im, o).rgb) << o;
+      EXPECT_EQ(file.image.width, o >= 5 ? 8 : 16);
+    }
+  const std::string tagged = png_with_orientation(png, 6);  // Intel order
+  // The chunk at 33 (after IHDR's 8 + 12 + 13): length (4), "eXIf" (at 37), the TIFF block (at
+  // 41: "II", 42, IFD0 offset at 45, count at 49, the entry's tag at 51, type 53, count 55, value
+  // 59), CRC.
+  ASSERT_EQ(tagged.compare(37, 4, "eXIf"), 0);
+  const size_t len = static_cast<unsigned char>(tagged[36]), chunk_end = 33 + 12 + len;
+  EXPECT_EQ(crc32(0, reinterpret_cast<const Bytef*>(tagged.data() + 37), static_cast<uInt>(4 + len)),
+            uint32_t{static_cast<unsigned char>(tagged[chunk_end - 4])} << 24 | static_cast<unsigned char>(tagged[chunk_end - 3]) << 16 |
+                static_cast<unsigned char>(tagged[chunk_end - 2]) << 8 | static_cast<unsigned char>(tagged[chunk_end - 1]));
+  // Cut anywhere: the tag is read only when the chunk's data is all there (the CRC is not read).
+  for (size_t n = 0; n <= tagged.size(); ++n)
+    EXPECT_EQ(png_orientation(tagged.substr(0, n)), n >= chunk_end - 4 ? 6 : 1) << "cut at " << n;
+  auto with = [&](size_t at, std::string bytes) {
+    std::string t = tagged;
+    t.replace(at, bytes.size(), bytes);
+    return png_orientation(t);
+  };
+  EXPECT_EQ(with(59, std::string("\x09\x00", 2)), 1);          // value 9
+  EXPECT_EQ(with(53, std::string("\x04\x00", 2)), 6);          // type LONG
+  EXPECT_EQ(with(45, "\xF0\xFF\xFF\xFF"), 1);                  // IFD0 past the chunk
+  EXPECT_EQ(with(41, "XX"), 1);                                // no byte order
+  EXPECT_EQ(with(33, "\xFF\xFF\xFF\xFF"), 1);                  // a length past 2³¹ and the file
+  EXPECT_EQ(with(33, std::string("\x00\x01\x00\x00", 4)), 1);  // a length past the file
+  EXPECT_EQ(with(8, std::string("\x00\x00\xFF\x00", 4)), 1);   // IHDR's length past the file: not walked on
+  EXPECT_EQ(with(0, "\x88"), 1);                              // no PNG signature
+  // Where writers put it: after IDAT too (the extension allows it), "Exif\0\0" before the block
+  // (some writers add it); not after IEND.
+  const std::string chunk = tagged.substr(33, chunk_end - 33);
+  const size_t iend = png.size() - 12;
+  ASSERT_EQ(png.compare(iend + 4, 4, "IEND"), 0);
+  EXPECT_EQ(png_orientation(png.substr(0, iend) + chunk + png.substr(iend)), 6);
+  EXPECT_EQ(png_orientation(png + chunk), 1);
+  std::string prefixed = chunk;
+  prefixed.insert(8, std::string("Exif\0\0", 6));
+  prefixed[3] = static_cast<char>(len + 6);
+  EXPECT_EQ(png_orientation(png.substr(0, 33) + prefixed + png.substr(33)), 6);
+  EXPECT_EQ(png_orientation(png.substr(0, 33) + chunk + png_with_orientation(png, 3).substr(33)), 6);  // the first counts
+  EXPECT_EQ(png_orientation(encode_jpeg(im)), 1);
+  EXPECT_THROW(png_with_orientation(encode_jpeg(im), 6), InvalidInput);
+}
+
 // Grace Hopper's portrait stored as a phone stores it (the pixels turned the tag's inverse way),
 // encoded by stb and tagged: read upright, the same pixels as the untagged file turned, and
 // dlib's landmarks where they are on the upright photo. Without the tag, a quarter-turned one
@@ -178,6 +243,22 @@ TEST(ExifTest, PhoneJpegIsReadUprightAndItsFaceFound) {
     if (o == 6 || o == 8) {
       EXPECT_FALSE(detector().detect(decode_image(jpg, "stored.jpg"), 640.0 * 480.0, false)) << o;
     }
+  }
+  // A PNG stored turned with its eXIf tag (lossless): the very pixels of the upright photo, so
+  // the very landmarks.
+  const auto raw = detector().detect(upright);
+  ASSERT_TRUE(raw);
+  for (int o : {6, 8, 3}) {
+    const std::string path = dir + "/phone" + std::to_string(o) + ".png";
+    write_png(path, orient_image(upright, kInverse[o]));
+    write_file_atomic(path, png_with_orientation(read_file(path), o, o == 8));
+    const ImageFile file = read_image_file(path);
+    EXPECT_EQ(file.orientation, o);
+    EXPECT_EQ(file.image.rgb, upright.rgb) << o;
+    const auto f = detector().detect(file.image);
+    ASSERT_TRUE(f) << "PNG orientation " << o;
+    EXPECT_EQ(f->turn, 0);
+    EXPECT_LT((f->points - raw->points).rowwise().norm().maxCoeff(), 1e-9) << o;
   }
 }
 

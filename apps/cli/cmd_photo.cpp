@@ -104,7 +104,7 @@ void cmd_photo(CLI::App& app) {
       "weights (--out-weights, Live Link Face CSV), the starting portrait, the fitted points and OBJs.\n"
       "--frames fits a folder of frames into one take, smoothed in time (a video: ffmpeg -i in.mp4\n"
       "-vf fps=30 DIR/%05d.png). Pixel coordinates (--out-fit, --out-overlay) are in the image\n"
-      "as a viewer shows it: a JPEG's EXIF Orientation tag (a phone's sideways photo) is applied first.\n"
+      "as a viewer shows it: a JPEG's or PNG's EXIF Orientation tag (a phone's sideways photo) is applied first.\n"
       "No sure face found (none, or dlib's score under 0.5): the image is also tried turned 90°, 270° and 180°\n"
       "(the points stay in its own pixels). docs/PHOTO.md");
   auto data = std::make_shared<std::string>(default_data_dir());

@@ -162,13 +162,18 @@ int main(int argc, char** argv) {
       put(out / "image/portrait.jpg", jpg);
       put(out / "image/portrait.bmp", bmp);
       put(out / "image/portrait.tga", tga);
-      // A phone's JPEGs: each EXIF orientation, both byte orders (fuzz_exif reads the same).
+      // A phone's JPEGs and PNGs: each EXIF orientation, both byte orders (fuzz_exif reads the same).
       for (int o = 1; o <= 8; ++o)
         for (const bool big : {false, true}) {
           const std::string tagged = jpeg_with_orientation(jpg, o, big);
           const std::string name = "portrait-exif" + std::to_string(o) + (big ? "-mm" : "-ii") + ".jpg";
           put(out / "image" / name, tagged);
           put(out / "exif" / name, tagged);
+          // And a PNG's eXIf chunk (fuzz_exif and fuzz_image read it too).
+          const std::string png_name = "portrait-exif" + std::to_string(o) + (big ? "-mm" : "-ii") + ".png";
+          const std::string png_tagged = png_with_orientation(png, o, big);
+          put(out / "image" / png_name, png_tagged);
+          put(out / "exif" / png_name, png_tagged);
         }
       put(out / "image/portrait.ppm", "P6\n64 48\n255\n" + std::string(im.rgb.begin(), im.rgb.end()));
     }

@@ -45,7 +45,72 @@ int tiff_orientation(const unsigned char* p, size_t n) {
   return 0;
 }
 
+// A TIFF block whose IFD0 holds one entry, Orientation = `orientation` (SHORT, one value).
+std::string tiff_with_orientation(int orientation, bool big_endian) {
+  auto put16 = [&](std::string& s, unsigned v) {
+    if (big_endian) s += static_cast<char>(v >> 8), s += static_cast<char>(v & 0xFF);
+    else s += static_cast<char>(v & 0xFF), s += static_cast<char>(v >> 8);
+  };
+  auto put32 = [&](std::string& s, uint32_t v) {
+    if (big_endian) put16(s, v >> 16), put16(s, v & 0xFFFF);
+    else put16(s, v & 0xFFFF), put16(s, v >> 16);
+  };
+  // TIFF header, IFD0 at offset 8 with one entry (Orientation, SHORT, 1 value), no next IFD.
+  std::string tiff = big_endian ? "MM" : "II";
+  put16(tiff, 42);
+  put32(tiff, 8);
+  put16(tiff, 1);
+  put16(tiff, 0x0112);
+  put16(tiff, 3);
+  put32(tiff, 1);
+  put16(tiff, static_cast<unsigned>(orientation));
+  put16(tiff, 0);
+  put32(tiff, 0);
+  return tiff;
+}
+
+const char kPngSignature[] = "\x89PNG\r\n\x1a\n";
+
+uint32_t be32(const unsigned char* p) { return uint32_t{p[0]} << 24 | uint32_t{p[1]} << 16 | uint32_t{p[2]} << 8 | p[3]; }
+
+// PNG's chunk CRC (ISO 3309, as zlib's crc32), over the type and the data.
+uint32_t png_crc(const std::string& bytes) {
+  uint32_t c = 0xFFFFFFFFu;
+  for (const char ch : bytes) {
+    c ^= static_cast<unsigned char>(ch);
+    for (int k = 0; k < 8; ++k) c = c & 1 ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+  }
+  return c ^ 0xFFFFFFFFu;
+}
+
 }  // namespace
+
+int png_orientation(const std::string& bytes) {
+  const auto* b = reinterpret_cast<const unsigned char*>(bytes.data());
+  const size_t n = bytes.size();
+  if (n < 8 || bytes.compare(0, 8, kPngSignature, 8) != 0) return 1;
+  // Chunks: length (4, big-endian, at most 2³¹ − 1), type (4), data, CRC (4). The CRC is not
+  // checked (stb checks none either); every length is checked against what is left.
+  for (size_t p = 8; p + 8 <= n;) {
+    const uint64_t len = be32(b + p);
+    if (len > 0x7FFFFFFFu || len > n - p - 8) return 1;
+    const std::string type = bytes.substr(p + 4, 4);
+    if (type == "IEND") return 1;
+    if (type == "eXIf") {  // one at most, by the standard: the first counts
+      const unsigned char* d = b + p + 8;
+      size_t dn = static_cast<size_t>(len);
+      if (dn >= 6 && bytes.compare(p + 8, 6, std::string("Exif\0\0", 6)) == 0) d += 6, dn -= 6;
+      const int o = tiff_orientation(d, dn);
+      return o ? o : 1;
+    }
+    p += 12 + static_cast<size_t>(len);
+  }
+  return 1;
+}
+
+int image_orientation(const std::string& bytes) {
+  return bytes.compare(0, 8, kPngSignature, 8) == 0 ? png_orientation(bytes) : jpeg_orientation(bytes);
+}
 
 int jpeg_orientation(const std::string& bytes) {
   const auto* b = reinterpret_cast<const unsigned char*>(bytes.data());
@@ -97,30 +162,27 @@ RgbImage turn_image(const RgbImage& image, int quarter_turns) {
 std::string jpeg_with_orientation(const std::string& jpeg, int orientation, bool big_endian) {
   if (jpeg.size() < 2 || static_cast<unsigned char>(jpeg[0]) != 0xFF || static_cast<unsigned char>(jpeg[1]) != 0xD8)
     throw InvalidInput("jpeg_with_orientation: not a JPEG (no SOI marker)");
-  auto put16 = [&](std::string& s, unsigned v) {
-    if (big_endian) s += static_cast<char>(v >> 8), s += static_cast<char>(v & 0xFF);
-    else s += static_cast<char>(v & 0xFF), s += static_cast<char>(v >> 8);
-  };
-  auto put32 = [&](std::string& s, uint32_t v) {
-    if (big_endian) put16(s, v >> 16), put16(s, v & 0xFFFF);
-    else put16(s, v & 0xFFFF), put16(s, v >> 16);
-  };
-  // TIFF header, IFD0 at offset 8 with one entry (Orientation, SHORT, 1 value), no next IFD.
-  std::string tiff = big_endian ? "MM" : "II";
-  put16(tiff, 42);
-  put32(tiff, 8);
-  put16(tiff, 1);
-  put16(tiff, 0x0112);
-  put16(tiff, 3);
-  put32(tiff, 1);
-  put16(tiff, static_cast<unsigned>(orientation));
-  put16(tiff, 0);
-  put32(tiff, 0);
+  const std::string tiff = tiff_with_orientation(orientation, big_endian);
   const std::string body = std::string("Exif\0\0", 6) + tiff;
   const size_t len = body.size() + 2;
   std::string seg = "\xFF\xE1";
   seg += static_cast<char>(len >> 8), seg += static_cast<char>(len & 0xFF);
   return jpeg.substr(0, 2) + seg + body + jpeg.substr(2);
+}
+
+std::string png_with_orientation(const std::string& png, int orientation, bool big_endian) {
+  if (png.size() < 33 || png.compare(0, 8, kPngSignature, 8) != 0 || png.compare(12, 4, "IHDR") != 0 ||
+      be32(reinterpret_cast<const unsigned char*>(png.data()) + 8) != 13)
+    throw InvalidInput("png_with_orientation: not a PNG (no signature and IHDR chunk)");
+  const std::string body = "eXIf" + tiff_with_orientation(orientation, big_endian);
+  auto put32 = [](std::string& s, uint32_t v) {
+    for (int k = 3; k >= 0; --k) s += static_cast<char>((v >> (8 * k)) & 0xFF);
+  };
+  std::string chunk;
+  put32(chunk, static_cast<uint32_t>(body.size() - 4));
+  chunk += body;
+  put32(chunk, png_crc(body));
+  return png.substr(0, 33) + chunk + png.substr(33);
 }
 
 }  // namespace mien

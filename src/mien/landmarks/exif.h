@@ -1,7 +1,7 @@
 #pragma once
-// The EXIF Orientation tag of a JPEG (APP1) and the turn it asks for. A phone stores a photo
-// as its sensor saw it and tags how to show it; stb ignores the tag, so a sideways photo read
-// as stored finds no face. No dlib, no stb here: the parser is fuzzed on its own (fuzz_exif).
+// The EXIF Orientation tag of a JPEG (APP1) or a PNG (eXIf) and the turn it asks for. A phone
+// stores a photo as its sensor saw it and tags how to show it; stb ignores the tag, so a sideways
+// photo read as stored finds no face. No dlib, no stb here: the parser is fuzzed on its own (fuzz_exif).
 #include <string>
 
 #include "mien/core/image.h"
@@ -12,6 +12,16 @@ namespace mien {
 /// not a JPEG, no Exif APP1 segment before the first scan, no such tag in IFD0, a value out of
 /// 1–8, or a segment or offset past the data (ignored, not an error: the pixels are still good).
 int jpeg_orientation(const std::string& bytes);
+
+/// Returns the EXIF Orientation (1–8) of a PNG's bytes, 1 when there is none: the first eXIf
+/// chunk (the PNG 1.5 extension, in PNG's third edition; its data a TIFF block, "Exif\0\0"
+/// before it accepted as some writers put it) before IEND, its IFD0's tag 0x0112 as in a JPEG.
+/// Not a PNG, a chunk past the data, a bad block or value: 1 (ignored, as for a JPEG).
+int png_orientation(const std::string& bytes);
+
+/// Returns the EXIF Orientation of an image file's bytes: a PNG's (png_orientation), else a
+/// JPEG's (jpeg_orientation); 1 for any other file.
+int image_orientation(const std::string& bytes);
 
 /// Returns the image as it is shown under EXIF orientation `orientation` (1–8; 5–8 swap width
 /// and height): the stored pixel (x, y) of a W×H image goes to 2: (W−1−x, y), 3: (W−1−x, H−1−y),
@@ -53,5 +63,10 @@ RgbImage turn_image(const RgbImage& image, int quarter_turns);
 /// its SOI marker (`big_endian`: Motorola byte order, else Intel): for tests and fuzz seeds,
 /// which need phone-like files. Throws InvalidInput when `jpeg` does not start with SOI.
 std::string jpeg_with_orientation(const std::string& jpeg, int orientation, bool big_endian = false);
+
+/// Returns `png` with an eXIf chunk holding Orientation = `orientation` inserted after its IHDR
+/// chunk (its CRC right): for tests and fuzz seeds. Throws InvalidInput when `png` does not
+/// start with the PNG signature and an IHDR chunk.
+std::string png_with_orientation(const std::string& png, int orientation, bool big_endian = false);
 
 }  // namespace mien

@@ -161,8 +161,9 @@ ImageFile decode_image_file(const std::string& bytes, const std::string& name, l
   out.image.height = h;
   out.image.rgb.assign(data, data + static_cast<size_t>(w) * h * 3);
   stbi_image_free(data);
-  // A phone's sideways photo: shown (and read) the way its EXIF tag says (stb ignores the tag).
-  out.orientation = jpeg_orientation(in);
+  // A phone's sideways photo: shown (and read) the way its EXIF tag says (a JPEG's APP1, a PNG's
+  // eXIf; stb ignores both).
+  out.orientation = image_orientation(in);
   if (out.orientation != 1) out.image = orient_image(out.image, out.orientation);
   return out;
 }

@@ -13,13 +13,13 @@ constexpr int kMaxImageSide = 32768;
 constexpr long kMaxImagePixels = 1L << 27;
 
 /// An image as it is shown, and the EXIF orientation (1–8, exif.h) that turned it there from
-/// the pixels as stored (1: none, or not a JPEG).
+/// the pixels as stored (1: none, or neither a JPEG nor a PNG).
 struct ImageFile {
   RgbImage image;
   int orientation = 1;
 };
 
-/// Decodes an image file's bytes as RGB, upright: a JPEG's EXIF Orientation is applied, so
+/// Decodes an image file's bytes as RGB, upright: a JPEG's or PNG's EXIF Orientation is applied, so
 /// every pixel coordinate downstream is in the image as a viewer shows it. `name` is for
 /// messages. Throws InvalidInput naming it when the bytes are not a readable image, declare a
 /// size past the limits above (`max_pixels`: a smaller cap, as the fuzzer uses) or more pixels
