@@ -104,7 +104,7 @@ void cmd_photo(CLI::App& app) {
       "weights (--out-weights, Live Link Face CSV), the starting portrait, the fitted points and OBJs.\n"
       "--frames fits a folder of frames into one take, smoothed in time (a video: ffmpeg -i in.mp4\n"
       "-vf fps=30 DIR/%05d.png). Pixel coordinates (--out-fit, --out-overlay) are in the image\n"
-      "as a viewer shows it: a JPEG's EXIF Orientation tag (a phone's sideways photo) is applied first.\n"
+      "as a viewer shows it: a JPEG's or PNG's EXIF Orientation tag (a phone's sideways photo) is applied first.\n"
       "No sure face found (none, or dlib's score under 0.5): the image is also tried turned 90°, 270° and 180°\n"
       "(the points stay in its own pixels). docs/PHOTO.md");
   auto data = std::make_shared<std::string>(default_data_dir());
@@ -254,7 +254,7 @@ void cmd_photo(CLI::App& app) {
       write_obj(*out_obj + "/default.obj", kit.neutral(), kit.pose(kit.neutral().V, fit.weights));
     }
     if (!out_overlay->empty()) {
-      const Eigen::MatrixXd albedo = kit_albedo(kit, db.portrait_layout);
+      const Eigen::MatrixXd albedo = kit_albedo(kit, db.portrait_layout, true);  // a picture: clean edges
       write_png(*out_overlay, overlay(im, fit, kit, albedo, kit_render_triangles(kit)));
     }
   });
