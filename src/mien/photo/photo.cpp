@@ -466,6 +466,19 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
       throw InvalidInput("photo fit: L1 factor of '" + n + "': no such expression (the kit's names, as mouthPucker, browDown_L)");
     if (it != names_.end()) l1[it - names_.begin()] *= f;
   }
+  // A frown against the person's rest (a neutral photo's landmark offsets): browDown moves dlib's
+  // brows 3–6 px per unit on a 512-px render and is bought last at the full L1 cost (browDown 1
+  // read 0–0.06). Without a rest a lower cost invents frowns on faces at rest (their brows sit low
+  // against the kit's); with one, on a turned face it invents them on the far side (a talking face
+  // at 12–15° of yaw: browDown_L 0.22–0.61), so only near frontal: full within 6°, none from 12°.
+  if (off.size() && o.brow_down_rest_factor != 1) {
+    if (!(o.brow_down_rest_factor >= 0) || !std::isfinite(o.brow_down_rest_factor))
+      throw InvalidInput("photo fit: browDown's L1 factor against a rest must be finite and >= 0");
+    const double t = smooth_step((12 - std::abs(yaw0)) / 6);
+    for (const char* n : {"browDown_L", "browDown_R"})
+      if (const auto it = std::find(names_.begin(), names_.end(), n); it != names_.end())
+        l1[it - names_.begin()] *= 1 - t * (1 - o.brow_down_rest_factor);
+  }
   // 68 points × 2, then the eyes' lid gaps, then each eye's upper and lower lid reach.
   Eigen::MatrixXd J = Eigen::MatrixXd::Zero(143, nvar);  // and the lips' height
   Eigen::VectorXd b = Eigen::VectorXd::Zero(143);

@@ -59,6 +59,10 @@ struct PhotoFitOptions {
   /// forward, in depth): at the full cost a pucker of 1 on a render read 0.26–0.56. Halved it
   /// reads 0.53–0.71 and no real photo here gains any (docs/PHOTO.md, Session 10, second round).
   std::vector<std::pair<std::string, double>> expression_l1_factor = {{"mouthPucker", 0.5}};
+  /// With `landmark_offset` (a neutral photo's rest), browDown's L1 cost times this on a face
+  /// within 6° of frontal (ramped back to 1 by 12°): a frown is read against the person's own
+  /// brows, so it need not be bought last (docs/PHOTO.md, Session 11). 1: off.
+  double brow_down_rest_factor = 0.5;
   /// Expressions no 68-point landmark can see (gaze, cheek puff): held at 0.
   std::vector<std::string> unobserved = {"eyeLookDown_L", "eyeLookDown_R", "eyeLookIn_L", "eyeLookIn_R",
                                          "eyeLookOut_L", "eyeLookOut_R", "eyeLookUp_L", "eyeLookUp_R",
