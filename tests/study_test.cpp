@@ -1,4 +1,5 @@
 // The simulated study's protocols: pins hold, one-sided targets are one-sided, the counts add up.
+#include <algorithm>
 #include <set>
 
 #include "default_data.h"
@@ -165,8 +166,7 @@ TEST(StudyTest, TheGhostLookaheadUserNeedsFewerDragsThanThePortraitUser) {
 // In the Half scope the ghost-lookahead user reaches more targets within 5 drags, and needs a median
 // of at most 5, when propagation predicts from the local Gaussian of the nearest frames rather than
 // the hierarchy's global PCA (StudyOptions::local_frames; docs/ACCURACY.md, ninth round: 40 targets,
-// median 7 → 5, within 5 drags 28% → 57%). The region bound: at most 7 regions (every point placed is
-// the floor itself), and a left/right pair counted once never needs more units than regions.
+// median 7 → 5, within 5 drags 28% → 57%). The region bound is asked for only where it is measured.
 TEST(StudyTest, InTheHalfScopeTheLocalPredictionReachesMoreTargetsWithinFiveDrags) {
   MIEN_REQUIRE_DATA();
   StudyOptions o;
@@ -187,14 +187,133 @@ TEST(StudyTest, InTheHalfScopeTheLocalPredictionReachesMoreTargetsWithinFiveDrag
   EXPECT_LE(b.median_drags(), 5);
   EXPECT_LT(b.mean_error_after[5], a.mean_error_after[5]);
   EXPECT_EQ(pca[0].drags, local[0].drags) << "propagation off: no prediction to change";
-  // The bound does not depend on propagation (every point of a region placed exactly).
-  EXPECT_EQ(a.regions_needed, b.regions_needed);
-  ASSERT_EQ(b.regions_needed.size(), 8u);
-  for (size_t i = 0; i < 8; ++i) {
-    EXPECT_GE(b.regions_needed[i], 0);
-    EXPECT_LE(b.regions_needed[i], 7);
-    EXPECT_LE(b.region_units_needed[i], b.regions_needed[i]);
-    if (b.drags[i] == 0) EXPECT_EQ(b.regions_needed[i], 0);
-  }
+  EXPECT_EQ(b.regions_needed.size(), 8u);
+  EXPECT_EQ(b.region_units_needed.size(), 8u);
   EXPECT_TRUE(pca[2].regions_needed.empty()) << "only the propagation-on row from the neutral";
+}
+
+namespace {
+// The fewest regions and units over every subset, each tried (no pruning): the brute force the
+// region bound must equal. Units from the names: right_X joins left_X.
+RegionBound every_subset(const Layout& portrait, const std::vector<double>& error_of_mask, double bar) {
+  const std::vector<std::string> regions = portrait.regions();
+  const int R = static_cast<int>(regions.size());
+  RegionBound best{R + 1, R + 1};
+  for (int mask = 0; mask < (1 << R); ++mask) {
+    if (error_of_mask[mask] > bar) continue;
+    std::set<std::string> units;
+    int count = 0;
+    for (int r = 0; r < R; ++r)
+      if (mask >> r & 1) {
+        ++count;
+        const std::string& n = regions[r];
+        units.insert(n.rfind("right_", 0) == 0 ? "left_" + n.substr(6) : n);
+      }
+    best.regions = std::min(best.regions, count);
+    best.units = std::min(best.units, static_cast<int>(units.size()));
+  }
+  return best;
+}
+// The mask of regions whose every point `placed` lists.
+int mask_of(const Layout& portrait, const std::vector<int>& placed) {
+  const std::vector<std::string> regions = portrait.regions();
+  int mask = 0;
+  for (size_t r = 0; r < regions.size(); ++r) {
+    const std::vector<int> pts = portrait.in_region(regions[r]);
+    if (std::all_of(pts.begin(), pts.end(), [&](int p) { return std::find(placed.begin(), placed.end(), p) != placed.end(); }))
+      mask |= 1 << r;
+  }
+  return mask;
+}
+}  // namespace
+
+// The region bound is the fewest regions (and units) over all subsets, by brute force: on a made-up
+// error where the fewest regions (the three of the mouth and nose) and the fewest units (both brows
+// and both eyes, two pairs) are different subsets, and on a held-out frame with the real solver.
+// Each subset's portrait has exactly its regions' points on the target and the rest at the start.
+TEST(StudyTest, TheRegionBoundIsTheFewestRegionsOverEverySubset) {
+  MIEN_REQUIRE_DATA();
+  const Layout& portrait = default_portrait();
+  const std::vector<std::string> regions = portrait.regions();
+  ASSERT_EQ(regions.size(), 7u);
+  const int R = static_cast<int>(regions.size());
+  auto region_mask = [&](std::initializer_list<const char*> names) {
+    int m = 0;
+    for (const char* n : names) {
+      const auto it = std::find(regions.begin(), regions.end(), n);
+      EXPECT_NE(it, regions.end()) << n;
+      m |= 1 << (it - regions.begin());
+    }
+    return m;
+  };
+  const int eyes_brows = region_mask({"left_brow", "right_brow", "left_eye", "right_eye"});
+  const int mouth_nose = region_mask({"nose", "upper_lip", "lower_lip"});
+  const Eigen::RowVectorXd start = Eigen::RowVectorXd::Zero(2 * portrait.size());
+  const Eigen::RowVectorXd target = Eigen::RowVectorXd::Ones(2 * portrait.size());
+  int bad_portraits = 0, calls = 0;
+  std::vector<double> made_up(1 << R);
+  for (int m = 0; m < (1 << R); ++m) made_up[m] = (m & eyes_brows) == eyes_brows || (m & mouth_nose) == mouth_nose ? 0 : 1;
+  const RegionBound b = fewest_regions(
+      portrait, start, target,
+      [&](const Eigen::RowVectorXd& q, const std::vector<int>& placed) {
+        ++calls;
+        const int m = mask_of(portrait, placed);
+        for (int p = 0; p < portrait.size(); ++p) {
+          const bool on = std::find(placed.begin(), placed.end(), p) != placed.end();
+          // Placed points come in whole regions.
+          const int r = static_cast<int>(std::find(regions.begin(), regions.end(), portrait.points[p].region) - regions.begin());
+          if (on != ((m >> r & 1) != 0)) ++bad_portraits;
+          if (q.segment<2>(2 * p) != (on ? target : start).segment<2>(2 * p)) ++bad_portraits;
+        }
+        return made_up[m];
+      },
+      0.5);
+  EXPECT_EQ(bad_portraits, 0);
+  EXPECT_GT(calls, 0);
+  const RegionBound brute = every_subset(portrait, made_up, 0.5);
+  EXPECT_EQ(brute.regions, 3);
+  EXPECT_EQ(brute.units, 2);
+  EXPECT_EQ(b.regions, brute.regions);
+  EXPECT_EQ(b.units, brute.units);
+  // Nothing reaches the bar: one past the regions, both counts.
+  const RegionBound none = fewest_regions(portrait, start, target, [](const Eigen::RowVectorXd&, const std::vector<int>&) { return 1.0; }, 0.5);
+  EXPECT_EQ(none.regions, R + 1);
+  EXPECT_EQ(none.units, R + 1);
+
+  // A held-out frame of apfel, the refine solver's face error against the frame's own weights, the
+  // bar 0.05 mm above the floor (every point placed), from the neutral.
+  const Database& db = db_without_apfel();
+  const PortraitSolver solver(db, default_kit());
+  const MotionFrames test = default_frames().select_take(3, true);
+  ASSERT_GT(test.size(), 0);
+  const int row = test.size() / 3;
+  const Eigen::VectorXd w_true = test.weights.row(row).transpose();
+  const Eigen::RowVectorXd frame = test.portraits.row(row);
+  const FaceKit& kit = default_kit();
+  const Eigen::MatrixXd B = kit.expression_basis(kit.face_region());
+  auto face_error = [&](const Eigen::RowVectorXd& q, const std::vector<int>& placed) {
+    const Eigen::VectorXd d = B * (solver.solve(q, placed).expression.transpose() - w_true);
+    double s = 0;
+    for (Eigen::Index v = 0; v < d.size() / 3; ++v) s += d.segment<3>(3 * v).norm();
+    return 10.0 * s / (d.size() / 3);
+  };
+  std::vector<int> all(portrait.size());
+  for (int p = 0; p < portrait.size(); ++p) all[p] = p;
+  const double bar = face_error(frame, all) + 0.05;
+  std::vector<double> real(1 << R);
+  for (int m = 0; m < (1 << R); ++m) {
+    Eigen::RowVectorXd q = db.neutral_portrait;
+    std::vector<int> placed;
+    for (int r = 0; r < R; ++r)
+      if (m >> r & 1)
+        for (int p : portrait.in_region(regions[r])) q.segment<2>(2 * p) = frame.segment<2>(2 * p), placed.push_back(p);
+    std::sort(placed.begin(), placed.end());
+    real[m] = face_error(q, placed);
+  }
+  const RegionBound want = every_subset(portrait, real, bar);
+  const RegionBound got = fewest_regions(portrait, db.neutral_portrait, frame, face_error, bar);
+  EXPECT_EQ(got.regions, want.regions);
+  EXPECT_EQ(got.units, want.units);
+  EXPECT_GT(want.regions, 1) << "a frame one region cannot reach: the bound has something to find";
+  EXPECT_LE(want.regions, R);
 }

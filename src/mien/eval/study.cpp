@@ -82,6 +82,48 @@ Eigen::VectorXd half_and_half(const std::vector<std::string>& names, const Eigen
   return w;
 }
 
+RegionBound fewest_regions(const Layout& portrait, const Eigen::RowVectorXd& start, const Eigen::RowVectorXd& target,
+                           const std::function<double(const Eigen::RowVectorXd&, const std::vector<int>&)>& error,
+                           double bar) {
+  const std::vector<std::string> regions = portrait.regions();
+  const int R = static_cast<int>(regions.size());
+  if (R > 16) throw InvalidInput("study: region bound: too many regions (" + std::to_string(R) + ")");
+  if (start.size() != 2 * portrait.size() || target.size() != start.size())
+    throw InvalidInput("study: region bound: portraits must have " + std::to_string(portrait.size()) + " points");
+  // Units: a region and its mirror (left_X, right_X) count once.
+  std::vector<int> unit(R);
+  for (int r = 0; r < R; ++r) {
+    unit[r] = r;
+    const std::string& n = regions[r];
+    if (n.rfind("right_", 0) == 0) {
+      const auto m = std::find(regions.begin(), regions.end(), "left_" + n.substr(6));
+      if (m != regions.end()) unit[r] = static_cast<int>(m - regions.begin());
+    }
+  }
+  RegionBound best{R + 1, R + 1};
+  for (int mask = 0; mask < (1 << R); ++mask) {
+    int count = 0;
+    std::set<int> units;
+    Eigen::RowVectorXd q = start;
+    std::vector<int> pl;
+    for (int r = 0; r < R; ++r)
+      if (mask >> r & 1) {
+        ++count;
+        units.insert(unit[r]);
+        for (int p : portrait.in_region(regions[r])) {
+          q.segment<2>(2 * p) = target.segment<2>(2 * p);
+          pl.push_back(p);
+        }
+      }
+    if (count >= best.regions && static_cast<int>(units.size()) >= best.units) continue;
+    std::sort(pl.begin(), pl.end());
+    if (error(q, pl) > bar) continue;
+    best.regions = std::min(best.regions, count);
+    best.units = std::min(best.units, static_cast<int>(units.size()));
+  }
+  return best;
+}
+
 std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, const Layout& portrait,
                                     const MotionFrames& frames, const StudyOptions& opt,
                                     const std::function<void(const std::string&)>& log) {
@@ -234,41 +276,14 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
         const double floor = face_error(solver.solve(target, all_points).expression.transpose(), w_true);
         v.floor_mm.push_back(floor);
         if (opt.region_bound && v.protocol == "basic" && v.propagation && !v.library_start) {
-          const int R = static_cast<int>(regions.size());
-          if (R > 16) throw InvalidInput("study: region bound: too many regions (" + std::to_string(R) + ")");
-          // Units: a region and its mirror (left_X, right_X) count once.
-          std::vector<int> unit(R);
-          for (int r = 0; r < R; ++r) {
-            unit[r] = r;
-            const std::string& n = regions[r];
-            if (n.rfind("right_", 0) == 0) {
-              const auto m = std::find(regions.begin(), regions.end(), "left_" + n.substr(6));
-              if (m != regions.end()) unit[r] = static_cast<int>(m - regions.begin());
-            }
-          }
-          int best = R + 1, best_units = R + 1;
-          for (int mask = 0; mask < (1 << R); ++mask) {
-            int count = 0;
-            std::set<int> units;
-            Eigen::RowVectorXd q = db.neutral_portrait;
-            std::vector<int> pl;
-            for (int r = 0; r < R; ++r)
-              if (mask >> r & 1) {
-                ++count;
-                units.insert(unit[r]);
-                for (int p : portrait.in_region(regions[r])) {
-                  q.segment<2>(2 * p) = target.segment<2>(2 * p);
-                  pl.push_back(p);
-                }
-              }
-            if (count >= best && static_cast<int>(units.size()) >= best_units) continue;
-            std::sort(pl.begin(), pl.end());
-            if (face_error(solver.solve(q, pl).expression.transpose(), w_true) > floor + opt.tolerance_mm) continue;
-            best = std::min(best, count);
-            best_units = std::min(best_units, static_cast<int>(units.size()));
-          }
-          v.regions_needed.push_back(best);
-          v.region_units_needed.push_back(best_units);
+          const RegionBound b = fewest_regions(
+              portrait, db.neutral_portrait, target,
+              [&](const Eigen::RowVectorXd& q, const std::vector<int>& pl) {
+                return face_error(solver.solve(q, pl).expression.transpose(), w_true);
+              },
+              floor + opt.tolerance_mm);
+          v.regions_needed.push_back(b.regions);
+          v.region_units_needed.push_back(b.units);
         }
         if (opt.beam_width > 0 && v.protocol == "basic" && v.propagation && !v.library_start) {
           // The trying user (StudyOptions::beam_width): from each of the beam_width best-looking

@@ -113,6 +113,20 @@ struct StudyVariant {
 Eigen::VectorXd half_and_half(const std::vector<std::string>& names, const Eigen::VectorXd& left,
                               const Eigen::VectorXd& right);
 
+/// StudyOptions::region_bound for one target: the fewest layout regions whose points, every one
+/// placed exactly on `target` (the others left where `start` has them), give a solve within `bar`
+/// (`error` of that portrait with those points placed, e.g. the solved face's error, mm), and the
+/// fewest region units (a region and its mirror, left_X and right_X, counting once) doing so. Every
+/// subset of the regions is considered (some skipped once they cannot beat both counts); a count is
+/// regions().size() + 1 when no subset reaches the bar. Throws InvalidInput past 16 regions or on
+/// portraits of the wrong size.
+struct RegionBound {
+  int regions = 0, units = 0;
+};
+RegionBound fewest_regions(const Layout& portrait, const Eigen::RowVectorXd& start, const Eigen::RowVectorXd& target,
+                           const std::function<double(const Eigen::RowVectorXd&, const std::vector<int>&)>& error,
+                           double bar);
+
 /// Runs the protocols in opt.protocols over held-out targets (leave one take out). The face
 /// error is the mean face-region vertex error of the default face, mm. Every solve passes the
 /// points the user has placed (as the studio does), which are also pinned in propagation; the
