@@ -435,3 +435,51 @@ TEST(RefineTest, BoxQpFindsTheGlobalMinimumWhateverTheWeightsOrder) {
   EXPECT_THROW(minimise_box_qp(H, g, Eigen::VectorXd::Zero(E), {{0, E}}, 1.0), InvalidInput);
   EXPECT_THROW(minimise_box_qp(H, Eigen::VectorXd::Zero(E + 1), Eigen::VectorXd::Zero(E)), InvalidInput);
 }
+
+// A one-sided edit (placed points on one side of the midline): the untouched side's weights keep
+// their own prior instead of following the edit through the prior's mostly symmetric coupling
+// (RefineOptions::split_sides), and the edited brow follows what was drawn. The traced case
+// (docs/ACCURACY.md, the study's tenth round): the right brow drawn as a held-out frame's, its inner
+// point placed and the rest where propagation put it; the other brow at rest held the solve's right
+// brow near rest, 0.13 mm from the drawing, until the other brow was edited too.
+TEST(RefineTest, AOneSidedEditLeavesTheUntouchedSidesPriorAlone) {
+  MIEN_REQUIRE_DATA();
+  const Database& db = db_without_apfel();
+  RefineOptions coupled;
+  coupled.split_sides = false;
+  const RefineSolver split(db, default_kit()), joined(db, default_kit(), coupled);
+  const Layout& P = default_portrait();
+  const std::vector<int> brow = P.in_region("right_brow");
+  const int inner = point("brow_right_lower_0");
+  ASSERT_LT(db.neutral_portrait(2 * inner), -0.1) << "the subject's right is the -x side";
+  const MotionFrames test = default_frames().select_take(3, true);
+  const auto& names = db.weight_names;
+  double drift_split = 0, drift_joined = 0, off_split = 0, off_joined = 0;
+  int n = 0;
+  for (int f = 0; f < test.size(); f += 100, ++n) {
+    Eigen::RowVectorXd q = db.neutral_portrait;
+    for (int i : brow) q.segment<2>(2 * i) = test.portraits.row(f).segment<2>(2 * i);
+    // The same placed point left at rest: what the untouched side is without the edit.
+    Eigen::RowVectorXd rest = db.neutral_portrait;
+    for (const RefineSolver* s : {&split, &joined}) {
+      const Eigen::VectorXd w = s->solve(q, {inner}).expression.transpose();
+      const Eigen::VectorXd w0 = s->solve(rest, {inner}).expression.transpose();
+      double drift = 0;
+      for (size_t e = 0; e < names.size(); ++e)
+        if (names[e].size() > 2 && names[e].compare(names[e].size() - 2, 2, "_L") == 0 && names[e].rfind("eyeLook", 0) != 0)
+          drift = std::max(drift, std::abs(w(e) - w0(e)));
+      const Eigen::RowVectorXd ghost = s->portrait_of_weights(w);
+      double off = 0;
+      for (int i : brow) off += 10.0 * (ghost.segment<2>(2 * i) - q.segment<2>(2 * i)).norm() / brow.size();
+      (s == &split ? drift_split : drift_joined) = std::max(s == &split ? drift_split : drift_joined, drift);
+      (s == &split ? off_split : off_joined) += off;
+    }
+  }
+  ASSERT_GT(n, 10);
+  // Measured: the untouched side's largest change 0.004 split, 0.051 coupled; the edited brow's
+  // solved points from the drawing 0.062 mm split, 0.139 mm coupled (mean over the frames).
+  EXPECT_LT(drift_split, 0.01);
+  EXPECT_LT(drift_split, drift_joined / 3) << drift_joined;
+  EXPECT_LT(off_split / n, 0.1);
+  EXPECT_LT(off_split, off_joined / 1.5) << off_joined / n;
+}

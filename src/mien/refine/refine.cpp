@@ -140,6 +140,13 @@ RefineSolver::RefineSolver(const Database& db, const FaceKit& kit, RefineOptions
     if (motion_share_.col(e).sum() > 0) motion_share_.col(e) /= motion_share_.col(e).sum();
     if (influence_.col(e).maxCoeff() > 0) influence_.col(e) /= influence_.col(e).maxCoeff();
   }
+  constexpr double kMid = 0.1;  // cm: points this close to the midline belong to neither side
+  for (Eigen::Index e = 0; e < E; ++e) {
+    double pos = 0, neg = 0, ignored = 0;
+    for (int i = 0; i < P.size(); ++i)
+      (p0_(2 * i) > kMid ? pos : p0_(2 * i) < -kMid ? neg : ignored) += influence_(i, e) * influence_(i, e);
+    side_.push_back(pos > 3 * neg ? 1 : neg > 3 * pos ? -1 : 0);
+  }
   // Local-prior groups: the layout's regions, the lips as a whole and each half of them.
   {
     const double tol = 1e-3;
@@ -270,6 +277,22 @@ Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const 
       for (Eigen::Index i = 0; i < E; ++i)
         for (Eigen::Index j = 0; j < E; ++j)
           if ((reach(i) > 0.2) != (reach(j) > 0.2)) Pb(i, j) = 0;
+    if (opt_.split_sides) {
+      // Placed points on one side only: the other side's weights become a block of their own (a
+      // principal submatrix again, so Pb stays positive definite).
+      constexpr double kMid = 0.1;
+      int side = 0;
+      bool one = true;
+      for (int i : placed) {
+        const int si = p0_(2 * i) > kMid ? 1 : p0_(2 * i) < -kMid ? -1 : 0;
+        if (si != 0 && side != 0 && si != side) one = false;
+        if (si != 0) side = si;
+      }
+      if (one && side != 0)
+        for (Eigen::Index i = 0; i < E; ++i)
+          for (Eigen::Index j = 0; j < E; ++j)
+            if ((side_[i] == -side) != (side_[j] == -side)) Pb(i, j) = 0;
+    }
     const Eigen::MatrixXd Pd = prior_scale * (d.asDiagonal() * Pb * d.asDiagonal());
     H = Bp_.transpose() * a.asDiagonal() * Bp_ + opt_.prior_weight * Pd;
     H.diagonal().array() += opt_.ridge;

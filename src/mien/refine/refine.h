@@ -85,6 +85,15 @@ struct RefineOptions {
                                                                   {"browDown", "browOuterUp"}};
   /// …its weight (weight² units, like λ; 0: off). Measured by `mien probes`.
   double antagonist_weight = 3.0;
+  /// Deliberate edits whose placed points all lie on one side of the midline (points within 1 mm of
+  /// it aside): the untouched side's one-sided weights (_L or _R shapes, by where they move the
+  /// portrait) keep their prior uncoupled from the other weights', as the edit's block is split off
+  /// above. The data's errors are mostly symmetric, so the coupling carried the untouched side's
+  /// state over: a brow edited first was held near the other brow's rest, 0.13 mm from what the user
+  /// drew, and followed the drawing only once the other brow was edited (`mien study`, regions one
+  /// after another: that earlier region moved 0.111 mm; split, 0.058; docs/ACCURACY.md, the study's
+  /// tenth round).
+  bool split_sides = true;
   /// Deliberate edits: solve to the global minimum (minimise_box_qp) instead of max_sweeps
   /// Gauss–Seidel sweeps from the prior, which stop short and so depend on the weights' order (by up
   /// to 0.36 in a probe's intended weight). Off by default: the edit options above were tuned on the
@@ -153,6 +162,9 @@ class RefineSolver {
   Eigen::MatrixXd H_;         ///< BpᵀBp + λP + μI.
   Eigen::MatrixXd P_;         ///< E×E prior precision (identity, or the normalised Σ⁻¹).
   std::vector<char> keep_;    ///< per weight: never relaxed (keep_prior).
+  /// Per weight: +1 / −1 when 3× more of its squared portrait motion falls on points at x > 1 mm /
+  /// x < −1 mm than on the other side, else 0 (split_sides).
+  std::vector<int> side_;
   std::vector<std::pair<int, int>> gaze_pairs_;  ///< (left, right) vertical gaze weights that move together.
   std::vector<std::pair<int, int>> antagonist_pairs_;  ///< weights that do not co-activate in an edit (antagonists).
   Eigen::MatrixXd motion_share_;  ///< P×E: each point's share of each weight's squared portrait motion.
