@@ -292,6 +292,31 @@ Eigen::RowVectorXd moved_portrait(const AppState& s, const Eigen::RowVectorXd& f
   return to;
 }
 
+Eigen::Vector2d drag_on_paper(const AppState& s, const Eigen::Vector2d& d, double margin_px) {
+  const Rect& c = s.view.canvas;
+  const Eigen::RowVectorXd& from = s.drag.start_portrait.size() == s.doc.portrait.size() ? s.drag.start_portrait : s.doc.portrait;
+  if (c.w <= 2 * margin_px || c.h <= 2 * margin_px || s.view.scale <= 0) return d;
+  // Each point allows dx in [lo.x, hi.x] (a mirror moves by -dx) and dy in [lo.y, hi.y]; one
+  // already off the paper (an older session, a library part) sets no bound, so 0 is always allowed.
+  Eigen::Vector2d lo(-1e30, -1e30), hi(1e30, 1e30);
+  auto allow = [&](int i, double sx) {
+    const Eigen::Vector2d p = s.view.to_screen(from(2 * i), from(2 * i + 1));
+    if (p.x() < c.x + margin_px || p.x() > c.x + c.w - margin_px || p.y() < c.y + margin_px ||
+        p.y() > c.y + c.h - margin_px)
+      return;
+    double a = (c.x + margin_px - p.x()) * sx, b = (c.x + c.w - margin_px - p.x()) * sx;
+    if (a > b) std::swap(a, b);
+    lo.x() = std::max(lo.x(), a), hi.x() = std::min(hi.x(), b);
+    lo.y() = std::max(lo.y(), c.y + margin_px - p.y()), hi.y() = std::min(hi.y(), c.y + c.h - margin_px - p.y());
+  };
+  for (int i : s.selection) {
+    allow(i, 1);
+    const int m = s.db->portrait_layout.points[i].mirror;
+    if (s.doc.toggles.symmetric && m >= 0 && m != i) allow(m, -1);
+  }
+  return d.cwiseMax(lo).cwiseMin(hi);
+}
+
 void move_selection(AppState& s, const Eigen::Vector2d& delta_cm) {
   if (s.selection.empty()) return;
   if (s.drag.start_portrait.size() != s.doc.portrait.size()) s.drag.start_portrait = s.doc.portrait;

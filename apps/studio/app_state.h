@@ -242,6 +242,11 @@ std::vector<int> moved_points(const AppState& s);
 /// (symmetric) and propagating (propagation) as toggled, then requeries. Pushes one undo step
 /// per drag.
 void move_selection(AppState& s, const Eigen::Vector2d& delta_cm);
+/// A drag's pixel offset `d` from where it began, cut so every moved point (the selection and,
+/// with Symmetric on, its mirrors, from s.drag.start_portrait) stays on the paper, `margin_px`
+/// inside s.view.canvas: a point dragged past the panel's edge stops there, visible and within
+/// reach, instead of landing off the paper where it could only be undone.
+Eigen::Vector2d drag_on_paper(const AppState& s, const Eigen::Vector2d& d, double margin_px = 6);
 /// Returns the portrait after moving `points` by delta from `from`, with mirror partners
 /// moved by (−dx, dy) when symmetric (midline points move vertically only), propagated when on.
 Eigen::RowVectorXd moved_portrait(const AppState& s, const Eigen::RowVectorXd& from,

@@ -666,7 +666,7 @@ void draw_portrait_panel(AppState& s) {
   }
   if (!photo_input && ImGui::IsItemActive() && s.drag.kind == Drag::MovePoints && mouse != s.drag.current_px) {
     s.drag.current_px = mouse;
-    const Eigen::Vector2d d = mouse - s.drag.start_px;
+    const Eigen::Vector2d d = drag_on_paper(s, mouse - s.drag.start_px);
     guarded(s, [&] { move_selection(s, Eigen::Vector2d(d.x() / s.view.scale, -d.y() / s.view.scale)); });
   }
   if (!photo_input && ImGui::IsItemActive() && s.drag.kind == Drag::BoxSelect) s.drag.current_px = mouse;

@@ -106,6 +106,36 @@ TEST_F(StudioTest, ReleasingAPinKeepsTheFaceTheUserDrew) {
   EXPECT_TRUE(placed_points(s).empty());
 }
 
+// A corner dragged past the panel's edge (into the 3D view) landed off the paper, out of reach:
+// only undo brought it back. It stops at the edge, and the drag still moves it that far.
+TEST_F(StudioTest, APointDraggedPastThePaperStopsAtItsEdge) {
+  const Rect c = s.widgets.at("portrait/canvas");
+  for (bool symmetric : {false, true}) {
+    Toggles t = s.doc.toggles;
+    t.symmetric = symmetric;
+    set_toggles(s, t);
+    const int corner = point_named(*s.db, "lip_outer_corner_left");
+    const Eigen::Vector2d p = point_on_screen(s, corner);
+    ui.drag_point(s, corner, c.x + c.w + 400 - p.x(), 30, 8);  // far right, a little down
+    const Eigen::Vector2d q = point_on_screen(s, corner);
+    EXPECT_LE(q.x(), c.x + c.w - 5.9) << "symmetric " << symmetric << ": on the paper";
+    EXPECT_NEAR(q.y(), p.y() + 30, 1e-6) << "the other direction is the drag's";
+    if (!symmetric) {
+      EXPECT_GT(q.x(), c.x + c.w - 6.1) << "as far as the paper goes";
+    } else {  // the mirror corner moves left as far: whichever reaches its edge first stops both
+      const Eigen::Vector2d m = point_on_screen(s, point_named(*s.db, "lip_outer_corner_right"));
+      EXPECT_GE(m.x(), c.x + 5.9);
+      EXPECT_TRUE(q.x() > c.x + c.w - 6.1 || m.x() < c.x + 6.1) << q.x() << " " << m.x();
+    }
+    // Inside the paper a drag is the mouse's, to the pixel.
+    ui.click(s, s.widgets.at("portrait/reset"));
+    const Eigen::Vector2d p2 = point_on_screen(s, corner);
+    ui.drag_point(s, corner, 20, -15);
+    EXPECT_LT((point_on_screen(s, corner) - (p2 + Eigen::Vector2d(20, -15))).norm(), 1e-6);
+    ui.click(s, s.widgets.at("portrait/reset"));
+  }
+}
+
 TEST_F(StudioTest, PinsRoundTripThroughSessions) {
   ui.drag_point(s, point_named(*s.db, "brow_left_upper_1"), 0, -8);
   ASSERT_FALSE(s.doc.pinned.empty());
