@@ -238,6 +238,19 @@ TEST(PhotoTest, ExactLandmarksGiveBackPoseAndWeights) {
   } catch (const InvalidInput& e) {
     EXPECT_NE(std::string(e.what()).find("'mouthPucka'"), std::string::npos) << e.what();
   }
+  // An ARKit shape this kit spells its own way is a slip too (it was lost silently): named, with
+  // the kit's spelling.
+  for (const auto& [given, kit_name] : {std::pair<std::string, std::string>{"mouthSmileLeft", "mouthSmile_L"},
+                                        {"browDownRight", "browDown_R"}, {"browInnerUp", "browInnerUp_L, browInnerUp_R"}}) {
+    l1.expression_l1_factor = {{given, 0.5}};
+    try {
+      s.fitter.fit(cam.project(X), l1);
+      ADD_FAILURE() << given << ": a factor the kit spells otherwise was taken";
+    } catch (const InvalidInput& e) {
+      EXPECT_NE(std::string(e.what()).find("'" + given + "'"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("names it " + kit_name + ")"), std::string::npos) << e.what();
+    }
+  }
   l1.expression_l1_factor = {{"tongueOut", 0.5}};
   const PhotoFit plain = s.fitter.fit(cam.project(X), l1);
   l1.expression_l1_factor = {{"mouthSmile_L", 20}};  // a factor that is taken moves the fit

@@ -33,6 +33,16 @@ bool is_arkit_shape(const std::string& n) {
   return std::find(names.begin(), names.end(), a) != names.end();
 }
 
+// The kit's spellings of what may be meant by n: an ARKit side as _L/_R (mouthSmileLeft is
+// mouthSmile_L), one ARKit name for both sides (browInnerUp is browInnerUp_L and _R).
+std::vector<std::string> kit_spellings(const std::string& n) {
+  std::vector<std::string> out = {n + "_L", n + "_R"};
+  for (const auto& [side, suffix] : {std::pair<const char*, const char*>{"Left", "_L"}, {"Right", "_R"}})
+    if (const size_t k = std::string(side).size(); n.size() > k && n.compare(n.size() - k, k, side) == 0)
+      out.push_back(n.substr(0, n.size() - k) + suffix);
+  return out;
+}
+
 std::vector<std::string> split(const std::string& s, char sep) {
   std::vector<std::string> out;
   std::string cur;
@@ -461,9 +471,16 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
     if (!(f >= 0) || !std::isfinite(f)) throw InvalidInput("photo fit: L1 factor of " + n + " must be finite and >= 0");
     const auto it = std::find(names_.begin(), names_.end(), n);
     // An ARKit shape this kit lacks has nothing to weigh; a name that is no shape at all is a
-    // slip (a factor silently lost would leave the fit as it was).
-    if (it == names_.end() && !is_arkit_shape(n))
-      throw InvalidInput("photo fit: L1 factor of '" + n + "': no such expression (the kit's names, as mouthPucker, browDown_L)");
+    // slip (a factor silently lost would leave the fit as it was), and so is a shape the kit has
+    // under its own spelling (mouthSmileLeft for mouthSmile_L, browInnerUp for browInnerUp_L/_R).
+    if (it == names_.end()) {
+      std::string as;
+      for (const std::string& c : kit_spellings(n))
+        if (std::find(names_.begin(), names_.end(), c) != names_.end()) as += (as.empty() ? "" : ", ") + c;
+      if (!as.empty()) throw InvalidInput("photo fit: L1 factor of '" + n + "': no such expression (the kit names it " + as + ")");
+      if (!is_arkit_shape(n))
+        throw InvalidInput("photo fit: L1 factor of '" + n + "': no such expression (the kit's names, as mouthPucker, browDown_L)");
+    }
     if (it != names_.end()) l1[it - names_.begin()] *= f;
   }
   // A frown against the person's rest (a neutral photo's landmark offsets): browDown moves dlib's
