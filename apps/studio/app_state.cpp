@@ -393,6 +393,12 @@ void place_component(AppState& s, int category, int component) {
   for (int i : pts) s.doc.portrait.segment<2>(2 * i) = part.segment<2>(2 * i);
   add_pins(s, pts);
   requery(s);
+  // Every point of the part is pinned, so a later drag of one moves that point alone (a kinked
+  // lip): say how to reshape the part, as a new user would not guess it.
+  std::string name = lib.categories.at(category).name;
+  std::replace(name.begin(), name.end(), '_', ' ');
+  s.notice = name + " #" + std::to_string(component + 1) +
+             " placed and pinned; to reshape it by dragging, box-select it and Release region";
 }
 
 void add_face(AppState& s, const FaceSpec& f) {

@@ -183,6 +183,29 @@ TEST_F(StudioTest, LibraryClickSwapsOnlyThatRegion) {
   EXPECT_NE(s.doc.portrait, before);
   EXPECT_EQ(s.undo_stack.size(), 1u);
   EXPECT_EQ(s.doc.pinned, pts) << "a placed part is pinned, as a dragged point is";
+  // The status says so, and how to reshape it: a corner dragged now moves alone (a kinked lip)...
+  EXPECT_NE(s.notice.find("mouth #4 placed and pinned"), std::string::npos) << s.notice;
+  EXPECT_NE(s.notice.find("Release region"), std::string::npos) << s.notice;
+  const int corner = point_named(*s.db, "lip_outer_corner_left");
+  Eigen::RowVectorXd placed = s.doc.portrait;
+  ui.drag_point(s, corner, 6, -6);
+  for (int i : pts)
+    if (i != corner) EXPECT_EQ(s.doc.portrait.segment<2>(2 * i), placed.segment<2>(2 * i)) << "pinned point " << i;
+  // ...and after Release region the drag propagates over the part, the face still the part's.
+  ASSERT_TRUE(undo(s));
+  const Eigen::VectorXd posed = s.status.match.expression;
+  s.selection = pts;  // as a box around the mouth selects it
+  ui.frame(s);
+  ui.click(s, s.widgets.at("portrait/release"));
+  EXPECT_TRUE(s.doc.pinned.empty());
+  s.selection = {corner};
+  EXPECT_LT((s.status.match.expression - posed).cwiseAbs().maxCoeff(), 1e-9) << "the release keeps the part's face";
+  placed = s.doc.portrait;
+  ui.drag_point(s, corner, 6, -6);
+  double followed = 0;
+  for (int i : pts)
+    if (i != corner) followed = std::max(followed, (s.doc.portrait - placed).segment<2>(2 * i).norm());
+  EXPECT_GT(followed, 1e-3) << "released, the part's other points follow the corner";
 }
 
 TEST_F(StudioTest, FacesAddRemoveUndo) {
