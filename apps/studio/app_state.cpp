@@ -96,7 +96,6 @@ void init_state(AppState& s, const Database& db, const FaceKit& kit) {
   s.doc.faces = {{"Default", {}}};
   s.selection.clear();
   s.predicted.clear();
-  s.released.clear();
   s.undo_stack.clear();
   s.redo_stack.clear();
   sync_faces(s);
@@ -207,7 +206,7 @@ void requery(AppState& s) {
 
 std::vector<int> placed_points(const AppState& s) {
   std::vector<int> out = s.doc.pinned;
-  for (const auto& [i, at] : s.released)
+  for (const auto& [i, at] : s.doc.released)
     if (2 * i + 1 < s.doc.portrait.size() && s.doc.portrait.segment<2>(2 * i).transpose() == at) out.push_back(i);
   std::sort(out.begin(), out.end());
   out.erase(std::unique(out.begin(), out.end()), out.end());
@@ -348,15 +347,12 @@ void add_pins(AppState& s, const std::vector<int>& points) {
 }
 
 void reset_to_neutral(AppState& s) {
-  if (s.doc.portrait == s.db->neutral_portrait && s.doc.pinned.empty()) {
-    if (!s.released.empty()) s.released.clear(), requery(s);  // nothing to undo, but forgotten
-    return;
-  }
+  if (s.doc.portrait == s.db->neutral_portrait && s.doc.pinned.empty() && s.doc.released.empty()) return;
   push_undo(s);
   s.doc.portrait = s.db->neutral_portrait;
   s.doc.pinned.clear();
   s.predicted.clear();
-  s.released.clear();
+  s.doc.released.clear();
   requery(s);
 }
 
@@ -368,8 +364,8 @@ void release_pins(AppState& s, const std::vector<int>& points) {
   push_undo(s);
   for (int p : s.doc.pinned)
     if (!std::binary_search(keep.begin(), keep.end(), p)) {
-      std::erase_if(s.released, [&](const auto& r) { return r.first == p; });
-      s.released.emplace_back(p, s.doc.portrait.segment<2>(2 * p).transpose());
+      std::erase_if(s.doc.released, [&](const auto& r) { return r.first == p; });
+      s.doc.released.emplace_back(p, s.doc.portrait.segment<2>(2 * p).transpose());
     }
   s.doc.pinned = keep;
   requery(s);

@@ -59,10 +59,16 @@ struct Document {
   /// Points the user has placed (dragged, or set by a library click), ascending: later drags
   /// and propagation hold them, and the solver weighs them as deliberate (RefineSolver).
   std::vector<int> pinned;
+  /// The points the user released (right-click, Release region) and where each was then. A
+  /// release frees a point for later drags' propagation; it does not take the edit back: while
+  /// the point stays there the solver still weighs it as placed (placed_points), so one raised
+  /// brow does not become two on a release. Moved, or after Reset, it is an ordinary point.
+  /// Undone with the release and kept in the session, so a reopened session poses the same face.
+  std::vector<std::pair<int, Eigen::Vector2d>> released;
   Animation animation;  ///< the timeline's keys and frame rate (timeline.h).
   bool operator==(const Document& o) const {
     return portrait.size() == o.portrait.size() && portrait == o.portrait && faces == o.faces &&
-           toggles == o.toggles && pinned == o.pinned && animation == o.animation;
+           toggles == o.toggles && pinned == o.pinned && released == o.released && animation == o.animation;
   }
 };
 
@@ -156,11 +162,6 @@ struct AppState {
   /// fit or a timeline key that moves it, or a drag that places it, ends it.
   std::vector<int> predicted;
   Eigen::RowVectorXd predicted_at;
-  /// The points the user released (right-click, Release region) and where each was then. A
-  /// release frees a point for later drags' propagation; it does not take the edit back: while
-  /// the point stays there the solver still weighs it as placed (placed_points), so one raised
-  /// brow does not become two on a release. Moved, or after Reset, it is an ordinary point.
-  std::vector<std::pair<int, Eigen::Vector2d>> released;
 
   PortraitView view;
   Rect faces_rect;       ///< the 3D view inside the faces panel (window pixels).
@@ -225,7 +226,7 @@ void requery(AppState& s);
 /// requery passes the solver as `predicted`.
 std::vector<int> predicted_points(const AppState& s);
 /// The user's placements, ascending: the pinned points and the released ones still where they
-/// were released (AppState::released). What requery passes the solver as `placed`.
+/// were released (Document::released). What requery passes the solver as `placed`.
 std::vector<int> placed_points(const AppState& s);
 
 /// Returns the portrait point nearest to a screen position within radius_px, or -1.

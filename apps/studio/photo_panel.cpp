@@ -222,7 +222,7 @@ void fit_portrait_to_photo(AppState& s) {
   push_undo(s);
   s.doc.portrait = s.solver->refiner().portrait_of_weights(s.photo.fit.weights);
   s.doc.pinned.clear();
-  s.released.clear();  // the photo's portrait: nothing of it is the user's placement
+  s.doc.released.clear();  // the photo's portrait: nothing of it is the user's placement
   s.selection.clear();
   requery(s);
   s.notice = "posed from the photo " + s.photo.path;

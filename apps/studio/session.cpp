@@ -19,6 +19,13 @@ namespace {
 
 json rect_json(const Rect& r) { return {r.x, r.y, r.w, r.h}; }
 
+// Each released point as [index, x, y] (cm), where it was when released.
+json released_json(const std::vector<std::pair<int, Eigen::Vector2d>>& r) {
+  json out = json::array();
+  for (const auto& [i, at] : r) out.push_back({i, at.x(), at.y()});
+  return out;
+}
+
 json toggles_json(const Toggles& t) {
   return {{"propagation", t.propagation},       {"propagation_scope", scope_name(t.propagation_scope)},
           {"propagation_similar", t.propagation_similar},
@@ -45,6 +52,7 @@ json session_json(const AppState& s) {
           {"faces", faces},
           {"toggles", toggles_json(s.doc.toggles)},
           {"pinned", s.doc.pinned},
+          {"released", released_json(s.doc.released)},
           {"animation", animation_json(s.doc.animation)},
           {"camera",
            {{"target", {c.target.x(), c.target.y(), c.target.z()}},

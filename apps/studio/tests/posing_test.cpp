@@ -101,6 +101,32 @@ TEST_F(StudioTest, ReleasingAPinKeepsTheFaceTheUserDrew) {
   EXPECT_EQ(placed_points(s), std::vector<int>{brow});
   ASSERT_TRUE(undo(s));
   EXPECT_EQ(s.doc.pinned, std::vector<int>{brow});
+  ASSERT_TRUE(redo(s));  // released again, where it was
+  EXPECT_EQ(placed_points(s), std::vector<int>{brow});
+  // A session keeps it: reopened, the same face.
+  save_session(s, s.session_path);
+  const Document saved = s.doc;
+  init_state(s, *s.db, *s.kit);
+  open_session(s, s.session_path);
+  EXPECT_EQ(s.doc, saved);
+  EXPECT_LT((s.status.match.expression - pinned_weights).cwiseAbs().maxCoeff(), 1e-9) << "reopened, another face";
+  for (const auto& [field, value] : std::vector<std::pair<std::string, nlohmann::json>>{
+           {"released[0]", nlohmann::json::array({{brow, 0.1}})}, {"9999", nlohmann::json::array({{9999, 0.1, 0.2}})}}) {
+    nlohmann::json j = session_json(s);
+    j["released"] = value;
+    const std::string bad = (fs::temp_directory_path() / "mien_studio_bad_released.json").string();
+    write_file_atomic(bad, j.dump());
+    try {
+      open_session(s, bad);
+      ADD_FAILURE() << "a bad released entry must be refused";
+    } catch (const InvalidInput& e) {
+      EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("mien_studio_bad_released.json"), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_EQ(s.doc, saved) << "a refused session leaves the document as it was";
+  s.selection.clear();
+  ui.frame(s);
   // Reset forgets it.
   ui.click(s, s.widgets.at("portrait/reset"));
   EXPECT_TRUE(placed_points(s).empty());
