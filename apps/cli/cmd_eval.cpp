@@ -309,7 +309,7 @@ void register_probes(CLI::App& app) {
   struct Opts {
     std::string data = default_data_dir();
     std::string solver = "refine", markdown, json, scope;
-    int frames = 20, held_out = -1, one_sided = -1, link = 0, bounded = 1;
+    int frames = 20, held_out = -1, one_sided = -1, link = 0, bounded = 1, local_frames = 0;
     double prop_prior = -1, prop_noise = -1;
     RefineOptions ro;
   };
@@ -352,6 +352,11 @@ void register_probes(CLI::App& app) {
                 "side, mouthLeft x mouthRight, browDown x browOuterUp on each side); 0 = off")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  c->add_option("--prop-local", o->local_frames,
+                "propagation on predicts the points it moves from the local Gaussian of this many database frames\n"
+                "nearest on the fixed points (the studio's Similar: " + std::to_string(kLocalFrames) + "), not the hierarchy's PCA (0: the hierarchy)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   c->add_option("--exact-edits", o->ro.exact_edits, "refine: solve edits to the global minimum, not 60 sweeps (0/1)")
       ->capture_default_str();
   output(c->add_option("--markdown", o->markdown, "also write the table to a file"));
@@ -363,6 +368,7 @@ void register_probes(CLI::App& app) {
     const MotionFrames frames = frames_of_takes(kit, m, p, default_takes(o->data));
     const int T = static_cast<int>(frames.take_names.size());
     if (T < 2) throw InvalidInput(o->data + ": probes need at least 2 takes (one is held out)");
+    if (o->local_frames == 1) throw InvalidInput("--prop-local: needs at least 2 frames (0: off)");
     const int t = o->held_out < 0 ? T - 1 : o->held_out;
     if (t >= T) throw InvalidInput("--held-out: only " + std::to_string(T) + " takes");
     std::cerr << "  database without " << frames.take_names[t] << "\n";
@@ -378,7 +384,10 @@ void register_probes(CLI::App& app) {
     po.frames = o->frames;
     const ProbeEdit edit = [&](const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& to,
                                const std::vector<int>& moved, bool prop) {
-      return prop ? db.propagation.propagate(from, to, moved) : move_points(from, to, moved);
+      if (!prop) return move_points(from, to, moved);
+      if (o->local_frames > 0)
+        return db.propagation.propagate_local(db.frames.portraits, o->local_frames, kLocalNoiseCm, from, to, moved);
+      return db.propagation.propagate(from, to, moved);
     };
     const ProbeSolve solve = [&](const Eigen::RowVectorXd& q, const std::vector<int>& placed,
                                const std::vector<int>& stale, const std::vector<int>& predicted) {

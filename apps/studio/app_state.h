@@ -38,9 +38,10 @@ struct Toggles {
   PropagationScope propagation_scope = PropagationOptions{}.scope;
   /// The scope's moved points predicted from the captured faces nearest on the held points (the
   /// local Gaussian of kLocalFrames frames, PropagationModel::propagate_local), not the
-  /// hierarchy's one linear model for every face. Off by default: in the region scope it costs
-  /// the regions-one-after-another protocol (docs/ACCURACY.md, the study's ninth round).
-  bool propagation_similar = false;
+  /// hierarchy's one linear model for every face. On by default: with split_sides in the solver,
+  /// region + Similar does as well or better than the hierarchy in every study protocol and in the
+  /// probes (docs/ACCURACY.md, the study's tenth round; `mien probes --prop-local 30`).
+  bool propagation_similar = true;
   bool symmetric = false;       ///< a move mirrors onto the other side of the face.
   bool show_neighbors = false;  ///< draw the nearest database frames' portraits faintly.
   bool wireframe = false;       ///< overlay the mesh edges on the shaded faces.

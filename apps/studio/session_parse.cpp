@@ -98,7 +98,7 @@ Document parse_session_checked(const json& j, int num_points, int num_identities
         throw InvalidInput(name + ": toggles.propagation_scope: " + e.what());
       }
     }
-    d.toggles.propagation_similar = flag(t, "propagation_similar", false, name);
+    d.toggles.propagation_similar = flag(t, "propagation_similar", Toggles{}.propagation_similar, name);
     d.toggles.symmetric = flag(t, "symmetric", false, name);
     d.toggles.show_neighbors = flag(t, "show_neighbors", false, name);
     d.toggles.wireframe = flag(t, "wireframe", false, name);

@@ -594,7 +594,7 @@ TEST_F(StudioTest, TheChosenScopeSetsHowFarABrowRaisePropagates) {
 TEST_F(StudioTest, SimilarPropagatesAsTheNearestCapturedFacesMove) {
   if (s.db->propagation.empty()) GTEST_SKIP() << "database without a propagation model";
   ASSERT_TRUE(s.widgets.count("portrait/similar")) << "the toggle sits beside the scope";
-  ASSERT_FALSE(s.doc.toggles.propagation_similar) << "off by default";
+  ASSERT_TRUE(s.doc.toggles.propagation_similar) << "on by default (the study's tenth round)";
   const int brow = point_named(*s.db, "brow_left_upper_1");
   auto raise_brow = [&](PropagationScope scope, bool similar) {
     ui.click(s, s.widgets.at("portrait/reset"));
