@@ -7,7 +7,9 @@
 
 #include "mien/core/paths.h"
 #include "mien/landmarks/landmarks.h"
+#include "mien/io/layout.h"
 #include "mien/photo/eye_state.h"
+#include "mien/photo/face_image.h"
 #include "mien/photo/photo.h"
 
 using namespace mien;
@@ -81,6 +83,35 @@ void BM_PhotoDetectNoFace1MP(benchmark::State& state) {
     if (f.detector.detect(blank, 640.0 * 480.0, state.range(0) != 0)) state.SkipWithError("a face in the blank image");
 }
 
+// A small face in a 1-MP image: the default face rendered at 256² (smile 0.8; its face a
+// 104-px box, 52 px in the ×2-downscaled scan, under dlib's smallest box) at the centre of a 1024²
+// grey frame, as PhotoTest.GlassesStrongExpressionsRollAndSmallFaces's 128-px faces are to their
+// scan. Its box is found again around it at twice the scan's resolution (landmarks.cpp's
+// small_face_landmarks): what that costs, in the landmarks step; box_px: the box kept.
+void BM_PhotoDetectSmallFace1MP(benchmark::State& state) {
+  const PhotoFixture& f = photo_fixture();
+  static const RgbImage framed = [&f] {
+    Eigen::VectorXd w = Eigen::VectorXd::Zero(f.kit.num_expressions());
+    w[f.kit.expression_index("mouthSmile_L")] = w[f.kit.expression_index("mouthSmile_R")] = 0.8;
+    const RgbImage face = render_face(f.kit.pose(f.kit.neutral().V, w), kit_render_triangles(f.kit),
+                                      kit_albedo(f.kit, read_layout(default_layout_dir() + "/portrait.csv")), 256, 256).image;
+    RgbImage im(1024, 1024);
+    std::fill_n(im.at(0, 0), 3 * 1024 * 1024, static_cast<std::uint8_t>(128));
+    for (int y = 0; y < face.height; ++y)
+      for (int x = 0; x < face.width; ++x) std::copy_n(face.at(x, y), 3, im.at(384 + x, 384 + y));
+    return im;
+  }();
+  double lm = 0, box = 0;
+  for (auto _ : state) {
+    const auto found = f.detector.detect(framed);
+    if (!found) state.SkipWithError("no face in the framed render");
+    else box = found->box.sizes().maxCoeff();
+    lm += f.detector.last_timings().landmarks_ms;
+  }
+  state.counters["landmarks_ms"] = lm / static_cast<double>(state.iterations());
+  state.counters["box_px"] = box;
+}
+
 // The whole route, as mien photo runs it.
 void BM_PhotoDetectAndFit1MP(benchmark::State& state) {
   const PhotoFixture& f = photo_fixture();
@@ -94,6 +125,7 @@ void BM_PhotoDetectAndFit1MP(benchmark::State& state) {
 
 BENCHMARK(BM_PhotoDetect1MP)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PhotoDetectNoFace1MP)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PhotoDetectSmallFace1MP)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PhotoEyes1MP)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_PhotoFit)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PhotoDetectAndFit1MP)->Unit(benchmark::kMillisecond);

@@ -961,7 +961,8 @@ TEST(PhotoTest, GlassesStrongExpressionsRollAndSmallFaces) {
       {"small (÷3), smile", smile, false, 0, 3},
       {"small (÷4), jaw open", {{"jawOpen", 0.5}}, false, 0, 4},
       {"small (÷3), glasses, smile", smile, true, 0, 3},
-      {"small (÷4), glasses, smile", smile, true, 0, 4, false},
+      {"small (÷4), smile", smile, false, 0, 4},  // a face under dlib's smallest box (LandmarkDetector)
+      {"small (÷4), glasses, smile", smile, true, 0, 4},
   };
   for (const Case& c : cases) {
     const Eigen::VectorXd w = weights_of(s.kit, c.w);

@@ -155,6 +155,75 @@ FaceLandmarks upright_landmarks(dlib::frontal_face_detector& detector, const dli
   out.box = first.box;
   return out;
 }
+
+// dlib's HOG window is 80 px and its smallest box about 72 px across (of the image it scans): a
+// smaller face is still found, but in a box of that size, too large for it, and the predictor,
+// starting from a mean face that large, misplaces the jaw and mouth by 10–15 px (a 128-px render
+// whose face is a 52-px box: docs/PHOTO.md, Session 11, second round). A box under kSmallBox is
+// (only the smallest boxes are: a larger one has a level below it that fits the face better)
+// found again at twice the scan's resolution around it, and taken when it is under kSmallerBox of
+// the first: the face was smaller than the box. One about as large is left alone: dlib's boxes
+// come in steps of its pyramid's 6/5 and a grid of 8 of its levels' pixels, and a box moved by
+// that alone moves the points by a pixel or two and no nearer the truth (on the real photos at
+// 1920 px, sample1's jawLeft 0.17 → 0.37, its mirror image's reading 4× further off).
+constexpr double kSmallBox = 80, kSmallerBox = 0.85;
+
+// Returns the landmarks of the face in `rect` (pixels of `grey`, found on a scan `f` times coarser)
+// with its box found again on a crop three boxes wide around it at twice the scan's resolution
+// (`grey` upsampled at f = 1; for f ≥ 3 area-averaged by ⌊f / 2⌋, then bilinear: the crop stays
+// under 3 × 2 × kSmallBox px, one small scan; two boxes wide
+// read the 128-px glasses render at 0.76 mm, not 0.50, and moved a real photo, sample6); the predictor runs on the crop, its points mapped
+// back to `grey`. No face found there near the box's centre, or none under kSmallerBox of
+// `rect`: nothing.
+std::optional<FaceLandmarks> small_face_landmarks(dlib::frontal_face_detector& detector, const dlib::shape_predictor& predictor,
+                                                  const dlib::array2d<unsigned char>& grey, const dlib::rectangle& rect, int f) {
+  const int d = std::max(1, f / 2);     // area-average first, by d
+  const double up = 2.0 / f * d;        // then bilinear, by up (2 at f = 1, 1 at f even, 2/3, 4/5… at f odd)
+  const double side = std::max(rect.width(), rect.height());
+  const Eigen::Vector2d c(0.5 * (rect.left() + rect.right()), 0.5 * (rect.top() + rect.bottom()));
+  const Eigen::Vector2d origin = (c - Eigen::Vector2d::Constant(1.5 * side)).array().round().matrix();
+  // A: the crop area-averaged by d; A's pixel i covers grey's origin + d i … origin + d i + d − 1.
+  const long na = static_cast<long>(std::ceil(3 * side / d)), nr = grey.nr(), nc = grey.nc();
+  std::vector<double> A(static_cast<size_t>(na * na));
+  for (long y = 0; y < na; ++y)
+    for (long x = 0; x < na; ++x) {
+      double sum = 0;
+      for (int j = 0; j < d; ++j)
+        for (int i = 0; i < d; ++i)
+          sum += grey[std::clamp(static_cast<long>(origin.y()) + d * y + j, 0L, nr - 1)][std::clamp(static_cast<long>(origin.x()) + d * x + i, 0L, nc - 1)];
+      A[static_cast<size_t>(y * na + x)] = sum / (d * d);
+    }
+  const long n = static_cast<long>(std::ceil(na * up));
+  dlib::array2d<unsigned char> crop(n, n);
+  for (long y = 0; y < n; ++y)
+    for (long x = 0; x < n; ++x) {  // pixel centres: crop (x, y) samples A at (x + ½) / up − ½
+      const double qx = std::clamp((x + 0.5) / up - 0.5, 0.0, na - 1.0), qy = std::clamp((y + 0.5) / up - 0.5, 0.0, na - 1.0);
+      const long ix = static_cast<long>(qx), iy = static_cast<long>(qy);
+      const long jx = std::min(ix + 1, na - 1), jy = std::min(iy + 1, na - 1);
+      const double fx = qx - ix, fy = qy - iy;
+      const double v = (1 - fx) * (1 - fy) * A[static_cast<size_t>(iy * na + ix)] + fx * (1 - fy) * A[static_cast<size_t>(iy * na + jx)] +
+                       (1 - fx) * fy * A[static_cast<size_t>(jy * na + ix)] + fx * fy * A[static_cast<size_t>(jy * na + jx)];
+      crop[y][x] = static_cast<unsigned char>(std::lround(std::clamp(v, 0.0, 255.0)));
+    }
+  // A crop point q in grey's pixels: A's (q + ½) / up − ½, whose pixel a centres on origin + d a + (d − 1) / 2.
+  auto back = [&](const Eigen::Vector2d& q) -> Eigen::Vector2d {
+    return origin + d * ((q + Eigen::Vector2d::Constant(0.5)) / up - Eigen::Vector2d::Constant(0.5)) + Eigen::Vector2d::Constant((d - 1) / 2.0);
+  };
+  const double scale = up / d;  // crop pixels per grey pixel
+  const Eigen::Vector2d centre = ((c - origin - Eigen::Vector2d::Constant((d - 1) / 2.0)) / d + Eigen::Vector2d::Constant(0.5)) * up -
+                                 Eigen::Vector2d::Constant(0.5);
+  double best = 0.5 * side * scale;
+  std::optional<dlib::rectangle> box;
+  for (const dlib::rectangle& r : detector(crop, 0)) {
+    const double dist = (Eigen::Vector2d(0.5 * (r.left() + r.right()), 0.5 * (r.top() + r.bottom())) - centre).norm();
+    if (dist < best) best = dist, box = r;
+  }
+  if (!box || std::max(box->width(), box->height()) >= kSmallerBox * side * scale) return std::nullopt;
+  FaceLandmarks out = shape_to_landmarks(predictor(crop, *box));
+  for (int i = 0; i < 68; ++i) out.points.row(i) = back(out.points.row(i).transpose()).transpose();
+  out.box = Eigen::AlignedBox2d(back(out.box.min()), back(out.box.max()));
+  return out;
+}
 }  // namespace
 
 std::string find_landmark_model() {
@@ -262,7 +331,14 @@ std::optional<FaceLandmarks> LandmarkDetector::detect(const RgbImage& image, dou
   dlib::array2d<unsigned char> grey_turned;
   if (turn) grey_turned = turned(grey, turn);
   const dlib::array2d<unsigned char>& g = turn ? grey_turned : grey;
-  FaceLandmarks out = upright_landmarks(impl_->detector, impl_->predictor, g, *largest, shape_to_landmarks(impl_->predictor(g, *largest)));
+  dlib::rectangle rect = *largest;
+  std::optional<FaceLandmarks> small_face;
+  if (std::max(rect.width(), rect.height()) < kSmallBox * f) small_face = small_face_landmarks(impl_->detector, impl_->predictor, g, rect, f);
+  if (small_face)
+    rect = dlib::rectangle(std::lround(small_face->box.min().x()), std::lround(small_face->box.min().y()),
+                           std::lround(small_face->box.max().x()), std::lround(small_face->box.max().y()));
+  FaceLandmarks out = upright_landmarks(impl_->detector, impl_->predictor, g, rect,
+                                        small_face ? *small_face : shape_to_landmarks(impl_->predictor(g, rect)));
   if (turn) {
     for (int i = 0; i < 68; ++i)
       out.points.row(i) = unturn_point(out.points.row(i).transpose(), turn, grey.nc(), grey.nr()).transpose();
