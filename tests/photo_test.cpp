@@ -241,7 +241,8 @@ TEST(PhotoTest, ExactLandmarksGiveBackPoseAndWeights) {
   // An ARKit shape this kit spells its own way is a slip too (it was lost silently): named, with
   // the kit's spelling.
   for (const auto& [given, kit_name] : {std::pair<std::string, std::string>{"mouthSmileLeft", "mouthSmile_L"},
-                                        {"browDownRight", "browDown_R"}, {"browInnerUp", "browInnerUp_L, browInnerUp_R"}}) {
+                                        {"browDownRight", "browDown_R"}, {"browInnerUp", "browInnerUp_L, browInnerUp_R"},
+                                        {"jaw_L", "jawLeft"}}) {
     l1.expression_l1_factor = {{given, 0.5}};
     try {
       s.fitter.fit(cam.project(X), l1);

@@ -34,12 +34,16 @@ bool is_arkit_shape(const std::string& n) {
 }
 
 // The kit's spellings of what may be meant by n: an ARKit side as _L/_R (mouthSmileLeft is
-// mouthSmile_L), one ARKit name for both sides (browInnerUp is browInnerUp_L and _R).
+// mouthSmile_L), one ARKit name for both sides (browInnerUp is browInnerUp_L and _R), and a
+// direction, not a side, spelt out (jaw_L is jawLeft).
 std::vector<std::string> kit_spellings(const std::string& n) {
   std::vector<std::string> out = {n + "_L", n + "_R"};
-  for (const auto& [side, suffix] : {std::pair<const char*, const char*>{"Left", "_L"}, {"Right", "_R"}})
-    if (const size_t k = std::string(side).size(); n.size() > k && n.compare(n.size() - k, k, side) == 0)
-      out.push_back(n.substr(0, n.size() - k) + suffix);
+  for (const auto& [side, suffix] : {std::pair<std::string, std::string>{"Left", "_L"}, {"Right", "_R"}}) {
+    if (n.size() > side.size() && n.compare(n.size() - side.size(), side.size(), side) == 0)
+      out.push_back(n.substr(0, n.size() - side.size()) + suffix);
+    if (n.size() > suffix.size() && n.compare(n.size() - suffix.size(), suffix.size(), suffix) == 0)
+      out.push_back(n.substr(0, n.size() - suffix.size()) + side);
+  }
   return out;
 }
 
