@@ -101,9 +101,65 @@ TEST_F(StudioTest, ReleasingAPinKeepsTheFaceTheUserDrew) {
   EXPECT_EQ(placed_points(s), std::vector<int>{brow});
   ASSERT_TRUE(undo(s));
   EXPECT_EQ(s.doc.pinned, std::vector<int>{brow});
+  ASSERT_TRUE(redo(s));  // released again, where it was
+  EXPECT_EQ(placed_points(s), std::vector<int>{brow});
+  // A session keeps it: reopened, the same face.
+  save_session(s, s.session_path);
+  const Document saved = s.doc;
+  init_state(s, *s.db, *s.kit);
+  open_session(s, s.session_path);
+  EXPECT_EQ(s.doc, saved);
+  EXPECT_LT((s.status.match.expression - pinned_weights).cwiseAbs().maxCoeff(), 1e-9) << "reopened, another face";
+  for (const auto& [field, value] : std::vector<std::pair<std::string, nlohmann::json>>{
+           {"released[0]", nlohmann::json::array({{brow, 0.1}})}, {"9999", nlohmann::json::array({{9999, 0.1, 0.2}})}}) {
+    nlohmann::json j = session_json(s);
+    j["released"] = value;
+    const std::string bad = (fs::temp_directory_path() / "mien_studio_bad_released.json").string();
+    write_file_atomic(bad, j.dump());
+    try {
+      open_session(s, bad);
+      ADD_FAILURE() << "a bad released entry must be refused";
+    } catch (const InvalidInput& e) {
+      EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("mien_studio_bad_released.json"), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_EQ(s.doc, saved) << "a refused session leaves the document as it was";
+  s.selection.clear();
+  ui.frame(s);
   // Reset forgets it.
   ui.click(s, s.widgets.at("portrait/reset"));
   EXPECT_TRUE(placed_points(s).empty());
+}
+
+// A corner dragged past the panel's edge (into the 3D view) landed off the paper, out of reach:
+// only undo brought it back. It stops at the edge, and the drag still moves it that far.
+TEST_F(StudioTest, APointDraggedPastThePaperStopsAtItsEdge) {
+  const Rect c = s.widgets.at("portrait/canvas");
+  for (bool symmetric : {false, true}) {
+    Toggles t = s.doc.toggles;
+    t.symmetric = symmetric;
+    set_toggles(s, t);
+    const int corner = point_named(*s.db, "lip_outer_corner_left");
+    const Eigen::Vector2d p = point_on_screen(s, corner);
+    ui.drag_point(s, corner, c.x + c.w + 400 - p.x(), 30, 8);  // far right, a little down
+    const Eigen::Vector2d q = point_on_screen(s, corner);
+    EXPECT_LE(q.x(), c.x + c.w - 5.9) << "symmetric " << symmetric << ": on the paper";
+    EXPECT_NEAR(q.y(), p.y() + 30, 1e-6) << "the other direction is the drag's";
+    if (!symmetric) {
+      EXPECT_GT(q.x(), c.x + c.w - 6.1) << "as far as the paper goes";
+    } else {  // the mirror corner moves left as far: whichever reaches its edge first stops both
+      const Eigen::Vector2d m = point_on_screen(s, point_named(*s.db, "lip_outer_corner_right"));
+      EXPECT_GE(m.x(), c.x + 5.9);
+      EXPECT_TRUE(q.x() > c.x + c.w - 6.1 || m.x() < c.x + 6.1) << q.x() << " " << m.x();
+    }
+    // Inside the paper a drag is the mouse's, to the pixel.
+    ui.click(s, s.widgets.at("portrait/reset"));
+    const Eigen::Vector2d p2 = point_on_screen(s, corner);
+    ui.drag_point(s, corner, 20, -15);
+    EXPECT_LT((point_on_screen(s, corner) - (p2 + Eigen::Vector2d(20, -15))).norm(), 1e-6);
+    ui.click(s, s.widgets.at("portrait/reset"));
+  }
 }
 
 TEST_F(StudioTest, PinsRoundTripThroughSessions) {
