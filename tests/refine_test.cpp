@@ -2,6 +2,7 @@
 #include "default_data.h"
 
 #include <Eigen/Eigenvalues>
+#include <limits>
 #include "mien/core/errors.h"
 #include "mien/database/database.h"
 #include "mien/eval/eval.h"
@@ -170,6 +171,29 @@ TEST(RefineTest, ALidDraggedOntoTheLowerLidClosesThatEye) {
     const Match f = loose.solve(q, lid);
     EXPECT_LT(w_of(db, f, "eyeBlink" + L), w_of(db, m, "eyeBlink" + L)) << side;
   }
+}
+
+// The points' fit weights come from the command line (mien probes --placed-weight, --stale-weight,
+// --predicted-weight): a negative or non-finite one is refused, naming it, not solved with (a NaN
+// gave NaN weights, a negative one an indefinite fit).
+TEST(RefineTest, BadPointWeightsAreRefusedNamingThem) {
+  MIEN_REQUIRE_DATA();
+  const Database& db = db_without_apfel();
+  for (const char* name : {"placed_weight", "stale_weight", "predicted_weight"})
+    for (const double bad : {-0.5, std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity()}) {
+      RefineOptions o;
+      (std::string(name) == "placed_weight" ? o.placed_weight : std::string(name) == "stale_weight" ? o.stale_weight
+                                                                                                     : o.predicted_weight) = bad;
+      try {
+        const RefineSolver s(db, default_kit(), o);
+        ADD_FAILURE() << name << " = " << bad << " was taken";
+      } catch (const InvalidInput& e) {
+        EXPECT_NE(std::string(e.what()).find(name), std::string::npos) << e.what();
+      }
+    }
+  RefineOptions zero;
+  zero.stale_weight = zero.predicted_weight = 0;  // 0: those points do not count, a valid choice
+  EXPECT_NO_THROW(RefineSolver(db, default_kit(), zero));
 }
 
 TEST(RefineTest, PlainQueriesAreUnchangedByTheEditOptions) {

@@ -77,6 +77,11 @@ RefineSolver::RefineSolver(const Database& db, const FaceKit& kit, RefineOptions
     : db_(db), opt_(opt), group_knn_(db.frames.portraits) {
   if (db.weight_names != kit.expression_names())
     throw InvalidInput("refine: the database was built with a different face kit");
+  // The points' fit weights (mien probes takes them from the command line): a negative one makes
+  // the fit's matrix indefinite and a NaN poisons every weight, with no error.
+  for (const auto& [name, v] : {std::pair<const char*, double>{"placed_weight", opt_.placed_weight},
+                                {"stale_weight", opt_.stale_weight}, {"predicted_weight", opt_.predicted_weight}})
+    if (!(v >= 0) || !std::isfinite(v)) throw InvalidInput(std::string("refine: ") + name + " must be finite and >= 0, not " + std::to_string(v));
   const Layout& P = db.portrait_layout;
   const Eigen::MatrixXd B3 = kit.expression_basis(P.vertices());
   Bp_.resize(2 * P.size(), B3.cols());
