@@ -241,7 +241,8 @@ TEST(PhotoTest, ExactLandmarksGiveBackPoseAndWeights) {
   // An ARKit shape this kit spells its own way is a slip too (it was lost silently): named, with
   // the kit's spelling.
   for (const auto& [given, kit_name] : {std::pair<std::string, std::string>{"mouthSmileLeft", "mouthSmile_L"},
-                                        {"browDownRight", "browDown_R"}, {"browInnerUp", "browInnerUp_L, browInnerUp_R"}}) {
+                                        {"browDownRight", "browDown_R"}, {"browInnerUp", "browInnerUp_L, browInnerUp_R"},
+                                        {"jaw_L", "jawLeft"}}) {
     l1.expression_l1_factor = {{given, 0.5}};
     try {
       s.fitter.fit(cam.project(X), l1);
@@ -974,7 +975,8 @@ TEST(PhotoTest, GlassesStrongExpressionsRollAndSmallFaces) {
       {"small (÷3), smile", smile, false, 0, 3},
       {"small (÷4), jaw open", {{"jawOpen", 0.5}}, false, 0, 4},
       {"small (÷3), glasses, smile", smile, true, 0, 3},
-      {"small (÷4), glasses, smile", smile, true, 0, 4, false},
+      {"small (÷4), smile", smile, false, 0, 4},  // a face under dlib's smallest box (LandmarkDetector)
+      {"small (÷4), glasses, smile", smile, true, 0, 4},
   };
   for (const Case& c : cases) {
     const Eigen::VectorXd w = weights_of(s.kit, c.w);
