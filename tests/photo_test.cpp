@@ -977,6 +977,7 @@ TEST(PhotoTest, GlassesStrongExpressionsRollAndSmallFaces) {
       {"small (÷3), glasses, smile", smile, true, 0, 3},
       {"small (÷4), smile", smile, false, 0, 4},  // a face under dlib's smallest box (LandmarkDetector)
       {"small (÷4), glasses, smile", smile, true, 0, 4},
+      {"small (÷4), rolled 25°, smile", smile, false, 25, 4},  // found again upright, in its own box
   };
   for (const Case& c : cases) {
     const Eigen::VectorXd w = weights_of(s.kit, c.w);

@@ -88,74 +88,6 @@ FaceLandmarks shape_to_landmarks(const dlib::full_object_detection& d) {
   out.box = Eigen::AlignedBox2d(Eigen::Vector2d(r.left(), r.top()), Eigen::Vector2d(r.right(), r.bottom()));
   return out;
 }
-// dlib's shape predictor starts from an upright mean face in the box and does not turn far
-// from it: on a head rolled 30° its chin and lips land beside the truth (6 px on a 512-px
-// render), which the fit reads as jawRight / jawLeft. From this roll of the eye line on, the
-// face is turned upright about its landmarks' centre and the predictor run again there; the two
-// answers are blended (smoothly) up to kUprightDeg[1], where the upright one is taken alone, so
-// the landmarks do not jump with the roll (a photo and its mirror image agree).
-constexpr double kUprightDeg[2] = {10, 20};
-// A detection confidence (dlib's HOG score, 0 at its threshold) from which the face found as
-// given is not questioned, and the margin by which a turned face must outscore a weaker one.
-// Measured on the 35 real faces here (docs/PHOTO.md, Session 10): upright they score 0.16–3.12
-// (two under 0.5: terminator_crop 0.16, sean_guru2_crop 0.33); the false faces dlib finds in
-// them turned score 0.01–0.21 (five franck frames upside down), and 1.12 in one group photo.
-constexpr double kSureFace = 0.5, kTurnMargin = 0.3;
-
-// Returns the landmarks `first` found on `grey` in `rect`, or, when their eye line (36 → 45) is
-// rolled past kUprightDeg[0], those found on the face turned upright (a crop around it, turned
-// about the landmarks' centre, bilinear; the face box found again there by `detector`), turned
-// back into the image (blended, above). No face found upright: `first`.
-FaceLandmarks upright_landmarks(dlib::frontal_face_detector& detector, const dlib::shape_predictor& predictor,
-                                const dlib::array2d<unsigned char>& grey, const dlib::rectangle& rect, FaceLandmarks first) {
-  const Eigen::Vector2d eyes = (first.points.row(45) - first.points.row(36)).transpose();
-  const double a = std::atan2(eyes.y(), eyes.x());
-  const double t = std::clamp((std::abs(a) * 180 / M_PI - kUprightDeg[0]) / (kUprightDeg[1] - kUprightDeg[0]), 0.0, 1.0);
-  if (!(t > 0)) return first;
-  const Eigen::Vector2d c = first.points.colwise().mean().transpose();
-  const Eigen::Rotation2Dd turn(a);  // upright → image, about c
-  const double half = 0.5 * std::max(rect.width(), rect.height());
-  const long n = static_cast<long>(std::ceil(4 * half)) | 1;  // the crop: n×n, c at its centre
-  const Eigen::Vector2d origin = c - Eigen::Vector2d::Constant((n - 1) / 2.0);
-  const long nr = grey.nr(), nc = grey.nc();
-  dlib::array2d<unsigned char> up(n, n);
-  for (long y = 0; y < n; ++y)
-    for (long x = 0; x < n; ++x) {
-      const Eigen::Vector2d q = turn * (origin + Eigen::Vector2d(x, y) - c) + c;
-      const double qx = std::clamp(q.x(), 0.0, nc - 1.0), qy = std::clamp(q.y(), 0.0, nr - 1.0);
-      const long ix = static_cast<long>(qx), iy = static_cast<long>(qy);
-      const long jx = std::min(ix + 1, nc - 1), jy = std::min(iy + 1, nr - 1);
-      const double fx = qx - ix, fy = qy - iy;
-      const double v = (1 - fx) * (1 - fy) * grey[iy][ix] + fx * (1 - fy) * grey[iy][jx] + (1 - fx) * fy * grey[jy][ix] +
-                       fx * fy * grey[jy][jx];
-      up[y][x] = static_cast<unsigned char>(std::lround(std::clamp(v, 0.0, 255.0)));
-    }
-  // The box: the detector's on the upright crop (nearest the centre). None there: the first
-  // landmarks stand (the old box turned upright was tried: a photo and its mirror image then
-  // disagreed by 3–4° of roll).
-  const Eigen::Vector2d b = turn.inverse() * (Eigen::Vector2d(0.5 * (rect.left() + rect.right()), 0.5 * (rect.top() + rect.bottom())) - c) + c - origin;
-  dlib::rectangle box(std::lround(b.x() - 0.5 * rect.width()), std::lround(b.y() - 0.5 * rect.height()),
-                      std::lround(b.x() + 0.5 * rect.width()), std::lround(b.y() + 0.5 * rect.height()));
-  double best = 1e300;
-  // Found on a copy of the crop area-averaged to at most 480 px across (the face half of it,
-  // over the HOG window's 80 px): a rolled face costs one small scan more, not a large one.
-  const int f = std::max(1, static_cast<int>(std::ceil(n / 480.0)));
-  std::vector<dlib::rectangle> found = f == 1 ? detector(up, 0) : detector(downscale(up, f), 0);
-  for (dlib::rectangle& r : found) r = dlib::rectangle(r.left() * f, r.top() * f, (r.right() + 1) * f - 1, (r.bottom() + 1) * f - 1);
-  for (const dlib::rectangle& r : found) {
-    const double d = (Eigen::Vector2d(0.5 * (r.left() + r.right()), 0.5 * (r.top() + r.bottom())) - b).norm();
-    if (d < half && d < best) best = d, box = r;
-  }
-  if (best == 1e300) return first;
-  FaceLandmarks out = shape_to_landmarks(predictor(up, box));
-  const double blend = t * t * (3 - 2 * t);
-  for (int i = 0; i < 68; ++i)
-    out.points.row(i) = (1 - blend) * first.points.row(i) +
-                        blend * (turn * (out.points.row(i).transpose() + origin - c) + c).transpose();
-  out.box = first.box;
-  return out;
-}
-
 // dlib's HOG window is 80 px and its smallest box about 72 px across (of the image it scans): a
 // smaller face is still found, but in a box of that size, too large for it, and the predictor,
 // starting from a mean face that large, misplaces the jaw and mouth by 10–15 px (a 128-px render
@@ -224,6 +156,78 @@ std::optional<FaceLandmarks> small_face_landmarks(dlib::frontal_face_detector& d
   out.box = Eigen::AlignedBox2d(back(out.box.min()), back(out.box.max()));
   return out;
 }
+
+// dlib's shape predictor starts from an upright mean face in the box and does not turn far
+// from it: on a head rolled 30° its chin and lips land beside the truth (6 px on a 512-px
+// render), which the fit reads as jawRight / jawLeft. From this roll of the eye line on, the
+// face is turned upright about its landmarks' centre and the predictor run again there; the two
+// answers are blended (smoothly) up to kUprightDeg[1], where the upright one is taken alone, so
+// the landmarks do not jump with the roll (a photo and its mirror image agree).
+constexpr double kUprightDeg[2] = {10, 20};
+// A detection confidence (dlib's HOG score, 0 at its threshold) from which the face found as
+// given is not questioned, and the margin by which a turned face must outscore a weaker one.
+// Measured on the 35 real faces here (docs/PHOTO.md, Session 10): upright they score 0.16–3.12
+// (two under 0.5: terminator_crop 0.16, sean_guru2_crop 0.33); the false faces dlib finds in
+// them turned score 0.01–0.21 (five franck frames upside down), and 1.12 in one group photo.
+constexpr double kSureFace = 0.5, kTurnMargin = 0.3;
+
+// Returns the landmarks `first` found on `grey` in `rect`, or, when their eye line (36 → 45) is
+// rolled past kUprightDeg[0], those found on the face turned upright (a crop around it, turned
+// about the landmarks' centre, bilinear; the face box found again there by `detector`), turned
+// back into the image (blended, above). No face found upright: `first`.
+FaceLandmarks upright_landmarks(dlib::frontal_face_detector& detector, const dlib::shape_predictor& predictor,
+                                const dlib::array2d<unsigned char>& grey, const dlib::rectangle& rect, FaceLandmarks first) {
+  const Eigen::Vector2d eyes = (first.points.row(45) - first.points.row(36)).transpose();
+  const double a = std::atan2(eyes.y(), eyes.x());
+  const double t = std::clamp((std::abs(a) * 180 / M_PI - kUprightDeg[0]) / (kUprightDeg[1] - kUprightDeg[0]), 0.0, 1.0);
+  if (!(t > 0)) return first;
+  const Eigen::Vector2d c = first.points.colwise().mean().transpose();
+  const Eigen::Rotation2Dd turn(a);  // upright → image, about c
+  const double half = 0.5 * std::max(rect.width(), rect.height());
+  const long n = static_cast<long>(std::ceil(4 * half)) | 1;  // the crop: n×n, c at its centre
+  const Eigen::Vector2d origin = c - Eigen::Vector2d::Constant((n - 1) / 2.0);
+  const long nr = grey.nr(), nc = grey.nc();
+  dlib::array2d<unsigned char> up(n, n);
+  for (long y = 0; y < n; ++y)
+    for (long x = 0; x < n; ++x) {
+      const Eigen::Vector2d q = turn * (origin + Eigen::Vector2d(x, y) - c) + c;
+      const double qx = std::clamp(q.x(), 0.0, nc - 1.0), qy = std::clamp(q.y(), 0.0, nr - 1.0);
+      const long ix = static_cast<long>(qx), iy = static_cast<long>(qy);
+      const long jx = std::min(ix + 1, nc - 1), jy = std::min(iy + 1, nr - 1);
+      const double fx = qx - ix, fy = qy - iy;
+      const double v = (1 - fx) * (1 - fy) * grey[iy][ix] + fx * (1 - fy) * grey[iy][jx] + (1 - fx) * fy * grey[jy][ix] +
+                       fx * fy * grey[jy][jx];
+      up[y][x] = static_cast<unsigned char>(std::lround(std::clamp(v, 0.0, 255.0)));
+    }
+  // The box: the detector's on the upright crop (nearest the centre). None there: the first
+  // landmarks stand (the old box turned upright was tried: a photo and its mirror image then
+  // disagreed by 3–4° of roll).
+  const Eigen::Vector2d b = turn.inverse() * (Eigen::Vector2d(0.5 * (rect.left() + rect.right()), 0.5 * (rect.top() + rect.bottom())) - c) + c - origin;
+  dlib::rectangle box(std::lround(b.x() - 0.5 * rect.width()), std::lround(b.y() - 0.5 * rect.height()),
+                      std::lround(b.x() + 0.5 * rect.width()), std::lround(b.y() + 0.5 * rect.height()));
+  double best = 1e300;
+  // Found on a copy of the crop area-averaged to at most 480 px across (the face half of it,
+  // over the HOG window's 80 px): a rolled face costs one small scan more, not a large one.
+  const int f = std::max(1, static_cast<int>(std::ceil(n / 480.0)));
+  std::vector<dlib::rectangle> found = f == 1 ? detector(up, 0) : detector(downscale(up, f), 0);
+  for (dlib::rectangle& r : found) r = dlib::rectangle(r.left() * f, r.top() * f, (r.right() + 1) * f - 1, (r.bottom() + 1) * f - 1);
+  for (const dlib::rectangle& r : found) {
+    const double d = (Eigen::Vector2d(0.5 * (r.left() + r.right()), 0.5 * (r.top() + r.bottom())) - b).norm();
+    if (d < half && d < best) best = d, box = r;
+  }
+  if (best == 1e300) return first;
+  // A small face is found in too large a box upright as well (small_face_landmarks).
+  std::optional<FaceLandmarks> small_face;
+  if (std::max(box.width(), box.height()) < kSmallBox * f) small_face = small_face_landmarks(detector, predictor, up, box, f);
+  FaceLandmarks out = small_face ? *small_face : shape_to_landmarks(predictor(up, box));
+  const double blend = t * t * (3 - 2 * t);
+  for (int i = 0; i < 68; ++i)
+    out.points.row(i) = (1 - blend) * first.points.row(i) +
+                        blend * (turn * (out.points.row(i).transpose() + origin - c) + c).transpose();
+  out.box = first.box;
+  return out;
+}
+
 }  // namespace
 
 std::string find_landmark_model() {
