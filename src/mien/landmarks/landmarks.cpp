@@ -91,10 +91,10 @@ FaceLandmarks shape_to_landmarks(const dlib::full_object_detection& d) {
 // dlib's HOG window is 80 px and its smallest box about 72 px across (of the image it scans): a
 // smaller face is still found, but in a box of that size, too large for it, and the predictor,
 // starting from a mean face that large, misplaces the jaw and mouth by 10–15 px (a 128-px render
-// whose face is a 52-px box: docs/PHOTO.md, Session 11, second round). A box under kSmallBox is
-// (only the smallest boxes are: a larger one has a level below it that fits the face better)
-// found again at twice the scan's resolution around it, and taken when it is under kSmallerBox of
-// the first: the face was smaller than the box. One about as large is left alone: dlib's boxes
+// whose face is a 52-px box: docs/PHOTO.md, Session 11, second round). A box under kSmallBox (the
+// smallest only: a larger one has a pyramid level below it that fits a smaller face) is found
+// again at twice the scan's resolution around it, and taken when under kSmallerBox of the first:
+// the face was smaller than the box. One about as large is left alone: dlib's boxes
 // come in steps of its pyramid's 6/5 and a grid of 8 of its levels' pixels, and a box moved by
 // that alone moves the points by a pixel or two and no nearer the truth (on the real photos at
 // 1920 px, sample1's jawLeft 0.17 → 0.37, its mirror image's reading 4× further off).
@@ -103,9 +103,9 @@ constexpr double kSmallBox = 80, kSmallerBox = 0.85;
 // Returns the landmarks of the face in `rect` (pixels of `grey`, found on a scan `f` times coarser)
 // with its box found again on a crop three boxes wide around it at twice the scan's resolution
 // (`grey` upsampled at f = 1; for f ≥ 3 area-averaged by ⌊f / 2⌋, then bilinear: the crop stays
-// under 3 × 2 × kSmallBox px, one small scan; two boxes wide
-// read the 128-px glasses render at 0.76 mm, not 0.50, and moved a real photo, sample6); the predictor runs on the crop, its points mapped
-// back to `grey`. No face found there near the box's centre, or none under kSmallerBox of
+// under 3 × 2 × kSmallBox px, one small scan; two boxes wide read the 128-px glasses render at
+// 0.76 mm, not 0.50, and moved a real photo, sample6); the predictor runs on the crop, its points
+// mapped back to `grey`. No face found there near the box's centre, or none under kSmallerBox of
 // `rect`: nothing.
 std::optional<FaceLandmarks> small_face_landmarks(dlib::frontal_face_detector& detector, const dlib::shape_predictor& predictor,
                                                   const dlib::array2d<unsigned char>& grey, const dlib::rectangle& rect, int f) {
