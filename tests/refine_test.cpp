@@ -2,6 +2,7 @@
 #include "default_data.h"
 
 #include <Eigen/Eigenvalues>
+#include <functional>
 #include <limits>
 #include "mien/core/errors.h"
 #include "mien/database/database.h"
@@ -194,6 +195,33 @@ TEST(RefineTest, BadPointWeightsAreRefusedNamingThem) {
   RefineOptions zero;
   zero.stale_weight = zero.predicted_weight = 0;  // 0: those points do not count, a valid choice
   EXPECT_NO_THROW(RefineSolver(db, default_kit(), zero));
+  // The edit terms too: a negative penalty would reward, a zero placed_prior loses definiteness.
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const std::vector<std::pair<std::string, std::function<void(RefineOptions&)>>> bad_terms = {
+      {"prior_weight", [](RefineOptions& o) { o.prior_weight = -1; }},
+      {"ridge", [&](RefineOptions& o) { o.ridge = nan; }},
+      {"reach_gain", [](RefineOptions& o) { o.reach_gain = -4; }},
+      {"gaze_conjugate", [&](RefineOptions& o) { o.gaze_conjugate = nan; }},
+      {"antagonist_weight", [](RefineOptions& o) { o.antagonist_weight = -3; }},
+      {"placed_prior", [](RefineOptions& o) { o.placed_prior = 0; }},
+      {"placed_prior", [&](RefineOptions& o) { o.placed_prior = nan; }},
+      {"reach_floor", [](RefineOptions& o) { o.reach_floor = 1; }},
+      {"reach_floor", [](RefineOptions& o) { o.reach_floor = -0.1; }},
+  };
+  for (const auto& [name, set] : bad_terms) {
+    RefineOptions o;
+    set(o);
+    try {
+      const RefineSolver s(db, default_kit(), o);
+      ADD_FAILURE() << name << " out of range was taken";
+    } catch (const InvalidInput& e) {
+      EXPECT_NE(std::string(e.what()).find(name), std::string::npos) << e.what();
+    }
+  }
+  RefineOptions edge;
+  edge.antagonist_weight = edge.gaze_conjugate = edge.reach_gain = 0;  // 0: the term off, a valid choice
+  edge.placed_prior = 1;
+  EXPECT_NO_THROW(RefineSolver(db, default_kit(), edge));
 }
 
 TEST(RefineTest, PlainQueriesAreUnchangedByTheEditOptions) {

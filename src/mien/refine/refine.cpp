@@ -79,9 +79,18 @@ RefineSolver::RefineSolver(const Database& db, const FaceKit& kit, RefineOptions
     throw InvalidInput("refine: the database was built with a different face kit");
   // The points' fit weights (mien probes takes them from the command line): a negative one makes
   // the fit's matrix indefinite and a NaN poisons every weight, with no error.
+  // The other edit terms likewise: a negative penalty rewards what it should cost, and a zero
+  // placed_prior scales a weight's prior precision to nothing (the fit loses its definiteness).
   for (const auto& [name, v] : {std::pair<const char*, double>{"placed_weight", opt_.placed_weight},
-                                {"stale_weight", opt_.stale_weight}, {"predicted_weight", opt_.predicted_weight}})
+                                {"stale_weight", opt_.stale_weight}, {"predicted_weight", opt_.predicted_weight},
+                                {"prior_weight", opt_.prior_weight}, {"ridge", opt_.ridge},
+                                {"reach_gain", opt_.reach_gain}, {"gaze_conjugate", opt_.gaze_conjugate},
+                                {"antagonist_weight", opt_.antagonist_weight}})
     if (!(v >= 0) || !std::isfinite(v)) throw InvalidInput(std::string("refine: ") + name + " must be finite and >= 0, not " + std::to_string(v));
+  if (!(opt_.placed_prior > 0) || !std::isfinite(opt_.placed_prior))
+    throw InvalidInput("refine: placed_prior must be finite and > 0, not " + std::to_string(opt_.placed_prior));
+  if (!(opt_.reach_floor >= 0 && opt_.reach_floor < 1))
+    throw InvalidInput("refine: reach_floor must be in [0, 1), not " + std::to_string(opt_.reach_floor));
   const Layout& P = db.portrait_layout;
   const Eigen::MatrixXd B3 = kit.expression_basis(P.vertices());
   Bp_.resize(2 * P.size(), B3.cols());
