@@ -420,6 +420,40 @@ TEST(RefineTest, WithBothEyesPlacedOrPredictedTheMouthDoesNotMoveTheGaze) {
   EXPECT_LT(worst, 0.05);
 }
 
+namespace {
+
+// The box QP's objective with its antagonist term, ½wᵀHw − gᵀw + ρ Σ w_a w_b (minimise_box_qp's).
+double box_qp_objective(const Eigen::MatrixXd& H, const Eigen::VectorXd& g,
+                        const std::vector<std::pair<int, int>>& pairs, double rho, const Eigen::VectorXd& w) {
+  double s = 0.5 * w.dot(H * w) - g.dot(w);
+  for (auto [a, b] : pairs) s += rho * w(a) * w(b);
+  return s;
+}
+
+// The lowest objective over a G-point grid per weight on the unit box (brute force).
+double box_qp_grid_minimum(const Eigen::MatrixXd& H, const Eigen::VectorXd& g,
+                           const std::vector<std::pair<int, int>>& pairs, double rho, int G) {
+  const int E = static_cast<int>(H.rows());
+  double grid = 1e300;
+  Eigen::VectorXd v(E);
+  for (int k = 0; k < std::pow(G, E); ++k) {
+    for (int c = 0, m = k; c < E; ++c, m /= G) v(c) = (m % G) / double(G - 1);
+    grid = std::min(grid, box_qp_objective(H, g, pairs, rho, v));
+  }
+  return grid;
+}
+
+// minimise_box_qp with the weights numbered backwards, its answer numbered back.
+Eigen::VectorXd box_qp_reversed(const Eigen::MatrixXd& H, const Eigen::VectorXd& g, const Eigen::VectorXd& start,
+                                const std::vector<std::pair<int, int>>& pairs, double rho) {
+  const int E = static_cast<int>(H.rows());
+  std::vector<std::pair<int, int>> pr;
+  for (auto [a, b] : pairs) pr.emplace_back(E - 1 - b, E - 1 - a);
+  return minimise_box_qp(H.reverse(), g.reverse(), start.reverse(), pr, rho).reverse();
+}
+
+}  // namespace
+
 // The antagonist term ρ·w_a·w_b makes an edit's QP non-convex, and the solver's 60 sweeps stop short
 // of the minimum on an ill-conditioned H: its answer depended on the weights' order (docs/ACCURACY.md,
 // probes' ninth round). minimise_box_qp is checked against a brute-force grid over the box (the
@@ -442,28 +476,15 @@ TEST(RefineTest, BoxQpFindsTheGlobalMinimumWhateverTheWeightsOrder) {
     for (int c = 0; c < E; ++c) g(c) = H.row(c).sum() * u01(rng);  // minima inside and on the box
     double rho = 0;
     for (auto [a, b] : pairs) rho = std::max(rho, 2 * std::sqrt(H(a, a) * H(b, b)) + std::abs(H(a, b)));
-    auto f = [&](const Eigen::VectorXd& w) {
-      double s = 0.5 * w.dot(H * w) - g.dot(w);
-      for (auto [a, b] : pairs) s += rho * w(a) * w(b);
-      return s;
-    };
+    auto f = [&](const Eigen::VectorXd& w) { return box_qp_objective(H, g, pairs, rho, w); };
     const Eigen::VectorXd start = Eigen::VectorXd::Constant(E, 0.5);
     const Eigen::VectorXd w = minimise_box_qp(H, g, start, pairs, rho);
     ASSERT_GE(w.minCoeff(), 0.0);
     ASSERT_LE(w.maxCoeff(), 1.0);
-    double grid = 1e300;
-    Eigen::VectorXd v(E);
-    for (int k = 0; k < std::pow(G, E); ++k) {
-      for (int c = 0, m = k; c < E; ++c, m /= G) v(c) = (m % G) / double(G - 1);
-      grid = std::min(grid, f(v));
-    }
+    const double grid = box_qp_grid_minimum(H, g, pairs, rho, G);
     EXPECT_LE(f(w), grid + 1e-9) << "trial " << trial;
     // Renumbered weights (reversed): the same minimum.
-    Eigen::MatrixXd Hr = H.reverse();
-    const Eigen::VectorXd gr = g.reverse(), sr = start.reverse();
-    std::vector<std::pair<int, int>> pr;
-    for (auto [a, b] : pairs) pr.emplace_back(E - 1 - b, E - 1 - a);
-    const Eigen::VectorXd wr = minimise_box_qp(Hr, gr, sr, pr, rho).reverse();
+    const Eigen::VectorXd wr = box_qp_reversed(H, g, start, pairs, rho);
     EXPECT_LT((wr - w).cwiseAbs().maxCoeff(), 1e-6) << "trial " << trial;
     // Coordinate descent from the start, to convergence.
     Eigen::MatrixXd Hf = H;
@@ -567,25 +588,12 @@ TEST(RefineTest, BoxQpLetsAntagonistsCoActivateWhereTheFitWantsThem) {
     ws(4) = 0;
     // ∇ = Hr·w − g vanishes at w* except on weight 4, where it is 0.5 > 0 at its lower bound.
     const Eigen::VectorXd g = Hr * ws - 0.5 * Eigen::VectorXd::Unit(E, 4);
-    auto f = [&](const Eigen::VectorXd& w) {
-      double s = 0.5 * w.dot(H * w) - g.dot(w);
-      for (auto [a, b] : pairs) s += rho * w(a) * w(b);
-      return s;
-    };
     const Eigen::VectorXd start = Eigen::VectorXd::Constant(E, 0.5);
     const Eigen::VectorXd w = minimise_box_qp(H, g, start, pairs, rho);
     EXPECT_LT((w - ws).cwiseAbs().maxCoeff(), 1e-6) << "trial " << trial << ": " << w.transpose() << " vs " << ws.transpose();
     for (auto [a, b] : pairs) EXPECT_GT(std::min(w(a), w(b)), 0.2) << "trial " << trial << ": the pair co-activates";
-    double grid = 1e300;
-    Eigen::VectorXd v(E);
-    for (int k = 0; k < std::pow(G, E); ++k) {
-      for (int c = 0, m = k; c < E; ++c, m /= G) v(c) = (m % G) / double(G - 1);
-      grid = std::min(grid, f(v));
-    }
-    EXPECT_LE(f(w), grid + 1e-9) << "trial " << trial;
-    std::vector<std::pair<int, int>> pr;
-    for (auto [a, b] : pairs) pr.emplace_back(E - 1 - b, E - 1 - a);
-    const Eigen::VectorXd wr = minimise_box_qp(H.reverse(), g.reverse(), start.reverse(), pr, rho).reverse();
+    EXPECT_LE(box_qp_objective(H, g, pairs, rho, w), box_qp_grid_minimum(H, g, pairs, rho, G) + 1e-9) << "trial " << trial;
+    const Eigen::VectorXd wr = box_qp_reversed(H, g, start, pairs, rho);
     EXPECT_LT((wr - w).cwiseAbs().maxCoeff(), 1e-6) << "trial " << trial;
   }
 }
