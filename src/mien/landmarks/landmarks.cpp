@@ -81,6 +81,11 @@ dlib::rectangle mapped(const dlib::rectangle& r, Map map) {
                          std::lround(std::max(a.x(), b.x())), std::lround(std::max(a.y(), b.y())));
 }
 
+// A box in pixels as dlib's rectangle, its corners rounded.
+dlib::rectangle rounded_rect(const Eigen::AlignedBox2d& b) {
+  return dlib::rectangle(std::lround(b.min().x()), std::lround(b.min().y()), std::lround(b.max().x()), std::lround(b.max().y()));
+}
+
 FaceLandmarks shape_to_landmarks(const dlib::full_object_detection& d) {
   FaceLandmarks out;
   for (int i = 0; i < 68; ++i) out.points.row(i) << d.part(i).x(), d.part(i).y();
@@ -157,6 +162,16 @@ std::optional<FaceLandmarks> small_face_landmarks(dlib::frontal_face_detector& d
   return out;
 }
 
+// The landmarks of the face in `box` (pixels of `grey`, scanned `f` times coarser): a box under
+// kSmallBox of the scan is found again (small_face_landmarks) when that finds a smaller one; else
+// the predictor's in the box. Its `box` is the one the points were read in.
+FaceLandmarks read_face_in_box(dlib::frontal_face_detector& detector, const dlib::shape_predictor& predictor,
+                               const dlib::array2d<unsigned char>& grey, const dlib::rectangle& box, int f) {
+  if (std::max(box.width(), box.height()) < kSmallBox * f)
+    if (std::optional<FaceLandmarks> small = small_face_landmarks(detector, predictor, grey, box, f)) return *small;
+  return shape_to_landmarks(predictor(grey, box));
+}
+
 // dlib's shape predictor starts from an upright mean face in the box and does not turn far
 // from it: on a head rolled 30° its chin and lips land beside the truth (6 px on a 512-px
 // render), which the fit reads as jawRight / jawLeft. From this roll of the eye line on, the
@@ -217,9 +232,7 @@ FaceLandmarks upright_landmarks(dlib::frontal_face_detector& detector, const dli
   }
   if (best == 1e300) return first;
   // A small face is found in too large a box upright as well (small_face_landmarks).
-  std::optional<FaceLandmarks> small_face;
-  if (std::max(box.width(), box.height()) < kSmallBox * f) small_face = small_face_landmarks(detector, predictor, up, box, f);
-  FaceLandmarks out = small_face ? *small_face : shape_to_landmarks(predictor(up, box));
+  FaceLandmarks out = read_face_in_box(detector, predictor, up, box, f);
   const double blend = t * t * (3 - 2 * t);
   for (int i = 0; i < 68; ++i)
     out.points.row(i) = (1 - blend) * first.points.row(i) +
@@ -335,14 +348,8 @@ std::optional<FaceLandmarks> LandmarkDetector::detect(const RgbImage& image, dou
   dlib::array2d<unsigned char> grey_turned;
   if (turn) grey_turned = turned(grey, turn);
   const dlib::array2d<unsigned char>& g = turn ? grey_turned : grey;
-  dlib::rectangle rect = *largest;
-  std::optional<FaceLandmarks> small_face;
-  if (std::max(rect.width(), rect.height()) < kSmallBox * f) small_face = small_face_landmarks(impl_->detector, impl_->predictor, g, rect, f);
-  if (small_face)
-    rect = dlib::rectangle(std::lround(small_face->box.min().x()), std::lround(small_face->box.min().y()),
-                           std::lround(small_face->box.max().x()), std::lround(small_face->box.max().y()));
-  FaceLandmarks out = upright_landmarks(impl_->detector, impl_->predictor, g, rect,
-                                        small_face ? *small_face : shape_to_landmarks(impl_->predictor(g, rect)));
+  const FaceLandmarks in_box = read_face_in_box(impl_->detector, impl_->predictor, g, *largest, f);
+  FaceLandmarks out = upright_landmarks(impl_->detector, impl_->predictor, g, rounded_rect(in_box.box), in_box);
   if (turn) {
     for (int i = 0; i < 68; ++i)
       out.points.row(i) = unturn_point(out.points.row(i).transpose(), turn, grey.nc(), grey.nr()).transpose();
@@ -360,8 +367,7 @@ std::optional<FaceLandmarks> LandmarkDetector::detect(const RgbImage& image, dou
 FaceLandmarks LandmarkDetector::landmarks_in_box(const RgbImage& image, const Eigen::AlignedBox2d& box) const {
   if (image.empty()) throw InvalidInput("landmarks_in_box: empty image");
   const dlib::array2d<unsigned char> grey = to_grey(image);
-  const dlib::rectangle r(std::lround(box.min().x()), std::lround(box.min().y()), std::lround(box.max().x()),
-                          std::lround(box.max().y()));
+  const dlib::rectangle r = rounded_rect(box);
   FaceLandmarks out = upright_landmarks(impl_->detector, impl_->predictor, grey, r, shape_to_landmarks(impl_->predictor(grey, r)));
   out.faces_found = 1;
   return out;
