@@ -65,6 +65,10 @@ Eigen::VectorXd convex_box_qp(const Eigen::MatrixXd& H, const Eigen::VectorXd& g
   }
   return w;
 }
+// The side of the face a neutral portrait's x (cm) lies on: +1, −1, or 0 within 1 mm of the
+// midline (split_sides: such points belong to neither side).
+int side_of(double x) { return x > 0.1 ? 1 : x < -0.1 ? -1 : 0; }
+
 }  // namespace
 
 SolverKind parse_solver(const std::string& s) {
@@ -154,11 +158,12 @@ RefineSolver::RefineSolver(const Database& db, const FaceKit& kit, RefineOptions
     if (motion_share_.col(e).sum() > 0) motion_share_.col(e) /= motion_share_.col(e).sum();
     if (influence_.col(e).maxCoeff() > 0) influence_.col(e) /= influence_.col(e).maxCoeff();
   }
-  constexpr double kMid = 0.1;  // cm: points this close to the midline belong to neither side
   for (Eigen::Index e = 0; e < E; ++e) {
     double pos = 0, neg = 0, ignored = 0;
-    for (int i = 0; i < P.size(); ++i)
-      (p0_(2 * i) > kMid ? pos : p0_(2 * i) < -kMid ? neg : ignored) += influence_(i, e) * influence_(i, e);
+    for (int i = 0; i < P.size(); ++i) {
+      const int si = side_of(p0_(2 * i));
+      (si > 0 ? pos : si < 0 ? neg : ignored) += influence_(i, e) * influence_(i, e);
+    }
     side_.push_back(pos > 3 * neg ? 1 : neg > 3 * pos ? -1 : 0);
   }
   // Local-prior groups: the layout's regions, the lips as a whole and each half of them.
@@ -295,11 +300,10 @@ Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const 
     if (opt_.split_sides) {
       // Placed points on one side only: the other side's weights become a block of their own (a
       // principal submatrix again, so Pb stays positive definite).
-      constexpr double kMid = 0.1;
       int side = 0;
       bool one = true;
       for (int i : placed) {
-        const int si = p0_(2 * i) > kMid ? 1 : p0_(2 * i) < -kMid ? -1 : 0;
+        const int si = side_of(p0_(2 * i));
         if (si != 0 && side != 0 && si != side) one = false;
         if (si != 0) side = si;
       }
