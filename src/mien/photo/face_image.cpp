@@ -60,11 +60,16 @@ Eigen::MatrixXd kit_albedo(const FaceKit& kit, const Layout& portrait, bool clea
       return std::array<long, 3>{std::lround(x * 1e4), std::lround(y * 1e4), std::lround(z * 1e4)};
     };
     for (int v = 0; v < nface; ++v) at[key(V(v, 0), V(v, 1), V(v, 2))] = v;
-    std::vector<int> sym = part;
-    for (int v = 0; v < nface; ++v) {
-      const auto m = at.find(key(-V(v, 0), V(v, 1), V(v, 2)));
-      if (m != at.end()) sym[static_cast<size_t>(v)] = std::min(part[static_cast<size_t>(v)], part[static_cast<size_t>(m->second)]);
-    }
+    std::vector<int> mirror(static_cast<size_t>(nface), -1);  // each vertex's exact mirror image, -1: none
+    for (int v = 0; v < nface; ++v)
+      if (const auto m = at.find(key(-V(v, 0), V(v, 1), V(v, 2))); m != at.end()) mirror[static_cast<size_t>(v)] = m->second;
+    // A part holds where it holds at the vertex's mirror too.
+    auto symmetric = [&](const std::vector<int>& k, int v) {
+      const int m = mirror[static_cast<size_t>(v)];
+      return m < 0 ? k[static_cast<size_t>(v)] : std::min(k[static_cast<size_t>(v)], k[static_cast<size_t>(m)]);
+    };
+    std::vector<int> sym(static_cast<size_t>(nface));
+    for (int v = 0; v < nface; ++v) sym[static_cast<size_t>(v)] = symmetric(part, v);
     std::vector<std::vector<int>> nbr(static_cast<size_t>(nface));
     const Eigen::MatrixXi T = kit.neutral().triangles();
     for (Eigen::Index t = 0; t < T.rows(); ++t)
@@ -82,9 +87,7 @@ Eigen::MatrixXd kit_albedo(const FaceKit& kit, const Layout& portrait, bool clea
         part[static_cast<size_t>(v)] = (k == 2 && 2 * same < all) || (k == 1 && 4 * same < all) ? 0 : k;
       }
       for (int v = 0; v < nface; ++v) {  // and symmetric again, whatever the mesh's triangulation
-        const auto m = at.find(key(-V(v, 0), V(v, 1), V(v, 2)));
-        const int k = m == at.end() ? part[static_cast<size_t>(v)]
-                                    : std::min(part[static_cast<size_t>(v)], part[static_cast<size_t>(m->second)]);
+        const int k = symmetric(part, v);
         changed = changed || k != sym[static_cast<size_t>(v)];
         sym[static_cast<size_t>(v)] = k;
       }
