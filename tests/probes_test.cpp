@@ -94,6 +94,25 @@ TEST_F(ProbesTest, WithPropagationPuckerPressAndACornerLiftDoWhatWasMeant) {
   }
 }
 
+// A pucker with propagation off: the four corners pulled 6 mm in, the rest of the lips left. The kit's
+// mouthPucker at its bound reaches 4.6–5.2 mm and lifts the corners 2.2 mm; the rest was met with
+// jawOpen + mouthClose (0.28 beside 0.24), which cancel on the lips, draw the corners 0.6 mm in and
+// drop the chin the portrait does not draw. Held apart where the placed points do not see the pair
+// (RefineOptions::unseen_pairs), the pucker is a pucker with the jaw shut.
+TEST_F(ProbesTest, WithPropagationOffAPuckerDoesNotDropTheJawBehindClosedLips) {
+  MIEN_REQUIRE_DATA();
+  const PropagationModel& prop = db().propagation;
+  const ProbeTrial t = from_neutral("pucker", prop, false);
+  EXPECT_TRUE(t.ok) << "share " << t.share << ", moved " << t.moved << ", unrelated " << t.unrelated << " "
+                    << t.unrelated_name;
+  RefineOptions free_pair;
+  free_pair.unseen_weight = 0;
+  const ProbeTrial before = from_neutral("pucker", prop, false, free_pair);
+  EXPECT_GT(before.unrelated, 0.15) << "without the term the jaw should drop (" << before.unrelated_name << ")";
+  EXPECT_EQ(before.unrelated_name, "jawOpen");
+  EXPECT_LT(t.unrelated, before.unrelated - 0.05);
+}
+
 // With propagation on, the lip leaf predicts the rest of the mouth from the pressed outer lines (the
 // inner corners 1.5 mm up, the inner upper line down), a mouth the kit's rolls do not draw with the
 // press; fitted in full (the default), that guess is read as a puffed, wider mouth (cheekPuff +0.22,

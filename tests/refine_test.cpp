@@ -203,6 +203,7 @@ TEST(RefineTest, BadPointWeightsAreRefusedNamingThem) {
       {"reach_gain", [](RefineOptions& o) { o.reach_gain = -4; }},
       {"gaze_conjugate", [&](RefineOptions& o) { o.gaze_conjugate = nan; }},
       {"antagonist_weight", [](RefineOptions& o) { o.antagonist_weight = -3; }},
+      {"unseen_weight", [&](RefineOptions& o) { o.unseen_weight = nan; }},
       {"placed_prior", [](RefineOptions& o) { o.placed_prior = 0; }},
       {"placed_prior", [&](RefineOptions& o) { o.placed_prior = nan; }},
       {"reach_floor", [](RefineOptions& o) { o.reach_floor = 1; }},
@@ -219,7 +220,7 @@ TEST(RefineTest, BadPointWeightsAreRefusedNamingThem) {
     }
   }
   RefineOptions edge;
-  edge.antagonist_weight = edge.gaze_conjugate = edge.reach_gain = 0;  // 0: the term off, a valid choice
+  edge.antagonist_weight = edge.gaze_conjugate = edge.reach_gain = edge.unseen_weight = 0;  // 0: the term off, a valid choice
   edge.placed_prior = 1;
   EXPECT_NO_THROW(RefineSolver(db, default_kit(), edge));
 }
@@ -512,6 +513,87 @@ TEST(RefineTest, BoxQpFindsTheGlobalMinimumWhateverTheWeightsOrder) {
   }
   EXPECT_THROW(minimise_box_qp(H, g, Eigen::VectorXd::Zero(E), {{0, E}}, 1.0), InvalidInput);
   EXPECT_THROW(minimise_box_qp(H, Eigen::VectorXd::Zero(E + 1), Eigen::VectorXd::Zero(E)), InvalidInput);
+}
+
+// Each pair with a penalty of its own (the edit's unseen pairs take a ρ scaled by what the placed
+// points see, the antagonists their common one): checked against the brute-force grid of the
+// per-pair objective, and with equal penalties against the one-ρ form.
+TEST(RefineTest, BoxQpTakesEachPairsOwnPenalty) {
+  std::mt19937 rng(11);
+  std::normal_distribution<double> n01;
+  std::uniform_real_distribution<double> u01;
+  const int E = 4, G = 21;
+  const std::vector<std::pair<int, int>> pairs = {{0, 1}, {2, 3}};
+  for (int trial = 0; trial < 6; ++trial) {
+    Eigen::MatrixXd A(6, E);
+    for (int r = 0; r < A.rows(); ++r)
+      for (int c = 0; c < E; ++c) A(r, c) = n01(rng);
+    const Eigen::MatrixXd H = A.transpose() * A + 0.01 * Eigen::MatrixXd::Identity(E, E);
+    Eigen::VectorXd g(E);
+    for (int c = 0; c < E; ++c) g(c) = H.row(c).sum() * u01(rng);
+    // The first pair held apart hard, the second barely (0.05 of the first).
+    const double big = 2 * std::sqrt(H(0, 0) * H(1, 1)) + std::abs(H(0, 1));
+    const std::vector<double> rho = {big, 0.05 * big};
+    auto f = [&](const Eigen::VectorXd& w) {
+      return 0.5 * w.dot(H * w) - g.dot(w) + rho[0] * w(0) * w(1) + rho[1] * w(2) * w(3);
+    };
+    const Eigen::VectorXd w = minimise_box_qp(H, g, Eigen::VectorXd::Constant(E, 0.5), pairs, rho);
+    double grid = 1e300;
+    Eigen::VectorXd v(E);
+    for (int k = 0; k < std::pow(G, E); ++k) {
+      for (int c = 0, m = k; c < E; ++c, m /= G) v(c) = (m % G) / double(G - 1);
+      grid = std::min(grid, f(v));
+    }
+    EXPECT_LE(f(w), grid + 1e-9) << "trial " << trial;
+    // The same ρ for both: the one-ρ form's answer; ρ 0 for one pair: that pair carries no penalty.
+    const Eigen::VectorXd start = Eigen::VectorXd::Constant(E, 0.5);
+    EXPECT_LT((minimise_box_qp(H, g, start, pairs, std::vector<double>{big, big}) - minimise_box_qp(H, g, start, pairs, big))
+                  .cwiseAbs().maxCoeff(), 1e-12);
+    EXPECT_LT((minimise_box_qp(H, g, start, pairs, std::vector<double>{big, 0.0}) -
+               minimise_box_qp(H, g, start, {pairs[0]}, big)).cwiseAbs().maxCoeff(), 1e-12);
+  }
+  const Eigen::MatrixXd H = Eigen::MatrixXd::Identity(E, E);
+  EXPECT_THROW(minimise_box_qp(H, Eigen::VectorXd::Zero(E), Eigen::VectorXd::Zero(E), pairs, std::vector<double>{1.0}),
+               InvalidInput);
+}
+
+// The unseen pair (jawOpen with mouthClose, RefineOptions::unseen_pairs) co-activates freely once the
+// edit's points see its joint motion: a real frame's lips-closed jaw drop, every point placed (or the
+// corners placed and the rest of the lips predicted), solves exactly as with the penalty off, while
+// four placed mouth corners alone are held apart.
+TEST(RefineTest, TheUnseenPairIsFreeWhereThePlacedPointsSeeIt) {
+  MIEN_REQUIRE_DATA();
+  const Database& db = db_without_apfel();
+  RefineOptions off;
+  off.unseen_weight = 0;
+  const RefineSolver s(db, default_kit()), free_pair(db, default_kit(), off);
+  const auto& nm = db.weight_names;
+  const int jo = static_cast<int>(std::find(nm.begin(), nm.end(), "jawOpen") - nm.begin());
+  const int mc = static_cast<int>(std::find(nm.begin(), nm.end(), "mouthClose") - nm.begin());
+  ASSERT_LT(mc, static_cast<int>(nm.size()));
+  int f = -1;
+  for (int i = 0; i < db.size() && f < 0; ++i)
+    if (db.frames.weights(i, jo) > 0.25 && db.frames.weights(i, mc) > 0.2) f = i;
+  ASSERT_GE(f, 0) << "no frame with the lips closed and the jaw down";
+  const Eigen::RowVectorXd q = db.frames.portraits.row(f);
+  std::vector<int> all(db.num_points());
+  for (int i = 0; i < db.num_points(); ++i) all[i] = i;
+  const Eigen::RowVectorXd a = s.solve(q, all).expression, b = free_pair.solve(q, all).expression;
+  EXPECT_EQ((a - b).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_GT(std::min(a(jo), a(mc)), 0.1) << "the frame's pair is solved as the data has it";
+  // The mouth corners alone see little of it: there the pair is held apart.
+  std::vector<int> corners;
+  for (const char* n : {"lip_outer_corner_left", "lip_outer_corner_right", "lip_inner_corner_left", "lip_inner_corner_right"})
+    corners.push_back(point(n));
+  const Eigen::RowVectorXd c = s.solve(q, corners).expression, d = free_pair.solve(q, corners).expression;
+  EXPECT_LT(c(jo) * c(mc), d(jo) * d(mc));
+  // The rest of the lips predicted by propagation (not left stale): seen, and free again.
+  std::vector<int> lips;
+  for (const char* r : {"upper_lip", "lower_lip"})
+    for (int i : default_portrait().in_region(r))
+      if (std::find(corners.begin(), corners.end(), i) == corners.end()) lips.push_back(i);
+  std::sort(lips.begin(), lips.end());
+  EXPECT_EQ((s.solve(q, corners, {}, lips).expression - free_pair.solve(q, corners, {}, lips).expression).cwiseAbs().maxCoeff(), 0.0);
 }
 
 // A one-sided edit (placed points on one side of the midline): the untouched side's weights keep

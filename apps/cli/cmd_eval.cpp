@@ -357,6 +357,11 @@ void register_probes(CLI::App& app) {
                 "nearest on the fixed points (the studio's Similar: " + std::to_string(kLocalFrames) + "), not the hierarchy's PCA (0: the hierarchy)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  c->add_option("--unseen-weight", o->ro.unseen_weight,
+                "refine: penalty on jawOpen and mouthClose working together in an edit whose placed points do not see\n"
+                "their joint motion (they cancel on the lips and drop the undrawn chin); 0 = off")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   c->add_option("--exact-edits", o->ro.exact_edits, "refine: solve edits to the global minimum, not 60 sweeps (0/1)")
       ->capture_default_str();
   output(c->add_option("--markdown", o->markdown, "also write the table to a file"));

@@ -89,7 +89,7 @@ RefineSolver::RefineSolver(const Database& db, const FaceKit& kit, RefineOptions
                                 {"stale_weight", opt_.stale_weight}, {"predicted_weight", opt_.predicted_weight},
                                 {"prior_weight", opt_.prior_weight}, {"ridge", opt_.ridge},
                                 {"reach_gain", opt_.reach_gain}, {"gaze_conjugate", opt_.gaze_conjugate},
-                                {"antagonist_weight", opt_.antagonist_weight}})
+                                {"antagonist_weight", opt_.antagonist_weight}, {"unseen_weight", opt_.unseen_weight}})
     if (!(v >= 0) || !std::isfinite(v)) throw InvalidInput(std::string("refine: ") + name + " must be finite and >= 0, not " + std::to_string(v));
   if (!(opt_.placed_prior > 0) || !std::isfinite(opt_.placed_prior))
     throw InvalidInput("refine: placed_prior must be finite and > 0, not " + std::to_string(opt_.placed_prior));
@@ -149,6 +149,18 @@ RefineSolver::RefineSolver(const Database& db, const FaceKit& kit, RefineOptions
         const int i = at(a + side), j = at(b + side);
         if (i < E && j < E && i != j) antagonist_pairs_.emplace_back(i, j);
       }
+    for (const auto& [a, b] : opt_.unseen_pairs) {
+      const int i = at(a), j = at(b);
+      if (i < E && j < E && i != j) unseen_pairs_.emplace_back(i, j);
+    }
+  }
+  // Each unseen pair's joint motion (both weights 1): its share per point, as motion_share_ (the
+  // pair moves together what each moves apart, so its own weights' shares do not tell).
+  unseen_share_.resize(P.size(), unseen_pairs_.size());
+  for (size_t k = 0; k < unseen_pairs_.size(); ++k) {
+    const Eigen::VectorXd j = Bp_.col(unseen_pairs_[k].first) + Bp_.col(unseen_pairs_[k].second);
+    for (int i = 0; i < P.size(); ++i) unseen_share_(i, k) = j.segment<2>(2 * i).squaredNorm();
+    if (unseen_share_.col(k).sum() > 0) unseen_share_.col(k) /= unseen_share_.col(k).sum();
   }
   influence_.resize(P.size(), E);
   for (int i = 0; i < P.size(); ++i)
@@ -328,15 +340,31 @@ Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const 
   // default: the probes were tuned on the sweeps, which stop near the prior, and lose 8 of 30 with
   // the exact minimum (docs/ACCURACY.md, probes' ninth round). Plain queries always take the sweeps.
   const bool exact = !placed.empty() && opt_.exact_edits;
-  const std::vector<std::pair<int, int>> no_pairs;
-  const auto& antagonists = exact && opt_.antagonist_weight > 0 ? antagonist_pairs_ : no_pairs;
-  if (!exact && !placed.empty() && opt_.antagonist_weight > 0)
-    for (auto [a, b] : antagonist_pairs_) H(a, b) += opt_.antagonist_weight, H(b, a) += opt_.antagonist_weight;
+  // The edit's pairs that must not co-activate, each with its penalty ρ (ρ·w_a·w_b): the antagonists,
+  // and the unseen pairs as far as the placed and predicted points do not see their joint motion.
+  std::vector<std::pair<int, int>> pairs;
+  std::vector<double> rho;
+  if (!placed.empty()) {
+    if (opt_.antagonist_weight > 0)
+      for (auto ab : antagonist_pairs_) pairs.push_back(ab), rho.push_back(opt_.antagonist_weight);
+    for (size_t k = 0; k < unseen_pairs_.size(); ++k) {
+      double seen = 0;
+      for (int i : placed) seen += unseen_share_(i, k);
+      for (int i : predicted) seen += unseen_share_(i, k);
+      const double r = opt_.unseen_weight * (1 - std::min(1.0, opt_.reach_gain * seen));
+      if (r > 0) pairs.push_back(unseen_pairs_[k]), rho.push_back(r);
+    }
+  }
+  if (!exact)
+    for (size_t k = 0; k < pairs.size(); ++k) {
+      const auto [a, b] = pairs[k];
+      H(a, b) += rho[k], H(b, a) += rho[k];
+    }
   Eigen::VectorXd w = prior.cwiseMax(0.0).cwiseMin(1.0);
   std::vector<double> penalty(pairs_.size(), 0.0);
   for (int round = 0; round < 4; ++round) {
     if (exact) {
-      w = minimise_box_qp(H, g, w, antagonists, opt_.antagonist_weight);
+      w = minimise_box_qp(H, g, w, pairs, rho);
     } else {
       // Projected Gauss–Seidel on ½wᵀHw − gᵀw (+ ρ·w_a·w_b for each antagonist pair in an edit: it adds
       // ρ to H's two off-diagonal entries and leaves each weight's own curvature, so each step still
@@ -516,19 +544,31 @@ Match match_local_ridge(const Database& db, const Eigen::RowVectorXd& q, int K, 
 
 Eigen::VectorXd minimise_box_qp(const Eigen::MatrixXd& H, const Eigen::VectorXd& g, const Eigen::VectorXd& start,
                                 const std::vector<std::pair<int, int>>& antagonists, double rho) {
+  if (!std::isfinite(rho)) throw InvalidInput("box QP: H, g, the start or rho is not finite");
+  return minimise_box_qp(H, g, start, antagonists, std::vector<double>(antagonists.size(), std::max(0.0, rho)));
+}
+
+Eigen::VectorXd minimise_box_qp(const Eigen::MatrixXd& H, const Eigen::VectorXd& g, const Eigen::VectorXd& start,
+                                const std::vector<std::pair<int, int>>& pairs, const std::vector<double>& rhos) {
   const Eigen::Index E = g.size();
   if (H.rows() != E || H.cols() != E || start.size() != E) throw InvalidInput("box QP: H, g and the start differ in size");
   // A NaN would pass every KKT test (comparisons with NaN are false) and come back as the answer.
-  if (!H.allFinite() || !g.allFinite() || !start.allFinite() || !std::isfinite(rho))
-    throw InvalidInput("box QP: H, g, the start or rho is not finite");
+  if (!H.allFinite() || !g.allFinite() || !start.allFinite()) throw InvalidInput("box QP: H, g, the start or rho is not finite");
+  if (rhos.size() != pairs.size()) throw InvalidInput("box QP: one rho per antagonist pair");
   if (E > 0 && !(H.diagonal().minCoeff() > 0)) throw InvalidInput("box QP: H has a diagonal entry <= 0");
-  for (auto [a, b] : antagonists)
+  std::vector<std::pair<int, int>> antagonists;  // the pairs with a penalty (ρ > 0)
+  std::vector<double> rho;
+  for (size_t j = 0; j < pairs.size(); ++j) {
+    const auto [a, b] = pairs[j];
     if (a < 0 || b < 0 || a >= E || b >= E || a == b) throw InvalidInput("box QP: an antagonist pair is out of range");
-  const int k = rho > 0 ? static_cast<int>(antagonists.size()) : 0;
+    if (!std::isfinite(rhos[j])) throw InvalidInput("box QP: H, g, the start or rho is not finite");
+    if (rhos[j] > 0) antagonists.push_back(pairs[j]), rho.push_back(rhos[j]);
+  }
+  const int k = static_cast<int>(antagonists.size());
   if (k > 16) throw InvalidInput("box QP: more than 16 antagonist pairs");
   auto f = [&](const Eigen::VectorXd& v) {
     double s = 0.5 * v.dot(H * v) - g.dot(v);
-    for (int j = 0; j < k; ++j) s += rho * v(antagonists[j].first) * v(antagonists[j].second);
+    for (int j = 0; j < k; ++j) s += rho[j] * v(antagonists[j].first) * v(antagonists[j].second);
     return s;
   };
   // The term ρ·w_a·w_b makes the problem non-convex, but with one weight of each pair held at 0 it
@@ -549,7 +589,7 @@ Eigen::VectorXd minimise_box_qp(const Eigen::MatrixXd& H, const Eigen::VectorXd&
   Eigen::MatrixXd Hr = H;
   for (int j = 0; j < k; ++j) {
     const auto [a, b] = antagonists[j];
-    Hr(a, b) += rho, Hr(b, a) += rho;
+    Hr(a, b) += rho[j], Hr(b, a) += rho[j];
   }
   Eigen::VectorXd w = best, r = Hr * w - g;
   for (int sweep = 0; sweep < 2000; ++sweep) {

@@ -93,6 +93,19 @@ struct RefineOptions {
                                                                   {"browDown", "browOuterUp"}};
   /// …its weight (weight² units, like λ; 0: off). Measured by `mien probes`.
   double antagonist_weight = 3.0;
+  /// Deliberate edits: pairs that cancel each other on the lips, so that together they draw little:
+  /// jawOpen drops the lower lip 9.8 mm per unit, mouthClose shuts it again, and both at 0.28 move no
+  /// lip point more than 1.5 mm (the corners 0.4 mm inward) while the chin, which the portrait does
+  /// not draw, drops. Such a pair is a cheap way to meet a small residual: a pucker's corners pulled
+  /// in were met with jawOpen 0.28 beside mouthPucker at its bound. The pair does not co-activate in
+  /// an edit (a penalty ρ · w_a · w_b) unless the edit's points see its joint motion: ρ = unseen_weight
+  /// · (1 − min(1, reach_gain × the share of the pair's squared joint motion on placed or predicted
+  /// points)). With the lips placed (a real frame's lips-closed jaw drop) or predicted by propagation
+  /// it is free, as the data uses it; the lips a drag leaves stale do not count (counting only the
+  /// placed points held the study's users back: median 7 -> 9 drags from the neutral).
+  /// Measured by `mien probes` and `mien study` (docs/ACCURACY.md, probes' twelfth round).
+  std::vector<std::pair<std::string, std::string>> unseen_pairs = {{"jawOpen", "mouthClose"}};
+  double unseen_weight = 3.0;  ///< weight² units, like λ; 0: off.
   /// Deliberate edits whose placed points all lie on one side of the midline (points within 1 mm of
   /// it aside): the untouched side's one-sided weights (_L or _R shapes, by where they move the
   /// portrait) keep their prior uncoupled from the other weights', as the edit's block is split off
@@ -123,6 +136,10 @@ std::vector<int> stale_points(const Layout& portrait, const std::vector<int>& pl
 /// Throws InvalidInput on mismatched sizes or a pair out of range.
 Eigen::VectorXd minimise_box_qp(const Eigen::MatrixXd& H, const Eigen::VectorXd& g, const Eigen::VectorXd& start,
                                 const std::vector<std::pair<int, int>>& antagonists = {}, double rho = 0);
+/// The same with a penalty of its own per pair (ρ_j·w_a·w_b; a pair with ρ_j ≤ 0 has none).
+/// Throws InvalidInput as above, or unless there is one ρ per pair.
+Eigen::VectorXd minimise_box_qp(const Eigen::MatrixXd& H, const Eigen::VectorXd& g, const Eigen::VectorXd& start,
+                                const std::vector<std::pair<int, int>>& antagonists, const std::vector<double>& rho);
 
 /// The refine solver for a database built on a face kit: the portrait of the default face is
 /// p(w) = p0 + Bp·w, so fitting w to a query is a small (E-dimensional) quadratic program.
@@ -175,6 +192,8 @@ class RefineSolver {
   std::vector<int> side_;
   std::vector<std::pair<int, int>> gaze_pairs_;  ///< (left, right) vertical gaze weights that move together.
   std::vector<std::pair<int, int>> antagonist_pairs_;  ///< weights that do not co-activate in an edit (antagonists).
+  std::vector<std::pair<int, int>> unseen_pairs_;      ///< RefineOptions::unseen_pairs, as weight indices.
+  Eigen::MatrixXd unseen_share_;  ///< P×pairs: each point's share of each unseen pair's squared joint motion.
   Eigen::MatrixXd motion_share_;  ///< P×E: each point's share of each weight's squared portrait motion.
   Eigen::MatrixXd influence_; ///< P×E: how far each weight moves each portrait point (cm), over its largest.
   std::vector<std::vector<int>> group_cols_;  ///< portrait coordinates of each local-prior group.
