@@ -1,5 +1,7 @@
 // glTF writer/reader: structure against the spec's rules, a round trip through our reader and
 // through tinygltf's (an independent loader), OBJ conversion, and bad input.
+#include <assimp/Importer.hpp>
+#include <assimp/scene.h>
 #include <tiny_gltf.h>
 
 #include <cstring>
@@ -115,11 +117,17 @@ TEST(GltfTest, StructureFollowsTheSpec) {
       EXPECT_EQ(doc["accessors"][ai]["max"][c].get<float>(), hi);
     }
   }
-  // Targets: the one-vertex target is sparse, the dense one has a view, the zero one neither.
+  // Targets: the one-vertex target is sparse, the dense one has a view, the zero one is one
+  // explicit zero (sparse): assimp 5.2 refuses an accessor with neither view nor sparse values.
   const auto& acc = doc["accessors"];
   EXPECT_TRUE(acc[prim["targets"][0]["POSITION"].get<int>()].contains("sparse"));
   EXPECT_TRUE(acc[prim["targets"][1]["POSITION"].get<int>()].contains("bufferView"));
-  EXPECT_FALSE(acc[prim["targets"][2]["POSITION"].get<int>()].contains("bufferView"));
+  const auto& zero = acc[prim["targets"][2]["POSITION"].get<int>()];
+  EXPECT_FALSE(zero.contains("bufferView"));
+  ASSERT_TRUE(zero.contains("sparse"));
+  EXPECT_EQ(zero["sparse"]["count"], 1);
+  for (float v : floats(doc, bin, prim["targets"][2]["POSITION"].get<int>())) EXPECT_EQ(v, 0.0f);
+  for (const auto& a : doc["accessors"]) EXPECT_TRUE(a.contains("bufferView") || a.contains("sparse")) << a.dump();
   EXPECT_EQ(doc["meshes"][0]["extras"]["targetNames"], json({"jawOpen", "mouthSmileLeft", "tongueOut"}));
   EXPECT_EQ(doc["meshes"][0]["weights"], json({0.5, 0.25, 0.0}));
   EXPECT_EQ(doc["meshes"][0]["primitives"].size(), 2u);
@@ -212,6 +220,28 @@ TEST(GltfTest, TinygltfLoadsIt) {
   EXPECT_EQ(model.animations[0].samplers[0].interpolation, "LINEAR");
   EXPECT_EQ(model.materials[1].name, "lips");
   EXPECT_NEAR(model.materials[1].pbrMetallicRoughness.baseColorFactor[0], 0.8, 1e-12);
+}
+
+// assimp (Debian 12's 5.2, what FBX converters, Godot's and many tools' importers use) loads
+// the file with every target, the all-zero one included, as an anim mesh of base + delta.
+TEST(GltfTest, AssimpLoadsIt) {
+  const GltfMesh m = small_mesh();
+  const std::string glb = gltf_binary(m);
+  Assimp::Importer importer;
+  const aiScene* scene = importer.ReadFileFromMemory(glb.data(), glb.size(), 0, "glb");
+  ASSERT_NE(scene, nullptr) << importer.GetErrorString();
+  ASSERT_EQ(scene->mNumMeshes, 2u);  // one per primitive
+  for (unsigned p = 0; p < scene->mNumMeshes; ++p) {
+    const aiMesh* mesh = scene->mMeshes[p];
+    ASSERT_EQ(mesh->mNumAnimMeshes, 3u);
+    for (unsigned t = 0; t < 3; ++t) {
+      const aiAnimMesh* am = mesh->mAnimMeshes[t];
+      ASSERT_EQ(am->mNumVertices, mesh->mNumVertices);
+      for (unsigned i = 0; i < am->mNumVertices; ++i)
+        for (int c = 0; c < 3; ++c)
+          EXPECT_NEAR(am->mVertices[i][c] - mesh->mVertices[i][c], m.targets[t](i, c), 1e-6) << t << " " << i;
+    }
+  }
 }
 
 TEST(GltfTest, BadInputThrowsAndWritesNothing) {

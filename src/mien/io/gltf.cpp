@@ -165,16 +165,17 @@ std::string gltf_binary(const GltfMesh& m, const GltfWriteOptions& options) {
     json acc = {{"componentType", kFloat}, {"count", nv}, {"type", "VEC3"}, {"min", lo}, {"max", hi}};
     // Sparse: 4 bytes of index + 12 of value per moved vertex, against 12 per vertex dense.
     if (options.sparse && idx.size() * 16 < static_cast<size_t>(nv) * 12) {
-      if (!idx.empty()) {
-        std::vector<float> vals;
-        vals.reserve(idx.size() * 3);
-        for (uint32_t i : idx) vals.insert(vals.end(), d.begin() + 3 * i, d.begin() + 3 * i + 3);
-        const int iv = b.view(idx.data(), idx.size() * 4, 0);
-        const int vv = b.view(vals.data(), vals.size() * 4, 0);
-        acc["sparse"] = {{"count", idx.size()},
-                         {"indices", {{"bufferView", iv}, {"componentType", kUInt}}},
-                         {"values", {{"bufferView", vv}}}};
-      }  // no bufferView and no sparse: all zeros, as the spec allows
+      // An all-zero target (the kit's tongueOut) is one explicit zero: the spec allows an accessor
+      // with neither view nor sparse values, but assimp 5.2 refuses the whole file for it.
+      if (idx.empty()) idx.push_back(0);
+      std::vector<float> vals;
+      vals.reserve(idx.size() * 3);
+      for (uint32_t i : idx) vals.insert(vals.end(), d.begin() + 3 * i, d.begin() + 3 * i + 3);
+      const int iv = b.view(idx.data(), idx.size() * 4, 0);
+      const int vv = b.view(vals.data(), vals.size() * 4, 0);
+      acc["sparse"] = {{"count", idx.size()},
+                       {"indices", {{"bufferView", iv}, {"componentType", kUInt}}},
+                       {"values", {{"bufferView", vv}}}};
     } else {
       acc["bufferView"] = b.view(d.data(), d.size() * 4, kArrayBuffer);
     }
