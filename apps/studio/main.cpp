@@ -406,8 +406,7 @@ int main(int argc, char** argv) {
     ImGui::CreateContext();
     ImGuiIO& io = ImGui::GetIO();
     io.IniFilename = nullptr;
-    const char* font = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
-    if (fs::exists(font)) io.Fonts->AddFontFromFileTTF(font, 15.0f);
+    load_studio_font();
     apply_studio_style();
     ImGui_ImplGlfw_InitForOpenGL(app.window, true);
     glfwSetKeyCallback(app.window, on_key);  // in front of the backend's (which it calls)

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <map>
 
 #include "mien/draw/draw.h"
@@ -355,6 +356,11 @@ void draw_menu(AppState& s) {
 }
 
 }  // namespace
+
+void load_studio_font() {
+  const char* font = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
+  if (std::filesystem::exists(font)) ImGui::GetIO().Fonts->AddFontFromFileTTF(font, 15.0f);
+}
 
 void apply_studio_style() {
   ImGui::StyleColorsDark();

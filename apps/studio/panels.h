@@ -63,6 +63,10 @@ void handle_shortcuts(AppState& s);
 /// Applies the studio's colours and spacing to the current ImGui style.
 void apply_studio_style();
 
+/// Adds the studio's UI font (DejaVu Sans 15 px, when installed) to the current context's atlas,
+/// before it is built: the app and the headless tests lay the panels out with the same widths.
+void load_studio_font();
+
 /// The colour behind the panels (the main window draws no background; clear to this).
 inline constexpr float kBackground[3] = {0.105f, 0.11f, 0.125f};
 

@@ -238,24 +238,33 @@ void draw_photo_controls(AppState& s) {
   ImGui::Checkbox("Photo", &p.show);
   s.widgets["photo/show"] = Rect{ImGui::GetItemRectMin().x, ImGui::GetItemRectMin().y, ImGui::GetItemRectSize().x,
                                  ImGui::GetItemRectSize().y};
-  same_line_if_fits(110);
-  ImGui::SetNextItemWidth(110);
+  // One row: the slider takes what the others leave it (up to 110 px), so the close button does
+  // not wrap onto a row of its own and push the portrait down.
+  const ImGuiStyle& st = ImGui::GetStyle();
+  const float close_w = ImGui::CalcTextSize("x").x + 2 * st.FramePadding.x;
+  const float others = checkbox_width("Photo") + button_width("Fit to photo") + checkbox_width("Landmarks") + close_w +
+                       4 * st.ItemSpacing.x;
+  const float slider = std::clamp(ImGui::GetContentRegionAvail().x - others - 1, 60.0f, 110.0f);
+  same_line_if_fits(slider);
+  ImGui::SetNextItemWidth(slider);
   ImGui::SliderFloat("##opacity", &p.opacity, 0.0f, 1.0f, "opacity %.2f");
   if (ImGui::IsItemHovered()) ImGui::SetTooltip("The photo's opacity under the portrait");
-  same_line_if_fits(95);
+  same_line_if_fits(button_width("Fit to photo"));
   if (ImGui::Button("Fit to photo")) guarded(s, [&] { fit_portrait_to_photo(s); });
   s.widgets["photo/fit"] = Rect{ImGui::GetItemRectMin().x, ImGui::GetItemRectMin().y, ImGui::GetItemRectSize().x,
                                 ImGui::GetItemRectSize().y};
   if (ImGui::IsItemHovered())
     ImGui::SetTooltip("Pose the portrait and every face with the photo's expression (reprojection error %.3f)",
                       p.fit.reprojection);
-  same_line_if_fits(105);
+  same_line_if_fits(checkbox_width("Landmarks"));
   ImGui::Checkbox("Landmarks", &p.edit_landmarks);
   s.widgets["photo/landmarks"] = Rect{ImGui::GetItemRectMin().x, ImGui::GetItemRectMin().y,
                                       ImGui::GetItemRectSize().x, ImGui::GetItemRectSize().y};
   if (ImGui::IsItemHovered()) ImGui::SetTooltip("Show dlib's 68 landmarks; drag one that is misplaced and the fit is redone");
-  same_line_if_fits(20);
+  same_line_if_fits(close_w);
   if (ImGui::SmallButton("x")) close_photo(s);
+  s.widgets["photo/close"] = Rect{ImGui::GetItemRectMin().x, ImGui::GetItemRectMin().y, ImGui::GetItemRectSize().x,
+                                  ImGui::GetItemRectSize().y};
   if (ImGui::IsItemHovered()) ImGui::SetTooltip("Close the reference photo");
 }
 

@@ -104,6 +104,27 @@ TEST_F(StudioTest, ReferencePhotoSitsUnderThePortraitAndPosesIt) {
   EXPECT_TRUE(is_image_path("a/B.JPG") && is_image_path("x.png") && !is_image_path("session.json"));
 }
 
+// With a photo open its controls are one row that fits the portrait panel at 1280 px, in the
+// app's font: the close button wrapping onto a row of its own pushed the portrait 25 px down.
+TEST_F(StudioTest, PhotoControlsAreOneRowThatFits) {
+  if (!fs::exists(kAstronaut)) GTEST_SKIP() << "no " << kAstronaut << " (apt-get install python3-skimage)";
+  ui.frame(s);
+  const Rect before = s.widgets.at("portrait/canvas");
+  open_photo(s, kAstronaut);
+  ui.frame(s);
+  ui.frame(s);
+  const Rect canvas = s.widgets.at("portrait/canvas");
+  const Rect show = s.widgets.at("photo/show");
+  for (const char* k : {"photo/fit", "photo/landmarks", "photo/close"}) {
+    ASSERT_TRUE(s.widgets.count(k)) << k;
+    const Rect r = s.widgets.at(k);
+    EXPECT_LT(std::abs((r.y + r.h / 2) - (show.y + show.h / 2)), 2.0f) << k << " is not on the photo row";
+    EXPECT_LE(r.x + r.w, canvas.x + canvas.w + 0.5f) << k << " is cut off";
+  }
+  // The row costs the canvas one row of height, no more.
+  EXPECT_LE(canvas.y - before.y, ImGui::GetFrameHeightWithSpacing() + 0.5f);
+}
+
 // The UI's way in: the photo is read on a worker thread (dlib's model takes seconds to load) and
 // comes out as the synchronous open gives it; a bad file leaves the open photo and names itself.
 TEST_F(StudioTest, PhotoOpensOnAWorkerThreadAndErrorsNameTheFile) {

@@ -77,6 +77,7 @@ class NullUi {
     io.KeyMap[ImGuiKey_Escape] = 256, io.KeyMap[ImGuiKey_Backspace] = 259, io.KeyMap[ImGuiKey_Tab] = 258;
     unsigned char* px;
     int w, h;
+    load_studio_font();  // the app's font: the panels' widths as the user sees them
     io.Fonts->GetTexDataAsRGBA32(&px, &w, &h);
     apply_studio_style();
   }
