@@ -120,18 +120,7 @@ extern "C" void on_signal(int) { g_stop = 1; }
 void on_drop(GLFWwindow*, int count, const char** paths) {
   if (!g_app || count < 1) return;
   AppState& s = g_app->state;
-  guarded(s, [&] {
-    if (is_image_path(paths[0])) {
-      start_open_photo(s, paths[0]);  // a photo to pose from (read on a worker thread)
-      return;
-    }
-    if (is_character_path(paths[0])) {  // a head mesh or a rig: a character (fitted in the background)
-      open_character(s, paths[0]);
-      return;
-    }
-    open_session(s, paths[0]);
-    s.notice = "opened " + std::string(paths[0]);
-  });
+  guarded(s, [&] { open_dropped(s, paths[0]); });
 }
 
 // Replays a script's events through the GLFW backend's callbacks, one event per frame.

@@ -4,16 +4,20 @@
 #include <imgui_stdlib.h>
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <map>
 
+#include "mien/core/errors.h"
 #include "mien/draw/draw.h"
 #include "mien/library/library.h"
 #include "mien/propagation/propagation.h"
 #include "character_panel.h"
+#include "photo_panel.h"
 #include "session.h"
 #include "timeline.h"
 
@@ -293,17 +297,27 @@ void draw_dialogs(AppState& s) {
                 s.notice = "exported " + std::to_string(files.size()) + " files to " + p;
               });
   if (!s.error.empty() && !ImGui::IsPopupOpen("Error")) ImGui::OpenPopup("Error");
-  ImGui::SetNextWindowSize(ImVec2(520, 0), ImGuiCond_Appearing);
-  if (ImGui::BeginPopupModal("Error", nullptr, ImGuiWindowFlags_NoSavedSettings)) {
-    ImGui::PushTextWrapPos(500);
+  // Sized to its text every frame: a longer error replacing a shorter one while it is open must
+  // not hide OK under a scrollbar.
+  if (ImGui::BeginPopupModal("Error", nullptr, ImGuiWindowFlags_NoSavedSettings | ImGuiWindowFlags_AlwaysAutoResize)) {
+    s.widgets["error/window"] = Rect{ImGui::GetWindowPos().x, ImGui::GetWindowPos().y, ImGui::GetWindowSize().x,
+                                     ImGui::GetWindowSize().y};
+    ImGui::PushTextWrapPos(ImGui::GetCursorPosX() + 500);
     // --script mode has printed and cleared s.error already (print_script_error): its text stays.
     ImGui::TextUnformatted(s.error.empty() ? s.last_error.c_str() : s.error.c_str());
     ImGui::PopTextWrapPos();
     ImGui::Spacing();
-    ImGui::PushTextWrapPos(500);
+    ImGui::PushTextWrapPos(ImGui::GetCursorPosX() + 500);
     ImGui::TextDisabled("%s", error_outcome_text(s).c_str());
     ImGui::PopTextWrapPos();
-    if (ImGui::Button("OK", ImVec2(120, 0)) || ImGui::IsKeyPressed(kKeyEscape)) {
+    const bool ok = ImGui::Button("OK", ImVec2(120, 0));
+    s.widgets["error/ok"] = Rect{ImGui::GetItemRectMin().x, ImGui::GetItemRectMin().y, ImGui::GetItemRectSize().x,
+                                 ImGui::GetItemRectSize().y};
+    // Not on its first frame: the Enter that confirmed a path dialog whose action failed is still
+    // pressed then, and would dismiss the error unseen.
+    const bool enter = !ImGui::IsWindowAppearing() && (ImGui::IsKeyPressed(ImGui::GetKeyIndex(ImGuiKey_Enter), false) ||
+                                                       ImGui::IsKeyPressed(ImGui::GetKeyIndex(ImGuiKey_KeyPadEnter), false));
+    if (ok || enter || ImGui::IsKeyPressed(kKeyEscape)) {
       if (!s.error.empty()) s.last_error = std::move(s.error);
       s.error.clear();
       ImGui::CloseCurrentPopup();
@@ -356,6 +370,41 @@ void draw_menu(AppState& s) {
 }
 
 }  // namespace
+
+void open_dropped(AppState& s, const std::string& path) {
+  if (is_image_path(path)) {
+    start_open_photo(s, path);  // a photo to pose from (read on a worker thread)
+    return;
+  }
+  if (is_character_path(path)) {  // a head mesh or a rig: a character (fitted in the background)
+    open_character(s, path);
+    return;
+  }
+  // A session is JSON: by its extension, or (a session saved under another name) its first
+  // character. Anything else would only fail as "not JSON" at some column.
+  std::string ext = std::filesystem::path(path).extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  bool session = ext == ".json";
+  if (!session) {
+    std::ifstream in(path, std::ios::binary);
+    char c = 0;
+    while (in.get(c) && std::isspace(static_cast<unsigned char>(c))) {
+    }
+    if (!in && !std::filesystem::is_regular_file(path))
+      throw IoError(path + ": cannot read the file (no such file, or not a regular file)");
+    session = in && c == '{';
+  }
+  if (!session) {
+    std::string what = path + ": not a file the studio opens (a session .json, a head mesh or rig .obj .glb .fbx …, "
+                              "or a photo .jpg .png)";
+    const std::string name = std::filesystem::path(path).filename().string();
+    if (ext == ".csv" || (ext == ".gz" && name.size() > 7 && name.substr(name.size() - 7) == ".csv.gz"))
+      what += "; a Live Link take is played by mien animate --weights";
+    throw InvalidInput(what);
+  }
+  open_session(s, path);
+  s.notice = "opened " + path;
+}
 
 void load_studio_font() {
   const char* font = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";

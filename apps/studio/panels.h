@@ -51,6 +51,11 @@ void stroke_strip(ImDrawList* dl, const std::vector<ImVec2>& pts, const std::vec
 /// the portrait follows its triangle count), and whole again at rest.
 std::vector<int> simplified_line(const std::vector<ImVec2>& pts, const std::vector<float>& wid, float tol);
 
+/// Opens a file dropped on the window by what it is: a photo (the reference photo), a head mesh
+/// or rig (a character), a session (.json, or a file starting with '{'). Anything else throws
+/// InvalidInput naming the file and what the studio opens (a Live Link take is mien animate's).
+void open_dropped(AppState& s, const std::string& path);
+
 /// Continues the row when an item of `width` pixels still fits in the window, else wraps.
 void same_line_if_fits(float width);
 /// The width ImGui gives a Button / Checkbox with this label (for same_line_if_fits).

@@ -5,6 +5,7 @@
 #include <imgui.h>
 
 #include <filesystem>
+#include <fstream>
 
 #include "key_hold.h"
 #include "mien/core/errors.h"
@@ -408,6 +409,45 @@ TEST_F(StudioTest, EnterConfirmsAPathDialog) {
   EXPECT_FALSE(ImGui::IsPopupOpen("", ImGuiPopupFlags_AnyPopupId | ImGuiPopupFlags_AnyPopupLevel)) << "Enter closes the dialog";
   EXPECT_TRUE(fs::exists(dir + "/portrait.svg")) << "and does what its button does";
   EXPECT_NE(s.notice.find("exported"), std::string::npos) << s.notice << s.error;
+}
+
+// The error dialog fits its message, however long, with OK in view, also when a second error
+// replaces a short first one while it is open; Enter dismisses it as OK does.
+TEST_F(StudioTest, ErrorDialogShowsItsOkButtonAndEnterDismissesIt) {
+  s.error = "/tmp/a.obj:2: expected a number";
+  ui.frame(s);
+  ui.frame(s);
+  ASSERT_TRUE(s.widgets.count("error/ok"));
+  s.error = "/tmp/some/long/folder/name/corrupt.db: not JSON ([json.exception.parse_error.101] parse error at line 1, "
+            "column 1: syntax error while parsing value - invalid literal; last read: 'g'), and then some more words "
+            "so that the message takes four lines of the dialog";
+  for (int k = 0; k < 3; ++k) ui.frame(s);
+  const Rect win = s.widgets.at("error/window"), ok = s.widgets.at("error/ok");
+  EXPECT_GE(ok.y, win.y);
+  EXPECT_LE(ok.y + ok.h, win.y + win.h + 0.5f) << "OK is below the dialog's bottom edge (scrolled away)";
+  EXPECT_LE(win.y + win.h, 800.0f);
+  ImGuiIO& io = ImGui::GetIO();
+  io.KeysDown[257] = true;  // Enter
+  ui.frame(s);
+  io.KeysDown[257] = false;
+  ui.frame(s);
+  EXPECT_TRUE(s.error.empty()) << "Enter dismisses the error";
+  EXPECT_NE(s.last_error.find("corrupt.db"), std::string::npos) << "and it is kept as the last error";
+  EXPECT_FALSE(ImGui::IsPopupOpen("", ImGuiPopupFlags_AnyPopupId | ImGuiPopupFlags_AnyPopupLevel));
+
+  // Enter confirming an export into a file's place: the error stays up until a second Enter.
+  const std::string file = (fs::temp_directory_path() / "mien_studio_error_enter").string();
+  { std::ofstream(file) << "x"; }
+  s.dialog = "export";
+  s.path_input = file + "/export";
+  ui.frame(s);
+  io.KeysDown[257] = true;
+  ui.frame(s);
+  io.KeysDown[257] = false;
+  for (int k = 0; k < 3; ++k) ui.frame(s);
+  EXPECT_NE(s.error.find(file), std::string::npos) << "the export's error is still shown: '" << s.error << "'";
+  EXPECT_TRUE(ImGui::IsPopupOpen("", ImGuiPopupFlags_AnyPopupId | ImGuiPopupFlags_AnyPopupLevel));
+  fs::remove(file);
 }
 
 TEST(StudioKeys, AQuickTapIsSeenForOneFrame) {

@@ -537,3 +537,45 @@ TEST_F(StudioTest, EscapeClosesTheAddFaceMenu) {
   EXPECT_FALSE(ImGui::IsPopupOpen("", any)) << "Escape closed it";
   EXPECT_EQ(s.doc.faces.size(), 1u);
 }
+
+// A dropped file opens by what it is; one the studio does not open (a Live Link take, a
+// database) is refused naming it and what the studio opens, not as "not JSON ... column 1", and
+// changes nothing; a session saved under another extension still opens.
+TEST_F(StudioTest, ADroppedFileOpensByWhatItIs) {
+  const fs::path dir = fs::temp_directory_path() / "mien_studio_dropped";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string take = (dir / "take.csv").string();
+  { std::ofstream(take) << "Timecode,BlendShapeCount,EyeBlinkLeft\n00:00:00:00.000,61,0.5\n"; }
+  const std::string db = (dir / "mien.db").string();
+  { std::ofstream(db, std::ios::binary) << std::string("MIENDB\0\1\2garbage", 16); }
+  s.doc.portrait(2 * 53 + 1) += 0.3;
+  requery(s);
+  const Eigen::RowVectorXd before = s.doc.portrait;
+  const size_t undo = s.undo_stack.size();
+  for (const std::string& f : {take, db}) {
+    try {
+      open_dropped(s, f);
+      ADD_FAILURE() << f << " opened";
+    } catch (const InvalidInput& e) {
+      const std::string m = e.what();
+      EXPECT_NE(m.find(f), std::string::npos) << m;
+      EXPECT_NE(m.find("not a file the studio opens"), std::string::npos) << m;
+      EXPECT_EQ(m.find("JSON ("), std::string::npos) << "no parser's complaint: " << m;
+      EXPECT_EQ(m.find('\n'), std::string::npos) << m;
+      EXPECT_EQ(m.find("mien animate") != std::string::npos, f == take) << m;
+    }
+    EXPECT_EQ(s.doc.portrait, before);
+    EXPECT_EQ(s.undo_stack.size(), undo);
+  }
+  EXPECT_THROW(open_dropped(s, (dir / "gone.xyz").string()), IoError);
+  // A session under another name opens (by its first character).
+  const std::string other = (dir / "pose.session").string();
+  save_session(s, other);
+  reset_to_neutral(s);
+  ASSERT_NE(s.doc.portrait, before);
+  open_dropped(s, other);
+  EXPECT_EQ(s.doc.portrait, before);
+  EXPECT_NE(s.notice.find(other), std::string::npos) << s.notice;
+  fs::remove_all(dir);
+}
