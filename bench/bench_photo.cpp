@@ -4,6 +4,7 @@
 #include <benchmark/benchmark.h>
 
 #include <filesystem>
+#include <map>
 
 #include "mien/core/paths.h"
 #include "mien/landmarks/landmarks.h"
@@ -65,7 +66,8 @@ void BM_PhotoEyes1MP(benchmark::State& state) {
 
 // A 1-MP image with no face (a grey ramp with deterministic noise; HOG's cost hardly depends on
 // the content): as given only (arg 0), and with the three turns tried after it (arg 1, the
-// default): what a faceless photo or frame costs since Session 10.
+// default): what a faceless photo or frame costs since Session 10; arg 2: with the scan at twice
+// the resolution after them (the default since Session 12: LandmarkDetector::detect's finer_scan).
 void BM_PhotoDetectNoFace1MP(benchmark::State& state) {
   const PhotoFixture& f = photo_fixture();
   static const RgbImage blank = [] {
@@ -80,27 +82,32 @@ void BM_PhotoDetectNoFace1MP(benchmark::State& state) {
     return im;
   }();
   for (auto _ : state)
-    if (f.detector.detect(blank, 640.0 * 480.0, state.range(0) != 0)) state.SkipWithError("a face in the blank image");
+    if (f.detector.detect(blank, 640.0 * 480.0, state.range(0) != 0, state.range(0) == 2)) state.SkipWithError("a face in the blank image");
 }
 
 // A small face in a 1-MP image: the default face rendered at 256² (smile 0.8; its face a
 // 104-px box, 52 px in the ×2-downscaled scan, under dlib's smallest box) at the centre of a 1024²
 // grey frame, as PhotoTest.GlassesStrongExpressionsRollAndSmallFaces's 128-px faces are to their
 // scan. Its box is found again around it at twice the scan's resolution (landmarks.cpp's
-// small_face_landmarks): what that costs, in the landmarks step; box_px: the box kept.
+// small_face_landmarks): what that costs, in the landmarks step; box_px: the box kept. Arg: the
+// render's size; at 160² its face is a 64-px box, 32 px of the scan, under the detector's reach:
+// found only by the scan at twice the resolution after the turns found nothing (finer_scan).
 void BM_PhotoDetectSmallFace1MP(benchmark::State& state) {
   const PhotoFixture& f = photo_fixture();
-  static const RgbImage framed = [&f] {
+  const int n = static_cast<int>(state.range(0));
+  static std::map<int, RgbImage> renders;
+  if (!renders.count(n)) renders[n] = [&f, n] {
     Eigen::VectorXd w = Eigen::VectorXd::Zero(f.kit.num_expressions());
     w[f.kit.expression_index("mouthSmile_L")] = w[f.kit.expression_index("mouthSmile_R")] = 0.8;
     const RgbImage face = render_face(f.kit.pose(f.kit.neutral().V, w), kit_render_triangles(f.kit),
-                                      kit_albedo(f.kit, read_layout(default_layout_dir() + "/portrait.csv")), 256, 256).image;
+                                      kit_albedo(f.kit, read_layout(default_layout_dir() + "/portrait.csv")), n, n).image;
     RgbImage im(1024, 1024);
     std::fill_n(im.at(0, 0), 3 * 1024 * 1024, static_cast<std::uint8_t>(128));
     for (int y = 0; y < face.height; ++y)
-      for (int x = 0; x < face.width; ++x) std::copy_n(face.at(x, y), 3, im.at(384 + x, 384 + y));
+      for (int x = 0; x < face.width; ++x) std::copy_n(face.at(x, y), 3, im.at(512 - n / 2 + x, 512 - n / 2 + y));
     return im;
   }();
+  const RgbImage& framed = renders[n];
   double lm = 0, box = 0;
   for (auto _ : state) {
     const auto found = f.detector.detect(framed);
@@ -124,8 +131,8 @@ void BM_PhotoDetectAndFit1MP(benchmark::State& state) {
 }  // namespace
 
 BENCHMARK(BM_PhotoDetect1MP)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_PhotoDetectNoFace1MP)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_PhotoDetectSmallFace1MP)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PhotoDetectNoFace1MP)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PhotoDetectSmallFace1MP)->Arg(256)->Arg(160)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PhotoEyes1MP)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_PhotoFit)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PhotoDetectAndFit1MP)->Unit(benchmark::kMillisecond);

@@ -105,60 +105,75 @@ FaceLandmarks shape_to_landmarks(const dlib::full_object_detection& d) {
 // 1920 px, sample1's jawLeft 0.17 → 0.37, its mirror image's reading 4× further off).
 constexpr double kSmallBox = 80, kSmallerBox = 0.85;
 
+// A region of `grey` resampled: w×h of its pixels from `origin` (outside it: the edge pixel),
+// area-averaged by d, then bilinear by `up` (pixel centres kept: a resampled pixel q samples the
+// averaged copy at (q + ½) / up − ½). `back` maps a resampled point to grey's pixels.
+struct Resampled {
+  dlib::array2d<unsigned char> image;
+  Eigen::Vector2d origin;
+  int d = 1;
+  double up = 1;
+  Eigen::Vector2d back(const Eigen::Vector2d& q) const {  // the averaged pixel a centres on origin + d a + (d − 1) / 2
+    return origin + d * ((q + Eigen::Vector2d::Constant(0.5)) / up - Eigen::Vector2d::Constant(0.5)) + Eigen::Vector2d::Constant((d - 1) / 2.0);
+  }
+  Eigen::Vector2d to(const Eigen::Vector2d& p) const {  // back's inverse
+    return ((p - origin - Eigen::Vector2d::Constant((d - 1) / 2.0)) / d + Eigen::Vector2d::Constant(0.5)) * up - Eigen::Vector2d::Constant(0.5);
+  }
+};
+Resampled resampled(const dlib::array2d<unsigned char>& grey, const Eigen::Vector2d& origin, long w, long h, int d, double up) {
+  const long aw = (w + d - 1) / d, ah = (h + d - 1) / d, nr = grey.nr(), nc = grey.nc();
+  std::vector<double> A(static_cast<size_t>(aw * ah));
+  for (long y = 0; y < ah; ++y)
+    for (long x = 0; x < aw; ++x) {
+      double sum = 0;
+      for (int j = 0; j < d; ++j)
+        for (int i = 0; i < d; ++i)
+          sum += grey[std::clamp(static_cast<long>(origin.y()) + d * y + j, 0L, nr - 1)][std::clamp(static_cast<long>(origin.x()) + d * x + i, 0L, nc - 1)];
+      A[static_cast<size_t>(y * aw + x)] = sum / (d * d);
+    }
+  Resampled out{dlib::array2d<unsigned char>(static_cast<long>(std::ceil(ah * up)), static_cast<long>(std::ceil(aw * up))), origin, d, up};
+  for (long y = 0; y < out.image.nr(); ++y)
+    for (long x = 0; x < out.image.nc(); ++x) {
+      const double qx = std::clamp((x + 0.5) / up - 0.5, 0.0, aw - 1.0), qy = std::clamp((y + 0.5) / up - 0.5, 0.0, ah - 1.0);
+      const long ix = static_cast<long>(qx), iy = static_cast<long>(qy);
+      const long jx = std::min(ix + 1, aw - 1), jy = std::min(iy + 1, ah - 1);
+      const double fx = qx - ix, fy = qy - iy;
+      const double v = (1 - fx) * (1 - fy) * A[static_cast<size_t>(iy * aw + ix)] + fx * (1 - fy) * A[static_cast<size_t>(iy * aw + jx)] +
+                       (1 - fx) * fy * A[static_cast<size_t>(jy * aw + ix)] + fx * fy * A[static_cast<size_t>(jy * aw + jx)];
+      out.image[y][x] = static_cast<unsigned char>(std::lround(std::clamp(v, 0.0, 255.0)));
+    }
+  return out;
+}
+// Twice the resolution of a scan `f` times coarser than grey (f may be ½: a scan of grey upsampled
+// twice): area-averaged by ⌊f / 2⌋ (at least 1), then bilinear by what is left.
+int twice_average(double f) { return std::max(1, static_cast<int>(std::floor(f / 2))); }
+
 // Returns the landmarks of the face in `rect` (pixels of `grey`, found on a scan `f` times coarser)
 // with its box found again on a crop three boxes wide around it at twice the scan's resolution
-// (`grey` upsampled at f = 1; for f ≥ 3 area-averaged by ⌊f / 2⌋, then bilinear: the crop stays
+// (`grey` upsampled at f ≤ 1; for f ≥ 3 area-averaged by ⌊f / 2⌋, then bilinear: the crop stays
 // under 3 × 2 × kSmallBox px, one small scan; two boxes wide read the 128-px glasses render at
 // 0.76 mm, not 0.50, and moved a real photo, sample6); the predictor runs on the crop, its points
 // mapped back to `grey`. No face found there near the box's centre, or none under kSmallerBox of
 // `rect`: nothing.
 std::optional<FaceLandmarks> small_face_landmarks(dlib::frontal_face_detector& detector, const dlib::shape_predictor& predictor,
-                                                  const dlib::array2d<unsigned char>& grey, const dlib::rectangle& rect, int f) {
-  const int d = std::max(1, f / 2);     // area-average first, by d
-  const double up = 2.0 / f * d;        // then bilinear, by up (2 at f = 1, 1 at f even, 2/3, 4/5… at f odd)
+                                                  const dlib::array2d<unsigned char>& grey, const dlib::rectangle& rect, double f) {
+  const int d = twice_average(f);
   const double side = std::max(rect.width(), rect.height());
   const Eigen::Vector2d c(0.5 * (rect.left() + rect.right()), 0.5 * (rect.top() + rect.bottom()));
-  const Eigen::Vector2d origin = (c - Eigen::Vector2d::Constant(1.5 * side)).array().round().matrix();
-  // A: the crop area-averaged by d; A's pixel i covers grey's origin + d i … origin + d i + d − 1.
-  const long na = static_cast<long>(std::ceil(3 * side / d)), nr = grey.nr(), nc = grey.nc();
-  std::vector<double> A(static_cast<size_t>(na * na));
-  for (long y = 0; y < na; ++y)
-    for (long x = 0; x < na; ++x) {
-      double sum = 0;
-      for (int j = 0; j < d; ++j)
-        for (int i = 0; i < d; ++i)
-          sum += grey[std::clamp(static_cast<long>(origin.y()) + d * y + j, 0L, nr - 1)][std::clamp(static_cast<long>(origin.x()) + d * x + i, 0L, nc - 1)];
-      A[static_cast<size_t>(y * na + x)] = sum / (d * d);
-    }
-  const long n = static_cast<long>(std::ceil(na * up));
-  dlib::array2d<unsigned char> crop(n, n);
-  for (long y = 0; y < n; ++y)
-    for (long x = 0; x < n; ++x) {  // pixel centres: crop (x, y) samples A at (x + ½) / up − ½
-      const double qx = std::clamp((x + 0.5) / up - 0.5, 0.0, na - 1.0), qy = std::clamp((y + 0.5) / up - 0.5, 0.0, na - 1.0);
-      const long ix = static_cast<long>(qx), iy = static_cast<long>(qy);
-      const long jx = std::min(ix + 1, na - 1), jy = std::min(iy + 1, na - 1);
-      const double fx = qx - ix, fy = qy - iy;
-      const double v = (1 - fx) * (1 - fy) * A[static_cast<size_t>(iy * na + ix)] + fx * (1 - fy) * A[static_cast<size_t>(iy * na + jx)] +
-                       (1 - fx) * fy * A[static_cast<size_t>(jy * na + ix)] + fx * fy * A[static_cast<size_t>(jy * na + jx)];
-      crop[y][x] = static_cast<unsigned char>(std::lround(std::clamp(v, 0.0, 255.0)));
-    }
-  // A crop point q in grey's pixels: A's (q + ½) / up − ½, whose pixel a centres on origin + d a + (d − 1) / 2.
-  auto back = [&](const Eigen::Vector2d& q) -> Eigen::Vector2d {
-    return origin + d * ((q + Eigen::Vector2d::Constant(0.5)) / up - Eigen::Vector2d::Constant(0.5)) + Eigen::Vector2d::Constant((d - 1) / 2.0);
-  };
-  const double scale = up / d;  // crop pixels per grey pixel
-  const Eigen::Vector2d centre = ((c - origin - Eigen::Vector2d::Constant((d - 1) / 2.0)) / d + Eigen::Vector2d::Constant(0.5)) * up -
-                                 Eigen::Vector2d::Constant(0.5);
+  const long na = static_cast<long>(std::ceil(3 * side / d)) * d;
+  const Resampled crop = resampled(grey, (c - Eigen::Vector2d::Constant(1.5 * side)).array().round().matrix(), na, na, d, 2.0 / f * d);
+  const double scale = crop.up / d;  // crop pixels per grey pixel
+  const Eigen::Vector2d centre = crop.to(c);
   double best = 0.5 * side * scale;
   std::optional<dlib::rectangle> box;
-  for (const dlib::rectangle& r : detector(crop, 0)) {
+  for (const dlib::rectangle& r : detector(crop.image, 0)) {
     const double dist = (Eigen::Vector2d(0.5 * (r.left() + r.right()), 0.5 * (r.top() + r.bottom())) - centre).norm();
     if (dist < best) best = dist, box = r;
   }
   if (!box || std::max(box->width(), box->height()) >= kSmallerBox * side * scale) return std::nullopt;
-  FaceLandmarks out = shape_to_landmarks(predictor(crop, *box));
-  for (int i = 0; i < 68; ++i) out.points.row(i) = back(out.points.row(i).transpose()).transpose();
-  out.box = Eigen::AlignedBox2d(back(out.box.min()), back(out.box.max()));
+  FaceLandmarks out = shape_to_landmarks(predictor(crop.image, *box));
+  for (int i = 0; i < 68; ++i) out.points.row(i) = crop.back(out.points.row(i).transpose()).transpose();
+  out.box = Eigen::AlignedBox2d(crop.back(out.box.min()), crop.back(out.box.max()));
   return out;
 }
 
@@ -166,7 +181,7 @@ std::optional<FaceLandmarks> small_face_landmarks(dlib::frontal_face_detector& d
 // kSmallBox of the scan is found again (small_face_landmarks) when that finds a smaller one; else
 // the predictor's in the box. Its `box` is the one the points were read in.
 FaceLandmarks read_face_in_box(dlib::frontal_face_detector& detector, const dlib::shape_predictor& predictor,
-                               const dlib::array2d<unsigned char>& grey, const dlib::rectangle& box, int f) {
+                               const dlib::array2d<unsigned char>& grey, const dlib::rectangle& box, double f) {
   if (std::max(box.width(), box.height()) < kSmallBox * f)
     if (std::optional<FaceLandmarks> small = small_face_landmarks(detector, predictor, grey, box, f)) return *small;
   return shape_to_landmarks(predictor(grey, box));
@@ -271,8 +286,22 @@ std::string find_landmark_model() {
                 ".bz2, decompress it and set MIEN_DLIB_MODEL to its path");
 }
 
+// The detector held to its pyramid's first `levels` levels (scales 1, 5/6, 25/36: boxes of about
+// 80, 96 and 115 px). The scan at twice the resolution (detect's finer_scan) looks only for faces
+// the scan at upsample 0 could not find, under ~52 px of it, so under ~104 px of the finer one;
+// the levels below would look again for faces the first scan looked for, at half its cost again.
+dlib::frontal_face_detector first_levels(const dlib::frontal_face_detector& d, unsigned long levels) {
+  dlib::frontal_face_detector::image_scanner_type scanner;
+  scanner.copy_configuration(d.get_scanner());
+  scanner.set_max_pyramid_levels(levels);
+  std::vector<dlib::frontal_face_detector::feature_vector_type> w;
+  for (unsigned long i = 0; i < d.num_detectors(); ++i) w.push_back(d.get_w(i));
+  return dlib::frontal_face_detector(scanner, d.get_overlap_tester(), w);
+}
+
 struct LandmarkDetector::Impl {
   dlib::frontal_face_detector detector = dlib::get_frontal_face_detector();
+  dlib::frontal_face_detector finer = first_levels(detector, 3);
   dlib::shape_predictor predictor;
 };
 
@@ -290,7 +319,7 @@ LandmarkDetector::LandmarkDetector(const std::string& model_path) : impl_(std::m
 
 LandmarkDetector::~LandmarkDetector() = default;
 
-std::optional<FaceLandmarks> LandmarkDetector::detect(const RgbImage& image, double detect_pixels, bool turns) const {
+std::optional<FaceLandmarks> LandmarkDetector::detect(const RgbImage& image, double detect_pixels, bool turns, bool finer_scan) const {
   if (image.empty()) throw InvalidInput("detect: empty image");
   auto t0 = std::chrono::steady_clock::now();
   const dlib::array2d<unsigned char> grey = to_grey(image);
@@ -302,9 +331,9 @@ std::optional<FaceLandmarks> LandmarkDetector::detect(const RgbImage& image, dou
   dlib::array2d<unsigned char> small_copy;
   if (f > 1) small_copy = downscale(grey, f);
   const dlib::array2d<unsigned char>& small = f == 1 ? grey : small_copy;
-  auto scan = [&](const dlib::array2d<unsigned char>& img) {
+  auto scan = [&](const dlib::array2d<unsigned char>& img, dlib::frontal_face_detector& detector) {
     std::vector<dlib::rect_detection> found;
-    impl_->detector(img, found, 0.0);
+    detector(img, found, 0.0);
     return found;
   };
   auto best_score = [](const std::vector<dlib::rect_detection>& d) {
@@ -312,7 +341,7 @@ std::optional<FaceLandmarks> LandmarkDetector::detect(const RgbImage& image, dou
     for (const auto& r : d) b = std::max(b, r.detection_confidence);
     return b;
   };
-  std::vector<dlib::rect_detection> found = scan(small);
+  std::vector<dlib::rect_detection> found = scan(small, impl_->detector);
   // None, or only a weak one, as given: the photo may be stored sideways (no EXIF tag, or one
   // an editor stripped). A quarter turn first (phones are held either way), the half turn last.
   // A weak face as given is often a false one in a turned photo, and a weak true face must not
@@ -322,15 +351,30 @@ std::optional<FaceLandmarks> LandmarkDetector::detect(const RgbImage& image, dou
   if (turns && best_score(found) < kSureFace) {
     const double given = found.empty() ? -1e300 : best_score(found) + kTurnMargin;
     for (int k : {1, 3, 2}) {
-      std::vector<dlib::rect_detection> t = scan(turned(small, k));
+      std::vector<dlib::rect_detection> t = scan(turned(small, k), impl_->detector);
       if (best_score(t) > std::max(given, turn ? best_score(found) : -1e300)) found = std::move(t), turn = k;
       if (turn && best_score(found) >= kSureFace) break;
     }
+  }
+  // No face in any orientation: it may be under the detector's reach at this scale (a box of
+  // about 52 px of the scan; its window is 80 px). One scan more, as given, at twice the scan's
+  // resolution (dlib's upsample 1; 4× the pixels): a face found at upsample 0 costs nothing more.
+  double scan_f = f;  // grey pixels per pixel of the scan the faces were found on
+  std::optional<Resampled> finer;
+  if (found.empty() && finer_scan) {
+    const int d = twice_average(f);
+    finer = resampled(grey, Eigen::Vector2d::Zero(), grey.nc(), grey.nr(), d, 2.0 / f * d);
+    found = scan(finer->image, impl_->finer);
+    scan_f = f / 2.0;
   }
   std::vector<dlib::rectangle> faces;
   std::vector<double> scores;
   for (const dlib::rect_detection& d : found) {
     scores.push_back(d.detection_confidence);
+    if (finer) {
+      faces.push_back(mapped(d.rect, [&](const Eigen::Vector2d& q) { return finer->back(q); }));
+      continue;
+    }
     // Back to the small copy as given, then to full-size pixels, then into the full image turned.
     dlib::rectangle r = mapped(d.rect, [&](const Eigen::Vector2d& q) { return unturn_point(q, turn, small.nc(), small.nr()); });
     r = dlib::rectangle(r.left() * f, r.top() * f, (r.right() + 1) * f - 1, (r.bottom() + 1) * f - 1);
@@ -348,7 +392,7 @@ std::optional<FaceLandmarks> LandmarkDetector::detect(const RgbImage& image, dou
   dlib::array2d<unsigned char> grey_turned;
   if (turn) grey_turned = turned(grey, turn);
   const dlib::array2d<unsigned char>& g = turn ? grey_turned : grey;
-  const FaceLandmarks in_box = read_face_in_box(impl_->detector, impl_->predictor, g, *largest, f);
+  const FaceLandmarks in_box = read_face_in_box(impl_->detector, impl_->predictor, g, *largest, scan_f);
   FaceLandmarks out = upright_landmarks(impl_->detector, impl_->predictor, g, rounded_rect(in_box.box), in_box);
   if (turn) {
     for (int i = 0; i < 68; ++i)

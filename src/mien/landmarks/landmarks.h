@@ -40,7 +40,8 @@ struct DetectTimings {
 
 /// dlib's frontal face detector + 68-point shape predictor, loaded once (the model is ~100 MB,
 /// about a second to load). Detection runs on a copy downscaled to at most `detect_pixels`
-/// pixels (HOG at upsample 0 finds faces of ≥ 80 px there); landmarks run at full size.
+/// pixels (HOG at upsample 0 finds faces down to a box of about 52 px there, and smaller ones at
+/// twice that resolution when none is found: `finer_scan`); landmarks run at full size.
 class LandmarkDetector {
  public:
   /// Loads the model from `model_path` (find_landmark_model() when empty). Throws IoError.
@@ -54,7 +55,11 @@ class LandmarkDetector {
   /// turns: when no sure face (score ≥ 0.5) is found as given, look again on the image turned 90°,
   /// 270° and 180° (a photo stored sideways with no EXIF tag), each a HOG scan of the downscaled
   /// copy more; a turned face must outscore the given one by 0.3.
-  std::optional<FaceLandmarks> detect(const RgbImage& image, double detect_pixels = 640.0 * 480.0, bool turns = true) const;
+  /// finer_scan: when no face is found at all (any turn), scan the image as given once more at
+  /// twice the downscaled copy's resolution (dlib's upsample 1, 4× its pixels), which finds faces
+  /// down to about 26 px of the copy, not 52.
+  std::optional<FaceLandmarks> detect(const RgbImage& image, double detect_pixels = 640.0 * 480.0, bool turns = true,
+                                      bool finer_scan = true) const;
 
   /// Returns the landmarks inside a given face box (skips the detection of the box): for
   /// re-fitting a face whose box is known, e.g. from the previous video frame. A face rolled past
