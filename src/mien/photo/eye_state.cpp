@@ -28,6 +28,7 @@ double median(std::vector<double> v) {
 struct Band {
   double height = kEyeOpen;              // the band's height (the openness)
   double above = kEyeOpen / 2, below = kEyeOpen / 2;  // its reach above / below the corner line
+  double pixel = 0;                      // a pixel, over the width (0: not scanned)
 };
 
 // The non-skin band across the eye whose six landmarks start at row `first`, over its width.
@@ -85,7 +86,7 @@ Band band(const RgbImage& im, const Eigen::MatrixXd& L, int first) {
     std::sort(v.begin(), v.end());
     return v[v.size() * 3 / 4];
   };
-  return {upper_quartile(runs), upper_quartile(above), upper_quartile(below)};
+  return {upper_quartile(runs), upper_quartile(above), upper_quartile(below), 1 / width};
 }
 }  // namespace
 
@@ -97,7 +98,11 @@ EyeState measure_eyes(const RgbImage& image, const Eigen::MatrixXd& landmarks) {
     out.openness[e] = b.height;
     out.above[e] = b.above;
     out.below[e] = b.below;
-    out.closure[e] = std::clamp((kEyeOpen - out.openness[e]) / (kEyeOpen - kEyeShut), 0.0, 1.0);
+    // An open eye reads 0.45 and up, less up to a pixel where the image blurs the band's ends: on
+    // an eye under 20 px wide a pixel is more than the 0.05 from there to kEyeOpen, and open eyes
+    // read part shut (a 6-px eye: 0.23, docs/PHOTO.md, Session 12). The open end is lowered by the excess.
+    const double open = kEyeOpen - std::max(0.0, b.pixel - (kEyeOpenRead - kEyeOpen));
+    out.closure[e] = std::clamp((open - out.openness[e]) / (open - kEyeShut), 0.0, 1.0);
   }
   return out;
 }

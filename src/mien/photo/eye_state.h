@@ -15,6 +15,10 @@ namespace mien {
 /// on the two test photos (open: 0.44–0.60); docs/PHOTO.md.
 inline constexpr double kEyeOpen = 0.40;
 inline constexpr double kEyeShut = 0.07;
+/// The least openness an open eye reads at full resolution (renders and photos: 0.45–0.60). On a
+/// small eye the scan's one-pixel sample may cost it more than the margin to kEyeOpen; the open
+/// end of the closure is then lowered by the excess (measure_eyes).
+inline constexpr double kEyeOpenRead = 0.45;
 /// How far the lid scan runs across the corner line each way, over the eye width: a lid's reach
 /// (EyeState::above / below) at this end is a bound (lashes, liner or a brow's shadow run on),
 /// not a measure.
@@ -28,7 +32,8 @@ struct EyeState {
   /// lower lid), over the width (upper quartiles over the eye's middle half, each on its own).
   Eigen::Vector2d above = Eigen::Vector2d::Constant(kEyeOpen / 2);
   Eigen::Vector2d below = Eigen::Vector2d::Constant(kEyeOpen / 2);
-  /// Per eye, in [0, 1]: 0 at kEyeOpen and above, 1 at kEyeShut and below, linear between.
+  /// Per eye, in [0, 1]: 0 at kEyeOpen and above, 1 at kEyeShut and below, linear between (on an
+  /// eye under 20 px wide, 0 from kEyeOpen less what a pixel costs past kEyeOpenRead − kEyeOpen).
   Eigen::Vector2d closure = Eigen::Vector2d::Zero();
 };
 
