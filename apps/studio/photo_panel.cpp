@@ -244,10 +244,15 @@ void draw_photo_controls(AppState& s) {
   const float close_w = ImGui::CalcTextSize("x").x + 2 * st.FramePadding.x;
   const float others = checkbox_width("Photo") + button_width("Fit to photo") + checkbox_width("Landmarks") + close_w +
                        4 * st.ItemSpacing.x;
-  const float slider = std::clamp(ImGui::GetContentRegionAvail().x - others - 1, 60.0f, 110.0f);
+  // Too narrow for its label ("opacity 0" at 1024 px), it takes its full width on a wrapped row.
+  const float label = ImGui::CalcTextSize("opacity 0.00").x + 2;  // its text is clipped to the frame
+  float slider = std::min(ImGui::GetContentRegionAvail().x - others - 1, 110.0f);
+  if (slider < label) slider = 110.0f;
   same_line_if_fits(slider);
   ImGui::SetNextItemWidth(slider);
   ImGui::SliderFloat("##opacity", &p.opacity, 0.0f, 1.0f, "opacity %.2f");
+  s.widgets["photo/opacity"] = Rect{ImGui::GetItemRectMin().x, ImGui::GetItemRectMin().y, ImGui::GetItemRectSize().x,
+                                    ImGui::GetItemRectSize().y};
   if (ImGui::IsItemHovered()) ImGui::SetTooltip("The photo's opacity under the portrait");
   same_line_if_fits(button_width("Fit to photo"));
   if (ImGui::Button("Fit to photo")) guarded(s, [&] { fit_portrait_to_photo(s); });

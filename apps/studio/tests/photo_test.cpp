@@ -123,6 +123,18 @@ TEST_F(StudioTest, PhotoControlsAreOneRowThatFits) {
   }
   // The row costs the canvas one row of height, no more.
   EXPECT_LE(canvas.y - before.y, ImGui::GetFrameHeightWithSpacing() + 0.5f);
+  // In a narrower window the row wraps, and the slider keeps room for its label.
+  for (float width : {1280.0f, 1024.0f}) {
+    ImGui::GetIO().DisplaySize = ImVec2(width, 640);
+    ui.frame(s);
+    ui.frame(s);
+    const Rect o = s.widgets.at("photo/opacity");
+    EXPECT_GE(o.w, ImGui::CalcTextSize("opacity 0.00").x) << width << " px: the label is cut";
+    for (const char* k : {"photo/fit", "photo/landmarks", "photo/close"})
+      EXPECT_LE(s.widgets.at(k).x + s.widgets.at(k).w, s.widgets.at("portrait/canvas").x + s.widgets.at("portrait/canvas").w + 0.5f)
+          << k << " at " << width << " px";
+  }
+  ImGui::GetIO().DisplaySize = ImVec2(1280, 800);
 }
 
 // The UI's way in: the photo is read on a worker thread (dlib's model takes seconds to load) and
