@@ -984,6 +984,7 @@ TEST(PhotoTest, GlassesStrongExpressionsRollAndSmallFaces) {
       // the scan at twice the resolution when nothing is found (LandmarkDetector::detect's finer_scan).
       {"small (÷6), smile", smile, false, 0, 6},
       {"small (÷7), jaw open", {{"jawOpen", 0.5}}, false, 0, 7},
+      {"small (÷6), rolled 25°, smile", smile, false, 25, 6},  // found at twice the scan, read upright
   };
   for (const Case& c : cases) {
     const Eigen::VectorXd w = weights_of(s.kit, c.w);
