@@ -83,6 +83,8 @@ void cmd_rig(CLI::App& app) {
     opt.limits = *limits;
     opt.force_fit = *force_fit;
     opt.landmarks_file = *landmarks;
+    // No frame asked for: a head facing away or sideways, or Z-up unsaid, is looked for too.
+    opt.try_orientations = c->count("--up") == 0 && c->count("--facing") == 0;
     RiggedFile r;
     auto shown = std::make_shared<long>(-1);  // the progress line's last percentage (tty: no newline yet)
     const auto end_line = [shown] {

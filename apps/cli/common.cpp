@@ -317,6 +317,20 @@ bool is_number(const std::string& s) {
 
 }  // namespace
 
+std::vector<std::string> join_dash_values(int argc, const char* const* argv) {
+  std::vector<std::string> out;
+  for (int i = 0; i < argc; ++i) {
+    const std::string tok = argv[i];
+    // --facing's values -z and -x (as its --help lists them) look like short options.
+    if (tok == "--facing" && i + 1 < argc && (std::string(argv[i + 1]) == "-z" || std::string(argv[i + 1]) == "-x")) {
+      out.push_back(tok + "=" + argv[++i]);
+      continue;
+    }
+    out.push_back(tok);
+  }
+  return out;
+}
+
 void check_command_line(CLI::App& app, int argc, const char* const* argv) {
   if (argc < 2 || argv[1][0] == '-') return;  // mien --help, --version: CLI11's own
   const std::string word = argv[1];

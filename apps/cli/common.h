@@ -88,6 +88,10 @@ void default_layout_inputs(std::vector<NamedPath>& inputs, const std::string& ma
 /// slip (about one letter in three wrong or two swapped, at least one), else "". For "did you mean" hints.
 std::string closest_name(const std::string& given, const std::vector<std::string>& candidates);
 
+/// The command line with "--facing -z" (an option value starting with '-', which CLI11 and
+/// check_command_line would take for an option) written "--facing=-z".
+std::vector<std::string> join_dash_values(int argc, const char* const* argv);
+
 /// Checks the words of a command line before CLI11 parses it, so a slip gets a message that names
 /// it: an unknown command ("unknown command 'sovle'; did you mean 'solve'?") or an option the
 /// command does not have (named with the command). Throws InvalidInput; the caller prints it.

@@ -1,12 +1,18 @@
 // mien: the posing engine from the command line (build the database, pose, measure).
 #include <iostream>
 #include <string>
+#include <vector>
 
 #include "commands.h"
 #include "common.h"
 #include "mien/core/errors.h"
 
-int main(int argc, char** argv) {
+int main(int argc0, char** argv0) {
+  const std::vector<std::string> args = mien::cli::join_dash_values(argc0, argv0);
+  std::vector<const char*> ptrs;
+  for (const std::string& a : args) ptrs.push_back(a.c_str());
+  const int argc = static_cast<int>(ptrs.size());
+  const char* const* argv = ptrs.data();
   CLI::App app{
       "mien: pose 3D faces from a 2D line portrait, from real facial motion.\n"
       "Re-implements Sucontphunt et al., GI 2008. Run 'mien SUBCOMMAND --help' for each step."};

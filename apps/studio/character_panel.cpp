@@ -103,6 +103,7 @@ void start_job(AppState& s, const std::string& path, const Eigen::MatrixXd& land
     try {
       RigFileOptions opt;
       opt.landmarks = j->landmarks;
+      opt.try_orientations = true;  // the studio asks for no frame: a head facing away or Z-up is found too
       // dlib's model loads on first use: a file with its own blendshapes needs none.
       const LandmarkCallback detect = opt.landmarks.size() == 0 ? default_mesh_landmark_callback() : LandmarkCallback();
       RiggedFile r = rig_mesh_file(j->path, *kit, kdir, db->marker_layout, db->portrait_layout, detect, opt, progress);

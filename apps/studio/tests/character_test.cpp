@@ -3,6 +3,7 @@
 #include <Eigen/Geometry>
 #include <chrono>
 #include <fstream>
+#include <sstream>
 #include <thread>
 
 #include "character_cache.h"
@@ -428,6 +429,32 @@ TEST_F(CharacterStudioTest, UnreadableFileIsOneLineNamingIt) {
   EXPECT_NE(s.notice.find("junk.fbx"), std::string::npos) << "the failure in its place: " << s.notice;
   s.error.clear();
   EXPECT_THROW(open_character(s, (dir / "none.obj").string()), IoError) << "a missing file is refused at once";
+}
+
+// The studio asks for no frame, so a head modelled looking down -z (an OBJ says nothing of its
+// frame) is fitted on the side where dlib finds its face, not refused as "facing +z?".
+TEST_F(CharacterStudioTest, AHeadFacingAwayIsFittedFromTheSideItFaces) {
+  const fs::path face = fs::path(kData) / "mediapipe-face-geometry/canonical_face_model.obj";
+  if (!fs::exists(face)) GTEST_SKIP() << "MediaPipe's face missing: run scripts/fetch-data";
+  std::ifstream in(face);
+  std::ostringstream turned;
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind("v ", 0) == 0) {  // 180° about y: x and z negated
+      std::istringstream v(line.substr(2));
+      double x, y, z;
+      v >> x >> y >> z;
+      turned << "v " << -x << " " << y << " " << -z << "\n";
+    } else {
+      turned << line << "\n";
+    }
+  }
+  const fs::path mesh = dir / "back.obj";
+  write_text(mesh, turned.str());
+  open_character(s, mesh.string());
+  wait_character_jobs(s, 900);
+  ASSERT_EQ(s.doc.faces.size(), 2u) << s.error;
+  EXPECT_TRUE(s.error.empty()) << s.error;
+  EXPECT_NE(s.doc.faces[1].character.find("back.obj"), std::string::npos) << s.doc.faces[1].character;
 }
 
 }  // namespace

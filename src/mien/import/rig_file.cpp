@@ -1,5 +1,7 @@
 #include "mien/import/rig_file.h"
 
+#include <string>
+
 #include "mien/character/arkit.h"
 #include "mien/core/errors.h"
 #include "mien/facekit/facekit.h"
@@ -21,7 +23,7 @@ RiggedFile rig_mesh(SourceMesh source, const FaceKit& kit, const std::string& ki
   out.source = std::move(source);
   const SourceMesh& src = out.source;
   const std::string& path = src.path;
-  const PreparedMesh prep = prepare_mesh(src, options.frame);
+  PreparedMesh prep = prepare_mesh(src, options.frame);
   std::vector<std::string> names;
   for (const auto& m : src.morphs) names.push_back(m.name);
   out.match = match_blendshapes(names, kit.expression_names());
@@ -48,7 +50,37 @@ RiggedFile rig_mesh(SourceMesh source, const FaceKit& kit, const std::string& ki
     try {
       L = detect_landmarks(prep.fit_V, prep.fit_F, detect, options.fit.render_pixel);
     } catch (const NoFaceFound& e) {
-      throw NoFaceFound(path + ": " + e.what());
+      if (!options.try_orientations) throw NoFaceFound(path + ": " + e.what());
+      // A head modelled facing away or sideways, or Z-up without saying so: the frontal render
+      // sees its back, side or crown. Each try is one render and one dlib pass.
+      const std::string tried = prep.frame.up + "/" + prep.frame.facing;
+      bool found = false;
+      for (const std::string up : {prep.frame.up, std::string(prep.frame.up == "z" ? "y" : "z")}) {
+        for (const char* facing : {"+z", "-z", "+x", "-x"}) {
+          if (up + "/" + facing == tried) continue;
+          FrameOptions f = options.frame;
+          f.up = up;
+          f.facing = facing;
+          PreparedMesh p = prepare_mesh(src, f);
+          try {
+            L = detect_landmarks(p.fit_V, p.fit_F, detect, options.fit.render_pixel);
+          } catch (const NoFaceFound&) {
+            continue;
+          }
+          prep = std::move(p);
+          std::string& why = prep.frame.reason;  // what detect_frame wrote for the options tried
+          for (const std::string& was : {"up " + up + " (given)", "facing " + std::string(facing) + " (given)",
+                                         "facing " + std::string(facing) + " (default)"})
+            if (const size_t at = why.find(was); at != std::string::npos)
+              why.replace(at, was.size(), was.substr(0, was.find(" (")) + " (where a face was found)");
+          why += "; no face with up " + tried.substr(0, tried.find('/')) + ", facing " + tried.substr(tried.find('/') + 1);
+          found = true;
+          break;
+        }
+        if (found) break;
+      }
+      if (!found)
+        throw NoFaceFound(path + ": no face found on the mesh's renders facing +z, -z, +x or -x, up y or z (is it a head?)");
     }
   }
   FitResult fit;

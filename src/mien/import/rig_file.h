@@ -24,6 +24,10 @@ struct RigFileOptions {
   /// … or a CSV of them in the mesh file's own units and frame (vertex ids: the file's), as
   /// `mien rig --landmarks` takes them (read_landmarks' format).
   std::string landmarks_file;
+  /// Landmarks found automatically and no face in the frame decided (+z facing, the file's or the
+  /// height's up): try the other facings (-z, +x, -x) and the other up axis, first found wins.
+  /// For callers that were given no frame (the studio, mien rig without --up / --facing).
+  bool try_orientations = false;
   FitOptions fit;
 };
 

@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# mien rig on a head that does not face +z with Y up and does not say so: MediaPipe's face turned
+# to look down -z, and stood Z-up (Blender's frame) in an OBJ, which has no frame metadata. With no
+# --up / --facing the other facings and up axis are tried (first face found wins, the reason line
+# says so); an explicit --facing is obeyed; --facing -z parses as its --help writes it; a mesh with
+# no face anywhere is one line naming it, nothing written.
+set -euo pipefail
+mien="$1"; src="$2"; build="$3"
+t="$build/cli_orientation"; rm -rf "$t"; mkdir -p "$t"
+fail() { echo "FAIL: $*" >&2; exit 1; }
+face="$src/data/mediapipe-face-geometry/canonical_face_model.obj"
+[ -f "$face" ] || fail "no $face (scripts/fetch-data)"
+awk '/^v /{print "v", -$2, $3, -$4; next} {print}' "$face" > "$t/back.obj"   # looks down -z
+awk '/^v /{print "v", $2, -$4, $3; next} {print}' "$face" > "$t/zup.obj"     # Z up, looks down -y
+
+"$mien" rig --mesh "$t/back.obj" --out "$t/back.rig.glb" > "$t/back.out" 2> "$t/back.err" \
+  || fail "a head facing -z is not rigged: $(grep -v '^loading' "$t/back.err" | tail -1)"
+grep -q "facing -z (where a face was found)" "$t/back.err" || fail "the reason line: $(grep vertices "$t/back.err")"
+[ -s "$t/back.rig.glb" ] || fail "no rig written"
+
+"$mien" rig --mesh "$t/zup.obj" --out "$t/zup.rig.glb" > "$t/zup.out" 2> "$t/zup.err" \
+  || fail "a Z-up head is not rigged: $(grep -v '^loading' "$t/zup.err" | tail -1)"
+grep -q "up z (where a face was found)" "$t/zup.err" || fail "the reason line: $(grep vertices "$t/zup.err")"
+
+# As --help writes it, with a space: parsed (the next check, the .glb name, is reached), not
+# "unknown option '-z'".
+set +e; "$mien" rig --mesh "$t/back.obj" --facing -z --up y --out "$t/given.obj" 2> "$t/given.err"; set -e
+grep -q "give a .glb name" "$t/given.err" || fail "--facing -z: $(cat "$t/given.err")"
+
+expect_bad() {  # expected-substring file-that-must-not-appear command...
+  local want="$1" out="$2"; shift 2
+  set +e; "$@" > "$t/bad.out" 2> "$t/bad.err"; local rc=$?; set -e
+  [ $rc -eq 2 ] || fail "exit $rc (expected 2) for: $*"
+  grep -v "^loading\|^rigging" "$t/bad.err" > "$t/bad.msg" || true
+  [ "$(wc -l < "$t/bad.msg")" -eq 1 ] || fail "not one line: $(cat "$t/bad.err")"
+  grep -q -- "$want" "$t/bad.msg" || fail "message lacks '$want': $(cat "$t/bad.msg")"
+  [ ! -e "$out" ] || fail "$out was written"
+}
+# A facing given is obeyed: no search behind the user's back.
+expect_bad "back.obj: no face found on the mesh's frontal render" "$t/plus.rig.glb" \
+  "$mien" rig --mesh "$t/back.obj" --facing +z --out "$t/plus.rig.glb"
+# A box has no face on any side.
+printf 'v -1 -1 -1\nv 1 -1 -1\nv 1 1 -1\nv -1 1 -1\nv -1 -1 1\nv 1 -1 1\nv 1 1 1\nv -1 1 1\n' > "$t/box.obj"
+printf 'f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n' >> "$t/box.obj"
+expect_bad "box.obj: no face found on the mesh's renders facing +z, -z, +x or -x, up y or z" "$t/box.rig.glb" \
+  "$mien" rig --mesh "$t/box.obj" --out "$t/box.rig.glb"
+echo "cli_orientation: ok"
