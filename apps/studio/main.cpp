@@ -358,6 +358,10 @@ int main(int argc, char** argv) {
     if (!compare.empty()) return run_compare(compare, region, threshold, min_changed, max_changed);
     std::vector<ScriptEvent> events;
     if (!script_path.empty()) events = parse_script(read_file(script_path), script_path);
+    // Before the kit loads, the database builds or a script runs: not a minute later.
+    if (rebuild || !fs::exists(db_path)) refuse_unwritable_output("--db", db_path, false);
+    refuse_unwritable_output("--screenshot-dir", shot_dir, true);
+    refuse_unwritable_output("--state-out", state_out, false);
     if (!std::getenv("DISPLAY") && !std::getenv("WAYLAND_DISPLAY")) {
       std::cerr << "mien-studio: no display (DISPLAY is not set). Run it under a virtual X server:\n"
                    "  xvfb-run -a -s \"-screen 0 1280x800x24\" "

@@ -223,4 +223,19 @@ json state_json(const AppState& s) {
   return j;
 }
 
+void refuse_unwritable_output(const std::string& option, const std::string& path, bool folder) {
+  namespace fs = std::filesystem;
+  if (path.empty()) return;
+  std::error_code ec;
+  const fs::path p(path);
+  if (folder && fs::exists(p, ec) && !fs::is_directory(p, ec))
+    throw InvalidInput(option + " " + path + ": is a file, not a folder");
+  if (!folder && fs::is_directory(p, ec)) throw InvalidInput(option + " " + path + ": is a folder, not a file");
+  fs::path up = folder ? p : p.parent_path();
+  while (!up.empty() && !fs::exists(up, ec)) up = up.parent_path();
+  if (up.empty()) up = ".";
+  if (!fs::is_directory(up, ec)) throw InvalidInput(option + " " + path + ": " + up.string() + " is not a folder");
+  if (::access(up.c_str(), W_OK | X_OK) != 0) throw InvalidInput(option + " " + path + ": cannot write in " + up.string());
+}
+
 }  // namespace mien::studio

@@ -39,6 +39,12 @@ void open_session(AppState& s, const std::string& path);
 /// flock on a `.lock` file beside it, held until the process exits (a crash releases it).
 std::string claim_autosave_path(const std::string& requested);
 
+/// Refuses, before any work, an output the studio could not write: `path` (a file, or a folder
+/// when `folder`) must be creatable under the nearest folder on its way that exists, which must
+/// be a folder we may write in; a folder output must not be a file, a file output not a folder.
+/// Throws InvalidInput as "OPTION PATH: afile is not a folder" (one line, the CLI's wording).
+void refuse_unwritable_output(const std::string& option, const std::string& path, bool folder);
+
 /// Returns the final-state report of --state-out: the session plus the selection, the screen
 /// positions of the portrait points and of a few face vertices, the panels' rectangles, the
 /// last query (time, frames, weights, distance, far and its warning, the ghost's distance), the

@@ -104,4 +104,22 @@ expect_bad "mien draw:" "'MouthSmilLeft'" "did you mean 'MouthSmileLeft'?" "Live
   "$mien" draw --db "$t/one.db" --max-weight MouthSmilLeft --out "$t/new.db"
 expect_bad "mien draw:" "'happy'" "ARKit name" -- "$mien" draw --db "$t/one.db" --max-weight happy --out "$t/new.db"
 expect_bad "mien draw:" "TongueOut" -- "$mien" draw --db "$t/one.db" --max-weight TongueOut --out "$t/new.db"
+
+# mien-studio's outputs, refused before the face kit loads or the database builds (no display
+# needed): a file where a folder must be, in one line naming the option and the path.
+studio="$build/apps/studio/mien-studio"
+if [ -x "$studio" ]; then
+  echo "x" > "$t/afile"
+  echo '[{"wait_frames": 1}]' > "$t/one.json"
+  for args in "--db $t/afile/new.db" "--script $t/one.json --screenshot-dir $t/afile/shots" \
+              "--script $t/one.json --screenshot-dir $t/afile" "--script $t/one.json --state-out $t/afile/s.json"; do
+    opt=${args%% *}; [ "$opt" = --script ] && opt=$(echo "$args" | awk '{print $3}')
+    set +e; env -u DISPLAY -u WAYLAND_DISPLAY "$studio" $args > "$t/out.txt" 2> "$t/err.txt"; rc=$?; set -e
+    [ $rc -eq 2 ] || fail "mien-studio $args: exit $rc (expected 2): $(cat "$t/err.txt")"
+    [ "$(grep -c . "$t/err.txt")" -eq 1 ] || fail "mien-studio $args: not one line: $(cat "$t/err.txt")"
+    grep -qF -- "$opt $t/afile" "$t/err.txt" || fail "mien-studio $args: does not name $opt: $(cat "$t/err.txt")"
+    grep -q "not a folder\|a file, not a folder" "$t/err.txt" || fail "mien-studio $args: $(cat "$t/err.txt")"
+  done
+  [ "$(cat "$t/afile")" = x ] || fail "mien-studio overwrote $t/afile"
+fi
 echo "user errors: OK"
