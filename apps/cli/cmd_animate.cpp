@@ -89,10 +89,11 @@ void register_animate(CLI::App& app) {
   ko->excludes(wo);
   output(c->add_option("--out", *out, "OUT.glb or OUT.csv")->required());
   c->add_option("--fps", *fps, "frames per second of the output")->capture_default_str()->check(CLI::Range(1.0, 240.0));
-  input(c->add_option("--face", *face, "a .glb with ARKit-named morph targets to animate (e.g. mien rig's output)"));
-  c->add_option("--faces", *faces, "faces to write: the default face plus N-1 random identities")
-      ->capture_default_str()->check(CLI::Range(1, 64));
-  c->add_option("--seed", *seed, "seed of the random identities")->capture_default_str();
+  auto* fo = input(c->add_option("--face", *face, "a .glb with ARKit-named morph targets to animate (e.g. mien rig's output)"));
+  // --face writes that one character: a --faces / --seed beside it would be silently ignored.
+  fo->excludes(c->add_option("--faces", *faces, "faces to write: the default face plus N-1 random identities")
+                   ->capture_default_str()->check(CLI::Range(1, 64)));
+  fo->excludes(c->add_option("--seed", *seed, "seed of the random identities")->capture_default_str());
   input(c->add_option("--db", *db_path, "database (mien build-db), to solve keys given as portraits"));
   implicit_paths(c, [=](std::vector<NamedPath>&, std::vector<NamedPath>& outs) {
     for (int i = 1; i < *faces; ++i) outs.push_back({"--out (face " + std::to_string(i) + ")", face_path(*out, i)});

@@ -75,6 +75,13 @@ expect_bad both "key 0 (t=0): give either" '{"keys":[{"time":0,"weights":{},"por
 expect_bad string_weight "key 0 (t=0): jawOpen is not a number" '{"keys":[{"time":0,"weights":{"jawOpen":"0.5"}}]}'
 expect_bad portrait_nan "key 0 (t=0): portrait value 1 is not a finite number" '{"keys":[{"time":0,"portrait":[0,NaN]}]}'
 expect_bad no_keys "needs {\"keys\"" '{"frames":[]}'
+# --face writes that one character: --faces or --seed beside it is refused, not ignored.
+for extra in "--faces 3" "--seed 7"; do
+  set +e; "$mien" animate --keys "$t/unknown.json" --face "$t/keep.glb" $extra --out "$t/keep.glb" > /dev/null 2> "$t/ex.err"; rc=$?; set -e
+  [ "$rc" -eq 2 ] && [ "$(wc -l < "$t/ex.err")" -eq 1 ] || fail "--face with $extra: exit $rc: $(cat "$t/ex.err")"
+  grep -q -- "--face" "$t/ex.err" && grep -q -- "${extra%% *}" "$t/ex.err" || fail "--face with $extra: $(cat "$t/ex.err")"
+  [ "$(cat "$t/keep.glb")" = keep ] || fail "--face with $extra: output overwritten"
+done
 # The same refusals leave a CSV output untouched too.
 echo keep > "$t/keep.csv"
 for bad in unknown nan range empty; do
