@@ -120,18 +120,7 @@ extern "C" void on_signal(int) { g_stop = 1; }
 void on_drop(GLFWwindow*, int count, const char** paths) {
   if (!g_app || count < 1) return;
   AppState& s = g_app->state;
-  guarded(s, [&] {
-    if (is_image_path(paths[0])) {
-      start_open_photo(s, paths[0]);  // a photo to pose from (read on a worker thread)
-      return;
-    }
-    if (is_character_path(paths[0])) {  // a head mesh or a rig: a character (fitted in the background)
-      open_character(s, paths[0]);
-      return;
-    }
-    open_session(s, paths[0]);
-    s.notice = "opened " + std::string(paths[0]);
-  });
+  guarded(s, [&] { open_dropped(s, paths[0]); });
 }
 
 // Replays a script's events through the GLFW backend's callbacks, one event per frame.
@@ -369,6 +358,10 @@ int main(int argc, char** argv) {
     if (!compare.empty()) return run_compare(compare, region, threshold, min_changed, max_changed);
     std::vector<ScriptEvent> events;
     if (!script_path.empty()) events = parse_script(read_file(script_path), script_path);
+    // Before the kit loads, the database builds or a script runs: not a minute later.
+    if (rebuild || !fs::exists(db_path)) refuse_unwritable_output("--db", db_path, false);
+    refuse_unwritable_output("--screenshot-dir", shot_dir, true);
+    refuse_unwritable_output("--state-out", state_out, false);
     if (!std::getenv("DISPLAY") && !std::getenv("WAYLAND_DISPLAY")) {
       std::cerr << "mien-studio: no display (DISPLAY is not set). Run it under a virtual X server:\n"
                    "  xvfb-run -a -s \"-screen 0 1280x800x24\" "
@@ -406,8 +399,7 @@ int main(int argc, char** argv) {
     ImGui::CreateContext();
     ImGuiIO& io = ImGui::GetIO();
     io.IniFilename = nullptr;
-    const char* font = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
-    if (fs::exists(font)) io.Fonts->AddFontFromFileTTF(font, 15.0f);
+    load_studio_font();
     apply_studio_style();
     ImGui_ImplGlfw_InitForOpenGL(app.window, true);
     glfwSetKeyCallback(app.window, on_key);  // in front of the backend's (which it calls)
