@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 
 #include "app_state.h"
@@ -101,6 +102,7 @@ void delete_keys(AppState& s, const std::vector<int>& keys) {
   for (auto it = del.rbegin(); it != del.rend(); ++it) s.doc.animation.keys.erase(s.doc.animation.keys.begin() + *it);
   s.timeline.selected.clear();
   show_frame(s, true);
+  s.notice = "deleted " + std::to_string(del.size()) + (del.size() == 1 ? " key" : " keys");
 }
 
 std::vector<Key> moved_keys(const std::vector<Key>& keys, const std::vector<int>& moved, double dt, double fps,
@@ -178,11 +180,18 @@ int paste_keys(AppState& s) {
   const double t0 = snap(s.timeline.playhead, a.fps);
   push_key_undo(s);
   std::vector<double> times;
+  int replaced = 0;  // keys already on those frames: said, as a paste over them is easy to miss
   for (Key k : clip) {
     k.time = t0 + k.time;
     times.push_back(k.time);
+    const size_t before = a.keys.size();
     insert_key(a.keys, std::move(k), same_frame(a.fps) * 0.999);
+    replaced += a.keys.size() == before;
   }
+  char at[32];
+  std::snprintf(at, sizeof at, "%.2f s", t0);
+  s.notice = "pasted " + std::to_string(clip.size()) + (clip.size() == 1 ? " key" : " keys") + " at " + at +
+             (replaced ? ", replacing " + std::to_string(replaced) : "");
   s.timeline.selected.clear();
   for (double t : times)
     if (const int i = key_at(a.keys, t, 1e-12); i >= 0) s.timeline.selected.push_back(i);

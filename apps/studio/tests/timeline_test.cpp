@@ -99,6 +99,21 @@ TEST_F(TimelineTest, SetKeyStoresThePoseAtThePlayheadFrame) {
   EXPECT_EQ(s.undo_stack.size(), depth);
 }
 
+// A paste onto frames that hold keys replaces them, and says so.
+TEST_F(TimelineTest, APasteOverKeysSaysItReplacedThem) {
+  two_keys();
+  s.timeline.selected = {1};
+  ASSERT_EQ(copy_keys(s), 1);
+  s.timeline.playhead = 0.0;
+  ASSERT_EQ(paste_keys(s), 1);
+  EXPECT_EQ(s.doc.animation.keys.size(), 2u);
+  EXPECT_EQ(s.notice, "pasted 1 key at 0.00 s, replacing 1");
+  s.timeline.playhead = 2.0;
+  ASSERT_EQ(paste_keys(s), 1);
+  EXPECT_EQ(s.doc.animation.keys.size(), 3u);
+  EXPECT_EQ(s.notice, "pasted 1 key at 2.00 s");
+}
+
 TEST_F(TimelineTest, MoveDeleteCopyPasteAreUndoableStepsThatRestoreTheKeysExactly) {
   two_keys();
   std::vector<Document> history = {s.doc};
@@ -122,6 +137,7 @@ TEST_F(TimelineTest, MoveDeleteCopyPasteAreUndoableStepsThatRestoreTheKeysExactl
   EXPECT_EQ(k[2].weights, k[0].weights);
   EXPECT_EQ(k[3].portrait, k[1].portrait);
   EXPECT_EQ(s.timeline.selected, (std::vector<int>{2, 3}));
+  EXPECT_EQ(s.notice, "pasted 2 keys at 2.00 s") << "not the copy's notice left over";
   history.push_back(s.doc);
   // Interpolation, then delete the first key.
   set_interp(s, {0, 2}, Interp::Step);
@@ -129,6 +145,7 @@ TEST_F(TimelineTest, MoveDeleteCopyPasteAreUndoableStepsThatRestoreTheKeysExactl
   EXPECT_EQ(s.doc.animation.keys[1].interp, Interp::Cubic);
   history.push_back(s.doc);
   delete_keys(s, {0});
+  EXPECT_EQ(s.notice, "deleted 1 key");
   ASSERT_EQ(s.doc.animation.keys.size(), 3u);
   EXPECT_NEAR(s.doc.animation.keys[0].time, 1.5, 1e-12);
   history.push_back(s.doc);
