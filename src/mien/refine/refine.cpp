@@ -69,6 +69,20 @@ Eigen::VectorXd convex_box_qp(const Eigen::MatrixXd& H, const Eigen::VectorXd& g
 // midline (split_sides: such points belong to neither side).
 int side_of(double x) { return x > 0.1 ? 1 : x < -0.1 ? -1 : 0; }
 
+// The blend of the K nearest frames' weights with the kit's rest pose (every weight 0) as one more
+// candidate at distance d_rest, in the place of the farthest neighbour when it is nearer.
+Eigen::RowVectorXd blend_with_rest(const Eigen::MatrixXd& weights, Neighbors nb, double d_rest) {
+  if (!nb.distance.empty() && d_rest < nb.distance.back()) {
+    nb.index.back() = -1;
+    nb.distance.back() = d_rest;
+  }
+  const std::vector<double> w = idw_weights(nb.distance);
+  Eigen::RowVectorXd out = Eigen::RowVectorXd::Zero(weights.cols());
+  for (size_t j = 0; j < nb.index.size(); ++j)
+    if (nb.index[j] >= 0) out += w[j] * weights.row(nb.index[j]);
+  return out;
+}
+
 }  // namespace
 
 SolverKind parse_solver(const std::string& s) {
@@ -100,6 +114,7 @@ RefineSolver::RefineSolver(const Database& db, const FaceKit& kit, RefineOptions
   Bp_.resize(2 * P.size(), B3.cols());
   for (int i = 0; i < P.size(); ++i) Bp_.middleRows(2 * i, 2) = B3.middleRows(3 * i, 2);
   p0_ = portrait_of(kit.neutral().V, P);
+  c0_ = db.pca.project(p0_);
   Bm_ = kit.expression_basis(db.marker_layout.vertices());
   m0_ = markers_of(kit.neutral().V, db.marker_layout);
   const Eigen::Index E = Bp_.cols();
@@ -421,11 +436,22 @@ Eigen::VectorXd RefineSolver::local(const Eigen::RowVectorXd& q, Eigen::VectorXd
   for (int i : placed) is_placed[i] = 1;
   for (int i : predicted) is_predicted[i] = 1;
   // The K frames nearest to q on some of group g's coordinates (positions `use` in its columns).
+  // Whether the edit touched group g (a point of it placed or predicted).
+  auto touched = [&](int g) {
+    for (int c : group_cols_[g])
+      if (is_placed[c / 2] || is_predicted[c / 2]) return true;
+    return false;
+  };
+  // The rest pose is a candidate only where the edit has not touched (rest_in_prior): a touched part
+  // is being shaped toward an expression, and its prior is the data's.
   auto nearest_blend = [&](int g, const std::vector<int>& use) {
     std::vector<int> cols;
     for (int k : use) cols.push_back(group_cols_[g][k]);
     const Neighbors nb = group_knn_.query(q, cols, opt_.K);
-    return Eigen::RowVectorXd(blend_rows(db_.frames.weights, nb.index, idw_weights(nb.distance)));
+    if (!opt_.rest_in_prior || touched(g)) return Eigen::RowVectorXd(blend_rows(db_.frames.weights, nb.index, idw_weights(nb.distance)));
+    double d2 = 0;  // on the same coordinates, summed as the search sums them
+    for (int c : cols) d2 += (q(c) - p0_(c)) * (q(c) - p0_(c));
+    return blend_with_rest(db_.frames.weights, nb, std::sqrt(d2));
   };
   for (int g = 0; g < static_cast<int>(group_cols_.size()); ++g) {
     bool any = false, any_kept = false;
@@ -505,6 +531,8 @@ Match RefineSolver::solve(const Eigen::RowVectorXd& q, const std::vector<int>& p
                           const std::vector<int>& stale, const std::vector<int>& predicted) const {
   check_query(q, placed, stale, predicted);  // before local(), which indexes by the points
   Match m = match_portrait(db_, q, opt_.K);
+  if (opt_.rest_in_prior)  // the whole-face search is in PCA coefficients: the rest's distance there too
+    m.expression = blend_with_rest(db_.frames.weights, {m.frames, m.distances}, (db_.pca.project(q) - c0_).norm());
   if (opt_.local_prior && !placed.empty()) {
     m.expression = local(q, m.expression.transpose(), placed, predicted).transpose();
   }

@@ -51,6 +51,15 @@ struct RefineOptions {
   /// frames nearest to the whole face, and a brow edit finds no frown in its prior. Only for
   /// deliberate edits (placed points given): a plain query keeps the whole-face prior.
   bool local_prior = true;
+  /// The prior's candidates include the kit's rest pose (every weight 0) as one more frame, taking
+  /// the farthest neighbour's place when nearer: in the whole-face search, and in the local groups
+  /// the edit has not touched (no point placed or predicted; a touched part is being shaped toward an
+  /// expression, and its prior stays the data's). No captured frame is the kit's neutral: each actor
+  /// rests with their own eyes and lips, so the untouched neutral portrait (the kit's rest to 0.0000
+  /// mm) took its three nearest frames' weights (eyeWide 0.145, and 0.02-0.10 of 30 other shapes), and
+  /// a mouth edit gave the untouched eyes the frames nearest on them (eyeWide 0.24). With it, what the
+  /// user has not touched is what the portrait shows (docs/ACCURACY.md, probes' twelfth round).
+  bool rest_in_prior = true;
   /// Deliberate edits: a weight counts as the edit's own (its prior relaxed, see placed_prior)
   /// in proportion to reach_gain × the share of its squared portrait motion on placed points
   /// (capped at 1)…
@@ -182,6 +191,7 @@ class RefineSolver {
   RefineOptions opt_;
   Eigen::MatrixXd Bp_;        ///< 2P×E portrait basis.
   Eigen::RowVectorXd p0_;     ///< 1×2P rest portrait.
+  Eigen::RowVectorXd c0_;     ///< its PCA coefficients (rest_in_prior).
   Eigen::MatrixXd Bm_;        ///< 3M×E marker basis.
   Eigen::RowVectorXd m0_;     ///< 1×3M rest markers.
   Eigen::MatrixXd H_;         ///< BpᵀBp + λP + μI.
