@@ -154,6 +154,7 @@ void register_study(CLI::App& app) {
     std::string solver = "refine", markdown, json, plot, plot_drags;
     std::string protocols = "basic,regions,asymmetric", scope, user = "portrait";
     bool symmetric = StudyOptions{}.symmetric, release = StudyOptions{}.release_library;
+    double try_symmetric_mm = 10 * StudyOptions{}.try_symmetric_cm, symmetric_mm = 10 * StudyOptions{}.symmetric_cm;
     double region_done_mm = 10 * StudyOptions{}.region_done_cm, drag_noise_mm = -1;
     bool prop_bounded = StudyOptions{}.prop_bounded, keep_predicted = StudyOptions{}.keep_predicted;
     bool region_bound = StudyOptions{}.region_bound;
@@ -180,6 +181,15 @@ void register_study(CLI::App& app) {
   c->add_option("--symmetric", o->symmetric,
                 "the user drags with Symmetric on when that puts the mirror point on its target too (0/1)")
       ->capture_default_str();
+  c->add_option("--symmetric-mm", o->symmetric_mm,
+                "the user drags with Symmetric on when the mirror point lands within this of its target (mm)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  c->add_option("--try-symmetric", o->try_symmetric_mm,
+                "a planning user also tries each drag with Symmetric on when that puts the mirror point within this of "
+                "its target (mm) and closer than it is, and keeps whichever looks best (0: off)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   c->add_option("--release-library", o->release,
                 "the user releases a library part's pins before editing its region, one action (0/1)")
       ->capture_default_str();
@@ -240,6 +250,8 @@ void register_study(CLI::App& app) {
     so.user = o->user;
     so.symmetric = o->symmetric;
     so.release_library = o->release;
+    so.try_symmetric_cm = o->try_symmetric_mm / 10;
+    so.symmetric_cm = o->symmetric_mm / 10;
     so.region_done_cm = o->region_done_mm / 10;
     if (o->drag_noise_mm >= 0) so.drag_noise_cm = o->drag_noise_mm / 10;
     so.prop_bounded = o->prop_bounded;

@@ -50,6 +50,26 @@ Drag drag_onto_target(const Layout& portrait, const Eigen::RowVectorXd& cur, con
   return g;
 }
 
+// The drags a user may make of point q: drag_onto_target's, and with try_symmetric_cm > 0 also the
+// same drag with Symmetric on whenever that puts the mirror point within try_symmetric_cm of its
+// target and closer than it is (a user who sees both sides need about the same move), the mirror
+// placed where the mirrored offset puts it, on its target or not, as the studio places it.
+std::vector<Drag> drags_of_point(const Layout& portrait, const Eigen::RowVectorXd& cur, const Eigen::RowVectorXd& target,
+                                 const std::vector<int>& placed, int q, bool symmetric, double symmetric_cm,
+                                 double try_symmetric_cm) {
+  std::vector<Drag> out{drag_onto_target(portrait, cur, target, placed, q, symmetric, symmetric_cm)};
+  const int mirror = portrait.points[q].mirror;
+  if (!symmetric || try_symmetric_cm <= 0 || out[0].moving.size() > 1 || mirror < 0 || mirror == q) return out;
+  const Eigen::Vector2d dp = (target.segment<2>(2 * q) - cur.segment<2>(2 * q)).transpose();
+  const Eigen::Vector2d now = cur.segment<2>(2 * mirror).transpose();
+  const Eigen::Vector2d at = now + Eigen::Vector2d(-dp.x(), dp.y());
+  const Eigen::Vector2d goal = target.segment<2>(2 * mirror).transpose();
+  if ((at - goal).norm() >= (now - goal).norm() || (at - goal).norm() > try_symmetric_cm) return out;
+  Drag g = drag_onto_target(portrait, cur, target, placed, q, true, 1e300);
+  out.push_back(std::move(g));
+  return out;
+}
+
 // Where the simulated user is: the edited portrait, the points placed (pinned in propagation and
 // in the solve) and predicted (moved by propagation, not placed), and the solved weights.
 struct Posed {
@@ -305,10 +325,12 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
             for (const Posed& st : beam)
               for (int q = 0; q < db.num_points(); ++q) {
                 if ((st.cur.segment<2>(2 * q) - target.segment<2>(2 * q)).norm() <= 1e-3) continue;
-                const Drag g = drag_onto_target(portrait, st.cur, target, st.placed, q, opt.symmetric, opt.symmetric_cm);
-                Posed n = drag_step(st, g, true);
-                n.seen = (model.portrait_of_weights(n.w) - target).squaredNorm();
-                next.push_back(std::move(n));
+                for (const Drag& g : drags_of_point(portrait, st.cur, target, st.placed, q, opt.symmetric,
+                                                    opt.symmetric_cm, opt.try_symmetric_cm)) {
+                  Posed n = drag_step(st, g, true);
+                  n.seen = (model.portrait_of_weights(n.w) - target).squaredNorm();
+                  next.push_back(std::move(n));
+                }
               }
             if (next.empty()) {
               v.mean_error_after[d] += err;
@@ -404,21 +426,24 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
                                                     : move_points(cur, g.to, g.moving));
           };
           double best_e = plans ? 1e300 : -1;
+          Drag planned;
           for (int p : v.protocol == "regions" ? queue : all) {
             if (plans) {
               // The drag whose result (as the studio shows it live, propagated) is closest to the target
               // portrait; "ghost-lookahead": whose solved face's own portrait (the studio's ghost, drawn
               // live) is closest to it.
-              const Drag g = drag_of(p);
-              const Eigen::RowVectorXd res = after(g);
-              double e = 0;
-              if (opt.user == "lookahead") {
-                e = (res - target).squaredNorm();
-              } else {
-                const Eigen::VectorXd wq = drag_step(s, g, v.propagation).w;
-                e = (model.portrait_of_weights(wq) - target).squaredNorm();
+              for (const Drag& g : drags_of_point(portrait, cur, target, placed, p, opt.symmetric && v.protocol != "regions",
+                                                  opt.symmetric_cm, opt.try_symmetric_cm)) {
+                const Eigen::RowVectorXd res = after(g);
+                double e = 0;
+                if (opt.user == "lookahead") {
+                  e = (res - target).squaredNorm();
+                } else {
+                  const Eigen::VectorXd wq = drag_step(s, g, v.propagation).w;
+                  e = (model.portrait_of_weights(wq) - target).squaredNorm();
+                }
+                if (e < best_e) best_e = e, pick = p, planned = g;
               }
-              if (e < best_e) best_e = e, pick = p;
               continue;
             }
             const double e = (seen.segment<2>(2 * p) - target.segment<2>(2 * p)).squaredNorm();
@@ -442,7 +467,7 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
             if (used < 0 && err <= floor + opt.tolerance_mm) used = d;
             continue;
           }
-          const Drag g = drag_of(pick);
+          const Drag g = plans ? planned : drag_of(pick);
           for (int p : g.moving) user_placed[p] = 1;
           s = drag_step(s, g, v.propagation);
           for (int p : g.moving) placed_at[p] = g.to.segment<2>(2 * p).transpose();

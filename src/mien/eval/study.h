@@ -48,6 +48,12 @@ struct StudyOptions {
   bool symmetric = true;
   double symmetric_cm = 0.02;  ///< 0.2 mm: the mirror point lands on its target as closely as a drag does.
   bool release_library = true;
+  /// > 0: a planning user (lookahead, ghost-lookahead, the beam) also tries each drag with
+  /// Symmetric on whenever that puts the mirror point within this of its target (cm) and closer
+  /// than it is, and keeps whichever looks best: a user who sees both sides need about the same
+  /// move. The mirror point is placed where the mirrored offset puts it (not on its target), as
+  /// the studio places it. 0: only the symmetric_cm rule.
+  double try_symmetric_cm = 0;
   RefineOptions refine;       ///< the solver's options (the defaults, unless measuring them).
   double drag_noise_cm = -1;  ///< propagation's PropagationOptions::drag_noise_cm; < 0: the default.
   bool prop_bounded = true;   ///< propagation's PropagationOptions::bounded (the captured extent).
