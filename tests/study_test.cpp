@@ -192,6 +192,34 @@ TEST(StudyTest, InTheHalfScopeTheLocalPredictionReachesMoreTargetsWithinFiveDrag
   EXPECT_TRUE(pca[2].regions_needed.empty()) << "only the propagation-on row from the neutral";
 }
 
+// In the studio's default scope (region + Similar), the ghost-watching user who may also try a drag
+// with Symmetric on (StudyOptions::try_symmetric_cm: the mirror point lands within 0.5 mm of its
+// target and closer than it is) is closer to the target after one drag and after five; so is the
+// one whose lips are predicted together (StudyOptions::link_lips). docs/ACCURACY.md, the study's
+// twelfth round: 40 targets, after 5 drags 0.268 → 0.246 mm (Symmetric), 0.178 mm (linked lips).
+TEST(StudyTest, SymmetricAndLinkedLipsBringTheDefaultScopesGhostUserCloserInFiveDrags) {
+  MIEN_REQUIRE_DATA();
+  StudyOptions o;
+  o.targets = 8;
+  o.max_drags = 5;
+  o.protocols = {"basic"};
+  o.scope = "region";
+  o.local_frames = kLocalFrames;
+  o.beam_width = 1;  // the ghost-lookahead user in the "propagation on, from neutral" row
+  const auto base = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o);
+  o.try_symmetric_cm = 0.05;
+  const auto sym = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o);
+  o.try_symmetric_cm = 0;
+  o.link_lips = true;
+  const auto link = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o);
+  const StudyVariant& a = base[1];
+  ASSERT_TRUE(a.propagation && !a.library_start);
+  EXPECT_LT(sym[1].mean_error_after[1], a.mean_error_after[1]);
+  EXPECT_LT(sym[1].mean_error_after[5], a.mean_error_after[5]);
+  EXPECT_LT(link[1].mean_error_after[5], a.mean_error_after[5]);
+  EXPECT_EQ(sym[0].drags, base[0].drags) << "propagation off: the portrait user, who plans nothing, is unchanged";
+}
+
 namespace {
 // The fewest regions and units over every subset, each tried (no pruning): the brute force the
 // region bound must equal. Units from the names: right_X joins left_X.

@@ -157,7 +157,7 @@ void register_study(CLI::App& app) {
     double try_symmetric_mm = 10 * StudyOptions{}.try_symmetric_cm, symmetric_mm = 10 * StudyOptions{}.symmetric_cm;
     double region_done_mm = 10 * StudyOptions{}.region_done_cm, drag_noise_mm = -1;
     bool prop_bounded = StudyOptions{}.prop_bounded, keep_predicted = StudyOptions{}.keep_predicted;
-    bool region_bound = StudyOptions{}.region_bound;
+    bool region_bound = StudyOptions{}.region_bound, link_lips = StudyOptions{}.link_lips;
     int beam = StudyOptions{}.beam_width, local_frames = StudyOptions{}.local_frames;
     double local_noise_mm = 10 * StudyOptions{}.local_noise_cm;
   };
@@ -215,6 +215,10 @@ void register_study(CLI::App& app) {
                 "on the fixed points, not the hierarchy's PCA (0: the hierarchy)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  c->add_option("--link-lips", o->link_lips,
+                "propagation, region scope: a move in one lip re-fits both (0/1; with --prop-local both come from the "
+                "similar frames)")
+      ->capture_default_str();
   c->add_option("--prop-local-noise", o->local_noise_mm, "the local prediction's ridge (mm)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
@@ -261,6 +265,7 @@ void register_study(CLI::App& app) {
     so.local_frames = o->local_frames;
     so.local_noise_cm = o->local_noise_mm / 10;
     so.region_bound = o->region_bound;
+    so.link_lips = o->link_lips;
     const auto vs = run_study(kit, m, p, frames, so, [](const std::string& s) { std::cerr << "  " << s << "\n"; });
     const std::string md = study_markdown(vs);
     std::printf("%s", md.c_str());

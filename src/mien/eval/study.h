@@ -80,6 +80,9 @@ struct StudyOptions {
   /// neutral), bring the solve within tolerance_mm of the floor (all 2^regions subsets tried).
   /// What the Region scope allows at best: a drag there moves its own region only.
   bool region_bound = false;
+  /// Propagation's PropagationOptions::link_leaves (Region scope: a move in one lip re-fits both
+  /// lips). With the local prediction (local_frames > 0) both lips come from the similar frames.
+  bool link_lips = false;
   double local_noise_cm = kLocalNoiseCm;  ///< the local prediction's ridge: a drag's precision (0.2 mm).
 };
 
