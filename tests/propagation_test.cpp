@@ -49,6 +49,37 @@ Eigen::MatrixXd noisy_portraits(int n, int dims, unsigned seed) {
   return X;
 }
 
+// The conditional mean of the `unknown` points given the `known` ones (where x has them) over the K
+// frames of X nearest on the known points: brute force (full sort, primal form), one point each
+// (x, y) in the order given.
+std::vector<Eigen::Vector2d> nearest_frames_conditional_mean(const Eigen::MatrixXd& X, int K, double noise,
+                                                             const Eigen::RowVectorXd& x, const std::vector<int>& known,
+                                                             const std::vector<int>& unknown) {
+  std::vector<std::pair<double, int>> d;
+  for (int i = 0; i < X.rows(); ++i) {
+    double s2 = 0;
+    for (int p : known) s2 += (X.row(i).segment<2>(2 * p) - x.segment<2>(2 * p)).squaredNorm();
+    d.push_back({s2, i});
+  }
+  std::sort(d.begin(), d.end());
+  const int dk = 2 * static_cast<int>(known.size()), du = 2 * static_cast<int>(unknown.size());
+  Eigen::MatrixXd A(K, dk), U(K, du);
+  for (int r = 0; r < K; ++r) {
+    for (size_t j = 0; j < known.size(); ++j) A.row(r).segment<2>(2 * j) = X.row(d[r].second).segment<2>(2 * known[j]);
+    for (size_t j = 0; j < unknown.size(); ++j) U.row(r).segment<2>(2 * j) = X.row(d[r].second).segment<2>(2 * unknown[j]);
+  }
+  const Eigen::RowVectorXd ma = A.colwise().mean(), mu = U.colwise().mean();
+  const Eigen::MatrixXd Ac = A.rowwise() - ma, Uc = U.rowwise() - mu;
+  const Eigen::MatrixXd Skk = Ac.transpose() * Ac / (K - 1) + noise * noise * Eigen::MatrixXd::Identity(dk, dk);
+  const Eigen::MatrixXd Suk = Uc.transpose() * Ac / (K - 1);
+  Eigen::VectorXd z(dk);
+  for (size_t j = 0; j < known.size(); ++j) z.segment<2>(2 * j) = (x.segment<2>(2 * known[j]) - ma.segment<2>(2 * j)).transpose();
+  const Eigen::VectorXd want = mu.transpose() + Suk * Skk.ldlt().solve(z);
+  std::vector<Eigen::Vector2d> out;
+  for (size_t j = 0; j < unknown.size(); ++j) out.push_back(want.segment<2>(2 * j));
+  return out;
+}
+
 TEST(PropagationTest, HierarchyHasSevenLeavesTwoMiddlesAndRoot) {
   const Layout L = shipped_portrait_layout();
   const PropagationModel m = PropagationModel::fit(noisy_portraits(300, 2 * L.size(), 1), L);
@@ -233,32 +264,60 @@ TEST(PropagationTest, TheLocalPredictionMovesWhatTheScopeMovesAndIsTheNearestFra
     }
     Eigen::RowVectorXd x = from;
     for (int p : moved) x.segment<2>(2 * p) = to.segment<2>(2 * p);
-    std::vector<std::pair<double, int>> d;
-    for (int i = 0; i < X.rows(); ++i) {
-      double s2 = 0;
-      for (int p : known) s2 += (X.row(i).segment<2>(2 * p) - x.segment<2>(2 * p)).squaredNorm();
-      d.push_back({s2, i});
-    }
-    std::sort(d.begin(), d.end());
-    const int dk = 2 * static_cast<int>(known.size()), du = 2 * static_cast<int>(unknown.size());
-    Eigen::MatrixXd A(K, dk), U(K, du);
-    for (int r = 0; r < K; ++r) {
-      for (size_t j = 0; j < known.size(); ++j) A.row(r).segment<2>(2 * j) = X.row(d[r].second).segment<2>(2 * known[j]);
-      for (size_t j = 0; j < unknown.size(); ++j) U.row(r).segment<2>(2 * j) = X.row(d[r].second).segment<2>(2 * unknown[j]);
-    }
-    const Eigen::RowVectorXd ma = A.colwise().mean(), mu = U.colwise().mean();
-    const Eigen::MatrixXd Ac = A.rowwise() - ma, Uc = U.rowwise() - mu;
-    const Eigen::MatrixXd Skk = Ac.transpose() * Ac / (K - 1) + noise * noise * Eigen::MatrixXd::Identity(dk, dk);
-    const Eigen::MatrixXd Suk = Uc.transpose() * Ac / (K - 1);
-    Eigen::VectorXd z(dk);
-    for (size_t j = 0; j < known.size(); ++j) z.segment<2>(2 * j) = (x.segment<2>(2 * known[j]) - ma.segment<2>(2 * j)).transpose();
-    const Eigen::VectorXd want = mu.transpose() + Suk * Skk.ldlt().solve(z);
+    const std::vector<Eigen::Vector2d> want = nearest_frames_conditional_mean(X, K, noise, x, known, unknown);
     for (size_t j = 0; j < unknown.size(); ++j)
-      EXPECT_LT((local.segment<2>(2 * unknown[j]).transpose() - want.segment<2>(2 * j)).norm(), 1e-9) << scope_name(sc);
+      EXPECT_LT((local.segment<2>(2 * unknown[j]).transpose() - want[j]).norm(), 1e-9) << scope_name(sc);
   }
   EXPECT_THROW(m.propagate_local(X, 1, noise, from, to, moved), InvalidInput);
   EXPECT_THROW(m.propagate_local(X.leftCols(10), K, noise, from, to, moved), InvalidInput);
   EXPECT_THROW(m.propagate_local(X, K, noise, from, to, {L.size()}), InvalidInput);
+}
+
+// In the Region scope the local prediction also moves the upper lip with a lower-lip move (the jaw
+// pulls the upper lip and the corners along; PropagationOptions::local_link_from), conditioned on
+// both lips' fixed points, and not the other way: a corner, an upper-lip point, moves the upper lip
+// only, as propagate() does. With local_link_from empty the lower lip moves alone.
+TEST(PropagationTest, TheLocalPredictionMovesTheUpperLipWithTheLowerNotTheOtherWay) {
+  const Layout L = shipped_portrait_layout();
+  const Eigen::MatrixXd X = noisy_portraits(400, 2 * L.size(), 23);
+  PropagationModel m = PropagationModel::fit(X, L);
+  m.options.one_sided = false;  // synthetic portraits have no midline
+  ASSERT_EQ(m.options.scope, PropagationScope::Region);
+  const std::vector<int> upper = L.in_region("upper_lip"), lower = L.in_region("lower_lip");
+  const Eigen::RowVectorXd from = X.row(0), to = X.row(300);
+  auto changed = [&](const Eigen::RowVectorXd& out) {
+    std::set<int> r;
+    for (int p = 0; p < L.size(); ++p)
+      if ((out.segment<2>(2 * p) - from.segment<2>(2 * p)).norm() > 1e-12) r.insert(p);
+    return r;
+  };
+  const int K = 25;
+  const double noise = 0.02;
+  const std::vector<int> moved = {lower[2]}, pinned = {upper[4], lower[6]};
+  const Eigen::RowVectorXd local = m.propagate_local(X, K, noise, from, to, moved, pinned);
+  std::vector<int> known, unknown;
+  for (const auto* region : {&upper, &lower})
+    for (int p : *region)
+      (std::count(moved.begin(), moved.end(), p) || std::count(pinned.begin(), pinned.end(), p) ? known : unknown).push_back(p);
+  std::sort(known.begin(), known.end());
+  std::sort(unknown.begin(), unknown.end());
+  std::set<int> both(unknown.begin(), unknown.end());
+  both.insert(lower[2]);
+  EXPECT_EQ(changed(local), both) << "both lips but the pinned points";
+  Eigen::RowVectorXd x = from;
+  x.segment<2>(2 * lower[2]) = to.segment<2>(2 * lower[2]);
+  const std::vector<Eigen::Vector2d> want = nearest_frames_conditional_mean(X, K, noise, x, known, unknown);
+  for (size_t j = 0; j < unknown.size(); ++j)
+    EXPECT_LT((local.segment<2>(2 * unknown[j]).transpose() - want[j]).norm(), 1e-9) << "point " << unknown[j];
+  for (int p : pinned) EXPECT_EQ(local.segment<2>(2 * p), from.segment<2>(2 * p));
+  // An upper-lip point (the corner) moves the upper lip only, as the hierarchy's Region scope does.
+  const std::vector<int> corner = {upper[0]};
+  EXPECT_EQ(changed(m.propagate_local(X, K, noise, from, to, corner)), changed(m.propagate(from, to, corner)));
+  for (int p : changed(m.propagate_local(X, K, noise, from, to, corner)))
+    EXPECT_TRUE(std::count(upper.begin(), upper.end(), p)) << "point " << p;
+  // Without the link the lower lip moves alone.
+  m.options.local_link_from.clear();
+  EXPECT_EQ(changed(m.propagate_local(X, K, noise, from, to, moved, pinned)), changed(m.propagate(from, to, moved, pinned)));
 }
 
 TEST(PropagationTest, InTheRegionScopeAMouthCornerMovesBothLipsAndNothingElse) {

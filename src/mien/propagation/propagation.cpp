@@ -372,7 +372,21 @@ Eigen::RowVectorXd PropagationModel::propagate_local(const Eigen::MatrixXd& fram
   // The points propagate() would change: those of the visited nodes (with their parents' in the
   // Region scope only the move's leaves), not fixed.
   std::vector<char> free(P, 0), scope(P, 0);
-  for (int n : visit_order(moved))
+  std::vector<int> visit = visit_order(moved);
+  if (options.scope == PropagationScope::Region && !options.local_link_from.empty()) {
+    // The leaves linked from a moved leaf of local_link_from (the jaw's lower lip moves the upper).
+    for (int l : region_leaves(moved)) {
+      const auto& from_names = options.local_link_from;
+      if (!nodes[l].children.empty() || std::find(from_names.begin(), from_names.end(), nodes[l].name) == from_names.end())
+        continue;
+      const auto& pts = nodes[l].points;
+      if (std::none_of(moved.begin(), moved.end(), [&](int p) { return std::binary_search(pts.begin(), pts.end(), p); }))
+        continue;  // in the move only as a linked leaf itself (link_leaves)
+      for (int k : nodes[l].linked)
+        if (std::find(visit.begin(), visit.end(), k) == visit.end()) visit.push_back(k);
+    }
+  }
+  for (int n : visit)
     if (options.scope != PropagationScope::Region || nodes[n].children.empty())
       for (int p : nodes[n].points) free[p] = !fixed[p], scope[p] = 1;
   // Conditioned on the fixed points of the scope only: the rest of the face (held where it is,

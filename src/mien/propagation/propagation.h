@@ -94,6 +94,15 @@ struct PropagationOptions {
   /// and the unpinned lower lid rose up to 3.6 cm (docs/ACCURACY.md, seventh round). Not stored
   /// in the database file (a run-time choice).
   bool bounded = true;
+  /// The local prediction (propagate_local), Region scope: a move in one of these leaves also
+  /// predicts the leaves linked to it (PropagationNode::linked) from the similar frames, as
+  /// link_leaves does both ways. The lower lip rides on the jaw, which pulls the upper lip and the
+  /// corners (upper_lip's points) along: the ghost-watching user's median 7 → 6 drags (40 targets;
+  /// 5 on 80), the probes and the regions protocol unchanged (docs/ACCURACY.md, the study's twelfth
+  /// round). Not the other way: corners pulled in are a pucker or an opening jaw alike, and the
+  /// frames near on them open the lower lip (mien probes: pucker's jawOpen 0.08 → 0.29). Not
+  /// stored in the database file (a run-time choice).
+  std::vector<std::string> local_link_from = {"lower_lip"};
 };
 
 /// The hierarchy: leaves (one per layout region), middle nodes, the root "face".
@@ -142,8 +151,9 @@ struct PropagationModel {
   /// hierarchy's PCA is global: one linear model for every face, so a drag predicts the rest of
   /// its scope as the average face would move, not as the faces that look like this one do.
   /// Which points move is the scope's, exactly as propagate() moves them (the points of the nodes
-  /// visit_order visits); the others stay where `from` has them. Throws InvalidInput on bad
-  /// sizes or indices, or K < 2.
+  /// visit_order visits), and in the Region scope also those of the leaves linked to a moved leaf
+  /// named in options.local_link_from; the others stay where `from` has them. Throws InvalidInput
+  /// on bad sizes or indices, or K < 2.
   Eigen::RowVectorXd propagate_local(const Eigen::MatrixXd& frames, int K, double noise_cm,
                                      const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& to,
                                      const std::vector<int>& moved, const std::vector<int>& pinned = {}) const;
