@@ -97,8 +97,8 @@ struct PropagationOptions {
   /// The local prediction (propagate_local), Region scope: a move in one of these leaves also
   /// predicts the leaves linked to it (PropagationNode::linked) from the similar frames, as
   /// link_leaves does both ways. The lower lip rides on the jaw, which pulls the upper lip and the
-  /// corners (upper_lip's points) along: the ghost-watching user's median 7 → 6 drags (40 targets;
-  /// 5 on 80), the probes and the regions protocol unchanged (docs/ACCURACY.md, the study's twelfth
+  /// corners (upper_lip's points) along: the ghost-watching user's median 7 → 6 drags (40 and 120
+  /// targets), the probes and the regions protocol kept (docs/ACCURACY.md, the study's twelfth
   /// round). Not the other way: corners pulled in are a pucker or an opening jaw alike, and the
   /// frames near on them open the lower lip (mien probes: pucker's jawOpen 0.08 → 0.29). Not
   /// stored in the database file (a run-time choice).
