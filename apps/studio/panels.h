@@ -51,6 +51,11 @@ void stroke_strip(ImDrawList* dl, const std::vector<ImVec2>& pts, const std::vec
 /// the portrait follows its triangle count), and whole again at rest.
 std::vector<int> simplified_line(const std::vector<ImVec2>& pts, const std::vector<float>& wid, float tol);
 
+/// Opens a file dropped on the window by what it is: a photo (the reference photo), a head mesh
+/// or rig (a character), a session (.json, or a file starting with '{'). Anything else throws
+/// InvalidInput naming the file and what the studio opens (a Live Link take is mien animate's).
+void open_dropped(AppState& s, const std::string& path);
+
 /// Continues the row when an item of `width` pixels still fits in the window, else wraps.
 void same_line_if_fits(float width);
 /// The width ImGui gives a Button / Checkbox with this label (for same_line_if_fits).
@@ -62,6 +67,10 @@ void handle_shortcuts(AppState& s);
 
 /// Applies the studio's colours and spacing to the current ImGui style.
 void apply_studio_style();
+
+/// Adds the studio's UI font (DejaVu Sans 15 px, when installed) to the current context's atlas,
+/// before it is built: the app and the headless tests lay the panels out with the same widths.
+void load_studio_font();
 
 /// The colour behind the panels (the main window draws no background; clear to this).
 inline constexpr float kBackground[3] = {0.105f, 0.11f, 0.125f};
