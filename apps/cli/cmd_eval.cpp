@@ -158,6 +158,7 @@ void register_study(CLI::App& app) {
     double region_done_mm = 10 * StudyOptions{}.region_done_cm, drag_noise_mm = -1;
     bool prop_bounded = StudyOptions{}.prop_bounded, keep_predicted = StudyOptions{}.keep_predicted;
     bool region_bound = StudyOptions{}.region_bound, link_lips = StudyOptions{}.link_lips;
+    bool local_link = StudyOptions{}.local_link;
     int beam = StudyOptions{}.beam_width, local_frames = StudyOptions{}.local_frames;
     double local_noise_mm = 10 * StudyOptions{}.local_noise_cm;
   };
@@ -219,6 +220,9 @@ void register_study(CLI::App& app) {
                 "propagation, region scope: a move in one lip re-fits both (0/1; with --prop-local both come from the "
                 "similar frames)")
       ->capture_default_str();
+  c->add_option("--local-link", o->local_link,
+                "the local prediction, region scope: a lower-lip move also predicts the upper lip (0/1; 0: each lip alone)")
+      ->capture_default_str();
   c->add_option("--prop-local-noise", o->local_noise_mm, "the local prediction's ridge (mm)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
@@ -266,6 +270,7 @@ void register_study(CLI::App& app) {
     so.local_noise_cm = o->local_noise_mm / 10;
     so.region_bound = o->region_bound;
     so.link_lips = o->link_lips;
+    so.local_link = o->local_link;
     const auto vs = run_study(kit, m, p, frames, so, [](const std::string& s) { std::cerr << "  " << s << "\n"; });
     const std::string md = study_markdown(vs);
     std::printf("%s", md.c_str());
