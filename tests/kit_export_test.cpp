@@ -8,6 +8,7 @@
 #include <map>
 #include <optional>
 #include <set>
+#include <sstream>
 
 #include "default_data.h"
 #include "helpers.h"
@@ -16,6 +17,7 @@
 #include "mien/fit/surface.h"
 #include "mien/io/file.h"
 #include "mien/io/gltf.h"
+#include "mien/io/obj.h"
 
 namespace mien {
 namespace {
@@ -108,6 +110,85 @@ TEST(KitExportTest, EyesShowIrisAndPupilWithNothingOverThem) {
       }
     }
   }
+}
+
+// The same for an OBJ (the studio's Export, mien pose): read back, the overlay shells and the
+// eyelashes are gone, every kit vertex keeps its place, rays from in front of each eyeball hit
+// the pupil and the iris first, and its MTL gives them the studio's colours.
+TEST(KitExportTest, ObjShowsTheEyesWithNothingOverThem) {
+  MIEN_REQUIRE_DATA();
+  const FaceKit& kit = test::default_kit();
+  const Mesh& n = kit.neutral();
+  const std::string dir = test::temp_dir("kit_export_obj");
+  const Mesh shown = kit_obj_as_shown(n, kKitShownMtl);
+  const Eigen::MatrixXd V = kit.pose(kit.identity_shape(random_identity(kit.num_identities(), 7)), Eigen::VectorXd::Zero(kit.num_expressions()));
+  write_obj(dir + "/face.obj", shown, V);
+  const Mesh r = read_obj(dir + "/face.obj");
+  ASSERT_EQ(r.V.rows(), n.V.rows());
+  EXPECT_LT((r.V - V).cwiseAbs().maxCoeff(), 1e-4) << "the kit's vertex order";
+  EXPECT_EQ(r.mtllib, kKitShownMtl);
+  int overlay_faces = 0;
+  for (size_t g = 0; g < n.groups.size(); ++g)
+    if (kOverlays.count(n.groups[g].material))
+      overlay_faces += (g + 1 < n.groups.size() ? n.groups[g + 1].first_face : n.num_faces()) - n.groups[g].first_face;
+  ASSERT_GT(overlay_faces, 0);
+  EXPECT_EQ(r.num_faces(), n.num_faces() - overlay_faces) << "every other face kept";
+  std::map<std::string, Eigen::MatrixXi> tris;
+  for (size_t g = 0; g < r.groups.size(); ++g) {
+    EXPECT_FALSE(kOverlays.count(r.groups[g].material)) << r.groups[g].material << " is still written";
+    const int last = g + 1 < r.groups.size() ? r.groups[g + 1].first_face : r.num_faces();
+    EXPECT_GT(last, r.groups[g].first_face) << r.groups[g].material << " is empty";
+    tris[r.groups[g].material] = r.triangles(r.groups[g].first_face, last);
+  }
+  for (const char* m : {"M_Face", "M_Teeth", "M_ScleraLeft", "M_ScleraRight", "M_EyeIris", "M_EyePupil"})
+    ASSERT_TRUE(tris.count(m)) << m << " missing";
+  auto hit = [&](const Eigen::Vector3d& from, const Eigen::Vector3d& d) {
+    std::string best;
+    double dist = 1e9;
+    for (const auto& [m, T] : tris)
+      if (const auto h = first_ray_hit(r.V, T, from, d); h && h->distance < dist) dist = h->distance, best = m;
+    return best;
+  };
+  int eyes = 0;
+  for (size_t g = 0; g < n.groups.size(); ++g) {
+    if (!n.groups[g].material.starts_with("M_Sclera")) continue;
+    const int last = g + 1 < n.groups.size() ? n.groups[g + 1].first_face : n.num_faces();
+    const std::set<int> vs(n.corner_v.begin() + n.face_start[n.groups[g].first_face], n.corner_v.begin() + n.face_start[last]);
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    for (int v : vs) c += r.V.row(v).transpose();
+    c /= static_cast<double>(vs.size());
+    const Eigen::Vector3d front(0, 0, 1);
+    EXPECT_EQ(hit(c + 10 * front, -front), "M_EyePupil") << "eye at x = " << c.x();
+    const double a = 16 * M_PI / 180;
+    for (double side : {-1.0, 1.0}) {
+      const Eigen::Vector3d d(side * std::sin(a), 0, std::cos(a));
+      EXPECT_EQ(hit(c + 10 * d, -d), "M_EyeIris") << "eye at x = " << c.x() << ", side " << side;
+    }
+    ++eyes;
+  }
+  EXPECT_EQ(eyes, 2);
+  // The MTL: every group's material, opaque, pupil darker than iris, skin coloured.
+  const std::string mtl = kit_mtl_as_shown(r);
+  std::map<std::string, Eigen::Vector3d> kd;
+  std::istringstream in(mtl);
+  std::string current;
+  for (std::string line; std::getline(in, line);) {
+    std::istringstream w(line);
+    std::string key;
+    w >> key;
+    if (key == "newmtl") w >> current;
+    if (key == "Kd") w >> kd[current](0) >> kd[current](1) >> kd[current](2);
+    if (key == "d") {
+      double d;
+      w >> d;
+      EXPECT_EQ(d, 1.0) << current;
+    }
+  }
+  for (const auto& [m, T] : tris) EXPECT_TRUE(kd.count(m)) << m << " has no newmtl";
+  const auto lum = [](const Eigen::Vector3d& c) { return 0.2126 * c(0) + 0.7152 * c(1) + 0.0722 * c(2); };
+  EXPECT_GT(lum(kd["M_ScleraLeft"]), 0.5);
+  EXPECT_LT(lum(kd["M_EyePupil"]), 0.5 * lum(kd["M_EyeIris"]));
+  EXPECT_GT(kd["M_Face"](0) - kd["M_Face"](2), 0.2) << "skin coloured, not ICT's grey";
 }
 
 // Rays from in front, through the mouth (x within ±1 cm, y over the teeth's height, every mm):

@@ -10,6 +10,7 @@
 #include "commands.h"
 #include "common.h"
 #include "mien/core/errors.h"
+#include "mien/anim/export.h"
 #include "mien/io/file.h"
 #include "mien/io/portrait_csv.h"
 #include "mien/poser/poser.h"
@@ -219,14 +220,14 @@ void cmd_pose(CLI::App& app) {
     }
     const Match m = PortraitSolver(db, kit, solver_kind).solve(P.row(*row));
     poser.pose(m, kind);
-    const std::string mtl = facekit_dir(o->data) + "/" + kit.neutral().mtllib;
     fs::create_directories(*out);
-    if (!kit.neutral().mtllib.empty() && fs::exists(mtl))
-      fs::copy_file(mtl, *out + "/" + kit.neutral().mtllib, fs::copy_options::overwrite_existing);
+    // The kit's faces as the studio shows them (no overlay shells over the eyes), their own MTL.
+    const Mesh shown = kit_obj_as_shown(kit.neutral(), kKitShownMtl);
+    write_file_atomic(*out + "/" + kKitShownMtl, kit_mtl_as_shown(shown));
     for (size_t i = 0; i < poser.faces().size(); ++i) {
       const Face& f = poser.faces()[i];
       const bool character = !face->empty() && i + 1 == poser.faces().size();  // in its own file's frame
-      write_obj(*out + "/" + f.name + ".obj", f.mesh(), character ? ch.to_source(f.posed) : f.posed);
+      write_obj(*out + "/" + f.name + ".obj", character ? f.mesh() : shown, character ? ch.to_source(f.posed) : f.posed);
     }
     std::printf("wrote %zu faces to %s; frames", poser.faces().size(), out->c_str());
     for (size_t j = 0; j < m.frames.size(); ++j)
@@ -302,13 +303,13 @@ void cmd_demo(CLI::App& app) {
     for (size_t s = 0; s < shots.size(); ++s)
       P.row(s) = shots[s].second < 0 ? db.neutral_portrait : db.frames.portraits.row(shots[s].second);
     write_portraits(*out + "/portraits.csv", P);
-    const std::string mtl = facekit_dir(o->data) + "/" + kit.neutral().mtllib;
-    if (fs::exists(mtl)) fs::copy_file(mtl, *out + "/" + kit.neutral().mtllib, fs::copy_options::overwrite_existing);
+    const Mesh shown = kit_obj_as_shown(kit.neutral(), kKitShownMtl);
+    write_file_atomic(*out + "/" + kKitShownMtl, kit_mtl_as_shown(shown));
     for (size_t s = 0; s < shots.size(); ++s) {
       const Match m = match_portrait(db, P.row(s));
       poser.pose(m, DeformerKind::Blendshapes);
       for (const Face& f : poser.faces())
-        write_obj(*out + "/" + shots[s].first + "-" + f.name + ".obj", kit.neutral(), f.posed);
+        write_obj(*out + "/" + shots[s].first + "-" + f.name + ".obj", shown, f.posed);
       std::printf("%-9s -> %s-*.obj (nearest frame %s#%d)\n", shots[s].first.c_str(), shots[s].first.c_str(),
                   db.frames.take_names[db.frames.take[m.frames[0]]].c_str(), db.frames.frame[m.frames[0]]);
     }

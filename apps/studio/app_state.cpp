@@ -12,6 +12,7 @@
 #include "mien/core/errors.h"
 #include "mien/draw/draw.h"
 #include "mien/eval/probes.h"
+#include "mien/anim/export.h"
 #include "mien/io/file.h"
 #include "mien/io/livelink.h"
 #include "mien/io/obj.h"
@@ -539,21 +540,23 @@ std::vector<std::string> export_all(const AppState& s, const std::string& dir) {
   namespace fs = std::filesystem;
   fs::create_directories(dir);
   std::vector<std::string> files;
-  const Mesh& mesh = s.kit->neutral();
-  if (!mesh.mtllib.empty() && !s.data_dir.empty()) {
-    const std::string mtl = s.data_dir + "/ICT-FaceKit/FaceXModel/" + mesh.mtllib;
-    if (fs::exists(mtl)) {
-      fs::copy_file(mtl, dir + "/" + mesh.mtllib, fs::copy_options::overwrite_existing);
-      files.push_back(dir + "/" + mesh.mtllib);  // written too, so counted too
-    }
-  }
+  // The kit's faces as the studio shows them (no overlay shells over the eyes, its colours), with
+  // their own MTL, so Blender and other importers show the eyes.
+  const Mesh shown = kit_obj_as_shown(s.kit->neutral(), kKitShownMtl);
+  bool mtl = false;
   for (size_t i = 0; i < s.poser->faces().size(); ++i) {
     std::string name = s.poser->faces()[i].name;
     for (char& c : name)
       if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
     const std::string p = dir + "/face" + std::to_string(i) + "-" + name + ".obj";
-    write_obj(p, s.poser->faces()[i].mesh(), s.poser->faces()[i].posed);  // a character: its own mesh
+    const bool kit = kit_topology(s, static_cast<int>(i));
+    write_obj(p, kit ? shown : s.poser->faces()[i].mesh(), s.poser->faces()[i].posed);  // a character: its own mesh
     files.push_back(p);
+    mtl = mtl || kit;
+  }
+  if (mtl) {
+    write_file_atomic(dir + "/" + kKitShownMtl, kit_mtl_as_shown(shown));
+    files.push_back(dir + "/" + kKitShownMtl);  // written too, so counted too
   }
   // The same drawing as `mien draw`: the features plus face 0's outline, jaw and nose lines.
   const Drawing d = s.poser->faces().empty() || !kit_topology(s, 0)

@@ -32,7 +32,11 @@ for f in face0 face1 face2; do
   grep -q '^vt ' "$t/pose/$f.obj" || fail "$f.obj has no UVs"
   grep -q '^usemtl ' "$t/pose/$f.obj" || fail "$f.obj has no materials"
 done
-[ -f "$t/pose/ICTFaceModelMaterial.mtl" ] || fail "material file not copied"
+[ -f "$t/pose/mien_face.mtl" ] || fail "material file not written"
+grep -q '^mtllib mien_face.mtl' "$t/pose/face0.obj" || fail "face0.obj does not use mien_face.mtl"
+# No overlay shell over the eyes (opaque in Blender, they hide them); the iris and pupil painted.
+if grep -q '^usemtl M_Eye\(Occlusion\|Blend\|Lashes\)\|^usemtl M_LacrimalFluid' "$t/pose/face0.obj"; then fail "face0.obj covers its eyes"; fi
+grep -q '^usemtl M_EyePupil' "$t/pose/face0.obj" && grep -q '^newmtl M_EyePupil' "$t/pose/mien_face.mtl" || fail "no pupil"
 "$mien" pose --db "$t/three.db" --portrait "$t/apfel50.csv" --out "$t/pose2" --identity 0.5,-1 --identity 1
 
 # Bad input: exit 2, one line naming the file, the existing output untouched.

@@ -8,9 +8,11 @@
 #include <fstream>
 
 #include "key_hold.h"
+#include "mien/anim/export.h"
 #include "mien/core/errors.h"
 #include "mien/draw/draw.h"
 #include "mien/io/file.h"
+#include "mien/io/obj.h"
 #include "session.h"
 #include "studio_fixture.h"
 
@@ -375,15 +377,21 @@ TEST_F(StudioTest, ThreeHeadsFitTheirViewports) {
 TEST_F(StudioTest, ExportCountsEveryFileAndDrawsAsMienDraw) {
   s.doc.portrait(2 * 53 + 1) += 0.4;
   requery(s);
-  s.data_dir = kData;  // as the app sets it: the kit's material file is copied too
+  s.data_dir = kData;  // as the app sets it
   const std::string dir = (fs::temp_directory_path() / "mien_studio_export_count").string();
   fs::remove_all(dir);
   const auto files = export_all(s, dir);
-  ASSERT_FALSE(s.kit->neutral().mtllib.empty());
-  EXPECT_TRUE(fs::exists(dir + "/" + s.kit->neutral().mtllib));
   size_t on_disk = 0;
   for (const auto& e : fs::directory_iterator(dir)) on_disk += e.is_regular_file();
   EXPECT_EQ(files.size(), on_disk) << "the status must count what is written";
+  // The OBJ shows the eyes in Blender: its own MTL, no overlay shell over them.
+  const Mesh obj = read_obj(dir + "/face0-Default.obj");
+  EXPECT_EQ(obj.mtllib, kKitShownMtl);
+  EXPECT_TRUE(fs::exists(dir + "/" + obj.mtllib));
+  for (const Mesh::Group& g : obj.groups)
+    EXPECT_TRUE(g.material != "M_EyeOcclusion" && g.material != "M_EyeBlend" && g.material != "M_LacrimalFluid" &&
+                g.material != "M_EyeLashes")
+        << g.material << " still covers the eyes";
   // The SVG is `mien draw`'s drawing: the features plus the outline and the nose side lines.
   const Drawing d = draw_portrait(s.doc.portrait, s.db->portrait_layout, s.poser->faces()[0].posed,
                                   skin_triangles(s.kit->neutral()));

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "app_state.h"
+#include "mien/anim/export.h"
 #include "image_compare.h"
 #include "mien/core/errors.h"
 #include "mien/io/file.h"
@@ -368,7 +369,8 @@ TEST_F(StudioTest, ExportWritesEveryFacePortraitAndWeights) {
   const std::string dir = (fs::temp_directory_path() / "mien_studio_export_test").string();
   fs::remove_all(dir);
   const auto files = export_all(s, dir);
-  ASSERT_EQ(files.size(), 4u);  // two OBJs, the SVG, the CSV
+  ASSERT_EQ(files.size(), 5u);  // two OBJs, their MTL, the SVG, the CSV
+  EXPECT_EQ(fs::path(files[2]).filename(), kKitShownMtl);
   const Mesh a = read_obj(files[0]), b = read_obj(files[1]);
   EXPECT_EQ(a.V.rows(), s.kit->num_vertices());
   EXPECT_LT((a.V - s.poser->faces()[0].posed).cwiseAbs().maxCoeff(), 1e-4);

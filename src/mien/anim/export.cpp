@@ -1,6 +1,8 @@
 #include "mien/anim/export.h"
 
+#include <algorithm>
 #include <cctype>
+#include <cstdio>
 #include <optional>
 
 #include "mien/core/errors.h"
@@ -130,6 +132,65 @@ int set_arkit_weights(GltfMesh& mesh, const Eigen::VectorXd& times, const Eigen:
     mesh.animation.weights = W;
   }
   return matched;
+}
+
+Mesh kit_obj_as_shown(const Mesh& neutral, const std::string& mtllib) {
+  const std::vector<EyePart> eye = kit_eye_parts(neutral);
+  Mesh out;
+  out.V = neutral.V;
+  out.UV = neutral.UV;
+  out.mtllib = mtllib;
+  out.groups.clear();
+  auto add_face = [&](int f) {
+    for (int c = neutral.face_start[f]; c < neutral.face_start[f + 1]; ++c) {
+      out.corner_v.push_back(neutral.corner_v[c]);
+      out.corner_uv.push_back(neutral.corner_uv.empty() ? -1 : neutral.corner_uv[c]);
+    }
+    out.face_start.push_back(static_cast<int>(out.corner_v.size()));
+  };
+  std::vector<std::vector<int>> painted(4);  // faces per EyePart, cut from the scleras
+  for (size_t g = 0; g < neutral.groups.size(); ++g) {
+    const std::string& name = neutral.groups[g].material;
+    if (!kit_material_color(name)) continue;  // an overlay shell or the eyelashes
+    const int first = neutral.groups[g].first_face;
+    const int last = g + 1 < neutral.groups.size() ? neutral.groups[g + 1].first_face : neutral.num_faces();
+    out.groups.push_back({name, out.num_faces()});
+    for (int f = first; f < last; ++f) {
+      EyePart e = EyePart::White;
+      if (name.starts_with("M_Sclera")) {  // the median part of its corners (a quad: the upper one)
+        std::vector<EyePart> parts;
+        for (int c = neutral.face_start[f]; c < neutral.face_start[f + 1]; ++c) parts.push_back(eye[neutral.corner_v[c]]);
+        std::sort(parts.begin(), parts.end());
+        e = parts[parts.size() / 2];
+      }
+      if (e == EyePart::White) add_face(f);
+      else painted[static_cast<int>(e)].push_back(f);
+    }
+    if (out.groups.back().first_face == out.num_faces()) out.groups.pop_back();  // all of it painted
+  }
+  for (EyePart e : {EyePart::Limbus, EyePart::Iris, EyePart::Pupil}) {
+    const auto& faces = painted[static_cast<int>(e)];
+    if (faces.empty()) continue;
+    out.groups.push_back({eye_part_material(e), out.num_faces()});
+    for (int f : faces) add_face(f);
+  }
+  return out;
+}
+
+std::string kit_mtl_as_shown(const Mesh& shown) {
+  std::string out = "# written by mien: the studio's colours, opaque (kit_mtl_as_shown)\n";
+  std::vector<std::string> done;
+  for (const Mesh::Group& g : shown.groups) {
+    if (std::find(done.begin(), done.end(), g.material) != done.end()) continue;
+    done.push_back(g.material);
+    const std::optional<Eigen::Vector3f> c = kit_material_color(g.material);
+    const Eigen::Vector3d kd = srgb_to_linear(c ? *c : Eigen::Vector3f(0.8f, 0.8f, 0.8f));
+    char line[160];
+    std::snprintf(line, sizeof line, "newmtl %s\nKd %.4f %.4f %.4f\nKa 0 0 0\nKs 0.05 0.05 0.05\nNs 18\nd 1\nillum 2\n",
+                  g.material.c_str(), kd(0), kd(1), kd(2));
+    out += line;
+  }
+  return out;
 }
 
 }  // namespace mien

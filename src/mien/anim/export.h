@@ -21,6 +21,21 @@ const std::vector<std::string>& arkit_camel_names();
 /// Returns the ARKit index (arkit_names() order) of a name in either form, or -1.
 int arkit_index(const std::string& name);
 
+/// The kit's mesh as an OBJ looks like the studio's face in any importer (what the .glb does):
+/// the same vertices and UVs in the kit's order (OBJ readers and `mien solve`'s vertex files
+/// agree), every face but the overlay shells' and the eyelashes' (drawn opaque they cover the
+/// eyes), each sclera's painted faces (the median of their corners' kit_eye_parts) in groups
+/// M_EyeLimbus / M_EyeIris / M_EyePupil; mtllib `mtllib` (write kit_mtl_as_shown beside it).
+Mesh kit_obj_as_shown(const Mesh& neutral, const std::string& mtllib);
+
+/// The MTL for kit_obj_as_shown's groups: each material opaque in the studio's colour (Kd
+/// linear, as the .glb's baseColorFactor, which Blender's OBJ importer takes as is).
+std::string kit_mtl_as_shown(const Mesh& shown);
+
+/// The file name kit OBJs reference for kit_mtl_as_shown (not ICT's own, whose greys and
+/// transparencies it replaces).
+inline constexpr const char* kKitShownMtl = "mien_face.mtl";
+
 /// Returns one face of the kit per identity (#identities meshes; an empty coefficient vector
 /// is the kit's default face) as glTF meshes in metres: UV seams split; the materials and
 /// colours the studio draws (kit_material_color, linear), without the overlay shells and the
