@@ -482,7 +482,12 @@ void cmd_assemble(CLI::App& app) {
     for (const std::string& pick : o->picks) {
       const auto eq = pick.find('=');
       const int cat = eq == std::string::npos ? -1 : db.library.find(pick.substr(0, eq));
-      if (cat < 0) throw InvalidInput("--pick: '" + pick + "' is not CATEGORY=J with a known category");
+      if (cat < 0) {  // say which categories this database has (what to write instead)
+        std::string known;
+        for (const ComponentCategory& k : db.library.categories) known += (known.empty() ? "" : ", ") + k.name;
+        throw InvalidInput("--pick: '" + pick + "' is not CATEGORY=J with a category of this database (" +
+                           (known.empty() ? std::string("it has no library") : known) + ")");
+      }
       const std::vector<int> j = parse_int_list(pick.substr(eq + 1), "--pick");
       if (j.size() != 1) throw InvalidInput("--pick: '" + pick + "' needs one component number");
       const ComponentCategory& category = db.library.categories[cat];

@@ -163,7 +163,8 @@ expect_bad "--fixed" "$mien" propagate --db "$t/three.db" --portraits "$t/from.c
 expect_bad "--fixed" "$mien" propagate --db "$t/three.db" --portraits "$t/from.csv" --targets "$t/to.csv" --fixed 1,,2 --out "$t/x.csv"
 expect_bad "--fixed" "$mien" propagate --db "$t/three.db" --portraits "$t/from.csv" --targets "$t/to.csv" --fixed 1.5 --out "$t/x.csv"
 expect_bad "nothing.db" "$mien" library --db "$t/nothing.db" --out "$t/lib2"
-expect_bad "--pick" "$mien" assemble --db "$t/three.db" --pick nose=1 --out "$t/x.csv"
+expect_bad "'nose=1' is not CATEGORY=J with a category of this database (left_eye_area, right_eye_area, mouth)" \
+  "$mien" assemble --db "$t/three.db" --pick nose=1 --out "$t/x.csv"
 expect_bad "numbered 1..10" "$mien" assemble --db "$t/three.db" --pick mouth=11 --out "$t/x.csv"
 expect_bad "numbered 1..10" "$mien" assemble --db "$t/three.db" --pick mouth=0 --out "$t/x.csv"
 [ ! -e "$t/x.csv" ] || fail "a failed command wrote its output"
