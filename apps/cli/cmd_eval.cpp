@@ -379,6 +379,9 @@ void register_probes(CLI::App& app) {
                 "nearest on the fixed points (the studio's Similar: " + std::to_string(kLocalFrames) + "), not the hierarchy's PCA (0: the hierarchy)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  c->add_option("--rest-in-prior", o->ro.rest_in_prior,
+                "refine: the kit's rest pose is a candidate of the prior where the edit has not touched (0/1)")
+      ->capture_default_str();
   c->add_option("--unseen-weight", o->ro.unseen_weight,
                 "refine: penalty on jawOpen and mouthClose working together in an edit whose placed points do not see\n"
                 "their joint motion (they cancel on the lips and drop the undrawn chin); 0 = off")
