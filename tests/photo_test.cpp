@@ -985,6 +985,10 @@ TEST(PhotoTest, GlassesStrongExpressionsRollAndSmallFaces) {
       {"small (÷6), smile", smile, false, 0, 6},
       {"small (÷7), jaw open", {{"jawOpen", 0.5}}, false, 0, 7},
       {"small (÷6), rolled 25°, smile", smile, false, 25, 6},  // found at twice the scan, read upright
+      // Read upright on a crop sampled twice as finely (upright_landmarks): at grey's pitch the
+      // face is under the HOG window, and its rolled jaw read jawLeft / jawRight 0.61–0.72.
+      {"small (÷7), rolled 30°, jaw open", {{"jawOpen", 0.5}}, false, 30, 7},
+      {"small (÷6), rolled -30°, jaw open", {{"jawOpen", 0.5}}, false, -30, 6},
   };
   for (const Case& c : cases) {
     const Eigen::VectorXd w = weights_of(s.kit, c.w);

@@ -214,44 +214,58 @@ FaceLandmarks upright_landmarks(dlib::frontal_face_detector& detector, const dli
   const Eigen::Vector2d c = first.points.colwise().mean().transpose();
   const Eigen::Rotation2Dd turn(a);  // upright → image, about c
   const double half = 0.5 * std::max(rect.width(), rect.height());
-  const long n = static_cast<long>(std::ceil(4 * half)) | 1;  // the crop: n×n, c at its centre
-  const Eigen::Vector2d origin = c - Eigen::Vector2d::Constant((n - 1) / 2.0);
   const long nr = grey.nr(), nc = grey.nc();
-  dlib::array2d<unsigned char> up(n, n);
-  for (long y = 0; y < n; ++y)
-    for (long x = 0; x < n; ++x) {
-      const Eigen::Vector2d q = turn * (origin + Eigen::Vector2d(x, y) - c) + c;
-      const double qx = std::clamp(q.x(), 0.0, nc - 1.0), qy = std::clamp(q.y(), 0.0, nr - 1.0);
-      const long ix = static_cast<long>(qx), iy = static_cast<long>(qy);
-      const long jx = std::min(ix + 1, nc - 1), jy = std::min(iy + 1, nr - 1);
-      const double fx = qx - ix, fy = qy - iy;
-      const double v = (1 - fx) * (1 - fy) * grey[iy][ix] + fx * (1 - fy) * grey[iy][jx] + (1 - fx) * fy * grey[jy][ix] +
-                       fx * fy * grey[jy][jx];
-      up[y][x] = static_cast<unsigned char>(std::lround(std::clamp(v, 0.0, 255.0)));
-    }
-  // The box: the detector's on the upright crop (nearest the centre). None there: the first
-  // landmarks stand (the old box turned upright was tried: a photo and its mirror image then
-  // disagreed by 3–4° of roll).
-  const Eigen::Vector2d b = turn.inverse() * (Eigen::Vector2d(0.5 * (rect.left() + rect.right()), 0.5 * (rect.top() + rect.bottom())) - c) + c - origin;
-  dlib::rectangle box(std::lround(b.x() - 0.5 * rect.width()), std::lround(b.y() - 0.5 * rect.height()),
-                      std::lround(b.x() + 0.5 * rect.width()), std::lround(b.y() + 0.5 * rect.height()));
+  // The crop sampled `pitch` times finer than grey: its pixel (x, y) is grey's turn (origin + (x, y) / pitch − c) + c.
+  long n = 0;
+  double pitch = 1;
+  Eigen::Vector2d origin;
+  dlib::array2d<unsigned char> up;
+  dlib::rectangle box;
   double best = 1e300;
-  // Found on a copy of the crop area-averaged to at most 480 px across (the face half of it,
-  // over the HOG window's 80 px): a rolled face costs one small scan more, not a large one.
-  const int f = std::max(1, static_cast<int>(std::ceil(n / 480.0)));
-  std::vector<dlib::rectangle> found = f == 1 ? detector(up, 0) : detector(downscale(up, f), 0);
-  for (dlib::rectangle& r : found) r = dlib::rectangle(r.left() * f, r.top() * f, (r.right() + 1) * f - 1, (r.bottom() + 1) * f - 1);
-  for (const dlib::rectangle& r : found) {
-    const double d = (Eigen::Vector2d(0.5 * (r.left() + r.right()), 0.5 * (r.top() + r.bottom())) - b).norm();
-    if (d < half && d < best) best = d, box = r;
+  // A face under the HOG window (found by detect's finer scan: a box of 26–52 px) is not found
+  // again on a crop at grey's pitch: it is looked for once more on one sampled twice as finely.
+  for (const double p : {1.0, 2.0}) {
+    if (p > 1 && (best != 1e300 || 2 * half >= kSmallBox)) break;
+    pitch = p;
+    n = static_cast<long>(std::ceil(4 * half * pitch)) | 1;  // the crop: n×n, c at its centre
+    origin = c - Eigen::Vector2d::Constant((n - 1) / (2 * pitch));
+    up.set_size(n, n);
+    for (long y = 0; y < n; ++y)
+      for (long x = 0; x < n; ++x) {
+        const Eigen::Vector2d q = turn * (origin + Eigen::Vector2d(x, y) / pitch - c) + c;
+        const double qx = std::clamp(q.x(), 0.0, nc - 1.0), qy = std::clamp(q.y(), 0.0, nr - 1.0);
+        const long ix = static_cast<long>(qx), iy = static_cast<long>(qy);
+        const long jx = std::min(ix + 1, nc - 1), jy = std::min(iy + 1, nr - 1);
+        const double fx = qx - ix, fy = qy - iy;
+        const double v = (1 - fx) * (1 - fy) * grey[iy][ix] + fx * (1 - fy) * grey[iy][jx] + (1 - fx) * fy * grey[jy][ix] +
+                         fx * fy * grey[jy][jx];
+        up[y][x] = static_cast<unsigned char>(std::lround(std::clamp(v, 0.0, 255.0)));
+      }
+    // The box: the detector's on the upright crop (nearest the centre). None there: the first
+    // landmarks stand (the old box turned upright was tried: a photo and its mirror image then
+    // disagreed by 3–4° of roll).
+    const Eigen::Vector2d b =
+        pitch * (turn.inverse() * (Eigen::Vector2d(0.5 * (rect.left() + rect.right()), 0.5 * (rect.top() + rect.bottom())) - c) + c - origin);
+    box = dlib::rectangle(std::lround(b.x() - 0.5 * pitch * rect.width()), std::lround(b.y() - 0.5 * pitch * rect.height()),
+                          std::lround(b.x() + 0.5 * pitch * rect.width()), std::lround(b.y() + 0.5 * pitch * rect.height()));
+    // Found on a copy of the crop area-averaged to at most 480 px across (the face half of it,
+    // over the HOG window's 80 px): a rolled face costs one small scan more, not a large one.
+    const int f = std::max(1, static_cast<int>(std::ceil(n / 480.0)));
+    std::vector<dlib::rectangle> found = f == 1 ? detector(up, 0) : detector(downscale(up, f), 0);
+    for (dlib::rectangle& r : found) r = dlib::rectangle(r.left() * f, r.top() * f, (r.right() + 1) * f - 1, (r.bottom() + 1) * f - 1);
+    for (const dlib::rectangle& r : found) {
+      const double d = (Eigen::Vector2d(0.5 * (r.left() + r.right()), 0.5 * (r.top() + r.bottom())) - b).norm();
+      if (d < half * pitch && d < best) best = d, box = r;
+    }
   }
   if (best == 1e300) return first;
+  const int f = std::max(1, static_cast<int>(std::ceil(n / 480.0)));
   // A small face is found in too large a box upright as well (small_face_landmarks).
   FaceLandmarks out = read_face_in_box(detector, predictor, up, box, f);
   const double blend = t * t * (3 - 2 * t);
   for (int i = 0; i < 68; ++i)
     out.points.row(i) = (1 - blend) * first.points.row(i) +
-                        blend * (turn * (out.points.row(i).transpose() + origin - c) + c).transpose();
+                        blend * (turn * (out.points.row(i).transpose() / pitch + origin - c) + c).transpose();
   out.box = first.box;
   return out;
 }
