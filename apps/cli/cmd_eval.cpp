@@ -154,9 +154,11 @@ void register_study(CLI::App& app) {
     std::string solver = "refine", markdown, json, plot, plot_drags;
     std::string protocols = "basic,regions,asymmetric", scope, user = "portrait";
     bool symmetric = StudyOptions{}.symmetric, release = StudyOptions{}.release_library;
+    double try_symmetric_mm = 10 * StudyOptions{}.try_symmetric_cm, symmetric_mm = 10 * StudyOptions{}.symmetric_cm;
     double region_done_mm = 10 * StudyOptions{}.region_done_cm, drag_noise_mm = -1;
     bool prop_bounded = StudyOptions{}.prop_bounded, keep_predicted = StudyOptions{}.keep_predicted;
-    bool region_bound = StudyOptions{}.region_bound;
+    bool region_bound = StudyOptions{}.region_bound, link_lips = StudyOptions{}.link_lips;
+    bool local_link = StudyOptions{}.local_link;
     int beam = StudyOptions{}.beam_width, local_frames = StudyOptions{}.local_frames;
     double local_noise_mm = 10 * StudyOptions{}.local_noise_cm;
   };
@@ -180,6 +182,15 @@ void register_study(CLI::App& app) {
   c->add_option("--symmetric", o->symmetric,
                 "the user drags with Symmetric on when that puts the mirror point on its target too (0/1)")
       ->capture_default_str();
+  c->add_option("--symmetric-mm", o->symmetric_mm,
+                "the user drags with Symmetric on when the mirror point lands within this of its target (mm)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  c->add_option("--try-symmetric", o->try_symmetric_mm,
+                "a planning user also tries each drag with Symmetric on when that puts the mirror point within this of "
+                "its target (mm) and closer than it is, and keeps whichever looks best (0: off)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   c->add_option("--release-library", o->release,
                 "the user releases a library part's pins before editing its region, one action (0/1)")
       ->capture_default_str();
@@ -205,6 +216,13 @@ void register_study(CLI::App& app) {
                 "on the fixed points, not the hierarchy's PCA (0: the hierarchy)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  c->add_option("--link-lips", o->link_lips,
+                "propagation, region scope: a move in one lip re-fits both (0/1; with --prop-local both come from the "
+                "similar frames)")
+      ->capture_default_str();
+  c->add_option("--local-link", o->local_link,
+                "the local prediction, region scope: a lower-lip move also predicts the upper lip (0/1; 0: each lip alone)")
+      ->capture_default_str();
   c->add_option("--prop-local-noise", o->local_noise_mm, "the local prediction's ridge (mm)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
@@ -240,6 +258,8 @@ void register_study(CLI::App& app) {
     so.user = o->user;
     so.symmetric = o->symmetric;
     so.release_library = o->release;
+    so.try_symmetric_cm = o->try_symmetric_mm / 10;
+    so.symmetric_cm = o->symmetric_mm / 10;
     so.region_done_cm = o->region_done_mm / 10;
     if (o->drag_noise_mm >= 0) so.drag_noise_cm = o->drag_noise_mm / 10;
     so.prop_bounded = o->prop_bounded;
@@ -249,6 +269,8 @@ void register_study(CLI::App& app) {
     so.local_frames = o->local_frames;
     so.local_noise_cm = o->local_noise_mm / 10;
     so.region_bound = o->region_bound;
+    so.link_lips = o->link_lips;
+    so.local_link = o->local_link;
     const auto vs = run_study(kit, m, p, frames, so, [](const std::string& s) { std::cerr << "  " << s << "\n"; });
     const std::string md = study_markdown(vs);
     std::printf("%s", md.c_str());
