@@ -267,6 +267,7 @@ TEST(CharacterFileTest, ArkitGlbRigsWithItsOwnShapesAndRoundTrips) {
   const Character c = character_from_blendshapes(src, prep, match, kit);
   write_character(dir + "/head.rig.glb", c, src.mesh);
   EXPECT_TRUE(is_character_file(dir + "/head.rig.glb"));
+  EXPECT_EQ(read_gltf(dir + "/head.rig.glb").name, "head") << "Blender names the object after the node";
   EXPECT_FALSE(is_character_file(dir + "/head.glb"));
   const Character r = load_character(dir + "/head.rig.glb", kit);
   ASSERT_EQ(r.rig.num_vertices(), src.mesh.V.rows());
@@ -302,6 +303,14 @@ TEST(CharacterFileTest, ArkitGlbRigsWithItsOwnShapesAndRoundTrips) {
   } catch (const InvalidInput& e) {
     EXPECT_NE(std::string(e.what()).find("mien rig"), std::string::npos) << e.what();
   }
+}
+
+TEST(CharacterFileTest, MeshIsNamedAfterTheSourceFile) {
+  EXPECT_EQ(character_mesh_name("/data/people/ada.obj.gz"), "ada");
+  EXPECT_EQ(character_mesh_name("C:\\heads\\Ada Lovelace (v2).rig.glb"), "Ada_Lovelace_v2");
+  EXPECT_EQ(character_mesh_name("ict_person-03.fbx"), "ict_person-03");
+  EXPECT_EQ(character_mesh_name(std::string(100, 'a') + ".ply").size(), 63u);
+  for (const char* none : {"", "/tmp/", "()..glb", "/tmp/ ~.obj"}) EXPECT_EQ(character_mesh_name(none), "character") << none;
 }
 
 }  // namespace

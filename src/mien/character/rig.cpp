@@ -1,6 +1,7 @@
 #include "mien/character/rig.h"
 
 #include <algorithm>
+#include <cctype>
 #include <nlohmann/json.hpp>
 
 #include "mien/core/errors.h"
@@ -47,6 +48,26 @@ std::string camel(std::string s) {
 }
 
 }  // namespace
+
+std::string character_mesh_name(const std::string& source_path) {
+  std::string stem = source_path.substr(source_path.find_last_of("/\\") + 1);
+  for (bool cut = true; cut;) {  // every mesh extension: head.obj.gz, head.rig.glb
+    cut = false;
+    for (const char* ext : {".gz", ".obj", ".glb", ".gltf", ".fbx", ".dae", ".ply", ".rig"}) {
+      const std::string e = ext;
+      if (stem.size() > e.size() && stem.ends_with(e)) stem.resize(stem.size() - e.size()), cut = true;
+    }
+  }
+  std::string name;
+  for (char ch : stem) {
+    const bool ok = std::isalnum(static_cast<unsigned char>(ch)) || ch == '-' || ch == '_';
+    if (ok) name += ch;
+    else if (!name.empty() && name.back() != '_') name += '_';
+  }
+  while (!name.empty() && name.back() == '_') name.pop_back();
+  if (name.size() > 63) name.resize(63);
+  return name.empty() ? "character" : name;
+}
 
 Character character_from_blendshapes(const SourceMesh& src, const PreparedMesh& prep, const BlendshapeMatch& match,
                                      const std::vector<std::string>& kit_names) {
@@ -141,7 +162,7 @@ void write_character(const std::string& path, const Character& c, const Mesh& so
   const std::vector<std::string>& kit_names = r.expressions->names();
   // Positions: the kit's frame in metres (glTF's y up, +z front); UVs and materials as the source has them.
   GltfMesh g = gltf_mesh_from_obj(source_mesh, r.rest());
-  g.name = "character";
+  g.name = character_mesh_name(c.source_path);
   g.scale = 0.01;
   const Eigen::MatrixXd A = arkit_to_kit(kit_names);
   std::vector<Eigen::MatrixXd> kit_delta(kit_names.size());

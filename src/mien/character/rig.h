@@ -38,9 +38,16 @@ Character character_from_blendshapes(const SourceMesh& src, const PreparedMesh& 
 /// is welded to it (the others, e.g. eyes, teeth, the body, do not move).
 Character character_from_fit(const SourceMesh& src, const PreparedMesh& prep, const FitResult& fit);
 
+/// The name a character's mesh and node carry in its .glb (what Blender calls the object): the
+/// source file's stem without its mesh extensions (head.obj.gz, head.rig.glb → head), runs of
+/// anything but letters, digits, '-' and '_' made one '_', at most 63 bytes (Blender's limit);
+/// "character" when nothing is left.
+std::string character_mesh_name(const std::string& source_path);
+
 /// Writes a character as a .glb (atomically): positions in metres in the kit's orientation
 /// (y up, facing +z), the source's UVs and material names, 52 ARKit camelCase morph targets
-/// (a one-sided ARKit shape is the sum of the kit's two halves), and extras.mien (frame,
+/// (a one-sided ARKit shape is the sum of the kit's two halves), the mesh named
+/// character_mesh_name(c.source_path), and extras.mien (frame,
 /// markers, portrait points, anchors, landmarks, source vertex map).
 void write_character(const std::string& path, const Character& c, const Mesh& source_mesh);
 
