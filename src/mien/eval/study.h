@@ -48,6 +48,12 @@ struct StudyOptions {
   bool symmetric = true;
   double symmetric_cm = 0.02;  ///< 0.2 mm: the mirror point lands on its target as closely as a drag does.
   bool release_library = true;
+  /// > 0: a planning user (lookahead, ghost-lookahead, the beam) also tries each drag with
+  /// Symmetric on whenever that puts the mirror point within this of its target (cm) and closer
+  /// than it is, and keeps whichever looks best: a user who sees both sides need about the same
+  /// move. The mirror point is placed where the mirrored offset puts it (not on its target), as
+  /// the studio places it. 0: only the symmetric_cm rule.
+  double try_symmetric_cm = 0;
   RefineOptions refine;       ///< the solver's options (the defaults, unless measuring them).
   double drag_noise_cm = -1;  ///< propagation's PropagationOptions::drag_noise_cm; < 0: the default.
   bool prop_bounded = true;   ///< propagation's PropagationOptions::bounded (the captured extent).
@@ -74,6 +80,12 @@ struct StudyOptions {
   /// neutral), bring the solve within tolerance_mm of the floor (all 2^regions subsets tried).
   /// What the Region scope allows at best: a drag there moves its own region only.
   bool region_bound = false;
+  /// Propagation's PropagationOptions::link_leaves (Region scope: a move in one lip re-fits both
+  /// lips). With the local prediction (local_frames > 0) both lips come from the similar frames.
+  bool link_lips = false;
+  /// Propagation's PropagationOptions::local_link_from as the database has it (the local
+  /// prediction's lower lip moves the upper); false: empty, each lip alone (before the twelfth round).
+  bool local_link = true;
   double local_noise_cm = kLocalNoiseCm;  ///< the local prediction's ridge: a drag's precision (0.2 mm).
 };
 
