@@ -301,9 +301,9 @@ std::string find_landmark_model() {
 }
 
 // The detector held to its pyramid's first `levels` levels (scales 1, 5/6, 25/36: boxes of about
-// 80, 96 and 115 px). The scan at twice the resolution (detect's finer_scan) looks only for faces
-// the scan at upsample 0 could not find, under ~52 px of it, so under ~104 px of the finer one;
-// the levels below would look again for faces the first scan looked for, at half its cost again.
+// 72, 86 and 104 px; its window is 80). The scan at twice the resolution (detect's finer_scan)
+// looks only for faces the scan at upsample 0 could not find, under ~52 px of it, so under
+// ~104 px of the finer one; the levels below would look again for faces the first scan looked for, at half its cost again.
 dlib::frontal_face_detector first_levels(const dlib::frontal_face_detector& d, unsigned long levels) {
   dlib::frontal_face_detector::image_scanner_type scanner;
   scanner.copy_configuration(d.get_scanner());
