@@ -96,7 +96,6 @@ void init_state(AppState& s, const Database& db, const FaceKit& kit) {
   s.doc.portrait = db.neutral_portrait;
   s.doc.faces = {{"Default", {}}};
   s.selection.clear();
-  s.predicted.clear();
   s.undo_stack.clear();
   s.redo_stack.clear();
   sync_faces(s);
@@ -216,12 +215,12 @@ std::vector<int> placed_points(const AppState& s) {
 
 std::vector<int> predicted_points(const AppState& s) {
   std::vector<int> out;
-  if (s.predicted_at.size() != s.doc.portrait.size()) return out;
   const std::vector<int> placed = placed_points(s);
-  for (int i : s.predicted)
-    if (!std::binary_search(placed.begin(), placed.end(), i) &&
-        s.predicted_at.segment<2>(2 * i) == s.doc.portrait.segment<2>(2 * i))
+  for (const auto& [i, at] : s.doc.predicted)
+    if (2 * i + 1 < s.doc.portrait.size() && !std::binary_search(placed.begin(), placed.end(), i) &&
+        s.doc.portrait.segment<2>(2 * i).transpose() == at)
       out.push_back(i);
+  std::sort(out.begin(), out.end());
   return out;
 }
 
@@ -332,11 +331,12 @@ void move_selection(AppState& s, const Eigen::Vector2d& delta_cm) {
   s.doc.portrait = next;
   add_pins(s, moved_points(s));
   // What this drag's propagation moved, with what earlier drags' propagation moved and left standing.
-  s.predicted = propagated_points(s.drag.start_portrait, next, s.doc.pinned);
-  s.predicted.insert(s.predicted.end(), s.drag.start_predicted.begin(), s.drag.start_predicted.end());
-  std::sort(s.predicted.begin(), s.predicted.end());
-  s.predicted.erase(std::unique(s.predicted.begin(), s.predicted.end()), s.predicted.end());
-  s.predicted_at = next;
+  std::vector<int> predicted = propagated_points(s.drag.start_portrait, next, s.doc.pinned);
+  predicted.insert(predicted.end(), s.drag.start_predicted.begin(), s.drag.start_predicted.end());
+  std::sort(predicted.begin(), predicted.end());
+  predicted.erase(std::unique(predicted.begin(), predicted.end()), predicted.end());
+  s.doc.predicted.clear();
+  for (int i : predicted) s.doc.predicted.emplace_back(i, next.segment<2>(2 * i).transpose());
   requery(s);
 }
 
@@ -352,7 +352,7 @@ void reset_to_neutral(AppState& s) {
   push_undo(s);
   s.doc.portrait = s.db->neutral_portrait;
   s.doc.pinned.clear();
-  s.predicted.clear();
+  s.doc.predicted.clear();
   s.doc.released.clear();
   requery(s);
 }

@@ -66,10 +66,17 @@ struct Document {
   /// brow does not become two on a release. Moved, or after Reset, it is an ordinary point.
   /// Undone with the release and kept in the session, so a reopened session poses the same face.
   std::vector<std::pair<int, Eigen::Vector2d>> released;
+  /// The points propagation moved on its own (from dragged ones) and where it put them: no
+  /// evidence for the solver's local prior (RefineSolver::solve's `predicted`). Each counts only
+  /// while it stays there unpinned (predicted_points): Reset, a library part, a photo fit or a
+  /// timeline key that moves it, or a drag that places it, ends it. Part of the document so that
+  /// undo, redo and a reopened session pose the same face as when it was made.
+  std::vector<std::pair<int, Eigen::Vector2d>> predicted;
   Animation animation;  ///< the timeline's keys and frame rate (timeline.h).
   bool operator==(const Document& o) const {
     return portrait.size() == o.portrait.size() && portrait == o.portrait && faces == o.faces &&
-           toggles == o.toggles && pinned == o.pinned && released == o.released && animation == o.animation;
+           toggles == o.toggles && pinned == o.pinned && released == o.released && predicted == o.predicted &&
+           animation == o.animation;
   }
 };
 
@@ -157,12 +164,6 @@ struct AppState {
   int framed_faces = 0;        ///< faces side by side when last framed (a new count reframes: other aspect).
   bool request_frame_all = false;
   Status status;
-  /// The points propagation moved on its own (from dragged ones) and where it put them (1×2P):
-  /// no evidence for the solver's local prior (RefineSolver::solve's `predicted`). Each counts
-  /// only while it stays there unpinned (predicted_points): undo, Reset, a library part, a photo
-  /// fit or a timeline key that moves it, or a drag that places it, ends it.
-  std::vector<int> predicted;
-  Eigen::RowVectorXd predicted_at;
 
   PortraitView view;
   Rect faces_rect;       ///< the 3D view inside the faces panel (window pixels).
@@ -223,7 +224,7 @@ void set_document(AppState& s, const Document& d);
 void sync_faces(AppState& s);
 /// Runs the search on doc.portrait and poses every face; fills status, bumps pose_version.
 void requery(AppState& s);
-/// The points of s.predicted still where propagation put them and not placed, ascending: what
+/// The points of s.doc.predicted still where propagation put them and not placed, ascending: what
 /// requery passes the solver as `predicted`.
 std::vector<int> predicted_points(const AppState& s);
 /// The user's placements, ascending: the pinned points and the released ones still where they

@@ -19,8 +19,8 @@ namespace {
 
 json rect_json(const Rect& r) { return {r.x, r.y, r.w, r.h}; }
 
-// Each released point as [index, x, y] (cm), where it was when released.
-json released_json(const std::vector<std::pair<int, Eigen::Vector2d>>& r) {
+// Each point as [index, x, y] (cm): where it was when released, or where propagation put it.
+json points_at_json(const std::vector<std::pair<int, Eigen::Vector2d>>& r) {
   json out = json::array();
   for (const auto& [i, at] : r) out.push_back({i, at.x(), at.y()});
   return out;
@@ -52,7 +52,8 @@ json session_json(const AppState& s) {
           {"faces", faces},
           {"toggles", toggles_json(s.doc.toggles)},
           {"pinned", s.doc.pinned},
-          {"released", released_json(s.doc.released)},
+          {"released", points_at_json(s.doc.released)},
+          {"predicted", points_at_json(s.doc.predicted)},
           {"animation", animation_json(s.doc.animation)},
           {"camera",
            {{"target", {c.target.x(), c.target.y(), c.target.z()}},

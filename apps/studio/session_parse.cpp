@@ -38,6 +38,28 @@ bool flag(const json& t, const char* key, bool dflt, const std::string& name) {
   return t[key].get<bool>();
 }
 
+// j[key] as [[point, x, y], ...] (cm), or nothing when the key is absent.
+std::vector<std::pair<int, Eigen::Vector2d>> points_at(const json& j, const char* key, const std::string& name,
+                                                      int num_points) {
+  std::vector<std::pair<int, Eigen::Vector2d>> out;
+  if (!j.contains(key)) return out;
+  const json& r = j[key];
+  if (!r.is_array()) throw InvalidInput(name + ": \"" + key + "\" is not an array");
+  for (size_t i = 0; i < r.size(); ++i) {
+    const json& v = r[i];
+    const std::string at = name + ": " + key + "[" + std::to_string(i) + "]";
+    if (!v.is_array() || v.size() != 3 || !v[0].is_number_integer() || !v[1].is_number() || !v[2].is_number())
+      throw InvalidInput(at + " is not [point, x, y]");
+    const int64_t p = v[0].get<int64_t>();
+    if (p < 0 || p >= num_points)
+      throw InvalidInput(at + ": " + std::to_string(p) + " is not a point index in [0, " + std::to_string(num_points) + ")");
+    const Eigen::Vector2d xy(v[1].get<double>(), v[2].get<double>());
+    if (!xy.allFinite()) throw InvalidInput(at + ": the position is not finite");
+    out.emplace_back(static_cast<int>(p), xy);
+  }
+  return out;
+}
+
 }  // namespace
 
 namespace {
@@ -125,22 +147,9 @@ Document parse_session_checked(const json& j, int num_points, int num_identities
     std::sort(d.pinned.begin(), d.pinned.end());
     d.pinned.erase(std::unique(d.pinned.begin(), d.pinned.end()), d.pinned.end());
   }
-  if (j.contains("released")) {  // optional: sessions before it have none
-    const json& r = j["released"];
-    if (!r.is_array()) throw InvalidInput(name + ": \"released\" is not an array");
-    for (size_t i = 0; i < r.size(); ++i) {
-      const json& v = r[i];
-      const std::string at = name + ": released[" + std::to_string(i) + "]";
-      if (!v.is_array() || v.size() != 3 || !v[0].is_number_integer() || !v[1].is_number() || !v[2].is_number())
-        throw InvalidInput(at + " is not [point, x, y]");
-      const int64_t p = v[0].get<int64_t>();
-      if (p < 0 || p >= num_points)
-        throw InvalidInput(at + ": " + std::to_string(p) + " is not a point index in [0, " + std::to_string(num_points) + ")");
-      const Eigen::Vector2d xy(v[1].get<double>(), v[2].get<double>());
-      if (!xy.allFinite()) throw InvalidInput(at + ": the position is not finite");
-      d.released.emplace_back(static_cast<int>(p), xy);
-    }
-  }
+  // Optional: sessions before them have none (a reopened old session poses as a fresh solve).
+  d.released = points_at(j, "released", name, num_points);
+  d.predicted = points_at(j, "predicted", name, num_points);
   if (j.contains("camera")) {
     const json& c = j["camera"];
     if (!c.is_object()) throw InvalidInput(name + ": \"camera\" is not an object");

@@ -135,6 +135,45 @@ TEST_F(StudioTest, ReleasingAPinKeepsTheFaceTheUserDrew) {
   EXPECT_TRUE(placed_points(s).empty());
 }
 
+// What propagation moved is part of what the solver weighs (predicted points: the local prior,
+// the jaw pair's joint motion), so it belongs to the document: a lower lip dragged with
+// propagation on was re-solved 0.28 cm differently on the face once its session was reopened
+// (the predicted points were forgotten), and undo to an earlier drag kept a later one's.
+TEST_F(StudioTest, WhatPropagationMovedIsUndoneAndSavedWithTheDocument) {
+  ASSERT_TRUE(s.doc.toggles.propagation);
+  if (s.db->propagation.empty()) GTEST_SKIP() << "database without a propagation model";
+  const double px = 1.0 / mm_per_px(s);
+  ui.drag_point(s, point_named(*s.db, "lip_outer_lower_3"), 0, 30);
+  ASSERT_FALSE(predicted_points(s).empty()) << "the drag propagated";
+  const Eigen::VectorXd after_lip = s.status.match.expression;
+  const Document lip_doc = s.doc;
+  ui.drag_point(s, point_named(*s.db, "brow_left_upper_2"), 0, -3 * px);
+  const Eigen::VectorXd after_brow = s.status.match.expression;
+  ASSERT_TRUE(undo(s));
+  EXPECT_EQ(s.doc, lip_doc);
+  EXPECT_LT((s.status.match.expression - after_lip).cwiseAbs().maxCoeff(), 1e-12) << "undo, another face";
+  ASSERT_TRUE(redo(s));
+  EXPECT_LT((s.status.match.expression - after_brow).cwiseAbs().maxCoeff(), 1e-12) << "redo, another face";
+  save_session(s, s.session_path);
+  const Document saved = s.doc;
+  init_state(s, *s.db, *s.kit);
+  open_session(s, s.session_path);
+  EXPECT_EQ(s.doc, saved);
+  EXPECT_LT((s.status.match.expression - after_brow).cwiseAbs().maxCoeff(), 1e-12) << "reopened, another face";
+  nlohmann::json j = session_json(s);
+  j["predicted"] = nlohmann::json::array({{0, 0.1}});
+  const std::string bad = (fs::temp_directory_path() / "mien_studio_bad_predicted.json").string();
+  write_file_atomic(bad, j.dump());
+  try {
+    open_session(s, bad);
+    ADD_FAILURE() << "a bad predicted entry must be refused";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("predicted[0]"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("mien_studio_bad_predicted.json"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(s.doc, saved) << "a refused session leaves the document as it was";
+}
+
 // A corner dragged past the panel's edge (into the 3D view) landed off the paper, out of reach:
 // only undo brought it back. It stops at the edge, and the drag still moves it that far.
 TEST_F(StudioTest, APointDraggedPastThePaperStopsAtItsEdge) {
