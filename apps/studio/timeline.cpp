@@ -10,6 +10,7 @@
 
 #include "app_state.h"
 #include "mien/anim/export.h"
+#include "mien/character/rig.h"
 #include "mien/core/errors.h"
 #include "mien/io/file.h"
 #include "mien/io/livelink.h"
@@ -369,10 +370,20 @@ std::vector<Key> arkit_keys(const AppState& s) {
   return out;
 }
 
-std::string face_file(const std::string& out, int face, bool first) {
+// OUT for the first face; after it OUT's stem + "_" + the character's name (its file's stem, so
+// the user finds it), or + "_face<i>" for a built-in face or a name already taken.
+std::string face_file(const std::string& out, int face, bool first, const std::string& character,
+                      const std::vector<std::string>& taken) {
   if (first) return out;
   const fs::path p(out);
-  return (p.parent_path() / (p.stem().string() + "_face" + std::to_string(face) + p.extension().string())).string();
+  const auto named = [&](const std::string& tail) {
+    return (p.parent_path() / (p.stem().string() + "_" + tail + p.extension().string())).string();
+  };
+  if (!character.empty()) {
+    const std::string f = named(character_mesh_name(character));
+    if (std::find(taken.begin(), taken.end(), f) == taken.end()) return f;
+  }
+  return named("face" + std::to_string(face));
 }
 
 }  // namespace
@@ -408,6 +419,7 @@ std::vector<std::string> export_animation(const AppState& s, const std::string& 
     const FaceSpec& f = s.doc.faces[chosen[i]];
     if (!f.character.empty()) {
       meshes[i] = read_gltf(character_rig_file(s, f.character));
+      meshes[i].name = character_mesh_name(f.character);  // a rig cached before rigs were named says "character"
       continue;
     }
     const auto& id = f.identity;
@@ -424,7 +436,7 @@ std::vector<std::string> export_animation(const AppState& s, const std::string& 
     if (set_arkit_weights(meshes[i], times, W) == 0)
       throw InvalidInput(out + ": face '" + s.doc.faces[chosen[i]].name + "' has no morph target with an ARKit name");
     bytes.push_back(gltf_binary(meshes[i], kFaceGltfOptions));
-    files.push_back(face_file(out, chosen[i], i == 0));
+    files.push_back(face_file(out, chosen[i], i == 0, s.doc.faces[chosen[i]].character, files));
   }
   for (size_t i = 0; i < files.size(); ++i) write_file_atomic(files[i], bytes[i]);
   return files;

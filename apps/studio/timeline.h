@@ -116,7 +116,8 @@ double playback_wait(const AppState& s, double since_tick);
 void timeline_after_edits(AppState& s);
 
 /// Writes the animation: OUT.csv (Live Link Face, the doc's fps) or OUT.glb for each chosen
-/// face (OUT for the first, OUT's stem + "_face<i>.glb" for face i after it), with the writers
+/// face (OUT for the first; after it OUT's stem + "_<name>.glb" for a character, name its file's
+/// stem as character_mesh_name makes it, or + "_face<i>.glb" for built-in face i), with the writers
 /// and options of `mien animate`. The keys' weights are mapped to ARKit per key, then sampled
 /// (src/mien/anim), as `mien animate` does with the same keys. Every file is made before any
 /// is written; throws InvalidInput (no keys, no face chosen, a bad extension). Returns the files.

@@ -363,6 +363,11 @@ TEST_F(CharacterStudioTest, SavedSessionKeepsItsCharactersRigsBesideIt) {
 // targets and the timeline's animation, as mien animate --face does (issue 11).
 TEST_F(CharacterStudioTest, CharacterExportsItsOwnMeshAndAnimation) {
   const std::string rig = write_rig("Exported");
+  {  // as a rig cached before rigs were named after their file
+    GltfMesh old = read_gltf(rig);
+    old.name = "character";
+    write_gltf(rig, old);
+  }
   open_character(s, rig);
   ASSERT_EQ(s.doc.faces.size(), 2u);
   set_key(s);
@@ -371,8 +376,9 @@ TEST_F(CharacterStudioTest, CharacterExportsItsOwnMeshAndAnimation) {
   set_key(s);
   const std::string out = (dir / "anim.glb").string();
   const auto files = export_animation(s, out, {0, 1});
-  ASSERT_EQ(files.size(), 2u);
+  ASSERT_EQ(files, (std::vector<std::string>{out, (dir / "anim_Exported.glb").string()})) << "named after the character";
   const GltfMesh kit_face = read_gltf(files[0]), character = read_gltf(files[1]), source = read_gltf(rig);
+  EXPECT_EQ(character.name, "Exported") << "Blender's object is the character's name";
   EXPECT_EQ(character.V.rows(), source.V.rows()) << "the character's own mesh";
   EXPECT_LT((character.V - source.V).cwiseAbs().maxCoeff(), 1e-6);
   ASSERT_EQ(character.target_names, arkit_camel_names());
@@ -381,6 +387,12 @@ TEST_F(CharacterStudioTest, CharacterExportsItsOwnMeshAndAnimation) {
   EXPECT_LT((character.animation.weights - kit_face.animation.weights).cwiseAbs().maxCoeff(), 1e-9)
       << "the same weights drive every face";
   EXPECT_GT(character.animation.weights.cwiseAbs().maxCoeff(), 0.05) << "the drag is animated";
+  // Another character of the same name: it cannot take the first's file name.
+  fs::create_directories(dir / "other");
+  open_character(s, write_rig("other/Exported"));
+  ASSERT_EQ(s.doc.faces.size(), 3u);
+  EXPECT_EQ(export_animation(s, out, {0, 1, 2}),
+            (std::vector<std::string>{out, (dir / "anim_Exported.glb").string(), (dir / "anim_face2.glb").string()}));
 }
 
 // Playback poses a character face too (issue 11: "every face, built-in or the user's own
