@@ -274,7 +274,7 @@ TEST(PropagationTest, TheLocalPredictionMovesWhatTheScopeMovesAndIsTheNearestFra
 }
 
 // In the Region scope the local prediction also moves the upper lip with a lower-lip move (the jaw
-// pulls the upper lip and the corners along; PropagationOptions::local_link_from), conditioned on
+// pulls the upper lip and the corners along; PropagationOptions::local_link_from {"lower_lip"}), conditioned on
 // both lips' fixed points, and not the other way: a corner, an upper-lip point, moves the upper lip
 // only, as propagate() does. With local_link_from empty the lower lip moves alone.
 TEST(PropagationTest, TheLocalPredictionMovesTheUpperLipWithTheLowerNotTheOtherWay) {
@@ -283,6 +283,7 @@ TEST(PropagationTest, TheLocalPredictionMovesTheUpperLipWithTheLowerNotTheOtherW
   PropagationModel m = PropagationModel::fit(X, L);
   m.options.one_sided = false;  // synthetic portraits have no midline
   ASSERT_EQ(m.options.scope, PropagationScope::Region);
+  m.options.local_link_from = {"lower_lip"};
   const std::vector<int> upper = L.in_region("upper_lip"), lower = L.in_region("lower_lip");
   const Eigen::RowVectorXd from = X.row(0), to = X.row(300);
   auto changed = [&](const Eigen::RowVectorXd& out) {

@@ -195,8 +195,8 @@ TEST(StudyTest, InTheHalfScopeTheLocalPredictionReachesMoreTargetsWithinFiveDrag
 // In the studio's default scope (region + Similar), the ghost-watching user who may also try a drag
 // with Symmetric on (StudyOptions::try_symmetric_cm: the mirror point lands within 0.5 mm of its
 // target and closer than it is) is closer to the target after one drag and after five; so is the
-// one whose lips are predicted together both ways (StudyOptions::link_lips, beside the default's
-// lower lip moving the upper). docs/ACCURACY.md, the study's twelfth round.
+// one whose lips are predicted together both ways (StudyOptions::link_lips; local_link is the
+// lower lip moving the upper only). docs/ACCURACY.md, the study's twelfth round.
 TEST(StudyTest, SymmetricAndLinkedLipsBringTheDefaultScopesGhostUserCloserInFiveDrags) {
   MIEN_REQUIRE_DATA();
   StudyOptions o;

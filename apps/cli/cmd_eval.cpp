@@ -221,7 +221,8 @@ void register_study(CLI::App& app) {
                 "similar frames)")
       ->capture_default_str();
   c->add_option("--local-link", o->local_link,
-                "the local prediction, region scope: a lower-lip move also predicts the upper lip (0/1; 0: each lip alone)")
+                "the local prediction, region scope: a lower-lip move also predicts the upper lip (0/1; 0: each lip alone, "
+                "the studio's)")
       ->capture_default_str();
   c->add_option("--prop-local-noise", o->local_noise_mm, "the local prediction's ridge (mm)")
       ->capture_default_str()

@@ -241,7 +241,7 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
     if (opt.drag_noise_cm >= 0) prop.options.drag_noise_cm = opt.drag_noise_cm;
     prop.options.bounded = opt.prop_bounded;
     prop.options.link_leaves = opt.link_lips;
-    if (!opt.local_link) prop.options.local_link_from.clear();
+    if (opt.local_link) prop.options.local_link_from = {"lower_lip"};
     const RefineSolver& model = solver.refiner();
     // What a drag does with propagation on (StudyOptions::local_frames: the local prediction).
     auto propagate = [&](const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& to, const std::vector<int>& moving,

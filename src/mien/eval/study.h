@@ -83,9 +83,9 @@ struct StudyOptions {
   /// Propagation's PropagationOptions::link_leaves (Region scope: a move in one lip re-fits both
   /// lips). With the local prediction (local_frames > 0) both lips come from the similar frames.
   bool link_lips = false;
-  /// Propagation's PropagationOptions::local_link_from as the database has it (the local
-  /// prediction's lower lip moves the upper); false: empty, each lip alone (before the twelfth round).
-  bool local_link = true;
+  /// The local prediction's lower lip moves the upper (PropagationOptions::local_link_from =
+  /// {"lower_lip"}); false: each lip alone, the studio's (docs/ACCURACY.md, twelfth round).
+  bool local_link = false;
   double local_noise_cm = kLocalNoiseCm;  ///< the local prediction's ridge: a drag's precision (0.2 mm).
 };
 

@@ -96,13 +96,14 @@ struct PropagationOptions {
   bool bounded = true;
   /// The local prediction (propagate_local), Region scope: a move in one of these leaves also
   /// predicts the leaves linked to it (PropagationNode::linked) from the similar frames, as
-  /// link_leaves does both ways. The lower lip rides on the jaw, which pulls the upper lip and the
-  /// corners (upper_lip's points) along: the ghost-watching user's median 7 → 6 drags (40 and 120
-  /// targets), the probes and the regions protocol kept (docs/ACCURACY.md, the study's twelfth
-  /// round). Not the other way: corners pulled in are a pucker or an opening jaw alike, and the
-  /// frames near on them open the lower lip (mien probes: pucker's jawOpen 0.08 → 0.29). Not
-  /// stored in the database file (a run-time choice).
-  std::vector<std::string> local_link_from = {"lower_lip"};
+  /// link_leaves does both ways. {"lower_lip"}: the lower lip rides on the jaw, which pulls the
+  /// upper lip and the corners (upper_lip's points) along: the ghost-watching user's median 7 → 6
+  /// drags (40 and 120 targets), the probes and the regions protocol kept (docs/ACCURACY.md, the
+  /// study's twelfth round). Not the other way: corners pulled in are a pucker or an opening jaw
+  /// alike, and the frames near on them open the lower lip (pucker's jawOpen 0.08 → 0.29). Empty
+  /// by default until the studio is measured with it. Not stored in the database file (a run-time
+  /// choice).
+  std::vector<std::string> local_link_from;
 };
 
 /// The hierarchy: leaves (one per layout region), middle nodes, the root "face".
