@@ -49,6 +49,14 @@ Eigen::MatrixXd noisy_portraits(int n, int dims, unsigned seed) {
   return X;
 }
 
+// The points `out` moved from `from` (any change: propagation copies the points it leaves).
+std::set<int> moved_points(const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& out) {
+  std::set<int> r;
+  for (Eigen::Index p = 0; p < from.size() / 2; ++p)
+    if ((out.segment<2>(2 * p) - from.segment<2>(2 * p)).norm() > 1e-12) r.insert(static_cast<int>(p));
+  return r;
+}
+
 // The conditional mean of the `unknown` points given the `known` ones (where x has them) over the K
 // frames of X nearest on the known points: brute force (full sort, primal form), one point each
 // (x, y) in the order given.
@@ -238,12 +246,7 @@ TEST(PropagationTest, TheLocalPredictionMovesWhatTheScopeMovesAndIsTheNearestFra
   const std::vector<int> brow = L.in_region("left_brow");
   const std::vector<int> moved = {brow[0], brow[3]}, pinned = {brow[5], L.in_region("nose")[0]};
   const Eigen::RowVectorXd from = X.row(0), to = X.row(200);
-  auto changed = [&](const Eigen::RowVectorXd& out) {
-    std::set<int> r;
-    for (int p = 0; p < L.size(); ++p)
-      if ((out.segment<2>(2 * p) - from.segment<2>(2 * p)).norm() > 1e-12) r.insert(p);
-    return r;
-  };
+  auto changed = [&](const Eigen::RowVectorXd& out) { return moved_points(from, out); };
   const int K = 25;
   const double noise = 0.02;
   for (PropagationScope sc : {PropagationScope::Region, PropagationScope::Half, PropagationScope::Face}) {
@@ -286,12 +289,7 @@ TEST(PropagationTest, TheLocalPredictionMovesTheUpperLipWithTheLowerNotTheOtherW
   m.options.local_link_from = {"lower_lip"};
   const std::vector<int> upper = L.in_region("upper_lip"), lower = L.in_region("lower_lip");
   const Eigen::RowVectorXd from = X.row(0), to = X.row(300);
-  auto changed = [&](const Eigen::RowVectorXd& out) {
-    std::set<int> r;
-    for (int p = 0; p < L.size(); ++p)
-      if ((out.segment<2>(2 * p) - from.segment<2>(2 * p)).norm() > 1e-12) r.insert(p);
-    return r;
-  };
+  auto changed = [&](const Eigen::RowVectorXd& out) { return moved_points(from, out); };
   const int K = 25;
   const double noise = 0.02;
   const std::vector<int> moved = {lower[2]}, pinned = {upper[4], lower[6]};
