@@ -117,15 +117,7 @@ TEST_F(StudioTest, ReleasingAPinKeepsTheFaceTheUserDrew) {
            {"released[0]", nlohmann::json::array({{brow, 0.1}})}, {"9999", nlohmann::json::array({{9999, 0.1, 0.2}})}}) {
     nlohmann::json j = session_json(s);
     j["released"] = value;
-    const std::string bad = (fs::temp_directory_path() / "mien_studio_bad_released.json").string();
-    write_file_atomic(bad, j.dump());
-    try {
-      open_session(s, bad);
-      ADD_FAILURE() << "a bad released entry must be refused";
-    } catch (const InvalidInput& e) {
-      EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
-      EXPECT_NE(std::string(e.what()).find("mien_studio_bad_released.json"), std::string::npos) << e.what();
-    }
+    expect_session_refused(s, j, "mien_studio_bad_released.json", field);
   }
   EXPECT_EQ(s.doc, saved) << "a refused session leaves the document as it was";
   s.selection.clear();
@@ -162,15 +154,7 @@ TEST_F(StudioTest, WhatPropagationMovedIsUndoneAndSavedWithTheDocument) {
   EXPECT_LT((s.status.match.expression - after_brow).cwiseAbs().maxCoeff(), 1e-12) << "reopened, another face";
   nlohmann::json j = session_json(s);
   j["predicted"] = nlohmann::json::array({{0, 0.1}});
-  const std::string bad = (fs::temp_directory_path() / "mien_studio_bad_predicted.json").string();
-  write_file_atomic(bad, j.dump());
-  try {
-    open_session(s, bad);
-    ADD_FAILURE() << "a bad predicted entry must be refused";
-  } catch (const InvalidInput& e) {
-    EXPECT_NE(std::string(e.what()).find("predicted[0]"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("mien_studio_bad_predicted.json"), std::string::npos) << e.what();
-  }
+  expect_session_refused(s, j, "mien_studio_bad_predicted.json", "predicted[0]");
   EXPECT_EQ(s.doc, saved) << "a refused session leaves the document as it was";
 }
 
@@ -214,14 +198,7 @@ TEST_F(StudioTest, PinsRoundTripThroughSessions) {
   EXPECT_EQ(s.doc.pinned, saved.pinned);
   nlohmann::json j = session_json(s);
   j["pinned"] = {3, 9999};
-  const std::string bad = (fs::temp_directory_path() / "mien_studio_bad_pins.json").string();
-  write_file_atomic(bad, j.dump());
-  try {
-    open_session(s, bad);
-    FAIL() << "a pin past the portrait's points must be refused";
-  } catch (const InvalidInput& e) {
-    EXPECT_NE(std::string(e.what()).find("pinned[1]"), std::string::npos) << e.what();
-  }
+  expect_session_refused(s, j, "mien_studio_bad_pins.json", "pinned[1]");
 }
 
 // A smirk: the left mouth corner up and out 4 mm, Symmetric off, then on.

@@ -8,8 +8,11 @@
 #include <filesystem>
 
 #include "app_state.h"
+#include "mien/core/errors.h"
+#include "mien/io/file.h"
 #include "mien/io/livelink.h"
 #include "panels.h"
+#include "session.h"
 
 namespace mien::studio::testing {
 
@@ -142,5 +145,20 @@ class StudioTest : public ::testing::Test {
   NullUi ui;
 };
 
+
+// Writes `session` to `file` in the temp folder and expects open_session to refuse it, naming the
+// file and `what` (the offending field).
+inline void expect_session_refused(AppState& s, const nlohmann::json& session, const std::string& file,
+                                   const std::string& what) {
+  const std::string path = (fs::temp_directory_path() / file).string();
+  write_file_atomic(path, session.dump());
+  try {
+    open_session(s, path);
+    ADD_FAILURE() << path << " was opened: " << what << " must be refused";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find(file), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+  }
+}
 
 }  // namespace mien::studio::testing
