@@ -220,6 +220,32 @@ TEST(StudyTest, SymmetricAndLinkedLipsBringTheDefaultScopesGhostUserCloserInFive
   EXPECT_EQ(sym[0].drags, base[0].drags) << "propagation off: the portrait user, who plans nothing, is unchanged";
 }
 
+// In the studio's default scope (region + Similar) the lower lip's drag also predicts the upper lip
+// (PropagationOptions::local_link_from, the study's local_link; the upper lip's own points observed
+// where they are, local_link_noise_cm): the ghost-watching user is closer after five drags than
+// with each lip predicted alone. The study's default is propagation's (the studio's).
+// docs/ACCURACY.md, the study's thirteenth round.
+TEST(StudyTest, TheLowerLipPredictingTheUpperBringsTheDefaultScopesGhostUserCloser) {
+  MIEN_REQUIRE_DATA();
+  StudyOptions o;
+  ASSERT_EQ(o.local_link, !PropagationOptions{}.local_link_from.empty());
+  ASSERT_EQ(o.local_link_noise_cm, PropagationOptions{}.local_link_noise_cm);
+  o.targets = 8;
+  o.max_drags = 5;
+  o.protocols = {"basic"};
+  o.scope = "region";
+  o.local_frames = kLocalFrames;
+  o.beam_width = 1;  // the ghost-lookahead user in the "propagation on, from neutral" row
+  o.local_link = true;
+  const auto link = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o);
+  o.local_link = false;
+  const auto alone = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o);
+  ASSERT_TRUE(link[1].propagation && !link[1].library_start);
+  EXPECT_LT(link[1].mean_error_after[5], alone[1].mean_error_after[5]);
+  EXPECT_GE(link[1].reached_within(5), alone[1].reached_within(5));
+  EXPECT_EQ(link[0].drags, alone[0].drags) << "propagation off: no prediction, unchanged";
+}
+
 namespace {
 // The fewest regions and units over every subset, each tried (no pruning): the brute force the
 // region bound must equal. Units from the names: right_X joins left_X.

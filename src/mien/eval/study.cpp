@@ -241,7 +241,8 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
     if (opt.drag_noise_cm >= 0) prop.options.drag_noise_cm = opt.drag_noise_cm;
     prop.options.bounded = opt.prop_bounded;
     prop.options.link_leaves = opt.link_lips;
-    if (opt.local_link) prop.options.local_link_from = {"lower_lip"};
+    prop.options.local_link_from = opt.local_link ? std::vector<std::string>{"lower_lip"} : std::vector<std::string>{};
+    prop.options.local_link_noise_cm = opt.local_link_noise_cm;
     const RefineSolver& model = solver.refiner();
     // What a drag does with propagation on (StudyOptions::local_frames: the local prediction).
     auto propagate = [&](const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& to, const std::vector<int>& moving,

@@ -84,8 +84,12 @@ struct StudyOptions {
   /// lips). With the local prediction (local_frames > 0) both lips come from the similar frames.
   bool link_lips = false;
   /// The local prediction's lower lip moves the upper (PropagationOptions::local_link_from =
-  /// {"lower_lip"}); false: each lip alone, the studio's (docs/ACCURACY.md, twelfth round).
-  bool local_link = false;
+  /// {"lower_lip"}); false: each lip alone. The default is propagation's, the studio's
+  /// (docs/ACCURACY.md, the study's twelfth and thirteenth rounds).
+  bool local_link = !PropagationOptions{}.local_link_from.empty();
+  /// The upper lip's own points as observations of this noise (cm) when the lower lip's move
+  /// predicts it (PropagationOptions::local_link_noise_cm); ≤ 0: not observed.
+  double local_link_noise_cm = PropagationOptions{}.local_link_noise_cm;
   double local_noise_cm = kLocalNoiseCm;  ///< the local prediction's ridge: a drag's precision (0.2 mm).
 };
 
