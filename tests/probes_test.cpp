@@ -525,3 +525,23 @@ TEST_F(ProbesTest, ABrowRaisedDoesNotLowerItWithBrowDown) {
     EXPECT_GT(held.moved, free.moved + 0.005) << name;
   }
 }
+
+// Lips pressed from a funnelled mouth (lips turned out, the jaw open: the held-out frames where the press
+// fell short carry jawOpen 0.4-0.9 with mouthFunnel 0.15-0.25). The rolls turn the lips in, the funnel and
+// the pucker push them out, and the portrait tells those two apart poorly (a kit-posed funnel 0.3 solves
+// to a pucker): the solve presses partly by letting them go (pucker -0.2 beside the rolls' +0.18). Scored
+// by the rolls' own rise that fell short; the release moves the dragged lines toward the contact line as
+// the rolls do, and counted in their units (Probe::released) the press is a press.
+TEST_F(ProbesTest, LipsPressedFromAFunnelledMouthCountsTheLipsLetIn) {
+  MIEN_REQUIRE_DATA();
+  for (const auto& pose : std::vector<std::vector<std::pair<std::string, double>>>{
+           {{"mouthFunnel", 0.3}, {"jawOpen", 0.6}}, {{"mouthFunnel", 0.3}, {"jawOpen", 0.8}}}) {
+    const ProbeTrial t = from_pose("lips_pressed", pose);
+    std::printf("lips_pressed from funnel %.2f, jawOpen %.2f: share %.3f, moved %.3f (own %.3f), unrelated %.3f %s\n",
+                pose[0].second, pose[1].second, t.share, t.moved, t.moved_own, t.unrelated, t.unrelated_name.c_str());
+    EXPECT_LT(t.moved_own, 0.9 * t.share) << "the rolls alone should fall short, or the release is not what this tests";
+    EXPECT_GT(t.moved, t.moved_own + 0.1);
+    EXPECT_TRUE(t.ok) << "share " << t.share << ", moved " << t.moved << " (own " << t.moved_own << "), unrelated "
+                      << t.unrelated << " " << t.unrelated_name;
+  }
+}

@@ -168,8 +168,13 @@ std::vector<Probe> default_probes(const Layout& L, const FaceKit& kit) {
       press.offsets.push_back((upper ? su : sl) * R.block<2, 1>(3 * k, upper ? ru : rl));
     }
   }
-  // Pressing thins the lips: the press and roll shapes all do it.
+  // Pressing thins the lips: the press and roll shapes all do it. Their antagonists push the lips out
+  // where the rolls turn them in: the funnel (the upper line 6 mm up, the lower 9 mm down per unit) and
+  // the pucker, which the portrait tells from the funnel poorly (a kit-posed funnel 0.3 solves partly
+  // as a pucker). From a funnelled start (an "o", the jaw open) the press is met by letting them go,
+  // and that counts as press (Probe::released; docs/ACCURACY.md, probes' thirteenth round).
   press.intended = {"mouthPress_L", "mouthPress_R", "mouthRollUpper", "mouthRollLower"};
+  press.released = {"mouthFunnel", "mouthPucker"};
   press.unrelated_groups = {"brow", "eye"};
   out.push_back(press);
   Probe pucker;
