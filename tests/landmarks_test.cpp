@@ -7,6 +7,7 @@
 
 #include "default_data.h"
 #include "mien/core/errors.h"
+#include "mien/image/sample.h"
 #include "mien/landmarks/landmarks.h"
 #include "mien/photo/face_image.h"
 
@@ -121,13 +122,11 @@ TEST(LandmarksTest, ScoreIsTheKeptFacesNotTheBestOnes) {
                   sum += hopper.at(x + dx, y + dy)[k], ++n;
             c.at(x, y)[k] = static_cast<std::uint8_t>(sum / n);
           }
-    if (small)  // halved (2×2 means), sharp, on the right
-      for (int y = 0; y < hopper.height / 2; ++y)
-        for (int x = 0; x < hopper.width / 2; ++x)
-          for (int k = 0; k < 3; ++k)
-            c.at(600 + x, 100 + y)[k] = static_cast<std::uint8_t>(
-                (hopper.at(2 * x, 2 * y)[k] + hopper.at(2 * x + 1, 2 * y)[k] + hopper.at(2 * x, 2 * y + 1)[k] +
-                 hopper.at(2 * x + 1, 2 * y + 1)[k] + 2) / 4);
+    if (small) {  // halved (2×2 means), sharp, on the right
+      const RgbImage half = box_downscaled(hopper, 2);
+      for (int y = 0; y < half.height; ++y)
+        for (int x = 0; x < half.width; ++x) std::copy_n(half.at(x, y), 3, c.at(600 + x, 100 + y));
+    }
     return c;
   };
   const auto large = detector().detect(canvas(true, false), 0, false);

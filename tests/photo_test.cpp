@@ -14,6 +14,7 @@
 
 #include "default_data.h"
 #include "mien/core/errors.h"
+#include "mien/image/sample.h"
 #include "mien/io/file.h"
 #include "mien/landmarks/landmarks.h"
 #include "mien/photo/eye_state.h"
@@ -936,20 +937,6 @@ void draw_glasses(RgbImage& im, const Eigen::MatrixXd& L, double px) {
   line(side[1][1], 0.6 * Eigen::Vector2d(L.row(16).transpose()) + 0.4 * side[1][1]);
 }
 
-// Returns the image area-averaged down by an integer factor (a photo of a smaller face).
-RgbImage downscale(const RgbImage& im, int f) {
-  RgbImage out(im.width / f, im.height / f);
-  for (int y = 0; y < out.height; ++y)
-    for (int x = 0; x < out.width; ++x)
-      for (int k = 0; k < 3; ++k) {
-        int sum = 0;
-        for (int j = 0; j < f; ++j)
-          for (int i = 0; i < f; ++i) sum += im.at(x * f + i, y * f + j)[k];
-        out.at(x, y)[k] = static_cast<std::uint8_t>((sum + f * f / 2) / (f * f));
-      }
-  return out;
-}
-
 // What the robustness list names and no photo here shows: glasses (dark frames drawn on),
 // strong expressions, a head rolled 30°, small faces (the render area-averaged down). The whole
 // route, identity at the kit's mean; each case's weight error and face error against the truth.
@@ -996,7 +983,7 @@ TEST(PhotoTest, GlassesStrongExpressionsRollAndSmallFaces) {
     const FaceRender r = render_face(s.kit.pose(s.kit.neutral().V, w), s.tris, s.albedo, 512, 512, R);
     RgbImage im = r.image;
     if (c.glasses) draw_glasses(im, r.camera.project(s.fitter.model_points(c0, w, s.layout.vertex)), 4);
-    if (c.shrink > 1) im = downscale(im, c.shrink);
+    if (c.shrink > 1) im = box_downscaled(im, c.shrink);
     if (const char* dir = std::getenv("MIEN_TEST_SHOT_DIR"); dir && std::string(c.name) == "glasses, smile")
       write_png((std::filesystem::path(dir) / "mien_glasses_smile.png").string(), im);  // to look at
     PhotoFitOptions o;
@@ -1049,7 +1036,7 @@ TEST(EyeStateTest, SmallEyesReadOpenOrShut) {
   for (int shrink : {4, 5, 6, 7, 8})
     for (const auto& [name, named] : cases) {
       const Eigen::VectorXd w = weights_of(s.kit, named);
-      const RgbImage im = downscale(render_face(s.kit.pose(s.kit.neutral().V, w), s.tris, s.albedo, 512, 512).image, shrink);
+      const RgbImage im = box_downscaled(render_face(s.kit.pose(s.kit.neutral().V, w), s.tris, s.albedo, 512, 512).image, shrink);
       const auto f = detector().detect(im);
       ASSERT_TRUE(f) << name << " ÷" << shrink;
       const EyeState e = measure_eyes(im, f->points);

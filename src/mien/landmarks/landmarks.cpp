@@ -14,6 +14,7 @@
 
 #include "mien/core/errors.h"
 #include "mien/core/paths.h"
+#include "mien/image/sample.h"
 #include "mien/io/file.h"
 #include "mien/landmarks/exif.h"
 
@@ -38,18 +39,16 @@ dlib::array2d<unsigned char> to_grey(const RgbImage& im) {
   return g;
 }
 
+// A grey image as sample.h reads one.
+auto grey_at(const dlib::array2d<unsigned char>& g) {
+  return [&g](long x, long y) { return g[y][x]; };
+}
+
 // Area-average downscale by an integer factor f (cheap, no aliasing for HOG).
 dlib::array2d<unsigned char> downscale(const dlib::array2d<unsigned char>& g, int f) {
-  const long h = g.nr() / f, w = g.nc() / f;
-  dlib::array2d<unsigned char> s(h, w);
-  const int n = f * f;
-  for (long y = 0; y < h; ++y)
-    for (long x = 0; x < w; ++x) {
-      int sum = 0;
-      for (int dy = 0; dy < f; ++dy)
-        for (int dx = 0; dx < f; ++dx) sum += g[y * f + dy][x * f + dx];
-      s[y][x] = static_cast<unsigned char>((sum + n / 2) / n);
-    }
+  dlib::array2d<unsigned char> s(g.nr() / f, g.nc() / f);
+  for (long y = 0; y < s.nr(); ++y)
+    for (long x = 0; x < s.nc(); ++x) s[y][x] = rounded_mean(block_sum(grey_at(g), x, y, f), f * f);
   return s;
 }
 
@@ -122,24 +121,16 @@ struct Resampled {
 };
 Resampled resampled(const dlib::array2d<unsigned char>& grey, const Eigen::Vector2d& origin, long w, long h, int d, double up) {
   const long aw = (w + d - 1) / d, ah = (h + d - 1) / d, nr = grey.nr(), nc = grey.nc();
+  const long ox = static_cast<long>(origin.x()), oy = static_cast<long>(origin.y());
+  auto region = [&](long x, long y) { return grey[std::clamp(oy + y, 0L, nr - 1)][std::clamp(ox + x, 0L, nc - 1)]; };
   std::vector<double> A(static_cast<size_t>(aw * ah));
   for (long y = 0; y < ah; ++y)
-    for (long x = 0; x < aw; ++x) {
-      double sum = 0;
-      for (int j = 0; j < d; ++j)
-        for (int i = 0; i < d; ++i)
-          sum += grey[std::clamp(static_cast<long>(origin.y()) + d * y + j, 0L, nr - 1)][std::clamp(static_cast<long>(origin.x()) + d * x + i, 0L, nc - 1)];
-      A[static_cast<size_t>(y * aw + x)] = sum / (d * d);
-    }
+    for (long x = 0; x < aw; ++x) A[static_cast<size_t>(y * aw + x)] = static_cast<double>(block_sum(region, x, y, d)) / (d * d);
+  auto averaged = [&](long x, long y) { return A[static_cast<size_t>(y * aw + x)]; };
   Resampled out{dlib::array2d<unsigned char>(static_cast<long>(std::ceil(ah * up)), static_cast<long>(std::ceil(aw * up))), origin, d, up};
   for (long y = 0; y < out.image.nr(); ++y)
     for (long x = 0; x < out.image.nc(); ++x) {
-      const double qx = std::clamp((x + 0.5) / up - 0.5, 0.0, aw - 1.0), qy = std::clamp((y + 0.5) / up - 0.5, 0.0, ah - 1.0);
-      const long ix = static_cast<long>(qx), iy = static_cast<long>(qy);
-      const long jx = std::min(ix + 1, aw - 1), jy = std::min(iy + 1, ah - 1);
-      const double fx = qx - ix, fy = qy - iy;
-      const double v = (1 - fx) * (1 - fy) * A[static_cast<size_t>(iy * aw + ix)] + fx * (1 - fy) * A[static_cast<size_t>(iy * aw + jx)] +
-                       (1 - fx) * fy * A[static_cast<size_t>(jy * aw + ix)] + fx * fy * A[static_cast<size_t>(jy * aw + jx)];
+      const double v = bilinear(averaged, aw, ah, (x + 0.5) / up - 0.5, (y + 0.5) / up - 0.5);
       out.image[y][x] = static_cast<unsigned char>(std::lround(std::clamp(v, 0.0, 255.0)));
     }
   return out;
@@ -233,12 +224,7 @@ FaceLandmarks upright_landmarks(dlib::frontal_face_detector& detector, const dli
     for (long y = 0; y < n; ++y)
       for (long x = 0; x < n; ++x) {
         const Eigen::Vector2d q = turn * (origin + Eigen::Vector2d(x, y) / pitch - c) + c;
-        const double qx = std::clamp(q.x(), 0.0, nc - 1.0), qy = std::clamp(q.y(), 0.0, nr - 1.0);
-        const long ix = static_cast<long>(qx), iy = static_cast<long>(qy);
-        const long jx = std::min(ix + 1, nc - 1), jy = std::min(iy + 1, nr - 1);
-        const double fx = qx - ix, fy = qy - iy;
-        const double v = (1 - fx) * (1 - fy) * grey[iy][ix] + fx * (1 - fy) * grey[iy][jx] + (1 - fx) * fy * grey[jy][ix] +
-                         fx * fy * grey[jy][jx];
+        const double v = bilinear(grey_at(grey), nc, nr, q.x(), q.y());
         up[y][x] = static_cast<unsigned char>(std::lround(std::clamp(v, 0.0, 255.0)));
       }
     // The box: the detector's on the upright crop (nearest the centre). None there: the first
