@@ -1,3 +1,5 @@
+#include <algorithm>
+#include <filesystem>
 #include <fstream>
 
 #include "helpers.h"
@@ -54,6 +56,31 @@ TEST(ObjTest, WriteThenReadRoundTrips) {
   EXPECT_EQ(r.corner_v, m.corner_v);
   EXPECT_EQ(r.corner_uv, m.corner_uv);
   EXPECT_EQ(r.groups.size(), 2u);
+}
+
+// A character from a glTF or FBX has material groups but no .mtl (Blender's "Default OBJ"): the
+// OBJ names a .mtl written beside it that defines every material a usemtl names.
+TEST(ObjTest, GroupsWithNoMtlGetOneWrittenBeside) {
+  const std::string dir = test::temp_dir("obj_mtl");
+  Mesh m = parse_obj(kQuadObj, "quad.obj");
+  m.mtllib.clear();
+  m.groups[0].material = "Default OBJ";
+  m.groups.push_back({"Default OBJ", 1});  // the same material again: defined once
+  write_obj(dir + "/head.obj", m);
+  const Mesh r = read_obj(dir + "/head.obj");
+  ASSERT_EQ(r.mtllib, "head.mtl");
+  ASSERT_EQ(r.groups.size(), 3u);
+  const std::string mtl = read_file(dir + "/head.mtl");
+  std::vector<std::string> defined;
+  for (size_t at = mtl.find("newmtl "); at != std::string::npos; at = mtl.find("newmtl ", at + 1))
+    defined.push_back(mtl.substr(at + 7, mtl.find('\n', at) - at - 7));
+  EXPECT_EQ(defined, (std::vector<std::string>{"Default_OBJ", "B"}));
+  for (const auto& g : r.groups)
+    EXPECT_NE(std::find(defined.begin(), defined.end(), g.material), defined.end()) << "usemtl " << g.material;
+  // A mesh with its own .mtl names it and writes none.
+  write_obj(dir + "/kit.obj", parse_obj(kQuadObj, "quad.obj"));
+  EXPECT_EQ(read_obj(dir + "/kit.obj").mtllib, "m.mtl");
+  EXPECT_FALSE(std::filesystem::exists(dir + "/kit.mtl"));
 }
 
 TEST(ObjTest, MalformedInputNamesFileAndLine) {

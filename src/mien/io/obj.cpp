@@ -1,7 +1,11 @@
 #include "mien/io/obj.h"
 
+#include <algorithm>
+#include <cctype>
 #include <charconv>
+#include <filesystem>
 #include <sstream>
+#include <vector>
 
 #include "mien/core/errors.h"
 #include "mien/io/file.h"
@@ -144,12 +148,35 @@ void write_obj(const std::string& path, const Mesh& mesh, const Eigen::MatrixXd&
   const Eigen::MatrixXd& V = Vin.size() ? Vin : mesh.V;
   if (V.rows() != mesh.V.rows() || V.cols() != 3)
     throw InvalidInput(path + ": vertex count does not match the mesh");
+  // Material groups with no .mtl (a glTF's or FBX's materials, e.g. Blender's "Default OBJ"): a
+  // .mtl beside the OBJ names each, or importers warn (assimp) or drop them; names made one word.
+  const bool own_mtl = mesh.mtllib.empty() && !mesh.groups.empty();
+  const auto material = [&](const std::string& name) {
+    if (!own_mtl) return name;
+    std::string w = name.empty() ? "default" : name;
+    for (char& c : w)
+      if (std::isspace(static_cast<unsigned char>(c))) c = '_';
+    return w;
+  };
+  std::string mtllib = mesh.mtllib;
+  if (own_mtl) {
+    mtllib = std::filesystem::path(path).stem().string() + ".mtl";
+    std::string mtl = "# written by mien: the materials of " + std::filesystem::path(path).filename().string() + "\n";
+    std::vector<std::string> seen;
+    for (const auto& g : mesh.groups) {
+      const std::string name = material(g.material);
+      if (std::find(seen.begin(), seen.end(), name) != seen.end()) continue;
+      seen.push_back(name);
+      mtl += "newmtl " + name + "\nKa 0 0 0\nKd 0.8 0.8 0.8\nKs 0 0 0\nillum 1\n";
+    }
+    write_file_atomic((std::filesystem::path(path).parent_path() / mtllib).string(), mtl);
+  }
   write_file_atomic(path, [&](std::ostream& o) {
     std::string buf;
     buf.reserve(1 << 22);
     char tmp[128];
     buf += "# written by mien\n";
-    if (!mesh.mtllib.empty()) buf += "mtllib " + mesh.mtllib + "\n";
+    if (!mtllib.empty()) buf += "mtllib " + mtllib + "\n";
     for (int i = 0; i < V.rows(); ++i) {
       int n = std::snprintf(tmp, sizeof tmp, "v %.6g %.6g %.6g\n", V(i, 0), V(i, 1), V(i, 2));
       buf.append(tmp, n);
@@ -161,7 +188,7 @@ void write_obj(const std::string& path, const Mesh& mesh, const Eigen::MatrixXd&
     size_t g = 0;
     for (int f = 0; f < mesh.num_faces(); ++f) {
       while (g < mesh.groups.size() && mesh.groups[g].first_face == f)
-        buf += "usemtl " + mesh.groups[g++].material + "\n";
+        buf += "usemtl " + material(mesh.groups[g++].material) + "\n";
       buf += 'f';
       for (int c = mesh.face_start[f]; c < mesh.face_start[f + 1]; ++c) {
         int n = mesh.corner_uv[c] >= 0
