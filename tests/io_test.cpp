@@ -66,7 +66,7 @@ TEST(ObjTest, GroupsWithNoMtlGetOneWrittenBeside) {
   m.mtllib.clear();
   m.groups[0].material = "Default OBJ";
   m.groups.push_back({"Default OBJ", 1});  // the same material again: defined once
-  write_obj(dir + "/head.obj", m);
+  EXPECT_EQ(write_obj(dir + "/head.obj", m), dir + "/head.mtl") << "says what it wrote beside";
   const Mesh r = read_obj(dir + "/head.obj");
   ASSERT_EQ(r.mtllib, "head.mtl");
   ASSERT_EQ(r.groups.size(), 3u);
@@ -78,9 +78,38 @@ TEST(ObjTest, GroupsWithNoMtlGetOneWrittenBeside) {
   for (const auto& g : r.groups)
     EXPECT_NE(std::find(defined.begin(), defined.end(), g.material), defined.end()) << "usemtl " << g.material;
   // A mesh with its own .mtl names it and writes none.
-  write_obj(dir + "/kit.obj", parse_obj(kQuadObj, "quad.obj"));
+  EXPECT_EQ(write_obj(dir + "/kit.obj", parse_obj(kQuadObj, "quad.obj")), "");
   EXPECT_EQ(read_obj(dir + "/kit.obj").mtllib, "m.mtl");
   EXPECT_FALSE(std::filesystem::exists(dir + "/kit.mtl"));
+}
+
+// STEM.mtl beside the OBJ may be someone else's (an exporter's, the user's): never replaced, and
+// the OBJ is not written either (it would name materials that file may not define). One mien
+// wrote before is rewritten.
+TEST(ObjTest, NeverReplacesAnMtlItDidNotWrite) {
+  const std::string dir = test::temp_dir("obj_mtl_theirs");
+  Mesh m = parse_obj(kQuadObj, "quad.obj");
+  m.mtllib.clear();
+  const std::string theirs = "# Blender 4.2 MTL File\nnewmtl A\nKd 1 0 0\n";
+  write_file_atomic(dir + "/head.mtl", theirs);
+  try {
+    write_obj(dir + "/head.obj", m);
+    FAIL() << "replaced an .mtl mien did not write";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find(dir + "/head.mtl"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(read_file(dir + "/head.mtl"), theirs);
+  EXPECT_FALSE(std::filesystem::exists(dir + "/head.obj"));
+  // Ours from an earlier write is replaced by one naming the groups as they are now.
+  write_obj(dir + "/mine.obj", m);
+  m.groups[0].material = "Skin";
+  write_obj(dir + "/mine.obj", m);
+  const std::string mtl = read_file(dir + "/mine.mtl");
+  EXPECT_NE(mtl.find("newmtl Skin\n"), std::string::npos) << mtl;
+  // A stem with a space: `mtllib my head.mtl` would name two files.
+  write_obj(dir + "/my head.obj", m);
+  EXPECT_EQ(read_obj(dir + "/my head.obj").mtllib, "my_head.mtl");
+  EXPECT_TRUE(std::filesystem::exists(dir + "/my_head.mtl"));
 }
 
 TEST(ObjTest, MalformedInputNamesFileAndLine) {

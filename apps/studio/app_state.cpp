@@ -550,8 +550,10 @@ std::vector<std::string> export_all(const AppState& s, const std::string& dir) {
       if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
     const std::string p = dir + "/face" + std::to_string(i) + "-" + name + ".obj";
     const bool kit = kit_topology(s, static_cast<int>(i));
-    write_obj(p, kit ? shown : s.poser->faces()[i].mesh(), s.poser->faces()[i].posed);  // a character: its own mesh
+    // A character: its own mesh, and the .mtl written for its materials when it has none.
+    const std::string own_mtl = write_obj(p, kit ? shown : s.poser->faces()[i].mesh(), s.poser->faces()[i].posed);
     files.push_back(p);
+    if (!own_mtl.empty()) files.push_back(own_mtl);
     mtl = mtl || kit;
   }
   if (mtl) {

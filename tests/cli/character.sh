@@ -75,13 +75,26 @@ head -n 4 "$t/apfel.csv" > "$t/apfel3.csv"
 "$mien" pose --db "$t/one.db" --portrait "$t/apfel3.csv" --row 1 --face "$t/head-fbx.rig.glb" --out "$t/pose"
 [ "$(grep -c '^v ' "$t/pose/head-fbx.rig.obj")" -eq 2344 ] || fail "pose --face: character OBJ vertex count"
 [ "$(grep -c '^v ' "$t/pose/face0.obj")" -eq 26719 ] || fail "pose --face: default face still posed"
+# The character's material groups have no .mtl of their own: pose writes one beside its OBJ, and
+# assimp reads its materials from it (the file's grey 0.8, not the 0.6 assimp gives a usemtl no
+# .mtl defines).
+if command -v assimp > /dev/null; then
+  assimp dump "$t/pose/head-fbx.rig.obj" "$t/pose/assimp.xml" -r > /dev/null 2>&1 || fail "assimp cannot load pose/head-fbx.rig.obj"
+  python3 - "$t/pose/assimp.xml" <<'PY2' || fail "assimp does not read pose/head-fbx.rig.obj's materials from its .mtl"
+import re, sys
+x = open(sys.argv[1]).read()
+mats = re.findall(r'"(\w+)"\s*</MatProperty>.*?clr\.diffuse.*?>\s*([\d. ]+?)\s*</MatProperty>', x, re.S)
+print("assimp materials:", mats)
+sys.exit(0 if ("Skin", "0.800000 0.800000 0.800000") in mats else 1)
+PY2
+fi
 
 # Bad input: exit 2, one line naming the file, nothing written or overwritten.
 expect_bad() {  # expected-substring file-that-must-not-appear command...
   local want="$1" out="$2"; shift 2
   set +e; "$@" > "$t/bad.out" 2> "$t/bad.err"; local rc=$?; set -e
   [ $rc -eq 2 ] || fail "exit $rc (expected 2) for: $*"
-  grep -v "^loading\|^  \|vertices, .* faces" "$t/bad.err" > "$t/bad.msg" || true
+  grep -v "^loading\|^  \|vertices, .* faces\| vertices, .* character (" "$t/bad.err" > "$t/bad.msg" || true
   [ "$(wc -l < "$t/bad.msg")" -eq 1 ] || fail "not one line: $(cat "$t/bad.err")"
   grep -q -- "$want" "$t/bad.msg" || fail "message lacks '$want': $(cat "$t/bad.msg")"
   [ -z "$out" ] || [ ! -e "$out" ] || fail "$out was written"
@@ -97,4 +110,9 @@ expect_bad "furlongs" "$t/u.rig.glb" "$mien" rig --mesh "$t/head.glb" --out "$t/
 cp "$t/glb.f32" "$t/keep.f32"
 expect_bad "nan.obj" "" "$mien" apply --face "$t/nan.obj" --weights "$t/jaw.csv" --out-vertices "$t/keep.f32"
 cmp -s "$t/keep.f32" "$t/glb.f32" || fail "a failed apply touched its output"
+# An .mtl mien did not write where pose would write the character's: left as it is, exit 2.
+mkdir -p "$t/theirs"; printf 'newmtl Skin\nKd 1 0 0\n' > "$t/theirs/head-fbx.rig.mtl"; cp "$t/theirs/head-fbx.rig.mtl" "$t/theirs.mtl"
+expect_bad "theirs/head-fbx.rig.mtl" "$t/theirs/head-fbx.rig.obj" "$mien" pose --db "$t/one.db" --portrait "$t/apfel3.csv" \
+  --row 1 --face "$t/head-fbx.rig.glb" --out "$t/theirs"
+cmp -s "$t/theirs.mtl" "$t/theirs/head-fbx.rig.mtl" || fail "pose replaced an .mtl it did not write"
 echo "cli_character: ok"

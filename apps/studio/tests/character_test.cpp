@@ -1,6 +1,7 @@
 // The studio's characters: the rig cache's key, sessions holding a character, the renderer's
 // per-face geometry for another topology, landmark picking, and a fit's error reaching the dialog.
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <chrono>
 #include <fstream>
 #include <sstream>
@@ -15,6 +16,7 @@
 #include "studio_fixture.h"
 #include "mien/anim/export.h"
 #include "mien/io/gltf.h"
+#include "mien/io/obj.h"
 #include "timeline.h"
 
 namespace mien::studio::testing {
@@ -393,6 +395,24 @@ TEST_F(CharacterStudioTest, CharacterExportsItsOwnMeshAndAnimation) {
   ASSERT_EQ(s.doc.faces.size(), 3u);
   EXPECT_EQ(export_animation(s, out, {0, 1, 2}),
             (std::vector<std::string>{out, (dir / "anim_Exported.glb").string(), (dir / "anim_face2.glb").string()}));
+}
+
+// File → Export… writes a character as its own mesh, whose materials have no .mtl of their own:
+// the one written beside its OBJ is counted with the rest, and it defines what the OBJ names.
+TEST_F(CharacterStudioTest, ExportCountsTheMtlWrittenForACharacter) {
+  open_character(s, write_rig("Exported"));
+  ASSERT_EQ(s.doc.faces.size(), 2u);
+  const fs::path out = dir / "export";
+  const auto files = export_all(s, out.string());
+  size_t on_disk = 0;
+  for (const auto& e : fs::directory_iterator(out)) on_disk += e.is_regular_file();
+  EXPECT_EQ(files.size(), on_disk) << "the status must count what is written";
+  const Mesh obj = read_obj((out / "face1-Exported.obj").string());
+  ASSERT_FALSE(obj.groups.empty());
+  ASSERT_NE(obj.mtllib, kKitShownMtl);
+  EXPECT_NE(std::find(files.begin(), files.end(), (out / obj.mtllib).string()), files.end());
+  const std::string mtl = read_file((out / obj.mtllib).string());
+  for (const Mesh::Group& g : obj.groups) EXPECT_NE(mtl.find("newmtl " + g.material + "\n"), std::string::npos) << g.material;
 }
 
 // Playback poses a character face too (issue 11: "every face, built-in or the user's own

@@ -4,7 +4,9 @@
 #include <cctype>
 #include <charconv>
 #include <filesystem>
+#include <fstream>
 #include <sstream>
+#include <string_view>
 #include <vector>
 
 #include "mien/core/errors.h"
@@ -144,7 +146,18 @@ Mesh parse_obj(const std::string& text, const std::string& name) {
 
 Mesh read_obj(const std::string& path) { return parse_obj(read_file(path), path); }
 
-void write_obj(const std::string& path, const Mesh& mesh, const Eigen::MatrixXd& Vin) {
+namespace {
+// The first line of every .mtl write_obj writes: the one kind it may replace.
+constexpr std::string_view kMtlMark = "# written by mien";
+
+bool written_by_mien(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string head(kMtlMark.size(), '\0');
+  return in.read(head.data(), static_cast<std::streamsize>(head.size())) && head == kMtlMark;
+}
+}  // namespace
+
+std::string write_obj(const std::string& path, const Mesh& mesh, const Eigen::MatrixXd& Vin) {
   const Eigen::MatrixXd& V = Vin.size() ? Vin : mesh.V;
   if (V.rows() != mesh.V.rows() || V.cols() != 3)
     throw InvalidInput(path + ": vertex count does not match the mesh");
@@ -158,10 +171,20 @@ void write_obj(const std::string& path, const Mesh& mesh, const Eigen::MatrixXd&
       if (std::isspace(static_cast<unsigned char>(c))) c = '_';
     return w;
   };
-  std::string mtllib = mesh.mtllib;
+  std::string mtllib = mesh.mtllib, mtl_path;
   if (own_mtl) {
-    mtllib = std::filesystem::path(path).stem().string() + ".mtl";
-    std::string mtl = "# written by mien: the materials of " + std::filesystem::path(path).filename().string() + "\n";
+    namespace fs = std::filesystem;
+    mtllib = fs::path(path).stem().string() + ".mtl";
+    for (char& c : mtllib)  // `mtllib a b.mtl` names two files
+      if (std::isspace(static_cast<unsigned char>(c))) c = '_';
+    mtl_path = (fs::path(path).parent_path() / mtllib).string();
+    // An .mtl we did not write (the user's, another exporter's) is never replaced: refuse before
+    // writing anything rather than lose it or leave an OBJ naming someone else's materials.
+    std::error_code ec;
+    if (fs::exists(fs::symlink_status(mtl_path, ec)) && !written_by_mien(mtl_path))
+      throw InvalidInput(mtl_path + ": exists and was not written by mien; not replacing it (move it, "
+                         "or write " + fs::path(path).filename().string() + " elsewhere)");
+    std::string mtl = std::string(kMtlMark) + ": the materials of " + fs::path(path).filename().string() + "\n";
     std::vector<std::string> seen;
     for (const auto& g : mesh.groups) {
       const std::string name = material(g.material);
@@ -169,7 +192,7 @@ void write_obj(const std::string& path, const Mesh& mesh, const Eigen::MatrixXd&
       seen.push_back(name);
       mtl += "newmtl " + name + "\nKa 0 0 0\nKd 0.8 0.8 0.8\nKs 0 0 0\nillum 1\n";
     }
-    write_file_atomic((std::filesystem::path(path).parent_path() / mtllib).string(), mtl);
+    write_file_atomic(mtl_path, mtl);
   }
   write_file_atomic(path, [&](std::ostream& o) {
     std::string buf;
@@ -200,6 +223,7 @@ void write_obj(const std::string& path, const Mesh& mesh, const Eigen::MatrixXd&
     }
     o.write(buf.data(), buf.size());
   });
+  return mtl_path;
 }
 
 }  // namespace mien

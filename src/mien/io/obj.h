@@ -38,6 +38,8 @@ Mesh parse_obj(const std::string& text, const std::string& name);
 /// Writes `mesh` with positions `V` (#V×3; defaults to mesh.V when empty) to `path`
 /// atomically, keeping UVs, material groups and the mtllib reference; groups with no mtllib get
 /// one written beside it (STEM.mtl, a grey material per group, names with spaces made one word).
-void write_obj(const std::string& path, const Mesh& mesh, const Eigen::MatrixXd& V = {});
+/// Returns the path of that .mtl, empty when none was written. Throws InvalidInput naming
+/// STEM.mtl, writing nothing, when it exists and mien did not write it.
+std::string write_obj(const std::string& path, const Mesh& mesh, const Eigen::MatrixXd& V = {});
 
 }  // namespace mien
