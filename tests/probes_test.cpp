@@ -545,3 +545,85 @@ TEST_F(ProbesTest, LipsPressedFromAFunnelledMouthCountsTheLipsLetIn) {
                       << t.unrelated << " " << t.unrelated_name;
   }
 }
+
+// A new user's smile: Symmetric on, the left outer corner dragged 4 mm up and 4 mm out (its mirror with
+// it), propagation as the studio's Similar predicts the rest of the upper lip. The kit's pucker draws the
+// corners in and up, its stretch out and down: together they lift the corners and the upper lip, and the
+// solve took mouthPucker 0.3 beside mouthStretch 0.46 in a smile. Held apart unless the placed points see
+// their joint motion (RefineOptions::unplaced_pairs), the smile is no pucker.
+TEST_F(ProbesTest, ASymmetricCornerDragUpAndOutIsASmileWithoutAPucker) {
+  MIEN_REQUIRE_DATA();
+  const Database& db = db_without_apfel();
+  const Layout& L = db.portrait_layout;
+  const std::vector<std::string>& names = db.weight_names;
+  auto index = [&](const std::string& n) { return static_cast<int>(std::find(names.begin(), names.end(), n) - names.begin()); };
+  int corner = -1;
+  for (int i = 0; i < L.size(); ++i)
+    if (L.points[i].name == "lip_outer_corner_left") corner = i;
+  ASSERT_GE(corner, 0);
+  const int mirror = L.points[corner].mirror;
+  ASSERT_GE(mirror, 0);
+  const Eigen::RowVectorXd& from = db.neutral_portrait;
+  Eigen::RowVectorXd to = from;
+  to.segment<2>(2 * corner) += Eigen::RowVector2d(0.4, 0.4);
+  to.segment<2>(2 * mirror) += Eigen::RowVector2d(-0.4, 0.4);
+  const std::vector<int> moved = {std::min(corner, mirror), std::max(corner, mirror)};
+  const Eigen::RowVectorXd q = db.propagation.propagate_local(db.frames.portraits, kLocalFrames, kLocalNoiseCm, from, to, moved);
+  const std::vector<int> predicted = propagated_points(from, q, moved);
+  RefineOptions by_prediction;  // the pair freed by the predicted lips, as unseen_pairs are
+  by_prediction.unplaced_pairs.clear();
+  by_prediction.unseen_pairs.push_back({"mouthPucker", "mouthStretch_L"});
+  by_prediction.unseen_pairs.push_back({"mouthPucker", "mouthStretch_R"});
+  const RefineSolver solver(db, default_kit()), before(db, default_kit(), by_prediction);
+  const Eigen::VectorXd w = solver.solve(q, moved, {}, predicted).expression.transpose();
+  const Eigen::VectorXd w0 = before.solve(q, moved, {}, predicted).expression.transpose();
+  const int pucker = index("mouthPucker"), sl = index("mouthSmile_L"), sr = index("mouthSmile_R");
+  std::printf("symmetric corner drag: mouthPucker %.3f (%.3f freed by the prediction), mouthSmile L %.3f R %.3f (%.3f %.3f), "
+              "mouthStretch_L %.3f (%.3f)\n",
+              w(pucker), w0(pucker), w(sl), w(sr), w0(sl), w0(sr), w(index("mouthStretch_L")), w0(index("mouthStretch_L")));
+  EXPECT_GT(w0(pucker), 0.2) << "the case under test: freed, the pair co-activates";
+  EXPECT_LT(w(pucker), 0.05);
+  EXPECT_GT(std::min(w(sl), w(sr)), 0.25) << "and it is a smile";
+  EXPECT_GT(std::min(w(sl), w(sr)), std::min(w0(sl), w0(sr)) - 0.03);
+}
+
+// Symmetric on, one upper-lid point (and its mirror) dragged 85% of the way onto the lower lid: the studio's
+// Similar predicts the rest of both eyes from frames nearest on the dragged point, which blink 0.5 and look
+// down 0.5, so every eye point, the predicted lower lid included, finds those frames again, and the gaze's
+// prior looked down (eyeBlink 0.49, eyeLookDown 0.53). With guessed_gaze_at_rest the gaze of an eye the user
+// placed less than half of keeps its rest, and the blink follows the drag.
+TEST_F(ProbesTest, WithSymmetricALidDraggedMostOfTheWayBlinksWhenTheGuessedGazeRests) {
+  MIEN_REQUIRE_DATA();
+  const Database& db = db_without_apfel();
+  const Layout& L = db.portrait_layout;
+  const std::vector<std::string>& names = db.weight_names;
+  auto index = [&](const std::string& n) { return static_cast<int>(std::find(names.begin(), names.end(), n) - names.begin()); };
+  int u = -1, l = -1;
+  for (int i = 0; i < L.size(); ++i) {
+    if (L.points[i].name == "eye_left_upper_2") u = i;
+    if (L.points[i].name == "eye_left_lower_2") l = i;
+  }
+  ASSERT_GE(u, 0);
+  ASSERT_GE(l, 0);
+  const int m = L.points[u].mirror;
+  ASSERT_GE(m, 0);
+  const Eigen::RowVectorXd& from = db.neutral_portrait;
+  Eigen::RowVectorXd to = from;
+  const double dy = 0.85 * (from(2 * l + 1) - from(2 * u + 1));
+  to(2 * u + 1) += dy, to(2 * m + 1) += dy;
+  const std::vector<int> moved = {std::min(u, m), std::max(u, m)};
+  const Eigen::RowVectorXd q = db.propagation.propagate_local(db.frames.portraits, kLocalFrames, kLocalNoiseCm, from, to, moved);
+  const std::vector<int> predicted = propagated_points(from, q, moved);
+  RefineOptions rest;
+  rest.guessed_gaze_at_rest = true;
+  const RefineSolver data_gaze(db, default_kit()), rest_gaze(db, default_kit(), rest);
+  const Eigen::VectorXd w0 = data_gaze.solve(q, moved, {}, predicted).expression.transpose();
+  const Eigen::VectorXd w = rest_gaze.solve(q, moved, {}, predicted).expression.transpose();
+  const int bl = index("eyeBlink_L"), br = index("eyeBlink_R"), dl = index("eyeLookDown_L"), dr = index("eyeLookDown_R");
+  std::printf("symmetric lid 85%%: eyeBlink %.3f/%.3f eyeLookDown %.3f/%.3f; with the rest gaze %.3f/%.3f, %.3f/%.3f\n",
+              w0(bl), w0(br), w0(dl), w0(dr), w(bl), w(br), w(dl), w(dr));
+  EXPECT_GT(w0(dl), 0.3) << "the case under test: the data's gaze looks down";
+  EXPECT_GT(std::min(w(bl), w(br)), 0.75);
+  EXPECT_LT(std::max(w(dl), w(dr)), 0.1);
+  EXPECT_LT(std::abs(w(bl) - w(br)), 0.05);
+}

@@ -388,6 +388,9 @@ void register_probes(CLI::App& app) {
                 "their joint motion (they cancel on the lips and drop the undrawn chin); 0 = off")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  c->add_option("--guessed-gaze-rest", o->ro.guessed_gaze_at_rest,
+                "refine: an eye less than half placed, the rest predicted, takes the rest gaze as its prior (0/1)")
+      ->capture_default_str();
   c->add_option("--exact-edits", o->ro.exact_edits, "refine: solve edits to the global minimum, not 60 sweeps (0/1)")
       ->capture_default_str();
   output(c->add_option("--markdown", o->markdown, "also write the table to a file"));

@@ -166,8 +166,16 @@ RefineSolver::RefineSolver(const Database& db, const FaceKit& kit, RefineOptions
       }
     for (const auto& [a, b] : opt_.unseen_pairs) {
       const int i = at(a), j = at(b);
-      if (i < E && j < E && i != j) unseen_pairs_.emplace_back(i, j);
+      if (i < E && j < E && i != j) unseen_pairs_.emplace_back(i, j), unseen_placed_only_.push_back(0);
     }
+    for (const auto& [a, b] : opt_.unplaced_pairs)
+      for (const char* side : {"_L", "_R", ""}) {
+        // A midline shape (mouthPucker) has no sides: it pairs with each side of the other.
+        const int i = at(a + side) < E ? at(a + side) : at(a), j = at(b + side) < E ? at(b + side) : at(b);
+        if (i < E && j < E && i != j &&
+            std::find(unseen_pairs_.begin(), unseen_pairs_.end(), std::pair<int, int>(i, j)) == unseen_pairs_.end())
+          unseen_pairs_.emplace_back(i, j), unseen_placed_only_.push_back(1);
+      }
   }
   // Each unseen pair's joint motion (both weights 1): its share per point, as motion_share_ (the
   // pair moves together what each moves apart, so its own weights' shares do not tell).
@@ -365,7 +373,8 @@ Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const 
     for (size_t k = 0; k < unseen_pairs_.size(); ++k) {
       double seen = 0;
       for (int i : placed) seen += unseen_share_(i, k);
-      for (int i : predicted) seen += unseen_share_(i, k);
+      if (!unseen_placed_only_[k])
+        for (int i : predicted) seen += unseen_share_(i, k);
       const double r = opt_.unseen_weight * (1 - std::min(1.0, opt_.reach_gain * seen));
       if (r > 0) pairs.push_back(unseen_pairs_[k]), rho.push_back(r);
     }
@@ -481,7 +490,7 @@ Eigen::VectorXd RefineSolver::local(const Eigen::RowVectorXd& q, Eigen::VectorXd
           if (!is_placed[group_cols_[m][k] / 2] && !is_predicted[group_cols_[m][k] / 2]) use_m.push_back(static_cast<int>(k));
         if (use_m.size() >= 4) from = m, use = use_m;
       }
-      bool fallback = false;
+      bool fallback = false, guessed = false;
       if (use.size() < 4) {
         // Both eyes placed or predicted: the gaze is what frames like this eye show, from all of its
         // points. Not the whole face's prior: its nearest frames change with every edit of the
@@ -490,6 +499,13 @@ Eigen::VectorXd RefineSolver::local(const Eigen::RowVectorXd& q, Eigen::VectorXd
         for (size_t k = 0; k < use.size(); ++k) use[k] = static_cast<int>(k);
         from = g;
         fallback = true;
+        // When the user placed less than half of the eye, most of it is propagation's guess, copied from
+        // the frames the drag found, with their gaze: Similar's frames nearest on an upper lid dragged
+        // 85% down blink 0.5 and look down 0.5, and the lower lid it predicts matches theirs to 0.06 mm,
+        // so any of the eye's points finds them again (guessed_gaze_at_rest; ACCURACY.md, thirteenth round).
+        int placed_here = 0;
+        for (int c : group_cols_[g]) placed_here += is_placed[c / 2];
+        guessed = opt_.guessed_gaze_at_rest && 2 * placed_here < static_cast<int>(group_cols_[g].size());
       }
       // Except for an eye drawn shut: with the lids together the portrait shows no gaze, and the
       // frames nearest to a closed eye look down (eyeLookDown 0.5 for both lids dragged shut with
@@ -509,7 +525,8 @@ Eigen::VectorXd RefineSolver::local(const Eigen::RowVectorXd& q, Eigen::VectorXd
         }
         if (n > 0) scale = std::clamp((open / n - kShut) / (kOpen - kShut), 0.0, 1.0);
       }
-      const Eigen::RowVectorXd w = nearest_blend(from, use);
+      if (guessed) scale = 0;
+      const Eigen::RowVectorXd w = scale > 0 ? nearest_blend(from, use) : Eigen::RowVectorXd::Zero(prior.size());
       for (size_t e = 0; e < shape_group_.size(); ++e)
         if (shape_group_[e] == g && keep_[e]) prior(e) = scale * w(e);
     }

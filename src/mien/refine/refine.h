@@ -114,6 +114,15 @@ struct RefineOptions {
   /// placed points held the study's users back: median 7 -> 9 drags from the neutral).
   /// Measured by `mien probes` and `mien study` (docs/ACCURACY.md, probes' twelfth round).
   std::vector<std::pair<std::string, std::string>> unseen_pairs = {{"jawOpen", "mouthClose"}};
+  /// The same term for pairs held apart unless the *placed* points see their joint motion (what
+  /// propagation predicted does not free them). A midline shape pairs with each side of a one-sided
+  /// one. mouthPucker draws the corners in 4.6 mm and up 2.2 mm per unit, mouthStretch out 6.6 mm and
+  /// down 3.1: together they lift the corners and the upper lip with little sideways motion, so two
+  /// corners dragged up and out with Symmetric on, the upper lip predicted 7.5 mm up, were met by
+  /// mouthPucker 0.32 beside mouthStretch 0.46 and mouthSmile 0.35. Real frames do work them together
+  /// (speech): as a plain antagonist pair the study's floor, every point placed, rose 0.103 -> 0.172 mm;
+  /// placed, the lips free it (docs/ACCURACY.md, probes' thirteenth round).
+  std::vector<std::pair<std::string, std::string>> unplaced_pairs = {{"mouthPucker", "mouthStretch"}};
   double unseen_weight = 3.0;  ///< weight² units, like λ; 0: off.
   /// Deliberate edits whose placed points all lie on one side of the midline (points within 1 mm of
   /// it aside): the untouched side's one-sided weights (_L or _R shapes, by where they move the
@@ -124,6 +133,13 @@ struct RefineOptions {
   /// after another: that earlier region moved 0.111 mm; split, 0.058; docs/ACCURACY.md, the study's
   /// tenth round).
   bool split_sides = true;
+  /// Deliberate edits with both eyes placed or predicted and less than half of an eye placed (Symmetric
+  /// on, one lid point dragged): that eye's gaze prior is the rest gaze, not the frames nearest on the
+  /// eye. Its points are propagation's guess, copied from frames that look down with lowered lids (a lid
+  /// dragged 85% of the way read as eyeBlink 0.49 + eyeLookDown 0.53; with this, 0.87 + 0.03). Off by
+  /// default: the study's users, reproducing real frames that do look down, need that prior (propagation
+  /// on from the neutral reached 95% -> 48% of targets; docs/ACCURACY.md, probes' thirteenth round).
+  bool guessed_gaze_at_rest = false;
   /// Deliberate edits: solve to the global minimum (minimise_box_qp) instead of max_sweeps
   /// Gauss–Seidel sweeps from the prior, which stop short and so depend on the weights' order (by up
   /// to 0.36 in a probe's intended weight). Off by default: the edit options above were tuned on the
@@ -202,7 +218,8 @@ class RefineSolver {
   std::vector<int> side_;
   std::vector<std::pair<int, int>> gaze_pairs_;  ///< (left, right) vertical gaze weights that move together.
   std::vector<std::pair<int, int>> antagonist_pairs_;  ///< weights that do not co-activate in an edit (antagonists).
-  std::vector<std::pair<int, int>> unseen_pairs_;      ///< RefineOptions::unseen_pairs, as weight indices.
+  std::vector<std::pair<int, int>> unseen_pairs_;      ///< RefineOptions::unseen_pairs and unplaced_pairs, as weight indices.
+  std::vector<char> unseen_placed_only_;               ///< per unseen pair: from unplaced_pairs (predicted points do not free it).
   Eigen::MatrixXd unseen_share_;  ///< P×pairs: each point's share of each unseen pair's squared joint motion.
   Eigen::MatrixXd motion_share_;  ///< P×E: each point's share of each weight's squared portrait motion.
   Eigen::MatrixXd influence_; ///< P×E: how far each weight moves each portrait point (cm), over its largest.
