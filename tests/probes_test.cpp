@@ -549,8 +549,9 @@ TEST_F(ProbesTest, LipsPressedFromAFunnelledMouthCountsTheLipsLetIn) {
 // A new user's smile: Symmetric on, the left outer corner dragged 4 mm up and 4 mm out (its mirror with
 // it), propagation as the studio's Similar predicts the rest of the upper lip. The kit's pucker draws the
 // corners in and up, its stretch out and down: together they lift the corners and the upper lip, and the
-// solve took mouthPucker 0.3 beside mouthStretch 0.46 in a smile. Held apart unless the placed points see
-// their joint motion (RefineOptions::unplaced_pairs), the smile is no pucker.
+// solve takes mouthPucker 0.3 beside mouthStretch 0.46 in a smile. Held apart unless the placed points see
+// their joint motion (RefineOptions::unplaced_pairs, an option: it costs the half scope's ghost-lookahead
+// user), the smile is no pucker; freed by the predicted lips (as unseen_pairs are) it is not.
 TEST_F(ProbesTest, ASymmetricCornerDragUpAndOutIsASmileWithoutAPucker) {
   MIEN_REQUIRE_DATA();
   const Database& db = db_without_apfel();
@@ -570,11 +571,11 @@ TEST_F(ProbesTest, ASymmetricCornerDragUpAndOutIsASmileWithoutAPucker) {
   const std::vector<int> moved = {std::min(corner, mirror), std::max(corner, mirror)};
   const Eigen::RowVectorXd q = db.propagation.propagate_local(db.frames.portraits, kLocalFrames, kLocalNoiseCm, from, to, moved);
   const std::vector<int> predicted = propagated_points(from, q, moved);
-  RefineOptions by_prediction;  // the pair freed by the predicted lips, as unseen_pairs are
-  by_prediction.unplaced_pairs.clear();
-  by_prediction.unseen_pairs.push_back({"mouthPucker", "mouthStretch_L"});
+  RefineOptions held, by_prediction;
+  held.unplaced_pairs = {{"mouthPucker", "mouthStretch"}};
+  by_prediction.unseen_pairs.push_back({"mouthPucker", "mouthStretch_L"});  // freed by the predicted lips too
   by_prediction.unseen_pairs.push_back({"mouthPucker", "mouthStretch_R"});
-  const RefineSolver solver(db, default_kit()), before(db, default_kit(), by_prediction);
+  const RefineSolver solver(db, default_kit(), held), before(db, default_kit(), by_prediction);
   const Eigen::VectorXd w = solver.solve(q, moved, {}, predicted).expression.transpose();
   const Eigen::VectorXd w0 = before.solve(q, moved, {}, predicted).expression.transpose();
   const int pucker = index("mouthPucker"), sl = index("mouthSmile_L"), sr = index("mouthSmile_R");

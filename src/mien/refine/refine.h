@@ -116,13 +116,15 @@ struct RefineOptions {
   std::vector<std::pair<std::string, std::string>> unseen_pairs = {{"jawOpen", "mouthClose"}};
   /// The same term for pairs held apart unless the *placed* points see their joint motion (what
   /// propagation predicted does not free them). A midline shape pairs with each side of a one-sided
-  /// one. mouthPucker draws the corners in 4.6 mm and up 2.2 mm per unit, mouthStretch out 6.6 mm and
-  /// down 3.1: together they lift the corners and the upper lip with little sideways motion, so two
-  /// corners dragged up and out with Symmetric on, the upper lip predicted 7.5 mm up, were met by
-  /// mouthPucker 0.32 beside mouthStretch 0.46 and mouthSmile 0.35. Real frames do work them together
-  /// (speech): as a plain antagonist pair the study's floor, every point placed, rose 0.103 -> 0.172 mm;
-  /// placed, the lips free it (docs/ACCURACY.md, probes' thirteenth round).
-  std::vector<std::pair<std::string, std::string>> unplaced_pairs = {{"mouthPucker", "mouthStretch"}};
+  /// one. Empty by default; {"mouthPucker", "mouthStretch"} is the measured candidate: the pucker draws
+  /// the corners in 4.6 mm and up 2.2 mm per unit, the stretch out 6.6 mm and down 3.1, so together they
+  /// lift the corners and the upper lip, and two corners dragged up and out with Symmetric on (the upper
+  /// lip predicted 7.5 mm up) were met by mouthPucker 0.32 beside mouthStretch 0.46 and mouthSmile 0.35;
+  /// with the pair, pucker 0. Real frames work them together (speech): as a plain antagonist pair the
+  /// study's floor rose 0.103 -> 0.172 mm, and held apart as here the half scope's ghost-lookahead user,
+  /// who relies on the predicted lips, needs 9 drags (median) instead of 5 (docs/ACCURACY.md, probes'
+  /// thirteenth round).
+  std::vector<std::pair<std::string, std::string>> unplaced_pairs = {};
   double unseen_weight = 3.0;  ///< weight² units, like λ; 0: off.
   /// Deliberate edits whose placed points all lie on one side of the midline (points within 1 mm of
   /// it aside): the untouched side's one-sided weights (_L or _R shapes, by where they move the
