@@ -1557,7 +1557,8 @@ TEST(PhotoTest, PuckerReadDespiteItsDepth) {
                   err, none);
       print_weights(s.kit, f.weights);
       if (w[pk] == 1) {
-        // Before: 0.56 held, 0.26 fitted (face 0.96 / 1.61 mm); now 0.71 / 0.53 (0.69 / 1.03 mm).
+        // Before: 0.56 held, 0.26 fitted (face 0.96 / 1.61 mm); 0.71 / 0.53 (0.69 / 1.03 mm) at half
+        // its L1 cost; 0.81 / 0.80 (0.39 / 0.38 mm) with the narrowed mouth's terms (Session 13).
         EXPECT_GT(f.weights[pk], fit_identity ? 0.45 : 0.65) << c.name;
         EXPECT_LT(err, 0.6 * none) << c.name;
       } else if (w[pk] == 0) {
@@ -1573,6 +1574,65 @@ TEST(PhotoTest, PuckerReadDespiteItsDepth) {
     ++read;
   }
   std::printf("[ pucker ] %d real photos (none puckering) read no pucker of 0.1 or more\n", read);
+}
+
+// A mouth dlib sees narrowed past what its opening explains (PhotoFitOptions::narrow_mouth_sigma,
+// narrow_mouth_aspect_sigma): its width over the eye corners' and its inner opening's aspect held
+// to dlib's. The puckers and the funnel read closer, with the identity held and fitted; where the
+// gate stays shut (no narrowing, or a jaw drop's) the fit is exactly as without the terms, on
+// renders and on every real photo here. docs/PHOTO.md, Session 13.
+TEST(PhotoTest, NarrowedMouthReadsThePuckerAndTheFunnel) {
+  MIEN_REQUIRE_DATA();
+  const Scene& s = scene();
+  const int pk = s.kit.expression_index("mouthPucker");
+  auto without = [](PhotoFitOptions o) {
+    o.narrow_mouth_sigma = o.narrow_mouth_aspect_sigma = 0;
+    return o;
+  };
+  struct Case { const char* name; std::vector<std::pair<std::string, double>> w; bool narrowed; };
+  const std::vector<Case> cases = {{"pucker 1", {{"mouthPucker", 1}}, true},
+                                   {"pucker 1 + jaw 0.2", {{"mouthPucker", 1}, {"jawOpen", 0.2}}, true},
+                                   {"funnel 1", {{"mouthFunnel", 1}}, true},
+                                   {"neutral", {}, false},
+                                   {"smile 0.8", {{"mouthSmile_L", 0.8}, {"mouthSmile_R", 0.8}}, false},
+                                   {"jaw 1", {{"jawOpen", 1}}, false},
+                                   {"jaw 1 + smile 1", {{"jawOpen", 1}, {"mouthSmile_L", 1}, {"mouthSmile_R", 1}}, false},
+                                   {"funnel 0.6 + jaw 0.2", {{"mouthFunnel", 0.6}, {"jawOpen", 0.2}}, false}};
+  double on = 0, off = 0;
+  for (const Case& c : cases) {
+    const Eigen::VectorXd w = weights_of(s.kit, c.w);
+    const RgbImage im = render_face(s.kit.pose(s.kit.neutral().V, w), s.tris, s.albedo, 512, 512).image;
+    const auto found = detector().detect(im);
+    ASSERT_TRUE(found) << c.name;
+    for (bool fit_identity : {false, true}) {
+      PhotoFitOptions o = with_image_measures({}, im, found->points);
+      o.fit_identity = fit_identity;
+      const PhotoFit f = s.fitter.fit(found->points, o), g = s.fitter.fit(found->points, without(o));
+      const double ef = face_error_mm(s.kit, f.weights, w), eg = face_error_mm(s.kit, g.weights, w);
+      std::printf("[ narrow ] %-20s identity %s: face %.2f mm (without the terms %.2f), pucker %.2f (%.2f)\n", c.name,
+                  fit_identity ? "fitted" : "held  ", ef, eg, f.weights[pk], g.weights[pk]);
+      if (c.narrowed) {
+        on += ef, off += eg;
+        if (w[pk] == 1 && c.w.size() == 1) { EXPECT_GT(f.weights[pk], fit_identity ? 0.7 : 0.75) << c.name; }
+      } else {
+        EXPECT_LT((f.weights - g.weights).cwiseAbs().maxCoeff(), 1e-9) << c.name << ": the gate opened";
+      }
+    }
+  }
+  std::printf("[ narrow ] the narrowed renders' face error summed: %.2f mm, without the terms %.2f mm\n", on, off);
+  EXPECT_LT(on, 0.75 * off);  // 4.87 against 7.10 mm
+  int read = 0;
+  for (const std::string& p : real_photos()) {
+    if (!std::filesystem::exists(p)) continue;
+    const RgbImage im = read_image(p);
+    const auto found = detector().detect(im);
+    if (!found) continue;
+    const PhotoFitOptions o = with_image_measures({}, im, found->points);
+    const PhotoFit f = s.fitter.fit(found->points, o), g = s.fitter.fit(found->points, without(o));
+    EXPECT_LT((f.weights - g.weights).cwiseAbs().maxCoeff(), 1e-9) << p << ": the gate opened on a face at rest";
+    ++read;
+  }
+  std::printf("[ narrow ] %d real photos: the same weights with the terms and without\n", read);
 }
 }  // namespace
 }  // namespace mien

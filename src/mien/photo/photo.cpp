@@ -16,6 +16,11 @@
 namespace mien {
 
 namespace {
+// How much a jaw drop narrows the mouth, as a share of its rest width, per unit of dlib's inner
+// opening (62 to 66) over the eye corners' distance: on a render of the mean face jawOpen 1
+// narrows the outer mouth 7.1 px of 63 and opens it about 40 px, eye corners 118 px apart.
+constexpr double kJawNarrowing = 0.33;
+
 double smooth_step(double t) {
   t = std::clamp(t, 0.0, 1.0);
   return t * t * (3 - 2 * t);
@@ -327,6 +332,8 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
       throw InvalidInput("photo fit: eye lids must be 4 finite numbers >= 0");
   if (!(o.far_side_weight >= 0 && o.far_side_weight <= 1) || !(o.far_side_symmetry >= 0) || !std::isfinite(o.far_side_symmetry))
     throw InvalidInput("photo fit: far-side weight must be in [0, 1] and its symmetry a finite number >= 0");
+  for (double v : {o.narrow_mouth_sigma, o.narrow_mouth_aspect_sigma})
+    if (!(v >= 0) || !std::isfinite(v)) throw InvalidInput("photo fit: a narrowed mouth's sigma must be finite and >= 0");
   Eigen::VectorXd c = o.identity.size() ? o.identity : Eigen::VectorXd::Zero(K_);
   Eigen::VectorXd w = o.temporal > 0 ? o.previous_weights : Eigen::VectorXd::Zero(E_);
   Eigen::VectorXd wt = Eigen::VectorXd::Ones(68);
@@ -501,13 +508,36 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
         l1[it - names_.begin()] *= 1 - t * (1 - o.brow_down_rest_factor);
   }
   // 68 points × 2, then the eyes' lid gaps, then each eye's upper and lower lid reach.
-  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(143, nvar);  // and the lips' height
-  Eigen::VectorXd b = Eigen::VectorXd::Zero(143);
+  // and the lips' height, then a narrowed mouth's width and inner aspect.
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(145, nvar);
+  Eigen::VectorXd b = Eigen::VectorXd::Zero(145);
   for (int it = 0; it < o.iterations; ++it) {
     sel = choose_contour(cam, c, w, landmarks, o.silhouette_contour, off);
     cam = fit_camera(points(sel), landmarks, cw, cam);
     // Shape: residuals in cm (pixels / scale), linear in (c, w) for this camera.
     const Eigen::Matrix<double, 2, 3> PR = (Eigen::Matrix<double, 2, 3>() << cam.R.row(0), -cam.R.row(1)).finished();
+    // A mouth narrowed past what its opening explains (narrow_mouth_sigma): dlib's outer width
+    // against the fitted face's at rest, less a jaw drop's narrowing for dlib's inner opening
+    // (the kit's jawOpen narrows the mouth by about a third of the opening over the eye corners'
+    // distance: a jaw drop of 1 narrows it 11%; a pucker of 1, 18% with its lips shut). Gated on
+    // from 7% (full from 12%): the real faces here read at most 4.2%, and a moustache's dark
+    // corners narrow dlib's mouth on renders by up to 10% (docs/PHOTO.md, Session 13).
+    double narrow_ramp = 0;
+    if (o.narrow_mouth_sigma > 0 || o.narrow_mouth_aspect_sigma > 0) {
+      auto at_rest = [&](int i) {
+        Eigen::Vector3d p = point(row(layout_.vertex[i]), c, Eigen::VectorXd::Zero(E_));
+        if (off.size()) p += off.row(i).transpose();
+        return Eigen::Vector2d(PR * p);
+      };
+      const double rest = (at_rest(54) - at_rest(48)).norm() * cam.scale, seen = (landmarks.row(54) - landmarks.row(48)).norm();
+      const double eyes = (landmarks.row(45) - landmarks.row(36)).norm();
+      const Eigen::Vector2d u = (landmarks.row(54) - landmarks.row(48)).transpose().normalized();
+      const double opening = std::abs((landmarks.row(66) - landmarks.row(62)).dot(Eigen::RowVector2d(-u.y(), u.x())));
+      if (rest > 0 && eyes > 0) narrow_ramp = smooth_step((1 - seen / rest - kJawNarrowing * opening / eyes - 0.07) / 0.05);
+      // Not where dlib's lips are not trusted (the lips' measure holds their height: an open
+      // mouth in a beard), nor on a turned head, where its far mouth corner is misplaced.
+      narrow_ramp *= (1 - mouth_ramp) * (1 - far_ramp);
+    }
     for (int i = 0; i < 68; ++i) {
       const int r = row(sel[i]);
       const double sw = std::sqrt(wt[i]) / o.landmark_sigma;
@@ -590,6 +620,51 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
       const double sw = mouth_ramp / o.mouth_sigma;
       J.block(142, off_w, 1, E_) = sw * nPR * (X_.middleRows(3 * lo, 3) - X_.middleRows(3 * up, 3));
       b[142] = sw * (o.mouth_height / cam.scale - (nPR * d).value());
+    }
+    // The gate moves with the fit (the identity's rest width): rows left from an iteration
+    // where it was open are cleared.
+    J.bottomRows(2).setZero();
+    b.tail(2).setZero();
+    if (narrow_ramp > 0) {
+      // A narrowed mouth (above): its lips go forward, which dlib's points cannot show, and the
+      // fit, buying a pucker or a funnel last at their L1 cost, leaves the mouth wider than dlib
+      // sees it (a pucker of 1 read 0.71 with 2 px of width left). Two ratios of dlib's points,
+      // free of the head's scale, held (linear in w for this camera and identity): the outer
+      // width over the eye corners' (the protrusion shows as the mouth shrinking against the
+      // face), and the inner opening's height over its width (a funnel's small round opening;
+      // a jaw drop's tall one is held off by the gate).
+      const Eigen::Vector2d q0 = PR * point(row(layout_.vertex[48]), c, w), q1 = PR * point(row(layout_.vertex[54]), c, w);
+      const Eigen::Vector2d u = (q1 - q0).normalized();
+      Eigen::Vector2d n(-u.y(), u.x());
+      if (n.dot(PR.col(1)) > 0) n = -n;  // down the face
+      // Landmark a minus landmark b along dir: its value at w = 0 and its row along w.
+      auto along = [&](int a, int bb, const Eigen::RowVector3d& dir, double& at_rest) {
+        const int ra = row(layout_.vertex[a]), rb = row(layout_.vertex[bb]);
+        Eigen::Vector3d d = (N_.row(ra) - N_.row(rb)).transpose() + (I_.middleRows(3 * ra, 3) - I_.middleRows(3 * rb, 3)) * c;
+        if (off.size()) d += (off.row(a) - off.row(bb)).transpose();
+        at_rest = (dir * d).value();
+        return Eigen::RowVectorXd(dir * (X_.middleRows(3 * ra, 3) - X_.middleRows(3 * rb, 3)));
+      };
+      const Eigen::RowVector3d nPR = n.transpose() * PR, uPR = u.transpose() * PR;
+      const double seen_width = (landmarks.row(54) - landmarks.row(48)).norm();
+      const double seen_eyes = (landmarks.row(45) - landmarks.row(36)).norm();
+      const double seen_inner = (landmarks.row(64) - landmarks.row(60)).norm();
+      double r0 = 0, r1 = 0;
+      if (o.narrow_mouth_sigma > 0 && seen_eyes > 0) {
+        const double ratio = seen_width / seen_eyes;  // width − ratio · eyes = 0
+        const Eigen::RowVectorXd dw = along(54, 48, uPR, r0), de = along(45, 36, uPR, r1);
+        const double sw = narrow_ramp / o.narrow_mouth_sigma;
+        J.block(143, off_w, 1, E_) = sw * (dw - ratio * de);
+        b[143] = -sw * (r0 - ratio * r1);
+      }
+      if (o.narrow_mouth_aspect_sigma > 0 && seen_inner > 0) {
+        // n is in the image's frame too (PR's: x right, y down).
+        const double ratio = std::abs((landmarks.row(66) - landmarks.row(62)).dot(n.transpose())) / seen_inner;
+        const Eigen::RowVectorXd dh = along(66, 62, nPR, r0), dw = along(64, 60, uPR, r1);
+        const double sw = narrow_ramp / o.narrow_mouth_aspect_sigma;
+        J.block(144, off_w, 1, E_) = sw * (dh - ratio * dw);
+        b[144] = -sw * (r0 - ratio * r1);
+      }
     }
     Eigen::MatrixXd H = J.transpose() * J;
     Eigen::VectorXd g = J.transpose() * b;
