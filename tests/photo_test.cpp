@@ -1027,12 +1027,15 @@ TEST(PhotoTest, GlassesStrongExpressionsRollAndSmallFaces) {
 // the finer scan from ÷5): open eyes read open, a blink reads shut. The image blurs the band's
 // ends by up to a pixel, which on a 6-px eye is a sixth of its width: before the open end was
 // lowered for it (measure_eyes), open eyes read 0.08–0.30 shut here, which the fit took for half blinks.
+// Partial blinks (Session 13): under 12 px the band's darkness summed (the soft height, which the
+// blur keeps) reads them; the thresholded band read a blink of 0.6 as 0.97–1.00 from ÷5. A blink
+// of 0.9 reads 0.83 at full size, 0.6 reads 0.53, 0.3 0.23.
 TEST(EyeStateTest, SmallEyesReadOpenOrShut) {
   MIEN_REQUIRE_DATA();
   const Scene& s = scene();
   const std::vector<std::pair<const char*, std::vector<std::pair<std::string, double>>>> cases = {
       {"neutral", {}}, {"smile", {{"mouthSmile_L", 0.8}, {"mouthSmile_R", 0.8}}}, {"left blink", {{"eyeBlink_L", 0.9}}},
-      {"left blink 0.6", {{"eyeBlink_L", 0.6}}}};
+      {"left blink 0.6", {{"eyeBlink_L", 0.6}}}, {"left blink 0.3", {{"eyeBlink_L", 0.3}}}};
   for (int shrink : {4, 5, 6, 7, 8})
     for (const auto& [name, named] : cases) {
       const Eigen::VectorXd w = weights_of(s.kit, named);
@@ -1045,7 +1048,12 @@ TEST(EyeStateTest, SmallEyesReadOpenOrShut) {
       const std::string n = name;
       EXPECT_LT(e.closure[0], 0.05) << n << " ÷" << shrink;  // the right eye is open in every case
       if (n == "neutral" || n == "smile") { EXPECT_LT(e.closure[1], 0.05) << n << " ÷" << shrink; }
-      if (n == "left blink") { EXPECT_GT(e.closure[1], 0.9) << n << " ÷" << shrink; }
+      if (n == "left blink") { EXPECT_GT(e.closure[1], 0.65) << n << " ÷" << shrink; }
+      if (n == "left blink 0.6") {
+        EXPECT_GT(e.closure[1], 0.35) << n << " ÷" << shrink;
+        EXPECT_LT(e.closure[1], 0.8) << n << " ÷" << shrink;  // part shut, not shut
+      }
+      if (n == "left blink 0.3") { EXPECT_LT(e.closure[1], 0.5) << n << " ÷" << shrink; }
     }
 }
 

@@ -25,10 +25,19 @@ double median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
+// The soft height (band(), eyes under kSoftFrom px): a sample at kSoftDark of the skin's luma or
+// darker counts fully, the scan reaches kSoftReach of the width each side of the corner line (a
+// small eye's brow is near). It reads alike at every size (renders of the mean face ÷1 to ÷8: open
+// 0.34–0.44, eyeBlink 0.3 0.27–0.33, 0.6 0.16–0.19, 0.9 0.10–0.15), but it is the eye's own
+// (real open eyes 0.28–0.61): open from kSoftOpen, shut at kSoftShut. docs/PHOTO.md, Session 13.
+constexpr double kSoftFrom = 12, kSoftFull = 8, kSoftDark = 0.3, kSoftReach = 0.35, kSoftOpen = 0.30, kSoftShut = 0.08;
+
 struct Band {
   double height = kEyeOpen;              // the band's height (the openness)
   double above = kEyeOpen / 2, below = kEyeOpen / 2;  // its reach above / below the corner line
   double pixel = 0;                      // a pixel, over the width (0: not scanned)
+  double soft = -1;                      // the soft height (small eyes only; −1: not measured)
+  double width = 0;                      // px
 };
 
 // The non-skin band across the eye whose six landmarks start at row `first`, over its width.
@@ -86,7 +95,23 @@ Band band(const RgbImage& im, const Eigen::MatrixXd& L, int first) {
     std::sort(v.begin(), v.end());
     return v[v.size() * 3 / 4];
   };
-  return {upper_quartile(runs), upper_quartile(above), upper_quartile(below), 1 / width};
+  // On a small eye the band is a pixel or two tall and blurred over its neighbours: part-dark
+  // pixels fail the threshold and a half-shut eye reads shut. Its darkness summed across the
+  // eye is what the blur keeps (an area average conserves it): the soft height, each sample
+  // counting by how far its luma is below the skin's, fully from kSoftDark of it.
+  double soft = -1;
+  if (width < kSoftFrom) {
+    constexpr double fine = 1.0 / 80;
+    std::vector<double> heights;
+    for (double s = 0.25; s <= 0.75 + 1e-9; s += fine) {
+      double h = 0;
+      for (double t = -kSoftReach; t <= kSoftReach + 1e-9; t += fine)
+        h += std::clamp((skin_luma - at(s, t).luma) / ((1 - kSoftDark) * skin_luma), 0.0, 1.0) * fine;
+      heights.push_back(h);
+    }
+    soft = skin_luma > 0 ? upper_quartile(heights) : -1;
+  }
+  return {upper_quartile(runs), upper_quartile(above), upper_quartile(below), 1 / width, soft, width};
 }
 }  // namespace
 
@@ -103,6 +128,13 @@ EyeState measure_eyes(const RgbImage& image, const Eigen::MatrixXd& landmarks) {
     // read part shut (a 6-px eye: 0.23, docs/PHOTO.md, Session 12). The open end is lowered by the excess.
     const double open = kEyeOpen - std::max(0.0, b.pixel - (kEyeOpenRead - kEyeOpen));
     out.closure[e] = std::clamp((open - out.openness[e]) / (open - kEyeShut), 0.0, 1.0);
+    // Under kSoftFrom px the soft height takes over (fully from kSoftFull): the thresholded band
+    // read a blink of 0.6 as shut from 7 px down.
+    if (b.soft >= 0) {
+      const double t = std::clamp((kSoftFrom - b.width) / (kSoftFrom - kSoftFull), 0.0, 1.0), blend = t * t * (3 - 2 * t);
+      const double soft = std::clamp((kSoftOpen - b.soft) / (kSoftOpen - kSoftShut), 0.0, 1.0);
+      out.closure[e] = (1 - blend) * out.closure[e] + blend * soft;
+    }
   }
   return out;
 }
