@@ -1027,12 +1027,15 @@ TEST(PhotoTest, GlassesStrongExpressionsRollAndSmallFaces) {
 // the finer scan from ÷5): open eyes read open, a blink reads shut. The image blurs the band's
 // ends by up to a pixel, which on a 6-px eye is a sixth of its width: before the open end was
 // lowered for it (measure_eyes), open eyes read 0.08–0.30 shut here, which the fit took for half blinks.
+// Partial blinks (Session 13): under 12 px the band's darkness summed (the soft height, which the
+// blur keeps) reads them; the thresholded band read a blink of 0.6 as 0.97–1.00 from ÷5. A blink
+// of 0.9 reads 0.83 at full size, 0.6 reads 0.53, 0.3 0.23.
 TEST(EyeStateTest, SmallEyesReadOpenOrShut) {
   MIEN_REQUIRE_DATA();
   const Scene& s = scene();
   const std::vector<std::pair<const char*, std::vector<std::pair<std::string, double>>>> cases = {
       {"neutral", {}}, {"smile", {{"mouthSmile_L", 0.8}, {"mouthSmile_R", 0.8}}}, {"left blink", {{"eyeBlink_L", 0.9}}},
-      {"left blink 0.6", {{"eyeBlink_L", 0.6}}}};
+      {"left blink 0.6", {{"eyeBlink_L", 0.6}}}, {"left blink 0.3", {{"eyeBlink_L", 0.3}}}};
   for (int shrink : {4, 5, 6, 7, 8})
     for (const auto& [name, named] : cases) {
       const Eigen::VectorXd w = weights_of(s.kit, named);
@@ -1045,7 +1048,12 @@ TEST(EyeStateTest, SmallEyesReadOpenOrShut) {
       const std::string n = name;
       EXPECT_LT(e.closure[0], 0.05) << n << " ÷" << shrink;  // the right eye is open in every case
       if (n == "neutral" || n == "smile") { EXPECT_LT(e.closure[1], 0.05) << n << " ÷" << shrink; }
-      if (n == "left blink") { EXPECT_GT(e.closure[1], 0.9) << n << " ÷" << shrink; }
+      if (n == "left blink") { EXPECT_GT(e.closure[1], 0.65) << n << " ÷" << shrink; }
+      if (n == "left blink 0.6") {
+        EXPECT_GT(e.closure[1], 0.35) << n << " ÷" << shrink;
+        EXPECT_LT(e.closure[1], 0.8) << n << " ÷" << shrink;  // part shut, not shut
+      }
+      if (n == "left blink 0.3") { EXPECT_LT(e.closure[1], 0.5) << n << " ÷" << shrink; }
     }
 }
 
@@ -1557,7 +1565,8 @@ TEST(PhotoTest, PuckerReadDespiteItsDepth) {
                   err, none);
       print_weights(s.kit, f.weights);
       if (w[pk] == 1) {
-        // Before: 0.56 held, 0.26 fitted (face 0.96 / 1.61 mm); now 0.71 / 0.53 (0.69 / 1.03 mm).
+        // Before: 0.56 held, 0.26 fitted (face 0.96 / 1.61 mm); 0.71 / 0.53 (0.69 / 1.03 mm) at half
+        // its L1 cost; 0.81 / 0.80 (0.39 / 0.38 mm) with the narrowed mouth's terms (Session 13).
         EXPECT_GT(f.weights[pk], fit_identity ? 0.45 : 0.65) << c.name;
         EXPECT_LT(err, 0.6 * none) << c.name;
       } else if (w[pk] == 0) {
@@ -1573,6 +1582,65 @@ TEST(PhotoTest, PuckerReadDespiteItsDepth) {
     ++read;
   }
   std::printf("[ pucker ] %d real photos (none puckering) read no pucker of 0.1 or more\n", read);
+}
+
+// A mouth dlib sees narrowed past what its opening explains (PhotoFitOptions::narrow_mouth_sigma,
+// narrow_mouth_aspect_sigma): its width over the eye corners' and its inner opening's aspect held
+// to dlib's. The puckers and the funnel read closer, with the identity held and fitted; where the
+// gate stays shut (no narrowing, or a jaw drop's) the fit is exactly as without the terms, on
+// renders and on every real photo here. docs/PHOTO.md, Session 13.
+TEST(PhotoTest, NarrowedMouthReadsThePuckerAndTheFunnel) {
+  MIEN_REQUIRE_DATA();
+  const Scene& s = scene();
+  const int pk = s.kit.expression_index("mouthPucker");
+  auto without = [](PhotoFitOptions o) {
+    o.narrow_mouth_sigma = o.narrow_mouth_aspect_sigma = 0;
+    return o;
+  };
+  struct Case { const char* name; std::vector<std::pair<std::string, double>> w; bool narrowed; };
+  const std::vector<Case> cases = {{"pucker 1", {{"mouthPucker", 1}}, true},
+                                   {"pucker 1 + jaw 0.2", {{"mouthPucker", 1}, {"jawOpen", 0.2}}, true},
+                                   {"funnel 1", {{"mouthFunnel", 1}}, true},
+                                   {"neutral", {}, false},
+                                   {"smile 0.8", {{"mouthSmile_L", 0.8}, {"mouthSmile_R", 0.8}}, false},
+                                   {"jaw 1", {{"jawOpen", 1}}, false},
+                                   {"jaw 1 + smile 1", {{"jawOpen", 1}, {"mouthSmile_L", 1}, {"mouthSmile_R", 1}}, false},
+                                   {"funnel 0.6 + jaw 0.2", {{"mouthFunnel", 0.6}, {"jawOpen", 0.2}}, false}};
+  double on = 0, off = 0;
+  for (const Case& c : cases) {
+    const Eigen::VectorXd w = weights_of(s.kit, c.w);
+    const RgbImage im = render_face(s.kit.pose(s.kit.neutral().V, w), s.tris, s.albedo, 512, 512).image;
+    const auto found = detector().detect(im);
+    ASSERT_TRUE(found) << c.name;
+    for (bool fit_identity : {false, true}) {
+      PhotoFitOptions o = with_image_measures({}, im, found->points);
+      o.fit_identity = fit_identity;
+      const PhotoFit f = s.fitter.fit(found->points, o), g = s.fitter.fit(found->points, without(o));
+      const double ef = face_error_mm(s.kit, f.weights, w), eg = face_error_mm(s.kit, g.weights, w);
+      std::printf("[ narrow ] %-20s identity %s: face %.2f mm (without the terms %.2f), pucker %.2f (%.2f)\n", c.name,
+                  fit_identity ? "fitted" : "held  ", ef, eg, f.weights[pk], g.weights[pk]);
+      if (c.narrowed) {
+        on += ef, off += eg;
+        if (w[pk] == 1 && c.w.size() == 1) { EXPECT_GT(f.weights[pk], fit_identity ? 0.7 : 0.75) << c.name; }
+      } else {
+        EXPECT_LT((f.weights - g.weights).cwiseAbs().maxCoeff(), 1e-9) << c.name << ": the gate opened";
+      }
+    }
+  }
+  std::printf("[ narrow ] the narrowed renders' face error summed: %.2f mm, without the terms %.2f mm\n", on, off);
+  EXPECT_LT(on, 0.75 * off);  // 4.87 against 7.10 mm
+  int read = 0;
+  for (const std::string& p : real_photos()) {
+    if (!std::filesystem::exists(p)) continue;
+    const RgbImage im = read_image(p);
+    const auto found = detector().detect(im);
+    if (!found) continue;
+    const PhotoFitOptions o = with_image_measures({}, im, found->points);
+    const PhotoFit f = s.fitter.fit(found->points, o), g = s.fitter.fit(found->points, without(o));
+    EXPECT_LT((f.weights - g.weights).cwiseAbs().maxCoeff(), 1e-9) << p << ": the gate opened on a face at rest";
+    ++read;
+  }
+  std::printf("[ narrow ] %d real photos: the same weights with the terms and without\n", read);
 }
 }  // namespace
 }  // namespace mien
