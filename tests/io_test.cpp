@@ -1,3 +1,5 @@
+#include <algorithm>
+#include <filesystem>
 #include <fstream>
 
 #include "helpers.h"
@@ -54,6 +56,60 @@ TEST(ObjTest, WriteThenReadRoundTrips) {
   EXPECT_EQ(r.corner_v, m.corner_v);
   EXPECT_EQ(r.corner_uv, m.corner_uv);
   EXPECT_EQ(r.groups.size(), 2u);
+}
+
+// A character from a glTF or FBX has material groups but no .mtl (Blender's "Default OBJ"): the
+// OBJ names a .mtl written beside it that defines every material a usemtl names.
+TEST(ObjTest, GroupsWithNoMtlGetOneWrittenBeside) {
+  const std::string dir = test::temp_dir("obj_mtl");
+  Mesh m = parse_obj(kQuadObj, "quad.obj");
+  m.mtllib.clear();
+  m.groups[0].material = "Default OBJ";
+  m.groups.push_back({"Default OBJ", 1});  // the same material again: defined once
+  EXPECT_EQ(write_obj(dir + "/head.obj", m), dir + "/head.mtl") << "says what it wrote beside";
+  const Mesh r = read_obj(dir + "/head.obj");
+  ASSERT_EQ(r.mtllib, "head.mtl");
+  ASSERT_EQ(r.groups.size(), 3u);
+  const std::string mtl = read_file(dir + "/head.mtl");
+  std::vector<std::string> defined;
+  for (size_t at = mtl.find("newmtl "); at != std::string::npos; at = mtl.find("newmtl ", at + 1))
+    defined.push_back(mtl.substr(at + 7, mtl.find('\n', at) - at - 7));
+  EXPECT_EQ(defined, (std::vector<std::string>{"Default_OBJ", "B"}));
+  for (const auto& g : r.groups)
+    EXPECT_NE(std::find(defined.begin(), defined.end(), g.material), defined.end()) << "usemtl " << g.material;
+  // A mesh with its own .mtl names it and writes none.
+  EXPECT_EQ(write_obj(dir + "/kit.obj", parse_obj(kQuadObj, "quad.obj")), "");
+  EXPECT_EQ(read_obj(dir + "/kit.obj").mtllib, "m.mtl");
+  EXPECT_FALSE(std::filesystem::exists(dir + "/kit.mtl"));
+}
+
+// STEM.mtl beside the OBJ may be someone else's (an exporter's, the user's): never replaced, and
+// the OBJ is not written either (it would name materials that file may not define). One mien
+// wrote before is rewritten.
+TEST(ObjTest, NeverReplacesAnMtlItDidNotWrite) {
+  const std::string dir = test::temp_dir("obj_mtl_theirs");
+  Mesh m = parse_obj(kQuadObj, "quad.obj");
+  m.mtllib.clear();
+  const std::string theirs = "# Blender 4.2 MTL File\nnewmtl A\nKd 1 0 0\n";
+  write_file_atomic(dir + "/head.mtl", theirs);
+  try {
+    write_obj(dir + "/head.obj", m);
+    FAIL() << "replaced an .mtl mien did not write";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find(dir + "/head.mtl"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(read_file(dir + "/head.mtl"), theirs);
+  EXPECT_FALSE(std::filesystem::exists(dir + "/head.obj"));
+  // Ours from an earlier write is replaced by one naming the groups as they are now.
+  write_obj(dir + "/mine.obj", m);
+  m.groups[0].material = "Skin";
+  write_obj(dir + "/mine.obj", m);
+  const std::string mtl = read_file(dir + "/mine.mtl");
+  EXPECT_NE(mtl.find("newmtl Skin\n"), std::string::npos) << mtl;
+  // A stem with a space: `mtllib my head.mtl` would name two files.
+  write_obj(dir + "/my head.obj", m);
+  EXPECT_EQ(read_obj(dir + "/my head.obj").mtllib, "my_head.mtl");
+  EXPECT_TRUE(std::filesystem::exists(dir + "/my_head.mtl"));
 }
 
 TEST(ObjTest, MalformedInputNamesFileAndLine) {
