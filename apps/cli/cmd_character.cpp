@@ -49,7 +49,7 @@ void add_frame_options(CLI::App* c, FrameOptions& f) {
   c->add_option("--units", f.units, "the file's units: m, dm, cm, mm, in, or auto (file metadata, else the power of ten "
                                     "that makes a head 25 cm or a body 170 cm tall)")->capture_default_str();
   c->add_option("--up", f.up, "up axis: y, z, or auto (file metadata, else z only when far tallest along z)")->capture_default_str();
-  c->add_option("--facing", f.facing, "the way the face looks: +z (glTF's front), -z, +x, -x, or auto (the nose's side)")
+  c->add_option("--facing", f.facing, "the way the face looks: +z (glTF's front), -z, +x, -x, or auto (the nose's side, else where a render finds the face)")
       ->capture_default_str();
 }
 
@@ -83,8 +83,11 @@ void cmd_rig(CLI::App& app) {
     opt.limits = *limits;
     opt.force_fit = *force_fit;
     opt.landmarks_file = *landmarks;
-    // No frame asked for: a head facing away or sideways, or Z-up unsaid, is looked for too.
-    opt.try_orientations = c->count("--up") == 0 && c->count("--facing") == 0;
+    // No frame asked for, or auto: a head facing away or sideways, or Z-up unsaid, is looked for
+    // too. auto's guess from the geometry is tried first; it can be wrong (the ICT head's dense
+    // face and mouth pull the centroid forward, so the back of the skull looks like the nose).
+    opt.try_orientations = (c->count("--up") == 0 || frame->up == "auto") &&
+                           (c->count("--facing") == 0 || frame->facing == "auto");
     RiggedFile r;
     auto shown = std::make_shared<long>(-1);  // the progress line's last percentage (tty: no newline yet)
     const auto end_line = [shown] {

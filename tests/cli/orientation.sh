@@ -2,7 +2,8 @@
 # mien rig on a head that does not face +z with Y up and does not say so: MediaPipe's face turned
 # to look down -z, and stood Z-up (Blender's frame) in an OBJ, which has no frame metadata. With no
 # --up / --facing the other facings and up axis are tried (first face found wins, the reason line
-# says so); an explicit --facing is obeyed; --facing -z parses as its --help writes it; a mesh with
+# says so), as with --facing auto (the ICT head, whose geometric guess is its back); an explicit
+# --facing is obeyed; --facing -z parses as its --help writes it; a mesh with
 # no face anywhere is one line naming it, nothing written.
 set -euo pipefail
 mien="$1"; src="$2"; build="$3"
@@ -26,6 +27,13 @@ grep -q "up z (where a face was found)" "$t/zup.err" || fail "the reason line: $
 # "unknown option '-z'".
 set +e; "$mien" rig --mesh "$t/back.obj" --facing -z --up y --out "$t/given.obj" 2> "$t/given.err"; set -e
 grep -q "give a .glb name" "$t/given.err" || fail "--facing -z: $(cat "$t/given.err")"
+
+# --facing auto guesses from the geometry, then looks: the ICT head's guess is its back (its
+# dense face and mouth pull the centroid forward), and the render that finds the face decides.
+ict="$src/data/ICT-FaceKit/FaceXModel/generic_neutral_mesh.obj.gz"
+"$mien" rig --mesh "$ict" --facing auto --out "$t/ict.rig.glb" > "$t/ict.out" 2> "$t/ict.err" \
+  || fail "--facing auto on the ICT head: $(grep -av '^loading\|rigging (' "$t/ict.err" | tail -1)"
+grep -aq "facing +z (where a face was found)" "$t/ict.err" || fail "--facing auto, the reason line: $(grep -a vertices "$t/ict.err")"
 
 expect_bad() {  # expected-substring file-that-must-not-appear command...
   local want="$1" out="$2"; shift 2
