@@ -832,14 +832,17 @@ void draw_portrait_panel(AppState& s) {
   }
   const float line_h = ImGui::GetTextLineHeight();
   float caption_w = 0;
-  for (size_t i = 0; i < lines.size(); ++i) {
-    const float y = p0.y + size.y - 8 - line_h * static_cast<float>(lines.size() - i);
-    dl->AddText(ImVec2(p0.x + 10, y), IM_COL32(110, 110, 120, 255), lines[i].c_str());
-    caption_w = std::max(caption_w, ImGui::CalcTextSize(lines[i].c_str()).x);
-  }
-  s.widgets["portrait/caption"] =
-      Rect{p0.x + 10, p0.y + size.y - 8 - line_h * static_cast<float>(lines.size()), caption_w,
-           line_h * static_cast<float>(lines.size())};
+  for (const std::string& l : lines) caption_w = std::max(caption_w, ImGui::CalcTextSize(l.c_str()).x);
+  const Rect caption{p0.x + 10, p0.y + size.y - 8 - line_h * static_cast<float>(lines.size()), caption_w,
+                     line_h * static_cast<float>(lines.size())};
+  s.widgets["portrait/caption"] = caption;
+  // On paper of its own: over a reference photo the grey text was lost in the picture.
+  const Rect back{caption.x - 4, caption.y - 3, caption.w + 8, caption.h + 6};
+  s.widgets["portrait/caption_back"] = back;
+  dl->AddRectFilled(ImVec2(back.x, back.y), ImVec2(back.x + back.w, back.y + back.h), IM_COL32(246, 243, 236, 225), 4);
+  for (size_t i = 0; i < lines.size(); ++i)
+    dl->AddText(ImVec2(caption.x, caption.y + line_h * static_cast<float>(i)), IM_COL32(90, 90, 100, 255),
+                lines[i].c_str());
   if (s.status.valid && s.status.match.far)
     dl->AddRect(p0, ImVec2(p0.x + size.x, p0.y + size.y), IM_COL32(230, 120, 30, 255), 6, 0, 3);
   dl->PopClipRect();
@@ -936,7 +939,24 @@ void draw_faces_panel(AppState& s) {
   // Per-face captions and remove buttons over the view.
   for (int i = 0; i < static_cast<int>(s.doc.faces.size()); ++i) {
     const Rect v = face_viewport(s, i);
-    dl->AddText(ImVec2(v.x + 10, v.y + 8), IM_COL32(220, 222, 228, 255), s.doc.faces[i].name.c_str());
+    // The title fits between the view's left edge and its remove button, cut with "..." (the
+    // whole name in a tooltip): two or three faces, or a character's file name, are narrower.
+    const std::string& name = s.doc.faces[i].name;
+    const float room = v.w - 10 - (s.doc.faces.size() > 1 ? 28 + 6 : 10);
+    std::string title = name;
+    if (ImGui::CalcTextSize(title.c_str()).x > room) {
+      while (!title.empty() && ImGui::CalcTextSize((title + "...").c_str()).x > room) {
+        unsigned char c;
+        do c = static_cast<unsigned char>(title.back()), title.pop_back();  // a whole UTF-8 character
+        while (!title.empty() && (c & 0xC0) == 0x80);
+      }
+      title += "...";
+    }
+    const ImVec2 ts = ImGui::CalcTextSize(title.c_str());
+    const Rect tr{v.x + 10, v.y + 8, ts.x, ts.y};
+    s.widgets["faces/title/" + std::to_string(i)] = tr;
+    dl->AddText(ImVec2(tr.x, tr.y), IM_COL32(220, 222, 228, 255), title.c_str());
+    if (title != name && tr.contains(io.MousePos.x, io.MousePos.y)) ImGui::SetTooltip("%s", name.c_str());
     if (i > 0) dl->AddLine(ImVec2(v.x, v.y + 6), ImVec2(v.x, v.y + v.h - 6), IM_COL32(70, 72, 80, 255));
     if (s.doc.faces.size() > 1) {
       ImGui::SetCursorScreenPos(ImVec2(v.x + v.w - 28, v.y + 6));

@@ -228,6 +228,28 @@ TEST_F(StudioTest, FacesAddRemoveUndo) {
   EXPECT_EQ(s.doc.faces.size(), 3u) << "a failed edit leaves the document as it was";
 }
 
+// Two or three faces, or a character named after its file, leave a view narrower than its title:
+// the title is cut with "..." before the remove button, never under it or past the view.
+TEST_F(StudioTest, FaceTitlesFitTheirViewsBeforeTheRemoveButton) {
+  FaceSpec f = identity_presets(*s.kit)[1];
+  f.name = "Rosalind_Longname_Character_Head_from_Blender";
+  add_face(s, f);
+  add_face(s, identity_presets(*s.kit)[2]);
+  ui.frame(s);
+  ui.frame(s);
+  ASSERT_EQ(s.doc.faces.size(), 3u);
+  for (int i = 0; i < 3; ++i) {
+    const std::string n = std::to_string(i);
+    ASSERT_TRUE(s.widgets.count("faces/title/" + n)) << n;
+    const Rect t = s.widgets.at("faces/title/" + n), x = s.widgets.at("faces/remove/" + n), v = face_viewport(s, i);
+    EXPECT_GE(t.x, v.x) << n;
+    EXPECT_LE(t.x + t.w, x.x) << "face " << n << "'s title runs under its remove button";
+    EXPECT_GT(t.w, 0) << n;
+  }
+  EXPECT_LT(s.widgets.at("faces/title/1").w, ImGui::CalcTextSize(f.name.c_str()).x) << "the long name is cut";
+  EXPECT_GE(s.widgets.at("faces/title/0").w, ImGui::CalcTextSize("Default").x) << "a short one is whole";
+}
+
 TEST_F(StudioTest, SessionRoundTripAndBadFiles) {
   add_face(s, identity_presets(*s.kit)[2]);
   Toggles t = s.doc.toggles;
