@@ -1621,6 +1621,9 @@ TEST(PhotoTest, NarrowedMouthReadsThePuckerAndTheFunnel) {
                   fit_identity ? "fitted" : "held  ", ef, eg, f.weights[pk], g.weights[pk]);
       if (c.narrowed) {
         on += ef, off += eg;
+        // Each narrowed render reads closer, not only their sum (the puckers gain most of it: the
+        // funnel's 1.25 -> 1.09 / 2.24 -> 1.98 mm would hide in the sum's margin).
+        EXPECT_LT(ef, eg) << c.name << (fit_identity ? ", identity fitted" : ", identity held");
         if (w[pk] == 1 && c.w.size() == 1) { EXPECT_GT(f.weights[pk], fit_identity ? 0.7 : 0.75) << c.name; }
       } else {
         EXPECT_LT((f.weights - g.weights).cwiseAbs().maxCoeff(), 1e-9) << c.name << ": the gate opened";
@@ -1628,7 +1631,7 @@ TEST(PhotoTest, NarrowedMouthReadsThePuckerAndTheFunnel) {
     }
   }
   std::printf("[ narrow ] the narrowed renders' face error summed: %.2f mm, without the terms %.2f mm\n", on, off);
-  EXPECT_LT(on, 0.75 * off);  // 4.87 against 7.10 mm
+  EXPECT_LT(on, 0.75 * off);  // 4.87 against 7.09 mm
   int read = 0;
   for (const std::string& p : real_photos()) {
     if (!std::filesystem::exists(p)) continue;
