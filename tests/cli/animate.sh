@@ -5,7 +5,7 @@ set -euo pipefail
 mien="$1"; src="$2"; build="$3"
 t="$build/cli_animate"; rm -rf "$t"; mkdir -p "$t"
 data="$src/data"
-fail() { echo "FAIL: $*" >&2; exit 1; }
+source "$src/tests/cli/lib.sh"
 json_chunk() { python3 -c "import json,struct,sys; b=open(sys.argv[1],'rb').read(); n=struct.unpack('<I',b[12:16])[0]; print(json.dumps(json.loads(b[20:20+n])))" "$1"; }
 
 cat > "$t/keys.json" <<'K'
@@ -47,34 +47,30 @@ rows=$(($(wc -l < "$t/take.csv") - 1))
 
 # Bad input: exit 2, one line naming the key, no output, an existing output untouched.
 echo keep > "$t/keep.glb"
-expect_bad() {  # name expected-substring json
+bad_keys() {  # name expected-substring json: animate refuses the keys, keep.glb untouched
   printf '%s' "$3" > "$t/$1.json"
-  set +e; "$mien" animate --keys "$t/$1.json" --out "$t/keep.glb" > "$t/$1.out" 2> "$t/$1.err"; rc=$?; set -e
-  [ "$rc" -eq 2 ] || fail "$1: exit $rc, expected 2"
-  [ "$(wc -l < "$t/$1.err")" -eq 1 ] || fail "$1: not one line: $(cat "$t/$1.err")"
-  grep -q -- "$2" "$t/$1.err" || fail "$1: '$(cat "$t/$1.err")' lacks '$2'"
-  [ "$(cat "$t/keep.glb")" = keep ] || fail "$1: output overwritten"
-  for f in "$t"/keep.glb.tmp "$t"/keep_face1.glb; do [ ! -e "$f" ] || fail "$1: left $f"; done
+  expect_bad --keep "$t/keep.glb" --absent "$t/keep.glb.tmp" --absent "$t/keep_face1.glb" "$2" -- \
+    "$mien" animate --keys "$t/$1.json" --out "$t/keep.glb"
 }
-expect_bad unknown "key 1 (t=0.5): unknown ARKit name 'jawOpn'" '{"keys":[{"time":0,"weights":{}},{"time":0.5,"weights":{"jawOpn":1}}]}'
-expect_bad order "key 2 (t=0.5.*out of order" '{"keys":[{"time":0,"weights":{}},{"time":1,"weights":{}},{"time":0.5,"weights":{}}]}'
-expect_bad nan "key 1 (t=1): jawOpen is not a finite number" '{"keys":[{"time":0,"weights":{}},{"time":1,"weights":{"jawOpen":NaN}}]}'
-expect_bad range "key 0 (t=0): jawOpen = 1.5 is outside" '{"keys":[{"time":0,"weights":{"jawOpen":1.5}}]}'
-expect_bad negative "key 0 (t=0): eyeBlinkLeft = -0.1 is outside" '{"keys":[{"time":0,"weights":{"eyeBlinkLeft":-0.1}}]}'
-expect_bad empty "key list is empty" '{"keys":[]}'
-expect_bad interp "key 0 (t=0): interpolation 'bezier'" '{"keys":[{"time":0,"weights":{},"interp":"bezier"}]}'
-expect_bad portrait "give --db" '{"keys":[{"time":0,"portrait":[0,1]}]}'
-expect_bad notjson "keep\|not JSON" '{"keys": ['
-expect_bad infinity "key 0 (t=0): jawOpen is not a finite number" '{"keys":[{"time":0,"weights":{"jawOpen":Infinity}}]}'
-expect_bad nan_time "key 1: time is not a finite number" '{"keys":[{"time":0,"weights":{}},{"time":NaN,"weights":{}}]}'
-expect_bad negative_time "key 0: time is negative" '{"keys":[{"time":-0.5,"weights":{}}]}'
-expect_bad same_time "key 1 (t=0.5.*out of order" '{"keys":[{"time":0.5,"weights":{}},{"time":0.5,"weights":{}}]}'
-expect_bad camel_typo "key 0 (t=0): unknown ARKit name 'JawOpen '" '{"keys":[{"time":0,"weights":{"JawOpen ":1}}]}'
-expect_bad field "key 0: unknown field 'weight'" '{"keys":[{"time":0,"weight":{"jawOpen":1}}]}'
-expect_bad both "key 0 (t=0): give either" '{"keys":[{"time":0,"weights":{},"portrait":[0,1]}]}'
-expect_bad string_weight "key 0 (t=0): jawOpen is not a number" '{"keys":[{"time":0,"weights":{"jawOpen":"0.5"}}]}'
-expect_bad portrait_nan "key 0 (t=0): portrait value 1 is not a finite number" '{"keys":[{"time":0,"portrait":[0,NaN]}]}'
-expect_bad no_keys "needs {\"keys\"" '{"frames":[]}'
+bad_keys unknown "key 1 (t=0.5): unknown ARKit name 'jawOpn'" '{"keys":[{"time":0,"weights":{}},{"time":0.5,"weights":{"jawOpn":1}}]}'
+bad_keys order "key 2 (t=0.5.*out of order" '{"keys":[{"time":0,"weights":{}},{"time":1,"weights":{}},{"time":0.5,"weights":{}}]}'
+bad_keys nan "key 1 (t=1): jawOpen is not a finite number" '{"keys":[{"time":0,"weights":{}},{"time":1,"weights":{"jawOpen":NaN}}]}'
+bad_keys range "key 0 (t=0): jawOpen = 1.5 is outside" '{"keys":[{"time":0,"weights":{"jawOpen":1.5}}]}'
+bad_keys negative "key 0 (t=0): eyeBlinkLeft = -0.1 is outside" '{"keys":[{"time":0,"weights":{"eyeBlinkLeft":-0.1}}]}'
+bad_keys empty "key list is empty" '{"keys":[]}'
+bad_keys interp "key 0 (t=0): interpolation 'bezier'" '{"keys":[{"time":0,"weights":{},"interp":"bezier"}]}'
+bad_keys portrait "give --db" '{"keys":[{"time":0,"portrait":[0,1]}]}'
+bad_keys notjson "keep\|not JSON" '{"keys": ['
+bad_keys infinity "key 0 (t=0): jawOpen is not a finite number" '{"keys":[{"time":0,"weights":{"jawOpen":Infinity}}]}'
+bad_keys nan_time "key 1: time is not a finite number" '{"keys":[{"time":0,"weights":{}},{"time":NaN,"weights":{}}]}'
+bad_keys negative_time "key 0: time is negative" '{"keys":[{"time":-0.5,"weights":{}}]}'
+bad_keys same_time "key 1 (t=0.5.*out of order" '{"keys":[{"time":0.5,"weights":{}},{"time":0.5,"weights":{}}]}'
+bad_keys camel_typo "key 0 (t=0): unknown ARKit name 'JawOpen '" '{"keys":[{"time":0,"weights":{"JawOpen ":1}}]}'
+bad_keys field "key 0: unknown field 'weight'" '{"keys":[{"time":0,"weight":{"jawOpen":1}}]}'
+bad_keys both "key 0 (t=0): give either" '{"keys":[{"time":0,"weights":{},"portrait":[0,1]}]}'
+bad_keys string_weight "key 0 (t=0): jawOpen is not a number" '{"keys":[{"time":0,"weights":{"jawOpen":"0.5"}}]}'
+bad_keys portrait_nan "key 0 (t=0): portrait value 1 is not a finite number" '{"keys":[{"time":0,"portrait":[0,NaN]}]}'
+bad_keys no_keys "needs {\"keys\"" '{"frames":[]}'
 # --face writes that one character: --faces or --seed beside it is refused, not ignored.
 for extra in "--faces 3" "--seed 7"; do
   set +e; "$mien" animate --keys "$t/unknown.json" --face "$t/keep.glb" $extra --out "$t/keep.glb" > /dev/null 2> "$t/ex.err"; rc=$?; set -e

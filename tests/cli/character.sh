@@ -6,7 +6,7 @@ set -euo pipefail
 mien="$1"; src="$2"; build="$3"
 t="$build/cli_character"; rm -rf "$t"; mkdir -p "$t"
 data="$src/data"
-fail() { echo "FAIL: $*" >&2; exit 1; }
+source "$src/tests/cli/lib.sh"
 blender_run() { blender -b --factory-startup --python "$@" 2>&1; }
 
 command -v blender >/dev/null || fail "blender is not installed (scripts/setup installs it)"
@@ -90,29 +90,20 @@ PY2
 fi
 
 # Bad input: exit 2, one line naming the file, nothing written or overwritten.
-expect_bad() {  # expected-substring file-that-must-not-appear command...
-  local want="$1" out="$2"; shift 2
-  set +e; "$@" > "$t/bad.out" 2> "$t/bad.err"; local rc=$?; set -e
-  [ $rc -eq 2 ] || fail "exit $rc (expected 2) for: $*"
-  grep -v "^loading\|^  \|vertices, .* faces\| vertices, .* character (" "$t/bad.err" > "$t/bad.msg" || true
-  [ "$(wc -l < "$t/bad.msg")" -eq 1 ] || fail "not one line: $(cat "$t/bad.err")"
-  grep -q -- "$want" "$t/bad.msg" || fail "message lacks '$want': $(cat "$t/bad.msg")"
-  [ -z "$out" ] || [ ! -e "$out" ] || fail "$out was written"
-}
 printf 'v 0 0 0\nv nan 1 0\nv 0 1 0\nf 1 2 3\n' > "$t/nan.obj"
-expect_bad "nan.obj" "$t/nan.rig.glb" "$mien" rig --mesh "$t/nan.obj" --out "$t/nan.rig.glb"
+expect_bad --absent "$t/nan.rig.glb" "nan.obj" -- "$mien" rig --mesh "$t/nan.obj" --out "$t/nan.rig.glb"
 echo "not a mesh" > "$t/junk.fbx"
-expect_bad "junk.fbx" "$t/junk.rig.glb" "$mien" rig --mesh "$t/junk.fbx" --out "$t/junk.rig.glb"
-expect_bad "missing.glb" "$t/m.rig.glb" "$mien" rig --mesh "$t/missing.glb" --out "$t/m.rig.glb"
-expect_bad "more than 100 vertices" "$t/big.rig.glb" "$mien" rig --mesh "$t/head.glb" --out "$t/big.rig.glb" --max-vertices 100
-expect_bad ".glb name" "$t/x.obj" "$mien" rig --mesh "$t/head.glb" --out "$t/x.obj"
-expect_bad "furlongs" "$t/u.rig.glb" "$mien" rig --mesh "$t/head.glb" --out "$t/u.rig.glb" --units furlongs
+expect_bad --absent "$t/junk.rig.glb" "junk.fbx" -- "$mien" rig --mesh "$t/junk.fbx" --out "$t/junk.rig.glb"
+expect_bad --absent "$t/m.rig.glb" "missing.glb" -- "$mien" rig --mesh "$t/missing.glb" --out "$t/m.rig.glb"
+expect_bad --absent "$t/big.rig.glb" "more than 100 vertices" -- "$mien" rig --mesh "$t/head.glb" --out "$t/big.rig.glb" --max-vertices 100
+expect_bad --absent "$t/x.obj" ".glb name" -- "$mien" rig --mesh "$t/head.glb" --out "$t/x.obj"
+expect_bad --absent "$t/u.rig.glb" "furlongs" -- "$mien" rig --mesh "$t/head.glb" --out "$t/u.rig.glb" --units furlongs
 cp "$t/glb.f32" "$t/keep.f32"
-expect_bad "nan.obj" "" "$mien" apply --face "$t/nan.obj" --weights "$t/jaw.csv" --out-vertices "$t/keep.f32"
+expect_bad "nan.obj" -- "$mien" apply --face "$t/nan.obj" --weights "$t/jaw.csv" --out-vertices "$t/keep.f32"
 cmp -s "$t/keep.f32" "$t/glb.f32" || fail "a failed apply touched its output"
 # An .mtl mien did not write where pose would write the character's: left as it is, exit 2.
 mkdir -p "$t/theirs"; printf 'newmtl Skin\nKd 1 0 0\n' > "$t/theirs/head-fbx.rig.mtl"; cp "$t/theirs/head-fbx.rig.mtl" "$t/theirs.mtl"
-expect_bad "theirs/head-fbx.rig.mtl" "$t/theirs/head-fbx.rig.obj" "$mien" pose --db "$t/one.db" --portrait "$t/apfel3.csv" \
+expect_bad --absent "$t/theirs/head-fbx.rig.obj" "theirs/head-fbx.rig.mtl" -- "$mien" pose --db "$t/one.db" --portrait "$t/apfel3.csv" \
   --row 1 --face "$t/head-fbx.rig.glb" --out "$t/theirs"
 cmp -s "$t/theirs.mtl" "$t/theirs/head-fbx.rig.mtl" || fail "pose replaced an .mtl it did not write"
 echo "cli_character: ok"

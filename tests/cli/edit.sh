@@ -5,7 +5,7 @@ set -euo pipefail
 mien="$1"; src="$2"; build="$3"
 t="$build/cli_edit"; rm -rf "$t"; mkdir -p "$t"
 data="$src/data"
-fail() { echo "FAIL: $*" >&2; exit 1; }
+source "$src/tests/cli/lib.sh"
 
 # A database without the apfel take, so apfel's frames are held out.
 "$mien" build-db --takes "$data/LiveLinkFace-takes/S07-001.csv.gz" "$data/LiveLinkFace-takes/alex_rom_3.csv.gz" \
@@ -149,23 +149,16 @@ for e in idx:
 EOF
 
 # Bad input: exit 2 and a one-line message.
-expect_bad() {  # expected-substring command...
-  local want="$1"; shift
-  set +e; "$@" > "$t/bad.out" 2> "$t/bad.err"; local rc=$?; set -e
-  [ "$rc" -eq 2 ] || fail "expected exit 2, got $rc: $*"
-  grep -q -- "$want" "$t/bad.err" || fail "message lacks '$want': $(cat "$t/bad.err")"
-  [ "$(wc -l < "$t/bad.err")" -eq 1 ] || fail "message is not one line: $(cat "$t/bad.err")"
-}
 cut -d, -f1-10 "$t/to.csv" > "$t/narrow.csv"
-expect_bad "narrow.csv" "$mien" propagate --db "$t/three.db" --portraits "$t/from.csv" --targets "$t/narrow.csv" --fixed 1 --out "$t/x.csv"
-expect_bad "--fixed" "$mien" propagate --db "$t/three.db" --portraits "$t/from.csv" --targets "$t/to.csv" --fixed 71 --out "$t/x.csv"
-expect_bad "--fixed" "$mien" propagate --db "$t/three.db" --portraits "$t/from.csv" --targets "$t/to.csv" --fixed 1,cheek --out "$t/x.csv"
-expect_bad "--fixed" "$mien" propagate --db "$t/three.db" --portraits "$t/from.csv" --targets "$t/to.csv" --fixed 1,,2 --out "$t/x.csv"
-expect_bad "--fixed" "$mien" propagate --db "$t/three.db" --portraits "$t/from.csv" --targets "$t/to.csv" --fixed 1.5 --out "$t/x.csv"
-expect_bad "nothing.db" "$mien" library --db "$t/nothing.db" --out "$t/lib2"
-expect_bad "'nose=1' is not CATEGORY=J with a category of this database (left_eye_area, right_eye_area, mouth)" \
+expect_bad "narrow.csv" -- "$mien" propagate --db "$t/three.db" --portraits "$t/from.csv" --targets "$t/narrow.csv" --fixed 1 --out "$t/x.csv"
+expect_bad "--fixed" -- "$mien" propagate --db "$t/three.db" --portraits "$t/from.csv" --targets "$t/to.csv" --fixed 71 --out "$t/x.csv"
+expect_bad "--fixed" -- "$mien" propagate --db "$t/three.db" --portraits "$t/from.csv" --targets "$t/to.csv" --fixed 1,cheek --out "$t/x.csv"
+expect_bad "--fixed" -- "$mien" propagate --db "$t/three.db" --portraits "$t/from.csv" --targets "$t/to.csv" --fixed 1,,2 --out "$t/x.csv"
+expect_bad "--fixed" -- "$mien" propagate --db "$t/three.db" --portraits "$t/from.csv" --targets "$t/to.csv" --fixed 1.5 --out "$t/x.csv"
+expect_bad "nothing.db" -- "$mien" library --db "$t/nothing.db" --out "$t/lib2"
+expect_bad "'nose=1' is not CATEGORY=J with a category of this database (left_eye_area, right_eye_area, mouth)" -- \
   "$mien" assemble --db "$t/three.db" --pick nose=1 --out "$t/x.csv"
-expect_bad "numbered 1..10" "$mien" assemble --db "$t/three.db" --pick mouth=11 --out "$t/x.csv"
-expect_bad "numbered 1..10" "$mien" assemble --db "$t/three.db" --pick mouth=0 --out "$t/x.csv"
+expect_bad "numbered 1..10" -- "$mien" assemble --db "$t/three.db" --pick mouth=11 --out "$t/x.csv"
+expect_bad "numbered 1..10" -- "$mien" assemble --db "$t/three.db" --pick mouth=0 --out "$t/x.csv"
 [ ! -e "$t/x.csv" ] || fail "a failed command wrote its output"
 echo "edit CLI: OK"

@@ -5,7 +5,7 @@ set -euo pipefail
 mien="$1"; src="$2"; build="$3"
 t="$build/cli_engine"; rm -rf "$t"; mkdir -p "$t"
 data="$src/data"
-fail() { echo "FAIL: $*" >&2; exit 1; }
+source "$src/tests/cli/lib.sh"
 
 "$mien" build-db --takes "$data/LiveLinkFace-takes/S07-001.csv.gz" "$data/LiveLinkFace-takes/alex_rom_3.csv.gz" \
   "$data/LiveLinkFace-takes/alex_rom_4.csv.gz" --out "$t/three.db"
@@ -40,25 +40,18 @@ grep -q '^usemtl M_EyePupil' "$t/pose/face0.obj" && grep -q '^newmtl M_EyePupil'
 "$mien" pose --db "$t/three.db" --portrait "$t/apfel50.csv" --out "$t/pose2" --identity 0.5,-1 --identity 1
 
 # Bad input: exit 2, one line naming the file, the existing output untouched.
-expect_bad() {  # expected-substring command...
-  local want="$1"; shift
-  set +e; "$@" > "$t/out.txt" 2> "$t/err.txt"; local rc=$?; set -e
-  [ $rc -eq 2 ] || fail "exit $rc (expected 2) for: $*"
-  grep -q -- "$want" "$t/err.txt" || fail "message lacks '$want': $(cat "$t/err.txt")"
-  [ "$(grep -c . "$t/err.txt")" -le 2 ] || fail "error is not short: $(cat "$t/err.txt")"
-}
 cp "$t/v.f32" "$t/v.before"
 head -c 100000 "$t/three.db" > "$t/trunc.db"
-expect_bad "trunc.db" "$mien" solve --db "$t/trunc.db" --portraits "$t/apfel50.csv" --out-vertices "$t/v.f32"
+expect_bad "trunc.db" -- "$mien" solve --db "$t/trunc.db" --portraits "$t/apfel50.csv" --out-vertices "$t/v.f32"
 cmp -s "$t/v.f32" "$t/v.before" || fail "a failed solve changed the output"
 printf 'x0,y0\n1,2\n' > "$t/small.csv"
-expect_bad "small.csv" "$mien" solve --db "$t/three.db" --portraits "$t/small.csv" --out-vertices "$t/v.f32"
+expect_bad "small.csv" -- "$mien" solve --db "$t/three.db" --portraits "$t/small.csv" --out-vertices "$t/v.f32"
 cmp -s "$t/v.f32" "$t/v.before" || fail "a failed solve changed the output"
 echo "not,a,take" > "$t/bad.csv"
-expect_bad "bad.csv" "$mien" portrait --weights "$t/bad.csv" --out "$t/p.csv"
+expect_bad "bad.csv" -- "$mien" portrait --weights "$t/bad.csv" --out "$t/p.csv"
 printf 'v 0 0 0\nf 1 2 3\n' > "$t/data_bad_obj.txt"
-expect_bad "nope.db" "$mien" info "$t/nope.db"
-expect_bad "deformer" "$mien" solve --db "$t/three.db" --portraits "$t/apfel50.csv" --out-vertices "$t/x.f32" --deformer rbf
+expect_bad "nope.db" -- "$mien" info "$t/nope.db"
+expect_bad "deformer" -- "$mien" solve --db "$t/three.db" --portraits "$t/apfel50.csv" --out-vertices "$t/x.f32" --deformer rbf
 "$mien" --help | grep build-db > /dev/null || fail "--help"
 for c in build-db portrait solve pose info demo eval; do "$mien" $c --help > /dev/null || fail "$c --help"; done
 echo "engine CLI: all checks passed"

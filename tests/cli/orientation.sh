@@ -8,7 +8,7 @@
 set -euo pipefail
 mien="$1"; src="$2"; build="$3"
 t="$build/cli_orientation"; rm -rf "$t"; mkdir -p "$t"
-fail() { echo "FAIL: $*" >&2; exit 1; }
+source "$src/tests/cli/lib.sh"
 face="$src/data/mediapipe-face-geometry/canonical_face_model.obj"
 [ -f "$face" ] || fail "no $face (scripts/fetch-data)"
 awk '/^v /{print "v", -$2, $3, -$4; next} {print}' "$face" > "$t/back.obj"   # looks down -z
@@ -35,21 +35,12 @@ ict="$src/data/ICT-FaceKit/FaceXModel/generic_neutral_mesh.obj.gz"
   || fail "--facing auto on the ICT head: $(grep -av '^loading\|rigging (' "$t/ict.err" | tail -1)"
 grep -aq "facing +z (where a face was found)" "$t/ict.err" || fail "--facing auto, the reason line: $(grep -a vertices "$t/ict.err")"
 
-expect_bad() {  # expected-substring file-that-must-not-appear command...
-  local want="$1" out="$2"; shift 2
-  set +e; "$@" > "$t/bad.out" 2> "$t/bad.err"; local rc=$?; set -e
-  [ $rc -eq 2 ] || fail "exit $rc (expected 2) for: $*"
-  grep -v "^loading\|^rigging" "$t/bad.err" > "$t/bad.msg" || true
-  [ "$(wc -l < "$t/bad.msg")" -eq 1 ] || fail "not one line: $(cat "$t/bad.err")"
-  grep -q -- "$want" "$t/bad.msg" || fail "message lacks '$want': $(cat "$t/bad.msg")"
-  [ ! -e "$out" ] || fail "$out was written"
-}
 # A facing given is obeyed: no search behind the user's back.
-expect_bad "back.obj: no face found on the mesh's frontal render" "$t/plus.rig.glb" \
+expect_bad --absent "$t/plus.rig.glb" "back.obj: no face found on the mesh's frontal render" -- \
   "$mien" rig --mesh "$t/back.obj" --facing +z --out "$t/plus.rig.glb"
 # A box has no face on any side.
 printf 'v -1 -1 -1\nv 1 -1 -1\nv 1 1 -1\nv -1 1 -1\nv -1 -1 1\nv 1 -1 1\nv 1 1 1\nv -1 1 1\n' > "$t/box.obj"
 printf 'f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n' >> "$t/box.obj"
-expect_bad "box.obj: no face found on the mesh's renders facing +z, -z, +x or -x, up y or z" "$t/box.rig.glb" \
+expect_bad --absent "$t/box.rig.glb" "box.obj: no face found on the mesh's renders facing +z, -z, +x or -x, up y or z" -- \
   "$mien" rig --mesh "$t/box.obj" --out "$t/box.rig.glb"
 echo "cli_orientation: ok"

@@ -6,21 +6,10 @@ set -euo pipefail
 mien="$1"; src="$2"; build="$3"
 t="$build/cli_user_errors"; rm -rf "$t"; mkdir -p "$t"
 data="$src/data"; take="$data/LiveLinkFace-takes/apfel.csv.gz"
-fail() { echo "FAIL: $*" >&2; exit 1; }
-# expect_bad WANT... -- command...: exit 2, one line on stderr holding every WANT, --out untouched.
+source "$src/tests/cli/lib.sh"
+# Every refusal below (expect_bad, tests/cli/lib.sh) leaves keep.db as it was and writes no new.db.
 echo "keep me" > "$t/keep.db"
-expect_bad() {
-  local wants=()
-  while [ "$1" != "--" ]; do wants+=("$1"); shift; done; shift
-  local before; before=$(sha256sum < "$t/keep.db")
-  set +e; "$@" > "$t/out.txt" 2> "$t/err.txt"; local rc=$?; set -e
-  [ $rc -eq 2 ] || fail "exit $rc (expected 2) for: $*  ($(cat "$t/err.txt"))"
-  sed -i "/^loading face kit from /d" "$t/err.txt"  # progress, not the error
-  [ "$(grep -c . "$t/err.txt")" -eq 1 ] || fail "error is not one line for: $*: $(cat "$t/err.txt")"
-  for w in "${wants[@]}"; do grep -qF -- "$w" "$t/err.txt" || fail "message lacks '$w' for: $*: $(cat "$t/err.txt")"; done
-  [ "$(sha256sum < "$t/keep.db")" = "$before" ] || fail "keep.db was changed by: $*"
-  [ ! -e "$t/new.db" ] || fail "new.db was written by: $*"
-}
+EXPECT_BAD_KEEP=("$t/keep.db") EXPECT_BAD_ABSENT=("$t/new.db")
 
 # build-db --pca-dims: out of range either way, not a number. 0 (the 95%-variance choice) is valid (below).
 for k in -3 143 100000; do
