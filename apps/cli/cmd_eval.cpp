@@ -21,6 +21,8 @@ void register_eval(CLI::App& app) {
   auto* c = app.add_subcommand("eval",
                                "Leave-one-take-out accuracy: database from the other takes, queries from the "
                                "held-out take's portraits (exact or noisy), methods side by side, errors in mm");
+  // Scalars bound straight to EvalOptions (as rig's frame options are to FrameOptions): its
+  // defaults are the help's, with no second copy here to drift; lists are strings parsed below.
   struct Opts {
     std::string data = default_data_dir();
     std::vector<std::string> takes;
@@ -28,18 +30,12 @@ void register_eval(CLI::App& app) {
     std::string methods = "neutral,1nn,knn,oracle";
     std::string deformer = "blendshapes";
     std::string json, markdown;
-    int stride = 1, K = 3, pca_dims = 0;
     std::string sweep, plot;
     double plot_sigma = 0.05;
-    unsigned seed = 1;
-    double lambda = RefineOptions{}.prior_weight;
-    int ridge_K = 20;
-    int refine_K = RefineOptions{}.K;
-    bool prior_cov = RefineOptions{}.prior_covariance;
-    bool local = RefineOptions{}.local_prior, follow = RefineOptions{}.follow_past_data;
-    double ridge_alpha = 1e-2;
+    EvalOptions eo;
   };
   auto o = std::make_shared<Opts>();
+  EvalOptions& eo = o->eo;
   data_folder(c->add_option("--data", o->data, "data folder")->capture_default_str());
   input(c->add_option("--takes", o->takes, "takes (default: every take in DATA)"));
   c->add_option("--noise", o->noise, "noise levels σ in cm, comma-separated (Gaussian, every coordinate)")->capture_default_str();
@@ -47,18 +43,18 @@ void register_eval(CLI::App& app) {
                                          "distance), deform-only (true markers through the deformer), refine (bounded least squares on "
                                          "the face kit, prior = K blend), local-ridge (ridge regression over K=20 frames)")->capture_default_str();
   c->add_option("--deformer", o->deformer, "markers or blendshapes")->capture_default_str();
-  c->add_option("--stride", o->stride, "use every N-th held-out frame")->capture_default_str()->check(CLI::PositiveNumber);
-  c->add_option("-K,--neighbors", o->K, "neighbours to blend")->capture_default_str()->check(CLI::Range(1, 64));
-  c->add_option("--pca-dims", o->pca_dims, "PCA dimension (0: the default)")->capture_default_str();
-  c->add_option("--seed", o->seed, "noise seed")->capture_default_str();
-  c->add_option("--refine-lambda", o->lambda, "refine: weight of the pull toward the K-blend prior")->capture_default_str();
-  c->add_option("--refine-k", o->refine_K, "refine: neighbours of the prior")->capture_default_str();
-  c->add_option("--refine-prior-cov", o->prior_cov, "refine: shape the prior by the blend's error covariance (0/1)")->capture_default_str();
-  c->add_option("--refine-local-prior", o->local, "refine: each weight takes its prior from the frames nearest on the part it moves (0/1)")
+  c->add_option("--stride", eo.stride, "use every N-th held-out frame")->capture_default_str()->check(CLI::PositiveNumber);
+  c->add_option("-K,--neighbors", eo.K, "neighbours to blend")->capture_default_str()->check(CLI::Range(1, 64));
+  c->add_option("--pca-dims", eo.pca_dims, "PCA dimension (0: the default)")->capture_default_str();
+  c->add_option("--seed", eo.seed, "noise seed")->capture_default_str();
+  c->add_option("--refine-lambda", eo.refine.prior_weight, "refine: weight of the pull toward the K-blend prior")->capture_default_str();
+  c->add_option("--refine-k", eo.refine.K, "refine: neighbours of the prior")->capture_default_str();
+  c->add_option("--refine-prior-cov", eo.refine.prior_covariance, "refine: shape the prior by the blend's error covariance (0/1)")->capture_default_str();
+  c->add_option("--refine-local-prior", eo.refine.local_prior, "refine: each weight takes its prior from the frames nearest on the part it moves (0/1)")
       ->capture_default_str();
-  c->add_option("--refine-follow-past-data", o->follow, "refine: relax the prior past the data (0/1)")->capture_default_str();
-  c->add_option("--ridge-k", o->ridge_K, "local-ridge: neighbourhood size")->capture_default_str();
-  c->add_option("--ridge-alpha", o->ridge_alpha, "local-ridge: ridge strength (relative)")->capture_default_str();
+  c->add_option("--refine-follow-past-data", eo.refine.follow_past_data, "refine: relax the prior past the data (0/1)")->capture_default_str();
+  c->add_option("--ridge-k", eo.ridge_K, "local-ridge: neighbourhood size")->capture_default_str();
+  c->add_option("--ridge-alpha", eo.ridge_alpha, "local-ridge: ridge strength (relative)")->capture_default_str();
   output(c->add_option("--json", o->json, "also write the results as JSON"));
   output(c->add_option("--markdown", o->markdown, "also write the Markdown table to a file"));
   output(c->add_option("--plot", o->plot, "also write a PNG of the face-error CDF per method"));
@@ -66,35 +62,28 @@ void register_eval(CLI::App& app) {
   c->add_option("--sweep-k", o->sweep, "instead: for k = A..B (\"A:B\"), variance kept and K-blend error");
   implicit_paths(c, [](std::vector<NamedPath>& in, std::vector<NamedPath>&) { default_layout_inputs(in, "", ""); });
   c->callback([o] {
+    // Every option checked before the kit and the takes load (a minute's work to waste).
+    EvalOptions eo = o->eo;
+    eo.noise_sigmas = parse_double_list(o->noise, "--noise");
+    eo.deformer = parse_deformer(o->deformer);
+    eo.methods = parse_name_list(o->methods, "--methods");
+    std::vector<int> sweep;
+    if (!o->sweep.empty()) {
+      std::string ab = o->sweep;
+      const size_t colon = ab.find(':');
+      if (colon == std::string::npos) throw InvalidInput("--sweep-k: '" + o->sweep + "' is not A:B");
+      ab[colon] = ',';
+      sweep = parse_int_list(ab, "--sweep-k");
+      if (sweep.size() != 2 || sweep[0] < 1 || sweep[1] < sweep[0])
+        throw InvalidInput("--sweep-k: '" + o->sweep + "' is not A:B with 1 <= A <= B");
+    }
     const FaceKit kit = load_kit(o->data);
     const Layout m = marker_layout(), p = portrait_layout();
     const MotionFrames frames = frames_of_takes(kit, m, p, o->takes.empty() ? default_takes(o->data) : o->takes);
-    EvalOptions eo;
-    eo.noise_sigmas = parse_double_list(o->noise, "--noise");
-    eo.stride = o->stride;
-    eo.K = o->K;
-    eo.seed = o->seed;
-    eo.pca_dims = o->pca_dims;
-    eo.deformer = parse_deformer(o->deformer);
-    eo.refine.prior_weight = o->lambda;
-    eo.refine.K = o->refine_K;
-    eo.refine.prior_covariance = o->prior_cov;
-    eo.refine.local_prior = o->local;
-    eo.refine.follow_past_data = o->follow;
-    eo.ridge_K = o->ridge_K;
-    eo.ridge_alpha = o->ridge_alpha;
-    eo.methods.clear();
-    for (size_t s = 0, e; s <= o->methods.size(); s = e + 1) {
-      e = o->methods.find(',', s);
-      if (e == std::string::npos) e = o->methods.size();
-      eo.methods.push_back(o->methods.substr(s, e - s));
-    }
     auto log = [](const std::string& s) { std::cerr << "  " << s << "\n"; };
     std::string md;
-    if (!o->sweep.empty()) {
-      const auto colon = o->sweep.find(':');
-      if (colon == std::string::npos) throw InvalidInput("--sweep-k: expected A:B");
-      const int a = std::stoi(o->sweep.substr(0, colon)), b = std::stoi(o->sweep.substr(colon + 1));
+    if (!sweep.empty()) {
+      const int a = sweep[0], b = sweep[1];
       const PcaModel full = fit_pca(frames.portraits, static_cast<int>(frames.portraits.cols()));
       md = "| k | variance kept (all frames) |";
       for (double s : eo.noise_sigmas) md += " K-blend face mean, σ=" + std::to_string(s).substr(0, 4) + " (mm) |";

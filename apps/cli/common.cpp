@@ -385,4 +385,14 @@ std::vector<double> parse_double_list(const std::string& s, const std::string& w
   return out;
 }
 
+std::vector<std::string> parse_name_list(const std::string& s, const std::string& what) {
+  std::vector<std::string> out;
+  for (size_t b = 0, e; b <= s.size(); b = e + 1) {
+    e = std::min(s.find(',', b), s.size());
+    out.push_back(s.substr(b, e - b));
+    if (out.back().empty()) throw InvalidInput(what + ": '" + s + "' has an empty name");
+  }
+  return out;
+}
+
 }  // namespace mien::cli

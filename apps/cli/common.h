@@ -101,5 +101,7 @@ void check_command_line(CLI::App& app, int argc, const char* const* argv);
 std::vector<int> parse_int_list(const std::string& s, const std::string& what);
 /// Parses "a,b,c" into doubles.
 std::vector<double> parse_double_list(const std::string& s, const std::string& what);
+/// Parses "a,b,c" into names; throws InvalidInput naming `what` on an empty one ("a,,b", "").
+std::vector<std::string> parse_name_list(const std::string& s, const std::string& what);
 
 }  // namespace mien::cli
