@@ -650,6 +650,45 @@ TEST(RefineTest, TheUnseenPairIsFreeWhereThePlacedPointsSeeIt) {
   EXPECT_EQ((s.solve(q, corners, {}, lips).expression - free_pair.solve(q, corners, {}, lips).expression).cwiseAbs().maxCoeff(), 0.0);
 }
 
+// RefineOptions::unplaced_pairs holds a pair apart unless the *placed* points see it: the mouth corners
+// placed and the rest of the lips predicted free jawOpen x mouthClose as an unseen pair (above), not as
+// an unplaced one. Listed in both (unseen_pairs holds it by default), it is held as an unplaced pair,
+// once: so too written the other way round, with nothing predicted.
+TEST(RefineTest, APairAlsoListedAsUnplacedIsFreedByThePlacedPointsOnly) {
+  MIEN_REQUIRE_DATA();
+  const Database& db = db_without_apfel();
+  RefineOptions off, placed_only, both, both_reversed;
+  off.unseen_weight = 0;
+  placed_only.unseen_pairs = {};
+  placed_only.unplaced_pairs = {{"jawOpen", "mouthClose"}};
+  ASSERT_EQ(both.unseen_pairs, placed_only.unplaced_pairs) << "the default unseen pair";
+  both.unplaced_pairs = {{"jawOpen", "mouthClose"}};
+  both_reversed.unplaced_pairs = {{"mouthClose", "jawOpen"}};
+  const RefineSolver free_pair(db, default_kit(), off), held(db, default_kit(), placed_only);
+  const RefineSolver s(db, default_kit(), both), r(db, default_kit(), both_reversed);
+  const auto& nm = db.weight_names;
+  const int jo = static_cast<int>(std::find(nm.begin(), nm.end(), "jawOpen") - nm.begin());
+  const int mc = static_cast<int>(std::find(nm.begin(), nm.end(), "mouthClose") - nm.begin());
+  int f = -1;
+  for (int i = 0; i < db.size() && f < 0; ++i)
+    if (db.frames.weights(i, jo) > 0.25 && db.frames.weights(i, mc) > 0.2) f = i;
+  ASSERT_GE(f, 0) << "no frame with the lips closed and the jaw down";
+  const Eigen::RowVectorXd q = db.frames.portraits.row(f);
+  std::vector<int> corners, lips;
+  for (const char* n : {"lip_outer_corner_left", "lip_outer_corner_right", "lip_inner_corner_left", "lip_inner_corner_right"})
+    corners.push_back(point(n));
+  for (const char* region : {"upper_lip", "lower_lip"})
+    for (int i : default_portrait().in_region(region))
+      if (std::find(corners.begin(), corners.end(), i) == corners.end()) lips.push_back(i);
+  std::sort(lips.begin(), lips.end());
+  const Eigen::RowVectorXd h = held.solve(q, corners, {}, lips).expression;
+  ASSERT_GT((h - free_pair.solve(q, corners, {}, lips).expression).cwiseAbs().maxCoeff(), 1e-3)
+      << "the case under test: the predicted lips do not free an unplaced pair";
+  EXPECT_EQ((s.solve(q, corners, {}, lips).expression - h).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ((r.solve(q, corners).expression - held.solve(q, corners).expression).cwiseAbs().maxCoeff(), 0.0)
+      << "held once, not twice";
+}
+
 // A one-sided edit (placed points on one side of the midline): the untouched side's weights keep
 // their own prior instead of following the edit through the prior's mostly symmetric coupling
 // (RefineOptions::split_sides), and the edited brow follows what was drawn. The traced case

@@ -172,9 +172,14 @@ RefineSolver::RefineSolver(const Database& db, const FaceKit& kit, RefineOptions
       for (const char* side : {"_L", "_R", ""}) {
         // A midline shape (mouthPucker) has no sides: it pairs with each side of the other.
         const int i = at(a + side) < E ? at(a + side) : at(a), j = at(b + side) < E ? at(b + side) : at(b);
-        if (i < E && j < E && i != j &&
-            std::find(unseen_pairs_.begin(), unseen_pairs_.end(), std::pair<int, int>(i, j)) == unseen_pairs_.end())
-          unseen_pairs_.emplace_back(i, j), unseen_placed_only_.push_back(1);
+        if (i >= E || j >= E || i == j) continue;
+        // Listed already (a midline pair meets itself on each side; a pair in unseen_pairs too, either
+        // way round): held once, and as listed here, or the predicted points would still free it.
+        const auto it = std::find_if(unseen_pairs_.begin(), unseen_pairs_.end(), [&](const std::pair<int, int>& p) {
+          return p == std::pair<int, int>(i, j) || p == std::pair<int, int>(j, i);
+        });
+        if (it == unseen_pairs_.end()) unseen_pairs_.emplace_back(i, j), unseen_placed_only_.push_back(1);
+        else unseen_placed_only_[static_cast<size_t>(it - unseen_pairs_.begin())] = 1;
       }
   }
   // Each unseen pair's joint motion (both weights 1): its share per point, as motion_share_ (the

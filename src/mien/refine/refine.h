@@ -116,7 +116,7 @@ struct RefineOptions {
   std::vector<std::pair<std::string, std::string>> unseen_pairs = {{"jawOpen", "mouthClose"}};
   /// The same term for pairs held apart unless the *placed* points see their joint motion (what
   /// propagation predicted does not free them). A midline shape pairs with each side of a one-sided
-  /// one. Empty by default; {"mouthPucker", "mouthStretch"} is the measured candidate: the pucker draws
+  /// one; a pair also in unseen_pairs is held as here, once. Empty by default; {"mouthPucker", "mouthStretch"} is the measured candidate: the pucker draws
   /// the corners in 4.6 mm and up 2.2 mm per unit, the stretch out 6.6 mm and down 3.1, so together they
   /// lift the corners and the upper lip, and two corners dragged up and out with Symmetric on (the upper
   /// lip predicted 7.5 mm up) were met by mouthPucker 0.32 beside mouthStretch 0.46 and mouthSmile 0.35;
