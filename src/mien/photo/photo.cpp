@@ -549,19 +549,32 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
       J.block(2 * i, off_w, 2, E_) = sw * PR * X_.middleRows(3 * r, 3);
       b.segment<2>(2 * i) = sw * (target - base);
     }
+    // The line from landmark a to landmark b in the image (the fit's points): its direction u and
+    // its normal n down the face (the side away from the head's up axis), not the image's y: a
+    // photo may be turned a quarter (LandmarkDetector::detect's turns), where the two are across.
+    auto corner_line = [&](int a, int bb) {
+      const Eigen::Vector2d q0 = PR * point(row(layout_.vertex[a]), c, w), q1 = PR * point(row(layout_.vertex[bb]), c, w);
+      const Eigen::Vector2d u = (q1 - q0).normalized();
+      Eigen::Vector2d n(-u.y(), u.x());
+      if (n.dot(PR.col(1)) > 0) n = -n;
+      return std::pair{u, n};
+    };
+    // Landmark a minus landmark b along dir (a row of the image's frame times PR): its value at
+    // w = 0 (this identity) and its row along w.
+    auto along = [&](int a, int bb, const Eigen::RowVector3d& dir, double& at_rest) {
+      const int ra = row(layout_.vertex[a]), rb = row(layout_.vertex[bb]);
+      Eigen::Vector3d d = (N_.row(ra) - N_.row(rb)).transpose() + (I_.middleRows(3 * ra, 3) - I_.middleRows(3 * rb, 3)) * c;
+      if (off.size()) d += (off.row(a) - off.row(bb)).transpose();
+      at_rest = (dir * d).value();
+      return Eigen::RowVectorXd(dir * (X_.middleRows(3 * ra, 3) - X_.middleRows(3 * rb, 3)));
+    };
     for (int e = 0; e < 2; ++e) {
       if (eye_ramp[e] <= 0) continue;
       // The gap across the eye (lower lid minus upper, along the image's normal to the corner
       // line), linear in (c, w): gap = n·PR·(N + I c + X w) over the two lid pairs. Held to
       // (1 − closure)·gap at rest (w = 0): residual = closure·n·PR·(N + I c) + n·PR·X w.
       const double cl = o.eye_closure[e];
-      const Eigen::Vector2d q0 = PR * point(row(layout_.vertex[kCorners[e][0]]), c, w);
-      const Eigen::Vector2d q1 = PR * point(row(layout_.vertex[kCorners[e][1]]), c, w);
-      const Eigen::Vector2d u = (q1 - q0).normalized();
-      Eigen::Vector2d n(-u.y(), u.x());
-      // Down the face (the side away from the head's up axis), not the image's y: a photo may
-      // be turned a quarter (LandmarkDetector::detect's turns), where the two are across.
-      if (n.dot(PR.col(1)) > 0) n = -n;
+      const Eigen::Vector2d n = corner_line(kCorners[e][0], kCorners[e][1]).second;
       const Eigen::RowVector3d nPR = n.transpose() * PR / 2;  // mean of the two pairs
       double rest = 0;
       Eigen::RowVectorXd dI = Eigen::RowVectorXd::Zero(K_), dX = Eigen::RowVectorXd::Zero(E_);
@@ -587,39 +600,29 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
         // image normal n), the mean of its two points, linear in (c, w): reach = σ·n·PR·(lid −
         // corner midpoint), σ = −1 for the upper lid. Held to ratio · reach at rest (w = 0):
         // residual = (1 − ratio)·reach(c, 0) + σ·n·PR·X_lid w, X_lid the lid less the corners.
-        const Eigen::Vector2d q0 = PR * point(row(layout_.vertex[kCorners[e][0]]), c, w);
-        const Eigen::Vector2d q1 = PR * point(row(layout_.vertex[kCorners[e][1]]), c, w);
-        const Eigen::Vector2d u = (q1 - q0).normalized();
-        Eigen::Vector2d n(-u.y(), u.x());
-        if (n.dot(PR.col(1)) > 0) n = -n;  // down the face
+        const Eigen::Vector2d n = corner_line(kCorners[e][0], kCorners[e][1]).second;
         const Eigen::RowVector3d nPR = (l == 0 ? -0.5 : 0.5) * n.transpose() * PR;  // mean of the two points
         double rest = 0;
         Eigen::RowVectorXd dX = Eigen::RowVectorXd::Zero(E_);
         for (int p = 0; p < 2; ++p) {
-          const int i = kLids[e][p][l], r = row(layout_.vertex[i]);
-          const int k = kCorners[e][p], rk = row(layout_.vertex[k]);  // one corner per point: the midpoint
-          Eigen::Vector3d d = (N_.row(r) - N_.row(rk)).transpose() + (I_.middleRows(3 * r, 3) - I_.middleRows(3 * rk, 3)) * c;
-          if (off.size()) d += (off.row(i) - off.row(k)).transpose();
-          rest += (nPR * d).value();
-          dX += nPR * (X_.middleRows(3 * r, 3) - X_.middleRows(3 * rk, 3));
+          double at_rest = 0;  // one corner per point: the midpoint
+          dX += along(kLids[e][p][l], kCorners[e][p], nPR, at_rest);
+          rest += at_rest;
         }
         const double sw = lid_ramp[e][l] / o.eye_sigma;
         J.block(138 + 2 * e + l, off_w, 1, E_) = sw * dX;
         b[138 + 2 * e + l] = -sw * (1 - lid_ratio[e][l]) * rest;
       }
+    // The mouth's corner line (48 → 54), for the lips' height and the narrowed mouth below.
+    const auto [mouth_u, mouth_n] = corner_line(48, 54);
+    const Eigen::RowVector3d mouth_nPR = mouth_n.transpose() * PR, mouth_uPR = mouth_u.transpose() * PR;
     if (mouth_ramp > 0) {
       // The lips' height: 57 − 51 along the image normal to the corner line, linear in (c, w).
-      const Eigen::Vector2d q0 = PR * point(row(layout_.vertex[48]), c, w), q1 = PR * point(row(layout_.vertex[54]), c, w);
-      const Eigen::Vector2d u = (q1 - q0).normalized();
-      Eigen::Vector2d n(-u.y(), u.x());
-      if (n.dot(PR.col(1)) > 0) n = -n;  // down the face
-      const Eigen::RowVector3d nPR = n.transpose() * PR;
-      const int lo = row(layout_.vertex[57]), up = row(layout_.vertex[51]);
-      Eigen::Vector3d d = (N_.row(lo) - N_.row(up)).transpose() + (I_.middleRows(3 * lo, 3) - I_.middleRows(3 * up, 3)) * c;
-      if (off.size()) d += (off.row(57) - off.row(51)).transpose();
+      double at_rest = 0;
+      const Eigen::RowVectorXd dh = along(57, 51, mouth_nPR, at_rest);
       const double sw = mouth_ramp / o.mouth_sigma;
-      J.block(142, off_w, 1, E_) = sw * nPR * (X_.middleRows(3 * lo, 3) - X_.middleRows(3 * up, 3));
-      b[142] = sw * (o.mouth_height / cam.scale - (nPR * d).value());
+      J.block(142, off_w, 1, E_) = sw * dh;
+      b[142] = sw * (o.mouth_height / cam.scale - at_rest);
     }
     // The gate moves with the fit (the identity's rest width): rows left from an iteration
     // where it was open are cleared.
@@ -633,34 +636,21 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
       // width over the eye corners' (the protrusion shows as the mouth shrinking against the
       // face), and the inner opening's height over its width (a funnel's small round opening;
       // a jaw drop's tall one is held off by the gate).
-      const Eigen::Vector2d q0 = PR * point(row(layout_.vertex[48]), c, w), q1 = PR * point(row(layout_.vertex[54]), c, w);
-      const Eigen::Vector2d u = (q1 - q0).normalized();
-      Eigen::Vector2d n(-u.y(), u.x());
-      if (n.dot(PR.col(1)) > 0) n = -n;  // down the face
-      // Landmark a minus landmark b along dir: its value at w = 0 and its row along w.
-      auto along = [&](int a, int bb, const Eigen::RowVector3d& dir, double& at_rest) {
-        const int ra = row(layout_.vertex[a]), rb = row(layout_.vertex[bb]);
-        Eigen::Vector3d d = (N_.row(ra) - N_.row(rb)).transpose() + (I_.middleRows(3 * ra, 3) - I_.middleRows(3 * rb, 3)) * c;
-        if (off.size()) d += (off.row(a) - off.row(bb)).transpose();
-        at_rest = (dir * d).value();
-        return Eigen::RowVectorXd(dir * (X_.middleRows(3 * ra, 3) - X_.middleRows(3 * rb, 3)));
-      };
-      const Eigen::RowVector3d nPR = n.transpose() * PR, uPR = u.transpose() * PR;
       const double seen_width = (landmarks.row(54) - landmarks.row(48)).norm();
       const double seen_eyes = (landmarks.row(45) - landmarks.row(36)).norm();
       const double seen_inner = (landmarks.row(64) - landmarks.row(60)).norm();
       double r0 = 0, r1 = 0;
       if (o.narrow_mouth_sigma > 0 && seen_eyes > 0) {
         const double ratio = seen_width / seen_eyes;  // width − ratio · eyes = 0
-        const Eigen::RowVectorXd dw = along(54, 48, uPR, r0), de = along(45, 36, uPR, r1);
+        const Eigen::RowVectorXd dw = along(54, 48, mouth_uPR, r0), de = along(45, 36, mouth_uPR, r1);
         const double sw = narrow_ramp / o.narrow_mouth_sigma;
         J.block(143, off_w, 1, E_) = sw * (dw - ratio * de);
         b[143] = -sw * (r0 - ratio * r1);
       }
       if (o.narrow_mouth_aspect_sigma > 0 && seen_inner > 0) {
-        // n is in the image's frame too (PR's: x right, y down).
-        const double ratio = std::abs((landmarks.row(66) - landmarks.row(62)).dot(n.transpose())) / seen_inner;
-        const Eigen::RowVectorXd dh = along(66, 62, nPR, r0), dw = along(64, 60, uPR, r1);
+        // mouth_n is in the image's frame too (PR's: x right, y down).
+        const double ratio = std::abs((landmarks.row(66) - landmarks.row(62)).dot(mouth_n.transpose())) / seen_inner;
+        const Eigen::RowVectorXd dh = along(66, 62, mouth_nPR, r0), dw = along(64, 60, mouth_uPR, r1);
         const double sw = narrow_ramp / o.narrow_mouth_aspect_sigma;
         J.block(144, off_w, 1, E_) = sw * (dh - ratio * dw);
         b[144] = -sw * (r0 - ratio * r1);
