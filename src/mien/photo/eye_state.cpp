@@ -100,7 +100,7 @@ Band band(const RgbImage& im, const Eigen::MatrixXd& L, int first) {
   // eye is what the blur keeps (an area average conserves it): the soft height, each sample
   // counting by how far its luma is below the skin's, fully from kSoftDark of it.
   double soft = -1;
-  if (width < kSoftFrom) {
+  if (width < kSoftFrom && skin_luma > 0) {  // the skin's luma divides
     constexpr double fine = 1.0 / 80;
     std::vector<double> heights;
     for (double s = 0.25; s <= 0.75 + 1e-9; s += fine) {
@@ -109,7 +109,7 @@ Band band(const RgbImage& im, const Eigen::MatrixXd& L, int first) {
         h += std::clamp((skin_luma - at(s, t).luma) / ((1 - kSoftDark) * skin_luma), 0.0, 1.0) * fine;
       heights.push_back(h);
     }
-    soft = skin_luma > 0 ? upper_quartile(heights) : -1;
+    soft = upper_quartile(heights);
   }
   return {upper_quartile(runs), upper_quartile(above), upper_quartile(below), 1 / width, soft, width};
 }
