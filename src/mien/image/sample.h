@@ -4,6 +4,7 @@
 // around the landmarks and the tests' small faces all use. Any image: `at(x, y)` (integer
 // pixel, inside the image) returns the pixel's value as a number or an Eigen vector.
 #include <algorithm>
+#include <cassert>
 #include <cstdint>
 #include <type_traits>
 #include <utility>
@@ -21,8 +22,11 @@ using sample_t = std::conditional_t<std::is_arithmetic_v<pixel_t<At>>, double, p
 
 /// Returns the bilinear value at (x, y) of a w×h image (pixel centres at integers; a point
 /// outside is clamped to the edge pixels' centres, so the edge pixel's value is read there).
+/// Requires w ≥ 1 and h ≥ 1: an empty image has no pixel to read, and a caller reaching here
+/// with one is a bug (the image measures reject an empty image first, naming themselves).
 template <class At>
 sample_t<At> bilinear(const At& at, long w, long h, double x, double y) {
+  assert(w >= 1 && h >= 1 && "bilinear: an empty image has no pixel to read");
   x = std::clamp(x, 0.0, w - 1.0), y = std::clamp(y, 0.0, h - 1.0);
   const long ix = static_cast<long>(x), iy = static_cast<long>(y);
   const long jx = std::min(ix + 1, w - 1), jy = std::min(iy + 1, h - 1);
