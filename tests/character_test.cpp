@@ -150,6 +150,21 @@ TEST(SourceFrameTest, DetectsUnitsUpAndFacingAndMapsBack) {
   const Eigen::RowVector3d off2 = KG.row(0) - H.row(0);
   EXPECT_LT(((KG.rowwise() - off2) - H).cwiseAbs().maxCoeff(), 1e-9);
   EXPECT_THROW(detect_frame(G, {"furlongs", "auto", "auto"}), InvalidInput);
+  // The reason line is made of parts a caller changes without editing the text (rig_mesh's
+  // search for the face): each says how it was decided.
+  EXPECT_EQ(f.up_how, "given");
+  EXPECT_EQ(f.facing_how, "default");
+  EXPECT_EQ(g.up_how, "default");
+  EXPECT_EQ(g.facing_how, "the nose's side");
+  EXPECT_EQ(g.reason, frame_reason(g));
+  EXPECT_NE(g.reason.find("up y (default), units mm (height"), std::string::npos) << g.reason;
+  EXPECT_NE(g.reason.find(", facing +x (the nose's side)"), std::string::npos) << g.reason;
+  SourceFrame searched = g;
+  searched.facing_how = "where a face was found";
+  searched.note = "no face with up y, facing -z";
+  const std::string line = frame_reason(searched);
+  EXPECT_NE(line.find(", facing +x (where a face was found); no face with up y, facing -z"), std::string::npos) << line;
+  EXPECT_EQ(line.find("nose"), std::string::npos) << line;
 }
 
 TEST(SourceFrameTest, FindsTheHeadOfAFullBodyInDecimetres) {

@@ -97,13 +97,13 @@ SourceFrame detect_frame(const Eigen::MatrixXd& V, const FrameOptions& opt, cons
   if (V.rows() < 4) throw InvalidInput("too few vertices to be a head");
 
   SourceFrame f;
-  std::string why;
+  std::string why;  // the units part; up and facing say theirs in up_how / facing_how
   // Up.
   const Eigen::RowVector3d ext0 = V.colwise().maxCoeff() - V.colwise().minCoeff();
-  if (opt.up != "auto") f.up = opt.up, why += "up " + f.up + " (given)";
-  else if (up_hint == "y" || up_hint == "z") f.up = up_hint, why += "up " + f.up + " (file)";
-  else if (ext0(2) > 2 * ext0(0) && ext0(2) > 2 * ext0(1)) f.up = "z", why += "up z (tallest along z)";
-  else f.up = "y", why += "up y (default)";
+  if (opt.up != "auto") f.up = opt.up, f.up_how = "given";
+  else if (up_hint == "y" || up_hint == "z") f.up = up_hint, f.up_how = "file";
+  else if (ext0(2) > 2 * ext0(0) && ext0(2) > 2 * ext0(1)) f.up = "z", f.up_how = "tallest along z";
+  else f.up = "y", f.up_how = "default";
   const Eigen::Matrix3d Ru = up_rotation(f.up);
   const Eigen::MatrixXd U = V * Ru.transpose();
   const Eigen::RowVector3d ext = U.colwise().maxCoeff() - U.colwise().minCoeff();
@@ -115,11 +115,11 @@ SourceFrame detect_frame(const Eigen::MatrixXd& V, const FrameOptions& opt, cons
   // Units: the power of ten that makes the height most plausible.
   if (opt.units != "auto") {
     f.units = opt.units;
-    why += ", units " + f.units + " (given)";
+    why += "units " + f.units + " (given)";
   } else if (cm_hint > 0) {
     f.units = "file";
     f.scale = cm_hint;
-    why += ", " + std::to_string(cm_hint) + " cm/unit (file)";
+    why += std::to_string(cm_hint) + " cm/unit (file)";
   } else {
     const double target = f.full_body ? 170.0 : 25.0;
     const std::pair<const char*, double> cands[] = {{"mm", 0.1}, {"cm", 1}, {"dm", 10}, {"m", 100}};
@@ -128,7 +128,7 @@ SourceFrame detect_frame(const Eigen::MatrixXd& V, const FrameOptions& opt, cons
       const double d = std::abs(std::log(height * s / target));
       if (d < best) best = d, f.units = n;
     }
-    why += ", units " + f.units + " (height " + std::to_string(height) + " nearest " + (f.full_body ? "a body's 170 cm" : "a head's 25 cm") + ")";
+    why += "units " + f.units + " (height " + std::to_string(height) + " nearest " + (f.full_body ? "a body's 170 cm" : "a head's 25 cm") + ")";
   }
   if (f.units == "m") f.scale = 100;
   if (f.units == "dm") f.scale = 10;
@@ -141,7 +141,7 @@ SourceFrame detect_frame(const Eigen::MatrixXd& V, const FrameOptions& opt, cons
   if (head.empty()) throw InvalidInput("no head region found");
   if (opt.facing != "auto") {
     f.facing = opt.facing;
-    why += ", facing " + f.facing + (opt.facing == "+z" ? " (default)" : " (given)");
+    f.facing_how = opt.facing == "+z" ? "default" : "given";
   } else {
     Eigen::RowVector3d lo = U.row(head[0]), hi = lo;
     for (int i : head) lo = lo.cwiseMin(U.row(i)), hi = hi.cwiseMax(U.row(i));
@@ -162,7 +162,7 @@ SourceFrame detect_frame(const Eigen::MatrixXd& V, const FrameOptions& opt, cons
     }
     if (std::abs(dir(0)) > std::abs(dir(1))) f.facing = dir(0) > 0 ? "+x" : "-x";
     else f.facing = dir(1) >= 0 ? "+z" : "-z";
-    why += ", facing " + f.facing + " (the nose's side)";
+    f.facing_how = "the nose's side";
   }
   f.R = facing_rotation(f.facing) * Ru;
   // Translation: the head's bounding-box centre onto the kit's.
@@ -170,8 +170,14 @@ SourceFrame detect_frame(const Eigen::MatrixXd& V, const FrameOptions& opt, cons
   Eigen::RowVector3d lo = K.row(head[0]), hi = lo;
   for (int i : head) lo = lo.cwiseMin(K.row(i)), hi = hi.cwiseMax(K.row(i));
   f.t = kKitHeadCentre - 0.5 * (lo + hi);
-  f.reason = why;
+  f.units_text = why;
+  f.reason = frame_reason(f);
   return f;
+}
+
+std::string frame_reason(const SourceFrame& f) {
+  return "up " + f.up + " (" + f.up_how + "), " + f.units_text + (f.full_body ? ", a full body (head cut from its top)" : "") +
+         ", facing " + f.facing + " (" + f.facing_how + ")" + (f.note.empty() ? "" : "; " + f.note);
 }
 
 Weld weld_vertices(const Eigen::MatrixXd& V, double tol) {

@@ -57,7 +57,11 @@ struct SourceFrame {
   Eigen::RowVector3d t = Eigen::RowVector3d::Zero();   ///< cm.
   std::string units, up, facing;                       ///< what was decided.
   bool full_body = false;                              ///< the head was cut from a taller mesh.
-  std::string reason;                                  ///< one line: how units/up/facing were decided.
+  /// Why each was decided, in parts a caller may change (rig_mesh's search: "where a face was
+  /// found"): "given", "file", "default", "tallest along z", "the nose's side"; the units part
+  /// whole ("units cm (height 24.1 nearest a head's 25 cm)"); a note after them, or empty.
+  std::string up_how, facing_how, units_text, note;
+  std::string reason;  ///< one line: frame_reason of the parts (a rig file's own, as it was written).
 
   /// Returns V (#V×3, file frame) in the kit's frame, and back.
   Eigen::MatrixXd to_kit(const Eigen::MatrixXd& V) const;
@@ -82,6 +86,9 @@ struct SourceFrame {
 /// Throws InvalidInput on an option value it does not know or a degenerate (flat, empty) mesh.
 SourceFrame detect_frame(const Eigen::MatrixXd& V, const FrameOptions& opt, const std::string& up_hint = "",
                          double cm_per_unit_hint = 0);
+
+/// Returns the reason line of f's parts: "up y (file), units cm (given), facing +z (default)".
+std::string frame_reason(const SourceFrame& f);
 
 /// Vertices of the head region in the kit's frame (full bodies: the top of the body; heads: all).
 std::vector<int> head_region(const Eigen::MatrixXd& Vkit, bool full_body);

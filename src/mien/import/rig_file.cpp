@@ -53,11 +53,11 @@ RiggedFile rig_mesh(SourceMesh source, const FaceKit& kit, const std::string& ki
       if (!options.try_orientations) throw NoFaceFound(path + ": " + e.what());
       // A head modelled facing away or sideways, or Z-up without saying so: the frontal render
       // sees its back, side or crown. Each try is one render and one dlib pass.
-      const std::string tried = prep.frame.up + "/" + prep.frame.facing;
+      const std::string tried_up = prep.frame.up, tried_facing = prep.frame.facing;
       bool found = false;
-      for (const std::string up : {prep.frame.up, std::string(prep.frame.up == "z" ? "y" : "z")}) {
+      for (const std::string& up : {prep.frame.up, std::string(prep.frame.up == "z" ? "y" : "z")}) {
         for (const char* facing : {"+z", "-z", "+x", "-x"}) {
-          if (up + "/" + facing == tried) continue;
+          if (up == tried_up && facing == tried_facing) continue;
           FrameOptions f = options.frame;
           f.up = up;
           f.facing = facing;
@@ -68,12 +68,11 @@ RiggedFile rig_mesh(SourceMesh source, const FaceKit& kit, const std::string& ki
             continue;
           }
           prep = std::move(p);
-          std::string& why = prep.frame.reason;  // what detect_frame wrote for the options tried
-          for (const std::string& was : {"up " + up + " (given)", "facing " + std::string(facing) + " (given)",
-                                         "facing " + std::string(facing) + " (default)"})
-            if (const size_t at = why.find(was); at != std::string::npos)
-              why.replace(at, was.size(), was.substr(0, was.find(" (")) + " (where a face was found)");
-          why += "; no face with up " + tried.substr(0, tried.find('/')) + ", facing " + tried.substr(tried.find('/') + 1);
+          // The search decided what detect_frame was told; the note says what was tried first.
+          if (prep.frame.up_how == "given") prep.frame.up_how = "where a face was found";
+          prep.frame.facing_how = "where a face was found";
+          prep.frame.note = "no face with up " + tried_up + ", facing " + tried_facing;
+          prep.frame.reason = frame_reason(prep.frame);
           found = true;
           break;
         }
