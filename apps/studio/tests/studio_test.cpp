@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <imgui.h>
 
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -16,6 +17,7 @@
 #include "mien/io/livelink.h"
 #include "mien/io/obj.h"
 #include "panels.h"
+#include "photo_panel.h"
 #include "script.h"
 #include "session.h"
 #include "studio_fixture.h"
@@ -248,6 +250,43 @@ TEST_F(StudioTest, FaceTitlesFitTheirViewsBeforeTheRemoveButton) {
   }
   EXPECT_LT(s.widgets.at("faces/title/1").w, ImGui::CalcTextSize(f.name.c_str()).x) << "the long name is cut";
   EXPECT_GE(s.widgets.at("faces/title/0").w, ImGui::CalcTextSize("Default").x) << "a short one is whole";
+}
+
+// The portrait's caption over a reference photo: drawn on a backdrop of its own after the photo,
+// not straight over the picture (where its grey text was lost).
+TEST_F(StudioTest, PortraitCaptionSitsOnABackdropOverThePhoto) {
+  const std::string photo = "/usr/lib/python3/dist-packages/skimage/data/astronaut.png";
+  if (!fs::exists(photo)) GTEST_SKIP() << "no " << photo << " (apt-get install python3-skimage)";
+  open_photo(s, photo);
+  s.photo.texture = 4242;  // any id: the null UI only records draw commands, the main loop uploads
+  ui.frame(s);
+  ui.frame(s);
+  const Rect c = s.widgets.at("portrait/caption");
+  const ImVec2 q(c.x - 2, c.y + c.h / 2);  // beside the text: under no glyph
+  const auto covers = [&](const ImDrawList& l, unsigned i) {
+    const ImVec2 a = l.VtxBuffer[l.IdxBuffer[i]].pos, b = l.VtxBuffer[l.IdxBuffer[i + 1]].pos,
+                 d = l.VtxBuffer[l.IdxBuffer[i + 2]].pos;
+    const auto side = [&](ImVec2 u, ImVec2 v) { return (v.x - u.x) * (q.y - u.y) - (v.y - u.y) * (q.x - u.x); };
+    const float s1 = side(a, b), s2 = side(b, d), s3 = side(d, a);
+    return (s1 >= 0 && s2 >= 0 && s3 >= 0) || (s1 <= 0 && s2 <= 0 && s3 <= 0);
+  };
+  bool photo_seen = false, backed = false;
+  const ImDrawData* dd = ImGui::GetDrawData();
+  for (int n = 0; n < dd->CmdListsCount; ++n) {
+    const ImDrawList& l = *dd->CmdLists[n];
+    for (const ImDrawCmd& cmd : l.CmdBuffer) {
+      if (cmd.TextureId == reinterpret_cast<ImTextureID>(static_cast<std::intptr_t>(4242))) {
+        photo_seen = true;
+        continue;
+      }
+      if (!photo_seen) continue;
+      for (unsigned i = cmd.IdxOffset; i + 2 < cmd.IdxOffset + cmd.ElemCount; i += 3)
+        if (covers(l, i) && (l.VtxBuffer[l.IdxBuffer[i]].col >> IM_COL32_A_SHIFT & 0xFF) >= 200) backed = true;
+    }
+    if (photo_seen) break;
+  }
+  ASSERT_TRUE(photo_seen) << "the photo is not drawn";
+  EXPECT_TRUE(backed) << "nothing opaque under the caption: it is drawn straight over the photo";
 }
 
 TEST_F(StudioTest, SessionRoundTripAndBadFiles) {
