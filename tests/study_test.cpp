@@ -5,6 +5,7 @@
 #include "default_data.h"
 #include "mien/core/errors.h"
 #include "mien/eval/study.h"
+#include "mien/propagation/propagation.h"
 
 using namespace mien;
 using namespace mien::test;
@@ -228,8 +229,6 @@ TEST(StudyTest, SymmetricAndLinkedLipsBringTheDefaultScopesGhostUserCloserInFive
 TEST(StudyTest, TheLowerLipPredictingTheUpperBringsTheDefaultScopesGhostUserCloser) {
   MIEN_REQUIRE_DATA();
   StudyOptions o;
-  ASSERT_EQ(o.local_link, !PropagationOptions{}.local_link_from.empty());
-  ASSERT_EQ(o.local_link_noise_cm, PropagationOptions{}.local_link_noise_cm);
   o.targets = 8;
   o.max_drags = 5;
   o.protocols = {"basic"};
@@ -244,6 +243,35 @@ TEST(StudyTest, TheLowerLipPredictingTheUpperBringsTheDefaultScopesGhostUserClos
   EXPECT_LT(link[1].mean_error_after[5], alone[1].mean_error_after[5]);
   EXPECT_GE(link[1].reached_within(5), alone[1].reached_within(5));
   EXPECT_EQ(link[0].drags, alone[0].drags) << "propagation off: no prediction, unchanged";
+}
+
+// What the studio's Similar does by default: the database's propagation model carries
+// PropagationOptions' defaults (not stored in the file), and with them the local prediction of a
+// lower-lip drag in the region scope moves the upper lip too (local_link_from); the study follows
+// the same default (StudyOptions::local_link). With the link cleared the lower lip moves alone.
+TEST(StudyTest, ByDefaultALowerLipDragAlsoPredictsTheUpperLipAsTheStudiosSimilarDoes) {
+  MIEN_REQUIRE_DATA();
+  EXPECT_TRUE(StudyOptions{}.local_link);
+  const Database& db = db_without_apfel();
+  const Layout& L = db.portrait_layout;
+  PropagationModel prop = db.propagation;
+  ASSERT_EQ(prop.options.scope, PropagationScope::Region);
+  int centre = -1;
+  for (int i = 0; i < L.size(); ++i)
+    if (L.points[i].name == "lip_outer_lower_3") centre = i;
+  ASSERT_GE(centre, 0);
+  const Eigen::RowVectorXd& from = db.neutral_portrait;
+  Eigen::RowVectorXd to = from;
+  to(2 * centre + 1) -= 0.3;  // the lower lip's centre 3 mm down: the jaw opening
+  auto upper_lip_moved = [&] {
+    const Eigen::RowVectorXd q = prop.propagate_local(db.frames.portraits, kLocalFrames, kLocalNoiseCm, from, to, {centre});
+    double most = 0;
+    for (int p : L.in_region("upper_lip")) most = std::max(most, (q - from).segment<2>(2 * p).norm());
+    return most;
+  };
+  EXPECT_GT(upper_lip_moved(), 0.01) << "the default's lower-lip drag predicts the upper lip (cm)";
+  prop.options.local_link_from.clear();
+  EXPECT_EQ(upper_lip_moved(), 0.0) << "without the link the upper lip stays";
 }
 
 namespace {

@@ -241,7 +241,7 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
     if (opt.drag_noise_cm >= 0) prop.options.drag_noise_cm = opt.drag_noise_cm;
     prop.options.bounded = opt.prop_bounded;
     prop.options.link_leaves = opt.link_lips;
-    prop.options.local_link_from = opt.local_link ? std::vector<std::string>{"lower_lip"} : std::vector<std::string>{};
+    prop.options.local_link_from = opt.local_link ? PropagationOptions{}.local_link_from : std::vector<std::string>{};
     prop.options.local_link_noise_cm = opt.local_link_noise_cm;
     const RefineSolver& model = solver.refiner();
     // What a drag does with propagation on (StudyOptions::local_frames: the local prediction).
