@@ -21,6 +21,34 @@ void right_lid_points(const Layout& L, std::vector<int>& upper, std::vector<int>
       if (L.points[i].name == "eye_right_lower_" + std::to_string(k)) lower.push_back(i);
     }
 }
+
+// The layout's point of that name; -1 (and a test failure) if there is none.
+int point_named(const Layout& L, const std::string& name) {
+  for (int i = 0; i < L.size(); ++i)
+    if (L.points[i].name == name) return i;
+  ADD_FAILURE() << "no point " << name;
+  return -1;
+}
+
+// A drag with the studio's Symmetric on, from the neutral: the point moved by delta, its mirror by
+// delta mirrored (x negated), both placed, and the rest predicted as the studio's Similar predicts it.
+struct SymmetricDrag {
+  std::vector<int> moved, predicted;
+  Eigen::RowVectorXd q;  ///< the edited portrait
+};
+SymmetricDrag symmetric_drag(const Database& db, int point, const Eigen::RowVector2d& delta) {
+  const int mirror = db.portrait_layout.points[point].mirror;
+  EXPECT_TRUE(mirror >= 0 && mirror != point) << "point " << point << " has no mirror";
+  const Eigen::RowVectorXd& from = db.neutral_portrait;
+  Eigen::RowVectorXd to = from;
+  to.segment<2>(2 * point) += delta;
+  to.segment<2>(2 * mirror) += Eigen::RowVector2d(-delta(0), delta(1));
+  SymmetricDrag d;
+  d.moved = {std::min(point, mirror), std::max(point, mirror)};
+  d.q = db.propagation.propagate_local(db.frames.portraits, kLocalFrames, kLocalNoiseCm, from, to, d.moved);
+  d.predicted = propagated_points(from, d.q, d.moved);
+  return d;
+}
 }  // namespace
 
 // The probes' shared setup: the database without apfel, a default probe by name, and a trial run as
@@ -552,25 +580,14 @@ TEST_F(ProbesTest, LipsPressedFromAFunnelledMouthCountsTheLipsLetIn) {
 // solve takes mouthPucker 0.3 beside mouthStretch 0.46 in a smile. Held apart unless the placed points see
 // their joint motion (RefineOptions::unplaced_pairs, an option: it costs the half scope's ghost-lookahead
 // user), the smile is no pucker; freed by the predicted lips (as unseen_pairs are) it is not.
-TEST_F(ProbesTest, ASymmetricCornerDragUpAndOutIsASmileWithoutAPucker) {
+TEST_F(ProbesTest, BothCornersDraggedUpAndOutWithSymmetricAreASmileWithoutAPucker) {
   MIEN_REQUIRE_DATA();
   const Database& db = db_without_apfel();
-  const Layout& L = db.portrait_layout;
   const std::vector<std::string>& names = db.weight_names;
   auto index = [&](const std::string& n) { return static_cast<int>(std::find(names.begin(), names.end(), n) - names.begin()); };
-  int corner = -1;
-  for (int i = 0; i < L.size(); ++i)
-    if (L.points[i].name == "lip_outer_corner_left") corner = i;
+  const int corner = point_named(db.portrait_layout, "lip_outer_corner_left");
   ASSERT_GE(corner, 0);
-  const int mirror = L.points[corner].mirror;
-  ASSERT_GE(mirror, 0);
-  const Eigen::RowVectorXd& from = db.neutral_portrait;
-  Eigen::RowVectorXd to = from;
-  to.segment<2>(2 * corner) += Eigen::RowVector2d(0.4, 0.4);
-  to.segment<2>(2 * mirror) += Eigen::RowVector2d(-0.4, 0.4);
-  const std::vector<int> moved = {std::min(corner, mirror), std::max(corner, mirror)};
-  const Eigen::RowVectorXd q = db.propagation.propagate_local(db.frames.portraits, kLocalFrames, kLocalNoiseCm, from, to, moved);
-  const std::vector<int> predicted = propagated_points(from, q, moved);
+  const auto [moved, predicted, q] = symmetric_drag(db, corner, Eigen::RowVector2d(0.4, 0.4));
   RefineOptions held, by_prediction;
   held.unplaced_pairs = {{"mouthPucker", "mouthStretch"}};
   by_prediction.unseen_pairs.push_back({"mouthPucker", "mouthStretch_L"});  // freed by the predicted lips too
@@ -596,25 +613,13 @@ TEST_F(ProbesTest, ASymmetricCornerDragUpAndOutIsASmileWithoutAPucker) {
 TEST_F(ProbesTest, WithSymmetricALidDraggedMostOfTheWayBlinksWhenTheGuessedGazeRests) {
   MIEN_REQUIRE_DATA();
   const Database& db = db_without_apfel();
-  const Layout& L = db.portrait_layout;
   const std::vector<std::string>& names = db.weight_names;
   auto index = [&](const std::string& n) { return static_cast<int>(std::find(names.begin(), names.end(), n) - names.begin()); };
-  int u = -1, l = -1;
-  for (int i = 0; i < L.size(); ++i) {
-    if (L.points[i].name == "eye_left_upper_2") u = i;
-    if (L.points[i].name == "eye_left_lower_2") l = i;
-  }
-  ASSERT_GE(u, 0);
-  ASSERT_GE(l, 0);
-  const int m = L.points[u].mirror;
-  ASSERT_GE(m, 0);
+  const int u = point_named(db.portrait_layout, "eye_left_upper_2"), l = point_named(db.portrait_layout, "eye_left_lower_2");
+  ASSERT_TRUE(u >= 0 && l >= 0);
   const Eigen::RowVectorXd& from = db.neutral_portrait;
-  Eigen::RowVectorXd to = from;
   const double dy = 0.85 * (from(2 * l + 1) - from(2 * u + 1));
-  to(2 * u + 1) += dy, to(2 * m + 1) += dy;
-  const std::vector<int> moved = {std::min(u, m), std::max(u, m)};
-  const Eigen::RowVectorXd q = db.propagation.propagate_local(db.frames.portraits, kLocalFrames, kLocalNoiseCm, from, to, moved);
-  const std::vector<int> predicted = propagated_points(from, q, moved);
+  const auto [moved, predicted, q] = symmetric_drag(db, u, Eigen::RowVector2d(0, dy));
   RefineOptions rest;
   rest.guessed_gaze_at_rest = true;
   const RefineSolver data_gaze(db, default_kit()), rest_gaze(db, default_kit(), rest);

@@ -418,7 +418,7 @@ TEST(PropagationTest, InTheRegionScopeAMouthCornerMovesBothLipsAndNothingElse) {
   EXPECT_EQ(m.visit_order({corner}), std::vector<int>{up});
 }
 
-TEST(PropagationTest, ASymmetricCornerLiftDoesNotCrossTheLips) {
+TEST(PropagationTest, BothCornersLiftedUpAndOutDoNotCrossTheLips) {
   MIEN_REQUIRE_DATA();
   const Layout& L = test::default_portrait();
   PropagationModel m = PropagationModel::fit(test::default_frames().portraits, L);  // default options: region scope
