@@ -155,6 +155,13 @@ bool written_by_mien(const std::string& path) {
   std::string head(kMtlMark.size(), '\0');
   return in.read(head.data(), static_cast<std::streamsize>(head.size())) && head == kMtlMark;
 }
+
+// OBJ and MTL names end at whitespace (`mtllib a b.mtl` names two files, `usemtl a b` one material a).
+std::string one_word(std::string s) {
+  for (char& c : s)
+    if (std::isspace(static_cast<unsigned char>(c))) c = '_';
+  return s;
+}
 }  // namespace
 
 std::string write_obj(const std::string& path, const Mesh& mesh, const Eigen::MatrixXd& Vin) {
@@ -165,18 +172,12 @@ std::string write_obj(const std::string& path, const Mesh& mesh, const Eigen::Ma
   // .mtl beside the OBJ names each, or importers warn (assimp) or drop them; names made one word.
   const bool own_mtl = mesh.mtllib.empty() && !mesh.groups.empty();
   const auto material = [&](const std::string& name) {
-    if (!own_mtl) return name;
-    std::string w = name.empty() ? "default" : name;
-    for (char& c : w)
-      if (std::isspace(static_cast<unsigned char>(c))) c = '_';
-    return w;
+    return own_mtl ? one_word(name.empty() ? "default" : name) : name;
   };
   std::string mtllib = mesh.mtllib, mtl_path;
   if (own_mtl) {
     namespace fs = std::filesystem;
-    mtllib = fs::path(path).stem().string() + ".mtl";
-    for (char& c : mtllib)  // `mtllib a b.mtl` names two files
-      if (std::isspace(static_cast<unsigned char>(c))) c = '_';
+    mtllib = one_word(fs::path(path).stem().string() + ".mtl");
     mtl_path = (fs::path(path).parent_path() / mtllib).string();
     // An .mtl we did not write (the user's, another exporter's) is never replaced: refuse before
     // writing anything rather than lose it or leave an OBJ naming someone else's materials.
