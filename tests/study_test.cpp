@@ -86,6 +86,19 @@ StudyOptions basic_without_symmetric() {
   o.symmetric = false;
   return o;
 }
+
+// The studio's default scope (region + Similar), eight targets, five drags: the ghost-lookahead user
+// in the "propagation on, from neutral" row (beam 1).
+StudyOptions default_scope_ghost_user() {
+  StudyOptions o;
+  o.targets = 8;
+  o.max_drags = 5;
+  o.protocols = {"basic"};
+  o.scope = "region";
+  o.local_frames = kLocalFrames;
+  o.beam_width = 1;
+  return o;
+}
 }  // namespace
 
 // Library parts pinned by their click are released region by region when the user edits them
@@ -200,13 +213,7 @@ TEST(StudyTest, InTheHalfScopeTheLocalPredictionReachesMoreTargetsWithinFiveDrag
 // lower lip moving the upper only). docs/ACCURACY.md, the study's twelfth round.
 TEST(StudyTest, SymmetricAndLinkedLipsBringTheDefaultScopesGhostUserCloserInFiveDrags) {
   MIEN_REQUIRE_DATA();
-  StudyOptions o;
-  o.targets = 8;
-  o.max_drags = 5;
-  o.protocols = {"basic"};
-  o.scope = "region";
-  o.local_frames = kLocalFrames;
-  o.beam_width = 1;  // the ghost-lookahead user in the "propagation on, from neutral" row
+  StudyOptions o = default_scope_ghost_user();
   const auto base = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o);
   o.try_symmetric_cm = 0.05;
   const auto sym = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o);
@@ -228,13 +235,7 @@ TEST(StudyTest, SymmetricAndLinkedLipsBringTheDefaultScopesGhostUserCloserInFive
 // docs/ACCURACY.md, the study's thirteenth round.
 TEST(StudyTest, TheLowerLipPredictingTheUpperBringsTheDefaultScopesGhostUserCloser) {
   MIEN_REQUIRE_DATA();
-  StudyOptions o;
-  o.targets = 8;
-  o.max_drags = 5;
-  o.protocols = {"basic"};
-  o.scope = "region";
-  o.local_frames = kLocalFrames;
-  o.beam_width = 1;  // the ghost-lookahead user in the "propagation on, from neutral" row
+  StudyOptions o = default_scope_ghost_user();
   o.local_link = true;
   const auto link = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o);
   o.local_link = false;
