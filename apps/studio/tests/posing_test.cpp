@@ -107,10 +107,7 @@ TEST_F(StudioTest, ReleasingAPinKeepsTheFaceTheUserDrew) {
   ASSERT_TRUE(redo(s));  // released again, where it was
   EXPECT_EQ(placed_points(s), std::vector<int>{brow});
   // A session keeps it: reopened, the same face.
-  save_session(s, s.session_path);
-  const Document saved = s.doc;
-  init_state(s, *s.db, *s.kit);
-  open_session(s, s.session_path);
+  const Document saved = save_and_reopen(s);
   EXPECT_EQ(s.doc, saved);
   EXPECT_LT((s.status.match.expression - pinned_weights).cwiseAbs().maxCoeff(), 1e-9) << "reopened, another face";
   for (const auto& [field, value] : std::vector<std::pair<std::string, nlohmann::json>>{
@@ -146,10 +143,7 @@ TEST_F(StudioTest, WhatPropagationMovedIsUndoneAndSavedWithTheDocument) {
   EXPECT_LT((s.status.match.expression - after_lip).cwiseAbs().maxCoeff(), 1e-12) << "undo, another face";
   ASSERT_TRUE(redo(s));
   EXPECT_LT((s.status.match.expression - after_brow).cwiseAbs().maxCoeff(), 1e-12) << "redo, another face";
-  save_session(s, s.session_path);
-  const Document saved = s.doc;
-  init_state(s, *s.db, *s.kit);
-  open_session(s, s.session_path);
+  const Document saved = save_and_reopen(s);
   EXPECT_EQ(s.doc, saved);
   EXPECT_LT((s.status.match.expression - after_brow).cwiseAbs().maxCoeff(), 1e-12) << "reopened, another face";
   nlohmann::json j = session_json(s);
@@ -191,10 +185,7 @@ TEST_F(StudioTest, APointDraggedPastThePaperStopsAtItsEdge) {
 TEST_F(StudioTest, PinsRoundTripThroughSessions) {
   ui.drag_point(s, point_named(*s.db, "brow_left_upper_1"), 0, -8);
   ASSERT_FALSE(s.doc.pinned.empty());
-  const Document saved = s.doc;
-  save_session(s, s.session_path);
-  init_state(s, *s.db, *s.kit);
-  open_session(s, s.session_path);
+  const Document saved = save_and_reopen(s);
   EXPECT_EQ(s.doc.pinned, saved.pinned);
   nlohmann::json j = session_json(s);
   j["pinned"] = {3, 9999};

@@ -146,6 +146,16 @@ class StudioTest : public ::testing::Test {
 };
 
 
+// Saves the session, starts the studio afresh and reopens it: what a user who quits and comes back
+// gets. Returns the document as it was saved.
+inline Document save_and_reopen(AppState& s) {
+  save_session(s, s.session_path);
+  const Document saved = s.doc;
+  init_state(s, *s.db, *s.kit);
+  open_session(s, s.session_path);
+  return saved;
+}
+
 // Writes `session` to `file` in the temp folder and expects open_session to refuse it, naming the
 // file and `what` (the offending field).
 inline void expect_session_refused(AppState& s, const nlohmann::json& session, const std::string& file,
