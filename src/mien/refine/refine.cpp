@@ -72,15 +72,11 @@ int side_of(double x) { return x > 0.1 ? 1 : x < -0.1 ? -1 : 0; }
 // The blend of the K nearest frames' weights with the kit's rest pose (every weight 0) as one more
 // candidate at distance d_rest, in the place of the farthest neighbour when it is nearer.
 Eigen::RowVectorXd blend_with_rest(const Eigen::MatrixXd& weights, Neighbors nb, double d_rest) {
-  if (!nb.distance.empty() && d_rest < nb.distance.back()) {
-    nb.index.back() = -1;
-    nb.distance.back() = d_rest;
-  }
-  const std::vector<double> w = idw_weights(nb.distance);
-  Eigen::RowVectorXd out = Eigen::RowVectorXd::Zero(weights.cols());
-  for (size_t j = 0; j < nb.index.size(); ++j)
-    if (nb.index[j] >= 0) out += w[j] * weights.row(nb.index[j]);
-  return out;
+  const bool rest = !nb.distance.empty() && d_rest < nb.distance.back();
+  if (rest) nb.distance.back() = d_rest;
+  std::vector<double> w = idw_weights(nb.distance);
+  if (rest) nb.index.pop_back(), w.pop_back();  // the rest's weights are all 0: its share adds nothing
+  return blend_rows(weights, nb.index, w);
 }
 
 }  // namespace
