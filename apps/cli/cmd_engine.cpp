@@ -12,6 +12,7 @@
 #include "mien/core/errors.h"
 #include "mien/anim/export.h"
 #include "mien/io/file.h"
+#include "mien/io/obj.h"
 #include "mien/io/portrait_csv.h"
 #include "mien/poser/poser.h"
 #include "mien/propagation/propagation.h"
@@ -218,15 +219,25 @@ void cmd_pose(CLI::App& app) {
       ch.rig.name = fs::path(*face).stem().string();
       poser.add_rig(std::make_shared<FaceRig>(ch.rig));
     }
+    // The kit's faces as the studio shows them (no overlay shells over the eyes), their own MTL.
+    const Mesh shown = kit_obj_as_shown(kit.neutral(), kKitShownMtl);
+    const auto is_character = [&](size_t i) { return !face->empty() && i + 1 == poser.faces().size(); };
+    // Everything that can be refused is, before anything is written (or solved).
+    refuse_foreign_mtl(*out + "/" + kKitShownMtl, "face0.obj");
+    if (!face->empty())
+      for (size_t i = 0; i + 1 < poser.faces().size(); ++i)
+        if (poser.faces()[i].name == ch.rig.name)
+          throw InvalidInput("--face " + *face + ": its OBJ would be " + ch.rig.name + ".obj, as the kit's face " +
+                             std::to_string(i) + "'s is; rename the file");
+    for (size_t i = 0; i < poser.faces().size(); ++i)
+      check_obj_writable(*out + "/" + poser.faces()[i].name + ".obj", is_character(i) ? poser.faces()[i].mesh() : shown);
     const Match m = PortraitSolver(db, kit, solver_kind).solve(P.row(*row));
     poser.pose(m, kind);
     fs::create_directories(*out);
-    // The kit's faces as the studio shows them (no overlay shells over the eyes), their own MTL.
-    const Mesh shown = kit_obj_as_shown(kit.neutral(), kKitShownMtl);
     write_file_atomic(*out + "/" + kKitShownMtl, kit_mtl_as_shown(shown));
     for (size_t i = 0; i < poser.faces().size(); ++i) {
       const Face& f = poser.faces()[i];
-      const bool character = !face->empty() && i + 1 == poser.faces().size();  // in its own file's frame
+      const bool character = is_character(i);  // in its own file's frame
       write_obj(*out + "/" + f.name + ".obj", character ? f.mesh() : shown, character ? ch.to_source(f.posed) : f.posed);
     }
     std::printf("wrote %zu faces to %s; frames", poser.faces().size(), out->c_str());
@@ -280,6 +291,7 @@ void cmd_demo(CLI::App& app) {
   output_folder(c->add_option("--out", *out, "output folder")->capture_default_str(), {"*.obj", "*.mtl", "portraits.csv", "mien.db"});
   implicit_paths(c, [=](std::vector<NamedPath>& in, std::vector<NamedPath>&) { default_layout_inputs(in, "", ""); });
   c->callback([=] {
+    refuse_foreign_mtl(*out + "/" + kKitShownMtl, "its OBJs");
     fs::create_directories(*out);
     const std::string db_path = *out + "/mien.db";
     const FaceKit kit = load_kit(o->data);

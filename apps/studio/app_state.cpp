@@ -538,17 +538,26 @@ Eigen::Vector2d face_point_on_screen(const AppState& s, int face, const Eigen::V
 
 std::vector<std::string> export_all(const AppState& s, const std::string& dir) {
   namespace fs = std::filesystem;
-  fs::create_directories(dir);
   std::vector<std::string> files;
   // The kit's faces as the studio shows them (no overlay shells over the eyes, its colours), with
   // their own MTL, so Blender and other importers show the eyes.
   const Mesh shown = kit_obj_as_shown(s.kit->neutral(), kKitShownMtl);
-  bool mtl = false;
-  for (size_t i = 0; i < s.poser->faces().size(); ++i) {
+  const auto obj_path = [&](size_t i) {
     std::string name = s.poser->faces()[i].name;
     for (char& c : name)
       if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
-    const std::string p = dir + "/face" + std::to_string(i) + "-" + name + ".obj";
+    return dir + "/face" + std::to_string(i) + "-" + name + ".obj";
+  };
+  // What can be refused (an .mtl mien did not write) is, before any file is written.
+  for (size_t i = 0; i < s.poser->faces().size(); ++i) {
+    const bool kit = kit_topology(s, static_cast<int>(i));
+    if (kit) refuse_foreign_mtl(dir + "/" + kKitShownMtl, obj_path(i));
+    check_obj_writable(obj_path(i), kit ? shown : s.poser->faces()[i].mesh());
+  }
+  fs::create_directories(dir);
+  bool mtl = false;
+  for (size_t i = 0; i < s.poser->faces().size(); ++i) {
+    const std::string p = obj_path(i);
     const bool kit = kit_topology(s, static_cast<int>(i));
     // A character: its own mesh, and the .mtl written for its materials when it has none.
     const std::string own_mtl = write_obj(p, kit ? shown : s.poser->faces()[i].mesh(), s.poser->faces()[i].posed);

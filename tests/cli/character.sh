@@ -103,7 +103,17 @@ expect_bad "nan.obj" -- "$mien" apply --face "$t/nan.obj" --weights "$t/jaw.csv"
 cmp -s "$t/keep.f32" "$t/glb.f32" || fail "a failed apply touched its output"
 # An .mtl mien did not write where pose would write the character's: left as it is, exit 2.
 mkdir -p "$t/theirs"; printf 'newmtl Skin\nKd 1 0 0\n' > "$t/theirs/head-fbx.rig.mtl"; cp "$t/theirs/head-fbx.rig.mtl" "$t/theirs.mtl"
-expect_bad --absent "$t/theirs/head-fbx.rig.obj" "theirs/head-fbx.rig.mtl" -- "$mien" pose --db "$t/one.db" --portrait "$t/apfel3.csv" \
+# Nor anything else: the check comes before the kit's face0.obj and its mien_face.mtl are written.
+expect_bad --absent "$t/theirs/head-fbx.rig.obj" --absent "$t/theirs/face0.obj" --absent "$t/theirs/mien_face.mtl" \
+  "theirs/head-fbx.rig.mtl" -- "$mien" pose --db "$t/one.db" --portrait "$t/apfel3.csv" \
   --row 1 --face "$t/head-fbx.rig.glb" --out "$t/theirs"
 cmp -s "$t/theirs.mtl" "$t/theirs/head-fbx.rig.mtl" || fail "pose replaced an .mtl it did not write"
+# The kit's own mien_face.mtl, when someone else's file has that name: kept, nothing written.
+mkdir -p "$t/theirs2"; printf 'newmtl skin\nKd 1 0 0\n' > "$t/theirs2/mien_face.mtl"
+expect_bad --keep "$t/theirs2/mien_face.mtl" --absent "$t/theirs2/face0.obj" "theirs2/mien_face.mtl" "not written by mien" -- \
+  "$mien" pose --db "$t/one.db" --portrait "$t/apfel3.csv" --out "$t/theirs2"
+# A character whose file is named like a kit face (face0.glb): its OBJ would replace face0.obj.
+mkdir -p "$t/clash"; cp "$t/head-fbx.rig.glb" "$t/clash/face0.glb"
+expect_bad --absent "$t/clash/out" "face0.glb" "rename" -- "$mien" pose --db "$t/one.db" --portrait "$t/apfel3.csv" \
+  --face "$t/clash/face0.glb" --out "$t/clash/out"
 echo "cli_character: ok"

@@ -39,6 +39,17 @@ expect_bad "mien build-db:" "is a directory" -- "$mien" build-db --takes "$take"
 mkdir -p "$t/adir"
 expect_bad "mien build-db:" "--out" "is a directory" -- "$mien" build-db --takes "$take" --out "$t/adir"
 expect_bad "mien info:" "is a directory" -- "$mien" info "$t/adir"
+# A mesh that is a folder or an empty file: said so, not as assimp's "no suitable reader" or
+# "Failed to read file: F: File is empty : F".
+: > "$t/empty.glb"; mkdir -p "$t/adir.fbx"
+expect_bad "mien rig:" "adir.fbx: is a directory" -- "$mien" rig --mesh "$t/adir.fbx" --out "$t/new.db.glb"
+expect_bad "mien rig:" "empty.glb: empty file" -- "$mien" rig --mesh "$t/empty.glb" --out "$t/new.db.glb"
+expect_bad "mien apply:" "adir.fbx: is a directory" -- "$mien" apply --face "$t/adir.fbx" --weights "$take" --out-vertices "$t/new.db"
+# A folder no one can write in though access() says root may (/proc): refused before any work.
+for args in "portrait --weights $take --out /proc/new.csv" "build-db --takes $take --out /proc/new.db" \
+            "pose --db $t/keep.db --portrait $t/keep.db --out /proc/pose"; do
+  expect_bad "--out /proc/" "cannot write in /proc" -- "$mien" $args
+done
 
 # Unknown commands and options: named, with the command, and a suggestion when one is near.
 expect_bad "unknown command 'sovle'" "did you mean 'solve'?" -- "$mien" sovle --db x

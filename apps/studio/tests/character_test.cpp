@@ -415,6 +415,21 @@ TEST_F(CharacterStudioTest, ExportCountsTheMtlWrittenForACharacter) {
   for (const Mesh::Group& g : obj.groups) EXPECT_NE(mtl.find("newmtl " + g.material + "\n"), std::string::npos) << g.material;
 }
 
+// An .mtl someone else wrote where the character's would go: refused before any file is written
+// (the kit's face0 OBJ and mien_face.mtl came first, and stayed, before the check moved up).
+TEST_F(CharacterStudioTest, ExportRefusedByAForeignMtlWritesNothing) {
+  open_character(s, write_rig("Theirs"));
+  ASSERT_EQ(s.doc.faces.size(), 2u);
+  const fs::path out = dir / "export-theirs";
+  fs::create_directories(out);
+  write_file_atomic((out / "face1-Theirs.mtl").string(), std::string("newmtl Skin\nKd 1 0 0\n"));
+  EXPECT_THROW(export_all(s, out.string()), InvalidInput);
+  std::vector<std::string> on_disk;
+  for (const auto& e : fs::directory_iterator(out)) on_disk.push_back(e.path().filename().string());
+  EXPECT_EQ(on_disk, std::vector<std::string>{"face1-Theirs.mtl"}) << "nothing written beside it";
+  EXPECT_EQ(read_file((out / "face1-Theirs.mtl").string()), "newmtl Skin\nKd 1 0 0\n");
+}
+
 // Playback poses a character face too (issue 11: "every face, built-in or the user's own
 // character, plays"): at each frame its own rest plus its own deltas at the timeline's weights.
 TEST_F(CharacterStudioTest, ACharacterPlaysOnTheTimelineWithTheInterpolatedWeights) {

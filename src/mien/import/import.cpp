@@ -373,6 +373,11 @@ void read_assimp(const std::string& path, SourceMesh& out, const ImportLimits& l
 
 SourceMesh read_mesh(const std::string& path, const ImportLimits& lim) {
   if (!std::filesystem::exists(path)) throw InvalidInput(path + ": no such file");
+  // Said plainly, not as assimp's "no suitable reader" or "File is empty : PATH" (which name the file thrice).
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw InvalidInput(path + ": is a directory, not a file");
+  if (std::filesystem::is_regular_file(path, ec) && std::filesystem::file_size(path, ec) == 0)
+    throw InvalidInput(path + ": empty file");
   SourceMesh out;
   out.path = path;
   const std::string ext = lower_ext(path);

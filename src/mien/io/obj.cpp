@@ -164,6 +164,24 @@ std::string one_word(std::string s) {
 }
 }  // namespace
 
+void refuse_foreign_mtl(const std::string& mtl_path, const std::string& used_by) {
+  namespace fs = std::filesystem;
+  // An .mtl we did not write (the user's, another exporter's) is never replaced: refuse before
+  // writing anything rather than lose it or leave an OBJ naming someone else's materials.
+  std::error_code ec;
+  if (fs::exists(fs::symlink_status(mtl_path, ec)) && !written_by_mien(mtl_path))
+    throw InvalidInput(mtl_path + ": exists and was not written by mien; not replacing it (move it, "
+                       "or write " + fs::path(used_by).filename().string() + " elsewhere)");
+}
+
+std::string check_obj_writable(const std::string& path, const Mesh& mesh) {
+  namespace fs = std::filesystem;
+  if (!mesh.mtllib.empty() || mesh.groups.empty()) return {};
+  const std::string mtl_path = (fs::path(path).parent_path() / one_word(fs::path(path).stem().string() + ".mtl")).string();
+  refuse_foreign_mtl(mtl_path, path);
+  return mtl_path;
+}
+
 std::string write_obj(const std::string& path, const Mesh& mesh, const Eigen::MatrixXd& Vin) {
   const Eigen::MatrixXd& V = Vin.size() ? Vin : mesh.V;
   if (V.rows() != mesh.V.rows() || V.cols() != 3)
@@ -174,17 +192,10 @@ std::string write_obj(const std::string& path, const Mesh& mesh, const Eigen::Ma
   const auto material = [&](const std::string& name) {
     return own_mtl ? one_word(name.empty() ? "default" : name) : name;
   };
-  std::string mtllib = mesh.mtllib, mtl_path;
+  const std::string mtl_path = check_obj_writable(path, mesh);
+  const std::string mtllib = own_mtl ? std::filesystem::path(mtl_path).filename().string() : mesh.mtllib;
   if (own_mtl) {
     namespace fs = std::filesystem;
-    mtllib = one_word(fs::path(path).stem().string() + ".mtl");
-    mtl_path = (fs::path(path).parent_path() / mtllib).string();
-    // An .mtl we did not write (the user's, another exporter's) is never replaced: refuse before
-    // writing anything rather than lose it or leave an OBJ naming someone else's materials.
-    std::error_code ec;
-    if (fs::exists(fs::symlink_status(mtl_path, ec)) && !written_by_mien(mtl_path))
-      throw InvalidInput(mtl_path + ": exists and was not written by mien; not replacing it (move it, "
-                         "or write " + fs::path(path).filename().string() + " elsewhere)");
     std::string mtl = std::string(kMtlMark) + ": the materials of " + fs::path(path).filename().string() + "\n";
     std::vector<std::string> seen;
     for (const auto& g : mesh.groups) {

@@ -42,4 +42,12 @@ Mesh parse_obj(const std::string& text, const std::string& name);
 /// STEM.mtl, writing nothing, when it exists and mien did not write it.
 std::string write_obj(const std::string& path, const Mesh& mesh, const Eigen::MatrixXd& V = {});
 
+/// The .mtl write_obj(path, mesh) writes beside the OBJ (empty when none). Throws what write_obj
+/// would throw for it, writing nothing: a command writing several files checks them all first.
+std::string check_obj_writable(const std::string& path, const Mesh& mesh);
+
+/// Throws InvalidInput naming `mtl_path` when a file is there that mien did not write (every .mtl
+/// mien writes starts with "# written by mien"); `used_by` is the file that names it.
+void refuse_foreign_mtl(const std::string& mtl_path, const std::string& used_by);
+
 }  // namespace mien
