@@ -1597,7 +1597,7 @@ TEST(PhotoTest, NarrowedMouthReadsThePuckerAndTheFunnel) {
     o.narrow_mouth_sigma = o.narrow_mouth_aspect_sigma = 0;
     return o;
   };
-  struct Case { const char* name; std::vector<std::pair<std::string, double>> w; bool narrowed; };
+  struct Case { const char* name; std::vector<std::pair<std::string, double>> w; bool narrowed; bool bearded = false; };
   const std::vector<Case> cases = {{"pucker 1", {{"mouthPucker", 1}}, true},
                                    {"pucker 1 + jaw 0.2", {{"mouthPucker", 1}, {"jawOpen", 0.2}}, true},
                                    {"funnel 1", {{"mouthFunnel", 1}}, true},
@@ -1605,11 +1605,16 @@ TEST(PhotoTest, NarrowedMouthReadsThePuckerAndTheFunnel) {
                                    {"smile 0.8", {{"mouthSmile_L", 0.8}, {"mouthSmile_R", 0.8}}, false},
                                    {"jaw 1", {{"jawOpen", 1}}, false},
                                    {"jaw 1 + smile 1", {{"jawOpen", 1}, {"mouthSmile_L", 1}, {"mouthSmile_R", 1}}, false},
-                                   {"funnel 0.6 + jaw 0.2", {{"mouthFunnel", 0.6}, {"jawOpen", 0.2}}, false}};
+                                   {"funnel 0.6 + jaw 0.2", {{"mouthFunnel", 0.6}, {"jawOpen", 0.2}}, false},
+                                   // A moustache brings dlib's corners in 10% with the lips as tall
+                                   // as at rest: not a pucker (the gate opened here in Session 13).
+                                   {"bearded brows up", {{"browInnerUp_L", 0.8}, {"browInnerUp_R", 0.8},
+                                     {"browOuterUp_L", 0.6}, {"browOuterUp_R", 0.6}}, false, true}};
+  const Eigen::MatrixXd beard = bearded_albedo().first;
   double on = 0, off = 0;
   for (const Case& c : cases) {
     const Eigen::VectorXd w = weights_of(s.kit, c.w);
-    const RgbImage im = render_face(s.kit.pose(s.kit.neutral().V, w), s.tris, s.albedo, 512, 512).image;
+    const RgbImage im = render_face(s.kit.pose(s.kit.neutral().V, w), s.tris, c.bearded ? beard : s.albedo, 512, 512).image;
     const auto found = detector().detect(im);
     ASSERT_TRUE(found) << c.name;
     for (bool fit_identity : {false, true}) {

@@ -521,7 +521,7 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
     // (the kit's jawOpen narrows the mouth by about a third of the opening over the eye corners'
     // distance: a jaw drop of 1 narrows it 11%; a pucker of 1, 18% with its lips shut). Gated on
     // from 7% (full from 12%): the real faces here read at most 4.2%, and a moustache's dark
-    // corners narrow dlib's mouth on renders by up to 10% (docs/PHOTO.md, Session 13).
+    // corners narrow dlib's mouth on renders by up to 10% (docs/PHOTO.md, Sessions 13 and 14).
     double narrow_ramp = 0;
     if (o.narrow_mouth_sigma > 0 || o.narrow_mouth_aspect_sigma > 0) {
       auto at_rest = [&](int i) {
@@ -534,6 +534,14 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
       const Eigen::Vector2d u = (landmarks.row(54) - landmarks.row(48)).transpose().normalized();
       const double opening = std::abs((landmarks.row(66) - landmarks.row(62)).dot(Eigen::RowVector2d(-u.y(), u.x())));
       if (rest > 0 && eyes > 0) narrow_ramp = smooth_step((1 - seen / rest - kJawNarrowing * opening / eyes - 0.07) / 0.05);
+      // And only where the lips round: a pucker or a funnel pushes them forward and out, so
+      // dlib's outer lips (51 → 57) stand taller than the face's at rest (pucker 1: +3% turned 20°
+      // with the identity fitted, to +26%; funnels and open puckers more); a moustache over the corners, which brings dlib's corners
+      // in 10%, leaves them as tall or shorter (the bearded brow raise: −6% to −10%). Shut at
+      // −3%, full from +3%.
+      const double rest_height = (at_rest(57) - at_rest(51)).norm() * cam.scale;
+      if (rest_height > 0)
+        narrow_ramp *= smooth_step(((landmarks.row(57) - landmarks.row(51)).norm() / rest_height - 1 + 0.03) / 0.06);
       // Not where dlib's lips are not trusted (the lips' measure holds their height: an open
       // mouth in a beard), nor on a turned head, where its far mouth corner is misplaced.
       narrow_ramp *= (1 - mouth_ramp) * (1 - far_ramp);
