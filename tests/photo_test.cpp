@@ -1587,8 +1587,9 @@ TEST(PhotoTest, PuckerReadDespiteItsDepth) {
 // A mouth dlib sees narrowed past what its opening explains (PhotoFitOptions::narrow_mouth_sigma,
 // narrow_mouth_aspect_sigma): its width over the eye corners' and its inner opening's aspect held
 // to dlib's. The puckers and the funnel read closer, with the identity held and fitted; where the
-// gate stays shut (no narrowing, or a jaw drop's) the fit is exactly as without the terms, on
-// renders and on every real photo here. docs/PHOTO.md, Session 13.
+// gate stays shut (no narrowing, a jaw drop's, or a moustache's over lips no taller than at rest)
+// the fit is as without the terms, on renders, and exactly so on every real photo here.
+// docs/PHOTO.md, Sessions 13 and 14.
 TEST(PhotoTest, NarrowedMouthReadsThePuckerAndTheFunnel) {
   MIEN_REQUIRE_DATA();
   const Scene& s = scene();
@@ -1599,6 +1600,7 @@ TEST(PhotoTest, NarrowedMouthReadsThePuckerAndTheFunnel) {
   };
   struct Case { const char* name; std::vector<std::pair<std::string, double>> w; bool narrowed; bool bearded = false; };
   const std::vector<Case> cases = {{"pucker 1", {{"mouthPucker", 1}}, true},
+                                   {"pucker 0.5", {{"mouthPucker", 0.5}}, true},  // under the gate until Session 14
                                    {"pucker 1 + jaw 0.2", {{"mouthPucker", 1}, {"jawOpen", 0.2}}, true},
                                    {"funnel 1", {{"mouthFunnel", 1}}, true},
                                    {"neutral", {}, false},
@@ -1630,13 +1632,16 @@ TEST(PhotoTest, NarrowedMouthReadsThePuckerAndTheFunnel) {
         // funnel's 1.25 -> 1.09 / 2.24 -> 1.98 mm would hide in the sum's margin).
         EXPECT_LT(ef, eg) << c.name << (fit_identity ? ", identity fitted" : ", identity held");
         if (w[pk] == 1 && c.w.size() == 1) { EXPECT_GT(f.weights[pk], fit_identity ? 0.7 : 0.75) << c.name; }
+        if (w[pk] == 0.5) { EXPECT_GT(f.weights[pk], 0.2) << c.name; }  // 0.15 / 0.02 under the gate from 7%
       } else {
-        EXPECT_LT((f.weights - g.weights).cwiseAbs().maxCoeff(), 1e-9) << c.name << ": the gate opened";
+        // Shut, or opened by a hair in the fit's early rounds (jaw 1 and the funnel with a jaw
+        // drop, fitted: 0.001 since Session 14's gate from 3%); real photos below: exactly shut.
+        EXPECT_LT((f.weights - g.weights).cwiseAbs().maxCoeff(), 0.005) << c.name << ": the gate opened";
       }
     }
   }
   std::printf("[ narrow ] the narrowed renders' face error summed: %.2f mm, without the terms %.2f mm\n", on, off);
-  EXPECT_LT(on, 0.75 * off);  // 4.87 against 7.09 mm
+  EXPECT_LT(on, 0.75 * off);  // 5.49 against 8.71 mm
   int read = 0;
   for (const std::string& p : real_photos()) {
     if (!std::filesystem::exists(p)) continue;

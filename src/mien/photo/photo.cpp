@@ -520,8 +520,10 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
     // against the fitted face's at rest, less a jaw drop's narrowing for dlib's inner opening
     // (the kit's jawOpen narrows the mouth by about a third of the opening over the eye corners'
     // distance: a jaw drop of 1 narrows it 11%; a pucker of 1, 18% with its lips shut). Gated on
-    // from 7% (full from 12%): the real faces here read at most 4.2%, and a moustache's dark
-    // corners narrow dlib's mouth on renders by up to 10% (docs/PHOTO.md, Sessions 13 and 14).
+    // from 3% (full from 8%; Session 13's 7% read no pucker of 0.5): the real faces here read at
+    // most 4.2%, and only with lips no taller than at rest, and a moustache's dark corners narrow
+    // dlib's mouth on renders by up to 10%, which the lips' rounding below tells from a pucker
+    // (docs/PHOTO.md, Sessions 13 and 14).
     double narrow_ramp = 0;
     if (o.narrow_mouth_sigma > 0 || o.narrow_mouth_aspect_sigma > 0) {
       auto at_rest = [&](int i) {
@@ -533,7 +535,7 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
       const double eyes = (landmarks.row(45) - landmarks.row(36)).norm();
       const Eigen::Vector2d u = (landmarks.row(54) - landmarks.row(48)).transpose().normalized();
       const double opening = std::abs((landmarks.row(66) - landmarks.row(62)).dot(Eigen::RowVector2d(-u.y(), u.x())));
-      if (rest > 0 && eyes > 0) narrow_ramp = smooth_step((1 - seen / rest - kJawNarrowing * opening / eyes - 0.07) / 0.05);
+      if (rest > 0 && eyes > 0) narrow_ramp = smooth_step((1 - seen / rest - kJawNarrowing * opening / eyes - 0.03) / 0.05);
       // And only where the lips round: a pucker or a funnel pushes them forward and out, so
       // dlib's outer lips (51 → 57) stand taller than the face's at rest (pucker 1: +3% turned 20°
       // with the identity fitted, to +26%; funnels and open puckers more); a moustache over the corners, which brings dlib's corners

@@ -118,7 +118,7 @@ struct PhotoFitOptions {
   double mouth_sigma = 0.05;  ///< cm: the spread of the lips' height about the measured one.
   /// A mouth dlib sees narrowed past what its opening explains (a pucker, a funnel: its width
   /// against the fitted face's at rest, less a jaw drop's narrowing for the inner opening; from
-  /// 7%, full from 12%; only where dlib's outer lips stand taller than at rest, as a pucker's and
+  /// 3%, full from 8%; only where dlib's outer lips stand taller than at rest, as a pucker's and
   /// a funnel's round lips do and a moustache hiding the corners does not; not on a head turned
   /// past 12°, nor where the lips' measure holds dlib's lips): the outer width over the eye corners' distance is held to dlib's ratio (σ
   /// `narrow_mouth_sigma`, cm) and the inner opening's height over its width to dlib's (σ
