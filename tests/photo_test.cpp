@@ -4,6 +4,7 @@
 
 #include <Eigen/Geometry>
 #include <filesystem>
+#include <functional>
 #include <iostream>
 #include <cmath>
 #include <cstdio>
@@ -501,6 +502,65 @@ TEST(PhotoTest, BeardedFace) {
   EXPECT_GE(lips_found, 4);  // of the 6: the beard frames the lips on most renders
 }
 
+// The whole route on the kit's face warped by a smooth map of its positions (a child's, an
+// infant's proportions): each known expression posed on the kit, then warped, rendered and read
+// with no neutral photo (identity and expression jointly) and with a neutral photo of the same
+// warped face (--neutral's route). Prints a row per expression; returns them.
+struct WarpedRow {
+  std::string name;
+  bool found = false;            ///< dlib found the face
+  double joint_mm = 0, with_mm = 0, zero_mm = 0;  ///< face error: no neutral photo, with it, "neutral"
+  double joint_dw = 0, with_dw = 0;               ///< mean |Δw| over the 53 weights
+  double reprojection = 0;                        ///< with the neutral photo
+  Eigen::VectorXd weights;                        ///< with the neutral photo
+};
+std::vector<WarpedRow> warped_route(const char* tag, const std::function<Eigen::MatrixXd(Eigen::MatrixXd)>& warp,
+                                    bool& rest_found) {
+  const Scene& s = scene();
+  const Eigen::MatrixXd& V0 = s.kit.neutral().V;
+  const FaceRender rest_render = render_face(warp(V0), s.tris, s.albedo, 512, 512);
+  write_png((std::filesystem::temp_directory_path() / (std::string("mien_") + tag + "_rest.png")).string(), rest_render.image);
+  std::vector<WarpedRow> rows;
+  const auto rest_det = detector().detect(rest_render.image);
+  rest_found = bool(rest_det);
+  if (!rest_det) return rows;
+  PhotoFitOptions nf;
+  nf.fit_expression = false;
+  const PhotoFit neutral = s.fitter.fit(rest_det->points, with_image_measures(nf, rest_render.image, rest_det->points));
+  PhotoFitOptions with;
+  with.fit_identity = false;
+  with.identity = neutral.identity;
+  with.landmark_offset = neutral_offsets(neutral);
+  for (const Known& c : known_expressions()) {
+    WarpedRow r;
+    r.name = c.name;
+    const Eigen::VectorXd w = weights_of(s.kit, c.w);
+    const RgbImage im = render_face(warp(s.kit.pose(V0, w)), s.tris, s.albedo, 512, 512).image;
+    r.zero_mm = face_error_mm(s.kit, Eigen::VectorXd::Zero(w.size()), w);
+    const auto det = detector().detect(im);
+    r.found = bool(det);
+    if (!det) {
+      std::printf("[ %s ] %-10s no face found\n", tag, c.name);
+      rows.push_back(r);
+      continue;
+    }
+    const PhotoFitOptions m = with_image_measures({}, im, det->points);
+    PhotoFitOptions mw = with_image_measures(with, im, det->points);
+    const PhotoFit joint = s.fitter.fit(det->points, m), helped = s.fitter.fit(det->points, mw);
+    r.joint_mm = face_error_mm(s.kit, joint.weights, w), r.with_mm = face_error_mm(s.kit, helped.weights, w);
+    r.joint_dw = (joint.weights - w).cwiseAbs().mean(), r.with_dw = (helped.weights - w).cwiseAbs().mean();
+    r.reprojection = helped.reprojection, r.weights = helped.weights;
+    std::printf("[ %s ] %-10s reprojection %.3f; no neutral photo: face %.2f mm, mean |Δw| %.4f; with it: %.2f mm, %.4f "
+                "(\"neutral\" would be %.2f mm)\n", tag, c.name, r.reprojection, r.joint_mm, r.joint_dw, r.with_mm, r.with_dw, r.zero_mm);
+    for (const auto* f : {&joint, &helped}) {
+      std::printf("          %s:", f == &joint ? "no neutral photo" : "with it");
+      print_weights(s.kit, f->weights);
+    }
+    rows.push_back(r);
+  }
+  return rows;
+}
+
 // A child's proportions (no photo of a baby or a child is on this machine): the kit's face
 // warped as a child's differs from an adult's — the face below the eyes 25% shorter (a short
 // nose and jaw), the lower face 8% wider, the forehead 10% taller — a smooth map applied to
@@ -522,49 +582,90 @@ TEST(PhotoTest, ChildProportions) {
     }
     return V;
   };
-  const Eigen::MatrixXd rest = child(V0);
-  const FaceRender rest_render = render_face(rest, s.tris, s.albedo, 512, 512);
-  write_png((std::filesystem::temp_directory_path() / "mien_child_rest.png").string(), rest_render.image);
-  PhotoFitOptions nf;
-  nf.fit_expression = false;
-  FaceLandmarks rest_det;
-  const PhotoFit neutral = fit_image(rest_render.image, nf, &rest_det);
-  PhotoFitOptions with;
-  with.fit_identity = false;
-  with.identity = neutral.identity;
-  with.landmark_offset = neutral_offsets(neutral);
+  bool rest_found = false;
+  const std::vector<WarpedRow> rows = warped_route("child", child, rest_found);
+  ASSERT_TRUE(rest_found);
   double sum_without = 0, sum_with = 0;
-  for (const Known& c : known_expressions()) {
-    const Eigen::VectorXd w = weights_of(s.kit, c.w);
-    const RgbImage im = render_face(child(s.kit.pose(V0, w)), s.tris, s.albedo, 512, 512).image;
-    const PhotoFit joint = fit_image(im), helped = fit_image(im, with);
-    const double ej = face_error_mm(s.kit, joint.weights, w), en = face_error_mm(s.kit, helped.weights, w);
-    const double zero = face_error_mm(s.kit, Eigen::VectorXd::Zero(w.size()), w);
-    std::printf("[ child ] %-10s reprojection %.3f; face error: no neutral photo %.2f mm, with it %.2f mm (\"neutral\" would be %.2f mm)\n",
-                c.name, helped.reprojection, ej, en, zero);
-    EXPECT_LT(helped.reprojection, 0.05) << c.name;
-    for (const auto* f : {&joint, &helped}) {
-      std::printf("          %s:", f == &joint ? "no neutral photo" : "with it");
-      for (int e = 0; e < w.size(); ++e)
-        if (f->weights[e] >= 0.1) std::printf(" %s %.2f", s.kit.expression_names()[e].c_str(), f->weights[e]);
-      std::printf("\n");
-    }
-    sum_without += ej, sum_with += en;
-    const std::string n = c.name;
-    if (n == "neutral") {
-      EXPECT_LT(en, 0.2);
-    }
-    if (n == "smile" || n == "jaw open" || n == "funnel") {
-      EXPECT_LT(en, 0.6 * zero) << c.name;
-    }
-    if (std::string(c.name) == "left blink") {
-      EXPECT_GT(helped.weights[s.kit.expression_index("eyeBlink_L")], 0.6);
-    }
+  for (const WarpedRow& r : rows) {
+    ASSERT_TRUE(r.found) << r.name;
+    EXPECT_LT(r.reprojection, 0.05) << r.name;
+    sum_without += r.joint_mm, sum_with += r.with_mm;
+    if (r.name == "neutral") { EXPECT_LT(r.with_mm, 0.2); }
+    if (r.name == "smile" || r.name == "jaw open" || r.name == "funnel") { EXPECT_LT(r.with_mm, 0.6 * r.zero_mm) << r.name; }
+    if (r.name == "left blink") { EXPECT_GT(r.weights[s.kit.expression_index("eyeBlink_L")], 0.6); }
   }
   std::printf("[ child ] mean face error: no neutral photo %.3f mm, with it %.3f mm\n", sum_without / 6, sum_with / 6);
   EXPECT_LT(sum_with, 0.6 * sum_without);
 }
 
+// An infant's proportions, a synthetic stand-in for a baby photo (none is in Debian or npm): a
+// smooth map of the kit's face by the proportions that set a baby's face apart from an adult's
+// — the cranium and forehead far taller against a small face (above the eyes ×1.30, below ×0.62:
+// a short, small nose, a small mouth and chin), the eyes large in it (×1.30 about each eye's
+// centre, fading out by 3 cm), full cheeks (the lower face 12% wider) and a small mouth (20%
+// narrower about its centre). What holds, asserted: dlib finds the face in every render, and a
+// neutral photo of the same baby takes its proportions out (its rest reads nothing; the jaw drop
+// and the blink are read). What does not, printed (docs/PHOTO.md, Session 14): with an
+// expression on this short lower face dlib's shape can land a feature low (the smile's and the
+// brow raise's mouth on the chin, the blinking eye on its brow), which no fit undoes.
+TEST(PhotoTest, InfantProportionsSynthetic) {
+  MIEN_REQUIRE_DATA();
+  const Scene& s = scene();
+  const Eigen::MatrixXd& V0 = s.kit.neutral().V;
+  auto mean_of = [&](int a, int b) {
+    Eigen::RowVector3d m = Eigen::RowVector3d::Zero();
+    for (int i = a; i < b; ++i) m += V0.row(s.layout.vertex[i]);
+    return Eigen::RowVector3d(m / (b - a));
+  };
+  const Eigen::RowVector3d eye_r = mean_of(36, 42), eye_l = mean_of(42, 48), mouth = mean_of(48, 60);
+  const double eye_y = 0.5 * (eye_r.y() + eye_l.y());
+  auto fade = [](double r, double r0, double r1) {  // 1 within r0, 0 from r1, smooth between
+    const double t = std::clamp((r - r0) / (r1 - r0), 0.0, 1.0);
+    return 1 - t * t * (3 - 2 * t);
+  };
+  auto infant = [&](Eigen::MatrixXd V) {
+    for (Eigen::Index v = 0; v < V.rows(); ++v) {
+      Eigen::Vector2d p(V(v, 0), V(v, 1));
+      // Large eyes: a radial scale about each eye's centre, 1.3 within 1 cm, none from 3 cm (the
+      // radial map stays increasing: r·s(r) has a positive slope throughout).
+      for (const Eigen::RowVector3d* c : {&eye_r, &eye_l}) {
+        const Eigen::Vector2d e(c->x(), c->y());
+        p = e + (1 + 0.3 * fade((p - e).norm(), 1.0, 3.0)) * (p - e);
+      }
+      // A small mouth: 20% narrower about its centre, fading out by 3 cm.
+      const Eigen::Vector2d m(mouth.x(), mouth.y());
+      p.x() = m.x() + (1 - 0.2 * fade((p - m).norm(), 1.5, 3.0)) * (p.x() - m.x());
+      const double d = p.y() - eye_y;                          // cm above the eyes
+      const double below = std::clamp(-d / 2.0, 0.0, 1.0);     // full cheeks from 2 cm down
+      V(v, 0) = p.x() * (1 + 0.12 * below);
+      V(v, 1) = eye_y + (d < 0 ? 0.62 * d : 1.30 * d);
+    }
+    return V;
+  };
+  bool rest_found = false;
+  const std::vector<WarpedRow> rows = warped_route("infant", infant, rest_found);
+  ASSERT_TRUE(rest_found) << "dlib found no face in the infant render at rest";
+  double sum_without = 0, sum_with = 0, dw_without = 0, dw_with = 0;
+  for (const WarpedRow& r : rows) {
+    EXPECT_TRUE(r.found) << r.name << ": dlib found no face";
+    if (!r.found) continue;
+    sum_without += r.joint_mm, sum_with += r.with_mm, dw_without += r.joint_dw, dw_with += r.with_dw;
+  }
+  std::printf("[ infant ] mean: face error no neutral photo %.3f mm, with it %.3f mm; mean |Δw| %.4f, with it %.4f\n",
+              sum_without / rows.size(), sum_with / rows.size(), dw_without / rows.size(), dw_with / rows.size());
+  for (const WarpedRow& r : rows) {
+    if (!r.found) continue;
+    if (r.name == "neutral") {
+      EXPECT_LT(r.with_mm, 0.2);                // 0.07 mm; without the neutral photo 1.74
+      EXPECT_LT(r.with_mm, 0.2 * r.joint_mm);
+    }
+    if (r.name == "jaw open") { EXPECT_LT(r.with_mm, 0.6 * r.zero_mm); }  // 0.72 of 2.59 mm
+    if (r.name == "left blink") {
+      EXPECT_GT(r.weights[s.kit.expression_index("eyeBlink_L")], 0.6);
+      EXPECT_LT(r.weights[s.kit.expression_index("eyeBlink_R")], 0.2);
+    }
+  }
+}
 // Real photos: the smiling astronaut smiles more than neutral Grace Hopper, both fit well.
 TEST(PhotoTest, TestPhotos) {
   MIEN_REQUIRE_DATA();
