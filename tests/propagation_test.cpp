@@ -59,13 +59,10 @@ std::set<int> moved_points(const Eigen::RowVectorXd& from, const Eigen::RowVecto
 
 // The conditional mean of the `unknown` points given the `known` ones (where x has them) over the K
 // frames of X nearest on the known points: brute force (full sort, primal form), one point each
-// (x, y) in the order given. The `observed` points are known too, where x has them, with noise
-// sigma instead of `noise` (heteroscedastic), and count for the regression only, not for which
-// frames are nearest; they may be among the unknown.
+// (x, y) in the order given.
 std::vector<Eigen::Vector2d> nearest_frames_conditional_mean(const Eigen::MatrixXd& X, int K, double noise,
                                                              const Eigen::RowVectorXd& x, const std::vector<int>& known,
-                                                             const std::vector<int>& unknown,
-                                                             const std::vector<int>& observed = {}, double sigma = 0) {
+                                                             const std::vector<int>& unknown) {
   std::vector<std::pair<double, int>> d;
   for (int i = 0; i < X.rows(); ++i) {
     double s2 = 0;
@@ -73,8 +70,7 @@ std::vector<Eigen::Vector2d> nearest_frames_conditional_mean(const Eigen::Matrix
     d.push_back({s2, i});
   }
   std::sort(d.begin(), d.end());
-  std::vector<int> obs = known;
-  obs.insert(obs.end(), observed.begin(), observed.end());
+  const std::vector<int>& obs = known;
   const int dk = 2 * static_cast<int>(obs.size()), du = 2 * static_cast<int>(unknown.size());
   Eigen::MatrixXd A(K, dk), U(K, du);
   for (int r = 0; r < K; ++r) {
@@ -84,7 +80,7 @@ std::vector<Eigen::Vector2d> nearest_frames_conditional_mean(const Eigen::Matrix
   const Eigen::RowVectorXd ma = A.colwise().mean(), mu = U.colwise().mean();
   const Eigen::MatrixXd Ac = A.rowwise() - ma, Uc = U.rowwise() - mu;
   Eigen::MatrixXd Skk = Ac.transpose() * Ac / (K - 1);
-  for (int j = 0; j < dk; ++j) Skk(j, j) += j < 2 * static_cast<int>(known.size()) ? noise * noise : sigma * sigma;
+  Skk.diagonal().array() += noise * noise;
   const Eigen::MatrixXd Suk = Uc.transpose() * Ac / (K - 1);
   Eigen::VectorXd z(dk);
   for (size_t j = 0; j < obs.size(); ++j) z.segment<2>(2 * j) = (x.segment<2>(2 * obs[j]) - ma.segment<2>(2 * j)).transpose();
@@ -323,68 +319,6 @@ TEST(PropagationTest, TheLocalPredictionMovesTheUpperLipWithTheLowerNotTheOtherW
   // Without the link the lower lip moves alone.
   m.options.local_link_from.clear();
   EXPECT_EQ(changed(m.propagate_local(X, K, noise, from, to, moved, pinned)), changed(m.propagate(from, to, moved, pinned)));
-}
-
-// With PropagationOptions::local_link_noise_cm the upper lip a lower-lip move predicts is also
-// observed where it is (its free points, noise σ), not only an unknown: the same points move, to
-// the heteroscedastic conditional mean over the K frames nearest on the fixed points (brute force,
-// primal form). As σ grows the answer tends to the unobserved link's; as σ shrinks the upper lip
-// stays where it was, while the lower lip is still predicted.
-TEST(PropagationTest, TheLinkedUpperLipIsObservedWhereItIsWithItsOwnNoise) {
-  const Layout L = shipped_portrait_layout();
-  const Eigen::MatrixXd X = noisy_portraits(400, 2 * L.size(), 29);
-  PropagationModel m = PropagationModel::fit(X, L);
-  m.options.one_sided = false;  // synthetic portraits have no midline
-  m.options.local_link_from = {"lower_lip"};
-  const std::vector<int> upper = L.in_region("upper_lip"), lower = L.in_region("lower_lip");
-  // The upper lip where an earlier drag left it: another frame's.
-  Eigen::RowVectorXd from = X.row(0);
-  for (int p : upper) from.segment<2>(2 * p) = X.row(150).segment<2>(2 * p);
-  const Eigen::RowVectorXd to = X.row(300);
-  const int K = 25;
-  const double noise = 0.02, sigma = 0.1;
-  const std::vector<int> moved = {lower[2], lower[3]}, pinned = {upper[4], lower[6]};
-  const Eigen::RowVectorXd unobserved = m.propagate_local(X, K, noise, from, to, moved, pinned);
-  m.options.local_link_noise_cm = sigma;
-  const Eigen::RowVectorXd local = m.propagate_local(X, K, noise, from, to, moved, pinned);
-  EXPECT_EQ(moved_points(from, local), moved_points(from, unobserved));
-  std::vector<int> known, unknown, observed;
-  for (const auto* region : {&upper, &lower})
-    for (int p : *region)
-      (std::count(moved.begin(), moved.end(), p) || std::count(pinned.begin(), pinned.end(), p) ? known : unknown).push_back(p);
-  for (int p : unknown)
-    if (std::count(upper.begin(), upper.end(), p)) observed.push_back(p);
-  std::sort(known.begin(), known.end());
-  ASSERT_EQ(observed.size(), upper.size() - 1);
-  const Eigen::RowVectorXd x = move_points(from, to, moved);
-  const std::vector<Eigen::Vector2d> want = nearest_frames_conditional_mean(X, K, noise, x, known, unknown, observed, sigma);
-  double shift = 0;  // how far the observation moved the answer
-  for (size_t j = 0; j < unknown.size(); ++j) {
-    EXPECT_LT((local.segment<2>(2 * unknown[j]).transpose() - want[j]).norm(), 1e-9) << "point " << unknown[j];
-    shift = std::max(shift, (local - unobserved).segment<2>(2 * unknown[j]).norm());
-  }
-  EXPECT_GT(shift, 0.01) << "the observation changes the prediction";
-  for (int p : pinned) EXPECT_EQ(local.segment<2>(2 * p), from.segment<2>(2 * p));
-  for (int p : moved) EXPECT_EQ(local.segment<2>(2 * p), to.segment<2>(2 * p));
-  // The limits: a vague observation is none; the sharper it is, the nearer the upper lip stays to
-  // where it was (as near as the K frames' span allows: the answer is their mean plus a combination
-  // of them), while the lower lip's free points are still predicted.
-  m.options.local_link_noise_cm = 1e3;
-  EXPECT_LT((m.propagate_local(X, K, noise, from, to, moved, pinned) - unobserved).cwiseAbs().maxCoeff(), 1e-6);
-  auto upper_from_start = [&](const Eigen::RowVectorXd& out) {
-    double s = 0;
-    for (int p : upper) s += (out - from).segment<2>(2 * p).squaredNorm();
-    return s;
-  };
-  m.options.local_link_noise_cm = 1e-5;
-  const Eigen::RowVectorXd held = m.propagate_local(X, K, noise, from, to, moved, pinned);
-  EXPECT_LT(upper_from_start(held), upper_from_start(local));
-  EXPECT_LT(upper_from_start(local), upper_from_start(unobserved));
-  EXPECT_LT(upper_from_start(held), 0.1 * upper_from_start(unobserved));
-  double lower_moved = 0;
-  for (int p : unknown)
-    if (std::count(lower.begin(), lower.end(), p)) lower_moved = std::max(lower_moved, (held - from).segment<2>(2 * p).norm());
-  EXPECT_GT(lower_moved, 0.05) << "the lower lip's free points are still predicted";
 }
 
 TEST(PropagationTest, InTheRegionScopeAMouthCornerMovesBothLipsAndNothingElse) {

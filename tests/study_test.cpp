@@ -229,8 +229,7 @@ TEST(StudyTest, SymmetricAndLinkedLipsBringTheDefaultScopesGhostUserCloserInFive
 }
 
 // In the studio's default scope (region + Similar) the lower lip's drag also predicts the upper lip
-// (PropagationOptions::local_link_from, the study's local_link; local_link_noise_cm, which would also
-// observe the upper lip's own points, left at its default, off): the ghost-watching user is closer
+// (PropagationOptions::local_link_from, the study's local_link): the ghost-watching user is closer
 // after five drags than with each lip predicted alone. The study's default is propagation's (the studio's).
 // docs/ACCURACY.md, the study's thirteenth round.
 TEST(StudyTest, TheLowerLipPredictingTheUpperBringsTheDefaultScopesGhostUserCloser) {

@@ -181,7 +181,6 @@ void register_study(CLI::App& app) {
     bool prop_bounded = StudyOptions{}.prop_bounded, keep_predicted = StudyOptions{}.keep_predicted;
     bool region_bound = StudyOptions{}.region_bound, link_lips = StudyOptions{}.link_lips;
     bool local_link = StudyOptions{}.local_link;
-    double local_link_noise_mm = 10 * StudyOptions{}.local_link_noise_cm;
     int beam = StudyOptions{}.beam_width, local_frames = StudyOptions{}.local_frames;
     double local_noise_mm = 10 * StudyOptions{}.local_noise_cm;
     std::string unplaced_pairs;
@@ -249,11 +248,6 @@ void register_study(CLI::App& app) {
                 "the local prediction, region scope: a lower-lip move also predicts the upper lip (0/1, the studio's: 1; "
                 "0: each lip alone)")
       ->capture_default_str();
-  c->add_option("--local-link-noise", o->local_link_noise_mm,
-                "the local prediction, region scope: with --local-link 1, the upper lip's own points are observations of "
-                "this noise when a lower-lip move predicts it (mm; 0: not observed)")
-      ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
   c->add_option("--prop-local-noise", o->local_noise_mm, "the local prediction's ridge (mm)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
@@ -311,7 +305,6 @@ void register_study(CLI::App& app) {
     so.region_bound = o->region_bound;
     so.link_lips = o->link_lips;
     so.local_link = o->local_link;
-    so.local_link_noise_cm = o->local_link_noise_mm / 10;
     const auto vs = run_study(kit, m, p, frames, so, [](const std::string& s) { std::cerr << "  " << s << "\n"; });
     const std::string md = study_markdown(vs);
     std::printf("%s", md.c_str());

@@ -87,9 +87,6 @@ struct StudyOptions {
   /// {"lower_lip"}); false: each lip alone. The default is propagation's, the studio's
   /// (docs/ACCURACY.md, the study's twelfth and thirteenth rounds).
   bool local_link = !PropagationOptions{}.local_link_from.empty();
-  /// The upper lip's own points as observations of this noise (cm) when the lower lip's move
-  /// predicts it (PropagationOptions::local_link_noise_cm); ≤ 0: not observed.
-  double local_link_noise_cm = PropagationOptions{}.local_link_noise_cm;
   double local_noise_cm = kLocalNoiseCm;  ///< the local prediction's ridge: a drag's precision (0.2 mm).
 };
 

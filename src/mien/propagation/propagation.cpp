@@ -373,7 +373,6 @@ Eigen::RowVectorXd PropagationModel::propagate_local(const Eigen::MatrixXd& fram
   // Region scope only the move's leaves), not fixed.
   std::vector<char> free(P, 0), scope(P, 0);
   std::vector<int> visit = visit_order(moved);
-  std::vector<char> soft(P, 0);  // the linked leaves' free points, observed where they are (local_link_noise_cm)
   if (options.scope == PropagationScope::Region && !options.local_link_from.empty()) {
     // The leaves linked from a moved leaf of local_link_from (the jaw's lower lip moves the upper).
     for (int l : region_leaves(moved)) {
@@ -384,11 +383,7 @@ Eigen::RowVectorXd PropagationModel::propagate_local(const Eigen::MatrixXd& fram
       if (std::none_of(moved.begin(), moved.end(), [&](int p) { return std::binary_search(pts.begin(), pts.end(), p); }))
         continue;  // in the move only as a linked leaf itself (link_leaves)
       for (int k : nodes[l].linked)
-        if (std::find(visit.begin(), visit.end(), k) == visit.end()) {
-          visit.push_back(k);
-          if (options.local_link_noise_cm > 0)
-            for (int p : nodes[k].points) soft[p] = !fixed[p];
-        }
+        if (std::find(visit.begin(), visit.end(), k) == visit.end()) visit.push_back(k);
     }
   }
   for (int n : visit)
@@ -396,11 +391,10 @@ Eigen::RowVectorXd PropagationModel::propagate_local(const Eigen::MatrixXd& fram
       for (int p : nodes[n].points) free[p] = !fixed[p], scope[p] = 1;
   // Conditioned on the fixed points of the scope only: the rest of the face (held where it is,
   // mostly at rest) would pick frames that look like it, not like the move.
-  std::vector<int> kc, fc, sc;  // known (fixed), free, and soft (free but observed) coordinates
+  std::vector<int> kc, fc;  // known (fixed) and free coordinates
   for (int p = 0; p < P; ++p) {
     if (fixed[p] && scope[p]) kc.push_back(2 * p), kc.push_back(2 * p + 1);
     if (free[p]) fc.push_back(2 * p), fc.push_back(2 * p + 1);
-    if (soft[p]) sc.push_back(2 * p), sc.push_back(2 * p + 1);
   }
   if (fc.empty() || kc.empty()) return x;
   const int F = static_cast<int>(frames.rows());
@@ -414,34 +408,22 @@ Eigen::RowVectorXd PropagationModel::propagate_local(const Eigen::MatrixXd& fram
     dist[i] = {s, i};
   }
   std::partial_sort(dist.begin(), dist.begin() + K, dist.end());
-  // The soft coordinates are observed too (after the fixed ones), with noise local_link_noise_cm;
-  // the neighbours are still those nearest on the fixed points, what the user has set.
-  std::vector<int> oc = kc;
-  oc.insert(oc.end(), sc.begin(), sc.end());
-  const int dk = static_cast<int>(oc.size()), df = static_cast<int>(fc.size());
+  const int dk = static_cast<int>(kc.size()), df = static_cast<int>(fc.size());
   Eigen::MatrixXd Xk(K, dk), Xf(K, df);
   for (int r = 0; r < K; ++r) {
     const int i = dist[r].second;
-    for (int j = 0; j < dk; ++j) Xk(r, j) = frames(i, oc[j]);
+    for (int j = 0; j < dk; ++j) Xk(r, j) = frames(i, kc[j]);
     for (int j = 0; j < df; ++j) Xf(r, j) = frames(i, fc[j]);
   }
   const Eigen::RowVectorXd mk = Xk.colwise().mean(), mf = Xf.colwise().mean();
   Xk.rowwise() -= mk;
   Xf.rowwise() -= mf;
   Eigen::VectorXd z(dk);
-  for (int j = 0; j < dk; ++j) z(j) = x(oc[j]) - mk(j);
-  // x_f = m_f + Σ_fk (Σ_kk + N)⁻¹ z with Σ = XᵀX/(K−1) and N the observations' noise (s² on the
-  // fixed coordinates, σ² on the soft ones), in the K×K (dual) form, the known coordinates
-  // outnumber the frames once many points are placed: with W = s²N⁻¹ (1 on the fixed ones),
-  // x_f = m_f + X_fᵀ (X_k W X_kᵀ + (K−1)s²I)⁻¹ X_k W z.
-  const double s2 = std::max(noise_cm * noise_cm, 1e-12);
-  if (!sc.empty()) {
-    const double w = s2 / (options.local_link_noise_cm * options.local_link_noise_cm);
-    Xk.rightCols(static_cast<Eigen::Index>(sc.size())) *= std::sqrt(w);
-    z.tail(static_cast<Eigen::Index>(sc.size())) *= std::sqrt(w);
-  }
+  for (int j = 0; j < dk; ++j) z(j) = x(kc[j]) - mk(j);
+  // x_f = m_f + Σ_fk (Σ_kk + s²I)⁻¹ z with Σ = XᵀX/(K−1), in the K×K (dual) form: the known
+  // coordinates outnumber the frames once many points are placed.
   Eigen::MatrixXd G = Xk * Xk.transpose();
-  G.diagonal().array() += (K - 1) * s2;
+  G.diagonal().array() += (K - 1) * std::max(noise_cm * noise_cm, 1e-12);
   const Eigen::VectorXd a = Eigen::LDLT<Eigen::MatrixXd>(G).solve(Xk * z);
   const Eigen::VectorXd pf = mf.transpose() + Xf.transpose() * a;
   if (!pf.allFinite()) throw SolverError("propagation: the local prediction gave non-finite points");

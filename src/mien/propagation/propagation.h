@@ -104,16 +104,6 @@ struct PropagationOptions {
   /// default (the studio's Similar, the study's thirteenth round: 7 → 6 drags on 40, 80 and 120
   /// targets). Not stored in the database file (a run-time choice).
   std::vector<std::string> local_link_from = {"lower_lip"};
-  /// The leaves local_link_from adds (the upper lip with a lower-lip move): their own free points,
-  /// where they are before the move, are also observations of this noise (cm) in the local
-  /// prediction (a soft hold): the upper lip follows the similar frames as far as they agree on it
-  /// and stays near where earlier drags left it otherwise. The neighbours are still the frames
-  /// nearest on the fixed points. ≤ 0: not observed (the linked lip is predicted from the fixed
-  /// points alone). Off by default: at 1 mm the ghost-watching user's median is the same 6 drags
-  /// on 40, 80 and 120 targets, more targets reached on 40 and 120 but fewer within 5 on 80, and
-  /// its asymmetric targets 10 → 12 drags (docs/ACCURACY.md, the study's thirteenth round). Not
-  /// stored in the database file (a run-time choice).
-  double local_link_noise_cm = 0.0;
 };
 
 /// The hierarchy: leaves (one per layout region), middle nodes, the root "face".
