@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <random>
 
 #include "default_data.h"
@@ -53,7 +54,14 @@ TEST(LandmarksTest, ModelMissingSaysHowToInstall) {
     EXPECT_NE(std::string(e.what()).find("/nonexistent/model.dat"), std::string::npos);
   }
   ::unsetenv("MIEN_DLIB_MODEL");
-  EXPECT_THROW(LandmarkDetector("/nonexistent/model.dat"), IoError);
+  try {  // --model: a path that is not there is said so, with how to install the model
+    LandmarkDetector d("/nonexistent/model.dat");
+    ADD_FAILURE() << "no error";
+  } catch (const IoError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("/nonexistent/model.dat: no such file"), std::string::npos) << m;
+    EXPECT_NE(m.find("libdlib-data"), std::string::npos) << m;
+  }
 }
 
 TEST(LandmarksTest, BadImageFilesNameTheFile) {
@@ -66,6 +74,39 @@ TEST(LandmarksTest, BadImageFilesNameTheFile) {
       ADD_FAILURE() << p;
     } catch (const InvalidInput& e) {
       EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what();
+    }
+  }
+}
+
+// A damaged PNG (stb checks no CRC: it decoded to garbage pixels, then fitted or "no face found"), one cut at
+// a chunk's end (stb failed with an empty reason) and a folder: each a one-line error naming the
+// file and saying what is wrong; the intact file reads.
+TEST(LandmarksTest, CorruptTruncatedPngAndFolderSayWhy) {
+  const std::string dir = test::temp_dir("landmarks_corrupt");
+  RgbImage im(64, 48);
+  std::mt19937 rng(3);
+  for (auto& b : im.rgb) b = static_cast<std::uint8_t>(rng() % 4 * 60);
+  write_png(dir + "/ok.png", im);
+  std::ifstream in(dir + "/ok.png", std::ios::binary);
+  const std::string png((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const size_t idat = png.find("IDAT"), iend = png.find("IEND");
+  ASSERT_NE(idat, std::string::npos);
+  ASSERT_NE(iend, std::string::npos);
+  std::string bad = png;
+  bad[idat + 4 + 40] ^= 0x10;  // one bit inside the compressed pixels
+  std::ofstream(dir + "/corrupt.png", std::ios::binary) << bad;
+  std::ofstream(dir + "/cut.png", std::ios::binary) << png.substr(0, iend - 4);  // every chunk whole, no IEND
+  EXPECT_EQ(read_image(dir + "/ok.png").rgb, im.rgb);
+  for (const auto& [file, why] : std::vector<std::pair<std::string, std::string>>{
+           {dir + "/corrupt.png", "IDAT chunk fails its CRC"}, {dir + "/cut.png", "truncated"}, {dir, "a folder"}}) {
+    try {
+      read_image(file);
+      ADD_FAILURE() << file << " read";
+    } catch (const InvalidInput& e) {
+      const std::string m = e.what();
+      EXPECT_EQ(m.rfind(file + ": ", 0), 0u) << m;
+      EXPECT_NE(m.find(why), std::string::npos) << m;
+      EXPECT_EQ(m.find("()"), std::string::npos) << m;
     }
   }
 }

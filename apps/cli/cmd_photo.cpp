@@ -65,6 +65,9 @@ RgbImage overlay(const RgbImage& photo, const PhotoFit& fit, const FaceKit& kit,
 
 // Image files of a folder, sorted by name (frame order when ffmpeg numbered them).
 std::vector<std::string> image_files(const std::string& dir) {
+  // A video given as is: say how to make the folder (ffmpeg), not just what is wrong.
+  if (fs::is_regular_file(dir))
+    throw InvalidInput(dir + ": a file, not a folder of frames (a video: ffmpeg -i " + dir + " -vf fps=30 DIR/%05d.png)");
   if (!fs::is_directory(dir)) throw InvalidInput(dir + ": not a folder of frames");
   std::vector<std::string> out;
   for (const auto& e : fs::directory_iterator(dir)) {

@@ -130,4 +130,24 @@ set -e
 grep -v "^loading\|^landmark model" "$t/err.txt" > "$t/err1.txt" || true
 [ "$(wc -l < "$t/err1.txt")" -eq 1 ] && grep -q "noface.png: no face found" "$t/err1.txt" || fail "no-face message: $(cat "$t/err.txt")"
 cmp -s "$t/w.csv" "$t/keep.csv" || fail "weights overwritten on error"
+# A damaged PNG (one bit flipped inside the astronaut's pixels: stb alone decoded it, the colours
+# garbage past the damage, and it was fitted), a folder, and a video given to --frames: one line saying what is
+# wrong, naming the file, exit 2, the output untouched.
+python3 - "$astronaut" "$t/corrupt.png" <<'PY'
+import sys
+d = bytearray(open(sys.argv[1], "rb").read()); i = d.index(b"IDAT", 1000) + 500; d[i] ^= 0x10
+open(sys.argv[2], "wb").write(d)
+PY
+: > "$t/clip.mp4"; mkdir -p "$t/adir"
+for args in "$t/corrupt.png|corrupt.png: the PNG's IDAT chunk fails its CRC" "$t/adir|adir: a folder, not an image" \
+            "--frames $t/clip.mp4|clip.mp4: a file, not a folder of frames (a video: ffmpeg -i"; do
+  set +e
+  "$mien" photo ${args%%|*} --db "$t/apfel.db" --out-weights "$t/w.csv" > /dev/null 2> "$t/err.txt"
+  rc=$?
+  set -e
+  grep -v "^loading\|^landmark model" "$t/err.txt" > "$t/err1.txt" || true
+  [ "$rc" -eq 2 ] && [ "$(wc -l < "$t/err1.txt")" -eq 1 ] && grep -qF "${args#*|}" "$t/err1.txt" \
+    || fail "${args%%|*}: exit $rc: $(cat "$t/err.txt")"
+  cmp -s "$t/w.csv" "$t/keep.csv" || fail "${args%%|*}: weights overwritten on error"
+done
 echo "photo CLI: ok"

@@ -37,6 +37,8 @@ add_library(mien_fuzz_image STATIC ${S}/landmarks/image_io.cpp ${S}/landmarks/ex
 # corrupt image fails or decodes to noise.
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/stb_impl.cpp PROPERTIES COMPILE_OPTIONS -fno-sanitize=shift-exponent)
 target_include_directories(mien_fuzz_image PRIVATE ${STB_INCLUDE_DIRS})
+# image_io.cpp skips the PNG chunk CRC check under this (the fuzzer cannot forge CRCs).
+target_compile_definitions(mien_fuzz_image PRIVATE FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION)
 target_link_libraries(mien_fuzz_image PUBLIC mien_fuzz_io)
 foreach(lib mien_fuzz_io mien_fuzz_db mien_fuzz_studio mien_fuzz_core mien_fuzz_import mien_fuzz_anim mien_fuzz_image)
   target_include_directories(${lib} PUBLIC ${PROJECT_SOURCE_DIR}/src)

@@ -9,6 +9,8 @@
 #include <cstdint>
 #include <filesystem>
 
+#include <zlib.h>
+
 #include "mien/core/errors.h"
 #include "mien/io/file.h"
 #include "mien/landmarks/exif.h"
@@ -68,6 +70,33 @@ std::string without_empty_idat(const std::string& b) {
   return out;
 }
 
+// stb checks no chunk CRC: a PNG damaged inside its IDAT decodes to garbage pixels (fitted as a face, or "no
+// face found"), and one cut at a chunk's end fails with no reason. Critical chunks (IHDR, PLTE,
+// IDAT, IEND: an upper-case first letter) must match their CRC, as libpng requires; a walk that
+// ends before IEND is a truncated file. Returns "" or why.
+std::string png_chunk_problem(const std::string& b) {
+  auto be32 = [&](size_t i) -> uint64_t {
+    return static_cast<uint64_t>(static_cast<unsigned char>(b[i])) << 24 | static_cast<unsigned char>(b[i + 1]) << 16 |
+           static_cast<unsigned char>(b[i + 2]) << 8 | static_cast<unsigned char>(b[i + 3]);
+  };
+  size_t p = 8;
+  while (p + 12 <= b.size()) {
+    const uint64_t len = be32(p);
+    if (len > b.size() - p - 12) break;
+    const std::string type = b.substr(p + 4, 4);
+#ifndef FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION  // a fuzzer cannot forge CRCs: it would stop here
+    if (std::isupper(static_cast<unsigned char>(type[0]))) {
+      const auto* d = reinterpret_cast<const Bytef*>(b.data() + p + 4);
+      if (crc32(crc32(0L, Z_NULL, 0), d, static_cast<uInt>(len + 4)) != be32(p + 8 + len))
+        return "the PNG's " + type + " chunk fails its CRC (a corrupt file)";
+    }
+#endif
+    if (type == "IEND") return "";
+    p += 12 + len;
+  }
+  return "truncated (the PNG ends before its IEND chunk)";
+}
+
 // stb 2.27 reads a PNM header's numbers into an int with no overflow check (signed overflow,
 // UB: fuzz_image's "P6 16106060050055"). The header is read here first, as stb reads it
 // (whitespace, # comments, digits); a number past 65535 is refused, and so is a 16-bit PNM.
@@ -122,6 +151,12 @@ std::string tga_problem(const std::string& b, int w, int h) {
   return "";
 }
 
+// stb leaves its reason empty on some truncated streams ("not a readable image ()").
+std::string stb_why() {
+  const char* r = stbi_failure_reason();
+  return r && *r ? r : "truncated or corrupt";
+}
+
 }  // namespace
 
 ImageFile decode_image_file(const std::string& bytes, const std::string& name, long max_pixels) {
@@ -137,7 +172,10 @@ ImageFile decode_image_file(const std::string& bytes, const std::string& name, l
   if (const std::string why = pnm_header_problem(bytes); !why.empty()) throw InvalidInput(name + ": " + why);
   std::string png_fixed;
   try {
-    if (starts_with(bytes, "\x89PNG", 4)) png_fixed = without_empty_idat(bytes);
+    if (starts_with(bytes, "\x89PNG", 4)) {
+      png_fixed = without_empty_idat(bytes);
+      if (const std::string why = png_chunk_problem(bytes); !why.empty()) throw InvalidInput(why);
+    }
   } catch (const InvalidInput& e) {
     throw InvalidInput(name + ": " + e.what());
   }
@@ -147,7 +185,7 @@ ImageFile decode_image_file(const std::string& bytes, const std::string& name, l
   // The header's size first: stb would allocate what it declares (a 60-byte PNG can say 20000²).
   int w = 0, h = 0, c = 0;
   if (!stbi_info_from_memory(p, n, &w, &h, &c))
-    throw InvalidInput(name + ": not a readable image (" + stbi_failure_reason() + ")");
+    throw InvalidInput(name + ": not a readable image (" + stb_why() + ")");
   if (w <= 0 || h <= 0 || w > kMaxImageSide || h > kMaxImageSide || static_cast<long>(w) * h > max_pixels)
     throw InvalidInput(name + ": image of " + std::to_string(w) + "×" + std::to_string(h) +
                        " pixels is past the limit (" + std::to_string(kMaxImageSide) + " a side, " +
@@ -155,7 +193,7 @@ ImageFile decode_image_file(const std::string& bytes, const std::string& name, l
   if (const std::string why = pnm_problem(in, w, h, c); !why.empty()) throw InvalidInput(name + ": " + why);
   if (const std::string why = tga_problem(in, w, h); !why.empty()) throw InvalidInput(name + ": " + why);
   unsigned char* data = stbi_load_from_memory(p, n, &w, &h, &c, 3);
-  if (!data) throw InvalidInput(name + ": not a readable image (" + stbi_failure_reason() + ")");
+  if (!data) throw InvalidInput(name + ": not a readable image (" + stb_why() + ")");
   ImageFile out;
   out.image.width = w;
   out.image.height = h;
@@ -173,6 +211,7 @@ RgbImage decode_image(const std::string& bytes, const std::string& name, long ma
 }
 
 ImageFile read_image_file(const std::string& path) {
+  if (std::filesystem::is_directory(path)) throw InvalidInput(path + ": a folder, not an image file");
   if (!std::filesystem::is_regular_file(path)) throw InvalidInput(path + ": no such image file");
   // read_file: regular files only and a size cap, so a FIFO or /dev/zero is not read for ever.
   return decode_image_file(read_file(path, 1ull << 30), path);

@@ -307,6 +307,9 @@ struct LandmarkDetector::Impl {
 
 LandmarkDetector::LandmarkDetector(const std::string& model_path) : impl_(std::make_unique<Impl>()) {
   const std::string path = model_path.empty() ? find_landmark_model() : model_path;
+  // A path that is not there is not "not a shape predictor": say so, and how to get one.
+  if (!fs::is_regular_file(path))
+    throw IoError(path + ": no such file (" + kModel + ": `sudo apt-get install libdlib-data` puts it in /usr/share/dlib)");
   try {
     dlib::deserialize(path) >> impl_->predictor;
   } catch (const std::exception& e) {
