@@ -172,10 +172,7 @@ ImageFile decode_image_file(const std::string& bytes, const std::string& name, l
   if (const std::string why = pnm_header_problem(bytes); !why.empty()) throw InvalidInput(name + ": " + why);
   std::string png_fixed;
   try {
-    if (starts_with(bytes, "\x89PNG", 4)) {
-      png_fixed = without_empty_idat(bytes);
-      if (const std::string why = png_chunk_problem(bytes); !why.empty()) throw InvalidInput(why);
-    }
+    if (starts_with(bytes, "\x89PNG", 4)) png_fixed = without_empty_idat(bytes);
   } catch (const InvalidInput& e) {
     throw InvalidInput(name + ": " + e.what());
   }
@@ -191,6 +188,10 @@ ImageFile decode_image_file(const std::string& bytes, const std::string& name, l
                        " pixels is past the limit (" + std::to_string(kMaxImageSide) + " a side, " +
                        std::to_string(max_pixels) + " pixels)");
   if (const std::string why = pnm_problem(in, w, h, c); !why.empty()) throw InvalidInput(name + ": " + why);
+  // After the size check (a header alone is refused for its size) and on the chunks stb reads
+  // (the dropped empty IDATs carry nothing, whatever their CRC).
+  if (!png_fixed.empty())
+    if (const std::string why = png_chunk_problem(in); !why.empty()) throw InvalidInput(name + ": " + why);
   if (const std::string why = tga_problem(in, w, h); !why.empty()) throw InvalidInput(name + ": " + why);
   unsigned char* data = stbi_load_from_memory(p, n, &w, &h, &c, 3);
   if (!data) throw InvalidInput(name + ": not a readable image (" + stb_why() + ")");
