@@ -106,7 +106,7 @@ void cmd_photo(CLI::App& app) {
       "fitted to them jointly (the jaw points slide along the face outline); writes them as the 52 ARKit\n"
       "weights (--out-weights, Live Link Face CSV), the starting portrait, the fitted points and OBJs.\n"
       "--frames fits a folder of frames into one take, smoothed in time (a video: ffmpeg -i in.mp4\n"
-      "-vf fps=30 DIR/%05d.png). Pixel coordinates (--out-fit, --out-overlay) are in the image\n"
+      "-vf fps=30 DIR/%05d.png; --fps if not 30). Pixel coordinates (--out-fit, --out-overlay) are in the image\n"
       "as a viewer shows it: a JPEG's or PNG's EXIF Orientation tag (a phone's sideways photo) is applied first.\n"
       "No sure face found (none, or dlib's score under 0.5): the image is also tried turned 90°, 270° and 180°\n"
       "(the points stay in its own pixels). docs/PHOTO.md");
@@ -116,7 +116,7 @@ void cmd_photo(CLI::App& app) {
   auto out_w = std::make_shared<std::string>(), out_p = std::make_shared<std::string>();
   auto out_fit = std::make_shared<std::string>(), out_obj = std::make_shared<std::string>();
   auto out_overlay = std::make_shared<std::string>(), model = std::make_shared<std::string>();
-  auto smooth = std::make_shared<double>(20.0);
+  auto smooth = std::make_shared<double>(20.0), fps = std::make_shared<double>(30.0);
   input(c->add_option("IMAGE", *image, "the photo (PNG, JPEG, BMP, TGA)"));
   input(c->add_option("--db", *db_path, "database file (mien build-db): its portrait layout")->required());
   input_folder(c->add_option("--frames", *frames, "a folder of frames (sorted by name) instead of IMAGE; without --neutral the lids are read against the take's own (squints, wide eyes)"),
@@ -128,6 +128,11 @@ void cmd_photo(CLI::App& app) {
   output_folder(c->add_option("--out-obj", *out_obj, "folder for person.obj (fitted face shape + expression) and default.obj"), {"*.obj", "*.mtl"});
   output(c->add_option("--out-overlay", *out_overlay, "PNG: the photo with detected (green) and fitted (red) points, beside the expression"));
   c->add_option("--smooth", *smooth, "--frames: weight of the pull toward the previous frame")->capture_default_str();
+  // The take's timecodes: the rate the frames were cut at (ffmpeg's -vf fps=N), else a clip cut at
+  // 60 (Live Link Face's own rate) would play at half speed.
+  auto* fps_opt = c->add_option("--fps", *fps, "--frames: the frames' rate (ffmpeg's -vf fps=N), for the take's timecodes")
+                      ->check(CLI::PositiveNumber)
+                      ->capture_default_str();
   input(c->add_option("--model", *model, "shape_predictor_68_face_landmarks.dat (default: found, see docs/PHOTO.md)"));
   data_folder(c->add_option("--data", *data, "data folder")->capture_default_str());
   implicit_paths(c, [=](std::vector<NamedPath>& in, std::vector<NamedPath>&) {
@@ -135,6 +140,7 @@ void cmd_photo(CLI::App& app) {
   });
   c->callback([=] {
     if (image->empty() == frames->empty()) throw InvalidInput("photo: give one IMAGE or --frames DIR");
+    if (frames->empty() && fps_opt->count()) throw InvalidInput("photo --fps is for --frames");
     if (!frames->empty() && (!out_p->empty() || !out_fit->empty() || !out_obj->empty() || !out_overlay->empty()))
       throw InvalidInput("photo --frames writes --out-weights only");
     if (!frames->empty() && out_w->empty()) throw InvalidInput("photo --frames needs --out-weights");
@@ -193,7 +199,7 @@ void cmd_photo(CLI::App& app) {
       const std::vector<PhotoFit> fits = fit_sequence(fitter, pts, opt, measured);
       Eigen::MatrixXd W(fits.size(), kit.num_expressions());
       for (size_t i = 0; i < fits.size(); ++i) W.row(i) = fits[i].weights.transpose();
-      write_livelink(*out_w, arkit_from_ict(W, kit.expression_names()));
+      write_livelink(*out_w, arkit_from_ict(W, kit.expression_names()), *fps);
       std::cout << "frames: " << files.size() << ", with a face: " << found << " (others hold the previous pose)\n"
                 << "eyes at rest: "
                 << (neutral_rest ? "the neutral photo's"

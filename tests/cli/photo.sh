@@ -119,6 +119,14 @@ python3 -c "
 import csv; r = list(csv.DictReader(open('$t/take.csv'))); assert len(r) == 3, len(r)
 assert r[2]['MouthSmileLeft'] == r[1]['MouthSmileLeft'], 'faceless frame does not hold the pose'
 " || fail "take"
+# --fps: the take's timecodes at the frames' rate (Live Link's are in 60ths of a second): the
+# second row 2/60 s at the default 30, 1/60 s at 60; an --fps that is no rate is refused.
+"$mien" photo --frames "$t/frames" --fps 60 --db "$t/apfel.db" --out-weights "$t/take60.csv" > /dev/null 2>&1 \
+  || fail "--fps 60 refused"
+[ "$(sed -n 3p "$t/take.csv" | cut -d, -f1)" = 00:00:00:02.000 ] && [ "$(sed -n 3p "$t/take60.csv" | cut -d, -f1)" = 00:00:00:01.000 ] \
+  || fail "--fps: timecodes $(sed -n 3p "$t/take.csv" | cut -d, -f1) / $(sed -n 3p "$t/take60.csv" | cut -d, -f1)"
+if "$mien" photo --frames "$t/frames" --fps 0 --db "$t/apfel.db" --out-weights "$t/take0.csv" > /dev/null 2>&1 \
+   || [ -e "$t/take0.csv" ]; then fail "--fps 0 taken"; fi
 
 # No face: one line naming the file, exit 2, the existing output untouched.
 cp "$t/w.csv" "$t/keep.csv"
