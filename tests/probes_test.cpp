@@ -633,3 +633,91 @@ TEST_F(ProbesTest, WithSymmetricALidDraggedMostOfTheWayBlinksWhenTheGuessedGazeR
   EXPECT_LT(std::max(w(dl), w(dr)), 0.1);
   EXPECT_LT(std::abs(w(bl) - w(br)), 0.05);
 }
+
+// The studio's user drags one point at a time (issue 9), and `mien probes` scores those drags too: one
+// brow point and one outer mouth corner on each side, and with Symmetric on both outer corners and
+// both upper lids' middle points. Each target moves exactly the probe's points, as the studio moves
+// them: the Symmetric pairs mirrored (x negated), the lids 85% of their gap, the brow point along the two
+// raisers' joint motion there, so that the raisers at one equal weight draw it exactly (its linear
+// share is that weight; a straight-up drag asked 0.56, the whole brow's 0.43, with one raiser below 0).
+TEST_F(ProbesTest, TheStudiosOnePointDragsAreProbes) {
+  MIEN_REQUIRE_DATA();
+  const Database& db = db_without_apfel();
+  const Layout& L = db.portrait_layout;
+  const Eigen::RowVectorXd& p0 = db.neutral_portrait;
+  const RefineSolver solver(db, default_kit());
+  const Eigen::MatrixXd& Bp = solver.portrait_basis();
+  const auto& names = db.weight_names;
+  auto index = [&](const std::string& n) { return static_cast<int>(std::find(names.begin(), names.end(), n) - names.begin()); };
+  const Eigen::VectorXd w0 = Eigen::VectorXd::Zero(Bp.cols());
+  // The points a target moves (by more than 1e-12 cm).
+  auto moved = [&](const Probe& p) { return propagated_points(p0, probe_target(p, L, p0), {}); };
+
+  const Probe smile = probe("smile_sym");
+  const int cl = point_named(L, "lip_outer_corner_left"), cr = point_named(L, "lip_outer_corner_right");
+  ASSERT_EQ(moved(smile), (std::vector<int>{std::min(cl, cr), std::max(cl, cr)}));
+  const Eigen::RowVectorXd ts = probe_target(smile, L, p0) - p0;
+  EXPECT_NEAR(ts(2 * cl), 0.4, 1e-12);
+  EXPECT_NEAR(ts(2 * cr), -ts(2 * cl), 1e-12) << "mirrored";
+  EXPECT_NEAR(ts(2 * cr + 1), ts(2 * cl + 1), 1e-12);
+  EXPECT_EQ(smile.unwanted, std::vector<std::string>{"mouthPucker"});
+
+  const Probe lids = probe("lids_85_sym");
+  const Eigen::RowVectorXd tl = probe_target(lids, L, p0);
+  ASSERT_EQ(moved(lids).size(), 2u);
+  for (const char* side : {"left", "right"}) {
+    const int u = point_named(L, std::string("eye_") + side + "_upper_2"), l = point_named(L, std::string("eye_") + side + "_lower_2");
+    EXPECT_NEAR(tl(2 * u + 1) - p0(2 * u + 1), 0.85 * (p0(2 * l + 1) - p0(2 * u + 1)), 1e-12) << side;
+    EXPECT_EQ(tl(2 * u), p0(2 * u)) << side;
+  }
+
+  for (const char* side : {"L", "R"}) {
+    const Probe b = probe(std::string("brow_point_up_") + side);
+    ASSERT_EQ(b.points.size(), 1u);
+    ASSERT_EQ(moved(b), b.points);
+    const Eigen::RowVectorXd tb = probe_target(b, L, p0);
+    EXPECT_NEAR(tb(2 * b.points[0] + 1) - p0(2 * b.points[0] + 1), 0.3, 1e-12) << "3 mm up";
+    const double share = linear_share(b, Bp, p0, names, w0, tb);
+    // The raisers at `share` each put the point on its target.
+    Eigen::VectorXd w = w0;
+    for (const auto& n : b.intended) w(index(n)) = share;
+    const Eigen::RowVectorXd drawn = solver.portrait_of_weights(w);
+    EXPECT_LT((drawn.segment<2>(2 * b.points[0]) - tb.segment<2>(2 * b.points[0])).norm(), 1e-4) << side << ": within 0.001 mm";
+    EXPECT_GT(share, 0.2) << side;
+    EXPECT_LT(share, 0.43) << side << ": no more than the whole brow's 3 mm asks";
+
+    const Probe s = probe(std::string("smirk_") + side);
+    ASSERT_EQ(s.points.size(), 1u) << "the outer corner only";
+    EXPECT_EQ(L.points[s.points[0]].name, std::string("lip_outer_corner_") + (side[0] == 'L' ? "left" : "right"));
+    EXPECT_EQ(moved(s), s.points);
+  }
+}
+
+// A probe's unwanted shapes (Probe::unwanted) are scored as an unrelated region's: a smile drag met with
+// mouthPucker 0.3 beside the smiles is no smile (the thirteenth round's symmetric corners), though the
+// pucker is in the smile's own group. Scored with made-up solves, so only the scoring is under test.
+TEST_F(ProbesTest, AnUnwantedShapeFailsTheProbeAsALeakDoes) {
+  MIEN_REQUIRE_DATA();
+  const Database& db = db_without_apfel();
+  const RefineSolver solver(db, default_kit());
+  const auto& names = db.weight_names;
+  auto index = [&](const std::string& n) { return static_cast<int>(std::find(names.begin(), names.end(), n) - names.begin()); };
+  const Eigen::RowVectorXd& p0 = db.neutral_portrait;
+  const Eigen::VectorXd w0 = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(names.size()));
+  // The edited portrait solves to both smiles at 0.5, and with `pucker` beside them; the start to 0.
+  auto solve_with = [&](double pucker) -> ProbeSolve {
+    return [&, pucker](const Eigen::RowVectorXd& q, const std::vector<int>&, const std::vector<int>&, const std::vector<int>&) {
+      Eigen::VectorXd w = w0;
+      if (q != p0) w(index("mouthSmile_L")) = w(index("mouthSmile_R")) = 0.5, w(index("mouthPucker")) = pucker;
+      return w;
+    };
+  };
+  const Probe p = probe("smile_sym");
+  const ProbeTrial clean = run_probe(p, db, solver.portrait_basis(), p0, p0, w0, false, edit(db.propagation), solve_with(0));
+  const ProbeTrial puckered = run_probe(p, db, solver.portrait_basis(), p0, p0, w0, false, edit(db.propagation), solve_with(0.3));
+  ASSERT_TRUE(clean.ok) << "the smiles alone do what was meant: share " << clean.share << ", moved " << clean.moved;
+  EXPECT_FALSE(puckered.ok);
+  EXPECT_NEAR(puckered.unrelated, 0.3, 1e-12);
+  EXPECT_EQ(puckered.unrelated_name, "mouthPucker");
+  EXPECT_TRUE(probe_leaks(puckered));
+}

@@ -363,12 +363,15 @@ void register_probes(CLI::App& app) {
   auto* c = app.add_subcommand(
       "probes",
       "Deliberate one-region edits scored on the solved face: each brow up/down, each mouth corner\n"
-      "up/out/down, the jaw by the lower lip, each upper lid onto the lower, lips pressed, pucker; from the\n"
+      "up/out/down, the jaw by the lower lip, each upper lid onto the lower, lips pressed, pucker, and the\n"
+      "studio's one-point drags (one brow point up, one outer corner up and out, each side; with Symmetric on,\n"
+      "both outer corners up and out, both lids' middle points 85% down); from the\n"
       "neutral portrait and from held-out real frames (database from the other takes), propagation off and on.\n"
       "Per probe: the linear model's share (the weight the intended kit shapes alone need to put the moved\n"
       "points where they were dragged, bounded least squares, no prior), the largest rise of an intended\n"
       "shape on the moved side, of the same shapes on the other side, and the largest change of a shape in\n"
-      "an unrelated region. ok = moved >= 0.9 share, other <= 0.5 moved, unrelated <= 0.15.");
+      "an unrelated region or of an unwanted one (the smile's mouthPucker, the lids' eyeLookDown).\n"
+      "ok = moved >= 0.9 share, other <= 0.5 moved, unrelated <= 0.15.");
   struct Opts {
     std::string data = default_data_dir();
     std::string solver = "refine", markdown, json, scope, unplaced_pairs;

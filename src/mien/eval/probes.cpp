@@ -130,6 +130,56 @@ std::vector<Probe> default_probes(const Layout& L, const FaceKit& kit) {
     lid.unrelated_groups = {"brow", "mouth", "jaw"};
     out.push_back(lid);
   }
+  // The studio's user drags one point at a time (issue 9): one brow point (the upper edge's inner
+  // middle one) raises the brow as a whole; one outer mouth corner up and out is a smirk on its side
+  // (the inner corner is left to propagation, which the corner probes above drag with it).
+  // The brow point goes 3 mm up along the two raisers' joint motion there (as brow_down drags along
+  // browDown): a point dragged straight up is met by the two raisers only with one of them below 0, since
+  // both move it outward too, so the linear share of a straight drag (0.56) asks more than a raise needs.
+  for (int side : {+1, -1}) {
+    const std::string lr = side > 0 ? "left" : "right";
+    const int b = point(L, "brow_" + lr + "_upper_1");
+    const Eigen::MatrixXd R = kit.expression_basis({L.points[b].vertex});
+    Eigen::Vector2d raise = Eigen::Vector2d::Zero();
+    for (const char* sh : {"browInnerUp", "browOuterUp"}) {
+      const int e = index_of(names, sh + sfx(side));
+      if (e < 0) throw InvalidInput(std::string("probes: the face kit has no ") + sh + sfx(side));
+      raise += R.block<2, 1>(0, e);
+    }
+    if (raise.y() <= 1e-9) throw InvalidInput("probes: the face kit's brow raisers do not raise the brow");
+    sided("brow_point_up", side, {b}, 0.3 * raise / raise.y(), {"browInnerUp", "browOuterUp"}, {"eye", "mouth", "jaw"},
+          {"browDown"});
+    sided("smirk", side, {point(L, "lip_outer_corner_" + lr)}, {side * 0.4, 0.4}, {"mouthSmile"}, {"brow", "eye", "jaw"},
+          {"mouthFrown"});
+  }
+  // Symmetric on: a point and its mirror dragged together, the rest predicted. Both outer corners 4 mm
+  // up and 4 mm out is a smile, not a pucker working against a stretch (the two cancel on the corners
+  // and lift the upper lip; docs/ACCURACY.md, probes' thirteenth and fourteenth rounds)…
+  {
+    Probe smile;
+    smile.name = "smile_sym";
+    smile.points = {cl, cr};
+    smile.offsets = {Eigen::Vector2d(0.4, 0.4), Eigen::Vector2d(-0.4, 0.4)};  // +x is the subject's left
+    smile.intended = {"mouthSmile_L", "mouthSmile_R"};
+    smile.released = {"mouthFrown_L", "mouthFrown_R"};
+    smile.unwanted = {"mouthPucker"};
+    smile.unrelated_groups = {"brow", "eye", "jaw"};
+    out.push_back(smile);
+  }
+  // …and both upper lids' middle points 85% of the way onto the lower lid is a near blink, not a look
+  // down (the frames whose lids are there look down as much as they blink).
+  {
+    Probe lids;
+    lids.name = "lids_85_sym";
+    lids.points = {point(L, "eye_left_upper_2"), point(L, "eye_right_upper_2")};
+    std::sort(lids.points.begin(), lids.points.end());
+    lids.close_lid = true;
+    lids.close_fraction = 0.85;
+    lids.intended = {"eyeBlink_L", "eyeBlink_R"};
+    lids.unwanted = {"eyeLookDown_L", "eyeLookDown_R"};
+    lids.unrelated_groups = {"brow", "mouth", "jaw"};
+    out.push_back(lids);
+  }
   Probe jaw;
   jaw.name = "jaw_open";
   jaw.points = L.in_region("lower_lip");
@@ -187,7 +237,7 @@ std::vector<Probe> default_probes(const Layout& L, const FaceKit& kit) {
   pucker.unrelated_groups = {"brow", "eye", "jaw"};
   out.push_back(pucker);
   for (const auto& p : out)
-    for (const auto* v : {&p.intended, &p.other, &p.released, &p.other_released})
+    for (const auto* v : {&p.intended, &p.other, &p.released, &p.other_released, &p.unwanted})
       for (const auto& n : *v)
         if (index_of(names, n) < 0) throw InvalidInput("probes: the face kit has no expression '" + n + "'");
   return out;
@@ -200,7 +250,8 @@ Eigen::RowVectorXd probe_target(const Probe& p, const Layout& L, const Eigen::Ro
     for (int u : p.points) {
       std::string n = L.points[u].name;
       n.replace(n.find("upper"), 5, "lower");
-      t(2 * u + 1) = start(2 * point(L, n) + 1);
+      const double lower = start(2 * point(L, n) + 1);
+      t(2 * u + 1) = p.close_fraction == 1 ? lower : start(2 * u + 1) + p.close_fraction * (lower - start(2 * u + 1));
     }
     return t;
   }
@@ -302,6 +353,8 @@ ProbeTrial run_probe(const Probe& p, const Database& db, const Eigen::MatrixXd& 
     if (std::find(p.unrelated_groups.begin(), p.unrelated_groups.end(), g) == p.unrelated_groups.end()) continue;
     if (std::abs(dw(e)) > t.unrelated) t.unrelated = std::abs(dw(e)), t.unrelated_name = names[e];
   }
+  for (const auto& n : p.unwanted)
+    if (const int e = index_of(names, n); std::abs(dw(e)) > t.unrelated) t.unrelated = std::abs(dw(e)), t.unrelated_name = n;
   t.ok = !probe_weak(t) && !probe_other_strong(t) && !probe_leaks(t);
   return t;
 }

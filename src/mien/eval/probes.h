@@ -16,7 +16,7 @@
 namespace mien {
 
 /// One deliberate edit. The moved points go to start + offset (per point, cm) except for
-/// `close_lid`, where the upper-lid points go onto their lower partners (the lid closes).
+/// `close_lid`, where the upper-lid points go `close_fraction` of the way onto their lower partners.
 struct Probe {
   std::string name;                   ///< e.g. "brow_up_L".
   std::vector<int> points;            ///< the portrait points the user drags.
@@ -24,6 +24,7 @@ struct Probe {
   std::vector<int> inward;            ///< for pucker: these points move toward the midline by |offset.x|.
   std::vector<Eigen::Vector2d> offsets;  ///< when given, one per point (cm), in place of offset and inward.
   bool close_lid = false;
+  double close_fraction = 1.0;        ///< close_lid: 1 onto the lower lid, 0.85 most of the way.
   int side = 0;                       ///< +1 subject's left, −1 right, 0 both / the midline.
   std::vector<std::string> intended;  ///< expression names (moved side) the edit means.
   std::vector<std::string> other;     ///< the same shapes on the other side (empty for side 0).
@@ -34,11 +35,17 @@ struct Probe {
   std::vector<std::string> released;
   std::vector<std::string> other_released;  ///< …and the same shapes on the other side, in its score.
   std::vector<std::string> unrelated_groups;  ///< of "brow", "eye", "cheek", "nose", "jaw", "mouth".
+  /// Shapes of the edited part that the edit does not mean, scored as unrelated ones (≤ 0.15): a
+  /// smile's mouthPucker, a lid's eyeLookDown (their groups are the intended shapes' own).
+  std::vector<std::string> unwanted;
 };
 
 /// The default probes on a portrait layout (layouts/portrait.csv names) and face kit:
 /// brow up/down, mouth corner up/out/down (each side), jaw via the lower lip, lid down (each
-/// side), lips pressed, pucker. Throws InvalidInput when the layout or kit lacks a name.
+/// side), lips pressed, pucker; and drags as the studio's user makes them: one brow point up
+/// and one outer mouth corner up and out (a smirk), each side, and with Symmetric on both outer
+/// corners up and out (a smile) and both upper lids' middle points 85% of the way down.
+/// Throws InvalidInput when the layout or kit lacks a name.
 std::vector<Probe> default_probes(const Layout& portrait, const FaceKit& kit);
 
 /// Returns the group of an expression name: "brow", "eye" (lids and gaze), "cheek", "nose",
@@ -66,7 +73,7 @@ struct ProbeTrial {
   double moved = 0;
   double moved_own = 0;  ///< the largest rise of an intended shape alone.
   double other = 0;      ///< the same on the other side (its shapes and antagonists, on the mirror points).
-  double unrelated = 0;  ///< largest |change| of a shape in an unrelated group.
+  double unrelated = 0;  ///< largest |change| of a shape in an unrelated group or an unwanted one.
   std::string unrelated_name;  ///< which shape.
   bool ok = false;       ///< moved ≥ 0.9·share, other ≤ 0.5·moved, unrelated ≤ 0.15.
 };
