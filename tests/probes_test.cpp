@@ -30,25 +30,6 @@ int point_named(const Layout& L, const std::string& name) {
   return -1;
 }
 
-// A drag with the studio's Symmetric on, from the neutral: the point moved by delta, its mirror by
-// delta mirrored (x negated), both placed, and the rest predicted as the studio's Similar predicts it.
-struct SymmetricDrag {
-  std::vector<int> moved, predicted;
-  Eigen::RowVectorXd q;  ///< the edited portrait
-};
-SymmetricDrag symmetric_drag(const Database& db, int point, const Eigen::RowVector2d& delta) {
-  const int mirror = db.portrait_layout.points[point].mirror;
-  EXPECT_TRUE(mirror >= 0 && mirror != point) << "point " << point << " has no mirror";
-  const Eigen::RowVectorXd& from = db.neutral_portrait;
-  Eigen::RowVectorXd to = from;
-  to.segment<2>(2 * point) += delta;
-  to.segment<2>(2 * mirror) += Eigen::RowVector2d(-delta(0), delta(1));
-  SymmetricDrag d;
-  d.moved = {std::min(point, mirror), std::max(point, mirror)};
-  d.q = db.propagation.propagate_local(db.frames.portraits, kLocalFrames, kLocalNoiseCm, from, to, d.moved);
-  d.predicted = propagated_points(from, d.q, d.moved);
-  return d;
-}
 }  // namespace
 
 // The probes' shared setup: the database without apfel, a default probe by name, and a trial run as
@@ -572,66 +553,6 @@ TEST_F(ProbesTest, LipsPressedFromAFunnelledMouthCountsTheLipsLetIn) {
     EXPECT_TRUE(t.ok) << "share " << t.share << ", moved " << t.moved << " (own " << t.moved_own << "), unrelated "
                       << t.unrelated << " " << t.unrelated_name;
   }
-}
-
-// A new user's smile: Symmetric on, the left outer corner dragged 4 mm up and 4 mm out (its mirror with
-// it), propagation as the studio's Similar predicts the rest of the upper lip. The kit's pucker draws the
-// corners in and up, its stretch out and down: together they lift the corners and the upper lip, and the
-// solve takes mouthPucker 0.3 beside mouthStretch 0.46 in a smile. Held apart unless the placed points see
-// their joint motion (RefineOptions::unplaced_pairs, an option: it costs the half scope's ghost-lookahead
-// user), the smile is no pucker; freed by the predicted lips (as unseen_pairs are) it is not.
-TEST_F(ProbesTest, BothCornersDraggedUpAndOutWithSymmetricAreASmileWithoutAPucker) {
-  MIEN_REQUIRE_DATA();
-  const Database& db = db_without_apfel();
-  const std::vector<std::string>& names = db.weight_names;
-  auto index = [&](const std::string& n) { return static_cast<int>(std::find(names.begin(), names.end(), n) - names.begin()); };
-  const int corner = point_named(db.portrait_layout, "lip_outer_corner_left");
-  ASSERT_GE(corner, 0);
-  const auto [moved, predicted, q] = symmetric_drag(db, corner, Eigen::RowVector2d(0.4, 0.4));
-  RefineOptions held, by_prediction;
-  held.unplaced_pairs = {{"mouthPucker", "mouthStretch"}};
-  by_prediction.unseen_pairs.push_back({"mouthPucker", "mouthStretch_L"});  // freed by the predicted lips too
-  by_prediction.unseen_pairs.push_back({"mouthPucker", "mouthStretch_R"});
-  const RefineSolver solver(db, default_kit(), held), before(db, default_kit(), by_prediction);
-  const Eigen::VectorXd w = solver.solve(q, moved, {}, predicted).expression.transpose();
-  const Eigen::VectorXd w0 = before.solve(q, moved, {}, predicted).expression.transpose();
-  const int pucker = index("mouthPucker"), sl = index("mouthSmile_L"), sr = index("mouthSmile_R");
-  std::printf("symmetric corner drag: mouthPucker %.3f (%.3f freed by the prediction), mouthSmile L %.3f R %.3f (%.3f %.3f), "
-              "mouthStretch_L %.3f (%.3f)\n",
-              w(pucker), w0(pucker), w(sl), w(sr), w0(sl), w0(sr), w(index("mouthStretch_L")), w0(index("mouthStretch_L")));
-  EXPECT_GT(w0(pucker), 0.2) << "the case under test: freed, the pair co-activates";
-  EXPECT_LT(w(pucker), 0.05);
-  EXPECT_GT(std::min(w(sl), w(sr)), 0.25) << "and it is a smile";
-  EXPECT_GT(std::min(w(sl), w(sr)), std::min(w0(sl), w0(sr)) - 0.03);
-}
-
-// Symmetric on, one upper-lid point (and its mirror) dragged 85% of the way onto the lower lid: the studio's
-// Similar predicts the rest of both eyes from frames nearest on the dragged point, which blink 0.5 and look
-// down 0.5, so every eye point, the predicted lower lid included, finds those frames again, and the gaze's
-// prior looked down (eyeBlink 0.49, eyeLookDown 0.53). With guessed_gaze_at_rest the gaze of an eye the user
-// placed less than half of keeps its rest, and the blink follows the drag.
-TEST_F(ProbesTest, WithSymmetricALidDraggedMostOfTheWayBlinksWhenTheGuessedGazeRests) {
-  MIEN_REQUIRE_DATA();
-  const Database& db = db_without_apfel();
-  const std::vector<std::string>& names = db.weight_names;
-  auto index = [&](const std::string& n) { return static_cast<int>(std::find(names.begin(), names.end(), n) - names.begin()); };
-  const int u = point_named(db.portrait_layout, "eye_left_upper_2"), l = point_named(db.portrait_layout, "eye_left_lower_2");
-  ASSERT_TRUE(u >= 0 && l >= 0);
-  const Eigen::RowVectorXd& from = db.neutral_portrait;
-  const double dy = 0.85 * (from(2 * l + 1) - from(2 * u + 1));
-  const auto [moved, predicted, q] = symmetric_drag(db, u, Eigen::RowVector2d(0, dy));
-  RefineOptions rest;
-  rest.guessed_gaze_at_rest = true;
-  const RefineSolver data_gaze(db, default_kit()), rest_gaze(db, default_kit(), rest);
-  const Eigen::VectorXd w0 = data_gaze.solve(q, moved, {}, predicted).expression.transpose();
-  const Eigen::VectorXd w = rest_gaze.solve(q, moved, {}, predicted).expression.transpose();
-  const int bl = index("eyeBlink_L"), br = index("eyeBlink_R"), dl = index("eyeLookDown_L"), dr = index("eyeLookDown_R");
-  std::printf("symmetric lid 85%%: eyeBlink %.3f/%.3f eyeLookDown %.3f/%.3f; with the rest gaze %.3f/%.3f, %.3f/%.3f\n",
-              w0(bl), w0(br), w0(dl), w0(dr), w(bl), w(br), w(dl), w(dr));
-  EXPECT_GT(w0(dl), 0.3) << "the case under test: the data's gaze looks down";
-  EXPECT_GT(std::min(w(bl), w(br)), 0.75);
-  EXPECT_LT(std::max(w(dl), w(dr)), 0.1);
-  EXPECT_LT(std::abs(w(bl) - w(br)), 0.05);
 }
 
 // The studio's user drags one point at a time (issue 9), and `mien probes` scores those drags too: one

@@ -1,7 +1,6 @@
 // The refine solver: better than the paper's blend on held-out data, and safe off the manifold.
 #include "default_data.h"
 
-#include <Eigen/Eigenvalues>
 #include <functional>
 #include <limits>
 #include "mien/core/errors.h"
@@ -287,10 +286,9 @@ TEST(RefineTest, PlainQueriesAreUnchangedByTheEditOptions) {
   old.placed_prior = 1;
   old.local_prior = false;
   old.follow_past_data = false;
-  RefineOptions exact;
-  exact.exact_edits = true;  // edits only: a plain query keeps the sweeps, far or not
-  exact.predicted_weight = 0.1;
-  const RefineSolver a(db, default_kit()), b(db, default_kit(), old), c(db, default_kit(), exact);
+  RefineOptions light;
+  light.predicted_weight = 0.1;  // edits only: a plain query is no edit, far or not
+  const RefineSolver a(db, default_kit()), b(db, default_kit(), old), c(db, default_kit(), light);
   const MotionFrames test = default_frames().select_take(3, true);
   for (int i = 0; i < test.size(); i += 400) {
     const Match ma = a.solve(test.portraits.row(i)), mb = b.solve(test.portraits.row(i));
@@ -475,142 +473,6 @@ TEST(RefineTest, WithBothEyesPlacedOrPredictedTheMouthDoesNotMoveTheGaze) {
   EXPECT_LT(worst, 0.05);
 }
 
-namespace {
-
-// The box QP's objective with its antagonist term, ½wᵀHw − gᵀw + ρ Σ w_a w_b (minimise_box_qp's).
-double box_qp_objective(const Eigen::MatrixXd& H, const Eigen::VectorXd& g,
-                        const std::vector<std::pair<int, int>>& pairs, double rho, const Eigen::VectorXd& w) {
-  double s = 0.5 * w.dot(H * w) - g.dot(w);
-  for (auto [a, b] : pairs) s += rho * w(a) * w(b);
-  return s;
-}
-
-// The lowest objective over a G-point grid per weight on the unit box (brute force).
-double box_qp_grid_minimum(const Eigen::MatrixXd& H, const Eigen::VectorXd& g,
-                           const std::vector<std::pair<int, int>>& pairs, double rho, int G) {
-  const int E = static_cast<int>(H.rows());
-  double grid = 1e300;
-  Eigen::VectorXd v(E);
-  for (int k = 0; k < std::pow(G, E); ++k) {
-    for (int c = 0, m = k; c < E; ++c, m /= G) v(c) = (m % G) / double(G - 1);
-    grid = std::min(grid, box_qp_objective(H, g, pairs, rho, v));
-  }
-  return grid;
-}
-
-// minimise_box_qp with the weights numbered backwards, its answer numbered back.
-Eigen::VectorXd box_qp_reversed(const Eigen::MatrixXd& H, const Eigen::VectorXd& g, const Eigen::VectorXd& start,
-                                const std::vector<std::pair<int, int>>& pairs, double rho) {
-  const int E = static_cast<int>(H.rows());
-  std::vector<std::pair<int, int>> pr;
-  for (auto [a, b] : pairs) pr.emplace_back(E - 1 - b, E - 1 - a);
-  return minimise_box_qp(H.reverse(), g.reverse(), start.reverse(), pr, rho).reverse();
-}
-
-}  // namespace
-
-// The antagonist term ρ·w_a·w_b makes an edit's QP non-convex, and the solver's 60 sweeps stop short
-// of the minimum on an ill-conditioned H: its answer depended on the weights' order (docs/ACCURACY.md,
-// probes' ninth round). minimise_box_qp is checked against a brute-force grid over the box (the
-// global minimum is no higher than the best grid point) and against itself with the weights
-// renumbered; coordinate descent to convergence from the start (what the sweeps do) lands in a worse
-// local minimum on some of the same problems, so the grid check can fail.
-TEST(RefineTest, BoxQpFindsTheGlobalMinimumWhateverTheWeightsOrder) {
-  std::mt19937 rng(7);
-  std::normal_distribution<double> n01;
-  std::uniform_real_distribution<double> u01;
-  const int E = 5, G = 17;  // 17^5 grid points
-  const std::vector<std::pair<int, int>> pairs = {{0, 1}, {2, 3}};
-  int descent_worse = 0;
-  for (int trial = 0; trial < 12; ++trial) {
-    Eigen::MatrixXd A(8, E);
-    for (int r = 0; r < A.rows(); ++r)
-      for (int c = 0; c < E; ++c) A(r, c) = n01(rng) * (c == 4 ? 0.05 : 1.0);  // one weak direction
-    const Eigen::MatrixXd H = A.transpose() * A + 0.01 * Eigen::MatrixXd::Identity(E, E);
-    Eigen::VectorXd g(E);
-    for (int c = 0; c < E; ++c) g(c) = H.row(c).sum() * u01(rng);  // minima inside and on the box
-    double rho = 0;
-    for (auto [a, b] : pairs) rho = std::max(rho, 2 * std::sqrt(H(a, a) * H(b, b)) + std::abs(H(a, b)));
-    auto f = [&](const Eigen::VectorXd& w) { return box_qp_objective(H, g, pairs, rho, w); };
-    const Eigen::VectorXd start = Eigen::VectorXd::Constant(E, 0.5);
-    const Eigen::VectorXd w = minimise_box_qp(H, g, start, pairs, rho);
-    ASSERT_GE(w.minCoeff(), 0.0);
-    ASSERT_LE(w.maxCoeff(), 1.0);
-    const double grid = box_qp_grid_minimum(H, g, pairs, rho, G);
-    EXPECT_LE(f(w), grid + 1e-9) << "trial " << trial;
-    // Renumbered weights (reversed): the same minimum.
-    const Eigen::VectorXd wr = box_qp_reversed(H, g, start, pairs, rho);
-    EXPECT_LT((wr - w).cwiseAbs().maxCoeff(), 1e-6) << "trial " << trial;
-    // Coordinate descent from the start, to convergence.
-    Eigen::MatrixXd Hf = H;
-    for (auto [a, b] : pairs) Hf(a, b) += rho, Hf(b, a) += rho;
-    Eigen::VectorXd d = start;
-    for (int sweep = 0; sweep < 5000; ++sweep)
-      for (int i = 0; i < E; ++i) d(i) = std::clamp(d(i) - (Hf.row(i).dot(d) - g(i)) / Hf(i, i), 0.0, 1.0);
-    descent_worse += f(d) > f(w) + 1e-6;
-  }
-  EXPECT_GT(descent_worse, 0) << "no problem had a local minimum worse than the global one: the grid check tests nothing";
-  // Convex (no pairs): the KKT conditions hold.
-  Eigen::MatrixXd A = Eigen::MatrixXd::Random(6, E);
-  const Eigen::MatrixXd H = A.transpose() * A + 1e-3 * Eigen::MatrixXd::Identity(E, E);
-  const Eigen::VectorXd g = 3 * Eigen::VectorXd::Random(E);
-  const Eigen::VectorXd w = minimise_box_qp(H, g, Eigen::VectorXd::Zero(E));
-  const Eigen::VectorXd grad = H * w - g;
-  for (int i = 0; i < E; ++i) {
-    if (w(i) > 1e-9 && w(i) < 1 - 1e-9) {
-      EXPECT_NEAR(grad(i), 0.0, 1e-8) << i;
-    } else if (w(i) <= 1e-9) {
-      EXPECT_GE(grad(i), -1e-8) << i;
-    } else {
-      EXPECT_LE(grad(i), 1e-8) << i;
-    }
-  }
-  EXPECT_THROW(minimise_box_qp(H, g, Eigen::VectorXd::Zero(E), {{0, E}}, 1.0), InvalidInput);
-  EXPECT_THROW(minimise_box_qp(H, Eigen::VectorXd::Zero(E + 1), Eigen::VectorXd::Zero(E)), InvalidInput);
-}
-
-// Each pair with a penalty of its own (the edit's unseen pairs take a ρ scaled by what the placed
-// points see, the antagonists their common one): checked against the brute-force grid of the
-// per-pair objective, and with equal penalties against the one-ρ form.
-TEST(RefineTest, BoxQpTakesEachPairsOwnPenalty) {
-  std::mt19937 rng(11);
-  std::normal_distribution<double> n01;
-  std::uniform_real_distribution<double> u01;
-  const int E = 4, G = 21;
-  const std::vector<std::pair<int, int>> pairs = {{0, 1}, {2, 3}};
-  for (int trial = 0; trial < 6; ++trial) {
-    Eigen::MatrixXd A(6, E);
-    for (int r = 0; r < A.rows(); ++r)
-      for (int c = 0; c < E; ++c) A(r, c) = n01(rng);
-    const Eigen::MatrixXd H = A.transpose() * A + 0.01 * Eigen::MatrixXd::Identity(E, E);
-    Eigen::VectorXd g(E);
-    for (int c = 0; c < E; ++c) g(c) = H.row(c).sum() * u01(rng);
-    // The first pair held apart hard, the second barely (0.05 of the first).
-    const double big = 2 * std::sqrt(H(0, 0) * H(1, 1)) + std::abs(H(0, 1));
-    const std::vector<double> rho = {big, 0.05 * big};
-    auto f = [&](const Eigen::VectorXd& w) {
-      return 0.5 * w.dot(H * w) - g.dot(w) + rho[0] * w(0) * w(1) + rho[1] * w(2) * w(3);
-    };
-    const Eigen::VectorXd w = minimise_box_qp(H, g, Eigen::VectorXd::Constant(E, 0.5), pairs, rho);
-    double grid = 1e300;
-    Eigen::VectorXd v(E);
-    for (int k = 0; k < std::pow(G, E); ++k) {
-      for (int c = 0, m = k; c < E; ++c, m /= G) v(c) = (m % G) / double(G - 1);
-      grid = std::min(grid, f(v));
-    }
-    EXPECT_LE(f(w), grid + 1e-9) << "trial " << trial;
-    // The same ρ for both: the one-ρ form's answer; ρ 0 for one pair: that pair carries no penalty.
-    const Eigen::VectorXd start = Eigen::VectorXd::Constant(E, 0.5);
-    EXPECT_LT((minimise_box_qp(H, g, start, pairs, std::vector<double>{big, big}) - minimise_box_qp(H, g, start, pairs, big))
-                  .cwiseAbs().maxCoeff(), 1e-12);
-    EXPECT_LT((minimise_box_qp(H, g, start, pairs, std::vector<double>{big, 0.0}) -
-               minimise_box_qp(H, g, start, {pairs[0]}, big)).cwiseAbs().maxCoeff(), 1e-12);
-  }
-  const Eigen::MatrixXd H = Eigen::MatrixXd::Identity(E, E);
-  EXPECT_THROW(minimise_box_qp(H, Eigen::VectorXd::Zero(E), Eigen::VectorXd::Zero(E), pairs, std::vector<double>{1.0}),
-               InvalidInput);
-}
-
 // The unseen pair (jawOpen with mouthClose, RefineOptions::unseen_pairs) co-activates freely once the
 // edit's points see its joint motion: a real frame's lips-closed jaw drop, every point placed (or the
 // corners placed and the rest of the lips predicted), solves exactly as with the penalty off, while
@@ -648,45 +510,6 @@ TEST(RefineTest, TheUnseenPairIsFreeWhereThePlacedPointsSeeIt) {
       if (std::find(corners.begin(), corners.end(), i) == corners.end()) lips.push_back(i);
   std::sort(lips.begin(), lips.end());
   EXPECT_EQ((s.solve(q, corners, {}, lips).expression - free_pair.solve(q, corners, {}, lips).expression).cwiseAbs().maxCoeff(), 0.0);
-}
-
-// RefineOptions::unplaced_pairs holds a pair apart unless the *placed* points see it: the mouth corners
-// placed and the rest of the lips predicted free jawOpen x mouthClose as an unseen pair (above), not as
-// an unplaced one. Listed in both (unseen_pairs holds it by default), it is held as an unplaced pair,
-// once: so too written the other way round, with nothing predicted.
-TEST(RefineTest, APairAlsoListedAsUnplacedIsFreedByThePlacedPointsOnly) {
-  MIEN_REQUIRE_DATA();
-  const Database& db = db_without_apfel();
-  RefineOptions off, placed_only, both, both_reversed;
-  off.unseen_weight = 0;
-  placed_only.unseen_pairs = {};
-  placed_only.unplaced_pairs = {{"jawOpen", "mouthClose"}};
-  ASSERT_EQ(both.unseen_pairs, placed_only.unplaced_pairs) << "the default unseen pair";
-  both.unplaced_pairs = {{"jawOpen", "mouthClose"}};
-  both_reversed.unplaced_pairs = {{"mouthClose", "jawOpen"}};
-  const RefineSolver free_pair(db, default_kit(), off), held(db, default_kit(), placed_only);
-  const RefineSolver s(db, default_kit(), both), r(db, default_kit(), both_reversed);
-  const auto& nm = db.weight_names;
-  const int jo = static_cast<int>(std::find(nm.begin(), nm.end(), "jawOpen") - nm.begin());
-  const int mc = static_cast<int>(std::find(nm.begin(), nm.end(), "mouthClose") - nm.begin());
-  int f = -1;
-  for (int i = 0; i < db.size() && f < 0; ++i)
-    if (db.frames.weights(i, jo) > 0.25 && db.frames.weights(i, mc) > 0.2) f = i;
-  ASSERT_GE(f, 0) << "no frame with the lips closed and the jaw down";
-  const Eigen::RowVectorXd q = db.frames.portraits.row(f);
-  std::vector<int> corners, lips;
-  for (const char* n : {"lip_outer_corner_left", "lip_outer_corner_right", "lip_inner_corner_left", "lip_inner_corner_right"})
-    corners.push_back(point(n));
-  for (const char* region : {"upper_lip", "lower_lip"})
-    for (int i : default_portrait().in_region(region))
-      if (std::find(corners.begin(), corners.end(), i) == corners.end()) lips.push_back(i);
-  std::sort(lips.begin(), lips.end());
-  const Eigen::RowVectorXd h = held.solve(q, corners, {}, lips).expression;
-  ASSERT_GT((h - free_pair.solve(q, corners, {}, lips).expression).cwiseAbs().maxCoeff(), 1e-3)
-      << "the case under test: the predicted lips do not free an unplaced pair";
-  EXPECT_EQ((s.solve(q, corners, {}, lips).expression - h).cwiseAbs().maxCoeff(), 0.0);
-  EXPECT_EQ((r.solve(q, corners).expression - held.solve(q, corners).expression).cwiseAbs().maxCoeff(), 0.0)
-      << "held once, not twice";
 }
 
 // A one-sided edit (placed points on one side of the midline): the untouched side's weights keep
@@ -738,40 +561,4 @@ TEST(RefineTest, AOneSidedEditLeavesTheUntouchedSidesPriorAlone) {
   EXPECT_LT(drift_split, 0.01);
   EXPECT_LT(drift_split, drift_joined / 3) << drift_joined;
   EXPECT_LT(off_split / n, 0.11);
-}
-
-// The small-ρ case: with ρ below H's smallest eigenvalue the objective stays convex, and where the fit
-// wants both weights of a pair on, its minimum co-activates them, which none of minimise_box_qp's 2^k
-// solves (one weight of each pair held at 0) can reach: only the coordinate descent that follows
-// them does. Problems built with a known minimum w* (both pairs interior, one weight at its lower
-// bound with its gradient pushing out, so the KKT conditions hold there and nowhere else): the answer
-// is w*, no grid point is lower, and renumbering the weights does not change it.
-TEST(RefineTest, BoxQpLetsAntagonistsCoActivateWhereTheFitWantsThem) {
-  std::mt19937 rng(11);
-  std::normal_distribution<double> n01;
-  std::uniform_real_distribution<double> mid(0.25, 0.75);
-  const int E = 5, G = 17;
-  const std::vector<std::pair<int, int>> pairs = {{0, 1}, {2, 3}};
-  for (int trial = 0; trial < 8; ++trial) {
-    Eigen::MatrixXd A(8, E);
-    for (int r = 0; r < A.rows(); ++r)
-      for (int c = 0; c < E; ++c) A(r, c) = n01(rng);
-    const Eigen::MatrixXd H = A.transpose() * A + 0.5 * Eigen::MatrixXd::Identity(E, E);
-    // The pairs are disjoint, so the term adds eigenvalues ±ρ at most: H + the term stays positive definite.
-    const double rho = 0.5 * Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(H).eigenvalues().minCoeff();
-    Eigen::MatrixXd Hr = H;
-    for (auto [a, b] : pairs) Hr(a, b) += rho, Hr(b, a) += rho;
-    Eigen::VectorXd ws(E);
-    for (int c = 0; c < 4; ++c) ws(c) = mid(rng);
-    ws(4) = 0;
-    // ∇ = Hr·w − g vanishes at w* except on weight 4, where it is 0.5 > 0 at its lower bound.
-    const Eigen::VectorXd g = Hr * ws - 0.5 * Eigen::VectorXd::Unit(E, 4);
-    const Eigen::VectorXd start = Eigen::VectorXd::Constant(E, 0.5);
-    const Eigen::VectorXd w = minimise_box_qp(H, g, start, pairs, rho);
-    EXPECT_LT((w - ws).cwiseAbs().maxCoeff(), 1e-6) << "trial " << trial << ": " << w.transpose() << " vs " << ws.transpose();
-    for (auto [a, b] : pairs) EXPECT_GT(std::min(w(a), w(b)), 0.2) << "trial " << trial << ": the pair co-activates";
-    EXPECT_LE(box_qp_objective(H, g, pairs, rho, w), box_qp_grid_minimum(H, g, pairs, rho, G) + 1e-9) << "trial " << trial;
-    const Eigen::VectorXd wr = box_qp_reversed(H, g, start, pairs, rho);
-    EXPECT_LT((wr - w).cwiseAbs().maxCoeff(), 1e-6) << "trial " << trial;
-  }
 }

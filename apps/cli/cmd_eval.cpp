@@ -133,37 +133,6 @@ void register_eval(CLI::App& app) {
 
 namespace mien::cli {
 
-namespace {
-using ShapePairs = std::vector<std::pair<std::string, std::string>>;
-// "A:B[,C:D]" as kit shape pairs (RefineOptions::unplaced_pairs). The syntax is checked before the data
-// loads; the names once the kit has (check_shape_pairs).
-ShapePairs parse_shape_pairs(const std::string& option, const std::string& s) {
-  ShapePairs out;
-  for (size_t b = 0, e; !s.empty() && b <= s.size(); b = e + 1) {
-    e = s.find(',', b);
-    if (e == std::string::npos) e = s.size();
-    const std::string item = s.substr(b, e - b);
-    const size_t c = item.find(':');
-    if (c == std::string::npos || c == 0 || c + 1 == item.size() || item.find(':', c + 1) != std::string::npos)
-      throw InvalidInput(option + ": '" + item + "' is not A:B (two kit shape names)");
-    out.emplace_back(item.substr(0, c), item.substr(c + 1));
-  }
-  return out;
-}
-// A name is a kit shape or the stem of a sided pair (mouthStretch: mouthStretch_L and _R), as the
-// solver reads it; an unknown one would silently hold nothing.
-void check_shape_pairs(const std::string& option, const ShapePairs& pairs, const FaceKit& kit) {
-  const auto& nm = kit.expression_names();
-  auto known = [&](const std::string& n) {
-    for (const char* side : {"", "_L", "_R"})
-      if (std::find(nm.begin(), nm.end(), n + side) != nm.end()) return true;
-    return false;
-  };
-  for (const auto& [a, b] : pairs)
-    for (const std::string* n : {&a, &b})
-      if (!known(*n)) throw InvalidInput(option + ": no kit shape '" + *n + "'");
-}
-}  // namespace
 
 void register_study(CLI::App& app) {
   auto* c = app.add_subcommand("study",
@@ -184,8 +153,6 @@ void register_study(CLI::App& app) {
     double local_link_noise_mm = 10 * StudyOptions{}.local_link_noise_cm;
     int beam = StudyOptions{}.beam_width, local_frames = StudyOptions{}.local_frames;
     double local_noise_mm = 10 * StudyOptions{}.local_noise_cm;
-    std::string unplaced_pairs;
-    bool guessed_gaze_rest = RefineOptions{}.guessed_gaze_at_rest;
   };
   auto o = std::make_shared<Opts>();
   data_folder(c->add_option("--data", o->data, "data folder")->capture_default_str());
@@ -257,12 +224,6 @@ void register_study(CLI::App& app) {
   c->add_option("--prop-local-noise", o->local_noise_mm, "the local prediction's ridge (mm)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
-  c->add_option("--unplaced-pairs", o->unplaced_pairs,
-                "refine: shape pairs held apart in an edit unless the placed points see their joint motion, A:B[,C:D]\n"
-                "(kit names; a sided shape by its stem: mouthPucker:mouthStretch; default: none)");
-  c->add_option("--guessed-gaze-rest", o->guessed_gaze_rest,
-                "refine: an eye less than half placed, the rest predicted, takes the rest gaze as its prior (0/1)")
-      ->capture_default_str();
   c->add_option("--region-bound", o->region_bound,
                 "basic protocol: also find per target the fewest regions that, placed exactly (the rest neutral), reach "
                 "the bar: what the region scope allows at best (0/1)")
@@ -274,10 +235,7 @@ void register_study(CLI::App& app) {
   implicit_paths(c, [](std::vector<NamedPath>& in, std::vector<NamedPath>&) { default_layout_inputs(in, "", ""); });
   c->callback([o] {
     StudyOptions so;
-    so.refine.unplaced_pairs = parse_shape_pairs("--unplaced-pairs", o->unplaced_pairs);
-    so.refine.guessed_gaze_at_rest = o->guessed_gaze_rest;
     const FaceKit kit = load_kit(o->data);
-    check_shape_pairs("--unplaced-pairs", so.refine.unplaced_pairs, kit);
     const Layout m = marker_layout(), p = portrait_layout();
     const MotionFrames frames = frames_of_takes(kit, m, p, default_takes(o->data));
     so.targets = o->targets;
@@ -374,7 +332,7 @@ void register_probes(CLI::App& app) {
       "ok = moved >= 0.9 share, other <= 0.5 moved, unrelated <= 0.15.");
   struct Opts {
     std::string data = default_data_dir();
-    std::string solver = "refine", markdown, json, scope, unplaced_pairs;
+    std::string solver = "refine", markdown, json, scope;
     int frames = 20, held_out = -1, one_sided = -1, link = 0, bounded = 1, local_frames = 0;
     double prop_prior = -1, prop_noise = -1;
     RefineOptions ro;
@@ -431,21 +389,11 @@ void register_probes(CLI::App& app) {
                 "their joint motion (they cancel on the lips and drop the undrawn chin); 0 = off")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
-  c->add_option("--unplaced-pairs", o->unplaced_pairs,
-                "refine: shape pairs held apart in an edit unless the placed points see their joint motion, A:B[,C:D]\n"
-                "(kit names; a sided shape by its stem: mouthPucker:mouthStretch; default: none)");
-  c->add_option("--guessed-gaze-rest", o->ro.guessed_gaze_at_rest,
-                "refine: an eye less than half placed, the rest predicted, takes the rest gaze as its prior (0/1)")
-      ->capture_default_str();
-  c->add_option("--exact-edits", o->ro.exact_edits, "refine: solve edits to the global minimum, not 60 sweeps (0/1)")
-      ->capture_default_str();
   output(c->add_option("--markdown", o->markdown, "also write the table to a file"));
   output(c->add_option("--json", o->json, "also write every row as JSON"));
   implicit_paths(c, [](std::vector<NamedPath>& in, std::vector<NamedPath>&) { default_layout_inputs(in, "", ""); });
   c->callback([o] {
-    o->ro.unplaced_pairs = parse_shape_pairs("--unplaced-pairs", o->unplaced_pairs);
     const FaceKit kit = load_kit(o->data);
-    check_shape_pairs("--unplaced-pairs", o->ro.unplaced_pairs, kit);
     const Layout m = marker_layout(), p = portrait_layout();
     const MotionFrames frames = frames_of_takes(kit, m, p, default_takes(o->data));
     const int T = static_cast<int>(frames.take_names.size());

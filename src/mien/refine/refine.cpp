@@ -16,55 +16,6 @@ namespace {
   for (Eigen::Index j = 0; j < n; ++j) r[j] += d * h[j];
 }
 
-// The convex box QP min ½wᵀHw − gᵀw over [0,1]^E (H positive definite) with the `zero` weights held
-// at 0, to its KKT point: projected Newton (Bertsekas 1982) from w, exact on the free set, with a
-// projected line search; a Gauss–Seidel sweep (always a descent) when the step does not descend.
-Eigen::VectorXd convex_box_qp(const Eigen::MatrixXd& H, const Eigen::VectorXd& g, Eigen::VectorXd w,
-                              const std::vector<char>& zero) {
-  const Eigen::Index E = g.size();
-  for (Eigen::Index i = 0; i < E; ++i) w(i) = zero[i] ? 0.0 : std::clamp(w(i), 0.0, 1.0);
-  auto f = [&](const Eigen::VectorXd& v) { return 0.5 * v.dot(H * v) - g.dot(v); };
-  const double tol = 1e-10 * std::max(1.0, g.cwiseAbs().maxCoeff());
-  for (int it = 0; it < 200; ++it) {
-    const Eigen::VectorXd grad = H * w - g;
-    std::vector<int> F;
-    double kkt = 0;
-    for (Eigen::Index i = 0; i < E; ++i) {
-      if (zero[i]) continue;
-      // ε-active bounds (Bertsekas): a weight at or next to a bound its gradient pushes it past stays there.
-      const bool at_lo = w(i) <= 1e-12 && grad(i) > 0, at_hi = w(i) >= 1 - 1e-12 && grad(i) < 0;
-      if (at_lo || at_hi) continue;
-      F.push_back(static_cast<int>(i));
-      kkt = std::max(kkt, std::abs(grad(i)));
-    }
-    if (kkt <= tol) break;
-    Eigen::MatrixXd HF(F.size(), F.size());
-    Eigen::VectorXd gF(F.size());
-    for (size_t a = 0; a < F.size(); ++a) {
-      gF(a) = grad(F[a]);
-      for (size_t b = 0; b < F.size(); ++b) HF(a, b) = H(F[a], F[b]);
-    }
-    const Eigen::VectorXd d = HF.ldlt().solve(-gF);
-    const double f0 = f(w);
-    bool stepped = false;
-    for (double t = 1; t > 1e-8 && !stepped; t *= 0.5) {
-      Eigen::VectorXd wn = w;
-      for (size_t a = 0; a < F.size(); ++a) wn(F[a]) = std::clamp(w(F[a]) + t * d(a), 0.0, 1.0);
-      if (f(wn) <= f0 + 1e-4 * grad.dot(wn - w) && f(wn) < f0) w = wn, stepped = true;
-    }
-    if (!stepped) {
-      Eigen::VectorXd r = grad;
-      double change = 0;
-      for (Eigen::Index i = 0; i < E; ++i) {
-        if (zero[i]) continue;
-        const double wi = std::clamp(w(i) - r(i) / H(i, i), 0.0, 1.0), dd = wi - w(i);
-        if (dd != 0) r += dd * H.col(i), w(i) = wi, change = std::max(change, std::abs(dd));
-      }
-      if (change < 1e-14) break;
-    }
-  }
-  return w;
-}
 // The side of the face a neutral portrait's x (cm) lies on: +1, −1, or 0 within 1 mm of the
 // midline (split_sides: such points belong to neither side).
 int side_of(double x) { return x > 0.1 ? 1 : x < -0.1 ? -1 : 0; }
@@ -162,21 +113,8 @@ RefineSolver::RefineSolver(const Database& db, const FaceKit& kit, RefineOptions
       }
     for (const auto& [a, b] : opt_.unseen_pairs) {
       const int i = at(a), j = at(b);
-      if (i < E && j < E && i != j) unseen_pairs_.emplace_back(i, j), unseen_placed_only_.push_back(0);
+      if (i < E && j < E && i != j) unseen_pairs_.emplace_back(i, j);
     }
-    for (const auto& [a, b] : opt_.unplaced_pairs)
-      for (const char* side : {"_L", "_R", ""}) {
-        // A midline shape (mouthPucker) has no sides: it pairs with each side of the other.
-        const int i = at(a + side) < E ? at(a + side) : at(a), j = at(b + side) < E ? at(b + side) : at(b);
-        if (i >= E || j >= E || i == j) continue;
-        // Listed already (a midline pair meets itself on each side; a pair in unseen_pairs too, either
-        // way round): held once, and as listed here, or the predicted points would still free it.
-        const auto it = std::find_if(unseen_pairs_.begin(), unseen_pairs_.end(), [&](const std::pair<int, int>& p) {
-          return p == std::pair<int, int>(i, j) || p == std::pair<int, int>(j, i);
-        });
-        if (it == unseen_pairs_.end()) unseen_pairs_.emplace_back(i, j), unseen_placed_only_.push_back(1);
-        else unseen_placed_only_[static_cast<size_t>(it - unseen_pairs_.begin())] = 1;
-      }
   }
   // Each unseen pair's joint motion (both weights 1): its share per point, as motion_share_ (the
   // pair moves together what each moves apart, so its own weights' shares do not tell).
@@ -359,11 +297,9 @@ Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const 
       }
   }
   // The sweeps below stop after max_sweeps, short of the minimum on this ill-conditioned H (smallest
-  // eigenvalue ~0.01), so an edit's answer depends on the sweep order, and the antagonist term makes
-  // it non-convex. exact_edits solves edits to the global minimum instead (minimise_box_qp); not the
-  // default: the probes were tuned on the sweeps, which stop near the prior, and lose 8 of 30 with
-  // the exact minimum (docs/ACCURACY.md, probes' ninth round). Plain queries always take the sweeps.
-  const bool exact = !placed.empty() && opt_.exact_edits;
+  // eigenvalue ~0.01), so they start from the prior and stay near it. The options above were tuned on
+  // them: the exact minimum of the same objective did less of what was meant (19 of 30 probes from the
+  // neutral instead of 28: the gaze drifts under a closing lid; docs/ACCURACY.md, probes' ninth round).
   // The edit's pairs that must not co-activate, each with its penalty ρ (ρ·w_a·w_b): the antagonists,
   // and the unseen pairs as far as the placed and predicted points do not see their joint motion.
   std::vector<std::pair<int, int>> pairs;
@@ -374,40 +310,34 @@ Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const 
     for (size_t k = 0; k < unseen_pairs_.size(); ++k) {
       double seen = 0;
       for (int i : placed) seen += unseen_share_(i, k);
-      if (!unseen_placed_only_[k])
-        for (int i : predicted) seen += unseen_share_(i, k);
+      for (int i : predicted) seen += unseen_share_(i, k);
       const double r = opt_.unseen_weight * (1 - std::min(1.0, opt_.reach_gain * seen));
       if (r > 0) pairs.push_back(unseen_pairs_[k]), rho.push_back(r);
     }
   }
-  if (!exact)
-    for (size_t k = 0; k < pairs.size(); ++k) {
-      const auto [a, b] = pairs[k];
-      H(a, b) += rho[k], H(b, a) += rho[k];
-    }
+  for (size_t k = 0; k < pairs.size(); ++k) {
+    const auto [a, b] = pairs[k];
+    H(a, b) += rho[k], H(b, a) += rho[k];
+  }
   Eigen::VectorXd w = prior.cwiseMax(0.0).cwiseMin(1.0);
   std::vector<double> penalty(pairs_.size(), 0.0);
   for (int round = 0; round < 4; ++round) {
-    if (exact) {
-      w = minimise_box_qp(H, g, w, pairs, rho);
-    } else {
-      // Projected Gauss–Seidel on ½wᵀHw − gᵀw (+ ρ·w_a·w_b for each antagonist pair in an edit: it adds
-      // ρ to H's two off-diagonal entries and leaves each weight's own curvature, so each step still
-      // minimises exactly along its weight) over the box [0,1]^E; r = Hw − g kept current.
-      Eigen::VectorXd r = H * w - g;
-      for (int sweep = 0; sweep < opt_.max_sweeps; ++sweep) {
-        double change = 0;
-        for (Eigen::Index i = 0; i < E; ++i) {
-          const double wi = std::clamp(w(i) - r(i) / H(i, i), 0.0, 1.0);
-          const double d = wi - w(i);
-          if (d != 0) {
-            add_scaled(r.data(), H.col(i).data(), d, E);
-            w(i) = wi;
-            change = std::max(change, std::abs(d));
-          }
+    // Projected Gauss–Seidel on ½wᵀHw − gᵀw (+ ρ·w_a·w_b for each antagonist pair in an edit: it adds
+    // ρ to H's two off-diagonal entries and leaves each weight's own curvature, so each step still
+    // minimises exactly along its weight) over the box [0,1]^E; r = Hw − g kept current.
+    Eigen::VectorXd r = H * w - g;
+    for (int sweep = 0; sweep < opt_.max_sweeps; ++sweep) {
+      double change = 0;
+      for (Eigen::Index i = 0; i < E; ++i) {
+        const double wi = std::clamp(w(i) - r(i) / H(i, i), 0.0, 1.0);
+        const double d = wi - w(i);
+        if (d != 0) {
+          add_scaled(r.data(), H.col(i).data(), d, E);
+          w(i) = wi;
+          change = std::max(change, std::abs(d));
         }
-        if (change < 1e-7) break;
       }
+      if (change < 1e-7) break;
     }
     // Penalise each eyelid or lip pair that crosses (harder each round), and solve again.
     const Eigen::RowVectorXd p = portrait_of_weights(w);
@@ -491,7 +421,7 @@ Eigen::VectorXd RefineSolver::local(const Eigen::RowVectorXd& q, Eigen::VectorXd
           if (!is_placed[group_cols_[m][k] / 2] && !is_predicted[group_cols_[m][k] / 2]) use_m.push_back(static_cast<int>(k));
         if (use_m.size() >= 4) from = m, use = use_m;
       }
-      bool fallback = false, guessed = false;
+      bool fallback = false;
       if (use.size() < 4) {
         // Both eyes placed or predicted: the gaze is what frames like this eye show, from all of its
         // points. Not the whole face's prior: its nearest frames change with every edit of the
@@ -499,14 +429,10 @@ Eigen::VectorXd RefineSolver::local(const Eigen::RowVectorXd& q, Eigen::VectorXd
         use.resize(group_cols_[g].size());
         for (size_t k = 0; k < use.size(); ++k) use[k] = static_cast<int>(k);
         from = g;
+        // Most of such an eye may be propagation's guess, with the gaze of the frames it came from (a lid
+        // dragged 85% down: blink 0.5 + look down 0.5, as those frames are); the rest gaze in its place
+        // cost the study's users more than it gave (docs/ACCURACY.md, probes' thirteenth and fourteenth rounds).
         fallback = true;
-        // When the user placed less than half of the eye, most of it is propagation's guess, copied from
-        // the frames the drag found, with their gaze: Similar's frames nearest on an upper lid dragged
-        // 85% down blink 0.5 and look down 0.5, and the lower lid it predicts matches theirs to 0.06 mm,
-        // so any of the eye's points finds them again (guessed_gaze_at_rest; ACCURACY.md, thirteenth round).
-        int placed_here = 0;
-        for (int c : group_cols_[g]) placed_here += is_placed[c / 2];
-        guessed = opt_.guessed_gaze_at_rest && 2 * placed_here < static_cast<int>(group_cols_[g].size());
       }
       // Except for an eye drawn shut: with the lids together the portrait shows no gaze, and the
       // frames nearest to a closed eye look down (eyeLookDown 0.5 for both lids dragged shut with
@@ -526,7 +452,6 @@ Eigen::VectorXd RefineSolver::local(const Eigen::RowVectorXd& q, Eigen::VectorXd
         }
         if (n > 0) scale = std::clamp((open / n - kShut) / (kOpen - kShut), 0.0, 1.0);
       }
-      if (guessed) scale = 0;
       const Eigen::RowVectorXd w = scale > 0 ? nearest_blend(from, use) : Eigen::RowVectorXd::Zero(prior.size());
       for (size_t e = 0; e < shape_group_.size(); ++e)
         if (shape_group_[e] == g && keep_[e]) prior(e) = scale * w(e);
@@ -586,67 +511,6 @@ Match match_local_ridge(const Database& db, const Eigen::RowVectorXd& q, int K, 
   const Eigen::MatrixXd beta = ldlt.solve(X.transpose() * Y);
   m.markers = ym + (c - xm) * beta;
   return m;
-}
-
-Eigen::VectorXd minimise_box_qp(const Eigen::MatrixXd& H, const Eigen::VectorXd& g, const Eigen::VectorXd& start,
-                                const std::vector<std::pair<int, int>>& antagonists, double rho) {
-  if (!std::isfinite(rho)) throw InvalidInput("box QP: H, g, the start or rho is not finite");
-  return minimise_box_qp(H, g, start, antagonists, std::vector<double>(antagonists.size(), std::max(0.0, rho)));
-}
-
-Eigen::VectorXd minimise_box_qp(const Eigen::MatrixXd& H, const Eigen::VectorXd& g, const Eigen::VectorXd& start,
-                                const std::vector<std::pair<int, int>>& pairs, const std::vector<double>& rhos) {
-  const Eigen::Index E = g.size();
-  if (H.rows() != E || H.cols() != E || start.size() != E) throw InvalidInput("box QP: H, g and the start differ in size");
-  // A NaN would pass every KKT test (comparisons with NaN are false) and come back as the answer.
-  if (!H.allFinite() || !g.allFinite() || !start.allFinite()) throw InvalidInput("box QP: H, g, the start or rho is not finite");
-  if (rhos.size() != pairs.size()) throw InvalidInput("box QP: one rho per antagonist pair");
-  if (E > 0 && !(H.diagonal().minCoeff() > 0)) throw InvalidInput("box QP: H has a diagonal entry <= 0");
-  std::vector<std::pair<int, int>> antagonists;  // the pairs with a penalty (ρ > 0)
-  std::vector<double> rho;
-  for (size_t j = 0; j < pairs.size(); ++j) {
-    const auto [a, b] = pairs[j];
-    if (a < 0 || b < 0 || a >= E || b >= E || a == b) throw InvalidInput("box QP: an antagonist pair is out of range");
-    if (!std::isfinite(rhos[j])) throw InvalidInput("box QP: H, g, the start or rho is not finite");
-    if (rhos[j] > 0) antagonists.push_back(pairs[j]), rho.push_back(rhos[j]);
-  }
-  const int k = static_cast<int>(antagonists.size());
-  if (k > 16) throw InvalidInput("box QP: more than 16 antagonist pairs");
-  auto f = [&](const Eigen::VectorXd& v) {
-    double s = 0.5 * v.dot(H * v) - g.dot(v);
-    for (int j = 0; j < k; ++j) s += rho[j] * v(antagonists[j].first) * v(antagonists[j].second);
-    return s;
-  };
-  // The term ρ·w_a·w_b makes the problem non-convex, but with one weight of each pair held at 0 it
-  // vanishes and what is left is convex: the best of those 2^k exact solves is the global minimum
-  // among solutions where no antagonists co-activate…
-  Eigen::VectorXd best;
-  double best_f = 0;
-  for (int mask = 0; mask < (1 << k); ++mask) {
-    std::vector<char> zero(E, 0);
-    for (int j = 0; j < k; ++j) zero[(mask >> j & 1) ? antagonists[j].second : antagonists[j].first] = 1;
-    const Eigen::VectorXd w = convex_box_qp(H, g, start, zero);
-    const double fw = f(w);
-    if (best.size() == 0 || fw < best_f - 1e-12) best = w, best_f = fw;
-  }
-  if (k == 0) return best;
-  // …and from there, coordinate descent on the whole objective lets a pair co-activate where the fit
-  // wants it enough (each step minimises exactly along its weight: the term leaves the diagonal as it is).
-  Eigen::MatrixXd Hr = H;
-  for (int j = 0; j < k; ++j) {
-    const auto [a, b] = antagonists[j];
-    Hr(a, b) += rho[j], Hr(b, a) += rho[j];
-  }
-  Eigen::VectorXd w = best, r = Hr * w - g;
-  for (int sweep = 0; sweep < 2000; ++sweep) {
-    double change = 0;
-    for (Eigen::Index i = 0; i < E; ++i) {
-      const double wi = std::clamp(w(i) - r(i) / Hr(i, i), 0.0, 1.0), d = wi - w(i);
-      if (d != 0) r += d * Hr.col(i), w(i) = wi, change = std::max(change, std::abs(d));
-    }
-    if (change < 1e-12) break;
-  }
-  return w;
 }
 
 }  // namespace mien

@@ -114,17 +114,6 @@ struct RefineOptions {
   /// placed points held the study's users back: median 7 -> 9 drags from the neutral).
   /// Measured by `mien probes` and `mien study` (docs/ACCURACY.md, probes' twelfth round).
   std::vector<std::pair<std::string, std::string>> unseen_pairs = {{"jawOpen", "mouthClose"}};
-  /// The same term for pairs held apart unless the *placed* points see their joint motion (what
-  /// propagation predicted does not free them). A midline shape pairs with each side of a one-sided
-  /// one; a pair also in unseen_pairs is held as here, once. Empty by default; {"mouthPucker", "mouthStretch"} is the measured candidate: the pucker draws
-  /// the corners in 4.6 mm and up 2.2 mm per unit, the stretch out 6.6 mm and down 3.1, so together they
-  /// lift the corners and the upper lip, and two corners dragged up and out with Symmetric on (the upper
-  /// lip predicted 7.5 mm up) were met by mouthPucker 0.32 beside mouthStretch 0.46 and mouthSmile 0.35;
-  /// with the pair, pucker 0. Real frames work them together (speech): as a plain antagonist pair the
-  /// study's floor rose 0.103 -> 0.172 mm, and held apart as here the half scope's ghost-lookahead user,
-  /// who relies on the predicted lips, needs 9 drags (median) instead of 5 (docs/ACCURACY.md, probes'
-  /// thirteenth round).
-  std::vector<std::pair<std::string, std::string>> unplaced_pairs = {};
   double unseen_weight = 3.0;  ///< weight² units, like λ; 0: off.
   /// Deliberate edits whose placed points all lie on one side of the midline (points within 1 mm of
   /// it aside): the untouched side's one-sided weights (_L or _R shapes, by where they move the
@@ -135,38 +124,11 @@ struct RefineOptions {
   /// after another: that earlier region moved 0.111 mm; split, 0.058; docs/ACCURACY.md, the study's
   /// tenth round).
   bool split_sides = true;
-  /// Deliberate edits with both eyes placed or predicted and less than half of an eye placed (Symmetric
-  /// on, one lid point dragged): that eye's gaze prior is the rest gaze, not the frames nearest on the
-  /// eye. Its points are propagation's guess, copied from frames that look down with lowered lids (a lid
-  /// dragged 85% of the way read as eyeBlink 0.49 + eyeLookDown 0.53; with this, 0.87 + 0.03). Off by
-  /// default: the study's users, reproducing real frames that do look down, need that prior (propagation
-  /// on from the neutral reached 95% -> 48% of targets; docs/ACCURACY.md, probes' thirteenth round).
-  bool guessed_gaze_at_rest = false;
-  /// Deliberate edits: solve to the global minimum (minimise_box_qp) instead of max_sweeps
-  /// Gauss–Seidel sweeps from the prior, which stop short and so depend on the weights' order (by up
-  /// to 0.36 in a probe's intended weight). Off by default: the edit options above were tuned on the
-  /// sweeps, and the exact minimum of the same objective does less of what was meant (19 of 30 probes
-  /// from the neutral instead of 28: the gaze drifts under a closing lid; docs/ACCURACY.md, ninth round).
-  bool exact_edits = false;
 };
 
 /// The points of the regions holding a placed point that are not placed themselves: what a
 /// drag with propagation off leaves stale (RefineOptions::stale_weight). Indices ascending.
 std::vector<int> stale_points(const Layout& portrait, const std::vector<int>& placed);
-
-/// Minimises ½wᵀHw − gᵀw + ρ·Σ w_a·w_b (the sum over the antagonist pairs (a, b)) over [0,1]^E,
-/// H symmetric positive definite: exact convex solves with one weight of each pair held at 0 (2^pairs
-/// of them; the best one), then coordinate descent on the whole objective from it. The result is the
-/// global minimum whenever the minimum has a weight of each pair at 0 (without pairs, always); else a
-/// local minimum no higher than the best of those. Independent of the weights' order; `start` only
-/// warms the solves.
-/// Throws InvalidInput on mismatched sizes or a pair out of range.
-Eigen::VectorXd minimise_box_qp(const Eigen::MatrixXd& H, const Eigen::VectorXd& g, const Eigen::VectorXd& start,
-                                const std::vector<std::pair<int, int>>& antagonists = {}, double rho = 0);
-/// The same with a penalty of its own per pair (ρ_j·w_a·w_b; a pair with ρ_j ≤ 0 has none).
-/// Throws InvalidInput as above, or unless there is one ρ per pair.
-Eigen::VectorXd minimise_box_qp(const Eigen::MatrixXd& H, const Eigen::VectorXd& g, const Eigen::VectorXd& start,
-                                const std::vector<std::pair<int, int>>& antagonists, const std::vector<double>& rho);
 
 /// The refine solver for a database built on a face kit: the portrait of the default face is
 /// p(w) = p0 + Bp·w, so fitting w to a query is a small (E-dimensional) quadratic program.
@@ -220,8 +182,7 @@ class RefineSolver {
   std::vector<int> side_;
   std::vector<std::pair<int, int>> gaze_pairs_;  ///< (left, right) vertical gaze weights that move together.
   std::vector<std::pair<int, int>> antagonist_pairs_;  ///< weights that do not co-activate in an edit (antagonists).
-  std::vector<std::pair<int, int>> unseen_pairs_;      ///< RefineOptions::unseen_pairs and unplaced_pairs, as weight indices.
-  std::vector<char> unseen_placed_only_;               ///< per unseen pair: from unplaced_pairs (predicted points do not free it).
+  std::vector<std::pair<int, int>> unseen_pairs_;      ///< RefineOptions::unseen_pairs, as weight indices.
   Eigen::MatrixXd unseen_share_;  ///< P×pairs: each point's share of each unseen pair's squared joint motion.
   Eigen::MatrixXd motion_share_;  ///< P×E: each point's share of each weight's squared portrait motion.
   Eigen::MatrixXd influence_; ///< P×E: how far each weight moves each portrait point (cm), over its largest.
