@@ -259,8 +259,6 @@ TEST(RefineTest, BadPointWeightsAreRefusedNamingThem) {
       {"unseen_weight", [&](RefineOptions& o) { o.unseen_weight = nan; }},
       {"placed_prior", [](RefineOptions& o) { o.placed_prior = 0; }},
       {"placed_prior", [&](RefineOptions& o) { o.placed_prior = nan; }},
-      {"reach_floor", [](RefineOptions& o) { o.reach_floor = 1; }},
-      {"reach_floor", [](RefineOptions& o) { o.reach_floor = -0.1; }},
   };
   for (const auto& [name, set] : bad_terms) {
     RefineOptions o;

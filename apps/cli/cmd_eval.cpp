@@ -367,8 +367,6 @@ void register_probes(CLI::App& app) {
       ->capture_default_str();
   c->add_option("--reach-gain", o->ro.reach_gain, "refine: a weight is the edit's own in proportion to this x its motion share on dragged points")
       ->capture_default_str();
-  c->add_option("--reach-floor", o->ro.reach_floor, "refine: motion share below which a weight is not the edit's own")
-      ->capture_default_str();
   c->add_option("--gaze-conjugate", o->ro.gaze_conjugate, "refine: penalty on the two eyes looking up/down apart (edits)")
       ->capture_default_str();
   c->add_option("--antagonist-weight", o->ro.antagonist_weight,

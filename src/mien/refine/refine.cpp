@@ -54,8 +54,6 @@ RefineSolver::RefineSolver(const Database& db, const FaceKit& kit, RefineOptions
     if (!(v >= 0) || !std::isfinite(v)) throw InvalidInput(std::string("refine: ") + name + " must be finite and >= 0, not " + std::to_string(v));
   if (!(opt_.placed_prior > 0) || !std::isfinite(opt_.placed_prior))
     throw InvalidInput("refine: placed_prior must be finite and > 0, not " + std::to_string(opt_.placed_prior));
-  if (!(opt_.reach_floor >= 0 && opt_.reach_floor < 1))
-    throw InvalidInput("refine: reach_floor must be in [0, 1), not " + std::to_string(opt_.reach_floor));
   const Layout& P = db.portrait_layout;
   const Eigen::MatrixXd B3 = kit.expression_basis(P.vertices());
   Bp_.resize(2 * P.size(), B3.cols());
@@ -260,7 +258,7 @@ Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const 
       a.segment<2>(2 * i).setConstant(opt_.placed_weight);
       reach += motion_share_.row(i).transpose();
     }
-    reach = (opt_.reach_gain * (reach.array() - opt_.reach_floor).max(0.0)).matrix().cwiseMin(1.0);
+    reach = (opt_.reach_gain * reach).cwiseMin(1.0);
     for (Eigen::Index e = 0; e < E; ++e)
       if (keep_[e]) reach(e) = 0;
     const Eigen::VectorXd d = (1.0 - (1.0 - std::sqrt(std::max(0.0, opt_.placed_prior))) * reach.array()).matrix();

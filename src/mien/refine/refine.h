@@ -62,11 +62,9 @@ struct RefineOptions {
   bool rest_in_prior = true;
   /// Deliberate edits: a weight counts as the edit's own (its prior relaxed, see placed_prior)
   /// in proportion to reach_gain × the share of its squared portrait motion on placed points
-  /// (capped at 1)…
+  /// (capped at 1). A floor under that share, so that shapes that only touch the edited part keep
+  /// their prior, was measured worse at every value tried (docs/ACCURACY.md, probes' second and ninth rounds).
   double reach_gain = 4.0;
-  /// …after that share less this floor: shapes that only touch the edited part (cheekSquint
-  /// lowers a brow by 1 mm but mostly lifts the lower lid and the lip corner) keep their prior.
-  double reach_floor = 0.0;
   /// Deliberate edits: penalty weight on vertical gaze disparity, (eyeLookDown_L − eyeLookDown_R)²
   /// and the same for eyeLookUp (weight² vs cm², like λ). Real eyes look up and down together,
   /// so a lid dragged on one eye is a blink, not that eye alone looking down. 0: off.
