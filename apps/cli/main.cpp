@@ -29,6 +29,42 @@ int main(int argc0, char** argv0) {
   mien::cli::register_photo(app);
   mien::cli::register_character(app);
   mien::cli::register_animate(app);
+  // An example or two per command, the first thing a newcomer looks for (tests/cli/help.sh checks
+  // that each names only options its command has).
+  const std::vector<std::pair<std::string, std::string>> examples = {
+      {"build-db", "mien build-db --out mien.db\n"
+                   "  mien build-db --takes data/LiveLinkFace-takes/apfel.csv.gz --out apfel.db"},
+      {"portrait", "mien portrait --weights data/LiveLinkFace-takes/apfel.csv.gz --out apfel.csv"},
+      {"solve", "mien solve --db mien.db --portraits apfel.csv --out-weights solved.csv\n"
+                "  mien solve --db mien.db --portraits apfel.csv --face head.rig.glb --out-vertices head.f32"},
+      {"pose", "mien pose --db mien.db --portrait apfel.csv --row 100 --faces 3 --out posed\n"
+               "  mien pose --db mien.db --portrait apfel.csv --face head.rig.glb --out posed"},
+      {"info", "mien info mien.db"},
+      {"demo", "mien demo --out out/demo"},
+      {"eval", "mien eval --noise 0.05 --methods knn,refine --stride 10"},
+      {"propagate", "mien propagate --db mien.db --targets apfel.csv --fixed upper_lip,lower_lip --out moved.csv"},
+      {"propagate-eval", "mien propagate-eval --db mien.db --stride 50 --scope region"},
+      {"library", "mien library --db mien.db --out library"},
+      {"assemble", "mien assemble --db mien.db --pick mouth=4 --pick left_eye_area=2 --out assembled.csv\n"
+                   "  mien pose --db mien.db --portrait assembled.csv --out assembled"},
+      {"draw", "mien draw --db mien.db --max-weight jawOpen --out jaw.svg --png jaw.png\n"
+               "  mien draw --db mien.db --portrait apfel.csv --row 100 --detail 0.5 --out frame100.svg"},
+      {"bench", "mien bench --repeat 50\n  mien bench --scale --sizes 1000,10000 --markdown scale.md"},
+      {"fit-eval", "mien fit-eval --landmarks auto"},
+      {"rig", "mien rig --mesh head.fbx --out head.rig.glb\n"
+              "  mien rig --mesh body.obj --units cm --up y --out body.rig.glb"},
+      {"apply", "mien apply --face head.rig.glb --weights data/LiveLinkFace-takes/apfel.csv.gz --out-vertices head.f32 "
+                "--out-png frames"},
+      {"animate", "mien animate --keys keys.json --fps 30 --out anim.glb\n"
+                  "  mien animate --weights data/LiveLinkFace-takes/apfel.csv.gz --face head.rig.glb --out head.glb"},
+  };
+  for (const auto& [name, text] : examples)
+    for (CLI::App* c : app.get_subcommands([](const CLI::App*) { return true; }))
+      if (c->get_name() == name) {
+        const std::string before = c->get_footer();
+        c->footer((before.empty() ? "" : before + "\n\n") + "Example" + (text.find('\n') == std::string::npos ? "" : "s") +
+                  ":\n  " + text);
+      }
   // Every error is one line that names the command it is about ("mien solve: --db is required").
   std::string command;
   if (argc > 1)
