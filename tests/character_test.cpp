@@ -150,6 +150,16 @@ TEST(SourceFrameTest, DetectsUnitsUpAndFacingAndMapsBack) {
   const Eigen::RowVector3d off2 = KG.row(0) - H.row(0);
   EXPECT_LT(((KG.rowwise() - off2) - H).cwiseAbs().maxCoeff(), 1e-9);
   EXPECT_THROW(detect_frame(G, {"furlongs", "auto", "auto"}), InvalidInput);
+  // The file's units, when they make a head (the cm head H, a file saying metres: 100 cm/unit, as
+  // Blender exports an OBJ in cm it imported as metres) tens of metres tall: overruled, said so.
+  const SourceFrame h = detect_frame(H, {"auto", "auto", "auto"}, "y", 100);
+  EXPECT_EQ(h.units, "cm");
+  EXPECT_EQ(h.scale, 1);
+  EXPECT_NE(h.reason.find("the file's 100"), std::string::npos) << h.reason;
+  // Plausible ones are kept: the head in metres, the file saying metres.
+  const SourceFrame hm = detect_frame(0.01 * H, {"auto", "auto", "auto"}, "y", 100);
+  EXPECT_EQ(hm.units, "file");
+  EXPECT_EQ(hm.scale, 100);
   // The reason line is made of parts a caller changes without editing the text (rig_mesh's
   // search for the face): each says how it was decided.
   EXPECT_EQ(f.up_how, "given");

@@ -113,15 +113,21 @@ SourceFrame detect_frame(const Eigen::MatrixXd& V, const FrameOptions& opt, cons
   const double height = ext(1);
   if (height <= 0) throw InvalidInput("the mesh is flat along its up axis");
   // Units: the power of ten that makes the height most plausible.
+  const double target = f.full_body ? 170.0 : 25.0;
+  // A file's units that make the head no head (a cm model imported into Blender as metres and
+  // exported: a 34 m head, whose renders show no face) are overruled by the power of ten.
+  const bool hint_plausible = cm_hint > 0 && std::abs(std::log(height * cm_hint / target)) < std::log(5.0);
   if (opt.units != "auto") {
     f.units = opt.units;
     why += "units " + f.units + " (given)";
-  } else if (cm_hint > 0) {
+  } else if (hint_plausible) {
     f.units = "file";
     f.scale = cm_hint;
     why += std::to_string(cm_hint) + " cm/unit (file)";
   } else {
-    const double target = f.full_body ? 170.0 : 25.0;
+    if (cm_hint > 0)
+      why += "the file's " + std::to_string(cm_hint) + " cm/unit would make it " + std::to_string(height * cm_hint) +
+             " cm tall; ";
     const std::pair<const char*, double> cands[] = {{"mm", 0.1}, {"cm", 1}, {"dm", 10}, {"m", 100}};
     double best = 1e300;
     for (auto& [n, s] : cands) {

@@ -77,8 +77,9 @@ struct SourceFrame {
 ///    (a standing body exported Z-up), else y.
 ///  * full body when the up extent is over 3× the front-back depth; the head is then the top
 ///    16% of the height (within 0.12·height of the top's axis).
-///  * units: --units, else the file's metadata, else the power of ten (mm, cm, dm, m) that makes
-///    the head's height nearest 25 cm (a body's: nearest 170 cm).
+///  * units: --units, else the file's metadata (unless it makes the height more than 5 times off
+///    25 cm, or a body's 170 cm), else the power of ten (mm, cm, dm, m) that makes the head's
+///    height nearest 25 cm (a body's: nearest 170 cm).
 ///  * facing: --facing, +z by default (glTF's front; OBJ, ICT, MakeHuman and MediaPipe face
 ///    +z too; a Z-up file's −y front becomes +z with its up axis); "auto" takes the side the
 ///    nose points to: the head vertex farthest from the vertical axis through the centroid of
