@@ -30,25 +30,6 @@ int point_named(const Layout& L, const std::string& name) {
   return -1;
 }
 
-// A drag with the studio's Symmetric on, from the neutral: the point moved by delta, its mirror by
-// delta mirrored (x negated), both placed, and the rest predicted as the studio's Similar predicts it.
-struct SymmetricDrag {
-  std::vector<int> moved, predicted;
-  Eigen::RowVectorXd q;  ///< the edited portrait
-};
-SymmetricDrag symmetric_drag(const Database& db, int point, const Eigen::RowVector2d& delta) {
-  const int mirror = db.portrait_layout.points[point].mirror;
-  EXPECT_TRUE(mirror >= 0 && mirror != point) << "point " << point << " has no mirror";
-  const Eigen::RowVectorXd& from = db.neutral_portrait;
-  Eigen::RowVectorXd to = from;
-  to.segment<2>(2 * point) += delta;
-  to.segment<2>(2 * mirror) += Eigen::RowVector2d(-delta(0), delta(1));
-  SymmetricDrag d;
-  d.moved = {std::min(point, mirror), std::max(point, mirror)};
-  d.q = db.propagation.propagate_local(db.frames.portraits, kLocalFrames, kLocalNoiseCm, from, to, d.moved);
-  d.predicted = propagated_points(from, d.q, d.moved);
-  return d;
-}
 }  // namespace
 
 // The probes' shared setup: the database without apfel, a default probe by name, and a trial run as
@@ -574,62 +555,90 @@ TEST_F(ProbesTest, LipsPressedFromAFunnelledMouthCountsTheLipsLetIn) {
   }
 }
 
-// A new user's smile: Symmetric on, the left outer corner dragged 4 mm up and 4 mm out (its mirror with
-// it), propagation as the studio's Similar predicts the rest of the upper lip. The kit's pucker draws the
-// corners in and up, its stretch out and down: together they lift the corners and the upper lip, and the
-// solve takes mouthPucker 0.3 beside mouthStretch 0.46 in a smile. Held apart unless the placed points see
-// their joint motion (RefineOptions::unplaced_pairs, an option: it costs the half scope's ghost-lookahead
-// user), the smile is no pucker; freed by the predicted lips (as unseen_pairs are) it is not.
-TEST_F(ProbesTest, BothCornersDraggedUpAndOutWithSymmetricAreASmileWithoutAPucker) {
+// The studio's user drags one point at a time (issue 9), and `mien probes` scores those drags too: one
+// brow point and one outer mouth corner on each side, and with Symmetric on both outer corners and
+// both upper lids' middle points. Each target moves exactly the probe's points, as the studio moves
+// them: the Symmetric pairs mirrored (x negated), the lids 85% of their gap, the brow point along the two
+// raisers' joint motion there, so that the raisers at one equal weight draw it exactly (its linear
+// share is that weight; a straight-up drag asked 0.56, the whole brow's 0.43, with one raiser below 0).
+TEST_F(ProbesTest, TheStudiosOnePointDragsAreProbes) {
   MIEN_REQUIRE_DATA();
   const Database& db = db_without_apfel();
-  const std::vector<std::string>& names = db.weight_names;
+  const Layout& L = db.portrait_layout;
+  const Eigen::RowVectorXd& p0 = db.neutral_portrait;
+  const RefineSolver solver(db, default_kit());
+  const Eigen::MatrixXd& Bp = solver.portrait_basis();
+  const auto& names = db.weight_names;
   auto index = [&](const std::string& n) { return static_cast<int>(std::find(names.begin(), names.end(), n) - names.begin()); };
-  const int corner = point_named(db.portrait_layout, "lip_outer_corner_left");
-  ASSERT_GE(corner, 0);
-  const auto [moved, predicted, q] = symmetric_drag(db, corner, Eigen::RowVector2d(0.4, 0.4));
-  RefineOptions held, by_prediction;
-  held.unplaced_pairs = {{"mouthPucker", "mouthStretch"}};
-  by_prediction.unseen_pairs.push_back({"mouthPucker", "mouthStretch_L"});  // freed by the predicted lips too
-  by_prediction.unseen_pairs.push_back({"mouthPucker", "mouthStretch_R"});
-  const RefineSolver solver(db, default_kit(), held), before(db, default_kit(), by_prediction);
-  const Eigen::VectorXd w = solver.solve(q, moved, {}, predicted).expression.transpose();
-  const Eigen::VectorXd w0 = before.solve(q, moved, {}, predicted).expression.transpose();
-  const int pucker = index("mouthPucker"), sl = index("mouthSmile_L"), sr = index("mouthSmile_R");
-  std::printf("symmetric corner drag: mouthPucker %.3f (%.3f freed by the prediction), mouthSmile L %.3f R %.3f (%.3f %.3f), "
-              "mouthStretch_L %.3f (%.3f)\n",
-              w(pucker), w0(pucker), w(sl), w(sr), w0(sl), w0(sr), w(index("mouthStretch_L")), w0(index("mouthStretch_L")));
-  EXPECT_GT(w0(pucker), 0.2) << "the case under test: freed, the pair co-activates";
-  EXPECT_LT(w(pucker), 0.05);
-  EXPECT_GT(std::min(w(sl), w(sr)), 0.25) << "and it is a smile";
-  EXPECT_GT(std::min(w(sl), w(sr)), std::min(w0(sl), w0(sr)) - 0.03);
+  const Eigen::VectorXd w0 = Eigen::VectorXd::Zero(Bp.cols());
+  // The points a target moves (by more than 1e-12 cm).
+  auto moved = [&](const Probe& p) { return propagated_points(p0, probe_target(p, L, p0), {}); };
+
+  const Probe smile = probe("smile_sym");
+  const int cl = point_named(L, "lip_outer_corner_left"), cr = point_named(L, "lip_outer_corner_right");
+  ASSERT_EQ(moved(smile), (std::vector<int>{std::min(cl, cr), std::max(cl, cr)}));
+  const Eigen::RowVectorXd ts = probe_target(smile, L, p0) - p0;
+  EXPECT_NEAR(ts(2 * cl), 0.4, 1e-12);
+  EXPECT_NEAR(ts(2 * cr), -ts(2 * cl), 1e-12) << "mirrored";
+  EXPECT_NEAR(ts(2 * cr + 1), ts(2 * cl + 1), 1e-12);
+  EXPECT_EQ(smile.unwanted, std::vector<std::string>{"mouthPucker"});
+
+  const Probe lids = probe("lids_85_sym");
+  const Eigen::RowVectorXd tl = probe_target(lids, L, p0);
+  ASSERT_EQ(moved(lids).size(), 2u);
+  for (const char* side : {"left", "right"}) {
+    const int u = point_named(L, std::string("eye_") + side + "_upper_2"), l = point_named(L, std::string("eye_") + side + "_lower_2");
+    EXPECT_NEAR(tl(2 * u + 1) - p0(2 * u + 1), 0.85 * (p0(2 * l + 1) - p0(2 * u + 1)), 1e-12) << side;
+    EXPECT_EQ(tl(2 * u), p0(2 * u)) << side;
+  }
+
+  for (const char* side : {"L", "R"}) {
+    const Probe b = probe(std::string("brow_point_up_") + side);
+    ASSERT_EQ(b.points.size(), 1u);
+    ASSERT_EQ(moved(b), b.points);
+    const Eigen::RowVectorXd tb = probe_target(b, L, p0);
+    EXPECT_NEAR(tb(2 * b.points[0] + 1) - p0(2 * b.points[0] + 1), 0.3, 1e-12) << "3 mm up";
+    const double share = linear_share(b, Bp, p0, names, w0, tb);
+    // The raisers at `share` each put the point on its target.
+    Eigen::VectorXd w = w0;
+    for (const auto& n : b.intended) w(index(n)) = share;
+    const Eigen::RowVectorXd drawn = solver.portrait_of_weights(w);
+    EXPECT_LT((drawn.segment<2>(2 * b.points[0]) - tb.segment<2>(2 * b.points[0])).norm(), 1e-4) << side << ": within 0.001 mm";
+    EXPECT_GT(share, 0.2) << side;
+    EXPECT_LT(share, 0.43) << side << ": no more than the whole brow's 3 mm asks";
+
+    const Probe s = probe(std::string("smirk_") + side);
+    ASSERT_EQ(s.points.size(), 1u) << "the outer corner only";
+    EXPECT_EQ(L.points[s.points[0]].name, std::string("lip_outer_corner_") + (side[0] == 'L' ? "left" : "right"));
+    EXPECT_EQ(moved(s), s.points);
+  }
 }
 
-// Symmetric on, one upper-lid point (and its mirror) dragged 85% of the way onto the lower lid: the studio's
-// Similar predicts the rest of both eyes from frames nearest on the dragged point, which blink 0.5 and look
-// down 0.5, so every eye point, the predicted lower lid included, finds those frames again, and the gaze's
-// prior looked down (eyeBlink 0.49, eyeLookDown 0.53). With guessed_gaze_at_rest the gaze of an eye the user
-// placed less than half of keeps its rest, and the blink follows the drag.
-TEST_F(ProbesTest, WithSymmetricALidDraggedMostOfTheWayBlinksWhenTheGuessedGazeRests) {
+// A probe's unwanted shapes (Probe::unwanted) are scored as an unrelated region's: a smile drag met with
+// mouthPucker 0.3 beside the smiles is no smile (the thirteenth round's symmetric corners), though the
+// pucker is in the smile's own group. Scored with made-up solves, so only the scoring is under test.
+TEST_F(ProbesTest, AnUnwantedShapeFailsTheProbeAsALeakDoes) {
   MIEN_REQUIRE_DATA();
   const Database& db = db_without_apfel();
-  const std::vector<std::string>& names = db.weight_names;
+  const RefineSolver solver(db, default_kit());
+  const auto& names = db.weight_names;
   auto index = [&](const std::string& n) { return static_cast<int>(std::find(names.begin(), names.end(), n) - names.begin()); };
-  const int u = point_named(db.portrait_layout, "eye_left_upper_2"), l = point_named(db.portrait_layout, "eye_left_lower_2");
-  ASSERT_TRUE(u >= 0 && l >= 0);
-  const Eigen::RowVectorXd& from = db.neutral_portrait;
-  const double dy = 0.85 * (from(2 * l + 1) - from(2 * u + 1));
-  const auto [moved, predicted, q] = symmetric_drag(db, u, Eigen::RowVector2d(0, dy));
-  RefineOptions rest;
-  rest.guessed_gaze_at_rest = true;
-  const RefineSolver data_gaze(db, default_kit()), rest_gaze(db, default_kit(), rest);
-  const Eigen::VectorXd w0 = data_gaze.solve(q, moved, {}, predicted).expression.transpose();
-  const Eigen::VectorXd w = rest_gaze.solve(q, moved, {}, predicted).expression.transpose();
-  const int bl = index("eyeBlink_L"), br = index("eyeBlink_R"), dl = index("eyeLookDown_L"), dr = index("eyeLookDown_R");
-  std::printf("symmetric lid 85%%: eyeBlink %.3f/%.3f eyeLookDown %.3f/%.3f; with the rest gaze %.3f/%.3f, %.3f/%.3f\n",
-              w0(bl), w0(br), w0(dl), w0(dr), w(bl), w(br), w(dl), w(dr));
-  EXPECT_GT(w0(dl), 0.3) << "the case under test: the data's gaze looks down";
-  EXPECT_GT(std::min(w(bl), w(br)), 0.75);
-  EXPECT_LT(std::max(w(dl), w(dr)), 0.1);
-  EXPECT_LT(std::abs(w(bl) - w(br)), 0.05);
+  const Eigen::RowVectorXd& p0 = db.neutral_portrait;
+  const Eigen::VectorXd w0 = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(names.size()));
+  // The edited portrait solves to both smiles at 0.5, and with `pucker` beside them; the start to 0.
+  auto solve_with = [&](double pucker) -> ProbeSolve {
+    return [&, pucker](const Eigen::RowVectorXd& q, const std::vector<int>&, const std::vector<int>&, const std::vector<int>&) {
+      Eigen::VectorXd w = w0;
+      if (q != p0) w(index("mouthSmile_L")) = w(index("mouthSmile_R")) = 0.5, w(index("mouthPucker")) = pucker;
+      return w;
+    };
+  };
+  const Probe p = probe("smile_sym");
+  const ProbeTrial clean = run_probe(p, db, solver.portrait_basis(), p0, p0, w0, false, edit(db.propagation), solve_with(0));
+  const ProbeTrial puckered = run_probe(p, db, solver.portrait_basis(), p0, p0, w0, false, edit(db.propagation), solve_with(0.3));
+  ASSERT_TRUE(clean.ok) << "the smiles alone do what was meant: share " << clean.share << ", moved " << clean.moved;
+  EXPECT_FALSE(puckered.ok);
+  EXPECT_NEAR(puckered.unrelated, 0.3, 1e-12);
+  EXPECT_EQ(puckered.unrelated_name, "mouthPucker");
+  EXPECT_TRUE(probe_leaks(puckered));
 }
