@@ -135,6 +135,12 @@ void cmd_photo(CLI::App& app) {
                       ->capture_default_str();
   input(c->add_option("--model", *model, "shape_predictor_68_face_landmarks.dat (default: found, see docs/PHOTO.md)"));
   data_folder(c->add_option("--data", *data, "data folder")->capture_default_str());
+  c->footer(
+      "Examples:\n"
+      "  mien photo face.jpg --db mien.db --out-weights w.csv --out-fit fit.csv --out-overlay overlay.png\n"
+      "  mien photo smile.jpg --neutral rest.jpg --db mien.db --out-weights w.csv --out-obj faces\n"
+      "  mien photo --frames frames --fps 30 --db mien.db --out-weights take.csv   (after ffmpeg -i clip.mp4 -vf fps=30 "
+      "frames/%05d.png)");
   implicit_paths(c, [=](std::vector<NamedPath>& in, std::vector<NamedPath>&) {
     in.push_back({"(landmark layout)", landmark_layout_path()});
   });
