@@ -20,6 +20,12 @@ namespace {
 
 bool starts_with(const std::string& b, const char* magic, size_t n) { return b.size() >= n && b.compare(0, n, magic, n) == 0; }
 
+// A PNG chunk's big-endian 32-bit field at b[i, i + 4) (the caller has checked the bounds).
+uint64_t be32(const std::string& b, size_t i) {
+  return static_cast<uint64_t>(static_cast<unsigned char>(b[i])) << 24 | static_cast<unsigned char>(b[i + 1]) << 16 |
+         static_cast<unsigned char>(b[i + 2]) << 8 | static_cast<unsigned char>(b[i + 3]);
+}
+
 // stb_image 2.27 (Debian's) writes past its Huffman arrays when a JPEG DHT table declares more
 // than 256 codes (fuzz_image found it: h->size[257], then values[256]); 2.28 refuses those. The
 // check mirrors stb's own DHT loop at every FF C4 in the file (entropy-coded data cannot hold one:
@@ -46,14 +52,10 @@ std::string jpeg_huffman_problem(const std::string& b) {
 // dropped (stb checks no CRC). Returns the bytes unchanged when there is none; throws
 // InvalidInput (without the file name) for an IDAT longer than the file.
 std::string without_empty_idat(const std::string& b) {
-  auto be32 = [&](size_t i) -> uint64_t {
-    return static_cast<uint64_t>(static_cast<unsigned char>(b[i])) << 24 | static_cast<unsigned char>(b[i + 1]) << 16 |
-           static_cast<unsigned char>(b[i + 2]) << 8 | static_cast<unsigned char>(b[i + 3]);
-  };
   std::string out;
   size_t p = 8, kept = 0;  // b[kept, p) is still to copy
   while (p + 8 <= b.size()) {
-    const uint64_t len = be32(p);
+    const uint64_t len = be32(b, p);
     // stb 2.27 grows its IDAT buffer to what a chunk declares before reading it: a 619-byte
     // PNG asked for 2 GB (fuzz_image's seventh run). An IDAT past the end of the file is refused.
     if (b.compare(p + 4, 4, "IDAT") == 0 && len > b.size() - p - 8)
@@ -75,19 +77,15 @@ std::string without_empty_idat(const std::string& b) {
 // IDAT, IEND: an upper-case first letter) must match their CRC, as libpng requires; a walk that
 // ends before IEND is a truncated file. Returns "" or why.
 std::string png_chunk_problem(const std::string& b) {
-  auto be32 = [&](size_t i) -> uint64_t {
-    return static_cast<uint64_t>(static_cast<unsigned char>(b[i])) << 24 | static_cast<unsigned char>(b[i + 1]) << 16 |
-           static_cast<unsigned char>(b[i + 2]) << 8 | static_cast<unsigned char>(b[i + 3]);
-  };
   size_t p = 8;
   while (p + 12 <= b.size()) {
-    const uint64_t len = be32(p);
+    const uint64_t len = be32(b, p);
     if (len > b.size() - p - 12) break;
     const std::string type = b.substr(p + 4, 4);
 #ifndef FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION  // a fuzzer cannot forge CRCs: it would stop here
     if (std::isupper(static_cast<unsigned char>(type[0]))) {
       const auto* d = reinterpret_cast<const Bytef*>(b.data() + p + 4);
-      if (crc32(crc32(0L, Z_NULL, 0), d, static_cast<uInt>(len + 4)) != be32(p + 8 + len))
+      if (crc32(crc32(0L, Z_NULL, 0), d, static_cast<uInt>(len + 4)) != be32(b, p + 8 + len))
         return "the PNG's " + type + " chunk fails its CRC (a corrupt file)";
     }
 #endif
