@@ -1730,7 +1730,7 @@ TEST(PhotoTest, NarrowedMouthReadsThePuckerAndTheFunnel) {
       if (c.narrowed) {
         on += ef, off += eg;
         // Each narrowed render reads closer, not only their sum (the puckers gain most of it: the
-        // funnel's 1.25 -> 1.09 / 2.24 -> 1.98 mm would hide in the sum's margin).
+        // funnel's 1.25 -> 1.09 / 2.24 -> 1.96 mm would hide in the sum's margin).
         EXPECT_LT(ef, eg) << c.name << (fit_identity ? ", identity fitted" : ", identity held");
         if (w[pk] == 1 && c.w.size() == 1) { EXPECT_GT(f.weights[pk], fit_identity ? 0.7 : 0.75) << c.name; }
         if (w[pk] == 0.5) { EXPECT_GT(f.weights[pk], 0.2) << c.name; }  // 0.15 / 0.02 under the gate from 7%
