@@ -145,6 +145,8 @@ float timeline_height(const AppState& s, float width);
 /// time) and the track (ruler, keys as diamonds, the playhead); handles its mouse input and
 /// advances playback. Call once per frame inside the faces column.
 void draw_timeline(AppState& s);
+/// The line over the lane: time, frame, keys, and the ARKit name of the weight drawn on it.
+std::string playhead_info(const AppState& s);
 /// K, Space, Delete/Backspace, Ctrl+C/Ctrl+V, Ctrl+E (export), Left/Right (a frame),
 /// Shift+Left/Right (the previous/next key). Skipped while a text field has the keyboard or a
 /// popup is open.

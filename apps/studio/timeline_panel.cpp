@@ -10,6 +10,8 @@
 #include <vector>
 
 #include "app_state.h"
+#include "mien/anim/export.h"
+#include "mien/facekit/facekit.h"
 #include "panels.h"
 #include "timeline.h"
 
@@ -124,19 +126,29 @@ void jump_to_key(AppState& s, int dir) {
 
 constexpr float kPlayWidth = 58, kFpsWidth = 78, kInterpWidth = 82;
 
-// Where the playhead is: time, frame, keys and the curve drawn on the lane.
+}  // namespace
+
 std::string playhead_info(const AppState& s) {
   const auto& keys = s.doc.animation.keys;
   const LaneCurve& curve = lane_curve(s.doc.animation);
-  const std::string curve_name = curve.weight >= 0 && curve.weight < static_cast<int>(s.db->weight_names.size())
-                                     ? "  |  curve: " + s.db->weight_names[curve.weight]
-                                     : "";
+  std::string curve_name;
+  if (curve.weight >= 0 && curve.weight < static_cast<int>(s.db->weight_names.size())) {
+    // Named as the exports (glTF targets, Live Link columns, Blender's shape keys) name it: the
+    // ARKit shape this kit shape drives, not the kit's own name (mouthSmileLeft, not mouthSmile_L).
+    Eigen::MatrixXd one = Eigen::MatrixXd::Zero(1, static_cast<Eigen::Index>(s.db->weight_names.size()));
+    one(0, curve.weight) = 1;
+    const Eigen::MatrixXd a = arkit_from_ict(one, s.db->weight_names);
+    Eigen::Index k = 0;
+    curve_name = "  |  curve: " + (a.size() && a.row(0).maxCoeff(&k) > 0 ? arkit_camel_names()[k] : s.db->weight_names[curve.weight]);
+  }
   char info[160];
   std::snprintf(info, sizeof info, "%.2f s  frame %d  |  %zu key%s%s", s.timeline.playhead,
                 frame_of(s.timeline.playhead, s.doc.animation.fps), keys.size(), keys.size() == 1 ? "" : "s",
                 curve_name.c_str());
   return info;
 }
+
+namespace {
 
 // The header's items left to right (play … interpolation, then the playhead's info), pixels.
 std::vector<float> header_widths(const AppState& s) {

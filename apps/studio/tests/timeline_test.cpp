@@ -77,6 +77,18 @@ class TimelineTest : public ::testing::Test {
 
 }  // namespace
 
+// The weight drawn on the lane is named as every export names it (an ARKit name, as Blender's
+// shape keys and the Live Link columns), not by the kit's own name (mouthSmile_L).
+TEST_F(TimelineTest, TheLaneCurveIsNamedByItsArkitName) {
+  two_keys();
+  const std::string info = playhead_info(s);
+  const size_t at = info.find("curve: ");
+  ASSERT_NE(at, std::string::npos) << info;
+  const std::string name = info.substr(at + 7);
+  const auto& names = arkit_camel_names();
+  EXPECT_NE(std::find(names.begin(), names.end(), name), names.end()) << info;
+}
+
 TEST_F(TimelineTest, SetKeyStoresThePoseAtThePlayheadFrame) {
   two_keys();
   const auto& keys = s.doc.animation.keys;
