@@ -107,7 +107,7 @@ void cmd_draw(CLI::App& app) {
     std::string what;
     if (!in->empty()) {
       const Eigen::MatrixXd P = read_portraits(*in);
-      if (*row < 0 || *row >= P.rows()) throw InvalidInput(*in + ": no row " + std::to_string(*row));
+      if (*row < 0 || *row >= P.rows()) throw InvalidInput(*in + ": no row " + std::to_string(*row) + " (its rows: 0 to " + std::to_string(P.rows() - 1) + ")");
       if (P.cols() != 2 * db.num_points())
         throw InvalidInput(*in + ": " + std::to_string(P.cols() / 2) + " points, the database has " +
                            std::to_string(db.num_points()));

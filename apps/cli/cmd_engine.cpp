@@ -197,7 +197,7 @@ void cmd_pose(CLI::App& app) {
     const SolverKind solver_kind = parse_solver(*solver);
     const Database db = load_database(*db_path);
     const Eigen::MatrixXd P = portraits_for(db, *in);
-    if (*row < 0 || *row >= P.rows()) throw InvalidInput(*in + ": no row " + std::to_string(*row));
+    if (*row < 0 || *row >= P.rows()) throw InvalidInput(*in + ": no row " + std::to_string(*row) + " (its rows: 0 to " + std::to_string(P.rows() - 1) + ")");
     const FaceKit kit = load_kit(o->data);
     Poser poser(db, kit);
     if (!ids->empty()) {

@@ -70,6 +70,11 @@ grep -q "unknown option" "$t/err.txt" && fail "a negative list read as an option
 # The valid edge: --pca-dims 0 builds, and says how many dims it chose.
 "$mien" build-db --takes "$take" --out "$t/one.db" --pca-dims 0 > "$t/out.txt"
 grep -q "pca-dims 0" "$t/out.txt" || fail "build-db --pca-dims 0 does not say what it chose: $(cat "$t/out.txt")"
+# A row past the portraits' (two here): says which rows there are.
+{ zcat "$take" || true; } | head -n 3 > "$t/take2.csv"  # zcat: SIGPIPE
+"$mien" portrait --weights "$t/take2.csv" --out "$t/two.csv" > /dev/null
+expect_bad "mien pose:" "two.csv: no row 2" "0 to 1" -- "$mien" pose --db "$t/one.db" --portrait "$t/two.csv" --row 2 --out "$t/newpose"
+expect_bad "mien draw:" "two.csv: no row -1" "0 to 1" -- "$mien" draw --db "$t/one.db" --portrait "$t/two.csv" --row -1 --out "$t/new.svg"
 
 # A take whose MouthSmileLeft column is misspelt: read (its smile as 0) with a one-line warning
 # naming the file, the missing and the unknown column; every shape column renamed: refused.
