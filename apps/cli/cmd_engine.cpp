@@ -229,8 +229,14 @@ void cmd_pose(CLI::App& app) {
         if (poser.faces()[i].name == ch.rig.name)
           throw InvalidInput("--face " + *face + ": its OBJ would be " + ch.rig.name + ".obj, as the kit's face " +
                              std::to_string(i) + "'s is; rename the file");
-    for (size_t i = 0; i < poser.faces().size(); ++i)
-      check_obj_writable(*out + "/" + poser.faces()[i].name + ".obj", is_character(i) ? poser.faces()[i].mesh() : shown);
+    for (size_t i = 0; i < poser.faces().size(); ++i) {
+      const std::string mtl =
+          check_obj_writable(*out + "/" + poser.faces()[i].name + ".obj", is_character(i) ? poser.faces()[i].mesh() : shown);
+      // The character's own materials would replace the kit faces' (a character named mien_face).
+      if (is_character(i) && fs::path(mtl).filename() == kKitShownMtl)
+        throw InvalidInput("--face " + *face + ": its materials would be " + kKitShownMtl +
+                           ", the kit's faces'; rename the file");
+    }
     const Match m = PortraitSolver(db, kit, solver_kind).solve(P.row(*row));
     poser.pose(m, kind);
     fs::create_directories(*out);

@@ -116,4 +116,8 @@ expect_bad --keep "$t/theirs2/mien_face.mtl" --absent "$t/theirs2/face0.obj" "th
 mkdir -p "$t/clash"; cp "$t/head-fbx.rig.glb" "$t/clash/face0.glb"
 expect_bad --absent "$t/clash/out" "face0.glb" "rename" -- "$mien" pose --db "$t/one.db" --portrait "$t/apfel3.csv" \
   --face "$t/clash/face0.glb" --out "$t/clash/out"
+# One named like the kit's material file (mien_face.glb): its .mtl would replace the kit faces'.
+cp "$t/head-fbx.rig.glb" "$t/clash/mien_face.glb"
+expect_bad --absent "$t/clash/out" "mien_face.glb" "rename" -- "$mien" pose --db "$t/one.db" --portrait "$t/apfel3.csv" \
+  --face "$t/clash/mien_face.glb" --out "$t/clash/out"
 echo "cli_character: ok"
