@@ -571,7 +571,7 @@ TEST_F(ProbesTest, TheStudiosOnePointDragsAreProbes) {
   const auto& names = db.weight_names;
   auto index = [&](const std::string& n) { return static_cast<int>(std::find(names.begin(), names.end(), n) - names.begin()); };
   const Eigen::VectorXd w0 = Eigen::VectorXd::Zero(Bp.cols());
-  // The points a target moves (by more than 1e-12 cm).
+  // The points a target moves (by more than 1e-9 cm: propagated_points).
   auto moved = [&](const Probe& p) { return propagated_points(p0, probe_target(p, L, p0), {}); };
 
   const Probe smile = probe("smile_sym");

@@ -70,11 +70,10 @@ std::vector<Eigen::Vector2d> nearest_frames_conditional_mean(const Eigen::Matrix
     d.push_back({s2, i});
   }
   std::sort(d.begin(), d.end());
-  const std::vector<int>& obs = known;
-  const int dk = 2 * static_cast<int>(obs.size()), du = 2 * static_cast<int>(unknown.size());
+  const int dk = 2 * static_cast<int>(known.size()), du = 2 * static_cast<int>(unknown.size());
   Eigen::MatrixXd A(K, dk), U(K, du);
   for (int r = 0; r < K; ++r) {
-    for (size_t j = 0; j < obs.size(); ++j) A.row(r).segment<2>(2 * j) = X.row(d[r].second).segment<2>(2 * obs[j]);
+    for (size_t j = 0; j < known.size(); ++j) A.row(r).segment<2>(2 * j) = X.row(d[r].second).segment<2>(2 * known[j]);
     for (size_t j = 0; j < unknown.size(); ++j) U.row(r).segment<2>(2 * j) = X.row(d[r].second).segment<2>(2 * unknown[j]);
   }
   const Eigen::RowVectorXd ma = A.colwise().mean(), mu = U.colwise().mean();
@@ -83,7 +82,7 @@ std::vector<Eigen::Vector2d> nearest_frames_conditional_mean(const Eigen::Matrix
   Skk.diagonal().array() += noise * noise;
   const Eigen::MatrixXd Suk = Uc.transpose() * Ac / (K - 1);
   Eigen::VectorXd z(dk);
-  for (size_t j = 0; j < obs.size(); ++j) z.segment<2>(2 * j) = (x.segment<2>(2 * obs[j]) - ma.segment<2>(2 * j)).transpose();
+  for (size_t j = 0; j < known.size(); ++j) z.segment<2>(2 * j) = (x.segment<2>(2 * known[j]) - ma.segment<2>(2 * j)).transpose();
   const Eigen::VectorXd want = mu.transpose() + Suk * Skk.ldlt().solve(z);
   std::vector<Eigen::Vector2d> out;
   for (size_t j = 0; j < unknown.size(); ++j) out.push_back(want.segment<2>(2 * j));

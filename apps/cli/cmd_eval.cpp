@@ -129,11 +129,6 @@ void register_eval(CLI::App& app) {
   });
 }
 
-}  // namespace mien::cli
-
-namespace mien::cli {
-
-
 void register_study(CLI::App& app) {
   auto* c = app.add_subcommand("study",
                                "Simulated posing study: a scripted user drags the worst point onto its target, one "
