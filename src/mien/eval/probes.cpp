@@ -251,6 +251,7 @@ Eigen::RowVectorXd probe_target(const Probe& p, const Layout& L, const Eigen::Ro
       std::string n = L.points[u].name;
       n.replace(n.find("upper"), 5, "lower");
       const double lower = start(2 * point(L, n) + 1);
+      // Fully closed: the lower lid's y itself (u + 1·(l − u) can miss it by a rounding step).
       t(2 * u + 1) = p.close_fraction == 1 ? lower : start(2 * u + 1) + p.close_fraction * (lower - start(2 * u + 1));
     }
     return t;
