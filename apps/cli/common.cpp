@@ -218,8 +218,8 @@ void refuse_unwritable_outputs(const std::vector<NamedPath>& outputs, const std:
     if (!fs::is_directory(p, ec)) throw InvalidInput(o.option + " " + o.path + ": " + p.string() + " is not a folder");
     if (::access(p.c_str(), W_OK | X_OK) != 0)
       throw InvalidInput(o.option + " " + o.path + ": cannot write in " + p.string());
-    // access() says yes to root everywhere, and knows nothing of /proc or a read-only
-    // mount: a file made and removed at once is the only sure test (before minutes of work).
+    // access() says yes to root everywhere, /proc included, where no file can be made: a file
+    // made and removed at once is the only sure test (before minutes of work).
     const std::string probe = (p / (".mien-write-test-" + std::to_string(::getpid()))).string();
     const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL, 0600);
     if (fd < 0) {
