@@ -5,6 +5,7 @@
 #include "helpers.h"
 #include "mien/core/errors.h"
 #include "mien/io/file.h"
+#include "mien/io/layout.h"
 #include "mien/io/livelink.h"
 #include "mien/io/obj.h"
 #include "mien/io/portrait_csv.h"
@@ -237,4 +238,26 @@ TEST(VerticesTest, Float32RoundTrip) {
   ASSERT_EQ(r.size(), 2u);
   EXPECT_TRUE(r[1].isApprox(poses[1], 1e-6));
   EXPECT_THROW(read_vertices_f32(dir + "/v.f32", 8), InvalidInput);
+}
+
+// index_of finds every point of the shipped portrait layout at its own index (checked against the
+// points' order), answers nullopt for a name the layout lacks, and a repeated name is refused on
+// reading so no point is unreachable by name.
+TEST(LayoutTest, IndexOfFindsEachPointByName) {
+  const Layout L = read_layout(default_layout_dir() + "/portrait.csv");
+  ASSERT_GT(L.size(), 50);
+  for (int i = 0; i < L.size(); ++i) EXPECT_EQ(L.index_of(L.points[i].name), i) << L.points[i].name;
+  EXPECT_EQ(L.index_of("lip_outer_corner_left"), L.index_of(std::string("lip_outer_corner_left")));
+  EXPECT_FALSE(L.index_of("no_such_point").has_value());
+  EXPECT_FALSE(L.index_of("").has_value());
+  EXPECT_FALSE(L.index_of("lip_outer_corner_lef").has_value());  // a prefix is not a match
+  const Layout small = parse_layout("index,name,vertex,region\n0,a,4,cheek\n1,b,7,cheek\n", "s.csv");
+  EXPECT_EQ(small.index_of("b"), 1);
+  try {
+    parse_layout("index,name,vertex,region\n0,a,4,cheek\n1,b,7,cheek\n2,a,9,brow\n", "dup.csv");
+    ADD_FAILURE() << "a repeated point name was accepted";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("dup.csv:4"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("line 2"), std::string::npos) << e.what();
+  }
 }

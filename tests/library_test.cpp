@@ -164,8 +164,7 @@ TEST(LibraryTest, PlaceFollowsTheAnchorsDefinitionForEveryComponent) {
   const ComponentLibrary lib = ComponentLibrary::fit(test::default_frames().portraits, L);
   const Eigen::RowVectorXd ref = portrait_of(test::default_kit().neutral().V, L);
   auto named = [&](const std::string& n) {
-    for (int i = 0; i < L.size(); ++i)
-      if (L.points[i].name == n) return i;
+    if (const auto i = L.index_of(n)) return *i;
     ADD_FAILURE() << "no point " << n;
     return 0;
   };

@@ -405,8 +405,7 @@ std::pair<Eigen::MatrixXd, int> bearded_albedo() {
   const Eigen::MatrixXd& V = s.kit.neutral().V;
   const Layout& L = test::default_portrait();
   auto vertex_of = [&](const std::string& name) {
-    for (const auto& p : L.points)
-      if (p.name == name) return p.vertex;
+    if (const auto i = L.index_of(name)) return L.points[*i].vertex;
     throw InvalidInput("no portrait point " + name);
   };
   const double nose_y = V(vertex_of("nose_bridge_3"), 1);  // the nose's lowest bridge point

@@ -333,9 +333,7 @@ TEST(PropagationTest, InTheRegionScopeAMouthCornerMovesBothLipsAndNothingElse) {
   EXPECT_EQ(m.nodes[lo].linked, std::vector<int>{up});
   EXPECT_TRUE(m.nodes[m.find("left_brow")].linked.empty());
   EXPECT_TRUE(m.nodes[m.find("nose")].linked.empty());
-  int corner = -1;
-  for (int i = 0; i < L.size(); ++i)
-    if (L.points[i].name == "lip_outer_corner_left") corner = i;
+  const int corner = L.index_of("lip_outer_corner_left").value_or(-1);
   ASSERT_GE(corner, 0);
   // Visit: the lips' common parent first (lower_face, the nose held), then both lips.
   EXPECT_EQ(m.visit_order({corner}), (std::vector<int>{m.find("lower_face"), std::min(up, lo), std::max(up, lo)}));
@@ -356,13 +354,8 @@ TEST(PropagationTest, BothCornersLiftedUpAndOutDoNotCrossTheLips) {
   const Layout& L = test::default_portrait();
   PropagationModel m = PropagationModel::fit(test::default_frames().portraits, L);  // default options: region scope
   const Eigen::RowVectorXd from = portrait_of(test::default_kit().neutral().V, L);
-  int cl = -1, cr = -1, up = -1, lo = -1;
-  for (int i = 0; i < L.size(); ++i) {
-    if (L.points[i].name == "lip_outer_corner_left") cl = i;
-    if (L.points[i].name == "lip_outer_corner_right") cr = i;
-    if (L.points[i].name == "lip_inner_upper_3") up = i;
-    if (L.points[i].name == "lip_inner_lower_3") lo = i;
-  }
+  const int cl = L.index_of("lip_outer_corner_left").value_or(-1), cr = L.index_of("lip_outer_corner_right").value_or(-1);
+  const int up = L.index_of("lip_inner_upper_3").value_or(-1), lo = L.index_of("lip_inner_lower_3").value_or(-1);
   ASSERT_TRUE(cl >= 0 && cr >= 0 && up >= 0 && lo >= 0);
   // The studio's smile: both outer corners 2.9 mm up and out.
   Eigen::RowVectorXd to = from;
@@ -459,11 +452,7 @@ TEST(PropagationTest, AnEyeClosedPointByPointKeepsTheLowerLidInTheDataRange) {
   PropagationModel m = PropagationModel::fit(X, L);  // default options: region scope, one-sided
   ASSERT_TRUE(m.options.bounded);
   const Eigen::RowVectorXd neutral = portrait_of(test::default_kit().neutral().V, L);
-  auto named = [&](const std::string& n) {
-    for (int i = 0; i < L.size(); ++i)
-      if (L.points[i].name == n) return i;
-    return -1;
-  };
+  auto named = [&](const std::string& n) { return L.index_of(n).value_or(-1); };
   std::vector<int> upper, lower;
   for (int k = 1; k <= 4; ++k) {
     upper.push_back(named("eye_right_upper_" + std::to_string(k)));

@@ -18,9 +18,7 @@ using namespace mien::test;
 
 namespace {
 int point(const std::string& name) {
-  const auto& P = default_portrait().points;
-  for (size_t i = 0; i < P.size(); ++i)
-    if (P[i].name == name) return static_cast<int>(i);
+  if (const auto i = default_portrait().index_of(name)) return *i;
   ADD_FAILURE() << "no portrait point " << name;
   return 0;
 }

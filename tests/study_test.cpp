@@ -256,9 +256,7 @@ TEST(StudyTest, ByDefaultALowerLipDragAlsoPredictsTheUpperLipAsTheStudiosSimilar
   const Layout& L = db.portrait_layout;
   PropagationModel prop = db.propagation;
   ASSERT_EQ(prop.options.scope, PropagationScope::Region);
-  int centre = -1;
-  for (int i = 0; i < L.size(); ++i)
-    if (L.points[i].name == "lip_outer_lower_3") centre = i;
+  const int centre = L.index_of("lip_outer_lower_3").value_or(-1);
   ASSERT_GE(centre, 0);
   const Eigen::RowVectorXd& from = db.neutral_portrait;
   Eigen::RowVectorXd to = from;

@@ -187,15 +187,16 @@ json state_json(const AppState& s) {
     json fj = {{"viewport", rect_json(face_viewport(s, static_cast<int>(f)))}};
     const Face& face = s.poser->faces()[f];
     for (const auto& [key, point] : marks)
-      for (size_t li = 0; li < s.db->portrait_layout.points.size(); ++li)
-        if (const auto& lp = s.db->portrait_layout.points[li]; lp.name == point) {
-          // A character's point is where its rig placed it, not the kit's vertex id.
-          const Eigen::Vector2d p =
-              kit_topology(s, static_cast<int>(f)) || face.rig->portrait.size() <= li
-                  ? face_vertex_on_screen(s, static_cast<int>(f), kit_topology(s, static_cast<int>(f)) ? lp.vertex : -1)
-                  : face_point_on_screen(s, static_cast<int>(f), face.rig->portrait[li].on(face.posed).transpose());
-          fj[key] = {p.x(), p.y()};
-        }
+      if (const auto found = s.db->portrait_layout.index_of(point)) {
+        const size_t li = static_cast<size_t>(*found);
+        const LayoutPoint& lp = s.db->portrait_layout.points[li];
+        // A character's point is where its rig placed it, not the kit's vertex id.
+        const Eigen::Vector2d p =
+            kit_topology(s, static_cast<int>(f)) || face.rig->portrait.size() <= li
+                ? face_vertex_on_screen(s, static_cast<int>(f), kit_topology(s, static_cast<int>(f)) ? lp.vertex : -1)
+                : face_point_on_screen(s, static_cast<int>(f), face.rig->portrait[li].on(face.posed).transpose());
+        fj[key] = {p.x(), p.y()};
+      }
     faces.push_back(fj);
   }
   j["faces_screen"] = faces;

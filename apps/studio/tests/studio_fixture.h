@@ -1,5 +1,6 @@
 #pragma once
 #include <unistd.h>
+#include <stdexcept>
 // What the studio's null-context tests share: the default data (kit + a cached database), a
 // null Dear ImGui context that runs the real panels, and a fixture holding a fresh state.
 #include <gtest/gtest.h>
@@ -61,9 +62,8 @@ struct Fixture {
 };
 
 inline int point_named(const Database& db, const std::string& name) {
-  for (int i = 0; i < db.num_points(); ++i)
-    if (db.portrait_layout.points[i].name == name) return i;
-  return -1;
+  if (const auto i = db.portrait_layout.index_of(name)) return *i;
+  throw std::invalid_argument("studio test: the portrait layout has no point '" + name + "'");
 }
 
 // A null ImGui context: a font atlas built on the CPU, a fixed display, no renderer.

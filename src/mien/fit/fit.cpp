@@ -469,11 +469,7 @@ FitResult fit_character(const FaceKit& kit, const std::string& kit_dir, const La
   //    between the same points does (the character's eye may open wider or narrower, and a
   //    coarse mesh's lid vertices may not take the kit's full travel).
   if (opt.close_lids && portrait.points.size() == out.portrait.size()) {
-    const auto index_of = [&](const std::string& name) {
-      for (size_t i = 0; i < portrait.points.size(); ++i)
-        if (portrait.points[i].name == name) return static_cast<int>(i);
-      return -1;
-    };
+    const auto index_of = [&](const std::string& name) { return portrait.index_of(name).value_or(-1); };
     for (const char* side : {"left", "right"}) {
       const int e = kit.expression_index(std::string(side) == "left" ? "eyeBlink_L" : "eyeBlink_R");
       if (e < 0) continue;

@@ -16,6 +16,12 @@ std::vector<int> Layout::vertices() const {
   return v;
 }
 
+std::optional<int> Layout::index_of(std::string_view name) const {
+  for (int i = 0; i < size(); ++i)
+    if (points[i].name == name) return i;
+  return std::nullopt;
+}
+
 std::vector<int> Layout::in_region(const std::string& region) const {
   std::vector<int> idx;
   for (int i = 0; i < size(); ++i)
@@ -45,6 +51,7 @@ Layout parse_layout(const std::string& text, const std::string& name) {
   std::string line;
   int lineno = 0;
   std::unordered_map<std::string, int> col;
+  std::unordered_map<std::string, int> lines_of;  // point name → its line
   auto fail = [&](const std::string& what) {
     throw InvalidInput(name + ":" + std::to_string(lineno) + ": " + what);
   };
@@ -89,6 +96,10 @@ Layout parse_layout(const std::string& text, const std::string& name) {
     if (p.mirror < -1) fail("mirror must be a point index or -1 (none)");
     p.stable = num("stable", 0) != 0;
     p.line = lineno;
+    // Points are looked up by name (index_of): a repeated name would make the second unreachable.
+    if (!p.name.empty())
+      if (const auto& [it, fresh] = lines_of.emplace(p.name, lineno); !fresh)
+        fail("point name '" + printable(p.name) + "' already on line " + std::to_string(it->second));
     L.points.push_back(p);
   }
   if (L.points.empty()) throw InvalidInput(name + ": no layout points");

@@ -2,7 +2,9 @@
 // Layouts: which mesh vertices are the virtual markers or the portrait control points, and the
 // region, curve and mirror partner of each. They are CSV data files under layouts/.
 #include "mien/core/paths.h"  // default_layout_dir()
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace mien {
@@ -26,6 +28,9 @@ struct Layout {
   int size() const { return static_cast<int>(points.size()); }
   /// Returns the vertex id of every point, in layout order.
   std::vector<int> vertices() const;
+  /// Returns the index of the point called `name`, or nullopt when the layout has none (a caller
+  /// that needs the point throws its own error; one that can do without it falls back).
+  std::optional<int> index_of(std::string_view name) const;
   /// Returns the indices of the points in `region`, in layout order.
   std::vector<int> in_region(const std::string& region) const;
   /// Returns the distinct region names in order of first appearance.

@@ -202,11 +202,7 @@ Eigen::RowVectorXd ComponentLibrary::place(const Eigen::RowVectorXd& portrait, i
   if (maxp >= L.size())  // a library read from a file, fitted on another layout
     throw InvalidInput("library: category " + cat.name + " has point " + std::to_string(maxp) +
                        ", the layout has " + std::to_string(L.size()));
-  auto find = [&](const std::string& n) {
-    for (int i = 0; i < L.size(); ++i)
-      if (L.points[i].name == n) return i;
-    return -1;
-  };
+  auto find = [&](const char* n) { return L.index_of(n).value_or(-1); };  // -1: a layout without it
   auto at = [](const Eigen::RowVectorXd& x, int i) { return Eigen::Vector2d(x(2 * i), x(2 * i + 1)); };
   const int li = find("eye_left_inner_corner"), ri = find("eye_right_inner_corner");
   if (li < 0 || ri < 0) return at_centroid(portrait, cat, centre);
