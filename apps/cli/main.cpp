@@ -57,6 +57,11 @@ int main(int argc0, char** argv0) {
                 "--out-png frames"},
       {"animate", "mien animate --keys keys.json --fps 30 --out anim.glb\n"
                   "  mien animate --weights data/LiveLinkFace-takes/apfel.csv.gz --face head.rig.glb --out head.glb"},
+      {"photo-layout", "mien photo-layout --out layouts/landmarks68.csv --renders 6 --mirror"},
+      {"study", "mien study --targets 40 --markdown study.md\n"
+                "  mien study --targets 40 --protocols regions --user ghost-lookahead --json study.json"},
+      {"probes", "mien probes --frames 20 --markdown probes.md\n"
+                 "  mien probes --frames 0 --solver paper"},
   };
   for (const auto& [name, text] : examples)
     for (CLI::App* c : app.get_subcommands([](const CLI::App*) { return true; }))

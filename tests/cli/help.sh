@@ -1,8 +1,7 @@
 #!/usr/bin/env bash
 # A newcomer's first look: `mien --help` lists every subcommand, each subcommand's --help exits 0
-# with a usage line, and the commands (but photo-layout, study and probes, whose help is
-# their owners') end with an example whose options all are that command's own (an example that
-# names a renamed or removed option fails here).
+# with a usage line, and every command ends with an example whose options all are that command's
+# own (an example that names a renamed or removed option fails here).
 set -euo pipefail
 mien="$1"; src="$2"; build="$3"
 t="$build/cli_help"; rm -rf "$t"; mkdir -p "$t"
@@ -13,7 +12,6 @@ cmds=$(sed -n '/^Subcommands:/,$p' "$t/top.txt" | sed -n 's/^  \([a-z][a-z-]*\) 
 for c in $cmds; do
   "$mien" "$c" --help > "$t/$c.txt" 2>&1 || fail "mien $c --help: exit $?"
   grep -q "^Usage: .* $c " "$t/$c.txt" || fail "mien $c --help has no usage line"
-  case "$c" in photo-layout|study|probes) continue ;; esac
   sed -n '/^Examples\{0,1\}:$/,$p' "$t/$c.txt" | grep '^  mien ' > "$t/$c.ex" || fail "mien $c --help has no example"
   opts=$(sed -n 's/^  \(-[A-Za-z],\)\{0,1\}\(--[a-z][a-z-]*\).*/\2/p' "$t/$c.txt")
   while read -r line; do

@@ -192,8 +192,9 @@ TEST_F(StudioTest, LibraryClickSwapsOnlyThatRegion) {
   const int corner = point_named(*s.db, "lip_outer_corner_left");
   Eigen::RowVectorXd placed = s.doc.portrait;
   ui.drag_point(s, corner, 6, -6);
-  for (int i : pts)
-    if (i != corner) EXPECT_EQ(s.doc.portrait.segment<2>(2 * i), placed.segment<2>(2 * i)) << "pinned point " << i;
+  for (int i : pts) {
+    if (i != corner) { EXPECT_EQ(s.doc.portrait.segment<2>(2 * i), placed.segment<2>(2 * i)) << "pinned point " << i; }
+  }
   // ...and after Release region the drag propagates over the part, the face still the part's.
   ASSERT_TRUE(undo(s));
   const Eigen::VectorXd posed = s.status.match.expression;
