@@ -5,6 +5,7 @@
 #include "mien/core/errors.h"
 #include "mien/database/database.h"
 #include "mien/eval/probes.h"
+#include "mien/poser/handles.h"
 #include "mien/propagation/propagation.h"
 #include "mien/refine/refine.h"
 
@@ -641,4 +642,49 @@ TEST_F(ProbesTest, AnUnwantedShapeFailsTheProbeAsALeakDoes) {
   EXPECT_NEAR(puckered.unrelated, 0.3, 1e-12);
   EXPECT_EQ(puckered.unrelated_name, "mouthPucker");
   EXPECT_TRUE(probe_leaks(puckered));
+}
+
+// A user who drags "the mouth corner" means both of its points (poser/handles.h). A smirk (the outer
+// corner alone 4 mm up and out, Symmetric off, the studio's Similar) moved the inner corner 27% as far
+// and read as a weak smile (0.34 of 0.44; both points dragged, 0.41; docs/ACCURACY.md, probes'
+// fourteenth round). The inner corner now moves by the outer's displacement, is placed with it, and
+// the smile reads at least as the two-point drag's.
+TEST_F(ProbesTest, ASmirkDragsTheMouthCornerAsOneHandle) {
+  MIEN_REQUIRE_DATA();
+  const Database& db = db_without_apfel();
+  const Layout& L = db.portrait_layout;
+  const Eigen::RowVectorXd& p0 = db.neutral_portrait;
+  const RefineSolver solver(db, default_kit());
+  const Eigen::VectorXd w0 = Eigen::VectorXd::Zero(solver.portrait_basis().cols());
+  const int outer = point_named(L, "lip_outer_corner_left"), inner = point_named(L, "lip_inner_corner_left");
+  EXPECT_EQ(handle_of(L, outer), (std::vector<int>{outer, inner}));
+  EXPECT_EQ(handle_of(L, inner), (std::vector<int>{inner, outer}));
+  EXPECT_EQ(handle_of(L, point_named(L, "brow_left_upper_1")), std::vector<int>{point_named(L, "brow_left_upper_1")});
+  const std::vector<int> corner = {std::min(outer, inner), std::max(outer, inner)};
+
+  // What each trial's edit was given to place and what it made of it.
+  std::vector<int> placed;
+  Eigen::RowVectorXd edited;
+  const ProbeEdit similar = [&](const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& to,
+                                const std::vector<int>& moved, bool) {
+    placed = moved;
+    edited = db.propagation.propagate_local(db.frames.portraits, kLocalFrames, kLocalNoiseCm, from, to, moved);
+    return edited;
+  };
+  const Probe smirk = probe("smirk_L");
+  ASSERT_EQ(smirk.points, std::vector<int>{outer});
+  const ProbeTrial one = run_probe(smirk, db, solver.portrait_basis(), p0, p0, w0, true, similar, solve(solver));
+  EXPECT_EQ(placed, corner) << "the inner corner is placed with the outer";
+  const Eigen::Vector2d d_outer = (edited.segment<2>(2 * outer) - p0.segment<2>(2 * outer)).transpose();
+  const Eigen::Vector2d d_inner = (edited.segment<2>(2 * inner) - p0.segment<2>(2 * inner)).transpose();
+  EXPECT_LT((d_outer - Eigen::Vector2d(0.4, 0.4)).norm(), 1e-12);
+  EXPECT_LT((d_inner - d_outer).norm(), 1e-12) << "moved as far as the outer (was 27%)";
+
+  Probe both = smirk;
+  both.points = corner;
+  const ProbeTrial two = run_probe(both, db, solver.portrait_basis(), p0, p0, w0, true, similar, solve(solver));
+  EXPECT_GE(one.moved_own, two.moved_own - 1e-9) << "the smile at least the two-point drag's";
+  EXPECT_GT(one.moved_own, 0.38) << "was 0.34 of the share " << one.share;
+  std::printf("smirk_L on: one point %.3f (moved %.3f), two points %.3f, share %.3f, unrelated %.2f %s\n",
+              one.moved_own, one.moved, two.moved_own, one.share, one.unrelated, one.unrelated_name.c_str());
 }

@@ -17,6 +17,7 @@
 #include "mien/draw/draw.h"
 #include "mien/io/file.h"
 #include "mien/io/portrait_csv.h"
+#include "mien/poser/handles.h"
 #include "mien/refine/refine.h"
 
 namespace mien::cli {
@@ -190,7 +191,8 @@ void cmd_propagate(CLI::App& app) {
     Eigen::MatrixXd out(to.rows(), to.cols());
     for (Eigen::Index r = 0; r < to.rows(); ++r) {
       const Eigen::RowVectorXd f = from.row(from.rows() == 1 ? 0 : r);
-      out.row(r) = o->off ? move_points(f, to.row(r), moved) : db.propagation.propagate(f, to.row(r), moved, pinned);
+      const HandleDrag h = with_handles(db.portrait_layout, f, to.row(r), moved);  // a mouth corner moves as one
+      out.row(r) = o->off ? move_points(f, h.to, h.moved) : db.propagation.propagate(f, h.to, h.moved, pinned);
     }
     write_portraits(o->out, out);
     if (!o->svg.empty()) {
@@ -202,9 +204,10 @@ void cmd_propagate(CLI::App& app) {
       auto panel = [&](const Eigen::RowVectorXd& P, const std::string& label) {
         return Panel{feature_strokes(P, db.portrait_layout, fo), label};
       };
-      std::vector<Panel> row = {panel(f, "start"), panel(move_points(f, to.row(r), moved), "propagation off")};
+      const HandleDrag h = with_handles(db.portrait_layout, f, to.row(r), moved);
+      std::vector<Panel> row = {panel(f, "start"), panel(move_points(f, h.to, h.moved), "propagation off")};
       if (!db.propagation.empty())
-        row.push_back(panel(db.propagation.propagate(f, to.row(r), moved, pinned), "propagation on"));
+        row.push_back(panel(db.propagation.propagate(f, h.to, h.moved, pinned), "propagation on"));
       row.push_back(panel(to.row(r), "target"));
       write_file_atomic(o->svg, panel_sheet({row}, {}, 320, true));
     }

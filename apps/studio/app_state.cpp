@@ -16,6 +16,7 @@
 #include "mien/io/file.h"
 #include "mien/io/livelink.h"
 #include "mien/io/obj.h"
+#include "mien/poser/handles.h"
 #include "mien/propagation/propagation.h"
 
 namespace mien::studio {
@@ -252,6 +253,9 @@ std::vector<int> moved_points(const AppState& s) {
   std::vector<int> out = s.selection;
   if (s.doc.toggles.symmetric)
     for (int i : s.selection) out.push_back(s.db->portrait_layout.points[i].mirror);
+  for (size_t k = 0, n = out.size(); k < n; ++k)  // a mouth corner's two points are one handle
+    if (out[k] >= 0)
+      for (int j : handle_of(s.db->portrait_layout, out[k])) out.push_back(j);
   std::sort(out.begin(), out.end());
   out.erase(std::unique(out.begin(), out.end()), out.end());
   return out;
@@ -278,7 +282,9 @@ Eigen::RowVectorXd moved_portrait(const AppState& s, const Eigen::RowVectorXd& f
       if (s.doc.toggles.symmetric && m >= 0) move(m, -delta.x(), delta.y());
     }
   }
-  std::sort(moved.begin(), moved.end());
+  HandleDrag h = with_handles(s.db->portrait_layout, from, to, moved);  // a mouth corner's two points move as one
+  to = std::move(h.to);
+  moved = std::move(h.moved);
   if (s.doc.toggles.propagation && !s.propagation.empty() && !moved.empty()) {
     std::vector<int> pinned;  // points placed before stay put
     for (int p : s.doc.pinned)

@@ -9,6 +9,7 @@
 
 #include "mien/core/errors.h"
 #include "mien/mocap/frames.h"
+#include "mien/poser/handles.h"
 
 namespace mien {
 
@@ -132,7 +133,7 @@ std::vector<Probe> default_probes(const Layout& L, const FaceKit& kit) {
   }
   // The studio's user drags one point at a time (issue 9): one brow point (the upper edge's inner
   // middle one) raises the brow as a whole; one outer mouth corner up and out is a smirk on its side
-  // (the inner corner is left to propagation, which the corner probes above drag with it).
+  // (its inner corner moves with it: a corner is one handle, poser/handles.h).
   // The brow point goes 3 mm up along the two raisers' joint motion there (as brow_down drags along
   // browDown): a point dragged straight up is met by the two raisers only with one of them below 0, since
   // both move it outward too, so the linear share of a straight drag (0.56) asks more than a raise needs.
@@ -331,10 +332,13 @@ ProbeTrial run_probe(const Probe& p, const Database& db, const Eigen::MatrixXd& 
   t.share = linear_share(p, Bp, p0, names, w_start, target);
   // The reference: the start solved in the same (edit) mode, so only the drag's effect counts.
   // With propagation off the rest of the dragged points' regions stays behind, stale (RefineOptions::stale_weight).
-  const std::vector<int> stale = propagation ? std::vector<int>{} : stale_points(db.portrait_layout, p.points);
-  const Eigen::VectorXd w_ref = solve(start, p.points, stale, {});
-  const Eigen::RowVectorXd edited = edit(start, target, p.points, propagation);
-  const Eigen::VectorXd w = solve(edited, p.points, stale, propagated_points(start, edited, p.points));
+  // The user's drag is of handles (a mouth corner's two points move as one): the share and the scores
+  // are the probe's points', what is dragged and placed is the handles'.
+  const HandleDrag h = with_handles(db.portrait_layout, start, target, p.points);
+  const std::vector<int> stale = propagation ? std::vector<int>{} : stale_points(db.portrait_layout, h.moved);
+  const Eigen::VectorXd w_ref = solve(start, h.moved, stale, {});
+  const Eigen::RowVectorXd edited = edit(start, h.to, h.moved, propagation);
+  const Eigen::VectorXd w = solve(edited, h.moved, stale, propagated_points(start, edited, h.moved));
   const Eigen::VectorXd dw = w - w_ref;
   t.moved_own = -1;
   for (const auto& n : p.intended) t.moved_own = std::max(t.moved_own, dw(index_of(names, n)));

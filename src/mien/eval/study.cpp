@@ -8,6 +8,7 @@
 #include "mien/core/errors.h"
 #include "mien/database/database.h"
 #include "mien/eval/probes.h"
+#include "mien/poser/handles.h"
 
 namespace mien {
 
@@ -44,7 +45,9 @@ Drag drag_onto_target(const Layout& portrait, const Eigen::RowVectorXd& cur, con
       g.to.segment<2>(2 * mirror) = at.transpose();
     }
   }
-  std::sort(g.moving.begin(), g.moving.end());
+  HandleDrag h = with_handles(portrait, cur, g.to, g.moving);  // a mouth corner's two points move as one
+  g.moving = std::move(h.moved);
+  g.to = std::move(h.to);
   for (int p : placed)
     if (!std::binary_search(g.moving.begin(), g.moving.end(), p)) g.pins.push_back(p);
   return g;
@@ -59,7 +62,9 @@ std::vector<Drag> drags_of_point(const Layout& portrait, const Eigen::RowVectorX
                                  double try_symmetric_cm) {
   std::vector<Drag> out{drag_onto_target(portrait, cur, target, placed, q, symmetric, symmetric_cm)};
   const int mirror = portrait.points[q].mirror;
-  if (!symmetric || try_symmetric_cm <= 0 || out[0].moving.size() > 1 || mirror < 0 || mirror == q) return out;
+  if (!symmetric || try_symmetric_cm <= 0 || mirror < 0 || mirror == q ||
+      std::binary_search(out[0].moving.begin(), out[0].moving.end(), mirror))  // Symmetric already on
+    return out;
   const Eigen::Vector2d dp = (target.segment<2>(2 * q) - cur.segment<2>(2 * q)).transpose();
   const Eigen::Vector2d now = cur.segment<2>(2 * mirror).transpose();
   const Eigen::Vector2d at = now + Eigen::Vector2d(-dp.x(), dp.y());

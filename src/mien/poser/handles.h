@@ -1,0 +1,32 @@
+#pragma once
+// Handles: the portrait points a user means as one. A mouth corner is two points, where the outer
+// and the inner lip line meet; a user who drags "the corner" means both, and one of them dragged
+// alone left the other to propagation, which moved it a quarter as far (a smirk read as a weak
+// smile; docs/ACCURACY.md, probes' fifteenth round). Every drag (the studio, `mien propagate`, the
+// study's user, the probes) goes through with_handles, so a corner moves as one everywhere.
+#include <Eigen/Core>
+#include <vector>
+
+#include "mien/io/layout.h"
+
+namespace mien {
+
+/// Returns the points that move as one handle with point i, i first: a mouth corner's outer and
+/// inner point (the layout's `lip_outer_corner_S` and `lip_inner_corner_S`, S its side), {i}
+/// for any other point or when the layout has no such partner. Throws InvalidInput when i is out
+/// of range.
+std::vector<int> handle_of(const Layout& L, int i);
+
+/// A drag with its handles completed.
+struct HandleDrag {
+  std::vector<int> moved;  ///< the moved points and their handle partners, ascending.
+  Eigen::RowVectorXd to;   ///< `to` with each added partner moved by its moved point's displacement.
+};
+
+/// Returns the drag of `moved` from `from` to `to` (1×2P each) with every moved point's handle
+/// partners moved by the same displacement. A partner that is itself moved keeps its own place.
+/// Throws InvalidInput on bad sizes or indices.
+HandleDrag with_handles(const Layout& L, const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& to,
+                        const std::vector<int>& moved);
+
+}  // namespace mien
