@@ -191,7 +191,7 @@ void cmd_propagate(CLI::App& app) {
     Eigen::MatrixXd out(to.rows(), to.cols());
     for (Eigen::Index r = 0; r < to.rows(); ++r) {
       const Eigen::RowVectorXd f = from.row(from.rows() == 1 ? 0 : r);
-      const HandleDrag h = with_handles(db.portrait_layout, f, to.row(r), moved);  // a mouth corner moves as one
+      const HandleDrag h = with_handles(db.portrait_layout, f, to.row(r), moved, pinned);  // a mouth corner moves as one
       out.row(r) = o->off ? move_points(f, h.to, h.moved) : db.propagation.propagate(f, h.to, h.moved, pinned);
     }
     write_portraits(o->out, out);
@@ -204,7 +204,7 @@ void cmd_propagate(CLI::App& app) {
       auto panel = [&](const Eigen::RowVectorXd& P, const std::string& label) {
         return Panel{feature_strokes(P, db.portrait_layout, fo), label};
       };
-      const HandleDrag h = with_handles(db.portrait_layout, f, to.row(r), moved);
+      const HandleDrag h = with_handles(db.portrait_layout, f, to.row(r), moved, pinned);
       std::vector<Panel> row = {panel(f, "start"), panel(move_points(f, h.to, h.moved), "propagation off")};
       if (!db.propagation.empty())
         row.push_back(panel(db.propagation.propagate(f, h.to, h.moved, pinned), "propagation on"));

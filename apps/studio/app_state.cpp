@@ -253,9 +253,12 @@ std::vector<int> moved_points(const AppState& s) {
   std::vector<int> out = s.selection;
   if (s.doc.toggles.symmetric)
     for (int i : s.selection) out.push_back(s.db->portrait_layout.points[i].mirror);
-  for (size_t k = 0, n = out.size(); k < n; ++k)  // a mouth corner's two points are one handle
+  // A mouth corner's two points are one handle (poser/handles.h): its partner moves too unless placed before.
+  const std::vector<int>& before = s.drag.edited ? s.drag.start_pinned : s.doc.pinned;
+  for (size_t k = 0, n = out.size(); k < n; ++k)
     if (out[k] >= 0)
-      for (int j : handle_of(s.db->portrait_layout, out[k])) out.push_back(j);
+      for (int j : handle_of(s.db->portrait_layout, out[k]))
+        if (std::find(before.begin(), before.end(), j) == before.end()) out.push_back(j);
   std::sort(out.begin(), out.end());
   out.erase(std::unique(out.begin(), out.end()), out.end());
   return out;
@@ -282,7 +285,7 @@ Eigen::RowVectorXd moved_portrait(const AppState& s, const Eigen::RowVectorXd& f
       if (s.doc.toggles.symmetric && m >= 0) move(m, -delta.x(), delta.y());
     }
   }
-  HandleDrag h = with_handles(s.db->portrait_layout, from, to, moved);  // a mouth corner's two points move as one
+  HandleDrag h = with_handles(s.db->portrait_layout, from, to, moved, s.drag.edited ? s.drag.start_pinned : s.doc.pinned);  // a mouth corner's two points move as one
   to = std::move(h.to);
   moved = std::move(h.moved);
   if (s.doc.toggles.propagation && !s.propagation.empty() && !moved.empty()) {
@@ -326,6 +329,7 @@ void move_selection(AppState& s, const Eigen::Vector2d& delta_cm) {
   if (s.selection.empty()) return;
   if (s.drag.start_portrait.size() != s.doc.portrait.size()) s.drag.start_portrait = s.doc.portrait;
   const auto t0 = std::chrono::steady_clock::now();
+  if (!s.drag.edited) s.drag.start_pinned = s.doc.pinned;  // this drag's pins are added below
   const Eigen::RowVectorXd next = moved_portrait(s, s.drag.start_portrait, s.selection, delta_cm);
   s.status.propagate_ms = ms_since(t0);
   if (next == s.doc.portrait) return;

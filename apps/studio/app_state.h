@@ -121,6 +121,7 @@ struct Drag {
   bool edited = false;                ///< an undo step was pushed for this drag.
   bool additive = false;              ///< shift held: box selection adds.
   std::vector<int> start_predicted;   ///< predicted_points when the drag began.
+  std::vector<int> start_pinned;      ///< doc.pinned when the drag began (a corner's partner placed before stays).
 };
 
 /// The last query: what the search found and how long it took.

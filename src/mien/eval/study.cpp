@@ -45,7 +45,7 @@ Drag drag_onto_target(const Layout& portrait, const Eigen::RowVectorXd& cur, con
       g.to.segment<2>(2 * mirror) = at.transpose();
     }
   }
-  HandleDrag h = with_handles(portrait, cur, g.to, g.moving);  // a mouth corner's two points move as one
+  HandleDrag h = with_handles(portrait, cur, g.to, g.moving, placed);  // a mouth corner's two points move as one
   g.moving = std::move(h.moved);
   g.to = std::move(h.to);
   for (int p : placed)

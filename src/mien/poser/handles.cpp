@@ -30,7 +30,7 @@ std::vector<int> handle_of(const Layout& L, int i) {
 }
 
 HandleDrag with_handles(const Layout& L, const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& to,
-                        const std::vector<int>& moved) {
+                        const std::vector<int>& moved, const std::vector<int>& pinned) {
   if (from.size() != 2 * L.size() || to.size() != 2 * L.size())
     throw InvalidInput(L.name + ": a drag of " + std::to_string(from.size() / 2) + " / " + std::to_string(to.size() / 2) +
                        " points, the layout has " + std::to_string(L.size()));
@@ -41,6 +41,7 @@ HandleDrag with_handles(const Layout& L, const Eigen::RowVectorXd& from, const E
   for (int i : own)
     for (int j : handle_of(L, i)) {
       if (std::binary_search(own.begin(), own.end(), j)) continue;  // dragged itself: its own place
+      if (std::find(pinned.begin(), pinned.end(), j) != pinned.end()) continue;  // placed before: stays
       h.to.segment<2>(2 * j) = from.segment<2>(2 * j) + (to.segment<2>(2 * i) - from.segment<2>(2 * i));
       h.moved.push_back(j);
     }

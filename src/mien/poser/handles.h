@@ -24,9 +24,13 @@ struct HandleDrag {
 };
 
 /// Returns the drag of `moved` from `from` to `to` (1×2P each) with every moved point's handle
-/// partners moved by the same displacement. A partner that is itself moved keeps its own place.
-/// Throws InvalidInput on bad sizes or indices.
+/// partners moved by the same displacement. A partner that is itself moved keeps its own place, and
+/// one in `pinned` (placed by an earlier drag) stays where it is, as every placed point does: the
+/// first drag of a corner moves and places both points, a later one adjusts the point dragged (a
+/// simulated user who could not place the two apart reached 78% of its targets from the library
+/// instead of 100%; docs/ACCURACY.md, probes' fifteenth round). Throws InvalidInput on bad sizes or
+/// indices.
 HandleDrag with_handles(const Layout& L, const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& to,
-                        const std::vector<int>& moved);
+                        const std::vector<int>& moved, const std::vector<int>& pinned = {});
 
 }  // namespace mien
