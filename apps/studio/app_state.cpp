@@ -368,9 +368,12 @@ void reset_to_neutral(AppState& s) {
 }
 
 void release_pins(AppState& s, const std::vector<int>& points) {
+  std::vector<int> handles;  // a mouth corner is one handle (poser/handles.h): released as one
+  for (int p : points)
+    for (int j : handle_of(s.db->portrait_layout, p)) handles.push_back(j);
   std::vector<int> keep;
   for (int p : s.doc.pinned)
-    if (std::find(points.begin(), points.end(), p) == points.end()) keep.push_back(p);
+    if (std::find(handles.begin(), handles.end(), p) == handles.end()) keep.push_back(p);
   if (keep == s.doc.pinned) return;
   push_undo(s);
   for (int p : s.doc.pinned)

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <imgui.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 
@@ -34,9 +35,11 @@ TEST_F(StudioTest, PinsHoldThroughLaterDragsAndAreReleased) {
   ASSERT_TRUE(s.doc.toggles.propagation);
   if (s.db->propagation.empty()) GTEST_SKIP() << "database without a propagation model";
   const int corner = point_named(*s.db, "lip_outer_corner_left");
+  const int inner = point_named(*s.db, "lip_inner_corner_left");  // the corner's other point: one handle
   const int upper = point_named(*s.db, "lip_outer_upper_5");  // same region (upper_lip)
+  auto sorted = [](std::vector<int> v) { std::sort(v.begin(), v.end()); return v; };
   ui.drag_point(s, corner, 8, -10);
-  EXPECT_EQ(s.doc.pinned, std::vector<int>{corner});
+  EXPECT_EQ(s.doc.pinned, sorted({corner, inner})) << "a corner is placed as one handle";
   const Eigen::RowVector2d placed = s.doc.portrait.segment<2>(2 * corner);
   // A later drag in the same region propagates over the lip, but the corner stays where it was put.
   const Eigen::RowVectorXd before = s.doc.portrait;
@@ -44,11 +47,12 @@ TEST_F(StudioTest, PinsHoldThroughLaterDragsAndAreReleased) {
   EXPECT_EQ(s.doc.portrait.segment<2>(2 * corner), placed);
   double others = 0;
   for (int i : s.db->portrait_layout.in_region("upper_lip"))
-    if (i != corner && i != upper) others = std::max(others, (s.doc.portrait - before).segment<2>(2 * i).norm());
+    if (i != corner && i != inner && i != upper) others = std::max(others, (s.doc.portrait - before).segment<2>(2 * i).norm());
   EXPECT_GT(others, 1e-3) << "the second drag still propagates to the unpinned points";
-  EXPECT_EQ(s.doc.pinned, (std::vector<int>{std::min(corner, upper), std::max(corner, upper)}));
+  EXPECT_EQ(s.doc.pinned, sorted({corner, inner, upper}));
 
-  // Right-click on a pinned point releases it alone (one undo step).
+  // Right-click on a pinned corner releases its handle, both points, alone (one undo step).
+
   const size_t undo_depth = s.undo_stack.size();
   const Eigen::Vector2d pc = point_on_screen(s, corner);
   ui.mouse(s, pc.x(), pc.y(), false);
@@ -57,15 +61,15 @@ TEST_F(StudioTest, PinsHoldThroughLaterDragsAndAreReleased) {
   EXPECT_EQ(s.doc.pinned, std::vector<int>{upper});
   EXPECT_EQ(s.undo_stack.size(), undo_depth + 1);
   ui.key(s, 'Z', true, false);
-  EXPECT_EQ(s.doc.pinned.size(), 2u) << "undo brings the pin back";
+  EXPECT_EQ(s.doc.pinned.size(), 3u) << "undo brings the pins back";
 
   // "Release region": the selected point's whole region.
   s.selection = {corner};
   ui.frame(s);
   ui.click(s, s.widgets.at("portrait/release"));
-  EXPECT_TRUE(s.doc.pinned.empty()) << "both pins are upper-lip points";
+  EXPECT_TRUE(s.doc.pinned.empty()) << "the corner's and the upper lip's pins are upper-lip points";
   ui.key(s, 'Z', true, false);
-  EXPECT_EQ(s.doc.pinned.size(), 2u);
+  EXPECT_EQ(s.doc.pinned.size(), 3u);
 
   // Reset: the neutral portrait and no pin.
   ui.click(s, s.widgets.at("portrait/reset"));
@@ -217,7 +221,10 @@ TEST_F(StudioTest, SymmetricOffGivesAOneSidedSmirkAndOnMovesTheMirror) {
   const double L2 = arkit(s, "mouthSmileLeft"), R2 = arkit(s, "mouthSmileRight");
   EXPECT_GT(std::min(L2, R2), 0.2);
   EXPECT_LT(std::abs(L2 - R2), 0.25 * std::max(L2, R2)) << "a symmetric edit smiles on both sides";
-  EXPECT_EQ(s.doc.pinned, (std::vector<int>{std::min(corner, mirror), std::max(corner, mirror)}));
+  std::vector<int> both = {corner, mirror, point_named(*s.db, "lip_inner_corner_left"),
+                           point_named(*s.db, "lip_inner_corner_right")};  // each corner one handle
+  std::sort(both.begin(), both.end());
+  EXPECT_EQ(s.doc.pinned, both);
 }
 
 // Issue 9: "a 6-pixel nudge of one brow point wipes out a smile made before".

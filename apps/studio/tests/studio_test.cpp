@@ -53,8 +53,11 @@ TEST_F(StudioTest, DragMovesThePointAndPosesTheFacesDuringTheDrag) {
   const double dy = 20 / s.view.scale;  // cm
   EXPECT_NEAR(s.doc.portrait(2 * corner), before(2 * corner), 1e-9);
   EXPECT_NEAR(s.doc.portrait(2 * corner + 1), before(2 * corner + 1) + dy, 1e-9);
+  const int inner = point_named(*s.db, "lip_inner_corner_left");  // the corner's other point: one handle
+  EXPECT_NEAR(s.doc.portrait(2 * inner), before(2 * inner), 1e-9);
+  EXPECT_NEAR(s.doc.portrait(2 * inner + 1), before(2 * inner + 1) + dy, 1e-9);
   for (int i = 0; i < s.db->num_points(); ++i) {
-    if (i == corner) continue;
+    if (i == corner || i == inner) continue;
     EXPECT_EQ(s.doc.portrait.segment<2>(2 * i), before.segment<2>(2 * i)) << "point " << i;
   }
   EXPECT_GT((s.poser->faces()[0].posed - rest).rowwise().norm().maxCoeff(), 1e-3) << "a mouth move must pose the face";
@@ -133,9 +136,14 @@ TEST_F(StudioTest, SymmetricEditingMirrorsTheMove) {
   EXPECT_NEAR(to(2 * mirror + 1) - from(2 * mirror + 1), 0.2, 1e-12);
   EXPECT_NEAR(to(2 * mid) - from(2 * mid), 0.0, 1e-12) << "a midline point stays on the midline";
   EXPECT_NEAR(to(2 * mid + 1) - from(2 * mid + 1), 0.2, 1e-12);
+  // Each corner's inner point moves with it, mirrored too (a corner is one handle).
+  const int inner = point_named(*s.db, "lip_inner_corner_left"), inner_mirror = point_named(*s.db, "lip_inner_corner_right");
+  EXPECT_NEAR(to(2 * inner) - from(2 * inner), 0.3, 1e-12);
+  EXPECT_NEAR(to(2 * inner_mirror) - from(2 * inner_mirror), -0.3, 1e-12);
+  EXPECT_NEAR(to(2 * inner_mirror + 1) - from(2 * inner_mirror + 1), 0.2, 1e-12);
   int changed = 0;
   for (int i = 0; i < s.db->num_points(); ++i) changed += to.segment<2>(2 * i) != from.segment<2>(2 * i);
-  EXPECT_EQ(changed, 3);
+  EXPECT_EQ(changed, 5);
 }
 
 TEST_F(StudioTest, PropagationKeepsTheDraggedPointAndMovesItsRegion) {
