@@ -177,7 +177,9 @@ TEST(RefineTest, WhatTheUserHasNotTouchedIsWhatThePortraitShows) {
     EXPECT_LE(eyes, 0.05) << what;
     EXPECT_GT(eyes_off, 0.05) << what << ": without the rest the eyes should take the data's";
     const auto jaw = std::find(db.weight_names.begin(), db.weight_names.end(), "jawOpen") - db.weight_names.begin();
-    if (what == "lower lip down 4 mm") EXPECT_GT(w(jaw), 0.15) << "the drag still opens the jaw";
+    if (what == "lower lip down 4 mm") {
+      EXPECT_GT(w(jaw), 0.15) << "the drag still opens the jaw";
+    }
   }
   // One brow drawn as a held-out frame's (its inner point placed), the other at rest: the posed face's
   // own portrait is what was drawn, the untouched brow too (mean 0.03 mm; 0.26 mm without the rest,

@@ -1,6 +1,8 @@
 // The simulated study's protocols: pins hold, one-sided targets are one-sided, the counts add up.
 #include <algorithm>
+#include <cmath>
 #include <set>
+#include <utility>
 
 #include "default_data.h"
 #include "mien/core/errors.h"
@@ -122,15 +124,31 @@ TEST(StudyTest, ReleasingALibraryPartBeforeEditingItTakesFewerActions) {
 }
 
 // The lookahead user drags the point whose propagated result is closest to the target portrait.
-// With propagation off a drag changes only its own point, so that is the point farthest from its
-// target: the same drags as the portrait user, exactly. With propagation on it needs fewer drags
-// (docs/ACCURACY.md: 9 against 14 at 40 targets).
+// With propagation off a drag changes only its own handle's points (poser/handles.h): a mouth
+// corner's two points, any other point alone. Where every handle is one point (the portrait layout
+// with its inner lip corners renamed, so that no corner has a partner) the best drag is the point
+// farthest from its target: the same drags as the portrait user, exactly. With the corners' handles a
+// corner drag moves its partner by the dragged point's displacement, which may bring the partner
+// closer or take it away, and the two users part (the study's drags do go through the handles). With
+// propagation on the lookahead user needs fewer drags (docs/ACCURACY.md: 9 against 14 at 40 targets).
 TEST(StudyTest, TheLookaheadUserIsThePortraitUserWithoutPropagationAndFasterWithIt) {
   MIEN_REQUIRE_DATA();
   StudyOptions o = basic_without_symmetric();  // a mirrored drag moves two points: then the choices may differ
-  const auto greedy = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o);
-  o.user = "lookahead";
-  const auto look = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o);
+  Layout single = default_portrait();
+  for (auto& p : single.points)
+    if (p.name.rfind("lip_inner_corner_", 0) == 0) p.name = "unpaired_" + p.name;
+  const int corners = static_cast<int>(std::count_if(default_portrait().points.begin(), default_portrait().points.end(),
+                                                     [](const LayoutPoint& p) { return p.name.rfind("lip_inner_corner_", 0) == 0; }));
+  ASSERT_EQ(corners, 2);
+  auto runs = [&](const Layout& portrait) {
+    o.user = "portrait";
+    auto greedy = run_study(default_kit(), default_markers(), portrait, default_frames(), o);
+    o.user = "lookahead";
+    auto look = run_study(default_kit(), default_markers(), portrait, default_frames(), o);
+    EXPECT_EQ(greedy.size(), look.size());
+    return std::make_pair(greedy, look);
+  };
+  const auto [greedy, look] = runs(single);
   ASSERT_EQ(greedy.size(), look.size());
   for (size_t i = 0; i < look.size(); ++i) {
     ASSERT_EQ(look[i].name, greedy[i].name);
@@ -139,8 +157,17 @@ TEST(StudyTest, TheLookaheadUserIsThePortraitUserWithoutPropagationAndFasterWith
     for (size_t d = 0; d < look[i].mean_error_after.size(); ++d)
       EXPECT_NEAR(look[i].mean_error_after[d], greedy[i].mean_error_after[d], 1e-12) << look[i].name << " after " << d;
   }
-  const auto& g = greedy[1];
-  const auto& l = look[1];
+  // The handles in the study: with them, propagation off, the two users' error curves differ somewhere.
+  const auto [greedy_h, look_h] = runs(default_portrait());
+  ASSERT_EQ(greedy_h.size(), look_h.size());
+  double apart = 0;
+  for (size_t i = 0; i < look_h.size(); ++i)
+    if (!look_h[i].propagation)
+      for (size_t d = 0; d < look_h[i].mean_error_after.size(); ++d)
+        apart = std::max(apart, std::abs(look_h[i].mean_error_after[d] - greedy_h[i].mean_error_after[d]));
+  EXPECT_GT(apart, 1e-6) << "a corner drag moves both of its points";
+  const auto& g = greedy_h[1];
+  const auto& l = look_h[1];
   ASSERT_TRUE(g.propagation && !g.library_start);
   EXPECT_LT(l.drags[0] + l.drags[1], g.drags[0] + g.drags[1]);
   o.user = "oracle";
