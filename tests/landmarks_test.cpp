@@ -62,6 +62,22 @@ TEST(LandmarksTest, ModelMissingSaysHowToInstall) {
     EXPECT_NE(m.find("/nonexistent/model.dat: no such file"), std::string::npos) << m;
     EXPECT_NE(m.find("libdlib-data"), std::string::npos) << m;
   }
+  // A folder for the file (--model DIR, MIEN_DLIB_MODEL=DIR): said to be a folder, not missing.
+  const std::string dir = test::temp_dir("landmarks_model_dir");
+  try {
+    LandmarkDetector d(dir);
+    ADD_FAILURE() << "no error";
+  } catch (const IoError& e) {
+    EXPECT_NE(std::string(e.what()).find(dir + ": a folder, not a shape predictor file"), std::string::npos) << e.what();
+  }
+  ::setenv("MIEN_DLIB_MODEL", dir.c_str(), 1);
+  try {
+    find_landmark_model();
+    ADD_FAILURE() << "no error";
+  } catch (const IoError& e) {
+    EXPECT_NE(std::string(e.what()).find(dir + ": a folder"), std::string::npos) << e.what();
+  }
+  ::unsetenv("MIEN_DLIB_MODEL");
 }
 
 TEST(LandmarksTest, BadImageFilesNameTheFile) {

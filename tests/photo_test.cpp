@@ -343,15 +343,10 @@ TEST(PhotoTest, NeutralPhotoOfThePersonHelps) {
   for (unsigned seed : {5u, 11u, 23u}) {
     const Eigen::VectorXd id = random_identity(s.kit.num_identities(), seed);
     const Eigen::MatrixXd rest = s.kit.identity_shape(id);
-    const auto rest_det = detector().detect(render_face(rest, s.tris, s.albedo, 512, 512).image);
+    const RgbImage rest_im = render_face(rest, s.tris, s.albedo, 512, 512).image;
+    const auto rest_det = detector().detect(rest_im);
     ASSERT_TRUE(rest_det) << seed;
-    PhotoFitOptions nf;
-    nf.fit_expression = false;  // what mien photo --neutral does with the neutral photo
-    const PhotoFit neutral = s.fitter.fit(rest_det->points, nf);
-    PhotoFitOptions with;
-    with.fit_identity = false;
-    with.identity = neutral.identity;
-    with.landmark_offset = neutral_offsets(neutral);
+    const PhotoFitOptions with = with_neutral_photo({}, s.fitter, rest_im, rest_det->points);  // mien photo --neutral
     for (const Known& c : known_expressions()) {
       const Eigen::VectorXd w = weights_of(s.kit, c.w);
       const RgbImage image = render_face(s.kit.pose(rest, w), s.tris, s.albedo, 512, 512).image;
@@ -524,13 +519,7 @@ std::vector<WarpedRow> warped_route(const char* tag, const std::function<Eigen::
   const auto rest_det = detector().detect(rest_render.image);
   rest_found = bool(rest_det);
   if (!rest_det) return rows;
-  PhotoFitOptions nf;
-  nf.fit_expression = false;
-  const PhotoFit neutral = s.fitter.fit(rest_det->points, with_image_measures(nf, rest_render.image, rest_det->points));
-  PhotoFitOptions with;
-  with.fit_identity = false;
-  with.identity = neutral.identity;
-  with.landmark_offset = neutral_offsets(neutral);
+  const PhotoFitOptions with = with_neutral_photo({}, s.fitter, rest_render.image, rest_det->points);
   for (const Known& c : known_expressions()) {
     WarpedRow r;
     r.name = c.name;
@@ -1502,14 +1491,7 @@ TEST(PhotoTest, NeutralPhotoOfARealFace) {
   const RgbImage rest_image = read_image(dir + "franck_01829.jpg");
   const auto rest_det = detector().detect(rest_image);
   ASSERT_TRUE(rest_det);
-  PhotoFitOptions with;  // as cmd_photo.cpp's --neutral
-  with.eye_lids_rest = eye_lids(measure_eyes(rest_image, rest_det->points));
-  PhotoFitOptions neutral_fit;
-  neutral_fit.fit_expression = false;
-  const PhotoFit rest = s.fitter.fit(rest_det->points, neutral_fit);
-  with.identity = rest.identity;
-  with.fit_identity = false;
-  with.landmark_offset = neutral_offsets(rest);
+  const PhotoFitOptions with = with_neutral_photo({}, s.fitter, rest_image, rest_det->points);  // cmd_photo.cpp's --neutral
   auto weight = [&](const PhotoFit& f, const char* n) { return f.weights[s.kit.expression_index(n)]; };
   auto sideways = [&](const PhotoFit& f) {
     return weight(f, "jawLeft") + weight(f, "jawRight") + weight(f, "mouthLeft") + weight(f, "mouthRight");
@@ -1782,17 +1764,7 @@ TEST(PhotoTest, BrowDownReadAgainstANeutralPhoto) {
       {"sneer", {{"noseSneer_L", 0.7}, {"noseSneer_R", 0.7}}, false}};
   const int bl = s.kit.expression_index("browDown_L"), br = s.kit.expression_index("browDown_R");
   // The neutral photo's route (mien photo --neutral): identity, landmark offsets and lids at rest.
-  auto rest_of = [&](const RgbImage& im, const Eigen::MatrixXd& points) {
-    PhotoFitOptions nf;
-    nf.fit_expression = false;
-    const PhotoFit neutral = s.fitter.fit(points, nf);
-    PhotoFitOptions with;
-    with.fit_identity = false;
-    with.identity = neutral.identity;
-    with.landmark_offset = neutral_offsets(neutral);
-    with.eye_lids_rest = with_image_measures({}, im, points).eye_lids;
-    return with;
-  };
+  auto rest_of = [&](const RgbImage& im, const Eigen::MatrixXd& points) { return with_neutral_photo({}, s.fitter, im, points); };
   double frown_before = 0, frown_after = 0, read_before = 0, read_after = 0;
   for (unsigned seed : {0u, 5u, 11u, 23u}) {
     const Eigen::VectorXd id = seed ? random_identity(s.kit.num_identities(), seed) : Eigen::VectorXd::Zero(s.kit.num_identities());

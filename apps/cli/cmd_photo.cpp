@@ -164,16 +164,7 @@ void cmd_photo(CLI::App& app) {
       const RgbImage neutral_image = read_image(*neutral);
       const auto f = detector.detect(neutral_image);
       if (!f) throw InvalidInput(*neutral + ": no face found");
-      // Their eyes at rest: a lid raised or lowered against it is a squint or a wide eye.
-      opt.eye_lids_rest = eye_lids(measure_eyes(neutral_image, f->points));
-      PhotoFitOptions neutral_fit;
-      neutral_fit.fit_expression = false;  // a neutral photo: all of it is face shape
-      const PhotoFit rest = fitter.fit(f->points, neutral_fit);
-      opt.identity = rest.identity;
-      opt.fit_identity = false;
-      // What the face shape leaves of their rest face as dlib sees it: the expression photo is
-      // read as a change from it (PhotoTest.NeutralPhotoOfThePersonHelps).
-      opt.landmark_offset = neutral_offsets(rest);
+      opt = with_neutral_photo(opt, fitter, neutral_image, f->points);
     }
     if (!frames->empty()) {
       std::vector<Eigen::MatrixXd> pts(files.size());

@@ -261,7 +261,7 @@ FaceLandmarks upright_landmarks(dlib::frontal_face_detector& detector, const dli
 std::string find_landmark_model() {
   if (const char* env = std::getenv("MIEN_DLIB_MODEL"); env && *env) {
     if (fs::is_regular_file(env)) return env;
-    throw IoError(std::string("MIEN_DLIB_MODEL=") + env + ": no such file");
+    throw IoError(std::string("MIEN_DLIB_MODEL=") + env + (fs::is_directory(env) ? ": a folder, not the model file " + std::string(kModel) : ": no such file"));
   }
   const std::vector<fs::path> dirs = {fs::path(default_data_dir()) / "dlib", fs::path(default_data_dir()),
                                       "/usr/share/dlib", "/usr/local/share/dlib"};
@@ -308,6 +308,9 @@ struct LandmarkDetector::Impl {
 LandmarkDetector::LandmarkDetector(const std::string& model_path) : impl_(std::make_unique<Impl>()) {
   const std::string path = model_path.empty() ? find_landmark_model() : model_path;
   // A path that is not there is not "not a shape predictor": say so, and how to get one.
+  // A folder given for the file (`--model /usr/share/dlib`) is said to be one, not "no such file".
+  if (fs::is_directory(path))
+    throw IoError(path + ": a folder, not a shape predictor file (give the file itself, e.g. " + path + "/" + kModel + ")");
   if (!fs::is_regular_file(path))
     throw IoError(path + ": no such file (" + kModel + ": `sudo apt-get install libdlib-data` puts it in /usr/share/dlib)");
   try {

@@ -746,6 +746,19 @@ Eigen::MatrixXd neutral_offsets(const PhotoFit& neutral) {
   return off;
 }
 
+PhotoFitOptions with_neutral_photo(PhotoFitOptions o, const PhotoFitter& fitter, const RgbImage& image, const Eigen::MatrixXd& landmarks) {
+  PhotoFitOptions neutral_fit;
+  neutral_fit.fit_expression = false;  // a neutral photo: all of it is face shape
+  const PhotoFit rest = fitter.fit(landmarks, neutral_fit);
+  o.identity = rest.identity;
+  o.fit_identity = false;
+  // What the face shape leaves of their rest face as dlib sees it: the expression photo is read
+  // as a change from it (PhotoTest.NeutralPhotoOfThePersonHelps).
+  o.landmark_offset = neutral_offsets(rest);
+  o.eye_lids_rest = eye_lids(measure_eyes(image, landmarks));  // a lid off its rest: a squint, a wide eye
+  return o;
+}
+
 Eigen::VectorXd take_eye_lids_rest(const std::vector<PhotoFitOptions>& measured) {
   std::vector<double> v[4];
   for (const PhotoFitOptions& m : measured) {

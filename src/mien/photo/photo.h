@@ -185,6 +185,13 @@ PhotoFitOptions with_image_measures(PhotoFitOptions o, const RgbImage& image, co
 /// when `neutral` is not a fit of 68 landmarks.
 Eigen::MatrixXd neutral_offsets(const PhotoFit& neutral);
 
+/// Returns `o` with what a neutral photo of the same person gives (mien photo --neutral): their
+/// face shape (its identity, then held), the landmark offsets its fit leaves (neutral_offsets) and
+/// their lids at rest (eye_lids_rest). `landmarks`: dlib's 68 on `image`. The one route from a
+/// neutral photo to a fit's options (the CLI, the tests).
+PhotoFitOptions with_neutral_photo(PhotoFitOptions o, const PhotoFitter& fitter, const RgbImage& image,
+                                   const Eigen::MatrixXd& landmarks);
+
 /// Frames with both eyes open a take needs before its own rest is read (take_eye_lids_rest).
 inline constexpr int kTakeRestFrames = 5;
 
