@@ -123,8 +123,8 @@ void BM_PhotoDetectSmallFace1MP(benchmark::State& state) {
 void BM_PhotoDetectAndFit1MP(benchmark::State& state) {
   const PhotoFixture& f = photo_fixture();
   for (auto _ : state) {
-    const Eigen::MatrixXd points = f.detector.detect(f.image).value().points;
-    benchmark::DoNotOptimize(f.fitter.fit(points, with_image_measures({}, f.image, points)));
+    const FaceLandmarks found = f.detector.detect(f.image).value();
+    benchmark::DoNotOptimize(fit_readings(f.fitter, f.image, found.points, found.smaller_box_points, {}));
   }
 }
 

@@ -115,8 +115,9 @@ PhotoFit fit_image(const RgbImage& image, PhotoFitOptions o = {}, FaceLandmarks*
   const auto f = detector().detect(image);
   if (!f) throw SolverError("no face found in the image");
   if (found) *found = *f;
+  if (lips) return fit_readings(scene().fitter, image, f->points, f->smaller_box_points, o);
   o = with_image_measures(o, image, f->points);
-  if (!lips) o.mouth_height = 0;
+  o.mouth_height = 0;
   return scene().fitter.fit(f->points, o);
 }
 
@@ -508,6 +509,7 @@ struct WarpedRow {
   double joint_dw = 0, with_dw = 0;               ///< mean |Δw| over the 53 weights
   double reprojection = 0;                        ///< with the neutral photo
   Eigen::VectorXd weights;                        ///< with the neutral photo
+  bool second_reading = false;                    ///< dlib's answer moved with its box (smaller_box_points)
 };
 std::vector<WarpedRow> warped_route(const char* tag, const std::function<Eigen::MatrixXd(Eigen::MatrixXd)>& warp,
                                     bool& rest_found) {
@@ -533,14 +535,14 @@ std::vector<WarpedRow> warped_route(const char* tag, const std::function<Eigen::
       rows.push_back(r);
       continue;
     }
-    const PhotoFitOptions m = with_image_measures({}, im, det->points);
-    PhotoFitOptions mw = with_image_measures(with, im, det->points);
-    const PhotoFit joint = s.fitter.fit(det->points, m), helped = s.fitter.fit(det->points, mw);
+    r.second_reading = det->smaller_box_points.rows() > 0;
+    const PhotoFit joint = fit_readings(s.fitter, im, det->points, det->smaller_box_points, {});
+    const PhotoFit helped = fit_readings(s.fitter, im, det->points, det->smaller_box_points, with);
     r.joint_mm = face_error_mm(s.kit, joint.weights, w), r.with_mm = face_error_mm(s.kit, helped.weights, w);
     r.joint_dw = (joint.weights - w).cwiseAbs().mean(), r.with_dw = (helped.weights - w).cwiseAbs().mean();
     r.reprojection = helped.reprojection, r.weights = helped.weights;
-    std::printf("[ %s ] %-10s reprojection %.3f; no neutral photo: face %.2f mm, mean |Δw| %.4f; with it: %.2f mm, %.4f "
-                "(\"neutral\" would be %.2f mm)\n", tag, c.name, r.reprojection, r.joint_mm, r.joint_dw, r.with_mm, r.with_dw, r.zero_mm);
+    std::printf("[ %s ] %-10s%s reprojection %.3f; no neutral photo: face %.2f mm, mean |Δw| %.4f; with it: %.2f mm, %.4f "
+                "(\"neutral\" would be %.2f mm)\n", tag, c.name, r.second_reading ? " (read in two boxes)" : "", r.reprojection, r.joint_mm, r.joint_dw, r.with_mm, r.with_dw, r.zero_mm);
     for (const auto* f : {&joint, &helped}) {
       std::printf("          %s:", f == &joint ? "no neutral photo" : "with it");
       print_weights(s.kit, f->weights);
@@ -594,9 +596,13 @@ TEST(PhotoTest, ChildProportions) {
 // centre, fading out by 3 cm), full cheeks (the lower face 12% wider) and a small mouth (20%
 // narrower about its centre). What holds, asserted: dlib finds the face in every render, and a
 // neutral photo of the same baby takes its proportions out (its rest reads nothing; the jaw drop
-// and the blink are read). What does not, printed (docs/PHOTO.md, Session 14): with an
-// expression on this short lower face dlib's shape can land a feature low (the smile's and the
-// brow raise's mouth on the chin, the blinking eye on its brow), which no fit undoes.
+// and the blink are read). With an expression on this short lower face dlib's HOG box can come
+// one pyramid step larger, and its shape puts an adult's mouth in it, on the chin (the smile, the
+// brow raise): read again in a box 10% smaller the mouth moves a third of the eye corners'
+// distance (adults: 0.05 at most), and the fit keeps the reading the face fits better
+// (fit_readings; Session 15: with the neutral photo 5.73 / 5.45 -> 0.89 / 0.89 mm). What does not,
+// printed (docs/PHOTO.md): the funnel's lips low in dlib's box and in the smaller one, the
+// blinking eye's points on its brow (the box is the rest's).
 TEST(PhotoTest, InfantProportionsSynthetic) {
   MIEN_REQUIRE_DATA();
   const Scene& s = scene();
@@ -649,6 +655,10 @@ TEST(PhotoTest, InfantProportionsSynthetic) {
       EXPECT_LT(r.with_mm, 0.2 * r.joint_mm);
     }
     if (r.name == "jaw open") { EXPECT_LT(r.with_mm, 0.6 * r.zero_mm); }  // 0.72 of 2.59 mm
+    // Read in two boxes where dlib's mouth moved with the box, and only there.
+    EXPECT_EQ(r.second_reading, r.name == "smile" || r.name == "brows up") << r.name;
+    if (r.name == "smile") { EXPECT_LT(r.with_mm, 0.6 * r.zero_mm); }  // 0.89 of 2.19 mm; dlib's box alone 5.73
+    if (r.name == "brows up") { EXPECT_LT(r.with_mm, 1.2 * r.zero_mm); }  // 0.89 of 0.88 mm (not read, not misread); 5.45
     if (r.name == "left blink") {
       EXPECT_GT(r.weights[s.kit.expression_index("eyeBlink_L")], 0.6);
       EXPECT_LT(r.weights[s.kit.expression_index("eyeBlink_R")], 0.2);
@@ -1734,6 +1744,8 @@ TEST(PhotoTest, NarrowedMouthReadsThePuckerAndTheFunnel) {
     const PhotoFitOptions o = with_image_measures({}, im, found->points);
     const PhotoFit f = s.fitter.fit(found->points, o), g = s.fitter.fit(found->points, without(o));
     EXPECT_LT((f.weights - g.weights).cwiseAbs().maxCoeff(), 1e-9) << p << ": the gate opened on a face at rest";
+    // Nor does dlib's mouth move with its box on a real face (FaceLandmarks::smaller_box_points).
+    EXPECT_EQ(found->smaller_box_points.rows(), 0) << p << ": read in two boxes";
     ++read;
   }
   std::printf("[ narrow ] %d real photos: the same weights with the terms and without\n", read);

@@ -216,8 +216,7 @@ void cmd_photo(CLI::App& app) {
     const double detect_ms = ms_since(t0);
     if (!f) throw InvalidInput(*image + ": no face found");
     t0 = std::chrono::steady_clock::now();
-    opt = with_image_measures(opt, im, f->points);
-    const PhotoFit fit = fitter.fit(f->points, opt);
+    const PhotoFit fit = fit_readings(fitter, im, f->points, f->smaller_box_points, opt, &opt);
     const double fit_ms = ms_since(t0);
     const DetectTimings& dt = detector.last_timings();
     const Eigen::Vector3d a = fit.angles_deg();
@@ -239,7 +238,10 @@ void cmd_photo(CLI::App& app) {
               << opt.eye_closure[1] << "\n"
               << std::setprecision(1) << "lips (in a beard: measured down the centre line): "
               << (opt.mouth_height > 0 ? std::to_string(std::lround(opt.mouth_height)) + " px tall, dlib's " : "no beard, dlib's ")
-              << std::lround((f->points.row(57) - f->points.row(51)).norm()) << " px\n";
+              << std::lround((fit.detected.row(57) - fit.detected.row(51)).norm()) << " px\n";
+    if (f->smaller_box_points.rows() > 0)  // FaceLandmarks::smaller_box_points
+      std::cout << "dlib's mouth moved with its box: read again in a box 10% smaller, "
+                << (fit.detected.isApprox(f->points) ? "dlib's box" : "the smaller box") << " kept (the better fit)\n";
     std::vector<std::pair<double, std::string>> top;
     for (int e = 0; e < kit.num_expressions(); ++e)
       if (fit.weights[e] >= 0.05) top.emplace_back(fit.weights[e], kit.expression_names()[e]);

@@ -400,9 +400,21 @@ std::optional<FaceLandmarks> LandmarkDetector::detect(const RgbImage& image, dou
   const dlib::array2d<unsigned char>& g = turn ? grey_turned : grey;
   const FaceLandmarks in_box = read_face_in_box(impl_->detector, impl_->predictor, g, *largest, scan_f);
   FaceLandmarks out = upright_landmarks(impl_->detector, impl_->predictor, g, rounded_rect(in_box.box), in_box);
+  {
+    // The box 10% smaller (FaceLandmarks::smaller_box_points): one predictor run more (~1 ms).
+    const Eigen::Vector2d c = in_box.box.center(), h = 0.45 * in_box.box.sizes();
+    const dlib::rectangle smaller = rounded_rect(Eigen::AlignedBox2d(c - h, c + h));
+    const FaceLandmarks again = shape_to_landmarks(impl_->predictor(g, smaller));
+    const double iod = (in_box.points.row(45) - in_box.points.row(36)).norm();
+    const double jump = (again.points.middleRows(48, 20) - in_box.points.middleRows(48, 20)).rowwise().norm().mean();
+    if (jump > kBoxJump * iod)
+      out.smaller_box_points = upright_landmarks(impl_->detector, impl_->predictor, g, smaller, again).points;
+  }
   if (turn) {
     for (int i = 0; i < 68; ++i)
       out.points.row(i) = unturn_point(out.points.row(i).transpose(), turn, grey.nc(), grey.nr()).transpose();
+    for (Eigen::Index i = 0; i < out.smaller_box_points.rows(); ++i)
+      out.smaller_box_points.row(i) = unturn_point(out.smaller_box_points.row(i).transpose(), turn, grey.nc(), grey.nr()).transpose();
     const Eigen::Vector2d a = unturn_point(out.box.min(), turn, grey.nc(), grey.nr());
     const Eigen::Vector2d b = unturn_point(out.box.max(), turn, grey.nc(), grey.nr());
     out.box = Eigen::AlignedBox2d(a.cwiseMin(b), a.cwiseMax(b));

@@ -31,7 +31,17 @@ struct FaceLandmarks {
   /// dlib's detection confidence of the face kept (0 at its threshold). The turns are judged by
   /// the best face's score (any face as given may be a false one), the face kept is the largest.
   double score = 0;
+  /// The face read again in a box 10% smaller about the box's centre, when the predictor's mouth
+  /// (48–67) moves there by more than kBoxJump of the eye corners' distance (0 rows else; same
+  /// pixels as `points`). dlib's boxes come in its pyramid's steps of 6/5, and on a face far from
+  /// the adults it learnt (a synthetic infant's short lower face) the answer can jump with the
+  /// box: the mouth on the chin in one, right in the other. Which is right the fit tells
+  /// (photo.h, fit_readings); on adults the mouth moves 0.05 at most (docs/PHOTO.md, Session 15).
+  Eigen::Matrix<double, Eigen::Dynamic, 2> smaller_box_points;
 };
+
+/// The mouth's move, over the eye corners' distance, from which a second reading is kept.
+inline constexpr double kBoxJump = 0.15;
 
 /// Milliseconds spent in each step of the last detect() call.
 struct DetectTimings {

@@ -734,6 +734,19 @@ PhotoFitOptions with_image_measures(PhotoFitOptions o, const RgbImage& image, co
   return o;
 }
 
+PhotoFit fit_readings(const PhotoFitter& fitter, const RgbImage& image, const Eigen::MatrixXd& landmarks,
+                      const Eigen::MatrixXd& alternative, const PhotoFitOptions& o, PhotoFitOptions* used) {
+  PhotoFitOptions best_o = with_image_measures(o, image, landmarks);
+  PhotoFit best = fitter.fit(landmarks, best_o);
+  if (alternative.rows() > 0) {
+    const PhotoFitOptions alt_o = with_image_measures(o, image, alternative);
+    PhotoFit alt = fitter.fit(alternative, alt_o);
+    if (alt.reprojection < best.reprojection) best = std::move(alt), best_o = alt_o;
+  }
+  if (used) *used = best_o;
+  return best;
+}
+
 Eigen::MatrixXd neutral_offsets(const PhotoFit& neutral) {
   if (neutral.detected.rows() != 68 || neutral.fitted.rows() != 68 || !(neutral.camera.scale > 0))
     throw InvalidInput("neutral offsets: not a fit of 68 landmarks");

@@ -180,6 +180,14 @@ class PhotoFitter {
 /// height (mouth_state.h). The one route from an image to a fit's options (CLI, studio, bench).
 PhotoFitOptions with_image_measures(PhotoFitOptions o, const RgbImage& image, const Eigen::MatrixXd& landmarks);
 
+/// Fits one face's landmarks (68×2 pixels) with `o` and the image's measures around them
+/// (with_image_measures); with `alternative` (another reading of the same face, 68×2: dlib's in a
+/// smaller box, FaceLandmarks::smaller_box_points; 0 rows: none) both are fitted and the one the
+/// face fits better, the lower reprojection error, kept (its points are the fit's `detected`).
+/// `used`, when given, is set to the options of the fit kept. The still's route (CLI, bench, tests).
+PhotoFit fit_readings(const PhotoFitter& fitter, const RgbImage& image, const Eigen::MatrixXd& landmarks,
+                      const Eigen::MatrixXd& alternative, const PhotoFitOptions& o, PhotoFitOptions* used = nullptr);
+
 /// Returns the landmark offsets (68×3 cm, model frame) a fit of a neutral photo leaves: what
 /// its identity could not explain of the person's rest face as dlib sees it. Throws InvalidInput
 /// when `neutral` is not a fit of 68 landmarks.
