@@ -401,14 +401,18 @@ std::optional<FaceLandmarks> LandmarkDetector::detect(const RgbImage& image, dou
   const FaceLandmarks in_box = read_face_in_box(impl_->detector, impl_->predictor, g, *largest, scan_f);
   FaceLandmarks out = upright_landmarks(impl_->detector, impl_->predictor, g, rounded_rect(in_box.box), in_box);
   {
-    // The box 10% smaller (FaceLandmarks::smaller_box_points): one predictor run more (~1 ms).
+    // The box 10% smaller (FaceLandmarks::smaller_box_points): one predictor run more (a rolled
+    // face: its upright reading too).
     const Eigen::Vector2d c = in_box.box.center(), h = 0.45 * in_box.box.sizes();
     const dlib::rectangle smaller = rounded_rect(Eigen::AlignedBox2d(c - h, c + h));
-    const FaceLandmarks again = shape_to_landmarks(impl_->predictor(g, smaller));
-    const double iod = (in_box.points.row(45) - in_box.points.row(36)).norm();
-    const double jump = (again.points.middleRows(48, 20) - in_box.points.middleRows(48, 20)).rowwise().norm().mean();
-    if (jump > kBoxJump * iod)
-      out.smaller_box_points = upright_landmarks(impl_->detector, impl_->predictor, g, smaller, again).points;
+    // Compared as read (a rolled face upright, both): the predictor on a rolled face moves with
+    // its box more than on an upright one (cage2_crop's mouth 0.12 of its eye corners' distance
+    // as first read, 0.048 upright; the adults here 0.050 at most).
+    const FaceLandmarks again =
+        upright_landmarks(impl_->detector, impl_->predictor, g, smaller, shape_to_landmarks(impl_->predictor(g, smaller)));
+    const double iod = (out.points.row(45) - out.points.row(36)).norm();
+    const double jump = (again.points.middleRows(48, 20) - out.points.middleRows(48, 20)).rowwise().norm().mean();
+    if (jump > kBoxJump * iod) out.smaller_box_points = again.points;
   }
   if (turn) {
     for (int i = 0; i < 68; ++i)
