@@ -117,6 +117,9 @@ bool undo(AppState& s) {
   Document d = std::move(s.undo_stack.back());
   s.undo_stack.pop_back();
   set_document(s, d);
+  // A notice about the document (a library part "placed and pinned") would now describe a pose
+  // that is gone: say what happened instead.
+  s.notice = "undid an edit (Ctrl+Shift+Z redoes it)";
   return true;
 }
 
@@ -127,6 +130,7 @@ bool redo(AppState& s) {
   Document d = std::move(s.redo_stack.back());
   s.redo_stack.pop_back();
   set_document(s, d);
+  s.notice = "redid an edit (Ctrl+Z undoes it)";
   return true;
 }
 
@@ -365,6 +369,7 @@ void reset_to_neutral(AppState& s) {
   s.doc.predicted.clear();
   s.doc.released.clear();
   requery(s);
+  s.notice = "reset to the neutral portrait, every pin released";
 }
 
 void release_pins(AppState& s, const std::vector<int>& points) {

@@ -165,6 +165,37 @@ TEST_F(StudioTest, PropagationKeepsTheDraggedPointAndMovesItsRegion) {
   EXPECT_LT(brows, 1e-9) << "a mouth drag leaves the brows alone";
 }
 
+// The status line tells the truth after Reset, undo and redo: a library part's "placed and
+// pinned; ... Release region" hint is not left showing over a portrait with no pins (it was,
+// through Reset and both undos, as a user sees it: "0 pinned" beside "mouth #4 placed and pinned").
+TEST_F(StudioTest, ResetUndoAndRedoReplaceALibraryPartsNotice) {
+  if (s.db->library.empty()) GTEST_SKIP() << "database without a component library";
+  ASSERT_TRUE(s.widgets.count("library/mouth/3"));
+  ui.click(s, s.widgets.at("library/mouth/3"));
+  const Document placed = s.doc;
+  ASSERT_FALSE(placed.pinned.empty());
+  ASSERT_NE(s.notice.find("placed and pinned"), std::string::npos) << s.notice;
+  ui.frame(s);
+  ui.click(s, s.widgets.at("portrait/reset"));
+  EXPECT_TRUE(s.doc.pinned.empty());
+  EXPECT_EQ(s.doc.portrait, s.db->neutral_portrait);
+  EXPECT_EQ(s.notice.find("placed and pinned"), std::string::npos) << "after Reset: " << s.notice;
+  EXPECT_NE(s.notice.find("reset"), std::string::npos) << s.notice;
+  ASSERT_TRUE(undo(s));  // back to the placed part
+  EXPECT_EQ(s.doc.pinned, placed.pinned);
+  EXPECT_EQ(s.doc.portrait, placed.portrait);
+  EXPECT_NE(s.notice.find("undid"), std::string::npos) << s.notice;
+  ASSERT_TRUE(undo(s));  // back to the neutral, nothing pinned
+  EXPECT_TRUE(s.doc.pinned.empty());
+  EXPECT_EQ(s.notice.find("placed and pinned"), std::string::npos) << "after undoing the click: " << s.notice;
+  ASSERT_TRUE(redo(s));
+  EXPECT_EQ(s.doc.pinned, placed.pinned);
+  EXPECT_NE(s.notice.find("redid"), std::string::npos) << s.notice;
+  ASSERT_TRUE(redo(s));
+  EXPECT_TRUE(s.doc.pinned.empty());
+  EXPECT_EQ(s.notice.find("placed and pinned"), std::string::npos) << "after redoing the Reset: " << s.notice;
+}
+
 TEST_F(StudioTest, LibraryClickSwapsOnlyThatRegion) {
   if (s.db->library.empty()) {
     // The panel must say so instead of pretending.
