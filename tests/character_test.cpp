@@ -191,6 +191,11 @@ TEST(SourceFrameTest, FindsTheHeadOfAFullBodyInDecimetres) {
   EXPECT_TRUE(f.full_body);
   EXPECT_EQ(f.units, "dm");
   EXPECT_EQ(f.facing, "+z");
+  // The info line (mien rig, mien apply, the studio) says so once: it said it twice.
+  const std::string body = "a full body (head cut from its top)";
+  const size_t at = f.reason.find(body);
+  EXPECT_NE(at, std::string::npos) << f.reason;
+  EXPECT_EQ(f.reason.find(body, at + 1), std::string::npos) << f.reason;
   const std::vector<int> head = head_region(f.to_kit(B), true);
   // Every head point is in the region, and little of the body.
   int heads = 0;

@@ -141,7 +141,7 @@ SourceFrame detect_frame(const Eigen::MatrixXd& V, const FrameOptions& opt, cons
   if (f.units == "cm") f.scale = 1;
   if (f.units == "mm") f.scale = 0.1;
   if (f.units == "in") f.scale = 2.54;
-  if (f.full_body) why += ", a full body (head cut from its top)";
+  // (A full body is said by frame_reason, from f.full_body: not here too, or the line says it twice.)
   // Facing: the nose sticks out farthest from the head's vertical axis.
   const std::vector<int> head = head_region(U, f.full_body);
   if (head.empty()) throw InvalidInput("no head region found");
