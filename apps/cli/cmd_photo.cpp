@@ -175,8 +175,11 @@ void cmd_photo(CLI::App& app) {
         const RgbImage im = read_image(files[i]);
         const auto f = detector.detect(im);
         if (f) {
-          pts[i] = f->points;
-          measured[i] = with_image_measures({}, im, f->points);
+          // dlib's mouth moved with its box (FaceLandmarks::smaller_box_points): the reading the
+          // face fits better as a still, as the still's route chooses it.
+          pts[i] = f->smaller_box_points.rows() > 0 ? fit_readings(fitter, im, f->points, f->smaller_box_points, opt).detected
+                                                    : Eigen::MatrixXd(f->points);
+          measured[i] = with_image_measures({}, im, pts[i]);
           ++found;
         }
       }

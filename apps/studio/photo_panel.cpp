@@ -95,6 +95,8 @@ PhotoRef load_photo(const FaceKit& kit, const std::string& path, const Eigen::Ma
     const auto found = detect_face(p.image);
     if (!found) throw InvalidInput(path + ": no face found");
     p.landmarks = p.detected = found->points;
+    if (found->smaller_box_points.rows() > 0)  // dlib's mouth moved with its box: the reading the face fits better (photo.h)
+      p.landmarks = p.detected = fit_readings(fitter(kit), p.image, found->points, found->smaller_box_points, {}).detected;
   }
   p.placed = std::move(placed);
   fit_and_align(kit, p);
