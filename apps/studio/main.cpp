@@ -417,7 +417,7 @@ int main(int argc, char** argv) {
       for (int i = 1; i < faces; ++i) d.faces.push_back(presets[i % presets.size()]);
       set_document(s, d);
     }
-    if (!session.empty()) guarded(s, [&] { open_session(s, session); });
+    if (!session.empty()) guarded(s, [&] { open_session_at_start(s, session); });
     s.undo_stack.clear();
     s.update_log_ms.clear();
     const std::string gl_renderer = reinterpret_cast<const char*>(glGetString(GL_RENDERER));

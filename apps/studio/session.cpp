@@ -94,6 +94,16 @@ json read_session_json(const std::string& path) {
   }
 }
 
+void open_session_at_start(AppState& s, const std::string& path) {
+  std::error_code ec;  // not_found only: an unreadable parent (file_type::none) is open_session's error
+  if (std::filesystem::symlink_status(path, ec).type() == std::filesystem::file_type::not_found) {
+    s.session_path = path;
+    s.notice = "new session: " + path + " does not exist yet, Ctrl+S saves it there";
+    return;
+  }
+  open_session(s, path);
+}
+
 void open_session(AppState& s, const std::string& path) {
   const json j = read_session_json(path);
   Camera cam = s.camera;

@@ -34,6 +34,12 @@ nlohmann::json read_session_json(const std::string& path);
 /// cannot be read, InvalidInput when it is not a valid session; the state is unchanged then.
 void open_session(AppState& s, const std::string& path);
 
+/// mien-studio --session PATH: opens PATH (as open_session) when it exists; when nothing is there
+/// yet (a first run, `--session ~/.local/share/mien/autosave.json` before any autosave), starts a
+/// new session that Ctrl+S saves to PATH, and the notice says so. Anything else that cannot be
+/// read (a folder, no permission) or is not a session throws as open_session does.
+void open_session_at_start(AppState& s, const std::string& path);
+
 /// Returns an autosave path this studio instance holds alone: `requested` when no other running
 /// instance holds it, else `requested` with -2, -3, … before the extension. The claim is an
 /// flock on a `.lock` file beside it, held until the process exits (a crash releases it).

@@ -368,6 +368,32 @@ TEST_F(StudioTest, SessionRoundTripAndBadFiles) {
   EXPECT_TRUE(s.doc == keep);
 }
 
+// --session PATH where nothing is yet (README's `--session ~/.local/share/mien/autosave.json` on
+// a first run): a new session Ctrl+S saves to PATH, not an error popup and a save elsewhere.
+// A path that exists but is not a session is still refused.
+TEST_F(StudioTest, SessionGivenAtStartThatDoesNotExistYetIsNewAndSavedThere) {
+  const fs::path dir = fs::temp_directory_path() / ("mien_studio_new_session_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const std::string path = (dir / "sub" / "mine.json").string();
+  const Document before = s.doc;
+  ASSERT_NO_THROW(open_session_at_start(s, path));
+  EXPECT_EQ(s.session_path, path);
+  EXPECT_TRUE(s.doc == before) << "nothing to open: the document as it was";
+  EXPECT_NE(s.notice.find(path), std::string::npos) << s.notice;
+  EXPECT_FALSE(fs::exists(path)) << "nothing written until Ctrl+S";
+  s.doc.portrait(5) += 0.2;
+  requery(s);
+  const Document edited = s.doc;
+  save_session(s, s.session_path);  // what Ctrl+S does
+  ASSERT_TRUE(fs::is_regular_file(path));
+  init_state(s, *s.db, *s.kit);
+  open_session_at_start(s, path);  // now it exists: opened
+  EXPECT_TRUE(s.doc == edited);
+  // A folder where the file should be is an error naming it, as before.
+  EXPECT_THROW(open_session_at_start(s, dir.string()), IoError);
+  fs::remove_all(dir);
+}
+
 TEST_F(StudioTest, StateReportHasScreenPositionsOfThePoints) {
   const nlohmann::json j = state_json(s);
   ASSERT_EQ(j["portrait_screen"].size(), static_cast<size_t>(s.db->num_points()));
