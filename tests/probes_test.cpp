@@ -1,4 +1,6 @@
 // Probes: deliberate one-region edits from the neutral do what a user means (docs/ACCURACY.md).
+#include <algorithm>
+
 #include "default_data.h"
 
 #include <Eigen/QR>
@@ -687,4 +689,33 @@ TEST_F(ProbesTest, ASmirkDragsTheMouthCornerAsOneHandle) {
   EXPECT_GT(one.moved_own, 0.38) << "was 0.34 of the share " << one.share;
   std::printf("smirk_L on: one point %.3f (moved %.3f), two points %.3f, share %.3f, unrelated %.2f %s\n",
               one.moved_own, one.moved, two.moved_own, one.share, one.unrelated, one.unrelated_name.c_str());
+}
+
+// A hand-built probe naming an expression the kit lacks is a clear error, not an out-of-range read
+// of the weights (run_probe indexed them unchecked); every default probe drags its points in
+// ascending order, each once (smile_sym's two corners were in layout order 53, 45).
+TEST_F(ProbesTest, AProbeNamingAnUnknownExpressionIsAnError) {
+  MIEN_REQUIRE_DATA();
+  for (const Probe& p : default_probes(db().portrait_layout, default_kit())) {
+    EXPECT_TRUE(std::is_sorted(p.points.begin(), p.points.end())) << p.name;
+    EXPECT_EQ(std::adjacent_find(p.points.begin(), p.points.end()), p.points.end()) << p.name;
+  }
+  const RefineSolver solver(db(), default_kit());
+  const Eigen::VectorXd w0 = Eigen::VectorXd::Zero(solver.portrait_basis().cols());
+  auto run = [&](const Probe& p) {
+    return run_probe(p, db(), solver.portrait_basis(), db().neutral_portrait, db().neutral_portrait, w0, false,
+                     edit(db().propagation), solve(solver));
+  };
+  const Probe smirk = probe("smirk_L");
+  EXPECT_NO_THROW(run(smirk));
+  for (auto field : {&Probe::intended, &Probe::other, &Probe::released, &Probe::other_released, &Probe::unwanted}) {
+    Probe bad = smirk;
+    (bad.*field).push_back("mouthSmirk_L");
+    try {
+      run(bad);
+      ADD_FAILURE() << "no error";
+    } catch (const InvalidInput& e) {
+      EXPECT_STREQ(e.what(), "probe smirk_L: the face kit has no expression 'mouthSmirk_L'");
+    }
+  }
 }

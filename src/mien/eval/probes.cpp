@@ -20,6 +20,13 @@ int index_of(const std::vector<std::string>& names, const std::string& n) {
   return it == names.end() ? -1 : static_cast<int>(it - names.begin());
 }
 
+// Every expression a probe names must be the kit's: run_probe indexes the weights by them.
+void check_names(const Probe& p, const std::vector<std::string>& names) {
+  for (const auto* v : {&p.intended, &p.other, &p.released, &p.other_released, &p.unwanted})
+    for (const auto& n : *v)
+      if (index_of(names, n) < 0) throw InvalidInput("probe " + p.name + ": the face kit has no expression '" + n + "'");
+}
+
 int point(const Layout& L, const std::string& name) {
   for (int i = 0; i < L.size(); ++i)
     if (L.points[i].name == name) return i;
@@ -159,8 +166,9 @@ std::vector<Probe> default_probes(const Layout& L, const FaceKit& kit) {
   {
     Probe smile;
     smile.name = "smile_sym";
-    smile.points = {cl, cr};
-    smile.offsets = {Eigen::Vector2d(0.4, 0.4), Eigen::Vector2d(-0.4, 0.4)};  // +x is the subject's left
+    // +x is the subject's left; the points ascending, as every probe's.
+    smile.points = {std::min(cl, cr), std::max(cl, cr)};
+    for (int i : smile.points) smile.offsets.emplace_back(i == cl ? 0.4 : -0.4, 0.4);
     smile.intended = {"mouthSmile_L", "mouthSmile_R"};
     smile.released = {"mouthFrown_L", "mouthFrown_R"};
     smile.unwanted = {"mouthPucker"};
@@ -188,6 +196,17 @@ std::vector<Probe> default_probes(const Layout& L, const FaceKit& kit) {
   jaw.intended = {"jawOpen"};
   jaw.unrelated_groups = {"brow", "eye"};
   out.push_back(jaw);
+  // A user's report: the lower lip's middle point alone dragged 40 px down in the studio (its default
+  // view at 1280×800 px draws 20.88 px/cm: 19.2 mm) opened the jaw and smiled 0.42 on both sides. The
+  // drag means the jaw or the lower lip down, not a smile.
+  Probe lip_point;
+  lip_point.name = "lip_point_down";
+  lip_point.points = {point(L, "lip_outer_lower_3")};
+  lip_point.offset = {0, -1.92};
+  lip_point.intended = {"jawOpen", "mouthLowerDown_L", "mouthLowerDown_R"};
+  lip_point.unwanted = {"mouthSmile_L", "mouthSmile_R"};
+  lip_point.unrelated_groups = {"brow", "eye"};
+  out.push_back(lip_point);
   Probe press;
   press.name = "lips_pressed";
   // The outer lip lines close in on the contact line along the kit's own rolls, 2 mm at each lip's
@@ -237,10 +256,7 @@ std::vector<Probe> default_probes(const Layout& L, const FaceKit& kit) {
   pucker.intended = {"mouthPucker"};
   pucker.unrelated_groups = {"brow", "eye", "jaw"};
   out.push_back(pucker);
-  for (const auto& p : out)
-    for (const auto* v : {&p.intended, &p.other, &p.released, &p.other_released, &p.unwanted})
-      for (const auto& n : *v)
-        if (index_of(names, n) < 0) throw InvalidInput("probes: the face kit has no expression '" + n + "'");
+  for (const auto& p : out) check_names(p, names);
   return out;
 }
 
@@ -328,6 +344,7 @@ ProbeTrial run_probe(const Probe& p, const Database& db, const Eigen::MatrixXd& 
                      const Eigen::RowVectorXd& start, const Eigen::VectorXd& w_start, bool propagation,
                      const ProbeEdit& edit, const ProbeSolve& solve) {
   const std::vector<std::string>& names = db.weight_names;
+  check_names(p, names);  // a hand-built probe may name what the kit lacks
   const Eigen::RowVectorXd target = probe_target(p, db.portrait_layout, start);
   ProbeTrial t;
   t.share = linear_share(p, Bp, p0, names, w_start, target);
