@@ -10,10 +10,9 @@ using namespace mien::test;
 
 namespace {
 int point_named(const Layout& L, const std::string& n) {
-  for (int i = 0; i < L.size(); ++i)
-    if (L.points[i].name == n) return i;
-  ADD_FAILURE() << "no point " << n;
-  return -1;
+  const auto i = L.index_of(n);
+  if (!i) ADD_FAILURE() << "no point " << n;
+  return i.value_or(-1);
 }
 }  // namespace
 

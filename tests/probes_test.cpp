@@ -27,10 +27,9 @@ void right_lid_points(const Layout& L, std::vector<int>& upper, std::vector<int>
 
 // The layout's point of that name; -1 (and a test failure) if there is none.
 int point_named(const Layout& L, const std::string& name) {
-  for (int i = 0; i < L.size(); ++i)
-    if (L.points[i].name == name) return i;
-  ADD_FAILURE() << "no point " << name;
-  return -1;
+  const auto i = L.index_of(name);
+  if (!i) ADD_FAILURE() << "no point " << name;
+  return i.value_or(-1);
 }
 
 }  // namespace

@@ -28,8 +28,7 @@ void check_names(const Probe& p, const std::vector<std::string>& names) {
 }
 
 int point(const Layout& L, const std::string& name) {
-  for (int i = 0; i < L.size(); ++i)
-    if (L.points[i].name == name) return i;
+  if (const auto i = L.index_of(name)) return *i;
   throw InvalidInput("probes: the portrait layout has no point '" + name + "'");
 }
 

@@ -7,16 +7,6 @@
 
 namespace mien {
 
-namespace {
-
-int named(const Layout& L, const std::string& name) {
-  for (int j = 0; j < L.size(); ++j)
-    if (L.points[j].name == name) return j;
-  return -1;
-}
-
-}  // namespace
-
 std::vector<int> handle_of(const Layout& L, int i) {
   if (i < 0 || i >= L.size())
     throw InvalidInput(L.name + ": point " + std::to_string(i) + " outside 0.." + std::to_string(L.size() - 1));
@@ -25,7 +15,7 @@ std::vector<int> handle_of(const Layout& L, int i) {
   for (const auto& [a, b] : {std::pair<std::string, std::string>{"lip_outer_corner_", "lip_inner_corner_"},
                              std::pair<std::string, std::string>{"lip_inner_corner_", "lip_outer_corner_"}})
     if (n.rfind(a, 0) == 0)
-      if (const int j = named(L, b + n.substr(a.size())); j >= 0 && j != i) out.push_back(j);
+      if (const auto j = L.index_of(b + n.substr(a.size())); j && *j != i) out.push_back(*j);
   return out;
 }
 
