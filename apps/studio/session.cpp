@@ -101,7 +101,10 @@ void open_session_at_start(AppState& s, const std::string& path) {
     s.notice = "new session: " + path + " does not exist yet, Ctrl+S saves it there";
     return;
   }
+  s.notice.clear();
   open_session(s, path);
+  // As the Open dialog says it; a character being fitted keeps its "fitting ..." notice.
+  if (s.notice.empty()) s.notice = "opened " + path;
 }
 
 void open_session(AppState& s, const std::string& path) {

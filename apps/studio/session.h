@@ -36,7 +36,7 @@ void open_session(AppState& s, const std::string& path);
 
 /// mien-studio --session PATH: opens PATH (as open_session) when it exists; when nothing is there
 /// yet (a first run, `--session ~/.local/share/mien/autosave.json` before any autosave), starts a
-/// new session that Ctrl+S saves to PATH, and the notice says so. Anything else that cannot be
+/// new session that Ctrl+S saves to PATH. The notice says which. Anything else that cannot be
 /// read (a folder, no permission) or is not a session throws as open_session does.
 void open_session_at_start(AppState& s, const std::string& path);
 

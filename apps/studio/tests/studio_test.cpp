@@ -389,6 +389,7 @@ TEST_F(StudioTest, SessionGivenAtStartThatDoesNotExistYetIsNewAndSavedThere) {
   init_state(s, *s.db, *s.kit);
   open_session_at_start(s, path);  // now it exists: opened
   EXPECT_TRUE(s.doc == edited);
+  EXPECT_EQ(s.notice, "opened " + path);
   // A folder where the file should be is an error naming it, as before.
   EXPECT_THROW(open_session_at_start(s, dir.string()), IoError);
   fs::remove_all(dir);
