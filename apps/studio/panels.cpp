@@ -1014,7 +1014,7 @@ std::vector<StatusItem> status_items(const AppState& s, bool worst = false) {
   for (size_t k = 0; k < st.match.frames.size(); ++k) {
     const int r = st.match.frames[k];
     if (worst) {
-      frames += " " + std::string(longest, 'w') + "#99999 100%";
+      frames.append(" ").append(longest, 'w').append("#99999 100%");  // (not " " + string: GCC 12's false -Wrestrict)
       continue;
     }
     std::snprintf(buf, sizeof buf, " %s#%d %.0f%%", s.db->frames.take_names[s.db->frames.take[r]].c_str(),
