@@ -160,6 +160,18 @@ TEST(SourceFrameTest, DetectsUnitsUpAndFacingAndMapsBack) {
   const SourceFrame hm = detect_frame(0.01 * H, {"auto", "auto", "auto"}, "y", 100);
   EXPECT_EQ(hm.units, "file");
   EXPECT_EQ(hm.scale, 100);
+  // Blender's FBX of that head: vertices written in cm (1 cm/unit) of the metres it read, so
+  // 100× the head; and the head modelled in mm, 1000×. No named unit makes either a head
+  // (mm leaves them 10× and 100× too big); a power of ten of the file's unit does.
+  for (const double times : {100.0, 1000.0}) {
+    const SourceFrame fb = detect_frame(times * H, {"auto", "auto", "auto"}, "y", 1);
+    EXPECT_EQ(fb.units, "file");
+    EXPECT_NEAR(fb.scale, 1 / times, 1e-12 / times);
+    const Eigen::MatrixXd KB = fb.to_kit(times * H);
+    const Eigen::RowVector3d off3 = KB.row(0) - H.row(0);
+    EXPECT_LT(((KB.rowwise() - off3) - H).cwiseAbs().maxCoeff(), 1e-9);
+    EXPECT_NE(fb.reason.find("a power of ten of the file's"), std::string::npos) << fb.reason;
+  }
   // The reason line is made of parts a caller changes without editing the text (rig_mesh's
   // search for the face): each says how it was decided.
   EXPECT_EQ(f.up_how, "given");
