@@ -85,6 +85,24 @@ void BM_PhotoDetectNoFace1MP(benchmark::State& state) {
     if (f.detector.detect(blank, 640.0 * 480.0, state.range(0) != 0, state.range(0) == 2)) state.SkipWithError("a face in the blank image");
 }
 
+// A small image with no face (277×277, the largest scanned again at four times its resolution
+// when nothing is found: LandmarkDetector::detect, Session 15), all its scans as the default.
+void BM_PhotoDetectNoFaceSmall(benchmark::State& state) {
+  const PhotoFixture& f = photo_fixture();
+  static const RgbImage blank = [] {
+    RgbImage im(277, 277);
+    std::uint32_t r = 12345;
+    for (int y = 0; y < im.height; ++y)
+      for (int x = 0; x < im.width; ++x) {
+        r = r * 1664525u + 1013904223u;
+        std::fill_n(im.at(x, y), 3, static_cast<std::uint8_t>((x + y) / 4 + static_cast<int>(r >> 28)));
+      }
+    return im;
+  }();
+  for (auto _ : state)
+    if (f.detector.detect(blank)) state.SkipWithError("a face in the blank image");
+}
+
 // A small face in a 1-MP image: the default face rendered at 256² (smile 0.8; its face a
 // 104-px box, 52 px in the ×2-downscaled scan, under dlib's smallest box) at the centre of a 1024²
 // grey frame, as PhotoTest.GlassesStrongExpressionsRollAndSmallFaces's 128-px faces are to their
@@ -132,6 +150,7 @@ void BM_PhotoDetectAndFit1MP(benchmark::State& state) {
 
 BENCHMARK(BM_PhotoDetect1MP)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PhotoDetectNoFace1MP)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PhotoDetectNoFaceSmall)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PhotoDetectSmallFace1MP)->Arg(256)->Arg(160)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PhotoEyes1MP)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_PhotoFit)->Unit(benchmark::kMillisecond);

@@ -1075,6 +1075,14 @@ TEST(PhotoTest, GlassesStrongExpressionsRollAndSmallFaces) {
       // face is under the HOG window, and its rolled jaw read jawLeft / jawRight 0.61–0.72.
       {"small (÷7), rolled 30°, jaw open", {{"jawOpen", 0.5}}, false, 30, 7},
       {"small (÷6), rolled -30°, jaw open", {{"jawOpen", 0.5}}, false, -30, 6},
+      // Under a 26-px box (÷9 on): found in a small image by one scan more at four times its
+      // resolution (Session 15); the smile and the jaw drop read to ÷10 (a 21-px box), and from
+      // ÷11 the smile is lost (2.0 of 2.2 mm), the pose still found.
+      {"tiny (÷9), smile", smile, false, 0, 9},
+      {"tiny (÷10), smile", smile, false, 0, 10},
+      {"tiny (÷10), jaw open", {{"jawOpen", 0.5}}, false, 0, 10},
+      {"tiny (÷12), smile", smile, false, 0, 12, false},
+      {"tiny (÷14), jaw open", {{"jawOpen", 0.5}}, false, 0, 14, false},
   };
   for (const Case& c : cases) {
     const Eigen::VectorXd w = weights_of(s.kit, c.w);

@@ -372,6 +372,15 @@ std::optional<FaceLandmarks> LandmarkDetector::detect(const RgbImage& image, dou
     finer = resampled(grey, Eigen::Vector2d::Zero(), grey.nc(), grey.nr(), d, 2.0 / f * d);
     found = scan(finer->image, impl_->finer);
     scan_f = f / 2.0;
+    // Still none, in a small image (under a quarter of detect_pixels: a thumbnail, a crop): once
+    // more at four times its resolution, faces down to a box of about 16 px, not 26. Its cost is
+    // at most the scan above on a full-size copy; on a larger image it would be 4× that (a
+    // faceless 1-MP image 123 → 334 ms), so it is not made there (docs/PHOTO.md, Session 15).
+    if (found.empty() && f == 1 && area * 4 <= detect_pixels) {
+      finer = resampled(grey, Eigen::Vector2d::Zero(), grey.nc(), grey.nr(), 1, 4.0);
+      found = scan(finer->image, impl_->finer);
+      scan_f = 0.25;
+    }
   }
   std::vector<dlib::rectangle> faces;
   std::vector<double> scores;
