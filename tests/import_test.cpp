@@ -1,6 +1,7 @@
 // Mesh import: OBJ, glTF (hand-made, with a morph target), PLY (mien's reader, ply_test.cpp); bad input.
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -181,6 +182,38 @@ TEST(ImportTest, BadInputIsOneLineNamingTheFile) {
   }
   expect_bad("huge.obj", "", "more than 2000000 vertices (5000000;");
   std::filesystem::remove(dir + "/huge.obj");
+}
+
+TEST(ImportTest, PrepareTurnsAHeadWoundInwardOutwardForTheFit) {
+  // A closed head-sized octahedron (cm), wound outward, and the same mirrored in x with its
+  // polygons as they were, as a negative scale in Blender leaves it: wound inward. Its render
+  // culled the face ("no face found"); the fit gets it turned outward, the file keeps its own.
+  const std::string dir = test::temp_dir("import_inward");
+  for (const bool mirrored : {false, true}) {
+    std::string obj;
+    const double sx = mirrored ? -1 : 1;
+    obj += "v " + std::to_string(9 * sx) + " 0 0\nv " + std::to_string(-9 * sx) + " 0 0\n";
+    obj += "v 0 12 0\nv 0 -12 0\nv 0 0 10\nv 0 0 -10\n";
+    for (int a : {1, 2})
+      for (int b : {3, 4})
+        for (int c : {5, 6}) {
+          const int sign = (a == 1 ? 1 : -1) * (b == 3 ? 1 : -1) * (c == 5 ? 1 : -1);
+          obj += sign > 0 ? "f " + std::to_string(a) + " " + std::to_string(b) + " " + std::to_string(c) + "\n"
+                          : "f " + std::to_string(a) + " " + std::to_string(c) + " " + std::to_string(b) + "\n";
+        }
+    write_text(dir + "/o.obj", obj);
+    const SourceMesh m = read_mesh(dir + "/o.obj");
+    const PreparedMesh p = prepare_mesh(m, {});
+    EXPECT_EQ(p.inside_out, mirrored);
+    EXPECT_EQ(p.frame.reason.find("wound inward") != std::string::npos, mirrored) << p.frame.reason;
+    ASSERT_EQ(p.fit_F.rows(), 8);
+    const Eigen::RowVector3d c = p.fit_V.colwise().mean();
+    for (Eigen::Index t = 0; t < 8; ++t) {
+      const Eigen::Vector3d a = p.fit_V.row(p.fit_F(t, 0)).transpose(), b = p.fit_V.row(p.fit_F(t, 1)).transpose(),
+                            d = p.fit_V.row(p.fit_F(t, 2)).transpose();
+      EXPECT_GT((b - a).cross(d - a).dot((a + b + d) / 3 - c.transpose()), 0) << "triangle " << t << (mirrored ? " (mirrored)" : "");
+    }
+  }
 }
 
 TEST(ImportTest, PrepareWeldsSeamsForTheFitAndKeepsTheFileOrder) {

@@ -23,6 +23,13 @@ grep -q "facing -z (where a face was found)" "$t/back.err" || fail "the reason l
   || fail "a Z-up head is not rigged: $(grep -v '^loading' "$t/zup.err" | tail -1)"
 grep -q "up z (where a face was found)" "$t/zup.err" || fail "the reason line: $(grep vertices "$t/zup.err")"
 
+# Mirrored in x with its polygons as they were (a negative scale left in Blender): wound inward,
+# its render showed the inside of the skull and no face was found; the fit takes it turned outward.
+awk '/^v /{print "v", -$2, $3, $4; next} {print}' "$face" > "$t/mirror.obj"
+"$mien" rig --mesh "$t/mirror.obj" --out "$t/mirror.rig.glb" > "$t/mirror.out" 2> "$t/mirror.err" \
+  || fail "a mirrored head is not rigged: $(grep -v '^loading' "$t/mirror.err" | tail -1)"
+grep -q "polygons wound inward (turned outward for the fit)" "$t/mirror.err" || fail "the reason line: $(grep vertices "$t/mirror.err")"
+
 # As --help writes it, with a space: parsed (the next check, the .glb name, is reached), not
 # "unknown option '-z'".
 set +e; "$mien" rig --mesh "$t/back.obj" --facing -z --up y --out "$t/given.obj" 2> "$t/given.err"; set -e

@@ -1,5 +1,6 @@
 #include "mien/character/source.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cctype>
 #include <cmath>
@@ -285,6 +286,24 @@ PreparedMesh prepare_mesh(const SourceMesh& src, const FrameOptions& opt) {
   if (tris.empty()) throw InvalidInput(src.path + ": no skin polygons in the head region");
   p.fit_F.resize(tris.size(), 3);
   for (size_t i = 0; i < tris.size(); ++i) p.fit_F.row(i) = tris[i].transpose();
+  // A head wound inward (mirrored by a negative scale, or its normals flipped) encloses a
+  // negative volume: its render culls the face and shows the inside of the skull ("no face
+  // found"), and the fit's normals point the wrong way. The fit takes it turned outward; the
+  // file's own polygons are kept as they are. The volume is about the centroid, so an open
+  // neck or face mask still has the sign of its winding.
+  const Eigen::RowVector3d c = p.fit_V.colwise().mean();
+  double vol = 0;
+  for (Eigen::Index t = 0; t < p.fit_F.rows(); ++t) {
+    const Eigen::Vector3d a = (p.fit_V.row(p.fit_F(t, 0)) - c).transpose(), b = (p.fit_V.row(p.fit_F(t, 1)) - c).transpose(),
+                          d = (p.fit_V.row(p.fit_F(t, 2)) - c).transpose();
+    vol += a.dot(b.cross(d));
+  }
+  if (vol < 0) {
+    p.fit_F.col(1).swap(p.fit_F.col(2));
+    p.inside_out = true;
+    p.frame.note = "polygons wound inward (turned outward for the fit)";
+    p.frame.reason = frame_reason(p.frame);
+  }
   return p;
 }
 

@@ -112,6 +112,7 @@ struct PreparedMesh {
   Eigen::MatrixXi fit_F;          ///< #T×3 triangles of fit_V (polygons fanned).
   std::vector<int> fit_source;    ///< #fit V: the (lowest) source vertex of each fit vertex.
   std::vector<int> source_fit;    ///< #source V: its fit vertex, or -1 (outside the head, eyes, teeth).
+  bool inside_out = false;        ///< the head's polygons were wound inward; fit_F is turned outward.
 };
 
 /// Normalises a file's mesh: detect_frame on the vertices its faces use, the head region,

@@ -71,7 +71,8 @@ RiggedFile rig_mesh(SourceMesh source, const FaceKit& kit, const std::string& ki
           // The search decided what detect_frame was told; the note says what was tried first.
           if (prep.frame.up_how == "given") prep.frame.up_how = "where a face was found";
           prep.frame.facing_how = "where a face was found";
-          prep.frame.note = "no face with up " + tried_up + ", facing " + tried_facing;
+          prep.frame.note = (prep.frame.note.empty() ? "" : prep.frame.note + "; ") + "no face with up " + tried_up +
+                            ", facing " + tried_facing;
           prep.frame.reason = frame_reason(prep.frame);
           found = true;
           break;
