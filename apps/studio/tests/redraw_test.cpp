@@ -154,7 +154,9 @@ TEST(StudioRedraw, ImagePixelsAreTheWholePixelsTheQuadFillsInsideItsClip) {
       EXPECT_GT(filled, 0);
       // Anything else is not an image: the font texture's commands (text, the circle).
       for (const ImDrawCmd& c : list.CmdBuffer)
-        if (!c.UserCallback && c.GetTexID() != tex) EXPECT_TRUE(image_pixels(list, c, ImVec2(0, 0), ImVec2(1, 1), 600).empty());
+        if (!c.UserCallback && c.GetTexID() != tex) {
+          EXPECT_TRUE(image_pixels(list, c, ImVec2(0, 0), ImVec2(1, 1), 600).empty());
+        }
     }
   // Two triangles on the box's corners that share an edge, not a diagonal, leave a quarter bare.
   ImGui::NewFrame();

@@ -29,7 +29,7 @@ Eigen::MatrixXd parse_portraits(const std::string& text, const std::string& name
       while (s <= row.size()) {
         size_t c = row.find(',', s);
         std::string_view f = row.substr(s, c == std::string_view::npos ? std::string_view::npos : c - s);
-        const std::string want = (n % 2 ? "y" : "x") + std::to_string(n / 2);
+        const std::string want = std::string(n % 2 ? "y" : "x").append(std::to_string(n / 2));  // (not "y" + string: GCC 12's false -Wrestrict)
         if (f != want) fail("not a portrait CSV (header field " + std::to_string(n) + " is '" + printable(f) + "', expected '" + want + "')");
         ++n;
         if (c == std::string_view::npos) break;
@@ -68,7 +68,7 @@ void write_portraits(const std::string& path, const Eigen::MatrixXd& P) {
   write_file_atomic(path, [&](std::ostream& o) {
     std::string buf;
     for (Eigen::Index c = 0; c < P.cols(); ++c)
-      buf += (c ? "," : "") + std::string(c % 2 ? "y" : "x") + std::to_string(c / 2);
+      buf.append(c ? "," : "").append(c % 2 ? "y" : "x").append(std::to_string(c / 2));
     buf += '\n';
     char tmp[32];
     for (Eigen::Index r = 0; r < P.rows(); ++r) {
