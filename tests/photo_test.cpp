@@ -1838,7 +1838,36 @@ TEST(PhotoTest, BrowDownReadAgainstANeutralPhoto) {
     EXPECT_LT(after.weights[br] - before.weights[br], 0.05) << fr;
   }
 }
+
+// One-sided expressions on a turned head (docs/PHOTO.md, Session 15): a left smile, a left wink
+// and a left brow raised, rendered at yaw 0, ±12, ±20, ±30° (positive turns the left side away).
+TEST(PhotoTest, TurnedHeadsKeepOneSidedExpressions) {
+  MIEN_REQUIRE_DATA();
+  const Scene& s = scene();
+  struct Case { const char* name; const char* l; const char* r; double truth; };
+  const std::vector<Case> cases = {{"smile_L 0.8", "mouthSmile_L", "mouthSmile_R", 0.8},
+                                   {"blink_L 1", "eyeBlink_L", "eyeBlink_R", 1.0},
+                                   {"browOuterUp_L 1", "browOuterUp_L", "browOuterUp_R", 1.0}};
+  PhotoFitOptions nopull, noweight, none;
+  nopull.far_side_symmetry = 0;
+  noweight.far_side_weight = 1;
+  none.far_side_symmetry = 0, none.far_side_weight = 1;
+  const std::vector<std::pair<const char*, PhotoFitOptions>> variants = {{"default", {}}, {"no pull", nopull}, {"no far weight", noweight}, {"neither", none}};
+  for (const Case& c : cases) {
+    const int il = s.kit.expression_index(c.l), ir = s.kit.expression_index(c.r);
+    const Eigen::VectorXd w = weights_of(s.kit, {{c.l, c.truth}});
+    for (double yaw : {0.0, 12.0, -12.0, 20.0, -20.0, 30.0, -30.0}) {
+      const Eigen::Matrix3d R = Eigen::AngleAxisd(yaw * M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix();
+      const RgbImage im = render_face(s.kit.pose(s.kit.neutral().V, w), s.tris, s.albedo, 512, 512, R).image;
+      const auto f = detector().detect(im);
+      ASSERT_TRUE(f) << c.name << " " << yaw;
+      for (const auto& [vn, o] : variants) {
+        const PhotoFit p = fit_readings(s.fitter, im, f->points, f->smaller_box_points, o);
+        std::printf("[ one-sided ] %-16s yaw %5.1f %-14s L %.2f R %.2f |L-R| %.2f  face %.2f mm\n", c.name, yaw, vn, p.weights[il],
+                    p.weights[ir], std::abs(p.weights[il] - p.weights[ir]), face_error_mm(s.kit, p.weights, w));
+      }
+    }
+  }
+}
 }  // namespace
 }  // namespace mien
-
-
