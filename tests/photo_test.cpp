@@ -1841,6 +1841,9 @@ TEST(PhotoTest, BrowDownReadAgainstANeutralPhoto) {
 
 // One-sided expressions on a turned head (docs/PHOTO.md, Session 15): a left smile, a left wink
 // and a left brow raised, rendered at yaw 0, ±12, ±20, ±30° (positive turns the left side away).
+// The smile stays one-sided: on the near side at least 0.9 of the frontal |L − R| to 30°, on the
+// far side at least half of it to 20° (before: the far-side pull left 0.35 / 0.33 of the frontal
+// 0.45 near, 0.20 far at 20°); the other side never over 0.05. The wink and the brow are printed.
 TEST(PhotoTest, TurnedHeadsKeepOneSidedExpressions) {
   MIEN_REQUIRE_DATA();
   const Scene& s = scene();
@@ -1848,25 +1851,22 @@ TEST(PhotoTest, TurnedHeadsKeepOneSidedExpressions) {
   const std::vector<Case> cases = {{"smile_L 0.8", "mouthSmile_L", "mouthSmile_R", 0.8},
                                    {"blink_L 1", "eyeBlink_L", "eyeBlink_R", 1.0},
                                    {"browOuterUp_L 1", "browOuterUp_L", "browOuterUp_R", 1.0}};
-  PhotoFitOptions nopull, noweight, none;
-  nopull.far_side_symmetry = 0;
-  noweight.far_side_weight = 1;
-  none.far_side_symmetry = 0, none.far_side_weight = 1;
-  const std::vector<std::pair<const char*, PhotoFitOptions>> variants = {{"default", {}}, {"no pull", nopull}, {"no far weight", noweight}, {"neither", none}};
   for (const Case& c : cases) {
     const int il = s.kit.expression_index(c.l), ir = s.kit.expression_index(c.r);
     const Eigen::VectorXd w = weights_of(s.kit, {{c.l, c.truth}});
+    double frontal = 0;
     for (double yaw : {0.0, 12.0, -12.0, 20.0, -20.0, 30.0, -30.0}) {
-      const Eigen::Matrix3d R = Eigen::AngleAxisd(yaw * M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix();
-      const RgbImage im = render_face(s.kit.pose(s.kit.neutral().V, w), s.tris, s.albedo, 512, 512, R).image;
-      const auto f = detector().detect(im);
-      ASSERT_TRUE(f) << c.name << " " << yaw;
-      for (const auto& [vn, o] : variants) {
-        const PhotoFit p = fit_readings(s.fitter, im, f->points, f->smaller_box_points, o);
-        std::printf("[ one-sided ] %-16s yaw %5.1f %-14s L %.2f R %.2f |L-R| %.2f  face %.2f mm\n", c.name, yaw, vn, p.weights[il],
-                    p.weights[ir], std::abs(p.weights[il] - p.weights[ir]), face_error_mm(s.kit, p.weights, w));
-      }
+      const PhotoFit p = route(w, Eigen::AngleAxisd(yaw * M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix(), 512);
+      const double d = std::abs(p.weights[il] - p.weights[ir]);
+      std::printf("[ one-sided ] %-16s yaw %5.1f: L %.2f R %.2f |L-R| %.2f, face %.2f mm\n", c.name, yaw, p.weights[il], p.weights[ir], d,
+                  face_error_mm(s.kit, p.weights, w));
+      if (std::string(c.l) != "mouthSmile_L") continue;
+      if (yaw == 0) frontal = d;
+      EXPECT_LT(p.weights[ir], 0.05) << yaw;
+      if (yaw < 0) EXPECT_GE(d, 0.9 * frontal) << yaw;  // the near side
+      if (yaw > 0 && yaw <= 20) EXPECT_GE(d, 0.5 * frontal) << yaw;  // the far side
     }
+    if (std::string(c.l) == "mouthSmile_L") EXPECT_GT(frontal, 0.3);
   }
 }
 }  // namespace

@@ -241,11 +241,14 @@ PhotoFitter::PhotoFitter(const FaceKit& kit, LandmarkLayout layout) : layout_(st
     for (Eigen::Index r = 0; r < n; ++r)
       for (int c = 0; c < 3; ++c) I_(3 * r + c, k) = S(ids_[r], c) - N_(r, c);
   }
-  // Left / right pairs of the mouth's, nose's and brows' expressions (not the eyes' nor the
-  // cheeks': the image measures read each eye on its own).
+  // Left / right pairs of the mouth's, nose's and brows' expressions, pulled together on a turned
+  // head (not the eyes' nor the cheeks': the image measures read each eye on its own). Not the
+  // smile: the far side's outer mouth corner keeps its full weight and carries it, and pulled, a
+  // one-sided smile lost a third of itself at 20–30° of yaw (docs/PHOTO.md, Session 15). The outer
+  // brow and the stretch stay paired: unpaired, a real turned face's far side invents them.
   for (int e = 0; e < E_; ++e) {
     const std::string& n = names_[e];
-    if (n.size() < 3 || n.compare(n.size() - 2, 2, "_L") != 0) continue;
+    if (n.size() < 3 || n.compare(n.size() - 2, 2, "_L") != 0 || n.rfind("mouthSmile", 0) == 0) continue;
     if (n.rfind("mouth", 0) != 0 && n.rfind("nose", 0) != 0 && n.rfind("brow", 0) != 0) continue;
     const auto it = std::find(names_.begin(), names_.end(), n.substr(0, n.size() - 2) + "_R");
     if (it != names_.end()) sym_pairs_.emplace_back(e, static_cast<int>(it - names_.begin()));
