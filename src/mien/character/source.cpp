@@ -1,5 +1,6 @@
 #include "mien/character/source.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cctype>
 #include <cmath>
@@ -128,13 +129,22 @@ SourceFrame detect_frame(const Eigen::MatrixXd& V, const FrameOptions& opt, cons
     if (cm_hint > 0)
       why += "the file's " + std::to_string(cm_hint) + " cm/unit would make it " + std::to_string(height * cm_hint) +
              " cm tall; ";
-    const std::pair<const char*, double> cands[] = {{"mm", 0.1}, {"cm", 1}, {"dm", 10}, {"m", 100}};
+    std::vector<std::pair<std::string, double>> cands = {{"mm", 0.1}, {"cm", 1}, {"dm", 10}, {"m", 100}};
+    // The file's unit off by a power of ten too: Blender writes an FBX's vertices in cm, so the
+    // cm head it read as metres is 3,381 cm tall by the file, 0.01 of its unit in truth (and a
+    // head modelled in mm, 33,800): none of the four named units makes either a head.
+    if (cm_hint > 0)
+      for (int k = -6; k <= 6; ++k) cands.emplace_back("file", cm_hint * std::pow(10.0, k));
     double best = 1e300;
     for (auto& [n, s] : cands) {
       const double d = std::abs(std::log(height * s / target));
-      if (d < best) best = d, f.units = n;
+      if (d < best - 1e-9) best = d, f.units = n, f.scale = s;  // a named unit wins a tie
     }
-    why += "units " + f.units + " (height " + std::to_string(height) + " nearest " + (f.full_body ? "a body's 170 cm" : "a head's 25 cm") + ")";
+    if (f.units == "file")
+      why += std::to_string(f.scale) + " cm/unit (a power of ten of the file's; height " + std::to_string(height) +
+             " nearest " + (f.full_body ? "a body's 170 cm" : "a head's 25 cm") + ")";
+    else
+      why += "units " + f.units + " (height " + std::to_string(height) + " nearest " + (f.full_body ? "a body's 170 cm" : "a head's 25 cm") + ")";
   }
   if (f.units == "m") f.scale = 100;
   if (f.units == "dm") f.scale = 10;
@@ -276,6 +286,24 @@ PreparedMesh prepare_mesh(const SourceMesh& src, const FrameOptions& opt) {
   if (tris.empty()) throw InvalidInput(src.path + ": no skin polygons in the head region");
   p.fit_F.resize(tris.size(), 3);
   for (size_t i = 0; i < tris.size(); ++i) p.fit_F.row(i) = tris[i].transpose();
+  // A head wound inward (mirrored by a negative scale, or its normals flipped) encloses a
+  // negative volume: its render culls the face and shows the inside of the skull ("no face
+  // found"), and the fit's normals point the wrong way. The fit takes it turned outward; the
+  // file's own polygons are kept as they are. The volume is about the centroid, so an open
+  // neck or face mask still has the sign of its winding.
+  const Eigen::RowVector3d c = p.fit_V.colwise().mean();
+  double vol = 0;
+  for (Eigen::Index t = 0; t < p.fit_F.rows(); ++t) {
+    const Eigen::Vector3d a = (p.fit_V.row(p.fit_F(t, 0)) - c).transpose(), b = (p.fit_V.row(p.fit_F(t, 1)) - c).transpose(),
+                          d = (p.fit_V.row(p.fit_F(t, 2)) - c).transpose();
+    vol += a.dot(b.cross(d));
+  }
+  if (vol < 0) {
+    p.fit_F.col(1).swap(p.fit_F.col(2));
+    p.inside_out = true;
+    p.frame.note = "polygons wound inward (turned outward for the fit)";
+    p.frame.reason = frame_reason(p.frame);
+  }
   return p;
 }
 
