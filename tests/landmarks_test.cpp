@@ -1,9 +1,11 @@
 // Tests of the dlib landmark target and of the colour renders of faces it reads.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <optional>
 #include <random>
 
 #include "default_data.h"
@@ -40,12 +42,39 @@ void expect_face_shaped(const FaceLandmarks& f) {
   for (int i = 0; i < 68; ++i) EXPECT_TRUE(grown.contains(P.row(i).transpose())) << "landmark " << i;
 }
 
+// MIEN_DLIB_MODEL as the tests were started with it (read before any test runs).
+const std::optional<std::string>& model_env_at_start() {
+  static const std::optional<std::string> v = [] {
+    const char* e = std::getenv("MIEN_DLIB_MODEL");
+    return e ? std::optional<std::string>(e) : std::nullopt;
+  }();
+  return v;
+}
+[[maybe_unused]] const bool kModelEnvRead = (model_env_at_start(), true);
+
 TEST(LandmarksTest, ModelIsFound) {
   const std::string path = find_landmark_model();
   EXPECT_TRUE(std::filesystem::is_regular_file(path)) << path;
+  // The user's MIEN_DLIB_MODEL comes first, and the tests that set their own leave it as it was
+  // (they unset it: a model found only there was lost to every later test; --gtest_repeat=2 shows it).
+  const char* env = std::getenv("MIEN_DLIB_MODEL");
+  EXPECT_EQ(env ? std::optional<std::string>(env) : std::nullopt, model_env_at_start());
+  if (env && *env) {
+    EXPECT_EQ(path, env);
+  }
 }
 
+// Sets MIEN_DLIB_MODEL for one test and puts back what the user had.
+struct ModelEnv {
+  std::optional<std::string> saved = model_env_at_start();
+  ~ModelEnv() {
+    if (saved) ::setenv("MIEN_DLIB_MODEL", saved->c_str(), 1);
+    else ::unsetenv("MIEN_DLIB_MODEL");
+  }
+};
+
 TEST(LandmarksTest, ModelMissingSaysHowToInstall) {
+  const ModelEnv restore;
   ::setenv("MIEN_DLIB_MODEL", "/nonexistent/model.dat", 1);
   try {
     find_landmark_model();
