@@ -188,6 +188,9 @@ void cmd_propagate(CLI::App& app) {
         if (p < 0 || p >= db.num_points())
           throw InvalidInput(std::string(list == &moved ? "--fixed" : "--pinned") + ": point " + std::to_string(p) +
                              " outside 0.." + std::to_string(db.num_points() - 1));
+    // Checked before --out is written: a bad --svg-row must leave it as it was.
+    if (!o->svg.empty() && (o->svg_row < 0 || o->svg_row >= to.rows()))
+      throw InvalidInput("--svg-row: " + o->to + " has no row " + std::to_string(o->svg_row));
     Eigen::MatrixXd out(to.rows(), to.cols());
     for (Eigen::Index r = 0; r < to.rows(); ++r) {
       const Eigen::RowVectorXd f = from.row(from.rows() == 1 ? 0 : r);
@@ -197,7 +200,6 @@ void cmd_propagate(CLI::App& app) {
     write_portraits(o->out, out);
     if (!o->svg.empty()) {
       const int r = o->svg_row;
-      if (r < 0 || r >= to.rows()) throw InvalidInput("--svg-row: " + o->to + " has no row " + std::to_string(r));
       const Eigen::RowVectorXd f = from.row(from.rows() == 1 ? 0 : r);
       FeatureOptions fo;
       fo.nose_bridge = true;

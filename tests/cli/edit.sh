@@ -155,6 +155,9 @@ expect_bad "--fixed" -- "$mien" propagate --db "$t/three.db" --portraits "$t/fro
 expect_bad "--fixed" -- "$mien" propagate --db "$t/three.db" --portraits "$t/from.csv" --targets "$t/to.csv" --fixed 1,cheek --out "$t/x.csv"
 expect_bad "--fixed" -- "$mien" propagate --db "$t/three.db" --portraits "$t/from.csv" --targets "$t/to.csv" --fixed 1,,2 --out "$t/x.csv"
 expect_bad "--fixed" -- "$mien" propagate --db "$t/three.db" --portraits "$t/from.csv" --targets "$t/to.csv" --fixed 1.5 --out "$t/x.csv"
+# A bad --svg-row leaves --out as it was (it was checked after --out was written).
+expect_bad "--svg-row" "has no row 9999" --keep "$t/lips.csv" --absent "$t/x.svg" -- \
+  "$mien" propagate --db "$t/three.db" --targets "$t/to.csv" --fixed lower_lip --out "$t/lips.csv" --svg "$t/x.svg" --svg-row 9999
 expect_bad "nothing.db" -- "$mien" library --db "$t/nothing.db" --out "$t/lib2"
 expect_bad "'nose=1' is not CATEGORY=J with a category of this database (left_eye_area, right_eye_area, mouth)" -- \
   "$mien" assemble --db "$t/three.db" --pick nose=1 --out "$t/x.csv"
