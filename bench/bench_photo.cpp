@@ -59,6 +59,19 @@ void BM_PhotoFit(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(f.fitter.fit(f.landmarks));
 }
 
+// A side × side grey ramp (one grey level every `ramp` px along x + y) with deterministic noise:
+// no face in it, and HOG's cost hardly depends on the content.
+RgbImage faceless(int side, int ramp) {
+  RgbImage im(side, side);
+  std::uint32_t r = 12345;
+  for (int y = 0; y < im.height; ++y)
+    for (int x = 0; x < im.width; ++x) {
+      r = r * 1664525u + 1013904223u;
+      std::fill_n(im.at(x, y), 3, static_cast<std::uint8_t>((x + y) / ramp + static_cast<int>(r >> 28)));
+    }
+  return im;
+}
+
 void BM_PhotoEyes1MP(benchmark::State& state) {
   const PhotoFixture& f = photo_fixture();
   for (auto _ : state) benchmark::DoNotOptimize(measure_eyes(f.image, f.landmarks));
@@ -70,17 +83,7 @@ void BM_PhotoEyes1MP(benchmark::State& state) {
 // the resolution after them (the default since Session 12: LandmarkDetector::detect's finer_scan).
 void BM_PhotoDetectNoFace1MP(benchmark::State& state) {
   const PhotoFixture& f = photo_fixture();
-  static const RgbImage blank = [] {
-    RgbImage im(1024, 1024);
-    std::uint32_t r = 12345;
-    for (int y = 0; y < im.height; ++y)
-      for (int x = 0; x < im.width; ++x) {
-        r = r * 1664525u + 1013904223u;
-        const int v = (x + y) / 8 + static_cast<int>(r >> 28);
-        std::fill_n(im.at(x, y), 3, static_cast<std::uint8_t>(v));
-      }
-    return im;
-  }();
+  static const RgbImage blank = faceless(1024, 8);
   for (auto _ : state)
     if (f.detector.detect(blank, 640.0 * 480.0, state.range(0) != 0, state.range(0) == 2)) state.SkipWithError("a face in the blank image");
 }
@@ -89,16 +92,7 @@ void BM_PhotoDetectNoFace1MP(benchmark::State& state) {
 // when nothing is found: LandmarkDetector::detect, Session 15), all its scans as the default.
 void BM_PhotoDetectNoFaceSmall(benchmark::State& state) {
   const PhotoFixture& f = photo_fixture();
-  static const RgbImage blank = [] {
-    RgbImage im(277, 277);
-    std::uint32_t r = 12345;
-    for (int y = 0; y < im.height; ++y)
-      for (int x = 0; x < im.width; ++x) {
-        r = r * 1664525u + 1013904223u;
-        std::fill_n(im.at(x, y), 3, static_cast<std::uint8_t>((x + y) / 4 + static_cast<int>(r >> 28)));
-      }
-    return im;
-  }();
+  static const RgbImage blank = faceless(277, 4);
   for (auto _ : state)
     if (f.detector.detect(blank)) state.SkipWithError("a face in the blank image");
 }
