@@ -17,5 +17,5 @@ for path in sys.argv[sys.argv.index("--")+1:]:
         d = numpy.linalg.norm(numpy.array([v.co[:] for v in kb[key].data]) - basis, axis=1)
         per = {}
         for v, nm in vm.items(): per[nm] = max(per.get(nm, 0), d[v])
-        out.append(key + " " + ", ".join("%s %.4f" % (k, per[k]) for k in sorted(per) if per[k] > 1e-6 or True))
+        out.append(key + " " + ", ".join("%s %.4f" % (k, per[k]) for k in sorted(per)))
     print("CHK", path.split("/")[-1], "meshes", len(ms), "keys", len(kb) - 1, "uv", len(me.uv_layers), "|", " | ".join(out))

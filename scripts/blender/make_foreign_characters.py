@@ -32,7 +32,7 @@ def ict(scale=None, split=False, extras=False):
 ict(split=True, extras=True); fbx("ict_asis"); glb("ict_asis_yup"); glb("ict_asis_zup", export_yup=False)
 # the same, scaled to a real head first (m)
 ict(scale=0.01, split=True, extras=True); fbx("ict_parts"); glb("ict_parts_yup"); glb("ict_parts_zup", export_yup=False)
-# transforms left unapplied: rotated 30 deg about z, 90 about x on top, scale 0.01, moved
+# transforms left unapplied: rotated 20 deg about x and 30 about z, scale 0.01, moved
 ms = ict()
 o = ms[0]; o.scale = (0.01,)*3; o.rotation_euler = (math.radians(20), 0, math.radians(30)); o.location = (3, 2, 1)
 fbx("ict_unapplied"); glb("ict_unapplied")
