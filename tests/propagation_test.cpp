@@ -279,9 +279,10 @@ TEST(PropagationTest, TheLocalPredictionMovesWhatTheScopeMovesAndIsTheNearestFra
 
 // In the Region scope the local prediction also moves the upper lip with a lower-lip move (the jaw
 // pulls the upper lip and the corners along; PropagationOptions::local_link_from {"lower_lip"}), conditioned on
-// both lips' fixed points, and not the other way: a corner, an upper-lip point, moves the upper lip
-// only, as propagate() does. With local_link_from empty the lower lip moves alone.
-TEST(PropagationTest, TheLocalPredictionMovesTheUpperLipWithTheLowerNotTheOtherWay) {
+// both lips' fixed points, and not the other way for a corner: a corner, an upper-lip point, moves the upper lip
+// only, as propagate() does. With local_link_from empty the lower lip moves alone. (The upper lip's middle:
+// TheUpperLipsMiddleMovesTheLowerLipItsCornersDoNot.)
+TEST(PropagationTest, TheLocalPredictionMovesTheUpperLipWithTheLowerNotTheOtherWayForACorner) {
   const Layout L = shipped_portrait_layout();
   const Eigen::MatrixXd X = noisy_portraits(400, 2 * L.size(), 23);
   PropagationModel m = PropagationModel::fit(X, L);
@@ -317,6 +318,63 @@ TEST(PropagationTest, TheLocalPredictionMovesTheUpperLipWithTheLowerNotTheOtherW
     EXPECT_TRUE(std::count(upper.begin(), upper.end(), p)) << "point " << p;
   // Without the link the lower lip moves alone.
   m.options.local_link_from.clear();
+  EXPECT_EQ(changed(m.propagate_local(X, K, noise, from, to, moved, pinned)), changed(m.propagate(from, to, moved, pinned)));
+}
+
+// The upper lip's junctions are its four corners, where the lip outlines run on into the lower lip
+// (the layout's curves), the lower lip's the four points beside them; no other leaf has one. A drag of the upper lip's middle predicts the lower lip
+// too (PropagationOptions::local_link_from_middle), the nearest frames' conditional mean on both lips'
+// fixed points; a drag of the corners alone, or of both corners, still moves the upper lip only, and
+// without the option the middle moves the upper lip only, as propagate() does.
+TEST(PropagationTest, TheUpperLipsMiddleMovesTheLowerLipItsCornersDoNot) {
+  const Layout L = shipped_portrait_layout();
+  const Eigen::MatrixXd X = noisy_portraits(400, 2 * L.size(), 29);
+  PropagationModel m = PropagationModel::fit(X, L);
+  m.options.one_sided = false;  // synthetic portraits have no midline
+  ASSERT_EQ(m.options.scope, PropagationScope::Region);
+  ASSERT_EQ(m.options.local_link_from_middle, std::vector<std::string>{"upper_lip"}) << "the default";
+  auto point = [&](const std::string& name) {
+    for (int j = 0; j < L.size(); ++j)
+      if (L.points[j].name == name) return j;
+    ADD_FAILURE() << name;
+    return -1;
+  };
+  std::vector<int> corners = {point("lip_outer_corner_left"), point("lip_outer_corner_right"),
+                              point("lip_inner_corner_left"), point("lip_inner_corner_right")};
+  std::sort(corners.begin(), corners.end());
+  std::vector<int> beside = {point("lip_outer_lower_1"), point("lip_outer_lower_5"), point("lip_inner_lower_1"),
+                             point("lip_inner_lower_5")};
+  std::sort(beside.begin(), beside.end());
+  for (const auto& n : m.nodes)
+    EXPECT_EQ(n.junctions, n.name == "upper_lip" ? corners : n.name == "lower_lip" ? beside : std::vector<int>{}) << n.name;
+  const std::vector<int> upper = L.in_region("upper_lip"), lower = L.in_region("lower_lip");
+  const Eigen::RowVectorXd from = X.row(0), to = X.row(300);
+  auto changed = [&](const Eigen::RowVectorXd& out) { return moved_points(from, out); };
+  const int K = 25;
+  const double noise = 0.02;
+  const int middle = point("lip_outer_upper_4");
+  const std::vector<int> moved = {middle}, pinned = {lower[3]};
+  const Eigen::RowVectorXd local = m.propagate_local(X, K, noise, from, to, moved, pinned);
+  std::vector<int> known, unknown;
+  for (const auto* region : {&upper, &lower})
+    for (int p : *region) (p == middle || p == lower[3] ? known : unknown).push_back(p);
+  std::sort(known.begin(), known.end());
+  std::set<int> both(unknown.begin(), unknown.end());
+  both.insert(middle);
+  EXPECT_EQ(changed(local), both) << "both lips but the pinned point";
+  Eigen::RowVectorXd x = from;
+  x.segment<2>(2 * middle) = to.segment<2>(2 * middle);
+  const std::vector<Eigen::Vector2d> want = nearest_frames_conditional_mean(X, K, noise, x, known, unknown);
+  for (size_t j = 0; j < unknown.size(); ++j)
+    EXPECT_LT((local.segment<2>(2 * unknown[j]).transpose() - want[j]).norm(), 1e-9) << "point " << unknown[j];
+  // The corners, one or all four (a corner is one handle; with Symmetric both), move the upper lip only.
+  for (const std::vector<int>& c : {std::vector<int>{corners[0]}, corners}) {
+    const std::set<int> got = changed(m.propagate_local(X, K, noise, from, to, c));
+    EXPECT_EQ(got, changed(m.propagate(from, to, c)));
+    for (int p : got) EXPECT_TRUE(std::count(upper.begin(), upper.end(), p)) << "point " << p;
+  }
+  // Without the option the middle moves the upper lip only.
+  m.options.local_link_from_middle.clear();
   EXPECT_EQ(changed(m.propagate_local(X, K, noise, from, to, moved, pinned)), changed(m.propagate(from, to, moved, pinned)));
 }
 
@@ -547,6 +605,7 @@ TEST(PropagationTest, SerializeRoundTripsAndRejectsGarbage) {
   ASSERT_EQ(b.nodes.size(), m.nodes.size());
   for (size_t i = 0; i < m.nodes.size(); ++i) {
     EXPECT_EQ(b.nodes[i].linked, m.nodes[i].linked) << m.nodes[i].name;
+    EXPECT_EQ(b.nodes[i].junctions, m.nodes[i].junctions) << m.nodes[i].name;
     ASSERT_EQ(m.nodes[i].score_min.size(), m.nodes[i].pca.dims()) << m.nodes[i].name;
     EXPECT_EQ(b.nodes[i].score_min, m.nodes[i].score_min) << m.nodes[i].name;
     EXPECT_EQ(b.nodes[i].score_max, m.nodes[i].score_max) << m.nodes[i].name;

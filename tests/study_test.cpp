@@ -236,22 +236,27 @@ TEST(StudyTest, InTheHalfScopeTheLocalPredictionReachesMoreTargetsWithinFiveDrag
 // In the studio's default scope (region + Similar), the ghost-watching user who may also try a drag
 // with Symmetric on (StudyOptions::try_symmetric_cm: the mirror point lands within 0.5 mm of its
 // target and closer than it is) is closer to the target after one drag and after five; so is the
-// one whose lips are predicted together both ways (StudyOptions::link_lips; local_link is the
-// lower lip moving the upper only). docs/ACCURACY.md, the study's twelfth round.
+// one whose lips are predicted together both ways (StudyOptions::link_lips) than the one whose lower lip
+// alone moves the other (local_link without local_link_middle), docs/ACCURACY.md, the study's twelfth
+// round; and so is the default, whose upper lip's middle moves the lower too (the fifteenth round).
 TEST(StudyTest, SymmetricAndLinkedLipsBringTheDefaultScopesGhostUserCloserInFiveDrags) {
   MIEN_REQUIRE_DATA();
   StudyOptions o = default_scope_ghost_user();
+  ASSERT_TRUE(o.local_link && o.local_link_middle);
   const auto base = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o);
   o.try_symmetric_cm = 0.05;
   const auto sym = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o);
   o.try_symmetric_cm = 0;
+  o.local_link_middle = false;
+  const auto lower_only = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o);
   o.link_lips = true;
   const auto link = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o);
   const StudyVariant& a = base[1];
   ASSERT_TRUE(a.propagation && !a.library_start);
   EXPECT_LT(sym[1].mean_error_after[1], a.mean_error_after[1]);
   EXPECT_LT(sym[1].mean_error_after[5], a.mean_error_after[5]);
-  EXPECT_LT(link[1].mean_error_after[5], a.mean_error_after[5]);
+  EXPECT_LT(link[1].mean_error_after[5], lower_only[1].mean_error_after[5]);
+  EXPECT_LT(a.mean_error_after[5], lower_only[1].mean_error_after[5]) << "the upper lip's middle moving the lower";
   EXPECT_EQ(sym[0].drags, base[0].drags) << "propagation off: the portrait user, who plans nothing, is unchanged";
 }
 

@@ -145,6 +145,7 @@ void register_study(CLI::App& app) {
     bool prop_bounded = StudyOptions{}.prop_bounded, keep_predicted = StudyOptions{}.keep_predicted;
     bool region_bound = StudyOptions{}.region_bound, link_lips = StudyOptions{}.link_lips;
     bool local_link = StudyOptions{}.local_link;
+    bool local_link_middle = StudyOptions{}.local_link_middle;
     int beam = StudyOptions{}.beam_width, local_frames = StudyOptions{}.local_frames;
     double local_noise_mm = 10 * StudyOptions{}.local_noise_cm;
   };
@@ -210,6 +211,10 @@ void register_study(CLI::App& app) {
                 "the local prediction, region scope: a lower-lip move also predicts the upper lip (0/1, the studio's: 1; "
                 "0: each lip alone)")
       ->capture_default_str();
+  c->add_option("--local-link-middle", o->local_link_middle,
+                "the local prediction, region scope: an upper-lip move elsewhere than at the corners also predicts the "
+                "lower lip (0/1, the studio's: 1)")
+      ->capture_default_str();
   c->add_option("--prop-local-noise", o->local_noise_mm, "the local prediction's ridge (mm)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
@@ -258,6 +263,7 @@ void register_study(CLI::App& app) {
     so.region_bound = o->region_bound;
     so.link_lips = o->link_lips;
     so.local_link = o->local_link;
+    so.local_link_middle = o->local_link_middle;
     const auto vs = run_study(kit, m, p, frames, so, [](const std::string& s) { std::cerr << "  " << s << "\n"; });
     const std::string md = study_markdown(vs);
     std::printf("%s", md.c_str());

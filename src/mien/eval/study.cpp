@@ -247,6 +247,8 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
     prop.options.bounded = opt.prop_bounded;
     prop.options.link_leaves = opt.link_lips;
     prop.options.local_link_from = opt.local_link ? PropagationOptions{}.local_link_from : std::vector<std::string>{};
+    prop.options.local_link_from_middle =
+        opt.local_link && opt.local_link_middle ? PropagationOptions{}.local_link_from_middle : std::vector<std::string>{};
     const RefineSolver& model = solver.refiner();
     // What a drag does with propagation on (StudyOptions::local_frames: the local prediction).
     auto propagate = [&](const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& to, const std::vector<int>& moving,

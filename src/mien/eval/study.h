@@ -87,6 +87,9 @@ struct StudyOptions {
   /// {"lower_lip"}); false: each lip alone. The default is propagation's, the studio's
   /// (docs/ACCURACY.md, the study's twelfth and thirteenth rounds).
   bool local_link = !PropagationOptions{}.local_link_from.empty();
+  /// …and a drag of the upper lip's middle moves the lower (PropagationOptions::local_link_from_middle,
+  /// the studio's; false: not; the study's fifteenth round). Off with local_link off.
+  bool local_link_middle = !PropagationOptions{}.local_link_from_middle.empty();
   double local_noise_cm = kLocalNoiseCm;  ///< the local prediction's ridge: a drag's precision (0.2 mm).
 };
 

@@ -13,7 +13,7 @@
 namespace mien {
 
 namespace {
-constexpr uint32_t kFormat = 5;
+constexpr uint32_t kFormat = 6;
 
 // The node's coordinate columns of a portrait: x, y of each point in order.
 std::vector<int> coords_of(const std::vector<int>& points) {
@@ -168,6 +168,25 @@ PropagationModel PropagationModel::fit(const Eigen::MatrixXd& portraits, const L
           if (a != b && std::find(m.nodes[a].linked.begin(), m.nodes[a].linked.end(), b) == m.nodes[a].linked.end())
             m.nodes[a].linked.push_back(b);
     for (auto& n : m.nodes) std::sort(n.linked.begin(), n.linked.end());
+    // A curve's neighbours in layout order (a closed curve wraps): a point next to another leaf's.
+    std::map<std::string, std::vector<int>> curve_points;
+    for (int p = 0; p < portrait.size(); ++p) curve_points[portrait.points[p].curve].push_back(p);
+    for (const auto& [curve, pts] : curve_points) {
+      const int n = static_cast<int>(pts.size());
+      const bool closed = n > 2 && portrait.points[pts[0]].closed;
+      for (int j = 0; j < n; ++j) {
+        const int a = pts[j], la = leaf_of.at(portrait.points[a].region);
+        for (int k : {j - 1, j + 1}) {
+          if (closed) k = (k + n) % n;
+          if (k < 0 || k >= n) continue;
+          if (leaf_of.at(portrait.points[pts[k]].region) != la) m.nodes[la].junctions.push_back(a);
+        }
+      }
+    }
+    for (auto& n : m.nodes) {
+      std::sort(n.junctions.begin(), n.junctions.end());
+      n.junctions.erase(std::unique(n.junctions.begin(), n.junctions.end()), n.junctions.end());
+    }
   }
   for (int i = 0; i < static_cast<int>(m.nodes.size()); ++i) {
     PropagationNode& n = m.nodes[i];
@@ -373,15 +392,24 @@ Eigen::RowVectorXd PropagationModel::propagate_local(const Eigen::MatrixXd& fram
   // Region scope only the move's leaves), not fixed.
   std::vector<char> free(P, 0), scope(P, 0);
   std::vector<int> visit = visit_order(moved);
-  if (options.scope == PropagationScope::Region && !options.local_link_from.empty()) {
-    // The leaves linked from a moved leaf of local_link_from (the jaw's lower lip moves the upper).
+  if (options.scope == PropagationScope::Region) {
+    // The leaves linked from a moved leaf of local_link_from (the jaw's lower lip moves the upper),
+    // or of local_link_from_middle moved elsewhere than at its junctions (the upper lip's middle).
+    auto named = [&](const std::vector<std::string>& names, int l) {
+      return std::find(names.begin(), names.end(), nodes[l].name) != names.end();
+    };
     for (int l : region_leaves(moved)) {
-      const auto& from_names = options.local_link_from;
-      if (!nodes[l].children.empty() || std::find(from_names.begin(), from_names.end(), nodes[l].name) == from_names.end())
-        continue;
+      const bool middle = named(options.local_link_from_middle, l);
+      if (!nodes[l].children.empty() || (!named(options.local_link_from, l) && !middle)) continue;
       const auto& pts = nodes[l].points;
-      if (std::none_of(moved.begin(), moved.end(), [&](int p) { return std::binary_search(pts.begin(), pts.end(), p); }))
-        continue;  // in the move only as a linked leaf itself (link_leaves)
+      const auto& junctions = nodes[l].junctions;
+      auto links = [&](int p) {
+        return std::binary_search(pts.begin(), pts.end(), p) &&
+               (!middle || named(options.local_link_from, l) ||
+                (!junctions.empty() && !std::binary_search(junctions.begin(), junctions.end(), p)));
+      };
+      if (std::none_of(moved.begin(), moved.end(), links))
+        continue;  // in the move only as a linked leaf itself (link_leaves), or at its junctions only
       for (int k : nodes[l].linked)
         if (std::find(visit.begin(), visit.end(), k) == visit.end()) visit.push_back(k);
     }
@@ -446,6 +474,7 @@ std::string PropagationModel::serialize() const {
     w.i32(n.parent);
     w.ints(n.children);
     w.ints(n.linked);
+    w.ints(n.junctions);
     w.matrix(n.pca.mean);
     w.matrix(n.pca.basis);
     w.matrix(n.pca.variance);
@@ -479,6 +508,7 @@ PropagationModel PropagationModel::deserialize(const std::string& bytes) {
     n.parent = r.i32();
     n.children = r.ints();
     if (format >= 4) n.linked = r.ints();  // older formats: no linked leaves
+    if (format >= 6) n.junctions = r.ints();  // older formats: none (the upper lip's middle links nothing)
     const Eigen::MatrixXd mean = r.matrix(), basis = r.matrix(), variance = r.matrix(), spectrum = r.matrix();
     const auto D = static_cast<Eigen::Index>(2 * n.points.size());
     if (mean.rows() != 1 || mean.cols() != D || basis.rows() != D || variance.cols() != 1 ||
@@ -510,6 +540,8 @@ PropagationModel PropagationModel::deserialize(const std::string& bytes) {
         r.fail("bad linked leaf of node " + n.name);
     for (int p : n.points)
       if (p < 0 || p >= static_cast<int>(m.nodes.back().points.size())) r.fail("bad point in node " + n.name);
+    for (int p : n.junctions)
+      if (!std::binary_search(n.points.begin(), n.points.end(), p)) r.fail("bad junction of node " + n.name);
   }
   return m;
 }

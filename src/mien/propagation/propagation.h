@@ -40,6 +40,10 @@ struct PropagationNode {
   /// the others, in their common parent with that parent's other points held: a drawn stroke
   /// moves as one, and a mouth corner moves both lips.
   std::vector<int> linked;
+  /// Leaves only: its points that a layout curve joins directly to a point of another leaf, ascending
+  /// (the upper lip's four corners, where the lip outlines run on into the lower lip, and the lower
+  /// lip's four points beside them). Empty in a database of format ≤ 5.
+  std::vector<int> junctions;
   PcaModel pca;              ///< over the 2·#points coordinates (x0,y0,x1,y1,… of `points`), cm.
   /// The captured extent: each kept component's smallest and largest coefficient over the
   /// portraits the node was fitted on (k each). With PropagationOptions::bounded the fit's
@@ -99,11 +103,20 @@ struct PropagationOptions {
   /// link_leaves does both ways. {"lower_lip"}: the lower lip rides on the jaw, which pulls the
   /// upper lip and the corners (upper_lip's points) along: the ghost-watching user's median 7 → 6
   /// drags (40 and 120 targets), the probes and the regions protocol kept (docs/ACCURACY.md, the
-  /// study's twelfth round). Not the other way: corners pulled in are a pucker or an opening jaw
-  /// alike, and the frames near on them open the lower lip (pucker's jawOpen 0.08 → 0.29). On by
+  /// study's twelfth round). Not the other way for a corner (local_link_from_middle): corners pulled
+  /// in are a pucker or an opening jaw alike, and the frames near on them open the lower lip
+  /// (pucker's jawOpen 0.08 → 0.29). On by
   /// default (the studio's Similar, the study's thirteenth round: 7 → 6 drags on 40, 80 and 120
   /// targets). Not stored in the database file (a run-time choice).
   std::vector<std::string> local_link_from = {"lower_lip"};
+  /// The same for these leaves, except that a move of their junction points only (the corners,
+  /// PropagationNode::junctions) links nothing: a drag of the upper lip's middle predicts the lower
+  /// lip too. The ghost-watching user spent 3.1 of its first 6 drags on the mouth where it needed more
+  /// than 5 (1.6 where it needed 5 or fewer), an upper-lip drag leaving the lower lip to a drag of its
+  /// own: with the link its median is 5 drags on 40, 80 and 120 targets (6 without), the probes
+  /// unchanged; an earlier region's face area in the regions protocol moves more (98% → 82% within
+  /// 0.1 mm; docs/ACCURACY.md, the study's fifteenth round). Not stored in the database file.
+  std::vector<std::string> local_link_from_middle = {"upper_lip"};
 };
 
 /// The hierarchy: leaves (one per layout region), middle nodes, the root "face".
