@@ -94,6 +94,19 @@ json read_session_json(const std::string& path) {
   }
 }
 
+void open_session_at_start(AppState& s, const std::string& path) {
+  std::error_code ec;  // not_found only: an unreadable parent (file_type::none) is open_session's error
+  if (std::filesystem::symlink_status(path, ec).type() == std::filesystem::file_type::not_found) {
+    s.session_path = path;
+    s.notice = "new session: " + path + " does not exist yet, Ctrl+S saves it there";
+    return;
+  }
+  s.notice.clear();
+  open_session(s, path);
+  // As the Open dialog says it; a character being fitted keeps its "fitting ..." notice.
+  if (s.notice.empty()) s.notice = "opened " + path;
+}
+
 void open_session(AppState& s, const std::string& path) {
   const json j = read_session_json(path);
   Camera cam = s.camera;
@@ -187,15 +200,16 @@ json state_json(const AppState& s) {
     json fj = {{"viewport", rect_json(face_viewport(s, static_cast<int>(f)))}};
     const Face& face = s.poser->faces()[f];
     for (const auto& [key, point] : marks)
-      for (size_t li = 0; li < s.db->portrait_layout.points.size(); ++li)
-        if (const auto& lp = s.db->portrait_layout.points[li]; lp.name == point) {
-          // A character's point is where its rig placed it, not the kit's vertex id.
-          const Eigen::Vector2d p =
-              kit_topology(s, static_cast<int>(f)) || face.rig->portrait.size() <= li
-                  ? face_vertex_on_screen(s, static_cast<int>(f), kit_topology(s, static_cast<int>(f)) ? lp.vertex : -1)
-                  : face_point_on_screen(s, static_cast<int>(f), face.rig->portrait[li].on(face.posed).transpose());
-          fj[key] = {p.x(), p.y()};
-        }
+      if (const auto found = s.db->portrait_layout.index_of(point)) {
+        const size_t li = static_cast<size_t>(*found);
+        const LayoutPoint& lp = s.db->portrait_layout.points[li];
+        // A character's point is where its rig placed it, not the kit's vertex id.
+        const Eigen::Vector2d p =
+            kit_topology(s, static_cast<int>(f)) || face.rig->portrait.size() <= li
+                ? face_vertex_on_screen(s, static_cast<int>(f), kit_topology(s, static_cast<int>(f)) ? lp.vertex : -1)
+                : face_point_on_screen(s, static_cast<int>(f), face.rig->portrait[li].on(face.posed).transpose());
+        fj[key] = {p.x(), p.y()};
+      }
     faces.push_back(fj);
   }
   j["faces_screen"] = faces;

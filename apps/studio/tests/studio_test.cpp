@@ -165,6 +165,37 @@ TEST_F(StudioTest, PropagationKeepsTheDraggedPointAndMovesItsRegion) {
   EXPECT_LT(brows, 1e-9) << "a mouth drag leaves the brows alone";
 }
 
+// The status line tells the truth after Reset, undo and redo: a library part's "placed and
+// pinned; ... Release region" hint is not left showing over a portrait with no pins (it was,
+// through Reset and both undos, as a user sees it: "0 pinned" beside "mouth #4 placed and pinned").
+TEST_F(StudioTest, ResetUndoAndRedoReplaceALibraryPartsNotice) {
+  if (s.db->library.empty()) GTEST_SKIP() << "database without a component library";
+  ASSERT_TRUE(s.widgets.count("library/mouth/3"));
+  ui.click(s, s.widgets.at("library/mouth/3"));
+  const Document placed = s.doc;
+  ASSERT_FALSE(placed.pinned.empty());
+  ASSERT_NE(s.notice.find("placed and pinned"), std::string::npos) << s.notice;
+  ui.frame(s);
+  ui.click(s, s.widgets.at("portrait/reset"));
+  EXPECT_TRUE(s.doc.pinned.empty());
+  EXPECT_EQ(s.doc.portrait, s.db->neutral_portrait);
+  EXPECT_EQ(s.notice.find("placed and pinned"), std::string::npos) << "after Reset: " << s.notice;
+  EXPECT_NE(s.notice.find("reset"), std::string::npos) << s.notice;
+  ASSERT_TRUE(undo(s));  // back to the placed part
+  EXPECT_EQ(s.doc.pinned, placed.pinned);
+  EXPECT_EQ(s.doc.portrait, placed.portrait);
+  EXPECT_NE(s.notice.find("undid"), std::string::npos) << s.notice;
+  ASSERT_TRUE(undo(s));  // back to the neutral, nothing pinned
+  EXPECT_TRUE(s.doc.pinned.empty());
+  EXPECT_EQ(s.notice.find("placed and pinned"), std::string::npos) << "after undoing the click: " << s.notice;
+  ASSERT_TRUE(redo(s));
+  EXPECT_EQ(s.doc.pinned, placed.pinned);
+  EXPECT_NE(s.notice.find("redid"), std::string::npos) << s.notice;
+  ASSERT_TRUE(redo(s));
+  EXPECT_TRUE(s.doc.pinned.empty());
+  EXPECT_EQ(s.notice.find("placed and pinned"), std::string::npos) << "after redoing the Reset: " << s.notice;
+}
+
 TEST_F(StudioTest, LibraryClickSwapsOnlyThatRegion) {
   if (s.db->library.empty()) {
     // The panel must say so instead of pretending.
@@ -200,8 +231,9 @@ TEST_F(StudioTest, LibraryClickSwapsOnlyThatRegion) {
   const int corner = point_named(*s.db, "lip_outer_corner_left");
   Eigen::RowVectorXd placed = s.doc.portrait;
   ui.drag_point(s, corner, 6, -6);
-  for (int i : pts)
-    if (i != corner) EXPECT_EQ(s.doc.portrait.segment<2>(2 * i), placed.segment<2>(2 * i)) << "pinned point " << i;
+  for (int i : pts) {
+    if (i != corner) { EXPECT_EQ(s.doc.portrait.segment<2>(2 * i), placed.segment<2>(2 * i)) << "pinned point " << i; }
+  }
   // ...and after Release region the drag propagates over the part, the face still the part's.
   ASSERT_TRUE(undo(s));
   const Eigen::VectorXd posed = s.status.match.expression;
@@ -334,6 +366,33 @@ TEST_F(StudioTest, SessionRoundTripAndBadFiles) {
   EXPECT_THROW(open_session(s, bad), InvalidInput);
   EXPECT_THROW(open_session(s, bad + ".missing"), IoError);
   EXPECT_TRUE(s.doc == keep);
+}
+
+// --session PATH where nothing is yet (README's `--session ~/.local/share/mien/autosave.json` on
+// a first run): a new session Ctrl+S saves to PATH, not an error popup and a save elsewhere.
+// A path that exists but is not a session is still refused.
+TEST_F(StudioTest, SessionGivenAtStartThatDoesNotExistYetIsNewAndSavedThere) {
+  const fs::path dir = fs::temp_directory_path() / ("mien_studio_new_session_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const std::string path = (dir / "sub" / "mine.json").string();
+  const Document before = s.doc;
+  ASSERT_NO_THROW(open_session_at_start(s, path));
+  EXPECT_EQ(s.session_path, path);
+  EXPECT_TRUE(s.doc == before) << "nothing to open: the document as it was";
+  EXPECT_NE(s.notice.find(path), std::string::npos) << s.notice;
+  EXPECT_FALSE(fs::exists(path)) << "nothing written until Ctrl+S";
+  s.doc.portrait(5) += 0.2;
+  requery(s);
+  const Document edited = s.doc;
+  save_session(s, s.session_path);  // what Ctrl+S does
+  ASSERT_TRUE(fs::is_regular_file(path));
+  init_state(s, *s.db, *s.kit);
+  open_session_at_start(s, path);  // now it exists: opened
+  EXPECT_TRUE(s.doc == edited);
+  EXPECT_EQ(s.notice, "opened " + path);
+  // A folder where the file should be is an error naming it, as before.
+  EXPECT_THROW(open_session_at_start(s, dir.string()), IoError);
+  fs::remove_all(dir);
 }
 
 TEST_F(StudioTest, StateReportHasScreenPositionsOfThePoints) {

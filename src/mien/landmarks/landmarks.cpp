@@ -372,6 +372,15 @@ std::optional<FaceLandmarks> LandmarkDetector::detect(const RgbImage& image, dou
     finer = resampled(grey, Eigen::Vector2d::Zero(), grey.nc(), grey.nr(), d, 2.0 / f * d);
     found = scan(finer->image, impl_->finer);
     scan_f = f / 2.0;
+    // Still none, in a small image (under a quarter of detect_pixels: a thumbnail, a crop): once
+    // more at four times its resolution, faces down to a box of about 16 px, not 26. Its cost is
+    // at most the scan above on a full-size copy; on a larger image it would be 4× that (a
+    // faceless 1-MP image 123 → 334 ms), so it is not made there (docs/PHOTO.md, Session 15).
+    if (found.empty() && f == 1 && area * 4 <= detect_pixels) {
+      finer = resampled(grey, Eigen::Vector2d::Zero(), grey.nc(), grey.nr(), 1, 4.0);
+      found = scan(finer->image, impl_->finer);
+      scan_f = 0.25;
+    }
   }
   std::vector<dlib::rectangle> faces;
   std::vector<double> scores;
@@ -400,9 +409,25 @@ std::optional<FaceLandmarks> LandmarkDetector::detect(const RgbImage& image, dou
   const dlib::array2d<unsigned char>& g = turn ? grey_turned : grey;
   const FaceLandmarks in_box = read_face_in_box(impl_->detector, impl_->predictor, g, *largest, scan_f);
   FaceLandmarks out = upright_landmarks(impl_->detector, impl_->predictor, g, rounded_rect(in_box.box), in_box);
+  {
+    // The box 10% smaller (FaceLandmarks::smaller_box_points): one predictor run more (a rolled
+    // face: its upright reading too).
+    const Eigen::Vector2d c = in_box.box.center(), h = 0.45 * in_box.box.sizes();
+    const dlib::rectangle smaller = rounded_rect(Eigen::AlignedBox2d(c - h, c + h));
+    // Compared as read (a rolled face upright, both): the predictor on a rolled face moves with
+    // its box more than on an upright one (cage2_crop's mouth 0.12 of its eye corners' distance
+    // as first read, 0.048 upright; the adults here 0.050 at most).
+    const FaceLandmarks again =
+        upright_landmarks(impl_->detector, impl_->predictor, g, smaller, shape_to_landmarks(impl_->predictor(g, smaller)));
+    const double iod = (out.points.row(45) - out.points.row(36)).norm();
+    const double jump = (again.points.middleRows(48, 20) - out.points.middleRows(48, 20)).rowwise().norm().mean();
+    if (jump > kBoxJump * iod) out.smaller_box_points = again.points;
+  }
   if (turn) {
     for (int i = 0; i < 68; ++i)
       out.points.row(i) = unturn_point(out.points.row(i).transpose(), turn, grey.nc(), grey.nr()).transpose();
+    for (Eigen::Index i = 0; i < out.smaller_box_points.rows(); ++i)
+      out.smaller_box_points.row(i) = unturn_point(out.smaller_box_points.row(i).transpose(), turn, grey.nc(), grey.nr()).transpose();
     const Eigen::Vector2d a = unturn_point(out.box.min(), turn, grey.nc(), grey.nr());
     const Eigen::Vector2d b = unturn_point(out.box.max(), turn, grey.nc(), grey.nr());
     out.box = Eigen::AlignedBox2d(a.cwiseMin(b), a.cwiseMax(b));
