@@ -11,6 +11,7 @@
 #include "default_data.h"
 #include "mien/core/errors.h"
 #include "mien/database/database.h"
+#include "mien/io/binary.h"
 #include "mien/io/layout.h"
 #include "mien/propagation/propagation.h"
 
@@ -604,6 +605,44 @@ TEST(PropagationTest, SerializeRoundTripsAndRejectsGarbage) {
   EXPECT_THROW(PropagationModel::deserialize(bytes.substr(0, bytes.size() / 2)), InvalidInput);
   EXPECT_THROW(PropagationModel::deserialize(bytes + "x"), InvalidInput);
   EXPECT_THROW(PropagationModel::deserialize(""), InvalidInput);
+}
+
+// A database written before format 6 (Session 14's mien) has no junctions: it still reads, and says
+// its format, so the studio rebuilds its default database rather than propagate as the older mien did.
+TEST(PropagationTest, AnOlderFormatReadsWithoutJunctionsAndSaysItsFormat) {
+  const Layout L = shipped_portrait_layout();
+  const Eigen::MatrixXd X = noisy_portraits(300, 2 * L.size(), 8);
+  const PropagationModel m = PropagationModel::fit(X, L);
+  EXPECT_EQ(PropagationModel::deserialize(m.serialize()).format, kPropagationFormat);
+  ASSERT_EQ(kPropagationFormat, 6u);  // this writer is format 5's layout: format 6 only added the junctions
+  BinaryWriter w;  // format 5, written as serialize() wrote it then
+  w.u32(5);
+  w.f64(m.options.free_weight);
+  w.f64(m.options.prior);
+  w.u32(m.options.relative ? 1 : 0);
+  w.u32(static_cast<uint32_t>(m.options.scope));
+  w.u32(m.options.one_sided ? 1 : 0);
+  w.u64(m.nodes.size());
+  bool any_junction = false;
+  for (const auto& n : m.nodes) {
+    w.str(n.name);
+    w.ints(n.points);
+    w.i32(n.parent);
+    w.ints(n.children);
+    w.ints(n.linked);
+    w.matrix(n.pca.mean);
+    w.matrix(n.pca.basis);
+    w.matrix(n.pca.variance);
+    w.matrix(n.pca.spectrum);
+    w.matrix(n.score_min);
+    w.matrix(n.score_max);
+    any_junction = any_junction || !n.junctions.empty();
+  }
+  ASSERT_TRUE(any_junction);  // the shipped layout's upper lip has its corners
+  const PropagationModel old = PropagationModel::deserialize(w.bytes());
+  EXPECT_EQ(old.format, 5u);
+  ASSERT_EQ(old.nodes.size(), m.nodes.size());
+  for (const auto& n : old.nodes) EXPECT_TRUE(n.junctions.empty()) << n.name;
 }
 
 TEST(PropagationTest, BadInputThrows) {

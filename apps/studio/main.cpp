@@ -68,14 +68,22 @@ double percentile(std::vector<double> v, double p) {
 }
 
 // The default database: load it, or build it from the default takes on first run.
-// An unreadable file at the default path (e.g. written by an older mien) is rebuilt; a file the
+// An unreadable or older file at the default path (written by an older mien) is rebuilt; a file the
 // user named with --db is never overwritten unless --rebuild-db says so.
 Database open_database(const std::string& path, const std::string& data, const FaceKit& kit, bool rebuild,
                        bool is_default) {
   if (fs::exists(path) && !rebuild) {
     std::cerr << "mien-studio: database " << path << "\n";
     try {
-      return load_database(path);
+      Database db = load_database(path);
+      if (db.propagation.format >= kPropagationFormat) return db;
+      const std::string older = path + " was written by an older mien (propagation format " +
+                                std::to_string(db.propagation.format) + " of " + std::to_string(kPropagationFormat) + ")";
+      if (!is_default) {  // the user's own file: used as it is, and said so
+        std::cerr << "mien-studio: " << older << "; its motion propagation lacks what later mien added (rebuild it with --rebuild-db)\n";
+        return db;
+      }
+      std::cerr << "mien-studio: " << older << "; rebuilding it\n";
     } catch (const InvalidInput& e) {
       if (!is_default) throw InvalidInput(std::string(e.what()) + " (rebuild it with --rebuild-db)");
       std::cerr << "mien-studio: " << e.what() << "; rebuilding it\n";

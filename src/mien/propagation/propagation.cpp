@@ -13,7 +13,7 @@
 namespace mien {
 
 namespace {
-constexpr uint32_t kFormat = 6;
+constexpr uint32_t kFormat = kPropagationFormat;
 
 // The node's coordinate columns of a portrait: x, y of each point in order.
 std::vector<int> coords_of(const std::vector<int>& points) {
@@ -490,6 +490,7 @@ PropagationModel PropagationModel::deserialize(const std::string& bytes) {
   const uint32_t format = r.u32();
   if (format < 1 || format > kFormat) r.fail("unknown format (rebuild the database with mien build-db)");
   PropagationModel m;
+  m.format = format;
   m.options.free_weight = r.f64();
   m.options.prior = r.f64();
   if (format >= 2) m.options.relative = r.u32() != 0;  // format 1 had no flag (absolute)

@@ -19,6 +19,10 @@ namespace mien {
 /// `mien probes` (docs/ACCURACY.md).
 constexpr int kLeafComponents = 6;
 
+/// The propagation model's file format. A model read from an older format lacks what later ones
+/// added (format 6: the upper lip's junctions), so it propagates as that older mien did.
+constexpr uint32_t kPropagationFormat = 6;
+
 /// A middle node of the hierarchy: a name and the leaf regions (layout regions) it joins.
 struct MiddleNode {
   std::string name;
@@ -123,6 +127,7 @@ struct PropagationOptions {
 struct PropagationModel {
   std::vector<PropagationNode> nodes;  ///< leaves first, then middle nodes, the root last.
   PropagationOptions options;
+  uint32_t format = kPropagationFormat;  ///< the file's format when read (older: rebuild the database for what it lacks)
 
   /// Fits every node's PCA on portraits (#frames×2P, cm), keeping leaf_k, mid_k, root_k
   /// components (each capped at the node's dimension). Leaves are the layout's regions; every
