@@ -334,10 +334,9 @@ TEST(PropagationTest, TheUpperLipsMiddleMovesTheLowerLipItsCornersDoNot) {
   ASSERT_EQ(m.options.scope, PropagationScope::Region);
   ASSERT_EQ(m.options.local_link_from_middle, std::vector<std::string>{"upper_lip"}) << "the default";
   auto point = [&](const std::string& name) {
-    for (int j = 0; j < L.size(); ++j)
-      if (L.points[j].name == name) return j;
-    ADD_FAILURE() << name;
-    return -1;
+    const auto j = L.index_of(name);
+    if (!j) ADD_FAILURE() << name;
+    return j.value_or(-1);
   };
   std::vector<int> corners = {point("lip_outer_corner_left"), point("lip_outer_corner_right"),
                               point("lip_inner_corner_left"), point("lip_inner_corner_right")};
