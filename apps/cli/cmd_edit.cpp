@@ -192,10 +192,12 @@ void cmd_propagate(CLI::App& app) {
     if (!o->svg.empty() && (o->svg_row < 0 || o->svg_row >= to.rows()))
       throw InvalidInput("--svg-row: " + o->to + " has no row " + std::to_string(o->svg_row));
     Eigen::MatrixXd out(to.rows(), to.cols());
+    std::vector<int> handled;  // what moves: --fixed with its handles' points (the same every row)
     for (Eigen::Index r = 0; r < to.rows(); ++r) {
       const Eigen::RowVectorXd f = from.row(from.rows() == 1 ? 0 : r);
       const HandleDrag h = with_handles(db.portrait_layout, f, to.row(r), moved, pinned);  // a mouth corner moves as one
       out.row(r) = o->off ? move_points(f, h.to, h.moved) : db.propagation.propagate(f, h.to, h.moved, pinned);
+      handled = h.moved;
     }
     write_portraits(o->out, out);
     if (!o->svg.empty()) {
@@ -213,8 +215,10 @@ void cmd_propagate(CLI::App& app) {
       row.push_back(panel(to.row(r), "target"));
       write_file_atomic(o->svg, panel_sheet({row}, {}, 320, true));
     }
-    std::printf("wrote %s: %ld portraits, %zu points moved, %zu pinned, propagation %s\n", o->out.c_str(),
-                (long)out.rows(), moved.size(), pinned.size(),
+    // The count is of what moved: a mouth corner given alone moves its other point too.
+    const std::string with = handled.size() > moved.size() ? " (with the mouth corners' other points)" : "";
+    std::printf("wrote %s: %ld portraits, %zu points moved%s, %zu pinned, propagation %s\n", o->out.c_str(),
+                (long)out.rows(), handled.size(), with.c_str(), pinned.size(),
                 o->off ? "off" : ("on (" + scope_name(db.propagation.options.scope) + ")").c_str());
   });
 }

@@ -71,6 +71,22 @@ cmp -s "$t/lips.csv" "$t/lips2.csv" || fail "--fixed lower_lip differs from its 
 expect_rows=$(($(wc -l < "$t/to.csv")))
 [ "$(wc -l < "$t/lips.csv")" -eq "$expect_rows" ] || fail "propagate from the neutral portrait: row count"
 
+# A mouth corner is one handle (poser/handles.h): --fixed 53 (lip_outer_corner_left) moves its inner
+# point (65) by the same displacement, and the summary counts both.
+"$mien" propagate --db "$t/three.db" --targets "$t/to.csv" --fixed 53 --out "$t/corner.csv" --off > "$t/corner.txt"
+"$mien" propagate --db "$t/three.db" --targets "$t/to.csv" --fixed 0 --out "$t/rest.csv" --off > /dev/null  # 53 and 65 at the neutral
+grep -q "2 points moved (with the mouth corners' other points)" "$t/corner.txt" || fail "propagate --fixed 53: $(cat "$t/corner.txt")"
+python3 - "$t/rest.csv" "$t/corner.csv" "$t/to.csv" <<'PY' || fail "propagate --fixed 53: the inner corner does not follow"
+import csv, sys
+rows = lambda f: [list(map(float, r)) for r in list(csv.reader(open(f)))[1:]]
+rest, corner, to = rows(sys.argv[1]), rows(sys.argv[2]), rows(sys.argv[3])
+for n, c, t in zip(rest, corner, to):
+    for k in (0, 1):
+        assert c[2 * 53 + k] == t[2 * 53 + k]
+        assert abs((c[2 * 65 + k] - n[2 * 65 + k]) - (t[2 * 53 + k] - n[2 * 53 + k])) < 1e-6, (c[2 * 65 + k], n[2 * 65 + k])
+print("the inner corner follows the outer")
+PY
+
 "$mien" propagate-eval --db "$t/three.db" --stride 50 --markdown "$t/eval.md" > "$t/eval.txt"
 grep -q '^| all |' "$t/eval.md" || fail "propagate-eval table lacks the 'all' row"
 # Rows of the first table: | region | trials | off | on | on/off | …: on/off below 0.9 in all 8.
