@@ -1863,10 +1863,16 @@ TEST(PhotoTest, TurnedHeadsKeepOneSidedExpressions) {
       if (std::string(c.l) != "mouthSmile_L") continue;
       if (yaw == 0) frontal = d;
       EXPECT_LT(p.weights[ir], 0.05) << yaw;
-      if (yaw < 0) EXPECT_GE(d, 0.9 * frontal) << yaw;  // the near side
-      if (yaw > 0 && yaw <= 20) EXPECT_GE(d, 0.5 * frontal) << yaw;  // the far side
+      if (yaw < 0) {
+        EXPECT_GE(d, 0.9 * frontal) << yaw;  // the near side
+      }
+      if (yaw > 0 && yaw <= 20) {
+        EXPECT_GE(d, 0.5 * frontal) << yaw;  // the far side
+      }
     }
-    if (std::string(c.l) == "mouthSmile_L") EXPECT_GT(frontal, 0.3);
+    if (std::string(c.l) == "mouthSmile_L") {
+      EXPECT_GT(frontal, 0.3);
+    }
   }
 }
 }  // namespace

@@ -256,13 +256,13 @@ std::vector<int> points_in_box(const AppState& s, const Eigen::Vector2d& a, cons
 std::vector<int> moved_points(const AppState& s) {
   std::vector<int> out = s.selection;
   if (s.doc.toggles.symmetric)
-    for (int i : s.selection) out.push_back(s.db->portrait_layout.points[i].mirror);
+    for (int i : s.selection)
+      if (const int m = s.db->portrait_layout.points[i].mirror; m >= 0) out.push_back(m);  // −1: a point with no mirror
   // A mouth corner's two points are one handle (poser/handles.h): its partner moves too unless placed before.
   const std::vector<int>& before = s.drag.edited ? s.drag.start_pinned : s.doc.pinned;
   for (size_t k = 0, n = out.size(); k < n; ++k)
-    if (out[k] >= 0)
-      for (int j : handle_of(s.db->portrait_layout, out[k]))
-        if (std::find(before.begin(), before.end(), j) == before.end()) out.push_back(j);
+    for (int j : handle_of(s.db->portrait_layout, out[k]))
+      if (std::find(before.begin(), before.end(), j) == before.end()) out.push_back(j);
   std::sort(out.begin(), out.end());
   out.erase(std::unique(out.begin(), out.end()), out.end());
   return out;
