@@ -1076,13 +1076,15 @@ TEST(PhotoTest, GlassesStrongExpressionsRollAndSmallFaces) {
       {"small (÷7), rolled 30°, jaw open", {{"jawOpen", 0.5}}, false, 30, 7},
       {"small (÷6), rolled -30°, jaw open", {{"jawOpen", 0.5}}, false, -30, 6},
       // Under a 26-px box (÷9 on): found in a small image by one scan more at four times its
-      // resolution (Session 15); the smile and the jaw drop read to ÷10 (a 21-px box), and from
-      // ÷11 the smile is lost (2.0 of 2.2 mm), the pose still found.
+      // resolution (Session 15); the smile reads to ÷10 (a 21-px box) and from ÷11 is lost
+      // (÷11 2.03, ÷12 2.23 mm of 2.19: read false, the pose still asserted); the jaw drop reads
+      // to ÷14 (a 16-px box: 0.55 mm of 2.59, asserted).
       {"tiny (÷9), smile", smile, false, 0, 9},
       {"tiny (÷10), smile", smile, false, 0, 10},
       {"tiny (÷10), jaw open", {{"jawOpen", 0.5}}, false, 0, 10},
+      {"tiny (÷11), smile", smile, false, 0, 11, false},
       {"tiny (÷12), smile", smile, false, 0, 12, false},
-      {"tiny (÷14), jaw open", {{"jawOpen", 0.5}}, false, 0, 14, false},
+      {"tiny (÷14), jaw open", {{"jawOpen", 0.5}}, false, 0, 14},
   };
   for (const Case& c : cases) {
     const Eigen::VectorXd w = weights_of(s.kit, c.w);

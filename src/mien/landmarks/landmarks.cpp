@@ -139,6 +139,24 @@ Resampled resampled(const dlib::array2d<unsigned char>& grey, const Eigen::Vecto
 // twice): area-averaged by ⌊f / 2⌋ (at least 1), then bilinear by what is left.
 int twice_average(double f) { return std::max(1, static_cast<int>(std::floor(f / 2))); }
 
+// A face's reading: its landmarks, and the crop they were read on (none: on grey itself), so
+// that the face can be read again in another box the same way (detect's second box).
+struct Reading {
+  FaceLandmarks landmarks;
+  std::optional<Resampled> crop;
+};
+
+// The predictor's landmarks in `box` (pixels of `grey`), read on `crop` when there is one (the
+// box mapped into it, the points mapped back), else on `grey`.
+FaceLandmarks read_in(const dlib::shape_predictor& predictor, const dlib::array2d<unsigned char>& grey,
+                      const std::optional<Resampled>& crop, const Eigen::AlignedBox2d& box) {
+  if (!crop) return shape_to_landmarks(predictor(grey, rounded_rect(box)));
+  FaceLandmarks out = shape_to_landmarks(predictor(crop->image, rounded_rect(Eigen::AlignedBox2d(crop->to(box.min()), crop->to(box.max())))));
+  for (int i = 0; i < 68; ++i) out.points.row(i) = crop->back(out.points.row(i).transpose()).transpose();
+  out.box = Eigen::AlignedBox2d(crop->back(out.box.min()), crop->back(out.box.max()));
+  return out;
+}
+
 // Returns the landmarks of the face in `rect` (pixels of `grey`, found on a scan `f` times coarser)
 // with its box found again on a crop three boxes wide around it at twice the scan's resolution
 // (`grey` upsampled at f ≤ 1; for f ≥ 3 area-averaged by ⌊f / 2⌋, then bilinear: the crop stays
@@ -146,13 +164,13 @@ int twice_average(double f) { return std::max(1, static_cast<int>(std::floor(f /
 // 0.76 mm, not 0.50, and moved a real photo, sample6); the predictor runs on the crop, its points
 // mapped back to `grey`. No face found there near the box's centre, or none under kSmallerBox of
 // `rect`: nothing.
-std::optional<FaceLandmarks> small_face_landmarks(dlib::frontal_face_detector& detector, const dlib::shape_predictor& predictor,
-                                                  const dlib::array2d<unsigned char>& grey, const dlib::rectangle& rect, double f) {
+std::optional<Reading> small_face_landmarks(dlib::frontal_face_detector& detector, const dlib::shape_predictor& predictor,
+                                            const dlib::array2d<unsigned char>& grey, const dlib::rectangle& rect, double f) {
   const int d = twice_average(f);
   const double side = std::max(rect.width(), rect.height());
   const Eigen::Vector2d c(0.5 * (rect.left() + rect.right()), 0.5 * (rect.top() + rect.bottom()));
   const long na = static_cast<long>(std::ceil(3 * side / d)) * d;
-  const Resampled crop = resampled(grey, (c - Eigen::Vector2d::Constant(1.5 * side)).array().round().matrix(), na, na, d, 2.0 / f * d);
+  Resampled crop = resampled(grey, (c - Eigen::Vector2d::Constant(1.5 * side)).array().round().matrix(), na, na, d, 2.0 / f * d);
   const double scale = crop.up / d;  // crop pixels per grey pixel
   const Eigen::Vector2d centre = crop.to(c);
   double best = 0.5 * side * scale;
@@ -162,20 +180,20 @@ std::optional<FaceLandmarks> small_face_landmarks(dlib::frontal_face_detector& d
     if (dist < best) best = dist, box = r;
   }
   if (!box || std::max(box->width(), box->height()) >= kSmallerBox * side * scale) return std::nullopt;
-  FaceLandmarks out = shape_to_landmarks(predictor(crop.image, *box));
-  for (int i = 0; i < 68; ++i) out.points.row(i) = crop.back(out.points.row(i).transpose()).transpose();
-  out.box = Eigen::AlignedBox2d(crop.back(out.box.min()), crop.back(out.box.max()));
+  Reading out{{}, std::move(crop)};
+  const Eigen::AlignedBox2d b(Eigen::Vector2d(box->left(), box->top()), Eigen::Vector2d(box->right(), box->bottom()));
+  out.landmarks = read_in(predictor, grey, out.crop, Eigen::AlignedBox2d(out.crop->back(b.min()), out.crop->back(b.max())));
   return out;
 }
 
 // The landmarks of the face in `box` (pixels of `grey`, scanned `f` times coarser): a box under
 // kSmallBox of the scan is found again (small_face_landmarks) when that finds a smaller one; else
 // the predictor's in the box. Its `box` is the one the points were read in.
-FaceLandmarks read_face_in_box(dlib::frontal_face_detector& detector, const dlib::shape_predictor& predictor,
-                               const dlib::array2d<unsigned char>& grey, const dlib::rectangle& box, double f) {
+Reading read_face_in_box(dlib::frontal_face_detector& detector, const dlib::shape_predictor& predictor,
+                         const dlib::array2d<unsigned char>& grey, const dlib::rectangle& box, double f) {
   if (std::max(box.width(), box.height()) < kSmallBox * f)
-    if (std::optional<FaceLandmarks> small = small_face_landmarks(detector, predictor, grey, box, f)) return *small;
-  return shape_to_landmarks(predictor(grey, box));
+    if (std::optional<Reading> small = small_face_landmarks(detector, predictor, grey, box, f)) return std::move(*small);
+  return {shape_to_landmarks(predictor(grey, box)), std::nullopt};
 }
 
 // dlib's shape predictor starts from an upright mean face in the box and does not turn far
@@ -247,7 +265,7 @@ FaceLandmarks upright_landmarks(dlib::frontal_face_detector& detector, const dli
   if (best == 1e300) return first;
   const int f = std::max(1, static_cast<int>(std::ceil(n / 480.0)));
   // A small face is found in too large a box upright as well (small_face_landmarks).
-  FaceLandmarks out = read_face_in_box(detector, predictor, up, box, f);
+  FaceLandmarks out = read_face_in_box(detector, predictor, up, box, f).landmarks;
   const double blend = t * t * (3 - 2 * t);
   for (int i = 0; i < 68; ++i)
     out.points.row(i) = (1 - blend) * first.points.row(i) +
@@ -376,7 +394,7 @@ std::optional<FaceLandmarks> LandmarkDetector::detect(const RgbImage& image, dou
     // more at four times its resolution, faces down to a box of about 16 px, not 26. Its cost is
     // at most the scan above on a full-size copy; on a larger image it would be 4× that (a
     // faceless 1-MP image 123 → 334 ms), so it is not made there (docs/PHOTO.md, Session 15).
-    if (found.empty() && f == 1 && area * 4 <= detect_pixels) {
+    if (found.empty() && area * 4 <= detect_pixels) {  // (f is 1 there)
       finer = resampled(grey, Eigen::Vector2d::Zero(), grey.nc(), grey.nr(), 1, 4.0);
       found = scan(finer->image, impl_->finer);
       scan_f = 0.25;
@@ -407,18 +425,22 @@ std::optional<FaceLandmarks> LandmarkDetector::detect(const RgbImage& image, dou
   dlib::array2d<unsigned char> grey_turned;
   if (turn) grey_turned = turned(grey, turn);
   const dlib::array2d<unsigned char>& g = turn ? grey_turned : grey;
-  const FaceLandmarks in_box = read_face_in_box(impl_->detector, impl_->predictor, g, *largest, scan_f);
-  FaceLandmarks out = upright_landmarks(impl_->detector, impl_->predictor, g, rounded_rect(in_box.box), in_box);
+  const Reading in_box = read_face_in_box(impl_->detector, impl_->predictor, g, *largest, scan_f);
+  FaceLandmarks out = upright_landmarks(impl_->detector, impl_->predictor, g, rounded_rect(in_box.landmarks.box), in_box.landmarks);
   {
     // The box 10% smaller (FaceLandmarks::smaller_box_points): one predictor run more (a rolled
-    // face: its upright reading too).
-    const Eigen::Vector2d c = in_box.box.center(), h = 0.45 * in_box.box.sizes();
-    const dlib::rectangle smaller = rounded_rect(Eigen::AlignedBox2d(c - h, c + h));
+    // face: its upright reading too), read as the first reading was: a small face on its
+    // upsampled crop, not on grey (read on grey, the 25 small faces of the photo tests moved
+    // their mouth 0.007–0.042 of the eye corners' distance, the resolution's change more than
+    // the box's; on the crop 0.000–0.019; the gate at 0.15 shut on all, either way).
+    const Eigen::Vector2d c = in_box.landmarks.box.center(), h = 0.45 * in_box.landmarks.box.sizes();
+    const Eigen::AlignedBox2d smaller_box(c - h, c + h);
+    const dlib::rectangle smaller = rounded_rect(smaller_box);
     // Compared as read (a rolled face upright, both): the predictor on a rolled face moves with
     // its box more than on an upright one (cage2_crop's mouth 0.12 of its eye corners' distance
     // as first read, 0.048 upright; the adults here 0.050 at most).
     const FaceLandmarks again =
-        upright_landmarks(impl_->detector, impl_->predictor, g, smaller, shape_to_landmarks(impl_->predictor(g, smaller)));
+        upright_landmarks(impl_->detector, impl_->predictor, g, smaller, read_in(impl_->predictor, g, in_box.crop, smaller_box));
     const double iod = (out.points.row(45) - out.points.row(36)).norm();
     const double jump = (again.points.middleRows(48, 20) - out.points.middleRows(48, 20)).rowwise().norm().mean();
     if (jump > kBoxJump * iod) out.smaller_box_points = again.points;
