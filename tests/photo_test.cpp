@@ -1845,7 +1845,8 @@ TEST(PhotoTest, BrowDownReadAgainstANeutralPhoto) {
 // and a left brow raised, rendered at yaw 0, ±12, ±20, ±30° (positive turns the left side away).
 // The smile stays one-sided: on the near side at least 0.9 of the frontal |L − R| to 30°, on the
 // far side at least half of it to 20° (before: the far-side pull left 0.35 / 0.33 of the frontal
-// 0.45 near, 0.20 far at 20°); the other side never over 0.05. The wink and the brow are printed.
+// 0.45 near, 0.20 far at 20°); the other side never over 0.05. The brow raise on the near side
+// reads as unpulled (Session 16, below); the wink is printed.
 TEST(PhotoTest, TurnedHeadsKeepOneSidedExpressions) {
   MIEN_REQUIRE_DATA();
   const Scene& s = scene();
@@ -1860,8 +1861,22 @@ TEST(PhotoTest, TurnedHeadsKeepOneSidedExpressions) {
     for (double yaw : {0.0, 12.0, -12.0, 20.0, -20.0, 30.0, -30.0}) {
       const PhotoFit p = route(w, Eigen::AngleAxisd(yaw * M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix(), 512);
       const double d = std::abs(p.weights[il] - p.weights[ir]);
-      std::printf("[ one-sided ] %-16s yaw %5.1f: L %.2f R %.2f |L-R| %.2f, face %.2f mm\n", c.name, yaw, p.weights[il], p.weights[ir], d,
+      std::printf("[ one-sided ] %-16s yaw %5.1f: L %.2f R %.2f |L-R| %.2f, face %.2f mm", c.name, yaw, p.weights[il], p.weights[ir], d,
                   face_error_mm(s.kit, p.weights, w));
+      if (std::string(c.l) == "browOuterUp_L") {
+        // The brows' pairs pull one way (PhotoFitter's brow_pairs_): the far side to at most the
+        // near side. On the near side (yaw < 0) the raise reads as with no pull at all (before,
+        // paired both ways: 0.27 at −20°, 0.46 unpulled); the other brow stays down.
+        PhotoFitOptions unpulled;
+        unpulled.far_side_symmetry = 0;
+        const PhotoFit q = route(w, Eigen::AngleAxisd(yaw * M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix(), 512, unpulled);
+        std::printf("; with no pull L %.2f R %.2f, face %.2f mm", q.weights[il], q.weights[ir], face_error_mm(s.kit, q.weights, w));
+        if (yaw < 0) {
+          EXPECT_NEAR(p.weights[il], q.weights[il], 0.03) << yaw;
+        }
+        EXPECT_LT(p.weights[ir], 0.05) << yaw;
+      }
+      std::printf("\n");
       if (std::string(c.l) != "mouthSmile_L") continue;
       if (yaw == 0) frontal = d;
       EXPECT_LT(p.weights[ir], 0.05) << yaw;

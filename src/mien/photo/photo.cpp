@@ -244,14 +244,20 @@ PhotoFitter::PhotoFitter(const FaceKit& kit, LandmarkLayout layout) : layout_(st
   // Left / right pairs of the mouth's, nose's and brows' expressions, pulled together on a turned
   // head (not the eyes' nor the cheeks': the image measures read each eye on its own). Not the
   // smile: the far side's outer mouth corner keeps its full weight and carries it, and pulled, a
-  // one-sided smile lost a third of itself at 20–30° of yaw (docs/PHOTO.md, Session 15). The outer
-  // brow and the stretch stay paired: unpaired, a real turned face's far side invents them.
+  // one-sided smile lost a third of itself at 20–30° of yaw (docs/PHOTO.md, Session 15). The
+  // stretch stays paired: unpaired, a real turned face's far side invents it (Session 15); held
+  // one way as the brows are, its near side (sample1's mouthStretch_L 0.15 → 0.41, its mirror
+  // image's reading 3× further off on sample6). The brows' pairs pull one way only
+  // (brow_pairs_): the far side held to at most the near side, which is free. Unpaired, the far
+  // side invents a raise (sample1's far browOuterUp_R 0.13 → 0.35, sample5's 0 → 0.15); paired
+  // both ways, a one-sided raise on the near side shrank (0.46 → 0.27 at 20°; Session 16).
   for (int e = 0; e < E_; ++e) {
     const std::string& n = names_[e];
     if (n.size() < 3 || n.compare(n.size() - 2, 2, "_L") != 0 || n.rfind("mouthSmile", 0) == 0) continue;
     if (n.rfind("mouth", 0) != 0 && n.rfind("nose", 0) != 0 && n.rfind("brow", 0) != 0) continue;
     const auto it = std::find(names_.begin(), names_.end(), n.substr(0, n.size() - 2) + "_R");
-    if (it != names_.end()) sym_pairs_.emplace_back(e, static_cast<int>(it - names_.begin()));
+    if (it == names_.end()) continue;
+    (n.rfind("brow", 0) == 0 ? brow_pairs_ : sym_pairs_).emplace_back(e, static_cast<int>(it - names_.begin()));
   }
   // The outline's outward direction at each jaw point: the 2D normal of the jaw polyline.
   outward_.assign(68, Eigen::Vector3d::Zero());
@@ -682,18 +688,28 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
       g[off_w + blink_of[e]] -= 2 * q * o.expression_l1;
       for (int k : squints_of[e]) g[off_w + k] += 0.9 * q * o.expression_l1;
     }
-    if (far_ramp > 0 && o.far_side_symmetry > 0)
+    // The brows' pairs one way (brow_pairs_): the far side's weight is held to at most the near
+    // side's by ½·pull·max(0, w_far − w_near)², in the solve below (partner, is_far).
+    const double pull = o.far_side_symmetry * far_ramp;
+    std::vector<int> partner(static_cast<size_t>(nvar), -1);
+    std::vector<char> is_far(static_cast<size_t>(nvar), 0);
+    if (far_ramp > 0 && o.far_side_symmetry > 0) {
       for (const auto& [a, b] : sym_pairs_) {
-        const double l = o.far_side_symmetry * far_ramp;
-        H(off_w + a, off_w + a) += l, H(off_w + b, off_w + b) += l;
-        H(off_w + a, off_w + b) -= l, H(off_w + b, off_w + a) -= l;
+        H(off_w + a, off_w + a) += pull, H(off_w + b, off_w + b) += pull;
+        H(off_w + a, off_w + b) -= pull, H(off_w + b, off_w + a) -= pull;
       }
+      for (const auto& [a, b] : brow_pairs_) {  // yaw > 0: the left side is the far one
+        const int far = off_w + (yaw0 > 0 ? a : b), near = off_w + (yaw0 > 0 ? b : a);
+        partner[static_cast<size_t>(far)] = near, partner[static_cast<size_t>(near)] = far, is_far[static_cast<size_t>(far)] = 1;
+      }
+    }
     for (int e = 0; e < E_; ++e)  // unobserved expressions: pinned at 0
       if (!o.fit_expression || std::find(o.unobserved.begin(), o.unobserved.end(), names_[e]) != o.unobserved.end()) {
         H.row(off_w + e).setZero();
         H.col(off_w + e).setZero();
         H(off_w + e, off_w + e) = 1;
         g[off_w + e] = 0;
+        partner[static_cast<size_t>(off_w + e)] = -1;  // pinned: no hinge moves it (its partner's holds to its 0)
       }
     // Bounded solve by projected Gauss–Seidel (identity within ±3σ, weights in [0,1]).
     Eigen::VectorXd x(nvar);
@@ -704,6 +720,10 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
       for (int j = 0; j < nvar; ++j) {
         const double r = g[j] - H.row(j).dot(x) + H(j, j) * x[j];
         double v = r / H(j, j);
+        // A brow pair's hinge: where the far side would pass the near side, the coordinate's
+        // minimum with ½·pull·(v − x_q)² added (for the near side: where it would fall under the far).
+        if (const int q = partner[static_cast<size_t>(j)]; q >= 0 && (is_far[static_cast<size_t>(j)] ? v > x[q] : v < x[q]))
+          v = (r + pull * x[q]) / (H(j, j) + pull);
         v = j < off_w ? std::clamp(v, -3.0, 3.0) : std::clamp(v, 0.0, 1.0);
         change = std::max(change, std::abs(v - x[j]));
         x[j] = v;

@@ -105,8 +105,9 @@ struct PhotoFitOptions {
   /// A turned head's far side: past 12° of yaw (full from 25°) the far side's nostril wing,
   /// upper lip, inner upper lip and inner brow count for `far_side_weight` (on real photos dlib
   /// puts them higher than the kit's, which read as the far side's noseSneer, 0.7–0.8), and each
-  /// left / right pair of the mouth's, nose's and brows' expressions is pulled together by
-  /// `far_side_symmetry`·ramp·(w_L − w_R)², so the far side follows the near side's evidence.
+  /// left / right pair of the mouth's (but the smile's) and nose's expressions is pulled together by
+  /// `far_side_symmetry`·ramp·(w_L − w_R)², so the far side follows the near side's evidence; the
+  /// brows' pairs one way, by the same weight on max(0, w_far − w_near)² (the near side free).
   /// The eyes and cheeks are left alone (the image measures read each eye). 1 and 0: off.
   double far_side_weight = 0.1;
   double far_side_symmetry = 20.0;
@@ -172,7 +173,8 @@ class PhotoFitter {
   Eigen::MatrixXd N_;               ///< |ids|×3 neutral positions.
   Eigen::MatrixXd I_, X_;           ///< (3·|ids|)×K identity and (3·|ids|)×E expression deltas.
   std::vector<Eigen::Vector3d> outward_;  ///< 68: the outline's outward direction (jaw).
-  std::vector<std::pair<int, int>> sym_pairs_;  ///< left / right expression pairs (mouth, nose, brows).
+  std::vector<std::pair<int, int>> sym_pairs_;   ///< left / right expression pairs pulled together (mouth but the smile, nose).
+  std::vector<std::pair<int, int>> brow_pairs_;  ///< the brows' pairs, pulled one way: the far side to at most the near.
 };
 
 /// Returns `o` with what the image says that dlib's points may miss, measured around the 68
