@@ -103,7 +103,9 @@ void BM_PhotoDetectNoFaceSmall(benchmark::State& state) {
 // scan. Its box is found again around it at twice the scan's resolution (landmarks.cpp's
 // small_face_landmarks): what that costs, in the landmarks step; box_px: the box kept. Arg: the
 // render's size; at 160² its face is a 64-px box, 32 px of the scan, under the detector's reach:
-// found only by the scan at twice the resolution after the turns found nothing (finer_scan).
+// found only by the scan at twice the resolution after the turns found nothing (finer_scan); at
+// 80² a 34-px box, 17 px of the scan, under that scan's reach too: found by the scan at four times
+// around that scan's near misses (Session 16).
 void BM_PhotoDetectSmallFace1MP(benchmark::State& state) {
   const PhotoFixture& f = photo_fixture();
   const int n = static_cast<int>(state.range(0));
@@ -145,7 +147,7 @@ void BM_PhotoDetectAndFit1MP(benchmark::State& state) {
 BENCHMARK(BM_PhotoDetect1MP)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PhotoDetectNoFace1MP)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PhotoDetectNoFaceSmall)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_PhotoDetectSmallFace1MP)->Arg(256)->Arg(160)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PhotoDetectSmallFace1MP)->Arg(256)->Arg(160)->Arg(80)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PhotoEyes1MP)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_PhotoFit)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PhotoDetectAndFit1MP)->Unit(benchmark::kMillisecond);

@@ -1195,6 +1195,49 @@ TEST(PhotoTest, FacesUnderTheDetectorsReachAreFoundAtTwiceTheScan) {
   EXPECT_LT((gm - f.weights).cwiseAbs().mean(), 0.03);
 }
 
+// Faces under a 26-px box of the detection copy in a larger image (Session 16): the default face
+// rendered at 512² with known weights, area-averaged ÷6 to ÷8 (boxes of 36–27 px) and put in a
+// 1024² grey frame (copy ÷2: boxes of 18–13 px there). The scan at twice the copy's resolution
+// finds none but scores each as a near miss; the regions around the near misses are scanned at
+// four times it (LandmarkDetector::detect). Before: no face found in any.
+TEST(PhotoTest, FacesUnder26PxInLargeImagesAreFoundAroundNearMisses) {
+  MIEN_REQUIRE_DATA();
+  const Scene& s = scene();
+  const std::vector<std::pair<std::string, double>> smile = {{"mouthSmile_L", 0.8}, {"mouthSmile_R", 0.8}};
+  struct Case { const char* name; std::vector<std::pair<std::string, double>> w; int shrink; bool reads; };
+  const std::vector<Case> cases = {{"÷6, smile", smile, 6, true}, {"÷7, jaw open", {{"jawOpen", 0.5}}, 7, true},
+                                   {"÷7, smile", smile, 7, true}, {"÷8, smile", smile, 8, true}};
+  // (÷9 on, a box of 24 px, 12 of the copy: not found, under the scan at four times's reach.)
+  for (const Case& c : cases) {
+    const Eigen::VectorXd w = weights_of(s.kit, c.w);
+    const RgbImage t = box_downscaled(render_face(s.kit.pose(s.kit.neutral().V, w), s.tris, s.albedo, 512, 512).image, c.shrink);
+    RgbImage im(1024, 1024);
+    std::fill_n(im.at(0, 0), 3 * 1024 * 1024, static_cast<std::uint8_t>(128));
+    for (int y = 0; y < t.height; ++y)
+      for (int x = 0; x < t.width; ++x) std::copy_n(t.at(x, y), 3, im.at(341 + x, 512 + y));
+    PhotoFitOptions o;
+    o.fit_identity = false;
+    FaceLandmarks det;
+    PhotoFit f;
+    try {
+      f = fit_image(im, o, &det);
+    } catch (const SolverError&) {
+      std::printf("[ tiny 1 MP ] %-14s no face found\n", c.name);
+      ADD_FAILURE() << c.name << ": no face found";
+      continue;
+    }
+    const double err = face_error_mm(s.kit, f.weights, w), none = face_error_mm(s.kit, Eigen::VectorXd::Zero(53), w);
+    std::printf("[ tiny 1 MP ] %-14s box %.0f px at %.0f,%.0f, reprojection %.3f, face %.2f mm (\"neutral\" %.2f):", c.name,
+                det.box.sizes().maxCoeff(), det.box.center().x(), det.box.center().y(), f.reprojection, err, none);
+    print_weights(s.kit, f.weights);
+    EXPECT_NEAR(det.box.center().x(), 341 + t.width / 2.0, t.width / 4.0) << c.name;  // the face, not elsewhere
+    EXPECT_NEAR(det.box.center().y(), 512 + t.height / 2.0, t.height / 4.0) << c.name;
+    if (!c.reads) continue;
+    EXPECT_LT(f.reprojection, 0.05) << c.name;
+    EXPECT_LT(err, 0.6 * none) << c.name;
+  }
+}
+
 // --frames takes each frame's image measures: a take of a bearded face opening its mouth (three
 // renders) finds the jaw drop that dlib's lips miss only with them (PhotoTest.BeardedFace).
 TEST(PhotoTest, SequenceTakesEachFramesImageMeasures) {

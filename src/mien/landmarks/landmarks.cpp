@@ -209,6 +209,10 @@ constexpr double kUprightDeg[2] = {10, 20};
 // (two under 0.5: terminator_crop 0.16, sean_guru2_crop 0.33); the false faces dlib finds in
 // them turned score 0.01–0.21 (five franck frames upside down), and 1.12 in one group photo.
 constexpr double kSureFace = 0.5, kTurnMargin = 0.3;
+// The score from which a box of detect's scan at twice the resolution is a near miss, looked at
+// again at four times the resolution in a larger image, and how many of them at most (the best).
+constexpr double kNearFace = -1.5;
+constexpr size_t kNearRegions = 2;
 
 // Returns the landmarks `first` found on `grey` in `rect`, or, when their eye line (36 → 45) is
 // rolled past kUprightDeg[0], those found on the face turned upright (a crop around it, turned
@@ -388,7 +392,12 @@ std::optional<FaceLandmarks> LandmarkDetector::detect(const RgbImage& image, dou
   if (found.empty() && finer_scan) {
     const int d = twice_average(f);
     finer = resampled(grey, Eigen::Vector2d::Zero(), grey.nc(), grey.nr(), d, 2.0 / f * d);
-    found = scan(finer->image, impl_->finer);
+    // One scan gives the faces (score ≥ 0) and the near misses (kNearFace ≤ score < 0), the
+    // faces the same as a scan at 0 would give (dlib's overlap test keeps the higher score).
+    std::vector<dlib::rect_detection> near;
+    impl_->finer(finer->image, near, kNearFace);
+    for (dlib::rect_detection& r : near)
+      if (r.detection_confidence >= 0) found.push_back(r);
     scan_f = f / 2.0;
     // Still none, in a small image (under a quarter of detect_pixels: a thumbnail, a crop): once
     // more at four times its resolution, faces down to a box of about 16 px, not 26. Its cost is
@@ -398,6 +407,25 @@ std::optional<FaceLandmarks> LandmarkDetector::detect(const RgbImage& image, dou
       finer = resampled(grey, Eigen::Vector2d::Zero(), grey.nc(), grey.nr(), 1, 4.0);
       found = scan(finer->image, impl_->finer);
       scan_f = 0.25;
+    } else if (found.empty()) {
+      // In a larger image, at four times the copy's resolution only around the near misses
+      // (kNearRegions of them, the best first): a face under a 26-px box of the copy scores near
+      // the threshold there, in a box about its place (Session 16: renders of 18–36 px in a 1-MP
+      // frame, each the only near miss, its centre within 8 px). Each region: twice the near
+      // miss's box across.
+      std::sort(near.begin(), near.end(), [](const dlib::rect_detection& a, const dlib::rect_detection& b) {
+        return a.detection_confidence > b.detection_confidence;
+      });
+      const int d4 = std::max(1, static_cast<int>(std::floor(f / 4.0)));
+      for (size_t k = 0; k < std::min(near.size(), kNearRegions) && found.empty(); ++k) {
+        const dlib::rectangle r = mapped(near[k].rect, [&](const Eigen::Vector2d& q) { return finer->back(q); });
+        const double side = std::max(r.width(), r.height());
+        const Eigen::Vector2d c(0.5 * (r.left() + r.right()), 0.5 * (r.top() + r.bottom()));
+        const long na = static_cast<long>(std::ceil(2 * side / d4)) * d4;
+        Resampled region = resampled(grey, (c - Eigen::Vector2d::Constant(side)).array().round().matrix(), na, na, d4, 4.0 / f * d4);
+        found = scan(region.image, impl_->finer);
+        if (!found.empty()) finer = std::move(region), scan_f = f / 4.0;
+      }
     }
   }
   std::vector<dlib::rectangle> faces;
