@@ -67,8 +67,10 @@ class LandmarkDetector {
   /// copy more; a turned face must outscore the given one by 0.3.
   /// finer_scan: when no face is found at all (any turn), scan the image as given once more at
   /// twice the downscaled copy's resolution (dlib's upsample 1, 4× its pixels), which finds faces
-  /// down to about 26 px of the copy, not 52; and in an image under a quarter of detect_pixels,
-  /// when that finds none either, at four times its resolution (faces down to about 16 px).
+  /// down to about 26 px of the copy, not 52; and when that finds none either, at four times its
+  /// resolution (faces down to about 16 px of the copy, 13 in a larger image): the whole image
+  /// when it is under a quarter of detect_pixels, else only the regions around that scan's two
+  /// best near misses (a HOG score of −1.5 to 0: a face under its reach scores so there).
   std::optional<FaceLandmarks> detect(const RgbImage& image, double detect_pixels = 640.0 * 480.0, bool turns = true,
                                       bool finer_scan = true) const;
 
