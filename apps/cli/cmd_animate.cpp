@@ -117,7 +117,7 @@ void register_animate(CLI::App& app) {
       const bool any_portrait = std::any_of(raw.begin(), raw.end(), [](const RawKey& k) { return k.has_portrait; });
       if (any_portrait) {
         if (db_path->empty()) throw InvalidInput(*keys_path + ": a key has a portrait: give --db to solve it");
-        const Database db = load_database(*db_path);
+        const Database db = open_database(*db_path);
         const PortraitSolver solver(db, need_kit(), SolverKind::Refine);
         for (size_t i = 0; i < raw.size(); ++i) {
           if (!raw[i].has_portrait) continue;

@@ -130,7 +130,7 @@ void run_stages(const StageOpts& o) {
   const FaceKit kit = load_kit(o.data);
   Database db;
   if (!o.db.empty()) {
-    db = load_database(o.db);
+    db = open_database(o.db);
   } else {
     const Layout m = marker_layout(), p = portrait_layout();
     db = build_database(kit, m, p, frames_of_takes(kit, m, p, default_takes(o.data)));

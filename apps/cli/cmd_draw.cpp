@@ -102,7 +102,7 @@ void cmd_draw(CLI::App& app) {
   c->callback([=] {
     const auto t0 = std::chrono::steady_clock::now();
     const DeformerKind kind = parse_deformer(*deformer);
-    const Database db = load_database(*db_path);
+    const Database db = open_database(*db_path);
     Eigen::RowVectorXd p;
     std::string what;
     if (!in->empty()) {

@@ -26,7 +26,7 @@ namespace fs = std::filesystem;
 namespace {
 
 Database load_with(const std::string& path, bool propagation, bool library) {
-  Database db = load_database(path);
+  Database db = open_database(path);
   if (propagation && db.propagation.empty())
     throw InvalidInput(path + ": database has no propagation model (rebuild it with mien build-db)");
   if (library && db.library.empty())
@@ -262,7 +262,7 @@ void cmd_propagate_eval(CLI::App& app) {
       ->capture_default_str();
   output(c->add_option("--markdown", o->markdown, "also write the table to this file"));
   c->callback([o] {
-    const Database db = load_database(o->db);
+    const Database db = open_database(o->db);
     o->po.scope = parse_scope(o->scope);
     o->po.one_sided = false;  // whole regions are moved; the measure is the paper's prediction
     const auto middle = hierarchy_named(o->nose);

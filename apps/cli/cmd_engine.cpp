@@ -138,7 +138,7 @@ void cmd_solve(CLI::App& app) {
     if (out_v->empty() && out_w->empty()) throw InvalidInput("solve: give --out-vertices and/or --out-weights");
     const DeformerKind kind = parse_deformer(*deformer);
     const SolverKind solver_kind = parse_solver(*solver);
-    const Database db = load_database(*db_path);
+    const Database db = open_database(*db_path);
     const Eigen::MatrixXd P = portraits_for(db, *in);
     const FaceKit kit = load_kit(o->data);
     Poser poser(db, kit);
@@ -195,7 +195,7 @@ void cmd_pose(CLI::App& app) {
   c->callback([=] {
     const DeformerKind kind = parse_deformer(*deformer);
     const SolverKind solver_kind = parse_solver(*solver);
-    const Database db = load_database(*db_path);
+    const Database db = open_database(*db_path);
     const Eigen::MatrixXd P = portraits_for(db, *in);
     if (*row < 0 || *row >= P.rows()) throw InvalidInput(*in + ": no row " + std::to_string(*row) + " (its rows: 0 to " + std::to_string(P.rows() - 1) + ")");
     const FaceKit kit = load_kit(o->data);
@@ -259,7 +259,7 @@ void cmd_info(CLI::App& app) {
   auto path = std::make_shared<std::string>();
   input(c->add_option("db", *path, "database file")->required());
   c->callback([=] {
-    const Database db = load_database(*path);
+    const Database db = open_database(*path);
     std::printf("%s\n  frames: %d from %zu takes\n", path->c_str(), db.size(), db.frames.take_names.size());
     for (size_t t = 0; t < db.frames.take_names.size(); ++t) {
       const long n = std::count(db.frames.take.begin(), db.frames.take.end(), static_cast<int>(t));
@@ -270,6 +270,9 @@ void cmd_info(CLI::App& app) {
     std::printf("  search space: PCA %ld -> %d dims, %.2f%% of variance\n", (long)db.pca.basis.rows(),
                 db.pca.dims(), 100 * db.pca.variance_kept());
     std::printf("  far warning when a point is more than %.3f cm from the nearest frame\n", db.far_distance);
+    if (!db.propagation.empty())
+      std::printf("  propagation format %u%s\n", db.propagation.format,
+                  db.propagation.format < kPropagationFormat ? (" (this mien writes " + std::to_string(kPropagationFormat) + ")").c_str() : "");
     for (const auto& n : db.propagation.nodes)
       std::printf("  propagation node %-10s %2zu points, %2d components, %.2f%% of variance\n", n.name.c_str(),
                   n.points.size(), n.pca.dims(), 100 * n.pca.variance_kept());
@@ -302,10 +305,18 @@ void cmd_demo(CLI::App& app) {
     const std::string db_path = *out + "/mien.db";
     const FaceKit kit = load_kit(o->data);
     Database db;
+    bool reuse = false;
     if (fs::exists(db_path)) {
       db = load_database(db_path);
-      std::cerr << "using " << db_path << "\n";
-    } else {
+      // demo's own database, reused; one an older mien wrote is built again (as the studio's default)
+      reuse = db.propagation.format >= kPropagationFormat;
+      if (reuse)
+        std::cerr << "using " << db_path << "\n";
+      else
+        std::cerr << db_path << " was written by an older mien (propagation format " << db.propagation.format
+                  << " of " << kPropagationFormat << "); building it again\n";
+    }
+    if (!reuse) {
       const Layout m = marker_layout(), p = portrait_layout();
       db = build_database(kit, m, p, frames_of_takes(kit, m, p, default_takes(o->data)));
       save_database(db_path, db);

@@ -152,7 +152,7 @@ void cmd_photo(CLI::App& app) {
     if (!frames->empty() && out_w->empty()) throw InvalidInput("photo --frames needs --out-weights");
     // Read every input before any output is written.
     const std::vector<std::string> files = frames->empty() ? std::vector<std::string>{*image} : image_files(*frames);
-    const Database db = load_database(*db_path);
+    const Database db = open_database(*db_path);
     const FaceKit kit = load_kit(*data);
     const PhotoFitter fitter(kit, read_landmark_layout(landmark_layout_path(), kit.num_vertices()));
     auto t0 = std::chrono::steady_clock::now();

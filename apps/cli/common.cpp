@@ -48,6 +48,36 @@ Layout portrait_layout(const std::string& path) {
   return L;
 }
 
+std::string older_database_warning(const Database& db, const std::string& path) {
+  const uint32_t f = db.propagation.format;
+  if (db.propagation.empty() || f >= kPropagationFormat) return "";
+  // What each format added (PropagationModel::deserialize reads an older one without it).
+  static const std::vector<std::pair<uint32_t, std::string>> added = {
+      {6, "the upper lip's junctions (a drag of the upper lip's middle does not predict the lower lip)"},
+      {5, "the captured extent (propagation is not kept within the data)"},
+      {4, "the linked leaves (a mouth corner does not move both lips)"},
+      {3, "the propagation scope (it spreads over the whole face)"},
+  };
+  std::string lacks;
+  for (const auto& [format, what] : added)
+    if (f < format) lacks += (lacks.empty() ? "" : "; ") + what;
+  std::string takes;
+  for (size_t t = 0; t < db.frames.take_names.size() && t < 4; ++t)
+    takes += (t ? ", " : "") + db.frames.take_names[t];
+  if (db.frames.take_names.size() > 4) takes += ", …";
+  return path + " was written by an older mien (propagation format " + std::to_string(f) + " of " +
+         std::to_string(kPropagationFormat) + "): it lacks " + lacks + "; rebuild it with mien build-db --out " +
+         path + " (--takes for takes other than the default; its takes: " + takes + ")";
+}
+
+Database open_database(const std::string& path) {
+  Database db = load_database(path);
+  static std::set<std::string> warned;
+  if (const std::string w = older_database_warning(db, path); !w.empty() && warned.insert(path).second)
+    std::cerr << "mien: warning: " << w << "\n";
+  return db;
+}
+
 Take read_take(const std::string& path) {
   Take t = read_livelink(path);
   if (const std::string w = livelink_column_warning(t, path); !w.empty()) std::cerr << "mien: " << w << "\n";

@@ -24,6 +24,13 @@ FaceKit load_kit(const std::string& data);
 /// Reads the default (or given) layouts.
 Layout marker_layout(const std::string& path = "");
 Layout portrait_layout(const std::string& path = "");
+/// Loads a database (load_database). One written by an older mien, whose motion propagation is of
+/// an older format (PropagationModel::format < kPropagationFormat), is used as it is, with one
+/// warning on stderr (once per path): what its propagation lacks and the build-db line that
+/// rebuilds it.
+Database open_database(const std::string& path);
+/// That warning for a database read from `path` ("" when it is of this mien's format).
+std::string older_database_warning(const Database& db, const std::string& path);
 /// Reads a Live Link Face take, warning on stderr (one line) when ARKit columns are missing.
 Take read_take(const std::string& path);
 /// Builds the motion frames of several takes.

@@ -18,6 +18,64 @@ source "$src/tests/cli/lib.sh"
 head -n 2 "$t/apfel.csv" > "$t/from.csv"                          # start: the take's first frame
 { head -n 1 "$t/apfel.csv"; sed -n '2~40p' "$t/apfel.csv"; } > "$t/to.csv"  # targets: every 40th frame
 brow="8,9,10,11,12,13,14,15"                                       # left_brow in layouts/portrait.csv
+
+# A database an older mien wrote (propagation format 5: no junctions) is used as it is, with one
+# warning saying what it lacks and how to rebuild it; this mien's own gives none.
+"$mien" info "$t/three.db" 2> "$t/info.err" > /dev/null
+! grep -q "older mien" "$t/info.err" || fail "info warns on this mien's database: $(cat "$t/info.err")"
+python3 - "$t/three.db" "$t/old.db" <<'PY' || fail "could not write a format-5 database"
+# The database file (database.cpp: magic, version, payload size, CRC; sections as name, bytes) with
+# its propagation section rewritten as format 5 wrote it (propagation.cpp: no junctions per node).
+import struct, sys, zlib
+b = open(sys.argv[1], "rb").read()
+head, payload = b[:24], b[24:]
+assert len(payload) == struct.unpack_from("<Q", head, 12)[0]
+def take(buf, at, n): return buf[at:at + n], at + n
+def u64(buf, at): return struct.unpack_from("<Q", buf, at)[0], at + 8
+def blob(buf, at):
+    n, at = u64(buf, at)
+    return take(buf, at, n)
+out, at = b"", 0
+while at < len(payload):
+    name, at = blob(payload, at)
+    body, at = blob(payload, at)
+    if name == b"propagation":
+        m, end = blob(body, 0)
+        assert end == len(body) and struct.unpack_from("<I", m, 0)[0] == 6
+        nodes, i = u64(m, 4 + 8 + 8 + 12)  # format, free_weight, prior, relative, scope, one_sided
+        new, junctions = bytearray(struct.pack("<I", 5) + m[4:i]), 0
+        def ints(i):  # count, then int32s: (its bytes, where it ends, count)
+            n, _ = u64(m, i)
+            return m[i:i + 8 + 4 * n], i + 8 + 4 * n, n
+        def matrix(i):  # rows, cols, then doubles
+            r, _ = u64(m, i); c, _ = u64(m, i + 8)
+            return m[i:i + 16 + 8 * r * c], i + 16 + 8 * r * c
+        for _ in range(nodes):
+            _s, j = blob(m, i); new += m[i:j]; i = j  # name
+            x, i, _n = ints(i); new += x              # points
+            new += m[i:i + 4]; i += 4                 # parent
+            for _ in range(2):
+                x, i, _n = ints(i); new += x          # children, linked
+            _x, i, n = ints(i); junctions += n        # junctions: not in format 5
+            for _ in range(6):
+                x, i = matrix(i); new += x            # PCA mean, basis, variance, spectrum; captured extent
+        assert i == len(m) and junctions > 0, (i, len(m), junctions)
+        body = struct.pack("<Q", len(new)) + bytes(new)
+    out += struct.pack("<Q", len(name)) + name + struct.pack("<Q", len(body)) + body
+open(sys.argv[2], "wb").write(head[:12] + struct.pack("<QI", len(out), zlib.crc32(out)) + out)
+PY
+"$mien" info "$t/old.db" 2> "$t/old_info.err" > "$t/old_info.txt"
+grep -q "^  propagation format 5 (this mien writes 6)" "$t/old_info.txt" || fail "info: $(cat "$t/old_info.txt")"
+"$mien" propagate --db "$t/old.db" --portraits "$t/from.csv" --targets "$t/to.csv" --fixed "$brow" --out "$t/old.csv" \
+  2> "$t/old.err" > /dev/null
+for e in "$t/old_info.err" "$t/old.err"; do
+  [ "$(grep -c "older mien" "$e")" -eq 1 ] || fail "not one warning for a format-5 database: $(cat "$e")"
+  for want in "warning: $t/old.db was written by an older mien (propagation format 5 of 6)" "upper lip's junctions" \
+    "rebuild it with mien build-db --out $t/old.db" "its takes: S07-001, alex_rom_3, alex_rom_4"; do
+    grep -qF "$want" "$e" || fail "the warning lacks '$want': $(cat "$e")"
+  done
+done
+[ "$(wc -l < "$t/old.csv")" -eq "$(wc -l < "$t/to.csv")" ] || fail "propagate on a format-5 database wrote no rows"
 # --scope face: the paper's Algorithm 1 (how well one region predicts the rest); the default
 # (region) moves nothing else when a whole region is moved.
 "$mien" propagate --db "$t/three.db" --portraits "$t/from.csv" --targets "$t/to.csv" --fixed "$brow" --out "$t/on.csv" --scope face
