@@ -22,8 +22,13 @@ std::string livelink_text(int rows, bool dropout) {
   for (const auto& n : arkit_names()) s += "," + n;
   s += ",HeadYaw\n";
   for (int r = 0; r < rows; ++r) {
-    s += "00:00:00:0" + std::to_string(r) + ".000,61";
-    for (size_t k = 0; k < arkit_names().size(); ++k) s += "," + std::to_string(0.01 * (k % 50) + (k == 3 ? 0.5 : 0));
+    s += "00:00:00:0";  // appended piece by piece: "literal" + std::string is GCC 12's false -Wrestrict
+    s += std::to_string(r);
+    s += ".000,61";
+    for (size_t k = 0; k < arkit_names().size(); ++k) {
+      s += ',';
+      s += std::to_string(0.01 * (k % 50) + (k == 3 ? 0.5 : 0));
+    }
     s += ",0\n";
     if (dropout && r == 0) s += "00:00:00:09.000,0\n";
   }

@@ -268,7 +268,10 @@ TEST(PlyTest, BadFilesAreRefusedBeforeAllocating) {
   }
   // Corner cap: 16 per allowed vertex (3 vertices allowed: 48 corners).
   std::string many = asc + vert3 + "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n60";
-  for (int i = 0; i < 60; ++i) many += " " + std::to_string(i % 3);
+  for (int i = 0; i < 60; ++i) {  // not " " + std::string: GCC 12's false -Wrestrict
+    many += ' ';
+    many += std::to_string(i % 3);
+  }
   expect_bad(many + "\n", "more than 48 polygon corners", 3);
 }
 
