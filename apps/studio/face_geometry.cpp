@@ -30,7 +30,7 @@ std::vector<std::array<int, 3>> drawn_triangles(const Mesh& mesh, std::vector<fl
     const std::optional<Eigen::Vector3f> col = kit_material_color(any_material && !m.starts_with("M_") ? "" : m);
     if (!col || first >= last) continue;
     const Eigen::MatrixXi T = mesh.triangles(first, last);
-    const char keep = any_material ? 0 : m.starts_with("M_Sclera") ? 1 : m.starts_with("M_Iris") ? 2 : 0;
+    const char keep = m.starts_with("M_Sclera") ? 1 : m.starts_with("M_Iris") ? 2 : 0;
     for (Eigen::Index t = 0; t < T.rows(); ++t) {
       tris.push_back({T(t, 0), T(t, 1), T(t, 2)});
       lod_keep.push_back(keep);
@@ -38,6 +38,18 @@ std::vector<std::array<int, 3>> drawn_triangles(const Mesh& mesh, std::vector<fl
     }
   }
   return tris;
+}
+
+// The kit's iris sits behind an opaque sclera shell: its iris and pupil painted onto the front of
+// each sclera (the export's eye primitives are cut by the same parts). The same for a character
+// made from the kit's mesh (its materials keep the kit's names: the ICT head through Blender).
+void paint_kit_eyes(const Mesh& mesh, std::vector<float>& colors) {
+  const std::vector<EyePart> eye = kit_eye_parts(mesh);
+  for (size_t v = 0; v < eye.size(); ++v)
+    if (eye[v] != EyePart::White) {
+      const Eigen::Vector3f c = eye_part_color(eye[v]);
+      std::copy(c.data(), c.data() + 3, colors.begin() + 3 * v);
+    }
 }
 
 // Adjacency and the moving part, from tris and the vertices expression moves.
@@ -76,14 +88,7 @@ FaceGeometry FaceGeometry::of_kit(const FaceKit& kit, const Layout& markers, dou
   g.colors.assign(3 * g.num_vertices, 0.8f);
   std::vector<char> lod_keep;
   const std::vector<std::array<int, 3>> tris = drawn_triangles(mesh, g.colors, false, lod_keep);
-  // The kit's iris sits behind an opaque sclera shell: its iris and pupil painted onto the
-  // front of each sclera (the export's eye primitives are cut by the same parts).
-  const std::vector<EyePart> eye = kit_eye_parts(mesh);
-  for (int v = 0; v < g.num_vertices; ++v)
-    if (eye[v] != EyePart::White) {
-      const Eigen::Vector3f c = eye_part_color(eye[v]);
-      std::copy(c.data(), c.data() + 3, g.colors.begin() + 3 * v);
-    }
+  paint_kit_eyes(mesh, g.colors);
   finish(g, tris, kit.moving_vertices());
   for (const auto& p : markers.points) g.marker_ids.push_back(static_cast<unsigned>(p.vertex));
   g.cull = true;
@@ -97,6 +102,7 @@ FaceGeometry FaceGeometry::of_rig(const FaceRig& rig, double lod_ratio) {
   g.colors.assign(3 * g.num_vertices, 0.8f);
   std::vector<char> lod_keep;
   const std::vector<std::array<int, 3>> tris = drawn_triangles(rig.mesh, g.colors, true, lod_keep);
+  paint_kit_eyes(rig.mesh, g.colors);
   finish(g, tris, rig.expressions ? rig.expressions->active() : std::vector<int>{});
   for (const MeshPoint& m : rig.markers) g.marker_ids.push_back(static_cast<unsigned>(m.nearest_vertex()));
   g.cull = false;

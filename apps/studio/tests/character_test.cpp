@@ -15,6 +15,7 @@
 #include "session.h"
 #include "studio_fixture.h"
 #include "mien/anim/export.h"
+#include "mien/facekit/appearance.h"
 #include "mien/io/gltf.h"
 #include "mien/io/obj.h"
 #include "timeline.h"
@@ -132,6 +133,33 @@ TEST(FaceGeometry, AnotherTopologyGetsItsOwnBuffersAndNormals) {
   EXPECT_EQ(kit.num_vertices, fx.kit.num_vertices());
   EXPECT_THROW(kit.update(buf, tn, V, true), InvalidInput);
   EXPECT_THROW(g.update(buf, tn, fx.kit.neutral().V, true), InvalidInput);
+}
+
+// The ICT head through Blender (or any tool) keeps the kit's material names (M_ScleraLeft, …),
+// whose iris sits behind the opaque sclera shell: its rig draws the iris and pupil painted on
+// the sclera's front as the kit does (it drew the eyes white).
+TEST(FaceGeometry, AHeadWithTheKitsMaterialsDrawsItsEyesAsTheKitDoes) {
+  const Fixture& fx = Fixture::get();
+  const FaceRig id = identity_rig(fx.kit, kit_expressions(fx.kit), fx.db.marker_layout, fx.db.portrait_layout,
+                                  default_anchors(fx.kit), "ict");
+  Character ch;
+  ch.rig = id;
+  ch.method = "fit";
+  ch.source_path = "ict.glb";
+  const std::string path = (temp_dir("kit_materials_rig") / "ict.rig.glb").string();
+  write_character(path, ch, id.mesh);  // as a rig file is opened: through the glTF
+  const Character back = read_character(path, fx.kit.expression_names());
+  const FaceGeometry g = FaceGeometry::of_rig(back.rig);
+  const FaceGeometry kit = FaceGeometry::of_kit(fx.kit, fx.db.marker_layout);
+  ASSERT_EQ(g.colors.size(), kit.colors.size());
+  const std::vector<EyePart> eye = kit_eye_parts(fx.kit.neutral());
+  int painted = 0;
+  for (int v = 0; v < g.num_vertices; ++v) {
+    if (eye[v] == EyePart::White) continue;
+    ++painted;
+    for (int k = 0; k < 3; ++k) ASSERT_EQ(g.colors[3 * v + k], kit.colors[3 * v + k]) << "vertex " << v;
+  }
+  EXPECT_GT(painted, 100) << "both irises and pupils";
 }
 
 class CharacterStudioTest : public StudioTest {
