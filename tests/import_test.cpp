@@ -4,6 +4,7 @@
 #include <Eigen/Geometry>
 #include <cstring>
 #include <filesystem>
+#include <set>
 #include <fstream>
 
 #include "helpers.h"
@@ -336,6 +337,63 @@ TEST(CharacterFileTest, ArkitGlbRigsWithItsOwnShapesAndRoundTrips) {
   } catch (const InvalidInput& e) {
     EXPECT_NE(std::string(e.what()).find("mien rig"), std::string::npos) << e.what();
   }
+}
+
+// A flat-shaded export (Blender's of an OBJ without `s` lines) splits every corner into a vertex
+// of its own, and a rig kept all of them: the ICT head's 26,719 vertices 104,988, the rig 3.9× the
+// size. The rig writes each once (the same position, UV and shapes) and reads back every copy, in
+// the file's order.
+TEST(CharacterFileTest, AFlatShadedFilesSplitCornersAreWrittenOnce) {
+  const std::string dir = test::temp_dir("character_flat");
+  const Eigen::MatrixXd P = test::sphere_points(12, 16, 1.0);
+  Mesh m;  // every triangle's corners its own vertices, as the exporter writes them
+  std::vector<int> of;  // the sphere point of each vertex
+  for (int i = 0; i + 17 < P.rows(); ++i) {
+    for (int v : {i, i + 1, i + 17}) {
+      of.push_back(v);
+      m.corner_v.push_back(static_cast<int>(of.size()) - 1), m.corner_uv.push_back(static_cast<int>(of.size()) - 1);
+    }
+    m.face_start.push_back(static_cast<int>(m.corner_v.size()));
+  }
+  m.V.resize(static_cast<Eigen::Index>(of.size()), 3);
+  m.UV.resize(m.V.rows(), 2);
+  for (size_t i = 0; i < of.size(); ++i) {
+    m.V.row(i) = P.row(of[i]).cwiseProduct(Eigen::RowVector3d(0.08, 0.115, 0.1));  // metres
+    m.UV.row(i) << of[i] % 7 / 7.0, of[i] / 7 / 40.0;  // per point: the copies' UVs are equal
+  }
+  m.groups.push_back({"skin", 0});
+  GltfMesh g = gltf_mesh_from_obj(m);
+  ASSERT_EQ(g.V.rows(), m.V.rows());
+  for (int a = 0; a < 52; ++a) {
+    const Eigen::MatrixXd D = 0.002 * test::gaussian(P.rows(), 3, 200 + a);
+    g.target_names.push_back(arkit_names()[a]);
+    g.targets.push_back(gather_rows(D, of));  // a copy moves as its point
+  }
+  write_gltf(dir + "/flat.glb", g);
+  const auto kit = test_kit_names();
+  const SourceMesh src = read_mesh(dir + "/flat.glb");
+  std::vector<std::string> names;
+  for (const auto& t : src.morphs) names.push_back(t.name);
+  const BlendshapeMatch match = match_blendshapes(names, kit);
+  ASSERT_TRUE(match.is_arkit_rig());
+  const Character c = character_from_blendshapes(src, prepare_mesh(src, {}), match, kit);
+  write_character(dir + "/flat.rig.glb", c, src.mesh);
+  std::set<int> points(of.begin(), of.end());
+  EXPECT_EQ(read_gltf(dir + "/flat.rig.glb").V.rows(), static_cast<Eigen::Index>(points.size()))
+      << "one glTF vertex per point, not per corner";
+  EXPECT_LT(std::filesystem::file_size(dir + "/flat.rig.glb"), std::filesystem::file_size(dir + "/flat.glb") / 2)
+      << "the file's 52 shapes at a third of the vertices";
+  const Character r = load_character(dir + "/flat.rig.glb", kit);
+  ASSERT_EQ(r.rig.num_vertices(), src.mesh.V.rows());
+  EXPECT_LT((r.to_source(r.rig.rest()) - src.mesh.V).cwiseAbs().maxCoeff(), 1e-6) << "every copy, in the file's order";
+  EXPECT_EQ(r.rig.mesh.num_faces(), src.mesh.num_faces());
+  Eigen::VectorXd w = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(kit.size()));
+  for (Eigen::Index e = 0; e < w.size(); ++e) w(e) = 0.02 * static_cast<double>(e % 40);
+  Eigen::MatrixXd A = c.rig.rest(), B = r.rig.rest();
+  c.rig.expressions->add_to(A, w);
+  r.rig.expressions->add_to(B, w);
+  const double bound = c.rig.expressions->sum_error_bound(w) + r.rig.expressions->sum_error_bound(w) + 1e-4;
+  EXPECT_LT((A - B).cwiseAbs().maxCoeff(), bound) << "every copy posed as its point";
 }
 
 TEST(CharacterFileTest, MeshIsNamedAfterTheSourceFile) {

@@ -1,7 +1,10 @@
 #include "mien/character/rig.h"
 
 #include <algorithm>
+#include <array>
 #include <cctype>
+#include <cmath>
+#include <map>
 #include <nlohmann/json.hpp>
 
 #include "mien/core/errors.h"
@@ -155,24 +158,41 @@ bool is_character_file(const std::string& path) {
   }
 }
 
+std::vector<int> same_vertices(const Eigen::MatrixXd& V, const std::vector<Eigen::MatrixXd>& deltas) {
+  std::vector<int> same(static_cast<size_t>(V.rows()));
+  std::map<std::array<double, 3>, int> first;  // exact positions (a split corner's copies are bit for bit)
+  for (Eigen::Index v = 0; v < V.rows(); ++v) {
+    const int f = first.emplace(std::array<double, 3>{V(v, 0), V(v, 1), V(v, 2)}, static_cast<int>(v)).first->second;
+    bool equal = true;
+    for (size_t d = 0; d < deltas.size() && equal && f != v; ++d) equal = deltas[d].row(f) == deltas[d].row(v);
+    same[v] = equal ? f : static_cast<int>(v);
+  }
+  return same;
+}
+
 void write_character(const std::string& path, const Character& c, const Mesh& source_mesh) {
   const FaceRig& r = c.rig;
   if (!r.expressions) throw InvalidInput("character '" + r.name + "' has no expressions");
   if (source_mesh.V.rows() != r.num_vertices()) throw InvalidInput("character '" + r.name + "': source mesh differs in size");
   const std::vector<std::string>& kit_names = r.expressions->names();
-  // Positions: the kit's frame in metres (glTF's y up, +z front); UVs and materials as the source has them.
-  GltfMesh g = gltf_mesh_from_obj(source_mesh, r.rest());
-  g.name = character_mesh_name(c.source_path);
-  g.scale = 0.01;
   const Eigen::MatrixXd A = arkit_to_kit(kit_names);
   std::vector<Eigen::MatrixXd> kit_delta(kit_names.size());
   for (size_t e = 0; e < kit_names.size(); ++e) kit_delta[e] = r.expressions->delta(static_cast<int>(e));
+  std::vector<Eigen::MatrixXd> targets(52);
   for (int a = 0; a < 52; ++a) {
-    Eigen::MatrixXd D = Eigen::MatrixXd::Zero(r.num_vertices(), 3);
+    targets[a] = Eigen::MatrixXd::Zero(r.num_vertices(), 3);
     for (Eigen::Index e = 0; e < A.cols(); ++e)
-      if (A(a, e) != 0) D += kit_delta[e];
+      if (A(a, e) != 0) targets[a] += kit_delta[e];
+  }
+  // Positions: the kit's frame in metres (glTF's y up, +z front); UVs and materials as the source
+  // has them; a source vertex written once however many copies of it the file has (a flat-shaded
+  // export splits every corner: Blender's ICT head 26,719 → 104,988 vertices).
+  GltfMesh g = gltf_mesh_from_obj(source_mesh, r.rest(), same_vertices(r.rest(), targets));
+  g.name = character_mesh_name(c.source_path);
+  g.scale = 0.01;
+  for (int a = 0; a < 52; ++a) {
     g.target_names.push_back(camel(arkit_names()[a]));
-    g.targets.push_back(gather_rows(D, g.source_vertex));
+    g.targets.push_back(gather_rows(targets[a], g.source_vertex));
   }
   json m;
   m["kind"] = "character";
@@ -245,6 +265,16 @@ Character read_character(const std::string& path, const std::vector<std::string>
       if (s < 0 || s >= n) throw InvalidInput(path + ": a source vertex id is out of range");
       mesh.V.row(s) = 100.0 * g.V.row(i);
     }
+    // Copies written once (write_character): each from the source vertex it is the same as.
+    std::vector<int> same(n);
+    for (int v = 0; v < n; ++v) same[v] = v;
+    for (size_t k = 0; k + 1 < g.source_same.size(); k += 2) {
+      const int v = g.source_same[k], of = g.source_same[k + 1];
+      if (v >= n || of >= n || !std::isfinite(mesh.V(of, 0)) || std::isfinite(mesh.V(v, 0)))
+        throw InvalidInput(path + ": a source vertex pair is out of range");
+      same[v] = of;
+      mesh.V.row(v) = mesh.V.row(of);
+    }
     if (!mesh.V.allFinite()) throw InvalidInput(path + ": some source vertices have no glTF vertex");
     if (g.UV.rows() == g.V.rows()) mesh.UV = g.UV;
     for (size_t p = 0; p < g.triangles.size(); ++p) {
@@ -267,6 +297,8 @@ Character read_character(const std::string& path, const std::vector<std::string>
       if (match.morph[e] >= 0) {
         const Eigen::MatrixXd& T = g.targets[match.morph[e]];
         for (Eigen::Index i = 0; i < T.rows(); ++i) D.row(g.source_vertex[i]) = 100.0 * match.share[e] * T.row(i);
+        for (int v = 0; v < n; ++v)
+          if (same[v] != v) D.row(v) = D.row(same[v]);
       }
       deltas.push_back(std::move(D));
     }

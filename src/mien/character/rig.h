@@ -51,6 +51,10 @@ std::string character_mesh_name(const std::string& source_path);
 /// markers, portrait points, anchors, landmarks, source vertex map).
 void write_character(const std::string& path, const Character& c, const Mesh& source_mesh);
 
+/// Which vertices write_character writes once: same[v] is the lowest vertex at exactly v's
+/// position (#V×3) whose rows of every `deltas` matrix (#V×3 each) equal v's, else v.
+std::vector<int> same_vertices(const Eigen::MatrixXd& V, const std::vector<Eigen::MatrixXd>& deltas);
+
 /// Reads a .glb written by write_character. Throws InvalidInput naming the file when it is not
 /// one (no extras.mien) or its parts disagree. (load_character in mien/import also takes any
 /// mesh file with ARKit blendshapes.)

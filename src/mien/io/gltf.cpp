@@ -108,6 +108,10 @@ void validate(const GltfMesh& m) {
   check_finite(m.weights, "default weights");
   if (!m.source_vertex.empty() && static_cast<Eigen::Index>(m.source_vertex.size()) != nv)
     throw InvalidInput("glTF: source_vertex must have one id per vertex");
+  if (m.source_same.size() % 2 || (!m.source_same.empty() && m.source_vertex.empty()))
+    throw InvalidInput("glTF: source_same must be pairs, with source_vertex");
+  for (int v : m.source_same)
+    if (v < 0) throw InvalidInput("glTF: source_same holds a negative id");
   const auto& a = m.animation;
   if (a.times.size()) {
     if (nt == 0) throw InvalidInput("glTF: an animation of weights needs morph targets");
@@ -248,6 +252,12 @@ std::string gltf_binary(const GltfMesh& m, const GltfWriteOptions& options) {
     std::vector<uint32_t> s(m.source_vertex.begin(), m.source_vertex.end());
     const int v = b.view(s.data(), s.size() * 4, 0);
     extras["mien"]["sourceVertexAccessor"] =
+        b.accessor({{"bufferView", v}, {"componentType", kUInt}, {"count", s.size()}, {"type", "SCALAR"}});
+  }
+  if (!m.source_same.empty()) {
+    std::vector<uint32_t> s(m.source_same.begin(), m.source_same.end());
+    const int v = b.view(s.data(), s.size() * 4, 0);
+    extras["mien"]["sourceSameAccessor"] =
         b.accessor({{"bufferView", v}, {"componentType", kUInt}, {"count", s.size()}, {"type", "SCALAR"}});
   }
   if (!extras.empty()) doc["extras"] = extras;
@@ -557,6 +567,16 @@ GltfMesh parse_gltf(const std::string& bytes, const std::string& name) {
           m.source_vertex[i] = static_cast<int>(s(i, 0));
         }
         ex["mien"].erase("sourceVertexAccessor");
+        if (ex["mien"].contains("sourceSameAccessor")) {
+          const Eigen::MatrixXd d = r.accessor(ex["mien"]["sourceSameAccessor"].get<int>());
+          if (d.cols() != 1 || d.rows() % 2) r.fail("source vertex pairs are not pairs");
+          m.source_same.resize(d.rows());
+          for (Eigen::Index i = 0; i < d.rows(); ++i) {
+            if (!(d(i, 0) >= 0 && d(i, 0) <= 2147483647.0)) r.fail("source vertex id out of range");
+            m.source_same[i] = static_cast<int>(d(i, 0));
+          }
+          ex["mien"].erase("sourceSameAccessor");
+        }
         if (ex["mien"].empty()) ex.erase("mien");
       }
       if (!ex.empty()) m.extras_json = ex.dump();
@@ -571,14 +591,29 @@ GltfMesh read_gltf(const std::string& path) { return parse_gltf(read_file(path),
 
 // ---------------------------------------------------------------------------- from OBJ
 
-GltfMesh gltf_mesh_from_obj(const Mesh& mesh, const Eigen::MatrixXd& Vin) {
+GltfMesh gltf_mesh_from_obj(const Mesh& mesh, const Eigen::MatrixXd& Vin, const std::vector<int>& same) {
   const Eigen::MatrixXd& V = Vin.size() ? Vin : mesh.V;
   if (V.rows() != mesh.V.rows() || V.cols() != 3) throw InvalidInput("glTF: positions must match the mesh");
+  if (!same.empty() && static_cast<Eigen::Index>(same.size()) != V.rows())
+    throw InvalidInput("glTF: one 'same' entry per vertex");
+  for (size_t v = 0; v < same.size(); ++v)
+    if (same[v] < 0 || same[v] > static_cast<int>(v) || same[same[v]] != same[v])
+      throw InvalidInput("glTF: 'same' must name a lower vertex that is its own");
   const bool has_uv = mesh.UV.rows() > 0;
+  // With `same`, UV ids of equal value are one (a split corner's copies have their own ids).
+  std::vector<int> uv_same;
+  if (has_uv && !same.empty()) {
+    std::map<std::pair<double, double>, int> first;
+    uv_same.resize(mesh.UV.rows());
+    for (Eigen::Index i = 0; i < mesh.UV.rows(); ++i)
+      uv_same[i] = first.emplace(std::make_pair(mesh.UV(i, 0), mesh.UV(i, 1)), static_cast<int>(i)).first->second;
+  }
   GltfMesh g;
   std::map<std::pair<int, int>, int> vertex_of;  // (position id, UV id) → glTF vertex
   std::vector<int> uv_of;
   auto vertex = [&](int v, int uv) {
+    if (!same.empty()) v = same[v];
+    if (!uv_same.empty() && uv >= 0) uv = uv_same[uv];
     const auto key = std::make_pair(v, has_uv ? uv : -1);
     auto [it, fresh] = vertex_of.emplace(key, static_cast<int>(g.source_vertex.size()));
     if (fresh) {
@@ -612,7 +647,12 @@ GltfMesh gltf_mesh_from_obj(const Mesh& mesh, const Eigen::MatrixXd& Vin) {
   std::vector<char> used(V.rows(), 0);
   for (int v : g.source_vertex) used[v] = 1;
   for (Eigen::Index v = 0; v < V.rows(); ++v)
-    if (!used[v]) vertex(static_cast<int>(v), -1);
+    if (!same.empty() && same[v] != v) {
+      g.source_same.push_back(static_cast<int>(v));
+      g.source_same.push_back(same[v]);
+    } else if (!used[v]) {
+      vertex(static_cast<int>(v), -1);
+    }
   g.V = gather_rows(V, g.source_vertex);
   if (has_uv) {
     g.UV.resize(g.V.rows(), 2);

@@ -10,7 +10,8 @@
 //   animation 0 (when `animation.times` is not empty): one sampler (LINEAR or STEP) whose
 //   output is #times×#targets weights, one channel to node 0's "weights".
 //   Root `extras` holds `extras_json` (data mien reloads), and, when `source_vertex` is given,
-//   `extras.mien.sourceVertexAccessor` names an UNSIGNED_INT accessor of it.
+//   `extras.mien.sourceVertexAccessor` names an UNSIGNED_INT accessor of it (and
+//   `extras.mien.sourceSameAccessor` one of `source_same`, when that is given).
 // Units: glTF is metres; positions and deltas are written multiplied by `scale`
 // (0.01 for the face kit's cm). Everything is float32 in the file; indices are uint32.
 #include <Eigen/Core>
@@ -48,6 +49,9 @@ struct GltfMesh {
   Eigen::VectorXd weights;                 ///< default weights, #targets (empty: zeros).
   GltfAnimation animation;                 ///< optional (empty `times`: none).
   std::vector<int> source_vertex;          ///< optional #V: id in the source mesh.
+  /// Optional, with source_vertex: pairs (a source vertex no glTF vertex names, the source vertex
+  /// it is the same as), flattened: the corners a flat-shaded export split, written once.
+  std::vector<int> source_same;
   std::string extras_json;                 ///< optional JSON object stored in root `extras`.
   double scale = 1.0;                      ///< applied to V and targets on write only.
 };
@@ -81,7 +85,11 @@ GltfMesh parse_gltf(const std::string& bytes, const std::string& name);
 /// a vertex per distinct (position, UV) pair, polygons fanned, one triangle list per group
 /// with that material's name; `source_vertex` maps back to mesh.V's rows, so per-vertex data
 /// of the source (a morph delta) is gathered with gather_rows(). Colours default to grey.
-GltfMesh gltf_mesh_from_obj(const Mesh& mesh, const Eigen::MatrixXd& V = {});
+/// `same` (optional, #V): same[v] = the vertex v is written as (itself, or a lower vertex that
+/// equals it in position and in all that is written per vertex): a face's corners at v are
+/// written at same[v], UVs of equal value are one, and v goes into `source_same` instead of
+/// having a glTF vertex of its own.
+GltfMesh gltf_mesh_from_obj(const Mesh& mesh, const Eigen::MatrixXd& V = {}, const std::vector<int>& same = {});
 
 /// Returns rows `ids` of M (#ids×cols): source-mesh data in a GltfMesh's vertex order.
 Eigen::MatrixXd gather_rows(const Eigen::MatrixXd& M, const std::vector<int>& ids);
