@@ -56,6 +56,30 @@ Eigen::Matrix3d facing_rotation(const std::string& f) {
 
 }  // namespace
 
+bool is_axis_rotation(const Eigen::Matrix3d& R) {
+  for (int i = 0; i < 9; ++i) {
+    const double a = std::abs(R.data()[i]);
+    if (a > 1e-6 && std::abs(a - 1) > 1e-6) return false;
+  }
+  return true;
+}
+
+Eigen::Matrix3d nearest_axis_rotation(const Eigen::Matrix3d& R) {
+  Eigen::Matrix3d best = Eigen::Matrix3d::Identity();
+  double score = -1e300;
+  int perm[3] = {0, 1, 2};
+  do {
+    for (int signs = 0; signs < 8; ++signs) {
+      Eigen::Matrix3d P = Eigen::Matrix3d::Zero();
+      for (int i = 0; i < 3; ++i) P(i, perm[i]) = signs >> i & 1 ? -1 : 1;
+      if (P.determinant() < 0) continue;
+      const double s = P.cwiseProduct(R).sum();
+      if (s > score) score = s, best = P;
+    }
+  } while (std::next_permutation(perm, perm + 3));
+  return best;
+}
+
 Eigen::MatrixXd SourceFrame::to_kit(const Eigen::MatrixXd& V) const {
   Eigen::MatrixXd K = scale * V * R.transpose();
   K.rowwise() += t;

@@ -33,6 +33,9 @@ struct SourceMesh {
     std::string name;
     PartKind kind = PartKind::Skin;
     int first_face = 0, num_faces = 0;
+    /// The rotation of its node's world transform (glTF, assimp), its scale aside: the rotation an
+    /// object still had on it in the tool that wrote the file. Identity for OBJ and PLY.
+    Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
   };
   std::vector<Part> parts;            ///< the file's separate objects (OBJ: its material groups).
   std::vector<int> vertex_part;       ///< #V: the part of the first face using a vertex, -1 if none.
@@ -40,7 +43,17 @@ struct SourceMesh {
   std::string up_axis;                ///< "y" or "z" when the file says so, else empty.
   double cm_per_unit = 0;             ///< from the file's metadata (FBX, DAE), 0 = not stated.
   std::string format;                 ///< "obj", "ply", "gltf", "assimp".
+  /// The rotation every skin part shares (Part::rotation), identity when they differ. Positions
+  /// have it applied; a head turned by its object (rotated in Blender, not applied) is fitted with
+  /// the turn undone when the file's frame shows no face (rig_mesh).
+  Eigen::Matrix3d object_rotation = Eigen::Matrix3d::Identity();
 };
+
+/// True when R is a signed axis permutation (every entry within 1e-6 of 0 or ±1): a rotation
+/// detect_frame's up and facing rules already cover.
+bool is_axis_rotation(const Eigen::Matrix3d& R);
+/// The signed axis permutation with determinant 1 nearest the rotation R (largest trace(Pᵀ·R)).
+Eigen::Matrix3d nearest_axis_rotation(const Eigen::Matrix3d& R);
 
 
 /// Overrides for frame detection; "auto" applies the rule in detect_frame.

@@ -6,6 +6,7 @@
 #include <tiny_gltf.h>
 
 #include <Eigen/Geometry>
+#include <Eigen/SVD>
 #include <algorithm>
 #include <cctype>
 #include <cstring>
@@ -28,6 +29,15 @@ std::string lower_ext(const std::string& path) {
   std::string e = std::filesystem::path(p).extension().string();
   for (char& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return e;
+}
+
+// The rotation of a node's linear part, its scale aside (the nearest rotation; a mirror's is a
+// half turn about an axis, which is_axis_rotation takes for no turn left on the object).
+Eigen::Matrix3d rotation_of(const Eigen::Matrix3d& L) {
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(L, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d U = svd.matrixU();
+  if ((U * svd.matrixV().transpose()).determinant() < 0) U.col(2) *= -1;
+  return U * svd.matrixV().transpose();
 }
 
 // Appends one object (its vertices, polygons given as vertex ids local to it) to a SourceMesh.
@@ -203,6 +213,7 @@ void read_gltf(const std::string& path, SourceMesh& out, const ImportLimits& lim
       std::string name = !node_name.empty() ? node_name : mesh.name;
       if (mesh.primitives.size() > 1) name += "." + std::to_string(pi);
       const int next_v = b.begin_part(name, material);
+      out.parts.back().rotation = rotation_of(L);
       const int v0 = fresh ? next_v : seen->second;
       if (fresh) {
         shared_v0.emplace(key, v0);
@@ -319,6 +330,7 @@ void read_assimp(const std::string& path, SourceMesh& out, const ImportLimits& l
       std::string name = n->mName.length ? n->mName.C_Str() : am->mName.C_Str();
       if (n->mNumMeshes > 1) name += "." + std::to_string(k);
       const int v0 = b.begin_part(name, mat.C_Str());
+      out.parts.back().rotation = rotation_of(L);
       for (unsigned i = 0; i < am->mNumVertices; ++i) {
         const aiVector3D& p = am->mVertices[i];
         b.V.push_back((E * Eigen::Vector4d(p.x, p.y, p.z, 1)).head<3>().transpose());
@@ -419,6 +431,14 @@ SourceMesh read_mesh(const std::string& path, const ImportLimits& lim) {
       if (!out.mesh.V.row(i).allFinite()) { bad = i; break; }
     throw InvalidInput(path + ": vertex " + std::to_string(bad) + " is NaN or infinite");
   }
+  bool first_skin = true, shared = true;
+  for (const auto& p : out.parts) {
+    if (p.kind != PartKind::Skin || p.num_faces == 0) continue;
+    if (first_skin) out.object_rotation = p.rotation;
+    else shared = shared && (p.rotation - out.object_rotation).cwiseAbs().maxCoeff() < 1e-6;
+    first_skin = false;
+  }
+  if (!shared) out.object_rotation.setIdentity();
   out.vertex_part.assign(out.mesh.V.rows(), -1);
   for (size_t p = 0; p < out.parts.size(); ++p)
     for (int f = out.parts[p].first_face; f < out.parts[p].first_face + out.parts[p].num_faces; ++f)

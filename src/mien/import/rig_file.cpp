@@ -1,5 +1,8 @@
 #include "mien/import/rig_file.h"
 
+#include <Eigen/Geometry>
+#include <cmath>
+#include <cstdio>
 #include <string>
 
 #include "mien/character/arkit.h"
@@ -34,60 +37,87 @@ RiggedFile rig_mesh(SourceMesh source, const FaceKit& kit, const std::string& ki
     out.character = character_from_blendshapes(src, prep, match, kit.expression_names());
     return out;
   }
-  FitLandmarks L;
-  if (!options.landmarks_file.empty()) {
-    // In the file's units and frame (vertex ids: the file's): snapped there, then carried.
-    const FitLandmarks in_file = read_landmarks(options.landmarks_file, src.mesh.V, src.mesh.triangles());
-    L = landmarks_from_points(prep.frame.to_kit(in_file.points), prep.fit_V, prep.fit_F);
-  } else if (options.landmarks.size() > 0) {
-    if (options.landmarks.rows() != 68 || options.landmarks.cols() != 3)
-      throw InvalidInput(path + ": landmarks must be 68×3, got " + std::to_string(options.landmarks.rows()) + "×" +
-                         std::to_string(options.landmarks.cols()));
-    L = landmarks_from_points(options.landmarks, prep.fit_V, prep.fit_F);
-  } else {
-    if (progress && !progress("finding landmarks", 0.01)) throw FitCancelled("cancelled");
-    if (!detect) throw InvalidInput(path + ": no landmark detector and no landmarks given");
-    try {
-      L = detect_landmarks(prep.fit_V, prep.fit_F, detect, options.fit.render_pixel);
-    } catch (const NoFaceFound& e) {
-      if (!options.try_orientations) throw NoFaceFound(path + ": " + e.what());
-      // A head modelled facing away or sideways, or Z-up without saying so: the frontal render
-      // sees its back, side or crown. Each try is one render and one dlib pass.
-      const std::string tried_up = prep.frame.up, tried_facing = prep.frame.facing;
-      bool found = false;
-      for (const std::string& up : {prep.frame.up, std::string(prep.frame.up == "z" ? "y" : "z")}) {
-        for (const char* facing : {"+z", "-z", "+x", "-x"}) {
-          if (up == tried_up && facing == tried_facing) continue;
-          FrameOptions f = options.frame;
-          f.up = up;
-          f.facing = facing;
-          PreparedMesh p = prepare_mesh(src, f);
-          try {
-            L = detect_landmarks(p.fit_V, p.fit_F, detect, options.fit.render_pixel);
-          } catch (const NoFaceFound&) {
-            continue;
+  // Landmarks given, or found on the renders of `s` (prepared as `p`; the orientation search may
+  // replace `p`), then the fit. NoFaceFound's message does not name the file.
+  auto landmarks_and_fit = [&](const SourceMesh& s, PreparedMesh& p) {
+    FitLandmarks L;
+    if (!options.landmarks_file.empty()) {
+      // In the file's units and frame (vertex ids: the file's): snapped there, then carried.
+      const FitLandmarks in_file = read_landmarks(options.landmarks_file, s.mesh.V, s.mesh.triangles());
+      L = landmarks_from_points(p.frame.to_kit(in_file.points), p.fit_V, p.fit_F);
+    } else if (options.landmarks.size() > 0) {
+      if (options.landmarks.rows() != 68 || options.landmarks.cols() != 3)
+        throw InvalidInput(path + ": landmarks must be 68×3, got " + std::to_string(options.landmarks.rows()) + "×" +
+                           std::to_string(options.landmarks.cols()));
+      L = landmarks_from_points(options.landmarks, p.fit_V, p.fit_F);
+    } else {
+      if (progress && !progress("finding landmarks", 0.01)) throw FitCancelled("cancelled");
+      if (!detect) throw InvalidInput(path + ": no landmark detector and no landmarks given");
+      try {
+        L = detect_landmarks(p.fit_V, p.fit_F, detect, options.fit.render_pixel);
+      } catch (const NoFaceFound& e) {
+        if (!options.try_orientations) throw;
+        // A head modelled facing away or sideways, or Z-up without saying so: the frontal render
+        // sees its back, side or crown. Each try is one render and one dlib pass.
+        const std::string tried_up = p.frame.up, tried_facing = p.frame.facing;
+        bool found = false;
+        for (const std::string& up : {p.frame.up, std::string(p.frame.up == "z" ? "y" : "z")}) {
+          for (const char* facing : {"+z", "-z", "+x", "-x"}) {
+            if (up == tried_up && facing == tried_facing) continue;
+            FrameOptions f = options.frame;
+            f.up = up;
+            f.facing = facing;
+            PreparedMesh q = prepare_mesh(s, f);
+            try {
+              L = detect_landmarks(q.fit_V, q.fit_F, detect, options.fit.render_pixel);
+            } catch (const NoFaceFound&) {
+              continue;
+            }
+            p = std::move(q);
+            // The search decided what detect_frame was told; the note says what was tried first.
+            if (p.frame.up_how == "given") p.frame.up_how = "where a face was found";
+            p.frame.facing_how = "where a face was found";
+            p.frame.note = (p.frame.note.empty() ? "" : p.frame.note + "; ") + "no face with up " + tried_up +
+                           ", facing " + tried_facing;
+            p.frame.reason = frame_reason(p.frame);
+            found = true;
+            break;
           }
-          prep = std::move(p);
-          // The search decided what detect_frame was told; the note says what was tried first.
-          if (prep.frame.up_how == "given") prep.frame.up_how = "where a face was found";
-          prep.frame.facing_how = "where a face was found";
-          prep.frame.note = (prep.frame.note.empty() ? "" : prep.frame.note + "; ") + "no face with up " + tried_up +
-                            ", facing " + tried_facing;
-          prep.frame.reason = frame_reason(prep.frame);
-          found = true;
-          break;
+          if (found) break;
         }
-        if (found) break;
+        if (!found) throw NoFaceFound("no face found on the mesh's renders facing +z, -z, +x or -x, up y or z (is it a head?)");
       }
-      if (!found)
-        throw NoFaceFound(path + ": no face found on the mesh's renders facing +z, -z, +x or -x, up y or z (is it a head?)");
     }
-  }
+    return fit_character(kit, kit_dir, markers, portrait, p.fit_V, p.fit_F, &L, {}, options.fit, progress);
+  };
   FitResult fit;
   try {
-    fit = fit_character(kit, kit_dir, markers, portrait, prep.fit_V, prep.fit_F, &L, {}, options.fit, progress);
+    fit = landmarks_and_fit(src, prep);
   } catch (const NoFaceFound& e) {
-    throw NoFaceFound(path + ": " + e.what());
+    // A head turned by its object's rotation (rotated in Blender and not applied: the file's
+    // positions have it) shows a turned face, whose landmarks do not fit the kit's. The turn is
+    // the rotation past its nearest axis rotation (Blender's OBJ import leaves 90° about x on the
+    // object, which the frame rule already covers); fitted with it undone, the frame maps back.
+    const Eigen::Matrix3d turn = src.object_rotation * nearest_axis_rotation(src.object_rotation).transpose();
+    const bool auto_landmarks = options.landmarks.size() == 0 && options.landmarks_file.empty();
+    if (!auto_landmarks || !options.try_orientations || is_axis_rotation(turn)) throw NoFaceFound(path + ": " + e.what());
+    const Eigen::AngleAxisd aa(turn);
+    char angle[96];
+    std::snprintf(angle, sizeof angle, "%.0f° about (%.2f, %.2f, %.2f)", aa.angle() * 180 / M_PI, aa.axis()(0),
+                  aa.axis()(1), aa.axis()(2));
+    SourceMesh unturned = src;
+    unturned.mesh.V = src.mesh.V * turn;  // each row turnᵀ·v
+    PreparedMesh p = prepare_mesh(unturned, options.frame);
+    try {
+      fit = landmarks_and_fit(unturned, p);
+    } catch (const NoFaceFound& e2) {
+      throw NoFaceFound(path + ": " + e.what() + "; with its object's turn (" + angle + ") undone: " + e2.what());
+    }
+    p.frame.R = p.frame.R * turn.transpose();  // kit = s·R'·(turnᵀ·v) + t
+    p.V = p.frame.to_kit(src.mesh.V);
+    p.frame.note = (p.frame.note.empty() ? "" : p.frame.note + "; ") + "its object's turn (" + angle + ") undone";
+    p.frame.reason = frame_reason(p.frame);
+    prep = std::move(p);
   }
   out.character = character_from_fit(src, prep, fit);
   out.residuals = fit.residuals;
