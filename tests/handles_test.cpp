@@ -69,3 +69,19 @@ TEST(HandlesTest, APartnerMovesByTheDraggedPointsDisplacementUnlessPlacedOrDragg
   EXPECT_THROW(with_handles(L, from.head(2 * L.size() - 2), to, {outer}), InvalidInput);
   EXPECT_THROW(with_handles(L, from, to, {L.size()}), InvalidInput);
 }
+
+TEST(HandlesTest, ThePartnersADragAddsAreTheUnmovedUnpinnedOnesEachOnce) {
+  const Layout& L = default_portrait();
+  const int outer_l = point_named(L, "lip_outer_corner_left"), inner_l = point_named(L, "lip_inner_corner_left");
+  const int outer_r = point_named(L, "lip_outer_corner_right"), inner_r = point_named(L, "lip_inner_corner_right");
+  const int brow = point_named(L, "brow_left_upper_2");
+
+  EXPECT_TRUE(handle_partners(L, {brow}).empty()) << "a point with no partner adds none";
+  EXPECT_EQ(handle_partners(L, {outer_l, brow, outer_l}), (std::vector<HandlePartner>{{inner_l, outer_l}}));
+  EXPECT_TRUE(handle_partners(L, {outer_l, inner_l}).empty()) << "both dragged: each its own place";
+  EXPECT_TRUE(handle_partners(L, {outer_l}, {inner_l}).empty()) << "a placed partner stays";
+  std::vector<HandlePartner> want = {{inner_l, outer_l}, {outer_r, inner_r}};
+  std::sort(want.begin(), want.end(), [](const HandlePartner& a, const HandlePartner& b) { return a.partner < b.partner; });
+  EXPECT_EQ(handle_partners(L, {inner_r, outer_l}, {brow}), want) << "ascending by partner";
+  EXPECT_THROW(handle_partners(L, {L.size()}), InvalidInput);
+}

@@ -260,9 +260,7 @@ std::vector<int> moved_points(const AppState& s) {
       if (const int m = s.db->portrait_layout.points[i].mirror; m >= 0) out.push_back(m);  // −1: a point with no mirror
   // A mouth corner's two points are one handle (poser/handles.h): its partner moves too unless placed before.
   const std::vector<int>& before = s.drag.edited ? s.drag.start_pinned : s.doc.pinned;
-  for (size_t k = 0, n = out.size(); k < n; ++k)
-    for (int j : handle_of(s.db->portrait_layout, out[k]))
-      if (std::find(before.begin(), before.end(), j) == before.end()) out.push_back(j);
+  for (const HandlePartner& h : handle_partners(s.db->portrait_layout, out, before)) out.push_back(h.partner);
   std::sort(out.begin(), out.end());
   out.erase(std::unique(out.begin(), out.end()), out.end());
   return out;

@@ -17,6 +17,20 @@ namespace mien {
 /// of range.
 std::vector<int> handle_of(const Layout& L, int i);
 
+/// A handle partner a drag adds: `partner` follows `by`, the moved point it is a handle with.
+struct HandlePartner {
+  int partner;
+  int by;
+  bool operator==(const HandlePartner&) const = default;
+};
+
+/// Returns the partners the drag of `moved` adds, ascending by partner, each once: every handle
+/// partner of a moved point that is not itself moved and not in `pinned` (placed by an earlier drag:
+/// it stays, as every placed point does). The rule of every drag: with_handles moves them, the studio
+/// lists them as this drag's points. Throws InvalidInput on an index out of range.
+std::vector<HandlePartner> handle_partners(const Layout& L, const std::vector<int>& moved,
+                                           const std::vector<int>& pinned = {});
+
 /// A drag with its handles completed.
 struct HandleDrag {
   std::vector<int> moved;  ///< the moved points and their handle partners, ascending.
