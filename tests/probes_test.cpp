@@ -493,14 +493,16 @@ TEST_F(ProbesTest, FailingTrialsAreCountedByKind) {
 
 // The share (linear_share) holds every shape but the intended ones at the start's weights, so from a
 // smiling corner or a raised brow it asks the depressor to work against a raiser still on. A drag
-// down from there is met by releasing the raiser as well (mouthSmile_L 0.15 → 0, browInnerUp_L and
+// down from there is met by releasing the raiser as well (mouthSmile_L 0.3 → 0, browInnerUp_L and
 // browOuterUp_L let go): scored by the depressor's own rise it fell short (the held-out frames'
 // corner_down and brow_down failures, docs/ACCURACY.md, probes' ninth round, later); counted with the
-// release, in the depressor's units on the moved points, it does what was meant.
+// release, in the depressor's units on the moved points, it does what was meant. (From smiles of 0.15
+// the depressor alone reaches the share since the edited weights' prior is their own, not given the
+// other side's: probes' eighteenth round; 0.3 keeps the case a release.)
 TEST_F(ProbesTest, ADragDownFromARaisedPartCountsTheRaiseReleased) {
   MIEN_REQUIRE_DATA();
   const std::vector<std::pair<std::string, std::vector<std::pair<std::string, double>>>> cases = {
-      {"corner_down_L", {{"mouthSmile_L", 0.15}, {"mouthSmile_R", 0.15}}},
+      {"corner_down_L", {{"mouthSmile_L", 0.3}, {"mouthSmile_R", 0.3}}},
       {"brow_down_L", {{"browInnerUp_L", 0.2}, {"browInnerUp_R", 0.2}, {"browOuterUp_L", 0.1}, {"browOuterUp_R", 0.1}}}};
   for (const auto& [name, pose] : cases) {
     const ProbeTrial t = from_pose(name, pose);
@@ -613,6 +615,25 @@ TEST_F(ProbesTest, TheStudiosOnePointDragsAreProbes) {
     ASSERT_EQ(s.points.size(), 1u) << "the outer corner only";
     EXPECT_EQ(L.points[s.points[0]].name, std::string("lip_outer_corner_") + (side[0] == 'L' ? "left" : "right"));
     EXPECT_EQ(moved(s), s.points);
+  }
+}
+
+// One brow point dragged 3 mm up with propagation off (the other seven points left where they were) is
+// that brow raised as far as the kit's raisers need, the other brow still: the edited weights are held
+// by their own prior, not by their prior given the other brow's (RefineOptions::split_sides). Before,
+// 0.19 / 0.17 of the share 0.28 (docs/ACCURACY.md, probes' eighteenth round).
+TEST_F(ProbesTest, WithPropagationOffOneBrowPointDraggedUpRaisesThatBrowAlone) {
+  MIEN_REQUIRE_DATA();
+  const RefineSolver solver(db(), default_kit());
+  const Eigen::RowVectorXd& p0 = db().neutral_portrait;
+  const Eigen::VectorXd w0 = Eigen::VectorXd::Zero(solver.portrait_basis().cols());
+  for (const char* side : {"L", "R"}) {
+    const ProbeTrial t = run_probe(probe(std::string("brow_point_up_") + side), db(), solver.portrait_basis(), p0, p0, w0,
+                                   false, edit(db().propagation), solve(solver));
+    EXPECT_GE(t.moved, 0.9 * t.share) << side << ": share " << t.share;
+    EXPECT_LT(t.other, 0.05) << side;
+    EXPECT_LE(t.unrelated, 0.05) << side << ": " << t.unrelated_name;
+    EXPECT_TRUE(t.ok) << side;
   }
 }
 

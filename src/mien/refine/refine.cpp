@@ -169,6 +169,11 @@ RefineSolver::RefineSolver(const Database& db, const FaceKit& kit, RefineOptions
           if (h != g && std::find(pts[h].begin(), pts[h].end(), q) != pts[h].end()) m = static_cast<int>(h);
       group_mirror_.push_back(m);
     }
+    group_twin_ = group_mirror_;
+    if (!lips.empty()) group_twin_[g_lips + 1] = g_lips + 2, group_twin_[g_lips + 2] = g_lips + 1;
+    point_groups_.resize(P.size());
+    for (size_t g = 0; g < pts.size(); ++g)
+      for (int i : pts[g]) point_groups_[i].push_back(static_cast<int>(g));
     for (Eigen::Index e = 0; e < E; ++e) {
       int best = -1;
       double best_s = 1e-6;
@@ -279,10 +284,34 @@ Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const 
         if (si != 0 && side != 0 && si != side) one = false;
         if (si != 0) side = si;
       }
-      if (one && side != 0)
+      if (one && side != 0) {
         for (Eigen::Index i = 0; i < E; ++i)
           for (Eigen::Index j = 0; j < E; ++j)
             if ((side_[i] == -side) != (side_[j] == -side)) Pb(i, j) = 0;
+        // The edited weights (reach > 0.2, this side or the midline) are held by their marginal prior
+        // over the mirror part's weights M, not by their prior given M (P's block): Q = P_KK −
+        // P_KM P_MM⁻¹ P_MK is the precision of the rest K with M unknown, positive definite, and so is
+        // its edited block.
+        std::vector<char> twin(group_twin_.size(), 0);
+        for (int i : placed)
+          for (int g : point_groups_[i])
+            if (group_twin_[g] >= 0) twin[group_twin_[g]] = 1;
+        std::vector<Eigen::Index> K, M;
+        for (Eigen::Index e = 0; e < E; ++e)
+          (side_[e] == -side && shape_group_[e] >= 0 && twin[shape_group_[e]] ? M : K).push_back(e);
+        if (!M.empty() && opt_.placed_prior < 1.0) {
+          Eigen::MatrixXd PKM(K.size(), M.size()), PMM(M.size(), M.size());
+          for (size_t a = 0; a < K.size(); ++a)
+            for (size_t b = 0; b < M.size(); ++b) PKM(a, b) = P_(K[a], M[b]);
+          for (size_t a = 0; a < M.size(); ++a)
+            for (size_t b = 0; b < M.size(); ++b) PMM(a, b) = P_(M[a], M[b]);
+          const Eigen::MatrixXd C = PKM * Eigen::LLT<Eigen::MatrixXd>(PMM).solve(PKM.transpose());
+          for (size_t a = 0; a < K.size(); ++a)
+            for (size_t b = 0; b < K.size(); ++b)
+              if (reach(K[a]) > 0.2 && reach(K[b]) > 0.2 && side_[K[a]] != -side && side_[K[b]] != -side)
+                Pb(K[a], K[b]) = P_(K[a], K[b]) - C(a, b);
+        }
+      }
     }
     const Eigen::MatrixXd Pd = prior_scale * (d.asDiagonal() * Pb * d.asDiagonal());
     H = Bp_.transpose() * a.asDiagonal() * Bp_ + opt_.prior_weight * Pd;
