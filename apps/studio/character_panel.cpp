@@ -112,6 +112,9 @@ void start_job(AppState& s, const std::string& path, const Eigen::MatrixXd& land
         try {
           fs::create_directories(fs::path(j->cache_file).parent_path());
           write_character(j->cache_file, r.character, r.source.mesh);
+          // The rig as the cache holds it, so the face is drawn now as when it opens from the
+          // cache (a flat-shaded file's split corners written once: drawn smooth both times).
+          r.character = read_character(j->cache_file, kit->expression_names());
         } catch (const std::exception& e) {  // the face still works; it is fitted again next time
           std::lock_guard<std::mutex> lock(j->mu);
           j->cache_error = e.what();

@@ -530,6 +530,11 @@ TEST_F(CharacterStudioTest, AHeadFacingAwayIsFittedFromTheSideItFaces) {
   ASSERT_EQ(s.doc.faces.size(), 2u) << s.error;
   EXPECT_TRUE(s.error.empty()) << s.error;
   EXPECT_NE(s.doc.faces[1].character.find("back.obj"), std::string::npos) << s.doc.faces[1].character;
+  // Posed as the cached rig (read back, float32) poses it, so it draws now as when it opens from
+  // the cache next time (a flat-shaded file's split corners, written once, drawn smooth both times).
+  const Character cached = read_character(character_cache_file(s.character_cache_dir, mesh.string()),
+                                          s.kit->expression_names());
+  EXPECT_EQ(s.poser->faces()[1].rest, cached.rig.rest());
 }
 
 }  // namespace
