@@ -169,8 +169,6 @@ RefineSolver::RefineSolver(const Database& db, const FaceKit& kit, RefineOptions
           if (h != g && std::find(pts[h].begin(), pts[h].end(), q) != pts[h].end()) m = static_cast<int>(h);
       group_mirror_.push_back(m);
     }
-    group_twin_ = group_mirror_;
-    if (!lips.empty()) group_twin_[g_lips + 1] = g_lips + 2, group_twin_[g_lips + 2] = g_lips + 1;
     point_groups_.resize(P.size());
     for (size_t g = 0; g < pts.size(); ++g)
       for (int i : pts[g]) point_groups_[i].push_back(static_cast<int>(g));
@@ -289,13 +287,13 @@ Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const 
           for (Eigen::Index j = 0; j < E; ++j)
             if ((side_[i] == -side) != (side_[j] == -side)) Pb(i, j) = 0;
         // The edited weights (reach > 0.2, this side or the midline) are held by their marginal prior
-        // over the mirror part's weights M, not by their prior given M (P's block): Q = P_KK −
+        // over the mirror region's weights M, not by their prior given M (P's block): Q = P_KK −
         // P_KM P_MM⁻¹ P_MK is the precision of the rest K with M unknown, positive definite, and so is
         // its edited block.
-        std::vector<char> twin(group_twin_.size(), 0);
+        std::vector<char> twin(group_mirror_.size(), 0);
         for (int i : placed)
           for (int g : point_groups_[i])
-            if (group_twin_[g] >= 0) twin[group_twin_[g]] = 1;
+            if (group_mirror_[g] >= 0) twin[group_mirror_[g]] = 1;
         std::vector<Eigen::Index> K, M;
         for (Eigen::Index e = 0; e < E; ++e)
           (side_[e] == -side && shape_group_[e] >= 0 && twin[shape_group_[e]] ? M : K).push_back(e);

@@ -121,11 +121,13 @@ struct RefineOptions {
   /// drew, and followed the drawing only once the other brow was edited (`mien study`, regions one
   /// after another: that earlier region moved 0.111 mm; split, 0.058; docs/ACCURACY.md, the study's
   /// tenth round).
-  /// The edited weights' prior is then also their marginal over the weights of the part that mirrors the
-  /// edited one (the other brow for one brow, the lips' other half for one corner): dropping the coupling
-  /// alone left each edited weight its precision *given* its mirror twin at the prior, which the data's
-  /// near-symmetric errors make several times tighter than its own, so one brow point dragged up 3 mm
-  /// reached a raise of 0.19 of the kit's 0.28 (docs/ACCURACY.md, probes' eighteenth round).
+  /// The edited weights' prior is then also their marginal over the weights of the region that mirrors
+  /// an edited one (the other brow for one brow, the other eye for one eye): dropping the coupling alone
+  /// left each edited weight its precision *given* its mirror twin at the prior, which the data's
+  /// near-symmetric errors make much tighter than its own, so one brow point dragged up 3 mm reached a
+  /// raise of 0.19 of the kit's 0.28. The lips' halves are one region and are not mirrored so: with them
+  /// a corner lift was met by dimple and cheek puff beside the smile (docs/ACCURACY.md, probes'
+  /// eighteenth round).
   bool split_sides = true;
 };
 
@@ -205,9 +207,6 @@ class RefineSolver {
   void check_query(const Eigen::RowVectorXd& q, const std::vector<int>& placed, const std::vector<int>& stale,
                    const std::vector<int>& predicted) const;
   std::vector<int> group_mirror_;             ///< per local-prior group: its mirror region's group, or −1.
-  /// Per local-prior group: its mirror group as group_mirror_, and each lips' half the other half's
-  /// (split_sides: the part mirroring a one-sided edit).
-  std::vector<int> group_twin_;
   std::vector<std::vector<int>> point_groups_;  ///< per portrait point: the local-prior groups holding it.
   std::vector<std::pair<int, int>> pairs_;  ///< (upper, lower) portrait point pairs that must not cross.
   std::vector<double> bound_;               ///< per pair: the smallest gap (cm) seen in the data.
