@@ -240,11 +240,24 @@ TEST(PropagationTest, ScopeLimitsTheNodesVisitedAndThePointsThatMove) {
 // The local prediction moves the points propagate() would move, in every scope (a brow drag in
 // the Region scope moves the brow only), and its answer is the conditional mean over the K
 // nearest frames, computed here directly (full sort, primal form).
+// Synthetic portraits on the shipped layout and a model fitted on them with the default options (the
+// Region scope) but the one-sided hold: synthetic portraits have no midline.
+struct RegionModel {
+  Layout L;
+  Eigen::MatrixXd X;
+  PropagationModel m;
+};
+RegionModel region_model(unsigned seed) {
+  RegionModel r{shipped_portrait_layout(), {}, {}};
+  r.X = noisy_portraits(400, 2 * r.L.size(), seed);
+  r.m = PropagationModel::fit(r.X, r.L);
+  r.m.options.one_sided = false;
+  EXPECT_EQ(r.m.options.scope, PropagationScope::Region) << "the default";
+  return r;
+}
+
 TEST(PropagationTest, TheLocalPredictionMovesWhatTheScopeMovesAndIsTheNearestFramesConditionalMean) {
-  const Layout L = shipped_portrait_layout();
-  const Eigen::MatrixXd X = noisy_portraits(400, 2 * L.size(), 21);
-  PropagationModel m = PropagationModel::fit(X, L);
-  m.options.one_sided = false;  // synthetic portraits have no midline
+  auto [L, X, m] = region_model(21);
   const std::vector<int> brow = L.in_region("left_brow");
   const std::vector<int> moved = {brow[0], brow[3]}, pinned = {brow[5], L.in_region("nose")[0]};
   const Eigen::RowVectorXd from = X.row(0), to = X.row(200);
@@ -284,11 +297,7 @@ TEST(PropagationTest, TheLocalPredictionMovesWhatTheScopeMovesAndIsTheNearestFra
 // only, as propagate() does. With local_link_from empty the lower lip moves alone. (The upper lip's middle:
 // TheUpperLipsMiddleMovesTheLowerLipItsCornersDoNot.)
 TEST(PropagationTest, TheLocalPredictionMovesTheUpperLipWithTheLowerNotTheOtherWayForACorner) {
-  const Layout L = shipped_portrait_layout();
-  const Eigen::MatrixXd X = noisy_portraits(400, 2 * L.size(), 23);
-  PropagationModel m = PropagationModel::fit(X, L);
-  m.options.one_sided = false;  // synthetic portraits have no midline
-  ASSERT_EQ(m.options.scope, PropagationScope::Region);
+  auto [L, X, m] = region_model(23);
   m.options.local_link_from = {"lower_lip"};
   const std::vector<int> upper = L.in_region("upper_lip"), lower = L.in_region("lower_lip");
   const Eigen::RowVectorXd from = X.row(0), to = X.row(300);
@@ -317,9 +326,12 @@ TEST(PropagationTest, TheLocalPredictionMovesTheUpperLipWithTheLowerNotTheOtherW
   EXPECT_EQ(changed(m.propagate_local(X, K, noise, from, to, corner)), changed(m.propagate(from, to, corner)));
   for (int p : changed(m.propagate_local(X, K, noise, from, to, corner)))
     EXPECT_TRUE(std::count(upper.begin(), upper.end(), p)) << "point " << p;
-  // Without the link the lower lip moves alone.
+  // Without the link the lower lip moves alone (the hierarchy's then moves the upper lip too, by
+  // relative_leaves: ALowerLipMoveIsADisplacementFromTheStartAndMovesTheUpperLip).
   m.options.local_link_from.clear();
-  EXPECT_EQ(changed(m.propagate_local(X, K, noise, from, to, moved, pinned)), changed(m.propagate(from, to, moved, pinned)));
+  const std::set<int> alone = changed(m.propagate_local(X, K, noise, from, to, moved, pinned));
+  EXPECT_EQ(alone.size(), lower.size() - 1) << "the lower lip but its pinned point";
+  for (int p : alone) EXPECT_TRUE(std::count(lower.begin(), lower.end(), p)) << "point " << p;
 }
 
 // The upper lip's junctions are its four corners, where the lip outlines run on into the lower lip
@@ -328,11 +340,7 @@ TEST(PropagationTest, TheLocalPredictionMovesTheUpperLipWithTheLowerNotTheOtherW
 // fixed points; a drag of the corners alone, or of both corners, still moves the upper lip only, and
 // without the option the middle moves the upper lip only, as propagate() does.
 TEST(PropagationTest, TheUpperLipsMiddleMovesTheLowerLipItsCornersDoNot) {
-  const Layout L = shipped_portrait_layout();
-  const Eigen::MatrixXd X = noisy_portraits(400, 2 * L.size(), 29);
-  PropagationModel m = PropagationModel::fit(X, L);
-  m.options.one_sided = false;  // synthetic portraits have no midline
-  ASSERT_EQ(m.options.scope, PropagationScope::Region);
+  auto [L, X, m] = region_model(29);
   ASSERT_EQ(m.options.local_link_from_middle, std::vector<std::string>{"upper_lip"}) << "the default";
   auto point = [&](const std::string& name) {
     const auto j = L.index_of(name);
@@ -376,6 +384,88 @@ TEST(PropagationTest, TheUpperLipsMiddleMovesTheLowerLipItsCornersDoNot) {
   // Without the option the middle moves the upper lip only.
   m.options.local_link_from_middle.clear();
   EXPECT_EQ(changed(m.propagate_local(X, K, noise, from, to, moved, pinned)), changed(m.propagate(from, to, moved, pinned)));
+}
+
+// A lower-lip move (PropagationOptions::relative_leaves {"lower_lip"}, the default) predicts the rest of the
+// lower lip as a displacement from the start, and the upper lip too, in their common parent (lower_face)
+// with the nose and the fixed points held: the conditional mean of the displacement under that node's PCA
+// prior, checked against the normal equations written out on the known rows. The local prediction does not
+// use it, nor does a move with a point of either lip pinned. Without the option the hierarchy moves the lower
+// lip alone, from the data's mean. (A lower-lip point dragged down
+// 19.2 mm smiled 0.42 beside the jaw: probe lip_point_down, docs/ACCURACY.md.)
+TEST(PropagationTest, ALowerLipMoveIsADisplacementFromTheStartAndMovesTheUpperLip) {
+  auto [L, X, m] = region_model(31);
+  ASSERT_EQ(m.options.relative_leaves, std::vector<std::string>{"lower_lip"}) << "the default";
+  m.options.free_weight = 0;  // the dragged and held points only, exactly (the prior keeps the fit unique)
+  m.options.bounded = false;  // the brute force below is unbounded
+  const std::vector<int> upper = L.in_region("upper_lip"), lower = L.in_region("lower_lip");
+  // A start off the data's PCA space: an absolute fit would move the lower lip even for a zero drag.
+  std::mt19937 rng(5);
+  std::normal_distribution<double> g(0.0, 0.05);
+  Eigen::RowVectorXd from = X.row(0);
+  for (Eigen::Index j = 0; j < from.size(); ++j) from(j) += g(rng);
+  const Eigen::RowVectorXd to = X.row(300);
+  const std::vector<int> moved = {lower[2]}, pinned = {L.in_region("nose")[0]};
+  auto changed = [&](const Eigen::RowVectorXd& out) { return moved_points(from, out); };
+  // The conditional mean of node n's displacement from `from` given the rows of `known` points (x there),
+  // as the normal equations of the PCA prior: (B_kᵀB_k + λ diag(1/σ²)) c = B_kᵀ d_k; the others take B c.
+  auto conditional = [&](const std::string& node, const Eigen::RowVectorXd& x, const std::set<int>& known) {
+    const PropagationNode& n = m.nodes[m.find(node)];
+    const PcaModel& pca = n.pca;
+    const int k = pca.dims(), D = 2 * static_cast<int>(n.points.size());
+    std::vector<int> rows;
+    for (int j = 0; j < D; ++j)
+      if (known.count(n.points[j / 2])) rows.push_back(j);
+    Eigen::MatrixXd Bk(rows.size(), k);
+    Eigen::VectorXd dk(rows.size());
+    for (size_t r = 0; r < rows.size(); ++r) {
+      Bk.row(r) = pca.basis.row(rows[r]);
+      const int col = 2 * n.points[rows[r] / 2] + rows[r] % 2;
+      dk(r) = x(col) - from(col);
+    }
+    const double lambda = m.options.prior * (pca.spectrum.sum() - pca.variance.sum()) / D;
+    Eigen::MatrixXd A = Bk.transpose() * Bk;
+    for (int i = 0; i < k; ++i) A(i, i) += lambda / pca.variance(i);
+    const Eigen::VectorXd c = A.ldlt().solve(Bk.transpose() * dk);
+    Eigen::RowVectorXd out = x;
+    const Eigen::VectorXd r = pca.basis * c;
+    for (int j = 0; j < D; ++j)
+      if (!known.count(n.points[j / 2])) out(2 * n.points[j / 2] + j % 2) = from(2 * n.points[j / 2] + j % 2) + r(j);
+    return out;
+  };
+  const Eigen::RowVectorXd got = m.propagate(from, to, moved, pinned);
+  // The lower lip given its dragged point, then the upper lip given the whole lower lip and the nose.
+  Eigen::RowVectorXd want = from;
+  want.segment<2>(2 * lower[2]) = to.segment<2>(2 * lower[2]);
+  want = conditional("lower_lip", want, {lower[2]});
+  std::set<int> held(lower.begin(), lower.end());
+  for (int p : L.in_region("nose")) held.insert(p);
+  want = conditional("lower_face", want, held);
+  EXPECT_LT((got - want).cwiseAbs().maxCoeff(), 1e-6);  // cm; project_node's 1e-12 ridge leaves ~3e-8
+  std::set<int> both(upper.begin(), upper.end());
+  both.insert(lower.begin(), lower.end());
+  EXPECT_EQ(changed(got), both) << "both lips";
+  // From the start: no drag, no change (an absolute fit moves the lower lip of a start off the data).
+  EXPECT_EQ(m.propagate(from, from, moved), from);
+  // The local prediction does not use it: the same answer without the option.
+  const int K = 25;
+  const double noise = 0.02;
+  PropagationModel plain = m;
+  plain.options.relative_leaves.clear();
+  EXPECT_EQ(m.propagate_local(X, K, noise, from, to, moved, pinned), plain.propagate_local(X, K, noise, from, to, moved, pinned));
+  // A point placed on either lip (pinned) turns it off: the placed points, not the start, say where the rest goes.
+  for (int pin : {upper[4], lower[6]})
+    EXPECT_EQ(m.propagate(from, to, moved, {pin}), plain.propagate(from, to, moved, {pin})) << "pinned " << pin;
+  EXPECT_NE(m.propagate(from, to, moved, pinned), plain.propagate(from, to, moved, pinned));
+  // An upper-lip move leaves the lower lip to the rules before (a corner: the upper lip only).
+  const std::vector<int> corner = {upper[0]};
+  for (int p : changed(m.propagate(from, to, corner))) EXPECT_TRUE(std::count(upper.begin(), upper.end(), p)) << "point " << p;
+  // Without the option: the lower lip alone, fitted from the data's mean (a zero drag moves it).
+  m.options.relative_leaves.clear();
+  const std::set<int> alone = changed(m.propagate(from, to, moved, pinned));
+  for (int p : alone) EXPECT_TRUE(std::count(lower.begin(), lower.end(), p)) << "point " << p;
+  EXPECT_FALSE(alone.empty());
+  EXPECT_NE(m.propagate(from, from, moved), from);
 }
 
 TEST(PropagationTest, InTheRegionScopeAMouthCornerMovesBothLipsAndNothingElse) {

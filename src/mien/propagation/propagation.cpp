@@ -271,6 +271,12 @@ std::vector<int> PropagationModel::visit_order(const std::vector<int>& moved) co
 Eigen::RowVectorXd PropagationModel::project_node(int n, const Eigen::RowVectorXd& x,
                                                   const Eigen::RowVectorXd& base,
                                                   const std::vector<char>& fixed) const {
+  return project_node(n, x, base, fixed, options.relative);
+}
+
+Eigen::RowVectorXd PropagationModel::project_node(int n, const Eigen::RowVectorXd& x,
+                                                  const Eigen::RowVectorXd& base, const std::vector<char>& fixed,
+                                                  bool relative) const {
   const PropagationNode& node = nodes.at(n);
   const PcaModel& pca = node.pca;
   const int k = pca.dims();
@@ -282,7 +288,7 @@ Eigen::RowVectorXd PropagationModel::project_node(int n, const Eigen::RowVectorX
   for (int p : node.points) constrained = constrained || fixed[p];
   Eigen::VectorXd d(D), w(D);
   for (int j = 0; j < D; ++j) {
-    d(j) = x(cols[j]) - (options.relative ? base(cols[j]) : pca.mean(j));
+    d(j) = x(cols[j]) - (relative ? base(cols[j]) : pca.mean(j));
     w(j) = !constrained || fixed[cols[j] / 2] ? 1.0 : options.free_weight;
   }
   // Weighted least squares with a Gaussian prior on the coefficients:
@@ -301,7 +307,7 @@ Eigen::RowVectorXd PropagationModel::project_node(int n, const Eigen::RowVectorX
     // The captured extent, as coefficients of δV (relative: shifted by the base's own scores, and
     // always holding 0, so that no displacement still changes nothing for any base).
     Eigen::VectorXd lo = node.score_min, hi = node.score_max;
-    if (options.relative) {
+    if (relative) {
       Eigen::VectorXd b0(D);
       for (int j = 0; j < D; ++j) b0(j) = base(cols[j]) - pca.mean(j);
       const Eigen::VectorXd s0 = B.transpose() * b0;
@@ -312,7 +318,7 @@ Eigen::RowVectorXd PropagationModel::project_node(int n, const Eigen::RowVectorX
   if (!c.allFinite()) throw SolverError("propagation: node " + node.name + " solve gave non-finite coefficients");
   const Eigen::VectorXd r = B * c;
   for (int j = 0; j < D; ++j)
-    if (!fixed[cols[j] / 2]) out(cols[j]) = (options.relative ? base(cols[j]) : pca.mean(j)) + r(j);
+    if (!fixed[cols[j] / 2]) out(cols[j]) = (relative ? base(cols[j]) : pca.mean(j)) + r(j);
   return out;
 }
 
@@ -371,7 +377,40 @@ Eigen::RowVectorXd PropagationModel::propagate(const Eigen::RowVectorXd& from, c
       for (int p : nodes[l].points) in_move[p] = 1;
     for (int p = 0; p < P; ++p) held[p] = held[p] || !in_move[p];
   }
-  for (int n : order) x = project_node(n, x, from, nodes[n].children.empty() ? fixed : held);
+  // The move's relative leaves (options.relative_leaves: the lower lip) are fitted last, as displacements
+  // from the start, and the leaves linked to them (the upper lip) after them in their common parent
+  // (lower_face), every other point held.
+  // Only while the leaf and its linked leaves hold no pinned point (a first drag of an untouched mouth):
+  // once points are placed there they, not the start, say where the rest goes.
+  std::vector<int> rel;
+  auto holds = [&](int l, const std::vector<int>& pts) {
+    return std::any_of(pts.begin(), pts.end(),
+                       [&](int p) { return std::binary_search(nodes[l].points.begin(), nodes[l].points.end(), p); });
+  };
+  if (options.scope == PropagationScope::Region)
+    for (int l : region_leaves(moved))
+      if (std::find(options.relative_leaves.begin(), options.relative_leaves.end(), nodes[l].name) !=
+              options.relative_leaves.end() &&
+          holds(l, moved) && !holds(l, pinned) &&  // a moved point (not in the move only as a linked leaf)
+          std::none_of(nodes[l].linked.begin(), nodes[l].linked.end(), [&](int k) { return holds(k, pinned); }))
+        rel.push_back(l);
+  for (int n : order)
+    if (std::find(rel.begin(), rel.end(), n) == rel.end())
+      x = project_node(n, x, from, nodes[n].children.empty() ? fixed : held);
+  for (int l : rel) x = project_node(l, x, from, fixed, true);
+  const std::vector<int> in_move = region_leaves(moved);
+  for (int l : rel)
+    for (int k : nodes[l].linked) {
+      if (std::binary_search(in_move.begin(), in_move.end(), k)) continue;  // in the move: fitted above
+      int a = nodes[l].parent;  // the lowest node holding both
+      while (a >= 0 && !std::includes(nodes[a].points.begin(), nodes[a].points.end(), nodes[k].points.begin(),
+                                      nodes[k].points.end()))
+        a = nodes[a].parent;
+      if (a < 0) continue;
+      std::vector<char> others(P, 1);
+      for (int p : nodes[k].points) others[p] = fixed[p];
+      x = project_node(a, x, from, others, true);
+    }
   return x;
 }
 

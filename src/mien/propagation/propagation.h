@@ -121,6 +121,18 @@ struct PropagationOptions {
   /// unchanged; an earlier region's face area in the regions protocol moves more (98% → 82% within
   /// 0.1 mm; docs/ACCURACY.md, the study's fifteenth round). Not stored in the database file.
   std::vector<std::string> local_link_from_middle = {"upper_lip"};
+  /// Region scope, propagate(): a move in one of these leaves predicts the rest of the leaf as a
+  /// displacement from the start (δV relative to `from`, whatever `relative` says), then the leaves
+  /// linked to it (PropagationNode::linked) too, in their common parent with its other points held,
+  /// again as a displacement: how the data move those points with this leaf, from where the face is.
+  /// {"lower_lip"}: the lower lip rides on the jaw. Its middle point dragged 19.2 mm down was fitted from
+  /// the data's mean (the lip spread sideways, as the data's wide-open mouths) and the upper lip and
+  /// corners stayed at rest: the solve smiled 0.42 beside the jaw (probe lip_point_down); with this,
+  /// 0.10 (probes from the neutral 37 → 39 of 44, held out 733 → 739 of 880; docs/ACCURACY.md, the
+  /// study's sixteenth round). Not in the local prediction (propagate_local): there the lower lip's
+  /// frames are the ghost-watching user's best guess (with it its median went 5 → 7 drags). Not stored
+  /// in the database file (a run-time choice).
+  std::vector<std::string> relative_leaves = {"lower_lip"};
 };
 
 /// The hierarchy: leaves (one per layout region), middle nodes, the root "face".
@@ -160,6 +172,9 @@ struct PropagationModel {
   /// returned unchanged. base: 1×2P, the portrait before the move.
   Eigen::RowVectorXd project_node(int n, const Eigen::RowVectorXd& x, const Eigen::RowVectorXd& base,
                                   const std::vector<char>& fixed) const;
+  /// The same with δV relative to `base` or not, whatever options.relative says.
+  Eigen::RowVectorXd project_node(int n, const Eigen::RowVectorXd& x, const Eigen::RowVectorXd& base,
+                                  const std::vector<char>& fixed, bool relative) const;
 
   /// propagate() with another prediction for the points it would move: the local Gaussian of
   /// the K captured portraits (`frames`, #F×2P, cm) nearest on the scope's fixed points (the
