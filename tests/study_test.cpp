@@ -130,7 +130,10 @@ TEST(StudyTest, ReleasingALibraryPartBeforeEditingItTakesFewerActions) {
 // farthest from its target: the same drags as the portrait user, exactly. With the corners' handles a
 // corner drag moves its partner by the dragged point's displacement, which may bring the partner
 // closer or take it away, and the two users part (the study's drags do go through the handles). With
-// propagation on the lookahead user needs fewer drags (docs/ACCURACY.md: 9 against 14 at 40 targets).
+// propagation on the lookahead user needs fewer drags than with it off (it reaches both targets, off
+// neither). Against the portrait user (docs/ACCURACY.md: 9 against 14 at 40 targets, in the hierarchy 13
+// against 17 since a lower-lip drag moves the upper lip, the study's sixteenth round) these two targets no
+// longer tell: 43 drags against 26 with the hierarchy (27 against 31 before), 22 against 19 with Similar.
 TEST(StudyTest, TheLookaheadUserIsThePortraitUserWithoutPropagationAndFasterWithIt) {
   MIEN_REQUIRE_DATA();
   StudyOptions o = basic_without_symmetric();  // a mirrored drag moves two points: then the choices may differ
@@ -166,10 +169,12 @@ TEST(StudyTest, TheLookaheadUserIsThePortraitUserWithoutPropagationAndFasterWith
       for (size_t d = 0; d < look_h[i].mean_error_after.size(); ++d)
         apart = std::max(apart, std::abs(look_h[i].mean_error_after[d] - greedy_h[i].mean_error_after[d]));
   EXPECT_GT(apart, 1e-6) << "a corner drag moves both of its points";
-  const auto& g = greedy_h[1];
+  const auto& off = look_h[0];
   const auto& l = look_h[1];
-  ASSERT_TRUE(g.propagation && !g.library_start);
-  EXPECT_LT(l.drags[0] + l.drags[1], g.drags[0] + g.drags[1]);
+  ASSERT_TRUE(!off.propagation && !off.library_start);
+  ASSERT_TRUE(l.propagation && !l.library_start);
+  EXPECT_EQ(l.successes, 2);
+  EXPECT_LT(l.drags[0] + l.drags[1], off.drags[0] + off.drags[1]);
   o.user = "oracle";
   EXPECT_THROW(run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o), InvalidInput);
 }
