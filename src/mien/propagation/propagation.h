@@ -64,7 +64,8 @@ struct PropagationNode {
 /// free_weight → 0 and prior 1 this is the probabilistic-PCA estimate given the dragged points.
 /// A node without dragged points projects its δV (every point weight 1, same prior).
 /// How far a move propagates: the hierarchy's levels. Region: only the leaves holding moved
-/// points and the leaves linked to them (PropagationNode::linked); Half: also their middle node (upper or lower face) and its other leaves; Face: the
+/// points and the leaves linked to them (PropagationNode::linked, with link_leaves; a lower-lip move
+/// also the upper lip, PropagationOptions::relative_leaves); Half: also their middle node (upper or lower face) and its other leaves; Face: the
 /// whole hierarchy, as in the paper's Algorithm 1.
 enum class PropagationScope { Region, Half, Face };
 /// Parses "region", "half" or "face"; throws InvalidInput otherwise.
