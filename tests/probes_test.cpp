@@ -97,7 +97,8 @@ TEST_F(ProbesTest, WithPropagationPuckerPressAndACornerLiftDoWhatWasMeant) {
   MIEN_REQUIRE_DATA();
   const PropagationModel& prop = db_without_apfel().propagation;
   // (lips_pressed passed here until its drag followed the kit's rolls; with propagation on that press
-  // falls short unless the prediction weighs less: WithPropagationLipsPressedAlongTheRolls*.)
+  // fell short unless the prediction weighed less, until Session 16's relative lower lip:
+  // WithPropagationLipsPressedAlongTheRollsArePressed.)
   for (const char* name : {"pucker", "corner_up_R", "corner_up_L", "lid_down_L", "jaw_open"}) {
     const ProbeTrial t = from_neutral(name, prop, true);
     EXPECT_TRUE(t.ok) << name << ": share " << t.share << ", moved " << t.moved << ", other " << t.other
@@ -130,17 +131,25 @@ TEST_F(ProbesTest, WithPropagationOffAPuckerDoesNotDropTheJawBehindClosedLips) {
 // mouthStretch +0.14, jawOpen + mouthClose) beside too little roll (0.26 of a 0.35 share). Weighed
 // as a guess (RefineOptions::predicted_weight 0.1, not the default: docs/ACCURACY.md, probes' tenth
 // round) the press is a press.
-TEST_F(ProbesTest, WithPropagationLipsPressedAlongTheRollsArePressedWhenThePredictionWeighsLess) {
+// Lips pressed along the kit's rolls, propagation on (the hierarchy): with the lower lip's rest predicted
+// from the data's mean (its open mouths) and that prediction fitted in full, the press fell short (0.28 of
+// 0.35); predicted as a displacement from the start (PropagationOptions::relative_leaves, Session 16) it is
+// met in full, as it was with the prediction weighing less.
+TEST_F(ProbesTest, WithPropagationLipsPressedAlongTheRollsArePressed) {
   MIEN_REQUIRE_DATA();
   const PropagationModel& prop = db().propagation;
+  const ProbeTrial full = from_neutral("lips_pressed", prop, true);
+  EXPECT_TRUE(full.ok) << "share " << full.share << ", moved " << full.moved << ", other " << full.other
+                       << ", unrelated " << full.unrelated << " " << full.unrelated_name;
+  PropagationModel absolute = prop;
+  absolute.options.relative_leaves.clear();
+  const ProbeTrial before = from_neutral("lips_pressed", absolute, true);
+  EXPECT_LT(before.moved, 0.9 * before.share) << "predicted from the data's mean, the press falls short";
+  EXPECT_GT(full.moved, before.moved + 0.03);
   RefineOptions guess;
   guess.predicted_weight = 0.1;
-  const ProbeTrial t = from_neutral("lips_pressed", prop, true, guess);
-  EXPECT_TRUE(t.ok) << "share " << t.share << ", moved " << t.moved << ", other " << t.other << ", unrelated "
-                    << t.unrelated << " " << t.unrelated_name;
-  const ProbeTrial full = from_neutral("lips_pressed", prop, true);
-  EXPECT_LT(full.moved, 0.9 * full.share) << "with the prediction fitted in full the press falls short";
-  EXPECT_GT(t.moved, full.moved + 0.03);
+  const ProbeTrial t = from_neutral("lips_pressed", absolute, true, guess);
+  EXPECT_TRUE(t.ok) << "with the prediction weighing less: share " << t.share << ", moved " << t.moved;
 }
 
 // With propagation off a corner dragged 4 mm up leaves the rest of its lip where it was. Counted
