@@ -394,6 +394,45 @@ TEST(CharacterFileTest, AFlatShadedFilesSplitCornersAreWrittenOnce) {
   r.rig.expressions->add_to(B, w);
   const double bound = c.rig.expressions->sum_error_bound(w) + r.rig.expressions->sum_error_bound(w) + 1e-4;
   EXPECT_LT((A - B).cwiseAbs().maxCoeff(), bound) << "every copy posed as its point";
+
+  // A pair is (a copy, a vertex with a glTF vertex of its own): a copy of a copy, a copy that has
+  // a glTF vertex, or one listed twice is refused, naming the file.
+  const GltfMesh rig = read_gltf(dir + "/flat.rig.glb");
+  ASSERT_GE(rig.source_same.size(), 4u);
+  auto refused = [&](const std::vector<int>& pairs) {
+    GltfMesh bad = rig;
+    bad.source_same = pairs;
+    write_gltf(dir + "/bad.rig.glb", bad);
+    try {
+      load_character(dir + "/bad.rig.glb", kit);
+    } catch (const InvalidInput& e) {
+      return std::string(e.what()).find("bad.rig.glb") != std::string::npos;
+    }
+    return false;
+  };
+  std::vector<int> chained = rig.source_same;
+  chained[3] = chained[0];  // the second copy of the first
+  EXPECT_TRUE(refused(chained)) << "a copy of a copy";
+  std::vector<int> twice = rig.source_same;
+  twice[2] = twice[0];
+  EXPECT_TRUE(refused(twice)) << "a copy listed twice";
+  std::vector<int> own = rig.source_same;
+  own[0] = own[1];
+  EXPECT_TRUE(refused(own)) << "a vertex with its own glTF vertex";
+  EXPECT_FALSE(refused(rig.source_same)) << "the file as written";
+}
+
+// Vertices at one position with other shapes (a lip's upper and lower vertex meeting at a corner)
+// are their own; each copy is the lowest vertex equal to it, not only the first at its position.
+TEST(CharacterFileTest, SameVerticesAreTheLowestWithTheSamePositionAndShapes) {
+  Eigen::MatrixXd V(5, 3);
+  V << 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0;
+  Eigen::MatrixXd D = Eigen::MatrixXd::Zero(5, 3);
+  D.row(0) << 1, 0, 0;  // the upper lip's vertex; 1, 2 and 4 the lower lip's
+  EXPECT_EQ(same_vertices(V, {D}), (std::vector<int>{0, 1, 1, 3, 1})) << "a copy of 1 is 1, though 0 is first there";
+  D.row(4) << 0, 0, 1;
+  EXPECT_EQ(same_vertices(V, {D}), (std::vector<int>{0, 1, 1, 3, 4})) << "other shapes: its own";
+  EXPECT_EQ(same_vertices(V, {}), (std::vector<int>{0, 0, 0, 3, 0})) << "no shapes: by position alone";
 }
 
 TEST(CharacterFileTest, MeshIsNamedAfterTheSourceFile) {

@@ -160,12 +160,21 @@ bool is_character_file(const std::string& path) {
 
 std::vector<int> same_vertices(const Eigen::MatrixXd& V, const std::vector<Eigen::MatrixXd>& deltas) {
   std::vector<int> same(static_cast<size_t>(V.rows()));
-  std::map<std::array<double, 3>, int> first;  // exact positions (a split corner's copies are bit for bit)
+  // Per exact position (a split corner's copies are bit for bit), the vertices there that are their
+  // own, lowest first: a lip's upper and lower vertices can meet at one position with other shapes.
+  std::map<std::array<double, 3>, std::vector<int>> own;
   for (Eigen::Index v = 0; v < V.rows(); ++v) {
-    const int f = first.emplace(std::array<double, 3>{V(v, 0), V(v, 1), V(v, 2)}, static_cast<int>(v)).first->second;
-    bool equal = true;
-    for (size_t d = 0; d < deltas.size() && equal && f != v; ++d) equal = deltas[d].row(f) == deltas[d].row(v);
-    same[v] = equal ? f : static_cast<int>(v);
+    std::vector<int>& at = own[std::array<double, 3>{V(v, 0), V(v, 1), V(v, 2)}];
+    same[v] = static_cast<int>(v);
+    for (int f : at) {
+      bool equal = true;
+      for (size_t d = 0; d < deltas.size() && equal; ++d) equal = deltas[d].row(f) == deltas[d].row(v);
+      if (equal) {
+        same[v] = f;
+        break;
+      }
+    }
+    if (same[v] == v) at.push_back(static_cast<int>(v));
   }
   return same;
 }
@@ -265,13 +274,15 @@ Character read_character(const std::string& path, const std::vector<std::string>
       if (s < 0 || s >= n) throw InvalidInput(path + ": a source vertex id is out of range");
       mesh.V.row(s) = 100.0 * g.V.row(i);
     }
-    // Copies written once (write_character): each from the source vertex it is the same as.
+    // Copies written once (write_character): each from the source vertex it is the same as, which
+    // has a glTF vertex of its own (not a copy: a copy of a copy read before it would get no shapes).
     std::vector<int> same(n);
     for (int v = 0; v < n; ++v) same[v] = v;
     for (size_t k = 0; k + 1 < g.source_same.size(); k += 2) {
       const int v = g.source_same[k], of = g.source_same[k + 1];
-      if (v >= n || of >= n || !std::isfinite(mesh.V(of, 0)) || std::isfinite(mesh.V(v, 0)))
-        throw InvalidInput(path + ": a source vertex pair is out of range");
+      if (v >= n || of >= n) throw InvalidInput(path + ": a source vertex pair is out of range");
+      if (!std::isfinite(mesh.V(of, 0)) || same[of] != of || std::isfinite(mesh.V(v, 0)))
+        throw InvalidInput(path + ": a source vertex pair names a copy, or a vertex the glTF has or lists twice");
       same[v] = of;
       mesh.V.row(v) = mesh.V.row(of);
     }
