@@ -1118,7 +1118,6 @@ TEST(PhotoTest, GlassesStrongExpressionsRollAndSmallFaces) {
     if (c.roll != 0) {
       EXPECT_LT(sideways, 0.15) << c.name;
     }
-    if (!c.reads) continue;
     EXPECT_LT(f.reprojection, 0.05) << c.name;
     if (none > 0.5) {
       EXPECT_LT(err, 0.6 * none) << c.name;
@@ -1196,7 +1195,7 @@ TEST(PhotoTest, FacesUnderTheDetectorsReachAreFoundAtTwiceTheScan) {
 }
 
 // Faces under a 26-px box of the detection copy in a larger image (Session 16): the default face
-// rendered at 512² with known weights, area-averaged ÷6 to ÷8 (boxes of 36–27 px) and put in a
+// rendered at 512² with known weights, area-averaged ÷6 to ÷8 (boxes of 36–26 px) and put in a
 // 1024² grey frame (copy ÷2: boxes of 18–13 px there). The scan at twice the copy's resolution
 // finds none but scores each as a near miss; the regions around the near misses are scanned at
 // four times it (LandmarkDetector::detect). Before: no face found in any.
@@ -1204,9 +1203,9 @@ TEST(PhotoTest, FacesUnder26PxInLargeImagesAreFoundAroundNearMisses) {
   MIEN_REQUIRE_DATA();
   const Scene& s = scene();
   const std::vector<std::pair<std::string, double>> smile = {{"mouthSmile_L", 0.8}, {"mouthSmile_R", 0.8}};
-  struct Case { const char* name; std::vector<std::pair<std::string, double>> w; int shrink; bool reads; };
-  const std::vector<Case> cases = {{"÷6, smile", smile, 6, true}, {"÷7, jaw open", {{"jawOpen", 0.5}}, 7, true},
-                                   {"÷7, smile", smile, 7, true}, {"÷8, smile", smile, 8, true}};
+  struct Case { const char* name; std::vector<std::pair<std::string, double>> w; int shrink; };
+  const std::vector<Case> cases = {{"÷6, smile", smile, 6}, {"÷7, jaw open", {{"jawOpen", 0.5}}, 7},
+                                   {"÷7, smile", smile, 7}, {"÷8, smile", smile, 8}};  // each found and read
   // (÷9 on, a box of 24 px, 12 of the copy: not found, under the scan at four times's reach.)
   for (const Case& c : cases) {
     const Eigen::VectorXd w = weights_of(s.kit, c.w);
@@ -1232,7 +1231,6 @@ TEST(PhotoTest, FacesUnder26PxInLargeImagesAreFoundAroundNearMisses) {
     print_weights(s.kit, f.weights);
     EXPECT_NEAR(det.box.center().x(), 341 + t.width / 2.0, t.width / 4.0) << c.name;  // the face, not elsewhere
     EXPECT_NEAR(det.box.center().y(), 512 + t.height / 2.0, t.height / 4.0) << c.name;
-    if (!c.reads) continue;
     EXPECT_LT(f.reprojection, 0.05) << c.name;
     EXPECT_LT(err, 0.6 * none) << c.name;
   }
