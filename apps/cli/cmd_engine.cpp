@@ -296,7 +296,8 @@ void cmd_demo(CLI::App& app) {
   auto o = std::make_shared<Common>();
   auto out = std::make_shared<std::string>("out/demo");
   o->add(c);
-  // Its own database (mien.db, built once and then reused on purpose), portraits and OBJs.
+  // Its own database (mien.db, built once and then reused on purpose; built again when an older
+  // mien wrote it), portraits and OBJs.
   output_folder(c->add_option("--out", *out, "output folder")->capture_default_str(), {"*.obj", "*.mtl", "portraits.csv", "mien.db"});
   implicit_paths(c, [=](std::vector<NamedPath>& in, std::vector<NamedPath>&) { default_layout_inputs(in, "", ""); });
   c->callback([=] {
