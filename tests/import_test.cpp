@@ -237,6 +237,7 @@ TEST(ImportTest, PrepareWeldsSeamsForTheFitAndKeepsTheFileOrder) {
 }  // namespace
 }  // namespace mien
 
+#include <nlohmann/json.hpp>
 #include "mien/character/rig.h"
 #include "mien/io/gltf.h"
 #include "mien/facekit/facekit.h"
@@ -420,6 +421,21 @@ TEST(CharacterFileTest, AFlatShadedFilesSplitCornersAreWrittenOnce) {
   own[0] = own[1];
   EXPECT_TRUE(refused(own)) << "a vertex with its own glTF vertex";
   EXPECT_FALSE(refused(rig.source_same)) << "the file as written";
+
+  // Its version says copies may be listed; a newer version is refused as a newer mien's.
+  const auto extras = nlohmann::json::parse(rig.extras_json);
+  EXPECT_EQ(extras["mien"]["version"], kCharacterFileVersion);
+  GltfMesh newer = rig;
+  auto e = extras;
+  e["mien"]["version"] = kCharacterFileVersion + 1;
+  newer.extras_json = e.dump();
+  write_gltf(dir + "/newer.rig.glb", newer);
+  try {
+    load_character(dir + "/newer.rig.glb", kit);
+    ADD_FAILURE() << "a newer character file was read";
+  } catch (const InvalidInput& ex) {
+    EXPECT_NE(std::string(ex.what()).find("newer.rig.glb: written by a newer mien"), std::string::npos) << ex.what();
+  }
 }
 
 // Vertices at one position with other shapes (a lip's upper and lower vertex meeting at a corner)

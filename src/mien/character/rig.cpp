@@ -205,7 +205,7 @@ void write_character(const std::string& path, const Character& c, const Mesh& so
   }
   json m;
   m["kind"] = "character";
-  m["version"] = 1;
+  m["version"] = kCharacterFileVersion;
   m["name"] = r.name;
   m["source"] = c.source_path;
   m["method"] = c.method;
@@ -248,6 +248,11 @@ Character read_character(const std::string& path, const std::vector<std::string>
   const json& m = j["mien"];
   Character c;
   try {
+    // Version 2 (Session 16) may list copies written once (sourceSameAccessor); a version 1 file has none.
+    const int version = m.value("version", 1);
+    if (version > kCharacterFileVersion)
+      throw InvalidInput(path + ": written by a newer mien (character file version " + std::to_string(version) +
+                         ", this mien reads up to " + std::to_string(kCharacterFileVersion) + ")");
     const int n = m.at("sourceVertices").get<int>();
     if (n <= 0 || static_cast<int>(g.source_vertex.size()) != g.V.rows())
       throw InvalidInput(path + ": the source vertex map is missing");
@@ -280,7 +285,7 @@ Character read_character(const std::string& path, const std::vector<std::string>
     for (int v = 0; v < n; ++v) same[v] = v;
     for (size_t k = 0; k + 1 < g.source_same.size(); k += 2) {
       const int v = g.source_same[k], of = g.source_same[k + 1];
-      if (v >= n || of >= n) throw InvalidInput(path + ": a source vertex pair is out of range");
+      if (v < 0 || of < 0 || v >= n || of >= n) throw InvalidInput(path + ": a source vertex pair is out of range");
       if (!std::isfinite(mesh.V(of, 0)) || same[of] != of || std::isfinite(mesh.V(v, 0)))
         throw InvalidInput(path + ": a source vertex pair names a copy, or a vertex the glTF has or lists twice");
       same[v] = of;

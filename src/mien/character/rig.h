@@ -44,6 +44,10 @@ Character character_from_fit(const SourceMesh& src, const PreparedMesh& prep, co
 /// "character" when nothing is left.
 std::string character_mesh_name(const std::string& source_path);
 
+/// The character file's version in extras.mien.version: 2 since copies may be written once
+/// (sourceSameAccessor). read_character refuses a newer one, naming it.
+inline constexpr int kCharacterFileVersion = 2;
+
 /// Writes a character as a .glb (atomically): positions in metres in the kit's orientation
 /// (y up, facing +z), the source's UVs and material names, 52 ARKit camelCase morph targets
 /// (a one-sided ARKit shape is the sum of the kit's two halves), the mesh named
