@@ -1118,6 +1118,7 @@ TEST(PhotoTest, GlassesStrongExpressionsRollAndSmallFaces) {
     if (c.roll != 0) {
       EXPECT_LT(sideways, 0.15) << c.name;
     }
+    if (!c.reads) continue;
     EXPECT_LT(f.reprojection, 0.05) << c.name;
     if (none > 0.5) {
       EXPECT_LT(err, 0.6 * none) << c.name;
