@@ -400,16 +400,20 @@ TEST(CharacterFileTest, AFlatShadedFilesSplitCornersAreWrittenOnce) {
   // a glTF vertex, or one listed twice is refused, naming the file.
   const GltfMesh rig = read_gltf(dir + "/flat.rig.glb");
   ASSERT_GE(rig.source_same.size(), 4u);
-  auto refused = [&](const std::vector<int>& pairs) {
-    GltfMesh bad = rig;
-    bad.source_same = pairs;
+  // The error reading `bad` as a file gives, or "" when it is read.
+  auto refusal = [&](const GltfMesh& bad) {
     write_gltf(dir + "/bad.rig.glb", bad);
     try {
       load_character(dir + "/bad.rig.glb", kit);
     } catch (const InvalidInput& e) {
-      return std::string(e.what()).find("bad.rig.glb") != std::string::npos;
+      return std::string(e.what());
     }
-    return false;
+    return std::string();
+  };
+  auto refused = [&](const std::vector<int>& pairs) {
+    GltfMesh bad = rig;
+    bad.source_same = pairs;
+    return refusal(bad).find("bad.rig.glb") != std::string::npos;
   };
   std::vector<int> chained = rig.source_same;
   chained[3] = chained[0];  // the second copy of the first
@@ -429,13 +433,8 @@ TEST(CharacterFileTest, AFlatShadedFilesSplitCornersAreWrittenOnce) {
   auto e = extras;
   e["mien"]["version"] = kCharacterFileVersion + 1;
   newer.extras_json = e.dump();
-  write_gltf(dir + "/newer.rig.glb", newer);
-  try {
-    load_character(dir + "/newer.rig.glb", kit);
-    ADD_FAILURE() << "a newer character file was read";
-  } catch (const InvalidInput& ex) {
-    EXPECT_NE(std::string(ex.what()).find("newer.rig.glb: written by a newer mien"), std::string::npos) << ex.what();
-  }
+  const std::string why = refusal(newer);
+  EXPECT_NE(why.find("bad.rig.glb: written by a newer mien"), std::string::npos) << "read, or refused otherwise: " << why;
 }
 
 // Vertices at one position with other shapes (a lip's upper and lower vertex meeting at a corner)

@@ -16,16 +16,7 @@ cp "$kit/ICTFaceModelMaterial.mtl" "$t/"
   fail "Blender did not make the fixtures"
 
 # A take: frame 0 neutral, frame 1 JawOpen = 1.
-python3 - "$src/data/LiveLinkFace-takes/apfel.csv.gz" "$t/jaw.csv" <<'PY'
-import gzip, sys
-header = gzip.open(sys.argv[1], "rt").readline().strip().split(",")
-rows = []
-for f in range(2):
-    v = ["0"] * (len(header) - 2)
-    if f == 1: v[header.index("JawOpen") - 2] = "1"
-    rows.append(["00:00:00:%02d.000" % f, "61"] + v)
-open(sys.argv[2], "w").write("\n".join(",".join(r) for r in [header] + rows) + "\n")
-PY
+jaw_take "$src/data/LiveLinkFace-takes/apfel.csv.gz" "$t/jaw.csv"
 
 # The vertices of a .glb as mien reads a file (node transforms applied; an accessor several
 # primitives share read once), float32 [V][3] to stdout's file; and its glTF vertex count.

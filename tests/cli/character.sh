@@ -13,16 +13,7 @@ command -v blender >/dev/null || fail "blender is not installed (scripts/setup i
 blender_run "$src/tests/cli/blender/make_arkit_head.py" -- "$t" | grep -q "^made " || fail "Blender did not make the fixture"
 
 # A take: frame 0 neutral, frame 1 JawOpen = 1.
-python3 - "$data/LiveLinkFace-takes/apfel.csv.gz" "$t/jaw.csv" <<'PY'
-import gzip, sys
-header = gzip.open(sys.argv[1], "rt").readline().strip().split(",")
-rows = []
-for f in range(2):
-    v = ["0"] * (len(header) - 2)
-    if f == 1: v[header.index("JawOpen") - 2] = "1"
-    rows.append(["00:00:00:%02d.000" % f, "61"] + v)
-open(sys.argv[2], "w").write("\n".join(",".join(r) for r in [header] + rows) + "\n")
-PY
+jaw_take "$data/LiveLinkFace-takes/apfel.csv.gz" "$t/jaw.csv"
 
 # max displacement between frame 0 and 1 of a float32 [2][V][3] file, and V.
 disp() { python3 - "$1" <<'PY'

@@ -38,3 +38,17 @@ expect_bad() {
   done
   for f in "${absent[@]}"; do [ ! -e "$f" ] || fail "$f was written by: $*"; done
 }
+
+# jaw_take TAKE.csv.gz OUT.csv: a two-frame Live Link take with TAKE's columns, frame 0 neutral,
+# frame 1 JawOpen = 1 (what the character scripts pose their rigs with).
+jaw_take() { python3 - "$1" "$2" <<'PY'
+import gzip, sys
+header = gzip.open(sys.argv[1], "rt").readline().strip().split(",")
+rows = []
+for f in range(2):
+    v = ["0"] * (len(header) - 2)
+    if f == 1: v[header.index("JawOpen") - 2] = "1"
+    rows.append(["00:00:00:%02d.000" % f, "61"] + v)
+open(sys.argv[2], "w").write("\n".join(",".join(r) for r in [header] + rows) + "\n")
+PY
+}
