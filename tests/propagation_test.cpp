@@ -703,6 +703,10 @@ TEST(PropagationTest, AnOlderFormatReadsWithoutJunctionsAndSaysItsFormat) {
   const Eigen::MatrixXd X = noisy_portraits(300, 2 * L.size(), 8);
   const PropagationModel m = PropagationModel::fit(X, L);
   EXPECT_EQ(PropagationModel::deserialize(m.serialize()).format, kPropagationFormat);
+  EXPECT_EQ(propagation_format_lacks(kPropagationFormat), "") << "this mien's format lacks nothing";
+  EXPECT_EQ(propagation_format_lacks(5).find("the upper lip's junctions"), 0u) << "format 5 lacks the junctions only";
+  EXPECT_EQ(propagation_format_lacks(5).find(';'), std::string::npos);
+  EXPECT_NE(propagation_format_lacks(3).find("linked leaves"), std::string::npos) << "format 3 also lacks format 4's";
   ASSERT_EQ(kPropagationFormat, 6u);  // this writer is format 5's layout: format 6 only added the junctions
   BinaryWriter w;  // format 5, written as serialize() wrote it then
   w.u32(5);

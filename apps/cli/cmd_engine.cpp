@@ -315,7 +315,8 @@ void cmd_demo(CLI::App& app) {
         std::cerr << "using " << db_path << "\n";
       else
         std::cerr << db_path << " was written by an older mien (propagation format " << db.propagation.format
-                  << " of " << kPropagationFormat << "); building it again\n";
+                  << " of " << kPropagationFormat << ": it lacks " << propagation_format_lacks(db.propagation.format)
+                  << "); building it again\n";
     }
     if (!reuse) {
       const Layout m = marker_layout(), p = portrait_layout();

@@ -51,16 +51,7 @@ Layout portrait_layout(const std::string& path) {
 std::string older_database_warning(const Database& db, const std::string& path) {
   const uint32_t f = db.propagation.format;
   if (db.propagation.empty() || f >= kPropagationFormat) return "";
-  // What each format added (PropagationModel::deserialize reads an older one without it).
-  static const std::vector<std::pair<uint32_t, std::string>> added = {
-      {6, "the upper lip's junctions (a drag of the upper lip's middle does not predict the lower lip)"},
-      {5, "the captured extent (propagation is not kept within the data)"},
-      {4, "the linked leaves (a mouth corner does not move both lips)"},
-      {3, "the propagation scope (it spreads over the whole face)"},
-  };
-  std::string lacks;
-  for (const auto& [format, what] : added)
-    if (f < format) lacks += (lacks.empty() ? "" : "; ") + what;
+  const std::string lacks = propagation_format_lacks(f);
   std::string takes;
   for (size_t t = 0; t < db.frames.take_names.size() && t < 4; ++t)
     takes += (t ? ", " : "") + db.frames.take_names[t];

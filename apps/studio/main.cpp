@@ -78,9 +78,10 @@ Database open_database(const std::string& path, const std::string& data, const F
       Database db = load_database(path);
       if (db.propagation.format >= kPropagationFormat) return db;
       const std::string older = path + " was written by an older mien (propagation format " +
-                                std::to_string(db.propagation.format) + " of " + std::to_string(kPropagationFormat) + ")";
+                                std::to_string(db.propagation.format) + " of " + std::to_string(kPropagationFormat) +
+                                ": it lacks " + propagation_format_lacks(db.propagation.format) + ")";
       if (!is_default) {  // the user's own file: used as it is, and said so
-        std::cerr << "mien-studio: " << older << "; its motion propagation lacks what later mien added (rebuild it with --rebuild-db)\n";
+        std::cerr << "mien-studio: " << older << "; rebuild it with --rebuild-db\n";
         return db;
       }
       std::cerr << "mien-studio: " << older << "; rebuilding it\n";

@@ -106,6 +106,20 @@ std::string scope_name(PropagationScope s) {
   return s == PropagationScope::Region ? "region" : s == PropagationScope::Half ? "half" : "face";
 }
 
+std::string propagation_format_lacks(uint32_t format) {
+  // What each format added (PropagationModel::deserialize reads an older one without it).
+  static const std::vector<std::pair<uint32_t, std::string>> added = {
+      {6, "the upper lip's junctions (a drag of the upper lip's middle does not predict the lower lip)"},
+      {5, "the captured extent (propagation is not kept within the data)"},
+      {4, "the linked leaves (a mouth corner does not move both lips)"},
+      {3, "the propagation scope (it spreads over the whole face)"},
+  };
+  std::string lacks;
+  for (const auto& [f, what] : added)
+    if (format < f) lacks += (lacks.empty() ? "" : "; ") + what;
+  return lacks;
+}
+
 std::vector<MiddleNode> default_hierarchy() {
   return {{"upper_face", {"left_eye", "left_brow", "right_eye", "right_brow"}},
           {"lower_face", {"nose", "upper_lip", "lower_lip"}}};

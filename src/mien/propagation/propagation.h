@@ -23,6 +23,10 @@ constexpr int kLeafComponents = 6;
 /// added (format 6: the upper lip's junctions), so it propagates as that older mien did.
 constexpr uint32_t kPropagationFormat = 6;
 
+/// What a model read from `format` lacks, in words a user can act on ("the upper lip's junctions (…)";
+/// several joined by "; "), or "" when the format is kPropagationFormat or newer.
+std::string propagation_format_lacks(uint32_t format);
+
 /// A middle node of the hierarchy: a name and the leaf regions (layout regions) it joins.
 struct MiddleNode {
   std::string name;
