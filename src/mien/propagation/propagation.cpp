@@ -384,10 +384,11 @@ Eigen::RowVectorXd PropagationModel::propagate(const Eigen::RowVectorXd& from, c
   const int P = num_points();
   Eigen::RowVectorXd x = move_points(from, to, moved);
   const std::vector<int> order = visit_order(moved);
+  const std::vector<int> leaves = region_leaves(moved);  // the move's leaves, sorted
   std::vector<char> held = fixed;  // at a common parent in the Region scope: the points of leaves not in the move
   if (options.scope == PropagationScope::Region) {
     std::vector<char> in_move(P, 0);
-    for (int l : region_leaves(moved))
+    for (int l : leaves)
       for (int p : nodes[l].points) in_move[p] = 1;
     for (int p = 0; p < P; ++p) held[p] = held[p] || !in_move[p];
   }
@@ -402,7 +403,7 @@ Eigen::RowVectorXd PropagationModel::propagate(const Eigen::RowVectorXd& from, c
                        [&](int p) { return std::binary_search(nodes[l].points.begin(), nodes[l].points.end(), p); });
   };
   if (options.scope == PropagationScope::Region)
-    for (int l : region_leaves(moved))
+    for (int l : leaves)
       if (std::find(options.relative_leaves.begin(), options.relative_leaves.end(), nodes[l].name) !=
               options.relative_leaves.end() &&
           holds(l, moved) && !holds(l, pinned) &&  // a moved point (not in the move only as a linked leaf)
@@ -412,10 +413,9 @@ Eigen::RowVectorXd PropagationModel::propagate(const Eigen::RowVectorXd& from, c
     if (std::find(rel.begin(), rel.end(), n) == rel.end())
       x = project_node(n, x, from, nodes[n].children.empty() ? fixed : held);
   for (int l : rel) x = project_node(l, x, from, fixed, true);
-  const std::vector<int> in_move = region_leaves(moved);
   for (int l : rel)
     for (int k : nodes[l].linked) {
-      if (std::binary_search(in_move.begin(), in_move.end(), k)) continue;  // in the move: fitted above
+      if (std::binary_search(leaves.begin(), leaves.end(), k)) continue;  // in the move: fitted above
       int a = nodes[l].parent;  // the lowest node holding both
       while (a >= 0 && !std::includes(nodes[a].points.begin(), nodes[a].points.end(), nodes[k].points.begin(),
                                       nodes[k].points.end()))
