@@ -526,6 +526,34 @@ TEST_F(ProbesTest, ADragDownFromARaisedPartCountsTheRaiseReleased) {
   EXPECT_NEAR(n.moved, n.moved_own, 0.01);
 }
 
+// A lid dragged down from a wide eye is met by letting the lid's raiser go (eyeWide, the levator) beside
+// the blink: both lids' middle points dragged 85% of the way onto the lower lids with propagation off,
+// from the neutral (whose placed eyes the solve reads wide-eyed from the data's frames nearest on them,
+// eyeWide 0.27-0.31) and from a kit pose with eyeWide 0.3, are met by blink 0.72-0.76 with eyeWide let
+// go to 0-0.07 (from the neutral the dragged points end 1.6 mm from where they were put, of an 8.3 mm
+// drag). Scored by the blink's own rise they fell short (0.76 of the share 0.91 from the neutral, 1 of
+// 20 held-out frames); counted with the release, in the blink's units
+// on the dragged points (Probe::released, as brow_down counts a raise let go), the drag closes the eye,
+// and the gaze stays (docs/ACCURACY.md, probes' nineteenth round).
+TEST_F(ProbesTest, ALidDraggedDownFromAWideEyeCountsTheRaiseLetGo) {
+  MIEN_REQUIRE_DATA();
+  const std::vector<std::pair<std::string, std::vector<std::pair<std::string, double>>>> cases = {
+      {"lids_85_sym", {}},
+      {"lids_85_sym", {{"eyeWide_L", 0.3}, {"eyeWide_R", 0.3}}},
+      {"lid_down_L", {{"eyeWide_L", 0.3}, {"eyeWide_R", 0.3}}}};
+  for (const auto& [name, pose] : cases) {
+    const ProbeTrial t = from_pose(name, pose);
+    std::printf("%s from %s: share %.3f, moved %.3f (own %.3f), other %.3f, unrelated %.3f %s\n", name.c_str(),
+                pose.empty() ? "the neutral" : "eyeWide 0.3", t.share, t.moved, t.moved_own, t.other, t.unrelated,
+                t.unrelated_name.c_str());
+    EXPECT_LT(t.moved_own, 0.9 * t.share) << name << ": the blink alone should fall short, or the release is not what this tests";
+    EXPECT_GT(t.moved, t.moved_own + 0.03) << name;
+    EXPECT_LE(t.unrelated, 0.05) << name << ": the gaze stays (" << t.unrelated_name << ")";
+    EXPECT_TRUE(t.ok) << name << ": share " << t.share << ", moved " << t.moved << " (own " << t.moved_own << "), other "
+                      << t.other << ", unrelated " << t.unrelated << " " << t.unrelated_name;
+  }
+}
+
 // The count goes both ways: an antagonist raised beside the intended shapes works against the drag and
 // counts against it. A brow dragged up from the neutral was met by browDown_L +0.20 beside the raise
 // (the fit uses its inward pull); browDown against browOuterUp as an antagonist

@@ -134,6 +134,11 @@ std::vector<Probe> default_probes(const Layout& L, const FaceKit& kit) {
     lid.side = side;
     lid.intended = {"eyeBlink" + sfx(side)};
     lid.other = {"eyeBlink" + sfx(-side)};
+    // The lid's raiser (eyeWide: the levator) is the blink's antagonist: a lid dragged down from a wide
+    // eye is met by letting the raise go as well as by the blink, and that counts as blink, in its
+    // units on the dragged points (as brow_down counts a raise let go).
+    lid.released = {"eyeWide" + sfx(side)};
+    lid.other_released = {"eyeWide" + sfx(-side)};
     lid.unrelated_groups = {"brow", "mouth", "jaw"};
     out.push_back(lid);
   }
@@ -185,6 +190,7 @@ std::vector<Probe> default_probes(const Layout& L, const FaceKit& kit) {
     lids.close_fraction = 0.85;
     lids.intended = {"eyeBlink_L", "eyeBlink_R"};
     lids.unwanted = {"eyeLookDown_L", "eyeLookDown_R"};
+    lids.released = {"eyeWide_L", "eyeWide_R"};  // the lids' raisers let go count as blink, as for lid_down
     lids.unrelated_groups = {"brow", "mouth", "jaw"};
     out.push_back(lids);
   }
