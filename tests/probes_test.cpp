@@ -672,6 +672,28 @@ TEST_F(ProbesTest, WithPropagationOffOneBrowPointDraggedUpRaisesThatBrowAlone) {
   }
 }
 
+// A user's report (docs/ACCURACY.md, probes' sixteenth round): the lower lip's middle point dragged 19.2 mm
+// down. With propagation off the rest of the lower lip is stale and the corners and upper lip untouched;
+// the jaw drops the corners 13 mm per unit, and the solve held them up with each side's smile beside the
+// pucker, which together cancel sideways (mouthSmile 0.36 on each side). Held apart where the placed and
+// predicted points do not see their joint motion (RefineOptions::unseen_pairs), the drag opens the jaw
+// and lowers the lip without a smile; with the pair free (main's pairs before the nineteenth round) it smiles.
+TEST_F(ProbesTest, WithPropagationOffALowerLipPointDraggedDownDoesNotSmile) {
+  MIEN_REQUIRE_DATA();
+  RefineOptions jaw_pair_only;
+  jaw_pair_only.unseen_pairs = {{"jawOpen", "mouthClose"}};
+  const ProbeTrial t = from_neutral("lip_point_down", db().propagation, false);
+  const ProbeTrial before = from_neutral("lip_point_down", db().propagation, false, jaw_pair_only);
+  std::printf("lip_point_down off: share %.3f, moved %.3f, unrelated %.3f %s; with the smile and pucker free: moved %.3f, "
+              "unrelated %.3f %s\n",
+              t.share, t.moved, t.unrelated, t.unrelated_name.c_str(), before.moved, before.unrelated,
+              before.unrelated_name.c_str());
+  EXPECT_GT(before.unrelated, 0.3) << "the smile this tests is not there with the pair free (" << before.unrelated_name << ")";
+  EXPECT_LE(t.unrelated, 0.15) << t.unrelated_name;
+  EXPECT_GE(t.moved, 0.9 * t.share);
+  EXPECT_TRUE(t.ok);
+}
+
 // A probe's unwanted shapes (Probe::unwanted) are scored as an unrelated region's: a smile drag met with
 // mouthPucker 0.3 beside the smiles is no smile (the thirteenth round's symmetric corners), though the
 // pucker is in the smile's own group. Scored with made-up solves, so only the scoring is under test.
