@@ -377,7 +377,7 @@ void register_probes(CLI::App& app) {
                 "refine: the kit's rest pose is a candidate of the prior where the edit has not touched (0/1)")
       ->capture_default_str();
   c->add_option("--unseen-weight", o->ro.unseen_weight,
-                "refine: penalty on jawOpen and mouthClose (and each side's mouthSmile and mouthPucker) working together\n"
+                "refine: penalty on jawOpen and mouthClose (and each side's mouthSmile with mouthPucker or mouthFunnel) working together\n"
                 "in an edit whose placed or predicted points do not see their joint motion (they cancel on the lips and\n"
                 "drop the undrawn chin; they cancel sideways and lift the corners); 0 = off")
       ->capture_default_str()

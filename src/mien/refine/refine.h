@@ -111,14 +111,17 @@ struct RefineOptions {
   /// it is free, as the data uses it; the lips a drag leaves stale do not count (counting only the
   /// placed points held the study's users back: median 7 -> 9 drags from the neutral).
   /// Measured by `mien probes` and `mien study` (docs/ACCURACY.md, probes' twelfth round).
-  /// Each side's smile with the pucker likewise: per unit the smile moves its corner (7.1, 10.5) mm, the
-  /// pucker (−4.6, +2.2), so together (0.36 smile, 0.55 pucker) they cancel sideways and lift the corners
-  /// 5 mm. With propagation off, one lower-lip point dragged 19 mm down (the rest of the lip stale, the
-  /// corners and upper lip untouched) opened the jaw and held the corners up with that pair: mouthSmile
-  /// 0.36 on each side. Placed or predicted corners see the pair and free it (a corner lift, a symmetric
-  /// smile with Similar's prediction), as the data uses it (docs/ACCURACY.md, probes' nineteenth round).
+  /// Each side's smile with the pucker, and with the funnel, likewise: per unit the smile moves its
+  /// corner (7.1, 10.5) mm, the pucker (−4.6, +2.2), the funnel (−3.4, 0), so together they cancel
+  /// sideways and lift the corners (0.36 smile with 0.55 pucker: 5 mm). With propagation off, one
+  /// lower-lip point dragged 19 mm down (the rest of the lip stale, the corners and upper lip untouched)
+  /// opened the jaw and held the untouched corners up against it with such a pair: mouthSmile 0.36 on
+  /// each side with the pucker from the neutral, 0.27-0.33 with the funnel from held-out frames. Placed
+  /// or predicted corners see the pairs and free them (a corner lift, a symmetric smile with Similar's
+  /// prediction), as the data uses them (docs/ACCURACY.md, probes' nineteenth round).
   std::vector<std::pair<std::string, std::string>> unseen_pairs = {
-      {"jawOpen", "mouthClose"}, {"mouthSmile_L", "mouthPucker"}, {"mouthSmile_R", "mouthPucker"}};
+      {"jawOpen", "mouthClose"},     {"mouthSmile_L", "mouthPucker"}, {"mouthSmile_R", "mouthPucker"},
+      {"mouthSmile_L", "mouthFunnel"}, {"mouthSmile_R", "mouthFunnel"}};
   double unseen_weight = 3.0;  ///< weight² units, like λ; 0: off.
   /// Deliberate edits whose placed points all lie on one side of the midline (points within 1 mm of
   /// it aside): the untouched side's one-sided weights (_L or _R shapes, by where they move the
