@@ -529,12 +529,12 @@ TEST_F(ProbesTest, ADragDownFromARaisedPartCountsTheRaiseReleased) {
 // A lid dragged down from a wide eye is met by letting the lid's raiser go (eyeWide, the levator) beside
 // the blink: both lids' middle points dragged 85% of the way onto the lower lids with propagation off,
 // from the neutral (whose placed eyes the solve reads wide-eyed from the data's frames nearest on them,
-// eyeWide 0.27-0.31) and from a kit pose with eyeWide 0.3, are met by blink 0.72-0.76 with eyeWide let
-// go to 0-0.07 (from the neutral the dragged points end 1.6 mm from where they were put, of an 8.3 mm
-// drag). Scored by the blink's own rise they fell short (0.76 of the share 0.91 from the neutral, 1 of
-// 20 held-out frames); counted with the release, in the blink's units
-// on the dragged points (Probe::released, as brow_down counts a raise let go), the drag closes the eye,
-// and the gaze stays (docs/ACCURACY.md, probes' nineteenth round).
+// eyeWide 0.31 / 0.27) and from a kit pose with eyeWide 0.3, are met by the blink with the raise let go
+// (from the neutral blink +0.72 / +0.76, eyeWide to 0.00 / 0.07, the dragged points 1.6 mm from where they
+// were put, of an 8.3 mm drag). Scored by the blink's own rise they fell short (0.76 of the share 0.91
+// from the neutral, 1 of 20 held-out frames); counted with the release, in the blink's units on the
+// dragged points (Probe::released, as brow_down counts a raise let go), the drag closes the eye, and the
+// gaze stays (docs/ACCURACY.md, probes' nineteenth round).
 TEST_F(ProbesTest, ALidDraggedDownFromAWideEyeCountsTheRaiseLetGo) {
   MIEN_REQUIRE_DATA();
   const std::vector<std::pair<std::string, std::vector<std::pair<std::string, double>>>> cases = {
@@ -676,15 +676,17 @@ TEST_F(ProbesTest, WithPropagationOffOneBrowPointDraggedUpRaisesThatBrowAlone) {
 // down. With propagation off the rest of the lower lip is stale and the corners and upper lip untouched;
 // the jaw drops the corners 13 mm per unit, and the solve held them up with each side's smile beside the
 // pucker, which together cancel sideways (mouthSmile 0.36 on each side). Held apart where the placed and
-// predicted points do not see their joint motion (RefineOptions::unseen_pairs), the drag opens the jaw
-// and lowers the lip without a smile; with the pair free (main's pairs before the nineteenth round) it smiles.
+// predicted points do not see their joint motion (RefineOptions::unseen_pairs, with the smile and funnel's
+// pairs), the drag opens the jaw and lowers the lip without a smile; with the pairs free (main's pairs
+// before the nineteenth round) it smiles. (The corners are then held by the dimple beside the pucker,
+// which this probe does not count: docs/ACCURACY.md, probes' nineteenth round.)
 TEST_F(ProbesTest, WithPropagationOffALowerLipPointDraggedDownDoesNotSmile) {
   MIEN_REQUIRE_DATA();
   RefineOptions jaw_pair_only;
   jaw_pair_only.unseen_pairs = {{"jawOpen", "mouthClose"}};
   const ProbeTrial t = from_neutral("lip_point_down", db().propagation, false);
   const ProbeTrial before = from_neutral("lip_point_down", db().propagation, false, jaw_pair_only);
-  std::printf("lip_point_down off: share %.3f, moved %.3f, unrelated %.3f %s; with the smile and pucker free: moved %.3f, "
+  std::printf("lip_point_down off: share %.3f, moved %.3f, unrelated %.3f %s; with the smile's pairs free: moved %.3f, "
               "unrelated %.3f %s\n",
               t.share, t.moved, t.unrelated, t.unrelated_name.c_str(), before.moved, before.unrelated,
               before.unrelated_name.c_str());

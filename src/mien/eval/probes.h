@@ -30,9 +30,9 @@ struct Probe {
   std::vector<std::string> other;     ///< the same shapes on the other side (empty for side 0).
   /// The moved side's antagonists: shapes that move the dragged points against the drag (a raised
   /// brow's browInnerUp/OuterUp for brow_down, mouthSmile for corner_down, a wide eye's eyeWide for a
-  /// lid dragged down). A drag from a face already
-  /// posed with one is met by releasing it as well as by the intended shapes, so their change counts
-  /// in the moved side's score, in the intended shapes' units (ProbeTrial::moved)…
+  /// lid dragged down). A drag from a face already posed with one is met by releasing it as well as by
+  /// the intended shapes, so their change counts in the moved side's score, in the intended shapes'
+  /// units (ProbeTrial::moved)…
   std::vector<std::string> released;
   std::vector<std::string> other_released;  ///< …and the same shapes on the other side, in its score.
   std::vector<std::string> unrelated_groups;  ///< of "brow", "eye", "cheek", "nose", "jaw", "mouth".
