@@ -526,6 +526,34 @@ TEST_F(ProbesTest, ADragDownFromARaisedPartCountsTheRaiseReleased) {
   EXPECT_NEAR(n.moved, n.moved_own, 0.01);
 }
 
+// A lid dragged down from a wide eye is met by letting the lid's raiser go (eyeWide, the levator) beside
+// the blink: both lids' middle points dragged 85% of the way onto the lower lids with propagation off,
+// from the neutral (whose placed eyes the solve reads wide-eyed from the data's frames nearest on them,
+// eyeWide 0.31 / 0.27) and from a kit pose with eyeWide 0.3, are met by the blink with the raise let go
+// (from the neutral blink +0.72 / +0.76, eyeWide to 0.00 / 0.07, the dragged points 1.6 mm from where they
+// were put, of an 8.3 mm drag). Scored by the blink's own rise they fell short (0.76 of the share 0.91
+// from the neutral, 1 of 20 held-out frames); counted with the release, in the blink's units on the
+// dragged points (Probe::released, as brow_down counts a raise let go), the drag closes the eye, and the
+// gaze stays (docs/ACCURACY.md, probes' nineteenth round).
+TEST_F(ProbesTest, ALidDraggedDownFromAWideEyeCountsTheRaiseLetGo) {
+  MIEN_REQUIRE_DATA();
+  const std::vector<std::pair<std::string, std::vector<std::pair<std::string, double>>>> cases = {
+      {"lids_85_sym", {}},
+      {"lids_85_sym", {{"eyeWide_L", 0.3}, {"eyeWide_R", 0.3}}},
+      {"lid_down_L", {{"eyeWide_L", 0.3}, {"eyeWide_R", 0.3}}}};
+  for (const auto& [name, pose] : cases) {
+    const ProbeTrial t = from_pose(name, pose);
+    std::printf("%s from %s: share %.3f, moved %.3f (own %.3f), other %.3f, unrelated %.3f %s\n", name.c_str(),
+                pose.empty() ? "the neutral" : "eyeWide 0.3", t.share, t.moved, t.moved_own, t.other, t.unrelated,
+                t.unrelated_name.c_str());
+    EXPECT_LT(t.moved_own, 0.9 * t.share) << name << ": the blink alone should fall short, or the release is not what this tests";
+    EXPECT_GT(t.moved, t.moved_own + 0.03) << name;
+    EXPECT_LE(t.unrelated, 0.05) << name << ": the gaze stays (" << t.unrelated_name << ")";
+    EXPECT_TRUE(t.ok) << name << ": share " << t.share << ", moved " << t.moved << " (own " << t.moved_own << "), other "
+                      << t.other << ", unrelated " << t.unrelated << " " << t.unrelated_name;
+  }
+}
+
 // The count goes both ways: an antagonist raised beside the intended shapes works against the drag and
 // counts against it. A brow dragged up from the neutral was met by browDown_L +0.20 beside the raise
 // (the fit uses its inward pull); browDown against browOuterUp as an antagonist
@@ -642,6 +670,30 @@ TEST_F(ProbesTest, WithPropagationOffOneBrowPointDraggedUpRaisesThatBrowAlone) {
     EXPECT_LE(t.unrelated, 0.05) << side << ": " << t.unrelated_name;
     EXPECT_TRUE(t.ok) << side;
   }
+}
+
+// A user's report (docs/ACCURACY.md, probes' sixteenth round): the lower lip's middle point dragged 19.2 mm
+// down. With propagation off the rest of the lower lip is stale and the corners and upper lip untouched;
+// the jaw drops the corners 13 mm per unit, and the solve held them up with each side's smile beside the
+// pucker, which together cancel sideways (mouthSmile 0.36 on each side). Held apart where the placed and
+// predicted points do not see their joint motion (RefineOptions::unseen_pairs, with the smile and funnel's
+// pairs), the drag opens the jaw and lowers the lip without a smile; with the pairs free (main's pairs
+// before the nineteenth round) it smiles. (The corners are then held by the dimple beside the pucker,
+// which this probe does not count: docs/ACCURACY.md, probes' nineteenth round.)
+TEST_F(ProbesTest, WithPropagationOffALowerLipPointDraggedDownDoesNotSmile) {
+  MIEN_REQUIRE_DATA();
+  RefineOptions jaw_pair_only;
+  jaw_pair_only.unseen_pairs = {{"jawOpen", "mouthClose"}};
+  const ProbeTrial t = from_neutral("lip_point_down", db().propagation, false);
+  const ProbeTrial before = from_neutral("lip_point_down", db().propagation, false, jaw_pair_only);
+  std::printf("lip_point_down off: share %.3f, moved %.3f, unrelated %.3f %s; with the smile's pairs free: moved %.3f, "
+              "unrelated %.3f %s\n",
+              t.share, t.moved, t.unrelated, t.unrelated_name.c_str(), before.moved, before.unrelated,
+              before.unrelated_name.c_str());
+  EXPECT_GT(before.unrelated, 0.3) << "the smile this tests is not there with the pair free (" << before.unrelated_name << ")";
+  EXPECT_LE(t.unrelated, 0.15) << t.unrelated_name;
+  EXPECT_GE(t.moved, 0.9 * t.share);
+  EXPECT_TRUE(t.ok);
 }
 
 // A probe's unwanted shapes (Probe::unwanted) are scored as an unrelated region's: a smile drag met with
