@@ -239,6 +239,7 @@ TEST(ImportTest, PrepareWeldsSeamsForTheFitAndKeepsTheFileOrder) {
 
 #include <nlohmann/json.hpp>
 #include "mien/character/rig.h"
+#include "character_compare.h"
 #include "mien/io/gltf.h"
 #include "mien/facekit/facekit.h"
 #include "mien/io/livelink.h"
@@ -448,6 +449,72 @@ TEST(CharacterFileTest, SameVerticesAreTheLowestWithTheSamePositionAndShapes) {
   D.row(4) << 0, 0, 1;
   EXPECT_EQ(same_vertices(V, {D}), (std::vector<int>{0, 1, 1, 3, 4})) << "other shapes: its own";
   EXPECT_EQ(same_vertices(V, {}), (std::vector<int>{0, 0, 0, 3, 0})) << "no shapes: by position alone";
+}
+
+// write_character's `as_read` is what read_character makes of the file written, bit for bit, on a
+// fitted-like head: quads and triangles, UVs, flat-shaded split corners, values that are not
+// float32, a one-sided ARKit shape whose kit halves differ, markers, portrait points, anchors,
+// landmarks. The studio poses a fresh fit as this (not the fit itself), so it is drawn as it opens
+// from the cache; the fit itself is not what the cache gives back.
+TEST(CharacterFileTest, WrittenAsReadIsWhatReadingTheFileGives) {
+  const std::string dir = test::temp_dir("character_as_read");
+  const auto kit = test_kit_names();
+  const Eigen::MatrixXd P = test::sphere_points(10, 12, 1.0);
+  Mesh m;  // quads and triangles in turn, every face's corners copies of their own (flat shaded)
+  std::vector<int> of;
+  for (int i = 0; i + 13 < P.rows(); ++i) {
+    std::vector<int> corners = {i, i + 1, i + 13};
+    if (i % 2) corners.push_back(i + 12);
+    for (int v : corners) {
+      of.push_back(v);
+      m.corner_v.push_back(static_cast<int>(of.size()) - 1), m.corner_uv.push_back(static_cast<int>(of.size()) - 1);
+    }
+    m.face_start.push_back(static_cast<int>(m.corner_v.size()));
+    if (i == 60) m.groups.push_back({"lips", m.num_faces()});
+  }
+  m.groups.insert(m.groups.begin(), {"skin", 0});
+  m.V.resize(static_cast<Eigen::Index>(of.size()), 3);
+  m.UV.resize(m.V.rows(), 2);
+  for (size_t i = 0; i < of.size(); ++i) {
+    m.V.row(i) = P.row(of[i]).cwiseProduct(Eigen::RowVector3d(0.08, 0.115, 0.1)) / 3;  // metres, not float32
+    m.UV.row(i) << of[i] % 7 / 7.0, of[i] / 7 / 30.0;
+  }
+  Character c;
+  c.source_path = dir + "/head.obj";
+  c.method = "fit";
+  c.rig.name = "head";
+  c.frame.scale = 100;
+  c.frame.t = Eigen::RowVector3d(0.1, -2.4, 1.9);
+  c.frame.units = "m";
+  c.frame.reason = "units m (given)";
+  c.rig.mesh = m;
+  c.rig.mesh.V = c.frame.to_kit(m.V);
+  std::vector<Eigen::MatrixXd> deltas;
+  for (size_t e = 0; e < kit.size(); ++e) deltas.push_back(gather_rows(0.3 * test::gaussian(P.rows(), 3, 300 + e), of));
+  c.rig.expressions = std::make_shared<const ExpressionDeltas>(kit, deltas, 0.0);
+  for (int k = 0; k < 90; ++k) c.rig.markers.push_back({{k, k + 1, k + 2}, {0.2, 0.3, 0.5}});
+  for (int k = 0; k < 71; ++k) c.rig.portrait.push_back(MeshPoint::at_vertex(2 * k));
+  c.rig.anchors = {3, 5, 8};
+  c.landmarks = test::gaussian(68, 3, 9);
+  c.landmark_source = "automatic";
+  Character as_read;
+  write_character(dir + "/head.rig.glb", c, m, &as_read);
+  const Character back = read_character(dir + "/head.rig.glb", kit);
+  EXPECT_EQ(test::character_difference(as_read, back), "");
+  // … and not the character given (the old fresh path posed this, the cache gave back `back`):
+  EXPECT_NE(test::character_difference(c, back), "");
+  const auto half = [&](const Character& ch, const char* n) {
+    const auto& names = ch.rig.expressions->names();
+    return ch.rig.expressions->delta(static_cast<int>(std::find(names.begin(), names.end(), n) - names.begin()));
+  };
+  EXPECT_NE(half(c, "browInnerUp_L"), half(c, "browInnerUp_R"));
+  EXPECT_EQ(half(back, "browInnerUp_L"), half(back, "browInnerUp_R")) << "one ARKit shape: its halves share it";
+  EXPECT_GT(back.rig.mesh.num_faces(), c.rig.mesh.num_faces()) << "read back as triangles (the quads fanned)";
+  // A damaged character is refused before anything is written, as without `as_read`.
+  Character bad = c;
+  bad.rig.mesh.V(0, 0) = std::nan("");
+  EXPECT_THROW(write_character(dir + "/bad.rig.glb", bad, m, &as_read), InvalidInput);
+  EXPECT_FALSE(std::filesystem::exists(dir + "/bad.rig.glb"));
 }
 
 TEST(CharacterFileTest, MeshIsNamedAfterTheSourceFile) {

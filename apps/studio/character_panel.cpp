@@ -103,7 +103,7 @@ void start_job(AppState& s, const std::string& path, const Eigen::MatrixXd& land
     try {
       RigFileOptions opt;
       opt.landmarks = j->landmarks;
-      opt.try_orientations = true;  // the studio asks for no frame: a head facing away or Z-up is found too
+      opt.try_orientations = true;  // the studio asks for no frame: a head facing away, Z-up or lying is found too
       // dlib's model loads on first use: a file with its own blendshapes needs none.
       const LandmarkCallback detect = opt.landmarks.size() == 0 ? default_mesh_landmark_callback() : LandmarkCallback();
       RiggedFile r = rig_mesh_file(j->path, *kit, kdir, db->marker_layout, db->portrait_layout, detect, opt, progress);
@@ -111,10 +111,12 @@ void start_job(AppState& s, const std::string& path, const Eigen::MatrixXd& land
         progress("caching the rig", 1.0);
         try {
           fs::create_directories(fs::path(j->cache_file).parent_path());
-          write_character(j->cache_file, r.character, r.source.mesh);
-          // The rig as the cache holds it, so the face is drawn now as when it opens from the
-          // cache (a flat-shaded file's split corners written once: drawn smooth both times).
-          r.character = read_character(j->cache_file, kit->expression_names());
+          // The rig as the cache holds it, so the face is posed and drawn now as when it opens
+          // from the cache (float32, a flat-shaded file's split corners written once: drawn
+          // smooth both times), made from what was written rather than by reading it again.
+          Character cached;
+          write_character(j->cache_file, r.character, r.source.mesh, &cached);
+          r.character = std::move(cached);
         } catch (const std::exception& e) {  // the face still works; it is fitted again next time
           std::lock_guard<std::mutex> lock(j->mu);
           j->cache_error = e.what();

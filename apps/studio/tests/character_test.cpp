@@ -19,6 +19,7 @@
 #include "mien/io/gltf.h"
 #include "mien/io/obj.h"
 #include "timeline.h"
+#include "../../../tests/character_compare.h"
 
 namespace mien::studio::testing {
 namespace {
@@ -531,10 +532,16 @@ TEST_F(CharacterStudioTest, AHeadFacingAwayIsFittedFromTheSideItFaces) {
   EXPECT_TRUE(s.error.empty()) << s.error;
   EXPECT_NE(s.doc.faces[1].character.find("back.obj"), std::string::npos) << s.doc.faces[1].character;
   // Posed as the cached rig (read back, float32) poses it, so it draws now as when it opens from
-  // the cache next time (a flat-shaded file's split corners, written once, drawn smooth both times).
+  // the cache next time (a flat-shaded file's split corners, written once, drawn smooth both times):
+  // the same vertices, faces, morphs and points, made from what was written (the file is not read).
   const Character cached = read_character(character_cache_file(s.character_cache_dir, mesh.string()),
                                           s.kit->expression_names());
   EXPECT_EQ(s.poser->faces()[1].rest, cached.rig.rest());
+  const auto fitted = character_studio(s).loaded.find(fs::absolute(mesh).lexically_normal().string());
+  ASSERT_NE(fitted, character_studio(s).loaded.end());
+  EXPECT_EQ(mien::test::character_difference(fitted->second, cached), "");
+  EXPECT_EQ(s.poser->faces()[1].rig->expressions->basis(), cached.rig.expressions->basis());
+  EXPECT_EQ(s.poser->faces()[1].rig->mesh.corner_v, cached.rig.mesh.corner_v);
 }
 
 }  // namespace

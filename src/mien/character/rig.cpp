@@ -179,7 +179,7 @@ std::vector<int> same_vertices(const Eigen::MatrixXd& V, const std::vector<Eigen
   return same;
 }
 
-void write_character(const std::string& path, const Character& c, const Mesh& source_mesh) {
+void write_character(const std::string& path, const Character& c, const Mesh& source_mesh, Character* as_read) {
   const FaceRig& r = c.rig;
   if (!r.expressions) throw InvalidInput("character '" + r.name + "' has no expressions");
   if (source_mesh.V.rows() != r.num_vertices()) throw InvalidInput("character '" + r.name + "': source mesh differs in size");
@@ -233,10 +233,15 @@ void write_character(const std::string& path, const Character& c, const Mesh& so
   // glTF vertex back; a face of the source is rebuilt from the triangles.
   g.extras_json = json{{"mien", m}}.dump();
   write_gltf(path, g);
+  // What read_character makes of the file just written, from what was written (no parse).
+  if (as_read) *as_read = character_from_gltf(gltf_as_read(g), kit_names, path);
 }
 
 Character read_character(const std::string& path, const std::vector<std::string>& kit_names) {
-  const GltfMesh g = read_gltf(path);
+  return character_from_gltf(read_gltf(path), kit_names, path);
+}
+
+Character character_from_gltf(const GltfMesh& g, const std::vector<std::string>& kit_names, const std::string& path) {
   json j;
   try {
     j = json::parse(g.extras_json.empty() ? "{}" : g.extras_json);

@@ -52,8 +52,11 @@ inline constexpr int kCharacterFileVersion = 2;
 /// (y up, facing +z), the source's UVs and material names, 52 ARKit camelCase morph targets
 /// (a one-sided ARKit shape is the sum of the kit's two halves), the mesh named
 /// character_mesh_name(c.source_path), and extras.mien (frame,
-/// markers, portrait points, anchors, landmarks, source vertex map).
-void write_character(const std::string& path, const Character& c, const Mesh& source_mesh);
+/// markers, portrait points, anchors, landmarks, source vertex map). `as_read` (optional) is set
+/// to what read_character returns for the file written, made from the data in memory (float32,
+/// triangles, a one-sided ARKit shape's halves shared, copies written once): the studio poses a
+/// fitted head as it will open from its cache, without parsing the rig again.
+void write_character(const std::string& path, const Character& c, const Mesh& source_mesh, Character* as_read = nullptr);
 
 /// Which vertices write_character writes once: same[v] is the lowest vertex at exactly v's
 /// position (#V×3) whose rows of every `deltas` matrix (#V×3 each) equal v's, else v.
@@ -63,6 +66,11 @@ std::vector<int> same_vertices(const Eigen::MatrixXd& V, const std::vector<Eigen
 /// one (no extras.mien) or its parts disagree. (load_character in mien/import also takes any
 /// mesh file with ARKit blendshapes.)
 Character read_character(const std::string& path, const std::vector<std::string>& kit_names);
+
+/// read_character's work on a .glb already read (read_gltf, or gltf_as_read of one being written);
+/// `path` names it in errors.
+struct GltfMesh;
+Character character_from_gltf(const GltfMesh& g, const std::vector<std::string>& kit_names, const std::string& path);
 
 /// True when a .glb file carries extras.mien (a character mien wrote).
 bool is_character_file(const std::string& path);
