@@ -6,6 +6,7 @@
 // whole body in decimetres, quads).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -20,6 +21,8 @@
 #include "mien/fit/check.h"
 #include "mien/fit/fit.h"
 #include "mien/import/import.h"
+#include "mien/import/rig_file.h"
+#include "mien/io/obj.h"
 #include "mien/io/layout.h"
 #include "mien/io/livelink.h"
 #include "mien/landmarks/mesh_landmarks.h"
@@ -224,6 +227,81 @@ TEST_F(CharacterFitData, TestCharacterWithAutomaticLandmarksWithinTarget) {
   const TransferError e = transfer_error(fit, ch);
   std::printf("automatic landmarks: overall relative %.3f, %.3f mm\n", e.overall_relative, e.overall_mm);
   EXPECT_LE(e.overall_relative, 0.10);
+}
+
+// A head lying in its file (another tool's OBJ says nothing of its frame): the test character
+// written face up (turned -90° about x: the face looks along +y, the crown along -z) and upside
+// down (180° about x: the crown along -y, the face along -z) is found in one of the 24 axis-aligned
+// orientations (the usual 8 found neither), its turn undone exactly by the rig's frame, and its
+// transferred expressions as good as the same file upright (the measure of `mien fit-eval`:
+// Σ‖error‖ / Σ‖truth‖ over the face region). A box, face in no orientation, is one line naming it.
+TEST_F(CharacterFitData, TestCharacterLyingFaceUpOrUpsideDownIsFittedAsUpright) {
+  MIEN_REQUIRE_DATA();
+  const std::string prefix = test::data_dir() + "/test-characters/ict_person_remeshed";
+  if (!std::filesystem::exists(prefix + ".obj.gz")) GTEST_SKIP() << "test character missing: run scripts/fetch-data";
+  const TestCharacter ch = read_test_character(prefix);
+  const Mesh obj = read_obj(prefix + ".obj.gz");
+  const std::string dir = test::temp_dir("character_lying");
+  const LandmarkDetector dlib;
+  RigFileOptions opt;
+  opt.try_orientations = true;  // as the studio, and mien rig given no --up / --facing
+  const Layout markers = read_layout(default_layout_dir() + "/markers.csv");
+  const Layout portrait = read_layout(default_layout_dir() + "/portrait.csv");
+  const std::string kdir = test::data_dir() + "/ICT-FaceKit/FaceXModel";
+  // The character's deltas (kit frame, the file's vertex order) against the truth.
+  const auto relative_error = [&](const Character& c) {
+    double se = 0, st = 0;
+    const auto& names = c.rig.expressions->names();
+    for (size_t e = 0; e < ch.expressions.size(); ++e) {
+      const auto it = std::find(names.begin(), names.end(), ch.expressions[e]);
+      if (it == names.end()) ADD_FAILURE() << "no " << ch.expressions[e];
+      if (it == names.end()) continue;
+      const Eigen::MatrixXd D = c.rig.expressions->delta(static_cast<int>(it - names.begin()));
+      for (int v : ch.face_region) se += (D.row(v) - ch.truth[e].row(v)).norm(), st += ch.truth[e].row(v).norm();
+    }
+    return se / st;
+  };
+  // Q turns the upright head into the file's (each vertex row v → v·Qᵀ).
+  const auto rig_turned = [&](const std::string& name, const Eigen::Matrix3d& Q) {
+    const std::string path = dir + "/" + name + ".obj";
+    write_obj(path, obj, obj.V * Q.transpose());
+    RiggedFile r = rig_mesh_file(path, *kit_, kdir, markers, portrait, mesh_landmark_callback(dlib), opt);
+    EXPECT_EQ(r.character.frame.R * Q, Eigen::Matrix3d::Identity()) << name << ": " << r.character.frame.reason;
+    EXPECT_EQ(r.character.rig.num_vertices(), ch.V.rows());
+    std::printf("%s: %s\n", name.c_str(), r.character.frame.reason.c_str());
+    return r.character;
+  };
+  Eigen::Matrix3d up = Eigen::Matrix3d::Identity(), face_up, upside_down;
+  face_up << 1, 0, 0, 0, 0, 1, 0, -1, 0;       // (x, y, z) → (x, z, −y): the face looks up (+y)
+  upside_down << 1, 0, 0, 0, -1, 0, 0, 0, -1;  // (x, −y, −z)
+  const double upright = relative_error(rig_turned("upright", up));
+  const Character lying = rig_turned("face_up", face_up);
+  EXPECT_NE(lying.frame.reason.find("up -z (where a face was found)"), std::string::npos) << lying.frame.reason;
+  const double on_back = relative_error(lying), inverted = relative_error(rig_turned("upside_down", upside_down));
+  std::printf("transferred expressions, relative error: upright %.4f, face up %.4f, upside down %.4f\n", upright, on_back,
+              inverted);
+  EXPECT_LE(upright, 0.10);
+  EXPECT_NEAR(on_back, upright, 0.005);
+  EXPECT_NEAR(inverted, upright, 0.005);
+
+  // No face in any orientation: one line naming the file (24 renders), nothing fitted.
+  Mesh box;
+  box.V.resize(8, 3);
+  for (int i = 0; i < 8; ++i) box.V.row(i) << (i & 1) * 0.2 - 0.1, ((i >> 1) & 1) * 0.25 - 0.125, ((i >> 2) & 1) * 0.2 - 0.1;
+  for (const auto& f : std::vector<std::array<int, 4>>{{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}}) {
+    for (int v : f) box.corner_v.push_back(v), box.corner_uv.push_back(-1);
+    box.face_start.push_back(static_cast<int>(box.corner_v.size()));
+  }
+  write_obj(dir + "/box.obj", box);
+  try {
+    rig_mesh_file(dir + "/box.obj", *kit_, kdir, markers, portrait, mesh_landmark_callback(dlib), opt);
+    ADD_FAILURE() << "a box was rigged";
+  } catch (const NoFaceFound& e) {
+    const std::string what = e.what();
+    EXPECT_EQ(what.rfind(dir + "/box.obj: ", 0), 0u) << what;
+    EXPECT_NE(what.find("24 axis-aligned orientations"), std::string::npos) << what;
+    EXPECT_EQ(what.find('\n'), std::string::npos) << what;
+  }
 }
 
 }  // namespace

@@ -48,7 +48,9 @@ Eigen::AlignedBox2d face_box(const Character& ch) {
 void add_frame_options(CLI::App* c, FrameOptions& f) {
   c->add_option("--units", f.units, "the file's units: m, dm, cm, mm, in, or auto (file metadata, else the power of ten "
                                     "that makes a head 25 cm or a body 170 cm tall)")->capture_default_str();
-  c->add_option("--up", f.up, "up axis: y, z, or auto (file metadata, else z only when far tallest along z)")->capture_default_str();
+  c->add_option("--up", f.up, "up axis (where the top of the head points): y, z, -y, -z, x, -x, or auto (file metadata, else z\n"
+                              "only when far tallest along z; with no --up / --facing a head found in no frame is looked\n"
+                              "for in all 24 axis-aligned orientations)")->capture_default_str();
   c->add_option("--facing", f.facing, "the way the face looks: +z (glTF's front), -z, +x, -x, or auto (the nose's side, else where a render finds the face)")
       ->capture_default_str();
 }

@@ -357,8 +357,9 @@ std::vector<std::string> join_dash_values(int argc, const char* const* argv) {
   std::vector<std::string> out;
   for (int i = 0; i < argc; ++i) {
     const std::string tok = argv[i];
-    // --facing's values -z and -x (as its --help lists them) look like short options.
-    if (tok == "--facing" && i + 1 < argc && (std::string(argv[i + 1]) == "-z" || std::string(argv[i + 1]) == "-x")) {
+    // --facing's values -z and -x and --up's -y, -z, -x (as their --help lists them) look like short options.
+    const std::string next = i + 1 < argc ? argv[i + 1] : "";
+    if ((tok == "--facing" && (next == "-z" || next == "-x")) || (tok == "--up" && (next == "-y" || next == "-z" || next == "-x"))) {
       out.push_back(tok + "=" + argv[++i]);
       continue;
     }

@@ -3,7 +3,9 @@
 # imported from its OBJ (flat-shaded: both exporters split every corner, 26,719 → 104,988 vertices)
 # with its object turned and the turn left on (20° about x, 30° about z), as glTF and FBX. `mien rig`
 # fits it with the turn undone (it was refused: "the landmarks do not look like a face") and the rig
-# maps back to the file's own frame; the rig writes each split corner once.
+# maps back to the file's own frame; the rig writes each split corner once. The same head with its
+# rotation typed in as (20°, 0, 30°), replacing the importer's 90° about x, lies face up in the file
+# once the turn is undone: refused until the search took the 24 axis-aligned orientations (Session 17).
 set -euo pipefail
 mien="$1"; src="$2"; build="$3"
 t="$build/cli_blender_files"; rm -rf "$t"; mkdir -p "$t"
@@ -12,7 +14,7 @@ command -v blender >/dev/null || fail "blender is not installed (scripts/setup i
 kit="$src/data/ICT-FaceKit/FaceXModel"
 zcat "$kit/generic_neutral_mesh.obj.gz" > "$t/ict.obj"
 cp "$kit/ICTFaceModelMaterial.mtl" "$t/"
-[ "$(blender -b --factory-startup --python "$src/tests/cli/blender/make_turned_ict.py" -- "$t" 2>&1 | grep -c '^made ')" -eq 2 ] ||
+[ "$(blender -b --factory-startup --python "$src/tests/cli/blender/make_turned_ict.py" -- "$t" 2>&1 | grep -c '^made ')" -eq 4 ] ||
   fail "Blender did not make the fixtures"
 
 # A take: frame 0 neutral, frame 1 JawOpen = 1.
@@ -59,19 +61,26 @@ print(len(out))
 PY
 }
 
-for kind in glb fbx; do
-  "$mien" rig --mesh "$t/ict_turned.$kind" --out "$t/$kind.rig.glb" > "$t/$kind.out" 2> "$t/$kind.err" ||
-    fail "$kind: the turned head is not rigged: $(grep -av '^loading\|rigging (' "$t/$kind.err" | tail -1)"
-  grep -aq "its object's turn (36° about .*) undone" "$t/$kind.err" || fail "$kind: the reason line: $(grep -a vertices "$t/$kind.err")"
-  "$mien" apply --face "$t/$kind.rig.glb" --weights "$t/jaw.csv" --out-vertices "$t/$kind.f32"
-  # Each split corner once: the head's distinct (position, UV) pairs, not the file's 104,988.
-  n=$(glb_vertices "$t/$kind.rig.glb")
-  [ "$n" -lt 30000 ] || fail "$kind: the rig has $n vertices"
+for head in turned lying; do
+  for ext in glb fbx; do
+    kind=$ext; [ "$head" = turned ] || kind="$head-$ext"
+    "$mien" rig --mesh "$t/ict_$head.$ext" --out "$t/$kind.rig.glb" > "$t/$kind.out" 2> "$t/$kind.err" ||
+      fail "$kind: the $head head is not rigged: $(grep -av '^loading\|rigging (' "$t/$kind.err" | tail -1)"
+    grep -aq "its object's turn (36° about .*) undone" "$t/$kind.err" || fail "$kind: the reason line: $(grep -a vertices "$t/$kind.err")"
+    [ "$head" = turned ] || grep -aq "up -z (where a face was found)" "$t/$kind.err" ||
+      fail "$kind: lying face up, the reason line: $(grep -a vertices "$t/$kind.err")"
+    "$mien" apply --face "$t/$kind.rig.glb" --weights "$t/jaw.csv" --out-vertices "$t/$kind.f32"
+    # Each split corner once: the head's distinct (position, UV) pairs, not the file's 104,988.
+    n=$(glb_vertices "$t/$kind.rig.glb")
+    [ "$n" -lt 30000 ] || fail "$kind: the rig has $n vertices"
+  done
 done
 # In the file's own frame: at rest, apply gives the glTF's vertices (node transform applied), and
 # the jaw drops by what it drops in the kit (4.0 cm at the chin) in the file's metres.
-[ "$(glb_vertices "$t/ict_turned.glb" "$t/file.f32")" -eq 104988 ] || fail "the glTF is not Blender's split head"
-python3 - "$t/glb.f32" "$t/file.f32" "$t/fbx.f32" <<'PY' || fail "the rig of the turned head is not in the file's frame"
+for head in turned lying; do
+pre=""; [ "$head" = turned ] || pre="$head-"
+[ "$(glb_vertices "$t/ict_$head.glb" "$t/file-$head.f32")" -eq 104988 ] || fail "the glTF is not Blender's split head"
+python3 - "$t/${pre}glb.f32" "$t/file-$head.f32" "$t/${pre}fbx.f32" <<'PY' || fail "the rig of the $head head is not in the file's frame"
 import math, struct, sys
 def frames(path, k):
     b = open(path, "rb").read(); f = struct.unpack("<%df" % (len(b) // 4), b); n = len(f) // (3 * k)
@@ -87,4 +96,5 @@ print("rest %.2g m from the file's vertices, jaw drop %.4f m; FBX: %d vertices, 
 # jaw drop, 100 times the number.
 assert rest < 1e-5 and 0.035 < jaw < 0.045 and abs(fjaw / 100 - jaw) < 0.05 * jaw, (rest, jaw, fjaw)
 PY
+done
 echo "cli_blender_files: ok"

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # mien rig on a head that does not face +z with Y up and does not say so: MediaPipe's face turned
-# to look down -z, and stood Z-up (Blender's frame) in an OBJ, which has no frame metadata. With no
-# --up / --facing the other facings and up axis are tried (first face found wins, the reason line
+# to look down -z, stood Z-up (Blender's frame) and laid face up in an OBJ, which has no frame
+# metadata. With no --up / --facing the other facings and up axes (24 orientations) are tried
+# (first face found wins, the reason line
 # says so), as with --facing auto (the ICT head, whose geometric guess is its back); an explicit
 # --facing is obeyed; --facing -z parses as its --help writes it; a mesh with
 # no face anywhere is one line naming it, nothing written.
@@ -22,6 +23,17 @@ grep -q "facing -z (where a face was found)" "$t/back.err" || fail "the reason l
 "$mien" rig --mesh "$t/zup.obj" --out "$t/zup.rig.glb" > "$t/zup.out" 2> "$t/zup.err" \
   || fail "a Z-up head is not rigged: $(grep -v '^loading' "$t/zup.err" | tail -1)"
 grep -q "up z (where a face was found)" "$t/zup.err" || fail "the reason line: $(grep vertices "$t/zup.err")"
+
+# Lying on its back (turned -90° about x: the face looks up along +y, the crown along -z), which
+# none of the usual 8 orientations showed ("no face found"): found among the 24 axis-aligned ones.
+awk '/^v /{print "v", $2, $4, -$3; next} {print}' "$face" > "$t/faceup.obj"
+"$mien" rig --mesh "$t/faceup.obj" --out "$t/faceup.rig.glb" > "$t/faceup.out" 2> "$t/faceup.err" \
+  || fail "a head lying face up is not rigged: $(grep -v '^loading' "$t/faceup.err" | tail -1)"
+grep -q "up -z (where a face was found)" "$t/faceup.err" || fail "the reason line: $(grep vertices "$t/faceup.err")"
+# … and as --help writes the up axis it was found with, with a space: obeyed, no search.
+"$mien" rig --mesh "$t/faceup.obj" --up -z --out "$t/faceup2.rig.glb" > /dev/null 2> "$t/faceup2.err" \
+  || fail "--up -z: $(grep -v '^loading' "$t/faceup2.err" | tail -1)"
+grep -q "up -z (given)" "$t/faceup2.err" || fail "--up -z, the reason line: $(grep vertices "$t/faceup2.err")"
 
 # Mirrored in x with its polygons as they were (a negative scale left in Blender): wound inward,
 # its render showed the inside of the skull and no face was found; the fit takes it turned outward.
@@ -48,6 +60,6 @@ expect_bad --absent "$t/plus.rig.glb" "back.obj: no face found on the mesh's fro
 # A box has no face on any side.
 printf 'v -1 -1 -1\nv 1 -1 -1\nv 1 1 -1\nv -1 1 -1\nv -1 -1 1\nv 1 -1 1\nv 1 1 1\nv -1 1 1\n' > "$t/box.obj"
 printf 'f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n' >> "$t/box.obj"
-expect_bad --absent "$t/box.rig.glb" "box.obj: no face found on the mesh's renders facing +z, -z, +x or -x, up y or z" -- \
+expect_bad --absent "$t/box.rig.glb" "box.obj: no face found on the mesh's renders in any of its 24 axis-aligned orientations" -- \
   "$mien" rig --mesh "$t/box.obj" --out "$t/box.rig.glb"
 echo "cli_orientation: ok"

@@ -40,9 +40,14 @@ namespace {
 // head is moved there so the fit starts near the kit.
 const Eigen::RowVector3d kKitHeadCentre(0.0, -2.40, 1.93);
 
+// The turn that stands a file's up axis along +y (the front then comes from facing_rotation).
 Eigen::Matrix3d up_rotation(const std::string& up) {
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
-  if (up == "z") R << 1, 0, 0, 0, 0, 1, 0, -1, 0;  // (x, y, z) → (x, z, −y): Blender's −y front faces +z
+  if (up == "z") R << 1, 0, 0, 0, 0, 1, 0, -1, 0;    // (x, y, z) → (x, z, −y): Blender's −y front faces +z
+  if (up == "-z") R << 1, 0, 0, 0, 0, -1, 0, 1, 0;   // (x, −z, y): a head lying on its back in a Y-up file
+  if (up == "-y") R << -1, 0, 0, 0, -1, 0, 0, 0, 1;  // (−x, −y, z): upside down, the front kept
+  if (up == "x") R << 0, -1, 0, 1, 0, 0, 0, 0, 1;    // (−y, x, z): lying on its side, the front kept
+  if (up == "-x") R << 0, 1, 0, -1, 0, 0, 0, 0, 1;   // (y, −x, z)
   return R;
 }
 
@@ -113,11 +118,11 @@ std::vector<int> head_region(const Eigen::MatrixXd& V, bool full_body) {
 SourceFrame detect_frame(const Eigen::MatrixXd& V, const FrameOptions& opt, const std::string& up_hint,
                          double cm_hint) {
   static const std::vector<std::string> units = {"auto", "m", "dm", "cm", "mm", "in"};
-  static const std::vector<std::string> ups = {"auto", "y", "z"};
+  static const std::vector<std::string> ups = {"auto", "y", "z", "-y", "-z", "x", "-x"};
   static const std::vector<std::string> facings = {"auto", "+z", "-z", "+x", "-x"};
   auto known = [](const std::vector<std::string>& l, const std::string& s) { return std::find(l.begin(), l.end(), s) != l.end(); };
   if (!known(units, opt.units)) throw InvalidInput("unknown units '" + opt.units + "' (m, dm, cm, mm, in or auto)");
-  if (!known(ups, opt.up)) throw InvalidInput("unknown up axis '" + opt.up + "' (y, z or auto)");
+  if (!known(ups, opt.up)) throw InvalidInput("unknown up axis '" + opt.up + "' (y, z, -y, -z, x, -x or auto)");
   if (!known(facings, opt.facing)) throw InvalidInput("unknown facing '" + opt.facing + "' (+z, -z, +x, -x or auto)");
   if (V.rows() < 4) throw InvalidInput("too few vertices to be a head");
 

@@ -59,7 +59,7 @@ Eigen::Matrix3d nearest_axis_rotation(const Eigen::Matrix3d& R);
 /// Overrides for frame detection; "auto" applies the rule in detect_frame.
 struct FrameOptions {
   std::string units = "auto";   ///< m, dm, cm, mm, in, or auto
-  std::string up = "auto";      ///< y, z, or auto
+  std::string up = "auto";      ///< y, z, -y, -z, x, -x (the axis the top of the head points to), or auto
   std::string facing = "+z";    ///< +z (glTF's, OBJ's usual front), -z, +x, -x, or auto
 };
 

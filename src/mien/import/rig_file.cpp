@@ -1,9 +1,11 @@
 #include "mien/import/rig_file.h"
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
+#include <vector>
 
 #include "mien/character/arkit.h"
 #include "mien/core/errors.h"
@@ -57,11 +59,16 @@ RiggedFile rig_mesh(SourceMesh source, const FaceKit& kit, const std::string& ki
         L = detect_landmarks(p.fit_V, p.fit_F, detect, options.fit.render_pixel);
       } catch (const NoFaceFound& e) {
         if (!options.try_orientations) throw;
-        // A head modelled facing away or sideways, or Z-up without saying so: the frontal render
-        // sees its back, side or crown. Each try is one render and one dlib pass.
+        // A head modelled facing away or sideways, Z-up without saying so, or lying in its file
+        // (face up, face down, on its side, upside down): the frontal render sees its back, side
+        // or crown. Each try is one render and one dlib pass: the 24 axis-aligned orientations,
+        // the usual 8 (its up and the other of y and z, each with four facings) first.
         const std::string tried_up = p.frame.up, tried_facing = p.frame.facing;
+        std::vector<std::string> ups = {p.frame.up, std::string(p.frame.up == "z" ? "y" : "z")};
+        for (const char* u : {"y", "z", "-y", "-z", "x", "-x"})
+          if (std::find(ups.begin(), ups.end(), u) == ups.end()) ups.push_back(u);
         bool found = false;
-        for (const std::string& up : {p.frame.up, std::string(p.frame.up == "z" ? "y" : "z")}) {
+        for (const std::string& up : ups) {
           for (const char* facing : {"+z", "-z", "+x", "-x"}) {
             if (up == tried_up && facing == tried_facing) continue;
             FrameOptions f = options.frame;
@@ -85,7 +92,8 @@ RiggedFile rig_mesh(SourceMesh source, const FaceKit& kit, const std::string& ki
           }
           if (found) break;
         }
-        if (!found) throw NoFaceFound("no face found on the mesh's renders facing +z, -z, +x or -x, up y or z (is it a head?)");
+        if (!found)
+          throw NoFaceFound("no face found on the mesh's renders in any of its 24 axis-aligned orientations (is it a head?)");
       }
     }
     return fit_character(kit, kit_dir, markers, portrait, p.fit_V, p.fit_F, &L, {}, options.fit, progress);

@@ -25,7 +25,8 @@ struct RigFileOptions {
   /// `mien rig --landmarks` takes them (read_landmarks' format).
   std::string landmarks_file;
   /// Landmarks found automatically and no face in the frame decided (+z facing, the file's or the
-  /// height's up): try the other facings (-z, +x, -x) and the other up axis, first found wins.
+  /// height's up): try the other facings (-z, +x, -x) and the other up axis, then the head lying
+  /// in its file (up -y, -z, x, -x): the 24 axis-aligned orientations, first found wins.
   /// For callers that were given no frame (the studio, mien rig without --up / --facing).
   bool try_orientations = false;
   FitOptions fit;
