@@ -570,7 +570,7 @@ std::vector<std::string> export_all(const AppState& s, const std::string& dir) {
     if (kit) refuse_foreign_mtl(dir + "/" + kKitShownMtl, obj_path(i));
     check_obj_writable(obj_path(i), kit ? shown : s.poser->faces()[i].mesh());
   }
-  fs::create_directories(dir);
+  create_folder(dir);
   bool mtl = false;
   for (size_t i = 0; i < s.poser->faces().size(); ++i) {
     const std::string p = obj_path(i);

@@ -326,9 +326,16 @@ void draw_dialogs(AppState& s) {
   }
 }
 
+// Esc closes an open menu, as it closes the dialogs (ImGui closes popups on Esc only with
+// keyboard navigation on, which the studio leaves off: its arrows and Space are the timeline's).
+void close_menu_on_escape() {
+  if (ImGui::IsKeyPressed(ImGui::GetKeyIndex(ImGuiKey_Escape), false)) ImGui::CloseCurrentPopup();
+}
+
 void draw_menu(AppState& s) {
   if (!ImGui::BeginMenuBar()) return;
   if (ImGui::BeginMenu("File")) {
+    close_menu_on_escape();
     if (ImGui::MenuItem("Open session...", "Ctrl+O")) open_dialog(s, "open");
     if (ImGui::MenuItem("Save session", "Ctrl+S")) save_now(s);
     if (ImGui::MenuItem("Save session as...")) open_dialog(s, "save_as");
@@ -337,12 +344,14 @@ void draw_menu(AppState& s) {
     draw_character_menu_items(s);  // character_panel.cpp
     ImGui::Separator();
     if (ImGui::MenuItem("Export faces, portrait, weights...")) open_dialog(s, "export");
+    remember(s, "menu/export");
     if (ImGui::MenuItem("Export animation...", "Ctrl+E")) s.timeline.export_open = true;
     ImGui::Separator();
     if (ImGui::MenuItem("Quit")) s.quit = true;
     ImGui::EndMenu();
   }
   if (ImGui::BeginMenu("Edit")) {
+    close_menu_on_escape();
     if (ImGui::MenuItem("Undo", "Ctrl+Z", false, !s.undo_stack.empty())) guarded(s, [&] { undo(s); });
     if (ImGui::MenuItem("Redo", "Ctrl+Shift+Z", false, !s.redo_stack.empty())) guarded(s, [&] { redo(s); });
     ImGui::Separator();
@@ -356,6 +365,7 @@ void draw_menu(AppState& s) {
     ImGui::EndMenu();
   }
   if (ImGui::BeginMenu("View")) {
+    close_menu_on_escape();
     Toggles t = s.doc.toggles;
     ImGui::MenuItem("Nearest frames' portraits", nullptr, &t.show_neighbors);
     ImGui::MenuItem("Wireframe", nullptr, &t.wireframe);

@@ -9,6 +9,7 @@
 #include <map>
 #include <nlohmann/json.hpp>
 
+#include "mien/io/json_error.h"
 #include "mien/core/errors.h"
 
 namespace mien::studio {
@@ -112,7 +113,7 @@ std::vector<ScriptEvent> parse_script(const std::string& text, const std::string
   try {
     j = json::parse(text);
   } catch (const json::exception& e) {  // parse_error, and out_of_range.406 for 1e400
-    throw InvalidInput(name + ": not JSON (" + std::string(e.what()) + ")");
+    throw InvalidInput(name + ": not JSON (" + json_error_text(e.what()) + ")");
   }
   if (j.is_object() && j.contains("events")) j = j["events"];
   if (!j.is_array()) throw InvalidInput(name + ": a script is a JSON array of events (or {\"events\": [...]})");

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 
+#include "mien/io/json_error.h"
 #include "mien/core/errors.h"
 #include "mien/io/file.h"
 #include "character_panel.h"
@@ -90,7 +91,7 @@ json read_session_json(const std::string& path) {
   try {
     return json::parse(text);
   } catch (const json::exception& e) {  // parse_error, and out_of_range.406 for 1e400
-    throw InvalidInput(path + ": not JSON (" + std::string(e.what()) + ")");
+    throw InvalidInput(path + ": not JSON (" + json_error_text(e.what()) + ")");
   }
 }
 

@@ -398,7 +398,7 @@ std::vector<std::string> export_animation(const AppState& s, const std::string& 
   // As mien animate: one key is a pose (no animation), more are sampled at fps.
   const Eigen::VectorXd times = keys.size() == 1 ? Eigen::VectorXd::Zero(1) : sample_times(keys, fps);
   const Eigen::MatrixXd W = keys.size() == 1 ? Eigen::MatrixXd(keys[0].weights.transpose()) : sample(keys, fps);
-  if (!fs::path(out).parent_path().empty()) fs::create_directories(fs::path(out).parent_path());
+  create_folder(fs::path(out).parent_path().string());
   if (ext == ".csv") {
     write_livelink(out, W, fps);
     return {out};

@@ -8,6 +8,7 @@
 
 #include "mien/core/errors.h"
 #include "mien/io/file.h"
+#include "mien/io/json_error.h"
 #include "script.h"
 #include "session.h"
 
@@ -52,6 +53,25 @@ TEST(SessionFile, TooManyFacesIsRefusedAtOnce) {
 TEST(SessionFile, OutOfRangeNumbersAreRefusedBeforeNarrowing) {
   expect_invalid("camera_1e300.json", "camera.distance");
   expect_invalid("number_1e400.json", "not JSON");
+}
+
+// A file that is not JSON at all (a note opened by mistake) says where, in words: not the
+// parser's "[json.exception.parse_error.101] parse error at line 1, column 1: …".
+TEST(SessionFile, NotJsonSaysWhereWithoutTheParsersJargon) {
+  const std::string path = (std::filesystem::temp_directory_path() / "mien_studio_notes.txt").string();
+  write_file_atomic(path, "hello\n");
+  try {
+    read_session_json(path);
+    ADD_FAILURE() << "a note was read as JSON";
+  } catch (const InvalidInput& e) {
+    const std::string msg = e.what();
+    EXPECT_EQ(msg.rfind(path + ": not JSON (line 1, column ", 0), 0u) << msg;
+    EXPECT_NE(msg.find("syntax error"), std::string::npos) << msg;
+    EXPECT_EQ(msg.find("json.exception"), std::string::npos) << msg;
+  }
+  EXPECT_EQ(json_error_text("[json.exception.out_of_range.406] number overflow parsing '1e400'"),
+            "number overflow parsing '1e400'");
+  EXPECT_EQ(json_error_text("something else"), "something else");
 }
 
 TEST(SessionFile, WrongTypesAreInvalidInputNamingTheFile) {

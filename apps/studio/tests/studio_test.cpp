@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <fstream>
 #include <random>
 #include <sstream>
@@ -21,6 +22,7 @@
 #include "script.h"
 #include "session.h"
 #include "studio_fixture.h"
+#include "timeline.h"
 
 namespace fs = std::filesystem;
 using namespace mien;
@@ -508,6 +510,45 @@ TEST_F(StudioTest, ExportWritesEveryFacePortraitAndWeights) {
   ASSERT_EQ(t.weights.rows(), 1);
   const Eigen::MatrixXd expect = arkit_from_ict(s.status.match.expression, s.db->weight_names);
   EXPECT_LT((t.weights - expect).cwiseAbs().maxCoeff(), 1e-4);
+}
+
+// A folder that cannot be made (a file where a folder of the path should be): one line naming
+// it and why, not the standard library's "filesystem error: cannot create directories: … [path]",
+// for the export and the animation export alike; nothing written.
+TEST_F(StudioTest, ExportIntoAFolderThatCannotBeMadeSaysSoNamingIt) {
+  const std::string dir = (fs::temp_directory_path() / "mien_studio_export_blocked").string();
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  write_file_atomic(dir + "/file", "not a folder");
+  const auto message = [](const std::function<void()>& f) {
+    try {
+      f();
+    } catch (const std::exception& e) {
+      return std::string(e.what());
+    }
+    return std::string("(nothing thrown)");
+  };
+  const std::string e1 = message([&] { export_all(s, dir + "/file/exp"); });
+  EXPECT_EQ(e1, dir + "/file/exp: cannot create the folder (Not a directory)");
+  set_key(s);
+  const std::string e2 = message([&] { export_animation(s, dir + "/file/sub/anim.glb", {0}); });
+  EXPECT_EQ(e2, dir + "/file/sub: cannot create the folder (Not a directory)");
+  EXPECT_EQ(read_file(dir + "/file"), "not a folder");
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir), fs::directory_iterator()), 1);
+}
+
+// Esc closes an open menu as it closes a dialog (it did not: ImGui closes popups on Esc only with
+// keyboard navigation, and the File menu stayed open, taking the keys meant for the studio).
+TEST_F(StudioTest, EscapeClosesAnOpenMenu) {
+  const auto any_popup = [] { return ImGui::IsPopupOpen("", ImGuiPopupFlags_AnyPopupId | ImGuiPopupFlags_AnyPopupLevel); };
+  ASSERT_FALSE(any_popup());
+  ui.click(s, Rect{8, 2, 24, 14});  // "File" on the menu bar
+  ui.frame(s);
+  ASSERT_TRUE(any_popup()) << "the File menu opens";
+  EXPECT_TRUE(s.widgets.count("menu/export"));
+  ui.key(s, 256);  // Escape
+  EXPECT_FALSE(any_popup()) << "Esc closes it";
+  EXPECT_FALSE(s.widgets.count("menu/export"));
 }
 
 TEST_F(StudioTest, ErrorsShowInADialogAndTheAppKeepsRunning) {

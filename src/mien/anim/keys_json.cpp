@@ -1,4 +1,5 @@
 // KEYS.json (mien animate --keys): keys of ARKit weights or portraits on a timeline.
+#include "mien/io/json_error.h"
 #include "mien/anim/keys_json.h"
 
 #include <cmath>
@@ -56,7 +57,7 @@ std::vector<RawKey> parse_keys_json(const std::string& text, const std::string& 
   try {
     doc = json::parse(quote_non_finite(text));
   } catch (const json::exception& e) {
-    throw InvalidInput(path + ": not JSON (" + std::string(e.what()) + ")");
+    throw InvalidInput(path + ": not JSON (" + json_error_text(e.what()) + ")");
   }
   if (!doc.is_object() || !doc.contains("keys") || !doc["keys"].is_array())
     throw InvalidInput(path + ": needs {\"keys\": [...]}");

@@ -197,6 +197,17 @@ std::string resolve_maybe_gz(const std::string& path) {
   throw IoError(path + ": not found (nor " + path + ".gz)");
 }
 
+void create_folder(const std::string& dir) {
+  if (dir.empty()) return;
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir)) {
+    std::error_code e2;
+    const std::string why = ec ? ec.message() : fs::exists(dir, e2) ? "a file is there" : "it is not there after creating it";
+    throw IoError(dir + ": cannot create the folder (" + why + ")");
+  }
+}
+
 bool same_file(const std::string& a, const std::string& b) {
   std::error_code ea, eb;
   if (fs::exists(a, ea) && fs::exists(b, eb)) {

@@ -37,6 +37,11 @@ void write_file_atomic(const std::string& path, const std::function<void(std::os
 /// Writes `content` to `path` atomically.
 void write_file_atomic(const std::string& path, const std::string& content, const WriteOptions& opt = {});
 
+/// Creates folder `dir` and its parents, as needed (an existing folder is fine). Throws IoError
+/// with one line naming it when it cannot ("DIR: cannot create the folder (Not a directory)"),
+/// not the standard library's "filesystem error: cannot create directories: …".
+void create_folder(const std::string& dir);
+
 /// Returns `path` if it exists, else `path`.gz if that exists, else throws IoError.
 std::string resolve_maybe_gz(const std::string& path);
 
