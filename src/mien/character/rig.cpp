@@ -312,18 +312,35 @@ Character character_from_gltf(const GltfMesh& g, const std::vector<std::string>&
     // Morph targets back onto source vertices, then matched like any ARKit rig.
     const BlendshapeMatch match = match_blendshapes(g.target_names, kit_names);
     if (!match.is_arkit_rig()) throw InvalidInput(path + ": its morph targets are not the ARKit shapes");
-    std::vector<Eigen::MatrixXd> deltas;
-    for (size_t e = 0; e < kit_names.size(); ++e) {
-      Eigen::MatrixXd D = Eigen::MatrixXd::Zero(n, 3);
-      if (match.morph[e] >= 0) {
+    // The packed basis built directly, as ExpressionDeltas(kit_names, dense deltas, 0) builds it
+    // (the vertices some shape moves, float32 values), without 53 dense #source×3 matrices (133 MB
+    // for Blender's flat-shaded ICT head, most of a read's time). Each source vertex takes the
+    // last glTF vertex naming it (as a dense fill leaves it), a copy its vertex's.
+    std::vector<int> glb_of(n, -1);
+    for (size_t i = 0; i < g.source_vertex.size(); ++i) glb_of[g.source_vertex[i]] = static_cast<int>(i);
+    for (int v = 0; v < n; ++v)
+      if (same[v] != v) glb_of[v] = glb_of[same[v]];
+    const int ne = static_cast<int>(kit_names.size());
+    std::vector<int> active;
+    for (int v = 0; v < n; ++v) {
+      double m = 0;
+      for (int e = 0; e < ne; ++e) {
+        if (match.morph[e] < 0) continue;
+        const double f = 100.0 * match.share[e];
         const Eigen::MatrixXd& T = g.targets[match.morph[e]];
-        for (Eigen::Index i = 0; i < T.rows(); ++i) D.row(g.source_vertex[i]) = 100.0 * match.share[e] * T.row(i);
-        for (int v = 0; v < n; ++v)
-          if (same[v] != v) D.row(v) = D.row(same[v]);
+        for (int k = 0; k < 3; ++k) m = std::max(m, std::abs(f * T(glb_of[v], k)));
       }
-      deltas.push_back(std::move(D));
+      if (m > 0) active.push_back(v);
     }
-    c.rig.expressions = std::make_shared<const ExpressionDeltas>(kit_names, deltas, 0.0);
+    Eigen::MatrixXf basis = Eigen::MatrixXf::Zero(3 * static_cast<Eigen::Index>(active.size()), ne);
+    for (int e = 0; e < ne; ++e) {
+      if (match.morph[e] < 0) continue;
+      const double f = 100.0 * match.share[e];
+      const Eigen::MatrixXd& T = g.targets[match.morph[e]];
+      for (size_t a = 0; a < active.size(); ++a)
+        for (int k = 0; k < 3; ++k) basis(3 * static_cast<Eigen::Index>(a) + k, e) = static_cast<float>(f * T(glb_of[active[a]], k));
+    }
+    c.rig.expressions = std::make_shared<const ExpressionDeltas>(kit_names, n, std::move(active), std::move(basis));
     for (const json& p : m.at("markers")) c.rig.markers.push_back(point_from_json(p, path));
     for (const json& p : m.at("portrait")) c.rig.portrait.push_back(point_from_json(p, path));
     c.rig.anchors = m.at("anchors").get<std::vector<int>>();
