@@ -510,6 +510,12 @@ TEST(CharacterFileTest, WrittenAsReadIsWhatReadingTheFileGives) {
   EXPECT_NE(half(c, "browInnerUp_L"), half(c, "browInnerUp_R"));
   EXPECT_EQ(half(back, "browInnerUp_L"), half(back, "browInnerUp_R")) << "one ARKit shape: its halves share it";
   EXPECT_GT(back.rig.mesh.num_faces(), c.rig.mesh.num_faces()) << "read back as triangles (the quads fanned)";
+  // The packed basis the reader builds is what ExpressionDeltas makes of the same shapes dense.
+  std::vector<Eigen::MatrixXd> dense;
+  for (int e = 0; e < back.rig.expressions->num_expressions(); ++e) dense.push_back(back.rig.expressions->delta(e));
+  const ExpressionDeltas reference(kit, dense, 0.0);
+  EXPECT_EQ(back.rig.expressions->active(), reference.active());
+  EXPECT_EQ(back.rig.expressions->basis(), reference.basis());
   // A damaged character is refused before anything is written, as without `as_read`.
   Character bad = c;
   bad.rig.mesh.V(0, 0) = std::nan("");
