@@ -1936,3 +1936,49 @@ TEST(PhotoTest, TurnedHeadsKeepOneSidedExpressions) {
 }
 }  // namespace
 }  // namespace mien
+
+namespace mien {
+namespace {
+// A one-sided inner brow raise (PhotoFitOptions::brow_asymmetry_factor; docs/PHOTO.md, Session 17).
+// browInnerUp moves few of the 68 points (its signal per unit weight, Σ(δ/σ)², 10.5 against the L1
+// cost of 8), and browOuterUp, which moves the same brow further, bought what was left: on the mean
+// face rendered frontal, browInnerUp_L 1 read 0 with the identity fitted or held (browOuterUp_L 0.08
+// / 0.34). Read against the other inner brow it reads 0.40 / 0.72, the other side stays down, and
+// the neutral render and the real photos (every one under the gate, or in it without a weight
+// moving) read as before.
+TEST(PhotoTest, OneSidedInnerBrowReadAgainstTheOtherBrow) {
+  MIEN_REQUIRE_DATA();
+  const Scene& s = scene();
+  const int il = s.kit.expression_index("browInnerUp_L"), ir = s.kit.expression_index("browInnerUp_R");
+  const Eigen::VectorXd w = weights_of(s.kit, {{"browInnerUp_L", 1}});
+  const RgbImage image = render_face(s.kit.pose(s.kit.neutral().V, w), s.tris, s.albedo, 512, 512).image;
+  const double neutral_guess = face_error_mm(s.kit, Eigen::VectorXd::Zero(w.size()), w);
+  for (bool held : {false, true}) {
+    PhotoFitOptions o, off;
+    o.fit_identity = off.fit_identity = !held;
+    off.brow_asymmetry_factor = 1;
+    const PhotoFit p = fit_image(image, o), q = fit_image(image, off);
+    const double mm = face_error_mm(s.kit, p.weights, w), mm_off = face_error_mm(s.kit, q.weights, w);
+    std::printf("[ inner brow ] identity %s: browInnerUp_L %.2f (R %.2f), face %.2f mm; at the full cost %.2f, %.2f mm (neutral %.2f)\n",
+                held ? "held  " : "fitted", p.weights[il], p.weights[ir], mm, q.weights[il], mm_off, neutral_guess);
+    EXPECT_GT(p.weights[il], held ? 0.6 : 0.3) << held;
+    EXPECT_LT(p.weights[ir], 0.05) << held;
+    EXPECT_LT(mm, (held ? 0.4 : 0.7) * neutral_guess) << held;
+  }
+  // The neutral render: no brow weight.
+  const PhotoFit rest = route(Eigen::VectorXd::Zero(w.size()), Eigen::Matrix3d::Identity(), 512);
+  for (const char* n : {"browInnerUp_L", "browInnerUp_R", "browDown_L", "browDown_R"}) EXPECT_LT(rest.weights[s.kit.expression_index(n)], 0.05) << n;
+  // Real faces: what they read is what they read at the full cost.
+  int read = 0;
+  for (const std::string& path : real_photos()) {
+    const RgbImage im = read_image(path);
+    PhotoFitOptions off;
+    off.brow_asymmetry_factor = 1;
+    const PhotoFit p = fit_image(im), q = fit_image(im, off);
+    EXPECT_LT((p.weights - q.weights).cwiseAbs().maxCoeff(), 0.02) << path;
+    ++read;
+  }
+  std::printf("[ inner brow ] %d real photos: the same weights\n", read);
+}
+}  // namespace
+}  // namespace mien

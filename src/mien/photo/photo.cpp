@@ -516,6 +516,39 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
       if (const auto it = std::find(names_.begin(), names_.end(), n); it != names_.end())
         l1[it - names_.begin()] *= 1 - t * (1 - o.brow_down_rest_factor);
   }
+  // A one-sided inner brow (brow_asymmetry_factor): the inner brows' height difference, dlib's
+  // against the fitted face's at rest (the identity and offsets as they start: a neutral photo's
+  // when given). On renders of the kit dlib's left inner brow sits 0.013 of the eye corners' distance
+  // above its right at rest; a one-sided inner raise of 1 (either side) moves the difference by
+  // 0.027–0.043, a one-sided frown by 0.017–0.034; the 32 real photos here within 12° of frontal
+  // read −0.031 to 0.022 (the one at −0.031 opens the gate to 0.3 and reads the same weights).
+  // Turned past 12°, dlib's far-side brow sits higher by up to 0.05 (renders at rest at 20°): off there.
+  if (o.brow_asymmetry_factor != 1) {
+    if (!(o.brow_asymmetry_factor >= 0) || !std::isfinite(o.brow_asymmetry_factor))
+      throw InvalidInput("photo fit: a one-sided brow's L1 factor must be finite and >= 0");
+    auto inner_difference = [&](const Eigen::MatrixXd& Q) {  // left minus right, up the face
+      const Eigen::Vector2d u = (Q.row(45) - Q.row(36)).transpose();
+      const double len = u.norm();
+      if (!(len > 0)) return 0.0;
+      const Eigen::Vector2d n(u.y() / len, -u.x() / len);
+      double d = 0;
+      for (int i : {22, 23, 24}) d += n.dot((Q.row(i) - Q.row(layout_.mirror[i])).transpose());
+      return d / (3 * len);
+    };
+    Eigen::MatrixXd rest = model_points(c, Eigen::VectorXd::Zero(E_), sel);
+    if (off.size()) rest += off;
+    const double a = inner_difference(landmarks) - inner_difference(cam.project(rest));
+    // Not on a small face (a pixel of dlib's is 0.02 of the eye corners' distance at 50 px: the
+    // ÷12 render's smile read browDown_R 0.31 → 0.73), nor where an eye shuts (dlib's brow
+    // follows a shut lid down: a child's wink read browDown_L 0.15 → 0.36 with its neutral photo).
+    const double eyes_px = (landmarks.row(45) - landmarks.row(36)).norm();
+    const double t = smooth_step((12 - std::abs(yaw0)) / 6) * smooth_step((std::abs(a) - 0.025) / 0.015) *
+                     smooth_step((eyes_px - 50) / 30) * (1 - std::max(eye_ramp[0], eye_ramp[1]));
+    if (t > 0)
+      for (const std::string n : {a > 0 ? "browInnerUp_L" : "browInnerUp_R", a > 0 ? "browDown_R" : "browDown_L"})
+        if (const auto it = std::find(names_.begin(), names_.end(), n); it != names_.end())
+          l1[it - names_.begin()] *= 1 - t * (1 - o.brow_asymmetry_factor);
+  }
   // 68 points × 2, then the eyes' lid gaps, then each eye's upper and lower lid reach.
   // and the lips' height, then a narrowed mouth's width and inner aspect.
   Eigen::MatrixXd J = Eigen::MatrixXd::Zero(145, nvar);

@@ -63,6 +63,15 @@ struct PhotoFitOptions {
   /// within 6° of frontal (ramped back to 1 by 12°): a frown is read against the person's own
   /// brows, so it need not be bought last (docs/PHOTO.md, Session 11). 1: off.
   double brow_down_rest_factor = 0.5;
+  /// A one-sided inner brow: where dlib's inner brows (landmarks 22–24 against their mirrors
+  /// 21–19, heights above the eye-corner line over its length) differ by more than the fitted
+  /// face's at rest by 0.025 or more (full from 0.04) on a face within 6° of frontal (ramped off by
+  /// 12°), its eye corners 80 px apart or more (off under 50) and neither eye shut (the closure
+  /// term off), the raised side's browInnerUp and the lowered side's browDown have their L1 cost
+  /// times this: each moves few points (the 68 points' signal of a unit weight, Σ(δ/σ)², is 10.5 and 13.6
+  /// against the L1 cost's 8), so at the full cost a one-sided inner raise or frown of 1 read 0
+  /// (docs/PHOTO.md, Session 17). 1: off.
+  double brow_asymmetry_factor = 0.3;
   /// Expressions no 68-point landmark can see (gaze, cheek puff): held at 0.
   std::vector<std::string> unobserved = {"eyeLookDown_L", "eyeLookDown_R", "eyeLookIn_L", "eyeLookIn_R",
                                          "eyeLookOut_L", "eyeLookOut_R", "eyeLookUp_L", "eyeLookUp_R",
