@@ -1965,6 +1965,9 @@ TEST(PhotoTest, OneSidedInnerBrowReadAgainstTheOtherBrow) {
     EXPECT_LT(p.weights[ir], 0.05) << held;
     EXPECT_LT(mm, (held ? 0.4 : 0.7) * neutral_guess) << held;
   }
+  PhotoFitOptions bad;
+  bad.brow_asymmetry_factor = -0.5;
+  EXPECT_THROW(fit_image(image, bad), InvalidInput);
   // The neutral render: no brow weight.
   const PhotoFit rest = route(Eigen::VectorXd::Zero(w.size()), Eigen::Matrix3d::Identity(), 512);
   for (const char* n : {"browInnerUp_L", "browInnerUp_R", "browDown_L", "browDown_R"}) EXPECT_LT(rest.weights[s.kit.expression_index(n)], 0.05) << n;

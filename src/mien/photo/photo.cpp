@@ -545,7 +545,7 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
     const double t = smooth_step((12 - std::abs(yaw0)) / 6) * smooth_step((std::abs(a) - 0.025) / 0.015) *
                      smooth_step((eyes_px - 50) / 30) * (1 - std::max(eye_ramp[0], eye_ramp[1]));
     if (t > 0)
-      for (const std::string n : {a > 0 ? "browInnerUp_L" : "browInnerUp_R", a > 0 ? "browDown_R" : "browDown_L"})
+      for (const char* n : {a > 0 ? "browInnerUp_L" : "browInnerUp_R", a > 0 ? "browDown_R" : "browDown_L"})
         if (const auto it = std::find(names_.begin(), names_.end(), n); it != names_.end())
           l1[it - names_.begin()] *= 1 - t * (1 - o.brow_asymmetry_factor);
   }
