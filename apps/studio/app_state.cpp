@@ -397,6 +397,29 @@ void release_regions(AppState& s, const std::vector<int>& points) {
   release_pins(s, all);
 }
 
+void pin_regions(AppState& s, const std::vector<int>& points) {
+  const Layout& L = s.db->portrait_layout;
+  std::vector<int> add;  // every point of the selected points' regions not yet pinned; a mouth corner as one handle
+  for (int p : points)
+    for (int r : L.in_region(L.points.at(p).region))
+      for (int j : handle_of(L, r))
+        if (!std::binary_search(s.doc.pinned.begin(), s.doc.pinned.end(), j)) add.push_back(j);
+  std::sort(add.begin(), add.end());
+  add.erase(std::unique(add.begin(), add.end()), add.end());
+  if (add.empty()) {
+    if (!points.empty()) s.notice = "every point of the selected regions is already pinned";
+    return;
+  }
+  push_undo(s);
+  // Pinned where they are: later drags' propagation holds them and the solver weighs them as placed
+  // (a released point pinned again is no longer a release).
+  std::erase_if(s.doc.released, [&](const auto& r) { return std::binary_search(add.begin(), add.end(), r.first); });
+  add_pins(s, add);
+  requery(s);
+  s.notice = std::to_string(add.size()) + (add.size() == 1 ? " point" : " points") +
+             " pinned where they are, held by later drags; Release region (or right-click a point) releases them";
+}
+
 void place_component(AppState& s, int category, int component) {
   const ComponentLibrary& lib = s.db->library;
   const Eigen::RowVectorXd part =

@@ -264,6 +264,10 @@ void release_pins(AppState& s, const std::vector<int>& points);
 /// Pins points (not an undo step of its own: part of the edit that placed them).
 void add_pins(AppState& s, const std::vector<int>& points);
 void release_regions(AppState& s, const std::vector<int>& points);
+/// "Pin region": pins every point of the selected points' regions where it is now (a mouth
+/// corner's handle as one), one undo step, so later drags' propagation holds a finished region
+/// (docs/ACCURACY.md, the study's seventeenth round). No step when all are pinned already.
+void pin_regions(AppState& s, const std::vector<int>& points);
 /// A library click: component j of category c placed by its anchors (ComponentLibrary::place)
 /// and its points pinned.
 void place_component(AppState& s, int category, int component);

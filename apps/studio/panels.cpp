@@ -669,6 +669,15 @@ void draw_portrait_panel(AppState& s) {
   if (ImGui::IsItemHovered(ImGuiHoveredFlags_AllowWhenDisabled))
     ImGui::SetTooltip("Release the pins of the selected points' regions (right-click a point releases it alone)");
   if (release) guarded(s, [&] { release_regions(s, s.selection); });
+  same_line_if_fits(button_width("Pin region"));
+  if (s.selection.empty()) ImGui::BeginDisabled();
+  const bool pin = ImGui::Button("Pin region");
+  if (s.selection.empty()) ImGui::EndDisabled();
+  remember(s, "portrait/pin");
+  if (ImGui::IsItemHovered(ImGuiHoveredFlags_AllowWhenDisabled))
+    ImGui::SetTooltip("Pin every point of the selected points' regions where it is, so later drags leave a finished "
+                      "region alone (Release region releases them)");
+  if (pin) guarded(s, [&] { pin_regions(s, s.selection); });
 
   draw_photo_controls(s);
   const ImVec2 p0 = ImGui::GetCursorScreenPos();

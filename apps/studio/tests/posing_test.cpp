@@ -14,6 +14,7 @@
 #include "mien/draw/draw.h"
 #include "mien/io/file.h"
 #include "mien/io/obj.h"
+#include "mien/poser/handles.h"
 #include "session.h"
 #include "studio_fixture.h"
 
@@ -75,6 +76,66 @@ TEST_F(StudioTest, PinsHoldThroughLaterDragsAndAreReleased) {
   ui.click(s, s.widgets.at("portrait/reset"));
   EXPECT_TRUE(s.doc.pinned.empty());
   EXPECT_EQ(s.doc.portrait, s.db->neutral_portrait);
+}
+
+// "Pin region" (the study's seventeenth round): an upper lip finished with points the user never
+// placed was re-predicted by each later lower-lip drag (the lower lip's link to the upper lip).
+// Pinned, every upper-lip point stays exactly where it was; undo and Release region free it again.
+TEST_F(StudioTest, PinRegionHoldsAFinishedLipThroughLaterDrags) {
+  if (s.db->propagation.empty()) GTEST_SKIP() << "database without a propagation model";
+  const std::vector<int> upper = s.db->portrait_layout.in_region("upper_lip");
+  const int up = point_named(*s.db, "lip_outer_upper_3");
+  const int low = point_named(*s.db, "lip_outer_lower_3");
+  ASSERT_TRUE(std::find(upper.begin(), upper.end(), up) != upper.end());
+  ui.drag_point(s, up, 0, -10);  // the upper lip: one point placed, the rest propagated
+  ASSERT_EQ(s.doc.pinned, std::vector<int>{up});
+  const Eigen::RowVectorXd finished = s.doc.portrait;
+  auto upper_moved = [&] {
+    double m = 0;
+    for (int p : upper) m = std::max(m, (s.doc.portrait - finished).segment<2>(2 * p).norm());
+    return m;
+  };
+  // Without the pin the lower lip's drag moves the upper lip's unplaced points.
+  ui.drag_point(s, low, 0, 30);
+  ASSERT_GT(upper_moved(), 1e-3) << "the lower lip's drag no longer moves the upper lip: the test shows nothing";
+  ASSERT_TRUE(undo(s));
+  ASSERT_EQ(s.doc.portrait, finished);
+
+  // Pin region: the selected point's whole region, where it is, one undo step.
+  s.selection = {up};
+  ui.frame(s);
+  const size_t depth = s.undo_stack.size();
+  ui.click(s, s.widgets.at("portrait/pin"));
+  EXPECT_EQ(s.undo_stack.size(), depth + 1);
+  EXPECT_EQ(s.doc.portrait, finished) << "pinning moved a point";
+  for (int p : upper) {
+    EXPECT_TRUE(std::binary_search(s.doc.pinned.begin(), s.doc.pinned.end(), p)) << p;
+    for (int h : handle_of(s.db->portrait_layout, p))  // a corner pinned as one handle
+      EXPECT_TRUE(std::binary_search(s.doc.pinned.begin(), s.doc.pinned.end(), h)) << h;
+  }
+  EXPECT_NE(s.notice.find("pinned"), std::string::npos) << s.notice;
+  EXPECT_NE(s.notice.find("Release region"), std::string::npos) << s.notice;
+  const std::vector<int> pinned = s.doc.pinned;
+  ui.click(s, s.widgets.at("portrait/pin"));  // all pinned already: no step
+  EXPECT_EQ(s.undo_stack.size(), depth + 1);
+
+  // The same lower-lip drag: the lower lip moves, every upper-lip point stays exactly.
+  ui.drag_point(s, low, 0, 30);
+  EXPECT_GT((s.doc.portrait - finished).segment<2>(2 * low).norm(), 1e-3);
+  for (int p : upper) EXPECT_EQ(s.doc.portrait.segment<2>(2 * p), finished.segment<2>(2 * p)) << p;
+
+  // Undo (the drag, then the pin) releases them; redone, Release region releases them.
+  ASSERT_TRUE(undo(s));
+  ASSERT_TRUE(undo(s));
+  EXPECT_EQ(s.doc.pinned, std::vector<int>{up});
+  ASSERT_TRUE(redo(s));
+  EXPECT_EQ(s.doc.pinned, pinned);
+  s.selection = {up};
+  ui.frame(s);
+  ui.click(s, s.widgets.at("portrait/release"));
+  for (int p : upper) EXPECT_FALSE(std::binary_search(s.doc.pinned.begin(), s.doc.pinned.end(), p)) << p;
+  ui.drag_point(s, low, 0, 30);
+  EXPECT_GT(upper_moved(), 1e-3) << "released, the upper lip follows the lower lip's drag again";
 }
 
 // A release frees a point for later drags; it does not take the edit back. Released by a

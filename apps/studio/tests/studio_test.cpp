@@ -595,7 +595,7 @@ TEST_F(StudioTest, ToolbarsAndTimelineFitTheirPanelsAtSmallWindowSizes) {
       }
     };
     inside_above({"portrait/propagate", "portrait/scope", "portrait/similar", "portrait/symmetric", "portrait/nearest", "portrait/outline",
-                  "portrait/reset", "portrait/release"},
+                  "portrait/reset", "portrait/release", "portrait/pin"},
                  "portrait/canvas");
     inside_above({"faces/add", "faces/wireframe", "faces/markers", "faces/deformer", "faces/solver", "faces/frame",
                   "faces/front"},
