@@ -1,6 +1,7 @@
 // The simulated study's protocols: pins hold, one-sided targets are one-sided, the counts add up.
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <set>
 #include <utility>
 
@@ -286,6 +287,39 @@ TEST(StudyTest, TheLowerLipPredictingTheUpperBringsTheDefaultScopesGhostUserClos
 // PropagationOptions' defaults (not stored in the file), and with them the local prediction of a
 // lower-lip drag in the region scope moves the upper lip too (local_link_from); the study follows
 // the same default (StudyOptions::local_link). With the link cleared the lower lip moves alone.
+// The regions user who pins a region when it is done (the studio's Pin region; the study's
+// seventeenth round): without it a later region's drags move a done region's unplaced points (the
+// lower lip's link re-predicts the upper lip), with it none of them moves; each pin is one more
+// action. (The face area is not asserted: on these six targets the pin's own re-solve, its
+// predicted points taken as placed, raises it more than the link did: 0.338 against 0.148 mm summed.)
+TEST(StudyTest, PinningADoneRegionHoldsItsPointsThroughLaterRegions) {
+  MIEN_REQUIRE_DATA();
+  EXPECT_FALSE(StudyOptions{}.pin_done_regions) << "main's user by default";
+  StudyOptions o;
+  o.targets = 6;
+  o.max_drags = 40;
+  o.protocols = {"regions"};
+  o.scope = "region";
+  o.local_frames = 30;
+  o.local_noise_cm = 0.02;
+  const StudyVariant off = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o).at(0);
+  o.pin_done_regions = true;
+  const StudyVariant on = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o).at(0);
+  ASSERT_EQ(off.earlier_points_moved_mm.size(), 6u);
+  ASSERT_EQ(on.earlier_points_moved_mm.size(), 6u);
+  ASSERT_EQ(on.earlier_region_from_pin_mm.size(), 6u);
+  double moved_off = 0;
+  for (size_t t = 0; t < 6; ++t) {
+    moved_off = std::max(moved_off, off.earlier_points_moved_mm[t]);
+    EXPECT_EQ(on.earlier_points_moved_mm[t], 0.0) << "target " << t << ": a pinned region's point moved";
+    EXPECT_EQ(on.pinned_moved_mm[t], 0.0) << t;
+    EXPECT_EQ(off.earlier_region_from_pin_mm[t], off.earlier_region_mm[t]) << "no pin: the same measure";
+    EXPECT_GE(on.earlier_region_from_pin_mm[t], 0.0);
+  }
+  EXPECT_GT(moved_off, 0.05) << "without pins no done region's point moves: the test shows nothing (mm)";
+  EXPECT_GT(on.median_drags(), off.median_drags()) << "each pin is an action";
+}
+
 TEST(StudyTest, ByDefaultALowerLipDragAlsoPredictsTheUpperLipAsTheStudiosSimilarDoes) {
   MIEN_REQUIRE_DATA();
   EXPECT_TRUE(StudyOptions{}.local_link);

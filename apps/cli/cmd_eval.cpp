@@ -146,6 +146,7 @@ void register_study(CLI::App& app) {
     bool region_bound = StudyOptions{}.region_bound, link_lips = StudyOptions{}.link_lips;
     bool local_link = StudyOptions{}.local_link;
     bool local_link_middle = StudyOptions{}.local_link_middle;
+    bool pin_done_regions = StudyOptions{}.pin_done_regions;
     int beam = StudyOptions{}.beam_width, local_frames = StudyOptions{}.local_frames;
     double local_noise_mm = 10 * StudyOptions{}.local_noise_cm;
   };
@@ -180,6 +181,10 @@ void register_study(CLI::App& app) {
       ->check(CLI::NonNegativeNumber);
   c->add_option("--release-library", o->release,
                 "the user releases a library part's pins before editing its region, one action (0/1)")
+      ->capture_default_str();
+  c->add_option("--pin-region", o->pin_done_regions,
+                "regions protocol: when a region is done the user pins its points not yet placed where they are (the "
+                "studio's Pin region), one action, so later drags hold it (0/1)")
       ->capture_default_str();
   c->add_option("--region-done", o->region_done_mm,
                 "regions protocol: a region is done when each of its points is within this of its target (mm)")
@@ -264,6 +269,7 @@ void register_study(CLI::App& app) {
     so.link_lips = o->link_lips;
     so.local_link = o->local_link;
     so.local_link_middle = o->local_link_middle;
+    so.pin_done_regions = o->pin_done_regions;
     const auto vs = run_study(kit, m, p, frames, so, [](const std::string& s) { std::cerr << "  " << s << "\n"; });
     const std::string md = study_markdown(vs);
     std::printf("%s", md.c_str());
@@ -300,7 +306,8 @@ void register_study(CLI::App& app) {
                      {"mean_error_after_mm", v.mean_error_after}, {"floor_mm", v.floor_mm},
                      {"median_drags", v.median_drags()}, {"success_rate", v.success_rate()},
                      {"earlier_region_mm", v.earlier_region_mm}, {"earlier_region_2d_mm", v.earlier_region_2d_mm},
-                     {"pinned_moved_mm", v.pinned_moved_mm},
+                     {"pinned_moved_mm", v.pinned_moved_mm}, {"earlier_points_moved_mm", v.earlier_points_moved_mm},
+                     {"earlier_region_from_pin_mm", v.earlier_region_from_pin_mm},
                      {"target_asymmetry", v.target_asymmetry}, {"solved_asymmetry", v.solved_asymmetry}});
       write_file_atomic(o->json, j.dump(2));
     }

@@ -396,6 +396,8 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
         // The regions protocol: the order the user edits in, and what each region looked like when done.
         std::vector<int> queue;
         std::vector<std::pair<int, Eigen::VectorXd>> done;  // (region, weights when it was finished)
+        std::vector<Eigen::RowVectorXd> done_portrait;  // the edited portrait when it was finished
+        std::vector<Eigen::VectorXd> done_pinned;  // the weights after its pin (pin_done_regions), else when finished
         double pinned_moved = 0;
         size_t region_i = 0;
         for (int d = 1; d <= opt.max_drags; ++d) {
@@ -408,11 +410,34 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
             // The current region's points not yet on target, worst first; a region is done when
             // every point of it is within region_done_cm of its target.
             queue.clear();
+            std::vector<int> to_pin;  // StudyOptions::pin_done_regions: the done region's points not yet placed
             while (region_i < regions.size()) {
               for (int p : portrait.in_region(regions[region_i]))
                 if ((cur.segment<2>(2 * p) - target.segment<2>(2 * p)).norm() > opt.region_done_cm) queue.push_back(p);
               if (!queue.empty()) break;
-              done.emplace_back(static_cast<int>(region_i++), w);
+              done.emplace_back(static_cast<int>(region_i), w);
+              done_portrait.push_back(cur);
+              done_pinned.push_back(w);
+              if (opt.pin_done_regions && region_i + 1 < regions.size())
+                for (int p : portrait.in_region(regions[region_i]))
+                  for (int h : handle_of(portrait, p))
+                    if (std::find(placed.begin(), placed.end(), h) == placed.end() &&
+                        std::find(to_pin.begin(), to_pin.end(), h) == to_pin.end())
+                      to_pin.push_back(h);
+              ++region_i;
+              if (!to_pin.empty()) break;
+            }
+            if (!to_pin.empty()) {  // "Pin region": one action; the solve takes them as placed
+              for (int p : to_pin) {
+                placed.push_back(p);
+                placed_at[p] = cur.segment<2>(2 * p).transpose();
+              }
+              w = solve_now();
+              done_pinned.back() = w;
+              err = face_error(w, w_true);
+              v.mean_error_after[d] += err;
+              if (used < 0 && err <= floor + opt.tolerance_mm) used = d;
+              continue;
             }
             if (queue.empty()) {  // every region done
               v.mean_error_after[d] += err;
@@ -490,11 +515,12 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
           // How far a later edit takes an earlier region away from its target: the rise of that
           // region's error (its face area in 3D; its points in the posed face's own portrait, 2D)
           // from when the region was done to the last solve. Moving closer counts as 0.
-          double most = 0, most2 = 0;
+          double most = 0, most2 = 0, points_moved = 0, from_pin = 0;
           const Eigen::RowVectorXd ghost = model.portrait_of_weights(w);
           for (size_t k = 0; k < done.size(); ++k) {
             const int r = done[k].first;
             most = std::max(most, face_error(w, w_true, &area[r]) - face_error(done[k].second, w_true, &area[r]));
+            from_pin = std::max(from_pin, face_error(w, w_true, &area[r]) - face_error(done_pinned[k], w_true, &area[r]));
             const Eigen::RowVectorXd then = model.portrait_of_weights(done[k].second);
             const std::vector<int> pts = portrait.in_region(regions[r]);
             double e_now = 0, e_then = 0;
@@ -503,7 +529,10 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
               e_then += 10.0 * (then.segment<2>(2 * p) - target.segment<2>(2 * p)).norm();
             }
             most2 = std::max(most2, (e_now - e_then) / std::max<size_t>(1, pts.size()));
+            for (int p : pts) points_moved = std::max(points_moved, 10.0 * (cur - done_portrait[k]).segment<2>(2 * p).norm());
           }
+          v.earlier_points_moved_mm.push_back(points_moved);
+          v.earlier_region_from_pin_mm.push_back(from_pin);
           v.earlier_region_mm.push_back(most);
           v.earlier_region_2d_mm.push_back(most2);
           v.pinned_moved_mm.push_back(pinned_moved);
@@ -550,13 +579,20 @@ std::string study_markdown(const std::vector<StudyVariant>& vs) {
       for (double x : v.earlier_region_mm) mx = std::max(mx, x), ok += x <= 0.1;
       for (double x : v.earlier_region_2d_mm) mx2 = std::max(mx2, x), ok2 += x <= 0.1;
       for (double x : v.pinned_moved_mm) pin = std::max(pin, x);
+      double pts_moved = 0;
+      for (double x : v.earlier_points_moved_mm) pts_moved = std::max(pts_moved, x);
+      double mx3 = 0, ok3 = 0;
+      for (double x : v.earlier_region_from_pin_mm) mx3 = std::max(mx3, x), ok3 += x <= 0.1;
       std::snprintf(buf, sizeof buf,
                     "\nregions one after another (%s): how far later edits take a region that was done away from its "
                     "target — the posed face's own portrait at its points %.3f mm (median over targets of the worst "
                     "region), %.3f mm at most, %.0f%% of targets within 0.1 mm; its face area (vertices within 1 cm) "
-                    "%.3f mm, %.3f mm at most, %.0f%% within 0.1 mm; pinned points moved %.4f mm at most (2D)\n",
+                    "%.3f mm, %.3f mm at most, %.0f%% within 0.1 mm; pinned points moved %.4f mm at most (2D); an earlier region's points in the edited "
+                    "portrait %.3f mm at most; the face area from the region's pin (the same without pins) %.3f mm at most, "
+                    "%.0f%% within 0.1 mm\n",
                     v.name.c_str(), median_of(v.earlier_region_2d_mm), mx2, 100 * ok2 / v.earlier_region_2d_mm.size(),
-                    median_of(v.earlier_region_mm), mx, 100 * ok / v.earlier_region_mm.size(), pin);
+                    median_of(v.earlier_region_mm), mx, 100 * ok / v.earlier_region_mm.size(), pin, pts_moved, mx3,
+                    100 * ok3 / std::max<size_t>(1, v.earlier_region_from_pin_mm.size()));
       o << buf;
     }
     if (!v.regions_needed.empty()) {

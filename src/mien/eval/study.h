@@ -48,6 +48,13 @@ struct StudyOptions {
   bool symmetric = true;
   double symmetric_cm = 0.02;  ///< 0.2 mm: the mirror point lands on its target as closely as a drag does.
   bool release_library = true;
+  /// "regions": when a region is done and a later one is still to edit, the user pins every point
+  /// of it not yet placed where it is (the studio's "Pin region"; a mouth corner's handle as one),
+  /// one action counted as a drag is, so that later drags' propagation holds the finished region
+  /// (the lower lip's link to the upper lip re-predicted an upper lip done with points never
+  /// placed: docs/ACCURACY.md, the study's seventeenth round). The region's "done" solve is the one
+  /// before the pin: the pin's own change counts in earlier_region_mm. false: main's user.
+  bool pin_done_regions = false;
   /// > 0: a planning user (lookahead, ghost-lookahead, the beam) also tries each drag with
   /// Symmetric on whenever that puts the mirror point within this of its target (cm) and closer
   /// than it is, and keeps whichever looks best: a user who sees both sides need about the same
@@ -111,6 +118,14 @@ struct StudyVariant {
   /// "regions": the same rise for the region's points in the posed face's own portrait (what the
   /// 3D face draws there; mean 2D distance to the target, mm).
   std::vector<double> earlier_region_2d_mm;
+  /// "regions": per target, the largest 2D movement (mm) in the edited portrait of any point of a
+  /// region done earlier, from when it was done to the end (the lower lip's link re-predicts a done
+  /// upper lip's unplaced points; with StudyOptions::pin_done_regions every such point is pinned: 0).
+  std::vector<double> earlier_points_moved_mm;
+  /// "regions": earlier_region_mm from the solve after the region's pin (StudyOptions::pin_done_regions;
+  /// without a pin the same as earlier_region_mm): what later regions' drags did, without the pin's own
+  /// change (pinned, the region's predicted points become placed evidence for the solve).
+  std::vector<double> earlier_region_from_pin_mm;
   /// "asymmetric": per target, (left − right) of the one-sided weights in the target and in
   /// the user's last solve, summed over the kit's _L/_R pairs.
   std::vector<double> target_asymmetry, solved_asymmetry;
