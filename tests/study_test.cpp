@@ -290,7 +290,7 @@ TEST(StudyTest, TheLowerLipPredictingTheUpperBringsTheDefaultScopesGhostUserClos
 // The regions user who pins a region when it is done (the studio's Pin region; the study's
 // seventeenth round): without it a later region's drags move a done region's unplaced points (the
 // lower lip's link re-predicts the upper lip), with it none of them moves; each pin is one more
-// action. (The face area is not asserted: on these six targets the pin's own re-solve, its
+// action; held in propagation only, the pin leaves the solve as it was. (The face area is not asserted: on these six targets the pin's own re-solve, its
 // predicted points taken as placed, raises it more than the link did: 0.338 against 0.148 mm summed.)
 TEST(StudyTest, PinningADoneRegionHoldsItsPointsThroughLaterRegions) {
   MIEN_REQUIRE_DATA();
@@ -318,6 +318,14 @@ TEST(StudyTest, PinningADoneRegionHoldsItsPointsThroughLaterRegions) {
   }
   EXPECT_GT(moved_off, 0.05) << "without pins no done region's point moves: the test shows nothing (mm)";
   EXPECT_GT(on.median_drags(), off.median_drags()) << "each pin is an action";
+  // Held in propagation only (pin_holds_only), the pin does not change the solve: the rise from the
+  // pin is the rise from when the region was done, and still no done region's point moves.
+  o.pin_holds_only = true;
+  const StudyVariant held = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o).at(0);
+  for (size_t t = 0; t < 6; ++t) {
+    EXPECT_EQ(held.earlier_points_moved_mm[t], 0.0) << t;
+    EXPECT_NEAR(held.earlier_region_from_pin_mm[t], held.earlier_region_mm[t], 1e-12) << t;
+  }
 }
 
 TEST(StudyTest, ByDefaultALowerLipDragAlsoPredictsTheUpperLipAsTheStudiosSimilarDoes) {

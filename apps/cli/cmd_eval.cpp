@@ -146,7 +146,7 @@ void register_study(CLI::App& app) {
     bool region_bound = StudyOptions{}.region_bound, link_lips = StudyOptions{}.link_lips;
     bool local_link = StudyOptions{}.local_link;
     bool local_link_middle = StudyOptions{}.local_link_middle;
-    bool pin_done_regions = StudyOptions{}.pin_done_regions;
+    bool pin_done_regions = StudyOptions{}.pin_done_regions, pin_holds_only = StudyOptions{}.pin_holds_only;
     int beam = StudyOptions{}.beam_width, local_frames = StudyOptions{}.local_frames;
     double local_noise_mm = 10 * StudyOptions{}.local_noise_cm;
   };
@@ -185,6 +185,10 @@ void register_study(CLI::App& app) {
   c->add_option("--pin-region", o->pin_done_regions,
                 "regions protocol: when a region is done the user pins its points not yet placed where they are (the "
                 "studio's Pin region), one action, so later drags hold it (0/1)")
+      ->capture_default_str();
+  c->add_option("--pin-holds-only", o->pin_holds_only,
+                "with --pin-region 1: the pins hold the points in propagation only; the solver takes them as before "
+                "the pin, predictions staying predictions (a state the studio does not have) (0/1)")
       ->capture_default_str();
   c->add_option("--region-done", o->region_done_mm,
                 "regions protocol: a region is done when each of its points is within this of its target (mm)")
@@ -270,6 +274,8 @@ void register_study(CLI::App& app) {
     so.local_link = o->local_link;
     so.local_link_middle = o->local_link_middle;
     so.pin_done_regions = o->pin_done_regions;
+    so.pin_holds_only = o->pin_holds_only;
+    if (so.pin_holds_only && !so.pin_done_regions) throw InvalidInput("--pin-holds-only: needs --pin-region 1");
     const auto vs = run_study(kit, m, p, frames, so, [](const std::string& s) { std::cerr << "  " << s << "\n"; });
     const std::string md = study_markdown(vs);
     std::printf("%s", md.c_str());

@@ -80,6 +80,7 @@ std::vector<Drag> drags_of_point(const Layout& portrait, const Eigen::RowVectorX
 struct Posed {
   Eigen::RowVectorXd cur;
   std::vector<int> placed, predicted;
+  std::vector<int> held;  ///< StudyOptions::pin_holds_only: pinned (in placed) for propagation only
   Eigen::VectorXd w;
   double seen = 0;  ///< the trying user: how far its ghost looks from the target portrait
 };
@@ -259,12 +260,20 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
     };
     // The studio's solve: with propagation off the rest of each edited region is stale; with it
     // on, the points propagation moved are predicted (RefineSolver::solve).
+    // The points the solver takes as the user's: placed, less those only held (pin_holds_only).
+    auto solver_placed = [](const Posed& s) {
+      std::vector<int> out;
+      for (int p : s.placed)
+        if (std::find(s.held.begin(), s.held.end(), p) == s.held.end()) out.push_back(p);
+      return out;
+    };
     auto solve_posed = [&](const Posed& s, bool propagation) {
+      const std::vector<int> placed = solver_placed(s);
       std::vector<int> pred;
       for (int p : s.predicted)
-        if (std::find(s.placed.begin(), s.placed.end(), p) == s.placed.end()) pred.push_back(p);
+        if (std::find(placed.begin(), placed.end(), p) == placed.end()) pred.push_back(p);
       return Eigen::VectorXd(
-          solver.solve(s.cur, s.placed, propagation ? std::vector<int>{} : stale_points(portrait, s.placed), pred)
+          solver.solve(s.cur, placed, propagation ? std::vector<int>{} : stale_points(portrait, placed), pred)
               .expression.transpose());
     };
     // One drag as the studio does it, for every user and every drag a planning user tries: the
@@ -277,8 +286,11 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
       n.placed = st.placed;
       for (int m : g.moving)
         if (std::find(n.placed.begin(), n.placed.end(), m) == n.placed.end()) n.placed.push_back(m);
+      for (int p : st.held)
+        if (std::find(g.moving.begin(), g.moving.end(), p) == g.moving.end()) n.held.push_back(p);
       if (propagation)
-        n.predicted = predicted_after_drag(st.cur, n.cur, n.placed, opt.keep_predicted ? st.predicted : std::vector<int>{});
+        n.predicted =
+            predicted_after_drag(st.cur, n.cur, solver_placed(n), opt.keep_predicted ? st.predicted : std::vector<int>{});
       n.w = solve_posed(n, propagation);
       return n;
     };
@@ -430,6 +442,7 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
             if (!to_pin.empty()) {  // "Pin region": one action; the solve takes them as placed
               for (int p : to_pin) {
                 placed.push_back(p);
+                if (opt.pin_holds_only) s.held.push_back(p);
                 placed_at[p] = cur.segment<2>(2 * p).transpose();
               }
               w = solve_now();

@@ -55,6 +55,10 @@ struct StudyOptions {
   /// placed: docs/ACCURACY.md, the study's seventeenth round). The region's "done" solve is the one
   /// before the pin: the pin's own change counts in earlier_region_mm. false: main's user.
   bool pin_done_regions = false;
+  /// With pin_done_regions: the pinned points are held in propagation only, and the solver takes
+  /// them as before the pin (a prediction stays a prediction, no evidence): a "held" state the
+  /// studio does not have (its pins are the solver's placed points). false: pinned as the studio pins.
+  bool pin_holds_only = false;
   /// > 0: a planning user (lookahead, ghost-lookahead, the beam) also tries each drag with
   /// Symmetric on whenever that puts the mirror point within this of its target (cm) and closer
   /// than it is, and keeps whichever looks best: a user who sees both sides need about the same
