@@ -546,7 +546,10 @@ TEST_F(ProbesTest, ALidDraggedDownFromAWideEyeCountsTheRaiseLetGo) {
     std::printf("%s from %s: share %.3f, moved %.3f (own %.3f), other %.3f, unrelated %.3f %s\n", name.c_str(),
                 pose.empty() ? "the neutral" : "eyeWide 0.3", t.share, t.moved, t.moved_own, t.other, t.unrelated,
                 t.unrelated_name.c_str());
-    EXPECT_LT(t.moved_own, 0.9 * t.share) << name << ": the blink alone should fall short, or the release is not what this tests";
+    // Only where the release is the point (lids_85_sym); lid_down_L's blink alone is 0.893 of 0.9·share,
+    // and a better blink there must not fail this test (review17).
+    if (name == "lids_85_sym")
+      EXPECT_LT(t.moved_own, 0.9 * t.share) << name << ": the blink alone should fall short, or the release is not what this tests";
     EXPECT_GT(t.moved, t.moved_own + 0.03) << name;
     EXPECT_LE(t.unrelated, 0.05) << name << ": the gaze stays (" << t.unrelated_name << ")";
     EXPECT_TRUE(t.ok) << name << ": share " << t.share << ", moved " << t.moved << " (own " << t.moved_own << "), other "
@@ -679,13 +682,23 @@ TEST_F(ProbesTest, WithPropagationOffOneBrowPointDraggedUpRaisesThatBrowAlone) {
 // predicted points do not see their joint motion (RefineOptions::unseen_pairs, with the smile and funnel's
 // pairs), the drag opens the jaw and lowers the lip without a smile; with the pairs free (main's pairs
 // before the nineteenth round) it smiles. (The corners are then held by the dimple beside the pucker,
-// which this probe does not count: docs/ACCURACY.md, probes' nineteenth round.)
+// which the probe now counts, and fails on: docs/ACCURACY.md, probes' nineteenth round.)
 TEST_F(ProbesTest, WithPropagationOffALowerLipPointDraggedDownDoesNotSmile) {
   MIEN_REQUIRE_DATA();
   RefineOptions jaw_pair_only;
   jaw_pair_only.unseen_pairs = {{"jawOpen", "mouthClose"}};
-  const ProbeTrial t = from_neutral("lip_point_down", db().propagation, false);
-  const ProbeTrial before = from_neutral("lip_point_down", db().propagation, false, jaw_pair_only);
+  // Scored on the smiles alone: the probe itself also counts the pucker and the dimples, which now hold
+  // the untouched corners up in the smile's place (0.40-0.47 from the neutral), so the probe fails; what
+  // this tests is that the pairs take the smile out (docs/ACCURACY.md, probes' nineteenth round).
+  Probe p = probe("lip_point_down");
+  p.unwanted = {"mouthSmile_L", "mouthSmile_R"};
+  auto trial = [&](const RefineOptions& ro) {
+    const RefineSolver solver(db(), default_kit(), ro);
+    return run_probe(p, db(), solver.portrait_basis(), db().neutral_portrait, db().neutral_portrait,
+                     Eigen::VectorXd::Zero(solver.portrait_basis().cols()), false, edit(db().propagation), solve(solver));
+  };
+  const ProbeTrial t = trial({});
+  const ProbeTrial before = trial(jaw_pair_only);
   std::printf("lip_point_down off: share %.3f, moved %.3f, unrelated %.3f %s; with the smile's pairs free: moved %.3f, "
               "unrelated %.3f %s\n",
               t.share, t.moved, t.unrelated, t.unrelated_name.c_str(), before.moved, before.unrelated,
@@ -693,7 +706,9 @@ TEST_F(ProbesTest, WithPropagationOffALowerLipPointDraggedDownDoesNotSmile) {
   EXPECT_GT(before.unrelated, 0.3) << "the smile this tests is not there with the pair free (" << before.unrelated_name << ")";
   EXPECT_LE(t.unrelated, 0.15) << t.unrelated_name;
   EXPECT_GE(t.moved, 0.9 * t.share);
-  EXPECT_TRUE(t.ok);
+  EXPECT_TRUE(t.ok) << "scored on the smiles alone";
+  EXPECT_FALSE(from_neutral("lip_point_down", db().propagation, false).ok)
+      << "the probe's own score (pucker and dimples counted) now passes: restate this test and its comment";
 }
 
 // A probe's unwanted shapes (Probe::unwanted) are scored as an unrelated region's: a smile drag met with

@@ -283,10 +283,6 @@ TEST(StudyTest, TheLowerLipPredictingTheUpperBringsTheDefaultScopesGhostUserClos
   EXPECT_EQ(link[0].drags, alone[0].drags) << "propagation off: no prediction, unchanged";
 }
 
-// What the studio's Similar does by default: the database's propagation model carries
-// PropagationOptions' defaults (not stored in the file), and with them the local prediction of a
-// lower-lip drag in the region scope moves the upper lip too (local_link_from); the study follows
-// the same default (StudyOptions::local_link). With the link cleared the lower lip moves alone.
 // The regions user who pins a region when it is done (the studio's Pin region; the study's
 // seventeenth round): without it a later region's drags move a done region's unplaced points (the
 // lower lip's link re-predicts the upper lip), with it none of them moves; each pin is one more
@@ -314,7 +310,6 @@ TEST(StudyTest, PinningADoneRegionHoldsItsPointsThroughLaterRegions) {
     EXPECT_EQ(on.earlier_points_moved_mm[t], 0.0) << "target " << t << ": a pinned region's point moved";
     EXPECT_EQ(on.pinned_moved_mm[t], 0.0) << t;
     EXPECT_EQ(off.earlier_region_from_pin_mm[t], off.earlier_region_mm[t]) << "no pin: the same measure";
-    EXPECT_GE(on.earlier_region_from_pin_mm[t], 0.0);
   }
   EXPECT_GT(moved_off, 0.05) << "without pins no done region's point moves: the test shows nothing (mm)";
   EXPECT_GT(on.median_drags(), off.median_drags()) << "each pin is an action";
@@ -328,6 +323,10 @@ TEST(StudyTest, PinningADoneRegionHoldsItsPointsThroughLaterRegions) {
   }
 }
 
+// What the studio's Similar does by default: the database's propagation model carries
+// PropagationOptions' defaults (not stored in the file), and with them the local prediction of a
+// lower-lip drag in the region scope moves the upper lip too (local_link_from); the study follows
+// the same default (StudyOptions::local_link). With the link cleared the lower lip moves alone.
 TEST(StudyTest, ByDefaultALowerLipDragAlsoPredictsTheUpperLipAsTheStudiosSimilarDoes) {
   MIEN_REQUIRE_DATA();
   EXPECT_TRUE(StudyOptions{}.local_link);

@@ -209,7 +209,10 @@ std::vector<Probe> default_probes(const Layout& L, const FaceKit& kit) {
   lip_point.points = {point(L, "lip_outer_lower_3")};
   lip_point.offset = {0, -1.92};
   lip_point.intended = {"jawOpen", "mouthLowerDown_L", "mouthLowerDown_R"};
-  lip_point.unwanted = {"mouthSmile_L", "mouthSmile_R"};
+  // The corners held up by a dimple or a pucker instead of the smile are no jaw drop either (the smile
+  // probes count the pucker so): without them the smile's unseen pairs passed this probe by moving
+  // the corners' hold to shapes it did not count (review17; docs/ACCURACY.md, probes' nineteenth round).
+  lip_point.unwanted = {"mouthSmile_L", "mouthSmile_R", "mouthPucker", "mouthDimple_L", "mouthDimple_R"};
   lip_point.unrelated_groups = {"brow", "eye"};
   out.push_back(lip_point);
   Probe press;

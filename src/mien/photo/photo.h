@@ -70,8 +70,8 @@ struct PhotoFitOptions {
   /// term off), the raised side's browInnerUp and the lowered side's browDown have their L1 cost
   /// times this: each moves few points (the 68 points' signal of a unit weight, Σ(δ/σ)², is 10.5 and 13.6
   /// against the L1 cost's 8), so at the full cost a one-sided inner raise or frown of 1 read 0
-  /// (docs/PHOTO.md, Session 17; a one-sided frown's difference, 0.02, stays under the gate but
-  /// against a neutral photo's rest). 1: off.
+  /// (docs/PHOTO.md, Session 17; the left frown's difference, 0.02, stays under the gate, the right's
+  /// 0.030 opens it a quarter, but each is read against a neutral photo's rest). 1: off.
   double brow_asymmetry_factor = 0.3;
   /// Expressions no 68-point landmark can see (gaze, cheek puff): held at 0.
   std::vector<std::string> unobserved = {"eyeLookDown_L", "eyeLookDown_R", "eyeLookIn_L", "eyeLookIn_R",
