@@ -13,6 +13,7 @@
 #include "mien/core/errors.h"
 #include "mien/import/import.h"
 #include "mien/import/rig_file.h"
+#include "mien/io/file.h"
 #include "mien/draw/render.h"
 #include "mien/io/portrait_csv.h"
 #include "mien/landmarks/landmarks.h"
@@ -154,7 +155,7 @@ void cmd_apply(CLI::App& app) {
   c->add_option("--png-width", *png_width, "width of those images in pixels")->check(CLI::Range(64, 4096))->capture_default_str();
   data_folder(c->add_option("--data", *data, "data folder (face kit)")->capture_default_str());
   c->callback([=] {
-    if (!png_dir->empty()) fs::create_directories(*png_dir);
+    if (!png_dir->empty()) create_folder(*png_dir);
     const Take t = read_take(*take);
     const FaceKit kit = load_kit(*data);
     const Character ch = load_face_file(*face, kit);

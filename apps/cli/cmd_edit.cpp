@@ -393,7 +393,7 @@ void cmd_library(CLI::App& app) {
       kit = std::make_unique<FaceKit>(load_kit(o->data));
       solver = std::make_unique<PortraitSolver>(db, *kit);  // the studio's solver, its defaults
     }
-    fs::create_directories(o->out);
+    create_folder(o->out);
     // One thumbnail box for every component: the largest component's extent plus a border.
     Eigen::Vector2d extent = Eigen::Vector2d::Zero();
     for (int k = 0; k < static_cast<int>(lib.categories.size()); ++k)

@@ -239,7 +239,7 @@ void cmd_pose(CLI::App& app) {
     }
     const Match m = PortraitSolver(db, kit, solver_kind).solve(P.row(*row));
     poser.pose(m, kind);
-    fs::create_directories(*out);
+    create_folder(*out);
     write_file_atomic(*out + "/" + kKitShownMtl, kit_mtl_as_shown(shown));
     for (size_t i = 0; i < poser.faces().size(); ++i) {
       const Face& f = poser.faces()[i];
@@ -302,7 +302,7 @@ void cmd_demo(CLI::App& app) {
   implicit_paths(c, [=](std::vector<NamedPath>& in, std::vector<NamedPath>&) { default_layout_inputs(in, "", ""); });
   c->callback([=] {
     refuse_foreign_mtl(*out + "/" + kKitShownMtl, "its OBJs");
-    fs::create_directories(*out);
+    create_folder(*out);
     const std::string db_path = *out + "/mien.db";
     const FaceKit kit = load_kit(o->data);
     Database db;

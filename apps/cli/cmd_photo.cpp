@@ -257,7 +257,7 @@ void cmd_photo(CLI::App& app) {
     if (!out_p->empty()) write_portraits(*out_p, portrait_of(kit, db.portrait_layout, fit.weights));
     if (!out_fit->empty()) write_fit_csv(*out_fit, fit);
     if (!out_obj->empty()) {
-      fs::create_directories(*out_obj);
+      create_folder(*out_obj);
       const std::string mtl = facekit_dir(*data) + "/" + kit.neutral().mtllib;
       if (!kit.neutral().mtllib.empty() && fs::exists(mtl))
         fs::copy_file(mtl, *out_obj + "/" + kit.neutral().mtllib, fs::copy_options::overwrite_existing);

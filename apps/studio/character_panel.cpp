@@ -19,6 +19,7 @@
 #include "mien/fit/fit.h"
 #include "mien/fit/surface.h"
 #include "mien/import/rig_file.h"
+#include "mien/io/file.h"
 #include "mien/landmarks/mesh_landmarks.h"
 
 namespace mien::studio {
@@ -110,7 +111,7 @@ void start_job(AppState& s, const std::string& path, const Eigen::MatrixXd& land
       if (!j->cache_file.empty()) {
         progress("caching the rig", 1.0);
         try {
-          fs::create_directories(fs::path(j->cache_file).parent_path());
+          create_folder(fs::path(j->cache_file).parent_path().string());
           // The rig as the cache holds it, so the face is posed and drawn now as when it opens
           // from the cache (float32, a flat-shaded file's split corners written once: drawn
           // smooth both times), made from what was written rather than by reading it again.
@@ -320,7 +321,7 @@ void store_session_characters(const AppState& s, const std::string& session_path
       if (dir.empty()) continue;
       const std::string from = character_cache_file(dir, f.character);
       if (!fs::exists(from, ec)) continue;
-      fs::create_directories(beside);
+      create_folder(beside);
       fs::copy_file(from, target + ".part", fs::copy_options::overwrite_existing);
       fs::rename(target + ".part", target);
       break;

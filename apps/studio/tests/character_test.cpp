@@ -544,5 +544,22 @@ TEST_F(CharacterStudioTest, AHeadFacingAwayIsFittedFromTheSideItFaces) {
   EXPECT_EQ(s.poser->faces()[1].rig->mesh.corner_v, cached.rig.mesh.corner_v);
 }
 
+// A cache folder that cannot be made (a file where the folder should be) costs the cache, not the fit,
+// and says so in words naming the folder, not the standard library's "filesystem error: cannot create
+// directories: … [path]" (review17).
+TEST_F(CharacterStudioTest, ACacheFolderThatCannotBeMadeIsSaidInWordsAndTheHeadIsFitted) {
+  const fs::path face = fs::path(kData) / "mediapipe-face-geometry/canonical_face_model.obj";
+  if (!fs::exists(face)) GTEST_SKIP() << "MediaPipe's face missing: run scripts/fetch-data";
+  write_text(dir / "a_file", "not a folder\n");
+  s.character_cache_dir = (dir / "a_file" / "cache").string();
+  open_character(s, face.string());
+  wait_character_jobs(s, 900);
+  ASSERT_EQ(s.doc.faces.size(), 2u) << s.error;
+  EXPECT_TRUE(s.error.empty()) << s.error;
+  EXPECT_NE(s.notice.find("not cached: "), std::string::npos) << s.notice;
+  EXPECT_NE(s.notice.find("a_file/cache: cannot create the folder"), std::string::npos) << s.notice;
+  EXPECT_EQ(s.notice.find("filesystem error"), std::string::npos) << s.notice;
+}
+
 }  // namespace
 }  // namespace mien::studio::testing
