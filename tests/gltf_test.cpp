@@ -4,7 +4,6 @@
 #include <assimp/scene.h>
 #include <tiny_gltf.h>
 
-#include <cmath>
 #include <cstring>
 #include <functional>
 #include <nlohmann/json.hpp>
@@ -184,83 +183,6 @@ TEST(GltfTest, RoundTripThroughOurReader) {
   }
   EXPECT_GT(dropped, 0);
   EXPECT_LT(dropped, 8);
-}
-
-// Every field two meshes have, compared exactly (values bit for bit, as a rig read back is).
-void expect_same_mesh(const GltfMesh& a, const GltfMesh& b, const std::string& what) {
-  SCOPED_TRACE(what);
-  EXPECT_EQ(a.name, b.name);
-  EXPECT_EQ(a.V, b.V);
-  EXPECT_EQ(a.N, b.N);
-  ASSERT_EQ(a.UV.rows(), b.UV.rows());
-  EXPECT_EQ(a.UV, b.UV);
-  EXPECT_EQ(a.triangles, b.triangles);
-  ASSERT_EQ(a.materials.size(), b.materials.size());
-  for (size_t p = 0; p < a.materials.size(); ++p) {
-    EXPECT_EQ(a.materials[p].name, b.materials[p].name);
-    EXPECT_EQ(a.materials[p].color, b.materials[p].color);
-  }
-  EXPECT_EQ(a.target_names, b.target_names);
-  ASSERT_EQ(a.targets.size(), b.targets.size());
-  for (size_t t = 0; t < a.targets.size(); ++t) {
-    EXPECT_EQ(a.targets[t], b.targets[t]) << a.target_names[t];
-    // +0 and -0 compare equal: the signs too (a shape added to a position keeps either).
-    for (Eigen::Index i = 0; i < a.targets[t].size(); ++i)
-      ASSERT_EQ(std::signbit(a.targets[t](i)), std::signbit(b.targets[t](i))) << a.target_names[t] << " " << i;
-  }
-  EXPECT_EQ(a.weights, b.weights);
-  EXPECT_EQ(a.animation.name, b.animation.name);
-  EXPECT_EQ(a.animation.times, b.animation.times);
-  EXPECT_EQ(a.animation.weights, b.animation.weights);
-  EXPECT_EQ(a.animation.interpolation, b.animation.interpolation);
-  EXPECT_EQ(a.source_vertex, b.source_vertex);
-  EXPECT_EQ(a.source_same, b.source_same);
-  EXPECT_EQ(a.extras_json, b.extras_json);
-}
-
-// gltf_as_read (what a rig just written looks like read back, made without the bytes) is what
-// the reader makes of the writer's bytes: values not float32 to begin with, a scale, normals
-// given and not, sparse and dense targets with a -0, zero_below, a material without faces, no
-// UVs, a step animation, copies written once, and a mesh with no targets or extras.
-TEST(GltfTest, AsReadIsWhatTheReaderReads) {
-  GltfMesh m = small_mesh();
-  m.V *= 1.0 / 3;  // not float32 values
-  m.UV.col(1) *= 1.0 / 7;
-  m.targets[0](5, 1) = -1.0 / 3;
-  m.targets[2](3, 0) = -0.0;  // a -0 in a target that is written sparse: read back as +0
-  m.targets[1](2, 2) = -0.0;  // … and in a dense one: kept
-  m.scale = 0.01;
-  for (const GltfWriteOptions& o : {GltfWriteOptions{}, GltfWriteOptions{.sparse = false},
-                                    GltfWriteOptions{.sparse = true, .zero_below = 0.001}})
-    expect_same_mesh(gltf_as_read(m, o), parse_gltf(gltf_binary(m, o), "m.glb"),
-                     "sparse " + std::to_string(o.sparse) + ", zero below " + std::to_string(o.zero_below));
-  GltfMesh n = m;
-  n.N = Eigen::MatrixXd::Constant(8, 3, 1 / std::sqrt(3.0));
-  n.UV.resize(0, 2);
-  n.triangles.insert(n.triangles.begin() + 1, Eigen::MatrixXi(0, 3));
-  n.materials.insert(n.materials.begin() + 1, {"empty", {0.1, 0.2, 0.3, 1}});
-  n.animation.interpolation = GltfAnimation::Interpolation::Step;
-  n.animation.times *= 1.0 / 3;
-  n.source_vertex = {0, 1, 2, 3, 4, 5, 6, 6};
-  n.source_same = {7, 6};
-  n.extras_json = R"({"mien":{}, "other": 0.1})";
-  expect_same_mesh(gltf_as_read(n), parse_gltf(gltf_binary(n), "n.glb"), "no UVs, an empty material, copies");
-  GltfMesh bare = m;
-  bare.targets.clear();
-  bare.target_names.clear();
-  bare.weights.resize(0);
-  bare.animation = {};
-  bare.source_vertex.clear();
-  bare.extras_json.clear();
-  expect_same_mesh(gltf_as_read(bare), parse_gltf(gltf_binary(bare), "bare.glb"), "no targets, no extras");
-  // The writer's refusals are its refusals too.
-  GltfMesh bad = m;
-  bad.V(0, 0) = std::nan("");
-  EXPECT_THROW(gltf_as_read(bad), InvalidInput);
-  GltfMesh none = m;
-  for (auto& T : none.triangles) T.resize(0, 3);
-  EXPECT_THROW(gltf_binary(none), InvalidInput);
-  EXPECT_THROW(gltf_as_read(none), InvalidInput);
 }
 
 TEST(GltfTest, TinygltfLoadsIt) {

@@ -232,9 +232,11 @@ void write_character(const std::string& path, const Character& c, const Mesh& so
   // Source vertices in file order: extras.mien.sourceVertexAccessor (the writer's) maps each
   // glTF vertex back; a face of the source is rebuilt from the triangles.
   g.extras_json = json{{"mien", m}}.dump();
-  write_gltf(path, g);
-  // What read_character makes of the file just written, from what was written (no parse).
-  if (as_read) *as_read = character_from_gltf(gltf_as_read(g), kit_names, path);
+  const std::string bytes = gltf_binary(g);  // validated before the file is touched
+  write_file_atomic(path, bytes);
+  // What read_character makes of the file just written: the reader's own parse of the same bytes,
+  // with no second read of the file.
+  if (as_read) *as_read = character_from_gltf(parse_gltf(bytes, path), kit_names, path);
 }
 
 Character read_character(const std::string& path, const std::vector<std::string>& kit_names) {

@@ -53,9 +53,8 @@ inline constexpr int kCharacterFileVersion = 2;
 /// (a one-sided ARKit shape is the sum of the kit's two halves), the mesh named
 /// character_mesh_name(c.source_path), and extras.mien (frame,
 /// markers, portrait points, anchors, landmarks, source vertex map). `as_read` (optional) is set
-/// to what read_character returns for the file written, made from the data in memory (float32,
-/// triangles, a one-sided ARKit shape's halves shared, copies written once): the studio poses a
-/// fitted head as it will open from its cache, without parsing the rig again.
+/// to what read_character returns for the file written, parsed from the bytes written (not read
+/// back from the file): the studio poses a fitted head as it will open from its cache.
 void write_character(const std::string& path, const Character& c, const Mesh& source_mesh, Character* as_read = nullptr);
 
 /// Which vertices write_character writes once: same[v] is the lowest vertex at exactly v's
@@ -67,7 +66,7 @@ std::vector<int> same_vertices(const Eigen::MatrixXd& V, const std::vector<Eigen
 /// mesh file with ARKit blendshapes.)
 Character read_character(const std::string& path, const std::vector<std::string>& kit_names);
 
-/// read_character's work on a .glb already read (read_gltf, or gltf_as_read of one being written);
+/// read_character's work on a .glb already read (read_gltf, or parse_gltf of the bytes being written);
 /// `path` names it in errors.
 struct GltfMesh;
 Character character_from_gltf(const GltfMesh& g, const std::vector<std::string>& kit_names, const std::string& path);

@@ -126,40 +126,6 @@ void validate(const GltfMesh& m) {
   }
 }
 
-// The root extras as written, before the source-vertex accessors are added.
-json extras_of(const GltfMesh& m) {
-  json extras = json::object();
-  if (!m.extras_json.empty()) {
-    try {
-      extras = json::parse(m.extras_json);
-    } catch (const json::exception& e) {
-      throw InvalidInput(std::string("glTF: extras_json is not JSON: ") + e.what());
-    }
-    if (!extras.is_object()) throw InvalidInput("glTF: extras_json must be a JSON object");
-  }
-  return extras;
-}
-
-// A morph target's values as written: float32 after `scale`, those below zero_below zeroed.
-std::vector<float> target_floats(const GltfMesh& m, size_t t, const GltfWriteOptions& options) {
-  auto d = to_floats(m.targets[t], m.scale);
-  if (options.zero_below > 0)
-    for (size_t i = 0; i < d.size(); i += 3)
-      if (std::abs(d[i]) < options.zero_below && std::abs(d[i + 1]) < options.zero_below &&
-          std::abs(d[i + 2]) < options.zero_below)
-        d[i] = d[i + 1] = d[i + 2] = 0;
-  return d;
-}
-
-// Floats (row-major, `cols` a row) as a #rows×cols matrix of doubles.
-Eigen::MatrixXd from_floats(const std::vector<float>& f, Eigen::Index cols) {
-  const Eigen::Index rows = static_cast<Eigen::Index>(f.size()) / cols;
-  Eigen::MatrixXd M(rows, cols);
-  for (Eigen::Index r = 0; r < rows; ++r)
-    for (Eigen::Index c = 0; c < cols; ++c) M(r, c) = f[static_cast<size_t>(r * cols + c)];
-  return M;
-}
-
 }  // namespace
 
 std::string gltf_binary(const GltfMesh& m, const GltfWriteOptions& options) {
@@ -190,7 +156,12 @@ std::string gltf_binary(const GltfMesh& m, const GltfWriteOptions& options) {
 
   json targets = json::array();
   for (size_t t = 0; t < m.targets.size(); ++t) {
-    auto d = target_floats(m, t, options);
+    auto d = to_floats(m.targets[t], m.scale);
+    if (options.zero_below > 0)
+      for (size_t i = 0; i < d.size(); i += 3)
+        if (std::abs(d[i]) < options.zero_below && std::abs(d[i + 1]) < options.zero_below &&
+            std::abs(d[i + 2]) < options.zero_below)
+          d[i] = d[i + 1] = d[i + 2] = 0;
     auto [lo, hi] = bounds(d, 3);
     std::vector<uint32_t> idx;
     for (Eigen::Index i = 0; i < nv; ++i)
@@ -268,7 +239,15 @@ std::string gltf_binary(const GltfMesh& m, const GltfWriteOptions& options) {
     doc["animations"] = json::array({anim});
   }
 
-  json extras = extras_of(m);
+  json extras = json::object();
+  if (!m.extras_json.empty()) {
+    try {
+      extras = json::parse(m.extras_json);
+    } catch (const json::exception& e) {
+      throw InvalidInput(std::string("glTF: extras_json is not JSON: ") + e.what());
+    }
+    if (!extras.is_object()) throw InvalidInput("glTF: extras_json must be a JSON object");
+  }
   if (!m.source_vertex.empty()) {
     std::vector<uint32_t> s(m.source_vertex.begin(), m.source_vertex.end());
     const int v = b.view(s.data(), s.size() * 4, 0);
@@ -302,59 +281,6 @@ std::string gltf_binary(const GltfMesh& m, const GltfWriteOptions& options) {
   put(kBinChunk);
   out += b.bin;
   return out;
-}
-
-GltfMesh gltf_as_read(const GltfMesh& m, const GltfWriteOptions& options) {
-  validate(m);
-  // Each part as gltf_binary writes it and parse_gltf reads it back (GltfTest.AsReadIsWhatTheReaderReads).
-  GltfMesh r;
-  r.name = m.name;
-  const Eigen::Index nv = m.V.rows();
-  r.V = from_floats(to_floats(m.V, m.scale), 3);
-  r.N = from_floats(to_floats(m.N.size() ? m.N : vertex_normals(m.V, m.triangles), 1.0), 3);
-  if (m.UV.size()) {  // flipped to glTF's v as written, and back as read
-    Eigen::MatrixXd uv = m.UV;
-    uv.col(1) = (1.0 - uv.col(1).array()).matrix();
-    r.UV = from_floats(to_floats(uv, 1.0), 2);
-    r.UV.col(1) = (1.0 - r.UV.col(1).array()).matrix();
-  }
-  for (size_t t = 0; t < m.targets.size(); ++t) {
-    const auto d = target_floats(m, t, options);
-    Eigen::MatrixXd D = from_floats(d, 3);
-    size_t moved = 0;
-    for (Eigen::Index i = 0; i < nv; ++i) moved += d[3 * i] != 0 || d[3 * i + 1] != 0 || d[3 * i + 2] != 0;
-    // Written sparse, a vertex that does not move is read as +0 (a -0 is not written).
-    if (options.sparse && moved * 16 < static_cast<size_t>(nv) * 12)
-      for (Eigen::Index i = moved ? 0 : 1; i < nv; ++i)  // none moves: vertex 0 is written, as it is
-        if (d[3 * i] == 0 && d[3 * i + 1] == 0 && d[3 * i + 2] == 0) D.row(i).setZero();
-    r.targets.push_back(std::move(D));
-  }
-  if (!m.targets.empty()) r.target_names = m.target_names;
-  for (size_t p = 0; p < m.triangles.size(); ++p) {
-    if (m.triangles[p].rows() == 0) continue;  // no primitive: its material is not read back
-    r.triangles.push_back(m.triangles[p]);
-    r.materials.push_back(m.materials[p]);
-  }
-  if (r.triangles.empty()) throw InvalidInput("glTF: mesh '" + m.name + "' has no triangles");
-  r.weights = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(m.targets.size()));
-  for (Eigen::Index i = 0; i < m.weights.size(); ++i) r.weights(i) = m.weights(i);
-  if (m.animation.times.size()) {
-    const auto& a = m.animation;
-    r.animation.name = a.name;
-    r.animation.times = from_floats(to_floats(a.times, 1.0), 1).col(0);
-    r.animation.weights = from_floats(to_floats(a.weights, 1.0), a.weights.cols());
-    r.animation.interpolation = a.interpolation;
-  }
-  r.source_vertex = m.source_vertex;
-  r.source_same = m.source_same;
-  json extras = extras_of(m);
-  if (!m.source_vertex.empty() && extras.contains("mien") && extras["mien"].is_object()) {
-    extras["mien"].erase("sourceVertexAccessor");  // the reader takes the accessors away
-    extras["mien"].erase("sourceSameAccessor");
-    if (extras["mien"].empty()) extras.erase("mien");
-  }
-  if (!extras.empty()) r.extras_json = extras.dump();
-  return r;
 }
 
 void write_gltf(const std::string& path, const GltfMesh& mesh, const GltfWriteOptions& options) {

@@ -70,13 +70,6 @@ std::string gltf_binary(const GltfMesh& mesh, const GltfWriteOptions& options = 
 /// Writes `mesh` as a .glb atomically (write_file_atomic).
 void write_gltf(const std::string& path, const GltfMesh& mesh, const GltfWriteOptions& options = {});
 
-/// Returns what parse_gltf(gltf_binary(mesh, options)) returns, made without the bytes: values
-/// rounded to float32 as written (positions and targets after `scale`, then scale 1), normals
-/// computed where none are given, triangle lists without faces left out with their materials,
-/// the source-vertex accessors' entries taken out of the extras. What a rig just written looks
-/// like read back (write_character), at no cost of a parse. Throws as gltf_binary does.
-GltfMesh gltf_as_read(const GltfMesh& mesh, const GltfWriteOptions& options = {});
-
 /// Reads a .glb written by mien (or any .glb with one mesh whose primitives share their
 /// vertices, or not: vertices of primitives with their own accessors are appended). Returns
 /// it in file units (scale 1): V, N, UV, triangles and materials per primitive, targets
