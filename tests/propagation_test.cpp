@@ -707,6 +707,8 @@ TEST(PropagationTest, AnOlderFormatReadsWithoutJunctionsAndSaysItsFormat) {
   EXPECT_EQ(propagation_format_lacks(5).find("the upper lip's junctions"), 0u) << "format 5 lacks the junctions only";
   EXPECT_EQ(propagation_format_lacks(5).find(';'), std::string::npos);
   EXPECT_NE(propagation_format_lacks(3).find("linked leaves"), std::string::npos) << "format 3 also lacks format 4's";
+  EXPECT_EQ(older_propagation_format("a.db", 5),
+            "a.db was written by an older mien (propagation format 5 of 6): it lacks " + propagation_format_lacks(5));
   ASSERT_EQ(kPropagationFormat, 6u);  // this writer is format 5's layout: format 6 only added the junctions
   BinaryWriter w;  // format 5, written as serialize() wrote it then
   w.u32(5);

@@ -314,9 +314,7 @@ void cmd_demo(CLI::App& app) {
       if (reuse)
         std::cerr << "using " << db_path << "\n";
       else
-        std::cerr << db_path << " was written by an older mien (propagation format " << db.propagation.format
-                  << " of " << kPropagationFormat << ": it lacks " << propagation_format_lacks(db.propagation.format)
-                  << "); building it again\n";
+        std::cerr << older_propagation_format(db_path, db.propagation.format) << "; building it again\n";
     }
     if (!reuse) {
       const Layout m = marker_layout(), p = portrait_layout();

@@ -51,13 +51,11 @@ Layout portrait_layout(const std::string& path) {
 std::string older_database_warning(const Database& db, const std::string& path) {
   const uint32_t f = db.propagation.format;
   if (db.propagation.empty() || f >= kPropagationFormat) return "";
-  const std::string lacks = propagation_format_lacks(f);
   std::string takes;
   for (size_t t = 0; t < db.frames.take_names.size() && t < 4; ++t)
     takes += (t ? ", " : "") + db.frames.take_names[t];
   if (db.frames.take_names.size() > 4) takes += ", …";
-  return path + " was written by an older mien (propagation format " + std::to_string(f) + " of " +
-         std::to_string(kPropagationFormat) + "): it lacks " + lacks + "; rebuild it with mien build-db --out " +
+  return older_propagation_format(path, f) + "; rebuild it with mien build-db --out " +
          path + " (--takes for takes other than the default; its takes: " + takes + ")";
 }
 

@@ -77,9 +77,7 @@ Database open_database(const std::string& path, const std::string& data, const F
     try {
       Database db = load_database(path);
       if (db.propagation.format >= kPropagationFormat) return db;
-      const std::string older = path + " was written by an older mien (propagation format " +
-                                std::to_string(db.propagation.format) + " of " + std::to_string(kPropagationFormat) +
-                                ": it lacks " + propagation_format_lacks(db.propagation.format) + ")";
+      const std::string older = older_propagation_format(path, db.propagation.format);
       if (!is_default) {  // the user's own file: used as it is, and said so
         std::cerr << "mien-studio: " << older << "; rebuild it with --rebuild-db\n";
         return db;

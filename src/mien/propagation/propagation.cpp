@@ -120,6 +120,11 @@ std::string propagation_format_lacks(uint32_t format) {
   return lacks;
 }
 
+std::string older_propagation_format(const std::string& path, uint32_t format) {
+  return path + " was written by an older mien (propagation format " + std::to_string(format) + " of " +
+         std::to_string(kPropagationFormat) + "): it lacks " + propagation_format_lacks(format);
+}
+
 std::vector<MiddleNode> default_hierarchy() {
   return {{"upper_face", {"left_eye", "left_brow", "right_eye", "right_brow"}},
           {"lower_face", {"nose", "upper_lip", "lower_lip"}}};

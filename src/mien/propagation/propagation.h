@@ -26,6 +26,9 @@ constexpr uint32_t kPropagationFormat = 6;
 /// What a model read from `format` lacks, in words a user can act on ("the upper lip's junctions (…)";
 /// several joined by "; "), or "" when the format is kPropagationFormat or newer.
 std::string propagation_format_lacks(uint32_t format);
+/// "`path` was written by an older mien (propagation format F of 6): it lacks …", the one wording
+/// the CLI, its demo and the studio use for an older database (what to do next is theirs to add).
+std::string older_propagation_format(const std::string& path, uint32_t format);
 
 /// A middle node of the hierarchy: a name and the leaf regions (layout regions) it joins.
 struct MiddleNode {
