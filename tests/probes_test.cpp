@@ -548,8 +548,9 @@ TEST_F(ProbesTest, ALidDraggedDownFromAWideEyeCountsTheRaiseLetGo) {
                 t.unrelated_name.c_str());
     // Only where the release is the point (lids_85_sym); lid_down_L's blink alone is 0.893 of 0.9·share,
     // and a better blink there must not fail this test (review17).
-    if (name == "lids_85_sym")
+    if (name == "lids_85_sym") {
       EXPECT_LT(t.moved_own, 0.9 * t.share) << name << ": the blink alone should fall short, or the release is not what this tests";
+    }
     EXPECT_GT(t.moved, t.moved_own + 0.03) << name;
     EXPECT_LE(t.unrelated, 0.05) << name << ": the gaze stays (" << t.unrelated_name << ")";
     EXPECT_TRUE(t.ok) << name << ": share " << t.share << ", moved " << t.moved << " (own " << t.moved_own << "), other "
