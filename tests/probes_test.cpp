@@ -686,11 +686,17 @@ TEST_F(ProbesTest, WithPropagationOffOneBrowPointDraggedUpRaisesThatBrowAlone) {
 // which the probe now counts, and fails on: docs/ACCURACY.md, probes' nineteenth round.)
 TEST_F(ProbesTest, WithPropagationOffALowerLipPointDraggedDownDoesNotSmile) {
   MIEN_REQUIRE_DATA();
-  RefineOptions jaw_pair_only;
+  // The pairs as they were measured: without the weights the drag does not reach held to a prior of their
+  // own (RefineOptions::unreached_floor, unreached_local_prior), which since the twentieth round keeps the
+  // smile out as well (the next test).
+  RefineOptions pairs;
+  pairs.unreached_floor = 0;
+  pairs.unreached_local_prior = false;
+  RefineOptions jaw_pair_only = pairs;
   jaw_pair_only.unseen_pairs = {{"jawOpen", "mouthClose"}};
-  // Scored on the smiles alone: the probe itself also counts the pucker and the dimples, which now hold
-  // the untouched corners up in the smile's place (0.40-0.47 from the neutral), so the probe fails; what
-  // this tests is that the pairs take the smile out (docs/ACCURACY.md, probes' nineteenth round).
+  // Scored on the smiles alone: the probe itself also counts the pucker and the dimples, which held the
+  // untouched corners up in the smile's place (0.40-0.47 from the neutral); what this tests is that the
+  // pairs take the smile out (docs/ACCURACY.md, probes' nineteenth round).
   Probe p = probe("lip_point_down");
   p.unwanted = {"mouthSmile_L", "mouthSmile_R"};
   auto trial = [&](const RefineOptions& ro) {
@@ -698,7 +704,7 @@ TEST_F(ProbesTest, WithPropagationOffALowerLipPointDraggedDownDoesNotSmile) {
     return run_probe(p, db(), solver.portrait_basis(), db().neutral_portrait, db().neutral_portrait,
                      Eigen::VectorXd::Zero(solver.portrait_basis().cols()), false, edit(db().propagation), solve(solver));
   };
-  const ProbeTrial t = trial({});
+  const ProbeTrial t = trial(pairs);
   const ProbeTrial before = trial(jaw_pair_only);
   std::printf("lip_point_down off: share %.3f, moved %.3f, unrelated %.3f %s; with the smile's pairs free: moved %.3f, "
               "unrelated %.3f %s\n",
@@ -708,8 +714,59 @@ TEST_F(ProbesTest, WithPropagationOffALowerLipPointDraggedDownDoesNotSmile) {
   EXPECT_LE(t.unrelated, 0.15) << t.unrelated_name;
   EXPECT_GE(t.moved, 0.9 * t.share);
   EXPECT_TRUE(t.ok) << "scored on the smiles alone";
-  EXPECT_FALSE(from_neutral("lip_point_down", db().propagation, false).ok)
-      << "the probe's own score (pucker and dimples counted) now passes: restate this test and its comment";
+  EXPECT_FALSE(from_neutral("lip_point_down", db().propagation, false, pairs).ok)
+      << "with the pairs alone the probe's own score (pucker and dimples counted) passes: restate this test";
+}
+
+// With propagation off, one lower-lip point dragged 19 mm down (the rest of the lower lip stale, the corners
+// and upper lip untouched) opened the jaw, and the untouched corners were held up against it by mouthDimple
+// 0.40 / 0.46 beside mouthPucker 0.47: the dimple by the fit, cheaply, since the data guesses the lip's lateral
+// shapes poorly and their prior is loose (mouthPucker's precision 0.025 of the mean 1); the pucker by the
+// prior, found on a lip with one point far below the rest (0.40 against 0.14 before the drag). Held apart,
+// each lifter's place was taken by the next (the smile, the stretch). A weight the drag does not reach now
+// keeps at least the mean precision and takes its local prior from its region's untouched points
+// (RefineOptions::unreached_floor, unreached_local_prior; docs/ACCURACY.md, probes' twentieth round).
+TEST_F(ProbesTest, WithPropagationOffALowerLipPointDraggedDownOpensTheJawWithoutADimpleOrAPucker) {
+  MIEN_REQUIRE_DATA();
+  RefineOptions no_floor, no_untouched_prior;
+  no_floor.unreached_floor = 0;
+  no_untouched_prior.unreached_local_prior = false;
+  const ProbeTrial t = from_neutral("lip_point_down", db().propagation, false);
+  const ProbeTrial a = from_neutral("lip_point_down", db().propagation, false, no_floor);
+  const ProbeTrial b = from_neutral("lip_point_down", db().propagation, false, no_untouched_prior);
+  std::printf("lip_point_down off: share %.3f, moved %.3f, unrelated %.3f %s; without the floor %.3f %s; without "
+              "the untouched-points prior %.3f %s\n",
+              t.share, t.moved, t.unrelated, t.unrelated_name.c_str(), a.unrelated, a.unrelated_name.c_str(),
+              b.unrelated, b.unrelated_name.c_str());
+  EXPECT_TRUE(t.ok) << "moved " << t.moved << " of " << t.share << ", " << t.unrelated_name << " " << t.unrelated;
+  EXPECT_LE(t.unrelated, 0.15) << t.unrelated_name;
+  EXPECT_GT(a.unrelated, 0.3) << "without the floor the dimples hold the corners (" << a.unrelated_name << ")";
+  EXPECT_GT(b.unrelated, 0.2) << "without the untouched-points prior the pucker does (" << b.unrelated_name << ")";
+  // From held-out frames (the probes' 20, spread over apfel): most pass, none did before.
+  const Probe p = probe("lip_point_down");
+  const MotionFrames held = default_frames().select_take(3, true);
+  auto passing = [&](const RefineOptions& ro) {
+    const RefineSolver solver(db(), default_kit(), ro);
+    int ok = 0;
+    for (int j = 0; j < 20; ++j) {
+      const int f = static_cast<int>((static_cast<long>(j) * held.size() + held.size() / 2) / 20);
+      ok += run_probe(p, db(), solver.portrait_basis(), db().neutral_portrait, held.portraits.row(f),
+                      held.weights.row(f).transpose(), false, edit(db().propagation), solve(solver))
+                .ok;
+    }
+    return ok;
+  };
+  RefineOptions neither = no_floor;
+  neither.unreached_local_prior = false;
+  const int now = passing({}), before = passing(neither);
+  std::printf("held out: %d of 20 pass (%d with neither)\n", now, before);
+  EXPECT_GE(now, 15);
+  EXPECT_LE(before, 5);
+  // With propagation on (no stale points) nothing changes.
+  const ProbeTrial on = from_neutral("lip_point_down", db().propagation, true);
+  const ProbeTrial on_neither = from_neutral("lip_point_down", db().propagation, true, neither);
+  EXPECT_EQ(on.moved, on_neither.moved);
+  EXPECT_EQ(on.unrelated, on_neither.unrelated);
 }
 
 // A probe's unwanted shapes (Probe::unwanted) are scored as an unrelated region's: a smile drag met with

@@ -257,6 +257,8 @@ TEST(RefineTest, BadPointWeightsAreRefusedNamingThem) {
       {"gaze_conjugate", [&](RefineOptions& o) { o.gaze_conjugate = nan; }},
       {"antagonist_weight", [](RefineOptions& o) { o.antagonist_weight = -3; }},
       {"unseen_weight", [&](RefineOptions& o) { o.unseen_weight = nan; }},
+      {"unreached_floor", [](RefineOptions& o) { o.unreached_floor = -1; }},
+      {"unreached_floor", [&](RefineOptions& o) { o.unreached_floor = nan; }},
       {"placed_prior", [](RefineOptions& o) { o.placed_prior = 0; }},
       {"placed_prior", [&](RefineOptions& o) { o.placed_prior = nan; }},
   };
@@ -271,7 +273,7 @@ TEST(RefineTest, BadPointWeightsAreRefusedNamingThem) {
     }
   }
   RefineOptions edge;
-  edge.antagonist_weight = edge.gaze_conjugate = edge.reach_gain = edge.unseen_weight = 0;  // 0: the term off, a valid choice
+  edge.antagonist_weight = edge.gaze_conjugate = edge.reach_gain = edge.unseen_weight = edge.unreached_floor = 0;  // 0: the term off, a valid choice
   edge.placed_prior = 1;
   EXPECT_NO_THROW(RefineSolver(db, default_kit(), edge));
 }
@@ -284,6 +286,8 @@ TEST(RefineTest, PlainQueriesAreUnchangedByTheEditOptions) {
   old.placed_prior = 1;
   old.local_prior = false;
   old.follow_past_data = false;
+  old.unreached_floor = 0;
+  old.unreached_local_prior = false;
   RefineOptions light;
   light.predicted_weight = 0.1;  // edits only: a plain query is no edit, far or not
   const RefineSolver a(db, default_kit()), b(db, default_kit(), old), c(db, default_kit(), light);
@@ -317,12 +321,22 @@ TEST(RefineTest, StalePointsAreTheRestOfTheEditedRegionsAndOnlyReweighTheFit) {
   EXPECT_TRUE(stale_points(L, {}).empty());
   EXPECT_THROW(stale_points(L, {L.size()}), InvalidInput);
 
+  // In the fit they only reweigh it; they also mark the edit as made with propagation off, where the weights
+  // the drag does not reach keep a prior of their own (unreached_floor, unreached_local_prior), off here.
   RefineOptions one;
   one.stale_weight = 1.0;
-  const RefineSolver a(db, default_kit()), b(db, default_kit(), one);
+  one.unreached_floor = 0;
+  one.unreached_local_prior = false;
+  RefineOptions one_unreached;
+  one_unreached.stale_weight = 1.0;
+  const RefineSolver a(db, default_kit()), b(db, default_kit(), one), c(db, default_kit(), one_unreached);
   const Eigen::RowVectorXd q = default_frames().select_take(3, true).portraits.row(500);
   const Eigen::VectorXd plain = b.solve(q, placed).expression.transpose();
   EXPECT_LT((Eigen::VectorXd(b.solve(q, placed, stale).expression.transpose()) - plain).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT((Eigen::VectorXd(c.solve(q, placed).expression.transpose()) - plain).cwiseAbs().maxCoeff(), 1e-12)
+      << "without stale points the unreached options do nothing";
+  EXPECT_GT((Eigen::VectorXd(c.solve(q, placed, stale).expression.transpose()) - plain).cwiseAbs().maxCoeff(), 1e-6)
+      << "with them they hold the weights the drag does not reach";
   // At the default weight they do reweigh it.
   EXPECT_GT((Eigen::VectorXd(a.solve(q, placed, stale).expression.transpose()) - plain).cwiseAbs().maxCoeff(), 1e-6);
   EXPECT_THROW(a.solve(q, placed, {L.size()}), InvalidInput);

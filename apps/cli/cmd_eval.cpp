@@ -395,6 +395,14 @@ void register_probes(CLI::App& app) {
                 "drop the undrawn chin; they cancel sideways and lift the corners); 0 = off")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  c->add_option("--unreached-floor", o->ro.unreached_floor,
+                "refine, propagation off: the least prior precision of a weight the drag does not reach (in units of the\n"
+                "prior's mean precision; 0 = off)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  c->add_option("--unreached-local-prior", o->ro.unreached_local_prior,
+                "refine, propagation off: a weight the drag does not reach takes its local prior from its region's untouched points (0/1)")
+      ->capture_default_str();
   output(c->add_option("--markdown", o->markdown, "also write the table to a file"));
   output(c->add_option("--json", o->json, "also write every row as JSON"));
   implicit_paths(c, [](std::vector<NamedPath>& in, std::vector<NamedPath>&) { default_layout_inputs(in, "", ""); });

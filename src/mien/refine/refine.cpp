@@ -16,6 +16,10 @@ namespace {
   for (Eigen::Index j = 0; j < n; ++j) r[j] += d * h[j];
 }
 
+// A weight is the edit's own when its reach exceeds this (RefineOptions::reach_gain): its prior is
+// split from the others' and, with propagation off, its precision is not floored (unreached_floor).
+constexpr double kOwnReach = 0.2;
+
 // The side of the face a neutral portrait's x (cm) lies on: +1, −1, or 0 within 1 mm of the
 // midline (split_sides: such points belong to neither side).
 int side_of(double x) { return x > 0.1 ? 1 : x < -0.1 ? -1 : 0; }
@@ -52,6 +56,8 @@ RefineSolver::RefineSolver(const Database& db, const FaceKit& kit, RefineOptions
                                 {"reach_gain", opt_.reach_gain}, {"gaze_conjugate", opt_.gaze_conjugate},
                                 {"antagonist_weight", opt_.antagonist_weight}, {"unseen_weight", opt_.unseen_weight}})
     if (!(v >= 0) || !std::isfinite(v)) throw InvalidInput(std::string("refine: ") + name + " must be finite and >= 0, not " + std::to_string(v));
+  if (!(opt_.unreached_floor >= 0) || !std::isfinite(opt_.unreached_floor))
+    throw InvalidInput("refine: unreached_floor must be finite and >= 0, not " + std::to_string(opt_.unreached_floor));
   if (!(opt_.placed_prior > 0) || !std::isfinite(opt_.placed_prior))
     throw InvalidInput("refine: placed_prior must be finite and > 0, not " + std::to_string(opt_.placed_prior));
   const Layout& P = db.portrait_layout;
@@ -254,14 +260,10 @@ Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const 
     Eigen::VectorXd a = Eigen::VectorXd::Ones(q.size());
     // A weight's reach: four times the share of its portrait motion (squared) on placed points, at
     // most 1: the edit's own shapes, not those that merely touch the edited part.
-    Eigen::VectorXd reach = Eigen::VectorXd::Zero(E);
+    Eigen::VectorXd reach = reach_of(placed);
     for (int i : stale) a.segment<2>(2 * i).setConstant(opt_.stale_weight);
     for (int i : predicted) a.segment<2>(2 * i).setConstant(opt_.predicted_weight);
-    for (int i : placed) {
-      a.segment<2>(2 * i).setConstant(opt_.placed_weight);
-      reach += motion_share_.row(i).transpose();
-    }
-    reach = (opt_.reach_gain * reach).cwiseMin(1.0);
+    for (int i : placed) a.segment<2>(2 * i).setConstant(opt_.placed_weight);
     for (Eigen::Index e = 0; e < E; ++e)
       if (keep_[e]) reach(e) = 0;
     const Eigen::VectorXd d = (1.0 - (1.0 - std::sqrt(std::max(0.0, opt_.placed_prior))) * reach.array()).matrix();
@@ -271,7 +273,7 @@ Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const 
     if (opt_.placed_prior < 1.0)
       for (Eigen::Index i = 0; i < E; ++i)
         for (Eigen::Index j = 0; j < E; ++j)
-          if ((reach(i) > 0.2) != (reach(j) > 0.2)) Pb(i, j) = 0;
+          if ((reach(i) > kOwnReach) != (reach(j) > kOwnReach)) Pb(i, j) = 0;
     if (opt_.split_sides) {
       // Placed points on one side only: the other side's weights become a block of their own (a
       // principal submatrix again, so Pb stays positive definite).
@@ -306,12 +308,17 @@ Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const 
           const Eigen::MatrixXd C = PKM * Eigen::LLT<Eigen::MatrixXd>(PMM).solve(PKM.transpose());
           for (size_t a = 0; a < K.size(); ++a)
             for (size_t b = 0; b < K.size(); ++b)
-              if (reach(K[a]) > 0.2 && reach(K[b]) > 0.2 && side_[K[a]] != -side && side_[K[b]] != -side)
+              if (reach(K[a]) > kOwnReach && reach(K[b]) > kOwnReach && side_[K[a]] != -side && side_[K[b]] != -side)
                 Pb(K[a], K[b]) = P_(K[a], K[b]) - C(a, b);
         }
       }
     }
-    const Eigen::MatrixXd Pd = prior_scale * (d.asDiagonal() * Pb * d.asDiagonal());
+    Eigen::MatrixXd Pd = prior_scale * (d.asDiagonal() * Pb * d.asDiagonal());
+    // With propagation off, the weights the drag does not reach keep at least the floor's precision
+    // (a non-negative diagonal added: Pd stays positive definite).
+    if (!stale.empty() && opt_.unreached_floor > 0)
+      for (Eigen::Index e = 0; e < E; ++e)
+        if (reach(e) <= kOwnReach) Pd(e, e) += prior_scale * std::max(0.0, opt_.unreached_floor - P_(e, e));
     H = Bp_.transpose() * a.asDiagonal() * Bp_ + opt_.prior_weight * Pd;
     H.diagonal().array() += opt_.ridge;
     g = Bp_.transpose() * a.asDiagonal() * (q - p0_).transpose() + opt_.prior_weight * (Pd * prior);
@@ -395,11 +402,19 @@ Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const 
   return w;
 }
 
+Eigen::VectorXd RefineSolver::reach_of(const std::vector<int>& placed) const {
+  Eigen::VectorXd reach = Eigen::VectorXd::Zero(Bp_.cols());
+  for (int i : placed) reach += motion_share_.row(i).transpose();
+  return (opt_.reach_gain * reach).cwiseMin(1.0);
+}
+
 Eigen::VectorXd RefineSolver::local(const Eigen::RowVectorXd& q, Eigen::VectorXd prior, const std::vector<int>& placed,
-                                    const std::vector<int>& predicted) const {
-  std::vector<char> is_placed(q.size() / 2, 0), is_predicted(q.size() / 2, 0);
+                                    const std::vector<int>& predicted, const std::vector<int>& stale) const {
+  std::vector<char> is_placed(q.size() / 2, 0), is_predicted(q.size() / 2, 0), is_stale(q.size() / 2, 0);
   for (int i : placed) is_placed[i] = 1;
   for (int i : predicted) is_predicted[i] = 1;
+  for (int i : stale) is_stale[i] = 1;
+  const Eigen::VectorXd reach = opt_.unreached_local_prior && !stale.empty() ? reach_of(placed) : Eigen::VectorXd();
   // The K frames nearest to q on some of group g's coordinates (positions `use` in its columns).
   // Whether the edit touched group g (a point of it placed or predicted).
   auto touched = [&](int g) {
@@ -428,6 +443,22 @@ Eigen::VectorXd RefineSolver::local(const Eigen::RowVectorXd& q, Eigen::VectorXd
       const Eigen::RowVectorXd w = nearest_blend(g, all);
       for (size_t e = 0; e < shape_group_.size(); ++e)
         if (shape_group_[e] == g && !keep_[e]) prior(e) = w(e);
+      if (reach.size() > 0) {
+        // With propagation off, a weight the drag does not reach (unreached_local_prior) takes its prior
+        // from the group's points the edit left untouched, when the group has stale points and 2 such.
+        std::vector<int> untouched;
+        bool has_stale = false;
+        for (size_t k = 0; k < group_cols_[g].size(); ++k) {
+          const int i = group_cols_[g][k] / 2;
+          has_stale = has_stale || is_stale[i];
+          if (!is_placed[i] && !is_predicted[i] && !is_stale[i]) untouched.push_back(static_cast<int>(k));
+        }
+        if (has_stale && untouched.size() >= 4) {
+          const Eigen::RowVectorXd wu = nearest_blend(g, untouched);
+          for (size_t e = 0; e < shape_group_.size(); ++e)
+            if (shape_group_[e] == g && !keep_[e] && reach(e) <= kOwnReach) prior(e) = wu(e);
+        }
+      }
     }
     if (any_kept) {
       // Weights the portrait cannot tell apart from the edit (gaze from a lid): from the
@@ -502,7 +533,7 @@ Match RefineSolver::solve(const Eigen::RowVectorXd& q, const std::vector<int>& p
   if (opt_.rest_in_prior)  // the whole-face search is in PCA coefficients: the rest's distance there too
     m.expression = blend_with_rest(db_.frames.weights, {m.frames, m.distances}, (db_.pca.project(q) - c0_).norm());
   if (opt_.local_prior && !placed.empty()) {
-    m.expression = local(q, m.expression.transpose(), placed, predicted).transpose();
+    m.expression = local(q, m.expression.transpose(), placed, predicted, stale).transpose();
   }
   double scale = 1.0;
   if (opt_.follow_past_data && m.far && m.distance_to_data > 0)

@@ -139,6 +139,23 @@ struct RefineOptions {
   /// a corner lift was met by dimple and cheek puff beside the smile (docs/ACCURACY.md, probes'
   /// eighteenth round).
   bool split_sides = true;
+  /// Deliberate edits with propagation off (stale points given): every weight the drag does not reach
+  /// (reach ≤ 0.2, see reach_gain) keeps at least this prior precision, in the units of the prior's
+  /// normalised precision, whose diagonal averages 1 (0: off). The prior's precision is the data's
+  /// confidence in its guess, so a weight the nearest frames guess poorly is left to the portrait
+  /// (mouthPucker's 0.025): in a plain query every point is what the face shows, but in such an edit
+  /// the portrait is the drag beside points left where they were, and a loose weight the drag does
+  /// not reach took up the difference: one lower-lip point dragged 19 mm down opened the jaw, and the
+  /// untouched corners were held up against it by mouthDimple 0.40 / 0.46 beside mouthPucker 0.47
+  /// (each pair that holds them found cheap in turn: the smile, the dimples, the stretch). Measured
+  /// by `mien probes` (docs/ACCURACY.md, probes' twentieth round).
+  double unreached_floor = 1.0;
+  /// …and, likewise, such a weight takes its local prior from its region's points the edit left
+  /// untouched (neither placed, stale nor predicted; at least 2 of them), not from all of them: the
+  /// drag says nothing of a weight it does not reach, and a lip with one point 19 mm below the rest
+  /// (left stale) finds frames whose mouths pucker (mouthPucker 0.40 in the prior against 0.14 before
+  /// the drag).
+  bool unreached_local_prior = true;
 };
 
 /// The points of the regions holding a placed point that are not placed themselves: what a
@@ -211,8 +228,13 @@ class RefineSolver {
   /// of those (4 coordinates), on the mirror group's: the other eye; with fewer there too, on all of
   /// the group's own points, scaled to 0 as the eye's mean lid gap (pairs_) falls from 12% to 8% of
   /// the rest portrait's p0_).
+  /// (unreached_local_prior: with stale points, the weights `placed` does not reach from the group's
+  /// untouched points.)
   Eigen::VectorXd local(const Eigen::RowVectorXd& q, Eigen::VectorXd prior, const std::vector<int>& placed,
-                        const std::vector<int>& predicted) const;
+                        const std::vector<int>& predicted, const std::vector<int>& stale) const;
+  /// Returns each weight's reach for these placed points: reach_gain × its share of squared portrait
+  /// motion on them, at most 1.
+  Eigen::VectorXd reach_of(const std::vector<int>& placed) const;
   /// Throws InvalidInput unless q is a finite portrait and every point index is in range.
   void check_query(const Eigen::RowVectorXd& q, const std::vector<int>& placed, const std::vector<int>& stale,
                    const std::vector<int>& predicted) const;
