@@ -323,6 +323,66 @@ TEST(StudyTest, PinningADoneRegionHoldsItsPointsThroughLaterRegions) {
   }
 }
 
+// The face error splits a vertex's displacement into what a frontal portrait draws (x, y) and depth (z).
+TEST(StudyTest, FaceAreaErrorSplitsIntoTheImagePlaneAndDepth) {
+  Eigen::MatrixXd B = Eigen::MatrixXd::Zero(6, 2);  // two vertices, two weights (cm per unit)
+  B.block<3, 1>(0, 0) << 0.3, 0.4, 0.0;  // weight 0 moves vertex 0 in the image plane, 5 mm
+  B.block<3, 1>(3, 1) << 0.0, 0.0, 0.2;  // weight 1 moves vertex 1 in depth, 2 mm
+  B(5, 0) = -0.1;                        // weight 0 also moves vertex 1 back 1 mm
+  const Eigen::Vector2d a(1.0, 1.0), zero = Eigen::Vector2d::Zero();
+  const std::vector<int> v0{0}, v1{1};
+  EXPECT_NEAR(face_area_error_mm(B, a, zero, &v0, FaceErrorPart::Plane), 5.0, 1e-12);
+  EXPECT_NEAR(face_area_error_mm(B, a, zero, &v0, FaceErrorPart::Depth), 0.0, 1e-12);
+  EXPECT_NEAR(face_area_error_mm(B, a, zero, &v1, FaceErrorPart::Plane), 0.0, 1e-12);
+  EXPECT_NEAR(face_area_error_mm(B, a, zero, &v1, FaceErrorPart::Depth), 1.0, 1e-12);  // |2 − 1|
+  EXPECT_NEAR(face_area_error_mm(B, a, zero), (5.0 + 1.0) / 2, 1e-12);
+  EXPECT_NEAR(face_area_error_mm(B, zero, a, nullptr, FaceErrorPart::Plane), 2.5, 1e-12);  // symmetric
+  const std::vector<int> none, bad{2};
+  EXPECT_EQ(face_area_error_mm(B, a, zero, &none), 0.0);
+  EXPECT_THROW(face_area_error_mm(B, a, zero, &bad), InvalidInput);
+  EXPECT_THROW(face_area_error_mm(B, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()), InvalidInput);
+}
+
+// How far an earlier region rises, split three ways: by what a frontal drawing shows (the image plane)
+// and what it does not (depth); past the solver's own error there (the floor's solve); by who moved it
+// (the solve of later regions, with the region's points put back as they were when done, or
+// propagation, which moved its unplaced points). Pinned, no point of a done region moves, so the
+// solve's share is the whole rise; unpinned, propagation moves them and the shares differ.
+TEST(StudyTest, AnEarlierRegionsRiseIsSplitByWhatTheDrawingShowsTheFloorAndWhoMovedIt) {
+  MIEN_REQUIRE_DATA();
+  StudyOptions o;
+  o.targets = 6;
+  o.max_drags = 40;
+  o.protocols = {"regions"};
+  o.scope = "region";
+  o.local_frames = kLocalFrames;
+  o.local_noise_cm = kLocalNoiseCm;
+  const StudyVariant off = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o).at(0);
+  o.pin_done_regions = true;
+  const StudyVariant on = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o).at(0);
+  for (const StudyVariant* v : {&off, &on}) {
+    ASSERT_EQ(v->earlier_region_plane_mm.size(), 6u);
+    ASSERT_EQ(v->earlier_region_depth_mm.size(), 6u);
+    ASSERT_EQ(v->earlier_region_over_floor_mm.size(), 6u);
+    ASSERT_EQ(v->earlier_region_held_mm.size(), 6u);
+  }
+  double plane = 0, depth = 0, shares_differ = 0;
+  for (size_t t = 0; t < 6; ++t) {
+    EXPECT_GE(off.earlier_region_over_floor_mm[t], 0.0) << t;
+    EXPECT_LE(off.earlier_region_over_floor_mm[t], off.earlier_region_mm[t] + 1e-12) << t;
+    plane = std::max(plane, off.earlier_region_plane_mm[t]);
+    depth = std::max(depth, off.earlier_region_depth_mm[t]);
+    EXPECT_NEAR(on.earlier_region_held_mm[t], on.earlier_region_mm[t], 1e-12) << "target " << t << ": pinned";
+    shares_differ = std::max(shares_differ, std::abs(off.earlier_region_held_mm[t] - off.earlier_region_mm[t]));
+  }
+  // What the study found on 40 targets (docs/ACCURACY.md, the study's eighteenth round): the earlier
+  // region does not move in the image plane; what rises is its depth.
+  EXPECT_LE(plane, 0.1) << "an earlier region moved in what the drawing shows (mm)";
+  EXPECT_GT(depth, plane) << "mm";
+  // On these six targets the rises are small (0.003 mm between the shares at most), but not nil.
+  EXPECT_GT(shares_differ, 1e-4) << "propagation moved a done region's unplaced points, yet its share is nil (mm)";
+}
+
 // What the studio's Similar does by default: the database's propagation model carries
 // PropagationOptions' defaults (not stored in the file), and with them the local prediction of a
 // lower-lip drag in the region scope moves the upper lip too (local_link_from); the study follows

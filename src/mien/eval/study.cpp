@@ -86,6 +86,27 @@ struct Posed {
 };
 }  // namespace
 
+double face_area_error_mm(const Eigen::MatrixXd& B, const Eigen::VectorXd& a, const Eigen::VectorXd& b,
+                          const std::vector<int>* verts, FaceErrorPart part) {
+  if (B.rows() % 3 != 0 || B.cols() != a.size() || b.size() != a.size())
+    throw InvalidInput("study: face error: the weights do not match the basis");
+  const Eigen::VectorXd d = B * (a - b);
+  const int V = static_cast<int>(B.rows() / 3);
+  auto one = [&](int v) {
+    if (v < 0 || v >= V) throw InvalidInput("study: face error: vertex " + std::to_string(v) + " out of range");
+    return part == FaceErrorPart::Plane   ? d.segment<2>(3 * v).norm()
+           : part == FaceErrorPart::Depth ? std::abs(d(3 * v + 2))
+                                          : d.segment<3>(3 * v).norm();
+  };
+  double s = 0;
+  if (!verts) {
+    for (int v = 0; v < V; ++v) s += one(v);
+    return V == 0 ? 0.0 : 10.0 * s / V;
+  }
+  for (int v : *verts) s += one(v);
+  return verts->empty() ? 0.0 : 10.0 * s / verts->size();
+}
+
 double StudyVariant::median_drags() const {
   if (drags.empty()) return 0;
   std::vector<int> d = drags;
@@ -158,16 +179,8 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
   const Eigen::MatrixXd B = kit.expression_basis(face);
   const std::vector<std::string>& names = kit.expression_names();
   // Mean face-region vertex error (mm) between two weight vectors (over `verts`, default all): B is linear.
-  auto face_error = [&](const Eigen::VectorXd& a, const Eigen::VectorXd& b, const std::vector<int>* verts = nullptr) {
-    const Eigen::VectorXd d = B * (a - b);
-    double s = 0;
-    if (!verts) {
-      for (int v = 0; v < nF; ++v) s += d.segment<3>(3 * v).norm();
-      return 10.0 * s / nF;
-    }
-    for (int v : *verts) s += d.segment<3>(3 * v).norm();
-    return verts->empty() ? 0.0 : 10.0 * s / verts->size();
-  };
+  auto face_error = [&](const Eigen::VectorXd& a, const Eigen::VectorXd& b, const std::vector<int>* verts = nullptr,
+                        FaceErrorPart part = FaceErrorPart::All) { return face_area_error_mm(B, a, b, verts, part); };
   auto wants = [&](const std::string& p) {
     return std::find(opt.protocols.begin(), opt.protocols.end(), p) != opt.protocols.end();
   };
@@ -314,7 +327,8 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
             }
           v.target_asymmetry.push_back(a);
         }
-        const double floor = face_error(solver.solve(target, all_points).expression.transpose(), w_true);
+        const Eigen::VectorXd w_floor = solver.solve(target, all_points).expression.transpose();
+        const double floor = face_error(w_floor, w_true);
         v.floor_mm.push_back(floor);
         if (opt.region_bound && v.protocol == "basic" && v.propagation && !v.library_start) {
           const RegionBound b = fewest_regions(
@@ -528,22 +542,34 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
           // How far a later edit takes an earlier region away from its target: the rise of that
           // region's error (its face area in 3D; its points in the posed face's own portrait, 2D)
           // from when the region was done to the last solve. Moving closer counts as 0.
-          double most = 0, most2 = 0, points_moved = 0, from_pin = 0;
+          double most = 0, most2 = 0, points_moved = 0, from_pin = 0, plane = 0, depth = 0, over_floor = 0, held = 0;
           const Eigen::RowVectorXd ghost = model.portrait_of_weights(w);
           for (size_t k = 0; k < done.size(); ++k) {
             const int r = done[k].first;
-            most = std::max(most, face_error(w, w_true, &area[r]) - face_error(done[k].second, w_true, &area[r]));
+            const double e_then = face_error(done[k].second, w_true, &area[r]), e_now = face_error(w, w_true, &area[r]);
+            most = std::max(most, e_now - e_then);
+            for (auto [part, out] : {std::pair{FaceErrorPart::Plane, &plane}, std::pair{FaceErrorPart::Depth, &depth}})
+              *out = std::max(*out, face_error(w, w_true, &area[r], part) - face_error(done[k].second, w_true, &area[r], part));
+            over_floor = std::max(over_floor, e_now - std::max(e_then, face_error(w_floor, w_true, &area[r])));
+            // The last solve with the region's points where they were when it was done.
+            Posed back = s;
+            for (int p : portrait.in_region(regions[r])) back.cur.segment<2>(2 * p) = done_portrait[k].segment<2>(2 * p);
+            held = std::max(held, face_error(solve_posed(back, v.propagation), w_true, &area[r]) - e_then);
             from_pin = std::max(from_pin, face_error(w, w_true, &area[r]) - face_error(done_pinned[k], w_true, &area[r]));
             const Eigen::RowVectorXd then = model.portrait_of_weights(done[k].second);
             const std::vector<int> pts = portrait.in_region(regions[r]);
-            double e_now = 0, e_then = 0;
+            double g_now = 0, g_then = 0;
             for (int p : pts) {
-              e_now += 10.0 * (ghost.segment<2>(2 * p) - target.segment<2>(2 * p)).norm();
-              e_then += 10.0 * (then.segment<2>(2 * p) - target.segment<2>(2 * p)).norm();
+              g_now += 10.0 * (ghost.segment<2>(2 * p) - target.segment<2>(2 * p)).norm();
+              g_then += 10.0 * (then.segment<2>(2 * p) - target.segment<2>(2 * p)).norm();
             }
-            most2 = std::max(most2, (e_now - e_then) / std::max<size_t>(1, pts.size()));
+            most2 = std::max(most2, (g_now - g_then) / std::max<size_t>(1, pts.size()));
             for (int p : pts) points_moved = std::max(points_moved, 10.0 * (cur - done_portrait[k]).segment<2>(2 * p).norm());
           }
+          v.earlier_region_plane_mm.push_back(plane);
+          v.earlier_region_depth_mm.push_back(depth);
+          v.earlier_region_over_floor_mm.push_back(over_floor);
+          v.earlier_region_held_mm.push_back(held);
           v.earlier_points_moved_mm.push_back(points_moved);
           v.earlier_region_from_pin_mm.push_back(from_pin);
           v.earlier_region_mm.push_back(most);
@@ -606,6 +632,21 @@ std::string study_markdown(const std::vector<StudyVariant>& vs) {
                     v.name.c_str(), median_of(v.earlier_region_2d_mm), mx2, 100 * ok2 / v.earlier_region_2d_mm.size(),
                     median_of(v.earlier_region_mm), mx, 100 * ok / v.earlier_region_mm.size(), pin, pts_moved, mx3,
                     100 * ok3 / std::max<size_t>(1, v.earlier_region_from_pin_mm.size()));
+      o << buf;
+      auto summary = [](const std::vector<double>& x) {
+        double m = 0, ok = 0;
+        for (double e : x) m = std::max(m, e), ok += e <= 0.1;
+        return std::pair{m, 100 * ok / std::max<size_t>(1, x.size())};
+      };
+      const auto pl = summary(v.earlier_region_plane_mm), de = summary(v.earlier_region_depth_mm),
+                 fl = summary(v.earlier_region_over_floor_mm), he = summary(v.earlier_region_held_mm);
+      std::snprintf(buf, sizeof buf,
+                    "\nthe face area's rise split: in the image plane (what a frontal drawing shows) %.3f mm at most, "
+                    "%.0f%% within 0.1 mm; in depth %.3f mm at most, %.0f%% within 0.1 mm; past the solver's own error "
+                    "there (the floor's solve) %.3f mm at most, %.0f%% within 0.1 mm; with the region's points put back "
+                    "where they were when done (the solve's share; the rest is propagation's) %.3f mm at most, %.0f%% "
+                    "within 0.1 mm\n",
+                    pl.first, pl.second, de.first, de.second, fl.first, fl.second, he.first, he.second);
       o << buf;
     }
     if (!v.regions_needed.empty()) {

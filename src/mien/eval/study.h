@@ -130,6 +130,20 @@ struct StudyVariant {
   /// without a pin the same as earlier_region_mm): what later regions' drags did, without the pin's own
   /// change (pinned, the region's predicted points become placed evidence for the solve).
   std::vector<double> earlier_region_from_pin_mm;
+  /// "regions": earlier_region_mm split by what a frontal portrait can show: the rise of the face
+  /// area's error in the image plane (x, y of each of its vertices, every vertex, not only the drawn
+  /// points) and in depth (z, which no frontal drawing constrains); each per target, the largest over
+  /// the earlier regions, 0 when it only got closer. The regions protocol's rises are depth: the
+  /// earlier region does not move in the image plane (docs/ACCURACY.md, the study's eighteenth round).
+  std::vector<double> earlier_region_plane_mm, earlier_region_depth_mm;
+  /// "regions": the rise past the solver's own error there: the face area's error at the last solve
+  /// less the larger of its error when the region was done and at the floor's solve (every point
+  /// placed exactly); a solve part-way that happened to beat the floor is not counted as a move.
+  std::vector<double> earlier_region_over_floor_mm;
+  /// "regions": the rise with the region's points put back where they were when it was done (the last
+  /// solve otherwise as it was): what the solve of the later regions did to it through the weights the
+  /// regions share; the rest of earlier_region_mm is what propagation did to its unplaced points.
+  std::vector<double> earlier_region_held_mm;
   /// "asymmetric": per target, (left − right) of the one-sided weights in the target and in
   /// the user's last solve, summed over the kit's _L/_R pairs.
   std::vector<double> target_asymmetry, solved_asymmetry;
@@ -147,6 +161,14 @@ struct StudyVariant {
 /// weight from `right`, every other weight (jaw, midline mouth, cheeks puffed…) from `left`.
 Eigen::VectorXd half_and_half(const std::vector<std::string>& names, const Eigen::VectorXd& left,
                               const Eigen::VectorXd& right);
+
+/// Which part of a vertex displacement face_area_error_mm measures: all of it (3D), its image-plane
+/// part (x, y: what a frontal portrait draws) or its depth (|z|).
+enum class FaceErrorPart { All, Plane, Depth };
+/// Mean per-vertex error (mm) between two weight vectors over `verts` (indices of B's vertices; all of
+/// them when null): B (3V×E, cm) is linear, so the displacement is B·(a − b). 0 for no vertices.
+double face_area_error_mm(const Eigen::MatrixXd& B, const Eigen::VectorXd& a, const Eigen::VectorXd& b,
+                          const std::vector<int>* verts = nullptr, FaceErrorPart part = FaceErrorPart::All);
 
 /// StudyOptions::region_bound for one target: the fewest layout regions whose points, every one
 /// placed exactly on `target` (the others left where `start` has them), give a solve within `bar`
