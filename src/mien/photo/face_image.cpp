@@ -162,7 +162,7 @@ Eigen::MatrixXd ImageCamera::project(const Eigen::MatrixXd& P) const {
 }
 
 FaceRender render_face(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Eigen::MatrixXd& albedo, int width,
-                       int height, const Eigen::Matrix3d& R, int face_region, double fill) {
+                       int height, const Eigen::Matrix3d& R, int face_region, double fill, const Eigen::Vector3d& light) {
   if (width < 16 || height < 16) throw InvalidInput("render_face: image smaller than 16×16");
   if (face_region <= 0 || face_region > V.rows()) face_region = static_cast<int>(V.rows());
   const Eigen::MatrixXd C = V * R.transpose();  // camera-space vertices
@@ -176,7 +176,7 @@ FaceRender render_face(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const
   const Eigen::Vector2d centre = face.center();
   const Eigen::AlignedBox2d box(centre - Eigen::Vector2d(width, height) * pixel / 2,
                                 centre + Eigen::Vector2d(width, height) * pixel / 2);
-  FrontalImage im = render_shaded(C, F, albedo, box, pixel);
+  FrontalImage im = render_shaded(C, F, albedo, box, pixel, Eigen::Vector3d(0.35, 0.40, 0.45), light);
   // render_shaded's pixel (x, y) centre is box.min.x + (x+0.5)·pixel, box.max.y − (y+0.5)·pixel.
   out.camera.offset = Eigen::Vector2d(-box.min().x() / pixel - 0.5, box.max().y() / pixel - 0.5);
   out.image = RgbImage(width, height);  // ceil() may have added a pixel: crop to the size asked

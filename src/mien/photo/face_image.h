@@ -49,9 +49,12 @@ struct FaceRender {
 
 /// Renders mesh V (the kit's vertex order, cm) turned by R (model → camera) into a
 /// width×height image, the face region (first `face_region` vertices) filling `fill` of the
-/// image height, centred. F: #F×3 triangles. Albedo as for render_shaded.
+/// image height, centred. F: #F×3 triangles. Albedo as for render_shaded. light: the direction
+/// toward the light in the camera's frame (x right in the image); render_shaded's by default, from
+/// the image's left (the subject's right side lit more).
 FaceRender render_face(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F, const Eigen::MatrixXd& albedo,
                        int width, int height, const Eigen::Matrix3d& R = Eigen::Matrix3d::Identity(),
-                       int face_region = 9409, double fill = 0.75);
+                       int face_region = 9409, double fill = 0.75,
+                       const Eigen::Vector3d& light = Eigen::Vector3d(-0.2, 0.3, 1.0));
 
 }  // namespace mien

@@ -65,13 +65,14 @@ struct PhotoFitOptions {
   double brow_down_rest_factor = 0.5;
   /// A one-sided inner brow: where dlib's inner brows (landmarks 22–24 against their mirrors
   /// 21–19, heights above the eye-corner line over its length) differ by more than the fitted
-  /// face's at rest by 0.025 or more (full from 0.04) on a face within 6° of frontal (ramped off by
+  /// face's at rest by 0.025 or more (full from 0.04; with `landmark_offset`, a neutral photo's
+  /// rest, which holds dlib's reading of this person's brows, by 0.015, full from 0.025: the spread
+  /// of one person's photos, not of people's, Session 18) on a face within 6° of frontal (ramped off by
   /// 12°), its eye corners 80 px apart or more (off under 50) and neither eye shut (the closure
   /// term off), the raised side's browInnerUp and the lowered side's browDown have their L1 cost
   /// times this: each moves few points (the 68 points' signal of a unit weight, Σ(δ/σ)², is 10.5 and 13.6
   /// against the L1 cost's 8), so at the full cost a one-sided inner raise or frown of 1 read 0
-  /// (docs/PHOTO.md, Session 17; the left frown's difference, 0.02, stays under the gate, the right's
-  /// 0.030 opens it a quarter, but each is read against a neutral photo's rest). 1: off.
+  /// (docs/PHOTO.md, Sessions 17 and 18). 1: off.
   double brow_asymmetry_factor = 0.3;
   /// Expressions no 68-point landmark can see (gaze, cheek puff): held at 0.
   std::vector<std::string> unobserved = {"eyeLookDown_L", "eyeLookDown_R", "eyeLookIn_L", "eyeLookIn_R",
