@@ -1,5 +1,7 @@
 #include "app_state.h"
 
+#include "character_panel.h"
+
 #include <ostream>
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -8,6 +10,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 
 #include "mien/core/errors.h"
 #include "mien/draw/draw.h"
@@ -26,6 +29,24 @@ double ms_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 }  // namespace
+
+double steady_seconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+void notify(AppState& s, std::string text, NoticeKind kind) {
+  s.notice = std::move(text);
+  s.notice_until = kind == NoticeKind::Progress ? std::numeric_limits<double>::infinity()
+                                                : s.clock() + (kind == NoticeKind::Warning ? kWarningSeconds : kNoticeSeconds);
+}
+
+std::string shown_notice(const AppState& s) {
+  if (s.notice.empty()) return {};
+  // A job's progress shows while a job runs: its outcome replaces it, and a job that ended
+  // without one (its result refused) leaves no stale "fitting ... ..." behind.
+  if (std::isinf(s.notice_until)) return character_jobs_running(s) || photo_job_running(s) ? s.notice : std::string();
+  return s.clock() < s.notice_until ? s.notice : std::string();
+}
 
 Eigen::Vector3f camera_eye(const Camera& c) {
   const Eigen::Vector3f dir(std::cos(c.pitch) * std::sin(c.yaw), std::sin(c.pitch), std::cos(c.pitch) * std::cos(c.yaw));
@@ -119,7 +140,7 @@ bool undo(AppState& s) {
   set_document(s, d);
   // A notice about the document (a library part "placed and pinned") would now describe a pose
   // that is gone: say what happened instead.
-  s.notice = "undid an edit (Ctrl+Shift+Z redoes it)";
+  notify(s, "undid an edit (Ctrl+Shift+Z redoes it)");
   return true;
 }
 
@@ -130,7 +151,7 @@ bool redo(AppState& s) {
   Document d = std::move(s.redo_stack.back());
   s.redo_stack.pop_back();
   set_document(s, d);
-  s.notice = "redid an edit (Ctrl+Z undoes it)";
+  notify(s, "redid an edit (Ctrl+Z undoes it)");
   return true;
 }
 
@@ -171,7 +192,7 @@ void sync_faces(AppState& s) {
         rig->markers.clear();
         it->second = rig;
         s.poser->add_rig(rig);
-        s.notice = f.name + ": its markers are degenerate; posed by its blendshapes on either route";
+        notify(s, f.name + ": its markers are degenerate; posed by its blendshapes on either route", NoticeKind::Warning);
       }
       s.posed_specs.push_back(f);
       continue;
@@ -367,7 +388,7 @@ void reset_to_neutral(AppState& s) {
   s.doc.predicted.clear();
   s.doc.released.clear();
   requery(s);
-  s.notice = "reset to the neutral portrait, every pin released";
+  notify(s, "reset to the neutral portrait, every pin released");
 }
 
 void release_pins(AppState& s, const std::vector<int>& points) {
@@ -407,7 +428,7 @@ void pin_regions(AppState& s, const std::vector<int>& points) {
   std::sort(add.begin(), add.end());
   add.erase(std::unique(add.begin(), add.end()), add.end());
   if (add.empty()) {
-    if (!points.empty()) s.notice = "every point of the selected regions is already pinned";
+    if (!points.empty()) notify(s, "every point of the selected regions is already pinned");
     return;
   }
   push_undo(s);
@@ -416,8 +437,8 @@ void pin_regions(AppState& s, const std::vector<int>& points) {
   std::erase_if(s.doc.released, [&](const auto& r) { return std::binary_search(add.begin(), add.end(), r.first); });
   add_pins(s, add);
   requery(s);
-  s.notice = std::to_string(add.size()) + (add.size() == 1 ? " point" : " points") +
-             " pinned where they are, held by later drags; Release region (or right-click a point) releases them";
+  notify(s, std::to_string(add.size()) + (add.size() == 1 ? " point" : " points") +
+            " pinned where they are, held by later drags; Release region (or right-click a point) releases them");
 }
 
 void place_component(AppState& s, int category, int component) {
@@ -433,8 +454,8 @@ void place_component(AppState& s, int category, int component) {
   // lip): say how to reshape the part, as a new user would not guess it.
   std::string name = lib.categories.at(category).name;
   std::replace(name.begin(), name.end(), '_', ' ');
-  s.notice = name + " #" + std::to_string(component + 1) +
-             " placed and pinned; to reshape it by dragging, box-select it and Release region";
+  notify(s, name + " #" + std::to_string(component + 1) +
+            " placed and pinned; to reshape it by dragging, box-select it and Release region");
 }
 
 void add_face(AppState& s, const FaceSpec& f) {

@@ -2,6 +2,7 @@
 // mien-studio's whole UI state in one struct (AppState), and every edit on it as a free
 // function. Nothing here touches GL or ImGui, so tests drive it headless.
 #include <Eigen/Core>
+#include <functional>
 #include <iosfwd>
 #include <map>
 #include <memory>
@@ -18,6 +19,18 @@
 #include "timeline.h"
 
 namespace mien::studio {
+
+/// Seconds since an arbitrary start on std::chrono::steady_clock.
+double steady_seconds();
+
+/// How long a notice shows in the status line (notify).
+enum class NoticeKind {
+  Info,      ///< what an action did ("saved …", "undid an edit"): kNoticeSeconds.
+  Warning,   ///< something the user should read (a failure, a face left out): kWarningSeconds.
+  Progress,  ///< a job under way ("fitting … ..."): until its job replaces it with its outcome.
+};
+inline constexpr double kNoticeSeconds = 5;
+inline constexpr double kWarningSeconds = 12;
 
 /// One face to pose: a name and its identity coefficients (empty = the kit's default face), or
 /// a character: the mesh file it was rigged from (its rig in AppState::character_rigs).
@@ -176,7 +189,12 @@ struct AppState {
   std::string error;           ///< shown in a modal dialog until dismissed.
   std::string error_outcome;   ///< what the error's action did change, said under it; "": nothing (report_error).
   std::string last_error;      ///< the last error, kept once dismissed (or printed in --script mode): the state's "error".
-  std::string notice;          ///< a transient message in the status line.
+  /// The last notice (notify): shown in the status line until notice_until on `clock`, kept
+  /// after that for the state report and tests (as last_error is).
+  std::string notice;
+  double notice_until = 0;     ///< clock() time the notice stops showing (infinity: while a job runs).
+  /// Seconds on a steady clock (the notices' timer); tests replace it with their own.
+  std::function<double()> clock = steady_seconds;
   std::string session_path;    ///< Ctrl+S target.
   std::string export_dir;      ///< where Export writes.
   std::string data_dir;        ///< face kit folder's parent (for the OBJ material file).
@@ -290,6 +308,12 @@ Rect face_viewport(const AppState& s, int i);
 void frame_all(AppState& s);
 /// The front view: yaw and pitch back to 0, then framed.
 void front_view(AppState& s);
+
+/// Says `text` in the status line for as long as its kind lasts (NoticeKind), from now on s.clock.
+/// The same text said again shows for its full time again.
+void notify(AppState& s, std::string text, NoticeKind kind = NoticeKind::Info);
+/// The notice when it is still showing, else "" (the status line's second part).
+std::string shown_notice(const AppState& s);
 
 /// The status line's far-from-data warning ("" when the query is near the data): says that the
 /// refine solve follows the portrait past the data (or that the paper's blend does not).

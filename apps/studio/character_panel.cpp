@@ -197,12 +197,12 @@ void open_character(AppState& s, const std::string& given) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) throw IoError(given + ": cannot read the file (no such file, or not a regular file)");
   if (job_for(s, path)) {
-    s.notice = given + " is being fitted already";
+    notify(s, given + " is being fitted already");
     return;
   }
   for (const FaceSpec& f : s.doc.faces)
     if (f.character == path) {
-      s.notice = given + " is posed already";
+      notify(s, given + " is posed already");
       return;
     }
   if (s.character_rigs.count(path)) {  // opened before (then removed): the same rig
@@ -212,16 +212,16 @@ void open_character(AppState& s, const std::string& given) {
   if (fs::path(path).extension() == ".glb" && is_character_file(path)) {  // mien rig's output
     register_character(s, path, read_character(path, s.kit->expression_names()));
     add_character_face(s, path);
-    s.notice = "opened character " + given;
+    notify(s, "opened character " + given);
     return;
   }
   if (load_cached(s, path)) {
     add_character_face(s, path);
-    s.notice = "opened character " + given + " (cached rig)";
+    notify(s, "opened character " + given + " (cached rig)");
     return;
   }
   start_job(s, path, {}, false);
-  s.notice = "fitting " + given + " ...";
+  notify(s, "fitting " + given + " ...", NoticeKind::Progress);
 }
 
 bool character_jobs_running(const AppState& s) { return s.characters && !s.characters->jobs.empty(); }
@@ -239,13 +239,13 @@ void poll_character_jobs(AppState& s) {
     std::unique_ptr<CharacterJob> done = std::move(jobs[k]);
     jobs.erase(jobs.begin() + static_cast<long>(k));
     if (done->cancelled) {
-      s.notice = "fit of " + done->name + " cancelled";
+      notify(s, "fit of " + done->name + " cancelled");
     } else if (!done->error.empty()) {
       report_error(s, done->error);  // the face was not added (or keeps its fit): nothing changed
       // Its "fitting ... ..." in the status line is over: the failure takes its place.
       if (s.notice.ends_with(" ...") && s.notice.find(done->name) != std::string::npos &&
           (s.notice.starts_with("fitting ") || s.notice.starts_with("refitting ")))
-        s.notice = "failed: " + done->error;
+        notify(s, "failed: " + done->error, NoticeKind::Warning);
     } else if (done->result) {
       const bool refit = done->refit;
       // A file with its own ARKit shapes is not fitted: say what drives it.
@@ -254,9 +254,10 @@ void poll_character_jobs(AppState& s) {
         register_character(s, done->path, std::move(*done->result));
         if (refit) refresh_character_faces(s, done->path);
         else add_character_face(s, done->path, done->name);
-        s.notice = (own ? "opened " + done->name + ": driven by its own ARKit blendshapes, no fit"
-                        : (refit ? "refitted " : "fitted ") + done->name) +
-                   (done->cache_error.empty() ? "" : " (not cached: " + done->cache_error + ")");
+        notify(s, (own ? "opened " + done->name + ": driven by its own ARKit blendshapes, no fit"
+                       : (refit ? "refitted " : "fitted ") + done->name) +
+                  (done->cache_error.empty() ? "" : " (not cached: " + done->cache_error + ")"),
+               done->cache_error.empty() ? NoticeKind::Info : NoticeKind::Warning);
       });
       if (refit && s.characters->landmarks_face >= 0) set_landmarks_mode(s, s.characters->landmarks_face);
     }
@@ -289,7 +290,7 @@ void load_session_characters(AppState& s, Document& d, const std::string& sessio
     }
     std::error_code ec;
     if (!fs::is_regular_file(f.character, ec)) {
-      s.notice = "character " + f.character + " not found: left out";
+      notify(s, "character " + f.character + " not found: left out", NoticeKind::Warning);
       continue;
     }
     if (fs::path(f.character).extension() == ".glb" && is_character_file(f.character)) {
@@ -404,7 +405,7 @@ void refit_with_landmarks(AppState& s) {
   if (job_for(s, path)) return;
   start_job(s, path, c.landmarks, true);
   c.edited = false;
-  s.notice = "refitting " + stem_of(path) + " with the edited landmarks ...";
+  notify(s, "refitting " + stem_of(path) + " with the edited landmarks ...", NoticeKind::Progress);
 }
 
 json characters_json(const AppState& s) {

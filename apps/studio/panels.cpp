@@ -247,7 +247,7 @@ void open_dialog(AppState& s, const std::string& which) {
 void save_now(AppState& s) {
   guarded(s, [&] {
     save_session(s, s.session_path);
-    s.notice = "saved " + s.session_path;
+    notify(s, "saved " + s.session_path);
   });
 }
 
@@ -281,20 +281,20 @@ void draw_dialogs(AppState& s) {
   };
   path_dialog("Open session", "Session file (JSON) to open:", "Open", [&](const std::string& p) {
     open_session(s, p);
-    s.notice = "opened " + p;
+    notify(s, "opened " + p);
   });
   path_dialog("Open reference photo", "Photo of a face (JPEG, PNG, BMP) to pose from:", "Open",
               [&](const std::string& p) { start_open_photo(s, p); });
   path_dialog("Save session as", "Save the session (portrait, faces, toggles) to:", "Save", [&](const std::string& p) {
     save_session(s, p);
     s.session_path = p;
-    s.notice = "saved " + p;
+    notify(s, "saved " + p);
   });
   path_dialog("Export", "Export the posed faces (OBJ), the portrait (SVG) and the weights (Live Link CSV) into:",
               "Export", [&](const std::string& p) {
                 const auto files = export_all(s, p);
                 s.export_dir = p;
-                s.notice = "exported " + std::to_string(files.size()) + " files to " + p;
+                notify(s, "exported " + std::to_string(files.size()) + " files to " + p);
               });
   if (!s.error.empty() && !ImGui::IsPopupOpen("Error")) ImGui::OpenPopup("Error");
   // Sized to its text every frame: a longer error replacing a shorter one while it is open must
@@ -413,7 +413,7 @@ void open_dropped(AppState& s, const std::string& path) {
     throw InvalidInput(what);
   }
   open_session(s, path);
-  s.notice = "opened " + path;
+  notify(s, "opened " + path);
 }
 
 void load_studio_font() {
@@ -1065,21 +1065,22 @@ float wrapped_height(const std::string& text, float width) {
 
 }  // namespace
 
-// The second part, a row of its own that wraps: the far warning and the last notice, whole when
-// it fits in the rows reserved for it at this width, else cut from the left (its end kept).
+// The second part, a row of its own that wraps: the far warning (while it is true) and the notice
+// (while it shows, shown_notice), whole when it fits in the rows reserved for it at this width,
+// else cut from the left (its end kept).
 std::string status_message(const AppState& s, float width) {
-  const std::string w = far_warning(s);
-  const std::string whole = join_message(w, s.notice);
+  const std::string w = far_warning(s), notice = shown_notice(s);
+  const std::string whole = join_message(w, notice);
   const float room = wrapped_height(worst_status_message(s), width);
-  if (s.notice.size() <= kNoticeChars || wrapped_height(whole, width) <= room) return whole;
+  if (notice.size() <= kNoticeChars || wrapped_height(whole, width) <= room) return whole;
   // The longest end of the notice that still fits (binary search on the characters kept).
-  size_t lo = kNoticeChars - 3, hi = s.notice.size();  // lo fits: the worst case reserved it
+  size_t lo = kNoticeChars - 3, hi = notice.size();  // lo fits: the worst case reserved it
   while (lo < hi) {
     const size_t mid = (lo + hi + 1) / 2;
-    if (wrapped_height(join_message(w, "..." + s.notice.substr(s.notice.size() - mid)), width) <= room) lo = mid;
+    if (wrapped_height(join_message(w, "..." + notice.substr(notice.size() - mid)), width) <= room) lo = mid;
     else hi = mid - 1;
   }
-  return join_message(w, "..." + s.notice.substr(s.notice.size() - lo));
+  return join_message(w, "..." + notice.substr(notice.size() - lo));
 }
 
 namespace {

@@ -28,12 +28,13 @@ void draw_portrait_panel(AppState& s);
 void draw_faces_panel(AppState& s);
 
 /// The status line: frame and query times, the frames used and their weights, the distance to
-/// the data and the ghost's, a warning on its own row when far from the data, the last notice.
+/// the data and the ghost's, a warning on its own row while far from the data, the notice while
+/// it shows (notify: a few seconds; a job's progress while it runs).
 /// Wraps to the window's width.
 void draw_status_line(AppState& s);
 /// The status line's height (pixels) at a width, wrapped as draw_status_line draws it.
 float status_line_height(const AppState& s, float width);
-/// The status line's second part as drawn at a width: the far warning and the notice, the
+/// The status line's second part as drawn at a width: the far warning and the shown notice, the
 /// notice whole when it fits the rows reserved for it, else cut from the left ("...").
 std::string status_message(const AppState& s, float width);
 

@@ -6,6 +6,7 @@
 #include <atomic>
 #include <cctype>
 #include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <filesystem>
 #include <memory>
@@ -110,8 +111,8 @@ void install_photo(AppState& s, PhotoRef p, const std::string& what) {
   p.version = s.photo.version + 1;
   p.texture = s.photo.texture;  // the main loop replaces its content
   s.photo = std::move(p);
-  s.notice = what + " " + s.photo.path + ": reprojection error " + std::to_string(s.photo.fit.reprojection).substr(0, 5) +
-             "; Fit to photo poses the portrait";
+  notify(s, what + " " + s.photo.path + ": reprojection error " + std::to_string(s.photo.fit.reprojection).substr(0, 5) +
+            "; Fit to photo poses the portrait");
 }
 
 ImVec2 v2(const Eigen::Vector2d& q) { return ImVec2(static_cast<float>(q.x()), static_cast<float>(q.y())); }
@@ -151,7 +152,7 @@ void start_open_photo(AppState& s, const std::string& path) {
     j->finished = true;
   });
   s.photo_job = std::move(job);
-  s.notice = "finding the face in " + path + " ...";
+  notify(s, "finding the face in " + path + " ...", NoticeKind::Progress);
 }
 
 bool photo_job_running(const AppState& s) { return s.photo_job != nullptr; }
@@ -167,7 +168,7 @@ void poll_photo_job(AppState& s) {
   } else {
     report_error(s, done->error);  // the photo before it stays
     // The status line's "finding the face in ..." is over: the failure takes its place.
-    if (s.notice == "finding the face in " + done->path + " ...") s.notice = "failed: " + done->error;
+    if (s.notice == "finding the face in " + done->path + " ...") notify(s, "failed: " + done->error, NoticeKind::Warning);
   }
 }
 
@@ -215,8 +216,8 @@ void release_landmark(AppState& s, int landmark) {
   p.placed.erase(it);
   p.landmarks.row(landmark) = p.detected.row(landmark);
   refit_photo(s);
-  s.notice = "landmark " + std::to_string(landmark) + " back where dlib found it: refitted (reprojection error " +
-             std::to_string(p.fit.reprojection).substr(0, 5) + ")";
+  notify(s, "landmark " + std::to_string(landmark) + " back where dlib found it: refitted (reprojection error " +
+            std::to_string(p.fit.reprojection).substr(0, 5) + ")");
 }
 
 void fit_portrait_to_photo(AppState& s) {
@@ -227,7 +228,14 @@ void fit_portrait_to_photo(AppState& s) {
   s.doc.released.clear();  // the photo's portrait: nothing of it is the user's placement
   s.selection.clear();
   requery(s);
-  s.notice = "posed from the photo " + s.photo.path;
+  notify(s, "posed from the photo " + s.photo.path);
+}
+
+float opacity_fill_end(float left, float right, float opacity) {
+  // Dear ImGui 1.86's slider: 2 px of padding each side and a grab of GrabMinSize, its centre
+  // running over the rest (SliderBehaviorT); a float slider's grab is GrabMinSize wide.
+  const float pad = 2, grab = std::min(ImGui::GetStyle().GrabMinSize, right - left - 2 * pad);
+  return left + pad + grab / 2 + std::clamp(opacity, 0.0f, 1.0f) * (right - left - 2 * pad - grab);
 }
 
 void draw_photo_controls(AppState& s) {
@@ -252,10 +260,31 @@ void draw_photo_controls(AppState& s) {
   if (slider < label) slider = 110.0f;
   same_line_if_fits(slider);
   ImGui::SetNextItemWidth(slider);
-  ImGui::SliderFloat("##opacity", &p.opacity, 0.0f, 1.0f, "opacity %.2f");
+  // No handle over the label: the value is a fill behind it, ending where the handle's centre
+  // would be (where a click sets the value), the label drawn whole on top at any value.
+  // Hovered or held, the frame greys lighter (ImGui's blue would hide the fill).
+  ImGui::PushStyleColor(ImGuiCol_SliderGrab, ImVec4(0, 0, 0, 0));
+  ImGui::PushStyleColor(ImGuiCol_SliderGrabActive, ImVec4(0, 0, 0, 0));
+  ImGui::PushStyleColor(ImGuiCol_FrameBgHovered, ImVec4(0.26f, 0.27f, 0.31f, 1));
+  ImGui::PushStyleColor(ImGuiCol_FrameBgActive, ImVec4(0.30f, 0.31f, 0.35f, 1));
+  ImGui::SliderFloat("##opacity", &p.opacity, 0.0f, 1.0f, "", ImGuiSliderFlags_NoInput | ImGuiSliderFlags_AlwaysClamp);
+  ImGui::PopStyleColor(4);
+  {
+    const ImVec2 a = ImGui::GetItemRectMin(), b = ImGui::GetItemRectMax();
+    ImDrawList* dl = ImGui::GetWindowDrawList();
+    dl->AddRectFilled(a, ImVec2(opacity_fill_end(a.x, b.x, p.opacity), b.y), kOpacityFill, st.FrameRounding,
+                      ImDrawFlags_RoundCornersLeft);
+    char text[32];
+    std::snprintf(text, sizeof text, "opacity %.2f", p.opacity);
+    const ImVec2 size = ImGui::CalcTextSize(text);
+    dl->PushClipRect(a, b, true);
+    dl->AddText(ImVec2(std::floor((a.x + b.x - size.x) / 2), std::floor((a.y + b.y - size.y) / 2)),
+                ImGui::GetColorU32(ImGuiCol_Text), text);
+    dl->PopClipRect();
+  }
   s.widgets["photo/opacity"] = Rect{ImGui::GetItemRectMin().x, ImGui::GetItemRectMin().y, ImGui::GetItemRectSize().x,
                                     ImGui::GetItemRectSize().y};
-  if (ImGui::IsItemHovered()) ImGui::SetTooltip("The photo's opacity under the portrait");
+  if (ImGui::IsItemHovered() && !ImGui::IsItemActive()) ImGui::SetTooltip("The photo's opacity under the portrait");
   same_line_if_fits(button_width("Fit to photo"));
   if (ImGui::Button("Fit to photo")) guarded(s, [&] { fit_portrait_to_photo(s); });
   s.widgets["photo/fit"] = Rect{ImGui::GetItemRectMin().x, ImGui::GetItemRectMin().y, ImGui::GetItemRectSize().x,
@@ -322,7 +351,7 @@ bool photo_canvas_input(AppState& s, bool hovered, bool activated, bool active, 
     // in the photo's pixels.
     guarded(s, [&] {
       refit_photo(s);
-      s.notice = "landmark moved: refitted (reprojection error " + std::to_string(p.fit.reprojection).substr(0, 5) + ")";
+      notify(s, "landmark moved: refitted (reprojection error " + std::to_string(p.fit.reprojection).substr(0, 5) + ")");
     });
   }
   if (hovered && p.dragging < 0) {

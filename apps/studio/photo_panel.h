@@ -42,6 +42,12 @@ struct PhotoRef {
   bool loaded() const { return image.width > 0; }
 };
 
+/// The opacity slider draws its value as a fill of this colour behind its label (no handle over
+/// the text), ending at opacity_fill_end: where the handle's centre would be, so a click at x
+/// sets the value whose fill ends at x.
+inline constexpr std::uint32_t kOpacityFill = 0xFFB27042;  // IM_COL32(66, 112, 178, 255): a mid blue
+float opacity_fill_end(float left, float right, float opacity);
+
 /// Loads an image, finds the largest face and fits the kit to it, now. Throws (one line naming
 /// the file) when it cannot be read or has no face; the previous photo is kept then.
 void open_photo(AppState& s, const std::string& path);

@@ -99,13 +99,13 @@ void open_session_at_start(AppState& s, const std::string& path) {
   std::error_code ec;  // not_found only: an unreadable parent (file_type::none) is open_session's error
   if (std::filesystem::symlink_status(path, ec).type() == std::filesystem::file_type::not_found) {
     s.session_path = path;
-    s.notice = "new session: " + path + " does not exist yet, Ctrl+S saves it there";
+    notify(s, "new session: " + path + " does not exist yet, Ctrl+S saves it there");
     return;
   }
   s.notice.clear();
   open_session(s, path);
   // As the Open dialog says it; a character being fitted keeps its "fitting ..." notice.
-  if (s.notice.empty()) s.notice = "opened " + path;
+  if (s.notice.empty()) notify(s, "opened " + path);
 }
 
 void open_session(AppState& s, const std::string& path) {
@@ -235,7 +235,8 @@ json state_json(const AppState& s) {
   j["timeline"] = timeline_state_json(s);
   j["error"] = s.error.empty() ? s.last_error : s.error;  // the last error, dismissed or printed (--script) too
   j["error_outcome"] = j["error"].get_ref<const std::string&>().empty() ? "" : error_outcome_text(s);
-  j["notice"] = s.notice;
+  j["notice"] = s.notice;  // the last notice, shown or gone (as "error" keeps the last error)
+  j["notice_shown"] = !shown_notice(s).empty();
   return j;
 }
 

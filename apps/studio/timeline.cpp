@@ -103,7 +103,7 @@ void delete_keys(AppState& s, const std::vector<int>& keys) {
   for (auto it = del.rbegin(); it != del.rend(); ++it) s.doc.animation.keys.erase(s.doc.animation.keys.begin() + *it);
   s.timeline.selected.clear();
   show_frame(s, true);
-  s.notice = "deleted " + std::to_string(del.size()) + (del.size() == 1 ? " key" : " keys");
+  notify(s, "deleted " + std::to_string(del.size()) + (del.size() == 1 ? " key" : " keys"));
 }
 
 std::vector<Key> moved_keys(const std::vector<Key>& keys, const std::vector<int>& moved, double dt, double fps,
@@ -191,8 +191,8 @@ int paste_keys(AppState& s) {
   }
   char at[32];
   std::snprintf(at, sizeof at, "%.2f s", t0);
-  s.notice = "pasted " + std::to_string(clip.size()) + (clip.size() == 1 ? " key" : " keys") + " at " + at +
-             (replaced ? ", replacing " + std::to_string(replaced) : "");
+  notify(s, "pasted " + std::to_string(clip.size()) + (clip.size() == 1 ? " key" : " keys") + " at " + at +
+            (replaced ? ", replacing " + std::to_string(replaced) : ""));
   s.timeline.selected.clear();
   for (double t : times)
     if (const int i = key_at(a.keys, t, 1e-12); i >= 0) s.timeline.selected.push_back(i);

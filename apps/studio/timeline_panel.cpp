@@ -359,7 +359,7 @@ void handle_timeline_shortcuts(AppState& s) {
   guarded(s, [&] {
     if (io.KeyCtrl && ImGui::IsKeyPressed(kKeyC, false)) {
       const int n = copy_keys(s);
-      if (n) s.notice = "copied " + std::to_string(n) + " key" + (n == 1 ? "" : "s");
+      if (n) notify(s, "copied " + std::to_string(n) + " key" + (n == 1 ? "" : "s"));
     } else if (io.KeyCtrl && ImGui::IsKeyPressed(kKeyV, false)) {
       paste_keys(s);
     } else if (io.KeyCtrl && ImGui::IsKeyPressed(kKeyE, false)) {
@@ -419,7 +419,7 @@ void draw_export_animation_dialog(AppState& s) {
       for (size_t i = 0; i < ui.export_faces.size(); ++i)
         if (ui.export_faces[i]) faces.push_back(static_cast<int>(i));
       const auto files = export_animation(s, ui.export_path, faces);
-      s.notice = "exported the animation: " + files.front() + (files.size() > 1 ? " and " + std::to_string(files.size() - 1) + " more" : "");
+      notify(s, "exported the animation: " + files.front() + (files.size() > 1 ? " and " + std::to_string(files.size() - 1) + " more" : ""));
     });
     ImGui::CloseCurrentPopup();
   }

@@ -137,6 +137,50 @@ TEST_F(StudioTest, PhotoControlsAreOneRowThatFits) {
   ImGui::GetIO().DisplaySize = ImVec2(1280, 800);
 }
 
+// The opacity slider draws no handle over its label: its value is a fill behind the label, which
+// is drawn whole at any value, and the fill ends where a click sets the value.
+TEST_F(StudioTest, OpacitySliderShowsItsValueAsAFillBehindItsWholeLabel) {
+  if (!fs::exists(kAstronaut)) GTEST_SKIP() << "no " << kAstronaut << " (apt-get install python3-skimage)";
+  open_photo(s, kAstronaut);
+  ui.frame(s);
+  ui.frame(s);
+  const Rect r = s.widgets.at("photo/opacity");
+  // The vertices drawn inside the slider: fill, handle, label.
+  auto inside = [&](ImU32 col, float* lo, float* hi) {
+    int n = 0;
+    *lo = 1e9f, *hi = -1e9f;
+    const ImDrawData* dd = ImGui::GetDrawData();
+    for (int l = 0; l < dd->CmdListsCount; ++l)
+      for (const ImDrawVert& v : dd->CmdLists[l]->VtxBuffer)
+        if (v.col == col && v.pos.x >= r.x - 0.5f && v.pos.x <= r.x + r.w + 0.5f && v.pos.y >= r.y - 0.5f &&
+            v.pos.y <= r.y + r.h + 0.5f) {
+          ++n;
+          *lo = std::min(*lo, v.pos.x), *hi = std::max(*hi, v.pos.x);
+        }
+    return n;
+  };
+  ImGuiStyle& st = ImGui::GetStyle();
+  for (float opacity : {0.0f, 0.45f, 0.9f, 1.0f}) {
+    s.photo.opacity = opacity;
+    ui.frame(s);
+    float lo, hi;
+    EXPECT_EQ(inside(ImGui::ColorConvertFloat4ToU32(st.Colors[ImGuiCol_SliderGrab]), &lo, &hi), 0) << "a handle at " << opacity;
+    EXPECT_EQ(inside(ImGui::ColorConvertFloat4ToU32(st.Colors[ImGuiCol_SliderGrabActive]), &lo, &hi), 0) << opacity;
+    ASSERT_GT(inside(kOpacityFill, &lo, &hi), 0) << "no fill at " << opacity;
+    EXPECT_NEAR(hi, opacity_fill_end(r.x, r.x + r.w, opacity), 1.0f) << opacity;
+    // The label, whole and centred: its glyphs span the text's width inside the slider.
+    char label[32];
+    std::snprintf(label, sizeof label, "opacity %.2f", opacity);
+    ASSERT_GT(inside(ImGui::ColorConvertFloat4ToU32(st.Colors[ImGuiCol_Text]), &lo, &hi), 0) << "no label at " << opacity;
+    EXPECT_NEAR(hi - lo, ImGui::CalcTextSize(label).x, 3.0f) << label;
+    EXPECT_NEAR((lo + hi) / 2, r.x + r.w / 2, 2.0f) << label;
+  }
+  // A click sets the value whose fill ends under the cursor.
+  const float x = r.x + 0.7f * r.w;
+  ui.click(s, Rect{x - 0.5f, r.y, 1, r.h});
+  EXPECT_NEAR(opacity_fill_end(r.x, r.x + r.w, s.photo.opacity), x, 1.0f) << s.photo.opacity;
+}
+
 // The UI's way in: the photo is read on a worker thread (dlib's model takes seconds to load) and
 // comes out as the synchronous open gives it; a bad file leaves the open photo and names itself.
 TEST_F(StudioTest, PhotoOpensOnAWorkerThreadAndErrorsNameTheFile) {

@@ -677,17 +677,17 @@ TEST_F(StudioTest, ScriptModeKeepsTheLastErrorForTheStateAndTheDialog) {
 // The status line's notice is cut (from the left) only when it does not fit the rows the line
 // reserves for it: whole at 1280 px, its end kept in a narrow window.
 TEST_F(StudioTest, NoticeIsWholeWhenThereIsRoomAndCutFromTheLeftWhenNot) {
-  s.notice = "fitted the portrait to the photo /usr/share/matplotlib/mpl-data/sample_data/grace_hopper.jpg (68 landmarks)";
+  notify(s, "fitted the portrait to the photo /usr/share/matplotlib/mpl-data/sample_data/grace_hopper.jpg (68 landmarks)");
   ui.frame(s);  // fonts and the frame's state
   ImGui::NewFrame();
   EXPECT_EQ(status_message(s, 1260), s.notice) << "room enough at 1280 px: nothing cut";
-  s.notice = "fitted the portrait to the photo /home/someone/pictures/2026/december/the-office-party/"
-             "second-floor/portraits-for-the-studio/grace_hopper.jpg (68 landmarks, reprojection error 1.23 px)";
+  notify(s, "fitted the portrait to the photo /home/someone/pictures/2026/december/the-office-party/"
+            "second-floor/portraits-for-the-studio/grace_hopper.jpg (68 landmarks, reprojection error 1.23 px)");
   EXPECT_EQ(status_message(s, 1260), s.notice);
   // Longer than the rows the line keeps for a far warning and a notice at 260 px: cut.
   std::string deep = "/home/someone/pictures";
   while (deep.size() < 400) deep += "/folder-" + std::to_string(deep.size());
-  s.notice = "fitted the portrait to the photo " + deep + "/grace_hopper.jpg (68 landmarks, reprojection error 1.23 px)";
+  notify(s, "fitted the portrait to the photo " + deep + "/grace_hopper.jpg (68 landmarks, reprojection error 1.23 px)");
   const std::string narrow = status_message(s, 260);
   EXPECT_EQ(narrow.rfind("...", 0), 0u) << narrow;
   EXPECT_TRUE(narrow.ends_with("grace_hopper.jpg (68 landmarks, reprojection error 1.23 px)")) << narrow;
@@ -695,6 +695,62 @@ TEST_F(StudioTest, NoticeIsWholeWhenThereIsRoomAndCutFromTheLeftWhenNot) {
   EXPECT_LE(ImGui::CalcTextSize(narrow.c_str(), nullptr, false, 260).y,
             status_line_height(s, 260) - ImGui::GetTextLineHeight() + 1) << "fits the rows the line reserves";
   ImGui::EndFrame();
+}
+
+// A notice says what an action did and clears after a few seconds (a failure after longer); the
+// far-from-data warning stays as long as it is true; the same notice again shows afresh; a job's
+// progress shows while the job runs. The state report keeps the last notice either way.
+TEST_F(StudioTest, NoticesClearAfterAFewSecondsWhileTheFarWarningStaysWhileTrue) {
+  double now = 1000;
+  s.clock = [&now] { return now; };
+  auto message = [&] {
+    ui.frame(s);
+    return status_message(s, 1260);
+  };
+  const std::string saved = "saved " + s.session_path;
+  ui.key(s, 'S', true);  // Ctrl+S
+  ASSERT_EQ(message(), saved);
+  EXPECT_TRUE(s.widgets.count("status/notice"));
+  now += kNoticeSeconds - 0.1;
+  EXPECT_EQ(message(), saved) << "still within its seconds";
+  now += 0.2;
+  EXPECT_EQ(message(), "") << "gone after " << kNoticeSeconds << " s";
+  EXPECT_FALSE(s.widgets.count("status/notice")) << "no empty row drawn for it";
+  EXPECT_EQ(state_json(s)["notice"], saved) << "kept for the report";
+  EXPECT_EQ(state_json(s)["notice_shown"], false);
+  // The same notice again (saved twice) shows for its whole time again.
+  ui.key(s, 'S', true);
+  EXPECT_EQ(message(), saved);
+  EXPECT_EQ(state_json(s)["notice_shown"], true);
+  now += kNoticeSeconds - 0.1;
+  EXPECT_EQ(message(), saved);
+  // A warning (a face left out, a failure) is given longer to be read.
+  notify(s, "character /gone.obj not found: left out", NoticeKind::Warning);
+  now += kNoticeSeconds + 1;
+  EXPECT_NE(message().find("left out"), std::string::npos);
+  now += kWarningSeconds;
+  EXPECT_EQ(message(), "");
+  // A job's progress shows while it runs; with no job running it is not left behind.
+  notify(s, "fitting head.obj ...", NoticeKind::Progress);
+  now += 3600;
+  EXPECT_EQ(message(), "") << "no job runs: no stale progress";
+  // Far from the data: the warning stays for as long as the portrait is far, the notice of the
+  // drag's neighbours beside it goes.
+  s.selection = s.db->portrait_layout.in_region("lower_lip");
+  s.drag.start_portrait = s.doc.portrait;
+  move_selection(s, Eigen::Vector2d(0, -4.0));
+  s.drag = Drag{};
+  ASSERT_TRUE(s.status.match.far);
+  notify(s, "saved /tmp/x.json");
+  EXPECT_NE(message().find("saved /tmp/x.json"), std::string::npos);
+  EXPECT_NE(message().find(far_warning(s)), std::string::npos) << message();
+  now += 60;
+  EXPECT_EQ(message(), far_warning(s)) << "a minute on, the warning alone";
+  EXPECT_TRUE(s.widgets.count("status/far"));
+  ui.key(s, 'Z', true);  // undo the drag: near the data again
+  ASSERT_FALSE(s.status.match.far);
+  now += 60;
+  EXPECT_EQ(message(), "") << "the warning went with the far portrait";
 }
 
 // Escape closes the Add face menu (and adds nothing).
