@@ -162,7 +162,15 @@ TEST(ImportTest, BadInputIsOneLineNamingTheFile) {
     }
   };
   expect_bad("missing.glb", "", "no such file");
-  expect_bad("junk.glb", "this is not a glb", "");
+  expect_bad("junk.glb", "this is not a glb", "not a binary glTF (.glb) file");
+  {  // a download cut short: said as such (tinygltf's words were "Invalid glTF binary.")
+    std::string glb = std::string("glTF") + std::string("\x02\0\0\0\xe8\x03\0\0", 8) + std::string(28, ' ');
+    write_text(dir + "/cut.glb", glb);
+    expect_bad("cut.glb", "", "truncated (the header says 1000 bytes, the file has 40)");
+    glb[4] = 1;
+    write_text(dir + "/v1.glb", glb);
+    expect_bad("v1.glb", "", "glTF version 1, 2 is read");
+  }
   expect_bad("junk.fbx", "neither is this an fbx", "");
   expect_bad("nan.obj", "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n", "NaN");
   expect_bad("points.ply",

@@ -141,7 +141,8 @@ void register_animate(CLI::App& app) {
 
     if (ext == ".csv") {
       write_livelink(*out, W, *fps);
-      std::printf("wrote %s: %ld frames at %g fps\n", out->c_str(), (long)W.rows(), *fps);
+      std::printf("wrote %s: %ld frame%s at %g fps (%.2f s)\n", out->c_str(), (long)W.rows(), W.rows() > 1 ? "s" : "", *fps,
+                  times(times.size() - 1) - times(0));
       return;
     }
     std::vector<GltfMesh> meshes;
@@ -165,10 +166,14 @@ void register_animate(CLI::App& app) {
     }
     for (size_t i = 0; i < meshes.size(); ++i) write_file_atomic(face_path(*out, i), bytes[i]);
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
-    std::printf("wrote %zu face%s (%s%s, %.1f MB each): %ld frame%s at %g fps%s in %.2f s\n", meshes.size(),
+    // The animation's length, then the time the export took (said apart: "61 frames ... in 3.03 s"
+    // read as a 3-second animation of a 2-second one).
+    char length[64];
+    std::snprintf(length, sizeof length, " (%.2f s)", times(times.size() - 1) - times(0));
+    std::printf("wrote %zu face%s (%s%s, %.1f MB%s): %ld frame%s at %g fps%s; took %.2f s\n", meshes.size(),
                 meshes.size() > 1 ? "s" : "", out->c_str(), meshes.size() > 1 ? " and _face1…" : "",
-                bytes[0].size() / 1e6, (long)W.rows(), W.rows() > 1 ? "s" : "", *fps,
-                W.rows() > 1 ? "" : " (one pose, no animation)", secs);
+                bytes[0].size() / 1e6, meshes.size() > 1 ? " each" : "", (long)W.rows(), W.rows() > 1 ? "s" : "", *fps,
+                W.rows() > 1 ? length : " (one pose, no animation)", secs);
   });
 }
 

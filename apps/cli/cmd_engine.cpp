@@ -166,7 +166,8 @@ void cmd_solve(CLI::App& app) {
     else
       solve_all(nullptr);
     if (!out_w->empty()) write_livelink(*out_w, arkit_from_ict(W, db.weight_names));
-    std::printf("solved %ld portraits (%d far from the database)\n", (long)P.rows(), far);
+    std::printf("solved %ld portraits (%d far from the database); wrote %s%s%s\n", (long)P.rows(), far, out_v->c_str(),
+                !out_v->empty() && !out_w->empty() ? " and " : "", out_w->c_str());
   });
 }
 

@@ -17,6 +17,8 @@ K
 "$mien" animate --keys "$t/keys.json" --fps 24 --out "$t/anim.glb" --faces 2 > "$t/out.txt"
 [ -f "$t/anim.glb" ] && [ -f "$t/anim_face1.glb" ] || fail "two faces not written"
 [ "$(head -c 4 "$t/anim.glb")" = "glTF" ] || fail "not a glb"
+# The report gives the animation's length apart from the time the export took.
+grep -q "^wrote 2 faces (.*MB each): 37 frames at 24 fps (1.50 s); took [0-9.]* s$" "$t/out.txt" || fail "report: $(cat "$t/out.txt")"
 json_chunk "$t/anim.glb" > "$t/anim.json"
 python3 - "$t/anim.json" <<'P' || fail "glb content"
 import json, sys
@@ -29,14 +31,17 @@ assert acc[s["output"]]["count"] == 37 * 52
 assert d["animations"][0]["channels"][0]["target"]["path"] == "weights"
 P
 
-"$mien" animate --keys "$t/keys.json" --fps 60 --out "$t/anim.csv"
+"$mien" animate --keys "$t/keys.json" --fps 60 --out "$t/anim.csv" > "$t/out.txt"
+grep -qx "wrote $t/anim.csv: 91 frames at 60 fps (1.50 s)" "$t/out.txt" || fail "csv report: $(cat "$t/out.txt")"
 [ "$(($(wc -l < "$t/anim.csv") - 1))" -eq 91 ] || fail "csv rows at 60 fps"
 [ "$(head -n1 "$t/anim.csv")" = "$(zcat "$data/LiveLinkFace-takes/apfel.csv.gz" | head -n1)" ] || fail "csv header differs from a real take's"
 sed -n 3p "$t/anim.csv" | grep -q "^00:00:00:01.000,61," || fail "timecode of frame 1 at 60 fps"
 
 # One pose: weights set, no animation.
 echo '{"keys": [{"time": 0, "weights": {"jawOpen": 0.7}}]}' > "$t/pose.json"
-"$mien" animate --keys "$t/pose.json" --out "$t/pose.glb" > /dev/null
+"$mien" animate --keys "$t/pose.json" --out "$t/pose.glb" > "$t/out.txt"
+grep -q "^wrote 1 face ($t/pose.glb, [0-9.]* MB): 1 frame at 30 fps (one pose, no animation); took" "$t/out.txt" ||
+  fail "one pose report: $(cat "$t/out.txt")"
 json_chunk "$t/pose.glb" | python3 -c "import json,sys; d=json.load(sys.stdin); assert 'animations' not in d; w=d['meshes'][0]['weights']; assert abs(w[17]-0.7)<1e-12 and sum(w)==w[17], w" \
   || fail "single pose"
 

@@ -18,7 +18,9 @@ rows=$(($(wc -l < "$t/apfel.csv") - 1))
 head -c 12 "$t/apfel.csv" | grep "^x0,y0,x1,y1" || fail "portrait header"
 head -n 51 "$t/apfel.csv" > "$t/apfel50.csv"
 
-"$mien" solve --db "$t/three.db" --portraits "$t/apfel50.csv" --out-vertices "$t/v.f32" --out-weights "$t/w.csv"
+"$mien" solve --db "$t/three.db" --portraits "$t/apfel50.csv" --out-vertices "$t/v.f32" --out-weights "$t/w.csv" > "$t/out.txt"
+grep -qx "solved 50 portraits (.* far from the database); wrote $t/v.f32 and $t/w.csv" "$t/out.txt" ||
+  fail "solve does not say what it wrote: $(cat "$t/out.txt")"
 size=$(stat -c %s "$t/v.f32")
 [ "$size" -eq $((50 * 26719 * 3 * 4)) ] || fail "vertices file has $size bytes"
 [ "$(($(wc -l < "$t/w.csv") - 1))" -eq 50 ] || fail "weights rows"

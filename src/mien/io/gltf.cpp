@@ -414,7 +414,9 @@ GltfMesh parse_gltf(const std::string& bytes, const std::string& name) {
   };
   if (bytes.size() < 20 || u32(0) != kGlbMagic) throw InvalidInput(name + ": not a binary glTF (.glb) file");
   if (u32(4) != 2) throw InvalidInput(name + ": glTF version " + std::to_string(u32(4)) + ", 2 is read");
-  if (u32(8) > bytes.size()) throw InvalidInput(name + ": truncated (header says " + std::to_string(u32(8)) + " bytes)");
+  if (u32(8) > bytes.size())
+    throw InvalidInput(name + ": truncated (the header says " + std::to_string(u32(8)) + " bytes, the file has " +
+                       std::to_string(bytes.size()) + ")");
   Reader r{name, {}, {}};
   const size_t jl = u32(12);
   if (u32(16) != kJsonChunk || 20 + jl > bytes.size()) throw InvalidInput(name + ": first chunk is not JSON");
