@@ -614,13 +614,21 @@ std::vector<std::string> export_all(const AppState& s, const std::string& dir) {
     if (kit) refuse_foreign_mtl(dir + "/" + kKitShownMtl, obj_path(i));
     check_obj_writable(obj_path(i), kit ? shown : s.poser->faces()[i].mesh());
   }
+  // A character in its own file's units and frame, as `mien pose --face` writes it: the OBJ lands
+  // where the model it was made from is (a body's head at 1.6 m in metres, not the kit's cm).
+  const auto posed_as_written = [&](size_t i) -> Eigen::MatrixXd {
+    const Eigen::MatrixXd& V = s.poser->faces()[i].posed;
+    if (kit_topology(s, static_cast<int>(i)) || !s.characters || i >= s.posed_specs.size()) return V;
+    const auto it = s.characters->loaded.find(s.posed_specs[i].character);
+    return it == s.characters->loaded.end() ? V : it->second.to_source(V);
+  };
   create_folder(dir);
   bool mtl = false;
   for (size_t i = 0; i < s.poser->faces().size(); ++i) {
     const std::string p = obj_path(i);
     const bool kit = kit_topology(s, static_cast<int>(i));
     // A character: its own mesh, and the .mtl written for its materials when it has none.
-    const std::string own_mtl = write_obj(p, kit ? shown : s.poser->faces()[i].mesh(), s.poser->faces()[i].posed);
+    const std::string own_mtl = write_obj(p, kit ? shown : s.poser->faces()[i].mesh(), posed_as_written(i));
     files.push_back(p);
     if (!own_mtl.empty()) files.push_back(own_mtl);
     mtl = mtl || kit;

@@ -174,7 +174,7 @@ class CharacterStudioTest : public StudioTest {
   }
   // A rig file as mien rig writes it: a built-in identity with its vertices in another order, so
   // it is another topology to the studio.
-  std::string write_rig(const std::string& name) {
+  std::string write_rig(const std::string& name, const SourceFrame& frame = {}) {
     const Fixture& fx = Fixture::get();
     const FaceRig id = identity_rig(fx.kit, kit_expressions(fx.kit), fx.db.marker_layout, fx.db.portrait_layout,
                                     default_anchors(fx.kit), name, random_identity(fx.kit.num_identities(), 5));
@@ -182,6 +182,7 @@ class CharacterStudioTest : public StudioTest {
     ch.rig = id;
     ch.method = "fit";
     ch.source_path = name + ".obj";
+    ch.frame = frame;
     const fs::path p = dir / (name + ".rig.glb");
     write_character(p.string(), ch, id.mesh);
     return p.string();
@@ -442,6 +443,33 @@ TEST_F(CharacterStudioTest, ExportCountsTheMtlWrittenForACharacter) {
   EXPECT_NE(std::find(files.begin(), files.end(), (out / obj.mtllib).string()), files.end());
   const std::string mtl = read_file((out / obj.mtllib).string());
   for (const Mesh::Group& g : obj.groups) EXPECT_NE(mtl.find("newmtl " + g.material + "\n"), std::string::npos) << g.material;
+}
+
+// File → Export… writes a character in its own file's units and frame, as `mien pose --face`
+// does: a head modelled in metres, Z-up, on a body 1.6 m tall comes back there, not in the kit's
+// centimetres at the origin (where a user's scene would show it 100 times too big, lying down).
+TEST_F(CharacterStudioTest, ExportWritesACharacterInItsFilesUnitsAndFrame) {
+  SourceFrame f;
+  f.scale = 100;                                             // metres
+  f.R << 1, 0, 0, 0, 0, 1, 0, -1, 0;                         // the file's z up is the kit's y
+  f.t = Eigen::RowVector3d(0, -160, 3);                      // the head 1.6 m up in the file
+  f.units = "m", f.up = "z", f.facing = "-y";
+  open_character(s, write_rig("Tall", f));
+  ASSERT_EQ(s.doc.faces.size(), 2u);
+  ui.drag_point(s, point_named(*s.db, "lip_outer_lower_3"), 0, 20);  // posed, not the rest shape
+  const fs::path out = dir / "export-tall";
+  export_all(s, out.string());
+  const Mesh obj = read_obj((out / "face1-Tall.obj").string());
+  const Eigen::MatrixXd& posed = s.poser->faces()[1].posed;  // cm, the kit's frame
+  ASSERT_EQ(obj.V.rows(), posed.rows());
+  // Back to the kit's frame by kit = scale · R · source + t, written out: the posed face.
+  const Eigen::MatrixXd back = ((100 * obj.V * f.R.transpose()).rowwise() + f.t).eval();
+  EXPECT_LT((back - posed).cwiseAbs().maxCoeff(), 1e-3) << "cm: the OBJ's 6 digits in metres";
+  EXPECT_GT(obj.V.col(2).minCoeff(), 1.3) << "the head stands 1.6 m up the file's z";
+  EXPECT_LT(obj.V.cwiseAbs().col(0).maxCoeff(), 0.5) << "in metres";
+  // The kit's own face stays in the kit's frame.
+  const Mesh kit_obj = read_obj((out / "face0-Default.obj").string());
+  EXPECT_LT((kit_obj.V.topRows(100) - s.poser->faces()[0].posed.topRows(100)).cwiseAbs().maxCoeff(), 1e-3);
 }
 
 // An .mtl someone else wrote where the character's would go: refused before any file is written
