@@ -523,8 +523,8 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
   }
   // A one-sided inner brow (brow_asymmetry_factor): the inner brows' height difference, dlib's
   // against the fitted face's at rest (the identity and offsets as they start: a neutral photo's
-  // when given). On renders of the kit dlib's left inner brow sits 0.013 of the eye corners' distance
-  // above its right at rest; a one-sided inner raise of 1 (either side) moves the difference by
+  // when given). On the renders of the kit here the left inner brow sits 0.013 of the eye corners'
+  // distance above the right at rest (the render's own: its mirror image reads −0.004); a one-sided inner raise of 1 (either side) moves the difference by
   // 0.027–0.043, a one-sided frown by 0.017–0.034; the 32 real photos here within 12° of frontal
   // read −0.031 to 0.022 (the one at −0.031 opens the gate to 0.3 and reads the same weights).
   // Turned past 12°, dlib's far-side brow sits higher by up to 0.05 (renders at rest at 20°): off there.
