@@ -5,6 +5,8 @@
 #include <set>
 #include <utility>
 
+#include <nlohmann/json.hpp>
+
 #include "default_data.h"
 #include "mien/core/errors.h"
 #include "mien/eval/study.h"
@@ -381,6 +383,19 @@ TEST(StudyTest, AnEarlierRegionsRiseIsSplitByWhatTheDrawingShowsTheFloorAndWhoMo
   EXPECT_GT(depth, plane) << "mm";
   // On these six targets the rises are small (0.003 mm between the shares at most), but not nil.
   EXPECT_GT(shares_differ, 1e-4) << "propagation moved a done region's unplaced points, yet its share is nil (mm)";
+  // `mien study --json` carries each split per target, as the markdown summarises them.
+  const nlohmann::json j = nlohmann::json::parse(study_json({off, on}));
+  ASSERT_EQ(j.size(), 2u);
+  for (size_t i = 0; i < 2; ++i) {
+    const StudyVariant& v = i == 0 ? off : on;
+    EXPECT_EQ(j[i].at("variant").get<std::string>(), v.name);
+    for (auto [key, want] : {std::pair{"earlier_region_mm", &v.earlier_region_mm},
+                             std::pair{"earlier_region_plane_mm", &v.earlier_region_plane_mm},
+                             std::pair{"earlier_region_depth_mm", &v.earlier_region_depth_mm},
+                             std::pair{"earlier_region_over_floor_mm", &v.earlier_region_over_floor_mm},
+                             std::pair{"earlier_region_held_mm", &v.earlier_region_held_mm}})
+      EXPECT_EQ(j[i].at(key).get<std::vector<double>>(), *want) << key << ", variant " << i;
+  }
 }
 
 // What the studio's Similar does by default: the database's propagation model carries

@@ -305,18 +305,7 @@ void register_study(CLI::App& app) {
       }
       plot_png(o->plot_drags, s, {"Simulated posing: targets reached within N drags", "drags", "fraction of targets"});
     }
-    if (!o->json.empty()) {
-      nlohmann::json j = nlohmann::json::array();
-      for (const auto& v : vs)
-        j.push_back({{"variant", v.name}, {"protocol", v.protocol}, {"drags", v.drags},
-                     {"mean_error_after_mm", v.mean_error_after}, {"floor_mm", v.floor_mm},
-                     {"median_drags", v.median_drags()}, {"success_rate", v.success_rate()},
-                     {"earlier_region_mm", v.earlier_region_mm}, {"earlier_region_2d_mm", v.earlier_region_2d_mm},
-                     {"pinned_moved_mm", v.pinned_moved_mm}, {"earlier_points_moved_mm", v.earlier_points_moved_mm},
-                     {"earlier_region_from_pin_mm", v.earlier_region_from_pin_mm},
-                     {"target_asymmetry", v.target_asymmetry}, {"solved_asymmetry", v.solved_asymmetry}});
-      write_file_atomic(o->json, j.dump(2));
-    }
+    if (!o->json.empty()) write_file_atomic(o->json, study_json(vs));
   });
 }
 

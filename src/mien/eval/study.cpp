@@ -5,6 +5,8 @@
 #include <set>
 #include <sstream>
 
+#include <nlohmann/json.hpp>
+
 #include "mien/core/errors.h"
 #include "mien/database/database.h"
 #include "mien/eval/probes.h"
@@ -670,6 +672,30 @@ std::string study_markdown(const std::vector<StudyVariant>& vs) {
     }
   }
   return o.str();
+}
+
+std::string study_json(const std::vector<StudyVariant>& vs) {
+  nlohmann::json j = nlohmann::json::array();
+  for (const auto& v : vs)
+    j.push_back({{"variant", v.name},
+                 {"protocol", v.protocol},
+                 {"drags", v.drags},
+                 {"mean_error_after_mm", v.mean_error_after},
+                 {"floor_mm", v.floor_mm},
+                 {"median_drags", v.median_drags()},
+                 {"success_rate", v.success_rate()},
+                 {"earlier_region_mm", v.earlier_region_mm},
+                 {"earlier_region_2d_mm", v.earlier_region_2d_mm},
+                 {"earlier_region_plane_mm", v.earlier_region_plane_mm},
+                 {"earlier_region_depth_mm", v.earlier_region_depth_mm},
+                 {"earlier_region_over_floor_mm", v.earlier_region_over_floor_mm},
+                 {"earlier_region_held_mm", v.earlier_region_held_mm},
+                 {"pinned_moved_mm", v.pinned_moved_mm},
+                 {"earlier_points_moved_mm", v.earlier_points_moved_mm},
+                 {"earlier_region_from_pin_mm", v.earlier_region_from_pin_mm},
+                 {"target_asymmetry", v.target_asymmetry},
+                 {"solved_asymmetry", v.solved_asymmetry}});
+  return j.dump(2);
 }
 
 }  // namespace mien

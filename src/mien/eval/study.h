@@ -195,4 +195,9 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
 /// Markdown: the summary table, and for the regions and asymmetric protocols their own figures.
 std::string study_markdown(const std::vector<StudyVariant>& v);
 
+/// JSON (`mien study --json`): an array, one object per variant, with its per-target figures
+/// (drags, errors, and for the regions protocol every split of an earlier region's rise that the
+/// markdown summarises: image plane, depth, past the floor, the solve's share).
+std::string study_json(const std::vector<StudyVariant>& v);
+
 }  // namespace mien
