@@ -1199,15 +1199,21 @@ TEST(PhotoTest, FacesUnderTheDetectorsReachAreFoundAtTwiceTheScan) {
 // rendered at 512² with known weights, area-averaged ÷6 to ÷8 (boxes of 36–26 px) and put in a
 // 1024² grey frame (copy ÷2: boxes of 18–13 px there). The scan at twice the copy's resolution
 // finds none but scores each as a near miss; the regions around the near misses are scanned at
-// four times it (LandmarkDetector::detect). Before: no face found in any.
+// four times it (LandmarkDetector::detect), and, none found there, at eight times (Session 18:
+// ÷9 to ÷12, boxes of 24–18 px). Before: no face found in any.
 TEST(PhotoTest, FacesUnder26PxInLargeImagesAreFoundAroundNearMisses) {
   MIEN_REQUIRE_DATA();
   const Scene& s = scene();
   const std::vector<std::pair<std::string, double>> smile = {{"mouthSmile_L", 0.8}, {"mouthSmile_R", 0.8}};
-  struct Case { const char* name; std::vector<std::pair<std::string, double>> w; int shrink; };
-  const std::vector<Case> cases = {{"÷6, smile", smile, 6}, {"÷7, jaw open", {{"jawOpen", 0.5}}, 7},
-                                   {"÷7, smile", smile, 7}, {"÷8, smile", smile, 8}};  // each found and read
-  // (÷9 on, a box of 24 px, 12 of the copy: not found, under the scan at four times's reach.)
+  const std::vector<std::pair<std::string, double>> jaw = {{"jawOpen", 0.5}};
+  struct Case { const char* name; std::vector<std::pair<std::string, double>> w; int shrink; bool read = true; };
+  const std::vector<Case> cases = {{"÷6, smile", smile, 6}, {"÷7, jaw open", jaw, 7},
+                                   {"÷7, smile", smile, 7}, {"÷8, smile", smile, 8},  // each found and read
+  // ÷9 on (boxes of 24–18 px, 12–9 of the copy), under the scan at four times's reach: found around
+  // the near miss at eight times (Session 18; "no face found" before); ÷12's smile found, not read
+  // (1.85 mm; the small images' ÷11 and ÷12 smiles were lost too, Session 15/16).
+                                   {"÷9, smile", smile, 9}, {"÷9, jaw open", jaw, 9}, {"÷10, smile", smile, 10},
+                                   {"÷10, jaw open", jaw, 10}, {"÷11, jaw open", jaw, 11}, {"÷12, smile", smile, 12, false}};
   for (const Case& c : cases) {
     const Eigen::VectorXd w = weights_of(s.kit, c.w);
     const RgbImage t = box_downscaled(render_face(s.kit.pose(s.kit.neutral().V, w), s.tris, s.albedo, 512, 512).image, c.shrink);
@@ -1233,7 +1239,7 @@ TEST(PhotoTest, FacesUnder26PxInLargeImagesAreFoundAroundNearMisses) {
     EXPECT_NEAR(det.box.center().x(), 341 + t.width / 2.0, t.width / 4.0) << c.name;  // the face, not elsewhere
     EXPECT_NEAR(det.box.center().y(), 512 + t.height / 2.0, t.height / 4.0) << c.name;
     EXPECT_LT(f.reprojection, 0.05) << c.name;
-    EXPECT_LT(err, 0.6 * none) << c.name;
+    if (c.read) { EXPECT_LT(err, 0.6 * none) << c.name; }
   }
 }
 
