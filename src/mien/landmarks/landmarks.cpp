@@ -426,12 +426,13 @@ std::optional<FaceLandmarks> LandmarkDetector::detect(const RgbImage& image, dou
         found = scan(region.image, impl_->finer);
         if (!found.empty()) finer = std::move(region), scan_f = f / 4.0;
       }
-      // None there either: the same near misses at eight times the copy's resolution, a region
-      // one near miss's box across (a face under the scan at four times's reach, a box under 13 px
-      // of the copy, is under a third of the near miss's box, whose centre is within 8 px of it),
-      // faces down to a box of about 9 px of the copy (Session 18: renders ÷9 to ÷12 in a 1-MP frame).
+      // None there either: the best near miss at eight times the copy's resolution, a region one
+      // near miss's box across (a face under the scan at four times's reach, a box under 13 px of
+      // the copy, is under a third of the near miss's box, whose centre is within 8 px of it),
+      // faces down to a box of about 9 px of the copy (Session 18: renders ÷9 to ÷12 in a 1-MP
+      // frame, each the best near miss). The best alone: each region costs a faceless 1 MP ~11 ms.
       const int d8 = std::max(1, static_cast<int>(std::floor(f / 8.0)));
-      for (size_t k = 0; k < std::min(near.size(), kNearRegions) && found.empty(); ++k) {
+      for (size_t k = 0; k < std::min<size_t>(near.size(), 1) && found.empty(); ++k) {
         const dlib::rectangle r = mapped(near[k].rect, [&](const Eigen::Vector2d& q) { return finer->back(q); });
         const double side = std::max(r.width(), r.height());
         const Eigen::Vector2d c(0.5 * (r.left() + r.right()), 0.5 * (r.top() + r.bottom()));
