@@ -32,6 +32,7 @@ std::vector<std::string> default_takes(const std::string& data) {
 }
 
 FaceKit load_kit(const std::string& data) {
+  require_folder(facekit_dir(data), "the face kit of --data " + data + "; scripts/fetch-data fills data/");
   std::cerr << "loading face kit from " << facekit_dir(data) << " ...\n";
   return FaceKit::load(facekit_dir(data));
 }

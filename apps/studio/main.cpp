@@ -358,7 +358,10 @@ int main(int argc, char** argv) {
   try {
     cli.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return cli.exit(e) == 0 ? 0 : 2;
+    if (e.get_exit_code() == 0) return cli.exit(e);  // --help
+    // One line, as mien's: "--faces: Value 9 not in range 1 to 8" alone did not say whose.
+    std::cerr << "mien-studio: " << e.what() << " (see 'mien-studio --help')\n";
+    return 2;
   }
 
   try {
@@ -369,6 +372,7 @@ int main(int argc, char** argv) {
     if (rebuild || !fs::exists(db_path)) refuse_unwritable_output("--db", db_path, false);
     refuse_unwritable_output("--screenshot-dir", shot_dir, true);
     refuse_unwritable_output("--state-out", state_out, false);
+    require_folder(data + "/ICT-FaceKit/FaceXModel", "the face kit of --data " + data + "; scripts/fetch-data fills data/");
     if (!std::getenv("DISPLAY") && !std::getenv("WAYLAND_DISPLAY")) {
       std::cerr << "mien-studio: no display (DISPLAY is not set). Run it under a virtual X server:\n"
                    "  xvfb-run -a -s \"-screen 0 1280x800x24\" "

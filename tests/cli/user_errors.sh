@@ -126,5 +126,13 @@ if [ -x "$studio" ]; then
     grep -q "not a folder\|a file, not a folder" "$t/err.txt" || fail "mien-studio $args: $(cat "$t/err.txt")"
   done
   [ "$(cat "$t/afile")" = x ] || fail "mien-studio overwrote $t/afile"
+  # A data folder without the face kit, and CLI11's slips: one line saying whose, before any display is needed.
+  expect_bad "mien-studio:" "$t/nodata/ICT-FaceKit/FaceXModel: no such folder" "scripts/fetch-data" -- \
+    env -u DISPLAY -u WAYLAND_DISPLAY "$studio" --data "$t/nodata"
+  expect_bad "mien-studio: --faces: Value 9 not in range 1 to 8" "mien-studio --help" -- "$studio" --faces 9
+  expect_bad "mien-studio:" "--sesion" -- "$studio" --sesion x
 fi
+# The CLI too: a --data without the face kit is said so, not as the kit's first missing file.
+expect_bad "mien portrait:" "$t/nodata/ICT-FaceKit/FaceXModel: no such folder" "the face kit of --data" -- \
+  "$mien" portrait --weights "$take" --out "$t/new.db" --data "$t/nodata"
 echo "user errors: OK"

@@ -208,6 +208,13 @@ void create_folder(const std::string& dir) {
   }
 }
 
+void require_folder(const std::string& dir, const std::string& note) {
+  std::error_code ec;
+  if (fs::is_directory(dir, ec)) return;
+  const std::string tail = note.empty() ? "" : " (" + note + ")";
+  throw IoError(dir + (fs::exists(dir, ec) ? ": not a folder" : ": no such folder") + tail);
+}
+
 bool same_file(const std::string& a, const std::string& b) {
   std::error_code ea, eb;
   if (fs::exists(a, ea) && fs::exists(b, eb)) {

@@ -42,6 +42,10 @@ void write_file_atomic(const std::string& path, const std::string& content, cons
 /// not the standard library's "filesystem error: cannot create directories: …".
 void create_folder(const std::string& dir);
 
+/// Throws IoError with one line when `dir` is not a folder: "DIR: no such folder (NOTE)" or
+/// "DIR: not a folder (NOTE)" (NOTE: what it should hold and how to get it; left out when empty).
+void require_folder(const std::string& dir, const std::string& note = {});
+
 /// Returns `path` if it exists, else `path`.gz if that exists, else throws IoError.
 std::string resolve_maybe_gz(const std::string& path);
 
