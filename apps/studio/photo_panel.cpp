@@ -105,12 +105,13 @@ PhotoRef load_photo(const FaceKit& kit, const std::string& path, const Eigen::Ma
 }
 
 // Makes a loaded photo the open one (keeps the GL texture id and the opacity; bumps the version
-// so the main loop uploads the new image).
+// so the main loop uploads the new image); says so unless `what` is empty.
 void install_photo(AppState& s, PhotoRef p, const std::string& what) {
   p.opacity = s.photo.opacity;
   p.version = s.photo.version + 1;
   p.texture = s.photo.texture;  // the main loop replaces its content
   s.photo = std::move(p);
+  if (what.empty()) return;  // a session's photo: the session's own notice says it was opened
   notify(s, what + " " + s.photo.path + ": reprojection error " + std::to_string(s.photo.fit.reprojection).substr(0, 5) +
             "; Fit to photo poses the portrait");
 }
@@ -192,7 +193,7 @@ nlohmann::json photo_session_json(const PhotoRef& p) {
 void open_session_photo(AppState& s, const SessionPhoto& sp) {
   PhotoRef p = load_photo(*s.kit, sp.path, &sp.landmarks, &sp.detected, sp.placed);
   s.photo.opacity = sp.opacity;
-  install_photo(s, std::move(p), "photo");
+  install_photo(s, std::move(p), "");
   s.photo.show = sp.show;
 }
 

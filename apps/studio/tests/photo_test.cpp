@@ -242,6 +242,11 @@ TEST_F(StudioTest, SessionKeepsThePhotoAndItsLandmarks) {
   EXPECT_FALSE(s.photo.show);
   EXPECT_LT((s.photo.fit.weights - before.fit.weights).cwiseAbs().maxCoeff(), 1e-6);
   EXPECT_LT((s.photo.A - before.A).norm() + (s.photo.t - before.t).norm(), 1e-6) << "the photo sits where it sat";
+  // Opened at start, the session says so: not the photo's "Fit to photo poses the portrait", which
+  // would throw the session's edits away.
+  init_state(s, *s.db, *s.kit);
+  open_session_at_start(s, session);
+  EXPECT_EQ(s.notice, "opened " + session);
 
   // Bad photo entries are refused before anything changes, naming the file and the field.
   nlohmann::json j = nlohmann::json::parse(std::ifstream(session));
