@@ -25,4 +25,6 @@ for c in $cmds; do
     done
   done < "$t/$c.ex"
 done
+# The README's table of commands names every one of them.
+for c in $cmds; do grep -q "\`mien $c[ \`]" "$src/README.md" || fail "README.md does not name mien $c"; done
 echo "cli_help: ok"
