@@ -168,7 +168,8 @@ void cmd_apply(CLI::App& app) {
       poses.push_back(ch.to_source(V));
     }
     write_vertices_f32(*out_v, poses);
-    std::printf("wrote %s: %ld frames of %d vertices\n", out_v->c_str(), (long)W.rows(), ch.rig.num_vertices());
+    std::printf("wrote %s: %ld frame%s of %d vertices\n", out_v->c_str(), (long)W.rows(), W.rows() == 1 ? "" : "s",
+                ch.rig.num_vertices());
     if (!png_dir->empty()) {
       const Eigen::AlignedBox2d box = face_box(ch);
       const double pixel = box.sizes().x() / *png_width;

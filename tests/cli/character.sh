@@ -43,7 +43,11 @@ for kind in fbx glb; do
   python3 -c "import sys; sys.exit(0 if abs($m-$want)<0.01*$want else 1)" || fail "$kind: jaw drop $m, expected $want"
 done
 # Any mesh with ARKit shapes is a face for apply as it is (no rig step needed).
-"$mien" apply --face "$t/head.glb" --weights "$t/jaw.csv" --out-vertices "$t/direct.f32"
+"$mien" apply --face "$t/head.glb" --weights "$t/jaw.csv" --out-vertices "$t/direct.f32" > "$t/apply.txt"
+grep -q "^wrote $t/direct.f32: 2 frames of [0-9]* vertices$" "$t/apply.txt" || fail "apply's report: $(cat "$t/apply.txt")"
+head -n 2 "$t/jaw.csv" > "$t/jaw1.csv"  # one frame: "1 frame", not "1 frames"
+"$mien" apply --face "$t/head.glb" --weights "$t/jaw1.csv" --out-vertices "$t/one.f32" > "$t/apply.txt"
+grep -q "^wrote $t/one.f32: 1 frame of [0-9]* vertices$" "$t/apply.txt" || fail "apply's report: $(cat "$t/apply.txt")"
 # --out-png: one frontal picture per frame, of the width asked for.
 "$mien" apply --face "$t/head.glb" --weights "$t/jaw.csv" --out-vertices "$t/png.f32" --out-png "$t/png" --png-width 200
 [ "$(ls "$t/png" | wc -l)" -eq 2 ] || fail "--out-png wrote $(ls "$t/png" | wc -l) images for the take's 2 frames"
