@@ -325,13 +325,15 @@ void register_study(CLI::App& app) {
 namespace mien::cli {
 
 void register_probes(CLI::App& app) {
+  // One line in 'mien --help''s list; the detail is the footer of 'mien probes --help'.
   auto* c = app.add_subcommand(
-      "probes",
-      "Deliberate one-region edits scored on the solved face: each brow up/down, each mouth corner\n"
-      "up/out/down, the jaw by the lower lip, each upper lid onto the lower, lips pressed, pucker, and the\n"
-      "studio's one-point drags (one brow point up, one outer corner up and out, each side; with Symmetric on,\n"
-      "both outer corners up and out, both lids' middle points 85% down); from the\n"
-      "neutral portrait and from held-out real frames (database from the other takes), propagation off and on.\n"
+      "probes", "Deliberate one-region edits (brows, mouth corners, jaw, lids, lips) scored on the solved face");
+  c->footer(
+      "The edits: each brow up/down, each mouth corner up/out/down, the jaw by the lower lip, each upper lid\n"
+      "onto the lower, lips pressed, pucker, and the studio's one-point drags (one brow point up, one outer\n"
+      "corner up and out, each side; with Symmetric on, both outer corners up and out, both lids' middle\n"
+      "points 85% down); from the neutral portrait and from held-out real frames (database from the other\n"
+      "takes), propagation off and on.\n"
       "Per probe: the linear model's share (the weight the intended kit shapes alone need to put the moved\n"
       "points where they were dragged, bounded least squares, no prior), the largest rise of an intended\n"
       "shape on the moved side, of the same shapes on the other side, and the largest change of a shape in\n"
