@@ -135,4 +135,13 @@ fi
 # The CLI too: a --data without the face kit is said so, not as the kit's first missing file.
 expect_bad "mien portrait:" "$t/nodata/ICT-FaceKit/FaceXModel: no such folder" "the face kit of --data" -- \
   "$mien" portrait --weights "$take" --out "$t/new.db" --data "$t/nodata"
+# A face kit with one expression's file missing: that file, and what it is in the kit.
+mkdir -p "$t/partdata/ICT-FaceKit/FaceXModel"
+for f in "$data"/*; do [ "$(basename "$f")" = ICT-FaceKit ] || ln -s "$f" "$t/partdata/"; done
+for f in "$data"/ICT-FaceKit/FaceXModel/*; do
+  case "$(basename "$f")" in browDown_L.obj|browDown_L.obj.gz) ;; *) ln -s "$f" "$t/partdata/ICT-FaceKit/FaceXModel/" ;; esac
+done
+expect_bad "mien portrait:" "$t/partdata/ICT-FaceKit/FaceXModel/browDown_L.obj: no such file (nor .gz)" \
+  "the face kit's expression browDown_L, listed in vertex_indices.json" -- \
+  "$mien" portrait --weights "$take" --out "$t/new.db" --data "$t/partdata"
 echo "user errors: OK"
