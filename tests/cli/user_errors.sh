@@ -126,5 +126,22 @@ if [ -x "$studio" ]; then
     grep -q "not a folder\|a file, not a folder" "$t/err.txt" || fail "mien-studio $args: $(cat "$t/err.txt")"
   done
   [ "$(cat "$t/afile")" = x ] || fail "mien-studio overwrote $t/afile"
+  # A data folder without the face kit, and CLI11's slips: one line saying whose, before any display is needed.
+  expect_bad "mien-studio:" "$t/nodata/ICT-FaceKit/FaceXModel: no such folder" "scripts/fetch-data" -- \
+    env -u DISPLAY -u WAYLAND_DISPLAY "$studio" --data "$t/nodata"
+  expect_bad "mien-studio: --faces: Value 9 not in range 1 to 8" "mien-studio --help" -- "$studio" --faces 9
+  expect_bad "mien-studio:" "--sesion" -- "$studio" --sesion x
 fi
+# The CLI too: a --data without the face kit is said so, not as the kit's first missing file.
+expect_bad "mien portrait:" "$t/nodata/ICT-FaceKit/FaceXModel: no such folder" "the face kit of --data" -- \
+  "$mien" portrait --weights "$take" --out "$t/new.db" --data "$t/nodata"
+# A face kit with one expression's file missing: that file, and what it is in the kit.
+mkdir -p "$t/partdata/ICT-FaceKit/FaceXModel"
+for f in "$data"/*; do [ "$(basename "$f")" = ICT-FaceKit ] || ln -s "$f" "$t/partdata/"; done
+for f in "$data"/ICT-FaceKit/FaceXModel/*; do
+  case "$(basename "$f")" in browDown_L.obj|browDown_L.obj.gz) ;; *) ln -s "$f" "$t/partdata/ICT-FaceKit/FaceXModel/" ;; esac
+done
+expect_bad "mien portrait:" "$t/partdata/ICT-FaceKit/FaceXModel/browDown_L.obj: no such file (nor .gz)" \
+  "the face kit's expression browDown_L, listed in vertex_indices.json" -- \
+  "$mien" portrait --weights "$take" --out "$t/new.db" --data "$t/partdata"
 echo "user errors: OK"
