@@ -565,6 +565,49 @@ TEST(ReliabilityImage, JpegHuffmanTablePast256CodesIsRefused) {
   expect_error<InvalidInput>([] { decode_image("GIF89a\x01\x00\x01\x00", "a.gif"); }, {"a.gif", "not a PNG, JPEG"});
 }
 
+// fuzz_image (Session 17's CI stop, run 140 k): stb 2.27 does not clear its JPEG decoder, so a
+// scan decoding with a Huffman table no DHT defined reads the heap's leftovers, and stb's assert
+// on the code aborts once earlier images left the wrong ones (the file alone reads "unknown
+// marker"). Such scans are refused before stb; the tables a scan does not decode with, and
+// segments' payloads (a thumbnail in APP1), are not held against the file.
+TEST(ReliabilityImage, JpegScanWithAnUndefinedHuffmanTableIsRefused) {
+  const std::string f = bad_file("image/jpeg-scan-with-undefined-huffman-table.jpg");  // the fuzzer's input
+  expect_error<InvalidInput>([&] { read_image(f); }, {f, "Huffman table", "no table before it defines"});
+  RgbImage im(16, 8);
+  for (size_t i = 0; i < im.rgb.size(); ++i) im.rgb[i] = static_cast<std::uint8_t>(i * 7);
+  const std::string jpg = encode_jpeg(im, 90);
+  ASSERT_EQ(decode_image(jpg, "ok.jpg").width, 16);
+  const size_t dht = jpg.find("\xff\xc4");
+  ASSERT_NE(dht, std::string::npos);
+  const size_t len = static_cast<unsigned char>(jpg[dht + 2]) << 8 | static_cast<unsigned char>(jpg[dht + 3]);
+  const std::string no_tables = jpg.substr(0, dht) + jpg.substr(dht + 2 + len);
+  expect_error<InvalidInput>([&] { decode_image(no_tables, "bare.jpg"); }, {"bare.jpg", "Huffman table DC 0"});
+  // Only the DC tables defined: a sequential scan still lacks its AC table; a progressive first
+  // DC scan (SOF2, Ss 0, Ah 0) decodes with its DC table alone, so the check lets stb judge it.
+  const std::string dc_only_dht = [&] {
+    std::string seg;
+    for (size_t p = dht + 4; p < dht + 2 + len;) {
+      size_t codes = 0;
+      for (int k = 1; k <= 16; ++k) codes += static_cast<unsigned char>(jpg[p + k]);
+      if (static_cast<unsigned char>(jpg[p]) >> 4 == 0) seg += jpg.substr(p, 17 + codes);
+      p += 17 + codes;
+    }
+    return std::string("\xff\xc4", 2) + char((seg.size() + 2) >> 8) + char((seg.size() + 2) & 255) + seg;
+  }();
+  std::string dc_only = jpg.substr(0, dht) + dc_only_dht + jpg.substr(dht + 2 + len);
+  expect_error<InvalidInput>([&] { decode_image(dc_only, "dc.jpg"); }, {"dc.jpg", "Huffman table AC 0"});
+  const size_t sof = dc_only.find("\xff\xc0");
+  ASSERT_NE(sof, std::string::npos);
+  dc_only[sof + 1] = '\xc2';  // progressive; stb then finds the one scan both DC and AC ("can't merge")
+  expect_error<InvalidInput>([&] { decode_image(dc_only, "prog.jpg"); }, {"prog.jpg", "not a readable image"});
+  // An APP1 payload holding what looks like a scan with table 3 is a payload, skipped by length.
+  const std::string fake_scan("\xff\xda\x00\x08\x01\x01\x33\x00\x3f\x00", 10);
+  const std::string app = "thumb" + fake_scan;
+  const std::string with_app = jpg.substr(0, 2) + "\xff\xe1" + char((app.size() + 2) >> 8) + char((app.size() + 2) & 255) +
+                               app + jpg.substr(2);
+  EXPECT_EQ(decode_image(with_app, "app.jpg").rgb, decode_image(jpg, "ok.jpg").rgb);
+}
+
 // fuzz_image, third run: a 19-byte PNM header ("P6 15999 1600 863") made stb allocate and
 // convert 150 MB (51 s under ASan); a zero-length IDAT chunk first made stb call memcpy(NULL, …, 0)
 // (UBSan). A raw PNM must hold its pixels; empty IDAT chunks are dropped before stb reads the PNG.

@@ -47,6 +47,70 @@ std::string jpeg_huffman_problem(const std::string& b) {
   return "";
 }
 
+// stb 2.27 does not clear its decoder state (2.28 does): a scan that decodes with a Huffman table
+// no DHT has defined reads whatever the heap held, and stb's own assert on the code fails (abort,
+// in Debian's libstb as in the fuzz build) once an earlier image left the right bytes there
+// (fuzz_image, Session 17's CI stop at run 140 k; the file alone decodes to "unknown marker").
+// The markers are walked as stb walks them (a segment's payload skipped by its length, a scan's
+// entropy-coded data up to the next marker, other bytes up to the next FF), so a thumbnail inside an APP1 segment is not read
+// as the image's own. A sequential scan decodes with its DC and AC tables; a progressive one with
+// its DC table in a first DC scan and its AC table in an AC scan (as stb does). Returns "" or why;
+// whatever else is wrong is left for stb to say.
+std::string jpeg_scan_table_problem(const std::string& b) {
+  const size_t n = b.size();
+  auto u8 = [&](size_t i) -> unsigned { return static_cast<unsigned char>(b[i]); };
+  size_t i = b.find_first_not_of('\xFF');
+  if (i == std::string::npos || u8(i) != 0xD8) return "";
+  ++i;
+  bool defined[2][4] = {}, progressive = false;
+  while (i < n) {
+    // Bytes that are not a marker are skipped to the next FF, as stb skips them ("extra padding").
+    while (i < n && u8(i) != 0xFF) ++i;
+    while (i < n && u8(i) == 0xFF) ++i;  // fill bytes
+    if (i >= n) return "";
+    const unsigned m = u8(i++);
+    if (m == 0xD9) return "";
+    if (m == 0x01 || (m >= 0xD0 && m <= 0xD7)) continue;
+    if (i + 2 > n) return "";
+    const size_t len = u8(i) << 8 | u8(i + 1);
+    if (len < 2 || i + len > n) return "";
+    const size_t s = i + 2, e = i + len;  // the payload
+    if (m == 0xC4) {
+      for (size_t p = s; p + 17 <= e;) {
+        const unsigned tc = u8(p) >> 4, th = u8(p) & 15;
+        if (tc > 1 || th > 3) return "";
+        size_t codes = 0;
+        for (size_t k = 1; k <= 16; ++k) codes += u8(p + k);
+        defined[tc][th] = true;
+        p += 17 + codes;
+      }
+    } else if (m >= 0xC0 && m <= 0xC2) {
+      progressive = m == 0xC2;
+    } else if (m == 0xDA) {
+      if (s >= e) return "";
+      const size_t comps = u8(s);
+      if (s + 1 + 2 * comps + 3 > e) return "";
+      const unsigned ss = u8(s + 1 + 2 * comps), ah = u8(s + 3 + 2 * comps) >> 4;
+      for (size_t k = 0; k < comps; ++k) {
+        const unsigned td = u8(s + 2 + 2 * k) >> 4, ta = u8(s + 2 + 2 * k) & 15;
+        if (td > 3 || ta > 3) return "";
+        const bool dc = !progressive || (ss == 0 && ah == 0), ac = !progressive || ss > 0;
+        if ((dc && !defined[0][td]) || (ac && !defined[1][ta]))
+          return std::string("a JPEG scan decodes with Huffman table ") + (dc && !defined[0][td] ? "DC " : "AC ") +
+                 std::to_string(dc && !defined[0][td] ? td : ta) + ", which no table before it defines";
+      }
+      // The entropy-coded data: up to the next marker (FF then neither 00, a fill FF nor a restart).
+      i = e;
+      while (i + 1 < n && !(u8(i) == 0xFF && u8(i + 1) != 0x00 && u8(i + 1) != 0xFF && (u8(i + 1) < 0xD0 || u8(i + 1) > 0xD7)))
+        ++i;
+      if (i + 1 >= n) return "";
+      continue;
+    }
+    i = e;
+  }
+  return "";
+}
+
 // stb 2.27 calls memcpy(NULL, …, 0) for a zero-length IDAT chunk before any data (UB that
 // fuzz_image's UBSan stops on; harmless in practice). Such chunks carry nothing: they are
 // dropped (stb checks no CRC). Returns the bytes unchanged when there is none; throws
@@ -166,7 +230,8 @@ ImageFile decode_image_file(const std::string& bytes, const std::string& name, l
   // stb takes a file as JPEG when it starts with FF (any number of them, fill bytes) then D8.
   const size_t fill = bytes.find_first_not_of('\xFF');
   if (fill > 0 && fill != std::string::npos && bytes[fill] == '\xD8')
-    if (const std::string why = jpeg_huffman_problem(bytes); !why.empty()) throw InvalidInput(name + ": " + why);
+    for (const std::string& why : {jpeg_huffman_problem(bytes), jpeg_scan_table_problem(bytes)})
+      if (!why.empty()) throw InvalidInput(name + ": " + why);
   if (const std::string why = pnm_header_problem(bytes); !why.empty()) throw InvalidInput(name + ": " + why);
   std::string png_fixed;
   try {
