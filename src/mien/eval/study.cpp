@@ -646,7 +646,7 @@ std::string study_markdown(const std::vector<StudyVariant>& vs) {
                     "\nthe face area's rise split: in the image plane (what a frontal drawing shows) %.3f mm at most, "
                     "%.0f%% within 0.1 mm; in depth %.3f mm at most, %.0f%% within 0.1 mm; past the solver's own error "
                     "there (the floor's solve) %.3f mm at most, %.0f%% within 0.1 mm; with the region's points put back "
-                    "where they were when done (the solve's share; the rest is propagation's) %.3f mm at most, %.0f%% "
+                    "where they were when done (what the solve alone does; not a split of the rise) %.3f mm at most, %.0f%% "
                     "within 0.1 mm\n",
                     pl.first, pl.second, de.first, de.second, fl.first, fl.second, he.first, he.second);
       o << buf;

@@ -141,8 +141,9 @@ struct StudyVariant {
   /// placed exactly); a solve part-way that happened to beat the floor is not counted as a move.
   std::vector<double> earlier_region_over_floor_mm;
   /// "regions": the rise with the region's points put back where they were when it was done (the last
-  /// solve otherwise as it was): what the solve of the later regions did to it through the weights the
-  /// regions share; the rest of earlier_region_mm is what propagation did to its unplaced points.
+  /// solve otherwise as it was): what the solve of the later regions does to it through the weights the
+  /// regions share. Not a split of earlier_region_mm: putting the points back can raise the rise
+  /// (review18: targets 14 and 26, 0.577 against 0.510 and 0.697 against 0.608 mm).
   std::vector<double> earlier_region_held_mm;
   /// "asymmetric": per target, (left − right) of the one-sided weights in the target and in
   /// the user's last solve, summed over the kit's _L/_R pairs.
