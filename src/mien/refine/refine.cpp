@@ -453,7 +453,7 @@ Eigen::VectorXd RefineSolver::local(const Eigen::RowVectorXd& q, Eigen::VectorXd
           has_stale = has_stale || is_stale[i];
           if (!is_placed[i] && !is_predicted[i] && !is_stale[i]) untouched.push_back(static_cast<int>(k));
         }
-        if (has_stale && untouched.size() >= 4) {
+        if (has_stale && untouched.size() >= 4) {  // columns: 2 points
           const Eigen::RowVectorXd wu = nearest_blend(g, untouched);
           for (size_t e = 0; e < shape_group_.size(); ++e)
             if (shape_group_[e] == g && !keep_[e] && reach(e) <= kOwnReach) prior(e) = wu(e);

@@ -140,8 +140,10 @@ struct RefineOptions {
   /// eighteenth round).
   bool split_sides = true;
   /// Deliberate edits with propagation off (stale points given): every weight the drag does not reach
-  /// (reach ≤ 0.2, see reach_gain) keeps at least this prior precision, in the units of the prior's
-  /// normalised precision, whose diagonal averages 1 (0: off). The prior's precision is the data's
+  /// (reach ≤ 0.2, see reach_gain) has its prior precision raised by its shortfall below this, in the
+  /// units of the prior's normalised precision, whose diagonal averages 1 (0: off): a weight the drag
+  /// does not reach at all keeps at least this precision; one it reaches a little (reach in (0, 0.2],
+  /// its prior scaled by d < 1) somewhat less (review18). The prior's precision is the data's
   /// confidence in its guess, so a weight the nearest frames guess poorly is left to the portrait
   /// (mouthPucker's 0.025): in a plain query every point is what the face shows, but in such an edit
   /// the portrait is the drag beside points left where they were, and a loose weight the drag does
