@@ -416,31 +416,28 @@ std::optional<FaceLandmarks> LandmarkDetector::detect(const RgbImage& image, dou
       std::sort(near.begin(), near.end(), [](const dlib::rect_detection& a, const dlib::rect_detection& b) {
         return a.detection_confidence > b.detection_confidence;
       });
-      const int d4 = std::max(1, static_cast<int>(std::floor(f / 4.0)));
-      for (size_t k = 0; k < std::min(near.size(), kNearRegions) && found.empty(); ++k) {
-        const dlib::rectangle r = mapped(near[k].rect, [&](const Eigen::Vector2d& q) { return finer->back(q); });
-        const double side = std::max(r.width(), r.height());
-        const Eigen::Vector2d c(0.5 * (r.left() + r.right()), 0.5 * (r.top() + r.bottom()));
-        const long na = static_cast<long>(std::ceil(2 * side / d4)) * d4;
-        Resampled region = resampled(grey, (c - Eigen::Vector2d::Constant(side)).array().round().matrix(), na, na, d4, 4.0 / f * d4);
-        found = scan(region.image, impl_->finer);
-        if (!found.empty()) finer = std::move(region), scan_f = f / 4.0;
-      }
+      // The best `count` near misses at `times` the copy's resolution, each region `across` near-miss
+      // boxes wide; a face found there makes that region the finer image.
+      auto scan_near = [&](size_t count, double times, double across) {
+        const int d = std::max(1, static_cast<int>(std::floor(f / times)));
+        for (size_t k = 0; k < std::min(near.size(), count) && found.empty(); ++k) {
+          const dlib::rectangle r = mapped(near[k].rect, [&](const Eigen::Vector2d& q) { return finer->back(q); });
+          const double side = std::max(r.width(), r.height());
+          const Eigen::Vector2d c(0.5 * (r.left() + r.right()), 0.5 * (r.top() + r.bottom()));
+          const long na = static_cast<long>(std::ceil(across * side / d)) * d;
+          Resampled region =
+              resampled(grey, (c - Eigen::Vector2d::Constant(0.5 * across * side)).array().round().matrix(), na, na, d, times / f * d);
+          found = scan(region.image, impl_->finer);
+          if (!found.empty()) finer = std::move(region), scan_f = f / times;
+        }
+      };
+      scan_near(kNearRegions, 4.0, 2.0);
       // None there either: the best near miss at eight times the copy's resolution, a region one
       // near miss's box across (a face under the scan at four times's reach, a box under 13 px of
       // the copy, is under a third of the near miss's box, whose centre is within 8 px of it),
       // faces down to a box of about 9 px of the copy (Session 18: renders ÷9 to ÷12 in a 1-MP
       // frame, each the best near miss). The best alone: each region costs a faceless 1 MP ~11 ms.
-      const int d8 = std::max(1, static_cast<int>(std::floor(f / 8.0)));
-      for (size_t k = 0; k < std::min<size_t>(near.size(), 1) && found.empty(); ++k) {
-        const dlib::rectangle r = mapped(near[k].rect, [&](const Eigen::Vector2d& q) { return finer->back(q); });
-        const double side = std::max(r.width(), r.height());
-        const Eigen::Vector2d c(0.5 * (r.left() + r.right()), 0.5 * (r.top() + r.bottom()));
-        const long na = static_cast<long>(std::ceil(side / d8)) * d8;
-        Resampled region = resampled(grey, (c - Eigen::Vector2d::Constant(0.5 * side)).array().round().matrix(), na, na, d8, 8.0 / f * d8);
-        found = scan(region.image, impl_->finer);
-        if (!found.empty()) finer = std::move(region), scan_f = f / 8.0;
-      }
+      scan_near(1, 8.0, 1.0);
     }
   }
   std::vector<dlib::rectangle> faces;
