@@ -47,19 +47,9 @@ FaceKit::FaceKit(Mesh neutral, std::vector<std::string> names,
   }
 }
 
-namespace {
-// A file of the kit (plain or .gz); a missing one is one line naming it and its part in the kit.
-std::string kit_file(const std::string& path, const std::string& what) {
-  namespace fs = std::filesystem;
-  if (fs::exists(path)) return path;
-  if (fs::exists(path + ".gz")) return path + ".gz";
-  throw IoError(path + ": no such file (nor .gz): " + what);
-}
-}  // namespace
-
 FaceKit FaceKit::load(const std::string& dir, int max_identities) {
   namespace fs = std::filesystem;
-  const std::string index_path = kit_file(dir + "/vertex_indices.json", "the face kit's list of expressions");
+  const std::string index_path = resolve_maybe_gz(dir + "/vertex_indices.json", "the face kit's list of expressions");
   nlohmann::json index;
   try {
     index = nlohmann::json::parse(read_file(index_path));
@@ -82,9 +72,9 @@ FaceKit FaceKit::load(const std::string& dir, int max_identities) {
     if (!fs::exists(p) && !fs::exists(p + ".gz")) break;
     id_paths.push_back(resolve_maybe_gz(p));
   }
-  std::vector<std::string> paths{kit_file(dir + "/generic_neutral_mesh.obj", "the face kit's neutral mesh")};
+  std::vector<std::string> paths{resolve_maybe_gz(dir + "/generic_neutral_mesh.obj", "the face kit's neutral mesh")};
   for (const auto& n : names)
-    paths.push_back(kit_file(dir + "/" + n + ".obj", "the face kit's expression " + n + ", listed in vertex_indices.json"));
+    paths.push_back(resolve_maybe_gz(dir + "/" + n + ".obj", "the face kit's expression " + n + ", listed in vertex_indices.json"));
   paths.insert(paths.end(), id_paths.begin(), id_paths.end());
 
   // Parsing ~75 OBJs dominates start-up: spread it over the cores.

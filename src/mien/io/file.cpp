@@ -191,10 +191,10 @@ void write_file_atomic(const std::string& path, const std::string& content, cons
   write_file_atomic(path, [&](std::ostream& o) { o.write(content.data(), content.size()); }, opt);
 }
 
-std::string resolve_maybe_gz(const std::string& path) {
+std::string resolve_maybe_gz(const std::string& path, const std::string& what) {
   if (fs::exists(path)) return path;
   if (fs::exists(path + ".gz")) return path + ".gz";
-  throw IoError(path + ": not found (nor " + path + ".gz)");
+  throw IoError(path + ": no such file (nor .gz)" + (what.empty() ? "" : ": " + what));
 }
 
 void create_folder(const std::string& dir) {

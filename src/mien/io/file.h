@@ -46,8 +46,9 @@ void create_folder(const std::string& dir);
 /// "DIR: not a folder (NOTE)" (NOTE: what it should hold and how to get it; left out when empty).
 void require_folder(const std::string& dir, const std::string& note = {});
 
-/// Returns `path` if it exists, else `path`.gz if that exists, else throws IoError.
-std::string resolve_maybe_gz(const std::string& path);
+/// Returns `path` if it exists, else `path`.gz if that exists, else throws IoError with one line:
+/// "PATH: no such file (nor .gz): WHAT" (WHAT: what the file is, left out when empty).
+std::string resolve_maybe_gz(const std::string& path, const std::string& what = {});
 
 /// Returns true when `a` and `b` name the same file: the same inode once both exist (through
 /// symlinks, hard links, `./x`), else the same normalised absolute path.
