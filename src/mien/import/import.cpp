@@ -9,6 +9,7 @@
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cctype>
+#include <cstdint>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -19,6 +20,7 @@
 #include "mien/core/errors.h"
 #include "mien/import/ply.h"
 #include "mien/io/file.h"
+#include "mien/io/gltf.h"
 
 namespace mien {
 
@@ -164,24 +166,15 @@ Eigen::Matrix4d node_matrix(const tinygltf::Node& n) {
   return A.matrix();
 }
 
-// A .glb's 12-byte header said in words, before tinygltf's "Invalid magic." / "Too short data
-// size for glTF Binary." / "Invalid glTF binary." (a download cut short is the usual case).
-void check_glb_header(const std::string& path) {
+// A .glb's 12-byte header said in words (io/gltf's check), before tinygltf's "Invalid magic." /
+// "Too short data size for glTF Binary." / "Invalid glTF binary." (a download cut short is the usual case).
+void check_glb_file_header(const std::string& path) {
   std::ifstream f(path, std::ios::binary);
   char h[12] = {};
   f.read(h, sizeof h);
-  const auto u32 = [&](int at) {
-    std::uint32_t x;
-    std::memcpy(&x, h + at, 4);
-    return x;
-  };
   std::error_code ec;
   const std::uintmax_t size = std::filesystem::file_size(path, ec);
-  if (f.gcount() < 12 || std::memcmp(h, "glTF", 4) != 0) throw InvalidInput(path + ": not a binary glTF (.glb) file");
-  if (u32(4) != 2) throw InvalidInput(path + ": glTF version " + std::to_string(u32(4)) + ", 2 is read");
-  if (!ec && u32(8) > size)
-    throw InvalidInput(path + ": truncated (the header says " + std::to_string(u32(8)) + " bytes, the file has " +
-                       std::to_string(size) + ")");
+  check_glb_header(std::string_view(h, static_cast<size_t>(f.gcount())), ec ? UINT64_MAX : size, path);
 }
 
 void read_gltf(const std::string& path, SourceMesh& out, const ImportLimits& lim) {
@@ -190,7 +183,7 @@ void read_gltf(const std::string& path, SourceMesh& out, const ImportLimits& lim
   loader.SetImageLoader(no_images, nullptr);
   std::string err, warn;
   const bool binary = lower_ext(path) == ".glb";
-  if (binary) check_glb_header(path);
+  if (binary) check_glb_file_header(path);
   const bool ok = binary ? loader.LoadBinaryFromFile(&m, &err, &warn, path) : loader.LoadASCIIFromFile(&m, &err, &warn, path);
   if (!ok) {
     std::string e = err.empty() ? "not a readable glTF file" : err;

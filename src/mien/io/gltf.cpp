@@ -406,17 +406,27 @@ struct Reader {
 
 }  // namespace
 
+void check_glb_header(std::string_view head, uint64_t file_size, const std::string& name) {
+  auto u32 = [&](size_t at) {
+    uint32_t x;
+    std::memcpy(&x, head.data() + at, 4);
+    return x;
+  };
+  if (head.size() < 12 || u32(0) != kGlbMagic) throw InvalidInput(name + ": not a binary glTF (.glb) file");
+  if (u32(4) != 2) throw InvalidInput(name + ": glTF version " + std::to_string(u32(4)) + ", 2 is read");
+  if (u32(8) > file_size)
+    throw InvalidInput(name + ": truncated (the header says " + std::to_string(u32(8)) + " bytes, the file has " +
+                       std::to_string(file_size) + ")");
+}
+
 GltfMesh parse_gltf(const std::string& bytes, const std::string& name) {
   auto u32 = [&](size_t at) {
     uint32_t x;
     std::memcpy(&x, bytes.data() + at, 4);
     return x;
   };
-  if (bytes.size() < 20 || u32(0) != kGlbMagic) throw InvalidInput(name + ": not a binary glTF (.glb) file");
-  if (u32(4) != 2) throw InvalidInput(name + ": glTF version " + std::to_string(u32(4)) + ", 2 is read");
-  if (u32(8) > bytes.size())
-    throw InvalidInput(name + ": truncated (the header says " + std::to_string(u32(8)) + " bytes, the file has " +
-                       std::to_string(bytes.size()) + ")");
+  if (bytes.size() < 20) throw InvalidInput(name + ": not a binary glTF (.glb) file");
+  check_glb_header(bytes, bytes.size(), name);
   Reader r{name, {}, {}};
   const size_t jl = u32(12);
   if (u32(16) != kJsonChunk || 20 + jl > bytes.size()) throw InvalidInput(name + ": first chunk is not JSON");

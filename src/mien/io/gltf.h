@@ -15,7 +15,9 @@
 // Units: glTF is metres; positions and deltas are written multiplied by `scale`
 // (0.01 for the face kit's cm). Everything is float32 in the file; indices are uint32.
 #include <Eigen/Core>
+#include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "mien/io/obj.h"
@@ -80,6 +82,11 @@ GltfMesh read_gltf(const std::string& path);
 
 /// Parses .glb bytes; `name` is used in error messages.
 GltfMesh parse_gltf(const std::string& bytes, const std::string& name);
+
+/// Checks a .glb's 12-byte header (`head`: the file's first bytes) against the file's size, in the
+/// words parse_gltf uses: "NAME: not a binary glTF (.glb) file", "…: glTF version N, 2 is read",
+/// "…: truncated (the header says N bytes, the file has M)". Throws InvalidInput.
+void check_glb_header(std::string_view head, uint64_t file_size, const std::string& name);
 
 /// Returns `mesh` (OBJ layout: UVs per corner, polygons, material groups) as a GltfMesh:
 /// a vertex per distinct (position, UV) pair, polygons fanned, one triangle list per group
