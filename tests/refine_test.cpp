@@ -574,3 +574,71 @@ TEST(RefineTest, AOneSidedEditLeavesTheUntouchedSidesPriorAlone) {
   EXPECT_LT(drift_split, drift_joined / 3) << drift_joined;
   EXPECT_LT(off_split / n, 0.11);
 }
+
+// A pinned region's face is held in depth (FaceHold): the brows, eyes and nose placed on a held-out frame,
+// then the mouth placed too (later regions edited); the upper face's face area (the face-region vertices
+// its points hold) moves in depth by what the later solve changes in the weights the portrait barely
+// sees. Held where the first solve put it, it moves less, and the mouth is drawn as closely (the hold
+// costs the portrait fit nothing the drawing shows).
+TEST(RefineTest, APinnedRegionsFaceIsHeldInDepthWhenALaterRegionIsEdited) {
+  MIEN_REQUIRE_DATA();
+  const Database& db = db_without_apfel();
+  const FaceKit& kit = default_kit();
+  const RefineSolver s(db, kit);
+  const Layout& P = default_portrait();
+  std::vector<int> first, mouth, all;
+  for (int i = 0; i < P.size(); ++i) {
+    all.push_back(i);
+    (P.points[i].region == "lower_lip" || P.points[i].region == "upper_lip" ? mouth : first).push_back(i);
+  }
+  const std::vector<int>& upper = mouth;
+  std::vector<int> area;
+  for (int i : first) area.insert(area.end(), s.hold_area(i).begin(), s.hold_area(i).end());
+  ASSERT_GT(area.size(), 50u);
+  const Eigen::MatrixXd B = kit.expression_basis(area);
+  auto depth_mm = [&](const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+    const Eigen::VectorXd d = B * (a - b);
+    double m = 0;
+    for (size_t v = 0; v < area.size(); ++v) m += 10.0 * std::abs(d(3 * v + 2));
+    return m / area.size();
+  };
+  const MotionFrames test = default_frames().select_take(3, true);
+  double moved_free = 0, moved_held = 0, fit_free = 0, fit_held = 0, worst_excess = -1;
+  int n = 0;
+  for (int f = 0; f < test.size(); f += 100, ++n) {
+    const Eigen::RowVectorXd target = test.portraits.row(f);
+    Eigen::RowVectorXd q1 = db.neutral_portrait;
+    for (int i : first) q1.segment<2>(2 * i) = target.segment<2>(2 * i);
+    const Eigen::VectorXd w1 = s.solve(q1, first).expression.transpose();
+    const Eigen::VectorXd free = s.solve(target, all).expression.transpose();
+    const Eigen::VectorXd held = s.solve(target, all, {}, {}, FaceHold{first, {w1}}).expression.transpose();
+    const double mf = depth_mm(free, w1), mh = depth_mm(held, w1);
+    moved_free += mf, moved_held += mh;
+    worst_excess = std::max(worst_excess, mh - mf);
+    for (const auto& [w, out] : {std::pair{&free, &fit_free}, std::pair{&held, &fit_held}}) {
+      const Eigen::RowVectorXd ghost = s.portrait_of_weights(*w);
+      for (int i : mouth) *out += 10.0 * (ghost.segment<2>(2 * i) - target.segment<2>(2 * i)).norm() / mouth.size();
+    }
+  }
+  ASSERT_GT(n, 10);
+  std::printf("the upper face in depth after the mouth: %.3f mm free, %.3f held (held - free %.4f at most); the mouth "
+              "drawn %.3f / %.3f mm\n", moved_free / n, moved_held / n, worst_excess, fit_free / n, fit_held / n);
+  EXPECT_LT(moved_held, 0.6 * moved_free);
+  EXPECT_LT(worst_excess, 0.005);
+  EXPECT_LT(fit_held / n, 0.05);
+  // No hold, or a hold of nothing, is the solve without one, bit for bit.
+  const Eigen::RowVectorXd q = test.portraits.row(0);
+  EXPECT_EQ(s.solve(q, first).expression, s.solve(q, first, {}, {}, FaceHold{}).expression);
+  RefineOptions off;
+  off.hold_weight = 0;
+  const RefineSolver s0(db, kit, off);
+  const Eigen::VectorXd w0 = Eigen::VectorXd::Zero(db.weight_names.size());
+  EXPECT_EQ(s0.solve(q, first).expression, s0.solve(q, first, {}, {}, FaceHold{upper, {w0}}).expression);
+  // Bad holds are refused, naming what is wrong.
+  EXPECT_THROW(s.solve(q, first, {}, {}, FaceHold{{P.size()}, {w0}}), InvalidInput);
+  EXPECT_THROW(s.solve(q, first, {}, {}, FaceHold{upper, {w0, w0}}), InvalidInput);
+  EXPECT_THROW(s.solve(q, first, {}, {}, FaceHold{upper, {Eigen::VectorXd::Zero(3)}}), InvalidInput);
+  Eigen::VectorXd nan = w0;
+  nan(0) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(s.solve(q, first, {}, {}, FaceHold{upper, {nan}}), InvalidInput);
+}

@@ -147,6 +147,7 @@ void register_study(CLI::App& app) {
     bool local_link = StudyOptions{}.local_link;
     bool local_link_middle = StudyOptions{}.local_link_middle;
     bool pin_done_regions = StudyOptions{}.pin_done_regions, pin_holds_only = StudyOptions{}.pin_holds_only;
+    double hold_pinned = StudyOptions{}.hold_pinned;
     int beam = StudyOptions{}.beam_width, local_frames = StudyOptions{}.local_frames;
     double local_noise_mm = 10 * StudyOptions{}.local_noise_cm;
   };
@@ -190,6 +191,11 @@ void register_study(CLI::App& app) {
                 "with --pin-region 1: the pins hold the points in propagation only; the solver takes them as before "
                 "the pin, predictions staying predictions (a state the studio does not have) (0/1)")
       ->capture_default_str();
+  c->add_option("--hold-pinned", o->hold_pinned,
+                "the solver holds the face, in depth, under the points placed outside the regions a drag moves (the mouth's "
+                "aside) where the solve before the drag put it, at this weight (a placed point weighs 10; 0: off)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   c->add_option("--region-done", o->region_done_mm,
                 "regions protocol: a region is done when each of its points is within this of its target (mm)")
       ->capture_default_str()
@@ -275,6 +281,7 @@ void register_study(CLI::App& app) {
     so.local_link_middle = o->local_link_middle;
     so.pin_done_regions = o->pin_done_regions;
     so.pin_holds_only = o->pin_holds_only;
+    so.hold_pinned = o->hold_pinned;
     if (so.pin_holds_only && !so.pin_done_regions) throw InvalidInput("--pin-holds-only: needs --pin-region 1");
     const auto vs = run_study(kit, m, p, frames, so, [](const std::string& s) { std::cerr << "  " << s << "\n"; });
     const std::string md = study_markdown(vs);

@@ -84,6 +84,7 @@ struct Posed {
   std::vector<int> placed, predicted;
   std::vector<int> held;  ///< StudyOptions::pin_holds_only: pinned (in placed) for propagation only
   Eigen::VectorXd w;
+  FaceHold hold;  ///< the hold the last drag's solve took (StudyOptions::hold_pinned)
   double seen = 0;  ///< the trying user: how far its ghost looks from the target portrait
 };
 }  // namespace
@@ -256,7 +257,9 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
     const int want = opt.targets / num_takes + (t < opt.targets % num_takes);
     if (want == 0 || test.size() == 0) continue;
     const Database db = build_database(kit, markers, portrait, frames.select_take(t, false));
-    const PortraitSolver solver(db, kit, opt.solver, opt.refine);
+    RefineOptions ropt = opt.refine;
+    if (opt.hold_pinned > 0) ropt.hold_weight = opt.hold_pinned;
+    const PortraitSolver solver(db, kit, opt.solver, ropt);
     PropagationModel prop = db.propagation;
     if (!opt.scope.empty()) prop.options.scope = parse_scope(opt.scope);
     if (opt.drag_noise_cm >= 0) prop.options.drag_noise_cm = opt.drag_noise_cm;
@@ -282,13 +285,28 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
         if (std::find(s.held.begin(), s.held.end(), p) == s.held.end()) out.push_back(p);
       return out;
     };
-    auto solve_posed = [&](const Posed& s, bool propagation) {
+    // StudyOptions::hold_pinned: the points the solver places outside the regions of `moving` (the
+    // mouth's aside), held where the solve before (`st`) put their face.
+    auto hold_of = [&](const Posed& st, const std::vector<int>& placed, const std::vector<int>& moving) {
+      FaceHold h;
+      if (opt.hold_pinned <= 0 || st.w.size() == 0) return h;
+      for (int p : placed) {
+        const std::string& r = portrait.points[p].region;
+        if (r == "upper_lip" || r == "lower_lip" ||
+            std::any_of(moving.begin(), moving.end(), [&](int m) { return portrait.points[m].region == r; }))
+          continue;
+        h.points.push_back(p);
+      }
+      if (!h.points.empty()) h.weights = {st.w};
+      return h;
+    };
+    auto solve_posed = [&](const Posed& s, bool propagation, const FaceHold& hold = {}) {
       const std::vector<int> placed = solver_placed(s);
       std::vector<int> pred;
       for (int p : s.predicted)
         if (std::find(placed.begin(), placed.end(), p) == placed.end()) pred.push_back(p);
       return Eigen::VectorXd(
-          solver.solve(s.cur, placed, propagation ? std::vector<int>{} : stale_points(portrait, placed), pred)
+          solver.solve(s.cur, placed, propagation ? std::vector<int>{} : stale_points(portrait, placed), pred, hold)
               .expression.transpose());
     };
     // One drag as the studio does it, for every user and every drag a planning user tries: the
@@ -306,7 +324,8 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
       if (propagation)
         n.predicted =
             predicted_after_drag(st.cur, n.cur, solver_placed(n), opt.keep_predicted ? st.predicted : std::vector<int>{});
-      n.w = solve_posed(n, propagation);
+      n.hold = hold_of(st, solver_placed(n), g.moving);
+      n.w = solve_posed(n, propagation, n.hold);
       return n;
     };
     if (log) log("held out " + frames.take_names[t] + ": " + std::to_string(want) + " targets");
@@ -414,10 +433,11 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
                 library_pinned.insert(portrait.points[p].region);
               }
           }
-        auto solve_now = [&] { return solve_posed(s, v.propagation); };
+        auto solve_now = [&] { return solve_posed(s, v.propagation, hold_of(s, solver_placed(s), {})); };
         std::vector<Eigen::Vector2d> placed_at(portrait.size());
         for (int p : placed) placed_at[p] = cur.segment<2>(2 * p).transpose();
         Eigen::VectorXd w = solve_now();
+        s.w = w;
         double err = face_error(w, w_true);
         v.mean_error_after[0] += err;
         int used = err <= floor + opt.tolerance_mm ? 0 : -1;
@@ -462,6 +482,7 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
                 placed_at[p] = cur.segment<2>(2 * p).transpose();
               }
               w = solve_now();
+              s.w = w;
               done_pinned.back() = w;
               err = face_error(w, w_true);
               v.mean_error_after[d] += err;
@@ -525,6 +546,7 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
               if (portrait.points[p].region != region || user_placed[p]) keep.push_back(p);
             placed = keep;
             w = solve_now();
+            s.w = w;
             err = face_error(w, w_true);
             v.mean_error_after[d] += err;
             if (used < 0 && err <= floor + opt.tolerance_mm) used = d;
@@ -556,7 +578,7 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
             // The last solve with the region's points where they were when it was done.
             Posed back = s;
             for (int p : portrait.in_region(regions[r])) back.cur.segment<2>(2 * p) = done_portrait[k].segment<2>(2 * p);
-            held = std::max(held, face_error(solve_posed(back, v.propagation), w_true, &area[r]) - e_then);
+            held = std::max(held, face_error(solve_posed(back, v.propagation, back.hold), w_true, &area[r]) - e_then);
             from_pin = std::max(from_pin, face_error(w, w_true, &area[r]) - face_error(done_pinned[k], w_true, &area[r]));
             const Eigen::RowVectorXd then = model.portrait_of_weights(done[k].second);
             const std::vector<int> pts = portrait.in_region(regions[r]);

@@ -59,6 +59,12 @@ struct StudyOptions {
   /// them as before the pin (a prediction stays a prediction, no evidence): a "held" state the
   /// studio does not have (its pins are the solver's placed points). false: pinned as the studio pins.
   bool pin_holds_only = false;
+  /// > 0: the solver holds the face, in depth, under the points already placed outside the regions a
+  /// drag moves, where the solve before the drag put it (RefineSolver's FaceHold), at this weight
+  /// (RefineOptions::hold_weight); the mouth's points (upper_lip, lower_lip) are not held, as a mouth
+  /// half done is a guess later drags must be free to correct (holding them cost the regions protocol
+  /// and the default user, docs/ACCURACY.md, twenty-second round). 0: off (the studio's today).
+  double hold_pinned = 0;
   /// > 0: a planning user (lookahead, ghost-lookahead, the beam) also tries each drag with
   /// Symmetric on whenever that puts the mirror point within this of its target (cm) and closer
   /// than it is, and keeps whichever looks best: a user who sees both sides need about the same

@@ -58,6 +58,8 @@ RefineSolver::RefineSolver(const Database& db, const FaceKit& kit, RefineOptions
     if (!(v >= 0) || !std::isfinite(v)) throw InvalidInput(std::string("refine: ") + name + " must be finite and >= 0, not " + std::to_string(v));
   if (!(opt_.unreached_floor >= 0) || !std::isfinite(opt_.unreached_floor))
     throw InvalidInput("refine: unreached_floor must be finite and >= 0, not " + std::to_string(opt_.unreached_floor));
+  if (!(opt_.hold_weight >= 0) || !std::isfinite(opt_.hold_weight))
+    throw InvalidInput("refine: hold_weight must be finite and >= 0, not " + std::to_string(opt_.hold_weight));
   if (!(opt_.placed_prior > 0) || !std::isfinite(opt_.placed_prior))
     throw InvalidInput("refine: placed_prior must be finite and > 0, not " + std::to_string(opt_.placed_prior));
   const Layout& P = db.portrait_layout;
@@ -69,6 +71,30 @@ RefineSolver::RefineSolver(const Database& db, const FaceKit& kit, RefineOptions
   Bm_ = kit.expression_basis(db.marker_layout.vertices());
   m0_ = markers_of(kit.neutral().V, db.marker_layout);
   const Eigen::Index E = Bp_.cols();
+  {
+    // Each portrait point's face (FaceHold): the face-region vertices nearest to it at rest, within 1 cm
+    // (the study's face area of a region is the union of its points'), and its mean BᵀB there.
+    const Eigen::MatrixXd& V = kit.neutral().V;
+    const std::vector<int> pv = P.vertices();
+    hold_area_.resize(P.size());
+    for (int v : kit.face_region()) {
+      int best = -1;
+      double bd = 1.0;  // cm²
+      for (int p = 0; p < P.size(); ++p) {
+        const double d = (V.row(v) - V.row(pv[p])).squaredNorm();
+        if (d <= bd && (best < 0 || d < bd)) bd = d, best = p;
+      }
+      if (best >= 0) hold_area_[best].push_back(v);
+    }
+    hold_G_.assign(P.size(), Eigen::MatrixXd::Zero(E, E));
+    for (int p = 0; p < P.size(); ++p) {
+      if (hold_area_[p].empty()) continue;
+      const Eigen::MatrixXd B = kit.expression_basis(hold_area_[p]);
+      for (Eigen::Index r = 0; r < B.rows(); ++r)
+        if (!opt_.hold_depth_only || r % 3 == 2) hold_G_[p].noalias() += B.row(r).transpose() * B.row(r);
+      hold_G_[p] /= static_cast<double>(hold_area_[p].size());
+    }
+  }
   P_ = Eigen::MatrixXd::Identity(E, E);
   if (opt_.prior_covariance && db.frames.take_names.size() > 1) {
     // Residuals of the blend for frames matched against the other takes only.
@@ -245,10 +271,12 @@ std::vector<int> stale_points(const Layout& P, const std::vector<int>& placed) {
 
 Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const Eigen::VectorXd& prior,
                                              const std::vector<int>& placed, double prior_scale,
-                                             const std::vector<int>& stale, const std::vector<int>& predicted) const {
+                                             const std::vector<int>& stale, const std::vector<int>& predicted,
+                                             const FaceHold& hold) const {
   const Eigen::Index E = Bp_.cols();
   if (prior.size() != E) throw InvalidInput("refine: prior has the wrong number of weights");
   check_query(q, placed, stale, predicted);
+  check_hold(hold);
   Eigen::MatrixXd H;
   Eigen::VectorXd g;
   if (placed.empty() && prior_scale == 1.0) {
@@ -351,6 +379,14 @@ Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const 
     const auto [a, b] = pairs[k];
     H(a, b) += rho[k], H(b, a) += rho[k];
   }
+  // The held points' faces (FaceHold): hold_weight · (w − w_h)ᵀ G_p (w − w_h) for each, G_p positive
+  // semidefinite, so H stays positive definite.
+  if (opt_.hold_weight > 0)
+    for (size_t k = 0; k < hold.points.size(); ++k) {
+      const Eigen::MatrixXd& G = hold_G_[hold.points[k]];
+      H += opt_.hold_weight * G;
+      g += opt_.hold_weight * (G * hold.weights[hold.weights.size() == 1 ? 0 : k]);
+    }
   Eigen::VectorXd w = prior.cwiseMax(0.0).cwiseMin(1.0);
   std::vector<double> penalty(pairs_.size(), 0.0);
   for (int round = 0; round < 4; ++round) {
@@ -526,9 +562,22 @@ void RefineSolver::check_query(const Eigen::RowVectorXd& q, const std::vector<in
   in_range(placed, "placed"), in_range(stale, "stale"), in_range(predicted, "predicted");
 }
 
+void RefineSolver::check_hold(const FaceHold& h) const {
+  if (h.points.empty()) return;
+  if (h.weights.size() != 1 && h.weights.size() != h.points.size())
+    throw InvalidInput("refine: hold: " + std::to_string(h.weights.size()) + " weight vectors for " +
+                       std::to_string(h.points.size()) + " points (one, or one per point)");
+  for (int i : h.points)
+    if (i < 0 || i >= static_cast<int>(hold_G_.size())) throw InvalidInput("refine: held point " + std::to_string(i) + " out of range");
+  for (const Eigen::VectorXd& w : h.weights)
+    if (w.size() != Bp_.cols() || !w.allFinite())
+      throw InvalidInput("refine: hold: weights must be " + std::to_string(Bp_.cols()) + " finite values");
+}
+
 Match RefineSolver::solve(const Eigen::RowVectorXd& q, const std::vector<int>& placed,
-                          const std::vector<int>& stale, const std::vector<int>& predicted) const {
+                          const std::vector<int>& stale, const std::vector<int>& predicted, const FaceHold& hold) const {
   check_query(q, placed, stale, predicted);  // before local(), which indexes by the points
+  check_hold(hold);
   Match m = match_portrait(db_, q, opt_.K);
   if (opt_.rest_in_prior)  // the whole-face search is in PCA coefficients: the rest's distance there too
     m.expression = blend_with_rest(db_.frames.weights, {m.frames, m.distances}, (db_.pca.project(q) - c0_).norm());
@@ -540,7 +589,7 @@ Match RefineSolver::solve(const Eigen::RowVectorXd& q, const std::vector<int>& p
     scale = std::pow(db_.far_distance / m.distance_to_data, 2);
   const std::vector<int> none;
   const Eigen::VectorXd w =
-      refine_weights(q, m.expression.transpose(), placed, scale, placed.empty() ? none : stale, placed.empty() ? none : predicted);
+      refine_weights(q, m.expression.transpose(), placed, scale, placed.empty() ? none : stale, placed.empty() ? none : predicted, hold);
   m.expression = w.transpose();
   m.markers = m0_ + (Bm_ * w).transpose();
   return m;

@@ -158,6 +158,24 @@ struct RefineOptions {
   /// (left stale) finds frames whose mouths pucker (mouthPucker 0.40 in the prior against 0.14 before
   /// the drag).
   bool unreached_local_prior = true;
+  /// FaceHold: each held point's face (its vertices' mean squared motion, cm²) weighs this much in
+  /// the fit, against a placed point's placed_weight (0: holds nothing).
+  double hold_weight = 10.0;
+  /// FaceHold: hold the depth (z) of the held points' faces only, what the portrait cannot show;
+  /// false: their whole 3D motion.
+  bool hold_depth_only = true;
+};
+
+/// Points whose 3D face is held (RefineSolver::solve): the face under each point (the face-region
+/// vertices nearest to it at rest, within 1 cm) is pulled toward where `weights` put it, in depth
+/// (RefineOptions::hold_depth_only) or in 3D. A frontal portrait draws only the image plane, so a
+/// pinned point holds its face there but not in depth: later edits elsewhere change the weights the
+/// portrait barely sees (jawForward, cheekPuff, the funnel) and move the pinned region's skin in
+/// depth. `weights` holds one vector for every point, or one per point.
+struct FaceHold {
+  std::vector<int> points;
+  std::vector<Eigen::VectorXd> weights;
+  bool empty() const { return points.empty(); }
 };
 
 /// The points of the regions holding a placed point that are not placed themselves: what a
@@ -184,13 +202,19 @@ class RefineSolver {
   /// (not the whole face's, which the mouth's edits move), except that an eye drawn shut (lid gap at
   /// most 8% of the rest portrait's, blending up to 12%) takes the rest gaze: a closed eye shows no
   /// gaze, and the frames nearest to it look down.
+  /// `hold`: points whose 3D face is held where given weights put it (FaceHold); the caller keeps
+  /// the weights (the solver has no memory of earlier solves).
   Match solve(const Eigen::RowVectorXd& portrait, const std::vector<int>& placed = {},
-              const std::vector<int>& stale = {}, const std::vector<int>& predicted = {}) const;
+              const std::vector<int>& stale = {}, const std::vector<int>& predicted = {},
+              const FaceHold& hold = {}) const;
   /// Returns the refined weights (E, in [0,1]) for a query given the prior weights; the prior
   /// counts prior_scale times its usual weight (follow_past_data).
   Eigen::VectorXd refine_weights(const Eigen::RowVectorXd& portrait, const Eigen::VectorXd& prior,
                                  const std::vector<int>& placed = {}, double prior_scale = 1.0,
-                                 const std::vector<int>& stale = {}, const std::vector<int>& predicted = {}) const;
+                                 const std::vector<int>& stale = {}, const std::vector<int>& predicted = {},
+                                 const FaceHold& hold = {}) const;
+  /// Returns the face-region vertices a held point holds (nearest to it at rest, within 1 cm).
+  const std::vector<int>& hold_area(int point) const { return hold_area_.at(point); }
   /// Returns the 2P×E portrait basis of the default face (p(w) = p0 + Bp·w).
   const Eigen::MatrixXd& portrait_basis() const { return Bp_; }
   /// Returns the portrait (1×2P) of the default face posed with weights w.
@@ -240,6 +264,11 @@ class RefineSolver {
   /// Throws InvalidInput unless q is a finite portrait and every point index is in range.
   void check_query(const Eigen::RowVectorXd& q, const std::vector<int>& placed, const std::vector<int>& stale,
                    const std::vector<int>& predicted) const;
+  /// Throws InvalidInput unless every held point is in range and the weights are E finite values,
+  /// one vector or one per point.
+  void check_hold(const FaceHold& hold) const;
+  std::vector<std::vector<int>> hold_area_;  ///< per portrait point: the face-region vertices it holds.
+  std::vector<Eigen::MatrixXd> hold_G_;      ///< per portrait point: its area's mean BᵀB (E×E, cm²; depth rows only with hold_depth_only).
   std::vector<int> group_mirror_;             ///< per local-prior group: its mirror region's group, or −1.
   std::vector<std::vector<int>> point_groups_;  ///< per portrait point: the local-prior groups holding it.
   std::vector<std::pair<int, int>> pairs_;  ///< (upper, lower) portrait point pairs that must not cross.
@@ -254,8 +283,9 @@ class PortraitSolver {
   /// Returns the match for a portrait (1×2P, cm) with the chosen solver; `placed` as in
   /// RefineSolver::solve (the paper's blend ignores them).
   Match solve(const Eigen::RowVectorXd& portrait, const std::vector<int>& placed = {},
-              const std::vector<int>& stale = {}, const std::vector<int>& predicted = {}) const {
-    return kind_ == SolverKind::Refine ? refine_.solve(portrait, placed, stale, predicted)
+              const std::vector<int>& stale = {}, const std::vector<int>& predicted = {},
+              const FaceHold& hold = {}) const {
+    return kind_ == SolverKind::Refine ? refine_.solve(portrait, placed, stale, predicted, hold)
                                        : match_portrait(db_, portrait, refine_.options().K);
   }
   SolverKind kind() const { return kind_; }
