@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <map>
+#include <optional>
 #include <random>
 #include <tuple>
 
@@ -125,6 +126,24 @@ PhotoFit fit_image(const RgbImage& image, PhotoFitOptions o = {}, FaceLandmarks*
 PhotoFit route(const Eigen::VectorXd& w, const Eigen::Matrix3d& R, int size, PhotoFitOptions o = {}) {
   const Scene& s = scene();
   return fit_image(render_face(s.kit.pose(s.kit.neutral().V, w), s.tris, s.albedo, size, size, R).image, o);
+}
+
+// A face rendered at rest (512 px, frontal, render_face's default light) and dlib's reading of it
+// (empty: no face found): the neutral photo the tests read an expression against.
+struct RestRender {
+  RgbImage image;
+  std::optional<FaceLandmarks> found;
+};
+RestRender render_at_rest(const Eigen::MatrixXd& V) {
+  const Scene& s = scene();
+  RestRender r{render_face(V, s.tris, s.albedo, 512, 512).image, std::nullopt};
+  r.found = detector().detect(r.image);
+  return r;
+}
+// The kit's mean face at rest, rendered and read once.
+const RestRender& mean_face_at_rest() {
+  static const RestRender r = render_at_rest(scene().kit.neutral().V);
+  return r;
 }
 
 TEST(PhotoTest, LayoutReadsAndRejects) {
@@ -344,8 +363,9 @@ TEST(PhotoTest, NeutralPhotoOfThePersonHelps) {
   for (unsigned seed : {5u, 11u, 23u}) {
     const Eigen::VectorXd id = random_identity(s.kit.num_identities(), seed);
     const Eigen::MatrixXd rest = s.kit.identity_shape(id);
-    const RgbImage rest_im = render_face(rest, s.tris, s.albedo, 512, 512).image;
-    const auto rest_det = detector().detect(rest_im);
+    const RestRender rest_render = render_at_rest(rest);
+    const RgbImage& rest_im = rest_render.image;
+    const auto& rest_det = rest_render.found;
     ASSERT_TRUE(rest_det) << seed;
     const PhotoFitOptions with = with_neutral_photo({}, s.fitter, rest_im, rest_det->points);  // mien photo --neutral
     for (const Known& c : known_expressions()) {
@@ -854,8 +874,8 @@ TEST(PhotoTest, WinksAndShutEyes) {
 TEST(PhotoTest, SquintAndWideEyesAgainstRest) {
   MIEN_REQUIRE_DATA();
   const Scene& s = scene();
-  const RgbImage rest_image = render_face(s.kit.neutral().V, s.tris, s.albedo, 512, 512).image;
-  const auto rest_det = detector().detect(rest_image);
+  const RgbImage& rest_image = mean_face_at_rest().image;
+  const auto& rest_det = mean_face_at_rest().found;
   ASSERT_TRUE(rest_det);
   const Eigen::VectorXd rest = eye_lids(measure_eyes(rest_image, rest_det->points));
   const Eigen::VectorXd c0 = Eigen::VectorXd::Zero(s.kit.num_identities());
@@ -1838,8 +1858,9 @@ TEST(PhotoTest, BrowDownReadAgainstANeutralPhoto) {
   for (unsigned seed : {0u, 5u, 11u, 23u}) {
     const Eigen::VectorXd id = seed ? random_identity(s.kit.num_identities(), seed) : Eigen::VectorXd::Zero(s.kit.num_identities());
     const Eigen::MatrixXd rest = s.kit.identity_shape(id);
-    const RgbImage rest_im = render_face(rest, s.tris, s.albedo, 512, 512).image;
-    const auto rest_det = detector().detect(rest_im);
+    const RestRender rest_render = render_at_rest(rest);
+    const RgbImage& rest_im = rest_render.image;
+    const auto& rest_det = rest_render.found;
     ASSERT_TRUE(rest_det) << seed;
     const PhotoFitOptions with = rest_of(rest_im, rest_det->points);
     for (const C& c : cases) {
@@ -2001,8 +2022,8 @@ TEST(PhotoTest, OneSidedInnerBrowReadAgainstTheOtherBrow) {
 TEST(PhotoTest, OneSidedInnerBrowAgainstANeutralPhotoEitherSide) {
   MIEN_REQUIRE_DATA();
   const Scene& s = scene();
-  const RgbImage rest_im = render_face(s.kit.neutral().V, s.tris, s.albedo, 512, 512).image;
-  const auto rest_det = detector().detect(rest_im);
+  const RgbImage& rest_im = mean_face_at_rest().image;
+  const auto& rest_det = mean_face_at_rest().found;
   ASSERT_TRUE(rest_det);
   const PhotoFitOptions with = with_neutral_photo({}, s.fitter, rest_im, rest_det->points);  // mien photo --neutral
   for (const char* side : {"_L", "_R"}) {
