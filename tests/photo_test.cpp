@@ -2081,3 +2081,87 @@ TEST(PhotoTest, OneSidedInnerBrowAgainstANeutralPhotoEitherSide) {
 
 }  // namespace
 }  // namespace mien
+
+namespace mien {
+namespace {
+// A frown without a neutral photo (PhotoFitOptions::brow_gather_factor; docs/PHOTO.md, Session 19).
+// A frown's brow drop is a low-browed face's to the 68 points (the identity explains 43% of
+// browDown's motion and, its prior quadratic where the expression's L1 is linear, buys a frown more
+// cheaply: browDown 1 read 0 on every person with the identity fitted); what the identity does not
+// give is the inner brow heads' inward pull, which dlib sees in part. Where dlib's heads sit closer
+// together than the kit's at rest, the frown is read on four people of the kit (the identity fitted,
+// as a still without --neutral fits it), the face closer to the truth; nothing else they show moves
+// by more than a hair, and of the real photos only Nicolas Cage's, whose brows are drawn together
+// past the renders' frowns, open the gate.
+TEST(PhotoTest, FrownWithoutANeutralPhotoReadFromTheBrowsDrawnTogether) {
+  MIEN_REQUIRE_DATA();
+  const Scene& s = scene();
+  const int bl = s.kit.expression_index("browDown_L"), br = s.kit.expression_index("browDown_R");
+  PhotoFitOptions off;
+  off.brow_gather_factor = 1;
+  struct Case { const char* name; std::vector<std::pair<std::string, double>> w; };
+  const std::vector<Case> others = {
+      {"neutral", {}}, {"browDown 0.5", {{"browDown_L", 0.5}, {"browDown_R", 0.5}}}, {"browDown_L 1", {{"browDown_L", 1}}},
+      {"smile", {{"mouthSmile_L", 0.8}, {"mouthSmile_R", 0.8}}},
+      {"brows up", {{"browInnerUp_L", 0.8}, {"browInnerUp_R", 0.8}, {"browOuterUp_L", 0.6}, {"browOuterUp_R", 0.6}}},
+      {"sneer", {{"noseSneer_L", 0.7}, {"noseSneer_R", 0.7}}}, {"jaw open", {{"jawOpen", 0.5}}}};
+  double sum = 0, sum_off = 0;
+  for (unsigned seed : {0u, 5u, 11u, 23u}) {
+    const Eigen::VectorXd id = seed ? random_identity(s.kit.num_identities(), seed) : Eigen::VectorXd::Zero(s.kit.num_identities());
+    const Eigen::MatrixXd rest = s.kit.identity_shape(id);
+    auto image_of = [&](const Eigen::VectorXd& w) { return render_face(s.kit.pose(rest, w), s.tris, s.albedo, 512, 512).image; };
+    const Eigen::VectorXd w = weights_of(s.kit, {{"browDown_L", 1}, {"browDown_R", 1}});
+    const RgbImage frown = image_of(w);
+    const PhotoFit p = fit_image(frown), q = fit_image(frown, off);
+    const double mm = face_error_mm(s.kit, p.weights, w), mm_off = face_error_mm(s.kit, q.weights, w);
+    std::printf("[ frown, no rest ] person %2u browDown 1: read %.2f / %.2f, face %.2f mm; without the rule %.2f / %.2f, %.2f mm (neutral %.2f)\n",
+                seed, p.weights[bl], p.weights[br], mm, q.weights[bl], q.weights[br], mm_off,
+                face_error_mm(s.kit, Eigen::VectorXd::Zero(w.size()), w));
+    EXPECT_GT(p.weights[bl] + p.weights[br], 0.2) << seed;
+    EXPECT_LT(q.weights[bl] + q.weights[br], 0.1) << seed;  // main's fit: the frown lost
+    EXPECT_LT(mm, mm_off + 0.005) << seed;
+    sum += mm, sum_off += mm_off;
+    for (const Case& c : others) {
+      const Eigen::VectorXd v = weights_of(s.kit, c.w);
+      const RgbImage im = image_of(v);
+      const PhotoFit a = fit_image(im), b = fit_image(im, off);
+      const double change = (a.weights - b.weights).cwiseAbs().maxCoeff();
+      if (change > 0.001)
+        std::printf("[ frown, no rest ] person %2u %s: max |dw| %.2f, face %.2f mm (without the rule %.2f)\n", seed, c.name, change,
+                    face_error_mm(s.kit, a.weights, v), face_error_mm(s.kit, b.weights, v));
+      EXPECT_LT(change, 0.1) << seed << " " << c.name;
+      EXPECT_LT(face_error_mm(s.kit, a.weights, v), face_error_mm(s.kit, b.weights, v) + 0.01) << seed << " " << c.name;
+    }
+  }
+  std::printf("[ frown, no rest ] browDown 1, four people: %.2f mm summed (without the rule %.2f)\n", sum, sum_off);
+  EXPECT_LT(sum, 0.85 * sum_off);
+  PhotoFitOptions bad;
+  bad.brow_gather_factor = -1;
+  EXPECT_THROW(fit_image(render_face(s.kit.neutral().V, s.tris, s.albedo, 256, 256).image, bad), InvalidInput);
+  // The real photos, as given and mirrored: the same weights with the rule and without, but Nicolas
+  // Cage's (printed).
+  std::vector<std::string> photos = real_photos();
+  for (int k = 1; k <= 6; ++k) photos.push_back(test::data_dir() + "/test-photos/face-api/sample" + std::to_string(k) + ".jpg");
+  int same = 0;
+  for (const std::string& path : photos) {
+    if (!std::filesystem::exists(path)) continue;
+    const RgbImage im = read_image(path);
+    for (bool mirrored : {false, true}) {
+      const RgbImage& given = mirrored ? mirror_image(im) : im;
+      if (!detector().detect(given)) continue;  // terminator_crop mirrored: not found
+      const PhotoFit a = fit_image(given), b = fit_image(given, off);
+      const double change = (a.weights - b.weights).cwiseAbs().maxCoeff();
+      const bool cage = path.find("/cage") != std::string::npos;
+      if (cage)
+        std::printf("[ frown, no rest ] %s%s: browDown %.2f / %.2f (without the rule %.2f / %.2f)\n", path.c_str(), mirrored ? " mirrored" : "",
+                    a.weights[bl], a.weights[br], b.weights[bl], b.weights[br]);
+      else {
+        EXPECT_LT(change, 0.02) << path << (mirrored ? " mirrored" : "");
+        ++same;
+      }
+    }
+  }
+  std::printf("[ frown, no rest ] %d real photos (as given and mirrored) read the same weights\n", same);
+}
+}  // namespace
+}  // namespace mien

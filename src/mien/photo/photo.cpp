@@ -558,6 +558,39 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
                      smooth_step((eyes_px - 50) / 30) * (1 - std::max(eye_ramp[0], eye_ramp[1]));
     if (t > 0) scale_l1({a > 0 ? "browInnerUp_L" : "browInnerUp_R", a > 0 ? "browDown_R" : "browDown_L"}, t, o.brow_asymmetry_factor);
   }
+  // A frown without a rest (brow_gather_factor): dlib's inner brow heads (21, 22) drawn closer
+  // together than the fitted face's at rest (its identity as it starts: the kit's mean face for a
+  // still), across the face over the eye corners' distance. The renders of the kit at rest read
+  // +0.001 to +0.027 (dlib's heads wider apart than the layout's), browDown 1 −0.014 to −0.027, 0.5
+  // −0.002 to −0.008; the 36 real photos here +0.014 to +0.15, but for Nicolas Cage's two (−0.019,
+  // −0.011: his brows drawn together and low). A frown's drop alone is a low-browed face's (the
+  // identity explains 43% of browDown's motion and buys it more cheaply, docs/PHOTO.md, Session 17);
+  // the heads' inward pull is the frown's. Past 0 (full from −0.02), on a face within 6° of frontal
+  // (off by 12°), eye corners 80 px apart or more, neither eye shut, and without a neutral photo's
+  // rest (with one, brow_down_rest_factor reads the frown against it): browDown's L1 cost times
+  // this, the pair pulled together by brow_gather_symmetry·t·(w_L − w_R)² (the pull is both heads',
+  // and the renders' light from the left reads the right brow lower; Session 19).
+  double gather = 0;
+  if (o.brow_gather_factor != 1 && !off.size()) {
+    if (!(o.brow_gather_factor >= 0) || !std::isfinite(o.brow_gather_factor))
+      throw InvalidInput("photo fit: a frown's L1 factor must be finite and >= 0");
+    auto heads_apart = [&](const Eigen::MatrixXd& Q) {
+      const Eigen::Vector2d u = (Q.row(45) - Q.row(36)).transpose();
+      const double len = u.norm();
+      return len > 0 ? u.dot((Q.row(22) - Q.row(21)).transpose()) / (len * len) : 0.0;
+    };
+    const Eigen::MatrixXd rest = model_points(c, Eigen::VectorXd::Zero(E_), sel);
+    const double a = heads_apart(landmarks) - heads_apart(cam.project(rest));
+    const double eyes_px = (landmarks.row(45) - landmarks.row(36)).norm();
+    gather = smooth_step((12 - std::abs(yaw0)) / 6) * smooth_step(-a / 0.02) * smooth_step((eyes_px - 50) / 30) *
+             (1 - std::max(eye_ramp[0], eye_ramp[1]));
+    if (gather > 0) scale_l1({"browDown_L", "browDown_R"}, gather, o.brow_gather_factor);
+  }
+  std::pair<int, int> brow_down_pair{-1, -1};
+  for (int e = 0; e < E_; ++e) {
+    if (names_[e] == "browDown_L") brow_down_pair.first = e;
+    if (names_[e] == "browDown_R") brow_down_pair.second = e;
+  }
   // 68 points × 2, then the eyes' lid gaps, then each eye's upper and lower lid reach.
   // and the lips' height, then a narrowed mouth's width and inner aspect.
   Eigen::MatrixXd J = Eigen::MatrixXd::Zero(145, nvar);
@@ -729,6 +762,12 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
       const double q = squint_share[e] * smooth_step((w[smile_of[e]] - 0.3) / 0.3);
       g[off_w + blink_of[e]] -= 2 * q * o.expression_l1;
       for (int k : squints_of[e]) g[off_w + k] += 0.9 * q * o.expression_l1;
+    }
+    // A frown's brows drawn together (brow_gather_factor): its pair pulled together.
+    if (gather > 0 && o.brow_gather_symmetry > 0 && brow_down_pair.first >= 0 && brow_down_pair.second >= 0) {
+      const int a = off_w + brow_down_pair.first, bb = off_w + brow_down_pair.second;
+      const double k = o.brow_gather_symmetry * gather;
+      H(a, a) += k, H(bb, bb) += k, H(a, bb) -= k, H(bb, a) -= k;
     }
     // The brows' pairs one way (brow_pairs_): the far side's weight is held to at most the near
     // side's by ½·pull·max(0, w_far − w_near)², in the solve below (partner, is_far).

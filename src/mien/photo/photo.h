@@ -74,6 +74,17 @@ struct PhotoFitOptions {
   /// against the L1 cost's 8), so at the full cost a one-sided inner raise or frown of 1 read 0
   /// (docs/PHOTO.md, Sessions 17 and 18). 1: off.
   double brow_asymmetry_factor = 0.3;
+  /// A frown without a neutral photo: where dlib's inner brow heads (21, 22) sit closer together
+  /// than the fitted face's at rest (across the face, over the eye corners' distance: from 0, full
+  /// from 0.02), on a face within 6° of frontal (off by 12°), eye corners 80 px apart or more and
+  /// neither eye shut, browDown's L1 cost times this and its left / right pair pulled together by
+  /// `brow_gather_symmetry`·(w_L − w_R)² (both ramped with the gate). A frown's drop alone is a
+  /// low-browed face's; the heads' inward pull is the frown's: renders at rest read +0.001 to
+  /// +0.027, browDown 1 −0.014 to −0.027, the real photos here +0.014 and over but Nicolas Cage's
+  /// (docs/PHOTO.md, Session 19). Not with `landmark_offset` (brow_down_rest_factor reads the frown
+  /// against the rest). 1: off.
+  double brow_gather_factor = 0.15;
+  double brow_gather_symmetry = 20.0;
   /// Expressions no 68-point landmark can see (gaze, cheek puff): held at 0.
   std::vector<std::string> unobserved = {"eyeLookDown_L", "eyeLookDown_R", "eyeLookIn_L", "eyeLookIn_R",
                                          "eyeLookOut_L", "eyeLookOut_R", "eyeLookUp_L", "eyeLookUp_R",
