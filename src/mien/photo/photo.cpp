@@ -562,7 +562,7 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
   // together than the fitted face's at rest (its identity as it starts: the kit's mean face for a
   // still), across the face over the eye corners' distance. The renders of the kit at rest read
   // +0.001 to +0.027 (dlib's heads wider apart than the layout's), browDown 1 −0.014 to −0.027, 0.5
-  // −0.002 to −0.008; the 36 real photos here +0.014 to +0.15, but for Nicolas Cage's two (−0.019,
+  // −0.002 to −0.007; the 36 real photos here +0.014 to +0.15, but for Nicolas Cage's two (−0.019,
   // −0.011: his brows drawn together and low). A frown's drop alone is a low-browed face's (the
   // identity explains 43% of browDown's motion and buys it more cheaply, docs/PHOTO.md, Session 17);
   // the heads' inward pull is the frown's. Past 0 (full from −0.02), on a face within 6° of frontal
