@@ -608,6 +608,78 @@ TEST(ReliabilityImage, JpegScanWithAnUndefinedHuffmanTableIsRefused) {
   EXPECT_EQ(decode_image(with_app, "app.jpg").rgb, decode_image(jpg, "ok.jpg").rgb);
 }
 
+// Session 19: what each of the two JPEG Huffman checks refuses, pinned before any merge of them.
+// jpeg_huffman_problem reads every FF C4 in the file, so a table of more than 256 codes is refused
+// wherever it sits (in an APP1 payload, after the EOI, cut by the end of the file); a marker walk
+// as stb's would not reach the first two. Tables that are wrong otherwise (an over-subscribed
+// code, a class past 1, a scan naming table 4) are left to stb, which refuses them itself.
+TEST(ReliabilityImage, JpegHuffmanChecksRefuseWhatTheyRefuseToday) {
+  RgbImage im(16, 8);
+  for (size_t i = 0; i < im.rgb.size(); ++i) im.rgb[i] = static_cast<std::uint8_t>(i * 7);
+  const std::string jpg = encode_jpeg(im, 90);
+  ASSERT_EQ(decode_image(jpg, "ok.jpg").width, 16);
+  auto u8 = [](const std::string& b, size_t i) { return static_cast<unsigned>(static_cast<unsigned char>(b[i])); };
+  auto segment = [](unsigned marker, const std::string& payload) {
+    const size_t L = payload.size() + 2;
+    return std::string(1, '\xff') + char(marker) + char(L >> 8) + char(L & 255) + payload;
+  };
+  auto theirs = [](const std::string& bytes, const std::string& name) {  // refused by stb, not by mien's checks
+    try {
+      decode_image(bytes, name);
+      ADD_FAILURE() << name << " decoded";
+    } catch (const InvalidInput& e) {
+      const std::string w = e.what();
+      EXPECT_NE(w.find(name + ": not a readable image"), std::string::npos) << w;
+      EXPECT_EQ(w.find("Huffman table"), std::string::npos) << w;
+    }
+  };
+  // One table of 45 + 255 = 300 codes (class 0, id 0).
+  const std::string t300 = std::string(1, '\0') + std::string(14, '\0') + "\x2d\xff" + std::string(300, '\x01');
+  const std::string dht300 = segment(0xC4, t300);
+  // In an APP1 payload (stb skips it by its length): refused all the same.
+  const std::string in_app = jpg.substr(0, 2) + segment(0xE1, "thumb" + dht300) + jpg.substr(2);
+  expect_error<InvalidInput>([&] { decode_image(in_app, "app.jpg"); }, {"app.jpg", "300 codes"});
+  // After the EOI (stb stops there): refused.
+  expect_error<InvalidInput>([&] { decode_image(jpg + dht300, "tail.jpg"); }, {"tail.jpg", "300 codes"});
+  // Cut by the end of the file (its length says more than is left; stb reads zeros past the end).
+  const std::string cut = jpg.substr(0, 2) + dht300.substr(0, 4 + 17 + 10);
+  expect_error<InvalidInput>([&] { decode_image(cut, "cut.jpg"); }, {"cut.jpg", "300 codes"});
+  // The count is read before the class: a class-2 table of 300 codes is refused for its count;
+  // one of 12 codes is stb's to refuse ("bad DHT header").
+  std::string t300c2 = t300;
+  t300c2[0] = '\x25';
+  expect_error<InvalidInput>([&] { decode_image(jpg.substr(0, 2) + segment(0xC4, t300c2) + jpg.substr(2), "c2.jpg"); },
+                             {"c2.jpg", "300 codes"});
+  const size_t dht = jpg.find("\xff\xc4");
+  ASSERT_NE(dht, std::string::npos);
+  size_t codes = 0;
+  for (int k = 1; k <= 16; ++k) codes += u8(jpg, dht + 4 + k);
+  ASSERT_GE(codes, 3u);
+  std::string c2 = jpg;
+  c2[dht + 4] = '\x20';
+  theirs(c2, "c2small.jpg");
+  // An over-subscribed code (3 codes of length 1), its count unchanged: neither check refuses it;
+  // stb does ("bad code lengths").
+  std::string over = jpg;
+  for (int k = 1; k <= 16; ++k) over[dht + 4 + k] = '\0';
+  over[dht + 5] = '\x03';
+  over[dht + 6] = static_cast<char>(codes - 3);
+  theirs(over, "over.jpg");
+  // A scan naming DC and AC table 3, which no DHT defines: refused by the scan check.
+  const size_t sos = jpg.find("\xff\xda");
+  ASSERT_NE(sos, std::string::npos);
+  std::string t3 = jpg;
+  t3[sos + 6] = '\x33';
+  expect_error<InvalidInput>([&] { decode_image(t3, "t3.jpg"); }, {"t3.jpg", "Huffman table DC 3", "no table before it defines"});
+  t3[sos + 6] = '\x30';  // DC 3, AC 0 (defined)
+  expect_error<InvalidInput>([&] { decode_image(t3, "dc3.jpg"); }, {"dc3.jpg", "Huffman table DC 3"});
+  t3[sos + 6] = '\x03';  // DC 0 (defined), AC 3
+  expect_error<InvalidInput>([&] { decode_image(t3, "ac3.jpg"); }, {"ac3.jpg", "Huffman table AC 3"});
+  // Table 4 is past what a scan may name: the check leaves it to stb ("bad DC huff").
+  t3[sos + 6] = '\x44';
+  theirs(t3, "t4.jpg");
+}
+
 // fuzz_image, third run: a 19-byte PNM header ("P6 15999 1600 863") made stb allocate and
 // convert 150 MB (51 s under ASan); a zero-length IDAT chunk first made stb call memcpy(NULL, …, 0)
 // (UBSan). A raw PNM must hold its pixels; empty IDAT chunks are dropped before stb reads the PNG.
