@@ -1,6 +1,7 @@
 #pragma once
 // What several subcommands share: where the default data lives, loading it, progress lines.
 #include <functional>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -12,6 +13,18 @@
 #include "mien/io/livelink.h"
 
 namespace mien::cli {
+
+/// `mien --help`'s list of commands: each by the first line of its description (its summary; the
+/// rest is for `mien CMD --help`).
+class SummaryFormatter : public CLI::Formatter {
+ public:
+  std::string make_subcommand(const CLI::App* sub) const override {
+    const std::string& d = sub->get_description();
+    std::stringstream out;
+    CLI::detail::format_help(out, sub->get_display_name(true), d.substr(0, d.find('\n')), column_width_);
+    return out.str();
+  }
+};
 
 /// The default data folder (mien::default_data_dir: $MIEN_DATA, beside the executable, the source tree).
 std::string default_data_dir();

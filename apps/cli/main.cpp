@@ -63,6 +63,27 @@ int main(int argc0, char** argv0) {
       {"probes", "mien probes --frames 20 --markdown probes.md\n"
                  "  mien probes --frames 0 --solver paper"},
   };
+  // `mien --help` lists each command by one line, its summary; `mien CMD --help` begins with the same
+  // line and then the command's own description (what it does in full). A command whose own
+  // description is one short line already needs no entry (tests/cli/help.sh checks the listing).
+  const std::vector<std::pair<std::string, std::string>> summaries = {
+      {"eval", "Leave-one-take-out accuracy of the solvers on held-out portraits (mm)"},
+      {"study", "Simulated posing effort: a scripted user drags points until the face matches"},
+      {"probes", "Score one-region edits (a brow, a lid, the jaw) for intent and leakage"},
+      {"propagate", "Move some portrait points and let the rest follow (the paper's hierarchical PCA)"},
+      {"propagate-eval", "Measure motion propagation's error per region, leaving one take out"},
+      {"library", "Write the portrait component library as JSON and SVG, with a contact sheet"},
+      {"assemble", "Make a portrait from library components, placed as the studio places them"},
+      {"draw", "Draw the line portrait of a posed face as SVG (and PNG)"},
+      {"bench", "Time each stage of a query, or (--scale) the search as the database grows"},
+      {"fit-eval", "Measure a character fit against the test character's exact expressions"},
+      {"photo", "Pose from a photo (or a folder of video frames): ARKit weights, a portrait, OBJs"},
+      {"photo-layout", "For developers: align the landmark layout with dlib's landmarks on the kit"},
+  };
+  for (const auto& [name, line] : summaries)
+    for (CLI::App* c : app.get_subcommands([](const CLI::App*) { return true; }))
+      if (c->get_name() == name) c->description(line + "\n\n" + c->get_description());
+  app.formatter(std::make_shared<mien::cli::SummaryFormatter>());
   for (const auto& [name, text] : examples)
     for (CLI::App* c : app.get_subcommands([](const CLI::App*) { return true; }))
       if (c->get_name() == name) {
