@@ -4,6 +4,7 @@
 #include <assimp/scene.h>
 #include <tiny_gltf.h>
 
+#include <Eigen/Geometry>
 #include <cstring>
 #include <functional>
 #include <nlohmann/json.hpp>
@@ -242,6 +243,46 @@ TEST(GltfTest, AssimpLoadsIt) {
           EXPECT_NEAR(am->mVertices[i][c] - mesh->mVertices[i][c], m.targets[t](i, c), 1e-6) << t << " " << i;
     }
   }
+}
+
+// Node 0's placement: written as glTF's rotation (a unit quaternion) and translation, read back by
+// our reader and applied by assimp's (its root-to-mesh transform) to every vertex; a matrix that is
+// not a rotation is refused before anything is written.
+TEST(GltfTest, NodePlacementRoundTripsAndConsumersApplyIt) {
+  GltfMesh m = small_mesh();
+  m.node_rotation = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, -0.5).normalized()).toRotationMatrix();
+  m.node_translation = Eigen::Vector3d(0.3, 1.6, -0.2);
+  const std::string glb = gltf_binary(m);
+  const GltfMesh r = parse_gltf(glb, "placed.glb");
+  EXPECT_LT((r.node_rotation - m.node_rotation).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT((r.node_translation - m.node_translation).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT((r.V - m.V).cwiseAbs().maxCoeff(), 1e-6) << "the vertices stay in the mesh's own frame";
+  Assimp::Importer importer;
+  const aiScene* scene = importer.ReadFileFromMemory(glb.data(), glb.size(), 0, "glb");
+  ASSERT_NE(scene, nullptr) << importer.GetErrorString();
+  std::function<const aiNode*(const aiNode*, aiMatrix4x4&)> find = [&](const aiNode* n, aiMatrix4x4& M) -> const aiNode* {
+    const aiMatrix4x4 here = M * n->mTransformation;
+    if (n->mNumMeshes > 0) return M = here, n;
+    for (unsigned c = 0; c < n->mNumChildren; ++c) {
+      aiMatrix4x4 Mc = here;
+      if (const aiNode* f = find(n->mChildren[c], Mc)) return M = Mc, f;
+    }
+    return nullptr;
+  };
+  aiMatrix4x4 M;
+  ASSERT_NE(find(scene->mRootNode, M), nullptr);
+  const aiMesh* mesh = scene->mMeshes[0];
+  for (unsigned i = 0; i < mesh->mNumVertices; ++i) {
+    const aiVector3D w = M * mesh->mVertices[i];
+    const Eigen::Vector3d p(mesh->mVertices[i].x, mesh->mVertices[i].y, mesh->mVertices[i].z);
+    const Eigen::Vector3d want = m.node_rotation * p + m.node_translation;
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(w[c], want(c), 1e-5) << i;
+  }
+  GltfMesh bad = small_mesh();
+  bad.node_rotation = Eigen::Vector3d(1, 1, -1).asDiagonal();  // a mirror
+  EXPECT_THROW(gltf_binary(bad), InvalidInput);
+  bad.node_rotation = 2 * Eigen::Matrix3d::Identity();
+  EXPECT_THROW(gltf_binary(bad), InvalidInput);
 }
 
 TEST(GltfTest, BadInputThrowsAndWritesNothing) {

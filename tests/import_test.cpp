@@ -246,6 +246,7 @@ TEST(ImportTest, PrepareWeldsSeamsForTheFitAndKeepsTheFileOrder) {
 }  // namespace mien
 
 #include <nlohmann/json.hpp>
+#include "mien/anim/export.h"
 #include "mien/character/rig.h"
 #include "character_compare.h"
 #include "mien/io/gltf.h"
@@ -347,6 +348,71 @@ TEST(CharacterFileTest, ArkitGlbRigsWithItsOwnShapesAndRoundTrips) {
   } catch (const InvalidInput& e) {
     EXPECT_NE(std::string(e.what()).find("mien rig"), std::string::npos) << e.what();
   }
+}
+
+// A character exported animated (mien animate --face RIG, the studio's Export animation) lands where
+// the user's file had the head, not at the rig's origin in the kit's frame: a head 1.6 m up and
+// 0.3 m aside in a glTF with 52 shapes, rigged with the file's frame and with Z up given, exported
+// with an animation, read back through the glTF importer (tinygltf, node transforms applied): every
+// vertex is the input file's own, every target the file's own shape (turned with the node).
+TEST(CharacterFileTest, AnimatedExportLandsWhereTheFileHadTheHead) {
+  const std::string dir = test::temp_dir("character_placed");
+  Mesh m;
+  m.V = test::sphere_points(12, 16, 1.0);
+  m.V.col(0) *= 0.08, m.V.col(1) *= 0.115, m.V.col(2) *= 0.1;  // metres
+  m.V.rowwise() += Eigen::RowVector3d(0.3, 1.6, -0.2);
+  for (int i = 0; i + 2 < m.V.rows(); i += 1) {
+    const int a = i, b = (i + 1) % m.V.rows(), c = (i + 17) % m.V.rows();
+    for (int v : {a, b, c}) m.corner_v.push_back(v), m.corner_uv.push_back(-1);
+    m.face_start.push_back(static_cast<int>(m.corner_v.size()));
+  }
+  m.groups.push_back({"skin", 0});
+  GltfMesh g = gltf_mesh_from_obj(m);
+  for (int a = 0; a < 52; ++a) {
+    g.target_names.push_back(arkit_names()[a]);
+    g.targets.push_back(gather_rows(0.002 * test::gaussian(m.V.rows(), 3, 300 + a), g.source_vertex));
+  }
+  write_gltf(dir + "/head.glb", g);
+  const auto kit = test_kit_names();
+  const SourceMesh src = read_mesh(dir + "/head.glb");
+  std::vector<std::string> names;
+  for (const auto& t : src.morphs) names.push_back(t.name);
+  const BlendshapeMatch match = match_blendshapes(names, kit);
+  ASSERT_TRUE(match.is_arkit_rig());
+  const int jaw = static_cast<int>(std::find(names.begin(), names.end(), "JawOpen") - names.begin());
+  ASSERT_LT(jaw, 52);
+  FrameOptions z_up;
+  z_up.up = "z";  // a frame the kit's is a quarter turn from
+  for (const FrameOptions& opt : {FrameOptions{}, z_up}) {
+    SCOPED_TRACE("up " + opt.up);
+    const PreparedMesh prep = prepare_mesh(src, opt);
+    const Character c = character_from_blendshapes(src, prep, match, kit);
+    write_character(dir + "/head.rig.glb", c, src.mesh);
+    GltfMesh e = read_gltf(dir + "/head.rig.glb");
+    const std::vector<int> source_of = e.source_vertex;
+    ASSERT_TRUE(place_in_source_frame(e));
+    Eigen::MatrixXd W = Eigen::MatrixXd::Zero(2, 52);
+    W(1, arkit_index("jawOpen")) = 1;
+    set_arkit_weights(e, Eigen::Vector2d(0, 1), W);
+    write_gltf(dir + "/anim.glb", e, kFaceGltfOptions);
+    // mien's own reader still reads the rig from it (the mesh is the rig's; only the node moved).
+    const Character back = character_from_gltf(read_gltf(dir + "/anim.glb"), kit, dir + "/anim.glb");
+    EXPECT_LT((back.rig.rest() - c.rig.rest()).cwiseAbs().maxCoeff(), 1e-4);
+    const SourceMesh shown = read_mesh(dir + "/anim.glb");  // as a consumer places it
+    ASSERT_EQ(shown.mesh.V.rows(), static_cast<Eigen::Index>(source_of.size()));
+    Eigen::MatrixXd want = gather_rows(src.mesh.V, source_of);
+    EXPECT_LT((shown.mesh.V - want).cwiseAbs().maxCoeff(), 1e-6) << "metres: where the file has the head";
+    EXPECT_LT((shown.mesh.V.colwise().maxCoeff() - src.mesh.V.colwise().maxCoeff()).cwiseAbs().maxCoeff(), 1e-6);
+    EXPECT_LT((shown.mesh.V.colwise().minCoeff() - src.mesh.V.colwise().minCoeff()).cwiseAbs().maxCoeff(), 1e-6);
+    const auto t = std::find_if(shown.morphs.begin(), shown.morphs.end(), [](const MorphTarget& x) { return x.name == "jawOpen"; });
+    ASSERT_NE(t, shown.morphs.end());
+    EXPECT_LT((t->delta - gather_rows(src.morphs[jaw].delta, source_of)).cwiseAbs().maxCoeff(), 1e-6)
+        << "the target moves the head as the file's own shape does, in the file's frame";
+  }
+  // A .glb that is not a character of mien's is in its own frame already: left as it is.
+  GltfMesh plain = read_gltf(dir + "/head.glb");
+  EXPECT_FALSE(place_in_source_frame(plain));
+  EXPECT_TRUE(plain.node_rotation.isIdentity(0) && plain.node_translation.isZero(0));
 }
 
 // A flat-shaded export (Blender's of an OBJ without `s` lines) splits every corner into a vertex

@@ -12,6 +12,7 @@
 #include "mien/anim/anim.h"
 #include "mien/anim/export.h"
 #include "mien/anim/keys_json.h"
+#include "mien/character/rig.h"
 #include "mien/core/errors.h"
 #include "mien/io/file.h"
 #include "mien/io/gltf.h"
@@ -43,7 +44,8 @@ Output (--out, by extension):
         their weights sampled at --fps (LINEAR between frames); one key: the weights set, no
         animation. --faces N writes N faces (the default face + random identities):
         OUT for the first, OUT_face1.glb ... for the others. --face RIG.glb animates that
-        file's mesh instead (its targets matched by ARKit name).
+        file's mesh instead (its targets matched by ARKit name); a rig
+        of mien's is placed where the file it was made from had the head (in metres).
   .csv  Live Link Face CSV at --fps (the 63 columns of a real take).
 Bad input (unknown names, times out of order, NaN, weights outside [0,1], no keys) stops
 with one line naming the key; nothing is written.)";
@@ -148,6 +150,7 @@ void register_animate(CLI::App& app) {
     std::vector<GltfMesh> meshes;
     if (!face->empty()) {
       meshes.push_back(read_gltf(*face));
+      place_in_source_frame(meshes.back());  // a rig of mien's: where the user's file had the head
     } else {
       const FaceKit& k = need_kit();
       std::vector<Eigen::VectorXd> ids = {Eigen::VectorXd()};

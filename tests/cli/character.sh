@@ -42,6 +42,20 @@ for kind in fbx glb; do
   want=$([ $kind = fbx ] && echo 1.9616 || echo 0.019616)
   python3 -c "import sys; sys.exit(0 if abs($m-$want)<0.01*$want else 1)" || fail "$kind: jaw drop $m, expected $want"
 done
+# Animated, a character stands where its own file has the head (1.6 m up, Blender's): Blender
+# imports the source file and mien animate's .glb of its rig into one scene, and their world
+# bounding boxes agree at rest and at jawOpen = 1 (the file's key, the animation's last frame).
+# Before, the animation's head sat at the origin in the kit's frame (1.6 m off).
+printf '{"keys": [{"time": 0, "weights": {}}, {"time": 1, "weights": {"jawOpen": 1}}]}\n' > "$t/jaw_keys.json"
+for kind in fbx glb; do
+  "$mien" animate --keys "$t/jaw_keys.json" --fps 30 --face "$t/head-$kind.rig.glb" --out "$t/anim-$kind.glb" > /dev/null
+  out=$(blender_run "$src/tests/cli/blender/check_placed.py" -- "$t/head.$kind" "$t/anim-$kind.glb" 30 | grep "^PLACED") ||
+    fail "$kind: Blender did not compare the animation with its source"
+  echo "$kind: $out"
+  read -r _ _ rest _ jaw _ drop _ <<< "$out"
+  python3 -c "import sys; sys.exit(0 if $rest < 1e-4 and $jaw < 1e-4 and $drop > 0.01 else 1)" ||
+    fail "$kind: the animated character is not where its file has the head: $out"
+done
 # Any mesh with ARKit shapes is a face for apply as it is (no rig step needed).
 "$mien" apply --face "$t/head.glb" --weights "$t/jaw.csv" --out-vertices "$t/direct.f32" > "$t/apply.txt"
 grep -q "^wrote $t/direct.f32: 2 frames of [0-9]* vertices$" "$t/apply.txt" || fail "apply's report: $(cat "$t/apply.txt")"

@@ -148,6 +148,31 @@ Character character_from_fit(const SourceMesh& src, const PreparedMesh& prep, co
   return c;
 }
 
+bool place_in_source_frame(GltfMesh& g) {
+  json j;
+  try {
+    j = json::parse(g.extras_json.empty() ? "{}" : g.extras_json);
+  } catch (const json::exception&) {
+    return false;
+  }
+  if (!j.contains("mien") || !j["mien"].is_object() || !j["mien"].contains("frame")) return false;
+  std::vector<double> R, t;
+  try {
+    const json& fr = j["mien"]["frame"];
+    R = fr.at("R").get<std::vector<double>>();
+    t = fr.at("t").get<std::vector<double>>();
+  } catch (const json::exception&) {
+    return false;
+  }
+  if (R.size() != 9 || t.size() != 3) return false;
+  // kit (cm) = scale · R · source + t, so in metres kit = R · source_m + t / 100 and
+  // source_m = Rᵀ · kit − Rᵀ · t / 100.
+  const Eigen::Matrix3d Rk = Eigen::Map<const Eigen::Matrix3d>(R.data());  // column-major
+  g.node_rotation = Rk.transpose();
+  g.node_translation = -(Rk.transpose() * Eigen::Vector3d(t[0], t[1], t[2])) / 100.0;
+  return true;
+}
+
 bool is_character_file(const std::string& path) {
   try {
     const GltfMesh g = read_gltf(path);

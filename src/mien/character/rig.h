@@ -13,6 +13,7 @@
 namespace mien {
 
 struct FitResult;
+struct GltfMesh;
 
 /// A character: its rig in the kit's frame (mesh in the source file's vertex order) and the map
 /// back to the source's units and frame.
@@ -68,8 +69,16 @@ Character read_character(const std::string& path, const std::vector<std::string>
 
 /// read_character's work on a .glb already read (read_gltf, or parse_gltf of the bytes being written);
 /// `path` names it in errors.
-struct GltfMesh;
 Character character_from_gltf(const GltfMesh& g, const std::vector<std::string>& kit_names, const std::string& path);
+
+/// Places a character's mesh (read_gltf of a file write_character wrote: vertices in metres in the
+/// kit's frame) where its source file had it: node 0's rotation and translation map the kit's frame
+/// to the file's, in metres (the file's positions × frame.scale / 100; rigid, as both are metres).
+/// The vertices, morph targets and an animation of the weights are left as they are, so a consumer
+/// (Blender, three.js, assimp) shows the rest shape, every target and every frame where the file had
+/// the head, and mien's readers still read the rig. Returns false, with g unchanged, when g has no
+/// extras.mien.frame (a .glb that is not a character mien wrote: it is in its own frame already).
+bool place_in_source_frame(GltfMesh& g);
 
 /// True when a .glb file carries extras.mien (a character mien wrote).
 bool is_character_file(const std::string& path);

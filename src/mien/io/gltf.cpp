@@ -215,10 +215,21 @@ std::string gltf_binary(const GltfMesh& m, const GltfWriteOptions& options) {
     mesh["weights"] = w;
   }
 
+  json node = {{"name", m.name}, {"mesh", 0}};
+  if (!m.node_rotation.allFinite() || !m.node_translation.allFinite())
+    throw InvalidInput("glTF: mesh '" + m.name + "': its node's placement is not finite");
+  if (!m.node_rotation.isIdentity(0)) {
+    if (!(m.node_rotation.transpose() * m.node_rotation).isIdentity(1e-6) || m.node_rotation.determinant() < 0)
+      throw InvalidInput("glTF: mesh '" + m.name + "': its node's rotation is not a rotation");
+    const Eigen::Quaterniond q = Eigen::Quaterniond(m.node_rotation).normalized();
+    node["rotation"] = {q.x(), q.y(), q.z(), q.w()};
+  }
+  if (!m.node_translation.isZero(0))
+    node["translation"] = {m.node_translation(0), m.node_translation(1), m.node_translation(2)};
   json doc = {{"asset", {{"version", "2.0"}, {"generator", "mien"}}},
               {"scene", 0},
               {"scenes", json::array({json{{"nodes", {0}}}})},
-              {"nodes", json::array({json{{"name", m.name}, {"mesh", 0}}})},
+              {"nodes", json::array({node})},
               {"meshes", json::array({mesh})},
               {"materials", materials}};
 
@@ -449,8 +460,30 @@ GltfMesh parse_gltf(const std::string& bytes, const std::string& name) {
     const auto& mesh = doc["meshes"][0];
     m.name = mesh.value("name", std::string("mesh"));
     if (doc.contains("nodes"))
-      for (const auto& n : doc["nodes"])
-        if (n.value("mesh", -1) == 0 && n.contains("name")) m.name = n["name"].get<std::string>();
+      for (const auto& n : doc["nodes"]) {
+        if (n.value("mesh", -1) != 0) continue;
+        if (n.contains("name")) m.name = n["name"].get<std::string>();
+        // Its placement (the first node showing the mesh), rigid part only.
+        if (n.contains("matrix")) {
+          const auto M = n["matrix"].get<std::vector<double>>();
+          if (M.size() != 16) r.fail("a node's matrix has " + std::to_string(M.size()) + " numbers, not 16");
+          const Eigen::Map<const Eigen::Matrix4d> A(M.data());  // column-major, as glTF
+          m.node_rotation = Eigen::Affine3d(A).rotation();
+          m.node_translation = A.block<3, 1>(0, 3);
+        }
+        if (n.contains("rotation")) {
+          const auto q = n["rotation"].get<std::vector<double>>();
+          if (q.size() != 4) r.fail("a node's rotation has " + std::to_string(q.size()) + " numbers, not 4");
+          m.node_rotation = Eigen::Quaterniond(q[3], q[0], q[1], q[2]).normalized().toRotationMatrix();
+        }
+        if (n.contains("translation")) {
+          const auto t = n["translation"].get<std::vector<double>>();
+          if (t.size() != 3) r.fail("a node's translation has " + std::to_string(t.size()) + " numbers, not 3");
+          m.node_translation = Eigen::Vector3d(t[0], t[1], t[2]);
+        }
+        if (!m.node_rotation.allFinite() || !m.node_translation.allFinite()) r.fail("a node's placement is not finite");
+        break;
+      }
     if (mesh.contains("extras") && mesh["extras"].contains("targetNames"))
       m.target_names = mesh["extras"]["targetNames"].get<std::vector<std::string>>();
 

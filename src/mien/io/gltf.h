@@ -56,6 +56,12 @@ struct GltfMesh {
   std::vector<int> source_same;
   std::string extras_json;                 ///< optional JSON object stored in root `extras`.
   double scale = 1.0;                      ///< applied to V and targets on write only.
+  /// Node 0's placement in the scene (glTF's `rotation` and `translation`, written when not the
+  /// identity / zero; read back from either, or from a `matrix`'s rigid part): a consumer shows a
+  /// vertex p at node_rotation · p + node_translation, its morph deltas turned with it. Translation
+  /// in file units (metres), not multiplied by `scale`; read_gltf leaves V in the mesh's own frame.
+  Eigen::Matrix3d node_rotation = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d node_translation = Eigen::Vector3d::Zero();
 };
 
 struct GltfWriteOptions {
