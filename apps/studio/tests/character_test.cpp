@@ -472,6 +472,31 @@ TEST_F(CharacterStudioTest, ExportWritesACharacterInItsFilesUnitsAndFrame) {
   EXPECT_LT((kit_obj.V.topRows(100) - s.poser->faces()[0].posed.topRows(100)).cwiseAbs().maxCoeff(), 1e-3);
 }
 
+// File → Export animation… places a character where its file had the head (metres), as mien
+// animate --face does: the .glb's node maps the rig's mesh (the kit's frame) back, so Blender or
+// three.js show the rest pose and every frame in the file's frame (it stood at the origin before).
+TEST_F(CharacterStudioTest, AnimationExportPutsACharacterInItsFilesFrame) {
+  SourceFrame f;
+  f.scale = 100;                                             // metres
+  f.R << 1, 0, 0, 0, 0, 1, 0, -1, 0;                         // the file's z up is the kit's y
+  f.t = Eigen::RowVector3d(0, -160, 3);                      // the head 1.6 m up in the file
+  f.units = "m", f.up = "z", f.facing = "-y";
+  open_character(s, write_rig("Tall", f));
+  ASSERT_EQ(s.doc.faces.size(), 2u);
+  set_key(s);
+  const std::string out = (dir / "tall.glb").string();
+  const auto files = export_animation(s, out, {0, 1});
+  ASSERT_EQ(files.size(), 2u);
+  const GltfMesh kit_face = read_gltf(files[0]), g = read_gltf(files[1]);
+  EXPECT_TRUE(kit_face.node_rotation.isIdentity(0) && kit_face.node_translation.isZero(0)) << "the kit's face stays put";
+  // Where a consumer shows each vertex, against the character's rest in its file's frame (metres).
+  const Eigen::MatrixXd shown = ((g.V * g.node_rotation.transpose()).rowwise() + g.node_translation.transpose()).eval();
+  const Character c = read_character((dir / "Tall.rig.glb").string(), s.kit->expression_names());
+  const Eigen::MatrixXd want = gather_rows(c.to_source(c.rig.rest()), g.source_vertex);
+  EXPECT_LT((shown - want).cwiseAbs().maxCoeff(), 1e-6) << "metres, float32";
+  EXPECT_GT(shown.col(2).minCoeff(), 1.3) << "the head stands 1.6 m up the file's z";
+}
+
 // An .mtl someone else wrote where the character's would go: refused before any file is written
 // (the kit's face0 OBJ and mien_face.mtl came first, and stayed, before the check moved up).
 TEST_F(CharacterStudioTest, ExportRefusedByAForeignMtlWritesNothing) {
