@@ -90,7 +90,7 @@ void register_animate(CLI::App& app) {
   auto* wo = input(c->add_option("--weights", *take_path, "a Live Link Face take (CSV, plain or .gz)"));
   ko->excludes(wo);
   output(c->add_option("--out", *out, "OUT.glb or OUT.csv")->required());
-  c->add_option("--fps", *fps, "frames per second of the output")->capture_default_str()->check(CLI::Range(1.0, 240.0));
+  c->add_option("--fps", *fps, "frames per second of the output")->capture_default_str()->check(real_range(1, 240));
   auto* fo = input(c->add_option("--face", *face, "a .glb with ARKit-named morph targets to animate (e.g. mien rig's output)"));
   // --face writes that one character: a --faces / --seed beside it would be silently ignored.
   fo->excludes(c->add_option("--faces", *faces, "faces to write: the default face plus N-1 random identities")
@@ -107,6 +107,11 @@ void register_animate(CLI::App& app) {
     if (ext != ".glb" && ext != ".csv") throw InvalidInput(*out + ": --out must end in .glb or .csv");
     if (ext == ".csv" && (!face->empty() || *faces > 1))
       throw InvalidInput(*out + ": a Live Link CSV holds weights only (--face/--faces are for .glb)");
+    // A head mesh of the user's own (OBJ, FBX…) is rigged first: said before any work, with how.
+    if (!face->empty() && fs::path(*face).extension() != ".glb" && fs::path(*face).extension() != ".GLB")
+      throw InvalidInput(*face + ": --face takes a .glb with ARKit morph targets; rig a mesh first: mien rig --mesh " +
+                         *face + " --out " + (fs::path(*face).parent_path() / fs::path(*face).stem()).string() +
+                         ".rig.glb");
 
     std::unique_ptr<FaceKit> kit;
     auto need_kit = [&]() -> const FaceKit& {
@@ -164,7 +169,9 @@ void register_animate(CLI::App& app) {
     std::vector<std::string> bytes;  // every file is built before any is written
     for (auto& m : meshes) {
       const int matched = set_arkit_weights(m, times, W);
-      if (matched == 0) throw InvalidInput(*face + ": no morph target has an ARKit name");
+      if (matched == 0)
+        throw InvalidInput(*face + ": no morph target has an ARKit name; rig it first: mien rig --mesh " + *face +
+                           " --out RIG.glb");
       bytes.push_back(gltf_binary(m, kFaceGltfOptions));
     }
     for (size_t i = 0; i < meshes.size(); ++i) write_file_atomic(face_path(*out, i), bytes[i]);

@@ -1,5 +1,6 @@
 // mien draw: the line portrait of a posed face as SVG (and PNG through rsvg-convert).
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -93,7 +94,7 @@ void cmd_draw(CLI::App& app) {
   output(c->add_option("--png", *png, "also write a PNG (needs rsvg-convert)"));
   c->add_option("--detail", *detail, "level of detail strokes, 0 (none) to 1 (all candidates)")
       ->capture_default_str()
-      ->check(CLI::Range(0.0, 1.0));
+      ->check(real_range(0, 1));
   c->add_flag("--no-silhouettes", *no_sil, "feature strokes only (no face outline, jaw or nose sides)");
   c->add_flag("--control-points", *points, "mark the portrait's control points in red");
   c->add_option("--size", *size, "pixels of the image's longer side")->capture_default_str()->check(CLI::Range(64, 8192));
@@ -101,6 +102,16 @@ void cmd_draw(CLI::App& app) {
   data_folder(c->add_option("--data", *data, "data folder (face kit)")->capture_default_str());
   c->callback([=] {
     const auto t0 = std::chrono::steady_clock::now();
+    // An --out named .png got an SVG under that name (a viewer then shows nothing): said first.
+    auto ends_in = [](const std::string& path, const char* ext) {
+      std::string e = std::filesystem::path(path).extension().string();
+      for (char& ch : e) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+      return e == ext;
+    };
+    if (!ends_in(*out, ".svg"))
+      throw InvalidInput(*out + ": --out is the SVG drawing, its name must end in .svg" +
+                         (ends_in(*out, ".png") ? " (for a PNG give --out NAME.svg --png " + *out + ")" : ""));
+    if (!png->empty() && !ends_in(*png, ".png")) throw InvalidInput(*png + ": --png's name must end in .png");
     const DeformerKind kind = parse_deformer(*deformer);
     const Database db = open_database(*db_path);
     Eigen::RowVectorXd p;

@@ -90,8 +90,8 @@ void cmd_build_db(CLI::App& app) {
     const Database db = build_database(kit, m, p, frames, {*k});
     save_database(*out, db);
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::printf("wrote %s: %d frames from %zu takes, PCA %d dims%s (%.2f%% variance), %.1f s\n", out->c_str(),
-                db.size(), paths.size(), db.pca.dims(), *k == 0 ? " (--pca-dims 0: the fewest keeping 95%)" : "",
+    std::printf("wrote %s: %d frames from %zu take%s, PCA %d dims%s (%.2f%% variance), %.1f s\n", out->c_str(),
+                db.size(), paths.size(), paths.size() == 1 ? "" : "s", db.pca.dims(), *k == 0 ? " (--pca-dims 0: the fewest keeping 95%)" : "",
                 100 * db.pca.variance_kept(), s);
   });
 }
@@ -199,11 +199,14 @@ void cmd_pose(CLI::App& app) {
     const Database db = open_database(*db_path);
     const Eigen::MatrixXd P = portraits_for(db, *in);
     if (*row < 0 || *row >= P.rows()) throw InvalidInput(*in + ": no row " + std::to_string(*row) + " (its rows: 0 to " + std::to_string(P.rows() - 1) + ")");
+    // A bad --identity number is said before the face kit loads (seconds).
+    std::vector<std::vector<double>> id_values;
+    for (const std::string& text : *ids) id_values.push_back(parse_double_list(text, "--identity"));
     const FaceKit kit = load_kit(o->data);
     Poser poser(db, kit);
     if (!ids->empty()) {
       for (size_t i = 0; i < ids->size(); ++i) {
-        const auto v = parse_double_list((*ids)[i], "--identity");
+        const auto& v = id_values[i];
         if (static_cast<int>(v.size()) > kit.num_identities())
           throw InvalidInput("--identity: " + std::to_string(v.size()) + " coefficients, the kit has " +
                              std::to_string(kit.num_identities()));
@@ -247,7 +250,7 @@ void cmd_pose(CLI::App& app) {
       const bool character = is_character(i);  // in its own file's frame
       write_obj(*out + "/" + f.name + ".obj", character ? f.mesh() : shown, character ? ch.to_source(f.posed) : f.posed);
     }
-    std::printf("wrote %zu faces to %s; frames", poser.faces().size(), out->c_str());
+    std::printf("wrote %zu face%s to %s; frames", poser.faces().size(), poser.faces().size() == 1 ? "" : "s", out->c_str());
     for (size_t j = 0; j < m.frames.size(); ++j)
       std::printf(" %s#%d (%.2f)", db.frames.take_names[db.frames.take[m.frames[j]]].c_str(),
                   db.frames.frame[m.frames[j]], m.weights[j]);
@@ -258,7 +261,7 @@ void cmd_pose(CLI::App& app) {
 void cmd_info(CLI::App& app) {
   auto* c = app.add_subcommand("info", "Say what a database holds");
   auto path = std::make_shared<std::string>();
-  input(c->add_option("db", *path, "database file")->required());
+  input(c->add_option("DB", *path, "database file (mien build-db)")->required());
   c->callback([=] {
     const Database db = open_database(*path);
     std::printf("%s\n  frames: %d from %zu takes\n", path->c_str(), db.size(), db.frames.take_names.size());

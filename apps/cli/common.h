@@ -1,5 +1,6 @@
 #pragma once
 // What several subcommands share: where the default data lives, loading it, progress lines.
+#include <cstdio>
 #include <functional>
 #include <sstream>
 #include <string>
@@ -25,6 +26,24 @@ class SummaryFormatter : public CLI::Formatter {
     return out.str();
   }
 };
+
+/// CLI::Range for a real value, its bounds written as numbers are ("1 to 240", not CLI11's
+/// "1.000000 to 240.000000").
+inline CLI::Validator real_range(double lo, double hi) {
+  auto num = [](double x) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%g", x);
+    return std::string(b);
+  };
+  return CLI::Validator(
+      [=](std::string& s) -> std::string {
+        double v = 0;
+        if (!CLI::detail::lexical_cast(s, v)) return "'" + s + "' is not a number";
+        if (!(v >= lo && v <= hi)) return "Value " + s + " not in range " + num(lo) + " to " + num(hi);
+        return {};
+      },
+      "[" + num(lo) + " - " + num(hi) + "]");
+}
 
 /// The default data folder (mien::default_data_dir: $MIEN_DATA, beside the executable, the source tree).
 std::string default_data_dir();

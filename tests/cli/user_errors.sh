@@ -70,6 +70,7 @@ grep -q "unknown option" "$t/err.txt" && fail "a negative list read as an option
 # The valid edge: --pca-dims 0 builds, and says how many dims it chose.
 "$mien" build-db --takes "$take" --out "$t/one.db" --pca-dims 0 > "$t/out.txt"
 grep -q "pca-dims 0" "$t/out.txt" || fail "build-db --pca-dims 0 does not say what it chose: $(cat "$t/out.txt")"
+grep -q "from 1 take, " "$t/out.txt" || fail "build-db of one take: $(cat "$t/out.txt")"
 # A row past the portraits' (two here): says which rows there are.
 { zcat "$take" || true; } | head -n 3 > "$t/take2.csv"  # zcat: SIGPIPE
 "$mien" portrait --weights "$t/take2.csv" --out "$t/two.csv" > /dev/null
@@ -106,9 +107,9 @@ f_kit=$(grep -o 'frame [0-9]*' "$t/kit.txt"); f_ark=$(grep -o 'frame [0-9]*' "$t
 cmp -s "$t/kit.svg" "$t/arkit.svg" && cmp -s "$t/arkit.svg" "$t/camel.svg" || fail "the same frame drawn differently"
 "$mien" draw --db "$t/one.db" --max-weight JawOpen --no-silhouettes --out "$t/jaw.svg" > /dev/null
 expect_bad "mien draw:" "'MouthSmilLeft'" "did you mean 'MouthSmileLeft'?" "Live Link Face CSV" -- \
-  "$mien" draw --db "$t/one.db" --max-weight MouthSmilLeft --out "$t/new.db"
-expect_bad "mien draw:" "'happy'" "ARKit name" -- "$mien" draw --db "$t/one.db" --max-weight happy --out "$t/new.db"
-expect_bad "mien draw:" "TongueOut" -- "$mien" draw --db "$t/one.db" --max-weight TongueOut --out "$t/new.db"
+  "$mien" draw --db "$t/one.db" --max-weight MouthSmilLeft --out "$t/new.svg"
+expect_bad "mien draw:" "'happy'" "ARKit name" -- "$mien" draw --db "$t/one.db" --max-weight happy --out "$t/new.svg"
+expect_bad "mien draw:" "TongueOut" -- "$mien" draw --db "$t/one.db" --max-weight TongueOut --out "$t/new.svg"
 
 # mien-studio's outputs, refused before the face kit loads or the database builds (no display
 # needed): a file where a folder must be, in one line naming the option and the path.
@@ -144,4 +145,28 @@ done
 expect_bad "mien portrait:" "$t/partdata/ICT-FaceKit/FaceXModel/browDown_L.obj: no such file (nor .gz)" \
   "the face kit's expression browDown_L, listed in vertex_indices.json" -- \
   "$mien" portrait --weights "$take" --out "$t/new.db" --data "$t/partdata"
+# Session 19's trial: slips that wrote the wrong thing or said it in another program's words.
+# draw --out a.png wrote an SVG named a.png (a viewer showed nothing): refused, saying how to get a PNG.
+expect_bad --absent "$t/new.png" "mien draw:" "new.png: --out is the SVG drawing" "--png $t/new.png" -- \
+  "$mien" draw --db "$t/one.db" --neutral --out "$t/new.png"
+expect_bad --absent "$t/new.svg" "mien draw:" "x.svg: --png's name must end in .png" -- \
+  "$mien" draw --db "$t/one.db" --neutral --out "$t/new.svg" --png "$t/x.svg"
+# A real-valued range in numbers as they are ("1 to 240", not "1.000000 to 240.000000").
+echo '{"keys": [{"time": 0, "weights": {}}]}' > "$t/k.json"
+expect_bad --absent "$t/new.glb" "mien animate:" "--fps: Value 0 not in range 1 to 240" -- \
+  "$mien" animate --keys "$t/k.json" --fps 0 --out "$t/new.glb"
+expect_bad "mien draw:" "--detail: Value 2 not in range 0 to 1" -- "$mien" draw --db "$t/one.db" --neutral --detail 2 --out "$t/new.svg"
+# animate --face with the user's own mesh: said how to rig it (before, "not a binary glTF (.glb) file").
+printf 'v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n' > "$t/head.obj"
+expect_bad --absent "$t/new.glb" "mien animate:" "head.obj: --face takes a .glb" "mien rig --mesh $t/head.obj --out $t/head.rig.glb" -- \
+  "$mien" animate --keys "$t/k.json" --face "$t/head.obj" --out "$t/new.glb"
+# A file no mesh reader knows: what mien reads, not assimp's "No suitable reader found".
+expect_bad --absent "$t/new.rig.glb" "mien rig:" "two.csv: not a mesh file mien reads (OBJ, glTF/GLB, FBX" -- \
+  "$mien" rig --mesh "$t/two.csv" --out "$t/new.rig.glb"
+# pose --identity with a typo: said before the face kit loads (it took seconds to be told).
+set +e; "$mien" pose --db "$t/one.db" --portrait "$t/two.csv" --identity 0.5,x --out "$t/newpose" 2> "$t/err.txt"; rc=$?; set -e
+{ [ $rc -eq 2 ] && grep -q "mien pose: --identity: bad number 'x'" "$t/err.txt" && ! grep -q "loading face kit" "$t/err.txt"; } ||
+  fail "pose --identity 0.5,x: exit $rc: $(cat "$t/err.txt")"
+# info with no database: named as its help writes it.
+expect_bad "mien info:" "DB is required" -- "$mien" info
 echo "user errors: OK"

@@ -314,7 +314,11 @@ void read_assimp(const std::string& path, SourceMesh& out, const ImportLimits& l
   if (!sc || !sc->mRootNode) {
     std::string e = imp.GetErrorString();
     std::replace(e.begin(), e.end(), '\n', ' ');
-    throw InvalidInput(path + ": " + (e.empty() ? "not a mesh file assimp can read" : e));
+    // assimp's "No suitable reader found for the file format of file "F"." names no format a user
+    // could give instead.
+    if (e.empty() || e.find("No suitable reader") != std::string::npos)
+      throw InvalidInput(path + ": not a mesh file mien reads (OBJ, glTF/GLB, FBX, DAE, PLY, STL, 3DS, …)");
+    throw InvalidInput(path + ": " + e);
   }
   out.format = "assimp";
   if (sc->mMetaData) {
