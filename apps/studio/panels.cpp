@@ -416,9 +416,18 @@ void open_dropped(AppState& s, const std::string& path) {
   notify(s, "opened " + path);
 }
 
+const ImWchar* studio_glyph_ranges() {
+  // Latin-1 (ImGui's default) and the signs mien's own messages and menus use: – — ‖ … (General
+  // Punctuation), → (Arrows), Σ ≤ ≥ (Greek, Mathematical Operators). With the default ranges they
+  // drew as '?' ("a head mesh or rig .obj .glb .fbx ?", "File ? Open reference photo?").
+  static const ImWchar ranges[] = {0x0020, 0x00FF, 0x0370, 0x03FF, 0x2000, 0x206F, 0x2190, 0x21FF, 0x2200, 0x22FF, 0};
+  return ranges;
+}
+
 void load_studio_font() {
   const char* font = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
-  if (std::filesystem::exists(font)) ImGui::GetIO().Fonts->AddFontFromFileTTF(font, 15.0f);
+  if (std::filesystem::exists(font))
+    ImGui::GetIO().Fonts->AddFontFromFileTTF(font, 15.0f, nullptr, studio_glyph_ranges());
 }
 
 void apply_studio_style() {

@@ -71,7 +71,14 @@ void apply_studio_style();
 
 /// Adds the studio's UI font (DejaVu Sans 15 px, when installed) to the current context's atlas,
 /// before it is built: the app and the headless tests lay the panels out with the same widths.
+/// The studio's font (DejaVu Sans, when installed) with the glyphs its text uses past Latin-1
+/// (studio_glyph_ranges: … → – Σ ≤); ImGui's own font otherwise.
 void load_studio_font();
+const ImWchar* studio_glyph_ranges();
+
+/// The export animation dialog's line about what will be written (timeline_panel.cpp): "3 keys,
+/// 30 fps, 2.00 s", or for one key "1 key: one pose, no animation" (what the file then holds).
+std::string export_summary(const Animation& a);
 
 /// The colour behind the panels (the main window draws no background; clear to this).
 inline constexpr float kBackground[3] = {0.105f, 0.11f, 0.125f};

@@ -17,6 +17,14 @@
 
 namespace mien::studio {
 
+std::string export_summary(const Animation& a) {
+  if (a.keys.size() == 1) return "1 key: one pose, no animation";
+  char b[96];
+  std::snprintf(b, sizeof b, "%zu keys, %.0f fps, %.2f s", a.keys.size(), a.fps, a.keys.empty() ? 0.0 : a.keys.back().time);
+  return b;
+}
+
+
 namespace {
 
 // GLFW key codes, as the backend stores them in io.KeysDown (letters are ASCII).
@@ -401,8 +409,7 @@ void draw_export_animation_dialog(AppState& s) {
   if (ImGui::IsWindowAppearing()) ImGui::SetKeyboardFocusHere();
   const bool enter = ImGui::InputText("##animpath", &ui.export_path,
                                       ImGuiInputTextFlags_EnterReturnsTrue | ImGuiInputTextFlags_AutoSelectAll);
-  ImGui::Text("%zu keys, %.0f fps, %.2f s", s.doc.animation.keys.size(), s.doc.animation.fps,
-              s.doc.animation.keys.empty() ? 0.0 : s.doc.animation.keys.back().time);
+  ImGui::TextUnformatted(export_summary(s.doc.animation).c_str());
   if (!csv) {
     ImGui::TextUnformatted("Faces:");
     for (size_t i = 0; i < s.doc.faces.size(); ++i) {

@@ -31,6 +31,24 @@ using namespace mien::studio;
 using namespace mien::studio::testing;
 
 
+// The studio's font draws the signs its messages and menus use past Latin-1 (a new user's dropped
+// text file showed "rig .obj .glb .fbx ?," for "…"; "File → Open reference photo…" likewise).
+TEST(StudioFont, DrawsTheSignsItsMessagesUse) {
+  if (!fs::exists("/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf")) GTEST_SKIP() << "DejaVu Sans is not installed";
+  ImGuiContext* before = ImGui::GetCurrentContext();
+  ImGuiContext* ctx = ImGui::CreateContext();
+  ImGui::SetCurrentContext(ctx);
+  load_studio_font();
+  unsigned char* px = nullptr;
+  int w = 0, h = 0;
+  ImGui::GetIO().Fonts->GetTexDataAsRGBA32(&px, &w, &h);
+  const ImFont* f = ImGui::GetIO().Fonts->Fonts.back();
+  for (ImWchar c : {0x2026, 0x2192, 0x2013, 0x2014, 0x2016, 0x03A3, 0x2264, 0x2265, 0x00B0, 0x00D7, 0x00B5})
+    EXPECT_NE(f->FindGlyphNoFallback(c), nullptr) << "U+" << std::hex << static_cast<int>(c);
+  ImGui::DestroyContext(ctx);
+  ImGui::SetCurrentContext(before);
+}
+
 TEST_F(StudioTest, DragMovesThePointAndPosesTheFacesDuringTheDrag) {
   Toggles t = s.doc.toggles;
   t.propagation = false;

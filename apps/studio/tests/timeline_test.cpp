@@ -111,6 +111,20 @@ TEST_F(TimelineTest, SetKeyStoresThePoseAtThePlayheadFrame) {
   EXPECT_EQ(s.undo_stack.size(), depth);
 }
 
+// The export dialog says what the file will hold: one key is a pose with no animation ("1 keys,
+// 30 fps, 0.00 s" before, which read as an empty animation), and the .glb written from it has none.
+TEST_F(TimelineTest, TheExportDialogSaysOneKeyIsAPose) {
+  set_key(s);
+  ASSERT_EQ(s.doc.animation.keys.size(), 1u);
+  EXPECT_EQ(export_summary(s.doc.animation), "1 key: one pose, no animation");
+  const auto files = export_animation(s, dir + "/pose.glb", {0});
+  ASSERT_EQ(files.size(), 1u);
+  EXPECT_EQ(read_gltf(files[0]).animation.times.size(), 0) << "the file holds the pose only";
+  s.timeline.playhead = 1.0;
+  set_key(s);
+  EXPECT_EQ(export_summary(s.doc.animation), "2 keys, 30 fps, 1.00 s");
+}
+
 // A paste onto frames that hold keys replaces them, and says so.
 TEST_F(TimelineTest, APasteOverKeysSaysItReplacedThem) {
   two_keys();
