@@ -1,6 +1,8 @@
 #pragma once
 // What several subcommands share: where the default data lives, loading it, progress lines.
+#include <cstdio>
 #include <functional>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -12,6 +14,36 @@
 #include "mien/io/livelink.h"
 
 namespace mien::cli {
+
+/// `mien --help`'s list of commands: each by the first line of its description (its summary; the
+/// rest is for `mien CMD --help`).
+class SummaryFormatter : public CLI::Formatter {
+ public:
+  std::string make_subcommand(const CLI::App* sub) const override {
+    const std::string& d = sub->get_description();
+    std::stringstream out;
+    CLI::detail::format_help(out, sub->get_display_name(true), d.substr(0, d.find('\n')), column_width_);
+    return out.str();
+  }
+};
+
+/// CLI::Range for a real value, its bounds written as numbers are ("1 to 240", not CLI11's
+/// "1.000000 to 240.000000").
+inline CLI::Validator real_range(double lo, double hi) {
+  auto num = [](double x) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%g", x);
+    return std::string(b);
+  };
+  return CLI::Validator(
+      [=](std::string& s) -> std::string {
+        double v = 0;
+        if (!CLI::detail::lexical_cast(s, v)) return "'" + s + "' is not a number";
+        if (!(v >= lo && v <= hi)) return "Value " + s + " not in range " + num(lo) + " to " + num(hi);
+        return {};
+      },
+      "[" + num(lo) + " - " + num(hi) + "]");
+}
 
 /// The default data folder (mien::default_data_dir: $MIEN_DATA, beside the executable, the source tree).
 std::string default_data_dir();
