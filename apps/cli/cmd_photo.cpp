@@ -118,7 +118,9 @@ void cmd_photo(CLI::App& app) {
   auto out_overlay = std::make_shared<std::string>(), model = std::make_shared<std::string>();
   auto smooth = std::make_shared<double>(20.0), fps = std::make_shared<double>(30.0);
   input(c->add_option("IMAGE", *image, "the photo (PNG, JPEG, BMP, TGA)"));
-  input(c->add_option("--db", *db_path, "database file (mien build-db): its portrait layout")->required());
+  // Required, but checked in the callback after IMAGE / --frames, so that a bare 'mien photo' says
+  // what is missing first (CLI11 checks ->required() before any callback); the help still says so.
+  input(c->add_option("--db", *db_path, "database file (mien build-db): its portrait layout")->type_name("TEXT REQUIRED"));
   input_folder(c->add_option("--frames", *frames, "a folder of frames (sorted by name) instead of IMAGE; without --neutral the lids are read against the take's own (squints, wide eyes)"),
                {"*.png", "*.jpg", "*.jpeg", "*.bmp", "*.tga"});  // what image_files reads
   input(c->add_option("--neutral", *neutral, "a neutral photo of the same person: their face shape and rest landmarks, held for IMAGE (and --frames)"));
@@ -146,6 +148,7 @@ void cmd_photo(CLI::App& app) {
   });
   c->callback([=] {
     if (image->empty() == frames->empty()) throw InvalidInput("photo: give one IMAGE or --frames DIR");
+    if (db_path->empty()) throw InvalidInput("photo: --db is required (see 'mien photo --help')");
     if (frames->empty() && fps_opt->count()) throw InvalidInput("photo --fps is for --frames");
     if (!frames->empty() && (!out_p->empty() || !out_fit->empty() || !out_obj->empty() || !out_overlay->empty()))
       throw InvalidInput("photo --frames writes --out-weights only");

@@ -59,6 +59,11 @@ expect_bad "mien solve:" "unknown option '--neighbours'" "did you mean '--neighb
   "$mien" solve --db x --portraits y --out-weights "$t/new.db" --neighbours 3
 expect_bad "mien build-db:" "unknown option '--pca'" -- "$mien" build-db --takes "$take" --out "$t/new.db" --pca=3
 expect_bad "mien solve:" "--db is required" -- "$mien" solve --portraits y
+# photo: a missing IMAGE is said first (was '--db is required'), then a missing --db.
+expect_bad "mien photo:" "give one IMAGE or --frames DIR" -- "$mien" photo
+expect_bad "mien photo:" "give one IMAGE or --frames DIR" -- "$mien" photo --db x
+expect_bad "mien photo:" "--db is required" -- "$mien" photo face.jpg
+expect_bad "mien photo:" "--db is required" -- "$mien" photo --frames "$t"
 expect_bad "give a command" -- "$mien"
 # A negative number as a value is not an unknown option.
 set +e; "$mien" draw --db "$t/none.db" --neutral --row -1 --out "$t/x.svg" 2> "$t/err.txt"; set -e
