@@ -59,16 +59,19 @@ std::set<int> moved_points(const Eigen::RowVectorXd& from, const Eigen::RowVecto
 }
 
 // The conditional mean of the `unknown` points given the `known` ones (where x has them) over the K
-// frames of X nearest on the known points: brute force (full sort, primal form), one point each
-// (x, y) in the order given.
+// frames of X nearest on the known points, and weighed by `hold` on the `held` points where x has them
+// (PropagationOptions::local_link_hold): brute force (full sort, primal form), one point each (x, y) in
+// the order given.
 std::vector<Eigen::Vector2d> nearest_frames_conditional_mean(const Eigen::MatrixXd& X, int K, double noise,
                                                              const Eigen::RowVectorXd& x, const std::vector<int>& known,
-                                                             const std::vector<int>& unknown) {
+                                                             const std::vector<int>& unknown,
+                                                             const std::vector<int>& held = {}, double hold = 0) {
   std::vector<std::pair<double, int>> d;
   for (int i = 0; i < X.rows(); ++i) {
-    double s2 = 0;
+    double s2 = 0, h2 = 0;
     for (int p : known) s2 += (X.row(i).segment<2>(2 * p) - x.segment<2>(2 * p)).squaredNorm();
-    d.push_back({s2, i});
+    for (int p : held) h2 += (X.row(i).segment<2>(2 * p) - x.segment<2>(2 * p)).squaredNorm();
+    d.push_back({s2 + hold * h2, i});
   }
   std::sort(d.begin(), d.end());
   const int dk = 2 * static_cast<int>(known.size()), du = 2 * static_cast<int>(unknown.size());
@@ -317,7 +320,12 @@ TEST(PropagationTest, TheLocalPredictionMovesTheUpperLipWithTheLowerNotTheOtherW
   EXPECT_EQ(changed(local), both) << "both lips but the pinned points";
   Eigen::RowVectorXd x = from;
   x.segment<2>(2 * lower[2]) = to.segment<2>(2 * lower[2]);
-  const std::vector<Eigen::Vector2d> want = nearest_frames_conditional_mean(X, K, noise, x, known, unknown);
+  // The linked lip's free points weigh in the search where they are (PropagationOptions::local_link_hold).
+  std::vector<int> linked_free;
+  for (int p : unknown)
+    if (std::count(upper.begin(), upper.end(), p)) linked_free.push_back(p);
+  const std::vector<Eigen::Vector2d> want =
+      nearest_frames_conditional_mean(X, K, noise, x, known, unknown, linked_free, m.options.local_link_hold);
   for (size_t j = 0; j < unknown.size(); ++j)
     EXPECT_LT((local.segment<2>(2 * unknown[j]).transpose() - want[j]).norm(), 1e-9) << "point " << unknown[j];
   for (int p : pinned) EXPECT_EQ(local.segment<2>(2 * p), from.segment<2>(2 * p));
@@ -332,6 +340,65 @@ TEST(PropagationTest, TheLocalPredictionMovesTheUpperLipWithTheLowerNotTheOtherW
   const std::set<int> alone = changed(m.propagate_local(X, K, noise, from, to, moved, pinned));
   EXPECT_EQ(alone.size(), lower.size() - 1) << "the lower lip but its pinned point";
   for (int p : alone) EXPECT_TRUE(std::count(lower.begin(), lower.end(), p)) << "point " << p;
+}
+
+// A lower-lip drag is a near tie for many frames; of those alike on the dragged point, the local prediction
+// takes the ones that move the linked lip least (PropagationOptions::local_link_hold): frames in pairs
+// alike but for the upper lip, one at the start's, one 1 cm up, the B frame first (ties go by index),
+// the dragged point 0.1 mm farther in each pair (a wide ridge: the prediction is about the frames' mean).
+// With the hold the predicted upper lip is nearer the start than without, and the answer is the brute
+// force's on the weighed distance; with it 0 the search is on the fixed points only. A move in one leaf
+// (a brow) links nothing and is the same with or without the hold.
+TEST(PropagationTest, TheLocalPredictionsLinkedLipFollowsTheFramesThatMoveItLeast) {
+  auto [L, X0, m] = region_model(37);
+  EXPECT_EQ(m.options.local_link_hold, 0.0) << "off by default (docs/ACCURACY.md, the study's nineteenth round)";
+  m.options.local_link_hold = 0.002;  // the value measured
+  const std::vector<int> upper = L.in_region("upper_lip"), lower = L.in_region("lower_lip");
+  const Eigen::RowVectorXd from = X0.row(0);
+  const int pairs = 40, K = 25;
+  const double noise = 10;
+  const std::vector<int> moved = {lower[2]};
+  const Eigen::RowVectorXd to = X0.row(300);
+  Eigen::MatrixXd X(2 * pairs, X0.cols());
+  for (int i = 0; i < pairs; ++i) {
+    X.row(2 * i) = X.row(2 * i + 1) = X0.row(1 + i);
+    for (int r : {2 * i, 2 * i + 1}) {
+      X(r, 2 * lower[2]) = to(2 * lower[2]) + 0.01 * i;
+      X(r, 2 * lower[2] + 1) = to(2 * lower[2] + 1);
+    }
+    for (int p : upper) {
+      X.row(2 * i + 1).segment<2>(2 * p) = from.segment<2>(2 * p);  // A: the upper lip where the start has it
+      X(2 * i, 2 * p + 1) = from(2 * p + 1) + 1.0;                  // B: 1 cm up, first
+      X(2 * i, 2 * p) = from(2 * p);
+    }
+  }
+  std::vector<int> known = moved, unknown;
+  for (const auto* region : {&upper, &lower})
+    for (int p : *region)
+      if (p != lower[2]) unknown.push_back(p);
+  std::sort(unknown.begin(), unknown.end());
+  Eigen::RowVectorXd x = from;
+  x.segment<2>(2 * lower[2]) = to.segment<2>(2 * lower[2]);
+  auto upper_off = [&](const Eigen::RowVectorXd& out) {  // mean distance of the predicted upper lip from the start, cm
+    double s = 0;
+    for (int p : upper) s += (out.segment<2>(2 * p) - from.segment<2>(2 * p)).norm();
+    return s / upper.size();
+  };
+  const Eigen::RowVectorXd held = m.propagate_local(X, K, noise, from, to, moved);
+  const std::vector<Eigen::Vector2d> want =
+      nearest_frames_conditional_mean(X, K, noise, x, known, unknown, upper, m.options.local_link_hold);
+  for (size_t j = 0; j < unknown.size(); ++j)
+    EXPECT_LT((held.segment<2>(2 * unknown[j]).transpose() - want[j]).norm(), 1e-9) << "point " << unknown[j];
+  PropagationModel plain = m;
+  plain.options.local_link_hold = 0;
+  const Eigen::RowVectorXd free_search = plain.propagate_local(X, K, noise, from, to, moved);
+  const std::vector<Eigen::Vector2d> want0 = nearest_frames_conditional_mean(X, K, noise, x, known, unknown);
+  for (size_t j = 0; j < unknown.size(); ++j)
+    EXPECT_LT((free_search.segment<2>(2 * unknown[j]).transpose() - want0[j]).norm(), 1e-9) << "point " << unknown[j];
+  EXPECT_LT(upper_off(held) + 0.2, upper_off(free_search)) << "cm: the hold did not prefer the frames whose upper lip stayed";
+  // A brow: no link, no hold.
+  const std::vector<int> brow = {L.in_region("left_brow")[1]};
+  EXPECT_EQ(m.propagate_local(X, K, noise, from, to, brow), plain.propagate_local(X, K, noise, from, to, brow));
 }
 
 // The upper lip's junctions are its four corners, where the lip outlines run on into the lower lip
@@ -372,6 +439,7 @@ TEST(PropagationTest, TheUpperLipsMiddleMovesTheLowerLipItsCornersDoNot) {
   EXPECT_EQ(changed(local), both) << "both lips but the pinned point";
   Eigen::RowVectorXd x = from;
   x.segment<2>(2 * middle) = to.segment<2>(2 * middle);
+  // (PropagationOptions::local_link_hold is the lower lip's link only: the search is on the fixed points.)
   const std::vector<Eigen::Vector2d> want = nearest_frames_conditional_mean(X, K, noise, x, known, unknown);
   for (size_t j = 0; j < unknown.size(); ++j)
     EXPECT_LT((local.segment<2>(2 * unknown[j]).transpose() - want[j]).norm(), 1e-9) << "point " << unknown[j];

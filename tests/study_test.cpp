@@ -67,6 +67,22 @@ TEST(StudyTest, ProtocolsOnHeldOutTargets) {
   // from its own points, the left eye of the second target drifted 0.156 mm here.
   for (double m : reg.earlier_region_2d_mm) EXPECT_LE(m, 0.1);
   EXPECT_EQ(reg.successes, 2);
+  // Where the actions went (StudyVariant::drags_by_region): a reached target's actions until the
+  // bar, region by region, add up to its count, and together they brought the face closer.
+  for (const auto& v : vs) {
+    ASSERT_EQ(v.region_names, default_portrait().regions());
+    ASSERT_EQ(v.drags_by_region.size(), 2u);
+    ASSERT_EQ(v.gain_by_region_mm.size(), 2u);
+    for (size_t t = 0; t < 2; ++t) {
+      ASSERT_EQ(v.drags_by_region[t].size(), v.region_names.size());
+      int n = 0;
+      double g = 0;
+      for (size_t r = 0; r < v.region_names.size(); ++r) n += v.drags_by_region[t][r], g += v.gain_by_region_mm[t][r];
+      if (v.drags[t] <= o.max_drags) EXPECT_EQ(n, v.drags[t]) << v.name << ", target " << t;
+      else EXPECT_LE(n, o.max_drags) << v.name << ", target " << t;
+      EXPECT_GT(g, 0.0) << v.name << ", target " << t;
+    }
+  }
   // A target made of two frames' halves is asymmetric, and so is the face the user ends with.
   ASSERT_EQ(asym.target_asymmetry.size(), 2u);
   for (size_t i = 0; i < 2; ++i) {
@@ -102,6 +118,19 @@ StudyOptions default_scope_ghost_user() {
   o.scope = "region";
   o.local_frames = kLocalFrames;
   o.beam_width = 1;
+  return o;
+}
+
+// The regions protocol on six held-out targets with the studio's default scope (region + Similar), 40
+// actions at most: the targets of the pin and the rise-split tests.
+StudyOptions regions_with_similar() {
+  StudyOptions o;
+  o.targets = 6;
+  o.max_drags = 40;
+  o.protocols = {"regions"};
+  o.scope = "region";
+  o.local_frames = kLocalFrames;
+  o.local_noise_cm = kLocalNoiseCm;
   return o;
 }
 }  // namespace
@@ -293,13 +322,7 @@ TEST(StudyTest, TheLowerLipPredictingTheUpperBringsTheDefaultScopesGhostUserClos
 TEST(StudyTest, PinningADoneRegionHoldsItsPointsThroughLaterRegions) {
   MIEN_REQUIRE_DATA();
   EXPECT_FALSE(StudyOptions{}.pin_done_regions) << "main's user by default";
-  StudyOptions o;
-  o.targets = 6;
-  o.max_drags = 40;
-  o.protocols = {"regions"};
-  o.scope = "region";
-  o.local_frames = 30;
-  o.local_noise_cm = 0.02;
+  StudyOptions o = regions_with_similar();
   const StudyVariant off = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o).at(0);
   o.pin_done_regions = true;
   const StudyVariant on = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o).at(0);
@@ -352,13 +375,7 @@ TEST(StudyTest, FaceAreaErrorSplitsIntoTheImagePlaneAndDepth) {
 // solve's share is the whole rise; unpinned, propagation moves them and the shares differ.
 TEST(StudyTest, AnEarlierRegionsRiseIsSplitByWhatTheDrawingShowsTheFloorAndWhoMovedIt) {
   MIEN_REQUIRE_DATA();
-  StudyOptions o;
-  o.targets = 6;
-  o.max_drags = 40;
-  o.protocols = {"regions"};
-  o.scope = "region";
-  o.local_frames = kLocalFrames;
-  o.local_noise_cm = kLocalNoiseCm;
+  StudyOptions o = regions_with_similar();
   const StudyVariant off = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o).at(0);
   o.pin_done_regions = true;
   const StudyVariant on = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o).at(0);

@@ -148,7 +148,7 @@ void register_study(CLI::App& app) {
     bool local_link_middle = StudyOptions{}.local_link_middle;
     bool pin_done_regions = StudyOptions{}.pin_done_regions, pin_holds_only = StudyOptions{}.pin_holds_only;
     int beam = StudyOptions{}.beam_width, local_frames = StudyOptions{}.local_frames;
-    double local_noise_mm = 10 * StudyOptions{}.local_noise_cm;
+    double local_noise_mm = 10 * StudyOptions{}.local_noise_cm, local_link_hold = StudyOptions{}.local_link_hold;
   };
   auto o = std::make_shared<Opts>();
   data_folder(c->add_option("--data", o->data, "data folder")->capture_default_str());
@@ -227,6 +227,11 @@ void register_study(CLI::App& app) {
   c->add_option("--prop-local-noise", o->local_noise_mm, "the local prediction's ridge (mm)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  c->add_option("--local-link-hold", o->local_link_hold,
+                "the local prediction, region scope: weight of a linked lip's free points, where they are, in the "
+                "search for similar frames (0: the fixed points only)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   c->add_option("--region-bound", o->region_bound,
                 "basic protocol: also find per target the fewest regions that, placed exactly (the rest neutral), reach "
                 "the bar: what the region scope allows at best (0/1)")
@@ -273,6 +278,7 @@ void register_study(CLI::App& app) {
     so.link_lips = o->link_lips;
     so.local_link = o->local_link;
     so.local_link_middle = o->local_link_middle;
+    so.local_link_hold = o->local_link_hold;
     so.pin_done_regions = o->pin_done_regions;
     so.pin_holds_only = o->pin_holds_only;
     if (so.pin_holds_only && !so.pin_done_regions) throw InvalidInput("--pin-holds-only: needs --pin-region 1");
@@ -332,7 +338,7 @@ void register_probes(CLI::App& app) {
     std::string data = default_data_dir();
     std::string solver = "refine", markdown, json, scope;
     int frames = 20, held_out = -1, one_sided = -1, link = 0, bounded = 1, local_frames = 0;
-    double prop_prior = -1, prop_noise = -1;
+    double prop_prior = -1, prop_noise = -1, local_link_hold = PropagationOptions{}.local_link_hold;
     RefineOptions ro;
   };
   auto o = std::make_shared<Opts>();
@@ -377,6 +383,11 @@ void register_probes(CLI::App& app) {
                 "nearest on the fixed points (the studio's Similar: " + std::to_string(kLocalFrames) + "), not the hierarchy's PCA (0: the hierarchy)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  c->add_option("--local-link-hold", o->local_link_hold,
+                "with --prop-local, region scope: weight of a linked lip's free points, where they are, in the search "
+                "for similar frames (0: the fixed points only)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   c->add_option("--rest-in-prior", o->ro.rest_in_prior,
                 "refine: the kit's rest pose is a candidate of the prior where the edit has not touched (0/1)")
       ->capture_default_str();
@@ -413,6 +424,7 @@ void register_probes(CLI::App& app) {
     db.propagation.options.link_leaves = o->link != 0;
     if (o->prop_prior >= 0) db.propagation.options.prior = o->prop_prior;
     if (o->prop_noise >= 0) db.propagation.options.drag_noise_cm = o->prop_noise / 10;
+    db.propagation.options.local_link_hold = o->local_link_hold;
     db.propagation.options.bounded = o->bounded != 0;
     const PortraitSolver solver(db, kit, parse_solver(o->solver), o->ro);
     ProbeOptions po;

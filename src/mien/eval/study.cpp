@@ -227,6 +227,7 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
     vs.push_back(v);
   }
   for (auto& v : vs) v.mean_error_after.assign(opt.max_drags + 1, 0.0);
+  for (auto& v : vs) v.region_names = portrait.regions();
   const int num_takes = static_cast<int>(frames.take_names.size());
   if (num_takes < 2) throw InvalidInput("study: needs at least 2 takes");
   // The face area of each layout region: face-region vertices nearest (at rest) to its points
@@ -265,6 +266,7 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
     prop.options.local_link_from = opt.local_link ? PropagationOptions{}.local_link_from : std::vector<std::string>{};
     prop.options.local_link_from_middle =
         opt.local_link && opt.local_link_middle ? PropagationOptions{}.local_link_from_middle : std::vector<std::string>{};
+    prop.options.local_link_hold = opt.local_link_hold;
     const RefineSolver& model = solver.refiner();
     // What a drag does with propagation on (StudyOptions::local_frames: the local prediction).
     auto propagate = [&](const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& to, const std::vector<int>& moving,
@@ -428,6 +430,15 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
         std::vector<Eigen::VectorXd> done_pinned;  // the weights after its pin (pin_done_regions), else when finished
         double pinned_moved = 0;
         size_t region_i = 0;
+        // StudyVariant::drags_by_region, gain_by_region_mm: an action in region r, counted until the bar.
+        std::vector<int> by_region(regions.size(), 0);
+        std::vector<double> gain(regions.size(), 0.0);
+        auto count_action = [&](const std::string& region, double before) {
+          if (used >= 0) return;
+          const auto r = std::find(regions.begin(), regions.end(), region) - regions.begin();
+          by_region[r]++;
+          gain[r] += before - err;
+        };
         for (int d = 1; d <= opt.max_drags; ++d) {
           if (used >= 0 && v.protocol != "regions") {  // done: the error stays where it ended
             v.mean_error_after[d] += err;
@@ -463,7 +474,9 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
               }
               w = solve_now();
               done_pinned.back() = w;
+              const double before = err;
               err = face_error(w, w_true);
+              count_action(portrait.points[to_pin[0]].region, before);
               v.mean_error_after[d] += err;
               if (used < 0 && err <= floor + opt.tolerance_mm) used = d;
               continue;
@@ -525,7 +538,9 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
               if (portrait.points[p].region != region || user_placed[p]) keep.push_back(p);
             placed = keep;
             w = solve_now();
+            const double before = err;
             err = face_error(w, w_true);
+            count_action(region, before);
             v.mean_error_after[d] += err;
             if (used < 0 && err <= floor + opt.tolerance_mm) used = d;
             continue;
@@ -536,7 +551,9 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
           for (int p : g.moving) placed_at[p] = g.to.segment<2>(2 * p).transpose();
           for (int p : g.pins) pinned_moved = std::max(pinned_moved, 10.0 * (cur.segment<2>(2 * p).transpose() - placed_at[p]).norm());
           w = s.w;
+          const double before = err;
           err = face_error(w, w_true);
+          count_action(region, before);
           v.mean_error_after[d] += err;
           if (used < 0 && err <= floor + opt.tolerance_mm) used = d;
         }
@@ -590,6 +607,8 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
         if (used < 0) used = opt.max_drags + 1;
         v.drags.push_back(used);
         v.successes += used <= opt.max_drags;
+        v.drags_by_region.push_back(by_region);
+        v.gain_by_region_mm.push_back(gain);
       }
       ++total;
     }
@@ -664,6 +683,19 @@ std::string study_markdown(const std::vector<StudyVariant>& vs) {
                     within(v.region_units_needed, 5));
       o << buf;
     }
+    if (v.protocol != "basic" && !v.drags_by_region.empty()) {
+      // Where the actions go until the bar: the mean per target of each region's count, and the face
+      // error those actions took off.
+      o << "\n" << v.name << ": actions until the bar by region, mean per target (the face error they took off, mm):";
+      const double n = static_cast<double>(v.drags_by_region.size());
+      for (size_t r = 0; r < v.region_names.size(); ++r) {
+        double c = 0, g = 0;
+        for (size_t t = 0; t < v.drags_by_region.size(); ++t) c += v.drags_by_region[t][r], g += v.gain_by_region_mm[t][r];
+        std::snprintf(buf, sizeof buf, "%s %s %.1f (%.3f)", r ? "," : "", v.region_names[r].c_str(), c / n, g / n);
+        o << buf;
+      }
+      o << "\n";
+    }
     if (v.protocol == "asymmetric" && !v.solved_asymmetry.empty()) {
       std::snprintf(buf, sizeof buf,
                     "\nasymmetric targets: sum of |L − R| over the kit's pairs, target %.2f, last solve %.2f (medians)\n",
@@ -694,6 +726,9 @@ std::string study_json(const std::vector<StudyVariant>& vs) {
                  {"earlier_points_moved_mm", v.earlier_points_moved_mm},
                  {"earlier_region_from_pin_mm", v.earlier_region_from_pin_mm},
                  {"target_asymmetry", v.target_asymmetry},
+                 {"region_names", v.region_names},
+                 {"drags_by_region", v.drags_by_region},
+                 {"gain_by_region_mm", v.gain_by_region_mm},
                  {"solved_asymmetry", v.solved_asymmetry}});
   return j.dump(2);
 }

@@ -102,6 +102,9 @@ struct StudyOptions {
   /// the studio's; false: not; the study's fifteenth round). Off with local_link off.
   bool local_link_middle = !PropagationOptions{}.local_link_from_middle.empty();
   double local_noise_cm = kLocalNoiseCm;  ///< the local prediction's ridge: a drag's precision (0.2 mm).
+  /// The local prediction's hold on a linked lip in its search (PropagationOptions::local_link_hold, the
+  /// studio's; 0: the search on the fixed points only, main's before the study's nineteenth round).
+  double local_link_hold = PropagationOptions{}.local_link_hold;
 };
 
 struct StudyVariant {
@@ -152,6 +155,13 @@ struct StudyVariant {
   /// bar, and the same counting a left/right pair (both brows, both eyes) as one, as a drag
   /// with Symmetric on may set both; empty without the option.
   std::vector<int> regions_needed, region_units_needed;
+  /// Every protocol but the trying user's (beam_width): per target, the actions spent in each layout
+  /// region (region_names' order) until the face first reached the bar (all of them when it did not),
+  /// and how far each region's actions brought the face error down (mm; a rise counts negative). A
+  /// library release or a region's pin counts for its region. Which regions make a user slow.
+  std::vector<std::string> region_names;
+  std::vector<std::vector<int>> drags_by_region;
+  std::vector<std::vector<double>> gain_by_region_mm;
   double median_drags() const;
   double success_rate() const { return drags.empty() ? 0 : static_cast<double>(successes) / drags.size(); }
   /// The fraction of targets reached within n drags (the target: the median within 5).

@@ -450,6 +450,7 @@ Eigen::RowVectorXd PropagationModel::propagate_local(const Eigen::MatrixXd& fram
   // Region scope only the move's leaves), not fixed.
   std::vector<char> free(P, 0), scope(P, 0);
   std::vector<int> visit = visit_order(moved);
+  std::vector<int> linked_leaves;  // the leaves only a link brought in (the lower lip's upper lip)
   if (options.scope == PropagationScope::Region) {
     // The leaves linked from a moved leaf of local_link_from (the jaw's lower lip moves the upper),
     // or of local_link_from_middle moved elsewhere than at its junctions (the upper lip's middle).
@@ -469,7 +470,12 @@ Eigen::RowVectorXd PropagationModel::propagate_local(const Eigen::MatrixXd& fram
       if (std::none_of(moved.begin(), moved.end(), links))
         continue;  // in the move only as a linked leaf itself (link_leaves), or at its junctions only
       for (int k : nodes[l].linked)
-        if (std::find(visit.begin(), visit.end(), k) == visit.end()) visit.push_back(k);
+        if (std::find(visit.begin(), visit.end(), k) == visit.end()) {
+          visit.push_back(k);
+          // local_link_hold: the lower lip's link only (held on the upper-lip middle's, the ghost-watching
+          // user's error after 5 drags rose on StudyTest's 8 targets, 0.171 → 0.207 mm).
+          if (named(options.local_link_from, l)) linked_leaves.push_back(k);
+        }
     }
   }
   for (int n : visit)
@@ -486,12 +492,20 @@ Eigen::RowVectorXd PropagationModel::propagate_local(const Eigen::MatrixXd& fram
   const int F = static_cast<int>(frames.rows());
   K = std::min(K, F);
   // The K frames nearest on the known coordinates (squared distance; ties by index, so the
-  // answer does not depend on the sort).
+  // answer does not depend on the sort), and weighed by local_link_hold on where a linked leaf's free
+  // points are now (PropagationOptions::local_link_hold: of the frames alike on the drag, those that
+  // move the other lip least).
+  std::vector<int> hc;
+  if (options.local_link_hold > 0)
+    for (int l : linked_leaves)
+      for (int p : nodes[l].points)
+        if (free[p]) hc.push_back(2 * p), hc.push_back(2 * p + 1);
   std::vector<std::pair<double, int>> dist(F);
   for (int i = 0; i < F; ++i) {
-    double s = 0;
+    double s = 0, h = 0;
     for (int c : kc) s += (frames(i, c) - x(c)) * (frames(i, c) - x(c));
-    dist[i] = {s, i};
+    for (int c : hc) h += (frames(i, c) - x(c)) * (frames(i, c) - x(c));
+    dist[i] = {s + options.local_link_hold * h, i};
   }
   std::partial_sort(dist.begin(), dist.begin() + K, dist.end());
   const int dk = static_cast<int>(kc.size()), df = static_cast<int>(fc.size());
