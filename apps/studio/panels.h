@@ -69,11 +69,12 @@ void handle_shortcuts(AppState& s);
 /// Applies the studio's colours and spacing to the current ImGui style.
 void apply_studio_style();
 
-/// Adds the studio's UI font (DejaVu Sans 15 px, when installed) to the current context's atlas,
-/// before it is built: the app and the headless tests lay the panels out with the same widths.
-/// The studio's font (DejaVu Sans, when installed) with the glyphs its text uses past Latin-1
-/// (studio_glyph_ranges: … → – Σ ≤); ImGui's own font otherwise.
+/// Adds the studio's UI font (DejaVu Sans 15 px, when installed; ImGui's own font otherwise) to the
+/// current context's atlas, before it is built, with the glyphs of studio_glyph_ranges: the app and
+/// the headless tests lay the panels out with the same widths.
 void load_studio_font();
+/// Returns the glyph ranges the studio's text uses (zero-terminated pairs): Latin-1 and the signs
+/// past it (… → – Σ ≤).
 const ImWchar* studio_glyph_ranges();
 
 /// The export animation dialog's line about what will be written (timeline_panel.cpp): "3 keys,
