@@ -84,6 +84,8 @@ struct PhotoFitOptions {
   /// (docs/PHOTO.md, Session 19). Not with `landmark_offset` (brow_down_rest_factor reads the frown
   /// against the rest). 1: off.
   double brow_gather_factor = 0.15;
+  /// With brow_gather_factor's gate open: browDown_L and browDown_R pulled together by
+  /// ½·this·gate·(w_L − w_R)² (the solve's H gains this·gate on the pair). 0 or less: no pull.
   double brow_gather_symmetry = 20.0;
   /// Expressions no 68-point landmark can see (gaze, cheek puff): held at 0.
   std::vector<std::string> unobserved = {"eyeLookDown_L", "eyeLookDown_R", "eyeLookIn_L", "eyeLookIn_R",
