@@ -2118,7 +2118,8 @@ TEST(PhotoTest, FrownWithoutANeutralPhotoReadFromTheBrowsDrawnTogether) {
                 seed, p.weights[bl], p.weights[br], mm, q.weights[bl], q.weights[br], mm_off,
                 face_error_mm(s.kit, Eigen::VectorXd::Zero(w.size()), w));
     EXPECT_GT(p.weights[bl] + p.weights[br], 0.2) << seed;
-    EXPECT_LT(q.weights[bl] + q.weights[br], 0.1) << seed;  // main's fit: the frown lost
+    // Without the rule the frown is lost (0 / 0 on each person, printed above): not asserted, so a
+    // better base fit later does not fail this test (review19).
     EXPECT_LT(mm, mm_off + 0.005) << seed;
     sum += mm, sum_off += mm_off;
     for (const Case& c : others) {

@@ -584,14 +584,15 @@ TEST(RefineTest, APinnedRegionsFaceIsHeldInDepthWhenALaterRegionIsEdited) {
   MIEN_REQUIRE_DATA();
   const Database& db = db_without_apfel();
   const FaceKit& kit = default_kit();
-  const RefineSolver s(db, kit);
+  RefineOptions strong;  // a strong hold, to see its effect clearly (the study's 0.3 is the default)
+  strong.hold_weight = 10;
+  const RefineSolver s(db, kit, strong);
   const Layout& P = default_portrait();
   std::vector<int> first, mouth, all;
   for (int i = 0; i < P.size(); ++i) {
     all.push_back(i);
     (P.points[i].region == "lower_lip" || P.points[i].region == "upper_lip" ? mouth : first).push_back(i);
   }
-  const std::vector<int>& upper = mouth;
   std::vector<int> area;
   for (int i : first) area.insert(area.end(), s.hold_area(i).begin(), s.hold_area(i).end());
   ASSERT_GT(area.size(), 50u);
@@ -633,12 +634,12 @@ TEST(RefineTest, APinnedRegionsFaceIsHeldInDepthWhenALaterRegionIsEdited) {
   off.hold_weight = 0;
   const RefineSolver s0(db, kit, off);
   const Eigen::VectorXd w0 = Eigen::VectorXd::Zero(db.weight_names.size());
-  EXPECT_EQ(s0.solve(q, first).expression, s0.solve(q, first, {}, {}, FaceHold{upper, {w0}}).expression);
+  EXPECT_EQ(s0.solve(q, first).expression, s0.solve(q, first, {}, {}, FaceHold{mouth, {w0}}).expression);
   // Bad holds are refused, naming what is wrong.
   EXPECT_THROW(s.solve(q, first, {}, {}, FaceHold{{P.size()}, {w0}}), InvalidInput);
-  EXPECT_THROW(s.solve(q, first, {}, {}, FaceHold{upper, {w0, w0}}), InvalidInput);
-  EXPECT_THROW(s.solve(q, first, {}, {}, FaceHold{upper, {Eigen::VectorXd::Zero(3)}}), InvalidInput);
+  EXPECT_THROW(s.solve(q, first, {}, {}, FaceHold{mouth, {w0, w0}}), InvalidInput);
+  EXPECT_THROW(s.solve(q, first, {}, {}, FaceHold{mouth, {Eigen::VectorXd::Zero(3)}}), InvalidInput);
   Eigen::VectorXd nan = w0;
   nan(0) = std::numeric_limits<double>::quiet_NaN();
-  EXPECT_THROW(s.solve(q, first, {}, {}, FaceHold{upper, {nan}}), InvalidInput);
+  EXPECT_THROW(s.solve(q, first, {}, {}, FaceHold{mouth, {nan}}), InvalidInput);
 }

@@ -155,7 +155,11 @@ void register_animate(CLI::App& app) {
     std::vector<GltfMesh> meshes;
     if (!face->empty()) {
       meshes.push_back(read_gltf(*face));
-      place_in_source_frame(meshes.back());  // a rig of mien's: where the user's file had the head
+      // A rig of mien's: where the user's file had the head. Any other .glb stays in its mesh's own
+      // frame, as before: parse_gltf keeps only node 0's rotation and translation (not its scale
+      // nor its parents), so passing that on would place the mesh half-way (review19).
+      GltfMesh& m = meshes.back();
+      if (!place_in_source_frame(m)) m.node_rotation.setIdentity(), m.node_translation.setZero();
     } else {
       const FaceKit& k = need_kit();
       std::vector<Eigen::VectorXd> ids = {Eigen::VectorXd()};

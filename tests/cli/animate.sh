@@ -90,6 +90,22 @@ for bad in unknown nan range empty; do
   [ "$rc" -eq 2 ] && [ "$(wc -l < "$t/$bad.csv.err")" -eq 1 ] || fail "$bad (csv): exit $rc, $(cat "$t/$bad.csv.err")"
   [ "$(cat "$t/keep.csv")" = keep ] || fail "$bad (csv): output overwritten"
 done
+# A .glb of another tool's, its node placed (translated and scaled): --face keeps the mesh in its own
+# frame, as before placements were written (mien reads a node's rigid part only; passing on the
+# translation without the scale would put the mesh half-way). Only mien's own rigs are placed.
+python3 - "$t/pose.glb" "$t/placed.glb" <<'P'
+import json, struct, sys
+b = open(sys.argv[1], 'rb').read()
+n = struct.unpack('<I', b[12:16])[0]
+d = json.loads(b[20:20 + n]); rest = b[20 + n:]
+d["nodes"][0].update({"translation": [0, 1.6, 0], "scale": [0.5, 0.5, 0.5]})
+j = json.dumps(d).encode(); j += b' ' * (-len(j) % 4)
+out = struct.pack('<4sII', b'glTF', 2, 12 + 8 + len(j) + len(rest)) + struct.pack('<I4s', len(j), b'JSON') + j + rest
+open(sys.argv[2], 'wb').write(out)
+P
+"$mien" animate --keys "$t/pose.json" --face "$t/placed.glb" --out "$t/placed-anim.glb" > /dev/null
+json_chunk "$t/placed-anim.glb" | python3 -c "import json,sys; n=json.load(sys.stdin)['nodes'][0]; assert not ({'translation','rotation','scale','matrix'} & n.keys()), n" \
+  || fail "another tool's placed .glb: a part of its node's placement passed on"
 set +e; "$mien" animate --keys "$t/keys.json" --out "$t/x.obj" 2> "$t/ext.err"; rc=$?; set -e
 [ "$rc" -eq 2 ] && grep -q "must end in .glb or .csv" "$t/ext.err" || fail "bad extension"
 echo "animate: ok"

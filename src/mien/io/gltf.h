@@ -60,6 +60,7 @@ struct GltfMesh {
   /// identity / zero; read back from either, or from a `matrix`'s rigid part): a consumer shows a
   /// vertex p at node_rotation · p + node_translation, its morph deltas turned with it. Translation
   /// in file units (metres), not multiplied by `scale`; read_gltf leaves V in the mesh's own frame.
+  /// Only the first node showing mesh 0 is read, its rigid part: its scale and its parents are not.
   Eigen::Matrix3d node_rotation = Eigen::Matrix3d::Identity();
   Eigen::Vector3d node_translation = Eigen::Vector3d::Zero();
 };

@@ -159,8 +159,10 @@ struct RefineOptions {
   /// the drag).
   bool unreached_local_prior = true;
   /// FaceHold: each held point's face (its vertices' mean squared motion, cm²) weighs this much in
-  /// the fit, against a placed point's placed_weight (0: holds nothing).
-  double hold_weight = 10.0;
+  /// the fit, against a placed point's placed_weight (0: holds nothing). 0.3 is what the study's
+  /// regions protocol settled on (`--hold-pinned`); every stronger hold measured cost reach
+  /// (docs/ACCURACY.md, twenty-second round).
+  double hold_weight = 0.3;
   /// FaceHold: hold the depth (z) of the held points' faces only, what the portrait cannot show;
   /// false: their whole 3D motion.
   bool hold_depth_only = true;
