@@ -390,7 +390,7 @@ TEST(CharacterFileTest, AnimatedExportLandsWhereTheFileHadTheHead) {
     write_character(dir + "/head.rig.glb", c, src.mesh);
     GltfMesh e = read_gltf(dir + "/head.rig.glb");
     const std::vector<int> source_of = e.source_vertex;
-    ASSERT_TRUE(place_in_source_frame(e));
+    ASSERT_TRUE(place_in_source_frame(e, "placed.glb"));
     Eigen::MatrixXd W = Eigen::MatrixXd::Zero(2, 52);
     W(1, arkit_index("jawOpen")) = 1;
     set_arkit_weights(e, Eigen::Vector2d(0, 1), W);
@@ -411,8 +411,22 @@ TEST(CharacterFileTest, AnimatedExportLandsWhereTheFileHadTheHead) {
   }
   // A .glb that is not a character of mien's is in its own frame already: left as it is.
   GltfMesh plain = read_gltf(dir + "/head.glb");
-  EXPECT_FALSE(place_in_source_frame(plain));
+  EXPECT_FALSE(place_in_source_frame(plain, "plain.glb"));
   EXPECT_TRUE(plain.node_rotation.isIdentity(0) && plain.node_translation.isZero(0));
+  // A character whose frame is malformed is refused, naming the file, not left at the origin.
+  GltfMesh bad = read_gltf(dir + "/head.rig.glb");
+  nlohmann::json x = nlohmann::json::parse(bad.extras_json);
+  x["mien"]["frame"]["R"] = std::vector<double>(8, 0.0);
+  bad.extras_json = x.dump();
+  try {
+    place_in_source_frame(bad, "broken.rig.glb");
+    ADD_FAILURE() << "a frame with 8 numbers in R was taken";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("broken.rig.glb: a bad frame"), std::string::npos) << e.what();
+  }
+  x["mien"]["frame"].erase("t");
+  bad.extras_json = x.dump();
+  EXPECT_THROW(place_in_source_frame(bad, "broken.rig.glb"), InvalidInput);
 }
 
 // A flat-shaded export (Blender's of an OBJ without `s` lines) splits every corner into a vertex

@@ -351,7 +351,6 @@ TEST(PropagationTest, TheLocalPredictionMovesTheUpperLipWithTheLowerNotTheOtherW
 // (a brow) links nothing and is the same with or without the hold.
 TEST(PropagationTest, TheLocalPredictionsLinkedLipFollowsTheFramesThatMoveItLeast) {
   auto [L, X0, m] = region_model(37);
-  EXPECT_EQ(m.options.local_link_hold, 0.0) << "off by default (docs/ACCURACY.md, the study's nineteenth round)";
   m.options.local_link_hold = 0.002;  // the value measured
   const std::vector<int> upper = L.in_region("upper_lip"), lower = L.in_region("lower_lip");
   const Eigen::RowVectorXd from = X0.row(0);

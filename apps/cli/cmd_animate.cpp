@@ -159,7 +159,7 @@ void register_animate(CLI::App& app) {
       // frame, as before: parse_gltf keeps only node 0's rotation and translation (not its scale
       // nor its parents), so passing that on would place the mesh half-way (review19).
       GltfMesh& m = meshes.back();
-      if (!place_in_source_frame(m)) m.node_rotation.setIdentity(), m.node_translation.setZero();
+      if (!place_in_source_frame(m, *face)) m.node_rotation.setIdentity(), m.node_translation.setZero();
     } else {
       const FaceKit& k = need_kit();
       std::vector<Eigen::VectorXd> ids = {Eigen::VectorXd()};

@@ -419,7 +419,7 @@ std::vector<std::string> export_animation(const AppState& s, const std::string& 
     const FaceSpec& f = s.doc.faces[chosen[i]];
     if (!f.character.empty()) {
       meshes[i] = read_gltf(character_rig_file(s, f.character));
-      place_in_source_frame(meshes[i]);  // where the user's file had the head, as mien animate --face
+      place_in_source_frame(meshes[i], character_rig_file(s, f.character));  // where the user's file had the head, as mien animate --face
       meshes[i].name = character_mesh_name(f.character);  // a rig cached before rigs were named says "character"
       continue;
     }

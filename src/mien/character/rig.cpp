@@ -148,28 +148,46 @@ Character character_from_fit(const SourceMesh& src, const PreparedMesh& prep, co
   return c;
 }
 
-bool place_in_source_frame(GltfMesh& g) {
+namespace {
+
+// extras.mien.frame of a character file: one reading for read_character and the placed export.
+SourceFrame frame_of(const json& fr, const std::string& path) {
+  SourceFrame f;
+  f.scale = fr.at("scale").get<double>();
+  const auto R = fr.at("R").get<std::vector<double>>();
+  const auto t = fr.at("t").get<std::vector<double>>();
+  if (R.size() != 9 || t.size() != 3 || !(f.scale > 0)) throw InvalidInput(path + ": a bad frame in extras.mien");
+  f.R = Eigen::Map<const Eigen::Matrix3d>(R.data());  // column-major
+  f.t = Eigen::RowVector3d(t[0], t[1], t[2]);
+  if (!f.R.allFinite() || !f.t.allFinite()) throw InvalidInput(path + ": a bad frame in extras.mien");
+  f.units = fr.value("units", "");
+  f.up = fr.value("up", "");
+  f.facing = fr.value("facing", "");
+  f.full_body = fr.value("fullBody", false);
+  f.reason = fr.value("reason", "");
+  return f;
+}
+
+}  // namespace
+
+bool place_in_source_frame(GltfMesh& g, const std::string& path) {
   json j;
   try {
     j = json::parse(g.extras_json.empty() ? "{}" : g.extras_json);
   } catch (const json::exception&) {
-    return false;
+    return false;  // not extras mien wrote: the mesh is in its own frame
   }
   if (!j.contains("mien") || !j["mien"].is_object() || !j["mien"].contains("frame")) return false;
-  std::vector<double> R, t;
+  SourceFrame f;
   try {
-    const json& fr = j["mien"]["frame"];
-    R = fr.at("R").get<std::vector<double>>();
-    t = fr.at("t").get<std::vector<double>>();
-  } catch (const json::exception&) {
-    return false;
+    f = frame_of(j["mien"]["frame"], path);
+  } catch (const json::exception& e) {
+    throw InvalidInput(path + ": a bad frame in extras.mien (" + e.what() + ")");
   }
-  if (R.size() != 9 || t.size() != 3) return false;
   // kit (cm) = scale · R · source + t, so in metres kit = R · source_m + t / 100 and
   // source_m = Rᵀ · kit − Rᵀ · t / 100.
-  const Eigen::Matrix3d Rk = Eigen::Map<const Eigen::Matrix3d>(R.data());  // column-major
-  g.node_rotation = Rk.transpose();
-  g.node_translation = -(Rk.transpose() * Eigen::Vector3d(t[0], t[1], t[2])) / 100.0;
+  g.node_rotation = f.R.transpose();
+  g.node_translation = -(f.R.transpose() * f.t.transpose()) / 100.0;
   return true;
 }
 
@@ -291,18 +309,7 @@ Character character_from_gltf(const GltfMesh& g, const std::vector<std::string>&
     c.rig.name = m.value("name", path);
     c.source_path = m.value("source", "");
     c.method = m.value("method", "");
-    const json& fr = m.at("frame");
-    c.frame.scale = fr.at("scale").get<double>();
-    const auto R = fr.at("R").get<std::vector<double>>();
-    const auto t = fr.at("t").get<std::vector<double>>();
-    if (R.size() != 9 || t.size() != 3 || !(c.frame.scale > 0)) throw InvalidInput(path + ": a bad frame in extras.mien");
-    c.frame.R = Eigen::Map<const Eigen::Matrix3d>(R.data());
-    c.frame.t = Eigen::RowVector3d(t[0], t[1], t[2]);
-    c.frame.units = fr.value("units", "");
-    c.frame.up = fr.value("up", "");
-    c.frame.facing = fr.value("facing", "");
-    c.frame.full_body = fr.value("fullBody", false);
-    c.frame.reason = fr.value("reason", "");
+    c.frame = frame_of(m.at("frame"), path);
     // The source-order mesh: one vertex per source vertex, the glTF's vertices as UV ids.
     Mesh& mesh = c.rig.mesh;
     mesh.V = Eigen::MatrixXd::Constant(n, 3, std::nan(""));

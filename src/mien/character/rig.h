@@ -77,8 +77,9 @@ Character character_from_gltf(const GltfMesh& g, const std::vector<std::string>&
 /// The vertices, morph targets and an animation of the weights are left as they are, so a consumer
 /// (Blender, three.js, assimp) shows the rest shape, every target and every frame where the file had
 /// the head, and mien's readers still read the rig. Returns false, with g unchanged, when g has no
-/// extras.mien.frame (a .glb that is not a character mien wrote: it is in its own frame already).
-bool place_in_source_frame(GltfMesh& g);
+/// extras.mien.frame (a .glb that is not a character mien wrote: it is in its own frame already);
+/// throws InvalidInput naming `path` when that frame is malformed (not a head silently left at the origin).
+bool place_in_source_frame(GltfMesh& g, const std::string& path);
 
 /// True when a .glb file carries extras.mien (a character mien wrote).
 bool is_character_file(const std::string& path);

@@ -129,19 +129,12 @@ struct PropagationOptions {
   /// unchanged; an earlier region's face area in the regions protocol moves more (98% → 82% within
   /// 0.1 mm; docs/ACCURACY.md, the study's fifteenth round). Not stored in the database file.
   std::vector<std::string> local_link_from_middle = {"upper_lip"};
-  /// The local prediction, Region scope: a move that links a leaf by local_link_from (the lower lip's upper
-  /// lip; not local_link_from_middle's: held there, the ghost-watching user's error after 5 drags rose, 0.171
-  /// → 0.207 mm on StudyTest's 8 targets) finds its similar frames on the fixed points and, weighed by this (per squared coordinate), on where
-  /// the linked leaf's free points are now: of the frames alike on the dragged points, those that move the
-  /// other lip least. A drag of one point is a near tie for many frames (the lower lip's middle 19.2 mm
-  /// down: the 30 nearest within 0.05–0.65 mm), and the tie went to the data's open, stretched, smiling
-  /// mouths (a moment of alex_rom_4 was 10 of the 30): the solve smiled 0.52 beside the jaw (probe
-  /// lip_point_down). With 0.002 (√ = 0.045: a linked point 1 mm off weighs as 0.045 mm on a dragged one)
-  /// it smiles 0.13, the probes from the neutral 41 → 42 of 44, held out 802 → 805 of 880 (held on both
-  /// links the ghost-watching user kept its 5 drags on 40 targets, 0.005 and more cost it a drag). Off by
-  /// default: on StudyTest's 8 targets the default's error after 5 drags, 0.175 mm, is no longer below the
-  /// lower-lip-link-only user's 0.171 (docs/ACCURACY.md, the study's nineteenth round; not measured on 40
-  /// targets in this form). 0: the search on the fixed points only. Not stored in the database file.
+  /// The local prediction, Region scope: a lower-lip move (local_link_from's link) finds its similar
+  /// frames on the fixed points and, weighed by this per squared coordinate, on where the upper lip's
+  /// free points are now: of the frames alike on one dragged point (a near tie), those that move the
+  /// other lip least, not the data's smiling open mouths (probe lip_point_down: smile 0.52 → 0.13 at
+  /// 0.002). 0 (off, the default): the search on the fixed points only; on StudyTest's targets the
+  /// default user's error after 5 drags rose with it (docs/ACCURACY.md, the study's nineteenth round).
   double local_link_hold = 0;
   /// Region scope, propagate(): a move in one of these leaves predicts the rest of the leaf as a
   /// displacement from the start (δV relative to `from`, whatever `relative` says), then the leaves
