@@ -119,8 +119,10 @@ void cmd_photo(CLI::App& app) {
   auto smooth = std::make_shared<double>(20.0), fps = std::make_shared<double>(30.0);
   input(c->add_option("IMAGE", *image, "the photo (PNG, JPEG, BMP, TGA)"));
   // Required, but checked in the callback after IMAGE / --frames, so that a bare 'mien photo' says
-  // what is missing first (CLI11 checks ->required() before any callback); the help still says so.
-  input(c->add_option("--db", *db_path, "database file (mien build-db): its portrait layout")->type_name("TEXT REQUIRED"));
+  // what is missing first (CLI11 checks ->required() before any callback). The help says REQUIRED
+  // through option_text, CLI11's help-only text: its type name is also in CLI11's own errors ("--db:
+  // 1 required TEXT missing", not "TEXT REQUIRED missing").
+  input(c->add_option("--db", *db_path, "database file (mien build-db): its portrait layout")->option_text("TEXT REQUIRED"));
   input_folder(c->add_option("--frames", *frames, "a folder of frames (sorted by name) instead of IMAGE; without --neutral the lids are read against the take's own (squints, wide eyes)"),
                {"*.png", "*.jpg", "*.jpeg", "*.bmp", "*.tga"});  // what image_files reads
   input(c->add_option("--neutral", *neutral, "a neutral photo of the same person: their face shape and rest landmarks, held for IMAGE (and --frames)"));

@@ -13,6 +13,11 @@ data="${MIEN_DATA:-$src/data}"
 # region (which has no mirror map) is a one-line error naming the file and the landmark, exit 2,
 # the file untouched (--renders 0: nothing rendered, the --eyes-from / --average steps only).
 "$mien" photo-layout --help | grep -q -- "--out TEXT REQUIRED" || fail "photo-layout --help: --out not required"
+# photo: --db is checked by the command after IMAGE / --frames, its help still says REQUIRED, and a
+# --db given no value is CLI11's own error about a TEXT (its type), not "TEXT REQUIRED".
+"$mien" photo --help | grep -q -- "--db TEXT REQUIRED" || fail "photo --help: --db not shown required"
+set +e; "$mien" photo x.jpg --db > /dev/null 2> "$t/err.txt"; set -e
+grep -q -- "--db: 1 required TEXT missing" "$t/err.txt" || fail "photo --db with no value: $(cat "$t/err.txt")"
 cp "$src/layouts/landmarks68.csv" "$t/layout0.csv"
 set +e; "$mien" photo-layout --data "$data" --renders 0 > /dev/null 2>&1; rc=$?; set -e
 [ "$rc" -ne 0 ] || fail "photo-layout without --out ran"
