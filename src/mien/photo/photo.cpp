@@ -424,6 +424,9 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
   // The inner corner (64, lip_inner_4; mirror 60) is among them.
   const double yaw0 = std::asin(std::clamp(-cam.R(2, 0), -1.0, 1.0)) * 180 / M_PI;
   const double far_ramp = smooth_step((std::abs(yaw0) - 12) / 13);
+  // What is read against the other side of the face (an eye's lids, the brows) only near frontal:
+  // full within 6° of yaw, none from 12°.
+  const double frontal = smooth_step((12 - std::abs(yaw0)) / 6);
   if (far_ramp > 0) {
     // yaw > 0 turns the subject's left side away: its nostril wing, upper lip, inner upper lip
     // with the inner mouth corner (64), and inner brow (the right side's are their mirrors).
@@ -454,8 +457,7 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
   if (lids_rest.size() != 4 && o.eye_lids_other_eye && o.eye_lids.size() == 4) {
     upper_lids = false;
     lid_gate[0] = 0.15, lid_gate[1] = 0.3, height_gate[0] = 0.1, height_gate[1] = 0.2;
-    const double yaw = std::abs(std::asin(std::clamp(-cam.R(2, 0), -1.0, 1.0))) * 180 / M_PI;
-    rest_gate = smooth(std::clamp((12 - yaw) / 6, 0.0, 1.0));
+    rest_gate = frontal;
     const double up = std::min(o.eye_lids[0], o.eye_lids[2]), down = std::max(o.eye_lids[1], o.eye_lids[3]);
     lids_rest = (Eigen::VectorXd(4) << up, down, up, down).finished();
   }
@@ -511,6 +513,14 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
       if (const auto it = std::find(names_.begin(), names_.end(), n); it != names_.end())
         l1[it - names_.begin()] *= 1 - t * (1 - factor);
   };
+  // The brows' rules read near frontal only (`frontal`; turned, dlib's far-side brow sits higher by
+  // up to 0.05 of the eye corners' distance). The two read from the brows' own shape (a one-sided
+  // inner brow, a frown without a rest) also not on a small face (a pixel of dlib's is 0.02 of the
+  // eye corners' distance at 50 px: the ÷12 render's smile read browDown_R 0.31 → 0.73; full from
+  // 80 px apart), nor where an eye shuts (dlib's brow follows a shut lid down: a child's wink read
+  // browDown_L 0.15 → 0.36 with its neutral photo).
+  const double eyes_px = (landmarks.row(45) - landmarks.row(36)).norm();
+  const double brow_shape_gate = frontal * smooth_step((eyes_px - 50) / 30) * (1 - std::max(eye_ramp[0], eye_ramp[1]));
   // A frown against the person's rest (a neutral photo's landmark offsets): browDown moves dlib's
   // brows 3–6 px per unit on a 512-px render and is bought last at the full L1 cost (browDown 1
   // read 0–0.06). Without a rest a lower cost invents frowns on faces at rest (their brows sit low
@@ -519,7 +529,7 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
   if (off.size() && o.brow_down_rest_factor != 1) {
     if (!(o.brow_down_rest_factor >= 0) || !std::isfinite(o.brow_down_rest_factor))
       throw InvalidInput("photo fit: browDown's L1 factor against a rest must be finite and >= 0");
-    scale_l1({"browDown_L", "browDown_R"}, smooth_step((12 - std::abs(yaw0)) / 6), o.brow_down_rest_factor);
+    scale_l1({"browDown_L", "browDown_R"}, frontal, o.brow_down_rest_factor);
   }
   // A one-sided inner brow (brow_asymmetry_factor): the inner brows' height difference, dlib's
   // against the fitted face's at rest (the identity and offsets as they start: a neutral photo's
@@ -549,13 +559,8 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
     Eigen::MatrixXd rest = model_points(c, Eigen::VectorXd::Zero(E_), sel);
     if (off.size()) rest += off;
     const double a = inner_difference(landmarks) - inner_difference(cam.project(rest));
-    // Not on a small face (a pixel of dlib's is 0.02 of the eye corners' distance at 50 px: the
-    // ÷12 render's smile read browDown_R 0.31 → 0.73), nor where an eye shuts (dlib's brow
-    // follows a shut lid down: a child's wink read browDown_L 0.15 → 0.36 with its neutral photo).
-    const double eyes_px = (landmarks.row(45) - landmarks.row(36)).norm();
     const double gate = off.size() ? 0.015 : 0.025, gate_width = off.size() ? 0.01 : 0.015;
-    const double t = smooth_step((12 - std::abs(yaw0)) / 6) * smooth_step((std::abs(a) - gate) / gate_width) *
-                     smooth_step((eyes_px - 50) / 30) * (1 - std::max(eye_ramp[0], eye_ramp[1]));
+    const double t = brow_shape_gate * smooth_step((std::abs(a) - gate) / gate_width);
     if (t > 0) scale_l1({a > 0 ? "browInnerUp_L" : "browInnerUp_R", a > 0 ? "browDown_R" : "browDown_L"}, t, o.brow_asymmetry_factor);
   }
   // A frown without a rest (brow_gather_factor): dlib's inner brow heads (21, 22) drawn closer
@@ -581,9 +586,7 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
     };
     const Eigen::MatrixXd rest = model_points(c, Eigen::VectorXd::Zero(E_), sel);
     const double a = heads_apart(landmarks) - heads_apart(cam.project(rest));
-    const double eyes_px = (landmarks.row(45) - landmarks.row(36)).norm();
-    gather = smooth_step((12 - std::abs(yaw0)) / 6) * smooth_step(-a / 0.02) * smooth_step((eyes_px - 50) / 30) *
-             (1 - std::max(eye_ramp[0], eye_ramp[1]));
+    gather = brow_shape_gate * smooth_step(-a / 0.02);
     if (gather > 0) scale_l1({"browDown_L", "browDown_R"}, gather, o.brow_gather_factor);
   }
   std::pair<int, int> brow_down_pair{-1, -1};
