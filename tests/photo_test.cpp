@@ -1961,11 +1961,35 @@ TEST(PhotoTest, TurnedHeadsKeepOneSidedExpressions) {
     }
   }
 }
-}  // namespace
-}  // namespace mien
 
-namespace mien {
-namespace {
+// An image fitted with the options `o` and with one of their rules off (its factor 1: the fit as
+// it was before the rule): {with the rule, without it}.
+std::pair<PhotoFit, PhotoFit> with_and_without(const RgbImage& image, const PhotoFitOptions& o, double PhotoFitOptions::*rule) {
+  PhotoFitOptions off = o;
+  off.*rule = 1;
+  return {fit_image(image, o), fit_image(image, off)};
+}
+
+// The real photos (real_photos(), and `more` that exist), each as given and, with `mirrored`, its
+// mirror image where dlib finds a face in it (terminator_crop's it does not), fitted with and
+// without a rule (with_and_without): each(path, mirrored, with, without).
+void real_photos_with_and_without(double PhotoFitOptions::*rule, bool mirrored, const std::vector<std::string>& more,
+                                  const std::function<void(const std::string&, bool, const PhotoFit&, const PhotoFit&)>& each) {
+  std::vector<std::string> photos = real_photos();
+  for (const std::string& p : more)
+    if (std::filesystem::exists(p)) photos.push_back(p);
+  for (const std::string& path : photos) {
+    const RgbImage im = read_image(path);
+    for (bool m : {false, true}) {
+      if (m && !mirrored) break;
+      const RgbImage& given = m ? mirror_image(im) : im;
+      if (m && !detector().detect(given)) continue;
+      const auto [a, b] = with_and_without(given, {}, rule);
+      each(path, m, a, b);
+    }
+  }
+}
+
 // A one-sided inner brow raise (PhotoFitOptions::brow_asymmetry_factor; docs/PHOTO.md, Session 17).
 // browInnerUp moves few of the 68 points (its signal per unit weight, Σ(δ/σ)², 10.5 against the L1
 // cost of 8), and browOuterUp, which moves the same brow further, bought what was left: on the mean
@@ -1981,10 +2005,9 @@ TEST(PhotoTest, OneSidedInnerBrowReadAgainstTheOtherBrow) {
   const RgbImage image = render_face(s.kit.pose(s.kit.neutral().V, w), s.tris, s.albedo, 512, 512).image;
   const double neutral_guess = face_error_mm(s.kit, Eigen::VectorXd::Zero(w.size()), w);
   for (bool held : {false, true}) {
-    PhotoFitOptions o, off;
-    o.fit_identity = off.fit_identity = !held;
-    off.brow_asymmetry_factor = 1;
-    const PhotoFit p = fit_image(image, o), q = fit_image(image, off);
+    PhotoFitOptions o;
+    o.fit_identity = !held;
+    const auto [p, q] = with_and_without(image, o, &PhotoFitOptions::brow_asymmetry_factor);
     const double mm = face_error_mm(s.kit, p.weights, w), mm_off = face_error_mm(s.kit, q.weights, w);
     std::printf("[ inner brow ] identity %s: browInnerUp_L %.2f (R %.2f), face %.2f mm; at the full cost %.2f, %.2f mm (neutral %.2f)\n",
                 held ? "held  " : "fitted", p.weights[il], p.weights[ir], mm, q.weights[il], mm_off, neutral_guess);
@@ -2000,14 +2023,11 @@ TEST(PhotoTest, OneSidedInnerBrowReadAgainstTheOtherBrow) {
   for (const char* n : {"browInnerUp_L", "browInnerUp_R", "browDown_L", "browDown_R"}) EXPECT_LT(rest.weights[s.kit.expression_index(n)], 0.05) << n;
   // Real faces: what they read is what they read at the full cost.
   int read = 0;
-  for (const std::string& path : real_photos()) {
-    const RgbImage im = read_image(path);
-    PhotoFitOptions off;
-    off.brow_asymmetry_factor = 1;
-    const PhotoFit p = fit_image(im), q = fit_image(im, off);
-    EXPECT_LT((p.weights - q.weights).cwiseAbs().maxCoeff(), 0.02) << path;
-    ++read;
-  }
+  real_photos_with_and_without(&PhotoFitOptions::brow_asymmetry_factor, false, {},
+                               [&](const std::string& path, bool, const PhotoFit& p, const PhotoFit& q) {
+                                 EXPECT_LT((p.weights - q.weights).cwiseAbs().maxCoeff(), 0.02) << path;
+                                 ++read;
+                               });
   std::printf("[ inner brow ] %d real photos: the same weights\n", read);
 }
 
@@ -2031,9 +2051,7 @@ TEST(PhotoTest, OneSidedInnerBrowAgainstANeutralPhotoEitherSide) {
     for (double v : {1.0, 0.5}) {
       const Eigen::VectorXd w = weights_of(s.kit, {{up, v}});
       const RgbImage image = render_face(s.kit.pose(s.kit.neutral().V, w), s.tris, s.albedo, 512, 512).image;
-      PhotoFitOptions off = with;
-      off.brow_asymmetry_factor = 1;
-      const PhotoFit p = fit_image(image, with), q = fit_image(image, off);
+      const auto [p, q] = with_and_without(image, with, &PhotoFitOptions::brow_asymmetry_factor);
       const double mm = face_error_mm(s.kit, p.weights, w), mm_off = face_error_mm(s.kit, q.weights, w);
       const double neutral_guess = face_error_mm(s.kit, Eigen::VectorXd::Zero(w.size()), w);
       std::printf("[ inner brow, rest ] %s %.1f: read %.2f (other side %.2f), face %.2f mm; at the full cost %.2f, %.2f mm (neutral %.2f)\n",
@@ -2072,18 +2090,11 @@ TEST(PhotoTest, OneSidedInnerBrowAgainstANeutralPhotoEitherSide) {
   for (const char* fr : {"franck_02045", "franck_02159", "franck_02221", "franck_02683", "franck_02888", "franck_03909",
                          "franck_03979", "franck_04000", "franck_04035", "franck_04117"}) {
     const RgbImage im = read_image(dir + fr + ".jpg");
-    PhotoFitOptions off = franck;
-    off.brow_asymmetry_factor = 1;
-    const PhotoFit p = fit_image(im, franck), q = fit_image(im, off);
+    const auto [p, q] = with_and_without(im, franck, &PhotoFitOptions::brow_asymmetry_factor);
     EXPECT_LT((p.weights - q.weights).cwiseAbs().maxCoeff(), 0.02) << fr;
   }
 }
 
-}  // namespace
-}  // namespace mien
-
-namespace mien {
-namespace {
 // A frown without a neutral photo (PhotoFitOptions::brow_gather_factor; docs/PHOTO.md, Session 19).
 // A frown's brow drop is a low-browed face's to the 68 points (the identity explains 43% of
 // browDown's motion and, its prior quadratic where the expression's L1 is linear, buys a frown more
@@ -2097,8 +2108,7 @@ TEST(PhotoTest, FrownWithoutANeutralPhotoReadFromTheBrowsDrawnTogether) {
   MIEN_REQUIRE_DATA();
   const Scene& s = scene();
   const int bl = s.kit.expression_index("browDown_L"), br = s.kit.expression_index("browDown_R");
-  PhotoFitOptions off;
-  off.brow_gather_factor = 1;
+  constexpr auto rule = &PhotoFitOptions::brow_gather_factor;
   struct Case { const char* name; std::vector<std::pair<std::string, double>> w; };
   const std::vector<Case> others = {
       {"neutral", {}}, {"browDown 0.5", {{"browDown_L", 0.5}, {"browDown_R", 0.5}}}, {"browDown_L 1", {{"browDown_L", 1}}},
@@ -2112,7 +2122,7 @@ TEST(PhotoTest, FrownWithoutANeutralPhotoReadFromTheBrowsDrawnTogether) {
     auto image_of = [&](const Eigen::VectorXd& w) { return render_face(s.kit.pose(rest, w), s.tris, s.albedo, 512, 512).image; };
     const Eigen::VectorXd w = weights_of(s.kit, {{"browDown_L", 1}, {"browDown_R", 1}});
     const RgbImage frown = image_of(w);
-    const PhotoFit p = fit_image(frown), q = fit_image(frown, off);
+    const auto [p, q] = with_and_without(frown, {}, rule);
     const double mm = face_error_mm(s.kit, p.weights, w), mm_off = face_error_mm(s.kit, q.weights, w);
     std::printf("[ frown, no rest ] person %2u browDown 1: read %.2f / %.2f, face %.2f mm; without the rule %.2f / %.2f, %.2f mm (neutral %.2f)\n",
                 seed, p.weights[bl], p.weights[br], mm, q.weights[bl], q.weights[br], mm_off,
@@ -2125,7 +2135,7 @@ TEST(PhotoTest, FrownWithoutANeutralPhotoReadFromTheBrowsDrawnTogether) {
     for (const Case& c : others) {
       const Eigen::VectorXd v = weights_of(s.kit, c.w);
       const RgbImage im = image_of(v);
-      const PhotoFit a = fit_image(im), b = fit_image(im, off);
+      const auto [a, b] = with_and_without(im, {}, rule);
       const double change = (a.weights - b.weights).cwiseAbs().maxCoeff();
       if (change > 0.001)
         std::printf("[ frown, no rest ] person %2u %s: max |dw| %.2f, face %.2f mm (without the rule %.2f)\n", seed, c.name, change,
@@ -2141,27 +2151,18 @@ TEST(PhotoTest, FrownWithoutANeutralPhotoReadFromTheBrowsDrawnTogether) {
   EXPECT_THROW(fit_image(render_face(s.kit.neutral().V, s.tris, s.albedo, 256, 256).image, bad), InvalidInput);
   // The real photos, as given and mirrored: the same weights with the rule and without, but Nicolas
   // Cage's (printed).
-  std::vector<std::string> photos = real_photos();
-  for (int k = 1; k <= 6; ++k) photos.push_back(test::data_dir() + "/test-photos/face-api/sample" + std::to_string(k) + ".jpg");
+  std::vector<std::string> face_api;
+  for (int k = 1; k <= 6; ++k) face_api.push_back(test::data_dir() + "/test-photos/face-api/sample" + std::to_string(k) + ".jpg");
   int same = 0;
-  for (const std::string& path : photos) {
-    if (!std::filesystem::exists(path)) continue;
-    const RgbImage im = read_image(path);
-    for (bool mirrored : {false, true}) {
-      const RgbImage& given = mirrored ? mirror_image(im) : im;
-      if (!detector().detect(given)) continue;  // terminator_crop mirrored: not found
-      const PhotoFit a = fit_image(given), b = fit_image(given, off);
-      const double change = (a.weights - b.weights).cwiseAbs().maxCoeff();
-      const bool cage = path.find("/cage") != std::string::npos;
-      if (cage)
-        std::printf("[ frown, no rest ] %s%s: browDown %.2f / %.2f (without the rule %.2f / %.2f)\n", path.c_str(), mirrored ? " mirrored" : "",
-                    a.weights[bl], a.weights[br], b.weights[bl], b.weights[br]);
-      else {
-        EXPECT_LT(change, 0.02) << path << (mirrored ? " mirrored" : "");
-        ++same;
-      }
+  real_photos_with_and_without(rule, true, face_api, [&](const std::string& path, bool mirrored, const PhotoFit& a, const PhotoFit& b) {
+    if (path.find("/cage") != std::string::npos) {
+      std::printf("[ frown, no rest ] %s%s: browDown %.2f / %.2f (without the rule %.2f / %.2f)\n", path.c_str(), mirrored ? " mirrored" : "",
+                  a.weights[bl], a.weights[br], b.weights[bl], b.weights[br]);
+      return;
     }
-  }
+    EXPECT_LT((a.weights - b.weights).cwiseAbs().maxCoeff(), 0.02) << path << (mirrored ? " mirrored" : "");
+    ++same;
+  });
   std::printf("[ frown, no rest ] %d real photos (as given and mirrored) read the same weights\n", same);
 }
 }  // namespace
