@@ -1964,10 +1964,14 @@ TEST(PhotoTest, TurnedHeadsKeepOneSidedExpressions) {
 
 // An image fitted with the options `o` and with one of their rules off (its factor 1: the fit as
 // it was before the rule): {with the rule, without it}.
+// dlib reads the image once.
 std::pair<PhotoFit, PhotoFit> with_and_without(const RgbImage& image, const PhotoFitOptions& o, double PhotoFitOptions::*rule) {
+  const auto f = detector().detect(image);
+  if (!f) throw SolverError("no face found in the image");
   PhotoFitOptions off = o;
   off.*rule = 1;
-  return {fit_image(image, o), fit_image(image, off)};
+  return {fit_readings(scene().fitter, image, f->points, f->smaller_box_points, o),
+          fit_readings(scene().fitter, image, f->points, f->smaller_box_points, off)};
 }
 
 // The real photos (real_photos(), and `more` that exist), each as given and, with `mirrored`, its
@@ -2111,7 +2115,7 @@ TEST(PhotoTest, FrownWithoutANeutralPhotoReadFromTheBrowsDrawnTogether) {
   constexpr auto rule = &PhotoFitOptions::brow_gather_factor;
   struct Case { const char* name; std::vector<std::pair<std::string, double>> w; };
   const std::vector<Case> others = {
-      {"neutral", {}}, {"browDown 0.5", {{"browDown_L", 0.5}, {"browDown_R", 0.5}}}, {"browDown_L 1", {{"browDown_L", 1}}},
+      {"neutral", {}}, {"browDown 0.5", {{"browDown_L", 0.5}, {"browDown_R", 0.5}}},
       {"smile", {{"mouthSmile_L", 0.8}, {"mouthSmile_R", 0.8}}},
       {"brows up", {{"browInnerUp_L", 0.8}, {"browInnerUp_R", 0.8}, {"browOuterUp_L", 0.6}, {"browOuterUp_R", 0.6}}},
       {"sneer", {{"noseSneer_L", 0.7}, {"noseSneer_R", 0.7}}}, {"jaw open", {{"jawOpen", 0.5}}}};
@@ -2164,6 +2168,82 @@ TEST(PhotoTest, FrownWithoutANeutralPhotoReadFromTheBrowsDrawnTogether) {
     ++same;
   });
   std::printf("[ frown, no rest ] %d real photos (as given and mirrored) read the same weights\n", same);
+}
+
+// A frown of one side without a neutral photo (PhotoFitOptions::brow_one_sided_frown_factor;
+// docs/PHOTO.md, Session 20). brow_gather_factor reads a frown where dlib's inner brow heads sit
+// closer together than the kit's at rest; one side's frown moves one head, the gap closes by half
+// as much and stays above that gate's foot on most people, and the pair's pull, there for the two
+// heads' pull, spread what was read to both sides (browDown_L 1 read 0.05 / 0 on person 11). Where
+// the gap is nearly closed and one inner brow sits lower, that side's frown is read: on four people
+// of the kit (the identity fitted, as a still without --neutral), the lowered side read and the other
+// left at 0, the face closer to the truth; nothing else they show moves, and of the real photos
+// only Nicolas Cage's, whose heads are already drawn together, read otherwise.
+TEST(PhotoTest, OneSidedFrownWithoutANeutralPhoto) {
+  MIEN_REQUIRE_DATA();
+  const Scene& s = scene();
+  constexpr auto rule = &PhotoFitOptions::brow_one_sided_frown_factor;
+  struct Case { const char* name; std::vector<std::pair<std::string, double>> w; };
+  const std::vector<Case> others = {
+      {"neutral", {}}, {"browDown 1", {{"browDown_L", 1}, {"browDown_R", 1}}},
+      {"smile", {{"mouthSmile_L", 0.8}, {"mouthSmile_R", 0.8}}},
+      {"brows up", {{"browInnerUp_L", 0.8}, {"browInnerUp_R", 0.8}, {"browOuterUp_L", 0.6}, {"browOuterUp_R", 0.6}}},
+      {"browInnerUp_L 1", {{"browInnerUp_L", 1}}}, {"browInnerUp_R 1", {{"browInnerUp_R", 1}}},
+      {"browOuterUp_L 1", {{"browOuterUp_L", 1}}}, {"sneer", {{"noseSneer_L", 0.7}, {"noseSneer_R", 0.7}}},
+      {"jaw open", {{"jawOpen", 0.5}}}};
+  double read = 0, read_off = 0, mm_sum = 0, mm_sum_off = 0;
+  int reads = 0;
+  for (unsigned seed : {0u, 5u, 11u, 23u}) {
+    const Eigen::VectorXd id = seed ? random_identity(s.kit.num_identities(), seed) : Eigen::VectorXd::Zero(s.kit.num_identities());
+    const Eigen::MatrixXd rest = s.kit.identity_shape(id);
+    auto image_of = [&](const Eigen::VectorXd& w) { return render_face(s.kit.pose(rest, w), s.tris, s.albedo, 512, 512).image; };
+    for (const char* side : {"_L", "_R"}) {
+      const std::string down = std::string("browDown") + side, other = std::string("browDown") + (side[1] == 'L' ? "_R" : "_L");
+      const int d = s.kit.expression_index(down), e = s.kit.expression_index(other);
+      const Eigen::VectorXd w = weights_of(s.kit, {{down, 1}});
+      const auto [p, q] = with_and_without(image_of(w), {}, rule);
+      const double mm = face_error_mm(s.kit, p.weights, w), mm_off = face_error_mm(s.kit, q.weights, w);
+      std::printf("[ one-sided frown ] person %2u %s 1: read %.2f (other side %.2f), face %.2f mm; without the rule %.2f (%.2f), %.2f mm "
+                  "(neutral %.2f)\n",
+                  seed, down.c_str(), p.weights[d], p.weights[e], mm, q.weights[d], q.weights[e], mm_off,
+                  face_error_mm(s.kit, Eigen::VectorXd::Zero(w.size()), w));
+      EXPECT_LT(p.weights[e], 0.05) << seed << " " << down;  // the other side stays at rest (its truth 0)
+      EXPECT_LT(mm, mm_off + 0.005) << seed << " " << down;
+      read += p.weights[d], read_off += q.weights[d], mm_sum += mm, mm_sum_off += mm_off;
+      reads += p.weights[d] >= 0.2;
+    }
+    for (const Case& c : others) {
+      const Eigen::VectorXd v = weights_of(s.kit, c.w);
+      const auto [a, b] = with_and_without(image_of(v), {}, rule);
+      EXPECT_LT((a.weights - b.weights).cwiseAbs().maxCoeff(), 0.02) << seed << " " << c.name;
+    }
+  }
+  std::printf("[ one-sided frown ] eight frowns of 1: the lowered side %.2f summed (without the rule %.2f), %d of 8 read 0.2 or more; "
+              "face %.2f mm summed (without %.2f)\n",
+              read, read_off, reads, mm_sum, mm_sum_off);
+  // The truth is 1 on each of the eight: without the rule 0.33 of 8 was read (one render over 0.2).
+  EXPECT_GT(read, 1.5);
+  EXPECT_GE(reads, 4);
+  EXPECT_LT(mm_sum, 0.9 * mm_sum_off);
+  PhotoFitOptions bad;
+  bad.brow_one_sided_frown_factor = -1;
+  EXPECT_THROW(fit_image(render_face(s.kit.neutral().V, s.tris, s.albedo, 256, 256).image, bad), InvalidInput);
+  // The real photos, as given and mirrored: the same weights with the rule and without, but Nicolas
+  // Cage's (printed).
+  const int bl = s.kit.expression_index("browDown_L"), br = s.kit.expression_index("browDown_R");
+  std::vector<std::string> face_api;
+  for (int k = 1; k <= 6; ++k) face_api.push_back(test::data_dir() + "/test-photos/face-api/sample" + std::to_string(k) + ".jpg");
+  int same = 0;
+  real_photos_with_and_without(rule, true, face_api, [&](const std::string& path, bool mirrored, const PhotoFit& a, const PhotoFit& b) {
+    if (path.find("/cage") != std::string::npos) {
+      std::printf("[ one-sided frown ] %s%s: browDown %.2f / %.2f (without the rule %.2f / %.2f)\n", path.c_str(), mirrored ? " mirrored" : "",
+                  a.weights[bl], a.weights[br], b.weights[bl], b.weights[br]);
+      return;
+    }
+    EXPECT_LT((a.weights - b.weights).cwiseAbs().maxCoeff(), 0.02) << path << (mirrored ? " mirrored" : "");
+    ++same;
+  });
+  std::printf("[ one-sided frown ] %d real photos (as given and mirrored) read the same weights\n", same);
 }
 }  // namespace
 }  // namespace mien

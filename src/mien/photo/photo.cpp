@@ -531,6 +531,17 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
       throw InvalidInput("photo fit: browDown's L1 factor against a rest must be finite and >= 0");
     scale_l1({"browDown_L", "browDown_R"}, frontal, o.brow_down_rest_factor);
   }
+  // The inner brows' height difference (landmarks 22–24 against their mirrors 21–19), left minus
+  // right, along the normal to the eye-corner line (up the face), over the corners' distance.
+  auto inner_difference = [&](const Eigen::MatrixXd& Q) {
+    const Eigen::Vector2d u = (Q.row(45) - Q.row(36)).transpose();
+    const double len = u.norm();
+    if (!(len > 0)) return 0.0;
+    const Eigen::Vector2d n(u.y() / len, -u.x() / len);
+    double d = 0;
+    for (int i : {22, 23, 24}) d += n.dot((Q.row(i) - Q.row(layout_.mirror[i])).transpose());
+    return d / (3 * len);
+  };
   // A one-sided inner brow (brow_asymmetry_factor): the inner brows' height difference, dlib's
   // against the fitted face's at rest (the identity and offsets as they start: a neutral photo's
   // when given). On the renders of the kit here the left inner brow sits 0.013 of the eye corners'
@@ -547,15 +558,6 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
   if (o.brow_asymmetry_factor != 1) {
     if (!(o.brow_asymmetry_factor >= 0) || !std::isfinite(o.brow_asymmetry_factor))
       throw InvalidInput("photo fit: a one-sided brow's L1 factor must be finite and >= 0");
-    auto inner_difference = [&](const Eigen::MatrixXd& Q) {  // left minus right, up the face
-      const Eigen::Vector2d u = (Q.row(45) - Q.row(36)).transpose();
-      const double len = u.norm();
-      if (!(len > 0)) return 0.0;
-      const Eigen::Vector2d n(u.y() / len, -u.x() / len);
-      double d = 0;
-      for (int i : {22, 23, 24}) d += n.dot((Q.row(i) - Q.row(layout_.mirror[i])).transpose());
-      return d / (3 * len);
-    };
     Eigen::MatrixXd rest = model_points(c, Eigen::VectorXd::Zero(E_), sel);
     if (off.size()) rest += off;
     const double a = inner_difference(landmarks) - inner_difference(cam.project(rest));
@@ -588,6 +590,22 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
     const double a = heads_apart(landmarks) - heads_apart(cam.project(rest));
     gather = brow_shape_gate * smooth_step(-a / 0.02);
     if (gather > 0) scale_l1({"browDown_L", "browDown_R"}, gather, o.brow_gather_factor);
+    // One side's frown (brow_one_sided_frown_factor): one head moves, so the gap closes by about
+    // half as much (renders of four people, browDown_L or _R 1: +0.017 to −0.019, from +0.001 to
+    // +0.027 at rest), and that side's inner brow sits lower than the other (−0.017 to −0.023 left,
+    // +0.024 to +0.033 right; at rest +0.003 to +0.013). Where the gap is under 0.008 (full from
+    // −0.005) and one inner brow lower by 0.008 or more (full from 0.018), that side's browDown's
+    // L1 cost is times this and the pair's pull eases off by as much. The real readings here (36
+    // photos and 35 mirror images) within 12° of frontal sit at +0.014 and over but Cage's four
+    // (−0.019 to −0.006), the four under +0.025 with inner differences of 0.001 to 0.019 (Session 20).
+    if (o.brow_one_sided_frown_factor != 1) {
+      if (!(o.brow_one_sided_frown_factor >= 0) || !std::isfinite(o.brow_one_sided_frown_factor))
+        throw InvalidInput("photo fit: a one-sided frown's L1 factor must be finite and >= 0");
+      const double d = inner_difference(landmarks) - inner_difference(cam.project(rest));
+      const double one = brow_shape_gate * smooth_step((0.008 - a) / 0.013) * smooth_step((std::abs(d) - 0.008) / 0.01);
+      if (one > 0) scale_l1({d > 0 ? "browDown_R" : "browDown_L"}, one, o.brow_one_sided_frown_factor);
+      gather *= 1 - one;
+    }
   }
   std::pair<int, int> brow_down_pair{-1, -1};
   for (int e = 0; e < E_; ++e) {
