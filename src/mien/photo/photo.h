@@ -87,13 +87,14 @@ struct PhotoFitOptions {
   /// With brow_gather_factor's gate open: browDown_L and browDown_R pulled together by
   /// ½·this·gate·(w_L − w_R)² (the solve's H gains this·gate on the pair). 0 or less: no pull.
   double brow_gather_symmetry = 20.0;
-  /// A frown of one side without a neutral photo: where dlib's inner brow heads sit closer together
-  /// than the fitted face's at rest by less than for both sides (under 0.008 of the eye corners'
-  /// distance wider, full from 0.005 closer) and one inner brow sits lower than the other against
-  /// the rest (by 0.008, full from 0.018; brow_asymmetry_factor's measure), under
-  /// brow_gather_factor's other gates: the lower side's browDown's L1 cost times this, and the
-  /// pair's pull (brow_gather_symmetry) eased off by as much (one head moves, not both:
-  /// docs/PHOTO.md, Session 20). Not with `landmark_offset`, nor with brow_gather_factor 1. 1: off.
+  /// A frown of one side without a neutral photo: where dlib's inner brow heads' gap, against the
+  /// fitted face's at rest, is under +0.008 of the eye corners' distance (full from −0.005: one
+  /// head moves, so the gap closes by about half as much as a frown of both sides) and one inner
+  /// brow sits lower than the other against the rest (by 0.008, full from 0.018;
+  /// brow_asymmetry_factor's measure), under brow_gather_factor's other gates: the lower side's
+  /// browDown's L1 cost times this, and the pair's pull (brow_gather_symmetry) eased off by as
+  /// much (docs/PHOTO.md, Session 20). Not with `landmark_offset`, nor with brow_gather_factor 1.
+  /// 1: off.
   double brow_one_sided_frown_factor = 0.15;
   /// Expressions no 68-point landmark can see (gaze, cheek puff): held at 0.
   std::vector<std::string> unobserved = {"eyeLookDown_L", "eyeLookDown_R", "eyeLookIn_L", "eyeLookIn_R",
