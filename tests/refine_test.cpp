@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <random>
+#include <thread>
 #include <tuple>
 
 using namespace mien;
@@ -642,4 +643,35 @@ TEST(RefineTest, APinnedRegionsFaceIsHeldInDepthWhenALaterRegionIsEdited) {
   Eigen::VectorXd nan = w0;
   nan(0) = std::numeric_limits<double>::quiet_NaN();
   EXPECT_THROW(s.solve(q, first, {}, {}, FaceHold{mouth, {nan}}), InvalidInput);
+}
+
+// FaceHold's areas are built on the first solve that holds (most solvers never do): a solver shared by
+// threads that all hold at once builds them once and gives each thread the solve a solver that built
+// them beforehand gives, bit for bit.
+TEST(RefineTest, TheHoldsAreasAreBuiltOnceOnFirstUseAcrossThreads) {
+  MIEN_REQUIRE_DATA();
+  const Database& db = db_without_apfel();
+  const FaceKit& kit = default_kit();
+  const Layout& P = default_portrait();
+  std::vector<int> first, all;
+  for (int i = 0; i < P.size(); ++i) {
+    all.push_back(i);
+    if (P.points[i].region != "lower_lip" && P.points[i].region != "upper_lip") first.push_back(i);
+  }
+  const MotionFrames test = default_frames().select_take(3, true);
+  const Eigen::VectorXd w1 = Eigen::VectorXd::Constant(db.weight_names.size(), 0.1);
+  const RefineSolver ready(db, kit);
+  (void)ready.hold_area(0);  // built before any solve
+  const RefineSolver fresh(db, kit);
+  constexpr int kThreads = 4;
+  std::vector<Eigen::RowVectorXd> got(kThreads);
+  std::vector<std::thread> pool;
+  for (int t = 0; t < kThreads; ++t)
+    pool.emplace_back([&, t] { got[t] = fresh.solve(test.portraits.row(50 * t), all, {}, {}, FaceHold{first, {w1}}).expression; });
+  for (auto& th : pool) th.join();
+  for (int t = 0; t < kThreads; ++t)
+    EXPECT_EQ(got[t], ready.solve(test.portraits.row(50 * t), all, {}, {}, FaceHold{first, {w1}}).expression) << t;
+  for (int i : first) EXPECT_EQ(fresh.hold_area(i), ready.hold_area(i));
+  // The hold moves the solve (the areas are not empty): the unheld solve differs.
+  EXPECT_NE(got[0], fresh.solve(test.portraits.row(0), all).expression);
 }

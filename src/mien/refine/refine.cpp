@@ -43,7 +43,7 @@ SolverKind parse_solver(const std::string& s) {
 }
 
 RefineSolver::RefineSolver(const Database& db, const FaceKit& kit, RefineOptions opt)
-    : db_(db), opt_(opt), group_knn_(db.frames.portraits) {
+    : db_(db), kit_(kit), opt_(opt), group_knn_(db.frames.portraits) {
   if (db.weight_names != kit.expression_names())
     throw InvalidInput("refine: the database was built with a different face kit");
   // The points' fit weights (mien probes takes them from the command line): a negative one makes
@@ -71,30 +71,6 @@ RefineSolver::RefineSolver(const Database& db, const FaceKit& kit, RefineOptions
   Bm_ = kit.expression_basis(db.marker_layout.vertices());
   m0_ = markers_of(kit.neutral().V, db.marker_layout);
   const Eigen::Index E = Bp_.cols();
-  {
-    // Each portrait point's face (FaceHold): the face-region vertices nearest to it at rest, within 1 cm
-    // (the study's face area of a region is the union of its points'), and its mean BᵀB there.
-    const Eigen::MatrixXd& V = kit.neutral().V;
-    const std::vector<int> pv = P.vertices();
-    hold_area_.resize(P.size());
-    for (int v : kit.face_region()) {
-      int best = -1;
-      double bd = 1.0;  // cm²
-      for (int p = 0; p < P.size(); ++p) {
-        const double d = (V.row(v) - V.row(pv[p])).squaredNorm();
-        if (d <= bd && (best < 0 || d < bd)) bd = d, best = p;
-      }
-      if (best >= 0) hold_area_[best].push_back(v);
-    }
-    hold_G_.assign(P.size(), Eigen::MatrixXd::Zero(E, E));
-    for (int p = 0; p < P.size(); ++p) {
-      if (hold_area_[p].empty()) continue;
-      const Eigen::MatrixXd B = kit.expression_basis(hold_area_[p]);
-      for (Eigen::Index r = 0; r < B.rows(); ++r)
-        if (!opt_.hold_depth_only || r % 3 == 2) hold_G_[p].noalias() += B.row(r).transpose() * B.row(r);
-      hold_G_[p] /= static_cast<double>(hold_area_[p].size());
-    }
-  }
   P_ = Eigen::MatrixXd::Identity(E, E);
   if (opt_.prior_covariance && db.frames.take_names.size() > 1) {
     // Residuals of the blend for frames matched against the other takes only.
@@ -383,7 +359,7 @@ Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const 
   // semidefinite, so H stays positive definite.
   if (opt_.hold_weight > 0)
     for (size_t k = 0; k < hold.points.size(); ++k) {
-      const Eigen::MatrixXd& G = hold_G_[hold.points[k]];
+      const Eigen::MatrixXd& G = holds().G[hold.points[k]];
       H += opt_.hold_weight * G;
       g += opt_.hold_weight * (G * hold.weights[hold.weights.size() == 1 ? 0 : k]);
     }
@@ -562,13 +538,46 @@ void RefineSolver::check_query(const Eigen::RowVectorXd& q, const std::vector<in
   in_range(placed, "placed"), in_range(stale, "stale"), in_range(predicted, "predicted");
 }
 
+const RefineSolver::HoldAreas& RefineSolver::holds() const {
+  // Built on the first FaceHold (most solvers never see one): each portrait point's face, the
+  // face-region vertices nearest to it at rest within 1 cm (the study's face area of a region is the
+  // union of its points'), and its mean BᵀB there. call_once: a solver shared across threads builds it once.
+  std::call_once(holds_once_, [this] {
+    const Layout& P = db_.portrait_layout;
+    const Eigen::MatrixXd& V = kit_.neutral().V;
+    const std::vector<int> pv = P.vertices();
+    const Eigen::Index E = Bp_.cols();
+    holds_.area.resize(P.size());
+    for (int v : kit_.face_region()) {
+      int best = -1;
+      double bd = 1.0;  // cm²
+      for (int p = 0; p < P.size(); ++p) {
+        const double d = (V.row(v) - V.row(pv[p])).squaredNorm();
+        if (d <= bd && (best < 0 || d < bd)) bd = d, best = p;
+      }
+      if (best >= 0) holds_.area[best].push_back(v);
+    }
+    holds_.G.assign(P.size(), Eigen::MatrixXd::Zero(E, E));
+    for (int p = 0; p < P.size(); ++p) {
+      if (holds_.area[p].empty()) continue;
+      const Eigen::MatrixXd B = kit_.expression_basis(holds_.area[p]);
+      for (Eigen::Index r = 0; r < B.rows(); ++r)
+        if (!opt_.hold_depth_only || r % 3 == 2) holds_.G[p].noalias() += B.row(r).transpose() * B.row(r);
+      holds_.G[p] /= static_cast<double>(holds_.area[p].size());
+    }
+  });
+  return holds_;
+}
+
+const std::vector<int>& RefineSolver::hold_area(int point) const { return holds().area.at(point); }
+
 void RefineSolver::check_hold(const FaceHold& h) const {
   if (h.points.empty()) return;
   if (h.weights.size() != 1 && h.weights.size() != h.points.size())
     throw InvalidInput("refine: hold: " + std::to_string(h.weights.size()) + " weight vectors for " +
                        std::to_string(h.points.size()) + " points (one, or one per point)");
   for (int i : h.points)
-    if (i < 0 || i >= static_cast<int>(hold_G_.size())) throw InvalidInput("refine: held point " + std::to_string(i) + " out of range");
+    if (i < 0 || 2 * i >= Bp_.rows()) throw InvalidInput("refine: held point " + std::to_string(i) + " out of range");
   for (const Eigen::VectorXd& w : h.weights)
     if (w.size() != Bp_.cols() || !w.allFinite())
       throw InvalidInput("refine: hold: weights must be " + std::to_string(Bp_.cols()) + " finite values");

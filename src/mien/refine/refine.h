@@ -6,6 +6,7 @@
 //   local ridge: for marker-only databases, an affine ridge regression from PCA coefficients to
 //           markers over the K=20 nearest frames.
 #include <Eigen/Core>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -188,8 +189,9 @@ std::vector<int> stale_points(const Layout& portrait, const std::vector<int>& pl
 /// p(w) = p0 + Bp·w, so fitting w to a query is a small (E-dimensional) quadratic program.
 class RefineSolver {
  public:
+  /// Keeps references to `db` and `kit`: both must outlive the solver.
   RefineSolver(const Database& db, const FaceKit& kit, RefineOptions opt = {});
-  RefineSolver(const RefineSolver&) = delete;  // holds a reference to the database
+  RefineSolver(const RefineSolver&) = delete;  // holds references to the database and the kit
   RefineSolver& operator=(const RefineSolver&) = delete;
 
   /// Returns the match for a portrait (1×2P, cm): the prior's frames and weights, with
@@ -216,7 +218,7 @@ class RefineSolver {
                                  const std::vector<int>& stale = {}, const std::vector<int>& predicted = {},
                                  const FaceHold& hold = {}) const;
   /// Returns the face-region vertices a held point holds (nearest to it at rest, within 1 cm).
-  const std::vector<int>& hold_area(int point) const { return hold_area_.at(point); }
+  const std::vector<int>& hold_area(int point) const;
   /// Returns the 2P×E portrait basis of the default face (p(w) = p0 + Bp·w).
   const Eigen::MatrixXd& portrait_basis() const { return Bp_; }
   /// Returns the portrait (1×2P) of the default face posed with weights w.
@@ -228,6 +230,7 @@ class RefineSolver {
 
  private:
   const Database& db_;
+  const FaceKit& kit_;  ///< for FaceHold's areas, built on first use
   RefineOptions opt_;
   Eigen::MatrixXd Bp_;        ///< 2P×E portrait basis.
   Eigen::RowVectorXd p0_;     ///< 1×2P rest portrait.
@@ -269,8 +272,14 @@ class RefineSolver {
   /// Throws InvalidInput unless every held point is in range and the weights are E finite values,
   /// one vector or one per point.
   void check_hold(const FaceHold& hold) const;
-  std::vector<std::vector<int>> hold_area_;  ///< per portrait point: the face-region vertices it holds.
-  std::vector<Eigen::MatrixXd> hold_G_;      ///< per portrait point: its area's mean BᵀB (E×E, cm²; depth rows only with hold_depth_only).
+  /// FaceHold's data, built on first use (holds()).
+  struct HoldAreas {
+    std::vector<std::vector<int>> area;  ///< per portrait point: the face-region vertices it holds.
+    std::vector<Eigen::MatrixXd> G;      ///< per portrait point: its area's mean BᵀB (E×E, cm²; depth rows only with hold_depth_only).
+  };
+  const HoldAreas& holds() const;
+  mutable std::once_flag holds_once_;
+  mutable HoldAreas holds_;
   std::vector<int> group_mirror_;             ///< per local-prior group: its mirror region's group, or −1.
   std::vector<std::vector<int>> point_groups_;  ///< per portrait point: the local-prior groups holding it.
   std::vector<std::pair<int, int>> pairs_;  ///< (upper, lower) portrait point pairs that must not cross.
