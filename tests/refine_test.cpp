@@ -675,3 +675,88 @@ TEST(RefineTest, TheHoldsAreasAreBuiltOnceOnFirstUseAcrossThreads) {
   // The hold moves the solve (the areas are not empty): the unheld solve differs.
   EXPECT_NE(got[0], fresh.solve(test.portraits.row(0), all).expression);
 }
+
+// The lips held with the jaw's skin free (RefineOptions::hold_free_shape): the upper lip placed on a
+// held-out frame with the lower lip at rest, then the lower lip placed too (the regions protocol's last
+// drag). Held where the first solve put it, the upper lip's own skin (what the jaw does not carry) moves
+// less in depth than unheld; the skin the jaw carries is left to the lower lip's drag, so the lower lip's
+// face comes as close to the frame as unheld, where holding all of the upper lip's face holds the jaw.
+TEST(RefineTest, AHeldUpperLipLeavesTheJawsSkinToALowerLipDrag) {
+  MIEN_REQUIRE_DATA();
+  const Database& db = db_without_apfel();
+  const FaceKit& kit = default_kit();
+  RefineOptions freed, whole;  // the default hold (the study's --hold-pinned 0.3, --hold-lips 1)
+  whole.hold_free_mm = 0;      // all of the face under a held point held
+  const RefineSolver s(db, kit, freed), sw(db, kit, whole);
+  const Layout& P = default_portrait();
+  std::vector<int> first, upper, lower, all;
+  for (int i = 0; i < P.size(); ++i) {
+    all.push_back(i);
+    (P.points[i].region == "lower_lip" ? lower : first).push_back(i);
+    if (P.points[i].region == "upper_lip") upper.push_back(i);
+  }
+  const auto& nm = kit.expression_names();
+  const int jaw = static_cast<int>(std::find(nm.begin(), nm.end(), freed.hold_free_shape) - nm.begin());
+  ASSERT_LT(jaw, static_cast<int>(nm.size()));
+  std::vector<int> own, lower_area;  // the upper lip's held skin; the lower lip's face
+  for (int i : upper)
+    for (int v : s.hold_area(i))
+      if (10.0 * kit.expression_basis({v}).col(jaw).norm() <= freed.hold_free_mm) own.push_back(v);
+  for (int i : lower) lower_area.insert(lower_area.end(), s.hold_area(i).begin(), s.hold_area(i).end());
+  ASSERT_GT(own.size(), 50u);
+  ASSERT_GT(lower_area.size(), 50u);
+  const Eigen::MatrixXd Bo = kit.expression_basis(own), Bl = kit.expression_basis(lower_area);
+  auto depth_mm = [&](const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+    const Eigen::VectorXd d = Bo * (a - b);
+    double m = 0;
+    for (size_t v = 0; v < own.size(); ++v) m += 10.0 * std::abs(d(3 * v + 2));
+    return m / own.size();
+  };
+  auto lower_mm = [&](const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+    const Eigen::VectorXd d = Bl * (a - b);
+    double m = 0;
+    for (size_t v = 0; v < lower_area.size(); ++v) m += 10.0 * d.segment<3>(3 * v).norm();
+    return m / lower_area.size();
+  };
+  const MotionFrames test = default_frames().select_take(3, true);
+  double moved_free = 0, moved_held = 0, lower_free = 0, lower_held = 0, lower_whole = 0;
+  int n = 0;
+  for (int f = 0; f < test.size(); f += 100, ++n) {
+    const Eigen::VectorXd truth = test.weights.row(f).transpose();
+    const Eigen::RowVectorXd target = test.portraits.row(f);
+    Eigen::RowVectorXd q1 = db.neutral_portrait;
+    for (int i : first) q1.segment<2>(2 * i) = target.segment<2>(2 * i);
+    const Eigen::VectorXd w1 = s.solve(q1, first).expression.transpose();
+    const FaceHold hold{first, {w1}};
+    const Eigen::VectorXd free = s.solve(target, all).expression.transpose();
+    const Eigen::VectorXd held = s.solve(target, all, {}, {}, hold).expression.transpose();
+    const Eigen::VectorXd held_whole = sw.solve(target, all, {}, {}, hold).expression.transpose();
+    moved_free += depth_mm(free, w1), moved_held += depth_mm(held, w1);
+    lower_free += lower_mm(free, truth), lower_held += lower_mm(held, truth), lower_whole += lower_mm(held_whole, truth);
+  }
+  ASSERT_GT(n, 10);
+  std::printf("the upper lip's own skin in depth after the lower lip: %.3f mm free, %.3f held; the lower lip's face from "
+              "the frame %.3f free, %.3f held (jaw free), %.3f held whole\n",
+              moved_free / n, moved_held / n, lower_free / n, lower_held / n, lower_whole / n);
+  EXPECT_LT(moved_held, 0.75 * moved_free);
+  // Without the jaw's skin freed (held whole) the lower lip's face is held off the frame.
+  EXPECT_LT(lower_held - lower_free, 0.3 * (lower_whole - lower_free));
+  // A bad hold_free_mm is refused; a shape the kit lacks frees nothing (the whole area held).
+  RefineOptions bad;
+  bad.hold_free_mm = -1;
+  EXPECT_THROW(RefineSolver(db, kit, bad), InvalidInput);
+  RefineOptions none;
+  none.hold_free_shape = "noSuchShape";
+  const RefineSolver sn(db, kit, none);
+  const Eigen::RowVectorXd q = test.portraits.row(0);
+  const Eigen::VectorXd w0 = Eigen::VectorXd::Constant(db.weight_names.size(), 0.1);
+  EXPECT_EQ(sn.solve(q, all, {}, {}, FaceHold{first, {w0}}).expression, sw.solve(q, all, {}, {}, FaceHold{first, {w0}}).expression);
+  // FaceHold::scale: 1 for every point is no scale; 0 for every point is no hold; a bad one is refused.
+  const std::vector<double> ones(first.size(), 1.0), zeros(first.size(), 0.0);
+  EXPECT_EQ(s.solve(q, all, {}, {}, FaceHold{first, {w0}, ones}).expression, s.solve(q, all, {}, {}, FaceHold{first, {w0}}).expression);
+  EXPECT_EQ(s.solve(q, all, {}, {}, FaceHold{first, {w0}, zeros}).expression, s.solve(q, all).expression);
+  EXPECT_THROW(s.solve(q, all, {}, {}, FaceHold{first, {w0}, {1.0}}), InvalidInput);
+  std::vector<double> neg = ones;
+  neg[0] = -1;
+  EXPECT_THROW(s.solve(q, all, {}, {}, FaceHold{first, {w0}, neg}), InvalidInput);
+}

@@ -148,6 +148,7 @@ void register_study(CLI::App& app) {
     bool local_link_middle = StudyOptions{}.local_link_middle;
     bool pin_done_regions = StudyOptions{}.pin_done_regions, pin_holds_only = StudyOptions{}.pin_holds_only;
     double hold_pinned = StudyOptions{}.hold_pinned;
+    double hold_lips = StudyOptions{}.hold_lips;
     int beam = StudyOptions{}.beam_width, local_frames = StudyOptions{}.local_frames;
     double local_noise_mm = 10 * StudyOptions{}.local_noise_cm, local_link_hold = StudyOptions{}.local_link_hold;
   };
@@ -192,8 +193,13 @@ void register_study(CLI::App& app) {
                 "the pin, predictions staying predictions (a state the studio does not have) (0/1)")
       ->capture_default_str();
   c->add_option("--hold-pinned", o->hold_pinned,
-                "the solver holds the face, in depth, under the points placed outside the regions a drag moves (the mouth's "
-                "aside) where the solve before the drag put it, at this weight (a placed point weighs 10; 0: off)")
+                "the solver holds the face, in depth, under the points placed outside the regions a drag moves where the "
+                "solve before the drag put it, at this weight (a placed point weighs 10; 0: off)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  c->add_option("--hold-lips", o->hold_lips,
+                "with --hold-pinned: the lips' points are held at this share of it (1: as the rest, the jaw's skin left "
+                "free; 0: not held)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   c->add_option("--region-done", o->region_done_mm,
@@ -288,6 +294,7 @@ void register_study(CLI::App& app) {
     so.pin_done_regions = o->pin_done_regions;
     so.pin_holds_only = o->pin_holds_only;
     so.hold_pinned = o->hold_pinned;
+    so.hold_lips = o->hold_lips;
     if (so.pin_holds_only && !so.pin_done_regions) throw InvalidInput("--pin-holds-only: needs --pin-region 1");
     const auto vs = run_study(kit, m, p, frames, so, [](const std::string& s) { std::cerr << "  " << s << "\n"; });
     const std::string md = study_markdown(vs);

@@ -287,17 +287,19 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
         if (std::find(s.held.begin(), s.held.end(), p) == s.held.end()) out.push_back(p);
       return out;
     };
-    // StudyOptions::hold_pinned: the points the solver places outside the regions of `moving` (the
-    // mouth's aside), held where the solve before (`st`) put their face.
+    // StudyOptions::hold_pinned: the points the solver places outside the regions of `moving`, held
+    // where the solve before (`st`) put their face (the mouth's at hold_lips of the weight).
     auto hold_of = [&](const Posed& st, const std::vector<int>& placed, const std::vector<int>& moving) {
       FaceHold h;
       if (opt.hold_pinned <= 0 || st.w.size() == 0) return h;
       for (int p : placed) {
         const std::string& r = portrait.points[p].region;
-        if (r == "upper_lip" || r == "lower_lip" ||
+        const bool lip = r == "upper_lip" || r == "lower_lip";
+        if ((lip && opt.hold_lips <= 0) ||
             std::any_of(moving.begin(), moving.end(), [&](int m) { return portrait.points[m].region == r; }))
           continue;
         h.points.push_back(p);
+        if (opt.hold_lips != 1) h.scale.push_back(lip ? opt.hold_lips : 1.0);
       }
       if (!h.points.empty()) h.weights = {st.w};
       return h;

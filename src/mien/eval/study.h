@@ -61,10 +61,13 @@ struct StudyOptions {
   bool pin_holds_only = false;
   /// > 0: the solver holds the face, in depth, under the points already placed outside the regions a
   /// drag moves, where the solve before the drag put it (RefineSolver's FaceHold), at this weight
-  /// (RefineOptions::hold_weight); the mouth's points (upper_lip, lower_lip) are not held, as a mouth
-  /// half done is a guess later drags must be free to correct (holding them cost the regions protocol
-  /// and the default user, docs/ACCURACY.md, twenty-second round). 0: off (the studio's today).
+  /// (RefineOptions::hold_weight). 0: off (the studio's today).
   double hold_pinned = 0;
+  /// With hold_pinned: the mouth's points (upper_lip, lower_lip) are held at this share of it. 1: as
+  /// the rest (the jaw's skin left free, RefineOptions::hold_free_shape); 0: not held, the
+  /// twenty-second round's rule (held with the jaw, they cost the regions protocol its reach).
+  /// docs/ACCURACY.md, twenty-third round.
+  double hold_lips = 1;
   /// > 0: a planning user (lookahead, ghost-lookahead, the beam) also tries each drag with
   /// Symmetric on whenever that puts the mirror point within this of its target (cm) and closer
   /// than it is, and keeps whichever looks best: a user who sees both sides need about the same

@@ -60,6 +60,13 @@ RefineSolver::RefineSolver(const Database& db, const FaceKit& kit, RefineOptions
     throw InvalidInput("refine: unreached_floor must be finite and >= 0, not " + std::to_string(opt_.unreached_floor));
   if (!(opt_.hold_weight >= 0) || !std::isfinite(opt_.hold_weight))
     throw InvalidInput("refine: hold_weight must be finite and >= 0, not " + std::to_string(opt_.hold_weight));
+  if (!(opt_.hold_free_mm >= 0) || !std::isfinite(opt_.hold_free_mm))
+    throw InvalidInput("refine: hold_free_mm must be finite and >= 0, not " + std::to_string(opt_.hold_free_mm));
+  {
+    const auto& nm = kit.expression_names();
+    const auto f = std::find(nm.begin(), nm.end(), opt_.hold_free_shape);
+    hold_free_ = f == nm.end() ? -1 : static_cast<int>(f - nm.begin());
+  }
   if (!(opt_.placed_prior > 0) || !std::isfinite(opt_.placed_prior))
     throw InvalidInput("refine: placed_prior must be finite and > 0, not " + std::to_string(opt_.placed_prior));
   const Layout& P = db.portrait_layout;
@@ -360,8 +367,10 @@ Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const 
   if (opt_.hold_weight > 0)
     for (size_t k = 0; k < hold.points.size(); ++k) {
       const Eigen::MatrixXd& G = holds().G[hold.points[k]];
-      H += opt_.hold_weight * G;
-      g += opt_.hold_weight * (G * hold.weights[hold.weights.size() == 1 ? 0 : k]);
+      const double wk = opt_.hold_weight * (hold.scale.empty() ? 1.0 : hold.scale[k]);
+      if (wk == 0) continue;
+      H += wk * G;
+      g += wk * (G * hold.weights[hold.weights.size() == 1 ? 0 : k]);
     }
   Eigen::VectorXd w = prior.cwiseMax(0.0).cwiseMin(1.0);
   std::vector<double> penalty(pairs_.size(), 0.0);
@@ -561,8 +570,12 @@ const RefineSolver::HoldAreas& RefineSolver::holds() const {
     for (int p = 0; p < P.size(); ++p) {
       if (holds_.area[p].empty()) continue;
       const Eigen::MatrixXd B = kit_.expression_basis(holds_.area[p]);
-      for (Eigen::Index r = 0; r < B.rows(); ++r)
+      for (Eigen::Index r = 0; r < B.rows(); ++r) {
+        // hold_free_shape: the skin it moves far is left free (a lower-lip drag opens the jaw).
+        if (hold_free_ >= 0 && opt_.hold_free_mm > 0 && 10.0 * B.block(3 * (r / 3), hold_free_, 3, 1).norm() > opt_.hold_free_mm)
+          continue;
         if (!opt_.hold_depth_only || r % 3 == 2) holds_.G[p].noalias() += B.row(r).transpose() * B.row(r);
+      }
       holds_.G[p] /= static_cast<double>(holds_.area[p].size());
     }
   });
@@ -578,6 +591,11 @@ void RefineSolver::check_hold(const FaceHold& h) const {
                        std::to_string(h.points.size()) + " points (one, or one per point)");
   for (int i : h.points)
     if (i < 0 || 2 * i >= Bp_.rows()) throw InvalidInput("refine: held point " + std::to_string(i) + " out of range");
+  if (!h.scale.empty() && h.scale.size() != h.points.size())
+    throw InvalidInput("refine: hold: " + std::to_string(h.scale.size()) + " scales for " + std::to_string(h.points.size()) +
+                       " points (none, or one per point)");
+  for (double c : h.scale)
+    if (!(c >= 0) || !std::isfinite(c)) throw InvalidInput("refine: hold: a point's scale must be finite and >= 0, not " + std::to_string(c));
   for (const Eigen::VectorXd& w : h.weights)
     if (w.size() != Bp_.cols() || !w.allFinite())
       throw InvalidInput("refine: hold: weights must be " + std::to_string(Bp_.cols()) + " finite values");

@@ -167,6 +167,14 @@ struct RefineOptions {
   /// FaceHold: hold the depth (z) of the held points' faces only, what the portrait cannot show;
   /// false: their whole 3D motion.
   bool hold_depth_only = true;
+  /// FaceHold: the skin under a held point that this shape moves more than hold_free_mm (mm at weight
+  /// 1) is not held (0, or a name the kit lacks: all of it is). The jaw's: a mouth corner's or the
+  /// upper lip's face reaches onto the lower lip and the cheeks the jaw carries (638 of the upper
+  /// lip's 952 vertices move over 5 mm with jawOpen, the chin ~30 mm), so a held upper lip held the
+  /// jaw against a lower-lip drag and cost the regions protocol its reach; freed, the lips are held
+  /// like the rest (docs/ACCURACY.md, twenty-third round).
+  std::string hold_free_shape = "jawOpen";
+  double hold_free_mm = 5.0;
 };
 
 /// Points whose 3D face is held (RefineSolver::solve): the face under each point (the face-region
@@ -178,6 +186,8 @@ struct RefineOptions {
 struct FaceHold {
   std::vector<int> points;
   std::vector<Eigen::VectorXd> weights;
+  /// Each point's hold as a share of hold_weight (finite, >= 0), one per point; empty: 1 for every point.
+  std::vector<double> scale;
   bool empty() const { return points.empty(); }
 };
 
@@ -217,7 +227,8 @@ class RefineSolver {
                                  const std::vector<int>& placed = {}, double prior_scale = 1.0,
                                  const std::vector<int>& stale = {}, const std::vector<int>& predicted = {},
                                  const FaceHold& hold = {}) const;
-  /// Returns the face-region vertices a held point holds (nearest to it at rest, within 1 cm).
+  /// Returns the face-region vertices under a held point (nearest to it at rest, within 1 cm); those
+  /// RefineOptions::hold_free_shape moves far are not held.
   const std::vector<int>& hold_area(int point) const;
   /// Returns the 2P×E portrait basis of the default face (p(w) = p0 + Bp·w).
   const Eigen::MatrixXd& portrait_basis() const { return Bp_; }
@@ -280,6 +291,7 @@ class RefineSolver {
   const HoldAreas& holds() const;
   mutable std::once_flag holds_once_;
   mutable HoldAreas holds_;
+  int hold_free_ = -1;  ///< RefineOptions::hold_free_shape's weight, or −1.
   std::vector<int> group_mirror_;             ///< per local-prior group: its mirror region's group, or −1.
   std::vector<std::vector<int>> point_groups_;  ///< per portrait point: the local-prior groups holding it.
   std::vector<std::pair<int, int>> pairs_;  ///< (upper, lower) portrait point pairs that must not cross.
