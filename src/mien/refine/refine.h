@@ -6,6 +6,7 @@
 //   local ridge: for marker-only databases, an affine ridge regression from PCA coefficients to
 //           markers over the K=20 nearest frames.
 #include <Eigen/Core>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -166,6 +167,14 @@ struct RefineOptions {
   /// FaceHold: hold the depth (z) of the held points' faces only, what the portrait cannot show;
   /// false: their whole 3D motion.
   bool hold_depth_only = true;
+  /// FaceHold: the skin under a held point that this shape moves more than hold_free_mm (mm at weight
+  /// 1) is not held (0, or a name the kit lacks: all of it is). The jaw's: a mouth corner's or the
+  /// upper lip's face reaches onto the lower lip and the cheeks the jaw carries (638 of the upper
+  /// lip's 952 vertices move over 5 mm with jawOpen, the chin ~30 mm), so a held upper lip held the
+  /// jaw against a lower-lip drag and cost the regions protocol its reach; freed, the lips are held
+  /// like the rest (docs/ACCURACY.md, twenty-third round).
+  std::string hold_free_shape = "jawOpen";
+  double hold_free_mm = 5.0;
 };
 
 /// Points whose 3D face is held (RefineSolver::solve): the face under each point (the face-region
@@ -177,6 +186,8 @@ struct RefineOptions {
 struct FaceHold {
   std::vector<int> points;
   std::vector<Eigen::VectorXd> weights;
+  /// Each point's hold as a share of hold_weight (finite, >= 0), one per point; empty: 1 for every point.
+  std::vector<double> scale;
   bool empty() const { return points.empty(); }
 };
 
@@ -188,8 +199,9 @@ std::vector<int> stale_points(const Layout& portrait, const std::vector<int>& pl
 /// p(w) = p0 + Bp·w, so fitting w to a query is a small (E-dimensional) quadratic program.
 class RefineSolver {
  public:
+  /// Keeps references to `db` and `kit`: both must outlive the solver.
   RefineSolver(const Database& db, const FaceKit& kit, RefineOptions opt = {});
-  RefineSolver(const RefineSolver&) = delete;  // holds a reference to the database
+  RefineSolver(const RefineSolver&) = delete;  // holds references to the database and the kit
   RefineSolver& operator=(const RefineSolver&) = delete;
 
   /// Returns the match for a portrait (1×2P, cm): the prior's frames and weights, with
@@ -215,8 +227,9 @@ class RefineSolver {
                                  const std::vector<int>& placed = {}, double prior_scale = 1.0,
                                  const std::vector<int>& stale = {}, const std::vector<int>& predicted = {},
                                  const FaceHold& hold = {}) const;
-  /// Returns the face-region vertices a held point holds (nearest to it at rest, within 1 cm).
-  const std::vector<int>& hold_area(int point) const { return hold_area_.at(point); }
+  /// Returns the face-region vertices under a held point (nearest to it at rest, within 1 cm); those
+  /// RefineOptions::hold_free_shape moves far are not held.
+  const std::vector<int>& hold_area(int point) const;
   /// Returns the 2P×E portrait basis of the default face (p(w) = p0 + Bp·w).
   const Eigen::MatrixXd& portrait_basis() const { return Bp_; }
   /// Returns the portrait (1×2P) of the default face posed with weights w.
@@ -228,6 +241,7 @@ class RefineSolver {
 
  private:
   const Database& db_;
+  const FaceKit& kit_;  ///< for FaceHold's areas, built on first use
   RefineOptions opt_;
   Eigen::MatrixXd Bp_;        ///< 2P×E portrait basis.
   Eigen::RowVectorXd p0_;     ///< 1×2P rest portrait.
@@ -269,8 +283,15 @@ class RefineSolver {
   /// Throws InvalidInput unless every held point is in range and the weights are E finite values,
   /// one vector or one per point.
   void check_hold(const FaceHold& hold) const;
-  std::vector<std::vector<int>> hold_area_;  ///< per portrait point: the face-region vertices it holds.
-  std::vector<Eigen::MatrixXd> hold_G_;      ///< per portrait point: its area's mean BᵀB (E×E, cm²; depth rows only with hold_depth_only).
+  /// FaceHold's data, built on first use (holds()).
+  struct HoldAreas {
+    std::vector<std::vector<int>> area;  ///< per portrait point: the face-region vertices it holds.
+    std::vector<Eigen::MatrixXd> G;      ///< per portrait point: its area's mean BᵀB (E×E, cm²; depth rows only with hold_depth_only).
+  };
+  const HoldAreas& holds() const;
+  mutable std::once_flag holds_once_;
+  mutable HoldAreas holds_;
+  int hold_free_ = -1;  ///< RefineOptions::hold_free_shape's weight, or −1.
   std::vector<int> group_mirror_;             ///< per local-prior group: its mirror region's group, or −1.
   std::vector<std::vector<int>> point_groups_;  ///< per portrait point: the local-prior groups holding it.
   std::vector<std::pair<int, int>> pairs_;  ///< (upper, lower) portrait point pairs that must not cross.
