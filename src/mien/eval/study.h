@@ -109,7 +109,7 @@ struct StudyOptions {
   bool local_link_middle = !PropagationOptions{}.local_link_from_middle.empty();
   double local_noise_cm = kLocalNoiseCm;  ///< the local prediction's ridge: a drag's precision (0.2 mm).
   /// The local prediction's hold on a linked lip in its search (PropagationOptions::local_link_hold, the
-  /// studio's; 0: the search on the fixed points only, main's before the study's nineteenth round).
+  /// studio's, 0.002 since the study's twentieth round; 0: the search on the fixed points only).
   double local_link_hold = PropagationOptions{}.local_link_hold;
 };
 

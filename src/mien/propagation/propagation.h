@@ -132,10 +132,11 @@ struct PropagationOptions {
   /// The local prediction, Region scope: a lower-lip move (local_link_from's link) finds its similar
   /// frames on the fixed points and, weighed by this per squared coordinate, on where the upper lip's
   /// free points are now: of the frames alike on one dragged point (a near tie), those that move the
-  /// other lip least, not the data's smiling open mouths (probe lip_point_down: smile 0.52 → 0.13 at
-  /// 0.002). 0 (off, the default): the search on the fixed points only; on StudyTest's targets the
-  /// default user's error after 5 drags rose with it (docs/ACCURACY.md, the study's nineteenth round).
-  double local_link_hold = 0;
+  /// other lip least, not the data's smiling open mouths (probe lip_point_down: smile 0.52 → 0.13;
+  /// Similar's probes 41 → 42 of 44, 805 of 880 held out; the default user's 40 targets: median 5,
+  /// reached 92 → 98%, within 5 drags 55 → 60%; docs/ACCURACY.md, the study's twentieth round).
+  /// 0.001 leaves the probe failing, 0.004 costs the study. 0: the search on the fixed points only.
+  double local_link_hold = 0.002;
   /// Region scope, propagate(): a move in one of these leaves predicts the rest of the leaf as a
   /// displacement from the start (δV relative to `from`, whatever `relative` says), then the leaves
   /// linked to it (PropagationNode::linked) too, in their common parent with its other points held,
