@@ -133,6 +133,64 @@ StudyOptions default_scope_ghost_user(int targets = 8) {
 StudyOptions regions_with_similar() { return studio_scope("regions", 6, 40); }
 }  // namespace
 
+// With the trying user asked for (StudyOptions::beam_width > 0) the regions and asymmetric protocols
+// also get the ghost-lookahead user's row, beside StudyOptions::user's: the same drags, exactly, as a
+// run of that user alone. In the regions protocol the user may also take the regions where the ghost
+// is farthest off first (StudyOptions::region_order "ghost"): its first drag is then in the mouth, where
+// the neutral is farthest from these targets, not on the right brow; the pins hold and the counts add
+// up as in the layout's order.
+TEST(StudyTest, TheTryingUserAddsTheGhostLookaheadRowsAndTheRegionsMayGoWhereTheGhostIsFarthestOff) {
+  MIEN_REQUIRE_DATA();
+  StudyOptions o = studio_scope("regions", 2, 30);
+  o.protocols.push_back("asymmetric");
+  o.beam_width = 1;
+  const auto both = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o);
+  ASSERT_EQ(both.size(), 4u);
+  o.beam_width = 0;
+  o.user = "ghost-lookahead";
+  const auto alone = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o);
+  ASSERT_EQ(alone.size(), 2u);
+  for (size_t i = 0; i < 2; ++i) {
+    const StudyVariant& portrait_row = both[2 * i];
+    const StudyVariant& ghost_row = both[2 * i + 1];
+    EXPECT_EQ(portrait_row.user, "portrait");
+    EXPECT_EQ(ghost_row.user, "ghost-lookahead");
+    EXPECT_EQ(ghost_row.protocol, alone[i].protocol);
+    EXPECT_EQ(ghost_row.name, alone[i].name + ", ghost-lookahead user");
+    EXPECT_EQ(ghost_row.drags, alone[i].drags) << ghost_row.name;
+    EXPECT_EQ(ghost_row.drags_by_region, alone[i].drags_by_region) << ghost_row.name;
+    ASSERT_EQ(ghost_row.mean_error_after.size(), alone[i].mean_error_after.size());
+    for (size_t d = 0; d < ghost_row.mean_error_after.size(); ++d)
+      EXPECT_NEAR(ghost_row.mean_error_after[d], alone[i].mean_error_after[d], 1e-12) << ghost_row.name << " after " << d;
+  }
+  const nlohmann::json j = nlohmann::json::parse(study_json(both));
+  EXPECT_EQ(j[1].at("user").get<std::string>(), "ghost-lookahead");
+
+  StudyOptions r = studio_scope("regions", 2, 30);
+  const StudyVariant layout = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), r).at(0);
+  r.region_order = "ghost";
+  const StudyVariant ghost = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), r).at(0);
+  // Its first drag is elsewhere than the layout order's (on these targets it raises the error:
+  // 1.744 against 1.707 mm, the portrait user's worst mouth point dragged alone).
+  EXPECT_GT(std::abs(ghost.mean_error_after[1] - layout.mean_error_after[1]), 1e-6) << "mm";
+  const auto mouth = [&](const StudyVariant& v, size_t t) {
+    int n = 0;
+    for (size_t k = 0; k < v.region_names.size(); ++k)
+      if (v.region_names[k] == "upper_lip" || v.region_names[k] == "lower_lip") n += v.drags_by_region[t][k];
+    return n;
+  };
+  for (size_t t = 0; t < 2; ++t) {
+    EXPECT_EQ(ghost.pinned_moved_mm[t], 0.0) << t;
+    int n = 0;
+    for (int c : ghost.drags_by_region[t]) n += c;
+    if (ghost.drags[t] <= r.max_drags) EXPECT_EQ(n, ghost.drags[t]) << t;
+    EXPECT_GT(mouth(ghost, t), 0) << t;
+  }
+  r.region_order = "alphabetical";
+  EXPECT_THROW(run_study(default_kit(), default_markers(), default_portrait(), default_frames(), r), InvalidInput);
+}
+
+
 // Library parts pinned by their click are released region by region when the user edits them
 // (the studio's "release region", counted as an action): without it every pinned library point
 // must be re-placed one by one.

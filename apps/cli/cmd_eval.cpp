@@ -147,6 +147,7 @@ void register_study(CLI::App& app) {
     bool local_link = StudyOptions{}.local_link;
     bool local_link_middle = StudyOptions{}.local_link_middle;
     bool pin_done_regions = StudyOptions{}.pin_done_regions, pin_holds_only = StudyOptions{}.pin_holds_only;
+    std::string region_order = StudyOptions{}.region_order;
     double hold_pinned = StudyOptions{}.hold_pinned;
     int beam = StudyOptions{}.beam_width, local_frames = StudyOptions{}.local_frames;
     double local_noise_mm = 10 * StudyOptions{}.local_noise_cm, local_link_hold = StudyOptions{}.local_link_hold;
@@ -187,6 +188,11 @@ void register_study(CLI::App& app) {
                 "regions protocol: when a region is done the user pins its points not yet placed where they are (the "
                 "studio's Pin region), one action, so later drags hold it (0/1)")
       ->capture_default_str();
+  c->add_option("--region-order", o->region_order,
+                "regions protocol: which region the user edits next: layout (brows, eyes, nose, lips) or ghost (where "
+                "the posed face's own portrait is farthest from the target)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"layout", "ghost"}));
   c->add_option("--pin-holds-only", o->pin_holds_only,
                 "with --pin-region 1: the pins hold the points in propagation only; the solver takes them as before "
                 "the pin, predictions staying predictions (a state the studio does not have) (0/1)")
@@ -210,7 +216,8 @@ void register_study(CLI::App& app) {
       ->capture_default_str();
   c->add_option("--beam", o->beam,
                 "propagation on from the neutral: a user who tries drags and takes them back, keeping this many "
-                "best-looking results (by the ghost) after each drag; 1: ghost-lookahead; 0: off")
+                "best-looking results (by the ghost) after each drag; 1: ghost-lookahead; 0: off; above 0 the regions and "
+                "asymmetric protocols also get a row of the ghost-lookahead user")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   c->add_option("--prop-local", o->local_frames,
@@ -286,6 +293,7 @@ void register_study(CLI::App& app) {
     so.local_link_middle = o->local_link_middle;
     so.local_link_hold = o->local_link_hold;
     so.pin_done_regions = o->pin_done_regions;
+    so.region_order = o->region_order;
     so.pin_holds_only = o->pin_holds_only;
     so.hold_pinned = o->hold_pinned;
     if (so.pin_holds_only && !so.pin_done_regions) throw InvalidInput("--pin-holds-only: needs --pin-region 1");

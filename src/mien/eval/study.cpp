@@ -187,9 +187,11 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
   auto wants = [&](const std::string& p) {
     return std::find(opt.protocols.begin(), opt.protocols.end(), p) != opt.protocols.end();
   };
-  const bool plans = opt.user == "lookahead" || opt.user == "ghost-lookahead";
-  if (opt.user != "portrait" && opt.user != "ghost" && !plans)
+  auto plans_of = [](const std::string& u) { return u == "lookahead" || u == "ghost-lookahead"; };
+  if (opt.user != "portrait" && opt.user != "ghost" && !plans_of(opt.user))
     throw InvalidInput("study: unknown user '" + opt.user + "' (portrait, ghost, lookahead or ghost-lookahead)");
+  if (opt.region_order != "layout" && opt.region_order != "ghost")
+    throw InvalidInput("study: unknown region order '" + opt.region_order + "' (layout or ghost)");
   for (const auto& p : opt.protocols)
     if (p != "basic" && p != "regions" && p != "asymmetric")
       throw InvalidInput("study: unknown protocol '" + p + "' (basic, regions, asymmetric)");
@@ -213,21 +215,25 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
     v.name = "propagation on, from library, parts not pinned";
     vs.push_back(v);
   }
-  if (wants("regions")) {
-    StudyVariant v;
-    v.protocol = "regions";
-    v.propagation = true;
-    v.name = "regions one after another, pinned";
-    vs.push_back(v);
-  }
-  if (wants("asymmetric")) {
-    StudyVariant v;
-    v.protocol = "asymmetric";
-    v.propagation = true;
-    v.name = "asymmetric targets (left/right of two frames)";
-    vs.push_back(v);
+  // The regions and asymmetric protocols: StudyOptions::user's row, and with beam_width > 0 the
+  // ghost-lookahead user's too (the user the basic protocol's ≤ 5 drags is measured on).
+  for (const char* protocol : {"regions", "asymmetric"}) {
+    if (!wants(protocol)) continue;
+    std::vector<std::string> users = {opt.user};
+    if (opt.beam_width > 0 && opt.user != "ghost-lookahead") users.push_back("ghost-lookahead");
+    for (const std::string& u : users) {
+      StudyVariant v;
+      v.protocol = protocol;
+      v.propagation = true;
+      v.user = u;
+      v.name = std::string(v.protocol == "regions" ? "regions one after another, pinned" : "asymmetric targets (left/right of two frames)") +
+               (u == opt.user ? "" : ", " + u + " user");
+      vs.push_back(v);
+    }
   }
   for (auto& v : vs) v.mean_error_after.assign(opt.max_drags + 1, 0.0);
+  for (auto& v : vs)
+    if (v.user.empty()) v.user = opt.user;
   for (auto& v : vs) v.region_names = portrait.regions();
   const int num_takes = static_cast<int>(frames.take_names.size());
   if (num_takes < 2) throw InvalidInput("study: needs at least 2 takes");
@@ -413,6 +419,7 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
           v.successes += used <= opt.max_drags;
           continue;
         }
+        const bool plans = plans_of(v.user);
         Posed s;
         s.cur = db.neutral_portrait;
         Eigen::RowVectorXd& cur = s.cur;
@@ -449,7 +456,22 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
         std::vector<Eigen::RowVectorXd> done_portrait;  // the edited portrait when it was finished
         std::vector<Eigen::VectorXd> done_pinned;  // the weights after its pin (pin_done_regions), else when finished
         double pinned_moved = 0;
-        size_t region_i = 0;
+        std::vector<int> remaining(regions.size());  // regions not yet done
+        for (size_t r = 0; r < regions.size(); ++r) remaining[r] = static_cast<int>(r);
+        int region_i = -1;  // the region being edited
+        // StudyOptions::region_order: the next region, the layout's next or where the ghost is farthest off.
+        auto next_region = [&] {
+          if (opt.region_order == "layout") return remaining.front();
+          const Eigen::RowVectorXd ghost = model.portrait_of_weights(w);
+          int best = remaining.front();
+          double best_e = -1;
+          for (int r : remaining) {
+            double e = 0;
+            for (int p : portrait.in_region(regions[r])) e += (ghost.segment<2>(2 * p) - target.segment<2>(2 * p)).squaredNorm();
+            if (e > best_e) best_e = e, best = r;
+          }
+          return best;
+        };
         // StudyVariant::drags_by_region, gain_by_region_mm: an action in region r, counted until the bar.
         std::vector<int> by_region(regions.size(), 0);
         std::vector<double> gain(regions.size(), 0.0);
@@ -470,20 +492,22 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
             // every point of it is within region_done_cm of its target.
             queue.clear();
             std::vector<int> to_pin;  // StudyOptions::pin_done_regions: the done region's points not yet placed
-            while (region_i < regions.size()) {
+            while (region_i >= 0 || !remaining.empty()) {
+              if (region_i < 0) region_i = next_region();
               for (int p : portrait.in_region(regions[region_i]))
                 if ((cur.segment<2>(2 * p) - target.segment<2>(2 * p)).norm() > opt.region_done_cm) queue.push_back(p);
               if (!queue.empty()) break;
-              done.emplace_back(static_cast<int>(region_i), w);
+              done.emplace_back(region_i, w);
               done_portrait.push_back(cur);
               done_pinned.push_back(w);
-              if (opt.pin_done_regions && region_i + 1 < regions.size())
+              remaining.erase(std::find(remaining.begin(), remaining.end(), region_i));
+              if (opt.pin_done_regions && !remaining.empty())
                 for (int p : portrait.in_region(regions[region_i]))
                   for (int h : handle_of(portrait, p))
                     if (std::find(placed.begin(), placed.end(), h) == placed.end() &&
                         std::find(to_pin.begin(), to_pin.end(), h) == to_pin.end())
                       to_pin.push_back(h);
-              ++region_i;
+              region_i = -1;
               if (!to_pin.empty()) break;
             }
             if (!to_pin.empty()) {  // "Pin region": one action; the solve takes them as placed
@@ -508,7 +532,7 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
             }
           }
           // What the user looks at: the edited portrait, or the ghost (the posed face's portrait).
-          const Eigen::RowVectorXd seen = opt.user == "ghost" ? model.portrait_of_weights(w) : cur;
+          const Eigen::RowVectorXd seen = v.user == "ghost" ? model.portrait_of_weights(w) : cur;
           std::vector<int> all;
           if (v.protocol != "regions")
             for (int p = 0; p < db.num_points(); ++p)
@@ -533,7 +557,7 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
                                                   opt.symmetric_cm, opt.try_symmetric_cm)) {
                 const Eigen::RowVectorXd res = after(g);
                 double e = 0;
-                if (opt.user == "lookahead") {
+                if (v.user == "lookahead") {
                   e = (res - target).squaredNorm();
                 } else {
                   const Eigen::VectorXd wq = drag_step(s, g, v.propagation).w;
@@ -733,6 +757,7 @@ std::string study_json(const std::vector<StudyVariant>& vs) {
   for (const auto& v : vs)
     j.push_back({{"variant", v.name},
                  {"protocol", v.protocol},
+                 {"user", v.user},
                  {"drags", v.drags},
                  {"mean_error_after_mm", v.mean_error_after},
                  {"floor_mm", v.floor_mm},

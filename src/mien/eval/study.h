@@ -55,6 +55,11 @@ struct StudyOptions {
   /// placed: docs/ACCURACY.md, the study's seventeenth round). The region's "done" solve is the one
   /// before the pin: the pin's own change counts in earlier_region_mm. false: main's user.
   bool pin_done_regions = false;
+  /// "regions": which region the user edits next, once the one it is editing is done: "layout" (the
+  /// layout's order, brows, eyes, nose, then the lips: the mouth, two thirds of the error, last) or
+  /// "ghost" (the one whose points the posed face's own portrait, the ghost the studio draws, shows
+  /// farthest from the target, summed squared: a user who starts where the face looks most wrong).
+  std::string region_order = "layout";
   /// With pin_done_regions: the pinned points are held in propagation only, and the solver takes
   /// them as before the pin (a prediction stays a prediction, no evidence): a "held" state the
   /// studio does not have (its pins are the solver's placed points). false: pinned as the studio pins.
@@ -116,6 +121,9 @@ struct StudyOptions {
 struct StudyVariant {
   std::string name;                 ///< e.g. "propagation on, from neutral".
   std::string protocol;             ///< "basic", "regions" or "asymmetric".
+  /// Who drags (StudyOptions::user's names): StudyOptions::user, or "ghost-lookahead" in the regions and
+  /// asymmetric rows that StudyOptions::beam_width > 0 adds. The basic protocol's beam row is the trying user.
+  std::string user;
   bool propagation = false;
   bool library_start = false;
   bool pin_library = true;          ///< the library's parts are pinned when placed (as the studio does).
