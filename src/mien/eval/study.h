@@ -55,6 +55,11 @@ struct StudyOptions {
   /// placed: docs/ACCURACY.md, the study's seventeenth round). The region's "done" solve is the one
   /// before the pin: the pin's own change counts in earlier_region_mm. false: main's user.
   bool pin_done_regions = false;
+  /// "regions": which region the user edits next, once the one it is editing is done: "layout" (the
+  /// layout's order, brows, eyes, nose, then the lips: the mouth, two thirds of the error, last) or
+  /// "ghost" (the one whose points the posed face's own portrait, the ghost the studio draws, shows
+  /// farthest from the target, summed squared: a user who starts where the face looks most wrong).
+  std::string region_order = "layout";
   /// With pin_done_regions: the pinned points are held in propagation only, and the solver takes
   /// them as before the pin (a prediction stays a prediction, no evidence): a "held" state the
   /// studio does not have (its pins are the solver's placed points). false: pinned as the studio pins.
@@ -112,13 +117,16 @@ struct StudyOptions {
   bool local_link_middle = !PropagationOptions{}.local_link_from_middle.empty();
   double local_noise_cm = kLocalNoiseCm;  ///< the local prediction's ridge: a drag's precision (0.2 mm).
   /// The local prediction's hold on a linked lip in its search (PropagationOptions::local_link_hold, the
-  /// studio's; 0: the search on the fixed points only, main's before the study's nineteenth round).
+  /// studio's, 0.002 since the study's twentieth round; 0: the search on the fixed points only).
   double local_link_hold = PropagationOptions{}.local_link_hold;
 };
 
 struct StudyVariant {
   std::string name;                 ///< e.g. "propagation on, from neutral".
   std::string protocol;             ///< "basic", "regions" or "asymmetric".
+  /// Who drags (StudyOptions::user's names): StudyOptions::user, or "ghost-lookahead" in the regions and
+  /// asymmetric rows that StudyOptions::beam_width > 0 adds. The basic protocol's beam row is the trying user.
+  std::string user;
   bool propagation = false;
   bool library_start = false;
   bool pin_library = true;          ///< the library's parts are pinned when placed (as the studio does).
