@@ -2247,3 +2247,76 @@ TEST(PhotoTest, OneSidedFrownWithoutANeutralPhoto) {
 }
 }  // namespace
 }  // namespace mien
+
+namespace mien {
+namespace {
+// A funnel with a jaw drop without a neutral photo (PhotoFitOptions::funnel_round_factor;
+// docs/PHOTO.md, Session 20b). With the identity fitted, dlib's 68 points for funnel 0.6 + jaw 0.2
+// are met as well by a narrower mouth at rest and jaw 0.4 (reprojection 0.0143 against 0.0145 for
+// the truth), which costs half the L1: the funnel read 0.00–0.15 on four people, the face worse
+// than "neutral" on three. Where dlib's inner opening is round (tall for its width, not a wide jaw
+// drop's, the inner lips short of the outer) the funnel's L1 is eased. Fitted with the rule and
+// with its factor at 1, each image read once by dlib.
+TEST(PhotoTest, RoundFunnelWithoutANeutralPhoto) {
+  MIEN_REQUIRE_DATA();
+  const Scene& s = scene();
+  const int fu = s.kit.expression_index("mouthFunnel"), jo = s.kit.expression_index("jawOpen");
+  struct C { const char* name; std::vector<std::pair<std::string, double>> w; bool funnel; };
+  const std::vector<C> cases = {
+      {"funnel 0.6 + jaw 0.2", {{"mouthFunnel", 0.6}, {"jawOpen", 0.2}}, true},
+      {"funnel 1", {{"mouthFunnel", 1}}, true},
+      {"funnel 0.4 + jaw 0.3", {{"mouthFunnel", 0.4}, {"jawOpen", 0.3}}, true},
+      {"funnel 0.3 + jaw 0.5", {{"mouthFunnel", 0.3}, {"jawOpen", 0.5}}, true},
+      {"neutral", {}, false},
+      {"smile", {{"mouthSmile_L", 0.8}, {"mouthSmile_R", 0.8}}, false},
+      {"pucker 1", {{"mouthPucker", 1}}, false},
+      {"jaw 0.2", {{"jawOpen", 0.2}}, false},
+      {"jaw 0.4", {{"jawOpen", 0.4}}, false},
+      {"jaw 0.5", {{"jawOpen", 0.5}}, false},
+      {"jaw 0.6", {{"jawOpen", 0.6}}, false},
+      {"jaw 1", {{"jawOpen", 1}}, false},
+      {"jaw 0.5 + smile 0.5", {{"jawOpen", 0.5}, {"mouthSmile_L", 0.5}, {"mouthSmile_R", 0.5}}, false}};
+  double target_with = 0, target_without = 0, target_funnel = 0, target_funnel_before = 0, funnels_with = 0, funnels_without = 0;
+  for (unsigned seed : {0u, 5u, 11u, 23u}) {
+    const Eigen::VectorXd id = seed ? random_identity(s.kit.num_identities(), seed) : Eigen::VectorXd::Zero(s.kit.num_identities());
+    const Eigen::MatrixXd rest = s.kit.identity_shape(id);
+    for (const C& c : cases) {
+      const Eigen::VectorXd w = weights_of(s.kit, c.w);
+      const RgbImage im = render_face(s.kit.pose(rest, w), s.tris, s.albedo, 512, 512).image;
+      const auto [p, q] = with_and_without(im, {}, &PhotoFitOptions::funnel_round_factor);
+      const double ep = face_error_mm(s.kit, p.weights, w), eq = face_error_mm(s.kit, q.weights, w);
+      std::printf("[ round funnel ] person %2u %-20s funnel %.2f jaw %.2f (without the rule %.2f, %.2f), face %.2f mm (%.2f; "
+                  "\"neutral\" %.2f)\n", seed, c.name, p.weights[fu], p.weights[jo], q.weights[fu], q.weights[jo], ep, eq,
+                  face_error_mm(s.kit, Eigen::VectorXd::Zero(w.size()), w));
+      if (c.funnel) {
+        funnels_with += ep, funnels_without += eq;
+        EXPECT_LT(ep, eq + 0.05) << c.name << ", person " << seed;
+      } else {
+        // The jaw drops' openings are as tall for their width (0.45–0.50 at 0.5) but span their
+        // outer lips more: the rule stays shut or all but (jaw 0.5 on person 23 in its ramp).
+        EXPECT_LT(ep, eq + 0.01) << c.name << ", person " << seed;
+        EXPECT_LT((p.weights - q.weights).cwiseAbs().maxCoeff(), 0.02) << c.name << ", person " << seed;
+      }
+      if (std::string(c.name) == "funnel 0.6 + jaw 0.2")
+        target_with += ep, target_without += eq, target_funnel += p.weights[fu], target_funnel_before += q.weights[fu];
+    }
+  }
+  std::printf("[ round funnel ] funnel 0.6 + jaw 0.2, four people: face %.2f mm summed (without the rule %.2f), mouthFunnel "
+              "%.2f summed of 2.4 (%.2f); the four funnels' 16 renders %.2f mm (%.2f)\n", target_with, target_without,
+              target_funnel, target_funnel_before, funnels_with, funnels_without);
+  EXPECT_LT(target_with, 0.8 * target_without);
+  EXPECT_GT(target_funnel, 0.6);  // 0.17 without the rule
+  EXPECT_LT(funnels_with, 0.8 * funnels_without);
+  // The real faces' openings are wider (inner aspect at most 0.31, inner over outer width from
+  // 0.785): the rule shut on every one and its mirror image.
+  int read = 0;
+  real_photos_with_and_without(&PhotoFitOptions::funnel_round_factor, true, {},
+                               [&](const std::string& path, bool mirrored, const PhotoFit& a, const PhotoFit& b) {
+                                 EXPECT_LT((a.weights - b.weights).cwiseAbs().maxCoeff(), 1e-9) << path << (mirrored ? " mirrored" : "");
+                                 ++read;
+                               });
+  std::printf("[ round funnel ] %d real photos and mirror images: the same weights with the rule and without\n", read);
+  EXPECT_GE(read, 40);
+}
+}  // namespace
+}  // namespace mien

@@ -513,6 +513,24 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
       if (const auto it = std::find(names_.begin(), names_.end(), n); it != names_.end())
         l1[it - names_.begin()] *= 1 - t * (1 - factor);
   };
+  // A funnel's round opening without a neutral photo (funnel_round_factor): dlib's inner opening
+  // tall for its width, not a wide jaw drop's, its inner lips short of the outer ones. On the
+  // renders dlib reads funnel 0.6 + jaw 0.2 at an inner aspect of 0.49–0.55 and inner / outer width
+  // 0.74–0.78, jaw drops of 0.2–1 at 0.75–0.81 (0.45–0.50 for jaw 0.5), and the real faces here at
+  // most 0.31 and from 0.785: shut on all of them (docs/PHOTO.md, Session 20b).
+  if (o.funnel_round_factor != 1 && o.fit_identity) {
+    if (!(o.funnel_round_factor >= 0) || !std::isfinite(o.funnel_round_factor))
+      throw InvalidInput("photo fit: a round funnel's L1 factor must be finite and >= 0");
+    const Eigen::RowVector2d u = (landmarks.row(54) - landmarks.row(48)).normalized(), n(-u.y(), u.x());
+    const double ih = std::abs((landmarks.row(66) - landmarks.row(62)).dot(n));
+    const double iw = std::abs((landmarks.row(64) - landmarks.row(60)).dot(u));
+    const double ow = (landmarks.row(54) - landmarks.row(48)).norm(), eyes = (landmarks.row(45) - landmarks.row(36)).norm();
+    if (iw > 0 && ow > 0 && eyes > 0) {
+      const double t = smooth_step((ih / iw - 0.44) / 0.06) * smooth_step((0.28 - ih / eyes) / 0.04) *
+                       smooth_step((0.785 - iw / ow) / 0.02) * (1 - far_ramp) * (1 - mouth_ramp);
+      if (t > 0) scale_l1({"mouthFunnel"}, t, o.funnel_round_factor);
+    }
+  }
   // The brows' rules read near frontal only (`frontal`; turned, dlib's far-side brow sits higher by
   // up to 0.05 of the eye corners' distance). The two read from the brows' own shape (a one-sided
   // inner brow, a frown without a rest) also not on a small face (a pixel of dlib's is 0.02 of the

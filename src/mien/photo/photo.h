@@ -160,6 +160,15 @@ struct PhotoFitOptions {
   /// left the mouth wider than dlib's (pucker 1 read 0.71; docs/PHOTO.md, Session 13). 0: off.
   double narrow_mouth_sigma = 0.05;
   double narrow_mouth_aspect_sigma = 0.02;
+  /// A funnel's round opening, without a neutral photo (the identity fitted): where dlib's inner
+  /// opening stands tall for its width (height over width from 0.44, full from 0.50) but is not a
+  /// wide jaw drop's (its height under 0.28 of the eye corners' distance, full under 0.24) and its
+  /// inner lips span less of the outer ones (inner width over outer under 0.785, full under
+  /// 0.765), frontal and where the lips' measure leaves dlib's lips alone, mouthFunnel costs this
+  /// factor of its L1. The 68 points cannot tell funnel 0.6 + jaw 0.2 from jaw 0.4 on a face
+  /// whose mouth the identity narrows (reprojection 0.0145 against 0.0143), and at the full cost
+  /// the cheaper jaw drop won (funnel 0.00–0.15; docs/PHOTO.md, Session 20b). 1: off.
+  double funnel_round_factor = 0.25;
 };
 
 /// The weight factor of a landmark placed by hand: its spread is 1/5 of a detected one's, so a
