@@ -103,12 +103,12 @@ void register_animate(CLI::App& app) {
   c->callback([=] {
     const auto t_start = std::chrono::steady_clock::now();
     if (keys_path->empty() == take_path->empty()) throw InvalidInput("animate: give --keys KEYS.json or --weights TAKE.csv");
-    const std::string ext = fs::path(*out).extension().string();
-    if (ext != ".glb" && ext != ".csv") throw InvalidInput(*out + ": --out must end in .glb or .csv");
-    if (ext == ".csv" && (!face->empty() || *faces > 1))
+    const bool to_csv = has_extension(*out, ".csv");
+    if (!to_csv && !has_extension(*out, ".glb")) throw InvalidInput(*out + ": --out must end in .glb or .csv");
+    if (to_csv && (!face->empty() || *faces > 1))
       throw InvalidInput(*out + ": a Live Link CSV holds weights only (--face/--faces are for .glb)");
     // A head mesh of the user's own (OBJ, FBX…) is rigged first: said before any work, with how.
-    if (!face->empty() && fs::path(*face).extension() != ".glb" && fs::path(*face).extension() != ".GLB")
+    if (!face->empty() && !has_extension(*face, ".glb"))
       throw InvalidInput(*face + ": --face takes a .glb with ARKit morph targets; rig a mesh first: mien rig --mesh " +
                          *face + " --out " + (fs::path(*face).parent_path() / fs::path(*face).stem()).string() +
                          ".rig.glb");
@@ -146,7 +146,7 @@ void register_animate(CLI::App& app) {
     const Eigen::VectorXd times = keys.size() == 1 ? Eigen::VectorXd::Zero(1) : sample_times(keys, *fps);
     const Eigen::MatrixXd W = keys.size() == 1 ? Eigen::MatrixXd(keys[0].weights.transpose()) : sample(keys, *fps);
 
-    if (ext == ".csv") {
+    if (to_csv) {
       write_livelink(*out, W, *fps);
       std::printf("wrote %s: %ld frame%s at %g fps (%.2f s)\n", out->c_str(), (long)W.rows(), W.rows() > 1 ? "s" : "", *fps,
                   times(times.size() - 1) - times(0));

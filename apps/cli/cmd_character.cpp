@@ -77,7 +77,7 @@ void cmd_rig(CLI::App& app) {
   data_folder(c->add_option("--data", *data, "data folder (face kit)")->capture_default_str());
   add_frame_options(c, *frame);
   c->callback([=] {
-    if (!out->ends_with(".glb")) throw InvalidInput(*out + ": the rig is written as glTF binary: give a .glb name");
+    if (!has_extension(*out, ".glb")) throw InvalidInput(*out + ": the rig is written as glTF binary: give a .glb name");
     const auto t0 = std::chrono::steady_clock::now();
     SourceMesh source = read_mesh(*mesh, *limits);  // a bad file is refused before the kit loads
     const FaceKit kit = load_kit(*data);

@@ -1,6 +1,5 @@
 // mien draw: the line portrait of a posed face as SVG (and PNG through rsvg-convert).
 #include <algorithm>
-#include <cctype>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -103,15 +102,10 @@ void cmd_draw(CLI::App& app) {
   c->callback([=] {
     const auto t0 = std::chrono::steady_clock::now();
     // An --out named .png got an SVG under that name (a viewer then shows nothing): said first.
-    auto ends_in = [](const std::string& path, const char* ext) {
-      std::string e = std::filesystem::path(path).extension().string();
-      for (char& ch : e) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-      return e == ext;
-    };
-    if (!ends_in(*out, ".svg"))
+    if (!has_extension(*out, ".svg"))
       throw InvalidInput(*out + ": --out is the SVG drawing, its name must end in .svg" +
-                         (ends_in(*out, ".png") ? " (for a PNG give --out NAME.svg --png " + *out + ")" : ""));
-    if (!png->empty() && !ends_in(*png, ".png")) throw InvalidInput(*png + ": --png's name must end in .png");
+                         (has_extension(*out, ".png") ? " (for a PNG give --out NAME.svg --png " + *out + ")" : ""));
+    if (!png->empty() && !has_extension(*png, ".png")) throw InvalidInput(*png + ": --png's name must end in .png");
     const DeformerKind kind = parse_deformer(*deformer);
     const Database db = open_database(*db_path);
     Eigen::RowVectorXd p;

@@ -1,6 +1,8 @@
 #pragma once
 // What several subcommands share: where the default data lives, loading it, progress lines.
+#include <cctype>
 #include <cstdio>
+#include <filesystem>
 #include <functional>
 #include <sstream>
 #include <string>
@@ -43,6 +45,16 @@ inline CLI::Validator real_range(double lo, double hi) {
         return {};
       },
       "[" + num(lo) + " - " + num(hi) + "]");
+}
+
+/// Whether `path`'s extension (its last ".xyz", std::filesystem's) is `ext` ignoring case:
+/// has_extension("A.GLB", ".glb"). For the names a command checks before it reads or writes.
+inline bool has_extension(const std::string& path, const std::string& ext) {
+  const std::string e = std::filesystem::path(path).extension().string();
+  if (e.size() != ext.size()) return false;
+  for (size_t i = 0; i < e.size(); ++i)
+    if (std::tolower(static_cast<unsigned char>(e[i])) != std::tolower(static_cast<unsigned char>(ext[i]))) return false;
+  return true;
 }
 
 /// The default data folder (mien::default_data_dir: $MIEN_DATA, beside the executable, the source tree).

@@ -108,4 +108,9 @@ json_chunk "$t/placed-anim.glb" | python3 -c "import json,sys; n=json.load(sys.s
   || fail "another tool's placed .glb: a part of its node's placement passed on"
 set +e; "$mien" animate --keys "$t/keys.json" --out "$t/x.obj" 2> "$t/ext.err"; rc=$?; set -e
 [ "$rc" -eq 2 ] && grep -q "must end in .glb or .csv" "$t/ext.err" || fail "bad extension"
+# An extension is read ignoring case (has_extension): OUT.CSV is a CSV, OUT.GLB a glTF binary.
+"$mien" animate --keys "$t/keys.json" --fps 24 --out "$t/upper.CSV" > /dev/null
+[ "$(head -n1 "$t/upper.CSV")" = "$(head -n1 "$t/anim.csv")" ] || fail ".CSV not written as a Live Link CSV"
+"$mien" animate --keys "$t/keys.json" --fps 24 --out "$t/upper.GLB" > /dev/null
+[ "$(head -c 4 "$t/upper.GLB")" = "glTF" ] || fail ".GLB not written as a glb"
 echo "animate: ok"
