@@ -275,20 +275,28 @@ std::vector<std::string> test_kit_names() {
   return out;
 }
 
-// A character file from another tool: a head-sized sphere in metres with 52 PascalCase ARKit
-// shape keys and a UV seam, as a .glb. Rigged with its own shapes, written as a rig and read
-// back, posing it reproduces its own shapes in its own file's order, units and frame.
-TEST(CharacterFileTest, ArkitGlbRigsWithItsOwnShapesAndRoundTrips) {
-  const std::string dir = test::temp_dir("character_glb");
+// A head-sized sphere in metres (8 × 11.5 × 10 cm) centred at `at`, as one part "skin" of
+// triangles with no UVs: the head of the character files below.
+Mesh sphere_head(const Eigen::RowVector3d& at = Eigen::RowVector3d::Zero()) {
   Mesh m;
   m.V = test::sphere_points(12, 16, 1.0);
   m.V.col(0) *= 0.08, m.V.col(1) *= 0.115, m.V.col(2) *= 0.1;  // metres
+  m.V.rowwise() += at;
   for (int i = 0; i + 2 < m.V.rows(); i += 1) {
     const int a = i, b = (i + 1) % m.V.rows(), c = (i + 17) % m.V.rows();
     for (int v : {a, b, c}) m.corner_v.push_back(v), m.corner_uv.push_back(-1);
     m.face_start.push_back(static_cast<int>(m.corner_v.size()));
   }
   m.groups.push_back({"skin", 0});
+  return m;
+}
+
+// A character file from another tool: a head-sized sphere in metres with 52 PascalCase ARKit
+// shape keys and a UV seam, as a .glb. Rigged with its own shapes, written as a rig and read
+// back, posing it reproduces its own shapes in its own file's order, units and frame.
+TEST(CharacterFileTest, ArkitGlbRigsWithItsOwnShapesAndRoundTrips) {
+  const std::string dir = test::temp_dir("character_glb");
+  Mesh m = sphere_head();
   GltfMesh g = gltf_mesh_from_obj(m);
   std::vector<Eigen::MatrixXd> shapes;
   for (int a = 0; a < 52; ++a) {
@@ -357,16 +365,7 @@ TEST(CharacterFileTest, ArkitGlbRigsWithItsOwnShapesAndRoundTrips) {
 // vertex is the input file's own, every target the file's own shape (turned with the node).
 TEST(CharacterFileTest, AnimatedExportLandsWhereTheFileHadTheHead) {
   const std::string dir = test::temp_dir("character_placed");
-  Mesh m;
-  m.V = test::sphere_points(12, 16, 1.0);
-  m.V.col(0) *= 0.08, m.V.col(1) *= 0.115, m.V.col(2) *= 0.1;  // metres
-  m.V.rowwise() += Eigen::RowVector3d(0.3, 1.6, -0.2);
-  for (int i = 0; i + 2 < m.V.rows(); i += 1) {
-    const int a = i, b = (i + 1) % m.V.rows(), c = (i + 17) % m.V.rows();
-    for (int v : {a, b, c}) m.corner_v.push_back(v), m.corner_uv.push_back(-1);
-    m.face_start.push_back(static_cast<int>(m.corner_v.size()));
-  }
-  m.groups.push_back({"skin", 0});
+  const Mesh m = sphere_head(Eigen::RowVector3d(0.3, 1.6, -0.2));
   GltfMesh g = gltf_mesh_from_obj(m);
   for (int a = 0; a < 52; ++a) {
     g.target_names.push_back(arkit_names()[a]);

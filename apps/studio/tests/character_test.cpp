@@ -445,15 +445,21 @@ TEST_F(CharacterStudioTest, ExportCountsTheMtlWrittenForACharacter) {
   for (const Mesh::Group& g : obj.groups) EXPECT_NE(mtl.find("newmtl " + g.material + "\n"), std::string::npos) << g.material;
 }
 
+// The frame of a head modelled in metres, Z-up, on a body 1.6 m tall ("Tall" below).
+SourceFrame tall_frame() {
+  SourceFrame f;
+  f.scale = 100;                         // metres
+  f.R << 1, 0, 0, 0, 0, 1, 0, -1, 0;     // the file's z up is the kit's y
+  f.t = Eigen::RowVector3d(0, -160, 3);  // the head 1.6 m up in the file
+  f.units = "m", f.up = "z", f.facing = "-y";
+  return f;
+}
+
 // File → Export… writes a character in its own file's units and frame, as `mien pose --face`
 // does: a head modelled in metres, Z-up, on a body 1.6 m tall comes back there, not in the kit's
 // centimetres at the origin (where a user's scene would show it 100 times too big, lying down).
 TEST_F(CharacterStudioTest, ExportWritesACharacterInItsFilesUnitsAndFrame) {
-  SourceFrame f;
-  f.scale = 100;                                             // metres
-  f.R << 1, 0, 0, 0, 0, 1, 0, -1, 0;                         // the file's z up is the kit's y
-  f.t = Eigen::RowVector3d(0, -160, 3);                      // the head 1.6 m up in the file
-  f.units = "m", f.up = "z", f.facing = "-y";
+  const SourceFrame f = tall_frame();
   open_character(s, write_rig("Tall", f));
   ASSERT_EQ(s.doc.faces.size(), 2u);
   ui.drag_point(s, point_named(*s.db, "lip_outer_lower_3"), 0, 20);  // posed, not the rest shape
@@ -476,11 +482,7 @@ TEST_F(CharacterStudioTest, ExportWritesACharacterInItsFilesUnitsAndFrame) {
 // animate --face does: the .glb's node maps the rig's mesh (the kit's frame) back, so Blender or
 // three.js show the rest pose and every frame in the file's frame (it stood at the origin before).
 TEST_F(CharacterStudioTest, AnimationExportPutsACharacterInItsFilesFrame) {
-  SourceFrame f;
-  f.scale = 100;                                             // metres
-  f.R << 1, 0, 0, 0, 0, 1, 0, -1, 0;                         // the file's z up is the kit's y
-  f.t = Eigen::RowVector3d(0, -160, 3);                      // the head 1.6 m up in the file
-  f.units = "m", f.up = "z", f.facing = "-y";
+  const SourceFrame f = tall_frame();
   open_character(s, write_rig("Tall", f));
   ASSERT_EQ(s.doc.faces.size(), 2u);
   set_key(s);
