@@ -211,11 +211,48 @@ void requery(AppState& s) {
   s.solver->set_kind(s.doc.toggles.paper_solver ? SolverKind::Paper : SolverKind::Refine);
   // With propagation off, a pinned point's region stays behind where it was: stale, not evidence.
   // What propagation moved from the pinned points is no evidence of its own either (gaze).
+  s.status.hold_rounds = 0;
   const std::vector<int> placed = placed_points(s);
-  s.status.match = s.solver->solve(s.doc.portrait, placed,
-                                   s.doc.toggles.propagation ? std::vector<int>{}
-                                                             : stale_points(s.db->portrait_layout, placed),
-                                   predicted_points(s));
+  const std::vector<int> stale =
+      s.doc.toggles.propagation ? std::vector<int>{} : stale_points(s.db->portrait_layout, placed);
+  const std::vector<int> predicted = predicted_points(s);
+  s.status.match = s.solver->solve(s.doc.portrait, placed, stale, predicted, face_hold(s));
+  // The paper's blend takes no hold: its weights are not the face a later refine solve should keep.
+  if (!s.doc.toggles.paper_solver) {
+    const std::vector<std::string> added = refresh_holds(s, s.status.match.expression.transpose());
+    // A region held here (its points all pinned and moved by this edit: a drag of a point of it, a
+    // library part; or a session of an older mien) holds the face its own hold gives. The solve
+    // stops short of its minimum (RefineSolver's sweeps), so a hold at the weights of a solve
+    // without it moves the face at the next solve (0.4 mm on a pinned smile, more than the hold
+    // then saves). So its weights h are sought where the held solve S(h) gives h again (a fixed
+    // point: each round solves with the hold at h and moves h to the result, extrapolated along
+    // the rounds' geometric shrink; about 15 rounds, 5 ms), and the face shown is S(h) of the h
+    // kept: undo, redo and a reopened session solve the same. (Pin region holds a region at the
+    // face shown before it, pin_regions: nothing is added here then.)
+    if (!added.empty() && s.doc.toggles.hold_pinned) {
+      auto held_weights = [&]() -> Eigen::VectorXd& {
+        for (HeldRegion& h : s.doc.held)
+          if (h.region == added.front()) return h.weights;
+        throw std::logic_error("requery: a region just held is not in the document");
+      };
+      Eigen::VectorXd last_step;
+      for (int round = 0; round < kHoldRounds; ++round) {
+        s.status.match = s.solver->solve(s.doc.portrait, placed, stale, predicted, face_hold(s));
+        s.status.hold_rounds = round + 1;
+        const Eigen::VectorXd step = s.status.match.expression.transpose() - held_weights();
+        if (step.cwiseAbs().maxCoeff() < kHoldTolerance || round + 1 == kHoldRounds) break;
+        // The rounds shrink the step by about the same factor r each time: the fixed point is
+        // about step / (1 − r) away (r capped, so a guess never runs off; the next round checks it).
+        double r = 0;
+        if (last_step.size() == step.size() && last_step.squaredNorm() > 0)
+          r = std::clamp(step.dot(last_step) / last_step.squaredNorm(), 0.0, 0.9);
+        last_step = step;
+        const Eigen::VectorXd next = (held_weights() + step / (1 - r)).cwiseMax(0.0).cwiseMin(1.0);
+        for (HeldRegion& h : s.doc.held)
+          if (std::find(added.begin(), added.end(), h.region) != added.end()) h.weights = next;
+      }
+    }
+  }
   s.status.query_ms = ms_since(t0);
   // The ghost: what the posed face itself draws (the kit's linear portrait of the weights).
   s.status.own_portrait = s.solver->refiner().portrait_of_weights(s.status.match.expression.transpose());
@@ -228,6 +265,62 @@ void requery(AppState& s) {
   s.status.valid = true;
   s.update_log_ms.push_back(s.status.update_ms);
   ++s.pose_version;
+}
+
+namespace {
+// Whether `h` is in force: its region's points all placed (placed_points: pinned, or released and
+// not moved since, as the solver counts them), each where it was held.
+bool holds(const AppState& s, const HeldRegion& h, const std::vector<int>& placed) {
+  const std::vector<int> pts = s.db->portrait_layout.in_region(h.region);
+  if (pts.empty() || h.at.size() != 2 * static_cast<Eigen::Index>(pts.size())) return false;
+  for (size_t k = 0; k < pts.size(); ++k) {
+    const int p = pts[k];
+    if (!std::binary_search(placed.begin(), placed.end(), p) || 2 * p + 1 >= s.doc.portrait.size() ||
+        s.doc.portrait(2 * p) != h.at(2 * k) || s.doc.portrait(2 * p + 1) != h.at(2 * k + 1))
+      return false;
+  }
+  return true;
+}
+}  // namespace
+
+FaceHold face_hold(const AppState& s) {
+  FaceHold out;
+  if (!s.doc.toggles.hold_pinned || s.doc.toggles.paper_solver) return out;
+  const std::vector<int> placed = placed_points(s);
+  for (const HeldRegion& h : s.doc.held) {
+    if (h.weights.size() != s.kit->num_expressions() || !holds(s, h, placed)) continue;
+    for (int p : s.db->portrait_layout.in_region(h.region)) {
+      out.points.push_back(p);
+      out.weights.push_back(h.weights);
+    }
+  }
+  return out;
+}
+
+std::vector<std::string> refresh_holds(AppState& s, const Eigen::VectorXd& w) {
+  std::vector<std::string> added;
+  std::vector<HeldRegion> next;
+  const std::vector<int> placed = placed_points(s);
+  for (const HeldRegion& h : s.doc.held)
+    if (holds(s, h, placed)) next.push_back(h);
+  const Layout& L = s.db->portrait_layout;
+  std::vector<std::string> regions;
+  for (const auto& pt : L.points)
+    if (!pt.region.empty() && std::find(regions.begin(), regions.end(), pt.region) == regions.end())
+      regions.push_back(pt.region);
+  for (const std::string& r : regions) {
+    if (std::any_of(next.begin(), next.end(), [&](const HeldRegion& h) { return h.region == r; })) continue;
+    const std::vector<int> pts = L.in_region(r);
+    if (!std::all_of(pts.begin(), pts.end(),
+                     [&](int p) { return std::binary_search(s.doc.pinned.begin(), s.doc.pinned.end(), p); }))
+      continue;
+    HeldRegion h{r, Eigen::RowVectorXd(2 * pts.size()), w};
+    for (size_t k = 0; k < pts.size(); ++k) h.at.segment<2>(2 * k) = s.doc.portrait.segment<2>(2 * pts[k]);
+    next.push_back(std::move(h));
+    added.push_back(r);
+  }
+  s.doc.held = std::move(next);
+  return added;
 }
 
 std::vector<int> placed_points(const AppState& s) {
@@ -436,6 +529,10 @@ void pin_regions(AppState& s, const std::vector<int>& points) {
   // (a released point pinned again is no longer a release).
   std::erase_if(s.doc.released, [&](const auto& r) { return std::binary_search(add.begin(), add.end(), r.first); });
   add_pins(s, add);
+  // A region this finishes is held at the face the user saw when pinning it (Toggles::hold_pinned),
+  // this solve included: the pin's own solve (the points now placed) moves the face less.
+  if (s.status.valid && !s.doc.toggles.paper_solver)
+    refresh_holds(s, s.status.match.expression.transpose());
   requery(s);
   notify(s, std::to_string(add.size()) + (add.size() == 1 ? " point" : " points") +
             " pinned where they are, held by later drags; Release region (or right-click a point) releases them");
@@ -483,7 +580,8 @@ void remove_face(AppState& s, int index) {
 void set_toggles(AppState& s, const Toggles& t) {
   if (t == s.doc.toggles) return;
   push_undo(s);
-  const bool repose = t.marker_deformer != s.doc.toggles.marker_deformer || t.paper_solver != s.doc.toggles.paper_solver;
+  const bool repose = t.marker_deformer != s.doc.toggles.marker_deformer || t.paper_solver != s.doc.toggles.paper_solver ||
+                      t.hold_pinned != s.doc.toggles.hold_pinned;
   s.doc.toggles = t;
   if (repose) requery(s);
 }

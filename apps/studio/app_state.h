@@ -62,7 +62,27 @@ struct Toggles {
   bool marker_deformer = false; ///< false: blendshapes deformer (default); true: the paper's markers.
   bool paper_solver = false;    ///< false: the refine solver (default, more accurate); true: the paper's K=3 blend.
   bool outline = true;          ///< draw the posed face's silhouette, jaw and nose lines in the portrait.
+  /// Edits of other regions hold the face (its depth) of a region whose points are all pinned where
+  /// the solve had it when the region was finished (Document::held, RefineSolver's FaceHold at
+  /// RefineOptions::hold_weight): a pinned mouth stays as it was posed while a brow is raised (issue 9).
+  bool hold_pinned = true;
   bool operator==(const Toggles&) const = default;
+};
+
+/// A region the user finished (every point pinned) and the face held for it: while its points stay
+/// where they were, pinned or released there (placed_points), every solve holds its face there
+/// (Toggles::hold_pinned). Finished by Pin region, it holds the face shown when it was pinned
+/// (pin_regions); finished or moved otherwise with all its points pinned (a drag of a point of it,
+/// a library part), the face the edit's solve gives it under its own hold (requery). A release
+/// does not take the face back, as it does not take the points back; moved or reset, it holds no more.
+struct HeldRegion {
+  std::string region;       ///< a portrait layout region (left_brow, upper_lip, …).
+  Eigen::RowVectorXd at;    ///< where its points were (x, y for each of Layout::in_region's, in that order), cm.
+  Eigen::VectorXd weights;  ///< the solved weights then (the kit's expressions).
+  bool operator==(const HeldRegion& o) const {
+    return region == o.region && at.size() == o.at.size() && at == o.at && weights.size() == o.weights.size() &&
+           weights == o.weights;
+  }
 };
 
 /// What undo/redo restore and a session file holds.
@@ -86,10 +106,14 @@ struct Document {
   /// undo, redo and a reopened session pose the same face as when it was made.
   std::vector<std::pair<int, Eigen::Vector2d>> predicted;
   Animation animation;  ///< the timeline's keys and frame rate (timeline.h).
+  /// The regions whose points are all pinned and the face each had when it was finished, kept up
+  /// by every solve (refresh_holds); part of the document so that undo, redo and a reopened session
+  /// hold the face they held when made.
+  std::vector<HeldRegion> held;
   bool operator==(const Document& o) const {
     return portrait.size() == o.portrait.size() && portrait == o.portrait && faces == o.faces &&
            toggles == o.toggles && pinned == o.pinned && released == o.released && predicted == o.predicted &&
-           animation == o.animation;
+           animation == o.animation && held == o.held;
   }
 };
 
@@ -144,6 +168,7 @@ struct Status {
   double own_distance_mm = 0;       ///< mean distance of the user's points to it, mm.
   double propagate_ms = 0;  ///< the last drag step's mirroring + propagation.
   double query_ms = 0;   ///< projection + KD-tree search + blend.
+  int hold_rounds = 0;   ///< the solves the last requery added to settle a region just held (kHoldRounds).
   double update_ms = 0;  ///< query + deforming every face.
   double outline_ms = 0; ///< the last silhouette strokes of the portrait (from face 0's mesh).
   double portrait_ms = 0;  ///< the portrait panel's own CPU work last frame (engine excluded).
@@ -249,6 +274,19 @@ std::vector<int> predicted_points(const AppState& s);
 /// The user's placements, ascending: the pinned points and the released ones still where they
 /// were released (Document::released). What requery passes the solver as `placed`.
 std::vector<int> placed_points(const AppState& s);
+
+/// The holds in force: the regions of s.doc.held whose points are all placed (placed_points) and
+/// where they were held, each point holding its region's weights (empty with Toggles::hold_pinned off or the
+/// paper's solver). What requery passes the solver as `hold`.
+FaceHold face_hold(const AppState& s);
+/// Drops the regions of s.doc.held no longer in force and adds every region whose points are all
+/// pinned and not held, at weights `w` (pin_regions: the face shown; requery: its solve's, then
+/// settled; a timeline key shown: the key's). Returns the regions it added.
+std::vector<std::string> refresh_holds(AppState& s, const Eigen::VectorXd& w);
+/// The most solves requery makes for a region just held (its hold's fixed point, see requery),
+/// and the largest weight change at which it stops.
+inline constexpr int kHoldRounds = 30;
+inline constexpr double kHoldTolerance = 1e-4;
 
 /// Returns the portrait point nearest to a screen position within radius_px, or -1.
 int pick_point(const AppState& s, double px, double py, double radius_px = 9);

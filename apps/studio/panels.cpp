@@ -362,6 +362,14 @@ void draw_menu(AppState& s) {
     }
     if (ImGui::MenuItem("Clear selection", "Esc")) s.selection.clear();
     if (ImGui::MenuItem("Reset to neutral")) guarded(s, [&] { reset_to_neutral(s); });
+    ImGui::Separator();
+    Toggles t = s.doc.toggles;
+    ImGui::MenuItem("Hold pinned regions", nullptr, &t.hold_pinned);
+    remember(s, "menu/hold_pinned");
+    if (ImGui::IsItemHovered())
+      ImGui::SetTooltip("A region whose points are all pinned (Pin region) keeps its face, depth included, as it was "
+                        "posed while you edit other regions");
+    if (!(t == s.doc.toggles)) guarded(s, [&] { set_toggles(s, t); });
     ImGui::EndMenu();
   }
   if (ImGui::BeginMenu("View")) {

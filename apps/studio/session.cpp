@@ -34,7 +34,17 @@ json toggles_json(const Toggles& t) {
           {"show_neighbors", t.show_neighbors}, {"wireframe", t.wireframe},
           {"show_markers", t.show_markers},     {"outline", t.outline},
           {"deformer", t.marker_deformer ? "markers" : "blendshapes"},
-          {"solver", t.paper_solver ? "paper" : "refine"}};
+          {"solver", t.paper_solver ? "paper" : "refine"}, {"hold_pinned", t.hold_pinned}};
+}
+
+// Each held region as {"region", "at": [x, y per point], "weights": [...]}.
+json held_json(const std::vector<HeldRegion>& held) {
+  json out = json::array();
+  for (const HeldRegion& h : held)
+    out.push_back({{"region", h.region},
+                   {"at", std::vector<double>(h.at.data(), h.at.data() + h.at.size())},
+                   {"weights", std::vector<double>(h.weights.data(), h.weights.data() + h.weights.size())}});
+  return out;
 }
 
 }  // namespace
@@ -55,6 +65,7 @@ json session_json(const AppState& s) {
           {"pinned", s.doc.pinned},
           {"released", points_at_json(s.doc.released)},
           {"predicted", points_at_json(s.doc.predicted)},
+          {"held", held_json(s.doc.held)},
           {"animation", animation_json(s.doc.animation)},
           {"camera",
            {{"target", {c.target.x(), c.target.y(), c.target.z()}},
@@ -67,6 +78,17 @@ json session_json(const AppState& s) {
 
 Document parse_session(const json& j, const AppState& s, const std::string& name, Camera* camera) {
   Document d = parse_session(j, s.db->num_points(), s.kit->num_identities(), name, camera);
+  for (const HeldRegion& h : d.held) {  // what the 5-argument form cannot know: the layout's regions, the kit's weights
+    const std::vector<int> pts = s.db->portrait_layout.in_region(h.region);
+    if (pts.empty()) throw InvalidInput(name + ": held region '" + printable(h.region) + "' is not a portrait region");
+    if (h.at.size() != 2 * static_cast<Eigen::Index>(pts.size()))
+      throw InvalidInput(name + ": held region " + h.region + " has " + std::to_string(h.at.size()) +
+                         " numbers in \"at\", its " + std::to_string(pts.size()) + " points need " +
+                         std::to_string(2 * pts.size()));
+    if (h.weights.size() != s.kit->num_expressions())
+      throw InvalidInput(name + ": held region " + h.region + " has " + std::to_string(h.weights.size()) +
+                         " weights, the face kit " + std::to_string(s.kit->num_expressions()));
+  }
   for (size_t i = 0; i < d.animation.keys.size(); ++i)  // the count the 5-argument form cannot know
     if (d.animation.keys[i].weights.size() != s.kit->num_expressions())
       throw InvalidInput(name + ": animation key " + std::to_string(i) + " has " +

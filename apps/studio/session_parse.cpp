@@ -60,6 +60,35 @@ std::vector<std::pair<int, Eigen::Vector2d>> points_at(const json& j, const char
   return out;
 }
 
+// "held": [{"region", "at": [x, y, …] (cm), "weights": […]}, …] (Document::held); the region's
+// name and the sizes are checked against the layout and the kit by the AppState form.
+std::vector<HeldRegion> held_regions(const json& j, const std::string& name) {
+  if (!j.is_array()) throw InvalidInput(name + ": \"held\" is not an array");
+  if (j.size() > 64) throw InvalidInput(name + ": \"held\" has " + std::to_string(j.size()) + " regions");
+  std::vector<HeldRegion> out;
+  for (size_t i = 0; i < j.size(); ++i) {
+    const json& h = j[i];
+    const std::string where = name + ": held[" + std::to_string(i) + "]";
+    if (!h.is_object() || !h.contains("region") || !h["region"].is_string() ||
+        h["region"].get_ref<const std::string&>().size() > 200)
+      throw InvalidInput(where + " has no \"region\" name");
+    HeldRegion r;
+    r.region = h["region"].get<std::string>();
+    auto numbers = [&](const char* key, double limit) {
+      if (!h.contains(key) || !h[key].is_array() || h[key].size() > 4096)
+        throw InvalidInput(where + ": \"" + key + "\" is not an array of numbers");
+      Eigen::VectorXd v(static_cast<Eigen::Index>(h[key].size()));
+      for (size_t k = 0; k < h[key].size(); ++k)
+        v(static_cast<Eigen::Index>(k)) = number(h[key][k], name, "held[" + std::to_string(i) + "]." + key, limit);
+      return v;
+    };
+    r.at = numbers("at", kMaxCoordinate).transpose();
+    r.weights = numbers("weights", 1e3);
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
 }  // namespace
 
 namespace {
@@ -133,6 +162,7 @@ Document parse_session_checked(const json& j, int num_points, int num_identities
     const std::string sol = t.value("solver", "refine");
     if (sol != "refine" && sol != "paper") throw InvalidInput(name + ": toggles.solver must be \"refine\" or \"paper\"");
     d.toggles.paper_solver = sol == "paper";
+    d.toggles.hold_pinned = flag(t, "hold_pinned", Toggles{}.hold_pinned, name);
   }
   if (j.contains("pinned")) {  // optional: sessions before pins have none
     const json& pn = j["pinned"];
@@ -150,6 +180,7 @@ Document parse_session_checked(const json& j, int num_points, int num_identities
   // Optional: sessions before them have none (a reopened old session poses as a fresh solve).
   d.released = points_at(j, "released", name, num_points);
   d.predicted = points_at(j, "predicted", name, num_points);
+  if (j.contains("held")) d.held = held_regions(j["held"], name);
   if (j.contains("camera")) {
     const json& c = j["camera"];
     if (!c.is_object()) throw InvalidInput(name + ": \"camera\" is not an object");

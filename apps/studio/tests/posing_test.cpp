@@ -306,6 +306,131 @@ TEST_F(StudioTest, ABrowNudgeKeepsTheSmile) {
   EXPECT_NEAR(arkit(s, "mouthSmileRight"), R, 0.1);
 }
 
+// Issue 9, "a pinned mouth stays as it was posed": a smile, the mouth pinned (Pin region), then a
+// brow raised. The solve holds the pinned regions' face (Toggles::hold_pinned, the solver's
+// FaceHold) at the face shown when they were pinned: the mouth's skin (the face-region vertices
+// within 1 cm of a lip point) moves less at the pin and at the brow raise than with the hold off,
+// and the brow reaches as far. Undo, redo and a reopened session solve the same face.
+TEST_F(StudioTest, APinnedMouthKeepsItsFaceWhileABrowIsRaised) {
+  ASSERT_TRUE(s.doc.toggles.hold_pinned) << "on by default";
+  Toggles t = s.doc.toggles;
+  t.symmetric = true;
+  set_toggles(s, t);
+  const double px = 4.0 / mm_per_px(s) / std::sqrt(2.0);
+  ui.drag_point(s, point_named(*s.db, "lip_outer_corner_left"), px, -px);
+  ASSERT_GT(std::min(arkit(s, "mouthSmileLeft"), arkit(s, "mouthSmileRight")), 0.2) << "the smile";
+  t.symmetric = false;
+  set_toggles(s, t);
+  ASSERT_TRUE(s.doc.held.empty()) << "only the corners are pinned";
+  const Document smiled = s.doc;
+  const Eigen::MatrixXd smile = s.poser->faces()[0].posed;
+
+  const Eigen::MatrixXd& rest = s.kit->neutral().V;
+  std::vector<int> mouth;
+  for (int v = 0; v < s.kit->face_region_size(); ++v)
+    for (const char* r : {"upper_lip", "lower_lip"})
+      for (int p : s.db->portrait_layout.in_region(r))
+        if ((rest.row(v) - rest.row(s.db->portrait_layout.points[p].vertex)).norm() <= 1.0 &&
+            (mouth.empty() || mouth.back() != v))
+          mouth.push_back(v);
+  ASSERT_GT(mouth.size(), 50u);
+  auto mouth_moved_mm = [&](const Eigen::MatrixXd& from) {
+    double m = 0;
+    for (int v : mouth) m += (s.poser->faces()[0].posed.row(v) - from.row(v)).norm();
+    return 10 * m / mouth.size();
+  };
+  const std::vector<int> brow = s.db->portrait_layout.in_region("left_brow");
+  const int brow_point = point_named(*s.db, "brow_left_upper_3");
+  struct Run {
+    double pin_mm, raise_mm, brow_gap_mm;
+    Eigen::RowVectorXd w;
+  };
+  // Pin region on the mouth, then the brow's middle point raised 8 px: how far the mouth moves at
+  // each, and the brow's mean distance from the ghost (the posed face's own portrait, mm).
+  auto pin_and_raise = [&] {
+    Run r;
+    s.selection = {point_named(*s.db, "lip_outer_upper_3"), point_named(*s.db, "lip_outer_lower_3")};
+    ui.frame(s);
+    ui.click(s, s.widgets.at("portrait/pin"));
+    r.pin_mm = mouth_moved_mm(smile);
+    const Eigen::MatrixXd pinned = s.poser->faces()[0].posed;
+    ui.drag_point(s, brow_point, 0, -8);
+    r.raise_mm = mouth_moved_mm(pinned);
+    double gap = 0;
+    for (int p : brow) gap += (s.status.own_portrait - s.doc.portrait).segment<2>(2 * p).norm();
+    r.brow_gap_mm = 10 * gap / brow.size();
+    r.w = s.status.match.expression;
+    return r;
+  };
+  const Run held = pin_and_raise();
+  std::vector<std::string> regions;
+  for (const HeldRegion& h : s.doc.held) regions.push_back(h.region);
+  std::sort(regions.begin(), regions.end());
+  EXPECT_EQ(regions, (std::vector<std::string>{"lower_lip", "upper_lip"}));
+  EXPECT_FALSE(face_hold(s).empty());
+  ASSERT_TRUE(undo(s) && undo(s));
+  ASSERT_TRUE(s.doc == smiled);
+  EXPECT_EQ(s.poser->faces()[0].posed, smile);
+  t.hold_pinned = false;
+  set_toggles(s, t);
+  const Run free = pin_and_raise();
+  std::printf("mouth moved at the pin %.3f mm held, %.3f free; at the raise %.3f held, %.3f free; "
+              "brow off its ghost %.3f held, %.3f free\n",
+              held.pin_mm, free.pin_mm, held.raise_mm, free.raise_mm, held.brow_gap_mm, free.brow_gap_mm);
+  EXPECT_LT(held.pin_mm, free.pin_mm) << "held, the pin keeps the mouth as it was posed";
+  EXPECT_LT(held.raise_mm, free.raise_mm) << "held, the brow raise keeps the mouth";
+  EXPECT_LE(held.brow_gap_mm, free.brow_gap_mm + 0.05) << "the brow reaches as far with the hold";
+
+  // The hold on again (undone): the same edits solve the same face, undone and redone, reopened.
+  ASSERT_TRUE(undo(s) && undo(s) && undo(s));
+  ASSERT_TRUE(s.doc.toggles.hold_pinned);
+  EXPECT_EQ(pin_and_raise().w, held.w);
+  ASSERT_TRUE(undo(s) && redo(s));
+  EXPECT_EQ(s.status.match.expression, held.w);
+  const Document saved = save_and_reopen(s);
+  EXPECT_TRUE(s.doc.held == saved.held);
+  EXPECT_EQ(s.status.match.expression, held.w);
+
+  // A point of a held region dragged: held anew where the drag left it, at the face its own hold
+  // gives (the settled fixed point: held again, it solves the same). Released, a region holds its
+  // face while its points stay where they were (as the solver still counts them placed): a
+  // release takes nothing back. Moved then, or Reset, it holds no more.
+  const int low = point_named(*s.db, "lip_outer_lower_3");
+  ui.drag_point(s, low, 0, 6);
+  const auto lower = std::find_if(s.doc.held.begin(), s.doc.held.end(), [](const HeldRegion& h) { return h.region == "lower_lip"; });
+  ASSERT_NE(lower, s.doc.held.end());
+  const std::vector<int> lower_pts = s.db->portrait_layout.in_region("lower_lip");
+  const auto at = std::find(lower_pts.begin(), lower_pts.end(), low) - lower_pts.begin();
+  EXPECT_EQ(lower->at.segment<2>(2 * at), s.doc.portrait.segment<2>(2 * low));
+  EXPECT_GT(s.status.hold_rounds, 0);
+  EXPECT_LT((lower->weights - s.status.match.expression.transpose()).cwiseAbs().maxCoeff(), 1e-3);
+  const Eigen::RowVectorXd dragged = s.status.match.expression;
+  ASSERT_TRUE(undo(s) && redo(s));
+  EXPECT_EQ(s.status.match.expression, dragged);
+  s.selection = {point_named(*s.db, "lip_outer_upper_3")};
+  ui.frame(s);
+  const Eigen::RowVectorXd before_release = s.status.match.expression;
+  ui.click(s, s.widgets.at("portrait/release"));
+  EXPECT_EQ(s.status.match.expression, before_release) << "the release keeps the face";
+  auto upper_held = [&] {
+    return std::any_of(s.doc.held.begin(), s.doc.held.end(), [](const HeldRegion& h) { return h.region == "upper_lip"; });
+  };
+  EXPECT_TRUE(upper_held());
+  ui.drag_point(s, point_named(*s.db, "lip_outer_upper_3"), 0, -4);
+  EXPECT_FALSE(upper_held()) << "moved, a released region holds no more";
+  EXPECT_TRUE(std::any_of(s.doc.held.begin(), s.doc.held.end(), [](const HeldRegion& h) { return h.region == "lower_lip"; }));
+  reset_to_neutral(s);
+  EXPECT_TRUE(s.doc.held.empty());
+  EXPECT_TRUE(face_hold(s).empty());
+
+  // A session's held region is checked against the layout and the kit.
+  nlohmann::json j = session_json(s);
+  j["held"] = {{{"region", "chin"}, {"at", {0.0, 0.0}}, {"weights", std::vector<double>(s.kit->num_expressions(), 0.0)}}};
+  expect_session_refused(s, j, "mien_studio_bad_held.json", "chin");
+  j["held"] = {{{"region", "left_brow"}, {"at", {0.0, 0.0}}, {"weights", {0.5}}}};
+  expect_session_refused(s, j, "mien_studio_bad_held2.json", "left_brow");
+}
+
 TEST_F(StudioTest, PastTheDataTheStatusSaysTheSolveFollowsThePortrait) {
   add_face(s, identity_presets(*s.kit)[1]);
   add_face(s, identity_presets(*s.kit)[2]);
@@ -759,4 +884,65 @@ TEST_F(StudioTest, SimilarPropagatesAsTheNearestCapturedFacesMove) {
   open_session(s, path);
   EXPECT_TRUE(s.doc.toggles.propagation_similar);
   fs::remove(path);
+}
+
+// The figures of apps/studio/README.md's "A finished region keeps its face" sweep, printed (not a
+// check; run with --gtest_also_run_disabled_tests --gtest_filter='*HoldSweep*'): a smile, an open
+// mouth and a smirk, the mouth pinned, then six edits elsewhere (each undone), with the hold off
+// and at three strengths. Per edit: the mouth's mean 3D motion (mm) since the pin, and the edited
+// region's mean distance from the ghost (g, mm); the first figure is the mouth's motion at the pin.
+TEST_F(StudioTest, DISABLED_HoldSweep) {
+  struct V { const char* name; bool on; double w; bool depth; };
+  const V vs[] = {{"off", false, 0.3, true}, {"0.3 depth", true, 0.3, true}, {"1 3D", true, 1, false}, {"3 3D", true, 3, false}};
+  struct E { const char* point; double dx, dy; };
+  const E es[] = {{"brow_left_upper_3", 0, -8}, {"brow_left_upper_3", 0, -25}, {"brow_right_upper_1", 0, -15},
+                  {"eye_left_upper_2", 0, 6}, {"brow_left_tail", 4, 12}, {"nose_base_0", 0, -6}};
+  const Eigen::MatrixXd& rest = s.kit->neutral().V;
+  std::vector<int> mouth;
+  for (int v = 0; v < s.kit->face_region_size(); ++v)
+    for (const char* r : {"upper_lip", "lower_lip"})
+      for (int p : s.db->portrait_layout.in_region(r))
+        if ((rest.row(v) - rest.row(s.db->portrait_layout.points[p].vertex)).norm() <= 1.0 && (mouth.empty() || mouth.back() != v))
+          mouth.push_back(v);
+  auto moved = [&](const Eigen::MatrixXd& from) {
+    double m = 0;
+    for (int k : mouth) m += (s.poser->faces()[0].posed.row(k) - from.row(k)).norm();
+    return 10 * m / mouth.size();
+  };
+  for (const std::string pose : {"smile", "open", "smirk"})
+    for (const V& v : vs) {
+      RefineOptions o;
+      o.hold_weight = v.w;
+      o.hold_depth_only = v.depth;
+      init_state(s, *s.db, *s.kit);
+      s.solver = std::make_unique<PortraitSolver>(*s.db, *s.kit, SolverKind::Refine, o);
+      for (int i = 0; i < 3; ++i) ui.frame(s);
+      Toggles t = s.doc.toggles;
+      t.hold_pinned = v.on;
+      t.symmetric = pose != "smirk";
+      set_toggles(s, t);
+      const double px = 4.0 / mm_per_px(s) / std::sqrt(2.0);
+      if (pose == "open") ui.drag_point(s, point_named(*s.db, "lip_outer_lower_3"), 0, 4 * px);
+      else ui.drag_point(s, point_named(*s.db, "lip_outer_corner_left"), px, -px);
+      t.symmetric = false;
+      set_toggles(s, t);
+      s.selection = {point_named(*s.db, "lip_outer_upper_3"), point_named(*s.db, "lip_outer_lower_3")};
+      ui.frame(s);
+      const Eigen::MatrixXd before = s.poser->faces()[0].posed;
+      ui.click(s, s.widgets.at("portrait/pin"));
+      const Eigen::MatrixXd pinned = s.poser->faces()[0].posed;
+      std::printf("%-6s %-10s pin %.3f", pose.c_str(), v.name, moved(before));
+      double sum = 0;
+      for (const E& e : es) {
+        ui.drag_point(s, point_named(*s.db, e.point), e.dx, e.dy);
+        const auto& L = s.db->portrait_layout;
+        const std::vector<int> reg = L.in_region(L.points[point_named(*s.db, e.point)].region);
+        double gap = 0;
+        for (int p : reg) gap += (s.status.own_portrait - s.doc.portrait).segment<2>(2 * p).norm();
+        std::printf(" | %.3f g%.3f", moved(pinned), 10 * gap / reg.size());
+        sum += moved(pinned);
+        undo(s);
+      }
+      std::printf(" | sum %.3f\n", sum);
+    }
 }
