@@ -206,6 +206,8 @@ void sync_faces(AppState& s) {
   ++s.poser_generation;
 }
 
+void drop_holds(AppState& s);  // the holds no longer in force ended (below)
+
 void requery(AppState& s) {
   const auto t0 = std::chrono::steady_clock::now();
   s.solver->set_kind(s.doc.toggles.paper_solver ? SolverKind::Paper : SolverKind::Refine);
@@ -218,41 +220,8 @@ void requery(AppState& s) {
   const std::vector<int> predicted = predicted_points(s);
   s.status.match = s.solver->solve(s.doc.portrait, placed, stale, predicted, face_hold(s));
   // The paper's blend takes no hold: its weights are not the face a later refine solve should keep.
-  if (!s.doc.toggles.paper_solver) {
-    const std::vector<std::string> added = refresh_holds(s, s.status.match.expression.transpose());
-    // A region held here (its points all pinned and moved by this edit: a drag of a point of it, a
-    // library part; or a session of an older mien) holds the face its own hold gives. The solve
-    // stops short of its minimum (RefineSolver's sweeps), so a hold at the weights of a solve
-    // without it moves the face at the next solve (0.4 mm on a pinned smile, more than the hold
-    // then saves). So its weights h are sought where the held solve S(h) gives h again (a fixed
-    // point: each round solves with the hold at h and moves h to the result, extrapolated along
-    // the rounds' geometric shrink; about 15 rounds, 5 ms), and the face shown is S(h) of the h
-    // kept: undo, redo and a reopened session solve the same. (Pin region holds a region at the
-    // face shown before it, pin_regions: nothing is added here then.)
-    if (!added.empty() && s.doc.toggles.hold_pinned) {
-      auto held_weights = [&]() -> Eigen::VectorXd& {
-        for (HeldRegion& h : s.doc.held)
-          if (h.region == added.front()) return h.weights;
-        throw std::logic_error("requery: a region just held is not in the document");
-      };
-      Eigen::VectorXd last_step;
-      for (int round = 0; round < kHoldRounds; ++round) {
-        s.status.match = s.solver->solve(s.doc.portrait, placed, stale, predicted, face_hold(s));
-        s.status.hold_rounds = round + 1;
-        const Eigen::VectorXd step = s.status.match.expression.transpose() - held_weights();
-        if (step.cwiseAbs().maxCoeff() < kHoldTolerance || round + 1 == kHoldRounds) break;
-        // The rounds shrink the step by about the same factor r each time: the fixed point is
-        // about step / (1 − r) away (r capped, so a guess never runs off; the next round checks it).
-        double r = 0;
-        if (last_step.size() == step.size() && last_step.squaredNorm() > 0)
-          r = std::clamp(step.dot(last_step) / last_step.squaredNorm(), 0.0, 0.9);
-        last_step = step;
-        const Eigen::VectorXd next = (held_weights() + step / (1 - r)).cwiseMax(0.0).cwiseMin(1.0);
-        for (HeldRegion& h : s.doc.held)
-          if (std::find(added.begin(), added.end(), h.region) != added.end()) h.weights = next;
-      }
-    }
-  }
+  // Only Pin region adds a hold (pin_regions); a solve ends those no longer in force.
+  drop_holds(s);
   s.status.query_ms = ms_since(t0);
   // The ghost: what the posed face itself draws (the kit's linear portrait of the weights).
   s.status.own_portrait = s.solver->refiner().portrait_of_weights(s.status.match.expression.transpose());
@@ -282,6 +251,11 @@ bool holds(const AppState& s, const HeldRegion& h, const std::vector<int>& place
   return true;
 }
 }  // namespace
+
+void drop_holds(AppState& s) {
+  const std::vector<int> placed = placed_points(s);
+  std::erase_if(s.doc.held, [&](const HeldRegion& h) { return !holds(s, h, placed); });
+}
 
 FaceHold face_hold(const AppState& s) {
   FaceHold out;

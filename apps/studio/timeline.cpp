@@ -262,8 +262,6 @@ void show_frame(AppState& s, bool force) {
     s.doc.pinned = it == a.keys.begin() ? a.keys.front().pins : std::prev(it)->pins;
   }
   if (w.size() != s.kit->num_expressions()) return;  // keys of another kit: shown as the portrait only
-  // Shown to edit on from (not a playing frame): the regions its pins finish hold this face.
-  if (!ui.playing) refresh_holds(s, w);
   // The frames, distance and far flag from the search (cheap); the pose from the timeline.
   Match m = match_portrait(*s.db, s.doc.portrait, 3);
   m.expression = w.transpose();

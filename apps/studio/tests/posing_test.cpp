@@ -397,16 +397,9 @@ TEST_F(StudioTest, APinnedMouthKeepsItsFaceWhileABrowIsRaised) {
   // release takes nothing back. Moved then, or Reset, it holds no more.
   const int low = point_named(*s.db, "lip_outer_lower_3");
   ui.drag_point(s, low, 0, 6);
-  const auto lower = std::find_if(s.doc.held.begin(), s.doc.held.end(), [](const HeldRegion& h) { return h.region == "lower_lip"; });
-  ASSERT_NE(lower, s.doc.held.end());
-  const std::vector<int> lower_pts = s.db->portrait_layout.in_region("lower_lip");
-  const auto at = std::find(lower_pts.begin(), lower_pts.end(), low) - lower_pts.begin();
-  EXPECT_EQ(lower->at.segment<2>(2 * at), s.doc.portrait.segment<2>(2 * low));
-  EXPECT_GT(s.status.hold_rounds, 0);
-  EXPECT_LT((lower->weights - s.status.match.expression.transpose()).cwiseAbs().maxCoeff(), 1e-3);
-  const Eigen::RowVectorXd dragged = s.status.match.expression;
-  ASSERT_TRUE(undo(s) && redo(s));
-  EXPECT_EQ(s.status.match.expression, dragged);
+  EXPECT_FALSE(std::any_of(s.doc.held.begin(), s.doc.held.end(), [](const HeldRegion& h) { return h.region == "lower_lip"; }))
+      << "a point of it dragged, a region holds no more (until pinned again)";
+  ASSERT_TRUE(undo(s));
   s.selection = {point_named(*s.db, "lip_outer_upper_3")};
   ui.frame(s);
   const Eigen::RowVectorXd before_release = s.status.match.expression;
@@ -418,7 +411,6 @@ TEST_F(StudioTest, APinnedMouthKeepsItsFaceWhileABrowIsRaised) {
   EXPECT_TRUE(upper_held());
   ui.drag_point(s, point_named(*s.db, "lip_outer_upper_3"), 0, -4);
   EXPECT_FALSE(upper_held()) << "moved, a released region holds no more";
-  EXPECT_TRUE(std::any_of(s.doc.held.begin(), s.doc.held.end(), [](const HeldRegion& h) { return h.region == "lower_lip"; }));
   reset_to_neutral(s);
   EXPECT_TRUE(s.doc.held.empty());
   EXPECT_TRUE(face_hold(s).empty());
