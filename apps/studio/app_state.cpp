@@ -206,16 +206,22 @@ void sync_faces(AppState& s) {
   ++s.poser_generation;
 }
 
+void drop_holds(AppState& s);  // the holds no longer in force ended (below)
+
 void requery(AppState& s) {
   const auto t0 = std::chrono::steady_clock::now();
   s.solver->set_kind(s.doc.toggles.paper_solver ? SolverKind::Paper : SolverKind::Refine);
   // With propagation off, a pinned point's region stays behind where it was: stale, not evidence.
   // What propagation moved from the pinned points is no evidence of its own either (gaze).
+  s.status.hold_rounds = 0;
   const std::vector<int> placed = placed_points(s);
-  s.status.match = s.solver->solve(s.doc.portrait, placed,
-                                   s.doc.toggles.propagation ? std::vector<int>{}
-                                                             : stale_points(s.db->portrait_layout, placed),
-                                   predicted_points(s));
+  const std::vector<int> stale =
+      s.doc.toggles.propagation ? std::vector<int>{} : stale_points(s.db->portrait_layout, placed);
+  const std::vector<int> predicted = predicted_points(s);
+  s.status.match = s.solver->solve(s.doc.portrait, placed, stale, predicted, face_hold(s));
+  // The paper's blend takes no hold: its weights are not the face a later refine solve should keep.
+  // Only Pin region adds a hold (pin_regions); a solve ends those no longer in force.
+  drop_holds(s);
   s.status.query_ms = ms_since(t0);
   // The ghost: what the posed face itself draws (the kit's linear portrait of the weights).
   s.status.own_portrait = s.solver->refiner().portrait_of_weights(s.status.match.expression.transpose());
@@ -228,6 +234,67 @@ void requery(AppState& s) {
   s.status.valid = true;
   s.update_log_ms.push_back(s.status.update_ms);
   ++s.pose_version;
+}
+
+namespace {
+// Whether `h` is in force: its region's points all placed (placed_points: pinned, or released and
+// not moved since, as the solver counts them), each where it was held.
+bool holds(const AppState& s, const HeldRegion& h, const std::vector<int>& placed) {
+  const std::vector<int> pts = s.db->portrait_layout.in_region(h.region);
+  if (pts.empty() || h.at.size() != 2 * static_cast<Eigen::Index>(pts.size())) return false;
+  for (size_t k = 0; k < pts.size(); ++k) {
+    const int p = pts[k];
+    if (!std::binary_search(placed.begin(), placed.end(), p) || 2 * p + 1 >= s.doc.portrait.size() ||
+        s.doc.portrait(2 * p) != h.at(2 * k) || s.doc.portrait(2 * p + 1) != h.at(2 * k + 1))
+      return false;
+  }
+  return true;
+}
+}  // namespace
+
+void drop_holds(AppState& s) {
+  const std::vector<int> placed = placed_points(s);
+  std::erase_if(s.doc.held, [&](const HeldRegion& h) { return !holds(s, h, placed); });
+}
+
+FaceHold face_hold(const AppState& s) {
+  FaceHold out;
+  if (!s.doc.toggles.hold_pinned || s.doc.toggles.paper_solver) return out;
+  const std::vector<int> placed = placed_points(s);
+  for (const HeldRegion& h : s.doc.held) {
+    if (h.weights.size() != s.kit->num_expressions() || !holds(s, h, placed)) continue;
+    for (int p : s.db->portrait_layout.in_region(h.region)) {
+      out.points.push_back(p);
+      out.weights.push_back(h.weights);
+    }
+  }
+  return out;
+}
+
+std::vector<std::string> refresh_holds(AppState& s, const Eigen::VectorXd& w) {
+  std::vector<std::string> added;
+  std::vector<HeldRegion> next;
+  const std::vector<int> placed = placed_points(s);
+  for (const HeldRegion& h : s.doc.held)
+    if (holds(s, h, placed)) next.push_back(h);
+  const Layout& L = s.db->portrait_layout;
+  std::vector<std::string> regions;
+  for (const auto& pt : L.points)
+    if (!pt.region.empty() && std::find(regions.begin(), regions.end(), pt.region) == regions.end())
+      regions.push_back(pt.region);
+  for (const std::string& r : regions) {
+    if (std::any_of(next.begin(), next.end(), [&](const HeldRegion& h) { return h.region == r; })) continue;
+    const std::vector<int> pts = L.in_region(r);
+    if (!std::all_of(pts.begin(), pts.end(),
+                     [&](int p) { return std::binary_search(s.doc.pinned.begin(), s.doc.pinned.end(), p); }))
+      continue;
+    HeldRegion h{r, Eigen::RowVectorXd(2 * pts.size()), w};
+    for (size_t k = 0; k < pts.size(); ++k) h.at.segment<2>(2 * k) = s.doc.portrait.segment<2>(2 * pts[k]);
+    next.push_back(std::move(h));
+    added.push_back(r);
+  }
+  s.doc.held = std::move(next);
+  return added;
 }
 
 std::vector<int> placed_points(const AppState& s) {
@@ -436,6 +503,10 @@ void pin_regions(AppState& s, const std::vector<int>& points) {
   // (a released point pinned again is no longer a release).
   std::erase_if(s.doc.released, [&](const auto& r) { return std::binary_search(add.begin(), add.end(), r.first); });
   add_pins(s, add);
+  // A region this finishes is held at the face the user saw when pinning it (Toggles::hold_pinned),
+  // this solve included: the pin's own solve (the points now placed) moves the face less.
+  if (s.status.valid && !s.doc.toggles.paper_solver)
+    refresh_holds(s, s.status.match.expression.transpose());
   requery(s);
   notify(s, std::to_string(add.size()) + (add.size() == 1 ? " point" : " points") +
             " pinned where they are, held by later drags; Release region (or right-click a point) releases them");
@@ -483,7 +554,8 @@ void remove_face(AppState& s, int index) {
 void set_toggles(AppState& s, const Toggles& t) {
   if (t == s.doc.toggles) return;
   push_undo(s);
-  const bool repose = t.marker_deformer != s.doc.toggles.marker_deformer || t.paper_solver != s.doc.toggles.paper_solver;
+  const bool repose = t.marker_deformer != s.doc.toggles.marker_deformer || t.paper_solver != s.doc.toggles.paper_solver ||
+                      t.hold_pinned != s.doc.toggles.hold_pinned;
   s.doc.toggles = t;
   if (repose) requery(s);
 }
