@@ -213,7 +213,6 @@ void requery(AppState& s) {
   s.solver->set_kind(s.doc.toggles.paper_solver ? SolverKind::Paper : SolverKind::Refine);
   // With propagation off, a pinned point's region stays behind where it was: stale, not evidence.
   // What propagation moved from the pinned points is no evidence of its own either (gaze).
-  s.status.hold_rounds = 0;
   const std::vector<int> placed = placed_points(s);
   const std::vector<int> stale =
       s.doc.toggles.propagation ? std::vector<int>{} : stale_points(s.db->portrait_layout, placed);

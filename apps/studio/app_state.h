@@ -72,9 +72,9 @@ struct Toggles {
 /// A region the user finished (every point pinned) and the face held for it: while its points stay
 /// where they were, pinned or released there (placed_points), every solve holds its face there
 /// (Toggles::hold_pinned). Finished by Pin region, it holds the face shown when it was pinned
-/// (pin_regions); finished or moved otherwise with all its points pinned (a drag of a point of it,
-/// a library part), the face the edit's solve gives it under its own hold (requery). A release
-/// does not take the face back, as it does not take the points back; moved or reset, it holds no more.
+/// (pin_regions); only Pin region starts a hold. A release does not take the face back, as it does
+/// not take the points back; a point of it moved (a drag, a library part, a timeline key) or Reset
+/// ends it (every solve drops the holds no longer in force).
 struct HeldRegion {
   std::string region;       ///< a portrait layout region (left_brow, upper_lip, …).
   Eigen::RowVectorXd at;    ///< where its points were (x, y for each of Layout::in_region's, in that order), cm.
@@ -106,8 +106,8 @@ struct Document {
   /// undo, redo and a reopened session pose the same face as when it was made.
   std::vector<std::pair<int, Eigen::Vector2d>> predicted;
   Animation animation;  ///< the timeline's keys and frame rate (timeline.h).
-  /// The regions whose points are all pinned and the face each had when it was finished, kept up
-  /// by every solve (refresh_holds); part of the document so that undo, redo and a reopened session
+  /// The regions finished by Pin region and the face each had then (refresh_holds), dropped by
+  /// the solve that finds one no longer in force; part of the document so that undo, redo and a reopened session
   /// hold the face they held when made.
   std::vector<HeldRegion> held;
   bool operator==(const Document& o) const {
@@ -168,7 +168,6 @@ struct Status {
   double own_distance_mm = 0;       ///< mean distance of the user's points to it, mm.
   double propagate_ms = 0;  ///< the last drag step's mirroring + propagation.
   double query_ms = 0;   ///< projection + KD-tree search + blend.
-  int hold_rounds = 0;   ///< the solves the last requery added to settle a region just held (kHoldRounds).
   double update_ms = 0;  ///< query + deforming every face.
   double outline_ms = 0; ///< the last silhouette strokes of the portrait (from face 0's mesh).
   double portrait_ms = 0;  ///< the portrait panel's own CPU work last frame (engine excluded).
@@ -280,13 +279,8 @@ std::vector<int> placed_points(const AppState& s);
 /// paper's solver). What requery passes the solver as `hold`.
 FaceHold face_hold(const AppState& s);
 /// Drops the regions of s.doc.held no longer in force and adds every region whose points are all
-/// pinned and not held, at weights `w` (pin_regions: the face shown; requery: its solve's, then
-/// settled; a timeline key shown: the key's). Returns the regions it added.
+/// pinned and not held, at weights `w` (pin_regions passes the face shown). Returns the regions it added.
 std::vector<std::string> refresh_holds(AppState& s, const Eigen::VectorXd& w);
-/// The most solves requery makes for a region just held (its hold's fixed point, see requery),
-/// and the largest weight change at which it stops.
-inline constexpr int kHoldRounds = 30;
-inline constexpr double kHoldTolerance = 1e-4;
 
 /// Returns the portrait point nearest to a screen position within radius_px, or -1.
 int pick_point(const AppState& s, double px, double py, double radius_px = 9);
