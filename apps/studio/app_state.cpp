@@ -110,7 +110,12 @@ void init_state(AppState& s, const Database& db, const FaceKit& kit) {
   s.db = &db;
   s.kit = &kit;
   s.poser = std::make_unique<Poser>(db, kit);
-  s.solver = std::make_unique<PortraitSolver>(db, kit);
+  // The studio holds a pinned region's whole face (Toggles::hold_pinned): with the jaw's skin under
+  // a held point left free (RefineOptions::hold_free_mm, the study's regions protocol's choice) a
+  // pinned smile's mouth moved more at the pin than unheld (1.156 against 1.131 mm; whole: 0.783).
+  RefineOptions ro;
+  ro.hold_free_mm = 0;
+  s.solver = std::make_unique<PortraitSolver>(db, kit, SolverKind::Refine, ro);
   s.propagation = db.propagation;
   s.propagation.options.one_sided = PropagationOptions{}.one_sided;
   s.posed_specs.clear();

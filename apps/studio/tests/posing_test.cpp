@@ -906,6 +906,7 @@ TEST_F(StudioTest, DISABLED_HoldSweep) {
       RefineOptions o;
       o.hold_weight = v.w;
       o.hold_depth_only = v.depth;
+      o.hold_free_mm = 0;  // as init_state's solver
       init_state(s, *s.db, *s.kit);
       s.solver = std::make_unique<PortraitSolver>(*s.db, *s.kit, SolverKind::Refine, o);
       for (int i = 0; i < 3; ++i) ui.frame(s);
