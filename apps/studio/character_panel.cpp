@@ -6,6 +6,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <chrono>
 #include <filesystem>
 #include <limits>
@@ -45,6 +46,13 @@ struct CharacterJob {
 };
 
 namespace {
+
+// A .glb whatever its case (mien rig --out takes HEAD.GLB too).
+bool is_glb(const std::string& path) {
+  std::string e = fs::path(path).extension().string();
+  for (char& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return e == ".glb";
+}
 
 std::string stem_of(const std::string& path) {
   std::string n = fs::path(path).filename().string();
@@ -209,7 +217,7 @@ void open_character(AppState& s, const std::string& given) {
     add_character_face(s, path);
     return;
   }
-  if (fs::path(path).extension() == ".glb" && is_character_file(path)) {  // mien rig's output
+  if (is_glb(path) && is_character_file(path)) {  // mien rig's output
     register_character(s, path, read_character(path, s.kit->expression_names()));
     add_character_face(s, path);
     notify(s, "opened character " + given);
@@ -293,7 +301,7 @@ void load_session_characters(AppState& s, Document& d, const std::string& sessio
       notify(s, "character " + f.character + " not found: left out", NoticeKind::Warning);
       continue;
     }
-    if (fs::path(f.character).extension() == ".glb" && is_character_file(f.character)) {
+    if (is_glb(f.character) && is_character_file(f.character)) {
       register_character(s, f.character, read_character(f.character, s.kit->expression_names()));
       kept.push_back(f);
     } else if (load_cached_from(s, beside, f.character) || load_cached(s, f.character)) {
@@ -309,7 +317,7 @@ void store_session_characters(const AppState& s, const std::string& session_path
   const std::string beside = session_characters_dir(session_path);
   const std::string previous = s.session_path.empty() ? "" : session_characters_dir(s.session_path);
   for (const FaceSpec& f : s.posed_specs) {
-    if (f.character.empty() || fs::path(f.character).extension() == ".glb") continue;  // a rig file is its own
+    if (f.character.empty() || is_glb(f.character)) continue;  // a rig file is its own
     std::error_code ec;
     std::string target;
     try {
@@ -331,7 +339,7 @@ void store_session_characters(const AppState& s, const std::string& session_path
 }
 
 std::string character_rig_file(const AppState& s, const std::string& path) {
-  if (fs::path(path).extension() == ".glb" && is_character_file(path)) return path;
+  if (is_glb(path) && is_character_file(path)) return path;
   for (const std::string& dir : {s.session_path.empty() ? "" : session_characters_dir(s.session_path),
                                  s.character_cache_dir}) {
     if (dir.empty()) continue;
@@ -341,7 +349,7 @@ std::string character_rig_file(const AppState& s, const std::string& path) {
     } catch (const std::exception&) {  // the mesh is gone: no key
     }
   }
-  if (fs::path(path).extension() == ".glb") return path;  // a glb with its own ARKit shapes
+  if (is_glb(path)) return path;  // a glb with its own ARKit shapes
   throw InvalidInput(path + ": its rig is not in the studio's cache (open the character again)");
 }
 

@@ -164,7 +164,7 @@ struct PhotoFitOptions {
   /// opening stands tall for its width (height over width from 0.44, full from 0.50) but is not a
   /// wide jaw drop's (its height under 0.28 of the eye corners' distance, full under 0.24) and its
   /// inner lips span less of the outer ones (inner width over outer under 0.785, full under
-  /// 0.765), frontal and where the lips' measure leaves dlib's lips alone, mouthFunnel costs this
+  /// 0.765), on a head turned under 25° (full to 12°) and where the lips' measure leaves dlib's lips alone, mouthFunnel costs this
   /// factor of its L1. The 68 points cannot tell funnel 0.6 + jaw 0.2 from jaw 0.4 on a face
   /// whose mouth the identity narrows (reprojection 0.0145 against 0.0143), and at the full cost
   /// the cheaper jaw drop won (funnel 0.00–0.15; docs/PHOTO.md, Session 20b). 1: off.
