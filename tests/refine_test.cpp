@@ -741,12 +741,15 @@ TEST(RefineTest, AHeldUpperLipLeavesTheJawsSkinToALowerLipDrag) {
   EXPECT_LT(moved_held, 0.75 * moved_free);
   // Without the jaw's skin freed (held whole) the lower lip's face is held off the frame.
   EXPECT_LT(lower_held - lower_free, 0.3 * (lower_whole - lower_free));
-  // A bad hold_free_mm is refused; a shape the kit lacks frees nothing (the whole area held).
+  // A bad hold_free_mm or a shape the kit lacks is refused; no shape frees nothing (the whole area held).
   RefineOptions bad;
   bad.hold_free_mm = -1;
   EXPECT_THROW(RefineSolver(db, kit, bad), InvalidInput);
+  RefineOptions misspelt;
+  misspelt.hold_free_shape = "jawOpn";
+  EXPECT_THROW(RefineSolver(db, kit, misspelt), InvalidInput);
   RefineOptions none;
-  none.hold_free_shape = "noSuchShape";
+  none.hold_free_shape = "";
   const RefineSolver sn(db, kit, none);
   const Eigen::RowVectorXd q = test.portraits.row(0);
   const Eigen::VectorXd w0 = Eigen::VectorXd::Constant(db.weight_names.size(), 0.1);

@@ -66,6 +66,9 @@ RefineSolver::RefineSolver(const Database& db, const FaceKit& kit, RefineOptions
     const auto& nm = kit.expression_names();
     const auto f = std::find(nm.begin(), nm.end(), opt_.hold_free_shape);
     hold_free_ = f == nm.end() ? -1 : static_cast<int>(f - nm.begin());
+    // A misspelt shape would silently hold the whole area: refuse it (empty: no shape freed).
+    if (hold_free_ < 0 && !opt_.hold_free_shape.empty())
+      throw InvalidInput("refine: hold_free_shape '" + opt_.hold_free_shape + "' is not one of the kit's shapes");
   }
   if (!(opt_.placed_prior > 0) || !std::isfinite(opt_.placed_prior))
     throw InvalidInput("refine: placed_prior must be finite and > 0, not " + std::to_string(opt_.placed_prior));

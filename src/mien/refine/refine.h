@@ -168,7 +168,7 @@ struct RefineOptions {
   /// false: their whole 3D motion.
   bool hold_depth_only = true;
   /// FaceHold: the skin under a held point that this shape moves more than hold_free_mm (mm at weight
-  /// 1) is not held (0, or a name the kit lacks: all of it is). The jaw's: a mouth corner's or the
+  /// 1) is not held (0, or an empty name: all of it is; a name the kit lacks is refused). The jaw's: a mouth corner's or the
   /// upper lip's face reaches onto the lower lip and the cheeks the jaw carries (638 of the upper
   /// lip's 952 vertices move over 5 mm with jawOpen, the chin ~30 mm), so a held upper lip held the
   /// jaw against a lower-lip drag and cost the regions protocol its reach; freed, the lips are held
