@@ -1994,6 +1994,26 @@ void real_photos_with_and_without(double PhotoFitOptions::*rule, bool mirrored, 
   }
 }
 
+// A frown rule on the real photos, as given and mirrored, with face-api's samples: the same
+// weights with the rule and without, but Nicolas Cage's (his brows drawn together; printed).
+void frown_rule_keeps_real_photos(const char* tag, double PhotoFitOptions::*rule) {
+  const Scene& s = scene();
+  const int bl = s.kit.expression_index("browDown_L"), br = s.kit.expression_index("browDown_R");
+  std::vector<std::string> face_api;
+  for (int k = 1; k <= 6; ++k) face_api.push_back(test::data_dir() + "/test-photos/face-api/sample" + std::to_string(k) + ".jpg");
+  int same = 0;
+  real_photos_with_and_without(rule, true, face_api, [&](const std::string& path, bool mirrored, const PhotoFit& a, const PhotoFit& b) {
+    if (path.find("/cage") != std::string::npos) {
+      std::printf("[ %s ] %s%s: browDown %.2f / %.2f (without the rule %.2f / %.2f)\n", tag, path.c_str(), mirrored ? " mirrored" : "",
+                  a.weights[bl], a.weights[br], b.weights[bl], b.weights[br]);
+      return;
+    }
+    EXPECT_LT((a.weights - b.weights).cwiseAbs().maxCoeff(), 0.02) << path << (mirrored ? " mirrored" : "");
+    ++same;
+  });
+  std::printf("[ %s ] %d real photos (as given and mirrored) read the same weights\n", tag, same);
+}
+
 // A one-sided inner brow raise (PhotoFitOptions::brow_asymmetry_factor; docs/PHOTO.md, Session 17).
 // browInnerUp moves few of the 68 points (its signal per unit weight, Σ(δ/σ)², 10.5 against the L1
 // cost of 8), and browOuterUp, which moves the same brow further, bought what was left: on the mean
@@ -2153,21 +2173,7 @@ TEST(PhotoTest, FrownWithoutANeutralPhotoReadFromTheBrowsDrawnTogether) {
   PhotoFitOptions bad;
   bad.brow_gather_factor = -1;
   EXPECT_THROW(fit_image(render_face(s.kit.neutral().V, s.tris, s.albedo, 256, 256).image, bad), InvalidInput);
-  // The real photos, as given and mirrored: the same weights with the rule and without, but Nicolas
-  // Cage's (printed).
-  std::vector<std::string> face_api;
-  for (int k = 1; k <= 6; ++k) face_api.push_back(test::data_dir() + "/test-photos/face-api/sample" + std::to_string(k) + ".jpg");
-  int same = 0;
-  real_photos_with_and_without(rule, true, face_api, [&](const std::string& path, bool mirrored, const PhotoFit& a, const PhotoFit& b) {
-    if (path.find("/cage") != std::string::npos) {
-      std::printf("[ frown, no rest ] %s%s: browDown %.2f / %.2f (without the rule %.2f / %.2f)\n", path.c_str(), mirrored ? " mirrored" : "",
-                  a.weights[bl], a.weights[br], b.weights[bl], b.weights[br]);
-      return;
-    }
-    EXPECT_LT((a.weights - b.weights).cwiseAbs().maxCoeff(), 0.02) << path << (mirrored ? " mirrored" : "");
-    ++same;
-  });
-  std::printf("[ frown, no rest ] %d real photos (as given and mirrored) read the same weights\n", same);
+  frown_rule_keeps_real_photos("frown, no rest", rule);
 }
 
 // A frown of one side without a neutral photo (PhotoFitOptions::brow_one_sided_frown_factor;
@@ -2228,22 +2234,7 @@ TEST(PhotoTest, OneSidedFrownWithoutANeutralPhoto) {
   PhotoFitOptions bad;
   bad.brow_one_sided_frown_factor = -1;
   EXPECT_THROW(fit_image(render_face(s.kit.neutral().V, s.tris, s.albedo, 256, 256).image, bad), InvalidInput);
-  // The real photos, as given and mirrored: the same weights with the rule and without, but Nicolas
-  // Cage's (printed).
-  const int bl = s.kit.expression_index("browDown_L"), br = s.kit.expression_index("browDown_R");
-  std::vector<std::string> face_api;
-  for (int k = 1; k <= 6; ++k) face_api.push_back(test::data_dir() + "/test-photos/face-api/sample" + std::to_string(k) + ".jpg");
-  int same = 0;
-  real_photos_with_and_without(rule, true, face_api, [&](const std::string& path, bool mirrored, const PhotoFit& a, const PhotoFit& b) {
-    if (path.find("/cage") != std::string::npos) {
-      std::printf("[ one-sided frown ] %s%s: browDown %.2f / %.2f (without the rule %.2f / %.2f)\n", path.c_str(), mirrored ? " mirrored" : "",
-                  a.weights[bl], a.weights[br], b.weights[bl], b.weights[br]);
-      return;
-    }
-    EXPECT_LT((a.weights - b.weights).cwiseAbs().maxCoeff(), 0.02) << path << (mirrored ? " mirrored" : "");
-    ++same;
-  });
-  std::printf("[ one-sided frown ] %d real photos (as given and mirrored) read the same weights\n", same);
+  frown_rule_keeps_real_photos("one-sided frown", rule);
 }
 }  // namespace
 }  // namespace mien
