@@ -3,6 +3,7 @@
 
 #include <Eigen/Geometry>
 #include <cstring>
+#include <limits>
 #include <filesystem>
 #include <set>
 #include <fstream>
@@ -181,6 +182,22 @@ TEST(ImportTest, BadInputIsOneLineNamingTheFile) {
   expect_bad("big.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n", "more than 3 vertices", small);
   write_text(dir + "/big.gltf", gltf_text());
   expect_bad("big.gltf", "", "more than 3 vertices", small);
+  // Indices stored as floats, one past any integer (fuzz_import found the cast undefined): refused.
+  const std::pair<float, const char*> bad_indices[] = {{1e22f, "index is out of range"}, {-1.0f, "index is out of range"},
+      {3.0f, "index is out of range"}, {std::numeric_limits<float>::quiet_NaN(), "NaN or infinite"}};
+  for (const auto& [bad, what] : bad_indices) {
+    std::string buf;
+    for (float x : {0.f, 0.f, 0.f, 1.f, 0.f, 0.f, 0.f, 1.f, 0.f}) put(buf, x);  // 36 bytes positions
+    for (float i : {0.f, 1.f, bad}) put(buf, i);                               // 12 bytes indices
+    write_text(dir + "/float_index.gltf",
+               R"({"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],"nodes":[{"mesh":0}],
+  "meshes":[{"primitives":[{"attributes":{"POSITION":0},"indices":1}]}],
+  "buffers":[{"byteLength":48,"uri":"data:application/octet-stream;base64,)" + base64(buf) + R"("}],
+  "bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":36},{"buffer":0,"byteOffset":36,"byteLength":12}],
+  "accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]},
+   {"bufferView":1,"componentType":5126,"count":3,"type":"SCALAR"}]})");
+    expect_bad("float_index.gltf", "", what);
+  }
   // A 5-million-vertex scan at the default limit: refused before it is parsed.
   {
     std::string huge;

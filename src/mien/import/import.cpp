@@ -245,7 +245,12 @@ void read_gltf(const std::string& path, SourceMesh& out, const ImportLimits& lim
       std::vector<long> idx;
       if (p.indices >= 0) {
         const Eigen::MatrixXd I = read_accessor(m, p.indices, path);
-        for (Eigen::Index i = 0; i < I.rows(); ++i) idx.push_back(static_cast<long>(I(i, 0)));
+        for (Eigen::Index i = 0; i < I.rows(); ++i) {
+          // Checked as read: a float accessor's index can be NaN or past any integer (fuzz_import).
+          const double x = I(i, 0);
+          if (!(x >= 0) || x >= static_cast<double>(P.rows())) throw InvalidInput(path + ": a triangle index is out of range");
+          idx.push_back(static_cast<long>(x));
+        }
       } else {
         for (Eigen::Index i = 0; i < P.rows(); ++i) idx.push_back(i);
       }
