@@ -80,7 +80,9 @@ TEST(LandmarksTest, ModelMissingSaysHowToInstall) {
     find_landmark_model();
     ADD_FAILURE() << "no error";
   } catch (const IoError& e) {
-    EXPECT_NE(std::string(e.what()).find("/nonexistent/model.dat"), std::string::npos);
+    const std::string m = e.what();
+    EXPECT_NE(m.find("MIEN_DLIB_MODEL=/nonexistent/model.dat: no such file"), std::string::npos) << m;
+    EXPECT_NE(m.find("libdlib-data"), std::string::npos) << m;  // how to get it, as --model's miss says
   }
   ::unsetenv("MIEN_DLIB_MODEL");
   try {  // --model: a path that is not there is said so, with how to install the model
@@ -113,12 +115,26 @@ TEST(LandmarksTest, BadImageFilesNameTheFile) {
   const std::string dir = test::temp_dir("landmarks_bad");
   const std::string text = dir + "/not_an_image.png";
   std::ofstream(text) << "hello";
-  for (const std::string& p : {text, dir + "/missing.jpg"}) {
+  std::ofstream(dir + "/empty.png").flush();
+  std::vector<std::string> files = {text, dir + "/missing.jpg", dir + "/empty.png"};
+  // A JPEG cut short (a copy stopped mid-way, Session 21's closure audit): said to be unreadable,
+  // not decoded to a part-grey image and fitted. Cut at a third, a half and nine tenths.
+  if (std::filesystem::exists(kHopper)) {
+    std::ifstream in(kHopper, std::ios::binary);
+    const std::string jpeg((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    for (int tenths : {3, 5, 9}) {
+      files.push_back(dir + "/cut" + std::to_string(tenths) + ".jpg");
+      std::ofstream(files.back(), std::ios::binary) << jpeg.substr(0, jpeg.size() * tenths / 10);
+    }
+  }
+  for (const std::string& p : files) {
     try {
       read_image(p);
       ADD_FAILURE() << p;
     } catch (const InvalidInput& e) {
-      EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what();
+      const std::string m = e.what();
+      EXPECT_EQ(m.rfind(p + ": ", 0), 0u) << m;  // one line, the file first
+      EXPECT_EQ(m.find('\n'), std::string::npos) << m;
     }
   }
 }

@@ -152,8 +152,13 @@ d = bytearray(open(sys.argv[1], "rb").read()); i = d.index(b"IDAT", 1000) + 500;
 open(sys.argv[2], "wb").write(d)
 PY
 : > "$t/clip.mp4"; mkdir -p "$t/adir"
+# A folder of frames with one bad frame (a JPEG cut short, between two good ones): the take is
+# refused naming that frame (Session 21's closure audit), not written with a hole in it.
+mkdir -p "$t/badframes"; cp "$astronaut" "$t/badframes/001.png"; cp "$hopper" "$t/badframes/003.jpg"
+head -c 30000 "$hopper" > "$t/badframes/002.jpg"
 for args in "$t/corrupt.png|corrupt.png: the PNG's IDAT chunk fails its CRC" "$t/adir|adir: a folder, not an image" \
-            "--frames $t/clip.mp4|clip.mp4: a file, not a folder of frames (a video: ffmpeg -i"; do
+            "--frames $t/clip.mp4|clip.mp4: a file, not a folder of frames (a video: ffmpeg -i" \
+            "--frames $t/badframes|badframes/002.jpg: not a readable image"; do
   set +e
   "$mien" photo ${args%%|*} --db "$t/apfel.db" --out-weights "$t/w.csv" > /dev/null 2> "$t/err.txt"
   rc=$?

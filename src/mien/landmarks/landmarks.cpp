@@ -283,7 +283,12 @@ FaceLandmarks upright_landmarks(dlib::frontal_face_detector& detector, const dli
 std::string find_landmark_model() {
   if (const char* env = std::getenv("MIEN_DLIB_MODEL"); env && *env) {
     if (fs::is_regular_file(env)) return env;
-    throw IoError(std::string("MIEN_DLIB_MODEL=") + env + (fs::is_directory(env) ? ": a folder, not the model file " + std::string(kModel) : ": no such file"));
+    // Missing: how to get the model too, as the other misses say (Session 21's closure audit).
+    throw IoError(std::string("MIEN_DLIB_MODEL=") + env +
+                  (fs::is_directory(env) ? ": a folder, not the model file " + std::string(kModel)
+                                         : ": no such file (" + std::string(kModel) +
+                                               ": `sudo apt-get install libdlib-data` puts it in /usr/share/dlib, "
+                                               "found there once MIEN_DLIB_MODEL is unset)"));
   }
   const std::vector<fs::path> dirs = {fs::path(default_data_dir()) / "dlib", fs::path(default_data_dir()),
                                       "/usr/share/dlib", "/usr/local/share/dlib"};

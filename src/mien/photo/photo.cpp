@@ -613,7 +613,10 @@ PhotoFit PhotoFitter::fit(const Eigen::MatrixXd& landmarks, const PhotoFitOption
     // +0.027 at rest), and that side's inner brow sits lower than the other (−0.017 to −0.023 left,
     // +0.024 to +0.033 right; at rest +0.003 to +0.013). Where the gap is under 0.008 (full from
     // −0.005) and one inner brow lower by 0.008 or more (full from 0.018), that side's browDown's
-    // L1 cost is times this and the pair's pull eases off by as much. The real readings here (36
+    // L1 cost is times this and the pair's pull eases off by as much. On top of the gather's factor
+    // (scaled above on both sides when a < 0) and the asymmetry's (when its gate is open): they
+    // multiply, 0.15 × 0.15 at both gates full (Session 21: the header says so; the product is what
+    // Session 20 measured). The real readings here (36
     // photos and 35 mirror images) within 12° of frontal sit at +0.014 and over but Cage's four
     // (−0.019 to −0.006), the four under +0.025 with inner differences of 0.001 to 0.019 (Session 20).
     if (o.brow_one_sided_frown_factor != 1) {

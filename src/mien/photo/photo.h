@@ -93,8 +93,12 @@ struct PhotoFitOptions {
   /// brow sits lower than the other against the rest (by 0.008, full from 0.018;
   /// brow_asymmetry_factor's measure), under brow_gather_factor's other gates: the lower side's
   /// browDown's L1 cost times this, and the pair's pull (brow_gather_symmetry) eased off by as
-  /// much (docs/PHOTO.md, Session 20). Not with `landmark_offset`, nor with brow_gather_factor 1.
-  /// 1: off.
+  /// much (docs/PHOTO.md, Session 20). The factors compound: this multiplies what the other brow
+  /// rules left on that side (brow_gather_factor's on both sides where the heads' gap is under 0,
+  /// brow_asymmetry_factor's where its own gate is open), each ramped with its gate; with this gate
+  /// and the gather's both full, that side's browDown costs 0.15 × 0.15 = 0.0225 of the full L1
+  /// (× 0.3 more if the asymmetry's is full too). Not with `landmark_offset`, nor with
+  /// brow_gather_factor 1. 1: off.
   double brow_one_sided_frown_factor = 0.15;
   /// Expressions no 68-point landmark can see (gaze, cheek puff): held at 0.
   std::vector<std::string> unobserved = {"eyeLookDown_L", "eyeLookDown_R", "eyeLookIn_L", "eyeLookIn_R",
