@@ -413,6 +413,45 @@ TEST(PhotoTest, RolledTurnedAndSmallFaces) {
   }
 }
 
+// The jaw's contour handling (issue 13 item 2, as eos does; layouts/landmarks68.csv's contour
+// column): each jaw landmark slides to the candidate vertex on the face's outline nearest it, as
+// the head turns. Against the same fit with every jaw landmark held to its one vertex (the contour
+// lists emptied), on renders of a smile turned 0°, ±15° and ±30°, each image read once by dlib: the
+// jaw's points meet dlib's better, by far on every turned head, and the face is no worse (Session 21's
+// closure audit: the requirement had a data file and code, no test of its effect).
+TEST(PhotoTest, JawContourFollowsATurnedHead) {
+  MIEN_REQUIRE_DATA();
+  const Scene& s = scene();
+  LandmarkLayout fixed_layout = s.layout;
+  for (auto& c : fixed_layout.contour) c.clear();
+  const PhotoFitter fixed(s.kit, fixed_layout);
+  const Eigen::VectorXd w = weights_of(s.kit, {{"mouthSmile_L", 0.7}, {"mouthSmile_R", 0.7}});
+  auto jaw_error = [](const PhotoFit& f) {  // the jaw's 17 points, over the outer eye corners' distance
+    double e = 0;
+    for (int i = 0; i < 17; ++i) e += (f.detected.row(i) - f.fitted.row(i)).norm();
+    return e / 17 / (f.detected.row(45) - f.detected.row(36)).norm();
+  };
+  PhotoFitOptions o;
+  o.fit_identity = false;
+  for (double yaw : {0.0, 15.0, -15.0, 30.0, -30.0}) {
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(yaw * M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    const RgbImage im = render_face(s.kit.pose(s.kit.neutral().V, w), s.tris, s.albedo, 512, 512, R).image;
+    const auto f = detector().detect(im);
+    ASSERT_TRUE(f) << yaw;
+    const PhotoFit a = fit_readings(s.fitter, im, f->points, f->smaller_box_points, o);
+    const PhotoFit b = fit_readings(fixed, im, f->points, f->smaller_box_points, o);
+    const double ma = face_error_mm(s.kit, a.weights, w), mb = face_error_mm(s.kit, b.weights, w);
+    std::printf("[ jaw contour ] yaw %5.1f°: jaw points off %.4f (fixed vertices %.4f), reprojection %.4f (%.4f), yaw read %.1f° (%.1f°), "
+                "face %.2f mm (%.2f)\n",
+                yaw, jaw_error(a), jaw_error(b), a.reprojection, b.reprojection, a.angles_deg()[0], b.angles_deg()[0], ma, mb);
+    // Here: 0.030 against 0.043 frontal, 0.026–0.038 against 0.064–0.121 turned (the fixed jaw's
+    // reprojection past 0.05 at ±30°).
+    EXPECT_LT(jaw_error(a), yaw != 0 ? 0.6 * jaw_error(b) : jaw_error(b)) << yaw;
+    EXPECT_LT(a.reprojection, 0.05) << yaw;
+    EXPECT_LT(ma, mb + 0.05) << yaw;
+  }
+}
+
 // The render's albedo with a beard painted on (no photo of a bearded face is on this machine):
 // a moustache and a full beard to the jaw, dark brown with per-vertex texture, the lips, brows
 // and eyes left as they are. Returns the albedo and the number of vertices bearded.
