@@ -125,6 +125,39 @@ TEST_F(ProbesTest, WithPropagationOffAPuckerDoesNotDropTheJawBehindClosedLips) {
   EXPECT_LT(t.unrelated, before.unrelated - 0.05);
 }
 
+// A mouth corner pulled 4 mm down with propagation on (the hierarchy): the lip leaf guesses the upper lip
+// beside the corner 1-3 mm lower, and that guess saw the jaw's pair (jawOpen with mouthClose: the lips
+// closing over a dropped jaw, a little motion on every lip point) by its share and freed it, so the
+// guess's residuals were met by dropping the jaw behind closed lips (jawOpen +0.15-0.21 on 4 of 20
+// held-out frames each side). Predicted points now count a quarter toward seeing that pair
+// (RefineOptions::unseen_jaw_predicted; docs/ACCURACY.md, probes' twenty-fourth round): on the same 20
+// frames no corner pulled down drops the jaw, and each still frowns as far as the kit needs.
+TEST_F(ProbesTest, WithPropagationACornerPulledDownDoesNotDropTheJaw) {
+  MIEN_REQUIRE_DATA();
+  const Database& db = db_without_apfel();
+  RefineOptions full;
+  full.unseen_jaw_predicted = 1;  // Session 20's rule: a predicted point sees the pair as a placed one does
+  const RefineSolver now(db, default_kit()), before(db, default_kit(), full);
+  const std::vector<Probe> probes = {probe("corner_down_L"), probe("corner_down_R")};
+  ProbeOptions po;
+  po.frames = 20;
+  const MotionFrames held = default_frames().select_take(3, true);
+  const auto rows_now = run_probes(probes, db, default_kit(), held, po, edit(db.propagation), solve(now));
+  const auto rows_before = run_probes(probes, db, default_kit(), held, po, edit(db.propagation), solve(before));
+  int leaks_now = 0, leaks_before = 0, ok_now = 0, ok_before = 0;
+  for (size_t k = 0; k < rows_now.size(); ++k) {
+    if (!rows_now[k].propagation) continue;
+    leaks_now += rows_now[k].failed_leak, leaks_before += rows_before[k].failed_leak;
+    ok_now += rows_now[k].frames_ok, ok_before += rows_before[k].frames_ok;
+    for (const auto& [g, n] : rows_now[k].leak_groups) EXPECT_NE(g, "jaw") << rows_now[k].probe << ": " << n << " trials";
+  }
+  std::printf("corner_down on, held out: jaw-pair leaks %d -> %d, trials passing %d -> %d\n", leaks_before, leaks_now,
+              ok_before, ok_now);
+  EXPECT_GT(leaks_before, 0) << "with predicted points seeing the pair in full the jaw drops (docs/ACCURACY.md)";
+  EXPECT_EQ(leaks_now, 0);
+  EXPECT_GT(ok_now, ok_before);
+}
+
 // With propagation on, the lip leaf predicts the rest of the mouth from the pressed outer lines (the
 // inner corners 1.5 mm up, the inner upper line down), a mouth the kit's rolls do not draw with the
 // press; fitted in full (the default), that guess is read as a puffed, wider mouth (cheekPuff +0.22,
@@ -490,8 +523,14 @@ TEST_F(ProbesTest, FailingTrialsAreCountedByKind) {
     for (const auto& [name, n] : r.leak_shapes) s += n;
     EXPECT_EQ(g, r.failed_leak) << r.probe;
     EXPECT_EQ(s, r.failed_leak) << r.probe;
+    // The failing trials themselves (mien probes --failures): one per failing trial, none that passes.
+    EXPECT_EQ(static_cast<int>(r.failed.size()), f) << r.probe;
+    for (const auto& [frame, t] : r.failed) EXPECT_FALSE(t.ok) << r.probe << " frame " << frame;
   }
   EXPECT_GT(failing, 0) << "brow_down_L fails on most held-out frames (docs/ACCURACY.md): nothing was counted";
+  const std::string trials = probe_failed_trials_markdown(rows);
+  EXPECT_EQ(std::count(trials.begin(), trials.end(), '\n'), failing + 2) << "a header, a rule and a line per failing trial\n"
+                                                                         << trials;
   const std::string md = probe_failures_markdown(rows);
   EXPECT_NE(md.find("| **all** | | " + std::to_string(rows[0].frames + rows[1].frames + rows[2].frames + rows[3].frames) +
                     " | " + std::to_string(failing) + " |"),

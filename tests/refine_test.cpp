@@ -258,6 +258,7 @@ TEST(RefineTest, BadPointWeightsAreRefusedNamingThem) {
       {"gaze_conjugate", [&](RefineOptions& o) { o.gaze_conjugate = nan; }},
       {"antagonist_weight", [](RefineOptions& o) { o.antagonist_weight = -3; }},
       {"unseen_weight", [&](RefineOptions& o) { o.unseen_weight = nan; }},
+      {"unseen_jaw_predicted", [&](RefineOptions& o) { o.unseen_jaw_predicted = -1; }},
       {"unreached_floor", [](RefineOptions& o) { o.unreached_floor = -1; }},
       {"unreached_floor", [&](RefineOptions& o) { o.unreached_floor = nan; }},
       {"placed_prior", [](RefineOptions& o) { o.placed_prior = 0; }},
@@ -275,6 +276,7 @@ TEST(RefineTest, BadPointWeightsAreRefusedNamingThem) {
   }
   RefineOptions edge;
   edge.antagonist_weight = edge.gaze_conjugate = edge.reach_gain = edge.unseen_weight = edge.unreached_floor = 0;  // 0: the term off, a valid choice
+  edge.unseen_jaw_predicted = 0;  // 0: only placed points free the jaw's pair
   edge.placed_prior = 1;
   EXPECT_NO_THROW(RefineSolver(db, default_kit(), edge));
 }

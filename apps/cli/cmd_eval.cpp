@@ -358,7 +358,7 @@ void register_probes(CLI::App& app) {
       "ok = moved >= 0.9 share, other <= 0.5 moved, unrelated <= 0.15.");
   struct Opts {
     std::string data = default_data_dir();
-    std::string solver = "refine", markdown, json, scope;
+    std::string solver = "refine", markdown, json, scope, failures;
     int frames = 20, held_out = -1, one_sided = -1, link = 0, bounded = 1, local_frames = 0;
     double prop_prior = -1, prop_noise = -1, local_link_hold = PropagationOptions{}.local_link_hold;
     RefineOptions ro;
@@ -419,6 +419,11 @@ void register_probes(CLI::App& app) {
                 "drop the undrawn chin; they cancel sideways and lift the corners); 0 = off")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  c->add_option("--unseen-jaw-predicted", o->ro.unseen_jaw_predicted,
+                "refine: how much a point propagation moved counts toward seeing the jawOpen x mouthClose pair\n"
+                "(placed points: 1; 1 = Session 20's rule)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   c->add_option("--unreached-floor", o->ro.unreached_floor,
                 "refine, propagation off: the least prior precision of a weight the drag does not reach (in units of the\n"
                 "prior's mean precision; 0 = off)")
@@ -429,6 +434,8 @@ void register_probes(CLI::App& app) {
       ->capture_default_str();
   output(c->add_option("--markdown", o->markdown, "also write the table to a file"));
   output(c->add_option("--json", o->json, "also write every row as JSON"));
+  output(c->add_option("--failures", o->failures,
+                       "also write every failing held-out trial (frame, scores, which clause fails) as a markdown table"));
   implicit_paths(c, [](std::vector<NamedPath>& in, std::vector<NamedPath>&) { default_layout_inputs(in, "", ""); });
   c->callback([o] {
     const FaceKit kit = load_kit(o->data);
@@ -467,6 +474,7 @@ void register_probes(CLI::App& app) {
     const std::string md = probes_markdown(rows);
     std::printf("%s", md.c_str());
     if (!o->markdown.empty()) write_file_atomic(o->markdown, md);
+    if (!o->failures.empty()) write_file_atomic(o->failures, probe_failed_trials_markdown(rows));
     if (!o->json.empty()) {
       nlohmann::json j = nlohmann::json::array();
       for (const auto& r : rows)

@@ -416,6 +416,7 @@ std::vector<ProbeRow> run_probes(const std::vector<Probe>& probes, const Databas
         if (t.share < 0.1) continue;  // already as far as the kit goes: nothing to ask for
         ++r.frames;
         r.frames_ok += t.ok;
+        if (!t.ok) r.failed.emplace_back(f, t);
         r.failed_weak += probe_weak(t);
         r.failed_other += probe_other_strong(t);
         if (probe_leaks(t)) {
@@ -482,6 +483,25 @@ std::string probe_failures_markdown(const std::vector<ProbeRow>& rows) {
       << r.failed_weak << " | " << r.failed_other << " | " << r.failed_leak << " | " << list(r.leak_shapes) << " |\n";
   }
   o << "| **all** | | " << n << " | " << f << " | " << w << " | " << s << " | " << l << " | " << list(groups) << " |\n";
+  return o.str();
+}
+
+std::string probe_failed_trials_markdown(const std::vector<ProbeRow>& rows) {
+  std::ostringstream o;
+  o << "| probe | propagation | frame | share | moved | other | unrelated | shape | fails |\n"
+       "|---|---|---:|---:|---:|---:|---:|---|---|\n";
+  char b[512];
+  for (const auto& r : rows)
+    for (const auto& [f, t] : r.failed) {
+      std::string why;
+      if (probe_weak(t)) why += "weak";
+      if (probe_other_strong(t)) why += std::string(why.empty() ? "" : ", ") + "other";
+      if (probe_leaks(t)) why += std::string(why.empty() ? "" : ", ") + "leak";
+      std::snprintf(b, sizeof b, "| %s | %s | %d | %.2f | %.2f | %.2f | %.2f | %s | %s |\n", r.probe.c_str(),
+                    r.propagation ? "on" : "off", f, t.share, t.moved, t.other, t.unrelated, t.unrelated_name.c_str(),
+                    why.c_str());
+      o << b;
+    }
   return o.str();
 }
 

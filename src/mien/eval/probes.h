@@ -125,6 +125,8 @@ struct ProbeRow {
   int failed_weak = 0, failed_other = 0, failed_leak = 0;
   /// …and the leaking trials by the leaking shape's group ("mouth", "jaw", …) and by shape.
   std::vector<std::pair<std::string, int>> leak_groups, leak_shapes;
+  /// The failing held-out trials themselves: the frame (row of the held-out take) and its scores.
+  std::vector<std::pair<int, ProbeTrial>> failed;
 };
 
 struct ProbeOptions {
@@ -143,5 +145,8 @@ std::string probes_markdown(const std::vector<ProbeRow>& rows);
 /// Markdown table of the failing held-out trials by probe and kind (weak, other side, leak and into
 /// which group and shape), with totals; rows with no failure are left out.
 std::string probe_failures_markdown(const std::vector<ProbeRow>& rows);
+/// Markdown list of every failing held-out trial (probe, propagation, frame, share, moved, other,
+/// unrelated and its shape, and which of the three clauses fail): `mien probes --failures FILE`.
+std::string probe_failed_trials_markdown(const std::vector<ProbeRow>& rows);
 
 }  // namespace mien

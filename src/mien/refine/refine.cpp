@@ -54,7 +54,8 @@ RefineSolver::RefineSolver(const Database& db, const FaceKit& kit, RefineOptions
                                 {"stale_weight", opt_.stale_weight}, {"predicted_weight", opt_.predicted_weight},
                                 {"prior_weight", opt_.prior_weight}, {"ridge", opt_.ridge},
                                 {"reach_gain", opt_.reach_gain}, {"gaze_conjugate", opt_.gaze_conjugate},
-                                {"antagonist_weight", opt_.antagonist_weight}, {"unseen_weight", opt_.unseen_weight}})
+                                {"antagonist_weight", opt_.antagonist_weight}, {"unseen_weight", opt_.unseen_weight},
+                                {"unseen_jaw_predicted", opt_.unseen_jaw_predicted}})
     if (!(v >= 0) || !std::isfinite(v)) throw InvalidInput(std::string("refine: ") + name + " must be finite and >= 0, not " + std::to_string(v));
   if (!(opt_.unreached_floor >= 0) || !std::isfinite(opt_.unreached_floor))
     throw InvalidInput("refine: unreached_floor must be finite and >= 0, not " + std::to_string(opt_.unreached_floor));
@@ -129,7 +130,7 @@ RefineSolver::RefineSolver(const Database& db, const FaceKit& kit, RefineOptions
       }
     for (const auto& [a, b] : opt_.unseen_pairs) {
       const int i = at(a), j = at(b);
-      if (i < E && j < E && i != j) unseen_pairs_.emplace_back(i, j);
+      if (i < E && j < E && i != j) unseen_pairs_.emplace_back(i, j), unseen_jaw_pair_.push_back(a == "jawOpen" || b == "jawOpen");
     }
   }
   // Each unseen pair's joint motion (both weights 1): its share per point, as motion_share_ (the
@@ -356,7 +357,10 @@ Eigen::VectorXd RefineSolver::refine_weights(const Eigen::RowVectorXd& q, const 
     for (size_t k = 0; k < unseen_pairs_.size(); ++k) {
       double seen = 0;
       for (int i : placed) seen += unseen_share_(i, k);
-      for (int i : predicted) seen += unseen_share_(i, k);
+      // A predicted point sees the jaw's pair (lips closed over a dropped jaw) only in part
+      // (unseen_jaw_predicted); the other pairs in full.
+      const double f = unseen_jaw_pair_[k] ? opt_.unseen_jaw_predicted : 1.0;
+      for (int i : predicted) seen += f * unseen_share_(i, k);
       const double r = opt_.unseen_weight * (1 - std::min(1.0, opt_.reach_gain * seen));
       if (r > 0) pairs.push_back(unseen_pairs_[k]), rho.push_back(r);
     }

@@ -124,6 +124,17 @@ struct RefineOptions {
       {"jawOpen", "mouthClose"},     {"mouthSmile_L", "mouthPucker"}, {"mouthSmile_R", "mouthPucker"},
       {"mouthSmile_L", "mouthFunnel"}, {"mouthSmile_R", "mouthFunnel"}};
   double unseen_weight = 3.0;  ///< weight² units, like λ; 0: off.
+  /// How much a predicted point counts toward seeing a pair with jawOpen (placed points count in full,
+  /// and predicted points in full for the other pairs). The jaw's pair draws the lips closing over a
+  /// dropped jaw, the chin undrawn: a little motion on every lip point (≤ 1.5 mm at 0.28 each), so a lip
+  /// that propagation guessed around a dragged corner or a pucker saw it by its share and freed it, and
+  /// the edit's small residuals on that guess were met by dropping the jaw: jawOpen +0.15–0.21 for a
+  /// corner pulled down (hierarchy), up to +0.5 for a pucker (Similar). The smile's pairs are not
+  /// discounted: their joint motion is the corners' lift, which a predicted corner shows outright (a
+  /// corner pulled out needs them). 1: predicted points count as placed (Session 20's rule); 0: only
+  /// placed points free the pair (cost a probe from the neutral). Measured by `mien probes` and `mien
+  /// study` (docs/ACCURACY.md, probes' twenty-fourth round).
+  double unseen_jaw_predicted = 0.25;
   /// Deliberate edits whose placed points all lie on one side of the midline (points within 1 mm of
   /// it aside): the untouched side's one-sided weights (_L or _R shapes, by where they move the
   /// portrait) keep their prior uncoupled from the other weights', as the edit's block is split off
@@ -257,6 +268,7 @@ class RefineSolver {
   std::vector<std::pair<int, int>> gaze_pairs_;  ///< (left, right) vertical gaze weights that move together.
   std::vector<std::pair<int, int>> antagonist_pairs_;  ///< weights that do not co-activate in an edit (antagonists).
   std::vector<std::pair<int, int>> unseen_pairs_;      ///< RefineOptions::unseen_pairs, as weight indices.
+  std::vector<char> unseen_jaw_pair_;                  ///< per unseen pair: it holds jawOpen (unseen_jaw_predicted).
   Eigen::MatrixXd unseen_share_;  ///< P×pairs: each point's share of each unseen pair's squared joint motion.
   Eigen::MatrixXd motion_share_;  ///< P×E: each point's share of each weight's squared portrait motion.
   Eigen::MatrixXd influence_; ///< P×E: how far each weight moves each portrait point (cm), over its largest.
