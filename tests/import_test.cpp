@@ -13,6 +13,7 @@
 #include "mien/core/errors.h"
 #include "mien/import/import.h"
 #include "mien/io/gltf.h"
+#include "mien/io/path.h"
 
 namespace mien {
 namespace {
@@ -144,6 +145,38 @@ TEST(ImportTest, ReadsPlyQuadsAndObjGroupsAsParts) {
   EXPECT_EQ(part_kind_from_name("Eyelashes"), PartKind::Other);
   EXPECT_EQ(part_kind_from_name("M_LacrimalFluid"), PartKind::Other);  // ICT: a wet film over the lids, not skin
   EXPECT_EQ(part_kind_from_name("CC_Base_Body"), PartKind::Skin);
+}
+
+// The one extension check the importer, the CLI (mien animate/rig/draw --out) and the studio
+// (is_glb, a photo, a character, a session) make: the file name's last ".xyz", case aside.
+TEST(ImportTest, HasExtensionIsTheFileNamesLastExtensionCaseAside) {
+  EXPECT_TRUE(has_extension("head.glb", ".glb"));
+  EXPECT_TRUE(has_extension("HEAD.GLB", ".glb"));
+  EXPECT_TRUE(has_extension("Head.GlB", ".glb"));
+  EXPECT_TRUE(has_extension("head.glb", ".GLB")) << "the asked extension's case does not matter either";
+  EXPECT_TRUE(has_extension("/some/Dir.With.Dots/x.CSV", ".csv"));
+  EXPECT_FALSE(has_extension("head", ".glb")) << "no extension";
+  EXPECT_FALSE(has_extension("a.glb/file", ".glb")) << "a dot in a folder's name is not the file's extension";
+  EXPECT_FALSE(has_extension("a.b/file", ".b"));
+  EXPECT_FALSE(has_extension(".GLB", ".glb")) << "a dot file's name is its stem (std::filesystem's rule)";
+  EXPECT_FALSE(has_extension("x/.glb", ".glb"));
+  EXPECT_FALSE(has_extension("head.glb.gz", ".glb")) << "the last extension only";
+  EXPECT_FALSE(has_extension("head.glbx", ".glb"));
+  EXPECT_FALSE(has_extension("head.gl", ".glb"));
+  EXPECT_FALSE(has_extension("head.", ".glb"));
+  EXPECT_TRUE(has_extension("head.", "."));
+  EXPECT_FALSE(has_extension("", ".glb"));
+  EXPECT_EQ(lower_extension("A.B/HEAD.OBJ"), ".obj");
+  EXPECT_EQ(lower_extension("a.b/file"), "");
+  EXPECT_EQ(lower_extension(".GLB"), "");
+
+  // The importer picks its reader by it: an upper-case OBJ in a dotted folder reads as the OBJ it is.
+  const std::string dir = test::temp_dir("import_ext") + "/a.b";
+  std::filesystem::create_directories(dir);
+  write_text(dir + "/TRI.OBJ", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+  const SourceMesh m = read_mesh(dir + "/TRI.OBJ");
+  EXPECT_EQ(m.mesh.V.rows(), 3);
+  EXPECT_EQ(m.mesh.num_faces(), 1);
 }
 
 TEST(ImportTest, BadInputIsOneLineNamingTheFile) {

@@ -14,6 +14,7 @@
 #include "mien/facekit/facekit.h"
 #include "mien/io/layout.h"
 #include "mien/io/livelink.h"
+#include "mien/io/path.h"
 
 namespace mien::cli {
 
@@ -45,16 +46,6 @@ inline CLI::Validator real_range(double lo, double hi) {
         return {};
       },
       "[" + num(lo) + " - " + num(hi) + "]");
-}
-
-/// Whether `path`'s extension (its last ".xyz", std::filesystem's) is `ext` ignoring case:
-/// has_extension("A.GLB", ".glb"). For the names a command checks before it reads or writes.
-inline bool has_extension(const std::string& path, const std::string& ext) {
-  const std::string e = std::filesystem::path(path).extension().string();
-  if (e.size() != ext.size()) return false;
-  for (size_t i = 0; i < e.size(); ++i)
-    if (std::tolower(static_cast<unsigned char>(e[i])) != std::tolower(static_cast<unsigned char>(ext[i]))) return false;
-  return true;
 }
 
 /// The default data folder (mien::default_data_dir: $MIEN_DATA, beside the executable, the source tree).

@@ -21,6 +21,7 @@
 #include "mien/fit/surface.h"
 #include "mien/import/rig_file.h"
 #include "mien/io/file.h"
+#include "mien/io/path.h"
 #include "mien/landmarks/mesh_landmarks.h"
 
 namespace mien::studio {
@@ -48,11 +49,7 @@ struct CharacterJob {
 namespace {
 
 // A .glb whatever its case (mien rig --out takes HEAD.GLB too).
-bool is_glb(const std::string& path) {
-  std::string e = fs::path(path).extension().string();
-  for (char& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return e == ".glb";
-}
+bool is_glb(const std::string& path) { return has_extension(path, ".glb"); }
 
 std::string stem_of(const std::string& path) {
   std::string n = fs::path(path).filename().string();
@@ -192,9 +189,8 @@ CharacterStudio& character_studio(AppState& s) {
 }
 
 bool is_character_path(const std::string& path) {
-  std::string e = fs::path(path).extension().string();
-  if (e == ".gz") e = fs::path(fs::path(path).stem()).extension().string();
-  for (char& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  std::string e = lower_extension(path);
+  if (e == ".gz") e = lower_extension(fs::path(path).stem().string());
   for (const char* x : {".obj", ".glb", ".gltf", ".fbx", ".dae", ".ply", ".stl", ".3ds", ".blend", ".x3d", ".off"})
     if (e == x) return true;
   return false;

@@ -21,17 +21,15 @@
 #include "mien/import/ply.h"
 #include "mien/io/file.h"
 #include "mien/io/gltf.h"
+#include "mien/io/path.h"
 
 namespace mien {
 
 namespace {
 
+// The lowercased extension under a trailing ".gz" (head.OBJ.gz gives ".obj"): read_file inflates it.
 std::string lower_ext(const std::string& path) {
-  std::string p = path;
-  if (p.size() > 3 && p.ends_with(".gz")) p.resize(p.size() - 3);
-  std::string e = std::filesystem::path(p).extension().string();
-  for (char& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return e;
+  return lower_extension(path.size() > 3 && path.ends_with(".gz") ? path.substr(0, path.size() - 3) : path);
 }
 
 // The rotation of a node's linear part, its scale aside (the nearest rotation; a mirror's is a
