@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <limits>
 
 #include "mien/core/errors.h"
 #include "session.h"
@@ -74,16 +75,26 @@ std::vector<HeldRegion> held_regions(const json& j, const std::string& name) {
       throw InvalidInput(where + " has no \"region\" name");
     HeldRegion r;
     r.region = h["region"].get<std::string>();
-    auto numbers = [&](const char* key, double limit) {
+    auto numbers = [&](const char* key, double lo, double hi) {
       if (!h.contains(key) || !h[key].is_array() || h[key].size() > 4096)
         throw InvalidInput(where + ": \"" + key + "\" is not an array of numbers");
       Eigen::VectorXd v(static_cast<Eigen::Index>(h[key].size()));
-      for (size_t k = 0; k < h[key].size(); ++k)
-        v(static_cast<Eigen::Index>(k)) = number(h[key][k], name, "held[" + std::to_string(i) + "]." + key, limit);
+      for (size_t k = 0; k < h[key].size(); ++k) {
+        const std::string what = "held[" + std::to_string(i) + "]." + key + "[" + std::to_string(k) + "]";
+        const double d = number(h[key][k], name, what, std::numeric_limits<double>::max());  // a number, finite
+        if (d < lo || d > hi) {
+          char buf[96];
+          std::snprintf(buf, sizeof buf, " = %g is out of range [%g, %g]", d, lo, hi);
+          throw InvalidInput(name + ": " + what + buf);
+        }
+        v(static_cast<Eigen::Index>(k)) = d;
+      }
       return v;
     };
-    r.at = numbers("at", kMaxCoordinate).transpose();
-    r.weights = numbers("weights", 1e3);
+    r.at = numbers("at", -kMaxCoordinate, kMaxCoordinate).transpose();
+    // The face held is a solve's: the kit's weights, in the solver's [0, 1] bounds as a timeline
+    // key's (check_keys). 1e3 was accepted, and held the face at a weight no solve can reach.
+    r.weights = numbers("weights", 0.0, 1.0);
     out.push_back(std::move(r));
   }
   return out;

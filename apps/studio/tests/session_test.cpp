@@ -11,6 +11,7 @@
 #include "mien/io/json_error.h"
 #include "script.h"
 #include "session.h"
+#include "studio_fixture.h"
 
 using namespace mien;
 using namespace mien::studio;
@@ -101,6 +102,66 @@ TEST(SessionFile, EachInstanceClaimsItsOwnAutosave) {
   const std::string b = claim_autosave_path(dir + "/autosave.json");
   EXPECT_EQ(a, dir + "/autosave.json");
   EXPECT_EQ(b, dir + "/autosave-2.json");
+  std::filesystem::remove_all(dir);
+}
+
+// A held region's weights are the face a solve gave when it was pinned: the kit's weights, in the
+// solver's [0, 1] as a timeline key's. 1e3 was accepted (and held the face at a weight no solve
+// reaches); a negative, a weight past 1 or a non-number is refused naming the file and the field.
+TEST(SessionFile, HeldWeightsOutsideTheKitsBoundsAreRefused) {
+  const std::string dir = std::filesystem::temp_directory_path() / ("mien_session_held_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  nlohmann::json j = read_session_json(bad("session/ok.json"));
+  j["held"] = nlohmann::json::array({{{"region", "r"}, {"at", {0.5, 1.0}}, {"weights", {0.0, 0.3, 1.0}}}});
+  const std::string path = dir + "/held.json";
+  write_file_atomic(path, j.dump());
+  const Document d = parse_session(read_session_json(path), 2, 3, path);
+  ASSERT_EQ(d.held.size(), 1u) << "0 and 1, the bounds, are weights a solve gives";
+  EXPECT_EQ(d.held[0].weights(2), 1.0);
+  for (const nlohmann::json& w : {nlohmann::json(-0.01), nlohmann::json(1.5), nlohmann::json(1e3), nlohmann::json(1e300),
+                                  nlohmann::json("0.5"), nlohmann::json(nullptr)}) {
+    nlohmann::json k = j;
+    k["held"][0]["weights"][1] = w;
+    write_file_atomic(path, k.dump());
+    try {
+      parse_session(read_session_json(path), 2, 3, path);
+      ADD_FAILURE() << "held weight " << w.dump() << " accepted";
+    } catch (const InvalidInput& e) {
+      const std::string msg = e.what();
+      EXPECT_EQ(msg.rfind(path + ": held[0].weights[1]", 0), 0u) << msg;
+      EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
+    }
+  }
+  std::filesystem::remove_all(dir);
+}
+
+// In the studio: a session whose held face is out of bounds opens nothing, says which file and
+// field, and is never written over (Ctrl+S still saves to the session the studio had).
+using mien::studio::testing::StudioTest;
+
+TEST_F(StudioTest, ABadHeldWeightLeavesTheSessionFileAndTheState) {
+  const int up = s.db->portrait_layout.in_region("upper_lip").at(0);
+  s.selection = {up};
+  ui.frame(s);
+  ui.click(s, s.widgets.at("portrait/pin"));
+  ASSERT_FALSE(s.doc.held.empty()) << "Pin region holds the upper lip";
+  const std::string dir = std::filesystem::temp_directory_path() / ("mien_session_held_ui_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string path = dir + "/pinned.json";
+  save_session(s, path);
+  nlohmann::json j = read_session_json(path);
+  j["held"][0]["weights"][0] = 5.0;
+  write_file_atomic(path, j.dump(1));
+  const std::string bytes = read_file(path);
+  const std::string before = s.session_path;
+  const Document doc = s.doc;
+  s.error.clear();
+  guarded(s, [&] { open_session_at_start(s, path); });
+  EXPECT_NE(s.error.find(path + ": held[0].weights[0] = 5 is out of range [0, 1]"), std::string::npos) << s.error;
+  EXPECT_EQ(s.session_path, before) << "a refused session is not the one Ctrl+S saves to";
+  EXPECT_TRUE(s.doc == doc) << "a refused session changes nothing";
+  save_session(s, s.session_path);
+  EXPECT_EQ(read_file(path), bytes) << "the refused file is as it was";
   std::filesystem::remove_all(dir);
 }
 
