@@ -499,7 +499,26 @@ void pin_regions(AppState& s, const std::vector<int>& points) {
   std::sort(add.begin(), add.end());
   add.erase(std::unique(add.begin(), add.end()), add.end());
   if (add.empty()) {
-    if (!points.empty()) notify(s, "every point of the selected regions is already pinned");
+    if (points.empty()) return;
+    // Pinned already (a library part pins its points) but not held: Pin region holds the face
+    // shown, as after a drag (it said "already pinned" and held nothing, which left a library
+    // mouth unheld whatever the user clicked).
+    if (s.status.valid && s.doc.toggles.hold_pinned && !s.doc.toggles.paper_solver) {
+      const Eigen::VectorXd w = s.status.match.expression.transpose();
+      const std::vector<HeldRegion> before = s.doc.held;
+      const std::vector<std::string> would = refresh_holds(s, w);
+      s.doc.held = before;
+      if (!would.empty()) {
+        push_undo(s);
+        refresh_holds(s, w);
+        requery(s);
+        std::string names;
+        for (const std::string& r : would) names.append(names.empty() ? "" : ", ").append(r);
+        notify(s, "already pinned; now held at the face shown: " + names);
+        return;
+      }
+    }
+    notify(s, "every point of the selected regions is already pinned");
     return;
   }
   push_undo(s);

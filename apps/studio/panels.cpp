@@ -14,6 +14,7 @@
 
 #include "mien/core/errors.h"
 #include "mien/draw/draw.h"
+#include "mien/io/path.h"
 #include "mien/library/library.h"
 #include "mien/propagation/propagation.h"
 #include "character_panel.h"
@@ -400,8 +401,7 @@ void open_dropped(AppState& s, const std::string& path) {
   }
   // A session is JSON: by its extension, or (a session saved under another name) its first
   // character. Anything else would only fail as "not JSON" at some column.
-  std::string ext = std::filesystem::path(path).extension().string();
-  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  const std::string ext = lower_extension(path);
   bool session = ext == ".json";
   if (!session) {
     std::ifstream in(path, std::ios::binary);
@@ -1007,12 +1007,15 @@ void draw_faces_panel(AppState& s) {
       ImGui::PopID();
     }
   }
-  {
+  // The camera's keys, bottom left; not while a fit's progress box sits there (draw_jobs), where
+  // the two overlapped and the hint's text showed through the box.
+  if (!character_jobs_running(s)) {
     const char* help = "drag: orbit   shift/middle drag: pan   wheel: zoom   F: frame";
     const ImVec2 ts = ImGui::CalcTextSize(help);
     const ImVec2 at(p0.x + 8, p0.y + size.y - ts.y - 10);
     dl->AddRectFilled(ImVec2(at.x - 4, at.y - 3), ImVec2(at.x + ts.x + 4, at.y + ts.y + 3), IM_COL32(20, 22, 26, 170), 4);
     dl->AddText(at, IM_COL32(170, 172, 180, 255), help);
+    s.widgets["faces/help"] = Rect{at.x - 4, at.y - 3, ts.x + 8, ts.y + 6};
   }
 }
 

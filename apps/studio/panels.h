@@ -80,6 +80,9 @@ const ImWchar* studio_glyph_ranges();
 /// The export animation dialog's line about what will be written (timeline_panel.cpp): "3 keys,
 /// 30 fps, 2.00 s", or for one key "1 key: one pose, no animation" (what the file then holds).
 std::string export_summary(const Animation& a);
+/// The notice of an animation export: every file written, the first by its path, the others (one
+/// per further face, in the same folder) by name: "exported the animation: DIR/a.glb, a_face1.glb".
+std::string exported_animation_notice(const std::vector<std::string>& files);
 
 /// The colour behind the panels (the main window draws no background; clear to this).
 inline constexpr float kBackground[3] = {0.105f, 0.11f, 0.125f};

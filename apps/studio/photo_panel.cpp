@@ -21,6 +21,7 @@
 #include "mien/core/paths.h"
 #include "mien/core/similarity.h"
 #include "mien/facekit/facekit.h"
+#include "mien/io/path.h"
 #include "mien/landmarks/landmarks.h"
 #include "mien/photo/eye_state.h"
 
@@ -112,7 +113,7 @@ void install_photo(AppState& s, PhotoRef p, const std::string& what) {
   p.texture = s.photo.texture;  // the main loop replaces its content
   s.photo = std::move(p);
   if (what.empty()) return;  // a session's photo: the session's own notice says it was opened
-  notify(s, what + " " + s.photo.path + ": reprojection error " + std::to_string(s.photo.fit.reprojection).substr(0, 5) +
+  notify(s, what + " " + s.photo.path + ": " + photo_fit_words(s.photo.fit.reprojection) +
             "; Fit to photo poses the portrait");
 }
 
@@ -120,9 +121,14 @@ ImVec2 v2(const Eigen::Vector2d& q) { return ImVec2(static_cast<float>(q.x()), s
 
 }  // namespace
 
+std::string photo_fit_words(double reprojection) {
+  char b[64];
+  std::snprintf(b, sizeof b, "landmarks fitted within %.1f%% of the eye span", 100 * reprojection);
+  return b;
+}
+
 bool is_image_path(const std::string& path) {
-  std::string e = std::filesystem::path(path).extension().string();
-  std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  const std::string e = lower_extension(path);
   return e == ".jpg" || e == ".jpeg" || e == ".png" || e == ".bmp";
 }
 
@@ -217,8 +223,8 @@ void release_landmark(AppState& s, int landmark) {
   p.placed.erase(it);
   p.landmarks.row(landmark) = p.detected.row(landmark);
   refit_photo(s);
-  notify(s, "landmark " + std::to_string(landmark) + " back where dlib found it: refitted (reprojection error " +
-            std::to_string(p.fit.reprojection).substr(0, 5) + ")");
+  notify(s, "landmark " + std::to_string(landmark) + " back where dlib found it: refitted (" +
+            photo_fit_words(p.fit.reprojection) + ")");
 }
 
 void fit_portrait_to_photo(AppState& s) {
@@ -291,8 +297,8 @@ void draw_photo_controls(AppState& s) {
   s.widgets["photo/fit"] = Rect{ImGui::GetItemRectMin().x, ImGui::GetItemRectMin().y, ImGui::GetItemRectSize().x,
                                 ImGui::GetItemRectSize().y};
   if (ImGui::IsItemHovered())
-    ImGui::SetTooltip("Pose the portrait and every face with the photo's expression (reprojection error %.3f)",
-                      p.fit.reprojection);
+    ImGui::SetTooltip("Pose the portrait and every face with the photo's expression (%s)",
+                      photo_fit_words(p.fit.reprojection).c_str());
   same_line_if_fits(checkbox_width("Landmarks"));
   ImGui::Checkbox("Landmarks", &p.edit_landmarks);
   s.widgets["photo/landmarks"] = Rect{ImGui::GetItemRectMin().x, ImGui::GetItemRectMin().y,
@@ -352,7 +358,7 @@ bool photo_canvas_input(AppState& s, bool hovered, bool activated, bool active, 
     // in the photo's pixels.
     guarded(s, [&] {
       refit_photo(s);
-      notify(s, "landmark moved: refitted (reprojection error " + std::to_string(p.fit.reprojection).substr(0, 5) + ")");
+      notify(s, "landmark moved: refitted (" + photo_fit_words(p.fit.reprojection) + ")");
     });
   }
   if (hovered && p.dragging < 0) {

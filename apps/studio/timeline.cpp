@@ -14,6 +14,7 @@
 #include "mien/core/errors.h"
 #include "mien/io/file.h"
 #include "mien/io/livelink.h"
+#include "mien/io/path.h"
 #include "mien/refine/refine.h"
 
 namespace mien::studio {
@@ -388,10 +389,22 @@ std::string face_file(const std::string& out, int face, bool first, const std::s
 
 }  // namespace
 
+std::vector<std::string> animation_files(const AppState& s, const std::string& out, const std::vector<int>& faces) {
+  if (has_extension(out, ".csv")) return {out};
+  std::vector<int> chosen;
+  for (int f : faces)
+    if (f >= 0 && f < static_cast<int>(s.doc.faces.size())) chosen.push_back(f);
+  std::sort(chosen.begin(), chosen.end());
+  chosen.erase(std::unique(chosen.begin(), chosen.end()), chosen.end());
+  std::vector<std::string> files;
+  for (size_t i = 0; i < chosen.size(); ++i)
+    files.push_back(face_file(out, chosen[i], i == 0, s.doc.faces[chosen[i]].character, files));
+  return files;
+}
+
 std::vector<std::string> export_animation(const AppState& s, const std::string& out, const std::vector<int>& faces) {
   if (s.doc.animation.keys.empty()) throw InvalidInput("export animation: there are no keys (set one with K)");
-  const std::string ext = fs::path(out).extension().string();
-  if (ext != ".glb" && ext != ".csv") throw InvalidInput(out + ": the animation file must end in .glb or .csv");
+  if (!has_extension(out, ".glb") && !has_extension(out, ".csv")) throw InvalidInput(out + ": the animation file must end in .glb or .csv");
   const std::vector<Key> keys = arkit_keys(s);
   check_keys(keys, 0.0, 1.0);
   const double fps = s.doc.animation.fps;
@@ -399,7 +412,7 @@ std::vector<std::string> export_animation(const AppState& s, const std::string& 
   const Eigen::VectorXd times = keys.size() == 1 ? Eigen::VectorXd::Zero(1) : sample_times(keys, fps);
   const Eigen::MatrixXd W = keys.size() == 1 ? Eigen::MatrixXd(keys[0].weights.transpose()) : sample(keys, fps);
   create_folder(fs::path(out).parent_path().string());
-  if (ext == ".csv") {
+  if (has_extension(out, ".csv")) {
     write_livelink(out, W, fps);
     return {out};
   }
@@ -432,12 +445,12 @@ std::vector<std::string> export_animation(const AppState& s, const std::string& 
     std::vector<GltfMesh> kit_meshes = kit_faces_gltf(*s.kit, ids, names);
     for (size_t j = 0; j < kit_slots.size(); ++j) meshes[kit_slots[j]] = std::move(kit_meshes[j]);
   }
-  std::vector<std::string> files, bytes;  // every file is made before any is written
+  const std::vector<std::string> files = animation_files(s, out, chosen);  // what the dialog said
+  std::vector<std::string> bytes;  // every file is made before any is written
   for (size_t i = 0; i < meshes.size(); ++i) {
     if (set_arkit_weights(meshes[i], times, W) == 0)
       throw InvalidInput(out + ": face '" + s.doc.faces[chosen[i]].name + "' has no morph target with an ARKit name");
     bytes.push_back(gltf_binary(meshes[i], kFaceGltfOptions));
-    files.push_back(face_file(out, chosen[i], i == 0, s.doc.faces[chosen[i]].character, files));
   }
   for (size_t i = 0; i < files.size(); ++i) write_file_atomic(files[i], bytes[i]);
   return files;

@@ -122,6 +122,8 @@ void timeline_after_edits(AppState& s);
 /// (src/mien/anim), as `mien animate` does with the same keys. Every file is made before any
 /// is written; throws InvalidInput (no keys, no face chosen, a bad extension). Returns the files.
 std::vector<std::string> export_animation(const AppState& s, const std::string& out, const std::vector<int>& faces);
+/// The files export_animation(s, out, faces) writes, in its order (nothing is written).
+std::vector<std::string> animation_files(const AppState& s, const std::string& out, const std::vector<int>& faces);
 /// The keys as `mien animate` KEYS.json (ARKit camelCase names, the 50 one-sided and the 2
 /// averaged), so the command line makes the same file.
 nlohmann::json keys_json_for_cli(const AppState& s);

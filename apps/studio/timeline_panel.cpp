@@ -12,6 +12,7 @@
 #include "app_state.h"
 #include "mien/anim/export.h"
 #include "mien/facekit/facekit.h"
+#include "mien/io/path.h"
 #include "panels.h"
 #include "timeline.h"
 
@@ -24,6 +25,13 @@ std::string export_summary(const Animation& a) {
   return b;
 }
 
+std::string exported_animation_notice(const std::vector<std::string>& files) {
+  // "and 1 more" left the user to guess the other faces' file names.
+  std::string out = "exported the animation: ";
+  for (size_t i = 0; i < files.size(); ++i)
+    out.append(i ? ", " : "").append(i ? std::filesystem::path(files[i]).filename().string() : files[i]);
+  return out;
+}
 
 namespace {
 
@@ -402,7 +410,7 @@ void draw_export_animation_dialog(AppState& s) {
   if (ui.export_faces.size() != s.doc.faces.size()) ui.export_faces.assign(s.doc.faces.size(), 1);
   ImGui::SetNextWindowSize(ImVec2(560, 0), ImGuiCond_Appearing);
   if (!ImGui::BeginPopupModal(title, nullptr, ImGuiWindowFlags_NoSavedSettings)) return;
-  const bool csv = std::filesystem::path(ui.export_path).extension() == ".csv";
+  const bool csv = has_extension(ui.export_path, ".csv");
   ImGui::TextUnformatted("File: .glb (each face with 52 ARKit morph targets and their animation) or");
   ImGui::TextUnformatted(".csv (Live Link Face, the weights only):");
   ImGui::SetNextItemWidth(-1);
@@ -419,6 +427,16 @@ void draw_export_animation_dialog(AppState& s) {
       if (ImGui::Checkbox(s.doc.faces[i].name.c_str(), &on)) ui.export_faces[i] = on;
       ImGui::PopID();
     }
+    // Which file each face goes to, before it is written (the first at the path, the others beside it).
+    std::vector<int> faces;
+    for (size_t i = 0; i < ui.export_faces.size(); ++i)
+      if (ui.export_faces[i]) faces.push_back(static_cast<int>(i));
+    if (faces.size() > 1) {
+      std::string names = "One file per face:";
+      for (const std::string& f : animation_files(s, ui.export_path, faces))
+        names.append(" ").append(std::filesystem::path(f).filename().string());
+      ImGui::TextWrapped("%s", names.c_str());
+    }
   }
   if (ImGui::Button("Export", ImVec2(120, 0)) || enter) {
     guarded(s, [&] {
@@ -426,7 +444,7 @@ void draw_export_animation_dialog(AppState& s) {
       for (size_t i = 0; i < ui.export_faces.size(); ++i)
         if (ui.export_faces[i]) faces.push_back(static_cast<int>(i));
       const auto files = export_animation(s, ui.export_path, faces);
-      notify(s, "exported the animation: " + files.front() + (files.size() > 1 ? " and " + std::to_string(files.size() - 1) + " more" : ""));
+      notify(s, exported_animation_notice(files));
     });
     ImGui::CloseCurrentPopup();
   }

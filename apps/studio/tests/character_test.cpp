@@ -283,6 +283,26 @@ TEST_F(CharacterStudioTest, SessionCharacterKeepsItsSavedName) {
   EXPECT_NE(s.notice.find("fit of ghost cancelled"), std::string::npos) << s.notice << " / " << s.error;
 }
 
+// A new user's pass (tidy21): the fit's progress box sat over the 3D view's camera hint, whose
+// text showed through it. While a fit runs the hint is not drawn; after, it is back.
+TEST_F(CharacterStudioTest, TheFitsProgressBoxHasTheViewsCornerToItself) {
+  ui.frame(s);
+  ASSERT_TRUE(s.widgets.contains("faces/help"));
+  const std::string mesh = std::string(kData) + "/mediapipe-face-geometry/canonical_face_model.obj";
+  if (!fs::exists(mesh)) GTEST_SKIP() << "MediaPipe's face missing: run scripts/fetch-data";
+  open_character(s, mesh);
+  ASSERT_TRUE(character_jobs_running(s));
+  ui.frame(s);
+  EXPECT_TRUE(s.widgets.contains("character/progress/0"));
+  EXPECT_TRUE(s.widgets.contains("character/cancel/0"));
+  EXPECT_FALSE(s.widgets.contains("faces/help")) << "the hint would show through the progress box";
+  cancel_character_jobs(s);
+  wait_character_jobs(s, 120);
+  ui.frame(s);
+  EXPECT_FALSE(s.widgets.contains("character/progress/0"));
+  EXPECT_TRUE(s.widgets.contains("faces/help"));
+}
+
 TEST_F(CharacterStudioTest, CachedRigOpensWithoutAFit) {
   // A mesh file whose rig is in the cache under its key: opening it loads the rig, no fit runs.
   const fs::path mesh = open_cached_character("Cached");

@@ -36,6 +36,12 @@ TEST_F(StudioTest, ReferencePhotoSitsUnderThePortraitAndPosesIt) {
   ASSERT_TRUE(s.photo.loaded());
   ASSERT_EQ(s.photo.landmarks.rows(), 68);
   EXPECT_LT(s.photo.fit.reprojection, 0.05);
+  // The notice says how well the face fits in words (the miss over the eye span, in %), not as
+  // "reprojection error 0.034" (a new user's pass, tidy21).
+  EXPECT_EQ(photo_fit_words(0.034), "landmarks fitted within 3.4% of the eye span");
+  EXPECT_NE(s.notice.find(": " + photo_fit_words(s.photo.fit.reprojection) + "; Fit to photo poses the portrait"),
+            std::string::npos) << s.notice;
+  EXPECT_EQ(s.notice.find("reprojection"), std::string::npos) << s.notice;
   // The two maps are inverse.
   for (const Eigen::Vector2d& px : {Eigen::Vector2d(10, 20), Eigen::Vector2d(300, 411)})
     EXPECT_LT((portrait_to_photo(s.photo, photo_to_portrait(s.photo, px)) - px).norm(), 1e-9);

@@ -311,6 +311,42 @@ TEST_F(StudioTest, ABrowNudgeKeepsTheSmile) {
 // FaceHold) at the face shown when they were pinned: the mouth's skin (the face-region vertices
 // within 1 cm of a lip point) moves less at the pin and at the brow raise than with the hold off,
 // and the brow reaches as far. Undo, redo and a reopened session solve the same face.
+// A new user's pass (tidy21): a library mouth is pinned, not held, and Pin region on it said
+// "every point of the selected regions is already pinned" and held nothing, though a library
+// part over a held region ends its hold and "Pin region again holds the new face". Now it holds
+// the face shown, one undo step, no point moved; a second click has nothing left to hold.
+TEST_F(StudioTest, PinRegionHoldsALibraryPartItsClickPinned) {
+  ASSERT_TRUE(s.doc.toggles.hold_pinned);
+  ui.click(s, s.widgets.at("library/mouth/3"));
+  const std::vector<int> upper = s.db->portrait_layout.in_region("upper_lip");
+  for (int p : upper) ASSERT_TRUE(std::binary_search(s.doc.pinned.begin(), s.doc.pinned.end(), p)) << p;
+  auto held = [&](const char* region) {
+    return std::any_of(s.doc.held.begin(), s.doc.held.end(), [&](const HeldRegion& h) { return h.region == region; });
+  };
+  ASSERT_FALSE(held("upper_lip")) << "a library part is pinned, not held";
+  s.selection = {upper.at(0)};
+  ui.frame(s);
+  const Document before = s.doc;
+  const Eigen::VectorXd shown = s.status.match.expression.transpose();
+  const size_t depth = s.undo_stack.size();
+  ui.click(s, s.widgets.at("portrait/pin"));
+  EXPECT_EQ(s.undo_stack.size(), depth + 1);
+  EXPECT_TRUE(held("upper_lip"));
+  EXPECT_EQ(s.doc.portrait, before.portrait) << "no point moved";
+  EXPECT_EQ(s.doc.pinned, before.pinned);
+  EXPECT_NE(s.notice.find("now held at the face shown"), std::string::npos) << s.notice;
+  for (const HeldRegion& h : s.doc.held) {
+    if (h.region == "upper_lip") {
+      EXPECT_EQ(h.weights, shown) << "held at the face the user saw";
+    }
+  }
+  ui.click(s, s.widgets.at("portrait/pin"));
+  EXPECT_EQ(s.undo_stack.size(), depth + 1) << "nothing more to hold: no step";
+  EXPECT_EQ(s.notice, "every point of the selected regions is already pinned");
+  ASSERT_TRUE(undo(s));
+  EXPECT_TRUE(s.doc.held == before.held) << "undone, the library mouth is unheld again";
+}
+
 TEST_F(StudioTest, APinnedMouthKeepsItsFaceWhileABrowIsRaised) {
   ASSERT_TRUE(s.doc.toggles.hold_pinned) << "on by default";
   Toggles t = s.doc.toggles;

@@ -488,6 +488,34 @@ TEST_F(TimelineTest, SessionsKeepTheKeysAndOldSessionsStillOpen) {
   expect_bad("interpolation 'bezier'", [](nlohmann::json& j) { j["keys"][0]["interp"] = "bezier"; });
 }
 
+// A new user's pass (tidy21): with two faces the export said "exported the animation: DIR/a.glb and
+// 1 more", not where the other face went. The dialog now lists the files before the export
+// (animation_files, the names export_animation writes) and the notice names every one; a
+// name in upper case (ANIM.GLB) is a .glb, as mien animate --out takes it.
+TEST_F(TimelineTest, TheExportNamesEveryFileItWrites) {
+  add_face(s, identity_presets(*s.kit)[1]);
+  two_keys();
+  const std::string out = dir + "/ANIM.GLB";
+  const std::vector<std::string> planned = animation_files(s, out, {1, 0, 1});
+  ASSERT_EQ(planned, (std::vector<std::string>{out, dir + "/ANIM_face1.GLB"}));
+  const auto files = export_animation(s, out, {1, 0, 1});
+  EXPECT_EQ(files, planned) << "the dialog's list is what is written";
+  for (const std::string& f : files) EXPECT_EQ(read_gltf(f).target_names, arkit_camel_names()) << f;
+  EXPECT_EQ(exported_animation_notice(files), "exported the animation: " + out + ", ANIM_face1.GLB");
+  EXPECT_EQ(exported_animation_notice({out}), "exported the animation: " + out);
+  EXPECT_EQ(animation_files(s, dir + "/w.CSV", {0, 1}), (std::vector<std::string>{dir + "/w.CSV"}));
+
+  // Through the dialog: Ctrl+E, the path typed, Enter; the notice is the files'.
+  s.timeline.export_open = true;
+  s.timeline.export_path = dir + "/dialog.glb";
+  for (int k = 0; k < 3; ++k) ui.frame(s);  // open, the path field focused
+  ASSERT_TRUE(ImGui::IsPopupOpen("", ImGuiPopupFlags_AnyPopupId | ImGuiPopupFlags_AnyPopupLevel));
+  ui.key(s, 257);  // Enter
+  EXPECT_TRUE(fs::exists(dir + "/dialog.glb")) << s.error;
+  EXPECT_TRUE(fs::exists(dir + "/dialog_face1.glb")) << s.error;
+  EXPECT_EQ(s.notice, "exported the animation: " + dir + "/dialog.glb, dialog_face1.glb") << s.error;
+}
+
 TEST_F(TimelineTest, ExportWritesGlbThatTheReaderLoadsWithTheSampledAnimation) {
   add_face(s, identity_presets(*s.kit)[1]);
   two_keys();
