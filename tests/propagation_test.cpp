@@ -294,6 +294,69 @@ TEST(PropagationTest, TheLocalPredictionMovesWhatTheScopeMovesAndIsTheNearestFra
   EXPECT_THROW(m.propagate_local(X, K, noise, from, to, {L.size()}), InvalidInput);
 }
 
+// A one-sided move's other side, which one_sided holds where it is, weighs in the local prediction's search
+// and regression by PropagationOptions::local_other_side (its coordinates scaled by the weight's root; 0: left
+// out): the brute force on frames so scaled, for 1 (bit for bit the default), 0.1 and 0; the points that move
+// are the same for every weight (the other side stays held), and a weight below 0 is refused.
+TEST(PropagationTest, AOneSidedMovesOtherSideWeighsInTheLocalSearchAsTold) {
+  auto [L, X, m] = region_model(31);
+  m.options.one_sided = true;
+  m.options.scope = PropagationScope::Half;
+  const Eigen::RowVectorXd from = X.row(0), to = X.row(200);
+  constexpr double kMid = 0.1;  // the one-sided rule's midline: within 1 mm of x = 0
+  int q = -1;
+  for (int p : L.in_region("left_brow"))
+    if (std::abs(from(2 * p)) > 2 * kMid) q = p;
+  ASSERT_GE(q, 0);
+  const int side = from(2 * q) > 0 ? 1 : -1;
+  const std::vector<int> moved = {q};
+  const int K = 25;
+  const double noise = 0.02;
+  std::set<int> scope_points;
+  for (int n : m.visit_order(moved))
+    scope_points.insert(m.nodes[n].points.begin(), m.nodes[n].points.end());
+  const Eigen::RowVectorXd base = m.propagate_local(X, K, noise, from, to, moved);
+  std::set<int> changed_at_1;
+  int other_known = 0;
+  for (double w : {1.0, 0.1, 0.0}) {
+    m.options.local_other_side = w;
+    const Eigen::RowVectorXd local = m.propagate_local(X, K, noise, from, to, moved);
+    if (w == 1) {
+      EXPECT_EQ(local, base) << "weight 1 is the default";
+      changed_at_1 = moved_points(from, local);
+    } else {
+      EXPECT_EQ(moved_points(from, local), changed_at_1) << "the other side stays held, weight " << w;
+    }
+    std::vector<int> known, unknown;
+    Eigen::MatrixXd Xs = X;
+    Eigen::RowVectorXd x = from;
+    x.segment<2>(2 * q) = to.segment<2>(2 * q);
+    for (int p : scope_points) {
+      const bool held = p == q || side * from(2 * p) < kMid;
+      const bool other = side * from(2 * p) <= -kMid;
+      if (!held) {
+        unknown.push_back(p);
+        continue;
+      }
+      if (other) {
+        other_known += w == 1;
+        if (w == 0) continue;
+        Xs.middleCols(2 * p, 2) *= std::sqrt(w);
+        x.segment<2>(2 * p) *= std::sqrt(w);
+      }
+      known.push_back(p);
+    }
+    const std::vector<Eigen::Vector2d> want = nearest_frames_conditional_mean(Xs, K, noise, x, known, unknown);
+    for (size_t j = 0; j < unknown.size(); ++j)
+      EXPECT_LT((local.segment<2>(2 * unknown[j]).transpose() - want[j]).norm(), 1e-9)
+          << "weight " << w << ", point " << unknown[j];
+    if (w == 0) EXPECT_GT((local - base).norm(), 1e-6) << "leaving the other side out changes the prediction";
+  }
+  EXPECT_GT(other_known, 0) << "the move holds some of the other side";
+  m.options.local_other_side = -0.5;
+  EXPECT_THROW(m.propagate_local(X, K, noise, from, to, moved), InvalidInput);
+}
+
 // In the Region scope the local prediction also moves the upper lip with a lower-lip move (the jaw
 // pulls the upper lip and the corners along; PropagationOptions::local_link_from {"lower_lip"}), conditioned on
 // both lips' fixed points, and not the other way for a corner: a corner, an upper-lip point, moves the upper lip

@@ -626,3 +626,36 @@ TEST(StudyTest, TheRegionBoundIsTheFewestRegionsOverEverySubset) {
   EXPECT_GT(want.regions, 1) << "a frame one region cannot reach: the bound has something to find";
   EXPECT_LE(want.regions, R);
 }
+
+// Asymmetric targets (each side's weights from another frame): with a one-sided move's held other side
+// weighed at 0.1 in Similar's search and regression (PropagationOptions::local_other_side) the
+// ghost-lookahead user reaches more of the targets, in fewer drags all told, and ends closer than with
+// every fixed point alike (1, the default) on the same 8 targets (docs/ACCURACY.md, the study's
+// twenty-first round: 40 targets, reached 85% → 98%, median 11 → 10). Every action is traced.
+TEST(StudyTest, WeighingTheHeldOtherSideLessReachesMoreAsymmetricTargets) {
+  MIEN_REQUIRE_DATA();
+  StudyOptions o = studio_scope("asymmetric", 8, 30);
+  o.user = "ghost-lookahead";
+  o.trace = true;
+  ASSERT_EQ(o.local_other_side, 1.0) << "the default: every fixed point alike";
+  int traced = 0;
+  auto count = [&](const std::string& s) { traced += s.rfind("trace asymmetric", 0) == 0; };
+  const auto alike = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o, count);
+  o.local_other_side = 0.1;
+  o.trace = false;
+  const auto less = run_study(default_kit(), default_markers(), default_portrait(), default_frames(), o);
+  ASSERT_EQ(alike.size(), 1u);
+  ASSERT_EQ(less.size(), 1u);
+  const StudyVariant &a = alike[0], &b = less[0];
+  ASSERT_EQ(a.drags.size(), 8u);
+  EXPECT_EQ(a.floor_mm, b.floor_mm) << "the same targets";
+  EXPECT_GT(b.successes, a.successes);
+  int sa = 0, sb = 0;
+  for (size_t t = 0; t < a.drags.size(); ++t) sa += a.drags[t], sb += b.drags[t];
+  EXPECT_LT(sb, sa);
+  EXPECT_LT(b.mean_error_after.back(), a.mean_error_after.back());
+  // One trace line per action: every target's actions until it reached the bar, or all of them.
+  int actions = 0;
+  for (int d : a.drags) actions += std::min(d, o.max_drags);
+  EXPECT_EQ(traced, actions);
+}

@@ -148,6 +148,8 @@ void register_study(CLI::App& app) {
     bool local_link_middle = StudyOptions{}.local_link_middle;
     bool pin_done_regions = StudyOptions{}.pin_done_regions, pin_holds_only = StudyOptions{}.pin_holds_only;
     std::string region_order = StudyOptions{}.region_order;
+    bool trace = false;
+    double local_other_side = StudyOptions{}.local_other_side;
     double hold_pinned = StudyOptions{}.hold_pinned;
     double hold_lips = StudyOptions{}.hold_lips;
     int beam = StudyOptions{}.beam_width, local_frames = StudyOptions{}.local_frames;
@@ -251,6 +253,12 @@ void register_study(CLI::App& app) {
                 "search for similar frames (0: the fixed points only)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  c->add_flag("--trace", o->trace, "log every action of the simulated users (stderr)");
+  c->add_option("--local-other-side", o->local_other_side,
+                "the local prediction: weight of a one-sided move's other side (held) in the search for similar frames "
+                "and their regression (1: as every fixed point; 0: the move's own side and the midline only)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   c->add_option("--region-bound", o->region_bound,
                 "basic protocol: also find per target the fewest regions that, placed exactly (the rest neutral), reach "
                 "the bar: what the region scope allows at best (0/1)")
@@ -269,6 +277,8 @@ void register_study(CLI::App& app) {
     so.max_drags = o->max_drags;
     so.tolerance_mm = o->tolerance;
     so.solver = parse_solver(o->solver);
+    so.trace = o->trace;
+    so.local_other_side = o->local_other_side;
     so.protocols.clear();
     for (size_t b = 0, e; b <= o->protocols.size(); b = e + 1) {
       e = o->protocols.find(',', b);
@@ -361,6 +371,7 @@ void register_probes(CLI::App& app) {
     std::string solver = "refine", markdown, json, scope;
     int frames = 20, held_out = -1, one_sided = -1, link = 0, bounded = 1, local_frames = 0;
     double prop_prior = -1, prop_noise = -1, local_link_hold = PropagationOptions{}.local_link_hold;
+    double local_other_side = PropagationOptions{}.local_other_side;
     RefineOptions ro;
   };
   auto o = std::make_shared<Opts>();
@@ -410,6 +421,11 @@ void register_probes(CLI::App& app) {
                 "for similar frames (0: the fixed points only)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  c->add_option("--local-other-side", o->local_other_side,
+                "with --prop-local: weight of a one-sided move's other side (held) in the search for similar "
+                "frames and their regression (1: as every fixed point; 0: the move's own side and the midline only)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   c->add_option("--rest-in-prior", o->ro.rest_in_prior,
                 "refine: the kit's rest pose is a candidate of the prior where the edit has not touched (0/1)")
       ->capture_default_str();
@@ -447,6 +463,7 @@ void register_probes(CLI::App& app) {
     if (o->prop_prior >= 0) db.propagation.options.prior = o->prop_prior;
     if (o->prop_noise >= 0) db.propagation.options.drag_noise_cm = o->prop_noise / 10;
     db.propagation.options.local_link_hold = o->local_link_hold;
+    db.propagation.options.local_other_side = o->local_other_side;
     db.propagation.options.bounded = o->bounded != 0;
     const PortraitSolver solver(db, kit, parse_solver(o->solver), o->ro);
     ProbeOptions po;

@@ -276,6 +276,7 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
     prop.options.local_link_from_middle =
         opt.local_link && opt.local_link_middle ? PropagationOptions{}.local_link_from_middle : std::vector<std::string>{};
     prop.options.local_link_hold = opt.local_link_hold;
+    prop.options.local_other_side = opt.local_other_side;
     const RefineSolver& model = solver.refiner();
     // What a drag does with propagation on (StudyOptions::local_frames: the local prediction).
     auto propagate = [&](const Eigen::RowVectorXd& from, const Eigen::RowVectorXd& to, const std::vector<int>& moving,
@@ -361,7 +362,7 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
         const Eigen::VectorXd w_floor = solver.solve(target, all_points).expression.transpose();
         const double floor = face_error(w_floor, w_true);
         v.floor_mm.push_back(floor);
-        if (opt.region_bound && v.protocol == "basic" && v.propagation && !v.library_start) {
+        if (opt.region_bound && ((v.protocol == "basic" && v.propagation && !v.library_start) || v.protocol == "asymmetric")) {
           const RegionBound b = fewest_regions(
               portrait, db.neutral_portrait, target,
               [&](const Eigen::RowVectorXd& q, const std::vector<int>& pl) {
@@ -578,6 +579,13 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
           }
           // A region a library click pinned: the user releases it before editing it (one action).
           const std::string& region = portrait.points[pick].region;
+          auto trace = [&](const std::string& what) {
+            if (!opt.trace || !log) return;
+            char b[512];
+            std::snprintf(b, sizeof b, "trace %s | %s | target %d | action %d | %s | %s | error %.3f mm (floor %.3f)",
+                          v.protocol.c_str(), v.user.c_str(), total, d, what.c_str(), region.c_str(), err, floor);
+            log(b);
+          };
           if (opt.release_library && library_pinned.count(region)) {
             library_pinned.erase(region);
             std::vector<int> keep;
@@ -589,6 +597,7 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
             const double before = err;
             err = face_error(w, w_true);
             count_action(region, before);
+            trace("release");
             v.mean_error_after[d] += err;
             if (used < 0 && err <= floor + opt.tolerance_mm) used = d;
             continue;
@@ -602,6 +611,11 @@ std::vector<StudyVariant> run_study(const FaceKit& kit, const Layout& markers, c
           const double before = err;
           err = face_error(w, w_true);
           count_action(region, before);
+          if (opt.trace) {
+            std::string what = "drag of";
+            for (int p : g.moving) what += " " + portrait.points[p].name;
+            trace(what);
+          }
           v.mean_error_after[d] += err;
           if (used < 0 && err <= floor + opt.tolerance_mm) used = d;
         }

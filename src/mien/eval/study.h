@@ -79,6 +79,9 @@ struct StudyOptions {
   /// move. The mirror point is placed where the mirrored offset puts it (not on its target), as
   /// the studio places it. 0: only the symmetric_cm rule.
   double try_symmetric_cm = 0;
+  /// Log every drag and library release of the non-trying users (protocol, user, target, action number, the
+  /// points moved, the region, the face error after, the floor) through run_study's log ("trace …" lines).
+  bool trace = false;
   RefineOptions refine;       ///< the solver's options (the defaults, unless measuring them).
   double drag_noise_cm = -1;  ///< propagation's PropagationOptions::drag_noise_cm; < 0: the default.
   bool prop_bounded = true;   ///< propagation's PropagationOptions::bounded (the captured extent).
@@ -100,7 +103,7 @@ struct StudyOptions {
   /// (the studio's today). 30 with the half scope: the ghost-lookahead user's median is 5 drags
   /// (docs/ACCURACY.md, ninth round).
   int local_frames = 0;
-  /// Basic protocol, propagation on from the neutral: also find, per target, the fewest layout
+  /// Basic protocol, propagation on from the neutral, and the asymmetric protocol: also find, per target, the fewest layout
   /// regions whose points, every one placed exactly on the target (the others left at the
   /// neutral), bring the solve within tolerance_mm of the floor (all 2^regions subsets tried).
   /// What the Region scope allows at best: a drag there moves its own region only.
@@ -119,6 +122,8 @@ struct StudyOptions {
   /// The local prediction's hold on a linked lip in its search (PropagationOptions::local_link_hold, the
   /// studio's, 0.002 since the study's twentieth round; 0: the search on the fixed points only).
   double local_link_hold = PropagationOptions{}.local_link_hold;
+  /// The local prediction's weight on a one-sided move's other side (PropagationOptions::local_other_side, the studio's).
+  double local_other_side = PropagationOptions{}.local_other_side;
 };
 
 struct StudyVariant {

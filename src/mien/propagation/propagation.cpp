@@ -483,6 +483,29 @@ Eigen::RowVectorXd PropagationModel::propagate_local(const Eigen::MatrixXd& fram
       for (int p : nodes[n].points) free[p] = !fixed[p], scope[p] = 1;
   // Conditioned on the fixed points of the scope only: the rest of the face (held where it is,
   // mostly at rest) would pick frames that look like it, not like the move.
+  // PropagationOptions::local_other_side: a one-sided move's other side, weighed in the search and the regression.
+  std::vector<double> scale(P, 1.0);
+  if (options.local_other_side != 1 && options.one_sided && options.scope != PropagationScope::Face && !moved.empty()) {
+    if (!std::isfinite(options.local_other_side) || options.local_other_side < 0)
+      throw InvalidInput("propagate: the local prediction's other-side weight must be >= 0");
+    constexpr double kMid = 0.1;  // as fixed_points: within 1 mm of x = 0 is the midline
+    int side = 0;
+    for (int p : moved) {
+      const double mx = from(2 * p);
+      const int sd = mx > kMid ? 1 : mx < -kMid ? -1 : 0;
+      if (sd == 0 || (side != 0 && sd != side)) {
+        side = 0;
+        break;
+      }
+      side = sd;
+    }
+    if (side != 0)
+      for (int p = 0; p < P; ++p)
+        if (side * from(2 * p) <= -kMid && scope[p] && !free[p]) {
+          if (options.local_other_side == 0) scope[p] = 0;
+          scale[p] = std::sqrt(options.local_other_side);
+        }
+  }
   std::vector<int> kc, fc;  // known (fixed) and free coordinates
   for (int p = 0; p < P; ++p) {
     if (fixed[p] && scope[p]) kc.push_back(2 * p), kc.push_back(2 * p + 1);
@@ -503,7 +526,7 @@ Eigen::RowVectorXd PropagationModel::propagate_local(const Eigen::MatrixXd& fram
   std::vector<std::pair<double, int>> dist(F);
   for (int i = 0; i < F; ++i) {
     double s = 0, h = 0;
-    for (int c : kc) s += (frames(i, c) - x(c)) * (frames(i, c) - x(c));
+    for (int c : kc) s += scale[c / 2] * scale[c / 2] * (frames(i, c) - x(c)) * (frames(i, c) - x(c));
     for (int c : hc) h += (frames(i, c) - x(c)) * (frames(i, c) - x(c));
     dist[i] = {s + options.local_link_hold * h, i};
   }
@@ -512,14 +535,14 @@ Eigen::RowVectorXd PropagationModel::propagate_local(const Eigen::MatrixXd& fram
   Eigen::MatrixXd Xk(K, dk), Xf(K, df);
   for (int r = 0; r < K; ++r) {
     const int i = dist[r].second;
-    for (int j = 0; j < dk; ++j) Xk(r, j) = frames(i, kc[j]);
+    for (int j = 0; j < dk; ++j) Xk(r, j) = scale[kc[j] / 2] * frames(i, kc[j]);
     for (int j = 0; j < df; ++j) Xf(r, j) = frames(i, fc[j]);
   }
   const Eigen::RowVectorXd mk = Xk.colwise().mean(), mf = Xf.colwise().mean();
   Xk.rowwise() -= mk;
   Xf.rowwise() -= mf;
   Eigen::VectorXd z(dk);
-  for (int j = 0; j < dk; ++j) z(j) = x(kc[j]) - mk(j);
+  for (int j = 0; j < dk; ++j) z(j) = scale[kc[j] / 2] * x(kc[j]) - mk(j);
   // x_f = m_f + Σ_fk (Σ_kk + s²I)⁻¹ z with Σ = XᵀX/(K−1), in the K×K (dual) form: the known
   // coordinates outnumber the frames once many points are placed.
   Eigen::MatrixXd G = Xk * Xk.transpose();

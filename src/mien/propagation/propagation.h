@@ -137,6 +137,13 @@ struct PropagationOptions {
   /// reached 92 → 98%, within 5 drags 55 → 60%; docs/ACCURACY.md, the study's twentieth round).
   /// 0.001 leaves the probe failing, 0.004 costs the study. 0: the search on the fixed points only.
   double local_link_hold = 0.002;
+  /// The local prediction: a one-sided move (one_sided's: every moved point on one side of the
+  /// midline) weighs the other side's fixed points, which one_sided holds where they are, by this in
+  /// its search for similar frames and in their regression (their coordinates scaled by its square
+  /// root): the data's faces are mostly symmetric, so frames alike on a held, unedited other side are
+  /// frames where the moved side has not moved either. 1: every fixed point alike; 0: the move's own
+  /// side and the midline only. The other side stays held either way. Not stored in the database file.
+  double local_other_side = 1;
   /// Region scope, propagate(): a move in one of these leaves predicts the rest of the leaf as a
   /// displacement from the start (δV relative to `from`, whatever `relative` says), then the leaves
   /// linked to it (PropagationNode::linked) too, in their common parent with its other points held,
