@@ -93,6 +93,19 @@ void check_points(const std::vector<int>& moved, int num_points, const char* wha
       throw InvalidInput(std::string(what) + ": point " + std::to_string(p) + " outside 0.." +
                          std::to_string(num_points - 1));
 }
+// The one-sided rule's side of a move (PropagationOptions::one_sided): 1 or -1 when every moved point
+// lies on that side of the midline in `from` (x = 0; within kMidlineCm counts as on it), else 0.
+constexpr double kMidlineCm = 0.1;
+int move_side(const Eigen::RowVectorXd& from, const std::vector<int>& moved) {
+  int side = 0;
+  for (int p : moved) {
+    const double x = from(2 * p);
+    const int s = x > kMidlineCm ? 1 : x < -kMidlineCm ? -1 : 0;
+    if (s == 0 || (side != 0 && s != side)) return 0;
+    side = s;
+  }
+  return side;
+}
 }  // namespace
 
 PropagationScope parse_scope(const std::string& s) {
@@ -367,18 +380,10 @@ std::vector<char> PropagationModel::fixed_points(const Eigen::RowVectorXd& from,
   if (options.one_sided && options.scope != PropagationScope::Face && !moved.empty()) {
     // Sides from the start portrait (x = 0 is the midline; within 1 mm counts as on it). The
     // other side and the midline are held.
-    constexpr double kMid = 0.1;
-    int side = 0;
-    bool one = true;
-    for (int p : moved) {
-      const double x = from(2 * p);
-      const int s = x > kMid ? 1 : x < -kMid ? -1 : 0;
-      if (s == 0 || (side != 0 && s != side)) one = false;
-      side = s;
-    }
-    if (one)
+    const int side = move_side(from, moved);
+    if (side != 0)
       for (int p = 0; p < P; ++p)
-        if (side * from(2 * p) < kMid) fixed[p] = 1;
+        if (side * from(2 * p) < kMidlineCm) fixed[p] = 1;
   }
   return fixed;
 }
@@ -481,31 +486,22 @@ Eigen::RowVectorXd PropagationModel::propagate_local(const Eigen::MatrixXd& fram
   for (int n : visit)
     if (options.scope != PropagationScope::Region || nodes[n].children.empty())
       for (int p : nodes[n].points) free[p] = !fixed[p], scope[p] = 1;
-  // Conditioned on the fixed points of the scope only: the rest of the face (held where it is,
-  // mostly at rest) would pick frames that look like it, not like the move.
-  // PropagationOptions::local_other_side: a one-sided move's other side, weighed in the search and the regression.
+  // PropagationOptions::local_other_side: a one-sided move's other side (held by one_sided) weighed in
+  // the search and the regression, its coordinates scaled by the weight's root; at 0 left out.
   std::vector<double> scale(P, 1.0);
-  if (options.local_other_side != 1 && options.one_sided && options.scope != PropagationScope::Face && !moved.empty()) {
+  if (options.local_other_side != 1 && options.one_sided && options.scope != PropagationScope::Face) {
     if (!std::isfinite(options.local_other_side) || options.local_other_side < 0)
       throw InvalidInput("propagate: the local prediction's other-side weight must be >= 0");
-    constexpr double kMid = 0.1;  // as fixed_points: within 1 mm of x = 0 is the midline
-    int side = 0;
-    for (int p : moved) {
-      const double mx = from(2 * p);
-      const int sd = mx > kMid ? 1 : mx < -kMid ? -1 : 0;
-      if (sd == 0 || (side != 0 && sd != side)) {
-        side = 0;
-        break;
-      }
-      side = sd;
-    }
+    const int side = move_side(from, moved);
     if (side != 0)
       for (int p = 0; p < P; ++p)
-        if (side * from(2 * p) <= -kMid && scope[p] && !free[p]) {
+        if (side * from(2 * p) <= -kMidlineCm && scope[p] && !free[p]) {
           if (options.local_other_side == 0) scope[p] = 0;
           scale[p] = std::sqrt(options.local_other_side);
         }
   }
+  // Conditioned on the fixed points of the scope only: the rest of the face (held where it is,
+  // mostly at rest) would pick frames that look like it, not like the move.
   std::vector<int> kc, fc;  // known (fixed) and free coordinates
   for (int p = 0; p < P; ++p) {
     if (fixed[p] && scope[p]) kc.push_back(2 * p), kc.push_back(2 * p + 1);
