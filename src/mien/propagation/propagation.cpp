@@ -93,6 +93,19 @@ void check_points(const std::vector<int>& moved, int num_points, const char* wha
       throw InvalidInput(std::string(what) + ": point " + std::to_string(p) + " outside 0.." +
                          std::to_string(num_points - 1));
 }
+// The one-sided rule's side of a move (PropagationOptions::one_sided): 1 or -1 when every moved point
+// lies on that side of the midline in `from` (x = 0; within kMidlineCm counts as on it), else 0.
+constexpr double kMidlineCm = 0.1;
+int move_side(const Eigen::RowVectorXd& from, const std::vector<int>& moved) {
+  int side = 0;
+  for (int p : moved) {
+    const double x = from(2 * p);
+    const int s = x > kMidlineCm ? 1 : x < -kMidlineCm ? -1 : 0;
+    if (s == 0 || (side != 0 && s != side)) return 0;
+    side = s;
+  }
+  return side;
+}
 }  // namespace
 
 PropagationScope parse_scope(const std::string& s) {
@@ -367,18 +380,10 @@ std::vector<char> PropagationModel::fixed_points(const Eigen::RowVectorXd& from,
   if (options.one_sided && options.scope != PropagationScope::Face && !moved.empty()) {
     // Sides from the start portrait (x = 0 is the midline; within 1 mm counts as on it). The
     // other side and the midline are held.
-    constexpr double kMid = 0.1;
-    int side = 0;
-    bool one = true;
-    for (int p : moved) {
-      const double x = from(2 * p);
-      const int s = x > kMid ? 1 : x < -kMid ? -1 : 0;
-      if (s == 0 || (side != 0 && s != side)) one = false;
-      side = s;
-    }
-    if (one)
+    const int side = move_side(from, moved);
+    if (side != 0)
       for (int p = 0; p < P; ++p)
-        if (side * from(2 * p) < kMid) fixed[p] = 1;
+        if (side * from(2 * p) < kMidlineCm) fixed[p] = 1;
   }
   return fixed;
 }
@@ -481,6 +486,20 @@ Eigen::RowVectorXd PropagationModel::propagate_local(const Eigen::MatrixXd& fram
   for (int n : visit)
     if (options.scope != PropagationScope::Region || nodes[n].children.empty())
       for (int p : nodes[n].points) free[p] = !fixed[p], scope[p] = 1;
+  // PropagationOptions::local_other_side: a one-sided move's other side (held by one_sided) weighed in
+  // the search and the regression, its coordinates scaled by the weight's root; at 0 left out.
+  std::vector<double> scale(P, 1.0);
+  if (options.local_other_side != 1 && options.one_sided && options.scope != PropagationScope::Face) {
+    if (!std::isfinite(options.local_other_side) || options.local_other_side < 0)
+      throw InvalidInput("propagate: the local prediction's other-side weight must be >= 0");
+    const int side = move_side(from, moved);
+    if (side != 0)
+      for (int p = 0; p < P; ++p)
+        if (side * from(2 * p) <= -kMidlineCm && scope[p] && !free[p]) {
+          if (options.local_other_side == 0) scope[p] = 0;
+          scale[p] = std::sqrt(options.local_other_side);
+        }
+  }
   // Conditioned on the fixed points of the scope only: the rest of the face (held where it is,
   // mostly at rest) would pick frames that look like it, not like the move.
   std::vector<int> kc, fc;  // known (fixed) and free coordinates
@@ -503,7 +522,7 @@ Eigen::RowVectorXd PropagationModel::propagate_local(const Eigen::MatrixXd& fram
   std::vector<std::pair<double, int>> dist(F);
   for (int i = 0; i < F; ++i) {
     double s = 0, h = 0;
-    for (int c : kc) s += (frames(i, c) - x(c)) * (frames(i, c) - x(c));
+    for (int c : kc) s += scale[c / 2] * scale[c / 2] * (frames(i, c) - x(c)) * (frames(i, c) - x(c));
     for (int c : hc) h += (frames(i, c) - x(c)) * (frames(i, c) - x(c));
     dist[i] = {s + options.local_link_hold * h, i};
   }
@@ -512,14 +531,14 @@ Eigen::RowVectorXd PropagationModel::propagate_local(const Eigen::MatrixXd& fram
   Eigen::MatrixXd Xk(K, dk), Xf(K, df);
   for (int r = 0; r < K; ++r) {
     const int i = dist[r].second;
-    for (int j = 0; j < dk; ++j) Xk(r, j) = frames(i, kc[j]);
+    for (int j = 0; j < dk; ++j) Xk(r, j) = scale[kc[j] / 2] * frames(i, kc[j]);
     for (int j = 0; j < df; ++j) Xf(r, j) = frames(i, fc[j]);
   }
   const Eigen::RowVectorXd mk = Xk.colwise().mean(), mf = Xf.colwise().mean();
   Xk.rowwise() -= mk;
   Xf.rowwise() -= mf;
   Eigen::VectorXd z(dk);
-  for (int j = 0; j < dk; ++j) z(j) = x(kc[j]) - mk(j);
+  for (int j = 0; j < dk; ++j) z(j) = scale[kc[j] / 2] * x(kc[j]) - mk(j);
   // x_f = m_f + Σ_fk (Σ_kk + s²I)⁻¹ z with Σ = XᵀX/(K−1), in the K×K (dual) form: the known
   // coordinates outnumber the frames once many points are placed.
   Eigen::MatrixXd G = Xk * Xk.transpose();
