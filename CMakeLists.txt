@@ -51,11 +51,27 @@ set_source_files_properties(${PROJECT_SOURCE_DIR}/src/mien/core/paths.cpp PROPER
 find_package(dlib REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
-add_library(mien_landmarks STATIC ${PROJECT_SOURCE_DIR}/src/mien/landmarks/landmarks.cpp
+add_library(mien_landmarks STATIC ${PROJECT_SOURCE_DIR}/src/mien/landmarks/landmarks.cpp ${PROJECT_SOURCE_DIR}/src/mien/landmarks/hog_scan.cpp
   ${PROJECT_SOURCE_DIR}/src/mien/landmarks/mesh_landmarks.cpp ${PROJECT_SOURCE_DIR}/src/mien/landmarks/image_io.cpp
   ${PROJECT_SOURCE_DIR}/src/mien/landmarks/exif.cpp)
 add_library(mien::landmarks ALIAS mien_landmarks)
 target_link_libraries(mien_landmarks PUBLIC mien::core PRIVATE dlib::dlib PkgConfig::STB)
+# dlib's HOG scan (its simd8f features and filters, in hog_scan.cpp's templates) runs 8
+# floats wide with AVX2, emulated by two SSE2 halves without: the fallback scans of a 1-MP image
+# 206 -> 127 ms CPU, the ordinary detection 29 -> 23 (docs/PHOTO.md, Session 21b). On when the
+# build host runs AVX2 (for a build meant for older machines: -DMIEN_AVX2=OFF). No FMA and no
+# contraction: the same products and sums as the SSE2 build. That file alone, and no Eigen in it:
+# Eigen 3.4 built for AVX aligns its heap blocks to 32 bytes its own way, and a matrix made there
+# and freed in a file built without crashed (EIGEN_MAX_ALIGN_BYTES=16 does not change that).
+include(CheckCXXSourceRuns)
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  check_cxx_source_runs("int main() { return __builtin_cpu_supports(\"avx2\") ? 0 : 1; }" MIEN_HOST_AVX2)
+endif()
+option(MIEN_AVX2 "Compile hog_scan.cpp (dlib's HOG scan) for AVX2" ${MIEN_HOST_AVX2})
+if(MIEN_AVX2)
+  set_source_files_properties(${PROJECT_SOURCE_DIR}/src/mien/landmarks/hog_scan.cpp PROPERTIES
+    COMPILE_OPTIONS "-mavx2;-ffp-contract=off")
+endif()
 
 # Mesh import (glTF through tinygltf, FBX/DAE/PLY/… through assimp): its own target, so the
 # core never links them; the CLI, the studio and the tests do.

@@ -39,6 +39,22 @@ const PhotoFixture& photo_fixture() {
   return f;
 }
 
+// The scans' split in CPU ms per call (DetectTimings: as given, turned, at twice, near misses' regions, landmarks).
+struct ScanSplit {
+  double up = 0, turns = 0, finer = 0, near = 0, lm = 0;
+  void add(const DetectTimings& t) {
+    up += t.upright_cpu_ms, turns += t.turns_cpu_ms, finer += t.finer_cpu_ms, near += t.near_cpu_ms, lm += t.landmarks_cpu_ms;
+  }
+  void report(benchmark::State& state) const {
+    const double n = static_cast<double>(state.iterations());
+    state.counters["cpu_upright"] = up / n;
+    state.counters["cpu_turns"] = turns / n;
+    state.counters["cpu_finer"] = finer / n;
+    state.counters["cpu_near"] = near / n;
+    state.counters["cpu_lm"] = lm / n;
+  }
+};
+
 void BM_PhotoDetect1MP(benchmark::State& state) {
   const PhotoFixture& f = photo_fixture();
   double grey = 0, hog = 0, lm = 0;
@@ -84,8 +100,12 @@ void BM_PhotoEyes1MP(benchmark::State& state) {
 void BM_PhotoDetectNoFace1MP(benchmark::State& state) {
   const PhotoFixture& f = photo_fixture();
   static const RgbImage blank = faceless(1024, 8);
-  for (auto _ : state)
+  ScanSplit split;
+  for (auto _ : state) {
     if (f.detector.detect(blank, 640.0 * 480.0, state.range(0) != 0, state.range(0) == 2)) state.SkipWithError("a face in the blank image");
+    split.add(f.detector.last_timings());
+  }
+  split.report(state);
 }
 
 // A small image with no face (277×277, the largest scanned again at four times its resolution
@@ -93,8 +113,12 @@ void BM_PhotoDetectNoFace1MP(benchmark::State& state) {
 void BM_PhotoDetectNoFaceSmall(benchmark::State& state) {
   const PhotoFixture& f = photo_fixture();
   static const RgbImage blank = faceless(277, 4);
-  for (auto _ : state)
+  ScanSplit split;
+  for (auto _ : state) {
     if (f.detector.detect(blank)) state.SkipWithError("a face in the blank image");
+    split.add(f.detector.last_timings());
+  }
+  split.report(state);
 }
 
 // A small face in a 1-MP image: the default face rendered at 256² (smile 0.8; its face a
@@ -123,12 +147,15 @@ void BM_PhotoDetectSmallFace1MP(benchmark::State& state) {
   }();
   const RgbImage& framed = renders[n];
   double lm = 0, box = 0;
+  ScanSplit split;
   for (auto _ : state) {
     const auto found = f.detector.detect(framed);
     if (!found) state.SkipWithError("no face in the framed render");
     else box = found->box.sizes().maxCoeff();
     lm += f.detector.last_timings().landmarks_ms;
+    split.add(f.detector.last_timings());
   }
+  split.report(state);
   state.counters["landmarks_ms"] = lm / static_cast<double>(state.iterations());
   state.counters["box_px"] = box;
 }

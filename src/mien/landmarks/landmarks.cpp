@@ -1,5 +1,6 @@
 // The only translation unit that includes dlib (it is slow to compile and heavy to include).
 #include "mien/landmarks/landmarks.h"
+#include "mien/landmarks/hog_scan.h"
 
 #include <dlib/image_processing.h>
 #include <dlib/image_processing/frontal_face_detector.h>
@@ -8,6 +9,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -24,6 +26,12 @@ namespace fs = std::filesystem;
 namespace {
 constexpr const char* kModel = "shape_predictor_68_face_landmarks.dat";
 
+// The calling thread's CPU time, in ms.
+double cpu_ms() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return 1e3 * static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_nsec);
+}
 double ms_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -123,11 +131,16 @@ Resampled resampled(const dlib::array2d<unsigned char>& grey, const Eigen::Vecto
   const long aw = (w + d - 1) / d, ah = (h + d - 1) / d, nr = grey.nr(), nc = grey.nc();
   const long ox = static_cast<long>(origin.x()), oy = static_cast<long>(origin.y());
   auto region = [&](long x, long y) { return grey[std::clamp(oy + y, 0L, nr - 1)][std::clamp(ox + x, 0L, nc - 1)]; };
+  Resampled out{dlib::array2d<unsigned char>(static_cast<long>(std::ceil(ah * up)), static_cast<long>(std::ceil(aw * up))), origin, d, up};
+  if (d == 1 && up == 1) {  // a copy (the scan at twice of a 1-MP image: grey itself), what bilinear would give
+    for (long y = 0; y < ah; ++y)
+      for (long x = 0; x < aw; ++x) out.image[y][x] = region(x, y);
+    return out;
+  }
   std::vector<double> A(static_cast<size_t>(aw * ah));
   for (long y = 0; y < ah; ++y)
     for (long x = 0; x < aw; ++x) A[static_cast<size_t>(y * aw + x)] = static_cast<double>(block_sum(region, x, y, d)) / (d * d);
   auto averaged = [&](long x, long y) { return A[static_cast<size_t>(y * aw + x)]; };
-  Resampled out{dlib::array2d<unsigned char>(static_cast<long>(std::ceil(ah * up)), static_cast<long>(std::ceil(aw * up))), origin, d, up};
   for (long y = 0; y < out.image.nr(); ++y)
     for (long x = 0; x < out.image.nc(); ++x) {
       const double v = bilinear(averaged, aw, ah, (x + 0.5) / up - 0.5, (y + 0.5) / up - 0.5);
@@ -175,7 +188,7 @@ std::optional<Reading> small_face_landmarks(dlib::frontal_face_detector& detecto
   const Eigen::Vector2d centre = crop.to(c);
   double best = 0.5 * side * scale;
   std::optional<dlib::rectangle> box;
-  for (const dlib::rectangle& r : detector(crop.image, 0)) {
+  for (const dlib::rectangle& r : hog_boxes(detector, crop.image)) {
     const double dist = (Eigen::Vector2d(0.5 * (r.left() + r.right()), 0.5 * (r.top() + r.bottom())) - centre).norm();
     if (dist < best) best = dist, box = r;
   }
@@ -259,7 +272,7 @@ FaceLandmarks upright_landmarks(dlib::frontal_face_detector& detector, const dli
     // Found on a copy of the crop area-averaged to at most 480 px across (the face half of it,
     // over the HOG window's 80 px): a rolled face costs one small scan more, not a large one.
     const int f = std::max(1, static_cast<int>(std::ceil(n / 480.0)));
-    std::vector<dlib::rectangle> found = f == 1 ? detector(up, 0) : detector(downscale(up, f), 0);
+    std::vector<dlib::rectangle> found = f == 1 ? hog_boxes(detector, up) : hog_boxes(detector, downscale(up, f));
     for (dlib::rectangle& r : found) r = dlib::rectangle(r.left() * f, r.top() * f, (r.right() + 1) * f - 1, (r.bottom() + 1) * f - 1);
     for (const dlib::rectangle& r : found) {
       const double d = (Eigen::Vector2d(0.5 * (r.left() + r.right()), 0.5 * (r.top() + r.bottom())) - b).norm();
@@ -364,17 +377,21 @@ std::optional<FaceLandmarks> LandmarkDetector::detect(const RgbImage& image, dou
   dlib::array2d<unsigned char> small_copy;
   if (f > 1) small_copy = downscale(grey, f);
   const dlib::array2d<unsigned char>& small = f == 1 ? grey : small_copy;
-  auto scan = [&](const dlib::array2d<unsigned char>& img, dlib::frontal_face_detector& detector) {
-    std::vector<dlib::rect_detection> found;
-    detector(img, found, 0.0);
-    return found;
-  };
+  auto scan = [&](const dlib::array2d<unsigned char>& img, dlib::frontal_face_detector& detector) { return hog_scan(detector, img, 0.0); };
   auto best_score = [](const std::vector<dlib::rect_detection>& d) {
     double b = -1e300;
     for (const auto& r : d) b = std::max(b, r.detection_confidence);
     return b;
   };
+  timings_ = {timings_.convert_ms};
+  double c0 = cpu_ms();
+  auto lap = [&c0](double& into) {
+    const double c = cpu_ms();
+    into += c - c0;
+    c0 = c;
+  };
   std::vector<dlib::rect_detection> found = scan(small, impl_->detector);
+  lap(timings_.upright_cpu_ms);
   // None, or only a weak one, as given: the photo may be stored sideways (no EXIF tag, or one
   // an editor stripped). A quarter turn first (phones are held either way), the half turn last.
   // A weak face as given is often a false one in a turned photo, and a weak true face must not
@@ -389,6 +406,7 @@ std::optional<FaceLandmarks> LandmarkDetector::detect(const RgbImage& image, dou
       if (turn && best_score(found) >= kSureFace) break;
     }
   }
+  lap(timings_.turns_cpu_ms);
   // No face in any orientation: it may be under the detector's reach at this scale (a box of
   // about 52 px of the scan; its window is 80 px). One scan more, as given, at twice the scan's
   // resolution (dlib's upsample 1; 4× the pixels): a face found at upsample 0 costs nothing more.
@@ -399,11 +417,11 @@ std::optional<FaceLandmarks> LandmarkDetector::detect(const RgbImage& image, dou
     finer = resampled(grey, Eigen::Vector2d::Zero(), grey.nc(), grey.nr(), d, 2.0 / f * d);
     // One scan gives the faces (score ≥ 0) and the near misses (kNearFace ≤ score < 0), the
     // faces the same as a scan at 0 would give (dlib's overlap test keeps the higher score).
-    std::vector<dlib::rect_detection> near;
-    impl_->finer(finer->image, near, kNearFace);
+    std::vector<dlib::rect_detection> near = hog_scan(impl_->finer, finer->image, kNearFace);
     for (dlib::rect_detection& r : near)
       if (r.detection_confidence >= 0) found.push_back(r);
     scan_f = f / 2.0;
+    lap(timings_.finer_cpu_ms);
     // Still none, in a small image (under a quarter of detect_pixels: a thumbnail, a crop): once
     // more at four times its resolution, faces down to a box of about 16 px, not 26. Its cost is
     // at most the scan above on a full-size copy; on a larger image it would be 4× that (a
@@ -444,6 +462,7 @@ std::optional<FaceLandmarks> LandmarkDetector::detect(const RgbImage& image, dou
       // frame, each the best near miss). The best alone: each region costs a faceless 1 MP ~11 ms.
       scan_near(1, 8.0, 1.0);
     }
+    lap(timings_.near_cpu_ms);
   }
   std::vector<dlib::rectangle> faces;
   std::vector<double> scores;
@@ -466,6 +485,7 @@ std::optional<FaceLandmarks> LandmarkDetector::detect(const RgbImage& image, dou
   const auto largest = std::max_element(faces.begin(), faces.end(),
                                         [](const dlib::rectangle& a, const dlib::rectangle& b) { return a.area() < b.area(); });
   t0 = std::chrono::steady_clock::now();
+  c0 = cpu_ms();
   // The predictor starts from an upright mean face: it runs on the image turned as the face was found.
   dlib::array2d<unsigned char> grey_turned;
   if (turn) grey_turned = turned(grey, turn);
@@ -502,6 +522,7 @@ std::optional<FaceLandmarks> LandmarkDetector::detect(const RgbImage& image, dou
   out.turn = turn;
   out.score = scores[static_cast<size_t>(largest - faces.begin())];  // the kept face's, not the best one's
   timings_.landmarks_ms = ms_since(t0);
+  lap(timings_.landmarks_cpu_ms);
   out.faces_found = static_cast<int>(faces.size());
   return out;
 }

@@ -44,8 +44,12 @@ struct FaceLandmarks {
 inline constexpr double kBoxJump = 0.15;
 
 /// Milliseconds spent in each step of the last detect() call.
+/// The scans' split, in the thread's CPU time (what one free core takes, whatever the machine's
+/// load): the scan as given, the turned rescans, the scan at twice the resolution (with its
+/// resampling), the near misses' regions at four and eight times, and the landmarks step.
 struct DetectTimings {
   double convert_ms = 0, detect_ms = 0, landmarks_ms = 0;
+  double upright_cpu_ms = 0, turns_cpu_ms = 0, finer_cpu_ms = 0, near_cpu_ms = 0, landmarks_cpu_ms = 0;
 };
 
 /// dlib's frontal face detector + 68-point shape predictor, loaded once (the model is ~100 MB,
