@@ -47,7 +47,7 @@ set_source_files_properties(${PROJECT_SOURCE_DIR}/src/mien/core/paths.cpp PROPER
   COMPILE_DEFINITIONS MIEN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # Face landmarks (dlib's HOG detector + 68-point predictor) and image files (stb): kept out of
-# the core; dlib is included by landmarks.cpp alone.
+# the core; dlib is included by landmarks.cpp and hog_scan.cpp alone.
 find_package(dlib REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
