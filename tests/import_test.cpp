@@ -4,6 +4,7 @@
 #include <Eigen/Geometry>
 #include <cstring>
 #include <limits>
+#include <cstdlib>
 #include <filesystem>
 #include <set>
 #include <fstream>
@@ -177,6 +178,11 @@ TEST(ImportTest, HasExtensionIsTheFileNamesLastExtensionCaseAside) {
   const SourceMesh m = read_mesh(dir + "/TRI.OBJ");
   EXPECT_EQ(m.mesh.V.rows(), 3);
   EXPECT_EQ(m.mesh.num_faces(), 1);
+  // Gzipped, the ".GZ" in any case: inflated and read by what is under it (review21).
+  ASSERT_EQ(std::system(("gzip -c '" + dir + "/TRI.OBJ' > '" + dir + "/TRI.OBJ.GZ'").c_str()), 0);
+  const SourceMesh g = read_mesh(dir + "/TRI.OBJ.GZ");
+  EXPECT_EQ(g.mesh.V.rows(), 3);
+  EXPECT_EQ(g.mesh.num_faces(), 1);
 }
 
 TEST(ImportTest, BadInputIsOneLineNamingTheFile) {

@@ -123,7 +123,7 @@ ImVec2 v2(const Eigen::Vector2d& q) { return ImVec2(static_cast<float>(q.x()), s
 
 std::string photo_fit_words(double reprojection) {
   char b[64];
-  std::snprintf(b, sizeof b, "landmarks fitted within %.1f%% of the eye span", 100 * reprojection);
+  std::snprintf(b, sizeof b, "landmarks off by %.1f%% of the eye span on average", 100 * reprojection);
   return b;
 }
 

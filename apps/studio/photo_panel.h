@@ -94,8 +94,8 @@ Eigen::Vector2d photo_to_portrait(const PhotoRef& p, const Eigen::Vector2d& px);
 Eigen::Vector2d portrait_to_photo(const PhotoRef& p, const Eigen::Vector2d& cm);
 
 /// How well the face kit fits the photo's landmarks, in words a user reads (PhotoFit::reprojection
-/// is the mean landmark miss over the outer eye corners' distance): "landmarks fitted within 3.4%
-/// of the eye span" for 0.034; "reprojection error 0.034" meant nothing to a new user.
+/// is the mean landmark miss over the outer eye corners' distance): "landmarks off by 3.4%
+/// of the eye span on average" for 0.034; "reprojection error 0.034" meant nothing to a new user.
 std::string photo_fit_words(double reprojection);
 
 /// True for the file names open_photo takes (.jpg, .jpeg, .png, .bmp; a drop routes by it).

@@ -84,7 +84,7 @@ std::vector<HeldRegion> held_regions(const json& j, const std::string& name) {
         const double d = number(h[key][k], name, what, std::numeric_limits<double>::max());  // a number, finite
         if (d < lo || d > hi) {
           char buf[96];
-          std::snprintf(buf, sizeof buf, " = %g is out of range [%g, %g]", d, lo, hi);
+          std::snprintf(buf, sizeof buf, " = %.9g is out of range [%g, %g]", d, lo, hi);
           throw InvalidInput(name + ": " + what + buf);
         }
         v(static_cast<Eigen::Index>(k)) = d;

@@ -387,15 +387,21 @@ std::string face_file(const std::string& out, int face, bool first, const std::s
   return named("face" + std::to_string(face));
 }
 
-}  // namespace
-
-std::vector<std::string> animation_files(const AppState& s, const std::string& out, const std::vector<int>& faces) {
-  if (has_extension(out, ".csv")) return {out};
+// The faces asked for that exist, sorted, each once: what the export writes and its dialog lists.
+std::vector<int> chosen_faces(const AppState& s, const std::vector<int>& faces) {
   std::vector<int> chosen;
   for (int f : faces)
     if (f >= 0 && f < static_cast<int>(s.doc.faces.size())) chosen.push_back(f);
   std::sort(chosen.begin(), chosen.end());
   chosen.erase(std::unique(chosen.begin(), chosen.end()), chosen.end());
+  return chosen;
+}
+
+}  // namespace
+
+std::vector<std::string> animation_files(const AppState& s, const std::string& out, const std::vector<int>& faces) {
+  if (has_extension(out, ".csv")) return {out};
+  const std::vector<int> chosen = chosen_faces(s, faces);
   std::vector<std::string> files;
   for (size_t i = 0; i < chosen.size(); ++i)
     files.push_back(face_file(out, chosen[i], i == 0, s.doc.faces[chosen[i]].character, files));
@@ -416,11 +422,7 @@ std::vector<std::string> export_animation(const AppState& s, const std::string& 
     write_livelink(out, W, fps);
     return {out};
   }
-  std::vector<int> chosen;
-  for (int f : faces)
-    if (f >= 0 && f < static_cast<int>(s.doc.faces.size())) chosen.push_back(f);
-  std::sort(chosen.begin(), chosen.end());
-  chosen.erase(std::unique(chosen.begin(), chosen.end()), chosen.end());
+  const std::vector<int> chosen = chosen_faces(s, faces);
   if (chosen.empty()) throw InvalidInput(out + ": choose at least one face to export");
   // A character is its rig file's mesh and ARKit morph targets (what mien animate --face reads);
   // the built-in faces are made from the kit.

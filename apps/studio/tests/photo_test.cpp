@@ -38,7 +38,7 @@ TEST_F(StudioTest, ReferencePhotoSitsUnderThePortraitAndPosesIt) {
   EXPECT_LT(s.photo.fit.reprojection, 0.05);
   // The notice says how well the face fits in words (the miss over the eye span, in %), not as
   // "reprojection error 0.034" (a new user's pass, tidy21).
-  EXPECT_EQ(photo_fit_words(0.034), "landmarks fitted within 3.4% of the eye span");
+  EXPECT_EQ(photo_fit_words(0.034), "landmarks off by 3.4% of the eye span on average");
   EXPECT_NE(s.notice.find(": " + photo_fit_words(s.photo.fit.reprojection) + "; Fit to photo poses the portrait"),
             std::string::npos) << s.notice;
   EXPECT_EQ(s.notice.find("reprojection"), std::string::npos) << s.notice;

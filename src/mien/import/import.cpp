@@ -27,9 +27,9 @@ namespace mien {
 
 namespace {
 
-// The lowercased extension under a trailing ".gz" (head.OBJ.gz gives ".obj"): read_file inflates it.
+// The lowercased extension under a trailing ".gz", any case (head.OBJ.GZ gives ".obj"): read_file inflates it.
 std::string lower_ext(const std::string& path) {
-  return lower_extension(path.size() > 3 && path.ends_with(".gz") ? path.substr(0, path.size() - 3) : path);
+  return lower_extension(lower_extension(path) == ".gz" ? path.substr(0, path.size() - 3) : path);
 }
 
 // The rotation of a node's linear part, its scale aside (the nearest rotation; a mirror's is a

@@ -450,6 +450,8 @@ Eigen::RowVectorXd PropagationModel::propagate_local(const Eigen::MatrixXd& fram
   // NaN distances would break partial_sort's ordering (undefined behaviour), a NaN ridge the solve.
   if (!from.allFinite() || !to.allFinite()) throw InvalidInput("propagate: a point is not finite");
   if (!std::isfinite(noise_cm) || noise_cm < 0) throw InvalidInput("propagate: the local prediction's noise must be >= 0");
+  if (!std::isfinite(options.local_other_side) || options.local_other_side < 0)
+    throw InvalidInput("propagate: the local prediction's other-side weight must be >= 0");
   Eigen::RowVectorXd x = move_points(from, to, moved);
   // The points propagate() would change: those of the visited nodes (with their parents' in the
   // Region scope only the move's leaves), not fixed.
@@ -490,8 +492,6 @@ Eigen::RowVectorXd PropagationModel::propagate_local(const Eigen::MatrixXd& fram
   // the search and the regression, its coordinates scaled by the weight's root; at 0 left out.
   std::vector<double> scale(P, 1.0);
   if (options.local_other_side != 1 && options.one_sided && options.scope != PropagationScope::Face) {
-    if (!std::isfinite(options.local_other_side) || options.local_other_side < 0)
-      throw InvalidInput("propagate: the local prediction's other-side weight must be >= 0");
     const int side = move_side(from, moved);
     if (side != 0)
       for (int p = 0; p < P; ++p)
