@@ -170,6 +170,10 @@ TEST(ImportTest, HasExtensionIsTheFileNamesLastExtensionCaseAside) {
   EXPECT_EQ(lower_extension("A.B/HEAD.OBJ"), ".obj");
   EXPECT_EQ(lower_extension("a.b/file"), "");
   EXPECT_EQ(lower_extension(".GLB"), "");
+  EXPECT_EQ(lower_extension_under_gz("A.B/HEAD.OBJ.GZ"), ".obj");
+  EXPECT_EQ(lower_extension_under_gz("head.obj.gz"), ".obj");
+  EXPECT_EQ(lower_extension_under_gz("HEAD.GLB"), ".glb");
+  EXPECT_EQ(lower_extension_under_gz("x/.obj.gz"), "") << "under the .gz, a dot file's name";
 
   // The importer picks its reader by it: an upper-case OBJ in a dotted folder reads as the OBJ it is.
   const std::string dir = test::temp_dir("import_ext") + "/a.b";

@@ -1,8 +1,6 @@
 #pragma once
 // What several subcommands share: where the default data lives, loading it, progress lines.
-#include <cctype>
 #include <cstdio>
-#include <filesystem>
 #include <functional>
 #include <sstream>
 #include <string>

@@ -504,13 +504,13 @@ void pin_regions(AppState& s, const std::vector<int>& points) {
     // shown, as after a drag (it said "already pinned" and held nothing, which left a library
     // mouth unheld whatever the user clicked).
     if (s.status.valid && s.doc.toggles.hold_pinned && !s.doc.toggles.paper_solver) {
-      const Eigen::VectorXd w = s.status.match.expression.transpose();
-      const std::vector<HeldRegion> before = s.doc.held;
-      const std::vector<std::string> would = refresh_holds(s, w);
-      s.doc.held = before;
+      // Tried on the held list, put back for the undo step's snapshot, then taken.
+      std::vector<HeldRegion> held = s.doc.held;
+      const std::vector<std::string> would = refresh_holds(s, s.status.match.expression.transpose());
+      std::swap(held, s.doc.held);
       if (!would.empty()) {
         push_undo(s);
-        refresh_holds(s, w);
+        s.doc.held = std::move(held);
         requery(s);
         std::string names;
         for (const std::string& r : would) names.append(names.empty() ? "" : ", ").append(r);

@@ -6,7 +6,6 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <atomic>
-#include <cctype>
 #include <chrono>
 #include <filesystem>
 #include <limits>
@@ -189,8 +188,7 @@ CharacterStudio& character_studio(AppState& s) {
 }
 
 bool is_character_path(const std::string& path) {
-  std::string e = lower_extension(path);
-  if (e == ".gz") e = lower_extension(fs::path(path).stem().string());
+  const std::string e = lower_extension_under_gz(path);
   for (const char* x : {".obj", ".glb", ".gltf", ".fbx", ".dae", ".ply", ".stl", ".3ds", ".blend", ".x3d", ".off"})
     if (e == x) return true;
   return false;

@@ -27,11 +27,6 @@ namespace mien {
 
 namespace {
 
-// The lowercased extension under a trailing ".gz", any case (head.OBJ.GZ gives ".obj"): read_file inflates it.
-std::string lower_ext(const std::string& path) {
-  return lower_extension(lower_extension(path) == ".gz" ? path.substr(0, path.size() - 3) : path);
-}
-
 // The rotation of a node's linear part, its scale aside (the nearest rotation; a mirror's is a
 // half turn about an axis, which is_axis_rotation takes for no turn left on the object).
 Eigen::Matrix3d rotation_of(const Eigen::Matrix3d& L) {
@@ -180,7 +175,7 @@ void read_gltf(const std::string& path, SourceMesh& out, const ImportLimits& lim
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(no_images, nullptr);
   std::string err, warn;
-  const bool binary = lower_ext(path) == ".glb";
+  const bool binary = lower_extension_under_gz(path) == ".glb";
   if (binary) check_glb_file_header(path);
   const bool ok = binary ? loader.LoadBinaryFromFile(&m, &err, &warn, path) : loader.LoadASCIIFromFile(&m, &err, &warn, path);
   if (!ok) {
@@ -414,7 +409,7 @@ SourceMesh read_mesh(const std::string& path, const ImportLimits& lim) {
     throw InvalidInput(path + ": empty file");
   SourceMesh out;
   out.path = path;
-  const std::string ext = lower_ext(path);
+  const std::string ext = lower_extension_under_gz(path);
   if (ext == ".obj") {
     // Count `v` lines before parsing: a 5-million-vertex file is refused in a fraction of the
     // time (and memory) a parse would take.
@@ -470,7 +465,7 @@ SourceMesh read_mesh(const std::string& path, const ImportLimits& lim) {
 }
 
 Character load_character(const std::string& path, const std::vector<std::string>& kit_names, const FrameOptions& frame) {
-  if (lower_ext(path) == ".glb" && is_character_file(path)) return read_character(path, kit_names);
+  if (lower_extension_under_gz(path) == ".glb" && is_character_file(path)) return read_character(path, kit_names);
   const SourceMesh src = read_mesh(path);
   const BlendshapeMatch match = match_blendshapes([&] {
     std::vector<std::string> n;

@@ -17,6 +17,12 @@ inline std::string lower_extension(const std::string& path) {
   return e;
 }
 
+/// The lowercased extension under a trailing ".gz", any case: "A/HEAD.OBJ.GZ" gives ".obj" (what
+/// read_file inflates is read by what is under it); without ".gz", lower_extension's.
+inline std::string lower_extension_under_gz(const std::string& path) {
+  return lower_extension(lower_extension(path) == ".gz" ? path.substr(0, path.size() - 3) : path);
+}
+
 /// Whether `path`'s extension is `ext` (given with its dot) ignoring case:
 /// has_extension("A.GLB", ".glb") and has_extension("a.glb", ".GLB") hold.
 inline bool has_extension(const std::string& path, std::string_view ext) {
